@@ -1,0 +1,200 @@
+//! Symmetric banded matrices: storage, products and a banded Cholesky solve,
+//! so that the cost of Newton steps stays linear in the number of unknowns.
+
+use nalgebra::DMatrix;
+
+/// A symmetric `n × n` matrix with half-bandwidth `kd` (entries with `|i − j| > kd`
+/// are zero). Only the upper band is stored: `band[i * (kd + 1) + (j − i)]` for
+/// `i ≤ j ≤ i + kd`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SymBanded {
+    n: usize,
+    kd: usize,
+    band: Vec<f64>,
+}
+
+impl SymBanded {
+    /// The zero matrix.
+    pub fn zeros(n: usize, kd: usize) -> Self {
+        SymBanded { n, kd, band: vec![0.0; n * (kd + 1)] }
+    }
+
+    /// Dimension.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Half-bandwidth.
+    pub fn kd(&self) -> usize {
+        self.kd
+    }
+
+    /// Entry `(i, j)`.
+    pub fn get(&self, i: usize, j: usize) -> f64 {
+        let (i, j) = if i <= j { (i, j) } else { (j, i) };
+        if j - i > self.kd {
+            0.0
+        } else {
+            self.band[i * (self.kd + 1) + (j - i)]
+        }
+    }
+
+    /// Adds `x` to entry `(i, j)` (and so to `(j, i)`); panics outside the band.
+    pub fn add(&mut self, i: usize, j: usize, x: f64) {
+        let (i, j) = if i <= j { (i, j) } else { (j, i) };
+        assert!(j - i <= self.kd, "entry ({i}, {j}) is outside the band {}", self.kd);
+        self.band[i * (self.kd + 1) + (j - i)] += x;
+    }
+
+    /// Adds `s` to every diagonal entry.
+    pub fn add_diagonal(&mut self, s: f64) {
+        for i in 0..self.n {
+            self.band[i * (self.kd + 1)] += s;
+        }
+    }
+
+    /// Scales every entry by `s`.
+    pub fn scale(&mut self, s: f64) {
+        self.band.iter_mut().for_each(|x| *x *= s);
+    }
+
+    /// Whether every stored entry is finite.
+    pub fn is_finite(&self) -> bool {
+        self.band.iter().all(|x| x.is_finite())
+    }
+
+    /// The product `A x`.
+    pub fn mul_vec(&self, x: &[f64]) -> Vec<f64> {
+        assert_eq!(x.len(), self.n);
+        let w = self.kd + 1;
+        let mut y = vec![0.0; self.n];
+        for i in 0..self.n {
+            let row = &self.band[i * w..(i + 1) * w];
+            y[i] += row[0] * x[i];
+            for d in 1..w.min(self.n - i) {
+                y[i] += row[d] * x[i + d];
+                y[i + d] += row[d] * x[i];
+            }
+        }
+        y
+    }
+
+    /// The same matrix as a dense one.
+    pub fn to_dense(&self) -> DMatrix<f64> {
+        DMatrix::from_fn(self.n, self.n, |i, j| self.get(i, j))
+    }
+
+    /// Banded Cholesky factor `A = L Lᵀ` in `O(n kd²)`, or `None` if `A` is not
+    /// (numerically) positive definite: a pivot `≤ 0` or not finite.
+    pub fn cholesky(&self) -> Option<BandCholesky> {
+        let (n, kd) = (self.n, self.kd);
+        let w = kd + 1;
+        // l[j * w + (i − j)] holds L_ij for j ≤ i ≤ j + kd (column storage).
+        let mut l = self.band.clone();
+        for j in 0..n {
+            let mut d = l[j * w];
+            for k in j.saturating_sub(kd)..j {
+                let ljk = l[k * w + (j - k)];
+                d -= ljk * ljk;
+            }
+            if !(d > 0.0) || !d.is_finite() {
+                return None;
+            }
+            let d = d.sqrt();
+            l[j * w] = d;
+            for i in j + 1..(j + w).min(n) {
+                let mut s = l[j * w + (i - j)];
+                for k in i.saturating_sub(kd)..j {
+                    s -= l[k * w + (i - k)] * l[k * w + (j - k)];
+                }
+                l[j * w + (i - j)] = s / d;
+            }
+        }
+        Some(BandCholesky { n, kd, l })
+    }
+}
+
+/// A banded Cholesky factor `L` of a symmetric positive definite [`SymBanded`].
+#[derive(Clone, Debug)]
+pub struct BandCholesky {
+    n: usize,
+    kd: usize,
+    l: Vec<f64>,
+}
+
+impl BandCholesky {
+    /// Solves `L y = b`.
+    pub fn solve_lower(&self, b: &[f64]) -> Vec<f64> {
+        let w = self.kd + 1;
+        let mut y = b.to_vec();
+        for i in 0..self.n {
+            let mut s = y[i];
+            for k in i.saturating_sub(self.kd)..i {
+                s -= self.l[k * w + (i - k)] * y[k];
+            }
+            y[i] = s / self.l[i * w];
+        }
+        y
+    }
+
+    /// Solves `Lᵀ x = y`.
+    pub fn solve_upper(&self, y: &[f64]) -> Vec<f64> {
+        let w = self.kd + 1;
+        let mut x = y.to_vec();
+        for i in (0..self.n).rev() {
+            let mut s = x[i];
+            for k in i + 1..(i + w).min(self.n) {
+                s -= self.l[i * w + (k - i)] * x[k];
+            }
+            x[i] = s / self.l[i * w];
+        }
+        x
+    }
+
+    /// Solves `A x = b`.
+    pub fn solve(&self, b: &[f64]) -> Vec<f64> {
+        self.solve_upper(&self.solve_lower(b))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn example(n: usize, kd: usize) -> SymBanded {
+        let mut a = SymBanded::zeros(n, kd);
+        for i in 0..n {
+            a.add(i, i, 4.0 + kd as f64 * 2.0 + (i % 3) as f64);
+            for d in 1..=kd.min(n - 1 - i.min(n - 1)) {
+                if i + d < n {
+                    a.add(i, i + d, -1.0 + 0.1 * ((i + d) % 4) as f64);
+                }
+            }
+        }
+        a
+    }
+
+    #[test]
+    fn product_and_solve_agree_with_dense_algebra() {
+        let a = example(17, 5);
+        let dense = a.to_dense();
+        let x: Vec<f64> = (0..17).map(|i| (i as f64 * 0.37).sin()).collect();
+        let y = a.mul_vec(&x);
+        let yd = &dense * nalgebra::DVector::from_vec(x.clone());
+        for i in 0..17 {
+            assert!((y[i] - yd[i]).abs() < 1e-13);
+        }
+        let chol = a.cholesky().expect("diagonally dominant, so positive definite");
+        let xs = chol.solve(&y);
+        for i in 0..17 {
+            assert!((xs[i] - x[i]).abs() < 1e-12, "{} vs {}", xs[i], x[i]);
+        }
+    }
+
+    #[test]
+    fn cholesky_refuses_an_indefinite_matrix() {
+        let mut a = example(8, 2);
+        a.add_diagonal(-100.0);
+        assert!(a.cholesky().is_none());
+    }
+}

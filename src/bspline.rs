@@ -1,0 +1,299 @@
+//! Clamped B-spline bases on `[0, L]`, tabulated at Gauss–Legendre points.
+
+use crate::banded::SymBanded;
+use crate::gauss;
+
+/// A clamped, uniform knot vector of degree `p` with `n` coefficients on `[0, length]`:
+/// `p + 1` knots at each end and `n − p − 1` equally spaced interior knots, so that
+/// there are `n − p` knot spans and the end values of a spline are its first and
+/// last coefficients.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Knots {
+    pub degree: usize,
+    pub knots: Vec<f64>,
+}
+
+impl Knots {
+    /// Clamped uniform knots; needs `p ≥ 1`, `n ≥ p + 1`, `length > 0`.
+    pub fn clamped(n: usize, p: usize, length: f64) -> Self {
+        assert!(p >= 1 && n > p && length > 0.0, "bad knot vector request");
+        let spans = n - p;
+        let mut knots = vec![0.0; p + 1];
+        for i in 1..spans {
+            knots.push(length * i as f64 / spans as f64);
+        }
+        knots.extend(std::iter::repeat_n(length, p + 1));
+        Knots { degree: p, knots }
+    }
+
+    /// Number of coefficients (basis functions).
+    pub fn n(&self) -> usize {
+        self.knots.len() - self.degree - 1
+    }
+
+    /// Number of non-empty knot spans.
+    pub fn spans(&self) -> usize {
+        self.n() - self.degree
+    }
+
+    /// The length of the parameter interval.
+    pub fn length(&self) -> f64 {
+        self.knots[self.knots.len() - 1]
+    }
+
+    /// Index `s` with `knots[s] ≤ t < knots[s+1]` (the last span for `t = length`).
+    pub fn span(&self, t: f64) -> usize {
+        let p = self.degree;
+        let n = self.n();
+        if t >= self.knots[n] {
+            return n - 1;
+        }
+        if t <= self.knots[p] {
+            return p;
+        }
+        let (mut lo, mut hi) = (p, n);
+        while hi - lo > 1 {
+            let mid = (lo + hi) / 2;
+            if t < self.knots[mid] {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        lo
+    }
+
+    /// Greville abscissae `(t_{i+1} + … + t_{i+p}) / p`: interpolating a function at
+    /// these points reproduces linear functions exactly.
+    pub fn greville(&self) -> Vec<f64> {
+        let p = self.degree;
+        (0..self.n())
+            .map(|i| self.knots[i + 1..=i + p].iter().sum::<f64>() / p as f64)
+            .collect()
+    }
+
+    /// Values and first and second derivatives at `t` of the `p + 1` basis functions
+    /// that are non-zero on span `s` (functions `s − p … s`), by the recurrences of
+    /// Piegl & Tiller, *The NURBS Book*, Algorithm A2.3.
+    pub fn basis_derivatives(&self, s: usize, t: f64) -> [Vec<f64>; 3] {
+        let p = self.degree;
+        let u = &self.knots;
+        let mut ndu = vec![vec![0.0; p + 1]; p + 1];
+        let mut left = vec![0.0; p + 1];
+        let mut right = vec![0.0; p + 1];
+        ndu[0][0] = 1.0;
+        for j in 1..=p {
+            left[j] = t - u[s + 1 - j];
+            right[j] = u[s + j] - t;
+            let mut saved = 0.0;
+            for r in 0..j {
+                ndu[j][r] = right[r + 1] + left[j - r];
+                let temp = ndu[r][j - 1] / ndu[j][r];
+                ndu[r][j] = saved + right[r + 1] * temp;
+                saved = left[j - r] * temp;
+            }
+            ndu[j][j] = saved;
+        }
+        let nd = 2.min(p);
+        let mut ders = [vec![0.0; p + 1], vec![0.0; p + 1], vec![0.0; p + 1]];
+        for j in 0..=p {
+            ders[0][j] = ndu[j][p];
+        }
+        let mut a = [vec![0.0; p + 1], vec![0.0; p + 1]];
+        for r in 0..=p {
+            let (mut s1, mut s2) = (0usize, 1usize);
+            a[0][0] = 1.0;
+            for k in 1..=nd {
+                let mut d = 0.0;
+                let rk = r as isize - k as isize;
+                let pk = p - k;
+                if r >= k {
+                    a[s2][0] = a[s1][0] / ndu[pk + 1][rk as usize];
+                    d = a[s2][0] * ndu[rk as usize][pk];
+                }
+                let j1 = if rk >= -1 { 1 } else { (-rk) as usize };
+                let j2 = if r as isize - 1 <= pk as isize { k - 1 } else { p - r };
+                for j in j1..=j2 {
+                    let idx = (rk + j as isize) as usize;
+                    a[s2][j] = (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][idx];
+                    d += a[s2][j] * ndu[idx][pk];
+                }
+                if r <= pk {
+                    a[s2][k] = -a[s1][k - 1] / ndu[pk + 1][r];
+                    d += a[s2][k] * ndu[r][pk];
+                }
+                ders[k][r] = d;
+                std::mem::swap(&mut s1, &mut s2);
+            }
+        }
+        let mut factor = p as f64;
+        for (k, row) in ders.iter_mut().enumerate().skip(1).take(nd) {
+            for x in row.iter_mut() {
+                *x *= factor;
+            }
+            factor *= (p - k) as f64;
+        }
+        ders
+    }
+
+    /// Value, first and second derivative of the spline with `coeffs` at `t`.
+    pub fn evaluate(&self, coeffs: &[f64], t: f64) -> [f64; 3] {
+        let s = self.span(t);
+        let d = self.basis_derivatives(s, t);
+        let first = s - self.degree;
+        let mut out = [0.0; 3];
+        for (k, o) in out.iter_mut().enumerate() {
+            *o = d[k].iter().enumerate().map(|(a, b)| b * coeffs[first + a]).sum();
+        }
+        out
+    }
+}
+
+/// The basis tabulated at the Gauss points of every knot span: what the energy
+/// quadrature needs, computed once per discretization.
+#[derive(Clone, Debug)]
+pub struct Basis {
+    pub knots: Knots,
+    /// Gauss points per span.
+    pub q: usize,
+    /// Parameter `v` of each quadrature point.
+    pub v: Vec<f64>,
+    /// Quadrature weight of each point (includes the span's half-length), so that
+    /// `Σ weight · f(v) ≈ ∫₀^L f dv`.
+    pub weight: Vec<f64>,
+    /// Index of the first of the `p + 1` non-zero basis functions at each point.
+    pub first: Vec<usize>,
+    /// `values[d][k * (p+1) + a]`: derivative `d` (0, 1, 2) of basis function
+    /// `first[k] + a` at point `k`.
+    pub values: [Vec<f64>; 3],
+}
+
+impl Basis {
+    /// Tabulate `knots` at `q` Gauss–Legendre points per span.
+    pub fn new(knots: Knots, q: usize) -> Self {
+        let (xg, wg) = gauss::legendre(q);
+        let p = knots.degree;
+        let mut b = Basis {
+            q,
+            v: vec![],
+            weight: vec![],
+            first: vec![],
+            values: [vec![], vec![], vec![]],
+            knots,
+        };
+        for s in p..p + b.knots.spans() {
+            let (a, c) = (b.knots.knots[s], b.knots.knots[s + 1]);
+            let half = 0.5 * (c - a);
+            for (x, w) in xg.iter().zip(&wg) {
+                let t = a + half * (1.0 + x);
+                b.v.push(t);
+                b.weight.push(w * half);
+                b.first.push(s - p);
+                let d = b.knots.basis_derivatives(s, t);
+                for k in 0..3 {
+                    b.values[k].extend_from_slice(&d[k]);
+                }
+            }
+        }
+        b
+    }
+
+    /// Degree `p`.
+    pub fn degree(&self) -> usize {
+        self.knots.degree
+    }
+
+    /// Number of coefficients `n`.
+    pub fn n(&self) -> usize {
+        self.knots.n()
+    }
+
+    /// Number of quadrature points.
+    pub fn points(&self) -> usize {
+        self.v.len()
+    }
+
+    /// Derivative `d` of the `p + 1` non-zero basis functions at point `k`.
+    pub fn at(&self, d: usize, k: usize) -> &[f64] {
+        let m = self.degree() + 1;
+        &self.values[d][k * m..(k + 1) * m]
+    }
+
+    /// The Gram (mass) matrix `M_ij = ∫₀^L N_i N_j dv`, banded with half-bandwidth `p`.
+    /// The rule is exact when `q ≥ p + 1` (the integrand has degree `2p`).
+    pub fn gram(&self) -> SymBanded {
+        let p = self.degree();
+        let mut m = SymBanded::zeros(self.n(), p);
+        for k in 0..self.points() {
+            let nk = self.at(0, k);
+            for a in 0..=p {
+                for b in a..=p {
+                    m.add(self.first[k] + a, self.first[k] + b, self.weight[k] * nk[a] * nk[b]);
+                }
+            }
+        }
+        m
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn basis() -> Basis {
+        Basis::new(Knots::clamped(9, 3, 2.5), 4)
+    }
+
+    #[test]
+    fn partition_of_unity_and_derivatives_sum_to_zero() {
+        let b = basis();
+        for k in 0..b.points() {
+            assert!((b.at(0, k).iter().sum::<f64>() - 1.0).abs() < 1e-14);
+            assert!(b.at(1, k).iter().sum::<f64>().abs() < 1e-12);
+            assert!(b.at(2, k).iter().sum::<f64>().abs() < 1e-10);
+        }
+    }
+
+    #[test]
+    fn derivatives_match_finite_differences_of_values() {
+        let kn = Knots::clamped(11, 4, 3.0);
+        let coeffs: Vec<f64> = (0..11).map(|i| ((i * 7) % 5) as f64 - 1.3 * i as f64).collect();
+        for &t in &[0.1, 0.77, 1.5, 2.2, 2.9] {
+            let h = 1e-5;
+            let [f, d1, d2] = kn.evaluate(&coeffs, t);
+            let fp = kn.evaluate(&coeffs, t + h)[0];
+            let fm = kn.evaluate(&coeffs, t - h)[0];
+            assert!((d1 - (fp - fm) / (2.0 * h)).abs() < 1e-7 * (1.0 + d1.abs()));
+            assert!((d2 - (fp - 2.0 * f + fm) / (h * h)).abs() < 1e-3 * (1.0 + d2.abs()));
+        }
+    }
+
+    #[test]
+    fn greville_interpolation_reproduces_linear_functions_and_ends() {
+        let kn = Knots::clamped(10, 3, 4.0);
+        let g = kn.greville();
+        let coeffs: Vec<f64> = g.iter().map(|v| 2.0 - 0.5 * v).collect();
+        for &t in &[0.0, 0.3, 1.9, 3.99, 4.0] {
+            let [f, d1, d2] = kn.evaluate(&coeffs, t);
+            assert!((f - (2.0 - 0.5 * t)).abs() < 1e-13);
+            assert!((d1 + 0.5).abs() < 1e-12);
+            assert!(d2.abs() < 1e-10);
+        }
+        assert_eq!(kn.evaluate(&coeffs, 0.0)[0], coeffs[0]);
+        assert!((kn.evaluate(&coeffs, 4.0)[0] - coeffs[9]).abs() < 1e-15);
+    }
+
+    #[test]
+    fn gram_matrix_integrates_products() {
+        let b = basis();
+        let m = b.gram();
+        // Σ_ij M_ij = ∫ 1 dv = L, and c^T M c = ∫ f² for f = v (Greville coefficients)
+        let ones = vec![1.0; b.n()];
+        let total: f64 = m.mul_vec(&ones).iter().sum();
+        assert!((total - 2.5).abs() < 1e-13);
+        let g = b.knots.greville();
+        let mg = m.mul_vec(&g);
+        let int_v2: f64 = g.iter().zip(&mg).map(|(a, b)| a * b).sum();
+        assert!((int_v2 - 2.5f64.powi(3) / 3.0).abs() < 1e-12);
+    }
+}

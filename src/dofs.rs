@@ -1,0 +1,87 @@
+//! Which spline coefficients are free and which the boundary conditions fix.
+
+/// Fixed or free status of every coefficient of `fields` spline fields with `n`
+/// coefficients each. Coefficients are interleaved, `(i, f) → i * fields + f`, so
+/// that the Hessian of a local energy is banded.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Dofs {
+    n: usize,
+    fields: usize,
+    /// For each interleaved coefficient: `Ok(free index)` or `Err(fixed value)`.
+    slots: Vec<Result<usize, f64>>,
+    free: usize,
+}
+
+impl Dofs {
+    /// `fixed(i, f)` returns the value of coefficient `i` of field `f` if it is fixed.
+    pub fn new(n: usize, fields: usize, fixed: impl Fn(usize, usize) -> Option<f64>) -> Self {
+        let mut slots = Vec::with_capacity(n * fields);
+        let mut free = 0;
+        for i in 0..n {
+            for f in 0..fields {
+                match fixed(i, f) {
+                    Some(v) => slots.push(Err(v)),
+                    None => {
+                        slots.push(Ok(free));
+                        free += 1;
+                    }
+                }
+            }
+        }
+        Dofs { n, fields, slots, free }
+    }
+
+    /// Number of free coefficients.
+    pub fn free(&self) -> usize {
+        self.free
+    }
+
+    /// Coefficients per field.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Number of fields.
+    pub fn fields(&self) -> usize {
+        self.fields
+    }
+
+    /// Free index of coefficient `i` of field `f`, if it is free.
+    pub fn index(&self, i: usize, f: usize) -> Option<usize> {
+        self.slots[i * self.fields + f].ok()
+    }
+
+    /// Whether coefficient `i` of field `f` is fixed.
+    pub fn is_fixed(&self, i: usize, f: usize) -> bool {
+        self.slots[i * self.fields + f].is_err()
+    }
+
+    /// The full coefficient array of field `f` for free coefficients `x`.
+    pub fn field(&self, x: &[f64], f: usize) -> Vec<f64> {
+        (0..self.n)
+            .map(|i| match self.slots[i * self.fields + f] {
+                Ok(k) => x[k],
+                Err(v) => v,
+            })
+            .collect()
+    }
+
+    /// All fields' full coefficient arrays, `[field][i]`.
+    pub fn fields_of(&self, x: &[f64]) -> Vec<Vec<f64>> {
+        (0..self.fields).map(|f| self.field(x, f)).collect()
+    }
+
+    /// The free coefficients of full coefficient arrays `coeffs[field][i]`
+    /// (fixed entries of `coeffs` are ignored).
+    pub fn free_of(&self, coeffs: &[Vec<f64>]) -> Vec<f64> {
+        let mut x = vec![0.0; self.free];
+        for i in 0..self.n {
+            for f in 0..self.fields {
+                if let Ok(k) = self.slots[i * self.fields + f] {
+                    x[k] = coeffs[f][i];
+                }
+            }
+        }
+        x
+    }
+}

@@ -1,0 +1,19 @@
+//! `pellicle`: stable shapes of euglenid pellicles from the full B-spline elastic
+//! energy (and, in later stages, the transition paths between them).
+//!
+//! Data flows one way: [`scene`] → [`bspline`] bases → a [`landscape::Landscape`]
+//! ([`full`]) → the endpoint finder ([`minimize`]) → HDF5 ([`shapefile`]).
+//! The minimizer knows only the landscape trait; the physics knows no optimizer.
+
+pub mod assembly;
+pub mod banded;
+pub mod bspline;
+pub mod dofs;
+pub mod energy;
+pub mod error;
+pub mod full;
+pub mod gauss;
+pub mod landscape;
+pub mod minimize;
+pub mod scene;
+pub mod strain;

@@ -1,0 +1,170 @@
+//! The endpoint finder: minimizes any [`Landscape`] with argmin, from a given
+//! start, and reports why it stopped and whether the result is a minimum.
+
+mod newton;
+mod problem;
+pub mod subproblem;
+
+pub use newton::{NewtonState, NewtonTrustRegion};
+pub use problem::LandscapeProblem;
+
+use crate::error::{Error, Result};
+use crate::landscape::{norm, Landscape};
+use argmin::core::observers::{Observe, ObserverMode};
+use argmin::core::{Executor, IterState, State, TerminationReason};
+use argmin::solver::linesearch::MoreThuenteLineSearch;
+use argmin::solver::quasinewton::LBFGS;
+use serde::Deserialize;
+
+/// The iteration state of the L-BFGS option.
+pub type LbfgsState = IterState<Vec<f64>, Vec<f64>, (), (), (), f64>;
+
+/// Which minimizer to use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Newton's method in a trust region with the exact (banded) Hessian.
+    Newton,
+    /// argmin's L-BFGS with a Moré–Thuente line search.
+    Lbfgs,
+}
+
+/// Settings of the endpoint finder.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolverSettings {
+    pub method: Method,
+    /// Stop when the Euclidean norm of the gradient is at most this.
+    pub gradient_tol: f64,
+    /// Iteration cap.
+    pub max_iter: u64,
+    /// Number of correction pairs kept by L-BFGS.
+    pub lbfgs_memory: usize,
+    /// Initial trust-region radius (Euclidean norm of a step).
+    pub initial_radius: f64,
+}
+
+/// Why the endpoint finder stopped.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Status {
+    /// The gradient norm fell to the tolerance.
+    Converged,
+    /// The iteration cap was reached first.
+    IterationCap,
+    /// The method could make no further progress (the reason says how).
+    NoProgress(String),
+}
+
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        match self {
+            Status::Converged => f.write_str("converged"),
+            Status::IterationCap => f.write_str("iteration cap reached"),
+            Status::NoProgress(why) => write!(f, "no progress ({why})"),
+        }
+    }
+}
+
+/// What the endpoint finder found.
+#[derive(Clone, Debug)]
+pub struct Relaxation {
+    pub x: Vec<f64>,
+    pub energy: f64,
+    pub gradient_norm: f64,
+    pub gradient_tol: f64,
+    pub iterations: u64,
+    /// Energy evaluations of any order (each Newton evaluation includes the Hessian).
+    pub evaluations: u64,
+    pub status: Status,
+    pub method: Method,
+    /// Smallest eigenvalue of the Hessian at `x`.
+    pub min_eigenvalue: f64,
+    /// Largest eigenvalue magnitude of the Hessian at `x`.
+    pub max_abs_eigenvalue: f64,
+}
+
+impl Relaxation {
+    /// Whether `x` is a strict local minimum: converged, and the smallest Hessian
+    /// eigenvalue is positive beyond rounding (`> 1e-10 · max |eigenvalue|`).
+    pub fn is_minimum(&self) -> bool {
+        self.status == Status::Converged && self.min_eigenvalue > 1e-10 * self.max_abs_eigenvalue
+    }
+}
+
+/// The extreme eigenvalues `(min, max |·|)` of `landscape`'s Hessian at `x` (dense
+/// symmetric eigensolver: `O(dim³)`, done once per relaxation).
+pub fn hessian_spectrum<L: Landscape + ?Sized>(landscape: &L, x: &[f64]) -> Result<(f64, f64)> {
+    let (_, _, h) = landscape.hessian(x).ok_or_else(|| Error::Numerics("the Hessian is undefined at the result (singular shape)".into()))?;
+    let eig = h.to_dense().symmetric_eigenvalues();
+    let min = eig.iter().cloned().fold(f64::INFINITY, f64::min);
+    let max = eig.iter().map(|e| e.abs()).fold(0.0, f64::max);
+    Ok((min, max))
+}
+
+/// Minimizes `landscape` from `x0` with `settings`, reporting progress to `observer`.
+pub fn relax<L, O>(landscape: &L, x0: Vec<f64>, settings: &SolverSettings, observer: Option<O>) -> Result<Relaxation>
+where
+    L: Landscape + ?Sized,
+    O: Observe<NewtonState> + Observe<LbfgsState> + 'static,
+{
+    if x0.len() != landscape.dim() {
+        return Err(Error::Numerics(format!("initial guess has {} coordinates, the landscape {}", x0.len(), landscape.dim())));
+    }
+    if landscape.energy(&x0).is_none() {
+        return Err(Error::Numerics("the initial guess is not an admissible shape (singular strains at a quadrature point)".into()));
+    }
+    let problem = LandscapeProblem(landscape);
+    let argmin_err = |e: argmin::core::Error| Error::Numerics(format!("minimizer failed: {e}"));
+    let (x, iterations, reason, evaluations) = match settings.method {
+        Method::Newton => {
+            let solver = NewtonTrustRegion::new(settings.initial_radius, settings.gradient_tol);
+            let mut exec = Executor::new(problem, solver).configure(|s| s.param(x0).max_iters(settings.max_iter)).ctrlc(false);
+            if let Some(o) = observer {
+                exec = exec.add_observer(o, ObserverMode::Always);
+            }
+            let mut res = exec.run().map_err(argmin_err)?;
+            let evals: u64 = res.state.get_func_counts().values().sum();
+            let reason = res.state.get_termination_reason().cloned();
+            (res.state.take_param().unwrap(), res.state.get_iter(), reason, evals)
+        }
+        Method::Lbfgs => {
+            let solver = LBFGS::new(MoreThuenteLineSearch::new(), settings.lbfgs_memory)
+                .with_tolerance_grad(settings.gradient_tol)
+                .and_then(|s| s.with_tolerance_cost(0.0))
+                .map_err(argmin_err)?;
+            let mut exec = Executor::new(problem, solver).configure(|s| s.param(x0).max_iters(settings.max_iter)).ctrlc(false);
+            if let Some(o) = observer {
+                exec = exec.add_observer(o, ObserverMode::Always);
+            }
+            let mut res = exec.run().map_err(argmin_err)?;
+            let evals: u64 = res.state.get_func_counts().values().sum();
+            let reason = res.state.get_termination_reason().cloned();
+            let best = res.state.take_best_param().or_else(|| res.state.take_param()).unwrap();
+            (best, res.state.get_iter(), reason, evals)
+        }
+    };
+    let (energy, g) = landscape.gradient(&x).ok_or_else(|| Error::Numerics("the result is not an admissible shape".into()))?;
+    let gradient_norm = norm(&g);
+    let status = if gradient_norm <= settings.gradient_tol {
+        Status::Converged
+    } else {
+        match reason {
+            Some(TerminationReason::MaxItersReached) => Status::IterationCap,
+            Some(TerminationReason::SolverExit(why)) => Status::NoProgress(why),
+            Some(other) => Status::NoProgress(other.text().to_string()),
+            None => Status::NoProgress("stopped without a reason".into()),
+        }
+    };
+    let (min_eigenvalue, max_abs_eigenvalue) = hessian_spectrum(landscape, &x)?;
+    Ok(Relaxation {
+        x,
+        energy,
+        gradient_norm,
+        gradient_tol: settings.gradient_tol,
+        iterations,
+        evaluations,
+        status,
+        method: settings.method,
+        min_eigenvalue,
+        max_abs_eigenvalue,
+    })
+}

@@ -1,0 +1,150 @@
+//! The trust-region subproblem `min gᵀp + ½ pᵀHp` subject to `‖p‖ ≤ Δ`, solved
+//! nearly exactly by the Moré–Sorensen iteration on the secular equation with banded
+//! Cholesky factorizations of `H + λI` (Nocedal & Wright, *Numerical Optimization*,
+//! Algorithm 4.3), so every factorization costs `O(dim · kd²)`.
+
+use crate::banded::SymBanded;
+use crate::landscape::norm;
+
+/// A step of the subproblem.
+#[derive(Clone, Debug)]
+pub struct Step {
+    pub p: Vec<f64>,
+    /// Predicted decrease `−(gᵀp + ½ pᵀHp)` of the quadratic model (≥ 0).
+    pub predicted: f64,
+    /// The shift `λ ≥ 0` with `(H + λI) p = −g`.
+    pub lambda: f64,
+}
+
+/// Relative tolerance on `‖p‖ = Δ` when the step lies on the boundary.
+const BOUNDARY_TOL: f64 = 0.05;
+/// Iteration cap of the secular-equation iteration.
+const MAX_ITER: usize = 100;
+
+/// Solves the subproblem for Hessian `h`, gradient `g` and radius `delta > 0`.
+pub fn solve(h: &SymBanded, g: &[f64], delta: f64) -> Step {
+    let n = g.len();
+    let gnorm = norm(g);
+    // Gershgorin bounds on the spectrum of H.
+    let (mut lo_eig, mut hi_eig) = (f64::INFINITY, f64::NEG_INFINITY);
+    for i in 0..n {
+        let off: f64 = (i.saturating_sub(h.kd())..(i + h.kd() + 1).min(n)).filter(|&j| j != i).map(|j| h.get(i, j).abs()).sum();
+        lo_eig = lo_eig.min(h.get(i, i) - off);
+        hi_eig = hi_eig.max(h.get(i, i) + off);
+    }
+    let mut lam_lo = 0.0f64.max(-lo_eig.min(0.0));
+    let mut lam_hi = gnorm / delta + hi_eig.abs().max(lo_eig.abs());
+    let shifted = |lam: f64| {
+        let mut a = h.clone();
+        a.add_diagonal(lam);
+        a
+    };
+    let finish = |p: Vec<f64>, lam: f64| {
+        let hp = h.mul_vec(&p);
+        let predicted = -(dot(g, &p) + 0.5 * dot(&p, &hp));
+        Step { p, predicted: predicted.max(0.0), lambda: lam }
+    };
+    let neg = |g: &[f64]| g.iter().map(|x| -x).collect::<Vec<_>>();
+
+    // The Newton step, if H is positive definite and the step fits.
+    if let Some(chol) = h.cholesky() {
+        let p = chol.solve(&neg(g));
+        if norm(&p) <= delta {
+            return finish(p, 0.0);
+        }
+        lam_lo = 0.0;
+    }
+    let mut lam = if lam_lo > 0.0 { lam_lo * 1.001 + 1e-12 } else { 0.0 };
+    let mut best: Option<(Vec<f64>, f64)> = None;
+    for _ in 0..MAX_ITER {
+        match shifted(lam).cholesky() {
+            None => {
+                lam_lo = lam;
+                lam = if lam_hi.is_finite() { (0.5 * (lam_lo + lam_hi)).max(lam_lo * 1.5 + 1e-12) } else { 2.0 * lam + 1e-8 };
+                continue;
+            }
+            Some(chol) => {
+                let p = chol.solve(&neg(g));
+                let pn = norm(&p);
+                if (pn - delta).abs() <= BOUNDARY_TOL * delta {
+                    return finish(p, lam);
+                }
+                if pn < delta {
+                    lam_hi = lam;
+                    best = Some((p.clone(), lam));
+                } else {
+                    lam_lo = lam;
+                }
+                let q = chol.solve_lower(&p);
+                let qn = norm(&q);
+                let mut next = lam + (pn / qn).powi(2) * (pn - delta) / delta;
+                if !(next > lam_lo && next < lam_hi) || !next.is_finite() {
+                    next = 0.5 * (lam_lo + lam_hi);
+                }
+                if (lam_hi - lam_lo) <= 1e-15 * lam_hi.max(1.0) {
+                    break;
+                }
+                lam = next;
+            }
+        }
+    }
+    // Hard case or no convergence: the last interior step (or a Cauchy step).
+    match best {
+        Some((p, lam)) => finish(p, lam),
+        None => {
+            let t = delta / gnorm.max(f64::MIN_POSITIVE);
+            finish(g.iter().map(|x| -t * x).collect(), f64::INFINITY)
+        }
+    }
+}
+
+/// Dot product.
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn quad(h: &SymBanded, g: &[f64], p: &[f64]) -> f64 {
+        dot(g, p) + 0.5 * dot(p, &h.mul_vec(p))
+    }
+
+    #[test]
+    fn interior_newton_step_when_it_fits() {
+        let mut h = SymBanded::zeros(3, 1);
+        h.add(0, 0, 2.0);
+        h.add(1, 1, 3.0);
+        h.add(2, 2, 4.0);
+        h.add(0, 1, 0.5);
+        let g = [0.1, -0.2, 0.3];
+        let s = solve(&h, &g, 10.0);
+        let r = h.mul_vec(&s.p);
+        for i in 0..3 {
+            assert!((r[i] + g[i]).abs() < 1e-14);
+        }
+        assert_eq!(s.lambda, 0.0);
+    }
+
+    #[test]
+    fn boundary_step_of_an_indefinite_model_beats_sampled_steps() {
+        let mut h = SymBanded::zeros(2, 1);
+        h.add(0, 0, -1.0);
+        h.add(1, 1, 2.0);
+        let g = [0.3, 0.5];
+        let delta = 0.7;
+        let s = solve(&h, &g, delta);
+        assert!((norm(&s.p) - delta).abs() <= BOUNDARY_TOL * delta);
+        let m = quad(&h, &g, &s.p);
+        // No point on a fine sample of the ball does better than ~1% of the model value.
+        for i in 0..400 {
+            let t = i as f64 / 400.0 * std::f64::consts::TAU;
+            for rho in [0.25, 0.5, 0.75, 1.0] {
+                let p = [rho * delta * t.cos(), rho * delta * t.sin()];
+                assert!(quad(&h, &g, &p) >= m - 0.02 * m.abs(), "{:?} beats {:?}", p, s.p);
+            }
+        }
+        assert!((s.predicted + m).abs() < 1e-14);
+    }
+}

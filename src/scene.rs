@@ -1,0 +1,481 @@
+//! Scenes: the TOML files under `configs/` that say what to compute. Parsing
+//! refuses unknown keys, and [`Scene::from_toml`] validates every value before
+//! any work is done, naming the key and the reason when it refuses one.
+
+use crate::energy::{Moduli, Spontaneous};
+use crate::error::{Error, Result};
+use crate::minimize::{Method, SolverSettings};
+use serde::Deserialize;
+use std::path::Path;
+
+/// Field indices of the full model: radius `r`, rotation `ψ`, height `z`.
+pub const FIELD_NAMES: [&str; 3] = ["r", "psi", "z"];
+
+/// A validated scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scene {
+    /// Short name (the file stem unless the file sets `name`).
+    pub name: String,
+    /// The TOML text the scene was read from (stored in every output file).
+    pub source: String,
+    /// Reference radius `R0`.
+    pub r0: f64,
+    /// Reference length `L0`.
+    pub l0: f64,
+    pub moduli: Moduli,
+    /// Spontaneous `κ1*, κ2*, τ*, κ_con*` as functions of `v`.
+    pub spontaneous: [Profile; 4],
+    pub boundary: Boundary,
+    pub discretization: Discretization,
+    pub solver: SolverSettings,
+    pub output: OutputSettings,
+}
+
+/// A spontaneous strain as a function of `v`: a constant, or a piecewise-linear
+/// table whose `v` values increase strictly and cover `[0, L0]`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Profile {
+    Constant(f64),
+    Table { v: Vec<f64>, value: Vec<f64> },
+}
+
+impl Profile {
+    /// The value at `v`.
+    pub fn at(&self, v: f64) -> f64 {
+        match self {
+            Profile::Constant(c) => *c,
+            Profile::Table { v: vs, value } => {
+                let i = vs.partition_point(|x| *x <= v).clamp(1, vs.len() - 1);
+                let t = (v - vs[i - 1]) / (vs[i] - vs[i - 1]);
+                value[i - 1] + t * (value[i] - value[i - 1])
+            }
+        }
+    }
+}
+
+/// Fixed values at one end: `[r, ψ, z]`, `None` where free.
+pub type End = [Option<f64>; 3];
+
+/// Boundary conditions at the base `v = 0` and the top `v = L0`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Boundary {
+    pub base: End,
+    pub top: End,
+}
+
+/// B-spline discretization: `n` coefficients per field, degree `p`, `q` Gauss points per span.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Discretization {
+    pub n: usize,
+    pub p: usize,
+    pub q: usize,
+}
+
+/// Where and how finely results are written.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OutputSettings {
+    /// Default output file (relative to the working directory).
+    pub path: String,
+    /// Number of uniform `v` samples for fields and strains.
+    pub samples_v: usize,
+    /// Number of `u` samples around the circumference for the 3D surface.
+    pub samples_u: usize,
+}
+
+// ---- the file format -------------------------------------------------------
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SceneFile {
+    name: Option<String>,
+    geometry: GeometryFile,
+    moduli: ModuliFile,
+    spontaneous: Option<SpontaneousFile>,
+    boundary: BoundaryFile,
+    discretization: DiscretizationFile,
+    solver: Option<SolverFile>,
+    output: Option<OutputFile>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GeometryFile {
+    #[serde(rename = "R0")]
+    r0: f64,
+    #[serde(rename = "L0")]
+    l0: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ModuliFile {
+    rho: f64,
+    #[serde(rename = "K_rod")]
+    k_rod: f64,
+    #[serde(rename = "K_con")]
+    k_con: f64,
+    #[serde(rename = "B1")]
+    b1: f64,
+    #[serde(rename = "B2")]
+    b2: f64,
+    #[serde(rename = "T")]
+    t: f64,
+    #[serde(rename = "B_con")]
+    b_con: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SpontaneousFile {
+    kappa1: Option<toml::Value>,
+    kappa2: Option<toml::Value>,
+    tau: Option<toml::Value>,
+    kappa_con: Option<toml::Value>,
+}
+
+#[derive(Clone, Copy, Deserialize)]
+#[serde(rename_all = "lowercase")]
+enum Preset {
+    A,
+    B,
+    C,
+    D,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BoundaryFile {
+    preset: Option<Preset>,
+    delta: Option<f64>,
+    #[serde(rename = "R_base")]
+    r_base: Option<f64>,
+    #[serde(rename = "R_top")]
+    r_top: Option<f64>,
+    base: Option<EndFile>,
+    top: Option<EndFile>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct EndFile {
+    r: Option<f64>,
+    psi: Option<f64>,
+    z: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DiscretizationFile {
+    n: usize,
+    p: Option<usize>,
+    q: Option<usize>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SolverFile {
+    method: Option<Method>,
+    gradient_tol: Option<f64>,
+    max_iter: Option<u64>,
+    lbfgs_memory: Option<usize>,
+    initial_radius: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct OutputFile {
+    path: Option<String>,
+    samples_v: Option<usize>,
+    samples_u: Option<usize>,
+}
+
+// ---- validation ------------------------------------------------------------
+
+struct Checker<'a> {
+    file: &'a str,
+}
+
+impl Checker<'_> {
+    fn fail<T>(&self, key: &str, reason: impl Into<String>) -> Result<T> {
+        Err(Error::Scene { file: self.file.to_string(), key: key.to_string(), reason: reason.into() })
+    }
+
+    fn finite(&self, key: &str, x: f64) -> Result<f64> {
+        if x.is_finite() {
+            Ok(x)
+        } else {
+            self.fail(key, format!("must be a finite number (got {x})"))
+        }
+    }
+
+    fn positive(&self, key: &str, x: f64) -> Result<f64> {
+        self.finite(key, x)?;
+        if x > 0.0 {
+            Ok(x)
+        } else {
+            self.fail(key, format!("must be > 0 (got {x})"))
+        }
+    }
+
+    fn non_negative(&self, key: &str, x: f64) -> Result<f64> {
+        self.finite(key, x)?;
+        if x >= 0.0 {
+            Ok(x)
+        } else {
+            self.fail(key, format!("a modulus must be ≥ 0 (got {x})"))
+        }
+    }
+
+    fn profile(&self, key: &str, value: Option<&toml::Value>, default: f64, l0: f64) -> Result<Profile> {
+        let Some(value) = value else { return Ok(Profile::Constant(default)) };
+        if let Some(x) = value.as_float().or_else(|| value.as_integer().map(|i| i as f64)) {
+            return Ok(Profile::Constant(self.finite(key, x)?));
+        }
+        let Some(table) = value.as_table() else {
+            return self.fail(key, "must be a number or a table { v = [...], value = [...] }");
+        };
+        if let Some(extra) = table.keys().find(|k| *k != "v" && *k != "value") {
+            return self.fail(&format!("{key}.{extra}"), "unknown key (a table has only `v` and `value`)");
+        }
+        let numbers = |sub: &str| -> Result<Vec<f64>> {
+            let k = format!("{key}.{sub}");
+            let Some(arr) = table.get(sub).and_then(|a| a.as_array()) else {
+                return self.fail(&k, "missing: a table needs arrays `v` and `value`");
+            };
+            arr.iter()
+                .map(|x| match x.as_float().or_else(|| x.as_integer().map(|i| i as f64)) {
+                    Some(x) => self.finite(&k, x),
+                    None => self.fail(&k, "must hold numbers only"),
+                })
+                .collect()
+        };
+        let (v, val) = (numbers("v")?, numbers("value")?);
+        if v.len() < 2 || v.len() != val.len() {
+            return self.fail(key, format!("`v` and `value` need the same length ≥ 2 (got {} and {})", v.len(), val.len()));
+        }
+        if v.windows(2).any(|w| w[1] <= w[0]) {
+            return self.fail(&format!("{key}.v"), "must increase strictly");
+        }
+        if v[0] > 0.0 || v[v.len() - 1] < l0 {
+            return self.fail(&format!("{key}.v"), format!("must cover [0, L0] = [0, {l0}] (got [{}, {}])", v[0], v[v.len() - 1]));
+        }
+        Ok(Profile::Table { v, value: val })
+    }
+}
+
+impl Scene {
+    /// Reads and validates the scene at `path`; the name defaults to the file stem.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::file(path, format!("cannot read the scene: {e}")))?;
+        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("scene");
+        Scene::from_toml(&text, stem, &path.display().to_string())
+    }
+
+    /// Parses and validates scene text. `default_name` is used when the text sets no
+    /// `name`; `file` is only used in error messages.
+    pub fn from_toml(text: &str, default_name: &str, file: &str) -> Result<Self> {
+        let c = Checker { file };
+        let raw: SceneFile = toml::from_str(text).map_err(|e| {
+            let key = e.span().map(|s| text[s].trim().to_string()).unwrap_or_default();
+            Error::Scene { file: file.to_string(), key, reason: e.message().to_string() }
+        })?;
+
+        let name = raw.name.unwrap_or_else(|| default_name.to_string());
+        let r0 = c.positive("geometry.R0", raw.geometry.r0)?;
+        let l0 = c.positive("geometry.L0", raw.geometry.l0)?;
+
+        let m = &raw.moduli;
+        let moduli = Moduli {
+            rho: c.positive("moduli.rho", m.rho)?,
+            k_rod: c.non_negative("moduli.K_rod", m.k_rod)?,
+            k_con: c.non_negative("moduli.K_con", m.k_con)?,
+            b1: c.non_negative("moduli.B1", m.b1)?,
+            b2: c.non_negative("moduli.B2", m.b2)?,
+            t: c.non_negative("moduli.T", m.t)?,
+            b_con: c.non_negative("moduli.B_con", m.b_con)?,
+        };
+        if moduli.of_terms().iter().all(|k| *k == 0.0) {
+            return c.fail("moduli", "all six moduli are zero: there is no energy to minimize");
+        }
+
+        let sp = raw.spontaneous.as_ref();
+        let spontaneous = [
+            c.profile("spontaneous.kappa1", sp.and_then(|s| s.kappa1.as_ref()), 0.0, l0)?,
+            c.profile("spontaneous.kappa2", sp.and_then(|s| s.kappa2.as_ref()), 0.0, l0)?,
+            c.profile("spontaneous.tau", sp.and_then(|s| s.tau.as_ref()), 0.0, l0)?,
+            c.profile("spontaneous.kappa_con", sp.and_then(|s| s.kappa_con.as_ref()), -1.0 / r0, l0)?,
+        ];
+
+        let boundary = boundary(&c, &raw.boundary, r0, l0)?;
+
+        let d = &raw.discretization;
+        let p = d.p.unwrap_or(3);
+        if p < 3 {
+            return c.fail("discretization.p", format!("the degree must be ≥ 3 (got {p}): the strains need continuous second derivatives"));
+        }
+        if d.n < p + 1 {
+            return c.fail("discretization.n", format!("needs n ≥ p + 1 = {} coefficients per field (got {})", p + 1, d.n));
+        }
+        let q = d.q.unwrap_or(p + 1);
+        if q < 1 {
+            return c.fail("discretization.q", "needs at least one Gauss point per span");
+        }
+        let discretization = Discretization { n: d.n, p, q };
+
+        let s = raw.solver.as_ref();
+        let solver = SolverSettings {
+            method: s.and_then(|s| s.method).unwrap_or(Method::Newton),
+            gradient_tol: c.positive("solver.gradient_tol", s.and_then(|s| s.gradient_tol).unwrap_or(1e-8))?,
+            max_iter: s.and_then(|s| s.max_iter).unwrap_or(500),
+            lbfgs_memory: s.and_then(|s| s.lbfgs_memory).unwrap_or(10),
+            initial_radius: c.positive("solver.initial_radius", s.and_then(|s| s.initial_radius).unwrap_or(0.5))?,
+        };
+        if solver.max_iter == 0 {
+            return c.fail("solver.max_iter", "must be ≥ 1");
+        }
+        if solver.lbfgs_memory == 0 {
+            return c.fail("solver.lbfgs_memory", "must be ≥ 1");
+        }
+
+        let o = raw.output.as_ref();
+        let output = OutputSettings {
+            path: o.and_then(|o| o.path.clone()).unwrap_or_else(|| format!("paths/{name}.h5")),
+            samples_v: o.and_then(|o| o.samples_v).unwrap_or(201),
+            samples_u: o.and_then(|o| o.samples_u).unwrap_or(65),
+        };
+        if output.samples_v < 2 {
+            return c.fail("output.samples_v", format!("needs ≥ 2 samples (got {})", output.samples_v));
+        }
+        if output.samples_u < 3 {
+            return c.fail("output.samples_u", format!("needs ≥ 3 samples (got {})", output.samples_u));
+        }
+
+        Ok(Scene {
+            name,
+            source: text.to_string(),
+            r0,
+            l0,
+            moduli,
+            spontaneous,
+            boundary,
+            discretization,
+            solver,
+            output,
+        })
+    }
+
+    /// Spontaneous strains `[κ1*, κ2*, τ*, κ_con*]` at `v`.
+    pub fn spontaneous_at(&self, v: f64) -> Spontaneous {
+        self.spontaneous.clone().map(|p| p.at(v))
+    }
+
+    /// Names of the scene properties in which `other` differs from `self` as a
+    /// configuration space and energy: geometry, moduli, spontaneous strains,
+    /// boundary conditions and discretization (not solver or output settings).
+    pub fn differences(&self, other: &Scene) -> Vec<&'static str> {
+        let mut d = vec![];
+        if self.r0 != other.r0 || self.l0 != other.l0 {
+            d.push("geometry");
+        }
+        if self.moduli != other.moduli {
+            d.push("moduli");
+        }
+        if self.spontaneous != other.spontaneous {
+            d.push("spontaneous strains");
+        }
+        if self.boundary != other.boundary {
+            d.push("boundary conditions");
+        }
+        if self.discretization != other.discretization {
+            d.push("discretization (n, p, q)");
+        }
+        d
+    }
+}
+
+fn boundary(c: &Checker, b: &BoundaryFile, r0: f64, l0: f64) -> Result<Boundary> {
+    let explicit = b.base.is_some() || b.top.is_some();
+    let bc = match b.preset {
+        Some(_) if explicit => {
+            return c.fail("boundary", "give either `preset` or explicit `base`/`top` tables, not both");
+        }
+        None if !explicit => {
+            return c.fail("boundary", "missing: give `preset` (a, b, c or d) or explicit `base` and `top` tables");
+        }
+        None => {
+            for (key, given) in [("boundary.delta", b.delta.is_some()), ("boundary.R_base", b.r_base.is_some()), ("boundary.R_top", b.r_top.is_some())] {
+                if given {
+                    return c.fail(key, "only used with a `preset`; with explicit ends give the values in `base`/`top`");
+                }
+            }
+            let end = |e: &Option<EndFile>| e.as_ref().map(|e| [e.r, e.psi, e.z]).unwrap_or([None; 3]);
+            Boundary { base: end(&b.base), top: end(&b.top) }
+        }
+        Some(preset) => {
+            let (needs_delta, needs_rb, needs_rt) = match preset {
+                Preset::A => (false, true, false),
+                Preset::B | Preset::C => (true, false, false),
+                Preset::D => (false, true, true),
+            };
+            let name = match preset {
+                Preset::A => "a",
+                Preset::B => "b",
+                Preset::C => "c",
+                Preset::D => "d",
+            };
+            let take = |key: &str, v: Option<f64>, needed: bool| -> Result<f64> {
+                match (v, needed) {
+                    (Some(x), true) => c.finite(key, x),
+                    (None, true) => c.fail(key, format!("missing: preset {name} needs it")),
+                    (Some(_), false) => c.fail(key, format!("not used by preset {name}")),
+                    (None, false) => Ok(0.0),
+                }
+            };
+            let delta = take("boundary.delta", b.delta, needs_delta)?;
+            let rb = take("boundary.R_base", b.r_base, needs_rb)?;
+            let rt = take("boundary.R_top", b.r_top, needs_rt)?;
+            if needs_delta && delta >= l0 {
+                return c.fail("boundary.delta", format!("the compression must be below L0 = {l0} (got {delta}): the ends would meet or cross"));
+            }
+            if needs_rb && rb <= 0.0 {
+                return c.fail("boundary.R_base", format!("must be > 0 (got {rb})"));
+            }
+            if needs_rt && rt <= 0.0 {
+                return c.fail("boundary.R_top", format!("must be > 0 (got {rt})"));
+            }
+            match preset {
+                Preset::A => Boundary { base: [Some(rb), Some(0.0), Some(0.0)], top: [Some(r0), None, None] },
+                Preset::B => Boundary { base: [Some(r0), Some(0.0), Some(0.0)], top: [Some(r0), None, Some(l0 - delta)] },
+                Preset::C => Boundary {
+                    base: [Some(r0), Some(0.0), Some(0.5 * delta)],
+                    top: [Some(r0), Some(0.0), Some(l0 - 0.5 * delta)],
+                },
+                Preset::D => Boundary { base: [Some(rb), Some(0.0), Some(0.0)], top: [Some(rt), None, None] },
+            }
+        }
+    };
+    for (end, vals) in [("base", &bc.base), ("top", &bc.top)] {
+        for (f, v) in FIELD_NAMES.iter().zip(vals) {
+            if let Some(x) = v {
+                c.finite(&format!("boundary.{end}.{f}"), *x)?;
+            }
+        }
+        if let Some(r) = vals[0] {
+            if r <= 0.0 {
+                return c.fail(&format!("boundary.{end}.r"), format!("a radius must be > 0 (got {r})"));
+            }
+        }
+    }
+    if bc.base[1].is_none() && bc.top[1].is_none() {
+        return c.fail("boundary", "ψ is free at both ends, so the rotation ψ → ψ + c leaves the energy unchanged and no minimum is isolated: fix `psi` at one end");
+    }
+    if bc.base[2].is_none() && bc.top[2].is_none() {
+        return c.fail("boundary", "z is free at both ends, so the translation z → z + c leaves the energy unchanged and no minimum is isolated: fix `z` at one end");
+    }
+    if let (Some(zb), Some(zt)) = (bc.base[2], bc.top[2]) {
+        if zt <= zb {
+            return c.fail("boundary.top.z", format!("the top must be above the base (z = {zt} at the top, {zb} at the base)"));
+        }
+    }
+    Ok(bc)
+}
