@@ -46,7 +46,12 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
             .map(|k| {
                 let first = self.basis.first[k];
                 vars.map(|(f, d)| {
-                    self.basis.at(d, k).iter().enumerate().map(|(a, b)| b * coeffs[f][first + a]).sum()
+                    self.basis
+                        .at(d, k)
+                        .iter()
+                        .enumerate()
+                        .map(|(a, b)| b * coeffs[f][first + a])
+                        .sum()
                 })
             })
             .collect()
@@ -78,7 +83,8 @@ impl<D: Density<M>, const M: usize> Landscape for SplineLandscape<D, M> {
         let mut grad = vec![0.0; self.dim()];
         let mut total = 0.0;
         for (k, y) in self.local_values(x).into_iter().enumerate() {
-            let yd: [DualSVec64<M>; M] = std::array::from_fn(|j| DualSVec64::from_re(y[j]).derivative(j));
+            let yd: [DualSVec64<M>; M] =
+                std::array::from_fn(|j| DualSVec64::from_re(y[j]).derivative(j));
             let w = self.density.eval(k, yd)?;
             let wk = self.basis.weight[k] * self.prefactor;
             total += self.basis.weight[k] * w.re;
@@ -109,7 +115,8 @@ impl<D: Density<M>, const M: usize> Landscape for SplineLandscape<D, M> {
         let mut hloc = vec![0.0; nloc * nloc];
         let mut hb = vec![0.0; M * nloc];
         for (k, y) in self.local_values(x).into_iter().enumerate() {
-            let yd: [Dual2SVec64<M>; M] = std::array::from_fn(|j| Dual2SVec64::from_re(y[j]).derivative(j));
+            let yd: [Dual2SVec64<M>; M] =
+                std::array::from_fn(|j| Dual2SVec64::from_re(y[j]).derivative(j));
             let w = self.density.eval(k, yd)?;
             let wk = self.basis.weight[k] * self.prefactor;
             total += self.basis.weight[k] * w.re;
@@ -140,13 +147,18 @@ impl<D: Density<M>, const M: usize> Landscape for SplineLandscape<D, M> {
             }
             for al in 0..nloc {
                 for be in 0..nloc {
-                    hloc[al * nloc + be] = (0..M).map(|j| b[j * nloc + al] * hb[j * nloc + be]).sum();
+                    hloc[al * nloc + be] =
+                        (0..M).map(|j| b[j * nloc + al] * hb[j * nloc + be]).sum();
                 }
             }
             for al in 0..nloc {
-                let Some(i) = self.free_index(k, al / m, al % m) else { continue };
+                let Some(i) = self.free_index(k, al / m, al % m) else {
+                    continue;
+                };
                 for be in 0..nloc {
-                    let Some(i2) = self.free_index(k, be / m, be % m) else { continue };
+                    let Some(i2) = self.free_index(k, be / m, be % m) else {
+                        continue;
+                    };
                     if i <= i2 && hloc[al * nloc + be] != 0.0 {
                         hess.add(i, i2, wk * hloc[al * nloc + be]);
                     }
@@ -154,6 +166,7 @@ impl<D: Density<M>, const M: usize> Landscape for SplineLandscape<D, M> {
             }
         }
         let e = self.prefactor * total;
-        (e.is_finite() && grad.iter().all(|g| g.is_finite()) && hess.is_finite()).then_some((e, grad, hess))
+        (e.is_finite() && grad.iter().all(|g| g.is_finite()) && hess.is_finite())
+            .then_some((e, grad, hess))
     }
 }

@@ -16,7 +16,11 @@ pub struct SymBanded {
 impl SymBanded {
     /// The zero matrix.
     pub fn zeros(n: usize, kd: usize) -> Self {
-        SymBanded { n, kd, band: vec![0.0; n * (kd + 1)] }
+        SymBanded {
+            n,
+            kd,
+            band: vec![0.0; n * (kd + 1)],
+        }
     }
 
     /// Dimension.
@@ -42,7 +46,11 @@ impl SymBanded {
     /// Adds `x` to entry `(i, j)` (and so to `(j, i)`); panics outside the band.
     pub fn add(&mut self, i: usize, j: usize, x: f64) {
         let (i, j) = if i <= j { (i, j) } else { (j, i) };
-        assert!(j - i <= self.kd, "entry ({i}, {j}) is outside the band {}", self.kd);
+        assert!(
+            j - i <= self.kd,
+            "entry ({i}, {j}) is outside the band {}",
+            self.kd
+        );
         self.band[i * (self.kd + 1) + (j - i)] += x;
     }
 
@@ -184,7 +192,9 @@ mod tests {
         for i in 0..17 {
             assert!((y[i] - yd[i]).abs() < 1e-13);
         }
-        let chol = a.cholesky().expect("diagonally dominant, so positive definite");
+        let chol = a
+            .cholesky()
+            .expect("diagonally dominant, so positive definite");
         let xs = chol.solve(&y);
         for i in 0..17 {
             assert!((xs[i] - x[i]).abs() < 1e-12, "{} vs {}", xs[i], x[i]);

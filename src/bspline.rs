@@ -112,7 +112,11 @@ impl Knots {
                     d = a[s2][0] * ndu[rk as usize][pk];
                 }
                 let j1 = if rk >= -1 { 1 } else { (-rk) as usize };
-                let j2 = if r as isize - 1 <= pk as isize { k - 1 } else { p - r };
+                let j2 = if r as isize - 1 <= pk as isize {
+                    k - 1
+                } else {
+                    p - r
+                };
                 for j in j1..=j2 {
                     let idx = (rk + j as isize) as usize;
                     a[s2][j] = (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][idx];
@@ -143,7 +147,11 @@ impl Knots {
         let first = s - self.degree;
         let mut out = [0.0; 3];
         for (k, o) in out.iter_mut().enumerate() {
-            *o = d[k].iter().enumerate().map(|(a, b)| b * coeffs[first + a]).sum();
+            *o = d[k]
+                .iter()
+                .enumerate()
+                .map(|(a, b)| b * coeffs[first + a])
+                .sum();
         }
         out
     }
@@ -228,7 +236,11 @@ impl Basis {
             let nk = self.at(0, k);
             for a in 0..=p {
                 for b in a..=p {
-                    m.add(self.first[k] + a, self.first[k] + b, self.weight[k] * nk[a] * nk[b]);
+                    m.add(
+                        self.first[k] + a,
+                        self.first[k] + b,
+                        self.weight[k] * nk[a] * nk[b],
+                    );
                 }
             }
         }
@@ -257,7 +269,9 @@ mod tests {
     #[test]
     fn derivatives_match_finite_differences_of_values() {
         let kn = Knots::clamped(11, 4, 3.0);
-        let coeffs: Vec<f64> = (0..11).map(|i| ((i * 7) % 5) as f64 - 1.3 * i as f64).collect();
+        let coeffs: Vec<f64> = (0..11)
+            .map(|i| ((i * 7) % 5) as f64 - 1.3 * i as f64)
+            .collect();
         for &t in &[0.1, 0.77, 1.5, 2.2, 2.9] {
             let h = 1e-5;
             let [f, d1, d2] = kn.evaluate(&coeffs, t);

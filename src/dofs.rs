@@ -28,7 +28,12 @@ impl Dofs {
                 }
             }
         }
-        Dofs { n, fields, slots, free }
+        Dofs {
+            n,
+            fields,
+            slots,
+            free,
+        }
     }
 
     /// Number of free coefficients.

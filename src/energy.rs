@@ -24,8 +24,14 @@ impl Moduli {
 /// Names of the six energy terms, in the order of [`terms`]: rod stretch (`K_rod`),
 /// connector stretch (`K_con`), geodesic bending of the rods (`B1`), normal bending
 /// of the rods (`B2`), twist (`T`), bending of the connectors (`B_con`).
-pub const TERM_NAMES: [&str; 6] =
-    ["rod_stretch", "connector_stretch", "geodesic_bending", "normal_bending", "twist", "connector_bending"];
+pub const TERM_NAMES: [&str; 6] = [
+    "rod_stretch",
+    "connector_stretch",
+    "geodesic_bending",
+    "normal_bending",
+    "twist",
+    "connector_bending",
+];
 
 /// Spontaneous strains at one point: `[κ1*, κ2*, τ*, κ_con*]`.
 pub type Spontaneous = [f64; 4];

@@ -7,7 +7,11 @@ use std::path::PathBuf;
 pub enum Error {
     /// A scene file that cannot be used: names the key and the reason.
     #[error("scene {file}: `{key}`: {reason}")]
-    Scene { file: String, key: String, reason: String },
+    Scene {
+        file: String,
+        key: String,
+        reason: String,
+    },
     /// A file that could not be read or written.
     #[error("{}: {reason}", path.display())]
     File { path: PathBuf, reason: String },
@@ -25,7 +29,10 @@ pub enum Error {
 impl Error {
     /// A file error for `path` with `reason`.
     pub fn file(path: impl Into<PathBuf>, reason: impl std::fmt::Display) -> Self {
-        Error::File { path: path.into(), reason: reason.to_string() }
+        Error::File {
+            path: path.into(),
+            reason: reason.to_string(),
+        }
     }
 }
 

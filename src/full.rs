@@ -9,7 +9,8 @@ use crate::scene::Scene;
 use crate::strain::{Frame, Jet, Scalar, Strains};
 
 /// Local variables of the full model at a point: `r, r', r'', ψ', ψ'', z', z''`.
-pub const FULL_VARIABLES: [(usize, usize); 7] = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 1), (2, 2)];
+pub const FULL_VARIABLES: [(usize, usize); 7] =
+    [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 1), (2, 2)];
 
 /// The full model's energy density per unit `v` at each quadrature point.
 #[derive(Clone, Debug)]
@@ -22,7 +23,15 @@ pub struct FullDensity {
 
 /// The jet of the full model from its local variables.
 pub fn jet<T: Copy>(y: [T; 7]) -> Jet<T> {
-    Jet { r: y[0], dr: y[1], ddr: y[2], dpsi: y[3], ddpsi: y[4], dz: y[5], ddz: y[6] }
+    Jet {
+        r: y[0],
+        dr: y[1],
+        ddr: y[2],
+        dpsi: y[3],
+        ddpsi: y[4],
+        dz: y[5],
+        ddz: y[6],
+    }
 }
 
 impl Density<7> for FullDensity {
@@ -32,7 +41,11 @@ impl Density<7> for FullDensity {
 
     fn eval<T: Scalar>(&self, point: usize, y: [T; 7]) -> Option<T> {
         let frame = Frame::new(jet(y), self.r0)?;
-        Some(energy::density(&frame, &self.moduli, &self.spontaneous[point]))
+        Some(energy::density(
+            &frame,
+            &self.moduli,
+            &self.spontaneous[point],
+        ))
     }
 }
 
@@ -55,7 +68,11 @@ pub fn full_model(scene: &Scene) -> FullModel {
     SplineLandscape {
         basis,
         dofs,
-        density: FullDensity { r0: scene.r0, moduli: scene.moduli, spontaneous },
+        density: FullDensity {
+            r0: scene.r0,
+            moduli: scene.moduli,
+            spontaneous,
+        },
         prefactor: scene.moduli.rho * 2.0 * std::f64::consts::PI * scene.r0,
     }
 }
@@ -84,7 +101,15 @@ impl FullModel {
     /// The strains at `v`, or `None` where the surface is singular.
     pub fn strains_at(&self, x: &[f64], v: f64) -> Option<Strains<f64>> {
         let [r, psi, z] = self.fields_at(x, v);
-        let j = Jet { r: r[0], dr: r[1], ddr: r[2], dpsi: psi[1], ddpsi: psi[2], dz: z[1], ddz: z[2] };
+        let j = Jet {
+            r: r[0],
+            dr: r[1],
+            ddr: r[2],
+            dpsi: psi[1],
+            ddpsi: psi[2],
+            dz: z[1],
+            ddz: z[2],
+        };
         Frame::new(j, self.density.r0).map(|f| f.strains())
     }
 }

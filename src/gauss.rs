@@ -60,8 +60,15 @@ mod tests {
             let (x, w) = legendre(q);
             for deg in 0..2 * q {
                 let approx: f64 = x.iter().zip(&w).map(|(x, w)| w * x.powi(deg as i32)).sum();
-                let exact = if deg % 2 == 1 { 0.0 } else { 2.0 / (deg as f64 + 1.0) };
-                assert!((approx - exact).abs() < 1e-14, "q={q} deg={deg}: {approx} vs {exact}");
+                let exact = if deg % 2 == 1 {
+                    0.0
+                } else {
+                    2.0 / (deg as f64 + 1.0)
+                };
+                assert!(
+                    (approx - exact).abs() < 1e-14,
+                    "q={q} deg={deg}: {approx} vs {exact}"
+                );
             }
             // and not degree 2q (for q >= 1 the rule is not exact there)
             let deg = 2 * q;

@@ -1,1 +1,109 @@
-fn main() {}
+//! The `pellicle` command line.
+
+use clap::{Parser, Subcommand};
+use pellicle::error::{Error, Result};
+use pellicle::full::full_model;
+use pellicle::guess::{self, Guess};
+use pellicle::landscape::Landscape;
+use pellicle::minimize::{self, Status};
+use pellicle::progress::Spinner;
+use pellicle::scene::Scene;
+use pellicle::{report, samples, shapefile};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "pellicle",
+    version,
+    about = "Stable shapes of euglenid pellicles from the B-spline elastic energy"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Relax one shape of SCENE and write it to an HDF5 shape file.
+    ///
+    /// Exit status: 0 a minimum; 2 not converged (the file is written, marked so);
+    /// 3 converged to a critical point that is not a minimum (written, marked so);
+    /// 1 bad input or a failure (nothing written).
+    Relax {
+        /// Scene file (TOML), e.g. configs/default.toml.
+        scene: PathBuf,
+        /// Initial guess: cylinder, compressed, twist:AMPLITUDE, bulge:AMPLITUDE or FILE.h5.
+        #[arg(long, default_value = "compressed", allow_hyphen_values = true)]
+        guess: String,
+        /// Output file (default: the scene's `output.path`).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
+}
+
+fn relax(scene_path: &PathBuf, guess: &str, output: Option<PathBuf>) -> Result<ExitCode> {
+    let scene = Scene::load(scene_path)?;
+    let guess: Guess = guess.parse()?;
+    let model = full_model(&scene);
+    let x0 = model
+        .dofs
+        .free_of(&guess::coefficients(&scene, &model, &guess)?);
+    let out = output.unwrap_or_else(|| PathBuf::from(&scene.output.path));
+    let rel = minimize::relax(
+        &model,
+        x0,
+        &scene.solver,
+        Some(Spinner::new(&format!("relax {}", scene.name))),
+    )?;
+    let breakdown = model.breakdown(&rel.x).ok_or_else(|| {
+        Error::Numerics("the relaxed shape is singular at a quadrature point".into())
+    })?;
+    let s = samples::sample(
+        &scene,
+        &model,
+        &rel.x,
+        scene.output.samples_v,
+        scene.output.samples_u,
+    )?;
+    print!(
+        "{}",
+        report::relaxation(&scene, model.dim(), &guess.to_string(), &rel, &breakdown)
+    );
+    let record = shapefile::ShapeRecord {
+        scene: &scene,
+        model: &model,
+        relaxation: &rel,
+        breakdown,
+        samples: &s,
+        guess: guess.to_string(),
+    };
+    shapefile::write_shape(&out, &record)?;
+    println!("wrote {}", out.display());
+    Ok(match (&rel.status, rel.is_minimum()) {
+        (_, true) => ExitCode::SUCCESS,
+        (Status::Converged, false) => {
+            eprintln!("warning: the result is a critical point but not a minimum (smallest Hessian eigenvalue {:.3e})", rel.min_eigenvalue);
+            ExitCode::from(3)
+        }
+        (status, _) => {
+            eprintln!("warning: the relaxation did not converge: {status}");
+            ExitCode::from(2)
+        }
+    })
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Relax {
+            scene,
+            guess,
+            output,
+        } => relax(&scene, &guess, output),
+    };
+    result.unwrap_or_else(|e| {
+        eprintln!("error: {e}");
+        ExitCode::from(1)
+    })
+}

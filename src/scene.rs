@@ -197,7 +197,11 @@ struct Checker<'a> {
 
 impl Checker<'_> {
     fn fail<T>(&self, key: &str, reason: impl Into<String>) -> Result<T> {
-        Err(Error::Scene { file: self.file.to_string(), key: key.to_string(), reason: reason.into() })
+        Err(Error::Scene {
+            file: self.file.to_string(),
+            key: key.to_string(),
+            reason: reason.into(),
+        })
     }
 
     fn finite(&self, key: &str, x: f64) -> Result<f64> {
@@ -226,16 +230,33 @@ impl Checker<'_> {
         }
     }
 
-    fn profile(&self, key: &str, value: Option<&toml::Value>, default: f64, l0: f64) -> Result<Profile> {
-        let Some(value) = value else { return Ok(Profile::Constant(default)) };
-        if let Some(x) = value.as_float().or_else(|| value.as_integer().map(|i| i as f64)) {
+    fn profile(
+        &self,
+        key: &str,
+        value: Option<&toml::Value>,
+        default: f64,
+        l0: f64,
+    ) -> Result<Profile> {
+        let Some(value) = value else {
+            return Ok(Profile::Constant(default));
+        };
+        if let Some(x) = value
+            .as_float()
+            .or_else(|| value.as_integer().map(|i| i as f64))
+        {
             return Ok(Profile::Constant(self.finite(key, x)?));
         }
         let Some(table) = value.as_table() else {
-            return self.fail(key, "must be a number or a table { v = [...], value = [...] }");
+            return self.fail(
+                key,
+                "must be a number or a table { v = [...], value = [...] }",
+            );
         };
         if let Some(extra) = table.keys().find(|k| *k != "v" && *k != "value") {
-            return self.fail(&format!("{key}.{extra}"), "unknown key (a table has only `v` and `value`)");
+            return self.fail(
+                &format!("{key}.{extra}"),
+                "unknown key (a table has only `v` and `value`)",
+            );
         }
         let numbers = |sub: &str| -> Result<Vec<f64>> {
             let k = format!("{key}.{sub}");
@@ -243,21 +264,37 @@ impl Checker<'_> {
                 return self.fail(&k, "missing: a table needs arrays `v` and `value`");
             };
             arr.iter()
-                .map(|x| match x.as_float().or_else(|| x.as_integer().map(|i| i as f64)) {
-                    Some(x) => self.finite(&k, x),
-                    None => self.fail(&k, "must hold numbers only"),
-                })
+                .map(
+                    |x| match x.as_float().or_else(|| x.as_integer().map(|i| i as f64)) {
+                        Some(x) => self.finite(&k, x),
+                        None => self.fail(&k, "must hold numbers only"),
+                    },
+                )
                 .collect()
         };
         let (v, val) = (numbers("v")?, numbers("value")?);
         if v.len() < 2 || v.len() != val.len() {
-            return self.fail(key, format!("`v` and `value` need the same length ≥ 2 (got {} and {})", v.len(), val.len()));
+            return self.fail(
+                key,
+                format!(
+                    "`v` and `value` need the same length ≥ 2 (got {} and {})",
+                    v.len(),
+                    val.len()
+                ),
+            );
         }
         if v.windows(2).any(|w| w[1] <= w[0]) {
             return self.fail(&format!("{key}.v"), "must increase strictly");
         }
         if v[0] > 0.0 || v[v.len() - 1] < l0 {
-            return self.fail(&format!("{key}.v"), format!("must cover [0, L0] = [0, {l0}] (got [{}, {}])", v[0], v[v.len() - 1]));
+            return self.fail(
+                &format!("{key}.v"),
+                format!(
+                    "must cover [0, L0] = [0, {l0}] (got [{}, {}])",
+                    v[0],
+                    v[v.len() - 1]
+                ),
+            );
         }
         Ok(Profile::Table { v, value: val })
     }
@@ -266,7 +303,8 @@ impl Checker<'_> {
 impl Scene {
     /// Reads and validates the scene at `path`; the name defaults to the file stem.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::file(path, format!("cannot read the scene: {e}")))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| Error::file(path, format!("cannot read the scene: {e}")))?;
         let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("scene");
         Scene::from_toml(&text, stem, &path.display().to_string())
     }
@@ -276,8 +314,15 @@ impl Scene {
     pub fn from_toml(text: &str, default_name: &str, file: &str) -> Result<Self> {
         let c = Checker { file };
         let raw: SceneFile = toml::from_str(text).map_err(|e| {
-            let key = e.span().map(|s| text[s].trim().to_string()).unwrap_or_default();
-            Error::Scene { file: file.to_string(), key, reason: e.message().to_string() }
+            let key = e
+                .span()
+                .map(|s| text[s].trim().to_string())
+                .unwrap_or_default();
+            Error::Scene {
+                file: file.to_string(),
+                key,
+                reason: e.message().to_string(),
+            }
         })?;
 
         let name = raw.name.unwrap_or_else(|| default_name.to_string());
@@ -295,15 +340,33 @@ impl Scene {
             b_con: c.non_negative("moduli.B_con", m.b_con)?,
         };
         if moduli.of_terms().iter().all(|k| *k == 0.0) {
-            return c.fail("moduli", "all six moduli are zero: there is no energy to minimize");
+            return c.fail(
+                "moduli",
+                "all six moduli are zero: there is no energy to minimize",
+            );
         }
 
         let sp = raw.spontaneous.as_ref();
         let spontaneous = [
-            c.profile("spontaneous.kappa1", sp.and_then(|s| s.kappa1.as_ref()), 0.0, l0)?,
-            c.profile("spontaneous.kappa2", sp.and_then(|s| s.kappa2.as_ref()), 0.0, l0)?,
+            c.profile(
+                "spontaneous.kappa1",
+                sp.and_then(|s| s.kappa1.as_ref()),
+                0.0,
+                l0,
+            )?,
+            c.profile(
+                "spontaneous.kappa2",
+                sp.and_then(|s| s.kappa2.as_ref()),
+                0.0,
+                l0,
+            )?,
             c.profile("spontaneous.tau", sp.and_then(|s| s.tau.as_ref()), 0.0, l0)?,
-            c.profile("spontaneous.kappa_con", sp.and_then(|s| s.kappa_con.as_ref()), -1.0 / r0, l0)?,
+            c.profile(
+                "spontaneous.kappa_con",
+                sp.and_then(|s| s.kappa_con.as_ref()),
+                -1.0 / r0,
+                l0,
+            )?,
         ];
 
         let boundary = boundary(&c, &raw.boundary, r0, l0)?;
@@ -314,21 +377,37 @@ impl Scene {
             return c.fail("discretization.p", format!("the degree must be ≥ 3 (got {p}): the strains need continuous second derivatives"));
         }
         if d.n < p + 1 {
-            return c.fail("discretization.n", format!("needs n ≥ p + 1 = {} coefficients per field (got {})", p + 1, d.n));
+            return c.fail(
+                "discretization.n",
+                format!(
+                    "needs n ≥ p + 1 = {} coefficients per field (got {})",
+                    p + 1,
+                    d.n
+                ),
+            );
         }
         let q = d.q.unwrap_or(p + 1);
         if q < 1 {
-            return c.fail("discretization.q", "needs at least one Gauss point per span");
+            return c.fail(
+                "discretization.q",
+                "needs at least one Gauss point per span",
+            );
         }
         let discretization = Discretization { n: d.n, p, q };
 
         let s = raw.solver.as_ref();
         let solver = SolverSettings {
             method: s.and_then(|s| s.method).unwrap_or(Method::Newton),
-            gradient_tol: c.positive("solver.gradient_tol", s.and_then(|s| s.gradient_tol).unwrap_or(1e-8))?,
+            gradient_tol: c.positive(
+                "solver.gradient_tol",
+                s.and_then(|s| s.gradient_tol).unwrap_or(1e-8),
+            )?,
             max_iter: s.and_then(|s| s.max_iter).unwrap_or(500),
             lbfgs_memory: s.and_then(|s| s.lbfgs_memory).unwrap_or(10),
-            initial_radius: c.positive("solver.initial_radius", s.and_then(|s| s.initial_radius).unwrap_or(0.5))?,
+            initial_radius: c.positive(
+                "solver.initial_radius",
+                s.and_then(|s| s.initial_radius).unwrap_or(0.5),
+            )?,
         };
         if solver.max_iter == 0 {
             return c.fail("solver.max_iter", "must be ≥ 1");
@@ -339,15 +418,23 @@ impl Scene {
 
         let o = raw.output.as_ref();
         let output = OutputSettings {
-            path: o.and_then(|o| o.path.clone()).unwrap_or_else(|| format!("paths/{name}.h5")),
+            path: o
+                .and_then(|o| o.path.clone())
+                .unwrap_or_else(|| format!("paths/{name}.h5")),
             samples_v: o.and_then(|o| o.samples_v).unwrap_or(201),
             samples_u: o.and_then(|o| o.samples_u).unwrap_or(65),
         };
         if output.samples_v < 2 {
-            return c.fail("output.samples_v", format!("needs ≥ 2 samples (got {})", output.samples_v));
+            return c.fail(
+                "output.samples_v",
+                format!("needs ≥ 2 samples (got {})", output.samples_v),
+            );
         }
         if output.samples_u < 3 {
-            return c.fail("output.samples_u", format!("needs ≥ 3 samples (got {})", output.samples_u));
+            return c.fail(
+                "output.samples_u",
+                format!("needs ≥ 3 samples (got {})", output.samples_u),
+            );
         }
 
         Ok(Scene {
@@ -397,19 +484,33 @@ fn boundary(c: &Checker, b: &BoundaryFile, r0: f64, l0: f64) -> Result<Boundary>
     let explicit = b.base.is_some() || b.top.is_some();
     let bc = match b.preset {
         Some(_) if explicit => {
-            return c.fail("boundary", "give either `preset` or explicit `base`/`top` tables, not both");
+            return c.fail(
+                "boundary",
+                "give either `preset` or explicit `base`/`top` tables, not both",
+            );
         }
         None if !explicit => {
-            return c.fail("boundary", "missing: give `preset` (a, b, c or d) or explicit `base` and `top` tables");
+            return c.fail(
+                "boundary",
+                "missing: give `preset` (a, b, c or d) or explicit `base` and `top` tables",
+            );
         }
         None => {
-            for (key, given) in [("boundary.delta", b.delta.is_some()), ("boundary.R_base", b.r_base.is_some()), ("boundary.R_top", b.r_top.is_some())] {
+            for (key, given) in [
+                ("boundary.delta", b.delta.is_some()),
+                ("boundary.R_base", b.r_base.is_some()),
+                ("boundary.R_top", b.r_top.is_some()),
+            ] {
                 if given {
                     return c.fail(key, "only used with a `preset`; with explicit ends give the values in `base`/`top`");
                 }
             }
-            let end = |e: &Option<EndFile>| e.as_ref().map(|e| [e.r, e.psi, e.z]).unwrap_or([None; 3]);
-            Boundary { base: end(&b.base), top: end(&b.top) }
+            let end =
+                |e: &Option<EndFile>| e.as_ref().map(|e| [e.r, e.psi, e.z]).unwrap_or([None; 3]);
+            Boundary {
+                base: end(&b.base),
+                top: end(&b.top),
+            }
         }
         Some(preset) => {
             let (needs_delta, needs_rb, needs_rt) = match preset {
@@ -444,13 +545,22 @@ fn boundary(c: &Checker, b: &BoundaryFile, r0: f64, l0: f64) -> Result<Boundary>
                 return c.fail("boundary.R_top", format!("must be > 0 (got {rt})"));
             }
             match preset {
-                Preset::A => Boundary { base: [Some(rb), Some(0.0), Some(0.0)], top: [Some(r0), None, None] },
-                Preset::B => Boundary { base: [Some(r0), Some(0.0), Some(0.0)], top: [Some(r0), None, Some(l0 - delta)] },
+                Preset::A => Boundary {
+                    base: [Some(rb), Some(0.0), Some(0.0)],
+                    top: [Some(r0), None, None],
+                },
+                Preset::B => Boundary {
+                    base: [Some(r0), Some(0.0), Some(0.0)],
+                    top: [Some(r0), None, Some(l0 - delta)],
+                },
                 Preset::C => Boundary {
                     base: [Some(r0), Some(0.0), Some(0.5 * delta)],
                     top: [Some(r0), Some(0.0), Some(l0 - 0.5 * delta)],
                 },
-                Preset::D => Boundary { base: [Some(rb), Some(0.0), Some(0.0)], top: [Some(rt), None, None] },
+                Preset::D => Boundary {
+                    base: [Some(rb), Some(0.0), Some(0.0)],
+                    top: [Some(rt), None, None],
+                },
             }
         }
     };
@@ -462,7 +572,10 @@ fn boundary(c: &Checker, b: &BoundaryFile, r0: f64, l0: f64) -> Result<Boundary>
         }
         if let Some(r) = vals[0] {
             if r <= 0.0 {
-                return c.fail(&format!("boundary.{end}.r"), format!("a radius must be > 0 (got {r})"));
+                return c.fail(
+                    &format!("boundary.{end}.r"),
+                    format!("a radius must be > 0 (got {r})"),
+                );
             }
         }
     }
@@ -474,7 +587,10 @@ fn boundary(c: &Checker, b: &BoundaryFile, r0: f64, l0: f64) -> Result<Boundary>
     }
     if let (Some(zb), Some(zt)) = (bc.base[2], bc.top[2]) {
         if zt <= zb {
-            return c.fail("boundary.top.z", format!("the top must be above the base (z = {zt} at the top, {zb} at the base)"));
+            return c.fail(
+                "boundary.top.z",
+                format!("the top must be above the base (z = {zt} at the top, {zb} at the base)"),
+            );
         }
     }
     Ok(bc)

@@ -35,12 +35,26 @@ pub struct Strains<T> {
 }
 
 /// Names of the strains in the order of [`Strains::to_array`].
-pub const STRAIN_NAMES: [&str; 6] = ["lambda_rod", "lambda_con", "kappa1", "kappa2", "tau", "kappa_con"];
+pub const STRAIN_NAMES: [&str; 6] = [
+    "lambda_rod",
+    "lambda_con",
+    "kappa1",
+    "kappa2",
+    "tau",
+    "kappa_con",
+];
 
 impl<T: Copy> Strains<T> {
     /// `[λ_rod, λ_con, κ1, κ2, τ, κ_con]`.
     pub fn to_array(&self) -> [T; 6] {
-        [self.lambda_rod, self.lambda_con, self.kappa1, self.kappa2, self.tau, self.kappa_con]
+        [
+            self.lambda_rod,
+            self.lambda_con,
+            self.kappa1,
+            self.kappa2,
+            self.tau,
+            self.kappa_con,
+        ]
     }
 }
 
@@ -70,7 +84,15 @@ impl<T: Scalar> Frame<T> {
     /// The frame at `jet` on a pellicle of reference radius `r0`, or `None` where the
     /// surface is singular (`r ≤ 0`, `h = 0`) or a value is not finite.
     pub fn new(jet: Jet<T>, r0: f64) -> Option<Self> {
-        let Jet { r, dr, ddr, dpsi, dz, ddz, .. } = jet;
+        let Jet {
+            r,
+            dr,
+            ddr,
+            dpsi,
+            dz,
+            ddz,
+            ..
+        } = jet;
         let h2 = dr * dr + dz * dz;
         if !(r.re() > 0.0) || !(h2.re() > 0.0) || !h2.re().is_finite() {
             return None;
@@ -115,7 +137,15 @@ impl<T: Scalar> Frame<T> {
 
     /// Geodesic curvature of the rod `κ1 = −(G m − F n)/(G D)`.
     pub fn kappa1(&self) -> T {
-        let Jet { r, dr, ddr, dpsi, ddpsi, dz, ddz } = self.jet;
+        let Jet {
+            r,
+            dr,
+            ddr,
+            dpsi,
+            ddpsi,
+            dz,
+            ddz,
+        } = self.jet;
         let m = r * (r * ddpsi + dr * dpsi * 2.0) / self.r0;
         let n = dr * ddr + dz * ddz + r * dpsi * (r * ddpsi + dr * dpsi);
         -(self.g_metric * m - self.f_metric * n) / (self.g_metric * self.d)
@@ -156,7 +186,15 @@ mod tests {
     use super::*;
 
     fn helix(r0: f64, a: f64, b: f64) -> Jet<f64> {
-        Jet { r: r0, dr: 0.0, ddr: 0.0, dpsi: a, ddpsi: 0.0, dz: b, ddz: 0.0 }
+        Jet {
+            r: r0,
+            dr: 0.0,
+            ddr: 0.0,
+            dpsi: a,
+            ddpsi: 0.0,
+            dz: b,
+            ddz: 0.0,
+        }
     }
 
     #[test]
@@ -172,7 +210,14 @@ mod tests {
         for &(r0, a, b) in &[(1.0, 0.3, 0.9), (2.0, -0.7, 1.2), (0.5, 1.5, 0.4)] {
             let s = Frame::new(helix(r0, a, b), r0).unwrap().strains();
             let g: f64 = r0 * r0 * a * a + b * b;
-            let expect = [g.sqrt(), b / g.sqrt(), 0.0, -r0 * a * a / g.sqrt(), a * b / g.sqrt(), -b * b / (r0 * g)];
+            let expect = [
+                g.sqrt(),
+                b / g.sqrt(),
+                0.0,
+                -r0 * a * a / g.sqrt(),
+                a * b / g.sqrt(),
+                -b * b / (r0 * g),
+            ];
             for (x, y) in s.to_array().iter().zip(expect) {
                 assert!((x - y).abs() < 1e-14 * (1.0 + y.abs()), "{x} vs {y}");
             }

@@ -93,7 +93,9 @@ impl Relaxation {
 /// The extreme eigenvalues `(min, max |·|)` of `landscape`'s Hessian at `x` (dense
 /// symmetric eigensolver: `O(dim³)`, done once per relaxation).
 pub fn hessian_spectrum<L: Landscape + ?Sized>(landscape: &L, x: &[f64]) -> Result<(f64, f64)> {
-    let (_, _, h) = landscape.hessian(x).ok_or_else(|| Error::Numerics("the Hessian is undefined at the result (singular shape)".into()))?;
+    let (_, _, h) = landscape.hessian(x).ok_or_else(|| {
+        Error::Numerics("the Hessian is undefined at the result (singular shape)".into())
+    })?;
     let eig = h.to_dense().symmetric_eigenvalues();
     let min = eig.iter().cloned().fold(f64::INFINITY, f64::min);
     let max = eig.iter().map(|e| e.abs()).fold(0.0, f64::max);
@@ -101,48 +103,75 @@ pub fn hessian_spectrum<L: Landscape + ?Sized>(landscape: &L, x: &[f64]) -> Resu
 }
 
 /// Minimizes `landscape` from `x0` with `settings`, reporting progress to `observer`.
-pub fn relax<L, O>(landscape: &L, x0: Vec<f64>, settings: &SolverSettings, observer: Option<O>) -> Result<Relaxation>
+pub fn relax<L, O>(
+    landscape: &L,
+    x0: Vec<f64>,
+    settings: &SolverSettings,
+    observer: Option<O>,
+) -> Result<Relaxation>
 where
     L: Landscape + ?Sized,
     O: Observe<NewtonState> + Observe<LbfgsState> + 'static,
 {
     if x0.len() != landscape.dim() {
-        return Err(Error::Numerics(format!("initial guess has {} coordinates, the landscape {}", x0.len(), landscape.dim())));
+        return Err(Error::Numerics(format!(
+            "initial guess has {} coordinates, the landscape {}",
+            x0.len(),
+            landscape.dim()
+        )));
     }
     if landscape.energy(&x0).is_none() {
-        return Err(Error::Numerics("the initial guess is not an admissible shape (singular strains at a quadrature point)".into()));
+        return Err(Error::Numerics(
+            "the initial guess is not an admissible shape (singular strains at a quadrature point)"
+                .into(),
+        ));
     }
     let problem = LandscapeProblem(landscape);
     let argmin_err = |e: argmin::core::Error| Error::Numerics(format!("minimizer failed: {e}"));
     let (x, iterations, reason, evaluations) = match settings.method {
         Method::Newton => {
             let solver = NewtonTrustRegion::new(settings.initial_radius, settings.gradient_tol);
-            let mut exec = Executor::new(problem, solver).configure(|s| s.param(x0).max_iters(settings.max_iter)).ctrlc(false);
+            let mut exec = Executor::new(problem, solver)
+                .configure(|s| s.param(x0).max_iters(settings.max_iter).counting(true))
+                .ctrlc(false);
             if let Some(o) = observer {
                 exec = exec.add_observer(o, ObserverMode::Always);
             }
             let mut res = exec.run().map_err(argmin_err)?;
             let evals: u64 = res.state.get_func_counts().values().sum();
             let reason = res.state.get_termination_reason().cloned();
-            (res.state.take_param().unwrap(), res.state.get_iter(), reason, evals)
+            (
+                res.state.take_param().unwrap(),
+                res.state.get_iter(),
+                reason,
+                evals,
+            )
         }
         Method::Lbfgs => {
             let solver = LBFGS::new(MoreThuenteLineSearch::new(), settings.lbfgs_memory)
                 .with_tolerance_grad(settings.gradient_tol)
                 .and_then(|s| s.with_tolerance_cost(0.0))
                 .map_err(argmin_err)?;
-            let mut exec = Executor::new(problem, solver).configure(|s| s.param(x0).max_iters(settings.max_iter)).ctrlc(false);
+            let mut exec = Executor::new(problem, solver)
+                .configure(|s| s.param(x0).max_iters(settings.max_iter).counting(true))
+                .ctrlc(false);
             if let Some(o) = observer {
                 exec = exec.add_observer(o, ObserverMode::Always);
             }
             let mut res = exec.run().map_err(argmin_err)?;
             let evals: u64 = res.state.get_func_counts().values().sum();
             let reason = res.state.get_termination_reason().cloned();
-            let best = res.state.take_best_param().or_else(|| res.state.take_param()).unwrap();
+            let best = res
+                .state
+                .take_best_param()
+                .or_else(|| res.state.take_param())
+                .unwrap();
             (best, res.state.get_iter(), reason, evals)
         }
     };
-    let (energy, g) = landscape.gradient(&x).ok_or_else(|| Error::Numerics("the result is not an admissible shape".into()))?;
+    let (energy, g) = landscape
+        .gradient(&x)
+        .ok_or_else(|| Error::Numerics("the result is not an admissible shape".into()))?;
     let gradient_norm = norm(&g);
     let status = if gradient_norm <= settings.gradient_tol {
         Status::Converged

@@ -5,7 +5,9 @@ use super::problem::LandscapeProblem;
 use super::subproblem;
 use crate::banded::SymBanded;
 use crate::landscape::{norm, Landscape};
-use argmin::core::{Error, IterState, Problem, Solver, State, TerminationReason, TerminationStatus, KV};
+use argmin::core::{
+    Error, IterState, Problem, Solver, State, TerminationReason, TerminationStatus, KV,
+};
 use argmin::kv;
 
 /// The iteration state of [`NewtonTrustRegion`].
@@ -26,16 +28,24 @@ pub struct NewtonTrustRegion {
 const ETA: f64 = 1e-4;
 
 /// Reason text when the trust region has collapsed.
-pub const NO_PROGRESS: &str = "no progress: the trust region collapsed below 1e-14 without an acceptable step";
+pub const NO_PROGRESS: &str =
+    "no progress: the trust region collapsed below 1e-14 without an acceptable step";
 
 impl NewtonTrustRegion {
     /// A solver with initial radius `radius` that stops when `‖∇Π‖ ≤ gradient_tol`.
     pub fn new(radius: f64, gradient_tol: f64) -> Self {
-        NewtonTrustRegion { radius, max_radius: 1e3 * radius, gradient_tol }
+        NewtonTrustRegion {
+            radius,
+            max_radius: 1e3 * radius,
+            gradient_tol,
+        }
     }
 }
 
-fn evaluate<L: Landscape + ?Sized>(problem: &mut Problem<LandscapeProblem<'_, L>>, x: &[f64]) -> Result<Option<(f64, Vec<f64>, SymBanded)>, Error> {
+fn evaluate<L: Landscape + ?Sized>(
+    problem: &mut Problem<LandscapeProblem<'_, L>>,
+    x: &[f64],
+) -> Result<Option<(f64, Vec<f64>, SymBanded)>, Error> {
     problem.problem("hessian_count", |p| Ok(p.0.hessian(x)))
 }
 
@@ -44,13 +54,30 @@ impl<L: Landscape + ?Sized> Solver<LandscapeProblem<'_, L>, NewtonState> for New
         "Newton trust region"
     }
 
-    fn init(&mut self, problem: &mut Problem<LandscapeProblem<'_, L>>, mut state: NewtonState) -> Result<(NewtonState, Option<KV>), Error> {
-        let x = state.take_param().ok_or_else(|| Error::msg("no initial guess"))?;
-        let (f, g, h) = evaluate(problem, &x)?.ok_or_else(|| Error::msg("the initial guess is not an admissible shape (the strains are singular somewhere)"))?;
-        Ok((state.param(x).cost(f).gradient(g).hessian(h), Some(kv!("radius" => self.radius;))))
+    fn init(
+        &mut self,
+        problem: &mut Problem<LandscapeProblem<'_, L>>,
+        mut state: NewtonState,
+    ) -> Result<(NewtonState, Option<KV>), Error> {
+        let x = state
+            .take_param()
+            .ok_or_else(|| Error::msg("no initial guess"))?;
+        let (f, g, h) = evaluate(problem, &x)?.ok_or_else(|| {
+            Error::msg(
+                "the initial guess is not an admissible shape (the strains are singular somewhere)",
+            )
+        })?;
+        Ok((
+            state.param(x).cost(f).gradient(g).hessian(h),
+            Some(kv!("radius" => self.radius;)),
+        ))
     }
 
-    fn next_iter(&mut self, problem: &mut Problem<LandscapeProblem<'_, L>>, mut state: NewtonState) -> Result<(NewtonState, Option<KV>), Error> {
+    fn next_iter(
+        &mut self,
+        problem: &mut Problem<LandscapeProblem<'_, L>>,
+        mut state: NewtonState,
+    ) -> Result<(NewtonState, Option<KV>), Error> {
         let x = state.take_param().unwrap();
         let g = state.take_gradient().unwrap();
         let h = state.take_hessian().unwrap();
@@ -90,13 +117,18 @@ impl<L: Landscape + ?Sized> Solver<LandscapeProblem<'_, L>, NewtonState> for New
     }
 
     fn terminate(&mut self, state: &NewtonState) -> TerminationStatus {
-        let gnorm = state.get_gradient().map(|g| norm(g)).unwrap_or(f64::INFINITY);
+        let gnorm = state
+            .get_gradient()
+            .map(|g| norm(g))
+            .unwrap_or(f64::INFINITY);
         if gnorm <= self.gradient_tol {
             return TerminationStatus::Terminated(TerminationReason::SolverConverged);
         }
         let scale = state.get_param().map(|x| norm(x)).unwrap_or(0.0).max(1.0);
         if self.radius < 1e-14 * scale {
-            return TerminationStatus::Terminated(TerminationReason::SolverExit(NO_PROGRESS.into()));
+            return TerminationStatus::Terminated(TerminationReason::SolverExit(
+                NO_PROGRESS.into(),
+            ));
         }
         TerminationStatus::NotTerminated
     }

@@ -25,15 +25,18 @@ const MAX_ITER: usize = 100;
 pub fn solve(h: &SymBanded, g: &[f64], delta: f64) -> Step {
     let n = g.len();
     let gnorm = norm(g);
-    // Gershgorin bounds on the spectrum of H.
-    let (mut lo_eig, mut hi_eig) = (f64::INFINITY, f64::NEG_INFINITY);
+    // Safeguards (Moré & Sorensen 1983): λ_lo ≤ λ* ≤ λ_hi with ‖H‖₁ bounding the spectrum.
+    let mut hnorm = 0.0f64;
+    let mut min_diag = f64::INFINITY;
     for i in 0..n {
-        let off: f64 = (i.saturating_sub(h.kd())..(i + h.kd() + 1).min(n)).filter(|&j| j != i).map(|j| h.get(i, j).abs()).sum();
-        lo_eig = lo_eig.min(h.get(i, i) - off);
-        hi_eig = hi_eig.max(h.get(i, i) + off);
+        let row: f64 = (i.saturating_sub(h.kd())..(i + h.kd() + 1).min(n))
+            .map(|j| h.get(i, j).abs())
+            .sum();
+        hnorm = hnorm.max(row);
+        min_diag = min_diag.min(h.get(i, i));
     }
-    let mut lam_lo = 0.0f64.max(-lo_eig.min(0.0));
-    let mut lam_hi = gnorm / delta + hi_eig.abs().max(lo_eig.abs());
+    let mut lam_lo = 0.0f64.max(-min_diag).max(gnorm / delta - hnorm);
+    let mut lam_hi = gnorm / delta + hnorm;
     let shifted = |lam: f64| {
         let mut a = h.clone();
         a.add_diagonal(lam);
@@ -42,55 +45,87 @@ pub fn solve(h: &SymBanded, g: &[f64], delta: f64) -> Step {
     let finish = |p: Vec<f64>, lam: f64| {
         let hp = h.mul_vec(&p);
         let predicted = -(dot(g, &p) + 0.5 * dot(&p, &hp));
-        Step { p, predicted: predicted.max(0.0), lambda: lam }
+        Step {
+            p,
+            predicted: predicted.max(0.0),
+            lambda: lam,
+        }
     };
     let neg = |g: &[f64]| g.iter().map(|x| -x).collect::<Vec<_>>();
 
     // The Newton step, if H is positive definite and the step fits.
-    if let Some(chol) = h.cholesky() {
+    let mut lam = if let Some(chol) = h.cholesky() {
         let p = chol.solve(&neg(g));
         if norm(&p) <= delta {
             return finish(p, 0.0);
         }
-        lam_lo = 0.0;
-    }
-    let mut lam = if lam_lo > 0.0 { lam_lo * 1.001 + 1e-12 } else { 0.0 };
+        0.0
+    } else {
+        lam_lo.max((lam_lo * lam_hi).sqrt()).max(1e-3 * lam_hi)
+    };
     let mut best: Option<(Vec<f64>, f64)> = None;
+    let bisect = |lo: f64, hi: f64| ((lo * hi).sqrt()).max(lo + 0.01 * (hi - lo));
     for _ in 0..MAX_ITER {
-        match shifted(lam).cholesky() {
-            None => {
-                lam_lo = lam;
-                lam = if lam_hi.is_finite() { (0.5 * (lam_lo + lam_hi)).max(lam_lo * 1.5 + 1e-12) } else { 2.0 * lam + 1e-8 };
-                continue;
-            }
-            Some(chol) => {
-                let p = chol.solve(&neg(g));
-                let pn = norm(&p);
-                if (pn - delta).abs() <= BOUNDARY_TOL * delta {
-                    return finish(p, lam);
-                }
-                if pn < delta {
-                    lam_hi = lam;
-                    best = Some((p.clone(), lam));
-                } else {
-                    lam_lo = lam;
-                }
-                let q = chol.solve_lower(&p);
-                let qn = norm(&q);
-                let mut next = lam + (pn / qn).powi(2) * (pn - delta) / delta;
-                if !(next > lam_lo && next < lam_hi) || !next.is_finite() {
-                    next = 0.5 * (lam_lo + lam_hi);
-                }
-                if (lam_hi - lam_lo) <= 1e-15 * lam_hi.max(1.0) {
-                    break;
-                }
-                lam = next;
-            }
+        if lam_hi - lam_lo <= 1e-12 * lam_hi.max(f64::MIN_POSITIVE) && best.is_some() {
+            break;
         }
+        let Some(chol) = shifted(lam).cholesky() else {
+            lam_lo = lam_lo.max(lam);
+            lam = bisect(lam_lo, lam_hi);
+            continue;
+        };
+        let p = chol.solve(&neg(g));
+        let pn = norm(&p);
+        if (pn - delta).abs() <= BOUNDARY_TOL * delta {
+            return finish(p, lam);
+        }
+        if pn < delta {
+            lam_hi = lam_hi.min(lam);
+            best = Some((p.clone(), lam));
+        } else {
+            lam_lo = lam_lo.max(lam);
+        }
+        let q = chol.solve_lower(&p);
+        let next = lam + (pn / norm(&q)).powi(2) * (pn - delta) / delta;
+        lam = if next > lam_lo && next < lam_hi && next.is_finite() {
+            next
+        } else {
+            bisect(lam_lo, lam_hi)
+        };
     }
-    // Hard case or no convergence: the last interior step (or a Cauchy step).
+    // The hard case: the gradient has (almost) no component along the lowest
+    // eigenvector, so no shift puts p(λ) on the boundary. Add the lowest
+    // eigenvector z (by inverse iteration on H + λI) to reach it: ‖p + τz‖ = Δ.
     match best {
-        Some((p, lam)) => finish(p, lam),
+        Some((p, lam)) => {
+            let pn = norm(&p);
+            if pn >= (1.0 - BOUNDARY_TOL) * delta || lam_lo <= 0.0 {
+                return finish(p, lam);
+            }
+            let Some(chol) = shifted(lam).cholesky() else {
+                return finish(p, lam);
+            };
+            let mut z: Vec<f64> = (0..n)
+                .map(|i| 1.0 + 0.1 * ((i * 7919) % 13) as f64)
+                .collect();
+            for _ in 0..8 {
+                z = chol.solve(&z);
+                let zn = norm(&z);
+                z.iter_mut().for_each(|v| *v /= zn);
+            }
+            // τ solves ‖p‖² + 2τ pᵀz + τ² = Δ²; take the root with the lower model value.
+            let pz = dot(&p, &z);
+            let disc = (pz * pz + delta * delta - pn * pn).sqrt();
+            let candidates = [-pz + disc, -pz - disc].map(|tau| {
+                p.iter()
+                    .zip(&z)
+                    .map(|(a, b)| a + tau * b)
+                    .collect::<Vec<f64>>()
+            });
+            let model = |q: &Vec<f64>| dot(g, q) + 0.5 * dot(q, &h.mul_vec(q));
+            let [a, b] = candidates;
+            finish(if model(&a) <= model(&b) { a } else { b }, lam)
+        }
         None => {
             let t = delta / gnorm.max(f64::MIN_POSITIVE);
             finish(g.iter().map(|x| -t * x).collect(), f64::INFINITY)
@@ -142,7 +177,12 @@ mod tests {
             let t = i as f64 / 400.0 * std::f64::consts::TAU;
             for rho in [0.25, 0.5, 0.75, 1.0] {
                 let p = [rho * delta * t.cos(), rho * delta * t.sin()];
-                assert!(quad(&h, &g, &p) >= m - 0.02 * m.abs(), "{:?} beats {:?}", p, s.p);
+                assert!(
+                    quad(&h, &g, &p) >= m - 0.02 * m.abs(),
+                    "{:?} beats {:?}",
+                    p,
+                    s.p
+                );
             }
         }
         assert!((s.predicted + m).abs() < 1e-14);

@@ -1,0 +1,130 @@
+//! Initial guesses for the endpoint finder, as full coefficient arrays `[r, ψ, z]`.
+
+use crate::error::{Error, Result};
+use crate::full::FullModel;
+use crate::scene::Scene;
+use crate::shapefile;
+use std::path::PathBuf;
+
+/// An initial shape.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Guess {
+    /// The reference cylinder `r = R0, ψ = 0, z = v` (with the boundary values at the ends).
+    Cylinder,
+    /// Each field linear between its boundary values: uniform compression or widening.
+    Compressed,
+    /// [`Guess::Compressed`] plus a twist of `ψ` of signed amplitude (radians): the end
+    /// rotation `ψ(L0) − ψ(0)` where the top is free to rotate, the rotation at mid
+    /// height where both ends are held. Positive is right-handed.
+    Twist(f64),
+    /// [`Guess::Compressed`] plus `amplitude · sin(πv/L0)` on `r`: positive bulges, negative necks.
+    Bulge(f64),
+    /// A shape saved by an earlier run of the same scene.
+    File(PathBuf),
+}
+
+impl std::str::FromStr for Guess {
+    type Err = Error;
+
+    /// `cylinder`, `compressed`, `twist:A`, `bulge:A`, or a path to an `.h5` file.
+    fn from_str(s: &str) -> Result<Self> {
+        let bad = |reason: &str| Error::Guess {
+            guess: s.to_string(),
+            reason: reason.to_string(),
+        };
+        let amplitude = |a: &str| -> Result<f64> {
+            a.parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| {
+                    bad("the amplitude must be a finite number, e.g. twist:1.5 or bulge:-0.2")
+                })
+        };
+        match s.split_once(':') {
+            _ if s == "cylinder" => Ok(Guess::Cylinder),
+            _ if s == "compressed" => Ok(Guess::Compressed),
+            Some(("twist", a)) => Ok(Guess::Twist(amplitude(a)?)),
+            Some(("bulge", a)) => Ok(Guess::Bulge(amplitude(a)?)),
+            _ if s.ends_with(".h5") => Ok(Guess::File(PathBuf::from(s))),
+            _ => Err(bad("expected cylinder, compressed, twist:AMPLITUDE, bulge:AMPLITUDE or a shape file FILE.h5")),
+        }
+    }
+}
+
+impl std::fmt::Display for Guess {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        match self {
+            Guess::Cylinder => f.write_str("cylinder"),
+            Guess::Compressed => f.write_str("compressed"),
+            Guess::Twist(a) => write!(f, "twist:{a}"),
+            Guess::Bulge(a) => write!(f, "bulge:{a}"),
+            Guess::File(p) => write!(f, "{}", p.display()),
+        }
+    }
+}
+
+/// The end values `(base, top)` of field `f` of the linear "compressed" shape: the
+/// boundary values where fixed; where one end is free, `r` takes `R0`, `ψ` the other
+/// end's value, and `z` the other end's value `± L0`.
+fn linear_ends(scene: &Scene, f: usize) -> (f64, f64) {
+    let (b, t) = (scene.boundary.base[f], scene.boundary.top[f]);
+    let other = |x: Option<f64>, shift: f64| x.map(|v| v + shift);
+    match f {
+        0 => (b.unwrap_or(scene.r0), t.unwrap_or(scene.r0)),
+        1 => (b.or(t).unwrap_or(0.0), t.or(b).unwrap_or(0.0)),
+        _ => (
+            b.or(other(t, -scene.l0)).unwrap_or(0.0),
+            t.or(other(b, scene.l0)).unwrap_or(scene.l0),
+        ),
+    }
+}
+
+/// The full coefficient arrays `[r, ψ, z]` of `guess` for `model`.
+pub fn coefficients(scene: &Scene, model: &FullModel, guess: &Guess) -> Result<Vec<Vec<f64>>> {
+    let grev = model.basis.knots.greville();
+    let l0 = scene.l0;
+    let line = |f: usize| {
+        let (a, b) = linear_ends(scene, f);
+        grev.iter()
+            .map(|v| a + (b - a) * v / l0)
+            .collect::<Vec<f64>>()
+    };
+    let mut c = vec![line(0), line(1), line(2)];
+    match guess {
+        Guess::Cylinder => {
+            c[0] = vec![scene.r0; grev.len()];
+            c[1] = vec![0.0; grev.len()];
+            c[2] = grev.clone();
+        }
+        Guess::Compressed => {}
+        Guess::Twist(a) => {
+            let (base_free, top_free) = (
+                scene.boundary.base[1].is_none(),
+                scene.boundary.top[1].is_none(),
+            );
+            for (ci, v) in c[1].iter_mut().zip(&grev) {
+                let t = v / l0;
+                *ci += a * match (base_free, top_free) {
+                    (false, true) => t,
+                    (true, false) => t - 1.0,
+                    _ => 4.0 * t * (1.0 - t),
+                };
+            }
+        }
+        Guess::Bulge(a) => {
+            for (ci, v) in c[0].iter_mut().zip(&grev) {
+                *ci += a * (std::f64::consts::PI * v / l0).sin();
+                if *ci <= 0.0 {
+                    return Err(Error::Guess {
+                        guess: guess.to_string(),
+                        reason: format!(
+                            "the radius would be {ci:.3} ≤ 0 at v = {v:.3}: use a smaller neck"
+                        ),
+                    });
+                }
+            }
+        }
+        Guess::File(path) => c = shapefile::read_shape_for(path, scene)?.coefficients,
+    }
+    Ok(c)
+}

@@ -1,0 +1,47 @@
+//! Progress display as an argmin observer: a spinner with the iteration, the
+//! energy and (where the solver reports it) the gradient norm.
+
+use argmin::core::observers::Observe;
+use argmin::core::{Error, State, KV};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::time::Duration;
+
+/// An `indicatif` spinner that follows a minimization. It draws only on a terminal.
+pub struct Spinner {
+    bar: ProgressBar,
+}
+
+impl Spinner {
+    /// A spinner labelled `label`.
+    pub fn new(label: &str) -> Self {
+        let bar = ProgressBar::new_spinner();
+        bar.set_style(
+            ProgressStyle::with_template("{spinner} {prefix} [{elapsed}] {msg}")
+                .expect("valid template"),
+        );
+        bar.set_prefix(label.to_string());
+        bar.enable_steady_tick(Duration::from_millis(120));
+        Spinner { bar }
+    }
+}
+
+impl<I: State<Float = f64>> Observe<I> for Spinner {
+    fn observe_iter(&mut self, state: &I, kv: &KV) -> Result<(), Error> {
+        let g = kv
+            .get("gradient_norm")
+            .and_then(|v| v.get_float())
+            .map(|g| format!("  |grad| {g:.3e}"))
+            .unwrap_or_default();
+        self.bar.set_message(format!(
+            "iteration {}  energy {:.12e}{g}",
+            state.get_iter(),
+            state.get_cost()
+        ));
+        Ok(())
+    }
+
+    fn observe_final(&mut self, _state: &I) -> Result<(), Error> {
+        self.bar.finish_and_clear();
+        Ok(())
+    }
+}

@@ -1,0 +1,294 @@
+//! HDF5 shape files: one relaxed shape with its scene, coefficients, energy,
+//! solver report, sampled fields and strains, and 3D surface. The layout is
+//! documented in the README ("Shape files").
+
+use crate::energy::TERM_NAMES;
+use crate::error::{Error, Result};
+use crate::full::FullModel;
+use crate::h5::{self, attr_bool, attr_f64, attr_str, attr_u64, dataset, err, mask};
+use crate::minimize::{Relaxation, Status};
+use crate::samples::Samples;
+use crate::scene::{Scene, FIELD_NAMES};
+use std::path::Path;
+
+/// Value of the root attribute `format` of a shape file.
+pub const FORMAT: &str = "pellicle-shape";
+/// Version of the layout.
+pub const FORMAT_VERSION: u64 = 1;
+
+/// Everything a shape file records.
+pub struct ShapeRecord<'a> {
+    pub scene: &'a Scene,
+    pub model: &'a FullModel,
+    pub relaxation: &'a Relaxation,
+    pub breakdown: [f64; 6],
+    pub samples: &'a Samples,
+    /// How the initial guess was made (`twist:1.5`, a file name, …).
+    pub guess: String,
+}
+
+const FIELD_UNITS: [&str; 3] = ["length", "rad", "length"];
+const FIELD_MEANING: [&str; 3] = [
+    "radius r(v)",
+    "rotation psi(v) about the axis",
+    "height z(v) along the axis",
+];
+const STRAIN_META: [(&str, &str, &str); 6] = [
+    ("lambda_rod", "1", "rod stretch sqrt(G)"),
+    ("lambda_con", "1", "connector stretch D/sqrt(G)"),
+    (
+        "kappa1",
+        "1/length",
+        "geodesic curvature of the rods -(G m - F n)/(G D)",
+    ),
+    (
+        "kappa2",
+        "1/length",
+        "normal curvature of the rods g/sqrt(G)",
+    ),
+    (
+        "tau",
+        "1/length",
+        "twist of the rods (F g - G f)/(sqrt(G) D)",
+    ),
+    (
+        "kappa_con",
+        "1/length",
+        "normal curvature of the connectors (e G^2 - 2 f F G + g F^2)/(G D^2)",
+    ),
+];
+
+/// Writes `rec` to `path` atomically.
+pub fn write_shape(path: &Path, rec: &ShapeRecord) -> Result<()> {
+    h5::write_atomically(path, |file| fill(file, rec).map_err(err(path)))
+}
+
+fn fill(file: &hdf5::File, rec: &ShapeRecord) -> hdf5::Result<()> {
+    let (scene, model, rel, s) = (rec.scene, rec.model, rec.relaxation, rec.samples);
+    attr_str(file, "format", FORMAT)?;
+    attr_u64(file, "format_version", FORMAT_VERSION)?;
+    attr_str(file, "pellicle_version", env!("CARGO_PKG_VERSION"))?;
+    attr_str(file, "scene", &scene.source)?;
+    attr_str(file, "scene_name", &scene.name)?;
+    attr_str(file, "model", "full")?;
+    attr_str(file, "guess", &rec.guess)?;
+    attr_f64(file, "energy", rel.energy)?;
+
+    let solver = file.create_group("solver")?;
+    attr_str(
+        &solver,
+        "method",
+        &format!("{:?}", rel.method).to_lowercase(),
+    )?;
+    attr_str(&solver, "status", &rel.status.to_string())?;
+    attr_bool(&solver, "converged", rel.status == Status::Converged)?;
+    attr_f64(&solver, "gradient_norm", rel.gradient_norm)?;
+    attr_f64(&solver, "gradient_tol", rel.gradient_tol)?;
+    attr_u64(&solver, "iterations", rel.iterations)?;
+    attr_u64(&solver, "evaluations", rel.evaluations)?;
+    attr_f64(&solver, "min_hessian_eigenvalue", rel.min_eigenvalue)?;
+    attr_bool(&solver, "is_minimum", rel.is_minimum())?;
+
+    let energy = file.create_group("energy")?;
+    attr_f64(&energy, "total", rel.energy)?;
+    for (name, value) in TERM_NAMES.iter().zip(rec.breakdown) {
+        attr_f64(&energy, name, value)?;
+    }
+    attr_str(
+        &energy,
+        "units",
+        "energy (modulus x length), the integral rho * 2 pi R0 * int w dv of each term",
+    )?;
+
+    let spline = file.create_group("spline")?;
+    let knots = &model.basis.knots;
+    attr_u64(&spline, "degree", knots.degree as u64)?;
+    attr_u64(&spline, "n", knots.n() as u64)?;
+    attr_u64(&spline, "q", model.basis.q as u64)?;
+    dataset(
+        &spline,
+        "knots",
+        &knots.knots,
+        &[knots.knots.len()],
+        "length",
+        "clamped knot vector in v (p+1 repeated end knots)",
+    )?;
+
+    let coeffs = file.create_group("coefficients")?;
+    let fixed = file.create_group("fixed")?;
+    let full = model.dofs.fields_of(&rel.x);
+    for f in 0..3 {
+        let desc = format!(
+            "B-spline coefficients of {} (full array, fixed ones included)",
+            FIELD_MEANING[f]
+        );
+        dataset(
+            &coeffs,
+            FIELD_NAMES[f],
+            &full[f],
+            &[full[f].len()],
+            FIELD_UNITS[f],
+            &desc,
+        )?;
+        let m: Vec<u8> = (0..full[f].len())
+            .map(|i| model.dofs.is_fixed(i, f) as u8)
+            .collect();
+        mask(
+            &fixed,
+            FIELD_NAMES[f],
+            &m,
+            "1 where the boundary conditions fix the coefficient, 0 where it is free",
+        )?;
+    }
+
+    let samples = file.create_group("samples")?;
+    let nv = s.v.len();
+    dataset(
+        &samples,
+        "v",
+        &s.v,
+        &[nv],
+        "length",
+        "uniform grid of the reference rod coordinate v in [0, L0]",
+    )?;
+    for f in 0..3 {
+        let name = FIELD_NAMES[f];
+        dataset(
+            &samples,
+            name,
+            &s.fields[f][0],
+            &[nv],
+            FIELD_UNITS[f],
+            FIELD_MEANING[f],
+        )?;
+        dataset(
+            &samples,
+            &format!("d{name}"),
+            &s.fields[f][1],
+            &[nv],
+            &format!("{}/length", FIELD_UNITS[f]),
+            &format!("first v-derivative of {name}"),
+        )?;
+        dataset(
+            &samples,
+            &format!("dd{name}"),
+            &s.fields[f][2],
+            &[nv],
+            &format!("{}/length^2", FIELD_UNITS[f]),
+            &format!("second v-derivative of {name}"),
+        )?;
+    }
+    for (k, (name, units, desc)) in STRAIN_META.iter().enumerate() {
+        dataset(&samples, name, &s.strains[k], &[nv], units, desc)?;
+    }
+    dataset(
+        &samples,
+        "energy_density",
+        &s.density,
+        &[nv],
+        "energy/length^2",
+        "energy density w(v) per unit reference area (before the factor rho)",
+    )?;
+
+    let surface = file.create_group("surface")?;
+    let nu = s.u.len();
+    dataset(
+        &surface,
+        "u",
+        &s.u,
+        &[nu],
+        "length",
+        "circumferential reference coordinate u in [0, 2 pi R0], both ends included",
+    )?;
+    dataset(
+        &surface,
+        "v",
+        &s.v,
+        &[nv],
+        "length",
+        "the v grid of the rows",
+    )?;
+    dataset(
+        &surface,
+        "x",
+        &s.surface,
+        &[nv, nu, 3],
+        "length",
+        "surface points x(u_j, v_i) = (r cos t, r sin t, z), t = u/R0 + psi; shape [n_v, n_u, 3]",
+    )?;
+    Ok(())
+}
+
+/// A shape read back from a file.
+#[derive(Clone, Debug)]
+pub struct SavedShape {
+    pub scene: Scene,
+    /// Full coefficient arrays `[r, ψ, z]`.
+    pub coefficients: Vec<Vec<f64>>,
+    pub energy: f64,
+}
+
+/// Reads the shape file at `path`.
+pub fn read_shape(path: &Path) -> Result<SavedShape> {
+    let file = hdf5::File::open(path)
+        .map_err(|e| Error::file(path, format!("cannot open as HDF5: {e}")))?;
+    let format = h5::read_str(&file, "format")
+        .map_err(|_| Error::file(path, "not a pellicle shape file (no `format` attribute)"))?;
+    if format != FORMAT {
+        return Err(Error::file(
+            path,
+            format!("not a pellicle shape file (format `{format}`, expected `{FORMAT}`)"),
+        ));
+    }
+    let e = err(path);
+    let text = h5::read_str(&file, "scene").map_err(&e)?;
+    let scene = Scene::from_toml(
+        &text,
+        "saved",
+        &format!("{} (stored scene)", path.display()),
+    )?;
+    let coeffs = file.group("coefficients").map_err(&e)?;
+    let coefficients = FIELD_NAMES
+        .iter()
+        .map(|f| coeffs.dataset(f).and_then(|d| d.read_raw::<f64>()))
+        .collect::<hdf5::Result<Vec<_>>>()
+        .map_err(&e)?;
+    let energy = h5::read_f64(&file, "energy").map_err(&e)?;
+    if coefficients.iter().flatten().any(|x| !x.is_finite()) {
+        return Err(Error::file(
+            path,
+            "the stored coefficients are not all finite",
+        ));
+    }
+    Ok(SavedShape {
+        scene,
+        coefficients,
+        energy,
+    })
+}
+
+/// Reads a shape from `path` for use in `scene`, refusing one whose scene differs
+/// in geometry, moduli, spontaneous strains, boundary conditions or discretization.
+pub fn read_shape_for(path: &Path, scene: &Scene) -> Result<SavedShape> {
+    let saved = read_shape(path)?;
+    let diff = scene.differences(&saved.scene);
+    if !diff.is_empty() {
+        return Err(Error::Mismatch {
+            path: path.to_path_buf(),
+            reason: format!(
+                "this shape belongs to another scene (`{}`): its {} differ from scene `{}`; relax it with its own scene, or start from a built-in guess",
+                saved.scene.name,
+                diff.join(", "),
+                scene.name
+            ),
+        });
+    }
+    let n = scene.discretization.n;
+    if saved.coefficients.iter().any(|c| c.len() != n) {
+        return Err(Error::Mismatch {
+            path: path.to_path_buf(),
+            reason: format!("the stored coefficient arrays do not have n = {n} entries"),
+        });
+    }
+    Ok(saved)
+}
