@@ -314,10 +314,7 @@ impl Scene {
     pub fn from_toml(text: &str, default_name: &str, file: &str) -> Result<Self> {
         let c = Checker { file };
         let raw: SceneFile = toml::from_str(text).map_err(|e| {
-            let key = e
-                .span()
-                .map(|s| text[s].trim().to_string())
-                .unwrap_or_default();
+            let key = e.span().map(|s| key_at(text, s.start)).unwrap_or_default();
             Error::Scene {
                 file: file.to_string(),
                 key,
@@ -477,6 +474,28 @@ impl Scene {
             d.push("discretization (n, p, q)");
         }
         d
+    }
+}
+
+/// The dotted key of the line holding byte `pos` of `text`: the enclosing `[table]`
+/// header joined with the key before `=` (for error messages from the parser).
+fn key_at(text: &str, pos: usize) -> String {
+    let pos = pos.min(text.len());
+    let line_start = text[..pos].rfind('\n').map_or(0, |i| i + 1);
+    let line = text[line_start..].lines().next().unwrap_or("").trim();
+    let key = line.split('=').next().unwrap_or("").trim();
+    let header = |l: &str| l.trim_matches(|c| c == '[' || c == ']').trim().to_string();
+    if line.starts_with('[') {
+        return header(line);
+    }
+    match text[..line_start]
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('['))
+    {
+        Some(t) => format!("{}.{key}", header(t)),
+        None => key.to_string(),
     }
 }
 

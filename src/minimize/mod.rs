@@ -1,23 +1,20 @@
 //! The endpoint finder: minimizes any [`Landscape`] with argmin, from a given
 //! start, and reports why it stopped and whether the result is a minimum.
 
+mod lbfgs;
 mod newton;
 mod problem;
 pub mod subproblem;
 
+pub use lbfgs::{Lbfgs, LbfgsState};
 pub use newton::{NewtonState, NewtonTrustRegion};
 pub use problem::LandscapeProblem;
 
 use crate::error::{Error, Result};
 use crate::landscape::{norm, Landscape};
 use argmin::core::observers::{Observe, ObserverMode};
-use argmin::core::{Executor, IterState, State, TerminationReason};
-use argmin::solver::linesearch::MoreThuenteLineSearch;
-use argmin::solver::quasinewton::LBFGS;
+use argmin::core::{Executor, IterState, Solver, State, TerminationReason};
 use serde::Deserialize;
-
-/// The iteration state of the L-BFGS option.
-pub type LbfgsState = IterState<Vec<f64>, Vec<f64>, (), (), (), f64>;
 
 /// Which minimizer to use.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
@@ -25,7 +22,7 @@ pub type LbfgsState = IterState<Vec<f64>, Vec<f64>, (), (), (), f64>;
 pub enum Method {
     /// Newton's method in a trust region with the exact (banded) Hessian.
     Newton,
-    /// argmin's L-BFGS with a Moré–Thuente line search.
+    /// L-BFGS with a backtracking (Armijo) line search.
     Lbfgs,
 }
 
@@ -39,7 +36,7 @@ pub struct SolverSettings {
     pub max_iter: u64,
     /// Number of correction pairs kept by L-BFGS.
     pub lbfgs_memory: usize,
-    /// Initial trust-region radius (Euclidean norm of a step).
+    /// Initial trust-region radius (Newton) or longest step (L-BFGS), Euclidean.
     pub initial_radius: f64,
 }
 
@@ -102,6 +99,40 @@ pub fn hessian_spectrum<L: Landscape + ?Sized>(landscape: &L, x: &[f64]) -> Resu
     Ok((min, max))
 }
 
+/// Runs `solver` through argmin's executor: the final point, iterations, why it
+/// stopped, and the number of landscape evaluations.
+fn drive<L, S, H, O>(
+    landscape: &L,
+    solver: S,
+    x0: Vec<f64>,
+    max_iter: u64,
+    observer: Option<O>,
+) -> Result<(Vec<f64>, u64, Option<TerminationReason>, u64)>
+where
+    L: Landscape + ?Sized,
+    S: for<'a> Solver<LandscapeProblem<'a, L>, IterState<Vec<f64>, Vec<f64>, (), H, (), f64>>,
+    H: Clone,
+    O: Observe<IterState<Vec<f64>, Vec<f64>, (), H, (), f64>> + 'static,
+{
+    let mut exec = Executor::new(LandscapeProblem(landscape), solver)
+        .configure(|s| s.param(x0).max_iters(max_iter).counting(true))
+        .ctrlc(false);
+    if let Some(o) = observer {
+        exec = exec.add_observer(o, ObserverMode::Always);
+    }
+    let mut res = exec
+        .run()
+        .map_err(|e| Error::Numerics(format!("minimizer failed: {e}")))?;
+    let evaluations = res.state.get_func_counts().values().sum();
+    let reason = res.state.get_termination_reason().cloned();
+    Ok((
+        res.state.take_param().expect("the solver keeps its point"),
+        res.state.get_iter(),
+        reason,
+        evaluations,
+    ))
+}
+
 /// Minimizes `landscape` from `x0` with `settings`, reporting progress to `observer`.
 pub fn relax<L, O>(
     landscape: &L,
@@ -126,48 +157,25 @@ where
                 .into(),
         ));
     }
-    let problem = LandscapeProblem(landscape);
-    let argmin_err = |e: argmin::core::Error| Error::Numerics(format!("minimizer failed: {e}"));
     let (x, iterations, reason, evaluations) = match settings.method {
-        Method::Newton => {
-            let solver = NewtonTrustRegion::new(settings.initial_radius, settings.gradient_tol);
-            let mut exec = Executor::new(problem, solver)
-                .configure(|s| s.param(x0).max_iters(settings.max_iter).counting(true))
-                .ctrlc(false);
-            if let Some(o) = observer {
-                exec = exec.add_observer(o, ObserverMode::Always);
-            }
-            let mut res = exec.run().map_err(argmin_err)?;
-            let evals: u64 = res.state.get_func_counts().values().sum();
-            let reason = res.state.get_termination_reason().cloned();
-            (
-                res.state.take_param().unwrap(),
-                res.state.get_iter(),
-                reason,
-                evals,
-            )
-        }
-        Method::Lbfgs => {
-            let solver = LBFGS::new(MoreThuenteLineSearch::new(), settings.lbfgs_memory)
-                .with_tolerance_grad(settings.gradient_tol)
-                .and_then(|s| s.with_tolerance_cost(0.0))
-                .map_err(argmin_err)?;
-            let mut exec = Executor::new(problem, solver)
-                .configure(|s| s.param(x0).max_iters(settings.max_iter).counting(true))
-                .ctrlc(false);
-            if let Some(o) = observer {
-                exec = exec.add_observer(o, ObserverMode::Always);
-            }
-            let mut res = exec.run().map_err(argmin_err)?;
-            let evals: u64 = res.state.get_func_counts().values().sum();
-            let reason = res.state.get_termination_reason().cloned();
-            let best = res
-                .state
-                .take_best_param()
-                .or_else(|| res.state.take_param())
-                .unwrap();
-            (best, res.state.get_iter(), reason, evals)
-        }
+        Method::Newton => drive(
+            landscape,
+            NewtonTrustRegion::new(settings.initial_radius, settings.gradient_tol),
+            x0,
+            settings.max_iter,
+            observer,
+        )?,
+        Method::Lbfgs => drive(
+            landscape,
+            Lbfgs::new(
+                settings.lbfgs_memory,
+                settings.initial_radius,
+                settings.gradient_tol,
+            ),
+            x0,
+            settings.max_iter,
+            observer,
+        )?,
     };
     let (energy, g) = landscape
         .gradient(&x)

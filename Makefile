@@ -1,0 +1,36 @@
+# pellicle: two commands on a fresh machine.
+#   make run   build (release) and relax the default scene from a right-handed twist
+#   make test  cargo tests and the Python tests
+# The bundled HDF5 (hdf5-metno, feature `static`) is compiled with cmake, which a
+# fresh machine lacks: a project-local virtual environment provides it, together
+# with the Python packages of scripts/, and is put first on PATH for every step.
+
+VENV := .venv
+PY := $(CURDIR)/$(VENV)/bin/python
+export PATH := $(CURDIR)/$(VENV)/bin:$(PATH)
+BIN := target/release/pellicle
+
+.PHONY: run test build venv clean
+
+venv: $(VENV)/.installed
+
+$(VENV)/.installed: scripts/requirements.txt
+	python3 -m venv $(VENV)
+	$(VENV)/bin/pip install --quiet --upgrade pip
+	$(VENV)/bin/pip install --quiet -r scripts/requirements.txt
+	touch $@
+
+build: venv
+	cargo build --release
+
+run: build
+	$(BIN) relax configs/default.toml --guess twist:2 -o paths/default-right.h5
+	$(PY) scripts/plot_shape.py paths/default-right.h5 -o paths/default-right.png
+
+test: build
+	cargo test --release
+	PELLICLE_BIN=$(CURDIR)/$(BIN) $(PY) -m pytest -q scripts
+
+clean:
+	cargo clean
+	rm -rf $(VENV) paths/*.h5 paths/*.png

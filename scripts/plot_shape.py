@@ -1,0 +1,109 @@
+#!/usr/bin/env python3
+"""Plot a pellicle shape file (HDF5 written by `pellicle relax -o FILE.h5`).
+
+Usage: plot_shape.py FILE.h5 [-o OUT.png]
+
+Draws to one PNG (default: FILE with a .png suffix):
+  * the relaxed surface `surface/x` in 3D, coloured by the local energy
+    density `samples/energy_density` (a function of v only, so constant
+    around each hoop);
+  * the strain profiles against `samples/v`: the stretches (lambda_rod,
+    lambda_con), the curvatures and twist (kappa1, kappa2, tau, kappa_con),
+    and the shape fields (r, psi, z).
+
+Exits with status 1 and a message if FILE is not a pellicle shape file.
+"""
+import argparse
+import sys
+from pathlib import Path
+
+import h5py
+import matplotlib
+
+matplotlib.use("Agg")  # file output only, no display needed
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib import cm, colors  # noqa: E402
+
+FORMAT = "pellicle-shape"
+
+# (panel title, sampled fields) for the profile panels, top to bottom.
+PANELS = [
+    ("stretches", ["lambda_rod", "lambda_con"]),
+    ("curvatures and twist", ["kappa1", "kappa2", "tau", "kappa_con"]),
+    ("shape fields", ["r", "psi", "z"]),
+]
+
+
+def open_shape(path):
+    """Open `path` read-only, exiting with status 1 unless it is a shape file."""
+    try:
+        f = h5py.File(path, "r")
+    except OSError as e:
+        sys.exit(f"plot_shape.py: error: cannot read {path} as HDF5: {e}")
+    fmt = f.attrs.get("format")
+    if fmt != FORMAT:
+        f.close()
+        sys.exit(
+            f"plot_shape.py: error: {path} is not a pellicle shape file "
+            f"(root attribute 'format' is {fmt!r}, expected {FORMAT!r})"
+        )
+    return f
+
+
+def plot_surface(ax, f):
+    """3D surface coloured by energy density, with equal axis scales."""
+    x = f["surface/x"][()]
+    w = f["samples/energy_density"][()]
+    norm = colors.Normalize(w.min(), w.max())
+    facecolors = cm.viridis(norm(np.broadcast_to(w[:, None], x.shape[:2])))
+    # Darken every fourth strip of faces along u: the rods' stripes show the twist.
+    facecolors[:, ::4, :3] *= 0.45
+    ax.plot_surface(
+        x[..., 0], x[..., 1], x[..., 2],
+        facecolors=facecolors, rstride=1, cstride=1, linewidth=0, antialiased=False, shade=False,
+    )
+    ax.set_box_aspect(np.ptp(x.reshape(-1, 3), axis=0))
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_zlabel("z")
+    bar = plt.colorbar(cm.ScalarMappable(norm, "viridis"), ax=ax, shrink=0.6, pad=0.1)
+    w_ds = f["samples/energy_density"]
+    bar.set_label(f"energy density w [{w_ds.attrs['units']}]")
+
+
+def plot_profiles(axes, f):
+    """One panel per entry of PANELS, each field against v."""
+    v = f["samples/v"]
+    for ax, (title, names) in zip(axes, PANELS):
+        for name in names:
+            ds = f["samples"][name]
+            ax.plot(v[()], ds[()], label=f"{name} [{ds.attrs['units']}]")
+        ax.set_title(title, fontsize="medium")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize="small", loc="best")
+    axes[-1].set_xlabel(f"v [{v.attrs['units']}]")
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("file", type=Path, help="pellicle shape file (.h5)")
+    parser.add_argument("-o", "--output", type=Path, help="PNG to write (default: FILE.png)")
+    args = parser.parse_args()
+    out = args.output or args.file.with_suffix(".png")
+
+    with open_shape(args.file) as f:
+        fig = plt.figure(figsize=(13, 8), layout="constrained")
+        left, right = fig.subfigures(1, 2, width_ratios=[1.1, 1])
+        plot_surface(left.add_subplot(projection="3d"), f)
+        plot_profiles(right.subplots(len(PANELS), 1, sharex=True), f)
+        fig.suptitle(
+            f"{f.attrs['scene_name']}: energy {f.attrs['energy']:.6g}, "
+            f"solver {f['solver'].attrs['status']}"
+        )
+        fig.savefig(out, dpi=120)
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,75 @@
+//! Shared helpers of the integration tests.
+#![allow(dead_code)]
+
+use argmin::core::observers::Observe;
+use pellicle::full::{full_model, FullModel};
+use pellicle::guess::{self, Guess};
+use pellicle::minimize::{self, LbfgsState, NewtonState, Relaxation};
+use pellicle::scene::Scene;
+
+/// A scene from TOML text.
+pub fn scene(text: &str) -> Scene {
+    Scene::from_toml(text, "test", "test scene").expect("valid test scene")
+}
+
+/// A family-b scene with the given moduli, compression and discretization.
+#[allow(clippy::too_many_arguments)]
+pub fn family_b(
+    r0: f64,
+    l0: f64,
+    delta: f64,
+    k: f64,
+    b1: f64,
+    b2: f64,
+    t: f64,
+    bcon: f64,
+    n: usize,
+    p: usize,
+) -> Scene {
+    scene(&format!(
+        "[geometry]\nR0 = {r0}\nL0 = {l0}\n[moduli]\nrho = 1.0\nK_rod = {k}\nK_con = {k}\nB1 = {b1}\nB2 = {b2}\nT = {t}\nB_con = {bcon}\n\
+         [boundary]\npreset = \"b\"\ndelta = {delta}\n[discretization]\nn = {n}\np = {p}\n[solver]\ngradient_tol = 1e-10\nmax_iter = 500\n"
+    ))
+}
+
+/// The default scene (configs/default.toml) with `n` coefficients per field.
+pub fn default_scene(n: usize) -> Scene {
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"))
+            .unwrap();
+    let text = text.replace("n = 16", &format!("n = {n}"));
+    Scene::from_toml(&text, "default", "configs/default.toml").unwrap()
+}
+
+/// An observer that does nothing (the tests need no progress display).
+pub struct Quiet;
+impl Observe<NewtonState> for Quiet {}
+impl Observe<LbfgsState> for Quiet {}
+
+/// The free coefficients of `guess` in `scene`.
+pub fn start(scene: &Scene, model: &FullModel, guess: &Guess) -> Vec<f64> {
+    model
+        .dofs
+        .free_of(&guess::coefficients(scene, model, guess).unwrap())
+}
+
+/// Relaxes `scene` from `guess` with the scene's solver settings.
+pub fn relax(scene: &Scene, guess: Guess) -> (FullModel, Relaxation) {
+    let model = full_model(scene);
+    let x0 = start(scene, &model, &guess);
+    let rel = minimize::relax(&model, x0, &scene.solver, None::<Quiet>).unwrap();
+    (model, rel)
+}
+
+/// A deterministic pseudo-random number in [-1, 1) (SplitMix64), for reproducible "random" shapes.
+pub struct Rng(pub u64);
+impl Rng {
+    pub fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E3779B97F4A7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58476D1CE4E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D049BB133111EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+}
