@@ -11,9 +11,13 @@ pub fn err(path: &Path) -> impl Fn(hdf5::Error) -> Error + '_ {
     move |e| Error::file(path, format!("HDF5: {e}"))
 }
 
-/// Writes a scalar `f64` attribute.
+/// Writes a scalar `f64` attribute; a non-finite value is an error, never stored.
 pub fn attr_f64(loc: &Location, name: &str, x: f64) -> hdf5::Result<()> {
-    debug_assert!(x.is_finite(), "attribute {name} is not finite");
+    if !x.is_finite() {
+        return Err(hdf5::Error::from(format!(
+            "refusing to store attribute `{name}` = {x}"
+        )));
+    }
     loc.new_attr::<f64>().create(name)?.write_scalar(&x)
 }
 
@@ -50,7 +54,7 @@ pub fn read_f64(loc: &Location, name: &str) -> hdf5::Result<f64> {
 }
 
 /// Writes a dataset of `f64` with `shape` (row-major `data`), with attributes
-/// `units` and `description`.
+/// `units` and `description`; a non-finite entry is an error, never stored.
 pub fn dataset(
     group: &hdf5::Group,
     name: &str,
@@ -59,10 +63,12 @@ pub fn dataset(
     units: &str,
     description: &str,
 ) -> hdf5::Result<()> {
-    debug_assert!(
-        data.iter().all(|x| x.is_finite()),
-        "dataset {name} has a non-finite value"
-    );
+    if let Some(i) = data.iter().position(|x| !x.is_finite()) {
+        return Err(hdf5::Error::from(format!(
+            "refusing to store dataset `{name}`: entry {i} is {}",
+            data[i]
+        )));
+    }
     let ds = group
         .new_dataset::<f64>()
         .shape(shape.to_vec())

@@ -118,3 +118,22 @@ fn uniform_compression_has_only_rod_stretch() {
         assert!(norm(&g) < 1e-10 * exact, "|grad| = {}", norm(&g));
     }
 }
+
+#[test]
+fn a_term_with_zero_modulus_contributes_exactly_nothing() {
+    // A twisted, bulged shape has every strain away from its reference value.
+    let text = "[geometry]\nR0 = 1.0\nL0 = 4.0\n[moduli]\nrho = 1.0\nK_rod = 0.0\nK_con = 10.0\nB1 = 0.0\nB2 = 2.0\nT = 0.0\nB_con = 1.0\n\
+                [boundary]\npreset = \"b\"\ndelta = 0.5\n[discretization]\nn = 10\n";
+    let sc = scene(text);
+    let model = full_model(&sc);
+    let mut x = common::start(&sc, &model, &Guess::Twist(1.0));
+    x.iter_mut()
+        .enumerate()
+        .for_each(|(i, xi)| *xi += 0.01 * (i as f64).sin());
+    let t = model.breakdown(&x).unwrap();
+    assert_eq!([t[0], t[2], t[4]], [0.0, 0.0, 0.0]);
+    assert!(t[1] > 0.0 && t[3] > 0.0 && t[5] > 0.0, "{t:?}");
+    assert!(
+        (t.iter().sum::<f64>() - model.energy(&x).unwrap()).abs() < 1e-13 * t.iter().sum::<f64>()
+    );
+}
