@@ -1,8 +1,8 @@
 //! Initial guesses for the endpoint finder, as full coefficient arrays `[r, ψ, z]`.
 
 use crate::error::{Error, Result};
-use crate::full::FullModel;
-use crate::scene::Scene;
+use crate::model::Model;
+use crate::scene::{ModelKind, Scene};
 use crate::shapefile;
 use std::path::PathBuf;
 
@@ -64,57 +64,84 @@ impl std::fmt::Display for Guess {
 }
 
 /// The end values `(base, top)` of field `f` of the linear "compressed" shape: the
-/// boundary values where fixed; where one end is free, `r` takes `R0`, `ψ` the other
-/// end's value, and `z` the other end's value `± L0`.
+/// boundary values where fixed; where one end is free, `r` takes `R0`, `ψ` and `γ`
+/// the other end's value (or 0), and `z` the other end's value `± L0`.
 fn linear_ends(scene: &Scene, f: usize) -> (f64, f64) {
     let (b, t) = (scene.boundary.base[f], scene.boundary.top[f]);
     let other = |x: Option<f64>, shift: f64| x.map(|v| v + shift);
-    match f {
-        0 => (b.unwrap_or(scene.r0), t.unwrap_or(scene.r0)),
-        1 => (b.or(t).unwrap_or(0.0), t.or(b).unwrap_or(0.0)),
-        _ => (
+    match (scene.model, f) {
+        (ModelKind::Full, 0) => (b.unwrap_or(scene.r0), t.unwrap_or(scene.r0)),
+        (ModelKind::Full, 2) => (
             b.or(other(t, -scene.l0)).unwrap_or(0.0),
             t.or(other(b, scene.l0)).unwrap_or(scene.l0),
         ),
+        _ => (b.or(t).unwrap_or(0.0), t.or(b).unwrap_or(0.0)),
     }
 }
 
-/// The full coefficient arrays `[r, ψ, z]` of `guess` for `model`.
-pub fn coefficients(scene: &Scene, model: &FullModel, guess: &Guess) -> Result<Vec<Vec<f64>>> {
-    let grev = model.basis.knots.greville();
+/// A mode that vanishes where field `f` is fixed: `t = v/L0` where only the base is
+/// fixed, `1 − t` where only the top is, `4t(1 − t)` where both are, 1 where neither.
+fn free_mode(scene: &Scene, f: usize, t: f64) -> f64 {
+    match (
+        scene.boundary.base[f].is_some(),
+        scene.boundary.top[f].is_some(),
+    ) {
+        (true, false) => t,
+        (false, true) => 1.0 - t,
+        (true, true) => 4.0 * t * (1.0 - t),
+        (false, false) => 1.0,
+    }
+}
+
+/// The full coefficient arrays (`[r, ψ, z]` or `[γ]`) of `guess` for `model`.
+///
+/// For the reduced model: `cylinder` is `γ = 0`; `compressed` interpolates `γ²`
+/// linearly between the end values (the cone of thesis Fig. 4.3) where both ends
+/// have the same sign, `γ` linearly otherwise; `twist:A` adds `A` times a mode that
+/// vanishes at fixed ends to `γ` (a uniform shear where the ends are free);
+/// `bulge:A` adds `A sin(πv/L0)` to `γ`.
+pub fn coefficients(scene: &Scene, model: &Model, guess: &Guess) -> Result<Vec<Vec<f64>>> {
+    let grev = model.basis().knots.greville();
     let l0 = scene.l0;
+    let fields = scene.field_names().len();
     let line = |f: usize| {
         let (a, b) = linear_ends(scene, f);
         grev.iter()
             .map(|v| a + (b - a) * v / l0)
             .collect::<Vec<f64>>()
     };
-    let mut c = vec![line(0), line(1), line(2)];
+    let mut c: Vec<Vec<f64>> = (0..fields).map(line).collect();
+    // The field a twist acts on, and the field a bulge acts on.
+    let (twisted, bulged) = match scene.model {
+        ModelKind::Full => (1, 0),
+        ModelKind::Reduced => (0, 0),
+    };
     match guess {
-        Guess::Cylinder => {
+        Guess::Cylinder if scene.model == ModelKind::Full => {
             c[0] = vec![scene.r0; grev.len()];
             c[1] = vec![0.0; grev.len()];
             c[2] = grev.clone();
         }
-        Guess::Compressed => {}
+        Guess::Cylinder => c[0] = vec![0.0; grev.len()],
+        Guess::Compressed => {
+            let (a, b) = linear_ends(scene, 0);
+            if scene.model == ModelKind::Reduced && a * b >= 0.0 {
+                let sign = if a + b < 0.0 { -1.0 } else { 1.0 };
+                c[0] = grev
+                    .iter()
+                    .map(|v| sign * (a * a + (b * b - a * a) * v / l0).sqrt())
+                    .collect();
+            }
+        }
         Guess::Twist(a) => {
-            let (base_free, top_free) = (
-                scene.boundary.base[1].is_none(),
-                scene.boundary.top[1].is_none(),
-            );
-            for (ci, v) in c[1].iter_mut().zip(&grev) {
-                let t = v / l0;
-                *ci += a * match (base_free, top_free) {
-                    (false, true) => t,
-                    (true, false) => t - 1.0,
-                    _ => 4.0 * t * (1.0 - t),
-                };
+            for (ci, v) in c[twisted].iter_mut().zip(&grev) {
+                *ci += a * free_mode(scene, twisted, v / l0);
             }
         }
         Guess::Bulge(a) => {
-            for (ci, v) in c[0].iter_mut().zip(&grev) {
+            for (ci, v) in c[bulged].iter_mut().zip(&grev) {
                 *ci += a * (std::f64::consts::PI * v / l0).sin();
-                if *ci <= 0.0 {
+                if scene.model == ModelKind::Full && *ci <= 0.0 {
                     return Err(Error::Guess {
                         guess: guess.to_string(),
                         reason: format!(
@@ -127,4 +154,15 @@ pub fn coefficients(scene: &Scene, model: &FullModel, guess: &Guess) -> Result<V
         Guess::File(path) => c = shapefile::read_shape_for(path, scene)?.coefficients,
     }
     Ok(c)
+}
+
+/// The free coefficients of `guess`, refused (naming the reason) if the shape does
+/// not exist: singular strains, or for the reduced model `R0|γγ'| ≥ 1`.
+pub fn start(scene: &Scene, model: &Model, guess: &Guess) -> Result<Vec<f64>> {
+    let x = model.dofs().free_of(&coefficients(scene, model, guess)?);
+    model.check_admissible(&x).map_err(|e| Error::Guess {
+        guess: guess.to_string(),
+        reason: e.to_string(),
+    })?;
+    Ok(x)
 }

@@ -2,13 +2,13 @@
 
 use clap::{Parser, Subcommand};
 use pellicle::error::{Error, Result};
-use pellicle::full::full_model;
 use pellicle::guess::{self, Guess};
-use pellicle::landscape::Landscape;
 use pellicle::minimize::{self, Status};
+use pellicle::model::Model;
 use pellicle::progress::Spinner;
 use pellicle::scene::Scene;
 use pellicle::{report, samples, shapefile};
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -45,13 +45,11 @@ enum Command {
 fn relax(scene_path: &PathBuf, guess: &str, output: Option<PathBuf>) -> Result<ExitCode> {
     let scene = Scene::load(scene_path)?;
     let guess: Guess = guess.parse()?;
-    let model = full_model(&scene);
-    let x0 = model
-        .dofs
-        .free_of(&guess::coefficients(&scene, &model, &guess)?);
+    let model = Model::new(&scene);
+    let x0 = guess::start(&scene, &model, &guess)?;
     let out = output.unwrap_or_else(|| PathBuf::from(&scene.output.path));
     let rel = minimize::relax(
-        &model,
+        model.landscape(),
         x0,
         &scene.solver,
         Some(Spinner::new(&format!("relax {}", scene.name))),
@@ -66,10 +64,6 @@ fn relax(scene_path: &PathBuf, guess: &str, output: Option<PathBuf>) -> Result<E
         scene.output.samples_v,
         scene.output.samples_u,
     )?;
-    print!(
-        "{}",
-        report::relaxation(&scene, model.dim(), &guess.to_string(), &rel, &breakdown)
-    );
     let record = shapefile::ShapeRecord {
         scene: &scene,
         model: &model,
@@ -79,7 +73,16 @@ fn relax(scene_path: &PathBuf, guess: &str, output: Option<PathBuf>) -> Result<E
         guess: guess.to_string(),
     };
     shapefile::write_shape(&out, &record)?;
-    println!("wrote {}", out.display());
+    // The file is in place; a closed stdout (e.g. `| head`) must not lose it.
+    let mut stdout = std::io::stdout();
+    let table = report::relaxation(
+        &scene,
+        model.landscape().dim(),
+        &guess.to_string(),
+        &rel,
+        &breakdown,
+    );
+    let _ = write!(stdout, "{table}wrote {}\n", out.display());
     Ok(match (&rel.status, rel.is_minimum()) {
         (_, true) => ExitCode::SUCCESS,
         (Status::Converged, false) => {

@@ -18,8 +18,12 @@ pub fn relaxation(
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "scene `{}`: full model, n = {}, p = {}, q = {} ({dim} free coefficients); guess {guess}",
-        scene.name, d.n, d.p, d.q
+        "scene `{}`: {} model, n = {}, p = {}, q = {} ({dim} free coefficients); guess {guess}",
+        scene.name,
+        scene.model.name(),
+        d.n,
+        d.p,
+        d.q
     );
     let _ = writeln!(
         s,
@@ -42,7 +46,10 @@ pub fn relaxation(
         rel.min_eigenvalue, rel.max_abs_eigenvalue
     );
     let _ = writeln!(s, "{:<20} {:>22} {:>9}", "term", "energy", "share");
-    for (name, e) in TERM_NAMES.iter().zip(breakdown) {
+    for (k, (name, e)) in TERM_NAMES.iter().zip(breakdown).enumerate() {
+        if !scene.model.has_term(k) {
+            continue;
+        }
         let share = if rel.energy > 0.0 {
             format!("{:.2}%", 100.0 * e / rel.energy)
         } else {

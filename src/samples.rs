@@ -3,17 +3,26 @@
 
 use crate::energy;
 use crate::error::{Error, Result};
-use crate::full::FullModel;
-use crate::scene::Scene;
-use crate::strain::{Frame, Jet, Strains};
+use crate::model::Model;
+use crate::scene::{ModelKind, Scene};
+use crate::strain::Frame;
+
+/// One sampled field: name, units, and `[value, first, second derivative][i]`.
+#[derive(Clone, Debug)]
+pub struct SampledField {
+    pub name: &'static str,
+    pub units: &'static str,
+    pub description: &'static str,
+    pub values: [Vec<f64>; 3],
+}
 
 /// Sampled values of one shape.
 #[derive(Clone, Debug)]
 pub struct Samples {
     /// `v_i = L0 · i/(n_v − 1)`.
     pub v: Vec<f64>,
-    /// `fields[f][order][i]`: field `f` (`r, ψ, z`), derivative `order` (0, 1, 2) at `v_i`.
-    pub fields: [[Vec<f64>; 3]; 3],
+    /// `r, ψ, z`, and for the reduced model also `γ`.
+    pub fields: Vec<SampledField>,
     /// `strains[s][i]`, in the order of [`crate::strain::STRAIN_NAMES`].
     pub strains: [Vec<f64>; 6],
     /// Energy density `w(v_i)` (energy per unit reference area, without `ρ`).
@@ -25,46 +34,29 @@ pub struct Samples {
 }
 
 /// Samples the shape with free coefficients `x` on `nv × nu` points. Fails, naming
-/// the place, if the surface is singular at a sample (`r ≤ 0` or `h = 0`).
-pub fn sample(
-    scene: &Scene,
-    model: &FullModel,
-    x: &[f64],
-    nv: usize,
-    nu: usize,
-) -> Result<Samples> {
+/// the place, if the surface is singular or does not exist at a sample.
+pub fn sample(scene: &Scene, model: &Model, x: &[f64], nv: usize, nu: usize) -> Result<Samples> {
     let v: Vec<f64> = (0..nv)
         .map(|i| scene.l0 * i as f64 / (nv - 1) as f64)
         .collect();
     let u: Vec<f64> = (0..nu)
         .map(|j| std::f64::consts::TAU * scene.r0 * j as f64 / (nu - 1) as f64)
         .collect();
-    let mut fields: [[Vec<f64>; 3]; 3] = Default::default();
+    let points = model.surface(x, &v)?;
     let mut strains: [Vec<f64>; 6] = Default::default();
     let mut density = Vec::with_capacity(nv);
     let mut surface = Vec::with_capacity(nv * nu * 3);
-    for &vi in &v {
-        let fv = model.fields_at(x, vi);
-        for f in 0..3 {
+    let mut rpz: [[Vec<f64>; 3]; 3] = Default::default();
+    for (p, &vi) in points.iter().zip(&v) {
+        for (f, vals) in [p.r, p.psi, p.z].iter().enumerate() {
             for d in 0..3 {
-                fields[f][d].push(fv[f][d]);
+                rpz[f][d].push(vals[d]);
             }
         }
-        let [r, psi, z] = fv;
-        let jet = Jet {
-            r: r[0],
-            dr: r[1],
-            ddr: r[2],
-            dpsi: psi[1],
-            ddpsi: psi[2],
-            dz: z[1],
-            ddz: z[2],
-        };
-        let frame = Frame::new(jet, scene.r0).ok_or_else(|| {
-            Error::Numerics(format!("the shape is singular at v = {vi:.6} (r = {:.3e}, |(r', z')| = {:.3e}): it has no regular embedding there", r[0], r[1].hypot(z[1])))
+        let frame = Frame::new(p.jet(), scene.r0).ok_or_else(|| {
+            Error::Numerics(format!("the shape is singular at v = {vi:.6} (r = {:.3e}, |(r', z')| = {:.3e}): it has no regular embedding there", p.r[0], p.r[1].hypot(p.z[1])))
         })?;
-        let s: Strains<f64> = frame.strains();
-        for (k, value) in s.to_array().into_iter().enumerate() {
+        for (k, value) in frame.strains().to_array().into_iter().enumerate() {
             strains[k].push(value);
         }
         density.push(energy::density(
@@ -73,19 +65,55 @@ pub fn sample(
             &scene.spontaneous_at(vi),
         ));
         for &uj in &u {
-            let theta = uj / scene.r0 + psi[0];
-            surface.extend_from_slice(&[r[0] * theta.cos(), r[0] * theta.sin(), z[0]]);
+            let theta = uj / scene.r0 + p.psi[0];
+            surface.extend_from_slice(&[p.r[0] * theta.cos(), p.r[0] * theta.sin(), p.z[0]]);
         }
     }
-    let all_finite = strains
+    let [r, psi, z] = rpz;
+    let mut fields = vec![
+        SampledField {
+            name: "r",
+            units: "length",
+            description: "radius r(v)",
+            values: r,
+        },
+        SampledField {
+            name: "psi",
+            units: "rad",
+            description: "rotation psi(v) about the axis",
+            values: psi,
+        },
+        SampledField {
+            name: "z",
+            units: "length",
+            description: "height z(v) along the axis",
+            values: z,
+        },
+    ];
+    if scene.model == ModelKind::Reduced {
+        let gamma = model.dofs().field(x, 0);
+        let mut g: [Vec<f64>; 3] = Default::default();
+        for &vi in &v {
+            let e = model.basis().knots.evaluate(&gamma, vi);
+            (0..3).for_each(|d| g[d].push(e[d]));
+        }
+        fields.push(SampledField {
+            name: "gamma",
+            units: "1",
+            description: "shear gamma(v) along the rods",
+            values: g,
+        });
+    }
+    let all_finite = fields
         .iter()
-        .flatten()
+        .flat_map(|f| f.values.iter().flatten())
+        .chain(strains.iter().flatten())
         .chain(&density)
         .chain(&surface)
         .all(|x| x.is_finite());
     if !all_finite {
         return Err(Error::Numerics(
-            "a sampled strain is not finite: the shape is singular".into(),
+            "a sampled value is not finite: the shape is singular".into(),
         ));
     }
     Ok(Samples {

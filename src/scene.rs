@@ -8,8 +8,36 @@ use crate::minimize::{Method, SolverSettings};
 use serde::Deserialize;
 use std::path::Path;
 
-/// Field indices of the full model: radius `r`, rotation `ψ`, height `z`.
+/// Fields of the full model: radius `r`, rotation `ψ`, height `z`.
 pub const FIELD_NAMES: [&str; 3] = ["r", "psi", "z"];
+/// The field of the reduced model: the shear `γ`.
+pub const REDUCED_FIELD_NAMES: [&str; 1] = ["gamma"];
+
+/// Which model a scene uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ModelKind {
+    /// Three fields `r, ψ, z` and all six energy terms (MODEL.md §1–3).
+    Full,
+    /// Inextensible rods and connectors: the shear `γ` alone (MODEL.md §4).
+    Reduced,
+}
+
+impl ModelKind {
+    /// Whether energy term `k` (in [`crate::energy::TERM_NAMES`] order) exists in
+    /// this model: the reduced model has no stretching terms.
+    pub fn has_term(&self, k: usize) -> bool {
+        *self == ModelKind::Full || k >= 2
+    }
+
+    /// `"full"` or `"reduced"`, as in scene files.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ModelKind::Full => "full",
+            ModelKind::Reduced => "reduced",
+        }
+    }
+}
 
 /// A validated scene.
 #[derive(Clone, Debug, PartialEq)]
@@ -18,6 +46,7 @@ pub struct Scene {
     pub name: String,
     /// The TOML text the scene was read from (stored in every output file).
     pub source: String,
+    pub model: ModelKind,
     /// Reference radius `R0`.
     pub r0: f64,
     /// Reference length `L0`.
@@ -53,8 +82,9 @@ impl Profile {
     }
 }
 
-/// Fixed values at one end: `[r, ψ, z]`, `None` where free.
-pub type End = [Option<f64>; 3];
+/// Fixed values at one end, one per field of the model (`[r, ψ, z]` or `[γ]`),
+/// `None` where free.
+pub type End = Vec<Option<f64>>;
 
 /// Boundary conditions at the base `v = 0` and the top `v = L0`.
 #[derive(Clone, Debug, PartialEq)]
@@ -88,6 +118,7 @@ pub struct OutputSettings {
 #[serde(deny_unknown_fields)]
 struct SceneFile {
     name: Option<String>,
+    model: Option<ModelKind>,
     geometry: GeometryFile,
     moduli: ModuliFile,
     spontaneous: Option<SpontaneousFile>,
@@ -111,9 +142,9 @@ struct GeometryFile {
 struct ModuliFile {
     rho: f64,
     #[serde(rename = "K_rod")]
-    k_rod: f64,
+    k_rod: Option<f64>,
     #[serde(rename = "K_con")]
-    k_con: f64,
+    k_con: Option<f64>,
     #[serde(rename = "B1")]
     b1: f64,
     #[serde(rename = "B2")]
@@ -140,6 +171,7 @@ enum Preset {
     B,
     C,
     D,
+    Cone,
 }
 
 #[derive(Deserialize)]
@@ -151,6 +183,10 @@ struct BoundaryFile {
     r_base: Option<f64>,
     #[serde(rename = "R_top")]
     r_top: Option<f64>,
+    #[serde(rename = "A")]
+    cone_a: Option<f64>,
+    #[serde(rename = "B")]
+    cone_b: Option<f64>,
     base: Option<EndFile>,
     top: Option<EndFile>,
 }
@@ -161,6 +197,7 @@ struct EndFile {
     r: Option<f64>,
     psi: Option<f64>,
     z: Option<f64>,
+    gamma: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -326,11 +363,20 @@ impl Scene {
         let r0 = c.positive("geometry.R0", raw.geometry.r0)?;
         let l0 = c.positive("geometry.L0", raw.geometry.l0)?;
 
+        let model = raw.model.unwrap_or(ModelKind::Full);
         let m = &raw.moduli;
+        let stretch = |key: &str, k: Option<f64>| -> Result<f64> {
+            match (model, k) {
+                (ModelKind::Full, Some(k)) => c.non_negative(key, k),
+                (ModelKind::Full, None) => c.fail(key, "missing: the full model needs both stretching moduli"),
+                (ModelKind::Reduced, None) => Ok(0.0),
+                (ModelKind::Reduced, Some(_)) => c.fail(key, "not used by the reduced model, whose rods and connectors are inextensible: remove it"),
+            }
+        };
         let moduli = Moduli {
             rho: c.positive("moduli.rho", m.rho)?,
-            k_rod: c.non_negative("moduli.K_rod", m.k_rod)?,
-            k_con: c.non_negative("moduli.K_con", m.k_con)?,
+            k_rod: stretch("moduli.K_rod", m.k_rod)?,
+            k_con: stretch("moduli.K_con", m.k_con)?,
             b1: c.non_negative("moduli.B1", m.b1)?,
             b2: c.non_negative("moduli.B2", m.b2)?,
             t: c.non_negative("moduli.T", m.t)?,
@@ -366,7 +412,10 @@ impl Scene {
             )?,
         ];
 
-        let boundary = boundary(&c, &raw.boundary, r0, l0)?;
+        let boundary = match model {
+            ModelKind::Full => boundary(&c, &raw.boundary, r0, l0)?,
+            ModelKind::Reduced => reduced_boundary(&c, &raw.boundary, r0, l0)?,
+        };
 
         let d = &raw.discretization;
         let p = d.p.unwrap_or(3);
@@ -437,6 +486,7 @@ impl Scene {
         Ok(Scene {
             name,
             source: text.to_string(),
+            model,
             r0,
             l0,
             moduli,
@@ -446,6 +496,14 @@ impl Scene {
             solver,
             output,
         })
+    }
+
+    /// Names of the spline fields of the scene's model.
+    pub fn field_names(&self) -> &'static [&'static str] {
+        match self.model {
+            ModelKind::Full => &FIELD_NAMES,
+            ModelKind::Reduced => &REDUCED_FIELD_NAMES,
+        }
     }
 
     /// Spontaneous strains `[κ1*, κ2*, τ*, κ_con*]` at `v`.
@@ -458,6 +516,9 @@ impl Scene {
     /// boundary conditions and discretization (not solver or output settings).
     pub fn differences(&self, other: &Scene) -> Vec<&'static str> {
         let mut d = vec![];
+        if self.model != other.model {
+            d.push("model");
+        }
         if self.r0 != other.r0 || self.l0 != other.l0 {
             d.push("geometry");
         }
@@ -499,20 +560,64 @@ fn key_at(text: &str, pos: usize) -> String {
     }
 }
 
+/// A preset's parameter: required when `needed`, refused when given but unused.
+fn preset_parameter(
+    c: &Checker,
+    preset: &str,
+    key: &str,
+    v: Option<f64>,
+    needed: bool,
+) -> Result<f64> {
+    match (v, needed) {
+        (Some(x), true) => c.finite(key, x),
+        (None, true) => c.fail(key, format!("missing: preset {preset} needs it")),
+        (Some(_), false) => c.fail(key, format!("not used by preset {preset}")),
+        (None, false) => Ok(0.0),
+    }
+}
+
+/// Refuses `base`/`top` keys of fields the model does not have.
+fn refuse_end_keys(c: &Checker, b: &BoundaryFile, keys: &[&str], why: &str) -> Result<()> {
+    for (end, e) in [("base", &b.base), ("top", &b.top)] {
+        let Some(e) = e else { continue };
+        for (key, given) in [
+            ("r", e.r.is_some()),
+            ("psi", e.psi.is_some()),
+            ("z", e.z.is_some()),
+            ("gamma", e.gamma.is_some()),
+        ] {
+            if given && keys.contains(&key) {
+                return c.fail(&format!("boundary.{end}.{key}"), why);
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Boundary conditions of the full model: a preset of MODEL.md §6 or explicit ends.
 fn boundary(c: &Checker, b: &BoundaryFile, r0: f64, l0: f64) -> Result<Boundary> {
     let explicit = b.base.is_some() || b.top.is_some();
+    refuse_end_keys(c, b, &["gamma"], "the shear γ is the unknown of the reduced model: set `model = \"reduced\"`, or fix r, psi, z")?;
+    for (key, given) in [
+        ("boundary.A", b.cone_a.is_some()),
+        ("boundary.B", b.cone_b.is_some()),
+    ] {
+        if given {
+            return c.fail(key, "only used by the reduced model's preset `cone`");
+        }
+    }
     let bc = match b.preset {
         Some(_) if explicit => {
             return c.fail(
                 "boundary",
                 "give either `preset` or explicit `base`/`top` tables, not both",
-            );
+            )
         }
         None if !explicit => {
             return c.fail(
                 "boundary",
                 "missing: give `preset` (a, b, c or d) or explicit `base` and `top` tables",
-            );
+            )
         }
         None => {
             for (key, given) in [
@@ -524,36 +629,32 @@ fn boundary(c: &Checker, b: &BoundaryFile, r0: f64, l0: f64) -> Result<Boundary>
                     return c.fail(key, "only used with a `preset`; with explicit ends give the values in `base`/`top`");
                 }
             }
-            let end =
-                |e: &Option<EndFile>| e.as_ref().map(|e| [e.r, e.psi, e.z]).unwrap_or([None; 3]);
+            let end = |e: &Option<EndFile>| {
+                e.as_ref()
+                    .map(|e| vec![e.r, e.psi, e.z])
+                    .unwrap_or(vec![None; 3])
+            };
             Boundary {
                 base: end(&b.base),
                 top: end(&b.top),
             }
         }
+        Some(Preset::Cone) => {
+            return c.fail(
+                "boundary.preset",
+                "preset `cone` belongs to the reduced model: set `model = \"reduced\"`",
+            )
+        }
         Some(preset) => {
-            let (needs_delta, needs_rb, needs_rt) = match preset {
-                Preset::A => (false, true, false),
-                Preset::B | Preset::C => (true, false, false),
-                Preset::D => (false, true, true),
+            let (name, needs_delta, needs_rb, needs_rt) = match preset {
+                Preset::A => ("a", false, true, false),
+                Preset::B => ("b", true, false, false),
+                Preset::C => ("c", true, false, false),
+                _ => ("d", false, true, true),
             };
-            let name = match preset {
-                Preset::A => "a",
-                Preset::B => "b",
-                Preset::C => "c",
-                Preset::D => "d",
-            };
-            let take = |key: &str, v: Option<f64>, needed: bool| -> Result<f64> {
-                match (v, needed) {
-                    (Some(x), true) => c.finite(key, x),
-                    (None, true) => c.fail(key, format!("missing: preset {name} needs it")),
-                    (Some(_), false) => c.fail(key, format!("not used by preset {name}")),
-                    (None, false) => Ok(0.0),
-                }
-            };
-            let delta = take("boundary.delta", b.delta, needs_delta)?;
-            let rb = take("boundary.R_base", b.r_base, needs_rb)?;
-            let rt = take("boundary.R_top", b.r_top, needs_rt)?;
+            let delta = preset_parameter(c, name, "boundary.delta", b.delta, needs_delta)?;
+            let rb = preset_parameter(c, name, "boundary.R_base", b.r_base, needs_rb)?;
+            let rt = preset_parameter(c, name, "boundary.R_top", b.r_top, needs_rt)?;
             if needs_delta && delta >= l0 {
                 return c.fail("boundary.delta", format!("the compression must be below L0 = {l0} (got {delta}): the ends would meet or cross"));
             }
@@ -565,20 +666,20 @@ fn boundary(c: &Checker, b: &BoundaryFile, r0: f64, l0: f64) -> Result<Boundary>
             }
             match preset {
                 Preset::A => Boundary {
-                    base: [Some(rb), Some(0.0), Some(0.0)],
-                    top: [Some(r0), None, None],
+                    base: vec![Some(rb), Some(0.0), Some(0.0)],
+                    top: vec![Some(r0), None, None],
                 },
                 Preset::B => Boundary {
-                    base: [Some(r0), Some(0.0), Some(0.0)],
-                    top: [Some(r0), None, Some(l0 - delta)],
+                    base: vec![Some(r0), Some(0.0), Some(0.0)],
+                    top: vec![Some(r0), None, Some(l0 - delta)],
                 },
                 Preset::C => Boundary {
-                    base: [Some(r0), Some(0.0), Some(0.5 * delta)],
-                    top: [Some(r0), Some(0.0), Some(l0 - 0.5 * delta)],
+                    base: vec![Some(r0), Some(0.0), Some(0.5 * delta)],
+                    top: vec![Some(r0), Some(0.0), Some(l0 - 0.5 * delta)],
                 },
-                Preset::D => Boundary {
-                    base: [Some(rb), Some(0.0), Some(0.0)],
-                    top: [Some(rt), None, None],
+                _ => Boundary {
+                    base: vec![Some(rb), Some(0.0), Some(0.0)],
+                    top: vec![Some(rt), None, None],
                 },
             }
         }
@@ -610,6 +711,65 @@ fn boundary(c: &Checker, b: &BoundaryFile, r0: f64, l0: f64) -> Result<Boundary>
                 "boundary.top.z",
                 format!("the top must be above the base (z = {zt} at the top, {zb} at the base)"),
             );
+        }
+    }
+    Ok(bc)
+}
+
+/// Boundary conditions of the reduced model: `γ` fixed or free at each end, or the
+/// preset `cone` (thesis Fig. 4.3): `γ² = A(1 − v/L0) + B v/L0` at the ends, i.e.
+/// `γ(0) = √A`, `γ(L0) = √B`, embeddable as a cone iff `|B − A| ≤ 2L0/R0`.
+/// (`ψ(0) = z(0) = 0` by construction, so there is no gauge to fix.)
+fn reduced_boundary(c: &Checker, b: &BoundaryFile, r0: f64, l0: f64) -> Result<Boundary> {
+    refuse_end_keys(
+        c,
+        b,
+        &["r", "psi", "z"],
+        "the reduced model's only field is `gamma` (r, ψ and z follow from it)",
+    )?;
+    for (key, given) in [
+        ("boundary.delta", b.delta.is_some()),
+        ("boundary.R_base", b.r_base.is_some()),
+        ("boundary.R_top", b.r_top.is_some()),
+    ] {
+        if given {
+            return c.fail(
+                key,
+                "not used by the reduced model (its presets: `cone` with A and B)",
+            );
+        }
+    }
+    let explicit = b.base.is_some() || b.top.is_some();
+    let bc = match b.preset {
+        Some(_) if explicit => return c.fail("boundary", "give either `preset` or explicit `base`/`top` tables, not both"),
+        Some(Preset::Cone) => {
+            let a = preset_parameter(c, "cone", "boundary.A", b.cone_a, true)?;
+            let bb = preset_parameter(c, "cone", "boundary.B", b.cone_b, true)?;
+            for (key, x) in [("boundary.A", a), ("boundary.B", bb)] {
+                if x < 0.0 {
+                    return c.fail(key, format!("γ² must be ≥ 0 (got {x})"));
+                }
+            }
+            let limit = 2.0 * l0 / r0;
+            if (bb - a).abs() > limit {
+                return c.fail("boundary.B", format!("the cone is not embeddable: |B − A| = {} exceeds 2 L0/R0 = {limit}", (bb - a).abs()));
+            }
+            Boundary { base: vec![Some(a.sqrt())], top: vec![Some(bb.sqrt())] }
+        }
+        Some(_) => return c.fail("boundary.preset", "presets a–d belong to the full model; the reduced model has `cone` (with A, B) or explicit `gamma` at the ends"),
+        None => {
+            for (key, given) in [("boundary.A", b.cone_a.is_some()), ("boundary.B", b.cone_b.is_some())] {
+                if given {
+                    return c.fail(key, "only used with `preset = \"cone\"`");
+                }
+            }
+            let end = |e: &Option<EndFile>| vec![e.as_ref().and_then(|e| e.gamma)];
+            Boundary { base: end(&b.base), top: end(&b.top) }
+        }
+    };
+    for (end, vals) in [("base", &bc.base), ("top", &bc.top)] {
+        if let Some(x) = vals[0] {
+            c.finite(&format!("boundary.{end}.gamma"), x)?;
         }
     }
     Ok(bc)

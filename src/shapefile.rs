@@ -4,11 +4,11 @@
 
 use crate::energy::TERM_NAMES;
 use crate::error::{Error, Result};
-use crate::full::FullModel;
 use crate::h5::{self, attr_bool, attr_f64, attr_str, attr_u64, dataset, err, mask};
 use crate::minimize::{Relaxation, Status};
+use crate::model::Model;
 use crate::samples::Samples;
-use crate::scene::{Scene, FIELD_NAMES};
+use crate::scene::Scene;
 use std::path::Path;
 
 /// Value of the root attribute `format` of a shape file.
@@ -19,7 +19,7 @@ pub const FORMAT_VERSION: u64 = 1;
 /// Everything a shape file records.
 pub struct ShapeRecord<'a> {
     pub scene: &'a Scene,
-    pub model: &'a FullModel,
+    pub model: &'a Model,
     pub relaxation: &'a Relaxation,
     pub breakdown: [f64; 6],
     pub samples: &'a Samples,
@@ -27,12 +27,16 @@ pub struct ShapeRecord<'a> {
     pub guess: String,
 }
 
-const FIELD_UNITS: [&str; 3] = ["length", "rad", "length"];
-const FIELD_MEANING: [&str; 3] = [
-    "radius r(v)",
-    "rotation psi(v) about the axis",
-    "height z(v) along the axis",
-];
+/// Units and meaning of a model field's coefficients.
+fn field_meta(name: &str) -> (&'static str, &'static str) {
+    match name {
+        "r" => ("length", "radius r(v)"),
+        "psi" => ("rad", "rotation psi(v) about the axis"),
+        "z" => ("length", "height z(v) along the axis"),
+        _ => ("1", "shear gamma(v) along the rods"),
+    }
+}
+
 const STRAIN_META: [(&str, &str, &str); 6] = [
     ("lambda_rod", "1", "rod stretch sqrt(G)"),
     ("lambda_con", "1", "connector stretch D/sqrt(G)"),
@@ -70,7 +74,7 @@ fn fill(file: &hdf5::File, rec: &ShapeRecord) -> hdf5::Result<()> {
     attr_str(file, "pellicle_version", env!("CARGO_PKG_VERSION"))?;
     attr_str(file, "scene", &scene.source)?;
     attr_str(file, "scene_name", &scene.name)?;
-    attr_str(file, "model", "full")?;
+    attr_str(file, "model", scene.model.name())?;
     attr_str(file, "guess", &rec.guess)?;
     attr_f64(file, "energy", rel.energy)?;
 
@@ -91,7 +95,10 @@ fn fill(file: &hdf5::File, rec: &ShapeRecord) -> hdf5::Result<()> {
 
     let energy = file.create_group("energy")?;
     attr_f64(&energy, "total", rel.energy)?;
-    for (name, value) in TERM_NAMES.iter().zip(rec.breakdown) {
+    for (k, (name, value)) in TERM_NAMES.iter().zip(rec.breakdown).enumerate() {
+        if !scene.model.has_term(k) {
+            continue;
+        }
         attr_f64(&energy, name, value)?;
     }
     attr_str(
@@ -101,10 +108,10 @@ fn fill(file: &hdf5::File, rec: &ShapeRecord) -> hdf5::Result<()> {
     )?;
 
     let spline = file.create_group("spline")?;
-    let knots = &model.basis.knots;
+    let knots = &model.basis().knots;
     attr_u64(&spline, "degree", knots.degree as u64)?;
     attr_u64(&spline, "n", knots.n() as u64)?;
-    attr_u64(&spline, "q", model.basis.q as u64)?;
+    attr_u64(&spline, "q", model.basis().q as u64)?;
     dataset(
         &spline,
         "knots",
@@ -116,26 +123,17 @@ fn fill(file: &hdf5::File, rec: &ShapeRecord) -> hdf5::Result<()> {
 
     let coeffs = file.create_group("coefficients")?;
     let fixed = file.create_group("fixed")?;
-    let full = model.dofs.fields_of(&rel.x);
-    for f in 0..3 {
-        let desc = format!(
-            "B-spline coefficients of {} (full array, fixed ones included)",
-            FIELD_MEANING[f]
-        );
-        dataset(
-            &coeffs,
-            FIELD_NAMES[f],
-            &full[f],
-            &[full[f].len()],
-            FIELD_UNITS[f],
-            &desc,
-        )?;
+    let full = model.dofs().fields_of(&rel.x);
+    for (f, name) in scene.field_names().iter().enumerate() {
+        let (units, meaning) = field_meta(name);
+        let desc = format!("B-spline coefficients of {meaning} (full array, fixed ones included)");
+        dataset(&coeffs, name, &full[f], &[full[f].len()], units, &desc)?;
         let m: Vec<u8> = (0..full[f].len())
-            .map(|i| model.dofs.is_fixed(i, f) as u8)
+            .map(|i| model.dofs().is_fixed(i, f) as u8)
             .collect();
         mask(
             &fixed,
-            FIELD_NAMES[f],
+            name,
             &m,
             "1 where the boundary conditions fix the coefficient, 0 where it is free",
         )?;
@@ -151,30 +149,37 @@ fn fill(file: &hdf5::File, rec: &ShapeRecord) -> hdf5::Result<()> {
         "length",
         "uniform grid of the reference rod coordinate v in [0, L0]",
     )?;
-    for f in 0..3 {
-        let name = FIELD_NAMES[f];
+    for field in &s.fields {
+        let (name, units) = (field.name, field.units);
+        let du = |k: &str| {
+            if units == "1" {
+                format!("1/{k}")
+            } else {
+                format!("{units}/{k}")
+            }
+        };
         dataset(
             &samples,
             name,
-            &s.fields[f][0],
+            &field.values[0],
             &[nv],
-            FIELD_UNITS[f],
-            FIELD_MEANING[f],
+            units,
+            field.description,
         )?;
         dataset(
             &samples,
             &format!("d{name}"),
-            &s.fields[f][1],
+            &field.values[1],
             &[nv],
-            &format!("{}/length", FIELD_UNITS[f]),
+            &du("length"),
             &format!("first v-derivative of {name}"),
         )?;
         dataset(
             &samples,
             &format!("dd{name}"),
-            &s.fields[f][2],
+            &field.values[2],
             &[nv],
-            &format!("{}/length^2", FIELD_UNITS[f]),
+            &du("length^2"),
             &format!("second v-derivative of {name}"),
         )?;
     }
@@ -248,7 +253,8 @@ pub fn read_shape(path: &Path) -> Result<SavedShape> {
         &format!("{} (stored scene)", path.display()),
     )?;
     let coeffs = file.group("coefficients").map_err(&e)?;
-    let coefficients = FIELD_NAMES
+    let coefficients = scene
+        .field_names()
         .iter()
         .map(|f| coeffs.dataset(f).and_then(|d| d.read_raw::<f64>()))
         .collect::<hdf5::Result<Vec<_>>>()

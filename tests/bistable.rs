@@ -28,7 +28,7 @@ fn right_and_left_twists_are_mirror_twin_minima_below_the_compressed_state() {
         right.energy,
         left.energy
     );
-    let psi_top = |x: &[f64]| model.fields_at(x, sc.l0)[1][0];
+    let psi_top = |x: &[f64]| model.surface(x, &[sc.l0]).unwrap()[0].psi[0];
     let (pr, pl) = (psi_top(&right.x), psi_top(&left.x));
     println!(
         "end rotations: right {pr:.9}, left {pl:.9}; energies {:.12} {:.12}",

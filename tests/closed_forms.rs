@@ -3,9 +3,9 @@
 
 mod common;
 use common::scene;
-use pellicle::full::full_model;
 use pellicle::guess::Guess;
-use pellicle::landscape::{norm, Landscape};
+use pellicle::landscape::norm;
+use pellicle::model::Model;
 use std::f64::consts::PI;
 
 /// A scene with the ends fixed to a helix `r = R0, ψ = a v, z = b v` (and all six moduli on).
@@ -22,9 +22,9 @@ fn helix_scene(r0: f64, l0: f64, a: f64, b: f64, spont: &str) -> pellicle::scene
 fn reference_cylinder_is_stress_free() {
     for (r0, l0) in [(1.0, 4.0), (0.6, 2.5), (2.0, 7.0)] {
         let sc = helix_scene(r0, l0, 0.0, 1.0, "");
-        let model = full_model(&sc);
+        let model = Model::new(&sc);
         let x = common::start(&sc, &model, &Guess::Cylinder);
-        let (e, g) = model.gradient(&x).unwrap();
+        let (e, g) = model.landscape().gradient(&x).unwrap();
         // Energy scale of a unit strain: ρ · 2πR0 L0 · (largest modulus).
         let scale = sc.moduli.rho * 2.0 * PI * r0 * l0 * 70.0;
         assert!(e.abs() < 1e-15 * scale, "R0 = {r0}: energy {e}");
@@ -32,7 +32,7 @@ fn reference_cylinder_is_stress_free() {
         assert!(model.breakdown(&x).unwrap().iter().all(|t| t.abs() < 1e-13));
         for i in 0..=50 {
             let v = l0 * i as f64 / 50.0;
-            let s = model.strains_at(&x, v).unwrap().to_array();
+            let s = model.strains(&x, &[v]).unwrap()[0].to_array();
             let expect = [1.0, 1.0, 0.0, 0.0, 0.0, -1.0 / r0];
             for (got, want) in s.iter().zip(expect) {
                 assert!((got - want).abs() < 1e-13, "R0 = {r0}, v = {v}: {s:?}");
@@ -54,7 +54,7 @@ fn helix_strains_and_energy_match_closed_forms() {
             sp[0], sp[1], sp[2], sp[3]
         );
         let sc = helix_scene(r0, l0, a, b, &spont);
-        let model = full_model(&sc);
+        let model = Model::new(&sc);
         // The linear "compressed" guess between the helix's end values is the helix itself.
         let x = common::start(&sc, &model, &Guess::Compressed);
         let g: f64 = r0 * r0 * a * a + b * b;
@@ -68,7 +68,7 @@ fn helix_strains_and_energy_match_closed_forms() {
         ];
         for i in 0..=40 {
             let v = l0 * i as f64 / 40.0;
-            let s = model.strains_at(&x, v).unwrap().to_array();
+            let s = model.strains(&x, &[v]).unwrap()[0].to_array();
             for (got, want) in s.iter().zip(strains) {
                 assert!(
                     (got - want).abs() < 1e-12 * (1.0 + want.abs()),
@@ -84,7 +84,7 @@ fn helix_strains_and_energy_match_closed_forms() {
             + 0.5 * m.t * (strains[4] - sp[2]).powi(2)
             + 0.5 * m.b_con * (strains[5] - sp[3]).powi(2);
         let exact = m.rho * 2.0 * PI * r0 * l0 * w;
-        let e = model.energy(&x).unwrap();
+        let e = model.landscape().energy(&x).unwrap();
         assert!(
             (e - exact).abs() < 1e-12 * exact,
             "R0 = {r0}, a = {a}, b = {b}: {e} vs {exact}"
@@ -103,10 +103,10 @@ fn uniform_compression_has_only_rod_stretch() {
             "[geometry]\nR0 = {r0}\nL0 = {l0}\n[moduli]\nrho = {rho}\nK_rod = {k_rod}\nK_con = 30.0\nB1 = 1.0\nB2 = 2.0\nT = 1.0\nB_con = 1.0\n\
              [boundary]\npreset = \"b\"\ndelta = {delta}\n[discretization]\nn = 12\n"
         ));
-        let model = full_model(&sc);
+        let model = Model::new(&sc);
         let x = common::start(&sc, &model, &Guess::Compressed);
         let exact = rho * 2.0 * PI * r0 * l0 * k_rod / 2.0 * (delta / l0).powi(2);
-        let (e, g) = model.gradient(&x).unwrap();
+        let (e, g) = model.landscape().gradient(&x).unwrap();
         assert!((e - exact).abs() < 1e-12 * exact, "{e} vs {exact}");
         let terms = model.breakdown(&x).unwrap();
         assert!((terms[0] - exact).abs() < 1e-12 * exact);
@@ -125,7 +125,7 @@ fn a_term_with_zero_modulus_contributes_exactly_nothing() {
     let text = "[geometry]\nR0 = 1.0\nL0 = 4.0\n[moduli]\nrho = 1.0\nK_rod = 0.0\nK_con = 10.0\nB1 = 0.0\nB2 = 2.0\nT = 0.0\nB_con = 1.0\n\
                 [boundary]\npreset = \"b\"\ndelta = 0.5\n[discretization]\nn = 10\n";
     let sc = scene(text);
-    let model = full_model(&sc);
+    let model = Model::new(&sc);
     let mut x = common::start(&sc, &model, &Guess::Twist(1.0));
     x.iter_mut()
         .enumerate()
@@ -134,6 +134,7 @@ fn a_term_with_zero_modulus_contributes_exactly_nothing() {
     assert_eq!([t[0], t[2], t[4]], [0.0, 0.0, 0.0]);
     assert!(t[1] > 0.0 && t[3] > 0.0 && t[5] > 0.0, "{t:?}");
     assert!(
-        (t.iter().sum::<f64>() - model.energy(&x).unwrap()).abs() < 1e-13 * t.iter().sum::<f64>()
+        (t.iter().sum::<f64>() - model.landscape().energy(&x).unwrap()).abs()
+            < 1e-13 * t.iter().sum::<f64>()
     );
 }

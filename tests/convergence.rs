@@ -3,10 +3,9 @@
 
 mod common;
 use common::{default_scene, relax};
-use pellicle::full::full_model;
 use pellicle::guess::Guess;
-use pellicle::landscape::Landscape;
 use pellicle::minimize::Status;
+use pellicle::model::Model;
 
 #[test]
 fn minimum_energy_converges_at_least_at_third_order_in_n() {
@@ -37,11 +36,11 @@ fn minimum_energy_converges_at_least_at_third_order_in_n() {
 fn more_gauss_points_than_p_plus_1_change_a_fixed_shape_by_less_than_1e_8() {
     let sc = default_scene(16);
     let (model, rel) = relax(&sc, Guess::Twist(2.0));
-    let e4 = model.energy(&rel.x).unwrap();
+    let e4 = model.landscape().energy(&rel.x).unwrap();
     for q in [5, 6, 8, 12] {
         let mut sq = sc.clone();
         sq.discretization.q = q;
-        let e = full_model(&sq).energy(&rel.x).unwrap();
+        let e = Model::new(&sq).landscape().energy(&rel.x).unwrap();
         println!(
             "q = {q:2}: energy {e:.15} (relative change {:.2e})",
             (e - e4).abs() / e4

@@ -3,9 +3,8 @@
 
 mod common;
 use common::{scene, Rng};
-use pellicle::full::full_model;
 use pellicle::guess::Guess;
-use pellicle::landscape::Landscape;
+use pellicle::model::Model;
 
 /// A scene with all six terms, non-default spontaneous strains (one a table) and
 /// explicit boundary conditions that leave `r` free at the top.
@@ -42,9 +41,9 @@ p = 3
 }
 
 /// A random perturbation (amplitude `amp`) of a twisted, compressed shape.
-fn random_shape(seed: u64, amp: f64) -> (pellicle::full::FullModel, Vec<f64>) {
+fn random_shape(seed: u64, amp: f64) -> (Model, Vec<f64>) {
     let sc = rich_scene();
-    let model = full_model(&sc);
+    let model = Model::new(&sc);
     let mut x = common::start(&sc, &model, &Guess::Twist(0.8));
     let mut rng = Rng(seed);
     for xi in x.iter_mut() {
@@ -62,8 +61,8 @@ fn rel(a: f64, b: f64, floor: f64) -> f64 {
 fn gradient_matches_central_differences() {
     for seed in 1..=4 {
         let (model, x) = random_shape(seed, 0.08);
-        let (e, g) = model.gradient(&x).expect("admissible shape");
-        assert!((e - model.energy(&x).unwrap()).abs() <= 1e-13 * e.abs());
+        let (e, g) = model.landscape().gradient(&x).expect("admissible shape");
+        assert!((e - model.landscape().energy(&x).unwrap()).abs() <= 1e-13 * e.abs());
         let gmax = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let mut worst = 0.0f64;
         for i in 0..x.len() {
@@ -71,7 +70,9 @@ fn gradient_matches_central_differences() {
             let (mut xp, mut xm) = (x.clone(), x.clone());
             xp[i] += h;
             xm[i] -= h;
-            let fd = (model.energy(&xp).unwrap() - model.energy(&xm).unwrap()) / (2.0 * h);
+            let fd = (model.landscape().energy(&xp).unwrap()
+                - model.landscape().energy(&xm).unwrap())
+                / (2.0 * h);
             worst = worst.max(rel(g[i], fd, 1e-3 * gmax));
         }
         println!("seed {seed}: worst relative gradient error {worst:.2e}");
@@ -86,8 +87,8 @@ fn gradient_matches_central_differences() {
 fn hessian_matches_central_differences_of_the_gradient() {
     for seed in 11..=13 {
         let (model, x) = random_shape(seed, 0.08);
-        let (e, g, hess) = model.hessian(&x).expect("admissible shape");
-        let (e2, g2) = model.gradient(&x).unwrap();
+        let (e, g, hess) = model.landscape().hessian(&x).expect("admissible shape");
+        let (e2, g2) = model.landscape().gradient(&x).unwrap();
         assert!((e - e2).abs() <= 1e-13 * e.abs());
         assert!(g
             .iter()
@@ -102,8 +103,8 @@ fn hessian_matches_central_differences_of_the_gradient() {
             xp[j] += h;
             xm[j] -= h;
             let (gp, gm) = (
-                model.gradient(&xp).unwrap().1,
-                model.gradient(&xm).unwrap().1,
+                model.landscape().gradient(&xp).unwrap().1,
+                model.landscape().gradient(&xm).unwrap().1,
             );
             for i in 0..x.len() {
                 let fd = (gp[i] - gm[i]) / (2.0 * h);

@@ -3,8 +3,7 @@
 
 mod common;
 use common::{scene, Rng};
-use pellicle::full::full_model;
-use pellicle::landscape::Landscape;
+use pellicle::model::Model;
 
 fn explicit_scene(psi_base: f64, spont: &str) -> pellicle::scene::Scene {
     scene(&format!(
@@ -14,9 +13,9 @@ fn explicit_scene(psi_base: f64, spont: &str) -> pellicle::scene::Scene {
 }
 
 /// A random shape near the reference cylinder: full coefficient arrays `[r, ψ, z]`.
-fn random_coefficients(model: &pellicle::full::FullModel, seed: u64) -> Vec<Vec<f64>> {
+fn random_coefficients(model: &Model, seed: u64) -> Vec<Vec<f64>> {
     let mut rng = Rng(seed);
-    let g = model.basis.knots.greville();
+    let g = model.basis().knots.greville();
     vec![
         g.iter().map(|_| 1.2 + 0.15 * rng.next()).collect(),
         g.iter().map(|v| 0.4 * v + 0.3 * rng.next()).collect(),
@@ -27,7 +26,7 @@ fn random_coefficients(model: &pellicle::full::FullModel, seed: u64) -> Vec<Vec<
 #[test]
 fn mirror_symmetry_with_default_spontaneous_strains() {
     let sc = explicit_scene(0.0, "");
-    let model = full_model(&sc);
+    let model = Model::new(&sc);
     for seed in 1..=5 {
         let c = random_coefficients(&model, seed);
         let mirrored = vec![
@@ -36,8 +35,11 @@ fn mirror_symmetry_with_default_spontaneous_strains() {
             c[2].clone(),
         ];
         let (e, em) = (
-            model.energy(&model.dofs.free_of(&c)).unwrap(),
-            model.energy(&model.dofs.free_of(&mirrored)).unwrap(),
+            model.landscape().energy(&model.dofs().free_of(&c)).unwrap(),
+            model
+                .landscape()
+                .energy(&model.dofs().free_of(&mirrored))
+                .unwrap(),
         );
         assert!((e - em).abs() <= 1e-13 * e, "seed {seed}: {e} vs {em}");
         // and it is not trivially even: the shape is twisted
@@ -48,7 +50,7 @@ fn mirror_symmetry_with_default_spontaneous_strains() {
 #[test]
 fn mirror_symmetry_is_broken_by_a_spontaneous_twist() {
     let sc = explicit_scene(0.0, "[spontaneous]\ntau = 0.2\n");
-    let model = full_model(&sc);
+    let model = Model::new(&sc);
     let c = random_coefficients(&model, 7);
     let mirrored = vec![
         c[0].clone(),
@@ -56,8 +58,11 @@ fn mirror_symmetry_is_broken_by_a_spontaneous_twist() {
         c[2].clone(),
     ];
     let (e, em) = (
-        model.energy(&model.dofs.free_of(&c)).unwrap(),
-        model.energy(&model.dofs.free_of(&mirrored)).unwrap(),
+        model.landscape().energy(&model.dofs().free_of(&c)).unwrap(),
+        model
+            .landscape()
+            .energy(&model.dofs().free_of(&mirrored))
+            .unwrap(),
     );
     assert!(
         (e - em).abs() > 1e-6 * e,
@@ -69,8 +74,8 @@ fn mirror_symmetry_is_broken_by_a_spontaneous_twist() {
 fn rotation_about_the_axis_leaves_the_energy_unchanged() {
     for c_shift in [0.37, -2.1, 10.0] {
         let (a, b) = (
-            full_model(&explicit_scene(0.0, "")),
-            full_model(&explicit_scene(c_shift, "")),
+            Model::new(&explicit_scene(0.0, "")),
+            Model::new(&explicit_scene(c_shift, "")),
         );
         let c = random_coefficients(&a, 3);
         let shifted = vec![
@@ -79,8 +84,8 @@ fn rotation_about_the_axis_leaves_the_energy_unchanged() {
             c[2].clone(),
         ];
         let (e, es) = (
-            a.energy(&a.dofs.free_of(&c)).unwrap(),
-            b.energy(&b.dofs.free_of(&shifted)).unwrap(),
+            a.landscape().energy(&a.dofs().free_of(&c)).unwrap(),
+            b.landscape().energy(&b.dofs().free_of(&shifted)).unwrap(),
         );
         assert!((e - es).abs() <= 1e-13 * e, "shift {c_shift}: {e} vs {es}");
     }

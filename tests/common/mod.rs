@@ -2,9 +2,9 @@
 #![allow(dead_code)]
 
 use argmin::core::observers::Observe;
-use pellicle::full::{full_model, FullModel};
 use pellicle::guess::{self, Guess};
 use pellicle::minimize::{self, LbfgsState, NewtonState, Relaxation};
+use pellicle::model::Model;
 use pellicle::scene::Scene;
 
 /// A scene from TOML text.
@@ -47,17 +47,15 @@ impl Observe<NewtonState> for Quiet {}
 impl Observe<LbfgsState> for Quiet {}
 
 /// The free coefficients of `guess` in `scene`.
-pub fn start(scene: &Scene, model: &FullModel, guess: &Guess) -> Vec<f64> {
-    model
-        .dofs
-        .free_of(&guess::coefficients(scene, model, guess).unwrap())
+pub fn start(scene: &Scene, model: &Model, guess: &Guess) -> Vec<f64> {
+    guess::start(scene, model, guess).unwrap()
 }
 
 /// Relaxes `scene` from `guess` with the scene's solver settings.
-pub fn relax(scene: &Scene, guess: Guess) -> (FullModel, Relaxation) {
-    let model = full_model(scene);
+pub fn relax(scene: &Scene, guess: Guess) -> (Model, Relaxation) {
+    let model = Model::new(scene);
     let x0 = start(scene, &model, &guess);
-    let rel = minimize::relax(&model, x0, &scene.solver, None::<Quiet>).unwrap();
+    let rel = minimize::relax(model.landscape(), x0, &scene.solver, None::<Quiet>).unwrap();
     (model, rel)
 }
 

@@ -1,0 +1,222 @@
+//! The two pellicle models behind one interface: a local kinematics maps the spline
+//! fields' values at a point to the jet `(r, r', r'', ψ', ψ'', z', z'')`, and the one
+//! strain and energy code does the rest.
+
+use crate::assembly::{Density, SplineLandscape};
+use crate::bspline::{Basis, Knots};
+use crate::dofs::Dofs;
+use crate::energy::{self, Moduli, Spontaneous};
+use crate::error::{Error, Result};
+use crate::full::full_model;
+use crate::landscape::Landscape;
+use crate::reduced::{self, reduced_model};
+use crate::scene::{ModelKind, Scene};
+use crate::strain::{Frame, Jet, Scalar, Strains};
+
+/// How a model's `M` local variables (field values and derivatives at a point)
+/// determine the jet of the surface.
+pub trait Kinematics<const M: usize>: Sync + Clone {
+    /// What local variable `j` is: `(field, derivative order)`.
+    const VARIABLES: [(usize, usize); M];
+
+    /// The jet at local values `y` on a pellicle of reference radius `r0`, or `None`
+    /// where no surface exists.
+    fn jet<T: Scalar>(&self, r0: f64, y: [T; M]) -> Option<Jet<T>>;
+}
+
+/// The pellicle energy density of a kinematics: `w` of MODEL.md §3 on its jet.
+#[derive(Clone, Debug)]
+pub struct PellicleDensity<K> {
+    pub kinematics: K,
+    pub r0: f64,
+    pub moduli: Moduli,
+    /// Spontaneous strains at each quadrature point.
+    pub spontaneous: Vec<Spontaneous>,
+}
+
+impl<K: Kinematics<M>, const M: usize> Density<M> for PellicleDensity<K> {
+    fn variables(&self) -> [(usize, usize); M] {
+        K::VARIABLES
+    }
+
+    fn eval<T: Scalar>(&self, point: usize, y: [T; M]) -> Option<T> {
+        let frame = Frame::new(self.kinematics.jet(self.r0, y)?, self.r0)?;
+        Some(energy::density(
+            &frame,
+            &self.moduli,
+            &self.spontaneous[point],
+        ))
+    }
+}
+
+/// The landscape of a pellicle model.
+pub type Pellicle<K, const M: usize> = SplineLandscape<PellicleDensity<K>, M>;
+
+/// Builds the landscape of `scene` for `kinematics` with `fields` spline fields,
+/// with `moduli` (the reduced model zeroes the stretching ones): the basis, the end
+/// coefficients the boundary conditions fix, and the prefactor `ρ · 2πR0`.
+pub fn build<K: Kinematics<M>, const M: usize>(
+    scene: &Scene,
+    kinematics: K,
+    fields: usize,
+    moduli: Moduli,
+) -> Pellicle<K, M> {
+    let d = scene.discretization;
+    let basis = Basis::new(Knots::clamped(d.n, d.p, scene.l0), d.q);
+    let n = d.n;
+    let bc = scene.boundary.clone();
+    let dofs = Dofs::new(n, fields, |i, f| match i {
+        0 => bc.base[f],
+        _ if i == n - 1 => bc.top[f],
+        _ => None,
+    });
+    let spontaneous = basis.v.iter().map(|v| scene.spontaneous_at(*v)).collect();
+    SplineLandscape {
+        basis,
+        dofs,
+        density: PellicleDensity {
+            kinematics,
+            r0: scene.r0,
+            moduli,
+            spontaneous,
+        },
+        prefactor: scene.moduli.rho * 2.0 * std::f64::consts::PI * scene.r0,
+    }
+}
+
+impl<K: Kinematics<M>, const M: usize> Pellicle<K, M> {
+    /// Each of the six energy terms integrated over the surface (energy units), or
+    /// `None` if the shape is inadmissible at a quadrature point.
+    pub fn breakdown(&self, x: &[f64]) -> Option<[f64; 6]> {
+        let d = &self.density;
+        let mut out = [0.0; 6];
+        for (k, y) in self.local_values(x).into_iter().enumerate() {
+            let frame = Frame::new(d.kinematics.jet(d.r0, y)?, d.r0)?;
+            let t = energy::terms(&frame, &d.moduli, &d.spontaneous[k]);
+            for (o, t) in out.iter_mut().zip(t) {
+                *o += self.prefactor * self.basis.weight[k] * t;
+            }
+        }
+        out.iter().all(|x| x.is_finite()).then_some(out)
+    }
+}
+
+/// The surface at one `v`: `[value, first, second derivative]` of `r`, `ψ` and `z`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SurfacePoint {
+    pub r: [f64; 3],
+    pub psi: [f64; 3],
+    pub z: [f64; 3],
+}
+
+impl SurfacePoint {
+    /// The jet the strains need.
+    pub fn jet(&self) -> Jet<f64> {
+        Jet {
+            r: self.r[0],
+            dr: self.r[1],
+            ddr: self.r[2],
+            dpsi: self.psi[1],
+            ddpsi: self.psi[2],
+            dz: self.z[1],
+            ddz: self.z[2],
+        }
+    }
+}
+
+/// A scene's model.
+#[derive(Clone, Debug)]
+pub enum Model {
+    Full(crate::full::FullModel),
+    Reduced(crate::reduced::ReducedModel),
+}
+
+impl Model {
+    /// The model `scene` asks for.
+    pub fn new(scene: &Scene) -> Self {
+        match scene.model {
+            ModelKind::Full => Model::Full(full_model(scene)),
+            ModelKind::Reduced => Model::Reduced(reduced_model(scene)),
+        }
+    }
+
+    /// The energy landscape of the free coefficients.
+    pub fn landscape(&self) -> &dyn Landscape {
+        match self {
+            Model::Full(m) => m,
+            Model::Reduced(m) => m,
+        }
+    }
+
+    /// Which coefficients are free.
+    pub fn dofs(&self) -> &Dofs {
+        match self {
+            Model::Full(m) => &m.dofs,
+            Model::Reduced(m) => &m.dofs,
+        }
+    }
+
+    /// The B-spline basis of every field.
+    pub fn basis(&self) -> &Basis {
+        match self {
+            Model::Full(m) => &m.basis,
+            Model::Reduced(m) => &m.basis,
+        }
+    }
+
+    /// Each energy term integrated over the surface.
+    pub fn breakdown(&self, x: &[f64]) -> Option<[f64; 6]> {
+        match self {
+            Model::Full(m) => m.breakdown(x),
+            Model::Reduced(m) => m.breakdown(x),
+        }
+    }
+
+    /// Refuses a shape that does not exist: for the reduced model, one with
+    /// `R0|γγ'| ≥ 1` at a quadrature point (the error gives the worst `v` and value).
+    pub fn check_admissible(&self, x: &[f64]) -> Result<()> {
+        match self {
+            Model::Full(m) => m.energy(x).map(|_| ()).ok_or_else(|| {
+                Error::Numerics(
+                    "the shape is singular (r ≤ 0 or r'² + z'² = 0 at a quadrature point)".into(),
+                )
+            }),
+            Model::Reduced(m) => reduced::check_embeddable(m, x),
+        }
+    }
+
+    /// The surface at the increasing parameters `vs` (for the reduced model `ψ` and
+    /// `z` are integrated from `ψ(0) = z(0) = 0`, see [`reduced::surface_points`]).
+    pub fn surface(&self, x: &[f64], vs: &[f64]) -> Result<Vec<SurfacePoint>> {
+        match self {
+            Model::Full(m) => {
+                let c = m.dofs.fields_of(x);
+                Ok(vs
+                    .iter()
+                    .map(|&v| {
+                        let [r, psi, z] = std::array::from_fn(|f| m.basis.knots.evaluate(&c[f], v));
+                        SurfacePoint { r, psi, z }
+                    })
+                    .collect())
+            }
+            Model::Reduced(m) => reduced::surface_points(m, x, vs),
+        }
+    }
+
+    /// The strains at the increasing parameters `vs`.
+    pub fn strains(&self, x: &[f64], vs: &[f64]) -> Result<Vec<Strains<f64>>> {
+        let r0 = match self {
+            Model::Full(m) => m.density.r0,
+            Model::Reduced(m) => m.density.r0,
+        };
+        self.surface(x, vs)?
+            .iter()
+            .zip(vs)
+            .map(|(p, v)| {
+                Frame::new(p.jet(), r0)
+                    .map(|f| f.strains())
+                    .ok_or_else(|| Error::Numerics(format!("the shape is singular at v = {v}")))
+            })
+            .collect()
+    }
+}
