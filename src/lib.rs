@@ -8,6 +8,7 @@
 pub mod assembly;
 pub mod banded;
 pub mod bspline;
+pub mod compare;
 pub mod dofs;
 pub mod energy;
 pub mod error;

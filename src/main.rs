@@ -6,7 +6,7 @@ use pellicle::guess::{self, Guess};
 use pellicle::minimize::{self, Status};
 use pellicle::model::Model;
 use pellicle::progress::Spinner;
-use pellicle::scene::Scene;
+use pellicle::scene::{ModelKind, Scene};
 use pellicle::{report, samples, shapefile};
 use std::io::Write;
 use std::path::PathBuf;
@@ -40,6 +40,37 @@ enum Command {
         #[arg(short, long)]
         output: Option<PathBuf>,
     },
+    /// Compare the full model with stiff stretching against the reduced model.
+    ///
+    /// SCENE is a reduced scene with γ fixed at both ends; for each K the full
+    /// family-d scene with R_base = R0√(1+γ₀²), R_top = R0√(1+γ_L²) and
+    /// K_rod = K_con = K is relaxed from the reduced minimum. Prints a table.
+    Compare {
+        /// Reduced scene file (TOML), e.g. configs/reduced-d.toml.
+        scene: PathBuf,
+        /// Stiffnesses K, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "1e2,1e3,1e4,1e5,1e6")]
+        k: Vec<f64>,
+    },
+}
+
+fn compare(scene_path: &PathBuf, ks: &[f64]) -> Result<ExitCode> {
+    let scene = Scene::load(scene_path)?;
+    if scene.model != ModelKind::Reduced {
+        return Err(Error::Scene {
+            file: scene_path.display().to_string(),
+            key: "model".into(),
+            reason: "the comparison starts from a reduced scene (model = \"reduced\")".into(),
+        });
+    }
+    if let Some(k) = ks.iter().find(|k| !(**k > 0.0) || !k.is_finite()) {
+        return Err(Error::Numerics(format!(
+            "--k: every stiffness must be a finite number > 0 (got {k})"
+        )));
+    }
+    let rows = pellicle::compare::full_versus_reduced(&scene, ks)?;
+    let _ = write!(std::io::stdout(), "{}", pellicle::compare::table(&rows));
+    Ok(ExitCode::SUCCESS)
 }
 
 fn relax(scene_path: &PathBuf, guess: &str, output: Option<PathBuf>) -> Result<ExitCode> {
@@ -104,6 +135,7 @@ fn main() -> ExitCode {
             guess,
             output,
         } => relax(&scene, &guess, output),
+        Command::Compare { scene, k } => compare(&scene, &k),
     };
     result.unwrap_or_else(|e| {
         eprintln!("error: {e}");

@@ -78,15 +78,31 @@ pub fn check_embeddable(model: &ReducedModel, x: &[f64]) -> Result<()> {
     Ok(())
 }
 
-/// The surface at increasing `vs` (from `v = vs[0] ≥ 0`): `r` and the derivatives from
-/// the jet, `ψ(v) = ∫₀^v ψ'` and `z(v) = ∫₀^v z'` by adaptive Gauss–Kronrod between
-/// successive points to [`INTEGRATION_TOL`]` · L0` each.
+/// The surface at increasing `vs` (from `v = vs[0] ≥ 0`) of the spline shape with
+/// free coefficients `x`: see [`reconstruct`].
 pub fn surface_points(model: &ReducedModel, x: &[f64], vs: &[f64]) -> Result<Vec<SurfacePoint>> {
-    let r0 = model.density.r0;
     let knots = &model.basis.knots;
     let gamma = model.dofs.field(x, 0);
+    reconstruct(
+        model.density.r0,
+        knots.length(),
+        |v| knots.evaluate(&gamma, v),
+        vs,
+    )
+}
+
+/// The surface of shear `γ(v)` (given with `γ'` and `γ''` by `gamma`) at increasing
+/// `vs`: `r` and all derivatives from the jet; `ψ(v) = ∫₀^v ψ'` and `z(v) = ∫₀^v z'`
+/// by adaptive Gauss–Kronrod between successive points, each piece to an error
+/// estimate of [`INTEGRATION_TOL`]` · l0`.
+pub fn reconstruct(
+    r0: f64,
+    l0: f64,
+    gamma: impl Fn(f64) -> [f64; 3],
+    vs: &[f64],
+) -> Result<Vec<SurfacePoint>> {
     let jet_at = |v: f64| {
-        let [g, dg, ddg] = knots.evaluate(&gamma, v);
+        let [g, dg, ddg] = gamma(v);
         Reduced.jet(r0, [g, dg, ddg]).ok_or_else(|| {
             Error::Numerics(format!(
                 "the shear has no embedding at v = {v:.6}: R0|γγ'| = {:.6} ≥ 1",
@@ -94,10 +110,11 @@ pub fn surface_points(model: &ReducedModel, x: &[f64], vs: &[f64]) -> Result<Vec
             ))
         })
     };
-    let tol = INTEGRATION_TOL * knots.length();
+    let tol = INTEGRATION_TOL * l0;
     let integral = |a: f64, b: f64, pick: fn(&Jet<f64>) -> f64| {
-        gauss::adaptive(|v| jet_at(v).map(|j| pick(&j)).unwrap_or(f64::NAN), a, b, tol)
-            .ok_or_else(|| Error::Numerics(format!("the integral of ψ' or z' on [{a:.6}, {b:.6}] did not converge (the shear is at its embeddability limit there)")))
+        gauss::adaptive(|v| jet_at(v).map(|j| pick(&j)).unwrap_or(f64::NAN), a, b, tol).ok_or_else(|| {
+            Error::Numerics(format!("the integral of ψ' or z' on [{a:.6}, {b:.6}] did not converge (the shear is at its embeddability limit there)"))
+        })
     };
     let (mut psi, mut z, mut prev) = (0.0, 0.0, 0.0);
     let mut out = Vec::with_capacity(vs.len());

@@ -168,6 +168,12 @@ impl<T: Scalar> Frame<T> {
             / (gg * self.d * self.d)
     }
 
+    /// Gaussian curvature `K = (e g − f²)/(E G − F²)` from the fundamental forms.
+    pub fn gaussian_curvature(&self) -> T {
+        let (e, f) = (self.e_second(), self.f_second());
+        (e * self.g_second - f * f) / (self.d * self.d)
+    }
+
     /// All six strains.
     pub fn strains(&self) -> Strains<T> {
         Strains {

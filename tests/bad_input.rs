@@ -347,3 +347,49 @@ fn exit_status_says_whether_the_result_is_a_minimum() {
     assert_eq!(run.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&run.stdout).contains("iteration cap reached"));
 }
+
+#[test]
+fn reduced_scenes_refuse_what_the_reduced_model_does_not_have() {
+    let red = include_str!("../configs/reduced-d.toml");
+    Scene::from_toml(red, "r", "r.toml").unwrap();
+    assert_refused(
+        &red.replace("B_con = 1.0", "B_con = 1.0\nK_rod = 100.0"),
+        "moduli.K_rod",
+        "not used by the reduced model",
+    );
+    assert_refused(
+        &red.replace("gamma = 0.4", "gamma = 0.4\nr = 1.0"),
+        "boundary.base.r",
+        "only field is `gamma`",
+    );
+    assert_refused(
+        &red.replace(
+            "[boundary.base]\ngamma = 0.4\n\n[boundary.top]\ngamma = 1.0",
+            "[boundary]\npreset = \"b\"\ndelta = 0.5",
+        ),
+        "boundary.delta",
+        "not used by the reduced model",
+    );
+    assert_refused(
+        &red.replace(
+            "[boundary.base]\ngamma = 0.4\n\n[boundary.top]\ngamma = 1.0",
+            "[boundary]\npreset = \"cone\"\nA = -0.1\nB = 1.0",
+        ),
+        "boundary.A",
+        "≥ 0",
+    );
+    // and the full model refuses the reduced model's keys
+    assert_refused(
+        &GOOD.replace(
+            "preset = \"b\"\ndelta = 0.5",
+            "preset = \"cone\"\nA = 0.1\nB = 0.2",
+        ),
+        "boundary.A",
+        "reduced model",
+    );
+    assert_refused(
+        &GOOD.replace("K_con = 100.0\n", ""),
+        "moduli.K_con",
+        "missing",
+    );
+}

@@ -192,6 +192,16 @@ where
         }
     };
     let (min_eigenvalue, max_abs_eigenvalue) = hessian_spectrum(landscape, &x)?;
+    // Say what limits a stalled run: the conditioning of the Hessian sets the
+    // gradient norm that double precision can reach.
+    let status = match status {
+        Status::NoProgress(why) => Status::NoProgress(format!(
+            "{why}; |grad| = {gradient_norm:.3e} > {:.1e} with Hessian condition number {:.1e}",
+            settings.gradient_tol,
+            max_abs_eigenvalue / min_eigenvalue.abs().max(f64::MIN_POSITIVE)
+        )),
+        other => other,
+    };
     Ok(Relaxation {
         x,
         energy,

@@ -101,7 +101,7 @@ impl<L: Landscape + ?Sized> Solver<LandscapeProblem<'_, L>, NewtonState> for New
                 }
             }
         };
-        if !(rho > 0.25) {
+        if !accept || !(rho > 0.25) {
             self.radius = 0.25 * pnorm.max(f64::MIN_POSITIVE).min(self.radius);
         } else if rho > 0.75 && pnorm >= 0.9 * self.radius {
             self.radius = (2.0 * self.radius).min(self.max_radius);
