@@ -9,7 +9,7 @@ Draws to one PNG (default: FILE with a .png suffix):
     around each hoop);
   * the strain profiles against `samples/v`: the stretches (lambda_rod,
     lambda_con), the curvatures and twist (kappa1, kappa2, tau, kappa_con),
-    and the shape fields (r, psi, z).
+    and the shape fields (r, psi, z, and the shear gamma for the reduced model).
 
 Exits with status 1 and a message if FILE is not a pellicle shape file.
 """
@@ -76,7 +76,9 @@ def plot_profiles(axes, f):
     """One panel per entry of PANELS, each field against v."""
     v = f["samples/v"]
     for ax, (title, names) in zip(axes, PANELS):
-        for name in names:
+        for name in names + (["gamma"] if title == "shape fields" else []):
+            if name not in f["samples"]:
+                continue  # gamma exists only for the reduced model
             ds = f["samples"][name]
             ax.plot(v[()], ds[()], label=f"{name} [{ds.attrs['units']}]")
         ax.set_title(title, fontsize="medium")

@@ -135,3 +135,33 @@ def test_plot_rejects_foreign_hdf5(tmp_path):
     assert run.returncode == 1
     assert "not a pellicle shape file" in run.stderr
     assert not path.with_suffix(".png").exists()
+
+
+def test_reduced_shape_file(tmp_path):
+    """A reduced scene's file has the same surface, fields and strains plus gamma,
+    and no stretching terms (the reduced model does not have them)."""
+    out = tmp_path / "cone.h5"
+    run = subprocess.run(
+        [pellicle_bin(), "relax", REPO / "configs" / "cone.toml", "-o", out],
+        cwd=REPO, capture_output=True, text=True,
+    )
+    assert run.returncode == 0, run.stderr
+    with h5py.File(out, "r") as f:
+        assert f.attrs["model"] == "reduced"
+        terms = dict(f["energy"].attrs)
+        assert "rod_stretch" not in terms and "connector_stretch" not in terms
+        parts = sum(terms[t] for t in TERMS[2:])
+        assert math.isclose(f.attrs["energy"], parts, rel_tol=1e-12)
+        n = int(f["spline"].attrs["n"])
+        assert f["coefficients/gamma"].shape == (n,)
+        assert list(f["fixed/gamma"][()][[0, -1]]) == [1, 1]
+        nv = f["samples/v"].shape[0]
+        for name in ["r", "psi", "z", "gamma", "dgamma", "lambda_rod", "kappa_con"]:
+            assert f["samples"][name].shape == (nv,)
+        # inextensible: both stretches are 1, and r = R0 sqrt(1 + gamma^2)
+        assert np.allclose(f["samples/lambda_rod"][()], 1.0, atol=1e-12)
+        assert np.allclose(f["samples/r"][()], np.sqrt(1 + f["samples/gamma"][()] ** 2), rtol=1e-12)
+        # the surface starts at z = 0 and its rows follow the sampled fields
+        x = f["surface/x"][()]
+        assert np.allclose(x[:, 0, 2], f["samples/z"][()])
+        assert x[0, 0, 2] == 0.0
