@@ -19,6 +19,7 @@ pub mod h5;
 pub mod landscape;
 pub mod minimize;
 pub mod model;
+pub mod neb;
 pub mod progress;
 pub mod reduced;
 pub mod report;

@@ -1,0 +1,69 @@
+//! Inner products on the space of free coordinates. The band's distances, tangents
+//! and springs use one, and the potential force is the metric gradient `M⁻¹∇E`.
+
+use crate::banded::{BandCholesky, SymBanded};
+
+/// A constant symmetric positive definite metric `⟨a, b⟩ = aᵀ M b`.
+pub trait Metric: Sync {
+    /// `aᵀ M b`.
+    fn dot(&self, a: &[f64], b: &[f64]) -> f64;
+
+    /// The metric gradient `M⁻¹ g` of a (Euclidean) gradient `g`.
+    fn raise(&self, g: &[f64]) -> Vec<f64>;
+
+    /// The matrix `M` (for the saddle's generalized eigenproblem).
+    fn matrix(&self, dim: usize) -> nalgebra::DMatrix<f64>;
+
+    /// `‖a‖ = √⟨a, a⟩`.
+    fn norm(&self, a: &[f64]) -> f64 {
+        self.dot(a, a).max(0.0).sqrt()
+    }
+}
+
+/// The plain Euclidean metric on coordinates.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Euclidean;
+
+impl Metric for Euclidean {
+    fn dot(&self, a: &[f64], b: &[f64]) -> f64 {
+        a.iter().zip(b).map(|(x, y)| x * y).sum()
+    }
+
+    fn raise(&self, g: &[f64]) -> Vec<f64> {
+        g.to_vec()
+    }
+
+    fn matrix(&self, dim: usize) -> nalgebra::DMatrix<f64> {
+        nalgebra::DMatrix::identity(dim, dim)
+    }
+}
+
+/// A banded SPD metric (for the pellicle: the weighted Gram matrix of the fields on
+/// the free coefficients), applied and inverted in `O(dim · kd²)`.
+#[derive(Clone, Debug)]
+pub struct BandedMetric {
+    m: SymBanded,
+    chol: BandCholesky,
+}
+
+impl BandedMetric {
+    /// The metric of `m`, or `None` if `m` is not positive definite.
+    pub fn new(m: SymBanded) -> Option<Self> {
+        let chol = m.cholesky()?;
+        Some(BandedMetric { m, chol })
+    }
+}
+
+impl Metric for BandedMetric {
+    fn dot(&self, a: &[f64], b: &[f64]) -> f64 {
+        self.m.mul_vec(b).iter().zip(a).map(|(x, y)| x * y).sum()
+    }
+
+    fn raise(&self, g: &[f64]) -> Vec<f64> {
+        self.chol.solve(g)
+    }
+
+    fn matrix(&self, _dim: usize) -> nalgebra::DMatrix<f64> {
+        self.m.to_dense()
+    }
+}

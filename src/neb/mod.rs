@@ -1,0 +1,249 @@
+//! The nudged elastic band: a chain of images between two fixed endpoints on any
+//! [`Landscape`], relaxed along NEB forces (improved tangent, springs along the
+//! tangent, climbing image) by a band optimizer, with the images' energies and
+//! gradients evaluated in parallel. It knows nothing of pellicles.
+
+pub mod forces;
+pub mod metric;
+pub mod optimizer;
+pub mod profile;
+pub mod saddle;
+
+use crate::error::{Error, Result};
+use crate::landscape::Landscape;
+use forces::{axpy, image_force, improved_tangent};
+use metric::Metric;
+use optimizer::{optimizer, BandSpace, OptimizerKind};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Settings of a band run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NebSettings {
+    /// Number of movable images between the endpoints.
+    pub images: usize,
+    /// Spring constant (force per unit of distance difference, metric units).
+    pub spring: f64,
+    /// Whether the highest image climbs once the band is near the path.
+    pub climb: bool,
+    /// The climbing image switches on when the largest perpendicular force is below this.
+    pub climb_threshold: f64,
+    /// Converged when the largest perpendicular force and the climbing image's force are below this.
+    pub force_tol: f64,
+    /// Iteration cap.
+    pub max_iter: usize,
+    pub optimizer: OptimizerKind,
+    /// Largest displacement of one image per iteration (metric norm).
+    pub max_step: f64,
+}
+
+/// One row of the optimization history.
+#[derive(Clone, Copy, Debug)]
+pub struct HistoryRow {
+    pub iteration: usize,
+    /// Largest NEB force norm that the convergence test looks at.
+    pub max_force: f64,
+    pub max_energy: f64,
+    /// Seconds since the start.
+    pub seconds: f64,
+}
+
+/// Follows a band run (e.g. a progress bar).
+pub trait BandObserver {
+    fn iteration(&mut self, row: &HistoryRow, climbing: Option<usize>);
+}
+
+/// An observer that ignores everything.
+pub struct NoObserver;
+impl BandObserver for NoObserver {
+    fn iteration(&mut self, _row: &HistoryRow, _climbing: Option<usize>) {}
+}
+
+/// A relaxed (or stopped) band.
+#[derive(Clone, Debug)]
+pub struct Band {
+    /// All images, endpoints included.
+    pub images: Vec<Vec<f64>>,
+    pub energies: Vec<f64>,
+    /// Euclidean gradients at every image.
+    pub gradients: Vec<Vec<f64>>,
+    /// `−∇E·τ` at the movable images (zero at the endpoints).
+    pub tangential: Vec<f64>,
+    /// `‖F⊥‖` at the movable images (zero at the endpoints).
+    pub perpendicular: Vec<f64>,
+    /// Index (into `images`) of the climbing image, if it was on at the end.
+    pub climbing: Option<usize>,
+    pub converged: bool,
+    pub iterations: usize,
+    /// Why the run stopped.
+    pub reason: String,
+    pub history: Vec<HistoryRow>,
+}
+
+/// The linear interpolation with `images` movable images between `a` and `b`.
+pub fn interpolate(a: &[f64], b: &[f64], images: usize) -> Vec<Vec<f64>> {
+    (0..images + 2)
+        .map(|i| axpy(a, i as f64 / (images + 1) as f64, &axpy(b, -1.0, a)))
+        .collect()
+}
+
+/// Energies and gradients of `xs` in parallel (in order, so the result does not
+/// depend on the number of threads); `None` if any is outside the landscape.
+fn evaluate<L: Landscape + ?Sized>(landscape: &L, xs: &[Vec<f64>]) -> Option<Vec<(f64, Vec<f64>)>> {
+    xs.par_iter().map(|x| landscape.gradient(x)).collect()
+}
+
+/// Relaxes the band `start` (endpoints first and last, held fixed) on `landscape`.
+pub fn run<L: Landscape + ?Sized>(
+    landscape: &L,
+    metric: &dyn Metric,
+    start: Vec<Vec<f64>>,
+    settings: &NebSettings,
+    observer: &mut dyn BandObserver,
+) -> Result<Band> {
+    let m = start.len();
+    if m < 3 {
+        return Err(Error::Numerics(
+            "a band needs at least one movable image".into(),
+        ));
+    }
+    let dim = landscape.dim();
+    let mut images = start;
+    let ends =
+        evaluate(landscape, &[images[0].clone(), images[m - 1].clone()]).ok_or_else(|| {
+            Error::Numerics("an endpoint of the band is outside the landscape's domain".into())
+        })?;
+    let mut evals = evaluate(landscape, &images[1..m - 1])
+        .ok_or_else(|| Error::Numerics("an image of the initial band is outside the landscape's domain (try more images or another initial path)".into()))?;
+    let space = BandSpace { metric, dim };
+    let mut opt = optimizer(settings.optimizer);
+    let mut climbing_on = false;
+    let mut last_climber = None;
+    let mut history = vec![];
+    let t0 = Instant::now();
+    let mut iteration = 0;
+    loop {
+        let energies: Vec<f64> = std::iter::once(ends[0].0)
+            .chain(evals.iter().map(|e| e.0))
+            .chain(std::iter::once(ends[1].0))
+            .collect();
+        let highest = (1..m - 1)
+            .max_by(|&i, &j| energies[i].total_cmp(&energies[j]))
+            .expect("one image");
+        let mut forces = Vec::with_capacity((m - 2) * dim);
+        let (mut tangential, mut perpendicular) = (vec![0.0; m], vec![0.0; m]);
+        let mut max_perp = 0.0f64;
+        let mut climb_force = 0.0;
+        for i in 1..m - 1 {
+            let tau = improved_tangent(
+                metric,
+                &images[i - 1],
+                &images[i],
+                &images[i + 1],
+                energies[i - 1],
+                energies[i],
+                energies[i + 1],
+            );
+            let grad = &evals[i - 1].1;
+            let f = image_force(
+                metric,
+                &images[i],
+                &images[i - 1],
+                &images[i + 1],
+                &tau,
+                grad,
+                &metric.raise(grad),
+                settings.spring,
+                climbing_on && i == highest,
+            );
+            if climbing_on && i == highest {
+                climb_force = metric.norm(&f.force);
+            } else {
+                max_perp = max_perp.max(f.perpendicular);
+            }
+            tangential[i] = f.tangential;
+            perpendicular[i] = f.perpendicular;
+            forces.extend(f.force);
+        }
+        let max_force = max_perp.max(climb_force);
+        // The forces change character when another image starts to climb.
+        if climbing_on && last_climber != Some(highest) {
+            opt.reset();
+            last_climber = Some(highest);
+        }
+        let row = HistoryRow {
+            iteration,
+            max_force,
+            max_energy: energies[highest],
+            seconds: t0.elapsed().as_secs_f64(),
+        };
+        history.push(row);
+        observer.iteration(&row, climbing_on.then_some(highest));
+        let converged = max_perp <= settings.force_tol
+            && (!settings.climb || (climbing_on && climb_force <= settings.force_tol));
+        let stop = if converged {
+            Some("converged".to_string())
+        } else if iteration >= settings.max_iter {
+            Some(format!(
+                "iteration cap {} reached with largest force {max_force:.3e} > {:.1e}",
+                settings.max_iter, settings.force_tol
+            ))
+        } else {
+            None
+        };
+        if let Some(reason) = stop {
+            let mut gradients = vec![ends[0].1.clone()];
+            gradients.extend(evals.iter().map(|e| e.1.clone()));
+            gradients.push(ends[1].1.clone());
+            return Ok(Band {
+                images,
+                energies,
+                gradients,
+                tangential,
+                perpendicular,
+                climbing: climbing_on.then_some(highest),
+                converged,
+                iterations: iteration,
+                reason,
+                history,
+            });
+        }
+        if settings.climb && !climbing_on && max_perp <= settings.climb_threshold {
+            climbing_on = true;
+            opt.reset();
+            continue;
+        }
+        // Step; a step that leaves the landscape's domain is halved (up to 30 times).
+        let mut dr = opt.step(&space, &forces, settings.max_step);
+        let mut shortened = false;
+        let (new_images, new_evals) = loop {
+            let trial: Vec<Vec<f64>> = (0..m)
+                .map(|i| {
+                    if i == 0 || i == m - 1 {
+                        images[i].clone()
+                    } else {
+                        axpy(&images[i], 1.0, &dr[(i - 1) * dim..i * dim])
+                    }
+                })
+                .collect();
+            if let Some(e) = evaluate(landscape, &trial[1..m - 1]) {
+                break (trial, e);
+            }
+            if dr.iter().all(|x| x.abs() < 1e-300)
+                || shortened && space.max_block_norm(&dr) < 1e-12 * settings.max_step
+            {
+                return Err(Error::Numerics(
+                    "the band cannot move without leaving the landscape's domain".into(),
+                ));
+            }
+            dr.iter_mut().for_each(|x| *x *= 0.5);
+            shortened = true;
+        };
+        if shortened {
+            opt.reset();
+        }
+        images = new_images;
+        evals = new_evals;
+        iteration += 1;
+    }
+}

@@ -1,0 +1,236 @@
+//! The NEB engine and the endpoint finder on textbook potentials, through the same
+//! Landscape trait the pellicle uses: Müller–Brown and a curved symmetric double well.
+
+mod common;
+use common::Quiet;
+use pellicle::banded::SymBanded;
+use pellicle::landscape::Landscape;
+use pellicle::minimize::{self, Method, SolverSettings, Status};
+use pellicle::neb::metric::Euclidean;
+use pellicle::neb::optimizer::OptimizerKind;
+use pellicle::neb::{self, profile, saddle, NebSettings, NoObserver};
+
+/// Müller & Brown, Theor. Chim. Acta 53, 75 (1979).
+struct MullerBrown;
+
+const A: [f64; 4] = [-200.0, -100.0, -170.0, 15.0];
+const AA: [f64; 4] = [-1.0, -1.0, -6.5, 0.7];
+const BB: [f64; 4] = [0.0, 0.0, 11.0, 0.6];
+const CC: [f64; 4] = [-10.0, -10.0, -6.5, 0.7];
+const X0: [f64; 4] = [1.0, 0.0, -0.5, -1.0];
+const Y0: [f64; 4] = [0.0, 0.5, 1.5, 1.0];
+
+impl MullerBrown {
+    /// Energy, gradient and Hessian `[hxx, hxy, hyy]`, analytic.
+    fn all(&self, p: &[f64]) -> (f64, [f64; 2], [f64; 3]) {
+        let (mut e, mut g, mut h) = (0.0, [0.0; 2], [0.0; 3]);
+        for k in 0..4 {
+            let (dx, dy) = (p[0] - X0[k], p[1] - Y0[k]);
+            let t = A[k] * (AA[k] * dx * dx + BB[k] * dx * dy + CC[k] * dy * dy).exp();
+            let (ux, uy) = (2.0 * AA[k] * dx + BB[k] * dy, BB[k] * dx + 2.0 * CC[k] * dy);
+            e += t;
+            g[0] += t * ux;
+            g[1] += t * uy;
+            h[0] += t * (ux * ux + 2.0 * AA[k]);
+            h[1] += t * (ux * uy + BB[k]);
+            h[2] += t * (uy * uy + 2.0 * CC[k]);
+        }
+        (e, g, h)
+    }
+}
+
+impl Landscape for MullerBrown {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn energy(&self, x: &[f64]) -> Option<f64> {
+        Some(self.all(x).0)
+    }
+    fn gradient(&self, x: &[f64]) -> Option<(f64, Vec<f64>)> {
+        let (e, g, _) = self.all(x);
+        Some((e, g.to_vec()))
+    }
+    fn hessian(&self, x: &[f64]) -> Option<(f64, Vec<f64>, SymBanded)> {
+        let (e, g, h) = self.all(x);
+        let mut m = SymBanded::zeros(2, 1);
+        m.add(0, 0, h[0]);
+        m.add(0, 1, h[1]);
+        m.add(1, 1, h[2]);
+        Some((e, g.to_vec(), m))
+    }
+}
+
+/// `V = (x² − 1)² + 4(y − x²/2)²`: minima at `(±1, 1/2)` with `V = 0`, a saddle at the
+/// origin with `V = 1`; the path between them is curved.
+struct CurvedDoubleWell;
+
+impl Landscape for CurvedDoubleWell {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn energy(&self, x: &[f64]) -> Option<f64> {
+        Some(self.gradient(x)?.0)
+    }
+    fn gradient(&self, p: &[f64]) -> Option<(f64, Vec<f64>)> {
+        let (x, y) = (p[0], p[1]);
+        let w = y - 0.5 * x * x;
+        Some((
+            (x * x - 1.0).powi(2) + 4.0 * w * w,
+            vec![4.0 * x * (x * x - 1.0) - 8.0 * w * x, 8.0 * w],
+        ))
+    }
+    fn hessian(&self, p: &[f64]) -> Option<(f64, Vec<f64>, SymBanded)> {
+        let (e, g) = self.gradient(p)?;
+        let (x, y) = (p[0], p[1]);
+        let mut m = SymBanded::zeros(2, 1);
+        m.add(
+            0,
+            0,
+            12.0 * x * x - 4.0 - 8.0 * (y - 0.5 * x * x) + 8.0 * x * x,
+        );
+        m.add(0, 1, -8.0 * x);
+        m.add(1, 1, 8.0);
+        Some((e, g, m))
+    }
+}
+
+fn minimum(l: &dyn Landscape, x0: [f64; 2]) -> Vec<f64> {
+    let s = SolverSettings {
+        method: Method::Newton,
+        gradient_tol: 1e-12,
+        max_iter: 200,
+        lbfgs_memory: 10,
+        initial_radius: 0.1,
+    };
+    let r = minimize::relax(l, x0.to_vec(), &s, None::<Quiet>).unwrap();
+    assert_eq!(r.status, Status::Converged);
+    assert!(r.is_minimum());
+    r.x
+}
+
+fn settings(optimizer: OptimizerKind) -> NebSettings {
+    NebSettings {
+        images: 11,
+        spring: 5.0,
+        climb: true,
+        climb_threshold: 5.0,
+        force_tol: 1e-7,
+        max_iter: 20000,
+        optimizer,
+        max_step: 0.02,
+    }
+}
+
+#[test]
+fn mueller_brown_saddles_with_both_optimizers() {
+    let mb = MullerBrown;
+    let a = minimum(&mb, [-0.56, 1.44]);
+    let b = minimum(&mb, [0.62, 0.03]);
+    let c = minimum(&mb, [-0.05, 0.47]);
+    for kind in [OptimizerKind::Fire, OptimizerKind::Lbfgs] {
+        for (from, to, saddle_at) in [(&a, &c, [-0.822, 0.624]), (&c, &b, [0.212, 0.293])] {
+            let s = settings(kind);
+            let band = neb::run(
+                &mb,
+                &Euclidean,
+                neb::interpolate(from, to, s.images),
+                &s,
+                &mut NoObserver,
+            )
+            .unwrap();
+            assert!(band.converged, "{kind:?}: {}", band.reason);
+            let ci = band.climbing.unwrap();
+            let x = &band.images[ci];
+            let sd = saddle::analyse(&mb, &Euclidean, x, ci).unwrap();
+            println!("{kind:?}: {} iterations, saddle ({:.6}, {:.6}), E = {:.6}, |grad| {:.1e}, eigenvalues {:?}", band.iterations, x[0], x[1], sd.energy, sd.gradient_norm, sd.eigenvalues);
+            assert!(
+                sd.gradient_norm < 1e-6,
+                "{kind:?}: |grad| = {}",
+                sd.gradient_norm
+            );
+            assert!(
+                (x[0] - saddle_at[0]).abs() < 1e-3 && (x[1] - saddle_at[1]).abs() < 1e-3,
+                "{kind:?}: saddle at {x:?}"
+            );
+            assert_eq!(sd.negative, 1, "{kind:?}: eigenvalues {:?}", sd.eigenvalues);
+            assert!(sd.is_first_order());
+        }
+    }
+}
+
+#[test]
+fn curved_double_well_barrier_is_exact() {
+    let w = CurvedDoubleWell;
+    let a = minimum(&w, [-0.9, 0.4]);
+    let b = minimum(&w, [1.1, 0.6]);
+    for kind in [OptimizerKind::Fire, OptimizerKind::Lbfgs] {
+        let s = NebSettings {
+            climb_threshold: 0.5,
+            ..settings(kind)
+        };
+        let band = neb::run(
+            &w,
+            &Euclidean,
+            neb::interpolate(&a, &b, 9),
+            &NebSettings { images: 9, ..s },
+            &mut NoObserver,
+        )
+        .unwrap();
+        assert!(band.converged, "{kind:?}: {}", band.reason);
+        let p = profile::profile(&Euclidean, &band.images, &band.energies, &band.gradients);
+        let ci = band.climbing.unwrap();
+        println!(
+            "{kind:?}: barrier from the climbing image {:.12}, interpolated {:.12}",
+            p.image_max.1, p.interpolated_max.1
+        );
+        assert_eq!(p.image_max.0, ci);
+        assert!(
+            (p.forward_barrier - 1.0).abs() < 1e-8 && (p.backward_barrier - 1.0).abs() < 1e-8,
+            "{p:?}"
+        );
+        assert!((band.energies[ci] - 1.0).abs() < 1e-8);
+        assert!(
+            band.images[ci].iter().all(|v| v.abs() < 1e-4),
+            "saddle at {:?}",
+            band.images[ci]
+        );
+        // the band follows the curved valley: its middle images are above the straight line y = 1/2
+        assert!(band.images[3][1] < 0.45);
+    }
+}
+
+#[test]
+fn the_band_does_not_depend_on_the_thread_count() {
+    let mb = MullerBrown;
+    let (a, c) = (minimum(&mb, [-0.56, 1.44]), minimum(&mb, [-0.05, 0.47]));
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let s = NebSettings {
+                max_iter: 300,
+                ..settings(OptimizerKind::Fire)
+            };
+            neb::run(
+                &mb,
+                &Euclidean,
+                neb::interpolate(&a, &c, s.images),
+                &s,
+                &mut NoObserver,
+            )
+            .unwrap()
+        })
+    };
+    let (one, two) = (run(1), run(2));
+    let bits = |b: &neb::Band| {
+        b.images
+            .iter()
+            .flatten()
+            .map(|x| x.to_bits())
+            .collect::<Vec<u64>>()
+    };
+    assert_eq!(bits(&one), bits(&two));
+    assert_eq!(one.iterations, two.iterations);
+}
