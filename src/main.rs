@@ -5,9 +5,9 @@ use pellicle::error::{Error, Result};
 use pellicle::guess::{self, Guess};
 use pellicle::minimize::{self, Status};
 use pellicle::model::Model;
-use pellicle::progress::Spinner;
+use pellicle::progress::{BandProgress, Spinner};
 use pellicle::scene::{ModelKind, Scene};
-use pellicle::{report, samples, shapefile};
+use pellicle::{pathfile, report, samples, shapefile, transition};
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -40,6 +40,30 @@ enum Command {
         #[arg(short, long)]
         output: Option<PathBuf>,
     },
+    /// Relax the two endpoints a scene names and the band between them (NEB).
+    ///
+    /// With --from/--to the endpoints are two saved shapes (of SCENE, or of the scene
+    /// stored in the first file). Exit status: 0 converged to a first-order saddle;
+    /// 2 not converged (the file is written, marked so); 3 converged but the highest
+    /// image is not a first-order saddle (written); 1 bad input or a failure.
+    Neb {
+        /// Scene file (TOML), e.g. configs/default.toml.
+        scene: Option<PathBuf>,
+        /// Start from this saved shape (with --to).
+        #[arg(long, requires = "to")]
+        from: Option<PathBuf>,
+        /// End at this saved shape (with --from).
+        #[arg(long, requires = "from")]
+        to: Option<PathBuf>,
+        /// Output path file (default: the scene's `output.path`).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
+    /// Print the barrier table and a text profile of a path file.
+    Inspect {
+        /// Path file written by `pellicle neb`.
+        path: PathBuf,
+    },
     /// Compare the full model with stiff stretching against the reduced model.
     ///
     /// SCENE is a reduced scene with γ fixed at both ends; for each K the full
@@ -52,6 +76,92 @@ enum Command {
         #[arg(long, value_delimiter = ',', default_value = "1e2,1e3,1e4,1e5,1e6")]
         k: Vec<f64>,
     },
+}
+
+fn neb(
+    scene_path: Option<PathBuf>,
+    from: Option<PathBuf>,
+    to: Option<PathBuf>,
+    output: Option<PathBuf>,
+) -> Result<ExitCode> {
+    let scene = match (&scene_path, &from) {
+        (Some(p), _) => Scene::load(p)?,
+        (None, Some(a)) => shapefile::read_shape(a)?.scene,
+        (None, None) => {
+            return Err(Error::Numerics(
+                "neb: give a scene, or two saved shapes with --from A.h5 --to B.h5".into(),
+            ))
+        }
+    };
+    let (ga, gb) = match (&from, &to) {
+        (Some(a), Some(b)) => {
+            shapefile::read_shape_for(a, &scene)?;
+            shapefile::read_shape_for(b, &scene)?;
+            (Guess::File(a.clone()), Guess::File(b.clone()))
+        }
+        _ => {
+            let missing = |what: &str| Error::Scene {
+                file: scene.name.clone(),
+                key: format!("neb.{what}"),
+                reason: "missing: name both endpoints (guesses as for relax), or give --from/--to"
+                    .into(),
+            };
+            let a = scene
+                .neb
+                .from
+                .as_deref()
+                .ok_or_else(|| missing("from"))?
+                .parse()?;
+            let b = scene
+                .neb
+                .to
+                .as_deref()
+                .ok_or_else(|| missing("to"))?
+                .parse()?;
+            (a, b)
+        }
+    };
+    let model = Model::new(&scene);
+    let out = output.unwrap_or_else(|| PathBuf::from(&scene.output.path));
+    let a = transition::endpoint(
+        &scene,
+        &model,
+        &ga,
+        Some(Spinner::new(&format!("endpoint {ga}"))),
+    )?;
+    let b = transition::endpoint(
+        &scene,
+        &model,
+        &gb,
+        Some(Spinner::new(&format!("endpoint {gb}"))),
+    )?;
+    let mut bar = BandProgress::new(&format!("band {}", scene.name), scene.neb.settings.max_iter);
+    let t = transition::run(&scene, &model, &a, &b, &mut bar);
+    bar.finish();
+    let t = t?;
+    pathfile::write_path(&out, &scene, &model, &a, &b, &t)?;
+    let _ = write!(
+        std::io::stdout(),
+        "{}wrote {}\n",
+        report::transition(&scene, &a, &b, &t),
+        out.display()
+    );
+    Ok(match (t.band.converged, t.saddle.is_first_order()) {
+        (true, true) => ExitCode::SUCCESS,
+        (false, _) => {
+            eprintln!("warning: the band did not converge: {}", t.band.reason);
+            ExitCode::from(2)
+        }
+        (true, false) => {
+            eprintln!("warning: the band converged, but its highest image has {} negative Hessian eigenvalues: it did not find a first-order saddle", t.saddle.negative);
+            ExitCode::from(3)
+        }
+    })
+}
+
+fn inspect(path: &PathBuf) -> Result<ExitCode> {
+    let _ = write!(std::io::stdout(), "{}", report::inspect(path)?);
+    Ok(ExitCode::SUCCESS)
 }
 
 fn compare(scene_path: &PathBuf, ks: &[f64]) -> Result<ExitCode> {
@@ -136,6 +246,13 @@ fn main() -> ExitCode {
             output,
         } => relax(&scene, &guess, output),
         Command::Compare { scene, k } => compare(&scene, &k),
+        Command::Neb {
+            scene,
+            from,
+            to,
+            output,
+        } => neb(scene, from, to, output),
+        Command::Inspect { path } => inspect(&path),
     };
     result.unwrap_or_else(|e| {
         eprintln!("error: {e}");

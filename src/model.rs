@@ -3,6 +3,7 @@
 //! strain and energy code does the rest.
 
 use crate::assembly::{Density, SplineLandscape};
+use crate::banded::SymBanded;
 use crate::bspline::{Basis, Knots};
 use crate::dofs::Dofs;
 use crate::energy::{self, Moduli, Spontaneous};
@@ -218,5 +219,28 @@ impl Model {
                     .ok_or_else(|| Error::Numerics(format!("the shape is singular at v = {v}")))
             })
             .collect()
+    }
+
+    /// The L² metric of the fields on the free coefficients, through the Gram matrix:
+    /// `∫ (δr² + R0² δψ² + δz²) dv` (full) or `R0² ∫ δγ² dv` (reduced).
+    pub fn l2_metric(&self, r0: f64) -> SymBanded {
+        let (basis, dofs) = (self.basis(), self.dofs());
+        let weights: &[f64] = match self {
+            Model::Full(_) => &[1.0, r0 * r0, 1.0],
+            Model::Reduced(_) => &[r0 * r0],
+        };
+        let gram = basis.gram();
+        let p = basis.degree();
+        let mut m = SymBanded::zeros(dofs.free(), dofs.fields() * (p + 1) - 1);
+        for i in 0..basis.n() {
+            for j in i..(i + p + 1).min(basis.n()) {
+                for (f, w) in weights.iter().enumerate() {
+                    if let (Some(a), Some(b)) = (dofs.index(i, f), dofs.index(j, f)) {
+                        m.add(a, b, w * gram.get(i, j));
+                    }
+                }
+            }
+        }
+        m
     }
 }

@@ -45,3 +45,40 @@ impl<I: State<Float = f64>> Observe<I> for Spinner {
         Ok(())
     }
 }
+
+/// An `indicatif` bar for a band run: iteration out of the cap, largest force and
+/// highest energy. It draws only on a terminal.
+pub struct BandProgress {
+    bar: ProgressBar,
+}
+
+impl BandProgress {
+    /// A bar for at most `max_iter` iterations.
+    pub fn new(label: &str, max_iter: usize) -> Self {
+        let bar = ProgressBar::new(max_iter as u64);
+        bar.set_style(
+            ProgressStyle::with_template("{prefix} [{elapsed}] {bar:30} {pos}/{len} {msg}")
+                .expect("valid template"),
+        );
+        bar.set_prefix(label.to_string());
+        BandProgress { bar }
+    }
+
+    /// Removes the bar.
+    pub fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+impl crate::neb::BandObserver for BandProgress {
+    fn iteration(&mut self, row: &crate::neb::HistoryRow, climbing: Option<usize>) {
+        self.bar.set_position(row.iteration as u64);
+        let ci = climbing
+            .map(|c| format!("  climbing image {c}"))
+            .unwrap_or_default();
+        self.bar.set_message(format!(
+            "max force {:.3e}  highest energy {:.10}{ci}",
+            row.max_force, row.max_energy
+        ));
+    }
+}

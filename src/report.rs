@@ -60,3 +60,148 @@ pub fn relaxation(
     let _ = writeln!(s, "{:<20} {:>22.15e}", "total", rel.energy);
     s
 }
+
+/// The summary of a band run: endpoints, convergence, barriers, saddle check.
+pub fn transition(
+    scene: &Scene,
+    a: &crate::transition::Endpoint,
+    b: &crate::transition::Endpoint,
+    t: &crate::transition::Transition,
+) -> String {
+    let (band, p, sd) = (&t.band, &t.profile, &t.saddle);
+    let st = scene.neb.settings;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "scene `{}`: {} model, n = {}; {} images, {:?}, {:?} metric, spring {}",
+        scene.name,
+        scene.model.name(),
+        scene.discretization.n,
+        st.images,
+        st.optimizer,
+        scene.neb.metric,
+        st.spring
+    );
+    let _ = writeln!(
+        s,
+        "endpoints: {} (E = {:.12}), {} (E = {:.12}), both minima",
+        a.origin, a.relaxation.energy, b.origin, b.relaxation.energy
+    );
+    let _ = writeln!(
+        s,
+        "band: {} after {} iterations (force tolerance {:.1e})",
+        band.reason, band.iterations, st.force_tol
+    );
+    let _ = writeln!(
+        s,
+        "highest image {} (E = {:.12}); interpolated maximum E = {:.12} at s = {:.6}",
+        p.image_max.0, p.image_max.1, p.interpolated_max.1, p.interpolated_max.0
+    );
+    let _ = writeln!(
+        s,
+        "barriers: forward {:.12}, backward {:.12}",
+        p.forward_barrier, p.backward_barrier
+    );
+    let verdict = if sd.is_first_order() {
+        "a first-order saddle"
+    } else {
+        "NOT a first-order saddle"
+    };
+    let _ = writeln!(
+        s,
+        "saddle check at image {}: {} negative Hessian eigenvalue(s) (lowest {:.6e}), |grad| = {:.3e} (metric {:.3e}): {verdict}",
+        sd.image, sd.negative, sd.eigenvalues[0], sd.gradient_norm, t.saddle_force
+    );
+    s
+}
+
+/// The barrier table and a text profile of the path file at `path`.
+pub fn inspect(path: &std::path::Path) -> crate::error::Result<String> {
+    use crate::error::Error;
+    let file = hdf5::File::open(path)
+        .map_err(|e| Error::file(path, format!("cannot open as HDF5: {e}")))?;
+    let fmt = crate::h5::read_str(&file, "format").unwrap_or_default();
+    if fmt != crate::pathfile::FORMAT {
+        return Err(Error::file(
+            path,
+            format!("not a pellicle path file (format `{fmt}`)"),
+        ));
+    }
+    let e = crate::h5::err(path);
+    let read = |name: &str| {
+        file.dataset(&format!("path/{name}"))
+            .and_then(|d| d.read_raw::<f64>())
+            .map_err(&e)
+    };
+    let (sarc, energy, ft) = (
+        read("arclength")?,
+        read("energy")?,
+        read("tangential_force")?,
+    );
+    let (ps, pe) = (read("profile_s")?, read("profile_energy")?);
+    let attr = |name: &str| crate::h5::read_f64(&file, name).map_err(&e);
+    let status = crate::h5::read_str(&file, "status").map_err(&e)?;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{}: scene `{}`, {}",
+        path.display(),
+        crate::h5::read_str(&file, "scene_name").map_err(&e)?,
+        status
+    );
+    let _ = writeln!(
+        s,
+        "forward barrier {:.12}, backward barrier {:.12}; saddle E = {:.12} at s = {:.6}",
+        attr("forward_barrier")?,
+        attr("backward_barrier")?,
+        attr("saddle_energy")?,
+        attr("saddle_arclength")?
+    );
+    let _ = writeln!(
+        s,
+        "{:>5} {:>12} {:>20} {:>14} {:>14}",
+        "image", "arclength", "energy", "E - E_start", "tangential F"
+    );
+    for i in 0..energy.len() {
+        let _ = writeln!(
+            s,
+            "{i:>5} {:>12.6} {:>20.12} {:>14.6e} {:>14.6e}",
+            sarc[i],
+            energy[i],
+            energy[i] - energy[0],
+            ft[i]
+        );
+    }
+    // A text plot of the interpolated profile: 64 columns, 16 rows.
+    let (w, h) = (64usize, 16usize);
+    let (lo, hi) = pe
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(*x), b.max(*x))
+        });
+    let smax = ps.last().copied().unwrap_or(1.0).max(f64::MIN_POSITIVE);
+    let mut grid = vec![vec![' '; w]; h];
+    for (x, y) in ps.iter().zip(&pe) {
+        let c = ((x / smax) * (w - 1) as f64).round() as usize;
+        let r = if hi > lo {
+            ((hi - y) / (hi - lo) * (h - 1) as f64).round() as usize
+        } else {
+            h - 1
+        };
+        grid[r.min(h - 1)][c.min(w - 1)] = '*';
+    }
+    for (x, y) in sarc.iter().zip(&energy) {
+        let c = ((x / smax) * (w - 1) as f64).round() as usize;
+        let r = if hi > lo {
+            ((hi - y) / (hi - lo) * (h - 1) as f64).round() as usize
+        } else {
+            h - 1
+        };
+        grid[r.min(h - 1)][c.min(w - 1)] = 'o';
+    }
+    let _ = writeln!(s, "energy {hi:.6} (top) to {lo:.6} (bottom) against arclength 0 to {smax:.4}; o images, * interpolation");
+    for row in grid {
+        let _ = writeln!(s, "|{}", row.into_iter().collect::<String>());
+    }
+    Ok(s)
+}

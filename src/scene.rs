@@ -5,6 +5,8 @@
 use crate::energy::{Moduli, Spontaneous};
 use crate::error::{Error, Result};
 use crate::minimize::{Method, SolverSettings};
+use crate::neb::optimizer::OptimizerKind;
+use crate::neb::NebSettings;
 use serde::Deserialize;
 use std::path::Path;
 
@@ -58,6 +60,27 @@ pub struct Scene {
     pub discretization: Discretization,
     pub solver: SolverSettings,
     pub output: OutputSettings,
+    pub neb: NebScene,
+}
+
+/// Which inner product the band uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MetricKind {
+    /// The L² metric of the fields through the Gram matrix (converges under refinement).
+    L2,
+    /// The plain Euclidean metric on coefficients (for comparison).
+    Euclidean,
+}
+
+/// The transition-path job of a scene: its endpoints and band settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NebScene {
+    /// Guesses (as for `relax --guess`) of the two endpoints, if the scene names them.
+    pub from: Option<String>,
+    pub to: Option<String>,
+    pub settings: NebSettings,
+    pub metric: MetricKind,
 }
 
 /// A spontaneous strain as a function of `v`: a constant, or a piecewise-linear
@@ -126,6 +149,7 @@ struct SceneFile {
     discretization: DiscretizationFile,
     solver: Option<SolverFile>,
     output: Option<OutputFile>,
+    neb: Option<NebFile>,
 }
 
 #[derive(Deserialize)]
@@ -216,6 +240,22 @@ struct SolverFile {
     max_iter: Option<u64>,
     lbfgs_memory: Option<usize>,
     initial_radius: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct NebFile {
+    from: Option<String>,
+    to: Option<String>,
+    images: Option<usize>,
+    spring: Option<f64>,
+    climb: Option<bool>,
+    climb_threshold: Option<f64>,
+    force_tol: Option<f64>,
+    max_iter: Option<usize>,
+    optimizer: Option<OptimizerKind>,
+    max_step: Option<f64>,
+    metric: Option<MetricKind>,
 }
 
 #[derive(Deserialize)]
@@ -483,6 +523,32 @@ impl Scene {
             );
         }
 
+        let nf = raw.neb.as_ref();
+        let settings = NebSettings {
+            images: nf.and_then(|n| n.images).unwrap_or(15),
+            spring: c.positive("neb.spring", nf.and_then(|n| n.spring).unwrap_or(1.0))?,
+            climb: nf.and_then(|n| n.climb).unwrap_or(true),
+            climb_threshold: c.positive(
+                "neb.climb_threshold",
+                nf.and_then(|n| n.climb_threshold).unwrap_or(0.1),
+            )?,
+            force_tol: c.positive(
+                "neb.force_tol",
+                nf.and_then(|n| n.force_tol).unwrap_or(1e-5),
+            )?,
+            max_iter: nf.and_then(|n| n.max_iter).unwrap_or(5000),
+            optimizer: nf.and_then(|n| n.optimizer).unwrap_or(OptimizerKind::Fire),
+            max_step: c.positive("neb.max_step", nf.and_then(|n| n.max_step).unwrap_or(0.05))?,
+        };
+        if settings.images == 0 {
+            return c.fail("neb.images", "a band needs at least one movable image");
+        }
+        let neb = NebScene {
+            from: nf.and_then(|n| n.from.clone()),
+            to: nf.and_then(|n| n.to.clone()),
+            settings,
+            metric: nf.and_then(|n| n.metric).unwrap_or(MetricKind::L2),
+        };
         Ok(Scene {
             name,
             source: text.to_string(),
@@ -495,6 +561,7 @@ impl Scene {
             discretization,
             solver,
             output,
+            neb,
         })
     }
 

@@ -76,9 +76,15 @@ fn fill(file: &hdf5::File, rec: &ShapeRecord) -> hdf5::Result<()> {
     attr_str(file, "scene_name", &scene.name)?;
     attr_str(file, "model", scene.model.name())?;
     attr_str(file, "guess", &rec.guess)?;
-    attr_f64(file, "energy", rel.energy)?;
 
-    let solver = file.create_group("solver")?;
+    write_solver(file, rel)?;
+    write_spline(file, model)?;
+    write_content(file, scene, model, &rel.x, rel.energy, &rec.breakdown, s)
+}
+
+/// The `solver` group: how the endpoint finder ended.
+pub fn write_solver(group: &hdf5::Group, rel: &Relaxation) -> hdf5::Result<()> {
+    let solver = group.create_group("solver")?;
     attr_str(
         &solver,
         "method",
@@ -93,21 +99,12 @@ fn fill(file: &hdf5::File, rec: &ShapeRecord) -> hdf5::Result<()> {
     attr_f64(&solver, "min_hessian_eigenvalue", rel.min_eigenvalue)?;
     attr_bool(&solver, "is_minimum", rel.is_minimum())?;
 
-    let energy = file.create_group("energy")?;
-    attr_f64(&energy, "total", rel.energy)?;
-    for (k, (name, value)) in TERM_NAMES.iter().zip(rec.breakdown).enumerate() {
-        if !scene.model.has_term(k) {
-            continue;
-        }
-        attr_f64(&energy, name, value)?;
-    }
-    attr_str(
-        &energy,
-        "units",
-        "energy (modulus x length), the integral rho * 2 pi R0 * int w dv of each term",
-    )?;
+    Ok(())
+}
 
-    let spline = file.create_group("spline")?;
+/// The `spline` group: degree, `n`, `q` and the knot vector.
+pub fn write_spline(group: &hdf5::Group, model: &Model) -> hdf5::Result<()> {
+    let spline = group.create_group("spline")?;
     let knots = &model.basis().knots;
     attr_u64(&spline, "degree", knots.degree as u64)?;
     attr_u64(&spline, "n", knots.n() as u64)?;
@@ -121,9 +118,38 @@ fn fill(file: &hdf5::File, rec: &ShapeRecord) -> hdf5::Result<()> {
         "clamped knot vector in v (p+1 repeated end knots)",
     )?;
 
-    let coeffs = file.create_group("coefficients")?;
-    let fixed = file.create_group("fixed")?;
-    let full = model.dofs().fields_of(&rel.x);
+    Ok(())
+}
+
+/// One shape's content in `group`: attribute `energy` and the groups `energy`,
+/// `coefficients`, `fixed`, `samples` and `surface`.
+pub fn write_content(
+    group: &hdf5::Group,
+    scene: &Scene,
+    model: &Model,
+    x: &[f64],
+    total: f64,
+    breakdown: &[f64; 6],
+    s: &Samples,
+) -> hdf5::Result<()> {
+    attr_f64(group, "energy", total)?;
+    let energy = group.create_group("energy")?;
+    attr_f64(&energy, "total", total)?;
+    for (k, (name, value)) in TERM_NAMES.iter().zip(*breakdown).enumerate() {
+        if !scene.model.has_term(k) {
+            continue;
+        }
+        attr_f64(&energy, name, value)?;
+    }
+    attr_str(
+        &energy,
+        "units",
+        "energy (modulus x length), the integral rho * 2 pi R0 * int w dv of each term",
+    )?;
+
+    let coeffs = group.create_group("coefficients")?;
+    let fixed = group.create_group("fixed")?;
+    let full = model.dofs().fields_of(x);
     for (f, name) in scene.field_names().iter().enumerate() {
         let (units, meaning) = field_meta(name);
         let desc = format!("B-spline coefficients of {meaning} (full array, fixed ones included)");
@@ -139,7 +165,7 @@ fn fill(file: &hdf5::File, rec: &ShapeRecord) -> hdf5::Result<()> {
         )?;
     }
 
-    let samples = file.create_group("samples")?;
+    let samples = group.create_group("samples")?;
     let nv = s.v.len();
     dataset(
         &samples,
@@ -195,7 +221,7 @@ fn fill(file: &hdf5::File, rec: &ShapeRecord) -> hdf5::Result<()> {
         "energy density w(v) per unit reference area (before the factor rho)",
     )?;
 
-    let surface = file.create_group("surface")?;
+    let surface = group.create_group("surface")?;
     let nu = s.u.len();
     dataset(
         &surface,

@@ -1,0 +1,382 @@
+"""Checks of the HDF5 path file written by `pellicle neb`, and of plot_path.py.
+
+The checks of the file's content run on a synthetic path file built here with
+h5py (so that they and plot_path.py are tested without the binary) and on the
+file that `pellicle neb configs/neb-test.toml` writes; the latter are skipped
+while the binary has no `neb` command or that scene does not exist.
+
+The binary is taken from $PELLICLE_BIN (default: target/release/pellicle in
+the repository root, the parent of scripts/); it is not built here.
+Run with:  python -m pytest -q scripts
+"""
+import importlib.util
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+NEB_CONFIG = REPO / "configs" / "neb-test.toml"
+PLOT = REPO / "scripts" / "plot_path.py"
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+PATH_DATASETS = ["arclength", "energy", "tangential_force", "perpendicular_force"]
+TERMS = [
+    "rod_stretch", "connector_stretch", "geodesic_bending",
+    "normal_bending", "twist", "connector_bending",
+]
+
+
+# ---------------------------------------------------------------- synthetic file
+
+def _dataset(group, name, data, units, description):
+    ds = group.create_dataset(name, data=data)
+    ds.attrs["units"] = units
+    ds.attrs["description"] = description
+    return ds
+
+
+def _write_image(g, t, energy, n_v, n_u, L0=4.0, R0=1.0):
+    """One image's shape-file content: a cylinder that bulges and twists with t."""
+    g.attrs["energy"] = energy
+    e = g.create_group("energy")
+    for i, term in enumerate(TERMS):
+        e.attrs[term] = energy * (i + 1) / 21.0  # 1 + 2 + ... + 6 = 21
+    e.attrs["total"] = energy
+    e.attrs["units"] = "energy"
+    n = 8
+    vc = np.linspace(0.0, L0, n)
+    for name in ("coefficients", "fixed"):
+        g.create_group(name)
+    bulge = 0.4 * np.sin(np.pi * t)
+    coeffs = {
+        "r": R0 * (1 + bulge * np.sin(np.pi * vc / L0)),
+        "psi": 2.0 * t * vc / L0,
+        "z": vc * (1 - 0.125 * t),
+    }
+    for field, c in coeffs.items():
+        _dataset(g["coefficients"], field, c, "length" if field != "psi" else "rad",
+                 f"B-spline coefficients of {field}")
+        fixed = np.zeros(n, dtype=np.uint8)
+        fixed[[0, -1]] = 1
+        _dataset(g["fixed"], field, fixed, "1", "1 where fixed")
+
+    v = np.linspace(0.0, L0, n_v)
+    r = R0 * (1 + bulge * np.sin(np.pi * v / L0))
+    psi = 2.0 * t * v / L0
+    z = v * (1 - 0.125 * t)
+    s = g.create_group("samples")
+    fields = {
+        "v": (v, "length"),
+        "r": (r, "length"),
+        "psi": (psi, "rad"),
+        "z": (z, "length"),
+        "lambda_rod": (np.sqrt((1 - 0.125 * t) ** 2 + (r * 2 * t / L0) ** 2), "1"),
+        "lambda_con": (r / R0, "1"),
+        "kappa1": (0.1 * t * np.cos(np.pi * v / L0), "1/length"),
+        "kappa2": (bulge * (np.pi / L0) ** 2 * np.sin(np.pi * v / L0), "1/length"),
+        "tau": (np.full(n_v, 2 * t / L0), "1/length"),
+        "kappa_con": (1 / r, "1/length"),
+        "energy_density": (energy / (2 * np.pi * R0 * L0) * (1 + 0.5 * np.sin(np.pi * v / L0)),
+                           "energy/length^2"),
+    }
+    for name, (data, u) in fields.items():
+        _dataset(s, name, data, u, f"sampled {name}")
+    sf = g.create_group("surface")
+    u = np.linspace(0.0, 2 * np.pi * R0, n_u)
+    theta = u[None, :] / R0 + psi[:, None]
+    x = np.stack([r[:, None] * np.cos(theta), r[:, None] * np.sin(theta),
+                  np.broadcast_to(z[:, None], theta.shape)], axis=-1)
+    _dataset(sf, "u", u, "length", "circumferential coordinate")
+    _dataset(sf, "v", v, "length", "the v grid of the rows")
+    _dataset(sf, "x", x, "length", "surface points, shape [n_v, n_u, 3]")
+
+
+def write_synthetic_path(path, n_images=3, n_v=11, n_u=9, asymmetry=0.0, climbing=True,
+                         history=True):
+    """A small path file following the layout of `pellicle neb`, with the fake barrier
+    E(t) = E0 + B sin^2(pi t) + asymmetry * t (symmetric for asymmetry = 0)."""
+    E0, B = 4.6, 0.8
+    m = n_images + 2
+    t = np.linspace(0.0, 1.0, m)
+    energy = E0 + B * np.sin(np.pi * t) ** 2 + asymmetry * t
+    length = 3.0
+    s = length * t
+    ps = np.linspace(0.0, length, 101)
+    pe = E0 + B * np.sin(np.pi * ps / length) ** 2 + asymmetry * ps / length
+    top = int(np.argmax(pe))
+    i_max = int(np.argmax(energy))
+    with h5py.File(path, "w") as f:
+        f.attrs["format"] = "pellicle-path"
+        f.attrs["format_version"] = 1
+        f.attrs["scene"] = 'name = "synthetic"\n'
+        f.attrs["scene_name"] = "synthetic"
+        f.attrs["model"] = "full"
+        f.attrs["converged"] = np.uint8(1)
+        f.attrs["status"] = "converged"
+        f.attrs["iterations"] = 42
+        f.attrs["images"] = n_images
+        f.attrs["optimizer"] = "fire"
+        f.attrs["metric"] = "euclidean"
+        f.attrs["forward_barrier"] = pe.max() - energy[0]
+        f.attrs["backward_barrier"] = pe.max() - energy[-1]
+        f.attrs["saddle_energy"] = pe[top]
+        f.attrs["saddle_arclength"] = ps[top]
+        f.attrs["image_max_energy"] = energy[i_max]
+        f.attrs["image_max_index"] = i_max
+        f.attrs["climbing_image"] = i_max if climbing else -1
+
+        p = f.create_group("path")
+        _dataset(p, "arclength", s, "length", "arclength of the band at the images")
+        _dataset(p, "energy", energy, "energy", "energy of the images")
+        tang = np.gradient(-energy, s)
+        tang[[0, -1]] = 0.0
+        perp = 1e-7 * np.sin(np.pi * t)
+        _dataset(p, "tangential_force", tang, "energy/length", "-grad E . tau")
+        _dataset(p, "perpendicular_force", perp, "energy/length", "|F_perp|")
+        _dataset(p, "profile_s", ps, "length", "arclength of the interpolated profile")
+        _dataset(p, "profile_energy", pe, "energy", "interpolated energy profile")
+
+        images = f.create_group("images")
+        for k in range(m):
+            _write_image(images.create_group(f"{k:03d}"), t[k], energy[k], n_v, n_u)
+
+        sd = f.create_group("saddle")
+        sd.attrs["image"] = i_max
+        sd.attrs["energy"] = energy[i_max]
+        sd.attrs["gradient_norm"] = 3e-8
+        sd.attrs["negative_eigenvalues"] = 1
+        sd.attrs["is_first_order"] = np.uint8(1)
+        _dataset(sd, "eigenvalues", np.array([-0.7, 0.3, 1.1, 2.5]), "energy", "lowest eigenvalues")
+        _dataset(sd, "unstable_mode", np.linspace(-1, 1, 24) / 4, "1", "unstable mode")
+
+        h = f.create_group("history")
+        n_hist = 43 if history else 0
+        it = np.arange(n_hist)
+        _dataset(h, "iteration", it, "1", "iteration")
+        _dataset(h, "max_force", 10.0 ** (-0.2 * it), "energy/length", "largest force")
+        _dataset(h, "max_energy", E0 + B + 0.5 * np.exp(-0.1 * it), "energy", "highest image")
+        _dataset(h, "seconds", 0.01 * it, "s", "wall time")
+
+
+# ---------------------------------------------------------------- the binary
+
+def pellicle_bin():
+    env = os.environ.get("PELLICLE_BIN")
+    return Path(env).resolve() if env else REPO / "target" / "release" / "pellicle"
+
+
+def neb_unavailable():
+    """Why the real NEB run cannot be done, or None if it can."""
+    binary = pellicle_bin()
+    if not binary.is_file():
+        return f"pellicle binary not found at {binary} (set PELLICLE_BIN)"
+    run = subprocess.run([binary, "neb", "--help"], capture_output=True, text=True)
+    if run.returncode != 0:
+        return f"`{binary.name} neb --help` fails: the binary has no neb command yet"
+    if not NEB_CONFIG.is_file():
+        return f"{NEB_CONFIG.relative_to(REPO)} does not exist yet"
+    return None
+
+
+@pytest.fixture(scope="module")
+def neb_run(tmp_path_factory):
+    """Run `pellicle neb configs/neb-test.toml` once for all tests (or skip)."""
+    reason = neb_unavailable()
+    if reason:
+        pytest.skip(reason)
+    out = tmp_path_factory.mktemp("neb") / "path.h5"
+    run = subprocess.run(
+        [pellicle_bin(), "neb", NEB_CONFIG, "-o", out],
+        cwd=REPO, capture_output=True, text=True, timeout=3600,
+    )
+    return run, out
+
+
+@pytest.fixture(scope="module")
+def synthetic_path(tmp_path_factory):
+    out = tmp_path_factory.mktemp("synthetic") / "path.h5"
+    write_synthetic_path(out)
+    return out
+
+
+@pytest.fixture(scope="module", params=["synthetic", "neb"])
+def path_file(request):
+    """The synthetic file, then the real one; each content check runs on both."""
+    if request.param == "synthetic":
+        return request.getfixturevalue("synthetic_path")
+    run, out = request.getfixturevalue("neb_run")
+    assert run.returncode == 0, f"pellicle neb failed:\n{run.stdout}\n{run.stderr}"
+    return out
+
+
+@pytest.fixture
+def pf(path_file):
+    with h5py.File(path_file, "r") as f:
+        yield f
+
+
+def run_plot(*args):
+    return subprocess.run([sys.executable, PLOT, *map(str, args)], capture_output=True, text=True)
+
+
+# ---------------------------------------------------------------- content checks
+
+def test_neb_exit_code(neb_run):
+    run, out = neb_run
+    assert run.returncode == 0, f"pellicle neb failed:\n{run.stdout}\n{run.stderr}"
+    assert out.is_file()
+
+
+def test_format(pf):
+    assert pf.attrs["format"] == "pellicle-path"
+    assert pf.attrs["format_version"] == 1
+
+
+def test_converged(pf):
+    assert pf.attrs["converged"] == 1, pf.attrs["status"]
+
+
+def test_barriers_from_profile(pf):
+    e = pf["path/energy"][()]
+    top = pf["path/profile_energy"][()].max()
+    assert pf.attrs["forward_barrier"] == pytest.approx(top - e[0], rel=1e-12)
+    assert pf.attrs["backward_barrier"] == pytest.approx(top - e[-1], rel=1e-12)
+
+
+def test_image_max_and_saddle_energy(pf):
+    e = pf["path/energy"][()]
+    assert pf.attrs["image_max_energy"] == pytest.approx(e.max(), rel=1e-12)
+    assert pf.attrs["saddle_energy"] >= pf.attrs["image_max_energy"] - 1e-12
+
+
+def test_endpoints_lowest_at_their_ends(pf):
+    """Each endpoint is below its neighbouring image, and the band climbs from it to
+    the saddle: the start is below the highest image and the one before it, the end
+    below the highest image and the one after it."""
+    e = pf["path/energy"][()]
+    m = len(e)
+    assert m >= 3
+    top = 1 + int(np.argmax(e[1:-1]))
+    assert e[0] < e[1] and e[-1] < e[-2], e
+    assert e[0] < e[top] and e[-1] < e[top], e
+    if top - 1 >= 1:
+        assert e[0] < e[top - 1], e
+    if top + 1 <= m - 2:
+        assert e[-1] < e[top + 1], e
+
+
+def test_image_groups(pf):
+    n = int(pf.attrs["images"])
+    names = sorted(pf["images"].keys())
+    assert names == [f"{k:03d}" for k in range(n + 2)]
+    for name in names:
+        g = pf["images"][name]
+        assert "energy" in g.attrs
+        x = g["surface/x"]
+        assert x.shape == (len(g["surface/v"]), len(g["surface/u"]), 3), name
+        assert g.attrs["energy"] == pytest.approx(pf["path/energy"][int(name)], rel=1e-12), name
+
+
+def test_path_dataset_lengths(pf):
+    n = int(pf.attrs["images"])
+    for name in PATH_DATASETS:
+        assert pf["path"][name].shape == (n + 2,), name
+    assert pf["path/profile_s"].shape == pf["path/profile_energy"].shape
+    assert pf["path/profile_s"].shape[0] >= 2
+
+
+def test_arclength_increases(pf):
+    s = pf["path/arclength"][()]
+    assert s[0] == 0.0
+    assert np.all(np.diff(s) > 0), s
+
+
+def test_saddle_is_first_order(pf):
+    sd = pf["saddle"].attrs
+    assert sd["negative_eigenvalues"] == 1
+    assert sd["is_first_order"] == 1
+
+
+def test_history_lengths(pf):
+    h = pf["history"]
+    lengths = {name: h[name].shape for name in ("iteration", "max_force", "max_energy", "seconds")}
+    assert len(set(lengths.values())) == 1, lengths
+
+
+def test_no_nan_and_units(pf):
+    names = []
+    pf.visititems(lambda name, obj: names.append(name) if isinstance(obj, h5py.Dataset) else None)
+    assert len(names) > 20
+    for name in names:
+        ds = pf[name]
+        assert "units" in ds.attrs and "description" in ds.attrs, name
+        data = ds[()]
+        if np.issubdtype(np.asarray(data).dtype, np.number):
+            assert not np.any(np.isnan(data)), name
+
+
+# ---------------------------------------------------------------- plot_path.py
+
+def test_plot_writes_png(path_file, tmp_path):
+    out = tmp_path / "path.png"
+    run = run_plot(path_file, "-o", out)
+    assert run.returncode == 0, run.stderr
+    assert out.stat().st_size > 0
+    assert out.read_bytes()[:8] == PNG_MAGIC
+
+
+def test_plot_default_output_name(tmp_path):
+    path = tmp_path / "band.h5"
+    write_synthetic_path(path)
+    run = run_plot(path)
+    assert run.returncode == 0, run.stderr
+    assert path.with_suffix(".png").read_bytes()[:8] == PNG_MAGIC
+
+
+def test_plot_many_images_asymmetric_no_climber(tmp_path):
+    """More images than the strip shows, an asymmetric barrier, no climbing image and
+    an empty history."""
+    path = tmp_path / "long.h5"
+    write_synthetic_path(path, n_images=12, n_v=31, n_u=17, asymmetry=-0.3,
+                         climbing=False, history=False)
+    out = tmp_path / "long.png"
+    run = run_plot(path, "-o", out)
+    assert run.returncode == 0, run.stderr
+    assert out.read_bytes()[:8] == PNG_MAGIC
+
+
+def test_plot_rejects_foreign_hdf5(tmp_path):
+    path = tmp_path / "other.h5"
+    with h5py.File(path, "w") as f:
+        f.attrs["format"] = "pellicle-shape"
+        f["data"] = np.arange(3.0)
+    run = run_plot(path)
+    assert run.returncode == 1
+    assert "not a pellicle path file" in run.stderr
+    assert not path.with_suffix(".png").exists()
+
+
+def test_plot_rejects_non_hdf5(tmp_path):
+    path = tmp_path / "notes.h5"
+    path.write_text("not HDF5\n")
+    run = run_plot(path)
+    assert run.returncode == 1
+    assert "cannot read" in run.stderr
+    assert not path.with_suffix(".png").exists()
+
+
+def test_choose_images():
+    spec = importlib.util.spec_from_file_location("plot_path", PLOT)
+    plot_path = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(plot_path)
+    assert plot_path.choose_images(5, 2) == [0, 1, 2, 3, 4]
+    for n_total in range(8, 40):
+        for highest in range(1, n_total - 1):
+            picks = plot_path.choose_images(n_total, highest)
+            assert picks == sorted(set(picks))
+            assert picks[0] == 0 and picks[-1] == n_total - 1 and highest in picks
+            assert 5 <= len(picks) <= plot_path.MAX_SHAPES

@@ -1,0 +1,241 @@
+//! HDF5 path files: a band between two endpoints with every image's shape, the
+//! profile, the barriers, the saddle and the optimization history. The layout is
+//! documented in the README ("Path files").
+
+use crate::error::{Error, Result};
+use crate::h5::{self, attr_bool, attr_f64, attr_str, attr_u64, dataset, err};
+use crate::model::Model;
+use crate::neb::profile::hermite;
+use crate::samples;
+use crate::scene::Scene;
+use crate::shapefile::{write_content, write_solver, write_spline};
+use crate::transition::{Endpoint, Transition};
+use std::path::Path;
+
+/// Value of the root attribute `format` of a path file.
+pub const FORMAT: &str = "pellicle-path";
+
+/// Points per segment of the stored interpolated profile.
+const PROFILE_POINTS: usize = 20;
+
+/// The dense interpolated profile `(s, E)` of a transition.
+pub fn dense_profile(t: &Transition) -> (Vec<f64>, Vec<f64>) {
+    let p = &t.profile;
+    let (mut s, mut e) = (vec![p.s[0]], vec![p.energies[0]]);
+    for i in 0..p.s.len() - 1 {
+        for k in 1..=PROFILE_POINTS {
+            let si = p.s[i] + (p.s[i + 1] - p.s[i]) * k as f64 / PROFILE_POINTS as f64;
+            s.push(si);
+            e.push(hermite(
+                p.s[i],
+                p.s[i + 1],
+                p.energies[i],
+                p.energies[i + 1],
+                p.slopes[i],
+                p.slopes[i + 1],
+                si,
+            ));
+        }
+    }
+    (s, e)
+}
+
+/// Writes the transition to `path` atomically.
+pub fn write_path(
+    path: &Path,
+    scene: &Scene,
+    model: &Model,
+    from: &Endpoint,
+    to: &Endpoint,
+    t: &Transition,
+) -> Result<()> {
+    // Sample every image first: a singular image is an error before anything is written.
+    let band = &t.band;
+    let sampled = band
+        .images
+        .iter()
+        .map(|x| {
+            let b = model.breakdown(x).ok_or_else(|| {
+                Error::Numerics("an image is singular at a quadrature point".into())
+            })?;
+            Ok((
+                b,
+                samples::sample(
+                    scene,
+                    model,
+                    x,
+                    scene.output.samples_v,
+                    scene.output.samples_u,
+                )?,
+            ))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    h5::write_atomically(path, |file| {
+        (|| -> hdf5::Result<()> {
+            let s = &t.profile;
+            attr_str(file, "format", FORMAT)?;
+            attr_u64(file, "format_version", 1)?;
+            attr_str(file, "pellicle_version", env!("CARGO_PKG_VERSION"))?;
+            attr_str(file, "scene", &scene.source)?;
+            attr_str(file, "scene_name", &scene.name)?;
+            attr_str(file, "model", scene.model.name())?;
+            attr_bool(file, "converged", band.converged)?;
+            attr_str(file, "status", &band.reason)?;
+            attr_u64(file, "iterations", band.iterations as u64)?;
+            attr_u64(file, "images", (band.images.len() - 2) as u64)?;
+            attr_str(
+                file,
+                "optimizer",
+                &format!("{:?}", scene.neb.settings.optimizer).to_lowercase(),
+            )?;
+            attr_str(
+                file,
+                "metric",
+                &format!("{:?}", scene.neb.metric).to_lowercase(),
+            )?;
+            attr_f64(file, "spring", scene.neb.settings.spring)?;
+            attr_f64(file, "force_tol", scene.neb.settings.force_tol)?;
+            attr_str(file, "from", &from.origin)?;
+            attr_str(file, "to", &to.origin)?;
+            attr_f64(file, "forward_barrier", s.forward_barrier)?;
+            attr_f64(file, "backward_barrier", s.backward_barrier)?;
+            attr_f64(file, "saddle_energy", s.interpolated_max.1)?;
+            attr_f64(file, "saddle_arclength", s.interpolated_max.0)?;
+            attr_f64(file, "image_max_energy", s.image_max.1)?;
+            attr_u64(file, "image_max_index", s.image_max.0 as u64)?;
+            file.new_attr::<i64>()
+                .create("climbing_image")?
+                .write_scalar(&band.climbing.map_or(-1, |c| c as i64))?;
+            write_spline(file, model)?;
+
+            let pg = file.create_group("path")?;
+            let m = band.images.len();
+            dataset(
+                &pg,
+                "arclength",
+                &s.s,
+                &[m],
+                "length",
+                "arclength of each image along the band in its metric, from the start",
+            )?;
+            dataset(
+                &pg,
+                "energy",
+                &s.energies,
+                &[m],
+                "energy",
+                "energy of each image (endpoints first and last)",
+            )?;
+            dataset(
+                &pg,
+                "tangential_force",
+                &s.slopes.iter().map(|d| -d).collect::<Vec<_>>(),
+                &[m],
+                "energy/length",
+                "-dE/ds along the band's tangent",
+            )?;
+            dataset(
+                &pg,
+                "perpendicular_force",
+                &band.perpendicular,
+                &[m],
+                "energy/length",
+                "norm of the potential force perpendicular to the band (0 at the endpoints)",
+            )?;
+            let (ps, pe) = dense_profile(t);
+            dataset(
+                &pg,
+                "profile_s",
+                &ps,
+                &[ps.len()],
+                "length",
+                "arclength of the interpolated profile (cubic Hermite per segment)",
+            )?;
+            dataset(
+                &pg,
+                "profile_energy",
+                &pe,
+                &[pe.len()],
+                "energy",
+                "interpolated energy along the band",
+            )?;
+
+            let ig = file.create_group("images")?;
+            for (i, (x, (b, smp))) in band.images.iter().zip(&sampled).enumerate() {
+                let g = ig.create_group(&format!("{i:03}"))?;
+                write_content(&g, scene, model, x, band.energies[i], b, smp)?;
+                attr_bool(&g, "is_endpoint", i == 0 || i == m - 1)?;
+                if i == 0 || i == m - 1 {
+                    let e = if i == 0 { from } else { to };
+                    write_solver(&g, &e.relaxation)?;
+                    attr_str(&g, "origin", &e.origin)?;
+                }
+            }
+
+            let sg = file.create_group("saddle")?;
+            let sd = &t.saddle;
+            attr_u64(&sg, "image", sd.image as u64)?;
+            attr_f64(&sg, "energy", sd.energy)?;
+            attr_f64(&sg, "gradient_norm", sd.gradient_norm)?;
+            attr_f64(&sg, "gradient_metric_norm", t.saddle_force)?;
+            attr_u64(&sg, "negative_eigenvalues", sd.negative as u64)?;
+            attr_bool(&sg, "is_first_order", sd.is_first_order())?;
+            dataset(
+                &sg,
+                "eigenvalues",
+                &sd.eigenvalues,
+                &[sd.eigenvalues.len()],
+                "energy/length^2",
+                "eigenvalues of H v = lambda M v at the saddle image, ascending",
+            )?;
+            dataset(
+                &sg,
+                "unstable_mode",
+                &sd.unstable_mode,
+                &[sd.unstable_mode.len()],
+                "1",
+                "eigenvector of the lowest eigenvalue on the free coefficients, unit in the metric",
+            )?;
+
+            let hg = file.create_group("history")?;
+            let hist = &band.history;
+            let col = |f: &dyn Fn(&crate::neb::HistoryRow) -> f64| {
+                hist.iter().map(f).collect::<Vec<f64>>()
+            };
+            dataset(
+                &hg,
+                "iteration",
+                &col(&|r| r.iteration as f64),
+                &[hist.len()],
+                "1",
+                "iteration",
+            )?;
+            dataset(
+                &hg,
+                "max_force",
+                &col(&|r| r.max_force),
+                &[hist.len()],
+                "energy/length",
+                "largest force of the convergence test",
+            )?;
+            dataset(
+                &hg,
+                "max_energy",
+                &col(&|r| r.max_energy),
+                &[hist.len()],
+                "energy",
+                "highest image energy",
+            )?;
+            dataset(
+                &hg,
+                "seconds",
+                &col(&|r| r.seconds),
+                &[hist.len()],
+                "s",
+                "wall time since the band started",
+            )?;
+            Ok(())
+        })()
+        .map_err(err(path))
+    })
+}
