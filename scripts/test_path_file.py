@@ -2,7 +2,7 @@
 
 The checks of the file's content run on a synthetic path file built here with
 h5py (so that they and plot_path.py are tested without the binary) and on the
-file that `pellicle neb configs/neb-test.toml` writes; the latter are skipped
+file that `pellicle neb configs/reduced-switch.toml` writes; the latter are skipped
 while the binary has no `neb` command or that scene does not exist.
 
 The binary is taken from $PELLICLE_BIN (default: target/release/pellicle in
@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
-NEB_CONFIG = REPO / "configs" / "neb-test.toml"
+NEB_CONFIG = REPO / "configs" / "reduced-switch.toml"
 PLOT = REPO / "scripts" / "plot_path.py"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 PATH_DATASETS = ["arclength", "energy", "tangential_force", "perpendicular_force"]
@@ -184,7 +184,7 @@ def neb_unavailable():
 
 @pytest.fixture(scope="module")
 def neb_run(tmp_path_factory):
-    """Run `pellicle neb configs/neb-test.toml` once for all tests (or skip)."""
+    """Run `pellicle neb configs/reduced-switch.toml` once for all tests (or skip)."""
     reason = neb_unavailable()
     if reason:
         pytest.skip(reason)
@@ -241,10 +241,22 @@ def test_converged(pf):
 
 
 def test_barriers_from_profile(pf):
+    """The barriers are the interpolated maximum `saddle_energy` minus the end energies
+    (exactly), and that maximum is the top of the dense profile `profile_energy` (which
+    samples the same interpolant, so it may fall short of it by a sampling error)."""
     e = pf["path/energy"][()]
-    top = pf["path/profile_energy"][()].max()
-    assert pf.attrs["forward_barrier"] == pytest.approx(top - e[0], rel=1e-12)
-    assert pf.attrs["backward_barrier"] == pytest.approx(top - e[-1], rel=1e-12)
+    saddle = pf.attrs["saddle_energy"]
+    assert pf.attrs["forward_barrier"] == pytest.approx(saddle - e[0], rel=1e-12)
+    assert pf.attrs["backward_barrier"] == pytest.approx(saddle - e[-1], rel=1e-12)
+    profile = pf["path/profile_energy"][()]
+    top = profile.max()
+    assert top <= saddle + 1e-12 * abs(saddle)
+    barrier = pf.attrs["forward_barrier"]
+    assert top - e[0] == pytest.approx(barrier, rel=1e-4), "max(profile_energy) - E_start"
+    assert top - e[-1] == pytest.approx(pf.attrs["backward_barrier"], rel=1e-4)
+    s_top = pf["path/profile_s"][int(np.argmax(profile))]
+    spacing = np.max(np.diff(pf["path/profile_s"][()]))
+    assert abs(s_top - pf.attrs["saddle_arclength"]) <= 2 * spacing
 
 
 def test_image_max_and_saddle_energy(pf):
@@ -307,16 +319,29 @@ def test_history_lengths(pf):
     assert len(set(lengths.values())) == 1, lengths
 
 
-def test_no_nan_and_units(pf):
+def dataset_names(f):
     names = []
-    pf.visititems(lambda name, obj: names.append(name) if isinstance(obj, h5py.Dataset) else None)
+    f.visititems(lambda name, obj: names.append(name) if isinstance(obj, h5py.Dataset) else None)
+    return names
+
+
+def test_no_nan(pf):
+    names = dataset_names(pf)
     assert len(names) > 20
     for name in names:
-        ds = pf[name]
-        assert "units" in ds.attrs and "description" in ds.attrs, name
-        data = ds[()]
+        data = pf[name][()]
         if np.issubdtype(np.asarray(data).dtype, np.number):
             assert not np.any(np.isnan(data)), name
+
+
+def test_units_and_description(pf):
+    """Every dataset is described and has units, except the images' 0/1 masks
+    `fixed/*`, which (as in shape files) carry a description only."""
+    for name in dataset_names(pf):
+        attrs = pf[name].attrs
+        assert "description" in attrs, name
+        if name.split("/")[-2:-1] != ["fixed"]:
+            assert "units" in attrs, name
 
 
 # ---------------------------------------------------------------- plot_path.py

@@ -81,6 +81,8 @@ pub struct NebScene {
     pub to: Option<String>,
     pub settings: NebSettings,
     pub metric: MetricKind,
+    /// Metric size of the smooth perturbation added to the initial linear band.
+    pub perturbation: f64,
 }
 
 /// A spontaneous strain as a function of `v`: a constant, or a piecewise-linear
@@ -256,6 +258,7 @@ struct NebFile {
     optimizer: Option<OptimizerKind>,
     max_step: Option<f64>,
     metric: Option<MetricKind>,
+    perturbation: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -548,6 +551,10 @@ impl Scene {
             to: nf.and_then(|n| n.to.clone()),
             settings,
             metric: nf.and_then(|n| n.metric).unwrap_or(MetricKind::L2),
+            perturbation: c.non_negative(
+                "neb.perturbation",
+                nf.and_then(|n| n.perturbation).unwrap_or(0.0),
+            )?,
         };
         Ok(Scene {
             name,

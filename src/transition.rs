@@ -44,6 +44,31 @@ pub fn metric(scene: &Scene, model: &Model) -> Result<Box<dyn Metric>> {
     })
 }
 
+/// Adds to the interior images of a linear band a fixed smooth perturbation of
+/// metric size `amplitude · sin(π i/(N+1))` (a deterministic pseudo-random direction),
+/// so that a band between mirror twins is not held in the mirror-symmetric subspace.
+fn perturb(band: &mut [Vec<f64>], metric: &dyn Metric, amplitude: f64) {
+    if amplitude == 0.0 {
+        return;
+    }
+    let dim = band[0].len();
+    let mut state = 0x2545F4914F6CDD1Du64;
+    let xi: Vec<f64> = (0..dim)
+        .map(|_| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        })
+        .collect();
+    let scale = amplitude / metric.norm(&xi);
+    let m = band.len();
+    for (i, x) in band.iter_mut().enumerate().take(m - 1).skip(1) {
+        let w = scale * (std::f64::consts::PI * i as f64 / (m - 1) as f64).sin();
+        x.iter_mut().zip(&xi).for_each(|(a, b)| *a += w * b);
+    }
+}
+
 /// Relaxes the endpoint `guess` and refuses it unless it is a minimum.
 pub fn endpoint<O>(
     scene: &Scene,
@@ -79,7 +104,8 @@ pub fn run(
 ) -> Result<Transition> {
     let metric = metric(scene, model)?;
     let settings = scene.neb.settings;
-    let start = neb::interpolate(&from.relaxation.x, &to.relaxation.x, settings.images);
+    let mut start = neb::interpolate(&from.relaxation.x, &to.relaxation.x, settings.images);
+    perturb(&mut start, metric.as_ref(), scene.neb.perturbation);
     let band = neb::run(
         model.landscape(),
         metric.as_ref(),
@@ -104,7 +130,7 @@ pub fn run(
         Error::Numerics("the Hessian at the highest image could not be analysed".into())
     })?;
     let g = &band.gradients[image];
-    let saddle_force = metric.dot(g, &metric.raise(g)).max(0.0).sqrt();
+    let saddle_force = metric.norm(&metric.raise(g));
     Ok(Transition {
         band,
         profile,

@@ -1,0 +1,192 @@
+//! The NEB on pellicle scenes: the reduced-model switch between mirror twins, the
+//! path file, the command line's refusals and exit statuses.
+
+mod common;
+use common::Quiet;
+use pellicle::guess::Guess;
+use pellicle::model::Model;
+use pellicle::neb::NoObserver;
+use pellicle::scene::Scene;
+use pellicle::transition;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const SWITCH: &str = include_str!("../configs/reduced-switch.toml");
+
+fn switch_scene() -> Scene {
+    Scene::from_toml(SWITCH, "reduced-switch", "configs/reduced-switch.toml").unwrap()
+}
+
+fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("pellicle-neb-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_pellicle"))
+}
+
+fn saddle_of(scene: &Scene, from: &str, to: &str) -> transition::Transition {
+    let model = Model::new(scene);
+    let a = transition::endpoint(
+        scene,
+        &model,
+        &from.parse::<Guess>().unwrap(),
+        None::<Quiet>,
+    )
+    .unwrap();
+    let b =
+        transition::endpoint(scene, &model, &to.parse::<Guess>().unwrap(), None::<Quiet>).unwrap();
+    transition::run(scene, &model, &a, &b, &mut NoObserver).unwrap()
+}
+
+#[test]
+fn reduced_switch_finds_a_first_order_saddle_either_way_round() {
+    let sc = switch_scene();
+    let forward = saddle_of(&sc, "twist:1.0", "twist:-1.0");
+    assert!(forward.band.converged, "{}", forward.band.reason);
+    assert_eq!(
+        forward.saddle.negative,
+        1,
+        "eigenvalues {:?}",
+        &forward.saddle.eigenvalues[..3]
+    );
+    assert!(
+        forward.saddle_force <= sc.neb.settings.force_tol,
+        "metric gradient norm {}",
+        forward.saddle_force
+    );
+    let p = &forward.profile;
+    assert!(
+        p.forward_barrier > 0.0 && (p.forward_barrier - p.backward_barrier).abs() < 1e-9,
+        "mirror twins: equal barriers {p:?}"
+    );
+    let backward = saddle_of(&sc, "twist:-1.0", "twist:1.0");
+    assert!(backward.band.converged);
+    let (e1, e2) = (forward.saddle.energy, backward.saddle.energy);
+    println!(
+        "saddle energies {e1:.12} and {e2:.12}; barrier {:.6e}",
+        p.forward_barrier
+    );
+    assert!((e1 - e2).abs() <= 1e-6 * e1.abs(), "{e1} vs {e2}");
+}
+
+fn neb(args: &[&str]) -> std::process::Output {
+    bin().arg("neb").args(args).output().unwrap()
+}
+
+fn write_scene(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn command_line_writes_a_path_file_and_inspect_reads_it() {
+    let dir = tmpdir("cli");
+    let scene = write_scene(&dir, "switch.toml", SWITCH);
+    let out = dir.join("path.h5");
+    let run = neb(&[scene.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(String::from_utf8_lossy(&run.stdout).contains("a first-order saddle"));
+    let show = bin().arg("inspect").arg(&out).output().unwrap();
+    assert_eq!(show.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&show.stdout);
+    assert!(
+        text.contains("forward barrier")
+            && text.lines().filter(|l| l.starts_with('|')).count() == 16,
+        "{text}"
+    );
+}
+
+#[test]
+fn an_unconverged_band_exits_non_zero_and_is_written_marked_so() {
+    let dir = tmpdir("capped");
+    let scene = write_scene(
+        &dir,
+        "capped.toml",
+        &SWITCH.replace("max_iter = 20000", "max_iter = 30"),
+    );
+    let out = dir.join("capped.h5");
+    let run = neb(&[scene.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert_eq!(run.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&run.stderr).contains("did not converge"));
+    let f = hdf5::File::open(&out).unwrap();
+    assert_eq!(f.attr("converged").unwrap().read_scalar::<u8>().unwrap(), 0);
+    assert!(pellicle::h5::read_str(&f, "status")
+        .unwrap()
+        .contains("iteration cap 30"));
+}
+
+#[test]
+fn saved_endpoints_from_different_scenes_or_discretizations_are_refused() {
+    let dir = tmpdir("mismatch");
+    let scene = write_scene(&dir, "switch.toml", SWITCH);
+    let finer = write_scene(&dir, "finer.toml", &SWITCH.replace("n = 12", "n = 14"));
+    let relax = |s: &Path, g: &str, o: &Path| {
+        let r = bin()
+            .arg("relax")
+            .arg(s)
+            .args(["--guess", g, "-o"])
+            .arg(o)
+            .output()
+            .unwrap();
+        assert_eq!(
+            r.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&r.stderr)
+        );
+    };
+    let (a, b, c) = (dir.join("a.h5"), dir.join("b.h5"), dir.join("c.h5"));
+    relax(&scene, "twist:1.0", &a);
+    relax(&scene, "twist:-1.0", &b);
+    relax(&finer, "twist:-1.0", &c);
+    let out = dir.join("out.h5");
+    std::fs::write(&out, b"an earlier result").unwrap();
+    let run = neb(&[
+        "--from",
+        a.to_str().unwrap(),
+        "--to",
+        c.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(run.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        stderr.contains("another scene") && stderr.contains("discretization"),
+        "{stderr}"
+    );
+    assert_eq!(std::fs::read(&out).unwrap(), b"an earlier result");
+    // the matching pair runs from the stored scene alone
+    let run = neb(&[
+        "--from",
+        a.to_str().unwrap(),
+        "--to",
+        b.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    // a scene without endpoints says what is missing
+    let bare = write_scene(
+        &dir,
+        "bare.toml",
+        &SWITCH.replace("from = \"twist:1.0\"\n", ""),
+    );
+    let run = neb(&[bare.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert_eq!(run.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&run.stderr).contains("neb.from"));
+}
