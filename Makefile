@@ -1,5 +1,6 @@
 # pellicle: two commands on a fresh machine.
-#   make run   build (release) and relax the default scene from a right-handed twist
+#   make run   build (release) and run the default scene's whole job: both twisted
+#              endpoints and the band between them (paths/default.h5 and .png)
 #   make test  cargo tests and the Python tests
 # The bundled HDF5 (hdf5-metno, feature `static`) is compiled with cmake, which a
 # fresh machine lacks: a project-local virtual environment provides it, together
@@ -24,8 +25,8 @@ build: venv
 	cargo build --release
 
 run: build
-	$(BIN) relax configs/default.toml --guess twist:2 -o paths/default-right.h5
-	$(PY) scripts/plot_shape.py paths/default-right.h5 -o paths/default-right.png
+	$(BIN) neb configs/default.toml -o paths/default.h5
+	$(PY) scripts/plot_path.py paths/default.h5 -o paths/default.png
 
 test: build
 	cargo test --release

@@ -73,6 +73,16 @@ pub enum MetricKind {
     Euclidean,
 }
 
+/// What preconditions the band optimizer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PreconditionerKind {
+    /// The optimizer follows the NEB forces in the band's metric.
+    None,
+    /// The mean Hessian of the two endpoints (Newton-like steps on stiff scenes).
+    Hessian,
+}
+
 /// The transition-path job of a scene: its endpoints and band settings.
 #[derive(Clone, Debug, PartialEq)]
 pub struct NebScene {
@@ -83,6 +93,7 @@ pub struct NebScene {
     pub metric: MetricKind,
     /// Metric size of the smooth perturbation added to the initial linear band.
     pub perturbation: f64,
+    pub preconditioner: PreconditionerKind,
 }
 
 /// A spontaneous strain as a function of `v`: a constant, or a piecewise-linear
@@ -259,6 +270,7 @@ struct NebFile {
     max_step: Option<f64>,
     metric: Option<MetricKind>,
     perturbation: Option<f64>,
+    preconditioner: Option<PreconditionerKind>,
 }
 
 #[derive(Deserialize)]
@@ -555,6 +567,9 @@ impl Scene {
                 "neb.perturbation",
                 nf.and_then(|n| n.perturbation).unwrap_or(0.0),
             )?,
+            preconditioner: nf
+                .and_then(|n| n.preconditioner)
+                .unwrap_or(PreconditionerKind::None),
         };
         Ok(Scene {
             name,

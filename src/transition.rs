@@ -9,7 +9,7 @@ use crate::neb::metric::{BandedMetric, Euclidean, Metric};
 use crate::neb::profile::{profile, Profile};
 use crate::neb::saddle::{analyse, Saddle};
 use crate::neb::{self, Band, BandObserver};
-use crate::scene::{MetricKind, Scene};
+use crate::scene::{MetricKind, PreconditionerKind, Scene};
 use argmin::core::observers::Observe;
 
 /// A relaxed endpoint.
@@ -69,6 +69,25 @@ fn perturb(band: &mut [Vec<f64>], metric: &dyn Metric, amplitude: f64) {
     }
 }
 
+/// The mean of the two endpoints' Hessians, positive definite at two minima: a
+/// preconditioner for the band optimizer.
+fn endpoint_hessian(model: &Model, from: &Endpoint, to: &Endpoint) -> Result<BandedMetric> {
+    let hess = |e: &Endpoint| {
+        model
+            .landscape()
+            .hessian(&e.relaxation.x)
+            .map(|h| h.2)
+            .ok_or_else(|| Error::Numerics("the Hessian of an endpoint is undefined".into()))
+    };
+    let (mut mean, other) = (hess(from)?, hess(to)?);
+    for i in 0..mean.n() {
+        for j in i..(i + mean.kd() + 1).min(mean.n()) {
+            mean.add(i, j, 0.5 * (other.get(i, j) - mean.get(i, j)));
+        }
+    }
+    BandedMetric::new(mean).ok_or_else(|| Error::Numerics("the endpoints' mean Hessian is not positive definite: use neb.preconditioner = \"none\"".into()))
+}
+
 /// Relaxes the endpoint `guess` and refuses it unless it is a minimum.
 pub fn endpoint<O>(
     scene: &Scene,
@@ -106,9 +125,14 @@ pub fn run(
     let settings = scene.neb.settings;
     let mut start = neb::interpolate(&from.relaxation.x, &to.relaxation.x, settings.images);
     perturb(&mut start, metric.as_ref(), scene.neb.perturbation);
+    let precond = match scene.neb.preconditioner {
+        PreconditionerKind::None => None,
+        PreconditionerKind::Hessian => Some(endpoint_hessian(model, from, to)?),
+    };
     let band = neb::run(
         model.landscape(),
         metric.as_ref(),
+        precond.as_ref().map(|p| p as &dyn Metric),
         start,
         &settings,
         observer,

@@ -190,3 +190,66 @@ fn saved_endpoints_from_different_scenes_or_discretizations_are_refused() {
     assert_eq!(run.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&run.stderr).contains("neb.from"));
 }
+
+fn default_with(n: usize) -> Scene {
+    common::default_scene(n)
+}
+
+#[test]
+fn default_chiral_switch_converges_to_a_first_order_saddle_either_way_round() {
+    let sc = default_with(16);
+    let t = saddle_of(&sc, "twist:2", "twist:-2");
+    assert!(t.band.converged, "{}", t.band.reason);
+    let ci = t.band.climbing.expect("the climbing image is on");
+    assert_eq!(t.saddle.image, ci);
+    assert_eq!(
+        t.saddle.negative,
+        1,
+        "lowest eigenvalues {:?}",
+        &t.saddle.eigenvalues[..4]
+    );
+    assert!(
+        t.saddle_force <= sc.neb.settings.force_tol,
+        "climbing image |grad| (metric) {}",
+        t.saddle_force
+    );
+    // the band does not go through the untwisted compressed state (Π = 19.63…)
+    let compressed = 2.0 * std::f64::consts::PI * sc.r0 * sc.l0 * 50.0 * (0.5f64 / sc.l0).powi(2);
+    assert!(
+        t.saddle.energy < compressed,
+        "saddle {} vs compressed {compressed}",
+        t.saddle.energy
+    );
+    let swapped = saddle_of(&sc, "twist:-2", "twist:2");
+    assert!(swapped.band.converged && swapped.saddle.negative == 1);
+    println!(
+        "saddle energies {:.12} {:.12}",
+        t.saddle.energy, swapped.saddle.energy
+    );
+    assert!((t.saddle.energy - swapped.saddle.energy).abs() <= 1e-6 * t.saddle.energy);
+}
+
+#[test]
+fn the_default_barrier_converges_under_refinement() {
+    let barriers: Vec<f64> = [12usize, 16, 24, 32]
+        .iter()
+        .map(|&n| {
+            let t = saddle_of(&default_with(n), "twist:2", "twist:-2");
+            assert!(
+                t.band.converged && t.saddle.is_first_order(),
+                "n = {n}: {}",
+                t.band.reason
+            );
+            let b = t.saddle.energy - t.band.energies[0];
+            println!("n = {n}: barrier {b:.12}");
+            b
+        })
+        .collect();
+    let d: Vec<f64> = barriers.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+    println!("successive differences {d:?}");
+    assert!(
+        d.windows(2).all(|w| w[1] < w[0]),
+        "differences must shrink: {d:?}"
+    );
+    assert!(d[2] < 1e-3 * barriers[3]);
+}

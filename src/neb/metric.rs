@@ -11,6 +11,9 @@ pub trait Metric: Sync {
     /// The metric gradient `M⁻¹ g` of a (Euclidean) gradient `g`.
     fn raise(&self, g: &[f64]) -> Vec<f64>;
 
+    /// The covector `M a` of a vector `a`.
+    fn lower(&self, a: &[f64]) -> Vec<f64>;
+
     /// The matrix `M` (for the saddle's generalized eigenproblem).
     fn matrix(&self, dim: usize) -> nalgebra::DMatrix<f64>;
 
@@ -31,6 +34,10 @@ impl Metric for Euclidean {
 
     fn raise(&self, g: &[f64]) -> Vec<f64> {
         g.to_vec()
+    }
+
+    fn lower(&self, a: &[f64]) -> Vec<f64> {
+        a.to_vec()
     }
 
     fn matrix(&self, dim: usize) -> nalgebra::DMatrix<f64> {
@@ -61,6 +68,10 @@ impl Metric for BandedMetric {
 
     fn raise(&self, g: &[f64]) -> Vec<f64> {
         self.chol.solve(g)
+    }
+
+    fn lower(&self, a: &[f64]) -> Vec<f64> {
+        self.m.mul_vec(a)
     }
 
     fn matrix(&self, _dim: usize) -> nalgebra::DMatrix<f64> {

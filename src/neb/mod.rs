@@ -94,9 +94,13 @@ fn evaluate<L: Landscape + ?Sized>(landscape: &L, xs: &[Vec<f64>]) -> Option<Vec
 }
 
 /// Relaxes the band `start` (endpoints first and last, held fixed) on `landscape`.
+/// With a `preconditioner` `P` the optimizer follows `P⁻¹ M F` in `P`'s inner
+/// product instead of the forces `F` (which still decide convergence): an SPD
+/// approximation of the Hessian makes the steps of stiff landscapes Newton-like.
 pub fn run<L: Landscape + ?Sized>(
     landscape: &L,
     metric: &dyn Metric,
+    preconditioner: Option<&dyn Metric>,
     start: Vec<Vec<f64>>,
     settings: &NebSettings,
     observer: &mut dyn BandObserver,
@@ -115,7 +119,11 @@ pub fn run<L: Landscape + ?Sized>(
         })?;
     let mut evals = evaluate(landscape, &images[1..m - 1])
         .ok_or_else(|| Error::Numerics("an image of the initial band is outside the landscape's domain (try more images or another initial path)".into()))?;
-    let space = BandSpace { metric, dim };
+    let space = BandSpace {
+        metric,
+        geometry: preconditioner.unwrap_or(metric),
+        dim,
+    };
     let mut opt = optimizer(settings.optimizer);
     let mut climbing_on = false;
     let mut last_climber = None;
@@ -214,7 +222,14 @@ pub fn run<L: Landscape + ?Sized>(
             continue;
         }
         // Step; a step that leaves the landscape's domain is halved (up to 30 times).
-        let mut dr = opt.step(&space, &forces, settings.max_step);
+        let directions = match preconditioner {
+            None => forces,
+            Some(p) => forces
+                .chunks(dim)
+                .flat_map(|f| p.raise(&metric.lower(f)))
+                .collect(),
+        };
+        let mut dr = opt.step(&space, &directions, settings.max_step);
         let mut shortened = false;
         let (new_images, new_evals) = loop {
             let trial: Vec<Vec<f64>> = (0..m)

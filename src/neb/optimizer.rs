@@ -7,22 +7,25 @@ use super::metric::Metric;
 use serde::Deserialize;
 use std::collections::VecDeque;
 
-/// The band as one vector: `images` blocks of `dim` coordinates, with a metric.
+/// The band as one vector: `images` blocks of `dim` coordinates. Steps are measured
+/// in the band's `metric`; the optimizer's inner products are those of the
+/// preconditioner `geometry` (the metric itself when there is none).
 pub struct BandSpace<'a> {
     pub metric: &'a dyn Metric,
+    pub geometry: &'a dyn Metric,
     pub dim: usize,
 }
 
 impl BandSpace<'_> {
-    /// `Σ_i ⟨a_i, b_i⟩`.
+    /// `Σ_i ⟨a_i, b_i⟩` in the optimizer's geometry.
     pub fn dot(&self, a: &[f64], b: &[f64]) -> f64 {
         a.chunks(self.dim)
             .zip(b.chunks(self.dim))
-            .map(|(x, y)| self.metric.dot(x, y))
+            .map(|(x, y)| self.geometry.dot(x, y))
             .sum()
     }
 
-    /// The largest metric norm of one image's block.
+    /// The largest metric norm of one image's block (a step length).
     pub fn max_block_norm(&self, a: &[f64]) -> f64 {
         a.chunks(self.dim)
             .map(|x| self.metric.norm(x))
