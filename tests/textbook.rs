@@ -133,6 +133,7 @@ fn mueller_brown_saddles_with_both_optimizers() {
             let band = neb::run(
                 &mb,
                 &Euclidean,
+                None,
                 neb::interpolate(from, to, s.images),
                 &s,
                 &mut NoObserver,
@@ -171,6 +172,7 @@ fn curved_double_well_barrier_is_exact() {
         let band = neb::run(
             &w,
             &Euclidean,
+            None,
             neb::interpolate(&a, &b, 9),
             &NebSettings { images: 9, ..s },
             &mut NoObserver,
@@ -216,6 +218,7 @@ fn the_band_does_not_depend_on_the_thread_count() {
             neb::run(
                 &mb,
                 &Euclidean,
+                None,
                 neb::interpolate(&a, &c, s.images),
                 &s,
                 &mut NoObserver,
