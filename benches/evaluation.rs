@@ -3,7 +3,6 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use pellicle::guess::Guess;
-use pellicle::landscape::Landscape;
 use pellicle::model::Model;
 use pellicle::scene::Scene;
 use pellicle::transition;
@@ -44,8 +43,8 @@ fn whole_neb(c: &mut Criterion) {
                 transition::endpoint(&scene, &model, &Guess::Twist(2.0), None::<Quiet>).unwrap();
             let z =
                 transition::endpoint(&scene, &model, &Guess::Twist(-2.0), None::<Quiet>).unwrap();
-            let t =
-                transition::run(&scene, &model, &a, &z, &mut pellicle::neb::NoObserver).unwrap();
+            let t = transition::run(&scene, &model, &a, &z, None, &mut pellicle::neb::NoObserver)
+                .unwrap();
             assert!(t.band.converged);
             t.saddle.energy
         })

@@ -55,6 +55,9 @@ enum Command {
         /// End at this saved shape (with --from).
         #[arg(long, requires = "from")]
         to: Option<PathBuf>,
+        /// Start from the band of this path file (its ends are relaxed again).
+        #[arg(long, conflicts_with_all = ["from", "to"])]
+        initial: Option<PathBuf>,
         /// Output path file (default: the scene's `output.path`).
         #[arg(short, long)]
         output: Option<PathBuf>,
@@ -82,6 +85,7 @@ fn neb(
     scene_path: Option<PathBuf>,
     from: Option<PathBuf>,
     to: Option<PathBuf>,
+    initial: Option<PathBuf>,
     output: Option<PathBuf>,
 ) -> Result<ExitCode> {
     let scene = match (&scene_path, &from) {
@@ -93,50 +97,62 @@ fn neb(
             ))
         }
     };
-    let (ga, gb) = match (&from, &to) {
-        (Some(a), Some(b)) => {
-            shapefile::read_shape_for(a, &scene)?;
-            shapefile::read_shape_for(b, &scene)?;
-            (Guess::File(a.clone()), Guess::File(b.clone()))
-        }
-        _ => {
-            let missing = |what: &str| Error::Scene {
-                file: scene.name.clone(),
-                key: format!("neb.{what}"),
-                reason: "missing: name both endpoints (guesses as for relax), or give --from/--to"
-                    .into(),
-            };
-            let a = scene
-                .neb
-                .from
-                .as_deref()
-                .ok_or_else(|| missing("from"))?
-                .parse()?;
-            let b = scene
-                .neb
-                .to
-                .as_deref()
-                .ok_or_else(|| missing("to"))?
-                .parse()?;
-            (a, b)
-        }
-    };
     let model = Model::new(&scene);
     let out = output.unwrap_or_else(|| PathBuf::from(&scene.output.path));
-    let a = transition::endpoint(
-        &scene,
-        &model,
-        &ga,
-        Some(Spinner::new(&format!("endpoint {ga}"))),
-    )?;
-    let b = transition::endpoint(
-        &scene,
-        &model,
-        &gb,
-        Some(Spinner::new(&format!("endpoint {gb}"))),
-    )?;
+    let spin = |what: &str| Some(Spinner::new(&format!("endpoint {what}")));
+    let (a, b, band) = if let Some(p) = &initial {
+        let band = pathfile::read_band(p, &scene, &model)?;
+        let (first, last) = (
+            format!("{}:first", p.display()),
+            format!("{}:last", p.display()),
+        );
+        let a =
+            transition::endpoint_at(&scene, &model, band[0].clone(), first.clone(), spin(&first))?;
+        let b = transition::endpoint_at(
+            &scene,
+            &model,
+            band[band.len() - 1].clone(),
+            last.clone(),
+            spin(&last),
+        )?;
+        (a, b, Some(band))
+    } else {
+        let (ga, gb): (Guess, Guess) = match (&from, &to) {
+            (Some(a), Some(b)) => {
+                shapefile::read_shape_for(a, &scene)?;
+                shapefile::read_shape_for(b, &scene)?;
+                (Guess::File(a.clone()), Guess::File(b.clone()))
+            }
+            _ => {
+                let missing = |what: &str| Error::Scene {
+                    file: scene.name.clone(),
+                    key: format!("neb.{what}"),
+                    reason:
+                        "missing: name both endpoints (guesses as for relax), or give --from/--to"
+                            .into(),
+                };
+                (
+                    scene
+                        .neb
+                        .from
+                        .as_deref()
+                        .ok_or_else(|| missing("from"))?
+                        .parse()?,
+                    scene
+                        .neb
+                        .to
+                        .as_deref()
+                        .ok_or_else(|| missing("to"))?
+                        .parse()?,
+                )
+            }
+        };
+        let a = transition::endpoint(&scene, &model, &ga, spin(&ga.to_string()))?;
+        let b = transition::endpoint(&scene, &model, &gb, spin(&gb.to_string()))?;
+        (a, b, None)
+    };
     let mut bar = BandProgress::new(&format!("band {}", scene.name), scene.neb.settings.max_iter);
-    let t = transition::run(&scene, &model, &a, &b, &mut bar);
+    let t = transition::run(&scene, &model, &a, &b, band, &mut bar);
     bar.finish();
     let t = t?;
     pathfile::write_path(&out, &scene, &model, &a, &b, &t)?;
@@ -250,8 +266,9 @@ fn main() -> ExitCode {
             scene,
             from,
             to,
+            initial,
             output,
-        } => neb(scene, from, to, output),
+        } => neb(scene, from, to, initial, output),
         Command::Inspect { path } => inspect(&path),
     };
     result.unwrap_or_else(|e| {

@@ -40,6 +40,69 @@ pub fn dense_profile(t: &Transition) -> (Vec<f64>, Vec<f64>) {
     (s, e)
 }
 
+/// The free coefficients of every image (endpoints included) of the path file at
+/// `path`, refused if it belongs to another scene or discretization than `scene`.
+pub fn read_band(path: &Path, scene: &Scene, model: &Model) -> Result<Vec<Vec<f64>>> {
+    let file = hdf5::File::open(path)
+        .map_err(|e| Error::file(path, format!("cannot open as HDF5: {e}")))?;
+    let fmt = h5::read_str(&file, "format").unwrap_or_default();
+    if fmt != FORMAT {
+        return Err(Error::file(
+            path,
+            format!("not a pellicle path file (format `{fmt}`, expected `{FORMAT}`)"),
+        ));
+    }
+    let e = err(path);
+    let text = h5::read_str(&file, "scene").map_err(&e)?;
+    let stored = Scene::from_toml(
+        &text,
+        "stored",
+        &format!("{} (stored scene)", path.display()),
+    )?;
+    let diff = scene.differences(&stored);
+    if !diff.is_empty() {
+        return Err(Error::Mismatch {
+            path: path.to_path_buf(),
+            reason: format!(
+                "this path belongs to another scene (`{}`): its {} differ from scene `{}`",
+                stored.name,
+                diff.join(", "),
+                scene.name
+            ),
+        });
+    }
+    let images = file.group("images").map_err(&e)?;
+    let mut names = images.member_names().map_err(&e)?;
+    names.sort();
+    names
+        .iter()
+        .map(|name| {
+            let c = scene
+                .field_names()
+                .iter()
+                .map(|f| {
+                    images
+                        .dataset(&format!("{name}/coefficients/{f}"))
+                        .and_then(|d| d.read_raw::<f64>())
+                })
+                .collect::<hdf5::Result<Vec<_>>>()
+                .map_err(&e)?;
+            if c.iter().flatten().any(|x| !x.is_finite())
+                || c.iter().any(|v| v.len() != scene.discretization.n)
+            {
+                return Err(Error::file(
+                    path,
+                    format!(
+                        "image {name}: the stored coefficients are not {} finite numbers per field",
+                        scene.discretization.n
+                    ),
+                ));
+            }
+            Ok(model.dofs().free_of(&c))
+        })
+        .collect()
+}
+
 /// Writes the transition to `path` atomically.
 pub fn write_path(
     path: &Path,

@@ -98,33 +98,65 @@ pub fn endpoint<O>(
 where
     O: Observe<NewtonState> + Observe<LbfgsState> + 'static,
 {
-    let x0 = guess::start(scene, model, guess)?;
+    endpoint_at(
+        scene,
+        model,
+        guess::start(scene, model, guess)?,
+        guess.to_string(),
+        observer,
+    )
+}
+
+/// Relaxes an endpoint from the free coefficients `x0` (made as `origin` says) and
+/// refuses it unless it is a minimum.
+pub fn endpoint_at<O>(
+    scene: &Scene,
+    model: &Model,
+    x0: Vec<f64>,
+    origin: String,
+    observer: Option<O>,
+) -> Result<Endpoint>
+where
+    O: Observe<NewtonState> + Observe<LbfgsState> + 'static,
+{
+    model.check_admissible(&x0)?;
     let relaxation = minimize::relax(model.landscape(), x0, &scene.solver, observer)?;
     if !relaxation.is_minimum() {
         return Err(Error::Numerics(format!(
-            "endpoint `{guess}` is not a minimum ({}; smallest Hessian eigenvalue {:.3e}): a band needs two stable shapes",
+            "endpoint `{origin}` is not a minimum ({}; smallest Hessian eigenvalue {:.3e}): a band needs two stable shapes",
             relaxation.status, relaxation.min_eigenvalue
         )));
     }
-    Ok(Endpoint {
-        origin: guess.to_string(),
-        relaxation,
-    })
+    Ok(Endpoint { origin, relaxation })
 }
 
-/// Runs the band between `from` and `to` (linear interpolation of the free
-/// coefficients) and analyses the result.
+/// Runs the band between `from` and `to` and analyses the result. The initial band
+/// is `initial` (a stored path, whose ends are replaced by the relaxed endpoints) or
+/// the linear interpolation of the free coefficients with the scene's perturbation.
 pub fn run(
     scene: &Scene,
     model: &Model,
     from: &Endpoint,
     to: &Endpoint,
+    initial: Option<Vec<Vec<f64>>>,
     observer: &mut dyn BandObserver,
 ) -> Result<Transition> {
     let metric = metric(scene, model)?;
-    let settings = scene.neb.settings;
-    let mut start = neb::interpolate(&from.relaxation.x, &to.relaxation.x, settings.images);
-    perturb(&mut start, metric.as_ref(), scene.neb.perturbation);
+    let mut settings = scene.neb.settings;
+    let start = match initial {
+        Some(mut band) => {
+            let m = band.len();
+            band[0] = from.relaxation.x.clone();
+            band[m - 1] = to.relaxation.x.clone();
+            settings.images = m - 2;
+            band
+        }
+        None => {
+            let mut band = neb::interpolate(&from.relaxation.x, &to.relaxation.x, settings.images);
+            perturb(&mut band, metric.as_ref(), scene.neb.perturbation);
+            band
+        }
+    };
     let precond = match scene.neb.preconditioner {
         PreconditionerKind::None => None,
         PreconditionerKind::Hessian => Some(endpoint_hessian(model, from, to)?),

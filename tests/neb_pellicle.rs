@@ -38,7 +38,7 @@ fn saddle_of(scene: &Scene, from: &str, to: &str) -> transition::Transition {
     .unwrap();
     let b =
         transition::endpoint(scene, &model, &to.parse::<Guess>().unwrap(), None::<Quiet>).unwrap();
-    transition::run(scene, &model, &a, &b, &mut NoObserver).unwrap()
+    transition::run(scene, &model, &a, &b, None, &mut NoObserver).unwrap()
 }
 
 #[test]
@@ -252,4 +252,86 @@ fn the_default_barrier_converges_under_refinement() {
         "differences must shrink: {d:?}"
     );
     assert!(d[2] < 1e-3 * barriers[3]);
+}
+
+#[test]
+fn a_stored_path_restarts_the_band() {
+    let dir = tmpdir("restart");
+    let scene = write_scene(&dir, "switch.toml", SWITCH);
+    let first = dir.join("first.h5");
+    assert_eq!(
+        neb(&[scene.to_str().unwrap(), "-o", first.to_str().unwrap()])
+            .status
+            .code(),
+        Some(0)
+    );
+    let again = dir.join("again.h5");
+    let run = neb(&[
+        scene.to_str().unwrap(),
+        "--initial",
+        first.to_str().unwrap(),
+        "-o",
+        again.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let read = |p: &Path| {
+        let f = hdf5::File::open(p).unwrap();
+        (
+            pellicle::h5::read_f64(&f, "saddle_energy").unwrap(),
+            f.attr("iterations").unwrap().read_scalar::<u64>().unwrap(),
+        )
+    };
+    let ((e1, it1), (e2, it2)) = (read(&first), read(&again));
+    println!("first run {it1} iterations, restart {it2}");
+    assert!(
+        it2 * 10 < it1,
+        "a converged band restarts converged: {it2} vs {it1} iterations"
+    );
+    assert!((e1 - e2).abs() <= 1e-9 * e1.abs());
+    // a path of another discretization is refused
+    let other = write_scene(&dir, "other.toml", &SWITCH.replace("n = 12", "n = 13"));
+    let run = neb(&[
+        other.to_str().unwrap(),
+        "--initial",
+        first.to_str().unwrap(),
+        "-o",
+        again.to_str().unwrap(),
+    ]);
+    assert_eq!(run.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&run.stderr).contains("another scene"));
+}
+
+#[test]
+fn a_pellicle_band_does_not_depend_on_the_thread_count() {
+    let mut sc = switch_scene();
+    sc.neb.settings.max_iter = 400;
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                let model = Model::new(&sc);
+                let a =
+                    transition::endpoint(&sc, &model, &Guess::Twist(1.0), None::<Quiet>).unwrap();
+                let b =
+                    transition::endpoint(&sc, &model, &Guess::Twist(-1.0), None::<Quiet>).unwrap();
+                transition::run(&sc, &model, &a, &b, None, &mut NoObserver)
+                    .unwrap()
+                    .band
+            })
+    };
+    let bits = |b: &pellicle::neb::Band| {
+        b.images
+            .iter()
+            .flatten()
+            .map(|x| x.to_bits())
+            .collect::<Vec<u64>>()
+    };
+    assert_eq!(bits(&run(1)), bits(&run(2)));
 }
