@@ -45,22 +45,41 @@ pub fn metric(scene: &Scene, model: &Model) -> Result<Box<dyn Metric>> {
 }
 
 /// Adds to the interior images of a linear band a fixed smooth perturbation of
-/// metric size `amplitude · sin(π i/(N+1))` (a deterministic pseudo-random direction),
-/// so that a band between mirror twins is not held in the mirror-symmetric subspace.
-fn perturb(band: &mut [Vec<f64>], metric: &dyn Metric, amplitude: f64) {
+/// metric size `amplitude · sin(π i/(N+1))`, so that a band between mirror twins is
+/// not held in the mirror-symmetric subspace. Its direction is smooth in `v` (each
+/// field gets `Σ_{k=1}^{3} c_k sin(kπv/L0)` with fixed pseudo-random `c_k`), so that
+/// it costs little bending energy.
+fn perturb(
+    band: &mut [Vec<f64>],
+    scene: &Scene,
+    model: &Model,
+    metric: &dyn Metric,
+    amplitude: f64,
+) {
     if amplitude == 0.0 {
         return;
     }
-    let dim = band[0].len();
     let mut state = 0x2545F4914F6CDD1Du64;
-    let xi: Vec<f64> = (0..dim)
+    let mut next = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let grev = model.basis().knots.greville();
+    let fields: Vec<Vec<f64>> = (0..scene.field_names().len())
         .map(|_| {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+            let c = [next(), next(), next()];
+            grev.iter()
+                .map(|v| {
+                    (1..=3)
+                        .map(|k| c[k - 1] * (k as f64 * std::f64::consts::PI * v / scene.l0).sin())
+                        .sum()
+                })
+                .collect()
         })
         .collect();
+    let xi = model.dofs().free_of(&fields);
     let scale = amplitude / metric.norm(&xi);
     let m = band.len();
     for (i, x) in band.iter_mut().enumerate().take(m - 1).skip(1) {
@@ -153,7 +172,13 @@ pub fn run(
         }
         None => {
             let mut band = neb::interpolate(&from.relaxation.x, &to.relaxation.x, settings.images);
-            perturb(&mut band, metric.as_ref(), scene.neb.perturbation);
+            perturb(
+                &mut band,
+                scene,
+                model,
+                metric.as_ref(),
+                scene.neb.perturbation,
+            );
             band
         }
     };
