@@ -181,24 +181,19 @@ pub fn inspect(path: &std::path::Path) -> crate::error::Result<String> {
         });
     let smax = ps.last().copied().unwrap_or(1.0).max(f64::MIN_POSITIVE);
     let mut grid = vec![vec![' '; w]; h];
-    for (x, y) in ps.iter().zip(&pe) {
-        let c = ((x / smax) * (w - 1) as f64).round() as usize;
-        let r = if hi > lo {
-            ((hi - y) / (hi - lo) * (h - 1) as f64).round() as usize
-        } else {
-            h - 1
-        };
-        grid[r.min(h - 1)][c.min(w - 1)] = '*';
-    }
-    for (x, y) in sarc.iter().zip(&energy) {
-        let c = ((x / smax) * (w - 1) as f64).round() as usize;
-        let r = if hi > lo {
-            ((hi - y) / (hi - lo) * (h - 1) as f64).round() as usize
-        } else {
-            h - 1
-        };
-        grid[r.min(h - 1)][c.min(w - 1)] = 'o';
-    }
+    let mut mark = |xs: &[f64], ys: &[f64], symbol: char| {
+        for (x, y) in xs.iter().zip(ys) {
+            let c = ((x / smax) * (w - 1) as f64).round() as usize;
+            let r = if hi > lo {
+                ((hi - y) / (hi - lo) * (h - 1) as f64).round() as usize
+            } else {
+                h - 1
+            };
+            grid[r.min(h - 1)][c.min(w - 1)] = symbol;
+        }
+    };
+    mark(&ps, &pe, '*');
+    mark(&sarc, &energy, 'o');
     let _ = writeln!(s, "energy {hi:.6} (top) to {lo:.6} (bottom) against arclength 0 to {smax:.4}; o images, * interpolation");
     for row in grid {
         let _ = writeln!(s, "|{}", row.into_iter().collect::<String>());
