@@ -12,9 +12,7 @@ fn default_scene() -> Scene {
     Scene::load(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml").as_ref()).unwrap()
 }
 
-struct Quiet;
-impl argmin::core::observers::Observe<pellicle::minimize::NewtonState> for Quiet {}
-impl argmin::core::observers::Observe<pellicle::minimize::LbfgsState> for Quiet {}
+use pellicle::progress::Silent as Quiet;
 
 fn evaluations(c: &mut Criterion) {
     let scene = default_scene();

@@ -3,10 +3,10 @@
 
 use crate::error::{Error, Result};
 use crate::guess::{self, Guess};
-use crate::minimize::{self, LbfgsState, NewtonState, Relaxation, Status};
+use crate::minimize::{self, Relaxation, Status};
 use crate::model::Model;
+use crate::progress::Silent;
 use crate::scene::{Boundary, ModelKind, Scene};
-use argmin::core::observers::Observe;
 use std::time::Instant;
 
 /// One stiffness of the comparison.
@@ -54,10 +54,7 @@ pub fn matching_full_scene(reduced: &Scene, k: f64) -> Result<Scene> {
 }
 
 fn relax_quietly(model: &Model, x0: Vec<f64>, scene: &Scene) -> Result<Relaxation> {
-    struct Quiet;
-    impl Observe<NewtonState> for Quiet {}
-    impl Observe<LbfgsState> for Quiet {}
-    let rel = minimize::relax(model.landscape(), x0, &scene.solver, None::<Quiet>)?;
+    let rel = minimize::relax(model.landscape(), x0, &scene.solver, None::<Silent>)?;
     if rel.status != Status::Converged {
         return Err(Error::Numerics(format!(
             "scene `{}`: the relaxation stopped: {}",

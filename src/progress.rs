@@ -6,6 +6,11 @@ use argmin::core::{Error, State, KV};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::time::Duration;
 
+/// An observer that shows nothing (for library callers and tests).
+pub struct Silent;
+impl Observe<crate::minimize::NewtonState> for Silent {}
+impl Observe<crate::minimize::LbfgsState> for Silent {}
+
 /// An `indicatif` spinner that follows a minimization. It draws only on a terminal.
 pub struct Spinner {
     bar: ProgressBar,

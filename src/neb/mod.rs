@@ -217,8 +217,10 @@ pub fn run<L: Landscape + ?Sized>(
             });
         }
         if settings.climb && !climbing_on && max_perp <= settings.climb_threshold {
+            // Recompute this iteration's forces with the climbing image on.
             climbing_on = true;
             opt.reset();
+            history.pop();
             continue;
         }
         // Step; a step that leaves the landscape's domain is halved (up to 30 times).

@@ -1,9 +1,8 @@
 //! Shared helpers of the integration tests.
 #![allow(dead_code)]
 
-use argmin::core::observers::Observe;
 use pellicle::guess::{self, Guess};
-use pellicle::minimize::{self, LbfgsState, NewtonState, Relaxation};
+use pellicle::minimize::{self, Relaxation};
 use pellicle::model::Model;
 use pellicle::scene::Scene;
 
@@ -42,9 +41,7 @@ pub fn default_scene(n: usize) -> Scene {
 }
 
 /// An observer that does nothing (the tests need no progress display).
-pub struct Quiet;
-impl Observe<NewtonState> for Quiet {}
-impl Observe<LbfgsState> for Quiet {}
+pub use pellicle::progress::Silent as Quiet;
 
 /// The free coefficients of `guess` in `scene`.
 pub fn start(scene: &Scene, model: &Model, guess: &Guess) -> Vec<f64> {
