@@ -9,6 +9,7 @@ pub mod assembly;
 pub mod banded;
 pub mod bspline;
 pub mod compare;
+pub mod converge;
 pub mod dofs;
 pub mod energy;
 pub mod error;

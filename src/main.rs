@@ -67,6 +67,24 @@ enum Command {
         /// Path file written by `pellicle neb`.
         path: PathBuf,
     },
+    /// Refine one knob at a time and report error against run time.
+    ///
+    /// Knobs: n (coefficients), p (degree), q (Gauss points), tol (the gradient or
+    /// force tolerance), images (neb). Prints a markdown table and writes the same
+    /// as CSV (and HDF5) beside OUTPUT.
+    Converge {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// What to measure: the minimum energy (relax) or the barrier (neb).
+        #[arg(long, default_value = "relax", value_parser = ["relax", "neb"])]
+        job: String,
+        /// Knobs to refine, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "n,p,q,tol")]
+        knobs: Vec<String>,
+        /// Output file stem: writes STEM.csv and STEM.h5 (default paths/<scene>-converge).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
     /// Compare the full model with stiff stretching against the reduced model.
     ///
     /// SCENE is a reduced scene with γ fixed at both ends; for each K the full
@@ -180,6 +198,49 @@ fn inspect(path: &PathBuf) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+fn converge(
+    scene_path: &PathBuf,
+    job: &str,
+    knobs: &[String],
+    output: Option<PathBuf>,
+) -> Result<ExitCode> {
+    use pellicle::converge::{self, Job};
+    let scene = Scene::load(scene_path)?;
+    let job = if job == "neb" { Job::Neb } else { Job::Relax };
+    let stem = output.unwrap_or_else(|| PathBuf::from(format!("paths/{}-converge", scene.name)));
+    let known = ["n", "p", "q", "tol", "images"];
+    let mut studies = vec![];
+    for k in knobs {
+        let knob = known.iter().find(|x| *x == k).ok_or_else(|| {
+            Error::Numerics(format!(
+                "--knobs: unknown knob `{k}` (known: {})",
+                known.join(", ")
+            ))
+        })?;
+        let spinner = Spinner::new(&format!("converge {} {knob}", scene.name));
+        let st = converge::study(&scene, job, knob);
+        drop(spinner);
+        studies.push(st?);
+    }
+    let csv = stem.with_extension("csv");
+    if let Some(dir) = csv.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, e))?;
+    }
+    let tmp = csv.with_extension("csv.tmp");
+    std::fs::write(&tmp, converge::csv(&studies))
+        .and_then(|_| std::fs::rename(&tmp, &csv))
+        .map_err(|e| Error::file(&csv, e))?;
+    converge::write_h5(&stem.with_extension("h5"), &scene, &studies)?;
+    let _ = write!(
+        std::io::stdout(),
+        "{}\nwrote {} and {}\n",
+        converge::markdown(&studies),
+        csv.display(),
+        stem.with_extension("h5").display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
 fn compare(scene_path: &PathBuf, ks: &[f64]) -> Result<ExitCode> {
     let scene = Scene::load(scene_path)?;
     if scene.model != ModelKind::Reduced {
@@ -262,6 +323,12 @@ fn main() -> ExitCode {
             output,
         } => relax(&scene, &guess, output),
         Command::Compare { scene, k } => compare(&scene, &k),
+        Command::Converge {
+            scene,
+            job,
+            knobs,
+            output,
+        } => converge(&scene, &job, &knobs, output),
         Command::Neb {
             scene,
             from,

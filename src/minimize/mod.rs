@@ -80,6 +80,15 @@ pub struct Relaxation {
 }
 
 impl Relaxation {
+    /// Whether the finder stalled with the gradient at the rounding floor of double
+    /// precision, `‖∇Π‖ ≤ 100 ε max|λ(H)| max(1, ‖x‖)`: no step can reduce it
+    /// further, and the energy is then within `‖∇Π‖²/λ_min` of the minimum's.
+    pub fn at_rounding_floor(&self) -> bool {
+        let scale = self.x.iter().map(|v| v * v).sum::<f64>().sqrt().max(1.0);
+        matches!(self.status, Status::NoProgress(_))
+            && self.gradient_norm <= 100.0 * f64::EPSILON * self.max_abs_eigenvalue * scale
+    }
+
     /// Whether `x` is a strict local minimum: converged, and the smallest Hessian
     /// eigenvalue is positive beyond rounding (`> 1e-10 · max |eigenvalue|`).
     pub fn is_minimum(&self) -> bool {

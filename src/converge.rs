@@ -1,0 +1,316 @@
+//! Error against run time: refine one knob of a scene at a time (coefficients `n`,
+//! degree `p`, Gauss points `q`, images `N`, force tolerance) and record what each
+//! level costs and how far its quantity of interest is from a reference.
+
+use crate::error::{Error, Result};
+use crate::guess::{self, Guess};
+use crate::minimize::{self, Status};
+use crate::model::Model;
+use crate::neb::NoObserver;
+use crate::progress::Silent;
+use crate::scene::Scene;
+use crate::transition;
+use std::time::Instant;
+
+/// What a study measures.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Job {
+    /// The minimum energy from the scene's first endpoint guess.
+    Relax,
+    /// The barrier `E_saddle − E_start` of the scene's band.
+    Neb,
+}
+
+/// One level of one knob.
+#[derive(Clone, Debug)]
+pub struct Level {
+    pub value: f64,
+    pub seconds: f64,
+    pub iterations: u64,
+    pub evaluations: u64,
+    pub quantity: f64,
+    /// `|quantity − reference|`.
+    pub error: f64,
+}
+
+/// The refinement of one knob.
+#[derive(Clone, Debug)]
+pub struct Study {
+    pub knob: &'static str,
+    pub levels: Vec<Level>,
+    pub reference: f64,
+    /// `"richardson"` or `"finest level"`.
+    pub reference_kind: &'static str,
+    /// Observed order in `h ∝ 1/(n − p)` from the three finest levels (knob `n` only).
+    pub observed_order: Option<f64>,
+}
+
+/// The levels of `knob` for `scene` (the scene's own value is among them).
+pub fn levels(scene: &Scene, job: Job, knob: &str) -> Result<Vec<f64>> {
+    let d = scene.discretization;
+    Ok(match (knob, job) {
+        // Spans (n − p) doubling, so that h = L0/(n − p) halves.
+        ("n", Job::Relax) => [8, 16, 32, 64, 128]
+            .iter()
+            .map(|s| (s + d.p) as f64)
+            .collect(),
+        ("n", Job::Neb) => [6, 12, 24, 48].iter().map(|s| (s + d.p) as f64).collect(),
+        ("p", _) => vec![3.0, 4.0, 5.0],
+        ("q", _) => (d.p + 1..=d.p + 4).map(|q| q as f64).collect(),
+        ("images", Job::Neb) => vec![5.0, 7.0, 11.0, 15.0, 21.0],
+        ("tol", Job::Relax) => vec![1e-3, 1e-5, 1e-7, 1e-9, 1e-11],
+        ("tol", Job::Neb) => vec![1e-2, 1e-3, 1e-4, 1e-5, 1e-6],
+        (k, _) => {
+            return Err(Error::Numerics(format!(
+                "converge: no knob `{k}` for this job (knobs: n, p, q, tol, and images for neb)"
+            )))
+        }
+    })
+}
+
+/// `scene` with `knob` set to `value`.
+fn with(scene: &Scene, job: Job, knob: &str, value: f64) -> Scene {
+    let mut s = scene.clone();
+    match knob {
+        "n" => s.discretization.n = value as usize,
+        "p" => {
+            s.discretization.p = value as usize;
+            s.discretization.q = value as usize + 1;
+            s.discretization.n = s.discretization.n.max(value as usize + 1);
+        }
+        "q" => s.discretization.q = value as usize,
+        "images" => s.neb.settings.images = value as usize,
+        _ => match job {
+            Job::Relax => s.solver.gradient_tol = value,
+            Job::Neb => s.neb.settings.force_tol = value,
+        },
+    }
+    s
+}
+
+/// Runs one level: its quantity, time, iterations and evaluations.
+fn run_level(scene: &Scene, job: Job) -> Result<Level> {
+    let model = Model::new(scene);
+    let from: Guess = scene.neb.from.as_deref().unwrap_or("compressed").parse()?;
+    let t0 = Instant::now();
+    let (quantity, iterations, evaluations) = match job {
+        Job::Relax => {
+            let r = minimize::relax(
+                model.landscape(),
+                guess::start(scene, &model, &from)?,
+                &scene.solver,
+                None::<Silent>,
+            )?;
+            if r.status != Status::Converged && !r.at_rounding_floor() {
+                return Err(Error::Numerics(format!(
+                    "n = {}: the relaxation stopped: {}",
+                    scene.discretization.n, r.status
+                )));
+            }
+            (r.energy, r.iterations, r.evaluations)
+        }
+        Job::Neb => {
+            let to: Guess = scene
+                .neb
+                .to
+                .as_deref()
+                .ok_or_else(|| {
+                    Error::Numerics("converge --job neb: the scene names no `neb.to`".into())
+                })?
+                .parse()?;
+            let a = transition::endpoint(scene, &model, &from, None::<Silent>)?;
+            let b = transition::endpoint(scene, &model, &to, None::<Silent>)?;
+            let t = transition::run(scene, &model, &a, &b, None, &mut NoObserver)?;
+            if !t.band.converged || !t.saddle.is_first_order() {
+                return Err(Error::Numerics(format!(
+                    "the band did not find a first-order saddle: {}",
+                    t.band.reason
+                )));
+            }
+            let images = (t.band.images.len() - 2) as u64;
+            (
+                t.saddle.energy - t.band.energies[0],
+                t.band.iterations as u64,
+                t.band.iterations as u64 * images,
+            )
+        }
+    };
+    Ok(Level {
+        value: 0.0,
+        seconds: t0.elapsed().as_secs_f64(),
+        iterations,
+        evaluations,
+        quantity,
+        error: 0.0,
+    })
+}
+
+/// Refines `knob` of `scene` through its levels.
+pub fn study(scene: &Scene, job: Job, knob: &'static str) -> Result<Study> {
+    let mut levels = vec![];
+    for value in self::levels(scene, job, knob)? {
+        let mut l = run_level(&with(scene, job, knob, value), job)?;
+        l.value = value;
+        levels.push(l);
+    }
+    let q: Vec<f64> = levels.iter().map(|l| l.quantity).collect();
+    let m = q.len();
+    let (mut reference, mut reference_kind, mut observed_order) = (q[m - 1], "finest level", None);
+    if knob == "n" && m >= 3 {
+        let p = scene.discretization.p as f64;
+        let h = |n: f64| 1.0 / (n - p);
+        let (h1, h2, h3) = (
+            h(levels[m - 3].value),
+            h(levels[m - 2].value),
+            h(levels[m - 1].value),
+        );
+        let (d1, d2) = (q[m - 3] - q[m - 2], q[m - 2] - q[m - 1]);
+        if d1 * d2 > 0.0 && (h1 / h2 - h2 / h3).abs() < 1e-9 {
+            let order = (d1 / d2).ln() / (h1 / h2).ln();
+            observed_order = Some(order);
+            if order > 0.5 {
+                reference = q[m - 1] - d2 / ((h2 / h3).powf(order) - 1.0);
+                reference_kind = "richardson";
+            }
+        } else if d1 * d2 > 0.0 {
+            observed_order = Some((d1 / d2).ln() / (h1 / h2).ln());
+        }
+    }
+    for l in &mut levels {
+        l.error = (l.quantity - reference).abs();
+    }
+    Ok(Study {
+        knob,
+        levels,
+        reference,
+        reference_kind,
+        observed_order,
+    })
+}
+
+/// The studies as a markdown table.
+pub fn markdown(studies: &[Study]) -> String {
+    let mut s = String::from("| knob | value | time [s] | iterations | evaluations | quantity | error | reference |\n|---|---|---|---|---|---|---|---|\n");
+    for st in studies {
+        for l in &st.levels {
+            let value = if st.knob == "tol" {
+                format!("{:.0e}", l.value)
+            } else {
+                format!("{}", l.value)
+            };
+            s += &format!(
+                "| {} | {value} | {:.3} | {} | {} | {:.12} | {:.3e} | {} |\n",
+                st.knob,
+                l.seconds,
+                l.iterations,
+                l.evaluations,
+                l.quantity,
+                l.error,
+                st.reference_kind
+            );
+        }
+    }
+    for st in studies {
+        if let Some(o) = st.observed_order {
+            s += &format!("\nknob `{}`: observed order {o:.2} from its three finest levels; reference {:.12} ({})\n", st.knob, st.reference, st.reference_kind);
+        }
+    }
+    s
+}
+
+/// The studies as CSV (one row per level).
+pub fn csv(studies: &[Study]) -> String {
+    let mut s = String::from(
+        "knob,value,seconds,iterations,evaluations,quantity,error,reference,reference_kind\n",
+    );
+    for st in studies {
+        for l in &st.levels {
+            s += &format!(
+                "{},{},{},{},{},{:.17e},{:.17e},{:.17e},{}\n",
+                st.knob,
+                l.value,
+                l.seconds,
+                l.iterations,
+                l.evaluations,
+                l.quantity,
+                l.error,
+                st.reference,
+                st.reference_kind
+            );
+        }
+    }
+    s
+}
+
+/// The studies as HDF5: one group per knob with datasets per column and the
+/// reference, its kind and the observed order as attributes.
+pub fn write_h5(path: &std::path::Path, scene: &Scene, studies: &[Study]) -> Result<()> {
+    use crate::h5::{attr_f64, attr_str, dataset, err};
+    crate::h5::write_atomically(path, |file| {
+        (|| -> hdf5::Result<()> {
+            attr_str(file, "format", "pellicle-convergence")?;
+            attr_str(file, "scene", &scene.source)?;
+            attr_str(file, "scene_name", &scene.name)?;
+            for st in studies {
+                let g = file.create_group(st.knob)?;
+                attr_f64(&g, "reference", st.reference)?;
+                attr_str(&g, "reference_kind", st.reference_kind)?;
+                if let Some(o) = st.observed_order {
+                    attr_f64(&g, "observed_order", o)?;
+                }
+                let col = |f: &dyn Fn(&Level) -> f64| st.levels.iter().map(f).collect::<Vec<f64>>();
+                let n = st.levels.len();
+                dataset(
+                    &g,
+                    "value",
+                    &col(&|l| l.value),
+                    &[n],
+                    "1",
+                    "the knob's value at each level",
+                )?;
+                dataset(
+                    &g,
+                    "seconds",
+                    &col(&|l| l.seconds),
+                    &[n],
+                    "s",
+                    "wall time of the level",
+                )?;
+                dataset(
+                    &g,
+                    "iterations",
+                    &col(&|l| l.iterations as f64),
+                    &[n],
+                    "1",
+                    "iterations of the solver",
+                )?;
+                dataset(
+                    &g,
+                    "evaluations",
+                    &col(&|l| l.evaluations as f64),
+                    &[n],
+                    "1",
+                    "energy evaluations (image gradients for neb)",
+                )?;
+                dataset(
+                    &g,
+                    "quantity",
+                    &col(&|l| l.quantity),
+                    &[n],
+                    "energy",
+                    "minimum energy (relax) or barrier (neb)",
+                )?;
+                dataset(
+                    &g,
+                    "error",
+                    &col(&|l| l.error),
+                    &[n],
+                    "energy",
+                    "|quantity - reference|",
+                )?;
+            }
+            Ok(())
+        })()
+        .map_err(err(path))
+    })
+}

@@ -1,0 +1,95 @@
+//! Convergence studies: the observed order of the minimum energy in `n` against
+//! theory, Richardson references, and the study's files.
+
+mod common;
+use pellicle::converge::{self, Job};
+
+fn default_with_degree(p: usize) -> pellicle::scene::Scene {
+    let mut s = common::default_scene(16);
+    s.discretization.p = p;
+    s.discretization.q = p + 1;
+    s
+}
+
+#[test]
+fn observed_order_in_n_matches_2_p_minus_1_for_cubics_and_quartics() {
+    for p in [3usize, 4] {
+        let st = converge::study(&default_with_degree(p), Job::Relax, "n").unwrap();
+        let order = st.observed_order.expect("an order from three levels");
+        let theory = 2.0 * (p as f64 - 1.0);
+        println!(
+            "p = {p}: observed order {order:.3} (theory {theory}), reference {:.12} ({})",
+            st.reference, st.reference_kind
+        );
+        assert!(
+            (order - theory).abs() <= 0.5,
+            "p = {p}: order {order} vs {theory}"
+        );
+        assert_eq!(st.reference_kind, "richardson");
+        // errors against the reference fall monotonically with refinement
+        assert!(
+            st.levels.windows(2).all(|w| w[1].error < w[0].error),
+            "{:?}",
+            st.levels
+        );
+    }
+}
+
+#[test]
+fn richardson_references_of_two_degrees_agree() {
+    let (a, b) = (
+        converge::study(&default_with_degree(3), Job::Relax, "n").unwrap(),
+        converge::study(&default_with_degree(4), Job::Relax, "n").unwrap(),
+    );
+    assert!(
+        (a.reference - b.reference).abs() < 1e-8 * a.reference,
+        "{} vs {}",
+        a.reference,
+        b.reference
+    );
+}
+
+#[test]
+fn the_study_is_written_as_csv_and_hdf5() {
+    let dir = std::env::temp_dir().join(format!("pellicle-converge-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let stem = dir.join("study");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_pellicle"))
+        .args([
+            "converge",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"),
+            "--knobs",
+            "q,tol",
+            "-o",
+        ])
+        .arg(&stem)
+        .output()
+        .unwrap();
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let csv = std::fs::read_to_string(stem.with_extension("csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 4 + 5, "{csv}");
+    let f = hdf5::File::open(stem.with_extension("h5")).unwrap();
+    let q = f.group("q").unwrap();
+    let err = q.dataset("error").unwrap().read_raw::<f64>().unwrap();
+    assert_eq!(err.len(), 4);
+    assert!(
+        err[0] < 1e-8 * 4.6,
+        "q = p + 1 is within 1e-8 of q = p + 4: {err:?}"
+    );
+    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_pellicle"))
+        .args([
+            "converge",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"),
+            "--knobs",
+            "spin",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown knob `spin`"));
+}
