@@ -4,7 +4,7 @@
 
 use crate::error::{Error, Result};
 use crate::guess::{self, Guess};
-use crate::minimize::{self, Status};
+use crate::minimize;
 use crate::model::Model;
 use crate::neb::NoObserver;
 use crate::progress::Silent;
@@ -101,7 +101,7 @@ fn run_level(scene: &Scene, job: Job) -> Result<Level> {
                 &scene.solver,
                 None::<Silent>,
             )?;
-            if r.status != Status::Converged && !r.at_rounding_floor() {
+            if !r.is_minimum() {
                 return Err(Error::Numerics(format!(
                     "n = {}: the relaxation stopped: {}",
                     scene.discretization.n, r.status

@@ -35,6 +35,9 @@ pub fn relaxation(
         rel.gradient_norm,
         rel.gradient_tol
     );
+    if rel.at_rounding_floor() {
+        let _ = writeln!(s, "the gradient is at the rounding floor of double precision (|grad| ≤ 100 ε max|λ| max(1, |x|)): accepted as converged");
+    }
     let verdict = if rel.is_minimum() {
         "a minimum"
     } else {

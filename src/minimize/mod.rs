@@ -89,10 +89,12 @@ impl Relaxation {
             && self.gradient_norm <= 100.0 * f64::EPSILON * self.max_abs_eigenvalue * scale
     }
 
-    /// Whether `x` is a strict local minimum: converged, and the smallest Hessian
+    /// Whether `x` is a strict local minimum: converged (or stalled at the rounding
+    /// floor, see [`Relaxation::at_rounding_floor`]), and the smallest Hessian
     /// eigenvalue is positive beyond rounding (`> 1e-10 · max |eigenvalue|`).
     pub fn is_minimum(&self) -> bool {
-        self.status == Status::Converged && self.min_eigenvalue > 1e-10 * self.max_abs_eigenvalue
+        (self.status == Status::Converged || self.at_rounding_floor())
+            && self.min_eigenvalue > 1e-10 * self.max_abs_eigenvalue
     }
 }
 
