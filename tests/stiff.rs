@@ -29,3 +29,170 @@ fn stiff_moduli_relax_to_minima_at_the_rounding_floor() {
         assert!(r.energy.is_finite() && r.min_eigenvalue > 0.0);
     }
 }
+
+/// Every scene in configs/stress/ converges (exit 0, a minimum on file) or exits
+/// non-zero with a message, leaving an existing output file as it was.
+#[test]
+fn every_stress_scene_converges_or_fails_cleanly() {
+    let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/stress"));
+    let tmp = std::env::temp_dir().join(format!("pellicle-stress-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).unwrap();
+    let mut seen = 0;
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        let scene = pellicle::scene::Scene::load(&path).unwrap();
+        let guess = scene
+            .neb
+            .from
+            .clone()
+            .unwrap_or_else(|| "compressed".into());
+        let out = tmp.join(format!("{}.h5", scene.name));
+        std::fs::write(&out, b"earlier").unwrap();
+        let run = std::process::Command::new(env!("CARGO_BIN_EXE_pellicle"))
+            .arg("relax")
+            .arg(&path)
+            .args(["--guess", &guess, "-o"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        println!(
+            "{}: exit {:?} {}",
+            scene.name,
+            run.status.code(),
+            stderr.lines().last().unwrap_or("")
+        );
+        match run.status.code() {
+            Some(0) => {
+                let f = hdf5::File::open(&out).unwrap();
+                let solver = f.group("solver").unwrap();
+                assert_eq!(
+                    solver
+                        .attr("is_minimum")
+                        .unwrap()
+                        .read_scalar::<u8>()
+                        .unwrap(),
+                    1,
+                    "{}",
+                    scene.name
+                );
+                let g = solver
+                    .attr("gradient_norm")
+                    .unwrap()
+                    .read_scalar::<f64>()
+                    .unwrap();
+                let floor = solver
+                    .attr("at_rounding_floor")
+                    .unwrap()
+                    .read_scalar::<u8>()
+                    .unwrap()
+                    == 1;
+                assert!(
+                    g <= scene.solver.gradient_tol || floor,
+                    "{}: |grad| {g}",
+                    scene.name
+                );
+            }
+            Some(code) => {
+                assert!(
+                    stderr.starts_with("error:") || stderr.contains("warning:"),
+                    "{}: exit {code} without a message",
+                    scene.name
+                );
+                if code == 1 {
+                    assert_eq!(
+                        std::fs::read(&out).unwrap(),
+                        b"earlier",
+                        "{}: a failed run overwrote its output",
+                        scene.name
+                    );
+                }
+            }
+            None => panic!("{}: killed", scene.name),
+        }
+        seen += 1;
+    }
+    assert!(seen >= 7);
+}
+
+/// Random (seeded) moduli, boundary values and guesses across the stress ranges:
+/// no NaN ever reaches a result, a breakdown, a sample or a report.
+#[test]
+fn random_scenes_never_produce_a_nan() {
+    let mut rng = common::Rng(2026);
+    let mut outcomes = (0, 0);
+    for case in 0..24 {
+        let mut sc = common::default_scene(10);
+        let e = |rng: &mut common::Rng, lo: f64, hi: f64| {
+            10f64.powf(lo + (hi - lo) * 0.5 * (rng.next() + 1.0))
+        };
+        sc.moduli.k_rod = e(&mut rng, 0.0, 8.0);
+        sc.moduli.k_con = e(&mut rng, 0.0, 8.0);
+        sc.moduli.b1 = e(&mut rng, -2.0, 4.0);
+        sc.moduli.b2 = e(&mut rng, -2.0, 4.0);
+        sc.moduli.t = e(&mut rng, -2.0, 4.0);
+        let delta = 2.0 * 0.5 * (rng.next() + 1.0);
+        sc.boundary.top[2] = Some(sc.l0 - delta);
+        sc.boundary.top[0] = Some(1.0 + 0.9 * rng.next());
+        let guess = match case % 4 {
+            0 => Guess::Twist(3.0 * rng.next()),
+            1 => Guess::Bulge(0.5 * rng.next()),
+            2 => Guess::Compressed,
+            _ => Guess::Cylinder,
+        };
+        sc.solver.max_iter = 150;
+        let model = pellicle::model::Model::new(&sc);
+        let Ok(x0) = pellicle::guess::start(&sc, &model, &guess) else {
+            outcomes.1 += 1;
+            continue;
+        };
+        match pellicle::minimize::relax(model.landscape(), x0, &sc.solver, None::<common::Quiet>) {
+            Ok(r) => {
+                outcomes.0 += 1;
+                let report = [
+                    r.energy,
+                    r.gradient_norm,
+                    r.min_eigenvalue,
+                    r.max_abs_eigenvalue,
+                ];
+                assert!(
+                    report.iter().all(|v| v.is_finite()),
+                    "case {case}: {report:?}"
+                );
+                assert!(r.x.iter().all(|v| v.is_finite()));
+                if let Some(b) = model.breakdown(&r.x) {
+                    assert!(b.iter().all(|v| v.is_finite()));
+                }
+                if let Ok(s) = pellicle::samples::sample(&sc, &model, &r.x, 21, 9) {
+                    assert!(s
+                        .strains
+                        .iter()
+                        .flatten()
+                        .chain(&s.surface)
+                        .chain(&s.density)
+                        .all(|v| v.is_finite()));
+                }
+                let text = pellicle::report::relaxation(
+                    &sc,
+                    model.landscape().dim(),
+                    &guess.to_string(),
+                    &r,
+                    &model.breakdown(&r.x).unwrap_or([0.0; 6]),
+                );
+                assert!(
+                    !text.contains("NaN") && !text.contains("inf"),
+                    "case {case}: {text}"
+                );
+            }
+            Err(e) => {
+                outcomes.1 += 1;
+                assert!(!e.to_string().contains("NaN"), "case {case}: {e}");
+            }
+        }
+    }
+    println!(
+        "relaxed {}, refused or failed cleanly {}",
+        outcomes.0, outcomes.1
+    );
+    assert!(outcomes.0 > 0);
+}
