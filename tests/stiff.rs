@@ -196,3 +196,25 @@ fn random_scenes_never_produce_a_nan() {
     );
     assert!(outcomes.0 > 0);
 }
+
+/// The stiff penalty limit: with `K = 1e8` the full model's minimum on the family-d
+/// pair is within 1e-5 (relative) of the reduced one's. The discrete penalty locks
+/// on coarse meshes (at n = 64 the gap is 5e-5), so this uses n = 128.
+#[test]
+fn full_model_at_k_1e8_matches_the_reduced_model() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/configs/reduced-d.toml"
+    ))
+    .unwrap();
+    let mut sc =
+        pellicle::scene::Scene::from_toml(&text, "reduced-d", "configs/reduced-d.toml").unwrap();
+    sc.discretization.n = 128;
+    let rows = pellicle::compare::full_versus_reduced(&sc, &[1e8]).unwrap();
+    let r = &rows[0];
+    println!(
+        "K = 1e8, n = 128: full {:.12}, reduced {:.12}, gap {:.3e}",
+        r.full_energy, r.reduced_energy, r.gap
+    );
+    assert!(r.gap.abs() < 1e-5 * r.reduced_energy, "gap {}", r.gap);
+}
