@@ -218,3 +218,71 @@ fn full_model_at_k_1e8_matches_the_reduced_model() {
     );
     assert!(r.gap.abs() < 1e-5 * r.reduced_energy, "gap {}", r.gap);
 }
+
+/// `converge` (the `q` knob) and `neb` also run on every stress scene: each
+/// finishes with status 0, or a non-zero status and a message; no file holds a NaN.
+#[test]
+fn converge_and_neb_on_every_stress_scene_finish_cleanly() {
+    let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/stress"));
+    let tmp = std::env::temp_dir().join(format!("pellicle-stress-jobs-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).unwrap();
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_stem().unwrap().to_string_lossy().to_string();
+        for args in [vec!["converge", "--knobs", "q", "-o"], vec!["neb", "-o"]] {
+            let out = tmp.join(format!("{name}-{}", args[0]));
+            let run = std::process::Command::new(env!("CARGO_BIN_EXE_pellicle"))
+                .arg(args[0])
+                .arg(&path)
+                .args(&args[1..])
+                .arg(&out)
+                .output()
+                .unwrap();
+            let stderr = String::from_utf8_lossy(&run.stderr);
+            println!(
+                "{name} {}: exit {:?} {}",
+                args[0],
+                run.status.code(),
+                stderr.lines().last().unwrap_or("")
+            );
+            let code = run.status.code().expect("not killed");
+            assert!(
+                code == 0 || !stderr.trim().is_empty(),
+                "{name} {}: exit {code} without a message",
+                args[0]
+            );
+            let h5 = if args[0] == "neb" {
+                out.clone()
+            } else {
+                out.with_extension("h5")
+            };
+            if h5.exists() {
+                let f = hdf5::File::open(&h5).unwrap();
+                let mut bad = vec![];
+                let checked = non_finite_datasets(&f, "", &mut bad);
+                assert!(checked > 0, "{name}: no dataset was checked");
+                assert!(bad.is_empty(), "{name}: non-finite values in {bad:?}");
+            }
+        }
+    }
+}
+
+/// Walks every group below `g`, pushing the paths of `f64` datasets that hold a
+/// non-finite value into `bad`; returns how many datasets it checked.
+fn non_finite_datasets(g: &hdf5::Group, prefix: &str, bad: &mut Vec<String>) -> usize {
+    let mut checked = 0;
+    for name in g.member_names().unwrap() {
+        let path = format!("{prefix}/{name}");
+        if let Ok(sub) = g.group(&name) {
+            checked += non_finite_datasets(&sub, &path, bad);
+        } else if let Ok(ds) = g.dataset(&name) {
+            if ds.dtype().map(|t| t.is::<f64>()).unwrap_or(false) {
+                checked += 1;
+                if ds.read_raw::<f64>().unwrap().iter().any(|v| !v.is_finite()) {
+                    bad.push(path);
+                }
+            }
+        }
+    }
+    checked
+}
