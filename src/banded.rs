@@ -61,11 +61,6 @@ impl SymBanded {
         }
     }
 
-    /// Scales every entry by `s`.
-    pub fn scale(&mut self, s: f64) {
-        self.band.iter_mut().for_each(|x| *x *= s);
-    }
-
     /// Whether every stored entry is finite.
     pub fn is_finite(&self) -> bool {
         self.band.iter().all(|x| x.is_finite())

@@ -23,7 +23,7 @@ pub struct Samples {
     pub v: Vec<f64>,
     /// `r, ψ, z`, and for the reduced model also `γ`.
     pub fields: Vec<SampledField>,
-    /// `strains[s][i]`, in the order of [`crate::strain::STRAIN_NAMES`].
+    /// `strains[s][i]`, in the order of [`crate::strain::Strains::to_array`].
     pub strains: [Vec<f64>; 6],
     /// Energy density `w(v_i)` (energy per unit reference area, without `ρ`).
     pub density: Vec<f64>,

@@ -34,16 +34,6 @@ pub struct Strains<T> {
     pub kappa_con: T,
 }
 
-/// Names of the strains in the order of [`Strains::to_array`].
-pub const STRAIN_NAMES: [&str; 6] = [
-    "lambda_rod",
-    "lambda_con",
-    "kappa1",
-    "kappa2",
-    "tau",
-    "kappa_con",
-];
-
 impl<T: Copy> Strains<T> {
     /// `[λ_rod, λ_con, κ1, κ2, τ, κ_con]`.
     pub fn to_array(&self) -> [T; 6] {

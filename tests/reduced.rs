@@ -216,13 +216,7 @@ fn embeddability_violations_are_refused_with_the_worst_point() {
 
 #[test]
 fn the_reduced_d_minimum_has_curvature() {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/configs/reduced-d.toml"
-    ))
-    .unwrap();
-    let sc =
-        pellicle::scene::Scene::from_toml(&text, "reduced-d", "configs/reduced-d.toml").unwrap();
+    let sc = common::config("reduced-d");
     let (model, rel) = relax(&sc, Guess::Compressed);
     assert!(rel.is_minimum());
     let gamma = model.dofs().field(&rel.x, 0);
@@ -248,13 +242,7 @@ fn the_reduced_d_minimum_has_curvature() {
 
 #[test]
 fn full_model_approaches_the_reduced_one_like_one_over_k() {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/configs/reduced-d.toml"
-    ))
-    .unwrap();
-    let sc =
-        pellicle::scene::Scene::from_toml(&text, "reduced-d", "configs/reduced-d.toml").unwrap();
+    let sc = common::config("reduced-d");
     let ks: Vec<f64> = (2..=6).map(|e| 10f64.powi(e)).collect();
     let rows = compare::full_versus_reduced(&sc, &ks).unwrap();
     print!("{}", compare::table(&rows));

@@ -202,13 +202,7 @@ fn random_scenes_never_produce_a_nan() {
 /// on coarse meshes (at n = 64 the gap is 5e-5), so this uses n = 128.
 #[test]
 fn full_model_at_k_1e8_matches_the_reduced_model() {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/configs/reduced-d.toml"
-    ))
-    .unwrap();
-    let mut sc =
-        pellicle::scene::Scene::from_toml(&text, "reduced-d", "configs/reduced-d.toml").unwrap();
+    let mut sc = common::config("reduced-d");
     sc.discretization.n = 128;
     let rows = pellicle::compare::full_versus_reduced(&sc, &[1e8]).unwrap();
     let r = &rows[0];

@@ -31,6 +31,14 @@ pub fn family_b(
     ))
 }
 
+/// The scene `configs/NAME.toml`.
+pub fn config(name: &str) -> Scene {
+    Scene::load(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("configs/{name}.toml")),
+    )
+    .unwrap()
+}
+
 /// The default scene (configs/default.toml) with `n` coefficients per field.
 pub fn default_scene(n: usize) -> Scene {
     let text =
