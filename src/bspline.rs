@@ -72,6 +72,29 @@ impl Knots {
             .collect()
     }
 
+    /// The coefficients of the spline that interpolates `f` at the Greville abscissae
+    /// (well posed by the Schoenberg–Whitney condition; error `O(h^{p+1})` in value
+    /// and `O(h^p)` in slope for smooth `f`, where taking `f(greville)` as the
+    /// coefficients is only `O(h²)`).
+    pub fn interpolate(&self, f: impl Fn(f64) -> f64) -> Vec<f64> {
+        let g = self.greville();
+        let n = self.n();
+        let mut a = nalgebra::DMatrix::zeros(n, n);
+        for (i, &t) in g.iter().enumerate() {
+            let s = self.span(t);
+            let d = self.basis_derivatives(s, t);
+            for (k, b) in d[0].iter().enumerate() {
+                a[(i, s - self.degree + k)] = *b;
+            }
+        }
+        let rhs = nalgebra::DVector::from_iterator(n, g.iter().map(|&t| f(t)));
+        a.lu()
+            .solve(&rhs)
+            .expect("collocation at the Greville abscissae is non-singular")
+            .as_slice()
+            .to_vec()
+    }
+
     /// Values and first and second derivatives at `t` of the `p + 1` basis functions
     /// that are non-zero on span `s` (functions `s − p … s`), by the recurrences of
     /// Piegl & Tiller, *The NURBS Book*, Algorithm A2.3.
@@ -295,6 +318,36 @@ mod tests {
         }
         assert_eq!(kn.evaluate(&coeffs, 0.0)[0], coeffs[0]);
         assert!((kn.evaluate(&coeffs, 4.0)[0] - coeffs[9]).abs() < 1e-15);
+    }
+
+    #[test]
+    fn greville_collocation_reproduces_cubics_and_converges_at_order_four() {
+        let kn = Knots::clamped(12, 3, 2.0);
+        let cubic = |t: f64| 1.0 - 2.0 * t + 0.7 * t * t - 0.3 * t * t * t;
+        let c = kn.interpolate(cubic);
+        for &t in &[0.0, 0.13, 0.9, 1.77, 2.0] {
+            assert!((kn.evaluate(&c, t)[0] - cubic(t)).abs() < 1e-12);
+        }
+        // a smooth non-polynomial: the largest error falls like h⁴ (slope like h³)
+        let f = |t: f64| (3.0 * t).sin();
+        let errors = |n: usize| {
+            let kn = Knots::clamped(n, 3, 1.0);
+            let c = kn.interpolate(f);
+            (0..=1000).fold((0.0f64, 0.0f64), |(e0, e1), i| {
+                let t = i as f64 / 1000.0;
+                let [v, d, _] = kn.evaluate(&c, t);
+                (e0.max((v - f(t)).abs()), e1.max((d - 3.0 * (3.0 * t).cos()).abs()))
+            })
+        };
+        let (coarse, fine) = (errors(19), errors(35)); // 16 and 32 spans
+        let order = |a: f64, b: f64| (a / b).log2();
+        println!(
+            "value order {:.2}, slope order {:.2}",
+            order(coarse.0, fine.0),
+            order(coarse.1, fine.1)
+        );
+        assert!(order(coarse.0, fine.0) > 3.5, "{coarse:?} {fine:?}");
+        assert!(order(coarse.1, fine.1) > 2.5, "{coarse:?} {fine:?}");
     }
 
     #[test]

@@ -95,8 +95,9 @@ fn free_mode(scene: &Scene, f: usize, t: f64) -> f64 {
 
 /// The full coefficient arrays (`[r, ψ, z]` or `[γ]`) of `guess` for `model`.
 ///
-/// For the reduced model: `cylinder` is `γ = 0`; `compressed` interpolates `γ²`
-/// linearly between the end values (the cone of thesis Fig. 4.3) where both ends
+/// For the reduced model: `cylinder` is `γ = 0`; `compressed` interpolates (at the
+/// Greville abscissae) the `γ` whose `γ²` is linear between the end values (the
+/// cone of thesis Fig. 4.3) where both ends
 /// have the same sign, `γ` linearly otherwise; `twist:A` adds `A` times a mode that
 /// vanishes at fixed ends to `γ` (a uniform shear where the ends are free);
 /// `bulge:A` adds `A sin(πv/L0)` to `γ`.
@@ -127,10 +128,10 @@ pub fn coefficients(scene: &Scene, model: &Model, guess: &Guess) -> Result<Vec<V
             let (a, b) = linear_ends(scene, 0);
             if scene.model == ModelKind::Reduced && a * b >= 0.0 {
                 let sign = if a + b < 0.0 { -1.0 } else { 1.0 };
-                c[0] = grev
-                    .iter()
-                    .map(|v| sign * (a * a + (b * b - a * a) * v / l0).sqrt())
-                    .collect();
+                c[0] = model
+                    .basis()
+                    .knots
+                    .interpolate(|v| sign * (a * a + (b * b - a * a) * v / l0).sqrt());
             }
         }
         Guess::Twist(a) => {

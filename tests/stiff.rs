@@ -30,6 +30,36 @@ fn stiff_moduli_relax_to_minima_at_the_rounding_floor() {
     }
 }
 
+/// The cone within 1e-3 of the embeddability limit: the admissible shapes are a
+/// sliver around the exact cone (`R0 γγ' < 1` with mean 0.999), and the minimum
+/// stays inside it.
+#[test]
+fn the_near_limit_cone_relaxes_inside_the_embeddable_sliver() {
+    let sc = common::config("stress/near-limit");
+    let (model, r) = relax(&sc, Guess::Compressed);
+    println!(
+        "{} after {} iterations, |grad| {:.2e}",
+        r.status, r.iterations, r.gradient_norm
+    );
+    assert!(r.is_minimum(), "{}", r.status);
+    model.check_admissible(&r.x).unwrap();
+    let gamma = model.dofs().field(&r.x, 0);
+    let gg: Vec<f64> = (0..=2000)
+        .map(|i| {
+            let [g, dg, _] = model
+                .basis()
+                .knots
+                .evaluate(&gamma, sc.l0 * i as f64 / 2000.0);
+            sc.r0 * g * dg
+        })
+        .collect();
+    let (lo, hi) = gg
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), x| (a.min(*x), b.max(*x)));
+    println!("R0 γγ' in [{lo:.6}, {hi:.6}]");
+    assert!(hi < 1.0 && lo > 0.99, "[{lo}, {hi}]");
+}
+
 /// Every scene in configs/stress/ converges (exit 0, a minimum on file) or exits
 /// non-zero with a message, leaving an existing output file as it was.
 #[test]
