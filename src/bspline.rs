@@ -336,7 +336,10 @@ mod tests {
             (0..=1000).fold((0.0f64, 0.0f64), |(e0, e1), i| {
                 let t = i as f64 / 1000.0;
                 let [v, d, _] = kn.evaluate(&c, t);
-                (e0.max((v - f(t)).abs()), e1.max((d - 3.0 * (3.0 * t).cos()).abs()))
+                (
+                    e0.max((v - f(t)).abs()),
+                    e1.max((d - 3.0 * (3.0 * t).cos()).abs()),
+                )
             })
         };
         let (coarse, fine) = (errors(19), errors(35)); // 16 and 32 spans

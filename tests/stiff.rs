@@ -275,6 +275,13 @@ fn converge_and_neb_on_every_stress_scene_finish_cleanly() {
                 "{name} {}: exit {code} without a message",
                 args[0]
             );
+            if args[0] == "neb" && code == 2 {
+                // an unconverged band says how it stopped: still falling or stalled
+                assert!(
+                    stderr.contains("still falling") || stderr.contains("stalled"),
+                    "{name}: {stderr}"
+                );
+            }
             let h5 = if args[0] == "neb" {
                 out.clone()
             } else {

@@ -93,6 +93,42 @@ fn evaluate<L: Landscape + ?Sized>(landscape: &L, xs: &[Vec<f64>]) -> Option<Vec
     xs.par_iter().map(|x| landscape.gradient(x)).collect()
 }
 
+/// An unconverged band's images are called unevenly spaced when their largest
+/// neighbour distance exceeds the smallest by this factor (a converged band with
+/// equal springs is evenly spaced: 1.07 on the default scene).
+const UNEVEN_SPACING: f64 = 3.0;
+
+/// What the end of an unconverged run says of its cause: whether the largest force
+/// was still falling over the second half of the run (it fell by more than half
+/// from the first half's least value) or had stalled, and whether the springs kept
+/// the images apart (see [`UNEVEN_SPACING`]).
+fn diagnosis(metric: &dyn Metric, images: &[Vec<f64>], history: &[HistoryRow]) -> String {
+    let half = history.len() / 2;
+    let least = |rows: &[HistoryRow]| {
+        rows.iter()
+            .map(|r| r.max_force)
+            .fold(f64::INFINITY, f64::min)
+    };
+    let (early, late) = (least(&history[..half]), least(&history[half..]));
+    let trend = if late < 0.5 * early {
+        format!("the largest force was still falling (least {early:.2e} over the first {half} iterations, {late:.2e} over the last {}): more iterations may converge", history.len() - half)
+    } else {
+        format!("the band stalled (least largest force {early:.2e} over the first {half} iterations, {late:.2e} over the last {})", history.len() - half)
+    };
+    let distances: Vec<f64> = images
+        .windows(2)
+        .map(|w| metric.norm(&axpy(&w[1], -1.0, &w[0])))
+        .collect();
+    let (lo, hi) = distances
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), d| (a.min(*d), b.max(*d)));
+    if hi > UNEVEN_SPACING * lo {
+        format!("{trend}; the images are unevenly spaced (largest/smallest neighbour distance {:.1}): the springs do not hold them apart against the optimizer's steps", hi / lo.max(f64::MIN_POSITIVE))
+    } else {
+        trend
+    }
+}
+
 /// Relaxes the band `start` (endpoints first and last, held fixed) on `landscape`.
 /// With a `preconditioner` `P` the optimizer follows `P⁻¹ M F` in `P`'s inner
 /// product instead of the forces `F` (which still decide convergence): an SPD
@@ -193,8 +229,10 @@ pub fn run<L: Landscape + ?Sized>(
             Some("converged".to_string())
         } else if iteration >= settings.max_iter {
             Some(format!(
-                "iteration cap {} reached with largest force {max_force:.3e} > {:.1e}",
-                settings.max_iter, settings.force_tol
+                "iteration cap {} reached with largest force {max_force:.3e} > {:.1e}; {}",
+                settings.max_iter,
+                settings.force_tol,
+                diagnosis(metric, &images, &history)
             ))
         } else {
             None
