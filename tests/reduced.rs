@@ -219,21 +219,7 @@ fn the_reduced_d_minimum_has_curvature() {
     let sc = common::config("reduced-d");
     let (model, rel) = relax(&sc, Guess::Compressed);
     assert!(rel.is_minimum());
-    let gamma = model.dofs().field(&rel.x, 0);
-    let gg: Vec<f64> = (0..=20)
-        .map(|i| {
-            let [g, dg, _] = model
-                .basis()
-                .knots
-                .evaluate(&gamma, sc.l0 * i as f64 / 20.0);
-            g * dg
-        })
-        .collect();
-    let (lo, hi) = gg
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-            (a.min(*x), b.max(*x))
-        });
+    let (lo, hi) = common::shear_product_range(&sc, &model, &rel.x, 20);
     assert!(
         hi - lo > 0.05,
         "γγ' ranges over [{lo}, {hi}]: nearly constant"

@@ -43,19 +43,7 @@ fn the_near_limit_cone_relaxes_inside_the_embeddable_sliver() {
     );
     assert!(r.is_minimum(), "{}", r.status);
     model.check_admissible(&r.x).unwrap();
-    let gamma = model.dofs().field(&r.x, 0);
-    let gg: Vec<f64> = (0..=2000)
-        .map(|i| {
-            let [g, dg, _] = model
-                .basis()
-                .knots
-                .evaluate(&gamma, sc.l0 * i as f64 / 2000.0);
-            sc.r0 * g * dg
-        })
-        .collect();
-    let (lo, hi) = gg
-        .iter()
-        .fold((f64::INFINITY, 0.0f64), |(a, b), x| (a.min(*x), b.max(*x)));
+    let (lo, hi) = common::shear_product_range(&sc, &model, &r.x, 2000);
     println!("R0 γγ' in [{lo:.6}, {hi:.6}]");
     assert!(hi < 1.0 && lo > 0.99, "[{lo}, {hi}]");
 }

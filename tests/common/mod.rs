@@ -76,3 +76,18 @@ impl Rng {
         (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
     }
 }
+
+/// The range `(min, max)` of `R0 γγ'` of a relaxed reduced shape `x` at
+/// `samples + 1` evenly spaced points of `[0, L0]`.
+pub fn shear_product_range(scene: &Scene, model: &Model, x: &[f64], samples: usize) -> (f64, f64) {
+    let gamma = model.dofs().field(x, 0);
+    (0..=samples)
+        .map(|i| {
+            let v = scene.l0 * i as f64 / samples as f64;
+            let [g, dg, _] = model.basis().knots.evaluate(&gamma, v);
+            scene.r0 * g * dg
+        })
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        })
+}
