@@ -22,16 +22,15 @@ Draws to one PNG (default: FILE with a .png suffix):
 Exits with status 1 and a message if FILE is not a pellicle path file.
 """
 import argparse
-import sys
 from pathlib import Path
 
-import h5py
 import matplotlib
 
 matplotlib.use("Agg")  # file output only, no display needed
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib import cm, colors  # noqa: E402
+from matplotlib import cm  # noqa: E402
+from pellicle_plot import density_norm, open_file, striped_surface  # noqa: E402
 
 FORMAT = "pellicle-path"
 MAX_SHAPES = 7  # shapes in the strip, at most
@@ -40,20 +39,7 @@ MAX_ROWS = 80  # surface rows (v) drawn per shape; more are thinned out for spee
 
 def open_path(path):
     """Open `path` read-only, exiting with status 1 unless it is a path file."""
-    try:
-        f = h5py.File(path, "r")
-    except OSError as e:
-        sys.exit(f"plot_path.py: error: cannot read {path} as HDF5: {e}")
-    fmt = f.attrs.get("format")
-    if isinstance(fmt, bytes):
-        fmt = fmt.decode()
-    if fmt != FORMAT:
-        f.close()
-        sys.exit(
-            f"plot_path.py: error: {path} is not a pellicle path file "
-            f"(root attribute 'format' is {fmt!r}, expected {FORMAT!r})"
-        )
-    return f
+    return open_file(path, FORMAT, "plot_path.py")
 
 
 def attr(f, name, default=None):
@@ -212,20 +198,14 @@ def plot_strip(fig, f):
     ws = [w for _, _, w, _ in shapes if w is not None]
     wmin = min(float(w.min()) for w in ws) if ws else 0.0
     wmax = max(float(w.max()) for w in ws) if ws else 1.0
-    norm = colors.Normalize(wmin, wmax if wmax > wmin else wmin + 1.0)
+    norm = density_norm(wmin, wmax)
 
     axes = [fig.add_subplot(1, len(shapes), i + 1, projection="3d") for i in range(len(shapes))]
     for ax, (k, x, w, energy) in zip(axes, shapes):
         keep = thinned_rows(x.shape[0])
         xs = x[keep]
         wv = w[keep] if w is not None else np.full(len(keep), 0.5 * (norm.vmin + norm.vmax))
-        facecolors = cm.viridis(norm(np.broadcast_to(wv[:, None], xs.shape[:2])))
-        # Darken every fourth strip of faces along u: the rods' stripes show the twist.
-        facecolors[:, ::4, :3] *= 0.45
-        ax.plot_surface(
-            xs[..., 0], xs[..., 1], xs[..., 2],
-            facecolors=facecolors, rstride=1, cstride=1, linewidth=0, antialiased=False, shade=False,
-        )
+        striped_surface(ax, xs, wv, norm)
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(lo[1], hi[1])
         ax.set_zlim(lo[2], hi[2])

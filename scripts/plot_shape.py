@@ -14,16 +14,15 @@ Draws to one PNG (default: FILE with a .png suffix):
 Exits with status 1 and a message if FILE is not a pellicle shape file.
 """
 import argparse
-import sys
 from pathlib import Path
 
-import h5py
 import matplotlib
 
 matplotlib.use("Agg")  # file output only, no display needed
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib import cm, colors  # noqa: E402
+from matplotlib import cm  # noqa: E402
+from pellicle_plot import density_norm, open_file, striped_surface  # noqa: E402
 
 FORMAT = "pellicle-shape"
 
@@ -37,32 +36,15 @@ PANELS = [
 
 def open_shape(path):
     """Open `path` read-only, exiting with status 1 unless it is a shape file."""
-    try:
-        f = h5py.File(path, "r")
-    except OSError as e:
-        sys.exit(f"plot_shape.py: error: cannot read {path} as HDF5: {e}")
-    fmt = f.attrs.get("format")
-    if fmt != FORMAT:
-        f.close()
-        sys.exit(
-            f"plot_shape.py: error: {path} is not a pellicle shape file "
-            f"(root attribute 'format' is {fmt!r}, expected {FORMAT!r})"
-        )
-    return f
+    return open_file(path, FORMAT, "plot_shape.py")
 
 
 def plot_surface(ax, f):
     """3D surface coloured by energy density, with equal axis scales."""
     x = f["surface/x"][()]
     w = f["samples/energy_density"][()]
-    norm = colors.Normalize(w.min(), w.max())
-    facecolors = cm.viridis(norm(np.broadcast_to(w[:, None], x.shape[:2])))
-    # Darken every fourth strip of faces along u: the rods' stripes show the twist.
-    facecolors[:, ::4, :3] *= 0.45
-    ax.plot_surface(
-        x[..., 0], x[..., 1], x[..., 2],
-        facecolors=facecolors, rstride=1, cstride=1, linewidth=0, antialiased=False, shade=False,
-    )
+    norm = density_norm(float(w.min()), float(w.max()))
+    striped_surface(ax, x, w, norm)
     ax.set_box_aspect(np.ptp(x.reshape(-1, 3), axis=0))
     ax.set_xlabel("x")
     ax.set_ylabel("y")

@@ -1,22 +1,12 @@
 """plot_convergence.py on a study written by `pellicle converge`."""
-import os
 import subprocess
 import sys
-from pathlib import Path
 
 import h5py
-import pytest
 
-REPO = Path(__file__).resolve().parent.parent
+from testsupport import REPO, pellicle_bin
+
 PLOT = REPO / "scripts" / "plot_convergence.py"
-
-
-def pellicle_bin():
-    env = os.environ.get("PELLICLE_BIN")
-    path = Path(env).resolve() if env else REPO / "target" / "release" / "pellicle"
-    if not path.is_file():
-        pytest.fail(f"pellicle binary not found at {path} (set PELLICLE_BIN)")
-    return path
 
 
 def test_study_and_plot(tmp_path):

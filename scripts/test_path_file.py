@@ -10,24 +10,19 @@ the repository root, the parent of scripts/); it is not built here.
 Run with:  python -m pytest -q scripts
 """
 import importlib.util
-import os
 import subprocess
 import sys
-from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
 
-REPO = Path(__file__).resolve().parent.parent
+from testsupport import REPO, TERMS, binary_path
+
 NEB_CONFIG = REPO / "configs" / "reduced-switch.toml"
 PLOT = REPO / "scripts" / "plot_path.py"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 PATH_DATASETS = ["arclength", "energy", "tangential_force", "perpendicular_force"]
-TERMS = [
-    "rod_stretch", "connector_stretch", "geodesic_bending",
-    "normal_bending", "twist", "connector_bending",
-]
 
 
 # ---------------------------------------------------------------- synthetic file
@@ -164,14 +159,9 @@ def write_synthetic_path(path, n_images=3, n_v=11, n_u=9, asymmetry=0.0, climbin
 
 # ---------------------------------------------------------------- the binary
 
-def pellicle_bin():
-    env = os.environ.get("PELLICLE_BIN")
-    return Path(env).resolve() if env else REPO / "target" / "release" / "pellicle"
-
-
 def neb_unavailable():
     """Why the real NEB run cannot be done, or None if it can."""
-    binary = pellicle_bin()
+    binary = binary_path()
     if not binary.is_file():
         return f"pellicle binary not found at {binary} (set PELLICLE_BIN)"
     run = subprocess.run([binary, "neb", "--help"], capture_output=True, text=True)
@@ -190,7 +180,7 @@ def neb_run(tmp_path_factory):
         pytest.skip(reason)
     out = tmp_path_factory.mktemp("neb") / "path.h5"
     run = subprocess.run(
-        [pellicle_bin(), "neb", NEB_CONFIG, "-o", out],
+        [binary_path(), "neb", NEB_CONFIG, "-o", out],
         cwd=REPO, capture_output=True, text=True, timeout=3600,
     )
     return run, out

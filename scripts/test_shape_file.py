@@ -5,31 +5,18 @@ the repository root, the parent of scripts/); it is not built here.
 Run with:  python -m pytest -q scripts
 """
 import math
-import os
 import subprocess
 import sys
 import tomllib
-from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
 
-REPO = Path(__file__).resolve().parent.parent
+from testsupport import REPO, TERMS, pellicle_bin
+
 CONFIG = REPO / "configs" / "default.toml"
 PLOT = REPO / "scripts" / "plot_shape.py"
-TERMS = [
-    "rod_stretch", "connector_stretch", "geodesic_bending",
-    "normal_bending", "twist", "connector_bending",
-]
-
-
-def pellicle_bin():
-    env = os.environ.get("PELLICLE_BIN")
-    path = Path(env).resolve() if env else REPO / "target" / "release" / "pellicle"
-    if not path.is_file():
-        pytest.fail(f"pellicle binary not found at {path} (set PELLICLE_BIN)")
-    return path
 
 
 @pytest.fixture(scope="module")

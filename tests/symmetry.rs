@@ -23,24 +23,25 @@ fn random_coefficients(model: &Model, seed: u64) -> Vec<Vec<f64>> {
     ]
 }
 
+/// The energies of the shape with coefficients `c = [r, ψ, z]` and of its mirror
+/// image `[r, −ψ, z]`.
+fn energy_and_mirrored(model: &Model, c: &[Vec<f64>]) -> (f64, f64) {
+    let mirrored = [
+        c[0].clone(),
+        c[1].iter().map(|x| -x).collect(),
+        c[2].clone(),
+    ];
+    let energy = |c: &[Vec<f64>]| model.landscape().energy(&model.dofs().free_of(c)).unwrap();
+    (energy(c), energy(&mirrored))
+}
+
 #[test]
 fn mirror_symmetry_with_default_spontaneous_strains() {
     let sc = explicit_scene(0.0, "");
     let model = Model::new(&sc);
     for seed in 1..=5 {
         let c = random_coefficients(&model, seed);
-        let mirrored = vec![
-            c[0].clone(),
-            c[1].iter().map(|x| -x).collect(),
-            c[2].clone(),
-        ];
-        let (e, em) = (
-            model.landscape().energy(&model.dofs().free_of(&c)).unwrap(),
-            model
-                .landscape()
-                .energy(&model.dofs().free_of(&mirrored))
-                .unwrap(),
-        );
+        let (e, em) = energy_and_mirrored(&model, &c);
         assert!((e - em).abs() <= 1e-13 * e, "seed {seed}: {e} vs {em}");
         // and it is not trivially even: the shape is twisted
         assert!(c[1].iter().any(|x| x.abs() > 0.1));
@@ -52,18 +53,7 @@ fn mirror_symmetry_is_broken_by_a_spontaneous_twist() {
     let sc = explicit_scene(0.0, "[spontaneous]\ntau = 0.2\n");
     let model = Model::new(&sc);
     let c = random_coefficients(&model, 7);
-    let mirrored = vec![
-        c[0].clone(),
-        c[1].iter().map(|x| -x).collect(),
-        c[2].clone(),
-    ];
-    let (e, em) = (
-        model.landscape().energy(&model.dofs().free_of(&c)).unwrap(),
-        model
-            .landscape()
-            .energy(&model.dofs().free_of(&mirrored))
-            .unwrap(),
-    );
+    let (e, em) = energy_and_mirrored(&model, &c);
     assert!(
         (e - em).abs() > 1e-6 * e,
         "a spontaneous twist must distinguish the handedness: {e} vs {em}"
