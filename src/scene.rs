@@ -81,6 +81,25 @@ pub enum PreconditionerKind {
     None,
     /// The mean Hessian of the two endpoints (Newton-like steps on stiff scenes).
     Hessian,
+    /// Each image's own Hessian, made positive definite and shifted by `neb.shift`,
+    /// recomputed every `neb.refresh` iterations (Newton-like steps along the whole
+    /// band, for stiff scenes).
+    Local,
+}
+
+/// The band optimizer's preconditioner as a scene resolves it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BandPreconditioner {
+    None,
+    /// The endpoints' mean Hessian.
+    Hessian,
+    /// Each image's own Hessian, shifted by `shift` (energy per squared metric
+    /// length; default 10 × the spring constant, which has the same units) and
+    /// recomputed every `refresh` iterations (default 10).
+    Local {
+        shift: f64,
+        refresh: usize,
+    },
 }
 
 /// The transition-path job of a scene: its endpoints and band settings.
@@ -93,7 +112,7 @@ pub struct NebScene {
     pub metric: MetricKind,
     /// Metric size of the smooth perturbation added to the initial linear band.
     pub perturbation: f64,
-    pub preconditioner: PreconditionerKind,
+    pub preconditioner: BandPreconditioner,
 }
 
 /// A spontaneous strain as a function of `v`: a constant, or a piecewise-linear
@@ -271,6 +290,8 @@ struct NebFile {
     metric: Option<MetricKind>,
     perturbation: Option<f64>,
     preconditioner: Option<PreconditionerKind>,
+    shift: Option<f64>,
+    refresh: Option<usize>,
 }
 
 #[derive(Deserialize)]
@@ -279,6 +300,46 @@ struct OutputFile {
     path: Option<String>,
     samples_v: Option<usize>,
     samples_u: Option<usize>,
+}
+
+/// The band preconditioner of the `[neb]` table (default `local`): `neb.shift` and
+/// `neb.refresh` belong to `preconditioner = "local"` and are refused with any other.
+fn band_preconditioner(
+    c: &Checker,
+    nf: Option<&NebFile>,
+    spring: f64,
+) -> Result<BandPreconditioner> {
+    let kind = nf
+        .and_then(|n| n.preconditioner)
+        .unwrap_or(PreconditionerKind::Local);
+    let (shift, refresh) = (nf.and_then(|n| n.shift), nf.and_then(|n| n.refresh));
+    if kind != PreconditionerKind::Local {
+        for (key, given) in [
+            ("neb.shift", shift.is_some()),
+            ("neb.refresh", refresh.is_some()),
+        ] {
+            if given {
+                return c.fail(key, "only used with `preconditioner = \"local\"`");
+            }
+        }
+    }
+    Ok(match kind {
+        PreconditionerKind::None => BandPreconditioner::None,
+        PreconditionerKind::Hessian => BandPreconditioner::Hessian,
+        PreconditionerKind::Local => {
+            let refresh = refresh.unwrap_or(10);
+            if refresh == 0 {
+                return c.fail(
+                    "neb.refresh",
+                    "must be at least 1 (iterations between Hessian updates)",
+                );
+            }
+            BandPreconditioner::Local {
+                shift: c.positive("neb.shift", shift.unwrap_or(10.0 * spring))?,
+                refresh,
+            }
+        }
+    })
 }
 
 // ---- validation ------------------------------------------------------------
@@ -553,7 +614,7 @@ impl Scene {
             )?,
             max_iter: nf.and_then(|n| n.max_iter).unwrap_or(5000),
             optimizer: nf.and_then(|n| n.optimizer).unwrap_or(OptimizerKind::Fire),
-            max_step: c.positive("neb.max_step", nf.and_then(|n| n.max_step).unwrap_or(0.05))?,
+            max_step: c.positive("neb.max_step", nf.and_then(|n| n.max_step).unwrap_or(0.2))?,
         };
         if settings.images == 0 {
             return c.fail("neb.images", "a band needs at least one movable image");
@@ -567,9 +628,7 @@ impl Scene {
                 "neb.perturbation",
                 nf.and_then(|n| n.perturbation).unwrap_or(0.0),
             )?,
-            preconditioner: nf
-                .and_then(|n| n.preconditioner)
-                .unwrap_or(PreconditionerKind::None),
+            preconditioner: band_preconditioner(&c, nf, settings.spring)?,
         };
         Ok(Scene {
             name,

@@ -6,10 +6,11 @@ use crate::guess::{self, Guess};
 use crate::minimize::{self, LbfgsState, NewtonState, Relaxation};
 use crate::model::Model;
 use crate::neb::metric::{BandedMetric, Euclidean, Metric};
+use crate::neb::precondition::Preconditioning;
 use crate::neb::profile::{profile, Profile};
 use crate::neb::saddle::{analyse, Saddle};
 use crate::neb::{self, Band, BandObserver};
-use crate::scene::{MetricKind, PreconditionerKind, Scene};
+use crate::scene::{BandPreconditioner, MetricKind, Scene};
 use argmin::core::observers::Observe;
 
 /// A relaxed endpoint.
@@ -182,14 +183,21 @@ pub fn run(
             band
         }
     };
-    let precond = match scene.neb.preconditioner {
-        PreconditionerKind::None => None,
-        PreconditionerKind::Hessian => Some(endpoint_hessian(model, from, to)?),
+    let mean_hessian = match scene.neb.preconditioner {
+        BandPreconditioner::Hessian => Some(endpoint_hessian(model, from, to)?),
+        _ => None,
+    };
+    let preconditioning = match (scene.neb.preconditioner, &mean_hessian) {
+        (BandPreconditioner::Hessian, Some(p)) => Preconditioning::Fixed(p),
+        (BandPreconditioner::Local { shift, refresh }, _) => {
+            Preconditioning::Local { shift, refresh }
+        }
+        _ => Preconditioning::None,
     };
     let band = neb::run(
         model.landscape(),
         metric.as_ref(),
-        precond.as_ref().map(|p| p as &dyn Metric),
+        preconditioning,
         start,
         &settings,
         observer,

@@ -393,3 +393,37 @@ fn reduced_scenes_refuse_what_the_reduced_model_does_not_have() {
         "missing",
     );
 }
+
+#[test]
+fn local_preconditioner_settings_are_checked() {
+    let local = GOOD
+        .lines()
+        .find(|l| l.starts_with("preconditioner ="))
+        .unwrap();
+    let with = |extra: &str| GOOD.replace(local, &format!("{local}\n{extra}"));
+    assert_refused(&with("shift = -1.0"), "neb.shift", "must be > 0");
+    assert_refused(&with("shift = 0.0"), "neb.shift", "must be > 0");
+    assert_refused(&with("refresh = 0"), "neb.refresh", "at least 1");
+    // they belong to the local preconditioner only
+    let hessian = GOOD.replace(local, "preconditioner = \"hessian\"\nshift = 3.0");
+    assert_refused(
+        &hessian,
+        "neb.shift",
+        "only used with `preconditioner = \"local\"`",
+    );
+    let none = GOOD.replace(local, "preconditioner = \"none\"\nrefresh = 5");
+    assert_refused(
+        &none,
+        "neb.refresh",
+        "only used with `preconditioner = \"local\"`",
+    );
+    // the default shift is 10 × the spring constant
+    let s = Scene::from_toml(GOOD, "default", "default.toml").unwrap();
+    assert_eq!(
+        s.neb.preconditioner,
+        pellicle::scene::BandPreconditioner::Local {
+            shift: 10.0 * s.neb.settings.spring,
+            refresh: 10
+        }
+    );
+}

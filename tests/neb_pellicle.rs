@@ -27,24 +27,10 @@ fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_pellicle"))
 }
 
-fn saddle_of(scene: &Scene, from: &str, to: &str) -> transition::Transition {
-    let model = Model::new(scene);
-    let a = transition::endpoint(
-        scene,
-        &model,
-        &from.parse::<Guess>().unwrap(),
-        None::<Quiet>,
-    )
-    .unwrap();
-    let b =
-        transition::endpoint(scene, &model, &to.parse::<Guess>().unwrap(), None::<Quiet>).unwrap();
-    transition::run(scene, &model, &a, &b, None, &mut NoObserver).unwrap()
-}
-
 #[test]
 fn reduced_switch_finds_a_first_order_saddle_either_way_round() {
     let sc = switch_scene();
-    let forward = saddle_of(&sc, "twist:1.0", "twist:-1.0");
+    let forward = common::band(&sc, "twist:1.0", "twist:-1.0");
     assert!(forward.band.converged, "{}", forward.band.reason);
     assert_eq!(
         forward.saddle.negative,
@@ -62,7 +48,7 @@ fn reduced_switch_finds_a_first_order_saddle_either_way_round() {
         p.forward_barrier > 0.0 && (p.forward_barrier - p.backward_barrier).abs() < 1e-9,
         "mirror twins: equal barriers {p:?}"
     );
-    let backward = saddle_of(&sc, "twist:-1.0", "twist:1.0");
+    let backward = common::band(&sc, "twist:-1.0", "twist:1.0");
     assert!(backward.band.converged);
     let (e1, e2) = (forward.saddle.energy, backward.saddle.energy);
     println!(
@@ -198,7 +184,7 @@ fn default_with(n: usize) -> Scene {
 #[test]
 fn default_chiral_switch_converges_to_a_first_order_saddle_either_way_round() {
     let sc = default_with(16);
-    let t = saddle_of(&sc, "twist:2", "twist:-2");
+    let t = common::band(&sc, "twist:2", "twist:-2");
     assert!(t.band.converged, "{}", t.band.reason);
     let ci = t.band.climbing.expect("the climbing image is on");
     assert_eq!(t.saddle.image, ci);
@@ -220,7 +206,7 @@ fn default_chiral_switch_converges_to_a_first_order_saddle_either_way_round() {
         "saddle {} vs compressed {compressed}",
         t.saddle.energy
     );
-    let swapped = saddle_of(&sc, "twist:-2", "twist:2");
+    let swapped = common::band(&sc, "twist:-2", "twist:2");
     assert!(swapped.band.converged && swapped.saddle.negative == 1);
     println!(
         "saddle energies {:.12} {:.12}",
@@ -234,7 +220,7 @@ fn the_default_barrier_converges_under_refinement() {
     let barriers: Vec<f64> = [12usize, 16, 24, 32]
         .iter()
         .map(|&n| {
-            let t = saddle_of(&default_with(n), "twist:2", "twist:-2");
+            let t = common::band(&default_with(n), "twist:2", "twist:-2");
             assert!(
                 t.band.converged && t.saddle.is_first_order(),
                 "n = {n}: {}",

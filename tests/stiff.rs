@@ -4,6 +4,76 @@
 mod common;
 use common::{default_scene, relax};
 use pellicle::guess::Guess;
+use pellicle::scene::Scene;
+use pellicle::transition::Transition;
+
+/// The band of `scene` between the endpoints it names.
+fn band(scene: &Scene) -> Transition {
+    let name = |g: &Option<String>| g.clone().expect("the scene names its endpoints");
+    common::band(scene, &name(&scene.neb.from), &name(&scene.neb.to))
+}
+
+/// Stiff bands converge with the local preconditioner (the default): K = 1e4,
+/// B1 = 1e4, T = 1e4 and the thesis's T = 100 set each reach a first-order saddle,
+/// with equal barriers both ways (the endpoints are mirror twins).
+#[test]
+fn stiff_bands_converge_to_first_order_saddles() {
+    let mut k4 = default_scene(16);
+    k4.moduli.k_rod = 1e4;
+    k4.moduli.k_con = 1e4;
+    for (what, sc) in [
+        ("K = 1e4", k4),
+        ("B1 = 1e4", common::config("stress/stiff-b1-1e4")),
+        ("T = 1e4", common::config("stress/stiff-t1e4")),
+        ("T = 100", common::config("chiral-1-1-100")),
+    ] {
+        let t = band(&sc);
+        println!(
+            "{what}: {} after {} iterations, barrier {:.10}, lowest eigenvalue {:.4e}",
+            t.band.reason, t.band.iterations, t.profile.forward_barrier, t.saddle.eigenvalues[0]
+        );
+        assert!(t.band.converged, "{what}: {}", t.band.reason);
+        assert!(
+            t.saddle.is_first_order(),
+            "{what}: {:?}",
+            &t.saddle.eigenvalues[..3]
+        );
+        assert!(
+            t.saddle_force <= sc.neb.settings.force_tol,
+            "{what}: {}",
+            t.saddle_force
+        );
+        let (f, b) = (t.profile.forward_barrier, t.profile.backward_barrier);
+        assert!(f > 0.0 && (f - b).abs() <= 1e-9 * f, "{what}: {f} vs {b}");
+    }
+}
+
+/// With B1 = 100 the band's saddle is the untwisted compressed cylinder, whose
+/// energy is the rods' stretching alone: `2π R0 L0 · (K_rod/2)(δ/L0)²`.
+#[test]
+fn the_b1_100_saddle_is_the_untwisted_compressed_cylinder() {
+    let sc = common::config("chiral-100-1-1");
+    let t = band(&sc);
+    assert!(
+        t.band.converged && t.saddle.is_first_order(),
+        "{}",
+        t.band.reason
+    );
+    let delta = 0.5; // the scene's boundary.delta
+    let closed = 2.0
+        * std::f64::consts::PI
+        * sc.r0
+        * sc.l0
+        * 0.5
+        * sc.moduli.k_rod
+        * (delta / sc.l0).powi(2);
+    println!("saddle {:.10} against {closed:.10}", t.saddle.energy);
+    assert!(
+        (t.saddle.energy - closed).abs() < 1e-7 * closed,
+        "{} vs {closed}",
+        t.saddle.energy
+    );
+}
 
 #[test]
 fn stiff_moduli_relax_to_minima_at_the_rounding_floor() {

@@ -8,6 +8,7 @@ use pellicle::landscape::Landscape;
 use pellicle::minimize::{self, Method, SolverSettings, Status};
 use pellicle::neb::metric::Euclidean;
 use pellicle::neb::optimizer::OptimizerKind;
+use pellicle::neb::precondition::Preconditioning;
 use pellicle::neb::{self, profile, saddle, NebSettings, NoObserver};
 
 /// Müller & Brown, Theor. Chim. Acta 53, 75 (1979).
@@ -133,7 +134,7 @@ fn mueller_brown_saddles_with_both_optimizers() {
             let band = neb::run(
                 &mb,
                 &Euclidean,
-                None,
+                Preconditioning::None,
                 neb::interpolate(from, to, s.images),
                 &s,
                 &mut NoObserver,
@@ -159,6 +160,49 @@ fn mueller_brown_saddles_with_both_optimizers() {
     }
 }
 
+/// The local (per-image Hessian) preconditioner changes the way to the band, not
+/// the band: the same Müller–Brown saddles, to the same tolerance.
+#[test]
+fn mueller_brown_saddles_with_the_local_preconditioner() {
+    let mb = MullerBrown;
+    let a = minimum(&mb, [-0.56, 1.44]);
+    let b = minimum(&mb, [0.62, 0.03]);
+    let c = minimum(&mb, [-0.05, 0.47]);
+    let s = settings(OptimizerKind::Fire);
+    for (from, to, saddle_at) in [(&a, &c, [-0.822, 0.624]), (&c, &b, [0.212, 0.293])] {
+        let run = |p: Preconditioning| {
+            neb::run(
+                &mb,
+                &Euclidean,
+                p,
+                neb::interpolate(from, to, s.images),
+                &s,
+                &mut NoObserver,
+            )
+            .unwrap()
+        };
+        let plain = run(Preconditioning::None);
+        let band = run(Preconditioning::Local {
+            shift: 10.0 * s.spring,
+            refresh: 5,
+        });
+        assert!(band.converged, "{}", band.reason);
+        let ci = band.climbing.unwrap();
+        let x = &band.images[ci];
+        let sd = saddle::analyse(&mb, &Euclidean, x, ci).unwrap();
+        println!(
+            "local: {} iterations (plain {}), saddle ({:.6}, {:.6}), |grad| {:.1e}",
+            band.iterations, plain.iterations, x[0], x[1], sd.gradient_norm
+        );
+        assert!(sd.gradient_norm < 1e-6, "|grad| = {}", sd.gradient_norm);
+        assert!(
+            (x[0] - saddle_at[0]).abs() < 1e-3 && (x[1] - saddle_at[1]).abs() < 1e-3,
+            "saddle at {x:?}"
+        );
+        assert!(sd.is_first_order(), "eigenvalues {:?}", sd.eigenvalues);
+    }
+}
+
 #[test]
 fn curved_double_well_barrier_is_exact() {
     let w = CurvedDoubleWell;
@@ -172,7 +216,7 @@ fn curved_double_well_barrier_is_exact() {
         let band = neb::run(
             &w,
             &Euclidean,
-            None,
+            Preconditioning::None,
             neb::interpolate(&a, &b, 9),
             &NebSettings { images: 9, ..s },
             &mut NoObserver,
@@ -218,7 +262,7 @@ fn the_band_does_not_depend_on_the_thread_count() {
             neb::run(
                 &mb,
                 &Euclidean,
-                None,
+                Preconditioning::None,
                 neb::interpolate(&a, &c, s.images),
                 &s,
                 &mut NoObserver,

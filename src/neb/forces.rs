@@ -61,6 +61,10 @@ pub struct ImageForce {
     pub perpendicular: f64,
     /// `−∇E · τ`: the potential force along the path (`−dE/ds`).
     pub tangential: f64,
+    /// The spring force along `τ` (zero at the climbing image).
+    pub spring: f64,
+    /// Whether this is the climbing image.
+    pub climbing: bool,
 }
 
 /// The force on image `x` with unit tangent `tau`, metric gradient `grad_m = M⁻¹∇E`
@@ -81,19 +85,18 @@ pub fn image_force(
     let along: f64 = grad.iter().zip(tau).map(|(g, t)| g * t).sum();
     let perp = axpy(&grad_m.iter().map(|g| -g).collect::<Vec<_>>(), along, tau);
     let perpendicular = metric.norm(&perp);
-    let force = if climbing {
-        axpy(
-            &grad_m.iter().map(|g| -g).collect::<Vec<_>>(),
-            2.0 * along,
-            tau,
-        )
+    let (force, spring) = if climbing {
+        let minus_grad: Vec<f64> = grad_m.iter().map(|g| -g).collect();
+        (axpy(&minus_grad, 2.0 * along, tau), 0.0)
     } else {
         let spring = k * (metric.norm(&axpy(next, -1.0, x)) - metric.norm(&axpy(x, -1.0, prev)));
-        axpy(&perp, spring, tau)
+        (axpy(&perp, spring, tau), spring)
     };
     ImageForce {
         force,
         perpendicular,
         tangential: -along,
+        spring,
+        climbing,
     }
 }

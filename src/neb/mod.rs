@@ -6,6 +6,7 @@
 pub mod forces;
 pub mod metric;
 pub mod optimizer;
+pub mod precondition;
 pub mod profile;
 pub mod saddle;
 
@@ -14,6 +15,7 @@ use crate::landscape::Landscape;
 use forces::{axpy, image_force, improved_tangent};
 use metric::Metric;
 use optimizer::{optimizer, BandSpace, OptimizerKind};
+use precondition::{preconditioner, Preconditioning};
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -130,13 +132,13 @@ fn diagnosis(metric: &dyn Metric, images: &[Vec<f64>], history: &[HistoryRow]) -
 }
 
 /// Relaxes the band `start` (endpoints first and last, held fixed) on `landscape`.
-/// With a `preconditioner` `P` the optimizer follows `P⁻¹ M F` in `P`'s inner
-/// product instead of the forces `F` (which still decide convergence): an SPD
-/// approximation of the Hessian makes the steps of stiff landscapes Newton-like.
+/// The optimizer follows the directions of `preconditioning` instead of the forces
+/// `F` (which still decide convergence): an SPD approximation of the Hessian makes
+/// the steps of stiff landscapes Newton-like.
 pub fn run<L: Landscape + ?Sized>(
     landscape: &L,
     metric: &dyn Metric,
-    preconditioner: Option<&dyn Metric>,
+    preconditioning: Preconditioning,
     start: Vec<Vec<f64>>,
     settings: &NebSettings,
     observer: &mut dyn BandObserver,
@@ -155,11 +157,8 @@ pub fn run<L: Landscape + ?Sized>(
         })?;
     let mut evals = evaluate(landscape, &images[1..m - 1])
         .ok_or_else(|| Error::Numerics("an image of the initial band is outside the landscape's domain (try more images or another initial path)".into()))?;
-    let space = BandSpace {
-        metric,
-        geometry: preconditioner.unwrap_or(metric),
-        dim,
-    };
+    let mut precond = preconditioner(preconditioning, metric, dim);
+    let hessian = |x: &[f64]| landscape.hessian(x).map(|h| h.2);
     let mut opt = optimizer(settings.optimizer);
     let mut climbing_on = false;
     let mut last_climber = None;
@@ -174,7 +173,7 @@ pub fn run<L: Landscape + ?Sized>(
         let highest = (1..m - 1)
             .max_by(|&i, &j| energies[i].total_cmp(&energies[j]))
             .expect("one image");
-        let mut forces = Vec::with_capacity((m - 2) * dim);
+        let mut parts = Vec::with_capacity(m - 2);
         let (mut tangential, mut perpendicular) = (vec![0.0; m], vec![0.0; m]);
         let mut max_perp = 0.0f64;
         let mut climb_force = 0.0;
@@ -207,7 +206,7 @@ pub fn run<L: Landscape + ?Sized>(
             }
             tangential[i] = f.tangential;
             perpendicular[i] = f.perpendicular;
-            forces.extend(f.force);
+            parts.push((f, tau));
         }
         let max_force = max_perp.max(climb_force);
         // The forces change character when another image starts to climb.
@@ -262,12 +261,16 @@ pub fn run<L: Landscape + ?Sized>(
             continue;
         }
         // Step; a step that leaves the landscape's domain is halved (up to 30 times).
-        let directions = match preconditioner {
-            None => forces,
-            Some(p) => forces
-                .chunks(dim)
-                .flat_map(|f| p.raise(&metric.lower(f)))
-                .collect(),
+        precond.prepare(&hessian, &images[1..m - 1], iteration)?;
+        let directions: Vec<f64> = parts
+            .iter()
+            .enumerate()
+            .flat_map(|(i, (f, tau))| precond.direction(i, f, tau, &evals[i].1, settings.spring))
+            .collect();
+        let space = BandSpace {
+            metric,
+            geometry: precond.as_ref(),
+            dim,
         };
         let mut dr = opt.step(&space, &directions, settings.max_step);
         let mut shortened = false;

@@ -4,15 +4,16 @@
 //! band metric (the sum of the images' metric inner products).
 
 use super::metric::Metric;
+use super::precondition::Preconditioner;
 use serde::Deserialize;
 use std::collections::VecDeque;
 
 /// The band as one vector: `images` blocks of `dim` coordinates. Steps are measured
-/// in the band's `metric`; the optimizer's inner products are those of the
-/// preconditioner `geometry` (the metric itself when there is none).
+/// in the band's `metric`; the optimizer's inner products are the preconditioner's
+/// (the metric itself when there is none), image by image.
 pub struct BandSpace<'a> {
     pub metric: &'a dyn Metric,
-    pub geometry: &'a dyn Metric,
+    pub geometry: &'a dyn Preconditioner,
     pub dim: usize,
 }
 
@@ -21,7 +22,8 @@ impl BandSpace<'_> {
     pub fn dot(&self, a: &[f64], b: &[f64]) -> f64 {
         a.chunks(self.dim)
             .zip(b.chunks(self.dim))
-            .map(|(x, y)| self.geometry.dot(x, y))
+            .enumerate()
+            .map(|(i, (x, y))| self.geometry.dot(i, x, y))
             .sum()
     }
 

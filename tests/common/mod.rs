@@ -91,3 +91,14 @@ pub fn shear_product_range(scene: &Scene, model: &Model, x: &[f64], samples: usi
             (a.min(x), b.max(x))
         })
 }
+
+/// The band of `scene` between the relaxed guesses `from` and `to`.
+pub fn band(scene: &Scene, from: &str, to: &str) -> pellicle::transition::Transition {
+    use pellicle::transition;
+    let model = Model::new(scene);
+    let end = |g: &str| {
+        transition::endpoint(scene, &model, &g.parse::<Guess>().unwrap(), None::<Quiet>).unwrap()
+    };
+    let (a, b) = (end(from), end(to));
+    transition::run(scene, &model, &a, &b, None, &mut pellicle::neb::NoObserver).unwrap()
+}
