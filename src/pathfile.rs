@@ -243,6 +243,19 @@ pub fn write_path(
             attr_f64(&sg, "gradient_metric_norm", t.saddle_force)?;
             attr_u64(&sg, "negative_eigenvalues", sd.negative as u64)?;
             attr_bool(&sg, "is_first_order", sd.is_first_order())?;
+            if let Some(r) = &t.refinement {
+                attr_bool(&sg, "refined", r.stop.succeeded())?;
+                attr_str(&sg, "refinement_stop", &r.stop.to_string())?;
+                attr_u64(&sg, "refinement_iterations", r.iterations as u64)?;
+                dataset(
+                    &sg,
+                    "refinement_gradient_norms",
+                    &r.gradient_norms,
+                    &[r.gradient_norms.len()],
+                    "energy/length",
+                    "|g|_M^-1 = sqrt(g^T M^-1 g) at the start and after each accepted Newton step of the saddle refinement",
+                )?;
+            }
             dataset(
                 &sg,
                 "eigenvalues",

@@ -95,11 +95,31 @@ pub fn transition(
         "band: {} after {} iterations (force tolerance {:.1e})",
         band.reason, band.iterations, st.force_tol
     );
-    let _ = writeln!(
-        s,
-        "highest image {} (E = {:.12}); interpolated maximum E = {:.12} at s = {:.6}",
-        p.image_max.0, p.image_max.1, p.interpolated_max.1, p.interpolated_max.0
-    );
+    match &t.refinement {
+        Some(r) => {
+            let _ = writeln!(
+                s,
+                "saddle refinement of image {} on the exact Hessian: {} after {} Newton steps, |g|_M^-1 {:.3e} -> {:.3e}",
+                sd.image,
+                r.stop,
+                r.iterations,
+                r.gradient_norms[0],
+                r.gradient_norms[r.gradient_norms.len() - 1]
+            );
+            let _ = writeln!(
+                s,
+                "highest image {} (E = {:.12}); saddle E = {:.12} at s = {:.6}",
+                p.image_max.0, p.image_max.1, p.interpolated_max.1, p.interpolated_max.0
+            );
+        }
+        None => {
+            let _ = writeln!(
+                s,
+                "highest image {} (E = {:.12}); interpolated maximum E = {:.12} at s = {:.6}",
+                p.image_max.0, p.image_max.1, p.interpolated_max.1, p.interpolated_max.0
+            );
+        }
+    }
     let _ = writeln!(
         s,
         "barriers: forward {:.12}, backward {:.12}",

@@ -8,6 +8,7 @@ use crate::model::Model;
 use crate::neb::metric::{BandedMetric, Euclidean, Metric};
 use crate::neb::precondition::Preconditioning;
 use crate::neb::profile::{profile, Profile};
+use crate::neb::refine::{refine, Refinement};
 use crate::neb::saddle::{analyse, Saddle};
 use crate::neb::{self, Band, BandObserver};
 use crate::scene::{BandPreconditioner, MetricKind, Scene};
@@ -29,6 +30,47 @@ pub struct Transition {
     pub saddle: Saddle,
     /// `‖∇E‖` in the band's metric at the saddle image (`√(gᵀM⁻¹g)`).
     pub saddle_force: f64,
+    /// The exact-Hessian refinement of the climbing image (a converged band with a
+    /// climbing image only). Where it succeeded, the band's climbing image is the
+    /// refined saddle and the barriers are its energy minus the endpoints'.
+    pub refinement: Option<Refinement>,
+}
+
+/// The tolerance of the saddle refinement on `‖g‖_{M⁻¹}`.
+pub const SADDLE_TOL: f64 = 1e-10;
+
+/// Newton steps the saddle refinement may take.
+pub const SADDLE_MAX_ITER: usize = 50;
+
+/// Refines the climbing image `c` of a converged `band` on the exact Hessian and,
+/// where that succeeds, puts the refined saddle in its place.
+fn refine_climber(
+    model: &Model,
+    metric: &dyn Metric,
+    band: &mut Band,
+    max_step: f64,
+) -> Option<Refinement> {
+    let c = band.climbing.filter(|_| band.converged)?;
+    let tangent: Vec<f64> = band.images[c + 1]
+        .iter()
+        .zip(&band.images[c - 1])
+        .map(|(a, b)| a - b)
+        .collect();
+    let r = refine(
+        model.landscape(),
+        metric,
+        &band.images[c],
+        &tangent,
+        SADDLE_TOL,
+        max_step,
+        SADDLE_MAX_ITER,
+    )?;
+    if r.stop.succeeded() {
+        band.images[c] = r.x.clone();
+        band.energies[c] = r.energy;
+        band.gradients[c] = r.gradient.clone();
+    }
+    Some(r)
 }
 
 /// The band's metric for `scene`.
@@ -194,7 +236,7 @@ pub fn run(
         }
         _ => Preconditioning::None,
     };
-    let band = neb::run(
+    let mut band = neb::run(
         model.landscape(),
         metric.as_ref(),
         preconditioning,
@@ -202,12 +244,18 @@ pub fn run(
         &settings,
         observer,
     )?;
-    let profile = profile(
+    let refinement = refine_climber(model, metric.as_ref(), &mut band, settings.max_step);
+    let mut profile = profile(
         metric.as_ref(),
         &band.images,
         &band.energies,
         &band.gradients,
     );
+    if let (Some(c), Some(r)) = (band.climbing, &refinement) {
+        if r.stop.succeeded() {
+            profile.set_saddle(c, r.energy);
+        }
+    }
     let image = band.climbing.unwrap_or(profile.image_max.0);
     let saddle = analyse(
         model.landscape(),
@@ -225,5 +273,6 @@ pub fn run(
         profile,
         saddle,
         saddle_force,
+        refinement,
     })
 }

@@ -281,3 +281,70 @@ fn the_band_does_not_depend_on_the_thread_count() {
     assert_eq!(bits(&one), bits(&two));
     assert_eq!(one.iterations, two.iterations);
 }
+
+/// The saddle refinement on the exact Hessian takes both optimizers' climbing images
+/// on Müller–Brown to the same two saddles, to 1e-10 in position and below 1e-12 in
+/// gradient, staying index 1.
+#[test]
+fn mueller_brown_saddles_refine_to_the_same_points_with_both_optimizers() {
+    use pellicle::neb::refine::{refine, RefineStop};
+    let mb = MullerBrown;
+    let a = minimum(&mb, [-0.56, 1.44]);
+    let b = minimum(&mb, [0.62, 0.03]);
+    let c = minimum(&mb, [-0.05, 0.47]);
+    for (from, to) in [(&a, &c), (&c, &b)] {
+        let refined: Vec<Vec<f64>> = [OptimizerKind::Fire, OptimizerKind::Lbfgs]
+            .iter()
+            .map(|&kind| {
+                let mut s = settings(kind);
+                s.force_tol = 1e-3; // a loose band: the refinement does the rest
+                let band = neb::run(
+                    &mb,
+                    &Euclidean,
+                    Preconditioning::None,
+                    neb::interpolate(from, to, s.images),
+                    &s,
+                    &mut NoObserver,
+                )
+                .unwrap();
+                assert!(band.converged, "{kind:?}: {}", band.reason);
+                let ci = band.climbing.unwrap();
+                let tangent: Vec<f64> = (0..2)
+                    .map(|k| band.images[ci + 1][k] - band.images[ci - 1][k])
+                    .collect();
+                let r = refine(&mb, &Euclidean, &band.images[ci], &tangent, 1e-12, 0.05, 50)
+                    .unwrap();
+                println!(
+                    "{kind:?}: {} in {} steps, |g| {:?}",
+                    r.stop, r.iterations, r.gradient_norms
+                );
+                assert_eq!(r.stop, RefineStop::Converged { tol: 1e-12 });
+                let sd = saddle::analyse(&mb, &Euclidean, &r.x, ci).unwrap();
+                assert!(sd.is_first_order() && sd.gradient_norm < 1e-12);
+                r.x
+            })
+            .collect();
+        let gap = (0..2).map(|k| (refined[0][k] - refined[1][k]).abs()).fold(0.0, f64::max);
+        assert!(gap < 1e-10, "{:?} vs {:?}", refined[0], refined[1]);
+    }
+}
+
+/// Near a saddle the refinement converges quadratically: on the curved double well
+/// (saddle at the origin), each gradient norm is at most a constant times the square
+/// of the one before.
+#[test]
+fn saddle_refinement_converges_quadratically() {
+    use pellicle::neb::refine::refine;
+    let r = refine(&CurvedDoubleWell, &Euclidean, &[0.08, -0.05], &[1.0, 0.0], 1e-14, 1.0, 50)
+        .unwrap();
+    println!("{}: {:?}", r.stop, r.gradient_norms);
+    assert!(r.stop.succeeded(), "{}", r.stop);
+    assert!(r.x.iter().all(|v| v.abs() < 1e-12), "{:?}", r.x);
+    let g = &r.gradient_norms;
+    assert!(g.len() >= 3);
+    for w in g.windows(2).filter(|w| w[1] > 1e-13) {
+        assert!(w[1] <= 10.0 * w[0] * w[0], "not quadratic: {g:?}");
+    }
+    let sd = saddle::analyse(&CurvedDoubleWell, &Euclidean, &r.x, 0).unwrap();
+    assert!(sd.is_first_order());
+}

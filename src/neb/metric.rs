@@ -17,6 +17,9 @@ pub trait Metric: Sync {
     /// The matrix `M` (for the saddle's generalized eigenproblem).
     fn matrix(&self, dim: usize) -> nalgebra::DMatrix<f64>;
 
+    /// The matrix `M` in banded storage (for banded local models).
+    fn banded(&self, dim: usize) -> SymBanded;
+
     /// `‖a‖ = √⟨a, a⟩`.
     fn norm(&self, a: &[f64]) -> f64 {
         self.dot(a, a).max(0.0).sqrt()
@@ -42,6 +45,12 @@ impl Metric for Euclidean {
 
     fn matrix(&self, dim: usize) -> nalgebra::DMatrix<f64> {
         nalgebra::DMatrix::identity(dim, dim)
+    }
+
+    fn banded(&self, dim: usize) -> SymBanded {
+        let mut m = SymBanded::zeros(dim, 0);
+        m.add_diagonal(1.0);
+        m
     }
 }
 
@@ -76,5 +85,9 @@ impl Metric for BandedMetric {
 
     fn matrix(&self, _dim: usize) -> nalgebra::DMatrix<f64> {
         self.m.to_dense()
+    }
+
+    fn banded(&self, _dim: usize) -> SymBanded {
+        self.m.clone()
     }
 }

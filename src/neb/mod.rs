@@ -4,10 +4,12 @@
 //! gradients evaluated in parallel. It knows nothing of pellicles.
 
 pub mod forces;
+pub mod local;
 pub mod metric;
 pub mod optimizer;
 pub mod precondition;
 pub mod profile;
+pub mod refine;
 pub mod saddle;
 
 use crate::error::{Error, Result};
@@ -95,6 +97,14 @@ fn evaluate<L: Landscape + ?Sized>(landscape: &L, xs: &[Vec<f64>]) -> Option<Vec
     xs.par_iter().map(|x| landscape.gradient(x)).collect()
 }
 
+/// The ratio of the largest to the smallest of the neighbour distances `dist`.
+pub fn spacing_ratio(dist: &[f64]) -> f64 {
+    let (lo, hi) = dist
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), d| (a.min(*d), b.max(*d)));
+    hi / lo.max(f64::MIN_POSITIVE)
+}
+
 /// An unconverged band's images are called unevenly spaced when their largest
 /// neighbour distance exceeds the smallest by this factor (a converged band with
 /// equal springs is evenly spaced: 1.07 on the default scene).
@@ -121,11 +131,9 @@ fn diagnosis(metric: &dyn Metric, images: &[Vec<f64>], history: &[HistoryRow]) -
         .windows(2)
         .map(|w| metric.norm(&axpy(&w[1], -1.0, &w[0])))
         .collect();
-    let (lo, hi) = distances
-        .iter()
-        .fold((f64::INFINITY, 0.0f64), |(a, b), d| (a.min(*d), b.max(*d)));
-    if hi > UNEVEN_SPACING * lo {
-        format!("{trend}; the images are unevenly spaced (largest/smallest neighbour distance {:.1}): the springs do not hold them apart against the optimizer's steps", hi / lo.max(f64::MIN_POSITIVE))
+    let ratio = spacing_ratio(&distances);
+    if ratio > UNEVEN_SPACING {
+        format!("{trend}; the images are unevenly spaced (largest/smallest neighbour distance {ratio:.1}): the springs do not hold them apart against the optimizer's steps")
     } else {
         trend
     }

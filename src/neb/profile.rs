@@ -15,11 +15,26 @@ pub struct Profile {
     pub slopes: Vec<f64>,
     /// The highest image energy and its index.
     pub image_max: (usize, f64),
-    /// The maximum of the interpolation: `(s, E)`.
+    /// The maximum of the interpolation: `(s, E)`; after [`Profile::set_saddle`],
+    /// the refined saddle's arclength and energy.
     pub interpolated_max: (f64, f64),
-    /// `E_max − E_first` and `E_max − E_last` of the interpolation.
+    /// `E_max − E_first` and `E_max − E_last` of the interpolation, or of the
+    /// refined saddle after [`Profile::set_saddle`].
     pub forward_barrier: f64,
     pub backward_barrier: f64,
+}
+
+impl Profile {
+    /// Takes image `image`, a saddle refined on the exact Hessian with energy
+    /// `energy`, as the profile's maximum: the barriers become its energy minus the
+    /// endpoints' (not the interpolation's maximum, which differs from it by the
+    /// interpolation's error).
+    pub fn set_saddle(&mut self, image: usize, energy: f64) {
+        let last = self.energies.len() - 1;
+        self.interpolated_max = (self.s[image], energy);
+        self.forward_barrier = energy - self.energies[0];
+        self.backward_barrier = energy - self.energies[last];
+    }
 }
 
 /// The cubic Hermite interpolant on `[s0, s1]` at `s`.
