@@ -184,74 +184,6 @@ impl SymBanded {
     }
 }
 
-impl SymBanded {
-    /// The modified Cholesky factorization of Gill, Murray & Wright (*Practical
-    /// Optimization*, 1981, §4.4.2.2) in banded storage: `L Lᵀ = A + E` with `E ≥ 0`
-    /// diagonal, `E = 0` where `A` is safely positive definite, and the band kept.
-    /// Each pivot is `dⱼ = max(|cⱼⱼ|, θⱼ²/β², δ)` (`cⱼⱼ` the running Schur
-    /// complement, `θⱼ` the largest off-diagonal entry of its column, `β² =
-    /// max(γ, ξ/√(n²−1), ε)` from the largest diagonal `γ` and off-diagonal `ξ`
-    /// magnitudes of `A`, `δ = ε·max(γ + ξ, 1)`), so a negative pivot is replaced
-    /// by its magnitude. `O(n kd²)`. Returns the factor and `max Eᵢᵢ` (0 when no
-    /// pivot was modified); `None` if `A` has non-finite entries.
-    pub fn modified_cholesky(&self) -> Option<(BandCholesky, f64)> {
-        if !self.is_finite() {
-            return None;
-        }
-        let (n, kd) = (self.n, self.kd);
-        let w = kd + 1;
-        let gamma = (0..n).map(|i| self.band[i * w].abs()).fold(0.0, f64::max);
-        let xi = (0..n)
-            .flat_map(|i| (1..w).map(move |d| (i, d)))
-            .map(|(i, d)| self.band[i * w + d].abs())
-            .fold(0.0, f64::max);
-        let eps = f64::EPSILON;
-        let nf = n as f64;
-        let beta2 = gamma
-            .max(if n > 1 { xi / (nf * nf - 1.0).sqrt() } else { 0.0 })
-            .max(eps);
-        let delta = eps * (gamma + xi).max(1.0);
-        // LDLᵀ with unit L: c[j * w + (i − j)] holds L_ij (i > j) and d[j] the pivots.
-        let mut c = self.band.clone();
-        let mut d = vec![0.0; n];
-        let mut added = 0.0f64;
-        for j in 0..n {
-            let lo = j.saturating_sub(kd);
-            let mut cjj = c[j * w];
-            for k in lo..j {
-                let ljk = c[k * w + (j - k)];
-                cjj -= d[k] * ljk * ljk;
-            }
-            let hi = (j + w).min(n);
-            let mut theta = 0.0f64;
-            for i in j + 1..hi {
-                let mut cij = c[j * w + (i - j)];
-                for k in i.saturating_sub(kd)..j {
-                    cij -= c[k * w + (i - k)] * d[k] * c[k * w + (j - k)];
-                }
-                c[j * w + (i - j)] = cij;
-                theta = theta.max(cij.abs());
-            }
-            let dj = cjj.abs().max(theta * theta / beta2).max(delta);
-            added = added.max(dj - cjj);
-            d[j] = dj;
-            for i in j + 1..hi {
-                c[j * w + (i - j)] /= dj;
-            }
-        }
-        // L = L_unit √D in the factor's column storage.
-        let mut l = vec![0.0; n * w];
-        for j in 0..n {
-            let r = d[j].sqrt();
-            l[j * w] = r;
-            for i in j + 1..(j + w).min(n) {
-                l[j * w + (i - j)] = c[j * w + (i - j)] * r;
-            }
-        }
-        Some((BandCholesky { n, kd, l }, added))
-    }
-}
-
 /// A banded Cholesky factor `L` of a symmetric positive definite [`SymBanded`].
 #[derive(Clone, Debug)]
 pub struct BandCholesky {
@@ -292,18 +224,6 @@ impl BandCholesky {
     /// Solves `A x = b`.
     pub fn solve(&self, b: &[f64]) -> Vec<f64> {
         self.solve_upper(&self.solve_lower(b))
-    }
-
-    /// The product `Lᵀ x` (so that `xᵀA y = (Lᵀx)·(Lᵀy)`).
-    pub fn mul_upper(&self, x: &[f64]) -> Vec<f64> {
-        let w = self.kd + 1;
-        (0..self.n)
-            .map(|i| {
-                (i..(i + w).min(self.n))
-                    .map(|k| self.l[i * w + (k - i)] * x[k])
-                    .sum()
-            })
-            .collect()
     }
 }
 
@@ -379,40 +299,6 @@ mod tests {
             assert!(sigma - least <= 4.0 * least / 4096.0 + 1e-12, "{drop}: {sigma} vs {least}");
             let back = chol.solve(&p.mul_vec(&x));
             assert!(back.iter().zip(&x).all(|(p, q)| (p - q).abs() < 1e-8));
-        }
-    }
-
-    #[test]
-    fn the_modified_cholesky_is_exact_on_a_positive_definite_matrix_and_diagonal_otherwise() {
-        let a = example(15, 4);
-        let (chol, added) = a.modified_cholesky().unwrap();
-        assert_eq!(added, 0.0);
-        let x: Vec<f64> = (0..15).map(|i| (i as f64 * 0.3).sin()).collect();
-        let back = chol.solve(&a.mul_vec(&x));
-        assert!(back.iter().zip(&x).all(|(p, q)| (p - q).abs() < 1e-12));
-        for drop in [5.0, 40.0, 1e3] {
-            let mut a = example(15, 4);
-            a.add_diagonal(-drop);
-            assert!(a.cholesky().is_none());
-            let (chol, added) = a.modified_cholesky().unwrap();
-            assert!(added > 0.0);
-            // L Lᵀ − A, column by column: a non-negative diagonal, zero elsewhere
-            let e = DMatrix::from_fn(15, 15, |i, j| {
-                let ei: Vec<f64> = (0..15).map(|k| if k == i { 1.0 } else { 0.0 }).collect();
-                let ej: Vec<f64> = (0..15).map(|k| if k == j { 1.0 } else { 0.0 }).collect();
-                let (li, lj) = (chol.mul_upper(&ei), chol.mul_upper(&ej));
-                li.iter().zip(&lj).map(|(p, q)| p * q).sum::<f64>() - a.get(i, j)
-            });
-            for i in 0..15 {
-                for j in 0..15 {
-                    let scale = 1e-10 * (1.0 + drop);
-                    if i == j {
-                        assert!(e[(i, i)] >= -scale && e[(i, i)] <= added + scale);
-                    } else {
-                        assert!(e[(i, j)].abs() <= scale, "{drop}: E[{i},{j}] = {}", e[(i, j)]);
-                    }
-                }
-            }
         }
     }
 

@@ -600,6 +600,19 @@ impl Scene {
         }
 
         let nf = raw.neb.as_ref();
+        let optimizer = nf.and_then(|n| n.optimizer).unwrap_or(OptimizerKind::Newton);
+        if optimizer == OptimizerKind::Newton {
+            let given = |f: fn(&NebFile) -> bool| nf.is_some_and(f);
+            for (key, is_given) in [
+                ("neb.spring", given(|n| n.spring.is_some())),
+                ("neb.preconditioner", given(|n| n.preconditioner.is_some())),
+                ("neb.refresh", given(|n| n.refresh.is_some())),
+            ] {
+                if is_given {
+                    return c.fail(key, "not used by `optimizer = \"newton\"` (its images are spaced evenly by reparametrization, not springs, and its local models are the images' own Hessians): remove it, or choose `optimizer = \"fire\"` or `\"lbfgs\"`");
+                }
+            }
+        }
         let settings = NebSettings {
             images: nf.and_then(|n| n.images).unwrap_or(15),
             spring: c.positive("neb.spring", nf.and_then(|n| n.spring).unwrap_or(1.0))?,
@@ -613,8 +626,14 @@ impl Scene {
                 nf.and_then(|n| n.force_tol).unwrap_or(1e-5),
             )?,
             max_iter: nf.and_then(|n| n.max_iter).unwrap_or(5000),
-            optimizer: nf.and_then(|n| n.optimizer).unwrap_or(OptimizerKind::Fire),
+            optimizer,
             max_step: c.positive("neb.max_step", nf.and_then(|n| n.max_step).unwrap_or(0.2))?,
+            shift: match optimizer {
+                OptimizerKind::Newton => {
+                    c.positive("neb.shift", nf.and_then(|n| n.shift).unwrap_or(10.0))?
+                }
+                _ => 0.0,
+            },
         };
         if settings.images == 0 {
             return c.fail("neb.images", "a band needs at least one movable image");
@@ -628,7 +647,10 @@ impl Scene {
                 "neb.perturbation",
                 nf.and_then(|n| n.perturbation).unwrap_or(0.0),
             )?,
-            preconditioner: band_preconditioner(&c, nf, settings.spring)?,
+            preconditioner: match optimizer {
+                OptimizerKind::Newton => BandPreconditioner::None,
+                _ => band_preconditioner(&c, nf, settings.spring)?,
+            },
         };
         Ok(Scene {
             name,

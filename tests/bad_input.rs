@@ -395,33 +395,44 @@ fn reduced_scenes_refuse_what_the_reduced_model_does_not_have() {
 }
 
 #[test]
-fn local_preconditioner_settings_are_checked() {
-    let local = GOOD
+fn band_optimizer_settings_are_checked() {
+    use pellicle::neb::optimizer::OptimizerKind;
+    use pellicle::scene::BandPreconditioner;
+    let newton = GOOD
         .lines()
-        .find(|l| l.starts_with("preconditioner ="))
+        .find(|l| l.starts_with("optimizer ="))
         .unwrap();
-    let with = |extra: &str| GOOD.replace(local, &format!("{local}\n{extra}"));
+    let shift = GOOD.lines().find(|l| l.starts_with("shift =")).unwrap();
+    // the Newton band (the default) has no springs and builds its own models
+    for (extra, key) in [
+        ("spring = 3.0", "neb.spring"),
+        ("preconditioner = \"local\"", "neb.preconditioner"),
+        ("refresh = 5", "neb.refresh"),
+    ] {
+        assert_refused(
+            &GOOD.replace(newton, &format!("{newton}\n{extra}")),
+            key,
+            "not used by `optimizer = \"newton\"`",
+        );
+    }
+    assert_refused(&GOOD.replace(shift, "shift = -1.0"), "neb.shift", "must be > 0");
+    assert_refused(&GOOD.replace(shift, "shift = 0.0"), "neb.shift", "must be > 0");
+    let s = Scene::from_toml(&GOOD.replace(shift, ""), "default", "default.toml").unwrap();
+    assert_eq!(s.neb.settings.optimizer, OptimizerKind::Newton);
+    assert_eq!(s.neb.settings.shift, 10.0, "the default shift");
+    // FIRE with the local preconditioner: its settings are checked as before
+    let fire = GOOD
+        .replace(newton, "optimizer = \"fire\"\nspring = 3.0\npreconditioner = \"local\"")
+        .replace(shift, "");
+    let with = |extra: &str| fire.replace("spring = 3.0", &format!("spring = 3.0\n{extra}"));
     assert_refused(&with("shift = -1.0"), "neb.shift", "must be > 0");
-    assert_refused(&with("shift = 0.0"), "neb.shift", "must be > 0");
     assert_refused(&with("refresh = 0"), "neb.refresh", "at least 1");
-    // they belong to the local preconditioner only
-    let hessian = GOOD.replace(local, "preconditioner = \"hessian\"\nshift = 3.0");
-    assert_refused(
-        &hessian,
-        "neb.shift",
-        "only used with `preconditioner = \"local\"`",
-    );
-    let none = GOOD.replace(local, "preconditioner = \"none\"\nrefresh = 5");
-    assert_refused(
-        &none,
-        "neb.refresh",
-        "only used with `preconditioner = \"local\"`",
-    );
-    // the default shift is 10 × the spring constant
-    let s = Scene::from_toml(GOOD, "default", "default.toml").unwrap();
+    let hessian = fire.replace("preconditioner = \"local\"", "preconditioner = \"hessian\"\nshift = 3.0");
+    assert_refused(&hessian, "neb.shift", "only used with `preconditioner = \"local\"`");
+    let s = Scene::from_toml(&fire, "default", "default.toml").unwrap();
     assert_eq!(
         s.neb.preconditioner,
-        pellicle::scene::BandPreconditioner::Local {
+        BandPreconditioner::Local {
             shift: 10.0 * s.neb.settings.spring,
             refresh: 10
         }

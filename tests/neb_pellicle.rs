@@ -97,7 +97,7 @@ fn an_unconverged_band_exits_non_zero_and_is_written_marked_so() {
     let scene = write_scene(
         &dir,
         "capped.toml",
-        &SWITCH.replace("max_iter = 20000", "max_iter = 30"),
+        &SWITCH.replace("max_iter = 500\noptimizer", "max_iter = 5\noptimizer"),
     );
     let out = dir.join("capped.h5");
     let run = neb(&[scene.to_str().unwrap(), "-o", out.to_str().unwrap()]);
@@ -107,7 +107,7 @@ fn an_unconverged_band_exits_non_zero_and_is_written_marked_so() {
     assert_eq!(f.attr("converged").unwrap().read_scalar::<u8>().unwrap(), 0);
     assert!(pellicle::h5::read_str(&f, "status")
         .unwrap()
-        .contains("iteration cap 30"));
+        .contains("iteration cap 5 "));
 }
 
 #[test]

@@ -119,6 +119,7 @@ fn settings(optimizer: OptimizerKind) -> NebSettings {
         max_iter: 20000,
         optimizer,
         max_step: 0.02,
+        shift: 10.0,
     }
 }
 

@@ -6,6 +6,7 @@
 pub mod forces;
 pub mod local;
 pub mod metric;
+pub mod newton;
 pub mod optimizer;
 pub mod precondition;
 pub mod profile;
@@ -37,8 +38,12 @@ pub struct NebSettings {
     /// Iteration cap.
     pub max_iter: usize,
     pub optimizer: OptimizerKind,
-    /// Largest displacement of one image per iteration (metric norm).
+    /// Largest displacement of one image per iteration (metric norm); the Newton
+    /// band's initial trust radius.
     pub max_step: f64,
+    /// The Newton band's shift `μ` of its local models `|H| + μM` (energy per
+    /// squared metric length; not used by the other optimizers).
+    pub shift: f64,
 }
 
 /// One row of the optimization history.
@@ -140,7 +145,8 @@ fn diagnosis(metric: &dyn Metric, images: &[Vec<f64>], history: &[HistoryRow]) -
 }
 
 /// Relaxes the band `start` (endpoints first and last, held fixed) on `landscape`.
-/// The optimizer follows the directions of `preconditioning` instead of the forces
+/// The Newton band ([`newton`]) has its own loop and ignores `preconditioning`; the
+/// force-following optimizers follow the directions of `preconditioning` instead of the forces
 /// `F` (which still decide convergence): an SPD approximation of the Hessian makes
 /// the steps of stiff landscapes Newton-like.
 pub fn run<L: Landscape + ?Sized>(
@@ -151,6 +157,9 @@ pub fn run<L: Landscape + ?Sized>(
     settings: &NebSettings,
     observer: &mut dyn BandObserver,
 ) -> Result<Band> {
+    let Some(mut opt) = optimizer(settings.optimizer) else {
+        return newton::run(landscape, metric, start, settings, observer);
+    };
     let m = start.len();
     if m < 3 {
         return Err(Error::Numerics(
@@ -167,7 +176,6 @@ pub fn run<L: Landscape + ?Sized>(
         .ok_or_else(|| Error::Numerics("an image of the initial band is outside the landscape's domain (try more images or another initial path)".into()))?;
     let mut precond = preconditioner(preconditioning, metric, dim);
     let hessian = |x: &[f64]| landscape.hessian(x).map(|h| h.2);
-    let mut opt = optimizer(settings.optimizer);
     let mut climbing_on = false;
     let mut last_climber = None;
     let mut history = vec![];

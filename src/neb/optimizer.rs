@@ -49,6 +49,9 @@ impl BandSpace<'_> {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum OptimizerKind {
+    /// Newton-like steps of each image's local model with implicit springs and
+    /// trust radii: its own loop, [`super::newton`].
+    Newton,
     Fire,
     Lbfgs,
 }
@@ -63,11 +66,13 @@ pub trait BandOptimizer {
     fn reset(&mut self);
 }
 
-/// The optimizer of `kind` with its default parameters.
-pub fn optimizer(kind: OptimizerKind) -> Box<dyn BandOptimizer> {
+/// The force-following optimizer of `kind` with its default parameters (`None` for
+/// the Newton band, which has its own loop).
+pub fn optimizer(kind: OptimizerKind) -> Option<Box<dyn BandOptimizer>> {
     match kind {
-        OptimizerKind::Fire => Box::new(Fire::default()),
-        OptimizerKind::Lbfgs => Box::new(Lbfgs::new(20)),
+        OptimizerKind::Newton => None,
+        OptimizerKind::Fire => Some(Box::new(Fire::default())),
+        OptimizerKind::Lbfgs => Some(Box::new(Lbfgs::new(20))),
     }
 }
 

@@ -131,7 +131,7 @@ struct Local<'a> {
 }
 
 /// An image's Hessian in the metric's eigenbasis.
-struct Spectrum {
+pub(super) struct Spectrum {
     /// The eigenvectors `V`, `Vᵀ M V = I`, and `M V`.
     v: DMatrix<f64>,
     mv: DMatrix<f64>,
@@ -143,7 +143,7 @@ struct Spectrum {
 impl Spectrum {
     /// The spectrum of `h` in the metric `m`, with shift `shift` (`None` if `m` is
     /// not positive definite).
-    fn new(h: &SymBanded, m: &DMatrix<f64>, shift: f64) -> Option<Self> {
+    pub(super) fn new(h: &SymBanded, m: &DMatrix<f64>, shift: f64) -> Option<Self> {
         let linv = m.clone().cholesky()?.l().try_inverse()?;
         let a = &linv * h.to_dense() * linv.transpose();
         let eig = ((&a + a.transpose()) * 0.5).symmetric_eigen();
@@ -162,20 +162,38 @@ impl Spectrum {
     }
 
     /// `P⁻¹ c` for a covector `c`.
-    fn solve(&self, c: &[f64]) -> DVector<f64> {
+    pub(super) fn solve(&self, c: &[f64]) -> DVector<f64> {
         let coords = self.v.tr_mul(&DVector::from_column_slice(c));
         &self.v * coords.component_div(&self.magnitude)
     }
 
     /// `aᵀ P b`.
-    fn dot(&self, a: &[f64], b: &[f64]) -> f64 {
+    pub(super) fn dot(&self, a: &[f64], b: &[f64]) -> f64 {
         self.coordinates(a)
             .component_mul(&self.coordinates(b))
             .dot(&self.magnitude)
     }
 
+    /// The step `d` minimizing `½ dᵀP d + ∇E·d` (gradient `grad`) among the steps
+    /// with `τᵀM d = along` (`m_tau = Mτ`): `d = u + w (a − τᵀM u)/(τᵀM w)`,
+    /// `u = −P⁻¹∇E`, `w = P⁻¹ M τ`.
+    pub(super) fn constrained_step(&self, grad: &[f64], m_tau: &[f64], along: f64) -> Vec<f64> {
+        let minus_grad: Vec<f64> = grad.iter().map(|g| -g).collect();
+        let u = self.solve(&minus_grad);
+        let m_tau = DVector::from_column_slice(m_tau);
+        let w = self.solve(m_tau.as_slice());
+        let c = (along - m_tau.dot(&u)) / m_tau.dot(&w);
+        (u + w * c).as_slice().to_vec()
+    }
+
+    /// The lowest eigenpair `(v, λ)` (`vᵀMv = 1`).
+    pub(super) fn lowest(&self) -> (Vec<f64>, f64) {
+        let k = self.lambda.imin();
+        (self.v.column(k).iter().cloned().collect(), self.lambda[k])
+    }
+
     /// `τᵀ H τ`.
-    fn curvature(&self, tau: &[f64]) -> f64 {
+    pub(super) fn curvature(&self, tau: &[f64]) -> f64 {
         let c = self.coordinates(tau);
         c.component_mul(&c).dot(&self.lambda)
     }
@@ -244,12 +262,7 @@ impl Preconditioner for Local<'_> {
         } else {
             0.0
         };
-        let minus_grad: Vec<f64> = grad.iter().map(|g| -g).collect();
-        let u = s.solve(&minus_grad);
-        let m_tau = DVector::from_vec(self.metric.lower(tau));
-        let w = s.solve(m_tau.as_slice());
-        let c = (along - m_tau.dot(&u)) / m_tau.dot(&w);
-        (u + w * c).as_slice().to_vec()
+        s.constrained_step(grad, &self.metric.lower(tau), along)
     }
 
     fn dot(&self, i: usize, a: &[f64], b: &[f64]) -> f64 {

@@ -1,0 +1,500 @@
+//! The Newton band: every movable image takes a Newton-like step of its own local
+//! model across the path each iteration, with a trust radius of its own, and the
+//! band is then redistributed along itself to equal spacing.
+//!
+//! - **Across the path** each image's step minimizes `½ dᵀP d + ∇E·d` among the
+//!   steps with no component along its unit tangent `τ` (`τᵀM d = 0`), with
+//!   `P = |H| + (μ + t)M`: the image's exact Hessian with its eigenvalues' magnitudes
+//!   (in the metric `M`), the shift `μ` (`neb.shift`) and the stiffness
+//!   `t = |∇E·τ|/d` that the tangent's turning adds (`d` the nearer neighbour's
+//!   distance). Where `H` is positive definite across the path this is Newton's
+//!   step on the perpendicular force.
+//! - **The climbing image** (the highest) moves along its lowest Hessian mode
+//!   where that mode is negative, else along `τ`: Newton up to the maximum along
+//!   it where the curvature is negative, else `slope/(curvature + μ)` uphill; the
+//!   same `P`-Newton step on the rest. It switches on when the largest
+//!   perpendicular force is below `neb.climb_threshold` or has not halved over the
+//!   last [`STAGNATION`] iterations.
+//! - **Trust radii**: each step is at most its image's radius (metric norm, at most
+//!   the distance to the nearer neighbour). A step whose energy change the exact
+//!   quadratic model mispredicts by more than the model's own size, or (climbing
+//!   image) that more than doubles the gradient's dual norm, is refused and the
+//!   radius quartered; a good prediction at the radius doubles it.
+//! - **Spacing**: the springs of the NEB are replaced by the string method's
+//!   reparametrization ([`reparametrize`]): after the steps, the movable images are
+//!   moved along the band's polyline to equal neighbour distances between the
+//!   fixed images (the endpoints and the climbing image), so the band is evenly
+//!   spaced on each side of the climbing image at every iteration, with no spring
+//!   constant to tune.
+//!
+//! Each iteration costs one energy (a gradient at the climbing image) per image
+//! for the trust test, and one energy, gradient and Hessian per image with a dense
+//! generalized eigendecomposition of `H v = λ M v` (`O(dim³)`), images in parallel.
+
+use super::forces::{axpy, improved_tangent};
+use super::local::dot;
+use super::metric::Metric;
+use super::precondition::Spectrum;
+use super::{spacing_ratio, Band, BandObserver, HistoryRow, NebSettings};
+use crate::banded::SymBanded;
+use crate::error::{Error, Result};
+use crate::landscape::Landscape;
+use rayon::prelude::*;
+use std::fmt;
+use std::time::Instant;
+
+/// The band stops as stalled when its largest force has not fallen below 0.9 × its
+/// least value before the last `STALL_WINDOW` iterations.
+pub const STALL_WINDOW: usize = 200;
+
+/// Iterations without a halving of the largest perpendicular force after which the
+/// climbing image switches on even above the threshold.
+pub const STAGNATION: usize = 10;
+
+/// Why a Newton band stopped.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Stop {
+    /// The largest perpendicular force, and the climbing image's force, are at most
+    /// the tolerance.
+    Converged,
+    /// The iteration cap was reached; `falling` if the largest force over the
+    /// second half of the run fell below half its least value over the first half.
+    IterationCap {
+        cap: usize,
+        force: f64,
+        tol: f64,
+        spacing: f64,
+        falling: bool,
+    },
+    /// The largest force stopped falling.
+    Stalled {
+        iterations: usize,
+        force: f64,
+        tol: f64,
+        spacing: f64,
+    },
+}
+
+impl fmt::Display for Stop {
+    fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        let uneven = |s: f64| {
+            if s > 1.5 {
+                format!("; the images are unevenly spaced (largest/smallest neighbour distance {s:.2})")
+            } else {
+                String::new()
+            }
+        };
+        match self {
+            Stop::Converged => write!(f, "converged"),
+            Stop::IterationCap {
+                cap,
+                force,
+                tol,
+                spacing,
+                falling,
+            } => write!(
+                f,
+                "iteration cap {cap} reached with largest force {force:.3e} > {tol:.1e}: {}{}",
+                if *falling {
+                    "the largest force was still falling (more iterations may converge)"
+                } else {
+                    "the band stalled"
+                },
+                uneven(*spacing)
+            ),
+            Stop::Stalled { iterations, force, tol, spacing } => write!(
+                f,
+                "the band stalled: its largest force ({force:.3e} > {tol:.1e}) has not fallen below 0.9 × its least value over the last {iterations} iterations{}",
+                uneven(*spacing)
+            ),
+        }
+    }
+}
+
+/// Energy, gradient and Hessian of one image.
+type Point = (f64, Vec<f64>, SymBanded);
+
+/// Energies, gradients and Hessians of `xs` in parallel, in order; `None` if any is
+/// outside the landscape.
+fn evaluate<L: Landscape + ?Sized>(landscape: &L, xs: &[Vec<f64>]) -> Vec<Option<Point>> {
+    xs.par_iter().map(|x| landscape.hessian(x)).collect()
+}
+
+/// The band `band` with its movable images moved along its polyline so that the
+/// neighbour distances (in `metric`) are equal between fixed images: the endpoints
+/// and the climbing image, if any (the string method's reparametrization, E, Ren &
+/// Vanden-Eijnden, J. Chem. Phys. 126, 164103, 2007).
+pub fn reparametrize(metric: &dyn Metric, band: &[Vec<f64>], climber: Option<usize>) -> Vec<Vec<f64>> {
+    let m = band.len();
+    let mut fixed = vec![0, m - 1];
+    fixed.extend(climber);
+    fixed.sort_unstable();
+    let mut out = band.to_vec();
+    for w in fixed.windows(2) {
+        let (lo, hi) = (w[0], w[1]);
+        let mut s = vec![0.0; hi - lo + 1];
+        for j in lo + 1..=hi {
+            s[j - lo] = s[j - lo - 1] + metric.norm(&axpy(&band[j], -1.0, &band[j - 1]));
+        }
+        let total = s[hi - lo];
+        if total == 0.0 {
+            continue;
+        }
+        let mut seg = 0;
+        for i in lo + 1..hi {
+            let target = total * (i - lo) as f64 / (hi - lo) as f64;
+            while s[seg + 1] < target {
+                seg += 1;
+            }
+            let t = (target - s[seg]) / (s[seg + 1] - s[seg]);
+            out[i] = axpy(&band[lo + seg], t, &axpy(&band[lo + seg + 1], -1.0, &band[lo + seg]));
+        }
+    }
+    out
+}
+
+/// The climbing image's step, at most `radius` along its direction: along its
+/// lowest mode `v` when that is negative, else along `tau`, Newton up to the
+/// maximum where the curvature is negative, else `slope/(curvature + shift)`
+/// uphill; the `P`-Newton step on the rest.
+fn climbing_step(
+    spectrum: &Spectrum,
+    shift: f64,
+    metric: &dyn Metric,
+    grad: &[f64],
+    tau: &[f64],
+    radius: f64,
+) -> Vec<f64> {
+    let (v, lambda) = spectrum.lowest();
+    let (e, curvature) = if lambda < 0.0 {
+        (v, lambda)
+    } else {
+        (tau.to_vec(), spectrum.curvature(tau))
+    };
+    let slope = dot(grad, &e);
+    let a = if curvature < 0.0 {
+        -slope / curvature
+    } else {
+        slope / (curvature + shift)
+    }
+    .clamp(-radius, radius);
+    spectrum.constrained_step(grad, &metric.lower(&e), a)
+}
+
+/// Relaxes the band `start` (endpoints first and last, held fixed) on `landscape`
+/// by Newton steps with the shift `settings.shift` (`μ`, energy per squared metric
+/// length; see the module's documentation). `settings.spring`, `optimizer` and `images` are
+/// not used; `max_step` is the initial trust radius (metric norm).
+pub fn run<L: Landscape + ?Sized>(
+    landscape: &L,
+    metric: &dyn Metric,
+    start: Vec<Vec<f64>>,
+    settings: &NebSettings,
+    observer: &mut dyn BandObserver,
+) -> Result<Band> {
+    let shift = settings.shift;
+    let m = start.len();
+    if m < 3 {
+        return Err(Error::Numerics(
+            "a band needs at least one movable image".into(),
+        ));
+    }
+    let dim = landscape.dim();
+    let mdense = metric.matrix(dim);
+    let mut images = start;
+    let ends = [&images[0], &images[m - 1]]
+        .map(|x| landscape.gradient(x))
+        .into_iter()
+        .collect::<Option<Vec<_>>>()
+        .ok_or_else(|| {
+            Error::Numerics("an endpoint of the band is outside the landscape's domain".into())
+        })?;
+    let mut points: Vec<Point> = evaluate(landscape, &images[1..m - 1])
+        .into_iter()
+        .collect::<Option<_>>()
+        .ok_or_else(|| Error::Numerics("an image of the initial band is outside the landscape's domain (try more images or another initial path)".into()))?;
+    let length: f64 = images
+        .windows(2)
+        .map(|w| metric.norm(&axpy(&w[1], -1.0, &w[0])))
+        .sum();
+    let mut radius = vec![settings.max_step.min(length); m - 2];
+    let mut climbing_on = false;
+    let mut history: Vec<HistoryRow> = vec![];
+    let t0 = Instant::now();
+    let mut iteration = 0;
+    loop {
+        let energies: Vec<f64> = std::iter::once(ends[0].0)
+            .chain(points.iter().map(|p| p.0))
+            .chain(std::iter::once(ends[1].0))
+            .collect();
+        let highest = (1..m - 1)
+            .max_by(|&i, &j| energies[i].total_cmp(&energies[j]))
+            .expect("one image");
+        let climber = climbing_on.then_some(highest);
+        let taus: Vec<Vec<f64>> = (1..m - 1)
+            .map(|i| {
+                improved_tangent(
+                    metric,
+                    &images[i - 1],
+                    &images[i],
+                    &images[i + 1],
+                    energies[i - 1],
+                    energies[i],
+                    energies[i + 1],
+                )
+            })
+            .collect();
+        let dist: Vec<f64> = images
+            .windows(2)
+            .map(|w| metric.norm(&axpy(&w[1], -1.0, &w[0])))
+            .collect();
+        let (mut tangential, mut perpendicular) = (vec![0.0; m], vec![0.0; m]);
+        let (mut max_perp, mut climb_force) = (0.0f64, 0.0);
+        for i in 1..m - 1 {
+            let (g, tau) = (&points[i - 1].1, &taus[i - 1]);
+            let grad_m = metric.raise(g);
+            let along = dot(g, tau);
+            let perp = axpy(&grad_m, -along, tau);
+            tangential[i] = -along;
+            perpendicular[i] = metric.norm(&perp);
+            if climber == Some(i) {
+                climb_force = metric.norm(&grad_m);
+            } else {
+                max_perp = max_perp.max(perpendicular[i]);
+            }
+        }
+        let max_force = max_perp.max(climb_force);
+        let row = HistoryRow {
+            iteration,
+            max_force,
+            max_energy: energies[highest],
+            seconds: t0.elapsed().as_secs_f64(),
+        };
+        history.push(row);
+        observer.iteration(&row, climber);
+        let spacing = spacing_ratio(&dist);
+        let converged = max_perp <= settings.force_tol
+            && (!settings.climb || (climbing_on && climb_force <= settings.force_tol));
+        let least = |rows: &[HistoryRow]| {
+            rows.iter()
+                .map(|r| r.max_force)
+                .fold(f64::INFINITY, f64::min)
+        };
+        let stalled = history.len() > STALL_WINDOW && {
+            let split = history.len() - STALL_WINDOW;
+            least(&history[split..]) >= 0.9 * least(&history[..split])
+        };
+        let stop = if converged {
+            Some(Stop::Converged)
+        } else if iteration >= settings.max_iter {
+            Some(Stop::IterationCap {
+                cap: settings.max_iter,
+                force: max_force,
+                tol: settings.force_tol,
+                spacing,
+                falling: {
+                    let half = history.len() / 2;
+                    least(&history[half..]) < 0.5 * least(&history[..half])
+                },
+            })
+        } else if stalled {
+            Some(Stop::Stalled {
+                iterations: STALL_WINDOW,
+                force: max_force,
+                tol: settings.force_tol,
+                spacing,
+            })
+        } else {
+            None
+        };
+        if let Some(stop) = stop {
+            let mut gradients = vec![ends[0].1.clone()];
+            gradients.extend(points.iter().map(|p| p.1.clone()));
+            gradients.push(ends[1].1.clone());
+            return Ok(Band {
+                images,
+                energies,
+                gradients,
+                tangential,
+                perpendicular,
+                climbing: climber,
+                converged: stop == Stop::Converged,
+                iterations: iteration,
+                reason: stop.to_string(),
+                history,
+            });
+        }
+        // The climbing image switches on when the band is near the path: its
+        // perpendicular forces are below the threshold, or have stopped falling
+        // (no halving over the last STAGNATION iterations).
+        let stagnant = history.len() > 2 * STAGNATION && {
+            let split = history.len() - STAGNATION;
+            least(&history[split..]) > 0.5 * least(&history[..split])
+        };
+        if settings.climb && !climbing_on && (max_perp <= settings.climb_threshold || stagnant) {
+            climbing_on = true;
+            history.pop();
+            continue;
+        }
+        // The local models, in parallel.
+        let spectra: Vec<Spectrum> = (1..m - 1)
+            .into_par_iter()
+            .map(|i| {
+                let stiffness = if climber == Some(i) {
+                    0.0
+                } else {
+                    dot(&points[i - 1].1, &taus[i - 1]).abs() / dist[i - 1].min(dist[i])
+                };
+                Spectrum::new(&points[i - 1].2, &mdense, shift + stiffness)
+            })
+            .collect::<Option<_>>()
+            .ok_or_else(|| Error::Numerics("the Hessian of an image could not be decomposed: the band cannot take a Newton step".into()))?;
+        let cap = |d: Vec<f64>, r: f64| {
+            let n = metric.norm(&d);
+            if n > r {
+                d.iter().map(|x| x * r / n).collect()
+            } else {
+                d
+            }
+        };
+        let climb_step = climber.map(|c| {
+            let d = cap(
+                climbing_step(&spectra[c - 1], shift, metric, &points[c - 1].1, &taus[c - 1], radius[c - 1]),
+                radius[c - 1],
+            );
+            let along = metric.dot(&taus[c - 1], &d);
+            (c, d, along)
+        });
+        let moved: Vec<Vec<f64>> = (0..m)
+            .into_par_iter()
+            .map(|i| match &climb_step {
+                _ if i == 0 || i == m - 1 => images[i].clone(),
+                Some((c, d, _)) if *c == i => axpy(&images[i], 1.0, d),
+                _ => {
+                    let d = spectra[i - 1].constrained_step(&points[i - 1].1, &metric.lower(&taus[i - 1]), 0.0);
+                    axpy(&images[i], 1.0, &cap(d, radius[i - 1]))
+                }
+            })
+            .collect();
+        // Each image's step is tested against its model (energy alone; the
+        // climbing image's gradient too) …
+        let trials = &moved[1..m - 1];
+        let tested: Vec<Option<(f64, Option<f64>)>> = trials
+            .par_iter()
+            .enumerate()
+            .map(|(k, x)| {
+                if climber == Some(k + 1) {
+                    landscape
+                        .gradient(x)
+                        .map(|(e, g)| (e, Some(metric.norm(&metric.raise(&g)))))
+                } else {
+                    landscape.energy(x).map(|e| (e, None))
+                }
+            })
+            .collect();
+        let mut accepted = images.clone();
+        for (k, trial) in tested.into_iter().enumerate() {
+            let ((e0, g0, h0), d) = (&points[k], axpy(&moved[k + 1], -1.0, &images[k + 1]));
+            let length = metric.norm(&d);
+            let good = trial.is_some_and(|(e, gnorm)| {
+                let (linear, quadratic) = (dot(g0, &d), 0.5 * dot(&d, &h0.mul_vec(&d)));
+                let (actual, predicted) = (e - e0, linear + quadratic);
+                let rounding = 1e-12 * (e0.abs() + e.abs()) + f64::MIN_POSITIVE;
+                let q = (actual - predicted).abs() / (linear.abs() + quadratic.abs() + rounding);
+                if q < 0.25 && length >= 0.8 * radius[k] {
+                    // no step longer than the distance to the nearer neighbour
+                    radius[k] = (2.0 * radius[k]).min(dist[k].min(dist[k + 1]));
+                } else if q > 0.5 {
+                    radius[k] = 0.5 * length;
+                }
+                // The climbing image seeks a saddle: its gradient's dual norm may
+                // not more than double.
+                q <= 1.0 && gnorm.is_none_or(|g| g < 2.0 * climb_force)
+            });
+            if good {
+                accepted[k + 1] = moved[k + 1].clone();
+            } else {
+                radius[k] = (0.25 * length).max(f64::MIN_POSITIVE);
+            }
+        }
+        // … then the band is reparametrized to equal spacing and evaluated there
+        // (where a reparametrized image leaves the domain, it stays as accepted).
+        let even = reparametrize(metric, &accepted, climber);
+        let evaluated = evaluate(landscape, &even[1..m - 1]);
+        let fallback: Vec<usize> = (0..m - 2).filter(|&k| evaluated[k].is_none()).collect();
+        let mut next = even;
+        let mut next_points = evaluated;
+        if !fallback.is_empty() {
+            let again = evaluate(
+                landscape,
+                &fallback.iter().map(|&k| accepted[k + 1].clone()).collect::<Vec<_>>(),
+            );
+            for (&k, p) in fallback.iter().zip(again) {
+                next[k + 1] = accepted[k + 1].clone();
+                next_points[k] = p;
+            }
+        }
+        for (k, p) in next_points.into_iter().enumerate() {
+            match p {
+                Some(p) => points[k] = p,
+                // not even the accepted position: the image stays where it was
+                None => next[k + 1] = images[k + 1].clone(),
+            }
+        }
+        images = next;
+        iteration += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::neb::metric::Euclidean;
+
+    /// The arclength coordinate of the point `p` on the polyline `band`.
+    fn arclength_of(band: &[Vec<f64>], p: &[f64]) -> f64 {
+        let mut s = 0.0;
+        for w in band.windows(2) {
+            let seg = axpy(&w[1], -1.0, &w[0]);
+            let len = Euclidean.norm(&seg);
+            let t = dot(&axpy(p, -1.0, &w[0]), &seg) / (len * len);
+            let foot = axpy(&w[0], t.clamp(0.0, 1.0), &seg);
+            if Euclidean.norm(&axpy(p, -1.0, &foot)) < 1e-12 {
+                return s + t.clamp(0.0, 1.0) * len;
+            }
+            s += len;
+        }
+        panic!("{p:?} is not on the polyline");
+    }
+
+    #[test]
+    fn reparametrization_equalizes_the_arclength_between_fixed_images() {
+        // a bent polyline in the plane with uneven spacing (arclength 5)
+        let band: Vec<Vec<f64>> = [[0.0, 0.0], [0.1, 0.0], [1.5, 0.0], [2.0, 0.0], [2.0, 0.3], [2.0, 2.0], [2.0, 3.0]]
+            .iter()
+            .map(|p| p.to_vec())
+            .collect();
+        let s: Vec<f64> = band.iter().map(|p| arclength_of(&band, p)).collect();
+        for climber in [None, Some(3)] {
+            let even = reparametrize(&Euclidean, &band, climber);
+            assert_eq!((&even[0], &even[6]), (&band[0], &band[6]));
+            let t: Vec<f64> = even.iter().map(|p| arclength_of(&band, p)).collect();
+            let (lo, hi) = match climber {
+                None => (0, 6),
+                Some(c) => {
+                    assert_eq!(even[c], band[c]);
+                    (c, 6)
+                }
+            };
+            for i in lo..=hi {
+                let expect = s[lo] + (s[hi] - s[lo]) * (i - lo) as f64 / (hi - lo) as f64;
+                assert!((t[i] - expect).abs() < 1e-12, "{climber:?}: {t:?}");
+            }
+        }
+        // on a straight band the neighbour distances are then equal
+        let line: Vec<Vec<f64>> = [0.0, 0.2, 1.7, 1.9, 3.0].iter().map(|&x| vec![x, 0.5 * x]).collect();
+        let even = reparametrize(&Euclidean, &line, None);
+        let d: Vec<f64> = even.windows(2).map(|w| Euclidean.norm(&axpy(&w[1], -1.0, &w[0]))).collect();
+        assert!(spacing_ratio(&d) < 1.0 + 1e-12, "{d:?}");
+    }
+}
