@@ -13,8 +13,8 @@
 //!   where that mode is negative, else along `τ`: Newton up to the maximum along
 //!   it where the curvature is negative, else `slope/(curvature + μ)` uphill; the
 //!   same `P`-Newton step on the rest. It switches on when the largest
-//!   perpendicular force is below `neb.climb_threshold` or has not halved over the
-//!   last [`STAGNATION`] iterations.
+//!   perpendicular force is below `neb.climb_threshold`, or has not halved over the
+//!   last [`STAGNATION`] iterations while the highest energy has settled.
 //! - **Trust radii**: each step is at most its image's radius (metric norm, at most
 //!   the distance to the nearer neighbour). A step whose energy change the exact
 //!   quadratic model mispredicts by more than the model's own size, or (climbing
@@ -47,9 +47,14 @@ use std::time::Instant;
 /// least value before the last `STALL_WINDOW` iterations.
 pub const STALL_WINDOW: usize = 200;
 
-/// Iterations without a halving of the largest perpendicular force after which the
-/// climbing image switches on even above the threshold.
+/// Iterations without a halving of the largest perpendicular force, and with the
+/// highest energy changed by at most [`SETTLED`] relative, after which the climbing
+/// image switches on even above the threshold.
 pub const STAGNATION: usize = 10;
+
+/// Relative change of the band's highest energy over [`STAGNATION`] iterations
+/// below which the band counts as settled.
+pub const SETTLED: f64 = 1e-3;
 
 /// Why a Newton band stopped.
 #[derive(Clone, Debug, PartialEq)]
@@ -151,6 +156,16 @@ pub fn reparametrize(metric: &dyn Metric, band: &[Vec<f64>], climber: Option<usi
         }
     }
     out
+}
+
+/// How far the quadratic model at a point (energy `e0`, gradient `g0`, Hessian
+/// `h0`) mispredicts the energy `e` after the step `d`: the error over the size of
+/// the model's terms, `|ΔE − g·d − ½dᵀHd| / (|g·d| + ½|dᵀHd|)` (with a rounding
+/// allowance of `1e-12 |E|`).
+fn model_error(e0: f64, g0: &[f64], h0: &SymBanded, d: &[f64], e: f64) -> f64 {
+    let (linear, quadratic) = (dot(g0, d), 0.5 * dot(d, &h0.mul_vec(d)));
+    let rounding = 1e-12 * (e0.abs() + e.abs()) + f64::MIN_POSITIVE;
+    (e - e0 - linear - quadratic).abs() / (linear.abs() + quadratic.abs() + rounding)
 }
 
 /// The climbing image's step, at most `radius` along its direction: along its
@@ -329,7 +344,9 @@ pub fn run<L: Landscape + ?Sized>(
         // (no halving over the last STAGNATION iterations).
         let stagnant = history.len() > 2 * STAGNATION && {
             let split = history.len() - STAGNATION;
+            let (then, now) = (history[split - 1].max_energy, energies[highest]);
             least(&history[split..]) > 0.5 * least(&history[..split])
+                && (now - then).abs() <= SETTLED * (now.abs() + then.abs())
         };
         if settings.climb && !climbing_on && (max_perp <= settings.climb_threshold || stagnant) {
             climbing_on = true;
@@ -397,10 +414,7 @@ pub fn run<L: Landscape + ?Sized>(
             let ((e0, g0, h0), d) = (&points[k], axpy(&moved[k + 1], -1.0, &images[k + 1]));
             let length = metric.norm(&d);
             let good = trial.is_some_and(|(e, gnorm)| {
-                let (linear, quadratic) = (dot(g0, &d), 0.5 * dot(&d, &h0.mul_vec(&d)));
-                let (actual, predicted) = (e - e0, linear + quadratic);
-                let rounding = 1e-12 * (e0.abs() + e.abs()) + f64::MIN_POSITIVE;
-                let q = (actual - predicted).abs() / (linear.abs() + quadratic.abs() + rounding);
+                let q = model_error(*e0, g0, h0, &d, e);
                 if q < 0.25 && length >= 0.8 * radius[k] {
                     // no step longer than the distance to the nearer neighbour
                     radius[k] = (2.0 * radius[k]).min(dist[k].min(dist[k + 1]));
@@ -418,10 +432,19 @@ pub fn run<L: Landscape + ?Sized>(
             }
         }
         // … then the band is reparametrized to equal spacing and evaluated there
-        // (where a reparametrized image leaves the domain, it stays as accepted).
+        // (an image whose reparametrized position leaves the domain, or whose
+        // energy there the model of its old position mispredicts as above, stays
+        // as accepted).
         let even = reparametrize(metric, &accepted, climber);
         let evaluated = evaluate(landscape, &even[1..m - 1]);
-        let fallback: Vec<usize> = (0..m - 2).filter(|&k| evaluated[k].is_none()).collect();
+        let fallback: Vec<usize> = (0..m - 2)
+            .filter(|&k| {
+                evaluated[k].as_ref().is_none_or(|p| {
+                    let (e0, g0, h0) = &points[k];
+                    model_error(*e0, g0, h0, &axpy(&even[k + 1], -1.0, &images[k + 1]), p.0) > 1.0
+                })
+            })
+            .collect();
         let mut next = even;
         let mut next_points = evaluated;
         if !fallback.is_empty() {
