@@ -13,38 +13,71 @@ fn band(scene: &Scene) -> Transition {
     common::band(scene, &name(&scene.neb.from), &name(&scene.neb.to))
 }
 
-/// Stiff bands converge with the local preconditioner (the default): K = 1e4,
-/// B1 = 1e4, T = 1e4 and the thesis's T = 100 set each reach a first-order saddle,
-/// with equal barriers both ways (the endpoints are mirror twins).
+/// Every thesis set and every stress scene with two minima converges with the
+/// default band (the Newton band) both ways round: at most 500 iterations (300 on
+/// the default scene), a first-order saddle refined on the exact Hessian to
+/// `|g|_M^-1 <= 1e-10` or the rounding floor, the same saddle energy both ways to
+/// 1e-8 relative to the barrier, and images evenly spaced on each side of the
+/// climbing image (neighbour distances within 1.5 of each other).
 #[test]
-fn stiff_bands_converge_to_first_order_saddles() {
-    let mut k4 = default_scene(16);
-    k4.moduli.k_rod = 1e4;
-    k4.moduli.k_con = 1e4;
-    for (what, sc) in [
-        ("K = 1e4", k4),
-        ("B1 = 1e4", common::config("stress/stiff-b1-1e4")),
-        ("T = 1e4", common::config("stress/stiff-t1e4")),
-        ("T = 100", common::config("chiral-1-1-100")),
+fn every_scene_band_converges_both_ways_round() {
+    use pellicle::neb::refine::RefineStop;
+    for (name, cap) in [
+        ("default", 300),
+        ("chiral-1-1-100", 500),
+        ("chiral-1-100-1", 500),
+        ("chiral-100-1-1", 500),
+        ("reduced-switch", 500),
+        ("stress/compress-half", 500),
+        ("stress/stiff-b1-1e4", 500),
+        ("stress/stiff-t1e4", 500),
     ] {
-        let t = band(&sc);
-        println!(
-            "{what}: {} after {} iterations, barrier {:.10}, lowest eigenvalue {:.4e}",
-            t.band.reason, t.band.iterations, t.profile.forward_barrier, t.saddle.eigenvalues[0]
-        );
-        assert!(t.band.converged, "{what}: {}", t.band.reason);
+        let sc = common::config(name);
+        let (from, to) = (sc.neb.from.clone().unwrap(), sc.neb.to.clone().unwrap());
+        let runs = [common::band(&sc, &from, &to), common::band(&sc, &to, &from)];
+        let model = pellicle::model::Model::new(&sc);
+        let metric = pellicle::transition::metric(&sc, &model).unwrap();
+        for t in &runs {
+            let c = t.band.climbing.expect("a climbing image");
+            let dist: Vec<f64> = t
+                .band
+                .images
+                .windows(2)
+                .map(|w| {
+                    let d: Vec<f64> = w[1].iter().zip(&w[0]).map(|(a, b)| a - b).collect();
+                    metric.norm(&d)
+                })
+                .collect();
+            let r = t.refinement.as_ref().expect("refined");
+            let last = r.gradient_norms[r.gradient_norms.len() - 1];
+            println!(
+                "{name}: {} after {} iterations, barrier {:.10}, refinement {} ({last:.1e}), spacing {:.3} | {:.3}",
+                t.band.reason,
+                t.band.iterations,
+                t.profile.forward_barrier,
+                r.stop,
+                pellicle::neb::spacing_ratio(&dist[..c]),
+                pellicle::neb::spacing_ratio(&dist[c..])
+            );
+            assert!(t.band.converged, "{name}: {}", t.band.reason);
+            assert!(t.band.iterations <= cap, "{name}: {} iterations", t.band.iterations);
+            assert!(t.saddle.is_first_order(), "{name}: {:?}", &t.saddle.eigenvalues[..3]);
+            assert!(
+                matches!(r.stop, RefineStop::Converged { .. } | RefineStop::RoundingFloor { .. }),
+                "{name}: {}",
+                r.stop
+            );
+            assert!(last <= 1e-10 || matches!(r.stop, RefineStop::RoundingFloor { .. }));
+            for side in [&dist[..c], &dist[c..]] {
+                assert!(pellicle::neb::spacing_ratio(side) <= 1.5, "{name}: {dist:?}");
+            }
+        }
+        let barrier = runs[0].profile.forward_barrier;
+        let (e1, e2) = (runs[0].saddle.energy, runs[1].saddle.energy);
         assert!(
-            t.saddle.is_first_order(),
-            "{what}: {:?}",
-            &t.saddle.eigenvalues[..3]
+            (e1 - e2).abs() <= 1e-8 * barrier,
+            "{name}: saddle energies {e1} and {e2} (barrier {barrier})"
         );
-        assert!(
-            t.saddle_force <= sc.neb.settings.force_tol,
-            "{what}: {}",
-            t.saddle_force
-        );
-        let (f, b) = (t.profile.forward_barrier, t.profile.backward_barrier);
-        assert!(f > 0.0 && (f - b).abs() <= 1e-9 * f, "{what}: {f} vs {b}");
     }
 }
 

@@ -283,18 +283,18 @@ fn the_band_does_not_depend_on_the_thread_count() {
     assert_eq!(one.iterations, two.iterations);
 }
 
-/// The saddle refinement on the exact Hessian takes both optimizers' climbing images
-/// on Müller–Brown to the same two saddles, to 1e-10 in position and below 1e-12 in
-/// gradient, staying index 1.
+/// The saddle refinement on the exact Hessian takes the three band optimizers'
+/// climbing images on Müller–Brown to the same two saddles, to 1e-10 in position
+/// and below 1e-12 in gradient, staying index 1.
 #[test]
-fn mueller_brown_saddles_refine_to_the_same_points_with_both_optimizers() {
+fn mueller_brown_saddles_refine_to_the_same_points_with_every_optimizer() {
     use pellicle::neb::refine::{refine, RefineStop};
     let mb = MullerBrown;
     let a = minimum(&mb, [-0.56, 1.44]);
     let b = minimum(&mb, [0.62, 0.03]);
     let c = minimum(&mb, [-0.05, 0.47]);
     for (from, to) in [(&a, &c), (&c, &b)] {
-        let refined: Vec<Vec<f64>> = [OptimizerKind::Fire, OptimizerKind::Lbfgs]
+        let refined: Vec<Vec<f64>> = [OptimizerKind::Newton, OptimizerKind::Fire, OptimizerKind::Lbfgs]
             .iter()
             .map(|&kind| {
                 let mut s = settings(kind);
@@ -325,8 +325,10 @@ fn mueller_brown_saddles_refine_to_the_same_points_with_both_optimizers() {
                 r.x
             })
             .collect();
-        let gap = (0..2).map(|k| (refined[0][k] - refined[1][k]).abs()).fold(0.0, f64::max);
-        assert!(gap < 1e-10, "{:?} vs {:?}", refined[0], refined[1]);
+        for other in &refined[1..] {
+            let gap = (0..2).map(|k| (refined[0][k] - other[k]).abs()).fold(0.0, f64::max);
+            assert!(gap < 1e-10, "{:?} vs {:?}", refined[0], other);
+        }
     }
 }
 
