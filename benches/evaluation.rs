@@ -1,5 +1,6 @@
-//! Cost of one energy-and-gradient evaluation of the default scene, and of one
-//! whole default NEB run (endpoints and band). `cargo bench`.
+//! Cost of one energy-and-gradient evaluation of the default scene, and of the
+//! whole NEB job (endpoints, band, saddle refinement) of the default scene and of
+//! a stiff one (`T = 1e4`). `cargo bench`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use pellicle::guess::Guess;
@@ -8,14 +9,14 @@ use pellicle::scene::Scene;
 use pellicle::transition;
 use std::time::Duration;
 
-fn default_scene() -> Scene {
-    Scene::load(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml").as_ref()).unwrap()
+fn config(name: &str) -> Scene {
+    Scene::load(format!("{}/configs/{name}.toml", env!("CARGO_MANIFEST_DIR")).as_ref()).unwrap()
 }
 
 use pellicle::progress::Silent as Quiet;
 
 fn evaluations(c: &mut Criterion) {
-    let scene = default_scene();
+    let scene = config("default");
     let model = Model::new(&scene);
     let x = pellicle::guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
     let land = model.landscape();
@@ -30,23 +31,28 @@ fn evaluations(c: &mut Criterion) {
     });
 }
 
+/// The whole `neb` job of a scene: both endpoints from the guesses it names, the
+/// band and the saddle refinement.
 fn whole_neb(c: &mut Criterion) {
-    let scene = default_scene();
-    let mut g = c.benchmark_group("default NEB");
-    g.sample_size(10).measurement_time(Duration::from_secs(40));
-    g.bench_function("endpoints and band", |b| {
-        b.iter(|| {
-            let model = Model::new(&scene);
-            let a =
-                transition::endpoint(&scene, &model, &Guess::Twist(2.0), None::<Quiet>).unwrap();
-            let z =
-                transition::endpoint(&scene, &model, &Guess::Twist(-2.0), None::<Quiet>).unwrap();
-            let t = transition::run(&scene, &model, &a, &z, None, &mut pellicle::neb::NoObserver)
-                .unwrap();
-            assert!(t.band.converged);
-            t.saddle.energy
-        })
-    });
+    let mut g = c.benchmark_group("NEB job");
+    g.sample_size(10).measurement_time(Duration::from_secs(20));
+    for name in ["default", "stress/stiff-t1e4"] {
+        let scene = config(name);
+        let guess = |g: &Option<String>| g.as_ref().unwrap().parse::<Guess>().unwrap();
+        let (from, to) = (guess(&scene.neb.from), guess(&scene.neb.to));
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let model = Model::new(&scene);
+                let a = transition::endpoint(&scene, &model, &from, None::<Quiet>).unwrap();
+                let z = transition::endpoint(&scene, &model, &to, None::<Quiet>).unwrap();
+                let t =
+                    transition::run(&scene, &model, &a, &z, None, &mut pellicle::neb::NoObserver)
+                        .unwrap();
+                assert!(t.band.converged);
+                t.saddle.energy
+            })
+        });
+    }
     g.finish();
 }
 

@@ -2,6 +2,7 @@
 //! profile, the barriers, the saddle and the optimization history. The layout is
 //! documented in the README ("Path files").
 
+use crate::neb::optimizer::OptimizerKind;
 use crate::error::{Error, Result};
 use crate::h5::{self, attr_bool, attr_f64, attr_str, attr_u64, dataset, err};
 use crate::model::Model;
@@ -156,7 +157,10 @@ pub fn write_path(
                 "metric",
                 &format!("{:?}", scene.neb.metric).to_lowercase(),
             )?;
-            attr_f64(file, "spring", scene.neb.settings.spring)?;
+            match scene.neb.settings.optimizer {
+                OptimizerKind::Newton => attr_f64(file, "shift", scene.neb.settings.shift)?,
+                _ => attr_f64(file, "spring", scene.neb.settings.spring)?,
+            }
             attr_f64(file, "force_tol", scene.neb.settings.force_tol)?;
             attr_str(file, "from", &from.origin)?;
             attr_str(file, "to", &to.origin)?;

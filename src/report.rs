@@ -76,14 +76,17 @@ pub fn transition(
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "scene `{}`: {} model, n = {}; {} images, {:?}, {:?} metric, spring {}",
+        "scene `{}`: {} model, n = {}; {} images, {:?}, {:?} metric, {}",
         scene.name,
         scene.model.name(),
         scene.discretization.n,
         st.images,
         st.optimizer,
         scene.neb.metric,
-        st.spring
+        match st.optimizer {
+            crate::neb::optimizer::OptimizerKind::Newton => format!("shift {}", st.shift),
+            _ => format!("spring {}", st.spring),
+        }
     );
     let _ = writeln!(
         s,
