@@ -79,7 +79,7 @@ fn with(scene: &Scene, job: Job, knob: &str, value: f64) -> Scene {
             s.discretization.n = s.discretization.n.max(value as usize + 1);
         }
         "q" => s.discretization.q = value as usize,
-        "images" => s.neb.settings.images = value as usize,
+        "images" => s.neb.images = value as usize,
         _ => match job {
             Job::Relax => s.solver.gradient_tol = value,
             Job::Neb => s.neb.settings.force_tol = value,

@@ -80,7 +80,7 @@ pub fn transition(
         scene.name,
         scene.model.name(),
         scene.discretization.n,
-        st.images,
+        t.band.images.len() - 2,
         st.optimizer,
         scene.neb.metric,
         match st.optimizer {

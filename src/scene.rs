@@ -108,6 +108,8 @@ pub struct NebScene {
     /// Guesses (as for `relax --guess`) of the two endpoints, if the scene names them.
     pub from: Option<String>,
     pub to: Option<String>,
+    /// Movable images of the initial band (a band from a path file keeps its own).
+    pub images: usize,
     pub settings: NebSettings,
     pub metric: MetricKind,
     /// Metric size of the smooth perturbation added to the initial linear band.
@@ -614,7 +616,6 @@ impl Scene {
             }
         }
         let settings = NebSettings {
-            images: nf.and_then(|n| n.images).unwrap_or(15),
             spring: c.positive("neb.spring", nf.and_then(|n| n.spring).unwrap_or(1.0))?,
             climb: nf.and_then(|n| n.climb).unwrap_or(true),
             climb_threshold: c.positive(
@@ -635,12 +636,14 @@ impl Scene {
                 _ => 0.0,
             },
         };
-        if settings.images == 0 {
+        let images = nf.and_then(|n| n.images).unwrap_or(15);
+        if images == 0 {
             return c.fail("neb.images", "a band needs at least one movable image");
         }
         let neb = NebScene {
             from: nf.and_then(|n| n.from.clone()),
             to: nf.and_then(|n| n.to.clone()),
+            images,
             settings,
             metric: nf.and_then(|n| n.metric).unwrap_or(MetricKind::L2),
             perturbation: c.non_negative(

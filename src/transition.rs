@@ -204,17 +204,16 @@ pub fn run(
     observer: &mut dyn BandObserver,
 ) -> Result<Transition> {
     let metric = metric(scene, model)?;
-    let mut settings = scene.neb.settings;
+    let settings = scene.neb.settings;
     let start = match initial {
         Some(mut band) => {
             let m = band.len();
             band[0] = from.relaxation.x.clone();
             band[m - 1] = to.relaxation.x.clone();
-            settings.images = m - 2;
             band
         }
         None => {
-            let mut band = neb::interpolate(&from.relaxation.x, &to.relaxation.x, settings.images);
+            let mut band = neb::interpolate(&from.relaxation.x, &to.relaxation.x, scene.neb.images);
             perturb(
                 &mut band,
                 scene,

@@ -109,9 +109,11 @@ fn minimum(l: &dyn Landscape, x0: [f64; 2]) -> Vec<f64> {
     r.x
 }
 
+/// Movable images of the textbook bands.
+const IMAGES: usize = 11;
+
 fn settings(optimizer: OptimizerKind) -> NebSettings {
     NebSettings {
-        images: 11,
         spring: 5.0,
         climb: true,
         climb_threshold: 5.0,
@@ -136,7 +138,7 @@ fn mueller_brown_saddles_with_both_optimizers() {
                 &mb,
                 &Euclidean,
                 Preconditioning::None,
-                neb::interpolate(from, to, s.images),
+                neb::interpolate(from, to, IMAGES),
                 &s,
                 &mut NoObserver,
             )
@@ -176,7 +178,7 @@ fn mueller_brown_saddles_with_the_local_preconditioner() {
                 &mb,
                 &Euclidean,
                 p,
-                neb::interpolate(from, to, s.images),
+                neb::interpolate(from, to, IMAGES),
                 &s,
                 &mut NoObserver,
             )
@@ -219,7 +221,7 @@ fn curved_double_well_barrier_is_exact() {
             &Euclidean,
             Preconditioning::None,
             neb::interpolate(&a, &b, 9),
-            &NebSettings { images: 9, ..s },
+            &s,
             &mut NoObserver,
         )
         .unwrap();
@@ -264,7 +266,7 @@ fn the_band_does_not_depend_on_the_thread_count() {
                 &mb,
                 &Euclidean,
                 Preconditioning::None,
-                neb::interpolate(&a, &c, s.images),
+                neb::interpolate(&a, &c, IMAGES),
                 &s,
                 &mut NoObserver,
             )
@@ -303,7 +305,7 @@ fn mueller_brown_saddles_refine_to_the_same_points_with_every_optimizer() {
                     &mb,
                     &Euclidean,
                     Preconditioning::None,
-                    neb::interpolate(from, to, s.images),
+                    neb::interpolate(from, to, IMAGES),
                     &s,
                     &mut NoObserver,
                 )

@@ -25,8 +25,6 @@ use std::time::Instant;
 /// Settings of a band run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NebSettings {
-    /// Number of movable images between the endpoints.
-    pub images: usize,
     /// Spring constant (force per unit of distance difference, metric units).
     pub spring: f64,
     /// Whether the highest image climbs once the band is near the path.
