@@ -52,6 +52,19 @@ pub fn improved_tangent(
     t.iter().map(|v| v / n).collect()
 }
 
+/// The improved tangent at movable image `i` of the band `images` with `energies`.
+pub fn tangent_at(metric: &dyn Metric, images: &[Vec<f64>], energies: &[f64], i: usize) -> Vec<f64> {
+    improved_tangent(
+        metric,
+        &images[i - 1],
+        &images[i],
+        &images[i + 1],
+        energies[i - 1],
+        energies[i],
+        energies[i + 1],
+    )
+}
+
 /// The NEB force on one movable image, and its parts for the convergence test.
 #[derive(Clone, Debug)]
 pub struct ImageForce {

@@ -15,7 +15,7 @@ pub mod saddle;
 
 use crate::error::{Error, Result};
 use crate::landscape::Landscape;
-use forces::{axpy, image_force, improved_tangent};
+use forces::{axpy, image_force, tangent_at};
 use metric::Metric;
 use optimizer::{optimizer, BandSpace, OptimizerKind};
 use precondition::{preconditioner, Preconditioning};
@@ -192,15 +192,7 @@ pub fn run<L: Landscape + ?Sized>(
         let mut max_perp = 0.0f64;
         let mut climb_force = 0.0;
         for i in 1..m - 1 {
-            let tau = improved_tangent(
-                metric,
-                &images[i - 1],
-                &images[i],
-                &images[i + 1],
-                energies[i - 1],
-                energies[i],
-                energies[i + 1],
-            );
+            let tau = tangent_at(metric, &images, &energies, i);
             let grad = &evals[i - 1].1;
             let f = image_force(
                 metric,

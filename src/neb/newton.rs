@@ -31,7 +31,7 @@
 //! for the trust test, and one energy, gradient and Hessian per image with a dense
 //! generalized eigendecomposition of `H v = λ M v` (`O(dim³)`), images in parallel.
 
-use super::forces::{axpy, improved_tangent};
+use super::forces::{axpy, tangent_at};
 use super::local::dot;
 use super::metric::Metric;
 use super::precondition::Spectrum;
@@ -248,15 +248,7 @@ pub fn run<L: Landscape + ?Sized>(
         let climber = climbing_on.then_some(highest);
         let taus: Vec<Vec<f64>> = (1..m - 1)
             .map(|i| {
-                improved_tangent(
-                    metric,
-                    &images[i - 1],
-                    &images[i],
-                    &images[i + 1],
-                    energies[i - 1],
-                    energies[i],
-                    energies[i + 1],
-                )
+                tangent_at(metric, &images, &energies, i)
             })
             .collect();
         let dist: Vec<f64> = images

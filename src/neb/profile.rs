@@ -2,7 +2,7 @@
 //! interpolation per segment that uses the tangential forces (as ASE's NEB tools
 //! do), from which the barriers and the saddle's position are read.
 
-use super::forces::{axpy, improved_tangent};
+use super::forces::{axpy, tangent_at};
 use super::metric::Metric;
 
 /// Energies along a band and what its interpolation says.
@@ -73,15 +73,7 @@ pub fn profile(
                 let n = metric.norm(&d);
                 d.iter().map(|x| x / n).collect()
             } else {
-                improved_tangent(
-                    metric,
-                    &images[i - 1],
-                    &images[i],
-                    &images[i + 1],
-                    energies[i - 1],
-                    energies[i],
-                    energies[i + 1],
-                )
+                tangent_at(metric, images, energies, i)
             };
             gradients[i].iter().zip(&tau).map(|(g, t)| g * t).sum()
         })
