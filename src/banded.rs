@@ -63,7 +63,10 @@ impl SymBanded {
 
     /// Adds `s · b` (whose half-bandwidth is at most this one's).
     pub fn add_scaled(&mut self, s: f64, b: &SymBanded) {
-        assert!(b.n == self.n && b.kd <= self.kd, "add_scaled: shapes differ");
+        assert!(
+            b.n == self.n && b.kd <= self.kd,
+            "add_scaled: shapes differ"
+        );
         for i in 0..self.n {
             for d in 0..=b.kd.min(self.n - 1 - i) {
                 self.band[i * (self.kd + 1) + d] += s * b.band[i * (b.kd + 1) + d];
@@ -79,7 +82,11 @@ impl SymBanded {
     /// itself has no eigenvalue below `margin`, `σ = 0` and `P = A`. Returns `σ` and
     /// the Cholesky factor of `P`, or `None` if no finite shift works (non-finite
     /// entries).
-    pub fn positive_definite_shift(&self, b: &SymBanded, margin: f64) -> Option<(f64, BandCholesky)> {
+    pub fn positive_definite_shift(
+        &self,
+        b: &SymBanded,
+        margin: f64,
+    ) -> Option<(f64, BandCholesky)> {
         assert!(margin > 0.0, "positive_definite_shift: margin must be > 0");
         let shifted = |sigma: f64| {
             let mut p = self.clone();
@@ -268,7 +275,10 @@ mod tests {
         let l = b.to_dense().cholesky().unwrap().l();
         let li = l.try_inverse().unwrap();
         let c = &li * a.to_dense() * li.transpose();
-        ((&c + c.transpose()) * 0.5).symmetric_eigen().eigenvalues.min()
+        ((&c + c.transpose()) * 0.5)
+            .symmetric_eigen()
+            .eigenvalues
+            .min()
     }
 
     #[test]
@@ -296,7 +306,10 @@ mod tests {
             assert!(after >= margin * (1.0 - 1e-9), "{drop}: {after}");
             // within 2⁻¹² of the bracket [σ*/4, σ*·4] of the least shift σ* = margin − λ_min
             let least = margin - before;
-            assert!(sigma - least <= 4.0 * least / 4096.0 + 1e-12, "{drop}: {sigma} vs {least}");
+            assert!(
+                sigma - least <= 4.0 * least / 4096.0 + 1e-12,
+                "{drop}: {sigma} vs {least}"
+            );
             let back = chol.solve(&p.mul_vec(&x));
             assert!(back.iter().zip(&x).all(|(p, q)| (p - q).abs() < 1e-8));
         }

@@ -2,10 +2,10 @@
 //! profile, the barriers, the saddle and the optimization history. The layout is
 //! documented in the README ("Path files").
 
-use crate::neb::optimizer::OptimizerKind;
 use crate::error::{Error, Result};
 use crate::h5::{self, attr_bool, attr_f64, attr_str, attr_u64, dataset, err};
 use crate::model::Model;
+use crate::neb::optimizer::OptimizerKind;
 use crate::neb::profile::hermite;
 use crate::samples;
 use crate::scene::Scene;

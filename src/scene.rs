@@ -602,7 +602,9 @@ impl Scene {
         }
 
         let nf = raw.neb.as_ref();
-        let optimizer = nf.and_then(|n| n.optimizer).unwrap_or(OptimizerKind::Newton);
+        let optimizer = nf
+            .and_then(|n| n.optimizer)
+            .unwrap_or(OptimizerKind::Newton);
         if optimizer == OptimizerKind::Newton {
             let given = |f: fn(&NebFile) -> bool| nf.is_some_and(f);
             for (key, is_given) in [

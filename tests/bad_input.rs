@@ -398,10 +398,7 @@ fn reduced_scenes_refuse_what_the_reduced_model_does_not_have() {
 fn band_optimizer_settings_are_checked() {
     use pellicle::neb::optimizer::OptimizerKind;
     use pellicle::scene::BandPreconditioner;
-    let newton = GOOD
-        .lines()
-        .find(|l| l.starts_with("optimizer ="))
-        .unwrap();
+    let newton = GOOD.lines().find(|l| l.starts_with("optimizer =")).unwrap();
     let shift = GOOD.lines().find(|l| l.starts_with("shift =")).unwrap();
     // the Newton band (the default) has no springs and builds its own models
     for (extra, key) in [
@@ -415,20 +412,38 @@ fn band_optimizer_settings_are_checked() {
             "not used by `optimizer = \"newton\"`",
         );
     }
-    assert_refused(&GOOD.replace(shift, "shift = -1.0"), "neb.shift", "must be > 0");
-    assert_refused(&GOOD.replace(shift, "shift = 0.0"), "neb.shift", "must be > 0");
+    assert_refused(
+        &GOOD.replace(shift, "shift = -1.0"),
+        "neb.shift",
+        "must be > 0",
+    );
+    assert_refused(
+        &GOOD.replace(shift, "shift = 0.0"),
+        "neb.shift",
+        "must be > 0",
+    );
     let s = Scene::from_toml(&GOOD.replace(shift, ""), "default", "default.toml").unwrap();
     assert_eq!(s.neb.settings.optimizer, OptimizerKind::Newton);
     assert_eq!(s.neb.settings.shift, 10.0, "the default shift");
     // FIRE with the local preconditioner: its settings are checked as before
     let fire = GOOD
-        .replace(newton, "optimizer = \"fire\"\nspring = 3.0\npreconditioner = \"local\"")
+        .replace(
+            newton,
+            "optimizer = \"fire\"\nspring = 3.0\npreconditioner = \"local\"",
+        )
         .replace(shift, "");
     let with = |extra: &str| fire.replace("spring = 3.0", &format!("spring = 3.0\n{extra}"));
     assert_refused(&with("shift = -1.0"), "neb.shift", "must be > 0");
     assert_refused(&with("refresh = 0"), "neb.refresh", "at least 1");
-    let hessian = fire.replace("preconditioner = \"local\"", "preconditioner = \"hessian\"\nshift = 3.0");
-    assert_refused(&hessian, "neb.shift", "only used with `preconditioner = \"local\"`");
+    let hessian = fire.replace(
+        "preconditioner = \"local\"",
+        "preconditioner = \"hessian\"\nshift = 3.0",
+    );
+    assert_refused(
+        &hessian,
+        "neb.shift",
+        "only used with `preconditioner = \"local\"`",
+    );
     let s = Scene::from_toml(&fire, "default", "default.toml").unwrap();
     assert_eq!(
         s.neb.preconditioner,

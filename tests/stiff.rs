@@ -60,16 +60,30 @@ fn every_scene_band_converges_both_ways_round() {
                 pellicle::neb::spacing_ratio(&dist[c..])
             );
             assert!(t.band.converged, "{name}: {}", t.band.reason);
-            assert!(t.band.iterations <= cap, "{name}: {} iterations", t.band.iterations);
-            assert!(t.saddle.is_first_order(), "{name}: {:?}", &t.saddle.eigenvalues[..3]);
             assert!(
-                matches!(r.stop, RefineStop::Converged { .. } | RefineStop::RoundingFloor { .. }),
+                t.band.iterations <= cap,
+                "{name}: {} iterations",
+                t.band.iterations
+            );
+            assert!(
+                t.saddle.is_first_order(),
+                "{name}: {:?}",
+                &t.saddle.eigenvalues[..3]
+            );
+            assert!(
+                matches!(
+                    r.stop,
+                    RefineStop::Converged { .. } | RefineStop::RoundingFloor { .. }
+                ),
                 "{name}: {}",
                 r.stop
             );
             assert!(last <= 1e-10 || matches!(r.stop, RefineStop::RoundingFloor { .. }));
             for side in [&dist[..c], &dist[c..]] {
-                assert!(pellicle::neb::spacing_ratio(side) <= 1.5, "{name}: {dist:?}");
+                assert!(
+                    pellicle::neb::spacing_ratio(side) <= 1.5,
+                    "{name}: {dist:?}"
+                );
             }
         }
         let barrier = runs[0].profile.forward_barrier;

@@ -296,39 +296,44 @@ fn mueller_brown_saddles_refine_to_the_same_points_with_every_optimizer() {
     let b = minimum(&mb, [0.62, 0.03]);
     let c = minimum(&mb, [-0.05, 0.47]);
     for (from, to) in [(&a, &c), (&c, &b)] {
-        let refined: Vec<Vec<f64>> = [OptimizerKind::Newton, OptimizerKind::Fire, OptimizerKind::Lbfgs]
-            .iter()
-            .map(|&kind| {
-                let mut s = settings(kind);
-                s.force_tol = 1e-3; // a loose band: the refinement does the rest
-                let band = neb::run(
-                    &mb,
-                    &Euclidean,
-                    Preconditioning::None,
-                    neb::interpolate(from, to, IMAGES),
-                    &s,
-                    &mut NoObserver,
-                )
-                .unwrap();
-                assert!(band.converged, "{kind:?}: {}", band.reason);
-                let ci = band.climbing.unwrap();
-                let tangent: Vec<f64> = (0..2)
-                    .map(|k| band.images[ci + 1][k] - band.images[ci - 1][k])
-                    .collect();
-                let r = refine(&mb, &Euclidean, &band.images[ci], &tangent, 1e-12, 0.05, 50)
-                    .unwrap();
-                println!(
-                    "{kind:?}: {} in {} steps, |g| {:?}",
-                    r.stop, r.iterations, r.gradient_norms
-                );
-                assert_eq!(r.stop, RefineStop::Converged { tol: 1e-12 });
-                let sd = saddle::analyse(&mb, &Euclidean, &r.x, ci).unwrap();
-                assert!(sd.is_first_order() && sd.gradient_norm < 1e-12);
-                r.x
-            })
-            .collect();
+        let refined: Vec<Vec<f64>> = [
+            OptimizerKind::Newton,
+            OptimizerKind::Fire,
+            OptimizerKind::Lbfgs,
+        ]
+        .iter()
+        .map(|&kind| {
+            let mut s = settings(kind);
+            s.force_tol = 1e-3; // a loose band: the refinement does the rest
+            let band = neb::run(
+                &mb,
+                &Euclidean,
+                Preconditioning::None,
+                neb::interpolate(from, to, IMAGES),
+                &s,
+                &mut NoObserver,
+            )
+            .unwrap();
+            assert!(band.converged, "{kind:?}: {}", band.reason);
+            let ci = band.climbing.unwrap();
+            let tangent: Vec<f64> = (0..2)
+                .map(|k| band.images[ci + 1][k] - band.images[ci - 1][k])
+                .collect();
+            let r = refine(&mb, &Euclidean, &band.images[ci], &tangent, 1e-12, 0.05, 50).unwrap();
+            println!(
+                "{kind:?}: {} in {} steps, |g| {:?}",
+                r.stop, r.iterations, r.gradient_norms
+            );
+            assert_eq!(r.stop, RefineStop::Converged { tol: 1e-12 });
+            let sd = saddle::analyse(&mb, &Euclidean, &r.x, ci).unwrap();
+            assert!(sd.is_first_order() && sd.gradient_norm < 1e-12);
+            r.x
+        })
+        .collect();
         for other in &refined[1..] {
-            let gap = (0..2).map(|k| (refined[0][k] - other[k]).abs()).fold(0.0, f64::max);
+            let gap = (0..2)
+                .map(|k| (refined[0][k] - other[k]).abs())
+                .fold(0.0, f64::max);
             assert!(gap < 1e-10, "{:?} vs {:?}", refined[0], other);
         }
     }
@@ -340,8 +345,16 @@ fn mueller_brown_saddles_refine_to_the_same_points_with_every_optimizer() {
 #[test]
 fn saddle_refinement_converges_quadratically() {
     use pellicle::neb::refine::refine;
-    let r = refine(&CurvedDoubleWell, &Euclidean, &[0.08, -0.05], &[1.0, 0.0], 1e-14, 1.0, 50)
-        .unwrap();
+    let r = refine(
+        &CurvedDoubleWell,
+        &Euclidean,
+        &[0.08, -0.05],
+        &[1.0, 0.0],
+        1e-14,
+        1.0,
+        50,
+    )
+    .unwrap();
     println!("{}: {:?}", r.stop, r.gradient_norms);
     assert!(r.stop.succeeded(), "{}", r.stop);
     assert!(r.x.iter().all(|v| v.abs() < 1e-12), "{:?}", r.x);

@@ -53,7 +53,12 @@ pub fn improved_tangent(
 }
 
 /// The improved tangent at movable image `i` of the band `images` with `energies`.
-pub fn tangent_at(metric: &dyn Metric, images: &[Vec<f64>], energies: &[f64], i: usize) -> Vec<f64> {
+pub fn tangent_at(
+    metric: &dyn Metric,
+    images: &[Vec<f64>],
+    energies: &[f64],
+    i: usize,
+) -> Vec<f64> {
     improved_tangent(
         metric,
         &images[i - 1],

@@ -45,12 +45,7 @@ impl LocalModel {
         }
         let (sigma, p) = h.positive_definite_shift(m, margin)?;
         let m = m.clone();
-        Some(LocalModel {
-            h,
-            m,
-            sigma,
-            p,
-        })
+        Some(LocalModel { h, m, sigma, p })
     }
 
     /// `P⁻¹ c` for a covector `c`.
@@ -63,7 +58,9 @@ impl LocalModel {
         let mut y = self.h.mul_vec(b);
         if self.sigma > 0.0 {
             let mb = self.m.mul_vec(b);
-            y.iter_mut().zip(&mb).for_each(|(a, c)| *a += self.sigma * c);
+            y.iter_mut()
+                .zip(&mb)
+                .for_each(|(a, c)| *a += self.sigma * c);
         }
         y
     }
@@ -127,11 +124,7 @@ impl LocalModel {
             y
         };
         let he = hess(e);
-        let mut r: Vec<f64> = grad
-            .iter()
-            .zip(&he)
-            .map(|(g, h)| -(g + a * h))
-            .collect();
+        let mut r: Vec<f64> = grad.iter().zip(&he).map(|(g, h)| -(g + a * h)).collect();
         let mut z = vec![0.0; n];
         let mut y = project(&r);
         let mut ry = dot(&r, &y);
@@ -215,7 +208,11 @@ mod tests {
         let model = LocalModel::new(h, &m, 1e-6).unwrap();
         assert!(model.sigma > -lambda[0]);
         let (mode, l) = model.lowest_mode(&[1.0, 1.0, 1.0, 1.0, 1.0, 1.0], 4);
-        assert!((l - lambda[0]).abs() < 1e-10 * lambda[0].abs(), "{l} vs {}", lambda[0]);
+        assert!(
+            (l - lambda[0]).abs() < 1e-10 * lambda[0].abs(),
+            "{l} vs {}",
+            lambda[0]
+        );
         let overlap: f64 = dot(&mode, &m.mul_vec(v.column(0).as_slice()));
         assert!((overlap.abs() - 1.0).abs() < 1e-10, "{overlap}");
     }
@@ -233,8 +230,16 @@ mod tests {
         let (d, solve) = model.constrained_newton(&grad, &e, a, 0.0, 1e-14);
         assert!(!solve.negative_curvature);
         let hd = h.mul_vec(&d);
-        let residual: f64 = hd.iter().zip(&grad).map(|(x, g)| (x + g).abs()).fold(0.0, f64::max);
-        assert!(residual < 1e-9, "H d + g = {residual:e} after {} iterations", solve.iterations);
+        let residual: f64 = hd
+            .iter()
+            .zip(&grad)
+            .map(|(x, g)| (x + g).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            residual < 1e-9,
+            "H d + g = {residual:e} after {} iterations",
+            solve.iterations
+        );
         // Along any unit e with a given a: it moves by a along e and Hd + g + s·Md is
         // parallel to M e (stationary on the complement), with stiffness s (on a
         // positive definite H, which has no negative curvature anywhere).
@@ -258,7 +263,11 @@ mod tests {
                 .collect();
             // remove the M e component: the rest must vanish
             let c = dot(&r, &e) / dot(&me, &e);
-            let rest = r.iter().zip(&me).map(|(x, y)| (x - c * y).abs()).fold(0.0, f64::max);
+            let rest = r
+                .iter()
+                .zip(&me)
+                .map(|(x, y)| (x - c * y).abs())
+                .fold(0.0, f64::max);
             assert!(rest < 1e-8, "s = {s}: {rest:e}");
         }
     }

@@ -84,7 +84,9 @@ impl fmt::Display for Stop {
     fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
         let uneven = |s: f64| {
             if s > 1.5 {
-                format!("; the images are unevenly spaced (largest/smallest neighbour distance {s:.2})")
+                format!(
+                    "; the images are unevenly spaced (largest/smallest neighbour distance {s:.2})"
+                )
             } else {
                 String::new()
             }
@@ -129,7 +131,11 @@ fn evaluate<L: Landscape + ?Sized>(landscape: &L, xs: &[Vec<f64>]) -> Vec<Option
 /// neighbour distances (in `metric`) are equal between fixed images: the endpoints
 /// and the climbing image, if any (the string method's reparametrization, E, Ren &
 /// Vanden-Eijnden, J. Chem. Phys. 126, 164103, 2007).
-pub fn reparametrize(metric: &dyn Metric, band: &[Vec<f64>], climber: Option<usize>) -> Vec<Vec<f64>> {
+pub fn reparametrize(
+    metric: &dyn Metric,
+    band: &[Vec<f64>],
+    climber: Option<usize>,
+) -> Vec<Vec<f64>> {
     let m = band.len();
     let mut fixed = vec![0, m - 1];
     fixed.extend(climber);
@@ -152,7 +158,11 @@ pub fn reparametrize(metric: &dyn Metric, band: &[Vec<f64>], climber: Option<usi
                 seg += 1;
             }
             let t = (target - s[seg]) / (s[seg + 1] - s[seg]);
-            out[i] = axpy(&band[lo + seg], t, &axpy(&band[lo + seg + 1], -1.0, &band[lo + seg]));
+            out[i] = axpy(
+                &band[lo + seg],
+                t,
+                &axpy(&band[lo + seg + 1], -1.0, &band[lo + seg]),
+            );
         }
     }
     out
@@ -198,7 +208,7 @@ fn climbing_step(
 
 /// Relaxes the band `start` (endpoints first and last, held fixed) on `landscape`
 /// by Newton steps with the shift `settings.shift` (`μ`, energy per squared metric
-/// length; see the module's documentation). `settings.spring`, `optimizer` and `images` are
+/// length; see the module's documentation). `settings.spring` and `optimizer` are
 /// not used; `max_step` is the initial trust radius (metric norm).
 pub fn run<L: Landscape + ?Sized>(
     landscape: &L,
@@ -247,9 +257,7 @@ pub fn run<L: Landscape + ?Sized>(
             .expect("one image");
         let climber = climbing_on.then_some(highest);
         let taus: Vec<Vec<f64>> = (1..m - 1)
-            .map(|i| {
-                tangent_at(metric, &images, &energies, i)
-            })
+            .map(|i| tangent_at(metric, &images, &energies, i))
             .collect();
         let dist: Vec<f64> = images
             .windows(2)
@@ -332,8 +340,9 @@ pub fn run<L: Landscape + ?Sized>(
             });
         }
         // The climbing image switches on when the band is near the path: its
-        // perpendicular forces are below the threshold, or have stopped falling
-        // (no halving over the last STAGNATION iterations).
+        // perpendicular forces are below the threshold, or have stopped falling (no
+        // halving over the last STAGNATION iterations) while its highest energy
+        // has settled.
         let stagnant = history.len() > 2 * STAGNATION && {
             let split = history.len() - STAGNATION;
             let (then, now) = (history[split - 1].max_energy, energies[highest]);
@@ -368,19 +377,29 @@ pub fn run<L: Landscape + ?Sized>(
         };
         let climb_step = climber.map(|c| {
             let d = cap(
-                climbing_step(&spectra[c - 1], shift, metric, &points[c - 1].1, &taus[c - 1], radius[c - 1]),
+                climbing_step(
+                    &spectra[c - 1],
+                    shift,
+                    metric,
+                    &points[c - 1].1,
+                    &taus[c - 1],
+                    radius[c - 1],
+                ),
                 radius[c - 1],
             );
-            let along = metric.dot(&taus[c - 1], &d);
-            (c, d, along)
+            (c, d)
         });
         let moved: Vec<Vec<f64>> = (0..m)
             .into_par_iter()
             .map(|i| match &climb_step {
                 _ if i == 0 || i == m - 1 => images[i].clone(),
-                Some((c, d, _)) if *c == i => axpy(&images[i], 1.0, d),
+                Some((c, d)) if *c == i => axpy(&images[i], 1.0, d),
                 _ => {
-                    let d = spectra[i - 1].constrained_step(&points[i - 1].1, &metric.lower(&taus[i - 1]), 0.0);
+                    let d = spectra[i - 1].constrained_step(
+                        &points[i - 1].1,
+                        &metric.lower(&taus[i - 1]),
+                        0.0,
+                    );
                     axpy(&images[i], 1.0, &cap(d, radius[i - 1]))
                 }
             })
@@ -442,7 +461,10 @@ pub fn run<L: Landscape + ?Sized>(
         if !fallback.is_empty() {
             let again = evaluate(
                 landscape,
-                &fallback.iter().map(|&k| accepted[k + 1].clone()).collect::<Vec<_>>(),
+                &fallback
+                    .iter()
+                    .map(|&k| accepted[k + 1].clone())
+                    .collect::<Vec<_>>(),
             );
             for (&k, p) in fallback.iter().zip(again) {
                 next[k + 1] = accepted[k + 1].clone();
@@ -485,10 +507,18 @@ mod tests {
     #[test]
     fn reparametrization_equalizes_the_arclength_between_fixed_images() {
         // a bent polyline in the plane with uneven spacing (arclength 5)
-        let band: Vec<Vec<f64>> = [[0.0, 0.0], [0.1, 0.0], [1.5, 0.0], [2.0, 0.0], [2.0, 0.3], [2.0, 2.0], [2.0, 3.0]]
-            .iter()
-            .map(|p| p.to_vec())
-            .collect();
+        let band: Vec<Vec<f64>> = [
+            [0.0, 0.0],
+            [0.1, 0.0],
+            [1.5, 0.0],
+            [2.0, 0.0],
+            [2.0, 0.3],
+            [2.0, 2.0],
+            [2.0, 3.0],
+        ]
+        .iter()
+        .map(|p| p.to_vec())
+        .collect();
         let s: Vec<f64> = band.iter().map(|p| arclength_of(&band, p)).collect();
         for climber in [None, Some(3)] {
             let even = reparametrize(&Euclidean, &band, climber);
@@ -507,9 +537,15 @@ mod tests {
             }
         }
         // on a straight band the neighbour distances are then equal
-        let line: Vec<Vec<f64>> = [0.0, 0.2, 1.7, 1.9, 3.0].iter().map(|&x| vec![x, 0.5 * x]).collect();
+        let line: Vec<Vec<f64>> = [0.0, 0.2, 1.7, 1.9, 3.0]
+            .iter()
+            .map(|&x| vec![x, 0.5 * x])
+            .collect();
         let even = reparametrize(&Euclidean, &line, None);
-        let d: Vec<f64> = even.windows(2).map(|w| Euclidean.norm(&axpy(&w[1], -1.0, &w[0]))).collect();
+        let d: Vec<f64> = even
+            .windows(2)
+            .map(|w| Euclidean.norm(&axpy(&w[1], -1.0, &w[0])))
+            .collect();
         assert!(spacing_ratio(&d) < 1.0 + 1e-12, "{d:?}");
     }
 }

@@ -49,7 +49,10 @@ impl RefineStop {
     /// Whether the refined point is a first-order saddle to the tolerance or to
     /// the rounding floor.
     pub fn succeeded(&self) -> bool {
-        matches!(self, RefineStop::Converged { .. } | RefineStop::RoundingFloor { .. })
+        matches!(
+            self,
+            RefineStop::Converged { .. } | RefineStop::RoundingFloor { .. }
+        )
     }
 }
 
