@@ -12,6 +12,7 @@ pub mod precondition;
 pub mod profile;
 pub mod refine;
 pub mod saddle;
+pub mod stop;
 
 use crate::error::{Error, Result};
 use crate::landscape::Landscape;
@@ -108,40 +109,6 @@ pub fn spacing_ratio(dist: &[f64]) -> f64 {
     hi / lo.max(f64::MIN_POSITIVE)
 }
 
-/// An unconverged band's images are called unevenly spaced when their largest
-/// neighbour distance exceeds the smallest by this factor (a converged band with
-/// equal springs is evenly spaced: 1.07 on the default scene).
-const UNEVEN_SPACING: f64 = 3.0;
-
-/// What the end of an unconverged run says of its cause: whether the largest force
-/// was still falling over the second half of the run (it fell by more than half
-/// from the first half's least value) or had stalled, and whether the springs kept
-/// the images apart (see [`UNEVEN_SPACING`]).
-fn diagnosis(metric: &dyn Metric, images: &[Vec<f64>], history: &[HistoryRow]) -> String {
-    let half = history.len() / 2;
-    let least = |rows: &[HistoryRow]| {
-        rows.iter()
-            .map(|r| r.max_force)
-            .fold(f64::INFINITY, f64::min)
-    };
-    let (early, late) = (least(&history[..half]), least(&history[half..]));
-    let trend = if late < 0.5 * early {
-        format!("the largest force was still falling (least {early:.2e} over the first {half} iterations, {late:.2e} over the last {}): more iterations may converge", history.len() - half)
-    } else {
-        format!("the band stalled (least largest force {early:.2e} over the first {half} iterations, {late:.2e} over the last {})", history.len() - half)
-    };
-    let distances: Vec<f64> = images
-        .windows(2)
-        .map(|w| metric.norm(&axpy(&w[1], -1.0, &w[0])))
-        .collect();
-    let ratio = spacing_ratio(&distances);
-    if ratio > UNEVEN_SPACING {
-        format!("{trend}; the images are unevenly spaced (largest/smallest neighbour distance {ratio:.1}): the springs do not hold them apart against the optimizer's steps")
-    } else {
-        trend
-    }
-}
-
 /// Relaxes the band `start` (endpoints first and last, held fixed) on `landscape`.
 /// The Newton band ([`newton`]) has its own loop and ignores `preconditioning`; the
 /// force-following optimizers follow the directions of `preconditioning` instead of the forces
@@ -231,18 +198,23 @@ pub fn run<L: Landscape + ?Sized>(
         let converged = max_perp <= settings.force_tol
             && (!settings.climb || (climbing_on && climb_force <= settings.force_tol));
         let stop = if converged {
-            Some("converged".to_string())
+            Some(stop::Stop::Converged)
         } else if iteration >= settings.max_iter {
-            Some(format!(
-                "iteration cap {} reached with largest force {max_force:.3e} > {:.1e}; {}",
-                settings.max_iter,
-                settings.force_tol,
-                diagnosis(metric, &images, &history)
-            ))
+            let dist: Vec<f64> = images
+                .windows(2)
+                .map(|w| metric.norm(&axpy(&w[1], -1.0, &w[0])))
+                .collect();
+            Some(stop::Stop::IterationCap {
+                cap: settings.max_iter,
+                force: max_force,
+                tol: settings.force_tol,
+                spacing: spacing_ratio(&dist),
+                falling: stop::falling(&history),
+            })
         } else {
             None
         };
-        if let Some(reason) = stop {
+        if let Some(stop) = stop {
             let mut gradients = vec![ends[0].1.clone()];
             gradients.extend(evals.iter().map(|e| e.1.clone()));
             gradients.push(ends[1].1.clone());
@@ -255,7 +227,7 @@ pub fn run<L: Landscape + ?Sized>(
                 climbing: climbing_on.then_some(highest),
                 converged,
                 iterations: iteration,
-                reason,
+                reason: stop.to_string(),
                 history,
             });
         }

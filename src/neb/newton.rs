@@ -35,12 +35,12 @@ use super::forces::{axpy, tangent_at};
 use super::local::dot;
 use super::metric::Metric;
 use super::precondition::Spectrum;
+use super::stop::{falling, least_force, Stop};
 use super::{spacing_ratio, Band, BandObserver, HistoryRow, NebSettings};
 use crate::banded::SymBanded;
 use crate::error::{Error, Result};
 use crate::landscape::Landscape;
 use rayon::prelude::*;
-use std::fmt;
 use std::time::Instant;
 
 /// The band stops as stalled when its largest force has not fallen below 0.9 × its
@@ -55,68 +55,6 @@ pub const STAGNATION: usize = 10;
 /// Relative change of the band's highest energy over [`STAGNATION`] iterations
 /// below which the band counts as settled.
 pub const SETTLED: f64 = 1e-3;
-
-/// Why a Newton band stopped.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Stop {
-    /// The largest perpendicular force, and the climbing image's force, are at most
-    /// the tolerance.
-    Converged,
-    /// The iteration cap was reached; `falling` if the largest force over the
-    /// second half of the run fell below half its least value over the first half.
-    IterationCap {
-        cap: usize,
-        force: f64,
-        tol: f64,
-        spacing: f64,
-        falling: bool,
-    },
-    /// The largest force stopped falling.
-    Stalled {
-        iterations: usize,
-        force: f64,
-        tol: f64,
-        spacing: f64,
-    },
-}
-
-impl fmt::Display for Stop {
-    fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
-        let uneven = |s: f64| {
-            if s > 1.5 {
-                format!(
-                    "; the images are unevenly spaced (largest/smallest neighbour distance {s:.2})"
-                )
-            } else {
-                String::new()
-            }
-        };
-        match self {
-            Stop::Converged => write!(f, "converged"),
-            Stop::IterationCap {
-                cap,
-                force,
-                tol,
-                spacing,
-                falling,
-            } => write!(
-                f,
-                "iteration cap {cap} reached with largest force {force:.3e} > {tol:.1e}: {}{}",
-                if *falling {
-                    "the largest force was still falling (more iterations may converge)"
-                } else {
-                    "the band stalled"
-                },
-                uneven(*spacing)
-            ),
-            Stop::Stalled { iterations, force, tol, spacing } => write!(
-                f,
-                "the band stalled: its largest force ({force:.3e} > {tol:.1e}) has not fallen below 0.9 × its least value over the last {iterations} iterations{}",
-                uneven(*spacing)
-            ),
-        }
-    }
-}
 
 /// Energy, gradient and Hessian of one image.
 type Point = (f64, Vec<f64>, SymBanded);
@@ -290,11 +228,7 @@ pub fn run<L: Landscape + ?Sized>(
         let spacing = spacing_ratio(&dist);
         let converged = max_perp <= settings.force_tol
             && (!settings.climb || (climbing_on && climb_force <= settings.force_tol));
-        let least = |rows: &[HistoryRow]| {
-            rows.iter()
-                .map(|r| r.max_force)
-                .fold(f64::INFINITY, f64::min)
-        };
+        let least = least_force;
         let stalled = history.len() > STALL_WINDOW && {
             let split = history.len() - STALL_WINDOW;
             least(&history[split..]) >= 0.9 * least(&history[..split])
@@ -307,10 +241,7 @@ pub fn run<L: Landscape + ?Sized>(
                 force: max_force,
                 tol: settings.force_tol,
                 spacing,
-                falling: {
-                    let half = history.len() / 2;
-                    least(&history[half..]) < 0.5 * least(&history[..half])
-                },
+                falling: falling(&history),
             })
         } else if stalled {
             Some(Stop::Stalled {

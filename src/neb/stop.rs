@@ -1,0 +1,82 @@
+//! Why a band run stops, in one vocabulary for every band optimizer.
+
+use super::HistoryRow;
+use std::fmt;
+
+/// Why a band run stopped (its `Display` is the message).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Stop {
+    /// The largest perpendicular force, and the climbing image's force, are at most
+    /// the tolerance.
+    Converged,
+    /// The iteration cap was reached with largest force `force` above `tol`;
+    /// `falling` as [`falling`] says, `spacing` the ratio of the largest to the
+    /// smallest neighbour distance (reported when above 1.5).
+    IterationCap {
+        cap: usize,
+        force: f64,
+        tol: f64,
+        spacing: f64,
+        falling: bool,
+    },
+    /// The largest force has not fallen below 0.9 × its least earlier value over
+    /// the last `iterations` iterations (the Newton band only).
+    Stalled {
+        iterations: usize,
+        force: f64,
+        tol: f64,
+        spacing: f64,
+    },
+}
+
+impl fmt::Display for Stop {
+    fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        let uneven = |s: f64| {
+            if s > 1.5 {
+                format!(
+                    "; the images are unevenly spaced (largest/smallest neighbour distance {s:.2})"
+                )
+            } else {
+                String::new()
+            }
+        };
+        match self {
+            Stop::Converged => write!(f, "converged"),
+            Stop::IterationCap {
+                cap,
+                force,
+                tol,
+                spacing,
+                falling,
+            } => write!(
+                f,
+                "iteration cap {cap} reached with largest force {force:.3e} > {tol:.1e}: {}{}",
+                if *falling {
+                    "the largest force was still falling (more iterations may converge)"
+                } else {
+                    "the band stalled"
+                },
+                uneven(*spacing)
+            ),
+            Stop::Stalled { iterations, force, tol, spacing } => write!(
+                f,
+                "the band stalled: its largest force ({force:.3e} > {tol:.1e}) has not fallen below 0.9 × its least value over the last {iterations} iterations{}",
+                uneven(*spacing)
+            ),
+        }
+    }
+}
+
+/// The least largest force of `rows`.
+pub fn least_force(rows: &[HistoryRow]) -> f64 {
+    rows.iter()
+        .map(|r| r.max_force)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Whether the largest force was still falling over `history`: its least value over
+/// the second half of the run below half its least value over the first half.
+pub fn falling(history: &[HistoryRow]) -> bool {
+    let half = history.len() / 2;
+    least_force(&history[half..]) < 0.5 * least_force(&history[..half])
+}
