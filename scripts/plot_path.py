@@ -7,8 +7,9 @@ Draws to one PNG (default: FILE with a .png suffix):
   * the barrier profile: the images' energies `path/energy` (markers) against
     the arclength `path/arclength` and the interpolated profile
     `path/profile_s`, `path/profile_energy` (curve), all relative to the start
-    energy, with the interpolated saddle (star), the climbing image (ring) and
-    the forward and backward barriers (arrows, and in the title);
+    energy, with the saddle (star: refined on the exact Hessian where
+    `saddle/refined`, else the interpolated maximum), the climbing image (ring)
+    and the forward and backward barriers (arrows, and in the title);
   * the optimization history: the largest force against the iteration (log scale);
   * a strip of shapes along the path: up to 7 images chosen evenly, always
     including both endpoints and the highest image, each drawn in 3D from
@@ -112,8 +113,10 @@ def plot_profile(ax, f):
     fwd, bwd = attr(f, "forward_barrier"), attr(f, "backward_barrier")
     s_sad, e_sad = attr(f, "saddle_arclength"), attr(f, "saddle_energy")
     if s_sad is not None and e_sad is not None:
+        refined = "saddle" in f and bool(f["saddle"].attrs.get("refined", False))
+        how = "refined on the exact Hessian" if refined else "interpolated"
         ax.plot(s_sad, e_sad - e0, "*", color="tab:orange", mec="black", ms=16, zorder=5,
-                label=f"saddle (interpolated) at s = {s_sad:.4g}")
+                label=f"saddle ({how}) at s = {s_sad:.4g}")
         # the two barriers as vertical arrows next to their endpoints
         span = s[-1] - s[0] if s[-1] > s[0] else 1.0
         for x, base, barrier, name, ha in [
