@@ -42,7 +42,10 @@ pub fn dense_profile(t: &Transition) -> (Vec<f64>, Vec<f64>) {
 }
 
 /// The free coefficients of every image (endpoints included) of the path file at
-/// `path`, refused if it belongs to another scene or discretization than `scene`.
+/// `path`, as a start for a band of `scene`: refused unless its scene has the same
+/// configuration space (model, geometry, boundary conditions, discretization). Its
+/// moduli and spontaneous strains may differ (continuation in an energy
+/// parameter: the band of a softer scene starts a stiffer one).
 pub fn read_band(path: &Path, scene: &Scene, model: &Model) -> Result<Vec<Vec<f64>>> {
     let file = hdf5::File::open(path)
         .map_err(|e| Error::file(path, format!("cannot open as HDF5: {e}")))?;
@@ -60,12 +63,16 @@ pub fn read_band(path: &Path, scene: &Scene, model: &Model) -> Result<Vec<Vec<f6
         "stored",
         &format!("{} (stored scene)", path.display()),
     )?;
-    let diff = scene.differences(&stored);
+    let diff: Vec<&str> = scene
+        .differences(&stored)
+        .into_iter()
+        .filter(|d| !matches!(*d, "moduli" | "spontaneous strains"))
+        .collect();
     if !diff.is_empty() {
         return Err(Error::Mismatch {
             path: path.to_path_buf(),
             reason: format!(
-                "this path belongs to another scene (`{}`): its {} differ from scene `{}`",
+                "this path belongs to another scene (`{}`) with another configuration space: its {} differ from scene `{}` (only moduli and spontaneous strains may differ)",
                 stored.name,
                 diff.join(", "),
                 scene.name

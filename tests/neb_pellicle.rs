@@ -290,6 +290,21 @@ fn a_stored_path_restarts_the_band() {
     ]);
     assert_eq!(run.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&run.stderr).contains("another scene"));
+    // … but one of other moduli is a start (continuation in a modulus)
+    let stiffer = write_scene(&dir, "stiffer.toml", &SWITCH.replace("T = 1.0", "T = 1.02"));
+    let run = neb(&[
+        stiffer.to_str().unwrap(),
+        "--initial",
+        first.to_str().unwrap(),
+        "-o",
+        again.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
 }
 
 #[test]

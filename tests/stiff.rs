@@ -422,3 +422,55 @@ fn non_finite_datasets(g: &hdf5::Group, prefix: &str, bad: &mut Vec<String>) -> 
     }
     checked
 }
+
+/// Continuation in the stretching modulus: the default scene's band carried over
+/// K = 1e2 → 1e4 → 1e5 → 1e6 (each band started from the softer one, its ends
+/// relaxed again) converges at every step to a refined first-order saddle within
+/// 500 iterations; from the linear band alone the Newton band stalls at K = 1e6.
+/// At K = 1e4 the barrier equals the one found from scratch (10.909289070897).
+#[test]
+fn a_band_carried_over_from_softer_stretching_converges_at_k_1e6() {
+    use pellicle::transition;
+    let mut band: Option<Vec<Vec<f64>>> = None;
+    let mut barriers = vec![];
+    for k in [1e2, 1e4, 1e5, 1e6] {
+        let mut sc = default_scene(16);
+        sc.moduli.k_rod = k;
+        sc.moduli.k_con = k;
+        let model = pellicle::model::Model::new(&sc);
+        let t = match band.take() {
+            None => common::band(&sc, "twist:2", "twist:-2"),
+            Some(b) => {
+                let end = |x: &Vec<f64>, what: &str| {
+                    transition::endpoint_at(
+                        &sc,
+                        &model,
+                        x.clone(),
+                        what.into(),
+                        None::<common::Quiet>,
+                    )
+                    .unwrap()
+                };
+                let (a, z) = (end(&b[0], "first"), end(&b[b.len() - 1], "last"));
+                transition::run(&sc, &model, &a, &z, Some(b), &mut pellicle::neb::NoObserver)
+                    .unwrap()
+            }
+        };
+        println!(
+            "K = {k:e}: {} after {} iterations, barrier {:.10}",
+            t.band.reason, t.band.iterations, t.profile.forward_barrier
+        );
+        assert!(
+            t.band.converged && t.band.iterations <= 500,
+            "K = {k:e}: {}",
+            t.band.reason
+        );
+        assert!(t.saddle.is_first_order(), "K = {k:e}");
+        assert!(t.refinement.as_ref().unwrap().stop.succeeded());
+        barriers.push(t.profile.forward_barrier);
+        band = Some(t.band.images);
+    }
+    assert!((barriers[1] - 10.909289070897).abs() < 1e-8, "{barriers:?}");
+    // the barrier rises with the stretching modulus
+    assert!(barriers.windows(2).all(|w| w[1] > w[0]), "{barriers:?}");
+}
