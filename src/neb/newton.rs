@@ -144,6 +144,256 @@ fn climbing_step(
     spectrum.constrained_step(grad, &metric.lower(&e), a)
 }
 
+/// The forces on a band: the movable images' unit tangents `taus`, the neighbour
+/// distances `dist` (`m − 1`), `−∇E·τ` and `‖F⊥‖` per image (zero at the
+/// endpoints), the largest perpendicular force of the images that do not climb,
+/// and the climbing image's `‖M⁻¹∇E‖_M` (zero if none climbs).
+struct Forces {
+    taus: Vec<Vec<f64>>,
+    dist: Vec<f64>,
+    tangential: Vec<f64>,
+    perpendicular: Vec<f64>,
+    max_perp: f64,
+    climb_force: f64,
+}
+
+/// The [`Forces`] of the band `images` with `energies` and the movable images'
+/// `points`, `climber` the climbing image if any.
+fn forces(
+    metric: &dyn Metric,
+    images: &[Vec<f64>],
+    energies: &[f64],
+    points: &[Point],
+    climber: Option<usize>,
+) -> Forces {
+    let m = images.len();
+    let taus: Vec<Vec<f64>> = (1..m - 1)
+        .map(|i| tangent_at(metric, images, energies, i))
+        .collect();
+    let dist: Vec<f64> = images
+        .windows(2)
+        .map(|w| metric.norm(&axpy(&w[1], -1.0, &w[0])))
+        .collect();
+    let (mut tangential, mut perpendicular) = (vec![0.0; m], vec![0.0; m]);
+    let (mut max_perp, mut climb_force) = (0.0f64, 0.0);
+    for i in 1..m - 1 {
+        let (g, tau) = (&points[i - 1].1, &taus[i - 1]);
+        let grad_m = metric.raise(g);
+        let along = dot(g, tau);
+        tangential[i] = -along;
+        perpendicular[i] = metric.norm(&axpy(&grad_m, -along, tau));
+        if climber == Some(i) {
+            climb_force = metric.norm(&grad_m);
+        } else {
+            max_perp = max_perp.max(perpendicular[i]);
+        }
+    }
+    Forces {
+        taus,
+        dist,
+        tangential,
+        perpendicular,
+        max_perp,
+        climb_force,
+    }
+}
+
+/// Whether (and why) the band stops after `history` at `iteration`: converged,
+/// at the iteration cap, or stalled (its largest force has not fallen below 0.9 ×
+/// its least earlier value over the last [`STALL_WINDOW`] iterations).
+fn stop_rule(
+    settings: &NebSettings,
+    history: &[HistoryRow],
+    converged: bool,
+    iteration: usize,
+    spacing: f64,
+) -> Option<Stop> {
+    let force = history[history.len() - 1].max_force;
+    let stalled = history.len() > STALL_WINDOW && {
+        let split = history.len() - STALL_WINDOW;
+        least_force(&history[split..]) >= 0.9 * least_force(&history[..split])
+    };
+    if converged {
+        Some(Stop::Converged)
+    } else if iteration >= settings.max_iter {
+        Some(Stop::IterationCap {
+            cap: settings.max_iter,
+            force,
+            tol: settings.force_tol,
+            spacing,
+            falling: falling(history),
+        })
+    } else if stalled {
+        Some(Stop::Stalled {
+            iterations: STALL_WINDOW,
+            force,
+            tol: settings.force_tol,
+            spacing,
+        })
+    } else {
+        None
+    }
+}
+
+/// Whether the band has settled before its climbing image is on: its largest
+/// perpendicular force has not halved over the last [`STAGNATION`] iterations
+/// while its highest energy (`highest` now) changed by at most [`SETTLED`]
+/// relative.
+fn settled(history: &[HistoryRow], highest: f64) -> bool {
+    history.len() > 2 * STAGNATION && {
+        let split = history.len() - STAGNATION;
+        let then = history[split - 1].max_energy;
+        least_force(&history[split..]) > 0.5 * least_force(&history[..split])
+            && (highest - then).abs() <= SETTLED * (highest.abs() + then.abs())
+    }
+}
+
+/// One iteration's move of the band `images` (the movable images' `points`, their
+/// trust `radius`, the band's `forces`, the climbing image `climber` with force
+/// `climb_force`): each image's step of its local model, the trust tests, the
+/// reparametrization to even spacing. Updates `points` and `radius`; returns the
+/// new images.
+#[allow(clippy::too_many_arguments)]
+fn step<L: Landscape + ?Sized>(
+    landscape: &L,
+    metric: &dyn Metric,
+    mdense: &nalgebra::DMatrix<f64>,
+    shift: f64,
+    images: &[Vec<f64>],
+    points: &mut [Point],
+    radius: &mut [f64],
+    forces: &Forces,
+    climber: Option<usize>,
+) -> Result<Vec<Vec<f64>>> {
+    let m = images.len();
+    let (taus, dist, climb_force) = (&forces.taus, &forces.dist, forces.climb_force);
+    // The local models, in parallel.
+    let spectra: Vec<Spectrum> = (1..m - 1)
+        .into_par_iter()
+        .map(|i| {
+            let stiffness = if climber == Some(i) {
+                0.0
+            } else {
+                dot(&points[i - 1].1, &taus[i - 1]).abs() / dist[i - 1].min(dist[i])
+            };
+            Spectrum::new(&points[i - 1].2, &mdense, shift + stiffness)
+        })
+        .collect::<Option<_>>()
+        .ok_or_else(|| Error::Numerics("the Hessian of an image could not be decomposed: the band cannot take a Newton step".into()))?;
+    let cap = |d: Vec<f64>, r: f64| {
+        let n = metric.norm(&d);
+        if n > r {
+            d.iter().map(|x| x * r / n).collect()
+        } else {
+            d
+        }
+    };
+    let climb_step = climber.map(|c| {
+        let d = cap(
+            climbing_step(
+                &spectra[c - 1],
+                shift,
+                metric,
+                &points[c - 1].1,
+                &taus[c - 1],
+                radius[c - 1],
+            ),
+            radius[c - 1],
+        );
+        (c, d)
+    });
+    let moved: Vec<Vec<f64>> = (0..m)
+        .into_par_iter()
+        .map(|i| match &climb_step {
+            _ if i == 0 || i == m - 1 => images[i].clone(),
+            Some((c, d)) if *c == i => axpy(&images[i], 1.0, d),
+            _ => {
+                let d = spectra[i - 1].constrained_step(
+                    &points[i - 1].1,
+                    &metric.lower(&taus[i - 1]),
+                    0.0,
+                );
+                axpy(&images[i], 1.0, &cap(d, radius[i - 1]))
+            }
+        })
+        .collect();
+    // Each image's step is tested against its model (energy alone; the
+    // climbing image's gradient too) …
+    let trials = &moved[1..m - 1];
+    let tested: Vec<Option<(f64, Option<f64>)>> = trials
+        .par_iter()
+        .enumerate()
+        .map(|(k, x)| {
+            if climber == Some(k + 1) {
+                landscape
+                    .gradient(x)
+                    .map(|(e, g)| (e, Some(metric.norm(&metric.raise(&g)))))
+            } else {
+                landscape.energy(x).map(|e| (e, None))
+            }
+        })
+        .collect();
+    let mut accepted = images.to_vec();
+    for (k, trial) in tested.into_iter().enumerate() {
+        let ((e0, g0, h0), d) = (&points[k], axpy(&moved[k + 1], -1.0, &images[k + 1]));
+        let length = metric.norm(&d);
+        let good = trial.is_some_and(|(e, gnorm)| {
+            let q = model_error(*e0, g0, h0, &d, e);
+            if q < 0.25 && length >= 0.8 * radius[k] {
+                // no step longer than the distance to the nearer neighbour
+                radius[k] = (2.0 * radius[k]).min(dist[k].min(dist[k + 1]));
+            } else if q > 0.5 {
+                radius[k] = 0.5 * length;
+            }
+            // The climbing image seeks a saddle: its gradient's dual norm may
+            // not more than double.
+            q <= 1.0 && gnorm.is_none_or(|g| g < 2.0 * climb_force)
+        });
+        if good {
+            accepted[k + 1] = moved[k + 1].clone();
+        } else {
+            radius[k] = (0.25 * length).max(f64::MIN_POSITIVE);
+        }
+    }
+    // … then the band is reparametrized to equal spacing and evaluated there
+    // (an image whose reparametrized position leaves the domain, or whose
+    // energy there the model of its old position mispredicts as above, stays
+    // as accepted).
+    let even = reparametrize(metric, &accepted, climber);
+    let evaluated = evaluate(landscape, &even[1..m - 1]);
+    let fallback: Vec<usize> = (0..m - 2)
+        .filter(|&k| {
+            evaluated[k].as_ref().is_none_or(|p| {
+                let (e0, g0, h0) = &points[k];
+                model_error(*e0, g0, h0, &axpy(&even[k + 1], -1.0, &images[k + 1]), p.0) > 1.0
+            })
+        })
+        .collect();
+    let mut next = even;
+    let mut next_points = evaluated;
+    if !fallback.is_empty() {
+        let again = evaluate(
+            landscape,
+            &fallback
+                .iter()
+                .map(|&k| accepted[k + 1].clone())
+                .collect::<Vec<_>>(),
+        );
+        for (&k, p) in fallback.iter().zip(again) {
+            next[k + 1] = accepted[k + 1].clone();
+            next_points[k] = p;
+        }
+    }
+    for (k, p) in next_points.into_iter().enumerate() {
+        match p {
+            Some(p) => points[k] = p,
+            // not even the accepted position: the image stays where it was
+            None => next[k + 1] = images[k + 1].clone(),
+        }
+    }
+    Ok(next)
+}
+
 /// Relaxes the band `start` (endpoints first and last, held fixed) on `landscape`
 /// by Newton steps with the shift `settings.shift` (`μ`, energy per squared metric
 /// length; see the module's documentation). `settings.spring` and `optimizer` are
@@ -194,28 +444,8 @@ pub fn run<L: Landscape + ?Sized>(
             .max_by(|&i, &j| energies[i].total_cmp(&energies[j]))
             .expect("one image");
         let climber = climbing_on.then_some(highest);
-        let taus: Vec<Vec<f64>> = (1..m - 1)
-            .map(|i| tangent_at(metric, &images, &energies, i))
-            .collect();
-        let dist: Vec<f64> = images
-            .windows(2)
-            .map(|w| metric.norm(&axpy(&w[1], -1.0, &w[0])))
-            .collect();
-        let (mut tangential, mut perpendicular) = (vec![0.0; m], vec![0.0; m]);
-        let (mut max_perp, mut climb_force) = (0.0f64, 0.0);
-        for i in 1..m - 1 {
-            let (g, tau) = (&points[i - 1].1, &taus[i - 1]);
-            let grad_m = metric.raise(g);
-            let along = dot(g, tau);
-            let perp = axpy(&grad_m, -along, tau);
-            tangential[i] = -along;
-            perpendicular[i] = metric.norm(&perp);
-            if climber == Some(i) {
-                climb_force = metric.norm(&grad_m);
-            } else {
-                max_perp = max_perp.max(perpendicular[i]);
-            }
-        }
+        let band = forces(metric, &images, &energies, &points, climber);
+        let (max_perp, climb_force) = (band.max_perp, band.climb_force);
         let max_force = max_perp.max(climb_force);
         let row = HistoryRow {
             iteration,
@@ -225,34 +455,15 @@ pub fn run<L: Landscape + ?Sized>(
         };
         history.push(row);
         observer.iteration(&row, climber);
-        let spacing = spacing_ratio(&dist);
         let converged = max_perp <= settings.force_tol
             && (!settings.climb || (climbing_on && climb_force <= settings.force_tol));
-        let least = least_force;
-        let stalled = history.len() > STALL_WINDOW && {
-            let split = history.len() - STALL_WINDOW;
-            least(&history[split..]) >= 0.9 * least(&history[..split])
-        };
-        let stop = if converged {
-            Some(Stop::Converged)
-        } else if iteration >= settings.max_iter {
-            Some(Stop::IterationCap {
-                cap: settings.max_iter,
-                force: max_force,
-                tol: settings.force_tol,
-                spacing,
-                falling: falling(&history),
-            })
-        } else if stalled {
-            Some(Stop::Stalled {
-                iterations: STALL_WINDOW,
-                force: max_force,
-                tol: settings.force_tol,
-                spacing,
-            })
-        } else {
-            None
-        };
+        let stop = stop_rule(
+            settings,
+            &history,
+            converged,
+            iteration,
+            spacing_ratio(&band.dist),
+        );
         if let Some(stop) = stop {
             let mut gradients = vec![ends[0].1.clone()];
             gradients.extend(points.iter().map(|p| p.1.clone()));
@@ -261,8 +472,8 @@ pub fn run<L: Landscape + ?Sized>(
                 images,
                 energies,
                 gradients,
-                tangential,
-                perpendicular,
+                tangential: band.tangential,
+                perpendicular: band.perpendicular,
                 climbing: climber,
                 converged: stop == Stop::Converged,
                 iterations: iteration,
@@ -270,146 +481,25 @@ pub fn run<L: Landscape + ?Sized>(
                 history,
             });
         }
-        // The climbing image switches on when the band is near the path: its
-        // perpendicular forces are below the threshold, or have stopped falling (no
-        // halving over the last STAGNATION iterations) while its highest energy
-        // has settled.
-        let stagnant = history.len() > 2 * STAGNATION && {
-            let split = history.len() - STAGNATION;
-            let (then, now) = (history[split - 1].max_energy, energies[highest]);
-            least(&history[split..]) > 0.5 * least(&history[..split])
-                && (now - then).abs() <= SETTLED * (now.abs() + then.abs())
-        };
-        if settings.climb && !climbing_on && (max_perp <= settings.climb_threshold || stagnant) {
+        if settings.climb
+            && !climbing_on
+            && (max_perp <= settings.climb_threshold || settled(&history, energies[highest]))
+        {
             climbing_on = true;
             history.pop();
             continue;
         }
-        // The local models, in parallel.
-        let spectra: Vec<Spectrum> = (1..m - 1)
-            .into_par_iter()
-            .map(|i| {
-                let stiffness = if climber == Some(i) {
-                    0.0
-                } else {
-                    dot(&points[i - 1].1, &taus[i - 1]).abs() / dist[i - 1].min(dist[i])
-                };
-                Spectrum::new(&points[i - 1].2, &mdense, shift + stiffness)
-            })
-            .collect::<Option<_>>()
-            .ok_or_else(|| Error::Numerics("the Hessian of an image could not be decomposed: the band cannot take a Newton step".into()))?;
-        let cap = |d: Vec<f64>, r: f64| {
-            let n = metric.norm(&d);
-            if n > r {
-                d.iter().map(|x| x * r / n).collect()
-            } else {
-                d
-            }
-        };
-        let climb_step = climber.map(|c| {
-            let d = cap(
-                climbing_step(
-                    &spectra[c - 1],
-                    shift,
-                    metric,
-                    &points[c - 1].1,
-                    &taus[c - 1],
-                    radius[c - 1],
-                ),
-                radius[c - 1],
-            );
-            (c, d)
-        });
-        let moved: Vec<Vec<f64>> = (0..m)
-            .into_par_iter()
-            .map(|i| match &climb_step {
-                _ if i == 0 || i == m - 1 => images[i].clone(),
-                Some((c, d)) if *c == i => axpy(&images[i], 1.0, d),
-                _ => {
-                    let d = spectra[i - 1].constrained_step(
-                        &points[i - 1].1,
-                        &metric.lower(&taus[i - 1]),
-                        0.0,
-                    );
-                    axpy(&images[i], 1.0, &cap(d, radius[i - 1]))
-                }
-            })
-            .collect();
-        // Each image's step is tested against its model (energy alone; the
-        // climbing image's gradient too) …
-        let trials = &moved[1..m - 1];
-        let tested: Vec<Option<(f64, Option<f64>)>> = trials
-            .par_iter()
-            .enumerate()
-            .map(|(k, x)| {
-                if climber == Some(k + 1) {
-                    landscape
-                        .gradient(x)
-                        .map(|(e, g)| (e, Some(metric.norm(&metric.raise(&g)))))
-                } else {
-                    landscape.energy(x).map(|e| (e, None))
-                }
-            })
-            .collect();
-        let mut accepted = images.clone();
-        for (k, trial) in tested.into_iter().enumerate() {
-            let ((e0, g0, h0), d) = (&points[k], axpy(&moved[k + 1], -1.0, &images[k + 1]));
-            let length = metric.norm(&d);
-            let good = trial.is_some_and(|(e, gnorm)| {
-                let q = model_error(*e0, g0, h0, &d, e);
-                if q < 0.25 && length >= 0.8 * radius[k] {
-                    // no step longer than the distance to the nearer neighbour
-                    radius[k] = (2.0 * radius[k]).min(dist[k].min(dist[k + 1]));
-                } else if q > 0.5 {
-                    radius[k] = 0.5 * length;
-                }
-                // The climbing image seeks a saddle: its gradient's dual norm may
-                // not more than double.
-                q <= 1.0 && gnorm.is_none_or(|g| g < 2.0 * climb_force)
-            });
-            if good {
-                accepted[k + 1] = moved[k + 1].clone();
-            } else {
-                radius[k] = (0.25 * length).max(f64::MIN_POSITIVE);
-            }
-        }
-        // … then the band is reparametrized to equal spacing and evaluated there
-        // (an image whose reparametrized position leaves the domain, or whose
-        // energy there the model of its old position mispredicts as above, stays
-        // as accepted).
-        let even = reparametrize(metric, &accepted, climber);
-        let evaluated = evaluate(landscape, &even[1..m - 1]);
-        let fallback: Vec<usize> = (0..m - 2)
-            .filter(|&k| {
-                evaluated[k].as_ref().is_none_or(|p| {
-                    let (e0, g0, h0) = &points[k];
-                    model_error(*e0, g0, h0, &axpy(&even[k + 1], -1.0, &images[k + 1]), p.0) > 1.0
-                })
-            })
-            .collect();
-        let mut next = even;
-        let mut next_points = evaluated;
-        if !fallback.is_empty() {
-            let again = evaluate(
-                landscape,
-                &fallback
-                    .iter()
-                    .map(|&k| accepted[k + 1].clone())
-                    .collect::<Vec<_>>(),
-            );
-            for (&k, p) in fallback.iter().zip(again) {
-                next[k + 1] = accepted[k + 1].clone();
-                next_points[k] = p;
-            }
-        }
-        for (k, p) in next_points.into_iter().enumerate() {
-            match p {
-                Some(p) => points[k] = p,
-                // not even the accepted position: the image stays where it was
-                None => next[k + 1] = images[k + 1].clone(),
-            }
-        }
-        images = next;
+        images = step(
+            landscape,
+            metric,
+            &mdense,
+            shift,
+            &images,
+            &mut points,
+            &mut radius,
+            &band,
+            climber,
+        )?;
         iteration += 1;
     }
 }
