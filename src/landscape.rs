@@ -20,6 +20,11 @@ pub trait Landscape: Sync {
     fn hessian(&self, x: &[f64]) -> Option<(f64, Vec<f64>, SymBanded)>;
 }
 
+/// Euclidean dot product of two vectors.
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
 /// Euclidean norm of a vector.
 pub fn norm(x: &[f64]) -> f64 {
     x.iter().map(|v| v * v).sum::<f64>().sqrt()

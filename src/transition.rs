@@ -224,16 +224,14 @@ pub fn run(
             band
         }
     };
-    let mean_hessian = match scene.neb.preconditioner {
-        BandPreconditioner::Hessian => Some(endpoint_hessian(model, from, to)?),
-        _ => None,
-    };
-    let preconditioning = match (scene.neb.preconditioner, &mean_hessian) {
-        (BandPreconditioner::Hessian, Some(p)) => Preconditioning::Fixed(p),
-        (BandPreconditioner::Local { shift, refresh }, _) => {
-            Preconditioning::Local { shift, refresh }
+    let mean_hessian;
+    let preconditioning = match scene.neb.preconditioner {
+        BandPreconditioner::None => Preconditioning::None,
+        BandPreconditioner::Hessian => {
+            mean_hessian = endpoint_hessian(model, from, to)?;
+            Preconditioning::Fixed(&mean_hessian)
         }
-        _ => Preconditioning::None,
+        BandPreconditioner::Local { shift, refresh } => Preconditioning::Local { shift, refresh },
     };
     let mut band = neb::run(
         model.landscape(),

@@ -252,13 +252,16 @@ fn a_stored_path_restarts_the_band() {
         Some(0)
     );
     let again = dir.join("again.h5");
-    let run = neb(&[
-        scene.to_str().unwrap(),
-        "--initial",
-        first.to_str().unwrap(),
-        "-o",
-        again.to_str().unwrap(),
-    ]);
+    let restart = |scene: &Path| {
+        neb(&[
+            scene.to_str().unwrap(),
+            "--initial",
+            first.to_str().unwrap(),
+            "-o",
+            again.to_str().unwrap(),
+        ])
+    };
+    let run = restart(&scene);
     assert_eq!(
         run.status.code(),
         Some(0),
@@ -281,24 +284,12 @@ fn a_stored_path_restarts_the_band() {
     assert!((e1 - e2).abs() <= 1e-9 * e1.abs());
     // a path of another discretization is refused
     let other = write_scene(&dir, "other.toml", &SWITCH.replace("n = 12", "n = 13"));
-    let run = neb(&[
-        other.to_str().unwrap(),
-        "--initial",
-        first.to_str().unwrap(),
-        "-o",
-        again.to_str().unwrap(),
-    ]);
+    let run = restart(&other);
     assert_eq!(run.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&run.stderr).contains("another scene"));
     // … but one of other moduli is a start (continuation in a modulus)
     let stiffer = write_scene(&dir, "stiffer.toml", &SWITCH.replace("T = 1.0", "T = 1.02"));
-    let run = neb(&[
-        stiffer.to_str().unwrap(),
-        "--initial",
-        first.to_str().unwrap(),
-        "-o",
-        again.to_str().unwrap(),
-    ]);
+    let run = restart(&stiffer);
     assert_eq!(
         run.status.code(),
         Some(0),

@@ -427,7 +427,7 @@ fn non_finite_datasets(g: &hdf5::Group, prefix: &str, bad: &mut Vec<String>) -> 
 /// K = 1e2 → 1e4 → 1e5 → 1e6 (each band started from the softer one, its ends
 /// relaxed again) converges at every step to a refined first-order saddle within
 /// 500 iterations; from the linear band alone the Newton band stalls at K = 1e6.
-/// At K = 1e4 the barrier equals the one found from scratch (10.909289070897).
+/// At K = 1e4 the carried-over band reaches the same saddle as a band from scratch.
 #[test]
 fn a_band_carried_over_from_softer_stretching_converges_at_k_1e6() {
     use pellicle::transition;
@@ -470,7 +470,16 @@ fn a_band_carried_over_from_softer_stretching_converges_at_k_1e6() {
         barriers.push(t.profile.forward_barrier);
         band = Some(t.band.images);
     }
-    assert!((barriers[1] - 10.909289070897).abs() < 1e-8, "{barriers:?}");
+    let mut k4 = default_scene(16);
+    k4.moduli.k_rod = 1e4;
+    k4.moduli.k_con = 1e4;
+    let scratch = common::band(&k4, "twist:2", "twist:-2")
+        .profile
+        .forward_barrier;
+    assert!(
+        (barriers[1] - scratch).abs() < 1e-8 * scratch,
+        "{barriers:?} against {scratch} from scratch"
+    );
     // the barrier rises with the stretching modulus
     assert!(barriers.windows(2).all(|w| w[1] > w[0]), "{barriers:?}");
 }

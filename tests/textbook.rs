@@ -109,6 +109,20 @@ fn minimum(l: &dyn Landscape, x0: [f64; 2]) -> Vec<f64> {
     r.x
 }
 
+/// The band on `landscape` from the linear path between `from` and `to` with
+/// `IMAGES` movable images, Euclidean metric, no preconditioner.
+fn band(landscape: &dyn Landscape, from: &[f64], to: &[f64], s: &NebSettings) -> neb::Band {
+    neb::run(
+        landscape,
+        &Euclidean,
+        Preconditioning::None,
+        neb::interpolate(from, to, IMAGES),
+        s,
+        &mut NoObserver,
+    )
+    .unwrap()
+}
+
 /// Movable images of the textbook bands.
 const IMAGES: usize = 11;
 
@@ -134,15 +148,7 @@ fn mueller_brown_saddles_with_both_optimizers() {
     for kind in [OptimizerKind::Fire, OptimizerKind::Lbfgs] {
         for (from, to, saddle_at) in [(&a, &c, [-0.822, 0.624]), (&c, &b, [0.212, 0.293])] {
             let s = settings(kind);
-            let band = neb::run(
-                &mb,
-                &Euclidean,
-                Preconditioning::None,
-                neb::interpolate(from, to, IMAGES),
-                &s,
-                &mut NoObserver,
-            )
-            .unwrap();
+            let band = band(&mb, from, to, &s);
             assert!(band.converged, "{kind:?}: {}", band.reason);
             let ci = band.climbing.unwrap();
             let x = &band.images[ci];
@@ -262,15 +268,7 @@ fn the_band_does_not_depend_on_the_thread_count() {
                 max_iter: 300,
                 ..settings(OptimizerKind::Fire)
             };
-            neb::run(
-                &mb,
-                &Euclidean,
-                Preconditioning::None,
-                neb::interpolate(&a, &c, IMAGES),
-                &s,
-                &mut NoObserver,
-            )
-            .unwrap()
+            band(&mb, &a, &c, &s)
         })
     };
     let (one, two) = (run(1), run(2));
@@ -305,15 +303,7 @@ fn mueller_brown_saddles_refine_to_the_same_points_with_every_optimizer() {
         .map(|&kind| {
             let mut s = settings(kind);
             s.force_tol = 1e-3; // a loose band: the refinement does the rest
-            let band = neb::run(
-                &mb,
-                &Euclidean,
-                Preconditioning::None,
-                neb::interpolate(from, to, IMAGES),
-                &s,
-                &mut NoObserver,
-            )
-            .unwrap();
+            let band = band(&mb, from, to, &s);
             assert!(band.converged, "{kind:?}: {}", band.reason);
             let ci = band.climbing.unwrap();
             let tangent: Vec<f64> = (0..2)

@@ -3,8 +3,7 @@
 //! outside the landscape's domain is simply shortened.
 
 use super::problem::LandscapeProblem;
-use super::subproblem::dot;
-use crate::landscape::{norm, Landscape};
+use crate::landscape::{dot, norm, Landscape};
 use argmin::core::{Error, IterState, Problem, Solver, TerminationReason, TerminationStatus, KV};
 use argmin::kv;
 use std::collections::VecDeque;

@@ -4,7 +4,7 @@
 //! Algorithm 4.3), so every factorization costs `O(dim · kd²)`.
 
 use crate::banded::SymBanded;
-use crate::landscape::norm;
+use crate::landscape::{dot, norm};
 
 /// A step of the subproblem.
 #[derive(Clone, Debug)]
@@ -131,11 +131,6 @@ pub fn solve(h: &SymBanded, g: &[f64], delta: f64) -> Step {
             finish(g.iter().map(|x| -t * x).collect(), f64::INFINITY)
         }
     }
-}
-
-/// Dot product.
-pub fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 #[cfg(test)]

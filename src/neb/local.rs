@@ -9,11 +9,7 @@
 //! its inverse iteration finds the lowest mode.
 
 use crate::banded::{BandCholesky, SymBanded};
-
-/// `Σ aᵢ bᵢ`.
-pub fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
+use crate::landscape::dot;
 
 /// The second-order part of one image's local model: its exact Hessian, the band
 /// metric `M` (a copy: it is small) and the factor of `P = H + σM`. The gradient is given to each use.
@@ -51,18 +47,6 @@ impl LocalModel {
     /// `P⁻¹ c` for a covector `c`.
     pub fn solve(&self, c: &[f64]) -> Vec<f64> {
         self.p.solve(c)
-    }
-
-    /// `P b = H b + σ M b`.
-    pub fn p_mul(&self, b: &[f64]) -> Vec<f64> {
-        let mut y = self.h.mul_vec(b);
-        if self.sigma > 0.0 {
-            let mb = self.m.mul_vec(b);
-            y.iter_mut()
-                .zip(&mb)
-                .for_each(|(a, c)| *a += self.sigma * c);
-        }
-        y
     }
 
     /// `‖a‖_M`.

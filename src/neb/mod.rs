@@ -88,6 +88,19 @@ pub struct Band {
     pub history: Vec<HistoryRow>,
 }
 
+/// The energies of a band: the endpoints' `first` and `last` around the movable
+/// images' `inner`, and the index of the highest movable image.
+fn band_energies(first: f64, inner: impl Iterator<Item = f64>, last: f64) -> (Vec<f64>, usize) {
+    let energies: Vec<f64> = std::iter::once(first)
+        .chain(inner)
+        .chain(std::iter::once(last))
+        .collect();
+    let highest = (1..energies.len() - 1)
+        .max_by(|&i, &j| energies[i].total_cmp(&energies[j]))
+        .expect("one movable image");
+    (energies, highest)
+}
+
 /// The linear interpolation with `images` movable images between `a` and `b`.
 pub fn interpolate(a: &[f64], b: &[f64], images: usize) -> Vec<Vec<f64>> {
     (0..images + 2)
@@ -147,13 +160,7 @@ pub fn run<L: Landscape + ?Sized>(
     let t0 = Instant::now();
     let mut iteration = 0;
     loop {
-        let energies: Vec<f64> = std::iter::once(ends[0].0)
-            .chain(evals.iter().map(|e| e.0))
-            .chain(std::iter::once(ends[1].0))
-            .collect();
-        let highest = (1..m - 1)
-            .max_by(|&i, &j| energies[i].total_cmp(&energies[j]))
-            .expect("one image");
+        let (energies, highest) = band_energies(ends[0].0, evals.iter().map(|e| e.0), ends[1].0);
         let mut parts = Vec::with_capacity(m - 2);
         let (mut tangential, mut perpendicular) = (vec![0.0; m], vec![0.0; m]);
         let mut max_perp = 0.0f64;

@@ -32,13 +32,13 @@
 //! generalized eigendecomposition of `H v = λ M v` (`O(dim³)`), images in parallel.
 
 use super::forces::{axpy, tangent_at};
-use super::local::dot;
 use super::metric::Metric;
-use super::precondition::Spectrum;
+use super::precondition::{MetricBasis, Spectrum};
 use super::stop::{falling, least_force, Stop};
-use super::{spacing_ratio, Band, BandObserver, HistoryRow, NebSettings};
+use super::{band_energies, spacing_ratio, Band, BandObserver, HistoryRow, NebSettings};
 use crate::banded::SymBanded;
 use crate::error::{Error, Result};
+use crate::landscape::dot;
 use crate::landscape::Landscape;
 use rayon::prelude::*;
 use std::time::Instant;
@@ -257,7 +257,7 @@ fn settled(history: &[HistoryRow], highest: f64) -> bool {
 fn step<L: Landscape + ?Sized>(
     landscape: &L,
     metric: &dyn Metric,
-    mdense: &nalgebra::DMatrix<f64>,
+    basis: &MetricBasis,
     shift: f64,
     images: &[Vec<f64>],
     points: &mut [Point],
@@ -276,10 +276,12 @@ fn step<L: Landscape + ?Sized>(
             } else {
                 dot(&points[i - 1].1, &taus[i - 1]).abs() / dist[i - 1].min(dist[i])
             };
-            Spectrum::new(&points[i - 1].2, &mdense, shift + stiffness)
+            let h = &points[i - 1].2;
+            h.is_finite()
+                .then(|| Spectrum::new(h, basis, shift + stiffness))
         })
         .collect::<Option<_>>()
-        .ok_or_else(|| Error::Numerics("the Hessian of an image could not be decomposed: the band cannot take a Newton step".into()))?;
+        .ok_or_else(|| Error::Numerics("the Hessian of an image has non-finite entries: the band cannot take a Newton step".into()))?;
     let cap = |d: Vec<f64>, r: f64| {
         let n = metric.norm(&d);
         if n > r {
@@ -413,7 +415,8 @@ pub fn run<L: Landscape + ?Sized>(
         ));
     }
     let dim = landscape.dim();
-    let mdense = metric.matrix(dim);
+    let basis = MetricBasis::new(metric, dim)
+        .ok_or_else(|| Error::Numerics("the band metric is not positive definite".into()))?;
     let mut images = start;
     let ends = [&images[0], &images[m - 1]]
         .map(|x| landscape.gradient(x))
@@ -436,13 +439,7 @@ pub fn run<L: Landscape + ?Sized>(
     let t0 = Instant::now();
     let mut iteration = 0;
     loop {
-        let energies: Vec<f64> = std::iter::once(ends[0].0)
-            .chain(points.iter().map(|p| p.0))
-            .chain(std::iter::once(ends[1].0))
-            .collect();
-        let highest = (1..m - 1)
-            .max_by(|&i, &j| energies[i].total_cmp(&energies[j]))
-            .expect("one image");
+        let (energies, highest) = band_energies(ends[0].0, points.iter().map(|p| p.0), ends[1].0);
         let climber = climbing_on.then_some(highest);
         let band = forces(metric, &images, &energies, &points, climber);
         let (max_perp, climb_force) = (band.max_perp, band.climb_force);
@@ -492,7 +489,7 @@ pub fn run<L: Landscape + ?Sized>(
         images = step(
             landscape,
             metric,
-            &mdense,
+            &basis,
             shift,
             &images,
             &mut points,

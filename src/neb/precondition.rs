@@ -123,11 +123,28 @@ impl Preconditioner for Fixed<'_> {
 /// `refresh` iterations, in parallel over the images.
 struct Local<'a> {
     metric: &'a dyn Metric,
-    m: DMatrix<f64>,
+    basis: Option<MetricBasis>,
     shift: f64,
     refresh: usize,
     /// The iteration the spectra are of, and the spectra of the movable images.
     spectra: Option<(usize, Vec<Spectrum>)>,
+}
+
+/// The metric `M` as a dense matrix with the inverse `L⁻¹` of its Cholesky factor,
+/// computed once per band: every [`Spectrum`] of the band reuses them.
+pub(super) struct MetricBasis {
+    m: DMatrix<f64>,
+    linv: DMatrix<f64>,
+}
+
+impl MetricBasis {
+    /// The basis of `metric` on `dim` coordinates (`None` if `M` is not positive
+    /// definite).
+    pub(super) fn new(metric: &dyn Metric, dim: usize) -> Option<Self> {
+        let m = metric.matrix(dim);
+        let linv = m.clone().cholesky()?.l().try_inverse()?;
+        Some(MetricBasis { m, linv })
+    }
 }
 
 /// An image's Hessian in the metric's eigenbasis.
@@ -141,19 +158,18 @@ pub(super) struct Spectrum {
 }
 
 impl Spectrum {
-    /// The spectrum of `h` in the metric `m`, with shift `shift` (`None` if `m` is
-    /// not positive definite).
-    pub(super) fn new(h: &SymBanded, m: &DMatrix<f64>, shift: f64) -> Option<Self> {
-        let linv = m.clone().cholesky()?.l().try_inverse()?;
-        let a = &linv * h.to_dense() * linv.transpose();
+    /// The spectrum of `h` in the metric of `basis`, with shift `shift`.
+    pub(super) fn new(h: &SymBanded, basis: &MetricBasis, shift: f64) -> Self {
+        let linv = &basis.linv;
+        let a = linv * h.to_dense() * linv.transpose();
         let eig = ((&a + a.transpose()) * 0.5).symmetric_eigen();
         let v = linv.transpose() * eig.eigenvectors;
-        Some(Spectrum {
-            mv: m * &v,
+        Spectrum {
+            mv: &basis.m * &v,
             v,
             magnitude: eig.eigenvalues.map(|x| x.abs() + shift),
             lambda: eig.eigenvalues,
-        })
+        }
     }
 
     /// The coordinates `Vᵀ M a` of a vector `a`.
@@ -203,7 +219,7 @@ impl<'a> Local<'a> {
     fn new(metric: &'a dyn Metric, dim: usize, shift: f64, refresh: usize) -> Self {
         Local {
             metric,
-            m: metric.matrix(dim),
+            basis: MetricBasis::new(metric, dim),
             shift,
             refresh: refresh.max(1),
             spectra: None,
@@ -227,13 +243,17 @@ impl Preconditioner for Local<'_> {
                 return Ok(());
             }
         }
-        let (m, shift) = (&self.m, self.shift);
+        let shift = self.shift;
+        let basis = self
+            .basis
+            .as_ref()
+            .ok_or_else(|| Error::Numerics("the band metric is not positive definite".into()))?;
         let spectra = images
             .par_iter()
             .map(|x| {
                 hessian(x)
                     .filter(SymBanded::is_finite)
-                    .and_then(|h| Spectrum::new(&h, m, shift))
+                    .map(|h| Spectrum::new(&h, basis, shift))
             })
             .collect::<Option<Vec<_>>>()
             .ok_or_else(|| {

@@ -7,9 +7,10 @@
 //! the rest by preconditioned conjugate gradients ([`LocalModel`]), `O(n p²)` per
 //! iteration. Knows nothing of pellicles.
 
-use super::local::{dot, LocalModel};
+use super::local::LocalModel;
 use super::metric::Metric;
 use crate::banded::SymBanded;
+use crate::landscape::dot;
 use crate::landscape::Landscape;
 use std::fmt;
 
