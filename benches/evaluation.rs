@@ -1,6 +1,8 @@
-//! Cost of one energy-and-gradient evaluation of the default scene, and of the
-//! whole NEB job (endpoints, band, saddle refinement) of the default scene and of
-//! a stiff one (`T = 1e4`). `cargo bench`.
+//! Cost of one energy-and-gradient evaluation of the default scene, of one
+//! image's Newton-band matrix `|H| + cM` (banded against the dense
+//! eigendecomposition it replaced) as the mesh is refined, and of the whole NEB job
+//! (endpoints, band, saddle refinement) of the default scene and of a stiff one
+//! (`T = 1e4`). `cargo bench`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use pellicle::guess::Guess;
@@ -31,6 +33,43 @@ fn evaluations(c: &mut Criterion) {
     });
 }
 
+/// One image's matrix `P = |H| + cM` of the Newton band, at an untwisted
+/// compressed shape of the default scene (an indefinite Hessian) for n = 16, 64,
+/// 256: the banded [`SaddleFree`] (spectrum slicing, `O(dim kd²)` per
+/// factorization) against the dense generalized eigendecomposition (`O(dim³)`)
+/// that the band used before.
+fn image_matrix(c: &mut Criterion) {
+    use pellicle::neb::metric::{BandedMetric, Metric};
+    use pellicle::neb::saddle_free::SaddleFree;
+    let mut g = c.benchmark_group("image matrix |H| + cM");
+    g.sample_size(20);
+    for n in [16, 64, 256] {
+        let mut scene = config("default");
+        scene.discretization.n = n;
+        let model = Model::new(&scene);
+        let x = pellicle::guess::start(&scene, &model, &Guess::Twist(0.5)).unwrap();
+        let h = model.landscape().hessian(&x).unwrap().2;
+        let m = BandedMetric::new(model.l2_metric(scene.r0))
+            .unwrap()
+            .banded(h.n());
+        g.bench_function(format!("banded, n = {n}"), |b| {
+            b.iter(|| SaddleFree::new(std::hint::black_box(&h), &m, 10.0).unwrap())
+        });
+        // the metric's factor once per band, as the dense band had it
+        let md = m.to_dense();
+        let linv = md.clone().cholesky().unwrap().l().try_inverse().unwrap();
+        g.bench_function(format!("dense eigendecomposition, n = {n}"), |b| {
+            b.iter(|| {
+                let a = &linv * std::hint::black_box(&h).to_dense() * linv.transpose();
+                let eig = ((&a + a.transpose()) * 0.5).symmetric_eigen();
+                let v = linv.transpose() * eig.eigenvectors;
+                (&md * &v, v, eig.eigenvalues)
+            })
+        });
+    }
+    g.finish();
+}
+
 /// The whole `neb` job of a scene: both endpoints from the guesses it names, the
 /// band and the saddle refinement.
 fn whole_neb(c: &mut Criterion) {
@@ -56,5 +95,5 @@ fn whole_neb(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, evaluations, whole_neb);
+criterion_group!(benches, evaluations, image_matrix, whole_neb);
 criterion_main!(benches);

@@ -189,6 +189,139 @@ impl SymBanded {
         }
         Some(BandCholesky { n, kd, l })
     }
+
+    /// The number of eigenvalues of the pencil `A v = λ B v` below `theta` (`B`
+    /// symmetric positive definite, half-bandwidth at most this one's): the number
+    /// of negative pivots of the `LDLᵀ` factorization of `A − θB` without
+    /// interchanges (Sylvester's law of inertia), `O(n kd²)`. A pivot that vanishes
+    /// exactly is replaced by `−ε` times its row's scale (counted below `θ`, as a
+    /// perturbation of `θ` by rounding would). `None` if a pivot is not finite.
+    pub fn count_below(&self, b: &SymBanded, theta: f64) -> Option<usize> {
+        let mut a = self.clone();
+        a.add_scaled(-theta, b);
+        let (n, kd) = (self.n, self.kd);
+        let w = kd + 1;
+        // l[j * w] holds the pivot d_j, l[j * w + (i − j)] the multiplier L_ij
+        // (column storage, as in `cholesky`).
+        let mut l = a.band;
+        let mut below = 0;
+        for j in 0..n {
+            let mut d = l[j * w];
+            let scale: f64 = l[j * w..(j + 1) * w].iter().map(|x| x.abs()).sum();
+            for k in j.saturating_sub(kd)..j {
+                let ljk = l[k * w + (j - k)];
+                d -= ljk * ljk * l[k * w];
+            }
+            if !d.is_finite() {
+                return None;
+            }
+            if d == 0.0 {
+                d = -f64::EPSILON * scale.max(f64::MIN_POSITIVE);
+            }
+            if d < 0.0 {
+                below += 1;
+            }
+            l[j * w] = d;
+            for i in j + 1..(j + w).min(n) {
+                let mut s = l[j * w + (i - j)];
+                for k in i.saturating_sub(kd)..j {
+                    s -= l[k * w + (i - k)] * l[k * w + (j - k)] * l[k * w];
+                }
+                l[j * w + (i - j)] = s / d;
+            }
+        }
+        Some(below)
+    }
+
+    /// The banded LU factorization with partial pivoting of this matrix (which may
+    /// be indefinite), `O(n kd²)`: the factor's upper band grows to `2 kd` (as in
+    /// LAPACK's `dgbtrf`). `None` if a pivot column vanishes (the matrix is
+    /// singular) or an entry is not finite.
+    pub fn lu(&self) -> Option<BandLu> {
+        let (n, kd) = (self.n, self.kd);
+        // Row i of the work array holds columns i − kd ..= i + 2 kd.
+        let w = 3 * kd + 1;
+        let at = |i: usize, j: usize| i * w + (j + kd - i);
+        let mut work = vec![0.0; n * w];
+        for i in 0..n {
+            for j in i.saturating_sub(kd)..(i + kd + 1).min(n) {
+                work[at(i, j)] = self.get(i, j);
+            }
+        }
+        let mut lower = vec![0.0; n * kd];
+        let mut piv = vec![0; n];
+        for j in 0..n {
+            let last = (j + kd).min(n - 1);
+            let right = (j + 2 * kd).min(n - 1);
+            let r = (j..=last)
+                .max_by(|&a, &b| work[at(a, j)].abs().total_cmp(&work[at(b, j)].abs()))
+                .expect("a nonempty range");
+            let pivot = work[at(r, j)];
+            if pivot == 0.0 || !pivot.is_finite() {
+                return None;
+            }
+            piv[j] = r;
+            if r != j {
+                for c in j..=right {
+                    work.swap(at(j, c), at(r, c));
+                }
+            }
+            for i in j + 1..=last {
+                let f = work[at(i, j)] / pivot;
+                lower[j * kd + (i - j - 1)] = f;
+                for c in j + 1..=right {
+                    work[at(i, c)] -= f * work[at(j, c)];
+                }
+            }
+        }
+        let upper = (0..n)
+            .flat_map(|i| (0..=2 * kd).map(move |d| (i, i + d)))
+            .map(|(i, c)| if c < n { work[at(i, c)] } else { 0.0 })
+            .collect();
+        Some(BandLu {
+            n,
+            kd,
+            upper,
+            lower,
+            piv,
+        })
+    }
+}
+
+/// The banded LU factors of a [`SymBanded`] with partial pivoting: row
+/// interchanges `piv`, the multipliers `lower` (`kd` per column) and the upper
+/// factor `U` with half-bandwidth `2 kd` (`upper[i * (2kd + 1) + (j − i)]`).
+#[derive(Clone, Debug)]
+pub struct BandLu {
+    n: usize,
+    kd: usize,
+    upper: Vec<f64>,
+    lower: Vec<f64>,
+    piv: Vec<usize>,
+}
+
+impl BandLu {
+    /// Solves `A x = b`.
+    pub fn solve(&self, b: &[f64]) -> Vec<f64> {
+        let (n, kd) = (self.n, self.kd);
+        let mut y = b.to_vec();
+        for j in 0..n {
+            y.swap(j, self.piv[j]);
+            for i in j + 1..(j + kd + 1).min(n) {
+                y[i] -= self.lower[j * kd + (i - j - 1)] * y[j];
+            }
+        }
+        let w = 2 * kd + 1;
+        for i in (0..n).rev() {
+            let row = &self.upper[i * w..(i + 1) * w];
+            let mut s = y[i];
+            for d in 1..w.min(n - i) {
+                s -= row[d] * y[i + d];
+            }
+            y[i] = s / row[0];
+        }
+        y
+    }
 }
 
 /// A banded Cholesky factor `L` of a symmetric positive definite [`SymBanded`].
@@ -320,5 +453,70 @@ mod tests {
         let mut a = example(8, 2);
         a.add_diagonal(-100.0);
         assert!(a.cholesky().is_none());
+    }
+
+    /// A symmetric banded matrix with spread-out eigenvalues of both signs.
+    fn indefinite(n: usize, kd: usize) -> SymBanded {
+        let mut a = SymBanded::zeros(n, kd);
+        for i in 0..n {
+            let d = (i as f64 - 0.4 * n as f64) * (1.0 + 10.0 * (i % 2) as f64);
+            a.add(i, i, d);
+            for k in 1..=kd {
+                if i + k < n {
+                    a.add(i, i + k, (0.7 * (i * k) as f64 + 0.5).sin());
+                }
+            }
+        }
+        a
+    }
+
+    /// The eigenvalues of `A v = λ B v`, ascending (dense, for the tests).
+    fn eigenvalues(a: &SymBanded, b: &SymBanded) -> Vec<f64> {
+        let l = b.to_dense().cholesky().unwrap().l();
+        let li = l.try_inverse().unwrap();
+        let c = &li * a.to_dense() * li.transpose();
+        let mut e: Vec<f64> = ((&c + c.transpose()) * 0.5)
+            .symmetric_eigen()
+            .eigenvalues
+            .iter()
+            .cloned()
+            .collect();
+        e.sort_by(f64::total_cmp);
+        e
+    }
+
+    #[test]
+    fn the_inertia_counts_the_eigenvalues_below_a_shift() {
+        let (a, b) = (indefinite(23, 4), example(23, 2));
+        let e = eigenvalues(&a, &b);
+        assert!(e[0] < 0.0 && e[22] > 0.0);
+        // shifts between the eigenvalues and beyond them
+        let mut shifts = vec![e[0] - 1.0, e[22] + 1.0];
+        shifts.extend(e.windows(2).map(|w| 0.5 * (w[0] + w[1])));
+        for theta in shifts {
+            let expect = e.iter().filter(|&&x| x < theta).count();
+            assert_eq!(a.count_below(&b, theta), Some(expect), "θ = {theta}");
+        }
+    }
+
+    #[test]
+    fn lu_solves_indefinite_systems_that_need_interchanges() {
+        for (n, kd) in [(1, 0), (9, 1), (23, 4), (30, 7)] {
+            let mut a = indefinite(n, kd);
+            // a zero on the diagonal: no factorization without interchanges
+            a.add(0, 0, -a.get(0, 0));
+            let x: Vec<f64> = (0..n).map(|i| (1.3 * i as f64).cos()).collect();
+            if n == 1 {
+                assert!(a.lu().is_none(), "the zero matrix is singular");
+                continue;
+            }
+            let back = a.lu().expect("nonsingular").solve(&a.mul_vec(&x));
+            let err = back
+                .iter()
+                .zip(&x)
+                .map(|(p, q)| (p - q).abs())
+                .fold(0.0, f64::max);
+            assert!(err < 1e-10, "n = {n}, kd = {kd}: {err}");
+        }
     }
 }

@@ -28,5 +28,6 @@ pub mod report;
 pub mod samples;
 pub mod scene;
 pub mod shapefile;
+pub mod slicing;
 pub mod strain;
 pub mod transition;

@@ -12,6 +12,7 @@ pub mod precondition;
 pub mod profile;
 pub mod refine;
 pub mod saddle;
+pub mod saddle_free;
 pub mod stop;
 
 use crate::error::{Error, Result};

@@ -28,12 +28,13 @@
 //!   constant to tune.
 //!
 //! Each iteration costs one energy (a gradient at the climbing image) per image
-//! for the trust test, and one energy, gradient and Hessian per image with a dense
-//! generalized eigendecomposition of `H v = λ M v` (`O(dim³)`), images in parallel.
+//! for the trust test, and one energy, gradient and Hessian per image with the
+//! banded `P` ([`SaddleFree`]: spectrum slicing of the negative modes, `O(dim kd²)`
+//! per factorization), images in parallel.
 
 use super::forces::{axpy, tangent_at};
 use super::metric::Metric;
-use super::precondition::{MetricBasis, Spectrum};
+use super::saddle_free::SaddleFree;
 use super::stop::{falling, least_force, Stop};
 use super::{band_energies, spacing_ratio, Band, BandObserver, HistoryRow, NebSettings};
 use crate::banded::SymBanded;
@@ -121,18 +122,16 @@ fn model_error(e0: f64, g0: &[f64], h0: &SymBanded, d: &[f64], e: f64) -> f64 {
 /// maximum where the curvature is negative, else `slope/(curvature + shift)`
 /// uphill; the `P`-Newton step on the rest.
 fn climbing_step(
-    spectrum: &Spectrum,
+    spectrum: &SaddleFree,
     shift: f64,
     metric: &dyn Metric,
     grad: &[f64],
     tau: &[f64],
     radius: f64,
 ) -> Vec<f64> {
-    let (v, lambda) = spectrum.lowest();
-    let (e, curvature) = if lambda < 0.0 {
-        (v, lambda)
-    } else {
-        (tau.to_vec(), spectrum.curvature(tau))
+    let (e, curvature) = match spectrum.lowest_negative() {
+        Some((v, lambda)) => (v.to_vec(), lambda),
+        None => (tau.to_vec(), spectrum.curvature(tau)),
     };
     let slope = dot(grad, &e);
     let a = if curvature < 0.0 {
@@ -257,7 +256,7 @@ fn settled(history: &[HistoryRow], highest: f64) -> bool {
 fn step<L: Landscape + ?Sized>(
     landscape: &L,
     metric: &dyn Metric,
-    basis: &MetricBasis,
+    m_banded: &SymBanded,
     shift: f64,
     images: &[Vec<f64>],
     points: &mut [Point],
@@ -268,7 +267,7 @@ fn step<L: Landscape + ?Sized>(
     let m = images.len();
     let (taus, dist, climb_force) = (&forces.taus, &forces.dist, forces.climb_force);
     // The local models, in parallel.
-    let spectra: Vec<Spectrum> = (1..m - 1)
+    let spectra: Vec<SaddleFree> = (1..m - 1)
         .into_par_iter()
         .map(|i| {
             let stiffness = if climber == Some(i) {
@@ -276,12 +275,10 @@ fn step<L: Landscape + ?Sized>(
             } else {
                 dot(&points[i - 1].1, &taus[i - 1]).abs() / dist[i - 1].min(dist[i])
             };
-            let h = &points[i - 1].2;
-            h.is_finite()
-                .then(|| Spectrum::new(h, basis, shift + stiffness))
+            SaddleFree::new(&points[i - 1].2, m_banded, shift + stiffness)
         })
         .collect::<Option<_>>()
-        .ok_or_else(|| Error::Numerics("the Hessian of an image has non-finite entries: the band cannot take a Newton step".into()))?;
+        .ok_or_else(|| Error::Numerics("the Hessian of an image has non-finite entries (or its negative modes could not be bracketed): the band cannot take a Newton step".into()))?;
     let cap = |d: Vec<f64>, r: f64| {
         let n = metric.norm(&d);
         if n > r {
@@ -415,8 +412,7 @@ pub fn run<L: Landscape + ?Sized>(
         ));
     }
     let dim = landscape.dim();
-    let basis = MetricBasis::new(metric, dim)
-        .ok_or_else(|| Error::Numerics("the band metric is not positive definite".into()))?;
+    let m_banded = metric.banded(dim);
     let mut images = start;
     let ends = [&images[0], &images[m - 1]]
         .map(|x| landscape.gradient(x))
@@ -489,7 +485,7 @@ pub fn run<L: Landscape + ?Sized>(
         images = step(
             landscape,
             metric,
-            &basis,
+            &m_banded,
             shift,
             &images,
             &mut points,

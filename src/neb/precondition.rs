@@ -5,9 +5,9 @@
 
 use super::forces::ImageForce;
 use super::metric::Metric;
+use super::saddle_free::SaddleFree;
 use crate::banded::SymBanded;
 use crate::error::{Error, Result};
-use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 
 /// The landscape's exact Hessian at a point, `None` outside its domain.
@@ -103,10 +103,9 @@ impl Preconditioner for Fixed<'_> {
 }
 
 /// Each image's own Hessian `H`, made positive definite by taking the magnitudes of
-/// its eigenvalues in the band's metric and adding a shift `μ`: with `H v = λ M v`,
-/// `VᵀMV = I`, the matrix is `P = M V (|Λ| + μ) Vᵀ M` (the "saddle-free Newton"
-/// matrix of Dauphin et al. 2014, with a Levenberg–Marquardt shift so that soft
-/// modes take gradient steps of at most `1/μ`).
+/// its eigenvalues in the band's metric and adding a shift `μ`: `P = |H| + μM`
+/// ([`SaddleFree`], banded), so that soft modes take gradient steps of at most
+/// `1/μ`.
 ///
 /// An image's direction is the step `d` that minimizes the local model
 /// `½ dᵀP d + ∇E·d` among the steps that move it by `a` along the tangent,
@@ -123,110 +122,26 @@ impl Preconditioner for Fixed<'_> {
 /// `refresh` iterations, in parallel over the images.
 struct Local<'a> {
     metric: &'a dyn Metric,
-    basis: Option<MetricBasis>,
+    /// The metric in banded storage.
+    m: SymBanded,
     shift: f64,
     refresh: usize,
-    /// The iteration the spectra are of, and the spectra of the movable images.
-    spectra: Option<(usize, Vec<Spectrum>)>,
-}
-
-/// The metric `M` as a dense matrix with the inverse `L⁻¹` of its Cholesky factor,
-/// computed once per band: every [`Spectrum`] of the band reuses them.
-pub(super) struct MetricBasis {
-    m: DMatrix<f64>,
-    linv: DMatrix<f64>,
-}
-
-impl MetricBasis {
-    /// The basis of `metric` on `dim` coordinates (`None` if `M` is not positive
-    /// definite).
-    pub(super) fn new(metric: &dyn Metric, dim: usize) -> Option<Self> {
-        let m = metric.matrix(dim);
-        let linv = m.clone().cholesky()?.l().try_inverse()?;
-        Some(MetricBasis { m, linv })
-    }
-}
-
-/// An image's Hessian in the metric's eigenbasis.
-pub(super) struct Spectrum {
-    /// The eigenvectors `V`, `Vᵀ M V = I`, and `M V`.
-    v: DMatrix<f64>,
-    mv: DMatrix<f64>,
-    /// The eigenvalues `λ` and the preconditioner's `|λ| + μ`.
-    lambda: DVector<f64>,
-    magnitude: DVector<f64>,
-}
-
-impl Spectrum {
-    /// The spectrum of `h` in the metric of `basis`, with shift `shift`.
-    pub(super) fn new(h: &SymBanded, basis: &MetricBasis, shift: f64) -> Self {
-        let linv = &basis.linv;
-        let a = linv * h.to_dense() * linv.transpose();
-        let eig = ((&a + a.transpose()) * 0.5).symmetric_eigen();
-        let v = linv.transpose() * eig.eigenvectors;
-        Spectrum {
-            mv: &basis.m * &v,
-            v,
-            magnitude: eig.eigenvalues.map(|x| x.abs() + shift),
-            lambda: eig.eigenvalues,
-        }
-    }
-
-    /// The coordinates `Vᵀ M a` of a vector `a`.
-    fn coordinates(&self, a: &[f64]) -> DVector<f64> {
-        self.mv.tr_mul(&DVector::from_column_slice(a))
-    }
-
-    /// `P⁻¹ c` for a covector `c`.
-    pub(super) fn solve(&self, c: &[f64]) -> DVector<f64> {
-        let coords = self.v.tr_mul(&DVector::from_column_slice(c));
-        &self.v * coords.component_div(&self.magnitude)
-    }
-
-    /// `aᵀ P b`.
-    pub(super) fn dot(&self, a: &[f64], b: &[f64]) -> f64 {
-        self.coordinates(a)
-            .component_mul(&self.coordinates(b))
-            .dot(&self.magnitude)
-    }
-
-    /// The step `d` minimizing `½ dᵀP d + ∇E·d` (gradient `grad`) among the steps
-    /// with `τᵀM d = along` (`m_tau = Mτ`): `d = u + w (a − τᵀM u)/(τᵀM w)`,
-    /// `u = −P⁻¹∇E`, `w = P⁻¹ M τ`.
-    pub(super) fn constrained_step(&self, grad: &[f64], m_tau: &[f64], along: f64) -> Vec<f64> {
-        let minus_grad: Vec<f64> = grad.iter().map(|g| -g).collect();
-        let u = self.solve(&minus_grad);
-        let m_tau = DVector::from_column_slice(m_tau);
-        let w = self.solve(m_tau.as_slice());
-        let c = (along - m_tau.dot(&u)) / m_tau.dot(&w);
-        (u + w * c).as_slice().to_vec()
-    }
-
-    /// The lowest eigenpair `(v, λ)` (`vᵀMv = 1`).
-    pub(super) fn lowest(&self) -> (Vec<f64>, f64) {
-        let k = self.lambda.imin();
-        (self.v.column(k).iter().cloned().collect(), self.lambda[k])
-    }
-
-    /// `τᵀ H τ`.
-    pub(super) fn curvature(&self, tau: &[f64]) -> f64 {
-        let c = self.coordinates(tau);
-        c.component_mul(&c).dot(&self.lambda)
-    }
+    /// The iteration the matrices are of, and those of the movable images.
+    spectra: Option<(usize, Vec<SaddleFree>)>,
 }
 
 impl<'a> Local<'a> {
     fn new(metric: &'a dyn Metric, dim: usize, shift: f64, refresh: usize) -> Self {
         Local {
             metric,
-            basis: MetricBasis::new(metric, dim),
+            m: metric.banded(dim),
             shift,
             refresh: refresh.max(1),
             spectra: None,
         }
     }
 
-    fn spectrum(&self, i: usize) -> &Spectrum {
+    fn spectrum(&self, i: usize) -> &SaddleFree {
         &self.spectra.as_ref().expect("prepared before use").1[i]
     }
 }
@@ -243,18 +158,10 @@ impl Preconditioner for Local<'_> {
                 return Ok(());
             }
         }
-        let shift = self.shift;
-        let basis = self
-            .basis
-            .as_ref()
-            .ok_or_else(|| Error::Numerics("the band metric is not positive definite".into()))?;
+        let (shift, m) = (self.shift, &self.m);
         let spectra = images
             .par_iter()
-            .map(|x| {
-                hessian(x)
-                    .filter(SymBanded::is_finite)
-                    .map(|h| Spectrum::new(&h, basis, shift))
-            })
+            .map(|x| hessian(x).and_then(|h| SaddleFree::new(&h, m, shift)))
             .collect::<Option<Vec<_>>>()
             .ok_or_else(|| {
                 Error::Numerics(

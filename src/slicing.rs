@@ -1,0 +1,288 @@
+//! The negative part of the spectrum of a banded symmetric pencil `H v = λ M v`
+//! (`M` positive definite) by spectrum slicing, without forming a dense matrix:
+//! Sylvester inertia counts ([`SymBanded::count_below`]) bracket every negative
+//! eigenvalue by bisection, inverse iteration with the banded LU factor of
+//! `H − θM` at each bracket's midpoint gives its eigenvector (a block of them for a
+//! cluster, Rayleigh quotient iteration for an isolated one), and a Rayleigh–Ritz
+//! step on the vectors found cleans them up. Every factorization costs
+//! `O(dim · kd²)`; there are about `log₂(|λ_min| / resolution) + 10 k` of them for
+//! `k` negative eigenvalues.
+
+use crate::banded::{BandLu, SymBanded};
+use crate::landscape::dot;
+use nalgebra::DMatrix;
+
+/// Relative width (of `resolution + |λ|`) to which an isolated eigenvalue is
+/// bracketed before inverse iteration.
+const ISOLATED: f64 = 1e-2;
+
+/// Relative width below which a bracket holding several eigenvalues is treated as
+/// one cluster (a block of inverse iteration).
+const CLUSTER: f64 = 1e-12;
+
+/// Inverse-iteration steps per shift.
+const STEPS: usize = 2;
+
+/// Shifts (factorizations) per isolated eigenvalue at most: the midpoint, then
+/// Rayleigh quotients.
+const MAX_SHIFTS: usize = 4;
+
+/// Relative residual `‖Hv − ρMv‖ / (‖Mv‖ (|ρ| + resolution))` at which the
+/// Rayleigh quotient iteration of an isolated eigenvalue stops.
+const RESIDUAL: f64 = 1e-11;
+
+/// The LU factor of `H − θM`, with `θ` moved by a quarter of `width` (the
+/// bracket's) where it is exactly an eigenvalue.
+fn factor(h: &SymBanded, m: &SymBanded, mut theta: f64, width: f64) -> BandLu {
+    loop {
+        let mut shifted = h.clone();
+        shifted.add_scaled(-theta, m);
+        match shifted.lu() {
+            Some(lu) => return lu,
+            None => theta += 0.25 * width.max(f64::EPSILON * theta.abs()),
+        }
+    }
+}
+
+/// One eigenpair of the pencil: `H v = λ M v`, `vᵀ M v = 1`.
+#[derive(Clone, Debug)]
+pub struct Mode {
+    pub lambda: f64,
+    pub v: Vec<f64>,
+}
+
+/// Every eigenpair of `H v = λ M v` with `λ < 0`, ascending, M-orthonormal.
+/// `resolution` (> 0, units of `λ`) is the scale below which eigenvalue errors do
+/// not matter to the caller: brackets are narrowed to `1e-2 (resolution + |λ|)`
+/// before inverse iteration.
+/// `None` if `H` or `M` has non-finite entries or no bracket is found.
+pub fn negative_modes(h: &SymBanded, m: &SymBanded, resolution: f64) -> Option<Vec<Mode>> {
+    assert!(resolution > 0.0, "negative_modes: resolution must be > 0");
+    // a shift whose factorization breaks down (a pivot overflows) is moved by
+    // 1e-9 of the scale: the count is that of a point just as good
+    let count = |theta: f64| {
+        h.count_below(m, theta)
+            .or_else(|| h.count_below(m, theta + 1e-9 * (theta.abs() + resolution)))
+    };
+    let k = count(0.0)?;
+    if k == 0 {
+        return Some(vec![]);
+    }
+    let mut lo = -resolution;
+    while count(lo)? > 0 {
+        lo *= 4.0;
+        if !lo.is_finite() {
+            return None;
+        }
+    }
+    // Brackets (a, b] with the counts below a and b, split until each holds one
+    // eigenvalue to ISOLATED or a cluster to CLUSTER.
+    let mut open: Vec<(f64, f64, usize, usize)> = vec![(lo, 0.0, 0, k)];
+    let mut brackets = vec![];
+    while let Some((a, b, ca, cb)) = open.pop() {
+        if cb == ca {
+            continue;
+        }
+        let scale = resolution + a.abs().max(b.abs());
+        let width = b - a;
+        let mid = 0.5 * (a + b);
+        if (cb - ca == 1 && width <= ISOLATED * scale)
+            || width <= CLUSTER * scale
+            || mid <= a
+            || mid >= b
+        {
+            brackets.push((a, b, cb - ca));
+            continue;
+        }
+        let cm = count(mid)?;
+        open.push((mid, b, cm, cb));
+        open.push((a, mid, ca, cm));
+    }
+    let norm_m = |x: &[f64]| dot(x, &m.mul_vec(x)).max(0.0).sqrt();
+    let dim = h.n();
+    let mut vectors: Vec<Vec<f64>> = vec![];
+    for (a, b, size) in brackets {
+        let first = vectors.len();
+        vectors.extend((0..size).map(|j| start_vector(dim, first + j)));
+        // Inverse iteration from the bracket's midpoint; for an isolated
+        // eigenvalue the shift then moves to the Rayleigh quotient while that stays
+        // in the bracket (Rayleigh quotient iteration, cubic near the eigenvalue).
+        let mut theta = 0.5 * (a + b);
+        for _ in 0..MAX_SHIFTS {
+            let lu = factor(h, m, theta, b - a);
+            for _ in 0..STEPS {
+                for v in &mut vectors[first..] {
+                    *v = lu.solve(&m.mul_vec(v));
+                }
+                orthonormalize(&mut vectors, first, &norm_m, m)?;
+            }
+            if size > 1 {
+                break;
+            }
+            let v = &vectors[first];
+            let (hv, mv) = (h.mul_vec(v), m.mul_vec(v));
+            let rho = dot(v, &hv);
+            let residual: f64 = hv.iter().zip(&mv).map(|(x, y)| (x - rho * y).powi(2)).sum();
+            if residual.sqrt() <= RESIDUAL * dot(&mv, &mv).sqrt() * (rho.abs() + resolution) {
+                break;
+            }
+            if rho > a && rho <= b {
+                theta = rho;
+            }
+        }
+    }
+    rayleigh_ritz(h, m, &vectors)
+}
+
+/// A deterministic start vector, different for each index (a low-discrepancy
+/// sequence), so that it is not orthogonal to any fixed mode in practice.
+fn start_vector(dim: usize, index: usize) -> Vec<f64> {
+    let golden = 0.618_033_988_749_894_9;
+    (0..dim)
+        .map(|i| ((i + 1) as f64 * golden * (index + 1) as f64 + 0.1 * index as f64).fract() - 0.5)
+        .collect()
+}
+
+/// Modified Gram–Schmidt in `M` of `vectors[first..]` against all earlier ones and
+/// each other; `None` if a vector vanishes (it lay in the span of the others).
+fn orthonormalize(
+    vectors: &mut [Vec<f64>],
+    first: usize,
+    norm_m: &dyn Fn(&[f64]) -> f64,
+    m: &SymBanded,
+) -> Option<()> {
+    for j in first..vectors.len() {
+        let (done, rest) = vectors.split_at_mut(j);
+        let v = &mut rest[0];
+        for _ in 0..2 {
+            for u in done.iter() {
+                let c = dot(&m.mul_vec(u), v);
+                v.iter_mut().zip(u).for_each(|(x, y)| *x -= c * y);
+            }
+        }
+        let n = norm_m(v);
+        if !(n > 0.0) || !n.is_finite() {
+            return None;
+        }
+        v.iter_mut().for_each(|x| *x /= n);
+    }
+    Some(())
+}
+
+/// The Ritz pairs of `H v = λ M v` on the span of `vectors` (M-orthonormal), those
+/// with `λ < 0`, ascending.
+fn rayleigh_ritz(h: &SymBanded, m: &SymBanded, vectors: &[Vec<f64>]) -> Option<Vec<Mode>> {
+    let k = vectors.len();
+    let hv: Vec<Vec<f64>> = vectors.iter().map(|v| h.mul_vec(v)).collect();
+    let mv: Vec<Vec<f64>> = vectors.iter().map(|v| m.mul_vec(v)).collect();
+    let hk = DMatrix::from_fn(k, k, |i, j| {
+        0.5 * (dot(&vectors[i], &hv[j]) + dot(&vectors[j], &hv[i]))
+    });
+    let mk = DMatrix::from_fn(k, k, |i, j| {
+        0.5 * (dot(&vectors[i], &mv[j]) + dot(&vectors[j], &mv[i]))
+    });
+    let linv = mk.cholesky()?.l().try_inverse()?;
+    let c = &linv * hk * linv.transpose();
+    let eig = ((&c + c.transpose()) * 0.5).symmetric_eigen();
+    let y = linv.transpose() * eig.eigenvectors;
+    let mut modes: Vec<Mode> = (0..k)
+        .filter(|&i| eig.eigenvalues[i] < 0.0)
+        .map(|i| {
+            let mut v = vec![0.0; h.n()];
+            for (j, u) in vectors.iter().enumerate() {
+                v.iter_mut().zip(u).for_each(|(x, b)| *x += y[(j, i)] * b);
+            }
+            Mode {
+                lambda: eig.eigenvalues[i],
+                v,
+            }
+        })
+        .collect();
+    modes.sort_by(|a, b| a.lambda.total_cmp(&b.lambda));
+    Some(modes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A tridiagonal SPD metric of dimension `n`.
+    fn metric(n: usize) -> SymBanded {
+        let mut m = SymBanded::zeros(n, 1);
+        for i in 0..n {
+            m.add(i, i, 2.0 + 0.1 * i as f64);
+            if i + 1 < n {
+                m.add(i, i + 1, 0.5);
+            }
+        }
+        m
+    }
+
+    /// `M V diag(λ) Vᵀ M` restricted to the band `kd`, plus `M`-weighted noise
+    /// inside the band: a banded pencil with eigenvalues near the prescribed ones.
+    fn pencil(n: usize, kd: usize, lambdas: &[f64]) -> SymBanded {
+        let mut h = SymBanded::zeros(n, kd);
+        for i in 0..n {
+            h.add(i, i, lambdas[i % lambdas.len()] * (1.0 + 0.01 * i as f64));
+            for d in 1..=kd {
+                if i + d < n {
+                    h.add(i, i + d, 0.3 * ((i + 2 * d) as f64).sin());
+                }
+            }
+        }
+        h
+    }
+
+    /// The dense eigenpairs of the pencil, ascending.
+    fn dense(h: &SymBanded, m: &SymBanded) -> (Vec<f64>, DMatrix<f64>) {
+        let l = m.to_dense().cholesky().unwrap().l();
+        let li = l.try_inverse().unwrap();
+        let c = &li * h.to_dense() * li.transpose();
+        let eig = ((&c + c.transpose()) * 0.5).symmetric_eigen();
+        let v = li.transpose() * eig.eigenvectors;
+        let mut order: Vec<usize> = (0..h.n()).collect();
+        order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+        let values = order.iter().map(|&i| eig.eigenvalues[i]).collect();
+        let vectors = DMatrix::from_fn(h.n(), h.n(), |r, c| v[(r, order[c])]);
+        (values, vectors)
+    }
+
+    #[test]
+    fn the_negative_modes_agree_with_the_dense_decomposition() {
+        let n = 40;
+        let m = metric(n);
+        // none; one; several spread over eleven decades, with a near pair
+        for lambdas in [
+            vec![3.0, 50.0, 7.0],
+            vec![-2.0, 40.0, 40.0, 3.0, 9.0, 17.0, 6.0, 12.0],
+            vec![-1e7, 5.0, -3.0, 2e3, -2.9, 1e2, -1e-4, 40.0, 8.0, 300.0],
+        ] {
+            let h = pencil(n, 3, &lambdas);
+            let (values, vectors) = dense(&h, &m);
+            let expect = values.iter().filter(|&&x| x < 0.0).count();
+            let modes = negative_modes(&h, &m, 1.0).unwrap();
+            assert_eq!(modes.len(), expect, "{lambdas:?}");
+            for (i, mode) in modes.iter().enumerate() {
+                let scale = 1.0 + values[i].abs();
+                assert!(
+                    (mode.lambda - values[i]).abs() < 1e-9 * scale,
+                    "{} vs {}",
+                    mode.lambda,
+                    values[i]
+                );
+                // the residual H v − λ M v and the normalization
+                let (hv, mv) = (h.mul_vec(&mode.v), m.mul_vec(&mode.v));
+                let r = hv
+                    .iter()
+                    .zip(&mv)
+                    .map(|(a, b)| (a - mode.lambda * b).abs())
+                    .fold(0.0, f64::max);
+                assert!(r < 1e-8 * scale, "residual {r} at λ = {}", mode.lambda);
+                assert!((dot(&mode.v, &mv) - 1.0).abs() < 1e-12);
+                // the same line as the dense eigenvector
+                let u: Vec<f64> = vectors.column(i).iter().cloned().collect();
+                assert!(dot(&u, &m.mul_vec(&mode.v)).abs() > 1.0 - 1e-8);
+            }
+        }
+    }
+}
