@@ -17,6 +17,10 @@ Draws to one PNG (default: FILE with a .png suffix):
     one common scale, every fourth strip of faces along u darkened so that the
     rods' twist shows; each titled with its index and energy.
 
+  * for a path through intermediate minima (group `chain` with more than one
+    segment), the intermediate minima (diamonds) and the saddle of every segment
+    (small stars, labelled with its forward / backward barriers).
+
 `climbing_image` and `image_max_index` index all images, endpoints included
 (the same index as the `path` datasets and the `images/NNN` groups).
 
@@ -90,6 +94,25 @@ def choose_images(n_total, highest, count=MAX_SHAPES):
     return picks
 
 
+def plot_chain(ax, f, s, de):
+    """A path through intermediate minima (group `chain` with more than one
+    segment): the intermediate minima (diamonds) and every segment's saddle (small
+    stars) with its forward/backward barriers, on the profile `de` against `s`."""
+    chain = f.get("chain")
+    if chain is None or int(chain.attrs.get("segments", 1)) < 2:
+        return
+    minima = chain["minimum_images"][()].astype(int)[1:-1]
+    saddles = chain["saddle_images"][()].astype(int)
+    fwd, bwd = chain["forward_barriers"][()], chain["backward_barriers"][()]
+    ax.plot(s[minima], de[minima], "D", color="tab:green", mec="black", ms=9, zorder=4,
+            label="intermediate minima")
+    ax.plot(s[saddles], de[saddles], "*", color="gold", mec="black", ms=12, zorder=4,
+            label="saddle of each segment (barriers forward/backward)")
+    for k, j in enumerate(saddles):
+        ax.annotate(f"{fwd[k]:.3g} / {bwd[k]:.3g}", (s[j], de[j]), textcoords="offset points",
+                    xytext=(0, 12), ha="center", fontsize="x-small", color="darkgoldenrod")
+
+
 def plot_profile(ax, f):
     """Energy against arclength: images, interpolated profile, saddle, barriers."""
     s_ds, e_ds = f["path/arclength"], f["path/energy"]
@@ -109,6 +132,8 @@ def plot_profile(ax, f):
     if climber is not None:
         ax.plot(s[climber], e[climber] - e0, "o", mfc="none", mec="tab:red", mew=2.2, ms=14,
                 label=f"climbing image {climber}")
+
+    plot_chain(ax, f, s, e - e0)
 
     fwd, bwd = attr(f, "forward_barrier"), attr(f, "backward_barrier")
     s_sad, e_sad = attr(f, "saddle_arclength"), attr(f, "saddle_energy")

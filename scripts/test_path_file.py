@@ -223,7 +223,80 @@ def test_neb_exit_code(neb_run):
 
 def test_format(pf):
     assert pf.attrs["format"] == "pellicle-path"
-    assert pf.attrs["format_version"] == 1
+    assert pf.attrs["format_version"] in (1, 2)  # the synthetic file is version 1
+
+
+def test_single_band_chain_group(neb_run):
+    """A band without intermediate minima is a chain of one segment: its minima are
+    the endpoints, its saddle the file's saddle."""
+    run, out = neb_run
+    assert run.returncode == 0, run.stderr
+    with h5py.File(out, "r") as f:
+        assert f.attrs["format_version"] == 2
+        c = f["chain"]
+        n = len(f["path/energy"])
+        assert c.attrs["segments"] == 1 and c.attrs["split_iterations"] == 0
+        assert c["minimum_images"][()].tolist() == [0, n - 1]
+        assert c["saddle_images"][()].tolist() == [f["saddle"].attrs["image"]]
+        assert c["saddle_energies"][0] == f["saddle"].attrs["energy"]
+        assert c["forward_barriers"][0] == pytest.approx(f.attrs["forward_barrier"], rel=1e-12)
+        assert c["backward_barriers"][0] == pytest.approx(f.attrs["backward_barrier"], rel=1e-12)
+        minima = [k for k in range(n) if f[f"images/{k:03d}"].attrs["is_minimum"]]
+        assert minima == [0, n - 1]
+
+
+@pytest.fixture(scope="module")
+def chain_file(tmp_path_factory):
+    """The path file of configs/chiral-1-1-100-chain.toml: a band through an
+    intermediate minimum (or skip without the binary)."""
+    reason = neb_unavailable()
+    if reason:
+        pytest.skip(reason)
+    out = tmp_path_factory.mktemp("chain") / "chain.h5"
+    run = subprocess.run(
+        [binary_path(), "neb", REPO / "configs" / "chiral-1-1-100-chain.toml", "-o", out],
+        cwd=REPO, capture_output=True, text=True, timeout=3600,
+    )
+    assert run.returncode == 0, f"pellicle neb failed:\n{run.stdout}\n{run.stderr}"
+    assert "intermediate minima" in run.stdout
+    return out
+
+
+def test_chain_of_minima_and_saddles(chain_file):
+    """Two segments: minimum, saddle, minimum, saddle, minimum along the joined band;
+    each barrier is its saddle's energy minus its minima's; the intermediate minimum is
+    an image marked `is_minimum`, below its neighbours and both endpoints."""
+    with h5py.File(chain_file, "r") as f:
+        c = f["chain"]
+        e = f["path/energy"][()]
+        assert c.attrs["segments"] == 2 and c.attrs["split_iterations"] > 0
+        mins = c["minimum_images"][()].astype(int)
+        sads = c["saddle_images"][()].astype(int)
+        assert mins[0] == 0 and mins[-1] == len(e) - 1
+        assert mins[0] < sads[0] < mins[1] < sads[1] < mins[2]
+        assert np.allclose(c["minimum_energies"][()], e[mins], rtol=1e-12)
+        assert np.allclose(c["saddle_energies"][()], e[sads], rtol=1e-12)
+        fwd, bwd = c["forward_barriers"][()], c["backward_barriers"][()]
+        assert np.allclose(fwd, e[sads] - e[mins[:-1]], rtol=1e-12)
+        assert np.allclose(bwd, e[sads] - e[mins[1:]], rtol=1e-12)
+        assert np.all(fwd > 0) and np.all(bwd > 0)
+        assert c["first_order"][()].tolist() == [1.0, 1.0]
+        assert c["converged"][()].tolist() == [1.0, 1.0]
+        m = mins[1]
+        assert e[m] < min(e[m - 1], e[m + 1], e[0], e[-1])
+        flags = [bool(f[f"images/{k:03d}"].attrs["is_minimum"]) for k in range(len(e))]
+        assert [k for k, x in enumerate(flags) if x] == mins.tolist()
+        assert "solver" in f[f"images/{m:03d}"]
+        # the file's barrier is the highest saddle's
+        top = c["saddle_energies"][()].max()
+        assert f.attrs["forward_barrier"] == pytest.approx(top - e[0], rel=1e-12)
+
+
+def test_plot_draws_a_chain(chain_file, tmp_path):
+    out = tmp_path / "chain.png"
+    run = run_plot(chain_file, "-o", out)
+    assert run.returncode == 0, run.stderr
+    assert out.read_bytes()[:8] == PNG_MAGIC
 
 
 def test_converged(pf):

@@ -8,6 +8,7 @@
 pub mod assembly;
 pub mod banded;
 pub mod bspline;
+pub mod chain;
 pub mod compare;
 pub mod converge;
 pub mod dofs;

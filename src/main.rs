@@ -170,24 +170,27 @@ fn neb(
         (a, b, None)
     };
     let mut bar = BandProgress::new(&format!("band {}", scene.name), scene.neb.settings.max_iter);
-    let t = transition::run(&scene, &model, &a, &b, band, &mut bar);
+    let chain = pellicle::chain::run(&scene, &model, &a, &b, band, &mut bar);
     bar.finish();
-    let t = t?;
-    pathfile::write_path(&out, &scene, &model, &a, &b, &t)?;
+    let chain = chain?;
+    pathfile::write_path(&out, &scene, &model, &chain)?;
     let _ = write!(
         std::io::stdout(),
         "{}wrote {}\n",
-        report::transition(&scene, &a, &b, &t),
+        report::chain(&scene, &chain),
         out.display()
     );
-    Ok(match (t.band.converged, t.saddle.is_first_order()) {
+    Ok(match (chain.converged(), chain.first_order()) {
         (true, true) => ExitCode::SUCCESS,
         (false, _) => {
-            eprintln!("warning: the band did not converge: {}", t.band.reason);
+            eprintln!(
+                "warning: the band did not converge: {}",
+                chain.whole.band.reason
+            );
             ExitCode::from(2)
         }
         (true, false) => {
-            eprintln!("warning: the band converged, but its highest image has {} negative Hessian eigenvalues: it did not find a first-order saddle", t.saddle.negative);
+            eprintln!("warning: the band converged, but a saddle of the path is not first order (the highest has {} negative Hessian eigenvalues)", chain.whole.saddle.negative);
             ExitCode::from(3)
         }
     })

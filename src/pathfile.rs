@@ -2,6 +2,7 @@
 //! profile, the barriers, the saddle and the optimization history. The layout is
 //! documented in the README ("Path files").
 
+use crate::chain::Chain;
 use crate::error::{Error, Result};
 use crate::h5::{self, attr_bool, attr_f64, attr_str, attr_u64, dataset, err};
 use crate::model::Model;
@@ -10,11 +11,15 @@ use crate::neb::profile::hermite;
 use crate::samples;
 use crate::scene::Scene;
 use crate::shapefile::{write_content, write_solver, write_spline};
-use crate::transition::{Endpoint, Transition};
+use crate::transition::Transition;
 use std::path::Path;
 
 /// Value of the root attribute `format` of a path file.
 pub const FORMAT: &str = "pellicle-path";
+
+/// Value of the root attribute `format_version`: 2 adds the `chain` group and the
+/// images' `is_minimum` (version 1 files are read the same way).
+pub const FORMAT_VERSION: u64 = 2;
 
 /// Points per segment of the stored interpolated profile.
 const PROFILE_POINTS: usize = 20;
@@ -111,15 +116,13 @@ pub fn read_band(path: &Path, scene: &Scene, model: &Model) -> Result<Vec<Vec<f6
         .collect()
 }
 
-/// Writes the transition to `path` atomically.
-pub fn write_path(
-    path: &Path,
-    scene: &Scene,
-    model: &Model,
-    from: &Endpoint,
-    to: &Endpoint,
-    t: &Transition,
-) -> Result<()> {
+/// Writes the transition path `chain` to `path` atomically: the joined band as the
+/// path, its images and its highest saddle, and the `chain` group (one segment
+/// unless the band met intermediate minima).
+pub fn write_path(path: &Path, scene: &Scene, model: &Model, chain: &Chain) -> Result<()> {
+    let t = &chain.whole;
+    let (from, to) = (&chain.minima[0], &chain.minima[chain.minima.len() - 1]);
+    let minimum_images = chain.minimum_images();
     // Sample every image first: a singular image is an error before anything is written.
     let band = &t.band;
     let sampled = band
@@ -145,7 +148,7 @@ pub fn write_path(
         (|| -> hdf5::Result<()> {
             let s = &t.profile;
             attr_str(file, "format", FORMAT)?;
-            attr_u64(file, "format_version", 1)?;
+            attr_u64(file, "format_version", FORMAT_VERSION)?;
             attr_str(file, "pellicle_version", env!("CARGO_PKG_VERSION"))?;
             attr_str(file, "scene", &scene.source)?;
             attr_str(file, "scene_name", &scene.name)?;
@@ -239,12 +242,15 @@ pub fn write_path(
                 let g = ig.create_group(&format!("{i:03}"))?;
                 write_content(&g, scene, model, x, band.energies[i], b, smp)?;
                 attr_bool(&g, "is_endpoint", i == 0 || i == m - 1)?;
-                if i == 0 || i == m - 1 {
-                    let e = if i == 0 { from } else { to };
+                let minimum = minimum_images.iter().position(|&j| j == i);
+                attr_bool(&g, "is_minimum", minimum.is_some())?;
+                if let Some(k) = minimum {
+                    let e = &chain.minima[k];
                     write_solver(&g, &e.relaxation)?;
                     attr_str(&g, "origin", &e.origin)?;
                 }
             }
+            write_chain(file, chain)?;
 
             let sg = file.create_group("saddle")?;
             let sd = &t.saddle;
@@ -325,4 +331,92 @@ pub fn write_path(
         })()
         .map_err(err(path))
     })
+}
+
+/// The `chain` group: the minima and saddles along the path and each segment's
+/// barriers and band.
+fn write_chain(file: &hdf5::File, chain: &Chain) -> hdf5::Result<()> {
+    let g = file.create_group("chain")?;
+    let k = chain.segments.len();
+    attr_u64(&g, "segments", k as u64)?;
+    attr_u64(&g, "split_iterations", chain.split_iterations as u64)?;
+    let float = |v: Vec<usize>| v.into_iter().map(|x| x as f64).collect::<Vec<f64>>();
+    let per = |f: &dyn Fn(&Transition) -> f64| chain.segments.iter().map(f).collect::<Vec<f64>>();
+    let minima: Vec<f64> = chain.minima.iter().map(|e| e.relaxation.energy).collect();
+    dataset(
+        &g,
+        "minimum_images",
+        &float(chain.minimum_images()),
+        &[k + 1],
+        "1",
+        "index into images/ of each minimum along the path (the endpoints first and last)",
+    )?;
+    dataset(
+        &g,
+        "minimum_energies",
+        &minima,
+        &[k + 1],
+        "energy",
+        "energy of each minimum along the path",
+    )?;
+    dataset(
+        &g,
+        "saddle_images",
+        &float(chain.saddle_images()),
+        &[k],
+        "1",
+        "index into images/ of the saddle of each segment",
+    )?;
+    dataset(
+        &g,
+        "saddle_energies",
+        &per(&|t| t.saddle.energy),
+        &[k],
+        "energy",
+        "energy of the saddle of each segment (refined where the refinement succeeded)",
+    )?;
+    let saddles = per(&|t| t.saddle.energy);
+    let forward: Vec<f64> = (0..k).map(|i| saddles[i] - minima[i]).collect();
+    let backward: Vec<f64> = (0..k).map(|i| saddles[i] - minima[i + 1]).collect();
+    dataset(
+        &g,
+        "forward_barriers",
+        &forward,
+        &[k],
+        "energy",
+        "saddle energy minus the energy of the minimum before it",
+    )?;
+    dataset(
+        &g,
+        "backward_barriers",
+        &backward,
+        &[k],
+        "energy",
+        "saddle energy minus the energy of the minimum after it",
+    )?;
+    dataset(
+        &g,
+        "first_order",
+        &per(&|t| f64::from(u8::from(t.saddle.is_first_order()))),
+        &[k],
+        "1",
+        "1 where the segment's saddle has exactly one negative Hessian eigenvalue",
+    )?;
+    dataset(
+        &g,
+        "converged",
+        &per(&|t| f64::from(u8::from(t.band.converged))),
+        &[k],
+        "1",
+        "1 where the segment's band converged",
+    )?;
+    dataset(
+        &g,
+        "iterations",
+        &per(&|t| t.band.iterations as f64),
+        &[k],
+        "1",
+        "band iterations of each segment",
+    )?;
+    Ok(())
 }

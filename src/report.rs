@@ -141,6 +141,46 @@ pub fn transition(
     s
 }
 
+/// The summary of a transition path: that of its joined band and, where the band
+/// met intermediate minima, the chain of minima and saddles with each segment's
+/// barriers.
+pub fn chain(scene: &Scene, c: &crate::chain::Chain) -> String {
+    let (a, b) = (&c.minima[0], &c.minima[c.minima.len() - 1]);
+    let mut s = transition(scene, a, b, &c.whole);
+    if c.segments.len() == 1 {
+        return s;
+    }
+    let _ = writeln!(
+        s,
+        "the path passes {} intermediate minima: {} bands (after {} iterations of the bands that met them)",
+        c.minima.len() - 2,
+        c.segments.len(),
+        c.split_iterations
+    );
+    let (mins, saddles) = (c.minimum_images(), c.saddle_images());
+    for (k, m) in c.minima.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "  minimum {k} at image {:>3}: E = {:.12} ({})",
+            mins[k], m.relaxation.energy, m.origin
+        );
+        if let Some(t) = c.segments.get(k) {
+            let e = t.saddle.energy;
+            let _ = writeln!(
+                s,
+                "  saddle  {k} at image {:>3}: E = {e:.12}, barriers {:.12} forward, {:.12} backward; {} negative eigenvalue(s); band {} after {} iterations",
+                saddles[k],
+                e - m.relaxation.energy,
+                e - c.minima[k + 1].relaxation.energy,
+                t.saddle.negative,
+                if t.band.converged { "converged" } else { "NOT converged" },
+                t.band.iterations
+            );
+        }
+    }
+    s
+}
+
 /// The barrier table and a text profile of the path file at `path`.
 pub fn inspect(path: &std::path::Path) -> crate::error::Result<String> {
     use crate::error::Error;
@@ -183,6 +223,37 @@ pub fn inspect(path: &std::path::Path) -> crate::error::Result<String> {
         attr("saddle_energy")?,
         attr("saddle_arclength")?
     );
+    if let Ok(chain) = file.group("chain") {
+        let read = |name: &str| {
+            chain
+                .dataset(name)
+                .and_then(|d| d.read_raw::<f64>())
+                .map_err(&e)
+        };
+        let (mins, saddles) = (read("minimum_images")?, read("saddle_images")?);
+        if saddles.len() > 1 {
+            let (fwd, bwd) = (read("forward_barriers")?, read("backward_barriers")?);
+            let first_order = read("first_order")?;
+            let _ = writeln!(
+                s,
+                "a chain of {} segments through {} intermediate minima:",
+                saddles.len(),
+                mins.len() - 2
+            );
+            for k in 0..saddles.len() {
+                let _ = writeln!(
+                    s,
+                    "  minimum at image {:>3} -> saddle at image {:>3} (forward barrier {:.12}, backward {:.12}{}) -> minimum at image {:>3}",
+                    mins[k],
+                    saddles[k],
+                    fwd[k],
+                    bwd[k],
+                    if first_order[k] == 1.0 { "" } else { "; NOT first order" },
+                    mins[k + 1]
+                );
+            }
+        }
+    }
     let _ = writeln!(
         s,
         "{:>5} {:>12} {:>20} {:>14} {:>14}",

@@ -23,6 +23,7 @@ pub struct Endpoint {
 }
 
 /// A finished (or stopped) band with its analysis.
+#[derive(Clone)]
 pub struct Transition {
     pub band: Band,
     pub profile: Profile,

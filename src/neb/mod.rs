@@ -109,6 +109,37 @@ pub fn interpolate(a: &[f64], b: &[f64], images: usize) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// `count` (≥ 2) points at equal arclength in `metric` along the polyline
+/// `points` (at least two), its first and last point included: the start of a band
+/// on part of another one.
+pub fn resample(metric: &dyn Metric, points: &[Vec<f64>], count: usize) -> Vec<Vec<f64>> {
+    assert!(count >= 2 && points.len() >= 2, "resample: too few points");
+    let mut s = vec![0.0; points.len()];
+    for j in 1..points.len() {
+        s[j] = s[j - 1] + metric.norm(&axpy(&points[j], -1.0, &points[j - 1]));
+    }
+    let total = s[points.len() - 1];
+    let mut seg = 0;
+    (0..count)
+        .map(|i| {
+            if i == count - 1 {
+                return points[points.len() - 1].clone();
+            }
+            let target = total * i as f64 / (count - 1) as f64;
+            while seg + 2 < points.len() && s[seg + 1] < target {
+                seg += 1;
+            }
+            let width = s[seg + 1] - s[seg];
+            let t = if width > 0.0 {
+                ((target - s[seg]) / width).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            axpy(&points[seg], t, &axpy(&points[seg + 1], -1.0, &points[seg]))
+        })
+        .collect()
+}
+
 /// Energies and gradients of `xs` in parallel (in order, so the result does not
 /// depend on the number of threads); `None` if any is outside the landscape.
 fn evaluate<L: Landscape + ?Sized>(landscape: &L, xs: &[Vec<f64>]) -> Option<Vec<(f64, Vec<f64>)>> {

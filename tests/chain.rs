@@ -1,0 +1,117 @@
+//! Paths through intermediate minima: at the thesis's T = 100 set the band from
+//! the minimum of `twist:1` to that of `twist:2` dips through a third minimum (that
+//! of `twist:3`); the job splits it there into a chain of two bands.
+
+mod common;
+
+use common::Quiet;
+use pellicle::chain;
+use pellicle::guess::Guess;
+use pellicle::model::Model;
+use pellicle::neb::NoObserver;
+use pellicle::transition::{self, Endpoint};
+
+/// The metric distance between two shapes.
+fn distance(metric: &dyn pellicle::neb::metric::Metric, a: &Endpoint, b: &Endpoint) -> f64 {
+    let d: Vec<f64> = a
+        .relaxation
+        .x
+        .iter()
+        .zip(&b.relaxation.x)
+        .map(|(p, q)| p - q)
+        .collect();
+    metric.norm(&d)
+}
+
+#[test]
+fn a_band_through_an_intermediate_minimum_becomes_a_chain_of_verified_saddles() {
+    let sc = common::config("chiral-1-1-100-chain");
+    let model = Model::new(&sc);
+    let metric = transition::metric(&sc, &model).unwrap();
+    let end = |g: &str| {
+        transition::endpoint(&sc, &model, &g.parse::<Guess>().unwrap(), None::<Quiet>).unwrap()
+    };
+    let (a, b, c) = (end("twist:1"), end("twist:2"), end("twist:3"));
+    // three distinct minima, c the lowest
+    assert!(distance(metric.as_ref(), &a, &c) > 1e-2 && distance(metric.as_ref(), &b, &c) > 1e-2);
+    assert!(c.relaxation.energy < a.relaxation.energy.min(b.relaxation.energy));
+    let mut saddles_each_way = vec![];
+    for (from, to) in [(&a, &b), (&b, &a)] {
+        let ch = chain::run(&sc, &model, from, to, None, &mut NoObserver).unwrap();
+        assert_eq!(ch.segments.len(), 2, "{}", ch.whole.band.reason);
+        assert!(ch.converged() && ch.first_order());
+        // the intermediate minimum is c's
+        let mid = &ch.minima[1];
+        assert!(distance(metric.as_ref(), mid, &c) < 1e-6);
+        assert!((mid.relaxation.energy - c.relaxation.energy).abs() < 1e-10 * c.relaxation.energy);
+        // every saddle refined, first order, and the saddle of a band run directly
+        // between the same two minima
+        for (k, seg) in ch.segments.iter().enumerate() {
+            let r = seg.refinement.as_ref().expect("refined");
+            assert!(r.stop.succeeded(), "segment {k}: {}", r.stop);
+            assert!(seg.saddle.is_first_order());
+            assert!(seg.band.iterations <= 500);
+            let direct = transition::run(
+                &sc,
+                &model,
+                &ch.minima[k],
+                &ch.minima[k + 1],
+                None,
+                &mut NoObserver,
+            )
+            .unwrap();
+            assert!(direct.band.converged && direct.saddle.is_first_order());
+            let rel = (seg.saddle.energy - direct.saddle.energy).abs() / direct.saddle.energy;
+            assert!(
+                rel < 1e-8,
+                "segment {k}: {} vs {}",
+                seg.saddle.energy,
+                direct.saddle.energy
+            );
+        }
+        // the joined band: minima and saddles where the chain says, barrier from
+        // the highest saddle
+        let w = &ch.whole;
+        let (mins, sads) = (ch.minimum_images(), ch.saddle_images());
+        assert_eq!(mins[2], w.band.images.len() - 1);
+        for (k, m) in ch.minima.iter().enumerate() {
+            assert_eq!(w.band.images[mins[k]], m.relaxation.x);
+        }
+        let top = ch
+            .segments
+            .iter()
+            .map(|t| t.saddle.energy)
+            .fold(f64::MIN, f64::max);
+        assert_eq!(w.saddle.energy, top);
+        assert!(sads.contains(&w.saddle.image));
+        assert!((w.profile.forward_barrier - (top - from.relaxation.energy)).abs() < 1e-12);
+        assert!((w.profile.backward_barrier - (top - to.relaxation.energy)).abs() < 1e-12);
+        saddles_each_way.push(
+            ch.segments
+                .iter()
+                .map(|t| t.saddle.energy)
+                .collect::<Vec<_>>(),
+        );
+    }
+    // the same chain both ways round
+    let (there, back) = (&saddles_each_way[0], &saddles_each_way[1]);
+    for (x, y) in there.iter().zip(back.iter().rev()) {
+        assert!((x - y).abs() < 1e-8 * x.abs(), "{there:?} vs {back:?}");
+    }
+}
+
+#[test]
+fn a_band_without_intermediate_minima_stays_one_segment() {
+    let sc = common::config("reduced-switch");
+    let model = Model::new(&sc);
+    let end = |g: &str| {
+        transition::endpoint(&sc, &model, &g.parse::<Guess>().unwrap(), None::<Quiet>).unwrap()
+    };
+    let (a, b) = (end("twist:1.0"), end("twist:-1.0"));
+    let ch = chain::run(&sc, &model, &a, &b, None, &mut NoObserver).unwrap();
+    assert_eq!(ch.segments.len(), 1);
+    assert_eq!(ch.minima.len(), 2);
+    assert_eq!(ch.split_iterations, 0);
+    assert_eq!(ch.minimum_images(), vec![0, ch.whole.band.images.len() - 1]);
+    assert_eq!(ch.whole.saddle.energy, ch.segments[0].saddle.energy);
+}
