@@ -37,6 +37,11 @@ pub struct Transition {
     pub refinement: Option<Refinement>,
 }
 
+/// Endpoints closer than this (metric distance, relative to the larger endpoint's
+/// metric norm or 1) are the same minimum: the endpoint finder places a minimum to
+/// about its gradient tolerance over the smallest Hessian eigenvalue.
+pub const SAME_MINIMUM: f64 = 1e-6;
+
 /// The tolerance of the saddle refinement on `‖g‖_{M⁻¹}`.
 pub const SADDLE_TOL: f64 = 1e-10;
 
@@ -205,6 +210,23 @@ pub fn run(
     observer: &mut dyn BandObserver,
 ) -> Result<Transition> {
     let metric = metric(scene, model)?;
+    let apart: Vec<f64> = from
+        .relaxation
+        .x
+        .iter()
+        .zip(&to.relaxation.x)
+        .map(|(a, b)| a - b)
+        .collect();
+    let distance = metric.norm(&apart);
+    let size = metric
+        .norm(&from.relaxation.x)
+        .max(metric.norm(&to.relaxation.x));
+    if distance <= SAME_MINIMUM * size.max(1.0) {
+        return Err(Error::Numerics(format!(
+            "the endpoints `{}` and `{}` relax to the same minimum (E = {:.12}, metric distance {distance:.1e}): there is no transition between them; name two distinct minima (neb.from and neb.to, or --from and --to)",
+            from.origin, to.origin, from.relaxation.energy
+        )));
+    }
     let settings = scene.neb.settings;
     let start = match initial {
         Some(mut band) => {

@@ -91,6 +91,29 @@ fn command_line_writes_a_path_file_and_inspect_reads_it() {
     );
 }
 
+/// Two guesses that relax to the same minimum (both right-handed twists of the
+/// default scene, or every guess of `configs/stress/narrow-base.toml`) have no
+/// transition between them: refused, the output untouched.
+#[test]
+fn endpoints_at_the_same_minimum_are_refused() {
+    let dir = tmpdir("same");
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"))
+            .unwrap()
+            .replace("to = \"twist:-2\"", "to = \"twist:1.5\"");
+    let scene = write_scene(&dir, "same.toml", &text);
+    let out = dir.join("same.h5");
+    std::fs::write(&out, b"earlier").unwrap();
+    let run = neb(&[scene.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("`twist:2` and `twist:1.5` relax to the same minimum"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(&out).unwrap(), b"earlier");
+}
+
 #[test]
 fn an_unconverged_band_exits_non_zero_and_is_written_marked_so() {
     let dir = tmpdir("capped");
