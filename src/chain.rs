@@ -1,6 +1,6 @@
-//! Paths through intermediate minima. A band between two minima may pass a third:
-//! an interior image whose energy is below both its neighbours', and which relaxes
-//! downhill to a minimum distinct from the band's ends. The band is then split
+//! Paths through intermediate minima. A converged band between two minima may pass
+//! a third: an interior image whose energy is below both its neighbours', and which
+//! relaxes downhill to a minimum distinct from the band's ends. The band is then split
 //! there and each part relaxed as a band of its own (started from its part of the
 //! old band), recursively, up to [`MAX_SEGMENTS`] parts: the result is a chain
 //! minimum → saddle → minimum → … → minimum, every saddle refined and checked.
@@ -15,7 +15,7 @@ use crate::scene::Scene;
 use crate::transition::{self, Endpoint, Transition};
 
 /// The most bands a chain is split into.
-pub const MAX_SEGMENTS: usize = 8;
+pub const MAX_SEGMENTS: usize = 16;
 
 /// A relaxed image counts as a new minimum when its metric distance to every
 /// minimum already known exceeds this fraction of the band's arclength.
@@ -35,6 +35,9 @@ pub struct Chain {
     /// Iterations of the bands that met intermediate minima and were split (not
     /// counted in any segment).
     pub split_iterations: usize,
+    /// Whether a band met more intermediate minima than [`MAX_SEGMENTS`] allowed
+    /// (its segment still passes one).
+    pub capped: bool,
 }
 
 impl Chain {
@@ -81,7 +84,7 @@ pub fn run(
 ) -> Result<Chain> {
     let metric = transition::metric(scene, model)?;
     let mut budget = MAX_SEGMENTS - 1;
-    let mut split_iterations = 0;
+    let (mut split_iterations, mut capped) = (0, false);
     let (inner, segments) = relax(
         scene,
         model,
@@ -90,7 +93,7 @@ pub fn run(
         to,
         initial,
         observer,
-        (&mut budget, &mut split_iterations),
+        (&mut budget, &mut split_iterations, &mut capped),
     )?;
     let mut minima = vec![from.clone()];
     minima.extend(inner);
@@ -101,6 +104,7 @@ pub fn run(
         segments,
         whole,
         split_iterations,
+        capped,
     })
 }
 
@@ -116,11 +120,20 @@ fn relax(
     b: &Endpoint,
     initial: Option<Vec<Vec<f64>>>,
     observer: &mut dyn BandObserver,
-    (budget, split_iterations): (&mut usize, &mut usize),
+    (budget, split_iterations, capped): (&mut usize, &mut usize, &mut bool),
 ) -> Result<(Vec<Endpoint>, Vec<Transition>)> {
     let t = transition::run(scene, model, a, b, initial, observer)?;
-    let mut found = intermediate_minima(scene, model, metric, &t, a, b);
-    found.truncate(*budget);
+    // An unconverged band's dips need not lie on a minimum energy path: it is
+    // not split.
+    let mut found = if t.band.converged {
+        intermediate_minima(scene, model, metric, &t, a, b)
+    } else {
+        vec![]
+    };
+    if found.len() > *budget {
+        *capped = true;
+        found.truncate(*budget);
+    }
     if found.is_empty() {
         return Ok((vec![], vec![t]));
     }
@@ -147,7 +160,7 @@ fn relax(
             right,
             Some(start),
             observer,
-            (&mut *budget, &mut *split_iterations),
+            (&mut *budget, &mut *split_iterations, &mut *capped),
         )?;
         minima.extend(inner);
         if k + 1 < cuts.len() - 1 {
@@ -178,10 +191,7 @@ fn intermediate_minima(
         if t.band.climbing == Some(i) || !(e[i] < e[i - 1] && e[i] < e[i + 1]) {
             continue;
         }
-        let origin = format!(
-            "minimum below image {i} of the band {} -> {}",
-            a.origin, b.origin
-        );
+        let origin = format!("relaxed from an interior band image at E = {:.6}", e[i]);
         let Ok(minimum) =
             transition::endpoint_at(scene, model, images[i].clone(), origin, None::<Silent>)
         else {

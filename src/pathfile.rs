@@ -340,6 +340,7 @@ fn write_chain(file: &hdf5::File, chain: &Chain) -> hdf5::Result<()> {
     let k = chain.segments.len();
     attr_u64(&g, "segments", k as u64)?;
     attr_u64(&g, "split_iterations", chain.split_iterations as u64)?;
+    attr_bool(&g, "capped", chain.capped)?;
     let float = |v: Vec<usize>| v.into_iter().map(|x| x as f64).collect::<Vec<f64>>();
     let per = |f: &dyn Fn(&Transition) -> f64| chain.segments.iter().map(f).collect::<Vec<f64>>();
     let minima: Vec<f64> = chain.minima.iter().map(|e| e.relaxation.energy).collect();

@@ -157,6 +157,13 @@ pub fn chain(scene: &Scene, c: &crate::chain::Chain) -> String {
         c.segments.len(),
         c.split_iterations
     );
+    if c.capped {
+        let _ = writeln!(
+            s,
+            "  (the chain reached its cap of {} segments: a segment still passes an intermediate minimum)",
+            crate::chain::MAX_SEGMENTS
+        );
+    }
     let (mins, saddles) = (c.minimum_images(), c.saddle_images());
     for (k, m) in c.minima.iter().enumerate() {
         let _ = writeln!(

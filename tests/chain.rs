@@ -115,3 +115,63 @@ fn a_band_without_intermediate_minima_stays_one_segment() {
     assert_eq!(ch.minimum_images(), vec![0, ch.whole.band.images.len() - 1]);
     assert_eq!(ch.whole.saddle.energy, ch.segments[0].saddle.energy);
 }
+
+/// The scenes whose converged single band passes intermediate minima (B2 = 100,
+/// T = 100, T = 1e4) become chains: every segment converged within 500
+/// iterations to a refined first-order saddle, and the chain the same both ways
+/// round (saddle energies reversed, to 1e-8 relative), so both barriers agree.
+#[test]
+fn thesis_and_stress_scenes_with_intermediate_minima_give_the_same_chain_both_ways() {
+    for name in ["chiral-1-100-1", "chiral-1-1-100", "stress/stiff-t1e4"] {
+        let sc = common::config(name);
+        let model = Model::new(&sc);
+        let end = |g: &Option<String>| {
+            let g: Guess = g.as_deref().unwrap().parse().unwrap();
+            transition::endpoint(&sc, &model, &g, None::<Quiet>).unwrap()
+        };
+        let (a, b) = (end(&sc.neb.from), end(&sc.neb.to));
+        let chains = [
+            chain::run(&sc, &model, &a, &b, None, &mut NoObserver).unwrap(),
+            chain::run(&sc, &model, &b, &a, None, &mut NoObserver).unwrap(),
+        ];
+        for ch in &chains {
+            assert!(ch.segments.len() > 1 && !ch.capped, "{name}");
+            for (k, seg) in ch.segments.iter().enumerate() {
+                assert!(
+                    seg.band.converged,
+                    "{name} segment {k}: {}",
+                    seg.band.reason
+                );
+                assert!(seg.band.iterations <= 500, "{name} segment {k}");
+                assert!(seg.saddle.is_first_order(), "{name} segment {k}");
+                let r = seg.refinement.as_ref().expect("refined");
+                assert!(r.stop.succeeded(), "{name} segment {k}: {}", r.stop);
+            }
+            println!(
+                "{name}: {} segments, saddles {:?}, barrier {:.10}",
+                ch.segments.len(),
+                ch.segments
+                    .iter()
+                    .map(|t| t.saddle.energy)
+                    .collect::<Vec<_>>(),
+                ch.whole.profile.forward_barrier
+            );
+        }
+        let saddles = |c: &chain::Chain| {
+            c.segments
+                .iter()
+                .map(|t| t.saddle.energy)
+                .collect::<Vec<_>>()
+        };
+        let (there, mut back) = (saddles(&chains[0]), saddles(&chains[1]));
+        back.reverse();
+        assert_eq!(there.len(), back.len(), "{name}");
+        let barrier = chains[0].whole.profile.forward_barrier;
+        for (x, y) in there.iter().zip(&back) {
+            assert!(
+                (x - y).abs() <= 1e-8 * barrier.max(1.0),
+                "{name}: {there:?} vs {back:?}"
+            );
+        }
+    }
+}

@@ -89,6 +89,41 @@ pub struct Band {
     pub history: Vec<HistoryRow>,
 }
 
+impl Band {
+    /// The band a run ends with: its `images` and `energies`, the endpoints'
+    /// gradients `ends` around the movable images' `inner` ones, the per-image
+    /// `(tangential, perpendicular)` forces, the `climber`, why it stopped, and its
+    /// `(iterations, history)`.
+    #[allow(clippy::too_many_arguments)]
+    fn stopped(
+        images: Vec<Vec<f64>>,
+        energies: Vec<f64>,
+        ends: [&Vec<f64>; 2],
+        inner: impl Iterator<Item = Vec<f64>>,
+        (tangential, perpendicular): (Vec<f64>, Vec<f64>),
+        climber: Option<usize>,
+        stop: stop::Stop,
+        (iterations, history): (usize, Vec<HistoryRow>),
+    ) -> Band {
+        let gradients = std::iter::once(ends[0].clone())
+            .chain(inner)
+            .chain(std::iter::once(ends[1].clone()))
+            .collect();
+        Band {
+            images,
+            energies,
+            gradients,
+            tangential,
+            perpendicular,
+            climbing: climber,
+            converged: stop == stop::Stop::Converged,
+            iterations,
+            reason: stop.to_string(),
+            history,
+        }
+    }
+}
+
 /// The energies of a band: the endpoints' `first` and `last` around the movable
 /// images' `inner`, and the index of the highest movable image.
 fn band_energies(first: f64, inner: impl Iterator<Item = f64>, last: f64) -> (Vec<f64>, usize) {
@@ -154,11 +189,106 @@ pub fn spacing_ratio(dist: &[f64]) -> f64 {
     hi / lo.max(f64::MIN_POSITIVE)
 }
 
+/// The NEB forces on the movable images of a force-following band: each image's
+/// force with its unit tangent, `−∇E·τ` and `‖F⊥‖` per image (zero at the
+/// endpoints), the largest perpendicular force of the images that do not climb and
+/// the climbing image's force (zero if none climbs).
+struct SpringForces {
+    parts: Vec<(forces::ImageForce, Vec<f64>)>,
+    tangential: Vec<f64>,
+    perpendicular: Vec<f64>,
+    max_perp: f64,
+    climb_force: f64,
+}
+
+/// The [`SpringForces`] of `images` with `energies` and the movable images'
+/// energies and gradients `evals`, springs `spring`, `climber` climbing.
+fn spring_forces(
+    metric: &dyn Metric,
+    images: &[Vec<f64>],
+    energies: &[f64],
+    evals: &[(f64, Vec<f64>)],
+    spring: f64,
+    climber: Option<usize>,
+) -> SpringForces {
+    let m = images.len();
+    let mut out = SpringForces {
+        parts: Vec::with_capacity(m - 2),
+        tangential: vec![0.0; m],
+        perpendicular: vec![0.0; m],
+        max_perp: 0.0,
+        climb_force: 0.0,
+    };
+    for i in 1..m - 1 {
+        let tau = tangent_at(metric, images, energies, i);
+        let grad = &evals[i - 1].1;
+        let f = image_force(
+            metric,
+            &images[i],
+            &images[i - 1],
+            &images[i + 1],
+            &tau,
+            grad,
+            &metric.raise(grad),
+            spring,
+            climber == Some(i),
+        );
+        if climber == Some(i) {
+            out.climb_force = metric.norm(&f.force);
+        } else {
+            out.max_perp = out.max_perp.max(f.perpendicular);
+        }
+        out.tangential[i] = f.tangential;
+        out.perpendicular[i] = f.perpendicular;
+        out.parts.push((f, tau));
+    }
+    out
+}
+
+/// The band `images` moved by `dr` (the movable images' steps, concatenated) and
+/// evaluated there; a step that leaves the landscape's domain is halved until it
+/// does not (an error once it is below `1e-12 × max_step`). Returns the new
+/// images, their evaluations and whether the step was shortened.
+fn take_step<L: Landscape + ?Sized>(
+    landscape: &L,
+    space: &BandSpace,
+    images: &[Vec<f64>],
+    mut dr: Vec<f64>,
+    max_step: f64,
+) -> Result<(Vec<Vec<f64>>, Vec<(f64, Vec<f64>)>, bool)> {
+    let (m, dim) = (images.len(), space.dim);
+    let mut shortened = false;
+    loop {
+        let trial: Vec<Vec<f64>> = (0..m)
+            .map(|i| {
+                if i == 0 || i == m - 1 {
+                    images[i].clone()
+                } else {
+                    axpy(&images[i], 1.0, &dr[(i - 1) * dim..i * dim])
+                }
+            })
+            .collect();
+        if let Some(e) = evaluate(landscape, &trial[1..m - 1]) {
+            return Ok((trial, e, shortened));
+        }
+        if dr.iter().all(|x| x.abs() < 1e-300)
+            || shortened && space.max_block_norm(&dr) < 1e-12 * max_step
+        {
+            return Err(Error::Numerics(
+                "the band cannot move without leaving the landscape's domain".into(),
+            ));
+        }
+        dr.iter_mut().for_each(|x| *x *= 0.5);
+        shortened = true;
+    }
+}
+
 /// Relaxes the band `start` (endpoints first and last, held fixed) on `landscape`.
 /// The Newton band ([`newton`]) has its own loop and ignores `preconditioning`; the
 /// force-following optimizers follow the directions of `preconditioning` instead of the forces
 /// `F` (which still decide convergence): an SPD approximation of the Hessian makes
-/// the steps of stiff landscapes Newton-like.
+/// the steps of stiff landscapes Newton-like. The stop rule is [`stop::decide`]
+/// without a stall window.
 pub fn run<L: Landscape + ?Sized>(
     landscape: &L,
     metric: &dyn Metric,
@@ -193,34 +323,9 @@ pub fn run<L: Landscape + ?Sized>(
     let mut iteration = 0;
     loop {
         let (energies, highest) = band_energies(ends[0].0, evals.iter().map(|e| e.0), ends[1].0);
-        let mut parts = Vec::with_capacity(m - 2);
-        let (mut tangential, mut perpendicular) = (vec![0.0; m], vec![0.0; m]);
-        let mut max_perp = 0.0f64;
-        let mut climb_force = 0.0;
-        for i in 1..m - 1 {
-            let tau = tangent_at(metric, &images, &energies, i);
-            let grad = &evals[i - 1].1;
-            let f = image_force(
-                metric,
-                &images[i],
-                &images[i - 1],
-                &images[i + 1],
-                &tau,
-                grad,
-                &metric.raise(grad),
-                settings.spring,
-                climbing_on && i == highest,
-            );
-            if climbing_on && i == highest {
-                climb_force = metric.norm(&f.force);
-            } else {
-                max_perp = max_perp.max(f.perpendicular);
-            }
-            tangential[i] = f.tangential;
-            perpendicular[i] = f.perpendicular;
-            parts.push((f, tau));
-        }
-        let max_force = max_perp.max(climb_force);
+        let climber = climbing_on.then_some(highest);
+        let band = spring_forces(metric, &images, &energies, &evals, settings.spring, climber);
+        let max_perp = band.max_perp;
         // The forces change character when another image starts to climb.
         if climbing_on && last_climber != Some(highest) {
             opt.reset();
@@ -228,47 +333,35 @@ pub fn run<L: Landscape + ?Sized>(
         }
         let row = HistoryRow {
             iteration,
-            max_force,
+            max_force: max_perp.max(band.climb_force),
             max_energy: energies[highest],
             seconds: t0.elapsed().as_secs_f64(),
         };
         history.push(row);
-        observer.iteration(&row, climbing_on.then_some(highest));
+        observer.iteration(&row, climber);
         let converged = max_perp <= settings.force_tol
-            && (!settings.climb || (climbing_on && climb_force <= settings.force_tol));
-        let stop = if converged {
-            Some(stop::Stop::Converged)
-        } else if iteration >= settings.max_iter {
-            let dist: Vec<f64> = images
-                .windows(2)
-                .map(|w| metric.norm(&axpy(&w[1], -1.0, &w[0])))
-                .collect();
-            Some(stop::Stop::IterationCap {
-                cap: settings.max_iter,
-                force: max_force,
-                tol: settings.force_tol,
-                spacing: spacing_ratio(&dist),
-                falling: stop::falling(&history),
-            })
-        } else {
-            None
-        };
-        if let Some(stop) = stop {
-            let mut gradients = vec![ends[0].1.clone()];
-            gradients.extend(evals.iter().map(|e| e.1.clone()));
-            gradients.push(ends[1].1.clone());
-            return Ok(Band {
+            && (!settings.climb || (climbing_on && band.climb_force <= settings.force_tol));
+        let dist: Vec<f64> = images
+            .windows(2)
+            .map(|w| metric.norm(&axpy(&w[1], -1.0, &w[0])))
+            .collect();
+        if let Some(stop) = stop::decide(
+            settings,
+            &history,
+            converged,
+            (iteration, spacing_ratio(&dist)),
+            None,
+        ) {
+            return Ok(Band::stopped(
                 images,
                 energies,
-                gradients,
-                tangential,
-                perpendicular,
-                climbing: climbing_on.then_some(highest),
-                converged,
-                iterations: iteration,
-                reason: stop.to_string(),
-                history,
-            });
+                [&ends[0].1, &ends[1].1],
+                evals.into_iter().map(|e| e.1),
+                (band.tangential, band.perpendicular),
+                climber,
+                stop,
+                (iteration, history),
+            ));
         }
         if settings.climb && !climbing_on && max_perp <= settings.climb_threshold {
             // Recompute this iteration's forces with the climbing image on.
@@ -277,9 +370,9 @@ pub fn run<L: Landscape + ?Sized>(
             history.pop();
             continue;
         }
-        // Step; a step that leaves the landscape's domain is halved (up to 30 times).
         precond.prepare(&hessian, &images[1..m - 1], iteration)?;
-        let directions: Vec<f64> = parts
+        let directions: Vec<f64> = band
+            .parts
             .iter()
             .enumerate()
             .flat_map(|(i, (f, tau))| precond.direction(i, f, tau, &evals[i].1, settings.spring))
@@ -289,31 +382,9 @@ pub fn run<L: Landscape + ?Sized>(
             geometry: precond.as_ref(),
             dim,
         };
-        let mut dr = opt.step(&space, &directions, settings.max_step);
-        let mut shortened = false;
-        let (new_images, new_evals) = loop {
-            let trial: Vec<Vec<f64>> = (0..m)
-                .map(|i| {
-                    if i == 0 || i == m - 1 {
-                        images[i].clone()
-                    } else {
-                        axpy(&images[i], 1.0, &dr[(i - 1) * dim..i * dim])
-                    }
-                })
-                .collect();
-            if let Some(e) = evaluate(landscape, &trial[1..m - 1]) {
-                break (trial, e);
-            }
-            if dr.iter().all(|x| x.abs() < 1e-300)
-                || shortened && space.max_block_norm(&dr) < 1e-12 * settings.max_step
-            {
-                return Err(Error::Numerics(
-                    "the band cannot move without leaving the landscape's domain".into(),
-                ));
-            }
-            dr.iter_mut().for_each(|x| *x *= 0.5);
-            shortened = true;
-        };
+        let dr = opt.step(&space, &directions, settings.max_step);
+        let (new_images, new_evals, shortened) =
+            take_step(landscape, &space, &images, dr, settings.max_step)?;
         if shortened {
             opt.reset();
         }

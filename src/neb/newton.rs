@@ -35,7 +35,7 @@
 use super::forces::{axpy, tangent_at};
 use super::metric::Metric;
 use super::saddle_free::SaddleFree;
-use super::stop::{falling, least_force, Stop};
+use super::stop::{self, least_force};
 use super::{band_energies, spacing_ratio, Band, BandObserver, HistoryRow, NebSettings};
 use crate::banded::SymBanded;
 use crate::error::{Error, Result};
@@ -43,10 +43,6 @@ use crate::landscape::dot;
 use crate::landscape::Landscape;
 use rayon::prelude::*;
 use std::time::Instant;
-
-/// The band stops as stalled when its largest force has not fallen below 0.9 × its
-/// least value before the last `STALL_WINDOW` iterations.
-pub const STALL_WINDOW: usize = 200;
 
 /// Iterations without a halving of the largest perpendicular force, and with the
 /// highest energy changed by at most [`SETTLED`] relative, after which the climbing
@@ -194,43 +190,6 @@ fn forces(
         perpendicular,
         max_perp,
         climb_force,
-    }
-}
-
-/// Whether (and why) the band stops after `history` at `iteration`: converged,
-/// at the iteration cap, or stalled (its largest force has not fallen below 0.9 ×
-/// its least earlier value over the last [`STALL_WINDOW`] iterations).
-fn stop_rule(
-    settings: &NebSettings,
-    history: &[HistoryRow],
-    converged: bool,
-    iteration: usize,
-    spacing: f64,
-) -> Option<Stop> {
-    let force = history[history.len() - 1].max_force;
-    let stalled = history.len() > STALL_WINDOW && {
-        let split = history.len() - STALL_WINDOW;
-        least_force(&history[split..]) >= 0.9 * least_force(&history[..split])
-    };
-    if converged {
-        Some(Stop::Converged)
-    } else if iteration >= settings.max_iter {
-        Some(Stop::IterationCap {
-            cap: settings.max_iter,
-            force,
-            tol: settings.force_tol,
-            spacing,
-            falling: falling(history),
-        })
-    } else if stalled {
-        Some(Stop::Stalled {
-            iterations: STALL_WINDOW,
-            force,
-            tol: settings.force_tol,
-            spacing,
-        })
-    } else {
-        None
     }
 }
 
@@ -450,29 +409,24 @@ pub fn run<L: Landscape + ?Sized>(
         observer.iteration(&row, climber);
         let converged = max_perp <= settings.force_tol
             && (!settings.climb || (climbing_on && climb_force <= settings.force_tol));
-        let stop = stop_rule(
+        let stop = stop::decide(
             settings,
             &history,
             converged,
-            iteration,
-            spacing_ratio(&band.dist),
+            (iteration, spacing_ratio(&band.dist)),
+            Some(stop::STALL_WINDOW),
         );
         if let Some(stop) = stop {
-            let mut gradients = vec![ends[0].1.clone()];
-            gradients.extend(points.iter().map(|p| p.1.clone()));
-            gradients.push(ends[1].1.clone());
-            return Ok(Band {
+            return Ok(Band::stopped(
                 images,
                 energies,
-                gradients,
-                tangential: band.tangential,
-                perpendicular: band.perpendicular,
-                climbing: climber,
-                converged: stop == Stop::Converged,
-                iterations: iteration,
-                reason: stop.to_string(),
-                history,
-            });
+                [&ends[0].1, &ends[1].1],
+                points.iter().map(|p| p.1.clone()),
+                (band.tangential, band.perpendicular),
+                climber,
+                stop,
+                (iteration, history),
+            ));
         }
         if settings.climb
             && !climbing_on

@@ -1,7 +1,11 @@
 //! Why a band run stops, in one vocabulary for every band optimizer.
 
-use super::HistoryRow;
+use super::{HistoryRow, NebSettings};
 use std::fmt;
+
+/// The band stops as stalled when its largest force has not fallen below 0.9 × its
+/// least value before the last `STALL_WINDOW` iterations.
+pub const STALL_WINDOW: usize = 200;
 
 /// Why a band run stopped (its `Display` is the message).
 #[derive(Clone, Debug, PartialEq)]
@@ -20,7 +24,7 @@ pub enum Stop {
         falling: bool,
     },
     /// The largest force has not fallen below 0.9 × its least earlier value over
-    /// the last `iterations` iterations (the Newton band only).
+    /// the last `iterations` iterations.
     Stalled {
         iterations: usize,
         force: f64,
@@ -79,4 +83,46 @@ pub fn least_force(rows: &[HistoryRow]) -> f64 {
 pub fn falling(history: &[HistoryRow]) -> bool {
     let half = history.len() / 2;
     least_force(&history[half..]) < 0.5 * least_force(&history[..half])
+}
+
+/// Whether (and why) a band stops after `history` at `iteration`: converged, at the
+/// iteration cap, or (with a `stall_window`) stalled: its largest force has not
+/// fallen below 0.9 × its least earlier value over the last `stall_window`
+/// iterations. `spacing` is the ratio of its largest to its smallest neighbour
+/// distance. The Newton band uses [`STALL_WINDOW`]; the force-following optimizers
+/// none (L-BFGS on Müller–Brown plateaus for longer, then converges).
+pub fn decide(
+    settings: &NebSettings,
+    history: &[HistoryRow],
+    converged: bool,
+    (iteration, spacing): (usize, f64),
+    stall_window: Option<usize>,
+) -> Option<Stop> {
+    let force = history[history.len() - 1].max_force;
+    let stalled = stall_window.is_some_and(|window| {
+        history.len() > window && {
+            let split = history.len() - window;
+            least_force(&history[split..]) >= 0.9 * least_force(&history[..split])
+        }
+    });
+    if converged {
+        Some(Stop::Converged)
+    } else if iteration >= settings.max_iter {
+        Some(Stop::IterationCap {
+            cap: settings.max_iter,
+            force,
+            tol: settings.force_tol,
+            spacing,
+            falling: falling(history),
+        })
+    } else if stalled {
+        Some(Stop::Stalled {
+            iterations: stall_window.unwrap_or(0),
+            force,
+            tol: settings.force_tol,
+            spacing,
+        })
+    } else {
+        None
+    }
 }
