@@ -279,7 +279,7 @@ pub fn write_path(path: &Path, scene: &Scene, model: &Model, chain: &Chain) -> R
                 &sd.eigenvalues,
                 &[sd.eigenvalues.len()],
                 "energy/length^2",
-                "eigenvalues of H v = lambda M v at the saddle image, ascending",
+                "the lowest eigenvalues (at most 8) of H v = lambda M v at the saddle image, ascending",
             )?;
             dataset(
                 &sg,

@@ -51,6 +51,27 @@ pub struct Mode {
     pub v: Vec<f64>,
 }
 
+/// The count of eigenvalues of `H v = λ M v` below `theta`; a shift whose
+/// factorization breaks down (a pivot overflows) is moved by `1e-9` of the scale:
+/// the count is that of a point just as good.
+fn count(h: &SymBanded, m: &SymBanded, theta: f64, resolution: f64) -> Option<usize> {
+    h.count_below(m, theta)
+        .or_else(|| h.count_below(m, theta + 1e-9 * (theta.abs() + resolution)))
+}
+
+/// A shift below every eigenvalue: `−resolution · 4^j` for the least `j` with no
+/// eigenvalue below it.
+fn lower_bound(h: &SymBanded, m: &SymBanded, resolution: f64) -> Option<f64> {
+    let mut lo = -resolution;
+    while count(h, m, lo, resolution)? > 0 {
+        lo *= 4.0;
+        if !lo.is_finite() {
+            return None;
+        }
+    }
+    Some(lo)
+}
+
 /// Every eigenpair of `H v = λ M v` with `λ < 0`, ascending, M-orthonormal.
 /// `resolution` (> 0, units of `λ`) is the scale below which eigenvalue errors do
 /// not matter to the caller: brackets are narrowed to `1e-2 (resolution + |λ|)`
@@ -58,29 +79,81 @@ pub struct Mode {
 /// `None` if `H` or `M` has non-finite entries or no bracket is found.
 pub fn negative_modes(h: &SymBanded, m: &SymBanded, resolution: f64) -> Option<Vec<Mode>> {
     assert!(resolution > 0.0, "negative_modes: resolution must be > 0");
-    // a shift whose factorization breaks down (a pivot overflows) is moved by
-    // 1e-9 of the scale: the count is that of a point just as good
-    let count = |theta: f64| {
-        h.count_below(m, theta)
-            .or_else(|| h.count_below(m, theta + 1e-9 * (theta.abs() + resolution)))
-    };
-    let k = count(0.0)?;
+    let k = count(h, m, 0.0, resolution)?;
     if k == 0 {
         return Some(vec![]);
     }
-    let mut lo = -resolution;
-    while count(lo)? > 0 {
-        lo *= 4.0;
-        if !lo.is_finite() {
+    let modes = modes_below(h, m, (0.0, k), k, resolution)?;
+    Some(modes.into_iter().filter(|mode| mode.lambda < 0.0).collect())
+}
+
+/// The `k` lowest eigenpairs of `H v = λ M v` (fewer if the dimension is smaller),
+/// ascending, M-orthonormal, whatever their signs; `resolution` as for
+/// [`negative_modes`].
+pub fn lowest_modes(h: &SymBanded, m: &SymBanded, k: usize, resolution: f64) -> Option<Vec<Mode>> {
+    assert!(resolution > 0.0, "lowest_modes: resolution must be > 0");
+    let k = k.min(h.n());
+    if k == 0 {
+        return Some(vec![]);
+    }
+    let (mut hi, mut step) = (0.0, resolution);
+    let mut below = count(h, m, hi, resolution)?;
+    while below < k {
+        hi += step;
+        step *= 4.0;
+        if !hi.is_finite() {
+            return None;
+        }
+        below = count(h, m, hi, resolution)?;
+    }
+    let mut modes = modes_below(h, m, (hi, below), k, resolution)?;
+    modes.truncate(k);
+    Some(modes)
+}
+
+/// The largest eigenvalue of `H v = λ M v`, to `rel` relative (of `resolution +
+/// |λ|`), by bisection on inertia counts.
+pub fn highest_eigenvalue(h: &SymBanded, m: &SymBanded, rel: f64, resolution: f64) -> Option<f64> {
+    let n = h.n();
+    let (mut lo, mut hi, mut step) = (lower_bound(h, m, resolution)?, resolution, resolution);
+    while count(h, m, hi, resolution)? < n {
+        lo = hi;
+        step *= 4.0;
+        hi += step;
+        if !hi.is_finite() {
             return None;
         }
     }
-    // Brackets (a, b] with the counts below a and b, split until each holds one
-    // eigenvalue to ISOLATED or a cluster to CLUSTER.
-    let mut open: Vec<(f64, f64, usize, usize)> = vec![(lo, 0.0, 0, k)];
+    while hi - lo > rel * (resolution + hi.abs()) {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if count(h, m, mid, resolution)? < n {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(0.5 * (lo + hi))
+}
+
+/// The eigenpairs of the `k` lowest eigenvalues (and of any cluster the `k`-th
+/// belongs to) among those below `hi`, where `count_hi` eigenvalues lie below `hi`
+/// (`k ≤ count_hi`): all Ritz pairs on the vectors found, ascending.
+fn modes_below(
+    h: &SymBanded,
+    m: &SymBanded,
+    (hi, count_hi): (f64, usize),
+    k: usize,
+    resolution: f64,
+) -> Option<Vec<Mode>> {
+    let count = |theta: f64| count(h, m, theta, resolution);
+    let lo = lower_bound(h, m, resolution)?.min(hi - resolution);
+    let mut open: Vec<(f64, f64, usize, usize)> = vec![(lo, hi, 0, count_hi)];
     let mut brackets = vec![];
     while let Some((a, b, ca, cb)) = open.pop() {
-        if cb == ca {
+        if cb == ca || ca >= k {
             continue;
         }
         let scale = resolution + a.abs().max(b.abs());
@@ -169,8 +242,8 @@ fn orthonormalize(
     Some(())
 }
 
-/// The Ritz pairs of `H v = λ M v` on the span of `vectors` (M-orthonormal), those
-/// with `λ < 0`, ascending.
+/// The Ritz pairs of `H v = λ M v` on the span of `vectors` (M-orthonormal),
+/// ascending.
 fn rayleigh_ritz(h: &SymBanded, m: &SymBanded, vectors: &[Vec<f64>]) -> Option<Vec<Mode>> {
     let k = vectors.len();
     let hv: Vec<Vec<f64>> = vectors.iter().map(|v| h.mul_vec(v)).collect();
@@ -186,7 +259,6 @@ fn rayleigh_ritz(h: &SymBanded, m: &SymBanded, vectors: &[Vec<f64>]) -> Option<V
     let eig = ((&c + c.transpose()) * 0.5).symmetric_eigen();
     let y = linv.transpose() * eig.eigenvectors;
     let mut modes: Vec<Mode> = (0..k)
-        .filter(|&i| eig.eigenvalues[i] < 0.0)
         .map(|i| {
             let mut v = vec![0.0; h.n()];
             for (j, u) in vectors.iter().enumerate() {
@@ -284,5 +356,38 @@ mod tests {
                 assert!(dot(&u, &m.mul_vec(&mode.v)).abs() > 1.0 - 1e-8);
             }
         }
+    }
+
+    #[test]
+    fn the_lowest_modes_and_the_highest_eigenvalue_agree_with_the_dense_decomposition() {
+        let n = 40;
+        let m = metric(n);
+        // positive definite (a small lowest eigenvalue), and indefinite
+        for lambdas in [vec![3.0, 50.0, 0.01, 7.0], vec![-1e3, 5.0, -3.0, 2e3, 40.0]] {
+            let h = pencil(n, 3, &lambdas);
+            let (values, vectors) = dense(&h, &m);
+            let modes = lowest_modes(&h, &m, 6, 1e-6).unwrap();
+            assert_eq!(modes.len(), 6);
+            for (i, mode) in modes.iter().enumerate() {
+                let scale = 1.0 + values[i].abs();
+                assert!(
+                    (mode.lambda - values[i]).abs() < 1e-10 * scale,
+                    "{} vs {}",
+                    mode.lambda,
+                    values[i]
+                );
+                let u: Vec<f64> = vectors.column(i).iter().cloned().collect();
+                assert!(dot(&u, &m.mul_vec(&mode.v)).abs() > 1.0 - 1e-8, "mode {i}");
+            }
+            let top = highest_eigenvalue(&h, &m, 1e-9, 1e-6).unwrap();
+            assert!(
+                (top - values[n - 1]).abs() < 1e-8 * values[n - 1].abs(),
+                "{top} vs {}",
+                values[n - 1]
+            );
+        }
+        // more modes than the dimension: all of them
+        let h = pencil(5, 2, &[1.0, -2.0, 3.0]);
+        assert_eq!(lowest_modes(&h, &metric(5), 9, 1e-6).unwrap().len(), 5);
     }
 }

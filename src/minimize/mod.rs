@@ -10,6 +10,7 @@ pub use lbfgs::{Lbfgs, LbfgsState};
 pub use newton::{NewtonState, NewtonTrustRegion};
 pub use problem::LandscapeProblem;
 
+use crate::banded::SymBanded;
 use crate::error::{Error, Result};
 use crate::landscape::{norm, Landscape};
 use argmin::core::observers::{Observe, ObserverMode};
@@ -98,16 +99,36 @@ impl Relaxation {
     }
 }
 
-/// The extreme eigenvalues `(min, max |·|)` of `landscape`'s Hessian at `x` (dense
-/// symmetric eigensolver: `O(dim³)`, done once per relaxation).
+/// The extreme eigenvalues `(min, max |·|)` of `landscape`'s Hessian at `x`, from
+/// banded factorizations alone ([`crate::slicing`]: Sylvester inertia counts and
+/// inverse iteration, `O(dim · kd²)` each): the smallest to about `1e-12`
+/// relative, the largest magnitude to `1e-6`.
 pub fn hessian_spectrum<L: Landscape + ?Sized>(landscape: &L, x: &[f64]) -> Result<(f64, f64)> {
     let (_, _, h) = landscape.hessian(x).ok_or_else(|| {
         Error::Numerics("the Hessian is undefined at the result (singular shape)".into())
     })?;
-    let eig = h.to_dense().symmetric_eigenvalues();
-    let min = eig.iter().cloned().fold(f64::INFINITY, f64::min);
-    let max = eig.iter().map(|e| e.abs()).fold(0.0, f64::max);
-    Ok((min, max))
+    let failed = || {
+        Error::Numerics(
+            "the Hessian at the result has no finite spectrum (non-finite entries)".into(),
+        )
+    };
+    if !h.is_finite() {
+        return Err(failed());
+    }
+    let n = h.n();
+    let mut identity = SymBanded::zeros(n, 0);
+    identity.add_diagonal(1.0);
+    let scale = (0..n)
+        .map(|i| h.get(i, i).abs())
+        .fold(0.0, f64::max)
+        .max(f64::MIN_POSITIVE);
+    let resolution = 1e-12 * scale;
+    let min = crate::slicing::lowest_modes(&h, &identity, 1, resolution)
+        .and_then(|modes| modes.first().map(|mode| mode.lambda))
+        .ok_or_else(failed)?;
+    let max =
+        crate::slicing::highest_eigenvalue(&h, &identity, 1e-6, resolution).ok_or_else(failed)?;
+    Ok((min, max.abs().max(min.abs())))
 }
 
 /// Runs `solver` through argmin's executor: the final point, iterations, why it

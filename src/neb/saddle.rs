@@ -3,7 +3,6 @@
 
 use super::metric::Metric;
 use crate::landscape::Landscape;
-use nalgebra::DMatrix;
 
 /// What the Hessian says about a band's highest image.
 #[derive(Clone, Debug)]
@@ -12,9 +11,10 @@ pub struct Saddle {
     pub energy: f64,
     /// Euclidean norm of the energy gradient there.
     pub gradient_norm: f64,
-    /// Eigenvalues of `H v = λ M v`, ascending (their signs are those of `H`'s).
+    /// The [`LOWEST`] lowest eigenvalues of `H v = λ M v` (all, if the dimension is
+    /// smaller), ascending (their signs are those of `H`'s).
     pub eigenvalues: Vec<f64>,
-    /// How many are negative.
+    /// How many eigenvalues are negative (of all, by inertia).
     pub negative: usize,
     /// The eigenvector of the lowest eigenvalue, unit in the metric.
     pub unstable_mode: Vec<f64>,
@@ -27,7 +27,13 @@ impl Saddle {
     }
 }
 
-/// The generalized eigenproblem `H v = λ M v` at `x` (dense: done once per band).
+/// How many of the lowest eigenvalues a [`Saddle`] keeps.
+pub const LOWEST: usize = 8;
+
+/// The generalized eigenproblem `H v = λ M v` at `x`, from banded factorizations
+/// alone: the number of negative eigenvalues from the inertia of `LDLᵀ` of `H`
+/// (Sylvester), the [`LOWEST`] lowest eigenpairs by spectrum slicing
+/// ([`crate::slicing::lowest_modes`]), `O(dim · kd²)` per factorization.
 pub fn analyse<L: Landscape + ?Sized>(
     landscape: &L,
     metric: &dyn Metric,
@@ -35,30 +41,30 @@ pub fn analyse<L: Landscape + ?Sized>(
     image: usize,
 ) -> Option<Saddle> {
     let (energy, g, h) = landscape.hessian(x)?;
+    if !h.is_finite() {
+        return None;
+    }
     let n = x.len();
-    let l = metric.matrix(n).cholesky()?.l();
-    let linv = l.clone().try_inverse()?;
-    let a = &linv * h.to_dense() * linv.transpose();
-    let a = (&a + a.transpose()) * 0.5;
-    let eig = a.symmetric_eigen();
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
-    let eigenvalues: Vec<f64> = order.iter().map(|&i| eig.eigenvalues[i]).collect();
-    let w = eig.eigenvectors.column(order[0]).into_owned();
-    let v: DMatrix<f64> = linv.transpose() * DMatrix::from_column_slice(n, 1, w.as_slice());
-    let mut mode: Vec<f64> = v.iter().cloned().collect();
-    let mn = metric.norm(&mode);
+    let m = metric.banded(n);
+    let negative = h.count_below(&m, 0.0)?;
+    let scale = (0..n)
+        .map(|i| h.get(i, i).abs() / m.get(i, i))
+        .fold(0.0, f64::max)
+        .max(f64::MIN_POSITIVE);
+    let modes = crate::slicing::lowest_modes(&h, &m, LOWEST, 1e-12 * scale)?;
+    let eigenvalues: Vec<f64> = modes.iter().map(|mode| mode.lambda).collect();
+    let mut mode = modes.first()?.v.clone();
     // A sign convention: the largest component positive.
     let big = mode
         .iter()
         .cloned()
         .fold(0.0f64, |m, x| if x.abs() > m.abs() { x } else { m });
-    mode.iter_mut().for_each(|x| *x *= big.signum() / mn);
+    mode.iter_mut().for_each(|x| *x *= big.signum());
     Some(Saddle {
         image,
         energy,
         gradient_norm: g.iter().map(|x| x * x).sum::<f64>().sqrt(),
-        negative: eigenvalues.iter().filter(|e| **e < 0.0).count(),
+        negative,
         eigenvalues,
         unstable_mode: mode,
     })
