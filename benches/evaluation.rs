@@ -70,6 +70,30 @@ fn image_matrix(c: &mut Criterion) {
     g.finish();
 }
 
+/// The minimum certificate of `relax` alone (the smallest and largest Hessian
+/// eigenvalues from banded inertia counts and inverse iteration) at the relaxed
+/// right-handed twist of the default scene, n = 256 and 1024.
+fn certificate(c: &mut Criterion) {
+    let mut g = c.benchmark_group("minimum certificate");
+    g.sample_size(10);
+    for n in [256, 1024] {
+        let mut scene = config("default");
+        scene.discretization.n = n;
+        let model = Model::new(&scene);
+        let x0 = pellicle::guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
+        let x = pellicle::minimize::relax(model.landscape(), x0, &scene.solver, None::<Quiet>)
+            .unwrap()
+            .x;
+        g.bench_function(format!("n = {n}"), |b| {
+            b.iter(|| {
+                pellicle::minimize::hessian_spectrum(model.landscape(), std::hint::black_box(&x))
+                    .unwrap()
+            })
+        });
+    }
+    g.finish();
+}
+
 /// The whole `neb` job of a scene: both endpoints from the guesses it names, the
 /// band and the saddle refinement.
 fn whole_neb(c: &mut Criterion) {
@@ -95,5 +119,5 @@ fn whole_neb(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, evaluations, image_matrix, whole_neb);
+criterion_group!(benches, evaluations, image_matrix, certificate, whole_neb);
 criterion_main!(benches);
