@@ -198,10 +198,9 @@ fn intermediate_minima(
             continue;
         };
         let x = &minimum.relaxation.x;
-        let distinct = known.iter().all(|y| {
-            let d: Vec<f64> = x.iter().zip(y).map(|(p, q)| p - q).collect();
-            metric.norm(&d) > DISTINCT * length
-        });
+        let distinct = known
+            .iter()
+            .all(|y| minimum.distance_to(metric, y) > DISTINCT * length);
         if distinct {
             known.push(x.clone());
             found.push((i, minimum));

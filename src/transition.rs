@@ -22,6 +22,20 @@ pub struct Endpoint {
     pub relaxation: Relaxation,
 }
 
+impl Endpoint {
+    /// The distance in `metric` between this endpoint's shape and the point `x`.
+    pub fn distance_to(&self, metric: &dyn Metric, x: &[f64]) -> f64 {
+        let d: Vec<f64> = self
+            .relaxation
+            .x
+            .iter()
+            .zip(x)
+            .map(|(a, b)| a - b)
+            .collect();
+        metric.norm(&d)
+    }
+}
+
 /// A finished (or stopped) band with its analysis.
 #[derive(Clone)]
 pub struct Transition {
@@ -210,14 +224,7 @@ pub fn run(
     observer: &mut dyn BandObserver,
 ) -> Result<Transition> {
     let metric = metric(scene, model)?;
-    let apart: Vec<f64> = from
-        .relaxation
-        .x
-        .iter()
-        .zip(&to.relaxation.x)
-        .map(|(a, b)| a - b)
-        .collect();
-    let distance = metric.norm(&apart);
+    let distance = from.distance_to(metric.as_ref(), &to.relaxation.x);
     let size = metric
         .norm(&from.relaxation.x)
         .max(metric.norm(&to.relaxation.x));

@@ -13,14 +13,7 @@ use pellicle::transition::{self, Endpoint};
 
 /// The metric distance between two shapes.
 fn distance(metric: &dyn pellicle::neb::metric::Metric, a: &Endpoint, b: &Endpoint) -> f64 {
-    let d: Vec<f64> = a
-        .relaxation
-        .x
-        .iter()
-        .zip(&b.relaxation.x)
-        .map(|(p, q)| p - q)
-        .collect();
-    metric.norm(&d)
+    a.distance_to(metric, &b.relaxation.x)
 }
 
 #[test]

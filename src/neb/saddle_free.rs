@@ -162,6 +162,14 @@ mod tests {
         (m, h)
     }
 
+    /// `max |aᵢ − bᵢ|`.
+    fn max_difference(a: &[f64], b: &[f64]) -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    }
+
     /// `|H| + cM` formed densely from the full eigendecomposition.
     fn dense_p(h: &SymBanded, m: &SymBanded, c: f64) -> DMatrix<f64> {
         let md = m.to_dense();
@@ -200,11 +208,7 @@ mod tests {
             );
             // P⁻¹ (P a) = a
             let back = p.solve((&expect * &a).as_slice());
-            let err = back
-                .iter()
-                .zip(a.iter())
-                .map(|(x, y)| (x - y).abs())
-                .fold(0.0, f64::max);
+            let err = max_difference(&back, a.as_slice());
             assert!(err < 1e-8, "{drops:?}: {err}");
         }
         // with a mode at −c the factored shift moves off it
@@ -215,11 +219,7 @@ mod tests {
         assert!(p.factored_shift > -lowest);
         let expect = dense_p(&h, &m, -lowest);
         let back = p.solve((&expect * &a).as_slice());
-        let err = back
-            .iter()
-            .zip(a.iter())
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f64::max);
+        let err = max_difference(&back, a.as_slice());
         assert!(err < 1e-8, "at −c: {err}");
     }
 
