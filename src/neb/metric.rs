@@ -14,10 +14,7 @@ pub trait Metric: Sync {
     /// The covector `M a` of a vector `a`.
     fn lower(&self, a: &[f64]) -> Vec<f64>;
 
-    /// The matrix `M` (for the saddle's generalized eigenproblem).
-    fn matrix(&self, dim: usize) -> nalgebra::DMatrix<f64>;
-
-    /// The matrix `M` in banded storage (for banded local models).
+    /// The matrix `M` in banded storage (for the local models and the saddle check).
     fn banded(&self, dim: usize) -> SymBanded;
 
     /// `‖a‖ = √⟨a, a⟩`.
@@ -41,10 +38,6 @@ impl Metric for Euclidean {
 
     fn lower(&self, a: &[f64]) -> Vec<f64> {
         a.to_vec()
-    }
-
-    fn matrix(&self, dim: usize) -> nalgebra::DMatrix<f64> {
-        nalgebra::DMatrix::identity(dim, dim)
     }
 
     fn banded(&self, dim: usize) -> SymBanded {
@@ -81,10 +74,6 @@ impl Metric for BandedMetric {
 
     fn lower(&self, a: &[f64]) -> Vec<f64> {
         self.m.mul_vec(a)
-    }
-
-    fn matrix(&self, _dim: usize) -> nalgebra::DMatrix<f64> {
-        self.m.to_dense()
     }
 
     fn banded(&self, _dim: usize) -> SymBanded {
