@@ -39,7 +39,8 @@ pub struct Study {
     pub knob: &'static str,
     pub levels: Vec<Level>,
     pub reference: f64,
-    /// `"richardson"` or `"finest level"`.
+    /// `"richardson"`, `"richardson in n"` (the `p` study, see [`refer_p_to_n`]) or
+    /// `"finest level"`.
     pub reference_kind: &'static str,
     /// Observed order in `h ∝ 1/(n − p)` from the three finest levels (knob `n` only).
     pub observed_order: Option<f64>,
@@ -186,6 +187,21 @@ pub fn study(scene: &Scene, job: Job, knob: &'static str) -> Result<Study> {
         reference_kind,
         observed_order,
     })
+}
+
+/// Measures the `p` study against the continuum limit: the Richardson reference
+/// of `n_study` (an `n` study of the same scene), where it has one. Its own finest
+/// level is no reference for `p`: the error of `p = 5` would read 0 although its
+/// discretization error is not.
+pub fn refer_p_to_n(p_study: &mut Study, n_study: &Study) {
+    if n_study.reference_kind != "richardson" {
+        return;
+    }
+    p_study.reference = n_study.reference;
+    p_study.reference_kind = "richardson in n";
+    for l in &mut p_study.levels {
+        l.error = (l.quantity - p_study.reference).abs();
+    }
 }
 
 /// The studies as a markdown table.

@@ -225,6 +225,18 @@ fn converge(
         drop(spinner);
         studies.push(st?);
     }
+    // The p study's reference is the continuum limit from an n study.
+    if let Some(at) = studies.iter().position(|s| s.knob == "p") {
+        let n_study = match studies.iter().find(|s| s.knob == "n") {
+            Some(n) => n.clone(),
+            None => {
+                let _spinner =
+                    Spinner::new(&format!("converge {} n (reference for p)", scene.name));
+                converge::study(&scene, job, "n")?
+            }
+        };
+        converge::refer_p_to_n(&mut studies[at], &n_study);
+    }
     let csv = stem.with_extension("csv");
     if let Some(dir) = csv.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, e))?;

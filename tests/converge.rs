@@ -93,3 +93,24 @@ fn the_study_is_written_as_csv_and_hdf5() {
     assert_eq!(bad.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown knob `spin`"));
 }
+
+/// The p study is measured against the n study's Richardson reference (the
+/// continuum limit), not its own finest level: every degree's error is positive,
+/// and falls as p rises.
+#[test]
+fn the_p_study_is_measured_against_the_richardson_limit_in_n() {
+    let scene = default_with_degree(3);
+    let n = converge::study(&scene, Job::Relax, "n").unwrap();
+    assert_eq!(n.reference_kind, "richardson");
+    let mut p = converge::study(&scene, Job::Relax, "p").unwrap();
+    assert_eq!(p.reference_kind, "finest level");
+    assert_eq!(p.levels[p.levels.len() - 1].error, 0.0);
+    converge::refer_p_to_n(&mut p, &n);
+    assert_eq!(
+        (p.reference, p.reference_kind),
+        (n.reference, "richardson in n")
+    );
+    let errors: Vec<f64> = p.levels.iter().map(|l| l.error).collect();
+    assert!(errors.iter().all(|e| *e > 0.0), "{errors:?}");
+    assert!(errors.windows(2).all(|w| w[1] < w[0]), "{errors:?}");
+}
