@@ -258,7 +258,7 @@ def chain_file(tmp_path_factory):
         cwd=REPO, capture_output=True, text=True, timeout=3600,
     )
     assert run.returncode == 0, f"pellicle neb failed:\n{run.stdout}\n{run.stderr}"
-    assert "intermediate minima" in run.stdout
+    assert "passes 1 intermediate minimum" in run.stdout
     return out
 
 

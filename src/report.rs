@@ -141,6 +141,15 @@ pub fn transition(
     s
 }
 
+/// "minimum" or "minima" for `k` of them.
+fn minima_word(k: usize) -> &'static str {
+    if k == 1 {
+        "minimum"
+    } else {
+        "minima"
+    }
+}
+
 /// The summary of a transition path: that of its joined band and, where the band
 /// met intermediate minima, the chain of minima and saddles with each segment's
 /// barriers.
@@ -152,8 +161,9 @@ pub fn chain(scene: &Scene, c: &crate::chain::Chain) -> String {
     }
     let _ = writeln!(
         s,
-        "the path passes {} intermediate minima: {} bands (after {} iterations of the bands that met them)",
+        "the path passes {} intermediate {}: {} bands (after {} iterations of the bands that met them)",
         c.minima.len() - 2,
+        minima_word(c.minima.len() - 2),
         c.segments.len(),
         c.split_iterations
     );
@@ -243,9 +253,10 @@ pub fn inspect(path: &std::path::Path) -> crate::error::Result<String> {
             let first_order = read("first_order")?;
             let _ = writeln!(
                 s,
-                "a chain of {} segments through {} intermediate minima:",
+                "a chain of {} segments through {} intermediate {}:",
                 saddles.len(),
-                mins.len() - 2
+                mins.len() - 2,
+                minima_word(mins.len() - 2)
             );
             for k in 0..saddles.len() {
                 let _ = writeln!(
