@@ -44,6 +44,12 @@ fn a_band_through_an_intermediate_minimum_becomes_a_chain_of_verified_saddles() 
             assert!(r.stop.succeeded(), "segment {k}: {}", r.stop);
             assert!(seg.saddle.is_first_order());
             assert!(seg.band.iterations <= 500);
+            // images on both sides of the climbing image
+            let c = seg.band.climbing.expect("a climbing image");
+            assert!(
+                c >= 2 && c + 3 <= seg.band.images.len(),
+                "segment {k}: climbing image {c}"
+            );
             let direct = transition::run(
                 &sc,
                 &model,

@@ -26,6 +26,9 @@
 //!   fixed images (the endpoints and the climbing image), so the band is evenly
 //!   spaced on each side of the climbing image at every iteration, with no spring
 //!   constant to tune.
+//! - **Images beside the saddle**: a climbing image next to an endpoint leaves one
+//!   side of the saddle without an image; the band then moves images there
+//!   ([`images_beside`], at most [`MAX_MOVES`] times).
 //!
 //! Each iteration costs one energy (a gradient at the climbing image) per image
 //! for the trust test, and one energy, gradient and Hessian per image with the
@@ -100,6 +103,35 @@ pub fn reparametrize(
             );
         }
     }
+    out
+}
+
+/// How many times a band moves images beside a climbing image that sits next to
+/// an endpoint (see [`images_beside`]).
+pub const MAX_MOVES: usize = 3;
+
+/// The band `band` with its climbing image `c` (next to an endpoint) moved to the
+/// index that shares the movable images between its two sides in proportion to
+/// their arclengths, with at least one on each side (index 2 … m − 3), each side
+/// resampled at equal arclength along its old polyline ([`super::resample`]).
+pub fn images_beside(metric: &dyn Metric, band: &[Vec<f64>], c: usize) -> Vec<Vec<f64>> {
+    let m = band.len();
+    let left: f64 = band[..=c]
+        .windows(2)
+        .map(|w| metric.norm(&axpy(&w[1], -1.0, &w[0])))
+        .sum();
+    let total: f64 = band
+        .windows(2)
+        .map(|w| metric.norm(&axpy(&w[1], -1.0, &w[0])))
+        .sum();
+    let target = ((m - 1) as f64 * left / total.max(f64::MIN_POSITIVE)).round() as usize;
+    let to = target.clamp(2, m - 3);
+    let mut out = super::resample(metric, &band[..=c], to + 1);
+    out.extend(
+        super::resample(metric, &band[c..], m - to)
+            .into_iter()
+            .skip(1),
+    );
     out
 }
 
@@ -390,12 +422,33 @@ pub fn run<L: Landscape + ?Sized>(
         .sum();
     let mut radius = vec![settings.max_step.min(length); m - 2];
     let mut climbing_on = false;
+    let mut moves = 0;
     let mut history: Vec<HistoryRow> = vec![];
     let t0 = Instant::now();
     let mut iteration = 0;
     loop {
         let (energies, highest) = band_energies(ends[0].0, points.iter().map(|p| p.0), ends[1].0);
         let climber = climbing_on.then_some(highest);
+        if let Some(c) = climber.filter(|&c| (c == 1 || c == m - 2) && m >= 5) {
+            if moves < MAX_MOVES {
+                // The climbing image sits next to an endpoint: that side of the
+                // saddle has no image. Move images to it.
+                moves += 1;
+                images = images_beside(metric, &images, c);
+                points = evaluate(landscape, &images[1..m - 1])
+                    .into_iter()
+                    .collect::<Option<_>>()
+                    .ok_or_else(|| Error::Numerics("an image moved beside the climbing image is outside the landscape's domain".into()))?;
+                let dist: Vec<f64> = images
+                    .windows(2)
+                    .map(|w| metric.norm(&axpy(&w[1], -1.0, &w[0])))
+                    .collect();
+                for (k, r) in radius.iter_mut().enumerate() {
+                    *r = r.min(dist[k].min(dist[k + 1]));
+                }
+                continue;
+            }
+        }
         let band = forces(metric, &images, &energies, &points, climber);
         let (max_perp, climb_force) = (band.max_perp, band.climb_force);
         let max_force = max_perp.max(climb_force);
@@ -515,5 +568,29 @@ mod tests {
             .map(|w| Euclidean.norm(&axpy(&w[1], -1.0, &w[0])))
             .collect();
         assert!(spacing_ratio(&d) < 1.0 + 1e-12, "{d:?}");
+    }
+
+    #[test]
+    fn images_move_beside_a_climbing_image_next_to_an_endpoint() {
+        // a straight band of 9 points with the climbing image at index 7 (next to
+        // the end); its left side is 7/8 of the arclength
+        let band: Vec<Vec<f64>> = (0..9).map(|i| vec![i as f64, 0.0]).collect();
+        let moved = images_beside(&Euclidean, &band, 7);
+        assert_eq!(moved.len(), 9);
+        assert_eq!((&moved[0], &moved[8]), (&band[0], &band[8]));
+        // the climbing image keeps its place and gets one image on its short side
+        let c = moved.iter().position(|p| p == &band[7]).expect("kept");
+        assert_eq!(c, 6);
+        let d: Vec<f64> = moved
+            .windows(2)
+            .map(|w| Euclidean.norm(&axpy(&w[1], -1.0, &w[0])))
+            .collect();
+        assert!(
+            spacing_ratio(&d[..c]) < 1.0 + 1e-12 && spacing_ratio(&d[c..]) < 1.0 + 1e-12,
+            "{d:?}"
+        );
+        // next to the start, likewise
+        let moved = images_beside(&Euclidean, &band, 1);
+        assert_eq!(moved.iter().position(|p| p == &band[1]), Some(2));
     }
 }
