@@ -247,7 +247,7 @@ fn join(metric: &dyn Metric, segments: &[Transition]) -> Transition {
                 .total_cmp(&segments[j].saddle.energy)
         })
         .expect("one segment");
-    let mut offset = 0;
+    let (mut offset, mut start) = (0, 0);
     for (k, t) in segments.iter().enumerate() {
         let b = &t.band;
         let skip = usize::from(k > 0);
@@ -258,6 +258,7 @@ fn join(metric: &dyn Metric, segments: &[Transition]) -> Transition {
         band.perpendicular.extend(&b.perpendicular[skip..]);
         if k == highest {
             band.climbing = b.climbing.map(|c| offset + c);
+            start = offset;
         }
         let (it0, s0) = band
             .history
@@ -271,10 +272,6 @@ fn join(metric: &dyn Metric, segments: &[Transition]) -> Transition {
         offset += b.images.len() - 1;
     }
     let top = &segments[highest];
-    let start: usize = segments[..highest]
-        .iter()
-        .map(|t| t.band.images.len() - 1)
-        .sum();
     let mut saddle = top.saddle.clone();
     saddle.image += start;
     let mut whole_profile = profile(metric, &band.images, &band.energies, &band.gradients);

@@ -368,15 +368,15 @@ fn write_chain(file: &hdf5::File, chain: &Chain) -> hdf5::Result<()> {
         "1",
         "index into images/ of the saddle of each segment",
     )?;
+    let saddles = per(&|t| t.saddle.energy);
     dataset(
         &g,
         "saddle_energies",
-        &per(&|t| t.saddle.energy),
+        &saddles,
         &[k],
         "energy",
         "energy of the saddle of each segment (refined where the refinement succeeded)",
     )?;
-    let saddles = per(&|t| t.saddle.energy);
     let forward: Vec<f64> = (0..k).map(|i| saddles[i] - minima[i]).collect();
     let backward: Vec<f64> = (0..k).map(|i| saddles[i] - minima[i + 1]).collect();
     dataset(

@@ -139,12 +139,15 @@ fn settings(optimizer: OptimizerKind) -> NebSettings {
     }
 }
 
+/// The three minima of Müller–Brown: upper left, lower right, middle.
+fn mueller_brown_minima() -> [Vec<f64>; 3] {
+    [[-0.56, 1.44], [0.62, 0.03], [-0.05, 0.47]].map(|x0| minimum(&MullerBrown, x0))
+}
+
 #[test]
 fn mueller_brown_saddles_with_both_optimizers() {
     let mb = MullerBrown;
-    let a = minimum(&mb, [-0.56, 1.44]);
-    let b = minimum(&mb, [0.62, 0.03]);
-    let c = minimum(&mb, [-0.05, 0.47]);
+    let [a, b, c] = mueller_brown_minima();
     for kind in [OptimizerKind::Fire, OptimizerKind::Lbfgs] {
         for (from, to, saddle_at) in [(&a, &c, [-0.822, 0.624]), (&c, &b, [0.212, 0.293])] {
             let s = settings(kind);
@@ -174,9 +177,7 @@ fn mueller_brown_saddles_with_both_optimizers() {
 #[test]
 fn mueller_brown_saddles_with_the_local_preconditioner() {
     let mb = MullerBrown;
-    let a = minimum(&mb, [-0.56, 1.44]);
-    let b = minimum(&mb, [0.62, 0.03]);
-    let c = minimum(&mb, [-0.05, 0.47]);
+    let [a, b, c] = mueller_brown_minima();
     let s = settings(OptimizerKind::Fire);
     for (from, to, saddle_at) in [(&a, &c, [-0.822, 0.624]), (&c, &b, [0.212, 0.293])] {
         let run = |p: Preconditioning| {
@@ -290,9 +291,7 @@ fn the_band_does_not_depend_on_the_thread_count() {
 fn mueller_brown_saddles_refine_to_the_same_points_with_every_optimizer() {
     use pellicle::neb::refine::{refine, RefineStop};
     let mb = MullerBrown;
-    let a = minimum(&mb, [-0.56, 1.44]);
-    let b = minimum(&mb, [0.62, 0.03]);
-    let c = minimum(&mb, [-0.05, 0.47]);
+    let [a, b, c] = mueller_brown_minima();
     for (from, to) in [(&a, &c), (&c, &b)] {
         let refined: Vec<Vec<f64>> = [
             OptimizerKind::Newton,

@@ -144,14 +144,22 @@ pub fn interpolate(a: &[f64], b: &[f64], images: usize) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// The neighbour distances (in `metric`) along the polyline `points`.
+pub fn distances(metric: &dyn Metric, points: &[Vec<f64>]) -> Vec<f64> {
+    points
+        .windows(2)
+        .map(|w| metric.norm(&axpy(&w[1], -1.0, &w[0])))
+        .collect()
+}
+
 /// `count` (≥ 2) points at equal arclength in `metric` along the polyline
 /// `points` (at least two), its first and last point included: the start of a band
-/// on part of another one.
+/// on part of another one, and the string method's reparametrization.
 pub fn resample(metric: &dyn Metric, points: &[Vec<f64>], count: usize) -> Vec<Vec<f64>> {
     assert!(count >= 2 && points.len() >= 2, "resample: too few points");
-    let mut s = vec![0.0; points.len()];
-    for j in 1..points.len() {
-        s[j] = s[j - 1] + metric.norm(&axpy(&points[j], -1.0, &points[j - 1]));
+    let mut s = vec![0.0];
+    for d in distances(metric, points) {
+        s.push(s[s.len() - 1] + d);
     }
     let total = s[points.len() - 1];
     let mut seg = 0;
@@ -341,10 +349,7 @@ pub fn run<L: Landscape + ?Sized>(
         observer.iteration(&row, climber);
         let converged = max_perp <= settings.force_tol
             && (!settings.climb || (climbing_on && band.climb_force <= settings.force_tol));
-        let dist: Vec<f64> = images
-            .windows(2)
-            .map(|w| metric.norm(&axpy(&w[1], -1.0, &w[0])))
-            .collect();
+        let dist = distances(metric, &images);
         if let Some(stop) = stop::decide(
             settings,
             &history,

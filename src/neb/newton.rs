@@ -39,7 +39,9 @@ use super::forces::{axpy, tangent_at};
 use super::metric::Metric;
 use super::saddle_free::SaddleFree;
 use super::stop::{self, least_force};
-use super::{band_energies, spacing_ratio, Band, BandObserver, HistoryRow, NebSettings};
+use super::{
+    band_energies, distances, resample, spacing_ratio, Band, BandObserver, HistoryRow, NebSettings,
+};
 use crate::banded::SymBanded;
 use crate::error::{Error, Result};
 use crate::landscape::dot;
@@ -78,30 +80,14 @@ pub fn reparametrize(
     let mut fixed = vec![0, m - 1];
     fixed.extend(climber);
     fixed.sort_unstable();
-    let mut out = band.to_vec();
+    let mut out = vec![band[0].clone()];
     for w in fixed.windows(2) {
         let (lo, hi) = (w[0], w[1]);
-        let mut s = vec![0.0; hi - lo + 1];
-        for j in lo + 1..=hi {
-            s[j - lo] = s[j - lo - 1] + metric.norm(&axpy(&band[j], -1.0, &band[j - 1]));
-        }
-        let total = s[hi - lo];
-        if total == 0.0 {
-            continue;
-        }
-        let mut seg = 0;
-        for i in lo + 1..hi {
-            let target = total * (i - lo) as f64 / (hi - lo) as f64;
-            while s[seg + 1] < target {
-                seg += 1;
-            }
-            let t = (target - s[seg]) / (s[seg + 1] - s[seg]);
-            out[i] = axpy(
-                &band[lo + seg],
-                t,
-                &axpy(&band[lo + seg + 1], -1.0, &band[lo + seg]),
-            );
-        }
+        out.extend(
+            resample(metric, &band[lo..=hi], hi - lo + 1)
+                .into_iter()
+                .skip(1),
+        );
     }
     out
 }
@@ -113,25 +99,15 @@ pub const MAX_MOVES: usize = 3;
 /// The band `band` with its climbing image `c` (next to an endpoint) moved to the
 /// index that shares the movable images between its two sides in proportion to
 /// their arclengths, with at least one on each side (index 2 … m − 3), each side
-/// resampled at equal arclength along its old polyline ([`super::resample`]).
+/// resampled at equal arclength along its old polyline ([`resample`]).
 pub fn images_beside(metric: &dyn Metric, band: &[Vec<f64>], c: usize) -> Vec<Vec<f64>> {
     let m = band.len();
-    let left: f64 = band[..=c]
-        .windows(2)
-        .map(|w| metric.norm(&axpy(&w[1], -1.0, &w[0])))
-        .sum();
-    let total: f64 = band
-        .windows(2)
-        .map(|w| metric.norm(&axpy(&w[1], -1.0, &w[0])))
-        .sum();
+    let dist = distances(metric, band);
+    let (left, total): (f64, f64) = (dist[..c].iter().sum(), dist.iter().sum());
     let target = ((m - 1) as f64 * left / total.max(f64::MIN_POSITIVE)).round() as usize;
     let to = target.clamp(2, m - 3);
-    let mut out = super::resample(metric, &band[..=c], to + 1);
-    out.extend(
-        super::resample(metric, &band[c..], m - to)
-            .into_iter()
-            .skip(1),
-    );
+    let mut out = resample(metric, &band[..=c], to + 1);
+    out.extend(resample(metric, &band[c..], m - to).into_iter().skip(1));
     out
 }
 
@@ -197,10 +173,7 @@ fn forces(
     let taus: Vec<Vec<f64>> = (1..m - 1)
         .map(|i| tangent_at(metric, images, energies, i))
         .collect();
-    let dist: Vec<f64> = images
-        .windows(2)
-        .map(|w| metric.norm(&axpy(&w[1], -1.0, &w[0])))
-        .collect();
+    let dist = distances(metric, images);
     let (mut tangential, mut perpendicular) = (vec![0.0; m], vec![0.0; m]);
     let (mut max_perp, mut climb_force) = (0.0f64, 0.0);
     for i in 1..m - 1 {
@@ -416,10 +389,7 @@ pub fn run<L: Landscape + ?Sized>(
         .into_iter()
         .collect::<Option<_>>()
         .ok_or_else(|| Error::Numerics("an image of the initial band is outside the landscape's domain (try more images or another initial path)".into()))?;
-    let length: f64 = images
-        .windows(2)
-        .map(|w| metric.norm(&axpy(&w[1], -1.0, &w[0])))
-        .sum();
+    let length: f64 = distances(metric, &images).iter().sum();
     let mut radius = vec![settings.max_step.min(length); m - 2];
     let mut climbing_on = false;
     let mut moves = 0;
@@ -439,10 +409,7 @@ pub fn run<L: Landscape + ?Sized>(
                     .into_iter()
                     .collect::<Option<_>>()
                     .ok_or_else(|| Error::Numerics("an image moved beside the climbing image is outside the landscape's domain".into()))?;
-                let dist: Vec<f64> = images
-                    .windows(2)
-                    .map(|w| metric.norm(&axpy(&w[1], -1.0, &w[0])))
-                    .collect();
+                let dist = distances(metric, &images);
                 for (k, r) in radius.iter_mut().enumerate() {
                     *r = r.min(dist[k].min(dist[k + 1]));
                 }

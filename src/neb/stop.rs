@@ -99,7 +99,7 @@ pub fn decide(
     stall_window: Option<usize>,
 ) -> Option<Stop> {
     let force = history[history.len() - 1].max_force;
-    let stalled = stall_window.is_some_and(|window| {
+    let stalled = stall_window.filter(|&window| {
         history.len() > window && {
             let split = history.len() - window;
             least_force(&history[split..]) >= 0.9 * least_force(&history[..split])
@@ -115,9 +115,9 @@ pub fn decide(
             spacing,
             falling: falling(history),
         })
-    } else if stalled {
+    } else if let Some(window) = stalled {
         Some(Stop::Stalled {
-            iterations: stall_window.unwrap_or(0),
+            iterations: window,
             force,
             tol: settings.force_tol,
             spacing,
