@@ -39,7 +39,7 @@ fn evaluations(c: &mut Criterion) {
 /// factorization) against the dense generalized eigendecomposition (`O(dim³)`)
 /// that the band used before.
 fn image_matrix(c: &mut Criterion) {
-    use pellicle::neb::metric::{BandedMetric, Metric};
+    use pellicle::metric::{BandedMetric, Metric};
     use pellicle::neb::saddle_free::SaddleFree;
     let mut g = c.benchmark_group("image matrix |H| + cM");
     g.sample_size(20);
@@ -81,13 +81,19 @@ fn certificate(c: &mut Criterion) {
         scene.discretization.n = n;
         let model = Model::new(&scene);
         let x0 = pellicle::guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
-        let x = pellicle::minimize::relax(model.landscape(), x0, &scene.solver, None::<Quiet>)
-            .unwrap()
-            .x;
+        let norms = pellicle::transition::solver_norms(&scene, &model).unwrap();
+        let x =
+            pellicle::minimize::relax(model.landscape(), &norms, x0, &scene.solver, None::<Quiet>)
+                .unwrap()
+                .x;
         g.bench_function(format!("n = {n}"), |b| {
             b.iter(|| {
-                pellicle::minimize::hessian_spectrum(model.landscape(), std::hint::black_box(&x))
-                    .unwrap()
+                pellicle::minimize::hessian_spectrum(
+                    model.landscape(),
+                    &norms,
+                    std::hint::black_box(&x),
+                )
+                .unwrap()
             })
         });
     }

@@ -253,10 +253,16 @@ impl Basis {
     /// The Gram (mass) matrix `M_ij = ∫₀^L N_i N_j dv`, banded with half-bandwidth `p`.
     /// The rule is exact when `q ≥ p + 1` (the integrand has degree `2p`).
     pub fn gram(&self) -> SymBanded {
+        self.derivative_gram(0)
+    }
+
+    /// The Gram matrix of the `d`-th derivatives (`d ≤ 2`), `∫₀^L N_i⁽ᵈ⁾ N_j⁽ᵈ⁾ dv`
+    /// (units: length^(1−2d)), banded with half-bandwidth `p`; exact when `q ≥ p + 1`.
+    pub fn derivative_gram(&self, d: usize) -> SymBanded {
         let p = self.degree();
         let mut m = SymBanded::zeros(self.n(), p);
         for k in 0..self.points() {
-            let nk = self.at(0, k);
+            let nk = self.at(d, k);
             for a in 0..=p {
                 for b in a..=p {
                     m.add(
@@ -365,5 +371,22 @@ mod tests {
         let mg = m.mul_vec(&g);
         let int_v2: f64 = g.iter().zip(&mg).map(|(a, b)| a * b).sum();
         assert!((int_v2 - 2.5f64.powi(3) / 3.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn derivative_grams_integrate_products_of_derivatives() {
+        // f = v² is in the cubic spline space, so its interpolant is exact:
+        // ∫ f'² = 4L³/3 and ∫ f''² = 4L.
+        let b = basis();
+        let c = b.knots.interpolate(|v| v * v);
+        let quadratic =
+            |m: &SymBanded| -> f64 { c.iter().zip(&m.mul_vec(&c)).map(|(a, b)| a * b).sum() };
+        let l = 2.5f64;
+        assert!((quadratic(&b.derivative_gram(1)) - 4.0 * l.powi(3) / 3.0).abs() < 1e-11);
+        assert!((quadratic(&b.derivative_gram(2)) - 4.0 * l).abs() < 1e-11);
+        // Constants and linear functions have no second derivative.
+        let g = b.knots.greville();
+        let m2 = b.derivative_gram(2);
+        assert!(m2.mul_vec(&g).iter().all(|x| x.abs() < 1e-10));
     }
 }

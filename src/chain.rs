@@ -6,8 +6,8 @@
 //! minimum → saddle → minimum → … → minimum, every saddle refined and checked.
 
 use crate::error::Result;
+use crate::metric::Metric;
 use crate::model::Model;
-use crate::neb::metric::Metric;
 use crate::neb::profile::profile;
 use crate::neb::{self, Band, BandObserver, HistoryRow};
 use crate::progress::Silent;

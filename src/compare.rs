@@ -3,7 +3,7 @@
 
 use crate::error::{Error, Result};
 use crate::guess::{self, Guess};
-use crate::minimize::{self, Relaxation, Status};
+use crate::minimize::{self, Relaxation};
 use crate::model::Model;
 use crate::progress::Silent;
 use crate::scene::{Boundary, ModelKind, Scene};
@@ -54,8 +54,9 @@ pub fn matching_full_scene(reduced: &Scene, k: f64) -> Result<Scene> {
 }
 
 fn relax_quietly(model: &Model, x0: Vec<f64>, scene: &Scene) -> Result<Relaxation> {
-    let rel = minimize::relax(model.landscape(), x0, &scene.solver, None::<Silent>)?;
-    if rel.status != Status::Converged {
+    let norms = crate::transition::solver_norms(&scene, &model)?;
+    let rel = minimize::relax(model.landscape(), &norms, x0, &scene.solver, None::<Silent>)?;
+    if !rel.status.accepted() {
         return Err(Error::Numerics(format!(
             "scene `{}`: the relaxation stopped: {}",
             scene.name, rel.status

@@ -98,6 +98,7 @@ fn run_level(scene: &Scene, job: Job) -> Result<Level> {
         Job::Relax => {
             let r = minimize::relax(
                 model.landscape(),
+                &crate::transition::solver_norms(scene, &model)?,
                 guess::start(scene, &model, &from)?,
                 &scene.solver,
                 None::<Silent>,

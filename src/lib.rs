@@ -19,6 +19,7 @@ pub mod gauss;
 pub mod guess;
 pub mod h5;
 pub mod landscape;
+pub mod metric;
 pub mod minimize;
 pub mod model;
 pub mod neb;

@@ -3,7 +3,7 @@
 use clap::{Parser, Subcommand};
 use pellicle::error::{Error, Result};
 use pellicle::guess::{self, Guess};
-use pellicle::minimize::{self, Status};
+use pellicle::minimize;
 use pellicle::model::Model;
 use pellicle::progress::{BandProgress, Spinner};
 use pellicle::scene::{ModelKind, Scene};
@@ -283,6 +283,7 @@ fn relax(scene_path: &PathBuf, guess: &str, output: Option<PathBuf>) -> Result<E
     let out = output.unwrap_or_else(|| PathBuf::from(&scene.output.path));
     let rel = minimize::relax(
         model.landscape(),
+        &pellicle::transition::solver_norms(&scene, &model)?,
         x0,
         &scene.solver,
         Some(Spinner::new(&format!("relax {}", scene.name))),
@@ -318,8 +319,8 @@ fn relax(scene_path: &PathBuf, guess: &str, output: Option<PathBuf>) -> Result<E
     let _ = write!(stdout, "{table}wrote {}\n", out.display());
     Ok(match (&rel.status, rel.is_minimum()) {
         (_, true) => ExitCode::SUCCESS,
-        (Status::Converged, false) => {
-            eprintln!("warning: the result is a critical point but not a minimum (smallest Hessian eigenvalue {:.3e})", rel.min_eigenvalue);
+        (status, false) if status.accepted() => {
+            eprintln!("warning: the result is a critical point but not a minimum (smallest Hessian eigenvalue {:.3e})", rel.spectrum.lowest);
             ExitCode::from(3)
         }
         (status, _) => {

@@ -10,6 +10,7 @@ use crate::energy::{self, Moduli, Spontaneous};
 use crate::error::{Error, Result};
 use crate::full::full_model;
 use crate::landscape::Landscape;
+use crate::metric::BandedMetric;
 use crate::reduced::{self, reduced_model};
 use crate::scene::{ModelKind, Scene};
 use crate::strain::{Frame, Jet, Scalar, Strains};
@@ -221,15 +222,44 @@ impl Model {
             .collect()
     }
 
+    /// The L² metric ([`Model::l2_metric`]) ready to apply and invert: the norm of
+    /// the endpoint finder's stopping test (in its dual, `‖∇Π‖_{M⁻¹}`), and of the
+    /// band's distances when `neb.metric = "l2"`.
+    pub fn metric(&self, r0: f64) -> Result<BandedMetric> {
+        BandedMetric::new(self.l2_metric(r0)).ok_or_else(|| {
+            Error::Numerics("the L² metric is not positive definite (no free coefficients?)".into())
+        })
+    }
+
+    /// The H² norm in which the endpoint finder measures its steps (trust region,
+    /// longest L-BFGS step): `‖δ‖² = ∫ (|δ|² + R0⁴ |δ''|²) dv` with `|·|²` the
+    /// field weights of [`Model::l2_metric`] (length³ for the full model). Bending
+    /// energies are quadratic in `δ''`, so a step of fixed H² size changes the
+    /// strains by the same amount on every mesh, and the quadratic model stays as
+    /// good as the mesh is refined.
+    pub fn step_metric(&self, r0: f64) -> Result<BandedMetric> {
+        let mut a = self.l2_metric(r0);
+        a.add_scaled(r0.powi(4), &self.field_gram(r0, 2));
+        BandedMetric::new(a).ok_or_else(|| {
+            Error::Numerics("the H² metric is not positive definite (no free coefficients?)".into())
+        })
+    }
+
     /// The L² metric of the fields on the free coefficients, through the Gram matrix:
     /// `∫ (δr² + R0² δψ² + δz²) dv` (full) or `R0² ∫ δγ² dv` (reduced).
     pub fn l2_metric(&self, r0: f64) -> SymBanded {
+        self.field_gram(r0, 0)
+    }
+
+    /// `∫ (δr⁽ᵈ⁾² + R0² δψ⁽ᵈ⁾² + δz⁽ᵈ⁾²) dv` (full) or `R0² ∫ δγ⁽ᵈ⁾² dv` (reduced) on
+    /// the free coefficients: the Gram matrix of the `d`-th derivatives of the fields.
+    fn field_gram(&self, r0: f64, d: usize) -> SymBanded {
         let (basis, dofs) = (self.basis(), self.dofs());
         let weights: &[f64] = match self {
             Model::Full(_) => &[1.0, r0 * r0, 1.0],
             Model::Reduced(_) => &[r0 * r0],
         };
-        let gram = basis.gram();
+        let gram = basis.derivative_gram(d);
         let p = basis.degree();
         let mut m = SymBanded::zeros(dofs.free(), dofs.fields() * (p + 1) - 1);
         for i in 0..basis.n() {

@@ -27,7 +27,7 @@ pub fn relaxation(
     );
     let _ = writeln!(
         s,
-        "{:?}: {} after {} iterations ({} evaluations); |grad| = {:.3e} (tolerance {:.1e})",
+        "{:?}: {} after {} iterations ({} evaluations); |grad|_M^-1 = {:.3e} (tolerance {:.1e})",
         rel.method,
         rel.status,
         rel.iterations,
@@ -36,7 +36,12 @@ pub fn relaxation(
         rel.gradient_tol
     );
     if rel.at_rounding_floor() {
-        let _ = writeln!(s, "the gradient is at the rounding floor of double precision (|grad| ≤ 100 ε max|λ| max(1, |x|)): accepted as converged");
+        let _ = writeln!(
+            s,
+            "the gradient is at the rounding floor of double precision (|grad|_M^-1 <= {} eps·|H||x| = {:.1e}): accepted as converged",
+            crate::minimize::FLOOR_FACTOR,
+            crate::minimize::FLOOR_FACTOR * rel.floor_estimate
+        );
     }
     let verdict = if rel.is_minimum() {
         "a minimum"
@@ -45,8 +50,11 @@ pub fn relaxation(
     };
     let _ = writeln!(
         s,
-        "smallest Hessian eigenvalue {:.6e} (largest |eigenvalue| {:.3e}): {verdict}",
-        rel.min_eigenvalue, rel.max_abs_eigenvalue
+        "smallest Hessian eigenvalue {:.6e} (H v = lambda M v, L² metric); in the H² norm {:.3e} to {:.3e} (condition number {:.1e}): {verdict}",
+        rel.spectrum.lowest,
+        rel.spectrum.lowest_step,
+        rel.spectrum.highest_step,
+        rel.spectrum.condition()
     );
     let _ = writeln!(s, "{:<20} {:>22} {:>9}", "term", "energy", "share");
     for (k, (name, e)) in TERM_NAMES.iter().zip(breakdown).enumerate() {

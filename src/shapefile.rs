@@ -96,7 +96,7 @@ pub fn write_solver(group: &hdf5::Group, rel: &Relaxation) -> hdf5::Result<()> {
     attr_f64(&solver, "gradient_tol", rel.gradient_tol)?;
     attr_u64(&solver, "iterations", rel.iterations)?;
     attr_u64(&solver, "evaluations", rel.evaluations)?;
-    attr_f64(&solver, "min_hessian_eigenvalue", rel.min_eigenvalue)?;
+    attr_f64(&solver, "min_hessian_eigenvalue", rel.spectrum.lowest)?;
     attr_bool(&solver, "is_minimum", rel.is_minimum())?;
     attr_bool(&solver, "at_rounding_floor", rel.at_rounding_floor())?;
 

@@ -3,9 +3,9 @@
 
 use crate::error::{Error, Result};
 use crate::guess::{self, Guess};
-use crate::minimize::{self, LbfgsState, NewtonState, Relaxation};
+use crate::metric::{BandedMetric, Euclidean, Metric};
+use crate::minimize::{self, LbfgsState, NewtonState, Norms, Relaxation};
 use crate::model::Model;
-use crate::neb::metric::{BandedMetric, Euclidean, Metric};
 use crate::neb::precondition::Preconditioning;
 use crate::neb::profile::{profile, Profile};
 use crate::neb::refine::{refine, Refinement};
@@ -93,17 +93,20 @@ fn refine_climber(
     Some(r)
 }
 
+/// The endpoint finder's norms for `scene`: steps in the model's H² norm, the
+/// gradient in the dual of its L² metric.
+pub fn solver_norms(scene: &Scene, model: &Model) -> Result<Norms> {
+    Ok(Norms {
+        step: model.step_metric(scene.r0)?,
+        residual: model.metric(scene.r0)?,
+    })
+}
+
 /// The band's metric for `scene`.
 pub fn metric(scene: &Scene, model: &Model) -> Result<Box<dyn Metric>> {
     Ok(match scene.neb.metric {
         MetricKind::Euclidean => Box::new(Euclidean),
-        MetricKind::L2 => {
-            Box::new(BandedMetric::new(model.l2_metric(scene.r0)).ok_or_else(|| {
-                Error::Numerics(
-                    "the L² metric is not positive definite (no free coefficients?)".into(),
-                )
-            })?)
-        }
+        MetricKind::L2 => Box::new(model.metric(scene.r0)?),
     })
 }
 
@@ -202,11 +205,17 @@ where
     O: Observe<NewtonState> + Observe<LbfgsState> + 'static,
 {
     model.check_admissible(&x0)?;
-    let relaxation = minimize::relax(model.landscape(), x0, &scene.solver, observer)?;
+    let relaxation = minimize::relax(
+        model.landscape(),
+        &solver_norms(scene, model)?,
+        x0,
+        &scene.solver,
+        observer,
+    )?;
     if !relaxation.is_minimum() {
         return Err(Error::Numerics(format!(
             "endpoint `{origin}` is not a minimum ({}; smallest Hessian eigenvalue {:.3e}): a band needs two stable shapes",
-            relaxation.status, relaxation.min_eigenvalue
+            relaxation.status, relaxation.spectrum.lowest
         )));
     }
     Ok(Endpoint { origin, relaxation })

@@ -16,9 +16,9 @@ fn right_and_left_twists_are_mirror_twin_minima_below_the_compressed_state() {
         assert_eq!(r.status, Status::Converged, "{name}");
         assert!(r.gradient_norm <= sc.solver.gradient_tol, "{name}");
         assert!(
-            r.min_eigenvalue > 0.0,
+            r.spectrum.lowest > 0.0,
             "{name}: smallest eigenvalue {}",
-            r.min_eigenvalue
+            r.spectrum.lowest
         );
         assert!(r.is_minimum());
     }
@@ -51,7 +51,7 @@ fn right_and_left_twists_are_mirror_twin_minima_below_the_compressed_state() {
         !flat.is_minimum(),
         "the compressed state is a critical point with unstable directions"
     );
-    assert!(flat.min_eigenvalue < 0.0);
+    assert!(flat.spectrum.lowest < 0.0);
     assert!(
         right.energy < compressed,
         "twisted {} vs compressed {compressed}",

@@ -12,7 +12,7 @@ use pellicle::neb::NoObserver;
 use pellicle::transition::{self, Endpoint};
 
 /// The metric distance between two shapes.
-fn distance(metric: &dyn pellicle::neb::metric::Metric, a: &Endpoint, b: &Endpoint) -> f64 {
+fn distance(metric: &dyn pellicle::metric::Metric, a: &Endpoint, b: &Endpoint) -> f64 {
     a.distance_to(metric, &b.relaxation.x)
 }
 

@@ -209,7 +209,7 @@ fn embeddability_violations_are_refused_with_the_worst_point() {
         Guess::Bulge(0.6),
     );
     assert!(
-        rel.energy.is_finite() && rel.gradient_norm.is_finite() && rel.min_eigenvalue.is_finite()
+        rel.energy.is_finite() && rel.gradient_norm.is_finite() && rel.spectrum.lowest.is_finite()
     );
     model.check_admissible(&rel.x).unwrap();
 }

@@ -135,15 +135,15 @@ fn stiff_moduli_relax_to_minima_at_the_rounding_floor() {
         sc.moduli.b1 = b1;
         sc.moduli.t = t;
         let (_, r) = relax(&sc, Guess::Twist(2.0));
-        let condition = r.max_abs_eigenvalue / r.min_eigenvalue;
+        let condition = r.spectrum.condition();
         println!("{what}: {} after {} iterations, |grad| {:.2e}, condition number {condition:.1e}, floor {}", r.status, r.iterations, r.gradient_norm, r.at_rounding_floor());
         assert!(r.is_minimum(), "{what}: {}", r.status);
         // the energy is then within |grad|²/λ_min of the minimum's
         assert!(
-            r.gradient_norm.powi(2) / r.min_eigenvalue < 1e-12 * r.energy,
+            r.gradient_norm.powi(2) / r.spectrum.lowest < 1e-12 * r.energy,
             "{what}"
         );
-        assert!(r.energy.is_finite() && r.min_eigenvalue > 0.0);
+        assert!(r.energy.is_finite() && r.spectrum.lowest > 0.0);
     }
 }
 
@@ -281,14 +281,21 @@ fn random_scenes_never_produce_a_nan() {
             outcomes.1 += 1;
             continue;
         };
-        match pellicle::minimize::relax(model.landscape(), x0, &sc.solver, None::<common::Quiet>) {
+        match pellicle::minimize::relax(
+            model.landscape(),
+            &pellicle::transition::solver_norms(&sc, &model).unwrap(),
+            x0,
+            &sc.solver,
+            None::<common::Quiet>,
+        ) {
             Ok(r) => {
                 outcomes.0 += 1;
                 let report = [
                     r.energy,
                     r.gradient_norm,
-                    r.min_eigenvalue,
-                    r.max_abs_eigenvalue,
+                    r.spectrum.lowest,
+                    r.spectrum.lowest_step,
+                    r.spectrum.highest_step,
                 ];
                 assert!(
                     report.iter().all(|v| v.is_finite()),

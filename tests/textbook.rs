@@ -5,8 +5,8 @@ mod common;
 use common::Quiet;
 use pellicle::banded::SymBanded;
 use pellicle::landscape::Landscape;
+use pellicle::metric::Euclidean;
 use pellicle::minimize::{self, Method, SolverSettings, Status};
-use pellicle::neb::metric::Euclidean;
 use pellicle::neb::optimizer::OptimizerKind;
 use pellicle::neb::precondition::Preconditioning;
 use pellicle::neb::{self, profile, saddle, NebSettings, NoObserver};
@@ -103,7 +103,14 @@ fn minimum(l: &dyn Landscape, x0: [f64; 2]) -> Vec<f64> {
         lbfgs_memory: 10,
         initial_radius: 0.1,
     };
-    let r = minimize::relax(l, x0.to_vec(), &s, None::<Quiet>).unwrap();
+    let r = minimize::relax(
+        l,
+        &minimize::Norms::euclidean(2),
+        x0.to_vec(),
+        &s,
+        None::<Quiet>,
+    )
+    .unwrap();
     assert_eq!(r.status, Status::Converged);
     assert!(r.is_minimum());
     r.x

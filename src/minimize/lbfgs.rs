@@ -3,7 +3,9 @@
 //! outside the landscape's domain is simply shortened.
 
 use super::problem::LandscapeProblem;
-use crate::landscape::{dot, norm, Landscape};
+use super::Norms;
+use crate::landscape::{dot, Landscape};
+use crate::metric::Metric;
 use argmin::core::{Error, IterState, Problem, Solver, TerminationReason, TerminationStatus, KV};
 use argmin::kv;
 use std::collections::VecDeque;
@@ -16,26 +18,32 @@ const ARMIJO: f64 = 1e-4;
 /// Step-length halvings before the line search gives up.
 const MAX_BACKTRACKS: usize = 60;
 
-/// L-BFGS with `memory` correction pairs (Nocedal & Wright, Algorithm 7.4). A pair
-/// with `yᵀs ≤ 1e-12 ‖y‖ ‖s‖` is skipped, so the implicit inverse Hessian stays
-/// positive definite and every direction is a descent direction. Each step is at
-/// most `max_step` long (Euclidean).
+/// L-BFGS with `memory` correction pairs (Nocedal & Wright, Algorithm 7.4) in the
+/// step norm `A` of [`Norms`]: the initial inverse Hessian is `γ A⁻¹`,
+/// `γ = sᵀy / yᵀA⁻¹y`, so the first step is steepest descent in that norm. A pair
+/// with `yᵀs ≤ 1e-12 ‖y‖_{A⁻¹} ‖s‖_A` is skipped, so the implicit inverse Hessian
+/// stays positive definite and every direction is a descent direction. Each step
+/// is at most `max_step` long (step norm); it stops when `‖∇Π‖_{M⁻¹} ≤
+/// gradient_tol` (residual norm).
 #[derive(Clone, Debug)]
 pub struct Lbfgs {
     memory: usize,
     max_step: f64,
     gradient_tol: f64,
+    norms: Norms,
     pairs: VecDeque<(Vec<f64>, Vec<f64>)>,
     stalled: bool,
 }
 
 impl Lbfgs {
-    /// A solver keeping `memory` pairs, with steps of at most `max_step`, that stops when `‖∇Π‖ ≤ gradient_tol`.
-    pub fn new(memory: usize, max_step: f64, gradient_tol: f64) -> Self {
+    /// A solver keeping `memory` pairs, with steps of at most `max_step` (step
+    /// norm), that stops when `‖∇Π‖_{M⁻¹} ≤ gradient_tol`.
+    pub fn new(memory: usize, max_step: f64, gradient_tol: f64, norms: Norms) -> Self {
         Lbfgs {
             memory,
             max_step,
             gradient_tol,
+            norms,
             pairs: VecDeque::new(),
             stalled: false,
         }
@@ -50,8 +58,9 @@ impl Lbfgs {
             q.iter_mut().zip(y).for_each(|(qi, yi)| *qi -= a * yi);
             alphas.push(a);
         }
+        let mut q = self.norms.step.raise(&q);
         if let Some((s, y)) = self.pairs.back() {
-            let gamma = dot(s, y) / dot(y, y);
+            let gamma = dot(s, y) / dot(y, &self.norms.step.raise(y));
             q.iter_mut().for_each(|qi| *qi *= gamma);
         }
         for ((s, y), a) in self.pairs.iter().zip(alphas.into_iter().rev()) {
@@ -93,10 +102,10 @@ impl<L: Landscape + ?Sized> Solver<LandscapeProblem<'_, L>, LbfgsState> for Lbfg
         if dot(&d, &g) >= 0.0 {
             // Cannot happen with positive pairs, but rounding: restart from steepest descent.
             self.pairs.clear();
-            d = g.iter().map(|x| -x).collect();
+            d = self.norms.step.raise(&g).iter().map(|x| -x).collect();
         }
         let slope = dot(&d, &g);
-        let mut alpha = (self.max_step / norm(&d)).min(1.0);
+        let mut alpha = (self.max_step / self.norms.step.norm(&d)).min(1.0);
         for _ in 0..MAX_BACKTRACKS {
             let trial: Vec<f64> = x.iter().zip(&d).map(|(a, b)| a + alpha * b).collect();
             let ft = problem.problem("cost_count", |p| Ok(p.0.energy(&trial)))?;
@@ -108,13 +117,13 @@ impl<L: Landscape + ?Sized> Solver<LandscapeProblem<'_, L>, LbfgsState> for Lbfg
                     })?;
                 let s: Vec<f64> = trial.iter().zip(&x).map(|(a, b)| a - b).collect();
                 let y: Vec<f64> = gt.iter().zip(&g).map(|(a, b)| a - b).collect();
-                if dot(&y, &s) > 1e-12 * norm(&y) * norm(&s) {
+                if dot(&y, &s) > 1e-12 * self.norms.step.dual_norm(&y) * self.norms.step.norm(&s) {
                     if self.pairs.len() == self.memory {
                         self.pairs.pop_front();
                     }
                     self.pairs.push_back((s, y));
                 }
-                let kv = kv!("gradient_norm" => norm(&gt); "step" => alpha * norm(&d););
+                let kv = kv!("gradient_norm" => self.norms.residual.dual_norm(&gt); "step" => alpha * self.norms.step.norm(&d););
                 return Ok((state.param(trial).cost(ft).gradient(gt), Some(kv)));
             }
             alpha *= 0.5;
@@ -126,7 +135,7 @@ impl<L: Landscape + ?Sized> Solver<LandscapeProblem<'_, L>, LbfgsState> for Lbfg
     fn terminate(&mut self, state: &LbfgsState) -> TerminationStatus {
         if state
             .get_gradient()
-            .map(|g| norm(g))
+            .map(|g| self.norms.residual.dual_norm(g))
             .unwrap_or(f64::INFINITY)
             <= self.gradient_tol
         {

@@ -12,10 +12,32 @@ pub use problem::LandscapeProblem;
 
 use crate::banded::SymBanded;
 use crate::error::{Error, Result};
-use crate::landscape::{norm, Landscape};
+use crate::landscape::Landscape;
+use crate::metric::{BandedMetric, Metric};
 use argmin::core::observers::{Observe, ObserverMode};
 use argmin::core::{Executor, IterState, Solver, State, TerminationReason};
 use serde::Deserialize;
+
+/// The two norms of the endpoint finder, both of a function space so that they
+/// mean the same on every mesh: `step` measures steps (the trust region, the
+/// longest L-BFGS step; for the pellicle the H² norm), `residual` the gradient in
+/// its dual norm `‖g‖_{M⁻¹}` (for the pellicle `M` is the L² metric, so this is
+/// the L² size of the residual).
+#[derive(Clone, Debug)]
+pub struct Norms {
+    pub step: BandedMetric,
+    pub residual: BandedMetric,
+}
+
+impl Norms {
+    /// Euclidean norms on `dim` coordinates (for textbook landscapes).
+    pub fn euclidean(dim: usize) -> Self {
+        Norms {
+            step: BandedMetric::identity(dim),
+            residual: BandedMetric::identity(dim),
+        }
+    }
+}
 
 /// Which minimizer to use.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
@@ -31,31 +53,44 @@ pub enum Method {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SolverSettings {
     pub method: Method,
-    /// Stop when the Euclidean norm of the gradient is at most this.
+    /// Stop when the dual metric norm of the gradient, `‖∇Π‖_{M⁻¹}`, is at most this.
     pub gradient_tol: f64,
     /// Iteration cap.
     pub max_iter: u64,
     /// Number of correction pairs kept by L-BFGS.
     pub lbfgs_memory: usize,
-    /// Initial trust-region radius (Newton) or longest step (L-BFGS), Euclidean.
+    /// Initial trust-region radius (Newton) or longest step (L-BFGS), metric norm.
     pub initial_radius: f64,
 }
 
 /// Why the endpoint finder stopped.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Status {
-    /// The gradient norm fell to the tolerance.
+    /// The gradient's dual metric norm fell to the tolerance.
     Converged,
+    /// The method stopped (the reason says how) with the gradient at the rounding
+    /// floor of double precision, `‖∇Π‖_{M⁻¹} ≤ FLOOR_FACTOR · ε ‖|H||x|‖_{M⁻¹}`:
+    /// no step can reduce it further. Accepted as converged.
+    RoundingFloor(String),
     /// The iteration cap was reached first.
     IterationCap,
     /// The method could make no further progress (the reason says how).
     NoProgress(String),
 }
 
+impl Status {
+    /// Whether the point is accepted as converged: to the tolerance, or at the
+    /// rounding floor.
+    pub fn accepted(&self) -> bool {
+        matches!(self, Status::Converged | Status::RoundingFloor(_))
+    }
+}
+
 impl std::fmt::Display for Status {
     fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
         match self {
             Status::Converged => f.write_str("converged"),
+            Status::RoundingFloor(why) => write!(f, "converged to the rounding floor ({why})"),
             Status::IterationCap => f.write_str("iteration cap reached"),
             Status::NoProgress(why) => write!(f, "no progress ({why})"),
         }
@@ -67,43 +102,84 @@ impl std::fmt::Display for Status {
 pub struct Relaxation {
     pub x: Vec<f64>,
     pub energy: f64,
+    /// `‖∇Π‖_{M⁻¹}` at `x`.
     pub gradient_norm: f64,
     pub gradient_tol: f64,
+    /// The rounding floor's estimate `ε ‖|H||x|‖_{M⁻¹}`: the size of the rounding
+    /// error of the gradient's terms, below which no gradient can be resolved.
+    pub floor_estimate: f64,
     pub iterations: u64,
     /// Energy evaluations of any order (each Newton evaluation includes the Hessian).
     pub evaluations: u64,
     pub status: Status,
     pub method: Method,
-    /// Smallest eigenvalue of the Hessian at `x`.
-    pub min_eigenvalue: f64,
-    /// Largest eigenvalue magnitude of the Hessian at `x`.
-    pub max_abs_eigenvalue: f64,
+    /// The Hessian's spectrum at `x`.
+    pub spectrum: Spectrum,
 }
+
+/// How far above the rounding floor's estimate a stalled gradient may be and still
+/// count as at the floor: the estimate `ε ‖|H||x|‖_{M⁻¹}` bounds one rounding of
+/// each term, and a gradient sums tens of them per coefficient.
+pub const FLOOR_FACTOR: f64 = 100.0;
+
+/// The smallest eigenvalue in the step norm certifies a minimum when it exceeds
+/// this multiple of `ε max |λ|` (see [`Spectrum::certifies_minimum`]).
+pub const CERTIFICATE_FACTOR: f64 = 4.0;
 
 impl Relaxation {
-    /// Whether the finder stalled with the gradient at the rounding floor of double
-    /// precision, `‖∇Π‖ ≤ 100 ε max|λ(H)| max(1, ‖x‖)`: no step can reduce it
-    /// further, and the energy is then within `‖∇Π‖²/λ_min` of the minimum's.
+    /// Whether the finder stopped with the gradient at the rounding floor of
+    /// double precision (see [`Status::RoundingFloor`]); the energy is then within
+    /// about `‖∇Π‖²_{M⁻¹}/λ_min` of the minimum's.
     pub fn at_rounding_floor(&self) -> bool {
-        let scale = self.x.iter().map(|v| v * v).sum::<f64>().sqrt().max(1.0);
-        matches!(self.status, Status::NoProgress(_))
-            && self.gradient_norm <= 100.0 * f64::EPSILON * self.max_abs_eigenvalue * scale
+        matches!(self.status, Status::RoundingFloor(_))
     }
 
-    /// Whether `x` is a strict local minimum: converged (or stalled at the rounding
-    /// floor, see [`Relaxation::at_rounding_floor`]), and the smallest Hessian
-    /// eigenvalue is positive beyond rounding (`> 1e-10 · max |eigenvalue|`).
+    /// Whether `x` is a strict local minimum: accepted as converged (to the
+    /// tolerance or at the rounding floor), and the Hessian positive definite
+    /// beyond rounding ([`Spectrum::certifies_minimum`]).
     pub fn is_minimum(&self) -> bool {
-        (self.status == Status::Converged || self.at_rounding_floor())
-            && self.min_eigenvalue > 1e-10 * self.max_abs_eigenvalue
+        self.status.accepted() && self.spectrum.certifies_minimum()
     }
 }
 
-/// The extreme eigenvalues `(min, max |·|)` of `landscape`'s Hessian at `x`, from
-/// banded factorizations alone ([`crate::slicing`]: Sylvester inertia counts and
-/// inverse iteration, `O(dim · kd²)` each): the smallest to about `1e-12`
-/// relative, the largest magnitude to `1e-6`.
-pub fn hessian_spectrum<L: Landscape + ?Sized>(landscape: &L, x: &[f64]) -> Result<(f64, f64)> {
+/// The Hessian's spectrum at a point, relative to the finder's two norms.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Spectrum {
+    /// Smallest eigenvalue of `H v = λ M v` (`M` the residual metric; for the
+    /// pellicle the stiffness of the softest mode per squared L² amplitude).
+    pub lowest: f64,
+    /// Smallest eigenvalue of `H v = λ A v` (`A` the step norm, H² for the
+    /// pellicle). Same sign as `lowest` (Sylvester's law of inertia).
+    pub lowest_step: f64,
+    /// Largest eigenvalue magnitude of `H v = λ A v`. Where `A` is the energy
+    /// space of `H`, it stays bounded as the mesh is refined, so
+    /// `highest_step / lowest_step` is the condition number that rounding sees.
+    pub highest_step: f64,
+}
+
+impl Spectrum {
+    /// The condition number `highest_step / |lowest_step|`.
+    pub fn condition(&self) -> f64 {
+        self.highest_step / self.lowest_step.abs().max(f64::MIN_POSITIVE)
+    }
+
+    /// Whether `H` is positive definite beyond rounding: `lowest_step >
+    /// CERTIFICATE_FACTOR · ε · highest_step`, the bound on the banded
+    /// factorization's backward error measured in the step norm.
+    pub fn certifies_minimum(&self) -> bool {
+        self.lowest_step > CERTIFICATE_FACTOR * f64::EPSILON * self.highest_step
+    }
+}
+
+/// The spectrum of `landscape`'s Hessian `H` at `x` in `norms` ([`Spectrum`]),
+/// from banded factorizations alone ([`crate::slicing`]: Sylvester inertia counts
+/// and inverse iteration, `O(dim · kd²)` each): the smallest eigenvalues to about
+/// `1e-12` relative to the largest diagonal ratio, the largest magnitude to `1e-6`.
+pub fn hessian_spectrum<L: Landscape + ?Sized>(
+    landscape: &L,
+    norms: &Norms,
+    x: &[f64],
+) -> Result<Spectrum> {
     let (_, _, h) = landscape.hessian(x).ok_or_else(|| {
         Error::Numerics("the Hessian is undefined at the result (singular shape)".into())
     })?;
@@ -115,20 +191,41 @@ pub fn hessian_spectrum<L: Landscape + ?Sized>(landscape: &L, x: &[f64]) -> Resu
     if !h.is_finite() {
         return Err(failed());
     }
-    let n = h.n();
-    let mut identity = SymBanded::zeros(n, 0);
-    identity.add_diagonal(1.0);
-    let scale = (0..n)
-        .map(|i| h.get(i, i).abs())
-        .fold(0.0, f64::max)
-        .max(f64::MIN_POSITIVE);
-    let resolution = 1e-12 * scale;
-    let min = crate::slicing::lowest_modes(&h, &identity, 1, resolution)
-        .and_then(|modes| modes.first().map(|mode| mode.lambda))
-        .ok_or_else(failed)?;
-    let max =
-        crate::slicing::highest_eigenvalue(&h, &identity, 1e-6, resolution).ok_or_else(failed)?;
-    Ok((min, max.abs().max(min.abs())))
+    let resolution = |m: &SymBanded| {
+        1e-12
+            * (0..h.n())
+                .map(|i| h.get(i, i).abs() / m.get(i, i))
+                .fold(0.0, f64::max)
+                .max(f64::MIN_POSITIVE)
+    };
+    let lowest = |m: &SymBanded| {
+        crate::slicing::lowest_modes(&h, m, 1, resolution(m))
+            .and_then(|modes| modes.first().map(|mode| mode.lambda))
+            .ok_or_else(failed)
+    };
+    let a = norms.step.matrix();
+    let lowest_step = lowest(a)?;
+    let highest =
+        crate::slicing::highest_eigenvalue(&h, a, 1e-6, resolution(a)).ok_or_else(failed)?;
+    Ok(Spectrum {
+        lowest: lowest(norms.residual.matrix())?,
+        lowest_step,
+        highest_step: highest.abs().max(lowest_step.abs()),
+    })
+}
+
+/// The rounding floor's estimate `ε ‖|H||x|‖_{M⁻¹}` of the gradient at `x`
+/// (`|H|` the entrywise absolute Hessian), or `0` where the Hessian is undefined.
+pub fn floor_estimate<L: Landscape + ?Sized>(
+    landscape: &L,
+    metric: &BandedMetric,
+    x: &[f64],
+) -> f64 {
+    let abs_x: Vec<f64> = x.iter().map(|v| v.abs()).collect();
+    landscape
+        .hessian(x)
+        .map(|(_, _, h)| f64::EPSILON * metric.dual_norm(&h.abs_mul_vec(&abs_x)))
+        .unwrap_or(0.0)
 }
 
 /// Runs `solver` through argmin's executor: the final point, iterations, why it
@@ -165,9 +262,13 @@ where
     ))
 }
 
-/// Minimizes `landscape` from `x0` with `settings`, reporting progress to `observer`.
+/// Minimizes `landscape` from `x0` with `settings`, steps measured in
+/// `norms.step` and the gradient in `norms.residual`'s dual norm (the stop on
+/// `‖∇Π‖_{M⁻¹}`, the minimum check on `H v = λ M v`), reporting progress to
+/// `observer`.
 pub fn relax<L, O>(
     landscape: &L,
+    norms: &Norms,
     x0: Vec<f64>,
     settings: &SolverSettings,
     observer: Option<O>,
@@ -192,7 +293,11 @@ where
     let (x, iterations, reason, evaluations) = match settings.method {
         Method::Newton => drive(
             landscape,
-            NewtonTrustRegion::new(settings.initial_radius, settings.gradient_tol),
+            NewtonTrustRegion::new(
+                settings.initial_radius,
+                settings.gradient_tol,
+                norms.clone(),
+            ),
             x0,
             settings.max_iter,
             observer,
@@ -203,6 +308,7 @@ where
                 settings.lbfgs_memory,
                 settings.initial_radius,
                 settings.gradient_tol,
+                norms.clone(),
             ),
             x0,
             settings.max_iter,
@@ -212,38 +318,46 @@ where
     let (energy, g) = landscape
         .gradient(&x)
         .ok_or_else(|| Error::Numerics("the result is not an admissible shape".into()))?;
-    let gradient_norm = norm(&g);
+    let metric = &norms.residual;
+    let gradient_norm = metric.dual_norm(&g);
+    let spectrum = hessian_spectrum(landscape, norms, &x)?;
+    let floor_estimate = floor_estimate(landscape, metric, &x);
     let status = if gradient_norm <= settings.gradient_tol {
         Status::Converged
     } else {
         match reason {
             Some(TerminationReason::MaxItersReached) => Status::IterationCap,
-            Some(TerminationReason::SolverExit(why)) => Status::NoProgress(why),
-            Some(other) => Status::NoProgress(other.text().to_string()),
+            Some(other) => {
+                let why = match other {
+                    TerminationReason::SolverExit(why) => why,
+                    other => other.text().to_string(),
+                };
+                // Say what limits a stalled run: the rounding floor of the gradient,
+                // set by the size of its terms, and the Hessian's condition number.
+                let why = format!(
+                    "{why}; |grad|_M^-1 = {gradient_norm:.3e} > {:.1e}, rounding floor estimate eps·|H||x| = {floor_estimate:.1e}, Hessian condition number {:.1e}",
+                    settings.gradient_tol,
+                    spectrum.condition()
+                );
+                if gradient_norm <= FLOOR_FACTOR * floor_estimate {
+                    Status::RoundingFloor(why)
+                } else {
+                    Status::NoProgress(why)
+                }
+            }
             None => Status::NoProgress("stopped without a reason".into()),
         }
-    };
-    let (min_eigenvalue, max_abs_eigenvalue) = hessian_spectrum(landscape, &x)?;
-    // Say what limits a stalled run: the conditioning of the Hessian sets the
-    // gradient norm that double precision can reach.
-    let status = match status {
-        Status::NoProgress(why) => Status::NoProgress(format!(
-            "{why}; |grad| = {gradient_norm:.3e} > {:.1e} with Hessian condition number {:.1e}",
-            settings.gradient_tol,
-            max_abs_eigenvalue / min_eigenvalue.abs().max(f64::MIN_POSITIVE)
-        )),
-        other => other,
     };
     Ok(Relaxation {
         x,
         energy,
         gradient_norm,
         gradient_tol: settings.gradient_tol,
+        floor_estimate,
         iterations,
         evaluations,
         status,
         method: settings.method,
-        min_eigenvalue,
-        max_abs_eigenvalue,
+        spectrum,
     })
 }

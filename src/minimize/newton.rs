@@ -3,8 +3,10 @@
 
 use super::problem::LandscapeProblem;
 use super::subproblem;
+use super::Norms;
 use crate::banded::SymBanded;
-use crate::landscape::{norm, Landscape};
+use crate::landscape::Landscape;
+use crate::metric::Metric;
 use argmin::core::{
     Error, IterState, Problem, Solver, State, TerminationReason, TerminationStatus, KV,
 };
@@ -16,28 +18,48 @@ pub type NewtonState = IterState<Vec<f64>, Vec<f64>, (), SymBanded, (), f64>;
 /// Trust-region Newton: each iteration solves the subproblem on the exact
 /// Hessian nearly exactly, accepts the step if the actual decrease is at least
 /// `ETA` of the predicted one, and adapts the radius. A trial point outside the
-/// landscape's domain is a rejected step (the radius shrinks).
+/// landscape's domain is a rejected step (the radius shrinks). Radii are measured
+/// in the step norm and the gradient in the residual's dual norm ([`Norms`]), so
+/// that on a refined mesh of a function space both mean the same.
+///
+/// It stops when `‖g‖_{M⁻¹} ≤ gradient_tol`, or at the rounding floor: once a
+/// Newton step (`H` positive definite, inside the region) predicts a decrease
+/// below the energy's resolution `10 ε max(|Π|, 1)`, that step is the last.
 #[derive(Clone, Debug)]
 pub struct NewtonTrustRegion {
     radius: f64,
     max_radius: f64,
     gradient_tol: f64,
+    norms: Norms,
+    /// The last Newton step's predicted decrease, once it fell below the energy's
+    /// resolution.
+    resolved: Option<f64>,
 }
 
 /// Minimum ratio of actual to predicted decrease for a step to be accepted.
 const ETA: f64 = 1e-4;
+
+/// Multiple of `ε max(|Π|, 1)` below which a predicted decrease is not resolved.
+const ENERGY_RESOLUTION: f64 = 10.0;
+
+/// Reason text when a Newton step's predicted decrease is below the energy's
+/// resolution.
+const AT_FLOOR: &str = "the Newton step predicts a decrease of";
 
 /// Reason text when the trust region has collapsed.
 pub const NO_PROGRESS: &str =
     "no progress: the trust region collapsed below 1e-14 without an acceptable step";
 
 impl NewtonTrustRegion {
-    /// A solver with initial radius `radius` that stops when `‖∇Π‖ ≤ gradient_tol`.
-    pub fn new(radius: f64, gradient_tol: f64) -> Self {
+    /// A solver with initial radius `radius` (step norm) that stops when
+    /// `‖∇Π‖_{M⁻¹} ≤ gradient_tol` (residual norm) or at the rounding floor.
+    pub fn new(radius: f64, gradient_tol: f64, norms: Norms) -> Self {
         NewtonTrustRegion {
             radius,
             max_radius: 1e3 * radius,
             gradient_tol,
+            norms,
+            resolved: None,
         }
     }
 }
@@ -82,11 +104,11 @@ impl<L: Landscape + ?Sized> Solver<LandscapeProblem<'_, L>, NewtonState> for New
         let g = state.take_gradient().unwrap();
         let h = state.take_hessian().unwrap();
         let f = state.get_cost();
-        let step = subproblem::solve(&h, &g, self.radius);
-        let pnorm = norm(&step.p);
+        let step = subproblem::solve(&h, &self.norms.step, &g, self.radius);
+        let pnorm = step.length;
         let trial: Vec<f64> = x.iter().zip(&step.p).map(|(a, b)| a + b).collect();
         let new = evaluate(problem, &trial)?;
-        let gnorm = norm(&g);
+        let gnorm = self.norms.residual.dual_norm(&g);
         // Near convergence the decrease is lost in rounding; then accept a step that
         // reduces the gradient instead.
         let rounding = 1e3 * f64::EPSILON * f.abs().max(1.0);
@@ -95,7 +117,7 @@ impl<L: Landscape + ?Sized> Solver<LandscapeProblem<'_, L>, NewtonState> for New
             Some((fnew, gnew, _)) => {
                 let rho = (f - fnew) / step.predicted.max(f64::MIN_POSITIVE);
                 if step.predicted <= rounding && (f - fnew).abs() <= rounding {
-                    (norm(gnew) < gnorm, rho)
+                    (self.norms.residual.dual_norm(gnew) < gnorm, rho)
                 } else {
                     (rho > ETA, rho)
                 }
@@ -105,6 +127,14 @@ impl<L: Landscape + ?Sized> Solver<LandscapeProblem<'_, L>, NewtonState> for New
             self.radius = 0.25 * pnorm.max(f64::MIN_POSITIVE).min(self.radius);
         } else if rho > 0.75 && pnorm >= 0.9 * self.radius {
             self.radius = (2.0 * self.radius).min(self.max_radius);
+        }
+        if std::env::var("PELLICLE_TRACE").is_ok() {
+            eprintln!("it f={f:.15e} g={gnorm:.3e} p={pnorm:.3e} pred={:.3e} rho={rho:.3e} accept={accept} radius={:.3e} lam={:.3e}", step.predicted, self.radius, step.lambda);
+        }
+        if step.lambda == 0.0
+            && step.predicted <= ENERGY_RESOLUTION * f64::EPSILON * f.abs().max(1.0)
+        {
+            self.resolved = Some(step.predicted);
         }
         let kv = kv!("radius" => self.radius; "rho" => rho; "gradient_norm" => gnorm; "step" => pnorm; "lambda" => step.lambda;);
         let state = if accept {
@@ -119,12 +149,21 @@ impl<L: Landscape + ?Sized> Solver<LandscapeProblem<'_, L>, NewtonState> for New
     fn terminate(&mut self, state: &NewtonState) -> TerminationStatus {
         let gnorm = state
             .get_gradient()
-            .map(|g| norm(g))
+            .map(|g| self.norms.residual.dual_norm(g))
             .unwrap_or(f64::INFINITY);
         if gnorm <= self.gradient_tol {
             return TerminationStatus::Terminated(TerminationReason::SolverConverged);
         }
-        let scale = state.get_param().map(|x| norm(x)).unwrap_or(0.0).max(1.0);
+        if let Some(predicted) = self.resolved {
+            return TerminationStatus::Terminated(TerminationReason::SolverExit(format!(
+                "{AT_FLOOR} {predicted:.1e}, below the energy's resolution"
+            )));
+        }
+        let scale = state
+            .get_param()
+            .map(|x| self.norms.step.norm(x))
+            .unwrap_or(0.0)
+            .max(1.0);
         if self.radius < 1e-14 * scale {
             return TerminationStatus::Terminated(TerminationReason::SolverExit(
                 NO_PROGRESS.into(),

@@ -1,51 +1,48 @@
-//! The trust-region subproblem `min gᵀp + ½ pᵀHp` subject to `‖p‖ ≤ Δ`, solved
-//! nearly exactly by the Moré–Sorensen iteration on the secular equation with banded
-//! Cholesky factorizations of `H + λI` (Nocedal & Wright, *Numerical Optimization*,
-//! Algorithm 4.3), so every factorization costs `O(dim · kd²)`.
+//! The trust-region subproblem `min gᵀp + ½ pᵀHp` subject to `‖p‖_M ≤ Δ`, the
+//! radius measured in a metric `‖p‖_M = √(pᵀMp)` (for the pellicle the L² norm of
+//! the shape change, so that a radius means the same on every mesh), solved nearly
+//! exactly by the Moré–Sorensen iteration on the secular equation with banded
+//! Cholesky factorizations of `H + λM` (Nocedal & Wright, *Numerical
+//! Optimization*, Algorithm 4.3, in the metric `M`), so every factorization costs
+//! `O(dim · kd²)`.
 
 use crate::banded::SymBanded;
-use crate::landscape::{dot, norm};
+use crate::landscape::dot;
+use crate::metric::{BandedMetric, Metric};
 
 /// A step of the subproblem.
 #[derive(Clone, Debug)]
 pub struct Step {
     pub p: Vec<f64>,
+    /// `‖p‖_M`.
+    pub length: f64,
     /// Predicted decrease `−(gᵀp + ½ pᵀHp)` of the quadratic model (≥ 0).
     pub predicted: f64,
-    /// The shift `λ ≥ 0` with `(H + λI) p = −g`.
+    /// The shift `λ ≥ 0` with `(H + λM) p = −g`.
     pub lambda: f64,
 }
 
-/// Relative tolerance on `‖p‖ = Δ` when the step lies on the boundary.
+/// Relative tolerance on `‖p‖_M = Δ` when the step lies on the boundary.
 const BOUNDARY_TOL: f64 = 0.05;
 /// Iteration cap of the secular-equation iteration.
 const MAX_ITER: usize = 100;
 
-/// Solves the subproblem for Hessian `h`, gradient `g` and radius `delta > 0`.
-pub fn solve(h: &SymBanded, g: &[f64], delta: f64) -> Step {
+/// Solves the subproblem for Hessian `h`, gradient `g`, metric `metric` and radius
+/// `delta > 0`.
+pub fn solve(h: &SymBanded, metric: &BandedMetric, g: &[f64], delta: f64) -> Step {
     let n = g.len();
-    let gnorm = norm(g);
-    // Safeguards (Moré & Sorensen 1983): λ_lo ≤ λ* ≤ λ_hi with ‖H‖₁ bounding the spectrum.
-    let mut hnorm = 0.0f64;
-    let mut min_diag = f64::INFINITY;
-    for i in 0..n {
-        let row: f64 = (i.saturating_sub(h.kd())..(i + h.kd() + 1).min(n))
-            .map(|j| h.get(i, j).abs())
-            .sum();
-        hnorm = hnorm.max(row);
-        min_diag = min_diag.min(h.get(i, i));
-    }
-    let mut lam_lo = 0.0f64.max(-min_diag).max(gnorm / delta - hnorm);
-    let mut lam_hi = gnorm / delta + hnorm;
+    let m = metric.matrix();
+    let gnorm = metric.dual_norm(g);
     let shifted = |lam: f64| {
         let mut a = h.clone();
-        a.add_diagonal(lam);
+        a.add_scaled(lam, m);
         a
     };
     let finish = |p: Vec<f64>, lam: f64| {
         let hp = h.mul_vec(&p);
         let predicted = -(dot(g, &p) + 0.5 * dot(&p, &hp));
         Step {
+            length: metric.norm(&p),
             p,
             predicted: predicted.max(0.0),
             lambda: lam,
@@ -53,15 +50,29 @@ pub fn solve(h: &SymBanded, g: &[f64], delta: f64) -> Step {
     };
     let neg = |g: &[f64]| g.iter().map(|x| -x).collect::<Vec<_>>();
 
-    // The Newton step, if H is positive definite and the step fits.
-    let mut lam = if let Some(chol) = h.cholesky() {
+    // The Newton step, if H is positive definite and the step fits. Otherwise the
+    // optimal shift lies in [λ_lo, λ_hi]: λ* ≥ −λ_min(H, M) ≥ max −Hᵢᵢ/Mᵢᵢ (a
+    // Rayleigh quotient), and at λ = ‖g‖_{M⁻¹}/Δ + σ, with σ a shift that makes
+    // H + σM positive definite, ‖p‖_M ≤ Δ.
+    let (mut lam_lo, mut lam_hi, mut lam) = if let Some(chol) = h.cholesky() {
         let p = chol.solve(&neg(g));
-        if norm(&p) <= delta {
+        if metric.norm(&p) <= delta {
             return finish(p, 0.0);
         }
-        0.0
+        (0.0, gnorm / delta, 0.0)
     } else {
-        lam_lo.max((lam_lo * lam_hi).sqrt()).max(1e-3 * lam_hi)
+        let lo = (0..n)
+            .map(|i| -h.get(i, i) / m.get(i, i))
+            .fold(0.0, f64::max);
+        let Some((sigma, _)) = h.positive_definite_shift(m, f64::MIN_POSITIVE.sqrt()) else {
+            let t = delta / gnorm.max(f64::MIN_POSITIVE);
+            return finish(
+                metric.raise(g).iter().map(|x| -t * x).collect(),
+                f64::INFINITY,
+            );
+        };
+        let hi = gnorm / delta + sigma;
+        (lo, hi, lo.max(sigma))
     };
     let mut best: Option<(Vec<f64>, f64)> = None;
     let bisect = |lo: f64, hi: f64| ((lo * hi).sqrt()).max(lo + 0.01 * (hi - lo));
@@ -75,7 +86,7 @@ pub fn solve(h: &SymBanded, g: &[f64], delta: f64) -> Step {
             continue;
         };
         let p = chol.solve(&neg(g));
-        let pn = norm(&p);
+        let pn = metric.norm(&p);
         if (pn - delta).abs() <= BOUNDARY_TOL * delta {
             return finish(p, lam);
         }
@@ -85,8 +96,9 @@ pub fn solve(h: &SymBanded, g: &[f64], delta: f64) -> Step {
         } else {
             lam_lo = lam_lo.max(lam);
         }
-        let q = chol.solve_lower(&p);
-        let next = lam + (pn / norm(&q)).powi(2) * (pn - delta) / delta;
+        // φ(λ) = 1/‖p‖_M − 1/Δ with ‖p‖_M' = −‖q‖²/‖p‖_M, q = L⁻¹Mp.
+        let q = chol.solve_lower(&metric.lower(&p));
+        let next = lam + (pn / dot(&q, &q).sqrt()).powi(2) * (pn - delta) / delta;
         lam = if next > lam_lo && next < lam_hi && next.is_finite() {
             next
         } else {
@@ -95,10 +107,11 @@ pub fn solve(h: &SymBanded, g: &[f64], delta: f64) -> Step {
     }
     // The hard case: the gradient has (almost) no component along the lowest
     // eigenvector, so no shift puts p(λ) on the boundary. Add the lowest
-    // eigenvector z (by inverse iteration on H + λI) to reach it: ‖p + τz‖ = Δ.
+    // eigenvector z of H v = λ M v (by inverse iteration on H + λM) to reach it:
+    // ‖p + τz‖_M = Δ.
     match best {
         Some((p, lam)) => {
-            let pn = norm(&p);
+            let pn = metric.norm(&p);
             if pn >= (1.0 - BOUNDARY_TOL) * delta || lam_lo <= 0.0 {
                 return finish(p, lam);
             }
@@ -109,12 +122,12 @@ pub fn solve(h: &SymBanded, g: &[f64], delta: f64) -> Step {
                 .map(|i| 1.0 + 0.1 * ((i * 7919) % 13) as f64)
                 .collect();
             for _ in 0..8 {
-                z = chol.solve(&z);
-                let zn = norm(&z);
+                z = chol.solve(&metric.lower(&z));
+                let zn = metric.norm(&z);
                 z.iter_mut().for_each(|v| *v /= zn);
             }
-            // τ solves ‖p‖² + 2τ pᵀz + τ² = Δ²; take the root with the lower model value.
-            let pz = dot(&p, &z);
+            // τ solves ‖p‖² + 2τ⟨p, z⟩ + τ² = Δ²; take the root with the lower model value.
+            let pz = metric.dot(&p, &z);
             let disc = (pz * pz + delta * delta - pn * pn).sqrt();
             let candidates = [-pz + disc, -pz - disc].map(|tau| {
                 p.iter()
@@ -128,7 +141,10 @@ pub fn solve(h: &SymBanded, g: &[f64], delta: f64) -> Step {
         }
         None => {
             let t = delta / gnorm.max(f64::MIN_POSITIVE);
-            finish(g.iter().map(|x| -t * x).collect(), f64::INFINITY)
+            finish(
+                metric.raise(g).iter().map(|x| -t * x).collect(),
+                f64::INFINITY,
+            )
         }
     }
 }
@@ -136,6 +152,7 @@ pub fn solve(h: &SymBanded, g: &[f64], delta: f64) -> Step {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::landscape::norm;
 
     fn quad(h: &SymBanded, g: &[f64], p: &[f64]) -> f64 {
         dot(g, p) + 0.5 * dot(p, &h.mul_vec(p))
@@ -149,7 +166,7 @@ mod tests {
         h.add(2, 2, 4.0);
         h.add(0, 1, 0.5);
         let g = [0.1, -0.2, 0.3];
-        let s = solve(&h, &g, 10.0);
+        let s = solve(&h, &BandedMetric::identity(3), &g, 10.0);
         let r = h.mul_vec(&s.p);
         for i in 0..3 {
             assert!((r[i] + g[i]).abs() < 1e-14);
@@ -157,29 +174,56 @@ mod tests {
         assert_eq!(s.lambda, 0.0);
     }
 
+    /// A 2 × 2 metric `M = [[4, 1], [1, 1]]` (or the identity) and the points of
+    /// its ball of radius `delta` on a polar sample.
+    fn ball(metric: &BandedMetric, delta: f64) -> Vec<[f64; 2]> {
+        let mut points = Vec::new();
+        for i in 0..400 {
+            let t = i as f64 / 400.0 * std::f64::consts::TAU;
+            let d = [t.cos(), t.sin()];
+            let scale = delta / metric.norm(&d);
+            for rho in [0.25, 0.5, 0.75, 1.0] {
+                points.push([rho * scale * d[0], rho * scale * d[1]]);
+            }
+        }
+        points
+    }
+
     #[test]
     fn boundary_step_of_an_indefinite_model_beats_sampled_steps() {
         let mut h = SymBanded::zeros(2, 1);
         h.add(0, 0, -1.0);
         h.add(1, 1, 2.0);
+        h.add(0, 1, 0.4);
         let g = [0.3, 0.5];
         let delta = 0.7;
-        let s = solve(&h, &g, delta);
-        assert!((norm(&s.p) - delta).abs() <= BOUNDARY_TOL * delta);
-        let m = quad(&h, &g, &s.p);
-        // No point on a fine sample of the ball does better than ~1% of the model value.
-        for i in 0..400 {
-            let t = i as f64 / 400.0 * std::f64::consts::TAU;
-            for rho in [0.25, 0.5, 0.75, 1.0] {
-                let p = [rho * delta * t.cos(), rho * delta * t.sin()];
+        let mut m = SymBanded::zeros(2, 1);
+        m.add(0, 0, 4.0);
+        m.add(1, 1, 1.0);
+        m.add(0, 1, 1.0);
+        for metric in [BandedMetric::identity(2), BandedMetric::new(m).unwrap()] {
+            let s = solve(&h, &metric, &g, delta);
+            assert!((metric.norm(&s.p) - delta).abs() <= BOUNDARY_TOL * delta);
+            assert!((s.length - metric.norm(&s.p)).abs() < 1e-15);
+            // The optimality conditions: (H + λM) p = −g with λ ≥ 0 and H + λM
+            // positive semidefinite.
+            let mut shifted = h.clone();
+            shifted.add_scaled(s.lambda, metric.matrix());
+            let r = shifted.mul_vec(&s.p);
+            assert!(norm(&[r[0] + g[0], r[1] + g[1]]) < 1e-12, "{r:?}");
+            shifted.add_diagonal(1e-12);
+            assert!(s.lambda > 0.0 && shifted.cholesky().is_some());
+            // No point on a fine sample of the ball does better than ~2% of the model value.
+            let q = quad(&h, &g, &s.p);
+            for p in ball(&metric, delta) {
                 assert!(
-                    quad(&h, &g, &p) >= m - 0.02 * m.abs(),
+                    quad(&h, &g, &p) >= q - 0.02 * q.abs(),
                     "{:?} beats {:?}",
                     p,
                     s.p
                 );
             }
+            assert!((s.predicted + q).abs() < 1e-14);
         }
-        assert!((s.predicted + m).abs() < 1e-14);
     }
 }

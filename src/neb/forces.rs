@@ -3,7 +3,7 @@
 //! the tangent only, and the climbing image (Henkelman, Uberuaga & Jónsson, J. Chem.
 //! Phys. 113, 9901, 2000). All vectors are in the metric's sense.
 
-use super::metric::Metric;
+use crate::metric::Metric;
 
 /// `a + s b`.
 pub fn axpy(a: &[f64], s: f64, b: &[f64]) -> Vec<f64> {

@@ -5,7 +5,6 @@
 
 pub mod forces;
 pub mod local;
-pub mod metric;
 pub mod newton;
 pub mod optimizer;
 pub mod precondition;
@@ -17,8 +16,8 @@ pub mod stop;
 
 use crate::error::{Error, Result};
 use crate::landscape::Landscape;
+use crate::metric::Metric;
 use forces::{axpy, image_force, tangent_at};
-use metric::Metric;
 use optimizer::{optimizer, BandSpace, OptimizerKind};
 use precondition::{preconditioner, Preconditioning};
 use rayon::prelude::*;

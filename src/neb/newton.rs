@@ -36,7 +36,6 @@
 //! per factorization), images in parallel.
 
 use super::forces::{axpy, tangent_at};
-use super::metric::Metric;
 use super::saddle_free::SaddleFree;
 use super::stop::{self, least_force};
 use super::{
@@ -46,6 +45,7 @@ use crate::banded::SymBanded;
 use crate::error::{Error, Result};
 use crate::landscape::dot;
 use crate::landscape::Landscape;
+use crate::metric::Metric;
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -474,7 +474,7 @@ pub fn run<L: Landscape + ?Sized>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::neb::metric::Euclidean;
+    use crate::metric::Euclidean;
 
     /// The arclength coordinate of the point `p` on the polyline `band`.
     fn arclength_of(band: &[Vec<f64>], p: &[f64]) -> f64 {

@@ -3,8 +3,8 @@
 //! quasi-Newton. Both see the band as one vector of the movable images and use the
 //! band metric (the sum of the images' metric inner products).
 
-use super::metric::Metric;
 use super::precondition::Preconditioner;
+use crate::metric::Metric;
 use serde::Deserialize;
 use std::collections::VecDeque;
 

@@ -4,10 +4,10 @@
 //! the same; only the way there changes.
 
 use super::forces::ImageForce;
-use super::metric::Metric;
 use super::saddle_free::SaddleFree;
 use crate::banded::SymBanded;
 use crate::error::{Error, Result};
+use crate::metric::Metric;
 use rayon::prelude::*;
 
 /// The landscape's exact Hessian at a point, `None` outside its domain.
@@ -200,7 +200,7 @@ impl Preconditioner for Local<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::neb::metric::BandedMetric;
+    use crate::metric::BandedMetric;
 
     const N: usize = 4;
 

@@ -3,7 +3,7 @@
 //! do), from which the barriers and the saddle's position are read.
 
 use super::forces::{axpy, tangent_at};
-use super::metric::Metric;
+use crate::metric::Metric;
 
 /// Energies along a band and what its interpolation says.
 #[derive(Clone, Debug)]

@@ -8,10 +8,10 @@
 //! iteration. Knows nothing of pellicles.
 
 use super::local::LocalModel;
-use super::metric::Metric;
 use crate::banded::SymBanded;
 use crate::landscape::dot;
 use crate::landscape::Landscape;
+use crate::metric::Metric;
 use std::fmt;
 
 /// The margin of the positive definite modification used for inverse iteration,

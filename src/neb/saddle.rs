@@ -1,8 +1,8 @@
 //! The saddle check: the Hessian at the climbing image must have exactly one
 //! negative eigenvalue; its eigenvector (in the band's metric) is the unstable mode.
 
-use super::metric::Metric;
 use crate::landscape::Landscape;
+use crate::metric::Metric;
 
 /// What the Hessian says about a band's highest image.
 #[derive(Clone, Debug)]

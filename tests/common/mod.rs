@@ -60,7 +60,14 @@ pub fn start(scene: &Scene, model: &Model, guess: &Guess) -> Vec<f64> {
 pub fn relax(scene: &Scene, guess: Guess) -> (Model, Relaxation) {
     let model = Model::new(scene);
     let x0 = start(scene, &model, &guess);
-    let rel = minimize::relax(model.landscape(), x0, &scene.solver, None::<Quiet>).unwrap();
+    let rel = minimize::relax(
+        model.landscape(),
+        &pellicle::transition::solver_norms(scene, &model).unwrap(),
+        x0,
+        &scene.solver,
+        None::<Quiet>,
+    )
+    .unwrap();
     (model, rel)
 }
 

@@ -21,6 +21,19 @@ pub trait Metric: Sync {
     fn norm(&self, a: &[f64]) -> f64 {
         self.dot(a, a).max(0.0).sqrt()
     }
+
+    /// The dual norm `‖g‖_{M⁻¹} = √(gᵀM⁻¹g)` of a covector `g` (a Euclidean
+    /// gradient): the metric size of the steepest-descent direction, for the
+    /// pellicle's L² metric the L² size of the residual, independent of the mesh.
+    fn dual_norm(&self, g: &[f64]) -> f64 {
+        self.raise(g)
+            .iter()
+            .zip(g)
+            .map(|(x, y)| x * y)
+            .sum::<f64>()
+            .max(0.0)
+            .sqrt()
+    }
 }
 
 /// The plain Euclidean metric on coordinates.
@@ -60,6 +73,18 @@ impl BandedMetric {
     pub fn new(m: SymBanded) -> Option<Self> {
         let chol = m.cholesky()?;
         Some(BandedMetric { m, chol })
+    }
+
+    /// The Euclidean metric on `dim` coordinates in banded form (`M = I`).
+    pub fn identity(dim: usize) -> Self {
+        let mut m = SymBanded::zeros(dim, 0);
+        m.add_diagonal(1.0);
+        BandedMetric::new(m).expect("the identity is positive definite")
+    }
+
+    /// The matrix `M`.
+    pub fn matrix(&self) -> &SymBanded {
+        &self.m
     }
 }
 
