@@ -70,13 +70,13 @@ fn image_matrix(c: &mut Criterion) {
     g.finish();
 }
 
-/// The minimum certificate of `relax` alone (the smallest and largest Hessian
-/// eigenvalues from banded inertia counts and inverse iteration) at the relaxed
-/// right-handed twist of the default scene, n = 256 and 1024.
+/// The minimum certificate of `relax` alone (the smallest eigenvalues in the L²
+/// and H² norms and the largest in H², from banded inertia counts and inverse
+/// iteration) at the relaxed right-handed twist of the default scene.
 fn certificate(c: &mut Criterion) {
     let mut g = c.benchmark_group("minimum certificate");
     g.sample_size(10);
-    for n in [256, 1024] {
+    for n in [256, 1024, 4096] {
         let mut scene = config("default");
         scene.discretization.n = n;
         let model = Model::new(&scene);
@@ -86,14 +86,10 @@ fn certificate(c: &mut Criterion) {
             pellicle::minimize::relax(model.landscape(), &norms, x0, &scene.solver, None::<Quiet>)
                 .unwrap()
                 .x;
+        let (_, _, h) = model.landscape().hessian(&x).unwrap();
         g.bench_function(format!("n = {n}"), |b| {
             b.iter(|| {
-                pellicle::minimize::hessian_spectrum(
-                    model.landscape(),
-                    &norms,
-                    std::hint::black_box(&x),
-                )
-                .unwrap()
+                pellicle::minimize::hessian_spectrum(std::hint::black_box(&h), &norms).unwrap()
             })
         });
     }
@@ -102,6 +98,33 @@ fn certificate(c: &mut Criterion) {
 
 /// The whole `neb` job of a scene: both endpoints from the guesses it names, the
 /// band and the saddle refinement.
+/// `relax` of the default scene from `twist:2` (the endpoint finder and its
+/// certificate), n = 256, 1024 and 4096.
+fn relax(c: &mut Criterion) {
+    let mut g = c.benchmark_group("relax");
+    g.sample_size(10);
+    for n in [256, 1024, 4096] {
+        let mut scene = config("default");
+        scene.discretization.n = n;
+        let model = Model::new(&scene);
+        let x0 = pellicle::guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
+        let norms = pellicle::transition::solver_norms(&scene, &model).unwrap();
+        g.bench_function(format!("n = {n}"), |b| {
+            b.iter(|| {
+                pellicle::minimize::relax(
+                    model.landscape(),
+                    &norms,
+                    x0.clone(),
+                    &scene.solver,
+                    None::<Quiet>,
+                )
+                .unwrap()
+            })
+        });
+    }
+    g.finish();
+}
+
 fn whole_neb(c: &mut Criterion) {
     let mut g = c.benchmark_group("NEB job");
     g.sample_size(10).measurement_time(Duration::from_secs(20));
@@ -125,5 +148,12 @@ fn whole_neb(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, evaluations, image_matrix, certificate, whole_neb);
+criterion_group!(
+    benches,
+    evaluations,
+    image_matrix,
+    certificate,
+    relax,
+    whole_neb
+);
 criterion_main!(benches);

@@ -171,18 +171,11 @@ impl Spectrum {
     }
 }
 
-/// The spectrum of `landscape`'s Hessian `H` at `x` in `norms` ([`Spectrum`]),
-/// from banded factorizations alone ([`crate::slicing`]: Sylvester inertia counts
-/// and inverse iteration, `O(dim · kd²)` each): the smallest eigenvalues to about
-/// `1e-12` relative to the largest diagonal ratio, the largest magnitude to `1e-6`.
-pub fn hessian_spectrum<L: Landscape + ?Sized>(
-    landscape: &L,
-    norms: &Norms,
-    x: &[f64],
-) -> Result<Spectrum> {
-    let (_, _, h) = landscape.hessian(x).ok_or_else(|| {
-        Error::Numerics("the Hessian is undefined at the result (singular shape)".into())
-    })?;
+/// The spectrum of the Hessian `h` in `norms` ([`Spectrum`]), from banded
+/// factorizations alone ([`crate::slicing`]: Sylvester inertia counts and inverse
+/// iteration, `O(dim · kd²)` each): the smallest eigenvalues to about `1e-12`
+/// relative to the largest diagonal ratio, the largest magnitude to `1e-6`.
+pub fn hessian_spectrum(h: &SymBanded, norms: &Norms) -> Result<Spectrum> {
     let failed = || {
         Error::Numerics(
             "the Hessian at the result has no finite spectrum (non-finite entries)".into(),
@@ -199,14 +192,14 @@ pub fn hessian_spectrum<L: Landscape + ?Sized>(
                 .max(f64::MIN_POSITIVE)
     };
     let lowest = |m: &SymBanded| {
-        crate::slicing::lowest_modes(&h, m, 1, resolution(m))
+        crate::slicing::lowest_modes(h, m, 1, resolution(m))
             .and_then(|modes| modes.first().map(|mode| mode.lambda))
             .ok_or_else(failed)
     };
     let a = norms.step.matrix();
     let lowest_step = lowest(a)?;
     let highest =
-        crate::slicing::highest_eigenvalue(&h, a, 1e-6, resolution(a)).ok_or_else(failed)?;
+        crate::slicing::highest_eigenvalue(h, a, 1e-6, resolution(a)).ok_or_else(failed)?;
     Ok(Spectrum {
         lowest: lowest(norms.residual.matrix())?,
         lowest_step,
@@ -214,18 +207,12 @@ pub fn hessian_spectrum<L: Landscape + ?Sized>(
     })
 }
 
-/// The rounding floor's estimate `ε ‖|H||x|‖_{M⁻¹}` of the gradient at `x`
-/// (`|H|` the entrywise absolute Hessian), or `0` where the Hessian is undefined.
-pub fn floor_estimate<L: Landscape + ?Sized>(
-    landscape: &L,
-    metric: &BandedMetric,
-    x: &[f64],
-) -> f64 {
+/// The rounding floor's estimate `ε ‖|H||x|‖_{M⁻¹}` of the gradient at `x`, for
+/// Hessian `h` (`|H|` entrywise) and metric `M`: the size of one rounding of each
+/// term the gradient sums.
+pub fn gradient_floor(h: &SymBanded, metric: &BandedMetric, x: &[f64]) -> f64 {
     let abs_x: Vec<f64> = x.iter().map(|v| v.abs()).collect();
-    landscape
-        .hessian(x)
-        .map(|(_, _, h)| f64::EPSILON * metric.dual_norm(&h.abs_mul_vec(&abs_x)))
-        .unwrap_or(0.0)
+    f64::EPSILON * metric.dual_norm(&h.abs_mul_vec(&abs_x))
 }
 
 /// Runs `solver` through argmin's executor: the final point, iterations, why it
@@ -315,13 +302,13 @@ where
             observer,
         )?,
     };
-    let (energy, g) = landscape
-        .gradient(&x)
-        .ok_or_else(|| Error::Numerics("the result is not an admissible shape".into()))?;
+    let (energy, g, h) = landscape.hessian(&x).ok_or_else(|| {
+        Error::Numerics("the result is not an admissible shape (singular strains)".into())
+    })?;
     let metric = &norms.residual;
     let gradient_norm = metric.dual_norm(&g);
-    let spectrum = hessian_spectrum(landscape, norms, &x)?;
-    let floor_estimate = floor_estimate(landscape, metric, &x);
+    let spectrum = hessian_spectrum(&h, norms)?;
+    let floor_estimate = gradient_floor(&h, metric, &x);
     let status = if gradient_norm <= settings.gradient_tol {
         Status::Converged
     } else {

@@ -3,7 +3,7 @@
 
 use super::problem::LandscapeProblem;
 use super::subproblem;
-use super::Norms;
+use super::{Norms, FLOOR_FACTOR};
 use crate::banded::SymBanded;
 use crate::landscape::Landscape;
 use crate::metric::Metric;
@@ -24,27 +24,23 @@ pub type NewtonState = IterState<Vec<f64>, Vec<f64>, (), SymBanded, (), f64>;
 ///
 /// It stops when `‖g‖_{M⁻¹} ≤ gradient_tol`, or at the rounding floor: once a
 /// Newton step (`H` positive definite, inside the region) predicts a decrease
-/// below the energy's resolution `10 ε max(|Π|, 1)`, that step is the last.
+/// lost in the energy's rounding (`≤ 1e3 ε max(|Π|, 1)`) while `‖g‖_{M⁻¹}` is
+/// within [`FLOOR_FACTOR`] of its rounding floor ([`super::gradient_floor`]),
+/// that step is the last (taken if it lowers `‖g‖_{M⁻¹}`).
 #[derive(Clone, Debug)]
 pub struct NewtonTrustRegion {
     radius: f64,
     max_radius: f64,
     gradient_tol: f64,
     norms: Norms,
-    /// The last Newton step's predicted decrease, once it fell below the energy's
-    /// resolution.
-    resolved: Option<f64>,
+    /// The predicted decrease of the last Newton step and the gradient's rounding
+    /// floor, once the step was lost in the energy's rounding and the gradient at
+    /// the floor.
+    resolved: Option<(f64, f64)>,
 }
 
 /// Minimum ratio of actual to predicted decrease for a step to be accepted.
 const ETA: f64 = 1e-4;
-
-/// Multiple of `ε max(|Π|, 1)` below which a predicted decrease is not resolved.
-const ENERGY_RESOLUTION: f64 = 10.0;
-
-/// Reason text when a Newton step's predicted decrease is below the energy's
-/// resolution.
-const AT_FLOOR: &str = "the Newton step predicts a decrease of";
 
 /// Reason text when the trust region has collapsed.
 pub const NO_PROGRESS: &str =
@@ -116,7 +112,7 @@ impl<L: Landscape + ?Sized> Solver<LandscapeProblem<'_, L>, NewtonState> for New
             None => (false, f64::NEG_INFINITY),
             Some((fnew, gnew, _)) => {
                 let rho = (f - fnew) / step.predicted.max(f64::MIN_POSITIVE);
-                if step.predicted <= rounding && (f - fnew).abs() <= rounding {
+                if step.predicted <= rounding {
                     (self.norms.residual.dual_norm(gnew) < gnorm, rho)
                 } else {
                     (rho > ETA, rho)
@@ -129,12 +125,13 @@ impl<L: Landscape + ?Sized> Solver<LandscapeProblem<'_, L>, NewtonState> for New
             self.radius = (2.0 * self.radius).min(self.max_radius);
         }
         if std::env::var("PELLICLE_TRACE").is_ok() {
-            eprintln!("it f={f:.15e} g={gnorm:.3e} p={pnorm:.3e} pred={:.3e} rho={rho:.3e} accept={accept} radius={:.3e} lam={:.3e}", step.predicted, self.radius, step.lambda);
+            eprintln!("it f={f:.15e} g={gnorm:.3e} p={pnorm:.3e} pred={:.3e} rho={rho:.3e} accept={accept} radius={:.3e} lam={:.3e} rounding={rounding:.2e}", step.predicted, self.radius, step.lambda);
         }
-        if step.lambda == 0.0
-            && step.predicted <= ENERGY_RESOLUTION * f64::EPSILON * f.abs().max(1.0)
-        {
-            self.resolved = Some(step.predicted);
+        if step.lambda == 0.0 && step.predicted <= rounding {
+            let floor = super::gradient_floor(&h, &self.norms.residual, &x);
+            if gnorm <= FLOOR_FACTOR * floor {
+                self.resolved = Some((step.predicted, floor));
+            }
         }
         let kv = kv!("radius" => self.radius; "rho" => rho; "gradient_norm" => gnorm; "step" => pnorm; "lambda" => step.lambda;);
         let state = if accept {
@@ -154,9 +151,9 @@ impl<L: Landscape + ?Sized> Solver<LandscapeProblem<'_, L>, NewtonState> for New
         if gnorm <= self.gradient_tol {
             return TerminationStatus::Terminated(TerminationReason::SolverConverged);
         }
-        if let Some(predicted) = self.resolved {
+        if let Some((predicted, floor)) = self.resolved {
             return TerminationStatus::Terminated(TerminationReason::SolverExit(format!(
-                "{AT_FLOOR} {predicted:.1e}, below the energy's resolution"
+                "the Newton step predicts a decrease of {predicted:.1e}, lost in the energy's rounding, with |grad|_M^-1 within {FLOOR_FACTOR} x its rounding floor {floor:.1e}"
             )));
         }
         let scale = state
