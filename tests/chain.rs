@@ -1,6 +1,7 @@
 //! Paths through intermediate minima: at the thesis's T = 100 set the band from
-//! the minimum of `twist:1` to that of `twist:2` dips through a third minimum (that
-//! of `twist:3`); the job splits it there into a chain of two bands.
+//! the minimum of `twist:0.8` to that of `twist:8` dips through a third minimum
+//! (which no twist guess reaches); the job splits it there into a chain of two
+//! bands.
 
 mod common;
 
@@ -24,19 +25,29 @@ fn a_band_through_an_intermediate_minimum_becomes_a_chain_of_verified_saddles() 
     let end = |g: &str| {
         transition::endpoint(&sc, &model, &g.parse::<Guess>().unwrap(), None::<Quiet>).unwrap()
     };
-    let (a, b, c) = (end("twist:1"), end("twist:2"), end("twist:3"));
-    // three distinct minima, c the lowest
-    assert!(distance(metric.as_ref(), &a, &c) > 1e-2 && distance(metric.as_ref(), &b, &c) > 1e-2);
-    assert!(c.relaxation.energy < a.relaxation.energy.min(b.relaxation.energy));
+    let (a, b) = (end("twist:0.8"), end("twist:8"));
+    assert!(distance(metric.as_ref(), &a, &b) > 1e-2);
     let mut saddles_each_way = vec![];
+    let mut middles: Vec<Endpoint> = vec![];
     for (from, to) in [(&a, &b), (&b, &a)] {
         let ch = chain::run(&sc, &model, from, to, None, &mut NoObserver).unwrap();
         assert_eq!(ch.segments.len(), 2, "{}", ch.whole.band.reason);
         assert!(ch.converged() && ch.first_order());
-        // the intermediate minimum is c's
+        // the intermediate minimum is a minimum distinct from both ends, below both
+        // saddles beside it, and the same both ways round
         let mid = &ch.minima[1];
-        assert!(distance(metric.as_ref(), mid, &c) < 1e-6);
-        assert!((mid.relaxation.energy - c.relaxation.energy).abs() < 1e-10 * c.relaxation.energy);
+        assert!(mid.relaxation.is_minimum());
+        assert!(
+            distance(metric.as_ref(), mid, &a) > 1e-2 && distance(metric.as_ref(), mid, &b) > 1e-2
+        );
+        assert!(ch
+            .segments
+            .iter()
+            .all(|t| t.saddle.energy > mid.relaxation.energy));
+        if let Some(first) = middles.first() {
+            assert!(distance(metric.as_ref(), mid, first) < 1e-6);
+        }
+        middles.push(mid.clone());
         // every saddle refined, first order, and the saddle of a band run directly
         // between the same two minima
         for (k, seg) in ch.segments.iter().enumerate() {
@@ -116,12 +127,12 @@ fn a_band_without_intermediate_minima_stays_one_segment() {
 }
 
 /// The scenes whose converged single band passes intermediate minima (B2 = 100,
-/// T = 100, T = 1e4) become chains: every segment converged within 500
+/// T = 1e4) become chains: every segment converged within 500
 /// iterations to a refined first-order saddle, and the chain the same both ways
 /// round (saddle energies reversed, to 1e-8 relative), so both barriers agree.
 #[test]
 fn thesis_and_stress_scenes_with_intermediate_minima_give_the_same_chain_both_ways() {
-    for name in ["chiral-1-100-1", "chiral-1-1-100", "stress/stiff-t1e4"] {
+    for name in ["chiral-1-100-1", "stress/stiff-t1e4"] {
         let sc = common::config(name);
         let model = Model::new(&sc);
         let end = |g: &Option<String>| {

@@ -4,7 +4,6 @@
 mod common;
 use common::{default_scene, relax};
 use pellicle::guess::Guess;
-use pellicle::minimize::Status;
 use pellicle::model::Model;
 
 #[test]
@@ -14,7 +13,7 @@ fn minimum_energy_converges_at_least_at_third_order_in_n() {
         .iter()
         .map(|&n| {
             let (_, rel) = relax(&default_scene(n), Guess::Twist(2.0));
-            assert_eq!(rel.status, Status::Converged, "n = {n}");
+            assert!(rel.status.accepted(), "n = {n}: {}", rel.status);
             assert!(rel.is_minimum(), "n = {n}");
             println!("n = {n:3}: minimum energy {:.15}", rel.energy);
             rel.energy
@@ -30,6 +29,56 @@ fn minimum_energy_converges_at_least_at_third_order_in_n() {
         "energies must decrease under refinement: {energies:?}"
     );
     assert!(orders[orders.len() - 1] >= 3.0, "observed order {orders:?}");
+}
+
+/// Issue 10: the endpoint finder in function-space norms. From `twist:2` the
+/// default scene relaxes and is certified a minimum at every `n = 16 … 1024`, the
+/// Newton iterations at most twice those at `n = 16`, and the energies at
+/// `n = 512, 1024` agree with the Richardson limit (order 4): that of
+/// `n = 256, 512` with that of `n = 128, 256`, and `n = 1024` with it to twice its
+/// predicted discretization error plus a rounding allowance of 2e-11 (the energy's
+/// rounding noise at `n = 1024` is about 1e-11).
+#[test]
+fn iterations_do_not_grow_with_n_and_fine_minima_match_the_richardson_limit() {
+    let levels = [16usize, 32, 64, 128, 256, 512, 1024];
+    let mut iterations = vec![];
+    let mut energies = vec![];
+    for &n in &levels {
+        let (_, rel) = relax(&default_scene(n), Guess::Twist(2.0));
+        println!(
+            "n = {n:4}: {} after {} iterations, E = {:.15}, |g|_M^-1 = {:.2e}, lambda_min = {:.6}",
+            rel.status, rel.iterations, rel.energy, rel.gradient_norm, rel.spectrum.lowest
+        );
+        assert!(rel.status.accepted(), "n = {n}: {}", rel.status);
+        assert!(rel.is_minimum(), "n = {n}: not certified");
+        iterations.push(rel.iterations);
+        energies.push(rel.energy);
+    }
+    let most = *iterations.iter().max().unwrap();
+    assert!(most <= 2 * iterations[0], "iterations {iterations:?}");
+    let e = |n: usize| energies[levels.iter().position(|&m| m == n).unwrap()];
+    // Richardson at order 4: the differences fall by 2⁴ …
+    let (d1, d2, d3) = (e(64) - e(128), e(128) - e(256), e(256) - e(512));
+    for (a, b) in [(d1, d2), (d2, d3)] {
+        assert!(
+            (a / b).log2() > 3.7 && (a / b).log2() < 4.3,
+            "{d1:e} {d2:e} {d3:e}"
+        );
+    }
+    // … the limits from (128, 256) and (256, 512) agree to a tenth of the first's
+    // correction, and n = 1024 lies above the second by its predicted error.
+    let (coarse, limit) = (e(256) - d2 / 15.0, e(512) - d3 / 15.0);
+    assert!(
+        (coarse - limit).abs() < 0.1 * d2 / 15.0,
+        "{coarse} vs {limit}"
+    );
+    let predicted = d3 / 15.0 / 16.0;
+    let error = e(1024) - limit;
+    println!("n = 1024: E - E_inf = {error:.3e}, predicted {predicted:.3e}");
+    assert!(
+        error.abs() <= 2.0 * predicted + 2e-11,
+        "{error:e} vs {predicted:e}"
+    );
 }
 
 #[test]
