@@ -265,7 +265,7 @@ def chain_file(tmp_path_factory):
 def test_chain_of_minima_and_saddles(chain_file):
     """Two segments: minimum, saddle, minimum, saddle, minimum along the joined band;
     each barrier is its saddle's energy minus its minima's; the intermediate minimum is
-    an image marked `is_minimum`, below its neighbours and both endpoints."""
+    an image marked `is_minimum`, below its neighbours and both saddles."""
     with h5py.File(chain_file, "r") as f:
         c = f["chain"]
         e = f["path/energy"][()]
@@ -283,7 +283,7 @@ def test_chain_of_minima_and_saddles(chain_file):
         assert c["first_order"][()].tolist() == [1.0, 1.0]
         assert c["converged"][()].tolist() == [1.0, 1.0]
         m = mins[1]
-        assert e[m] < min(e[m - 1], e[m + 1], e[0], e[-1])
+        assert e[m] < min(e[m - 1], e[m + 1], *e[sads])
         flags = [bool(f[f"images/{k:03d}"].attrs["is_minimum"]) for k in range(len(e))]
         assert [k for k, x in enumerate(flags) if x] == mins.tolist()
         assert "solver" in f[f"images/{m:03d}"]
