@@ -19,8 +19,13 @@ def test_study_and_plot(tmp_path):
         n = f["n"]
         assert n.attrs["reference_kind"] == "richardson"
         assert abs(n.attrs["observed_order"] - 4.0) < 0.5
-        err = n["error"][()]
-        assert all(b < a for a, b in zip(err, err[1:]))
+        err, noise, floor = n["error"][()], n["noise"][()], n["at_floor"][()]
+        resolved = err[floor == 0]
+        assert all(b < a for a, b in zip(resolved, resolved[1:]))
+        # n goes to 1024 spans; its finest level is at the rounding floor
+        assert n["value"][-1] == 1027 and floor[-1] == 1
+        assert all(0 < x < 1e-10 for x in noise)
+        assert all(e <= 10 * x for e, x in zip(err[floor == 1], noise[floor == 1]))
     out = tmp_path / "study.png"
     run = subprocess.run([sys.executable, PLOT, stem.with_suffix(".h5"), "-o", out], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr

@@ -4,6 +4,7 @@
 
 use crate::error::{Error, Result};
 use crate::guess::{self, Guess};
+use crate::landscape::energy_noise;
 use crate::minimize;
 use crate::model::Model;
 use crate::neb::NoObserver;
@@ -29,9 +30,25 @@ pub struct Level {
     pub iterations: u64,
     pub evaluations: u64,
     pub quantity: f64,
+    /// The quantity's rounding noise ([`crate::landscape::energy_noise`]: at the
+    /// minimum for `relax`, at the saddle plus at the start for `neb`): the level
+    /// below which no error of this level can be resolved.
+    pub noise: f64,
     /// `|quantity − reference|`.
     pub error: f64,
 }
+
+impl Level {
+    /// Whether this level's error is at its rounding floor (`≤ FLOOR · noise`):
+    /// rounding, not the discretization, sets it.
+    pub fn at_floor(&self) -> bool {
+        self.error <= FLOOR * self.noise
+    }
+}
+
+/// How many times its rounding noise an error or a difference of levels must be
+/// to count as resolved.
+pub const FLOOR: f64 = 10.0;
 
 /// The refinement of one knob.
 #[derive(Clone, Debug)]
@@ -42,7 +59,8 @@ pub struct Study {
     /// `"richardson"`, `"richardson in n"` (the `p` study, see [`refer_p_to_n`]) or
     /// `"finest level"`.
     pub reference_kind: &'static str,
-    /// Observed order in `h ∝ 1/(n − p)` from the three finest levels (knob `n` only).
+    /// Observed order in `h ∝ 1/(n − p)` from the three finest levels whose two
+    /// differences exceed [`FLOOR`] times their rounding noise (knob `n` only).
     pub observed_order: Option<f64>,
 }
 
@@ -51,7 +69,7 @@ pub fn levels(scene: &Scene, job: Job, knob: &str) -> Result<Vec<f64>> {
     let d = scene.discretization;
     Ok(match (knob, job) {
         // Spans (n − p) doubling, so that h = L0/(n − p) halves.
-        ("n", Job::Relax) => [8, 16, 32, 64, 128]
+        ("n", Job::Relax) => [8, 16, 32, 64, 128, 256, 512, 1024]
             .iter()
             .map(|s| (s + d.p) as f64)
             .collect(),
@@ -94,7 +112,7 @@ fn run_level(scene: &Scene, job: Job) -> Result<Level> {
     let model = Model::new(scene);
     let from: Guess = scene.neb.from.as_deref().unwrap_or("compressed").parse()?;
     let t0 = Instant::now();
-    let (quantity, iterations, evaluations) = match job {
+    let (quantity, noise, iterations, evaluations) = match job {
         Job::Relax => {
             let r = minimize::relax(
                 model.landscape(),
@@ -109,7 +127,8 @@ fn run_level(scene: &Scene, job: Job) -> Result<Level> {
                     scene.discretization.n, r.status
                 )));
             }
-            (r.energy, r.iterations, r.evaluations)
+            let noise = energy_noise(model.landscape(), &r.x);
+            (r.energy, noise, r.iterations, r.evaluations)
         }
         Job::Neb => {
             let to: Guess = scene
@@ -130,8 +149,11 @@ fn run_level(scene: &Scene, job: Job) -> Result<Level> {
                 )));
             }
             let images = (t.band.images.len() - 2) as u64;
+            let noise = energy_noise(model.landscape(), &t.band.images[t.saddle.image])
+                + energy_noise(model.landscape(), &t.band.images[0]);
             (
                 t.saddle.energy - t.band.energies[0],
+                noise,
                 t.band.iterations as u64,
                 t.band.iterations as u64 * images,
             )
@@ -143,6 +165,7 @@ fn run_level(scene: &Scene, job: Job) -> Result<Level> {
         iterations,
         evaluations,
         quantity,
+        noise,
         error: 0.0,
     })
 }
@@ -156,8 +179,18 @@ pub fn study(scene: &Scene, job: Job, knob: &'static str) -> Result<Study> {
         levels.push(l);
     }
     let q: Vec<f64> = levels.iter().map(|l| l.quantity).collect();
-    let m = q.len();
-    let (mut reference, mut reference_kind, mut observed_order) = (q[m - 1], "finest level", None);
+    // Levels beyond the last whose difference from its predecessor is resolved
+    // are at the rounding floor: Richardson uses the finest three before them.
+    let resolved =
+        |k: usize| (q[k - 1] - q[k]).abs() > FLOOR * (levels[k - 1].noise + levels[k].noise);
+    let mut m = q.len();
+    if knob == "n" {
+        while m >= 3 && !(resolved(m - 1) && resolved(m - 2)) {
+            m -= 1;
+        }
+    }
+    let (mut reference, mut reference_kind, mut observed_order) =
+        (q[q.len() - 1], "finest level", None);
     if knob == "n" && m >= 3 {
         let p = scene.discretization.p as f64;
         let h = |n: f64| 1.0 / (n - p);
@@ -207,7 +240,7 @@ pub fn refer_p_to_n(p_study: &mut Study, n_study: &Study) {
 
 /// The studies as a markdown table.
 pub fn markdown(studies: &[Study]) -> String {
-    let mut s = String::from("| knob | value | time [s] | iterations | evaluations | quantity | error | reference |\n|---|---|---|---|---|---|---|---|\n");
+    let mut s = String::from("| knob | value | time [s] | iterations | evaluations | quantity | error | rounding noise | reference |\n|---|---|---|---|---|---|---|---|---|\n");
     for st in studies {
         for l in &st.levels {
             let value = if st.knob == "tol" {
@@ -215,21 +248,23 @@ pub fn markdown(studies: &[Study]) -> String {
             } else {
                 format!("{}", l.value)
             };
+            let floor = if l.at_floor() { " (at the floor)" } else { "" };
             s += &format!(
-                "| {} | {value} | {:.3} | {} | {} | {:.12} | {:.3e} | {} |\n",
+                "| {} | {value} | {:.3} | {} | {} | {:.12} | {:.3e}{floor} | {:.1e} | {} |\n",
                 st.knob,
                 l.seconds,
                 l.iterations,
                 l.evaluations,
                 l.quantity,
                 l.error,
+                l.noise,
                 st.reference_kind
             );
         }
     }
     for st in studies {
         if let Some(o) = st.observed_order {
-            s += &format!("\nknob `{}`: observed order {o:.2} from its three finest levels; reference {:.12} ({})\n", st.knob, st.reference, st.reference_kind);
+            s += &format!("\nknob `{}`: observed order {o:.2} from its three finest levels above the rounding floor; reference {:.12} ({})\n", st.knob, st.reference, st.reference_kind);
         }
     }
     s
@@ -238,12 +273,12 @@ pub fn markdown(studies: &[Study]) -> String {
 /// The studies as CSV (one row per level).
 pub fn csv(studies: &[Study]) -> String {
     let mut s = String::from(
-        "knob,value,seconds,iterations,evaluations,quantity,error,reference,reference_kind\n",
+        "knob,value,seconds,iterations,evaluations,quantity,error,noise,at_floor,reference,reference_kind\n",
     );
     for st in studies {
         for l in &st.levels {
             s += &format!(
-                "{},{},{},{},{},{:.17e},{:.17e},{:.17e},{}\n",
+                "{},{},{},{},{},{:.17e},{:.17e},{:.3e},{},{:.17e},{}\n",
                 st.knob,
                 l.value,
                 l.seconds,
@@ -251,6 +286,8 @@ pub fn csv(studies: &[Study]) -> String {
                 l.evaluations,
                 l.quantity,
                 l.error,
+                l.noise,
+                u8::from(l.at_floor()),
                 st.reference,
                 st.reference_kind
             );
@@ -324,6 +361,22 @@ pub fn write_h5(path: &std::path::Path, scene: &Scene, studies: &[Study]) -> Res
                     &[n],
                     "energy",
                     "|quantity - reference|",
+                )?;
+                dataset(
+                    &g,
+                    "noise",
+                    &col(&|l| l.noise),
+                    &[n],
+                    "energy",
+                    "rounding noise of the quantity (spread under 2-ulp moves of the shape)",
+                )?;
+                dataset(
+                    &g,
+                    "at_floor",
+                    &col(&|l| f64::from(u8::from(l.at_floor()))),
+                    &[n],
+                    "1",
+                    "1 where the error is at most 10 times the rounding noise",
                 )?;
             }
             Ok(())

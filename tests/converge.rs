@@ -26,12 +26,23 @@ fn observed_order_in_n_matches_2_p_minus_1_for_cubics_and_quartics() {
             "p = {p}: order {order} vs {theory}"
         );
         assert_eq!(st.reference_kind, "richardson");
-        // errors against the reference fall monotonically with refinement
+        // errors against the reference fall monotonically with refinement until
+        // they reach the rounding floor, and stay there
+        let resolved: Vec<_> = st.levels.iter().take_while(|l| !l.at_floor()).collect();
         assert!(
-            st.levels.windows(2).all(|w| w[1].error < w[0].error),
+            resolved.windows(2).all(|w| w[1].error < w[0].error),
             "{:?}",
             st.levels
         );
+        assert!(st.levels[resolved.len()..].iter().all(|l| l.at_floor()));
+        // the study goes to n = 1024 spans and ends at the floor: for quartics
+        // from 256 spans on (errors ~1e-13 against noise ~1e-13), for cubics at
+        // 1024 (1e-11 against 4e-12)
+        assert_eq!(st.levels.last().unwrap().value as usize, 1024 + p);
+        assert!(st.levels.last().unwrap().at_floor());
+        if p == 4 {
+            assert!(st.levels.len() - resolved.len() >= 2, "{:?}", st.levels);
+        }
     }
 }
 
