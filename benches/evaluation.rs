@@ -70,6 +70,29 @@ fn image_matrix(c: &mut Criterion) {
     g.finish();
 }
 
+/// The default scene at `n`, its model, the endpoint finder's norms and the
+/// `twist:2` guess.
+fn default_at(n: usize) -> (Scene, Model, pellicle::minimize::Norms, Vec<f64>) {
+    let mut scene = config("default");
+    scene.discretization.n = n;
+    let model = Model::new(&scene);
+    let x0 = pellicle::guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
+    let norms = pellicle::transition::solver_norms(&scene, &model).unwrap();
+    (scene, model, norms, x0)
+}
+
+/// Relaxes `x0` with the scene's solver settings.
+fn relaxed(
+    scene: &Scene,
+    model: &Model,
+    norms: &pellicle::minimize::Norms,
+    x0: Vec<f64>,
+) -> Vec<f64> {
+    pellicle::minimize::relax(model.landscape(), norms, x0, &scene.solver, None::<Quiet>)
+        .unwrap()
+        .x
+}
+
 /// The minimum certificate of `relax` alone (the smallest eigenvalues in the L²
 /// and H² norms and the largest in H², from banded inertia counts and inverse
 /// iteration) at the relaxed right-handed twist of the default scene.
@@ -77,15 +100,8 @@ fn certificate(c: &mut Criterion) {
     let mut g = c.benchmark_group("minimum certificate");
     g.sample_size(10);
     for n in [256, 1024, 4096] {
-        let mut scene = config("default");
-        scene.discretization.n = n;
-        let model = Model::new(&scene);
-        let x0 = pellicle::guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
-        let norms = pellicle::transition::solver_norms(&scene, &model).unwrap();
-        let x =
-            pellicle::minimize::relax(model.landscape(), &norms, x0, &scene.solver, None::<Quiet>)
-                .unwrap()
-                .x;
+        let (scene, model, norms, x0) = default_at(n);
+        let x = relaxed(&scene, &model, &norms, x0);
         let (_, _, h) = model.landscape().hessian(&x).unwrap();
         g.bench_function(format!("n = {n}"), |b| {
             b.iter(|| {
@@ -96,35 +112,22 @@ fn certificate(c: &mut Criterion) {
     g.finish();
 }
 
-/// The whole `neb` job of a scene: both endpoints from the guesses it names, the
-/// band and the saddle refinement.
 /// `relax` of the default scene from `twist:2` (the endpoint finder and its
 /// certificate), n = 256, 1024 and 4096.
 fn relax(c: &mut Criterion) {
     let mut g = c.benchmark_group("relax");
     g.sample_size(10);
     for n in [256, 1024, 4096] {
-        let mut scene = config("default");
-        scene.discretization.n = n;
-        let model = Model::new(&scene);
-        let x0 = pellicle::guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
-        let norms = pellicle::transition::solver_norms(&scene, &model).unwrap();
+        let (scene, model, norms, x0) = default_at(n);
         g.bench_function(format!("n = {n}"), |b| {
-            b.iter(|| {
-                pellicle::minimize::relax(
-                    model.landscape(),
-                    &norms,
-                    x0.clone(),
-                    &scene.solver,
-                    None::<Quiet>,
-                )
-                .unwrap()
-            })
+            b.iter(|| relaxed(&scene, &model, &norms, x0.clone()))
         });
     }
     g.finish();
 }
 
+/// The whole `neb` job of a scene: both endpoints from the guesses it names, the
+/// band and the saddle refinement.
 fn whole_neb(c: &mut Criterion) {
     let mut g = c.benchmark_group("NEB job");
     g.sample_size(10).measurement_time(Duration::from_secs(20));

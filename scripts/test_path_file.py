@@ -223,7 +223,7 @@ def test_neb_exit_code(neb_run):
 
 def test_format(pf):
     assert pf.attrs["format"] == "pellicle-path"
-    assert pf.attrs["format_version"] in (1, 2)  # the synthetic file is version 1
+    assert pf.attrs["format_version"] in (1, 2, 3)  # the synthetic file is version 1
 
 
 def test_single_band_chain_group(neb_run):
@@ -232,7 +232,7 @@ def test_single_band_chain_group(neb_run):
     run, out = neb_run
     assert run.returncode == 0, run.stderr
     with h5py.File(out, "r") as f:
-        assert f.attrs["format_version"] == 2
+        assert f.attrs["format_version"] == 3
         c = f["chain"]
         n = len(f["path/energy"])
         assert c.attrs["segments"] == 1 and c.attrs["split_iterations"] == 0

@@ -18,8 +18,10 @@ use std::path::Path;
 pub const FORMAT: &str = "pellicle-path";
 
 /// Value of the root attribute `format_version`: 2 adds the `chain` group and the
-/// images' `is_minimum` (version 1 files are read the same way).
-pub const FORMAT_VERSION: u64 = 2;
+/// images' `is_minimum`; 3 has the endpoints' `solver` groups of shape files of
+/// version 2 (gradients in the dual L² norm). Versions 1 and 2 are read the same
+/// way.
+pub const FORMAT_VERSION: u64 = 3;
 
 /// Points per segment of the stored interpolated profile.
 const PROFILE_POINTS: usize = 20;

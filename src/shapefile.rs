@@ -13,8 +13,12 @@ use std::path::Path;
 
 /// Value of the root attribute `format` of a shape file.
 pub const FORMAT: &str = "pellicle-shape";
-/// Version of the layout.
-pub const FORMAT_VERSION: u64 = 1;
+/// Version of the layout: 2 measures the `solver` group's `gradient_norm` in the
+/// dual L² norm and `min_hessian_eigenvalue` in the L² metric (version 1: the
+/// Euclidean norm and `H` alone) and adds `rounding_floor` and
+/// `hessian_condition_number`. Version 1 files are read the same way (their
+/// coefficients mean the same).
+pub const FORMAT_VERSION: u64 = 2;
 
 /// Everything a shape file records.
 pub struct ShapeRecord<'a> {
@@ -99,6 +103,12 @@ pub fn write_solver(group: &hdf5::Group, rel: &Relaxation) -> hdf5::Result<()> {
     attr_f64(&solver, "min_hessian_eigenvalue", rel.spectrum.lowest)?;
     attr_bool(&solver, "is_minimum", rel.is_minimum())?;
     attr_bool(&solver, "at_rounding_floor", rel.at_rounding_floor())?;
+    attr_f64(&solver, "rounding_floor", rel.floor_estimate)?;
+    attr_f64(
+        &solver,
+        "hessian_condition_number",
+        rel.spectrum.condition(),
+    )?;
 
     Ok(())
 }

@@ -124,9 +124,6 @@ impl<L: Landscape + ?Sized> Solver<LandscapeProblem<'_, L>, NewtonState> for New
         } else if rho > 0.75 && pnorm >= 0.9 * self.radius {
             self.radius = (2.0 * self.radius).min(self.max_radius);
         }
-        if std::env::var("PELLICLE_TRACE").is_ok() {
-            eprintln!("it f={f:.15e} g={gnorm:.3e} p={pnorm:.3e} pred={:.3e} rho={rho:.3e} accept={accept} radius={:.3e} lam={:.3e} rounding={rounding:.2e}", step.predicted, self.radius, step.lambda);
-        }
         if step.lambda == 0.0 && step.predicted <= rounding {
             let floor = super::gradient_floor(&h, &self.norms.residual, &x);
             if gnorm <= FLOOR_FACTOR * floor {
