@@ -164,10 +164,30 @@ impl SymBanded {
     /// Banded Cholesky factor `A = L Lᵀ` in `O(n kd²)`, or `None` if `A` is not
     /// (numerically) positive definite: a pivot `≤ 0` or not finite.
     pub fn cholesky(&self) -> Option<BandCholesky> {
+        self.factor(self.band.clone())
+    }
+
+    /// The banded Cholesky factor of `A + s·B` (`B`'s half-bandwidth at most this
+    /// one's), as [`SymBanded::cholesky`] of the sum, without forming it apart.
+    pub fn cholesky_shifted(&self, s: f64, b: &SymBanded) -> Option<BandCholesky> {
+        assert!(
+            b.n == self.n && b.kd <= self.kd,
+            "cholesky_shifted: shapes differ"
+        );
+        let mut l = self.band.clone();
+        for i in 0..self.n {
+            for d in 0..=b.kd.min(self.n - 1 - i) {
+                l[i * (self.kd + 1) + d] += s * b.band[i * (b.kd + 1) + d];
+            }
+        }
+        self.factor(l)
+    }
+
+    /// Factors the band `l` (this matrix's shape) in place.
+    fn factor(&self, mut l: Vec<f64>) -> Option<BandCholesky> {
         let (n, kd) = (self.n, self.kd);
         let w = kd + 1;
         // l[j * w + (i − j)] holds L_ij for j ≤ i ≤ j + kd (column storage).
-        let mut l = self.band.clone();
         for j in 0..n {
             let mut d = l[j * w];
             for k in j.saturating_sub(kd)..j {

@@ -33,11 +33,7 @@ pub fn solve(h: &SymBanded, metric: &BandedMetric, g: &[f64], delta: f64) -> Ste
     let n = g.len();
     let m = metric.matrix();
     let gnorm = metric.dual_norm(g);
-    let shifted = |lam: f64| {
-        let mut a = h.clone();
-        a.add_scaled(lam, m);
-        a
-    };
+    let factor = |lam: f64| h.cholesky_shifted(lam, m);
     let finish = |p: Vec<f64>, lam: f64| {
         let hp = h.mul_vec(&p);
         let predicted = -(dot(g, &p) + 0.5 * dot(&p, &hp));
@@ -54,25 +50,51 @@ pub fn solve(h: &SymBanded, metric: &BandedMetric, g: &[f64], delta: f64) -> Ste
     // optimal shift lies in [λ_lo, λ_hi]: λ* ≥ −λ_min(H, M) ≥ max −Hᵢᵢ/Mᵢᵢ (a
     // Rayleigh quotient), and at λ = ‖g‖_{M⁻¹}/Δ + σ, with σ a shift that makes
     // H + σM positive definite, ‖p‖_M ≤ Δ.
+    // φ(λ) = 1/‖p‖_M − 1/Δ with ‖p‖_M' = −‖q‖²/‖p‖_M, q = L⁻¹Mp: Newton's step on φ.
+    let newton = |chol: &crate::banded::BandCholesky, p: &[f64], pn: f64, lam: f64| {
+        let q = chol.solve_lower(&metric.lower(p));
+        lam + (pn / dot(&q, &q).sqrt()).powi(2) * (pn - delta) / delta
+    };
     let (mut lam_lo, mut lam_hi, mut lam) = if let Some(chol) = h.cholesky() {
         let p = chol.solve(&neg(g));
-        if metric.norm(&p) <= delta {
+        let pn = metric.norm(&p);
+        if pn <= delta {
             return finish(p, 0.0);
         }
-        (0.0, gnorm / delta, 0.0)
+        // The first secular step from λ = 0, with the factor at hand.
+        let hi = gnorm / delta;
+        let next = newton(&chol, &p, pn, 0.0);
+        (
+            0.0,
+            hi,
+            if next > 0.0 && next < hi {
+                next
+            } else {
+                0.5 * hi
+            },
+        )
     } else {
-        let lo = (0..n)
+        // A shift σ that makes H + σM positive definite, by quadrupling from the
+        // Rayleigh bound; the last that failed is a lower bound for λ*.
+        let mut lo = (0..n)
             .map(|i| -h.get(i, i) / m.get(i, i))
             .fold(0.0, f64::max);
-        let Some((sigma, _)) = h.positive_definite_shift(m, f64::MIN_POSITIVE.sqrt()) else {
-            let t = delta / gnorm.max(f64::MIN_POSITIVE);
-            return finish(
-                metric.raise(g).iter().map(|x| -t * x).collect(),
-                f64::INFINITY,
-            );
-        };
-        let hi = gnorm / delta + sigma;
-        (lo, hi, lo.max(sigma))
+        let scale = (0..n)
+            .map(|i| h.get(i, i).abs() / m.get(i, i))
+            .fold(0.0, f64::max);
+        let mut sigma = (2.0 * lo).max(1e-8 * scale).max(f64::MIN_POSITIVE);
+        while factor(sigma).is_none() {
+            lo = sigma;
+            sigma *= 4.0;
+            if !sigma.is_finite() {
+                let t = delta / gnorm.max(f64::MIN_POSITIVE);
+                return finish(
+                    metric.raise(g).iter().map(|x| -t * x).collect(),
+                    f64::INFINITY,
+                );
+            }
+        }
+        (lo, gnorm / delta + sigma, sigma)
     };
     let mut best: Option<(Vec<f64>, f64)> = None;
     let bisect = |lo: f64, hi: f64| ((lo * hi).sqrt()).max(lo + 0.01 * (hi - lo));
@@ -80,7 +102,7 @@ pub fn solve(h: &SymBanded, metric: &BandedMetric, g: &[f64], delta: f64) -> Ste
         if lam_hi - lam_lo <= 1e-12 * lam_hi.max(f64::MIN_POSITIVE) && best.is_some() {
             break;
         }
-        let Some(chol) = shifted(lam).cholesky() else {
+        let Some(chol) = factor(lam) else {
             lam_lo = lam_lo.max(lam);
             lam = bisect(lam_lo, lam_hi);
             continue;
@@ -96,9 +118,7 @@ pub fn solve(h: &SymBanded, metric: &BandedMetric, g: &[f64], delta: f64) -> Ste
         } else {
             lam_lo = lam_lo.max(lam);
         }
-        // φ(λ) = 1/‖p‖_M − 1/Δ with ‖p‖_M' = −‖q‖²/‖p‖_M, q = L⁻¹Mp.
-        let q = chol.solve_lower(&metric.lower(&p));
-        let next = lam + (pn / dot(&q, &q).sqrt()).powi(2) * (pn - delta) / delta;
+        let next = newton(&chol, &p, pn, lam);
         lam = if next > lam_lo && next < lam_hi && next.is_finite() {
             next
         } else {
@@ -115,7 +135,7 @@ pub fn solve(h: &SymBanded, metric: &BandedMetric, g: &[f64], delta: f64) -> Ste
             if pn >= (1.0 - BOUNDARY_TOL) * delta || lam_lo <= 0.0 {
                 return finish(p, lam);
             }
-            let Some(chol) = shifted(lam).cholesky() else {
+            let Some(chol) = factor(lam) else {
                 return finish(p, lam);
             };
             let mut z: Vec<f64> = (0..n)
