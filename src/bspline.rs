@@ -16,11 +16,36 @@ pub struct Knots {
 impl Knots {
     /// Clamped uniform knots; needs `p ≥ 1`, `n ≥ p + 1`, `length > 0`.
     pub fn clamped(n: usize, p: usize, length: f64) -> Self {
-        assert!(p >= 1 && n > p && length > 0.0, "bad knot vector request");
+        Knots::graded(n, p, length, 1.0)
+    }
+
+    /// Clamped knots graded toward both ends: the `n − p` span lengths grow
+    /// geometrically from each end to the middle, where a span is `grading` times
+    /// an end span (`grading ≥ 1`; `1` is uniform), symmetric about `length/2`.
+    /// For resolving end layers (MODEL.md §4) at fixed `n`.
+    pub fn graded(n: usize, p: usize, length: f64, grading: f64) -> Self {
+        assert!(
+            p >= 1 && n > p && length > 0.0 && grading >= 1.0 && grading.is_finite(),
+            "bad knot vector request"
+        );
         let spans = n - p;
+        // Span k is r^min(k, spans − 1 − k) long (before scaling), with r chosen so
+        // that the middle span (exponent (spans − 1)/2, rounded down) is `grading`.
+        let middle = (spans - 1) / 2;
+        let r = if middle == 0 {
+            1.0
+        } else {
+            grading.powf(1.0 / middle as f64)
+        };
+        let widths: Vec<f64> = (0..spans)
+            .map(|k| r.powi(k.min(spans - 1 - k) as i32))
+            .collect();
+        let total: f64 = widths.iter().sum();
         let mut knots = vec![0.0; p + 1];
-        for i in 1..spans {
-            knots.push(length * i as f64 / spans as f64);
+        let mut at = 0.0;
+        for w in &widths[..spans - 1] {
+            at += w;
+            knots.push(length * at / total);
         }
         knots.extend(std::iter::repeat_n(length, p + 1));
         Knots { degree: p, knots }
@@ -388,5 +413,27 @@ mod tests {
         let g = b.knots.greville();
         let m2 = b.derivative_gram(2);
         assert!(m2.mul_vec(&g).iter().all(|x| x.abs() < 1e-10));
+    }
+
+    #[test]
+    fn graded_knots_grow_geometrically_to_the_middle_and_keep_a_partition_of_unity() {
+        for (n, grading) in [(19usize, 8.0), (20, 8.0), (7, 3.0), (16, 1.0)] {
+            let k = Knots::graded(n, 3, 2.5, grading);
+            let spans: Vec<f64> = k.knots[3..=n].windows(2).map(|w| w[1] - w[0]).collect();
+            assert_eq!(spans.len(), n - 3);
+            assert!((spans.iter().sum::<f64>() - 2.5).abs() < 1e-14);
+            // symmetric, smallest at the ends, the middle span `grading` times the end one
+            for (a, b) in spans.iter().zip(spans.iter().rev()) {
+                assert!((a - b).abs() < 1e-14);
+            }
+            let (end, mid) = (spans[0], spans[(spans.len() - 1) / 2]);
+            assert!((mid / end - grading).abs() < 1e-12 * grading, "{spans:?}");
+            let b = Basis::new(k, 4);
+            for q in 0..b.points() {
+                let sum: f64 = b.at(0, q).iter().sum();
+                assert!((sum - 1.0).abs() < 1e-13);
+            }
+        }
+        assert_eq!(Knots::graded(16, 3, 2.5, 1.0), Knots::clamped(16, 3, 2.5));
     }
 }

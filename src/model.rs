@@ -64,7 +64,7 @@ pub fn build<K: Kinematics<M>, const M: usize>(
     moduli: Moduli,
 ) -> Pellicle<K, M> {
     let d = scene.discretization;
-    let basis = Basis::new(Knots::clamped(d.n, d.p, scene.l0), d.q);
+    let basis = Basis::new(Knots::graded(d.n, d.p, scene.l0, d.grading), d.q);
     let n = d.n;
     let bc = scene.boundary.clone();
     let dofs = Dofs::new(n, fields, |i, f| match i {

@@ -150,12 +150,15 @@ pub struct Boundary {
     pub top: End,
 }
 
-/// B-spline discretization: `n` coefficients per field, degree `p`, `q` Gauss points per span.
+/// B-spline discretization: `n` coefficients per field, degree `p`, `q` Gauss points
+/// per span, knots graded toward both ends by `grading` (the middle span over an end
+/// span; 1 is uniform, see [`crate::bspline::Knots::graded`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Discretization {
     pub n: usize,
     pub p: usize,
     pub q: usize,
+    pub grading: f64,
 }
 
 /// Where and how finely results are written.
@@ -264,6 +267,7 @@ struct DiscretizationFile {
     n: usize,
     p: Option<usize>,
     q: Option<usize>,
+    grading: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -557,7 +561,21 @@ impl Scene {
                 "needs at least one Gauss point per span",
             );
         }
-        let discretization = Discretization { n: d.n, p, q };
+        let grading = c.finite("discretization.grading", d.grading.unwrap_or(1.0))?;
+        if grading < 1.0 {
+            return c.fail(
+                "discretization.grading",
+                format!(
+                    "must be ≥ 1 (the middle span over an end span; 1 is uniform), got {grading}"
+                ),
+            );
+        }
+        let discretization = Discretization {
+            n: d.n,
+            p,
+            q,
+            grading,
+        };
 
         let s = raw.solver.as_ref();
         let solver = SolverSettings {
@@ -707,7 +725,7 @@ impl Scene {
             d.push("boundary conditions");
         }
         if self.discretization != other.discretization {
-            d.push("discretization (n, p, q)");
+            d.push("discretization (n, p, q, grading)");
         }
         d
     }

@@ -112,6 +112,15 @@ fn too_few_coefficients_or_too_low_a_degree_are_refused() {
         "discretization.q",
         "at least one",
     );
+    for bad in ["0.5", "-2.0", "nan", "inf"] {
+        let text = GOOD.replace("q = 4", &format!("q = 4\ngrading = {bad}"));
+        let why = if bad == "0.5" || bad == "-2.0" {
+            "≥ 1"
+        } else {
+            "finite"
+        };
+        assert_refused(&text, "discretization.grading", why);
+    }
 }
 
 #[test]
@@ -306,6 +315,10 @@ fn a_saved_shape_is_read_back_and_one_from_another_scene_is_refused() {
     // another discretization, or other moduli, is refused with the reason; the output stays
     for (what, text) in [
         ("discretization", GOOD.replace("n = 16", "n = 20")),
+        (
+            "discretization",
+            GOOD.replace("q = 4", "q = 4\ngrading = 4.0"),
+        ),
         ("moduli", GOOD.replace("B2 = 2.0", "B2 = 3.0")),
     ] {
         let other = dir.join(format!("other-{what}.toml"));
