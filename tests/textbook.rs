@@ -362,3 +362,72 @@ fn saddle_refinement_converges_quadratically() {
     let sd = saddle::analyse(&CurvedDoubleWell, &Euclidean, &r.x, 0).unwrap();
     assert!(sd.is_first_order());
 }
+
+/// A stiff quadratic bowl `Π = ½ Σ dᵢ (xᵢ − ⅓)²` with `dᵢ` from 1 to 1e14, whose
+/// gradient is evaluated as `(dᵢ(0.7 xᵢ))/0.7 − dᵢ/3`, each product rounded
+/// to about `ε dᵢ/3`, as the terms of a pellicle gradient are: near the minimum
+/// the gradient is rounding noise of size up to 1e-2, so a tolerance of 1e-12 is
+/// out of reach.
+struct StiffBowl;
+
+const STIFF_DIM: usize = 15;
+
+fn stiffness(i: usize) -> f64 {
+    10f64.powi(i as i32)
+}
+
+impl Landscape for StiffBowl {
+    fn dim(&self) -> usize {
+        STIFF_DIM
+    }
+    fn energy(&self, x: &[f64]) -> Option<f64> {
+        Some(
+            x.iter()
+                .enumerate()
+                .map(|(i, v)| 0.5 * stiffness(i) * (v - 1.0 / 3.0).powi(2))
+                .sum(),
+        )
+    }
+    fn gradient(&self, x: &[f64]) -> Option<(f64, Vec<f64>)> {
+        let g = x
+            .iter()
+            .enumerate()
+            .map(|(i, v)| stiffness(i) * (0.7 * v) / 0.7 - stiffness(i) / 3.0)
+            .collect();
+        Some((self.energy(x)?, g))
+    }
+    fn hessian(&self, x: &[f64]) -> Option<(f64, Vec<f64>, SymBanded)> {
+        let (e, g) = self.gradient(x)?;
+        let mut h = SymBanded::zeros(STIFF_DIM, 0);
+        for i in 0..STIFF_DIM {
+            h.add(i, i, stiffness(i));
+        }
+        Some((e, g, h))
+    }
+}
+
+/// Newton stops at the rounding floor of a stiff landscape, says so and accepts
+/// the point, within a few iterations (not by shrinking its trust region for
+/// dozens), and the point is the minimum to rounding.
+#[test]
+fn newton_stops_at_the_rounding_floor_of_a_stiff_bowl() {
+    let s = SolverSettings {
+        method: Method::Newton,
+        gradient_tol: 1e-12,
+        max_iter: 200,
+        lbfgs_memory: 10,
+        initial_radius: 10.0,
+    };
+    let norms = minimize::Norms::euclidean(STIFF_DIM);
+    let r = minimize::relax(&StiffBowl, &norms, vec![0.0; STIFF_DIM], &s, None::<Quiet>).unwrap();
+    println!(
+        "{} after {} iterations, |g| = {:.2e}, floor {:.2e}",
+        r.status, r.iterations, r.gradient_norm, r.floor_estimate
+    );
+    assert!(matches!(r.status, Status::RoundingFloor(_)), "{}", r.status);
+    assert!(r.gradient_norm > s.gradient_tol);
+    assert!(r.gradient_norm <= minimize::FLOOR_FACTOR * r.floor_estimate);
+    assert!(r.iterations <= 5, "{} iterations", r.iterations);
+    assert!(r.is_minimum());
+    assert!(r.x.iter().all(|v| (v - 1.0 / 3.0).abs() < 1e-15));
+}
