@@ -24,22 +24,93 @@ fn scene(n: usize, grading: f64, k: f64) -> Scene {
 }
 
 #[test]
-fn graded_knots_converge_at_order_four_to_the_uniform_limit() {
-    let graded = converge::study(&scene(16, 4.0, 100.0), Job::Relax, "n").unwrap();
-    let uniform = converge::study(&scene(16, 1.0, 100.0), Job::Relax, "n").unwrap();
-    let order = graded.observed_order.expect("an order");
-    println!(
-        "graded: order {order:.3}, limit {:.12}; uniform: limit {:.12}",
-        graded.reference, uniform.reference
+fn graded_knots_converge_at_order_2_p_minus_1_to_the_uniform_limit() {
+    for p in [3usize, 4] {
+        let degree = |mut s: Scene| {
+            s.discretization.p = p;
+            s.discretization.q = p + 1;
+            s
+        };
+        let graded = converge::study(&degree(scene(16, 4.0, 100.0)), Job::Relax, "n").unwrap();
+        let uniform = converge::study(&degree(scene(16, 1.0, 100.0)), Job::Relax, "n").unwrap();
+        let order = graded.observed_order.expect("an order");
+        let theory = 2.0 * (p as f64 - 1.0);
+        println!(
+            "p = {p}: graded order {order:.3} (theory {theory}), limit {:.12}; uniform limit {:.12}",
+            graded.reference, uniform.reference
+        );
+        assert_eq!(graded.reference_kind, "richardson");
+        assert!((order - theory).abs() <= 0.5, "p = {p}: order {order}");
+        assert!(
+            (graded.reference - uniform.reference).abs() < 1e-9 * uniform.reference,
+            "p = {p}: {} vs {}",
+            graded.reference,
+            uniform.reference
+        );
+    }
+}
+
+/// A band on graded knots is written to a path file, restarts from it (`neb
+/// --initial`) to the same saddle, and a uniform scene refuses that file.
+#[test]
+fn graded_knots_go_through_path_files() {
+    let dir = std::env::temp_dir().join(format!("pellicle-graded-path-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let base =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"))
+            .unwrap();
+    let graded = dir.join("graded.toml");
+    std::fs::write(&graded, base.replace("q = 4", "q = 4\ngrading = 2.0")).unwrap();
+    let uniform = dir.join("uniform.toml");
+    std::fs::write(&uniform, &base).unwrap();
+    let neb =
+        |scene: &std::path::Path, out: &std::path::Path, initial: Option<&std::path::Path>| {
+            let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_pellicle"));
+            c.arg("neb").arg(scene).arg("-o").arg(out);
+            if let Some(i) = initial {
+                c.arg("--initial").arg(i);
+            }
+            c.output().unwrap()
+        };
+    let (first, second) = (dir.join("first.h5"), dir.join("second.h5"));
+    let run = neb(&graded, &first, None);
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
     );
-    assert_eq!(graded.reference_kind, "richardson");
-    assert!((order - 4.0).abs() <= 0.5, "order {order}");
-    assert!(
-        (graded.reference - uniform.reference).abs() < 1e-9 * uniform.reference,
-        "{} vs {}",
-        graded.reference,
-        uniform.reference
+    let run = neb(&graded, &second, Some(&first));
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
     );
+    let barrier = |p: &std::path::Path| -> f64 {
+        hdf5::File::open(p)
+            .unwrap()
+            .attr("forward_barrier")
+            .unwrap()
+            .read_scalar()
+            .unwrap()
+    };
+    let (a, b) = (barrier(&first), barrier(&second));
+    assert!((a - b).abs() < 1e-8 * a, "{a} vs {b}");
+    let knots: Vec<f64> = hdf5::File::open(&first)
+        .unwrap()
+        .dataset("spline/knots")
+        .unwrap()
+        .read_raw()
+        .unwrap();
+    assert_eq!(
+        knots,
+        pellicle::bspline::Knots::graded(16, 3, 4.0, 2.0).knots
+    );
+    let run = neb(&uniform, &dir.join("third.h5"), Some(&first));
+    assert_eq!(run.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&run.stderr).contains("discretization"));
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
