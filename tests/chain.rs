@@ -28,7 +28,7 @@ fn a_band_through_an_intermediate_minimum_becomes_a_chain_of_verified_saddles() 
     let (a, b) = (end("twist:0.8"), end("twist:8"));
     assert!(distance(metric.as_ref(), &a, &b) > 1e-2);
     let mut saddles_each_way = vec![];
-    let mut middles: Vec<Endpoint> = vec![];
+    let mut first_middle: Option<Endpoint> = None;
     for (from, to) in [(&a, &b), (&b, &a)] {
         let ch = chain::run(&sc, &model, from, to, None, &mut NoObserver).unwrap();
         assert_eq!(ch.segments.len(), 2, "{}", ch.whole.band.reason);
@@ -44,10 +44,10 @@ fn a_band_through_an_intermediate_minimum_becomes_a_chain_of_verified_saddles() 
             .segments
             .iter()
             .all(|t| t.saddle.energy > mid.relaxation.energy));
-        if let Some(first) = middles.first() {
+        if let Some(first) = &first_middle {
             assert!(distance(metric.as_ref(), mid, first) < 1e-6);
         }
-        middles.push(mid.clone());
+        first_middle.get_or_insert_with(|| mid.clone());
         // every saddle refined, first order, and the saddle of a band run directly
         // between the same two minima
         for (k, seg) in ch.segments.iter().enumerate() {
