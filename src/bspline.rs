@@ -51,6 +51,72 @@ impl Knots {
         Knots { degree: p, knots }
     }
 
+    /// Clamped knots of degree `p` on `[0, length]` with the given interior knots
+    /// (strictly increasing inside `(0, length)`): `interior.len() + p + 1`
+    /// coefficients.
+    pub fn from_interior(p: usize, length: f64, interior: &[f64]) -> Self {
+        assert!(
+            p >= 1
+                && length > 0.0
+                && interior.windows(2).all(|w| w[0] < w[1])
+                && interior.iter().all(|&x| x > 0.0 && x < length),
+            "bad interior knots"
+        );
+        let mut knots = vec![0.0; p + 1];
+        knots.extend_from_slice(interior);
+        knots.extend(std::iter::repeat_n(length, p + 1));
+        Knots { degree: p, knots }
+    }
+
+    /// The interior knots (strictly between the clamped ends).
+    pub fn interior(&self) -> &[f64] {
+        &self.knots[self.degree + 1..self.knots.len() - self.degree - 1]
+    }
+
+    /// The knots that bisect the spans `spans` (indices `0 … spans() − 1`, span `k`
+    /// being `[t_{p+k}, t_{p+k+1}]`), and the coefficients of the same splines on
+    /// them: `coeffs[f]` is carried over exactly by knot insertion (Boehm 1980), so
+    /// every spline is unchanged as a function.
+    pub fn bisect(&self, spans: &[usize], coeffs: &[Vec<f64>]) -> (Knots, Vec<Vec<f64>>) {
+        let p = self.degree;
+        let mut knots = self.clone();
+        let mut coeffs = coeffs.to_vec();
+        let mut mids: Vec<f64> = spans
+            .iter()
+            .map(|&k| 0.5 * (self.knots[p + k] + self.knots[p + k + 1]))
+            .collect();
+        mids.sort_by(f64::total_cmp);
+        mids.dedup();
+        for x in mids {
+            let s = knots.span(x);
+            for c in coeffs.iter_mut() {
+                *c = knots.insert_coefficients(s, x, c);
+            }
+            knots.knots.insert(s + 1, x);
+        }
+        (knots, coeffs)
+    }
+
+    /// The coefficients after inserting the knot `x` into span `s`
+    /// (`t_s ≤ x < t_{s+1}`): `Q_i = (1 − α_i) P_{i−1} + α_i P_i` with
+    /// `α_i = (x − t_i)/(t_{i+p} − t_i)` for `s − p < i ≤ s`.
+    fn insert_coefficients(&self, s: usize, x: f64, c: &[f64]) -> Vec<f64> {
+        let p = self.degree;
+        let t = &self.knots;
+        (0..=c.len())
+            .map(|i| {
+                if i + p <= s {
+                    c[i]
+                } else if i > s {
+                    c[i - 1]
+                } else {
+                    let a = (x - t[i]) / (t[i + p] - t[i]);
+                    (1.0 - a) * c[i - 1] + a * c[i]
+                }
+            })
+            .collect()
+    }
+
     /// Number of coefficients (basis functions).
     pub fn n(&self) -> usize {
         self.knots.len() - self.degree - 1
@@ -308,6 +374,28 @@ mod tests {
 
     fn basis() -> Basis {
         Basis::new(Knots::clamped(9, 3, 2.5), 4)
+    }
+
+    #[test]
+    fn bisection_keeps_every_spline_and_its_derivatives() {
+        let kn = Knots::graded(12, 3, 2.0, 4.0);
+        let c: Vec<f64> = (0..12)
+            .map(|i| (0.7 * i as f64).sin() + 0.1 * i as f64)
+            .collect();
+        let (fine, fc) = kn.bisect(&[0, 3, 8, 3], std::slice::from_ref(&c));
+        assert_eq!(fine.n(), 15);
+        assert_eq!(fine.spans(), kn.spans() + 3);
+        assert!(fine.knots.windows(2).all(|w| w[0] <= w[1]));
+        for i in 0..=40 {
+            let t = 2.0 * i as f64 / 40.0;
+            let (a, b) = (kn.evaluate(&c, t), fine.evaluate(&fc[0], t));
+            for d in 0..3 {
+                assert!(
+                    (a[d] - b[d]).abs() < 1e-12 * (1.0 + a[d].abs()),
+                    "t = {t}, d = {d}: {a:?} {b:?}"
+                );
+            }
+        }
     }
 
     #[test]

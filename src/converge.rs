@@ -66,7 +66,12 @@ pub struct Study {
 
 /// The levels of `knob` for `scene` (the scene's own value is among them).
 pub fn levels(scene: &Scene, job: Job, knob: &str) -> Result<Vec<f64>> {
-    let d = scene.discretization;
+    let d = &scene.discretization;
+    if d.interior.is_some() && (knob == "n" || knob == "p") {
+        return Err(Error::Numerics(format!(
+            "converge: knob `{knob}` sets n on uniform or graded knots, but this scene gives explicit knots (discretization.knots): refine it with `relax --adapt`, or drop the knots"
+        )));
+    }
     Ok(match (knob, job) {
         // Spans (n − p) doubling, so that h = L0/(n − p) halves.
         ("n", Job::Relax) => [8, 16, 32, 64, 128, 256, 512, 1024]

@@ -5,6 +5,7 @@
 //! ([`full`]) → the endpoint finder ([`minimize`]) → HDF5 ([`shapefile`]).
 //! The minimizer knows only the landscape trait; the physics knows no optimizer.
 
+pub mod adapt;
 pub mod assembly;
 pub mod banded;
 pub mod bspline;

@@ -39,6 +39,14 @@ enum Command {
         /// Output file (default: the scene's `output.path`).
         #[arg(short, long)]
         output: Option<PathBuf>,
+        /// Refine the knots until the estimated relative energy error is at most
+        /// TOL (each level against its bisection); the file stores the adapted
+        /// knots in its scene. Exit status 2 if the cap --max-n stops it first.
+        #[arg(long, value_name = "TOL", allow_hyphen_values = true)]
+        adapt: Option<f64>,
+        /// With --adapt: the most coefficients per field a level may have.
+        #[arg(long, default_value_t = 4096, requires = "adapt")]
+        max_n: usize,
     },
     /// Relax the two endpoints a scene names and the band between them (NEB).
     ///
@@ -275,19 +283,39 @@ fn compare(scene_path: &PathBuf, ks: &[f64]) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn relax(scene_path: &PathBuf, guess: &str, output: Option<PathBuf>) -> Result<ExitCode> {
+/// `relax`, or with `adapt = Some((tol, max_n))` `relax --adapt`.
+fn relax(
+    scene_path: &PathBuf,
+    guess: &str,
+    output: Option<PathBuf>,
+    adapt: Option<(f64, usize)>,
+) -> Result<ExitCode> {
     let scene = Scene::load(scene_path)?;
     let guess: Guess = guess.parse()?;
     let model = Model::new(&scene);
     let x0 = guess::start(&scene, &model, &guess)?;
     let out = output.unwrap_or_else(|| PathBuf::from(&scene.output.path));
-    let rel = minimize::relax(
-        model.landscape(),
-        &pellicle::transition::solver_norms(&scene, &model)?,
-        x0,
-        &scene.solver,
-        Some(Spinner::new(&format!("relax {}", scene.name))),
-    )?;
+    let (scene, model, rel, adapted) = match adapt {
+        None => {
+            let rel = minimize::relax(
+                model.landscape(),
+                &pellicle::transition::solver_norms(&scene, &model)?,
+                x0,
+                &scene.solver,
+                Some(Spinner::new(&format!("relax {}", scene.name))),
+            )?;
+            (scene, model, rel, None)
+        }
+        Some((tol, max_n)) => {
+            let a = pellicle::adapt::adapt(&scene, x0, tol, max_n)?;
+            (
+                a.scene.clone(),
+                a.model.clone(),
+                a.relaxation.clone(),
+                Some(a),
+            )
+        }
+    };
     let breakdown = model.breakdown(&rel.x).ok_or_else(|| {
         Error::Numerics("the relaxed shape is singular at a quadrature point".into())
     })?;
@@ -305,6 +333,7 @@ fn relax(scene_path: &PathBuf, guess: &str, output: Option<PathBuf>) -> Result<E
         breakdown,
         samples: &s,
         guess: guess.to_string(),
+        adapted: adapted.as_ref(),
     };
     shapefile::write_shape(&out, &record)?;
     // The file is in place; a closed stdout (e.g. `| head`) must not lose it.
@@ -316,7 +345,18 @@ fn relax(scene_path: &PathBuf, guess: &str, output: Option<PathBuf>) -> Result<E
         &rel,
         &breakdown,
     );
-    let _ = write!(stdout, "{table}wrote {}\n", out.display());
+    let _ = write!(stdout, "{table}");
+    if let Some(a) = &adapted {
+        let _ = write!(stdout, "{}", report::adaptation(a));
+    }
+    let _ = writeln!(stdout, "wrote {}", out.display());
+    if adapted.as_ref().is_some_and(|a| !a.converged) {
+        eprintln!(
+            "warning: the refinement stopped short of its tolerance: {}",
+            adapted.as_ref().unwrap().reason
+        );
+        return Ok(ExitCode::from(2));
+    }
     Ok(match (&rel.status, rel.is_minimum()) {
         (_, true) => ExitCode::SUCCESS,
         (status, false) if status.accepted() => {
@@ -337,7 +377,9 @@ fn main() -> ExitCode {
             scene,
             guess,
             output,
-        } => relax(&scene, &guess, output),
+            adapt,
+            max_n,
+        } => relax(&scene, &guess, output, adapt.map(|tol| (tol, max_n))),
         Command::Compare { scene, k } => compare(&scene, &k),
         Command::Converge {
             scene,

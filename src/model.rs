@@ -4,7 +4,7 @@
 
 use crate::assembly::{Density, SplineLandscape};
 use crate::banded::SymBanded;
-use crate::bspline::{Basis, Knots};
+use crate::bspline::Basis;
 use crate::dofs::Dofs;
 use crate::energy::{self, Moduli, Spontaneous};
 use crate::error::{Error, Result};
@@ -63,8 +63,8 @@ pub fn build<K: Kinematics<M>, const M: usize>(
     fields: usize,
     moduli: Moduli,
 ) -> Pellicle<K, M> {
-    let d = scene.discretization;
-    let basis = Basis::new(Knots::graded(d.n, d.p, scene.l0, d.grading), d.q);
+    let d = &scene.discretization;
+    let basis = Basis::new(d.knots(scene.l0), d.q);
     let n = d.n;
     let bc = scene.boundary.clone();
     let dofs = Dofs::new(n, fields, |i, f| match i {

@@ -5,6 +5,45 @@ use crate::minimize::Relaxation;
 use crate::scene::Scene;
 use std::fmt::Write;
 
+/// The levels of `relax --adapt`: coefficients, energies, the estimated relative
+/// error and the time, then the last level's knots and largest indicator.
+pub fn adaptation(a: &crate::adapt::Adapted) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "adaptive refinement (each level against its bisection; tolerance {:.1e} relative):",
+        a.tolerance
+    );
+    let _ = writeln!(
+        s,
+        "| level | n | energy | bisected | estimate | Newton iterations | time [s] |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+    for (i, l) in a.levels.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "| {i} | {} | {:.10} | {:.10} | {:.2e} | {}, {} | {:.2} |",
+            l.n, l.energy, l.fine_energy, l.estimate, l.iterations.0, l.iterations.1, l.seconds
+        );
+    }
+    let k = &a.model.basis().knots;
+    let p = k.degree;
+    let len: Vec<f64> = (0..k.spans())
+        .map(|i| k.knots[p + i + 1] - k.knots[p + i])
+        .collect();
+    let (min, max) = len
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &l| (a.min(l), b.max(l)));
+    let worst = a.indicators.iter().cloned().fold(0.0, f64::max);
+    let _ = writeln!(
+        s,
+        "knots: {} spans from {min:.3e} to {max:.3e} long; largest span indicator {worst:.2e}; {}",
+        k.spans(),
+        a.reason
+    );
+    s
+}
+
 /// The summary table of one relaxation: solver outcome, Hessian check and the
 /// energy with each term's share.
 pub fn relaxation(
@@ -14,7 +53,7 @@ pub fn relaxation(
     rel: &Relaxation,
     breakdown: &[f64; 6],
 ) -> String {
-    let d = scene.discretization;
+    let d = &scene.discretization;
     let mut s = String::new();
     let _ = writeln!(
         s,

@@ -152,13 +152,27 @@ pub struct Boundary {
 
 /// B-spline discretization: `n` coefficients per field, degree `p`, `q` Gauss points
 /// per span, knots graded toward both ends by `grading` (the middle span over an end
-/// span; 1 is uniform, see [`crate::bspline::Knots::graded`]).
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// span; 1 is uniform, see [`crate::bspline::Knots::graded`]), or the explicit
+/// interior knots `interior` (then `n = interior.len() + p + 1` and `grading = 1`).
+#[derive(Clone, Debug, PartialEq)]
 pub struct Discretization {
     pub n: usize,
     pub p: usize,
     pub q: usize,
     pub grading: f64,
+    /// Explicit interior knots (strictly increasing in `(0, L0)`), if the scene gives them.
+    pub interior: Option<Vec<f64>>,
+}
+
+impl Discretization {
+    /// The clamped knot vector on `[0, l0]`: the explicit interior knots, or `n`
+    /// coefficients graded by `grading`.
+    pub fn knots(&self, l0: f64) -> crate::bspline::Knots {
+        match &self.interior {
+            Some(k) => crate::bspline::Knots::from_interior(self.p, l0, k),
+            None => crate::bspline::Knots::graded(self.n, self.p, l0, self.grading),
+        }
+    }
 }
 
 /// Where and how finely results are written.
@@ -264,10 +278,11 @@ struct EndFile {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct DiscretizationFile {
-    n: usize,
+    n: Option<usize>,
     p: Option<usize>,
     q: Option<usize>,
     grading: Option<f64>,
+    knots: Option<Vec<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -544,13 +559,26 @@ impl Scene {
         if p < 3 {
             return c.fail("discretization.p", format!("the degree must be ≥ 3 (got {p}): the strains need continuous second derivatives"));
         }
-        if d.n < p + 1 {
+        let interior = match &d.knots {
+            None => None,
+            Some(k) => Some(interior_knots(&c, k, l0, p, d)?),
+        };
+        let n = match (d.n, &interior) {
+            (Some(n), _) => n,
+            (None, Some(k)) => k.len() + p + 1,
+            (None, None) => {
+                return c.fail(
+                    "discretization.n",
+                    "missing: give n (coefficients per field) or knots (the interior knots)",
+                )
+            }
+        };
+        if n < p + 1 {
             return c.fail(
                 "discretization.n",
                 format!(
-                    "needs n ≥ p + 1 = {} coefficients per field (got {})",
-                    p + 1,
-                    d.n
+                    "needs n ≥ p + 1 = {} coefficients per field (got {n})",
+                    p + 1
                 ),
             );
         }
@@ -571,10 +599,11 @@ impl Scene {
             );
         }
         let discretization = Discretization {
-            n: d.n,
+            n,
             p,
             q,
             grading,
+            interior,
         };
 
         let s = raw.solver.as_ref();
@@ -704,6 +733,34 @@ impl Scene {
         self.spontaneous.clone().map(|p| p.at(v))
     }
 
+    /// This scene with the explicit interior knots `interior` (degree, rule and
+    /// everything else unchanged): its source is rewritten with
+    /// `discretization.knots` in place of `n` and `grading` (comments are not
+    /// kept), so that a file storing it can be read back with the same knots.
+    pub fn with_knots(&self, interior: &[f64]) -> Result<Scene> {
+        let fail = |e: String| {
+            Error::Numerics(format!(
+                "cannot rewrite scene `{}` with new knots: {e}",
+                self.name
+            ))
+        };
+        let mut table: toml::Table =
+            toml::from_str(&self.source).map_err(|e| fail(e.to_string()))?;
+        let d = table
+            .get_mut("discretization")
+            .and_then(|d| d.as_table_mut())
+            .ok_or_else(|| fail("it has no [discretization] table".into()))?;
+        d.remove("n");
+        d.remove("grading");
+        d.insert(
+            "knots".into(),
+            toml::Value::Array(interior.iter().map(|&x| toml::Value::Float(x)).collect()),
+        );
+        table.insert("name".into(), toml::Value::String(self.name.clone()));
+        let text = toml::to_string(&table).map_err(|e| fail(e.to_string()))?;
+        Scene::from_toml(&text, &self.name, &self.name)
+    }
+
     /// Names of the scene properties in which `other` differs from `self` as a
     /// configuration space and energy: geometry, moduli, spontaneous strains,
     /// boundary conditions and discretization (not solver or output settings).
@@ -725,10 +782,58 @@ impl Scene {
             d.push("boundary conditions");
         }
         if self.discretization != other.discretization {
-            d.push("discretization (n, p, q, grading)");
+            d.push("discretization (n, p, q, grading, knots)");
         }
         d
     }
+}
+
+/// The explicit interior knots `k` of `[discretization]`, checked: finite, strictly
+/// increasing inside `(0, L0)`, not combined with `grading`, and consistent with
+/// `n` if that is given too.
+fn interior_knots(
+    c: &Checker,
+    k: &[f64],
+    l0: f64,
+    p: usize,
+    d: &DiscretizationFile,
+) -> Result<Vec<f64>> {
+    const KEY: &str = "discretization.knots";
+    if d.grading.is_some() {
+        return c.fail(
+            "discretization.grading",
+            "cannot be combined with explicit knots: give one of grading and knots",
+        );
+    }
+    if let Some(n) = d.n.filter(|&n| n != k.len() + p + 1) {
+        return c.fail(
+            "discretization.n",
+            format!(
+                "is {n}, but {} interior knots of degree {p} give n = {}: give one of n and knots, or make them agree",
+                k.len(),
+                k.len() + p + 1
+            ),
+        );
+    }
+    for (i, &x) in k.iter().enumerate() {
+        if !(x > 0.0 && x < l0) {
+            return c.fail(
+                KEY,
+                format!("knot {i} is {x}: interior knots lie strictly between 0 and L0 = {l0}"),
+            );
+        }
+        if i > 0 && x <= k[i - 1] {
+            return c.fail(
+                KEY,
+                format!(
+                    "knot {i} ({x}) is not greater than knot {} ({}): interior knots are strictly increasing",
+                    i - 1,
+                    k[i - 1]
+                ),
+            );
+        }
+    }
+    Ok(k.to_vec())
 }
 
 /// The dotted key of the line holding byte `pos` of `text`: the enclosing `[table]`

@@ -2,6 +2,7 @@
 //! solver report, sampled fields and strains, and 3D surface. The layout is
 //! documented in the README ("Shape files").
 
+use crate::adapt::Adapted;
 use crate::energy::TERM_NAMES;
 use crate::error::{Error, Result};
 use crate::h5::{self, attr_bool, attr_f64, attr_str, attr_u64, dataset, err, mask};
@@ -29,6 +30,8 @@ pub struct ShapeRecord<'a> {
     pub samples: &'a Samples,
     /// How the initial guess was made (`twist:1.5`, a file name, …).
     pub guess: String,
+    /// The refinement levels, when the knots were adapted (`relax --adapt`).
+    pub adapted: Option<&'a Adapted>,
 }
 
 /// Units and meaning of a model field's coefficients.
@@ -83,7 +86,71 @@ fn fill(file: &hdf5::File, rec: &ShapeRecord) -> hdf5::Result<()> {
 
     write_solver(file, rel)?;
     write_spline(file, model)?;
+    if let Some(a) = rec.adapted {
+        write_adapt(file, a)?;
+    }
     write_content(file, scene, model, &rel.x, rel.energy, &rec.breakdown, s)
+}
+
+/// The `adapt` group of `relax --adapt`: one row per refinement level and the
+/// last level's indicator per knot span.
+fn write_adapt(group: &hdf5::Group, a: &Adapted) -> hdf5::Result<()> {
+    let g = group.create_group("adapt")?;
+    attr_bool(&g, "converged", a.converged)?;
+    attr_str(&g, "reason", &a.reason)?;
+    attr_f64(&g, "tolerance", a.tolerance)?;
+    let col =
+        |f: &dyn Fn(&crate::adapt::Level) -> f64| a.levels.iter().map(f).collect::<Vec<f64>>();
+    let m = a.levels.len();
+    dataset(
+        &g,
+        "n",
+        &col(&|l| l.n as f64),
+        &[m],
+        "1",
+        "coefficients per field of each level",
+    )?;
+    dataset(
+        &g,
+        "energy",
+        &col(&|l| l.energy),
+        &[m],
+        "energy",
+        "minimum energy of each level",
+    )?;
+    dataset(
+        &g,
+        "fine_energy",
+        &col(&|l| l.fine_energy),
+        &[m],
+        "energy",
+        "minimum energy of each level with every span bisected",
+    )?;
+    dataset(
+        &g,
+        "estimate",
+        &col(&|l| l.estimate),
+        &[m],
+        "1",
+        "estimated relative energy error of each level, (energy - fine_energy)/|fine_energy|",
+    )?;
+    dataset(
+        &g,
+        "seconds",
+        &col(&|l| l.seconds),
+        &[m],
+        "s",
+        "wall time from the start of the refinement to the end of each level",
+    )?;
+    dataset(
+        &g,
+        "indicators",
+        &a.indicators,
+        &[a.indicators.len()],
+        "energy",
+        "the last level's error indicator per knot span (in span order; the spans of spline/knots)",
+    )?;
+    Ok(())
 }
 
 /// The `solver` group: how the endpoint finder ended.

@@ -1,0 +1,268 @@
+//! Adaptive knot refinement of a minimum (`pellicle relax --adapt TOL`).
+//!
+//! Each level relaxes the shape on its knots, then on the knots with every span
+//! bisected, started from the same spline carried over exactly by knot insertion.
+//! The two spaces are nested, so the finer minimum is at most as high, and the
+//! level's error estimate is the energy it lost: `η = Π_h − Π_{h/2}` (a lower
+//! bound of the true error `Π_h − Π`, near it once the finer level converges
+//! faster than the coarse one). The estimate is split over the level's spans by
+//! the fine correction `d = x_{h/2} − P x_h`: span `s` gets
+//! `η_s = ½ Σ_{i ∈ s} |d_i (H d)_i|` over the fine coefficients whose Greville
+//! abscissae lie in it (their sum is `½ dᵀ H d ≈ η`). If `η ≤ TOL |Π_{h/2}|` the
+//! level is the result; else the spans holding half the indicator (Dörfler
+//! marking, the largest first) are bisected, neighbours are bisected until
+//! adjacent spans differ by at most a factor 2, and the next level starts from
+//! the carried-over minimum.
+
+use crate::error::{Error, Result};
+use crate::minimize::{self, Relaxation};
+use crate::model::Model;
+use crate::progress::Silent;
+use crate::scene::Scene;
+use crate::transition::solver_norms;
+use std::time::Instant;
+
+/// Fraction of the estimate whose spans are bisected (Dörfler's θ).
+const MARKED_FRACTION: f64 = 0.5;
+
+/// Largest ratio of neighbouring span lengths after a refinement.
+const NEIGHBOUR_RATIO: f64 = 2.0;
+
+/// One level of the refinement.
+#[derive(Clone, Debug)]
+pub struct Level {
+    /// Coefficients per field.
+    pub n: usize,
+    /// Minimum energy on this level's knots.
+    pub energy: f64,
+    /// Minimum energy with every span bisected.
+    pub fine_energy: f64,
+    /// Estimated relative energy error `(Π_h − Π_{h/2}) / |Π_{h/2}|`.
+    pub estimate: f64,
+    /// Newton iterations on this level and on its bisection.
+    pub iterations: (u64, u64),
+    /// Wall time since the start of the refinement [s].
+    pub seconds: f64,
+}
+
+/// The result: the last level's scene (explicit knots), model and minimum.
+pub struct Adapted {
+    pub scene: Scene,
+    pub model: Model,
+    pub relaxation: Relaxation,
+    pub levels: Vec<Level>,
+    /// The last level's indicator per span (energy units), in span order.
+    pub indicators: Vec<f64>,
+    /// Whether the last level's estimate is below the tolerance.
+    pub converged: bool,
+    /// Why the refinement stopped.
+    pub reason: String,
+    /// The tolerance on the estimated relative energy error.
+    pub tolerance: f64,
+}
+
+/// Refines the knots of `scene` from the free coefficients `x0` until the
+/// estimated relative energy error is at most `tol`, or until the next bisection
+/// would need more than `max_n` coefficients per field.
+pub fn adapt(scene: &Scene, x0: Vec<f64>, tol: f64, max_n: usize) -> Result<Adapted> {
+    if !(tol > 0.0 && tol.is_finite()) {
+        return Err(Error::Numerics(format!(
+            "--adapt: the tolerance must be a positive number (a relative energy error), got {tol}"
+        )));
+    }
+    let t0 = Instant::now();
+    let mut scene = scene.with_knots(scene.discretization.knots(scene.l0).interior())?;
+    let mut model = Model::new(&scene);
+    let mut x = x0;
+    let mut levels = vec![];
+    loop {
+        let rel = relax(&scene, &model, x)?;
+        let knots = model.basis().knots.clone();
+        let all: Vec<usize> = (0..knots.spans()).collect();
+        let (fine_scene, fine_model, start) = bisected(&scene, &model, &rel.x, &all)?;
+        let fine = relax(&fine_scene, &fine_model, start.clone())?;
+        let lost = (rel.energy - fine.energy).max(0.0);
+        let estimate = lost / fine.energy.abs().max(f64::MIN_POSITIVE);
+        let indicators = indicators(&model, &fine_model, &fine.x, &start)?;
+        levels.push(Level {
+            n: knots.n(),
+            energy: rel.energy,
+            fine_energy: fine.energy,
+            estimate,
+            iterations: (rel.iterations, fine.iterations),
+            seconds: t0.elapsed().as_secs_f64(),
+        });
+        let stop = |converged: bool, reason: String| Adapted {
+            scene: scene.clone(),
+            model: model.clone(),
+            relaxation: rel.clone(),
+            levels: levels.clone(),
+            indicators: indicators.clone(),
+            converged,
+            reason,
+            tolerance: tol,
+        };
+        if estimate <= tol {
+            return Ok(stop(
+                true,
+                format!("estimated relative error {estimate:.2e} ≤ tolerance {tol:.1e}"),
+            ));
+        }
+        let marked = balance(&knots, &mark(&indicators));
+        if knots.n() + marked.len() > max_n {
+            return Ok(stop(
+                false,
+                format!(
+                    "estimated relative error {estimate:.2e} > tolerance {tol:.1e}, and the next level would have {} coefficients per field, more than the cap {max_n}",
+                    knots.n() + marked.len()
+                ),
+            ));
+        }
+        let (s, m, start) = bisected(&scene, &model, &rel.x, &marked)?;
+        (scene, model, x) = (s, m, start);
+    }
+}
+
+/// Relaxes on one level and refuses a result that is not an accepted minimum.
+fn relax(scene: &Scene, model: &Model, x0: Vec<f64>) -> Result<Relaxation> {
+    let rel = minimize::relax(
+        model.landscape(),
+        &solver_norms(scene, model)?,
+        x0,
+        &scene.solver,
+        None::<Silent>,
+    )?;
+    if !rel.status.accepted() || !rel.is_minimum() {
+        return Err(Error::Numerics(format!(
+            "--adapt: the relaxation with n = {} did not end at a minimum ({}; smallest Hessian eigenvalue {:.3e})",
+            model.basis().n(),
+            rel.status,
+            rel.spectrum.lowest
+        )));
+    }
+    Ok(rel)
+}
+
+/// The scene and model with the spans `spans` of `model`'s knots bisected, and
+/// the free coefficients `x` carried over exactly.
+fn bisected(
+    scene: &Scene,
+    model: &Model,
+    x: &[f64],
+    spans: &[usize],
+) -> Result<(Scene, Model, Vec<f64>)> {
+    let (knots, coeffs) = model
+        .basis()
+        .knots
+        .bisect(spans, &model.dofs().fields_of(x));
+    let s = scene.with_knots(knots.interior())?;
+    let m = Model::new(&s);
+    let start = m.dofs().free_of(&coeffs);
+    Ok((s, m, start))
+}
+
+/// `η_s = ½ Σ_{i ∈ s} |d_i (H d)_i|` per span `s` of `coarse`, with
+/// `d = x_fine − start` and `H` the fine Hessian at `x_fine`.
+fn indicators(coarse: &Model, fine: &Model, x_fine: &[f64], start: &[f64]) -> Result<Vec<f64>> {
+    let (_, _, h) = fine.landscape().hessian(x_fine).ok_or_else(|| {
+        Error::Numerics("--adapt: the Hessian of the finer minimum is undefined".into())
+    })?;
+    let d: Vec<f64> = x_fine.iter().zip(start).map(|(a, b)| a - b).collect();
+    let hd = h.mul_vec(&d);
+    let ck = &coarse.basis().knots;
+    let p = ck.degree;
+    let mut eta = vec![0.0; ck.spans()];
+    let dofs = fine.dofs();
+    for (j, xi) in fine.basis().knots.greville().into_iter().enumerate() {
+        let s = (ck.span(xi) - p).min(ck.spans() - 1);
+        for f in 0..dofs.fields() {
+            if let Some(i) = dofs.index(j, f) {
+                eta[s] += 0.5 * (d[i] * hd[i]).abs();
+            }
+        }
+    }
+    Ok(eta)
+}
+
+/// The spans holding at least [`MARKED_FRACTION`] of the indicator's sum, the
+/// largest first.
+fn mark(eta: &[f64]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..eta.len()).collect();
+    order.sort_by(|&a, &b| eta[b].total_cmp(&eta[a]));
+    let total: f64 = eta.iter().sum();
+    let mut sum = 0.0;
+    let mut marked = vec![];
+    for s in order {
+        if sum >= MARKED_FRACTION * total && !marked.is_empty() {
+            break;
+        }
+        sum += eta[s];
+        marked.push(s);
+    }
+    marked
+}
+
+/// `marked` plus the spans that must also be bisected so that after the
+/// bisection neighbouring spans differ in length by at most [`NEIGHBOUR_RATIO`].
+fn balance(knots: &crate::bspline::Knots, marked: &[usize]) -> Vec<usize> {
+    let p = knots.degree;
+    let len: Vec<f64> = (0..knots.spans())
+        .map(|k| knots.knots[p + k + 1] - knots.knots[p + k])
+        .collect();
+    let mut cut = vec![false; len.len()];
+    marked.iter().for_each(|&s| cut[s] = true);
+    let after = |cut: &[bool], k: usize| if cut[k] { 0.5 * len[k] } else { len[k] };
+    loop {
+        let mut changed = false;
+        for k in 0..len.len() {
+            for j in [k.wrapping_sub(1), k + 1] {
+                if j < len.len()
+                    && !cut[k]
+                    && after(&cut, k) > NEIGHBOUR_RATIO * after(&cut, j) * (1.0 + 1e-12)
+                {
+                    cut[k] = true;
+                    changed = true;
+                }
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    (0..len.len()).filter(|&k| cut[k]).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bspline::Knots;
+
+    #[test]
+    fn marking_takes_the_largest_spans_up_to_half_the_sum() {
+        assert_eq!(mark(&[1.0, 5.0, 0.5, 3.0, 0.5]), vec![1]);
+        assert_eq!(mark(&[1.0, 4.0, 0.5, 3.0, 1.5]), vec![1, 3]);
+    }
+
+    #[test]
+    fn balancing_keeps_neighbours_within_a_factor_two() {
+        // spans 1, 1, 1, 1: bisecting span 0 twice over two rounds
+        let k = Knots::clamped(7, 3, 4.0);
+        let (k1, _) = k.bisect(&[0], &[vec![0.0; 7]]);
+        // spans 0.5, 0.5, 1, 1, 1: cutting spans 0 and 1 would leave 0.25 beside 1
+        assert_eq!(balance(&k1, &[0]), vec![0]);
+        let cut = balance(&k1, &[0, 1]);
+        assert_eq!(cut, vec![0, 1, 2]);
+        let (k2, _) = k1.bisect(&cut, &[vec![0.0; 8]]);
+        let len: Vec<f64> = k2
+            .knots
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .filter(|&l| l > 0.0)
+            .collect();
+        assert!(
+            len.windows(2)
+                .all(|w| w[0] <= 2.0 * w[1] + 1e-12 && w[1] <= 2.0 * w[0] + 1e-12),
+            "{len:?}"
+        );
+    }
+}

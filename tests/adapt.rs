@@ -1,0 +1,280 @@
+//! Explicit knots (`discretization.knots`) and adaptive refinement
+//! (`relax --adapt TOL`, issue 11 item 2): explicit knots equal to the uniform
+//! ones give the same landscape, bad knots are refused by name, and the adapted
+//! minimum's estimated error is near its true error against a fine uniform
+//! reference computed here.
+
+mod common;
+use common::{default_scene, relax};
+use pellicle::guess::Guess;
+use pellicle::model::Model;
+use pellicle::scene::Scene;
+use std::process::Command;
+
+fn default_text() -> String {
+    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml")).unwrap()
+}
+
+/// The default scene with its `n = 16` line replaced by `discretization`.
+fn with_discretization(discretization: &str) -> Result<Scene, String> {
+    let text = default_text().replace("n = 16", discretization);
+    Scene::from_toml(&text, "default", "test").map_err(|e| e.to_string())
+}
+
+#[test]
+fn explicit_uniform_knots_give_the_uniform_landscape() {
+    let uniform = default_scene(16);
+    let interior: Vec<String> = (1..13)
+        .map(|i| format!("{:?}", 4.0 * i as f64 / 13.0))
+        .collect();
+    let explicit = with_discretization(&format!("knots = [{}]", interior.join(", "))).unwrap();
+    assert_eq!(explicit.discretization.n, 16);
+    let (a, b) = (Model::new(&uniform), Model::new(&explicit));
+    let ka = &a.basis().knots.knots;
+    let kb = &b.basis().knots.knots;
+    assert!(
+        ka.iter().zip(kb).all(|(x, y)| (x - y).abs() < 1e-15),
+        "{ka:?} {kb:?}"
+    );
+    let (_, rel) = relax(&uniform, Guess::Twist(2.0));
+    let (ea, eb) = (
+        a.landscape().energy(&rel.x).unwrap(),
+        b.landscape().energy(&rel.x).unwrap(),
+    );
+    assert!((ea - eb).abs() < 1e-13 * ea, "{ea} {eb}");
+    // `n` may be given too when it agrees
+    let both = with_discretization(&format!("n = 16\nknots = [{}]", interior.join(", "))).unwrap();
+    assert_eq!(both.discretization, explicit.discretization);
+}
+
+#[test]
+fn bad_knots_are_refused_by_name() {
+    for (text, key, reason) in [
+        (
+            "knots = [1.0, 0.5]",
+            "discretization.knots",
+            "strictly increasing",
+        ),
+        (
+            "knots = [1.0, 1.0]",
+            "discretization.knots",
+            "strictly increasing",
+        ),
+        (
+            "knots = [0.0, 1.0]",
+            "discretization.knots",
+            "strictly between 0 and L0",
+        ),
+        (
+            "knots = [1.0, 4.0]",
+            "discretization.knots",
+            "strictly between 0 and L0",
+        ),
+        (
+            "knots = [1.0, nan]",
+            "discretization.knots",
+            "strictly between 0 and L0",
+        ),
+        (
+            "n = 9\nknots = [1.0, 2.0]",
+            "discretization.n",
+            "give one of n and knots",
+        ),
+        (
+            "knots = [1.0, 2.0]\ngrading = 2.0",
+            "discretization.grading",
+            "cannot be combined",
+        ),
+        ("", "discretization.n", "missing"),
+    ] {
+        let err = with_discretization(text).expect_err(text);
+        assert!(err.contains(key) && err.contains(reason), "{text}: {err}");
+    }
+}
+
+#[test]
+fn a_scene_rewritten_with_knots_differs_only_in_its_discretization() {
+    let s = default_scene(16);
+    let knots = [0.5, 1.0, 2.0, 3.5];
+    let t = s.with_knots(&knots).unwrap();
+    assert_eq!(t.discretization.interior.as_deref(), Some(&knots[..]));
+    assert_eq!(t.discretization.n, knots.len() + 4);
+    assert_eq!(
+        s.differences(&t),
+        vec!["discretization (n, p, q, grading, knots)"]
+    );
+    assert_eq!(t.name, s.name);
+    // its stored text reads back as the same scene
+    let back = Scene::from_toml(&t.source, "other", "stored").unwrap();
+    assert!(back.differences(&t).is_empty());
+    assert_eq!(back.name, t.name);
+}
+
+/// Default scene from `twist:2`: the refinement stops with an estimate below the
+/// tolerance, the estimate is within a factor 2 of the true error against a
+/// uniform minimum on 512 spans (error 1.9e-10 at order 4, README), and the last
+/// level has fewer coefficients than the uniform mesh with the same true error
+/// would need (`n − 3 ∝ error^(−1/4)` from the n = 16 level).
+#[test]
+fn adapted_minimum_meets_its_tolerance_against_a_fine_reference() {
+    let tol = 1e-7;
+    let scene = default_scene(16);
+    let model = Model::new(&scene);
+    let x0 = pellicle::guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
+    let a = pellicle::adapt::adapt(&scene, x0, tol, 4096).unwrap();
+    let (_, reference) = relax(&default_scene(515), Guess::Twist(2.0));
+    let last = a.levels.last().unwrap();
+    let truth = (a.relaxation.energy - reference.energy) / reference.energy;
+    let (_, coarse) = relax(&scene, Guess::Twist(2.0));
+    let coarse_error = (coarse.energy - reference.energy) / reference.energy;
+    let uniform_spans = 13.0 * (coarse_error / truth).powf(0.25);
+    println!(
+        "{} levels, n = {}, estimate {:.3e}, true {truth:.3e}; uniform would need about {uniform_spans:.0} spans",
+        a.levels.len(),
+        last.n,
+        last.estimate
+    );
+    assert!(a.converged, "{}", a.reason);
+    assert!(last.estimate <= tol);
+    assert!(truth > 0.0 && truth <= 2.0 * tol, "true error {truth}");
+    assert!(
+        (0.5..=2.0).contains(&(truth / last.estimate)),
+        "estimate {} against true {truth}",
+        last.estimate
+    );
+    assert!(
+        ((last.n - 3) as f64) < uniform_spans,
+        "{} coefficients",
+        last.n
+    );
+    // the estimates fall from level to level by at least a third on average
+    let first = a.levels[0].estimate;
+    let rate = (last.estimate / first).powf(1.0 / (a.levels.len() - 1).max(1) as f64);
+    assert!(rate < 0.67, "mean ratio of estimates {rate}");
+    // every indicator is finite and non-negative; their sum is near the estimate
+    assert_eq!(a.indicators.len(), a.model.basis().knots.spans());
+    assert!(a.indicators.iter().all(|x| x.is_finite() && *x >= 0.0));
+    let lost = last.energy - last.fine_energy;
+    let sum: f64 = a.indicators.iter().sum();
+    assert!(
+        (0.3..=3.0).contains(&(sum / lost)),
+        "indicators {sum} against {lost}"
+    );
+}
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_pellicle"))
+}
+
+/// `relax --adapt` writes the adapted knots into the file's scene, which reads
+/// back as a guess for that scene (same energy) and is refused by the original.
+#[test]
+fn adapted_shape_files_carry_their_knots() {
+    let dir = std::env::temp_dir().join(format!("pellicle-adapt-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("adapted.h5");
+    let cfg = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml");
+    let run = bin()
+        .args(["relax", cfg, "--guess", "twist:2", "--adapt", "1e-6", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        run.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(
+        stdout.contains("adaptive refinement") && stdout.contains("≤ tolerance"),
+        "{stdout}"
+    );
+    let saved = pellicle::shapefile::read_shape(&out).unwrap();
+    let interior = saved
+        .scene
+        .discretization
+        .interior
+        .clone()
+        .expect("explicit knots");
+    assert_eq!(saved.coefficients[0].len(), interior.len() + 4);
+    // the stored scene, written out, takes the file as its guess
+    let stored = dir.join("adapted.toml");
+    std::fs::write(&stored, &saved.scene.source).unwrap();
+    let again = dir.join("again.h5");
+    let rerun = bin()
+        .arg("relax")
+        .arg(&stored)
+        .arg("--guess")
+        .arg(&out)
+        .arg("-o")
+        .arg(&again)
+        .output()
+        .unwrap();
+    assert!(
+        rerun.status.success(),
+        "{}",
+        String::from_utf8_lossy(&rerun.stderr)
+    );
+    let e2 = pellicle::shapefile::read_shape(&again).unwrap().energy;
+    assert!(
+        (e2 - saved.energy).abs() < 1e-12 * saved.energy,
+        "{e2} {}",
+        saved.energy
+    );
+    // the original scene refuses it, naming the discretization
+    let refused = bin()
+        .args(["relax", cfg, "--guess"])
+        .arg(&out)
+        .arg("-o")
+        .arg(dir.join("refused.h5"))
+        .output()
+        .unwrap();
+    assert_eq!(refused.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("knots"));
+    // a cap below what the tolerance needs: exit 2, the file written and marked so
+    let capped = dir.join("capped.h5");
+    let run = bin()
+        .args([
+            "relax", cfg, "--guess", "twist:2", "--adapt", "1e-12", "--max-n", "24", "-o",
+        ])
+        .arg(&capped)
+        .output()
+        .unwrap();
+    assert_eq!(
+        run.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(String::from_utf8_lossy(&run.stderr).contains("cap 24"));
+    let f = hdf5::File::open(&capped).unwrap();
+    let converged: u8 = f
+        .group("adapt")
+        .unwrap()
+        .attr("converged")
+        .unwrap()
+        .read_scalar()
+        .unwrap();
+    assert_eq!(converged, 0);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bad_tolerances_and_uniform_knobs_on_explicit_knots_are_refused() {
+    let cfg = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml");
+    for tol in ["0", "-1e-3", "nan", "inf"] {
+        let run = bin()
+            .args(["relax", cfg, "--adapt", tol, "-o", "/nonexistent/never.h5"])
+            .output()
+            .unwrap();
+        assert_eq!(run.status.code(), Some(1), "--adapt {tol}");
+        assert!(
+            String::from_utf8_lossy(&run.stderr).contains("positive number"),
+            "--adapt {tol}"
+        );
+    }
+    let explicit = default_scene(16).with_knots(&[1.0, 2.0, 3.0]).unwrap();
+    let err =
+        pellicle::converge::levels(&explicit, pellicle::converge::Job::Relax, "n").unwrap_err();
+    assert!(err.to_string().contains("relax --adapt"), "{err}");
+}
