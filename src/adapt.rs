@@ -3,12 +3,14 @@
 //! Each level relaxes the shape on its knots, then on the knots with every span
 //! bisected, started from the same spline carried over exactly by knot insertion.
 //! The two spaces are nested, so the finer minimum is at most as high, and the
-//! level's error estimate is the energy it lost: `η = Π_h − Π_{h/2}` (a lower
-//! bound of the true error `Π_h − Π`, near it once the finer level converges
-//! faster than the coarse one). The estimate is split over the level's spans by
-//! the fine correction `d = x_{h/2} − P x_h`: span `s` gets
-//! `η_s = ½ Σ_{i ∈ s} |d_i (H d)_i|` over the fine coefficients whose Greville
-//! abscissae lie in it (their sum is `½ dᵀ H d ≈ η`). If `η ≤ TOL |Π_{h/2}|` the
+//! level's error estimate is the energy it lost, `Π_h − Π_{h/2}`, times the
+//! Richardson factor `2^r/(2^r − 1)` (`r = 2(p − 1)`, the energy's order: 16/15
+//! for cubics), relative to `|Π_{h/2}|`. Where the levels are in the asymptotic
+//! range this is the true error `Π_h − Π`; before it (the bisected level no
+//! better than the coarse one) it is an underestimate. The indicator of span `s`
+//! is the energy the bisection took out of it, `η_s = |∫_s (w_h − w_{h/2}) dv|`,
+//! both shapes on the fine quadrature (the signed terms sum to the energy lost).
+//! If the estimate is at most `TOL` the
 //! level is the result; else the spans holding half the indicator (Dörfler
 //! marking, the largest first) are bisected, neighbours are bisected until
 //! adjacent spans differ by at most a factor 2, and the next level starts from
@@ -37,7 +39,7 @@ pub struct Level {
     pub energy: f64,
     /// Minimum energy with every span bisected.
     pub fine_energy: f64,
-    /// Estimated relative energy error `(Π_h − Π_{h/2}) / |Π_{h/2}|`.
+    /// Estimated relative energy error `2^r/(2^r − 1) · (Π_h − Π_{h/2}) / |Π_{h/2}|`.
     pub estimate: f64,
     /// Newton iterations on this level and on its bisection.
     pub iterations: (u64, u64),
@@ -63,8 +65,15 @@ pub struct Adapted {
 
 /// Refines the knots of `scene` from the free coefficients `x0` until the
 /// estimated relative energy error is at most `tol`, or until the next bisection
-/// would need more than `max_n` coefficients per field.
-pub fn adapt(scene: &Scene, x0: Vec<f64>, tol: f64, max_n: usize) -> Result<Adapted> {
+/// would need more than `max_n` coefficients per field. `done` sees each level
+/// as it is finished (for progress output).
+pub fn adapt(
+    scene: &Scene,
+    x0: Vec<f64>,
+    tol: f64,
+    max_n: usize,
+    done: &mut dyn FnMut(&Level),
+) -> Result<Adapted> {
     if !(tol > 0.0 && tol.is_finite()) {
         return Err(Error::Numerics(format!(
             "--adapt: the tolerance must be a positive number (a relative energy error), got {tol}"
@@ -75,15 +84,29 @@ pub fn adapt(scene: &Scene, x0: Vec<f64>, tol: f64, max_n: usize) -> Result<Adap
     let mut model = Model::new(&scene);
     let mut x = x0;
     let mut levels = vec![];
+    let mut last: Option<Adapted> = None;
+    // asymptotically the true error is 2^r/(2^r − 1) times the energy lost to the
+    // bisection, r = 2(p − 1) the order of the energy
+    let r = 2.0 * (scene.discretization.p as f64 - 1.0);
+    let richardson = 2f64.powf(r) / (2f64.powf(r) - 1.0);
     loop {
-        let rel = relax(&scene, &model, x)?;
+        let (rel, fine, indicators) = match level(&scene, &model, x) {
+            Ok(l) => l,
+            Err(e) => match last {
+                // a refined level that fails ends the refinement at the level before
+                Some(mut a) => {
+                    a.reason = format!(
+                        "estimated relative error {:.2e} > tolerance {tol:.1e}, and the next level failed: {e}",
+                        a.levels.last().unwrap().estimate
+                    );
+                    return Ok(a);
+                }
+                None => return Err(e),
+            },
+        };
+        let estimate = richardson * (rel.energy - fine.energy).max(0.0)
+            / fine.energy.abs().max(f64::MIN_POSITIVE);
         let knots = model.basis().knots.clone();
-        let all: Vec<usize> = (0..knots.spans()).collect();
-        let (fine_scene, fine_model, start) = bisected(&scene, &model, &rel.x, &all)?;
-        let fine = relax(&fine_scene, &fine_model, start.clone())?;
-        let lost = (rel.energy - fine.energy).max(0.0);
-        let estimate = lost / fine.energy.abs().max(f64::MIN_POSITIVE);
-        let indicators = indicators(&model, &fine_model, &fine.x, &start)?;
         levels.push(Level {
             n: knots.n(),
             energy: rel.energy,
@@ -92,35 +115,47 @@ pub fn adapt(scene: &Scene, x0: Vec<f64>, tol: f64, max_n: usize) -> Result<Adap
             iterations: (rel.iterations, fine.iterations),
             seconds: t0.elapsed().as_secs_f64(),
         });
-        let stop = |converged: bool, reason: String| Adapted {
-            scene: scene.clone(),
-            model: model.clone(),
-            relaxation: rel.clone(),
+        done(levels.last().unwrap());
+        let marked = balance(&knots, &mark(&indicators));
+        let (converged, reason) = if estimate <= tol {
+            (
+                true,
+                format!("estimated relative error {estimate:.2e} ≤ tolerance {tol:.1e}"),
+            )
+        } else {
+            (false, format!(
+                "estimated relative error {estimate:.2e} > tolerance {tol:.1e}, and the next level would have {} coefficients per field, more than the cap {max_n}",
+                knots.n() + marked.len()
+            ))
+        };
+        let next = bisected(&scene, &model, &rel.x, &marked);
+        let result = Adapted {
+            scene,
+            model,
+            relaxation: rel,
             levels: levels.clone(),
-            indicators: indicators.clone(),
+            indicators,
             converged,
             reason,
             tolerance: tol,
         };
-        if estimate <= tol {
-            return Ok(stop(
-                true,
-                format!("estimated relative error {estimate:.2e} ≤ tolerance {tol:.1e}"),
-            ));
+        if converged || knots.n() + marked.len() > max_n {
+            return Ok(result);
         }
-        let marked = balance(&knots, &mark(&indicators));
-        if knots.n() + marked.len() > max_n {
-            return Ok(stop(
-                false,
-                format!(
-                    "estimated relative error {estimate:.2e} > tolerance {tol:.1e}, and the next level would have {} coefficients per field, more than the cap {max_n}",
-                    knots.n() + marked.len()
-                ),
-            ));
-        }
-        let (s, m, start) = bisected(&scene, &model, &rel.x, &marked)?;
-        (scene, model, x) = (s, m, start);
+        (scene, model, x) = next?;
+        last = Some(result);
     }
+}
+
+/// One level: the minimum on `model`'s knots from `x`, the minimum with every
+/// span bisected (from the same spline), and the indicator per span.
+fn level(scene: &Scene, model: &Model, x: Vec<f64>) -> Result<(Relaxation, Relaxation, Vec<f64>)> {
+    let rel = relax(scene, model, x)?;
+    let all: Vec<usize> = (0..model.basis().knots.spans()).collect();
+    let (fine_scene, fine_model, start) = bisected(scene, model, &rel.x, &all)?;
+    let fine = relax(&fine_scene, &fine_model, start.clone())?;
+    let eta = indicators(model, &fine_model, &fine.x, &start)?;
+    Ok((rel, fine, eta))
 }
 
 /// Relaxes on one level and refuses a result that is not an accepted minimum.
@@ -161,27 +196,20 @@ fn bisected(
     Ok((s, m, start))
 }
 
-/// `η_s = ½ Σ_{i ∈ s} |d_i (H d)_i|` per span `s` of `coarse`, with
-/// `d = x_fine − start` and `H` the fine Hessian at `x_fine`.
+/// `η_s = |∫_s (w(x_h) − w(x_{h/2})) dv|` per span `s` of `coarse`: the energy
+/// the bisection took out of span `s`, both shapes integrated on the fine
+/// quadrature (`start` is `x_h` carried over to the fine knots).
 fn indicators(coarse: &Model, fine: &Model, x_fine: &[f64], start: &[f64]) -> Result<Vec<f64>> {
-    let (_, _, h) = fine.landscape().hessian(x_fine).ok_or_else(|| {
-        Error::Numerics("--adapt: the Hessian of the finer minimum is undefined".into())
-    })?;
-    let d: Vec<f64> = x_fine.iter().zip(start).map(|(a, b)| a - b).collect();
-    let hd = h.mul_vec(&d);
+    let undefined = || Error::Numerics("--adapt: a level's energy density is undefined".into());
+    let before = fine.point_energies(start).ok_or_else(undefined)?;
+    let after = fine.point_energies(x_fine).ok_or_else(undefined)?;
     let ck = &coarse.basis().knots;
     let p = ck.degree;
     let mut eta = vec![0.0; ck.spans()];
-    let dofs = fine.dofs();
-    for (j, xi) in fine.basis().knots.greville().into_iter().enumerate() {
-        let s = (ck.span(xi) - p).min(ck.spans() - 1);
-        for f in 0..dofs.fields() {
-            if let Some(i) = dofs.index(j, f) {
-                eta[s] += 0.5 * (d[i] * hd[i]).abs();
-            }
-        }
+    for ((v, a), b) in fine.basis().v.iter().zip(&before).zip(&after) {
+        eta[(ck.span(*v) - p).min(ck.spans() - 1)] += a - b;
     }
-    Ok(eta)
+    Ok(eta.into_iter().map(f64::abs).collect())
 }
 
 /// The spans holding at least [`MARKED_FRACTION`] of the indicator's sum, the

@@ -57,6 +57,18 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
             .collect()
     }
 
+    /// The energy of each quadrature point, `prefactor · weight · w` (energy units;
+    /// their sum is the energy), or `None` where the shape is inadmissible.
+    pub fn point_energies(&self, x: &[f64]) -> Option<Vec<f64>> {
+        self.local_values(x)
+            .into_iter()
+            .enumerate()
+            .map(|(k, y)| {
+                Some(self.prefactor * self.basis.weight[k] * self.density.eval::<f64>(k, y)?)
+            })
+            .collect()
+    }
+
     /// Free index of the local coefficient `a` of field `f` at point `k`.
     fn free_index(&self, k: usize, f: usize, a: usize) -> Option<usize> {
         self.dofs.index(self.basis.first[k] + a, f)

@@ -307,7 +307,13 @@ fn relax(
             (scene, model, rel, None)
         }
         Some((tol, max_n)) => {
-            let a = pellicle::adapt::adapt(&scene, x0, tol, max_n)?;
+            let mut show = |l: &pellicle::adapt::Level| {
+                eprintln!(
+                    "adapt: n = {}, energy {:.10}, estimated relative error {:.2e} ({:.1} s)",
+                    l.n, l.energy, l.estimate, l.seconds
+                )
+            };
+            let a = pellicle::adapt::adapt(&scene, x0, tol, max_n, &mut show)?;
             (
                 a.scene.clone(),
                 a.model.clone(),

@@ -166,6 +166,14 @@ impl Model {
         }
     }
 
+    /// The energy of each quadrature point of [`Model::basis`] (energy units).
+    pub fn point_energies(&self, x: &[f64]) -> Option<Vec<f64>> {
+        match self {
+            Model::Full(m) => m.point_energies(x),
+            Model::Reduced(m) => m.point_energies(x),
+        }
+    }
+
     /// Each energy term integrated over the surface.
     pub fn breakdown(&self, x: &[f64]) -> Option<[f64; 6]> {
         match self {

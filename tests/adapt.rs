@@ -121,7 +121,7 @@ fn adapted_minimum_meets_its_tolerance_against_a_fine_reference() {
     let scene = default_scene(16);
     let model = Model::new(&scene);
     let x0 = pellicle::guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
-    let a = pellicle::adapt::adapt(&scene, x0, tol, 4096).unwrap();
+    let a = pellicle::adapt::adapt(&scene, x0, tol, 4096, &mut |_| {}).unwrap();
     let (_, reference) = relax(&default_scene(515), Guess::Twist(2.0));
     let last = a.levels.last().unwrap();
     let truth = (a.relaxation.energy - reference.energy) / reference.energy;
@@ -151,15 +151,13 @@ fn adapted_minimum_meets_its_tolerance_against_a_fine_reference() {
     let first = a.levels[0].estimate;
     let rate = (last.estimate / first).powf(1.0 / (a.levels.len() - 1).max(1) as f64);
     assert!(rate < 0.67, "mean ratio of estimates {rate}");
-    // every indicator is finite and non-negative; their sum is near the estimate
+    // every indicator is finite and non-negative; their signed terms sum to the
+    // energy lost, so their magnitudes sum to at least that
     assert_eq!(a.indicators.len(), a.model.basis().knots.spans());
     assert!(a.indicators.iter().all(|x| x.is_finite() && *x >= 0.0));
     let lost = last.energy - last.fine_energy;
     let sum: f64 = a.indicators.iter().sum();
-    assert!(
-        (0.3..=3.0).contains(&(sum / lost)),
-        "indicators {sum} against {lost}"
-    );
+    assert!(sum >= 0.999 * lost, "indicators {sum} against {lost}");
 }
 
 fn bin() -> Command {
@@ -277,4 +275,49 @@ fn bad_tolerances_and_uniform_knobs_on_explicit_knots_are_refused() {
     let err =
         pellicle::converge::levels(&explicit, pellicle::converge::Job::Relax, "n").unwrap_err();
     assert!(err.to_string().contains("relax --adapt"), "{err}");
+}
+
+/// The default scene with `K_rod = K_con = k` and `discretization` for `n = 16`.
+fn stiff(k: f64, discretization: &str) -> Scene {
+    let text = default_text()
+        .replace("K_rod = 100.0", &format!("K_rod = {k:?}"))
+        .replace("K_con = 100.0", &format!("K_con = {k:?}"))
+        .replace("n = 16", discretization);
+    Scene::from_toml(&text, "default", "test").unwrap()
+}
+
+/// Nearly inextensible scenes (K = 1e6, 1e8), where n = 16 uniform is 7e-3 and
+/// 1.07 (relative) off: `--adapt 1e-3` stops within 1.5e-3 of a reference on 256
+/// coefficients graded 64:1 toward the ends (an independent discretization), with
+/// an estimate within a factor 2 of its true error and at most 100 coefficients.
+#[test]
+fn adaptation_resolves_the_stiff_end_layer() {
+    for k in [1e6, 1e8] {
+        let scene = stiff(k, "n = 16");
+        let model = Model::new(&scene);
+        let x0 = pellicle::guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
+        let a = pellicle::adapt::adapt(&scene, x0, 1e-3, 4096, &mut |_| {}).unwrap();
+        let (_, reference) = relax(&stiff(k, "n = 256\ngrading = 64.0"), Guess::Twist(2.0));
+        let last = a.levels.last().unwrap();
+        let truth = (a.relaxation.energy - reference.energy) / reference.energy;
+        println!(
+            "K = {k:e}: {} levels, n = {}, energy {:.8}, estimate {:.3e}, true {truth:.3e} (reference {:.8})",
+            a.levels.len(),
+            last.n,
+            a.relaxation.energy,
+            last.estimate,
+            reference.energy
+        );
+        assert!(a.converged, "{}", a.reason);
+        assert!(
+            truth > 0.0 && truth <= 1.5e-3,
+            "K = {k:e}: true error {truth}"
+        );
+        assert!(
+            (0.5..=2.0).contains(&(truth / last.estimate)),
+            "K = {k:e}: estimate {} against true {truth}",
+            last.estimate
+        );
+        assert!(last.n <= 100, "K = {k:e}: {} coefficients", last.n);
+    }
 }
