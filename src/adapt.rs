@@ -85,10 +85,6 @@ pub fn adapt(
     let mut x = x0;
     let mut levels = vec![];
     let mut last: Option<Adapted> = None;
-    // asymptotically the true error is 2^r/(2^r − 1) times the energy lost to the
-    // bisection, r = 2(p − 1) the order of the energy
-    let r = 2.0 * (scene.discretization.p as f64 - 1.0);
-    let richardson = 2f64.powf(r) / (2f64.powf(r) - 1.0);
     loop {
         let (rel, fine, indicators) = match level(&scene, &model, x) {
             Ok(l) => l,
@@ -104,24 +100,26 @@ pub fn adapt(
                 None => return Err(e),
             },
         };
-        let estimate = richardson * (rel.energy - fine.energy).max(0.0)
-            / fine.energy.abs().max(f64::MIN_POSITIVE);
+        let estimate = fine.relative;
         let knots = model.basis().knots.clone();
         levels.push(Level {
             n: knots.n(),
             energy: rel.energy,
-            fine_energy: fine.energy,
+            fine_energy: fine.fine_energy,
             estimate,
             iterations: (rel.iterations, fine.iterations),
             seconds: t0.elapsed().as_secs_f64(),
         });
         done(levels.last().unwrap());
         let marked = balance(&knots, &mark(&indicators));
+        let floor = fine.at_floor && estimate > tol;
         let (converged, reason) = if estimate <= tol {
             (
                 true,
                 format!("estimated relative error {estimate:.2e} ≤ tolerance {tol:.1e}"),
             )
+        } else if floor {
+            (false, format!("estimated relative error {estimate:.2e} > tolerance {tol:.1e}, but the energy lost to the bisection is within 10 x the rounding noise: no finer level resolves the tolerance"))
         } else {
             (false, format!(
                 "estimated relative error {estimate:.2e} > tolerance {tol:.1e}, and the next level would have {} coefficients per field, more than the cap {max_n}",
@@ -139,7 +137,7 @@ pub fn adapt(
             reason,
             tolerance: tol,
         };
-        if converged || knots.n() + marked.len() > max_n {
+        if converged || floor || knots.n() + marked.len() > max_n {
             return Ok(result);
         }
         (scene, model, x) = next?;
@@ -147,15 +145,60 @@ pub fn adapt(
     }
 }
 
-/// One level: the minimum on `model`'s knots from `x`, the minimum with every
-/// span bisected (from the same spline), and the indicator per span.
-fn level(scene: &Scene, model: &Model, x: Vec<f64>) -> Result<(Relaxation, Relaxation, Vec<f64>)> {
+/// One level: the minimum on `model`'s knots from `x`, its [`Estimate`], and the
+/// indicator per span.
+fn level(scene: &Scene, model: &Model, x: Vec<f64>) -> Result<(Relaxation, Estimate, Vec<f64>)> {
     let rel = relax(scene, model, x)?;
+    let (e, eta) = estimate_with_indicators(scene, model, &rel)?;
+    Ok((rel, e, eta))
+}
+
+/// The discretization error of a minimum, estimated against its bisection.
+#[derive(Clone, Debug)]
+pub struct Estimate {
+    /// The minimum energy with every span bisected, from the same spline.
+    pub fine_energy: f64,
+    /// `2^r/(2^r − 1) · (Π_h − Π_{h/2}) / |Π_{h/2}|`, `r = 2(p − 1)`.
+    pub relative: f64,
+    /// Newton iterations of the bisected relaxation.
+    pub iterations: u64,
+    /// Whether `Π_h − Π_{h/2}` is at most 10 × the energies' rounding noise
+    /// ([`crate::landscape::energy_noise`]): the estimate then only says that the
+    /// error is below that noise.
+    pub at_floor: bool,
+}
+
+/// Relative error above which `relax` warns (with its [`estimate`]).
+pub const WARN_ABOVE: f64 = 1e-3;
+
+/// Estimates the discretization error of the minimum `rel` of `scene` by relaxing
+/// again with every knot span bisected, started from `rel` carried over exactly.
+pub fn estimate(scene: &Scene, model: &Model, rel: &Relaxation) -> Result<Estimate> {
+    Ok(estimate_with_indicators(scene, model, rel)?.0)
+}
+
+fn estimate_with_indicators(
+    scene: &Scene,
+    model: &Model,
+    rel: &Relaxation,
+) -> Result<(Estimate, Vec<f64>)> {
     let all: Vec<usize> = (0..model.basis().knots.spans()).collect();
     let (fine_scene, fine_model, start) = bisected(scene, model, &rel.x, &all)?;
     let fine = relax(&fine_scene, &fine_model, start.clone())?;
     let eta = indicators(model, &fine_model, &fine.x, &start)?;
-    Ok((rel, fine, eta))
+    let r = 2.0 * (scene.discretization.p as f64 - 1.0);
+    let richardson = 2f64.powf(r) / (2f64.powf(r) - 1.0);
+    let lost = rel.energy - fine.energy;
+    let noise = crate::landscape::energy_noise(model.landscape(), &rel.x)
+        + crate::landscape::energy_noise(fine_model.landscape(), &fine.x);
+    let e = Estimate {
+        fine_energy: fine.energy,
+        relative: richardson * lost.max(0.0) / fine.energy.abs().max(f64::MIN_POSITIVE),
+        iterations: fine.iterations,
+        // in exact arithmetic the bisected minimum is not higher: a rise is rounding
+        at_floor: lost <= 10.0 * noise,
+    };
+    Ok((e, eta))
 }
 
 /// Relaxes on one level and refuses a result that is not an accepted minimum.

@@ -47,6 +47,10 @@ enum Command {
         /// With --adapt: the most coefficients per field a level may have.
         #[arg(long, default_value_t = 4096, requires = "adapt")]
         max_n: usize,
+        /// Skip the discretization error estimate (a second relaxation with every
+        /// knot span bisected, from the minimum carried over).
+        #[arg(long, conflicts_with = "adapt")]
+        no_estimate: bool,
     },
     /// Relax the two endpoints a scene names and the band between them (NEB).
     ///
@@ -283,12 +287,14 @@ fn compare(scene_path: &PathBuf, ks: &[f64]) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// `relax`, or with `adapt = Some((tol, max_n))` `relax --adapt`.
+/// `relax`, or with `adapt = Some((tol, max_n))` `relax --adapt`; `estimate`:
+/// estimate the discretization error of a plain `relax` against its bisection.
 fn relax(
     scene_path: &PathBuf,
     guess: &str,
     output: Option<PathBuf>,
     adapt: Option<(f64, usize)>,
+    estimate: bool,
 ) -> Result<ExitCode> {
     let scene = Scene::load(scene_path)?;
     let guess: Guess = guess.parse()?;
@@ -322,6 +328,11 @@ fn relax(
             )
         }
     };
+    // the estimate of a minimum; a failure to make it is reported, not fatal
+    let estimate = match (&adapted, estimate && rel.is_minimum()) {
+        (None, true) => Some(pellicle::adapt::estimate(&scene, &model, &rel)),
+        _ => None,
+    };
     let breakdown = model.breakdown(&rel.x).ok_or_else(|| {
         Error::Numerics("the relaxed shape is singular at a quadrature point".into())
     })?;
@@ -340,6 +351,7 @@ fn relax(
         samples: &s,
         guess: guess.to_string(),
         adapted: adapted.as_ref(),
+        estimate: estimate.as_ref().and_then(|e| e.as_ref().ok()),
     };
     shapefile::write_shape(&out, &record)?;
     // The file is in place; a closed stdout (e.g. `| head`) must not lose it.
@@ -354,6 +366,20 @@ fn relax(
     let _ = write!(stdout, "{table}");
     if let Some(a) = &adapted {
         let _ = write!(stdout, "{}", report::adaptation(a));
+    }
+    match &estimate {
+        Some(Ok(e)) => {
+            let _ = write!(stdout, "{}", report::estimate(e));
+            if e.relative > pellicle::adapt::WARN_ABOVE && !e.at_floor {
+                eprintln!(
+                    "warning: the estimated discretization error {:.1e} (relative, against every knot span bisected) is above {:.0e}: the energy is not resolved on these knots; raise n, grade the knots toward the ends (discretization.grading), or use relax --adapt TOL",
+                    e.relative,
+                    pellicle::adapt::WARN_ABOVE
+                );
+            }
+        }
+        Some(Err(err)) => eprintln!("note: no discretization error estimate: {err}"),
+        None => {}
     }
     let _ = writeln!(stdout, "wrote {}", out.display());
     if adapted.as_ref().is_some_and(|a| !a.converged) {
@@ -385,7 +411,14 @@ fn main() -> ExitCode {
             output,
             adapt,
             max_n,
-        } => relax(&scene, &guess, output, adapt.map(|tol| (tol, max_n))),
+            no_estimate,
+        } => relax(
+            &scene,
+            &guess,
+            output,
+            adapt.map(|tol| (tol, max_n)),
+            !no_estimate,
+        ),
         Command::Compare { scene, k } => compare(&scene, &k),
         Command::Converge {
             scene,

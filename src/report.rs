@@ -5,6 +5,21 @@ use crate::minimize::Relaxation;
 use crate::scene::Scene;
 use std::fmt::Write;
 
+/// The discretization error estimate line of `relax`.
+pub fn estimate(e: &crate::adapt::Estimate) -> String {
+    if e.at_floor {
+        format!(
+            "discretization error: with every span bisected the energy is {:.12e}, the same within the rounding noise: the error is below it\n",
+            e.fine_energy
+        )
+    } else {
+        format!(
+            "discretization error: estimated {:.2e} relative (with every span bisected the energy is {:.12e}, {} Newton iterations)\n",
+            e.relative, e.fine_energy, e.iterations
+        )
+    }
+}
+
 /// The levels of `relax --adapt`: coefficients, energies, the estimated relative
 /// error and the time, then the last level's knots and largest indicator.
 pub fn adaptation(a: &crate::adapt::Adapted) -> String {

@@ -2,7 +2,7 @@
 //! solver report, sampled fields and strains, and 3D surface. The layout is
 //! documented in the README ("Shape files").
 
-use crate::adapt::Adapted;
+use crate::adapt::{Adapted, Estimate};
 use crate::energy::TERM_NAMES;
 use crate::error::{Error, Result};
 use crate::h5::{self, attr_bool, attr_f64, attr_str, attr_u64, dataset, err, mask};
@@ -32,6 +32,8 @@ pub struct ShapeRecord<'a> {
     pub guess: String,
     /// The refinement levels, when the knots were adapted (`relax --adapt`).
     pub adapted: Option<&'a Adapted>,
+    /// The discretization error estimate against the bisected knots, if made.
+    pub estimate: Option<&'a Estimate>,
 }
 
 /// Units and meaning of a model field's coefficients.
@@ -85,6 +87,12 @@ fn fill(file: &hdf5::File, rec: &ShapeRecord) -> hdf5::Result<()> {
     attr_str(file, "guess", &rec.guess)?;
 
     write_solver(file, rel)?;
+    if let Some(e) = rec.estimate {
+        let solver = file.group("solver")?;
+        attr_f64(&solver, "error_estimate", e.relative)?;
+        attr_f64(&solver, "bisected_energy", e.fine_energy)?;
+        attr_bool(&solver, "error_estimate_at_floor", e.at_floor)?;
+    }
     write_spline(file, model)?;
     if let Some(a) = rec.adapted {
         write_adapt(file, a)?;

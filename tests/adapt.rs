@@ -321,3 +321,97 @@ fn adaptation_resolves_the_stiff_end_layer() {
         assert!(last.n <= 100, "K = {k:e}: {} coefficients", last.n);
     }
 }
+
+/// Runs `pellicle relax` on the scene text `text` with `args`; returns the exit
+/// code, stdout, stderr and the written file.
+fn relax_cli(
+    text: &str,
+    tag: &str,
+    args: &[&str],
+) -> (Option<i32>, String, String, std::path::PathBuf) {
+    let dir = std::env::temp_dir().join(format!("pellicle-estimate-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("scene.toml");
+    std::fs::write(&cfg, text).unwrap();
+    let out = dir.join("shape.h5");
+    let run = bin()
+        .arg("relax")
+        .arg(&cfg)
+        .args(args)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    (
+        run.status.code(),
+        String::from_utf8_lossy(&run.stdout).into_owned(),
+        String::from_utf8_lossy(&run.stderr).into_owned(),
+        out,
+    )
+}
+
+fn solver_attr<T: hdf5::H5Type>(path: &std::path::Path, name: &str) -> Option<T> {
+    let f = hdf5::File::open(path).unwrap();
+    f.group("solver")
+        .unwrap()
+        .attr(name)
+        .ok()
+        .map(|a| a.read_scalar().unwrap())
+}
+
+/// A plain `relax` estimates its discretization error against the bisected knots:
+/// on the default scene within a factor 1.5 of the true error (against 512
+/// spans); at K = 1e8 on n = 16 (locked: 1.07 off) it warns; at the rounding
+/// floor (p = 4, 256 spans) it says the error is below the noise; `--no-estimate`
+/// leaves it out.
+#[test]
+fn relax_estimates_its_discretization_error_and_warns() {
+    let (code, stdout, stderr, out) =
+        relax_cli(&default_text(), "default", &["--guess", "twist:2"]);
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(
+        stdout.contains("discretization error: estimated"),
+        "{stdout}"
+    );
+    assert!(!stderr.contains("warning"), "{stderr}");
+    let estimate: f64 = solver_attr(&out, "error_estimate").unwrap();
+    let energy = pellicle::shapefile::read_shape(&out).unwrap().energy;
+    let (_, reference) = relax(&default_scene(515), Guess::Twist(2.0));
+    let truth = (energy - reference.energy) / reference.energy;
+    println!("default: estimate {estimate:.3e}, true {truth:.3e}");
+    assert!(
+        (truth / estimate - 1.0).abs() < 0.5,
+        "{estimate} against {truth}"
+    );
+
+    let locked = stiff(1e8, "n = 16");
+    let (code, _, stderr, out) = relax_cli(&locked.source, "locked", &["--guess", "twist:2"]);
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(
+        stderr.contains("warning: the estimated discretization error")
+            && stderr.contains("relax --adapt"),
+        "{stderr}"
+    );
+    assert!(solver_attr::<f64>(&out, "error_estimate").unwrap() > 0.5);
+
+    let floor = default_text()
+        .replace("n = 16", "n = 260")
+        .replace("p = 3", "p = 4")
+        .replace("q = 4", "q = 5");
+    let (code, stdout, stderr, out) = relax_cli(&floor, "floor", &["--guess", "twist:2"]);
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(
+        stdout.contains("the same within the rounding noise"),
+        "{stdout}"
+    );
+    assert_eq!(solver_attr::<u8>(&out, "error_estimate_at_floor"), Some(1));
+
+    let (code, stdout, _, out) = relax_cli(
+        &default_text(),
+        "none",
+        &["--guess", "twist:2", "--no-estimate"],
+    );
+    assert_eq!(code, Some(0));
+    assert!(!stdout.contains("discretization error"), "{stdout}");
+    assert!(solver_attr::<f64>(&out, "error_estimate").is_none());
+}

@@ -142,6 +142,7 @@ fn graded_knots_are_stored_and_read_back_with_the_shape() {
     let samples = pellicle::samples::sample(&sc, &model, &rel.x, 21, 5).unwrap();
     let record = pellicle::shapefile::ShapeRecord {
         adapted: None,
+        estimate: None,
         scene: &sc,
         model: &model,
         relaxation: &rel,
