@@ -17,11 +17,9 @@
 //! the carried-over minimum.
 
 use crate::error::{Error, Result};
-use crate::minimize::{self, Relaxation};
+use crate::minimize::Relaxation;
 use crate::model::Model;
-use crate::progress::Silent;
 use crate::scene::Scene;
-use crate::transition::solver_norms;
 use std::time::Instant;
 
 /// Fraction of the estimate whose spans are bisected (Dörfler's θ).
@@ -203,13 +201,7 @@ fn estimate_with_indicators(
 
 /// Relaxes on one level and refuses a result that is not an accepted minimum.
 fn relax(scene: &Scene, model: &Model, x0: Vec<f64>) -> Result<Relaxation> {
-    let rel = minimize::relax(
-        model.landscape(),
-        &solver_norms(scene, model)?,
-        x0,
-        &scene.solver,
-        None::<Silent>,
-    )?;
+    let rel = crate::inextensible::relax_scene(scene, model, x0)?;
     if !rel.status.accepted() || !rel.is_minimum() {
         return Err(Error::Numerics(format!(
             "--adapt: the relaxation with n = {} did not end at a minimum ({}; smallest Hessian eigenvalue {:.3e})",

@@ -44,6 +44,7 @@ pub fn matching_full_scene(reduced: &Scene, k: f64) -> Result<Scene> {
             Some(0.0),
         ],
         top: vec![Some(reduced.r0 * (1.0 + gl * gl).sqrt()), None, None],
+        height: None,
     };
     full.name = format!("{}-full-K{k:e}", reduced.name);
     full.source = format!(

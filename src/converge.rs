@@ -5,7 +5,6 @@
 use crate::error::{Error, Result};
 use crate::guess::{self, Guess};
 use crate::landscape::energy_noise;
-use crate::minimize;
 use crate::model::Model;
 use crate::neb::NoObserver;
 use crate::progress::Silent;
@@ -119,12 +118,10 @@ fn run_level(scene: &Scene, job: Job) -> Result<Level> {
     let t0 = Instant::now();
     let (quantity, noise, iterations, evaluations) = match job {
         Job::Relax => {
-            let r = minimize::relax(
-                model.landscape(),
-                &crate::transition::solver_norms(scene, &model)?,
+            let r = crate::inextensible::relax_scene(
+                scene,
+                &model,
                 guess::start(scene, &model, &from)?,
-                &scene.solver,
-                None::<Silent>,
             )?;
             if !r.is_minimum() {
                 return Err(Error::Numerics(format!(

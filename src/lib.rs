@@ -19,6 +19,7 @@ pub mod full;
 pub mod gauss;
 pub mod guess;
 pub mod h5;
+pub mod inextensible;
 pub mod landscape;
 pub mod metric;
 pub mod minimize;

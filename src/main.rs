@@ -301,7 +301,14 @@ fn relax(
     let model = Model::new(&scene);
     let x0 = guess::start(&scene, &model, &guess)?;
     let out = output.unwrap_or_else(|| PathBuf::from(&scene.output.path));
+    let mut constrained = None;
     let (scene, model, rel, adapted) = match adapt {
+        None if scene.boundary.height.is_some() => {
+            let c = pellicle::inextensible::relax(&scene, &model, x0)?;
+            let rel = c.relaxation.clone();
+            constrained = Some(c);
+            (scene, model, rel, None)
+        }
         None => {
             let rel = minimize::relax(
                 model.landscape(),
@@ -352,6 +359,7 @@ fn relax(
         guess: guess.to_string(),
         adapted: adapted.as_ref(),
         estimate: estimate.as_ref().and_then(|e| e.as_ref().ok()),
+        constrained: constrained.as_ref(),
     };
     shapefile::write_shape(&out, &record)?;
     // The file is in place; a closed stdout (e.g. `| head`) must not lose it.
@@ -366,6 +374,9 @@ fn relax(
     let _ = write!(stdout, "{table}");
     if let Some(a) = &adapted {
         let _ = write!(stdout, "{}", report::adaptation(a));
+    }
+    if let Some(c) = &constrained {
+        let _ = write!(stdout, "{}", report::constrained(c));
     }
     match &estimate {
         Some(Ok(e)) => {

@@ -34,6 +34,10 @@ pub struct PellicleDensity<K> {
     pub moduli: Moduli,
     /// Spontaneous strains at each quadrature point.
     pub spontaneous: Vec<Spontaneous>,
+    /// A multiplier `m` of `z'` added to the density (`w + m z'`): with the
+    /// prefactor, the axial force `μ = ρ 2πR0 m` of a height constraint
+    /// ([`crate::inextensible`]); 0 (and not evaluated) otherwise.
+    pub axial: f64,
 }
 
 impl<K: Kinematics<M>, const M: usize> Density<M> for PellicleDensity<K> {
@@ -42,12 +46,14 @@ impl<K: Kinematics<M>, const M: usize> Density<M> for PellicleDensity<K> {
     }
 
     fn eval<T: Scalar>(&self, point: usize, y: [T; M]) -> Option<T> {
-        let frame = Frame::new(self.kinematics.jet(self.r0, y)?, self.r0)?;
-        Some(energy::density(
-            &frame,
-            &self.moduli,
-            &self.spontaneous[point],
-        ))
+        let jet = self.kinematics.jet(self.r0, y)?;
+        let frame = Frame::new(jet, self.r0)?;
+        let w = energy::density(&frame, &self.moduli, &self.spontaneous[point]);
+        Some(if self.axial != 0.0 {
+            w + jet.dz * self.axial
+        } else {
+            w
+        })
     }
 }
 
@@ -81,6 +87,7 @@ pub fn build<K: Kinematics<M>, const M: usize>(
             r0: scene.r0,
             moduli,
             spontaneous,
+            axial: 0.0,
         },
         prefactor: scene.moduli.rho * 2.0 * std::f64::consts::PI * scene.r0,
     }

@@ -5,6 +5,19 @@ use crate::minimize::Relaxation;
 use crate::scene::Scene;
 use std::fmt::Write;
 
+/// The height constraint's line of a constrained reduced `relax`.
+pub fn constrained(c: &crate::inextensible::Constrained) -> String {
+    format!(
+        "height constraint: ∫ z' dv = {:.15} (target {}, residual {:.1e}); axial force μ = −dΠ/dH = {:.10e} (energy per length, > 0 compresses); {} values of μ, {} Newton iterations in all\n",
+        c.height,
+        c.target,
+        c.height - c.target,
+        c.force,
+        c.outer,
+        c.inner_iterations
+    )
+}
+
 /// The discretization error estimate line of `relax`.
 pub fn estimate(e: &crate::adapt::Estimate) -> String {
     if e.at_floor {

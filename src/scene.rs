@@ -148,6 +148,10 @@ pub type End = Vec<Option<f64>>;
 pub struct Boundary {
     pub base: End,
     pub top: End,
+    /// The reduced model's height constraint `∫₀^L0 z' dv = height` (preset `b`:
+    /// `L0 − δ`), held by a Lagrange multiplier, the axial force; `None` for the
+    /// full model, whose ends fix `z`.
+    pub height: Option<f64>,
 }
 
 /// B-spline discretization: `n` coefficients per field, degree `p`, `q` Gauss points
@@ -239,7 +243,7 @@ struct SpontaneousFile {
     kappa_con: Option<toml::Value>,
 }
 
-#[derive(Clone, Copy, Deserialize)]
+#[derive(Clone, Copy, PartialEq, Deserialize)]
 #[serde(rename_all = "lowercase")]
 enum Preset {
     A,
@@ -935,6 +939,7 @@ fn boundary(c: &Checker, b: &BoundaryFile, r0: f64, l0: f64) -> Result<Boundary>
             Boundary {
                 base: end(&b.base),
                 top: end(&b.top),
+                height: None,
             }
         }
         Some(Preset::Cone) => {
@@ -966,18 +971,22 @@ fn boundary(c: &Checker, b: &BoundaryFile, r0: f64, l0: f64) -> Result<Boundary>
                 Preset::A => Boundary {
                     base: vec![Some(rb), Some(0.0), Some(0.0)],
                     top: vec![Some(r0), None, None],
+                    height: None,
                 },
                 Preset::B => Boundary {
                     base: vec![Some(r0), Some(0.0), Some(0.0)],
                     top: vec![Some(r0), None, Some(l0 - delta)],
+                    height: None,
                 },
                 Preset::C => Boundary {
                     base: vec![Some(r0), Some(0.0), Some(0.5 * delta)],
                     top: vec![Some(r0), Some(0.0), Some(l0 - 0.5 * delta)],
+                    height: None,
                 },
                 _ => Boundary {
                     base: vec![Some(rb), Some(0.0), Some(0.0)],
                     top: vec![Some(rt), None, None],
+                    height: None,
                 },
             }
         }
@@ -1026,14 +1035,17 @@ fn reduced_boundary(c: &Checker, b: &BoundaryFile, r0: f64, l0: f64) -> Result<B
         "the reduced model's only field is `gamma` (r, ψ and z follow from it)",
     )?;
     for (key, given) in [
-        ("boundary.delta", b.delta.is_some()),
+        (
+            "boundary.delta",
+            b.delta.is_some() && !matches!(b.preset, Some(Preset::B | Preset::C)),
+        ),
         ("boundary.R_base", b.r_base.is_some()),
         ("boundary.R_top", b.r_top.is_some()),
     ] {
         if given {
             return c.fail(
                 key,
-                "not used by the reduced model (its presets: `cone` with A and B)",
+                "not used by the reduced model (its presets: `cone` with A and B, `b` with delta)",
             );
         }
     }
@@ -1052,9 +1064,18 @@ fn reduced_boundary(c: &Checker, b: &BoundaryFile, r0: f64, l0: f64) -> Result<B
             if (bb - a).abs() > limit {
                 return c.fail("boundary.B", format!("the cone is not embeddable: |B − A| = {} exceeds 2 L0/R0 = {limit}", (bb - a).abs()));
             }
-            Boundary { base: vec![Some(a.sqrt())], top: vec![Some(bb.sqrt())] }
+            Boundary { base: vec![Some(a.sqrt())], top: vec![Some(bb.sqrt())], height: None }
         }
-        Some(_) => return c.fail("boundary.preset", "presets a–d belong to the full model; the reduced model has `cone` (with A, B) or explicit `gamma` at the ends"),
+        Some(Preset::B) => {
+            let delta = preset_parameter(c, "b", "boundary.delta", b.delta, true)?;
+            if !(delta > 0.0 && delta < l0) {
+                return c.fail("boundary.delta", format!("the compression must lie strictly between 0 and L0 = {l0} (got {delta}): the reduced model holds the height L0 − δ by a force, which needs a compression"));
+            }
+            // r = R0 at both ends is γ = 0 there; z(L0) = L0 − δ is the height constraint
+            Boundary { base: vec![Some(0.0)], top: vec![Some(0.0)], height: Some(l0 - delta) }
+        }
+        Some(Preset::C) => return c.fail("boundary.preset", "preset c is not available for the reduced model: besides the height it holds the end rotation ψ(L0) = 0, a second constraint the reduced model does not impose yet; use preset b, or the full model"),
+        Some(_) => return c.fail("boundary.preset", "presets a and d belong to the full model; the reduced model has `cone` (with A, B), `b` (with delta) or explicit `gamma` at the ends"),
         None => {
             for (key, given) in [("boundary.A", b.cone_a.is_some()), ("boundary.B", b.cone_b.is_some())] {
                 if given {
@@ -1062,7 +1083,7 @@ fn reduced_boundary(c: &Checker, b: &BoundaryFile, r0: f64, l0: f64) -> Result<B
                 }
             }
             let end = |e: &Option<EndFile>| vec![e.as_ref().and_then(|e| e.gamma)];
-            Boundary { base: end(&b.base), top: end(&b.top) }
+            Boundary { base: end(&b.base), top: end(&b.top), height: None }
         }
     };
     for (end, vals) in [("base", &bc.base), ("top", &bc.top)] {

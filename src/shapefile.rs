@@ -6,6 +6,7 @@ use crate::adapt::{Adapted, Estimate};
 use crate::energy::TERM_NAMES;
 use crate::error::{Error, Result};
 use crate::h5::{self, attr_bool, attr_f64, attr_str, attr_u64, dataset, err, mask};
+use crate::inextensible::Constrained;
 use crate::minimize::{Relaxation, Status};
 use crate::model::Model;
 use crate::samples::Samples;
@@ -34,6 +35,8 @@ pub struct ShapeRecord<'a> {
     pub adapted: Option<&'a Adapted>,
     /// The discretization error estimate against the bisected knots, if made.
     pub estimate: Option<&'a Estimate>,
+    /// The height constraint's force and height (reduced model, preset b).
+    pub constrained: Option<&'a Constrained>,
 }
 
 /// Units and meaning of a model field's coefficients.
@@ -92,6 +95,12 @@ fn fill(file: &hdf5::File, rec: &ShapeRecord) -> hdf5::Result<()> {
         attr_f64(&solver, "error_estimate", e.relative)?;
         attr_f64(&solver, "bisected_energy", e.fine_energy)?;
         attr_bool(&solver, "error_estimate_at_floor", e.at_floor)?;
+    }
+    if let Some(c) = rec.constrained {
+        let solver = file.group("solver")?;
+        attr_f64(&solver, "axial_force", c.force)?;
+        attr_f64(&solver, "height", c.height)?;
+        attr_f64(&solver, "height_target", c.target)?;
     }
     write_spline(file, model)?;
     if let Some(a) = rec.adapted {

@@ -205,6 +205,12 @@ where
     O: Observe<NewtonState> + Observe<LbfgsState> + 'static,
 {
     model.check_admissible(&x0)?;
+    if scene.boundary.height.is_some() {
+        return Err(Error::Numerics(format!(
+            "scene `{}`: the band does not hold the reduced model's height constraint (preset b) yet; relax its shapes with `pellicle relax`",
+            scene.name
+        )));
+    }
     let relaxation = minimize::relax(
         model.landscape(),
         &solver_norms(scene, model)?,

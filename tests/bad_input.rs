@@ -378,9 +378,18 @@ fn reduced_scenes_refuse_what_the_reduced_model_does_not_have() {
     assert_refused(
         &red.replace(
             "[boundary.base]\ngamma = 0.4\n\n[boundary.top]\ngamma = 1.0",
-            "[boundary]\npreset = \"b\"\ndelta = 0.5",
+            "[boundary]\npreset = \"cone\"\nA = 0.1\nB = 1.0\ndelta = 0.5",
         ),
         "boundary.delta",
+        "not used by the reduced model",
+    );
+    // preset b is the reduced model's height constraint; preset d is not its own
+    assert_refused(
+        &red.replace(
+            "[boundary.base]\ngamma = 0.4\n\n[boundary.top]\ngamma = 1.0",
+            "[boundary]\npreset = \"d\"\nR_base = 1.1\nR_top = 1.2",
+        ),
+        "boundary.R_base",
         "not used by the reduced model",
     );
     assert_refused(

@@ -143,6 +143,7 @@ fn graded_knots_are_stored_and_read_back_with_the_shape() {
     let record = pellicle::shapefile::ShapeRecord {
         adapted: None,
         estimate: None,
+        constrained: None,
         scene: &sc,
         model: &model,
         relaxation: &rel,

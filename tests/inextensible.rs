@@ -1,0 +1,201 @@
+//! The inextensible limit of the default scene (issue 11 item 3): the reduced
+//! model with preset b holds the height `L0 − δ` by an axial force. Tested: the
+//! constraint to 1e-12, the force against a central difference of the minimum
+//! energy in `δ`, the Lagrangian's exact derivatives against finite differences,
+//! convergence under refinement, mirror twins, and the full model at growing
+//! stretching stiffness staying below its own inextensible limit.
+
+mod common;
+use common::Rng;
+use pellicle::guess::{self, Guess};
+use pellicle::inextensible;
+use pellicle::landscape::Landscape;
+use pellicle::model::Model;
+use pellicle::scene::Scene;
+
+/// The reduced default scene: family b, `δ = delta`, `n` coefficients.
+fn reduced_b(delta: f64, n: usize) -> Scene {
+    let text = format!(
+        "name = \"reduced-b\"\nmodel = \"reduced\"\n[geometry]\nR0 = 1.0\nL0 = 4.0\n[moduli]\nrho = 1.0\nB1 = 1.0\nB2 = 2.0\nT = 1.0\nB_con = 1.0\n\
+         [boundary]\npreset = \"b\"\ndelta = {delta:?}\n[discretization]\nn = {n}\n[solver]\ngradient_tol = 1e-10\n[neb]\nfrom = \"twist:1\"\n"
+    );
+    Scene::from_toml(&text, "reduced-b", "test").unwrap()
+}
+
+fn constrained(scene: &Scene, guess: Guess) -> inextensible::Constrained {
+    let model = Model::new(scene);
+    let x0 = guess::start(scene, &model, &guess).unwrap();
+    inextensible::relax(scene, &model, x0).unwrap()
+}
+
+#[test]
+fn the_height_is_held_and_the_force_is_minus_the_energys_slope() {
+    let scene = reduced_b(0.5, 32);
+    let c = constrained(&scene, Guess::Twist(1.0));
+    println!(
+        "Π = {:.12}, force {:.10}, height {:.15}, {} values of μ",
+        c.relaxation.energy, c.force, c.height, c.outer
+    );
+    assert!(
+        (c.height - 3.5).abs() <= 1e-12 * scene.l0,
+        "height {}",
+        c.height
+    );
+    assert!(c.relaxation.is_minimum());
+    assert!(c.force > 0.0, "a compression needs a compressive force");
+    // the energy is Π alone: the sum of its terms
+    let model = Model::new(&scene);
+    let terms: f64 = model.breakdown(&c.relaxation.x).unwrap().iter().sum();
+    assert!((terms - c.relaxation.energy).abs() < 1e-12 * terms);
+    // dΠ*/dδ = −dΠ*/dH = μ
+    let eps = 1e-4;
+    let e = |d: f64| {
+        constrained(&reduced_b(d, 32), Guess::Twist(1.0))
+            .relaxation
+            .energy
+    };
+    let slope = (e(0.5 + eps) - e(0.5 - eps)) / (2.0 * eps);
+    println!("central difference {slope:.10}");
+    assert!(
+        (slope - c.force).abs() < 1e-6 * c.force,
+        "{slope} against {}",
+        c.force
+    );
+    // the mirror twin: same energy and force
+    let m = constrained(&scene, Guess::Twist(-1.0));
+    assert!((m.relaxation.energy - c.relaxation.energy).abs() < 1e-10 * c.relaxation.energy);
+    assert!((m.force - c.force).abs() < 1e-8 * c.force);
+}
+
+#[test]
+fn the_lagrangian_has_exact_derivatives() {
+    let scene = reduced_b(0.5, 12);
+    let Model::Reduced(mut m) = Model::new(&scene) else {
+        unreachable!()
+    };
+    m.density.axial = 2.7;
+    let mut rng = Rng(7);
+    let x: Vec<f64> = (0..m.dim()).map(|_| 0.3 * rng.next()).collect();
+    let (e, g, h) = m.hessian(&x).unwrap();
+    let (e2, g2) = m.gradient(&x).unwrap();
+    assert!((e - e2).abs() < 1e-13 * e.abs().max(1.0));
+    assert!(g
+        .iter()
+        .zip(&g2)
+        .all(|(a, b)| (a - b).abs() < 1e-12 * a.abs().max(1.0)));
+    let step = 1e-6;
+    for i in 0..m.dim() {
+        let mut xp = x.clone();
+        let mut xm = x.clone();
+        xp[i] += step;
+        xm[i] -= step;
+        let fd = (m.energy(&xp).unwrap() - m.energy(&xm).unwrap()) / (2.0 * step);
+        assert!(
+            (fd - g[i]).abs() < 1e-6 * g[i].abs().max(1.0),
+            "gradient {i}: {fd} vs {}",
+            g[i]
+        );
+        let (gp, gm) = (m.gradient(&xp).unwrap().1, m.gradient(&xm).unwrap().1);
+        for j in 0..m.dim() {
+            let fd = (gp[j] - gm[j]) / (2.0 * step);
+            let exact = h.get(i, j);
+            assert!(
+                (fd - exact).abs() < 1e-5 * exact.abs().max(1.0),
+                "Hessian ({i}, {j}): {fd} vs {exact}"
+            );
+        }
+    }
+}
+
+/// The constrained minimum converges at order 4 and its finest levels agree to
+/// 1e-8 with the Richardson limit.
+#[test]
+fn the_constrained_minimum_converges_under_refinement() {
+    let study = pellicle::converge::study(&reduced_b(0.5, 16), pellicle::converge::Job::Relax, "n")
+        .unwrap();
+    let order = study.observed_order.expect("an order");
+    println!("order {order:.3}, limit {:.12}", study.reference);
+    assert_eq!(study.reference_kind, "richardson");
+    assert!((order - 4.0).abs() < 0.5, "order {order}");
+    for level in study.levels.iter().filter(|l| l.value >= 259.0) {
+        assert!(
+            level.error.abs() < 1e-8 * study.reference,
+            "n = {}: {}",
+            level.value,
+            level.error
+        );
+    }
+}
+
+/// The full model's minimum lies below its inextensible limit at every K (a
+/// shape of the constrained reduced model is a shape of the full one with no
+/// stretching energy) and rises toward it as K grows; the gap is printed.
+#[test]
+fn the_full_model_rises_toward_its_inextensible_limit() {
+    let limit = constrained(&reduced_b(0.5, 64), Guess::Twist(1.0))
+        .relaxation
+        .energy;
+    let default =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"))
+            .unwrap();
+    let mut last = 0.0;
+    for k in [1e2, 1e4, 1e6, 1e8] {
+        let text = default
+            .replace("K_rod = 100.0", &format!("K_rod = {k:?}"))
+            .replace("K_con = 100.0", &format!("K_con = {k:?}"));
+        let scene = Scene::from_toml(&text, "default", "test").unwrap();
+        let model = Model::new(&scene);
+        let x0 = guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
+        let a = pellicle::adapt::adapt(&scene, x0, 1e-5, 4096, &mut |_| {}).unwrap();
+        let e = a.relaxation.energy;
+        println!(
+            "K = {k:e}: full {e:.8} (n = {}), gap to the limit {:.4e}",
+            a.levels.last().unwrap().n,
+            limit - e
+        );
+        assert!(e < limit, "K = {k:e}: {e} not below {limit}");
+        assert!(e > last, "K = {k:e}: {e} does not rise");
+        last = e;
+    }
+}
+
+#[test]
+fn unsupported_constraints_and_bad_compressions_are_refused_by_name() {
+    let base = reduced_b(0.5, 16).source;
+    for (from, to, key, reason) in [
+        (
+            "preset = \"b\"",
+            "preset = \"c\"",
+            "boundary.preset",
+            "ψ(L0) = 0",
+        ),
+        (
+            "delta = 0.5",
+            "delta = 4.0",
+            "boundary.delta",
+            "strictly between 0 and L0",
+        ),
+        (
+            "delta = 0.5",
+            "delta = -0.1",
+            "boundary.delta",
+            "strictly between 0 and L0",
+        ),
+        ("delta = 0.5", "", "boundary.delta", "missing"),
+    ] {
+        let text = base.replace(from, to);
+        let err = Scene::from_toml(&text, "x", "test")
+            .expect_err(to)
+            .to_string();
+        assert!(err.contains(key) && err.contains(reason), "{to}: {err}");
+    }
+    // the band does not hold the constraint: refused with the reason
+    let scene = reduced_b(0.5, 16);
+    let model = Model::new(&scene);
+    let err =
+        pellicle::transition::endpoint(&scene, &model, &Guess::Twist(1.0), None::<common::Quiet>)
+            .err()
+            .expect("refused")
+            .to_string();
+    assert!(err.contains("height constraint"), "{err}");
+}
