@@ -1,0 +1,96 @@
+//! Stiff stretching without locking by the degree (issue 11 item 4): on few
+//! coefficients cubic splines lock (two stretching constraints per Gauss point
+//! against three fields), degree 5 to 7 do not, and with adapted knots the
+//! default scene's minimum is within 1e-3 of its limit on at most 64
+//! coefficients per field from K = 1e2 to 1e10.
+
+use pellicle::guess::{self, Guess};
+use pellicle::model::Model;
+use pellicle::scene::Scene;
+
+fn config(name: &str) -> String {
+    std::fs::read_to_string(format!(
+        "{}/configs/{name}.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap()
+}
+
+/// Least-squares slope of `log|y|` against `log x`.
+fn loglog_slope(points: &[(f64, f64)]) -> f64 {
+    let (xs, ys): (Vec<f64>, Vec<f64>) = points.iter().map(|(x, y)| (x.ln(), y.abs().ln())).unzip();
+    let m = xs.len() as f64;
+    let (mx, my) = (xs.iter().sum::<f64>() / m, ys.iter().sum::<f64>() / m);
+    let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
+    let sxx: f64 = xs.iter().map(|x| (x - mx) * (x - mx)).sum();
+    sxy / sxx
+}
+
+/// Family d (`configs/reduced-d.toml` on 32 coefficients): with degree 5 the full
+/// model at K = 1e8 is within 1e-5 of the reduced one and the gap falls like
+/// `K^(−0.93)` over 1e3 … 1e8; cubics on the same coefficients overshoot the
+/// reduced energy from K = 1e6 on (locking).
+#[test]
+fn degree_five_does_not_lock_in_family_d() {
+    let ks = [1e3, 1e4, 1e5, 1e6, 1e7, 1e8];
+    let scene = |p: usize| {
+        let text = config("reduced-d")
+            .replace("n = 64", "n = 32")
+            .replace("p = 3", &format!("p = {p}"));
+        Scene::from_toml(&text, "reduced-d", "test").unwrap()
+    };
+    let quintic = pellicle::compare::full_versus_reduced(&scene(5), &ks).unwrap();
+    let last = quintic.last().unwrap();
+    let relative = last.gap.abs() / last.reduced_energy;
+    let slope = loglog_slope(&quintic.iter().map(|r| (r.k, r.gap)).collect::<Vec<_>>());
+    println!("p = 5, n = 32: gap at K = 1e8 {relative:.3e} relative, slope {slope:.3}");
+    assert!(
+        quintic.iter().all(|r| r.gap < 0.0),
+        "the full minimum lies below the reduced one"
+    );
+    assert!(relative < 1e-5, "gap {relative}");
+    assert!((slope + 1.0).abs() < 0.1, "slope {slope}");
+    let cubic = pellicle::compare::full_versus_reduced(&scene(3), &[1e8]).unwrap();
+    println!("p = 3, n = 32: gap at K = 1e8 {:.3e}", cubic[0].gap);
+    assert!(
+        cubic[0].gap > 1e-3,
+        "cubics on 32 coefficients lock: {}",
+        cubic[0].gap
+    );
+}
+
+/// The default scene with `K_rod = K_con = k` and degree `p` (rule `p + 1`).
+fn stiff(k: f64, p: usize) -> Scene {
+    let text = config("default")
+        .replace("K_rod = 100.0", &format!("K_rod = {k:?}"))
+        .replace("K_con = 100.0", &format!("K_con = {k:?}"))
+        .replace("p = 3", &format!("p = {p}"))
+        .replace("q = 4", &format!("q = {}", p + 1));
+    Scene::from_toml(&text, "default", "test").unwrap()
+}
+
+fn adapted(scene: &Scene, tol: f64) -> pellicle::adapt::Adapted {
+    let model = Model::new(scene);
+    let x0 = guess::start(scene, &model, &Guess::Twist(2.0)).unwrap();
+    pellicle::adapt::adapt(scene, x0, tol, 4096, &mut |_| {}).unwrap()
+}
+
+/// Degree 7 with `--adapt 5e-4`: at most 64 coefficients per field and within
+/// 1e-3 of a degree-5 minimum adapted to 1e-7 (a different space and a
+/// tolerance 5000 times tighter), at K = 1e4, 1e8 and 1e10.
+#[test]
+fn degree_seven_on_adapted_knots_meets_1e_3_on_64_coefficients() {
+    for k in [1e4, 1e8, 1e10] {
+        let a = adapted(&stiff(k, 7), 5e-4);
+        let reference = adapted(&stiff(k, 5), 1e-7).relaxation.energy;
+        let n = a.levels.last().unwrap().n;
+        let error = (a.relaxation.energy - reference) / reference;
+        println!(
+            "K = {k:e}: n = {n}, energy {:.8}, error {error:.2e} (reference {reference:.10})",
+            a.relaxation.energy
+        );
+        assert!(a.converged, "{}", a.reason);
+        assert!(n <= 64, "K = {k:e}: {n} coefficients");
+        assert!(error > 0.0 && error < 1e-3, "K = {k:e}: error {error}");
+    }
+}
