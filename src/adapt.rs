@@ -199,6 +199,72 @@ fn estimate_with_indicators(
     Ok((e, eta))
 }
 
+/// A band's two endpoints on one knot vector: each guess relaxed with adaptive
+/// refinement to `tol` ([`adapt`]), the union of the two knot vectors (on which
+/// each minimum is carried over exactly by knot insertion, so both are at least
+/// as well resolved there), and both relaxed again there as band endpoints.
+pub struct CommonKnots {
+    /// The scene with the union of the knots.
+    pub scene: Scene,
+    pub model: Model,
+    pub from: crate::transition::Endpoint,
+    pub to: crate::transition::Endpoint,
+    /// The refinements of the two endpoints.
+    pub adapted: [Adapted; 2],
+}
+
+/// See [`CommonKnots`].
+pub fn common_knots(
+    scene: &Scene,
+    from: &crate::guess::Guess,
+    to: &crate::guess::Guess,
+    tol: f64,
+    max_n: usize,
+    done: &mut dyn FnMut(&Level),
+) -> Result<CommonKnots> {
+    let model = Model::new(scene);
+    let mut refine = |g: &crate::guess::Guess| -> Result<Adapted> {
+        let a = adapt(
+            scene,
+            crate::guess::start(scene, &model, g)?,
+            tol,
+            max_n,
+            done,
+        )?;
+        if !a.converged {
+            return Err(Error::Numerics(format!(
+                "--adapt: endpoint `{g}`: {}",
+                a.reason
+            )));
+        }
+        Ok(a)
+    };
+    let (a, b) = (refine(from)?, refine(to)?);
+    let (ka, kb) = (&a.model.basis().knots, &b.model.basis().knots);
+    let (union, ca) = ka.insert(kb.interior(), &a.model.dofs().fields_of(&a.relaxation.x));
+    let (other, cb) = kb.insert(ka.interior(), &b.model.dofs().fields_of(&b.relaxation.x));
+    debug_assert_eq!(union, other);
+    let s = scene.with_knots(union.interior())?;
+    let m = Model::new(&s);
+    let end = |c: &[Vec<f64>], g: &crate::guess::Guess| {
+        crate::transition::endpoint_at(
+            &s,
+            &m,
+            m.dofs().free_of(c),
+            g.to_string(),
+            None::<crate::progress::Silent>,
+        )
+    };
+    let (ea, eb) = (end(&ca, from)?, end(&cb, to)?);
+    Ok(CommonKnots {
+        scene: s.clone(),
+        model: m.clone(),
+        from: ea,
+        to: eb,
+        adapted: [a, b],
+    })
+}
+
 /// Relaxes on one level and refuses a result that is not an accepted minimum.
 fn relax(scene: &Scene, model: &Model, x0: Vec<f64>) -> Result<Relaxation> {
     let rel = crate::inextensible::relax_scene(scene, model, x0)?;

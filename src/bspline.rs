@@ -75,19 +75,31 @@ impl Knots {
 
     /// The knots that bisect the spans `spans` (indices `0 … spans() − 1`, span `k`
     /// being `[t_{p+k}, t_{p+k+1}]`), and the coefficients of the same splines on
-    /// them: `coeffs[f]` is carried over exactly by knot insertion (Boehm 1980), so
-    /// every spline is unchanged as a function.
+    /// them (see [`Knots::insert`]).
     pub fn bisect(&self, spans: &[usize], coeffs: &[Vec<f64>]) -> (Knots, Vec<Vec<f64>>) {
         let p = self.degree;
-        let mut knots = self.clone();
-        let mut coeffs = coeffs.to_vec();
-        let mut mids: Vec<f64> = spans
+        let mids: Vec<f64> = spans
             .iter()
             .map(|&k| 0.5 * (self.knots[p + k] + self.knots[p + k + 1]))
             .collect();
-        mids.sort_by(f64::total_cmp);
-        mids.dedup();
-        for x in mids {
+        self.insert(&mids, coeffs)
+    }
+
+    /// The knots with the interior knots `new` added (those already present, or
+    /// outside `(0, L)`, are skipped), and the coefficients of the same splines on
+    /// them: `coeffs[f]` is carried over exactly by knot insertion (Boehm 1980),
+    /// so every spline is unchanged as a function.
+    pub fn insert(&self, new: &[f64], coeffs: &[Vec<f64>]) -> (Knots, Vec<Vec<f64>>) {
+        let mut knots = self.clone();
+        let mut coeffs = coeffs.to_vec();
+        let mut new: Vec<f64> = new
+            .iter()
+            .copied()
+            .filter(|&x| x > 0.0 && x < self.length() && !self.interior().contains(&x))
+            .collect();
+        new.sort_by(f64::total_cmp);
+        new.dedup();
+        for x in new {
             let s = knots.span(x);
             for c in coeffs.iter_mut() {
                 *c = knots.insert_coefficients(s, x, c);

@@ -73,6 +73,13 @@ enum Command {
         /// Output path file (default: the scene's `output.path`).
         #[arg(short, long)]
         output: Option<PathBuf>,
+        /// Adapt the knots of both endpoints (as `relax --adapt TOL`) and run the
+        /// band on the union of their knots (stored in the path file's scene).
+        #[arg(long, value_name = "TOL", allow_hyphen_values = true, conflicts_with_all = ["from", "to", "initial"])]
+        adapt: Option<f64>,
+        /// With --adapt: the most coefficients per field a level may have.
+        #[arg(long, default_value_t = 4096, requires = "adapt")]
+        max_n: usize,
     },
     /// Print the barrier table and a text profile of a path file.
     Inspect {
@@ -117,8 +124,9 @@ fn neb(
     to: Option<PathBuf>,
     initial: Option<PathBuf>,
     output: Option<PathBuf>,
+    adapt: Option<(f64, usize)>,
 ) -> Result<ExitCode> {
-    let scene = match (&scene_path, &from) {
+    let mut scene = match (&scene_path, &from) {
         (Some(p), _) => Scene::load(p)?,
         (None, Some(a)) => shapefile::read_shape(a)?.scene,
         (None, None) => {
@@ -127,7 +135,7 @@ fn neb(
             ))
         }
     };
-    let model = Model::new(&scene);
+    let mut model = Model::new(&scene);
     let out = output.unwrap_or_else(|| PathBuf::from(&scene.output.path));
     let spin = |what: &str| Some(Spinner::new(&format!("endpoint {what}")));
     let (a, b, band) = if let Some(p) = &initial {
@@ -177,9 +185,30 @@ fn neb(
                 )
             }
         };
-        let a = transition::endpoint(&scene, &model, &ga, spin(&ga.to_string()))?;
-        let b = transition::endpoint(&scene, &model, &gb, spin(&gb.to_string()))?;
-        (a, b, None)
+        match adapt {
+            None => {
+                let a = transition::endpoint(&scene, &model, &ga, spin(&ga.to_string()))?;
+                let b = transition::endpoint(&scene, &model, &gb, spin(&gb.to_string()))?;
+                (a, b, None)
+            }
+            Some((tol, max_n)) => {
+                let mut show = |l: &pellicle::adapt::Level| {
+                    eprintln!(
+                        "adapt: n = {}, energy {:.10}, estimated relative error {:.2e} ({:.1} s)",
+                        l.n, l.energy, l.estimate, l.seconds
+                    )
+                };
+                let c = pellicle::adapt::common_knots(&scene, &ga, &gb, tol, max_n, &mut show)?;
+                eprintln!(
+                    "adapt: endpoints on n = {} and {}; the band runs on their union, n = {}",
+                    c.adapted[0].model.basis().n(),
+                    c.adapted[1].model.basis().n(),
+                    c.model.basis().n()
+                );
+                (scene, model) = (c.scene, c.model);
+                (c.from, c.to, None)
+            }
+        }
     };
     let mut bar = BandProgress::new(&format!("band {}", scene.name), scene.neb.settings.max_iter);
     let chain = pellicle::chain::run(&scene, &model, &a, &b, band, &mut bar);
@@ -443,7 +472,9 @@ fn main() -> ExitCode {
             to,
             initial,
             output,
-        } => neb(scene, from, to, initial, output),
+            adapt,
+            max_n,
+        } => neb(scene, from, to, initial, output, adapt.map(|t| (t, max_n))),
         Command::Inspect { path } => inspect(&path),
     };
     result.unwrap_or_else(|e| {

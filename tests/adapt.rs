@@ -415,3 +415,78 @@ fn relax_estimates_its_discretization_error_and_warns() {
     assert!(!stdout.contains("discretization error"), "{stdout}");
     assert!(solver_attr::<f64>(&out, "error_estimate").is_none());
 }
+
+/// `neb --adapt`: both endpoints adapted, the band on the union of their knots
+/// (stored in the path file's scene), converged to a first-order saddle whose
+/// barrier is within 1e-3 of the barrier on 64 uniform coefficients (5e-6 from
+/// its limit, README) and closer to it than the barrier on the default 16.
+#[test]
+fn neb_adapt_runs_the_band_on_the_endpoints_common_knots() {
+    let dir = std::env::temp_dir().join(format!("pellicle-neb-adapt-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("path.h5");
+    let cfg = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml");
+    let run = bin()
+        .args(["neb", cfg, "--adapt", "1e-6", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(0), "{stderr}");
+    assert!(stderr.contains("the band runs on their union"), "{stderr}");
+    let f = hdf5::File::open(&out).unwrap();
+    let text: hdf5::types::VarLenUnicode = f.attr("scene").unwrap().read_scalar().unwrap();
+    let scene = Scene::from_toml(text.as_str(), "stored", "path file").unwrap();
+    let interior = scene.discretization.interior.expect("explicit knots");
+    let barrier: f64 = f.attr("forward_barrier").unwrap().read_scalar().unwrap();
+    let first_order: u8 = f
+        .group("saddle")
+        .unwrap()
+        .attr("is_first_order")
+        .unwrap()
+        .read_scalar()
+        .unwrap();
+    println!("n = {}, barrier {barrier:.8}", interior.len() + 4);
+    assert_eq!(first_order, 1);
+    let barrier_at = |n: usize| -> f64 {
+        let cfg_n = dir.join(format!("n{n}.toml"));
+        std::fs::write(
+            &cfg_n,
+            default_text().replace("n = 16", &format!("n = {n}")),
+        )
+        .unwrap();
+        let out_n = dir.join(format!("n{n}.h5"));
+        let run = bin()
+            .arg("neb")
+            .arg(&cfg_n)
+            .arg("-o")
+            .arg(&out_n)
+            .output()
+            .unwrap();
+        assert_eq!(
+            run.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let f = hdf5::File::open(&out_n).unwrap();
+        f.attr("forward_barrier").unwrap().read_scalar().unwrap()
+    };
+    let (fine, coarse) = (barrier_at(64), barrier_at(16));
+    println!("n = 64: {fine:.8}, n = 16: {coarse:.8}");
+    assert!((barrier - fine).abs() < 1e-3 * fine, "{barrier}");
+    assert!((barrier - fine).abs() < (coarse - fine), "{barrier}");
+    // --adapt does not combine with saved endpoints
+    let refused = bin()
+        .args([
+            "neb", cfg, "--adapt", "1e-6", "--from", "a.h5", "--to", "b.h5",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(
+        refused.status.code(),
+        Some(2),
+        "clap refuses the combination"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
