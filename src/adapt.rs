@@ -265,6 +265,70 @@ pub fn common_knots(
     })
 }
 
+/// The discretization error of a band's barrier, estimated against its
+/// bisection: the highest saddle and the start, carried over exactly to the
+/// knots with every span bisected, are refined there (the saddle on the exact
+/// Hessian along its carried-over unstable mode, the start relaxed).
+#[derive(Clone, Debug)]
+pub struct BarrierEstimate {
+    /// The forward barrier (saddle minus start) on the bisected knots.
+    pub fine_barrier: f64,
+    /// `2^r/(2^r − 1) · |B_h − B_{h/2}| / |B_{h/2}|`, `r = 2(p − 1)`.
+    pub relative: f64,
+    /// How the saddle refinement on the bisected knots stopped.
+    pub refinement: String,
+}
+
+/// See [`BarrierEstimate`]; `saddle` and `start` are free coefficients of
+/// `model`, `mode` the saddle's unstable mode, `barrier` the band's.
+pub fn barrier_estimate(
+    scene: &Scene,
+    model: &Model,
+    saddle: &[f64],
+    mode: &[f64],
+    start: &[f64],
+    barrier: f64,
+) -> Result<BarrierEstimate> {
+    let all: Vec<usize> = (0..model.basis().knots.spans()).collect();
+    let (fine_scene, fine_model, s) = bisected(scene, model, saddle, &all)?;
+    let shifted: Vec<f64> = saddle.iter().zip(mode).map(|(a, b)| a + b).collect();
+    let (_, _, s_plus) = bisected(scene, model, &shifted, &all)?;
+    // a direction, not a shape: the carried-over difference (fixed values cancel)
+    let direction: Vec<f64> = s_plus.iter().zip(&s).map(|(a, b)| a - b).collect();
+    let (_, _, a) = bisected(scene, model, start, &all)?;
+    let metric = crate::transition::metric(&fine_scene, &fine_model)?;
+    let refined = crate::neb::refine::refine(
+        fine_model.landscape(),
+        metric.as_ref(),
+        &s,
+        &direction,
+        crate::transition::SADDLE_TOL,
+        scene.neb.settings.max_step,
+        crate::transition::SADDLE_MAX_ITER,
+    )
+    .ok_or_else(|| {
+        Error::Numerics(
+            "the saddle carried over to the bisected knots is outside the landscape".into(),
+        )
+    })?;
+    if !refined.stop.succeeded() {
+        return Err(Error::Numerics(format!(
+            "the saddle refinement on the bisected knots {}",
+            refined.stop
+        )));
+    }
+    let start = relax(&fine_scene, &fine_model, a)?;
+    let fine_barrier = refined.energy - start.energy;
+    let r = 2.0 * (scene.discretization.p as f64 - 1.0);
+    let richardson = 2f64.powf(r) / (2f64.powf(r) - 1.0);
+    Ok(BarrierEstimate {
+        fine_barrier,
+        relative: richardson * (barrier - fine_barrier).abs()
+            / fine_barrier.abs().max(f64::MIN_POSITIVE),
+        refinement: refined.stop.to_string(),
+    })
+}
+
 /// Relaxes on one level and refuses a result that is not an accepted minimum.
 fn relax(scene: &Scene, model: &Model, x0: Vec<f64>) -> Result<Relaxation> {
     let rel = crate::inextensible::relax_scene(scene, model, x0)?;

@@ -80,6 +80,10 @@ enum Command {
         /// With --adapt: the most coefficients per field a level may have.
         #[arg(long, default_value_t = 4096, requires = "adapt")]
         max_n: usize,
+        /// Skip the barrier's discretization error estimate (the saddle and the
+        /// start refined again with every knot span bisected).
+        #[arg(long)]
+        no_estimate: bool,
     },
     /// Print the barrier table and a text profile of a path file.
     Inspect {
@@ -125,6 +129,7 @@ fn neb(
     initial: Option<PathBuf>,
     output: Option<PathBuf>,
     adapt: Option<(f64, usize)>,
+    estimate: bool,
 ) -> Result<ExitCode> {
     let mut scene = match (&scene_path, &from) {
         (Some(p), _) => Scene::load(p)?,
@@ -214,13 +219,47 @@ fn neb(
     let chain = pellicle::chain::run(&scene, &model, &a, &b, band, &mut bar);
     bar.finish();
     let chain = chain?;
-    pathfile::write_path(&out, &scene, &model, &chain)?;
-    let _ = write!(
-        std::io::stdout(),
-        "{}wrote {}\n",
-        report::chain(&scene, &chain),
-        out.display()
-    );
+    let t = &chain.whole;
+    let refined = t.refinement.as_ref().is_some_and(|r| r.stop.succeeded());
+    // the barrier's error estimate; a failure to make it is reported, not fatal
+    let estimate = (estimate && chain.converged() && chain.first_order() && refined).then(|| {
+        pellicle::adapt::barrier_estimate(
+            &scene,
+            &model,
+            &t.band.images[t.saddle.image],
+            &t.saddle.unstable_mode,
+            &t.band.images[0],
+            t.profile.forward_barrier,
+        )
+    });
+    pathfile::write_path(
+        &out,
+        &scene,
+        &model,
+        &chain,
+        estimate.as_ref().and_then(|e| e.as_ref().ok()),
+    )?;
+    let mut stdout = std::io::stdout();
+    let _ = write!(stdout, "{}", report::chain(&scene, &chain));
+    match &estimate {
+        Some(Ok(e)) => {
+            let _ = writeln!(
+                stdout,
+                "barrier discretization error: estimated {:.2e} relative (with every span bisected the forward barrier is {:.12}; saddle refinement there {})",
+                e.relative, e.fine_barrier, e.refinement
+            );
+            if e.relative > pellicle::adapt::WARN_ABOVE {
+                eprintln!(
+                    "warning: the barrier's estimated discretization error {:.1e} (relative, against every knot span bisected) is above {:.0e}: raise n",
+                    e.relative,
+                    pellicle::adapt::WARN_ABOVE
+                );
+            }
+        }
+        Some(Err(err)) => eprintln!("note: no barrier error estimate: {err}"),
+        None => {}
+    }
+    let _ = writeln!(stdout, "wrote {}", out.display());
     Ok(match (chain.converged(), chain.first_order()) {
         (true, true) => ExitCode::SUCCESS,
         (false, _) => {
@@ -474,7 +513,16 @@ fn main() -> ExitCode {
             output,
             adapt,
             max_n,
-        } => neb(scene, from, to, initial, output, adapt.map(|t| (t, max_n))),
+            no_estimate,
+        } => neb(
+            scene,
+            from,
+            to,
+            initial,
+            output,
+            adapt.map(|t| (t, max_n)),
+            !no_estimate,
+        ),
         Command::Inspect { path } => inspect(&path),
     };
     result.unwrap_or_else(|e| {

@@ -121,7 +121,13 @@ pub fn read_band(path: &Path, scene: &Scene, model: &Model) -> Result<Vec<Vec<f6
 /// Writes the transition path `chain` to `path` atomically: the joined band as the
 /// path, its images and its highest saddle, and the `chain` group (one segment
 /// unless the band met intermediate minima).
-pub fn write_path(path: &Path, scene: &Scene, model: &Model, chain: &Chain) -> Result<()> {
+pub fn write_path(
+    path: &Path,
+    scene: &Scene,
+    model: &Model,
+    chain: &Chain,
+    estimate: Option<&crate::adapt::BarrierEstimate>,
+) -> Result<()> {
     let t = &chain.whole;
     let (from, to) = (&chain.minima[0], &chain.minima[chain.minima.len() - 1]);
     let minimum_images = chain.minimum_images();
@@ -177,6 +183,10 @@ pub fn write_path(path: &Path, scene: &Scene, model: &Model, chain: &Chain) -> R
             attr_str(file, "from", &from.origin)?;
             attr_str(file, "to", &to.origin)?;
             attr_f64(file, "forward_barrier", s.forward_barrier)?;
+            if let Some(e) = estimate {
+                attr_f64(file, "barrier_error_estimate", e.relative)?;
+                attr_f64(file, "bisected_forward_barrier", e.fine_barrier)?;
+            }
             attr_f64(file, "backward_barrier", s.backward_barrier)?;
             attr_f64(file, "saddle_energy", s.interpolated_max.1)?;
             attr_f64(file, "saddle_arclength", s.interpolated_max.0)?;

@@ -490,3 +490,61 @@ fn neb_adapt_runs_the_band_on_the_endpoints_common_knots() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `neb` estimates its barrier's discretization error against the bisected
+/// knots: within 20 % of the true error of n = 16 and n = 32 against the barrier
+/// on 64 coefficients (whose own error is 50 times smaller, README), stored in the
+/// path file; `--no-estimate` leaves it out.
+#[test]
+fn neb_estimates_its_barrier_error() {
+    let dir = std::env::temp_dir().join(format!("pellicle-neb-estimate-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let run_at = |n: usize, extra: &[&str]| {
+        let cfg = dir.join(format!("n{n}.toml"));
+        std::fs::write(&cfg, default_text().replace("n = 16", &format!("n = {n}"))).unwrap();
+        let out = dir.join(format!("n{n}{}.h5", extra.len()));
+        let run = bin()
+            .arg("neb")
+            .arg(&cfg)
+            .args(extra)
+            .arg("-o")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert_eq!(
+            run.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let f = hdf5::File::open(&out).unwrap();
+        let barrier: f64 = f.attr("forward_barrier").unwrap().read_scalar().unwrap();
+        let estimate: Option<f64> = f
+            .attr("barrier_error_estimate")
+            .ok()
+            .map(|a| a.read_scalar().unwrap());
+        (
+            barrier,
+            estimate,
+            String::from_utf8_lossy(&run.stdout).into_owned(),
+        )
+    };
+    let (reference, _, _) = run_at(64, &[]);
+    for n in [16, 32] {
+        let (barrier, estimate, stdout) = run_at(n, &[]);
+        let truth = (barrier - reference).abs() / reference;
+        let estimate = estimate.expect("an estimate");
+        println!("n = {n}: estimate {estimate:.3e}, true {truth:.3e}");
+        assert!(
+            stdout.contains("barrier discretization error: estimated"),
+            "{stdout}"
+        );
+        assert!(
+            (estimate / truth - 1.0).abs() < 0.2,
+            "n = {n}: {estimate} against {truth}"
+        );
+    }
+    let (_, none, stdout) = run_at(16, &["--no-estimate"]);
+    assert!(none.is_none() && !stdout.contains("barrier discretization error"));
+    std::fs::remove_dir_all(&dir).ok();
+}
