@@ -277,6 +277,9 @@ pub struct BarrierEstimate {
     pub relative: f64,
     /// How the saddle refinement on the bisected knots stopped.
     pub refinement: String,
+    /// Per span: the energy the bisection took out of it at the saddle plus at
+    /// the start (energy units).
+    pub indicators: Vec<f64>,
 }
 
 /// See [`BarrierEstimate`]; `saddle` and `start` are free coefficients of
@@ -317,8 +320,10 @@ pub fn barrier_estimate(
             refined.stop
         )));
     }
-    let start = relax(&fine_scene, &fine_model, a)?;
+    let start = relax(&fine_scene, &fine_model, a.clone())?;
     let fine_barrier = refined.energy - start.energy;
+    let at_saddle = indicators(model, &fine_model, &refined.x, &s)?;
+    let at_start = indicators(model, &fine_model, &start.x, &a)?;
     let r = 2.0 * (scene.discretization.p as f64 - 1.0);
     let richardson = 2f64.powf(r) / (2f64.powf(r) - 1.0);
     Ok(BarrierEstimate {
@@ -326,7 +331,118 @@ pub fn barrier_estimate(
         relative: richardson * (barrier - fine_barrier).abs()
             / fine_barrier.abs().max(f64::MIN_POSITIVE),
         refinement: refined.stop.to_string(),
+        indicators: at_saddle
+            .iter()
+            .zip(&at_start)
+            .map(|(p, q)| p + q)
+            .collect(),
     })
+}
+
+/// A band refined by [`adapt_band`].
+pub struct AdaptedBand {
+    /// The last level's scene (explicit knots), model and chain.
+    pub scene: Scene,
+    pub model: Model,
+    pub chain: crate::chain::Chain,
+    /// The last level's barrier estimate.
+    pub estimate: Option<BarrierEstimate>,
+    /// Per level: coefficients, forward barrier and its estimated relative error.
+    pub levels: Vec<(usize, f64, f64)>,
+    pub converged: bool,
+    pub reason: String,
+}
+
+/// A band with adapted knots: the endpoints adapted to `tol` on common knots
+/// ([`common_knots`]), then bands whose knots are refined where the barrier
+/// loses energy to the bisection (the saddle's and the start's indicators,
+/// Dörfler marking and neighbour balance as in [`adapt`]), each started from
+/// the previous band carried over exactly, until the barrier's estimate
+/// ([`barrier_estimate`]) is at most `tol` or a level would exceed `max_n`.
+pub fn adapt_band(
+    scene: &Scene,
+    from: &crate::guess::Guess,
+    to: &crate::guess::Guess,
+    tol: f64,
+    max_n: usize,
+    observer: &mut dyn crate::neb::BandObserver,
+    done: &mut dyn FnMut(&Level),
+) -> Result<AdaptedBand> {
+    let c = common_knots(scene, from, to, tol, max_n, done)?;
+    let (mut scene, mut model, mut a, mut b) = (c.scene, c.model, c.from, c.to);
+    let mut initial = None;
+    let mut levels = vec![];
+    loop {
+        let chain = crate::chain::run(&scene, &model, &a, &b, initial, observer)?;
+        let t = &chain.whole;
+        let refined = t.refinement.as_ref().is_some_and(|r| r.stop.succeeded());
+        let n = model.basis().n();
+        let finish = |chain, estimate, levels, converged, reason: String| AdaptedBand {
+            scene: scene.clone(),
+            model: model.clone(),
+            chain,
+            estimate,
+            levels,
+            converged,
+            reason,
+        };
+        if !(chain.converged() && chain.first_order() && refined) {
+            let reason = format!(
+                "the band on n = {n} did not end at a refined first-order saddle: {}",
+                t.band.reason
+            );
+            return Ok(finish(chain, None, levels, false, reason));
+        }
+        let e = barrier_estimate(
+            &scene,
+            &model,
+            &t.band.images[t.saddle.image],
+            &t.saddle.unstable_mode,
+            &t.band.images[0],
+            t.profile.forward_barrier,
+        )?;
+        levels.push((n, t.profile.forward_barrier, e.relative));
+        let knots = model.basis().knots.clone();
+        let marked = balance(&knots, &mark(&e.indicators));
+        if e.relative <= tol {
+            let reason = format!(
+                "the barrier's estimated relative error {:.2e} ≤ tolerance {tol:.1e}",
+                e.relative
+            );
+            return Ok(finish(chain, Some(e), levels, true, reason));
+        }
+        if n + marked.len() > max_n {
+            let reason = format!(
+                "the barrier's estimated relative error {:.2e} > tolerance {tol:.1e}, and the next level would have {} coefficients per field, more than the cap {max_n}",
+                e.relative,
+                n + marked.len()
+            );
+            return Ok(finish(chain, Some(e), levels, false, reason));
+        }
+        let band: Vec<Vec<f64>> = t.band.images.clone();
+        let (fine_knots, _) = knots.bisect(&marked, &model.dofs().fields_of(&band[0]));
+        let next_scene = scene.with_knots(fine_knots.interior())?;
+        let next_model = Model::new(&next_scene);
+        let carry = |x: &[f64]| {
+            next_model
+                .dofs()
+                .free_of(&knots.bisect(&marked, &model.dofs().fields_of(x)).1)
+        };
+        let carried: Vec<Vec<f64>> = band.iter().map(|x| carry(x)).collect();
+        let end = |x: &Vec<f64>, origin: &str| {
+            crate::transition::endpoint_at(
+                &next_scene,
+                &next_model,
+                x.clone(),
+                origin.to_string(),
+                None::<crate::progress::Silent>,
+            )
+        };
+        a = end(&carried[0], &a.origin)?;
+        b = end(&carried[carried.len() - 1], &b.origin)?;
+        initial = Some(carried);
+        (scene, model) = (next_scene, next_model);
+    }
 }
 
 /// Relaxes on one level and refuses a result that is not an accepted minimum.

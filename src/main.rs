@@ -131,7 +131,7 @@ fn neb(
     adapt: Option<(f64, usize)>,
     estimate: bool,
 ) -> Result<ExitCode> {
-    let mut scene = match (&scene_path, &from) {
+    let scene = match (&scene_path, &from) {
         (Some(p), _) => Scene::load(p)?,
         (None, Some(a)) => shapefile::read_shape(a)?.scene,
         (None, None) => {
@@ -140,7 +140,7 @@ fn neb(
             ))
         }
     };
-    let mut model = Model::new(&scene);
+    let model = Model::new(&scene);
     let out = output.unwrap_or_else(|| PathBuf::from(&scene.output.path));
     let spin = |what: &str| Some(Spinner::new(&format!("endpoint {what}")));
     let (a, b, band) = if let Some(p) = &initial {
@@ -196,23 +196,7 @@ fn neb(
                 let b = transition::endpoint(&scene, &model, &gb, spin(&gb.to_string()))?;
                 (a, b, None)
             }
-            Some((tol, max_n)) => {
-                let mut show = |l: &pellicle::adapt::Level| {
-                    eprintln!(
-                        "adapt: n = {}, energy {:.10}, estimated relative error {:.2e} ({:.1} s)",
-                        l.n, l.energy, l.estimate, l.seconds
-                    )
-                };
-                let c = pellicle::adapt::common_knots(&scene, &ga, &gb, tol, max_n, &mut show)?;
-                eprintln!(
-                    "adapt: endpoints on n = {} and {}; the band runs on their union, n = {}",
-                    c.adapted[0].model.basis().n(),
-                    c.adapted[1].model.basis().n(),
-                    c.model.basis().n()
-                );
-                (scene, model) = (c.scene, c.model);
-                (c.from, c.to, None)
-            }
+            Some((tol, max_n)) => return neb_adapted(&scene, &ga, &gb, tol, max_n, &out),
         }
     };
     let mut bar = BandProgress::new(&format!("band {}", scene.name), scene.neb.settings.max_iter);
@@ -232,15 +216,69 @@ fn neb(
             t.profile.forward_barrier,
         )
     });
+    finish_neb(&out, &scene, &model, &chain, estimate)
+}
+
+/// `neb --adapt`: the band on knots adapted to its endpoints and its barrier
+/// ([`pellicle::adapt::adapt_band`]).
+fn neb_adapted(
+    scene: &Scene,
+    from: &Guess,
+    to: &Guess,
+    tol: f64,
+    max_n: usize,
+    out: &PathBuf,
+) -> Result<ExitCode> {
+    let mut show = |l: &pellicle::adapt::Level| {
+        eprintln!(
+            "adapt: endpoint level n = {}, energy {:.10}, estimated relative error {:.2e} ({:.1} s)",
+            l.n, l.energy, l.estimate, l.seconds
+        )
+    };
+    let mut bar = BandProgress::new(&format!("band {}", scene.name), scene.neb.settings.max_iter);
+    let a = pellicle::adapt::adapt_band(scene, from, to, tol, max_n, &mut bar, &mut show);
+    bar.finish();
+    let a = a?;
+    for (n, barrier, estimate) in &a.levels {
+        eprintln!("adapt: band on n = {n}: barrier {barrier:.10}, estimated relative error {estimate:.2e}");
+    }
+    let code = finish_neb(
+        out,
+        &a.scene,
+        &a.model,
+        &a.chain,
+        a.estimate.clone().map(Ok),
+    )?;
+    if !a.converged {
+        eprintln!(
+            "warning: the refinement stopped short of its tolerance: {}",
+            a.reason
+        );
+        if code == ExitCode::SUCCESS {
+            return Ok(ExitCode::from(2));
+        }
+    }
+    Ok(code)
+}
+
+/// Writes the path file of `chain`, prints its report and the barrier estimate,
+/// and returns the exit status.
+fn finish_neb(
+    out: &PathBuf,
+    scene: &Scene,
+    model: &Model,
+    chain: &pellicle::chain::Chain,
+    estimate: Option<Result<pellicle::adapt::BarrierEstimate>>,
+) -> Result<ExitCode> {
     pathfile::write_path(
-        &out,
-        &scene,
-        &model,
-        &chain,
+        out,
+        scene,
+        model,
+        chain,
         estimate.as_ref().and_then(|e| e.as_ref().ok()),
     )?;
     let mut stdout = std::io::stdout();
-    let _ = write!(stdout, "{}", report::chain(&scene, &chain));
+    let _ = write!(stdout, "{}", report::chain(scene, chain));
     match &estimate {
         Some(Ok(e)) => {
             let _ = writeln!(
@@ -250,7 +288,7 @@ fn neb(
             );
             if e.relative > pellicle::adapt::WARN_ABOVE {
                 eprintln!(
-                    "warning: the barrier's estimated discretization error {:.1e} (relative, against every knot span bisected) is above {:.0e}: raise n",
+                    "warning: the barrier's estimated discretization error {:.1e} (relative, against every knot span bisected) is above {:.0e}: raise n, or use neb --adapt TOL",
                     e.relative,
                     pellicle::adapt::WARN_ABOVE
                 );

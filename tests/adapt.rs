@@ -416,24 +416,25 @@ fn relax_estimates_its_discretization_error_and_warns() {
     assert!(solver_attr::<f64>(&out, "error_estimate").is_none());
 }
 
-/// `neb --adapt`: both endpoints adapted, the band on the union of their knots
-/// (stored in the path file's scene), converged to a first-order saddle whose
-/// barrier is within 1e-3 of the barrier on 64 uniform coefficients (5e-6 from
-/// its limit, README) and closer to it than the barrier on the default 16.
+/// `neb --adapt 1e-4`: the endpoints adapted on common knots, then the knots
+/// refined where the barrier needs them: the path file's scene holds the
+/// knots, the saddle is first order, the stored estimate is at most 1e-4 and
+/// the barrier within 2e-4 of the barrier on 64 uniform coefficients (whose
+/// own error is 1e-6, README), where 16 uniform coefficients are 9e-4 off.
 #[test]
-fn neb_adapt_runs_the_band_on_the_endpoints_common_knots() {
+fn neb_adapt_refines_the_knots_for_the_barrier() {
     let dir = std::env::temp_dir().join(format!("pellicle-neb-adapt-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let out = dir.join("path.h5");
     let cfg = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml");
     let run = bin()
-        .args(["neb", cfg, "--adapt", "1e-6", "-o"])
+        .args(["neb", cfg, "--adapt", "1e-4", "-o"])
         .arg(&out)
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert_eq!(run.status.code(), Some(0), "{stderr}");
-    assert!(stderr.contains("the band runs on their union"), "{stderr}");
+    assert!(stderr.contains("adapt: band on n ="), "{stderr}");
     let f = hdf5::File::open(&out).unwrap();
     let text: hdf5::types::VarLenUnicode = f.attr("scene").unwrap().read_scalar().unwrap();
     let scene = Scene::from_toml(text.as_str(), "stored", "path file").unwrap();
@@ -474,8 +475,18 @@ fn neb_adapt_runs_the_band_on_the_endpoints_common_knots() {
     };
     let (fine, coarse) = (barrier_at(64), barrier_at(16));
     println!("n = 64: {fine:.8}, n = 16: {coarse:.8}");
-    assert!((barrier - fine).abs() < 1e-3 * fine, "{barrier}");
-    assert!((barrier - fine).abs() < (coarse - fine), "{barrier}");
+    let estimate: f64 = f
+        .attr("barrier_error_estimate")
+        .unwrap()
+        .read_scalar()
+        .unwrap();
+    println!(
+        "estimate {estimate:.3e}, true {:.3e}",
+        (barrier - fine).abs() / fine
+    );
+    assert!(estimate <= 1e-4);
+    assert!((barrier - fine).abs() < 2e-4 * fine, "{barrier}");
+    assert!((coarse - fine).abs() > 5e-4 * fine, "{coarse}");
     // --adapt does not combine with saved endpoints
     let refused = bin()
         .args([
