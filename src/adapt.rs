@@ -339,6 +339,27 @@ pub fn barrier_estimate(
     })
 }
 
+/// The [`barrier_estimate`] of a chain's highest saddle; `None` unless every
+/// band converged and the highest saddle was refined and is first order.
+pub fn chain_barrier_estimate(
+    scene: &Scene,
+    model: &Model,
+    chain: &crate::chain::Chain,
+) -> Option<Result<BarrierEstimate>> {
+    let t = &chain.whole;
+    let refined = t.refinement.as_ref().is_some_and(|r| r.stop.succeeded());
+    (chain.converged() && chain.first_order() && refined).then(|| {
+        barrier_estimate(
+            scene,
+            model,
+            &t.band.images[t.saddle.image],
+            &t.saddle.unstable_mode,
+            &t.band.images[0],
+            t.profile.forward_barrier,
+        )
+    })
+}
+
 /// A band refined by [`adapt_band`].
 pub struct AdaptedBand {
     /// The last level's scene (explicit knots), model and chain.
@@ -375,7 +396,6 @@ pub fn adapt_band(
     loop {
         let chain = crate::chain::run(&scene, &model, &a, &b, initial, observer)?;
         let t = &chain.whole;
-        let refined = t.refinement.as_ref().is_some_and(|r| r.stop.succeeded());
         let n = model.basis().n();
         let finish = |chain, estimate, levels, converged, reason: String| AdaptedBand {
             scene: scene.clone(),
@@ -386,21 +406,16 @@ pub fn adapt_band(
             converged,
             reason,
         };
-        if !(chain.converged() && chain.first_order() && refined) {
-            let reason = format!(
-                "the band on n = {n} did not end at a refined first-order saddle: {}",
-                t.band.reason
-            );
-            return Ok(finish(chain, None, levels, false, reason));
-        }
-        let e = barrier_estimate(
-            &scene,
-            &model,
-            &t.band.images[t.saddle.image],
-            &t.saddle.unstable_mode,
-            &t.band.images[0],
-            t.profile.forward_barrier,
-        )?;
+        let e = match chain_barrier_estimate(&scene, &model, &chain) {
+            Some(e) => e?,
+            None => {
+                let reason = format!(
+                    "the band on n = {n} did not end at a refined first-order saddle: {}",
+                    t.band.reason
+                );
+                return Ok(finish(chain, None, levels, false, reason));
+            }
+        };
         levels.push((n, t.profile.forward_barrier, e.relative));
         let knots = model.basis().knots.clone();
         let marked = balance(&knots, &mark(&e.indicators));

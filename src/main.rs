@@ -203,19 +203,10 @@ fn neb(
     let chain = pellicle::chain::run(&scene, &model, &a, &b, band, &mut bar);
     bar.finish();
     let chain = chain?;
-    let t = &chain.whole;
-    let refined = t.refinement.as_ref().is_some_and(|r| r.stop.succeeded());
     // the barrier's error estimate; a failure to make it is reported, not fatal
-    let estimate = (estimate && chain.converged() && chain.first_order() && refined).then(|| {
-        pellicle::adapt::barrier_estimate(
-            &scene,
-            &model,
-            &t.band.images[t.saddle.image],
-            &t.saddle.unstable_mode,
-            &t.band.images[0],
-            t.profile.forward_barrier,
-        )
-    });
+    let estimate = estimate
+        .then(|| pellicle::adapt::chain_barrier_estimate(&scene, &model, &chain))
+        .flatten();
     finish_neb(&out, &scene, &model, &chain, estimate)
 }
 

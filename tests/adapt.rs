@@ -416,6 +416,40 @@ fn relax_estimates_its_discretization_error_and_warns() {
     assert!(solver_attr::<f64>(&out, "error_estimate").is_none());
 }
 
+/// `pellicle neb` on the default scene with `n` coefficients and `extra`
+/// arguments, in `dir`: the forward barrier, the stored barrier estimate and
+/// stdout (exit status 0 asserted).
+fn neb_at(dir: &std::path::Path, n: usize, extra: &[&str]) -> (f64, Option<f64>, String) {
+    let cfg = dir.join(format!("n{n}.toml"));
+    std::fs::write(&cfg, default_text().replace("n = 16", &format!("n = {n}"))).unwrap();
+    let out = dir.join(format!("n{n}-{}.h5", extra.len()));
+    let run = bin()
+        .arg("neb")
+        .arg(&cfg)
+        .args(extra)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let f = hdf5::File::open(&out).unwrap();
+    let barrier: f64 = f.attr("forward_barrier").unwrap().read_scalar().unwrap();
+    let estimate = f
+        .attr("barrier_error_estimate")
+        .ok()
+        .map(|a| a.read_scalar().unwrap());
+    (
+        barrier,
+        estimate,
+        String::from_utf8_lossy(&run.stdout).into_owned(),
+    )
+}
+
 /// `neb --adapt 1e-4`: the endpoints adapted on common knots, then the knots
 /// refined where the barrier needs them: the path file's scene holds the
 /// knots, the saddle is first order, the stored estimate is at most 1e-4 and
@@ -449,31 +483,7 @@ fn neb_adapt_refines_the_knots_for_the_barrier() {
         .unwrap();
     println!("n = {}, barrier {barrier:.8}", interior.len() + 4);
     assert_eq!(first_order, 1);
-    let barrier_at = |n: usize| -> f64 {
-        let cfg_n = dir.join(format!("n{n}.toml"));
-        std::fs::write(
-            &cfg_n,
-            default_text().replace("n = 16", &format!("n = {n}")),
-        )
-        .unwrap();
-        let out_n = dir.join(format!("n{n}.h5"));
-        let run = bin()
-            .arg("neb")
-            .arg(&cfg_n)
-            .arg("-o")
-            .arg(&out_n)
-            .output()
-            .unwrap();
-        assert_eq!(
-            run.status.code(),
-            Some(0),
-            "{}",
-            String::from_utf8_lossy(&run.stderr)
-        );
-        let f = hdf5::File::open(&out_n).unwrap();
-        f.attr("forward_barrier").unwrap().read_scalar().unwrap()
-    };
-    let (fine, coarse) = (barrier_at(64), barrier_at(16));
+    let (fine, coarse) = (neb_at(&dir, 64, &[]).0, neb_at(&dir, 16, &[]).0);
     println!("n = 64: {fine:.8}, n = 16: {coarse:.8}");
     let estimate: f64 = f
         .attr("barrier_error_estimate")
@@ -510,39 +520,9 @@ fn neb_adapt_refines_the_knots_for_the_barrier() {
 fn neb_estimates_its_barrier_error() {
     let dir = std::env::temp_dir().join(format!("pellicle-neb-estimate-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let run_at = |n: usize, extra: &[&str]| {
-        let cfg = dir.join(format!("n{n}.toml"));
-        std::fs::write(&cfg, default_text().replace("n = 16", &format!("n = {n}"))).unwrap();
-        let out = dir.join(format!("n{n}{}.h5", extra.len()));
-        let run = bin()
-            .arg("neb")
-            .arg(&cfg)
-            .args(extra)
-            .arg("-o")
-            .arg(&out)
-            .output()
-            .unwrap();
-        assert_eq!(
-            run.status.code(),
-            Some(0),
-            "{}",
-            String::from_utf8_lossy(&run.stderr)
-        );
-        let f = hdf5::File::open(&out).unwrap();
-        let barrier: f64 = f.attr("forward_barrier").unwrap().read_scalar().unwrap();
-        let estimate: Option<f64> = f
-            .attr("barrier_error_estimate")
-            .ok()
-            .map(|a| a.read_scalar().unwrap());
-        (
-            barrier,
-            estimate,
-            String::from_utf8_lossy(&run.stdout).into_owned(),
-        )
-    };
-    let (reference, _, _) = run_at(64, &[]);
+    let (reference, _, _) = neb_at(&dir, 64, &[]);
     for n in [16, 32] {
-        let (barrier, estimate, stdout) = run_at(n, &[]);
+        let (barrier, estimate, stdout) = neb_at(&dir, n, &[]);
         let truth = (barrier - reference).abs() / reference;
         let estimate = estimate.expect("an estimate");
         println!("n = {n}: estimate {estimate:.3e}, true {truth:.3e}");
@@ -555,7 +535,7 @@ fn neb_estimates_its_barrier_error() {
             "n = {n}: {estimate} against {truth}"
         );
     }
-    let (_, none, stdout) = run_at(16, &["--no-estimate"]);
+    let (_, none, stdout) = neb_at(&dir, 16, &["--no-estimate"]);
     assert!(none.is_none() && !stdout.contains("barrier discretization error"));
     std::fs::remove_dir_all(&dir).ok();
 }
