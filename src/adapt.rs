@@ -5,7 +5,7 @@
 //! The two spaces are nested, so the finer minimum is at most as high, and the
 //! level's error estimate is the energy it lost, `Π_h − Π_{h/2}`, times the
 //! Richardson factor `2^r/(2^r − 1)` (`r = 2(p − 1)`, the energy's order: 16/15
-//! for cubics), relative to `|Π_{h/2}|`. Where the levels are in the asymptotic
+//! for cubics), relative to the larger of the two energies. Where the levels are in the asymptotic
 //! range this is the true error `Π_h − Π`; before it (the bisected level no
 //! better than the coarse one) it is an underestimate. The indicator of span `s`
 //! is the energy the bisection took out of it, `η_s = |∫_s (w_h − w_{h/2}) dv|`,
@@ -37,7 +37,7 @@ pub struct Level {
     pub energy: f64,
     /// Minimum energy with every span bisected.
     pub fine_energy: f64,
-    /// Estimated relative energy error `2^r/(2^r − 1) · (Π_h − Π_{h/2}) / |Π_{h/2}|`.
+    /// Estimated relative energy error `2^r/(2^r − 1) · (Π_h − Π_{h/2}) / max(|Π_h|, |Π_{h/2}|)`.
     pub estimate: f64,
     /// Newton iterations on this level and on its bisection.
     pub iterations: (u64, u64),
@@ -156,7 +156,7 @@ fn level(scene: &Scene, model: &Model, x: Vec<f64>) -> Result<(Relaxation, Estim
 pub struct Estimate {
     /// The minimum energy with every span bisected, from the same spline.
     pub fine_energy: f64,
-    /// `2^r/(2^r − 1) · (Π_h − Π_{h/2}) / |Π_{h/2}|`, `r = 2(p − 1)`.
+    /// `2^r/(2^r − 1) · (Π_h − Π_{h/2}) / max(|Π_h|, |Π_{h/2}|)`, `r = 2(p − 1)`.
     pub relative: f64,
     /// Newton iterations of the bisected relaxation.
     pub iterations: u64,
@@ -191,7 +191,10 @@ fn estimate_with_indicators(
         + crate::landscape::energy_noise(fine_model.landscape(), &fine.x);
     let e = Estimate {
         fine_energy: fine.energy,
-        relative: richardson * lost.max(0.0) / fine.energy.abs().max(f64::MIN_POSITIVE),
+        // relative to the larger energy: finite (at most the Richardson factor)
+        // where the bisected energy vanishes
+        relative: richardson * lost.max(0.0)
+            / fine.energy.abs().max(rel.energy.abs()).max(f64::MIN_POSITIVE),
         iterations: fine.iterations,
         // in exact arithmetic the bisected minimum is not higher: a rise is rounding
         at_floor: lost <= 10.0 * noise,
@@ -273,7 +276,7 @@ pub fn common_knots(
 pub struct BarrierEstimate {
     /// The forward barrier (saddle minus start) on the bisected knots.
     pub fine_barrier: f64,
-    /// `2^r/(2^r − 1) · |B_h − B_{h/2}| / |B_{h/2}|`, `r = 2(p − 1)`.
+    /// `2^r/(2^r − 1) · |B_h − B_{h/2}| / max(|B_h|, |B_{h/2}|)`, `r = 2(p − 1)`.
     pub relative: f64,
     /// How the saddle refinement on the bisected knots stopped.
     pub refinement: String,
@@ -329,7 +332,7 @@ pub fn barrier_estimate(
     Ok(BarrierEstimate {
         fine_barrier,
         relative: richardson * (barrier - fine_barrier).abs()
-            / fine_barrier.abs().max(f64::MIN_POSITIVE),
+            / fine_barrier.abs().max(barrier.abs()).max(f64::MIN_POSITIVE),
         refinement: refined.stop.to_string(),
         indicators: at_saddle
             .iter()
