@@ -1,17 +1,18 @@
-//! Adaptive knot refinement of a minimum (`pellicle relax --adapt TOL`).
+//! Discretization error estimates against the bisected knots, and adaptive
+//! knot refinement of minima (`relax --adapt TOL`) and bands (`neb --adapt TOL`).
 //!
 //! Each level relaxes the shape on its knots, then on the knots with every span
-//! bisected, started from the same spline carried over exactly by knot insertion.
-//! The two spaces are nested, so the finer minimum is at most as high, and the
-//! level's error estimate is the energy it lost, `Π_h − Π_{h/2}`, times the
-//! Richardson factor `2^r/(2^r − 1)` (`r = 2(p − 1)`, the energy's order: 16/15
-//! for cubics), relative to the larger of the two energies. Where the levels are in the asymptotic
-//! range this is the true error `Π_h − Π`; before it (the bisected level no
-//! better than the coarse one) it is an underestimate. The indicator of span `s`
-//! is the energy the bisection took out of it, `η_s = |∫_s (w_h − w_{h/2}) dv|`,
-//! both shapes on the fine quadrature (the signed terms sum to the energy lost).
-//! If the estimate is at most `TOL` the
-//! level is the result; else the spans holding half the indicator (Dörfler
+//! bisected, started from the same spline carried over exactly by knot
+//! insertion. The two spaces are nested, so the finer minimum is at most as
+//! high, and the level's error estimate is the energy it lost, `Π_h − Π_{h/2}`,
+//! times the Richardson factor `2^r/(2^r − 1)` (`r = 2(p − 1)`, the energy's
+//! order: 16/15 for cubics), relative to the larger of the two energies. Where
+//! the levels are in the asymptotic range this is the true error `Π_h − Π`;
+//! before it (the bisected level no better than the coarse one) it is an
+//! underestimate. The indicator of span `s` is the energy the bisection took out
+//! of it, `η_s = |∫_s (w_h − w_{h/2}) dv|`, both shapes on the fine quadrature
+//! (the signed terms sum to the energy lost). If the estimate is at most `TOL`
+//! the level is the result; else the spans holding half the indicator (Dörfler
 //! marking, the largest first) are bisected, neighbours are bisected until
 //! adjacent spans differ by at most a factor 2, and the next level starts from
 //! the carried-over minimum.
