@@ -3,9 +3,11 @@
 //!
 //! Each level relaxes the shape on its knots, then on the knots with every span
 //! bisected, started from the same spline carried over exactly by knot
-//! insertion. The two spaces are nested, so the finer minimum is at most as
-//! high, and the level's error estimate is the energy it lost, `Π_h − Π_{h/2}`,
-//! times the Richardson factor `2^r/(2^r − 1)` (`r = 2(p − 1)`, the energy's
+//! insertion. The two spaces are nested, so with exact integrals the finer
+//! minimum is at most as high, and the level's error estimate is the change of
+//! the minimum energy, `|Π_h − Π_{h/2}|` (a magnitude: Gauss quadrature can make
+//! the finer minimum higher where its error exceeds the discretization's), times
+//! the Richardson factor `2^r/(2^r − 1)` (`r = 2(p − 1)`, the energy's
 //! order: 16/15 for cubics), relative to the larger of the two energies. Where
 //! the levels are in the asymptotic range this is the true error `Π_h − Π`;
 //! before it (the bisected level no better than the coarse one) it is an
@@ -38,7 +40,7 @@ pub struct Level {
     pub energy: f64,
     /// Minimum energy with every span bisected.
     pub fine_energy: f64,
-    /// Estimated relative energy error `2^r/(2^r − 1) · (Π_h − Π_{h/2}) / max(|Π_h|, |Π_{h/2}|)`.
+    /// Estimated relative energy error `2^r/(2^r − 1) · |Π_h − Π_{h/2}| / max(|Π_h|, |Π_{h/2}|)`.
     pub estimate: f64,
     /// Newton iterations on this level and on its bisection.
     pub iterations: (u64, u64),
@@ -157,11 +159,11 @@ fn level(scene: &Scene, model: &Model, x: Vec<f64>) -> Result<(Relaxation, Estim
 pub struct Estimate {
     /// The minimum energy with every span bisected, from the same spline.
     pub fine_energy: f64,
-    /// `2^r/(2^r − 1) · (Π_h − Π_{h/2}) / max(|Π_h|, |Π_{h/2}|)`, `r = 2(p − 1)`.
+    /// `2^r/(2^r − 1) · |Π_h − Π_{h/2}| / max(|Π_h|, |Π_{h/2}|)`, `r = 2(p − 1)`.
     pub relative: f64,
     /// Newton iterations of the bisected relaxation.
     pub iterations: u64,
-    /// Whether `Π_h − Π_{h/2}` is at most 10 × the energies' rounding noise
+    /// Whether `|Π_h − Π_{h/2}|` is at most 10 × the energies' rounding noise
     /// ([`crate::landscape::energy_noise`]): the estimate then only says that the
     /// error is below that noise.
     pub at_floor: bool,
@@ -187,18 +189,21 @@ fn estimate_with_indicators(
     let eta = indicators(model, &fine_model, &fine.x, &start)?;
     let r = 2.0 * (scene.discretization.p as f64 - 1.0);
     let richardson = 2f64.powf(r) / (2f64.powf(r) - 1.0);
-    let lost = rel.energy - fine.energy;
+    // With exact integrals the bisected minimum is not higher; Gauss quadrature
+    // can make it higher where its error exceeds the discretization's (a base
+    // narrowed to 0.05 R0 on 16 coefficients: 8e-3 higher), so the estimate
+    // takes the change's magnitude.
+    let change = (rel.energy - fine.energy).abs();
     let noise = crate::landscape::energy_noise(model.landscape(), &rel.x)
         + crate::landscape::energy_noise(fine_model.landscape(), &fine.x);
     let e = Estimate {
         fine_energy: fine.energy,
         // relative to the larger energy: finite (at most the Richardson factor)
-        // where the bisected energy vanishes
-        relative: richardson * lost.max(0.0)
+        // where one of them vanishes
+        relative: richardson * change
             / fine.energy.abs().max(rel.energy.abs()).max(f64::MIN_POSITIVE),
         iterations: fine.iterations,
-        // in exact arithmetic the bisected minimum is not higher: a rise is rounding
-        at_floor: lost <= 10.0 * noise,
+        at_floor: change <= 10.0 * noise,
     };
     Ok((e, eta))
 }
