@@ -8,7 +8,7 @@
 //! the minimum energy, `|Π_h − Π_{h/2}|` (a magnitude: Gauss quadrature can make
 //! the finer minimum higher where its error exceeds the discretization's), times
 //! the Richardson factor `2^r/(2^r − 1)` (`r = 2(p − 1)`, the energy's
-//! order: 16/15 for cubics), relative to the larger of the two energies. Where
+//! order: 16/15 for cubics), relative to the bisected energy. Where
 //! the levels are in the asymptotic range this is the true error `Π_h − Π`;
 //! before it (the bisected level no better than the coarse one) it is an
 //! underestimate. The indicator of span `s` is the energy the bisection took out
@@ -40,7 +40,7 @@ pub struct Level {
     pub energy: f64,
     /// Minimum energy with every span bisected.
     pub fine_energy: f64,
-    /// Estimated relative energy error `2^r/(2^r − 1) · |Π_h − Π_{h/2}| / max(|Π_h|, |Π_{h/2}|)`.
+    /// Estimated relative energy error `2^r/(2^r − 1) · |Π_h − Π_{h/2}| / |Π_{h/2}|` (the denominator raised to the rounding noise where smaller).
     pub estimate: f64,
     /// Newton iterations on this level and on its bisection.
     pub iterations: (u64, u64),
@@ -159,7 +159,7 @@ fn level(scene: &Scene, model: &Model, x: Vec<f64>) -> Result<(Relaxation, Estim
 pub struct Estimate {
     /// The minimum energy with every span bisected, from the same spline.
     pub fine_energy: f64,
-    /// `2^r/(2^r − 1) · |Π_h − Π_{h/2}| / max(|Π_h|, |Π_{h/2}|)`, `r = 2(p − 1)`.
+    /// `2^r/(2^r − 1) · |Π_h − Π_{h/2}| / |Π_{h/2}|` (the denominator raised to the rounding noise where smaller), `r = 2(p − 1)`.
     pub relative: f64,
     /// Newton iterations of the bisected relaxation.
     pub iterations: u64,
@@ -198,14 +198,22 @@ fn estimate_with_indicators(
         + crate::landscape::energy_noise(fine_model.landscape(), &fine.x);
     let e = Estimate {
         fine_energy: fine.energy,
-        // relative to the larger energy: finite (at most the Richardson factor)
-        // where one of them vanishes
-        relative: richardson * change
-            / fine.energy.abs().max(rel.energy.abs()).max(f64::MIN_POSITIVE),
+        relative: relative(richardson * change, fine.energy, noise),
         iterations: fine.iterations,
         at_floor: change <= 10.0 * noise,
     };
     Ok((e, eta))
+}
+
+/// `change / |reference|`, with `|reference|` raised to the rounding `noise`
+/// where it is smaller (a vanishing energy or barrier), so that the result is
+/// finite; 0 where nothing changed.
+fn relative(change: f64, reference: f64, noise: f64) -> f64 {
+    if change == 0.0 {
+        0.0
+    } else {
+        change / reference.abs().max(noise).max(f64::MIN_POSITIVE)
+    }
 }
 
 /// A band's two endpoints on one knot vector: each guess relaxed with adaptive
@@ -282,7 +290,7 @@ pub fn common_knots(
 pub struct BarrierEstimate {
     /// The forward barrier (saddle minus start) on the bisected knots.
     pub fine_barrier: f64,
-    /// `2^r/(2^r − 1) · |B_h − B_{h/2}| / max(|B_h|, |B_{h/2}|)`, `r = 2(p − 1)`.
+    /// `2^r/(2^r − 1) · |B_h − B_{h/2}| / |B_{h/2}|` (the denominator raised to the rounding noise where smaller), `r = 2(p − 1)`.
     pub relative: f64,
     /// How the saddle refinement on the bisected knots stopped.
     pub refinement: String,
@@ -331,14 +339,19 @@ pub fn barrier_estimate(
     }
     let start = relax(&fine_scene, &fine_model, a.clone())?;
     let fine_barrier = refined.energy - start.energy;
+    let noise = crate::landscape::energy_noise(fine_model.landscape(), &refined.x)
+        + crate::landscape::energy_noise(fine_model.landscape(), &start.x);
     let at_saddle = indicators(model, &fine_model, &refined.x, &s)?;
     let at_start = indicators(model, &fine_model, &start.x, &a)?;
     let r = 2.0 * (scene.discretization.p as f64 - 1.0);
     let richardson = 2f64.powf(r) / (2f64.powf(r) - 1.0);
     Ok(BarrierEstimate {
         fine_barrier,
-        relative: richardson * (barrier - fine_barrier).abs()
-            / fine_barrier.abs().max(barrier.abs()).max(f64::MIN_POSITIVE),
+        relative: relative(
+            richardson * (barrier - fine_barrier).abs(),
+            fine_barrier,
+            noise,
+        ),
         refinement: refined.stop.to_string(),
         indicators: at_saddle
             .iter()
