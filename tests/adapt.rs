@@ -497,6 +497,38 @@ fn neb_adapt_refines_the_knots_for_the_barrier() {
     assert!(estimate <= 1e-4);
     assert!((barrier - fine).abs() < 2e-4 * fine, "{barrier}");
     assert!((coarse - fine).abs() > 5e-4 * fine, "{coarse}");
+    // the path file, with its explicit knots, restarts a band of its own stored
+    // scene (`neb --initial`) at the same saddle, and `inspect` reads it
+    let stored = dir.join("stored.toml");
+    std::fs::write(&stored, text.as_str()).unwrap();
+    let again = dir.join("again.h5");
+    let rerun = bin()
+        .arg("neb")
+        .arg(&stored)
+        .arg("--initial")
+        .arg(&out)
+        .arg("-o")
+        .arg(&again)
+        .output()
+        .unwrap();
+    assert_eq!(
+        rerun.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&rerun.stderr)
+    );
+    let g = hdf5::File::open(&again).unwrap();
+    let barrier2: f64 = g.attr("forward_barrier").unwrap().read_scalar().unwrap();
+    assert!(
+        (barrier2 - barrier).abs() < 1e-9 * barrier,
+        "{barrier2} against {barrier}"
+    );
+    let inspect = bin().arg("inspect").arg(&out).output().unwrap();
+    assert!(
+        inspect.status.success(),
+        "{}",
+        String::from_utf8_lossy(&inspect.stderr)
+    );
     // --adapt does not combine with saved endpoints
     let refused = bin()
         .args([
