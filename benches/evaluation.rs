@@ -126,6 +126,28 @@ fn relax(c: &mut Criterion) {
     g.finish();
 }
 
+/// The discretization error estimate of `relax` alone (the minimum carried over
+/// to the bisected knots and relaxed there, with its certificate), at the
+/// relaxed right-handed twist of the default scene, n = 256 and 1024.
+fn estimate(c: &mut Criterion) {
+    let mut g = c.benchmark_group("error estimate");
+    g.sample_size(10);
+    for n in [256, 1024] {
+        let (scene, model, norms, x0) = default_at(n);
+        let rel =
+            pellicle::minimize::relax(model.landscape(), &norms, x0, &scene.solver, None::<Quiet>)
+                .unwrap();
+        g.bench_function(format!("n = {n}"), |b| {
+            b.iter(|| {
+                pellicle::adapt::estimate(&scene, &model, std::hint::black_box(&rel))
+                    .unwrap()
+                    .relative
+            })
+        });
+    }
+    g.finish();
+}
+
 /// The whole `neb` job of a scene: both endpoints from the guesses it names, the
 /// band and the saddle refinement.
 fn whole_neb(c: &mut Criterion) {
@@ -157,6 +179,7 @@ criterion_group!(
     image_matrix,
     certificate,
     relax,
+    estimate,
     whole_neb
 );
 criterion_main!(benches);

@@ -737,10 +737,12 @@ impl Scene {
         self.spontaneous.clone().map(|p| p.at(v))
     }
 
-    /// This scene with the explicit interior knots `interior` (degree, rule and
-    /// everything else unchanged): its source is rewritten with
-    /// `discretization.knots` in place of `n` and `grading` (comments are not
-    /// kept), so that a file storing it can be read back with the same knots.
+    /// This scene with the explicit interior knots `interior` (strictly
+    /// increasing inside `(0, L0)`; degree, rule and everything else unchanged,
+    /// also where the scene was changed after it was read). Its source is
+    /// rewritten with `discretization.knots` in place of `n` and `grading`
+    /// (comments are not kept), so that a file storing it can be read back with
+    /// the same knots.
     pub fn with_knots(&self, interior: &[f64]) -> Result<Scene> {
         let fail = |e: String| {
             Error::Numerics(format!(
@@ -748,6 +750,13 @@ impl Scene {
                 self.name
             ))
         };
+        if !(interior.windows(2).all(|w| w[0] < w[1])
+            && interior.iter().all(|&x| x > 0.0 && x < self.l0))
+        {
+            return Err(fail(
+                "the knots are not strictly increasing inside (0, L0)".into(),
+            ));
+        }
         let mut table: toml::Table =
             toml::from_str(&self.source).map_err(|e| fail(e.to_string()))?;
         let d = table
@@ -761,8 +770,12 @@ impl Scene {
             toml::Value::Array(interior.iter().map(|&x| toml::Value::Float(x)).collect()),
         );
         table.insert("name".into(), toml::Value::String(self.name.clone()));
-        let text = toml::to_string(&table).map_err(|e| fail(e.to_string()))?;
-        Scene::from_toml(&text, &self.name, &self.name)
+        let mut scene = self.clone();
+        scene.source = toml::to_string(&table).map_err(|e| fail(e.to_string()))?;
+        scene.discretization.n = interior.len() + scene.discretization.p + 1;
+        scene.discretization.grading = 1.0;
+        scene.discretization.interior = Some(interior.to_vec());
+        Ok(scene)
     }
 
     /// Names of the scene properties in which `other` differs from `self` as a

@@ -108,6 +108,11 @@ fn a_scene_rewritten_with_knots_differs_only_in_its_discretization() {
     let back = Scene::from_toml(&t.source, "other", "stored").unwrap();
     assert!(back.differences(&t).is_empty());
     assert_eq!(back.name, t.name);
+    // a change made after reading is kept, not reverted to the source's value
+    let mut q5 = default_scene(16);
+    q5.discretization.q = 5;
+    assert_eq!(q5.with_knots(&knots).unwrap().discretization.q, 5);
+    assert!(s.with_knots(&[2.0, 1.0]).is_err());
 }
 
 /// Default scene from `twist:2`: the refinement stops with an estimate below the
