@@ -187,8 +187,6 @@ fn estimate_with_indicators(
     let (fine_scene, fine_model, start) = bisected(scene, model, &rel.x, &all)?;
     let fine = relax(&fine_scene, &fine_model, start.clone())?;
     let eta = indicators(model, &fine_model, &fine.x, &start)?;
-    let r = 2.0 * (scene.discretization.p as f64 - 1.0);
-    let richardson = 2f64.powf(r) / (2f64.powf(r) - 1.0);
     // With exact integrals the bisected minimum is not higher; Gauss quadrature
     // can make it higher where its error exceeds the discretization's (a base
     // narrowed to 0.05 R0 on 16 coefficients: 8e-3 higher), so the estimate
@@ -198,11 +196,18 @@ fn estimate_with_indicators(
         + crate::landscape::energy_noise(fine_model.landscape(), &fine.x);
     let e = Estimate {
         fine_energy: fine.energy,
-        relative: relative(richardson * change, fine.energy, noise),
+        relative: relative(richardson(scene) * change, fine.energy, noise),
         iterations: fine.iterations,
         at_floor: change <= 10.0 * noise,
     };
     Ok((e, eta))
+}
+
+/// The Richardson factor `2^r/(2^r − 1)` of the energy's order `r = 2(p − 1)`:
+/// the true error over the change under one bisection, in the asymptotic range.
+fn richardson(scene: &Scene) -> f64 {
+    let r = 2.0 * (scene.discretization.p as f64 - 1.0);
+    2f64.powf(r) / (2f64.powf(r) - 1.0)
 }
 
 /// `change / |reference|`, with `|reference|` raised to the rounding `noise`
@@ -312,10 +317,13 @@ pub fn barrier_estimate(
     let all: Vec<usize> = (0..model.basis().knots.spans()).collect();
     let (fine_scene, fine_model, s) = bisected(scene, model, saddle, &all)?;
     let shifted: Vec<f64> = saddle.iter().zip(mode).map(|(a, b)| a + b).collect();
-    let (_, _, s_plus) = bisected(scene, model, &shifted, &all)?;
     // a direction, not a shape: the carried-over difference (fixed values cancel)
-    let direction: Vec<f64> = s_plus.iter().zip(&s).map(|(a, b)| a - b).collect();
-    let (_, _, a) = bisected(scene, model, start, &all)?;
+    let direction: Vec<f64> = carry(model, &fine_model, &all, &shifted)
+        .iter()
+        .zip(&s)
+        .map(|(a, b)| a - b)
+        .collect();
+    let a = carry(model, &fine_model, &all, start);
     let metric = crate::transition::metric(&fine_scene, &fine_model)?;
     let refined = crate::neb::refine::refine(
         fine_model.landscape(),
@@ -343,12 +351,10 @@ pub fn barrier_estimate(
         + crate::landscape::energy_noise(fine_model.landscape(), &start.x);
     let at_saddle = indicators(model, &fine_model, &refined.x, &s)?;
     let at_start = indicators(model, &fine_model, &start.x, &a)?;
-    let r = 2.0 * (scene.discretization.p as f64 - 1.0);
-    let richardson = 2f64.powf(r) / (2f64.powf(r) - 1.0);
     Ok(BarrierEstimate {
         fine_barrier,
         relative: relative(
-            richardson * (barrier - fine_barrier).abs(),
+            richardson(scene) * (barrier - fine_barrier).abs(),
             fine_barrier,
             noise,
         ),
@@ -456,16 +462,13 @@ pub fn adapt_band(
             );
             return Ok(finish(chain, Some(e), levels, false, reason));
         }
-        let band: Vec<Vec<f64>> = t.band.images.clone();
-        let (fine_knots, _) = knots.bisect(&marked, &model.dofs().fields_of(&band[0]));
-        let next_scene = scene.with_knots(fine_knots.interior())?;
-        let next_model = Model::new(&next_scene);
-        let carry = |x: &[f64]| {
-            next_model
-                .dofs()
-                .free_of(&knots.bisect(&marked, &model.dofs().fields_of(x)).1)
-        };
-        let carried: Vec<Vec<f64>> = band.iter().map(|x| carry(x)).collect();
+        let (next_scene, next_model, _) = bisected(&scene, &model, &t.band.images[0], &marked)?;
+        let carried: Vec<Vec<f64>> = t
+            .band
+            .images
+            .iter()
+            .map(|x| carry(&model, &next_model, &marked, x))
+            .collect();
         let end = |x: &Vec<f64>, origin: &str| {
             crate::transition::endpoint_at(
                 &next_scene,
@@ -504,14 +507,21 @@ fn bisected(
     x: &[f64],
     spans: &[usize],
 ) -> Result<(Scene, Model, Vec<f64>)> {
-    let (knots, coeffs) = model
+    let (knots, _) = model.basis().knots.bisect(spans, &[]);
+    let s = scene.with_knots(knots.interior())?;
+    let m = Model::new(&s);
+    let start = carry(model, &m, spans, x);
+    Ok((s, m, start))
+}
+
+/// The free coefficients `x` of `model` carried over exactly (knot insertion)
+/// to `fine`, whose knots are `model`'s with the spans `spans` bisected.
+fn carry(model: &Model, fine: &Model, spans: &[usize], x: &[f64]) -> Vec<f64> {
+    let (_, coeffs) = model
         .basis()
         .knots
         .bisect(spans, &model.dofs().fields_of(x));
-    let s = scene.with_knots(knots.interior())?;
-    let m = Model::new(&s);
-    let start = m.dofs().free_of(&coeffs);
-    Ok((s, m, start))
+    fine.dofs().free_of(&coeffs)
 }
 
 /// `η_s = |∫_s (w(x_h) − w(x_{h/2})) dv|` per span `s` of `coarse`: the energy

@@ -220,12 +220,7 @@ fn neb_adapted(
     max_n: usize,
     out: &PathBuf,
 ) -> Result<ExitCode> {
-    let mut show = |l: &pellicle::adapt::Level| {
-        eprintln!(
-            "adapt: endpoint level n = {}, energy {:.10}, estimated relative error {:.2e} ({:.1} s)",
-            l.n, l.energy, l.estimate, l.seconds
-        )
-    };
+    let mut show = |l: &pellicle::adapt::Level| show_level("endpoint level ", l);
     let mut bar = BandProgress::new(&format!("band {}", scene.name), scene.neb.settings.max_iter);
     let a = pellicle::adapt::adapt_band(scene, from, to, tol, max_n, &mut bar, &mut show);
     bar.finish();
@@ -250,6 +245,14 @@ fn neb_adapted(
         }
     }
     Ok(code)
+}
+
+/// Prints one finished refinement level on stderr (`what` names its kind).
+fn show_level(what: &str, l: &pellicle::adapt::Level) {
+    eprintln!(
+        "adapt: {what}n = {}, energy {:.10}, estimated relative error {:.2e} ({:.1} s)",
+        l.n, l.energy, l.estimate, l.seconds
+    )
 }
 
 /// Writes the path file of `chain`, prints its report and the barrier estimate,
@@ -417,12 +420,7 @@ fn relax(
             (scene, model, rel, None)
         }
         Some((tol, max_n)) => {
-            let mut show = |l: &pellicle::adapt::Level| {
-                eprintln!(
-                    "adapt: n = {}, energy {:.10}, estimated relative error {:.2e} ({:.1} s)",
-                    l.n, l.energy, l.estimate, l.seconds
-                )
-            };
+            let mut show = |l: &pellicle::adapt::Level| show_level("", l);
             let a = pellicle::adapt::adapt(&scene, x0, tol, max_n, &mut show)?;
             (
                 a.scene.clone(),
