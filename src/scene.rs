@@ -114,6 +114,10 @@ pub struct NebScene {
     pub metric: MetricKind,
     /// Metric size of the smooth perturbation added to the initial linear band.
     pub perturbation: f64,
+    /// Whether the initial linear band grows from one movable image to `images`
+    /// (stages relaxed without climbing, see `neb::grow`) instead of starting with
+    /// all of them (default true).
+    pub grow: bool,
     pub preconditioner: BandPreconditioner,
 }
 
@@ -314,6 +318,7 @@ struct NebFile {
     max_step: Option<f64>,
     metric: Option<MetricKind>,
     perturbation: Option<f64>,
+    grow: Option<bool>,
     preconditioner: Option<PreconditionerKind>,
     shift: Option<f64>,
     refresh: Option<usize>,
@@ -703,6 +708,7 @@ impl Scene {
                 "neb.perturbation",
                 nf.and_then(|n| n.perturbation).unwrap_or(0.0),
             )?,
+            grow: nf.and_then(|n| n.grow).unwrap_or(true),
             preconditioner: match optimizer {
                 OptimizerKind::Newton => BandPreconditioner::None,
                 _ => band_preconditioner(&c, nf, settings.spring)?,

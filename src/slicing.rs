@@ -153,7 +153,7 @@ fn modes_below(
     let mut open: Vec<(f64, f64, usize, usize)> = vec![(lo, hi, 0, count_hi)];
     let mut brackets = vec![];
     while let Some((a, b, ca, cb)) = open.pop() {
-        if cb == ca || ca >= k {
+        if cb <= ca || ca >= k {
             continue;
         }
         let scale = resolution + a.abs().max(b.abs());
@@ -167,7 +167,9 @@ fn modes_below(
             brackets.push((a, b, cb - ca));
             continue;
         }
-        let cm = count(mid)?;
+        // Rounding can make the inertia counts of a nearly singular `H − θM`
+        // non-monotone in θ; the count at the midpoint is kept between the ends'.
+        let cm = count(mid)?.clamp(ca, cb);
         open.push((mid, b, cm, cb));
         open.push((a, mid, ca, cm));
     }

@@ -250,6 +250,9 @@ pub fn run(
         )));
     }
     let settings = scene.neb.settings;
+    // a stored band as it is; else the straight band, grown from one movable
+    // image unless the scene says `neb.grow = false`
+    let grown = initial.is_none() && scene.neb.grow;
     let start = match initial {
         Some(mut band) => {
             let m = band.len();
@@ -258,7 +261,8 @@ pub fn run(
             band
         }
         None => {
-            let mut band = neb::interpolate(&from.relaxation.x, &to.relaxation.x, scene.neb.images);
+            let movable = if grown { 1 } else { scene.neb.images };
+            let mut band = neb::interpolate(&from.relaxation.x, &to.relaxation.x, movable);
             perturb(
                 &mut band,
                 scene,
@@ -278,14 +282,26 @@ pub fn run(
         }
         BandPreconditioner::Local { shift, refresh } => Preconditioning::Local { shift, refresh },
     };
-    let mut band = neb::run(
-        model.landscape(),
-        metric.as_ref(),
-        preconditioning,
-        start,
-        &settings,
-        observer,
-    )?;
+    let mut band = if grown {
+        neb::grow::run(
+            model.landscape(),
+            metric.as_ref(),
+            preconditioning,
+            start,
+            scene.neb.images,
+            &settings,
+            observer,
+        )?
+    } else {
+        neb::run(
+            model.landscape(),
+            metric.as_ref(),
+            preconditioning,
+            start,
+            &settings,
+            observer,
+        )?
+    };
     let refinement = refine_climber(model, metric.as_ref(), &mut band, settings.max_step);
     let mut profile = profile(
         metric.as_ref(),

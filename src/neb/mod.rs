@@ -4,6 +4,7 @@
 //! gradients evaluated in parallel. It knows nothing of pellicles.
 
 pub mod forces;
+pub mod grow;
 pub mod local;
 pub mod newton;
 pub mod optimizer;

@@ -1,14 +1,23 @@
 //! The Newton band: every movable image takes a Newton-like step of its own local
-//! model across the path each iteration, with a trust radius of its own, and the
-//! band is then redistributed along itself to equal spacing.
+//! model each iteration, with a trust radius of its own: across the path toward
+//! its valley floor, and along it toward even spacing.
 //!
-//! - **Across the path** each image's step minimizes `½ dᵀP d + ∇E·d` among the
-//!   steps with no component along its unit tangent `τ` (`τᵀM d = 0`), with
-//!   `P = |H| + (μ + t)M`: the image's exact Hessian with its eigenvalues' magnitudes
-//!   (in the metric `M`), the shift `μ` (`neb.shift`) and the stiffness
-//!   `t = |∇E·τ|/d` that the tangent's turning adds (`d` the nearer neighbour's
-//!   distance). Where `H` is positive definite across the path this is Newton's
-//!   step on the perpendicular force.
+//! - **Each image's step** minimizes `½ dᵀP d + ∇E·d` among the steps whose
+//!   component along its unit tangent `τ` is its move to even spacing `s`
+//!   (`τᵀM d = s`, [`spacing_moves`]), with `P = |H| + (μ + t)M`: the image's exact
+//!   Hessian with its eigenvalues' magnitudes (in the metric `M`), the shift `μ`
+//!   (`neb.shift`) and the stiffness `t = |∇E·τ|/d` that the tangent's turning adds
+//!   (`d` the nearer neighbour's distance). Where `H` is positive definite across
+//!   the path this is Newton's step on the perpendicular force, and the move
+//!   along the path is the one that its model finds cheapest, which follows a
+//!   curved valley where a move along the straight tangent would climb its walls.
+//! - **Spacing**: the springs of the NEB are replaced by the string method's
+//!   reparametrization (E, Ren & Vanden-Eijnden, J. Chem. Phys. 126, 164103,
+//!   2007), taken as the moves `s` above: the arclength (metric, along the band's
+//!   polyline) between fixed images (the endpoints and the climbing image) is
+//!   shared equally, with no spring constant to tune. A band counts as converged
+//!   only when no image is more than [`UNEVEN`] of the mean neighbour distance
+//!   from its even place.
 //! - **The climbing image** (the highest) moves along its lowest Hessian mode
 //!   where that mode is negative, else along `τ`: Newton up to the maximum along
 //!   it where the curvature is negative, else `slope/(curvature + μ)` uphill; the
@@ -18,22 +27,19 @@
 //! - **Trust radii**: each step is at most its image's radius (metric norm, at most
 //!   the distance to the nearer neighbour). A step whose energy change the exact
 //!   quadratic model mispredicts by more than the model's own size, or (climbing
-//!   image) that more than doubles the gradient's dual norm, is refused and the
-//!   radius quartered; a good prediction at the radius doubles it.
-//! - **Spacing**: the springs of the NEB are replaced by the string method's
-//!   reparametrization ([`reparametrize`]): after the steps, the movable images are
-//!   moved along the band's polyline to equal neighbour distances between the
-//!   fixed images (the endpoints and the climbing image), so the band is evenly
-//!   spaced on each side of the climbing image at every iteration, with no spring
-//!   constant to tune.
+//!   image) that more than doubles its Newton decrement `√(gᵀP⁻¹g)`, is refused and
+//!   the radius quartered; a good prediction at the radius doubles it. (The
+//!   decrement, not `‖g‖_{M⁻¹}`: in a stiff valley a short step along the saddle's
+//!   mode leaves the curved floor and raises the gradient's stiff part
+//!   quadratically, by far more than the energy; the next step takes it away.)
 //! - **Images beside the saddle**: a climbing image next to an endpoint leaves one
 //!   side of the saddle without an image; the band then moves images there
 //!   ([`images_beside`], at most [`MAX_MOVES`] times).
 //!
 //! Each iteration costs one energy (a gradient at the climbing image) per image
-//! for the trust test, and one energy, gradient and Hessian per image with the
-//! banded `P` ([`SaddleFree`]: spectrum slicing of the negative modes, `O(dim kd²)`
-//! per factorization), images in parallel.
+//! for the trust test, and one energy, gradient and Hessian per moved image with
+//! the banded `P` ([`SaddleFree`]: spectrum slicing of the negative modes,
+//! `O(dim kd²)` per factorization), images in parallel.
 
 use super::forces::{axpy, tangent_at};
 use super::saddle_free::SaddleFree;
@@ -58,6 +64,11 @@ pub const STAGNATION: usize = 10;
 /// below which the band counts as settled.
 pub const SETTLED: f64 = 1e-3;
 
+/// The largest move to even spacing, over the mean neighbour distance, that a
+/// converged band may leave (its largest/smallest neighbour distance is then at
+/// most about 1.1).
+pub const UNEVEN: f64 = 0.02;
+
 /// Energy, gradient and Hessian of one image.
 type Point = (f64, Vec<f64>, SymBanded);
 
@@ -67,29 +78,29 @@ fn evaluate<L: Landscape + ?Sized>(landscape: &L, xs: &[Vec<f64>]) -> Vec<Option
     xs.par_iter().map(|x| landscape.hessian(x)).collect()
 }
 
-/// The band `band` with its movable images moved along its polyline so that the
-/// neighbour distances (in `metric`) are equal between fixed images: the endpoints
-/// and the climbing image, if any (the string method's reparametrization, E, Ren &
-/// Vanden-Eijnden, J. Chem. Phys. 126, 164103, 2007).
-pub fn reparametrize(
-    metric: &dyn Metric,
-    band: &[Vec<f64>],
-    climber: Option<usize>,
-) -> Vec<Vec<f64>> {
+/// The signed distance each image of `band` has to move along the band (metric
+/// arclength of its polyline; positive toward the last image) to reach equal
+/// neighbour distances between the fixed images: the endpoints and the climbing
+/// image, if any (the string method's reparametrization, E, Ren & Vanden-Eijnden,
+/// J. Chem. Phys. 126, 164103, 2007). Zero at the fixed images.
+pub fn spacing_moves(metric: &dyn Metric, band: &[Vec<f64>], climber: Option<usize>) -> Vec<f64> {
     let m = band.len();
+    let mut s = vec![0.0];
+    for d in distances(metric, band) {
+        s.push(s[s.len() - 1] + d);
+    }
     let mut fixed = vec![0, m - 1];
     fixed.extend(climber);
     fixed.sort_unstable();
-    let mut out = vec![band[0].clone()];
+    let mut moves = vec![0.0; m];
     for w in fixed.windows(2) {
         let (lo, hi) = (w[0], w[1]);
-        out.extend(
-            resample(metric, &band[lo..=hi], hi - lo + 1)
-                .into_iter()
-                .skip(1),
-        );
+        for k in lo + 1..hi {
+            let target = s[lo] + (s[hi] - s[lo]) * (k - lo) as f64 / (hi - lo) as f64;
+            moves[k] = target - s[k];
+        }
     }
-    out
+    moves
 }
 
 /// How many times a band moves images beside a climbing image that sits next to
@@ -158,6 +169,10 @@ struct Forces {
     perpendicular: Vec<f64>,
     max_perp: f64,
     climb_force: f64,
+    /// Each image's move along the band to even spacing ([`spacing_moves`]).
+    along: Vec<f64>,
+    /// The largest of these moves over the mean neighbour distance.
+    uneven: f64,
 }
 
 /// The [`Forces`] of the band `images` with `energies` and the movable images'
@@ -188,7 +203,12 @@ fn forces(
             max_perp = max_perp.max(perpendicular[i]);
         }
     }
+    let along = spacing_moves(metric, images, climber);
+    let mean = dist.iter().sum::<f64>() / dist.len() as f64;
+    let uneven = along.iter().fold(0.0f64, |a, s| a.max(s.abs())) / mean.max(f64::MIN_POSITIVE);
     Forces {
+        along,
+        uneven,
         taus,
         dist,
         tangential,
@@ -229,7 +249,7 @@ fn step<L: Landscape + ?Sized>(
     climber: Option<usize>,
 ) -> Result<Vec<Vec<f64>>> {
     let m = images.len();
-    let (taus, dist, climb_force) = (&forces.taus, &forces.dist, forces.climb_force);
+    let (taus, dist, along) = (&forces.taus, &forces.dist, &forces.along);
     // The local models, in parallel.
     let spectra: Vec<SaddleFree> = (1..m - 1)
         .into_par_iter()
@@ -274,7 +294,7 @@ fn step<L: Landscape + ?Sized>(
                 let d = spectra[i - 1].constrained_step(
                     &points[i - 1].1,
                     &metric.lower(&taus[i - 1]),
-                    0.0,
+                    along[i],
                 );
                 axpy(&images[i], 1.0, &cap(d, radius[i - 1]))
             }
@@ -288,18 +308,49 @@ fn step<L: Landscape + ?Sized>(
         .enumerate()
         .map(|(k, x)| {
             if climber == Some(k + 1) {
+                let spectrum = &spectra[k];
                 landscape
                     .gradient(x)
-                    .map(|(e, g)| (e, Some(metric.norm(&metric.raise(&g)))))
+                    .map(|(e, g)| (e, Some(dot(&g, &spectrum.solve(&g)).max(0.0).sqrt())))
             } else {
                 landscape.energy(x).map(|e| (e, None))
             }
         })
         .collect();
+    // A step (not the climbing image's) whose energy its model mispredicts gets
+    // one second-order correction before it is refused: the Newton step of the
+    // same model `P` from the trial point, across the path. In a curved stiff
+    // valley a straight step leaves the floor by a distance quadratic in its
+    // length, at an energy the quadratic model does not see; the correction
+    // takes it back (as in SQP against the Maratos effect).
+    let corrected: Vec<Option<(Vec<f64>, f64)>> = (0..m - 2)
+        .into_par_iter()
+        .map(|k| {
+            let (e0, g0, h0) = &points[k];
+            let d = axpy(&moved[k + 1], -1.0, &images[k + 1]);
+            let bad = tested[k].is_none_or(|(e, _)| model_error(*e0, g0, h0, &d, e) > 1.0);
+            if climber == Some(k + 1) || !bad {
+                return None;
+            }
+            let (_, g) = landscape.gradient(&moved[k + 1])?;
+            let c = spectra[k].constrained_step(&g, &metric.lower(&taus[k]), 0.0);
+            let x = axpy(&moved[k + 1], 1.0, &cap(c, radius[k]));
+            landscape.energy(&x).map(|e| (x, e))
+        })
+        .collect();
+    // the climbing image's Newton decrement `√(gᵀP⁻¹g)` before its step
+    let decrement = climber.map(|c| {
+        let g = &points[c - 1].1;
+        dot(g, &spectra[c - 1].solve(g)).max(0.0).sqrt()
+    });
     let mut accepted = images.to_vec();
-    for (k, trial) in tested.into_iter().enumerate() {
+    for (k, (trial, correction)) in tested.into_iter().zip(corrected).enumerate() {
         let ((e0, g0, h0), d) = (&points[k], axpy(&moved[k + 1], -1.0, &images[k + 1]));
         let length = metric.norm(&d);
+        let (target, trial) = match correction {
+            Some((x, e)) => (x, Some((e, None))),
+            None => (moved[k + 1].clone(), trial),
+        };
         let good = trial.is_some_and(|(e, gnorm)| {
             let q = model_error(*e0, g0, h0, &d, e);
             if q < 0.25 && length >= 0.8 * radius[k] {
@@ -308,50 +359,32 @@ fn step<L: Landscape + ?Sized>(
             } else if q > 0.5 {
                 radius[k] = 0.5 * length;
             }
-            // The climbing image seeks a saddle: its gradient's dual norm may
-            // not more than double.
-            q <= 1.0 && gnorm.is_none_or(|g| g < 2.0 * climb_force)
+            // The climbing image seeks a saddle: its Newton decrement (the
+            // gradient in the norm of its local model, which discounts the
+            // stiff directions) may not more than double.
+            q <= 1.0 && gnorm.is_none_or(|g| decrement.is_some_and(|d0| g < 2.0 * d0))
         });
         if good {
-            accepted[k + 1] = moved[k + 1].clone();
+            accepted[k + 1] = target;
         } else {
             radius[k] = (0.25 * length).max(f64::MIN_POSITIVE);
         }
     }
-    // … then the band is reparametrized to equal spacing and evaluated there
-    // (an image whose reparametrized position leaves the domain, or whose
-    // energy there the model of its old position mispredicts as above, stays
-    // as accepted).
-    let even = reparametrize(metric, &accepted, climber);
-    let evaluated = evaluate(landscape, &even[1..m - 1]);
-    let fallback: Vec<usize> = (0..m - 2)
-        .filter(|&k| {
-            evaluated[k].as_ref().is_none_or(|p| {
-                let (e0, g0, h0) = &points[k];
-                model_error(*e0, g0, h0, &axpy(&even[k + 1], -1.0, &images[k + 1]), p.0) > 1.0
-            })
-        })
-        .collect();
-    let mut next = even;
-    let mut next_points = evaluated;
-    if !fallback.is_empty() {
-        let again = evaluate(
-            landscape,
-            &fallback
-                .iter()
-                .map(|&k| accepted[k + 1].clone())
-                .collect::<Vec<_>>(),
-        );
-        for (&k, p) in fallback.iter().zip(again) {
-            next[k + 1] = accepted[k + 1].clone();
-            next_points[k] = p;
-        }
-    }
-    for (k, p) in next_points.into_iter().enumerate() {
+    // … and the moved images are evaluated where they now are (one whose
+    // accepted position leaves the domain stays where it was).
+    let moved: Vec<usize> = (1..m - 1).filter(|&i| accepted[i] != images[i]).collect();
+    let evaluated = evaluate(
+        landscape,
+        &moved
+            .iter()
+            .map(|&i| accepted[i].clone())
+            .collect::<Vec<_>>(),
+    );
+    let mut next = accepted;
+    for (&i, p) in moved.iter().zip(evaluated) {
         match p {
-            Some(p) => points[k] = p,
-            // not even the accepted position: the image stays where it was
-            None => next[k + 1] = images[k + 1].clone(),
+            Some(p) => points[i - 1] = p,
+            None => next[i] = images[i].clone(),
         }
     }
     Ok(next)
@@ -428,6 +461,7 @@ pub fn run<L: Landscape + ?Sized>(
         history.push(row);
         observer.iteration(&row, climber);
         let converged = max_perp <= settings.force_tol
+            && band.uneven <= UNEVEN
             && (!settings.climb || (climbing_on && climb_force <= settings.force_tol));
         let stop = stop::decide(
             settings,
@@ -493,7 +527,7 @@ mod tests {
     }
 
     #[test]
-    fn reparametrization_equalizes_the_arclength_between_fixed_images() {
+    fn spacing_moves_share_the_arclength_between_fixed_images() {
         // a bent polyline in the plane with uneven spacing (arclength 5)
         let band: Vec<Vec<f64>> = [
             [0.0, 0.0],
@@ -509,32 +543,30 @@ mod tests {
         .collect();
         let s: Vec<f64> = band.iter().map(|p| arclength_of(&band, p)).collect();
         for climber in [None, Some(3)] {
-            let even = reparametrize(&Euclidean, &band, climber);
-            assert_eq!((&even[0], &even[6]), (&band[0], &band[6]));
-            let t: Vec<f64> = even.iter().map(|p| arclength_of(&band, p)).collect();
-            let (lo, hi) = match climber {
-                None => (0, 6),
+            let moves = spacing_moves(&Euclidean, &band, climber);
+            assert_eq!((moves[0], moves[6]), (0.0, 0.0));
+            let segments: &[(usize, usize)] = match climber {
+                None => &[(0, 6)],
                 Some(c) => {
-                    assert_eq!(even[c], band[c]);
-                    (c, 6)
+                    assert_eq!(moves[c], 0.0);
+                    &[(0, 3), (3, 6)]
                 }
             };
-            for i in lo..=hi {
-                let expect = s[lo] + (s[hi] - s[lo]) * (i - lo) as f64 / (hi - lo) as f64;
-                assert!((t[i] - expect).abs() < 1e-12, "{climber:?}: {t:?}");
+            for &(lo, hi) in segments {
+                for i in lo..=hi {
+                    let even = s[lo] + (s[hi] - s[lo]) * (i - lo) as f64 / (hi - lo) as f64;
+                    assert!(
+                        (s[i] + moves[i] - even).abs() < 1e-12,
+                        "{climber:?}: {moves:?}"
+                    );
+                }
             }
         }
-        // on a straight band the neighbour distances are then equal
-        let line: Vec<Vec<f64>> = [0.0, 0.2, 1.7, 1.9, 3.0]
+        // an evenly spaced band stays
+        let line: Vec<Vec<f64>> = (0..5).map(|i| vec![i as f64, 0.5 * i as f64]).collect();
+        assert!(spacing_moves(&Euclidean, &line, None)
             .iter()
-            .map(|&x| vec![x, 0.5 * x])
-            .collect();
-        let even = reparametrize(&Euclidean, &line, None);
-        let d: Vec<f64> = even
-            .windows(2)
-            .map(|w| Euclidean.norm(&axpy(&w[1], -1.0, &w[0])))
-            .collect();
-        assert!(spacing_ratio(&d) < 1.0 + 1e-12, "{d:?}");
+            .all(|m| m.abs() < 1e-12));
     }
 
     #[test]
