@@ -116,7 +116,7 @@ impl Band {
             tangential,
             perpendicular,
             climbing: climber,
-            converged: stop == stop::Stop::Converged,
+            converged: matches!(stop, stop::Stop::Converged | stop::Stop::AtFloor { .. }),
             iterations,
             reason: stop.to_string(),
             history,

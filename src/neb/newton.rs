@@ -52,6 +52,7 @@ use crate::error::{Error, Result};
 use crate::landscape::dot;
 use crate::landscape::Landscape;
 use crate::metric::Metric;
+use crate::minimize::FLOOR_FACTOR;
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -68,6 +69,14 @@ pub const SETTLED: f64 = 1e-3;
 /// converged band may leave (its largest/smallest neighbour distance is then at
 /// most about 1.1).
 pub const UNEVEN: f64 = 0.02;
+
+/// The rounding floor's estimate `ε ‖|H||x|‖_{M⁻¹}` of the gradient at `x` with
+/// Hessian `h` (`|H|` entrywise): the size of one rounding of each term the
+/// gradient sums.
+fn gradient_floor(metric: &dyn Metric, h: &SymBanded, x: &[f64]) -> f64 {
+    let abs_x: Vec<f64> = x.iter().map(|v| v.abs()).collect();
+    f64::EPSILON * metric.norm(&metric.raise(&h.abs_mul_vec(&abs_x)))
+}
 
 /// Energy, gradient and Hessian of one image.
 type Point = (f64, Vec<f64>, SymBanded);
@@ -173,6 +182,18 @@ struct Forces {
     along: Vec<f64>,
     /// The largest of these moves over the mean neighbour distance.
     uneven: f64,
+    /// Each image's rounding floor of the gradient, `ε ‖|H||x|‖_{M⁻¹}`
+    /// ([`gradient_floor`]; zero at the endpoints).
+    floor: Vec<f64>,
+}
+
+impl Forces {
+    /// The force below which image `i` counts as converged: `force_tol`, or
+    /// [`FLOOR_FACTOR`] × its rounding floor where that is larger (as for the
+    /// endpoint finder).
+    fn tolerance(&self, i: usize, force_tol: f64) -> f64 {
+        force_tol.max(FLOOR_FACTOR * self.floor[i])
+    }
 }
 
 /// The [`Forces`] of the band `images` with `energies` and the movable images'
@@ -191,8 +212,10 @@ fn forces(
     let dist = distances(metric, images);
     let (mut tangential, mut perpendicular) = (vec![0.0; m], vec![0.0; m]);
     let (mut max_perp, mut climb_force) = (0.0f64, 0.0);
+    let mut floor = vec![0.0; m];
     for i in 1..m - 1 {
         let (g, tau) = (&points[i - 1].1, &taus[i - 1]);
+        floor[i] = gradient_floor(metric, &points[i - 1].2, &images[i]);
         let grad_m = metric.raise(g);
         let along = dot(g, tau);
         tangential[i] = -along;
@@ -207,6 +230,7 @@ fn forces(
     let mean = dist.iter().sum::<f64>() / dist.len() as f64;
     let uneven = along.iter().fold(0.0f64, |a, s| a.max(s.abs())) / mean.max(f64::MIN_POSITIVE);
     Forces {
+        floor,
         along,
         uneven,
         taus,
@@ -460,16 +484,43 @@ pub fn run<L: Landscape + ?Sized>(
         };
         history.push(row);
         observer.iteration(&row, climber);
-        let converged = max_perp <= settings.force_tol
-            && band.uneven <= UNEVEN
-            && (!settings.climb || (climbing_on && climb_force <= settings.force_tol));
+        let tol = |i: usize| band.tolerance(i, settings.force_tol);
+        let relaxed = (1..m - 1)
+            .filter(|&i| climber != Some(i))
+            .all(|i| band.perpendicular[i] <= tol(i));
+        let climbed = match climber {
+            Some(c) => climb_force <= tol(c),
+            None => !settings.climb,
+        };
+        let converged = relaxed && climbed && band.uneven <= UNEVEN;
+        // images whose force is above `force_tol`, within their rounding floor
+        let at_floor: Vec<usize> = (1..m - 1)
+            .filter(|&i| {
+                let force = if climber == Some(i) {
+                    climb_force
+                } else {
+                    band.perpendicular[i]
+                };
+                force > settings.force_tol
+            })
+            .collect();
         let stop = stop::decide(
             settings,
             &history,
             converged,
             (iteration, spacing_ratio(&band.dist)),
             Some(stop::STALL_WINDOW),
-        );
+        )
+        .map(|stop| match stop {
+            stop::Stop::Converged if !at_floor.is_empty() => stop::Stop::AtFloor {
+                images: at_floor.len(),
+                floor: at_floor
+                    .iter()
+                    .map(|&i| FLOOR_FACTOR * band.floor[i])
+                    .fold(0.0, f64::max),
+            },
+            other => other,
+        });
         if let Some(stop) = stop {
             return Ok(Band::stopped(
                 images,

@@ -13,6 +13,10 @@ pub enum Stop {
     /// The largest perpendicular force, and the climbing image's force, are at most
     /// the tolerance.
     Converged,
+    /// Converged, with `images` images whose force is above the tolerance but
+    /// within [`crate::minimize::FLOOR_FACTOR`] × their rounding floor (the
+    /// largest such bound `floor`).
+    AtFloor { images: usize, floor: f64 },
     /// The iteration cap was reached with largest force `force` above `tol`;
     /// `falling` as [`falling`] says, `spacing` the ratio of the largest to the
     /// smallest neighbour distance (reported when above 1.5).
@@ -46,6 +50,10 @@ impl fmt::Display for Stop {
         };
         match self {
             Stop::Converged => write!(f, "converged"),
+            Stop::AtFloor { images, floor } => write!(
+                f,
+                "converged, {images} image(s) at the rounding floor of their gradient (force within {floor:.1e}, 100 × eps·|H||x|)"
+            ),
             Stop::IterationCap {
                 cap,
                 force,
