@@ -21,7 +21,6 @@ fn band(scene: &Scene) -> Transition {
 /// climbing image (neighbour distances within 1.5 of each other).
 #[test]
 fn every_scene_band_converges_both_ways_round() {
-    use pellicle::neb::refine::RefineStop;
     for (name, cap) in [
         ("default", 300),
         ("chiral-1-1-100", 500),
@@ -32,11 +31,40 @@ fn every_scene_band_converges_both_ways_round() {
         ("stress/stiff-b1-1e4", 500),
         ("stress/stiff-t1e4", 500),
     ] {
-        let sc = common::config(name);
+        converges_both_ways_round(name, &common::config(name), cap);
+    }
+}
+
+/// The rows of the README's stiffness table (the default scene with one modulus
+/// changed) converge from the straight band, grown, as
+/// [`every_scene_band_converges_both_ways_round`] asks. K = 1e8 is left out: its
+/// n = 16 mesh locks, and on finer meshes the band does not converge yet.
+#[test]
+fn stiffness_table_rows_converge_from_the_straight_band() {
+    type Change = fn(&mut pellicle::energy::Moduli);
+    let rows: [(&str, Change); 6] = [
+        ("K = 1e4", |m| (m.k_rod, m.k_con) = (1e4, 1e4)),
+        ("K = 1e6", |m| (m.k_rod, m.k_con) = (1e6, 1e6)),
+        ("T = 1e2", |m| m.t = 1e2),
+        ("T = 1e4", |m| m.t = 1e4),
+        ("B1 = 1e2, B2 = 1", |m| (m.b1, m.b2) = (1e2, 1.0)),
+        ("B1 = 1e4, B2 = 1", |m| (m.b1, m.b2) = (1e4, 1.0)),
+    ];
+    for (name, change) in rows {
+        let mut sc = common::config("default");
+        change(&mut sc.moduli);
+        converges_both_ways_round(name, &sc, 500);
+    }
+}
+
+/// The checks of [`every_scene_band_converges_both_ways_round`] on `sc`.
+fn converges_both_ways_round(name: &str, sc: &Scene, cap: usize) {
+    use pellicle::neb::refine::RefineStop;
+    {
         let (from, to) = (sc.neb.from.clone().unwrap(), sc.neb.to.clone().unwrap());
-        let runs = [common::band(&sc, &from, &to), common::band(&sc, &to, &from)];
-        let model = pellicle::model::Model::new(&sc);
-        let metric = pellicle::transition::metric(&sc, &model).unwrap();
+        let runs = [common::band(sc, &from, &to), common::band(sc, &to, &from)];
+        let model = pellicle::model::Model::new(sc);
+        let metric = pellicle::transition::metric(sc, &model).unwrap();
         for t in &runs {
             let c = t.band.climbing.expect("a climbing image");
             let dist: Vec<f64> = t
@@ -433,8 +461,9 @@ fn non_finite_datasets(g: &hdf5::Group, prefix: &str, bad: &mut Vec<String>) -> 
 /// Continuation in the stretching modulus: the default scene's band carried over
 /// K = 1e2 → 1e4 → 1e5 → 1e6 (each band started from the softer one, its ends
 /// relaxed again) converges at every step to a refined first-order saddle within
-/// 500 iterations; from the linear band alone the Newton band stalls at K = 1e6.
-/// At K = 1e4 the carried-over band reaches the same saddle as a band from scratch.
+/// 500 iterations. At K = 1e4, and at K = 1e6 (where the straight band of all
+/// images stalled before bands grew, `neb::grow`), the carried-over band reaches
+/// the same saddle as a band from scratch.
 #[test]
 fn a_band_carried_over_from_softer_stretching_converges_at_k_1e6() {
     use pellicle::transition;
@@ -489,4 +518,21 @@ fn a_band_carried_over_from_softer_stretching_converges_at_k_1e6() {
     );
     // the barrier rises with the stretching modulus
     assert!(barriers.windows(2).all(|w| w[1] > w[0]), "{barriers:?}");
+    // and the band grown from the straight one at K = 1e6 finds the same saddle
+    let mut k6 = default_scene(16);
+    k6.moduli.k_rod = 1e6;
+    k6.moduli.k_con = 1e6;
+    let grown = common::band(&k6, "twist:2", "twist:-2");
+    println!(
+        "K = 1e6 from the straight band: {} after {} iterations, barrier {:.10}",
+        grown.band.reason, grown.band.iterations, grown.profile.forward_barrier
+    );
+    assert!(grown.band.converged && grown.band.iterations <= 500);
+    assert!(grown.saddle.is_first_order());
+    assert!(
+        (grown.profile.forward_barrier - barriers[3]).abs() < 1e-8 * barriers[3],
+        "{} against {} carried over",
+        grown.profile.forward_barrier,
+        barriers[3]
+    );
 }
