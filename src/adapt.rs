@@ -435,7 +435,12 @@ pub fn adapt_band(
             reason,
         };
         let e = match chain_barrier_estimate(&scene, &model, &chain) {
-            Some(e) => e?,
+            Some(Ok(e)) => e,
+            // the band stands; only its error is unknown
+            Some(Err(err)) => {
+                let reason = format!("no barrier error estimate on n = {n}: {err}");
+                return Ok(finish(chain, None, levels, false, reason));
+            }
             None => {
                 let reason = format!(
                     "the band on n = {n} did not end at a refined first-order saddle: {}",
