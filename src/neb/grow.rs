@@ -2,8 +2,11 @@
 //! stiff landscape passes through states far up its walls, and a full band
 //! relaxed from there can settle with its images in different valleys (a band
 //! that doubles back on itself). A band of one movable image finds its valley;
-//! each later stage puts new images at the midpoints of the longest segments of
-//! a band already near its path, where the straight segments are short.
+//! each later stage puts new images halfway along the longest segments of a band
+//! already near its path, on the cubic through the neighbouring images (a
+//! straight midpoint leaves a curved stiff valley by the square of the spacing,
+//! at energies of 1e5 at K = 1e8, which then take hundreds of iterations to
+//! relax).
 //!
 //! Stages: 1, 3, 7, 15 … movable images (each segment halved), the last stage
 //! stopping at the requested count (the longest segments halved). Every stage but
@@ -12,7 +15,6 @@
 //! the given settings and whatever the earlier stages left of `max_iter`. The
 //! iterations and the history are those of all stages together.
 
-use super::forces::axpy;
 use super::precondition::Preconditioning;
 use super::stop::{falling, Stop};
 use super::{distances, spacing_ratio, Band, BandObserver, HistoryRow, NebSettings};
@@ -23,8 +25,9 @@ use crate::metric::Metric;
 /// Iteration cap of each stage but the last.
 pub const STAGE_ITER: usize = 50;
 
-/// The band `band` with `count` more images: the midpoints of its `count` longest
-/// segments (in `metric`; at most one per segment, ties to the earlier segment).
+/// The band `band` with `count` more images: the [`midpoint`]s of its `count`
+/// longest segments (in `metric`; at most one per segment, ties to the earlier
+/// segment).
 pub fn insert_midpoints(metric: &dyn Metric, band: &[Vec<f64>], count: usize) -> Vec<Vec<f64>> {
     let dist = distances(metric, band);
     let mut order: Vec<usize> = (0..dist.len()).collect();
@@ -34,11 +37,45 @@ pub fn insert_midpoints(metric: &dyn Metric, band: &[Vec<f64>], count: usize) ->
     let mut out = vec![band[0].clone()];
     for (k, w) in band.windows(2).enumerate() {
         if split[k] {
-            out.push(axpy(&w[0], 0.5, &axpy(&w[1], -1.0, &w[0])));
+            out.push(midpoint(band, k));
         }
         out.push(w[1].clone());
     }
     out
+}
+
+/// The point halfway between `band[k]` and `band[k + 1]` on the interpolating
+/// polynomial through them and their outer neighbours (cubic, uniform parameter:
+/// `(−x₋ + 9x₀ + 9x₁ − x₂)/16`; quadratic at an end of the band, straight for a
+/// band of two). Where the path bends, as along the curved floor of a stiff valley,
+/// it lies off the path by the fourth power of the spacing, the straight midpoint
+/// by its square.
+fn midpoint(band: &[Vec<f64>], k: usize) -> Vec<f64> {
+    let m = band.len();
+    if m == 2 {
+        return band[k]
+            .iter()
+            .zip(&band[k + 1])
+            .map(|(a, b)| 0.5 * (a + b))
+            .collect();
+    }
+    let weights: Vec<(usize, f64)> = if k >= 1 && k + 2 < m {
+        vec![
+            (k - 1, -1.0 / 16.0),
+            (k, 9.0 / 16.0),
+            (k + 1, 9.0 / 16.0),
+            (k + 2, -1.0 / 16.0),
+        ]
+    } else if k == 0 {
+        vec![(0, 3.0 / 8.0), (1, 6.0 / 8.0), (2, -1.0 / 8.0)]
+    } else {
+        vec![(k - 1, -1.0 / 8.0), (k, 6.0 / 8.0), (k + 1, 3.0 / 8.0)]
+    };
+    let mut x = vec![0.0; band[0].len()];
+    for (i, w) in weights {
+        x.iter_mut().zip(&band[i]).for_each(|(a, b)| *a += w * b);
+    }
+    x
 }
 
 /// Passes a stage's rows on with the iterations and seconds of the earlier stages
@@ -168,11 +205,30 @@ mod tests {
         // segments of lengths 1, 3, 2 along a line
         let band: Vec<Vec<f64>> = [0.0, 1.0, 4.0, 6.0].iter().map(|&x| vec![x]).collect();
         let two = insert_midpoints(&Euclidean, &band, 2);
-        let xs: Vec<f64> = two.iter().map(|p| p[0]).collect();
-        assert_eq!(xs, vec![0.0, 1.0, 2.5, 4.0, 5.0, 6.0]);
-        let all = insert_midpoints(&Euclidean, &band, 3);
-        assert_eq!(all.len(), 7);
-        assert_eq!(all[1][0], 0.5);
+        assert_eq!(two.len(), 6);
+        // the new points sit inside the second and third segments
+        assert!(two[2][0] > 1.0 && two[2][0] < 4.0 && two[4][0] > 4.0 && two[4][0] < 6.0);
+        assert_eq!((&two[1], &two[3], &two[5]), (&band[1], &band[2], &band[3]));
+        assert_eq!(insert_midpoints(&Euclidean, &band, 3).len(), 7);
         assert_eq!(insert_midpoints(&Euclidean, &band, 0), band);
+    }
+
+    #[test]
+    fn midpoints_lie_on_the_interpolating_polynomial() {
+        // a cubic curve at a uniform parameter: interior midpoints are exact
+        let cubic = |t: f64| vec![t, t * t - 2.0 * t, 0.5 * t * t * t];
+        let band: Vec<Vec<f64>> = (0..5).map(|i| cubic(i as f64)).collect();
+        let close = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-12);
+        for k in 1..3 {
+            assert!(close(&midpoint(&band, k), &cubic(k as f64 + 0.5)), "{k}");
+        }
+        // at the ends the quadratic through three points: exact on a parabola
+        let parabola = |t: f64| vec![t, 3.0 * t * t - t];
+        let band: Vec<Vec<f64>> = (0..4).map(|i| parabola(i as f64)).collect();
+        assert!(close(&midpoint(&band, 0), &parabola(0.5)));
+        assert!(close(&midpoint(&band, 2), &parabola(2.5)));
+        // a band of two: the straight midpoint
+        let two = vec![vec![0.0, 2.0], vec![1.0, 4.0]];
+        assert!(close(&midpoint(&two, 0), &[0.5, 3.0]));
     }
 }
