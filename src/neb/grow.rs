@@ -25,7 +25,7 @@ use crate::metric::Metric;
 /// Iteration cap of each stage but the last.
 pub const STAGE_ITER: usize = 50;
 
-/// The band `band` with `count` more images: the [`midpoint`]s of its `count`
+/// The band `band` with `count` more images: the `midpoint`s of its `count`
 /// longest segments (in `metric`; at most one per segment, ties to the earlier
 /// segment).
 pub fn insert_midpoints(metric: &dyn Metric, band: &[Vec<f64>], count: usize) -> Vec<Vec<f64>> {

@@ -32,6 +32,13 @@
 //!   decrement, not `‖g‖_{M⁻¹}`: in a stiff valley a short step along the saddle's
 //!   mode leaves the curved floor and raises the gradient's stiff part
 //!   quadratically, by far more than the energy; the next step takes it away.)
+//!   A mispredicted step of another image first gets one second-order
+//!   correction (the same model's Newton step across the path from the trial
+//!   point), and is refused only if the corrected point is mispredicted too.
+//! - **Convergence**: every image's perpendicular force (the climbing image's
+//!   whole force) at most `force_tol`, or within [`FLOOR_FACTOR`] of its rounding
+//!   floor `ε‖|H||x|‖_{M⁻¹}` where that is larger ([`stop::Stop::AtFloor`]), and the
+//!   spacing within [`UNEVEN`].
 //! - **Images beside the saddle**: a climbing image next to an endpoint leaves one
 //!   side of the saddle without an image; the band then moves images there
 //!   ([`images_beside`], at most [`MAX_MOVES`] times).
