@@ -85,6 +85,10 @@ fn gradient_floor(metric: &dyn Metric, h: &SymBanded, x: &[f64]) -> f64 {
     f64::EPSILON * metric.norm(&metric.raise(&h.abs_mul_vec(&abs_x)))
 }
 
+/// A trial position's energy and, for the climbing image, its Newton decrement
+/// there; `None` outside the landscape's domain.
+type Trial = Option<(f64, Option<f64>)>;
+
 /// Energy, gradient and Hessian of one image.
 type Point = (f64, Vec<f64>, SymBanded);
 
@@ -262,11 +266,108 @@ fn settled(history: &[HistoryRow], highest: f64) -> bool {
     }
 }
 
+/// The local models `P = |H| + (μ + t)M` of the movable images of a band with
+/// the movable images' `points` and `forces` ([`SaddleFree`], in parallel); the
+/// climbing image has no tangent stiffness `t`.
+fn local_models(
+    m_banded: &SymBanded,
+    shift: f64,
+    points: &[Point],
+    forces: &Forces,
+    climber: Option<usize>,
+) -> Result<Vec<SaddleFree>> {
+    let (taus, dist) = (&forces.taus, &forces.dist);
+    (1..points.len() + 1)
+        .into_par_iter()
+        .map(|i| {
+            let stiffness = if climber == Some(i) {
+                0.0
+            } else {
+                dot(&points[i - 1].1, &taus[i - 1]).abs() / dist[i - 1].min(dist[i])
+            };
+            SaddleFree::new(&points[i - 1].2, m_banded, shift + stiffness)
+        })
+        .collect::<Option<_>>()
+        .ok_or_else(|| Error::Numerics("the Hessian of an image has non-finite entries (or its negative modes could not be bracketed): the band cannot take a Newton step".into()))
+}
+
+/// `d` shortened to metric length `r` if it is longer.
+fn cap(metric: &dyn Metric, d: Vec<f64>, r: f64) -> Vec<f64> {
+    let n = metric.norm(&d);
+    if n > r {
+        d.iter().map(|x| x * r / n).collect()
+    } else {
+        d
+    }
+}
+
+/// Every image's trial position: the climbing image's [`climbing_step`], the
+/// others' model step with their spacing moves, each at most its `radius`.
+fn trial_positions(
+    metric: &dyn Metric,
+    shift: f64,
+    images: &[Vec<f64>],
+    (points, spectra, radius): (&[Point], &[SaddleFree], &[f64]),
+    forces: &Forces,
+    climber: Option<usize>,
+) -> Vec<Vec<f64>> {
+    let m = images.len();
+    (0..m)
+        .into_par_iter()
+        .map(|i| {
+            if i == 0 || i == m - 1 {
+                return images[i].clone();
+            }
+            let (g, tau, r) = (&points[i - 1].1, &forces.taus[i - 1], radius[i - 1]);
+            let d = if climber == Some(i) {
+                climbing_step(&spectra[i - 1], shift, metric, g, tau, r)
+            } else {
+                spectra[i - 1].constrained_step(g, &metric.lower(tau), forces.along[i])
+            };
+            axpy(&images[i], 1.0, &cap(metric, d, r))
+        })
+        .collect()
+}
+
+/// The second-order corrections of the trial positions `moved` whose energy
+/// (in `tested`) the model of their image mispredicts by more than its size (not
+/// the climbing image's): the Newton step of the same model `P` from the trial
+/// point, across the path, with its energy (`None` where no correction is
+/// needed or it leaves the domain). In a curved stiff valley a straight step
+/// leaves the floor by a distance quadratic in its length, at an energy the
+/// quadratic model does not see; the correction takes it back (as in SQP
+/// against the Maratos effect).
+fn corrections<L: Landscape + ?Sized>(
+    landscape: &L,
+    metric: &dyn Metric,
+    images: &[Vec<f64>],
+    (moved, tested): (&[Vec<f64>], &[Trial]),
+    (points, spectra, radius): (&[Point], &[SaddleFree], &[f64]),
+    taus: &[Vec<f64>],
+    climber: Option<usize>,
+) -> Vec<Option<(Vec<f64>, f64)>> {
+    (0..images.len() - 2)
+        .into_par_iter()
+        .map(|k| {
+            let (e0, g0, h0) = &points[k];
+            let d = axpy(&moved[k + 1], -1.0, &images[k + 1]);
+            let bad = tested[k].is_none_or(|(e, _)| model_error(*e0, g0, h0, &d, e) > 1.0);
+            if climber == Some(k + 1) || !bad {
+                return None;
+            }
+            let (_, g) = landscape.gradient(&moved[k + 1])?;
+            let c = spectra[k].constrained_step(&g, &metric.lower(&taus[k]), 0.0);
+            let x = axpy(&moved[k + 1], 1.0, &cap(metric, c, radius[k]));
+            landscape.energy(&x).map(|e| (x, e))
+        })
+        .collect()
+}
+
 /// One iteration's move of the band `images` (the movable images' `points`, their
-/// trust `radius`, the band's `forces`, the climbing image `climber` with force
-/// `climb_force`): each image's step of its local model, the trust tests, the
-/// reparametrization to even spacing. Updates `points` and `radius`; returns the
-/// new images.
+/// trust `radius`, the band's `forces`, the climbing image `climber`): each
+/// image's step of its local model, the trust tests (with one second-order
+/// correction of a mispredicted step), and the evaluation of the moved images.
+/// Updates `points` and `radius`; returns the new images.
 #[allow(clippy::too_many_arguments)]
 fn step<L: Landscape + ?Sized>(
     landscape: &L,
@@ -280,61 +381,20 @@ fn step<L: Landscape + ?Sized>(
     climber: Option<usize>,
 ) -> Result<Vec<Vec<f64>>> {
     let m = images.len();
-    let (taus, dist, along) = (&forces.taus, &forces.dist, &forces.along);
-    // The local models, in parallel.
-    let spectra: Vec<SaddleFree> = (1..m - 1)
-        .into_par_iter()
-        .map(|i| {
-            let stiffness = if climber == Some(i) {
-                0.0
-            } else {
-                dot(&points[i - 1].1, &taus[i - 1]).abs() / dist[i - 1].min(dist[i])
-            };
-            SaddleFree::new(&points[i - 1].2, m_banded, shift + stiffness)
-        })
-        .collect::<Option<_>>()
-        .ok_or_else(|| Error::Numerics("the Hessian of an image has non-finite entries (or its negative modes could not be bracketed): the band cannot take a Newton step".into()))?;
-    let cap = |d: Vec<f64>, r: f64| {
-        let n = metric.norm(&d);
-        if n > r {
-            d.iter().map(|x| x * r / n).collect()
-        } else {
-            d
-        }
-    };
-    let climb_step = climber.map(|c| {
-        let d = cap(
-            climbing_step(
-                &spectra[c - 1],
-                shift,
-                metric,
-                &points[c - 1].1,
-                &taus[c - 1],
-                radius[c - 1],
-            ),
-            radius[c - 1],
-        );
-        (c, d)
-    });
-    let moved: Vec<Vec<f64>> = (0..m)
-        .into_par_iter()
-        .map(|i| match &climb_step {
-            _ if i == 0 || i == m - 1 => images[i].clone(),
-            Some((c, d)) if *c == i => axpy(&images[i], 1.0, d),
-            _ => {
-                let d = spectra[i - 1].constrained_step(
-                    &points[i - 1].1,
-                    &metric.lower(&taus[i - 1]),
-                    along[i],
-                );
-                axpy(&images[i], 1.0, &cap(d, radius[i - 1]))
-            }
-        })
-        .collect();
+    let (taus, dist) = (&forces.taus, &forces.dist);
+    let spectra = local_models(m_banded, shift, points, forces, climber)?;
+    let moved = trial_positions(
+        metric,
+        shift,
+        images,
+        (points, &spectra, radius),
+        forces,
+        climber,
+    );
     // Each image's step is tested against its model (energy alone; the
     // climbing image's gradient too) …
     let trials = &moved[1..m - 1];
-    let tested: Vec<Option<(f64, Option<f64>)>> = trials
+    let tested: Vec<Trial> = trials
         .par_iter()
         .enumerate()
         .map(|(k, x)| {
@@ -348,27 +408,15 @@ fn step<L: Landscape + ?Sized>(
             }
         })
         .collect();
-    // A step (not the climbing image's) whose energy its model mispredicts gets
-    // one second-order correction before it is refused: the Newton step of the
-    // same model `P` from the trial point, across the path. In a curved stiff
-    // valley a straight step leaves the floor by a distance quadratic in its
-    // length, at an energy the quadratic model does not see; the correction
-    // takes it back (as in SQP against the Maratos effect).
-    let corrected: Vec<Option<(Vec<f64>, f64)>> = (0..m - 2)
-        .into_par_iter()
-        .map(|k| {
-            let (e0, g0, h0) = &points[k];
-            let d = axpy(&moved[k + 1], -1.0, &images[k + 1]);
-            let bad = tested[k].is_none_or(|(e, _)| model_error(*e0, g0, h0, &d, e) > 1.0);
-            if climber == Some(k + 1) || !bad {
-                return None;
-            }
-            let (_, g) = landscape.gradient(&moved[k + 1])?;
-            let c = spectra[k].constrained_step(&g, &metric.lower(&taus[k]), 0.0);
-            let x = axpy(&moved[k + 1], 1.0, &cap(c, radius[k]));
-            landscape.energy(&x).map(|e| (x, e))
-        })
-        .collect();
+    let corrected = corrections(
+        landscape,
+        metric,
+        images,
+        (&moved, &tested),
+        (points, &spectra, radius),
+        taus,
+        climber,
+    );
     // the climbing image's Newton decrement `√(gᵀP⁻¹g)` before its step
     let decrement = climber.map(|c| {
         let g = &points[c - 1].1;
