@@ -431,3 +431,103 @@ fn newton_stops_at_the_rounding_floor_of_a_stiff_bowl() {
     assert!(r.is_minimum());
     assert!(r.x.iter().all(|v| (v - 1.0 / 3.0).abs() < 1e-15));
 }
+
+/// The Newton band grown from one movable image (`neb::grow`) finds the two
+/// Müller–Brown saddles and the exact saddle of the curved double well, the
+/// images evenly spaced, and its history holds every stage (four stages: 1, 3, 7
+/// and 11 movable images). On these soft two-dimensional landscapes the stages
+/// cost iterations (54, 39, 36 against 35, 23, 35 from the straight band); they
+/// pay on stiff ones (README, stiffness table).
+#[test]
+fn a_grown_newton_band_finds_the_textbook_saddles() {
+    let mb = MullerBrown;
+    let [a, b, c] = mueller_brown_minima();
+    let w = CurvedDoubleWell;
+    let (left, right) = (minimum(&w, [-0.9, 0.4]), minimum(&w, [1.1, 0.6]));
+    let cases: [(&dyn Landscape, &Vec<f64>, &Vec<f64>, [f64; 2]); 3] = [
+        (&mb, &a, &c, [-0.822, 0.624]),
+        (&mb, &c, &b, [0.212, 0.293]),
+        (&w, &left, &right, [0.0, 0.0]),
+    ];
+    for (landscape, from, to, saddle_at) in cases {
+        let s = NebSettings {
+            climb_threshold: 0.5,
+            ..settings(OptimizerKind::Newton)
+        };
+        let grown = neb::grow::run(
+            landscape,
+            &Euclidean,
+            Preconditioning::None,
+            neb::interpolate(from, to, 1),
+            IMAGES,
+            &s,
+            &mut NoObserver,
+        )
+        .unwrap();
+        let straight = band(landscape, from, to, &s);
+        println!(
+            "{saddle_at:?}: grown {} after {} iterations, straight {} after {}",
+            grown.reason, grown.iterations, straight.reason, straight.iterations
+        );
+        assert!(grown.converged && straight.converged, "{}", grown.reason);
+        assert_eq!(grown.images.len(), IMAGES + 2);
+        assert_eq!(grown.history.len(), grown.iterations + 1 + 3);
+        let ci = grown.climbing.expect("a climbing image");
+        let x = &grown.images[ci];
+        assert!(
+            (x[0] - saddle_at[0]).abs() < 1e-3 && (x[1] - saddle_at[1]).abs() < 1e-3,
+            "saddle at {x:?}"
+        );
+        let g = landscape.gradient(x).unwrap().1;
+        assert!(g.iter().all(|v| v.abs() <= 1e-6), "{g:?}");
+        let dist = neb::distances(&Euclidean, &grown.images);
+        for side in [&dist[..ci], &dist[ci..]] {
+            assert!(neb::spacing_ratio(side) <= 1.1, "{dist:?}");
+        }
+    }
+}
+
+/// Müller–Brown scaled by 1e11: the rounding floor of its gradient
+/// (`ε‖|H||x|‖`, about 1e-2 at the saddles) lies far above the force tolerance
+/// 1e-7, so the band cannot reach the tolerance. It stops converged at the
+/// floor, says so, and its climbing image is at the saddle.
+#[test]
+fn a_band_below_its_rounding_floor_stops_converged_at_the_floor() {
+    struct Scaled;
+    const SCALE: f64 = 1e11;
+    impl Landscape for Scaled {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn energy(&self, x: &[f64]) -> Option<f64> {
+            Some(SCALE * MullerBrown.all(x).0)
+        }
+        fn gradient(&self, x: &[f64]) -> Option<(f64, Vec<f64>)> {
+            let (e, g) = MullerBrown.gradient(x)?;
+            Some((SCALE * e, g.iter().map(|v| SCALE * v).collect()))
+        }
+        fn hessian(&self, x: &[f64]) -> Option<(f64, Vec<f64>, SymBanded)> {
+            let (e, g, h) = MullerBrown.hessian(x)?;
+            let mut m = SymBanded::zeros(2, 1);
+            m.add(0, 0, SCALE * h.get(0, 0));
+            m.add(0, 1, SCALE * h.get(0, 1));
+            m.add(1, 1, SCALE * h.get(1, 1));
+            Some((SCALE * e, g.iter().map(|v| SCALE * v).collect(), m))
+        }
+    }
+    let [a, _, c] = mueller_brown_minima();
+    let s = NebSettings {
+        climb_threshold: 0.5 * SCALE,
+        shift: 10.0 * SCALE,
+        ..settings(OptimizerKind::Newton)
+    };
+    let band = band(&Scaled, &a, &c, &s);
+    println!("{} after {} iterations", band.reason, band.iterations);
+    assert!(band.converged, "{}", band.reason);
+    assert!(band.reason.contains("rounding floor"), "{}", band.reason);
+    let x = &band.images[band.climbing.unwrap()];
+    assert!(
+        (x[0] + 0.822).abs() < 1e-3 && (x[1] - 0.624).abs() < 1e-3,
+        "saddle at {x:?}"
+    );
+}
