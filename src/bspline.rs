@@ -180,22 +180,34 @@ impl Knots {
     /// and `O(h^p)` in slope for smooth `f`, where taking `f(greville)` as the
     /// coefficients is only `O(h²)`).
     pub fn interpolate(&self, f: impl Fn(f64) -> f64) -> Vec<f64> {
+        // The collocation matrix `A` (row i: the basis at the i-th abscissa) has
+        // p + 1 entries per row within a band of width p; the normal equations
+        // `AᵀA c = Aᵀf` keep a band of half-width p and are solved by banded
+        // Cholesky in O(n p²) (A is well conditioned at the Greville abscissae).
         let g = self.greville();
-        let n = self.n();
-        let mut a = nalgebra::DMatrix::zeros(n, n);
-        for (i, &t) in g.iter().enumerate() {
-            let s = self.span(t);
-            let d = self.basis_derivatives(s, t);
-            for (k, b) in d[0].iter().enumerate() {
-                a[(i, s - self.degree + k)] = *b;
+        let (n, p) = (self.n(), self.degree);
+        let rows: Vec<(usize, Vec<f64>)> = g
+            .iter()
+            .map(|&t| {
+                let s = self.span(t);
+                (s - p, self.basis_derivatives(s, t)[0].clone())
+            })
+            .collect();
+        let mut normal = SymBanded::zeros(n, p);
+        let mut rhs = vec![0.0; n];
+        for ((first, b), &t) in rows.iter().zip(&g) {
+            let value = f(t);
+            for (k, bk) in b.iter().enumerate() {
+                rhs[first + k] += bk * value;
+                for (l, bl) in b.iter().enumerate().skip(k) {
+                    normal.add(first + k, first + l, bk * bl);
+                }
             }
         }
-        let rhs = nalgebra::DVector::from_iterator(n, g.iter().map(|&t| f(t)));
-        a.lu()
-            .solve(&rhs)
+        normal
+            .cholesky()
             .expect("collocation at the Greville abscissae is non-singular")
-            .as_slice()
-            .to_vec()
+            .solve(&rhs)
     }
 
     /// Values and first and second derivatives at `t` of the `p + 1` basis functions

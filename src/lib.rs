@@ -25,6 +25,7 @@ pub mod metric;
 pub mod minimize;
 pub mod model;
 pub mod neb;
+pub mod nested;
 pub mod pathfile;
 pub mod progress;
 pub mod reduced;

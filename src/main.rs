@@ -3,7 +3,6 @@
 use clap::{Parser, Subcommand};
 use pellicle::error::{Error, Result};
 use pellicle::guess::{self, Guess};
-use pellicle::minimize;
 use pellicle::model::Model;
 use pellicle::progress::{BandProgress, Spinner};
 use pellicle::scene::{ModelKind, Scene};
@@ -410,14 +409,19 @@ fn relax(
             (scene, model, rel, None)
         }
         None => {
-            let rel = minimize::relax(
-                model.landscape(),
-                &pellicle::transition::solver_norms(&scene, &model)?,
+            let nested = pellicle::nested::relax(
+                &scene,
+                &model,
                 x0,
-                &scene.solver,
                 Some(Spinner::new(&format!("relax {}", scene.name))),
             )?;
-            (scene, model, rel, None)
+            for l in &nested.levels {
+                println!(
+                    "nested: n = {} relaxed in {} iterations, E = {:.12}",
+                    l.n, l.iterations, l.energy
+                );
+            }
+            (scene, model, nested.relaxation, None)
         }
         Some((tol, max_n)) => {
             let mut show = |l: &pellicle::adapt::Level| show_level("", l);

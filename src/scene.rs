@@ -59,6 +59,9 @@ pub struct Scene {
     pub boundary: Boundary,
     pub discretization: Discretization,
     pub solver: SolverSettings,
+    /// `solver.nested`: relax by nested iteration from coarser uniform meshes
+    /// (`crate::nested`; default false).
+    pub solver_nested: bool,
     pub output: OutputSettings,
     pub neb: NebScene,
 }
@@ -301,6 +304,7 @@ struct SolverFile {
     max_iter: Option<u64>,
     lbfgs_memory: Option<usize>,
     initial_radius: Option<f64>,
+    nested: Option<bool>,
 }
 
 #[derive(Deserialize)]
@@ -725,6 +729,7 @@ impl Scene {
             boundary,
             discretization,
             solver,
+            solver_nested: s.and_then(|s| s.nested).unwrap_or(true),
             output,
             neb,
         })

@@ -4,7 +4,7 @@
 use crate::error::{Error, Result};
 use crate::guess::{self, Guess};
 use crate::metric::{BandedMetric, Euclidean, Metric};
-use crate::minimize::{self, LbfgsState, NewtonState, Norms, Relaxation};
+use crate::minimize::{LbfgsState, NewtonState, Norms, Relaxation};
 use crate::model::Model;
 use crate::neb::precondition::Preconditioning;
 use crate::neb::profile::{profile, Profile};
@@ -211,13 +211,7 @@ where
             scene.name
         )));
     }
-    let relaxation = minimize::relax(
-        model.landscape(),
-        &solver_norms(scene, model)?,
-        x0,
-        &scene.solver,
-        observer,
-    )?;
+    let relaxation = crate::nested::relax(scene, model, x0, observer)?.relaxation;
     if !relaxation.is_minimum() {
         return Err(Error::Numerics(format!(
             "endpoint `{origin}` is not a minimum ({}; smallest Hessian eigenvalue {:.3e}): a band needs two stable shapes",

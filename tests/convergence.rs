@@ -97,3 +97,51 @@ fn more_gauss_points_than_p_plus_1_change_a_fixed_shape_by_less_than_1e_8() {
         assert!((e - e4).abs() < 1e-8 * e4, "q = {q}: {e} vs {e4}");
     }
 }
+
+/// Nested iteration (`solver.nested`, the default on uniform knots): on every
+/// thesis set at n = 1024 the relaxation on the scene's own mesh, started from the
+/// minimum carried over from half the spans, takes at most twice the Newton
+/// iterations of the direct relaxation at n = 16 (in fact 1 or 2), reaches the
+/// minimum that the direct relaxation at n = 1024 reaches (energies within their
+/// rounding noise, 1e-10 relative), and is certified a minimum.
+#[test]
+fn nested_iteration_needs_no_more_fine_iterations_than_a_coarse_mesh() {
+    for name in [
+        "default",
+        "chiral-100-1-1",
+        "chiral-1-100-1",
+        "chiral-1-1-100",
+    ] {
+        let at = |n: usize| {
+            let text = common::config(name)
+                .source
+                .replace("n = 16", &format!("n = {n}"));
+            pellicle::scene::Scene::from_toml(&text, name, "x.toml").unwrap()
+        };
+        let (coarse, fine) = (at(16), at(1024));
+        let (_, direct16) = relax(&coarse, Guess::Twist(2.0));
+        let (model, direct) = relax(&fine, Guess::Twist(2.0));
+        let x0 = pellicle::guess::start(&fine, &model, &Guess::Twist(2.0)).unwrap();
+        assert!(fine.solver_nested);
+        let nested = pellicle::nested::relax(&fine, &model, x0, None::<common::Quiet>).unwrap();
+        let r = &nested.relaxation;
+        let levels: Vec<(usize, u64)> = nested.levels.iter().map(|l| (l.n, l.iterations)).collect();
+        println!(
+            "{name}: n = 16 direct {} iterations; n = 1024 direct {}, nested {} after {levels:?}; E {:.13} / {:.13}",
+            direct16.iterations, direct.iterations, r.iterations, direct.energy, r.energy
+        );
+        assert!(
+            r.status.accepted() && r.is_minimum(),
+            "{name}: {}",
+            r.status
+        );
+        assert!(r.iterations <= 2 * direct16.iterations, "{name}");
+        assert!(
+            (r.energy - direct.energy).abs() <= 1e-10 * direct.energy.abs(),
+            "{name}: {} against {}",
+            r.energy,
+            direct.energy
+        );
+        assert_eq!(levels.first().map(|l| l.0 - 3 <= 16), Some(true));
+    }
+}
