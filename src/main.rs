@@ -421,6 +421,12 @@ fn relax(
                     l.n, l.iterations, l.energy
                 );
             }
+            if let Some(why) = &nested.fallback {
+                println!(
+                    "nested: given up, relaxed directly on n = {}: {why}",
+                    scene.discretization.n
+                );
+            }
             (scene, model, nested.relaxation, None)
         }
         Some((tol, max_n)) => {

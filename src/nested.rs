@@ -35,6 +35,8 @@ pub struct Level {
 pub struct Nested {
     pub levels: Vec<Level>,
     pub relaxation: Relaxation,
+    /// Why the nesting was given up for a direct relaxation, if it was.
+    pub fallback: Option<String>,
 }
 
 /// The coefficients of `x` (free coefficients of `from`) carried to `to` by
@@ -70,50 +72,29 @@ fn coarse_levels(scene: &Scene) -> Vec<usize> {
 /// Relaxes `x0` (free coefficients of `model`, the model of `scene`) by nested
 /// iteration when `scene.solver_nested` is set and the knots are uniform with
 /// more than [`COARSEST`] spans, else directly; `observer` follows the last
-/// level only. A coarse level that does not converge ends the nesting with its
-/// reason.
+/// level only. If a coarse level fails (its start has no admissible shape, or its
+/// relaxation stops short), the scene's mesh is relaxed directly from `x0` and
+/// [`Nested::fallback`] says why.
 pub fn relax<O>(scene: &Scene, model: &Model, x0: Vec<f64>, observer: Option<O>) -> Result<Nested>
 where
     O: Observe<NewtonState> + Observe<LbfgsState> + 'static,
 {
-    let norms = |s: &Scene, m: &Model| crate::transition::solver_norms(s, m);
     let levels = if scene.solver_nested {
         coarse_levels(scene)
     } else {
         vec![]
     };
     let mut done = vec![];
-    let mut start = x0;
-    if let Some(&coarsest) = levels.first() {
-        let mut previous: Option<Model> = None;
-        for &n in &levels {
-            let knots = Knots::clamped(n, scene.discretization.p, scene.l0);
-            let s = scene.with_knots(knots.interior())?;
-            let m = Model::new(&s);
-            let x = match &previous {
-                None => transfer(model, &m, &start),
-                Some(p) => transfer(p, &m, &start),
-            };
-            let r = minimize::relax(m.landscape(), &norms(&s, &m)?, x, &s.solver, None::<O>)?;
-            if !r.status.accepted() {
-                return Err(Error::Numerics(format!(
-                    "solver.nested: the relaxation on the coarse level n = {n} (coarsest {coarsest}) stopped: {}",
-                    r.status
-                )));
-            }
-            done.push(Level {
-                n,
-                iterations: r.iterations,
-                energy: r.energy,
-            });
-            start = r.x;
-            previous = Some(m);
-        }
-        start = transfer(previous.as_ref().expect("a coarse level"), model, &start);
+    let (start, fallback) = match coarse(scene, model, &x0, &levels, &mut done) {
+        Ok(start) => (start, None),
+        Err(e) => (x0, Some(e.to_string())),
+    };
+    if fallback.is_some() {
+        done.clear();
     }
     let relaxation = minimize::relax(
         model.landscape(),
-        &norms(scene, model)?,
+        &crate::transition::solver_norms(scene, model)?,
         start,
         &scene.solver,
         observer,
@@ -121,6 +102,53 @@ where
     Ok(Nested {
         levels: done,
         relaxation,
+        fallback,
+    })
+}
+
+/// The start on the scene's mesh from relaxing `x0` on the coarse `levels`
+/// (`x0` itself if there are none), each level's result pushed to `done`.
+fn coarse(
+    scene: &Scene,
+    model: &Model,
+    x0: &[f64],
+    levels: &[usize],
+    done: &mut Vec<Level>,
+) -> Result<Vec<f64>> {
+    let mut previous: Option<(Model, Vec<f64>)> = None;
+    for &n in levels {
+        let knots = Knots::clamped(n, scene.discretization.p, scene.l0);
+        let s = scene.with_knots(knots.interior())?;
+        let m = Model::new(&s);
+        let x = match &previous {
+            None => transfer(model, &m, x0),
+            Some((p, x)) => transfer(p, &m, x),
+        };
+        m.check_admissible(&x)?;
+        let norms = crate::transition::solver_norms(&s, &m)?;
+        let r = minimize::relax(
+            m.landscape(),
+            &norms,
+            x,
+            &s.solver,
+            None::<crate::progress::Silent>,
+        )?;
+        if !r.status.accepted() {
+            return Err(Error::Numerics(format!(
+                "the relaxation on the coarse level n = {n} stopped: {}",
+                r.status
+            )));
+        }
+        done.push(Level {
+            n,
+            iterations: r.iterations,
+            energy: r.energy,
+        });
+        previous = Some((m, r.x));
+    }
+    Ok(match previous {
+        Some((p, x)) => transfer(&p, model, &x),
+        None => x0.to_vec(),
     })
 }
 
@@ -146,6 +174,22 @@ mod tests {
         assert!(spans.windows(2).all(|w| w[1] / 2 == w[0]), "{spans:?}");
         assert_eq!(*spans.last().unwrap(), 4093 / 2);
         assert!(coarse_levels(&scene(19)).is_empty());
+    }
+
+    #[test]
+    fn a_coarse_level_without_an_embedding_falls_back_to_the_direct_relaxation() {
+        // the near-limit cone's guess interpolated on 16 spans leaves the
+        // embeddable sliver (README, stress scenes); on its own n = 64 it is inside
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/stress/near-limit.toml");
+        let sc = Scene::load(std::path::Path::new(path)).unwrap();
+        let model = Model::new(&sc);
+        let guess: crate::guess::Guess = "compressed".parse().unwrap();
+        let x0 = crate::guess::start(&sc, &model, &guess).unwrap();
+        let nested = relax(&sc, &model, x0, None::<crate::progress::Silent>).unwrap();
+        let why = nested.fallback.expect("the coarse level has no embedding");
+        assert!(why.contains("no embedding"), "{why}");
+        assert!(nested.levels.is_empty());
+        assert!(nested.relaxation.status.accepted() && nested.relaxation.is_minimum());
     }
 
     #[test]
