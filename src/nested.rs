@@ -180,7 +180,10 @@ mod tests {
     fn a_coarse_level_without_an_embedding_falls_back_to_the_direct_relaxation() {
         // the near-limit cone's guess interpolated on 16 spans leaves the
         // embeddable sliver (README, stress scenes); on its own n = 64 it is inside
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/stress/near-limit.toml");
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/configs/stress/near-limit.toml"
+        );
         let sc = Scene::load(std::path::Path::new(path)).unwrap();
         let model = Model::new(&sc);
         let guess: crate::guess::Guess = "compressed".parse().unwrap();
