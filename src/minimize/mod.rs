@@ -210,7 +210,7 @@ pub fn hessian_spectrum(h: &SymBanded, norms: &Norms) -> Result<Spectrum> {
 /// The rounding floor's estimate `ε ‖|H||x|‖_{M⁻¹}` of the gradient at `x`, for
 /// Hessian `h` (`|H|` entrywise) and metric `M`: the size of one rounding of each
 /// term the gradient sums.
-pub fn gradient_floor(h: &SymBanded, metric: &BandedMetric, x: &[f64]) -> f64 {
+pub fn gradient_floor(h: &SymBanded, metric: &dyn Metric, x: &[f64]) -> f64 {
     let abs_x: Vec<f64> = x.iter().map(|v| v.abs()).collect();
     f64::EPSILON * metric.dual_norm(&h.abs_mul_vec(&abs_x))
 }

@@ -59,7 +59,7 @@ use crate::error::{Error, Result};
 use crate::landscape::dot;
 use crate::landscape::Landscape;
 use crate::metric::Metric;
-use crate::minimize::FLOOR_FACTOR;
+use crate::minimize::{gradient_floor, FLOOR_FACTOR};
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -76,14 +76,6 @@ pub const SETTLED: f64 = 1e-3;
 /// converged band may leave (its largest/smallest neighbour distance is then at
 /// most about 1.1).
 pub const UNEVEN: f64 = 0.02;
-
-/// The rounding floor's estimate `ε ‖|H||x|‖_{M⁻¹}` of the gradient at `x` with
-/// Hessian `h` (`|H|` entrywise): the size of one rounding of each term the
-/// gradient sums.
-fn gradient_floor(metric: &dyn Metric, h: &SymBanded, x: &[f64]) -> f64 {
-    let abs_x: Vec<f64> = x.iter().map(|v| v.abs()).collect();
-    f64::EPSILON * metric.norm(&metric.raise(&h.abs_mul_vec(&abs_x)))
-}
 
 /// A trial position's energy and, for the climbing image, its Newton decrement
 /// there; `None` outside the landscape's domain.
@@ -226,7 +218,7 @@ fn forces(
     let mut floor = vec![0.0; m];
     for i in 1..m - 1 {
         let (g, tau) = (&points[i - 1].1, &taus[i - 1]);
-        floor[i] = gradient_floor(metric, &points[i - 1].2, &images[i]);
+        floor[i] = gradient_floor(&points[i - 1].2, metric, &images[i]);
         let grad_m = metric.raise(g);
         let along = dot(g, tau);
         tangential[i] = -along;
