@@ -126,6 +126,26 @@ fn relax(c: &mut Criterion) {
     g.finish();
 }
 
+/// `pellicle relax`'s finder on the default scene from `twist:2`: nested
+/// iteration (relaxed on 16 spans, then carried to twice the spans and relaxed
+/// again, up to n) with the certificate of every level, n = 256, 1024 and 4096.
+fn relax_nested(c: &mut Criterion) {
+    let mut g = c.benchmark_group("relax, nested");
+    g.sample_size(10);
+    for n in [256, 1024, 4096] {
+        let (scene, model, _, x0) = default_at(n);
+        g.bench_function(format!("n = {n}"), |b| {
+            b.iter(|| {
+                pellicle::nested::relax(&scene, &model, x0.clone(), None::<Quiet>)
+                    .unwrap()
+                    .relaxation
+                    .energy
+            })
+        });
+    }
+    g.finish();
+}
+
 /// The discretization error estimate of `relax` alone (the minimum carried over
 /// to the bisected knots and relaxed there, with its certificate), at the
 /// relaxed right-handed twist of the default scene, n = 256 and 1024.
@@ -179,6 +199,7 @@ criterion_group!(
     image_matrix,
     certificate,
     relax,
+    relax_nested,
     estimate,
     whole_neb
 );

@@ -60,7 +60,7 @@ pub struct Scene {
     pub discretization: Discretization,
     pub solver: SolverSettings,
     /// `solver.nested`: relax by nested iteration from coarser uniform meshes
-    /// (`crate::nested`; default false).
+    /// (`crate::nested`; default true).
     pub solver_nested: bool,
     pub output: OutputSettings,
     pub neb: NebScene,

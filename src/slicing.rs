@@ -112,13 +112,23 @@ pub fn lowest_modes(h: &SymBanded, m: &SymBanded, k: usize, resolution: f64) -> 
 }
 
 /// The largest eigenvalue of `H v = λ M v`, to `rel` relative (of `resolution +
-/// |λ|`), by bisection on inertia counts.
+/// |λ|`), by bisection on inertia counts. The bracket starts at the largest
+/// diagonal ratio `h_ii / m_ii` (the Rayleigh quotient of a unit vector, so a
+/// lower bound) and doubles its width until every eigenvalue lies below its top:
+/// `O(log₂(λ_max / max h_ii/m_ii) + log₂(1/rel))` factorizations.
 pub fn highest_eigenvalue(h: &SymBanded, m: &SymBanded, rel: f64, resolution: f64) -> Option<f64> {
     let n = h.n();
-    let (mut lo, mut hi, mut step) = (lower_bound(h, m, resolution)?, resolution, resolution);
+    let mut lo = (0..n)
+        .map(|i| h.get(i, i) / m.get(i, i))
+        .fold(f64::NEG_INFINITY, f64::max);
+    if !lo.is_finite() {
+        return None;
+    }
+    let mut step = lo.abs().max(resolution);
+    let mut hi = lo + step;
     while count(h, m, hi, resolution)? < n {
         lo = hi;
-        step *= 4.0;
+        step *= 2.0;
         hi += step;
         if !hi.is_finite() {
             return None;

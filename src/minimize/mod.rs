@@ -171,10 +171,16 @@ impl Spectrum {
     }
 }
 
+/// Relative accuracy of the largest eigenvalue in [`hessian_spectrum`]: it enters
+/// only the condition number (printed to two digits) and the certificate's
+/// rounding bound.
+const HIGHEST_REL: f64 = 1e-3;
+
 /// The spectrum of the Hessian `h` in `norms` ([`Spectrum`]), from banded
 /// factorizations alone ([`crate::slicing`]: Sylvester inertia counts and inverse
 /// iteration, `O(dim · kd²)` each): the smallest eigenvalues to about `1e-12`
-/// relative to the largest diagonal ratio, the largest magnitude to `1e-6`.
+/// relative to the largest diagonal ratio, the largest magnitude to
+/// [`HIGHEST_REL`].
 pub fn hessian_spectrum(h: &SymBanded, norms: &Norms) -> Result<Spectrum> {
     let failed = || {
         Error::Numerics(
@@ -199,7 +205,7 @@ pub fn hessian_spectrum(h: &SymBanded, norms: &Norms) -> Result<Spectrum> {
     let a = norms.step.matrix();
     let lowest_step = lowest(a)?;
     let highest =
-        crate::slicing::highest_eigenvalue(h, a, 1e-6, resolution(a)).ok_or_else(failed)?;
+        crate::slicing::highest_eigenvalue(h, a, HIGHEST_REL, resolution(a)).ok_or_else(failed)?;
     Ok(Spectrum {
         lowest: lowest(norms.residual.matrix())?,
         lowest_step,
@@ -215,15 +221,25 @@ pub fn gradient_floor(h: &SymBanded, metric: &dyn Metric, x: &[f64]) -> f64 {
     f64::EPSILON * metric.dual_norm(&h.abs_mul_vec(&abs_x))
 }
 
-/// Runs `solver` through argmin's executor: the final point, iterations, why it
-/// stopped, and the number of landscape evaluations.
+/// What [`drive`] returns: the final point, iterations, why it stopped, the
+/// number of landscape evaluations, and the solver's energy, gradient and
+/// Hessian at the final point where it keeps them.
+type Driven<H> = (
+    Vec<f64>,
+    u64,
+    Option<TerminationReason>,
+    u64,
+    Option<(f64, Vec<f64>, H)>,
+);
+
+/// Runs `solver` through argmin's executor ([`Driven`]).
 fn drive<L, S, H, O>(
     landscape: &L,
     solver: S,
     x0: Vec<f64>,
     max_iter: u64,
     observer: Option<O>,
-) -> Result<(Vec<f64>, u64, Option<TerminationReason>, u64)>
+) -> Result<Driven<H>>
 where
     L: Landscape + ?Sized,
     S: for<'a> Solver<LandscapeProblem<'a, L>, IterState<Vec<f64>, Vec<f64>, (), H, (), f64>>,
@@ -241,11 +257,17 @@ where
         .map_err(|e| Error::Numerics(format!("minimizer failed: {e}")))?;
     let evaluations = res.state.get_func_counts().values().sum();
     let reason = res.state.get_termination_reason().cloned();
+    let cost = res.state.get_cost();
+    let last = match (res.state.take_gradient(), res.state.take_hessian()) {
+        (Some(g), Some(h)) => Some((cost, g, h)),
+        _ => None,
+    };
     Ok((
         res.state.take_param().expect("the solver keeps its point"),
         res.state.get_iter(),
         reason,
         evaluations,
+        last,
     ))
 }
 
@@ -277,7 +299,9 @@ where
                 .into(),
         ));
     }
-    let (x, iterations, reason, evaluations) = match settings.method {
+    // The Newton solver keeps the energy, gradient and Hessian of its final point;
+    // L-BFGS has no Hessian, so it is evaluated once more there.
+    let (x, iterations, reason, evaluations, last) = match settings.method {
         Method::Newton => drive(
             landscape,
             NewtonTrustRegion::new(
@@ -289,22 +313,28 @@ where
             settings.max_iter,
             observer,
         )?,
-        Method::Lbfgs => drive(
-            landscape,
-            Lbfgs::new(
-                settings.lbfgs_memory,
-                settings.initial_radius,
-                settings.gradient_tol,
-                norms.clone(),
-            ),
-            x0,
-            settings.max_iter,
-            observer,
-        )?,
+        Method::Lbfgs => {
+            let (x, iterations, reason, evaluations, _) = drive(
+                landscape,
+                Lbfgs::new(
+                    settings.lbfgs_memory,
+                    settings.initial_radius,
+                    settings.gradient_tol,
+                    norms.clone(),
+                ),
+                x0,
+                settings.max_iter,
+                observer,
+            )?;
+            (x, iterations, reason, evaluations, None)
+        }
     };
-    let (energy, g, h) = landscape.hessian(&x).ok_or_else(|| {
-        Error::Numerics("the result is not an admissible shape (singular strains)".into())
-    })?;
+    let (energy, g, h) = match last {
+        Some(last) => last,
+        None => landscape.hessian(&x).ok_or_else(|| {
+            Error::Numerics("the result is not an admissible shape (singular strains)".into())
+        })?,
+    };
     let metric = &norms.residual;
     let gradient_norm = metric.dual_norm(&g);
     let spectrum = hessian_spectrum(&h, norms)?;
