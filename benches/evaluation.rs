@@ -31,6 +31,19 @@ fn evaluations(c: &mut Criterion) {
     c.bench_function("default scene: energy, gradient and Hessian", |b| {
         b.iter(|| land.hessian(std::hint::black_box(&x)))
     });
+    // the same with the projected stretching form (`discretization.stretching`)
+    let mut projected = scene.clone();
+    projected.discretization.stretching = pellicle::scene::Stretching::Projected;
+    let model = Model::new(&projected);
+    let land = model.landscape();
+    c.bench_function(
+        "default scene, projected stretching: energy and gradient",
+        |b| b.iter(|| land.gradient(std::hint::black_box(&x))),
+    );
+    c.bench_function(
+        "default scene, projected stretching: energy, gradient and Hessian",
+        |b| b.iter(|| land.hessian(std::hint::black_box(&x))),
+    );
 }
 
 /// One image's matrix `P = |H| + cM` of the Newton band, at an untwisted

@@ -80,6 +80,7 @@ pub fn adapt(
             "--adapt: the tolerance must be a positive number (a relative energy error), got {tol}"
         )));
     }
+    bisection_applies(scene)?;
     let t0 = Instant::now();
     let mut scene = scene.with_knots(scene.discretization.knots(scene.l0).interior())?;
     let mut model = Model::new(&scene);
@@ -169,6 +170,21 @@ pub struct Estimate {
     pub at_floor: bool,
 }
 
+/// Refuses the bisection estimates for a scene whose energy is not monotone under
+/// refinement: with `discretization.stretching = "projected"` the discrete
+/// minimum lies below the limit on coarse meshes and can stay nearly unchanged
+/// over a bisection before it moves (default scene, `K = 1e4`: 5.85000, 5.85010
+/// and 5.86455 on 16, 32 and 64 coefficients against 5.87171), so the change
+/// under one bisection does not measure the error.
+fn bisection_applies(scene: &Scene) -> Result<()> {
+    if scene.discretization.stretching == crate::scene::Stretching::Projected {
+        return Err(Error::Numerics(
+            "no bisection error estimate with discretization.stretching = \"projected\": its minimum approaches the limit from below and can stall over a bisection, so the change does not measure the error; compare graded meshes by hand (see the README), or use the standard form for estimates and --adapt".into(),
+        ));
+    }
+    Ok(())
+}
+
 /// Relative error above which `relax` warns (with its [`estimate`]).
 pub const WARN_ABOVE: f64 = 1e-3;
 
@@ -183,6 +199,7 @@ fn estimate_with_indicators(
     model: &Model,
     rel: &Relaxation,
 ) -> Result<(Estimate, Vec<f64>)> {
+    bisection_applies(scene)?;
     let all: Vec<usize> = (0..model.basis().knots.spans()).collect();
     let (fine_scene, fine_model, start) = bisected(scene, model, &rel.x, &all)?;
     let fine = relax(&fine_scene, &fine_model, start.clone())?;
@@ -314,6 +331,7 @@ pub fn barrier_estimate(
     start: &[f64],
     barrier: f64,
 ) -> Result<BarrierEstimate> {
+    bisection_applies(scene)?;
     let all: Vec<usize> = (0..model.basis().knots.spans()).collect();
     let (fine_scene, fine_model, s) = bisected(scene, model, saddle, &all)?;
     let shifted: Vec<f64> = saddle.iter().zip(mode).map(|(a, b)| a + b).collect();

@@ -109,6 +109,7 @@ pub fn relax(scene: &Scene, model: &Model, x0: Vec<f64>) -> Result<Constrained> 
             r0: reduced.density.r0,
         },
         prefactor: 1.0,
+        projection: None,
     };
     let prefactor = reduced.prefactor;
     let tol = HEIGHT_TOL * scene.l0;

@@ -28,6 +28,7 @@ pub mod neb;
 pub mod nested;
 pub mod pathfile;
 pub mod progress;
+pub mod projection;
 pub mod reduced;
 pub mod report;
 pub mod samples;

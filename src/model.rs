@@ -11,8 +11,9 @@ use crate::error::{Error, Result};
 use crate::full::full_model;
 use crate::landscape::Landscape;
 use crate::metric::BandedMetric;
+use crate::projection::StretchProjection;
 use crate::reduced::{self, reduced_model};
-use crate::scene::{ModelKind, Scene};
+use crate::scene::{ModelKind, Scene, Stretching};
 use crate::strain::{Frame, Jet, Scalar, Strains};
 
 /// How a model's `M` local variables (field values and derivatives at a point)
@@ -55,6 +56,11 @@ impl<K: Kinematics<M>, const M: usize> Density<M> for PellicleDensity<K> {
             w
         })
     }
+
+    fn stretches<T: Scalar>(&self, _point: usize, y: [T; M]) -> Option<[T; 2]> {
+        let frame = Frame::new(self.kinematics.jet(self.r0, y)?, self.r0)?;
+        Some([frame.lambda_rod() - 1.0, frame.lambda_con() - 1.0])
+    }
 }
 
 /// The landscape of a pellicle model.
@@ -62,7 +68,9 @@ pub type Pellicle<K, const M: usize> = SplineLandscape<PellicleDensity<K>, M>;
 
 /// Builds the landscape of `scene` for `kinematics` with `fields` spline fields,
 /// with `moduli` (the reduced model zeroes the stretching ones): the basis, the end
-/// coefficients the boundary conditions fix, and the prefactor `ρ · 2πR0`.
+/// coefficients the boundary conditions fix, the prefactor `ρ · 2πR0`, and, where
+/// `discretization.stretching` asks for it and a stretching modulus is not zero,
+/// the projected stretching energy in place of the density's stretching terms.
 pub fn build<K: Kinematics<M>, const M: usize>(
     scene: &Scene,
     kinematics: K,
@@ -79,6 +87,18 @@ pub fn build<K: Kinematics<M>, const M: usize>(
         _ => None,
     });
     let spontaneous = basis.v.iter().map(|v| scene.spontaneous_at(*v)).collect();
+    let stretching = [moduli.k_rod, moduli.k_con];
+    let (moduli, projection) = match d.stretching {
+        Stretching::Projected if stretching != [0.0; 2] => (
+            Moduli {
+                k_rod: 0.0,
+                k_con: 0.0,
+                ..moduli
+            },
+            Some(StretchProjection::new(&basis, stretching)),
+        ),
+        _ => (moduli, None),
+    };
     SplineLandscape {
         basis,
         dofs,
@@ -90,6 +110,7 @@ pub fn build<K: Kinematics<M>, const M: usize>(
             axial: 0.0,
         },
         prefactor: scene.moduli.rho * 2.0 * std::f64::consts::PI * scene.r0,
+        projection,
     }
 }
 
@@ -99,12 +120,15 @@ impl<K: Kinematics<M>, const M: usize> Pellicle<K, M> {
     pub fn breakdown(&self, x: &[f64]) -> Option<[f64; 6]> {
         let d = &self.density;
         let mut out = [0.0; 6];
+        let projected = self.projected_point_energies(x)?;
         for (k, y) in self.local_values(x).into_iter().enumerate() {
             let frame = Frame::new(d.kinematics.jet(d.r0, y)?, d.r0)?;
             let t = energy::terms(&frame, &d.moduli, &d.spontaneous[k]);
             for (o, t) in out.iter_mut().zip(t) {
                 *o += self.prefactor * self.basis.weight[k] * t;
             }
+            out[0] += projected[k][0];
+            out[1] += projected[k][1];
         }
         out.iter().all(|x| x.is_finite()).then_some(out)
     }

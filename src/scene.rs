@@ -173,6 +173,18 @@ pub struct Discretization {
     pub grading: f64,
     /// Explicit interior knots (strictly increasing in `(0, L0)`), if the scene gives them.
     pub interior: Option<Vec<f64>>,
+    /// How the stretching strains enter the energy.
+    pub stretching: Stretching,
+}
+
+/// How the stretching energy is discretized (`discretization.stretching`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Stretching {
+    /// `½ K ∫ ε² dv` at the Gauss points (`"standard"`; locks at stiff `K`).
+    Standard,
+    /// The strains' moments against the splines of degree `p − 1`, `½ K bᵀAb`
+    /// (`"projected"`, locking-free; see [`crate::projection`]).
+    Projected,
 }
 
 impl Discretization {
@@ -294,6 +306,7 @@ struct DiscretizationFile {
     q: Option<usize>,
     grading: Option<f64>,
     knots: Option<Vec<f64>>,
+    stretching: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -611,12 +624,14 @@ impl Scene {
                 ),
             );
         }
+        let stretching = stretching(&c, d)?;
         let discretization = Discretization {
             n,
             p,
             q,
             grading,
             interior,
+            stretching,
         };
 
         let s = raw.solver.as_ref();
@@ -810,9 +825,21 @@ impl Scene {
             d.push("boundary conditions");
         }
         if self.discretization != other.discretization {
-            d.push("discretization (n, p, q, grading, knots)");
+            d.push("discretization (n, p, q, grading, knots, stretching)");
         }
         d
+    }
+}
+
+/// `discretization.stretching`: `"standard"` (the default) or `"projected"`.
+fn stretching(c: &Checker, d: &DiscretizationFile) -> Result<Stretching> {
+    match d.stretching.as_deref() {
+        None | Some("standard") => Ok(Stretching::Standard),
+        Some("projected") => Ok(Stretching::Projected),
+        Some(other) => c.fail(
+            "discretization.stretching",
+            format!("unknown form `{other}`: use \"standard\" (the strains squared at the Gauss points) or \"projected\" (their moments against the splines of degree p − 1: locking-free at stiff K)"),
+        ),
     }
 }
 

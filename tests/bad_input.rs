@@ -121,6 +121,11 @@ fn too_few_coefficients_or_too_low_a_degree_are_refused() {
         };
         assert_refused(&text, "discretization.grading", why);
     }
+    assert_refused(
+        &GOOD.replace("q = 4", "q = 4\nstretching = \"mixed\""),
+        "discretization.stretching",
+        "unknown form `mixed`",
+    );
 }
 
 #[test]
@@ -318,6 +323,10 @@ fn a_saved_shape_is_read_back_and_one_from_another_scene_is_refused() {
         (
             "discretization",
             GOOD.replace("q = 4", "q = 4\ngrading = 4.0"),
+        ),
+        (
+            "discretization",
+            GOOD.replace("q = 4", "q = 4\nstretching = \"projected\""),
         ),
         ("moduli", GOOD.replace("B2 = 2.0", "B2 = 3.0")),
     ] {

@@ -1,8 +1,8 @@
-//! Stiff stretching without locking by the degree (issue 11 item 4): on few
+//! Stiff stretching without locking (issue 11 items 1 and 4): on few
 //! coefficients cubic splines lock (two stretching constraints per Gauss point
-//! against three fields), degree 5 to 7 do not, and with adapted knots the
-//! default scene's minimum is within 1e-3 of its limit on at most 64
-//! coefficients per field from K = 1e2 to 1e10.
+//! against three fields); the projected stretching form does not, nor do
+//! degrees 5 to 7, and with adapted knots the default scene's minimum is within
+//! 1e-3 of its limit on at most 64 coefficients per field from K = 1e2 to 1e10.
 
 use pellicle::guess::{self, Guess};
 use pellicle::model::Model;
@@ -59,6 +59,39 @@ fn degree_five_does_not_lock_in_family_d() {
     );
 }
 
+/// Family d on 32 cubic coefficients with `stretching = "projected"` (the
+/// strains' moments against the quadratic splines, `crate::projection`): the
+/// full model at K = 1e8 is within 1e-5 of the reduced one, where the standard
+/// form on the same mesh is 4e-3 above it (the test above); the full minimum
+/// lies below the reduced one at every K; and the K-dependent part of the gap
+/// (the gap less its value at K = 1e10, this mesh's inextensible limit) falls
+/// like `1/K` over K = 1e5 … 1e8.
+#[test]
+fn projected_stretching_does_not_lock_in_family_d() {
+    let ks = [1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e10];
+    let text = config("reduced-d").replace("n = 64", "n = 32\nstretching = \"projected\"");
+    let scene = Scene::from_toml(&text, "reduced-d", "test").unwrap();
+    let rows = pellicle::compare::full_versus_reduced(&scene, &ks).unwrap();
+    for r in &rows {
+        println!("K = {:e}: gap {:.4e}", r.k, r.gap);
+    }
+    assert!(
+        rows.iter().all(|r| r.gap < 0.0),
+        "the full minimum lies below the reduced one"
+    );
+    let at = |k: f64| rows.iter().find(|r| r.k == k).unwrap();
+    let relative = at(1e8).gap.abs() / at(1e8).reduced_energy;
+    assert!(relative < 1e-5, "gap at K = 1e8: {relative:.3e} relative");
+    let limit = at(1e10).gap;
+    let tail: Vec<(f64, f64)> = [1e5, 1e6, 1e7, 1e8]
+        .iter()
+        .map(|&k| (k, at(k).gap - limit))
+        .collect();
+    let slope = loglog_slope(&tail);
+    println!("slope of the K-dependent gap over 1e5 … 1e8: {slope:.3}");
+    assert!((slope + 1.0).abs() < 0.1, "slope {slope}");
+}
+
 /// The default scene with `K_rod = K_con = k` and degree `p` (rule `p + 1`).
 fn stiff(k: f64, p: usize) -> Scene {
     let text = config("default")
@@ -93,4 +126,44 @@ fn degree_seven_on_adapted_knots_meets_1e_3_on_64_coefficients() {
         assert!(n <= 64, "K = {k:e}: {n} coefficients");
         assert!(error > 0.0 && error < 1e-3, "K = {k:e}: error {error}");
     }
+}
+
+/// The default scene on 16 uniform cubic coefficients: with the projected form
+/// the minimum energy stays bounded as K grows from 1e8 to 1e10 (it changes by
+/// less than 1e-2 and stays below the inextensible limit, the reduced model
+/// with the height constraint), where the standard form's grows with K
+/// (locking: 14.6 at 1e8, 692 at 1e10).
+#[test]
+fn projected_stretching_does_not_lock_on_the_default_scene() {
+    let limit = {
+        let scene = Scene::from_toml(&config("reduced-b"), "reduced-b", "test").unwrap();
+        let model = Model::new(&scene);
+        let x0 = guess::start(&scene, &model, &Guess::Twist(1.0)).unwrap();
+        pellicle::inextensible::relax_scene(&scene, &model, x0)
+            .unwrap()
+            .energy
+    };
+    let energy = |k: f64, stretching: &str| {
+        let text = config("default")
+            .replace("K_rod = 100.0", &format!("K_rod = {k:?}"))
+            .replace("K_con = 100.0", &format!("K_con = {k:?}"))
+            .replace("max_iter = 500", "max_iter = 2000")
+            .replace("n = 16", &format!("n = 16\nstretching = \"{stretching}\""));
+        let scene = Scene::from_toml(&text, "default", "test").unwrap();
+        let model = Model::new(&scene);
+        let x0 = guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
+        let rel = pellicle::nested::relax(&scene, &model, x0, None::<pellicle::progress::Silent>)
+            .unwrap()
+            .relaxation;
+        assert!(rel.is_minimum(), "K = {k:e}, {stretching}: {}", rel.status);
+        rel.energy
+    };
+    let (p8, p10) = (energy(1e8, "projected"), energy(1e10, "projected"));
+    let (s8, s10) = (energy(1e8, "standard"), energy(1e10, "standard"));
+    println!("limit {limit:.6}; projected {p8:.6} → {p10:.6}; standard {s8:.6} → {s10:.6}");
+    assert!(
+        (p10 - p8).abs() < 1e-2 && p10 < limit,
+        "projected: {p8} → {p10}, limit {limit}"
+    );
+    assert!(s10 > 10.0 * s8 && s8 > limit, "standard: {s8} → {s10}");
 }
