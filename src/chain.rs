@@ -38,6 +38,9 @@ pub struct Chain {
     /// Whether a band met more intermediate minima than [`MAX_SEGMENTS`] allowed
     /// (its segment still passes one).
     pub capped: bool,
+    /// The softened stages the band was carried through before it ran at the
+    /// scene's stretching ([`crate::stiffen`]); empty if there were none.
+    pub stiffening: Vec<crate::stiffen::Stage>,
 }
 
 impl Chain {
@@ -105,6 +108,7 @@ pub fn run(
         whole,
         split_iterations,
         capped,
+        stiffening: vec![],
     })
 }
 

@@ -35,5 +35,6 @@ pub mod samples;
 pub mod scene;
 pub mod shapefile;
 pub mod slicing;
+pub mod stiffen;
 pub mod strain;
 pub mod transition;

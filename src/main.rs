@@ -198,10 +198,33 @@ fn neb(
             Some((tol, max_n)) => return neb_adapted(&scene, &ga, &gb, tol, max_n, &out),
         }
     };
+    // a stiff scene's band from the straight start runs at softened stretching first
+    let (band, stiffening) = match band {
+        Some(band) => (Some(band), vec![]),
+        None => {
+            let max_iter = scene.neb.settings.max_iter;
+            let mut stage = |f: f64| -> Box<dyn pellicle::neb::BandObserver> {
+                Box::new(BandProgress::new(
+                    &format!("band {} at {f:.1e} × K", scene.name),
+                    max_iter,
+                ))
+            };
+            match pellicle::stiffen::run(&scene, &a, &b, &mut stage)? {
+                Some((images, stages)) => {
+                    for s in &stages {
+                        eprintln!("{}", report::stage(&scene, s));
+                    }
+                    (Some(images), stages)
+                }
+                None => (None, vec![]),
+            }
+        }
+    };
     let mut bar = BandProgress::new(&format!("band {}", scene.name), scene.neb.settings.max_iter);
     let chain = pellicle::chain::run(&scene, &model, &a, &b, band, &mut bar);
     bar.finish();
-    let chain = chain?;
+    let mut chain = chain?;
+    chain.stiffening = stiffening;
     // the barrier's error estimate; a failure to make it is reported, not fatal
     let estimate = estimate
         .then(|| pellicle::adapt::chain_barrier_estimate(&scene, &model, &chain))

@@ -263,6 +263,9 @@ pub fn write_path(
                 }
             }
             write_chain(file, chain)?;
+            if !chain.stiffening.is_empty() {
+                write_stiffening(file, scene, &chain.stiffening)?;
+            }
 
             let sg = file.create_group("saddle")?;
             let sd = &t.saddle;
@@ -343,6 +346,60 @@ pub fn write_path(
         })()
         .map_err(err(path))
     })
+}
+
+/// The `stiffening` group: the softened stages the band ran through before the
+/// scene's stretching ([`crate::stiffen`]), one row each, softest first.
+fn write_stiffening(
+    file: &hdf5::File,
+    scene: &Scene,
+    stages: &[crate::stiffen::Stage],
+) -> hdf5::Result<()> {
+    let g = file.create_group("stiffening")?;
+    let col =
+        |f: &dyn Fn(&crate::stiffen::Stage) -> f64| stages.iter().map(f).collect::<Vec<f64>>();
+    let n = [stages.len()];
+    dataset(
+        &g,
+        "k_rod",
+        &col(&|s| s.factor * scene.moduli.k_rod),
+        &n,
+        "energy / length²",
+        "rod stretching modulus of each stage",
+    )?;
+    dataset(
+        &g,
+        "k_con",
+        &col(&|s| s.factor * scene.moduli.k_con),
+        &n,
+        "energy / length²",
+        "connector stretching modulus of each stage",
+    )?;
+    dataset(
+        &g,
+        "iterations",
+        &col(&|s| s.iterations as f64),
+        &n,
+        "1",
+        "band iterations of each stage",
+    )?;
+    dataset(
+        &g,
+        "converged",
+        &col(&|s| if s.converged { 1.0 } else { 0.0 }),
+        &n,
+        "1",
+        "1 if the stage's band converged",
+    )?;
+    dataset(
+        &g,
+        "forward_barrier",
+        &col(&|s| s.forward_barrier),
+        &n,
+        "energy",
+        "forward barrier of each stage's band",
+    )?;
+    Ok(())
 }
 
 /// The `chain` group: the minima and saddles along the path and each segment's

@@ -75,6 +75,14 @@ impl BandProgress {
     }
 }
 
+impl Drop for BandProgress {
+    /// A bar dropped without [`BandProgress::finish`] (one held as a boxed
+    /// observer) is removed too.
+    fn drop(&mut self) {
+        self.bar.finish_and_clear();
+    }
+}
+
 impl crate::neb::BandObserver for BandProgress {
     fn iteration(&mut self, row: &crate::neb::HistoryRow, climbing: Option<usize>) {
         self.bar.set_position(row.iteration as u64);

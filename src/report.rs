@@ -228,9 +228,32 @@ fn minima_word(k: usize) -> &'static str {
 /// The summary of a transition path: that of its joined band and, where the band
 /// met intermediate minima, the chain of minima and saddles with each segment's
 /// barriers.
+/// One softened stage of a stiff scene's band ([`crate::stiffen`]), one line.
+pub fn stage(scene: &Scene, st: &crate::stiffen::Stage) -> String {
+    format!(
+        "stiffening: band at K_rod = {:.3e}, K_con = {:.3e} ({:.1e} × the scene's): {} after {} iterations, forward barrier {:.10}",
+        st.factor * scene.moduli.k_rod,
+        st.factor * scene.moduli.k_con,
+        st.factor,
+        if st.converged { "converged" } else { "not converged" },
+        st.iterations,
+        st.forward_barrier
+    )
+}
+
 pub fn chain(scene: &Scene, c: &crate::chain::Chain) -> String {
     let (a, b) = (&c.minima[0], &c.minima[c.minima.len() - 1]);
-    let mut s = transition(scene, a, b, &c.whole);
+    let mut s = String::new();
+    if !c.stiffening.is_empty() {
+        let stages: usize = c.stiffening.iter().map(|st| st.iterations).sum();
+        let _ = writeln!(
+            s,
+            "band carried over from softened stretching: {} stages, {stages} iterations before the band at the scene's K ({} with it)",
+            c.stiffening.len(),
+            stages + c.whole.band.iterations + c.split_iterations
+        );
+    }
+    s += &transition(scene, a, b, &c.whole);
     if c.segments.len() == 1 {
         return s;
     }

@@ -153,7 +153,17 @@ pub fn refine<L: Landscape + ?Sized>(
         let a = -dot(&gradient, &mode) / lambda;
         let (mut d, solve) = model.constrained_newton(&gradient, &mode, a, 0.0, 1e-12);
         if solve.negative_curvature {
-            break RefineStop::SecondNegativeMode;
+            // The inertia decides: with one negative eigenvalue, the curvature the
+            // projected CG met lies in the part of the unstable mode that its
+            // estimate missed (stiff Hessians, K = 1e8), and Newton's step on the
+            // whole space (banded LU) goes to the index-1 saddle.
+            if h.count_below(&mb, 0.0) != Some(1) {
+                break RefineStop::SecondNegativeMode;
+            }
+            let Some(lu) = h.lu() else {
+                break RefineStop::SecondNegativeMode;
+            };
+            d = lu.solve(&gradient).iter().map(|v| -v).collect();
         }
         let length = metric.norm(&d);
         if length > radius {

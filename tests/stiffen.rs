@@ -1,0 +1,98 @@
+//! Continuation of the band in the stretching moduli (`pellicle::stiffen`): the
+//! README stiffness table's K = 1e8 row, run where the mesh does not lock
+//! (projected stretching on 32 cubic coefficients), converges from the straight
+//! band through softened stages, both ways round.
+
+mod common;
+use pellicle::model::Model;
+use pellicle::scene::Scene;
+use pellicle::transition;
+
+/// The default scene at `K_rod = K_con = 1e8` with projected stretching on 32
+/// coefficients.
+fn stiff() -> Scene {
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"))
+            .unwrap()
+            .replace("K_rod = 100.0", "K_rod = 1e8")
+            .replace("K_con = 100.0", "K_con = 1e8")
+            .replace("n = 16", "n = 32\nstretching = \"projected\"");
+    Scene::from_toml(&text, "default", "test").unwrap()
+}
+
+/// From `from` to `to`: the softened stages, then the chain at the scene's
+/// stretching; the total band iterations and the result.
+fn carried(scene: &Scene, from: &str, to: &str) -> (usize, pellicle::chain::Chain) {
+    let model = Model::new(scene);
+    let end = |g: &str| {
+        transition::endpoint(scene, &model, &g.parse().unwrap(), None::<common::Quiet>).unwrap()
+    };
+    let (a, b) = (end(from), end(to));
+    let mut quiet =
+        |_: f64| -> Box<dyn pellicle::neb::BandObserver> { Box::new(pellicle::neb::NoObserver) };
+    let (band, stages) = pellicle::stiffen::run(scene, &a, &b, &mut quiet)
+        .unwrap()
+        .expect("stages");
+    let factors: Vec<f64> = stages.iter().map(|s| s.factor).collect();
+    assert_eq!(factors.len(), 4, "K = 1e4, 1e5, 1e6, 1e7: {factors:?}");
+    assert!(stages.iter().all(|s| s.converged), "{stages:?}");
+    let chain = pellicle::chain::run(
+        scene,
+        &model,
+        &a,
+        &b,
+        Some(band),
+        &mut pellicle::neb::NoObserver,
+    )
+    .unwrap();
+    let total = stages.iter().map(|s| s.iterations).sum::<usize>()
+        + chain
+            .segments
+            .iter()
+            .map(|t| t.band.iterations)
+            .sum::<usize>()
+        + chain.split_iterations;
+    (total, chain)
+}
+
+/// At most 500 band iterations in all, a first-order saddle refined to the
+/// rounding floor or below 1e-10, and the same saddle energy both ways round to
+/// 1e-8 of the barrier. Without the stages the straight band stalls at a force
+/// of 1e5 after 500 iterations on this mesh (README).
+#[test]
+fn the_k_1e8_band_converges_through_softened_stages_both_ways_round() {
+    use pellicle::neb::refine::RefineStop;
+    let scene = stiff();
+    let runs = [
+        carried(&scene, "twist:2", "twist:-2"),
+        carried(&scene, "twist:-2", "twist:2"),
+    ];
+    for (total, chain) in &runs {
+        let t = &chain.whole;
+        let r = chain.segments[0].refinement.as_ref().expect("refined");
+        println!(
+            "{} after {total} iterations in all, barrier {:.10}, refinement {}",
+            t.band.reason, t.profile.forward_barrier, r.stop
+        );
+        assert!(
+            chain.converged() && chain.first_order(),
+            "{}",
+            t.band.reason
+        );
+        assert!(*total <= 500, "{total} iterations");
+        assert!(
+            matches!(
+                r.stop,
+                RefineStop::Converged { .. } | RefineStop::RoundingFloor { .. }
+            ),
+            "{}",
+            r.stop
+        );
+    }
+    let (e1, e2) = (runs[0].1.whole.saddle.energy, runs[1].1.whole.saddle.energy);
+    let barrier = runs[0].1.whole.profile.forward_barrier;
+    assert!(
+        (e1 - e2).abs() <= 1e-8 * barrier,
+        "saddle energies {e1} and {e2}"
+    );
+}
