@@ -56,7 +56,8 @@ fn carried(scene: &Scene, from: &str, to: &str) -> (usize, pellicle::chain::Chai
 }
 
 /// At most 500 band iterations in all, a first-order saddle refined to the
-/// rounding floor or below 1e-10, and the same saddle energy both ways round to
+/// rounding floor or below 1e-10, neighbour distances within 1.5 of each other on
+/// each side of the climbing image, and the same saddle energy both ways round to
 /// 1e-8 of the barrier. Without the stages the straight band stalls at a force
 /// of 1e5 after 500 iterations on this mesh (README).
 #[test]
@@ -88,6 +89,27 @@ fn the_k_1e8_band_converges_through_softened_stages_both_ways_round() {
             "{}",
             r.stop
         );
+        // the images evenly spaced on each side of the climbing image
+        let model = Model::new(&scene);
+        let metric = transition::metric(&scene, &model).unwrap();
+        let dist: Vec<f64> = t
+            .band
+            .images
+            .windows(2)
+            .map(|w| {
+                metric.norm(
+                    &w[1]
+                        .iter()
+                        .zip(&w[0])
+                        .map(|(a, b)| a - b)
+                        .collect::<Vec<f64>>(),
+                )
+            })
+            .collect();
+        let c = t.band.climbing.expect("a climbing image");
+        for side in [&dist[..c], &dist[c..]] {
+            assert!(pellicle::neb::spacing_ratio(side) <= 1.5, "{dist:?}");
+        }
     }
     let (e1, e2) = (runs[0].1.whole.saddle.energy, runs[1].1.whole.saddle.energy);
     let barrier = runs[0].1.whole.profile.forward_barrier;
