@@ -426,6 +426,8 @@ pub struct AdaptedBand {
 /// Dörfler marking and neighbour balance as in [`adapt`]), each started from
 /// the previous band carried over exactly, until the barrier's estimate
 /// ([`barrier_estimate`]) is at most `tol` or a level would exceed `max_n`.
+/// The first band of a stiff scene runs through softened stretching first
+/// ([`crate::stiffen`]).
 pub fn adapt_band(
     scene: &Scene,
     from: &crate::guess::Guess,
@@ -437,10 +439,18 @@ pub fn adapt_band(
 ) -> Result<AdaptedBand> {
     let c = common_knots(scene, from, to, tol, max_n, done)?;
     let (mut scene, mut model, mut a, mut b) = (c.scene, c.model, c.from, c.to);
-    let mut initial = None;
+    // a stiff scene's first band runs through softened stretching first
+    // ([`crate::stiffen`]); the later levels start from the level before
+    let mut quiet =
+        |_: f64| -> Box<dyn crate::neb::BandObserver> { Box::new(crate::neb::NoObserver) };
+    let (mut initial, stiffening) = match crate::stiffen::run(&scene, &a, &b, &mut quiet)? {
+        Some((band, stages)) => (Some(band), stages),
+        None => (None, vec![]),
+    };
     let mut levels = vec![];
     loop {
-        let chain = crate::chain::run(&scene, &model, &a, &b, initial, observer)?;
+        let mut chain = crate::chain::run(&scene, &model, &a, &b, initial, observer)?;
+        chain.stiffening = stiffening.clone();
         let t = &chain.whole;
         let n = model.basis().n();
         let finish = |chain, estimate, levels, converged, reason: String| AdaptedBand {

@@ -118,3 +118,54 @@ fn the_k_1e8_band_converges_through_softened_stages_both_ways_round() {
         "saddle energies {e1} and {e2}"
     );
 }
+
+/// `neb --adapt 1e-3 --max-n 64` at K = 1e8 with degree 7: the endpoints adapt to
+/// at most 64 coefficients and the first band, through the softened stages,
+/// converges to a first-order saddle within 500 band iterations in all (before
+/// the stages the band from `twist:-2` reached the cap with a force of 8e4).
+#[test]
+fn the_adapted_degree_7_band_at_k_1e8_converges_through_the_stages() {
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"))
+            .unwrap()
+            .replace("K_rod = 100.0", "K_rod = 1e8")
+            .replace("K_con = 100.0", "K_con = 1e8")
+            .replace("p = 3", "p = 7")
+            .replace("q = 4", "q = 8");
+    let scene = Scene::from_toml(&text, "default", "test").unwrap();
+    let (from, to) = ("twist:-2".parse().unwrap(), "twist:2".parse().unwrap());
+    let a = pellicle::adapt::adapt_band(
+        &scene,
+        &from,
+        &to,
+        1e-3,
+        64,
+        &mut pellicle::neb::NoObserver,
+        &mut |_| {},
+    )
+    .unwrap();
+    let chain = &a.chain;
+    let stages: usize = chain.stiffening.iter().map(|s| s.iterations).sum();
+    let total = stages
+        + chain
+            .segments
+            .iter()
+            .map(|t| t.band.iterations)
+            .sum::<usize>()
+        + chain.split_iterations;
+    println!(
+        "n = {}: {} after {total} iterations in all ({} stages), barrier {:.10}",
+        a.model.basis().n(),
+        chain.whole.band.reason,
+        chain.stiffening.len(),
+        chain.whole.profile.forward_barrier
+    );
+    assert!(a.model.basis().n() <= 64);
+    assert_eq!(chain.stiffening.len(), 4);
+    assert!(
+        chain.converged() && chain.first_order(),
+        "{}",
+        chain.whole.band.reason
+    );
+    assert!(total <= 500, "{total} iterations");
+}
