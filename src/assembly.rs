@@ -9,7 +9,7 @@
 use crate::banded::SymBanded;
 use crate::bspline::Basis;
 use crate::dofs::Dofs;
-use crate::landscape::Landscape;
+use crate::landscape::{dot, Landscape};
 use crate::projection::StretchProjection;
 use crate::strain::Scalar;
 use nalgebra::{Const, U1};
@@ -329,10 +329,6 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
         }
         Some(total)
     }
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 impl<D: Density<M>, const M: usize> Landscape for SplineLandscape<D, M> {

@@ -44,6 +44,18 @@ pub struct Chain {
 }
 
 impl Chain {
+    /// Band iterations in all: the softened stages', the split bands' and every
+    /// segment's.
+    pub fn iterations_in_all(&self) -> usize {
+        self.stiffening.iter().map(|s| s.iterations).sum::<usize>()
+            + self.split_iterations
+            + self
+                .segments
+                .iter()
+                .map(|t| t.band.iterations)
+                .sum::<usize>()
+    }
+
     /// Whether every segment's band converged.
     pub fn converged(&self) -> bool {
         self.segments.iter().all(|t| t.band.converged)

@@ -248,9 +248,9 @@ pub fn chain(scene: &Scene, c: &crate::chain::Chain) -> String {
         let stages: usize = c.stiffening.iter().map(|st| st.iterations).sum();
         let _ = writeln!(
             s,
-            "band carried over from softened stretching: {} stages, {stages} iterations before the band at the scene's K ({} with it)",
+            "band carried over from softened stretching: {} stages, {stages} iterations before the band at the scene's K ({} in all)",
             c.stiffening.len(),
-            stages + c.whole.band.iterations + c.split_iterations
+            c.iterations_in_all()
         );
     }
     s += &transition(scene, a, b, &c.whole);

@@ -45,14 +45,9 @@ fn carried(scene: &Scene, from: &str, to: &str) -> (usize, pellicle::chain::Chai
         &mut pellicle::neb::NoObserver,
     )
     .unwrap();
-    let total = stages.iter().map(|s| s.iterations).sum::<usize>()
-        + chain
-            .segments
-            .iter()
-            .map(|t| t.band.iterations)
-            .sum::<usize>()
-        + chain.split_iterations;
-    (total, chain)
+    let mut chain = chain;
+    chain.stiffening = stages;
+    (chain.iterations_in_all(), chain)
 }
 
 /// At most 500 band iterations in all, a first-order saddle refined to the
@@ -145,14 +140,7 @@ fn the_adapted_degree_7_band_at_k_1e8_converges_through_the_stages() {
     )
     .unwrap();
     let chain = &a.chain;
-    let stages: usize = chain.stiffening.iter().map(|s| s.iterations).sum();
-    let total = stages
-        + chain
-            .segments
-            .iter()
-            .map(|t| t.band.iterations)
-            .sum::<usize>()
-        + chain.split_iterations;
+    let total = chain.iterations_in_all();
     println!(
         "n = {}: {} after {total} iterations in all ({} stages), barrier {:.10}",
         a.model.basis().n(),
