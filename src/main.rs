@@ -432,12 +432,20 @@ fn relax(
             (scene, model, rel, None)
         }
         None => {
-            let nested = pellicle::nested::relax(
-                &scene,
-                &model,
-                x0,
-                Some(Spinner::new(&format!("relax {}", scene.name))),
-            )?;
+            let spinner = Some(Spinner::new(&format!("relax {}", scene.name)));
+            // a built-in guess of a stiff scene is relaxed at softened stretching first
+            let nested = if matches!(guess, Guess::File(_)) {
+                pellicle::nested::relax(&scene, &model, x0, spinner)?
+            } else {
+                let r = pellicle::stiffen::relax(&scene, &model, x0, spinner)?;
+                for st in &r.stages {
+                    println!("{}", report::relax_stage(&scene, st));
+                }
+                if let Some(why) = &r.given_up {
+                    println!("stiffening: given up, relaxed from the guess: {why}");
+                }
+                r.nested
+            };
             for l in &nested.levels {
                 println!(
                     "nested: n = {} relaxed in {} iterations, E = {:.12}",

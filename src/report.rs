@@ -228,6 +228,19 @@ fn minima_word(k: usize) -> &'static str {
 /// The summary of a transition path: that of its joined band and, where the band
 /// met intermediate minima, the chain of minima and saddles with each segment's
 /// barriers.
+/// One softened stage of a stiff scene's relaxation ([`crate::stiffen::relax`]),
+/// one line.
+pub fn relax_stage(scene: &Scene, st: &crate::stiffen::RelaxStage) -> String {
+    format!(
+        "stiffening: relaxed at K_rod = {:.3e}, K_con = {:.3e} ({:.1e} × the scene's) in {} iterations, E = {:.12}",
+        st.factor * scene.moduli.k_rod,
+        st.factor * scene.moduli.k_con,
+        st.factor,
+        st.iterations,
+        st.energy
+    )
+}
+
 /// One softened stage of a stiff scene's band ([`crate::stiffen`]), one line.
 pub fn stage(scene: &Scene, st: &crate::stiffen::Stage) -> String {
     format!(

@@ -1,7 +1,7 @@
-//! Continuation of a band in the stretching moduli: a band between minima of a
-//! scene with stiff stretching is first relaxed with `K_rod` and `K_con` scaled
-//! down, then carried over to ten times the stiffness at each stage, up to the
-//! scene's.
+//! Continuation in the stretching moduli: a band between minima of a scene with
+//! stiff stretching ([`run`]), and a shape relaxed from a built-in guess
+//! ([`relax`]), are first relaxed with `K_rod` and `K_con` scaled down, then
+//! carried over to ten times the stiffness at each stage, up to the scene's.
 //!
 //! Why: at stiff stretching the minimum energy path follows a curved manifold of
 //! nearly inextensible shapes, and the straight band between two minima cuts far
@@ -11,12 +11,19 @@
 //! stages start where the stretching-to-bending ratio `K R0² / B` (`B` the
 //! largest bending or twist modulus) is [`START_RATIO`], the ratio of the
 //! default scene at `K = 1e4`, whose band converges from the straight start.
+//! The endpoint finder meets the same manifold: from `twist:2` at `K = 1e10` it
+//! needs 541 Newton iterations on 16 coefficients (projected stretching), 101
+//! through the stages.
 
 use crate::error::Result;
+use crate::minimize::{self, LbfgsState, NewtonState};
 use crate::model::Model;
 use crate::neb::BandObserver;
-use crate::scene::Scene;
+use crate::nested::Nested;
+use crate::progress::Silent;
+use crate::scene::{ModelKind, Scene};
 use crate::transition::{self, Endpoint};
+use argmin::core::observers::Observe;
 
 /// The stretching-to-bending ratio `max(K_rod, K_con) R0² / max(B1, B2, T,
 /// B_con)` of the softest stage.
@@ -50,8 +57,12 @@ pub fn ratio(scene: &Scene) -> Option<f64> {
 
 /// The factors on the stretching moduli of the softened stages, softest first:
 /// `START_RATIO / ratio` times `1, STEP, STEP², …` while below 1. Empty (no
-/// continuation) unless the scene's ratio exceeds `STEP · START_RATIO`.
+/// continuation) unless the scene's ratio exceeds `STEP · START_RATIO`, and for
+/// the reduced model (no stretching).
 pub fn factors(scene: &Scene) -> Vec<f64> {
+    if scene.model != ModelKind::Full {
+        return vec![];
+    }
     match ratio(scene) {
         Some(r) if r > STEP * START_RATIO => {
             let mut f = START_RATIO / r;
@@ -118,6 +129,88 @@ pub fn run(
         band = Some(t.band.images);
     }
     Ok(band.map(|b| (b, stages)))
+}
+
+/// One softened stage of a relaxation.
+#[derive(Clone, Debug)]
+pub struct RelaxStage {
+    /// The factor on the scene's `K_rod` and `K_con`.
+    pub factor: f64,
+    /// Newton iterations of this stage.
+    pub iterations: u64,
+    /// The stage's minimum energy.
+    pub energy: f64,
+}
+
+/// A relaxation through the softened stages ([`relax`]).
+pub struct Relaxed {
+    /// The stages, softest first (none for a scene that is not stiff).
+    pub stages: Vec<RelaxStage>,
+    /// The relaxation on the scene itself: nested from the guess where there are
+    /// no stages, else direct from the stiffest stage's minimum.
+    pub nested: Nested,
+    /// Why the stages were given up for the relaxation from the guess, if they
+    /// were (a stage that did not end at a minimum).
+    pub given_up: Option<String>,
+}
+
+/// Relaxes `model` of `scene` from the built-in guess `x0`: for a stiff scene
+/// ([`factors`]) first at each softened stretching (the softest by nested
+/// iteration, each later one from the stage before), then at the scene's own from
+/// the last stage's minimum; else by nested iteration alone. `observer` follows
+/// the relaxation at the scene's stretching. A stage that does not end at a
+/// minimum gives the stages up: the guess is then relaxed as without them.
+pub fn relax<O>(scene: &Scene, model: &Model, x0: Vec<f64>, observer: Option<O>) -> Result<Relaxed>
+where
+    O: Observe<NewtonState> + Observe<LbfgsState> + 'static,
+{
+    let direct = |stages, given_up, observer| -> Result<Relaxed> {
+        Ok(Relaxed {
+            stages,
+            nested: crate::nested::relax(scene, model, x0.clone(), observer)?,
+            given_up,
+        })
+    };
+    let factors = factors(scene);
+    if factors.is_empty() {
+        return direct(vec![], None, observer);
+    }
+    let mut x = x0.clone();
+    let mut stages = vec![];
+    for (j, &factor) in factors.iter().enumerate() {
+        let soft = softened(scene, factor);
+        let m = Model::new(&soft);
+        let rel = if j == 0 {
+            crate::nested::relax(&soft, &m, x, None::<Silent>)?.relaxation
+        } else {
+            let norms = transition::solver_norms(&soft, &m)?;
+            minimize::relax(m.landscape(), &norms, x, &soft.solver, None::<Silent>)?
+        };
+        if !rel.is_minimum() {
+            let why = format!(
+                "the stage at {factor:.1e} × K did not end at a minimum ({})",
+                rel.status
+            );
+            return direct(stages, Some(why), observer);
+        }
+        stages.push(RelaxStage {
+            factor,
+            iterations: rel.iterations,
+            energy: rel.energy,
+        });
+        x = rel.x;
+    }
+    let norms = transition::solver_norms(scene, model)?;
+    let relaxation = minimize::relax(model.landscape(), &norms, x, &scene.solver, observer)?;
+    Ok(Relaxed {
+        stages,
+        nested: Nested {
+            levels: vec![],
+            relaxation,
+            fallback: None,
+        },
+        given_up: None,
+    })
 }
 
 #[cfg(test)]

@@ -173,7 +173,8 @@ fn endpoint_hessian(model: &Model, from: &Endpoint, to: &Endpoint) -> Result<Ban
     BandedMetric::new(mean).ok_or_else(|| Error::Numerics("the endpoints' mean Hessian is not positive definite: use neb.preconditioner = \"none\"".into()))
 }
 
-/// Relaxes the endpoint `guess` and refuses it unless it is a minimum.
+/// Relaxes the endpoint `guess` and refuses it unless it is a minimum; a built-in
+/// guess of a stiff scene through softened stretching ([`crate::stiffen::relax`]).
 pub fn endpoint<O>(
     scene: &Scene,
     model: &Model,
@@ -183,13 +184,39 @@ pub fn endpoint<O>(
 where
     O: Observe<NewtonState> + Observe<LbfgsState> + 'static,
 {
-    endpoint_at(
-        scene,
-        model,
-        guess::start(scene, model, guess)?,
-        guess.to_string(),
-        observer,
-    )
+    let x0 = guess::start(scene, model, guess)?;
+    if matches!(guess, Guess::File(_)) {
+        return endpoint_at(scene, model, x0, guess.to_string(), observer);
+    }
+    admissible_unconstrained(scene, model, &x0)?;
+    let relaxation = crate::stiffen::relax(scene, model, x0, observer)?
+        .nested
+        .relaxation;
+    minimum(guess.to_string(), relaxation)
+}
+
+/// Refuses a start that is not a shape, and a scene with a height constraint.
+fn admissible_unconstrained(scene: &Scene, model: &Model, x0: &[f64]) -> Result<()> {
+    model.check_admissible(x0)?;
+    if scene.boundary.height.is_some() {
+        return Err(Error::Numerics(format!(
+            "scene `{}`: the band does not hold the reduced model's height constraint (preset b) yet; relax its shapes with `pellicle relax`",
+            scene.name
+        )));
+    }
+    Ok(())
+}
+
+/// The endpoint `relaxation` (made as `origin` says), refused unless it is a
+/// minimum.
+fn minimum(origin: String, relaxation: Relaxation) -> Result<Endpoint> {
+    if !relaxation.is_minimum() {
+        return Err(Error::Numerics(format!(
+            "endpoint `{origin}` is not a minimum ({}; smallest Hessian eigenvalue {:.3e}): a band needs two stable shapes",
+            relaxation.status, relaxation.spectrum.lowest
+        )));
+    }
+    Ok(Endpoint { origin, relaxation })
 }
 
 /// Relaxes an endpoint from the free coefficients `x0` (made as `origin` says) and
@@ -204,21 +231,9 @@ pub fn endpoint_at<O>(
 where
     O: Observe<NewtonState> + Observe<LbfgsState> + 'static,
 {
-    model.check_admissible(&x0)?;
-    if scene.boundary.height.is_some() {
-        return Err(Error::Numerics(format!(
-            "scene `{}`: the band does not hold the reduced model's height constraint (preset b) yet; relax its shapes with `pellicle relax`",
-            scene.name
-        )));
-    }
+    admissible_unconstrained(scene, model, &x0)?;
     let relaxation = crate::nested::relax(scene, model, x0, observer)?.relaxation;
-    if !relaxation.is_minimum() {
-        return Err(Error::Numerics(format!(
-            "endpoint `{origin}` is not a minimum ({}; smallest Hessian eigenvalue {:.3e}): a band needs two stable shapes",
-            relaxation.status, relaxation.spectrum.lowest
-        )));
-    }
-    Ok(Endpoint { origin, relaxation })
+    minimum(origin, relaxation)
 }
 
 /// Runs the band between `from` and `to` and analyses the result. The initial band

@@ -157,3 +157,41 @@ fn the_adapted_degree_7_band_at_k_1e8_converges_through_the_stages() {
     );
     assert!(total <= 500, "{total} iterations");
 }
+
+/// The endpoint finder through the softened stages: at K = 1e10 (projected
+/// stretching, 16 coefficients) from `twist:2` every stage ends at a minimum, the
+/// whole takes at most 150 Newton iterations, and it ends at the minimum that the
+/// direct relaxation reaches after 541 (with its cap raised to 2000).
+#[test]
+fn a_stiff_relaxation_through_the_stages_reaches_the_direct_minimum() {
+    let scene = |max_iter: usize| {
+        let text =
+            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"))
+                .unwrap()
+                .replace("K_rod = 100.0", "K_rod = 1e10")
+                .replace("K_con = 100.0", "K_con = 1e10")
+                .replace("max_iter = 500", &format!("max_iter = {max_iter}"))
+                .replace("n = 16", "n = 16\nstretching = \"projected\"");
+        Scene::from_toml(&text, "default", "test").unwrap()
+    };
+    let sc = scene(500);
+    let model = Model::new(&sc);
+    let x0 = pellicle::guess::start(&sc, &model, &"twist:2".parse().unwrap()).unwrap();
+    let r = pellicle::stiffen::relax(&sc, &model, x0.clone(), None::<common::Quiet>).unwrap();
+    assert!(r.given_up.is_none(), "{:?}", r.given_up);
+    assert_eq!(r.stages.len(), 6, "K = 1e4 … 1e9");
+    let rel = &r.nested.relaxation;
+    let total: u64 = r.stages.iter().map(|s| s.iterations).sum::<u64>() + rel.iterations;
+    assert!(rel.is_minimum(), "{}", rel.status);
+    assert!(total <= 150, "{total} iterations");
+    let long = scene(2000);
+    let direct = pellicle::nested::relax(&long, &Model::new(&long), x0, None::<common::Quiet>)
+        .unwrap()
+        .relaxation;
+    println!(
+        "stages: {total} iterations, E = {:.12}; direct: {} iterations, E = {:.12}",
+        rel.energy, direct.iterations, direct.energy
+    );
+    assert!(direct.is_minimum() && direct.iterations > 500);
+    assert!((rel.energy - direct.energy).abs() <= 1e-10 * direct.energy);
+}
