@@ -185,6 +185,43 @@ fn bisection_applies(scene: &Scene) -> Result<()> {
     Ok(())
 }
 
+/// The error bracket of a minimum with projected stretching: the projected
+/// energy never exceeds the standard form's of the same shape (`bᵀAb ≤ bᵀG⁻¹b ≤
+/// ∫ε²` on the same quadrature), and the standard form's minimum, which is
+/// conforming, lies above the limit; so where the projected minimum lies below
+/// the limit (end layers too thin for the mesh), the limit lies between the two
+/// energies of the projected minimum.
+#[derive(Clone, Copy, Debug)]
+pub struct Bracket {
+    /// The standard form's energy of the projected minimum.
+    pub standard_energy: f64,
+    /// `(E_standard − E_projected) / |E_projected|`: the strain energy the
+    /// projection does not see, relative; where the projected minimum lies below
+    /// the limit, its relative error is at most this.
+    pub width: f64,
+}
+
+/// The [`Bracket`] of the minimum `rel` of `scene`; `None` unless the scene has
+/// projected stretching.
+pub fn projection_bracket(scene: &Scene, rel: &Relaxation) -> Option<Result<Bracket>> {
+    if scene.discretization.stretching != crate::scene::Stretching::Projected {
+        return None;
+    }
+    let mut standard = scene.clone();
+    standard.discretization.stretching = crate::scene::Stretching::Standard;
+    let energy = Model::new(&standard).landscape().energy(&rel.x);
+    Some(
+        energy
+            .map(|e| Bracket {
+                standard_energy: e,
+                width: relative(e - rel.energy, rel.energy, 0.0),
+            })
+            .ok_or_else(|| {
+                Error::Numerics("the standard form's energy of the shape is undefined".into())
+            }),
+    )
+}
+
 /// Relative error above which `relax` warns (with its [`estimate`]).
 pub const WARN_ABOVE: f64 = 1e-3;
 

@@ -472,7 +472,8 @@ fn relax(
         }
     };
     // the estimate of a minimum; a failure to make it is reported, not fatal
-    let estimate = match (&adapted, estimate && rel.is_minimum()) {
+    let bracket = pellicle::adapt::projection_bracket(&scene, &rel);
+    let estimate = match (&adapted, estimate && rel.is_minimum() && bracket.is_none()) {
         (None, true) => Some(pellicle::adapt::estimate(&scene, &model, &rel)),
         _ => None,
     };
@@ -496,6 +497,7 @@ fn relax(
         adapted: adapted.as_ref(),
         estimate: estimate.as_ref().and_then(|e| e.as_ref().ok()),
         constrained: constrained.as_ref(),
+        bracket: bracket.as_ref().and_then(|b| b.as_ref().ok()),
     };
     shapefile::write_shape(&out, &record)?;
     // The file is in place; a closed stdout (e.g. `| head`) must not lose it.
@@ -526,6 +528,19 @@ fn relax(
             }
         }
         Some(Err(err)) => eprintln!("note: no discretization error estimate: {err}"),
+        None => {}
+    }
+    match &bracket {
+        Some(Ok(b)) => {
+            let _ = write!(stdout, "{}", report::bracket(&rel, b));
+            if b.width > pellicle::adapt::WARN_ABOVE {
+                eprintln!(
+                    "warning: the projection does not see stretching energy {:.1e} (relative) of this shape: its end layers are thinner than the mesh resolves, and the minimum may lie that far below the limit; refine or grade the knots toward the ends (discretization.grading)",
+                    b.width
+                );
+            }
+        }
+        Some(Err(err)) => eprintln!("note: no error bracket: {err}"),
         None => {}
     }
     let _ = writeln!(stdout, "wrote {}", out.display());

@@ -228,6 +228,14 @@ fn minima_word(k: usize) -> &'static str {
 /// The summary of a transition path: that of its joined band and, where the band
 /// met intermediate minima, the chain of minima and saddles with each segment's
 /// barriers.
+/// The error bracket of a minimum with projected stretching, one line.
+pub fn bracket(rel: &crate::minimize::Relaxation, b: &crate::adapt::Bracket) -> String {
+    format!(
+        "projected stretching: the standard form's energy of this shape is {:.12} ({:.2e} relative to the projected minimum {:.12} above it); where the projected minimum lies below the limit, the limit lies between the two\n",
+        b.standard_energy, b.width, rel.energy
+    )
+}
+
 /// One softened stage of a stiff scene's relaxation ([`crate::stiffen::relax`]),
 /// one line.
 pub fn relax_stage(scene: &Scene, st: &crate::stiffen::RelaxStage) -> String {

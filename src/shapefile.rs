@@ -35,6 +35,8 @@ pub struct ShapeRecord<'a> {
     pub adapted: Option<&'a Adapted>,
     /// The discretization error estimate against the bisected knots, if made.
     pub estimate: Option<&'a Estimate>,
+    /// The error bracket of a minimum with projected stretching, if made.
+    pub bracket: Option<&'a crate::adapt::Bracket>,
     /// The height constraint's force and height (reduced model, preset b).
     pub constrained: Option<&'a Constrained>,
 }
@@ -95,6 +97,11 @@ fn fill(file: &hdf5::File, rec: &ShapeRecord) -> hdf5::Result<()> {
         attr_f64(&solver, "error_estimate", e.relative)?;
         attr_f64(&solver, "bisected_energy", e.fine_energy)?;
         attr_bool(&solver, "error_estimate_at_floor", e.at_floor)?;
+    }
+    if let Some(b) = rec.bracket {
+        let solver = file.group("solver")?;
+        attr_f64(&solver, "standard_form_energy", b.standard_energy)?;
+        attr_f64(&solver, "hidden_stretching", b.width)?;
     }
     if let Some(c) = rec.constrained {
         let solver = file.group("solver")?;

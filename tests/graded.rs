@@ -144,6 +144,7 @@ fn graded_knots_are_stored_and_read_back_with_the_shape() {
         adapted: None,
         estimate: None,
         constrained: None,
+        bracket: None,
         scene: &sc,
         model: &model,
         relaxation: &rel,

@@ -167,3 +167,41 @@ fn projected_stretching_does_not_lock_on_the_default_scene() {
     );
     assert!(s10 > 10.0 * s8 && s8 > limit, "standard: {s8} → {s10}");
 }
+
+/// The error bracket of projected stretching (`adapt::projection_bracket`): the
+/// projected minimum and the standard form's energy of the same shape enclose
+/// the limit, here a standard-form minimum on 128 coefficients graded 16:1 (at
+/// K = 1e4 on 32 graded coefficients, where the bracket is 2.4e-4 wide, and at
+/// K = 1e6 on 32 uniform ones, 2.5e-2 wide).
+#[test]
+fn the_projection_bracket_encloses_the_limit() {
+    for (k, mesh) in [(1e4, "n = 32\ngrading = 16.0"), (1e6, "n = 32")] {
+        let minimum = |discretization: &str| {
+            let text = config("default")
+                .replace("K_rod = 100.0", &format!("K_rod = {k:?}"))
+                .replace("K_con = 100.0", &format!("K_con = {k:?}"))
+                .replace("n = 16", discretization);
+            let scene = Scene::from_toml(&text, "default", "test").unwrap();
+            let model = Model::new(&scene);
+            let x0 = guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
+            let rel =
+                pellicle::stiffen::relax(&scene, &model, x0, None::<pellicle::progress::Silent>)
+                    .unwrap()
+                    .nested
+                    .relaxation;
+            assert!(rel.is_minimum(), "{discretization}: {}", rel.status);
+            (scene, rel)
+        };
+        let (scene, rel) = minimum(&format!("{mesh}\nstretching = \"projected\""));
+        let b = pellicle::adapt::projection_bracket(&scene, &rel)
+            .unwrap()
+            .unwrap();
+        let (_, reference) = minimum("n = 128\ngrading = 16.0");
+        println!(
+            "K = {k:e}: [{:.10}, {:.10}] (width {:.2e}), limit {:.10}",
+            rel.energy, b.standard_energy, b.width, reference.energy
+        );
+        assert!(rel.energy < reference.energy && reference.energy < b.standard_energy);
+        assert!(b.width < 3e-2);
+    }
+}
