@@ -179,7 +179,7 @@ pub struct Estimate {
 fn bisection_applies(scene: &Scene) -> Result<()> {
     if scene.discretization.stretching == crate::scene::Stretching::Projected {
         return Err(Error::Numerics(
-            "no bisection error estimate with discretization.stretching = \"projected\": its minimum approaches the limit from below and can stall over a bisection, so the change does not measure the error; compare graded meshes by hand (see the README), or use the standard form for estimates and --adapt".into(),
+            "no bisection error estimate with discretization.stretching = \"projected\": its minimum approaches the limit from below and can stall over a bisection, so the change does not measure the error; `relax` brackets the limit instead (the standard form's energy of the same shape), or use the standard form for estimates and --adapt".into(),
         ));
     }
     Ok(())

@@ -3,8 +3,9 @@
 //! field values and derivatives at a point. Gradient and Hessian are exact: the
 //! density is differentiated by forward-mode dual numbers at each Gauss point and
 //! assembled through the basis functions. A [`StretchProjection`] adds the
-//! stretching energy of strains projected span by span (B-bar), still a sum over
-//! spans of functions of each span's coefficients.
+//! stretching energy of the strains' moments against the splines of one degree
+//! lower (B-bar), `½ K bᵀAb`: its Hessian couples the coefficients that share a
+//! moment or two moments that `A` couples, a wider band.
 
 use crate::banded::SymBanded;
 use crate::bspline::Basis;
@@ -50,7 +51,7 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
     /// Half-bandwidth of the Hessian in the free ordering.
     pub fn bandwidth(&self) -> usize {
         let reach = match &self.projection {
-            Some(p) => p.coefficient_bandwidth().max(self.basis.degree()),
+            Some(p) => p.coupling.max(self.basis.degree()),
             None => self.basis.degree(),
         };
         self.dofs.fields() * (reach + 1) - 1
@@ -281,7 +282,7 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
             }
             // J_i over the coefficient slots `coefficient · fields + field` from
             // `reach[i].0 · fields`
-            let width = (m + p.coefficient_bandwidth()) * fields;
+            let width = (m + p.coupling) * fields;
             let mut rows = vec![0.0; p.splines * width];
             for k in 0..points {
                 for (a, n) in p.at(k).iter().enumerate() {

@@ -45,6 +45,9 @@ pub struct StretchProjection {
     /// `reach[i]`: the first and last coefficient (of degree `p`) whose basis
     /// function overlaps spline `i`.
     pub reach: Vec<(usize, usize)>,
+    /// The largest distance of two coefficients (of degree `p`) that the energy
+    /// couples: through `A_ij ≠ 0`, `|i − j| ≤ p − 1`.
+    pub coupling: usize,
 }
 
 impl StretchProjection {
@@ -88,6 +91,14 @@ impl StretchProjection {
                 a.add(i, j, -g.get(i, j) / (d[i] * d[j]));
             }
         }
+        let coupling = (0..splines)
+            .flat_map(|i| (i..(i + p).min(splines)).map(move |j| (i, j)))
+            .map(|(i, j)| {
+                let ((lo_i, hi_i), (lo_j, hi_j)) = (reach[i], reach[j]);
+                hi_i.max(hi_j) - lo_i.min(lo_j)
+            })
+            .max()
+            .unwrap_or(0);
         StretchProjection {
             moduli,
             splines,
@@ -95,21 +106,8 @@ impl StretchProjection {
             values,
             a,
             reach,
+            coupling,
         }
-    }
-
-    /// The largest distance of two coefficients (of degree `p`) that the energy
-    /// couples: through `A_ij ≠ 0`, `|i − j| ≤ p − 1`.
-    pub fn coefficient_bandwidth(&self) -> usize {
-        let kd = self.a.kd();
-        (0..self.splines)
-            .flat_map(|i| (i..(i + kd + 1).min(self.splines)).map(move |j| (i, j)))
-            .map(|(i, j)| {
-                let ((lo_i, hi_i), (lo_j, hi_j)) = (self.reach[i], self.reach[j]);
-                hi_i.max(hi_j) - lo_i.min(lo_j)
-            })
-            .max()
-            .unwrap_or(0)
     }
 
     /// The splines of degree `p − 1` that are non-zero at point `k`.
