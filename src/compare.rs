@@ -45,6 +45,7 @@ pub fn matching_full_scene(reduced: &Scene, k: f64) -> Result<Scene> {
         ],
         top: vec![Some(reduced.r0 * (1.0 + gl * gl).sqrt()), None, None],
         height: None,
+        rotation_held: false,
     };
     full.name = format!("{}-full-K{k:e}", reduced.name);
     full.source = format!(

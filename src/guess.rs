@@ -80,8 +80,13 @@ fn linear_ends(scene: &Scene, f: usize) -> (f64, f64) {
 }
 
 /// A mode that vanishes where field `f` is fixed: `t = v/L0` where only the base is
-/// fixed, `1 − t` where only the top is, `4t(1 − t)` where both are, 1 where neither.
+/// fixed, `1 − t` where only the top is, `4t(1 − t)` where both are, 1 where neither;
+/// for the reduced model's held end rotation (preset c) `sin(2πt)`, antisymmetric
+/// about the middle (an S-shaped shear, `ψ(L0) = 0`).
 fn free_mode(scene: &Scene, f: usize, t: f64) -> f64 {
+    if scene.boundary.rotation_held {
+        return (2.0 * std::f64::consts::PI * t).sin();
+    }
     match (
         scene.boundary.base[f].is_some(),
         scene.boundary.top[f].is_some(),
@@ -99,7 +104,8 @@ fn free_mode(scene: &Scene, f: usize, t: f64) -> f64 {
 /// Greville abscissae) the `γ` whose `γ²` is linear between the end values (the
 /// cone of thesis Fig. 4.3) where both ends
 /// have the same sign, `γ` linearly otherwise; `twist:A` adds `A` times a mode that
-/// vanishes at fixed ends to `γ` (a uniform shear where the ends are free);
+/// vanishes at fixed ends to `γ` (a uniform shear where the ends are free, an S
+/// where the end rotation is held);
 /// `bulge:A` adds `A sin(πv/L0)` to `γ`.
 pub fn coefficients(scene: &Scene, model: &Model, guess: &Guess) -> Result<Vec<Vec<f64>>> {
     let grev = model.basis().knots.greville();

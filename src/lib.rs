@@ -15,6 +15,7 @@ pub mod converge;
 pub mod dofs;
 pub mod energy;
 pub mod error;
+pub mod fold;
 pub mod full;
 pub mod gauss;
 pub mod guess;

@@ -5,9 +5,21 @@ use crate::minimize::Relaxation;
 use crate::scene::Scene;
 use std::fmt::Write;
 
-/// The height constraint's line of a constrained reduced `relax`.
+/// The height constraint's line of a constrained reduced `relax`, and in preset c
+/// the end rotation's.
 pub fn constrained(c: &crate::inextensible::Constrained) -> String {
-    format!(
+    let rotation = c.rotation.map_or(String::new(), |r| {
+        format!(
+            "end rotation: ψ(L0) = {:.1e} rad, held by the shear's antisymmetry about the middle (torque 0); in the whole space, on the surface of both constraints, {}\n",
+            r.value,
+            match r.unstable {
+                0 => "a constrained minimum (no direction along which the Lagrangian falls)".to_string(),
+                k => format!("{k} direction(s) along which the Lagrangian falls: not a minimum"),
+            }
+        )
+    });
+    rotation
+        + &format!(
         "height constraint: ∫ z' dv = {:.15} (target {}, residual {:.1e}); axial force μ = −dΠ/dH = {:.10e} (energy per length, > 0 compresses); {} values of μ, {} Newton iterations in all\n",
         c.height,
         c.target,

@@ -159,6 +159,10 @@ pub struct Boundary {
     /// `L0 − δ`), held by a Lagrange multiplier, the axial force; `None` for the
     /// full model, whose ends fix `z`.
     pub height: Option<f64>,
+    /// The reduced model's end rotation `ψ(L0) = ψ(0) = 0` (preset `c`), held by
+    /// the shear's symmetry about the middle ([`crate::inextensible`]); `false`
+    /// for the full model, whose ends fix `ψ` directly.
+    pub rotation_held: bool,
 }
 
 /// B-spline discretization: `n` coefficients per field, degree `p`, `q` Gauss points
@@ -991,6 +995,7 @@ fn boundary(c: &Checker, b: &BoundaryFile, r0: f64, l0: f64) -> Result<Boundary>
                 base: end(&b.base),
                 top: end(&b.top),
                 height: None,
+                rotation_held: false,
             }
         }
         Some(Preset::Cone) => {
@@ -1023,21 +1028,25 @@ fn boundary(c: &Checker, b: &BoundaryFile, r0: f64, l0: f64) -> Result<Boundary>
                     base: vec![Some(rb), Some(0.0), Some(0.0)],
                     top: vec![Some(r0), None, None],
                     height: None,
+                    rotation_held: false,
                 },
                 Preset::B => Boundary {
                     base: vec![Some(r0), Some(0.0), Some(0.0)],
                     top: vec![Some(r0), None, Some(l0 - delta)],
                     height: None,
+                    rotation_held: false,
                 },
                 Preset::C => Boundary {
                     base: vec![Some(r0), Some(0.0), Some(0.5 * delta)],
                     top: vec![Some(r0), Some(0.0), Some(l0 - 0.5 * delta)],
                     height: None,
+                    rotation_held: false,
                 },
                 _ => Boundary {
                     base: vec![Some(rb), Some(0.0), Some(0.0)],
                     top: vec![Some(rt), None, None],
                     height: None,
+                    rotation_held: false,
                 },
             }
         }
@@ -1096,7 +1105,7 @@ fn reduced_boundary(c: &Checker, b: &BoundaryFile, r0: f64, l0: f64) -> Result<B
         if given {
             return c.fail(
                 key,
-                "not used by the reduced model (its presets: `cone` with A and B, `b` with delta)",
+                "not used by the reduced model (its presets: `cone` with A and B, `b` and `c` with delta)",
             );
         }
     }
@@ -1115,7 +1124,7 @@ fn reduced_boundary(c: &Checker, b: &BoundaryFile, r0: f64, l0: f64) -> Result<B
             if (bb - a).abs() > limit {
                 return c.fail("boundary.B", format!("the cone is not embeddable: |B − A| = {} exceeds 2 L0/R0 = {limit}", (bb - a).abs()));
             }
-            Boundary { base: vec![Some(a.sqrt())], top: vec![Some(bb.sqrt())], height: None }
+            Boundary { base: vec![Some(a.sqrt())], top: vec![Some(bb.sqrt())], height: None, rotation_held: false }
         }
         Some(Preset::B) => {
             let delta = preset_parameter(c, "b", "boundary.delta", b.delta, true)?;
@@ -1123,10 +1132,17 @@ fn reduced_boundary(c: &Checker, b: &BoundaryFile, r0: f64, l0: f64) -> Result<B
                 return c.fail("boundary.delta", format!("the compression must lie strictly between 0 and L0 = {l0} (got {delta}): the reduced model holds the height L0 − δ by a force, which needs a compression"));
             }
             // r = R0 at both ends is γ = 0 there; z(L0) = L0 − δ is the height constraint
-            Boundary { base: vec![Some(0.0)], top: vec![Some(0.0)], height: Some(l0 - delta) }
+            Boundary { base: vec![Some(0.0)], top: vec![Some(0.0)], height: Some(l0 - delta), rotation_held: false }
         }
-        Some(Preset::C) => return c.fail("boundary.preset", "preset c is not available for the reduced model: besides the height it holds the end rotation ψ(L0) = 0, a second constraint the reduced model does not impose yet; use preset b, or the full model"),
-        Some(_) => return c.fail("boundary.preset", "presets a and d belong to the full model; the reduced model has `cone` (with A, B), `b` (with delta) or explicit `gamma` at the ends"),
+        Some(Preset::C) => {
+            let delta = preset_parameter(c, "c", "boundary.delta", b.delta, true)?;
+            if !(delta > 0.0 && delta < l0) {
+                return c.fail("boundary.delta", format!("the compression must lie strictly between 0 and L0 = {l0} (got {delta}): the reduced model holds the height L0 − δ by a force, which needs a compression"));
+            }
+            // as b, and ψ(L0) = 0 held by the shear's symmetry about the middle
+            Boundary { base: vec![Some(0.0)], top: vec![Some(0.0)], height: Some(l0 - delta), rotation_held: true }
+        }
+        Some(_) => return c.fail("boundary.preset", "presets a and d belong to the full model; the reduced model has `cone` (with A, B), `b` and `c` (with delta) or explicit `gamma` at the ends"),
         None => {
             for (key, given) in [("boundary.A", b.cone_a.is_some()), ("boundary.B", b.cone_b.is_some())] {
                 if given {
@@ -1134,7 +1150,7 @@ fn reduced_boundary(c: &Checker, b: &BoundaryFile, r0: f64, l0: f64) -> Result<B
                 }
             }
             let end = |e: &Option<EndFile>| vec![e.as_ref().and_then(|e| e.gamma)];
-            Boundary { base: end(&b.base), top: end(&b.top), height: None }
+            Boundary { base: end(&b.base), top: end(&b.top), height: None, rotation_held: false }
         }
     };
     for (end, vals) in [("base", &bc.base), ("top", &bc.top)] {

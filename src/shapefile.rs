@@ -37,7 +37,8 @@ pub struct ShapeRecord<'a> {
     pub estimate: Option<&'a Estimate>,
     /// The error bracket of a minimum with projected stretching, if made.
     pub bracket: Option<&'a crate::adapt::Bracket>,
-    /// The height constraint's force and height (reduced model, preset b).
+    /// The height constraint's force and height (reduced model, presets b and c),
+    /// and in preset c the held end rotation.
     pub constrained: Option<&'a Constrained>,
 }
 
@@ -108,6 +109,14 @@ fn fill(file: &hdf5::File, rec: &ShapeRecord) -> hdf5::Result<()> {
         attr_f64(&solver, "axial_force", c.force)?;
         attr_f64(&solver, "height", c.height)?;
         attr_f64(&solver, "height_target", c.target)?;
+        if let Some(r) = &c.rotation {
+            attr_f64(&solver, "end_rotation", r.value)?;
+            attr_u64(
+                &solver,
+                "constrained_unstable_directions",
+                r.unstable as u64,
+            )?;
+        }
     }
     write_spline(file, model)?;
     if let Some(a) = rec.adapted {

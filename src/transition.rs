@@ -200,7 +200,7 @@ fn admissible_unconstrained(scene: &Scene, model: &Model, x0: &[f64]) -> Result<
     model.check_admissible(x0)?;
     if scene.boundary.height.is_some() {
         return Err(Error::Numerics(format!(
-            "scene `{}`: the band does not hold the reduced model's height constraint (preset b) yet; relax its shapes with `pellicle relax`",
+            "scene `{}`: the band does not hold the reduced model's height constraint (presets b and c) yet; relax its shapes with `pellicle relax`",
             scene.name
         )));
     }

@@ -1,9 +1,10 @@
 //! The inextensible limit of the default scene (issue 11 item 3): the reduced
-//! model with preset b holds the height `L0 − δ` by an axial force. Tested: the
-//! constraint to 1e-12, the force against a central difference of the minimum
-//! energy in `δ`, the Lagrangian's exact derivatives against finite differences,
-//! convergence under refinement, mirror twins, and the full model at growing
-//! stretching stiffness staying below its own inextensible limit.
+//! model with preset b holds the height `L0 − δ` by an axial force, with preset c
+//! also the end rotation `ψ(L0) = 0`. Tested: the constraints to 1e-12, the force
+//! against a central difference of the minimum energy in `δ`, the Lagrangian's
+//! exact derivatives against finite differences, convergence under refinement,
+//! mirror twins, the full model at growing stretching stiffness staying below its
+//! own inextensible limit, and the refusals.
 
 mod common;
 use common::Rng;
@@ -15,11 +16,16 @@ use pellicle::scene::Scene;
 
 /// The reduced default scene: family b, `δ = delta`, `n` coefficients.
 fn reduced_b(delta: f64, n: usize) -> Scene {
+    reduced("b", delta, n)
+}
+
+/// The reduced default scene with `preset` (b or c), `δ = delta`, `n` coefficients.
+fn reduced(preset: &str, delta: f64, n: usize) -> Scene {
     let text = format!(
-        "name = \"reduced-b\"\nmodel = \"reduced\"\n[geometry]\nR0 = 1.0\nL0 = 4.0\n[moduli]\nrho = 1.0\nB1 = 1.0\nB2 = 2.0\nT = 1.0\nB_con = 1.0\n\
-         [boundary]\npreset = \"b\"\ndelta = {delta:?}\n[discretization]\nn = {n}\n[solver]\ngradient_tol = 1e-10\n[neb]\nfrom = \"twist:1\"\n"
+        "name = \"reduced-{preset}\"\nmodel = \"reduced\"\n[geometry]\nR0 = 1.0\nL0 = 4.0\n[moduli]\nrho = 1.0\nB1 = 1.0\nB2 = 2.0\nT = 1.0\nB_con = 1.0\n\
+         [boundary]\npreset = \"{preset}\"\ndelta = {delta:?}\n[discretization]\nn = {n}\n[solver]\ngradient_tol = 1e-10\n[neb]\nfrom = \"twist:1\"\n"
     );
-    Scene::from_toml(&text, "reduced-b", "test").unwrap()
+    Scene::from_toml(&text, "reduced", "test").unwrap()
 }
 
 fn constrained(scene: &Scene, guess: Guess) -> inextensible::Constrained {
@@ -164,12 +170,6 @@ fn unsupported_constraints_and_bad_compressions_are_refused_by_name() {
     let base = reduced_b(0.5, 16).source;
     for (from, to, key, reason) in [
         (
-            "preset = \"b\"",
-            "preset = \"c\"",
-            "boundary.preset",
-            "ψ(L0) = 0",
-        ),
-        (
             "delta = 0.5",
             "delta = 4.0",
             "boundary.delta",
@@ -198,4 +198,167 @@ fn unsupported_constraints_and_bad_compressions_are_refused_by_name() {
             .expect("refused")
             .to_string();
     assert!(err.contains("height constraint"), "{err}");
+}
+
+/// Preset c: the height and the end rotation held to 1e-12 (the rotation also
+/// from the surface integrated independently), a constrained minimum in the whole
+/// space, the force against a central difference, above preset b's minimum (one
+/// constraint more), and the mirror twin.
+#[test]
+fn preset_c_holds_the_height_and_the_end_rotation() {
+    let scene = reduced("c", 0.5, 32);
+    let c = constrained(&scene, Guess::Twist(1.0));
+    let rotation = c.rotation.expect("preset c holds the rotation");
+    println!(
+        "Π = {:.12}, force {:.10}, height {:.15}, ψ(L0) = {:.2e}, {} values of μ",
+        c.relaxation.energy, c.force, c.height, rotation.value, c.outer
+    );
+    assert!(
+        (c.height - 3.5).abs() <= 1e-12 * scene.l0,
+        "height {}",
+        c.height
+    );
+    assert!(rotation.value.abs() <= 1e-12, "ψ(L0) = {}", rotation.value);
+    assert_eq!(rotation.unstable, 0);
+    assert!(c.relaxation.is_minimum() && c.force > 0.0);
+    let model = Model::new(&scene);
+    let Model::Reduced(m) = &model else {
+        unreachable!()
+    };
+    let top = pellicle::reduced::surface_points(m, &c.relaxation.x, &[scene.l0]).unwrap();
+    assert!(top[0].psi[0].abs() < 1e-12, "ψ(L0) = {}", top[0].psi[0]);
+    // the constraint holds the Gauss rule's ∫ z', the surface integrates z' adaptively
+    assert!((top[0].z[0] - 3.5).abs() < 1e-9, "z(L0) = {}", top[0].z[0]);
+    // the shape is not the untwisted state: it rotates in the middle
+    let mid = pellicle::reduced::surface_points(m, &c.relaxation.x, &[0.5 * scene.l0]).unwrap();
+    println!("ψ(L0/2) = {:.6}", mid[0].psi[0]);
+    assert!(mid[0].psi[0].abs() > 0.1);
+    let terms: f64 = model.breakdown(&c.relaxation.x).unwrap().iter().sum();
+    assert!((terms - c.relaxation.energy).abs() < 1e-12 * terms);
+    let b = constrained(&reduced_b(0.5, 32), Guess::Twist(1.0));
+    assert!(c.relaxation.energy > b.relaxation.energy);
+    let eps = 1e-4;
+    let e = |d: f64| {
+        constrained(&reduced("c", d, 32), Guess::Twist(1.0))
+            .relaxation
+            .energy
+    };
+    let slope = (e(0.5 + eps) - e(0.5 - eps)) / (2.0 * eps);
+    println!("central difference {slope:.10}");
+    assert!(
+        (slope - c.force).abs() < 1e-6 * c.force,
+        "{slope} against {}",
+        c.force
+    );
+    let m = constrained(&scene, Guess::Twist(-1.0));
+    assert!((m.relaxation.energy - c.relaxation.energy).abs() < 1e-10 * c.relaxation.energy);
+    let mirrored: Vec<f64> = c.relaxation.x.iter().map(|x| -x).collect();
+    assert!(m
+        .relaxation
+        .x
+        .iter()
+        .zip(&mirrored)
+        .all(|(a, b)| (a - b).abs() < 1e-6));
+}
+
+/// Preset c's minimum converges, and its finest levels agree to 1e-8 with the
+/// Richardson limit. The order is below preset b's 4: the S-shaped shear crosses
+/// 0 in the middle, where no strain depends on `γ''` (`r''`, `ψ''`, `z''` lose
+/// their `γ''` terms at `γ = 0`), so the Euler–Lagrange equation degenerates there
+/// and `γ''` jumps, inside a knot span of the C² cubic splines.
+#[test]
+fn preset_c_converges_under_refinement() {
+    let study =
+        pellicle::converge::study(&reduced("c", 0.5, 16), pellicle::converge::Job::Relax, "n")
+            .unwrap();
+    let order = study.observed_order.expect("an order");
+    println!("order {order:.3}, limit {:.12}", study.reference);
+    assert!(order > 3.0 && order < 4.5, "order {order}");
+    for level in study.levels.iter().filter(|l| l.value >= 515.0) {
+        assert!(
+            level.error.abs() < 1e-8 * study.reference,
+            "n = {}: {}",
+            level.value,
+            level.error
+        );
+    }
+}
+
+/// The full model in family c lies below the reduced preset c minimum and rises
+/// toward it as K grows.
+#[test]
+fn the_full_model_in_family_c_rises_toward_its_limit() {
+    let limit = constrained(&reduced("c", 0.5, 64), Guess::Twist(1.0))
+        .relaxation
+        .energy;
+    let default =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"))
+            .unwrap()
+            .replace("preset = \"b\"", "preset = \"c\"");
+    let mut last = 0.0;
+    for k in [1e2, 1e4, 1e6, 1e8] {
+        let text = default
+            .replace("K_rod = 100.0", &format!("K_rod = {k:?}"))
+            .replace("K_con = 100.0", &format!("K_con = {k:?}"));
+        let scene = Scene::from_toml(&text, "default", "test").unwrap();
+        let model = Model::new(&scene);
+        let x0 = guess::start(&scene, &model, &Guess::Twist(1.0)).unwrap();
+        let a = pellicle::adapt::adapt(&scene, x0, 1e-5, 4096, &mut |_| {}).unwrap();
+        let e = a.relaxation.energy;
+        println!(
+            "K = {k:e}: full {e:.8} (n = {}), gap to the limit {:.4e}",
+            a.levels.last().unwrap().n,
+            limit - e
+        );
+        assert!(
+            e < limit && e > last,
+            "K = {k:e}: {e} against {limit}, previous {last}"
+        );
+        last = e;
+    }
+}
+
+/// Preset c refuses knots that are not symmetric about the middle, spontaneous
+/// strains that break the symmetry, and a guess with no antisymmetric shear.
+#[test]
+fn preset_c_refuses_what_breaks_its_symmetry() {
+    let base = reduced("c", 0.5, 16).source;
+    for (from, to, reason) in [
+        (
+            "n = 16",
+            "knots = [0.5, 1.0, 2.0, 3.0]",
+            "knots must be symmetric",
+        ),
+        (
+            "[solver]",
+            "[spontaneous]\nkappa2 = { v = [0.0, 4.0], value = [0.0, 0.5] }\n[solver]",
+            "not symmetric",
+        ),
+        (
+            "[solver]",
+            "[spontaneous]\ntau = 0.3\n[solver]",
+            "not symmetric",
+        ),
+    ] {
+        let scene = Scene::from_toml(&base.replace(from, to), "x", "test").unwrap();
+        let model = Model::new(&scene);
+        let x0 = guess::start(&scene, &model, &Guess::Twist(1.0)).unwrap();
+        let err = inextensible::relax(&scene, &model, x0)
+            .expect_err(to)
+            .to_string();
+        println!("{to}: {err}");
+        assert!(err.contains(reason), "{to}: {err}");
+    }
+    // κ1* is even under the symmetry (the mirror and the turn each reverse κ1)
+    let text = base.replace("[solver]", "[spontaneous]\nkappa1 = 0.3\n[solver]");
+    let scene = Scene::from_toml(&text, "x", "test").unwrap();
+    let c = constrained(&scene, Guess::Twist(1.0));
+    assert_eq!(c.rotation.map(|r| r.unstable), Some(0));
+    let scene = reduced("c", 0.5, 16);
+    let model = Model::new(&scene);
+    let x0 = guess::start(&scene, &model, &Guess::Cylinder).unwrap();
+    let err = inextensible::relax(&scene, &model, x0)
+        .expect_err("γ ≡ 0")
+        .to_string();
+    assert!(err.contains("twist:1"), "{err}");
 }
