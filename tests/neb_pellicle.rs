@@ -350,3 +350,44 @@ fn a_pellicle_band_does_not_depend_on_the_thread_count() {
     };
     assert_eq!(bits(&run(1)), bits(&run(2)));
 }
+
+/// The default band's saddle is the minimum of family c. The map turning the cell
+/// upside down and mirroring it, `(r, ψ, z)(v) ↦ (r(L0 − v), ψ(L0 − v) − ψ(L0),
+/// L0 − δ − z(L0 − v))`, leaves the energy and preset b's ends unchanged on
+/// knots symmetric about the middle; its fixed points have `ψ(L0) = 0`, and at one
+/// that is a critical point of preset c the torque vanishes, so it is a critical
+/// point of preset b as well (MODEL.md §6: c holds what b leaves free, `ψ(L0)`).
+/// The band between the twins finds this S-shaped state as its saddle, so its
+/// energy must equal the endpoint finder's family c minimum on the same knots:
+/// the NEB checked against a minimization.
+#[test]
+fn the_default_saddle_is_the_minimum_of_family_c() {
+    for n in [16usize, 24] {
+        let sc = default_with(n);
+        let t = common::band(&sc, "twist:2", "twist:-2");
+        assert!(
+            t.band.converged && t.saddle.is_first_order(),
+            "{}",
+            t.band.reason
+        );
+        let text = sc.source.replace("preset = \"b\"", "preset = \"c\"");
+        let c_scene = Scene::from_toml(&text, "c", "test").unwrap();
+        let c_model = Model::new(&c_scene);
+        let c =
+            transition::endpoint(&c_scene, &c_model, &Guess::Twist(1.0), None::<Quiet>).unwrap();
+        assert!(c.relaxation.is_minimum());
+        // the saddle's end rotation, the last ψ coefficient
+        let model = Model::new(&sc);
+        let psi = model.dofs().field(&t.band.images[t.saddle.image], 1);
+        let end_rotation = *psi.last().unwrap();
+        println!(
+            "n = {n}: saddle {:.13}, family c minimum {:.13}, saddle ψ(L0) = {end_rotation:.2e}",
+            t.saddle.energy, c.relaxation.energy
+        );
+        assert!(
+            (t.saddle.energy - c.relaxation.energy).abs() <= 1e-12 * c.relaxation.energy,
+            "n = {n}"
+        );
+        assert!(end_rotation.abs() < 1e-10, "ψ(L0) = {end_rotation}");
+    }
+}

@@ -195,3 +195,46 @@ fn a_stiff_relaxation_through_the_stages_reaches_the_direct_minimum() {
     assert!(direct.is_minimum() && direct.iterations > 500);
     assert!((rel.energy - direct.energy).abs() <= 1e-10 * direct.energy);
 }
+
+/// Issue 11's band at K = 1e8 on at most 64 coefficients per field: degree 7, 64
+/// coefficients graded 16:1 toward both ends, through the softened stages. Its
+/// barrier is within 1 % of the converged one, which comes from minimizations
+/// alone: the band's saddle is the family c minimum (see
+/// `the_default_saddle_is_the_minimum_of_family_c` in `tests/neb_pellicle.rs`),
+/// so the barrier is the family c minimum less the family b minimum, each on
+/// knots adapted to 1e-6 (README: 13.16121). The band's own saddle sits at a
+/// rounding floor of `‖g‖_{M⁻¹}` ≈ 0.4 here, which leaves its energy uncertain by
+/// about `‖g‖²/|λ_min|` ≈ 1e-2, far less than the 1 %.
+#[test]
+fn the_graded_degree_7_band_at_k_1e8_is_within_one_percent_of_the_converged_barrier() {
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"))
+            .unwrap()
+            .replace("K_rod = 100.0", "K_rod = 1e8")
+            .replace("K_con = 100.0", "K_con = 1e8")
+            .replace("p = 3", "p = 7")
+            .replace("q = 4", "q = 8");
+    let minimum = |preset: &str, guess: &str| {
+        let scene = Scene::from_toml(&text.replace("\"b\"", preset), "k1e8", "test").unwrap();
+        let model = Model::new(&scene);
+        let x0 = pellicle::guess::start(&scene, &model, &guess.parse().unwrap()).unwrap();
+        let a = pellicle::adapt::adapt(&scene, x0, 1e-6, 4096, &mut |_| {}).unwrap();
+        assert!(a.converged && a.relaxation.is_minimum(), "{preset}");
+        a.relaxation.energy
+    };
+    let reference = minimum("\"c\"", "twist:1") - minimum("\"b\"", "twist:2");
+    let graded = text.replace("n = 16", "n = 64\ngrading = 16.0");
+    let scene = Scene::from_toml(&graded, "k1e8", "test").unwrap();
+    let (total, chain) = carried(&scene, "twist:2", "twist:-2");
+    let barrier = chain.whole.profile.forward_barrier;
+    println!(
+        "barrier {barrier:.8} after {total} iterations in all, converged reference {reference:.8}: {:+.3} %",
+        100.0 * (barrier / reference - 1.0)
+    );
+    assert!(
+        chain.converged() && chain.first_order(),
+        "{}",
+        chain.whole.band.reason
+    );
+    assert!((barrier - reference).abs() <= 1e-2 * reference);
+}
