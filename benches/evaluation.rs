@@ -5,22 +5,22 @@
 //! (`T = 1e4`). `cargo bench`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use pellicle::guess::Guess;
+use pellicle::jobs::guess::Guess;
+use pellicle::jobs::transition;
 use pellicle::model::Model;
 use pellicle::scene::Scene;
-use pellicle::transition;
 use std::time::Duration;
 
 fn config(name: &str) -> Scene {
     Scene::load(format!("{}/configs/{name}.toml", env!("CARGO_MANIFEST_DIR")).as_ref()).unwrap()
 }
 
-use pellicle::progress::Silent as Quiet;
+use pellicle::numerics::Silent as Quiet;
 
 fn evaluations(c: &mut Criterion) {
     let scene = config("default");
     let model = Model::new(&scene);
-    let x = pellicle::guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
+    let x = pellicle::jobs::guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
     let land = model.landscape();
     c.bench_function("default scene: energy", |b| {
         b.iter(|| land.energy(std::hint::black_box(&x)))
@@ -52,15 +52,15 @@ fn evaluations(c: &mut Criterion) {
 /// factorization) against the dense generalized eigendecomposition (`O(dim³)`)
 /// that the band used before.
 fn image_matrix(c: &mut Criterion) {
-    use pellicle::metric::{BandedMetric, Metric};
-    use pellicle::neb::saddle_free::SaddleFree;
+    use pellicle::numerics::metric::{BandedMetric, Metric};
+    use pellicle::numerics::neb::saddle_free::SaddleFree;
     let mut g = c.benchmark_group("image matrix |H| + cM");
     g.sample_size(20);
     for n in [16, 64, 256] {
         let mut scene = config("default");
         scene.discretization.n = n;
         let model = Model::new(&scene);
-        let x = pellicle::guess::start(&scene, &model, &Guess::Twist(0.5)).unwrap();
+        let x = pellicle::jobs::guess::start(&scene, &model, &Guess::Twist(0.5)).unwrap();
         let h = model.landscape().hessian(&x).unwrap().2;
         let m = BandedMetric::new(model.l2_metric(scene.r0))
             .unwrap()
@@ -85,12 +85,12 @@ fn image_matrix(c: &mut Criterion) {
 
 /// The default scene at `n`, its model, the endpoint finder's norms and the
 /// `twist:2` guess.
-fn default_at(n: usize) -> (Scene, Model, pellicle::minimize::Norms, Vec<f64>) {
+fn default_at(n: usize) -> (Scene, Model, pellicle::numerics::minimize::Norms, Vec<f64>) {
     let mut scene = config("default");
     scene.discretization.n = n;
     let model = Model::new(&scene);
-    let x0 = pellicle::guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
-    let norms = pellicle::transition::solver_norms(&scene, &model).unwrap();
+    let x0 = pellicle::jobs::guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
+    let norms = pellicle::jobs::transition::solver_norms(&scene, &model).unwrap();
     (scene, model, norms, x0)
 }
 
@@ -98,10 +98,10 @@ fn default_at(n: usize) -> (Scene, Model, pellicle::minimize::Norms, Vec<f64>) {
 fn relaxed(
     scene: &Scene,
     model: &Model,
-    norms: &pellicle::minimize::Norms,
+    norms: &pellicle::numerics::minimize::Norms,
     x0: Vec<f64>,
 ) -> Vec<f64> {
-    pellicle::minimize::relax(model.landscape(), norms, x0, &scene.solver, None::<Quiet>)
+    pellicle::numerics::minimize::relax(model.landscape(), norms, x0, &scene.solver, None::<Quiet>)
         .unwrap()
         .x
 }
@@ -118,7 +118,8 @@ fn certificate(c: &mut Criterion) {
         let (_, _, h) = model.landscape().hessian(&x).unwrap();
         g.bench_function(format!("n = {n}"), |b| {
             b.iter(|| {
-                pellicle::minimize::hessian_spectrum(std::hint::black_box(&h), &norms).unwrap()
+                pellicle::numerics::minimize::hessian_spectrum(std::hint::black_box(&h), &norms)
+                    .unwrap()
             })
         });
     }
@@ -149,7 +150,7 @@ fn relax_nested(c: &mut Criterion) {
         let (scene, model, _, x0) = default_at(n);
         g.bench_function(format!("n = {n}"), |b| {
             b.iter(|| {
-                pellicle::nested::relax(&scene, &model, x0.clone(), None::<Quiet>)
+                pellicle::jobs::nested::relax(&scene, &model, x0.clone(), None::<Quiet>)
                     .unwrap()
                     .relaxation
                     .energy
@@ -167,12 +168,17 @@ fn estimate(c: &mut Criterion) {
     g.sample_size(10);
     for n in [256, 1024] {
         let (scene, model, norms, x0) = default_at(n);
-        let rel =
-            pellicle::minimize::relax(model.landscape(), &norms, x0, &scene.solver, None::<Quiet>)
-                .unwrap();
+        let rel = pellicle::numerics::minimize::relax(
+            model.landscape(),
+            &norms,
+            x0,
+            &scene.solver,
+            None::<Quiet>,
+        )
+        .unwrap();
         g.bench_function(format!("n = {n}"), |b| {
             b.iter(|| {
-                pellicle::adapt::estimate(&scene, &model, std::hint::black_box(&rel))
+                pellicle::jobs::adapt::estimate(&scene, &model, std::hint::black_box(&rel))
                     .unwrap()
                     .relative
             })
@@ -195,9 +201,15 @@ fn whole_neb(c: &mut Criterion) {
                 let model = Model::new(&scene);
                 let a = transition::endpoint(&scene, &model, &from, None::<Quiet>).unwrap();
                 let z = transition::endpoint(&scene, &model, &to, None::<Quiet>).unwrap();
-                let t =
-                    transition::run(&scene, &model, &a, &z, None, &mut pellicle::neb::NoObserver)
-                        .unwrap();
+                let t = transition::run(
+                    &scene,
+                    &model,
+                    &a,
+                    &z,
+                    None,
+                    &mut pellicle::numerics::Silent,
+                )
+                .unwrap();
                 assert!(t.band.converged);
                 t.saddle.energy
             })

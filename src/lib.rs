@@ -1,41 +1,22 @@
 //! `pellicle`: stable shapes of euglenid pellicles from the full B-spline elastic
-//! energy (and, in later stages, the transition paths between them).
+//! energy, and the transition paths between them by the nudged elastic band.
 //!
-//! Data flows one way: [`scene`] → [`bspline`] bases → a [`landscape::Landscape`]
-//! ([`full`]) → the endpoint finder ([`minimize`]) → HDF5 ([`shapefile`]).
-//! The minimizer knows only the landscape trait; the physics knows no optimizer.
+//! Data flows one way: [`scene`] → [`discretization`] (B-spline bases at Gauss
+//! points) → a [`numerics::landscape::Landscape`] ([`model`]: the [`physics`]
+//! on the splines) → the endpoint finder ([`numerics::minimize`]) → the band
+//! ([`numerics::neb`]), driven by [`jobs`] → HDF5 ([`files`]), shown by [`cli`].
+//!
+//! The folders are layers; each imports only those before it in this list:
+//! `error`, `numerics`, `physics`, `discretization`, `scene`, `model`, `jobs`,
+//! `files`, `cli` (and `main.rs` all of them). One exception: a guess may be a
+//! saved shape, so [`jobs::guess`] reads it through [`files::shapefile`].
 
-pub mod adapt;
-pub mod assembly;
-pub mod banded;
-pub mod bspline;
-pub mod chain;
-pub mod compare;
-pub mod converge;
-pub mod dofs;
-pub mod energy;
+pub mod cli;
+pub mod discretization;
 pub mod error;
-pub mod fold;
-pub mod full;
-pub mod gauss;
-pub mod guess;
-pub mod h5;
-pub mod inextensible;
-pub mod landscape;
-pub mod metric;
-pub mod minimize;
+pub mod files;
+pub mod jobs;
 pub mod model;
-pub mod neb;
-pub mod nested;
-pub mod pathfile;
-pub mod progress;
-pub mod projection;
-pub mod reduced;
-pub mod report;
-pub mod samples;
+pub mod numerics;
+pub mod physics;
 pub mod scene;
-pub mod shapefile;
-pub mod slicing;
-pub mod stiffen;
-pub mod strain;
-pub mod transition;

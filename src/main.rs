@@ -1,12 +1,15 @@
 //! The `pellicle` command line.
 
 use clap::{Parser, Subcommand};
+use pellicle::cli::progress::{BandProgress, Spinner};
+use pellicle::cli::report;
 use pellicle::error::{Error, Result};
-use pellicle::guess::{self, Guess};
+use pellicle::files::{pathfile, shapefile};
+use pellicle::jobs::guess::Guess;
+use pellicle::jobs::transition::{self, EndpointSource};
+use pellicle::model::samples;
 use pellicle::model::Model;
-use pellicle::progress::{BandProgress, Spinner};
 use pellicle::scene::{ModelKind, Scene};
-use pellicle::{pathfile, report, samples, shapefile, transition};
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -141,99 +144,57 @@ fn neb(
     };
     let model = Model::new(&scene);
     let out = output.unwrap_or_else(|| PathBuf::from(&scene.output.path));
+    let source = match (&initial, &from, &to) {
+        (Some(p), _, _) => EndpointSource::Band {
+            images: pathfile::read_band(p, &scene, &model)?,
+            label: p.display().to_string(),
+        },
+        (None, Some(a), Some(b)) => {
+            shapefile::read_shape_for(a, &scene)?;
+            shapefile::read_shape_for(b, &scene)?;
+            EndpointSource::Guesses(Guess::File(a.clone()), Guess::File(b.clone()))
+        }
+        _ => {
+            let (a, b) = pellicle::jobs::guess::band_ends(&scene)?;
+            EndpointSource::Guesses(a, b)
+        }
+    };
+    if let (Some((tol, max_n)), EndpointSource::Guesses(ga, gb)) = (adapt, &source) {
+        return neb_adapted(&scene, ga, gb, tol, max_n, &out);
+    }
     let spin = |what: &str| Some(Spinner::new(&format!("endpoint {what}")));
-    let (a, b, band) = if let Some(p) = &initial {
-        let band = pathfile::read_band(p, &scene, &model)?;
-        let (first, last) = (
-            format!("{}:first", p.display()),
-            format!("{}:last", p.display()),
-        );
-        let a =
-            transition::endpoint_at(&scene, &model, band[0].clone(), first.clone(), spin(&first))?;
-        let b = transition::endpoint_at(
-            &scene,
-            &model,
-            band[band.len() - 1].clone(),
-            last.clone(),
-            spin(&last),
-        )?;
-        (a, b, Some(band))
-    } else {
-        let (ga, gb): (Guess, Guess) = match (&from, &to) {
-            (Some(a), Some(b)) => {
-                shapefile::read_shape_for(a, &scene)?;
-                shapefile::read_shape_for(b, &scene)?;
-                (Guess::File(a.clone()), Guess::File(b.clone()))
-            }
-            _ => {
-                let missing = |what: &str| Error::Scene {
-                    file: scene.name.clone(),
-                    key: format!("neb.{what}"),
-                    reason:
-                        "missing: name both endpoints (guesses as for relax), or give --from/--to"
-                            .into(),
-                };
-                (
-                    scene
-                        .neb
-                        .from
-                        .as_deref()
-                        .ok_or_else(|| missing("from"))?
-                        .parse()?,
-                    scene
-                        .neb
-                        .to
-                        .as_deref()
-                        .ok_or_else(|| missing("to"))?
-                        .parse()?,
-                )
-            }
-        };
-        match adapt {
-            None => {
-                let a = transition::endpoint(&scene, &model, &ga, spin(&ga.to_string()))?;
-                let b = transition::endpoint(&scene, &model, &gb, spin(&gb.to_string()))?;
-                (a, b, None)
-            }
-            Some((tol, max_n)) => return neb_adapted(&scene, &ga, &gb, tol, max_n, &out),
+    let (a, b, band) = transition::endpoints(&scene, &model, source, spin)?;
+    let max_iter = scene.neb.settings.max_iter;
+    let mut stage = |f: f64| -> Box<dyn pellicle::numerics::neb::BandObserver> {
+        Box::new(BandProgress::new(
+            &format!("band {} at {f:.1e} × K", scene.name),
+            max_iter,
+        ))
+    };
+    let mut stages_done = |stages: &[pellicle::jobs::stiffen::Stage]| {
+        for s in stages {
+            eprintln!("{}", report::stage(&scene, s));
         }
     };
-    // a stiff scene's band from the straight start runs at softened stretching first
-    let (band, stiffening) = match band {
-        Some(band) => (Some(band), vec![]),
-        None => {
-            let max_iter = scene.neb.settings.max_iter;
-            let mut stage = |f: f64| -> Box<dyn pellicle::neb::BandObserver> {
-                Box::new(BandProgress::new(
-                    &format!("band {} at {f:.1e} × K", scene.name),
-                    max_iter,
-                ))
-            };
-            match pellicle::stiffen::run(&scene, &a, &b, &mut stage)? {
-                Some((images, stages)) => {
-                    for s in &stages {
-                        eprintln!("{}", report::stage(&scene, s));
-                    }
-                    (Some(images), stages)
-                }
-                None => (None, vec![]),
-            }
-        }
+    let mut bar = || -> Box<dyn pellicle::numerics::neb::BandObserver> {
+        Box::new(BandProgress::new(&format!("band {}", scene.name), max_iter))
     };
-    let mut bar = BandProgress::new(&format!("band {}", scene.name), scene.neb.settings.max_iter);
-    let chain = pellicle::chain::run(&scene, &model, &a, &b, band, &mut bar);
-    bar.finish();
-    let mut chain = chain?;
-    chain.stiffening = stiffening;
-    // the barrier's error estimate; a failure to make it is reported, not fatal
-    let estimate = estimate
-        .then(|| pellicle::adapt::chain_barrier_estimate(&scene, &model, &chain))
-        .flatten();
+    let (chain, estimate) = pellicle::jobs::path::run(
+        &scene,
+        &model,
+        &a,
+        &b,
+        band,
+        estimate,
+        &mut stage,
+        &mut stages_done,
+        &mut bar,
+    )?;
     finish_neb(&out, &scene, &model, &chain, estimate)
 }
 
 /// `neb --adapt`: the band on knots adapted to its endpoints and its barrier
-/// ([`pellicle::adapt::adapt_band`]).
+/// ([`pellicle::jobs::adapt::adapt_band`]).
 fn neb_adapted(
     scene: &Scene,
     from: &Guess,
@@ -242,9 +203,9 @@ fn neb_adapted(
     max_n: usize,
     out: &PathBuf,
 ) -> Result<ExitCode> {
-    let mut show = |l: &pellicle::adapt::Level| show_level("endpoint level ", l);
+    let mut show = |l: &pellicle::jobs::adapt::Level| show_level("endpoint level ", l);
     let mut bar = BandProgress::new(&format!("band {}", scene.name), scene.neb.settings.max_iter);
-    let a = pellicle::adapt::adapt_band(scene, from, to, tol, max_n, &mut bar, &mut show);
+    let a = pellicle::jobs::adapt::adapt_band(scene, from, to, tol, max_n, &mut bar, &mut show);
     bar.finish();
     let a = a?;
     for (n, barrier, estimate) in &a.levels {
@@ -270,7 +231,7 @@ fn neb_adapted(
 }
 
 /// Prints one finished refinement level on stderr (`what` names its kind).
-fn show_level(what: &str, l: &pellicle::adapt::Level) {
+fn show_level(what: &str, l: &pellicle::jobs::adapt::Level) {
     eprintln!(
         "adapt: {what}n = {}, energy {:.10}, estimated relative error {:.2e} ({:.1} s)",
         l.n, l.energy, l.estimate, l.seconds
@@ -283,8 +244,8 @@ fn finish_neb(
     out: &PathBuf,
     scene: &Scene,
     model: &Model,
-    chain: &pellicle::chain::Chain,
-    estimate: Option<Result<pellicle::adapt::BarrierEstimate>>,
+    chain: &pellicle::jobs::chain::Chain,
+    estimate: Option<Result<pellicle::jobs::adapt::BarrierEstimate>>,
 ) -> Result<ExitCode> {
     pathfile::write_path(
         out,
@@ -302,11 +263,11 @@ fn finish_neb(
                 "barrier discretization error: estimated {:.2e} relative (with every span bisected the forward barrier is {:.12}; saddle refinement there {})",
                 e.relative, e.fine_barrier, e.refinement
             );
-            if e.relative > pellicle::adapt::WARN_ABOVE {
+            if e.relative > pellicle::jobs::adapt::WARN_ABOVE {
                 eprintln!(
                     "warning: the barrier's estimated discretization error {:.1e} (relative, against every knot span bisected) is above {:.0e}: raise n, or use neb --adapt TOL",
                     e.relative,
-                    pellicle::adapt::WARN_ABOVE
+                    pellicle::jobs::adapt::WARN_ABOVE
                 );
             }
         }
@@ -341,45 +302,21 @@ fn converge(
     knobs: &[String],
     output: Option<PathBuf>,
 ) -> Result<ExitCode> {
-    use pellicle::converge::{self, Job};
+    use pellicle::files::convergefile;
+    use pellicle::jobs::converge::{self, Job};
     let scene = Scene::load(scene_path)?;
     let job = if job == "neb" { Job::Neb } else { Job::Relax };
     let stem = output.unwrap_or_else(|| PathBuf::from(format!("paths/{}-converge", scene.name)));
-    let known = ["n", "p", "q", "tol", "images"];
-    let mut studies = vec![];
-    for k in knobs {
-        let knob = known.iter().find(|x| *x == k).ok_or_else(|| {
-            Error::Numerics(format!(
-                "--knobs: unknown knob `{k}` (known: {})",
-                known.join(", ")
-            ))
-        })?;
-        let spinner = Spinner::new(&format!("converge {} {knob}", scene.name));
-        let st = converge::study(&scene, job, knob);
-        drop(spinner);
-        studies.push(st?);
-    }
-    // The p study's reference is the continuum limit from an n study.
-    if let Some(at) = studies.iter().position(|s| s.knob == "p") {
-        let n_study = match studies.iter().find(|s| s.knob == "n") {
-            Some(n) => n.clone(),
-            None => {
-                let _spinner =
-                    Spinner::new(&format!("converge {} n (reference for p)", scene.name));
-                converge::study(&scene, job, "n")?
-            }
-        };
-        converge::refer_p_to_n(&mut studies[at], &n_study);
-    }
+    let knobs = knobs
+        .iter()
+        .map(|k| converge::knob(k))
+        .collect::<Result<Vec<_>>>()?;
+    let studies = converge::studies(&scene, job, &knobs, |knob| {
+        Spinner::new(&format!("converge {} {knob}", scene.name))
+    })?;
     let csv = stem.with_extension("csv");
-    if let Some(dir) = csv.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, e))?;
-    }
-    let tmp = csv.with_extension("csv.tmp");
-    std::fs::write(&tmp, converge::csv(&studies))
-        .and_then(|_| std::fs::rename(&tmp, &csv))
-        .map_err(|e| Error::file(&csv, e))?;
-    converge::write_h5(&stem.with_extension("h5"), &scene, &studies)?;
+    convergefile::write_csv(&csv, &studies)?;
+    convergefile::write_h5(&stem.with_extension("h5"), &scene, &studies)?;
     let _ = write!(
         std::io::stdout(),
         "{}\nwrote {} and {}\n",
@@ -404,8 +341,12 @@ fn compare(scene_path: &PathBuf, ks: &[f64]) -> Result<ExitCode> {
             "--k: every stiffness must be a finite number > 0 (got {k})"
         )));
     }
-    let rows = pellicle::compare::full_versus_reduced(&scene, ks)?;
-    let _ = write!(std::io::stdout(), "{}", pellicle::compare::table(&rows));
+    let rows = pellicle::jobs::compare::full_versus_reduced(&scene, ks)?;
+    let _ = write!(
+        std::io::stdout(),
+        "{}",
+        pellicle::jobs::compare::table(&rows)
+    );
     Ok(ExitCode::SUCCESS)
 }
 
@@ -420,120 +361,92 @@ fn relax(
 ) -> Result<ExitCode> {
     let scene = Scene::load(scene_path)?;
     let guess: Guess = guess.parse()?;
-    let model = Model::new(&scene);
-    let x0 = guess::start(&scene, &model, &guess)?;
     let out = output.unwrap_or_else(|| PathBuf::from(&scene.output.path));
-    let mut constrained = None;
-    let (scene, model, rel, adapted) = match adapt {
-        None if scene.boundary.height.is_some() => {
-            let c = pellicle::inextensible::relax(&scene, &model, x0)?;
-            let rel = c.relaxation.clone();
-            constrained = Some(c);
-            (scene, model, rel, None)
+    let spinner = || Some(Spinner::new(&format!("relax {}", scene.name)));
+    let mut show = |l: &pellicle::jobs::adapt::Level| show_level("", l);
+    let r = pellicle::jobs::relax::run(scene.clone(), &guess, adapt, estimate, spinner, &mut show)?;
+    if let pellicle::jobs::relax::Route::Finder {
+        stages,
+        given_up,
+        nested,
+    } = &r.route
+    {
+        for st in stages {
+            println!("{}", report::relax_stage(&r.scene, st));
         }
-        None => {
-            let spinner = Some(Spinner::new(&format!("relax {}", scene.name)));
-            // a built-in guess of a stiff scene is relaxed at softened stretching first
-            let nested = if matches!(guess, Guess::File(_)) {
-                pellicle::nested::relax(&scene, &model, x0, spinner)?
-            } else {
-                let r = pellicle::stiffen::relax(&scene, &model, x0, spinner)?;
-                for st in &r.stages {
-                    println!("{}", report::relax_stage(&scene, st));
-                }
-                if let Some(why) = &r.given_up {
-                    println!("stiffening: given up, relaxed from the guess: {why}");
-                }
-                r.nested
-            };
-            for l in &nested.levels {
-                println!(
-                    "nested: n = {} relaxed in {} iterations, E = {:.12}",
-                    l.n, l.iterations, l.energy
-                );
-            }
-            if let Some(why) = &nested.fallback {
-                println!(
-                    "nested: given up, relaxed directly on n = {}: {why}",
-                    scene.discretization.n
-                );
-            }
-            (scene, model, nested.relaxation, None)
+        if let Some(why) = given_up {
+            println!("stiffening: given up, relaxed from the guess: {why}");
         }
-        Some((tol, max_n)) => {
-            let mut show = |l: &pellicle::adapt::Level| show_level("", l);
-            let a = pellicle::adapt::adapt(&scene, x0, tol, max_n, &mut show)?;
-            (
-                a.scene.clone(),
-                a.model.clone(),
-                a.relaxation.clone(),
-                Some(a),
-            )
+        for l in &nested.levels {
+            println!(
+                "nested: n = {} relaxed in {} iterations, E = {:.12}",
+                l.n, l.iterations, l.energy
+            );
         }
-    };
-    // the estimate of a minimum; a failure to make it is reported, not fatal
-    let bracket = pellicle::adapt::projection_bracket(&scene, &rel);
-    let estimate = match (&adapted, estimate && rel.is_minimum() && bracket.is_none()) {
-        (None, true) => Some(pellicle::adapt::estimate(&scene, &model, &rel)),
-        _ => None,
-    };
-    let breakdown = model.breakdown(&rel.x).ok_or_else(|| {
-        Error::Numerics("the relaxed shape is singular at a quadrature point".into())
-    })?;
+        if let Some(why) = &nested.fallback {
+            println!(
+                "nested: given up, relaxed directly on n = {}: {why}",
+                r.scene.discretization.n
+            );
+        }
+    }
+    let (scene, model, rel) = (&r.scene, &r.model, &r.relaxation);
+    let (adapted, constrained) = (r.adapted(), r.constrained());
+    let (estimate, bracket, breakdown) = (&r.estimate, &r.bracket, r.breakdown);
     let s = samples::sample(
-        &scene,
-        &model,
+        scene,
+        model,
         &rel.x,
         scene.output.samples_v,
         scene.output.samples_u,
     )?;
     let record = shapefile::ShapeRecord {
-        scene: &scene,
-        model: &model,
-        relaxation: &rel,
+        scene,
+        model,
+        relaxation: rel,
         breakdown,
         samples: &s,
         guess: guess.to_string(),
-        adapted: adapted.as_ref(),
+        adapted,
         estimate: estimate.as_ref().and_then(|e| e.as_ref().ok()),
-        constrained: constrained.as_ref(),
+        constrained,
         bracket: bracket.as_ref().and_then(|b| b.as_ref().ok()),
     };
     shapefile::write_shape(&out, &record)?;
     // The file is in place; a closed stdout (e.g. `| head`) must not lose it.
     let mut stdout = std::io::stdout();
     let table = report::relaxation(
-        &scene,
+        scene,
         model.landscape().dim(),
         &guess.to_string(),
         &rel,
         &breakdown,
     );
     let _ = write!(stdout, "{table}");
-    if let Some(a) = &adapted {
+    if let Some(a) = adapted {
         let _ = write!(stdout, "{}", report::adaptation(a));
     }
-    if let Some(c) = &constrained {
+    if let Some(c) = constrained {
         let _ = write!(stdout, "{}", report::constrained(c));
     }
-    match &estimate {
+    match estimate {
         Some(Ok(e)) => {
             let _ = write!(stdout, "{}", report::estimate(e));
-            if e.relative > pellicle::adapt::WARN_ABOVE && !e.at_floor {
+            if e.relative > pellicle::jobs::adapt::WARN_ABOVE && !e.at_floor {
                 eprintln!(
                     "warning: the estimated discretization error {:.1e} (relative, against every knot span bisected) is above {:.0e}: the energy is not resolved on these knots; raise n, grade the knots toward the ends (discretization.grading), or use relax --adapt TOL",
                     e.relative,
-                    pellicle::adapt::WARN_ABOVE
+                    pellicle::jobs::adapt::WARN_ABOVE
                 );
             }
         }
         Some(Err(err)) => eprintln!("note: no discretization error estimate: {err}"),
         None => {}
     }
-    match &bracket {
+    match bracket {
         Some(Ok(b)) => {
-            let _ = write!(stdout, "{}", report::bracket(&rel, b));
-            if b.width > pellicle::adapt::WARN_ABOVE {
+            let _ = write!(stdout, "{}", report::bracket(rel, b));
+            if b.width > pellicle::jobs::adapt::WARN_ABOVE {
                 eprintln!(
                     "warning: the projection does not see stretching energy {:.1e} (relative) of this shape: its end layers are thinner than the mesh resolves, and the minimum may lie that far below the limit; refine or grade the knots toward the ends (discretization.grading)",
                     b.width
@@ -544,10 +457,10 @@ fn relax(
         None => {}
     }
     let _ = writeln!(stdout, "wrote {}", out.display());
-    if adapted.as_ref().is_some_and(|a| !a.converged) {
+    if let Some(a) = adapted.filter(|a| !a.converged) {
         eprintln!(
             "warning: the refinement stopped short of its tolerance: {}",
-            adapted.as_ref().unwrap().reason
+            a.reason
         );
         return Ok(ExitCode::from(2));
     }

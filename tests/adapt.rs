@@ -6,10 +6,9 @@
 
 mod common;
 use common::{default_scene, relax};
-use pellicle::guess::Guess;
+use pellicle::jobs::guess::Guess;
 use pellicle::model::Model;
 use pellicle::scene::Scene;
-use std::process::Command;
 
 fn default_text() -> String {
     std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml")).unwrap()
@@ -125,8 +124,8 @@ fn adapted_minimum_meets_its_tolerance_against_a_fine_reference() {
     let tol = 1e-7;
     let scene = default_scene(16);
     let model = Model::new(&scene);
-    let x0 = pellicle::guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
-    let a = pellicle::adapt::adapt(&scene, x0, tol, 4096, &mut |_| {}).unwrap();
+    let x0 = pellicle::jobs::guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
+    let a = pellicle::jobs::adapt::adapt(&scene, x0, tol, 4096, &mut |_| {}).unwrap();
     let (_, reference) = relax(&default_scene(515), Guess::Twist(2.0));
     let last = a.levels.last().unwrap();
     let truth = (a.relaxation.energy - reference.energy) / reference.energy;
@@ -165,9 +164,7 @@ fn adapted_minimum_meets_its_tolerance_against_a_fine_reference() {
     assert!(sum >= 0.999 * lost, "indicators {sum} against {lost}");
 }
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_pellicle"))
-}
+use common::bin;
 
 /// `relax --adapt` writes the adapted knots into the file's scene, which reads
 /// back as a guess for that scene (same energy) and is refused by the original.
@@ -192,7 +189,7 @@ fn adapted_shape_files_carry_their_knots() {
         stdout.contains("adaptive refinement") && stdout.contains("≤ tolerance"),
         "{stdout}"
     );
-    let saved = pellicle::shapefile::read_shape(&out).unwrap();
+    let saved = pellicle::files::shapefile::read_shape(&out).unwrap();
     let interior = saved
         .scene
         .discretization
@@ -218,7 +215,9 @@ fn adapted_shape_files_carry_their_knots() {
         "{}",
         String::from_utf8_lossy(&rerun.stderr)
     );
-    let e2 = pellicle::shapefile::read_shape(&again).unwrap().energy;
+    let e2 = pellicle::files::shapefile::read_shape(&again)
+        .unwrap()
+        .energy;
     assert!(
         (e2 - saved.energy).abs() < 1e-12 * saved.energy,
         "{e2} {}",
@@ -278,7 +277,8 @@ fn bad_tolerances_and_uniform_knobs_on_explicit_knots_are_refused() {
     }
     let explicit = default_scene(16).with_knots(&[1.0, 2.0, 3.0]).unwrap();
     let err =
-        pellicle::converge::levels(&explicit, pellicle::converge::Job::Relax, "n").unwrap_err();
+        pellicle::jobs::converge::levels(&explicit, pellicle::jobs::converge::Job::Relax, "n")
+            .unwrap_err();
     assert!(err.to_string().contains("relax --adapt"), "{err}");
 }
 
@@ -300,8 +300,8 @@ fn adaptation_resolves_the_stiff_end_layer() {
     for k in [1e6, 1e8] {
         let scene = stiff(k, "n = 16");
         let model = Model::new(&scene);
-        let x0 = pellicle::guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
-        let a = pellicle::adapt::adapt(&scene, x0, 1e-3, 4096, &mut |_| {}).unwrap();
+        let x0 = pellicle::jobs::guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
+        let a = pellicle::jobs::adapt::adapt(&scene, x0, 1e-3, 4096, &mut |_| {}).unwrap();
         let (_, reference) = relax(&stiff(k, "n = 256\ngrading = 64.0"), Guess::Twist(2.0));
         let last = a.levels.last().unwrap();
         let truth = (a.relaxation.energy - reference.energy) / reference.energy;
@@ -380,7 +380,7 @@ fn relax_estimates_its_discretization_error_and_warns() {
     );
     assert!(!stderr.contains("warning"), "{stderr}");
     let estimate: f64 = solver_attr(&out, "error_estimate").unwrap();
-    let energy = pellicle::shapefile::read_shape(&out).unwrap().energy;
+    let energy = pellicle::files::shapefile::read_shape(&out).unwrap().energy;
     let (_, reference) = relax(&default_scene(515), Guess::Twist(2.0));
     let truth = (energy - reference.energy) / reference.energy;
     println!("default: estimate {estimate:.3e}, true {truth:.3e}");

@@ -1,9 +1,9 @@
 //! Bad scenes and guesses are refused before any work, with an error that names the
 //! key and the reason, and a failed run leaves an existing output file untouched.
 
+mod common;
 use pellicle::scene::Scene;
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::Path;
 
 const GOOD: &str = include_str!("../configs/default.toml");
 
@@ -243,15 +243,9 @@ fn bad_spontaneous_tables_are_refused() {
 
 // ---- the command line -------------------------------------------------------
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_pellicle"))
-}
+use common::bin;
 
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("pellicle-test-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use common::tmpdir;
 
 fn relax(scene: &Path, guess: &str, out: &Path) -> std::process::Output {
     bin()
@@ -307,14 +301,18 @@ fn a_saved_shape_is_read_back_and_one_from_another_scene_is_refused() {
         "{}",
         String::from_utf8_lossy(&run.stderr)
     );
-    let e1 = pellicle::shapefile::read_shape(&first).unwrap().energy;
+    let e1 = pellicle::files::shapefile::read_shape(&first)
+        .unwrap()
+        .energy;
 
     // restarting from the saved minimum converges at once to the same energy
     let second = dir.join("second.h5");
     let run = relax(&scene, first.to_str().unwrap(), &second);
     assert_eq!(run.status.code(), Some(0));
     assert!(String::from_utf8_lossy(&run.stdout).contains("after 0 iterations"));
-    let e2 = pellicle::shapefile::read_shape(&second).unwrap().energy;
+    let e2 = pellicle::files::shapefile::read_shape(&second)
+        .unwrap()
+        .energy;
     assert!((e1 - e2).abs() <= 1e-14 * e1);
 
     // another discretization, or other moduli, is refused with the reason; the output stays
@@ -427,7 +425,7 @@ fn reduced_scenes_refuse_what_the_reduced_model_does_not_have() {
 
 #[test]
 fn band_optimizer_settings_are_checked() {
-    use pellicle::neb::optimizer::OptimizerKind;
+    use pellicle::numerics::neb::optimizer::OptimizerKind;
     use pellicle::scene::BandPreconditioner;
     let newton = GOOD.lines().find(|l| l.starts_with("optimizer =")).unwrap();
     let shift = GOOD.lines().find(|l| l.starts_with("shift =")).unwrap();

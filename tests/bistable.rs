@@ -3,8 +3,8 @@
 
 mod common;
 use common::{default_scene, relax};
-use pellicle::guess::Guess;
-use pellicle::minimize::{Method, Status};
+use pellicle::jobs::guess::Guess;
+use pellicle::numerics::minimize::{Method, Status};
 use std::f64::consts::PI;
 
 #[test]

@@ -6,14 +6,14 @@
 mod common;
 
 use common::Quiet;
-use pellicle::chain;
-use pellicle::guess::Guess;
+use pellicle::jobs::chain;
+use pellicle::jobs::guess::Guess;
+use pellicle::jobs::transition::{self, Endpoint};
 use pellicle::model::Model;
-use pellicle::neb::NoObserver;
-use pellicle::transition::{self, Endpoint};
+use pellicle::numerics::Silent;
 
 /// The metric distance between two shapes.
-fn distance(metric: &dyn pellicle::metric::Metric, a: &Endpoint, b: &Endpoint) -> f64 {
+fn distance(metric: &dyn pellicle::numerics::metric::Metric, a: &Endpoint, b: &Endpoint) -> f64 {
     a.distance_to(metric, &b.relaxation.x)
 }
 
@@ -30,7 +30,7 @@ fn a_band_through_an_intermediate_minimum_becomes_a_chain_of_verified_saddles() 
     let mut saddles_each_way = vec![];
     let mut first_middle: Option<Endpoint> = None;
     for (from, to) in [(&a, &b), (&b, &a)] {
-        let ch = chain::run(&sc, &model, from, to, None, &mut NoObserver).unwrap();
+        let ch = chain::run(&sc, &model, from, to, None, &mut Silent).unwrap();
         assert_eq!(ch.segments.len(), 2, "{}", ch.whole.band.reason);
         assert!(ch.converged() && ch.first_order());
         // the intermediate minimum is a minimum distinct from both ends, below both
@@ -67,7 +67,7 @@ fn a_band_through_an_intermediate_minimum_becomes_a_chain_of_verified_saddles() 
                 &ch.minima[k],
                 &ch.minima[k + 1],
                 None,
-                &mut NoObserver,
+                &mut Silent,
             )
             .unwrap();
             assert!(direct.band.converged && direct.saddle.is_first_order());
@@ -118,7 +118,7 @@ fn a_band_without_intermediate_minima_stays_one_segment() {
         transition::endpoint(&sc, &model, &g.parse::<Guess>().unwrap(), None::<Quiet>).unwrap()
     };
     let (a, b) = (end("twist:1.0"), end("twist:-1.0"));
-    let ch = chain::run(&sc, &model, &a, &b, None, &mut NoObserver).unwrap();
+    let ch = chain::run(&sc, &model, &a, &b, None, &mut Silent).unwrap();
     assert_eq!(ch.segments.len(), 1);
     assert_eq!(ch.minima.len(), 2);
     assert_eq!(ch.split_iterations, 0);
@@ -141,8 +141,8 @@ fn thesis_and_stress_scenes_with_intermediate_minima_give_the_same_chain_both_wa
         };
         let (a, b) = (end(&sc.neb.from), end(&sc.neb.to));
         let chains = [
-            chain::run(&sc, &model, &a, &b, None, &mut NoObserver).unwrap(),
-            chain::run(&sc, &model, &b, &a, None, &mut NoObserver).unwrap(),
+            chain::run(&sc, &model, &a, &b, None, &mut Silent).unwrap(),
+            chain::run(&sc, &model, &b, &a, None, &mut Silent).unwrap(),
         ];
         for ch in &chains {
             assert!(ch.segments.len() > 1 && !ch.capped, "{name}");

@@ -3,9 +3,9 @@
 
 mod common;
 use common::scene;
-use pellicle::guess::Guess;
-use pellicle::landscape::norm;
+use pellicle::jobs::guess::Guess;
 use pellicle::model::Model;
+use pellicle::numerics::vector::norm;
 use std::f64::consts::PI;
 
 /// A scene with the ends fixed to a helix `r = R0, ψ = a v, z = b v` (and all six moduli on).

@@ -2,7 +2,7 @@
 //! theory, Richardson references, and the study's files.
 
 mod common;
-use pellicle::converge::{self, Job};
+use pellicle::jobs::converge::{self, Job};
 
 fn default_with_degree(p: usize) -> pellicle::scene::Scene {
     let mut s = common::default_scene(16);
@@ -65,7 +65,7 @@ fn the_study_is_written_as_csv_and_hdf5() {
     let dir = std::env::temp_dir().join(format!("pellicle-converge-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let stem = dir.join("study");
-    let run = std::process::Command::new(env!("CARGO_BIN_EXE_pellicle"))
+    let run = common::bin()
         .args([
             "converge",
             concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"),
@@ -92,7 +92,7 @@ fn the_study_is_written_as_csv_and_hdf5() {
         err[0] < 1e-8 * 4.6,
         "q = p + 1 is within 1e-8 of q = p + 4: {err:?}"
     );
-    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_pellicle"))
+    let bad = common::bin()
         .args([
             "converge",
             concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"),

@@ -3,7 +3,7 @@
 
 mod common;
 use common::{default_scene, relax};
-use pellicle::guess::Guess;
+use pellicle::jobs::guess::Guess;
 use pellicle::model::Model;
 
 #[test]
@@ -121,9 +121,10 @@ fn nested_iteration_needs_no_more_fine_iterations_than_a_coarse_mesh() {
         let (coarse, fine) = (at(16), at(1024));
         let (_, direct16) = relax(&coarse, Guess::Twist(2.0));
         let (model, direct) = relax(&fine, Guess::Twist(2.0));
-        let x0 = pellicle::guess::start(&fine, &model, &Guess::Twist(2.0)).unwrap();
+        let x0 = pellicle::jobs::guess::start(&fine, &model, &Guess::Twist(2.0)).unwrap();
         assert!(fine.solver_nested);
-        let nested = pellicle::nested::relax(&fine, &model, x0, None::<common::Quiet>).unwrap();
+        let nested =
+            pellicle::jobs::nested::relax(&fine, &model, x0, None::<common::Quiet>).unwrap();
         let r = &nested.relaxation;
         let levels: Vec<(usize, u64)> = nested.levels.iter().map(|l| (l.n, l.iterations)).collect();
         println!(

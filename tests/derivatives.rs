@@ -3,7 +3,7 @@
 
 mod common;
 use common::{scene, Rng};
-use pellicle::guess::Guess;
+use pellicle::jobs::guess::Guess;
 use pellicle::model::Model;
 
 /// The two forms of the stretching energy (`discretization.stretching`).

@@ -4,8 +4,8 @@
 
 mod common;
 use common::{relax, Quiet};
-use pellicle::converge::{self, Job};
-use pellicle::guess::Guess;
+use pellicle::jobs::converge::{self, Job};
+use pellicle::jobs::guess::Guess;
 use pellicle::scene::Scene;
 
 /// The default scene with `n` coefficients, knots graded by `grading`, and
@@ -65,7 +65,7 @@ fn graded_knots_go_through_path_files() {
     std::fs::write(&uniform, &base).unwrap();
     let neb =
         |scene: &std::path::Path, out: &std::path::Path, initial: Option<&std::path::Path>| {
-            let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_pellicle"));
+            let mut c = common::bin();
             c.arg("neb").arg(scene).arg("-o").arg(out);
             if let Some(i) = initial {
                 c.arg("--initial").arg(i);
@@ -105,7 +105,7 @@ fn graded_knots_go_through_path_files() {
         .unwrap();
     assert_eq!(
         knots,
-        pellicle::bspline::Knots::graded(16, 3, 4.0, 2.0).knots
+        pellicle::discretization::bspline::Knots::graded(16, 3, 4.0, 2.0).knots
     );
     let run = neb(&uniform, &dir.join("third.h5"), Some(&first));
     assert_eq!(run.status.code(), Some(1));
@@ -139,8 +139,8 @@ fn graded_knots_are_stored_and_read_back_with_the_shape() {
     let dir = std::env::temp_dir().join(format!("pellicle-graded-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("graded.h5");
-    let samples = pellicle::samples::sample(&sc, &model, &rel.x, 21, 5).unwrap();
-    let record = pellicle::shapefile::ShapeRecord {
+    let samples = pellicle::model::samples::sample(&sc, &model, &rel.x, 21, 5).unwrap();
+    let record = pellicle::files::shapefile::ShapeRecord {
         adapted: None,
         estimate: None,
         constrained: None,
@@ -152,20 +152,20 @@ fn graded_knots_are_stored_and_read_back_with_the_shape() {
         samples: &samples,
         guess: "twist:2".into(),
     };
-    pellicle::shapefile::write_shape(&path, &record).unwrap();
+    pellicle::files::shapefile::write_shape(&path, &record).unwrap();
     let file = hdf5::File::open(&path).unwrap();
     let knots: Vec<f64> = file.dataset("spline/knots").unwrap().read_raw().unwrap();
     assert_eq!(knots, model.basis().knots.knots);
     assert_eq!(
         knots,
-        pellicle::bspline::Knots::graded(16, 3, sc.l0, 4.0).knots
+        pellicle::discretization::bspline::Knots::graded(16, 3, sc.l0, 4.0).knots
     );
     // the saved shape is a guess for the same scene: the minimum at once
-    let saved = pellicle::shapefile::read_shape_for(&path, &sc).unwrap();
-    let x0 = pellicle::guess::start(&sc, &model, &Guess::File(path.clone())).unwrap();
-    let again = pellicle::minimize::relax(
+    let saved = pellicle::files::shapefile::read_shape_for(&path, &sc).unwrap();
+    let x0 = pellicle::jobs::guess::start(&sc, &model, &Guess::File(path.clone())).unwrap();
+    let again = pellicle::numerics::minimize::relax(
         model.landscape(),
-        &pellicle::transition::solver_norms(&sc, &model).unwrap(),
+        &pellicle::jobs::transition::solver_norms(&sc, &model).unwrap(),
         x0,
         &sc.solver,
         None::<Quiet>,
@@ -174,7 +174,8 @@ fn graded_knots_are_stored_and_read_back_with_the_shape() {
     assert_eq!(again.iterations, 0);
     assert!((again.energy - saved.energy).abs() <= 1e-14 * saved.energy);
     // and refused by the uniform scene, naming the discretization
-    let err = pellicle::shapefile::read_shape_for(&path, &scene(16, 1.0, 100.0)).unwrap_err();
+    let err =
+        pellicle::files::shapefile::read_shape_for(&path, &scene(16, 1.0, 100.0)).unwrap_err();
     assert!(err.to_string().contains("discretization"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }

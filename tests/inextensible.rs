@@ -8,10 +8,10 @@
 
 mod common;
 use common::Rng;
-use pellicle::guess::{self, Guess};
-use pellicle::inextensible;
-use pellicle::landscape::Landscape;
+use pellicle::jobs::guess::{self, Guess};
+use pellicle::jobs::inextensible;
 use pellicle::model::Model;
+use pellicle::numerics::landscape::Landscape;
 use pellicle::scene::Scene;
 
 /// The reduced default scene: family b, `δ = delta`, `n` coefficients.
@@ -117,8 +117,12 @@ fn the_lagrangian_has_exact_derivatives() {
 /// 1e-8 with the Richardson limit.
 #[test]
 fn the_constrained_minimum_converges_under_refinement() {
-    let study = pellicle::converge::study(&reduced_b(0.5, 16), pellicle::converge::Job::Relax, "n")
-        .unwrap();
+    let study = pellicle::jobs::converge::study(
+        &reduced_b(0.5, 16),
+        pellicle::jobs::converge::Job::Relax,
+        "n",
+    )
+    .unwrap();
     let order = study.observed_order.expect("an order");
     println!("order {order:.3}, limit {:.12}", study.reference);
     assert_eq!(study.reference_kind, "richardson");
@@ -152,7 +156,7 @@ fn the_full_model_rises_toward_its_inextensible_limit() {
         let scene = Scene::from_toml(&text, "default", "test").unwrap();
         let model = Model::new(&scene);
         let x0 = guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
-        let a = pellicle::adapt::adapt(&scene, x0, 1e-5, 4096, &mut |_| {}).unwrap();
+        let a = pellicle::jobs::adapt::adapt(&scene, x0, 1e-5, 4096, &mut |_| {}).unwrap();
         let e = a.relaxation.energy;
         println!(
             "K = {k:e}: full {e:.8} (n = {}), gap to the limit {:.4e}",
@@ -192,11 +196,15 @@ fn unsupported_constraints_and_bad_compressions_are_refused_by_name() {
     // the band does not hold the constraint: refused with the reason
     let scene = reduced_b(0.5, 16);
     let model = Model::new(&scene);
-    let err =
-        pellicle::transition::endpoint(&scene, &model, &Guess::Twist(1.0), None::<common::Quiet>)
-            .err()
-            .expect("refused")
-            .to_string();
+    let err = pellicle::jobs::transition::endpoint(
+        &scene,
+        &model,
+        &Guess::Twist(1.0),
+        None::<common::Quiet>,
+    )
+    .err()
+    .expect("refused")
+    .to_string();
     assert!(err.contains("height constraint"), "{err}");
 }
 
@@ -225,12 +233,13 @@ fn preset_c_holds_the_height_and_the_end_rotation() {
     let Model::Reduced(m) = &model else {
         unreachable!()
     };
-    let top = pellicle::reduced::surface_points(m, &c.relaxation.x, &[scene.l0]).unwrap();
+    let top = pellicle::model::reduced::surface_points(m, &c.relaxation.x, &[scene.l0]).unwrap();
     assert!(top[0].psi[0].abs() < 1e-12, "ψ(L0) = {}", top[0].psi[0]);
     // the constraint holds the Gauss rule's ∫ z', the surface integrates z' adaptively
     assert!((top[0].z[0] - 3.5).abs() < 1e-9, "z(L0) = {}", top[0].z[0]);
     // the shape is not the untwisted state: it rotates in the middle
-    let mid = pellicle::reduced::surface_points(m, &c.relaxation.x, &[0.5 * scene.l0]).unwrap();
+    let mid =
+        pellicle::model::reduced::surface_points(m, &c.relaxation.x, &[0.5 * scene.l0]).unwrap();
     println!("ψ(L0/2) = {:.6}", mid[0].psi[0]);
     assert!(mid[0].psi[0].abs() > 0.1);
     let terms: f64 = model.breakdown(&c.relaxation.x).unwrap().iter().sum();
@@ -268,9 +277,12 @@ fn preset_c_holds_the_height_and_the_end_rotation() {
 /// and `γ''` jumps, inside a knot span of the C² cubic splines.
 #[test]
 fn preset_c_converges_under_refinement() {
-    let study =
-        pellicle::converge::study(&reduced("c", 0.5, 16), pellicle::converge::Job::Relax, "n")
-            .unwrap();
+    let study = pellicle::jobs::converge::study(
+        &reduced("c", 0.5, 16),
+        pellicle::jobs::converge::Job::Relax,
+        "n",
+    )
+    .unwrap();
     let order = study.observed_order.expect("an order");
     println!("order {order:.3}, limit {:.12}", study.reference);
     assert!(order > 3.0 && order < 4.5, "order {order}");
@@ -303,7 +315,7 @@ fn the_full_model_in_family_c_rises_toward_its_limit() {
         let scene = Scene::from_toml(&text, "default", "test").unwrap();
         let model = Model::new(&scene);
         let x0 = guess::start(&scene, &model, &Guess::Twist(1.0)).unwrap();
-        let a = pellicle::adapt::adapt(&scene, x0, 1e-5, 4096, &mut |_| {}).unwrap();
+        let a = pellicle::jobs::adapt::adapt(&scene, x0, 1e-5, 4096, &mut |_| {}).unwrap();
         let e = a.relaxation.energy;
         println!(
             "K = {k:e}: full {e:.8} (n = {}), gap to the limit {:.4e}",

@@ -4,7 +4,7 @@
 //! degrees 5 to 7, and with adapted knots the default scene's minimum is within
 //! 1e-3 of its limit on at most 64 coefficients per field from K = 1e2 to 1e10.
 
-use pellicle::guess::{self, Guess};
+use pellicle::jobs::guess::{self, Guess};
 use pellicle::model::Model;
 use pellicle::scene::Scene;
 
@@ -39,7 +39,7 @@ fn degree_five_does_not_lock_in_family_d() {
             .replace("p = 3", &format!("p = {p}"));
         Scene::from_toml(&text, "reduced-d", "test").unwrap()
     };
-    let quintic = pellicle::compare::full_versus_reduced(&scene(5), &ks).unwrap();
+    let quintic = pellicle::jobs::compare::full_versus_reduced(&scene(5), &ks).unwrap();
     let last = quintic.last().unwrap();
     let relative = last.gap.abs() / last.reduced_energy;
     let slope = loglog_slope(&quintic.iter().map(|r| (r.k, r.gap)).collect::<Vec<_>>());
@@ -50,7 +50,7 @@ fn degree_five_does_not_lock_in_family_d() {
     );
     assert!(relative < 1e-5, "gap {relative}");
     assert!((slope + 1.0).abs() < 0.1, "slope {slope}");
-    let cubic = pellicle::compare::full_versus_reduced(&scene(3), &[1e8]).unwrap();
+    let cubic = pellicle::jobs::compare::full_versus_reduced(&scene(3), &[1e8]).unwrap();
     println!("p = 3, n = 32: gap at K = 1e8 {:.3e}", cubic[0].gap);
     assert!(
         cubic[0].gap > 1e-3,
@@ -60,7 +60,7 @@ fn degree_five_does_not_lock_in_family_d() {
 }
 
 /// Family d on 32 cubic coefficients with `stretching = "projected"` (the
-/// strains' moments against the quadratic splines, `crate::projection`): the
+/// strains' moments against the quadratic splines, `crate::discretization::projection`): the
 /// full model at K = 1e8 is within 1e-5 of the reduced one, where the standard
 /// form on the same mesh is 4e-3 above it (the test above); the full minimum
 /// lies below the reduced one at every K; and the K-dependent part of the gap
@@ -71,7 +71,7 @@ fn projected_stretching_does_not_lock_in_family_d() {
     let ks = [1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e10];
     let text = config("reduced-d").replace("n = 64", "n = 32\nstretching = \"projected\"");
     let scene = Scene::from_toml(&text, "reduced-d", "test").unwrap();
-    let rows = pellicle::compare::full_versus_reduced(&scene, &ks).unwrap();
+    let rows = pellicle::jobs::compare::full_versus_reduced(&scene, &ks).unwrap();
     for r in &rows {
         println!("K = {:e}: gap {:.4e}", r.k, r.gap);
     }
@@ -102,10 +102,10 @@ fn stiff(k: f64, p: usize) -> Scene {
     Scene::from_toml(&text, "default", "test").unwrap()
 }
 
-fn adapted(scene: &Scene, tol: f64) -> pellicle::adapt::Adapted {
+fn adapted(scene: &Scene, tol: f64) -> pellicle::jobs::adapt::Adapted {
     let model = Model::new(scene);
     let x0 = guess::start(scene, &model, &Guess::Twist(2.0)).unwrap();
-    pellicle::adapt::adapt(scene, x0, tol, 4096, &mut |_| {}).unwrap()
+    pellicle::jobs::adapt::adapt(scene, x0, tol, 4096, &mut |_| {}).unwrap()
 }
 
 /// Degree 7 with `--adapt 5e-4`: at most 64 coefficients per field and within
@@ -139,7 +139,7 @@ fn projected_stretching_does_not_lock_on_the_default_scene() {
         let scene = Scene::from_toml(&config("reduced-b"), "reduced-b", "test").unwrap();
         let model = Model::new(&scene);
         let x0 = guess::start(&scene, &model, &Guess::Twist(1.0)).unwrap();
-        pellicle::inextensible::relax_scene(&scene, &model, x0)
+        pellicle::jobs::inextensible::relax_scene(&scene, &model, x0)
             .unwrap()
             .energy
     };
@@ -152,9 +152,10 @@ fn projected_stretching_does_not_lock_on_the_default_scene() {
         let scene = Scene::from_toml(&text, "default", "test").unwrap();
         let model = Model::new(&scene);
         let x0 = guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
-        let rel = pellicle::nested::relax(&scene, &model, x0, None::<pellicle::progress::Silent>)
-            .unwrap()
-            .relaxation;
+        let rel =
+            pellicle::jobs::nested::relax(&scene, &model, x0, None::<pellicle::numerics::Silent>)
+                .unwrap()
+                .relaxation;
         assert!(rel.is_minimum(), "K = {k:e}, {stretching}: {}", rel.status);
         rel.energy
     };
@@ -184,16 +185,20 @@ fn the_projection_bracket_encloses_the_limit() {
             let scene = Scene::from_toml(&text, "default", "test").unwrap();
             let model = Model::new(&scene);
             let x0 = guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
-            let rel =
-                pellicle::stiffen::relax(&scene, &model, x0, None::<pellicle::progress::Silent>)
-                    .unwrap()
-                    .nested
-                    .relaxation;
+            let rel = pellicle::jobs::stiffen::relax(
+                &scene,
+                &model,
+                x0,
+                None::<pellicle::numerics::Silent>,
+            )
+            .unwrap()
+            .nested
+            .relaxation;
             assert!(rel.is_minimum(), "{discretization}: {}", rel.status);
             (scene, rel)
         };
         let (scene, rel) = minimum(&format!("{mesh}\nstretching = \"projected\""));
-        let b = pellicle::adapt::projection_bracket(&scene, &rel)
+        let b = pellicle::jobs::adapt::projection_bracket(&scene, &rel)
             .unwrap()
             .unwrap();
         let (_, reference) = minimum("n = 128\ngrading = 16.0");

@@ -3,13 +3,12 @@
 
 mod common;
 use common::Quiet;
-use pellicle::guess::Guess;
+use pellicle::jobs::guess::Guess;
+use pellicle::jobs::transition;
 use pellicle::model::Model;
-use pellicle::neb::NoObserver;
+use pellicle::numerics::Silent;
 use pellicle::scene::Scene;
-use pellicle::transition;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 const SWITCH: &str = include_str!("../configs/reduced-switch.toml");
 
@@ -17,15 +16,9 @@ fn switch_scene() -> Scene {
     Scene::from_toml(SWITCH, "reduced-switch", "configs/reduced-switch.toml").unwrap()
 }
 
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("pellicle-neb-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use common::tmpdir;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_pellicle"))
-}
+use common::bin;
 
 #[test]
 fn reduced_switch_finds_a_first_order_saddle_either_way_round() {
@@ -128,7 +121,7 @@ fn an_unconverged_band_exits_non_zero_and_is_written_marked_so() {
     assert!(String::from_utf8_lossy(&run.stderr).contains("did not converge"));
     let f = hdf5::File::open(&out).unwrap();
     assert_eq!(f.attr("converged").unwrap().read_scalar::<u8>().unwrap(), 0);
-    assert!(pellicle::h5::read_str(&f, "status")
+    assert!(pellicle::files::h5::read_str(&f, "status")
         .unwrap()
         .contains("iteration cap 5 "));
 }
@@ -294,7 +287,7 @@ fn a_stored_path_restarts_the_band() {
     let read = |p: &Path| {
         let f = hdf5::File::open(p).unwrap();
         (
-            pellicle::h5::read_f64(&f, "saddle_energy").unwrap(),
+            pellicle::files::h5::read_f64(&f, "saddle_energy").unwrap(),
             f.attr("iterations").unwrap().read_scalar::<u64>().unwrap(),
         )
     };
@@ -310,6 +303,27 @@ fn a_stored_path_restarts_the_band() {
     let run = restart(&other);
     assert_eq!(run.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&run.stderr).contains("another scene"));
+    // a scene asking for another image count restarts with the stored band's,
+    // and the report says so (it used to print the scene's count)
+    let fewer = write_scene(
+        &dir,
+        "fewer.toml",
+        &SWITCH.replace("images = 11", "images = 5"),
+    );
+    let run = restart(&fewer);
+    assert_eq!(run.status.code(), Some(0));
+    let stored = hdf5::File::open(&first)
+        .unwrap()
+        .group("images")
+        .unwrap()
+        .member_names()
+        .unwrap()
+        .len();
+    let text = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        text.contains(&format!("; {} images,", stored - 2)),
+        "{stored} stored images: {text}"
+    );
     // … but one of other moduli is a start (continuation in a modulus)
     let stiffer = write_scene(&dir, "stiffer.toml", &SWITCH.replace("T = 1.0", "T = 1.02"));
     let run = restart(&stiffer);
@@ -336,12 +350,12 @@ fn a_pellicle_band_does_not_depend_on_the_thread_count() {
                     transition::endpoint(&sc, &model, &Guess::Twist(1.0), None::<Quiet>).unwrap();
                 let b =
                     transition::endpoint(&sc, &model, &Guess::Twist(-1.0), None::<Quiet>).unwrap();
-                transition::run(&sc, &model, &a, &b, None, &mut NoObserver)
+                transition::run(&sc, &model, &a, &b, None, &mut Silent)
                     .unwrap()
                     .band
             })
     };
-    let bits = |b: &pellicle::neb::Band| {
+    let bits = |b: &pellicle::numerics::neb::Band| {
         b.images
             .iter()
             .flatten()

@@ -4,12 +4,12 @@
 
 mod common;
 use common::{relax, scene, Rng};
-use pellicle::compare;
-use pellicle::guess::{self, Guess};
-use pellicle::model::Kinematics;
+use pellicle::jobs::compare;
+use pellicle::jobs::guess::{self, Guess};
+use pellicle::model::reduced::reconstruct;
 use pellicle::model::Model;
-use pellicle::reduced::{reconstruct, Reduced};
-use pellicle::strain::Frame;
+use pellicle::physics::kinematics::{Kinematics, Reduced};
+use pellicle::physics::strain::Frame;
 
 fn reduced_scene(r0: f64, l0: f64, ends: &str, n: usize) -> pellicle::scene::Scene {
     scene(&format!(

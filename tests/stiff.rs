@@ -3,9 +3,9 @@
 
 mod common;
 use common::{default_scene, relax};
-use pellicle::guess::Guess;
+use pellicle::jobs::guess::Guess;
+use pellicle::jobs::transition::Transition;
 use pellicle::scene::Scene;
-use pellicle::transition::Transition;
 
 /// The band of `scene` between the endpoints it names.
 fn band(scene: &Scene) -> Transition {
@@ -41,7 +41,7 @@ fn every_scene_band_converges_both_ways_round() {
 /// n = 16 mesh locks, and on finer meshes the band does not converge yet.
 #[test]
 fn stiffness_table_rows_converge_from_the_straight_band() {
-    type Change = fn(&mut pellicle::energy::Moduli);
+    type Change = fn(&mut pellicle::physics::energy::Moduli);
     let rows: [(&str, Change); 6] = [
         ("K = 1e4", |m| (m.k_rod, m.k_con) = (1e4, 1e4)),
         ("K = 1e6", |m| (m.k_rod, m.k_con) = (1e6, 1e6)),
@@ -59,12 +59,12 @@ fn stiffness_table_rows_converge_from_the_straight_band() {
 
 /// The checks of [`every_scene_band_converges_both_ways_round`] on `sc`.
 fn converges_both_ways_round(name: &str, sc: &Scene, cap: usize) {
-    use pellicle::neb::refine::RefineStop;
+    use pellicle::numerics::neb::refine::RefineStop;
     {
         let (from, to) = (sc.neb.from.clone().unwrap(), sc.neb.to.clone().unwrap());
         let runs = [common::band(sc, &from, &to), common::band(sc, &to, &from)];
         let model = pellicle::model::Model::new(sc);
-        let metric = pellicle::transition::metric(sc, &model).unwrap();
+        let metric = pellicle::jobs::transition::metric(sc, &model).unwrap();
         for t in &runs {
             let c = t.band.climbing.expect("a climbing image");
             let dist: Vec<f64> = t
@@ -84,8 +84,8 @@ fn converges_both_ways_round(name: &str, sc: &Scene, cap: usize) {
                 t.band.iterations,
                 t.profile.forward_barrier,
                 r.stop,
-                pellicle::neb::spacing_ratio(&dist[..c]),
-                pellicle::neb::spacing_ratio(&dist[c..])
+                pellicle::numerics::neb::spacing_ratio(&dist[..c]),
+                pellicle::numerics::neb::spacing_ratio(&dist[c..])
             );
             assert!(t.band.converged, "{name}: {}", t.band.reason);
             assert!(
@@ -109,7 +109,7 @@ fn converges_both_ways_round(name: &str, sc: &Scene, cap: usize) {
             assert!(last <= 1e-10 || matches!(r.stop, RefineStop::RoundingFloor { .. }));
             for side in [&dist[..c], &dist[c..]] {
                 assert!(
-                    pellicle::neb::spacing_ratio(side) <= 1.5,
+                    pellicle::numerics::neb::spacing_ratio(side) <= 1.5,
                     "{name}: {dist:?}"
                 );
             }
@@ -211,7 +211,7 @@ fn every_stress_scene_converges_or_fails_cleanly() {
             .unwrap_or_else(|| "compressed".into());
         let out = tmp.join(format!("{}.h5", scene.name));
         std::fs::write(&out, b"earlier").unwrap();
-        let run = std::process::Command::new(env!("CARGO_BIN_EXE_pellicle"))
+        let run = common::bin()
             .arg("relax")
             .arg(&path)
             .args(["--guess", &guess, "-o"])
@@ -305,13 +305,13 @@ fn random_scenes_never_produce_a_nan() {
         };
         sc.solver.max_iter = 150;
         let model = pellicle::model::Model::new(&sc);
-        let Ok(x0) = pellicle::guess::start(&sc, &model, &guess) else {
+        let Ok(x0) = pellicle::jobs::guess::start(&sc, &model, &guess) else {
             outcomes.1 += 1;
             continue;
         };
-        match pellicle::minimize::relax(
+        match pellicle::numerics::minimize::relax(
             model.landscape(),
-            &pellicle::transition::solver_norms(&sc, &model).unwrap(),
+            &pellicle::jobs::transition::solver_norms(&sc, &model).unwrap(),
             x0,
             &sc.solver,
             None::<common::Quiet>,
@@ -333,7 +333,7 @@ fn random_scenes_never_produce_a_nan() {
                 if let Some(b) = model.breakdown(&r.x) {
                     assert!(b.iter().all(|v| v.is_finite()));
                 }
-                if let Ok(s) = pellicle::samples::sample(&sc, &model, &r.x, 21, 9) {
+                if let Ok(s) = pellicle::model::samples::sample(&sc, &model, &r.x, 21, 9) {
                     assert!(s
                         .strains
                         .iter()
@@ -342,7 +342,7 @@ fn random_scenes_never_produce_a_nan() {
                         .chain(&s.density)
                         .all(|v| v.is_finite()));
                 }
-                let text = pellicle::report::relaxation(
+                let text = pellicle::cli::report::relaxation(
                     &sc,
                     model.landscape().dim(),
                     &guess.to_string(),
@@ -374,7 +374,7 @@ fn random_scenes_never_produce_a_nan() {
 fn full_model_at_k_1e8_matches_the_reduced_model() {
     let mut sc = common::config("reduced-d");
     sc.discretization.n = 128;
-    let rows = pellicle::compare::full_versus_reduced(&sc, &[1e8]).unwrap();
+    let rows = pellicle::jobs::compare::full_versus_reduced(&sc, &[1e8]).unwrap();
     let r = &rows[0];
     println!(
         "K = 1e8, n = 128: full {:.12}, reduced {:.12}, gap {:.3e}",
@@ -395,7 +395,7 @@ fn converge_and_neb_on_every_stress_scene_finish_cleanly() {
         let name = path.file_stem().unwrap().to_string_lossy().to_string();
         for args in [vec!["converge", "--knobs", "q", "-o"], vec!["neb", "-o"]] {
             let out = tmp.join(format!("{name}-{}", args[0]));
-            let run = std::process::Command::new(env!("CARGO_BIN_EXE_pellicle"))
+            let run = common::bin()
                 .arg(args[0])
                 .arg(&path)
                 .args(&args[1..])
@@ -466,7 +466,7 @@ fn non_finite_datasets(g: &hdf5::Group, prefix: &str, bad: &mut Vec<String>) -> 
 /// the same saddle as a band from scratch.
 #[test]
 fn a_band_carried_over_from_softer_stretching_converges_at_k_1e6() {
-    use pellicle::transition;
+    use pellicle::jobs::transition;
     let mut band: Option<Vec<Vec<f64>>> = None;
     let mut barriers = vec![];
     for k in [1e2, 1e4, 1e5, 1e6] {
@@ -488,8 +488,15 @@ fn a_band_carried_over_from_softer_stretching_converges_at_k_1e6() {
                     .unwrap()
                 };
                 let (a, z) = (end(&b[0], "first"), end(&b[b.len() - 1], "last"));
-                transition::run(&sc, &model, &a, &z, Some(b), &mut pellicle::neb::NoObserver)
-                    .unwrap()
+                transition::run(
+                    &sc,
+                    &model,
+                    &a,
+                    &z,
+                    Some(b),
+                    &mut pellicle::numerics::Silent,
+                )
+                .unwrap()
             }
         };
         println!(

@@ -1,12 +1,12 @@
-//! Continuation of the band in the stretching moduli (`pellicle::stiffen`): the
+//! Continuation of the band in the stretching moduli (`pellicle::jobs::stiffen`): the
 //! README stiffness table's K = 1e8 row, run where the mesh does not lock
 //! (projected stretching on 32 cubic coefficients), converges from the straight
 //! band through softened stages, both ways round.
 
 mod common;
+use pellicle::jobs::transition;
 use pellicle::model::Model;
 use pellicle::scene::Scene;
-use pellicle::transition;
 
 /// The default scene at `K_rod = K_con = 1e8` with projected stretching on 32
 /// coefficients.
@@ -22,27 +22,28 @@ fn stiff() -> Scene {
 
 /// From `from` to `to`: the softened stages, then the chain at the scene's
 /// stretching; the total band iterations and the result.
-fn carried(scene: &Scene, from: &str, to: &str) -> (usize, pellicle::chain::Chain) {
+fn carried(scene: &Scene, from: &str, to: &str) -> (usize, pellicle::jobs::chain::Chain) {
     let model = Model::new(scene);
     let end = |g: &str| {
         transition::endpoint(scene, &model, &g.parse().unwrap(), None::<common::Quiet>).unwrap()
     };
     let (a, b) = (end(from), end(to));
-    let mut quiet =
-        |_: f64| -> Box<dyn pellicle::neb::BandObserver> { Box::new(pellicle::neb::NoObserver) };
-    let (band, stages) = pellicle::stiffen::run(scene, &a, &b, &mut quiet)
+    let mut quiet = |_: f64| -> Box<dyn pellicle::numerics::neb::BandObserver> {
+        Box::new(pellicle::numerics::Silent)
+    };
+    let (band, stages) = pellicle::jobs::stiffen::run(scene, &a, &b, &mut quiet)
         .unwrap()
         .expect("stages");
     let factors: Vec<f64> = stages.iter().map(|s| s.factor).collect();
     assert_eq!(factors.len(), 4, "K = 1e4, 1e5, 1e6, 1e7: {factors:?}");
     assert!(stages.iter().all(|s| s.converged), "{stages:?}");
-    let chain = pellicle::chain::run(
+    let chain = pellicle::jobs::chain::run(
         scene,
         &model,
         &a,
         &b,
         Some(band),
-        &mut pellicle::neb::NoObserver,
+        &mut pellicle::numerics::Silent,
     )
     .unwrap();
     let mut chain = chain;
@@ -57,7 +58,7 @@ fn carried(scene: &Scene, from: &str, to: &str) -> (usize, pellicle::chain::Chai
 /// of 1e5 after 500 iterations on this mesh (README).
 #[test]
 fn the_k_1e8_band_converges_through_softened_stages_both_ways_round() {
-    use pellicle::neb::refine::RefineStop;
+    use pellicle::numerics::neb::refine::RefineStop;
     let scene = stiff();
     let runs = [
         carried(&scene, "twist:2", "twist:-2"),
@@ -103,7 +104,10 @@ fn the_k_1e8_band_converges_through_softened_stages_both_ways_round() {
             .collect();
         let c = t.band.climbing.expect("a climbing image");
         for side in [&dist[..c], &dist[c..]] {
-            assert!(pellicle::neb::spacing_ratio(side) <= 1.5, "{dist:?}");
+            assert!(
+                pellicle::numerics::neb::spacing_ratio(side) <= 1.5,
+                "{dist:?}"
+            );
         }
     }
     let (e1, e2) = (runs[0].1.whole.saddle.energy, runs[1].1.whole.saddle.energy);
@@ -129,13 +133,13 @@ fn the_adapted_degree_7_band_at_k_1e8_converges_through_the_stages() {
             .replace("q = 4", "q = 8");
     let scene = Scene::from_toml(&text, "default", "test").unwrap();
     let (from, to) = ("twist:-2".parse().unwrap(), "twist:2".parse().unwrap());
-    let a = pellicle::adapt::adapt_band(
+    let a = pellicle::jobs::adapt::adapt_band(
         &scene,
         &from,
         &to,
         1e-3,
         64,
-        &mut pellicle::neb::NoObserver,
+        &mut pellicle::numerics::Silent,
         &mut |_| {},
     )
     .unwrap();
@@ -176,8 +180,8 @@ fn a_stiff_relaxation_through_the_stages_reaches_the_direct_minimum() {
     };
     let sc = scene(500);
     let model = Model::new(&sc);
-    let x0 = pellicle::guess::start(&sc, &model, &"twist:2".parse().unwrap()).unwrap();
-    let r = pellicle::stiffen::relax(&sc, &model, x0.clone(), None::<common::Quiet>).unwrap();
+    let x0 = pellicle::jobs::guess::start(&sc, &model, &"twist:2".parse().unwrap()).unwrap();
+    let r = pellicle::jobs::stiffen::relax(&sc, &model, x0.clone(), None::<common::Quiet>).unwrap();
     assert!(r.given_up.is_none(), "{:?}", r.given_up);
     assert_eq!(r.stages.len(), 6, "K = 1e4 … 1e9");
     let rel = &r.nested.relaxation;
@@ -185,9 +189,10 @@ fn a_stiff_relaxation_through_the_stages_reaches_the_direct_minimum() {
     assert!(rel.is_minimum(), "{}", rel.status);
     assert!(total <= 150, "{total} iterations");
     let long = scene(2000);
-    let direct = pellicle::nested::relax(&long, &Model::new(&long), x0, None::<common::Quiet>)
-        .unwrap()
-        .relaxation;
+    let direct =
+        pellicle::jobs::nested::relax(&long, &Model::new(&long), x0, None::<common::Quiet>)
+            .unwrap()
+            .relaxation;
     println!(
         "stages: {total} iterations, E = {:.12}; direct: {} iterations, E = {:.12}",
         rel.energy, direct.iterations, direct.energy
@@ -217,8 +222,8 @@ fn the_graded_degree_7_band_at_k_1e8_is_within_one_percent_of_the_converged_barr
     let minimum = |preset: &str, guess: &str| {
         let scene = Scene::from_toml(&text.replace("\"b\"", preset), "k1e8", "test").unwrap();
         let model = Model::new(&scene);
-        let x0 = pellicle::guess::start(&scene, &model, &guess.parse().unwrap()).unwrap();
-        let a = pellicle::adapt::adapt(&scene, x0, 1e-6, 4096, &mut |_| {}).unwrap();
+        let x0 = pellicle::jobs::guess::start(&scene, &model, &guess.parse().unwrap()).unwrap();
+        let a = pellicle::jobs::adapt::adapt(&scene, x0, 1e-6, 4096, &mut |_| {}).unwrap();
         assert!(a.converged && a.relaxation.is_minimum(), "{preset}");
         a.relaxation.energy
     };

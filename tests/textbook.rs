@@ -3,13 +3,14 @@
 
 mod common;
 use common::Quiet;
-use pellicle::banded::SymBanded;
-use pellicle::landscape::Landscape;
-use pellicle::metric::Euclidean;
-use pellicle::minimize::{self, Method, SolverSettings, Status};
-use pellicle::neb::optimizer::OptimizerKind;
-use pellicle::neb::precondition::Preconditioning;
-use pellicle::neb::{self, profile, saddle, NebSettings, NoObserver};
+use pellicle::numerics::banded::SymBanded;
+use pellicle::numerics::landscape::Landscape;
+use pellicle::numerics::metric::Euclidean;
+use pellicle::numerics::minimize::{self, Method, SolverSettings, Status};
+use pellicle::numerics::neb::optimizer::OptimizerKind;
+use pellicle::numerics::neb::precondition::Preconditioning;
+use pellicle::numerics::neb::{self, profile, saddle, NebSettings};
+use pellicle::numerics::Silent;
 
 /// Müller & Brown, Theor. Chim. Acta 53, 75 (1979).
 struct MullerBrown;
@@ -125,7 +126,7 @@ fn band(landscape: &dyn Landscape, from: &[f64], to: &[f64], s: &NebSettings) ->
         Preconditioning::None,
         neb::interpolate(from, to, IMAGES),
         s,
-        &mut NoObserver,
+        &mut Silent,
     )
     .unwrap()
 }
@@ -194,7 +195,7 @@ fn mueller_brown_saddles_with_the_local_preconditioner() {
                 p,
                 neb::interpolate(from, to, IMAGES),
                 &s,
-                &mut NoObserver,
+                &mut Silent,
             )
             .unwrap()
         };
@@ -236,7 +237,7 @@ fn curved_double_well_barrier_is_exact() {
             Preconditioning::None,
             neb::interpolate(&a, &b, 9),
             &s,
-            &mut NoObserver,
+            &mut Silent,
         )
         .unwrap();
         assert!(band.converged, "{kind:?}: {}", band.reason);
@@ -296,7 +297,7 @@ fn the_band_does_not_depend_on_the_thread_count() {
 /// and below 1e-12 in gradient, staying index 1.
 #[test]
 fn mueller_brown_saddles_refine_to_the_same_points_with_every_optimizer() {
-    use pellicle::neb::refine::{refine, RefineStop};
+    use pellicle::numerics::neb::refine::{refine, RefineStop};
     let mb = MullerBrown;
     let [a, b, c] = mueller_brown_minima();
     for (from, to) in [(&a, &c), (&c, &b)] {
@@ -340,7 +341,7 @@ fn mueller_brown_saddles_refine_to_the_same_points_with_every_optimizer() {
 /// of the one before.
 #[test]
 fn saddle_refinement_converges_quadratically() {
-    use pellicle::neb::refine::refine;
+    use pellicle::numerics::neb::refine::refine;
     let r = refine(
         &CurvedDoubleWell,
         &Euclidean,
@@ -461,7 +462,7 @@ fn a_grown_newton_band_finds_the_textbook_saddles() {
             neb::interpolate(from, to, 1),
             IMAGES,
             &s,
-            &mut NoObserver,
+            &mut Silent,
         )
         .unwrap();
         let straight = band(landscape, from, to, &s);

@@ -1,9 +1,9 @@
 //! Shared helpers of the integration tests.
 #![allow(dead_code)]
 
-use pellicle::guess::{self, Guess};
-use pellicle::minimize::{self, Relaxation};
+use pellicle::jobs::guess::{self, Guess};
 use pellicle::model::Model;
+use pellicle::numerics::minimize::{self, Relaxation};
 use pellicle::scene::Scene;
 
 /// A scene from TOML text.
@@ -49,7 +49,7 @@ pub fn default_scene(n: usize) -> Scene {
 }
 
 /// An observer that does nothing (the tests need no progress display).
-pub use pellicle::progress::Silent as Quiet;
+pub use pellicle::numerics::Silent as Quiet;
 
 /// The free coefficients of `guess` in `scene`.
 pub fn start(scene: &Scene, model: &Model, guess: &Guess) -> Vec<f64> {
@@ -62,7 +62,7 @@ pub fn relax(scene: &Scene, guess: Guess) -> (Model, Relaxation) {
     let x0 = start(scene, &model, &guess);
     let rel = minimize::relax(
         model.landscape(),
-        &pellicle::transition::solver_norms(scene, &model).unwrap(),
+        &pellicle::jobs::transition::solver_norms(scene, &model).unwrap(),
         x0,
         &scene.solver,
         None::<Quiet>,
@@ -100,12 +100,25 @@ pub fn shear_product_range(scene: &Scene, model: &Model, x: &[f64], samples: usi
 }
 
 /// The band of `scene` between the relaxed guesses `from` and `to`.
-pub fn band(scene: &Scene, from: &str, to: &str) -> pellicle::transition::Transition {
-    use pellicle::transition;
+pub fn band(scene: &Scene, from: &str, to: &str) -> pellicle::jobs::transition::Transition {
+    use pellicle::jobs::transition;
     let model = Model::new(scene);
     let end = |g: &str| {
         transition::endpoint(scene, &model, &g.parse::<Guess>().unwrap(), None::<Quiet>).unwrap()
     };
     let (a, b) = (end(from), end(to));
-    transition::run(scene, &model, &a, &b, None, &mut pellicle::neb::NoObserver).unwrap()
+    transition::run(scene, &model, &a, &b, None, &mut pellicle::numerics::Silent).unwrap()
+}
+
+/// The `pellicle` binary of this build.
+pub fn bin() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_pellicle"))
+}
+
+/// A fresh folder under the system's temporary folder, named for `name` and
+/// this test process.
+pub fn tmpdir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("pellicle-test-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
 }

@@ -1,0 +1,92 @@
+//! Progress display as an argmin observer: a spinner with the iteration, the
+//! energy and (where the solver reports it) the gradient norm.
+
+use argmin::core::observers::Observe;
+use argmin::core::{Error, State, KV};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::time::Duration;
+
+/// An `indicatif` spinner that follows a minimization. It draws only on a terminal.
+pub struct Spinner {
+    bar: ProgressBar,
+}
+
+impl Spinner {
+    /// A spinner labelled `label`.
+    pub fn new(label: &str) -> Self {
+        let bar = ProgressBar::new_spinner();
+        bar.set_style(
+            ProgressStyle::with_template("{spinner} {prefix} [{elapsed}] {msg}")
+                .expect("valid template"),
+        );
+        bar.set_prefix(label.to_string());
+        bar.enable_steady_tick(Duration::from_millis(120));
+        Spinner { bar }
+    }
+}
+
+impl<I: State<Float = f64>> Observe<I> for Spinner {
+    fn observe_iter(&mut self, state: &I, kv: &KV) -> Result<(), Error> {
+        let g = kv
+            .get("gradient_norm")
+            .and_then(|v| v.get_float())
+            .map(|g| format!("  |grad| {g:.3e}"))
+            .unwrap_or_default();
+        self.bar.set_message(format!(
+            "iteration {}  energy {:.12e}{g}",
+            state.get_iter(),
+            state.get_cost()
+        ));
+        Ok(())
+    }
+
+    fn observe_final(&mut self, _state: &I) -> Result<(), Error> {
+        self.bar.finish_and_clear();
+        Ok(())
+    }
+}
+
+/// An `indicatif` bar for a band run: iteration out of the cap, largest force and
+/// highest energy. It draws only on a terminal.
+pub struct BandProgress {
+    bar: ProgressBar,
+}
+
+impl BandProgress {
+    /// A bar for at most `max_iter` iterations.
+    pub fn new(label: &str, max_iter: usize) -> Self {
+        let bar = ProgressBar::new(max_iter as u64);
+        bar.set_style(
+            ProgressStyle::with_template("{prefix} [{elapsed}] {bar:30} {pos}/{len} {msg}")
+                .expect("valid template"),
+        );
+        bar.set_prefix(label.to_string());
+        BandProgress { bar }
+    }
+
+    /// Removes the bar.
+    pub fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+impl Drop for BandProgress {
+    /// A bar dropped without [`BandProgress::finish`] (one held as a boxed
+    /// observer) is removed too.
+    fn drop(&mut self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+impl crate::numerics::neb::BandObserver for BandProgress {
+    fn iteration(&mut self, row: &crate::numerics::neb::HistoryRow, climbing: Option<usize>) {
+        self.bar.set_position(row.iteration as u64);
+        let ci = climbing
+            .map(|c| format!("  climbing image {c}"))
+            .unwrap_or_default();
+        self.bar.set_message(format!(
+            "max force {:.3e}  highest energy {:.10}{ci}",
+            row.max_force, row.max_energy
+        ));
+    }
+}

@@ -1,0 +1,422 @@
+//! Text summaries printed by the command line.
+
+use crate::numerics::minimize::Relaxation;
+use crate::physics::energy::TERM_NAMES;
+use crate::scene::Scene;
+use std::fmt::Write;
+
+/// The height constraint's line of a constrained reduced `relax`, and in preset c
+/// the end rotation's.
+pub fn constrained(c: &crate::jobs::inextensible::Constrained) -> String {
+    let rotation = c.rotation.map_or(String::new(), |r| {
+        format!(
+            "end rotation: ψ(L0) = {:.1e} rad, held by the shear's antisymmetry about the middle (torque 0); in the whole space, on the surface of both constraints, {}\n",
+            r.value,
+            match r.unstable {
+                0 => "a constrained minimum (no direction along which the Lagrangian falls)".to_string(),
+                k => format!("{k} direction(s) along which the Lagrangian falls: not a minimum"),
+            }
+        )
+    });
+    rotation
+        + &format!(
+        "height constraint: ∫ z' dv = {:.15} (target {}, residual {:.1e}); axial force μ = −dΠ/dH = {:.10e} (energy per length, > 0 compresses); {} values of μ, {} Newton iterations in all\n",
+        c.height,
+        c.target,
+        c.height - c.target,
+        c.force,
+        c.outer,
+        c.inner_iterations
+    )
+}
+
+/// The discretization error estimate line of `relax`.
+pub fn estimate(e: &crate::jobs::adapt::Estimate) -> String {
+    if e.at_floor {
+        format!(
+            "discretization error: with every span bisected the energy is {:.12e}, the same within the rounding noise: the error is below it\n",
+            e.fine_energy
+        )
+    } else {
+        format!(
+            "discretization error: estimated {:.2e} relative (with every span bisected the energy is {:.12e}, {} Newton iterations)\n",
+            e.relative, e.fine_energy, e.iterations
+        )
+    }
+}
+
+/// The levels of `relax --adapt`: coefficients, energies, the estimated relative
+/// error and the time, then the last level's knots and largest indicator.
+pub fn adaptation(a: &crate::jobs::adapt::Adapted) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "adaptive refinement (each level against its bisection; tolerance {:.1e} relative):",
+        a.tolerance
+    );
+    let _ = writeln!(
+        s,
+        "| level | n | energy | bisected | estimate | Newton iterations | time [s] |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+    for (i, l) in a.levels.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "| {i} | {} | {:.10} | {:.10} | {:.2e} | {}, {} | {:.2} |",
+            l.n, l.energy, l.fine_energy, l.estimate, l.iterations.0, l.iterations.1, l.seconds
+        );
+    }
+    let k = &a.model.basis().knots;
+    let p = k.degree;
+    let len: Vec<f64> = (0..k.spans())
+        .map(|i| k.knots[p + i + 1] - k.knots[p + i])
+        .collect();
+    let (min, max) = len
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &l| (a.min(l), b.max(l)));
+    let worst = a.indicators.iter().cloned().fold(0.0, f64::max);
+    let _ = writeln!(
+        s,
+        "knots: {} spans from {min:.3e} to {max:.3e} long; largest span indicator {worst:.2e}; {}",
+        k.spans(),
+        a.reason
+    );
+    s
+}
+
+/// The summary table of one relaxation: solver outcome, Hessian check and the
+/// energy with each term's share.
+pub fn relaxation(
+    scene: &Scene,
+    dim: usize,
+    guess: &str,
+    rel: &Relaxation,
+    breakdown: &[f64; 6],
+) -> String {
+    let d = &scene.discretization;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "scene `{}`: {} model, n = {}, p = {}, q = {} ({dim} free coefficients); guess {guess}",
+        scene.name,
+        scene.model.name(),
+        d.n,
+        d.p,
+        d.q
+    );
+    let _ = writeln!(
+        s,
+        "{:?}: {} after {} iterations ({} evaluations); |grad|_M^-1 = {:.3e} (tolerance {:.1e})",
+        rel.method,
+        rel.status,
+        rel.iterations,
+        rel.evaluations,
+        rel.gradient_norm,
+        rel.gradient_tol
+    );
+    if rel.at_rounding_floor() {
+        let _ = writeln!(
+            s,
+            "the gradient is at the rounding floor of double precision (|grad|_M^-1 <= {} eps·|H||x| = {:.1e}): accepted as converged",
+            crate::numerics::minimize::FLOOR_FACTOR,
+            crate::numerics::minimize::FLOOR_FACTOR * rel.floor_estimate
+        );
+    }
+    let verdict = if rel.is_minimum() {
+        "a minimum"
+    } else {
+        "NOT a minimum"
+    };
+    let _ = writeln!(
+        s,
+        "smallest Hessian eigenvalue {:.6e} (H v = lambda M v, L² metric); in the H² norm {:.3e} to {:.3e} (condition number {:.1e}): {verdict}",
+        rel.spectrum.lowest,
+        rel.spectrum.lowest_step,
+        rel.spectrum.highest_step,
+        rel.spectrum.condition()
+    );
+    let _ = writeln!(s, "{:<20} {:>22} {:>9}", "term", "energy", "share");
+    for (k, (name, e)) in TERM_NAMES.iter().zip(breakdown).enumerate() {
+        if !scene.model.has_term(k) {
+            continue;
+        }
+        let share = if rel.energy > 0.0 {
+            format!("{:.2}%", 100.0 * e / rel.energy)
+        } else {
+            "-".into()
+        };
+        let _ = writeln!(s, "{name:<20} {e:>22.15e} {share:>9}");
+    }
+    let _ = writeln!(s, "{:<20} {:>22.15e}", "total", rel.energy);
+    s
+}
+
+/// The summary of a band run: endpoints, convergence, barriers, saddle check.
+pub fn transition(
+    scene: &Scene,
+    a: &crate::jobs::transition::Endpoint,
+    b: &crate::jobs::transition::Endpoint,
+    t: &crate::jobs::transition::Transition,
+) -> String {
+    let (band, p, sd) = (&t.band, &t.profile, &t.saddle);
+    let st = scene.neb.settings;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "scene `{}`: {} model, n = {}; {} images, {:?}, {:?} metric, {}",
+        scene.name,
+        scene.model.name(),
+        scene.discretization.n,
+        t.band.images.len() - 2,
+        st.optimizer,
+        scene.neb.metric,
+        match st.optimizer {
+            crate::numerics::neb::optimizer::OptimizerKind::Newton => format!("shift {}", st.shift),
+            _ => format!("spring {}", st.spring),
+        }
+    );
+    let _ = writeln!(
+        s,
+        "endpoints: {} (E = {:.12}), {} (E = {:.12}), both minima",
+        a.origin, a.relaxation.energy, b.origin, b.relaxation.energy
+    );
+    let _ = writeln!(
+        s,
+        "band: {} after {} iterations (force tolerance {:.1e})",
+        band.reason, band.iterations, st.force_tol
+    );
+    match &t.refinement {
+        Some(r) => {
+            let _ = writeln!(
+                s,
+                "saddle refinement of image {} on the exact Hessian: {} after {} Newton steps, |g|_M^-1 {:.3e} -> {:.3e}",
+                sd.image,
+                r.stop,
+                r.iterations,
+                r.gradient_norms[0],
+                r.gradient_norms[r.gradient_norms.len() - 1]
+            );
+            let _ = writeln!(
+                s,
+                "highest image {} (E = {:.12}); saddle E = {:.12} at s = {:.6}",
+                p.image_max.0, p.image_max.1, p.interpolated_max.1, p.interpolated_max.0
+            );
+        }
+        None => {
+            let _ = writeln!(
+                s,
+                "highest image {} (E = {:.12}); interpolated maximum E = {:.12} at s = {:.6}",
+                p.image_max.0, p.image_max.1, p.interpolated_max.1, p.interpolated_max.0
+            );
+        }
+    }
+    let _ = writeln!(
+        s,
+        "barriers: forward {:.12}, backward {:.12}",
+        p.forward_barrier, p.backward_barrier
+    );
+    let verdict = if sd.is_first_order() {
+        "a first-order saddle"
+    } else {
+        "NOT a first-order saddle"
+    };
+    let _ = writeln!(
+        s,
+        "saddle check at image {}: {} negative Hessian eigenvalue(s) (lowest {:.6e}), |grad| = {:.3e} (metric {:.3e}): {verdict}",
+        sd.image, sd.negative, sd.eigenvalues[0], sd.gradient_norm, t.saddle_force
+    );
+    s
+}
+
+/// "minimum" or "minima" for `k` of them.
+fn minima_word(k: usize) -> &'static str {
+    if k == 1 {
+        "minimum"
+    } else {
+        "minima"
+    }
+}
+
+/// The summary of a transition path: that of its joined band and, where the band
+/// met intermediate minima, the chain of minima and saddles with each segment's
+/// barriers.
+/// The error bracket of a minimum with projected stretching, one line.
+pub fn bracket(
+    rel: &crate::numerics::minimize::Relaxation,
+    b: &crate::jobs::adapt::Bracket,
+) -> String {
+    format!(
+        "projected stretching: the standard form's energy of this shape is {:.12} ({:.2e} relative to the projected minimum {:.12} above it); where the projected minimum lies below the limit, the limit lies between the two\n",
+        b.standard_energy, b.width, rel.energy
+    )
+}
+
+/// One softened stage of a stiff scene's relaxation ([`crate::jobs::stiffen::relax`]),
+/// one line.
+pub fn relax_stage(scene: &Scene, st: &crate::jobs::stiffen::RelaxStage) -> String {
+    format!(
+        "stiffening: relaxed at K_rod = {:.3e}, K_con = {:.3e} ({:.1e} × the scene's) in {} iterations, E = {:.12}",
+        st.factor * scene.moduli.k_rod,
+        st.factor * scene.moduli.k_con,
+        st.factor,
+        st.iterations,
+        st.energy
+    )
+}
+
+/// One softened stage of a stiff scene's band ([`crate::jobs::stiffen`]), one line.
+pub fn stage(scene: &Scene, st: &crate::jobs::stiffen::Stage) -> String {
+    format!(
+        "stiffening: band at K_rod = {:.3e}, K_con = {:.3e} ({:.1e} × the scene's): {} after {} iterations, forward barrier {:.10}",
+        st.factor * scene.moduli.k_rod,
+        st.factor * scene.moduli.k_con,
+        st.factor,
+        if st.converged { "converged" } else { "not converged" },
+        st.iterations,
+        st.forward_barrier
+    )
+}
+
+pub fn chain(scene: &Scene, c: &crate::jobs::chain::Chain) -> String {
+    let (a, b) = (&c.minima[0], &c.minima[c.minima.len() - 1]);
+    let mut s = String::new();
+    if !c.stiffening.is_empty() {
+        let stages: usize = c.stiffening.iter().map(|st| st.iterations).sum();
+        let _ = writeln!(
+            s,
+            "band carried over from softened stretching: {} stages, {stages} iterations before the band at the scene's K ({} in all)",
+            c.stiffening.len(),
+            c.iterations_in_all()
+        );
+    }
+    s += &transition(scene, a, b, &c.whole);
+    if c.segments.len() == 1 {
+        return s;
+    }
+    let _ = writeln!(
+        s,
+        "the path passes {} intermediate {}: {} bands (after {} iterations of the bands that met them)",
+        c.minima.len() - 2,
+        minima_word(c.minima.len() - 2),
+        c.segments.len(),
+        c.split_iterations
+    );
+    if c.capped {
+        let _ = writeln!(
+            s,
+            "  (the chain reached its cap of {} segments: a segment still passes an intermediate minimum)",
+            crate::jobs::chain::MAX_SEGMENTS
+        );
+    }
+    let (mins, saddles) = (c.minimum_images(), c.saddle_images());
+    for (k, m) in c.minima.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "  minimum {k} at image {:>3}: E = {:.12} ({})",
+            mins[k], m.relaxation.energy, m.origin
+        );
+        if let Some(t) = c.segments.get(k) {
+            let e = t.saddle.energy;
+            let _ = writeln!(
+                s,
+                "  saddle  {k} at image {:>3}: E = {e:.12}, barriers {:.12} forward, {:.12} backward; {} negative eigenvalue(s); band {} after {} iterations",
+                saddles[k],
+                e - m.relaxation.energy,
+                e - c.minima[k + 1].relaxation.energy,
+                t.saddle.negative,
+                if t.band.converged { "converged" } else { "NOT converged" },
+                t.band.iterations
+            );
+        }
+    }
+    s
+}
+
+/// The barrier table and a text profile of the path file at `path`.
+pub fn inspect(path: &std::path::Path) -> crate::error::Result<String> {
+    let p = crate::files::pathfile::read_summary(path)?;
+    let (sarc, energy, ft, ps, pe) = (
+        &p.arclength,
+        &p.energy,
+        &p.tangential_force,
+        &p.profile_s,
+        &p.profile_energy,
+    );
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{}: scene `{}`, {}",
+        path.display(),
+        p.scene_name,
+        p.status
+    );
+    let _ = writeln!(
+        s,
+        "forward barrier {:.12}, backward barrier {:.12}; saddle E = {:.12} at s = {:.6}",
+        p.forward_barrier, p.backward_barrier, p.saddle_energy, p.saddle_arclength
+    );
+    if let Some(c) = p.chain.as_ref().filter(|c| c.saddle_images.len() > 1) {
+        let (mins, saddles) = (&c.minimum_images, &c.saddle_images);
+        let _ = writeln!(
+            s,
+            "a chain of {} segments through {} intermediate {}:",
+            saddles.len(),
+            mins.len() - 2,
+            minima_word(mins.len() - 2)
+        );
+        for k in 0..saddles.len() {
+            let _ = writeln!(
+                s,
+                "  minimum at image {:>3} -> saddle at image {:>3} (forward barrier {:.12}, backward {:.12}{}) -> minimum at image {:>3}",
+                mins[k],
+                saddles[k],
+                c.forward_barriers[k],
+                c.backward_barriers[k],
+                if c.first_order[k] == 1.0 { "" } else { "; NOT first order" },
+                mins[k + 1]
+            );
+        }
+    }
+    let _ = writeln!(
+        s,
+        "{:>5} {:>12} {:>20} {:>14} {:>14}",
+        "image", "arclength", "energy", "E - E_start", "tangential F"
+    );
+    for i in 0..energy.len() {
+        let _ = writeln!(
+            s,
+            "{i:>5} {:>12.6} {:>20.12} {:>14.6e} {:>14.6e}",
+            sarc[i],
+            energy[i],
+            energy[i] - energy[0],
+            ft[i]
+        );
+    }
+    // A text plot of the interpolated profile: 64 columns, 16 rows.
+    let (w, h) = (64usize, 16usize);
+    let (lo, hi) = pe
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(*x), b.max(*x))
+        });
+    let smax = ps.last().copied().unwrap_or(1.0).max(f64::MIN_POSITIVE);
+    let mut grid = vec![vec![' '; w]; h];
+    let mut mark = |xs: &[f64], ys: &[f64], symbol: char| {
+        for (x, y) in xs.iter().zip(ys) {
+            let c = ((x / smax) * (w - 1) as f64).round() as usize;
+            let r = if hi > lo {
+                ((hi - y) / (hi - lo) * (h - 1) as f64).round() as usize
+            } else {
+                h - 1
+            };
+            grid[r.min(h - 1)][c.min(w - 1)] = symbol;
+        }
+    };
+    mark(ps, pe, '*');
+    mark(sarc, energy, 'o');
+    let _ = writeln!(s, "energy {hi:.6} (top) to {lo:.6} (bottom) against arclength 0 to {smax:.4}; o images, * interpolation");
+    for row in grid {
+        let _ = writeln!(s, "|{}", row.into_iter().collect::<String>());
+    }
+    Ok(s)
+}

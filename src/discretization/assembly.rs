@@ -1,0 +1,447 @@
+//! A landscape built from a local energy density on B-spline fields: the energy
+//! `prefactor · ∫₀^L w(y(v)) dv` by Gauss quadrature, where `y` is a short vector of
+//! field values and derivatives at a point. Gradient and Hessian are exact: the
+//! density is differentiated by forward-mode dual numbers at each Gauss point and
+//! assembled through the basis functions. A [`StretchProjection`] adds the
+//! stretching energy of the strains' moments against the splines of one degree
+//! lower (B-bar), `½ K bᵀAb`: its Hessian couples the coefficients that share a
+//! moment or two moments that `A` couples, a wider band.
+
+use crate::discretization::bspline::Basis;
+use crate::discretization::dofs::Dofs;
+use crate::discretization::projection::StretchProjection;
+use crate::numerics::banded::SymBanded;
+use crate::numerics::landscape::Landscape;
+use crate::numerics::scalar::Scalar;
+use crate::numerics::vector::dot;
+use nalgebra::{Const, U1};
+use num_dual::{Dual2SVec64, DualSVec64};
+
+/// An energy density `w(y)` per unit `v`, of `M` local variables.
+pub trait Density<const M: usize>: Sync {
+    /// What local variable `j` is: `(field, derivative order)`, with order 0, 1 or 2.
+    fn variables(&self) -> [(usize, usize); M];
+
+    /// The density at quadrature point `point` for local values `y`, or `None` where
+    /// the shape is not admissible there.
+    fn eval<T: Scalar>(&self, point: usize, y: [T; M]) -> Option<T>;
+
+    /// The strains a [`StretchProjection`] projects before squaring them (the rod
+    /// and connector stretches minus one) at quadrature point `point`, or `None`
+    /// where the shape is not admissible there. Only landscapes with a projection
+    /// call it; a density without stretching strains keeps this default.
+    fn stretches<T: Scalar>(&self, _point: usize, _y: [T; M]) -> Option<[T; 2]> {
+        None
+    }
+}
+
+/// The landscape of the free spline coefficients under a [`Density`].
+#[derive(Clone, Debug)]
+pub struct SplineLandscape<D, const M: usize> {
+    pub basis: Basis,
+    pub dofs: Dofs,
+    pub density: D,
+    /// Constant factor in front of the integral (`ρ · 2πR0` for the pellicle).
+    pub prefactor: f64,
+    /// The projected stretching energy, where the scene asks for it (the density
+    /// then leaves the stretching terms out).
+    pub projection: Option<StretchProjection>,
+}
+
+impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
+    /// Half-bandwidth of the Hessian in the free ordering.
+    pub fn bandwidth(&self) -> usize {
+        let reach = match &self.projection {
+            Some(p) => p.coupling.max(self.basis.degree()),
+            None => self.basis.degree(),
+        };
+        self.dofs.fields() * (reach + 1) - 1
+    }
+
+    /// The local variables at every quadrature point for free coefficients `x`.
+    pub fn local_values(&self, x: &[f64]) -> Vec<[f64; M]> {
+        let coeffs = self.dofs.fields_of(x);
+        let vars = self.density.variables();
+        (0..self.basis.points())
+            .map(|k| {
+                let first = self.basis.first[k];
+                vars.map(|(f, d)| {
+                    self.basis
+                        .at(d, k)
+                        .iter()
+                        .enumerate()
+                        .map(|(a, b)| b * coeffs[f][first + a])
+                        .sum()
+                })
+            })
+            .collect()
+    }
+
+    /// The energy of each quadrature point, `prefactor · weight · w` plus its share
+    /// of the projected stretching energy (energy units; their sum is the energy),
+    /// or `None` where the shape is inadmissible.
+    pub fn point_energies(&self, x: &[f64]) -> Option<Vec<f64>> {
+        let projected = self.projected_point_energies(x)?;
+        self.local_values(x)
+            .into_iter()
+            .enumerate()
+            .map(|(k, y)| {
+                let w = self.density.eval::<f64>(k, y)?;
+                Some(self.prefactor * self.basis.weight[k] * w + projected[k][0] + projected[k][1])
+            })
+            .collect()
+    }
+
+    /// Free index of the local coefficient `a` of field `f` at point `k`.
+    fn free_index(&self, k: usize, f: usize, a: usize) -> Option<usize> {
+        self.dofs.index(self.basis.first[k] + a, f)
+    }
+
+    /// `b[j · nloc + f (p + 1) + a]`: the derivative of local variable `j` at point
+    /// `k` by the local coefficient `a` of field `f` (`nloc = fields · (p + 1)`).
+    fn chain(&self, k: usize, b: &mut [f64]) {
+        let m = self.basis.degree() + 1;
+        let nloc = self.dofs.fields() * m;
+        b.iter_mut().for_each(|v| *v = 0.0);
+        for (j, &(f, d)) in self.density.variables().iter().enumerate() {
+            b[j * nloc + f * m..j * nloc + (f + 1) * m].copy_from_slice(self.basis.at(d, k));
+        }
+    }
+
+    /// The two stretching strains at every point (values only).
+    fn all_stretches(&self, values: &[[f64; M]]) -> Option<[Vec<f64>; 2]> {
+        let mut eps = [vec![0.0; values.len()], vec![0.0; values.len()]];
+        for (k, y) in values.iter().enumerate() {
+            let st = self.density.stretches::<f64>(k, *y)?;
+            eps[0][k] = st[0];
+            eps[1][k] = st[1];
+        }
+        Some(eps)
+    }
+
+    /// The projected stretching energy over the prefactor, `Σ_c ½ K_c b_cᵀ A b_c`,
+    /// for the local variables `values` of every point.
+    fn projected_energy(&self, p: &StretchProjection, values: &[[f64; M]]) -> Option<f64> {
+        let eps = self.all_stretches(values)?;
+        let mut total = 0.0;
+        for (c, k) in p.moduli.iter().enumerate() {
+            if *k != 0.0 {
+                let b = p.moments(&self.basis.weight, &eps[c]);
+                total += 0.5 * k * dot(&b, &p.a.mul_vec(&b));
+            }
+        }
+        Some(total)
+    }
+
+    /// The projected stretching energy of each quadrature point for the rod
+    /// (`[0]`) and connector (`[1]`) strains, `prefactor · weight · ½ K_c ε_c ε̂_c`
+    /// (energy units; their sum is the projected energy `½ K bᵀAb`, since `bᵀAb =
+    /// Σ_k w_k ε_k ε̂_k`); zeros without a projection.
+    pub fn projected_point_energies(&self, x: &[f64]) -> Option<Vec<[f64; 2]>> {
+        let mut out = vec![[0.0; 2]; self.basis.points()];
+        let Some(p) = &self.projection else {
+            return Some(out);
+        };
+        let eps = self.all_stretches(&self.local_values(x))?;
+        for (c, k) in p.moduli.iter().enumerate() {
+            if *k != 0.0 {
+                let hat = p.smoothed(&p.moments(&self.basis.weight, &eps[c]));
+                for (pt, o) in out.iter_mut().enumerate() {
+                    o[c] = self.prefactor * self.basis.weight[pt] * 0.5 * k * eps[c][pt] * hat[pt];
+                }
+            }
+        }
+        out.iter().flatten().all(|e| e.is_finite()).then_some(out)
+    }
+
+    /// Adds the projected stretching energy's gradient (times the prefactor),
+    /// `K Σ_k w_k ε̂_k ∇ε_k`, to `grad`; returns the energy over the prefactor.
+    fn projected_gradient(
+        &self,
+        p: &StretchProjection,
+        values: &[[f64; M]],
+        grad: &mut [f64],
+    ) -> Option<f64> {
+        let m = self.basis.degree() + 1;
+        let nloc = self.dofs.fields() * m;
+        let points = values.len();
+        let mut b = vec![0.0; M * nloc];
+        let mut eps = [vec![0.0; points], vec![0.0; points]];
+        let mut gl = [vec![0.0; points * nloc], vec![0.0; points * nloc]];
+        for (k, y) in values.iter().enumerate() {
+            let yd: [DualSVec64<M>; M] =
+                std::array::from_fn(|j| DualSVec64::from_re(y[j]).derivative(j));
+            let st = self.density.stretches(k, yd)?;
+            self.chain(k, &mut b);
+            for (c, e) in st.iter().enumerate() {
+                eps[c][k] = e.re;
+                let g = e.eps.unwrap_generic(Const::<M>, U1);
+                for al in 0..nloc {
+                    gl[c][k * nloc + al] = (0..M).map(|j| g[j] * b[j * nloc + al]).sum();
+                }
+            }
+        }
+        let mut total = 0.0;
+        for (c, kc) in p.moduli.iter().enumerate() {
+            if *kc == 0.0 {
+                continue;
+            }
+            let moments = p.moments(&self.basis.weight, &eps[c]);
+            total += 0.5 * kc * dot(&moments, &p.a.mul_vec(&moments));
+            for (k, e) in p.smoothed(&moments).iter().enumerate() {
+                let coef = self.prefactor * kc * self.basis.weight[k] * e;
+                for al in 0..nloc {
+                    if let Some(i) = self.free_index(k, al / m, al % m) {
+                        grad[i] += coef * gl[c][k * nloc + al];
+                    }
+                }
+            }
+        }
+        Some(total)
+    }
+
+    /// Adds the projected stretching energy's gradient and Hessian (times the
+    /// prefactor) to `grad` and `hess`; returns the energy over the prefactor.
+    /// With `J_i = ∇b_i = Σ_k w_k N_i(v_k) ∇ε_k`: gradient `K Σ_k w_k ε̂_k ∇ε_k`,
+    /// Hessian `K (Jᵀ A J + Σ_k w_k ε̂_k ∇²ε_k)`.
+    fn projected_hessian(
+        &self,
+        p: &StretchProjection,
+        values: &[[f64; M]],
+        grad: &mut [f64],
+        hess: &mut SymBanded,
+    ) -> Option<f64> {
+        let fields = self.dofs.fields();
+        let m = self.basis.degree() + 1;
+        let nloc = fields * m;
+        let points = values.len();
+        let mut b = vec![0.0; points * M * nloc];
+        let mut eps = [vec![0.0; points], vec![0.0; points]];
+        let mut gl = [vec![0.0; points * nloc], vec![0.0; points * nloc]];
+        let mut hy = [vec![0.0; points * M * M], vec![0.0; points * M * M]];
+        for (k, y) in values.iter().enumerate() {
+            let yd: [Dual2SVec64<M>; M] =
+                std::array::from_fn(|j| Dual2SVec64::from_re(y[j]).derivative(j));
+            let st = self.density.stretches(k, yd)?;
+            let bk = &mut b[k * M * nloc..(k + 1) * M * nloc];
+            self.chain(k, bk);
+            for (c, e) in st.iter().enumerate() {
+                eps[c][k] = e.re;
+                let g = e.v1.unwrap_generic(U1, Const::<M>);
+                let h = e.v2.unwrap_generic(Const::<M>, Const::<M>);
+                for al in 0..nloc {
+                    gl[c][k * nloc + al] = (0..M).map(|j| g[j] * bk[j * nloc + al]).sum();
+                }
+                for j in 0..M {
+                    for l in 0..M {
+                        hy[c][(k * M + j) * M + l] = h[(j, l)];
+                    }
+                }
+            }
+        }
+        let mut total = 0.0;
+        let mut hloc = vec![0.0; nloc * nloc];
+        let mut hb = vec![0.0; M * nloc];
+        for (c, kc) in p.moduli.iter().enumerate() {
+            if *kc == 0.0 {
+                continue;
+            }
+            let moments = p.moments(&self.basis.weight, &eps[c]);
+            total += 0.5 * kc * dot(&moments, &p.a.mul_vec(&moments));
+            // the local part, K Σ_k w_k ε̂_k (∇ε_k, ∇²ε_k)
+            for (k, e) in p.smoothed(&moments).iter().enumerate() {
+                let coef = self.prefactor * kc * self.basis.weight[k] * e;
+                let bk = &b[k * M * nloc..(k + 1) * M * nloc];
+                let h = &hy[c][k * M * M..(k + 1) * M * M];
+                for j in 0..M {
+                    for al in 0..nloc {
+                        hb[j * nloc + al] = (0..M).map(|l| h[j * M + l] * bk[l * nloc + al]).sum();
+                    }
+                }
+                for al in 0..nloc {
+                    hloc[al * nloc..(al + 1) * nloc]
+                        .iter_mut()
+                        .enumerate()
+                        .for_each(|(be, v)| {
+                            *v = (0..M).map(|j| bk[j * nloc + al] * hb[j * nloc + be]).sum();
+                        });
+                }
+                for al in 0..nloc {
+                    let Some(i) = self.free_index(k, al / m, al % m) else {
+                        continue;
+                    };
+                    grad[i] += coef * gl[c][k * nloc + al];
+                    for be in 0..nloc {
+                        let Some(i2) = self.free_index(k, be / m, be % m) else {
+                            continue;
+                        };
+                        if i <= i2 && hloc[al * nloc + be] != 0.0 {
+                            hess.add(i, i2, coef * hloc[al * nloc + be]);
+                        }
+                    }
+                }
+            }
+            // J_i over the coefficient slots `coefficient · fields + field` from
+            // `reach[i].0 · fields`
+            let width = (m + p.coupling) * fields;
+            let mut rows = vec![0.0; p.splines * width];
+            for k in 0..points {
+                for (a, n) in p.at(k).iter().enumerate() {
+                    let i = p.first[k] + a;
+                    let base = p.reach[i].0;
+                    for al in 0..nloc {
+                        let slot = (self.basis.first[k] + al % m - base) * fields + al / m;
+                        rows[i * width + slot] += self.basis.weight[k] * n * gl[c][k * nloc + al];
+                    }
+                }
+            }
+            let free = |i: usize, slot: usize| {
+                let base = p.reach[i].0;
+                self.dofs.index(base + slot / fields, slot % fields)
+            };
+            for i in 0..p.splines {
+                for j in i..(i + p.a.kd() + 1).min(p.splines) {
+                    let aij = self.prefactor * kc * p.a.get(i, j);
+                    let (ri, rj) = (
+                        &rows[i * width..(i + 1) * width],
+                        &rows[j * width..(j + 1) * width],
+                    );
+                    for (s1, x1) in ri.iter().enumerate() {
+                        let Some(u) = (*x1 != 0.0).then(|| free(i, s1)).flatten() else {
+                            continue;
+                        };
+                        for (s2, x2) in rj.iter().enumerate() {
+                            let Some(v) = (*x2 != 0.0).then(|| free(j, s2)).flatten() else {
+                                continue;
+                            };
+                            // Σ_ij A_ij J_i J_jᵀ: the pair (i, j) and, for i ≠ j, (j, i)
+                            if i == j {
+                                if u <= v {
+                                    hess.add(u, v, aij * x1 * x2);
+                                }
+                            } else if u == v {
+                                hess.add(u, v, 2.0 * aij * x1 * x2);
+                            } else {
+                                hess.add(u, v, aij * x1 * x2);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        Some(total)
+    }
+}
+
+impl<D: Density<M>, const M: usize> Landscape for SplineLandscape<D, M> {
+    fn dim(&self) -> usize {
+        self.dofs.free()
+    }
+
+    fn energy(&self, x: &[f64]) -> Option<f64> {
+        let mut total = 0.0;
+        let values = self.local_values(x);
+        for (k, y) in values.iter().enumerate() {
+            total += self.basis.weight[k] * self.density.eval::<f64>(k, *y)?;
+        }
+        if let Some(p) = &self.projection {
+            total += self.projected_energy(p, &values)?;
+        }
+        let e = self.prefactor * total;
+        e.is_finite().then_some(e)
+    }
+
+    fn gradient(&self, x: &[f64]) -> Option<(f64, Vec<f64>)> {
+        let vars = self.density.variables();
+        let m = self.basis.degree() + 1;
+        let mut grad = vec![0.0; self.dim()];
+        let mut total = 0.0;
+        let values = self.local_values(x);
+        for (k, y) in values.iter().enumerate() {
+            let yd: [DualSVec64<M>; M] =
+                std::array::from_fn(|j| DualSVec64::from_re(y[j]).derivative(j));
+            let w = self.density.eval(k, yd)?;
+            let wk = self.basis.weight[k] * self.prefactor;
+            total += self.basis.weight[k] * w.re;
+            let g = w.eps.unwrap_generic(Const::<M>, U1);
+            for (j, &(f, d)) in vars.iter().enumerate() {
+                let bj = self.basis.at(d, k);
+                for a in 0..m {
+                    if let Some(i) = self.free_index(k, f, a) {
+                        grad[i] += wk * bj[a] * g[j];
+                    }
+                }
+            }
+        }
+        if let Some(p) = &self.projection {
+            total += self.projected_gradient(p, &values, &mut grad)?;
+        }
+        let e = self.prefactor * total;
+        (e.is_finite() && grad.iter().all(|g| g.is_finite())).then_some((e, grad))
+    }
+
+    fn hessian(&self, x: &[f64]) -> Option<(f64, Vec<f64>, SymBanded)> {
+        let fields = self.dofs.fields();
+        let m = self.basis.degree() + 1;
+        let nloc = fields * m;
+        let mut grad = vec![0.0; self.dim()];
+        let mut hess = SymBanded::zeros(self.dim(), self.bandwidth());
+        let mut total = 0.0;
+        // b[j][(f, a)]: d y_j / d c_(f, a) at the current point.
+        let mut b = vec![0.0; M * nloc];
+        let mut hloc = vec![0.0; nloc * nloc];
+        let mut hb = vec![0.0; M * nloc];
+        let values = self.local_values(x);
+        for (k, y) in values.iter().enumerate() {
+            let yd: [Dual2SVec64<M>; M] =
+                std::array::from_fn(|j| Dual2SVec64::from_re(y[j]).derivative(j));
+            let w = self.density.eval(k, yd)?;
+            let wk = self.basis.weight[k] * self.prefactor;
+            total += self.basis.weight[k] * w.re;
+            let g = w.v1.unwrap_generic(U1, Const::<M>);
+            let h = w.v2.unwrap_generic(Const::<M>, Const::<M>);
+            self.chain(k, &mut b);
+            // gradient: Bᵀ g
+            for (j, gj) in g.iter().enumerate() {
+                for (al, bja) in b[j * nloc..(j + 1) * nloc].iter().enumerate() {
+                    if *bja != 0.0 {
+                        if let Some(i) = self.free_index(k, al / m, al % m) {
+                            grad[i] += wk * bja * gj;
+                        }
+                    }
+                }
+            }
+            // Hessian: Bᵀ H B
+            for j in 0..M {
+                for al in 0..nloc {
+                    hb[j * nloc + al] = (0..M).map(|l| h[(j, l)] * b[l * nloc + al]).sum();
+                }
+            }
+            for al in 0..nloc {
+                for be in 0..nloc {
+                    hloc[al * nloc + be] =
+                        (0..M).map(|j| b[j * nloc + al] * hb[j * nloc + be]).sum();
+                }
+            }
+            for al in 0..nloc {
+                let Some(i) = self.free_index(k, al / m, al % m) else {
+                    continue;
+                };
+                for be in 0..nloc {
+                    let Some(i2) = self.free_index(k, be / m, be % m) else {
+                        continue;
+                    };
+                    if i <= i2 && hloc[al * nloc + be] != 0.0 {
+                        hess.add(i, i2, wk * hloc[al * nloc + be]);
+                    }
+                }
+            }
+        }
+        if let Some(p) = &self.projection {
+            total += self.projected_hessian(p, &values, &mut grad, &mut hess)?;
+        }
+        let e = self.prefactor * total;
+        (e.is_finite() && grad.iter().all(|g| g.is_finite()) && hess.is_finite())
+            .then_some((e, grad, hess))
+    }
+}

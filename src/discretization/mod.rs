@@ -1,0 +1,10 @@
+//! Fields as B-splines: knot vectors and bases at Gauss points ([`bspline`]), the
+//! free and fixed coefficients ([`dofs`]), a density's integral assembled into a
+//! landscape with exact gradient and banded Hessian ([`assembly`]), and the
+//! locking-free projection of the stretching strains ([`projection`]). Knows no
+//! pellicle: a density is any function of local field values.
+
+pub mod assembly;
+pub mod bspline;
+pub mod dofs;
+pub mod projection;

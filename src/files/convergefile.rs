@@ -1,0 +1,107 @@
+//! Convergence files: the studies of `pellicle converge` as CSV (one row per
+//! level) and as HDF5 (format `pellicle-convergence`), one group per knob.
+
+use crate::error::{Error, Result};
+use crate::files::h5::{attr_f64, attr_str, dataset, err, write_atomically};
+use crate::jobs::converge::{self, Level, Study};
+use crate::scene::Scene;
+
+/// Writes the studies as CSV ([`converge::csv`]) to `path` atomically (a
+/// temporary file renamed), making its folder if needed.
+pub fn write_csv(path: &std::path::Path, studies: &[Study]) -> Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, e))?;
+    }
+    let tmp = path.with_extension("csv.tmp");
+    std::fs::write(&tmp, converge::csv(studies))
+        .and_then(|_| std::fs::rename(&tmp, path))
+        .map_err(|e| Error::file(path, e))
+}
+
+/// The studies as HDF5: one group per knob with datasets per column and the
+/// reference, its kind and the observed order as attributes.
+pub fn write_h5(path: &std::path::Path, scene: &Scene, studies: &[Study]) -> Result<()> {
+    write_atomically(path, |file| {
+        (|| -> hdf5::Result<()> {
+            attr_str(file, "format", "pellicle-convergence")?;
+            attr_str(file, "scene", &scene.source)?;
+            attr_str(file, "scene_name", &scene.name)?;
+            for st in studies {
+                let g = file.create_group(st.knob)?;
+                attr_f64(&g, "reference", st.reference)?;
+                attr_str(&g, "reference_kind", st.reference_kind)?;
+                if let Some(o) = st.observed_order {
+                    attr_f64(&g, "observed_order", o)?;
+                }
+                let col = |f: &dyn Fn(&Level) -> f64| st.levels.iter().map(f).collect::<Vec<f64>>();
+                let n = st.levels.len();
+                dataset(
+                    &g,
+                    "value",
+                    &col(&|l| l.value),
+                    &[n],
+                    "1",
+                    "the knob's value at each level",
+                )?;
+                dataset(
+                    &g,
+                    "seconds",
+                    &col(&|l| l.seconds),
+                    &[n],
+                    "s",
+                    "wall time of the level",
+                )?;
+                dataset(
+                    &g,
+                    "iterations",
+                    &col(&|l| l.iterations as f64),
+                    &[n],
+                    "1",
+                    "iterations of the solver",
+                )?;
+                dataset(
+                    &g,
+                    "evaluations",
+                    &col(&|l| l.evaluations as f64),
+                    &[n],
+                    "1",
+                    "energy evaluations (image gradients for neb)",
+                )?;
+                dataset(
+                    &g,
+                    "quantity",
+                    &col(&|l| l.quantity),
+                    &[n],
+                    "energy",
+                    "minimum energy (relax) or barrier (neb)",
+                )?;
+                dataset(
+                    &g,
+                    "error",
+                    &col(&|l| l.error),
+                    &[n],
+                    "energy",
+                    "|quantity - reference|",
+                )?;
+                dataset(
+                    &g,
+                    "noise",
+                    &col(&|l| l.noise),
+                    &[n],
+                    "energy",
+                    "rounding noise of the quantity (spread under 2-ulp moves of the shape)",
+                )?;
+                dataset(
+                    &g,
+                    "at_floor",
+                    &col(&|l| f64::from(u8::from(l.at_floor()))),
+                    &[n],
+                    "1",
+                    "1 where the error is at most 10 times the rounding noise",
+                )?;
+            }
+            Ok(())
+        })()
+        .map_err(err(path))
+    })
+}

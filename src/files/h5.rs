@@ -1,0 +1,149 @@
+//! Small helpers over `hdf5-metno`: typed attributes, documented datasets, and
+//! atomic file creation.
+
+use crate::error::{Error, Result};
+use hdf5::types::VarLenUnicode;
+use hdf5::{File, Location};
+use std::path::{Path, PathBuf};
+
+/// Converts an HDF5 error into a file error for `path`.
+pub fn err(path: &Path) -> impl Fn(hdf5::Error) -> Error + '_ {
+    move |e| Error::file(path, format!("HDF5: {e}"))
+}
+
+/// Opens the HDF5 file at `path` and checks that its `format` attribute is
+/// `format` (a pellicle `kind` file, e.g. "shape"): the one opener of every
+/// reader; the error says what was found instead.
+pub fn open(path: &Path, format: &str, kind: &str) -> Result<File> {
+    let file =
+        File::open(path).map_err(|e| Error::file(path, format!("cannot open as HDF5: {e}")))?;
+    match read_str(&file, "format") {
+        Ok(f) if f == format => Ok(file),
+        Ok(f) => Err(Error::file(
+            path,
+            format!("not a pellicle {kind} file (format `{f}`, expected `{format}`)"),
+        )),
+        Err(_) => Err(Error::file(
+            path,
+            format!("not a pellicle {kind} file (no `format` attribute)"),
+        )),
+    }
+}
+
+/// The scene stored in the `scene` attribute of `file` (read from `path`),
+/// parsed and validated; `name` is its name where the text sets none.
+pub fn stored_scene(file: &File, path: &Path, name: &str) -> Result<crate::scene::Scene> {
+    let text = read_str(file, "scene").map_err(err(path))?;
+    crate::scene::Scene::from_toml(
+        text.as_str(),
+        name,
+        &format!("{} (stored scene)", path.display()),
+    )
+}
+
+/// Writes a scalar `f64` attribute; a non-finite value is an error, never stored.
+pub fn attr_f64(loc: &Location, name: &str, x: f64) -> hdf5::Result<()> {
+    if !x.is_finite() {
+        return Err(hdf5::Error::from(format!(
+            "refusing to store attribute `{name}` = {x}"
+        )));
+    }
+    loc.new_attr::<f64>().create(name)?.write_scalar(&x)
+}
+
+/// Writes a scalar `u64` attribute.
+pub fn attr_u64(loc: &Location, name: &str, x: u64) -> hdf5::Result<()> {
+    loc.new_attr::<u64>().create(name)?.write_scalar(&x)
+}
+
+/// Writes a boolean as a `u8` attribute (0 or 1).
+pub fn attr_bool(loc: &Location, name: &str, x: bool) -> hdf5::Result<()> {
+    loc.new_attr::<u8>().create(name)?.write_scalar(&(x as u8))
+}
+
+/// Writes a variable-length UTF-8 string attribute.
+pub fn attr_str(loc: &Location, name: &str, s: &str) -> hdf5::Result<()> {
+    let v: VarLenUnicode = s.parse().map_err(|e| hdf5::Error::from(format!("{e}")))?;
+    loc.new_attr::<VarLenUnicode>()
+        .create(name)?
+        .write_scalar(&v)
+}
+
+/// Reads a string attribute.
+pub fn read_str(loc: &Location, name: &str) -> hdf5::Result<String> {
+    Ok(loc
+        .attr(name)?
+        .read_scalar::<VarLenUnicode>()?
+        .as_str()
+        .to_string())
+}
+
+/// Reads an `f64` attribute.
+pub fn read_f64(loc: &Location, name: &str) -> hdf5::Result<f64> {
+    loc.attr(name)?.read_scalar::<f64>()
+}
+
+/// Writes a dataset of `f64` with `shape` (row-major `data`), with attributes
+/// `units` and `description`; a non-finite entry is an error, never stored.
+pub fn dataset(
+    group: &hdf5::Group,
+    name: &str,
+    data: &[f64],
+    shape: &[usize],
+    units: &str,
+    description: &str,
+) -> hdf5::Result<()> {
+    if let Some(i) = data.iter().position(|x| !x.is_finite()) {
+        return Err(hdf5::Error::from(format!(
+            "refusing to store dataset `{name}`: entry {i} is {}",
+            data[i]
+        )));
+    }
+    let ds = group
+        .new_dataset::<f64>()
+        .shape(shape.to_vec())
+        .create(name)?;
+    ds.write_raw(data)?;
+    attr_str(&ds, "units", units)?;
+    attr_str(&ds, "description", description)
+}
+
+/// Writes a `u8` dataset (a mask) with a description.
+pub fn mask(group: &hdf5::Group, name: &str, data: &[u8], description: &str) -> hdf5::Result<()> {
+    let ds = group.new_dataset::<u8>().shape([data.len()]).create(name)?;
+    ds.write_raw(data)?;
+    attr_str(&ds, "description", description)
+}
+
+/// Creates `path` atomically: `fill` writes into a temporary file beside it, which
+/// replaces `path` only when `fill` succeeded, so an interrupted or failed run never
+/// leaves a half-written file in place of a good one.
+pub fn write_atomically(path: &Path, fill: impl FnOnce(&File) -> Result<()>) -> Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| Error::file(dir, format!("cannot create the output folder: {e}")))?;
+    }
+    let mut tmp = PathBuf::from(path);
+    tmp.set_file_name(format!(
+        ".{}.tmp-{}",
+        path.file_name().and_then(|n| n.to_str()).unwrap_or("out"),
+        std::process::id()
+    ));
+    let result = File::create(&tmp).map_err(err(&tmp)).and_then(|f| {
+        let r = fill(&f);
+        drop(f);
+        r
+    });
+    match result {
+        Ok(()) => std::fs::rename(&tmp, path).map_err(|e| {
+            Error::file(
+                path,
+                format!("cannot move the finished file into place: {e}"),
+            )
+        }),
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(e)
+        }
+    }
+}

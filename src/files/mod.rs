@@ -1,0 +1,8 @@
+//! HDF5 files: helpers and atomic writes ([`h5`]), shape files ([`shapefile`]),
+//! path files ([`pathfile`]) and convergence studies ([`convergefile`]),
+//! readable with h5py.
+
+pub mod convergefile;
+pub mod h5;
+pub mod pathfile;
+pub mod shapefile;

@@ -1,0 +1,546 @@
+//! HDF5 path files: a band between two endpoints with every image's shape, the
+//! profile, the barriers, the saddle and the optimization history. The layout is
+//! documented in the README ("Path files").
+
+use crate::error::{Error, Result};
+use crate::files::h5::{self, attr_bool, attr_f64, attr_str, attr_u64, dataset, err};
+use crate::files::shapefile::{write_content, write_solver, write_spline};
+use crate::jobs::chain::Chain;
+use crate::jobs::transition::Transition;
+use crate::model::samples;
+use crate::model::Model;
+use crate::numerics::neb::optimizer::OptimizerKind;
+use crate::numerics::neb::profile::hermite;
+use crate::scene::Scene;
+use std::path::Path;
+
+/// Value of the root attribute `format` of a path file.
+pub const FORMAT: &str = "pellicle-path";
+
+/// Value of the root attribute `format_version`: 2 adds the `chain` group and the
+/// images' `is_minimum`; 3 has the endpoints' `solver` groups of shape files of
+/// version 2 (gradients in the dual L² norm). Versions 1 and 2 are read the same
+/// way.
+pub const FORMAT_VERSION: u64 = 3;
+
+/// Points per segment of the stored interpolated profile.
+const PROFILE_POINTS: usize = 20;
+
+/// The dense interpolated profile `(s, E)` of a transition.
+pub fn dense_profile(t: &Transition) -> (Vec<f64>, Vec<f64>) {
+    let p = &t.profile;
+    let (mut s, mut e) = (vec![p.s[0]], vec![p.energies[0]]);
+    for i in 0..p.s.len() - 1 {
+        for k in 1..=PROFILE_POINTS {
+            let si = p.s[i] + (p.s[i + 1] - p.s[i]) * k as f64 / PROFILE_POINTS as f64;
+            s.push(si);
+            e.push(hermite(
+                p.s[i],
+                p.s[i + 1],
+                p.energies[i],
+                p.energies[i + 1],
+                p.slopes[i],
+                p.slopes[i + 1],
+                si,
+            ));
+        }
+    }
+    (s, e)
+}
+
+/// What `pellicle inspect` shows of a path file: its scene's name and status,
+/// the barriers and the saddle, the path's samples and, for a chain, its
+/// segments (energies in energy units, arclengths in the band's metric).
+pub struct PathSummary {
+    pub scene_name: String,
+    pub status: String,
+    pub forward_barrier: f64,
+    pub backward_barrier: f64,
+    pub saddle_energy: f64,
+    pub saddle_arclength: f64,
+    pub arclength: Vec<f64>,
+    pub energy: Vec<f64>,
+    pub tangential_force: Vec<f64>,
+    pub profile_s: Vec<f64>,
+    pub profile_energy: Vec<f64>,
+    pub chain: Option<ChainSummary>,
+}
+
+/// The segments of a chain: the images of its minima and saddles, and per
+/// segment the barriers and whether its saddle is first order (1 or 0).
+pub struct ChainSummary {
+    pub minimum_images: Vec<f64>,
+    pub saddle_images: Vec<f64>,
+    pub forward_barriers: Vec<f64>,
+    pub backward_barriers: Vec<f64>,
+    pub first_order: Vec<f64>,
+}
+
+/// Reads the summary of the path file at `path`.
+pub fn read_summary(path: &Path) -> Result<PathSummary> {
+    let file = h5::open(path, FORMAT, "path")?;
+    let e = err(path);
+    let read = |group: &hdf5::Group, name: &str| {
+        group
+            .dataset(name)
+            .and_then(|d| d.read_raw::<f64>())
+            .map_err(&e)
+    };
+    let p = file.group("path").map_err(&e)?;
+    let attr = |name: &str| h5::read_f64(&file, name).map_err(&e);
+    let chain = match file.group("chain") {
+        Ok(c) => Some(ChainSummary {
+            minimum_images: read(&c, "minimum_images")?,
+            saddle_images: read(&c, "saddle_images")?,
+            forward_barriers: read(&c, "forward_barriers")?,
+            backward_barriers: read(&c, "backward_barriers")?,
+            first_order: read(&c, "first_order")?,
+        }),
+        Err(_) => None,
+    };
+    Ok(PathSummary {
+        scene_name: h5::read_str(&file, "scene_name").map_err(&e)?,
+        status: h5::read_str(&file, "status").map_err(&e)?,
+        forward_barrier: attr("forward_barrier")?,
+        backward_barrier: attr("backward_barrier")?,
+        saddle_energy: attr("saddle_energy")?,
+        saddle_arclength: attr("saddle_arclength")?,
+        arclength: read(&p, "arclength")?,
+        energy: read(&p, "energy")?,
+        tangential_force: read(&p, "tangential_force")?,
+        profile_s: read(&p, "profile_s")?,
+        profile_energy: read(&p, "profile_energy")?,
+        chain,
+    })
+}
+
+/// The free coefficients of every image (endpoints included) of the path file at
+/// `path`, as a start for a band of `scene`: refused unless its scene has the same
+/// configuration space (model, geometry, boundary conditions, discretization). Its
+/// moduli and spontaneous strains may differ (continuation in an energy
+/// parameter: the band of a softer scene starts a stiffer one).
+pub fn read_band(path: &Path, scene: &Scene, model: &Model) -> Result<Vec<Vec<f64>>> {
+    let file = h5::open(path, FORMAT, "path")?;
+    let e = err(path);
+    let stored = h5::stored_scene(&file, path, "stored")?;
+    let diff: Vec<&str> = scene
+        .differences(&stored)
+        .into_iter()
+        .filter(|d| !matches!(*d, "moduli" | "spontaneous strains"))
+        .collect();
+    if !diff.is_empty() {
+        return Err(Error::Mismatch {
+            path: path.to_path_buf(),
+            reason: format!(
+                "this path belongs to another scene (`{}`) with another configuration space: its {} differ from scene `{}` (only moduli and spontaneous strains may differ)",
+                stored.name,
+                diff.join(", "),
+                scene.name
+            ),
+        });
+    }
+    let images = file.group("images").map_err(&e)?;
+    let mut names = images.member_names().map_err(&e)?;
+    names.sort();
+    names
+        .iter()
+        .map(|name| {
+            let c = scene
+                .field_names()
+                .iter()
+                .map(|f| {
+                    images
+                        .dataset(&format!("{name}/coefficients/{f}"))
+                        .and_then(|d| d.read_raw::<f64>())
+                })
+                .collect::<hdf5::Result<Vec<_>>>()
+                .map_err(&e)?;
+            if c.iter().flatten().any(|x| !x.is_finite())
+                || c.iter().any(|v| v.len() != scene.discretization.n)
+            {
+                return Err(Error::file(
+                    path,
+                    format!(
+                        "image {name}: the stored coefficients are not {} finite numbers per field",
+                        scene.discretization.n
+                    ),
+                ));
+            }
+            Ok(model.dofs().free_of(&c))
+        })
+        .collect()
+}
+
+/// Writes the transition path `chain` to `path` atomically: the joined band as the
+/// path, its images and its highest saddle, and the `chain` group (one segment
+/// unless the band met intermediate minima).
+pub fn write_path(
+    path: &Path,
+    scene: &Scene,
+    model: &Model,
+    chain: &Chain,
+    estimate: Option<&crate::jobs::adapt::BarrierEstimate>,
+) -> Result<()> {
+    let t = &chain.whole;
+    let (from, to) = (&chain.minima[0], &chain.minima[chain.minima.len() - 1]);
+    let minimum_images = chain.minimum_images();
+    // Sample every image first: a singular image is an error before anything is written.
+    let band = &t.band;
+    let sampled = band
+        .images
+        .iter()
+        .map(|x| {
+            let b = model.breakdown(x).ok_or_else(|| {
+                Error::Numerics("an image is singular at a quadrature point".into())
+            })?;
+            Ok((
+                b,
+                samples::sample(
+                    scene,
+                    model,
+                    x,
+                    scene.output.samples_v,
+                    scene.output.samples_u,
+                )?,
+            ))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    h5::write_atomically(path, |file| {
+        (|| -> hdf5::Result<()> {
+            let s = &t.profile;
+            attr_str(file, "format", FORMAT)?;
+            attr_u64(file, "format_version", FORMAT_VERSION)?;
+            attr_str(file, "pellicle_version", env!("CARGO_PKG_VERSION"))?;
+            attr_str(file, "scene", &scene.source)?;
+            attr_str(file, "scene_name", &scene.name)?;
+            attr_str(file, "model", scene.model.name())?;
+            attr_bool(file, "converged", band.converged)?;
+            attr_str(file, "status", &band.reason)?;
+            attr_u64(file, "iterations", band.iterations as u64)?;
+            attr_u64(file, "images", (band.images.len() - 2) as u64)?;
+            attr_str(
+                file,
+                "optimizer",
+                &format!("{:?}", scene.neb.settings.optimizer).to_lowercase(),
+            )?;
+            attr_str(
+                file,
+                "metric",
+                &format!("{:?}", scene.neb.metric).to_lowercase(),
+            )?;
+            match scene.neb.settings.optimizer {
+                OptimizerKind::Newton => attr_f64(file, "shift", scene.neb.settings.shift)?,
+                _ => attr_f64(file, "spring", scene.neb.settings.spring)?,
+            }
+            attr_f64(file, "force_tol", scene.neb.settings.force_tol)?;
+            attr_str(file, "from", &from.origin)?;
+            attr_str(file, "to", &to.origin)?;
+            attr_f64(file, "forward_barrier", s.forward_barrier)?;
+            if let Some(e) = estimate {
+                attr_f64(file, "barrier_error_estimate", e.relative)?;
+                attr_f64(file, "bisected_forward_barrier", e.fine_barrier)?;
+            }
+            attr_f64(file, "backward_barrier", s.backward_barrier)?;
+            attr_f64(file, "saddle_energy", s.interpolated_max.1)?;
+            attr_f64(file, "saddle_arclength", s.interpolated_max.0)?;
+            attr_f64(file, "image_max_energy", s.image_max.1)?;
+            attr_u64(file, "image_max_index", s.image_max.0 as u64)?;
+            file.new_attr::<i64>()
+                .create("climbing_image")?
+                .write_scalar(&band.climbing.map_or(-1, |c| c as i64))?;
+            write_spline(file, model)?;
+
+            let pg = file.create_group("path")?;
+            let m = band.images.len();
+            dataset(
+                &pg,
+                "arclength",
+                &s.s,
+                &[m],
+                "length",
+                "arclength of each image along the band in its metric, from the start",
+            )?;
+            dataset(
+                &pg,
+                "energy",
+                &s.energies,
+                &[m],
+                "energy",
+                "energy of each image (endpoints first and last)",
+            )?;
+            dataset(
+                &pg,
+                "tangential_force",
+                &s.slopes.iter().map(|d| -d).collect::<Vec<_>>(),
+                &[m],
+                "energy/length",
+                "-dE/ds along the band's tangent",
+            )?;
+            dataset(
+                &pg,
+                "perpendicular_force",
+                &band.perpendicular,
+                &[m],
+                "energy/length",
+                "norm of the potential force perpendicular to the band (0 at the endpoints)",
+            )?;
+            let (ps, pe) = dense_profile(t);
+            dataset(
+                &pg,
+                "profile_s",
+                &ps,
+                &[ps.len()],
+                "length",
+                "arclength of the interpolated profile (cubic Hermite per segment)",
+            )?;
+            dataset(
+                &pg,
+                "profile_energy",
+                &pe,
+                &[pe.len()],
+                "energy",
+                "interpolated energy along the band",
+            )?;
+
+            let ig = file.create_group("images")?;
+            for (i, (x, (b, smp))) in band.images.iter().zip(&sampled).enumerate() {
+                let g = ig.create_group(&format!("{i:03}"))?;
+                write_content(&g, scene, model, x, band.energies[i], b, smp)?;
+                attr_bool(&g, "is_endpoint", i == 0 || i == m - 1)?;
+                let minimum = minimum_images.iter().position(|&j| j == i);
+                attr_bool(&g, "is_minimum", minimum.is_some())?;
+                if let Some(k) = minimum {
+                    let e = &chain.minima[k];
+                    write_solver(&g, &e.relaxation)?;
+                    attr_str(&g, "origin", &e.origin)?;
+                }
+            }
+            write_chain(file, chain)?;
+            if !chain.stiffening.is_empty() {
+                write_stiffening(file, scene, &chain.stiffening)?;
+            }
+
+            let sg = file.create_group("saddle")?;
+            let sd = &t.saddle;
+            attr_u64(&sg, "image", sd.image as u64)?;
+            attr_f64(&sg, "energy", sd.energy)?;
+            attr_f64(&sg, "gradient_norm", sd.gradient_norm)?;
+            attr_f64(&sg, "gradient_metric_norm", t.saddle_force)?;
+            attr_u64(&sg, "negative_eigenvalues", sd.negative as u64)?;
+            attr_bool(&sg, "is_first_order", sd.is_first_order())?;
+            if let Some(r) = &t.refinement {
+                attr_bool(&sg, "refined", r.stop.succeeded())?;
+                attr_str(&sg, "refinement_stop", &r.stop.to_string())?;
+                attr_u64(&sg, "refinement_iterations", r.iterations as u64)?;
+                dataset(
+                    &sg,
+                    "refinement_gradient_norms",
+                    &r.gradient_norms,
+                    &[r.gradient_norms.len()],
+                    "energy/length",
+                    "|g|_M^-1 = sqrt(g^T M^-1 g) at the start and after each accepted Newton step of the saddle refinement",
+                )?;
+            }
+            dataset(
+                &sg,
+                "eigenvalues",
+                &sd.eigenvalues,
+                &[sd.eigenvalues.len()],
+                "energy/length^2",
+                "the lowest eigenvalues (at most 8) of H v = lambda M v at the saddle image, ascending",
+            )?;
+            dataset(
+                &sg,
+                "unstable_mode",
+                &sd.unstable_mode,
+                &[sd.unstable_mode.len()],
+                "1",
+                "eigenvector of the lowest eigenvalue on the free coefficients, unit in the metric",
+            )?;
+
+            let hg = file.create_group("history")?;
+            let hist = &band.history;
+            let col = |f: &dyn Fn(&crate::numerics::neb::HistoryRow) -> f64| {
+                hist.iter().map(f).collect::<Vec<f64>>()
+            };
+            dataset(
+                &hg,
+                "iteration",
+                &col(&|r| r.iteration as f64),
+                &[hist.len()],
+                "1",
+                "iteration",
+            )?;
+            dataset(
+                &hg,
+                "max_force",
+                &col(&|r| r.max_force),
+                &[hist.len()],
+                "energy/length",
+                "largest force of the convergence test",
+            )?;
+            dataset(
+                &hg,
+                "max_energy",
+                &col(&|r| r.max_energy),
+                &[hist.len()],
+                "energy",
+                "highest image energy",
+            )?;
+            dataset(
+                &hg,
+                "seconds",
+                &col(&|r| r.seconds),
+                &[hist.len()],
+                "s",
+                "wall time since the band started",
+            )?;
+            Ok(())
+        })()
+        .map_err(err(path))
+    })
+}
+
+/// The `stiffening` group: the softened stages the band ran through before the
+/// scene's stretching ([`crate::jobs::stiffen`]), one row each, softest first.
+fn write_stiffening(
+    file: &hdf5::File,
+    scene: &Scene,
+    stages: &[crate::jobs::stiffen::Stage],
+) -> hdf5::Result<()> {
+    let g = file.create_group("stiffening")?;
+    let col = |f: &dyn Fn(&crate::jobs::stiffen::Stage) -> f64| {
+        stages.iter().map(f).collect::<Vec<f64>>()
+    };
+    let n = [stages.len()];
+    dataset(
+        &g,
+        "k_rod",
+        &col(&|s| s.factor * scene.moduli.k_rod),
+        &n,
+        "energy / length²",
+        "rod stretching modulus of each stage",
+    )?;
+    dataset(
+        &g,
+        "k_con",
+        &col(&|s| s.factor * scene.moduli.k_con),
+        &n,
+        "energy / length²",
+        "connector stretching modulus of each stage",
+    )?;
+    dataset(
+        &g,
+        "iterations",
+        &col(&|s| s.iterations as f64),
+        &n,
+        "1",
+        "band iterations of each stage",
+    )?;
+    dataset(
+        &g,
+        "converged",
+        &col(&|s| if s.converged { 1.0 } else { 0.0 }),
+        &n,
+        "1",
+        "1 if the stage's band converged",
+    )?;
+    dataset(
+        &g,
+        "forward_barrier",
+        &col(&|s| s.forward_barrier),
+        &n,
+        "energy",
+        "forward barrier of each stage's band",
+    )?;
+    Ok(())
+}
+
+/// The `chain` group: the minima and saddles along the path and each segment's
+/// barriers and band.
+fn write_chain(file: &hdf5::File, chain: &Chain) -> hdf5::Result<()> {
+    let g = file.create_group("chain")?;
+    let k = chain.segments.len();
+    attr_u64(&g, "segments", k as u64)?;
+    attr_u64(&g, "split_iterations", chain.split_iterations as u64)?;
+    attr_bool(&g, "capped", chain.capped)?;
+    let float = |v: Vec<usize>| v.into_iter().map(|x| x as f64).collect::<Vec<f64>>();
+    let per = |f: &dyn Fn(&Transition) -> f64| chain.segments.iter().map(f).collect::<Vec<f64>>();
+    let minima: Vec<f64> = chain.minima.iter().map(|e| e.relaxation.energy).collect();
+    dataset(
+        &g,
+        "minimum_images",
+        &float(chain.minimum_images()),
+        &[k + 1],
+        "1",
+        "index into images/ of each minimum along the path (the endpoints first and last)",
+    )?;
+    dataset(
+        &g,
+        "minimum_energies",
+        &minima,
+        &[k + 1],
+        "energy",
+        "energy of each minimum along the path",
+    )?;
+    dataset(
+        &g,
+        "saddle_images",
+        &float(chain.saddle_images()),
+        &[k],
+        "1",
+        "index into images/ of the saddle of each segment",
+    )?;
+    let saddles = per(&|t| t.saddle.energy);
+    dataset(
+        &g,
+        "saddle_energies",
+        &saddles,
+        &[k],
+        "energy",
+        "energy of the saddle of each segment (refined where the refinement succeeded)",
+    )?;
+    let forward: Vec<f64> = (0..k).map(|i| saddles[i] - minima[i]).collect();
+    let backward: Vec<f64> = (0..k).map(|i| saddles[i] - minima[i + 1]).collect();
+    dataset(
+        &g,
+        "forward_barriers",
+        &forward,
+        &[k],
+        "energy",
+        "saddle energy minus the energy of the minimum before it",
+    )?;
+    dataset(
+        &g,
+        "backward_barriers",
+        &backward,
+        &[k],
+        "energy",
+        "saddle energy minus the energy of the minimum after it",
+    )?;
+    dataset(
+        &g,
+        "first_order",
+        &per(&|t| f64::from(u8::from(t.saddle.is_first_order()))),
+        &[k],
+        "1",
+        "1 where the segment's saddle has exactly one negative Hessian eigenvalue",
+    )?;
+    dataset(
+        &g,
+        "converged",
+        &per(&|t| f64::from(u8::from(t.band.converged))),
+        &[k],
+        "1",
+        "1 where the segment's band converged",
+    )?;
+    dataset(
+        &g,
+        "iterations",
+        &per(&|t| t.band.iterations as f64),
+        &[k],
+        "1",
+        "band iterations of each segment",
+    )?;
+    Ok(())
+}

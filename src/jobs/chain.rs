@@ -1,0 +1,302 @@
+//! Paths through intermediate minima. A converged band between two minima may pass
+//! a third: an interior image whose energy is below both its neighbours', and which
+//! relaxes downhill to a minimum distinct from the band's ends. The band is then split
+//! there and each part relaxed as a band of its own (started from its part of the
+//! old band), recursively, up to [`MAX_SEGMENTS`] parts: the result is a chain
+//! minimum → saddle → minimum → … → minimum, every saddle refined and checked.
+
+use crate::error::Result;
+use crate::jobs::transition::{self, Endpoint, Transition};
+use crate::model::Model;
+use crate::numerics::metric::Metric;
+use crate::numerics::neb::profile::profile;
+use crate::numerics::neb::{self, Band, BandObserver, HistoryRow};
+use crate::numerics::Silent;
+use crate::scene::Scene;
+
+/// The most bands a chain is split into.
+pub const MAX_SEGMENTS: usize = 16;
+
+/// A relaxed image counts as a new minimum when its metric distance to every
+/// minimum already known exceeds this fraction of the band's arclength.
+pub const DISTINCT: f64 = 1e-3;
+
+/// A transition path as a chain of bands.
+pub struct Chain {
+    /// The minima in order along the path: the two endpoints first and last, the
+    /// intermediate ones between.
+    pub minima: Vec<Endpoint>,
+    /// The band from `minima[i]` to `minima[i + 1]`, with its saddle.
+    pub segments: Vec<Transition>,
+    /// The segments joined into one band (shared minima once), with the highest
+    /// saddle as its saddle: what the path file's `path`, `images` and `saddle`
+    /// hold.
+    pub whole: Transition,
+    /// Iterations of the bands that met intermediate minima and were split (not
+    /// counted in any segment).
+    pub split_iterations: usize,
+    /// Whether a band met more intermediate minima than [`MAX_SEGMENTS`] allowed
+    /// (its segment still passes one).
+    pub capped: bool,
+    /// The softened stages the band was carried through before it ran at the
+    /// scene's stretching ([`crate::jobs::stiffen`]); empty if there were none.
+    pub stiffening: Vec<crate::jobs::stiffen::Stage>,
+}
+
+impl Chain {
+    /// Band iterations in all: the softened stages', the split bands' and every
+    /// segment's.
+    pub fn iterations_in_all(&self) -> usize {
+        self.stiffening.iter().map(|s| s.iterations).sum::<usize>()
+            + self.split_iterations
+            + self
+                .segments
+                .iter()
+                .map(|t| t.band.iterations)
+                .sum::<usize>()
+    }
+
+    /// Whether every segment's band converged.
+    pub fn converged(&self) -> bool {
+        self.segments.iter().all(|t| t.band.converged)
+    }
+
+    /// Whether every segment's saddle is first order.
+    pub fn first_order(&self) -> bool {
+        self.segments.iter().all(|t| t.saddle.is_first_order())
+    }
+
+    /// The index into `whole`'s images of each minimum.
+    pub fn minimum_images(&self) -> Vec<usize> {
+        let mut at = vec![0];
+        for t in &self.segments {
+            at.push(at[at.len() - 1] + t.band.images.len() - 1);
+        }
+        at
+    }
+
+    /// The index into `whole`'s images of each segment's saddle.
+    pub fn saddle_images(&self) -> Vec<usize> {
+        let starts = self.minimum_images();
+        self.segments
+            .iter()
+            .zip(&starts)
+            .map(|(t, s)| s + t.saddle.image)
+            .collect()
+    }
+}
+
+/// Runs the band between `from` and `to` (from `initial` if given, see
+/// [`transition::run`]) and splits it at every intermediate minimum it meets, as
+/// the module says; `observer` sees every band.
+pub fn run(
+    scene: &Scene,
+    model: &Model,
+    from: &Endpoint,
+    to: &Endpoint,
+    initial: Option<Vec<Vec<f64>>>,
+    observer: &mut dyn BandObserver,
+) -> Result<Chain> {
+    let metric = transition::metric(scene, model)?;
+    let mut budget = MAX_SEGMENTS - 1;
+    let (mut split_iterations, mut capped) = (0, false);
+    let (inner, segments) = relax(
+        scene,
+        model,
+        metric.as_ref(),
+        from,
+        to,
+        initial,
+        observer,
+        (&mut budget, &mut split_iterations, &mut capped),
+    )?;
+    let mut minima = vec![from.clone()];
+    minima.extend(inner);
+    minima.push(to.clone());
+    let whole = join(metric.as_ref(), &segments);
+    Ok(Chain {
+        minima,
+        segments,
+        whole,
+        split_iterations,
+        capped,
+        stiffening: vec![],
+    })
+}
+
+/// The band from `a` to `b` split at its intermediate minima while `budget`
+/// (splits still allowed) lasts: the intermediate minima in order and the bands
+/// between. The iterations of split bands are added to `split_iterations`.
+#[allow(clippy::too_many_arguments)]
+fn relax(
+    scene: &Scene,
+    model: &Model,
+    metric: &dyn Metric,
+    a: &Endpoint,
+    b: &Endpoint,
+    initial: Option<Vec<Vec<f64>>>,
+    observer: &mut dyn BandObserver,
+    (budget, split_iterations, capped): (&mut usize, &mut usize, &mut bool),
+) -> Result<(Vec<Endpoint>, Vec<Transition>)> {
+    let t = transition::run(scene, model, a, b, initial, observer)?;
+    // An unconverged band's dips need not lie on a minimum energy path: it is
+    // not split.
+    let mut found = if t.band.converged {
+        intermediate_minima(scene, model, metric, &t, a, b)
+    } else {
+        vec![]
+    };
+    if found.len() > *budget {
+        *capped = true;
+        found.truncate(*budget);
+    }
+    if found.is_empty() {
+        return Ok((vec![], vec![t]));
+    }
+    *budget -= found.len();
+    *split_iterations += t.band.iterations;
+    let images = &t.band.images;
+    let count = scene.neb.images + 2;
+    let mut cuts: Vec<(usize, &Endpoint)> = vec![(0, a)];
+    cuts.extend(found.iter().map(|(i, e)| (*i, e)));
+    cuts.push((images.len() - 1, b));
+    let (mut minima, mut segments) = (vec![], vec![]);
+    for (k, w) in cuts.windows(2).enumerate() {
+        let ((lo, left), (hi, right)) = (w[0], w[1]);
+        let mut part = images[lo..=hi].to_vec();
+        part[0] = left.relaxation.x.clone();
+        let last = part.len() - 1;
+        part[last] = right.relaxation.x.clone();
+        let start = neb::resample(metric, &part, count);
+        let (inner, bands) = relax(
+            scene,
+            model,
+            metric,
+            left,
+            right,
+            Some(start),
+            observer,
+            (&mut *budget, &mut *split_iterations, &mut *capped),
+        )?;
+        minima.extend(inner);
+        if k + 1 < cuts.len() - 1 {
+            minima.push(right.clone());
+        }
+        segments.extend(bands);
+    }
+    Ok((minima, segments))
+}
+
+/// The interior images of `t`'s band (not its climbing image) whose energy is below
+/// both neighbours' and which relax to a minimum farther than [`DISTINCT`] × the
+/// band's arclength from `a`, `b` and each other: their indices and the minima, in
+/// order along the band.
+fn intermediate_minima(
+    scene: &Scene,
+    model: &Model,
+    metric: &dyn Metric,
+    t: &Transition,
+    a: &Endpoint,
+    b: &Endpoint,
+) -> Vec<(usize, Endpoint)> {
+    let (images, e) = (&t.band.images, &t.band.energies);
+    let length = t.profile.s[t.profile.s.len() - 1];
+    let mut known: Vec<Vec<f64>> = vec![a.relaxation.x.clone(), b.relaxation.x.clone()];
+    let mut found = vec![];
+    for i in 1..images.len() - 1 {
+        if t.band.climbing == Some(i) || !(e[i] < e[i - 1] && e[i] < e[i + 1]) {
+            continue;
+        }
+        let origin = format!("relaxed from an interior band image at E = {:.6}", e[i]);
+        let Ok(minimum) =
+            transition::endpoint_at(scene, model, images[i].clone(), origin, None::<Silent>)
+        else {
+            continue;
+        };
+        let x = &minimum.relaxation.x;
+        let distinct = known
+            .iter()
+            .all(|y| minimum.distance_to(metric, y) > DISTINCT * length);
+        if distinct {
+            known.push(x.clone());
+            found.push((i, minimum));
+        }
+    }
+    found
+}
+
+/// The segments joined into one band and analysed as one: images, energies,
+/// gradients and forces concatenated (each shared minimum once), histories one
+/// after the other, the profile over the whole, and the highest segment's saddle
+/// (its refinement, and the barriers from it to the two ends).
+fn join(metric: &dyn Metric, segments: &[Transition]) -> Transition {
+    if segments.len() == 1 {
+        return segments[0].clone();
+    }
+    let mut band = Band {
+        images: vec![],
+        energies: vec![],
+        gradients: vec![],
+        tangential: vec![],
+        perpendicular: vec![],
+        climbing: None,
+        converged: segments.iter().all(|t| t.band.converged),
+        iterations: segments.iter().map(|t| t.band.iterations).sum(),
+        reason: if segments.iter().all(|t| t.band.converged) {
+            format!("converged in all {} segments", segments.len())
+        } else {
+            segments
+                .iter()
+                .enumerate()
+                .filter(|(_, t)| !t.band.converged)
+                .map(|(k, t)| format!("segment {k}: {}", t.band.reason))
+                .collect::<Vec<_>>()
+                .join("; ")
+        },
+        history: vec![],
+    };
+    let highest = (0..segments.len())
+        .max_by(|&i, &j| {
+            segments[i]
+                .saddle
+                .energy
+                .total_cmp(&segments[j].saddle.energy)
+        })
+        .expect("one segment");
+    let (mut offset, mut start) = (0, 0);
+    for (k, t) in segments.iter().enumerate() {
+        let b = &t.band;
+        let skip = usize::from(k > 0);
+        band.images.extend(b.images[skip..].iter().cloned());
+        band.energies.extend(&b.energies[skip..]);
+        band.gradients.extend(b.gradients[skip..].iter().cloned());
+        band.tangential.extend(&b.tangential[skip..]);
+        band.perpendicular.extend(&b.perpendicular[skip..]);
+        if k == highest {
+            band.climbing = b.climbing.map(|c| offset + c);
+            start = offset;
+        }
+        let (it0, s0) = band
+            .history
+            .last()
+            .map_or((0, 0.0), |r: &HistoryRow| (r.iteration + 1, r.seconds));
+        band.history.extend(b.history.iter().map(|r| HistoryRow {
+            iteration: it0 + r.iteration,
+            seconds: s0 + r.seconds,
+            ..*r
+        }));
+        offset += b.images.len() - 1;
+    }
+    let top = &segments[highest];
+    let mut saddle = top.saddle.clone();
+    saddle.image += start;
+    let mut whole_profile = profile(metric, &band.images, &band.energies, &band.gradients);
+    whole_profile.set_saddle(saddle.image, saddle.energy);
+    Transition {
+        band,
+        profile: whole_profile,
+        saddle,
+        saddle_force: top.saddle_force,
+        refinement: top.refinement.clone(),
+    }
+}

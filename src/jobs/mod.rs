@@ -1,0 +1,18 @@
+//! What the program does with a scene: initial guesses ([`guess`]), one shape
+//! ([`relax`]), the
+//! endpoint finder with nested levels and stiffening stages ([`nested`],
+//! [`stiffen`]), the reduced model's constraints ([`inextensible`]), adaptive
+//! knots ([`adapt`]), transitions and chains of bands ([`transition`],
+//! [`chain`]), and the studies `converge` and `compare`.
+
+pub mod adapt;
+pub mod chain;
+pub mod compare;
+pub mod converge;
+pub mod guess;
+pub mod inextensible;
+pub mod nested;
+pub mod path;
+pub mod relax;
+pub mod stiffen;
+pub mod transition;

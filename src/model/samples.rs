@@ -1,0 +1,127 @@
+//! A shape sampled for output: fields, strains and energy density on a uniform `v`
+//! grid, and the 3D surface on a `(v, u)` grid.
+
+use crate::error::{Error, Result};
+use crate::model::Model;
+use crate::physics::energy;
+use crate::physics::strain::Frame;
+use crate::scene::{ModelKind, Scene};
+
+/// One sampled field: name, units, and `[value, first, second derivative][i]`.
+#[derive(Clone, Debug)]
+pub struct SampledField {
+    pub name: &'static str,
+    pub units: &'static str,
+    pub description: &'static str,
+    pub values: [Vec<f64>; 3],
+}
+
+/// Sampled values of one shape.
+#[derive(Clone, Debug)]
+pub struct Samples {
+    /// `v_i = L0 · i/(n_v − 1)`.
+    pub v: Vec<f64>,
+    /// `r, ψ, z`, and for the reduced model also `γ`.
+    pub fields: Vec<SampledField>,
+    /// `strains[s][i]`, in the order of [`crate::physics::strain::Strains::to_array`].
+    pub strains: [Vec<f64>; 6],
+    /// Energy density `w(v_i)` (energy per unit reference area, without `ρ`).
+    pub density: Vec<f64>,
+    /// `u_j = 2πR0 · j/(n_u − 1)`: the first and last columns coincide, closing the surface.
+    pub u: Vec<f64>,
+    /// `surface[(i·n_u + j)·3 + c]`: coordinate `c` of `x(u_j, v_i)`.
+    pub surface: Vec<f64>,
+}
+
+/// Samples the shape with free coefficients `x` on `nv × nu` points. Fails, naming
+/// the place, if the surface is singular or does not exist at a sample.
+pub fn sample(scene: &Scene, model: &Model, x: &[f64], nv: usize, nu: usize) -> Result<Samples> {
+    let v: Vec<f64> = (0..nv)
+        .map(|i| scene.l0 * i as f64 / (nv - 1) as f64)
+        .collect();
+    let u: Vec<f64> = (0..nu)
+        .map(|j| std::f64::consts::TAU * scene.r0 * j as f64 / (nu - 1) as f64)
+        .collect();
+    let points = model.surface(x, &v)?;
+    let mut strains: [Vec<f64>; 6] = Default::default();
+    let mut density = Vec::with_capacity(nv);
+    let mut surface = Vec::with_capacity(nv * nu * 3);
+    let mut rpz: [[Vec<f64>; 3]; 3] = Default::default();
+    for (p, &vi) in points.iter().zip(&v) {
+        for (f, vals) in [p.r, p.psi, p.z].iter().enumerate() {
+            for d in 0..3 {
+                rpz[f][d].push(vals[d]);
+            }
+        }
+        let frame = Frame::new(p.jet(), scene.r0).ok_or_else(|| {
+            Error::Numerics(format!("the shape is singular at v = {vi:.6} (r = {:.3e}, |(r', z')| = {:.3e}): it has no regular embedding there", p.r[0], p.r[1].hypot(p.z[1])))
+        })?;
+        for (k, value) in frame.strains().to_array().into_iter().enumerate() {
+            strains[k].push(value);
+        }
+        density.push(energy::density(
+            &frame,
+            &scene.moduli,
+            &scene.spontaneous_at(vi),
+        ));
+        for &uj in &u {
+            let theta = uj / scene.r0 + p.psi[0];
+            surface.extend_from_slice(&[p.r[0] * theta.cos(), p.r[0] * theta.sin(), p.z[0]]);
+        }
+    }
+    let [r, psi, z] = rpz;
+    let mut fields = vec![
+        SampledField {
+            name: "r",
+            units: "length",
+            description: "radius r(v)",
+            values: r,
+        },
+        SampledField {
+            name: "psi",
+            units: "rad",
+            description: "rotation psi(v) about the axis",
+            values: psi,
+        },
+        SampledField {
+            name: "z",
+            units: "length",
+            description: "height z(v) along the axis",
+            values: z,
+        },
+    ];
+    if scene.model == ModelKind::Reduced {
+        let gamma = model.dofs().field(x, 0);
+        let mut g: [Vec<f64>; 3] = Default::default();
+        for &vi in &v {
+            let e = model.basis().knots.evaluate(&gamma, vi);
+            (0..3).for_each(|d| g[d].push(e[d]));
+        }
+        fields.push(SampledField {
+            name: "gamma",
+            units: "1",
+            description: "shear gamma(v) along the rods",
+            values: g,
+        });
+    }
+    let all_finite = fields
+        .iter()
+        .flat_map(|f| f.values.iter().flatten())
+        .chain(strains.iter().flatten())
+        .chain(&density)
+        .chain(&surface)
+        .all(|x| x.is_finite());
+    if !all_finite {
+        return Err(Error::Numerics(
+            "a sampled value is not finite: the shape is singular".into(),
+        ));
+    }
+    Ok(Samples {
+        v,
+        fields,
+        strains,
+        density,
+        u,
+        surface,
+    })
+}

@@ -1,0 +1,107 @@
+//! Inner products on the space of free coordinates. The band's distances, tangents
+//! and springs use one, and the potential force is the metric gradient `M⁻¹∇E`.
+
+use crate::numerics::banded::{BandCholesky, SymBanded};
+
+/// A constant symmetric positive definite metric `⟨a, b⟩ = aᵀ M b`.
+pub trait Metric: Sync {
+    /// `aᵀ M b`.
+    fn dot(&self, a: &[f64], b: &[f64]) -> f64;
+
+    /// The metric gradient `M⁻¹ g` of a (Euclidean) gradient `g`.
+    fn raise(&self, g: &[f64]) -> Vec<f64>;
+
+    /// The covector `M a` of a vector `a`.
+    fn lower(&self, a: &[f64]) -> Vec<f64>;
+
+    /// The matrix `M` in banded storage (for the local models and the saddle check).
+    fn banded(&self, dim: usize) -> SymBanded;
+
+    /// `‖a‖ = √⟨a, a⟩`.
+    fn norm(&self, a: &[f64]) -> f64 {
+        self.dot(a, a).max(0.0).sqrt()
+    }
+
+    /// The dual norm `‖g‖_{M⁻¹} = √(gᵀM⁻¹g)` of a covector `g` (a Euclidean
+    /// gradient): the metric size of the steepest-descent direction, for the
+    /// pellicle's L² metric the L² size of the residual, independent of the mesh.
+    fn dual_norm(&self, g: &[f64]) -> f64 {
+        self.raise(g)
+            .iter()
+            .zip(g)
+            .map(|(x, y)| x * y)
+            .sum::<f64>()
+            .max(0.0)
+            .sqrt()
+    }
+}
+
+/// The plain Euclidean metric on coordinates.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Euclidean;
+
+impl Metric for Euclidean {
+    fn dot(&self, a: &[f64], b: &[f64]) -> f64 {
+        a.iter().zip(b).map(|(x, y)| x * y).sum()
+    }
+
+    fn raise(&self, g: &[f64]) -> Vec<f64> {
+        g.to_vec()
+    }
+
+    fn lower(&self, a: &[f64]) -> Vec<f64> {
+        a.to_vec()
+    }
+
+    fn banded(&self, dim: usize) -> SymBanded {
+        let mut m = SymBanded::zeros(dim, 0);
+        m.add_diagonal(1.0);
+        m
+    }
+}
+
+/// A banded SPD metric (for the pellicle: the weighted Gram matrix of the fields on
+/// the free coefficients), applied and inverted in `O(dim · kd²)`.
+#[derive(Clone, Debug)]
+pub struct BandedMetric {
+    m: SymBanded,
+    chol: BandCholesky,
+}
+
+impl BandedMetric {
+    /// The metric of `m`, or `None` if `m` is not positive definite.
+    pub fn new(m: SymBanded) -> Option<Self> {
+        let chol = m.cholesky()?;
+        Some(BandedMetric { m, chol })
+    }
+
+    /// The Euclidean metric on `dim` coordinates in banded form (`M = I`).
+    pub fn identity(dim: usize) -> Self {
+        let mut m = SymBanded::zeros(dim, 0);
+        m.add_diagonal(1.0);
+        BandedMetric::new(m).expect("the identity is positive definite")
+    }
+
+    /// The matrix `M`.
+    pub fn matrix(&self) -> &SymBanded {
+        &self.m
+    }
+}
+
+impl Metric for BandedMetric {
+    fn dot(&self, a: &[f64], b: &[f64]) -> f64 {
+        self.m.mul_vec(b).iter().zip(a).map(|(x, y)| x * y).sum()
+    }
+
+    fn raise(&self, g: &[f64]) -> Vec<f64> {
+        self.chol.solve(g)
+    }
+
+    fn lower(&self, a: &[f64]) -> Vec<f64> {
+        self.m.mul_vec(a)
+    }
+
+    fn banded(&self, _dim: usize) -> SymBanded {
+        self.m.clone()
+    }
+}

@@ -1,0 +1,249 @@
+//! The trust-region subproblem `min gᵀp + ½ pᵀHp` subject to `‖p‖_M ≤ Δ`, the
+//! radius measured in a metric `‖p‖_M = √(pᵀMp)` (for the pellicle the L² norm of
+//! the shape change, so that a radius means the same on every mesh), solved nearly
+//! exactly by the Moré–Sorensen iteration on the secular equation with banded
+//! Cholesky factorizations of `H + λM` (Nocedal & Wright, *Numerical
+//! Optimization*, Algorithm 4.3, in the metric `M`), so every factorization costs
+//! `O(dim · kd²)`.
+
+use crate::numerics::banded::SymBanded;
+use crate::numerics::metric::{BandedMetric, Metric};
+use crate::numerics::vector::dot;
+
+/// A step of the subproblem.
+#[derive(Clone, Debug)]
+pub struct Step {
+    pub p: Vec<f64>,
+    /// `‖p‖_M`.
+    pub length: f64,
+    /// Predicted decrease `−(gᵀp + ½ pᵀHp)` of the quadratic model (≥ 0).
+    pub predicted: f64,
+    /// The shift `λ ≥ 0` with `(H + λM) p = −g`.
+    pub lambda: f64,
+}
+
+/// Relative tolerance on `‖p‖_M = Δ` when the step lies on the boundary.
+const BOUNDARY_TOL: f64 = 0.05;
+/// Iteration cap of the secular-equation iteration.
+const MAX_ITER: usize = 100;
+
+/// Solves the subproblem for Hessian `h`, gradient `g`, metric `metric` and radius
+/// `delta > 0`.
+pub fn solve(h: &SymBanded, metric: &BandedMetric, g: &[f64], delta: f64) -> Step {
+    let n = g.len();
+    let m = metric.matrix();
+    let gnorm = metric.dual_norm(g);
+    let factor = |lam: f64| h.cholesky_shifted(lam, m);
+    let finish = |p: Vec<f64>, lam: f64| {
+        let hp = h.mul_vec(&p);
+        let predicted = -(dot(g, &p) + 0.5 * dot(&p, &hp));
+        Step {
+            length: metric.norm(&p),
+            p,
+            predicted: predicted.max(0.0),
+            lambda: lam,
+        }
+    };
+    let neg = |g: &[f64]| g.iter().map(|x| -x).collect::<Vec<_>>();
+
+    // The Newton step, if H is positive definite and the step fits. Otherwise the
+    // optimal shift lies in [λ_lo, λ_hi]: λ* ≥ −λ_min(H, M) ≥ max −Hᵢᵢ/Mᵢᵢ (a
+    // Rayleigh quotient), and at λ = ‖g‖_{M⁻¹}/Δ + σ, with σ a shift that makes
+    // H + σM positive definite, ‖p‖_M ≤ Δ.
+    // φ(λ) = 1/‖p‖_M − 1/Δ with ‖p‖_M' = −‖q‖²/‖p‖_M, q = L⁻¹Mp: Newton's step on φ.
+    let newton = |chol: &crate::numerics::banded::BandCholesky, p: &[f64], pn: f64, lam: f64| {
+        let q = chol.solve_lower(&metric.lower(p));
+        lam + (pn / dot(&q, &q).sqrt()).powi(2) * (pn - delta) / delta
+    };
+    let (mut lam_lo, mut lam_hi, mut lam) = if let Some(chol) = h.cholesky() {
+        let p = chol.solve(&neg(g));
+        let pn = metric.norm(&p);
+        if pn <= delta {
+            return finish(p, 0.0);
+        }
+        // The first secular step from λ = 0, with the factor at hand.
+        let hi = gnorm / delta;
+        let next = newton(&chol, &p, pn, 0.0);
+        (
+            0.0,
+            hi,
+            if next > 0.0 && next < hi {
+                next
+            } else {
+                0.5 * hi
+            },
+        )
+    } else {
+        // A shift σ that makes H + σM positive definite, by quadrupling from the
+        // Rayleigh bound; the last that failed is a lower bound for λ*.
+        let mut lo = (0..n)
+            .map(|i| -h.get(i, i) / m.get(i, i))
+            .fold(0.0, f64::max);
+        let scale = (0..n)
+            .map(|i| h.get(i, i).abs() / m.get(i, i))
+            .fold(0.0, f64::max);
+        let mut sigma = (2.0 * lo).max(1e-8 * scale).max(f64::MIN_POSITIVE);
+        while factor(sigma).is_none() {
+            lo = sigma;
+            sigma *= 4.0;
+            if !sigma.is_finite() {
+                let t = delta / gnorm.max(f64::MIN_POSITIVE);
+                return finish(
+                    metric.raise(g).iter().map(|x| -t * x).collect(),
+                    f64::INFINITY,
+                );
+            }
+        }
+        (lo, gnorm / delta + sigma, sigma)
+    };
+    let mut best: Option<(Vec<f64>, f64)> = None;
+    let bisect = |lo: f64, hi: f64| ((lo * hi).sqrt()).max(lo + 0.01 * (hi - lo));
+    for _ in 0..MAX_ITER {
+        if lam_hi - lam_lo <= 1e-12 * lam_hi.max(f64::MIN_POSITIVE) && best.is_some() {
+            break;
+        }
+        let Some(chol) = factor(lam) else {
+            lam_lo = lam_lo.max(lam);
+            lam = bisect(lam_lo, lam_hi);
+            continue;
+        };
+        let p = chol.solve(&neg(g));
+        let pn = metric.norm(&p);
+        if (pn - delta).abs() <= BOUNDARY_TOL * delta {
+            return finish(p, lam);
+        }
+        if pn < delta {
+            lam_hi = lam_hi.min(lam);
+            best = Some((p.clone(), lam));
+        } else {
+            lam_lo = lam_lo.max(lam);
+        }
+        let next = newton(&chol, &p, pn, lam);
+        lam = if next > lam_lo && next < lam_hi && next.is_finite() {
+            next
+        } else {
+            bisect(lam_lo, lam_hi)
+        };
+    }
+    // The hard case: the gradient has (almost) no component along the lowest
+    // eigenvector, so no shift puts p(λ) on the boundary. Add the lowest
+    // eigenvector z of H v = λ M v (by inverse iteration on H + λM) to reach it:
+    // ‖p + τz‖_M = Δ.
+    match best {
+        Some((p, lam)) => {
+            let pn = metric.norm(&p);
+            if pn >= (1.0 - BOUNDARY_TOL) * delta || lam_lo <= 0.0 {
+                return finish(p, lam);
+            }
+            let Some(chol) = factor(lam) else {
+                return finish(p, lam);
+            };
+            let mut z: Vec<f64> = (0..n)
+                .map(|i| 1.0 + 0.1 * ((i * 7919) % 13) as f64)
+                .collect();
+            for _ in 0..8 {
+                z = chol.solve(&metric.lower(&z));
+                let zn = metric.norm(&z);
+                z.iter_mut().for_each(|v| *v /= zn);
+            }
+            // τ solves ‖p‖² + 2τ⟨p, z⟩ + τ² = Δ²; take the root with the lower model value.
+            let pz = metric.dot(&p, &z);
+            let disc = (pz * pz + delta * delta - pn * pn).sqrt();
+            let candidates = [-pz + disc, -pz - disc].map(|tau| {
+                p.iter()
+                    .zip(&z)
+                    .map(|(a, b)| a + tau * b)
+                    .collect::<Vec<f64>>()
+            });
+            let model = |q: &Vec<f64>| dot(g, q) + 0.5 * dot(q, &h.mul_vec(q));
+            let [a, b] = candidates;
+            finish(if model(&a) <= model(&b) { a } else { b }, lam)
+        }
+        None => {
+            let t = delta / gnorm.max(f64::MIN_POSITIVE);
+            finish(
+                metric.raise(g).iter().map(|x| -t * x).collect(),
+                f64::INFINITY,
+            )
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::numerics::vector::norm;
+
+    fn quad(h: &SymBanded, g: &[f64], p: &[f64]) -> f64 {
+        dot(g, p) + 0.5 * dot(p, &h.mul_vec(p))
+    }
+
+    #[test]
+    fn interior_newton_step_when_it_fits() {
+        let mut h = SymBanded::zeros(3, 1);
+        h.add(0, 0, 2.0);
+        h.add(1, 1, 3.0);
+        h.add(2, 2, 4.0);
+        h.add(0, 1, 0.5);
+        let g = [0.1, -0.2, 0.3];
+        let s = solve(&h, &BandedMetric::identity(3), &g, 10.0);
+        let r = h.mul_vec(&s.p);
+        for i in 0..3 {
+            assert!((r[i] + g[i]).abs() < 1e-14);
+        }
+        assert_eq!(s.lambda, 0.0);
+    }
+
+    /// A 2 × 2 metric `M = [[4, 1], [1, 1]]` (or the identity) and the points of
+    /// its ball of radius `delta` on a polar sample.
+    fn ball(metric: &BandedMetric, delta: f64) -> Vec<[f64; 2]> {
+        let mut points = Vec::new();
+        for i in 0..400 {
+            let t = i as f64 / 400.0 * std::f64::consts::TAU;
+            let d = [t.cos(), t.sin()];
+            let scale = delta / metric.norm(&d);
+            for rho in [0.25, 0.5, 0.75, 1.0] {
+                points.push([rho * scale * d[0], rho * scale * d[1]]);
+            }
+        }
+        points
+    }
+
+    #[test]
+    fn boundary_step_of_an_indefinite_model_beats_sampled_steps() {
+        let mut h = SymBanded::zeros(2, 1);
+        h.add(0, 0, -1.0);
+        h.add(1, 1, 2.0);
+        h.add(0, 1, 0.4);
+        let g = [0.3, 0.5];
+        let delta = 0.7;
+        let mut m = SymBanded::zeros(2, 1);
+        m.add(0, 0, 4.0);
+        m.add(1, 1, 1.0);
+        m.add(0, 1, 1.0);
+        for metric in [BandedMetric::identity(2), BandedMetric::new(m).unwrap()] {
+            let s = solve(&h, &metric, &g, delta);
+            assert!((metric.norm(&s.p) - delta).abs() <= BOUNDARY_TOL * delta);
+            assert!((s.length - metric.norm(&s.p)).abs() < 1e-15);
+            // The optimality conditions: (H + λM) p = −g with λ ≥ 0 and H + λM
+            // positive semidefinite.
+            let mut shifted = h.clone();
+            shifted.add_scaled(s.lambda, metric.matrix());
+            let r = shifted.mul_vec(&s.p);
+            assert!(norm(&[r[0] + g[0], r[1] + g[1]]) < 1e-12, "{r:?}");
+            shifted.add_diagonal(1e-12);
+            assert!(s.lambda > 0.0 && shifted.cholesky().is_some());
+            // No point on a fine sample of the ball does better than ~2% of the model value.
+            let q = quad(&h, &g, &s.p);
+            for p in ball(&metric, delta) {
+                assert!(
+                    quad(&h, &g, &p) >= q - 0.02 * q.abs(),
+                    "{:?} beats {:?}",
+                    p,
+                    s.p
+                );
+            }
+            assert!((s.predicted + q).abs() < 1e-14);
+        }
+    }
+}

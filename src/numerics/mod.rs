@@ -1,0 +1,24 @@
+//! Numerics that know no pellicle: the [`landscape::Landscape`] trait (a smooth
+//! function with exact gradient and banded Hessian), banded linear algebra,
+//! metrics, spectrum slicing, Gauss rules, dual-number scalars, the endpoint
+//! finder ([`minimize`]) and the nudged elastic band ([`neb`]). Tested on
+//! textbook potentials; imports nothing of the crate but [`crate::error`].
+
+pub mod banded;
+pub mod fold;
+pub mod gauss;
+pub mod landscape;
+pub mod metric;
+pub mod minimize;
+pub mod neb;
+pub mod scalar;
+pub mod slicing;
+pub mod vector;
+
+/// An observer of the endpoint finder and of the band that ignores everything.
+pub struct Silent;
+impl argmin::core::observers::Observe<minimize::NewtonState> for Silent {}
+impl argmin::core::observers::Observe<minimize::LbfgsState> for Silent {}
+impl neb::BandObserver for Silent {
+    fn iteration(&mut self, _row: &neb::HistoryRow, _climbing: Option<usize>) {}
+}

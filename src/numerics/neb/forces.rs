@@ -1,0 +1,116 @@
+//! NEB forces: the improved tangent (Henkelman & Jónsson, J. Chem. Phys. 113, 9978,
+//! 2000), the potential force without its tangential part, the spring force along
+//! the tangent only, and the climbing image (Henkelman, Uberuaga & Jónsson, J. Chem.
+//! Phys. 113, 9901, 2000). All vectors are in the metric's sense.
+
+use crate::numerics::metric::Metric;
+use crate::numerics::vector::axpy;
+
+/// The unit tangent at image `i` (with neighbours `prev`, `next`) from the energies
+/// `e_prev, e, e_next`: the difference towards the higher neighbour, or at an
+/// extremum the energy-weighted blend of both differences.
+pub fn improved_tangent(
+    metric: &dyn Metric,
+    prev: &[f64],
+    x: &[f64],
+    next: &[f64],
+    e_prev: f64,
+    e: f64,
+    e_next: f64,
+) -> Vec<f64> {
+    let plus = axpy(next, -1.0, x);
+    let minus = axpy(x, -1.0, prev);
+    let t = if e_next > e && e > e_prev {
+        plus
+    } else if e_next < e && e < e_prev {
+        minus
+    } else {
+        let (d_next, d_prev) = ((e_next - e).abs(), (e_prev - e).abs());
+        let (dmax, dmin) = (d_next.max(d_prev), d_next.min(d_prev));
+        let (wp, wm) = if e_next > e_prev {
+            (dmax, dmin)
+        } else {
+            (dmin, dmax)
+        };
+        let blend: Vec<f64> = plus
+            .iter()
+            .zip(&minus)
+            .map(|(p, m)| wp * p + wm * m)
+            .collect();
+        // Equal energies on both sides: fall back to the bisector of the two differences.
+        if blend.iter().all(|v| *v == 0.0) {
+            axpy(&plus, 1.0, &minus)
+        } else {
+            blend
+        }
+    };
+    let n = metric.norm(&t);
+    t.iter().map(|v| v / n).collect()
+}
+
+/// The improved tangent at movable image `i` of the band `images` with `energies`.
+pub fn tangent_at(
+    metric: &dyn Metric,
+    images: &[Vec<f64>],
+    energies: &[f64],
+    i: usize,
+) -> Vec<f64> {
+    improved_tangent(
+        metric,
+        &images[i - 1],
+        &images[i],
+        &images[i + 1],
+        energies[i - 1],
+        energies[i],
+        energies[i + 1],
+    )
+}
+
+/// The NEB force on one movable image, and its parts for the convergence test.
+#[derive(Clone, Debug)]
+pub struct ImageForce {
+    /// The total force (metric vector): what the optimizer follows.
+    pub force: Vec<f64>,
+    /// `‖F⊥‖`: the potential force perpendicular to the path.
+    pub perpendicular: f64,
+    /// `−∇E · τ`: the potential force along the path (`−dE/ds`).
+    pub tangential: f64,
+    /// The spring force along `τ` (zero at the climbing image).
+    pub spring: f64,
+    /// Whether this is the climbing image.
+    pub climbing: bool,
+}
+
+/// The force on image `x` with unit tangent `tau`, metric gradient `grad_m = M⁻¹∇E`
+/// and Euclidean gradient `grad` (`∇E·τ = grad·τ`), spring constant `k` acting on the
+/// distances to the neighbours, or the climbing-image force `−∇E + 2(∇E·τ)τ`.
+#[allow(clippy::too_many_arguments)]
+pub fn image_force(
+    metric: &dyn Metric,
+    x: &[f64],
+    prev: &[f64],
+    next: &[f64],
+    tau: &[f64],
+    grad: &[f64],
+    grad_m: &[f64],
+    k: f64,
+    climbing: bool,
+) -> ImageForce {
+    let along: f64 = grad.iter().zip(tau).map(|(g, t)| g * t).sum();
+    let perp = axpy(&grad_m.iter().map(|g| -g).collect::<Vec<_>>(), along, tau);
+    let perpendicular = metric.norm(&perp);
+    let (force, spring) = if climbing {
+        let minus_grad: Vec<f64> = grad_m.iter().map(|g| -g).collect();
+        (axpy(&minus_grad, 2.0 * along, tau), 0.0)
+    } else {
+        let spring = k * (metric.norm(&axpy(next, -1.0, x)) - metric.norm(&axpy(x, -1.0, prev)));
+        (axpy(&perp, spring, tau), spring)
+    };
+    ImageForce {
+        force,
+        perpendicular,
+        tangential: -along,
+        spring,
+        climbing,
+    }
+}

@@ -1,0 +1,216 @@
+//! Optimizers that move a whole band along its NEB forces (Sheppard, Terrell &
+//! Henkelman, J. Chem. Phys. 128, 134106, 2008): FIRE and a global limited-memory
+//! quasi-Newton. Both see the band as one vector of the movable images and use the
+//! band metric (the sum of the images' metric inner products).
+
+use super::precondition::Preconditioner;
+use crate::numerics::metric::Metric;
+use crate::numerics::vector::two_loop;
+use serde::Deserialize;
+use std::collections::VecDeque;
+
+/// The band as one vector: `images` blocks of `dim` coordinates. Steps are measured
+/// in the band's `metric`; the optimizer's inner products are the preconditioner's
+/// (the metric itself when there is none), image by image.
+pub struct BandSpace<'a> {
+    pub metric: &'a dyn Metric,
+    pub geometry: &'a dyn Preconditioner,
+    pub dim: usize,
+}
+
+impl BandSpace<'_> {
+    /// `Σ_i ⟨a_i, b_i⟩` in the optimizer's geometry.
+    pub fn dot(&self, a: &[f64], b: &[f64]) -> f64 {
+        a.chunks(self.dim)
+            .zip(b.chunks(self.dim))
+            .enumerate()
+            .map(|(i, (x, y))| self.geometry.dot(i, x, y))
+            .sum()
+    }
+
+    /// The largest metric norm of one image's block (a step length).
+    pub fn max_block_norm(&self, a: &[f64]) -> f64 {
+        a.chunks(self.dim)
+            .map(|x| self.metric.norm(x))
+            .fold(0.0, f64::max)
+    }
+
+    /// `a` scaled so that no image moves farther than `max_step`.
+    pub fn cap(&self, mut a: Vec<f64>, max_step: f64) -> Vec<f64> {
+        let largest = self.max_block_norm(&a);
+        if largest > max_step {
+            let s = max_step / largest;
+            a.iter_mut().for_each(|v| *v *= s);
+        }
+        a
+    }
+}
+
+/// Which band optimizer a scene uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum OptimizerKind {
+    /// Newton-like steps of each image's local model with implicit springs and
+    /// trust radii: its own loop, [`super::newton`].
+    Newton,
+    Fire,
+    Lbfgs,
+}
+
+/// A band optimizer: from the forces at the current band, the displacement to take.
+pub trait BandOptimizer {
+    /// The displacement for forces `force` (no image moves farther than `max_step`).
+    fn step(&mut self, space: &BandSpace, force: &[f64], max_step: f64) -> Vec<f64>;
+
+    /// Forgets the history (after a step had to be shortened or the forces changed
+    /// character, e.g. when the climbing image switches on).
+    fn reset(&mut self);
+}
+
+/// The force-following optimizer of `kind` with its default parameters (`None` for
+/// the Newton band, which has its own loop).
+pub fn optimizer(kind: OptimizerKind) -> Option<Box<dyn BandOptimizer>> {
+    match kind {
+        OptimizerKind::Newton => None,
+        OptimizerKind::Fire => Some(Box::new(Fire::default())),
+        OptimizerKind::Lbfgs => Some(Box::new(BandLbfgs::new(20))),
+    }
+}
+
+/// FIRE (Bitzek et al., Phys. Rev. Lett. 97, 170201, 2006) with unit masses and the
+/// parameters of the paper: `N_min = 5`, `f_inc = 1.1`, `f_dec = 0.5`,
+/// `α_start = 0.1`, `f_α = 0.99`, time step 0.1 growing to at most 1.
+#[derive(Clone, Debug)]
+pub struct Fire {
+    v: Option<Vec<f64>>,
+    dt: f64,
+    alpha: f64,
+    since_reset: usize,
+}
+
+const FIRE_DT_MAX: f64 = 1.0;
+const FIRE_N_MIN: usize = 5;
+const FIRE_F_INC: f64 = 1.1;
+const FIRE_F_DEC: f64 = 0.5;
+const FIRE_A_START: f64 = 0.1;
+const FIRE_F_A: f64 = 0.99;
+
+impl Default for Fire {
+    fn default() -> Self {
+        Fire {
+            v: None,
+            dt: 0.1,
+            alpha: FIRE_A_START,
+            since_reset: 0,
+        }
+    }
+}
+
+impl BandOptimizer for Fire {
+    fn step(&mut self, space: &BandSpace, force: &[f64], max_step: f64) -> Vec<f64> {
+        let mut v = self.v.take().unwrap_or_else(|| vec![0.0; force.len()]);
+        let power = space.dot(&v, force);
+        if power > 0.0 {
+            let (vn, fn_) = (space.dot(&v, &v).sqrt(), space.dot(force, force).sqrt());
+            for (vi, fi) in v.iter_mut().zip(force) {
+                *vi = (1.0 - self.alpha) * *vi + self.alpha * vn * fi / fn_;
+            }
+            if self.since_reset > FIRE_N_MIN {
+                self.dt = (self.dt * FIRE_F_INC).min(FIRE_DT_MAX);
+                self.alpha *= FIRE_F_A;
+            }
+            self.since_reset += 1;
+        } else {
+            v.iter_mut().for_each(|x| *x = 0.0);
+            self.alpha = FIRE_A_START;
+            self.dt *= FIRE_F_DEC;
+            self.since_reset = 0;
+        }
+        for (vi, fi) in v.iter_mut().zip(force) {
+            *vi += self.dt * fi;
+        }
+        let dr = space.cap(v.iter().map(|x| self.dt * x).collect(), max_step);
+        self.v = Some(v);
+        dr
+    }
+
+    fn reset(&mut self) {
+        self.v = None;
+        self.alpha = FIRE_A_START;
+        self.since_reset = 0;
+        self.dt *= FIRE_F_DEC;
+    }
+}
+
+/// Global L-BFGS on the band: the forces are treated as the negative gradient, the
+/// pairs `(s, y = F_old − F_new)` with `⟨s, y⟩ ≤ 0.1 ‖s‖ ‖y‖` are skipped, an uphill direction
+/// resets the memory, and the first step is a steepest-descent step of `max_step`.
+/// A trust radius (at most `max_step`) halves, and the memory is cleared, after a
+/// step that increased the band's force norm, and grows by 1.5 after one that did not.
+#[derive(Clone, Debug)]
+pub struct BandLbfgs {
+    memory: usize,
+    pairs: VecDeque<(Vec<f64>, Vec<f64>)>,
+    last: Option<(Vec<f64>, Vec<f64>)>,
+    /// Trust radius: the longest step now allowed (at most `max_step`).
+    radius: Option<f64>,
+}
+
+impl BandLbfgs {
+    /// An optimizer keeping `memory` pairs.
+    pub fn new(memory: usize) -> Self {
+        BandLbfgs {
+            memory,
+            pairs: VecDeque::new(),
+            last: None,
+            radius: None,
+        }
+    }
+}
+
+impl BandOptimizer for BandLbfgs {
+    fn step(&mut self, space: &BandSpace, force: &[f64], max_step: f64) -> Vec<f64> {
+        let mut radius = self.radius.unwrap_or(max_step).min(max_step);
+        if let Some((dr, f_old)) = self.last.take() {
+            // A step that increased the force norm was too long: forget and shrink.
+            if space.dot(force, force) > space.dot(&f_old, &f_old) {
+                self.pairs.clear();
+                radius = (0.5 * radius).max(1e-6 * max_step);
+            } else {
+                radius = (1.5 * radius).min(max_step);
+            }
+            let y: Vec<f64> = f_old.iter().zip(force).map(|(a, b)| a - b).collect();
+            // Keep only pairs with clearly positive curvature (angle below ~84°).
+            if space.dot(&dr, &y) > 0.1 * space.dot(&dr, &dr).sqrt() * space.dot(&y, &y).sqrt() {
+                if self.pairs.len() == self.memory {
+                    self.pairs.pop_front();
+                }
+                self.pairs.push_back((dr, y));
+            }
+        }
+        self.radius = Some(radius);
+        // Two-loop recursion on the "gradient" −F: d = H F.
+        let h0 = match self.pairs.back() {
+            Some((s, y)) => space.dot(s, y) / space.dot(y, y),
+            None => max_step / space.max_block_norm(force).max(f64::MIN_POSITIVE),
+        };
+        let initial = |mut q: Vec<f64>| {
+            q.iter_mut().for_each(|x| *x *= h0);
+            q
+        };
+        let mut q = two_loop(&self.pairs, force, |a, b| space.dot(a, b), initial);
+        if space.dot(&q, force) <= 0.0 {
+            self.pairs.clear();
+            let h = radius / space.max_block_norm(force).max(f64::MIN_POSITIVE);
+            q = force.iter().map(|f| h * f).collect();
+        }
+        let dr = space.cap(q, radius);
+        self.last = Some((dr.clone(), force.to_vec()));
+        dr
+    }
+
+    fn reset(&mut self) {
+        self.pairs.clear();
+        self.last = None;
+    }
+}

@@ -1,0 +1,249 @@
+//! An image's Hessian made positive definite by taking the magnitudes of its
+//! eigenvalues, in banded form: the "saddle-free Newton" matrix of Dauphin et al.
+//! (2014) with a Levenberg–Marquardt shift `c`,
+//!
+//! `P = |H| + cM = H + cM + Σᵢ 2|λᵢ| (M vᵢ)(M vᵢ)ᵀ` over the negative modes
+//! `H vᵢ = λᵢ M vᵢ`, `vᵢᵀ M vⱼ = δᵢⱼ`,
+//!
+//! which are found by spectrum slicing ([`crate::numerics::slicing`]). `P` is applied as a
+//! banded product plus the rank-`k` term, and inverted by one banded solve with
+//! `H + cM` on the modes' `M`-orthogonal complement (which the solve leaves
+//! invariant) and by `1/(|λᵢ| + c)` on each mode: `O(dim · kd²)` per use, no dense
+//! matrix formed.
+
+use crate::numerics::banded::{BandCholesky, BandLu, SymBanded};
+use crate::numerics::slicing::{negative_modes, Mode};
+use crate::numerics::vector::dot;
+
+/// The factor of `A = H + c′M`: Cholesky where it is positive definite (no mode
+/// below `−c′`), else LU with interchanges.
+enum Factor {
+    Cholesky(BandCholesky),
+    Lu(BandLu),
+}
+
+impl Factor {
+    fn solve(&self, b: &[f64]) -> Vec<f64> {
+        match self {
+            Factor::Cholesky(c) => c.solve(b),
+            Factor::Lu(l) => l.solve(b),
+        }
+    }
+}
+
+/// The matrix `P = |H| + cM` of one image.
+pub struct SaddleFree {
+    h: SymBanded,
+    m: SymBanded,
+    /// The shift `c` (energy per squared metric length).
+    shift: f64,
+    /// The shift `c′ ≥ c` of the factored `A = H + c′M`: `c` unless a mode lies
+    /// within `1e-3 c` of `−c` (then `c′` is moved up by steps of `2e-3 c` so that
+    /// `A` stays well conditioned); `A` equals `P` on the complement of the modes
+    /// up to `(c′ − c)M`.
+    factored_shift: f64,
+    factor: Factor,
+    /// The negative modes, ascending, and `M vᵢ`.
+    modes: Vec<Mode>,
+    m_modes: Vec<Vec<f64>>,
+}
+
+impl SaddleFree {
+    /// `P` for the Hessian `h` in the metric `m` with shift `shift` (> 0); `None`
+    /// if `h` has non-finite entries.
+    pub fn new(h: &SymBanded, m: &SymBanded, shift: f64) -> Option<Self> {
+        if !h.is_finite() {
+            return None;
+        }
+        let modes = negative_modes(h, m, shift)?;
+        let m_modes = modes.iter().map(|mode| m.mul_vec(&mode.v)).collect();
+        let mut factored_shift = shift;
+        while modes
+            .iter()
+            .any(|mode| (mode.lambda + factored_shift).abs() < 1e-3 * shift)
+        {
+            factored_shift += 2e-3 * shift;
+        }
+        let mut a = h.clone();
+        a.add_scaled(factored_shift, m);
+        let factor = match a.cholesky() {
+            Some(c) => Factor::Cholesky(c),
+            None => Factor::Lu(a.lu()?),
+        };
+        Some(SaddleFree {
+            h: h.clone(),
+            m: m.clone(),
+            shift,
+            factored_shift,
+            factor,
+            modes,
+            m_modes,
+        })
+    }
+
+    /// The weight of mode `i` in `P − A`: `|λᵢ| + c − (λᵢ + c′)`.
+    fn correction(&self, i: usize) -> f64 {
+        let lambda = self.modes[i].lambda;
+        lambda.abs() + self.shift - (lambda + self.factored_shift)
+    }
+
+    /// `P⁻¹ c` for a covector `c`: `Σᵢ vᵢ (vᵢ·c)/(|λᵢ| + c) + A⁻¹(c − Σᵢ M vᵢ (vᵢ·c))`.
+    pub(super) fn solve(&self, c: &[f64]) -> Vec<f64> {
+        let mut rest = c.to_vec();
+        let mut along = vec![0.0; c.len()];
+        for (mode, mv) in self.modes.iter().zip(&self.m_modes) {
+            let beta = dot(&mode.v, c);
+            rest.iter_mut().zip(mv).for_each(|(r, x)| *r -= beta * x);
+            let s = beta / (mode.lambda.abs() + self.shift);
+            along.iter_mut().zip(&mode.v).for_each(|(a, x)| *a += s * x);
+        }
+        let mut x = self.factor.solve(&rest);
+        x.iter_mut().zip(&along).for_each(|(a, b)| *a += b);
+        x
+    }
+
+    /// `aᵀ P b`.
+    pub(super) fn dot(&self, a: &[f64], b: &[f64]) -> f64 {
+        let mut hb = self.h.mul_vec(b);
+        let mb = self.m.mul_vec(b);
+        hb.iter_mut()
+            .zip(&mb)
+            .for_each(|(x, y)| *x += self.factored_shift * y);
+        let low_rank: f64 = (0..self.modes.len())
+            .map(|i| self.correction(i) * dot(&self.m_modes[i], a) * dot(&self.m_modes[i], b))
+            .sum();
+        dot(a, &hb) + low_rank
+    }
+
+    /// The step `d` minimizing `½ dᵀP d + ∇E·d` (gradient `grad`) among the steps
+    /// with `τᵀM d = along` (`m_tau = Mτ`): `d = u + w (a − τᵀM u)/(τᵀM w)`,
+    /// `u = −P⁻¹∇E`, `w = P⁻¹ M τ`.
+    pub(super) fn constrained_step(&self, grad: &[f64], m_tau: &[f64], along: f64) -> Vec<f64> {
+        let minus_grad: Vec<f64> = grad.iter().map(|g| -g).collect();
+        let u = self.solve(&minus_grad);
+        let w = self.solve(m_tau);
+        let c = (along - dot(m_tau, &u)) / dot(m_tau, &w);
+        u.iter().zip(&w).map(|(a, b)| a + c * b).collect()
+    }
+
+    /// The lowest mode `(v, λ)` (`vᵀMv = 1`) if it is negative.
+    pub(super) fn lowest_negative(&self) -> Option<(&[f64], f64)> {
+        self.modes
+            .first()
+            .map(|mode| (mode.v.as_slice(), mode.lambda))
+    }
+
+    /// `τᵀ H τ`.
+    pub(super) fn curvature(&self, tau: &[f64]) -> f64 {
+        dot(tau, &self.h.mul_vec(tau))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{DMatrix, DVector};
+
+    /// A tridiagonal SPD metric and a banded `H` with eigenvalues of both signs
+    /// over many decades.
+    fn pencil(n: usize, drops: &[f64]) -> (SymBanded, SymBanded) {
+        let (mut m, mut h) = (SymBanded::zeros(n, 1), SymBanded::zeros(n, 2));
+        for i in 0..n {
+            m.add(i, i, 2.0 + 0.1 * i as f64);
+            h.add(i, i, 5.0 + i as f64 - drops.get(i).copied().unwrap_or(0.0));
+            if i + 1 < n {
+                m.add(i, i + 1, 0.5);
+                h.add(i, i + 1, -1.0 + 0.2 * (i as f64).sin());
+            }
+            if i + 2 < n {
+                h.add(i, i + 2, 0.3);
+            }
+        }
+        (m, h)
+    }
+
+    /// `max |aᵢ − bᵢ|`.
+    fn max_difference(a: &[f64], b: &[f64]) -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    }
+
+    /// `|H| + cM` formed densely from the full eigendecomposition.
+    fn dense_p(h: &SymBanded, m: &SymBanded, c: f64) -> DMatrix<f64> {
+        let md = m.to_dense();
+        let li = md.clone().cholesky().unwrap().l().try_inverse().unwrap();
+        let a = &li * h.to_dense() * li.transpose();
+        let eig = ((&a + a.transpose()) * 0.5).symmetric_eigen();
+        let mv = &md * li.transpose() * &eig.eigenvectors;
+        let magnitude = DMatrix::from_diagonal(&eig.eigenvalues.map(|x| x.abs() + c));
+        &mv * magnitude * mv.transpose()
+    }
+
+    #[test]
+    fn it_is_the_shifted_magnitude_of_the_hessian() {
+        let n = 20;
+        let (a, b) = (
+            DVector::from_fn(n, |i, _| (0.7 * i as f64).sin()),
+            DVector::from_fn(n, |i, _| (1.1 * i as f64 + 0.3).cos()),
+        );
+        // positive definite; one negative mode; several over seven decades; a
+        // mode at exactly −c (the factored shift moves)
+        for (drops, c) in [
+            (vec![], 0.7),
+            (vec![9.0], 0.7),
+            (vec![1e7, 0.0, 9.0, 0.0, 12.0, 0.0, 12.5], 10.0),
+            (vec![1e3, 0.0, 0.0, 0.0, 40.0], 3.0),
+        ] {
+            let (m, h) = pencil(n, &drops);
+            let p = SaddleFree::new(&h, &m, c).unwrap();
+            let expect = dense_p(&h, &m, c);
+            let scale = expect.norm();
+            let pab = (a.transpose() * &expect * &b)[0];
+            let got = p.dot(a.as_slice(), b.as_slice());
+            assert!(
+                (got - pab).abs() < 1e-10 * scale,
+                "{drops:?}: {got} vs {pab}"
+            );
+            // P⁻¹ (P a) = a
+            let back = p.solve((&expect * &a).as_slice());
+            let err = max_difference(&back, a.as_slice());
+            assert!(err < 1e-8, "{drops:?}: {err}");
+        }
+        // with a mode at −c the factored shift moves off it
+        let (m, mut h) = pencil(n, &[]);
+        h.add_scaled(-30.0, &m);
+        let lowest = negative_modes(&h, &m, 1.0).unwrap()[0].lambda;
+        let p = SaddleFree::new(&h, &m, -lowest).unwrap();
+        assert!(p.factored_shift > -lowest);
+        let expect = dense_p(&h, &m, -lowest);
+        let back = p.solve((&expect * &a).as_slice());
+        let err = max_difference(&back, a.as_slice());
+        assert!(err < 1e-8, "at −c: {err}");
+    }
+
+    #[test]
+    fn the_constrained_step_is_newtons_on_the_complement_of_the_tangent() {
+        let (m, h) = pencil(12, &[9.0]);
+        let p = SaddleFree::new(&h, &m, 0.3).unwrap();
+        let grad: Vec<f64> = (0..12).map(|i| (0.9 * i as f64).sin()).collect();
+        let t: Vec<f64> = (0..12).map(|i| 1.0 / (1.0 + i as f64)).collect();
+        let norm = dot(&t, &m.mul_vec(&t)).sqrt();
+        let tau: Vec<f64> = t.iter().map(|x| x / norm).collect();
+        let m_tau = m.mul_vec(&tau);
+        for along in [0.0, 0.25] {
+            let d = p.constrained_step(&grad, &m_tau, along);
+            assert!((dot(&m_tau, &d) - along).abs() < 1e-12);
+            // P d + ∇E vanishes on every z with τᵀM z = 0
+            for k in 0..12 {
+                let mut z = vec![0.0; 12];
+                z[k] = 1.0;
+                let c = dot(&m_tau, &z);
+                z.iter_mut().zip(&tau).for_each(|(a, b)| *a -= c * b);
+                let residual = p.dot(&z, &d) + dot(&z, &grad);
+                assert!(residual.abs() < 1e-10, "{along}: {residual}");
+            }
+        }
+    }
+}

@@ -1,0 +1,228 @@
+//! Kinematics and strains of an axisymmetric pellicle (MODEL.md §1–2), generic over
+//! the number type so that one formula gives values, gradients and Hessians
+//! (through forward-mode dual numbers).
+
+use crate::numerics::scalar::Scalar;
+
+/// The fields and their `v`-derivatives at one point, as far as the strains need
+/// them. `ψ` itself and `z` itself do not enter (rotation and translation
+/// invariance). Lengths in units of the reference radius's length scale, angles
+/// in radians.
+#[derive(Clone, Copy, Debug)]
+pub struct Jet<T> {
+    pub r: T,
+    pub dr: T,
+    pub ddr: T,
+    pub dpsi: T,
+    pub ddpsi: T,
+    pub dz: T,
+    pub ddz: T,
+}
+
+/// The six strains of MODEL.md §2, per unit reference length `v`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Strains<T> {
+    pub lambda_rod: T,
+    pub lambda_con: T,
+    pub kappa1: T,
+    pub kappa2: T,
+    pub tau: T,
+    pub kappa_con: T,
+}
+
+impl<T: Copy> Strains<T> {
+    /// `[λ_rod, λ_con, κ1, κ2, τ, κ_con]`.
+    pub fn to_array(&self) -> [T; 6] {
+        [
+            self.lambda_rod,
+            self.lambda_con,
+            self.kappa1,
+            self.kappa2,
+            self.tau,
+            self.kappa_con,
+        ]
+    }
+}
+
+/// The fundamental forms at one point and what the strains are built from.
+///
+/// Constructed only where the surface is regular: `r > 0` and
+/// `h = √(r'² + z'²) > 0` (then `G > 0` and `D = √(EG − F²) = r h / R0 > 0`).
+#[derive(Clone, Copy, Debug)]
+pub struct Frame<T> {
+    jet: Jet<T>,
+    r0: f64,
+    /// `E = r²/R0²`
+    pub e_metric: T,
+    /// `F = r²ψ'/R0`
+    pub f_metric: T,
+    /// `G = r'² + r²ψ'² + z'²`
+    pub g_metric: T,
+    sqrt_g: T,
+    h: T,
+    /// `D = √(EG − F²)`, computed as the exact simplification `r h / R0`.
+    d: T,
+    /// `g = x_vv·N`
+    g_second: T,
+}
+
+impl<T: Scalar> Frame<T> {
+    /// The frame at `jet` on a pellicle of reference radius `r0`, or `None` where the
+    /// surface is singular (`r ≤ 0`, `h = 0`) or a value is not finite.
+    pub fn new(jet: Jet<T>, r0: f64) -> Option<Self> {
+        let Jet {
+            r,
+            dr,
+            ddr,
+            dpsi,
+            dz,
+            ddz,
+            ..
+        } = jet;
+        let h2 = dr * dr + dz * dz;
+        if !(r.re() > 0.0) || !(h2.re() > 0.0) || !h2.re().is_finite() {
+            return None;
+        }
+        let h = h2.sqrt();
+        let r2 = r * r;
+        let g_metric = h2 + r2 * dpsi * dpsi;
+        let g_second = (dz * (ddr - r * dpsi * dpsi) - dr * ddz) / h;
+        let frame = Frame {
+            jet,
+            r0,
+            e_metric: r2 / (r0 * r0),
+            f_metric: r2 * dpsi / r0,
+            g_metric,
+            sqrt_g: g_metric.sqrt(),
+            h,
+            d: r * h / r0,
+            g_second,
+        };
+        frame.g_second.re().is_finite().then_some(frame)
+    }
+
+    /// `e = x_uu·N = −r z'/(R0² h)`
+    fn e_second(&self) -> T {
+        -(self.jet.r * self.jet.dz) / (self.h * (self.r0 * self.r0))
+    }
+
+    /// `f = x_uv·N = −r ψ' z'/(R0 h)`
+    fn f_second(&self) -> T {
+        -(self.jet.r * self.jet.dpsi * self.jet.dz) / (self.h * self.r0)
+    }
+
+    /// Rod stretch `λ_rod = √G`.
+    pub fn lambda_rod(&self) -> T {
+        self.sqrt_g
+    }
+
+    /// Connector stretch `λ_con = D/√G`.
+    pub fn lambda_con(&self) -> T {
+        self.d / self.sqrt_g
+    }
+
+    /// Geodesic curvature of the rod `κ1 = −(G m − F n)/(G D)`.
+    pub fn kappa1(&self) -> T {
+        let Jet {
+            r,
+            dr,
+            ddr,
+            dpsi,
+            ddpsi,
+            dz,
+            ddz,
+        } = self.jet;
+        let m = r * (r * ddpsi + dr * dpsi * 2.0) / self.r0;
+        let n = dr * ddr + dz * ddz + r * dpsi * (r * ddpsi + dr * dpsi);
+        -(self.g_metric * m - self.f_metric * n) / (self.g_metric * self.d)
+    }
+
+    /// Normal curvature of the rod `κ2 = g/√G`.
+    pub fn kappa2(&self) -> T {
+        self.g_second / self.sqrt_g
+    }
+
+    /// Twist `τ = (F g − G f)/(√G D)`.
+    pub fn tau(&self) -> T {
+        (self.f_metric * self.g_second - self.g_metric * self.f_second()) / (self.sqrt_g * self.d)
+    }
+
+    /// Normal curvature of the connectors `κ_con = (e G² − 2 f F G + g F²)/(G D²)`.
+    pub fn kappa_con(&self) -> T {
+        let (ff, gg) = (self.f_metric, self.g_metric);
+        (self.e_second() * gg * gg - self.f_second() * ff * gg * 2.0 + self.g_second * ff * ff)
+            / (gg * self.d * self.d)
+    }
+
+    /// Gaussian curvature `K = (e g − f²)/(E G − F²)` from the fundamental forms.
+    pub fn gaussian_curvature(&self) -> T {
+        let (e, f) = (self.e_second(), self.f_second());
+        (e * self.g_second - f * f) / (self.d * self.d)
+    }
+
+    /// All six strains.
+    pub fn strains(&self) -> Strains<T> {
+        Strains {
+            lambda_rod: self.lambda_rod(),
+            lambda_con: self.lambda_con(),
+            kappa1: self.kappa1(),
+            kappa2: self.kappa2(),
+            tau: self.tau(),
+            kappa_con: self.kappa_con(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn helix(r0: f64, a: f64, b: f64) -> Jet<f64> {
+        Jet {
+            r: r0,
+            dr: 0.0,
+            ddr: 0.0,
+            dpsi: a,
+            ddpsi: 0.0,
+            dz: b,
+            ddz: 0.0,
+        }
+    }
+
+    #[test]
+    fn reference_cylinder_has_reference_strains() {
+        for r0 in [0.5, 1.0, 3.0] {
+            let s = Frame::new(helix(r0, 0.0, 1.0), r0).unwrap().strains();
+            assert_eq!(s.to_array(), [1.0, 1.0, 0.0, 0.0, 0.0, -1.0 / r0]);
+        }
+    }
+
+    #[test]
+    fn helix_closed_forms() {
+        for &(r0, a, b) in &[(1.0, 0.3, 0.9), (2.0, -0.7, 1.2), (0.5, 1.5, 0.4)] {
+            let s = Frame::new(helix(r0, a, b), r0).unwrap().strains();
+            let g: f64 = r0 * r0 * a * a + b * b;
+            let expect = [
+                g.sqrt(),
+                b / g.sqrt(),
+                0.0,
+                -r0 * a * a / g.sqrt(),
+                a * b / g.sqrt(),
+                -b * b / (r0 * g),
+            ];
+            for (x, y) in s.to_array().iter().zip(expect) {
+                assert!((x - y).abs() < 1e-14 * (1.0 + y.abs()), "{x} vs {y}");
+            }
+        }
+    }
+
+    #[test]
+    fn singular_points_are_refused() {
+        assert!(Frame::new(helix(1.0, 0.3, 0.0), 1.0).is_none()); // h = 0
+        let mut j = helix(1.0, 0.3, 1.0);
+        j.r = 0.0;
+        assert!(Frame::new(j, 1.0).is_none());
+        j.r = f64::NAN;
+        assert!(Frame::new(j, 1.0).is_none());
+    }
+}

@@ -1,0 +1,354 @@
+//! Scenes: the TOML files under `configs/` that say what to compute. Parsing
+//! refuses unknown keys ([`file`]), and [`Scene::from_toml`] validates every
+//! value before any work is done ([`validate`] per table, [`boundary`] for the
+//! presets), naming the key and the reason when it refuses one ([`check`]).
+
+mod boundary;
+mod check;
+mod file;
+mod validate;
+
+use crate::error::{Error, Result};
+use crate::numerics::minimize::SolverSettings;
+use crate::numerics::neb::NebSettings;
+use crate::physics::energy::{Moduli, Spontaneous};
+use check::{key_at, Checker};
+use file::SceneFile;
+use serde::Deserialize;
+use std::path::Path;
+
+/// Fields of the full model: radius `r`, rotation `ψ`, height `z`.
+pub const FIELD_NAMES: [&str; 3] = ["r", "psi", "z"];
+/// The field of the reduced model: the shear `γ`.
+pub const REDUCED_FIELD_NAMES: [&str; 1] = ["gamma"];
+
+/// Which model a scene uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ModelKind {
+    /// Three fields `r, ψ, z` and all six energy terms (MODEL.md §1–3).
+    Full,
+    /// Inextensible rods and connectors: the shear `γ` alone (MODEL.md §4).
+    Reduced,
+}
+
+impl ModelKind {
+    /// Whether energy term `k` (in [`crate::physics::energy::TERM_NAMES`] order) exists in
+    /// this model: the reduced model has no stretching terms.
+    pub fn has_term(&self, k: usize) -> bool {
+        *self == ModelKind::Full || k >= 2
+    }
+
+    /// `"full"` or `"reduced"`, as in scene files.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ModelKind::Full => "full",
+            ModelKind::Reduced => "reduced",
+        }
+    }
+}
+
+/// A validated scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scene {
+    /// Short name (the file stem unless the file sets `name`).
+    pub name: String,
+    /// The TOML text the scene was read from (stored in every output file).
+    pub source: String,
+    pub model: ModelKind,
+    /// Reference radius `R0`.
+    pub r0: f64,
+    /// Reference length `L0`.
+    pub l0: f64,
+    pub moduli: Moduli,
+    /// Spontaneous `κ1*, κ2*, τ*, κ_con*` as functions of `v`.
+    pub spontaneous: [StrainProfile; 4],
+    pub boundary: Boundary,
+    pub discretization: Discretization,
+    pub solver: SolverSettings,
+    /// `solver.nested`: relax by nested iteration from coarser uniform meshes
+    /// (`crate::jobs::nested`; default true).
+    pub solver_nested: bool,
+    pub output: OutputSettings,
+    pub neb: NebScene,
+}
+
+/// Which inner product the band uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MetricKind {
+    /// The L² metric of the fields through the Gram matrix (converges under refinement).
+    L2,
+    /// The plain Euclidean metric on coefficients (for comparison).
+    Euclidean,
+}
+
+/// What preconditions the band optimizer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PreconditionerKind {
+    /// The optimizer follows the NEB forces in the band's metric.
+    None,
+    /// The mean Hessian of the two endpoints (Newton-like steps on stiff scenes).
+    Hessian,
+    /// Each image's own Hessian, made positive definite and shifted by `neb.shift`,
+    /// recomputed every `neb.refresh` iterations (Newton-like steps along the whole
+    /// band, for stiff scenes).
+    Local,
+}
+
+/// The band optimizer's preconditioner as a scene resolves it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BandPreconditioner {
+    None,
+    /// The endpoints' mean Hessian.
+    Hessian,
+    /// Each image's own Hessian, shifted by `shift` (energy per squared metric
+    /// length; default 10 × the spring constant, which has the same units) and
+    /// recomputed every `refresh` iterations (default 10).
+    Local {
+        shift: f64,
+        refresh: usize,
+    },
+}
+
+/// The transition-path job of a scene: its endpoints and band settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NebScene {
+    /// Guesses (as for `relax --guess`) of the two endpoints, if the scene names them.
+    pub from: Option<String>,
+    pub to: Option<String>,
+    /// Movable images of the initial band (a band from a path file keeps its own).
+    pub images: usize,
+    pub settings: NebSettings,
+    pub metric: MetricKind,
+    /// Metric size of the smooth perturbation added to the initial linear band.
+    pub perturbation: f64,
+    /// Whether the initial linear band grows from one movable image to `images`
+    /// (stages relaxed without climbing, see `neb::grow`) instead of starting with
+    /// all of them (default true).
+    pub grow: bool,
+    pub preconditioner: BandPreconditioner,
+}
+
+/// A spontaneous strain as a function of `v`: a constant, or a piecewise-linear
+/// table whose `v` values increase strictly and cover `[0, L0]`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StrainProfile {
+    Constant(f64),
+    Table { v: Vec<f64>, value: Vec<f64> },
+}
+
+impl StrainProfile {
+    /// The value at `v`.
+    pub fn at(&self, v: f64) -> f64 {
+        match self {
+            StrainProfile::Constant(c) => *c,
+            StrainProfile::Table { v: vs, value } => {
+                let i = vs.partition_point(|x| *x <= v).clamp(1, vs.len() - 1);
+                let t = (v - vs[i - 1]) / (vs[i] - vs[i - 1]);
+                value[i - 1] + t * (value[i] - value[i - 1])
+            }
+        }
+    }
+}
+
+/// Fixed values at one end, one per field of the model (`[r, ψ, z]` or `[γ]`),
+/// `None` where free.
+pub type End = Vec<Option<f64>>;
+
+/// Boundary conditions at the base `v = 0` and the top `v = L0`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Boundary {
+    pub base: End,
+    pub top: End,
+    /// The reduced model's height constraint `∫₀^L0 z' dv = height` (preset `b`:
+    /// `L0 − δ`), held by a Lagrange multiplier, the axial force; `None` for the
+    /// full model, whose ends fix `z`.
+    pub height: Option<f64>,
+    /// The reduced model's end rotation `ψ(L0) = ψ(0) = 0` (preset `c`), held by
+    /// the shear's symmetry about the middle ([`crate::jobs::inextensible`]); `false`
+    /// for the full model, whose ends fix `ψ` directly.
+    pub rotation_held: bool,
+}
+
+/// B-spline discretization: `n` coefficients per field, degree `p`, `q` Gauss points
+/// per span, knots graded toward both ends by `grading` (the middle span over an end
+/// span; 1 is uniform, see [`crate::discretization::bspline::Knots::graded`]), or the explicit
+/// interior knots `interior` (then `n = interior.len() + p + 1` and `grading = 1`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Discretization {
+    pub n: usize,
+    pub p: usize,
+    pub q: usize,
+    pub grading: f64,
+    /// Explicit interior knots (strictly increasing in `(0, L0)`), if the scene gives them.
+    pub interior: Option<Vec<f64>>,
+    /// How the stretching strains enter the energy.
+    pub stretching: Stretching,
+}
+
+/// How the stretching energy is discretized (`discretization.stretching`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Stretching {
+    /// `½ K ∫ ε² dv` at the Gauss points (`"standard"`; locks at stiff `K`).
+    Standard,
+    /// The strains' moments against the splines of degree `p − 1`, `½ K bᵀAb`
+    /// (`"projected"`, locking-free; see [`crate::discretization::projection`]).
+    Projected,
+}
+
+impl Discretization {
+    /// The clamped knot vector on `[0, l0]`: the explicit interior knots, or `n`
+    /// coefficients graded by `grading`.
+    pub fn knots(&self, l0: f64) -> crate::discretization::bspline::Knots {
+        match &self.interior {
+            Some(k) => crate::discretization::bspline::Knots::from_interior(self.p, l0, k),
+            None => crate::discretization::bspline::Knots::graded(self.n, self.p, l0, self.grading),
+        }
+    }
+}
+
+/// Where and how finely results are written.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OutputSettings {
+    /// Default output file (relative to the working directory).
+    pub path: String,
+    /// Number of uniform `v` samples for fields and strains.
+    pub samples_v: usize,
+    /// Number of `u` samples around the circumference for the 3D surface.
+    pub samples_u: usize,
+}
+
+impl Scene {
+    /// Reads and validates the scene at `path`; the name defaults to the file stem.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| Error::file(path, format!("cannot read the scene: {e}")))?;
+        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("scene");
+        Scene::from_toml(&text, stem, &path.display().to_string())
+    }
+
+    /// Parses and validates scene text. `default_name` is used when the text sets no
+    /// `name`; `file` is only used in error messages.
+    pub fn from_toml(text: &str, default_name: &str, file: &str) -> Result<Self> {
+        let c = Checker { file };
+        let raw: SceneFile = toml::from_str(text).map_err(|e| {
+            let key = e.span().map(|s| key_at(text, s.start)).unwrap_or_default();
+            Error::Scene {
+                file: file.to_string(),
+                key,
+                reason: e.message().to_string(),
+            }
+        })?;
+        let name = raw.name.unwrap_or_else(|| default_name.to_string());
+        let model = raw.model.unwrap_or(ModelKind::Full);
+        // in the order of the file's tables, so that the first refusal is the same
+        let (r0, l0) = validate::geometry(&c, &raw.geometry)?;
+        let moduli = validate::moduli(&c, model, &raw.moduli)?;
+        let spontaneous = validate::spontaneous(&c, raw.spontaneous.as_ref(), r0, l0)?;
+        let boundary = match model {
+            ModelKind::Full => boundary::boundary(&c, &raw.boundary, r0, l0)?,
+            ModelKind::Reduced => boundary::reduced_boundary(&c, &raw.boundary, r0, l0)?,
+        };
+        let discretization = validate::discretization(&c, &raw.discretization, l0)?;
+        let (solver, solver_nested) = validate::solver(&c, raw.solver.as_ref())?;
+        let output = validate::output(&c, raw.output.as_ref(), &name)?;
+        let neb = validate::neb(&c, raw.neb.as_ref())?;
+        Ok(Scene {
+            name,
+            source: text.to_string(),
+            model,
+            r0,
+            l0,
+            moduli,
+            spontaneous,
+            boundary,
+            discretization,
+            solver,
+            solver_nested,
+            output,
+            neb,
+        })
+    }
+
+    /// Names of the spline fields of the scene's model.
+    pub fn field_names(&self) -> &'static [&'static str] {
+        match self.model {
+            ModelKind::Full => &FIELD_NAMES,
+            ModelKind::Reduced => &REDUCED_FIELD_NAMES,
+        }
+    }
+
+    /// Spontaneous strains `[κ1*, κ2*, τ*, κ_con*]` at `v`.
+    pub fn spontaneous_at(&self, v: f64) -> Spontaneous {
+        self.spontaneous.clone().map(|p| p.at(v))
+    }
+
+    /// This scene with the explicit interior knots `interior` (strictly
+    /// increasing inside `(0, L0)`; degree, rule and everything else unchanged,
+    /// also where the scene was changed after it was read). Its source is
+    /// rewritten with `discretization.knots` in place of `n` and `grading`
+    /// (comments are not kept), so that a file storing it can be read back with
+    /// the same knots.
+    pub fn with_knots(&self, interior: &[f64]) -> Result<Scene> {
+        let fail = |e: String| {
+            Error::Numerics(format!(
+                "cannot rewrite scene `{}` with new knots: {e}",
+                self.name
+            ))
+        };
+        if !(interior.windows(2).all(|w| w[0] < w[1])
+            && interior.iter().all(|&x| x > 0.0 && x < self.l0))
+        {
+            return Err(fail(
+                "the knots are not strictly increasing inside (0, L0)".into(),
+            ));
+        }
+        let mut table: toml::Table =
+            toml::from_str(&self.source).map_err(|e| fail(e.to_string()))?;
+        let d = table
+            .get_mut("discretization")
+            .and_then(|d| d.as_table_mut())
+            .ok_or_else(|| fail("it has no [discretization] table".into()))?;
+        d.remove("n");
+        d.remove("grading");
+        d.insert(
+            "knots".into(),
+            toml::Value::Array(interior.iter().map(|&x| toml::Value::Float(x)).collect()),
+        );
+        table.insert("name".into(), toml::Value::String(self.name.clone()));
+        let mut scene = self.clone();
+        scene.source = toml::to_string(&table).map_err(|e| fail(e.to_string()))?;
+        scene.discretization.n = interior.len() + scene.discretization.p + 1;
+        scene.discretization.grading = 1.0;
+        scene.discretization.interior = Some(interior.to_vec());
+        Ok(scene)
+    }
+
+    /// Names of the scene properties in which `other` differs from `self` as a
+    /// configuration space and energy: geometry, moduli, spontaneous strains,
+    /// boundary conditions and discretization (not solver or output settings).
+    pub fn differences(&self, other: &Scene) -> Vec<&'static str> {
+        let mut d = vec![];
+        if self.model != other.model {
+            d.push("model");
+        }
+        if self.r0 != other.r0 || self.l0 != other.l0 {
+            d.push("geometry");
+        }
+        if self.moduli != other.moduli {
+            d.push("moduli");
+        }
+        if self.spontaneous != other.spontaneous {
+            d.push("spontaneous strains");
+        }
+        if self.boundary != other.boundary {
+            d.push("boundary conditions");
+        }
+        if self.discretization != other.discretization {
+            d.push("discretization (n, p, q, grading, knots, stretching)");
+        }
+        d
+    }
+}

@@ -1,0 +1,357 @@
+//! One validator per table of a scene file: each turns its table into the
+//! scene's typed values or refuses a key with the reason.
+
+use super::check::Checker;
+use super::file::{
+    DiscretizationFile, GeometryFile, ModuliFile, NebFile, OutputFile, SolverFile, SpontaneousFile,
+};
+use super::{
+    BandPreconditioner, Discretization, MetricKind, ModelKind, NebScene, OutputSettings,
+    PreconditionerKind, StrainProfile, Stretching,
+};
+use crate::error::Result;
+use crate::numerics::minimize::{Method, SolverSettings};
+use crate::numerics::neb::optimizer::OptimizerKind;
+use crate::numerics::neb::NebSettings;
+use crate::physics::energy::Moduli;
+
+/// `[geometry]`: the reference radius and length `(R0, L0)`, both > 0.
+pub(super) fn geometry(c: &Checker, g: &GeometryFile) -> Result<(f64, f64)> {
+    Ok((
+        c.positive("geometry.R0", g.r0)?,
+        c.positive("geometry.L0", g.l0)?,
+    ))
+}
+
+/// `[moduli]`: every modulus ≥ 0, `ρ > 0`, the stretching moduli given for the
+/// full model and refused for the reduced one, not all six zero.
+pub(super) fn moduli(c: &Checker, model: ModelKind, m: &ModuliFile) -> Result<Moduli> {
+    let stretch = |key: &str, k: Option<f64>| -> Result<f64> {
+        match (model, k) {
+            (ModelKind::Full, Some(k)) => c.non_negative(key, k),
+            (ModelKind::Full, None) => c.fail(key, "missing: the full model needs both stretching moduli"),
+            (ModelKind::Reduced, None) => Ok(0.0),
+            (ModelKind::Reduced, Some(_)) => c.fail(key, "not used by the reduced model, whose rods and connectors are inextensible: remove it"),
+        }
+    };
+    let moduli = Moduli {
+        rho: c.positive("moduli.rho", m.rho)?,
+        k_rod: stretch("moduli.K_rod", m.k_rod)?,
+        k_con: stretch("moduli.K_con", m.k_con)?,
+        b1: c.non_negative("moduli.B1", m.b1)?,
+        b2: c.non_negative("moduli.B2", m.b2)?,
+        t: c.non_negative("moduli.T", m.t)?,
+        b_con: c.non_negative("moduli.B_con", m.b_con)?,
+    };
+    if moduli.of_terms().iter().all(|k| *k == 0.0) {
+        return c.fail(
+            "moduli",
+            "all six moduli are zero: there is no energy to minimize",
+        );
+    }
+    Ok(moduli)
+}
+
+/// `[spontaneous]`: `[κ1*, κ2*, τ*, κ_con*]`, defaulting to the reference
+/// cylinder's own strains (0, 0, 0, −1/R0).
+pub(super) fn spontaneous(
+    c: &Checker,
+    sp: Option<&SpontaneousFile>,
+    r0: f64,
+    l0: f64,
+) -> Result<[StrainProfile; 4]> {
+    Ok([
+        c.profile(
+            "spontaneous.kappa1",
+            sp.and_then(|s| s.kappa1.as_ref()),
+            0.0,
+            l0,
+        )?,
+        c.profile(
+            "spontaneous.kappa2",
+            sp.and_then(|s| s.kappa2.as_ref()),
+            0.0,
+            l0,
+        )?,
+        c.profile("spontaneous.tau", sp.and_then(|s| s.tau.as_ref()), 0.0, l0)?,
+        c.profile(
+            "spontaneous.kappa_con",
+            sp.and_then(|s| s.kappa_con.as_ref()),
+            -1.0 / r0,
+            l0,
+        )?,
+    ])
+}
+
+/// `[discretization]`: degree `p ≥ 3`, `n ≥ p + 1` coefficients or explicit
+/// interior knots, `q ≥ 1` Gauss points per span, grading ≥ 1, the stretching form.
+pub(super) fn discretization(
+    c: &Checker,
+    d: &DiscretizationFile,
+    l0: f64,
+) -> Result<Discretization> {
+    let p = d.p.unwrap_or(3);
+    if p < 3 {
+        return c.fail(
+            "discretization.p",
+            format!(
+                "the degree must be ≥ 3 (got {p}): the strains need continuous second derivatives"
+            ),
+        );
+    }
+    let interior = match &d.knots {
+        None => None,
+        Some(k) => Some(interior_knots(c, k, l0, p, d)?),
+    };
+    let n = match (d.n, &interior) {
+        (Some(n), _) => n,
+        (None, Some(k)) => k.len() + p + 1,
+        (None, None) => {
+            return c.fail(
+                "discretization.n",
+                "missing: give n (coefficients per field) or knots (the interior knots)",
+            )
+        }
+    };
+    if n < p + 1 {
+        return c.fail(
+            "discretization.n",
+            format!(
+                "needs n ≥ p + 1 = {} coefficients per field (got {n})",
+                p + 1
+            ),
+        );
+    }
+    let q = d.q.unwrap_or(p + 1);
+    if q < 1 {
+        return c.fail(
+            "discretization.q",
+            "needs at least one Gauss point per span",
+        );
+    }
+    let grading = c.finite("discretization.grading", d.grading.unwrap_or(1.0))?;
+    if grading < 1.0 {
+        return c.fail(
+            "discretization.grading",
+            format!("must be ≥ 1 (the middle span over an end span; 1 is uniform), got {grading}"),
+        );
+    }
+    Ok(Discretization {
+        n,
+        p,
+        q,
+        grading,
+        interior,
+        stretching: stretching(c, d)?,
+    })
+}
+
+/// `[solver]`: the endpoint finder's settings, and whether it relaxes through
+/// nested levels (default true).
+pub(super) fn solver(c: &Checker, s: Option<&SolverFile>) -> Result<(SolverSettings, bool)> {
+    let solver = SolverSettings {
+        method: s.and_then(|s| s.method).unwrap_or(Method::Newton),
+        gradient_tol: c.positive(
+            "solver.gradient_tol",
+            s.and_then(|s| s.gradient_tol).unwrap_or(1e-8),
+        )?,
+        max_iter: s.and_then(|s| s.max_iter).unwrap_or(500),
+        lbfgs_memory: s.and_then(|s| s.lbfgs_memory).unwrap_or(10),
+        initial_radius: c.positive(
+            "solver.initial_radius",
+            s.and_then(|s| s.initial_radius).unwrap_or(0.5),
+        )?,
+    };
+    if solver.max_iter == 0 {
+        return c.fail("solver.max_iter", "must be ≥ 1");
+    }
+    if solver.lbfgs_memory == 0 {
+        return c.fail("solver.lbfgs_memory", "must be ≥ 1");
+    }
+    Ok((solver, s.and_then(|s| s.nested).unwrap_or(true)))
+}
+
+/// `[output]`: the default output file (`paths/NAME.h5`) and the sample counts.
+pub(super) fn output(c: &Checker, o: Option<&OutputFile>, name: &str) -> Result<OutputSettings> {
+    let output = OutputSettings {
+        path: o
+            .and_then(|o| o.path.clone())
+            .unwrap_or_else(|| format!("paths/{name}.h5")),
+        samples_v: o.and_then(|o| o.samples_v).unwrap_or(201),
+        samples_u: o.and_then(|o| o.samples_u).unwrap_or(65),
+    };
+    if output.samples_v < 2 {
+        return c.fail(
+            "output.samples_v",
+            format!("needs ≥ 2 samples (got {})", output.samples_v),
+        );
+    }
+    if output.samples_u < 3 {
+        return c.fail(
+            "output.samples_u",
+            format!("needs ≥ 3 samples (got {})", output.samples_u),
+        );
+    }
+    Ok(output)
+}
+
+/// `[neb]`: the band's endpoints, images and settings; the spring and
+/// preconditioner keys are refused with the Newton band, which uses neither.
+pub(super) fn neb(c: &Checker, nf: Option<&NebFile>) -> Result<NebScene> {
+    let optimizer = nf
+        .and_then(|n| n.optimizer)
+        .unwrap_or(OptimizerKind::Newton);
+    if optimizer == OptimizerKind::Newton {
+        let given = |f: fn(&NebFile) -> bool| nf.is_some_and(f);
+        for (key, is_given) in [
+            ("neb.spring", given(|n| n.spring.is_some())),
+            ("neb.preconditioner", given(|n| n.preconditioner.is_some())),
+            ("neb.refresh", given(|n| n.refresh.is_some())),
+        ] {
+            if is_given {
+                return c.fail(key, "not used by `optimizer = \"newton\"` (its images are spaced evenly by reparametrization, not springs, and its local models are the images' own Hessians): remove it, or choose `optimizer = \"fire\"` or `\"lbfgs\"`");
+            }
+        }
+    }
+    let settings = NebSettings {
+        spring: c.positive("neb.spring", nf.and_then(|n| n.spring).unwrap_or(1.0))?,
+        climb: nf.and_then(|n| n.climb).unwrap_or(true),
+        climb_threshold: c.positive(
+            "neb.climb_threshold",
+            nf.and_then(|n| n.climb_threshold).unwrap_or(0.1),
+        )?,
+        force_tol: c.positive(
+            "neb.force_tol",
+            nf.and_then(|n| n.force_tol).unwrap_or(1e-5),
+        )?,
+        max_iter: nf.and_then(|n| n.max_iter).unwrap_or(5000),
+        optimizer,
+        max_step: c.positive("neb.max_step", nf.and_then(|n| n.max_step).unwrap_or(0.2))?,
+        shift: match optimizer {
+            OptimizerKind::Newton => {
+                c.positive("neb.shift", nf.and_then(|n| n.shift).unwrap_or(10.0))?
+            }
+            _ => 0.0,
+        },
+    };
+    let images = nf.and_then(|n| n.images).unwrap_or(15);
+    if images == 0 {
+        return c.fail("neb.images", "a band needs at least one movable image");
+    }
+    Ok(NebScene {
+        from: nf.and_then(|n| n.from.clone()),
+        to: nf.and_then(|n| n.to.clone()),
+        images,
+        settings,
+        metric: nf.and_then(|n| n.metric).unwrap_or(MetricKind::L2),
+        perturbation: c.non_negative(
+            "neb.perturbation",
+            nf.and_then(|n| n.perturbation).unwrap_or(0.0),
+        )?,
+        grow: nf.and_then(|n| n.grow).unwrap_or(true),
+        preconditioner: match optimizer {
+            OptimizerKind::Newton => BandPreconditioner::None,
+            _ => band_preconditioner(c, nf, settings.spring)?,
+        },
+    })
+}
+
+/// The band preconditioner of the `[neb]` table (default `local`): `neb.shift` and
+/// `neb.refresh` belong to `preconditioner = "local"` and are refused with any other.
+fn band_preconditioner(
+    c: &Checker,
+    nf: Option<&NebFile>,
+    spring: f64,
+) -> Result<BandPreconditioner> {
+    let kind = nf
+        .and_then(|n| n.preconditioner)
+        .unwrap_or(PreconditionerKind::Local);
+    let (shift, refresh) = (nf.and_then(|n| n.shift), nf.and_then(|n| n.refresh));
+    if kind != PreconditionerKind::Local {
+        for (key, given) in [
+            ("neb.shift", shift.is_some()),
+            ("neb.refresh", refresh.is_some()),
+        ] {
+            if given {
+                return c.fail(key, "only used with `preconditioner = \"local\"`");
+            }
+        }
+    }
+    Ok(match kind {
+        PreconditionerKind::None => BandPreconditioner::None,
+        PreconditionerKind::Hessian => BandPreconditioner::Hessian,
+        PreconditionerKind::Local => {
+            let refresh = refresh.unwrap_or(10);
+            if refresh == 0 {
+                return c.fail(
+                    "neb.refresh",
+                    "must be at least 1 (iterations between Hessian updates)",
+                );
+            }
+            BandPreconditioner::Local {
+                shift: c.positive("neb.shift", shift.unwrap_or(10.0 * spring))?,
+                refresh,
+            }
+        }
+    })
+}
+
+/// `discretization.stretching`: `"standard"` (the default) or `"projected"`.
+fn stretching(c: &Checker, d: &DiscretizationFile) -> Result<Stretching> {
+    match d.stretching.as_deref() {
+        None | Some("standard") => Ok(Stretching::Standard),
+        Some("projected") => Ok(Stretching::Projected),
+        Some(other) => c.fail(
+            "discretization.stretching",
+            format!("unknown form `{other}`: use \"standard\" (the strains squared at the Gauss points) or \"projected\" (their moments against the splines of degree p − 1: locking-free at stiff K)"),
+        ),
+    }
+}
+
+/// The explicit interior knots `k` of `[discretization]`, checked: finite, strictly
+/// increasing inside `(0, L0)`, not combined with `grading`, and consistent with
+/// `n` if that is given too.
+fn interior_knots(
+    c: &Checker,
+    k: &[f64],
+    l0: f64,
+    p: usize,
+    d: &DiscretizationFile,
+) -> Result<Vec<f64>> {
+    const KEY: &str = "discretization.knots";
+    if d.grading.is_some() {
+        return c.fail(
+            "discretization.grading",
+            "cannot be combined with explicit knots: give one of grading and knots",
+        );
+    }
+    if let Some(n) = d.n.filter(|&n| n != k.len() + p + 1) {
+        return c.fail(
+            "discretization.n",
+            format!(
+                "is {n}, but {} interior knots of degree {p} give n = {}: give one of n and knots, or make them agree",
+                k.len(),
+                k.len() + p + 1
+            ),
+        );
+    }
+    for (i, &x) in k.iter().enumerate() {
+        if !(x > 0.0 && x < l0) {
+            return c.fail(
+                KEY,
+                format!("knot {i} is {x}: interior knots lie strictly between 0 and L0 = {l0}"),
+            );
+        }
+        if i > 0 && x <= k[i - 1] {
+            return c.fail(
+                KEY,
+                format!(
+                    "knot {i} ({x}) is not greater than knot {} ({}): interior knots are strictly increasing",
+                    i - 1,
+                    k[i - 1]
+                ),
+            );
+        }
+    }
+    Ok(k.to_vec())
+}
