@@ -21,9 +21,24 @@ pub enum Error {
     /// A guess the scene cannot use.
     #[error("guess `{guess}`: {reason}")]
     Guess { guess: String, reason: String },
-    /// A numerical failure with its cause.
+    /// A command or job used in a way it does not support (a missing argument, a
+    /// scene the job cannot take): says what to do instead.
     #[error("{0}")]
-    Numerics(String),
+    Usage(String),
+    /// A shape that does not exist (no embedding, singular strains): where, and
+    /// by how much.
+    #[error("{0}")]
+    Shape(String),
+    /// A job that did not reach what it needs (no minimum, no convergence, no
+    /// first-order saddle), with the cause.
+    #[error("{0}")]
+    Solver(String),
+    /// A failure of the endpoint finder.
+    #[error(transparent)]
+    Minimize(#[from] crate::numerics::minimize::MinimizeError),
+    /// A failure of the band engine.
+    #[error(transparent)]
+    Neb(#[from] crate::numerics::neb::NebError),
 }
 
 impl Error {

@@ -7,7 +7,7 @@
 //! ([`numerics::neb`]), driven by [`jobs`] → HDF5 ([`files`]), shown by [`cli`].
 //!
 //! The folders are layers; each imports only those before it in this list:
-//! `error`, `numerics`, `physics`, `discretization`, `scene`, `model`, `jobs`,
+//! `numerics`, `error`, `physics`, `discretization`, `scene`, `model`, `jobs`,
 //! `files`, `cli` (and `main.rs` all of them). One exception: a guess may be a
 //! saved shape, so [`jobs::guess`] reads it through [`files::shapefile`].
 

@@ -137,7 +137,7 @@ fn neb(
         (Some(p), _) => Scene::load(p)?,
         (None, Some(a)) => shapefile::read_shape(a)?.scene,
         (None, None) => {
-            return Err(Error::Numerics(
+            return Err(Error::Usage(
                 "neb: give a scene, or two saved shapes with --from A.h5 --to B.h5".into(),
             ))
         }
@@ -203,7 +203,7 @@ fn neb_adapted(
     max_n: usize,
     out: &PathBuf,
 ) -> Result<ExitCode> {
-    let mut show = |l: &pellicle::jobs::adapt::Level| show_level("endpoint level ", l);
+    let mut show = |l: &pellicle::jobs::adapt::AdaptLevel| show_level("endpoint level ", l);
     let mut bar = BandProgress::new(&format!("band {}", scene.name), scene.neb.settings.max_iter);
     let a = pellicle::jobs::adapt::adapt_band(scene, from, to, tol, max_n, &mut bar, &mut show);
     bar.finish();
@@ -231,7 +231,7 @@ fn neb_adapted(
 }
 
 /// Prints one finished refinement level on stderr (`what` names its kind).
-fn show_level(what: &str, l: &pellicle::jobs::adapt::Level) {
+fn show_level(what: &str, l: &pellicle::jobs::adapt::AdaptLevel) {
     eprintln!(
         "adapt: {what}n = {}, energy {:.10}, estimated relative error {:.2e} ({:.1} s)",
         l.n, l.energy, l.estimate, l.seconds
@@ -337,7 +337,7 @@ fn compare(scene_path: &PathBuf, ks: &[f64]) -> Result<ExitCode> {
         });
     }
     if let Some(k) = ks.iter().find(|k| !(**k > 0.0) || !k.is_finite()) {
-        return Err(Error::Numerics(format!(
+        return Err(Error::Usage(format!(
             "--k: every stiffness must be a finite number > 0 (got {k})"
         )));
     }
@@ -363,7 +363,7 @@ fn relax(
     let guess: Guess = guess.parse()?;
     let out = output.unwrap_or_else(|| PathBuf::from(&scene.output.path));
     let spinner = || Some(Spinner::new(&format!("relax {}", scene.name)));
-    let mut show = |l: &pellicle::jobs::adapt::Level| show_level("", l);
+    let mut show = |l: &pellicle::jobs::adapt::AdaptLevel| show_level("", l);
     let r = pellicle::jobs::relax::run(scene.clone(), &guess, adapt, estimate, spinner, &mut show)?;
     if let pellicle::jobs::relax::Route::Finder {
         stages,

@@ -482,3 +482,113 @@ fn band_optimizer_settings_are_checked() {
         }
     );
 }
+
+/// Every checked key of `[solver]`, `[output]` and `[neb]`, keys only used with a
+/// preset, and guesses that do not parse: each refused with its key (or guess)
+/// and the reason.
+#[test]
+fn solver_output_neb_preset_keys_and_guesses_are_refused_by_name() {
+    let with = |table: &str, line: &str| {
+        GOOD.replace(&format!("[{table}]"), &format!("[{table}]\n{line}"))
+    };
+    for (text, key, reason) in [
+        (
+            with("solver", "gradient_tol = 0.0").replace("gradient_tol = 1e-9\n", ""),
+            "solver.gradient_tol",
+            "must be > 0",
+        ),
+        (
+            GOOD.replacen("max_iter = 500", "max_iter = 0", 1),
+            "solver.max_iter",
+            "must be ≥ 1",
+        ),
+        (
+            with("solver", "lbfgs_memory = 0"),
+            "solver.lbfgs_memory",
+            "must be ≥ 1",
+        ),
+        (
+            with("solver", "initial_radius = -1.0"),
+            "solver.initial_radius",
+            "must be > 0",
+        ),
+        (
+            GOOD.replace("samples_v = 201", "samples_v = 1"),
+            "output.samples_v",
+            "needs ≥ 2 samples",
+        ),
+        (
+            GOOD.replace("samples_u = 65", "samples_u = 2"),
+            "output.samples_u",
+            "needs ≥ 3 samples",
+        ),
+        (
+            GOOD.replace("images = 15", "images = 0"),
+            "neb.images",
+            "at least one movable image",
+        ),
+        (
+            with("neb", "spring = 2.0"),
+            "neb.spring",
+            "not used by `optimizer = \"newton\"`",
+        ),
+        (
+            GOOD.replace(
+                "optimizer = \"newton\"",
+                "optimizer = \"fire\"\nspring = -1.0",
+            ),
+            "neb.spring",
+            "must be > 0",
+        ),
+        (
+            GOOD.replace("climb_threshold = 0.1", "climb_threshold = 0.0"),
+            "neb.climb_threshold",
+            "must be > 0",
+        ),
+        (
+            GOOD.replace("force_tol = 1e-5", "force_tol = -1e-5"),
+            "neb.force_tol",
+            "must be > 0",
+        ),
+        (
+            GOOD.replace("max_step = 0.2", "max_step = 0.0"),
+            "neb.max_step",
+            "must be > 0",
+        ),
+        (
+            GOOD.replace("perturbation = 0.05", "perturbation = -0.1"),
+            "neb.perturbation",
+            "must be ≥ 0",
+        ),
+        (
+            with("boundary", "R_base = 1.2"),
+            "boundary.R_base",
+            "not used by preset b",
+        ),
+        (
+            with("boundary", "A = 1.0"),
+            "boundary.A",
+            "only used by the reduced model's preset `cone`",
+        ),
+    ] {
+        let msg = refusal(&text);
+        assert!(
+            msg.contains(key) && msg.contains(reason),
+            "expected `{key}` and `{reason}` in: {msg}"
+        );
+    }
+    for (guess, reason) in [
+        ("twist:x", "the amplitude must be a finite number"),
+        ("twist:inf", "the amplitude must be a finite number"),
+        ("spiral", "expected cylinder, compressed"),
+    ] {
+        let err = guess
+            .parse::<pellicle::jobs::guess::Guess>()
+            .expect_err(guess)
+            .to_string();
+        assert!(
+            err.contains(guess) && err.contains(reason),
+            "{guess}: {err}"
+        );
+    }
+}

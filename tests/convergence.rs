@@ -6,9 +6,12 @@ use common::{default_scene, relax};
 use pellicle::jobs::guess::Guess;
 use pellicle::model::Model;
 
+/// On uniform cubic knots with 8, 16, 32, 64 spans (`n = p + spans`: each space
+/// nested in the next, `h` halved), the minimum energy falls at every level and
+/// the observed order of its last differences is within 0.5 of `2(p − 1) = 4`.
 #[test]
-fn minimum_energy_converges_at_least_at_third_order_in_n() {
-    let levels = [8usize, 16, 32, 64];
+fn minimum_energy_converges_at_order_4_on_halved_nested_meshes() {
+    let levels = [11usize, 19, 35, 67];
     let energies: Vec<f64> = levels
         .iter()
         .map(|&n| {
@@ -28,7 +31,8 @@ fn minimum_energy_converges_at_least_at_third_order_in_n() {
         d.iter().all(|x| *x > 0.0),
         "energies must decrease under refinement: {energies:?}"
     );
-    assert!(orders[orders.len() - 1] >= 3.0, "observed order {orders:?}");
+    let last = orders[orders.len() - 1];
+    assert!((last - 4.0).abs() < 0.5, "observed order {orders:?}");
 }
 
 /// Issue 10: the endpoint finder in function-space norms. From `twist:2` the

@@ -145,9 +145,17 @@ fn the_full_model_rises_toward_its_inextensible_limit() {
     let limit = constrained(&reduced_b(0.5, 64), Guess::Twist(1.0))
         .relaxation
         .energy;
+    full_model_rises_toward("b", Guess::Twist(2.0), limit);
+}
+
+/// The full model of the default scene with `preset`, relaxed from `guess` with
+/// knots adapted to 1e-5 at `K_rod = K_con = K` for K = 1e2 … 1e8: below `limit`
+/// and rising with K (the gap printed).
+fn full_model_rises_toward(preset: &str, guess: Guess, limit: f64) {
     let default =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"))
-            .unwrap();
+            .unwrap()
+            .replace("preset = \"b\"", &format!("preset = \"{preset}\""));
     let mut last = 0.0;
     for k in [1e2, 1e4, 1e6, 1e8] {
         let text = default
@@ -155,7 +163,7 @@ fn the_full_model_rises_toward_its_inextensible_limit() {
             .replace("K_con = 100.0", &format!("K_con = {k:?}"));
         let scene = Scene::from_toml(&text, "default", "test").unwrap();
         let model = Model::new(&scene);
-        let x0 = guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
+        let x0 = guess::start(&scene, &model, &guess).unwrap();
         let a = pellicle::jobs::adapt::adapt(&scene, x0, 1e-5, 4096, &mut |_| {}).unwrap();
         let e = a.relaxation.energy;
         println!(
@@ -303,31 +311,7 @@ fn the_full_model_in_family_c_rises_toward_its_limit() {
     let limit = constrained(&reduced("c", 0.5, 64), Guess::Twist(1.0))
         .relaxation
         .energy;
-    let default =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"))
-            .unwrap()
-            .replace("preset = \"b\"", "preset = \"c\"");
-    let mut last = 0.0;
-    for k in [1e2, 1e4, 1e6, 1e8] {
-        let text = default
-            .replace("K_rod = 100.0", &format!("K_rod = {k:?}"))
-            .replace("K_con = 100.0", &format!("K_con = {k:?}"));
-        let scene = Scene::from_toml(&text, "default", "test").unwrap();
-        let model = Model::new(&scene);
-        let x0 = guess::start(&scene, &model, &Guess::Twist(1.0)).unwrap();
-        let a = pellicle::jobs::adapt::adapt(&scene, x0, 1e-5, 4096, &mut |_| {}).unwrap();
-        let e = a.relaxation.energy;
-        println!(
-            "K = {k:e}: full {e:.8} (n = {}), gap to the limit {:.4e}",
-            a.levels.last().unwrap().n,
-            limit - e
-        );
-        assert!(
-            e < limit && e > last,
-            "K = {k:e}: {e} against {limit}, previous {last}"
-        );
-        last = e;
-    }
+    full_model_rises_toward("c", Guess::Twist(1.0), limit);
 }
 
 /// Preset c refuses knots that are not symmetric about the middle, spontaneous

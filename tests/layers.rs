@@ -4,8 +4,8 @@
 //! earlier one. The one exception `lib.rs` states: a guess may be a saved shape.
 
 const LAYERS: [&str; 9] = [
-    "error",
     "numerics",
+    "error",
     "physics",
     "discretization",
     "scene",

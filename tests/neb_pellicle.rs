@@ -82,6 +82,31 @@ fn command_line_writes_a_path_file_and_inspect_reads_it() {
             && text.lines().filter(|l| l.starts_with('|')).count() == 16,
         "{text}"
     );
+    // the image table: one row per image of the file, its energies those stored
+    let file = hdf5::File::open(&out).unwrap();
+    let energies = file
+        .dataset("path/energy")
+        .unwrap()
+        .read_raw::<f64>()
+        .unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip_while(|l| !l.trim_start().starts_with("image"))
+        .skip(1)
+        .take_while(|l| !l.starts_with("energy"))
+        .map(|l| l.split_whitespace().map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), energies.len(), "{text}");
+    for (i, (row, e)) in rows.iter().zip(&energies).enumerate() {
+        assert_eq!(row[0], i as f64);
+        assert!(
+            (row[2] - e).abs() <= 1e-11 * e.abs().max(1.0),
+            "image {i}: {row:?} vs {e}"
+        );
+        assert!(
+            (row[3] - (e - energies[0])).abs() <= 1e-6 * (e - energies[0]).abs().max(1e-12) + 1e-12
+        );
+    }
 }
 
 /// Two guesses that relax to the same minimum (both right-handed twists of the
@@ -253,7 +278,8 @@ fn the_default_barrier_converges_under_refinement() {
         d.windows(2).all(|w| w[1] < w[0]),
         "differences must shrink: {d:?}"
     );
-    assert!(d[2] < 1e-3 * barriers[3]);
+    // measured: 3.5e-4 (README), 6.8e-5 of the barrier
+    assert!(d[2] < 1e-4 * barriers[3], "last difference {}", d[2]);
 }
 
 #[test]

@@ -166,6 +166,8 @@ fn stiff_moduli_relax_to_minima_at_the_rounding_floor() {
         let condition = r.spectrum.condition();
         println!("{what}: {} after {} iterations, |grad| {:.2e}, condition number {condition:.1e}, floor {}", r.status, r.iterations, r.gradient_norm, r.at_rounding_floor());
         assert!(r.is_minimum(), "{what}: {}", r.status);
+        // each stops at the rounding floor of its gradient, above the tolerance 1e-9
+        assert!(r.at_rounding_floor(), "{what}: {}", r.status);
         // the energy is then within |grad|²/λ_min of the minimum's
         assert!(
             r.gradient_norm.powi(2) / r.spectrum.lowest < 1e-12 * r.energy,
@@ -190,13 +192,16 @@ fn the_near_limit_cone_relaxes_inside_the_embeddable_sliver() {
     model.check_admissible(&r.x).unwrap();
     let (lo, hi) = common::shear_product_range(&sc, &model, &r.x, 2000);
     println!("R0 γγ' in [{lo:.6}, {hi:.6}]");
-    assert!(hi < 1.0 && lo > 0.99, "[{lo}, {hi}]");
+    // README: [0.9944, 0.99994]
+    assert!(hi < 0.99995 && lo > 0.9943, "[{lo}, {hi}]");
 }
 
-/// Every scene in configs/stress/ converges (exit 0, a minimum on file) or exits
-/// non-zero with a message, leaving an existing output file as it was.
+/// Every scene in configs/stress/ converges: exit 0, a minimum on file with its
+/// gradient below the tolerance or at the rounding floor. (A failure would have
+/// to exit non-zero with a message and leave an existing output file as it was;
+/// none fails since issue 6.)
 #[test]
-fn every_stress_scene_converges_or_fails_cleanly() {
+fn every_stress_scene_converges() {
     let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/stress"));
     let tmp = std::env::temp_dir().join(format!("pellicle-stress-{}", std::process::id()));
     std::fs::create_dir_all(&tmp).unwrap();
@@ -256,22 +261,7 @@ fn every_stress_scene_converges_or_fails_cleanly() {
                     scene.name
                 );
             }
-            Some(code) => {
-                assert!(
-                    stderr.starts_with("error:") || stderr.contains("warning:"),
-                    "{}: exit {code} without a message",
-                    scene.name
-                );
-                if code == 1 {
-                    assert_eq!(
-                        std::fs::read(&out).unwrap(),
-                        b"earlier",
-                        "{}: a failed run overwrote its output",
-                        scene.name
-                    );
-                }
-            }
-            None => panic!("{}: killed", scene.name),
+            code => panic!("{}: exit {code:?}: {stderr}", scene.name),
         }
         seen += 1;
     }

@@ -118,19 +118,24 @@ fn the_k_1e8_band_converges_through_softened_stages_both_ways_round() {
     );
 }
 
+/// The default scene's text at `K_rod = K_con = 1e8` with degree 7 and 8 Gauss
+/// points per span.
+fn k1e8_degree_7() -> String {
+    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"))
+        .unwrap()
+        .replace("K_rod = 100.0", "K_rod = 1e8")
+        .replace("K_con = 100.0", "K_con = 1e8")
+        .replace("p = 3", "p = 7")
+        .replace("q = 4", "q = 8")
+}
+
 /// `neb --adapt 1e-3 --max-n 64` at K = 1e8 with degree 7: the endpoints adapt to
 /// at most 64 coefficients and the first band, through the softened stages,
 /// converges to a first-order saddle within 500 band iterations in all (before
 /// the stages the band from `twist:-2` reached the cap with a force of 8e4).
 #[test]
 fn the_adapted_degree_7_band_at_k_1e8_converges_through_the_stages() {
-    let text =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"))
-            .unwrap()
-            .replace("K_rod = 100.0", "K_rod = 1e8")
-            .replace("K_con = 100.0", "K_con = 1e8")
-            .replace("p = 3", "p = 7")
-            .replace("q = 4", "q = 8");
+    let text = k1e8_degree_7();
     let scene = Scene::from_toml(&text, "default", "test").unwrap();
     let (from, to) = ("twist:-2".parse().unwrap(), "twist:2".parse().unwrap());
     let a = pellicle::jobs::adapt::adapt_band(
@@ -212,13 +217,7 @@ fn a_stiff_relaxation_through_the_stages_reaches_the_direct_minimum() {
 /// about `‖g‖²/|λ_min|` ≈ 1e-2, far less than the 1 %.
 #[test]
 fn the_graded_degree_7_band_at_k_1e8_is_within_one_percent_of_the_converged_barrier() {
-    let text =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"))
-            .unwrap()
-            .replace("K_rod = 100.0", "K_rod = 1e8")
-            .replace("K_con = 100.0", "K_con = 1e8")
-            .replace("p = 3", "p = 7")
-            .replace("q = 4", "q = 8");
+    let text = k1e8_degree_7();
     let minimum = |preset: &str, guess: &str| {
         let scene = Scene::from_toml(&text.replace("\"b\"", preset), "k1e8", "test").unwrap();
         let model = Model::new(&scene);

@@ -3,7 +3,7 @@
 
 use crate::error::{Error, Result};
 use crate::files::h5::{attr_f64, attr_str, dataset, err, write_atomically};
-use crate::jobs::converge::{self, Level, Study};
+use crate::jobs::converge::{self, Study, StudyLevel};
 use crate::scene::Scene;
 
 /// Writes the studies as CSV ([`converge::csv`]) to `path` atomically (a
@@ -33,7 +33,8 @@ pub fn write_h5(path: &std::path::Path, scene: &Scene, studies: &[Study]) -> Res
                 if let Some(o) = st.observed_order {
                     attr_f64(&g, "observed_order", o)?;
                 }
-                let col = |f: &dyn Fn(&Level) -> f64| st.levels.iter().map(f).collect::<Vec<f64>>();
+                let col =
+                    |f: &dyn Fn(&StudyLevel) -> f64| st.levels.iter().map(f).collect::<Vec<f64>>();
                 let n = st.levels.len();
                 dataset(
                     &g,

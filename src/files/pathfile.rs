@@ -190,9 +190,9 @@ pub fn write_path(
         .images
         .iter()
         .map(|x| {
-            let b = model.breakdown(x).ok_or_else(|| {
-                Error::Numerics("an image is singular at a quadrature point".into())
-            })?;
+            let b = model
+                .breakdown(x)
+                .ok_or_else(|| Error::Shape("an image is singular at a quadrature point".into()))?;
             Ok((
                 b,
                 samples::sample(

@@ -33,7 +33,7 @@ const NEIGHBOUR_RATIO: f64 = 2.0;
 
 /// One level of the refinement.
 #[derive(Clone, Debug)]
-pub struct Level {
+pub struct AdaptLevel {
     /// Coefficients per field.
     pub n: usize,
     /// Minimum energy on this level's knots.
@@ -53,7 +53,7 @@ pub struct Adapted {
     pub scene: Scene,
     pub model: Model,
     pub relaxation: Relaxation,
-    pub levels: Vec<Level>,
+    pub levels: Vec<AdaptLevel>,
     /// The last level's indicator per span (energy units), in span order.
     pub indicators: Vec<f64>,
     /// Whether the last level's estimate is below the tolerance.
@@ -73,10 +73,10 @@ pub fn adapt(
     x0: Vec<f64>,
     tol: f64,
     max_n: usize,
-    done: &mut dyn FnMut(&Level),
+    done: &mut dyn FnMut(&AdaptLevel),
 ) -> Result<Adapted> {
     if !(tol > 0.0 && tol.is_finite()) {
-        return Err(Error::Numerics(format!(
+        return Err(Error::Usage(format!(
             "--adapt: the tolerance must be a positive number (a relative energy error), got {tol}"
         )));
     }
@@ -104,7 +104,7 @@ pub fn adapt(
         };
         let estimate = fine.relative;
         let knots = model.basis().knots.clone();
-        levels.push(Level {
+        levels.push(AdaptLevel {
             n: knots.n(),
             energy: rel.energy,
             fine_energy: fine.fine_energy,
@@ -178,7 +178,7 @@ pub struct Estimate {
 /// under one bisection does not measure the error.
 fn bisection_applies(scene: &Scene) -> Result<()> {
     if scene.discretization.stretching == crate::scene::Stretching::Projected {
-        return Err(Error::Numerics(
+        return Err(Error::Usage(
             "no bisection error estimate with discretization.stretching = \"projected\": its minimum approaches the limit from below and can stall over a bisection, so the change does not measure the error; `relax` brackets the limit instead (the standard form's energy of the same shape), or use the standard form for estimates and --adapt".into(),
         ));
     }
@@ -217,7 +217,7 @@ pub fn projection_bracket(scene: &Scene, rel: &Relaxation) -> Option<Result<Brac
                 width: relative(e - rel.energy, rel.energy, 0.0),
             })
             .ok_or_else(|| {
-                Error::Numerics("the standard form's energy of the shape is undefined".into())
+                Error::Shape("the standard form's energy of the shape is undefined".into())
             }),
     )
 }
@@ -296,7 +296,7 @@ pub fn common_knots(
     to: &crate::jobs::guess::Guess,
     tol: f64,
     max_n: usize,
-    done: &mut dyn FnMut(&Level),
+    done: &mut dyn FnMut(&AdaptLevel),
 ) -> Result<CommonKnots> {
     let model = Model::new(scene);
     let mut refine = |g: &crate::jobs::guess::Guess| -> Result<Adapted> {
@@ -308,7 +308,7 @@ pub fn common_knots(
             done,
         )?;
         if !a.converged {
-            return Err(Error::Numerics(format!(
+            return Err(Error::Solver(format!(
                 "--adapt: endpoint `{g}`: {}",
                 a.reason
             )));
@@ -390,12 +390,12 @@ pub fn barrier_estimate(
         crate::jobs::transition::SADDLE_MAX_ITER,
     )
     .ok_or_else(|| {
-        Error::Numerics(
+        Error::Shape(
             "the saddle carried over to the bisected knots is outside the landscape".into(),
         )
     })?;
     if !refined.stop.succeeded() {
-        return Err(Error::Numerics(format!(
+        return Err(Error::Solver(format!(
             "the saddle refinement on the bisected knots {}",
             refined.stop
         )));
@@ -472,7 +472,7 @@ pub fn adapt_band(
     tol: f64,
     max_n: usize,
     observer: &mut dyn crate::numerics::neb::BandObserver,
-    done: &mut dyn FnMut(&Level),
+    done: &mut dyn FnMut(&AdaptLevel),
 ) -> Result<AdaptedBand> {
     let c = common_knots(scene, from, to, tol, max_n, done)?;
     let (mut scene, mut model, mut a, mut b) = (c.scene, c.model, c.from, c.to);
@@ -597,7 +597,7 @@ fn carry(model: &Model, fine: &Model, spans: &[usize], x: &[f64]) -> Vec<f64> {
 /// the bisection took out of span `s`, both shapes integrated on the fine
 /// quadrature (`start` is `x_h` carried over to the fine knots).
 fn indicators(coarse: &Model, fine: &Model, x_fine: &[f64], start: &[f64]) -> Result<Vec<f64>> {
-    let undefined = || Error::Numerics("--adapt: a level's energy density is undefined".into());
+    let undefined = || Error::Shape("--adapt: a level's energy density is undefined".into());
     let before = fine.point_energies(start).ok_or_else(undefined)?;
     let after = fine.point_energies(x_fine).ok_or_else(undefined)?;
     let ck = &coarse.basis().knots;

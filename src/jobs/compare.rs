@@ -28,7 +28,7 @@ pub struct Row {
 /// and discretization unchanged.
 pub fn matching_full_scene(reduced: &Scene, k: f64) -> Result<Scene> {
     let (Some(g0), Some(gl)) = (reduced.boundary.base[0], reduced.boundary.top[0]) else {
-        return Err(Error::Numerics(format!(
+        return Err(Error::Usage(format!(
             "scene `{}`: the comparison needs γ fixed at both ends",
             reduced.name
         )));

@@ -22,7 +22,7 @@ pub enum Job {
 
 /// One level of one knob.
 #[derive(Clone, Debug)]
-pub struct Level {
+pub struct StudyLevel {
     pub value: f64,
     pub seconds: f64,
     pub iterations: u64,
@@ -36,7 +36,7 @@ pub struct Level {
     pub error: f64,
 }
 
-impl Level {
+impl StudyLevel {
     /// Whether this level's error is at its rounding floor (`≤ FLOOR · noise`):
     /// rounding, not the discretization, sets it.
     pub fn at_floor(&self) -> bool {
@@ -52,7 +52,7 @@ pub const FLOOR: f64 = 10.0;
 #[derive(Clone, Debug)]
 pub struct Study {
     pub knob: &'static str,
-    pub levels: Vec<Level>,
+    pub levels: Vec<StudyLevel>,
     pub reference: f64,
     /// `"richardson"`, `"richardson in n"` (the `p` study, see [`refer_p_to_n`]) or
     /// `"finest level"`.
@@ -66,7 +66,7 @@ pub struct Study {
 pub fn levels(scene: &Scene, job: Job, knob: &str) -> Result<Vec<f64>> {
     let d = &scene.discretization;
     if d.interior.is_some() && (knob == "n" || knob == "p") {
-        return Err(Error::Numerics(format!(
+        return Err(Error::Usage(format!(
             "converge: knob `{knob}` sets n on uniform or graded knots, but this scene gives explicit knots (discretization.knots): refine it with `relax --adapt`, or drop the knots"
         )));
     }
@@ -83,7 +83,7 @@ pub fn levels(scene: &Scene, job: Job, knob: &str) -> Result<Vec<f64>> {
         ("tol", Job::Relax) => vec![1e-3, 1e-5, 1e-7, 1e-9, 1e-11],
         ("tol", Job::Neb) => vec![1e-2, 1e-3, 1e-4, 1e-5, 1e-6],
         (k, _) => {
-            return Err(Error::Numerics(format!(
+            return Err(Error::Usage(format!(
                 "converge: no knob `{k}` for this job (knobs: n, p, q, tol, and images for neb)"
             )))
         }
@@ -111,7 +111,7 @@ fn with(scene: &Scene, job: Job, knob: &str, value: f64) -> Scene {
 }
 
 /// Runs one level: its quantity, time, iterations and evaluations.
-fn run_level(scene: &Scene, job: Job) -> Result<Level> {
+fn run_level(scene: &Scene, job: Job) -> Result<StudyLevel> {
     let model = Model::new(scene);
     let from: Guess = scene.neb.from.as_deref().unwrap_or("compressed").parse()?;
     let t0 = Instant::now();
@@ -137,14 +137,14 @@ fn run_level(scene: &Scene, job: Job) -> Result<Level> {
                 .to
                 .as_deref()
                 .ok_or_else(|| {
-                    Error::Numerics("converge --job neb: the scene names no `neb.to`".into())
+                    Error::Usage("converge --job neb: the scene names no `neb.to`".into())
                 })?
                 .parse()?;
             let a = transition::endpoint(scene, &model, &from, None::<Silent>)?;
             let b = transition::endpoint(scene, &model, &to, None::<Silent>)?;
             let t = transition::run(scene, &model, &a, &b, None, &mut Silent)?;
             if !t.band.converged || !t.saddle.is_first_order() {
-                return Err(Error::Numerics(format!(
+                return Err(Error::Solver(format!(
                     "the band did not find a first-order saddle: {}",
                     t.band.reason
                 )));
@@ -160,7 +160,7 @@ fn run_level(scene: &Scene, job: Job) -> Result<Level> {
             )
         }
     };
-    Ok(Level {
+    Ok(StudyLevel {
         value: 0.0,
         seconds: t0.elapsed().as_secs_f64(),
         iterations,
@@ -245,7 +245,7 @@ pub const KNOBS: [&str; 5] = ["n", "p", "q", "tol", "images"];
 /// The knob named `name`, or an error listing the known ones.
 pub fn knob(name: &str) -> Result<&'static str> {
     KNOBS.iter().copied().find(|k| *k == name).ok_or_else(|| {
-        Error::Numerics(format!(
+        Error::Usage(format!(
             "--knobs: unknown knob `{name}` (known: {})",
             KNOBS.join(", ")
         ))

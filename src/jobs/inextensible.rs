@@ -126,13 +126,13 @@ pub fn relax_scene(scene: &Scene, model: &Model, x0: Vec<f64>) -> Result<Relaxat
     if scene.boundary.height.is_some() {
         return Ok(relax(scene, model, x0)?.relaxation);
     }
-    minimize::relax(
+    Ok(minimize::relax(
         model.landscape(),
         &crate::jobs::transition::solver_norms(scene, model)?,
         x0,
         &scene.solver,
         None::<Silent>,
-    )
+    )?)
 }
 
 /// The constrained problem: the model, its integrals and the subspace of the
@@ -174,7 +174,7 @@ impl Problem<'_> {
 /// `scene.boundary.height` (and in preset c the end rotation).
 pub fn relax(scene: &Scene, model: &Model, x0: Vec<f64>) -> Result<Constrained> {
     let (Model::Reduced(reduced), Some(target)) = (model, scene.boundary.height) else {
-        return Err(Error::Numerics(format!(
+        return Err(Error::Usage(format!(
             "scene `{}` has no height constraint (the reduced model with preset b or c has one)",
             scene.name
         )));
@@ -187,9 +187,7 @@ pub fn relax(scene: &Scene, model: &Model, x0: Vec<f64>) -> Result<Constrained> 
     };
     let restricted = |m: &crate::numerics::metric::BandedMetric| {
         fold.metric(m).ok_or_else(|| {
-            Error::Numerics(
-                "the metric of the antisymmetric shears is not positive definite".into(),
-            )
+            Error::Solver("the metric of the antisymmetric shears is not positive definite".into())
         })
     };
     let norms = Norms {
@@ -198,7 +196,7 @@ pub fn relax(scene: &Scene, model: &Model, x0: Vec<f64>) -> Result<Constrained> 
     };
     let y0 = fold.project(&x0);
     if !fold.is_identity() && y0.iter().all(|y| y.abs() <= 1e-12) {
-        return Err(Error::Numerics(format!(
+        return Err(Error::Usage(format!(
             "scene `{}` holds the end rotation (preset c), and the guess has no shear antisymmetric about the middle, which is the only kind that keeps ψ(L0) = 0: start from twist:1 (an S-shaped shear)",
             scene.name
         )));
@@ -215,7 +213,7 @@ pub fn relax(scene: &Scene, model: &Model, x0: Vec<f64>) -> Result<Constrained> 
     if scene.boundary.rotation_held {
         c.rotation = Some(problem.held_rotation(c.force, &c.relaxation.x)?);
         if let Some(r) = c.rotation.filter(|r| r.unstable > 0) {
-            return Err(Error::Numerics(format!(
+            return Err(Error::Solver(format!(
                 "scene `{}`: the minimum among shears antisymmetric about the middle (E = {:.10}) is not a constrained minimum of the whole problem: the Lagrangian falls along {} direction(s) that break that symmetry on the surface of both constraints, and the reduced model's preset c finds only symmetric minima",
                 scene.name, c.relaxation.energy, r.unstable
             )));
@@ -237,7 +235,7 @@ fn antisymmetric_shears(scene: &Scene, reduced: &ReducedModel) -> Result<Fold> {
         .zip(interior.iter().rev())
         .all(|(a, b)| (a + b - l0).abs() <= 1e-12 * l0);
     if !symmetric {
-        return Err(Error::Numerics(format!(
+        return Err(Error::Usage(format!(
             "scene `{}` holds the end rotation (preset c), which the reduced model keeps by the symmetry about the middle: its knots must be symmetric about L0/2 (uniform, graded, or explicit knots in mirror pairs)",
             scene.name
         )));
@@ -259,7 +257,7 @@ fn antisymmetric_shears(scene: &Scene, reduced: &ReducedModel) -> Result<Fold> {
         _ => Some("undefined".to_string()),
     };
     if let Some(energies) = differs {
-        return Err(Error::Numerics(format!(
+        return Err(Error::Usage(format!(
             "scene `{}` holds the end rotation (preset c), which the reduced model keeps by the symmetry γ(v) → −γ(L0 − v) of the energy; this scene's energy is not symmetric ({energies} on a test shear and its image): its spontaneous strains break it (τ* ≠ 0, or a profile that is not symmetric about the middle)",
             scene.name
         )));
@@ -337,7 +335,7 @@ impl Problem<'_> {
                 }
                 Some((m_hi, r_hi)) => {
                     if m_hi - lo.0 <= 1e-13 * m_hi.abs().max(1.0) {
-                        return Err(Error::Numerics(format!(
+                        return Err(Error::Solver(format!(
                             "the reduced model has no minimum of height {target} (L0 − δ): its minimizers jump from height {:.6} to {:.6} at the axial force {:.10e}; the heights between are reached only by saddles of the Lagrangian",
                             lo.1 + target,
                             r_hi + target,
@@ -353,7 +351,7 @@ impl Problem<'_> {
                 }
             };
         }
-        Err(Error::Numerics(format!(
+        Err(Error::Solver(format!(
             "the height constraint was not met after {MAX_OUTER} values of the axial force (bracket {:.6e} … {:?})",
             lo.0,
             hi.map(|h| h.0)
@@ -377,12 +375,12 @@ impl Problem<'_> {
             landscape: &self.height,
             fold: &self.fold,
         };
-        let (h, gh) = height.gradient(&rel.x).ok_or_else(|| {
-            Error::Numerics("the height of the relaxed shape is undefined".into())
-        })?;
+        let (h, gh) = height
+            .gradient(&rel.x)
+            .ok_or_else(|| Error::Shape("the height of the relaxed shape is undefined".into()))?;
         let (_, _, hess) = folded
             .hessian(&rel.x)
-            .ok_or_else(|| Error::Numerics("the Lagrangian's Hessian is undefined".into()))?;
+            .ok_or_else(|| Error::Shape("the Lagrangian's Hessian is undefined".into()))?;
         let slope = match hess.cholesky() {
             Some(c) => -dot(&gh, &c.solve(&gh)),
             None => f64::NAN,
@@ -397,7 +395,7 @@ impl Problem<'_> {
     fn kkt_step(&self, mu: f64, y: &[f64]) -> Result<(Vec<f64>, f64)> {
         let lagrangian = self.lagrangian(mu);
         let undefined = || {
-            Error::Numerics(format!(
+            Error::Solver(format!(
                 "scene `{}`: the constrained Newton step is undefined at the axial force {mu:.6e}",
                 self.scene.name
             ))
@@ -436,7 +434,7 @@ impl Problem<'_> {
     /// torque is 0 by the symmetry, so the multiplier of `φ` does not enter `H_L`.
     fn held_rotation(&self, mu: f64, x: &[f64]) -> Result<HeldRotation> {
         let undefined = |what: &str| {
-            Error::Numerics(format!(
+            Error::Solver(format!(
                 "scene `{}`: the check of the constrained minimum in the whole space failed: {what}",
                 self.scene.name
             ))

@@ -24,7 +24,7 @@ pub const COARSEST: usize = 16;
 /// One coarse level's relaxation: its coefficients per field, iterations and
 /// energy.
 #[derive(Clone, Debug)]
-pub struct Level {
+pub struct NestedLevel {
     pub n: usize,
     pub iterations: u64,
     pub energy: f64,
@@ -33,7 +33,7 @@ pub struct Level {
 /// A nested relaxation: the coarse levels (coarsest first) and the relaxation on
 /// the scene's own mesh.
 pub struct Nested {
-    pub levels: Vec<Level>,
+    pub levels: Vec<NestedLevel>,
     pub relaxation: Relaxation,
     /// Why the nesting was given up for a direct relaxation, if it was.
     pub fallback: Option<String>,
@@ -113,7 +113,7 @@ fn coarse(
     model: &Model,
     x0: &[f64],
     levels: &[usize],
-    done: &mut Vec<Level>,
+    done: &mut Vec<NestedLevel>,
 ) -> Result<Vec<f64>> {
     let mut previous: Option<(Model, Vec<f64>)> = None;
     for &n in levels {
@@ -134,12 +134,12 @@ fn coarse(
             None::<crate::numerics::Silent>,
         )?;
         if !r.status.accepted() {
-            return Err(Error::Numerics(format!(
+            return Err(Error::Solver(format!(
                 "the relaxation on the coarse level n = {n} stopped: {}",
                 r.status
             )));
         }
-        done.push(Level {
+        done.push(NestedLevel {
             n,
             iterations: r.iterations,
             energy: r.energy,

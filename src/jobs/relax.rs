@@ -6,7 +6,7 @@
 //! estimate (or, for projected stretching, its bracket).
 
 use crate::error::{Error, Result};
-use crate::jobs::adapt::{self, Adapted, Bracket, Estimate, Level};
+use crate::jobs::adapt::{self, AdaptLevel, Adapted, Bracket, Estimate};
 use crate::jobs::guess::{self, Guess};
 use crate::jobs::inextensible::{self, Constrained};
 use crate::jobs::nested::Nested;
@@ -75,7 +75,7 @@ pub fn run<O>(
     adapt: Option<(f64, usize)>,
     estimate: bool,
     observer: impl FnOnce() -> Option<O>,
-    level: &mut dyn FnMut(&Level),
+    level: &mut dyn FnMut(&AdaptLevel),
 ) -> Result<RelaxedShape>
 where
     O: Observe<NewtonState> + Observe<LbfgsState> + 'static,
@@ -122,7 +122,7 @@ where
     let estimate = (!adapted && estimate && relaxation.is_minimum() && bracket.is_none())
         .then(|| adapt::estimate(&scene, &model, &relaxation));
     let breakdown = model.breakdown(&relaxation.x).ok_or_else(|| {
-        Error::Numerics("the relaxed shape is singular at a quadrature point".into())
+        Error::Shape("the relaxed shape is singular at a quadrature point".into())
     })?;
     Ok(RelaxedShape {
         scene,

@@ -162,7 +162,7 @@ fn endpoint_hessian(model: &Model, from: &Endpoint, to: &Endpoint) -> Result<Ban
             .landscape()
             .hessian(&e.relaxation.x)
             .map(|h| h.2)
-            .ok_or_else(|| Error::Numerics("the Hessian of an endpoint is undefined".into()))
+            .ok_or_else(|| Error::Shape("the Hessian of an endpoint is undefined".into()))
     };
     let (mut mean, other) = (hess(from)?, hess(to)?);
     for i in 0..mean.n() {
@@ -170,7 +170,7 @@ fn endpoint_hessian(model: &Model, from: &Endpoint, to: &Endpoint) -> Result<Ban
             mean.add(i, j, 0.5 * (other.get(i, j) - mean.get(i, j)));
         }
     }
-    BandedMetric::new(mean).ok_or_else(|| Error::Numerics("the endpoints' mean Hessian is not positive definite: use neb.preconditioner = \"none\"".into()))
+    BandedMetric::new(mean).ok_or_else(|| Error::Solver("the endpoints' mean Hessian is not positive definite: use neb.preconditioner = \"none\"".into()))
 }
 
 /// Relaxes the endpoint `guess` and refuses it unless it is a minimum; a built-in
@@ -240,7 +240,7 @@ where
 fn admissible_unconstrained(scene: &Scene, model: &Model, x0: &[f64]) -> Result<()> {
     model.check_admissible(x0)?;
     if scene.boundary.height.is_some() {
-        return Err(Error::Numerics(format!(
+        return Err(Error::Usage(format!(
             "scene `{}`: the band does not hold the reduced model's height constraint (presets b and c) yet; relax its shapes with `pellicle relax`",
             scene.name
         )));
@@ -291,7 +291,7 @@ pub fn run(
         .norm(&from.relaxation.x)
         .max(metric.norm(&to.relaxation.x));
     if distance <= SAME_MINIMUM * size.max(1.0) {
-        return Err(Error::Numerics(format!(
+        return Err(Error::Usage(format!(
             "the endpoints `{}` and `{}` relax to the same minimum (E = {:.12}, metric distance {distance:.1e}): there is no transition between them; name two distinct minima (neb.from and neb.to, or --from and --to)",
             from.origin, to.origin, from.relaxation.energy
         )));
@@ -368,9 +368,7 @@ pub fn run(
         &band.images[image],
         image,
     )
-    .ok_or_else(|| {
-        Error::Numerics("the Hessian at the highest image could not be analysed".into())
-    })?;
+    .ok_or_else(|| Error::Shape("the Hessian at the highest image could not be analysed".into()))?;
     let g = &band.gradients[image];
     let saddle_force = metric.norm(&metric.raise(g));
     Ok(Transition {

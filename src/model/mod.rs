@@ -81,7 +81,7 @@ impl Model {
     pub fn check_admissible(&self, x: &[f64]) -> Result<()> {
         match self {
             Model::Full(m) => m.energy(x).map(|_| ()).ok_or_else(|| {
-                Error::Numerics(
+                Error::Shape(
                     "the shape is singular (r ≤ 0 or r'² + z'² = 0 at a quadrature point)".into(),
                 )
             }),
@@ -119,7 +119,7 @@ impl Model {
             .map(|(p, v)| {
                 Frame::new(p.jet(), r0)
                     .map(|f| f.strains())
-                    .ok_or_else(|| Error::Numerics(format!("the shape is singular at v = {v}")))
+                    .ok_or_else(|| Error::Shape(format!("the shape is singular at v = {v}")))
             })
             .collect()
     }
@@ -129,7 +129,7 @@ impl Model {
     /// band's distances when `neb.metric = "l2"`.
     pub fn metric(&self, r0: f64) -> Result<BandedMetric> {
         BandedMetric::new(self.l2_metric(r0)).ok_or_else(|| {
-            Error::Numerics("the L² metric is not positive definite (no free coefficients?)".into())
+            Error::Solver("the L² metric is not positive definite (no free coefficients?)".into())
         })
     }
 
@@ -143,7 +143,7 @@ impl Model {
         let mut a = self.l2_metric(r0);
         a.add_scaled(r0.powi(4), &self.field_gram(r0, 2));
         BandedMetric::new(a).ok_or_else(|| {
-            Error::Numerics("the H² metric is not positive definite (no free coefficients?)".into())
+            Error::Solver("the H² metric is not positive definite (no free coefficients?)".into())
         })
     }
 

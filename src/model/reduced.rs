@@ -31,12 +31,12 @@ pub fn check_embeddable(model: &ReducedModel, x: &[f64]) -> Result<()> {
         }
     }
     if !(worst < 1.0) {
-        return Err(Error::Numerics(format!(
+        return Err(Error::Shape(format!(
             "the shear has no embedding: R0|γγ'| = {worst:.6} ≥ 1 at v = {at:.6} (the worst point)"
         )));
     }
     if model.energy(x).is_none() {
-        return Err(Error::Numerics(
+        return Err(Error::Shape(
             "the shape is singular at a quadrature point".into(),
         ));
     }
@@ -69,7 +69,7 @@ pub fn reconstruct(
     let jet_at = |v: f64| {
         let [g, dg, ddg] = gamma(v);
         Reduced.jet(r0, [g, dg, ddg]).ok_or_else(|| {
-            Error::Numerics(format!(
+            Error::Shape(format!(
                 "the shear has no embedding at v = {v:.6}: R0|γγ'| = {:.6} ≥ 1",
                 embeddability(r0, g, dg)
             ))
@@ -78,7 +78,7 @@ pub fn reconstruct(
     let tol = INTEGRATION_TOL * l0;
     let integral = |a: f64, b: f64, pick: fn(&Jet<f64>) -> f64| {
         gauss::adaptive(|v| jet_at(v).map(|j| pick(&j)).unwrap_or(f64::NAN), a, b, tol).ok_or_else(|| {
-            Error::Numerics(format!("the integral of ψ' or z' on [{a:.6}, {b:.6}] did not converge (the shear is at its embeddability limit there)"))
+            Error::Shape(format!("the integral of ψ' or z' on [{a:.6}, {b:.6}] did not converge (the shear is at its embeddability limit there)"))
         })
     };
     let (mut psi, mut z, mut prev) = (0.0, 0.0, 0.0);

@@ -54,7 +54,7 @@ pub fn sample(scene: &Scene, model: &Model, x: &[f64], nv: usize, nu: usize) -> 
             }
         }
         let frame = Frame::new(p.jet(), scene.r0).ok_or_else(|| {
-            Error::Numerics(format!("the shape is singular at v = {vi:.6} (r = {:.3e}, |(r', z')| = {:.3e}): it has no regular embedding there", p.r[0], p.r[1].hypot(p.z[1])))
+            Error::Shape(format!("the shape is singular at v = {vi:.6} (r = {:.3e}, |(r', z')| = {:.3e}): it has no regular embedding there", p.r[0], p.r[1].hypot(p.z[1])))
         })?;
         for (k, value) in frame.strains().to_array().into_iter().enumerate() {
             strains[k].push(value);
@@ -112,7 +112,7 @@ pub fn sample(scene: &Scene, model: &Model, x: &[f64], nv: usize, nu: usize) -> 
         .chain(&surface)
         .all(|x| x.is_finite());
     if !all_finite {
-        return Err(Error::Numerics(
+        return Err(Error::Shape(
             "a sampled value is not finite: the shape is singular".into(),
         ));
     }

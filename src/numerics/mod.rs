@@ -2,7 +2,8 @@
 //! function with exact gradient and banded Hessian), banded linear algebra,
 //! metrics, spectrum slicing, Gauss rules, dual-number scalars, the endpoint
 //! finder ([`minimize`]) and the nudged elastic band ([`neb`]). Tested on
-//! textbook potentials; imports nothing of the crate but [`crate::error`].
+//! textbook potentials; imports nothing else of the crate. Its errors are its
+//! own ([`minimize::MinimizeError`], [`neb::NebError`]).
 
 pub mod banded;
 pub mod fold;

@@ -41,7 +41,7 @@ impl Checker<'_> {
         if x >= 0.0 {
             Ok(x)
         } else {
-            self.fail(key, format!("a modulus must be ≥ 0 (got {x})"))
+            self.fail(key, format!("must be ≥ 0 (got {x})"))
         }
     }
 

@@ -293,7 +293,7 @@ impl Scene {
     /// the same knots.
     pub fn with_knots(&self, interior: &[f64]) -> Result<Scene> {
         let fail = |e: String| {
-            Error::Numerics(format!(
+            Error::Solver(format!(
                 "cannot rewrite scene `{}` with new knots: {e}",
                 self.name
             ))

@@ -10,13 +10,20 @@ pub use lbfgs::{Lbfgs, LbfgsState};
 pub use newton::{NewtonState, NewtonTrustRegion};
 pub use problem::LandscapeProblem;
 
-use crate::error::{Error, Result};
 use crate::numerics::banded::SymBanded;
 use crate::numerics::landscape::Landscape;
 use crate::numerics::metric::{BandedMetric, Metric};
 use argmin::core::observers::{Observe, ObserverMode};
 use argmin::core::{Executor, IterState, Solver, State, TerminationReason};
 use serde::Deserialize;
+
+/// A failure of the endpoint finder, with its cause.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct MinimizeError(pub String);
+
+/// Results of the endpoint finder.
+pub type Result<T> = std::result::Result<T, MinimizeError>;
 
 /// The two norms of the endpoint finder, both of a function space so that they
 /// mean the same on every mesh: `step` measures steps (the trust region, the
@@ -152,7 +159,7 @@ impl Relaxation {
             "{}; smallest Hessian eigenvalue {:.3e}",
             self.status, self.spectrum.lowest
         );
-        Err(Error::Numerics(context(&why)))
+        Err(MinimizeError(context(&why)))
     }
 }
 
@@ -197,7 +204,7 @@ const HIGHEST_REL: f64 = 1e-3;
 /// [`HIGHEST_REL`].
 pub fn hessian_spectrum(h: &SymBanded, norms: &Norms) -> Result<Spectrum> {
     let failed = || {
-        Error::Numerics(
+        MinimizeError(
             "the Hessian at the result has no finite spectrum (non-finite entries)".into(),
         )
     };
@@ -268,7 +275,7 @@ where
     }
     let mut res = exec
         .run()
-        .map_err(|e| Error::Numerics(format!("minimizer failed: {e}")))?;
+        .map_err(|e| MinimizeError(format!("minimizer failed: {e}")))?;
     let evaluations = res.state.get_func_counts().values().sum();
     let reason = res.state.get_termination_reason().cloned();
     let cost = res.state.get_cost();
@@ -301,14 +308,14 @@ where
     O: Observe<NewtonState> + Observe<LbfgsState> + 'static,
 {
     if x0.len() != landscape.dim() {
-        return Err(Error::Numerics(format!(
+        return Err(MinimizeError(format!(
             "initial guess has {} coordinates, the landscape {}",
             x0.len(),
             landscape.dim()
         )));
     }
     if landscape.energy(&x0).is_none() {
-        return Err(Error::Numerics(
+        return Err(MinimizeError(
             "the initial guess is not an admissible shape (singular strains at a quadrature point)"
                 .into(),
         ));
@@ -346,7 +353,7 @@ where
     let (energy, g, h) = match last {
         Some(last) => last,
         None => landscape.hessian(&x).ok_or_else(|| {
-            Error::Numerics("the result is not an admissible shape (singular strains)".into())
+            MinimizeError("the result is not an admissible shape (singular strains)".into())
         })?,
     };
     let metric = &norms.residual;

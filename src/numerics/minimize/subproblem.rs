@@ -246,4 +246,58 @@ mod tests {
             assert!((s.predicted + q).abs() < 1e-14);
         }
     }
+
+    /// The hard case: `g` orthogonal to the lowest eigenvector of an indefinite
+    /// `H = diag(−2, 1, 3)`, so no shift `λ > 2` puts `p(λ)` on the boundary. The
+    /// step must still reach it (`‖p‖ = Δ` within the tolerance) along the
+    /// lowest eigenvector, with `λ` at `2` (`H + λI` singular there, the exact
+    /// hard-case solution), and beat every sampled point of the ball.
+    #[test]
+    fn the_hard_case_reaches_the_boundary_along_the_lowest_mode() {
+        let mut h = SymBanded::zeros(3, 1);
+        for (i, d) in [-2.0, 1.0, 3.0].into_iter().enumerate() {
+            h.add(i, i, d);
+        }
+        let g = [0.0, 0.3, 0.6];
+        let delta = 1.5;
+        let metric = BandedMetric::identity(3);
+        let s = solve(&h, &metric, &g, delta);
+        assert!(
+            (s.length - delta).abs() <= BOUNDARY_TOL * delta,
+            "|p| = {}",
+            s.length
+        );
+        assert!(
+            s.p[0].abs() > 1.0,
+            "the step must use the lowest mode: {:?}",
+            s.p
+        );
+        assert!((s.lambda - 2.0).abs() < 1e-3, "λ = {}", s.lambda);
+        // the exact solution: p = (±√(Δ² − |p̂|²), −0.3/3, −0.6/5), model value
+        let p_hat: [f64; 2] = [-0.3 / 3.0, -0.6 / 5.0];
+        let tau = (delta * delta - p_hat[0].powi(2) - p_hat[1].powi(2)).sqrt();
+        let exact = quad(&h, &g, &[tau, p_hat[0], p_hat[1]]);
+        let q = quad(&h, &g, &s.p);
+        assert!(
+            q <= exact + 0.1 * exact.abs(),
+            "model {q} against the exact {exact}"
+        );
+        let mut rng = 0x2545F4914F6CDD1Du64;
+        for _ in 0..2000 {
+            let mut d = [0.0; 3];
+            for x in d.iter_mut() {
+                rng ^= rng << 13;
+                rng ^= rng >> 7;
+                rng ^= rng << 17;
+                *x = (rng >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+            }
+            let n = norm(&d);
+            let p: Vec<f64> = d.iter().map(|x| delta * x / n).collect();
+            assert!(
+                quad(&h, &g, &p) >= q - 0.1 * q.abs(),
+                "{p:?} beats {:?}",
+                s.p
+            );
+        }
+    }
 }

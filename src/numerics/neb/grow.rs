@@ -17,8 +17,8 @@
 
 use super::precondition::Preconditioning;
 use super::stop::{falling, Stop};
+use super::Result;
 use super::{distances, spacing_ratio, Band, BandObserver, HistoryRow, NebSettings};
-use crate::error::Result;
 use crate::numerics::landscape::Landscape;
 use crate::numerics::metric::Metric;
 

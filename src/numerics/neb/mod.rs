@@ -15,7 +15,6 @@ pub mod saddle;
 pub mod saddle_free;
 pub mod stop;
 
-use crate::error::{Error, Result};
 use crate::numerics::landscape::Landscape;
 use crate::numerics::metric::Metric;
 use crate::numerics::vector::axpy;
@@ -24,6 +23,14 @@ use optimizer::{optimizer, BandSpace, OptimizerKind};
 use precondition::{preconditioner, Preconditioning};
 use rayon::prelude::*;
 use std::time::Instant;
+
+/// A failure of the band engine, with its cause.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct NebError(pub String);
+
+/// Results of the band engine.
+pub type Result<T> = std::result::Result<T, NebError>;
 
 /// Settings of a band run.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -277,7 +284,7 @@ fn take_step<L: Landscape + ?Sized>(
         if dr.iter().all(|x| x.abs() < 1e-300)
             || shortened && space.max_block_norm(&dr) < 1e-12 * max_step
         {
-            return Err(Error::Numerics(
+            return Err(NebError(
                 "the band cannot move without leaving the landscape's domain".into(),
             ));
         }
@@ -305,18 +312,16 @@ pub fn run<L: Landscape + ?Sized>(
     };
     let m = start.len();
     if m < 3 {
-        return Err(Error::Numerics(
-            "a band needs at least one movable image".into(),
-        ));
+        return Err(NebError("a band needs at least one movable image".into()));
     }
     let dim = landscape.dim();
     let mut images = start;
     let ends =
         evaluate(landscape, &[images[0].clone(), images[m - 1].clone()]).ok_or_else(|| {
-            Error::Numerics("an endpoint of the band is outside the landscape's domain".into())
+            NebError("an endpoint of the band is outside the landscape's domain".into())
         })?;
     let mut evals = evaluate(landscape, &images[1..m - 1])
-        .ok_or_else(|| Error::Numerics("an image of the initial band is outside the landscape's domain (try more images or another initial path)".into()))?;
+        .ok_or_else(|| NebError("an image of the initial band is outside the landscape's domain (try more images or another initial path)".into()))?;
     let mut precond = preconditioner(preconditioning, metric, dim);
     let hessian = |x: &[f64]| landscape.hessian(x).map(|h| h.2);
     let mut climbing_on = false;

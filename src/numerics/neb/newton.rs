@@ -54,7 +54,7 @@ use super::stop::{self, least_force};
 use super::{
     band_energies, distances, resample, spacing_ratio, Band, BandObserver, HistoryRow, NebSettings,
 };
-use crate::error::{Error, Result};
+use super::{NebError, Result};
 use crate::numerics::banded::SymBanded;
 use crate::numerics::landscape::Landscape;
 use crate::numerics::metric::Metric;
@@ -281,7 +281,7 @@ fn local_models(
             SaddleFree::new(&points[i - 1].2, m_banded, shift + stiffness)
         })
         .collect::<Option<_>>()
-        .ok_or_else(|| Error::Numerics("the Hessian of an image has non-finite entries (or its negative modes could not be bracketed): the band cannot take a Newton step".into()))
+        .ok_or_else(|| NebError("the Hessian of an image has non-finite entries (or its negative modes could not be bracketed): the band cannot take a Newton step".into()))
 }
 
 /// `d` shortened to metric length `r` if it is longer.
@@ -476,9 +476,7 @@ pub fn run<L: Landscape + ?Sized>(
     let shift = settings.shift;
     let m = start.len();
     if m < 3 {
-        return Err(Error::Numerics(
-            "a band needs at least one movable image".into(),
-        ));
+        return Err(NebError("a band needs at least one movable image".into()));
     }
     let dim = landscape.dim();
     let m_banded = metric.banded(dim);
@@ -488,12 +486,12 @@ pub fn run<L: Landscape + ?Sized>(
         .into_iter()
         .collect::<Option<Vec<_>>>()
         .ok_or_else(|| {
-            Error::Numerics("an endpoint of the band is outside the landscape's domain".into())
+            NebError("an endpoint of the band is outside the landscape's domain".into())
         })?;
     let mut points: Vec<Point> = evaluate(landscape, &images[1..m - 1])
         .into_iter()
         .collect::<Option<_>>()
-        .ok_or_else(|| Error::Numerics("an image of the initial band is outside the landscape's domain (try more images or another initial path)".into()))?;
+        .ok_or_else(|| NebError("an image of the initial band is outside the landscape's domain (try more images or another initial path)".into()))?;
     let length: f64 = distances(metric, &images).iter().sum();
     let mut radius = vec![settings.max_step.min(length); m - 2];
     let mut climbing_on = false;
@@ -513,7 +511,7 @@ pub fn run<L: Landscape + ?Sized>(
                 points = evaluate(landscape, &images[1..m - 1])
                     .into_iter()
                     .collect::<Option<_>>()
-                    .ok_or_else(|| Error::Numerics("an image moved beside the climbing image is outside the landscape's domain".into()))?;
+                    .ok_or_else(|| NebError("an image moved beside the climbing image is outside the landscape's domain".into()))?;
                 let dist = distances(metric, &images);
                 for (k, r) in radius.iter_mut().enumerate() {
                     *r = r.min(dist[k].min(dist[k + 1]));

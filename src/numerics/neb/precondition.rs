@@ -5,7 +5,7 @@
 
 use super::forces::ImageForce;
 use super::saddle_free::SaddleFree;
-use crate::error::{Error, Result};
+use super::{NebError, Result};
 use crate::numerics::banded::SymBanded;
 use crate::numerics::metric::Metric;
 use rayon::prelude::*;
@@ -164,7 +164,7 @@ impl Preconditioner for Local<'_> {
             .map(|x| hessian(x).and_then(|h| SaddleFree::new(&h, m, shift)))
             .collect::<Option<Vec<_>>>()
             .ok_or_else(|| {
-                Error::Numerics(
+                NebError(
                     "the Hessian of an image is undefined: the local preconditioner cannot be built"
                         .into(),
                 )
