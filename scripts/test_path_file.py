@@ -1,9 +1,10 @@
 """Checks of the HDF5 path file written by `pellicle neb`, and of plot_path.py.
 
-The checks of the file's content run on a synthetic path file built here with
-h5py (so that they and plot_path.py are tested without the binary) and on the
-file that `pellicle neb configs/reduced-switch.toml` writes; the latter are skipped
-while the binary has no `neb` command or that scene does not exist.
+The checks of the file's content run on the file that `pellicle neb
+configs/reduced-switch.toml` writes: a missing binary fails them, it does not
+skip them. plot_path.py is also run on synthetic path files built here with h5py
+(any number of images, asymmetric profiles), which test the plot, not the
+program's output.
 
 The binary is taken from $PELLICLE_BIN (default: target/release/pellicle in
 the repository root, the parent of scripts/); it is not built here.
@@ -160,7 +161,8 @@ def write_synthetic_path(path, n_images=3, n_v=11, n_u=9, asymmetry=0.0, climbin
 # ---------------------------------------------------------------- the binary
 
 def neb_unavailable():
-    """Why the real NEB run cannot be done, or None if it can."""
+    """Why the real NEB run cannot be done, or None if it can (the tests that
+    need it fail with the reason)."""
     binary = binary_path()
     if not binary.is_file():
         return f"pellicle binary not found at {binary} (set PELLICLE_BIN)"
@@ -174,10 +176,10 @@ def neb_unavailable():
 
 @pytest.fixture(scope="module")
 def neb_run(tmp_path_factory):
-    """Run `pellicle neb configs/reduced-switch.toml` once for all tests (or skip)."""
+    """Run `pellicle neb configs/reduced-switch.toml` once for all tests."""
     reason = neb_unavailable()
     if reason:
-        pytest.skip(reason)
+        pytest.fail(reason)
     out = tmp_path_factory.mktemp("neb") / "path.h5"
     run = subprocess.run(
         [binary_path(), "neb", NEB_CONFIG, "-o", out],
@@ -193,12 +195,10 @@ def synthetic_path(tmp_path_factory):
     return out
 
 
-@pytest.fixture(scope="module", params=["synthetic", "neb"])
-def path_file(request):
-    """The synthetic file, then the real one; each content check runs on both."""
-    if request.param == "synthetic":
-        return request.getfixturevalue("synthetic_path")
-    run, out = request.getfixturevalue("neb_run")
+@pytest.fixture(scope="module")
+def path_file(neb_run):
+    """The path file the binary wrote: every content check runs on it."""
+    run, out = neb_run
     assert run.returncode == 0, f"pellicle neb failed:\n{run.stdout}\n{run.stderr}"
     return out
 
@@ -223,7 +223,7 @@ def test_neb_exit_code(neb_run):
 
 def test_format(pf):
     assert pf.attrs["format"] == "pellicle-path"
-    assert pf.attrs["format_version"] in (1, 2, 3)  # the synthetic file is version 1
+    assert pf.attrs["format_version"] == 3
 
 
 def test_single_band_chain_group(neb_run):
@@ -248,10 +248,10 @@ def test_single_band_chain_group(neb_run):
 @pytest.fixture(scope="module")
 def chain_file(tmp_path_factory):
     """The path file of configs/chiral-1-1-100-chain.toml: a band through an
-    intermediate minimum (or skip without the binary)."""
+    intermediate minimum."""
     reason = neb_unavailable()
     if reason:
-        pytest.skip(reason)
+        pytest.fail(reason)
     out = tmp_path_factory.mktemp("chain") / "chain.h5"
     run = subprocess.run(
         [binary_path(), "neb", REPO / "configs" / "chiral-1-1-100-chain.toml", "-o", out],
@@ -409,9 +409,10 @@ def test_units_and_description(pf):
 
 # ---------------------------------------------------------------- plot_path.py
 
-def test_plot_writes_png(path_file, tmp_path):
+@pytest.mark.parametrize("which", ["path_file", "synthetic_path"])
+def test_plot_writes_png(which, request, tmp_path):
     out = tmp_path / "path.png"
-    run = run_plot(path_file, "-o", out)
+    run = run_plot(request.getfixturevalue(which), "-o", out)
     assert run.returncode == 0, run.stderr
     assert out.stat().st_size > 0
     assert out.read_bytes()[:8] == PNG_MAGIC

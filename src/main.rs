@@ -101,8 +101,8 @@ enum Command {
         /// Scene file (TOML).
         scene: PathBuf,
         /// What to measure: the minimum energy (relax) or the barrier (neb).
-        #[arg(long, default_value = "relax", value_parser = ["relax", "neb"])]
-        job: String,
+        #[arg(long, value_enum, default_value_t = StudyJob::Relax)]
+        job: StudyJob,
         /// Knobs to refine, comma-separated.
         #[arg(long, value_delimiter = ',', default_value = "n,p,q,tol")]
         knobs: Vec<String>,
@@ -122,6 +122,15 @@ enum Command {
         #[arg(long, value_delimiter = ',', default_value = "1e2,1e3,1e4,1e5,1e6")]
         k: Vec<f64>,
     },
+}
+
+/// What a `converge` study measures.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum StudyJob {
+    /// The minimum energy from the scene's first endpoint guess.
+    Relax,
+    /// The barrier of the scene's band.
+    Neb,
 }
 
 fn neb(
@@ -298,14 +307,17 @@ fn inspect(path: &PathBuf) -> Result<ExitCode> {
 
 fn converge(
     scene_path: &PathBuf,
-    job: &str,
+    job: StudyJob,
     knobs: &[String],
     output: Option<PathBuf>,
 ) -> Result<ExitCode> {
     use pellicle::files::convergefile;
     use pellicle::jobs::converge::{self, Job};
     let scene = Scene::load(scene_path)?;
-    let job = if job == "neb" { Job::Neb } else { Job::Relax };
+    let job = match job {
+        StudyJob::Relax => Job::Relax,
+        StudyJob::Neb => Job::Neb,
+    };
     let stem = output.unwrap_or_else(|| PathBuf::from(format!("paths/{}-converge", scene.name)));
     let knobs = knobs
         .iter()
@@ -500,7 +512,7 @@ fn main() -> ExitCode {
             job,
             knobs,
             output,
-        } => converge(&scene, &job, &knobs, output),
+        } => converge(&scene, job, &knobs, output),
         Command::Neb {
             scene,
             from,

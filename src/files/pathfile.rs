@@ -182,8 +182,6 @@ pub fn write_path(
     estimate: Option<&crate::jobs::adapt::BarrierEstimate>,
 ) -> Result<()> {
     let t = &chain.whole;
-    let (from, to) = (&chain.minima[0], &chain.minima[chain.minima.len() - 1]);
-    let minimum_images = chain.minimum_images();
     // Sample every image first: a singular image is an error before anything is written.
     let band = &t.band;
     let sampled = band
@@ -207,198 +205,245 @@ pub fn write_path(
         .collect::<Result<Vec<_>>>()?;
     h5::write_atomically(path, |file| {
         (|| -> hdf5::Result<()> {
-            let s = &t.profile;
-            attr_str(file, "format", FORMAT)?;
-            attr_u64(file, "format_version", FORMAT_VERSION)?;
-            attr_str(file, "pellicle_version", env!("CARGO_PKG_VERSION"))?;
-            attr_str(file, "scene", &scene.source)?;
-            attr_str(file, "scene_name", &scene.name)?;
-            attr_str(file, "model", scene.model.name())?;
-            attr_bool(file, "converged", band.converged)?;
-            attr_str(file, "status", &band.reason)?;
-            attr_u64(file, "iterations", band.iterations as u64)?;
-            attr_u64(file, "images", (band.images.len() - 2) as u64)?;
-            attr_str(
-                file,
-                "optimizer",
-                &format!("{:?}", scene.neb.settings.optimizer).to_lowercase(),
-            )?;
-            attr_str(
-                file,
-                "metric",
-                &format!("{:?}", scene.neb.metric).to_lowercase(),
-            )?;
-            match scene.neb.settings.optimizer {
-                OptimizerKind::Newton => attr_f64(file, "shift", scene.neb.settings.shift)?,
-                _ => attr_f64(file, "spring", scene.neb.settings.spring)?,
-            }
-            attr_f64(file, "force_tol", scene.neb.settings.force_tol)?;
-            attr_str(file, "from", &from.origin)?;
-            attr_str(file, "to", &to.origin)?;
-            attr_f64(file, "forward_barrier", s.forward_barrier)?;
-            if let Some(e) = estimate {
-                attr_f64(file, "barrier_error_estimate", e.relative)?;
-                attr_f64(file, "bisected_forward_barrier", e.fine_barrier)?;
-            }
-            attr_f64(file, "backward_barrier", s.backward_barrier)?;
-            attr_f64(file, "saddle_energy", s.interpolated_max.1)?;
-            attr_f64(file, "saddle_arclength", s.interpolated_max.0)?;
-            attr_f64(file, "image_max_energy", s.image_max.1)?;
-            attr_u64(file, "image_max_index", s.image_max.0 as u64)?;
-            file.new_attr::<i64>()
-                .create("climbing_image")?
-                .write_scalar(&band.climbing.map_or(-1, |c| c as i64))?;
+            write_root(file, scene, chain, estimate)?;
             write_spline(file, model)?;
-
-            let pg = file.create_group("path")?;
-            let m = band.images.len();
-            dataset(
-                &pg,
-                "arclength",
-                &s.s,
-                &[m],
-                "length",
-                "arclength of each image along the band in its metric, from the start",
-            )?;
-            dataset(
-                &pg,
-                "energy",
-                &s.energies,
-                &[m],
-                "energy",
-                "energy of each image (endpoints first and last)",
-            )?;
-            dataset(
-                &pg,
-                "tangential_force",
-                &s.slopes.iter().map(|d| -d).collect::<Vec<_>>(),
-                &[m],
-                "energy/length",
-                "-dE/ds along the band's tangent",
-            )?;
-            dataset(
-                &pg,
-                "perpendicular_force",
-                &band.perpendicular,
-                &[m],
-                "energy/length",
-                "norm of the potential force perpendicular to the band (0 at the endpoints)",
-            )?;
-            let (ps, pe) = dense_profile(t);
-            dataset(
-                &pg,
-                "profile_s",
-                &ps,
-                &[ps.len()],
-                "length",
-                "arclength of the interpolated profile (cubic Hermite per segment)",
-            )?;
-            dataset(
-                &pg,
-                "profile_energy",
-                &pe,
-                &[pe.len()],
-                "energy",
-                "interpolated energy along the band",
-            )?;
-
-            let ig = file.create_group("images")?;
-            for (i, (x, (b, smp))) in band.images.iter().zip(&sampled).enumerate() {
-                let g = ig.create_group(&format!("{i:03}"))?;
-                write_content(&g, scene, model, x, band.energies[i], b, smp)?;
-                attr_bool(&g, "is_endpoint", i == 0 || i == m - 1)?;
-                let minimum = minimum_images.iter().position(|&j| j == i);
-                attr_bool(&g, "is_minimum", minimum.is_some())?;
-                if let Some(k) = minimum {
-                    let e = &chain.minima[k];
-                    write_solver(&g, &e.relaxation)?;
-                    attr_str(&g, "origin", &e.origin)?;
-                }
-            }
+            write_path_group(file, t)?;
+            write_images(file, scene, model, chain, &sampled)?;
             write_chain(file, chain)?;
             if !chain.stiffening.is_empty() {
                 write_stiffening(file, scene, &chain.stiffening)?;
             }
-
-            let sg = file.create_group("saddle")?;
-            let sd = &t.saddle;
-            attr_u64(&sg, "image", sd.image as u64)?;
-            attr_f64(&sg, "energy", sd.energy)?;
-            attr_f64(&sg, "gradient_norm", sd.gradient_norm)?;
-            attr_f64(&sg, "gradient_metric_norm", t.saddle_force)?;
-            attr_u64(&sg, "negative_eigenvalues", sd.negative as u64)?;
-            attr_bool(&sg, "is_first_order", sd.is_first_order())?;
-            if let Some(r) = &t.refinement {
-                attr_bool(&sg, "refined", r.stop.succeeded())?;
-                attr_str(&sg, "refinement_stop", &r.stop.to_string())?;
-                attr_u64(&sg, "refinement_iterations", r.iterations as u64)?;
-                dataset(
-                    &sg,
-                    "refinement_gradient_norms",
-                    &r.gradient_norms,
-                    &[r.gradient_norms.len()],
-                    "energy/length",
-                    "|g|_M^-1 = sqrt(g^T M^-1 g) at the start and after each accepted Newton step of the saddle refinement",
-                )?;
-            }
-            dataset(
-                &sg,
-                "eigenvalues",
-                &sd.eigenvalues,
-                &[sd.eigenvalues.len()],
-                "energy/length^2",
-                "the lowest eigenvalues (at most 8) of H v = lambda M v at the saddle image, ascending",
-            )?;
-            dataset(
-                &sg,
-                "unstable_mode",
-                &sd.unstable_mode,
-                &[sd.unstable_mode.len()],
-                "1",
-                "eigenvector of the lowest eigenvalue on the free coefficients, unit in the metric",
-            )?;
-
-            let hg = file.create_group("history")?;
-            let hist = &band.history;
-            let col = |f: &dyn Fn(&crate::numerics::neb::HistoryRow) -> f64| {
-                hist.iter().map(f).collect::<Vec<f64>>()
-            };
-            dataset(
-                &hg,
-                "iteration",
-                &col(&|r| r.iteration as f64),
-                &[hist.len()],
-                "1",
-                "iteration",
-            )?;
-            dataset(
-                &hg,
-                "max_force",
-                &col(&|r| r.max_force),
-                &[hist.len()],
-                "energy/length",
-                "largest force of the convergence test",
-            )?;
-            dataset(
-                &hg,
-                "max_energy",
-                &col(&|r| r.max_energy),
-                &[hist.len()],
-                "energy",
-                "highest image energy",
-            )?;
-            dataset(
-                &hg,
-                "seconds",
-                &col(&|r| r.seconds),
-                &[hist.len()],
-                "s",
-                "wall time since the band started",
-            )?;
-            Ok(())
+            write_saddle(file, t)?;
+            write_history(file, &t.band.history)
         })()
         .map_err(err(path))
     })
+}
+
+/// The root attributes: format, scene, the band's status and settings, the
+/// endpoints and the barriers (with the error estimate where one was made).
+fn write_root(
+    file: &hdf5::File,
+    scene: &Scene,
+    chain: &Chain,
+    estimate: Option<&crate::jobs::adapt::BarrierEstimate>,
+) -> hdf5::Result<()> {
+    let t = &chain.whole;
+    let band = &t.band;
+    let (from, to) = (&chain.minima[0], &chain.minima[chain.minima.len() - 1]);
+    let s = &t.profile;
+    attr_str(file, "format", FORMAT)?;
+    attr_u64(file, "format_version", FORMAT_VERSION)?;
+    attr_str(file, "pellicle_version", env!("CARGO_PKG_VERSION"))?;
+    attr_str(file, "scene", &scene.source)?;
+    attr_str(file, "scene_name", &scene.name)?;
+    attr_str(file, "model", scene.model.name())?;
+    attr_bool(file, "converged", band.converged)?;
+    attr_str(file, "status", &band.reason)?;
+    attr_u64(file, "iterations", band.iterations as u64)?;
+    attr_u64(file, "images", (band.images.len() - 2) as u64)?;
+    attr_str(
+        file,
+        "optimizer",
+        &format!("{:?}", scene.neb.settings.optimizer).to_lowercase(),
+    )?;
+    attr_str(
+        file,
+        "metric",
+        &format!("{:?}", scene.neb.metric).to_lowercase(),
+    )?;
+    match scene.neb.settings.optimizer {
+        OptimizerKind::Newton => attr_f64(file, "shift", scene.neb.settings.shift)?,
+        _ => attr_f64(file, "spring", scene.neb.settings.spring)?,
+    }
+    attr_f64(file, "force_tol", scene.neb.settings.force_tol)?;
+    attr_str(file, "from", &from.origin)?;
+    attr_str(file, "to", &to.origin)?;
+    attr_f64(file, "forward_barrier", s.forward_barrier)?;
+    if let Some(e) = estimate {
+        attr_f64(file, "barrier_error_estimate", e.relative)?;
+        attr_f64(file, "bisected_forward_barrier", e.fine_barrier)?;
+    }
+    attr_f64(file, "backward_barrier", s.backward_barrier)?;
+    attr_f64(file, "saddle_energy", s.interpolated_max.1)?;
+    attr_f64(file, "saddle_arclength", s.interpolated_max.0)?;
+    attr_f64(file, "image_max_energy", s.image_max.1)?;
+    attr_u64(file, "image_max_index", s.image_max.0 as u64)?;
+    file.new_attr::<i64>()
+        .create("climbing_image")?
+        .write_scalar(&band.climbing.map_or(-1, |c| c as i64))?;
+    Ok(())
+}
+
+/// The `path` group: each image's arclength, energy and forces, and the
+/// interpolated profile.
+fn write_path_group(file: &hdf5::File, t: &Transition) -> hdf5::Result<()> {
+    let (s, band) = (&t.profile, &t.band);
+    let pg = file.create_group("path")?;
+    let m = band.images.len();
+    dataset(
+        &pg,
+        "arclength",
+        &s.s,
+        &[m],
+        "length",
+        "arclength of each image along the band in its metric, from the start",
+    )?;
+    dataset(
+        &pg,
+        "energy",
+        &s.energies,
+        &[m],
+        "energy",
+        "energy of each image (endpoints first and last)",
+    )?;
+    dataset(
+        &pg,
+        "tangential_force",
+        &s.slopes.iter().map(|d| -d).collect::<Vec<_>>(),
+        &[m],
+        "energy/length",
+        "-dE/ds along the band's tangent",
+    )?;
+    dataset(
+        &pg,
+        "perpendicular_force",
+        &band.perpendicular,
+        &[m],
+        "energy/length",
+        "norm of the potential force perpendicular to the band (0 at the endpoints)",
+    )?;
+    let (ps, pe) = dense_profile(t);
+    dataset(
+        &pg,
+        "profile_s",
+        &ps,
+        &[ps.len()],
+        "length",
+        "arclength of the interpolated profile (cubic Hermite per segment)",
+    )?;
+    dataset(
+        &pg,
+        "profile_energy",
+        &pe,
+        &[pe.len()],
+        "energy",
+        "interpolated energy along the band",
+    )?;
+
+    Ok(())
+}
+
+/// The `images` group: each image as a shape (`sampled`: its energy terms and
+/// samples), marked as endpoint or minimum, a minimum with its relaxation.
+fn write_images(
+    file: &hdf5::File,
+    scene: &Scene,
+    model: &Model,
+    chain: &Chain,
+    sampled: &[([f64; 6], crate::model::samples::Samples)],
+) -> hdf5::Result<()> {
+    let band = &chain.whole.band;
+    let m = band.images.len();
+    let minimum_images = chain.minimum_images();
+    let ig = file.create_group("images")?;
+    for (i, (x, (b, smp))) in band.images.iter().zip(sampled).enumerate() {
+        let g = ig.create_group(&format!("{i:03}"))?;
+        write_content(&g, scene, model, x, band.energies[i], b, smp)?;
+        attr_bool(&g, "is_endpoint", i == 0 || i == m - 1)?;
+        let minimum = minimum_images.iter().position(|&j| j == i);
+        attr_bool(&g, "is_minimum", minimum.is_some())?;
+        if let Some(k) = minimum {
+            let e = &chain.minima[k];
+            write_solver(&g, &e.relaxation)?;
+            attr_str(&g, "origin", &e.origin)?;
+        }
+    }
+    Ok(())
+}
+
+/// The `saddle` group: the highest image's Hessian analysis and refinement.
+fn write_saddle(file: &hdf5::File, t: &Transition) -> hdf5::Result<()> {
+    let sg = file.create_group("saddle")?;
+    let sd = &t.saddle;
+    attr_u64(&sg, "image", sd.image as u64)?;
+    attr_f64(&sg, "energy", sd.energy)?;
+    attr_f64(&sg, "gradient_norm", sd.gradient_norm)?;
+    attr_f64(&sg, "gradient_metric_norm", t.saddle_force)?;
+    attr_u64(&sg, "negative_eigenvalues", sd.negative as u64)?;
+    attr_bool(&sg, "is_first_order", sd.is_first_order())?;
+    if let Some(r) = &t.refinement {
+        attr_bool(&sg, "refined", r.stop.succeeded())?;
+        attr_str(&sg, "refinement_stop", &r.stop.to_string())?;
+        attr_u64(&sg, "refinement_iterations", r.iterations as u64)?;
+        dataset(
+                &sg,
+                "refinement_gradient_norms",
+                &r.gradient_norms,
+                &[r.gradient_norms.len()],
+                "energy/length",
+                "|g|_M^-1 = sqrt(g^T M^-1 g) at the start and after each accepted Newton step of the saddle refinement",
+            )?;
+    }
+    dataset(
+        &sg,
+        "eigenvalues",
+        &sd.eigenvalues,
+        &[sd.eigenvalues.len()],
+        "energy/length^2",
+        "the lowest eigenvalues (at most 8) of H v = lambda M v at the saddle image, ascending",
+    )?;
+    dataset(
+        &sg,
+        "unstable_mode",
+        &sd.unstable_mode,
+        &[sd.unstable_mode.len()],
+        "1",
+        "eigenvector of the lowest eigenvalue on the free coefficients, unit in the metric",
+    )?;
+
+    Ok(())
+}
+
+/// The `history` group: the band's force and highest energy per iteration.
+fn write_history(file: &hdf5::File, hist: &[crate::numerics::neb::HistoryRow]) -> hdf5::Result<()> {
+    let hg = file.create_group("history")?;
+    let col = |f: &dyn Fn(&crate::numerics::neb::HistoryRow) -> f64| {
+        hist.iter().map(f).collect::<Vec<f64>>()
+    };
+    dataset(
+        &hg,
+        "iteration",
+        &col(&|r| r.iteration as f64),
+        &[hist.len()],
+        "1",
+        "iteration",
+    )?;
+    dataset(
+        &hg,
+        "max_force",
+        &col(&|r| r.max_force),
+        &[hist.len()],
+        "energy/length",
+        "largest force of the convergence test",
+    )?;
+    dataset(
+        &hg,
+        "max_energy",
+        &col(&|r| r.max_energy),
+        &[hist.len()],
+        "energy",
+        "highest image energy",
+    )?;
+    dataset(
+        &hg,
+        "seconds",
+        &col(&|r| r.seconds),
+        &[hist.len()],
+        "s",
+        "wall time since the band started",
+    )?;
+    Ok(())
 }
 
 /// The `stiffening` group: the softened stages the band ran through before the

@@ -244,6 +244,20 @@ pub fn write_content(
     breakdown: &[f64; 6],
     s: &Samples,
 ) -> hdf5::Result<()> {
+    write_energy(group, scene, total, breakdown)?;
+    write_coefficients(group, scene, model, x)?;
+    write_samples(group, s)?;
+    write_surface(group, s)
+}
+
+/// The attribute `energy` and the group `energy`: the total and each term the
+/// scene's model has (energy units).
+fn write_energy(
+    group: &hdf5::Group,
+    scene: &Scene,
+    total: f64,
+    breakdown: &[f64; 6],
+) -> hdf5::Result<()> {
     attr_f64(group, "energy", total)?;
     let energy = group.create_group("energy")?;
     attr_f64(&energy, "total", total)?;
@@ -258,7 +272,17 @@ pub fn write_content(
         "units",
         "energy (modulus x length), the integral rho * 2 pi R0 * int w dv of each term",
     )?;
+    Ok(())
+}
 
+/// The groups `coefficients` (each field's full array) and `fixed` (which of
+/// them the boundary conditions fix).
+fn write_coefficients(
+    group: &hdf5::Group,
+    scene: &Scene,
+    model: &Model,
+    x: &[f64],
+) -> hdf5::Result<()> {
     let coeffs = group.create_group("coefficients")?;
     let fixed = group.create_group("fixed")?;
     let full = model.dofs().fields_of(x);
@@ -276,7 +300,12 @@ pub fn write_content(
             "1 where the boundary conditions fix the coefficient, 0 where it is free",
         )?;
     }
+    Ok(())
+}
 
+/// The group `samples`: the fields with two derivatives, the strains and the
+/// energy density on the uniform `v` grid.
+fn write_samples(group: &hdf5::Group, s: &Samples) -> hdf5::Result<()> {
     let samples = group.create_group("samples")?;
     let nv = s.v.len();
     dataset(
@@ -332,7 +361,12 @@ pub fn write_content(
         "energy/length^2",
         "energy density w(v) per unit reference area (before the factor rho)",
     )?;
+    Ok(())
+}
 
+/// The group `surface`: the surface points on the `u` × `v` grid.
+fn write_surface(group: &hdf5::Group, s: &Samples) -> hdf5::Result<()> {
+    let nv = s.v.len();
     let surface = group.create_group("surface")?;
     let nu = s.u.len();
     dataset(
