@@ -242,12 +242,7 @@ fn adapted_shape_files_carry_their_knots() {
         .arg(&capped)
         .output()
         .unwrap();
-    assert_eq!(
-        run.status.code(),
-        Some(2),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    common::assert_exit(&run, 2);
     assert!(String::from_utf8_lossy(&run.stderr).contains("cap 24"));
     let f = hdf5::File::open(&capped).unwrap();
     let converged: u8 = f
@@ -436,12 +431,7 @@ fn neb_at(dir: &std::path::Path, n: usize, extra: &[&str]) -> (f64, Option<f64>,
         .arg(&out)
         .output()
         .unwrap();
-    assert_eq!(
-        run.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    common::assert_exit(&run, 0);
     let f = hdf5::File::open(&out).unwrap();
     let barrier: f64 = f.attr("forward_barrier").unwrap().read_scalar().unwrap();
     let estimate = f
@@ -516,12 +506,7 @@ fn neb_adapt_refines_the_knots_for_the_barrier() {
         .arg(&again)
         .output()
         .unwrap();
-    assert_eq!(
-        rerun.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&rerun.stderr)
-    );
+    common::assert_exit(&rerun, 0);
     let g = hdf5::File::open(&again).unwrap();
     let barrier2: f64 = g.attr("forward_barrier").unwrap().read_scalar().unwrap();
     assert!(

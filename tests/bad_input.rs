@@ -295,12 +295,7 @@ fn a_saved_shape_is_read_back_and_one_from_another_scene_is_refused() {
     std::fs::write(&scene, GOOD).unwrap();
     let first = dir.join("first.h5");
     let run = relax(&scene, "twist:2", &first);
-    assert_eq!(
-        run.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    common::assert_exit(&run, 0);
     let e1 = pellicle::files::shapefile::read_shape(&first)
         .unwrap()
         .energy;

@@ -76,12 +76,7 @@ fn the_study_is_written_as_csv_and_hdf5() {
         .arg(&stem)
         .output()
         .unwrap();
-    assert_eq!(
-        run.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    common::assert_exit(&run, 0);
     let csv = std::fs::read_to_string(stem.with_extension("csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 4 + 5, "{csv}");
     let f = hdf5::File::open(stem.with_extension("h5")).unwrap();

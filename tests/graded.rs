@@ -74,19 +74,9 @@ fn graded_knots_go_through_path_files() {
         };
     let (first, second) = (dir.join("first.h5"), dir.join("second.h5"));
     let run = neb(&graded, &first, None);
-    assert_eq!(
-        run.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    common::assert_exit(&run, 0);
     let run = neb(&graded, &second, Some(&first));
-    assert_eq!(
-        run.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    common::assert_exit(&run, 0);
     let barrier = |p: &std::path::Path| -> f64 {
         hdf5::File::open(p)
             .unwrap()

@@ -67,12 +67,7 @@ fn command_line_writes_a_path_file_and_inspect_reads_it() {
     let scene = write_scene(&dir, "switch.toml", SWITCH);
     let out = dir.join("path.h5");
     let run = neb(&[scene.to_str().unwrap(), "-o", out.to_str().unwrap()]);
-    assert_eq!(
-        run.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    common::assert_exit(&run, 0);
     assert!(String::from_utf8_lossy(&run.stdout).contains("a first-order saddle"));
     let show = bin().arg("inspect").arg(&out).output().unwrap();
     assert_eq!(show.status.code(), Some(0));
@@ -164,12 +159,7 @@ fn saved_endpoints_from_different_scenes_or_discretizations_are_refused() {
             .arg(o)
             .output()
             .unwrap();
-        assert_eq!(
-            r.status.code(),
-            Some(0),
-            "{}",
-            String::from_utf8_lossy(&r.stderr)
-        );
+        common::assert_exit(&r, 0);
     };
     let (a, b, c) = (dir.join("a.h5"), dir.join("b.h5"), dir.join("c.h5"));
     relax(&scene, "twist:1.0", &a);
@@ -201,12 +191,7 @@ fn saved_endpoints_from_different_scenes_or_discretizations_are_refused() {
         "-o",
         out.to_str().unwrap(),
     ]);
-    assert_eq!(
-        run.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    common::assert_exit(&run, 0);
     // a scene without endpoints says what is missing
     let bare = write_scene(
         &dir,
@@ -304,12 +289,7 @@ fn a_stored_path_restarts_the_band() {
         ])
     };
     let run = restart(&scene);
-    assert_eq!(
-        run.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    common::assert_exit(&run, 0);
     let read = |p: &Path| {
         let f = hdf5::File::open(p).unwrap();
         (
@@ -353,12 +333,7 @@ fn a_stored_path_restarts_the_band() {
     // … but one of other moduli is a start (continuation in a modulus)
     let stiffer = write_scene(&dir, "stiffer.toml", &SWITCH.replace("T = 1.0", "T = 1.02"));
     let run = restart(&stiffer);
-    assert_eq!(
-        run.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    common::assert_exit(&run, 0);
 }
 
 #[test]

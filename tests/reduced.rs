@@ -252,3 +252,24 @@ fn full_model_approaches_the_reduced_one_like_one_over_k() {
     println!("fitted log-log slope {slope:.3}");
     assert!((-1.3..=-0.7).contains(&slope), "slope {slope}");
 }
+
+/// `compare` accepts a full minimum reached at the rounding floor of its gradient
+/// (it once required the status "converged" and refused it): with a gradient
+/// tolerance far below the floor, the full relaxation stops at the floor, the
+/// row is written, and its energy is that of the ordinary tolerance's minimum.
+#[test]
+fn compare_accepts_a_full_minimum_at_the_rounding_floor() {
+    let sc = common::config("reduced-d");
+    let ordinary = compare::full_versus_reduced(&sc, &[1e4]).unwrap();
+    let mut strict = sc.clone();
+    strict.solver.gradient_tol = 1e-30;
+    let rows = compare::full_versus_reduced(&strict, &[1e4]).unwrap();
+    println!(
+        "at the floor: {} (E = {:.15}); ordinary: E = {:.15}",
+        rows[0].full_at_floor, rows[0].full_energy, ordinary[0].full_energy
+    );
+    assert!(rows[0].full_at_floor);
+    assert!(
+        (rows[0].full_energy - ordinary[0].full_energy).abs() <= 1e-10 * ordinary[0].full_energy
+    );
+}

@@ -20,6 +20,9 @@ pub struct Row {
     pub full_seconds: f64,
     pub reduced_seconds: f64,
     pub full_iterations: u64,
+    /// Whether the full relaxation stopped at the rounding floor of its gradient
+    /// (above the tolerance, and accepted as a minimum).
+    pub full_at_floor: bool,
 }
 
 /// The family-d full scene that matches `reduced` (which must fix `γ` at both
@@ -102,6 +105,7 @@ pub fn full_versus_reduced(reduced: &Scene, ks: &[f64]) -> Result<Vec<Row>> {
             full_seconds: t.elapsed().as_secs_f64(),
             reduced_seconds,
             full_iterations: full.iterations,
+            full_at_floor: full.at_rounding_floor(),
         });
     }
     Ok(rows)

@@ -122,3 +122,11 @@ pub fn tmpdir(name: &str) -> std::path::PathBuf {
     std::fs::create_dir_all(&d).unwrap();
     d
 }
+
+/// Asserts that the command `run` exited with `code`, showing its stderr if not;
+/// returns its stderr.
+pub fn assert_exit(run: &std::process::Output, code: i32) -> String {
+    let stderr = String::from_utf8_lossy(&run.stderr).to_string();
+    assert_eq!(run.status.code(), Some(code), "{stderr}");
+    stderr
+}
