@@ -117,17 +117,24 @@ fn the_lagrangian_has_exact_derivatives() {
 /// 1e-8 with the Richardson limit.
 #[test]
 fn the_constrained_minimum_converges_under_refinement() {
+    let (study, order) = refined("b", 259.0);
+    assert_eq!(study.reference_kind, "richardson");
+    assert!((order - 4.0).abs() < 0.5, "order {order}");
+}
+
+/// The `n` study of the reduced default scene with `preset` from n = 16: its
+/// levels with at least `converged_from` coefficients lie within 1e-8 of the
+/// Richardson limit (asserted); the study and its observed order.
+fn refined(preset: &str, converged_from: f64) -> (pellicle::jobs::converge::Study, f64) {
     let study = pellicle::jobs::converge::study(
-        &reduced_b(0.5, 16),
+        &reduced(preset, 0.5, 16),
         pellicle::jobs::converge::Job::Relax,
         "n",
     )
     .unwrap();
     let order = study.observed_order.expect("an order");
     println!("order {order:.3}, limit {:.12}", study.reference);
-    assert_eq!(study.reference_kind, "richardson");
-    assert!((order - 4.0).abs() < 0.5, "order {order}");
-    for level in study.levels.iter().filter(|l| l.value >= 259.0) {
+    for level in study.levels.iter().filter(|l| l.value >= converged_from) {
         assert!(
             level.error.abs() < 1e-8 * study.reference,
             "n = {}: {}",
@@ -135,6 +142,7 @@ fn the_constrained_minimum_converges_under_refinement() {
             level.error
         );
     }
+    (study, order)
 }
 
 /// The full model's minimum lies below its inextensible limit at every K (a
@@ -285,23 +293,8 @@ fn preset_c_holds_the_height_and_the_end_rotation() {
 /// and `γ''` jumps, inside a knot span of the C² cubic splines.
 #[test]
 fn preset_c_converges_under_refinement() {
-    let study = pellicle::jobs::converge::study(
-        &reduced("c", 0.5, 16),
-        pellicle::jobs::converge::Job::Relax,
-        "n",
-    )
-    .unwrap();
-    let order = study.observed_order.expect("an order");
-    println!("order {order:.3}, limit {:.12}", study.reference);
+    let (_, order) = refined("c", 515.0);
     assert!(order > 3.0 && order < 4.5, "order {order}");
-    for level in study.levels.iter().filter(|l| l.value >= 515.0) {
-        assert!(
-            level.error.abs() < 1e-8 * study.reference,
-            "n = {}: {}",
-            level.value,
-            level.error
-        );
-    }
 }
 
 /// The full model in family c lies below the reduced preset c minimum and rises

@@ -3,7 +3,7 @@
 //! level costs and how far its quantity of interest is from a reference.
 
 use crate::error::{Error, Result};
-use crate::jobs::guess::{self, Guess};
+use crate::jobs::guess;
 use crate::jobs::transition;
 use crate::model::Model;
 use crate::numerics::landscape::energy_noise;
@@ -113,14 +113,13 @@ fn with(scene: &Scene, job: Job, knob: &str, value: f64) -> Scene {
 /// Runs one level: its quantity, time, iterations and evaluations.
 fn run_level(scene: &Scene, job: Job) -> Result<StudyLevel> {
     let model = Model::new(scene);
-    let from: Guess = scene.neb.from.as_deref().unwrap_or("compressed").parse()?;
     let t0 = Instant::now();
     let (quantity, noise, iterations, evaluations) = match job {
         Job::Relax => {
             let r = crate::jobs::inextensible::relax_scene(
                 scene,
                 &model,
-                guess::start(scene, &model, &from)?,
+                guess::start(scene, &model, &guess::study_start(scene)?)?,
             )?;
             r.require_minimum(|why| {
                 format!(
@@ -132,14 +131,7 @@ fn run_level(scene: &Scene, job: Job) -> Result<StudyLevel> {
             (r.energy, noise, r.iterations, r.evaluations)
         }
         Job::Neb => {
-            let to: Guess = scene
-                .neb
-                .to
-                .as_deref()
-                .ok_or_else(|| {
-                    Error::Usage("converge --job neb: the scene names no `neb.to`".into())
-                })?
-                .parse()?;
+            let (from, to) = guess::band_ends(scene)?;
             let a = transition::endpoint(scene, &model, &from, None::<Silent>)?;
             let b = transition::endpoint(scene, &model, &to, None::<Silent>)?;
             let t = transition::run(scene, &model, &a, &b, None, &mut Silent)?;

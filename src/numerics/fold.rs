@@ -43,11 +43,6 @@ impl Fold {
         self.columns.len() == self.dim && self.columns.iter().all(|c| c.1.is_none())
     }
 
-    /// Coordinates of the whole space.
-    pub fn dim(&self) -> usize {
-        self.dim
-    }
-
     /// Coordinates of the subspace.
     pub fn sub_dim(&self) -> usize {
         self.columns.len()
