@@ -1,5 +1,6 @@
-//! Cost of one energy-and-gradient evaluation of the default scene, of one
-//! image's Newton-band matrix `|H| + cM` (banded against the dense
+//! Cost of one energy, gradient and Hessian evaluation of the default scene (per
+//! Gauss point), of one iteration of the Newton band, of one image's Newton-band
+//! matrix `|H| + cM` (banded against the dense
 //! eigendecomposition it replaced) as the mesh is refined, and of the whole NEB job
 //! (endpoints, band, saddle refinement) of the default scene and of a stiff one
 //! (`T = 1e4`). `cargo bench`.
@@ -17,33 +18,78 @@ fn config(name: &str) -> Scene {
 
 use pellicle::numerics::Silent as Quiet;
 
+/// One energy; energy and gradient; energy, gradient and Hessian, of the
+/// default scene at n = 16 and 256 (criterion's throughput is per Gauss point),
+/// in the standard and (n = 16) the projected stretching form.
 fn evaluations(c: &mut Criterion) {
-    let scene = config("default");
-    let model = Model::new(&scene);
-    let x = pellicle::jobs::guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
-    let land = model.landscape();
-    c.bench_function("default scene: energy", |b| {
-        b.iter(|| land.energy(std::hint::black_box(&x)))
-    });
-    c.bench_function("default scene: energy and gradient", |b| {
-        b.iter(|| land.gradient(std::hint::black_box(&x)))
-    });
-    c.bench_function("default scene: energy, gradient and Hessian", |b| {
-        b.iter(|| land.hessian(std::hint::black_box(&x)))
-    });
-    // the same with the projected stretching form (`discretization.stretching`)
-    let mut projected = scene.clone();
-    projected.discretization.stretching = pellicle::scene::Stretching::Projected;
-    let model = Model::new(&projected);
-    let land = model.landscape();
-    c.bench_function(
-        "default scene, projected stretching: energy and gradient",
-        |b| b.iter(|| land.gradient(std::hint::black_box(&x))),
-    );
-    c.bench_function(
-        "default scene, projected stretching: energy, gradient and Hessian",
-        |b| b.iter(|| land.hessian(std::hint::black_box(&x))),
-    );
+    use pellicle::numerics::banded::SymBanded;
+    use pellicle::scene::Stretching;
+    let mut g = c.benchmark_group("evaluation");
+    for (n, stretching, label) in [
+        (16, Stretching::Standard, "n = 16"),
+        (256, Stretching::Standard, "n = 256"),
+        (16, Stretching::Projected, "n = 16, projected"),
+    ] {
+        let (mut scene, _, _, x) = default_at(n);
+        scene.discretization.stretching = stretching;
+        let model = Model::new(&scene);
+        let land = model.landscape();
+        let points = match &model {
+            Model::Full(m) => m.basis.points(),
+            Model::Reduced(m) => m.basis.points(),
+        };
+        let kd = match &model {
+            Model::Full(m) => m.bandwidth(),
+            Model::Reduced(m) => m.bandwidth(),
+        };
+        g.throughput(criterion::Throughput::Elements(points as u64));
+        let (mut grad, mut hess) = (vec![0.0; land.dim()], SymBanded::zeros(land.dim(), kd));
+        g.bench_function(format!("energy, {label}"), |b| {
+            b.iter(|| land.energy(std::hint::black_box(&x)))
+        });
+        g.bench_function(format!("energy and gradient, {label}"), |b| {
+            b.iter(|| land.gradient_into(std::hint::black_box(&x), &mut grad))
+        });
+        g.bench_function(format!("energy, gradient and Hessian, {label}"), |b| {
+            b.iter(|| land.hessian_into(std::hint::black_box(&x), &mut grad, &mut hess))
+        });
+    }
+    g.finish();
+}
+
+/// One iteration of the Newton band of 15 movable images between the default
+/// scene's two relaxed minima (from the straight band, as `neb.grow = false`
+/// starts), at n = 16 and 256: each image's Hessian and banded `|H| + cM`, the
+/// model steps and the trust tests.
+fn band_iteration(c: &mut Criterion) {
+    use pellicle::numerics::neb;
+    let mut g = c.benchmark_group("band iteration");
+    g.sample_size(10);
+    for n in [16, 256] {
+        let (mut scene, model, _, _) = default_at(n);
+        let guess = |g: &Option<String>| g.as_ref().unwrap().parse::<Guess>().unwrap();
+        let (from, to) = (guess(&scene.neb.from), guess(&scene.neb.to));
+        let a = transition::endpoint(&scene, &model, &from, None::<Quiet>).unwrap();
+        let z = transition::endpoint(&scene, &model, &to, None::<Quiet>).unwrap();
+        let metric = transition::metric(&scene, &model).unwrap();
+        let start = neb::interpolate(&a.relaxation.x, &z.relaxation.x, scene.neb.images);
+        scene.neb.settings.max_iter = 1;
+        g.bench_function(format!("n = {n}"), |b| {
+            b.iter(|| {
+                neb::run(
+                    model.landscape(),
+                    metric.as_ref(),
+                    neb::precondition::Preconditioning::None,
+                    start.clone(),
+                    &scene.neb.settings,
+                    &mut pellicle::numerics::Silent,
+                )
+                .unwrap()
+                .iterations
+            })
+        });
+    }
+    g.finish();
 }
 
 /// One image's matrix `P = |H| + cM` of the Newton band, at an untwisted
@@ -221,6 +267,7 @@ fn whole_neb(c: &mut Criterion) {
 criterion_group!(
     benches,
     evaluations,
+    band_iteration,
     image_matrix,
     certificate,
     relax,

@@ -12,10 +12,27 @@ use crate::discretization::dofs::Dofs;
 use crate::discretization::projection::StretchProjection;
 use crate::numerics::banded::SymBanded;
 use crate::numerics::landscape::Landscape;
-use crate::numerics::scalar::Scalar;
+use crate::numerics::scalar::{Grad, Hess, Scalar};
 use crate::numerics::vector::dot;
-use nalgebra::{Const, U1};
-use num_dual::{Dual2SVec64, DualSVec64};
+use std::cell::RefCell;
+
+thread_local! {
+    /// Each thread's work arrays for the evaluations, grown to the largest
+    /// landscape seen and reused, so that an evaluation on a thread allocates
+    /// nothing for them after its first.
+    static WORK: RefCell<Work> = RefCell::new(Work::default());
+}
+
+/// The work arrays of one evaluation.
+#[derive(Default)]
+struct Work {
+    /// The interleaved full coefficients ([`Dofs::fill`]).
+    coefficients: Vec<f64>,
+    /// The local Hessian of a point over its slots `f (p + 1) + a`.
+    hloc: Vec<f64>,
+    /// The free index of each local slot (`usize::MAX` where fixed).
+    free: Vec<usize>,
+}
 
 /// An energy density `w(y)` per unit `v`, of `M` local variables.
 pub trait Density<const M: usize>: Sync {
@@ -58,22 +75,28 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
         self.dofs.fields() * (reach + 1) - 1
     }
 
+    /// The local variables at quadrature point `k` for the interleaved full
+    /// coefficients `c` ([`Dofs::fill`]).
+    fn local(&self, c: &[f64], k: usize) -> [f64; M] {
+        let fields = self.dofs.fields();
+        let first = self.basis.first[k];
+        self.density.variables().map(|(f, d)| {
+            let c = &c[first * fields + f..];
+            self.basis
+                .at(d, k)
+                .iter()
+                .enumerate()
+                .map(|(a, b)| b * c[a * fields])
+                .sum()
+        })
+    }
+
     /// The local variables at every quadrature point for free coefficients `x`.
     pub fn local_values(&self, x: &[f64]) -> Vec<[f64; M]> {
-        let coeffs = self.dofs.fields_of(x);
-        let vars = self.density.variables();
+        let mut c = Vec::new();
+        self.dofs.fill(x, &mut c);
         (0..self.basis.points())
-            .map(|k| {
-                let first = self.basis.first[k];
-                vars.map(|(f, d)| {
-                    self.basis
-                        .at(d, k)
-                        .iter()
-                        .enumerate()
-                        .map(|(a, b)| b * coeffs[f][first + a])
-                        .sum()
-                })
-            })
+            .map(|k| self.local(&c, k))
             .collect()
     }
 
@@ -169,13 +192,12 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
         let mut eps = [vec![0.0; points], vec![0.0; points]];
         let mut gl = [vec![0.0; points * nloc], vec![0.0; points * nloc]];
         for (k, y) in values.iter().enumerate() {
-            let yd: [DualSVec64<M>; M] =
-                std::array::from_fn(|j| DualSVec64::from_re(y[j]).derivative(j));
+            let yd: [Grad<M>; M] = std::array::from_fn(|j| Grad::variable(y[j], j));
             let st = self.density.stretches(k, yd)?;
             self.chain(k, &mut b);
             for (c, e) in st.iter().enumerate() {
                 eps[c][k] = e.re;
-                let g = e.eps.unwrap_generic(Const::<M>, U1);
+                let g = e.d;
                 for al in 0..nloc {
                     gl[c][k * nloc + al] = (0..M).map(|j| g[j] * b[j * nloc + al]).sum();
                 }
@@ -220,21 +242,18 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
         let mut gl = [vec![0.0; points * nloc], vec![0.0; points * nloc]];
         let mut hy = [vec![0.0; points * M * M], vec![0.0; points * M * M]];
         for (k, y) in values.iter().enumerate() {
-            let yd: [Dual2SVec64<M>; M] =
-                std::array::from_fn(|j| Dual2SVec64::from_re(y[j]).derivative(j));
+            let yd: [Hess<M>; M] = std::array::from_fn(|j| Hess::variable(y[j], j));
             let st = self.density.stretches(k, yd)?;
             let bk = &mut b[k * M * nloc..(k + 1) * M * nloc];
             self.chain(k, bk);
             for (c, e) in st.iter().enumerate() {
                 eps[c][k] = e.re;
-                let g = e.v1.unwrap_generic(U1, Const::<M>);
-                let h = e.v2.unwrap_generic(Const::<M>, Const::<M>);
                 for al in 0..nloc {
-                    gl[c][k * nloc + al] = (0..M).map(|j| g[j] * bk[j * nloc + al]).sum();
+                    gl[c][k * nloc + al] = (0..M).map(|j| e.d[j] * bk[j * nloc + al]).sum();
                 }
                 for j in 0..M {
                     for l in 0..M {
-                        hy[c][(k * M + j) * M + l] = h[(j, l)];
+                        hy[c][(k * M + j) * M + l] = e.second(j, l);
                     }
                 }
             }
@@ -333,115 +352,173 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
     }
 }
 
+impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
+    /// Adds the density's gradient and Hessian (times the prefactor) to `grad`
+    /// and `hess`; returns its integral over the prefactor, or `None` where the
+    /// shape is inadmissible. `P1` is the number `p + 1` of basis functions per
+    /// point where the caller instantiates it for the degree (so that the local
+    /// loops have a length known to the compiler), or 0 for any degree.
+    ///
+    /// The local Hessian at a point is `Bᵀ h B` with `B` the basis values of each
+    /// local variable; as each variable belongs to one field, the pair of
+    /// variables `(j, l)` adds `h_jl N_j N_lᵀ` to the block of their two fields.
+    fn local_hessians<const P1: usize>(
+        &self,
+        x: &[f64],
+        work: &mut Work,
+        grad: &mut [f64],
+        hess: &mut SymBanded,
+    ) -> Option<f64> {
+        let vars = self.density.variables();
+        let m = if P1 > 0 { P1 } else { self.basis.degree() + 1 };
+        let nloc = self.dofs.fields() * m;
+        let mut total = 0.0;
+        self.dofs.fill(x, &mut work.coefficients);
+        work.hloc.resize(nloc * nloc, 0.0);
+        work.free.resize(nloc, usize::MAX);
+        let (c, hloc, free) = (&work.coefficients, &mut work.hloc, &mut work.free);
+        for k in 0..self.basis.points() {
+            let y = self.local(c, k);
+            let w = self
+                .density
+                .eval(k, std::array::from_fn(|j| Hess::<M>::variable(y[j], j)))?;
+            total += self.basis.weight[k] * w.re;
+            let wk = self.basis.weight[k] * self.prefactor;
+            for (al, slot) in free.iter_mut().enumerate() {
+                *slot = self.free_index(k, al / m, al % m).unwrap_or(usize::MAX);
+            }
+            hloc.iter_mut().for_each(|v| *v = 0.0);
+            for (j, &(fj, dj)) in vars.iter().enumerate() {
+                let nj = &self.basis.at(dj, k)[..m];
+                let gj = wk * w.d[j];
+                for (a, n) in nj.iter().enumerate() {
+                    if let Some(g) = grad.get_mut(free[fj * m + a]) {
+                        *g += gj * n;
+                    }
+                }
+                for (l, &(fl, dl)) in vars.iter().enumerate() {
+                    let hjl = wk * w.second(j, l);
+                    if hjl == 0.0 {
+                        continue;
+                    }
+                    let nl = &self.basis.at(dl, k)[..m];
+                    for (a, na) in nj.iter().enumerate() {
+                        let row = &mut hloc[(fj * m + a) * nloc + fl * m..][..m];
+                        let t = hjl * na;
+                        for (v, nb) in row.iter_mut().zip(nl) {
+                            *v += t * nb;
+                        }
+                    }
+                }
+            }
+            for (al, &i) in free.iter().enumerate() {
+                if i == usize::MAX {
+                    continue;
+                }
+                let row = hess.upper_row_mut(i);
+                for (&i2, v) in free.iter().zip(&hloc[al * nloc..(al + 1) * nloc]) {
+                    if i2 != usize::MAX && i2 >= i {
+                        row[i2 - i] += v;
+                    }
+                }
+            }
+        }
+        Some(total)
+    }
+}
+
 impl<D: Density<M>, const M: usize> Landscape for SplineLandscape<D, M> {
     fn dim(&self) -> usize {
         self.dofs.free()
     }
 
     fn energy(&self, x: &[f64]) -> Option<f64> {
-        let mut total = 0.0;
-        let values = self.local_values(x);
-        for (k, y) in values.iter().enumerate() {
-            total += self.basis.weight[k] * self.density.eval::<f64>(k, *y)?;
-        }
+        let mut total = WORK.with_borrow_mut(|work| {
+            self.dofs.fill(x, &mut work.coefficients);
+            let c = &work.coefficients;
+            let mut total = 0.0;
+            for k in 0..self.basis.points() {
+                total += self.basis.weight[k] * self.density.eval::<f64>(k, self.local(c, k))?;
+            }
+            Some(total)
+        })?;
         if let Some(p) = &self.projection {
-            total += self.projected_energy(p, &values)?;
+            total += self.projected_energy(p, &self.local_values(x))?;
         }
         let e = self.prefactor * total;
         e.is_finite().then_some(e)
     }
 
     fn gradient(&self, x: &[f64]) -> Option<(f64, Vec<f64>)> {
-        let vars = self.density.variables();
-        let m = self.basis.degree() + 1;
         let mut grad = vec![0.0; self.dim()];
-        let mut total = 0.0;
-        let values = self.local_values(x);
-        for (k, y) in values.iter().enumerate() {
-            let yd: [DualSVec64<M>; M] =
-                std::array::from_fn(|j| DualSVec64::from_re(y[j]).derivative(j));
-            let w = self.density.eval(k, yd)?;
-            let wk = self.basis.weight[k] * self.prefactor;
-            total += self.basis.weight[k] * w.re;
-            let g = w.eps.unwrap_generic(Const::<M>, U1);
-            for (j, &(f, d)) in vars.iter().enumerate() {
-                let bj = self.basis.at(d, k);
-                for a in 0..m {
-                    if let Some(i) = self.free_index(k, f, a) {
-                        grad[i] += wk * bj[a] * g[j];
-                    }
-                }
-            }
-        }
-        if let Some(p) = &self.projection {
-            total += self.projected_gradient(p, &values, &mut grad)?;
-        }
-        let e = self.prefactor * total;
-        (e.is_finite() && grad.iter().all(|g| g.is_finite())).then_some((e, grad))
+        let e = self.gradient_into(x, &mut grad)?;
+        Some((e, grad))
     }
 
     fn hessian(&self, x: &[f64]) -> Option<(f64, Vec<f64>, SymBanded)> {
-        let fields = self.dofs.fields();
-        let m = self.basis.degree() + 1;
-        let nloc = fields * m;
         let mut grad = vec![0.0; self.dim()];
         let mut hess = SymBanded::zeros(self.dim(), self.bandwidth());
-        let mut total = 0.0;
-        // b[j][(f, a)]: d y_j / d c_(f, a) at the current point.
-        let mut b = vec![0.0; M * nloc];
-        let mut hloc = vec![0.0; nloc * nloc];
-        let mut hb = vec![0.0; M * nloc];
-        let values = self.local_values(x);
-        for (k, y) in values.iter().enumerate() {
-            let yd: [Dual2SVec64<M>; M] =
-                std::array::from_fn(|j| Dual2SVec64::from_re(y[j]).derivative(j));
-            let w = self.density.eval(k, yd)?;
-            let wk = self.basis.weight[k] * self.prefactor;
-            total += self.basis.weight[k] * w.re;
-            let g = w.v1.unwrap_generic(U1, Const::<M>);
-            let h = w.v2.unwrap_generic(Const::<M>, Const::<M>);
-            self.chain(k, &mut b);
-            // gradient: Bᵀ g
-            for (j, gj) in g.iter().enumerate() {
-                for (al, bja) in b[j * nloc..(j + 1) * nloc].iter().enumerate() {
-                    if *bja != 0.0 {
-                        if let Some(i) = self.free_index(k, al / m, al % m) {
-                            grad[i] += wk * bja * gj;
+        let e = self.hessian_into(x, &mut grad, &mut hess)?;
+        Some((e, grad, hess))
+    }
+
+    /// Allocates nothing (after a thread's first evaluation) in the standard
+    /// stretching form; the projected form allocates its moment arrays.
+    fn gradient_into(&self, x: &[f64], grad: &mut [f64]) -> Option<f64> {
+        let vars = self.density.variables();
+        grad.iter_mut().for_each(|g| *g = 0.0);
+        let mut total = WORK.with_borrow_mut(|work| {
+            self.dofs.fill(x, &mut work.coefficients);
+            let c = &work.coefficients;
+            let mut total = 0.0;
+            for k in 0..self.basis.points() {
+                let y = self.local(c, k);
+                let w = self
+                    .density
+                    .eval(k, std::array::from_fn(|j| Grad::<M>::variable(y[j], j)))?;
+                total += self.basis.weight[k] * w.re;
+                let wk = self.basis.weight[k] * self.prefactor;
+                for (j, &(f, d)) in vars.iter().enumerate() {
+                    let gj = wk * w.d[j];
+                    for (a, n) in self.basis.at(d, k).iter().enumerate() {
+                        if let Some(i) = self.free_index(k, f, a) {
+                            grad[i] += gj * n;
                         }
                     }
                 }
             }
-            // Hessian: Bᵀ H B
-            for j in 0..M {
-                for al in 0..nloc {
-                    hb[j * nloc + al] = (0..M).map(|l| h[(j, l)] * b[l * nloc + al]).sum();
-                }
-            }
-            for al in 0..nloc {
-                for be in 0..nloc {
-                    hloc[al * nloc + be] =
-                        (0..M).map(|j| b[j * nloc + al] * hb[j * nloc + be]).sum();
-                }
-            }
-            for al in 0..nloc {
-                let Some(i) = self.free_index(k, al / m, al % m) else {
-                    continue;
-                };
-                for be in 0..nloc {
-                    let Some(i2) = self.free_index(k, be / m, be % m) else {
-                        continue;
-                    };
-                    if i <= i2 && hloc[al * nloc + be] != 0.0 {
-                        hess.add(i, i2, wk * hloc[al * nloc + be]);
-                    }
-                }
-            }
-        }
+            Some(total)
+        })?;
         if let Some(p) = &self.projection {
-            total += self.projected_hessian(p, &values, &mut grad, &mut hess)?;
+            total += self.projected_gradient(p, &self.local_values(x), grad)?;
         }
         let e = self.prefactor * total;
-        (e.is_finite() && grad.iter().all(|g| g.is_finite()) && hess.is_finite())
-            .then_some((e, grad, hess))
+        (e.is_finite() && grad.iter().all(|g| g.is_finite())).then_some(e)
+    }
+
+    /// Allocates nothing (after a thread's first evaluation) in the standard
+    /// stretching form; the projected form allocates its moment arrays. `hess`
+    /// must have the landscape's dimension and [`SplineLandscape::bandwidth`].
+    fn hessian_into(&self, x: &[f64], grad: &mut [f64], hess: &mut SymBanded) -> Option<f64> {
+        assert!(
+            hess.n() == self.dim() && hess.kd() == self.bandwidth(),
+            "hessian_into: the matrix has the wrong shape"
+        );
+        grad.iter_mut().for_each(|g| *g = 0.0);
+        hess.set_zero();
+        // the common degrees with the local size known to the compiler
+        let mut total = WORK.with_borrow_mut(|work| match self.basis.degree() + 1 {
+            4 => self.local_hessians::<4>(x, work, grad, hess),
+            5 => self.local_hessians::<5>(x, work, grad, hess),
+            6 => self.local_hessians::<6>(x, work, grad, hess),
+            7 => self.local_hessians::<7>(x, work, grad, hess),
+            8 => self.local_hessians::<8>(x, work, grad, hess),
+            _ => self.local_hessians::<0>(x, work, grad, hess),
+        })?;
+        if let Some(p) = &self.projection {
+            total += self.projected_hessian(p, &self.local_values(x), grad, hess)?;
+        }
+        let e = self.prefactor * total;
+        (e.is_finite() && grad.iter().all(|g| g.is_finite()) && hess.is_finite()).then_some(e)
     }
 }

@@ -56,6 +56,18 @@ impl Dofs {
         self.slots[i * self.fields + f].ok()
     }
 
+    /// Writes the interleaved full coefficients for free coefficients `x` to
+    /// `out` (entry `i · fields + f`; resized to `n · fields`).
+    pub fn fill(&self, x: &[f64], out: &mut Vec<f64>) {
+        out.resize(self.slots.len(), 0.0);
+        for (o, s) in out.iter_mut().zip(&self.slots) {
+            *o = match *s {
+                Ok(k) => x[k],
+                Err(v) => v,
+            };
+        }
+    }
+
     /// Whether coefficient `i` of field `f` is fixed.
     pub fn is_fixed(&self, i: usize, f: usize) -> bool {
         self.slots[i * self.fields + f].is_err()

@@ -54,6 +54,18 @@ impl SymBanded {
         self.band[i * (self.kd + 1) + (j - i)] += x;
     }
 
+    /// Sets every entry to zero.
+    pub fn set_zero(&mut self) {
+        self.band.iter_mut().for_each(|x| *x = 0.0);
+    }
+
+    /// Row `i` of the upper band, mutably: entry `d` is `(i, i + d)` for
+    /// `d ≤ kd` (entries past the matrix's end are unused).
+    pub fn upper_row_mut(&mut self, i: usize) -> &mut [f64] {
+        let w = self.kd + 1;
+        &mut self.band[i * w..(i + 1) * w]
+    }
+
     /// Adds `s` to every diagonal entry.
     pub fn add_diagonal(&mut self, s: f64) {
         for i in 0..self.n {

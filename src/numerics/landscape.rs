@@ -18,6 +18,28 @@ pub trait Landscape: Sync {
 
     /// Energy, gradient and (banded, symmetric) Hessian at `x`, or `None` outside the domain.
     fn hessian(&self, x: &[f64]) -> Option<(f64, Vec<f64>, SymBanded)>;
+
+    /// Energy at `x`, or `None` outside the domain, with the gradient written to
+    /// `grad` (of length `dim()`; unspecified when `None`). A landscape that can
+    /// evaluate without allocating overrides this; the default copies
+    /// [`Landscape::gradient`].
+    fn gradient_into(&self, x: &[f64], grad: &mut [f64]) -> Option<f64> {
+        let (e, g) = self.gradient(x)?;
+        grad.copy_from_slice(&g);
+        Some(e)
+    }
+
+    /// Energy at `x`, or `None` outside the domain, with the gradient written to
+    /// `grad` and the Hessian to `hess` (of the shape [`Landscape::hessian`]
+    /// returns; both unspecified when `None`). A landscape that can evaluate
+    /// without allocating overrides this; the default copies
+    /// [`Landscape::hessian`].
+    fn hessian_into(&self, x: &[f64], grad: &mut [f64], hess: &mut SymBanded) -> Option<f64> {
+        let (e, g, h) = self.hessian(x)?;
+        grad.copy_from_slice(&g);
+        *hess = h;
+        Some(e)
+    }
 }
 
 /// Copies of a point that [`energy_noise`] evaluates.

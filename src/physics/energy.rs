@@ -72,3 +72,69 @@ pub fn density<T: Scalar>(frame: &Frame<T>, moduli: &Moduli, spont: &Spontaneous
     let t = terms(frame, moduli, spont);
     t[0] + t[1] + t[2] + t[3] + t[4] + t[5]
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::numerics::scalar::{Grad, Hess};
+    use crate::physics::strain::Jet;
+    use nalgebra::{Const, U1};
+    use num_dual::{Dual2SVec64, DualSVec64};
+
+    fn density_at<T: Scalar>(y: [T; 7]) -> T {
+        let jet = Jet {
+            r: y[0],
+            dr: y[1],
+            ddr: y[2],
+            dpsi: y[3],
+            ddpsi: y[4],
+            dz: y[5],
+            ddz: y[6],
+        };
+        let moduli = Moduli {
+            rho: 1.0,
+            k_rod: 30.0,
+            k_con: 70.0,
+            b1: 1.5,
+            b2: 2.5,
+            t: 0.7,
+            b_con: 1.3,
+        };
+        let frame = Frame::new(jet, 1.2).expect("a regular jet");
+        density(&frame, &moduli, &[0.1, -0.2, 0.3, -0.8])
+    }
+
+    /// The crate's dual numbers give the density's gradient and Hessian by the
+    /// jet as `num-dual` does, to rounding.
+    #[test]
+    fn the_density_derivatives_agree_with_num_dual() {
+        let jets = [
+            [1.1, 0.2, -0.3, 0.4, 0.1, 0.9, -0.2],
+            [0.7, -0.5, 0.8, -1.2, 0.6, 1.3, 0.4],
+            [1.6, 0.05, 0.0, 0.0, 0.0, 0.95, 0.0],
+        ];
+        for y in jets {
+            let g = density_at(std::array::from_fn(|j| Grad::<7>::variable(y[j], j)));
+            let h = density_at(std::array::from_fn(|j| Hess::<7>::variable(y[j], j)));
+            let gd = density_at::<DualSVec64<7>>(std::array::from_fn(|j| {
+                DualSVec64::from_re(y[j]).derivative(j)
+            }));
+            let hd = density_at::<Dual2SVec64<7>>(std::array::from_fn(|j| {
+                Dual2SVec64::from_re(y[j]).derivative(j)
+            }));
+            let scale = hd.v2.unwrap_generic(Const::<7>, Const::<7>).abs().max();
+            let gv = gd.eps.unwrap_generic(Const::<7>, U1);
+            let hv = hd.v2.unwrap_generic(Const::<7>, Const::<7>);
+            assert_eq!(g.re, density_at(y));
+            assert_eq!(h.re, density_at(y));
+            for i in 0..7 {
+                assert!((g.d[i] - gv[i]).abs() <= 1e-13 * scale, "{i}");
+                assert!((h.d[i] - gv[i]).abs() <= 1e-13 * scale, "{i}");
+                for j in 0..7 {
+                    let e = (h.second(i, j) - hv[(i, j)]).abs();
+                    assert!(e <= 1e-13 * scale, "({i}, {j}): {e:e}");
+                }
+            }
+        }
+    }
+}
