@@ -171,7 +171,9 @@ fn neb(
     if let (Some((tol, max_n)), EndpointSource::Guesses(ga, gb)) = (adapt, &source) {
         return neb_adapted(&scene, ga, gb, tol, max_n, &out);
     }
-    let spin = |what: &str| Some(Spinner::new(&format!("endpoint {what}")));
+    // the two endpoints relax at the same time: one line each
+    let lines = indicatif::MultiProgress::new();
+    let spin = |what: &str| Some(Spinner::in_group(&lines, &format!("endpoint {what}")));
     let (a, b, band) = transition::endpoints(&scene, &model, source, spin)?;
     let max_iter = scene.neb.settings.max_iter;
     let mut stage = |f: f64| -> Box<dyn pellicle::numerics::neb::BandObserver> {

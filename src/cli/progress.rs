@@ -3,7 +3,7 @@
 
 use argmin::core::observers::Observe;
 use argmin::core::{Error, State, KV};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use std::time::Duration;
 
 /// An `indicatif` spinner that follows a minimization. It draws only on a terminal.
@@ -14,7 +14,16 @@ pub struct Spinner {
 impl Spinner {
     /// A spinner labelled `label`.
     pub fn new(label: &str) -> Self {
-        let bar = ProgressBar::new_spinner();
+        Self::with_bar(ProgressBar::new_spinner(), label)
+    }
+
+    /// A spinner labelled `label` among the lines of `group`, for
+    /// minimizations that run at the same time.
+    pub fn in_group(group: &MultiProgress, label: &str) -> Self {
+        Self::with_bar(group.add(ProgressBar::new_spinner()), label)
+    }
+
+    fn with_bar(bar: ProgressBar, label: &str) -> Self {
         bar.set_style(
             ProgressStyle::with_template("{spinner} {prefix} [{elapsed}] {msg}")
                 .expect("valid template"),

@@ -79,16 +79,15 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
     /// coefficients `c` ([`Dofs::fill`]).
     fn local(&self, c: &[f64], k: usize) -> [f64; M] {
         let fields = self.dofs.fields();
-        let first = self.basis.first[k];
-        self.density.variables().map(|(f, d)| {
-            let c = &c[first * fields + f..];
-            self.basis
-                .at(d, k)
-                .iter()
-                .enumerate()
-                .map(|(a, b)| b * c[a * fields])
-                .sum()
-        })
+        let first = self.basis.first[k] * fields;
+        let mut y = [0.0; M];
+        for (y, (f, d)) in y.iter_mut().zip(self.density.variables()) {
+            let c = &c[first + f..];
+            for (a, b) in self.basis.at(d, k).iter().enumerate() {
+                *y += b * c[a * fields];
+            }
+        }
+        y
     }
 
     /// The local variables at every quadrature point for free coefficients `x`.

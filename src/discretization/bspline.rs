@@ -360,6 +360,7 @@ impl Basis {
     }
 
     /// Derivative `d` of the `p + 1` non-zero basis functions at point `k`.
+    #[inline]
     pub fn at(&self, d: usize, k: usize) -> &[f64] {
         let m = self.degree() + 1;
         &self.values[d][k * m..(k + 1) * m]

@@ -12,6 +12,7 @@ use crate::model::Model;
 use crate::numerics::neb::optimizer::OptimizerKind;
 use crate::numerics::neb::profile::hermite;
 use crate::scene::Scene;
+use rayon::prelude::*;
 use std::path::Path;
 
 /// Value of the root attribute `format` of a path file.
@@ -182,11 +183,13 @@ pub fn write_path(
     estimate: Option<&crate::jobs::adapt::BarrierEstimate>,
 ) -> Result<()> {
     let t = &chain.whole;
-    // Sample every image first: a singular image is an error before anything is written.
+    // Sample every image first (in parallel; the HDF5 writes below are serial): a
+    // singular image is an error before anything is written (the first such
+    // image's, whatever the number of threads).
     let band = &t.band;
     let sampled = band
         .images
-        .iter()
+        .par_iter()
         .map(|x| {
             let b = model
                 .breakdown(x)
@@ -202,6 +205,8 @@ pub fn write_path(
                 )?,
             ))
         })
+        .collect::<Vec<Result<_>>>()
+        .into_iter()
         .collect::<Result<Vec<_>>>()?;
     h5::write_atomically(path, |file| {
         (|| -> hdf5::Result<()> {

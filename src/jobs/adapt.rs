@@ -380,16 +380,23 @@ pub fn barrier_estimate(
         .collect();
     let a = carry(model, &fine_model, &all, start);
     let metric = crate::jobs::transition::metric(&fine_scene, &fine_model)?;
-    let refined = crate::numerics::neb::refine::refine(
-        fine_model.landscape(),
-        metric.as_ref(),
-        &s,
-        &direction,
-        crate::jobs::transition::SADDLE_TOL,
-        scene.neb.settings.max_step,
-        crate::jobs::transition::SADDLE_MAX_ITER,
-    )
-    .ok_or_else(|| {
+    // the saddle's refinement and the start's relaxation are independent: in
+    // parallel (each deterministic, so the result does not depend on threads)
+    let (refined, start) = rayon::join(
+        || {
+            crate::numerics::neb::refine::refine(
+                fine_model.landscape(),
+                metric.as_ref(),
+                &s,
+                &direction,
+                crate::jobs::transition::SADDLE_TOL,
+                scene.neb.settings.max_step,
+                crate::jobs::transition::SADDLE_MAX_ITER,
+            )
+        },
+        || relax(&fine_scene, &fine_model, a.clone()),
+    );
+    let refined = refined.ok_or_else(|| {
         Error::Shape(
             "the saddle carried over to the bisected knots is outside the landscape".into(),
         )
@@ -400,7 +407,7 @@ pub fn barrier_estimate(
             refined.stop
         )));
     }
-    let start = relax(&fine_scene, &fine_model, a.clone())?;
+    let start = start?;
     let fine_barrier = refined.energy - start.energy;
     let noise = crate::numerics::landscape::energy_noise(fine_model.landscape(), &refined.x)
         + crate::numerics::landscape::energy_noise(fine_model.landscape(), &start.x);

@@ -209,8 +209,10 @@ pub enum EndpointSource {
 }
 
 /// The two endpoints of `source`, each relaxed to a minimum (refused
-/// otherwise) with the observer `observer(origin)` makes, and the stored band
-/// where the source is one.
+/// otherwise; the first endpoint's refusal is reported where both fail) with
+/// the observer `observer(origin)` makes, and the stored band where the source
+/// is one. The two relaxations run in parallel; each is deterministic, so the
+/// result does not depend on the number of threads.
 pub fn endpoints<O>(
     scene: &Scene,
     model: &Model,
@@ -218,20 +220,26 @@ pub fn endpoints<O>(
     mut observer: impl FnMut(&str) -> Option<O>,
 ) -> Result<(Endpoint, Endpoint, Option<Vec<Vec<f64>>>)>
 where
-    O: Observe<NewtonState> + Observe<LbfgsState> + 'static,
+    O: Observe<NewtonState> + Observe<LbfgsState> + Send + 'static,
 {
     match source {
         EndpointSource::Guesses(from, to) => {
-            let a = endpoint(scene, model, &from, observer(&from.to_string()))?;
-            let b = endpoint(scene, model, &to, observer(&to.to_string()))?;
-            Ok((a, b, None))
+            let (oa, ob) = (observer(&from.to_string()), observer(&to.to_string()));
+            let (a, b) = rayon::join(
+                || endpoint(scene, model, &from, oa),
+                || endpoint(scene, model, &to, ob),
+            );
+            Ok((a?, b?, None))
         }
         EndpointSource::Band { images, label } => {
             let (first, last) = (format!("{label}:first"), format!("{label}:last"));
             let (x0, x1) = (images[0].clone(), images[images.len() - 1].clone());
-            let a = endpoint_at(scene, model, x0, first.clone(), observer(&first))?;
-            let b = endpoint_at(scene, model, x1, last.clone(), observer(&last))?;
-            Ok((a, b, Some(images)))
+            let (oa, ob) = (observer(&first), observer(&last));
+            let (a, b) = rayon::join(
+                || endpoint_at(scene, model, x0, first.clone(), oa),
+                || endpoint_at(scene, model, x1, last.clone(), ob),
+            );
+            Ok((a?, b?, Some(images)))
         }
     }
 }

@@ -48,6 +48,8 @@ impl<T: Copy> Strains<T> {
 ///
 /// Constructed only where the surface is regular: `r > 0` and
 /// `h = √(r'² + z'²) > 0` (then `G > 0` and `D = √(EG − F²) = r h / R0 > 0`).
+/// The subexpressions that several strains share are computed once (each
+/// operation on a dual number costs a pass over its derivatives).
 #[derive(Clone, Copy, Debug)]
 pub struct Frame<T> {
     jet: Jet<T>,
@@ -59,11 +61,16 @@ pub struct Frame<T> {
     /// `G = r'² + r²ψ'² + z'²`
     pub g_metric: T,
     sqrt_g: T,
-    h: T,
     /// `D = √(EG − F²)`, computed as the exact simplification `r h / R0`.
     d: T,
-    /// `g = x_vv·N`
+    /// `e = x_uu·N = −r z'/(R0² h)`
+    e_second: T,
+    /// `f = x_uv·N = −r ψ' z'/(R0 h)`
+    f_second: T,
+    /// `g = x_vv·N = (z'(r'' − r ψ'²) − r' z'')/h`
     g_second: T,
+    /// `r ψ'`
+    r_dpsi: T,
 }
 
 impl<T: Scalar> Frame<T> {
@@ -84,31 +91,25 @@ impl<T: Scalar> Frame<T> {
             return None;
         }
         let h = h2.sqrt();
-        let r2 = r * r;
-        let g_metric = h2 + r2 * dpsi * dpsi;
-        let g_second = (dz * (ddr - r * dpsi * dpsi) - dr * ddz) / h;
+        let r_dpsi = r * dpsi;
+        let g_metric = h2 + r_dpsi * r_dpsi;
+        let g_second = (dz * (ddr - r_dpsi * dpsi) - dr * ddz) / h;
+        // −e R0² = r z'/h, and f = e R0 ψ'
+        let e_second = -((r * dz) / h) / (r0 * r0);
         let frame = Frame {
             jet,
             r0,
-            e_metric: r2 / (r0 * r0),
-            f_metric: r2 * dpsi / r0,
+            e_metric: r * r / (r0 * r0),
+            f_metric: r * r_dpsi / r0,
             g_metric,
             sqrt_g: g_metric.sqrt(),
-            h,
             d: r * h / r0,
+            e_second,
+            f_second: e_second * dpsi * r0,
             g_second,
+            r_dpsi,
         };
         frame.g_second.re().is_finite().then_some(frame)
-    }
-
-    /// `e = x_uu·N = −r z'/(R0² h)`
-    fn e_second(&self) -> T {
-        -(self.jet.r * self.jet.dz) / (self.h * (self.r0 * self.r0))
-    }
-
-    /// `f = x_uv·N = −r ψ' z'/(R0 h)`
-    fn f_second(&self) -> T {
-        -(self.jet.r * self.jet.dpsi * self.jet.dz) / (self.h * self.r0)
     }
 
     /// Rod stretch `λ_rod = √G`.
@@ -121,7 +122,8 @@ impl<T: Scalar> Frame<T> {
         self.d / self.sqrt_g
     }
 
-    /// Geodesic curvature of the rod `κ1 = −(G m − F n)/(G D)`.
+    /// Geodesic curvature of the rod `κ1 = −(G m − F n)/(G D)` with
+    /// `m = r(r ψ'' + 2 r' ψ')/R0`, `n = r' r'' + z' z'' + r ψ'(r ψ'' + r' ψ')`.
     pub fn kappa1(&self) -> T {
         let Jet {
             r,
@@ -132,8 +134,9 @@ impl<T: Scalar> Frame<T> {
             dz,
             ddz,
         } = self.jet;
-        let m = r * (r * ddpsi + dr * dpsi * 2.0) / self.r0;
-        let n = dr * ddr + dz * ddz + r * dpsi * (r * ddpsi + dr * dpsi);
+        let (q, s) = (r * ddpsi, dr * dpsi);
+        let m = r * (q + s * 2.0) / self.r0;
+        let n = dr * ddr + dz * ddz + self.r_dpsi * (q + s);
         -(self.g_metric * m - self.f_metric * n) / (self.g_metric * self.d)
     }
 
@@ -144,19 +147,20 @@ impl<T: Scalar> Frame<T> {
 
     /// Twist `τ = (F g − G f)/(√G D)`.
     pub fn tau(&self) -> T {
-        (self.f_metric * self.g_second - self.g_metric * self.f_second()) / (self.sqrt_g * self.d)
+        (self.f_metric * self.g_second - self.g_metric * self.f_second) / (self.sqrt_g * self.d)
     }
 
-    /// Normal curvature of the connectors `κ_con = (e G² − 2 f F G + g F²)/(G D²)`.
+    /// Normal curvature of the connectors `κ_con = (e G² − 2 f F G + g F²)/(G D²)`,
+    /// computed as `(G (e G − 2 f F) + g F²)/(G D²)`.
     pub fn kappa_con(&self) -> T {
         let (ff, gg) = (self.f_metric, self.g_metric);
-        (self.e_second() * gg * gg - self.f_second() * ff * gg * 2.0 + self.g_second * ff * ff)
-            / (gg * self.d * self.d)
+        (gg * (self.e_second * gg - self.f_second * ff * 2.0) + self.g_second * (ff * ff))
+            / (gg * (self.d * self.d))
     }
 
     /// Gaussian curvature `K = (e g − f²)/(E G − F²)` from the fundamental forms.
     pub fn gaussian_curvature(&self) -> T {
-        let (e, f) = (self.e_second(), self.f_second());
+        let (e, f) = (self.e_second, self.f_second);
         (e * self.g_second - f * f) / (self.d * self.d)
     }
 
