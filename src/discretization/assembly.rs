@@ -396,8 +396,9 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
                     }
                 }
                 for (l, &(fl, dl)) in vars.iter().enumerate() {
+                    // only the blocks on and above the diagonal of `hloc`
                     let hjl = wk * w.second(j, l);
-                    if hjl == 0.0 {
+                    if fl < fj || hjl == 0.0 {
                         continue;
                     }
                     let nl = &self.basis.at(dl, k)[..m];
@@ -410,14 +411,17 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
                     }
                 }
             }
+            // each pair of slots once (`hloc` is symmetric; its upper triangle
+            // is complete), at the upper of its two places in the band
             for (al, &i) in free.iter().enumerate() {
                 if i == usize::MAX {
                     continue;
                 }
-                let row = hess.upper_row_mut(i);
-                for (&i2, v) in free.iter().zip(&hloc[al * nloc..(al + 1) * nloc]) {
-                    if i2 != usize::MAX && i2 >= i {
-                        row[i2 - i] += v;
+                let row = &hloc[al * nloc..(al + 1) * nloc];
+                for (&i2, v) in free[al..].iter().zip(&row[al..]) {
+                    if i2 != usize::MAX {
+                        let (lo, hi) = if i <= i2 { (i, i2) } else { (i2, i) };
+                        hess.upper_row_mut(lo)[hi - lo] += v;
                     }
                 }
             }
