@@ -406,3 +406,59 @@ fn the_default_saddle_is_the_minimum_of_family_c() {
         assert!(end_rotation.abs() < 1e-10, "ψ(L0) = {end_rotation}");
     }
 }
+
+/// The whole `neb` job (endpoints relaxed at the same time, the band, the
+/// refinement, the barrier estimate with its parallel parts, the images sampled
+/// in parallel) writes the same numbers to the bit with one thread as with two.
+#[test]
+fn the_whole_neb_job_does_not_depend_on_the_thread_count() {
+    let dir = common::tmpdir("threads");
+    let run = |threads: usize| {
+        let out = dir.join(format!("t{threads}.h5"));
+        let config = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml");
+        let o = common::bin()
+            .args(["neb", config, "-o"])
+            .arg(&out)
+            .env("RAYON_NUM_THREADS", threads.to_string())
+            .output()
+            .unwrap();
+        common::assert_exit(&o, 0);
+        out
+    };
+    let (one, two) = (run(1), run(2));
+    let (f1, f2) = (
+        hdf5::File::open(&one).unwrap(),
+        hdf5::File::open(&two).unwrap(),
+    );
+    let data = |f: &hdf5::File, name: &str| -> Vec<u64> {
+        let v: Vec<f64> = f.dataset(name).unwrap().read_raw().unwrap();
+        v.iter().map(|x| x.to_bits()).collect()
+    };
+    let attr = |f: &hdf5::File, name: &str| -> u64 {
+        f.attr(name)
+            .unwrap()
+            .read_scalar::<f64>()
+            .unwrap()
+            .to_bits()
+    };
+    for name in ["saddle_energy", "forward_barrier", "barrier_error_estimate"] {
+        assert_eq!(attr(&f1, name), attr(&f2, name), "{name}");
+    }
+    let images = f1.group("images").unwrap().member_names().unwrap();
+    assert_eq!(images.len(), 17);
+    for i in &images {
+        for name in [
+            "coefficients/r",
+            "coefficients/psi",
+            "samples/kappa1",
+            "surface/x",
+        ] {
+            let path = format!("images/{i}/{name}");
+            assert_eq!(data(&f1, &path), data(&f2, &path), "{path}");
+        }
+    }
+    for name in ["path/energy", "path/profile_energy", "saddle/unstable_mode"] {
+        assert_eq!(data(&f1, name), data(&f2, name), "{name}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
