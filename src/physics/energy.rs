@@ -77,20 +77,14 @@ pub fn density<T: Scalar>(frame: &Frame<T>, moduli: &Moduli, spont: &Spontaneous
 mod tests {
     use super::*;
     use crate::numerics::scalar::{Grad, Hess};
-    use crate::physics::strain::Jet;
+    use crate::physics::kinematics::{Full, Kinematics};
     use nalgebra::{Const, U1};
     use num_dual::{Dual2SVec64, DualSVec64};
 
     fn density_at<T: Scalar>(y: [T; 7]) -> T {
-        let jet = Jet {
-            r: y[0],
-            dr: y[1],
-            ddr: y[2],
-            dpsi: y[3],
-            ddpsi: y[4],
-            dz: y[5],
-            ddz: y[6],
-        };
+        let jet = Full
+            .jet(1.2, y)
+            .expect("the full model's jet is its variables");
         let moduli = Moduli {
             rho: 1.0,
             k_rod: 30.0,
