@@ -19,7 +19,9 @@ use std::cell::RefCell;
 thread_local! {
     /// Each thread's work arrays for the evaluations, grown to the largest
     /// landscape seen and reused, so that an evaluation on a thread allocates
-    /// nothing for them after its first.
+    /// nothing for them after its first. An evaluation holds them while it
+    /// runs and never starts another inside it (a density is a local formula
+    /// of its point), so the borrow is never nested.
     static WORK: RefCell<Work> = RefCell::new(Work::default());
 }
 
