@@ -233,20 +233,31 @@ fn estimate(c: &mut Criterion) {
     g.finish();
 }
 
-/// The whole `neb` job of a scene: both endpoints from the guesses it names, the
-/// band and the saddle refinement.
+/// The whole `neb` job of a scene (the default one also at n = 256): both
+/// endpoints from the guesses it names, relaxed at the same time, the band and
+/// the saddle refinement.
 fn whole_neb(c: &mut Criterion) {
     let mut g = c.benchmark_group("NEB job");
     g.sample_size(10).measurement_time(Duration::from_secs(20));
-    for name in ["default", "stress/stiff-t1e4"] {
-        let scene = config(name);
+    let scenes = [
+        ("default", config("default")),
+        ("default, n = 256", default_at(256).0),
+        ("stress/stiff-t1e4", config("stress/stiff-t1e4")),
+    ];
+    for (name, scene) in scenes {
         let guess = |g: &Option<String>| g.as_ref().unwrap().parse::<Guess>().unwrap();
         let (from, to) = (guess(&scene.neb.from), guess(&scene.neb.to));
         g.bench_function(name, |b| {
             b.iter(|| {
                 let model = Model::new(&scene);
-                let a = transition::endpoint(&scene, &model, &from, None::<Quiet>).unwrap();
-                let z = transition::endpoint(&scene, &model, &to, None::<Quiet>).unwrap();
+                // the two endpoints at the same time, as `pellicle neb` relaxes them
+                let (a, z, _) = transition::endpoints(
+                    &scene,
+                    &model,
+                    transition::EndpointSource::Guesses(from.clone(), to.clone()),
+                    |_| None::<Quiet>,
+                )
+                .unwrap();
                 let t = transition::run(
                     &scene,
                     &model,
