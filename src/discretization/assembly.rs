@@ -30,20 +30,57 @@ thread_local! {
 struct Work {
     /// The interleaved full coefficients ([`Dofs::fill`]).
     coefficients: Vec<f64>,
-    /// The local Hessian of a point over its slots `f (p + 1) + a`.
-    hloc: Vec<f64>,
-    /// The free index of each local slot (`usize::MAX` where fixed).
-    free: Vec<usize>,
+    /// The gradient by the interleaved full coefficients.
+    full_gradient: Vec<f64>,
+    /// The Hessian by the interleaved full coefficients (band as the free one's).
+    full_hessian: SymBanded,
+    /// A point's `t_j = (h B)_j` by local slot, for each local variable `j`.
+    t: Vec<f64>,
+}
+
+/// One more than the largest field index of `variables` (0 for none).
+pub const fn fields_of<const M: usize>(variables: &[(usize, usize); M]) -> usize {
+    let mut fields = 0;
+    let mut j = 0;
+    while j < M {
+        if variables[j].0 + 1 > fields {
+            fields = variables[j].0 + 1;
+        }
+        j += 1;
+    }
+    fields
 }
 
 /// An energy density `w(y)` per unit `v`, of `M` local variables.
 pub trait Density<const M: usize>: Sync {
     /// What local variable `j` is: `(field, derivative order)`, with order 0, 1 or 2.
-    fn variables(&self) -> [(usize, usize); M];
+    const VARIABLES: [(usize, usize); M];
+
+    /// The number of fields the variables belong to (one more than the largest
+    /// field index).
+    const FIELDS: usize = fields_of(&Self::VARIABLES);
 
     /// The density at quadrature point `point` for local values `y`, or `None` where
     /// the shape is not admissible there.
     fn eval<T: Scalar>(&self, point: usize, y: [T; M]) -> Option<T>;
+
+    /// The density and its gradient by `y` at quadrature point `point`, or `None`
+    /// where the shape is not admissible there; by default [`Density::eval`] on
+    /// forward-mode dual numbers.
+    fn eval_gradient(&self, point: usize, y: [f64; M]) -> Option<(f64, [f64; M])> {
+        let w = self.eval(point, std::array::from_fn(|j| Grad::<M>::variable(y[j], j)))?;
+        Some((w.re, w.d))
+    }
+
+    /// The density, its gradient and its (symmetric) Hessian by `y` at quadrature
+    /// point `point`, or `None` where the shape is not admissible there; by
+    /// default [`Density::eval`] on second-order dual numbers.
+    #[allow(clippy::type_complexity)]
+    fn eval_hessian(&self, point: usize, y: [f64; M]) -> Option<(f64, [f64; M], [[f64; M]; M])> {
+        let w = self.eval(point, std::array::from_fn(|j| Hess::<M>::variable(y[j], j)))?;
+        let h = std::array::from_fn(|i| std::array::from_fn(|j| w.second(i, j)));
+        Some((w.re, w.d, h))
+    }
 
     /// The strains a [`StretchProjection`] projects before squaring them (the rod
     /// and connector stretches minus one) at quadrature point `point`, or `None`
@@ -78,15 +115,18 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
     }
 
     /// The local variables at quadrature point `k` for the interleaved full
-    /// coefficients `c` ([`Dofs::fill`]).
-    fn local(&self, c: &[f64], k: usize) -> [f64; M] {
-        let fields = self.dofs.fields();
+    /// coefficients `c` ([`Dofs::fill`]). `P1` is the number `p + 1` of basis
+    /// functions per point, or 0 for any degree (see [`by_degree`]).
+    fn local<const P1: usize>(&self, c: &[f64], k: usize) -> [f64; M] {
+        debug_assert_eq!(self.dofs.fields(), D::FIELDS);
+        let m = if P1 > 0 { P1 } else { self.basis.degree() + 1 };
+        let fields = D::FIELDS;
         let first = self.basis.first[k] * fields;
+        let c = &c[first..first + m * fields];
         let mut y = [0.0; M];
-        for (y, (f, d)) in y.iter_mut().zip(self.density.variables()) {
-            let c = &c[first + f..];
-            for (a, b) in self.basis.at(d, k).iter().enumerate() {
-                *y += b * c[a * fields];
+        for (y, (f, d)) in y.iter_mut().zip(D::VARIABLES) {
+            for (a, b) in self.basis.at(d, k)[..m].iter().enumerate() {
+                *y += b * c[a * fields + f];
             }
         }
         y
@@ -97,7 +137,7 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
         let mut c = Vec::new();
         self.dofs.fill(x, &mut c);
         (0..self.basis.points())
-            .map(|k| self.local(&c, k))
+            .map(|k| self.local::<0>(&c, k))
             .collect()
     }
 
@@ -127,7 +167,7 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
         let m = self.basis.degree() + 1;
         let nloc = self.dofs.fields() * m;
         b.iter_mut().for_each(|v| *v = 0.0);
-        for (j, &(f, d)) in self.density.variables().iter().enumerate() {
+        for (j, &(f, d)) in D::VARIABLES.iter().enumerate() {
             b[j * nloc + f * m..j * nloc + (f + 1) * m].copy_from_slice(self.basis.at(d, k));
         }
     }
@@ -353,16 +393,80 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
     }
 }
 
+/// `$s.$method::<P1>(args)` with `P1 = p + 1` known to the compiler for the
+/// common degrees `p = 3 … 7` (so that the local loops are unrolled), and `P1 =
+/// 0` (the degree read at run time) for the others.
+macro_rules! by_degree {
+    ($s:expr, $method:ident, $($arg:expr),*) => {
+        match $s.basis.degree() + 1 {
+            4 => $s.$method::<4>($($arg),*),
+            5 => $s.$method::<5>($($arg),*),
+            6 => $s.$method::<6>($($arg),*),
+            7 => $s.$method::<7>($($arg),*),
+            8 => $s.$method::<8>($($arg),*),
+            _ => $s.$method::<0>($($arg),*),
+        }
+    };
+}
 impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
-    /// Adds the density's gradient and Hessian (times the prefactor) to `grad`
+    /// The density's integral over the prefactor, or `None` where the shape is
+    /// inadmissible (`P1` as for [`SplineLandscape::local`]).
+    fn local_energies<const P1: usize>(&self, x: &[f64], work: &mut Work) -> Option<f64> {
+        self.dofs.fill(x, &mut work.coefficients);
+        let c = &work.coefficients;
+        let mut total = 0.0;
+        for k in 0..self.basis.points() {
+            total += self.basis.weight[k] * self.density.eval::<f64>(k, self.local::<P1>(c, k))?;
+        }
+        Some(total)
+    }
+
+    /// Writes the density's gradient (times the prefactor) to `grad`; returns its
+    /// integral over the prefactor, or `None` where the shape is inadmissible.
+    /// The gradient is gathered by the full interleaved coefficients and its free
+    /// entries then copied out (`P1` as for [`SplineLandscape::local`]).
+    fn local_gradients<const P1: usize>(
+        &self,
+        x: &[f64],
+        work: &mut Work,
+        grad: &mut [f64],
+    ) -> Option<f64> {
+        let vars = D::VARIABLES;
+        let m = if P1 > 0 { P1 } else { self.basis.degree() + 1 };
+        let fields = D::FIELDS;
+        self.dofs.fill(x, &mut work.coefficients);
+        work.full_gradient.clear();
+        work.full_gradient.resize(work.coefficients.len(), 0.0);
+        let (c, full) = (&work.coefficients, &mut work.full_gradient);
+        let mut total = 0.0;
+        for k in 0..self.basis.points() {
+            let (w, dw) = self.density.eval_gradient(k, self.local::<P1>(c, k))?;
+            total += self.basis.weight[k] * w;
+            let wk = self.basis.weight[k] * self.prefactor;
+            let first = self.basis.first[k] * fields;
+            let out = &mut full[first..first + m * fields];
+            for (j, &(f, d)) in vars.iter().enumerate() {
+                let gj = wk * dw[j];
+                for (a, n) in self.basis.at(d, k)[..m].iter().enumerate() {
+                    out[a * fields + f] += gj * n;
+                }
+            }
+        }
+        self.dofs.free_entries(full, grad);
+        Some(total)
+    }
+
+    /// Writes the density's gradient and Hessian (times the prefactor) to `grad`
     /// and `hess`; returns its integral over the prefactor, or `None` where the
-    /// shape is inadmissible. `P1` is the number `p + 1` of basis functions per
-    /// point where the caller instantiates it for the degree (so that the local
-    /// loops have a length known to the compiler), or 0 for any degree.
+    /// shape is inadmissible (`P1` as for [`SplineLandscape::local`]).
     ///
-    /// The local Hessian at a point is `Bᵀ h B` with `B` the basis values of each
-    /// local variable; as each variable belongs to one field, the pair of
-    /// variables `(j, l)` adds `h_jl N_j N_lᵀ` to the block of their two fields.
+    /// Both are gathered by the interleaved full coefficients, where a point's
+    /// `fields · (p + 1)` coefficients are consecutive (slot `a · fields + f` for
+    /// basis function `a` of field `f`), so that its local Hessian `Bᵀ h B` (`B`
+    /// the basis values of each local variable) adds to consecutive entries of
+    /// the band; the free rows and columns are then copied out. With `t_j = (h
+    /// B)_j` by slot, row `(a, f)` of the local Hessian is `Σ_{j of field f}
+    /// N_j(a) t_j`, added on and right of the diagonal only.
     fn local_hessians<const P1: usize>(
         &self,
         x: &[f64],
@@ -370,64 +474,65 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
         grad: &mut [f64],
         hess: &mut SymBanded,
     ) -> Option<f64> {
-        let vars = self.density.variables();
+        let vars = D::VARIABLES;
         let m = if P1 > 0 { P1 } else { self.basis.degree() + 1 };
-        let nloc = self.dofs.fields() * m;
-        let mut total = 0.0;
+        let fields = D::FIELDS;
+        let nloc = fields * m;
         self.dofs.fill(x, &mut work.coefficients);
-        work.hloc.resize(nloc * nloc, 0.0);
-        work.free.resize(nloc, usize::MAX);
-        let (c, hloc, free) = (&work.coefficients, &mut work.hloc, &mut work.free);
+        let size = work.coefficients.len();
+        work.full_gradient.clear();
+        work.full_gradient.resize(size, 0.0);
+        let kd = hess.kd();
+        if work.full_hessian.n() != size || work.full_hessian.kd() != kd {
+            work.full_hessian = SymBanded::zeros(size, kd);
+        } else {
+            work.full_hessian.set_zero();
+        }
+        work.t.clear();
+        work.t.resize(M * nloc, 0.0);
+        let (c, full_g, full_h, t) = (
+            &work.coefficients,
+            &mut work.full_gradient,
+            &mut work.full_hessian,
+            &mut work.t,
+        );
+        let mut total = 0.0;
         for k in 0..self.basis.points() {
-            let y = self.local(c, k);
-            let w = self
-                .density
-                .eval(k, std::array::from_fn(|j| Hess::<M>::variable(y[j], j)))?;
-            total += self.basis.weight[k] * w.re;
+            let (w, dw, hw) = self.density.eval_hessian(k, self.local::<P1>(c, k))?;
+            total += self.basis.weight[k] * w;
             let wk = self.basis.weight[k] * self.prefactor;
-            for (al, slot) in free.iter_mut().enumerate() {
-                *slot = self.free_index(k, al / m, al % m).unwrap_or(usize::MAX);
-            }
-            hloc.iter_mut().for_each(|v| *v = 0.0);
-            for (j, &(fj, dj)) in vars.iter().enumerate() {
-                let nj = &self.basis.at(dj, k)[..m];
-                let gj = wk * w.d[j];
+            let first = self.basis.first[k] * fields;
+            let out = &mut full_g[first..first + nloc];
+            t.iter_mut().for_each(|v| *v = 0.0);
+            for (j, &(f, d)) in vars.iter().enumerate() {
+                let nj = &self.basis.at(d, k)[..m];
+                let gj = wk * dw[j];
+                let tj = &mut t[j * nloc..(j + 1) * nloc];
                 for (a, n) in nj.iter().enumerate() {
-                    if let Some(g) = grad.get_mut(free[fj * m + a]) {
-                        *g += gj * n;
-                    }
+                    out[a * fields + f] += gj * n;
                 }
-                for (l, &(fl, dl)) in vars.iter().enumerate() {
-                    // only the blocks on and above the diagonal of `hloc`
-                    let hjl = wk * w.second(j, l);
-                    if fl < fj || hjl == 0.0 {
-                        continue;
-                    }
-                    let nl = &self.basis.at(dl, k)[..m];
-                    for (a, na) in nj.iter().enumerate() {
-                        let row = &mut hloc[(fj * m + a) * nloc + fl * m..][..m];
-                        let t = hjl * na;
-                        for (v, nb) in row.iter_mut().zip(nl) {
-                            *v += t * nb;
+                for (l, &(g, dl)) in vars.iter().enumerate() {
+                    let hjl = wk * hw[j][l];
+                    if hjl != 0.0 {
+                        for (b, n) in self.basis.at(dl, k)[..m].iter().enumerate() {
+                            tj[b * fields + g] += hjl * n;
                         }
                     }
                 }
             }
-            // each pair of slots once (`hloc` is symmetric; its upper triangle
-            // is complete), at the upper of its two places in the band
-            for (al, &i) in free.iter().enumerate() {
-                if i == usize::MAX {
-                    continue;
-                }
-                let row = &hloc[al * nloc..(al + 1) * nloc];
-                for (&i2, v) in free[al..].iter().zip(&row[al..]) {
-                    if i2 != usize::MAX {
-                        let (lo, hi) = if i <= i2 { (i, i2) } else { (i2, i) };
-                        hess.upper_row_mut(lo)[hi - lo] += v;
+            for (j, &(f, d)) in vars.iter().enumerate() {
+                let tj = &t[j * nloc..(j + 1) * nloc];
+                for (a, &n) in self.basis.at(d, k)[..m].iter().enumerate() {
+                    let slot = a * fields + f;
+                    let row = &mut full_h.upper_row_mut(first + slot)[..nloc - slot];
+                    for (v, tv) in row.iter_mut().zip(&tj[slot..]) {
+                        *v += n * tv;
                     }
                 }
             }
         }
+        self.dofs.free_entries(full_g, grad);
+        self.dofs.free_band(full_h, hess);
         Some(total)
     }
 }
@@ -438,15 +543,7 @@ impl<D: Density<M>, const M: usize> Landscape for SplineLandscape<D, M> {
     }
 
     fn energy(&self, x: &[f64]) -> Option<f64> {
-        let mut total = WORK.with_borrow_mut(|work| {
-            self.dofs.fill(x, &mut work.coefficients);
-            let c = &work.coefficients;
-            let mut total = 0.0;
-            for k in 0..self.basis.points() {
-                total += self.basis.weight[k] * self.density.eval::<f64>(k, self.local(c, k))?;
-            }
-            Some(total)
-        })?;
+        let mut total = WORK.with_borrow_mut(|work| by_degree!(self, local_energies, x, work))?;
         if let Some(p) = &self.projection {
             total += self.projected_energy(p, &self.local_values(x))?;
         }
@@ -470,30 +567,8 @@ impl<D: Density<M>, const M: usize> Landscape for SplineLandscape<D, M> {
     /// Allocates nothing (after a thread's first evaluation) in the standard
     /// stretching form; the projected form allocates its moment arrays.
     fn gradient_into(&self, x: &[f64], grad: &mut [f64]) -> Option<f64> {
-        let vars = self.density.variables();
-        grad.iter_mut().for_each(|g| *g = 0.0);
-        let mut total = WORK.with_borrow_mut(|work| {
-            self.dofs.fill(x, &mut work.coefficients);
-            let c = &work.coefficients;
-            let mut total = 0.0;
-            for k in 0..self.basis.points() {
-                let y = self.local(c, k);
-                let w = self
-                    .density
-                    .eval(k, std::array::from_fn(|j| Grad::<M>::variable(y[j], j)))?;
-                total += self.basis.weight[k] * w.re;
-                let wk = self.basis.weight[k] * self.prefactor;
-                for (j, &(f, d)) in vars.iter().enumerate() {
-                    let gj = wk * w.d[j];
-                    for (a, n) in self.basis.at(d, k).iter().enumerate() {
-                        if let Some(i) = self.free_index(k, f, a) {
-                            grad[i] += gj * n;
-                        }
-                    }
-                }
-            }
-            Some(total)
-        })?;
+        let mut total =
+            WORK.with_borrow_mut(|work| by_degree!(self, local_gradients, x, work, grad))?;
         if let Some(p) = &self.projection {
             total += self.projected_gradient(p, &self.local_values(x), grad)?;
         }
@@ -509,17 +584,8 @@ impl<D: Density<M>, const M: usize> Landscape for SplineLandscape<D, M> {
             hess.n() == self.dim() && hess.kd() == self.bandwidth(),
             "hessian_into: the matrix has the wrong shape"
         );
-        grad.iter_mut().for_each(|g| *g = 0.0);
-        hess.set_zero();
-        // the common degrees with the local size known to the compiler
-        let mut total = WORK.with_borrow_mut(|work| match self.basis.degree() + 1 {
-            4 => self.local_hessians::<4>(x, work, grad, hess),
-            5 => self.local_hessians::<5>(x, work, grad, hess),
-            6 => self.local_hessians::<6>(x, work, grad, hess),
-            7 => self.local_hessians::<7>(x, work, grad, hess),
-            8 => self.local_hessians::<8>(x, work, grad, hess),
-            _ => self.local_hessians::<0>(x, work, grad, hess),
-        })?;
+        let mut total =
+            WORK.with_borrow_mut(|work| by_degree!(self, local_hessians, x, work, grad, hess))?;
         if let Some(p) = &self.projection {
             total += self.projected_hessian(p, &self.local_values(x), grad, hess)?;
         }

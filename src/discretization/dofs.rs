@@ -1,5 +1,7 @@
 //! Which spline coefficients are free and which the boundary conditions fix.
 
+use crate::numerics::banded::SymBanded;
+
 /// Fixed or free status of every coefficient of `fields` spline fields with `n`
 /// coefficients each. Coefficients are interleaved, `(i, f) → i * fields + f`, so
 /// that the Hessian of a local energy is banded.
@@ -9,6 +11,8 @@ pub struct Dofs {
     fields: usize,
     /// For each interleaved coefficient: `Ok(free index)` or `Err(fixed value)`.
     slots: Vec<Result<usize, f64>>,
+    /// The interleaved index of each free coefficient.
+    full_of_free: Vec<usize>,
     free: usize,
 }
 
@@ -28,10 +32,12 @@ impl Dofs {
                 }
             }
         }
+        let full_of_free = (0..slots.len()).filter(|&s| slots[s].is_ok()).collect();
         Dofs {
             n,
             fields,
             slots,
+            full_of_free,
             free,
         }
     }
@@ -65,6 +71,32 @@ impl Dofs {
                 Ok(k) => x[k],
                 Err(v) => v,
             };
+        }
+    }
+
+    /// Writes the free entries of `full`, an array by the interleaved full
+    /// coefficients (entry `i · fields + f`), to `out` (by free index).
+    pub fn free_entries(&self, full: &[f64], out: &mut [f64]) {
+        for (v, s) in full.iter().zip(&self.slots) {
+            if let Ok(k) = *s {
+                out[k] = *v;
+            }
+        }
+    }
+
+    /// Writes the free rows and columns of `full`, a symmetric banded matrix by
+    /// the interleaved full coefficients, to `out` (by free index; the same
+    /// half-bandwidth, which the free ordering never widens).
+    pub fn free_band(&self, full: &SymBanded, out: &mut SymBanded) {
+        let kd = out.kd();
+        for (i, &si) in self.full_of_free.iter().enumerate() {
+            let (from, to) = (full.upper_row(si), out.upper_row_mut(i));
+            for (d, o) in to.iter_mut().enumerate() {
+                *o = match self.full_of_free.get(i + d) {
+                    Some(&sj) if sj - si <= kd => from[sj - si],
+                    _ => 0.0,
+                };
+            }
         }
     }
 

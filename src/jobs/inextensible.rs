@@ -109,9 +109,7 @@ struct Integral {
 }
 
 impl Density<3> for Integral {
-    fn variables(&self) -> [(usize, usize); 3] {
-        Reduced::VARIABLES
-    }
+    const VARIABLES: [(usize, usize); 3] = Reduced::VARIABLES;
 
     fn eval<T: Scalar>(&self, _point: usize, y: [T; 3]) -> Option<T> {
         let jet = Reduced.jet(self.r0, y)?;

@@ -5,8 +5,8 @@ use nalgebra::DMatrix;
 
 /// A symmetric `n × n` matrix with half-bandwidth `kd` (entries with `|i − j| > kd`
 /// are zero). Only the upper band is stored: `band[i * (kd + 1) + (j − i)]` for
-/// `i ≤ j ≤ i + kd`.
-#[derive(Clone, Debug, PartialEq)]
+/// `i ≤ j ≤ i + kd`. The default is the empty matrix.
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct SymBanded {
     n: usize,
     kd: usize,
@@ -57,6 +57,13 @@ impl SymBanded {
     /// Sets every entry to zero.
     pub fn set_zero(&mut self) {
         self.band.iter_mut().for_each(|x| *x = 0.0);
+    }
+
+    /// Row `i` of the upper band: entry `d` is `(i, i + d)` for `d ≤ kd`
+    /// (entries past the matrix's end are unused).
+    pub fn upper_row(&self, i: usize) -> &[f64] {
+        let w = self.kd + 1;
+        &self.band[i * w..(i + 1) * w]
     }
 
     /// Row `i` of the upper band, mutably: entry `d` is `(i, i + d)` for

@@ -73,6 +73,34 @@ pub fn density<T: Scalar>(frame: &Frame<T>, moduli: &Moduli, spont: &Spontaneous
     t[0] + t[1] + t[2] + t[3] + t[4] + t[5]
 }
 
+/// The energy density `w` at one point and its derivatives by the jet `[r, r',
+/// r'', ψ', ψ'', z', z'']`: each term's derivative by its strain, `k (x − x*)`,
+/// pulled back through the strains in reverse mode ([`Frame::pull_back`]). A
+/// term whose modulus is zero is not evaluated. The value is [`density`]'s to the
+/// bit. Evaluated on a jet of [`crate::numerics::scalar::Grad`] seeded with the
+/// jet itself, the derivatives' derivatives are the Hessian by the jet.
+pub fn density_gradient<T: Scalar>(
+    frame: &Frame<T>,
+    moduli: &Moduli,
+    spont: &Spontaneous,
+) -> (T, [T; 7]) {
+    let zero = T::from(0.0);
+    let reference = [1.0, 1.0, spont[0], spont[1], spont[2], spont[3]];
+    let mut terms = [zero; 6];
+    let mut strains = [zero; 6];
+    let mut bar = [None; 6];
+    for (i, k) in moduli.of_terms().into_iter().enumerate() {
+        if k != 0.0 {
+            strains[i] = frame.strain(i);
+            let d = strains[i] - reference[i];
+            terms[i] = d * d * (0.5 * k);
+            bar[i] = Some(d * k);
+        }
+    }
+    let w = terms[0] + terms[1] + terms[2] + terms[3] + terms[4] + terms[5];
+    (w, frame.pull_back(&strains, bar))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -96,6 +124,72 @@ mod tests {
         };
         let frame = Frame::new(jet, 1.2).expect("a regular jet");
         density(&frame, &moduli, &[0.1, -0.2, 0.3, -0.8])
+    }
+
+    /// The reverse-mode gradient ([`density_gradient`] in `f64`) and its forward
+    /// derivative (in `Grad`) agree with the forward-mode gradient and Hessian to
+    /// rounding, with every modulus and with each one zero alone (its term and
+    /// strain skipped), at jets far from and near the reference cylinder.
+    #[test]
+    fn the_reverse_mode_gradient_and_hessian_agree_with_forward_mode() {
+        let full = Moduli {
+            rho: 1.0,
+            k_rod: 30.0,
+            k_con: 70.0,
+            b1: 1.5,
+            b2: 2.5,
+            t: 0.7,
+            b_con: 1.3,
+        };
+        let mut cases = vec![full];
+        for i in 0..6 {
+            let mut m = full;
+            *[
+                &mut m.k_rod,
+                &mut m.k_con,
+                &mut m.b1,
+                &mut m.b2,
+                &mut m.t,
+                &mut m.b_con,
+            ][i] = 0.0;
+            cases.push(m);
+        }
+        let spont = [0.1, -0.2, 0.3, -0.8];
+        let jets = [
+            [1.1, 0.2, -0.3, 0.4, 0.1, 0.9, -0.2],
+            [0.7, -0.5, 0.8, -1.2, 0.6, 1.3, 0.4],
+            [1.2, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0],
+            [0.3, 2.5, -4.0, 3.0, -2.0, 0.1, 5.0],
+        ];
+        for moduli in cases {
+            for y in jets {
+                let fw = |y: [Hess<7>; 7]| {
+                    let f = Frame::new(Full.jet(1.2, y).unwrap(), 1.2).unwrap();
+                    density(&f, &moduli, &spont)
+                };
+                let h = fw(std::array::from_fn(|j| Hess::<7>::variable(y[j], j)));
+                let scale = h.h.iter().flatten().fold(1.0_f64, |a, b| a.max(b.abs()));
+                let frame = Frame::new(Full.jet(1.2, y).unwrap(), 1.2).unwrap();
+                let (w, g) = density_gradient(&frame, &moduli, &spont);
+                assert_eq!(w, density(&frame, &moduli, &spont));
+                let seeded = std::array::from_fn(|j| Grad::<7>::variable(y[j], j));
+                let frame2 = Frame::new(Full.jet(1.2, seeded).unwrap(), 1.2).unwrap();
+                let (w2, g2) = density_gradient(&frame2, &moduli, &spont);
+                assert_eq!(w2.re, w);
+                for i in 0..7 {
+                    assert!(
+                        (g[i] - h.d[i]).abs() <= 1e-13 * scale,
+                        "{moduli:?} {y:?} {i}"
+                    );
+                    assert_eq!(g2[i].re, g[i]);
+                    assert!((w2.d[i] - h.d[i]).abs() <= 1e-13 * scale);
+                    for j in 0..7 {
+                        let e = (g2[i].d[j] - h.second(i, j)).abs();
+                        assert!(e <= 1e-13 * scale, "{moduli:?} {y:?} ({i}, {j}): {e:e}");
+                    }
+                }
+            }
+        }
     }
 
     /// The crate's dual numbers give the density's gradient and Hessian by the

@@ -2,7 +2,7 @@
 //! `(r, r', r'', ψ', ψ'', z', z'')` (MODEL.md §1, §4): the full model's three
 //! fields are the jet; the reduced model's shear `γ` gives it through pure shear.
 
-use crate::numerics::scalar::Scalar;
+use crate::numerics::scalar::{Grad, Hess, Scalar};
 use crate::physics::strain::Jet;
 
 /// How a model's `M` local variables (field values and derivatives at a point)
@@ -14,6 +14,48 @@ pub trait Kinematics<const M: usize>: Sync + Clone {
     /// The jet at local values `y` on a pellicle of reference radius `r0`, or `None`
     /// where no surface exists.
     fn jet<T: Scalar>(&self, r0: f64, y: [T; M]) -> Option<Jet<T>>;
+
+    /// The gradient by the local variables `y` of a function of the jet, from its
+    /// gradient `g` by the jet `[r, r', r'', ψ', ψ'', z', z'']` at `jet(y)`: `Jᵀg`
+    /// with `J` the jet's Jacobian (here by dual numbers), or `None` where no
+    /// surface exists.
+    fn pull_back_gradient(&self, r0: f64, y: [f64; M], g: [f64; 7]) -> Option<[f64; M]> {
+        let jet = self
+            .jet(r0, std::array::from_fn(|j| Grad::<M>::variable(y[j], j)))?
+            .to_array();
+        Some(std::array::from_fn(|i| {
+            (0..7).map(|k| g[k] * jet[k].d[i]).sum()
+        }))
+    }
+
+    /// The gradient and Hessian by `y` of a function of the jet, from its gradient
+    /// `g` and Hessian `h` by the jet at `jet(y)`: `Jᵀg` and `JᵀhJ + Σ_k g_k ∇²jet_k`
+    /// (the jet's derivatives here by dual numbers).
+    #[allow(clippy::type_complexity)]
+    fn pull_back_hessian(
+        &self,
+        r0: f64,
+        y: [f64; M],
+        g: [f64; 7],
+        h: [[f64; 7]; 7],
+    ) -> Option<([f64; M], [[f64; M]; M])> {
+        let jet = self
+            .jet(r0, std::array::from_fn(|j| Hess::<M>::variable(y[j], j)))?
+            .to_array();
+        let gy = std::array::from_fn(|i| (0..7).map(|k| g[k] * jet[k].d[i]).sum());
+        // `hj[k][i] = Σ_l h_kl J_li`
+        let hj: [[f64; M]; 7] = std::array::from_fn(|k| {
+            std::array::from_fn(|i| (0..7).map(|l| h[k][l] * jet[l].d[i]).sum())
+        });
+        let hy = std::array::from_fn(|i| {
+            std::array::from_fn(|j| {
+                (0..7)
+                    .map(|k| jet[k].d[i] * hj[k][j] + g[k] * jet[k].second(i, j))
+                    .sum()
+            })
+        });
+        Some((gy, hy))
+    }
 }
 
 /// The full model's kinematics: the local variables are the jet itself,
@@ -34,6 +76,22 @@ impl Kinematics<7> for Full {
             dz: y[5],
             ddz: y[6],
         })
+    }
+
+    /// The jet is the variables: `g` itself.
+    fn pull_back_gradient(&self, _r0: f64, _y: [f64; 7], g: [f64; 7]) -> Option<[f64; 7]> {
+        Some(g)
+    }
+
+    /// The jet is the variables: `g` and `h` themselves.
+    fn pull_back_hessian(
+        &self,
+        _r0: f64,
+        _y: [f64; 7],
+        g: [f64; 7],
+        h: [[f64; 7]; 7],
+    ) -> Option<([f64; 7], [[f64; 7]; 7])> {
+        Some((g, h))
     }
 }
 

@@ -30,6 +30,28 @@ pub struct Strains<T> {
     pub kappa_con: T,
 }
 
+impl<T: Copy> Jet<T> {
+    /// `[r, r', r'', ψ', ψ'', z', z'']`.
+    pub fn to_array(&self) -> [T; 7] {
+        [
+            self.r, self.dr, self.ddr, self.dpsi, self.ddpsi, self.dz, self.ddz,
+        ]
+    }
+
+    /// The jet of `[r, r', r'', ψ', ψ'', z', z'']`.
+    pub fn from_array([r, dr, ddr, dpsi, ddpsi, dz, ddz]: [T; 7]) -> Self {
+        Jet {
+            r,
+            dr,
+            ddr,
+            dpsi,
+            ddpsi,
+            dz,
+            ddz,
+        }
+    }
+}
+
 impl<T: Copy> Strains<T> {
     /// `[λ_rod, λ_con, κ1, κ2, τ, κ_con]`.
     pub fn to_array(&self) -> [T; 6] {
@@ -61,6 +83,8 @@ pub struct Frame<T> {
     /// `G = r'² + r²ψ'² + z'²`
     pub g_metric: T,
     sqrt_g: T,
+    /// `h = √(r'² + z'²)`
+    h: T,
     /// `D = √(EG − F²)`, computed as the exact simplification `r h / R0`.
     d: T,
     /// `e = x_uu·N = −r z'/(R0² h)`
@@ -103,6 +127,7 @@ impl<T: Scalar> Frame<T> {
             f_metric: r * r_dpsi / r0,
             g_metric,
             sqrt_g: g_metric.sqrt(),
+            h,
             d: r * h / r0,
             e_second,
             f_second: e_second * dpsi * r0,
@@ -162,6 +187,157 @@ impl<T: Scalar> Frame<T> {
     pub fn gaussian_curvature(&self) -> T {
         let (e, f) = (self.e_second, self.f_second);
         (e * self.g_second - f * f) / (self.d * self.d)
+    }
+
+    /// Strain `i` in [`Strains::to_array`] order.
+    pub fn strain(&self, i: usize) -> T {
+        match i {
+            0 => self.lambda_rod(),
+            1 => self.lambda_con(),
+            2 => self.kappa1(),
+            3 => self.kappa2(),
+            4 => self.tau(),
+            _ => self.kappa_con(),
+        }
+    }
+
+    /// The derivatives by the jet `[r, r', r'', ψ', ψ'', z', z'']` of a function
+    /// of the strains, from its derivatives `bar` by the strains
+    /// ([`Strains::to_array`] order; `None` for a strain it does not depend on,
+    /// which is then not evaluated) and the strains' values `strains` (those of
+    /// the `Some` entries are read). This is the strains' vector–Jacobian
+    /// product by reverse-mode differentiation written out: each line is the
+    /// adjoint of one line of [`Frame::new`] or of a strain, taken in reverse
+    /// order, so that it costs a small multiple of the strains themselves.
+    /// Evaluated in [`crate::numerics::scalar::Grad`] it gives the second
+    /// derivatives as well (forward over reverse).
+    pub fn pull_back(&self, strains: &[T; 6], bar: [Option<T>; 6]) -> [T; 7] {
+        let Jet {
+            r,
+            dr,
+            ddr,
+            dpsi,
+            ddpsi,
+            dz,
+            ddz,
+        } = self.jet;
+        let r0 = self.r0;
+        let (g, sg, f, d, h, rp) = (
+            self.g_metric,
+            self.sqrt_g,
+            self.f_metric,
+            self.d,
+            self.h,
+            self.r_dpsi,
+        );
+        let (es, fs, gs) = (self.e_second, self.f_second, self.g_second);
+        let zero = T::from(0.0);
+        // adjoints of G, √G, F, D, g, e, f, r ψ', h and of the jet
+        let (mut g_b, mut sg_b, mut f_b, mut d_b) = (zero, zero, zero, zero);
+        let (mut gs_b, mut es_b, mut fs_b, mut rp_b, mut h_b) = (zero, zero, zero, zero, zero);
+        let [mut r_b, mut dr_b, mut ddr_b, mut dpsi_b, mut ddpsi_b, mut dz_b, mut ddz_b] =
+            [zero; 7];
+        // λ_rod = √G
+        if let Some(b) = bar[0] {
+            sg_b = sg_b + b;
+        }
+        // λ_con = D/√G
+        if let Some(b) = bar[1] {
+            let t = b / sg;
+            d_b = d_b + t;
+            sg_b = sg_b - t * strains[1];
+        }
+        // κ1 = −(G m − F n)/(G D), m = r(q + 2s)/R0, n = r'r'' + z'z'' + rψ'(q + s),
+        // q = r ψ'', s = r' ψ'
+        if let Some(b) = bar[2] {
+            let (q, s) = (r * ddpsi, dr * dpsi);
+            let m = r * (q + s * 2.0) / r0;
+            let n = dr * ddr + dz * ddz + rp * (q + s);
+            let den = g * d;
+            let num_b = -(b / den);
+            let den_b = -(b * strains[2] / den);
+            g_b = g_b + num_b * m + den_b * d;
+            d_b = d_b + den_b * g;
+            f_b = f_b - num_b * n;
+            let m_b = num_b * g / r0;
+            let n_b = -(num_b * f);
+            r_b = r_b + m_b * (q + s * 2.0);
+            let q_b = m_b * r + n_b * rp;
+            let s_b = m_b * r * 2.0 + n_b * rp;
+            dr_b = dr_b + n_b * ddr + s_b * dpsi;
+            ddr_b = ddr_b + n_b * dr;
+            dz_b = dz_b + n_b * ddz;
+            ddz_b = ddz_b + n_b * dz;
+            rp_b = rp_b + n_b * (q + s);
+            r_b = r_b + q_b * ddpsi;
+            ddpsi_b = ddpsi_b + q_b * r;
+            dpsi_b = dpsi_b + s_b * dr;
+        }
+        // κ2 = g/√G
+        if let Some(b) = bar[3] {
+            let t = b / sg;
+            gs_b = gs_b + t;
+            sg_b = sg_b - t * strains[3];
+        }
+        // τ = (F g − G f)/(√G D)
+        if let Some(b) = bar[4] {
+            let den = sg * d;
+            let num_b = b / den;
+            let den_b = -(b * strains[4] / den);
+            f_b = f_b + num_b * gs;
+            gs_b = gs_b + num_b * f;
+            g_b = g_b - num_b * fs;
+            fs_b = fs_b - num_b * g;
+            sg_b = sg_b + den_b * d;
+            d_b = d_b + den_b * sg;
+        }
+        // κ_con = (G (e G − 2 f F) + g F²)/(G D²)
+        if let Some(b) = bar[5] {
+            let dd = d * d;
+            let den = g * dd;
+            let num_b = b / den;
+            let den_b = -(b * strains[5] / den);
+            g_b = g_b + num_b * (es * g * 2.0 - fs * f * 2.0) + den_b * dd;
+            es_b = es_b + num_b * g * g;
+            fs_b = fs_b - num_b * f * g * 2.0;
+            f_b = f_b + num_b * (gs * f - fs * g) * 2.0;
+            gs_b = gs_b + num_b * f * f;
+            d_b = d_b + den_b * g * d * 2.0;
+        }
+        // f = e ψ' R0
+        es_b = es_b + fs_b * dpsi * r0;
+        dpsi_b = dpsi_b + fs_b * es * r0;
+        // e = −r z'/(R0² h)
+        let c = -(es_b / (h * (r0 * r0)));
+        r_b = r_b + c * dz;
+        dz_b = dz_b + c * r;
+        h_b = h_b - es_b * es / h;
+        // g = (z'(r'' − r ψ'²) − r' z'')/h
+        let p_b = gs_b / h;
+        h_b = h_b - p_b * gs;
+        dz_b = dz_b + p_b * (ddr - rp * dpsi);
+        ddr_b = ddr_b + p_b * dz;
+        rp_b = rp_b - p_b * dz * dpsi;
+        dpsi_b = dpsi_b - p_b * dz * rp;
+        dr_b = dr_b - p_b * ddz;
+        ddz_b = ddz_b - p_b * dr;
+        // D = r h/R0
+        r_b = r_b + d_b * h / r0;
+        h_b = h_b + d_b * r / r0;
+        // F = r (r ψ')/R0
+        r_b = r_b + f_b * rp / r0;
+        rp_b = rp_b + f_b * r / r0;
+        // √G, and G = h² + (r ψ')²
+        g_b = g_b + sg_b / (sg * 2.0);
+        rp_b = rp_b + g_b * rp * 2.0;
+        // r ψ'
+        r_b = r_b + rp_b * dpsi;
+        dpsi_b = dpsi_b + rp_b * r;
+        // h = √(r'² + z'²), with G's share of h²
+        let h2_b = g_b + h_b / (h * 2.0);
+        dr_b = dr_b + h2_b * dr * 2.0;
+        dz_b = dz_b + h2_b * dz * 2.0;
+        [r_b, dr_b, ddr_b, dpsi_b, ddpsi_b, dz_b, ddz_b]
     }
 
     /// All six strains.
