@@ -5,6 +5,7 @@
 mod common;
 
 use pellicle::jobs::guess::Guess;
+use pellicle::model::full::FullModel;
 use pellicle::model::Model;
 use pellicle::numerics::banded::SymBanded;
 use pellicle::numerics::landscape::Landscape;
@@ -114,4 +115,43 @@ fn the_allocating_forms_are_the_into_forms() {
     assert_eq!(land.hessian_into(&x, &mut g2, &mut h2), Some(e));
     assert_eq!(g, g2);
     assert_eq!(h.to_dense(), h2.to_dense());
+}
+
+/// A landscape, a point and the gradient and Hessian arrays for it.
+type Mesh = (FullModel, Vec<f64>, (Vec<f64>, SymBanded));
+
+/// A thread that goes back and forth between two landscapes of different sizes
+/// (as the barrier's estimate does between a mesh and its bisection) allocates
+/// nothing once it has evaluated each.
+#[test]
+fn alternating_between_meshes_allocates_nothing_after_the_first_of_each() {
+    let mut lands: Vec<Mesh> = [16, 32]
+        .into_iter()
+        .map(|n| {
+            let text = common::config("default")
+                .source
+                .replace("n = 16", &format!("n = {n}"));
+            let scene = pellicle::scene::Scene::from_toml(&text, "default", "x.toml").unwrap();
+            assert_eq!(scene.discretization.n, n);
+            let model = Model::new(&scene);
+            let x = pellicle::jobs::guess::start(&scene, &model, &Guess::Twist(0.5)).unwrap();
+            let Model::Full(m) = model else {
+                panic!("the default scene is the full model")
+            };
+            let arrays = (vec![0.0; m.dim()], SymBanded::zeros(m.dim(), m.bandwidth()));
+            (m, x, arrays)
+        })
+        .collect();
+    let round = |lands: &mut Vec<Mesh>| {
+        for (m, x, (grad, hess)) in lands.iter_mut() {
+            m.gradient_into(x, grad).expect("an admissible shape");
+            m.hessian_into(x, grad, hess).expect("an admissible shape");
+        }
+    };
+    round(&mut lands);
+    let count = allocations(|| {
+        round(&mut lands);
+        round(&mut lands);
+    });
+    assert_eq!(count, 0, "{count} allocations");
 }

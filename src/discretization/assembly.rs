@@ -1,8 +1,9 @@
 //! A landscape built from a local energy density on B-spline fields: the energy
 //! `prefactor · ∫₀^L w(y(v)) dv` by Gauss quadrature, where `y` is a short vector of
 //! field values and derivatives at a point. Gradient and Hessian are exact: the
-//! density is differentiated by forward-mode dual numbers at each Gauss point and
-//! assembled through the basis functions. A [`StretchProjection`] adds the
+//! density gives its own at each Gauss point ([`Density::eval_gradient`],
+//! [`Density::eval_hessian`]; forward-mode dual numbers unless it has better) and
+//! they are assembled through the basis functions. A [`StretchProjection`] adds the
 //! stretching energy of the strains' moments against the splines of one degree
 //! lower (B-bar), `½ K bᵀAb`: its Hessian couples the coefficients that share a
 //! moment or two moments that `A` couples, a wider band.
@@ -482,12 +483,7 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
         let size = work.coefficients.len();
         work.full_gradient.clear();
         work.full_gradient.resize(size, 0.0);
-        let kd = hess.kd();
-        if work.full_hessian.n() != size || work.full_hessian.kd() != kd {
-            work.full_hessian = SymBanded::zeros(size, kd);
-        } else {
-            work.full_hessian.set_zero();
-        }
+        work.full_hessian.reset(size, hess.kd());
         work.t.clear();
         work.t.resize(M * nloc, 0.0);
         let (c, full_g, full_h, t) = (

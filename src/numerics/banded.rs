@@ -59,6 +59,15 @@ impl SymBanded {
         self.band.iter_mut().for_each(|x| *x = 0.0);
     }
 
+    /// Makes this the `n × n` zero matrix of half-bandwidth `kd`, reusing the
+    /// storage (no allocation where it is large enough).
+    pub fn reset(&mut self, n: usize, kd: usize) {
+        self.n = n;
+        self.kd = kd;
+        self.band.clear();
+        self.band.resize(n * (kd + 1), 0.0);
+    }
+
     /// Row `i` of the upper band: entry `d` is `(i, i + d)` for `d ≤ kd`
     /// (entries past the matrix's end are unused).
     pub fn upper_row(&self, i: usize) -> &[f64] {
