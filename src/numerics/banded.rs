@@ -70,6 +70,7 @@ impl SymBanded {
 
     /// Row `i` of the upper band: entry `d` is `(i, i + d)` for `d ≤ kd`
     /// (entries past the matrix's end are unused).
+    #[inline]
     pub fn upper_row(&self, i: usize) -> &[f64] {
         let w = self.kd + 1;
         &self.band[i * w..(i + 1) * w]
@@ -77,6 +78,7 @@ impl SymBanded {
 
     /// Row `i` of the upper band, mutably: entry `d` is `(i, i + d)` for
     /// `d ≤ kd` (entries past the matrix's end are unused).
+    #[inline]
     pub fn upper_row_mut(&mut self, i: usize) -> &mut [f64] {
         let w = self.kd + 1;
         &mut self.band[i * w..(i + 1) * w]
@@ -95,6 +97,13 @@ impl SymBanded {
             b.n == self.n && b.kd <= self.kd,
             "add_scaled: shapes differ"
         );
+        if b.kd == self.kd {
+            // the same storage (entries past the matrix's end are unused either way)
+            for (x, y) in self.band.iter_mut().zip(&b.band) {
+                *x += s * y;
+            }
+            return;
+        }
         for i in 0..self.n {
             for d in 0..=b.kd.min(self.n - 1 - i) {
                 self.band[i * (self.kd + 1) + d] += s * b.band[i * (b.kd + 1) + d];
@@ -244,38 +253,41 @@ impl SymBanded {
     /// interchanges (Sylvester's law of inertia), `O(n kd²)`. A pivot that vanishes
     /// exactly is replaced by `−ε` times its row's scale (counted below `θ`, as a
     /// perturbation of `θ` by rounding would). `None` if a pivot is not finite.
+    ///
+    /// Right-looking: each pivot's row, scaled, updates the rows below it on and
+    /// right of their diagonals (consecutive entries of the upper band), so the
+    /// inner loop is one multiply-add over a contiguous row.
     pub fn count_below(&self, b: &SymBanded, theta: f64) -> Option<usize> {
         let mut a = self.clone();
         a.add_scaled(-theta, b);
         let (n, kd) = (self.n, self.kd);
         let w = kd + 1;
-        // l[j * w] holds the pivot d_j, l[j * w + (i − j)] the multiplier L_ij
-        // (column storage, as in `cholesky`).
-        let mut l = a.band;
+        let mut band = a.band;
+        let mut pivot_row = vec![0.0; w];
         let mut below = 0;
         for j in 0..n {
-            let mut d = l[j * w];
-            let scale: f64 = l[j * w..(j + 1) * w].iter().map(|x| x.abs()).sum();
-            for k in j.saturating_sub(kd)..j {
-                let ljk = l[k * w + (j - k)];
-                d -= ljk * ljk * l[k * w];
-            }
+            let last = (j + kd).min(n - 1);
+            let row = &band[j * w..j * w + (last - j + 1)];
+            let mut d = row[0];
             if !d.is_finite() {
                 return None;
             }
             if d == 0.0 {
+                let scale: f64 = row.iter().map(|x| x.abs()).sum();
                 d = -f64::EPSILON * scale.max(f64::MIN_POSITIVE);
             }
             if d < 0.0 {
                 below += 1;
             }
-            l[j * w] = d;
-            for i in j + 1..(j + w).min(n) {
-                let mut s = l[j * w + (i - j)];
-                for k in i.saturating_sub(kd)..j {
-                    s -= l[k * w + (i - k)] * l[k * w + (j - k)] * l[k * w];
+            let len = last - j + 1;
+            pivot_row[..len].copy_from_slice(row);
+            // row i −= (a_ji / d) · row j, on and right of i's diagonal
+            for i in j + 1..=last {
+                let f = pivot_row[i - j] / d;
+                let target = &mut band[i * w..i * w + (last - i + 1)];
+                for (x, p) in target.iter_mut().zip(&pivot_row[i - j..len]) {
+                    *x -= f * p;
                 }
-                l[j * w + (i - j)] = s / d;
             }
         }
         Some(below)
@@ -291,9 +303,14 @@ impl SymBanded {
         let w = 3 * kd + 1;
         let at = |i: usize, j: usize| i * w + (j + kd - i);
         let mut work = vec![0.0; n * w];
+        // the upper band row by row (entry (i, i + d) at offset kd + d of row i),
+        // and each row's entries left of the diagonal from the rows above
         for i in 0..n {
-            for j in i.saturating_sub(kd)..(i + kd + 1).min(n) {
-                work[at(i, j)] = self.get(i, j);
+            let len = (kd + 1).min(n - i);
+            let row = &self.band[i * (kd + 1)..i * (kd + 1) + len];
+            work[at(i, i)..at(i, i) + len].copy_from_slice(row);
+            for (d, &x) in row.iter().enumerate().skip(1) {
+                work[at(i + d, i)] = x;
             }
         }
         let mut lower = vec![0.0; n * kd];
@@ -301,9 +318,12 @@ impl SymBanded {
         for j in 0..n {
             let last = (j + kd).min(n - 1);
             let right = (j + 2 * kd).min(n - 1);
-            let r = (j..=last)
-                .max_by(|&a, &b| work[at(a, j)].abs().total_cmp(&work[at(b, j)].abs()))
-                .expect("a nonempty range");
+            let mut r = j;
+            for i in j + 1..=last {
+                if work[at(i, j)].abs() > work[at(r, j)].abs() {
+                    r = i;
+                }
+            }
             let pivot = work[at(r, j)];
             if pivot == 0.0 || !pivot.is_finite() {
                 return None;
@@ -314,18 +334,26 @@ impl SymBanded {
                     work.swap(at(j, c), at(r, c));
                 }
             }
+            // row i −= f · row j over columns j + 1 ..= right (consecutive in
+            // both rows' storage)
+            let split = (j + 1) * w;
+            let (head, tail) = work.split_at_mut(split);
+            let pivot_row = &head[at(j, j + 1)..=at(j, right)];
             for i in j + 1..=last {
-                let f = work[at(i, j)] / pivot;
+                let base = at(i, j) - split;
+                let f = tail[base] / pivot;
                 lower[j * kd + (i - j - 1)] = f;
-                for c in j + 1..=right {
-                    work[at(i, c)] -= f * work[at(j, c)];
+                let target = &mut tail[base + 1..=base + (right - j)];
+                for (x, p) in target.iter_mut().zip(pivot_row) {
+                    *x -= f * p;
                 }
             }
         }
-        let upper = (0..n)
-            .flat_map(|i| (0..=2 * kd).map(move |d| (i, i + d)))
-            .map(|(i, c)| if c < n { work[at(i, c)] } else { 0.0 })
-            .collect();
+        let mut upper = vec![0.0; n * (2 * kd + 1)];
+        for (i, row) in upper.chunks_exact_mut(2 * kd + 1).enumerate() {
+            let len = (2 * kd + 1).min(n - i);
+            row[..len].copy_from_slice(&work[at(i, i)..at(i, i) + len]);
+        }
         Some(BandLu {
             n,
             kd,
