@@ -42,6 +42,7 @@ pub fn sample(scene: &Scene, model: &Model, x: &[f64], nv: usize, nu: usize) -> 
     let u: Vec<f64> = (0..nu)
         .map(|j| std::f64::consts::TAU * scene.r0 * j as f64 / (nu - 1) as f64)
         .collect();
+    let around: Vec<(f64, f64)> = u.iter().map(|uj| (uj / scene.r0).sin_cos()).collect();
     let points = model.surface(x, &v)?;
     let mut strains: [Vec<f64>; 6] = Default::default();
     let mut density = Vec::with_capacity(nv);
@@ -64,9 +65,15 @@ pub fn sample(scene: &Scene, model: &Model, x: &[f64], nv: usize, nu: usize) -> 
             &scene.moduli,
             &scene.spontaneous_at(vi),
         ));
-        for &uj in &u {
-            let theta = uj / scene.r0 + p.psi[0];
-            surface.extend_from_slice(&[p.r[0] * theta.cos(), p.r[0] * theta.sin(), p.z[0]]);
+        // cos and sin of θ = u/R0 + ψ by the angle sum: one sine and cosine per
+        // row and per column instead of per point
+        let (sin_psi, cos_psi) = p.psi[0].sin_cos();
+        for &(sin_u, cos_u) in &around {
+            let (c, s) = (
+                cos_u * cos_psi - sin_u * sin_psi,
+                sin_u * cos_psi + cos_u * sin_psi,
+            );
+            surface.extend_from_slice(&[p.r[0] * c, p.r[0] * s, p.z[0]]);
         }
     }
     let [r, psi, z] = rpz;
