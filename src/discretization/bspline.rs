@@ -280,18 +280,18 @@ impl Knots {
 
     /// Value, first and second derivative of the spline with `coeffs` at `t`.
     pub fn evaluate(&self, coeffs: &[f64], t: f64) -> [f64; 3] {
+        self.evaluate_fields([coeffs], t)[0]
+    }
+
+    /// [`Knots::evaluate`] for `F` splines on these knots at once (the basis is
+    /// computed once): `[value, first, second derivative]` of each.
+    pub fn evaluate_fields<const F: usize>(&self, coeffs: [&[f64]; F], t: f64) -> [[f64; 3]; F] {
         let s = self.span(t);
         let d = self.basis_derivatives(s, t);
         let first = s - self.degree;
-        let mut out = [0.0; 3];
-        for (k, o) in out.iter_mut().enumerate() {
-            *o = d[k]
-                .iter()
-                .enumerate()
-                .map(|(a, b)| b * coeffs[first + a])
-                .sum();
-        }
-        out
+        coeffs.map(|c| {
+            std::array::from_fn(|k| d[k].iter().enumerate().map(|(a, b)| b * c[first + a]).sum())
+        })
     }
 }
 

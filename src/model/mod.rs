@@ -98,7 +98,7 @@ impl Model {
                 Ok(vs
                     .iter()
                     .map(|&v| {
-                        let [r, psi, z] = std::array::from_fn(|f| m.basis.knots.evaluate(&c[f], v));
+                        let [r, psi, z] = m.basis.knots.evaluate_fields([&c[0], &c[1], &c[2]], v);
                         SurfacePoint { r, psi, z }
                     })
                     .collect())
