@@ -76,8 +76,6 @@ impl<T: Copy> Strains<T> {
 pub struct Frame<T> {
     jet: Jet<T>,
     r0: f64,
-    /// `E = r²/R0²`
-    pub e_metric: T,
     /// `F = r²ψ'/R0`
     pub f_metric: T,
     /// `G = r'² + r²ψ'² + z'²`
@@ -85,7 +83,8 @@ pub struct Frame<T> {
     sqrt_g: T,
     /// `h = √(r'² + z'²)`
     h: T,
-    /// `D = √(EG − F²)`, computed as the exact simplification `r h / R0`.
+    /// `D = √(EG − F²)` with `E = r²/R0²`, computed as the exact simplification
+    /// `r h / R0`.
     d: T,
     /// `e = x_uu·N = −r z'/(R0² h)`
     e_second: T,
@@ -123,7 +122,6 @@ impl<T: Scalar> Frame<T> {
         let frame = Frame {
             jet,
             r0,
-            e_metric: r * r / (r0 * r0),
             f_metric: r * r_dpsi / r0,
             g_metric,
             sqrt_g: g_metric.sqrt(),
