@@ -109,11 +109,9 @@ mod tests {
     use nalgebra::{Const, U1};
     use num_dual::{Dual2SVec64, DualSVec64};
 
-    fn density_at<T: Scalar>(y: [T; 7]) -> T {
-        let jet = Full
-            .jet(1.2, y)
-            .expect("the full model's jet is its variables");
-        let moduli = Moduli {
+    /// Every modulus non-zero, of different sizes.
+    fn test_moduli() -> Moduli {
+        Moduli {
             rho: 1.0,
             k_rod: 30.0,
             k_con: 70.0,
@@ -121,9 +119,15 @@ mod tests {
             b2: 2.5,
             t: 0.7,
             b_con: 1.3,
-        };
+        }
+    }
+
+    fn density_at<T: Scalar>(y: [T; 7]) -> T {
+        let jet = Full
+            .jet(1.2, y)
+            .expect("the full model's jet is its variables");
         let frame = Frame::new(jet, 1.2).expect("a regular jet");
-        density(&frame, &moduli, &[0.1, -0.2, 0.3, -0.8])
+        density(&frame, &test_moduli(), &[0.1, -0.2, 0.3, -0.8])
     }
 
     /// The reverse-mode gradient ([`density_gradient`] in `f64`) and its forward
@@ -132,15 +136,7 @@ mod tests {
     /// strain skipped), at jets far from and near the reference cylinder.
     #[test]
     fn the_reverse_mode_gradient_and_hessian_agree_with_forward_mode() {
-        let full = Moduli {
-            rho: 1.0,
-            k_rod: 30.0,
-            k_con: 70.0,
-            b1: 1.5,
-            b2: 2.5,
-            t: 0.7,
-            b_con: 1.3,
-        };
+        let full = test_moduli();
         let mut cases = vec![full];
         for i in 0..6 {
             let mut m = full;
