@@ -128,7 +128,7 @@ fn full_model_metric_on_a_reduced_shape_is_that_of_simple_shear() {
         };
         let f = Frame::new(jet, r0).unwrap();
         let g = y[0];
-        assert!((f.e_metric - (1.0 + g * g)).abs() < 1e-14 * (1.0 + g * g));
+        assert!((f.e_metric() - (1.0 + g * g)).abs() < 1e-14 * (1.0 + g * g));
         assert!((f.f_metric - g).abs() < 1e-14 * (1.0 + g.abs()));
         assert!((f.g_metric - 1.0).abs() < 1e-14);
         let s = f.strains();

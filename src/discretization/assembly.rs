@@ -509,10 +509,8 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
                 }
                 for (l, &(g, dl)) in vars.iter().enumerate() {
                     let hjl = wk * hw[j][l];
-                    if hjl != 0.0 {
-                        for (b, n) in self.basis.at(dl, k)[..m].iter().enumerate() {
-                            tj[b * fields + g] += hjl * n;
-                        }
+                    for (b, n) in self.basis.at(dl, k)[..m].iter().enumerate() {
+                        tj[b * fields + g] += hjl * n;
                     }
                 }
             }

@@ -29,8 +29,9 @@ pub struct StudyLevel {
     pub evaluations: u64,
     pub quantity: f64,
     /// The quantity's rounding noise ([`crate::numerics::landscape::energy_noise`]: at the
-    /// minimum for `relax`, at the saddle plus at the start for `neb`): the level
-    /// below which no error of this level can be resolved.
+    /// minimum for `relax`, at the saddle plus at the start for `neb`), plus under
+    /// a height constraint the energy the height's residual moves, `|μ (H − h)|`:
+    /// the level below which no error of this level can be resolved.
     pub noise: f64,
     /// `|quantity − reference|`.
     pub error: f64,
@@ -116,18 +117,27 @@ fn run_level(scene: &Scene, job: Job) -> Result<StudyLevel> {
     let t0 = Instant::now();
     let (quantity, noise, iterations, evaluations) = match job {
         Job::Relax => {
-            let r = crate::jobs::inextensible::relax_scene(
-                scene,
-                &model,
-                guess::start(scene, &model, &guess::study_start(scene)?)?,
-            )?;
+            let x0 = guess::start(scene, &model, &guess::study_start(scene)?)?;
+            // under a height constraint the minimum is reached at a height `h`
+            // within the solver's tolerance of the target `H`, which moves the
+            // energy by `μ (H − h)` to first order (`μ = −dΠ*/dH`, about
+            // `μ · 1e-12 L0`): the level cannot resolve errors below that either
+            let (r, height_noise) = if scene.boundary.height.is_some() {
+                let c = crate::jobs::inextensible::relax(scene, &model, x0)?;
+                (c.relaxation, (c.force * (c.target - c.height)).abs())
+            } else {
+                (
+                    crate::jobs::inextensible::relax_scene(scene, &model, x0)?,
+                    0.0,
+                )
+            };
             r.require_minimum(|why| {
                 format!(
                     "n = {}: the relaxation did not end at a minimum ({why})",
                     scene.discretization.n
                 )
             })?;
-            let noise = energy_noise(model.landscape(), &r.x);
+            let noise = energy_noise(model.landscape(), &r.x) + height_noise;
             (r.energy, noise, r.iterations, r.evaluations)
         }
         Job::Neb => {

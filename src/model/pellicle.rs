@@ -6,7 +6,7 @@ use crate::discretization::assembly::{Density, SplineLandscape};
 use crate::discretization::bspline::Basis;
 use crate::discretization::dofs::Dofs;
 use crate::discretization::projection::StretchProjection;
-use crate::numerics::scalar::{Grad, Scalar};
+use crate::numerics::scalar::Scalar;
 use crate::physics::energy::{self, Moduli, Spontaneous};
 use crate::physics::kinematics::Kinematics;
 use crate::physics::strain::{Frame, Jet};
@@ -54,19 +54,13 @@ impl<K: Kinematics<M>, const M: usize> Density<M> for PellicleDensity<K> {
         Some((w, self.kinematics.pull_back_gradient(self.r0, y, g)?))
     }
 
-    /// Forward over reverse: [`energy::density_gradient`] on a jet of dual numbers
-    /// seeded with the jet (the Hessian by the jet, symmetrized), then the
-    /// kinematics' chain rule.
+    /// [`energy::density_hessian`] on the jet, then the kinematics' chain rule.
     fn eval_hessian(&self, point: usize, y: [f64; M]) -> Option<(f64, [f64; M], [[f64; M]; M])> {
-        let jet = self.kinematics.jet(self.r0, y)?.to_array();
-        let seeded = Jet::from_array(std::array::from_fn(|i| Grad::<7>::variable(jet[i], i)));
-        let frame = Frame::new(seeded, self.r0)?;
-        let (w, g) = energy::density_gradient(&frame, &self.moduli, &self.spontaneous[point]);
-        let mut gj = g.map(|x| x.re);
-        let hj = std::array::from_fn(|i| std::array::from_fn(|j| 0.5 * (g[i].d[j] + g[j].d[i])));
-        let mut w = w.re;
+        let jet = self.kinematics.jet(self.r0, y)?;
+        let (mut w, mut gj, hj) =
+            energy::density_hessian(jet, self.r0, &self.moduli, &self.spontaneous[point])?;
         if self.axial != 0.0 {
-            w += jet[5] * self.axial;
+            w += jet.dz * self.axial;
             gj[5] += self.axial;
         }
         let (gy, hy) = self.kinematics.pull_back_hessian(self.r0, y, gj, hj)?;

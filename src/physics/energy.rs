@@ -1,7 +1,7 @@
 //! The elastic energy density of MODEL.md §3 and its moduli.
 
-use crate::numerics::scalar::Scalar;
-use crate::physics::strain::Frame;
+use crate::numerics::scalar::{Grad, Scalar};
+use crate::physics::strain::{Frame, Jet};
 
 /// Elastic moduli of a scene (all `≥ 0`): surface density `ρ` multiplies everything.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -101,6 +101,63 @@ pub fn density_gradient<T: Scalar>(
     (w, frame.pull_back(&strains, bar))
 }
 
+/// The jet's first-order entries `r, r', ψ', z'` (indices into
+/// [`Jet::to_array`]); the others, `r'', ψ'', z''`, are [`SECOND_ORDER`].
+const FIRST_ORDER: [usize; 4] = [0, 1, 3, 5];
+
+/// The jet's second-order entries `r'', ψ'', z''`.
+const SECOND_ORDER: [usize; 3] = [2, 4, 6];
+
+/// The energy density `w` at `jet`, its gradient and its Hessian by the jet
+/// `[r, r', r'', ψ', ψ'', z', z'']`, or `None` where the surface is singular.
+///
+/// The columns of the first-order entries `r, r', ψ', z'` are forward over
+/// reverse: [`density_gradient`] on a jet of dual numbers seeded with those four
+/// (the second-order entries held), symmetrized among themselves. The block of
+/// the second-order entries is `Σ_i k_i b_i b_iᵀ` with `b_i` the strains' slopes
+/// by them ([`Frame::second_order_slopes`]): each strain is affine in them, so
+/// the terms' curvature there is the squares' alone.
+#[allow(clippy::type_complexity)]
+pub fn density_hessian(
+    jet: Jet<f64>,
+    r0: f64,
+    moduli: &Moduli,
+    spont: &Spontaneous,
+) -> Option<(f64, [f64; 7], [[f64; 7]; 7])> {
+    let values = jet.to_array();
+    let seeded = Jet::from_array(std::array::from_fn(|i| {
+        match FIRST_ORDER.iter().position(|&f| f == i) {
+            Some(a) => Grad::<4>::variable(values[i], a),
+            None => Grad::from(values[i]),
+        }
+    }));
+    let (w, g) = density_gradient(&Frame::new(seeded, r0)?, moduli, spont);
+    let mut h = [[0.0; 7]; 7];
+    for (a, &i) in FIRST_ORDER.iter().enumerate() {
+        for (b, &j) in FIRST_ORDER.iter().enumerate() {
+            h[i][j] = 0.5 * (g[i].d[b] + g[j].d[a]);
+        }
+        for &u in &SECOND_ORDER {
+            h[u][i] = g[u].d[a];
+            h[i][u] = g[u].d[a];
+        }
+    }
+    let slopes = Frame::new(jet, r0)?.second_order_slopes();
+    for (k, b) in moduli.of_terms().into_iter().zip(slopes) {
+        if k != 0.0 {
+            for (p, &u) in SECOND_ORDER.iter().enumerate() {
+                for (q, &v) in SECOND_ORDER.iter().enumerate().skip(p) {
+                    h[u][v] += k * b[p] * b[q];
+                    if v != u {
+                        h[v][u] = h[u][v];
+                    }
+                }
+            }
+        }
+    }
+    Some((w.re, g.map(|x| x.re), h))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -130,9 +187,9 @@ mod tests {
         density(&frame, &test_moduli(), &[0.1, -0.2, 0.3, -0.8])
     }
 
-    /// The reverse-mode gradient ([`density_gradient`] in `f64`) and its forward
-    /// derivative (in `Grad`) agree with the forward-mode gradient and Hessian to
-    /// rounding, with every modulus and with each one zero alone (its term and
+    /// The reverse-mode gradient ([`density_gradient`] in `f64`), its forward
+    /// derivative (in `Grad`) and [`density_hessian`] (symmetric) agree with the
+    /// forward-mode gradient and Hessian to rounding, with every modulus and with each one zero alone (its term and
     /// strain skipped), at jets far from and near the reference cylinder.
     #[test]
     fn the_reverse_mode_gradient_and_hessian_agree_with_forward_mode() {
@@ -172,6 +229,9 @@ mod tests {
                 let frame2 = Frame::new(Full.jet(1.2, seeded).unwrap(), 1.2).unwrap();
                 let (w2, g2) = density_gradient(&frame2, &moduli, &spont);
                 assert_eq!(w2.re, w);
+                let (w3, g3, h3) = density_hessian(Full.jet(1.2, y).unwrap(), 1.2, &moduli, &spont)
+                    .expect("a regular jet");
+                assert_eq!((w3, g3), (w, g));
                 for i in 0..7 {
                     assert!(
                         (g[i] - h.d[i]).abs() <= 1e-13 * scale,
@@ -182,6 +242,9 @@ mod tests {
                     for j in 0..7 {
                         let e = (g2[i].d[j] - h.second(i, j)).abs();
                         assert!(e <= 1e-13 * scale, "{moduli:?} {y:?} ({i}, {j}): {e:e}");
+                        let e = (h3[i][j] - h.second(i, j)).abs();
+                        assert!(e <= 1e-13 * scale, "{moduli:?} {y:?} ({i}, {j}): {e:e}");
+                        assert_eq!(h3[i][j], h3[j][i]);
                     }
                 }
             }

@@ -135,6 +135,12 @@ impl<T: Scalar> Frame<T> {
         frame.g_second.re().is_finite().then_some(frame)
     }
 
+    /// The first fundamental form's `E = r²/R0²` (no strain reads it; computed
+    /// on request).
+    pub fn e_metric(&self) -> T {
+        self.jet.r * self.jet.r / (self.r0 * self.r0)
+    }
+
     /// Rod stretch `λ_rod = √G`.
     pub fn lambda_rod(&self) -> T {
         self.sqrt_g
@@ -336,6 +342,35 @@ impl<T: Scalar> Frame<T> {
         dr_b = dr_b + h2_b * dr * 2.0;
         dz_b = dz_b + h2_b * dz * 2.0;
         [r_b, dr_b, ddr_b, dpsi_b, ddpsi_b, dz_b, ddz_b]
+    }
+
+    /// The derivatives of the six strains ([`Strains::to_array`] order) by the
+    /// jet's second derivatives `(r'', ψ'', z'')`. Every strain is affine in
+    /// them (the stretches do not depend on them; `κ1` through `m` and `n`, and
+    /// `κ2`, `τ`, `κ_con` through `g`), so these are constant in them and the
+    /// strains' second derivatives among them vanish.
+    pub fn second_order_slopes(&self) -> [[T; 3]; 6] {
+        let Jet { r, dr, dz, .. } = self.jet;
+        let zero = T::from(0.0);
+        let (g, f, d, sg) = (self.g_metric, self.f_metric, self.d, self.sqrt_g);
+        // g = (z'(r'' − r ψ'²) − r' z'')/h
+        let (gs_ddr, gs_ddz) = (dz / self.h, -(dr / self.h));
+        // κ1 = −(G m − F n)/(G D): ∂m/∂ψ'' = r²/R0, ∂n/∂(r'', ψ'', z'') = (r', r·rψ', z')
+        let gd = g * d;
+        let kappa1 = [
+            f * dr / gd,
+            -((g * r * r / self.r0 - f * self.r_dpsi * r) / gd),
+            f * dz / gd,
+        ];
+        let through_g = |c: T| [gs_ddr * c, zero, gs_ddz * c];
+        [
+            [zero; 3],
+            [zero; 3],
+            kappa1,
+            through_g(T::from(1.0) / sg),
+            through_g(f / (sg * d)),
+            through_g(f * f / (g * d * d)),
+        ]
     }
 
     /// All six strains.
