@@ -40,7 +40,7 @@ struct Work {
 }
 
 /// One more than the largest field index of `variables` (0 for none).
-pub const fn fields_of<const M: usize>(variables: &[(usize, usize); M]) -> usize {
+const fn fields_of<const M: usize>(variables: &[(usize, usize); M]) -> usize {
     let mut fields = 0;
     let mut j = 0;
     while j < M {
@@ -409,6 +409,7 @@ macro_rules! by_degree {
         }
     };
 }
+
 impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
     /// The density's integral over the prefactor, or `None` where the shape is
     /// inadmissible (`P1` as for [`SplineLandscape::local`]).
