@@ -191,29 +191,41 @@ impl<const M: usize> Mul<f64> for Grad<M> {
     }
 }
 
-impl<const M: usize> Add for Grad<M> {
-    type Output = Self;
-    #[inline]
-    fn add(mut self, b: Self) -> Self {
-        self.re += b.re;
-        for i in 0..M {
-            self.d[i] += b.d[i];
+/// `Add` and `Sub` of two dual numbers, entry by entry (of [`Hess`], its
+/// stored upper triangle).
+macro_rules! entrywise {
+    ($trait:ident, $method:ident, $op:tt) => {
+        impl<const M: usize> $trait for Grad<M> {
+            type Output = Self;
+            #[inline]
+            fn $method(mut self, b: Self) -> Self {
+                self.re $op b.re;
+                for i in 0..M {
+                    self.d[i] $op b.d[i];
+                }
+                self
+            }
         }
-        self
-    }
+
+        impl<const M: usize> $trait for Hess<M> {
+            type Output = Self;
+            #[inline]
+            fn $method(mut self, b: Self) -> Self {
+                self.re $op b.re;
+                for i in 0..M {
+                    self.d[i] $op b.d[i];
+                    for j in i..M {
+                        self.h[i][j] $op b.h[i][j];
+                    }
+                }
+                self
+            }
+        }
+    };
 }
 
-impl<const M: usize> Sub for Grad<M> {
-    type Output = Self;
-    #[inline]
-    fn sub(mut self, b: Self) -> Self {
-        self.re -= b.re;
-        for i in 0..M {
-            self.d[i] -= b.d[i];
-        }
-        self
-    }
-}
+entrywise!(Add, add, +=);
+entrywise!(Sub, sub, -=);
 
 impl<const M: usize> Mul for Grad<M> {
     type Output = Self;
@@ -270,36 +282,6 @@ impl<const M: usize> Mul<f64> for Hess<M> {
             self.d[i] *= c;
             for j in i..M {
                 self.h[i][j] *= c;
-            }
-        }
-        self
-    }
-}
-
-impl<const M: usize> Add for Hess<M> {
-    type Output = Self;
-    #[inline]
-    fn add(mut self, b: Self) -> Self {
-        self.re += b.re;
-        for i in 0..M {
-            self.d[i] += b.d[i];
-            for j in i..M {
-                self.h[i][j] += b.h[i][j];
-            }
-        }
-        self
-    }
-}
-
-impl<const M: usize> Sub for Hess<M> {
-    type Output = Self;
-    #[inline]
-    fn sub(mut self, b: Self) -> Self {
-        self.re -= b.re;
-        for i in 0..M {
-            self.d[i] -= b.d[i];
-            for j in i..M {
-                self.h[i][j] -= b.h[i][j];
             }
         }
         self
