@@ -54,6 +54,46 @@ enum Command {
         #[arg(long, conflicts_with = "adapt")]
         no_estimate: bool,
     },
+    /// Follow the branch of critical points through a shape of SCENE as one
+    /// numeric scene key varies, with its folds and branch points, and the
+    /// branches that leave the branch points; write them to a branch file.
+    ///
+    /// Exit status: 0 the first branch reached --to; 2 it stopped before (the file
+    /// is written); 1 bad input or a failure (nothing written).
+    Continue {
+        /// Scene file (TOML), e.g. configs/default.toml.
+        scene: PathBuf,
+        /// The dotted scene key that varies, e.g. boundary.delta, moduli.T,
+        /// spontaneous.tau (a number of [geometry], [moduli], [spontaneous] or [boundary]).
+        #[arg(long)]
+        param: String,
+        /// Its last value.
+        #[arg(long, allow_hyphen_values = true)]
+        to: f64,
+        /// Its first value (default: the scene's).
+        #[arg(long, allow_hyphen_values = true)]
+        from: Option<f64>,
+        /// The start shape at the first value, relaxed as by `relax --guess`:
+        /// cylinder, compressed, twist:A, bulge:A or FILE.h5.
+        #[arg(long, default_value = "compressed", allow_hyphen_values = true)]
+        guess: String,
+        /// Output branch file (default: the scene's output.path with `-branch` before `.h5`).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// The first arclength step (the coefficients' L2 norm and fractions of
+        /// the range |to - from| together; default 0.02).
+        #[arg(long)]
+        step: Option<f64>,
+        /// The largest arclength step (default 0.1).
+        #[arg(long)]
+        max_step: Option<f64>,
+        /// Points per branch at most (default 2000).
+        #[arg(long)]
+        max_points: Option<usize>,
+        /// Do not follow the branches that leave the branch points.
+        #[arg(long)]
+        no_switch: bool,
+    },
     /// Relax the two endpoints a scene names and the band between them (NEB).
     ///
     /// With --from/--to the endpoints are two saved shapes (of SCENE, or of the scene
@@ -491,6 +531,43 @@ fn relax(
     })
 }
 
+/// `continue`: the branches, a table of their bifurcations, the branch file.
+fn continue_branch(
+    scene_path: &PathBuf,
+    guess: &str,
+    output: Option<PathBuf>,
+    request: pellicle::jobs::branch::Request,
+) -> Result<ExitCode> {
+    let scene = Scene::load(scene_path)?;
+    let guess: Guess = guess.parse()?;
+    let out = output.unwrap_or_else(|| {
+        let p = PathBuf::from(&scene.output.path);
+        p.with_file_name(format!(
+            "{}-branch.h5",
+            p.file_stem().and_then(|s| s.to_str()).unwrap_or("out")
+        ))
+    });
+    let mut spinner = Spinner::new(&format!("continue {} in {}", scene.name, request.key));
+    let c = pellicle::jobs::branch::run(&scene, &guess, &request, &mut spinner)?;
+    spinner.finish();
+    pellicle::files::branchfile::write_branches(&out, &c)?;
+    let mut stdout = std::io::stdout();
+    let _ = write!(stdout, "{}", report::continuation(&c));
+    for why in &c.failed_switches {
+        eprintln!("warning: no side branch from {why}");
+    }
+    let _ = writeln!(stdout, "wrote {}", out.display());
+    let first = &c.branches[0].branch;
+    Ok(
+        if first.stop == pellicle::numerics::continuation::Stop::Reached {
+            ExitCode::SUCCESS
+        } else {
+            eprintln!("warning: the branch {}", first.stop.describe());
+            ExitCode::from(2)
+        },
+    )
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -534,6 +611,31 @@ fn main() -> ExitCode {
             !no_estimate,
         ),
         Command::Inspect { path } => inspect(&path),
+        Command::Continue {
+            scene,
+            param,
+            to,
+            from,
+            guess,
+            output,
+            step,
+            max_step,
+            max_points,
+            no_switch,
+        } => continue_branch(
+            &scene,
+            &guess,
+            output,
+            pellicle::jobs::branch::Request {
+                key: param,
+                from,
+                to,
+                step,
+                max_step,
+                max_points,
+                switch: !no_switch,
+            },
+        ),
     };
     result.unwrap_or_else(|e| {
         eprintln!("error: {e}");

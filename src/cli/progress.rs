@@ -23,6 +23,11 @@ impl Spinner {
         Self::with_bar(group.add(ProgressBar::new_spinner()), label)
     }
 
+    /// Removes the spinner.
+    pub fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+
     fn with_bar(bar: ProgressBar, label: &str) -> Self {
         bar.set_style(
             ProgressStyle::with_template("{spinner} {prefix} [{elapsed}] {msg}")
@@ -96,6 +101,15 @@ impl crate::numerics::neb::BandObserver for BandProgress {
         self.bar.set_message(format!(
             "max force {:.3e}  highest energy {:.10}{ci}",
             row.max_force, row.max_energy
+        ));
+    }
+}
+
+impl crate::numerics::continuation::ContinuationObserver for Spinner {
+    fn point(&mut self, p: &crate::numerics::continuation::Point) {
+        self.bar.set_message(format!(
+            "parameter {:.10}  energy {:.10e}  unstable directions {}",
+            p.lambda, p.energy, p.unstable
         ));
     }
 }

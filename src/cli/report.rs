@@ -420,3 +420,52 @@ pub fn inspect(path: &std::path::Path) -> crate::error::Result<String> {
     }
     Ok(s)
 }
+
+/// The summary of `continue`: each branch's range, end and bifurcations.
+pub fn continuation(c: &crate::jobs::branch::Continuation) -> String {
+    let key = &c.key;
+    let mut out = format!(
+        "scene `{}`: {} model, n = {}; continue {key} from {} to {} (start: relax from {})\n",
+        c.scene.name,
+        c.scene.model.name(),
+        c.scene.discretization.n,
+        c.settings.from,
+        c.settings.to,
+        c.guess
+    );
+    for (k, b) in c.branches.iter().enumerate() {
+        let points = &b.branch.points;
+        let (first, last) = (&points[0], &points[points.len() - 1]);
+        out += &format!(
+            "branch {k} ({}): {} points, {}\n",
+            b.origin.describe(),
+            points.len(),
+            b.branch.stop.describe()
+        );
+        for (i, p) in [(0, first), (points.len() - 1, last)] {
+            out += &format!(
+                "  {} {key} = {:.10}: E = {:.12}, psi(L0) = {:+.6}, {} unstable direction(s), lowest eigenvalue {}\n",
+                if i == 0 { "first" } else { "last " },
+                p.lambda,
+                p.energy,
+                b.end_rotation[i],
+                p.unstable,
+                p.lowest.first().map_or("none".to_string(), |l| format!("{l:.4e}"))
+            );
+        }
+        for (j, bif) in b.branch.bifurcations.iter().enumerate() {
+            let p = &points[bif.index];
+            out += &format!(
+                "  bifurcation {j}: {} at {key} = {:.12} (bracket {:.1e}, {} regula falsi steps): eigenvalue {} crosses zero, E = {:.12}, psi(L0) = {:+.6}\n",
+                bif.kind.name(),
+                p.lambda,
+                bif.bracket,
+                bif.iterations,
+                bif.crossing,
+                p.energy,
+                b.end_rotation[bif.index]
+            );
+        }
+    }
+    out
+}

@@ -1,7 +1,8 @@
 //! HDF5 files: helpers and atomic writes ([`h5`]), shape files ([`shapefile`]),
-//! path files ([`pathfile`]) and convergence studies ([`convergefile`]),
-//! readable with h5py.
+//! path files ([`pathfile`]), branch files ([`branchfile`]) and convergence
+//! studies ([`convergefile`]), readable with h5py.
 
+pub mod branchfile;
 pub mod convergefile;
 pub mod h5;
 pub mod pathfile;

@@ -3,9 +3,11 @@
 //! endpoint finder with nested levels and stiffening stages ([`nested`],
 //! [`stiffen`]), the reduced model's constraints ([`inextensible`]), adaptive
 //! knots ([`adapt`]), transitions and chains of bands ([`transition`],
-//! [`chain`]), and the studies `converge` and `compare`.
+//! [`chain`]), branches of critical points under a varied scene key
+//! ([`branch`]), and the studies `converge` and `compare`.
 
 pub mod adapt;
+pub mod branch;
 pub mod chain;
 pub mod compare;
 pub mod converge;

@@ -176,3 +176,26 @@ impl Model {
         m
     }
 }
+
+/// A model is the landscape of its free coefficients (as [`Model::landscape`]),
+/// so that a family of scenes is a family of landscapes.
+impl Landscape for Model {
+    fn dim(&self) -> usize {
+        self.landscape().dim()
+    }
+    fn energy(&self, x: &[f64]) -> Option<f64> {
+        self.landscape().energy(x)
+    }
+    fn gradient(&self, x: &[f64]) -> Option<(f64, Vec<f64>)> {
+        self.landscape().gradient(x)
+    }
+    fn hessian(&self, x: &[f64]) -> Option<(f64, Vec<f64>, SymBanded)> {
+        self.landscape().hessian(x)
+    }
+    fn gradient_into(&self, x: &[f64], grad: &mut [f64]) -> Option<f64> {
+        self.landscape().gradient_into(x, grad)
+    }
+    fn hessian_into(&self, x: &[f64], grad: &mut [f64], hess: &mut SymBanded) -> Option<f64> {
+        self.landscape().hessian_into(x, grad, hess)
+    }
+}

@@ -6,6 +6,7 @@
 //! own ([`minimize::MinimizeError`], [`neb::NebError`]).
 
 pub mod banded;
+pub mod continuation;
 pub mod fold;
 pub mod gauss;
 pub mod landscape;

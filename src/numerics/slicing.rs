@@ -195,13 +195,23 @@ fn modes_below(
         let mut theta = 0.5 * (a + b);
         for _ in 0..MAX_SHIFTS {
             let lu = factor(h, m, theta, b - a);
+            let mut overflow = false;
             for _ in 0..STEPS {
-                for v in &mut vectors[first..] {
-                    *v = lu.solve(&m.mul_vec(v));
+                let solved: Vec<Vec<f64>> = vectors[first..]
+                    .iter()
+                    .map(|v| lu.solve(&m.mul_vec(v)))
+                    .collect();
+                // a shift at an eigenvalue to rounding (a pivot of the size of
+                // rounding errors) can overflow: the vectors are then kept
+                overflow = solved.iter().flatten().any(|x| !x.is_finite());
+                if overflow {
+                    break;
                 }
+                vectors.truncate(first);
+                vectors.extend(solved);
                 orthonormalize(&mut vectors, first, &norm_m, m)?;
             }
-            if size > 1 {
+            if overflow || size > 1 {
                 break;
             }
             let v = &vectors[first];
@@ -245,7 +255,14 @@ fn orthonormalize(
                 v.iter_mut().zip(u).for_each(|(x, y)| *x -= c * y);
             }
         }
-        let n = norm_m(v);
+        let mut n = norm_m(v);
+        if n.is_infinite() {
+            // inverse iteration at a shift that is an eigenvalue to rounding
+            // grows a vector whose square overflows: scaled first
+            let big = v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+            v.iter_mut().for_each(|x| *x /= big);
+            n = norm_m(v);
+        }
         if !(n > 0.0) || !n.is_finite() {
             return None;
         }
@@ -401,5 +418,43 @@ mod tests {
         // more modes than the dimension: all of them
         let h = pencil(5, 2, &[1.0, -2.0, 3.0]);
         assert_eq!(lowest_modes(&h, &metric(5), 9, 1e-6).unwrap().len(), 5);
+    }
+
+    /// A nearly diagonal pencil whose Rayleigh quotient is an eigenvalue to
+    /// rounding: inverse iteration there grows the vector toward overflow (it
+    /// reached 1e279 before the scaling in `orthonormalize`).
+    #[test]
+    fn a_shift_at_an_eigenvalue_to_rounding_does_not_overflow() {
+        let mut m = SymBanded::zeros(2, 1);
+        m.add(0, 0, 1.0);
+        m.add(1, 1, 1.0);
+        // the second: the pivot of the shifted factor is the 1e-304 coupling
+        // (the solve overflowed to infinity before overflowing solves were kept)
+        let x: f64 = 0.5752930996457584;
+        for (diagonal, coupling) in [
+            (
+                [-0.0032149890979611406, 1.3322616703006795],
+                2.208149817705026e-140,
+            ),
+            (
+                [3.0 * x * x - 1.0, 1.0 + x * x],
+                2.0 * x * 5.996513206813589e-305,
+            ),
+        ] {
+            let mut h = SymBanded::zeros(2, 1);
+            h.add(0, 0, diagonal[0]);
+            h.add(0, 1, coupling);
+            h.add(1, 1, diagonal[1]);
+            for k in [1, 2] {
+                let modes = lowest_modes(&h, &m, k, 1.3e-12).expect("the modes");
+                assert_eq!(modes.len(), k);
+                let close = |a: f64, b: f64| (a - b).abs() <= 1e-13 * b.abs();
+                assert!(close(modes[0].lambda, diagonal[0]), "{modes:?}");
+                assert!((modes[0].v[0].abs() - 1.0).abs() < 1e-15, "{modes:?}");
+                if k == 2 {
+                    assert!(close(modes[1].lambda, diagonal[1]), "{modes:?}");
+                }
+            }
+        }
     }
 }

@@ -22,6 +22,10 @@ pub const FIELD_NAMES: [&str; 3] = ["r", "psi", "z"];
 /// The field of the reduced model: the shear `γ`.
 pub const REDUCED_FIELD_NAMES: [&str; 1] = ["gamma"];
 
+/// The tables whose numeric keys define the energy landscape (and so may be
+/// varied by `pellicle continue`).
+pub const PARAMETER_TABLES: [&str; 4] = ["geometry", "moduli", "spontaneous", "boundary"];
+
 /// Which model a scene uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -324,6 +328,83 @@ impl Scene {
         scene.discretization.grading = 1.0;
         scene.discretization.interior = Some(interior.to_vec());
         Ok(scene)
+    }
+
+    /// The number at the dotted key `key` of the scene's source (e.g.
+    /// `boundary.delta`, `moduli.T`, `boundary.top.z`), a key of one of the
+    /// tables that define the energy landscape ([`PARAMETER_TABLES`]). An error
+    /// names the key and why it is not such a number.
+    pub fn value(&self, key: &str) -> Result<f64> {
+        let table = self.parameter_table(key)?;
+        let refuse = |reason: String| self.key_error(key, reason);
+        let mut at: &toml::Value = &toml::Value::Table(table);
+        for part in key.split('.') {
+            at = at.get(part).ok_or_else(|| {
+                refuse(
+                    "the scene file does not set it: write its value into the scene to vary it"
+                        .into(),
+                )
+            })?;
+        }
+        match at {
+            toml::Value::Float(x) => Ok(*x),
+            toml::Value::Integer(i) => Ok(*i as f64),
+            other => Err(refuse(format!(
+                "it is a {}, not a number",
+                other.type_str()
+            ))),
+        }
+    }
+
+    /// This scene with the number `value` at the dotted key `key` (as for
+    /// [`Scene::value`]), validated again as a whole: an error names the key
+    /// and the reason where the value is refused (a negative modulus, an
+    /// impossible boundary value). The source is rewritten (comments are not
+    /// kept).
+    pub fn with_value(&self, key: &str, value: f64) -> Result<Scene> {
+        self.value(key)?;
+        let mut table = self.parameter_table(key)?;
+        let parts: Vec<&str> = key.split('.').collect();
+        let (last, tables) = parts.split_last().expect("a dotted key has a part");
+        let mut at = &mut table;
+        for part in tables {
+            at = at
+                .get_mut(*part)
+                .and_then(|t| t.as_table_mut())
+                .expect("the key was found by `value`");
+        }
+        at.insert(last.to_string(), toml::Value::Float(value));
+        table.insert("name".into(), toml::Value::String(self.name.clone()));
+        let text = toml::to_string(&table).map_err(|e| self.key_error(key, e.to_string()))?;
+        Scene::from_toml(
+            &text,
+            &self.name,
+            &format!("{} with {key} = {value}", self.name),
+        )
+    }
+
+    /// The scene's source as a TOML table, if `key` lies in one of the
+    /// [`PARAMETER_TABLES`].
+    fn parameter_table(&self, key: &str) -> Result<toml::Table> {
+        let first = key.split('.').next().unwrap_or_default();
+        if !PARAMETER_TABLES.contains(&first) || !key.contains('.') {
+            return Err(self.key_error(
+                key,
+                format!(
+                    "a parameter is a numeric key of one of the tables [{}] (e.g. boundary.delta, moduli.T)",
+                    PARAMETER_TABLES.join("], [")
+                ),
+            ));
+        }
+        toml::from_str(&self.source).map_err(|e| self.key_error(key, e.to_string()))
+    }
+
+    fn key_error(&self, key: &str, reason: String) -> Error {
+        Error::Scene {
+            file: self.name.clone(),
+            key: key.to_string(),
+            reason,
+        }
     }
 
     /// Names of the scene properties in which `other` differs from `self` as a

@@ -1,0 +1,205 @@
+//! Branch files (format `pellicle-branch`): the branches of `pellicle continue`,
+//! one group per branch with one row per point, and the located bifurcations.
+
+use crate::error::Result;
+use crate::files::h5::{attr_f64, attr_str, attr_u64, dataset, err, mask, write_atomically};
+use crate::jobs::branch::{BranchRecord, Continuation};
+use crate::numerics::continuation::Kind;
+use crate::physics::energy::TERM_NAMES;
+use std::path::Path;
+
+/// Value of the root attribute `format` of a branch file.
+pub const FORMAT: &str = "pellicle-branch";
+
+/// Value of the root attribute `format_version`.
+pub const FORMAT_VERSION: u64 = 1;
+
+/// Writes `c` to `path` atomically (see [`write_atomically`]).
+pub fn write_branches(path: &Path, c: &Continuation) -> Result<()> {
+    write_atomically(path, |file| {
+        (|| -> hdf5::Result<()> {
+            attr_str(file, "format", FORMAT)?;
+            attr_u64(file, "format_version", FORMAT_VERSION)?;
+            attr_str(file, "pellicle_version", env!("CARGO_PKG_VERSION"))?;
+            attr_str(file, "scene", &c.scene.source)?;
+            attr_str(file, "scene_name", &c.scene.name)?;
+            attr_str(file, "model", c.scene.model.name())?;
+            attr_str(file, "parameter", &c.key)?;
+            attr_f64(file, "from", c.settings.from)?;
+            attr_f64(file, "to", c.settings.to)?;
+            attr_str(file, "guess", &c.guess)?;
+            attr_f64(file, "step", c.settings.step)?;
+            attr_f64(file, "max_step", c.settings.max_step)?;
+            attr_f64(file, "min_step", c.settings.min_step)?;
+            attr_f64(file, "gradient_tol", c.settings.tol)?;
+            attr_u64(file, "max_points", c.settings.max_points as u64)?;
+            attr_u64(file, "branches", c.branches.len() as u64)?;
+            let group = file.create_group("branches")?;
+            for (k, b) in c.branches.iter().enumerate() {
+                write_branch(&group.create_group(&format!("{k:03}"))?, c, b)?;
+            }
+            Ok(())
+        })()
+        .map_err(err(path))
+    })
+}
+
+/// One branch's group.
+fn write_branch(g: &hdf5::Group, c: &Continuation, b: &BranchRecord) -> hdf5::Result<()> {
+    let points = &b.branch.points;
+    let n = points.len();
+    attr_str(g, "origin", &b.origin.describe())?;
+    attr_str(g, "stop", b.branch.stop.describe())?;
+    attr_u64(g, "points", n as u64)?;
+    let col = |f: &dyn Fn(usize) -> f64| (0..n).map(f).collect::<Vec<f64>>();
+    let units = "scene units of the parameter";
+    dataset(
+        g,
+        "parameter",
+        &col(&|i| points[i].lambda),
+        &[n],
+        units,
+        &format!("the value of `{}` at each point", c.key),
+    )?;
+    dataset(
+        g,
+        "energy",
+        &col(&|i| points[i].energy),
+        &[n],
+        "energy",
+        "total energy",
+    )?;
+    let terms = g.create_group("terms")?;
+    for (t, name) in TERM_NAMES.iter().enumerate() {
+        if c.scene.model.has_term(t) {
+            dataset(
+                &terms,
+                name,
+                &col(&|i| b.terms[i][t]),
+                &[n],
+                "energy",
+                &format!("the energy term {name}"),
+            )?;
+        }
+    }
+    dataset(
+        g,
+        "end_rotation",
+        &b.end_rotation,
+        &[n],
+        "rad",
+        "psi(L0): the rotation of the top end",
+    )?;
+    dataset(
+        g,
+        "gradient_norm",
+        &col(&|i| points[i].gradient_norm),
+        &[n],
+        "energy/length",
+        "|grad E|_{M^-1} of the converged corrector",
+    )?;
+    dataset(
+        g,
+        "unstable",
+        &col(&|i| points[i].unstable as f64),
+        &[n],
+        "1",
+        "number of negative eigenvalues of H v = mu M v (0: a minimum)",
+    )?;
+    let k = points.iter().map(|p| p.lowest.len()).min().unwrap_or(0);
+    let lowest: Vec<f64> = points
+        .iter()
+        .flat_map(|p| p.lowest[..k].iter().copied())
+        .collect();
+    dataset(
+        g,
+        "lowest_eigenvalues",
+        &lowest,
+        &[n, k],
+        "energy/length^2",
+        "the lowest eigenvalues mu of H v = mu M v (L2 metric), ascending; shape [point, k]",
+    )?;
+    dataset(
+        g,
+        "corrector_iterations",
+        &col(&|i| points[i].iterations as f64),
+        &[n],
+        "1",
+        "Newton steps of each point's corrector",
+    )?;
+    dataset(g, "step", &col(&|i| points[i].step), &[n], "1", "the arclength step that reached each point (in |(dx, dlambda/(to - from))|, x in the L2 metric; 0 at the first)")?;
+    dataset(
+        g,
+        "slope",
+        &col(&|i| points[i].slope),
+        &[n],
+        "scene units of the parameter",
+        "d(parameter)/ds of the unit tangent (zero at a fold)",
+    )?;
+    let fields = c.scene.field_names();
+    let coefficients = g.create_group("coefficients")?;
+    for (f, name) in fields.iter().enumerate() {
+        let len = b.coefficients[0][f].len();
+        let data: Vec<f64> = b
+            .coefficients
+            .iter()
+            .flat_map(|p| p[f].iter().copied())
+            .collect();
+        dataset(&coefficients, name, &data, &[n, len], "field units", &format!("B-spline coefficients of {name} at each point (full array, fixed ones included); shape [point, coefficient]"))?;
+    }
+    let bif = &b.branch.bifurcations;
+    if !bif.is_empty() {
+        let m = bif.len();
+        let bg = g.create_group("bifurcations")?;
+        let bcol = |f: &dyn Fn(usize) -> f64| (0..m).map(f).collect::<Vec<f64>>();
+        dataset(
+            &bg,
+            "point",
+            &bcol(&|j| bif[j].index as f64),
+            &[m],
+            "1",
+            "index of each bifurcation's point in the branch's rows",
+        )?;
+        dataset(
+            &bg,
+            "parameter",
+            &bcol(&|j| points[bif[j].index].lambda),
+            &[m],
+            units,
+            "the located parameter of each bifurcation",
+        )?;
+        dataset(
+            &bg,
+            "bracket",
+            &bcol(&|j| bif[j].bracket),
+            &[m],
+            units,
+            "width of the final bracket of the location in the parameter",
+        )?;
+        dataset(
+            &bg,
+            "crossing",
+            &bcol(&|j| bif[j].crossing as f64),
+            &[m],
+            "1",
+            "which eigenvalue crosses zero there (0 the lowest)",
+        )?;
+        let folds: Vec<u8> = bif.iter().map(|x| u8::from(x.kind == Kind::Fold)).collect();
+        mask(&bg, "fold", &folds, "1 where the bifurcation is a fold (the branch turns back), 0 where it is a branch point (another branch crosses, as at a symmetry-breaking pitchfork)")?;
+        let model = crate::model::Model::new(&c.scene);
+        let dofs = model.dofs();
+        let modes = bg.create_group("mode")?;
+        for (f, name) in fields.iter().enumerate() {
+            let len = dofs.n();
+            let mut data = vec![];
+            for x in bif {
+                let full: Vec<f64> = (0..len)
+                    .map(|i| dofs.index(i, f).map_or(0.0, |k| x.mode[k]))
+                    .collect();
+                data.extend(full);
+            }
+            dataset(&modes, name, &data, &[m, len], "field units", &format!("the critical eigenvector's {name} coefficients (zero at fixed ones), M-normalized; shape [bifurcation, coefficient]"))?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,227 @@
+//! `pellicle continue` on the default scene (issue 14): the untwisted compressed
+//! state continued in `δ` loses stability to the two mirror twisted branches at
+//! the closed-form critical compression, which grow as `(δ − δ_c)^{1/2}`.
+//!
+//! Closed form (MODEL.md §2–3, helix): about the compressed cylinder
+//! `r = R0, z = (1 − ε)v` the energy's second variation in `ψ` alone (the mirror
+//! symmetry decouples it from `r` and `z`) is
+//! `½ ∫ [(T − K_rod R0² ε/(1 − ε)) ψ'² + B1 R0² ψ''²/(1 − ε)²] dv` (times
+//! `2πR0ρ`). With the top's rotation free the uniform twist `ψ = a v` (no `ψ''`,
+//! and exactly a spline) goes unstable first, at `ε_c/(1 − ε_c) = T/(K_rod R0²)`:
+//! `δ_c = L0 T/(K_rod R0² + T)`, on every mesh (4/101 on the default scene).
+
+mod common;
+
+use pellicle::jobs::branch::{self, Origin, Request, SceneFamily};
+use pellicle::jobs::guess::Guess;
+use pellicle::model::Model;
+use pellicle::numerics::continuation::{Kind, Stop};
+use pellicle::numerics::landscape::Landscape;
+use pellicle::numerics::minimize;
+use pellicle::numerics::Silent;
+
+fn request(from: f64, to: f64) -> Request {
+    Request {
+        key: "boundary.delta".into(),
+        from: Some(from),
+        to,
+        step: None,
+        max_step: None,
+        max_points: None,
+        switch: true,
+    }
+}
+
+/// The default scene with a tighter corrector tolerance.
+fn scene() -> pellicle::scene::Scene {
+    let text = common::config("default")
+        .source
+        .replace("gradient_tol = 1e-9", "gradient_tol = 1e-11");
+    pellicle::scene::Scene::from_toml(&text, "default", "x.toml").unwrap()
+}
+
+/// The least-squares slope of `log y` against `log x`.
+fn log_slope(points: &[(f64, f64)]) -> f64 {
+    let n = points.len() as f64;
+    let (lx, ly): (Vec<f64>, Vec<f64>) = points.iter().map(|(x, y)| (x.ln(), y.ln())).unzip();
+    let (mx, my) = (lx.iter().sum::<f64>() / n, ly.iter().sum::<f64>() / n);
+    let sxy: f64 = lx.iter().zip(&ly).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = lx.iter().map(|a| (a - mx).powi(2)).sum();
+    sxy / sxx
+}
+
+#[test]
+fn the_compressed_state_loses_stability_to_two_mirror_twisted_branches() {
+    let scene = scene();
+    let c = branch::run(&scene, &Guess::Compressed, &request(0.01, 0.1), &mut Silent).unwrap();
+    let (r0, l0) = (scene.r0, scene.l0);
+    let (k, t) = (scene.moduli.k_rod, scene.moduli.t);
+    let compressed = |d: f64| std::f64::consts::PI * r0 * k * d * d / l0;
+    let delta_c = l0 * t / (k * r0 * r0 + t);
+
+    // the compressed branch: the closed-form energy, a minimum below δ_c only
+    let first = &c.branches[0];
+    assert_eq!(first.branch.stop, Stop::Reached);
+    for (i, p) in first.branch.points.iter().enumerate() {
+        let e = compressed(p.lambda);
+        assert!(
+            (p.energy - e).abs() <= 1e-12 * e,
+            "{} against {e}",
+            p.energy
+        );
+        assert!(first.end_rotation[i].abs() < 1e-12);
+        if (p.lambda - delta_c).abs() > 1e-6 {
+            assert_eq!(p.unstable == 0, p.lambda < delta_c, "{p:?}");
+        }
+    }
+    let b = &first.branch.bifurcations[0];
+    assert_eq!((b.kind, b.crossing), (Kind::BranchPoint, 0));
+    let at = first.branch.points[b.index].lambda;
+    assert!(
+        (at - delta_c).abs() < 1e-8,
+        "branch point at {at}, closed form {delta_c}"
+    );
+
+    // the two side branches of the first branch point: mirror twins
+    let sides: Vec<_> = c
+        .branches
+        .iter()
+        .filter(|r| matches!(r.origin, Origin::Switched { bifurcation: 0, .. }))
+        .collect();
+    assert_eq!(sides.len(), 2);
+    let (plus, minus) = (sides[0], sides[1]);
+    for side in [plus, minus] {
+        assert_eq!(side.branch.stop, Stop::Reached);
+        let points = &side.branch.points;
+        assert_eq!(points[0].lambda, at);
+        for p in &points[1..] {
+            assert!(p.lambda > at && p.unstable == 0, "{p:?}");
+            // below the compressed state, which it meets at δ_c
+            assert!(p.energy < compressed(p.lambda), "{p:?}");
+        }
+        let p = &points[1];
+        let gap = compressed(p.lambda) - p.energy;
+        assert!(
+            gap < 1e-2 * (compressed(p.lambda) - compressed(at)),
+            "energy gap {gap} at δ − δ_c = {}",
+            p.lambda - at
+        );
+        let near: Vec<(f64, f64)> = points[1..]
+            .iter()
+            .zip(&side.end_rotation[1..])
+            .filter(|(p, _)| p.lambda - at < 5e-3)
+            .map(|(p, psi)| (p.lambda - at, psi.abs()))
+            .collect();
+        assert!(near.len() >= 4, "{near:?}");
+        let slope = log_slope(&near);
+        assert!((slope - 0.5).abs() < 0.05, "exponent {slope}: {near:?}");
+    }
+    let (a, z) = (
+        plus.end_rotation.last().unwrap(),
+        minus.end_rotation.last().unwrap(),
+    );
+    assert!(*a > 0.1 && (a + z).abs() < 1e-9 * a, "{a} and {z}");
+    let (ea, ez) = (
+        plus.branch.points.last().unwrap().energy,
+        minus.branch.points.last().unwrap().energy,
+    );
+    assert!((ea - ez).abs() < 1e-10 * ea, "{ea} and {ez}");
+}
+
+#[test]
+fn branch_points_agree_with_the_endpoint_finder_from_the_same_shape() {
+    let scene = scene();
+    let c = branch::run(&scene, &Guess::Compressed, &request(0.01, 0.1), &mut Silent).unwrap();
+    let family = SceneFamily::new(&c.scene, "boundary.delta").unwrap();
+    let twisted = &c.branches[1].branch;
+    for p in [
+        &twisted.points[3],
+        &twisted.points[twisted.points.len() - 1],
+    ] {
+        let at = family.scene_at(p.lambda).unwrap();
+        let model = Model::new(&at);
+        let norms = pellicle::jobs::transition::solver_norms(&at, &model).unwrap();
+        let rel = minimize::relax(
+            model.landscape(),
+            &norms,
+            p.x.clone(),
+            &at.solver,
+            None::<Silent>,
+        )
+        .unwrap();
+        assert!(rel.is_minimum());
+        let dx = rel
+            .x
+            .iter()
+            .zip(&p.x)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(dx < 1e-10, "coefficients differ by {dx}");
+        let e = model.energy(&rel.x).unwrap();
+        assert!((e - p.energy).abs() < 1e-10 * e, "{e} against {}", p.energy);
+    }
+}
+
+#[test]
+fn bad_parameters_are_refused_naming_the_key() {
+    let scene = common::config("default");
+    for (key, to, expected) in [
+        ("discretization.n", 32.0, "a parameter is a numeric key"),
+        ("boundary.nope", 1.0, "does not set it"),
+        ("boundary.preset", 1.0, "not a number"),
+        ("moduli.K_rod", -1.0, "moduli.K_rod"),
+        ("boundary.delta", 0.5, "two different"),
+    ] {
+        let mut r = request(0.5, to);
+        r.key = key.into();
+        r.from = None;
+        let err = branch::run(&scene, &Guess::Compressed, &r, &mut Silent)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains(expected) && (expected == "two different" || err.contains(key)),
+            "{key}: {err}"
+        );
+    }
+}
+
+#[test]
+fn the_cli_writes_a_branch_file() {
+    let dir = common::tmpdir("continue");
+    let out = dir.join("b.h5");
+    let run = common::bin()
+        .args([
+            "continue",
+            "configs/default.toml",
+            "--param",
+            "boundary.delta",
+            "--from",
+            "0.01",
+            "--to",
+            "0.06",
+            "-o",
+        ])
+        .arg(&out)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        run.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(
+        stdout.contains("bifurcation 0: branch point at boundary.delta = 0.0396039603"),
+        "{stdout}"
+    );
+    let file = hdf5::File::open(&out).unwrap();
+    let g = file.group("branches/001").unwrap();
+    let psi: Vec<f64> = g.dataset("end_rotation").unwrap().read_raw().unwrap();
+    let delta: Vec<f64> = g.dataset("parameter").unwrap().read_raw().unwrap();
+    assert_eq!(psi.len(), delta.len());
+    assert!(psi[psi.len() - 1].abs() > 0.1);
+    let r = file.dataset("branches/000/coefficients/r").unwrap();
+    assert_eq!(r.shape()[1], 16);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
