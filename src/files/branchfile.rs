@@ -147,6 +147,35 @@ fn write_branch(g: &hdf5::Group, c: &Continuation, b: &BranchRecord) -> hdf5::Re
             .collect();
         dataset(&coefficients, name, &data, &[n, len], "field units", &format!("B-spline coefficients of {name} at each point (full array, fixed ones included); shape [point, coefficient]"))?;
     }
+    let samples = g.create_group("samples")?;
+    let m = b.samples[0][0].len();
+    for (k, (name, units, description)) in [
+        (
+            "v",
+            "length",
+            "the evenly spaced reference coordinate v in [0, L0] of each point's samples",
+        ),
+        ("r", "length", "radius r(v)"),
+        ("psi", "rad", "rotation psi(v) about the axis"),
+        ("z", "length", "height z(v) along the axis"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let data: Vec<f64> = b
+            .samples
+            .iter()
+            .flat_map(|s| s[k].iter().copied())
+            .collect();
+        dataset(
+            &samples,
+            name,
+            &data,
+            &[n, m],
+            units,
+            &format!("{description}; shape [point, sample]"),
+        )?;
+    }
     let bif = &b.branch.bifurcations;
     if !bif.is_empty() {
         let m = bif.len();

@@ -99,6 +99,9 @@ pub struct BranchRecord {
     pub end_rotation: Vec<f64>,
     /// Each point's full coefficient arrays `[field][i]` (fixed ones included).
     pub coefficients: Vec<Vec<Vec<f64>>>,
+    /// Each point's shape sampled at `output.samples_v` evenly spaced `v` in
+    /// `[0, L0]`: `[v, r, ψ, z]`, each of that length.
+    pub samples: Vec<[Vec<f64>; 4]>,
 }
 
 /// What `continue` asks for.
@@ -228,6 +231,7 @@ fn record(family: &SceneFamily, origin: Origin, branch: Branch) -> Result<Branch
     let mut terms = vec![];
     let mut end_rotation = vec![];
     let mut coefficients = vec![];
+    let mut samples = vec![];
     for p in &branch.points {
         let model = family.model_at(p.lambda)?;
         terms.push(model.breakdown(&p.x).ok_or_else(|| {
@@ -236,8 +240,22 @@ fn record(family: &SceneFamily, origin: Origin, branch: Branch) -> Result<Branch
                 p.lambda
             ))
         })?);
-        let l0 = family.scene_at(p.lambda)?.l0;
-        end_rotation.push(model.surface(&p.x, &[l0])?[0].psi[0]);
+        let scene = family.scene_at(p.lambda)?;
+        let m = scene.output.samples_v;
+        let vs: Vec<f64> = (0..m)
+            .map(|i| scene.l0 * i as f64 / (m - 1) as f64)
+            .collect();
+        let surface = model.surface(&p.x, &vs)?;
+        end_rotation.push(surface[m - 1].psi[0]);
+        let field = |f: fn(&crate::model::pellicle::SurfacePoint) -> f64| {
+            surface.iter().map(f).collect::<Vec<f64>>()
+        };
+        samples.push([
+            vs.clone(),
+            field(|s| s.r[0]),
+            field(|s| s.psi[0]),
+            field(|s| s.z[0]),
+        ]);
         coefficients.push(model.dofs().fields_of(&p.x));
     }
     Ok(BranchRecord {
@@ -246,5 +264,6 @@ fn record(family: &SceneFamily, origin: Origin, branch: Branch) -> Result<Branch
         terms,
         end_rotation,
         coefficients,
+        samples,
     })
 }

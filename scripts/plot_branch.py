@@ -1,0 +1,151 @@
+#!/usr/bin/env python3
+"""Plot a pellicle branch file (HDF5 written by `pellicle continue SCENE.toml
+--param KEY --to VALUE -o FILE.h5`).
+
+Usage: plot_branch.py FILE.h5 [-o OUT.png]
+
+Draws to one PNG (default: FILE with a .png suffix):
+  * the energy `branches/NNN/energy` against the parameter
+    `branches/NNN/parameter`, one colour per branch, solid where the point is a
+    minimum (`unstable` = 0) and dashed where it has unstable directions;
+  * where the first branch is monotone in the parameter (no fold), the same
+    energies relative to the first branch's at the same parameter (so that
+    branches that meet it show where they meet);
+  * the end rotation `end_rotation` (psi(L0)) against the parameter, styled alike;
+  * the located bifurcations `branches/NNN/bifurcations` on every panel: folds
+    as triangles, branch points as circles;
+  * a strip of shapes (at most 6): the first branch's first point, each
+    bifurcation of the first branch, and the last point of every other branch,
+    each drawn in 3D from `samples/r`, `samples/psi`, `samples/z` (every fourth
+    strip of faces along u darkened so that the rods' twist shows), titled with
+    its branch and parameter.
+
+Exits with status 1 and a message if FILE is not a pellicle branch file.
+"""
+import argparse
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # file output only, no display needed
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from pellicle_plot import open_file  # noqa: E402
+
+FORMAT = "pellicle-branch"
+MAX_SHAPES = 6
+N_U = 48  # points around the circumference of a drawn shape
+
+
+def runs(mask):
+    """The maximal runs `(start, stop)` of equal values of the boolean `mask`,
+    each extended by one point into the next run so that the drawn pieces join."""
+    out, start = [], 0
+    for i in range(1, len(mask) + 1):
+        if i == len(mask) or mask[i] != mask[start]:
+            out.append((start, min(i + 1, len(mask)), bool(mask[start])))
+            start = i
+    return out
+
+
+def draw_branch(ax, x, y, stable, colour, label):
+    """`y` against `x`, solid where `stable`, dashed elsewhere."""
+    for k, (a, b, s) in enumerate(runs(stable)):
+        ax.plot(x[a:b], y[a:b], "-" if s else "--", color=colour, label=label if k == 0 else None)
+
+
+def surface(samples_r, samples_psi, samples_z, r0):
+    """The surface points `[v, u, xyz]` of one sampled shape."""
+    u = np.linspace(0.0, 2 * np.pi * r0, N_U)
+    theta = u[None, :] / r0 + samples_psi[:, None]
+    r = samples_r[:, None]
+    return np.stack([r * np.cos(theta), r * np.sin(theta), np.repeat(samples_z[:, None], N_U, 1)], -1)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("file")
+    parser.add_argument("-o", "--output")
+    args = parser.parse_args(argv)
+    f = open_file(args.file, FORMAT, "plot_branch.py")
+    key = f.attrs["parameter"]
+    key = key.decode() if isinstance(key, bytes) else str(key)
+    scene = f.attrs["scene"]
+    scene = scene.decode() if isinstance(scene, bytes) else str(scene)
+    r0 = 1.0
+    for line in scene.splitlines():
+        if line.replace(" ", "").startswith("R0="):
+            r0 = float(line.split("=", 1)[1].split("#")[0])
+    names = sorted(f["branches"].keys())
+    branches = [f["branches"][n] for n in names]
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+
+    first = branches[0]
+    p0, e0 = first["parameter"][:], first["energy"][:]
+    monotone = len(p0) > 1 and (np.all(np.diff(p0) > 0) or np.all(np.diff(p0) < 0))
+
+    shapes = [(names[0], 0)]
+    if "bifurcations" in first:
+        shapes += [(names[0], int(i)) for i in first["bifurcations/point"][:]]
+    shapes += [(n, len(b["parameter"]) - 1) for n, b in zip(names[1:], branches[1:])]
+    shapes = shapes[:MAX_SHAPES]
+
+    fig = plt.figure(figsize=(3.2 * MAX_SHAPES, 8.5))
+    grid = fig.add_gridspec(2, MAX_SHAPES)
+    width = MAX_SHAPES // 3
+    panels = [fig.add_subplot(grid[0, i * width:(i + 1) * width]) for i in range(3)]
+    (ax_e, ax_rel, ax_psi) = panels
+    for k, (name, b) in enumerate(zip(names, branches)):
+        p, e, psi = b["parameter"][:], b["energy"][:], b["end_rotation"][:]
+        stable = b["unstable"][:] == 0
+        c = colours[k % len(colours)]
+        label = f"branch {name}"
+        draw_branch(ax_e, p, e, stable, c, label)
+        draw_branch(ax_psi, p, psi, stable, c, label)
+        if monotone:
+            order = np.argsort(p0)
+            inside = (p >= p0.min()) & (p <= p0.max())
+            rel = e[inside] - np.interp(p[inside], p0[order], e0[order])
+            draw_branch(ax_rel, p[inside], rel, stable[inside], c, label)
+        if "bifurcations" in b:
+            idx = b["bifurcations/point"][:].astype(int)
+            fold = b["bifurcations/fold"][:].astype(bool)
+            for i, is_fold in zip(idx, fold):
+                style = dict(marker="v" if is_fold else "o", color="k", zorder=5, markersize=7, linestyle="none")
+                ax_e.plot(p[i], e[i], **style)
+                ax_psi.plot(p[i], psi[i], **style)
+                if monotone:
+                    ax_rel.plot(p[i], e[i] - np.interp(p[i], p0[np.argsort(p0)], e0[np.argsort(p0)]), **style)
+                ax_e.annotate(f"{'fold' if is_fold else 'branch point'}\n{key} = {p[i]:.6g}", (p[i], e[i]),
+                              textcoords="offset points", xytext=(6, -22), fontsize=7)
+    ax_e.set(xlabel=key, ylabel="energy", title="energy (solid: minimum, dashed: unstable)")
+    ax_psi.set(xlabel=key, ylabel="psi(L0) [rad]", title="end rotation psi(L0)")
+    if monotone:
+        ax_rel.set(xlabel=key, ylabel="energy - branch 000", title="energy relative to the first branch")
+    else:
+        ax_rel.set_axis_off()
+        ax_rel.text(0.5, 0.5, "the first branch folds:\nno relative energies", ha="center", transform=ax_rel.transAxes)
+    ax_e.legend(fontsize=7)
+
+    for j, (name, i) in enumerate(shapes):
+        b = f["branches"][name]
+        s = b["samples"]
+        x = surface(s["r"][i], s["psi"][i], s["z"][i], r0)
+        ax = fig.add_subplot(grid[1, j], projection="3d")
+        faces = np.full(x.shape[:2] + (4,), (0.55, 0.7, 0.9, 1.0))
+        faces[:, ::4, :3] *= 0.45
+        ax.plot_surface(x[..., 0], x[..., 1], x[..., 2], facecolors=faces, rstride=1, cstride=1,
+                        linewidth=0, antialiased=False, shade=False)
+        ax.set_title(f"branch {name}, {key} = {b['parameter'][i]:.5g}\n"
+                     f"E = {b['energy'][i]:.6g}, unstable {int(b['unstable'][i])}", fontsize=8)
+        ax.set_box_aspect((1, 1, max(1.0, float(np.ptp(x[..., 2])) / max(float(np.ptp(x[..., 0])), 1e-9))))
+        ax.set_axis_off()
+    out = Path(args.output) if args.output else Path(args.file).with_suffix(".png")
+    fig.suptitle(f"{Path(args.file).name}: continuation in {key}")
+    fig.tight_layout()
+    fig.savefig(out, dpi=90)
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,90 @@
+"""Checks of the HDF5 branch file written by `pellicle continue`, and of
+plot_branch.py, on the file that `pellicle continue configs/default.toml --param
+boundary.delta --from 0.01 --to 0.06` writes (a missing binary fails them).
+
+The binary is taken from $PELLICLE_BIN (default: target/release/pellicle).
+Run with:  python -m pytest -q scripts
+"""
+import math
+import subprocess
+import sys
+
+import h5py
+import numpy as np
+import pytest
+
+from testsupport import REPO, TERMS, pellicle_bin
+
+PLOT = REPO / "scripts" / "plot_branch.py"
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def branch_file(tmp_path_factory):
+    out = tmp_path_factory.mktemp("branch") / "b.h5"
+    run = subprocess.run(
+        [str(pellicle_bin()), "continue", "configs/default.toml", "--param", "boundary.delta",
+         "--from", "0.01", "--to", "0.06", "-o", str(out)],
+        cwd=REPO, capture_output=True, text=True,
+    )
+    assert run.returncode == 0, run.stdout + run.stderr
+    return out
+
+
+def test_the_file_holds_every_branch_with_consistent_rows(branch_file):
+    with h5py.File(branch_file, "r") as f:
+        assert f.attrs["format"] == "pellicle-branch"
+        assert f.attrs["parameter"] == "boundary.delta"
+        names = sorted(f["branches"])
+        assert len(names) == f.attrs["branches"] >= 3
+        for name in names:
+            b = f["branches"][name]
+            n = len(b["parameter"])
+            assert n == b.attrs["points"]
+            for ds in ["energy", "end_rotation", "gradient_norm", "unstable", "step", "slope",
+                       "corrector_iterations"]:
+                assert b[ds].shape == (n,), ds
+                assert np.all(np.isfinite(b[ds][:])), ds
+            assert sorted(b["terms"]) == sorted(TERMS)
+            total = sum(b["terms"][t][:] for t in TERMS)
+            assert np.allclose(total, b["energy"][:], rtol=1e-12, atol=0)
+            assert b["lowest_eigenvalues"].shape[0] == n
+            assert b["coefficients/psi"].shape == (n, 16)
+            s = b["samples"]
+            assert s["r"].shape == s["v"].shape == (n, 201)
+            # the end rotation is the sampled psi at v = L0
+            assert np.allclose(s["psi"][:, -1], b["end_rotation"][:], rtol=0, atol=1e-14)
+
+
+def test_the_compressed_branch_has_the_closed_form_energy_and_one_branch_point(branch_file):
+    with h5py.File(branch_file, "r") as f:
+        b = f["branches/000"]
+        delta = b["parameter"][:]
+        # rho 2 pi R0 L0 K_rod/2 (delta/L0)^2 with R0 = 1, L0 = 4, K_rod = 100
+        assert np.allclose(b["energy"][:], 25 * math.pi * delta**2, rtol=1e-12, atol=0)
+        bif = b["bifurcations"]
+        assert list(bif["fold"][:]) == [0]
+        at = bif["parameter"][0]
+        assert abs(at - 4 / 101) < 1e-8
+        assert delta[int(bif["point"][0])] == at
+        unstable = b["unstable"][:]
+        assert np.all(unstable[delta < at - 1e-6] == 0) and np.all(unstable[delta > at + 1e-6] >= 1)
+        # the side branches start there and twist with opposite handedness
+        ends = [f["branches"][n]["end_rotation"][-1] for n in ("001", "002")]
+        assert ends[0] > 0.1 and abs(ends[0] + ends[1]) < 1e-9
+
+
+def test_plot_branch_writes_a_png(branch_file, tmp_path):
+    out = tmp_path / "b.png"
+    run = subprocess.run([sys.executable, str(PLOT), str(branch_file), "-o", str(out)],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert out.read_bytes()[:8] == PNG_MAGIC
+
+
+def test_plot_branch_refuses_another_file(tmp_path):
+    other = tmp_path / "other.h5"
+    with h5py.File(other, "w") as f:
+        f.attrs["format"] = "pellicle-path"
+    run = subprocess.run([sys.executable, str(PLOT), str(other)], capture_output=True, text=True)
+    assert run.returncode == 1 and "not a pellicle branch file" in run.stderr
