@@ -14,6 +14,10 @@ Draws to one PNG (default: FILE with a .png suffix):
   * the end rotation `end_rotation` (psi(L0)) against the parameter, styled alike;
   * the located bifurcations `branches/NNN/bifurcations` on every panel: folds
     as triangles, branch points as circles;
+  * the snap-throughs `jumps` as arrows from the fold to the minimum the shape
+    falls to (energy and end-rotation panels) and, where the file has barrier
+    rows (`jumps/barriers/NNN`), a fourth panel: the forward and backward
+    barriers between the two minima against the parameter;
   * a strip of shapes (at most 6): the first branch's first point, each
     bifurcation of the first branch, and the last point of every other branch,
     each drawn in 3D from `samples/r`, `samples/psi`, `samples/z` (every fourth
@@ -84,17 +88,26 @@ def main(argv=None):
     p0, e0 = first["parameter"][:], first["energy"][:]
     monotone = len(p0) > 1 and (np.all(np.diff(p0) > 0) or np.all(np.diff(p0) < 0))
 
+    # the start, the folds where a minimum disappears, the other branches' ends,
+    # then the first branch's bifurcations
     shapes = [(names[0], 0)]
+    if "jumps" in f:
+        for k, j in zip(f["jumps/branch"][:].astype(int), f["jumps/bifurcation"][:].astype(int)):
+            shapes.append((names[k], int(branches[k]["bifurcations/point"][j])))
+    shapes += [(n, len(b["parameter"]) - 1) for n, b in zip(names[1:], branches[1:])]
     if "bifurcations" in first:
         shapes += [(names[0], int(i)) for i in first["bifurcations/point"][:]]
-    shapes += [(n, len(b["parameter"]) - 1) for n, b in zip(names[1:], branches[1:])]
-    shapes = shapes[:MAX_SHAPES]
+    shapes = list(dict.fromkeys(shapes))[:MAX_SHAPES]
 
+    barriers = [f["jumps/barriers"][n] for n in sorted(f["jumps/barriers"])] if "jumps" in f else []
+    barriers = [b for b in barriers if len(b["parameter"]) > 0]
+    top = 4 if barriers else 3
     fig = plt.figure(figsize=(3.2 * MAX_SHAPES, 8.5))
-    grid = fig.add_gridspec(2, MAX_SHAPES)
-    width = MAX_SHAPES // 3
-    panels = [fig.add_subplot(grid[0, i * width:(i + 1) * width]) for i in range(3)]
-    (ax_e, ax_rel, ax_psi) = panels
+    grid = fig.add_gridspec(2, 12)
+    shape_width = 12 // MAX_SHAPES
+    width = 12 // top
+    panels = [fig.add_subplot(grid[0, i * width:(i + 1) * width]) for i in range(top)]
+    (ax_e, ax_rel, ax_psi) = panels[:3]
     for k, (name, b) in enumerate(zip(names, branches)):
         p, e, psi = b["parameter"][:], b["energy"][:], b["end_rotation"][:]
         stable = b["unstable"][:] == 0
@@ -116,8 +129,31 @@ def main(argv=None):
                 ax_psi.plot(p[i], psi[i], **style)
                 if monotone:
                     ax_rel.plot(p[i], e[i] - np.interp(p[i], p0[np.argsort(p0)], e0[np.argsort(p0)]), **style)
-                ax_e.annotate(f"{'fold' if is_fold else 'branch point'}\n{key} = {p[i]:.6g}", (p[i], e[i]),
-                              textcoords="offset points", xytext=(6, -22), fontsize=7)
+    if "jumps" in f:
+        j = f["jumps"]
+        for a, b, e0, e1, r0_, r1 in zip(j["fold"][:], j["past"][:], j["fold_energy"][:], j["energy"][:],
+                                         j["fold_end_rotation"][:], j["end_rotation"][:]):
+            arrow = dict(arrowstyle="->", color="crimson", lw=1.5)
+            ax_e.annotate("", xy=(b, e1), xytext=(a, e0), arrowprops=arrow)
+            ax_psi.annotate("", xy=(b, r1), xytext=(a, r0_), arrowprops=arrow)
+    if barriers:
+        ax_b = panels[3]
+        for k, b in enumerate(barriers):
+            p = b["parameter"][:]
+            ax_b.plot(p, b["forward"][:], "o-", color=colours[k % len(colours)],
+                      label=f"jump {k}: forward (from the minimum that disappears)")
+            ax_b.plot(p, b["backward"][:], "s--", color=colours[k % len(colours)], label=f"jump {k}: backward")
+        ax_b.set(xlabel=key, ylabel="barrier", title="barriers between the coexisting minima (NEB)")
+        ax_b.legend(fontsize=6)
+    # the energy axis shows the minima: unstable branches far above are clipped
+    stable_e = np.concatenate([b["energy"][:][b["unstable"][:] == 0] for b in branches])
+    if len(stable_e) > 1 and np.ptp(stable_e) > 0:
+        lo, hi = stable_e.min(), stable_e.max()
+        ax_e.set_ylim(lo - 0.15 * (hi - lo), hi + 0.35 * (hi - lo))
+    ax_e.plot([], [], "kv", linestyle="none", label="fold")
+    ax_e.plot([], [], "ko", linestyle="none", label="branch point")
+    if "jumps" in f:
+        ax_e.plot([], [], color="crimson", label="snap-through")
     ax_e.set(xlabel=key, ylabel="energy", title="energy (solid: minimum, dashed: unstable)")
     ax_psi.set(xlabel=key, ylabel="psi(L0) [rad]", title="end rotation psi(L0)")
     if monotone:
@@ -131,7 +167,7 @@ def main(argv=None):
         b = f["branches"][name]
         s = b["samples"]
         x = surface(s["r"][i], s["psi"][i], s["z"][i], r0)
-        ax = fig.add_subplot(grid[1, j], projection="3d")
+        ax = fig.add_subplot(grid[1, j * shape_width:(j + 1) * shape_width], projection="3d")
         faces = np.full(x.shape[:2] + (4,), (0.55, 0.7, 0.9, 1.0))
         faces[:, ::4, :3] *= 0.45
         ax.plot_surface(x[..., 0], x[..., 1], x[..., 2], facecolors=faces, rstride=1, cstride=1,

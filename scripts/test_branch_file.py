@@ -88,3 +88,37 @@ def test_plot_branch_refuses_another_file(tmp_path):
         f.attrs["format"] = "pellicle-path"
     run = subprocess.run([sys.executable, str(PLOT), str(other)], capture_output=True, text=True)
     assert run.returncode == 1 and "not a pellicle branch file" in run.stderr
+
+
+@pytest.fixture(scope="module")
+def snap_file(tmp_path_factory):
+    out = tmp_path_factory.mktemp("snap") / "a.h5"
+    run = subprocess.run(
+        [str(pellicle_bin()), "continue", "configs/thesis/radius-1-2-1.toml", "--param",
+         "boundary.R_base", "--to", "2.3", "-o", str(out)],
+        cwd=REPO, capture_output=True, text=True,
+    )
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert "snap-through at fold 0 of branch 1" in run.stdout
+    return out
+
+
+def test_the_snap_throughs_and_their_barriers_are_stored(snap_file, tmp_path):
+    with h5py.File(snap_file, "r") as f:
+        j = f["jumps"]
+        assert len(j["fold"]) == 2
+        for i in range(2):
+            k, b = int(j["branch"][i]), int(j["bifurcation"][i])
+            branch = f["branches"][f"{k:03}"]
+            assert branch["bifurcations/fold"][b] == 1
+            assert branch["bifurcations/parameter"][b] == j["fold"][i] < j["past"][i]
+            assert j["energy"][i] < j["fold_energy"][i]
+            rows = f["jumps/barriers"][f"{i:03}"]
+            forward = rows["forward"][:]
+            assert len(forward) >= 3 and np.all(np.diff(forward) > 0) and np.all(rows["first_order"][:] == 1)
+        assert j["coefficients/psi"].shape == (2, 16)
+    out = tmp_path / "a.png"
+    run = subprocess.run([sys.executable, str(PLOT), str(snap_file), "-o", str(out)],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert out.read_bytes()[:8] == PNG_MAGIC

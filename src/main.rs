@@ -93,6 +93,14 @@ enum Command {
         /// Do not follow the branches that leave the branch points.
         #[arg(long)]
         no_switch: bool,
+        /// Follow the branches of every branch point, not only of those where a
+        /// minimum loses stability.
+        #[arg(long, conflicts_with = "no_switch")]
+        switch_all: bool,
+        /// Bands (NEB runs) per snap-through for its barrier against the
+        /// parameter, at the stable points before the fold (0: none).
+        #[arg(long, default_value_t = 8)]
+        barriers: usize,
     },
     /// Relax the two endpoints a scene names and the band between them (NEB).
     ///
@@ -622,6 +630,8 @@ fn main() -> ExitCode {
             max_step,
             max_points,
             no_switch,
+            switch_all,
+            barriers,
         } => continue_branch(
             &scene,
             &guess,
@@ -634,6 +644,8 @@ fn main() -> ExitCode {
                 max_step,
                 max_points,
                 switch: !no_switch,
+                switch_all,
+                barriers,
             },
         ),
     };

@@ -29,6 +29,8 @@ fn request(from: f64, to: f64) -> Request {
         max_step: None,
         max_points: None,
         switch: true,
+        switch_all: true,
+        barriers: 8,
     }
 }
 
@@ -224,4 +226,68 @@ fn the_cli_writes_a_branch_file() {
     let r = file.dataset("branches/000/coefficients/r").unwrap();
     assert_eq!(r.shape()[1], 16);
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Thesis Fig. 4.2: increasing the basal radius, the (1, 2, 1) set's twisted
+/// minimum disappears at a fold and snaps through to another (the "not smooth"
+/// kinematics), with a barrier between the two that vanishes as
+/// `(R_c − R)^{3/2}` toward the fold; the (100, 1, 1) set's kinematics is smooth.
+#[test]
+fn the_thesis_radius_kinematics_snaps_through_for_1_2_1_and_is_smooth_for_100_1_1() {
+    let radius = |set: &str, to: f64| {
+        let scene = common::config(&format!("thesis/radius-{set}"));
+        let r = Request {
+            key: "boundary.R_base".into(),
+            from: None,
+            to,
+            switch_all: false,
+            ..request(0.0, 0.0)
+        };
+        branch::run(&scene, &Guess::Compressed, &r, &mut Silent).unwrap()
+    };
+    let smooth = radius("100-1-1", 3.0);
+    assert!(
+        smooth.branches.len() >= 3,
+        "the twisted branches are followed"
+    );
+    for b in &smooth.branches {
+        assert_eq!(b.branch.stop, Stop::Reached);
+        assert!(b.branch.bifurcations.iter().all(|x| x.kind != Kind::Fold));
+    }
+    assert!(smooth.jumps.is_empty());
+
+    let c = radius("1-2-1", 2.3);
+    // each twisted twin folds once in this range, where its minimum disappears
+    assert_eq!(c.jumps.len(), 2, "{:?}", c.jumps);
+    for j in &c.jumps {
+        let b = &c.branches[j.branch].branch;
+        let fold = &b.bifurcations[j.bifurcation];
+        assert_eq!(fold.kind, Kind::Fold);
+        assert!(b.points[fold.index].slope.abs() < 1e-3 * b.points[fold.index - 1].slope.abs());
+        assert!(j.past > j.fold && j.energy < j.fold_energy, "{j:?}");
+        // it lands on a distinct minimum: the end rotation changes
+        assert!((j.end_rotation - j.fold_end_rotation).abs() > 1e-2, "{j:?}");
+        let rows = &j.barriers;
+        assert!(rows.len() >= 3, "{}", j.barriers_stop);
+        assert!(rows
+            .iter()
+            .all(|r| r.first_order && r.forward > 0.0 && r.backward > 0.0));
+        assert!(
+            rows.windows(2).all(|w| w[1].forward > w[0].forward),
+            "{rows:?}"
+        );
+        let near: Vec<(f64, f64)> = rows[..3]
+            .iter()
+            .map(|r| (j.fold - r.lambda, r.forward))
+            .collect();
+        let slope = log_slope(&near);
+        assert!(
+            (slope - 1.5).abs() < 0.1,
+            "barrier exponent {slope}: {near:?}"
+        );
+    }
+    // the mirror twins jump alike
+    let (a, b) = (&c.jumps[0], &c.jumps[1]);
+    assert!((a.fold - b.fold).abs() < 1e-9 && (a.energy - b.energy).abs() < 1e-9 * a.energy);
+    assert!((a.end_rotation + b.end_rotation).abs() < 1e-9);
 }

@@ -467,5 +467,31 @@ pub fn continuation(c: &crate::jobs::branch::Continuation) -> String {
             );
         }
     }
+    for j in &c.jumps {
+        out += &format!(
+            "snap-through at fold {} of branch {} ({key} = {:.10}): E = {:.12} -> {:.12} just past it ({key} = {:.10}), psi(L0) = {:+.6} -> {:+.6}\n",
+            j.bifurcation, j.branch, j.fold, j.fold_energy, j.energy, j.past, j.fold_end_rotation, j.end_rotation
+        );
+        if !j.barriers.is_empty() {
+            out += &format!(
+                "  {key:>24}  {:>20}  {:>20}  band\n",
+                "forward barrier", "backward barrier"
+            );
+            for r in &j.barriers {
+                out += &format!(
+                    "  {:>24.12}  {:>20.12e}  {:>20.12e}  {}\n",
+                    r.lambda,
+                    r.forward,
+                    r.backward,
+                    if r.first_order {
+                        format!("first-order saddle ({} iterations)", r.iterations)
+                    } else {
+                        format!("NOT a first-order saddle ({} iterations)", r.iterations)
+                    }
+                );
+            }
+        }
+        out += &format!("  barriers stop: {}\n", j.barriers_stop);
+    }
     out
 }

@@ -34,6 +34,9 @@ pub fn write_branches(path: &Path, c: &Continuation) -> Result<()> {
             attr_f64(file, "gradient_tol", c.settings.tol)?;
             attr_u64(file, "max_points", c.settings.max_points as u64)?;
             attr_u64(file, "branches", c.branches.len() as u64)?;
+            if !c.jumps.is_empty() {
+                write_jumps(&file.create_group("jumps")?, c)?;
+            }
             let group = file.create_group("branches")?;
             for (k, b) in c.branches.iter().enumerate() {
                 write_branch(&group.create_group(&format!("{k:03}"))?, c, b)?;
@@ -229,6 +232,130 @@ fn write_branch(g: &hdf5::Group, c: &Continuation, b: &BranchRecord) -> hdf5::Re
             }
             dataset(&modes, name, &data, &[m, len], "field units", &format!("the critical eigenvector's {name} coefficients (zero at fixed ones), M-normalized; shape [bifurcation, coefficient]"))?;
         }
+    }
+    Ok(())
+}
+
+/// The snap-throughs: one row per jump, and each jump's barrier rows.
+fn write_jumps(g: &hdf5::Group, c: &Continuation) -> hdf5::Result<()> {
+    let jumps = &c.jumps;
+    let n = jumps.len();
+    let col = |f: &dyn Fn(usize) -> f64| (0..n).map(f).collect::<Vec<f64>>();
+    let units = "scene units of the parameter";
+    dataset(
+        g,
+        "branch",
+        &col(&|i| jumps[i].branch as f64),
+        &[n],
+        "1",
+        "the branch (index into branches/) whose minimum disappears at the fold",
+    )?;
+    dataset(
+        g,
+        "bifurcation",
+        &col(&|i| jumps[i].bifurcation as f64),
+        &[n],
+        "1",
+        "the fold (index into the branch's bifurcations/)",
+    )?;
+    dataset(
+        g,
+        "fold",
+        &col(&|i| jumps[i].fold),
+        &[n],
+        units,
+        "the fold's parameter",
+    )?;
+    dataset(
+        g,
+        "past",
+        &col(&|i| jumps[i].past),
+        &[n],
+        units,
+        "the parameter just past the fold where the shape is relaxed",
+    )?;
+    dataset(
+        g,
+        "fold_energy",
+        &col(&|i| jumps[i].fold_energy),
+        &[n],
+        "energy",
+        "energy at the fold",
+    )?;
+    dataset(
+        g,
+        "energy",
+        &col(&|i| jumps[i].energy),
+        &[n],
+        "energy",
+        "energy of the minimum the shape falls to",
+    )?;
+    dataset(
+        g,
+        "fold_end_rotation",
+        &col(&|i| jumps[i].fold_end_rotation),
+        &[n],
+        "rad",
+        "psi(L0) at the fold",
+    )?;
+    dataset(
+        g,
+        "end_rotation",
+        &col(&|i| jumps[i].end_rotation),
+        &[n],
+        "rad",
+        "psi(L0) of the minimum the shape falls to",
+    )?;
+    let coefficients = g.create_group("coefficients")?;
+    for (f, name) in c.scene.field_names().iter().enumerate() {
+        let len = jumps[0].coefficients[f].len();
+        let data: Vec<f64> = jumps
+            .iter()
+            .flat_map(|j| j.coefficients[f].iter().copied())
+            .collect();
+        dataset(&coefficients, name, &data, &[n, len], "field units", &format!("B-spline coefficients of {name} of the minimum the shape falls to; shape [jump, coefficient]"))?;
+    }
+    for (i, j) in jumps.iter().enumerate() {
+        let b = g.create_group(&format!("barriers/{i:03}"))?;
+        attr_str(&b, "stop", &j.barriers_stop)?;
+        let rows = &j.barriers;
+        let m = rows.len();
+        let rcol = |f: &dyn Fn(&crate::jobs::branch::BarrierRow) -> f64| {
+            rows.iter().map(f).collect::<Vec<f64>>()
+        };
+        dataset(&b, "parameter", &rcol(&|r| r.lambda), &[m], units, "the parameter of each band (the branch's stable points before the fold, nearest first)")?;
+        dataset(
+            &b,
+            "forward",
+            &rcol(&|r| r.forward),
+            &[m],
+            "energy",
+            "saddle energy minus the energy of the minimum that disappears at the fold",
+        )?;
+        dataset(
+            &b,
+            "backward",
+            &rcol(&|r| r.backward),
+            &[m],
+            "energy",
+            "saddle energy minus the energy of the minimum it falls to",
+        )?;
+        dataset(
+            &b,
+            "first_order",
+            &rcol(&|r| f64::from(u8::from(r.first_order))),
+            &[m],
+            "1",
+            "1 where the band's saddle has exactly one negative eigenvalue",
+        )?;
+        dataset(
+            &b,
+            "iterations",
+            &rcol(&|r| r.iterations as f64),
+            &[m],
+            "1",
+            "band iterations",
+        )?;
     }
     Ok(())
 }

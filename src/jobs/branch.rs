@@ -118,8 +118,15 @@ pub struct Request {
     pub step: Option<f64>,
     pub max_step: Option<f64>,
     pub max_points: Option<usize>,
-    /// Whether to follow the branches that leave the first branch's branch points.
+    /// Whether to follow the branches that leave the first branch's branch
+    /// points where a minimum loses stability (the lowest eigenvalue crosses
+    /// zero) …
     pub switch: bool,
+    /// … or at every branch point.
+    pub switch_all: bool,
+    /// Bands (NEB runs) per snap-through at most, for the barrier against the
+    /// parameter (0: none).
+    pub barriers: usize,
 }
 
 /// A finished `continue`: the scene at the start, its settings and branches.
@@ -134,7 +141,52 @@ pub struct Continuation {
     pub branches: Vec<BranchRecord>,
     /// Branch points whose side branch could not be started (with the reason).
     pub failed_switches: Vec<String>,
+    /// The snap-throughs past the folds where a minimum disappears.
+    pub jumps: Vec<Jump>,
 }
+
+/// A snap-through: a minimum of a branch that disappears at a fold, and the
+/// minimum the shape falls to just past it (the endpoint finder from the fold's
+/// shape at [`PAST_FOLD`] of the range beyond it).
+#[derive(Clone, Debug)]
+pub struct Jump {
+    /// The branch (index into the branches) and its bifurcation.
+    pub branch: usize,
+    pub bifurcation: usize,
+    /// The fold's parameter and the parameter just past it.
+    pub fold: f64,
+    pub past: f64,
+    /// The fold's energy and end rotation, and the landed minimum's.
+    pub fold_energy: f64,
+    pub fold_end_rotation: f64,
+    pub energy: f64,
+    pub end_rotation: f64,
+    /// The landed minimum's full coefficient arrays `[field][i]`.
+    pub coefficients: Vec<Vec<f64>>,
+    /// The barrier between the minimum that disappears and the one it falls to,
+    /// at the branch's stable points before the fold where both exist, nearest
+    /// the fold first.
+    pub barriers: Vec<BarrierRow>,
+    /// Why the barrier rows end (the other minimum no longer exists, a band
+    /// failed, or the cap on bands).
+    pub barriers_stop: String,
+}
+
+/// One band across a snap-through's two minima at one parameter value.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BarrierRow {
+    pub lambda: f64,
+    /// The saddle's energy minus the energy of the minimum that disappears at
+    /// the fold, and minus the other's.
+    pub forward: f64,
+    pub backward: f64,
+    /// The band's saddle is first-order (only converged bands are kept).
+    pub first_order: bool,
+    pub iterations: usize,
+}
+
+/// How far past a fold (in fractions of `|to − from|`) a snap-through is relaxed.
+pub const PAST_FOLD: f64 = 1e-3;
 
 /// Follows the branch through the critical point that `relax` finds from
 /// `guess` in `scene` with `request.key` at its first value, to its last value;
@@ -191,7 +243,7 @@ pub fn run(
         let first = &branches[0].1;
         let mut switched = vec![];
         for (k, b) in first.bifurcations.iter().enumerate() {
-            if b.kind != Kind::BranchPoint {
+            if b.kind != Kind::BranchPoint || (b.crossing > 0 && !request.switch_all) {
                 continue;
             }
             for side in [1.0, -1.0] {
@@ -212,6 +264,24 @@ pub fn run(
         }
         branches.extend(switched);
     }
+    let mut jumps = vec![];
+    for (k, (_, branch)) in branches.iter().enumerate() {
+        for (j, b) in branch.bifurcations.iter().enumerate() {
+            // a minimum that disappears: stable before the fold, unstable after
+            let before = &branch.points[b.index - 1];
+            let after = branch.points.get(b.index + 1);
+            if b.kind == Kind::Fold && before.unstable == 0 && after.is_some_and(|p| p.unstable > 0)
+            {
+                jumps.push(snap_through(
+                    &family,
+                    &settings,
+                    (k, branch),
+                    j,
+                    request.barriers,
+                )?);
+            }
+        }
+    }
     let branches = branches
         .into_iter()
         .map(|(origin, branch)| record(&family, origin, branch))
@@ -223,7 +293,140 @@ pub fn run(
         settings,
         branches,
         failed_switches,
+        jumps,
     })
+}
+
+/// The end rotation `ψ(L0)` of `x` in `model` of `scene`.
+fn end_rotation(scene: &Scene, model: &Model, x: &[f64]) -> Result<f64> {
+    Ok(model.surface(x, &[scene.l0])?[0].psi[0])
+}
+
+/// The snap-through past fold `j` of `branch` (number `k`): the endpoint finder
+/// from the fold's shape just past it; then, with `bands > 0`, the barrier
+/// between the two minima at the branch's stable points before the fold (the
+/// other minimum relaxed from its neighbour's, each band started from the
+/// previous one), until the other minimum no longer exists, a band fails, or
+/// `bands` bands.
+fn snap_through(
+    family: &SceneFamily,
+    settings: &Settings,
+    (k, branch): (usize, &Branch),
+    j: usize,
+    bands: usize,
+) -> Result<Jump> {
+    use crate::jobs::transition;
+    let b = &branch.bifurcations[j];
+    let fold = &branch.points[b.index];
+    let before = &branch.points[b.index - 1];
+    let direction = (fold.lambda - before.lambda).signum();
+    let past = fold.lambda + direction * PAST_FOLD * (settings.to - settings.from).abs();
+    let scene = family.scene_at(past)?;
+    let model = family.model_at(past)?;
+    let landed = transition::endpoint_at(
+        &scene,
+        &model,
+        fold.x.clone(),
+        format!("fold {j} of branch {k}"),
+        None::<crate::numerics::Silent>,
+    )
+    .map_err(|e| {
+        Error::Solver(format!(
+            "the snap-through past the fold at {} found no minimum: {e}",
+            fold.lambda
+        ))
+    })?;
+    let fold_scene = family.scene_at(fold.lambda)?;
+    let fold_model = family.model_at(fold.lambda)?;
+    let mut jump = Jump {
+        branch: k,
+        bifurcation: j,
+        fold: fold.lambda,
+        past,
+        fold_energy: fold.energy,
+        fold_end_rotation: end_rotation(&fold_scene, &fold_model, &fold.x)?,
+        energy: landed.relaxation.energy,
+        end_rotation: end_rotation(&scene, &model, &landed.relaxation.x)?,
+        coefficients: model.dofs().fields_of(&landed.relaxation.x),
+        barriers: vec![],
+        barriers_stop: "no bands asked for".into(),
+    };
+    if bands == 0 {
+        return Ok(jump);
+    }
+    let mut other = landed.relaxation.x;
+    let mut band: Option<Vec<Vec<f64>>> = None;
+    jump.barriers_stop = format!("the cap of {bands} bands");
+    for p in branch.points[..b.index]
+        .iter()
+        .rev()
+        .take_while(|p| p.unstable == 0)
+    {
+        if jump.barriers.len() == bands {
+            break;
+        }
+        let scene = family.scene_at(p.lambda)?;
+        let model = family.model_at(p.lambda)?;
+        let quiet = || None::<crate::numerics::Silent>;
+        let (Ok(a), Ok(z)) = (
+            transition::endpoint_at(&scene, &model, p.x.clone(), "branch".into(), quiet()),
+            transition::endpoint_at(&scene, &model, other.clone(), "fallen".into(), quiet()),
+        ) else {
+            jump.barriers_stop = format!("at {} a minimum is not found", p.lambda);
+            break;
+        };
+        let metric = transition::metric(&scene, &model)?;
+        let size = metric.norm(&a.relaxation.x).max(1.0);
+        if a.distance_to(metric.as_ref(), &z.relaxation.x) <= transition::SAME_MINIMUM * size {
+            jump.barriers_stop = format!(
+                "at {} the minimum it fell to no longer exists (it relaxes to the branch's)",
+                p.lambda
+            );
+            break;
+        }
+        // from the previous band; where that does not converge, afresh
+        let run = |initial| {
+            transition::run(
+                &scene,
+                &model,
+                &a,
+                &z,
+                initial,
+                &mut crate::numerics::Silent,
+            )
+        };
+        let t = match run(band.take()) {
+            Ok(t) if !t.band.converged && !jump.barriers.is_empty() => run(None),
+            other => other,
+        };
+        let t = match t {
+            Ok(t) if t.band.converged => t,
+            Ok(t) => {
+                jump.barriers_stop = format!(
+                    "at {} the band did not converge: {}",
+                    p.lambda, t.band.reason
+                );
+                break;
+            }
+            Err(e) => {
+                jump.barriers_stop = format!("at {}: {e}", p.lambda);
+                break;
+            }
+        };
+        jump.barriers.push(BarrierRow {
+            lambda: p.lambda,
+            forward: t.profile.forward_barrier,
+            backward: t.profile.backward_barrier,
+            first_order: t.saddle.is_first_order(),
+            iterations: t.band.iterations,
+        });
+        other = z.relaxation.x;
+        band = Some(t.band.images);
+    }
+    if jump.barriers.len() < bands && jump.barriers_stop.starts_with("the cap") {
+        jump.barriers_stop = "the branch's stable points before the fold ran out".into();
+    }
+    Ok(jump)
 }
 
 /// The pellicle quantities of every point of `branch`.
