@@ -102,6 +102,27 @@ enum Command {
         #[arg(long, default_value_t = 8)]
         barriers: usize,
     },
+    /// Find the distinct minima of SCENE from a set of guesses plus deflation,
+    /// group them up to the mirror, and run a band between each and its nearest
+    /// neighbours; write the transition network to a network file.
+    ///
+    /// Exit status: 0 done; 1 bad input or a failure (nothing written).
+    Minima {
+        /// Scene file (TOML), e.g. configs/default.toml.
+        scene: PathBuf,
+        /// Output network file (default: the scene's output.path with `-minima` before `.h5`).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Comma-separated start guesses (as for relax --guess).
+        #[arg(long, default_value = pellicle::jobs::minima::DEFAULT_GUESSES, allow_hyphen_values = true)]
+        guesses: String,
+        /// Bands from each minimum to this many nearest others.
+        #[arg(long, default_value_t = 2)]
+        neighbours: usize,
+        /// Rounds of deflated Newton at most.
+        #[arg(long, default_value_t = 4)]
+        rounds: usize,
+    },
     /// Relax the two endpoints a scene names and the band between them (NEB).
     ///
     /// With --from/--to the endpoints are two saved shapes (of SCENE, or of the scene
@@ -539,6 +560,43 @@ fn relax(
     })
 }
 
+/// `minima`: the network's table and file.
+fn minima(
+    scene_path: &PathBuf,
+    output: Option<PathBuf>,
+    guesses: &str,
+    neighbours: usize,
+    rounds: usize,
+) -> Result<ExitCode> {
+    let scene = Scene::load(scene_path)?;
+    let guesses = guesses
+        .split(',')
+        .map(|g| g.trim().parse::<Guess>())
+        .collect::<Result<Vec<_>>>()?;
+    let out = output.unwrap_or_else(|| {
+        let p = PathBuf::from(&scene.output.path);
+        p.with_file_name(format!(
+            "{}-minima.h5",
+            p.file_stem().and_then(|s| s.to_str()).unwrap_or("out")
+        ))
+    });
+    let spinner = Spinner::new(&format!("minima of {}", scene.name));
+    let request = pellicle::jobs::minima::Request {
+        guesses,
+        neighbours,
+        rounds,
+    };
+    let net = pellicle::jobs::minima::run(&scene, &request)?;
+    spinner.finish();
+    pellicle::files::networkfile::write_network(&out, &net)?;
+    let _ = write!(std::io::stdout(), "{}", report::network(&net));
+    for note in &net.notes {
+        eprintln!("note: {note}");
+    }
+    let _ = writeln!(std::io::stdout(), "wrote {}", out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
 /// `continue`: the branches, a table of their bifurcations, the branch file.
 fn continue_branch(
     scene_path: &PathBuf,
@@ -619,6 +677,13 @@ fn main() -> ExitCode {
             !no_estimate,
         ),
         Command::Inspect { path } => inspect(&path),
+        Command::Minima {
+            scene,
+            output,
+            guesses,
+            neighbours,
+            rounds,
+        } => minima(&scene, output, &guesses, neighbours, rounds),
         Command::Continue {
             scene,
             param,

@@ -495,3 +495,60 @@ pub fn continuation(c: &crate::jobs::branch::Continuation) -> String {
     }
     out
 }
+
+/// The summary of `minima`: the minima and the bands between them.
+pub fn network(n: &crate::jobs::minima::Network) -> String {
+    let mut out = format!(
+        "scene `{}`: {} model, n = {}; {} minima ({} classes{}), {} other critical points, from {} guesses plus deflation\n",
+        n.scene.name,
+        n.scene.model.name(),
+        n.scene.discretization.n,
+        n.minima.len(),
+        n.minima.iter().map(|m| m.class + 1).max().unwrap_or(0),
+        if n.mirror { " up to the mirror" } else { "; the mirror is not a symmetry" },
+        n.saddles.len(),
+        n.guesses.len()
+    );
+    out += &format!(
+        "{:>7}  {:>5}  {:>20}  {:>10}  found\n",
+        "minimum", "class", "energy", "psi(L0)"
+    );
+    for (i, m) in n.minima.iter().enumerate() {
+        out += &format!(
+            "{i:>7}  {:>5}  {:>20.12}  {:>+10.6}  {}{}\n",
+            m.class,
+            m.critical.energy,
+            m.end_rotation,
+            m.critical.found,
+            if m.folds_back {
+                " (its profile folds back: z' < 0)"
+            } else {
+                ""
+            }
+        );
+    }
+    if !n.edges.is_empty() {
+        out += &format!(
+            "{:>4} {:>4}  {:>20}  {:>20}  {:>20}  band\n",
+            "from", "to", "saddle energy", "forward barrier", "backward barrier"
+        );
+        for e in &n.edges {
+            out += &format!(
+                "{:>4} {:>4}  {:>20.12}  {:>20.12}  {:>20.12}  {}\n",
+                e.from,
+                e.to,
+                e.saddle_energy,
+                e.forward,
+                e.backward,
+                if let Some((a, b)) = e.mirrored {
+                    format!("the mirror image of band {a} - {b}")
+                } else if e.first_order {
+                    format!("first-order saddle ({} iterations)", e.iterations)
+                } else {
+                    format!("NOT a first-order saddle ({} iterations)", e.iterations)
+                }
+            );
+        }
+    }
+    out
+}

@@ -4,7 +4,8 @@
 //! [`stiffen`]), the reduced model's constraints ([`inextensible`]), adaptive
 //! knots ([`adapt`]), transitions and chains of bands ([`transition`],
 //! [`chain`]), branches of critical points under a varied scene key
-//! ([`branch`]), and the studies `converge` and `compare`.
+//! ([`branch`]), every minimum of a scene and the bands between them
+//! ([`minima`]), and the studies `converge` and `compare`.
 
 pub mod adapt;
 pub mod branch;
@@ -13,6 +14,7 @@ pub mod compare;
 pub mod converge;
 pub mod guess;
 pub mod inextensible;
+pub mod minima;
 pub mod nested;
 pub mod path;
 pub mod relax;

@@ -7,6 +7,7 @@
 
 pub mod banded;
 pub mod continuation;
+pub mod deflation;
 pub mod fold;
 pub mod gauss;
 pub mod landscape;

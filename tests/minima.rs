@@ -1,0 +1,162 @@
+//! `pellicle minima` (issue 14): every minimum of a scene from guesses plus
+//! deflation, classes up to the mirror, and the bands between neighbours.
+
+mod common;
+
+use pellicle::jobs::guess::Guess;
+use pellicle::jobs::minima::{self, Request};
+
+fn request(guesses: &str) -> Request {
+    Request {
+        guesses: guesses
+            .split(',')
+            .map(|g| g.parse::<Guess>().unwrap())
+            .collect(),
+        neighbours: 1,
+        rounds: 4,
+    }
+}
+
+#[test]
+fn the_default_scene_has_its_twisted_twins_and_the_compressed_saddle() {
+    let scene = common::config("default");
+    let net = minima::run(&scene, &request("compressed,twist:2")).unwrap();
+    assert!(net.mirror);
+    // the lowest minima: the right- and left-handed twins of `relax --guess twist:±2`
+    let (a, b) = (&net.minima[0], &net.minima[1]);
+    for m in [a, b] {
+        assert!(
+            (m.critical.energy - 4.607877937825).abs() < 1e-10,
+            "{}",
+            m.critical.energy
+        );
+    }
+    assert!((a.end_rotation + b.end_rotation).abs() < 1e-9 && a.end_rotation.abs() > 1.5);
+    assert_eq!(a.class, b.class);
+    // every other minimum is of another class and energy
+    for m in &net.minima[2..] {
+        assert!(m.class != a.class && m.critical.energy > a.critical.energy + 1e-6);
+    }
+    // the untwisted compressed state is found as a saddle, at its closed-form energy
+    let compressed = std::f64::consts::PI * scene.r0 * scene.moduli.k_rod * 0.25 / scene.l0;
+    assert!(
+        net.saddles
+            .iter()
+            .any(|s| s.unstable >= 1 && (s.energy - compressed).abs() < 1e-9 * compressed),
+        "{:?}",
+        net.saddles.iter().map(|s| s.energy).collect::<Vec<_>>()
+    );
+    // no two minima are the same point
+    for (i, m) in net.minima.iter().enumerate() {
+        for n in &net.minima[..i] {
+            let d = m
+                .critical
+                .x
+                .iter()
+                .zip(&n.critical.x)
+                .map(|(p, q)| (p - q).abs())
+                .fold(0.0, f64::max);
+            assert!(d > 1e-6, "duplicate minima");
+        }
+    }
+    // the band between the twins is the default job's chiral switch
+    let switch = net
+        .edges
+        .iter()
+        .find(|e| (e.from, e.to) == (0, 1))
+        .expect("the twins' band");
+    assert!((switch.forward - 5.085569211288).abs() < 1e-9, "{switch:?}");
+    // every band kept converged to a first-order saddle, its barriers the saddle
+    // minus each end
+    assert!(!net.edges.is_empty(), "{:?}", net.notes);
+    for e in &net.edges {
+        assert!(e.first_order);
+        let (ef, et) = (
+            net.minima[e.from].critical.energy,
+            net.minima[e.to].critical.energy,
+        );
+        assert!((e.saddle_energy - ef - e.forward).abs() < 1e-9 * e.saddle_energy);
+        assert!((e.saddle_energy - et - e.backward).abs() < 1e-9 * e.saddle_energy);
+    }
+}
+
+#[test]
+fn the_thesis_t_100_set_has_more_than_one_twisted_minimum_per_handedness() {
+    let scene = common::config("chiral-1-1-100");
+    let net = minima::run(&scene, &request("compressed,twist:1,twist:8")).unwrap();
+    let right: Vec<_> = net.minima.iter().filter(|m| m.end_rotation > 0.1).collect();
+    let left: Vec<_> = net
+        .minima
+        .iter()
+        .filter(|m| m.end_rotation < -0.1)
+        .collect();
+    assert!(
+        right.len() >= 2 && right.len() == left.len(),
+        "{} right, {} left",
+        right.len(),
+        left.len()
+    );
+    for (r, l) in right.iter().zip(&left) {
+        assert_eq!(r.class, l.class);
+        assert!((r.critical.energy - l.critical.energy).abs() < 1e-9 * r.critical.energy);
+    }
+    // the lowest, E = 10.70 (configs/chiral-1-1-100-chain.toml), and the one of twist:8, E = 14.21
+    assert!(
+        (right[0].critical.energy - 10.6983).abs() < 1e-4,
+        "{}",
+        right[0].critical.energy
+    );
+    assert!(right
+        .iter()
+        .any(|m| (m.critical.energy - 14.2104).abs() < 1e-4));
+}
+
+#[test]
+fn the_cli_writes_a_network_file() {
+    let dir = common::tmpdir("minima");
+    let out = dir.join("m.h5");
+    let run = common::bin()
+        .args([
+            "minima",
+            "configs/default.toml",
+            "--guesses",
+            "twist:2,compressed",
+            "--neighbours",
+            "1",
+            "-o",
+        ])
+        .arg(&out)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        run.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(stdout.contains("4.607877937825"), "{stdout}");
+    let file = hdf5::File::open(&out).unwrap();
+    let e: Vec<f64> = file.dataset("minima/energy").unwrap().read_raw().unwrap();
+    assert!(e.windows(2).all(|w| w[0] <= w[1]));
+    assert_eq!(
+        file.dataset("minima/coefficients/psi").unwrap().shape(),
+        vec![e.len(), 16]
+    );
+    let bad = common::bin()
+        .args([
+            "minima",
+            "configs/default.toml",
+            "--guesses",
+            "twist:2,spiral",
+            "-o",
+        ])
+        .arg(dir.join("x.h5"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("spiral"));
+    assert!(!dir.join("x.h5").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
