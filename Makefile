@@ -2,6 +2,7 @@
 #   make run   build (release) and run the default scene's whole job: both twisted
 #              endpoints and the band between them (paths/default.h5 and .png)
 #   make test  cargo tests and the Python tests
+#   make gallery  the thesis's figures of Ch. 4 in docs/gallery (about 30 s)
 # The bundled HDF5 (hdf5-metno, feature `static`) is compiled with cmake, which a
 # fresh machine lacks: a project-local virtual environment provides it, together
 # with the Python packages of scripts/, and is put first on PATH for every step.
@@ -11,7 +12,7 @@ PY := $(CURDIR)/$(VENV)/bin/python
 export PATH := $(CURDIR)/$(VENV)/bin:$(PATH)
 BIN := target/release/pellicle
 
-.PHONY: run test build venv clean
+.PHONY: run test build venv clean gallery
 
 venv: $(VENV)/.installed
 
@@ -31,6 +32,9 @@ run: build
 test: build
 	cargo test --release
 	PELLICLE_BIN=$(CURDIR)/$(BIN) $(PY) -m pytest -q scripts
+
+gallery: build
+	PELLICLE_BIN=$(CURDIR)/$(BIN) $(PY) scripts/gallery.py -o docs/gallery
 
 clean:
 	cargo clean

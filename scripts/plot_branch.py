@@ -11,7 +11,9 @@ Draws to one PNG (default: FILE with a .png suffix):
   * where the first branch is monotone in the parameter (no fold), the same
     energies relative to the first branch's at the same parameter (so that
     branches that meet it show where they meet);
-  * the end rotation `end_rotation` (psi(L0)) against the parameter, styled alike;
+  * the end rotation `end_rotation` (psi(L0)) against the parameter, styled alike
+    (where every end rotation is zero, the top's rotation being held, the
+    rotation at mid-height from `samples/psi` instead);
   * the located bifurcations `branches/NNN/bifurcations` on every panel: folds
     as triangles, branch points as circles;
   * the snap-throughs `jumps` as arrows from the fold to the minimum the shape
@@ -108,8 +110,19 @@ def main(argv=None):
     width = 12 // top
     panels = [fig.add_subplot(grid[0, i * width:(i + 1) * width]) for i in range(top)]
     (ax_e, ax_rel, ax_psi) = panels[:3]
+    # where the top's rotation is held (every end rotation zero), the rotation
+    # at mid-height shows the twist instead
+    held = all(np.all(np.abs(b["end_rotation"][:]) < 1e-12) for b in branches)
+    rotation = "psi(L0/2)" if held else "psi(L0)"
+
+    def twist(b):
+        if not held:
+            return b["end_rotation"][:]
+        psi = b["samples/psi"][:]
+        return psi[:, psi.shape[1] // 2]
+
     for k, (name, b) in enumerate(zip(names, branches)):
-        p, e, psi = b["parameter"][:], b["energy"][:], b["end_rotation"][:]
+        p, e, psi = b["parameter"][:], b["energy"][:], twist(b)
         stable = b["unstable"][:] == 0
         c = colours[k % len(colours)]
         label = f"branch {name}"
@@ -155,7 +168,8 @@ def main(argv=None):
     if "jumps" in f:
         ax_e.plot([], [], color="crimson", label="snap-through")
     ax_e.set(xlabel=key, ylabel="energy", title="energy (solid: minimum, dashed: unstable)")
-    ax_psi.set(xlabel=key, ylabel="psi(L0) [rad]", title="end rotation psi(L0)")
+    ax_psi.set(xlabel=key, ylabel=f"{rotation} [rad]",
+               title="end rotation psi(L0)" if not held else "rotation at mid-height psi(L0/2) (the top's is held)")
     if monotone:
         ax_rel.set(xlabel=key, ylabel="energy - branch 000", title="energy relative to the first branch")
     else:

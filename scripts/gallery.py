@@ -1,0 +1,201 @@
+#!/usr/bin/env python3
+"""Reproduce the thesis's figures of Ch. 4 with the pellicle binary (`make gallery`).
+
+Usage: gallery.py [--bin PELLICLE] [-o docs/gallery] [--work DIR]
+
+Writes to the output folder (default docs/gallery):
+  * fig4.1.png: the four moduli sets (B1, B2, T) = (100, 1, 1), (1, 100, 1),
+    (1, 2, 1), (1, 1, 100) (rows) under the families a-d of MODEL.md §6
+    (columns; scenes configs/thesis/fig4.1-FAMILY-SET.toml): in each cell the
+    lowest minimum that `pellicle relax` reaches from compressed, twist:±1 and
+    twist:±2 (a certified minimum, exit status 0), coloured by the energy
+    density, titled with its energy and end rotation;
+  * fig4.2-radius-SET.png and fig4.2-compress-SET.png for SET = 100-1-1 and
+    1-2-1: the kinematics sequences of Fig. 4.2, `pellicle continue` of
+    configs/thesis/radius-SET.toml in boundary.R_base to 3.0 and of
+    compress-SET.toml in boundary.delta to 1.0, drawn by plot_branch.py (the
+    snap-throughs as arrows and their barriers against the parameter);
+  * fig4.3.png: Fig. 4.3's cones and flat annuli of the reduced model: the
+    square-root shear gamma^2 = A (1 - v/L0) + B v/L0 of
+    configs/thesis/cone-K.toml drawn from MODEL.md §4's closed form (top row),
+    and the minimum `pellicle relax` finds with the same end values (bottom);
+  * summary.txt: what each run printed that the README's paragraph quotes.
+
+The binary is $PELLICLE_BIN or target/release/pellicle (not built here). Exits
+with status 1 and the binary's message if a run fails.
+"""
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # file output only
+import h5py  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import plot_branch  # noqa: E402
+from pellicle_plot import density_norm, striped_surface  # noqa: E402
+
+REPO = Path(__file__).resolve().parent.parent
+THESIS = REPO / "configs" / "thesis"
+FAMILIES = {
+    "a": "a: widen the base",
+    "b": "b: compress from the top",
+    "c": "c: compress top and base",
+    "d": "d: widen both ends",
+}
+SETS = ["100-1-1", "1-100-1", "1-2-1", "1-1-100"]
+GUESSES = ["compressed", "twist:1", "twist:-1", "twist:2", "twist:-2"]
+SEQUENCES = [("radius", "boundary.R_base", "3.0"), ("compress", "boundary.delta", "1.0")]
+CONES = [1, 2, 3]
+MAX_ROWS = 80  # surface rows drawn per shape
+
+
+def run(binary, *args):
+    """Runs the binary; returns the completed process."""
+    return subprocess.run([str(binary), *map(str, args)], cwd=REPO, capture_output=True, text=True)
+
+
+def lowest_minimum(binary, scene, work):
+    """The shape file of the lowest certified minimum `relax` reaches from
+    GUESSES in `scene` (the first of equal energies, to 1e-9), and its guess."""
+    best = None
+    for i, guess in enumerate(GUESSES):
+        out = work / f"{scene.stem}-{i}.h5"
+        r = run(binary, "relax", scene, "--guess", guess, "-o", out, "--no-estimate")
+        if r.returncode != 0:
+            continue
+        with h5py.File(out, "r") as f:
+            e = float(f.attrs["energy"])
+        if best is None or e < best[0] - 1e-9 * abs(best[0]):
+            best = (e, out, guess)
+    if best is None:
+        sys.exit(f"gallery.py: error: no guess relaxes to a minimum in {scene}")
+    return best
+
+
+def draw_shape(ax, f):
+    """The surface of shape file `f` coloured by its energy density."""
+    x = f["surface/x"][()]
+    w = f["samples/energy_density"][()]
+    step = max(1, len(w) // MAX_ROWS)
+    x, w = x[::step], w[::step]
+    striped_surface(ax, x, w, density_norm(w.min(), w.max()))
+    span = np.ptp(x.reshape(-1, 3), axis=0)
+    ax.set_box_aspect(tuple(np.maximum(span, 1e-9)))
+    ax.set_axis_off()
+
+
+def fig41(binary, out, work, summary):
+    fig = plt.figure(figsize=(13, 15))
+    for row, s in enumerate(SETS):
+        for col, fam in enumerate(FAMILIES):
+            scene = THESIS / f"fig4.1-{fam}-{s}.toml"
+            e, path, guess = lowest_minimum(binary, scene, work)
+            ax = fig.add_subplot(len(SETS), len(FAMILIES), row * len(FAMILIES) + col + 1, projection="3d")
+            with h5py.File(path, "r") as f:
+                draw_shape(ax, f)
+                psi = f["samples/psi"][-1]
+            ax.set_title(f"{FAMILIES[fam] if row == 0 else ''}\n(B1, B2, T) = ({s.replace('-', ', ')})\n"
+                         f"E = {e:.5g}, psi(L0) = {psi:+.3f}", fontsize=8)
+            summary.append(f"fig4.1 {fam} {s}: E = {e:.10g}, psi(L0) = {psi:+.6f} (from {guess})")
+    fig.suptitle("Thesis Fig. 4.1: the lowest minimum relax reaches, per moduli set (rows) and family (columns)")
+    fig.tight_layout()
+    fig.savefig(out / "fig4.1.png", dpi=80)
+    plt.close(fig)
+
+
+def fig42(binary, out, work, summary):
+    for name, key, to in SEQUENCES:
+        for s in ["100-1-1", "1-2-1"]:
+            branch = work / f"{name}-{s}.h5"
+            r = run(binary, "continue", THESIS / f"{name}-{s}.toml", "--param", key, "--to", to, "-o", branch)
+            if r.returncode != 0:
+                sys.exit(f"gallery.py: error: continue {name}-{s}: {r.stderr}")
+            summary.extend(f"fig4.2 {name} {s}: {line}" for line in r.stdout.splitlines()
+                           if "bifurcation" in line or "snap-through" in line)
+            plot_branch.main([str(branch), "-o", str(out / f"fig4.2-{name}-{s}.png")])
+            plt.close("all")
+
+
+def cone_surface(a, b, r0, l0, n_v=121, n_u=49):
+    """The surface `[v, u, xyz]` of the square-root shear gamma^2 = a(1 - v/l0) +
+    b v/l0 by MODEL.md §4: r = R0 sqrt(1 + g^2), psi' = g/(R0 (1 + g^2)),
+    z' = sqrt((1 - (R0 g g')^2)/(1 + g^2)), with g g' = (b - a)/(2 l0)."""
+    v = np.linspace(0.0, l0, n_v)
+    g2 = a * (1 - v / l0) + b * v / l0
+    c = (b - a) / (2 * l0)
+    g = np.sqrt(g2)
+    r = r0 * np.sqrt(1 + g2)
+    dpsi = g / (r0 * (1 + g2))
+    dz = np.sqrt(np.maximum(1 - (r0 * c) ** 2, 0) / (1 + g2))
+    cumulative = lambda d: np.concatenate([[0.0], np.cumsum(0.5 * (d[1:] + d[:-1]) * np.diff(v))])  # noqa: E731
+    psi, z = cumulative(dpsi), cumulative(dz)
+    theta = np.linspace(0, 2 * np.pi, n_u)[None, :] + psi[:, None]
+    x = np.stack([r[:, None] * np.cos(theta), r[:, None] * np.sin(theta), np.repeat(z[:, None], n_u, 1)], -1)
+    return x, c
+
+
+def fig43(binary, out, work, summary):
+    fig = plt.figure(figsize=(13, 9))
+    for k, cone in enumerate(CONES):
+        scene = THESIS / f"cone-{cone}.toml"
+        text = scene.read_text()
+        value = lambda name: float(next(l.split("=")[1] for l in text.splitlines() if l.startswith(f"{name} =")))  # noqa: E731,E741
+        a, b, r0, l0 = value("A"), value("B"), value("R0"), value("L0")
+        x, c = cone_surface(a, b, r0, l0)
+        ax = fig.add_subplot(2, len(CONES), k + 1, projection="3d")
+        faces = np.full(x.shape[:2] + (4,), (0.55, 0.7, 0.9, 1.0))
+        faces[:, ::4, :3] *= 0.45
+        ax.plot_surface(x[..., 0], x[..., 1], x[..., 2], facecolors=faces, rstride=1, cstride=1,
+                        linewidth=0, antialiased=False, shade=False)
+        ax.set_box_aspect(tuple(np.maximum(np.ptp(x.reshape(-1, 3), axis=0), 1e-9)))
+        ax.set_axis_off()
+        ax.set_title(f"square-root shear A = {a}, B = {b}\nR0 gamma gamma' = {r0 * c:.4g} (closed form)", fontsize=9)
+        shape = work / f"cone-{cone}.h5"
+        r = run(binary, "relax", scene, "-o", shape, "--no-estimate")
+        if r.returncode != 0:
+            sys.exit(f"gallery.py: error: relax {scene}: {r.stderr}")
+        ax = fig.add_subplot(2, len(CONES), len(CONES) + k + 1, projection="3d")
+        with h5py.File(shape, "r") as f:
+            draw_shape(ax, f)
+            e = float(f.attrs["energy"])
+        ax.set_title(f"its minimum with the same ends: E = {e:.6g}", fontsize=9)
+        summary.append(f"fig4.3 cone-{cone}: A = {a}, B = {b}, R0 c = {r0 * c:.6g}; relaxed E = {e:.10g}")
+    fig.suptitle("Thesis Fig. 4.3: cones and flat annuli of the reduced model (top) and the energy's minima (bottom)")
+    fig.tight_layout()
+    fig.savefig(out / "fig4.3.png", dpi=80)
+    plt.close(fig)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    default_bin = os.environ.get("PELLICLE_BIN", str(REPO / "target" / "release" / "pellicle"))
+    parser.add_argument("--bin", default=default_bin)
+    parser.add_argument("-o", "--output", default=str(REPO / "docs" / "gallery"))
+    parser.add_argument("--work", help="folder for the runs' files (default: a temporary one)")
+    args = parser.parse_args(argv)
+    binary = Path(args.bin)
+    if not binary.is_file():
+        sys.exit(f"gallery.py: error: no pellicle binary at {binary} (build it, or set --bin)")
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(args.work) if args.work else Path(tmp)
+        work.mkdir(parents=True, exist_ok=True)
+        summary = []
+        fig41(binary, out, work, summary)
+        fig42(binary, out, work, summary)
+        fig43(binary, out, work, summary)
+    (out / "summary.txt").write_text("\n".join(summary) + "\n")
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
