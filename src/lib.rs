@@ -4,11 +4,12 @@
 //! Data flows one way: [`scene`] → [`discretization`] (B-spline bases at Gauss
 //! points) → a [`numerics::landscape::Landscape`] ([`model`]: the [`physics`]
 //! on the splines) → the endpoint finder ([`numerics::minimize`]) → the band
-//! ([`numerics::neb`]), driven by [`jobs`] → HDF5 ([`files`]), shown by [`cli`].
+//! ([`numerics::neb`]), driven by [`jobs`] → HDF5 ([`files`]); many scenes at a
+//! time by [`sweep`]; shown by [`cli`].
 //!
 //! The folders are layers; each imports only those before it in this list:
 //! `numerics`, `error`, `physics`, `discretization`, `scene`, `model`, `jobs`,
-//! `files`, `cli` (and `main.rs` all of them). One exception: a guess may be a
+//! `files`, `sweep`, `cli` (and `main.rs` all of them). One exception: a guess may be a
 //! saved shape, so [`jobs::guess`] reads it through [`files::shapefile`].
 
 pub mod cli;
@@ -20,3 +21,4 @@ pub mod model;
 pub mod numerics;
 pub mod physics;
 pub mod scene;
+pub mod sweep;

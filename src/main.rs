@@ -123,6 +123,29 @@ enum Command {
         #[arg(long, default_value_t = 4)]
         rounds: usize,
     },
+    /// Run a parameter sweep: every point of SWEEP.toml (a base scene, axes over
+    /// numeric scene keys, a job) as its own process, skipping the points already
+    /// done, then write the sweep's summary.
+    ///
+    /// Inside a Slurm array job the share is the task's (SLURM_ARRAY_TASK_ID).
+    /// Exit status: 0 every point of the share is done; 2 some failed (recorded
+    /// in the summary; the others ran); 1 bad input.
+    Sweep {
+        /// Sweep file (TOML).
+        sweep: PathBuf,
+        /// Points run at once on this machine.
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
+        /// Run only the I-th of N shares (points with index % N == I; 0-based).
+        #[arg(long, value_name = "I/N")]
+        shard: Option<String>,
+        /// Only list what is done, missing and failed.
+        #[arg(long, conflicts_with_all = ["merge", "shard"])]
+        status: bool,
+        /// Only write the summary from the points done so far.
+        #[arg(long, conflicts_with = "shard")]
+        merge: bool,
+    },
     /// Relax the two endpoints a scene names and the band between them (NEB).
     ///
     /// With --from/--to the endpoints are two saved shapes (of SCENE, or of the scene
@@ -560,6 +583,96 @@ fn relax(
     })
 }
 
+/// `sweep`: run the share's missing points (unless `status` or `merge`), then
+/// write the summary (unless `status`) and list the points' states.
+fn sweep_command(
+    path: &PathBuf,
+    jobs: usize,
+    shard: Option<&str>,
+    status: bool,
+    merge: bool,
+) -> Result<ExitCode> {
+    use pellicle::sweep::{plan::Sweep, run, summary};
+    let sweep = Sweep::load(path)?;
+    let shard = match shard {
+        Some(s) => run::Shard::parse(s)?,
+        None => run::Shard::from_slurm(|v| std::env::var(v).ok())
+            .transpose()?
+            .unwrap_or(run::Shard::ALL),
+    };
+    let mut failed_now = 0;
+    if !status && !merge {
+        let exe = std::env::current_exe()
+            .map_err(|e| Error::Usage(format!("cannot find this program: {e}")))?;
+        let share = sweep
+            .points
+            .iter()
+            .filter(|p| shard.contains(p.index))
+            .count();
+        println!(
+            "sweep: {} points ({} job), share {}/{} holds {share}, {jobs} at a time",
+            sweep.points.len(),
+            sweep.job.name(),
+            shard.index,
+            shard.count
+        );
+        let seen = |p: &pellicle::sweep::plan::Point, s: &run::Status| {
+            println!(
+                "point {} ({}): {} in {:.2} s",
+                p.index,
+                p.name(),
+                if s.finished() {
+                    format!("exit {}", s.exit_code.unwrap_or(-2))
+                } else {
+                    format!("FAILED: {}", s.reason)
+                },
+                s.seconds
+            );
+        };
+        let ran = run::run(&sweep, shard, jobs, &exe, &seen)?;
+        failed_now = ran.iter().filter(|(_, s)| !s.finished()).count();
+        println!(
+            "ran {} points ({} skipped as done), {failed_now} failed",
+            ran.len(),
+            share - ran.len()
+        );
+    }
+    let rows = summary::rows(&sweep);
+    if !status {
+        std::fs::create_dir_all(&sweep.output)
+            .map_err(|e| Error::file(&sweep.output, e.to_string()))?;
+        summary::write(&summary::path(&sweep), &sweep, &rows)?;
+        println!("wrote {}", summary::path(&sweep).display());
+    }
+    let done = rows.iter().filter(|r| r.numbers.is_some()).count();
+    let missing: Vec<usize> = rows
+        .iter()
+        .filter(|r| r.status == -1)
+        .map(|r| r.index)
+        .collect();
+    let failed: Vec<&summary::Row> = rows
+        .iter()
+        .filter(|r| r.numbers.is_none() && r.status != -1)
+        .collect();
+    println!(
+        "{done} of {} points done, {} missing, {} failed",
+        rows.len(),
+        missing.len(),
+        failed.len()
+    );
+    if !missing.is_empty() {
+        println!("missing: {missing:?}");
+    }
+    for r in &failed {
+        println!("failed: point {}: {}", r.index, r.reason);
+    }
+    Ok(if failed_now > 0 {
+        ExitCode::from(2)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
 /// `minima`: the network's table and file.
 fn minima(
     scene_path: &PathBuf,
@@ -677,6 +790,13 @@ fn main() -> ExitCode {
             !no_estimate,
         ),
         Command::Inspect { path } => inspect(&path),
+        Command::Sweep {
+            sweep,
+            jobs,
+            shard,
+            status,
+            merge,
+        } => sweep_command(&sweep, jobs, shard.as_deref(), status, merge),
         Command::Minima {
             scene,
             output,

@@ -291,3 +291,63 @@ fn the_thesis_radius_kinematics_snaps_through_for_1_2_1_and_is_smooth_for_100_1_
     assert!((a.fold - b.fold).abs() < 1e-9 && (a.energy - b.energy).abs() < 1e-9 * a.energy);
     assert!((a.end_rotation + b.end_rotation).abs() < 1e-9);
 }
+
+/// A branch of minima in a modulus from a saved shape: it starts at the shape's
+/// energy, and its energy changes by the envelope theorem, `dE/dT = ∂E/∂T =
+/// E_twist/T` (the energy is linear in `T` at a fixed shape), checked by the
+/// trapezoid rule between consecutive points. A spontaneous strain, absent from
+/// the file, is refused until the file sets it.
+#[test]
+fn a_branch_in_a_modulus_from_a_saved_shape_obeys_the_envelope_theorem() {
+    let dir = common::tmpdir("continue-modulus");
+    let shape = dir.join("s.h5");
+    let relax = common::bin()
+        .args([
+            "relax",
+            "configs/default.toml",
+            "--guess",
+            "twist:2",
+            "--no-estimate",
+            "-o",
+        ])
+        .arg(&shape)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(relax.status.success());
+    let scene = common::config("default");
+    let r = Request {
+        key: "moduli.T".into(),
+        from: None,
+        to: 3.0,
+        ..request(0.0, 0.0)
+    };
+    let c = branch::run(&scene, &Guess::File(shape.clone()), &r, &mut Silent).unwrap();
+    let b = &c.branches[0];
+    assert_eq!(b.branch.stop, Stop::Reached);
+    assert!((b.branch.points[0].energy - 4.607877937825).abs() < 1e-10);
+    let twist = pellicle::physics::energy::TERM_NAMES
+        .iter()
+        .position(|t| *t == "twist")
+        .unwrap();
+    for (w, t) in b.branch.points.windows(2).zip(b.terms.windows(2)) {
+        let (p, q) = (&w[0], &w[1]);
+        assert_eq!((p.unstable, q.unstable), (0, 0));
+        let slope = (q.energy - p.energy) / (q.lambda - p.lambda);
+        let trapezoid = 0.5 * (t[0][twist] / p.lambda + t[1][twist] / q.lambda);
+        assert!(
+            (slope - trapezoid).abs() < 1e-3 * trapezoid,
+            "{slope} against {trapezoid}"
+        );
+    }
+    let mut r = r;
+    r.key = "spontaneous.tau".into();
+    let err = branch::run(&scene, &Guess::Compressed, &r, &mut Silent)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("spontaneous.tau") && err.contains("does not set it"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -3,7 +3,7 @@
 //! code (not in comments) of a file under `src/` must name its own folder or an
 //! earlier one. The one exception `lib.rs` states: a guess may be a saved shape.
 
-const LAYERS: [&str; 9] = [
+const LAYERS: [&str; 10] = [
     "numerics",
     "error",
     "physics",
@@ -12,6 +12,7 @@ const LAYERS: [&str; 9] = [
     "model",
     "jobs",
     "files",
+    "sweep",
     "cli",
 ];
 

@@ -181,8 +181,7 @@ pub fn run(scene: &Scene, request: &Request) -> Result<Network> {
     saddles.sort_by(|a, b| a.energy.total_cmp(&b.energy));
     let xs: Vec<Vec<f64>> = minima.iter().map(|c| c.x.clone()).collect();
     let reflect = |x: &[f64]| mirror(&model, x);
-    let symmetries: Vec<&dyn Fn(&[f64]) -> Vec<f64>> =
-        if symmetric { vec![&reflect] } else { vec![] };
+    let symmetries: Vec<deflation::Symmetry> = if symmetric { vec![&reflect] } else { vec![] };
     let class = deflation::classes(&metric, &xs, &symmetries);
     let minima: Vec<Minimum> = minima
         .into_iter()

@@ -252,14 +252,13 @@ pub fn search<L: Landscape + ?Sized>(
     found
 }
 
+/// A symmetry: a map of the coordinates that keeps the landscape.
+pub type Symmetry<'a> = &'a dyn Fn(&[f64]) -> Vec<f64>;
+
 /// The class of each point of `points` under `symmetries` (maps of the
 /// coordinates): points `i < j` are in one class when a symmetry maps `i` to
 /// (the same point as) `j`. Classes are numbered in order of first appearance.
-pub fn classes(
-    metric: &dyn Metric,
-    points: &[Vec<f64>],
-    symmetries: &[&dyn Fn(&[f64]) -> Vec<f64>],
-) -> Vec<usize> {
+pub fn classes(metric: &dyn Metric, points: &[Vec<f64>], symmetries: &[Symmetry]) -> Vec<usize> {
     let mut class: Vec<usize> = vec![];
     let mut next = 0;
     for (j, x) in points.iter().enumerate() {

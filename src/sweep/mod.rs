@@ -1,0 +1,7 @@
+//! Parameter sweeps: a sweep file's points ([`plan`]), each run as a process of
+//! this program in a share of the sweep and resumable from the files it leaves
+//! ([`run`]), and the summary of all points ([`summary`]).
+
+pub mod plan;
+pub mod run;
+pub mod summary;

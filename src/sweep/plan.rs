@@ -1,0 +1,250 @@
+//! Sweep files: a base scene, axes over numeric scene keys (lists or ranges;
+//! their product or zipped), and a job; the points they make, each a whole
+//! scene named by a stable hash of its text.
+//!
+//! ```toml
+//! scene = "../configs/default.toml"   # relative to the sweep file
+//! job = "relax"                       # or "neb"
+//! output = "delta-T"                  # the folder of the points' files (relative to the sweep file)
+//! grid = "product"                    # or "zip" (the axes' i-th values together)
+//! guess = "twist:2"                   # relax only (default: compressed)
+//! [axes]
+//! "boundary.delta" = [0.3, 0.5]
+//! "moduli.T" = { from = 1.0, to = 2.0, steps = 3 }   # steps values, ends included
+//! ```
+
+use crate::error::{Error, Result};
+use crate::scene::Scene;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// The job every point runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Job {
+    Relax,
+    Neb,
+}
+
+impl Job {
+    /// The command's name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Job::Relax => "relax",
+            Job::Neb => "neb",
+        }
+    }
+}
+
+/// How the axes combine.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Grid {
+    /// Every combination (the first axis varies slowest).
+    #[default]
+    Product,
+    /// The axes' `i`-th values together (all of one length).
+    Zip,
+}
+
+/// An axis as written: a list of values or a range.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(untagged)]
+enum AxisFile {
+    List(Vec<f64>),
+    Range(RangeFile),
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RangeFile {
+    from: f64,
+    to: f64,
+    steps: usize,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SweepFile {
+    scene: PathBuf,
+    job: Job,
+    output: PathBuf,
+    #[serde(default)]
+    grid: Grid,
+    guess: Option<String>,
+    axes: BTreeMap<String, AxisFile>,
+}
+
+/// One point of a sweep.
+#[derive(Clone, Debug)]
+pub struct Point {
+    /// Its index in the sweep (the order of the grid).
+    pub index: usize,
+    /// The axes' values at it, in the order of [`Sweep::keys`].
+    pub values: Vec<f64>,
+    /// Its whole scene.
+    pub scene: Scene,
+    /// [`hash`] of the scene's text.
+    pub hash: String,
+}
+
+impl Point {
+    /// The stem of its files: `pNNNN-HASH`.
+    pub fn name(&self) -> String {
+        format!("p{:04}-{}", self.index, self.hash)
+    }
+}
+
+/// A parsed, validated sweep.
+#[derive(Clone, Debug)]
+pub struct Sweep {
+    /// The sweep file's text (stored in the summary).
+    pub source: String,
+    pub job: Job,
+    /// The folder of the points' files.
+    pub output: PathBuf,
+    pub guess: Option<String>,
+    /// The axes' keys, sorted.
+    pub keys: Vec<String>,
+    pub points: Vec<Point>,
+}
+
+/// A stable hash of `text`: 64-bit FNV-1a, 16 hex digits (the same on every
+/// machine and run).
+pub fn hash(text: &str) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// Points of a sweep at most (a guard against a typo's billion points).
+pub const MAX_POINTS: usize = 100_000;
+
+impl Sweep {
+    /// Reads and validates the sweep file `path`: every point's scene is built
+    /// and validated, so a refused value names its key and point before
+    /// anything runs.
+    pub fn load(path: &Path) -> Result<Sweep> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| Error::file(path, format!("cannot read the sweep: {e}")))?;
+        let fail = |key: &str, reason: String| Error::Scene {
+            file: path.display().to_string(),
+            key: key.to_string(),
+            reason,
+        };
+        let raw: SweepFile =
+            toml::from_str(&text).map_err(|e| fail("", e.message().to_string()))?;
+        let dir = path.parent().unwrap_or(Path::new(""));
+        let base = Scene::load(&dir.join(&raw.scene))?;
+        if raw.guess.is_some() && raw.job != Job::Relax {
+            return Err(fail(
+                "guess",
+                "only used by job = \"relax\" (a band's ends are the scene's neb.from and neb.to)"
+                    .into(),
+            ));
+        }
+        if raw.axes.is_empty() {
+            return Err(fail("axes", "give at least one axis".into()));
+        }
+        let mut columns = vec![];
+        for (key, axis) in &raw.axes {
+            let values = match axis {
+                AxisFile::List(v) => v.clone(),
+                AxisFile::Range(r) => {
+                    if r.steps == 0 || (r.steps == 1 && r.from != r.to) {
+                        return Err(fail(
+                            &format!("axes.{key}.steps"),
+                            "needs ≥ 2 steps for a range (1 where from = to)".into(),
+                        ));
+                    }
+                    (0..r.steps)
+                        .map(|i| {
+                            if r.steps == 1 {
+                                r.from
+                            } else {
+                                r.from + (r.to - r.from) * i as f64 / (r.steps - 1) as f64
+                            }
+                        })
+                        .collect()
+                }
+            };
+            if values.is_empty() || values.iter().any(|v| !v.is_finite()) {
+                return Err(fail(
+                    &format!("axes.{key}"),
+                    "needs at least one value, all finite".into(),
+                ));
+            }
+            base.value(key)?;
+            columns.push(values);
+        }
+        let keys: Vec<String> = raw.axes.keys().cloned().collect();
+        let combos = match raw.grid {
+            Grid::Zip => {
+                let n = columns[0].len();
+                if let Some((k, c)) = keys.iter().zip(&columns).find(|(_, c)| c.len() != n) {
+                    return Err(fail(
+                        &format!("axes.{k}"),
+                        format!(
+                            "has {} values, the first axis {n}: zipped axes need one length",
+                            c.len()
+                        ),
+                    ));
+                }
+                (0..n)
+                    .map(|i| columns.iter().map(|c| c[i]).collect())
+                    .collect::<Vec<Vec<f64>>>()
+            }
+            Grid::Product => {
+                let total = columns
+                    .iter()
+                    .try_fold(1usize, |a, c| a.checked_mul(c.len()))
+                    .unwrap_or(usize::MAX);
+                if total > MAX_POINTS {
+                    return Err(fail(
+                        "axes",
+                        format!("the product has {total} points, more than {MAX_POINTS}"),
+                    ));
+                }
+                let mut combos: Vec<Vec<f64>> = vec![vec![]];
+                for c in &columns {
+                    combos = combos
+                        .into_iter()
+                        .flat_map(|p| c.iter().map(move |v| [p.clone(), vec![*v]].concat()))
+                        .collect();
+                }
+                combos
+            }
+        };
+        let points = combos
+            .into_iter()
+            .enumerate()
+            .map(|(index, values)| {
+                let mut scene = base.clone();
+                for (key, v) in keys.iter().zip(&values) {
+                    scene = scene
+                        .with_value(key, *v)
+                        .map_err(|e| fail(key, format!("point {index}: {e}")))?;
+                }
+                let hash = hash(&scene.source);
+                Ok(Point {
+                    index,
+                    values,
+                    scene,
+                    hash,
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Sweep {
+            source: text,
+            job: raw.job,
+            output: dir.join(raw.output),
+            guess: raw.guess,
+            keys,
+            points,
+        })
+    }
+}

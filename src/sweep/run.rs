@@ -1,0 +1,265 @@
+//! Running a sweep's points, each as a process of this program (`pellicle relax`
+//! or `neb` on the point's scene file), so that a point that fails or crashes
+//! never stops the others; the shares of a sweep (`--shard I/N`, or a Slurm
+//! array task's); and what is done, read back from the files beside each point.
+//!
+//! A point `pNNNN-HASH` has, in the sweep's folder: `NAME.toml` (its scene),
+//! `NAME.h5` (the job's result), `NAME.log` (the job's output) and
+//! `NAME.status` (exit code, seconds, reason: written when the job ends). A
+//! point counts as **done** when its result file exists, stores a scene whose
+//! hash is the point's, and its status says the job finished (exit 0, 2 or 3);
+//! a rerun skips it and redoes the rest.
+
+use crate::error::{Error, Result};
+use crate::files::h5;
+use crate::sweep::plan::{hash, Job, Point, Sweep};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// The `index`-th of `count` shares of a sweep's points: those with
+/// `point % count == index`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl Shard {
+    /// The whole sweep.
+    pub const ALL: Shard = Shard { index: 0, count: 1 };
+
+    /// `I/N` with `0 ≤ I < N`.
+    pub fn parse(text: &str) -> Result<Shard> {
+        let bad = || {
+            Error::Usage(format!(
+                "--shard {text}: give I/N with 0 ≤ I < N (e.g. 0/4)"
+            ))
+        };
+        let (i, n) = text.split_once('/').ok_or_else(bad)?;
+        let (index, count) = (
+            i.trim().parse().map_err(|_| bad())?,
+            n.trim().parse().map_err(|_| bad())?,
+        );
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+
+    /// The share of a Slurm array task: `SLURM_ARRAY_TASK_ID` against
+    /// `SLURM_ARRAY_TASK_MIN` (default 0) and `SLURM_ARRAY_TASK_COUNT` (or
+    /// `SLURM_ARRAY_TASK_MAX − MIN + 1`); `None` outside an array job.
+    pub fn from_slurm(var: impl Fn(&str) -> Option<String>) -> Option<Result<Shard>> {
+        let id = var("SLURM_ARRAY_TASK_ID")?;
+        let num = |name: &str| -> Result<Option<usize>> {
+            var(name)
+                .map(|v| {
+                    v.trim()
+                        .parse::<usize>()
+                        .map_err(|_| Error::Usage(format!("{name} = {v:?} is not a task number")))
+                })
+                .transpose()
+        };
+        Some((|| {
+            let id: usize = id.trim().parse().map_err(|_| {
+                Error::Usage(format!("SLURM_ARRAY_TASK_ID = {id:?} is not a task number"))
+            })?;
+            let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
+            let count = match num("SLURM_ARRAY_TASK_COUNT")? {
+                Some(c) => c,
+                None => num("SLURM_ARRAY_TASK_MAX")?
+                    .map(|max| max + 1 - min)
+                    .ok_or_else(|| Error::Usage("a Slurm array task without SLURM_ARRAY_TASK_COUNT or SLURM_ARRAY_TASK_MAX".into()))?,
+            };
+            if id < min || id - min >= count {
+                return Err(Error::Usage(format!(
+                    "SLURM_ARRAY_TASK_ID = {id} is outside the array ({min} … {})",
+                    min + count - 1
+                )));
+            }
+            Ok(Shard {
+                index: id - min,
+                count,
+            })
+        })())
+    }
+
+    /// Whether point `index` is in this share.
+    pub fn contains(&self, index: usize) -> bool {
+        index % self.count == self.index
+    }
+}
+
+/// What a point's status file says.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Status {
+    /// The job's exit code (`None`: killed by a signal).
+    pub exit_code: Option<i32>,
+    /// Wall time of the job (s).
+    pub seconds: f64,
+    /// Why it failed, if it did (the job's last line on stderr, or the signal).
+    pub reason: String,
+}
+
+impl Status {
+    /// Whether the job finished with a result (exit 0, 2 or 3).
+    pub fn finished(&self) -> bool {
+        matches!(self.exit_code, Some(0 | 2 | 3))
+    }
+}
+
+/// Where a point stands.
+#[derive(Clone, Debug, PartialEq)]
+pub enum State {
+    Done(Status),
+    Failed(Status),
+    Missing,
+}
+
+/// The files of a point.
+pub struct Files {
+    pub scene: PathBuf,
+    pub result: PathBuf,
+    pub log: PathBuf,
+    pub status: PathBuf,
+}
+
+/// The files of `point` in `sweep`'s folder.
+pub fn files(sweep: &Sweep, point: &Point) -> Files {
+    let at = |ext: &str| sweep.output.join(format!("{}.{ext}", point.name()));
+    Files {
+        scene: at("toml"),
+        result: at("h5"),
+        log: at("log"),
+        status: at("status"),
+    }
+}
+
+/// The hash of the scene stored in the result file `path`, if it has one.
+fn stored_hash(path: &Path) -> Option<String> {
+    let file = hdf5::File::open(path).ok()?;
+    h5::read_str(&file, "scene").ok().map(|s| hash(&s))
+}
+
+/// Where `point` stands, from its files.
+pub fn state(sweep: &Sweep, point: &Point) -> State {
+    let f = files(sweep, point);
+    let Some(status) = std::fs::read_to_string(&f.status)
+        .ok()
+        .and_then(|t| toml::from_str::<Status>(&t).ok())
+    else {
+        return State::Missing;
+    };
+    if status.finished() && stored_hash(&f.result).as_deref() == Some(point.hash.as_str()) {
+        State::Done(status)
+    } else if status.finished() {
+        State::Missing
+    } else {
+        State::Failed(status)
+    }
+}
+
+/// Writes `text` to `path` through a temporary file beside it.
+fn write_atomically(path: &Path, text: &str) -> Result<()> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, text)
+        .and_then(|_| std::fs::rename(&tmp, path))
+        .map_err(|e| Error::file(path, e.to_string()))
+}
+
+/// Runs `point`'s job with the program `exe`: its scene file, the job's
+/// output in the log, then its status file.
+pub fn run_point(sweep: &Sweep, point: &Point, exe: &Path) -> Result<Status> {
+    let f = files(sweep, point);
+    write_atomically(&f.scene, &point.scene.source)?;
+    let log = std::fs::File::create(&f.log).map_err(|e| Error::file(&f.log, e.to_string()))?;
+    let err = log
+        .try_clone()
+        .map_err(|e| Error::file(&f.log, e.to_string()))?;
+    let mut cmd = std::process::Command::new(exe);
+    cmd.arg(sweep.job.name())
+        .arg(&f.scene)
+        .arg("-o")
+        .arg(&f.result);
+    if let (Job::Relax, Some(g)) = (sweep.job, &sweep.guess) {
+        cmd.arg("--guess").arg(g);
+    }
+    let t0 = Instant::now();
+    let exit = cmd
+        .stdout(log)
+        .stderr(err)
+        .status()
+        .map_err(|e| Error::file(exe, format!("cannot run the job: {e}")))?;
+    let seconds = t0.elapsed().as_secs_f64();
+    let reason = if matches!(exit.code(), Some(0 | 2 | 3)) {
+        String::new()
+    } else {
+        let text = std::fs::read_to_string(&f.log).unwrap_or_default();
+        let last = text
+            .lines()
+            .rev()
+            .find(|l| l.starts_with("error"))
+            .unwrap_or("");
+        match exit.code() {
+            Some(c) => format!("exit status {c}: {last}"),
+            None => format!("killed by a signal ({exit})"),
+        }
+    };
+    let status = Status {
+        exit_code: exit.code(),
+        seconds,
+        reason,
+    };
+    let text = toml::to_string(&status).map_err(|e| Error::Solver(e.to_string()))?;
+    write_atomically(&f.status, &text)?;
+    Ok(status)
+}
+
+/// Runs the points of `shard` that are not done, `jobs` at a time, with the
+/// program `exe`; `seen` is told each point's status as it ends. Returns the
+/// points run with their statuses (a point whose job could not even start
+/// carries the error as its reason).
+pub fn run(
+    sweep: &Sweep,
+    shard: Shard,
+    jobs: usize,
+    exe: &Path,
+    seen: &(dyn Fn(&Point, &Status) + Sync),
+) -> Result<Vec<(usize, Status)>> {
+    std::fs::create_dir_all(&sweep.output).map_err(|e| {
+        Error::file(
+            &sweep.output,
+            format!("cannot create the sweep's folder: {e}"),
+        )
+    })?;
+    let todo: Vec<&Point> = sweep
+        .points
+        .iter()
+        .filter(|p| shard.contains(p.index) && !matches!(state(sweep, p), State::Done(_)))
+        .collect();
+    let next = AtomicUsize::new(0);
+    let done = Mutex::new(vec![]);
+    std::thread::scope(|s| {
+        for _ in 0..jobs.max(1).min(todo.len().max(1)) {
+            s.spawn(|| loop {
+                let k = next.fetch_add(1, Ordering::Relaxed);
+                let Some(p) = todo.get(k) else { break };
+                let status = run_point(sweep, p, exe).unwrap_or_else(|e| Status {
+                    exit_code: Some(1),
+                    seconds: 0.0,
+                    reason: e.to_string(),
+                });
+                seen(p, &status);
+                done.lock()
+                    .expect("no worker panics holding it")
+                    .push((p.index, status));
+            });
+        }
+    });
+    let mut done = done.into_inner().expect("the workers have ended");
+    done.sort_by_key(|(i, _)| *i);
+    Ok(done)
+}

@@ -1,0 +1,148 @@
+//! A sweep's summary file (format `pellicle-sweep`): one row per point with its
+//! axis values, state, the job's main numbers read from its result file, and
+//! the file's name; built from the points' files, so any share or rerun can
+//! write it.
+
+use crate::error::Result;
+use crate::files::h5::{attr_str, attr_u64, dataset, err, mask, read_f64, write_atomically};
+use crate::sweep::plan::{Job, Sweep};
+use crate::sweep::run::{files, state, State};
+use hdf5::types::VarLenUnicode;
+use std::path::{Path, PathBuf};
+
+/// Value of the root attribute `format` of a summary file.
+pub const FORMAT: &str = "pellicle-sweep";
+
+/// One row of the summary.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    pub index: usize,
+    pub values: Vec<f64>,
+    /// The job's exit code: 0, 2 or 3 (done), 1 or another (failed), −1
+    /// (missing), −2 (killed by a signal).
+    pub status: i32,
+    /// Why it failed, if it did.
+    pub reason: String,
+    pub seconds: f64,
+    /// The result file's name (in the sweep's folder), empty unless done.
+    pub file: String,
+    /// The job's numbers, where done: relax `[energy, iterations]`; neb
+    /// `[forward barrier, backward barrier, iterations]`.
+    pub numbers: Option<Vec<f64>>,
+}
+
+/// The job's numbers in the result file `path`.
+fn numbers(job: Job, path: &Path) -> Option<Vec<f64>> {
+    let f = hdf5::File::open(path).ok()?;
+    match job {
+        Job::Relax => {
+            let solver = f.group("solver").ok()?;
+            let iterations = solver.attr("iterations").ok()?.read_scalar::<u64>().ok()?;
+            Some(vec![read_f64(&f, "energy").ok()?, iterations as f64])
+        }
+        Job::Neb => {
+            let iterations = f.attr("iterations").ok()?.read_scalar::<u64>().ok()?;
+            Some(vec![
+                read_f64(&f, "forward_barrier").ok()?,
+                read_f64(&f, "backward_barrier").ok()?,
+                iterations as f64,
+            ])
+        }
+    }
+}
+
+/// Every point's row, from its files.
+pub fn rows(sweep: &Sweep) -> Vec<Row> {
+    sweep
+        .points
+        .iter()
+        .map(|p| {
+            let result = files(sweep, p).result;
+            let name = result
+                .file_name()
+                .map(|n| n.to_string_lossy().to_string())
+                .unwrap_or_default();
+            let (status, reason, seconds, file, numbers) = match state(sweep, p) {
+                State::Done(s) => (
+                    s.exit_code.unwrap_or(-2),
+                    s.reason,
+                    s.seconds,
+                    name,
+                    numbers(sweep.job, &result),
+                ),
+                State::Failed(s) => (
+                    s.exit_code.unwrap_or(-2),
+                    s.reason,
+                    s.seconds,
+                    String::new(),
+                    None,
+                ),
+                State::Missing => (-1, String::new(), 0.0, String::new(), None),
+            };
+            Row {
+                index: p.index,
+                values: p.values.clone(),
+                status,
+                reason,
+                seconds,
+                file,
+                numbers,
+            }
+        })
+        .collect()
+}
+
+/// The summary's path: `summary.h5` in the sweep's folder.
+pub fn path(sweep: &Sweep) -> PathBuf {
+    sweep.output.join("summary.h5")
+}
+
+/// Writes the summary of `rows` to `path` atomically.
+pub fn write(path: &Path, sweep: &Sweep, rows: &[Row]) -> Result<()> {
+    write_atomically(path, |file| {
+        (|| -> hdf5::Result<()> {
+            let n = rows.len();
+            attr_str(file, "format", FORMAT)?;
+            attr_u64(file, "format_version", 1)?;
+            attr_str(file, "pellicle_version", env!("CARGO_PKG_VERSION"))?;
+            attr_str(file, "sweep", &sweep.source)?;
+            attr_str(file, "job", sweep.job.name())?;
+            attr_u64(file, "points", n as u64)?;
+            let col = |f: &dyn Fn(&Row) -> f64| rows.iter().map(f).collect::<Vec<f64>>();
+            dataset(file, "index", &col(&|r| r.index as f64), &[n], "1", "the point's index in the sweep")?;
+            let axes = file.create_group("axes")?;
+            for (k, key) in sweep.keys.iter().enumerate() {
+                dataset(&axes, key, &col(&|r| r.values[k]), &[n], "scene units", &format!("the value of `{key}` at each point"))?;
+            }
+            dataset(file, "status", &col(&|r| f64::from(r.status)), &[n], "1", "the job's exit code: 0 a minimum / a first-order saddle, 2 not converged, 3 converged to another critical point (all three done); 1 failed; -1 missing; -2 killed by a signal")?;
+            dataset(file, "seconds", &col(&|r| r.seconds), &[n], "s", "wall time of the point's job (0 where missing)")?;
+            let done: Vec<u8> = rows.iter().map(|r| u8::from(r.numbers.is_some())).collect();
+            mask(file, "done", &done, "1 where the point has a result (the job's numbers below are its; 0 elsewhere, where they are 0)")?;
+            let number = |k: usize| col(&|r| r.numbers.as_ref().map_or(0.0, |v| v[k]));
+            match sweep.job {
+                Job::Relax => {
+                    dataset(file, "energy", &number(0), &[n], "energy", "the relaxed energy")?;
+                    dataset(file, "iterations", &number(1), &[n], "1", "iterations of the endpoint finder")?;
+                }
+                Job::Neb => {
+                    dataset(file, "forward_barrier", &number(0), &[n], "energy", "the saddle's energy minus the first endpoint's")?;
+                    dataset(file, "backward_barrier", &number(1), &[n], "energy", "the saddle's energy minus the last endpoint's")?;
+                    dataset(file, "iterations", &number(2), &[n], "1", "band iterations")?;
+                }
+            }
+            let strings = |name: &str, f: &dyn Fn(&Row) -> &str, description: &str| -> hdf5::Result<()> {
+                let data: Vec<VarLenUnicode> = rows
+                    .iter()
+                    .map(|r| f(r).parse().unwrap_or_default())
+                    .collect();
+                let ds = file.new_dataset::<VarLenUnicode>().shape([n]).create(name)?;
+                ds.write(&data)?;
+                attr_str(&ds, "description", description)
+            };
+            strings("file", &|r| r.file.as_str(), "the result file's name in the sweep's folder (empty unless done)")?;
+            strings("reason", &|r| r.reason.as_str(), "why the point failed (empty unless failed)")?;
+            Ok(())
+        })()
+        .map_err(err(path))
+    })
+}

@@ -1,0 +1,256 @@
+//! `pellicle sweep` (issue 15): points of a product or zipped grid, each a
+//! process, named by the hash of its scene; resumable, sharded, failures
+//! recorded without stopping the others; the summary against direct runs.
+
+mod common;
+
+use pellicle::sweep::plan::{hash, Sweep};
+use pellicle::sweep::run::Shard;
+use std::path::Path;
+
+/// A sweep file in `dir` over the default scene with `axes` (TOML lines).
+fn sweep_file(dir: &Path, name: &str, guess: &str, grid: &str, axes: &str) -> std::path::PathBuf {
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/default.toml");
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(
+        &path,
+        format!(
+            "scene = {scene:?}\njob = \"relax\"\noutput = {name:?}\ngrid = {grid:?}\nguess = {guess:?}\n[axes]\n{axes}\n"
+        ),
+    )
+    .unwrap();
+    path
+}
+
+fn sweep(args: &[&str], file: &Path) -> (i32, String) {
+    let out = common::bin()
+        .arg("sweep")
+        .arg(file)
+        .args(args)
+        .output()
+        .unwrap();
+    let text =
+        String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
+    (out.status.code().unwrap_or(-1), text)
+}
+
+/// `(index, status, energy)` of each row of a relax sweep's summary.
+fn summary(path: &Path) -> Vec<(f64, f64, f64)> {
+    let f = hdf5::File::open(path).unwrap();
+    let col = |n: &str| f.dataset(n).unwrap().read_raw::<f64>().unwrap();
+    let (i, s, e) = (col("index"), col("status"), col("energy"));
+    (0..i.len()).map(|k| (i[k], s[k], e[k])).collect()
+}
+
+const AXES: &str =
+    "\"boundary.delta\" = [0.3, 0.5]\n\"moduli.T\" = { from = 1.0, to = 2.0, steps = 2 }";
+
+#[test]
+fn a_product_sweep_agrees_with_direct_relaxations_and_resumes() {
+    let dir = common::tmpdir("sweep-product");
+    let file = sweep_file(&dir, "grid", "twist:2", "product", AXES);
+    let (code, text) = sweep(&["--jobs", "2"], &file);
+    assert_eq!(code, 0, "{text}");
+    let s = Sweep::load(&file).unwrap();
+    assert_eq!(s.points.len(), 4);
+    let rows = summary(&s.output.join("summary.h5"));
+    for (p, row) in s.points.iter().zip(&rows) {
+        // the point's scene: the base with its axis values, named by its hash
+        assert_eq!(p.scene.boundary.top[2], Some(p.scene.l0 - p.values[0]));
+        assert_eq!(p.scene.moduli.t, p.values[1]);
+        let stored = std::fs::read_to_string(s.output.join(format!("{}.toml", p.name()))).unwrap();
+        assert_eq!(hash(&stored), p.hash);
+        let (_, rel) = common::relax(&p.scene, "twist:2".parse().unwrap());
+        assert_eq!(row.1, 0.0);
+        assert!(
+            (row.2 - rel.energy).abs() < 1e-10 * rel.energy,
+            "{} against {}",
+            row.2,
+            rel.energy
+        );
+    }
+    // a rerun runs nothing and leaves the results as they were
+    let result = s.output.join(format!("{}.h5", s.points[0].name()));
+    let before = std::fs::metadata(&result).unwrap().modified().unwrap();
+    let (code, text) = sweep(&[], &file);
+    assert_eq!(code, 0);
+    assert!(text.contains("ran 0 points (4 skipped as done)"), "{text}");
+    assert_eq!(
+        std::fs::metadata(&result).unwrap().modified().unwrap(),
+        before
+    );
+    // a result removed is redone, and only it
+    std::fs::remove_file(&result).unwrap();
+    let (_, text) = sweep(&["--status"], &file);
+    assert!(
+        text.contains("3 of 4 points done, 1 missing") && text.contains("missing: [0]"),
+        "{text}"
+    );
+    let (_, text) = sweep(&[], &file);
+    assert!(text.contains("ran 1 points (3 skipped as done)"), "{text}");
+    assert_eq!(summary(&s.output.join("summary.h5")), rows);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn shards_together_give_the_whole_sweep() {
+    let dir = common::tmpdir("sweep-shards");
+    let whole = sweep_file(&dir, "whole", "twist:2", "product", AXES);
+    let parts = sweep_file(&dir, "parts", "twist:2", "product", AXES);
+    assert_eq!(sweep(&["--jobs", "2"], &whole).0, 0);
+    let (code, text) = sweep(&["--shard", "0/2"], &parts);
+    assert_eq!(code, 0, "{text}");
+    assert!(
+        text.contains("2 of 4 points done, 2 missing") && text.contains("missing: [1, 3]"),
+        "{text}"
+    );
+    assert_eq!(sweep(&["--shard", "1/2"], &parts).0, 0);
+    let (_, text) = sweep(&["--merge"], &parts);
+    assert!(text.contains("4 of 4 points done"), "{text}");
+    let (a, b) = (
+        summary(&dir.join("whole/summary.h5")),
+        summary(&dir.join("parts/summary.h5")),
+    );
+    assert_eq!(a, b);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_failing_point_is_recorded_and_the_others_run() {
+    let dir = common::tmpdir("sweep-fail");
+    // a neck of 0.8 is too deep for R0 = 0.5
+    let file = sweep_file(
+        &dir,
+        "f",
+        "bulge:-0.8",
+        "zip",
+        "\"geometry.R0\" = [1.0, 0.5, 1.0]\n\"moduli.T\" = [1.0, 1.0, 2.0]",
+    );
+    let (code, text) = sweep(&[], &file);
+    assert_eq!(code, 2, "{text}");
+    assert!(
+        text.contains("2 of 3 points done, 0 missing, 1 failed"),
+        "{text}"
+    );
+    let f = hdf5::File::open(dir.join("f/summary.h5")).unwrap();
+    let status: Vec<f64> = f.dataset("status").unwrap().read_raw().unwrap();
+    assert_eq!(status, [0.0, 1.0, 0.0]);
+    let done: Vec<u8> = f.dataset("done").unwrap().read_raw().unwrap();
+    assert_eq!(done, [1, 0, 1]);
+    let reasons: Vec<hdf5::types::VarLenUnicode> = f.dataset("reason").unwrap().read_raw().unwrap();
+    assert!(
+        reasons[1].as_str().contains("the radius would be"),
+        "{}",
+        reasons[1]
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_sweeps_are_refused_naming_the_key_before_anything_runs() {
+    let dir = common::tmpdir("sweep-bad");
+    for (name, grid, axes, expected) in [
+        (
+            "zip",
+            "zip",
+            "\"moduli.T\" = [1.0, 2.0]\n\"moduli.B1\" = [1.0]",
+            "axes.moduli.T",
+        ),
+        (
+            "unknown",
+            "product",
+            "\"moduli.nope\" = [1.0]",
+            "moduli.nope",
+        ),
+        (
+            "negative",
+            "product",
+            "\"moduli.T\" = [1.0, -1.0]",
+            "moduli.T",
+        ),
+        (
+            "table",
+            "product",
+            "\"solver.max_iter\" = [10.0]",
+            "solver.max_iter",
+        ),
+        (
+            "steps",
+            "product",
+            "\"moduli.T\" = { from = 1.0, to = 2.0, steps = 0 }",
+            "steps",
+        ),
+    ] {
+        let file = sweep_file(&dir, name, "compressed", grid, axes);
+        let (code, text) = sweep(&[], &file);
+        assert_eq!(code, 1, "{name}: {text}");
+        assert!(text.contains(expected), "{name}: {text}");
+        assert!(
+            !dir.join(name).exists(),
+            "{name}: the sweep's folder was made"
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_slurm_array_task_takes_its_share() {
+    let env = |pairs: &'static [(&'static str, &'static str)]| {
+        move |k: &str| {
+            pairs
+                .iter()
+                .find(|(n, _)| *n == k)
+                .map(|(_, v)| v.to_string())
+        }
+    };
+    assert!(Shard::from_slurm(env(&[])).is_none());
+    let s = Shard::from_slurm(env(&[
+        ("SLURM_ARRAY_TASK_ID", "5"),
+        ("SLURM_ARRAY_TASK_MIN", "4"),
+        ("SLURM_ARRAY_TASK_MAX", "7"),
+    ]));
+    assert_eq!(s.unwrap().unwrap(), Shard { index: 1, count: 4 });
+    let s = Shard::from_slurm(env(&[
+        ("SLURM_ARRAY_TASK_ID", "2"),
+        ("SLURM_ARRAY_TASK_COUNT", "3"),
+    ]));
+    assert_eq!(s.unwrap().unwrap(), Shard { index: 2, count: 3 });
+    assert!(Shard::from_slurm(env(&[
+        ("SLURM_ARRAY_TASK_ID", "9"),
+        ("SLURM_ARRAY_TASK_COUNT", "3")
+    ]))
+    .unwrap()
+    .is_err());
+    assert!(Shard::parse("2/2").is_err() && Shard::parse("x").is_err());
+    assert_eq!(Shard::parse("1/3").unwrap(), Shard { index: 1, count: 3 });
+    let sh = Shard { index: 1, count: 3 };
+    assert_eq!(
+        (0..7).filter(|&i| sh.contains(i)).collect::<Vec<_>>(),
+        [1, 4]
+    );
+}
+
+#[test]
+fn a_neb_sweep_records_the_barriers() {
+    let dir = common::tmpdir("sweep-neb");
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/default.toml");
+    let file = dir.join("neb.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "scene = {scene:?}\njob = \"neb\"\noutput = \"neb\"\n[axes]\n\"moduli.T\" = [1.0]\n"
+        ),
+    )
+    .unwrap();
+    let (code, text) = sweep(&[], &file);
+    assert_eq!(code, 0, "{text}");
+    let f = hdf5::File::open(dir.join("neb/summary.h5")).unwrap();
+    let forward: Vec<f64> = f.dataset("forward_barrier").unwrap().read_raw().unwrap();
+    // the default job's barrier (README)
+    assert!((forward[0] - 5.085569211288).abs() < 1e-9, "{forward:?}");
+    // a guess belongs to relax only
+    std::fs::write(&file, format!("scene = {scene:?}\njob = \"neb\"\noutput = \"neb\"\nguess = \"twist:1\"\n[axes]\n\"moduli.T\" = [1.0]\n")).unwrap();
+    let (code, text) = sweep(&[], &file);
+    assert!(code == 1 && text.contains("guess"), "{text}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
