@@ -3,6 +3,8 @@
 #              endpoints and the band between them (paths/default.h5 and .png)
 #   make test  cargo tests and the Python tests
 #   make gallery  the thesis's figures of Ch. 4 in docs/gallery (about 30 s)
+#   make test-slurm  a sweep on a single-node Slurm started here (root, Debian's
+#              slurm packages; about a minute); .ci/run runs it after make test
 # The bundled HDF5 (hdf5-metno, feature `static`) is compiled with cmake, which a
 # fresh machine lacks: a project-local virtual environment provides it, together
 # with the Python packages of scripts/, and is put first on PATH for every step.
@@ -12,7 +14,7 @@ PY := $(CURDIR)/$(VENV)/bin/python
 export PATH := $(CURDIR)/$(VENV)/bin:$(PATH)
 BIN := target/release/pellicle
 
-.PHONY: run test build venv clean gallery
+.PHONY: run test test-slurm build venv clean gallery
 
 venv: $(VENV)/.installed
 
@@ -32,6 +34,9 @@ run: build
 test: build
 	cargo test --release
 	PELLICLE_BIN=$(CURDIR)/$(BIN) $(PY) -m pytest -q scripts
+
+test-slurm: build
+	PELLICLE_BIN=$(CURDIR)/$(BIN) PYTHON=$(PY) bash scripts/slurm/test.sh
 
 gallery: build
 	PELLICLE_BIN=$(CURDIR)/$(BIN) $(PY) scripts/gallery.py -o docs/gallery
