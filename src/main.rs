@@ -128,8 +128,11 @@ enum Command {
     /// done, then write the sweep's summary.
     ///
     /// Inside a Slurm array job the share is the task's (SLURM_ARRAY_TASK_ID).
-    /// Exit status: 0 every point of the share is done; 2 some failed (recorded
-    /// in the summary; the others ran); 1 bad input.
+    /// On SIGTERM or SIGINT no further point starts, the running ones are
+    /// killed (they stay missing) and the summary is written. Exit status: 0
+    /// every point of the share is done; 2 some failed (recorded in the
+    /// summary; the others ran); 4 stopped by a signal (resubmit to finish);
+    /// 1 bad input.
     Sweep {
         /// Sweep file (TOML).
         sweep: PathBuf,
@@ -600,7 +603,7 @@ fn sweep_command(
             .transpose()?
             .unwrap_or(run::Shard::ALL),
     };
-    let mut failed_now = 0;
+    let (mut failed_now, mut interrupted) = (0, false);
     if !status && !merge {
         let exe = std::env::current_exe()
             .map_err(|e| Error::Usage(format!("cannot find this program: {e}")))?;
@@ -629,13 +632,28 @@ fn sweep_command(
                 s.seconds
             );
         };
-        let ran = run::run(&sweep, shard, jobs, &exe, &seen)?;
+        let skipped = sweep
+            .points
+            .iter()
+            .filter(|p| {
+                shard.contains(p.index) && matches!(run::state(&sweep, p), run::State::Done(_))
+            })
+            .count();
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        for signal in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
+            signal_hook::flag::register(signal, std::sync::Arc::clone(&stop))
+                .map_err(|e| Error::Usage(format!("cannot handle signal {signal}: {e}")))?;
+        }
+        let ran = run::run(&sweep, (shard, jobs), &exe, &stop, &seen)?;
         failed_now = ran.iter().filter(|(_, s)| !s.finished()).count();
         println!(
-            "ran {} points ({} skipped as done), {failed_now} failed",
-            ran.len(),
-            share - ran.len()
+            "ran {} points ({skipped} skipped as done), {failed_now} failed",
+            ran.len()
         );
+        if stop.load(std::sync::atomic::Ordering::Relaxed) {
+            interrupted = true;
+            println!("stopped by a signal: the running points were killed and stay missing");
+        }
     }
     let rows = summary::rows(&sweep);
     if !status {
@@ -666,7 +684,9 @@ fn sweep_command(
     for r in &failed {
         println!("failed: point {}: {}", r.index, r.reason);
     }
-    Ok(if failed_now > 0 {
+    Ok(if interrupted {
+        ExitCode::from(4)
+    } else if failed_now > 0 {
         ExitCode::from(2)
     } else {
         ExitCode::SUCCESS

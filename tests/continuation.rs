@@ -42,16 +42,6 @@ fn scene() -> pellicle::scene::Scene {
     pellicle::scene::Scene::from_toml(&text, "default", "x.toml").unwrap()
 }
 
-/// The least-squares slope of `log y` against `log x`.
-fn log_slope(points: &[(f64, f64)]) -> f64 {
-    let n = points.len() as f64;
-    let (lx, ly): (Vec<f64>, Vec<f64>) = points.iter().map(|(x, y)| (x.ln(), y.ln())).unzip();
-    let (mx, my) = (lx.iter().sum::<f64>() / n, ly.iter().sum::<f64>() / n);
-    let sxy: f64 = lx.iter().zip(&ly).map(|(a, b)| (a - mx) * (b - my)).sum();
-    let sxx: f64 = lx.iter().map(|a| (a - mx).powi(2)).sum();
-    sxy / sxx
-}
-
 #[test]
 fn the_compressed_state_loses_stability_to_two_mirror_twisted_branches() {
     let scene = scene();
@@ -115,7 +105,7 @@ fn the_compressed_state_loses_stability_to_two_mirror_twisted_branches() {
             .map(|(p, psi)| (p.lambda - at, psi.abs()))
             .collect();
         assert!(near.len() >= 4, "{near:?}");
-        let slope = log_slope(&near);
+        let slope = common::log_slope(&near);
         assert!((slope - 0.5).abs() < 0.05, "exponent {slope}: {near:?}");
     }
     let (a, z) = (
@@ -191,8 +181,8 @@ fn bad_parameters_are_refused_naming_the_key() {
 fn the_cli_writes_a_branch_file() {
     let dir = common::tmpdir("continue");
     let out = dir.join("b.h5");
-    let run = common::bin()
-        .args([
+    let run = common::run_to(
+        &[
             "continue",
             "configs/default.toml",
             "--param",
@@ -201,18 +191,10 @@ fn the_cli_writes_a_branch_file() {
             "0.01",
             "--to",
             "0.06",
-            "-o",
-        ])
-        .arg(&out)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&run.stdout);
-    assert!(
-        run.status.success(),
-        "{stdout}{}",
-        String::from_utf8_lossy(&run.stderr)
+        ],
+        &out,
     );
+    let stdout = common::success_stdout(&run);
     assert!(
         stdout.contains("bifurcation 0: branch point at boundary.delta = 0.0396039603"),
         "{stdout}"
@@ -280,7 +262,7 @@ fn the_thesis_radius_kinematics_snaps_through_for_1_2_1_and_is_smooth_for_100_1_
             .iter()
             .map(|r| (j.fold - r.lambda, r.forward))
             .collect();
-        let slope = log_slope(&near);
+        let slope = common::log_slope(&near);
         assert!(
             (slope - 1.5).abs() < 0.1,
             "barrier exponent {slope}: {near:?}"
@@ -301,20 +283,17 @@ fn the_thesis_radius_kinematics_snaps_through_for_1_2_1_and_is_smooth_for_100_1_
 fn a_branch_in_a_modulus_from_a_saved_shape_obeys_the_envelope_theorem() {
     let dir = common::tmpdir("continue-modulus");
     let shape = dir.join("s.h5");
-    let relax = common::bin()
-        .args([
+    let relax = common::run_to(
+        &[
             "relax",
             "configs/default.toml",
             "--guess",
             "twist:2",
             "--no-estimate",
-            "-o",
-        ])
-        .arg(&shape)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap();
-    assert!(relax.status.success());
+        ],
+        &shape,
+    );
+    common::success_stdout(&relax);
     let scene = common::config("default");
     let r = Request {
         key: "moduli.T".into(),

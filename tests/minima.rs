@@ -115,26 +115,18 @@ fn the_thesis_t_100_set_has_more_than_one_twisted_minimum_per_handedness() {
 fn the_cli_writes_a_network_file() {
     let dir = common::tmpdir("minima");
     let out = dir.join("m.h5");
-    let run = common::bin()
-        .args([
+    let run = common::run_to(
+        &[
             "minima",
             "configs/default.toml",
             "--guesses",
             "twist:2,compressed",
             "--neighbours",
             "1",
-            "-o",
-        ])
-        .arg(&out)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&run.stdout);
-    assert!(
-        run.status.success(),
-        "{stdout}{}",
-        String::from_utf8_lossy(&run.stderr)
+        ],
+        &out,
     );
+    let stdout = common::success_stdout(&run);
     assert!(stdout.contains("4.607877937825"), "{stdout}");
     let file = hdf5::File::open(&out).unwrap();
     let e: Vec<f64> = file.dataset("minima/energy").unwrap().read_raw().unwrap();
@@ -143,18 +135,15 @@ fn the_cli_writes_a_network_file() {
         file.dataset("minima/coefficients/psi").unwrap().shape(),
         vec![e.len(), 16]
     );
-    let bad = common::bin()
-        .args([
+    let bad = common::run_to(
+        &[
             "minima",
             "configs/default.toml",
             "--guesses",
             "twist:2,spiral",
-            "-o",
-        ])
-        .arg(dir.join("x.h5"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap();
+        ],
+        &dir.join("x.h5"),
+    );
     assert_eq!(bad.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("spiral"));
     assert!(!dir.join("x.h5").exists());

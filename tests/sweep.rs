@@ -254,3 +254,61 @@ fn a_neb_sweep_records_the_barriers() {
     assert!(code == 1 && text.contains("guess"), "{text}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// SIGTERM (as Slurm sends before a time limit) stops a sweep: no further point
+/// starts, the running job is killed and leaves no temporary file, the summary
+/// is written, and the exit status is 4; a rerun finishes the sweep.
+#[test]
+fn sigterm_stops_a_sweep_which_a_rerun_finishes() {
+    let dir = common::tmpdir("sweep-sigterm");
+    let scene = dir.join("scene.toml");
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"))
+            .unwrap();
+    std::fs::write(&scene, text.replace("n = 16", "n = 64")).unwrap();
+    let file = dir.join("slow.toml");
+    std::fs::write(&file, "scene = \"scene.toml\"\njob = \"neb\"\noutput = \"slow\"\n[axes]\n\"moduli.T\" = [1.0, 1.1, 1.2, 1.3]\n").unwrap();
+    let child = common::bin()
+        .arg("sweep")
+        .arg(&file)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // once the first point runs
+    let log = |d: &Path| {
+        std::fs::read_dir(d).ok().is_some_and(|mut e| {
+            e.any(|f| f.unwrap().path().extension().is_some_and(|x| x == "log"))
+        })
+    };
+    let t0 = std::time::Instant::now();
+    while !log(&dir.join("slow")) {
+        assert!(
+            t0.elapsed().as_secs() < 60,
+            "the sweep never started a point"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let kill = std::process::Command::new("kill")
+        .arg("-TERM")
+        .arg(child.id().to_string())
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let out = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(4), "{stdout}");
+    assert!(stdout.contains("stopped by a signal"), "{stdout}");
+    assert!(dir.join("slow/summary.h5").exists());
+    let names: Vec<String> = std::fs::read_dir(dir.join("slow"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+        .collect();
+    assert!(!names.iter().any(|n| n.contains(".tmp")), "{names:?}");
+    let (code, text) = sweep(&["--status"], &file);
+    assert_eq!(code, 0);
+    assert!(text.contains("missing"), "{text}");
+    let (code, text) = sweep(&[], &file);
+    assert_eq!(code, 0, "{text}");
+    assert!(text.contains("4 of 4 points done"), "{text}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -351,8 +351,8 @@ mod tests {
         }
     }
 
-    #[test]
-    fn deflation_finds_every_critical_point_once_from_one_start() {
+    /// The search on `Wells(0.3)` from the one start `(0.2, 0.3)`.
+    fn wells_search() -> Vec<Critical> {
         let land = Wells(0.3);
         let settings = Settings {
             tol: 1e-11,
@@ -366,6 +366,12 @@ mod tests {
             &minimizer(&land),
             &settings,
         );
+        found
+    }
+
+    #[test]
+    fn deflation_finds_every_critical_point_once_from_one_start() {
+        let found = wells_search();
         let xs = cubic_roots(0.3);
         let mut expected = vec![];
         for (i, x) in xs.iter().enumerate() {
@@ -406,19 +412,7 @@ mod tests {
 
     #[test]
     fn classes_join_the_mirror_images() {
-        let land = Wells(0.3);
-        let settings = Settings {
-            tol: 1e-11,
-            max_rounds: 20,
-            ..Settings::default()
-        };
-        let found = search(
-            &land,
-            &Euclidean,
-            &[vec![0.2, 0.3]],
-            &minimizer(&land),
-            &settings,
-        );
+        let found = wells_search();
         let minima: Vec<Vec<f64>> = found
             .iter()
             .filter(|c| c.unstable == 0)

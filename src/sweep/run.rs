@@ -8,14 +8,15 @@
 //! `NAME.status` (exit code, seconds, reason: written when the job ends). A
 //! point counts as **done** when its result file exists, stores a scene whose
 //! hash is the point's, and its status says the job finished (exit 0, 2 or 3);
-//! a rerun skips it and redoes the rest.
+//! a rerun skips it and redoes the rest. A stop (SIGTERM, SIGINT) kills the
+//! running jobs, whose points stay missing.
 
 use crate::error::{Error, Result};
 use crate::files::h5;
 use crate::sweep::plan::{hash, Job, Point, Sweep};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
@@ -171,8 +172,15 @@ fn write_atomically(path: &Path, text: &str) -> Result<()> {
 }
 
 /// Runs `point`'s job with the program `exe`: its scene file, the job's
-/// output in the log, then its status file.
-pub fn run_point(sweep: &Sweep, point: &Point, exe: &Path) -> Result<Status> {
+/// output in the log, then its status file. When `stop` is set while the job
+/// runs, the job is killed, its temporary output removed and no status
+/// written (the point stays missing); `Ok(None)` then.
+pub fn run_point(
+    sweep: &Sweep,
+    point: &Point,
+    exe: &Path,
+    stop: &AtomicBool,
+) -> Result<Option<Status>> {
     let f = files(sweep, point);
     write_atomically(&f.scene, &point.scene.source)?;
     let log = std::fs::File::create(&f.log).map_err(|e| Error::file(&f.log, e.to_string()))?;
@@ -188,11 +196,35 @@ pub fn run_point(sweep: &Sweep, point: &Point, exe: &Path) -> Result<Status> {
         cmd.arg("--guess").arg(g);
     }
     let t0 = Instant::now();
-    let exit = cmd
+    let mut child = cmd
         .stdout(log)
         .stderr(err)
-        .status()
+        .spawn()
         .map_err(|e| Error::file(exe, format!("cannot run the job: {e}")))?;
+    let exit = loop {
+        if let Some(exit) = child
+            .try_wait()
+            .map_err(|e| Error::file(exe, e.to_string()))?
+        {
+            break exit;
+        }
+        if stop.load(Ordering::Relaxed) {
+            let _ = child.kill();
+            let _ = child.wait();
+            // the job's temporary output beside the result (see files::h5::write_atomically)
+            let name = f
+                .result
+                .file_name()
+                .map(|n| n.to_string_lossy().to_string())
+                .unwrap_or_default();
+            let _ = std::fs::remove_file(
+                f.result
+                    .with_file_name(format!(".{name}.tmp-{}", child.id())),
+            );
+            return Ok(None);
+        }
+        std::thread::sleep(POLL);
+    };
     let seconds = t0.elapsed().as_secs_f64();
     let reason = if matches!(exit.code(), Some(0 | 2 | 3)) {
         String::new()
@@ -215,18 +247,23 @@ pub fn run_point(sweep: &Sweep, point: &Point, exe: &Path) -> Result<Status> {
     };
     let text = toml::to_string(&status).map_err(|e| Error::Solver(e.to_string()))?;
     write_atomically(&f.status, &text)?;
-    Ok(status)
+    Ok(Some(status))
 }
 
+/// How often a running job is checked for its end or a stop.
+const POLL: std::time::Duration = std::time::Duration::from_millis(20);
+
 /// Runs the points of `shard` that are not done, `jobs` at a time, with the
-/// program `exe`; `seen` is told each point's status as it ends. Returns the
-/// points run with their statuses (a point whose job could not even start
-/// carries the error as its reason).
+/// program `exe`; `seen` is told each point's status as it ends. When `stop`
+/// is set (SIGTERM, SIGINT) no further point starts and the running jobs are
+/// killed (those points stay missing). Returns the points that ended with
+/// their statuses (a point whose job could not even start carries the error
+/// as its reason).
 pub fn run(
     sweep: &Sweep,
-    shard: Shard,
-    jobs: usize,
+    (shard, jobs): (Shard, usize),
     exe: &Path,
+    stop: &AtomicBool,
     seen: &(dyn Fn(&Point, &Status) + Sync),
 ) -> Result<Vec<(usize, Status)>> {
     std::fs::create_dir_all(&sweep.output).map_err(|e| {
@@ -245,13 +282,20 @@ pub fn run(
     std::thread::scope(|s| {
         for _ in 0..jobs.max(1).min(todo.len().max(1)) {
             s.spawn(|| loop {
+                if stop.load(Ordering::Relaxed) {
+                    break;
+                }
                 let k = next.fetch_add(1, Ordering::Relaxed);
                 let Some(p) = todo.get(k) else { break };
-                let status = run_point(sweep, p, exe).unwrap_or_else(|e| Status {
-                    exit_code: Some(1),
-                    seconds: 0.0,
-                    reason: e.to_string(),
-                });
+                let status = match run_point(sweep, p, exe, stop) {
+                    Ok(Some(status)) => status,
+                    Ok(None) => break,
+                    Err(e) => Status {
+                        exit_code: Some(1),
+                        seconds: 0.0,
+                        reason: e.to_string(),
+                    },
+                };
                 seen(p, &status);
                 done.lock()
                     .expect("no worker panics holding it")

@@ -130,3 +130,36 @@ pub fn assert_exit(run: &std::process::Output, code: i32) -> String {
     assert_eq!(run.status.code(), Some(code), "{stderr}");
     stderr
 }
+
+/// Runs the binary in the repository's root with `args`, then `-o out`.
+pub fn run_to(args: &[&str], out: &std::path::Path) -> std::process::Output {
+    bin()
+        .args(args)
+        .arg("-o")
+        .arg(out)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap()
+}
+
+/// The stdout of the command `run`, which must have succeeded (its stdout and
+/// stderr are shown if not).
+pub fn success_stdout(run: &std::process::Output) -> String {
+    let stdout = String::from_utf8_lossy(&run.stdout).to_string();
+    assert!(
+        run.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    stdout
+}
+
+/// The least-squares slope of `log y` against `log x` (a fitted exponent).
+pub fn log_slope(points: &[(f64, f64)]) -> f64 {
+    let n = points.len() as f64;
+    let (lx, ly): (Vec<f64>, Vec<f64>) = points.iter().map(|(x, y)| (x.ln(), y.ln())).unzip();
+    let (mx, my) = (lx.iter().sum::<f64>() / n, ly.iter().sum::<f64>() / n);
+    let sxy: f64 = lx.iter().zip(&ly).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = lx.iter().map(|a| (a - mx).powi(2)).sum();
+    sxy / sxx
+}
