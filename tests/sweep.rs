@@ -312,3 +312,61 @@ fn sigterm_stops_a_sweep_which_a_rerun_finishes() {
     assert!(text.contains("4 of 4 points done"), "{text}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A `continue` sweep in `T`: each point's first branch point is the closed
+/// form `δ_c = L0 T/(K_rod R0² + T)` (tests/continuation.rs), and a rerun
+/// finds every point done (its branch file keeps the scene as given).
+#[test]
+fn a_continue_sweep_locates_each_points_pitchfork() {
+    let dir = common::tmpdir("sweep-continue");
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/default.toml");
+    let file = dir.join("c.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "scene = {scene:?}\njob = \"continue\"\noutput = \"c\"\ncontinue = {{ param = \"boundary.delta\", to = 0.1, from = 0.01 }}\n[axes]\n\"moduli.T\" = [1.0, 2.0]\n"
+        ),
+    )
+    .unwrap();
+    let (code, text) = sweep(&["--jobs", "2"], &file);
+    assert_eq!(code, 0, "{text}");
+    let s = Sweep::load(&file).unwrap();
+    for p in &s.points {
+        let t = p.values[0];
+        let f = hdf5::File::open(s.output.join(format!("{}.h5", p.name()))).unwrap();
+        let at: Vec<f64> = f
+            .dataset("branches/000/bifurcations/parameter")
+            .unwrap()
+            .read_raw()
+            .unwrap();
+        let closed = 4.0 * t / (100.0 + t);
+        assert!(
+            (at[0] - closed).abs() < 1e-8,
+            "T = {t}: {} against {closed}",
+            at[0]
+        );
+    }
+    let (_, text) = sweep(&[], &file);
+    assert!(text.contains("ran 0 points (2 skipped as done)"), "{text}");
+    // the [continue] table belongs to job = "continue" only, and its parameter is no axis
+    for (job, table, axis, expected) in [
+        (
+            "relax",
+            "continue = { param = \"boundary.delta\", to = 0.1 }\n",
+            "moduli.T",
+            "only used by job",
+        ),
+        ("continue", "", "moduli.T", "needs a [continue] table"),
+        (
+            "continue",
+            "continue = { param = \"moduli.T\", to = 2.0 }\n",
+            "moduli.T",
+            "also an axis",
+        ),
+    ] {
+        std::fs::write(&file, format!("scene = {scene:?}\njob = {job:?}\noutput = \"x\"\n{table}[axes]\n{axis:?} = [1.0]\n")).unwrap();
+        let (code, text) = sweep(&[], &file);
+        assert!(code == 1 && text.contains(expected), "{job}: {text}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -22,6 +22,7 @@ pub fn write_branches(path: &Path, c: &Continuation) -> Result<()> {
             attr_u64(file, "format_version", FORMAT_VERSION)?;
             attr_str(file, "pellicle_version", env!("CARGO_PKG_VERSION"))?;
             attr_str(file, "scene", &c.scene.source)?;
+            attr_str(file, "given_scene", &c.given)?;
             attr_str(file, "scene_name", &c.scene.name)?;
             attr_str(file, "model", c.scene.model.name())?;
             attr_str(file, "parameter", &c.key)?;

@@ -134,6 +134,8 @@ pub struct Request {
 pub struct Continuation {
     /// The scene with the key at its first value.
     pub scene: Scene,
+    /// The scene's text as given (before the key was set to its first value).
+    pub given: String,
     pub key: String,
     pub guess: String,
     pub settings: Settings,
@@ -288,6 +290,7 @@ pub fn run(
         .collect::<Result<_>>()?;
     Ok(Continuation {
         scene: start_scene,
+        given: scene.source.clone(),
         key: key.to_string(),
         guess: guess.to_string(),
         settings,

@@ -4,10 +4,11 @@
 //!
 //! ```toml
 //! scene = "../configs/default.toml"   # relative to the sweep file
-//! job = "relax"                       # or "neb"
+//! job = "relax"                       # or "neb", "continue"
 //! output = "delta-T"                  # the folder of the points' files (relative to the sweep file)
 //! grid = "product"                    # or "zip" (the axes' i-th values together)
-//! guess = "twist:2"                   # relax only (default: compressed)
+//! guess = "twist:2"                   # relax and continue (default: compressed)
+//! # continue = { param = "boundary.delta", to = 0.1, from = 0.01 }   # job = "continue" only
 //! [axes]
 //! "boundary.delta" = [0.3, 0.5]
 //! "moduli.T" = { from = 1.0, to = 2.0, steps = 3 }   # steps values, ends included
@@ -25,6 +26,7 @@ use std::path::{Path, PathBuf};
 pub enum Job {
     Relax,
     Neb,
+    Continue,
 }
 
 impl Job {
@@ -33,6 +35,7 @@ impl Job {
         match self {
             Job::Relax => "relax",
             Job::Neb => "neb",
+            Job::Continue => "continue",
         }
     }
 }
@@ -73,7 +76,19 @@ struct SweepFile {
     #[serde(default)]
     grid: Grid,
     guess: Option<String>,
+    #[serde(rename = "continue")]
+    continuation: Option<ContinueFile>,
     axes: BTreeMap<String, AxisFile>,
+}
+
+/// The `[continue]` table of a `continue` sweep: as `pellicle continue`'s
+/// `--param`, `--to` and `--from`.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContinueFile {
+    pub param: String,
+    pub to: f64,
+    pub from: Option<f64>,
 }
 
 /// One point of a sweep.
@@ -105,6 +120,8 @@ pub struct Sweep {
     /// The folder of the points' files.
     pub output: PathBuf,
     pub guess: Option<String>,
+    /// A `continue` sweep's parameter and range.
+    pub continuation: Option<ContinueFile>,
     /// The axes' keys, sorted.
     pub keys: Vec<String>,
     pub points: Vec<Point>,
@@ -140,12 +157,32 @@ impl Sweep {
             toml::from_str(&text).map_err(|e| fail("", e.message().to_string()))?;
         let dir = path.parent().unwrap_or(Path::new(""));
         let base = Scene::load(&dir.join(&raw.scene))?;
-        if raw.guess.is_some() && raw.job != Job::Relax {
+        if raw.guess.is_some() && raw.job == Job::Neb {
             return Err(fail(
                 "guess",
-                "only used by job = \"relax\" (a band's ends are the scene's neb.from and neb.to)"
+                "not used by job = \"neb\" (a band's ends are the scene's neb.from and neb.to)"
                     .into(),
             ));
+        }
+        match (&raw.continuation, raw.job) {
+            (None, Job::Continue) => {
+                return Err(fail(
+                    "continue",
+                    "missing: job = \"continue\" needs a [continue] table with param and to".into(),
+                ))
+            }
+            (Some(c), Job::Continue) => {
+                base.with_value(&c.param, c.to)
+                    .map_err(|e| fail("continue.to", e.to_string()))?;
+                if raw.axes.contains_key(&c.param) {
+                    return Err(fail(
+                        "continue.param",
+                        format!("`{}` is also an axis", c.param),
+                    ));
+                }
+            }
+            (Some(_), _) => return Err(fail("continue", "only used by job = \"continue\"".into())),
+            (None, _) => {}
         }
         if raw.axes.is_empty() {
             return Err(fail("axes", "give at least one axis".into()));
@@ -243,6 +280,7 @@ impl Sweep {
             job: raw.job,
             output: dir.join(raw.output),
             guess: raw.guess,
+            continuation: raw.continuation,
             keys,
             points,
         })

@@ -1,5 +1,5 @@
-//! Running a sweep's points, each as a process of this program (`pellicle relax`
-//! or `neb` on the point's scene file), so that a point that fails or crashes
+//! Running a sweep's points, each as a process of this program (`pellicle relax`,
+//! `neb` or `continue` on the point's scene file), so that a point that fails or crashes
 //! never stops the others; the shares of a sweep (`--shard I/N`, or a Slurm
 //! array task's); and what is done, read back from the files beside each point.
 //!
@@ -139,10 +139,14 @@ pub fn files(sweep: &Sweep, point: &Point) -> Files {
     }
 }
 
-/// The hash of the scene stored in the result file `path`, if it has one.
+/// The hash of the scene stored in the result file `path`, if it has one (of
+/// a branch file: the scene as given, `given_scene`).
 fn stored_hash(path: &Path) -> Option<String> {
     let file = hdf5::File::open(path).ok()?;
-    h5::read_str(&file, "scene").ok().map(|s| hash(&s))
+    h5::read_str(&file, "given_scene")
+        .or_else(|_| h5::read_str(&file, "scene"))
+        .ok()
+        .map(|s| hash(&s))
 }
 
 /// Where `point` stands, from its files.
@@ -192,8 +196,17 @@ pub fn run_point(
         .arg(&f.scene)
         .arg("-o")
         .arg(&f.result);
-    if let (Job::Relax, Some(g)) = (sweep.job, &sweep.guess) {
+    if let (Job::Relax | Job::Continue, Some(g)) = (sweep.job, &sweep.guess) {
         cmd.arg("--guess").arg(g);
+    }
+    if let Some(c) = &sweep.continuation {
+        cmd.arg("--param")
+            .arg(&c.param)
+            .arg("--to")
+            .arg(c.to.to_string());
+        if let Some(from) = c.from {
+            cmd.arg("--from").arg(from.to_string());
+        }
     }
     let t0 = Instant::now();
     let mut child = cmd

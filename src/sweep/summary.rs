@@ -27,7 +27,9 @@ pub struct Row {
     /// The result file's name (in the sweep's folder), empty unless done.
     pub file: String,
     /// The job's numbers, where done: relax `[energy, iterations]`; neb
-    /// `[forward barrier, backward barrier, iterations]`.
+    /// `[forward barrier, backward barrier, iterations]`; continue
+    /// `[branches, bifurcations of the first branch, snap-throughs, the first
+    /// branch's last energy]`.
     pub numbers: Option<Vec<f64>>,
 }
 
@@ -46,6 +48,19 @@ fn numbers(job: Job, path: &Path) -> Option<Vec<f64>> {
                 read_f64(&f, "forward_barrier").ok()?,
                 read_f64(&f, "backward_barrier").ok()?,
                 iterations as f64,
+            ])
+        }
+        Job::Continue => {
+            let branches = f.attr("branches").ok()?.read_scalar::<u64>().ok()?;
+            let first = f.group("branches/000").ok()?;
+            let energy: Vec<f64> = first.dataset("energy").ok()?.read_raw().ok()?;
+            let bifurcations = first.dataset("bifurcations/point").map_or(0, |d| d.size());
+            let jumps = f.dataset("jumps/fold").map_or(0, |d| d.size());
+            Some(vec![
+                branches as f64,
+                bifurcations as f64,
+                jumps as f64,
+                *energy.last()?,
             ])
         }
     }
@@ -123,6 +138,12 @@ pub fn write(path: &Path, sweep: &Sweep, rows: &[Row]) -> Result<()> {
                 Job::Relax => {
                     dataset(file, "energy", &number(0), &[n], "energy", "the relaxed energy")?;
                     dataset(file, "iterations", &number(1), &[n], "1", "iterations of the endpoint finder")?;
+                }
+                Job::Continue => {
+                    dataset(file, "branches", &number(0), &[n], "1", "branches followed (the first and its side branches)")?;
+                    dataset(file, "bifurcations", &number(1), &[n], "1", "bifurcations located on the first branch")?;
+                    dataset(file, "jumps", &number(2), &[n], "1", "snap-throughs past folds where a minimum disappears")?;
+                    dataset(file, "end_energy", &number(3), &[n], "energy", "the first branch's energy at its last point")?;
                 }
                 Job::Neb => {
                     dataset(file, "forward_barrier", &number(0), &[n], "energy", "the saddle's energy minus the first endpoint's")?;
