@@ -1,13 +1,15 @@
 """`make gallery` (scripts/gallery.py) on the binary: every figure is written,
 and the summary says what the README's gallery paragraph quotes: the (1, 2, 1)
-radius sequence snaps through at a fold, the (100, 1, 1) one does not, and the
-default scene's family-b minimum is the relax minimum (4.607877938).
+radius sequence snaps through at a fold, the (100, 1, 1) one does not, and
+family b's (1, 2, 1) cell is the minimum relax reaches from twist:2.
 
 The binary is taken from $PELLICLE_BIN (default: target/release/pellicle).
 Run with:  python -m pytest -q scripts
 """
 import subprocess
 import sys
+
+import h5py
 
 from testsupport import REPO, pellicle_bin
 
@@ -28,5 +30,12 @@ def test_the_gallery_draws_every_figure(tmp_path):
     summary = (tmp_path / "summary.txt").read_text().splitlines()
     assert any(l.startswith("fig4.2 radius 1-2-1: snap-through") for l in summary)
     assert not any(l.startswith("fig4.2 radius 100-1-1") and ("snap-through" in l or "fold" in l) for l in summary)
-    assert any(l.startswith("fig4.1 b 1-2-1: E = 4.607877938") for l in summary)
+    # family b's (1, 2, 1) cell is the minimum relax reaches from twist:2
+    shape = tmp_path / "b.h5"
+    r = subprocess.run([str(pellicle_bin()), "relax", str(REPO / "configs/thesis/fig4.1-b-1-2-1.toml"),
+                        "--guess", "twist:2", "--no-estimate", "-o", str(shape)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    with h5py.File(shape, "r") as f:
+        energy = float(f.attrs["energy"])
+    assert any(l.startswith(f"fig4.1 b 1-2-1: E = {energy:.10g}") for l in summary), (energy, summary)
     assert sum(l.startswith("fig4.1 ") for l in summary) == 16

@@ -304,7 +304,15 @@ fn a_branch_in_a_modulus_from_a_saved_shape_obeys_the_envelope_theorem() {
     let c = branch::run(&scene, &Guess::File(shape.clone()), &r, &mut Silent).unwrap();
     let b = &c.branches[0];
     assert_eq!(b.branch.stop, Stop::Reached);
-    assert!((b.branch.points[0].energy - 4.607877937825).abs() < 1e-10);
+    // the saved shape's energy, read back
+    let saved = pellicle::files::shapefile::read_shape(&shape)
+        .unwrap()
+        .energy;
+    assert!(
+        (b.branch.points[0].energy - saved).abs() < 1e-10 * saved,
+        "{} against {saved}",
+        b.branch.points[0].energy
+    );
     let twist = pellicle::physics::energy::TERM_NAMES
         .iter()
         .position(|t| *t == "twist")

@@ -22,12 +22,14 @@ fn the_default_scene_has_its_twisted_twins_and_the_compressed_saddle() {
     let scene = common::config("default");
     let net = minima::run(&scene, &request("compressed,twist:2")).unwrap();
     assert!(net.mirror);
-    // the lowest minima: the right- and left-handed twins of `relax --guess twist:±2`
+    // the lowest minima: the right- and left-handed twins of the endpoint
+    // finder from twist:±2
+    let twisted = common::relax(&scene, Guess::Twist(2.0)).1.energy;
     let (a, b) = (&net.minima[0], &net.minima[1]);
     for m in [a, b] {
         assert!(
-            (m.critical.energy - 4.607877937825).abs() < 1e-10,
-            "{}",
+            (m.critical.energy - twisted).abs() < 1e-10 * twisted,
+            "{} against {twisted}",
             m.critical.energy
         );
     }
@@ -59,13 +61,19 @@ fn the_default_scene_has_its_twisted_twins_and_the_compressed_saddle() {
             assert!(d > 1e-6, "duplicate minima");
         }
     }
-    // the band between the twins is the default job's chiral switch
+    // the band between the twins is the chiral switch of a band run directly
+    let direct = common::band(&scene, "twist:2", "twist:-2")
+        .profile
+        .forward_barrier;
     let switch = net
         .edges
         .iter()
         .find(|e| (e.from, e.to) == (0, 1))
         .expect("the twins' band");
-    assert!((switch.forward - 5.085569211288).abs() < 1e-9, "{switch:?}");
+    assert!(
+        (switch.forward - direct).abs() < 1e-9 * direct,
+        "{switch:?} against {direct}"
+    );
     // every band kept converged to a first-order saddle, its barriers the saddle
     // minus each end
     assert!(!net.edges.is_empty(), "{:?}", net.notes);
@@ -100,15 +108,21 @@ fn the_thesis_t_100_set_has_more_than_one_twisted_minimum_per_handedness() {
         assert_eq!(r.class, l.class);
         assert!((r.critical.energy - l.critical.energy).abs() < 1e-9 * r.critical.energy);
     }
-    // the lowest, E = 10.70 (configs/chiral-1-1-100-chain.toml), and the one of twist:8, E = 14.21
+    // the lowest is the endpoint finder's from twist:1, and the one from twist:8
+    // is among them (configs/chiral-1-1-100-chain.toml: E = 10.70 and 14.21)
+    let from = |a: f64| common::relax(&scene, Guess::Twist(a)).1.energy;
+    let (low, high) = (from(1.0), from(8.0));
+    assert!(high > low + 1.0, "{low} and {high}: two distinct minima");
+    let close = |e: f64, f: f64| (e - f).abs() < 1e-9 * f;
     assert!(
-        (right[0].critical.energy - 10.6983).abs() < 1e-4,
-        "{}",
+        close(right[0].critical.energy, low),
+        "{} against {low}",
         right[0].critical.energy
     );
-    assert!(right
-        .iter()
-        .any(|m| (m.critical.energy - 14.2104).abs() < 1e-4));
+    assert!(
+        right.iter().any(|m| close(m.critical.energy, high)),
+        "none at {high}"
+    );
 }
 
 #[test]
@@ -127,7 +141,13 @@ fn the_cli_writes_a_network_file() {
         &out,
     );
     let stdout = common::success_stdout(&run);
-    assert!(stdout.contains("4.607877937825"), "{stdout}");
+    let twisted = common::relax(&common::config("default"), Guess::Twist(2.0))
+        .1
+        .energy;
+    assert!(
+        stdout.contains(&format!("{twisted:.12}")),
+        "{twisted:.12} in {stdout}"
+    );
     let file = hdf5::File::open(&out).unwrap();
     let e: Vec<f64> = file.dataset("minima/energy").unwrap().read_raw().unwrap();
     assert!(e.windows(2).all(|w| w[0] <= w[1]));

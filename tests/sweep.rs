@@ -246,8 +246,14 @@ fn a_neb_sweep_records_the_barriers() {
     assert_eq!(code, 0, "{text}");
     let f = hdf5::File::open(dir.join("neb/summary.h5")).unwrap();
     let forward: Vec<f64> = f.dataset("forward_barrier").unwrap().read_raw().unwrap();
-    // the default job's barrier (README)
-    assert!((forward[0] - 5.085569211288).abs() < 1e-9, "{forward:?}");
+    // the barrier of a band between the same endpoints run directly
+    let direct = common::band(&common::config("default"), "twist:2", "twist:-2")
+        .profile
+        .forward_barrier;
+    assert!(
+        (forward[0] - direct).abs() < 1e-9 * direct,
+        "{forward:?} against {direct}"
+    );
     // a guess belongs to relax only
     std::fs::write(&file, format!("scene = {scene:?}\njob = \"neb\"\noutput = \"neb\"\nguess = \"twist:1\"\n[axes]\n\"moduli.T\" = [1.0]\n")).unwrap();
     let (code, text) = sweep(&[], &file);

@@ -35,9 +35,9 @@ impl<'a> SceneFamily<'a> {
         self.base.with_value(self.key, lambda)
     }
 
-    /// The model at parameter `lambda`; an error if the scene refuses the value
-    /// or its free coefficients differ from the base scene's.
-    pub fn model_at(&self, lambda: f64) -> Result<Model> {
+    /// The scene and model at parameter `lambda`; an error if the scene
+    /// refuses the value or its free coefficients differ from the base scene's.
+    pub fn at_value(&self, lambda: f64) -> Result<(Scene, Model)> {
         let scene = self.scene_at(lambda)?;
         let model = Model::new(&scene);
         if fixed_pattern(&model) != self.fixed {
@@ -46,7 +46,7 @@ impl<'a> SceneFamily<'a> {
                 self.key
             )));
         }
-        Ok(model)
+        Ok((scene, model))
     }
 }
 
@@ -61,7 +61,7 @@ fn fixed_pattern(model: &Model) -> Vec<bool> {
 impl Family for SceneFamily<'_> {
     type At = Model;
     fn at(&self, lambda: f64) -> Option<Model> {
-        self.model_at(lambda).ok()
+        self.at_value(lambda).ok().map(|(_, model)| model)
     }
 }
 
@@ -324,8 +324,7 @@ fn snap_through(
     let before = &branch.points[b.index - 1];
     let direction = (fold.lambda - before.lambda).signum();
     let past = fold.lambda + direction * PAST_FOLD * (settings.to - settings.from).abs();
-    let scene = family.scene_at(past)?;
-    let model = family.model_at(past)?;
+    let (scene, model) = family.at_value(past)?;
     let landed = transition::endpoint_at(
         &scene,
         &model,
@@ -339,8 +338,7 @@ fn snap_through(
             fold.lambda
         ))
     })?;
-    let fold_scene = family.scene_at(fold.lambda)?;
-    let fold_model = family.model_at(fold.lambda)?;
+    let (fold_scene, fold_model) = family.at_value(fold.lambda)?;
     let mut jump = Jump {
         branch: k,
         bifurcation: j,
@@ -368,8 +366,7 @@ fn snap_through(
         if jump.barriers.len() == bands {
             break;
         }
-        let scene = family.scene_at(p.lambda)?;
-        let model = family.model_at(p.lambda)?;
+        let (scene, model) = family.at_value(p.lambda)?;
         let quiet = || None::<crate::numerics::Silent>;
         let (Ok(a), Ok(z)) = (
             transition::endpoint_at(&scene, &model, p.x.clone(), "branch".into(), quiet()),
@@ -379,8 +376,7 @@ fn snap_through(
             break;
         };
         let metric = transition::metric(&scene, &model)?;
-        let size = metric.norm(&a.relaxation.x).max(1.0);
-        if a.distance_to(metric.as_ref(), &z.relaxation.x) <= transition::SAME_MINIMUM * size {
+        if crate::numerics::metric::same_point(metric.as_ref(), &a.relaxation.x, &z.relaxation.x) {
             jump.barriers_stop = format!(
                 "at {} the minimum it fell to no longer exists (it relaxes to the branch's)",
                 p.lambda
@@ -439,14 +435,13 @@ fn record(family: &SceneFamily, origin: Origin, branch: Branch) -> Result<Branch
     let mut coefficients = vec![];
     let mut samples = vec![];
     for p in &branch.points {
-        let model = family.model_at(p.lambda)?;
+        let (scene, model) = family.at_value(p.lambda)?;
         terms.push(model.breakdown(&p.x).ok_or_else(|| {
             Error::Shape(format!(
                 "the branch's shape at {} is singular at a quadrature point",
                 p.lambda
             ))
         })?);
-        let scene = family.scene_at(p.lambda)?;
         let m = scene.output.samples_v;
         let vs: Vec<f64> = (0..m)
             .map(|i| scene.l0 * i as f64 / (m - 1) as f64)

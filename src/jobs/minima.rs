@@ -165,7 +165,7 @@ pub fn run(scene: &Scene, request: &Request) -> Result<Network> {
             let image = mirror(&model, &minima[j].x);
             if !minima
                 .iter()
-                .any(|c| deflation::same(&metric, &c.x, &image))
+                .any(|c| crate::numerics::metric::same_point(&metric, &c.x, &image))
             {
                 let c = &minima[j];
                 minima.push(Critical {
@@ -208,7 +208,10 @@ pub fn run(scene: &Scene, request: &Request) -> Result<Network> {
         .map(|x| {
             let image = mirror(&model, x);
             symmetric
-                .then(|| xs.iter().position(|y| deflation::same(&metric, y, &image)))
+                .then(|| {
+                    xs.iter()
+                        .position(|y| crate::numerics::metric::same_point(&metric, y, &image))
+                })
                 .flatten()
         })
         .collect();

@@ -4,7 +4,7 @@
 use crate::error::{Error, Result};
 use crate::jobs::guess::{self, Guess};
 use crate::model::Model;
-use crate::numerics::metric::{BandedMetric, Euclidean, Metric};
+use crate::numerics::metric::{same_point, BandedMetric, Euclidean, Metric};
 use crate::numerics::minimize::{LbfgsState, NewtonState, Norms, Relaxation};
 use crate::numerics::neb::precondition::Preconditioning;
 use crate::numerics::neb::profile::{profile, Profile};
@@ -50,11 +50,6 @@ pub struct Transition {
     /// refined saddle and the barriers are its energy minus the endpoints'.
     pub refinement: Option<Refinement>,
 }
-
-/// Endpoints closer than this (metric distance, relative to the larger endpoint's
-/// metric norm or 1) are the same minimum: the endpoint finder places a minimum to
-/// about its gradient tolerance over the smallest Hessian eigenvalue.
-pub const SAME_MINIMUM: f64 = 1e-6;
 
 /// The tolerance of the saddle refinement on `‖g‖_{M⁻¹}`.
 pub const SADDLE_TOL: f64 = 1e-10;
@@ -294,11 +289,8 @@ pub fn run(
     observer: &mut dyn BandObserver,
 ) -> Result<Transition> {
     let metric = metric(scene, model)?;
-    let distance = from.distance_to(metric.as_ref(), &to.relaxation.x);
-    let size = metric
-        .norm(&from.relaxation.x)
-        .max(metric.norm(&to.relaxation.x));
-    if distance <= SAME_MINIMUM * size.max(1.0) {
+    if same_point(metric.as_ref(), &from.relaxation.x, &to.relaxation.x) {
+        let distance = from.distance_to(metric.as_ref(), &to.relaxation.x);
         return Err(Error::Usage(format!(
             "the endpoints `{}` and `{}` relax to the same minimum (E = {:.12}, metric distance {distance:.1e}): there is no transition between them; name two distinct minima (neb.from and neb.to, or --from and --to)",
             from.origin, to.origin, from.relaxation.energy

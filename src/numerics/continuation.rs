@@ -44,7 +44,7 @@ use crate::numerics::banded::{BandLu, SymBanded};
 use crate::numerics::landscape::Landscape;
 use crate::numerics::metric::Metric;
 use crate::numerics::minimize::{gradient_floor, FLOOR_FACTOR};
-use crate::numerics::slicing::lowest_modes;
+use crate::numerics::slicing::{lowest_modes, resolution};
 use crate::numerics::vector::{axpy, dot};
 
 /// A one-parameter family of landscapes on one space of coefficients.
@@ -522,15 +522,6 @@ impl<F: Family> Problem<'_, F> {
             stop,
         }
     }
-}
-
-/// The eigenvalue scale below which errors do not matter: `1e-12` of the
-/// largest diagonal ratio `|h_ii| / m_ii`.
-fn resolution(h: &SymBanded, m: &SymBanded) -> f64 {
-    let scale = (0..h.n())
-        .map(|i| h.get(i, i).abs() / m.get(i, i))
-        .fold(0.0, f64::max);
-    (1e-12 * scale).max(f64::MIN_POSITIVE)
 }
 
 /// Solves the bordered system `[[H, f], [cᵀ, d]] (z, ζ) = (r, ρ)` by block

@@ -19,15 +19,14 @@
 //!   toward its saddles). A new critical point that is not a minimum is left
 //!   the same way and relaxed by the minimizer: the minima it separates. Rounds
 //!   stop when one finds nothing new, or after `max_rounds`.
-//! - Two points are **the same** when their metric distance is at most
-//!   [`SAME`] of the larger norm (or of 1); under a set of symmetries
+//! - Two points are **the same** by [`same_point`]; under a set of symmetries
 //!   ([`classes`]) when one's image is the same as the other.
 
 use crate::numerics::banded::SymBanded;
 use crate::numerics::landscape::Landscape;
-use crate::numerics::metric::Metric;
+use crate::numerics::metric::{same_point, Metric};
 use crate::numerics::minimize::{gradient_floor, FLOOR_FACTOR};
-use crate::numerics::slicing::lowest_modes;
+use crate::numerics::slicing::{lowest_modes, resolution};
 use crate::numerics::vector::axpy;
 
 /// The power `p` of the deflation factor.
@@ -35,9 +34,6 @@ pub const POWER: f64 = 2.0;
 
 /// The shift `σ` of the deflation factor (its value far from every known point).
 pub const SHIFT: f64 = 1.0;
-
-/// Relative metric distance below which two points are the same.
-pub const SAME: f64 = 1e-6;
 
 /// How the search runs.
 #[derive(Clone, Debug, PartialEq)]
@@ -84,13 +80,6 @@ pub struct Critical {
     pub found: String,
 }
 
-/// Whether `a` and `b` are the same point: their metric distance is at most
-/// [`SAME`] of the larger norm (or of 1).
-pub fn same(metric: &dyn Metric, a: &[f64], b: &[f64]) -> bool {
-    let size = metric.norm(a).max(metric.norm(b)).max(1.0);
-    metric.norm(&axpy(a, -1.0, b)) <= SAME * size
-}
-
 /// `∇m·d / m` of the deflation factor over `found` at `x`, along `d`.
 fn deflation_slope(metric: &dyn Metric, found: &[Vec<f64>], x: &[f64], d: &[f64]) -> f64 {
     found
@@ -119,7 +108,7 @@ pub fn deflated_newton<L: Landscape + ?Sized>(
         let (_, g, h) = landscape.hessian(&x)?;
         let floor = FLOOR_FACTOR * gradient_floor(&h, metric, &x);
         if metric.dual_norm(&g) <= settings.tol.max(floor) {
-            return (!found.iter().any(|r| same(metric, r, &x))).then_some(x);
+            return (!found.iter().any(|r| same_point(metric, r, &x))).then_some(x);
         }
         let minus_g: Vec<f64> = g.iter().map(|v| -v).collect();
         let d = h.lu()?.solve(&minus_g);
@@ -154,13 +143,8 @@ pub fn deflated_newton<L: Landscape + ?Sized>(
 /// The inertia (negative eigenvalues of `H v = μ M v`) of `h` and its lowest
 /// mode (`vᵀMv = 1`).
 fn stability(h: &SymBanded, m: &SymBanded) -> Option<(usize, Vec<f64>)> {
-    let res = (0..h.n())
-        .map(|i| h.get(i, i).abs() / m.get(i, i))
-        .fold(0.0, f64::max)
-        .max(f64::MIN_POSITIVE)
-        * 1e-12;
     let unstable = h.count_below(m, 0.0)?;
-    let mode = lowest_modes(h, m, 1, res)?.pop()?.v;
+    let mode = lowest_modes(h, m, 1, resolution(h, m))?.pop()?.v;
     Some((unstable, mode))
 }
 
@@ -179,7 +163,7 @@ pub fn search<L: Landscape + ?Sized>(
     let mut found: Vec<Critical> = vec![];
     // adds `x` if it is new; returns whether it is a new saddle
     let add = |found: &mut Vec<Critical>, x: Vec<f64>, how: String| -> bool {
-        if found.iter().any(|c| same(metric, &c.x, &x)) {
+        if found.iter().any(|c| same_point(metric, &c.x, &x)) {
             return false;
         }
         let Some((energy, _, h)) = landscape.hessian(&x) else {
@@ -263,8 +247,10 @@ pub fn classes(metric: &dyn Metric, points: &[Vec<f64>], symmetries: &[Symmetry]
     let mut next = 0;
     for (j, x) in points.iter().enumerate() {
         let twin = (0..j).find(|&i| {
-            same(metric, &points[i], x)
-                || symmetries.iter().any(|s| same(metric, &s(&points[i]), x))
+            same_point(metric, &points[i], x)
+                || symmetries
+                    .iter()
+                    .any(|s| same_point(metric, &s(&points[i]), x))
         });
         match twin {
             Some(i) => class.push(class[i]),
@@ -405,9 +391,9 @@ mod tests {
         let s = Settings::default();
         let first = deflated_newton(&land, &Euclidean, &[0.2, 0.3], &[], &s).unwrap();
         assert!(deflated_newton(&land, &Euclidean, &[0.2, 0.3], &[], &s)
-            .is_some_and(|x| same(&Euclidean, &x, &first)));
+            .is_some_and(|x| same_point(&Euclidean, &x, &first)));
         let second = deflated_newton(&land, &Euclidean, &[0.2, 0.3], &[first.clone()], &s).unwrap();
-        assert!(!same(&Euclidean, &first, &second));
+        assert!(!same_point(&Euclidean, &first, &second));
     }
 
     #[test]

@@ -36,6 +36,19 @@ pub trait Metric: Sync {
     }
 }
 
+/// Relative metric distance below which two points are the same: the endpoint
+/// finder places a minimum to about its gradient tolerance over the smallest
+/// Hessian eigenvalue.
+pub const SAME_POINT: f64 = 1e-6;
+
+/// Whether `a` and `b` are the same point: their distance in `metric` is at
+/// most [`SAME_POINT`] of the larger of their norms (or of 1).
+pub fn same_point(metric: &dyn Metric, a: &[f64], b: &[f64]) -> bool {
+    let size = metric.norm(a).max(metric.norm(b)).max(1.0);
+    let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
+    metric.norm(&d) <= SAME_POINT * size
+}
+
 /// The plain Euclidean metric on coordinates.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Euclidean;

@@ -44,6 +44,17 @@ fn factor(h: &SymBanded, m: &SymBanded, mut theta: f64, width: f64) -> BandLu {
     }
 }
 
+/// The eigenvalue resolution the callers of this module use for `H v = λ M v`:
+/// `1e-12` of the largest diagonal ratio `|h_ii| / m_ii` (a bound on `|λ|_max`'s
+/// order), at least `1e-12 · f64::MIN_POSITIVE`.
+pub fn resolution(h: &SymBanded, m: &SymBanded) -> f64 {
+    1e-12
+        * (0..h.n())
+            .map(|i| h.get(i, i).abs() / m.get(i, i))
+            .fold(0.0, f64::max)
+            .max(f64::MIN_POSITIVE)
+}
+
 /// One eigenpair of the pencil: `H v = λ M v`, `vᵀ M v = 1`.
 #[derive(Clone, Debug)]
 pub struct Mode {

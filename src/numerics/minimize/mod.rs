@@ -211,22 +211,20 @@ pub fn hessian_spectrum(h: &SymBanded, norms: &Norms) -> Result<Spectrum> {
     if !h.is_finite() {
         return Err(failed());
     }
-    let resolution = |m: &SymBanded| {
-        1e-12
-            * (0..h.n())
-                .map(|i| h.get(i, i).abs() / m.get(i, i))
-                .fold(0.0, f64::max)
-                .max(f64::MIN_POSITIVE)
-    };
     let lowest = |m: &SymBanded| {
-        crate::numerics::slicing::lowest_modes(h, m, 1, resolution(m))
+        crate::numerics::slicing::lowest_modes(h, m, 1, crate::numerics::slicing::resolution(h, m))
             .and_then(|modes| modes.first().map(|mode| mode.lambda))
             .ok_or_else(failed)
     };
     let a = norms.step.matrix();
     let lowest_step = lowest(a)?;
-    let highest = crate::numerics::slicing::highest_eigenvalue(h, a, HIGHEST_REL, resolution(a))
-        .ok_or_else(failed)?;
+    let highest = crate::numerics::slicing::highest_eigenvalue(
+        h,
+        a,
+        HIGHEST_REL,
+        crate::numerics::slicing::resolution(h, a),
+    )
+    .ok_or_else(failed)?;
     Ok(Spectrum {
         lowest: lowest(norms.residual.matrix())?,
         lowest_step,

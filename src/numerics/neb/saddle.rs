@@ -47,11 +47,8 @@ pub fn analyse<L: Landscape + ?Sized>(
     let n = x.len();
     let m = metric.banded(n);
     let negative = h.count_below(&m, 0.0)?;
-    let scale = (0..n)
-        .map(|i| h.get(i, i).abs() / m.get(i, i))
-        .fold(0.0, f64::max)
-        .max(f64::MIN_POSITIVE);
-    let modes = crate::numerics::slicing::lowest_modes(&h, &m, LOWEST, 1e-12 * scale)?;
+    let resolution = crate::numerics::slicing::resolution(&h, &m);
+    let modes = crate::numerics::slicing::lowest_modes(&h, &m, LOWEST, resolution)?;
     let eigenvalues: Vec<f64> = modes.iter().map(|mode| mode.lambda).collect();
     let mut mode = modes.first()?.v.clone();
     // A sign convention: the largest component positive.
