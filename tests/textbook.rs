@@ -532,3 +532,122 @@ fn a_band_below_its_rounding_floor_stops_converged_at_the_floor() {
         "saddle at {x:?}"
     );
 }
+
+/// Stops a band at the first top of iteration `at`, keeping its state.
+struct StopAt {
+    at: usize,
+    kept: Option<neb::BandState>,
+}
+
+impl neb::BandObserver for StopAt {
+    fn iteration(&mut self, _: &neb::HistoryRow, _: Option<usize>) {}
+
+    fn state(&mut self, state: &dyn Fn() -> neb::BandState) -> neb::Flow {
+        let s = state();
+        if s.iteration == self.at && self.kept.is_none() {
+            self.kept = Some(s);
+            return neb::Flow::Stop;
+        }
+        neb::Flow::Go
+    }
+}
+
+/// Begins a band as `begin` says.
+struct BeginWith(Option<neb::Begin>);
+
+impl neb::BandObserver for BeginWith {
+    fn iteration(&mut self, _: &neb::HistoryRow, _: Option<usize>) {}
+
+    fn begin(&mut self) -> neb::Begin {
+        self.0.take().unwrap_or(neb::Begin::Fresh)
+    }
+}
+
+/// The first iteration with a climbing image.
+struct Climbing(Option<usize>);
+
+impl neb::BandObserver for Climbing {
+    fn iteration(&mut self, row: &neb::HistoryRow, climbing: Option<usize>) {
+        if climbing.is_some() && self.0.is_none() {
+            self.0 = Some(row.iteration);
+        }
+    }
+}
+
+/// Whether two bands are the same to the bit (their histories but for the
+/// seconds).
+fn same_band(a: &neb::Band, b: &neb::Band) -> bool {
+    let rows = |x: &neb::Band| -> Vec<(usize, f64, f64)> {
+        x.history
+            .iter()
+            .map(|r| (r.iteration, r.max_force, r.max_energy))
+            .collect()
+    };
+    a.images == b.images
+        && a.energies == b.energies
+        && a.gradients == b.gradients
+        && a.tangential == b.tangential
+        && a.perpendicular == b.perpendicular
+        && (a.climbing, a.converged, a.iterations) == (b.climbing, b.converged, b.iterations)
+        && a.reason == b.reason
+        && rows(a) == rows(b)
+}
+
+/// A band stopped at an iteration and continued from the state it kept ends
+/// where the band run without a stop ends, to the bit: for the Newton band
+/// (trust radii), L-BFGS (pairs, trust radius) and FIRE (velocities, time step)
+/// with the local preconditioner (the images its Hessians were made at,
+/// refreshed every 5 iterations), at iterations before, around and after the
+/// climbing image switches on. A finished band given back is returned as it is.
+#[test]
+fn a_band_stopped_and_resumed_ends_where_the_uninterrupted_band_ends() {
+    let mb = MullerBrown;
+    let [a, _, c] = mueller_brown_minima();
+    for (kind, pre) in [
+        (OptimizerKind::Newton, Preconditioning::None),
+        (OptimizerKind::Lbfgs, Preconditioning::None),
+        (
+            OptimizerKind::Fire,
+            Preconditioning::Local {
+                shift: 50.0,
+                refresh: 5,
+            },
+        ),
+    ] {
+        let s = settings(kind);
+        let start = neb::interpolate(&a, &c, IMAGES);
+        let run = |obs: &mut dyn neb::BandObserver| {
+            neb::run(&mb, &Euclidean, pre, start.clone(), &s, obs)
+        };
+        let whole = run(&mut Silent).unwrap();
+        assert!(whole.converged, "{kind:?}: {}", whole.reason);
+        let n = whole.iterations;
+        let mut seen = Climbing(None);
+        run(&mut seen).unwrap();
+        let climbs = seen.0.expect("the climbing image switches on");
+        for at in [1, 3, climbs, climbs + 1, n / 2, n - 1] {
+            let mut stop = StopAt { at, kept: None };
+            let err = run(&mut stop).expect_err("stopped");
+            assert_eq!(err.0, neb::checkpoint::STOPPED);
+            let state = stop.kept.expect("a state at the stop");
+            assert_eq!(state.history.len(), at.min(state.history.len()));
+            let resumed = run(&mut BeginWith(Some(neb::Begin::Resume(state)))).unwrap();
+            assert!(
+                same_band(&whole, &resumed),
+                "{kind:?}, stopped at {at} of {n}: resumed band differs ({} iterations, {})",
+                resumed.iterations,
+                resumed.reason
+            );
+        }
+        let again = run(&mut BeginWith(Some(neb::Begin::Done(whole.clone())))).unwrap();
+        assert!(same_band(&whole, &again));
+        // a state of another band is refused
+        let mut stop = StopAt { at: 2, kept: None };
+        let _ = run(&mut stop);
+        let mut other = stop.kept.unwrap();
+        other.images[0][0] += 1e-9;
+        let err = run(&mut BeginWith(Some(neb::Begin::Resume(other)))).unwrap_err();
+        assert!(err.0.contains("does not fit"), "{}", err.0);
+        println!("{kind:?}: {n} iterations, climbing from {climbs}: resumed to the bit");
+    }
+}

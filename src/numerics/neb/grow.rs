@@ -95,6 +95,18 @@ impl BandObserver for Offset<'_> {
         };
         self.inner.iteration(&row, climbing);
     }
+
+    fn begin(&mut self) -> super::Begin {
+        self.inner.begin()
+    }
+
+    fn state(&mut self, state: &dyn Fn() -> super::BandState) -> super::Flow {
+        self.inner.state(state)
+    }
+
+    fn end(&mut self, band: &Band) {
+        self.inner.end(band)
+    }
 }
 
 /// Relaxes a band of `images` movable images grown from `start` (endpoints and

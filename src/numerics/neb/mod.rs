@@ -3,6 +3,7 @@
 //! tangent, climbing image) by a band optimizer, with the images' energies and
 //! gradients evaluated in parallel. It knows nothing of pellicles.
 
+pub mod checkpoint;
 pub mod forces;
 pub mod grow;
 pub mod local;
@@ -16,6 +17,7 @@ pub mod saddle_free;
 pub mod stop;
 
 use crate::numerics::landscape::Landscape;
+pub use checkpoint::{BandState, Begin, Flow};
 use crate::numerics::metric::Metric;
 use crate::numerics::vector::axpy;
 use forces::{image_force, tangent_at};
@@ -55,7 +57,7 @@ pub struct NebSettings {
 }
 
 /// One row of the optimization history.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct HistoryRow {
     pub iteration: usize,
     /// Largest NEB force norm that the convergence test looks at.
@@ -65,9 +67,27 @@ pub struct HistoryRow {
     pub seconds: f64,
 }
 
-/// Follows a band run (e.g. a progress bar).
+/// Follows a band run (e.g. a progress bar) and may keep its state to resume it
+/// ([`checkpoint`]): a run asks [`BandObserver::begin`] how to begin, offers its
+/// state at the top of every iteration ([`BandObserver::state`]) and shows the
+/// observer the band it ends with ([`BandObserver::end`]). The defaults start
+/// afresh, keep nothing and never stop.
 pub trait BandObserver {
     fn iteration(&mut self, row: &HistoryRow, climbing: Option<usize>);
+
+    /// How the run begins.
+    fn begin(&mut self) -> Begin {
+        Begin::Fresh
+    }
+
+    /// At the top of an iteration: `state` makes the run's state there (called
+    /// only if the observer keeps it). [`Flow::Stop`] stops the run.
+    fn state(&mut self, _state: &dyn Fn() -> BandState) -> Flow {
+        Flow::Go
+    }
+
+    /// The band the run ends with.
+    fn end(&mut self, _band: &Band) {}
 }
 
 /// A relaxed (or stopped) band.
@@ -314,22 +334,55 @@ pub fn run<L: Landscape + ?Sized>(
     if m < 3 {
         return Err(NebError("a band needs at least one movable image".into()));
     }
+    let resume = match checkpoint::resolve(observer.begin(), &start)? {
+        Ok(resume) => resume,
+        Err(done) => return Ok(done),
+    };
     let dim = landscape.dim();
+    let mut precond = preconditioner(preconditioning, metric, dim);
+    let hessian = |x: &[f64]| landscape.hessian(x).map(|h| h.2);
+    let (mut climbing_on, mut last_climber, mut history, mut iteration) = (false, None, vec![], 0);
     let mut images = start;
+    if let Some(state) = resume {
+        let memory = &state.memory;
+        opt.restore(memory, (m - 2) * dim)?;
+        last_climber = checkpoint::optional(memory, "last_climber")?
+            .map(|c| checkpoint::as_count(c, "last_climber"))
+            .transpose()?;
+        let anchor = checkpoint::rows(memory, "anchor_images", dim)?;
+        if let Some(at) = checkpoint::optional(memory, "anchor_iteration")? {
+            precond.prepare(&hessian, &anchor, checkpoint::as_count(at, "anchor_iteration")?)?;
+        }
+        (images, climbing_on, history, iteration) =
+            (state.images, state.climbing_on, state.history, state.iteration);
+    }
     let ends =
         evaluate(landscape, &[images[0].clone(), images[m - 1].clone()]).ok_or_else(|| {
             NebError("an endpoint of the band is outside the landscape's domain".into())
         })?;
     let mut evals = evaluate(landscape, &images[1..m - 1])
         .ok_or_else(|| NebError("an image of the initial band is outside the landscape's domain (try more images or another initial path)".into()))?;
-    let mut precond = preconditioner(preconditioning, metric, dim);
-    let hessian = |x: &[f64]| landscape.hessian(x).map(|h| h.2);
-    let mut climbing_on = false;
-    let mut last_climber = None;
-    let mut history = vec![];
-    let t0 = Instant::now();
-    let mut iteration = 0;
+    let (t0, before) = (Instant::now(), history.last().map_or(0.0, |r| r.seconds));
     loop {
+        let state = || {
+            let mut memory = opt.memory();
+            let anchor = precond.anchor();
+            memory.extend([
+                ("last_climber".into(), last_climber.map(|c| c as f64).into_iter().collect()),
+                ("anchor_iteration".into(), anchor.map(|(i, _)| i as f64).into_iter().collect()),
+                ("anchor_images".into(), anchor.map_or(vec![], |(_, x)| x.concat())),
+            ]);
+            BandState {
+                images: images.clone(),
+                iteration,
+                history: history.clone(),
+                climbing_on,
+                memory,
+            }
+        };
+        if observer.state(&state) == Flow::Stop {
+            return Err(checkpoint::stopped());
+        }
         let (energies, highest) = band_energies(ends[0].0, evals.iter().map(|e| e.0), ends[1].0);
         let climber = climbing_on.then_some(highest);
         let band = spring_forces(metric, &images, &energies, &evals, settings.spring, climber);
@@ -343,7 +396,7 @@ pub fn run<L: Landscape + ?Sized>(
             iteration,
             max_force: max_perp.max(band.climb_force),
             max_energy: energies[highest],
-            seconds: t0.elapsed().as_secs_f64(),
+            seconds: before + t0.elapsed().as_secs_f64(),
         };
         history.push(row);
         observer.iteration(&row, climber);
@@ -357,7 +410,7 @@ pub fn run<L: Landscape + ?Sized>(
             (iteration, spacing_ratio(&dist)),
             None,
         ) {
-            return Ok(Band::stopped(
+            let band = Band::stopped(
                 images,
                 energies,
                 [&ends[0].1, &ends[1].1],
@@ -366,7 +419,9 @@ pub fn run<L: Landscape + ?Sized>(
                 climber,
                 stop,
                 (iteration, history),
-            ));
+            );
+            observer.end(&band);
+            return Ok(band);
         }
         if settings.climb && !climbing_on && max_perp <= settings.climb_threshold {
             // Recompute this iteration's forces with the climbing image on.

@@ -52,7 +52,8 @@ use super::forces::tangent_at;
 use super::saddle_free::SaddleFree;
 use super::stop::{self, least_force};
 use super::{
-    band_energies, distances, resample, spacing_ratio, Band, BandObserver, HistoryRow, NebSettings,
+    band_energies, checkpoint, distances, resample, spacing_ratio, Band, BandObserver, BandState,
+    Flow, HistoryRow, NebSettings,
 };
 use super::{NebError, Result};
 use crate::numerics::banded::SymBanded;
@@ -478,9 +479,22 @@ pub fn run<L: Landscape + ?Sized>(
     if m < 3 {
         return Err(NebError("a band needs at least one movable image".into()));
     }
+    let resume = match checkpoint::resolve(observer.begin(), &start)? {
+        Ok(resume) => resume,
+        Err(done) => return Ok(done),
+    };
     let dim = landscape.dim();
     let m_banded = metric.banded(dim);
+    let length: f64 = distances(metric, &start).iter().sum();
+    let mut radius = vec![settings.max_step.min(length); m - 2];
+    let (mut climbing_on, mut moves, mut history, mut iteration) = (false, 0, vec![], 0);
     let mut images = start;
+    if let Some(state) = resume {
+        radius = checkpoint::entry(&state.memory, "radius", Some(m - 2))?.to_vec();
+        moves = checkpoint::count(&state.memory, "moves")?;
+        (images, climbing_on, history, iteration) =
+            (state.images, state.climbing_on, state.history, state.iteration);
+    }
     let ends = [&images[0], &images[m - 1]]
         .map(|x| landscape.gradient(x))
         .into_iter()
@@ -492,14 +506,21 @@ pub fn run<L: Landscape + ?Sized>(
         .into_iter()
         .collect::<Option<_>>()
         .ok_or_else(|| NebError("an image of the initial band is outside the landscape's domain (try more images or another initial path)".into()))?;
-    let length: f64 = distances(metric, &images).iter().sum();
-    let mut radius = vec![settings.max_step.min(length); m - 2];
-    let mut climbing_on = false;
-    let mut moves = 0;
-    let mut history: Vec<HistoryRow> = vec![];
-    let t0 = Instant::now();
-    let mut iteration = 0;
+    let (t0, before) = (Instant::now(), history.last().map_or(0.0, |r| r.seconds));
     loop {
+        let state = || BandState {
+            images: images.clone(),
+            iteration,
+            history: history.clone(),
+            climbing_on,
+            memory: vec![
+                ("radius".into(), radius.clone()),
+                ("moves".into(), vec![moves as f64]),
+            ],
+        };
+        if observer.state(&state) == Flow::Stop {
+            return Err(checkpoint::stopped());
+        }
         let (energies, highest) = band_energies(ends[0].0, points.iter().map(|p| p.0), ends[1].0);
         let climber = climbing_on.then_some(highest);
         if let Some(c) = climber.filter(|&c| (c == 1 || c == m - 2) && m >= 5) {
@@ -526,7 +547,7 @@ pub fn run<L: Landscape + ?Sized>(
             iteration,
             max_force,
             max_energy: energies[highest],
-            seconds: t0.elapsed().as_secs_f64(),
+            seconds: before + t0.elapsed().as_secs_f64(),
         };
         history.push(row);
         observer.iteration(&row, climber);
@@ -568,7 +589,7 @@ pub fn run<L: Landscape + ?Sized>(
             other => other,
         });
         if let Some(stop) = stop {
-            return Ok(Band::stopped(
+            let band = Band::stopped(
                 images,
                 energies,
                 [&ends[0].1, &ends[1].1],
@@ -577,7 +598,9 @@ pub fn run<L: Landscape + ?Sized>(
                 climber,
                 stop,
                 (iteration, history),
-            ));
+            );
+            observer.end(&band);
+            return Ok(band);
         }
         if settings.climb
             && !climbing_on

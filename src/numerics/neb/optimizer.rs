@@ -3,7 +3,9 @@
 //! quasi-Newton. Both see the band as one vector of the movable images and use the
 //! band metric (the sum of the images' metric inner products).
 
+use super::checkpoint::{self, Memory};
 use super::precondition::Preconditioner;
+use super::{NebError, Result};
 use crate::numerics::metric::Metric;
 use crate::numerics::vector::two_loop;
 use serde::Deserialize;
@@ -65,6 +67,13 @@ pub trait BandOptimizer {
     /// Forgets the history (after a step had to be shortened or the forces changed
     /// character, e.g. when the climbing image switches on).
     fn reset(&mut self);
+
+    /// Its memory, to continue exactly from it ([`BandOptimizer::restore`]).
+    fn memory(&self) -> Memory;
+
+    /// Takes up the `memory` of an optimizer of its kind on a band of `len`
+    /// coordinates; refused where it does not fit.
+    fn restore(&mut self, memory: &Memory, len: usize) -> Result<()>;
 }
 
 /// The force-following optimizer of `kind` with its default parameters (`None` for
@@ -132,6 +141,31 @@ impl BandOptimizer for Fire {
         let dr = space.cap(v.iter().map(|x| self.dt * x).collect(), max_step);
         self.v = Some(v);
         dr
+    }
+
+    fn memory(&self) -> Memory {
+        vec![
+            ("velocity".into(), self.v.clone().unwrap_or_default()),
+            (
+                "fire".into(),
+                vec![self.dt, self.alpha, self.since_reset as f64],
+            ),
+        ]
+    }
+
+    fn restore(&mut self, memory: &Memory, len: usize) -> Result<()> {
+        let v = checkpoint::entry(memory, "velocity", None)?;
+        if !v.is_empty() && v.len() != len {
+            return Err(NebError(format!(
+                "the band's saved velocity has {} entries, not {len}",
+                v.len()
+            )));
+        }
+        let fire = checkpoint::entry(memory, "fire", Some(3))?;
+        self.v = (!v.is_empty()).then(|| v.to_vec());
+        (self.dt, self.alpha) = (fire[0], fire[1]);
+        self.since_reset = checkpoint::as_count(fire[2], "fire")?;
+        Ok(())
     }
 
     fn reset(&mut self) {
@@ -212,5 +246,48 @@ impl BandOptimizer for BandLbfgs {
     fn reset(&mut self) {
         self.pairs.clear();
         self.last = None;
+    }
+
+    fn memory(&self) -> Memory {
+        let flat = |f: fn(&(Vec<f64>, Vec<f64>)) -> &Vec<f64>| -> Vec<f64> {
+            self.pairs.iter().flat_map(|p| f(p).iter().copied()).collect()
+        };
+        let (last_step, last_force) = self
+            .last
+            .clone()
+            .unwrap_or_default();
+        vec![
+            ("pairs_s".into(), flat(|p| &p.0)),
+            ("pairs_y".into(), flat(|p| &p.1)),
+            ("last_step".into(), last_step),
+            ("last_force".into(), last_force),
+            ("radius".into(), self.radius.into_iter().collect()),
+        ]
+    }
+
+    fn restore(&mut self, memory: &Memory, len: usize) -> Result<()> {
+        let (s, y) = (
+            checkpoint::rows(memory, "pairs_s", len)?,
+            checkpoint::rows(memory, "pairs_y", len)?,
+        );
+        if s.len() != y.len() || s.len() > self.memory {
+            return Err(NebError(format!(
+                "the band's saved L-BFGS memory has {} steps and {} force changes (at most {} pairs)",
+                s.len(),
+                y.len(),
+                self.memory
+            )));
+        }
+        let last = checkpoint::rows(memory, "last_step", len)?;
+        let last_force = checkpoint::rows(memory, "last_force", len)?;
+        if last.len() > 1 || last.len() != last_force.len() {
+            return Err(NebError(
+                "the band's saved last L-BFGS step does not fit its force".into(),
+            ));
+        }
+        self.pairs = s.into_iter().zip(y).collect();
+        self.last = last.into_iter().zip(last_force).next();
+        self.radius = checkpoint::optional(memory, "radius")?;
+        Ok(())
     }
 }

@@ -46,6 +46,13 @@ pub trait Preconditioner: Send {
 
     /// The optimizer's inner product of two directions of movable image `i`.
     fn dot(&self, i: usize, a: &[f64], b: &[f64]) -> f64;
+
+    /// The iteration and movable images its data were last made for, where they
+    /// depend on the images (a run continued from a saved state prepares it there
+    /// again before its first iteration).
+    fn anchor(&self) -> Option<(usize, &[Vec<f64>])> {
+        None
+    }
 }
 
 /// The preconditioner of `kind` on the band metric `metric`.
@@ -128,6 +135,8 @@ struct Local<'a> {
     refresh: usize,
     /// The iteration the matrices are of, and those of the movable images.
     spectra: Option<(usize, Vec<SaddleFree>)>,
+    /// The movable images they were made at.
+    at: Vec<Vec<f64>>,
 }
 
 impl<'a> Local<'a> {
@@ -138,6 +147,7 @@ impl<'a> Local<'a> {
             shift,
             refresh: refresh.max(1),
             spectra: None,
+            at: vec![],
         }
     }
 
@@ -170,7 +180,12 @@ impl Preconditioner for Local<'_> {
                 )
             })?;
         self.spectra = Some((iteration, spectra));
+        self.at = images.to_vec();
         Ok(())
+    }
+
+    fn anchor(&self) -> Option<(usize, &[Vec<f64>])> {
+        self.spectra.as_ref().map(|(i, _)| (*i, self.at.as_slice()))
     }
 
     fn direction(
