@@ -154,7 +154,9 @@ enum Command {
     /// With --from/--to the endpoints are two saved shapes (of SCENE, or of the scene
     /// stored in the first file). Exit status: 0 converged to a first-order saddle;
     /// 2 not converged (the file is written, marked so); 3 converged but the highest
-    /// image is not a first-order saddle (written); 1 bad input or a failure.
+    /// image is not a first-order saddle (written); 4 stopped by SIGTERM or
+    /// SIGINT with a checkpoint written (continue with --resume); 1 bad input
+    /// or a failure.
     Neb {
         /// Scene file (TOML), e.g. configs/default.toml.
         scene: Option<PathBuf>,
@@ -181,6 +183,16 @@ enum Command {
         /// start refined again with every knot span bisected).
         #[arg(long)]
         no_estimate: bool,
+        /// Checkpoint file (default: OUTPUT's stem + `.checkpoint.h5` beside it),
+        /// written on SIGTERM/SIGINT and as the scene's `neb.checkpoint_every` /
+        /// `neb.checkpoint_seconds` ask; removed when the job has written its path
+        /// file.
+        #[arg(long, conflicts_with = "adapt")]
+        checkpoint: Option<PathBuf>,
+        /// Continue the job stopped in this checkpoint file (its scene, arguments
+        /// and output are the checkpoint's).
+        #[arg(long, value_name = "CHECKPOINT", conflicts_with_all = ["scene", "from", "to", "initial", "output", "adapt", "no_estimate", "checkpoint"])]
+        resume: Option<PathBuf>,
     },
     /// Print the barrier table and a text profile of a path file.
     Inspect {
@@ -228,27 +240,77 @@ enum StudyJob {
     Neb,
 }
 
-fn neb(
-    scene_path: Option<PathBuf>,
+/// What `neb` was asked.
+struct NebArgs {
+    scene: Option<PathBuf>,
     from: Option<PathBuf>,
     to: Option<PathBuf>,
     initial: Option<PathBuf>,
     output: Option<PathBuf>,
     adapt: Option<(f64, usize)>,
     estimate: bool,
-) -> Result<ExitCode> {
-    let scene = match (&scene_path, &from) {
-        (Some(p), _) => Scene::load(p)?,
-        (None, Some(a)) => shapefile::read_shape(a)?.scene,
-        (None, None) => {
-            return Err(Error::Usage(
-                "neb: give a scene, or two saved shapes with --from A.h5 --to B.h5".into(),
-            ))
+    checkpoint: Option<PathBuf>,
+    resume: Option<PathBuf>,
+}
+
+/// `path` made absolute against the working directory (a resumed job may run
+/// elsewhere).
+fn absolute(path: &std::path::Path) -> Result<PathBuf> {
+    std::path::absolute(path).map_err(|e| Error::file(path, e.to_string()))
+}
+
+fn neb(args: NebArgs) -> Result<ExitCode> {
+    use pellicle::cli::checkpoints::{self, Checkpointed, Recorder};
+    use pellicle::files::checkpointfile::{self, NebJob};
+    // the job: as the checkpoint stored it, or from the arguments
+    let (job, resumed, checkpoint) = match &args.resume {
+        Some(ck) => {
+            let c = checkpointfile::read(ck)?;
+            (c.job.clone(), Some(c), ck.clone())
+        }
+        None => {
+            let scene = match (&args.scene, &args.from) {
+                (Some(p), _) => Scene::load(p)?,
+                (None, Some(a)) => shapefile::read_shape(a)?.scene,
+                (None, None) => {
+                    return Err(Error::Usage(
+                        "neb: give a scene, or two saved shapes with --from A.h5 --to B.h5".into(),
+                    ))
+                }
+            };
+            let out = args
+                .output
+                .clone()
+                .unwrap_or_else(|| PathBuf::from(&scene.output.path));
+            let abs = |p: &Option<PathBuf>| p.as_deref().map(absolute).transpose();
+            let job = NebJob {
+                scene: scene.source.clone(),
+                scene_name: scene.name.clone(),
+                from: abs(&args.from)?,
+                to: abs(&args.to)?,
+                initial: abs(&args.initial)?,
+                output: absolute(&out)?,
+                estimate: args.estimate,
+            };
+            let checkpoint = args
+                .checkpoint
+                .clone()
+                .unwrap_or_else(|| checkpoints::default_path(&out));
+            if let (Some((tol, max_n)), None, None) = (args.adapt, &args.from, &args.initial) {
+                let (a, b) = pellicle::jobs::guess::band_ends(&scene)?;
+                return neb_adapted(&scene, &a, &b, tol, max_n, &out);
+            }
+            (job, None, checkpoint)
         }
     };
+    let scene = Scene::from_toml(
+        &job.scene,
+        &job.scene_name,
+        &format!("{} (scene of the job)", checkpoint.display()),
+    )?;
     let model = Model::new(&scene);
-    let out = output.unwrap_or_else(|| PathBuf::from(&scene.output.path));
-    let source = match (&initial, &from, &to) {
+    let out = job.output.clone();
+    let source = match (&job.initial, &job.from, &job.to) {
         (Some(p), _, _) => EndpointSource::Band {
             images: pathfile::read_band(p, &scene, &model)?,
             label: p.display().to_string(),
@@ -263,19 +325,52 @@ fn neb(
             EndpointSource::Guesses(a, b)
         }
     };
-    if let (Some((tol, max_n)), EndpointSource::Guesses(ga, gb)) = (adapt, &source) {
-        return neb_adapted(&scene, ga, gb, tol, max_n, &out);
+    if let Some(c) = &resumed {
+        let threads = rayon::current_num_threads();
+        eprintln!(
+            "resuming from {}: {} band run(s) finished{}",
+            checkpoint.display(),
+            c.finished.len(),
+            c.current
+                .as_ref()
+                .map(|s| format!(", one at iteration {}", s.iteration))
+                .unwrap_or_default()
+        );
+        if c.threads != threads {
+            eprintln!(
+                "note: the checkpoint was written with {} threads, this run has {threads}",
+                c.threads
+            );
+        }
     }
+    // SIGTERM and SIGINT stop the band at its next iteration with a checkpoint; a
+    // second one ends the program at once
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
+        signal_hook::flag::register_conditional_shutdown(sig, 1, stop.clone())
+            .and_then(|_| signal_hook::flag::register(sig, stop.clone()))
+            .map_err(|e| Error::Usage(format!("cannot handle signals: {e}")))?;
+    }
+    let recorder = Recorder::new(
+        checkpoint.clone(),
+        job.clone(),
+        scene.neb.checkpoint,
+        stop,
+        resumed,
+    );
     // the two endpoints relax at the same time: one line each
     let lines = indicatif::MultiProgress::new();
     let spin = |what: &str| Some(Spinner::in_group(&lines, &format!("endpoint {what}")));
     let (a, b, band) = transition::endpoints(&scene, &model, source, spin)?;
     let max_iter = scene.neb.settings.max_iter;
     let mut stage = |f: f64| -> Box<dyn pellicle::numerics::neb::BandObserver> {
-        Box::new(BandProgress::new(
-            &format!("band {} at {f:.1e} × K", scene.name),
-            max_iter,
-        ))
+        Checkpointed::boxed(
+            Box::new(BandProgress::new(
+                &format!("band {} at {f:.1e} × K", scene.name),
+                max_iter,
+            )),
+            &recorder,
+        )
     };
     let mut stages_done = |stages: &[pellicle::jobs::stiffen::Stage]| {
         for s in stages {
@@ -283,20 +378,33 @@ fn neb(
         }
     };
     let mut bar = || -> Box<dyn pellicle::numerics::neb::BandObserver> {
-        Box::new(BandProgress::new(&format!("band {}", scene.name), max_iter))
+        Checkpointed::boxed(
+            Box::new(BandProgress::new(&format!("band {}", scene.name), max_iter)),
+            &recorder,
+        )
     };
-    let (chain, estimate) = pellicle::jobs::path::run(
+    let ran = pellicle::jobs::path::run(
         &scene,
         &model,
         &a,
         &b,
         band,
-        estimate,
+        job.estimate,
         &mut stage,
         &mut stages_done,
         &mut bar,
-    )?;
-    finish_neb(&out, &scene, &model, &chain, estimate)
+    );
+    let (chain, estimate) = match ran {
+        Err(_) if recorder.borrow().stopped() => return Ok(ExitCode::from(4)),
+        other => other?,
+    };
+    let code = finish_neb(&out, &scene, &model, &chain, estimate)?;
+    // the path file is written: the checkpoint has served
+    if checkpoint.exists() {
+        std::fs::remove_file(&checkpoint)
+            .map_err(|e| Error::file(&checkpoint, format!("cannot remove the checkpoint: {e}")))?;
+    }
+    Ok(code)
 }
 
 /// `neb --adapt`: the band on knots adapted to its endpoints and its barrier
@@ -800,15 +908,19 @@ fn main() -> ExitCode {
             adapt,
             max_n,
             no_estimate,
-        } => neb(
+            checkpoint,
+            resume,
+        } => neb(NebArgs {
             scene,
             from,
             to,
             initial,
             output,
-            adapt.map(|t| (t, max_n)),
-            !no_estimate,
-        ),
+            adapt: adapt.map(|t| (t, max_n)),
+            estimate: !no_estimate,
+            checkpoint,
+            resume,
+        }),
         Command::Inspect { path } => inspect(&path),
         Command::Sweep {
             sweep,

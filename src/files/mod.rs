@@ -1,9 +1,11 @@
 //! HDF5 files: helpers and atomic writes ([`h5`]), shape files ([`shapefile`]),
 //! path files ([`pathfile`]), branch files ([`branchfile`]), network files
-//! ([`networkfile`]) and convergence studies ([`convergefile`]), readable with
+//! ([`networkfile`]), convergence studies ([`convergefile`]) and the `neb` job's
+//! checkpoints ([`checkpointfile`]), readable with
 //! h5py.
 
 pub mod branchfile;
+pub mod checkpointfile;
 pub mod convergefile;
 pub mod h5;
 pub mod networkfile;

@@ -135,6 +135,8 @@ pub(super) struct NebFile {
     pub(super) preconditioner: Option<PreconditionerKind>,
     pub(super) shift: Option<f64>,
     pub(super) refresh: Option<usize>,
+    pub(super) checkpoint_every: Option<usize>,
+    pub(super) checkpoint_seconds: Option<f64>,
 }
 
 #[derive(Deserialize)]

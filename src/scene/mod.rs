@@ -133,6 +133,18 @@ pub struct NebScene {
     /// all of them (default true).
     pub grow: bool,
     pub preconditioner: BandPreconditioner,
+    /// When `neb` writes a checkpoint besides on SIGTERM and SIGINT.
+    pub checkpoint: CheckpointEvery,
+}
+
+/// How often a band job writes its checkpoint (`neb.checkpoint_every`,
+/// `neb.checkpoint_seconds`): after that many band iterations, or seconds,
+/// since the last one, whichever comes first; never where neither is given.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct CheckpointEvery {
+    pub iterations: Option<usize>,
+    /// Wall-clock seconds.
+    pub seconds: Option<f64>,
 }
 
 /// A spontaneous strain as a function of `v`: a constant, or a piecewise-linear

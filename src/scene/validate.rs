@@ -6,8 +6,8 @@ use super::file::{
     DiscretizationFile, GeometryFile, ModuliFile, NebFile, OutputFile, SolverFile, SpontaneousFile,
 };
 use super::{
-    BandPreconditioner, Discretization, MetricKind, ModelKind, NebScene, OutputSettings,
-    PreconditionerKind, StrainProfile, Stretching,
+    BandPreconditioner, CheckpointEvery, Discretization, MetricKind, ModelKind, NebScene,
+    OutputSettings, PreconditionerKind, StrainProfile, Stretching,
 };
 use crate::error::Result;
 use crate::numerics::minimize::{Method, SolverSettings};
@@ -252,6 +252,21 @@ pub(super) fn neb(c: &Checker, nf: Option<&NebFile>) -> Result<NebScene> {
         preconditioner: match optimizer {
             OptimizerKind::Newton => BandPreconditioner::None,
             _ => band_preconditioner(c, nf, settings.spring)?,
+        },
+        checkpoint: CheckpointEvery {
+            iterations: match nf.and_then(|n| n.checkpoint_every) {
+                Some(0) => {
+                    return c.fail(
+                        "neb.checkpoint_every",
+                        "must be at least 1 (band iterations between checkpoints); leave it out for none",
+                    )
+                }
+                every => every,
+            },
+            seconds: nf
+                .and_then(|n| n.checkpoint_seconds)
+                .map(|s| c.positive("neb.checkpoint_seconds", s))
+                .transpose()?,
         },
     })
 }

@@ -60,10 +60,11 @@ pub fn stopped() -> NebError {
 /// The array `name` of `memory`, refused unless it has `len` entries (any
 /// length where `len` is `None`).
 pub fn entry<'a>(memory: &'a Memory, name: &str, len: Option<usize>) -> Result<&'a [f64]> {
-    let (_, v) = memory
-        .iter()
-        .find(|(n, _)| n == name)
-        .ok_or_else(|| NebError(format!("the band's saved state has no `{name}`: it was saved by another optimizer")))?;
+    let (_, v) = memory.iter().find(|(n, _)| n == name).ok_or_else(|| {
+        NebError(format!(
+            "the band's saved state has no `{name}`: it was saved by another optimizer"
+        ))
+    })?;
     match len {
         Some(l) if v.len() != l => Err(NebError(format!(
             "the band's saved `{name}` has {} entries, not {l}",
@@ -135,7 +136,10 @@ pub fn check_against(images: &[Vec<f64>], start: &[Vec<f64>]) -> Result<()> {
 /// How a run with the `start` band begins as `begin` says: `Ok(Err(band))` for
 /// a band finished before, `Ok(Ok(state))` otherwise (`None`: from the start);
 /// refused where the saved band or state does not fit `start`.
-pub fn resolve(begin: Begin, start: &[Vec<f64>]) -> Result<std::result::Result<Option<BandState>, Band>> {
+pub fn resolve(
+    begin: Begin,
+    start: &[Vec<f64>],
+) -> Result<std::result::Result<Option<BandState>, Band>> {
     match begin {
         Begin::Fresh => Ok(Ok(None)),
         Begin::Resume(state) => {

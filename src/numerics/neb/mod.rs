@@ -17,9 +17,9 @@ pub mod saddle_free;
 pub mod stop;
 
 use crate::numerics::landscape::Landscape;
-pub use checkpoint::{BandState, Begin, Flow};
 use crate::numerics::metric::Metric;
 use crate::numerics::vector::axpy;
+pub use checkpoint::{BandState, Begin, Flow};
 use forces::{image_force, tangent_at};
 use optimizer::{optimizer, BandSpace, OptimizerKind};
 use precondition::{preconditioner, Preconditioning};
@@ -351,10 +351,18 @@ pub fn run<L: Landscape + ?Sized>(
             .transpose()?;
         let anchor = checkpoint::rows(memory, "anchor_images", dim)?;
         if let Some(at) = checkpoint::optional(memory, "anchor_iteration")? {
-            precond.prepare(&hessian, &anchor, checkpoint::as_count(at, "anchor_iteration")?)?;
+            precond.prepare(
+                &hessian,
+                &anchor,
+                checkpoint::as_count(at, "anchor_iteration")?,
+            )?;
         }
-        (images, climbing_on, history, iteration) =
-            (state.images, state.climbing_on, state.history, state.iteration);
+        (images, climbing_on, history, iteration) = (
+            state.images,
+            state.climbing_on,
+            state.history,
+            state.iteration,
+        );
     }
     let ends =
         evaluate(landscape, &[images[0].clone(), images[m - 1].clone()]).ok_or_else(|| {
@@ -368,9 +376,18 @@ pub fn run<L: Landscape + ?Sized>(
             let mut memory = opt.memory();
             let anchor = precond.anchor();
             memory.extend([
-                ("last_climber".into(), last_climber.map(|c| c as f64).into_iter().collect()),
-                ("anchor_iteration".into(), anchor.map(|(i, _)| i as f64).into_iter().collect()),
-                ("anchor_images".into(), anchor.map_or(vec![], |(_, x)| x.concat())),
+                (
+                    "last_climber".into(),
+                    last_climber.map(|c| c as f64).into_iter().collect(),
+                ),
+                (
+                    "anchor_iteration".into(),
+                    anchor.map(|(i, _)| i as f64).into_iter().collect(),
+                ),
+                (
+                    "anchor_images".into(),
+                    anchor.map_or(vec![], |(_, x)| x.concat()),
+                ),
             ]);
             BandState {
                 images: images.clone(),

@@ -492,8 +492,12 @@ pub fn run<L: Landscape + ?Sized>(
     if let Some(state) = resume {
         radius = checkpoint::entry(&state.memory, "radius", Some(m - 2))?.to_vec();
         moves = checkpoint::count(&state.memory, "moves")?;
-        (images, climbing_on, history, iteration) =
-            (state.images, state.climbing_on, state.history, state.iteration);
+        (images, climbing_on, history, iteration) = (
+            state.images,
+            state.climbing_on,
+            state.history,
+            state.iteration,
+        );
     }
     let ends = [&images[0], &images[m - 1]]
         .map(|x| landscape.gradient(x))

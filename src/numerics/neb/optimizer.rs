@@ -250,12 +250,12 @@ impl BandOptimizer for BandLbfgs {
 
     fn memory(&self) -> Memory {
         let flat = |f: fn(&(Vec<f64>, Vec<f64>)) -> &Vec<f64>| -> Vec<f64> {
-            self.pairs.iter().flat_map(|p| f(p).iter().copied()).collect()
+            self.pairs
+                .iter()
+                .flat_map(|p| f(p).iter().copied())
+                .collect()
         };
-        let (last_step, last_force) = self
-            .last
-            .clone()
-            .unwrap_or_default();
+        let (last_step, last_force) = self.last.clone().unwrap_or_default();
         vec![
             ("pairs_s".into(), flat(|p| &p.0)),
             ("pairs_y".into(), flat(|p| &p.1)),
