@@ -760,7 +760,7 @@ fn sweep_command(
         );
         if stop.load(std::sync::atomic::Ordering::Relaxed) {
             interrupted = true;
-            println!("stopped by a signal: the running points were killed and stay missing");
+            println!("stopped by a signal: the running points were stopped and stay missing (neb points resume from their checkpoints)");
         }
     }
     let rows = summary::rows(&sweep);
@@ -788,6 +788,14 @@ fn sweep_command(
     );
     if !missing.is_empty() {
         println!("missing: {missing:?}");
+        let resumable: Vec<usize> = missing
+            .iter()
+            .filter(|&&i| run::resumable(&sweep, &sweep.points[i]))
+            .copied()
+            .collect();
+        if !resumable.is_empty() {
+            println!("resumable from their checkpoints: {resumable:?}");
+        }
     }
     for r in &failed {
         println!("failed: point {}: {}", r.index, r.reason);

@@ -319,6 +319,96 @@ fn sigterm_stops_a_sweep_which_a_rerun_finishes() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A neb point stopped mid-band by the sweep's SIGTERM keeps its checkpoint;
+/// `--status` lists it as resumable, and the rerun resumes its job from the
+/// checkpoint to the barrier of the point's job run without a stop, to the bit.
+#[test]
+fn a_stopped_neb_point_resumes_from_its_checkpoint() {
+    let dir = common::tmpdir("sweep-resume");
+    let scene = dir.join("scene.toml");
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"))
+            .unwrap()
+            .replace("n = 16", "n = 256")
+            .replace("[neb]\n", "[neb]\ncheckpoint_every = 1\n");
+    std::fs::write(&scene, text).unwrap();
+    let file = dir.join("resume.toml");
+    std::fs::write(
+        &file,
+        "scene = \"scene.toml\"\njob = \"neb\"\noutput = \"resume\"\n[axes]\n\"moduli.T\" = [1.0]\n",
+    )
+    .unwrap();
+    let child = common::bin()
+        .arg("sweep")
+        .arg(&file)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let checkpoint = |d: &Path| {
+        std::fs::read_dir(d).ok().and_then(|e| {
+            e.map(|f| f.unwrap().path())
+                .find(|p| p.to_string_lossy().ends_with(".checkpoint.h5"))
+        })
+    };
+    let t0 = std::time::Instant::now();
+    let at = loop {
+        if let Some(p) = checkpoint(&dir.join("resume")) {
+            break p;
+        }
+        assert!(t0.elapsed().as_secs() < 60, "no checkpoint");
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    };
+    std::thread::sleep(std::time::Duration::from_millis(100));
+    let kill = std::process::Command::new("kill")
+        .arg("-TERM")
+        .arg(child.id().to_string())
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let out = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(4), "{stdout}");
+    assert!(at.exists(), "the stopped point keeps its checkpoint");
+    let (code, text) = sweep(&["--status"], &file);
+    assert_eq!(code, 0);
+    assert!(
+        text.contains("resumable from their checkpoints: [0]"),
+        "{text}"
+    );
+    let (code, text) = sweep(&[], &file);
+    assert_eq!(code, 0, "{text}");
+    let name = at
+        .file_name()
+        .unwrap()
+        .to_string_lossy()
+        .replace(".checkpoint.h5", "");
+    let log = std::fs::read_to_string(dir.join(format!("resume/{name}.log"))).unwrap();
+    assert!(log.contains("resuming from"), "{log}");
+    assert!(!at.exists(), "the finished point's checkpoint is removed");
+    // the point's job run directly, without a stop
+    let direct = dir.join("direct.h5");
+    let run = common::bin()
+        .arg("neb")
+        .arg(dir.join(format!("resume/{name}.toml")))
+        .arg("-o")
+        .arg(&direct)
+        .output()
+        .unwrap();
+    common::assert_exit(&run, 0);
+    let barrier = |p: &Path| -> Vec<f64> {
+        let f = hdf5::File::open(p).unwrap();
+        ["forward_barrier", "backward_barrier"]
+            .iter()
+            .map(|a| f.attr(a).unwrap().read_scalar::<f64>().unwrap())
+            .collect()
+    };
+    assert_eq!(
+        barrier(&dir.join(format!("resume/{name}.h5"))),
+        barrier(&direct)
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// A `continue` sweep in `T`: each point's first branch point is the closed
 /// form `δ_c = L0 T/(K_rod R0² + T)` (tests/continuation.rs), and a rerun
 /// finds every point done (its branch file keeps the scene as given).

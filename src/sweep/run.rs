@@ -8,8 +8,10 @@
 //! `NAME.status` (exit code, seconds, reason: written when the job ends). A
 //! point counts as **done** when its result file exists, stores a scene whose
 //! hash is the point's, and its status says the job finished (exit 0, 2 or 3);
-//! a rerun skips it and redoes the rest. A stop (SIGTERM, SIGINT) kills the
-//! running jobs, whose points stay missing.
+//! a rerun skips it and redoes the rest. A neb point also has `NAME.checkpoint.h5`
+//! while its job runs, and after it was stopped; its next run resumes from it. A
+//! stop (SIGTERM, SIGINT) passes SIGTERM to the running jobs (a neb job writes
+//! its checkpoint and ends), whose points stay missing.
 
 use crate::error::{Error, Result};
 use crate::files::h5;
@@ -126,6 +128,8 @@ pub struct Files {
     pub result: PathBuf,
     pub log: PathBuf,
     pub status: PathBuf,
+    /// The neb job's checkpoint while it runs or after it was stopped.
+    pub checkpoint: PathBuf,
 }
 
 /// The files of `point` in `sweep`'s folder.
@@ -136,7 +140,17 @@ pub fn files(sweep: &Sweep, point: &Point) -> Files {
         result: at("h5"),
         log: at("log"),
         status: at("status"),
+        checkpoint: at("checkpoint.h5"),
     }
+}
+
+/// Whether `point` has a checkpoint of its own job (its stored scene's hash
+/// is the point's), from which its job resumes.
+pub fn resumable(sweep: &Sweep, point: &Point) -> bool {
+    let f = files(sweep, point);
+    sweep.job == Job::Neb
+        && crate::files::checkpointfile::read(&f.checkpoint)
+            .is_ok_and(|c| hash(&c.job.scene) == point.hash)
 }
 
 /// The hash of the scene stored in the result file `path`, if it has one (of
@@ -175,10 +189,28 @@ fn write_atomically(path: &Path, text: &str) -> Result<()> {
         .map_err(|e| Error::file(path, e.to_string()))
 }
 
+/// How long a stopped job may take to write its checkpoint and end before it
+/// is killed.
+pub const GRACE: std::time::Duration = std::time::Duration::from_secs(30);
+
+/// Sends SIGTERM to the process `pid`.
+fn terminate(pid: u32) {
+    if let Ok(pid) = libc::pid_t::try_from(pid) {
+        // SAFETY: kill(2) with a valid signal number has no memory effects; a
+        // process that has already ended makes it fail harmlessly (ESRCH).
+        unsafe {
+            libc::kill(pid, libc::SIGTERM);
+        }
+    }
+}
+
 /// Runs `point`'s job with the program `exe`: its scene file, the job's
-/// output in the log, then its status file. When `stop` is set while the job
-/// runs, the job is killed, its temporary output removed and no status
-/// written (the point stays missing); `Ok(None)` then.
+/// output in the log (appended to), then its status file. A neb job keeps a
+/// checkpoint beside the point's files and resumes from it when one of its
+/// own is there ([`resumable`]). When `stop` is set while the job runs, the
+/// job gets SIGTERM (a neb job then writes its checkpoint and ends) and is
+/// killed if it has not ended within [`GRACE`]; its temporary output is
+/// removed and no status written (the point stays missing); `Ok(None)` then.
 pub fn run_point(
     sweep: &Sweep,
     point: &Point,
@@ -187,15 +219,27 @@ pub fn run_point(
 ) -> Result<Option<Status>> {
     let f = files(sweep, point);
     write_atomically(&f.scene, &point.scene.source)?;
-    let log = std::fs::File::create(&f.log).map_err(|e| Error::file(&f.log, e.to_string()))?;
+    let log = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&f.log)
+        .map_err(|e| Error::file(&f.log, e.to_string()))?;
     let err = log
         .try_clone()
         .map_err(|e| Error::file(&f.log, e.to_string()))?;
     let mut cmd = std::process::Command::new(exe);
-    cmd.arg(sweep.job.name())
-        .arg(&f.scene)
-        .arg("-o")
-        .arg(&f.result);
+    if resumable(sweep, point) {
+        cmd.args(["neb", "--resume"]).arg(&f.checkpoint);
+    } else {
+        let _ = std::fs::remove_file(&f.checkpoint);
+        cmd.arg(sweep.job.name())
+            .arg(&f.scene)
+            .arg("-o")
+            .arg(&f.result);
+        if sweep.job == Job::Neb {
+            cmd.arg("--checkpoint").arg(&f.checkpoint);
+        }
+    }
     if let (Job::Relax | Job::Continue, Some(g)) = (sweep.job, &sweep.guess) {
         cmd.arg("--guess").arg(g);
     }
@@ -222,18 +266,36 @@ pub fn run_point(
             break exit;
         }
         if stop.load(Ordering::Relaxed) {
-            let _ = child.kill();
-            let _ = child.wait();
-            // the job's temporary output beside the result (see files::h5::write_atomically)
-            let name = f
-                .result
-                .file_name()
-                .map(|n| n.to_string_lossy().to_string())
-                .unwrap_or_default();
-            let _ = std::fs::remove_file(
-                f.result
-                    .with_file_name(format!(".{name}.tmp-{}", child.id())),
-            );
+            terminate(child.id());
+            let asked = Instant::now();
+            let ended = loop {
+                match child.try_wait() {
+                    Ok(Some(exit)) => break Some(exit),
+                    Ok(None) if asked.elapsed() < GRACE => std::thread::sleep(POLL),
+                    _ => break None,
+                }
+            };
+            let ended = match ended {
+                Some(exit) => Some(exit),
+                None => {
+                    let _ = child.kill();
+                    child.wait().ok()
+                }
+            };
+            // a job that finished before it heard the signal has its result
+            if let Some(exit) = ended.filter(|e| matches!(e.code(), Some(0 | 2 | 3))) {
+                break exit;
+            }
+            // the job's temporary files beside its result and checkpoint (see
+            // files::h5::write_atomically)
+            for out in [&f.result, &f.checkpoint] {
+                let name = out
+                    .file_name()
+                    .map(|n| n.to_string_lossy().to_string())
+                    .unwrap_or_default();
+                let _ =
+                    std::fs::remove_file(out.with_file_name(format!(".{name}.tmp-{}", child.id())));
+            }
             return Ok(None);
         }
         std::thread::sleep(POLL);
