@@ -44,7 +44,8 @@ impl Job {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum Grid {
-    /// Every combination (the first axis varies slowest).
+    /// Every combination (the axes in the alphabetical order of their keys,
+    /// the first varying slowest).
     #[default]
     Product,
     /// The axes' `i`-th values together (all of one length).
