@@ -38,10 +38,35 @@ pub enum Error {
     Minimize(#[from] crate::numerics::minimize::MinimizeError),
     /// A failure of the band engine.
     #[error(transparent)]
-    Neb(#[from] crate::numerics::neb::NebError),
+    Neb(crate::numerics::neb::NebError),
+    /// A job stopped by SIGTERM or SIGINT (through the observer of its bands
+    /// or branches), its checkpoint written.
+    #[error("{}", crate::numerics::resume::STOPPED)]
+    Stopped,
+}
+
+impl From<crate::numerics::neb::NebError> for Error {
+    /// [`Error::Stopped`] for a band stopped by its observer, else [`Error::Neb`].
+    fn from(e: crate::numerics::neb::NebError) -> Self {
+        if e.0 == crate::numerics::resume::STOPPED {
+            Error::Stopped
+        } else {
+            Error::Neb(e)
+        }
+    }
 }
 
 impl Error {
+    /// A solver failure with `reason`; [`Error::Stopped`] for a run stopped by
+    /// its observer.
+    pub fn solver(reason: String) -> Self {
+        if reason == crate::numerics::resume::STOPPED {
+            Error::Stopped
+        } else {
+            Error::Solver(reason)
+        }
+    }
+
     /// A file error for `path` with `reason`.
     pub fn file(path: impl Into<PathBuf>, reason: impl std::fmt::Display) -> Self {
         Error::File {

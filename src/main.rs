@@ -59,17 +59,19 @@ enum Command {
     /// branches that leave the branch points; write them to a branch file.
     ///
     /// Exit status: 0 the first branch reached --to; 2 it stopped before (the file
-    /// is written); 1 bad input or a failure (nothing written).
+    /// is written); 4 stopped by SIGTERM or SIGINT with a checkpoint written
+    /// (continue with --resume); 1 bad input or a failure (nothing written).
     Continue {
         /// Scene file (TOML), e.g. configs/default.toml.
-        scene: PathBuf,
+        #[arg(required_unless_present = "resume")]
+        scene: Option<PathBuf>,
         /// The dotted scene key that varies, e.g. boundary.delta, moduli.T,
         /// spontaneous.tau (a number of [geometry], [moduli], [spontaneous] or [boundary]).
-        #[arg(long)]
-        param: String,
+        #[arg(long, required_unless_present = "resume")]
+        param: Option<String>,
         /// Its last value.
-        #[arg(long, allow_hyphen_values = true)]
-        to: f64,
+        #[arg(long, allow_hyphen_values = true, required_unless_present = "resume")]
+        to: Option<f64>,
         /// Its first value (default: the scene's).
         #[arg(long, allow_hyphen_values = true)]
         from: Option<f64>,
@@ -101,6 +103,15 @@ enum Command {
         /// parameter, at the stable points before the fold (0: none).
         #[arg(long, default_value_t = 8)]
         barriers: usize,
+        /// Checkpoint file (default: OUTPUT's stem + `.checkpoint.h5` beside it),
+        /// written on SIGTERM/SIGINT and as the scene's `[checkpoint]` asks;
+        /// removed when the job has written its branch file.
+        #[arg(long)]
+        checkpoint: Option<PathBuf>,
+        /// Continue the job stopped in this checkpoint file (its scene, arguments
+        /// and output are the checkpoint's).
+        #[arg(long, value_name = "CHECKPOINT", conflicts_with_all = ["scene", "param", "to", "from", "guess", "output", "step", "max_step", "max_points", "no_switch", "switch_all", "checkpoint"])]
+        resume: Option<PathBuf>,
     },
     /// Find the distinct minima of SCENE from a set of guesses plus deflation,
     /// group them up to the mirror, and run a band between each and its nearest
@@ -261,12 +272,20 @@ fn absolute(path: &std::path::Path) -> Result<PathBuf> {
 
 fn neb(args: NebArgs) -> Result<ExitCode> {
     use pellicle::cli::checkpoints::{self, Checkpointed, Recorder};
-    use pellicle::files::checkpointfile::{self, NebJob};
+    use pellicle::files::checkpointfile::{self, Job, NebJob};
     // the job: as the checkpoint stored it, or from the arguments
     let (job, resumed, checkpoint) = match &args.resume {
         Some(ck) => {
             let c = checkpointfile::read(ck)?;
-            (c.job.clone(), Some(c), ck.clone())
+            let Job::Neb(job) = c.job.clone() else {
+                return Err(Error::Usage(format!(
+                    "{}: a checkpoint of a `{}` job: resume it with `pellicle {} --resume`",
+                    ck.display(),
+                    c.job.name(),
+                    c.job.name()
+                )));
+            };
+            (job, Some(c), ck.clone())
         }
         None => {
             let scene = match (&args.scene, &args.from) {
@@ -326,35 +345,14 @@ fn neb(args: NebArgs) -> Result<ExitCode> {
         }
     };
     if let Some(c) = &resumed {
-        let threads = rayon::current_num_threads();
-        eprintln!(
-            "resuming from {}: {} band run(s) finished{}",
-            checkpoint.display(),
-            c.finished.len(),
-            c.current
-                .as_ref()
-                .map(|s| format!(", one at iteration {}", s.iteration))
-                .unwrap_or_default()
-        );
-        if c.threads != threads {
-            eprintln!(
-                "note: the checkpoint was written with {} threads, this run has {threads}",
-                c.threads
-            );
-        }
+        checkpoints::tell_resume(&checkpoint, c);
     }
-    // SIGTERM and SIGINT stop the band at its next iteration with a checkpoint; a
-    // second one ends the program at once
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
-        signal_hook::flag::register_conditional_shutdown(sig, 1, stop.clone())
-            .and_then(|_| signal_hook::flag::register(sig, stop.clone()))
-            .map_err(|e| Error::Usage(format!("cannot handle signals: {e}")))?;
-    }
+    checkpoints::on_signals(&stop)?;
     let recorder = Recorder::new(
         checkpoint.clone(),
-        job.clone(),
-        scene.neb.checkpoint,
+        Job::Neb(job.clone()),
+        scene.checkpoint,
         stop,
         resumed,
     );
@@ -395,7 +393,7 @@ fn neb(args: NebArgs) -> Result<ExitCode> {
         &mut bar,
     );
     let (chain, estimate) = match ran {
-        Err(_) if recorder.borrow().stopped() => return Ok(ExitCode::from(4)),
+        Err(Error::Stopped) => return Ok(ExitCode::from(4)),
         other => other?,
     };
     let code = finish_neb(&out, &scene, &model, &chain, estimate)?;
@@ -847,25 +845,105 @@ fn minima(
 }
 
 /// `continue`: the branches, a table of their bifurcations, the branch file.
-fn continue_branch(
-    scene_path: &PathBuf,
-    guess: &str,
+/// What `continue` was asked.
+struct ContinueArgs {
+    scene: Option<PathBuf>,
+    guess: String,
     output: Option<PathBuf>,
-    request: pellicle::jobs::branch::Request,
-) -> Result<ExitCode> {
-    let scene = Scene::load(scene_path)?;
-    let guess: Guess = guess.parse()?;
-    let out = output.unwrap_or_else(|| {
-        let p = PathBuf::from(&scene.output.path);
-        p.with_file_name(format!(
-            "{}-branch.h5",
-            p.file_stem().and_then(|s| s.to_str()).unwrap_or("out")
-        ))
-    });
-    let mut spinner = Spinner::new(&format!("continue {} in {}", scene.name, request.key));
-    let c = pellicle::jobs::branch::run(&scene, &guess, &request, &mut spinner)?;
+    request: Option<pellicle::jobs::branch::Request>,
+    checkpoint: Option<PathBuf>,
+    resume: Option<PathBuf>,
+}
+
+fn continue_branch(args: ContinueArgs) -> Result<ExitCode> {
+    use pellicle::cli::checkpoints::{self, Checkpointed, Followed, Recorder};
+    use pellicle::files::checkpointfile::{self, ContinueJob, Job};
+    let (job, resumed, checkpoint) = match (&args.resume, &args.scene, &args.request) {
+        (Some(ck), _, _) => {
+            let c = checkpointfile::read(ck)?;
+            let Job::Continue(job) = c.job.clone() else {
+                return Err(Error::Usage(format!(
+                    "{}: a checkpoint of a `{}` job: resume it with `pellicle {} --resume`",
+                    ck.display(),
+                    c.job.name(),
+                    c.job.name()
+                )));
+            };
+            (job, Some(c), ck.clone())
+        }
+        (None, Some(scene_path), Some(request)) => {
+            let scene = Scene::load(scene_path)?;
+            let out = args.output.clone().unwrap_or_else(|| {
+                let p = PathBuf::from(&scene.output.path);
+                p.with_file_name(format!(
+                    "{}-branch.h5",
+                    p.file_stem().and_then(|s| s.to_str()).unwrap_or("out")
+                ))
+            });
+            // a saved shape by its absolute path (a resumed job may run elsewhere)
+            let guess = match args.guess.parse::<Guess>()? {
+                Guess::File(p) => absolute(&p)?.display().to_string(),
+                _ => args.guess.clone(),
+            };
+            let checkpoint = args
+                .checkpoint
+                .clone()
+                .unwrap_or_else(|| checkpoints::default_path(&out));
+            let job = ContinueJob {
+                scene: scene.source.clone(),
+                scene_name: scene.name.clone(),
+                guess,
+                request: request.clone(),
+                output: absolute(&out)?,
+            };
+            (job, None, checkpoint)
+        }
+        _ => {
+            return Err(Error::Usage(
+                "continue: give a scene, --param and --to (or --resume CHECKPOINT.h5)".into(),
+            ))
+        }
+    };
+    let scene = Scene::from_toml(
+        &job.scene,
+        &job.scene_name,
+        &format!("{} (scene of the job)", checkpoint.display()),
+    )?;
+    let guess: Guess = job.guess.parse()?;
+    if let Some(c) = &resumed {
+        checkpoints::tell_resume(&checkpoint, c);
+    }
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    checkpoints::on_signals(&stop)?;
+    let recorder = Recorder::new(
+        checkpoint.clone(),
+        Job::Continue(job.clone()),
+        scene.checkpoint,
+        stop,
+        resumed,
+    );
+    let mut spinner = Spinner::new(&format!("continue {} in {}", scene.name, job.request.key));
+    let mut band = || -> Box<dyn pellicle::numerics::neb::BandObserver> {
+        Checkpointed::boxed(Box::new(pellicle::numerics::Silent), &recorder)
+    };
+    let ran = pellicle::jobs::branch::run(
+        &scene,
+        &guess,
+        &job.request,
+        &mut Followed::new(&mut spinner, &recorder),
+        &mut band,
+    );
     spinner.finish();
-    pellicle::files::branchfile::write_branches(&out, &c)?;
+    let c = match ran {
+        Err(Error::Stopped) => return Ok(ExitCode::from(4)),
+        other => other?,
+    };
+    let out = &job.output;
+    pellicle::files::branchfile::write_branches(out, &c)?;
+    if checkpoint.exists() {
+        std::fs::remove_file(&checkpoint)
+            .map_err(|e| Error::file(&checkpoint, format!("cannot remove the checkpoint: {e}")))?;
+    }
     let mut stdout = std::io::stdout();
     let _ = write!(stdout, "{}", report::continuation(&c));
     for why in &c.failed_switches {
@@ -957,22 +1035,28 @@ fn main() -> ExitCode {
             no_switch,
             switch_all,
             barriers,
-        } => continue_branch(
-            &scene,
-            &guess,
+            checkpoint,
+            resume,
+        } => continue_branch(ContinueArgs {
+            scene,
+            guess,
             output,
-            pellicle::jobs::branch::Request {
-                key: param,
-                from,
-                to,
-                step,
-                max_step,
-                max_points,
-                switch: !no_switch,
-                switch_all,
-                barriers,
-            },
-        ),
+            request: param
+                .zip(to)
+                .map(|(key, to)| pellicle::jobs::branch::Request {
+                    key,
+                    from,
+                    to,
+                    step,
+                    max_step,
+                    max_points,
+                    switch: !no_switch,
+                    switch_all,
+                    barriers,
+                }),
+            checkpoint,
+            resume,
+        }),
     };
     result.unwrap_or_else(|e| {
         eprintln!("error: {e}");

@@ -1,9 +1,10 @@
-//! Checkpoints of `pellicle neb`: SIGTERM at a random band iteration stops the
-//! job with a checkpoint (exit 4), and `--resume` ends at the uninterrupted
-//! job's path file, every dataset equal to the bit but the wall times; a
-//! SIGKILL at a random moment while checkpoints are written every iteration
-//! leaves the previous checkpoint whole, and the job resumes from it to the
-//! same file; bad checkpoint keys and files are refused with their names.
+//! Checkpoints of `pellicle neb` and `continue`: SIGTERM at a random band
+//! iteration (branch step) stops the job with a checkpoint (exit 4), and
+//! `--resume` ends at the uninterrupted job's path (branch) file, every dataset
+//! equal to the bit but the wall times; a SIGKILL at a random moment while
+//! checkpoints are written every iteration leaves the previous checkpoint
+//! whole, and the job resumes from it to the same file; bad checkpoint keys
+//! and files are refused with their names.
 
 mod common;
 use common::{assert_exit, bin, tmpdir, Rng};
@@ -20,7 +21,7 @@ fn scene(dir: &Path) -> PathBuf {
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"))
             .unwrap()
             .replace("n = 16", "n = 256")
-            .replace("[neb]\n", "[neb]\ncheckpoint_every = 1\n");
+            + "\n[checkpoint]\nevery = 1\n";
     let p = dir.join("scene.toml");
     std::fs::write(&p, text).unwrap();
     p
@@ -235,17 +236,14 @@ fn bad_checkpoint_keys_and_files_are_refused_with_their_names() {
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"))
             .unwrap();
     for (line, key, why) in [
-        ("checkpoint_every = 0", "neb.checkpoint_every", "at least 1"),
-        ("checkpoint_seconds = -5.0", "neb.checkpoint_seconds", "> 0"),
-        (
-            "checkpoint_seconds = nan",
-            "neb.checkpoint_seconds",
-            "finite",
-        ),
-        ("checkpoint_every = 2.5", "neb.checkpoint_every", ""),
+        ("every = 0", "checkpoint.every", "at least 1"),
+        ("seconds = -5.0", "checkpoint.seconds", "> 0"),
+        ("seconds = nan", "checkpoint.seconds", "finite"),
+        ("every = 2.5", "checkpoint.every", ""),
+        ("iterations = 3", "checkpoint.iterations", "unknown field"),
     ] {
         let p = dir.join("bad.toml");
-        std::fs::write(&p, base.replace("[neb]\n", &format!("[neb]\n{line}\n"))).unwrap();
+        std::fs::write(&p, format!("{base}\n[checkpoint]\n{line}\n")).unwrap();
         let run = neb(&p, &dir.join("bad.h5")).output().unwrap();
         let stderr = assert_exit(&run, 1);
         assert!(
@@ -278,4 +276,120 @@ fn bad_checkpoint_keys_and_files_are_refused_with_their_names() {
         .unwrap();
     let stderr = assert_exit(&run, 2);
     assert!(stderr.contains("cannot be used with"), "{stderr}");
+}
+
+/// `continue` on the thesis's radius kinematics (1, 2, 1) in `R_base` (three
+/// branches, a snap-through and its barrier bands: about 20 band runs), with
+/// a checkpoint every band iteration and branch step: SIGTERM while the first
+/// branch is followed, and while the barrier bands run; `--resume` ends at
+/// the uninterrupted job's branch file, every dataset to the bit.
+#[test]
+fn sigterm_during_a_continuation_then_resume_ends_at_the_uninterrupted_branches() {
+    let dir = tmpdir("checkpoint-continue");
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/configs/thesis/radius-1-2-1.toml"
+    ))
+    .unwrap()
+        + "\n[checkpoint]\nevery = 1\n";
+    let scene = dir.join("radius.toml");
+    std::fs::write(&scene, text).unwrap();
+    let job = |out: &Path| {
+        let mut c = bin();
+        c.arg("continue")
+            .arg(&scene)
+            .args(["--param", "boundary.R_base", "--to", "2.3", "-o"])
+            .arg(out);
+        c
+    };
+    let reference = dir.join("reference.h5");
+    assert_exit(&job(&reference).output().unwrap(), 0);
+    let expected = datasets(&reference);
+    // (bands finished, branches finished, points of the branch in progress)
+    let progress = |p: &Path| {
+        checkpointfile::read(p).ok().map(|c| {
+            (
+                c.finished.len(),
+                c.branches.len(),
+                c.current_branch.map_or(0, |s| s.points.len()),
+            )
+        })
+    };
+    let mut rng = Rng(17);
+    type Reached = Box<dyn Fn((usize, usize, usize)) -> bool>;
+    let targets: [Reached; 2] = [
+        {
+            let k = 3 + ((rng.next() + 1.0) * 8.0) as usize;
+            Box::new(move |(_, branches, points)| branches > 0 || points >= k)
+        },
+        {
+            let k = 2 + ((rng.next() + 1.0) * 5.0) as usize;
+            Box::new(move |(bands, _, _)| bands >= k)
+        },
+    ];
+    for (round, reached) in targets.iter().enumerate() {
+        let out = dir.join(format!("run{round}.h5"));
+        let checkpoint = dir.join(format!("run{round}.checkpoint.h5"));
+        let child = job(&out)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let t0 = Instant::now();
+        while !progress(&checkpoint).is_some_and(reached) {
+            assert!(t0.elapsed() < Duration::from_secs(60), "no checkpoint");
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        signal(&child, "TERM");
+        let stderr = assert_exit(&wait(child), 4);
+        assert!(stderr.contains("continue --resume"), "{stderr}");
+        let at = progress(&checkpoint).expect("the checkpoint reads back");
+        let resumed = bin()
+            .arg("continue")
+            .arg("--resume")
+            .arg(&checkpoint)
+            .output()
+            .unwrap();
+        assert_exit(&resumed, 0);
+        assert!(
+            !checkpoint.exists(),
+            "the resumed job removes its checkpoint"
+        );
+        let got = datasets(&out);
+        assert_eq!(
+            got.keys().collect::<Vec<_>>(),
+            expected.keys().collect::<Vec<_>>()
+        );
+        for (k, v) in &expected {
+            assert!(
+                got[k] == *v,
+                "round {round} (stopped at {at:?}): `{k}` differs"
+            );
+        }
+        println!(
+            "round {round}: stopped at (bands, branches, points) = {at:?}, resumed to the bit"
+        );
+    }
+    // a neb checkpoint is not resumed by continue
+    let neb_dir = tmpdir("checkpoint-continue-neb");
+    let neb_scene = self::scene(&neb_dir);
+    let child = neb(&neb_scene, &neb_dir.join("p.h5"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    first_checkpoint(&neb_dir.join("p.checkpoint.h5"));
+    signal(&child, "TERM");
+    let _ = wait(child);
+    let run = bin()
+        .arg("continue")
+        .arg("--resume")
+        .arg(neb_dir.join("p.checkpoint.h5"))
+        .output()
+        .unwrap();
+    let stderr = assert_exit(&run, 1);
+    assert!(
+        stderr.contains("`neb` job") && stderr.contains("pellicle neb --resume"),
+        "{stderr}"
+    );
 }

@@ -45,7 +45,14 @@ fn scene() -> pellicle::scene::Scene {
 #[test]
 fn the_compressed_state_loses_stability_to_two_mirror_twisted_branches() {
     let scene = scene();
-    let c = branch::run(&scene, &Guess::Compressed, &request(0.01, 0.1), &mut Silent).unwrap();
+    let c = branch::run(
+        &scene,
+        &Guess::Compressed,
+        &request(0.01, 0.1),
+        &mut Silent,
+        &mut quiet,
+    )
+    .unwrap();
     let (r0, l0) = (scene.r0, scene.l0);
     let (k, t) = (scene.moduli.k_rod, scene.moduli.t);
     let compressed = |d: f64| std::f64::consts::PI * r0 * k * d * d / l0;
@@ -123,7 +130,14 @@ fn the_compressed_state_loses_stability_to_two_mirror_twisted_branches() {
 #[test]
 fn branch_points_agree_with_the_endpoint_finder_from_the_same_shape() {
     let scene = scene();
-    let c = branch::run(&scene, &Guess::Compressed, &request(0.01, 0.1), &mut Silent).unwrap();
+    let c = branch::run(
+        &scene,
+        &Guess::Compressed,
+        &request(0.01, 0.1),
+        &mut Silent,
+        &mut quiet,
+    )
+    .unwrap();
     let family = SceneFamily::new(&c.scene, "boundary.delta").unwrap();
     let twisted = &c.branches[1].branch;
     for p in [
@@ -167,7 +181,7 @@ fn bad_parameters_are_refused_naming_the_key() {
         let mut r = request(0.5, to);
         r.key = key.into();
         r.from = None;
-        let err = branch::run(&scene, &Guess::Compressed, &r, &mut Silent)
+        let err = branch::run(&scene, &Guess::Compressed, &r, &mut Silent, &mut quiet)
             .unwrap_err()
             .to_string();
         assert!(
@@ -225,7 +239,7 @@ fn the_thesis_radius_kinematics_snaps_through_for_1_2_1_and_is_smooth_for_100_1_
             switch_all: false,
             ..request(0.0, 0.0)
         };
-        branch::run(&scene, &Guess::Compressed, &r, &mut Silent).unwrap()
+        branch::run(&scene, &Guess::Compressed, &r, &mut Silent, &mut quiet).unwrap()
     };
     let smooth = radius("100-1-1", 3.0);
     assert!(
@@ -301,7 +315,14 @@ fn a_branch_in_a_modulus_from_a_saved_shape_obeys_the_envelope_theorem() {
         to: 3.0,
         ..request(0.0, 0.0)
     };
-    let c = branch::run(&scene, &Guess::File(shape.clone()), &r, &mut Silent).unwrap();
+    let c = branch::run(
+        &scene,
+        &Guess::File(shape.clone()),
+        &r,
+        &mut Silent,
+        &mut quiet,
+    )
+    .unwrap();
     let b = &c.branches[0];
     assert_eq!(b.branch.stop, Stop::Reached);
     // the saved shape's energy, read back
@@ -329,7 +350,7 @@ fn a_branch_in_a_modulus_from_a_saved_shape_obeys_the_envelope_theorem() {
     }
     let mut r = r;
     r.key = "spontaneous.tau".into();
-    let err = branch::run(&scene, &Guess::Compressed, &r, &mut Silent)
+    let err = branch::run(&scene, &Guess::Compressed, &r, &mut Silent, &mut quiet)
         .unwrap_err()
         .to_string();
     assert!(
@@ -337,4 +358,9 @@ fn a_branch_in_a_modulus_from_a_saved_shape_obeys_the_envelope_theorem() {
         "{err}"
     );
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A silent observer for the bands of snap-throughs.
+fn quiet() -> Box<dyn pellicle::numerics::neb::BandObserver> {
+    Box::new(Silent)
 }

@@ -330,7 +330,7 @@ fn a_stopped_neb_point_resumes_from_its_checkpoint() {
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"))
             .unwrap()
             .replace("n = 16", "n = 256")
-            .replace("[neb]\n", "[neb]\ncheckpoint_every = 1\n");
+            + "\n[checkpoint]\nevery = 1\n";
     std::fs::write(&scene, text).unwrap();
     let file = dir.join("resume.toml");
     std::fs::write(

@@ -1,15 +1,18 @@
-//! Checkpoints of the `neb` job, kept by an observer of its band runs: every
-//! band run the job begins is numbered; a checkpoint
-//! ([`crate::files::checkpointfile`]) holds the runs finished so far and the
-//! state of the one in progress. It is written when the scene asks
-//! (`neb.checkpoint_every` iterations, `neb.checkpoint_seconds` seconds) and when
-//! SIGTERM or SIGINT arrives, which then stops the band. A job resumed from a
-//! checkpoint runs again from its start (the endpoints' relaxations are
-//! deterministic and comparatively cheap), takes each finished run as it was
-//! instead of running it, and continues the run in progress from its state.
+//! Checkpoints of the `neb` and `continue` jobs, kept by observers of their
+//! band runs and branches: every band run and every branch the job begins is
+//! numbered (each kind on its own); a checkpoint
+//! ([`crate::files::checkpointfile`]) holds those finished so far and the state
+//! of the one in progress. It is written when the scene asks
+//! (`[checkpoint] every` band iterations or branch steps, `seconds`) and when
+//! SIGTERM or SIGINT arrives, which then stops the job. A job resumed from a
+//! checkpoint runs again from its start (its relaxations are deterministic and
+//! comparatively cheap), takes each finished band run and branch as it was
+//! instead of running it, and continues the one in progress from its state.
 
-use crate::files::checkpointfile::{self, Checkpoint, NebJob};
-use crate::numerics::neb::{Band, BandObserver, BandState, Begin, Flow, HistoryRow};
+use crate::files::checkpointfile::{self, Checkpoint, Job};
+use crate::numerics::continuation::{self, Branch, ContinuationObserver, FollowState, Point};
+use crate::numerics::neb::{self, Band, BandObserver, BandState, HistoryRow};
+use crate::numerics::resume::{Begin, Flow};
 use crate::scene::CheckpointEvery;
 use std::cell::RefCell;
 use std::path::{Path, PathBuf};
@@ -18,57 +21,89 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
-/// The checkpoints of one job.
-pub struct Recorder {
-    path: PathBuf,
-    job: NebJob,
-    every: CheckpointEvery,
-    /// Band runs finished before the job was resumed, to give back in order.
-    saved: Vec<Band>,
-    /// The state of the run in progress when the job was stopped.
-    resume: Option<BandState>,
-    /// Band runs finished in this job (given back ones included).
-    finished: Vec<Band>,
-    /// Band runs begun.
+/// The runs of one kind (band runs or branches) of a job: those finished
+/// before it was resumed, to give back in order, the state of the one then in
+/// progress, those finished in this job, and how many have begun.
+struct Runs<S, D> {
+    saved: Vec<D>,
+    resume: Option<S>,
+    finished: Vec<D>,
     begun: usize,
-    stop: Arc<AtomicBool>,
-    /// When the last checkpoint was written, and band iterations since.
-    last: (Instant, usize),
-    /// Whether the job was stopped by a signal (its checkpoint written).
-    stopped: bool,
 }
 
-/// Shared by the observers of every band run of a job.
-pub type Shared = Rc<RefCell<Recorder>>;
-
-impl Recorder {
-    /// The recorder of a job (`job`) that writes its checkpoints to `path` as
-    /// `every` says, and stops when `stop` is set; resumed from `from` if given.
-    pub fn new(
-        path: PathBuf,
-        job: NebJob,
-        every: CheckpointEvery,
-        stop: Arc<AtomicBool>,
-        from: Option<Checkpoint>,
-    ) -> Shared {
-        let (saved, resume) = from.map_or((vec![], None), |c| (c.finished, c.current));
-        Rc::new(RefCell::new(Recorder {
-            path,
-            job,
-            every,
+impl<S, D: Clone> Runs<S, D> {
+    fn new(saved: Vec<D>, resume: Option<S>) -> Self {
+        Runs {
             saved,
             resume,
             finished: vec![],
             begun: 0,
-            stop,
-            last: (Instant::now(), 0),
-            stopped: false,
-        }))
+        }
     }
 
-    /// Whether a signal stopped the job.
-    pub fn stopped(&self) -> bool {
-        self.stopped
+    /// How the next run begins.
+    fn begin(&mut self) -> Begin<S, D> {
+        let k = self.begun;
+        self.begun += 1;
+        if let Some(done) = self.saved.get(k) {
+            self.finished.push(done.clone());
+            return Begin::Done(done.clone());
+        }
+        match self.resume.take() {
+            Some(state) if k == self.saved.len() => Begin::Resume(state),
+            _ => Begin::Fresh,
+        }
+    }
+}
+
+/// The checkpoints of one job.
+pub struct Recorder {
+    path: PathBuf,
+    job: Job,
+    every: CheckpointEvery,
+    bands: Runs<BandState, Band>,
+    branches: Runs<FollowState, Branch>,
+    stop: Arc<AtomicBool>,
+    /// When the last checkpoint was written, and iterations or steps since.
+    last: (Instant, usize),
+}
+
+/// Shared by the observers of every band run and branch of a job.
+pub type Shared = Rc<RefCell<Recorder>>;
+
+/// The state of the run in progress.
+enum Current {
+    Band(BandState),
+    Branch(FollowState),
+}
+
+impl Recorder {
+    /// The recorder of `job`, which writes its checkpoints to `path` as `every`
+    /// says and stops when `stop` is set; resumed from `from` if given.
+    pub fn new(
+        path: PathBuf,
+        job: Job,
+        every: CheckpointEvery,
+        stop: Arc<AtomicBool>,
+        from: Option<Checkpoint>,
+    ) -> Shared {
+        let c = from.unwrap_or(Checkpoint {
+            job: job.clone(),
+            finished: vec![],
+            current: None,
+            branches: vec![],
+            current_branch: None,
+            threads: 0,
+        });
+        Rc::new(RefCell::new(Recorder {
+            path,
+            job,
+            every,
+            bands: Runs::new(c.finished, c.current),
+            branches: Runs::new(c.branches, c.current_branch),
+            stop,
+            last: (Instant::now(), 0),
+        }))
     }
 
     /// The checkpoint file.
@@ -76,31 +111,22 @@ impl Recorder {
         &self.path
     }
 
-    fn begin(&mut self) -> Begin {
-        let k = self.begun;
-        self.begun += 1;
-        if let Some(band) = self.saved.get(k) {
-            self.finished.push(band.clone());
-            return Begin::Done(band.clone());
-        }
-        match self.resume.take() {
-            Some(state) if k == self.saved.len() => Begin::Resume(state),
-            _ => Begin::Fresh,
-        }
-    }
-
-    fn state(&mut self, state: &dyn Fn() -> BandState) -> Flow {
+    /// At the top of an iteration or step with `state`: writes the
+    /// checkpoint and stops on a signal, or writes it when it is due.
+    fn top(&mut self, state: &dyn Fn() -> Current) -> Flow {
         self.last.1 += 1;
         if self.stop.load(Ordering::Relaxed) {
-            match self.write(Some(state())) {
+            match self.write(state()) {
                 Ok(()) => eprintln!(
-                    "stopped by a signal: checkpoint {} written; continue with `pellicle neb --resume {}`",
+                    "stopped by a signal: checkpoint {} written; continue with `pellicle {} --resume {}`",
                     self.path.display(),
+                    self.job.name(),
                     self.path.display()
                 ),
-                Err(e) => eprintln!("stopped by a signal; the checkpoint could not be written: {e}"),
+                Err(e) => {
+                    eprintln!("stopped by a signal; the checkpoint could not be written: {e}")
+                }
             }
-            self.stopped = true;
             return Flow::Stop;
         }
         let due = self.every.iterations.is_some_and(|n| self.last.1 >= n)
@@ -109,21 +135,27 @@ impl Recorder {
                 .seconds
                 .is_some_and(|s| self.last.0.elapsed().as_secs_f64() >= s);
         if due {
-            if let Err(e) = self.write(Some(state())) {
-                eprintln!("warning: checkpoint not written (the band goes on): {e}");
+            if let Err(e) = self.write(state()) {
+                eprintln!("warning: checkpoint not written (the job goes on): {e}");
             }
         }
         Flow::Go
     }
 
-    fn write(&mut self, current: Option<BandState>) -> crate::error::Result<()> {
+    fn write(&mut self, current: Current) -> crate::error::Result<()> {
         self.last = (Instant::now(), 0);
+        let (current, current_branch) = match current {
+            Current::Band(s) => (Some(s), None),
+            Current::Branch(s) => (None, Some(s)),
+        };
         checkpointfile::write(
             &self.path,
             &Checkpoint {
                 job: self.job.clone(),
-                finished: self.finished.clone(),
+                finished: self.bands.finished.clone(),
                 current,
+                branches: self.branches.finished.clone(),
+                current_branch,
                 threads: rayon::current_num_threads(),
             },
         )
@@ -138,6 +170,7 @@ pub struct Checkpointed {
 }
 
 impl Checkpointed {
+    /// `inner` with the recorder's checkpoints, boxed.
     pub fn boxed(inner: Box<dyn BandObserver>, recorder: &Shared) -> Box<dyn BandObserver> {
         Box::new(Checkpointed {
             inner,
@@ -151,25 +184,97 @@ impl BandObserver for Checkpointed {
         self.inner.iteration(row, climbing)
     }
 
-    fn begin(&mut self) -> Begin {
-        self.recorder.borrow_mut().begin()
+    fn begin(&mut self) -> neb::Begin {
+        self.recorder.borrow_mut().bands.begin()
     }
 
     fn state(&mut self, state: &dyn Fn() -> BandState) -> Flow {
-        self.recorder.borrow_mut().state(state)
+        self.recorder.borrow_mut().top(&|| Current::Band(state()))
     }
 
     fn end(&mut self, band: &Band) {
-        self.recorder.borrow_mut().finished.push(band.clone());
+        self.recorder.borrow_mut().bands.finished.push(band.clone());
     }
 }
 
-/// The default checkpoint of the output path file `out`: `NAME.checkpoint.h5`
+/// An observer of a job's branches: `inner` (a spinner) sees their points,
+/// the recorder their beginnings, states and ends.
+pub struct Followed<'a> {
+    inner: &'a mut dyn ContinuationObserver,
+    recorder: Shared,
+}
+
+impl<'a> Followed<'a> {
+    pub fn new(inner: &'a mut dyn ContinuationObserver, recorder: &Shared) -> Self {
+        Followed {
+            inner,
+            recorder: recorder.clone(),
+        }
+    }
+}
+
+impl ContinuationObserver for Followed<'_> {
+    fn point(&mut self, point: &Point) {
+        self.inner.point(point)
+    }
+
+    fn begin(&mut self) -> continuation::Begin {
+        self.recorder.borrow_mut().branches.begin()
+    }
+
+    fn state(&mut self, state: &dyn Fn() -> FollowState) -> Flow {
+        self.recorder.borrow_mut().top(&|| Current::Branch(state()))
+    }
+
+    fn end(&mut self, branch: &Branch) {
+        self.recorder
+            .borrow_mut()
+            .branches
+            .finished
+            .push(branch.clone());
+    }
+}
+
+/// The default checkpoint of the output file `out`: `NAME.checkpoint.h5`
 /// beside it.
 pub fn default_path(out: &Path) -> PathBuf {
     let stem = out
         .file_stem()
         .map(|s| s.to_string_lossy().to_string())
-        .unwrap_or_else(|| "neb".into());
+        .unwrap_or_else(|| "job".into());
     out.with_file_name(format!("{stem}.checkpoint.h5"))
+}
+
+/// Tells on stderr what a job resumed from the checkpoint `c` (at `path`)
+/// takes from it.
+pub fn tell_resume(path: &Path, c: &Checkpoint) {
+    let (bands, branches) = (c.finished.len(), c.branches.len());
+    let current = match (&c.current, &c.current_branch) {
+        (Some(s), _) => format!(", a band run at iteration {}", s.iteration),
+        (_, Some(s)) => format!(", a branch at point {}", s.points.len() + 1),
+        _ => String::new(),
+    };
+    eprintln!(
+        "resuming from {}: {bands} band run(s) and {branches} branch(es) finished{current}",
+        path.display()
+    );
+    let threads = rayon::current_num_threads();
+    if c.threads != threads {
+        eprintln!(
+            "note: the checkpoint was written with {} threads, this run has {threads}",
+            c.threads
+        );
+    }
+}
+
+/// SIGTERM and SIGINT set `stop` (a job stops at its next band iteration or
+/// branch step, writing its checkpoint); a second one ends the program at once
+/// with status 1.
+pub fn on_signals(stop: &Arc<AtomicBool>) -> crate::error::Result<()> {
+    for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
+        signal_hook::flag::register_conditional_shutdown(sig, 1, stop.clone())
+            .and_then(|_| signal_hook::flag::register(sig, stop.clone()))
+            .map_err(|e| crate::error::Error::Usage(format!("cannot handle signals: {e}")))?;
+    }
+    Ok(())
 }

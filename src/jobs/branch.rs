@@ -7,6 +7,7 @@ use crate::error::{Error, Result};
 use crate::jobs::guess::Guess;
 use crate::model::Model;
 use crate::numerics::continuation::{self, Branch, ContinuationObserver, Family, Kind, Settings};
+use crate::numerics::neb::BandObserver;
 use crate::scene::Scene;
 
 /// The scenes of `base` with `key` set to each parameter value, as landscapes
@@ -199,6 +200,7 @@ pub fn run(
     guess: &Guess,
     request: &Request,
     observer: &mut dyn ContinuationObserver,
+    band: &mut dyn FnMut() -> Box<dyn BandObserver>,
 ) -> Result<Continuation> {
     let key = request.key.as_str();
     let from = match request.from {
@@ -238,7 +240,7 @@ pub fn run(
         ..defaults
     };
     let first = continuation::follow(&family, &metric, &settings, &relaxed.relaxation.x, observer)
-        .map_err(Error::Solver)?;
+        .map_err(Error::solver)?;
     let mut branches = vec![(Origin::Start, first)];
     let mut failed_switches = vec![];
     if request.switch {
@@ -249,7 +251,9 @@ pub fn run(
                 continue;
             }
             for side in [1.0, -1.0] {
-                match continuation::switch(&family, &metric, &settings, (first, b), side, observer) {
+                match continuation::switch(&family, &metric, &settings, (first, b), side, observer)
+                    .map_err(Error::solver)?
+                {
                     Some(branch) => switched.push((
                         Origin::Switched {
                             bifurcation: k,
@@ -279,7 +283,7 @@ pub fn run(
                     &settings,
                     (k, branch),
                     j,
-                    request.barriers,
+                    (request.barriers, &mut *band),
                 )?);
             }
         }
@@ -316,7 +320,7 @@ fn snap_through(
     settings: &Settings,
     (k, branch): (usize, &Branch),
     j: usize,
-    bands: usize,
+    (bands, observer): (usize, &mut dyn FnMut() -> Box<dyn BandObserver>),
 ) -> Result<Jump> {
     use crate::jobs::transition;
     let b = &branch.bifurcations[j];
@@ -384,16 +388,8 @@ fn snap_through(
             break;
         }
         // from the previous band; where that does not converge, afresh
-        let run = |initial| {
-            transition::run(
-                &scene,
-                &model,
-                &a,
-                &z,
-                initial,
-                &mut crate::numerics::Silent,
-            )
-        };
+        let mut run =
+            |initial| transition::run(&scene, &model, &a, &z, initial, observer().as_mut());
         let t = match run(band.take()) {
             Ok(t) if !t.band.converged && !jump.barriers.is_empty() => run(None),
             other => other,
@@ -407,6 +403,7 @@ fn snap_through(
                 );
                 break;
             }
+            Err(Error::Stopped) => return Err(Error::Stopped),
             Err(e) => {
                 jump.barriers_stop = format!("at {}: {e}", p.lambda);
                 break;

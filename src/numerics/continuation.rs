@@ -44,6 +44,7 @@ use crate::numerics::banded::{BandLu, SymBanded};
 use crate::numerics::landscape::Landscape;
 use crate::numerics::metric::Metric;
 use crate::numerics::minimize::{gradient_floor, FLOOR_FACTOR};
+use crate::numerics::resume::{Flow, STOPPED};
 use crate::numerics::slicing::{lowest_modes, resolution};
 use crate::numerics::vector::{axpy, dot};
 
@@ -210,9 +211,45 @@ pub struct Branch {
     pub stop: Stop,
 }
 
-/// Sees a branch's points as they are found.
+/// A branch being followed, at the top of a step: what following it on needs
+/// (the current point's Hessian and `∂∇E/∂λ̂` are evaluated again, exactly).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FollowState {
+    /// The points before the current one.
+    pub points: Vec<Point>,
+    /// The current point and its `λ̂`.
+    pub current: Point,
+    pub hat: f64,
+    /// The unit tangent `(t_x, t_λ̂)` at it.
+    pub tangent: (Vec<f64>, f64),
+    /// The next arclength step.
+    pub step: f64,
+    /// The bifurcations located so far.
+    pub bifurcations: Vec<Bifurcation>,
+}
+
+/// How following a branch begins.
+pub type Begin = crate::numerics::resume::Begin<FollowState, Branch>;
+
+/// Sees a branch's points as they are found, and may keep the following's
+/// state to resume it (as [`crate::numerics::neb::BandObserver`] does for a
+/// band): the defaults start afresh, keep nothing and never stop.
 pub trait ContinuationObserver {
     fn point(&mut self, point: &Point);
+
+    /// How the following begins.
+    fn begin(&mut self) -> Begin {
+        Begin::Fresh
+    }
+
+    /// At the top of a step: `state` makes the state there. [`Flow::Stop`]
+    /// stops the following with the error [`STOPPED`].
+    fn state(&mut self, _state: &dyn Fn() -> FollowState) -> Flow {
+        Flow::Go
+    }
+
+    /// The branch the following ends with.
+    fn end(&mut self, _branch: &Branch) {}
 }
 
 impl ContinuationObserver for crate::numerics::Silent {
@@ -416,19 +453,59 @@ impl<F: Family> Problem<'_, F> {
     /// branch point).
     fn follow(
         &self,
-        mut points: Vec<Point>,
+        points: Vec<Point>,
         start: State,
-        mut tangent: Tangent,
+        tangent: Tangent,
         observer: &mut dyn ContinuationObserver,
-    ) -> Branch {
+    ) -> Result<Branch, String> {
         let s = self.settings;
         let (span, signed) = ((s.to - s.from).abs(), s.to - s.from);
-        let mut current = start;
-        current.point.slope = tangent.1 * signed;
-        observer.point(&current.point);
-        let mut bifurcations = vec![];
-        let mut ds = s.step;
+        let (mut points, mut current, mut tangent, mut ds, mut bifurcations) =
+            match observer.begin() {
+                Begin::Done(branch) => {
+                    self.check(&branch.points, &branch.bifurcations, &start.point.x)?;
+                    return Ok(branch);
+                }
+                Begin::Resume(st) => {
+                    self.check(&st.points, &st.bifurcations, &start.point.x)?;
+                    if st.current.x.len() != start.point.x.len()
+                        || st.tangent.0.len() != st.current.x.len()
+                    {
+                        return Err(
+                            "the branch's saved state does not fit this branch (another dimension)"
+                                .into(),
+                        );
+                    }
+                    let (_, _, hessian, dg) = self
+                        .evaluate(&st.current.x, st.hat)
+                        .ok_or("the branch's saved point is outside the family's landscapes")?;
+                    let current = State {
+                        point: st.current,
+                        hat: st.hat,
+                        hessian,
+                        dg,
+                    };
+                    (st.points, current, st.tangent, st.step, st.bifurcations)
+                }
+                Begin::Fresh => {
+                    let mut current = start;
+                    current.point.slope = tangent.1 * signed;
+                    observer.point(&current.point);
+                    (points, current, tangent, s.step, vec![])
+                }
+            };
         let stop = loop {
+            let state = || FollowState {
+                points: points.clone(),
+                current: current.point.clone(),
+                hat: current.hat,
+                tangent: tangent.clone(),
+                step: ds,
+                bifurcations: bifurcations.clone(),
+            };
+            if observer.state(&state) == Flow::Stop {
+                return Err(STOPPED.into());
+            }
             if points.len() + 1 >= s.max_points {
                 break Stop::MaxPoints;
             }
@@ -502,11 +579,13 @@ impl<F: Family> Problem<'_, F> {
                     observer.point(&last.point);
                     points.push(last.point);
                 }
-                return Branch {
+                let branch = Branch {
                     points,
                     bifurcations,
                     stop,
                 };
+                observer.end(&branch);
+                return Ok(branch);
             }
             observer.point(&next.point);
             if next.point.iterations <= FAST {
@@ -516,10 +595,31 @@ impl<F: Family> Problem<'_, F> {
             tangent = next_tangent;
         };
         points.push(current.point);
-        Branch {
+        let branch = Branch {
             points,
             bifurcations,
             stop,
+        };
+        observer.end(&branch);
+        Ok(branch)
+    }
+
+    /// Refuses saved `points` and `bifurcations` that do not fit a branch whose
+    /// points have the dimension of `x`.
+    fn check(
+        &self,
+        points: &[Point],
+        bifurcations: &[Bifurcation],
+        x: &[f64],
+    ) -> Result<(), String> {
+        let fits = points.iter().all(|p| p.x.len() == x.len())
+            && bifurcations
+                .iter()
+                .all(|b| b.index < points.len() && b.mode.len() == x.len());
+        if fits {
+            Ok(())
+        } else {
+            Err("the branch's saved state does not fit this branch (another dimension, or a bifurcation past its points)".into())
         }
     }
 }
@@ -583,7 +683,7 @@ pub fn follow<F: Family>(
     let tangent = problem
         .tangent(&start, (&zero, 1.0))
         .ok_or("the start is a singular point of the branch (a fold or branch point): start a little away from it")?;
-    Ok(problem.follow(vec![], start, tangent, observer))
+    problem.follow(vec![], start, tangent, observer)
 }
 
 /// The critical point nearest `x0` at the parameter `lambda` (Newton's method at
@@ -607,8 +707,9 @@ pub fn critical_point<F: Family>(
 /// Follows the branch that leaves the branch point `bifurcation` of `branch`
 /// along its critical mode, to the side `direction` (`+1` or `−1`): its first
 /// point is the corrected point on `vᵀM(x − x*) = ±ε` (`ε` the settings' first
-/// step, halved up to 8 times until a corrector converges). `None` if none
-/// does.
+/// step, halved up to 8 times until a corrector converges). `Ok(None)` if none
+/// does; an error if the observer stops the following or gives it a state that
+/// does not fit.
 pub fn switch<F: Family>(
     family: &F,
     metric: &dyn Metric,
@@ -616,7 +717,7 @@ pub fn switch<F: Family>(
     (branch, bifurcation): (&Branch, &Bifurcation),
     direction: f64,
     observer: &mut dyn ContinuationObserver,
-) -> Option<Branch> {
+) -> Result<Option<Branch>, String> {
     let at = &branch.points[bifurcation.index];
     let problem = Problem::new(family, metric, settings, at.x.len());
     let hat = (at.lambda - settings.from) / (settings.to - settings.from);
@@ -631,14 +732,18 @@ pub fn switch<F: Family>(
             let dh = first.hat - hat;
             let n = (metric.dot(&dx, &dx) + dh * dh).sqrt();
             let secant: Vec<f64> = dx.iter().map(|v| v / n).collect();
-            let tangent = problem.tangent(&first, (&secant, dh / n))?;
+            let Some(tangent) = problem.tangent(&first, (&secant, dh / n)) else {
+                return Ok(None);
+            };
             let mut start = first;
             start.point.step = n;
-            return Some(problem.follow(vec![at.clone()], start, tangent, observer));
+            return problem
+                .follow(vec![at.clone()], start, tangent, observer)
+                .map(Some);
         }
         eps *= 0.5;
     }
-    None
+    Ok(None)
 }
 
 impl<'a, F: Family> Problem<'a, F> {
@@ -859,6 +964,7 @@ mod tests {
                 direction,
                 &mut Silent,
             )
+            .unwrap()
             .unwrap();
             assert_eq!(side.stop, Stop::Reached, "{:?}", side.stop);
             for p in &side.points[1..] {
@@ -883,5 +989,117 @@ mod tests {
             (ends[0] - 1.0).abs() < 1e-9 && (ends[1] + 1.0).abs() < 1e-9,
             "{ends:?}"
         );
+    }
+
+    /// Stops following at the first top of step `at`, keeping the state.
+    struct StopAt {
+        at: usize,
+        tops: usize,
+        kept: Option<FollowState>,
+    }
+
+    impl ContinuationObserver for StopAt {
+        fn point(&mut self, _: &Point) {}
+
+        fn state(&mut self, state: &dyn Fn() -> FollowState) -> Flow {
+            self.tops += 1;
+            if self.tops == self.at {
+                self.kept = Some(state());
+                return Flow::Stop;
+            }
+            Flow::Go
+        }
+    }
+
+    /// Begins following as it says.
+    struct BeginWith(Option<Begin>);
+
+    impl ContinuationObserver for BeginWith {
+        fn point(&mut self, _: &Point) {}
+
+        fn begin(&mut self) -> Begin {
+            self.0.take().unwrap_or(Begin::Fresh)
+        }
+    }
+
+    /// A branch stopped at any step (before, at and after its folds; on a
+    /// switched branch too) and continued from the state it kept is the
+    /// branch followed without a stop, to the bit; a finished branch given back
+    /// is returned as it is; a state of another dimension is refused.
+    #[test]
+    fn a_branch_stopped_and_resumed_is_the_uninterrupted_branch() {
+        let settings = Settings::new(-1.0, 1.0);
+        let run = |obs: &mut dyn ContinuationObserver| {
+            follow(&TiltedFamily, &Euclidean, &settings, &[-1.3, 0.1], obs)
+        };
+        let whole = run(&mut Silent).unwrap();
+        let mut tops = StopAt {
+            at: usize::MAX,
+            tops: 0,
+            kept: None,
+        };
+        run(&mut tops).unwrap();
+        assert!(tops.tops > 20, "{} steps", tops.tops);
+        for at in 1..=tops.tops {
+            let mut stop = StopAt {
+                at,
+                tops: 0,
+                kept: None,
+            };
+            assert_eq!(run(&mut stop).unwrap_err(), STOPPED);
+            let state = stop.kept.unwrap();
+            let resumed = run(&mut BeginWith(Some(Begin::Resume(state)))).unwrap();
+            assert!(resumed == whole, "stopped at step {at} of {}", tops.tops);
+        }
+        let again = run(&mut BeginWith(Some(Begin::Done(whole.clone())))).unwrap();
+        assert!(again == whole);
+        let mut stop = StopAt {
+            at: 3,
+            tops: 0,
+            kept: None,
+        };
+        let _ = run(&mut stop);
+        let mut other = stop.kept.unwrap();
+        other.current.x.push(0.0);
+        let err = run(&mut BeginWith(Some(Begin::Resume(other)))).unwrap_err();
+        assert!(err.contains("does not fit"), "{err}");
+        // a side branch of the pitchfork
+        let settings = Settings {
+            step: 1e-3,
+            max_step: 0.02,
+            ..Settings::new(-1.0, 1.0)
+        };
+        let branch = follow(
+            &PitchforkFamily,
+            &Euclidean,
+            &settings,
+            &[0.0, 0.0],
+            &mut Silent,
+        )
+        .unwrap();
+        let b = &branch.bifurcations[0];
+        let side = |obs: &mut dyn ContinuationObserver| {
+            switch(
+                &PitchforkFamily,
+                &Euclidean,
+                &settings,
+                (&branch, b),
+                1.0,
+                obs,
+            )
+        };
+        let whole = side(&mut Silent).unwrap().unwrap();
+        for at in [1, 2, 10, 40] {
+            let mut stop = StopAt {
+                at,
+                tops: 0,
+                kept: None,
+            };
+            assert_eq!(side(&mut stop).unwrap_err(), STOPPED);
+            let resumed = side(&mut BeginWith(Some(Begin::Resume(stop.kept.unwrap()))))
+                .unwrap()
+                .unwrap();
+            assert!(resumed == whole, "side branch stopped at step {at}");
+        }
     }
 }

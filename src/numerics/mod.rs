@@ -14,6 +14,7 @@ pub mod landscape;
 pub mod metric;
 pub mod minimize;
 pub mod neb;
+pub mod resume;
 pub mod scalar;
 pub mod slicing;
 pub mod vector;

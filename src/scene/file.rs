@@ -20,6 +20,7 @@ pub(super) struct SceneFile {
     pub(super) solver: Option<SolverFile>,
     pub(super) output: Option<OutputFile>,
     pub(super) neb: Option<NebFile>,
+    pub(super) checkpoint: Option<CheckpointFile>,
 }
 
 #[derive(Deserialize)]
@@ -135,8 +136,13 @@ pub(super) struct NebFile {
     pub(super) preconditioner: Option<PreconditionerKind>,
     pub(super) shift: Option<f64>,
     pub(super) refresh: Option<usize>,
-    pub(super) checkpoint_every: Option<usize>,
-    pub(super) checkpoint_seconds: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct CheckpointFile {
+    pub(super) every: Option<usize>,
+    pub(super) seconds: Option<f64>,
 }
 
 #[derive(Deserialize)]

@@ -75,6 +75,7 @@ pub struct Scene {
     pub solver_nested: bool,
     pub output: OutputSettings,
     pub neb: NebScene,
+    pub checkpoint: CheckpointEvery,
 }
 
 /// Which inner product the band uses.
@@ -133,13 +134,12 @@ pub struct NebScene {
     /// all of them (default true).
     pub grow: bool,
     pub preconditioner: BandPreconditioner,
-    /// When `neb` writes a checkpoint besides on SIGTERM and SIGINT.
-    pub checkpoint: CheckpointEvery,
 }
 
-/// How often a band job writes its checkpoint (`neb.checkpoint_every`,
-/// `neb.checkpoint_seconds`): after that many band iterations, or seconds,
-/// since the last one, whichever comes first; never where neither is given.
+/// How often `neb` and `continue` write their checkpoints besides on SIGTERM
+/// and SIGINT (`[checkpoint]`: `every`, `seconds`): after that many band
+/// iterations or branch steps, or seconds, since the last one, whichever comes
+/// first; never where neither is given.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct CheckpointEvery {
     pub iterations: Option<usize>,
@@ -271,6 +271,7 @@ impl Scene {
         let (solver, solver_nested) = validate::solver(&c, raw.solver.as_ref())?;
         let output = validate::output(&c, raw.output.as_ref(), &name)?;
         let neb = validate::neb(&c, raw.neb.as_ref())?;
+        let checkpoint = validate::checkpoint(&c, raw.checkpoint.as_ref())?;
         Ok(Scene {
             name,
             source: text.to_string(),
@@ -285,6 +286,7 @@ impl Scene {
             solver_nested,
             output,
             neb,
+            checkpoint,
         })
     }
 

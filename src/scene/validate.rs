@@ -3,7 +3,8 @@
 
 use super::check::Checker;
 use super::file::{
-    DiscretizationFile, GeometryFile, ModuliFile, NebFile, OutputFile, SolverFile, SpontaneousFile,
+    CheckpointFile, DiscretizationFile, GeometryFile, ModuliFile, NebFile, OutputFile, SolverFile,
+    SpontaneousFile,
 };
 use super::{
     BandPreconditioner, CheckpointEvery, Discretization, MetricKind, ModelKind, NebScene,
@@ -253,21 +254,25 @@ pub(super) fn neb(c: &Checker, nf: Option<&NebFile>) -> Result<NebScene> {
             OptimizerKind::Newton => BandPreconditioner::None,
             _ => band_preconditioner(c, nf, settings.spring)?,
         },
-        checkpoint: CheckpointEvery {
-            iterations: match nf.and_then(|n| n.checkpoint_every) {
-                Some(0) => {
-                    return c.fail(
-                        "neb.checkpoint_every",
-                        "must be at least 1 (band iterations between checkpoints); leave it out for none",
-                    )
-                }
-                every => every,
-            },
-            seconds: nf
-                .and_then(|n| n.checkpoint_seconds)
-                .map(|s| c.positive("neb.checkpoint_seconds", s))
-                .transpose()?,
+    })
+}
+
+/// `[checkpoint]`: how often `neb` and `continue` write their checkpoints.
+pub(super) fn checkpoint(c: &Checker, cf: Option<&CheckpointFile>) -> Result<CheckpointEvery> {
+    Ok(CheckpointEvery {
+        iterations: match cf.and_then(|f| f.every) {
+            Some(0) => {
+                return c.fail(
+                    "checkpoint.every",
+                    "must be at least 1 (band iterations or branch steps between checkpoints); leave it out for none",
+                )
+            }
+            every => every,
         },
+        seconds: cf
+            .and_then(|f| f.seconds)
+            .map(|s| c.positive("checkpoint.seconds", s))
+            .transpose()?,
     })
 }
 

@@ -8,10 +8,11 @@
 //! `NAME.status` (exit code, seconds, reason: written when the job ends). A
 //! point counts as **done** when its result file exists, stores a scene whose
 //! hash is the point's, and its status says the job finished (exit 0, 2 or 3);
-//! a rerun skips it and redoes the rest. A neb point also has `NAME.checkpoint.h5`
-//! while its job runs, and after it was stopped; its next run resumes from it. A
-//! stop (SIGTERM, SIGINT) passes SIGTERM to the running jobs (a neb job writes
-//! its checkpoint and ends), whose points stay missing.
+//! a rerun skips it and redoes the rest. A neb or continue point also has
+//! `NAME.checkpoint.h5` while its job runs, and after it was stopped; its next run
+//! resumes from it. A stop (SIGTERM, SIGINT) passes SIGTERM to the running jobs
+//! (a neb or continue job writes its checkpoint and ends), whose points stay
+//! missing.
 
 use crate::error::{Error, Result};
 use crate::files::h5;
@@ -128,7 +129,7 @@ pub struct Files {
     pub result: PathBuf,
     pub log: PathBuf,
     pub status: PathBuf,
-    /// The neb job's checkpoint while it runs or after it was stopped.
+    /// The neb or continue job's checkpoint while it runs or after it was stopped.
     pub checkpoint: PathBuf,
 }
 
@@ -148,9 +149,9 @@ pub fn files(sweep: &Sweep, point: &Point) -> Files {
 /// is the point's), from which its job resumes.
 pub fn resumable(sweep: &Sweep, point: &Point) -> bool {
     let f = files(sweep, point);
-    sweep.job == Job::Neb
+    sweep.job != Job::Relax
         && crate::files::checkpointfile::read(&f.checkpoint)
-            .is_ok_and(|c| hash(&c.job.scene) == point.hash)
+            .is_ok_and(|c| hash(c.job.scene()) == point.hash)
 }
 
 /// The hash of the scene stored in the result file `path`, if it has one (of
@@ -205,10 +206,10 @@ fn terminate(pid: u32) {
 }
 
 /// Runs `point`'s job with the program `exe`: its scene file, the job's
-/// output in the log (appended to), then its status file. A neb job keeps a
+/// output in the log (appended to), then its status file. A neb or continue job keeps a
 /// checkpoint beside the point's files and resumes from it when one of its
 /// own is there ([`resumable`]). When `stop` is set while the job runs, the
-/// job gets SIGTERM (a neb job then writes its checkpoint and ends) and is
+/// job gets SIGTERM (a neb or continue job then writes its checkpoint and ends) and is
 /// killed if it has not ended within [`GRACE`]; its temporary output is
 /// removed and no status written (the point stays missing); `Ok(None)` then.
 pub fn run_point(
@@ -229,27 +230,27 @@ pub fn run_point(
         .map_err(|e| Error::file(&f.log, e.to_string()))?;
     let mut cmd = std::process::Command::new(exe);
     if resumable(sweep, point) {
-        cmd.args(["neb", "--resume"]).arg(&f.checkpoint);
+        cmd.arg(sweep.job.name()).arg("--resume").arg(&f.checkpoint);
     } else {
         let _ = std::fs::remove_file(&f.checkpoint);
         cmd.arg(sweep.job.name())
             .arg(&f.scene)
             .arg("-o")
             .arg(&f.result);
-        if sweep.job == Job::Neb {
+        if sweep.job != Job::Relax {
             cmd.arg("--checkpoint").arg(&f.checkpoint);
         }
-    }
-    if let (Job::Relax | Job::Continue, Some(g)) = (sweep.job, &sweep.guess) {
-        cmd.arg("--guess").arg(g);
-    }
-    if let Some(c) = &sweep.continuation {
-        cmd.arg("--param")
-            .arg(&c.param)
-            .arg("--to")
-            .arg(c.to.to_string());
-        if let Some(from) = c.from {
-            cmd.arg("--from").arg(from.to_string());
+        if let (Job::Relax | Job::Continue, Some(g)) = (sweep.job, &sweep.guess) {
+            cmd.arg("--guess").arg(g);
+        }
+        if let Some(c) = &sweep.continuation {
+            cmd.arg("--param")
+                .arg(&c.param)
+                .arg("--to")
+                .arg(c.to.to_string());
+            if let Some(from) = c.from {
+                cmd.arg("--from").arg(from.to_string());
+            }
         }
     }
     let t0 = Instant::now();

@@ -30,27 +30,9 @@ pub struct BandState {
 }
 
 /// How a band run begins.
-pub enum Begin {
-    /// From its start.
-    Fresh,
-    /// From a state taken by an earlier run of the same job.
-    Resume(BandState),
-    /// Not at all: the run had finished in an earlier run of the job with this
-    /// band.
-    Done(Band),
-}
+pub type Begin = crate::numerics::resume::Begin<BandState, Band>;
 
-/// Whether a band run goes on after the top of an iteration.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Flow {
-    Go,
-    /// Stop now (the observer has kept the state): the run returns
-    /// [`NebError`] with [`STOPPED`].
-    Stop,
-}
-
-/// The message of a band run stopped by its observer.
-pub const STOPPED: &str = "the band was stopped (its state was kept to resume it)";
+pub use crate::numerics::resume::{Flow, STOPPED};
 
 /// The error of a run stopped by its observer.
 pub fn stopped() -> NebError {
