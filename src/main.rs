@@ -9,7 +9,7 @@ use pellicle::jobs::guess::Guess;
 use pellicle::jobs::transition::{self, EndpointSource};
 use pellicle::model::samples;
 use pellicle::model::Model;
-use pellicle::scene::{ModelKind, Scene};
+use pellicle::scene::{resources, ModelKind, Scene};
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -316,6 +316,7 @@ fn neb(args: NebArgs) -> Result<ExitCode> {
                 .clone()
                 .unwrap_or_else(|| checkpoints::default_path(&out));
             if let (Some((tol, max_n)), None, None) = (args.adapt, &args.from, &args.initial) {
+                resources::check(&scene, resources::Job::Band)?;
                 let (a, b) = pellicle::jobs::guess::band_ends(&scene)?;
                 return neb_adapted(&scene, &a, &b, tol, max_n, &out);
             }
@@ -327,6 +328,7 @@ fn neb(args: NebArgs) -> Result<ExitCode> {
         &job.scene_name,
         &format!("{} (scene of the job)", checkpoint.display()),
     )?;
+    resources::check(&scene, resources::Job::Band)?;
     let model = Model::new(&scene);
     let out = job.output.clone();
     let source = match (&job.initial, &job.from, &job.to) {
@@ -517,6 +519,13 @@ fn converge(
     use pellicle::files::convergefile;
     use pellicle::jobs::converge::{self, Job};
     let scene = Scene::load(scene_path)?;
+    resources::check(
+        &scene,
+        match job {
+            StudyJob::Relax => resources::Job::Shape,
+            StudyJob::Neb => resources::Job::Band,
+        },
+    )?;
     let job = match job {
         StudyJob::Relax => Job::Relax,
         StudyJob::Neb => Job::Neb,
@@ -544,6 +553,7 @@ fn converge(
 
 fn compare(scene_path: &PathBuf, ks: &[f64]) -> Result<ExitCode> {
     let scene = Scene::load(scene_path)?;
+    resources::check(&scene, resources::Job::Shape)?;
     if scene.model != ModelKind::Reduced {
         return Err(Error::Scene {
             file: scene_path.display().to_string(),
@@ -575,6 +585,7 @@ fn relax(
     estimate: bool,
 ) -> Result<ExitCode> {
     let scene = Scene::load(scene_path)?;
+    resources::check(&scene, resources::Job::Shape)?;
     let guess: Guess = guess.parse()?;
     let out = output.unwrap_or_else(|| PathBuf::from(&scene.output.path));
     let spinner = || Some(Spinner::new(&format!("relax {}", scene.name)));
@@ -816,6 +827,7 @@ fn minima(
     rounds: usize,
 ) -> Result<ExitCode> {
     let scene = Scene::load(scene_path)?;
+    resources::check(&scene, resources::Job::Band)?;
     let guesses = guesses
         .split(',')
         .map(|g| g.trim().parse::<Guess>())
@@ -909,6 +921,14 @@ fn continue_branch(args: ContinueArgs) -> Result<ExitCode> {
         &job.scene_name,
         &format!("{} (scene of the job)", checkpoint.display()),
     )?;
+    resources::check(
+        &scene,
+        if job.request.barriers > 0 {
+            resources::Job::Band
+        } else {
+            resources::Job::Shape
+        },
+    )?;
     let guess: Guess = job.guess.parse()?;
     if let Some(c) = &resumed {
         checkpoints::tell_resume(&checkpoint, c);
@@ -962,6 +982,7 @@ fn continue_branch(args: ContinueArgs) -> Result<ExitCode> {
 }
 
 fn main() -> ExitCode {
+    pellicle::cli::panic::install();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Relax {

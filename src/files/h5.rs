@@ -23,9 +23,13 @@ pub fn open(path: &Path, format: &str, kind: &str) -> Result<File> {
             path,
             format!("not a pellicle {kind} file (format `{f}`, expected `{format}`)"),
         )),
-        Err(_) => Err(Error::file(
+        Err(_) if file.attr("format").is_err() => Err(Error::file(
             path,
             format!("not a pellicle {kind} file (no `format` attribute)"),
+        )),
+        Err(e) => Err(Error::file(
+            path,
+            format!("not a pellicle {kind} file ({e})"),
         )),
     }
 }
@@ -69,13 +73,35 @@ pub fn attr_str(loc: &Location, name: &str, s: &str) -> hdf5::Result<()> {
         .write_scalar(&v)
 }
 
-/// Reads a string attribute.
+/// Reads a string attribute: variable-length (UTF-8 or ASCII, as this program
+/// and h5py write them) or fixed-length (h5py's `numpy.bytes_`, trailing NULs
+/// dropped); refused unless it is UTF-8 text, so that no raw bytes reach a
+/// message.
 pub fn read_str(loc: &Location, name: &str) -> hdf5::Result<String> {
-    Ok(loc
-        .attr(name)?
-        .read_scalar::<VarLenUnicode>()?
-        .as_str()
-        .to_string())
+    use hdf5::types::{FixedAscii, TypeDescriptor, VarLenAscii};
+    let attr = loc.attr(name)?;
+    let bytes: Vec<u8> = match attr.dtype()?.to_descriptor()? {
+        TypeDescriptor::VarLenUnicode => attr.read_scalar::<VarLenUnicode>()?.as_bytes().to_vec(),
+        TypeDescriptor::VarLenAscii => attr.read_scalar::<VarLenAscii>()?.as_bytes().to_vec(),
+        TypeDescriptor::FixedAscii(n) | TypeDescriptor::FixedUnicode(n) if n <= 1 << 16 => {
+            // read into the next size up (HDF5 pads a fixed-length string
+            // converted to a longer one)
+            let raw = if n <= 256 {
+                attr.read_scalar::<FixedAscii<256>>()?.as_bytes().to_vec()
+            } else {
+                attr.read_scalar::<FixedAscii<65536>>()?.as_bytes().to_vec()
+            };
+            let end = raw.iter().rposition(|&b| b != 0).map_or(0, |i| i + 1);
+            raw[..end].to_vec()
+        }
+        other => {
+            return Err(hdf5::Error::from(format!(
+                "attribute `{name}` is not a string (its type is {other})"
+            )))
+        }
+    };
+    String::from_utf8(bytes)
+        .map_err(|_| hdf5::Error::from(format!("attribute `{name}` is not UTF-8 text")))
 }
 
 /// Reads an `f64` attribute.
@@ -132,10 +158,17 @@ pub fn write_atomically(path: &Path, fill: impl FnOnce(&File) -> Result<()>) -> 
     let result = File::create(&tmp).map_err(err(&tmp)).and_then(|f| {
         let r = fill(&f);
         drop(f);
-        r
+        // on disk before it replaces the old file (a crash then leaves one of
+        // the two whole)
+        r.and_then(|_| {
+            std::fs::File::open(&tmp)
+                .and_then(|t| t.sync_all())
+                .map_err(|e| Error::file(&tmp, format!("cannot write the file to disk: {e}")))
+        })
     });
     match result {
         Ok(()) => std::fs::rename(&tmp, path).map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
             Error::file(
                 path,
                 format!("cannot move the finished file into place: {e}"),

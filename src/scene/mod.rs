@@ -6,6 +6,7 @@
 mod boundary;
 mod check;
 mod file;
+pub mod resources;
 mod validate;
 
 use crate::error::{Error, Result};

@@ -267,6 +267,12 @@ impl Sweep {
                         .with_value(key, *v)
                         .map_err(|e| fail(key, format!("point {index}: {e}")))?;
                 }
+                let need = match raw.job {
+                    Job::Relax => crate::scene::resources::Job::Shape,
+                    Job::Neb | Job::Continue => crate::scene::resources::Job::Band,
+                };
+                crate::scene::resources::check(&scene, need)
+                    .map_err(|e| fail("axes", format!("point {index}: {e}")))?;
                 let hash = hash(&scene.source);
                 Ok(Point {
                     index,
