@@ -76,5 +76,9 @@ impl Error {
     }
 }
 
+/// The exit status of a job stopped by SIGTERM or SIGINT ([`Error::Stopped`];
+/// its checkpoint written), and of a sweep stopped so.
+pub const STOPPED_EXIT: u8 = 4;
+
 /// Shorthand for results with [`Error`].
 pub type Result<T> = std::result::Result<T, Error>;

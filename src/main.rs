@@ -395,7 +395,7 @@ fn neb(args: NebArgs) -> Result<ExitCode> {
         &mut bar,
     );
     let (chain, estimate) = match ran {
-        Err(Error::Stopped) => return Ok(ExitCode::from(4)),
+        Err(Error::Stopped) => return Ok(ExitCode::from(pellicle::error::STOPPED_EXIT)),
         other => other?,
     };
     let code = finish_neb(&out, &scene, &model, &chain, estimate)?;
@@ -810,7 +810,7 @@ fn sweep_command(
         println!("failed: point {}: {}", r.index, r.reason);
     }
     Ok(if interrupted {
-        ExitCode::from(4)
+        ExitCode::from(pellicle::error::STOPPED_EXIT)
     } else if failed_now > 0 {
         ExitCode::from(2)
     } else {
@@ -955,7 +955,7 @@ fn continue_branch(args: ContinueArgs) -> Result<ExitCode> {
     );
     spinner.finish();
     let c = match ran {
-        Err(Error::Stopped) => return Ok(ExitCode::from(4)),
+        Err(Error::Stopped) => return Ok(ExitCode::from(pellicle::error::STOPPED_EXIT)),
         other => other?,
     };
     let out = &job.output;

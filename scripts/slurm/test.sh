@@ -68,11 +68,22 @@ grep -Eq "^missing: \[(1, 5|1|5)\]$" status-after-cancel.txt || {
     exit 1
 }
 
-# resubmit: only what is missing runs
+# the point stopped mid-band (if the signal came while its band ran) keeps
+# its checkpoint
+resumable=$(sed -n 's/^resumable from their checkpoints: \[\(.*\)\]$/\1/p' status-after-cancel.txt)
+
+# resubmit: only what is missing runs, a stopped band from its checkpoint
 JOB=$(submit)
 wait_for "$JOB"
 "$BIN" sweep slurm.toml --merge | tee merged.txt
 grep -q "8 of 8 points done, 0 missing, 0 failed" merged.txt
+for p in ${resumable//,/ }; do
+    grep -q "resuming from" slurm/p$(printf %04d "$p")-*.log || {
+        echo "test-slurm: point $p had a checkpoint but did not resume from it" >&2
+        exit 1
+    }
+    echo "test-slurm: point $p resumed from its checkpoint"
+done
 
 "$BIN" sweep local.toml --jobs 2 > local.txt
 "$PY" - <<'EOF'

@@ -264,7 +264,7 @@ pub fn run_point(
             .try_wait()
             .map_err(|e| Error::file(exe, e.to_string()))?
         {
-            break exit;
+            break Some(exit);
         }
         if stop.load(Ordering::Relaxed) {
             terminate(child.id());
@@ -276,30 +276,30 @@ pub fn run_point(
                     _ => break None,
                 }
             };
-            let ended = match ended {
-                Some(exit) => Some(exit),
-                None => {
-                    let _ = child.kill();
-                    child.wait().ok()
-                }
-            };
-            // a job that finished before it heard the signal has its result
-            if let Some(exit) = ended.filter(|e| matches!(e.code(), Some(0 | 2 | 3))) {
-                break exit;
-            }
-            // the job's temporary files beside its result and checkpoint (see
-            // files::h5::write_atomically)
-            for out in [&f.result, &f.checkpoint] {
-                let name = out
-                    .file_name()
-                    .map(|n| n.to_string_lossy().to_string())
-                    .unwrap_or_default();
-                let _ =
-                    std::fs::remove_file(out.with_file_name(format!(".{name}.tmp-{}", child.id())));
-            }
-            return Ok(None);
+            break ended.or_else(|| {
+                let _ = child.kill();
+                child.wait().ok()
+            });
         }
         std::thread::sleep(POLL);
+    };
+    // a job stopped by a signal (its own exit status, or killed while the
+    // sweep stops) leaves its point missing; one that finished before it heard
+    // the signal has its result
+    let finished = exit.filter(|e| matches!(e.code(), Some(0 | 2 | 3)));
+    let stopped = exit.is_none_or(|e| e.code() == Some(crate::error::STOPPED_EXIT.into()))
+        || (stop.load(Ordering::Relaxed) && finished.is_none());
+    let Some(exit) = exit.filter(|_| !stopped) else {
+        // the job's temporary files beside its result and checkpoint (see
+        // files::h5::write_atomically)
+        for out in [&f.result, &f.checkpoint] {
+            let name = out
+                .file_name()
+                .map(|n| n.to_string_lossy().to_string())
+                .unwrap_or_default();
+            let _ = std::fs::remove_file(out.with_file_name(format!(".{name}.tmp-{}", child.id())));
+        }
+        return Ok(None);
     };
     let seconds = t0.elapsed().as_secs_f64();
     let reason = if matches!(exit.code(), Some(0 | 2 | 3)) {
