@@ -12,6 +12,10 @@
 //! `files`, `sweep`, `cli` (and `main.rs` all of them). One exception: a guess may be a
 //! saved shape, so [`jobs::guess`] reads it through [`files::shapefile`].
 
+// No panic from input: `unwrap` and `expect` only where a panic is impossible,
+// each with its reason (tests/panics.rs checks the same without clippy).
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
+
 pub mod cli;
 pub mod discretization;
 pub mod error;

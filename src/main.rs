@@ -1,5 +1,7 @@
 //! The `pellicle` command line.
 
+#![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
+
 use clap::{Parser, Subcommand};
 use pellicle::cli::progress::{BandProgress, Spinner};
 use pellicle::cli::report;

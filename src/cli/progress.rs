@@ -31,7 +31,7 @@ impl Spinner {
     fn with_bar(bar: ProgressBar, label: &str) -> Self {
         bar.set_style(
             ProgressStyle::with_template("{spinner} {prefix} [{elapsed}] {msg}")
-                .expect("valid template"),
+                .unwrap_or_else(|_| ProgressStyle::default_spinner()),
         );
         bar.set_prefix(label.to_string());
         bar.enable_steady_tick(Duration::from_millis(120));
@@ -72,7 +72,7 @@ impl BandProgress {
         let bar = ProgressBar::new(max_iter as u64);
         bar.set_style(
             ProgressStyle::with_template("{prefix} [{elapsed}] {bar:30} {pos}/{len} {msg}")
-                .expect("valid template"),
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
         );
         bar.set_prefix(label.to_string());
         BandProgress { bar }

@@ -178,7 +178,8 @@ impl Knots {
     /// The coefficients of the spline that interpolates `f` at the Greville abscissae
     /// (well posed by the Schoenberg–Whitney condition; error `O(h^{p+1})` in value
     /// and `O(h^p)` in slope for smooth `f`, where taking `f(greville)` as the
-    /// coefficients is only `O(h²)`).
+    /// coefficients is only `O(h²)`; that is the fallback where rounding breaks
+    /// the factorization of the normal equations).
     pub fn interpolate(&self, f: impl Fn(f64) -> f64) -> Vec<f64> {
         // The collocation matrix `A` (row i: the basis at the i-th abscissa) has
         // p + 1 entries per row within a band of width p; the normal equations
@@ -204,10 +205,13 @@ impl Knots {
                 }
             }
         }
-        normal
-            .cholesky()
-            .expect("collocation at the Greville abscissae is non-singular")
-            .solve(&rhs)
+        match normal.cholesky() {
+            Some(factor) => factor.solve(&rhs),
+            // non-singular in exact arithmetic (Schoenberg–Whitney); where
+            // rounding breaks the factorization (knots graded beyond reason),
+            // the values at the abscissae, second-order accurate
+            None => g.iter().map(|&t| f(t)).collect(),
+        }
     }
 
     /// Values and first and second derivatives at `t` of the `p + 1` basis functions

@@ -93,10 +93,13 @@ pub fn adapt(
             Err(e) => match last {
                 // a refined level that fails ends the refinement at the level before
                 Some(mut a) => {
-                    a.reason = format!(
-                        "estimated relative error {:.2e} > tolerance {tol:.1e}, and the next level failed: {e}",
-                        a.levels.last().unwrap().estimate
-                    );
+                    let estimate = a
+                        .levels
+                        .last()
+                        .map(|l| format!("estimated relative error {:.2e} > ", l.estimate))
+                        .unwrap_or_default();
+                    a.reason =
+                        format!("{estimate}tolerance {tol:.1e}, and the next level failed: {e}");
                     return Ok(a);
                 }
                 None => return Err(e),
@@ -104,15 +107,16 @@ pub fn adapt(
         };
         let estimate = fine.relative;
         let knots = model.basis().knots.clone();
-        levels.push(AdaptLevel {
+        let level = AdaptLevel {
             n: knots.n(),
             energy: rel.energy,
             fine_energy: fine.fine_energy,
             estimate,
             iterations: (rel.iterations, fine.iterations),
             seconds: t0.elapsed().as_secs_f64(),
-        });
-        done(levels.last().unwrap());
+        };
+        done(&level);
+        levels.push(level);
         let marked = balance(&knots, &mark(&indicators));
         let floor = fine.at_floor && estimate > tol;
         let (converged, reason) = if estimate <= tol {

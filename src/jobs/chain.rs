@@ -255,6 +255,10 @@ fn join(metric: &dyn Metric, segments: &[Transition]) -> Transition {
         },
         history: vec![],
     };
+    #[allow(
+        clippy::expect_used,
+        reason = "a chain has at least one segment (its band)"
+    )]
     let highest = (0..segments.len())
         .max_by(|&i, &j| {
             segments[i]

@@ -113,6 +113,10 @@ pub fn adaptive(mut f: impl FnMut(f64) -> f64, a: f64, b: f64, tol: f64) -> Opti
         if pieces.len() >= MAX_PIECES {
             return None;
         }
+        #[allow(
+            clippy::expect_used,
+            reason = "the pieces start as one and are only split"
+        )]
         let worst = (0..pieces.len())
             .max_by(|&i, &j| pieces[i].3.total_cmp(&pieces[j].3))
             .expect("non-empty");

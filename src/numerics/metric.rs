@@ -89,6 +89,7 @@ impl BandedMetric {
     }
 
     /// The Euclidean metric on `dim` coordinates in banded form (`M = I`).
+    #[allow(clippy::expect_used, reason = "the identity is positive definite")]
     pub fn identity(dim: usize) -> Self {
         let mut m = SymBanded::zeros(dim, 0);
         m.add_diagonal(1.0);

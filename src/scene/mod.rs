@@ -380,13 +380,19 @@ impl Scene {
         self.value(key)?;
         let mut table = self.parameter_table(key)?;
         let parts: Vec<&str> = key.split('.').collect();
-        let (last, tables) = parts.split_last().expect("a dotted key has a part");
+        let not_found = || {
+            Error::Usage(format!(
+                "`{key}` is not a table's number in scene `{}`",
+                self.name
+            ))
+        };
+        let (last, tables) = parts.split_last().ok_or_else(not_found)?;
         let mut at = &mut table;
         for part in tables {
             at = at
                 .get_mut(*part)
                 .and_then(|t| t.as_table_mut())
-                .expect("the key was found by `value`");
+                .ok_or_else(not_found)?;
         }
         at.insert(last.to_string(), toml::Value::Float(value));
         table.insert("name".into(), toml::Value::String(self.name.clone()));

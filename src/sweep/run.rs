@@ -374,12 +374,14 @@ pub fn run(
                 };
                 seen(p, &status);
                 done.lock()
-                    .expect("no worker panics holding it")
+                    .unwrap_or_else(std::sync::PoisonError::into_inner)
                     .push((p.index, status));
             });
         }
     });
-    let mut done = done.into_inner().expect("the workers have ended");
+    let mut done = done
+        .into_inner()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
     done.sort_by_key(|(i, _)| *i);
     Ok(done)
 }

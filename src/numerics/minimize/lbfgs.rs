@@ -92,8 +92,9 @@ impl<L: Landscape + ?Sized> Solver<LandscapeProblem<'_, L>, LbfgsState> for Lbfg
         problem: &mut Problem<LandscapeProblem<'_, L>>,
         mut state: LbfgsState,
     ) -> Result<(LbfgsState, Option<KV>), Error> {
-        let x = state.take_param().unwrap();
-        let g = state.take_gradient().unwrap();
+        let lost = || Error::msg("the L-BFGS state lost its point or gradient");
+        let x = state.take_param().ok_or_else(lost)?;
+        let g = state.take_gradient().ok_or_else(lost)?;
         let f = state.get_cost();
         let mut d = self.direction(&g);
         if dot(&d, &g) >= 0.0 {

@@ -282,7 +282,9 @@ where
         _ => None,
     };
     Ok((
-        res.state.take_param().expect("the solver keeps its point"),
+        res.state
+            .take_param()
+            .ok_or_else(|| MinimizeError("the minimizer ended without a point".into()))?,
         res.state.get_iter(),
         reason,
         evaluations,

@@ -96,9 +96,10 @@ impl<L: Landscape + ?Sized> Solver<LandscapeProblem<'_, L>, NewtonState> for New
         problem: &mut Problem<LandscapeProblem<'_, L>>,
         mut state: NewtonState,
     ) -> Result<(NewtonState, Option<KV>), Error> {
-        let x = state.take_param().unwrap();
-        let g = state.take_gradient().unwrap();
-        let h = state.take_hessian().unwrap();
+        let lost = || Error::msg("the Newton state lost its point, gradient or Hessian");
+        let x = state.take_param().ok_or_else(lost)?;
+        let g = state.take_gradient().ok_or_else(lost)?;
+        let h = state.take_hessian().ok_or_else(lost)?;
         let f = state.get_cost();
         let step = subproblem::solve(&h, &self.norms.step, &g, self.radius);
         let pnorm = step.length;
@@ -131,11 +132,9 @@ impl<L: Landscape + ?Sized> Solver<LandscapeProblem<'_, L>, NewtonState> for New
             }
         }
         let kv = kv!("radius" => self.radius; "rho" => rho; "gradient_norm" => gnorm; "step" => pnorm; "lambda" => step.lambda;);
-        let state = if accept {
-            let (fnew, gnew, hnew) = new.unwrap();
-            state.param(trial).cost(fnew).gradient(gnew).hessian(hnew)
-        } else {
-            state.param(x).cost(f).gradient(g).hessian(h)
+        let state = match new.filter(|_| accept) {
+            Some((fnew, gnew, hnew)) => state.param(trial).cost(fnew).gradient(gnew).hessian(hnew),
+            None => state.param(x).cost(f).gradient(g).hessian(h),
         };
         Ok((state, Some(kv)))
     }

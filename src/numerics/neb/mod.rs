@@ -153,6 +153,10 @@ fn band_energies(first: f64, inner: impl Iterator<Item = f64>, last: f64) -> (Ve
         .chain(inner)
         .chain(std::iter::once(last))
         .collect();
+    #[allow(
+        clippy::expect_used,
+        reason = "a band run refuses fewer than 3 images before it evaluates one"
+    )]
     let highest = (1..energies.len() - 1)
         .max_by(|&i, &j| energies[i].total_cmp(&energies[j]))
         .expect("one movable image");

@@ -151,6 +151,10 @@ impl<'a> Local<'a> {
         }
     }
 
+    #[allow(
+        clippy::expect_used,
+        reason = "the band loop prepares the preconditioner before it asks for directions"
+    )]
     fn spectrum(&self, i: usize) -> &SaddleFree {
         &self.spectra.as_ref().expect("prepared before use").1[i]
     }
