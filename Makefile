@@ -3,6 +3,8 @@
 #              endpoints and the band between them (paths/default.h5 and .png)
 #   make test  cargo tests and the Python tests
 #   make gallery  the thesis's figures of Ch. 4 in docs/gallery (about 30 s)
+#   make fuzz  every reader on over 10^6 generated inputs (tests/fuzz.rs at
+#              200 times the budget of make test; about 25 minutes)
 #   make test-slurm  a sweep on a single-node Slurm started here (root, Debian's
 #              slurm packages; about a minute); .ci/run runs it after make test
 # The bundled HDF5 (hdf5-metno, feature `static`) is compiled with cmake, which a
@@ -14,7 +16,7 @@ PY := $(CURDIR)/$(VENV)/bin/python
 export PATH := $(CURDIR)/$(VENV)/bin:$(PATH)
 BIN := target/release/pellicle
 
-.PHONY: run test test-slurm build venv clean gallery
+.PHONY: run test test-slurm fuzz build venv clean gallery
 
 venv: $(VENV)/.installed
 
@@ -34,6 +36,9 @@ run: build
 test: build
 	cargo test --release
 	PELLICLE_BIN=$(CURDIR)/$(BIN) $(PY) -m pytest -q scripts
+
+fuzz: build
+	PELLICLE_FUZZ_SCALE=200 cargo test --release --test fuzz -- --nocapture --test-threads 1
 
 test-slurm: build
 	PELLICLE_BIN=$(CURDIR)/$(BIN) PYTHON=$(PY) bash scripts/slurm/test.sh

@@ -393,9 +393,8 @@ impl Reader<'_> {
         let ds = g
             .dataset(name)
             .map_err(|_| self.bad(&where_, "missing dataset"))?;
-        let v: Vec<f64> = ds
-            .read_raw()
-            .map_err(|_| self.bad(&where_, "not an array of numbers"))?;
+        let v: Vec<f64> =
+            h5::read_f64s(&ds).map_err(|_| self.bad(&where_, "not an array of numbers"))?;
         if v.iter().any(|x| !x.is_finite()) {
             return Err(self.bad(&where_, "holds a non-finite number"));
         }

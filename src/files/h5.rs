@@ -104,6 +104,24 @@ pub fn read_str(loc: &Location, name: &str) -> hdf5::Result<String> {
         .map_err(|_| hdf5::Error::from(format!("attribute `{name}` is not UTF-8 text")))
 }
 
+/// The most entries a dataset this program reads may have (2²⁸, 2 GiB of
+/// `f64`): a hostile file can declare a dataset of any extent without storing
+/// it, and reading that would exhaust the memory.
+pub const MAX_ENTRIES: usize = 1 << 28;
+
+/// Reads the dataset `ds` as `f64`s, refused if it has more than
+/// [`MAX_ENTRIES`] entries.
+pub fn read_f64s(ds: &hdf5::Dataset) -> hdf5::Result<Vec<f64>> {
+    let n = ds.size();
+    if n > MAX_ENTRIES {
+        return Err(hdf5::Error::from(format!(
+            "dataset `{}` has {n} entries, more than any pellicle file holds ({MAX_ENTRIES})",
+            ds.name()
+        )));
+    }
+    ds.read_raw()
+}
+
 /// Reads an `f64` attribute.
 pub fn read_f64(loc: &Location, name: &str) -> hdf5::Result<f64> {
     loc.attr(name)?.read_scalar::<f64>()

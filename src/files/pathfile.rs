@@ -84,7 +84,7 @@ pub fn read_summary(path: &Path) -> Result<PathSummary> {
     let read = |group: &hdf5::Group, name: &str| {
         group
             .dataset(name)
-            .and_then(|d| d.read_raw::<f64>())
+            .and_then(|d| h5::read_f64s(&d))
             .map_err(&e)
     };
     let p = file.group("path").map_err(&e)?;
@@ -99,7 +99,7 @@ pub fn read_summary(path: &Path) -> Result<PathSummary> {
         }),
         Err(_) => None,
     };
-    Ok(PathSummary {
+    let summary = PathSummary {
         scene_name: h5::read_str(&file, "scene_name").map_err(&e)?,
         status: h5::read_str(&file, "status").map_err(&e)?,
         forward_barrier: attr("forward_barrier")?,
@@ -112,7 +112,62 @@ pub fn read_summary(path: &Path) -> Result<PathSummary> {
         profile_s: read(&p, "profile_s")?,
         profile_energy: read(&p, "profile_energy")?,
         chain,
-    })
+    };
+    check_summary(&summary).map_err(|why| Error::file(path, why))?;
+    Ok(summary)
+}
+
+/// Refuses a summary whose arrays do not fit together: the per-image arrays of
+/// one length (at least 2), the profile's two of one length, a chain's arrays
+/// one per segment (one more minimum) with image indices inside the band, and
+/// every number finite.
+fn check_summary(p: &PathSummary) -> std::result::Result<(), String> {
+    let m = p.energy.len();
+    if m < 2 || p.arclength.len() != m || p.tangential_force.len() != m {
+        return Err(format!(
+            "`path/arclength`, `path/energy` and `path/tangential_force` have {}, {m} and {} entries: not one per image of a band",
+            p.arclength.len(),
+            p.tangential_force.len()
+        ));
+    }
+    if p.profile_s.len() != p.profile_energy.len() {
+        return Err("`path/profile_s` and `path/profile_energy` differ in length".into());
+    }
+    let numbers = [
+        &p.arclength,
+        &p.energy,
+        &p.tangential_force,
+        &p.profile_s,
+        &p.profile_energy,
+    ];
+    let attrs = [
+        p.forward_barrier,
+        p.backward_barrier,
+        p.saddle_energy,
+        p.saddle_arclength,
+    ];
+    if numbers.iter().any(|v| v.iter().any(|x| !x.is_finite()))
+        || attrs.iter().any(|x| !x.is_finite())
+    {
+        return Err("the path's numbers are not all finite".into());
+    }
+    if let Some(c) = &p.chain {
+        let k = c.saddle_images.len();
+        let lengths_fit = c.minimum_images.len() == k + 1
+            && [&c.forward_barriers, &c.backward_barriers, &c.first_order]
+                .iter()
+                .all(|v| v.len() == k);
+        let index = |x: &f64| x.is_finite() && *x >= 0.0 && x.fract() == 0.0 && (*x as usize) < m;
+        if !lengths_fit
+            || !c.minimum_images.iter().chain(&c.saddle_images).all(index)
+            || [&c.forward_barriers, &c.backward_barriers]
+                .iter()
+                .any(|v| v.iter().any(|x| !x.is_finite()))
+        {
+            return Err("the `chain` group's arrays do not describe segments of this band".into());
+        }
+    }
+    Ok(())
 }
 
 /// The free coefficients of every image (endpoints included) of the path file at
@@ -152,7 +207,7 @@ pub fn read_band(path: &Path, scene: &Scene, model: &Model) -> Result<Vec<Vec<f6
                 .map(|f| {
                     images
                         .dataset(&format!("{name}/coefficients/{f}"))
-                        .and_then(|d| d.read_raw::<f64>())
+                        .and_then(|d| h5::read_f64s(&d))
                 })
                 .collect::<hdf5::Result<Vec<_>>>()
                 .map_err(&e)?;

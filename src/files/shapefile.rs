@@ -414,7 +414,7 @@ pub fn read_shape(path: &Path) -> Result<SavedShape> {
     let coefficients = scene
         .field_names()
         .iter()
-        .map(|f| coeffs.dataset(f).and_then(|d| d.read_raw::<f64>()))
+        .map(|f| coeffs.dataset(f).and_then(|d| h5::read_f64s(&d)))
         .collect::<hdf5::Result<Vec<_>>>()
         .map_err(&e)?;
     let energy = h5::read_f64(&file, "energy").map_err(&e)?;

@@ -53,7 +53,8 @@ fn numbers(job: Job, path: &Path) -> Option<Vec<f64>> {
         Job::Continue => {
             let branches = f.attr("branches").ok()?.read_scalar::<u64>().ok()?;
             let first = f.group("branches/000").ok()?;
-            let energy: Vec<f64> = first.dataset("energy").ok()?.read_raw().ok()?;
+            let energy: Vec<f64> =
+                crate::files::h5::read_f64s(&first.dataset("energy").ok()?).ok()?;
             let bifurcations = first.dataset("bifurcations/point").map_or(0, |d| d.size());
             let jumps = f.dataset("jumps/fold").map_or(0, |d| d.size());
             Some(vec![
