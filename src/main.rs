@@ -273,7 +273,7 @@ fn absolute(path: &std::path::Path) -> Result<PathBuf> {
 }
 
 fn neb(args: NebArgs) -> Result<ExitCode> {
-    use pellicle::cli::checkpoints::{self, Checkpointed, Recorder};
+    use pellicle::cli::checkpoints::{self, Checkpointed};
     use pellicle::files::checkpointfile::{self, Job, NebJob};
     // the job: as the checkpoint stored it, or from the arguments
     let (job, resumed, checkpoint) = match &args.resume {
@@ -348,18 +348,8 @@ fn neb(args: NebArgs) -> Result<ExitCode> {
             EndpointSource::Guesses(a, b)
         }
     };
-    if let Some(c) = &resumed {
-        checkpoints::tell_resume(&checkpoint, c);
-    }
-    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-    checkpoints::on_signals(&stop)?;
-    let recorder = Recorder::new(
-        checkpoint.clone(),
-        Job::Neb(job.clone()),
-        scene.checkpoint,
-        stop,
-        resumed,
-    );
+    let recorder =
+        checkpoints::begin(checkpoint, Job::Neb(job.clone()), scene.checkpoint, resumed)?;
     // the two endpoints relax at the same time: one line each
     let lines = indicatif::MultiProgress::new();
     let spin = |what: &str| Some(Spinner::in_group(&lines, &format!("endpoint {what}")));
@@ -402,10 +392,7 @@ fn neb(args: NebArgs) -> Result<ExitCode> {
     };
     let code = finish_neb(&out, &scene, &model, &chain, estimate)?;
     // the path file is written: the checkpoint has served
-    if checkpoint.exists() {
-        std::fs::remove_file(&checkpoint)
-            .map_err(|e| Error::file(&checkpoint, format!("cannot remove the checkpoint: {e}")))?;
-    }
+    checkpoints::served(&recorder)?;
     Ok(code)
 }
 
@@ -870,7 +857,7 @@ struct ContinueArgs {
 }
 
 fn continue_branch(args: ContinueArgs) -> Result<ExitCode> {
-    use pellicle::cli::checkpoints::{self, Checkpointed, Followed, Recorder};
+    use pellicle::cli::checkpoints::{self, Checkpointed, Followed};
     use pellicle::files::checkpointfile::{self, ContinueJob, Job};
     let (job, resumed, checkpoint) = match (&args.resume, &args.scene, &args.request) {
         (Some(ck), _, _) => {
@@ -932,18 +919,12 @@ fn continue_branch(args: ContinueArgs) -> Result<ExitCode> {
         },
     )?;
     let guess: Guess = job.guess.parse()?;
-    if let Some(c) = &resumed {
-        checkpoints::tell_resume(&checkpoint, c);
-    }
-    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-    checkpoints::on_signals(&stop)?;
-    let recorder = Recorder::new(
-        checkpoint.clone(),
+    let recorder = checkpoints::begin(
+        checkpoint,
         Job::Continue(job.clone()),
         scene.checkpoint,
-        stop,
         resumed,
-    );
+    )?;
     let mut spinner = Spinner::new(&format!("continue {} in {}", scene.name, job.request.key));
     let mut band = || -> Box<dyn pellicle::numerics::neb::BandObserver> {
         Checkpointed::boxed(Box::new(pellicle::numerics::Silent), &recorder)
@@ -962,10 +943,7 @@ fn continue_branch(args: ContinueArgs) -> Result<ExitCode> {
     };
     let out = &job.output;
     pellicle::files::branchfile::write_branches(out, &c)?;
-    if checkpoint.exists() {
-        std::fs::remove_file(&checkpoint)
-            .map_err(|e| Error::file(&checkpoint, format!("cannot remove the checkpoint: {e}")))?;
-    }
+    checkpoints::served(&recorder)?;
     let mut stdout = std::io::stdout();
     let _ = write!(stdout, "{}", report::continuation(&c));
     for why in &c.failed_switches {

@@ -58,6 +58,20 @@ fn datasets(path: &Path) -> BTreeMap<String, Vec<f64>> {
     out
 }
 
+/// Asserts that the file `out` has the datasets `expected`, each equal to the
+/// bit (`what` names the run in a failure).
+fn same_datasets(expected: &BTreeMap<String, Vec<f64>>, out: &Path, what: &str) {
+    let got = datasets(out);
+    assert_eq!(
+        got.keys().collect::<Vec<_>>(),
+        expected.keys().collect::<Vec<_>>(),
+        "{what}"
+    );
+    for (k, v) in expected {
+        assert!(got[k] == *v, "{what}: `{k}` differs");
+    }
+}
+
 /// Band iterations done so far according to the checkpoint at `path` (none
 /// while it cannot be read).
 fn progress(path: &Path) -> Option<usize> {
@@ -153,17 +167,11 @@ fn sigterm_at_a_random_iteration_then_resume_ends_at_the_uninterrupted_path() {
             !checkpoint.exists(),
             "the resumed job removes its checkpoint"
         );
-        let got = datasets(&out);
-        assert_eq!(
-            got.keys().collect::<Vec<_>>(),
-            expected.keys().collect::<Vec<_>>()
+        same_datasets(
+            &expected,
+            &out,
+            &format!("round {round} (stopped at iteration {at})"),
         );
-        for (k, v) in &expected {
-            assert!(
-                got[k] == *v,
-                "round {round} (stopped at iteration {at}): `{k}` differs"
-            );
-        }
         println!(
             "round {round}: SIGTERM after iteration {target}, stopped at {at}, resumed to the bit"
         );
@@ -355,17 +363,11 @@ fn sigterm_during_a_continuation_then_resume_ends_at_the_uninterrupted_branches(
             !checkpoint.exists(),
             "the resumed job removes its checkpoint"
         );
-        let got = datasets(&out);
-        assert_eq!(
-            got.keys().collect::<Vec<_>>(),
-            expected.keys().collect::<Vec<_>>()
+        same_datasets(
+            &expected,
+            &out,
+            &format!("round {round} (stopped at {at:?})"),
         );
-        for (k, v) in &expected {
-            assert!(
-                got[k] == *v,
-                "round {round} (stopped at {at:?}): `{k}` differs"
-            );
-        }
         println!(
             "round {round}: stopped at (bands, branches, points) = {at:?}, resumed to the bit"
         );

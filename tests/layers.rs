@@ -3,6 +3,8 @@
 //! code (not in comments) of a file under `src/` must name its own folder or an
 //! earlier one. The one exception `lib.rs` states: a guess may be a saved shape.
 
+mod common;
+
 const LAYERS: [&str; 10] = [
     "numerics",
     "error",
@@ -19,22 +21,10 @@ const LAYERS: [&str; 10] = [
 /// `(file, folder it may import although later)`.
 const EXCEPTIONS: [(&str, &str); 1] = [("src/jobs/guess.rs", "files")];
 
-fn rust_files(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
-    for entry in std::fs::read_dir(dir).unwrap() {
-        let path = entry.unwrap().path();
-        if path.is_dir() {
-            rust_files(&path, out);
-        } else if path.extension().is_some_and(|e| e == "rs") {
-            out.push(path);
-        }
-    }
-}
-
 #[test]
 fn every_folder_imports_only_the_layers_before_it() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut files = vec![];
-    rust_files(&root.join("src"), &mut files);
+    let files = common::rust_files(&root.join("src"));
     let rank = |name: &str| LAYERS.iter().position(|l| *l == name);
     let mut violations = vec![];
     let mut checked = 0;

@@ -4,22 +4,12 @@
 //! crate denies clippy's `unwrap_used` and `expect_used` outside tests; this
 //! checks the same where clippy is not installed.
 
-fn rust_files(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
-    for entry in std::fs::read_dir(dir).unwrap() {
-        let path = entry.unwrap().path();
-        if path.is_dir() {
-            rust_files(&path, out);
-        } else if path.extension().is_some_and(|e| e == "rs") {
-            out.push(path);
-        }
-    }
-}
+mod common;
 
 #[test]
 fn no_unwrap_and_every_expect_has_its_reason() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut files = vec![];
-    rust_files(&root.join("src"), &mut files);
+    let files = common::rust_files(&root.join("src"));
     let (mut violations, mut expects) = (vec![], 0);
     for path in &files {
         let text = std::fs::read_to_string(path).unwrap();

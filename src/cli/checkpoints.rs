@@ -245,6 +245,34 @@ pub fn default_path(out: &Path) -> PathBuf {
     out.with_file_name(format!("{stem}.checkpoint.h5"))
 }
 
+/// The recorder of a job that begins: says what a resumed job takes from its
+/// checkpoint `resumed`, lets SIGTERM and SIGINT stop the job, and keeps its
+/// checkpoints at `path` as `every` asks.
+pub fn begin(
+    path: PathBuf,
+    job: Job,
+    every: CheckpointEvery,
+    resumed: Option<Checkpoint>,
+) -> crate::error::Result<Shared> {
+    if let Some(c) = &resumed {
+        tell_resume(&path, c);
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    on_signals(&stop)?;
+    Ok(Recorder::new(path, job, every, stop, resumed))
+}
+
+/// Removes the checkpoint of a job whose output is written.
+pub fn served(recorder: &Shared) -> crate::error::Result<()> {
+    let path = recorder.borrow().path().to_path_buf();
+    if path.exists() {
+        std::fs::remove_file(&path).map_err(|e| {
+            crate::error::Error::file(&path, format!("cannot remove the checkpoint: {e}"))
+        })?;
+    }
+    Ok(())
+}
+
 /// Tells on stderr what a job resumed from the checkpoint `c` (at `path`)
 /// takes from it.
 pub fn tell_resume(path: &Path, c: &Checkpoint) {
@@ -270,7 +298,7 @@ pub fn tell_resume(path: &Path, c: &Checkpoint) {
 /// SIGTERM and SIGINT set `stop` (a job stops at its next band iteration or
 /// branch step, writing its checkpoint); a second one ends the program at once
 /// with status 1.
-pub fn on_signals(stop: &Arc<AtomicBool>) -> crate::error::Result<()> {
+fn on_signals(stop: &Arc<AtomicBool>) -> crate::error::Result<()> {
     for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
         signal_hook::flag::register_conditional_shutdown(sig, 1, stop.clone())
             .and_then(|_| signal_hook::flag::register(sig, stop.clone()))
