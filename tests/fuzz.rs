@@ -329,12 +329,15 @@ fn base_scenes() -> Vec<String> {
     .collect()
 }
 
-/// A refusal must say something (the key where there is one).
+/// A refusal must say what and why: a scene's names its key (or line) and
+/// the reason, every other one says something.
 fn refusal_is_named(e: &pellicle::error::Error) -> bool {
     let text = e.to_string();
     !text.trim().is_empty()
         && match e {
-            pellicle::error::Error::Scene { reason, .. } => !reason.is_empty(),
+            pellicle::error::Error::Scene { key, reason, .. } => {
+                !key.trim().is_empty() && !reason.trim().is_empty()
+            }
             _ => true,
         }
 }

@@ -119,7 +119,8 @@ impl Checker<'_> {
 /// header joined with the key before `=` (for error messages from the parser).
 pub(super) fn key_at(text: &str, pos: usize) -> String {
     let pos = pos.min(text.len());
-    let line_start = text[..pos].rfind('\n').map_or(0, |i| i + 1);
+    let before = text.get(..pos).unwrap_or(text);
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
     let line = text[line_start..].lines().next().unwrap_or("").trim();
     let key = line.split('=').next().unwrap_or("").trim();
     let header = |l: &str| l.trim_matches(|c| c == '[' || c == ']').trim().to_string();

@@ -237,6 +237,24 @@ pub struct OutputSettings {
     pub samples_u: usize,
 }
 
+/// Where in the TOML `text` the parse error `e` is: the key where the parser
+/// stopped; its line where it has none; the file where the parser names no
+/// place.
+pub fn error_key(text: &str, e: &toml::de::Error) -> String {
+    match e.span() {
+        Some(s) => {
+            let key = key_at(text, s.start);
+            if key.is_empty() {
+                let before = text.get(..s.start).unwrap_or(text);
+                format!("line {}", before.matches('\n').count() + 1)
+            } else {
+                key
+            }
+        }
+        None => "(the file)".into(),
+    }
+}
+
 impl Scene {
     /// Reads and validates the scene at `path`; the name defaults to the file stem.
     pub fn load(path: &Path) -> Result<Self> {
@@ -251,7 +269,7 @@ impl Scene {
     pub fn from_toml(text: &str, default_name: &str, file: &str) -> Result<Self> {
         let c = Checker { file };
         let raw: SceneFile = toml::from_str(text).map_err(|e| {
-            let key = e.span().map(|s| key_at(text, s.start)).unwrap_or_default();
+            let key = error_key(text, &e);
             Error::Scene {
                 file: file.to_string(),
                 key,

@@ -154,8 +154,8 @@ impl Sweep {
             key: key.to_string(),
             reason,
         };
-        let raw: SweepFile =
-            toml::from_str(&text).map_err(|e| fail("", e.message().to_string()))?;
+        let raw: SweepFile = toml::from_str(&text)
+            .map_err(|e| fail(&crate::scene::error_key(&text, &e), e.message().to_string()))?;
         let dir = path.parent().unwrap_or(Path::new(""));
         let base = Scene::load(&dir.join(&raw.scene))?;
         if raw.guess.is_some() && raw.job == Job::Neb {
