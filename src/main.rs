@@ -280,12 +280,7 @@ fn neb(args: NebArgs) -> Result<ExitCode> {
         Some(ck) => {
             let c = checkpointfile::read(ck)?;
             let Job::Neb(job) = c.job.clone() else {
-                return Err(Error::Usage(format!(
-                    "{}: a checkpoint of a `{}` job: resume it with `pellicle {} --resume`",
-                    ck.display(),
-                    c.job.name(),
-                    c.job.name()
-                )));
+                return Err(checkpoints::other_job(ck, &c));
             };
             (job, Some(c), ck.clone())
         }
@@ -863,12 +858,7 @@ fn continue_branch(args: ContinueArgs) -> Result<ExitCode> {
         (Some(ck), _, _) => {
             let c = checkpointfile::read(ck)?;
             let Job::Continue(job) = c.job.clone() else {
-                return Err(Error::Usage(format!(
-                    "{}: a checkpoint of a `{}` job: resume it with `pellicle {} --resume`",
-                    ck.display(),
-                    c.job.name(),
-                    c.job.name()
-                )));
+                return Err(checkpoints::other_job(ck, &c));
             };
             (job, Some(c), ck.clone())
         }

@@ -262,6 +262,16 @@ pub fn begin(
     Ok(Recorder::new(path, job, every, stop, resumed))
 }
 
+/// The refusal of the checkpoint `c` (at `path`) by a command of another job.
+pub fn other_job(path: &Path, c: &Checkpoint) -> crate::error::Error {
+    crate::error::Error::Usage(format!(
+        "{}: a checkpoint of a `{}` job: resume it with `pellicle {} --resume`",
+        path.display(),
+        c.job.name(),
+        c.job.name()
+    ))
+}
+
 /// Removes the checkpoint of a job whose output is written.
 pub fn served(recorder: &Shared) -> crate::error::Result<()> {
     let path = recorder.borrow().path().to_path_buf();
