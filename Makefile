@@ -4,7 +4,7 @@
 #   make test  cargo tests and the Python tests
 #   make gallery  the thesis's figures of Ch. 4 in docs/gallery (about 30 s)
 #   make fuzz  every reader on over 10^6 generated inputs (tests/fuzz.rs at
-#              200 times the budget of make test; about 25 minutes)
+#              200 times the budget of make test; about 30 minutes on the 2-core VM)
 #   make test-slurm  a sweep on a single-node Slurm started here (root, Debian's
 #              slurm packages; about a minute); .ci/run runs it after make test
 # The bundled HDF5 (hdf5-metno, feature `static`) is compiled with cmake, which a
