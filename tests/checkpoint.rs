@@ -1,7 +1,7 @@
 //! Checkpoints of `pellicle neb` and `continue`: SIGTERM at a random band
 //! iteration (branch step) stops the job with a checkpoint (exit 4), and
-//! `--resume` ends at the uninterrupted job's path (branch) file, every dataset
-//! equal to the bit but the wall times; a SIGKILL at a random moment while
+//! `--resume` (once with one thread) ends at the uninterrupted job's path
+//! (branch) file, every dataset equal to the bit but the wall times; a SIGKILL at a random moment while
 //! checkpoints are written every iteration leaves the previous checkpoint
 //! whole, and the job resumes from it to the same file; bad checkpoint keys
 //! and files are refused with their names.
@@ -161,7 +161,19 @@ fn sigterm_at_a_random_iteration_then_resume_ends_at_the_uninterrupted_path() {
             at >= target,
             "stopped at {at}, before the signal at {target}"
         );
-        let resumed = resume(&checkpoint);
+        // the last round resumes with one thread: the images' evaluations are
+        // ordered, so the band does not depend on the number of threads
+        let resumed = if round == 2 {
+            bin()
+                .arg("neb")
+                .arg("--resume")
+                .arg(&checkpoint)
+                .env("RAYON_NUM_THREADS", "1")
+                .output()
+                .unwrap()
+        } else {
+            resume(&checkpoint)
+        };
         assert_exit(&resumed, 0);
         assert!(
             !checkpoint.exists(),
