@@ -113,6 +113,29 @@ fn first_checkpoint(path: &Path) -> Instant {
     Instant::now()
 }
 
+/// Resumes the `job` stopped in `checkpoint` (with `threads` threads where
+/// given) and asserts that it ends well, removes its checkpoint and writes
+/// `out` with the datasets `expected` (`what` names the run in a failure).
+fn assert_resumed(
+    job: &str,
+    checkpoint: &Path,
+    threads: Option<&str>,
+    (expected, out): (&BTreeMap<String, Vec<f64>>, &Path),
+    what: &str,
+) {
+    let mut c = bin();
+    c.arg(job).arg("--resume").arg(checkpoint);
+    if let Some(n) = threads {
+        c.env("RAYON_NUM_THREADS", n);
+    }
+    assert_exit(&c.output().unwrap(), 0);
+    assert!(
+        !checkpoint.exists(),
+        "{what}: the resumed job removes its checkpoint"
+    );
+    same_datasets(expected, out, what);
+}
+
 fn resume(checkpoint: &Path) -> std::process::Output {
     bin()
         .arg("neb")
@@ -163,25 +186,12 @@ fn sigterm_at_a_random_iteration_then_resume_ends_at_the_uninterrupted_path() {
         );
         // the last round resumes with one thread: the images' evaluations are
         // ordered, so the band does not depend on the number of threads
-        let resumed = if round == 2 {
-            bin()
-                .arg("neb")
-                .arg("--resume")
-                .arg(&checkpoint)
-                .env("RAYON_NUM_THREADS", "1")
-                .output()
-                .unwrap()
-        } else {
-            resume(&checkpoint)
-        };
-        assert_exit(&resumed, 0);
-        assert!(
-            !checkpoint.exists(),
-            "the resumed job removes its checkpoint"
-        );
-        same_datasets(
-            &expected,
-            &out,
+        let threads = (round == 2).then_some("1");
+        assert_resumed(
+            "neb",
+            &checkpoint,
+            threads,
+            (&expected, &out),
             &format!("round {round} (stopped at iteration {at})"),
         );
         println!(
@@ -364,20 +374,11 @@ fn sigterm_during_a_continuation_then_resume_ends_at_the_uninterrupted_branches(
         let stderr = assert_exit(&wait(child), 4);
         assert!(stderr.contains("continue --resume"), "{stderr}");
         let at = progress(&checkpoint).expect("the checkpoint reads back");
-        let resumed = bin()
-            .arg("continue")
-            .arg("--resume")
-            .arg(&checkpoint)
-            .output()
-            .unwrap();
-        assert_exit(&resumed, 0);
-        assert!(
-            !checkpoint.exists(),
-            "the resumed job removes its checkpoint"
-        );
-        same_datasets(
-            &expected,
-            &out,
+        assert_resumed(
+            "continue",
+            &checkpoint,
+            None,
+            (&expected, &out),
             &format!("round {round} (stopped at {at:?})"),
         );
         println!(

@@ -932,8 +932,9 @@ mod tests {
         assert!((slope - 1.5).abs() < 0.05, "exponent {slope}: {barriers:?}");
     }
 
-    #[test]
-    fn the_pitchfork_is_located_and_its_branches_grow_as_a_square_root() {
+    /// The pitchfork's trivial branch from `x = 0` over `λ ∈ [−1, 1]`, with
+    /// its settings (small steps, so that the side branches are resolved).
+    fn pitchfork_branch() -> (Settings, Branch) {
         let settings = Settings {
             step: 1e-3,
             max_step: 0.02,
@@ -947,6 +948,12 @@ mod tests {
             &mut Silent,
         )
         .unwrap();
+        (settings, branch)
+    }
+
+    #[test]
+    fn the_pitchfork_is_located_and_its_branches_grow_as_a_square_root() {
+        let (settings, branch) = pitchfork_branch();
         assert_eq!(branch.stop, Stop::Reached);
         assert_eq!(branch.bifurcations.len(), 1, "{:?}", branch.bifurcations);
         let b = &branch.bifurcations[0];
@@ -1064,19 +1071,7 @@ mod tests {
         let err = run(&mut BeginWith(Some(Begin::Resume(other)))).unwrap_err();
         assert!(err.contains("does not fit"), "{err}");
         // a side branch of the pitchfork
-        let settings = Settings {
-            step: 1e-3,
-            max_step: 0.02,
-            ..Settings::new(-1.0, 1.0)
-        };
-        let branch = follow(
-            &PitchforkFamily,
-            &Euclidean,
-            &settings,
-            &[0.0, 0.0],
-            &mut Silent,
-        )
-        .unwrap();
+        let (settings, branch) = pitchfork_branch();
         let b = &branch.bifurcations[0];
         let side = |obs: &mut dyn ContinuationObserver| {
             switch(
