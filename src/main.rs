@@ -25,6 +25,17 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Refuse a job whose typical run time is estimated above HOURS (the
+    /// estimate counts the mesh, the images and the samples; see the README's
+    /// "Hostile input and faults").
+    #[arg(
+        long,
+        global = true,
+        value_name = "HOURS",
+        default_value_t = 24.0,
+        allow_hyphen_values = true
+    )]
+    max_hours: f64,
 }
 
 #[derive(Subcommand)]
@@ -954,6 +965,14 @@ fn continue_branch(args: ContinueArgs) -> Result<ExitCode> {
 fn main() -> ExitCode {
     pellicle::cli::panic::install();
     let cli = Cli::parse();
+    if !(cli.max_hours > 0.0 && cli.max_hours.is_finite()) {
+        eprintln!(
+            "error: --max-hours: must be a finite number of hours > 0 (got {})",
+            cli.max_hours
+        );
+        return ExitCode::from(1);
+    }
+    resources::set_max_hours(cli.max_hours);
     let result = match cli.command {
         Command::Relax {
             scene,

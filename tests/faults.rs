@@ -1,5 +1,5 @@
 //! Faults (issue 16): a panic prints one line and exits 70; scenes beyond the
-//! machine's memory are refused up front with the estimate; SIGKILL at random
+//! machine's memory or the time limit are refused up front with the estimate; SIGKILL at random
 //! moments of `relax` and `neb` leaves the output path with the old file byte
 //! for byte or a complete new one; two writers of one path end with one
 //! complete file; an output path that is a directory, a read-only folder and
@@ -102,6 +102,64 @@ fn scenes_beyond_the_memory_are_refused_up_front_with_the_estimate() {
         );
         assert!(!out.exists(), "nothing is written");
     }
+}
+
+/// A scene that fits in memory but whose estimated run time is above
+/// `--max-hours` is refused before any work, naming the key, the estimate and
+/// the flag; the same scene runs under the default limit, and a limit that is
+/// not a positive number of hours is refused by name.
+#[test]
+fn scenes_beyond_the_time_limit_are_refused_up_front_with_the_estimate() {
+    let dir = tmpdir("faults-time");
+    let base = std::fs::read_to_string(DEFAULT).unwrap();
+    let scene = dir.join("fine.toml");
+    std::fs::write(&scene, base.replace("n = 16", "n = 4096")).unwrap();
+    let out = dir.join("fine.h5");
+    for job in ["neb", "relax"] {
+        let child = bin()
+            .args(["--max-hours", "0.0001", job])
+            .arg(&scene)
+            .arg("-o")
+            .arg(&out)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let run = wait_at_most(child, Duration::from_secs(20));
+        let stderr = assert_exit(&run, 1);
+        assert!(
+            stderr.contains("discretization.n")
+                && stderr.contains("would take about")
+                && stderr.contains("limit of 0.0001 hours")
+                && stderr.contains("--max-hours"),
+            "{job}: {stderr}"
+        );
+        assert!(!out.exists(), "nothing is written");
+    }
+    for bad in ["0", "-1", "nan", "inf"] {
+        let run = bin()
+            .args(["relax", DEFAULT, "--max-hours", bad, "-o"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        let stderr = assert_exit(&run, 1);
+        assert!(stderr.contains("--max-hours: must be"), "{bad}: {stderr}");
+        assert!(!out.exists(), "nothing is written");
+    }
+    let run = bin()
+        .args([
+            "relax",
+            DEFAULT,
+            "--guess",
+            "twist:1",
+            "--max-hours",
+            "0.5",
+            "-o",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_exit(&run, 0);
 }
 
 /// Names in `dir` of temporary files (of atomic writes).

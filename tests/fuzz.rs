@@ -352,7 +352,7 @@ fn scene_input(text: &str, deep: bool) -> bool {
             false
         }
         Ok(scene) => {
-            let fits = resources::check_within(&scene, resources::Job::Band, 4e9).is_ok();
+            let fits = resources::check_within(&scene, resources::Job::Band, 4e9, 24.0).is_ok();
             if deep && fits && scene.discretization.n <= 64 {
                 let model = pellicle::model::Model::new(&scene);
                 if let Ok(x) = pellicle::jobs::guess::start(
@@ -706,41 +706,62 @@ fn mutated_shape_path_and_checkpoint_files_end_in_a_value_or_a_named_refusal() {
     let model = pellicle::model::Model::new(&scene);
     let work = dir.join("case.h5");
     let mut rng = Rng(0x5EEF);
-    type Reader<'a> = Box<dyn Fn(&Path) -> bool + 'a>;
+    type Reader<'a> = Box<dyn Fn(&Path) -> Result<(), String> + 'a>;
     let readers: Vec<(&str, &Path, Reader)> = vec![
         (
             "shape files (relax --guess FILE)",
             &shape,
             Box::new(|p: &Path| {
-                shapefile::read_shape_for(p, &scene).is_ok()
-                    && pellicle::jobs::guess::start(
-                        &scene,
-                        &model,
-                        &pellicle::jobs::guess::Guess::File(p.to_path_buf()),
-                    )
-                    .is_ok()
+                shapefile::read_shape_for(p, &scene).map_err(|e| e.to_string())?;
+                pellicle::jobs::guess::start(
+                    &scene,
+                    &model,
+                    &pellicle::jobs::guess::Guess::File(p.to_path_buf()),
+                )
+                .map(|_| ())
+                .map_err(|e| e.to_string())
             }),
         ),
         (
             "path files (inspect, neb --initial)",
             &path,
             Box::new(|p: &Path| {
-                let a = pellicle::cli::report::inspect(p).is_ok();
-                let b = pathfile::read_band(p, &scene, &model).is_ok();
-                a || b
+                let a = pellicle::cli::report::inspect(p).map(|_| ());
+                let b = pathfile::read_band(p, &scene, &model).map(|_| ());
+                a.or(b).map_err(|e| e.to_string())
             }),
         ),
         (
             "checkpoint files (--resume)",
             &ck,
             Box::new(|p: &Path| {
-                checkpointfile::read(p)
-                    .is_ok_and(|c| Scene::from_toml(c.job.scene(), "fuzz", "fuzz").is_ok())
+                let c = checkpointfile::read(p).map_err(|e| e.to_string())?;
+                // as `--resume` reads it
+                Scene::from_toml(
+                    c.job.scene(),
+                    "fuzz",
+                    &format!("{} (scene of the job)", p.display()),
+                )
+                .map(|_| ())
+                .map_err(|e| e.to_string())
             }),
         ),
     ];
     for (what, base, read) in &readers {
         let bytes = std::fs::read(base).unwrap();
+        let names = {
+            let f = hdf5::File::open(base).unwrap();
+            let (objs, attrs) = objects(&f);
+            let mut names: Vec<String> = objs
+                .iter()
+                .map(|(p, _)| split(p).1.to_string())
+                .chain(attrs.into_iter().map(|(_, a)| a))
+                .collect();
+            names.sort();
+            names.dedup();
+            names
+        };
+        let mut unnamed = vec![];
         let mut out = Outcomes::default();
         quietly(|| {
             for _ in 0..600 * scale() {
@@ -756,10 +777,25 @@ fn mutated_shape_path_and_checkpoint_files_end_in_a_value_or_a_named_refusal() {
                     }
                     done.join("; ")
                 };
-                out.run(|| label.clone(), || read(&work));
+                let mut refusal = None;
+                out.run(
+                    || label.clone(),
+                    || read(&work).map_err(|e| refusal = Some(e)).is_ok(),
+                );
+                if let Some(e) = refusal {
+                    if !(e.contains("case.h5") && names.iter().any(|n| e.contains(n.as_str()))) {
+                        unnamed.push(format!("{e}\n--- input ---\n{label}"));
+                    }
+                }
             }
         });
         out.check(what);
+        assert!(
+            unnamed.is_empty(),
+            "{what}: {} refusals name no file, dataset or attribute:\n{}",
+            unnamed.len(),
+            unnamed[..unnamed.len().min(3)].join("\n\n")
+        );
         assert!(out.refused > 0, "{what}: {out:?}");
     }
 }

@@ -579,7 +579,9 @@ impl Reader<'_> {
             .iter()
             .map(|&c| self.whole(c, &format!("{at}/lowest_count")))
             .collect::<Result<_>>()?;
-        if counts.iter().sum::<usize>() != lowest.len() {
+        // a checked sum: hostile counts (each < 2⁵³) could wrap it around
+        let total = counts.iter().try_fold(0usize, |a, &c| a.checked_add(c));
+        if total != Some(lowest.len()) {
             return Err(self.bad(
                 &format!("{at}/lowest"),
                 "not as many eigenvalues as lowest_count says",

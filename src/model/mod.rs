@@ -143,7 +143,10 @@ impl Model {
         let mut a = self.l2_metric(r0);
         a.add_scaled(r0.powi(4), &self.field_gram(r0, 2));
         BandedMetric::new(a).ok_or_else(|| {
-            Error::Solver("the H² metric is not positive definite (no free coefficients?)".into())
+            Error::Solver(
+                "the H² metric is not positive definite: the scene has no free coefficients, or its spans are so fine that the metric's condition number (growing as n⁴; about 1e18 at n = 32768 on the default scene) is beyond double precision: lower `discretization.n`"
+                    .into(),
+            )
         })
     }
 

@@ -1,15 +1,25 @@
-//! What a job on a scene needs in memory, estimated before it starts, so that
-//! a scene that would not fit is refused with the estimate instead of running
-//! until the allocator aborts or the machine swaps.
+//! What a job on a scene needs in memory and in time, estimated before it
+//! starts, so that a scene that would not fit, or would run for days, is
+//! refused with the estimate instead of running until the allocator aborts,
+//! the machine swaps or the cluster kills it.
 //!
-//! The estimate counts the large arrays, in bytes of `f64`: the model's basis
-//! values at the Gauss points and one banded Hessian; per image of a band its
-//! coefficients, gradient, Hessian and the band's local model of it (four
+//! The memory estimate counts the large arrays, in bytes of `f64`: the model's
+//! basis values at the Gauss points and one banded Hessian; per image of a band
+//! its coefficients, gradient, Hessian and the band's local model of it (four
 //! banded matrices in all); and the samples an output file holds while it is
 //! written (a shape file one surface of `samples_v × samples_u` points and
 //! about 40 sampled fields; a path file that for every image, all held before
 //! the serial HDF5 writes). The limit is half the machine's physical memory
 //! (`MemTotal` of `/proc/meminfo`; 8 GiB where it cannot be read).
+//!
+//! The time estimate is a typical run, not a bound: a cost per Gauss point of
+//! one image in one band iteration, a cost per Gauss point of one relaxed shape
+//! (its nested levels and its error estimate on the bisected mesh), a cost per
+//! output sample, and the band's typical iteration count, all measured on the
+//! 2-core AMD EPYC VM of the README (one thread). A band that does not
+//! converge runs to `neb.max_iter` iterations, which the estimate does not
+//! assume. The limit is [`max_hours`] hours (24 unless `--max-hours` says
+//! otherwise).
 
 use super::Scene;
 use crate::error::{Error, Result};
@@ -31,17 +41,18 @@ const F64: f64 = 8.0;
 /// energy density), rounded up.
 const FIELDS_PER_SAMPLE: f64 = 40.0;
 
-/// An estimate: bytes in all, and the part with the key that drives it most.
+/// An estimate: the amount in all, and the part with the key that drives it most.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Estimate {
-    pub bytes: f64,
+    /// Bytes ([`memory`]) or seconds ([`time`]).
+    pub amount: f64,
     /// The key whose value drives the largest part, and what that part is.
     pub key: &'static str,
     pub what: String,
 }
 
-/// The memory estimate of `job` on `scene`.
-pub fn estimate(scene: &Scene, job: Job) -> Estimate {
+/// The memory estimate of `job` on `scene`, in bytes.
+pub fn memory(scene: &Scene, job: Job) -> Estimate {
     let d = &scene.discretization;
     let (n, p, q) = (d.n as f64, d.p as f64, d.q as f64);
     let fields = scene.field_names().len() as f64;
@@ -95,13 +106,108 @@ pub fn estimate(scene: &Scene, job: Job) -> Estimate {
             ),
         ),
     ];
-    let bytes = parts.iter().map(|p| p.0).sum();
+    largest(parts)
+}
+
+/// The sum of `parts`, named by the largest one.
+fn largest(parts: [(f64, &'static str, String); 2]) -> Estimate {
+    let amount = parts.iter().map(|p| p.0).sum();
     let (_, key, what) = parts
         .into_iter()
         .max_by(|a, b| a.0.total_cmp(&b.0))
         .unwrap_or((0.0, "discretization.n", String::new()));
-    Estimate { bytes, key, what }
+    Estimate { amount, key, what }
 }
+
+/// Seconds per Gauss point of one image in one band iteration: its energy,
+/// gradient and Hessian, its share of the band's banded solves and force
+/// projection (the default scene's job, its bisected estimate included,
+/// measured 1.27 µs at n = 64, 0.95 µs at n = 256 (1.88 s: 17 images × 114
+/// iterations × 1024 points) and 1.85 µs at n = 1024 (34 s), where the band
+/// no longer fits the cache).
+const BAND_SECONDS_PER_POINT: f64 = 1.5e-6;
+
+/// Seconds per Gauss point of one relaxed shape, its nested coarser levels and
+/// its error estimate on the bisected mesh included (1.03 s for `relax` of the
+/// default scene at n = 4096, 16 384 points: 63 µs).
+const SHAPE_SECONDS_PER_POINT: f64 = 60e-6;
+
+/// Seconds per output sample of a surface, sampled and written (1.9 s more for
+/// the default job's 17 surfaces at 201 × 6500 points than at 201 × 65: 85 ns).
+const SAMPLE_SECONDS: f64 = 100e-9;
+
+/// The band's typical iteration count at `n` spans: 38, 49, 77, 114 and 265
+/// iterations were measured for the default scene at n = 16, 64, 128, 256 and
+/// 1024, which `40 (n/16)^0.45` follows within a factor 1.5.
+fn band_iterations(n: f64) -> f64 {
+    40.0 * (n / 16.0).max(1.0).powf(0.45)
+}
+
+/// The typical run time of `job` on `scene`, in seconds on one thread of the
+/// machine the constants were measured on.
+pub fn time(scene: &Scene, job: Job) -> Estimate {
+    let d = &scene.discretization;
+    let n = d.n as f64;
+    let points = n * d.q as f64;
+    let (sv, su) = (scene.output.samples_v as f64, scene.output.samples_u as f64);
+    let (images, solve, what) = match job {
+        Job::Shape => (
+            1.0,
+            points * SHAPE_SECONDS_PER_POINT,
+            format!("one shape of {points} Gauss points"),
+        ),
+        Job::Band => {
+            let images = scene.neb.images as f64 + 2.0;
+            let iterations = band_iterations(n);
+            (
+                images,
+                images * iterations * points * BAND_SECONDS_PER_POINT,
+                format!(
+                    "{images} images × about {iterations:.0} band iterations × {points} Gauss points"
+                ),
+            )
+        }
+    };
+    let (over_n, over_images) = (n / 16.0, images / 17.0);
+    let (over_v, over_u) = (sv / 201.0, su / 65.0);
+    largest([
+        (
+            solve,
+            if over_images > over_n {
+                "neb.images"
+            } else {
+                "discretization.n"
+            },
+            what,
+        ),
+        (
+            images * sv * su * SAMPLE_SECONDS,
+            if over_images > over_u.max(over_v) {
+                "neb.images"
+            } else if over_u >= over_v {
+                "output.samples_u"
+            } else {
+                "output.samples_v"
+            },
+            format!("{images} sampled surface(s) of {sv} × {su} points"),
+        ),
+    ])
+}
+
+/// The longest a job may be estimated to take, in hours: 24, or what
+/// [`set_max_hours`] set (the command line's `--max-hours`).
+pub fn max_hours() -> f64 {
+    f64::from_bits(MAX_HOURS.load(std::sync::atomic::Ordering::Relaxed))
+}
+
+/// Sets [`max_hours`] for the rest of the process.
+pub fn set_max_hours(hours: f64) {
+    MAX_HOURS.store(hours.to_bits(), std::sync::atomic::Ordering::Relaxed);
+}
+
+/// The bits of [`max_hours`] (24.0 as an `f64`).
+static MAX_HOURS: std::sync::atomic::AtomicU64 =
+    std::sync::atomic::AtomicU64::new(0x4038_0000_0000_0000);
 
 /// The machine's physical memory in bytes (`MemTotal`), if it can be read.
 pub fn physical_memory() -> Option<f64> {
@@ -111,32 +217,57 @@ pub fn physical_memory() -> Option<f64> {
     Some(kib * 1024.0)
 }
 
-/// Refuses `job` on `scene` where its [`estimate`] exceeds half of `memory`
-/// bytes, naming the key that drives it and the estimate.
-pub fn check_within(scene: &Scene, job: Job, memory: f64) -> Result<()> {
-    let e = estimate(scene, job);
-    if e.bytes <= 0.5 * memory {
-        return Ok(());
+/// Refuses `job` on `scene` where its [`memory`] estimate exceeds half of
+/// `memory` bytes, or its [`time`] estimate exceeds `hours` hours, naming the
+/// key that drives it and the estimate.
+pub fn check_within(scene: &Scene, job: Job, memory_bytes: f64, hours: f64) -> Result<()> {
+    let e = memory(scene, job);
+    if e.amount > 0.5 * memory_bytes {
+        return Err(Error::Scene {
+            file: scene.name.clone(),
+            key: e.key.into(),
+            reason: format!(
+                "the job would need about {} of memory ({}), more than half of this machine's {}: lower it",
+                gigabytes(e.amount),
+                e.what,
+                gigabytes(memory_bytes)
+            ),
+        });
     }
-    Err(Error::Scene {
-        file: scene.name.clone(),
-        key: e.key.into(),
-        reason: format!(
-            "the job would need about {} of memory ({}), more than half of this machine's {}: lower it",
-            gigabytes(e.bytes),
-            e.what,
-            gigabytes(memory)
-        ),
-    })
+    let t = time(scene, job);
+    if t.amount > hours * 3600.0 {
+        return Err(Error::Scene {
+            file: scene.name.clone(),
+            key: t.key.into(),
+            reason: format!(
+                "the job would take about {} ({}, at the rates measured on the README's machine), more than the limit of {hours} hours: lower it, or raise the limit with --max-hours",
+                duration(t.amount),
+                t.what
+            ),
+        });
+    }
+    Ok(())
 }
 
-/// [`check_within`] this machine's memory.
+/// [`check_within`] this machine's memory and [`max_hours`].
 pub fn check(scene: &Scene, job: Job) -> Result<()> {
     check_within(
         scene,
         job,
         physical_memory().unwrap_or(8.0 * 1024f64.powi(3)),
+        max_hours(),
     )
+}
+
+/// `seconds` in the unit that reads best: seconds, minutes, hours or days.
+fn duration(seconds: f64) -> String {
+    match seconds {
+        s if s < 10.0 => format!("{s:.2} s"),
+        s if s < 120.0 => format!("{s:.0} s"),
+        s if s < 7200.0 => format!("{:.0} minutes", s / 60.0),
+        s if s < 172_800.0 => format!("{:.1} hours", s / 3600.0),
+        s => format!("{:.1} days", s / 86400.0),
+    }
 }
 
 fn gigabytes(bytes: f64) -> String {
@@ -158,34 +289,78 @@ mod tests {
     /// that the allocator once failed to find.
     #[test]
     fn the_estimate_counts_the_surfaces_and_the_band() {
-        let band = estimate(&scene("", ""), Job::Band);
+        let band = memory(&scene("", ""), Job::Band);
         let surfaces = 17.0 * (201.0 * 65.0 * 3.0 + 201.0 * 40.0) * 8.0;
         assert!(
-            band.bytes > surfaces && band.bytes < 1.2 * surfaces,
+            band.amount > surfaces && band.amount < 1.2 * surfaces,
             "{band:?}"
         );
-        let wide = estimate(&scene("samples_u = 65", "samples_u = 10000000"), Job::Shape);
-        assert!((wide.bytes - 48.24e9).abs() < 0.01 * 48.24e9, "{wide:?}");
+        let wide = memory(&scene("samples_u = 65", "samples_u = 10000000"), Job::Shape);
+        assert!((wide.amount - 48.24e9).abs() < 0.01 * 48.24e9, "{wide:?}");
         assert_eq!(wide.key, "output.samples_u");
-        let fine = estimate(&scene("n = 16", "n = 100000000"), Job::Shape);
+        let fine = memory(&scene("n = 16", "n = 100000000"), Job::Shape);
         assert_eq!(fine.key, "discretization.n");
         assert_eq!(
-            estimate(&scene("n = 16", "n = 100000000"), Job::Band).key,
+            memory(&scene("n = 16", "n = 100000000"), Job::Band).key,
             "discretization.n"
         );
-        let many = estimate(&scene("images = 15", "images = 1000000"), Job::Band);
+        let many = memory(&scene("images = 15", "images = 1000000"), Job::Band);
         assert_eq!(many.key, "neb.images");
     }
 
     #[test]
     fn a_scene_beyond_half_the_memory_is_refused_naming_the_key() {
         let s = scene("samples_u = 65", "samples_u = 10000000");
-        assert!(check_within(&s, Job::Shape, 200e9).is_ok());
-        let err = check_within(&s, Job::Shape, 64e9).unwrap_err().to_string();
+        assert!(check_within(&s, Job::Shape, 200e9, 24.0).is_ok());
+        let err = check_within(&s, Job::Shape, 64e9, 24.0)
+            .unwrap_err()
+            .to_string();
         assert!(
             err.contains("output.samples_u") && err.contains("48.2 GB") && err.contains("64.0 GB"),
             "{err}"
         );
-        assert!(check_within(&scene("", ""), Job::Band, 1e9).is_ok());
+        assert!(check_within(&scene("", ""), Job::Band, 1e9, 24.0).is_ok());
+    }
+
+    /// The default job is estimated at a fraction of a second (0.09 s wall
+    /// measured), and the time grows as `n^1.45` with the mesh (its iterations
+    /// as `n^0.45`) and linearly with the images and the samples.
+    #[test]
+    fn the_time_estimate_scales_with_the_mesh_images_and_samples() {
+        let base = time(&scene("", ""), Job::Band);
+        assert!(base.amount > 0.01 && base.amount < 1.0, "{base:?}");
+        let fine = time(&scene("n = 16", "n = 4096"), Job::Band);
+        assert_eq!(fine.key, "discretization.n");
+        let samples = 17.0 * 201.0 * 65.0 * SAMPLE_SECONDS;
+        let ratio = (fine.amount - samples) / (base.amount - samples);
+        assert!((ratio / 256f64.powf(1.45) - 1.0).abs() < 0.2, "{ratio}");
+        let many = time(&scene("images = 15", "images = 1500"), Job::Band);
+        assert_eq!(many.key, "neb.images");
+        assert!((many.amount / base.amount / (1502.0 / 17.0) - 1.0).abs() < 1e-12);
+        assert!(time(&scene("", ""), Job::Shape).amount < base.amount);
+        let wide = time(&scene("samples_u = 65", "samples_u = 650000"), Job::Shape);
+        assert_eq!(wide.key, "output.samples_u");
+        assert!((wide.amount - 201.0 * 650000.0 * SAMPLE_SECONDS).abs() < 0.01 * wide.amount);
+    }
+
+    /// A mesh that fits in memory but would run for days is refused by its
+    /// time, naming `discretization.n`, the hours and the limit; a lower limit
+    /// refuses what the default one lets through.
+    #[test]
+    fn a_scene_beyond_the_time_limit_is_refused_naming_the_key() {
+        let s = scene("n = 16", "n = 1000000");
+        let err = check_within(&s, Job::Band, 1e15, 24.0)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("discretization.n")
+                && err.contains("hours")
+                && err.contains("--max-hours"),
+            "{err}"
+        );
+        assert!(check_within(&s, Job::Shape, 1e15, 24.0).is_ok());
+        let mid = scene("n = 16", "n = 4096");
+        assert!(check_within(&mid, Job::Band, 1e15, 24.0).is_ok());
+        assert!(check_within(&mid, Job::Band, 1e15, 0.01).is_err());
     }
 }

@@ -229,6 +229,8 @@ pub fn run_point(
         .try_clone()
         .map_err(|e| Error::file(&f.log, e.to_string()))?;
     let mut cmd = std::process::Command::new(exe);
+    cmd.arg("--max-hours")
+        .arg(crate::scene::resources::max_hours().to_string());
     if resumable(sweep, point) {
         cmd.arg(sweep.job.name()).arg("--resume").arg(&f.checkpoint);
     } else {
