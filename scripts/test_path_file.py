@@ -223,7 +223,7 @@ def test_neb_exit_code(neb_run):
 
 def test_format(pf):
     assert pf.attrs["format"] == "pellicle-path"
-    assert pf.attrs["format_version"] == 3
+    assert pf.attrs["format_version"] == 4
 
 
 def test_single_band_chain_group(neb_run):
@@ -232,7 +232,7 @@ def test_single_band_chain_group(neb_run):
     run, out = neb_run
     assert run.returncode == 0, run.stderr
     with h5py.File(out, "r") as f:
-        assert f.attrs["format_version"] == 3
+        assert f.attrs["format_version"] == 4
         c = f["chain"]
         n = len(f["path/energy"])
         assert c.attrs["segments"] == 1 and c.attrs["split_iterations"] == 0
@@ -399,11 +399,15 @@ def test_no_nan(pf):
 
 def test_units_and_description(pf):
     """Every dataset is described and has units, except the images' 0/1 masks
-    `fixed/*`, which (as in shape files) carry a description only."""
+    `fixed/*`, which (as in shape files) carry a description only, and the
+    dimension scales without numbers (a dimension without coordinate values,
+    the `xyz` labels)."""
     for name in dataset_names(pf):
         attrs = pf[name].attrs
         assert "description" in attrs, name
-        if name.split("/")[-2:-1] != ["fixed"]:
+        marker = bytes(attrs.get("NAME", b"")).startswith(b"This is a netCDF dimension")
+        numbers = pf[name].dtype.kind in "fiu" and not marker
+        if name.split("/")[-2:-1] != ["fixed"] and numbers:
             assert "units" in attrs, name
 
 

@@ -89,7 +89,8 @@ def test_all_finite(shape):
     shape.visititems(lambda name, obj: names.append(name) if isinstance(obj, h5py.Dataset) else None)
     assert len(names) > 20
     for name in names:
-        assert np.all(np.isfinite(shape[name][()])), name
+        if shape[name].dtype.kind == "f":  # not the `xyz` labels
+            assert np.all(np.isfinite(shape[name][()])), name
 
 
 def test_solver_converged_to_minimum(shape):

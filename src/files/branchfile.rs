@@ -2,7 +2,7 @@
 //! one group per branch with one row per point, and the located bifurcations.
 
 use crate::error::Result;
-use crate::files::h5::{attr_f64, attr_str, attr_u64, dataset, err, mask, write_atomically};
+use crate::files::h5::{self, attr_f64, attr_str, attr_u64, dataset, err, mask, write_atomically};
 use crate::jobs::branch::{BranchRecord, Continuation};
 use crate::numerics::continuation::Kind;
 use crate::physics::energy::TERM_NAMES;
@@ -11,8 +11,12 @@ use std::path::Path;
 /// Value of the root attribute `format` of a branch file.
 pub const FORMAT: &str = "pellicle-branch";
 
-/// Value of the root attribute `format_version`.
-pub const FORMAT_VERSION: u64 = 1;
+/// Value of the root attribute `format_version`: 2 names every dataset's
+/// dimensions with HDF5 dimension scales (`point`, an integer coordinate in
+/// each branch's groups, `eigenvalue`, `coefficient`, `sample`,
+/// `bifurcation`, `jump`, `band`) and gives each a `long_name`; its arrays
+/// are those of version 1.
+pub const FORMAT_VERSION: u64 = 2;
 
 /// Writes `c` to `path` atomically (see [`write_atomically`]).
 pub fn write_branches(path: &Path, c: &Continuation) -> Result<()> {
@@ -57,11 +61,12 @@ fn write_branch(g: &hdf5::Group, c: &Continuation, b: &BranchRecord) -> hdf5::Re
     attr_u64(g, "points", n as u64)?;
     let col = |f: &dyn Fn(usize) -> f64| (0..n).map(f).collect::<Vec<f64>>();
     let units = "scene units of the parameter";
+    h5::index(g, "point", n, "index of the point along the branch")?;
     dataset(
         g,
         "parameter",
         &col(&|i| points[i].lambda),
-        &[n],
+        &[("point", n)],
         units,
         &format!("the value of `{}` at each point", c.key),
     )?;
@@ -69,7 +74,7 @@ fn write_branch(g: &hdf5::Group, c: &Continuation, b: &BranchRecord) -> hdf5::Re
         g,
         "energy",
         &col(&|i| points[i].energy),
-        &[n],
+        &[("point", n)],
         "energy",
         "total energy",
     )?;
@@ -80,7 +85,7 @@ fn write_branch(g: &hdf5::Group, c: &Continuation, b: &BranchRecord) -> hdf5::Re
                 &terms,
                 name,
                 &col(&|i| b.terms[i][t]),
-                &[n],
+                &[("point", n)],
                 "energy",
                 &format!("the energy term {name}"),
             )?;
@@ -90,7 +95,7 @@ fn write_branch(g: &hdf5::Group, c: &Continuation, b: &BranchRecord) -> hdf5::Re
         g,
         "end_rotation",
         &b.end_rotation,
-        &[n],
+        &[("point", n)],
         "rad",
         "psi(L0): the rotation of the top end",
     )?;
@@ -98,7 +103,7 @@ fn write_branch(g: &hdf5::Group, c: &Continuation, b: &BranchRecord) -> hdf5::Re
         g,
         "gradient_norm",
         &col(&|i| points[i].gradient_norm),
-        &[n],
+        &[("point", n)],
         "energy/length",
         "|grad E|_{M^-1} of the converged corrector",
     )?;
@@ -106,7 +111,7 @@ fn write_branch(g: &hdf5::Group, c: &Continuation, b: &BranchRecord) -> hdf5::Re
         g,
         "unstable",
         &col(&|i| points[i].unstable as f64),
-        &[n],
+        &[("point", n)],
         "1",
         "number of negative eigenvalues of H v = mu M v (0: a minimum)",
     )?;
@@ -119,7 +124,7 @@ fn write_branch(g: &hdf5::Group, c: &Continuation, b: &BranchRecord) -> hdf5::Re
         g,
         "lowest_eigenvalues",
         &lowest,
-        &[n, k],
+        &[("point", n), ("eigenvalue", k)],
         "energy/length^2",
         "the lowest eigenvalues mu of H v = mu M v (L2 metric), ascending; shape [point, k]",
     )?;
@@ -127,20 +132,21 @@ fn write_branch(g: &hdf5::Group, c: &Continuation, b: &BranchRecord) -> hdf5::Re
         g,
         "corrector_iterations",
         &col(&|i| points[i].iterations as f64),
-        &[n],
+        &[("point", n)],
         "1",
         "Newton steps of each point's corrector",
     )?;
-    dataset(g, "step", &col(&|i| points[i].step), &[n], "1", "the arclength step that reached each point (in |(dx, dlambda/(to - from))|, x in the L2 metric; 0 at the first)")?;
+    dataset(g, "step", &col(&|i| points[i].step), &[("point", n)], "1", "the arclength step that reached each point (in |(dx, dlambda/(to - from))|, x in the L2 metric; 0 at the first)")?;
     dataset(
         g,
         "slope",
         &col(&|i| points[i].slope),
-        &[n],
+        &[("point", n)],
         "scene units of the parameter",
         "d(parameter)/ds of the unit tangent (zero at a fold)",
     )?;
     let fields = c.scene.field_names();
+    h5::dimension(g, "coefficient", b.coefficients[0][0].len())?;
     let coefficients = g.create_group("coefficients")?;
     for (f, name) in fields.iter().enumerate() {
         let len = b.coefficients[0][f].len();
@@ -149,10 +155,11 @@ fn write_branch(g: &hdf5::Group, c: &Continuation, b: &BranchRecord) -> hdf5::Re
             .iter()
             .flat_map(|p| p[f].iter().copied())
             .collect();
-        dataset(&coefficients, name, &data, &[n, len], "field units", &format!("B-spline coefficients of {name} at each point (full array, fixed ones included); shape [point, coefficient]"))?;
+        dataset(&coefficients, name, &data, &[("point", n), ("coefficient", len)], "field units", &format!("B-spline coefficients of {name} at each point (full array, fixed ones included); shape [point, coefficient]"))?;
     }
-    let samples = g.create_group("samples")?;
     let m = b.samples[0][0].len();
+    h5::dimension(g, "sample", m)?;
+    let samples = g.create_group("samples")?;
     for (k, (name, units, description)) in [
         (
             "v",
@@ -175,7 +182,7 @@ fn write_branch(g: &hdf5::Group, c: &Continuation, b: &BranchRecord) -> hdf5::Re
             &samples,
             name,
             &data,
-            &[n, m],
+            &[("point", n), ("sample", m)],
             units,
             &format!("{description}; shape [point, sample]"),
         )?;
@@ -189,7 +196,7 @@ fn write_branch(g: &hdf5::Group, c: &Continuation, b: &BranchRecord) -> hdf5::Re
             &bg,
             "point",
             &bcol(&|j| bif[j].index as f64),
-            &[m],
+            &[("bifurcation", m)],
             "1",
             "index of each bifurcation's point in the branch's rows",
         )?;
@@ -197,7 +204,7 @@ fn write_branch(g: &hdf5::Group, c: &Continuation, b: &BranchRecord) -> hdf5::Re
             &bg,
             "parameter",
             &bcol(&|j| points[bif[j].index].lambda),
-            &[m],
+            &[("bifurcation", m)],
             units,
             "the located parameter of each bifurcation",
         )?;
@@ -205,7 +212,7 @@ fn write_branch(g: &hdf5::Group, c: &Continuation, b: &BranchRecord) -> hdf5::Re
             &bg,
             "bracket",
             &bcol(&|j| bif[j].bracket),
-            &[m],
+            &[("bifurcation", m)],
             units,
             "width of the final bracket of the location in the parameter",
         )?;
@@ -213,12 +220,12 @@ fn write_branch(g: &hdf5::Group, c: &Continuation, b: &BranchRecord) -> hdf5::Re
             &bg,
             "crossing",
             &bcol(&|j| bif[j].crossing as f64),
-            &[m],
+            &[("bifurcation", m)],
             "1",
             "which eigenvalue crosses zero there (0 the lowest)",
         )?;
         let folds: Vec<u8> = bif.iter().map(|x| u8::from(x.kind == Kind::Fold)).collect();
-        mask(&bg, "fold", &folds, "1 where the bifurcation is a fold (the branch turns back), 0 where it is a branch point (another branch crosses, as at a symmetry-breaking pitchfork)")?;
+        mask(&bg, "fold", &folds, "bifurcation", "1 where the bifurcation is a fold (the branch turns back), 0 where it is a branch point (another branch crosses, as at a symmetry-breaking pitchfork)")?;
         let model = crate::model::Model::new(&c.scene);
         let dofs = model.dofs();
         let modes = bg.create_group("mode")?;
@@ -231,7 +238,7 @@ fn write_branch(g: &hdf5::Group, c: &Continuation, b: &BranchRecord) -> hdf5::Re
                     .collect();
                 data.extend(full);
             }
-            dataset(&modes, name, &data, &[m, len], "field units", &format!("the critical eigenvector's {name} coefficients (zero at fixed ones), M-normalized; shape [bifurcation, coefficient]"))?;
+            dataset(&modes, name, &data, &[("bifurcation", m), ("coefficient", len)], "field units", &format!("the critical eigenvector's {name} coefficients (zero at fixed ones), M-normalized; shape [bifurcation, coefficient]"))?;
         }
     }
     Ok(())
@@ -247,7 +254,7 @@ fn write_jumps(g: &hdf5::Group, c: &Continuation) -> hdf5::Result<()> {
         g,
         "branch",
         &col(&|i| jumps[i].branch as f64),
-        &[n],
+        &[("jump", n)],
         "1",
         "the branch (index into branches/) whose minimum disappears at the fold",
     )?;
@@ -255,7 +262,7 @@ fn write_jumps(g: &hdf5::Group, c: &Continuation) -> hdf5::Result<()> {
         g,
         "bifurcation",
         &col(&|i| jumps[i].bifurcation as f64),
-        &[n],
+        &[("jump", n)],
         "1",
         "the fold (index into the branch's bifurcations/)",
     )?;
@@ -263,7 +270,7 @@ fn write_jumps(g: &hdf5::Group, c: &Continuation) -> hdf5::Result<()> {
         g,
         "fold",
         &col(&|i| jumps[i].fold),
-        &[n],
+        &[("jump", n)],
         units,
         "the fold's parameter",
     )?;
@@ -271,7 +278,7 @@ fn write_jumps(g: &hdf5::Group, c: &Continuation) -> hdf5::Result<()> {
         g,
         "past",
         &col(&|i| jumps[i].past),
-        &[n],
+        &[("jump", n)],
         units,
         "the parameter just past the fold where the shape is relaxed",
     )?;
@@ -279,7 +286,7 @@ fn write_jumps(g: &hdf5::Group, c: &Continuation) -> hdf5::Result<()> {
         g,
         "fold_energy",
         &col(&|i| jumps[i].fold_energy),
-        &[n],
+        &[("jump", n)],
         "energy",
         "energy at the fold",
     )?;
@@ -287,7 +294,7 @@ fn write_jumps(g: &hdf5::Group, c: &Continuation) -> hdf5::Result<()> {
         g,
         "energy",
         &col(&|i| jumps[i].energy),
-        &[n],
+        &[("jump", n)],
         "energy",
         "energy of the minimum the shape falls to",
     )?;
@@ -295,7 +302,7 @@ fn write_jumps(g: &hdf5::Group, c: &Continuation) -> hdf5::Result<()> {
         g,
         "fold_end_rotation",
         &col(&|i| jumps[i].fold_end_rotation),
-        &[n],
+        &[("jump", n)],
         "rad",
         "psi(L0) at the fold",
     )?;
@@ -303,10 +310,11 @@ fn write_jumps(g: &hdf5::Group, c: &Continuation) -> hdf5::Result<()> {
         g,
         "end_rotation",
         &col(&|i| jumps[i].end_rotation),
-        &[n],
+        &[("jump", n)],
         "rad",
         "psi(L0) of the minimum the shape falls to",
     )?;
+    h5::dimension(g, "coefficient", jumps[0].coefficients[0].len())?;
     let coefficients = g.create_group("coefficients")?;
     for (f, name) in c.scene.field_names().iter().enumerate() {
         let len = jumps[0].coefficients[f].len();
@@ -314,7 +322,7 @@ fn write_jumps(g: &hdf5::Group, c: &Continuation) -> hdf5::Result<()> {
             .iter()
             .flat_map(|j| j.coefficients[f].iter().copied())
             .collect();
-        dataset(&coefficients, name, &data, &[n, len], "field units", &format!("B-spline coefficients of {name} of the minimum the shape falls to; shape [jump, coefficient]"))?;
+        dataset(&coefficients, name, &data, &[("jump", n), ("coefficient", len)], "field units", &format!("B-spline coefficients of {name} of the minimum the shape falls to; shape [jump, coefficient]"))?;
     }
     for (i, j) in jumps.iter().enumerate() {
         let b = g.create_group(&format!("barriers/{i:03}"))?;
@@ -324,12 +332,12 @@ fn write_jumps(g: &hdf5::Group, c: &Continuation) -> hdf5::Result<()> {
         let rcol = |f: &dyn Fn(&crate::jobs::branch::BarrierRow) -> f64| {
             rows.iter().map(f).collect::<Vec<f64>>()
         };
-        dataset(&b, "parameter", &rcol(&|r| r.lambda), &[m], units, "the parameter of each band (the branch's stable points before the fold, nearest first)")?;
+        dataset(&b, "parameter", &rcol(&|r| r.lambda), &[("band", m)], units, "the parameter of each band (the branch's stable points before the fold, nearest first)")?;
         dataset(
             &b,
             "forward",
             &rcol(&|r| r.forward),
-            &[m],
+            &[("band", m)],
             "energy",
             "saddle energy minus the energy of the minimum that disappears at the fold",
         )?;
@@ -337,7 +345,7 @@ fn write_jumps(g: &hdf5::Group, c: &Continuation) -> hdf5::Result<()> {
             &b,
             "backward",
             &rcol(&|r| r.backward),
-            &[m],
+            &[("band", m)],
             "energy",
             "saddle energy minus the energy of the minimum it falls to",
         )?;
@@ -345,7 +353,7 @@ fn write_jumps(g: &hdf5::Group, c: &Continuation) -> hdf5::Result<()> {
             &b,
             "first_order",
             &rcol(&|r| f64::from(u8::from(r.first_order))),
-            &[m],
+            &[("band", m)],
             "1",
             "1 where the band's saddle has exactly one negative eigenvalue",
         )?;
@@ -353,7 +361,7 @@ fn write_jumps(g: &hdf5::Group, c: &Continuation) -> hdf5::Result<()> {
             &b,
             "iterations",
             &rcol(&|r| r.iterations as f64),
-            &[m],
+            &[("band", m)],
             "1",
             "band iterations",
         )?;

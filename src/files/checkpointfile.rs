@@ -25,7 +25,7 @@
 //! [dim]; attributes `hat`, `tangent_lambda`, `step`).
 
 use crate::error::{Error, Result};
-use crate::files::h5::{self, attr_bool, attr_f64, attr_str, attr_u64, dataset, err, read_str};
+use crate::files::h5::{self, array, attr_bool, attr_f64, attr_str, attr_u64, err, read_str};
 use crate::jobs::branch::Request;
 use crate::numerics::continuation::{Bifurcation, Branch, FollowState, Kind, Point, Stop};
 use crate::numerics::neb::{Band, BandState, HistoryRow};
@@ -172,7 +172,7 @@ fn fill(file: &hdf5::File, c: &Checkpoint) -> hdf5::Result<()> {
             ("tangential", &band.tangential, "−∇E·τ at each image"),
             ("perpendicular", &band.perpendicular, "‖F⊥‖ at each image"),
         ] {
-            dataset(&g, name, v, &[v.len()], "energy", what)?;
+            array(&g, name, v, &[v.len()], what)?;
         }
         history(&g, &band.history)?;
         attr_u64(&g, "iterations", band.iterations as u64)?;
@@ -195,14 +195,7 @@ fn fill(file: &hdf5::File, c: &Checkpoint) -> hdf5::Result<()> {
         attr_bool(&g, "climbing_on", s.climbing_on)?;
         let memory = g.create_group("memory")?;
         for (name, v) in &s.memory {
-            dataset(
-                &memory,
-                name,
-                v,
-                &[v.len()],
-                "1",
-                "the band optimizer's memory",
-            )?;
+            array(&memory, name, v, &[v.len()], "the band optimizer's memory")?;
         }
     }
     let branches = file.create_group("branches")?;
@@ -221,12 +214,11 @@ fn fill(file: &hdf5::File, c: &Checkpoint) -> hdf5::Result<()> {
         )?;
         write_bifurcations(&g.create_group("bifurcations")?, &s.bifurcations)?;
         let t = &s.tangent.0;
-        dataset(
+        array(
             &g,
             "tangent",
             t,
             &[t.len()],
-            "1",
             "the unit tangent's coefficient part",
         )?;
         attr_f64(&g, "tangent_lambda", s.tangent.1)?;
@@ -239,7 +231,7 @@ fn fill(file: &hdf5::File, c: &Checkpoint) -> hdf5::Result<()> {
 /// Writes `rows` (equal lengths) as a 2-D dataset.
 fn rows(g: &hdf5::Group, name: &str, rows: &[Vec<f64>], what: &str) -> hdf5::Result<()> {
     let dim = rows.first().map_or(0, Vec::len);
-    dataset(g, name, &rows.concat(), &[rows.len(), dim], "1", what)
+    array(g, name, &rows.concat(), &[rows.len(), dim], what)
 }
 
 fn history(g: &hdf5::Group, rows: &[HistoryRow]) -> hdf5::Result<()> {
@@ -247,12 +239,11 @@ fn history(g: &hdf5::Group, rows: &[HistoryRow]) -> hdf5::Result<()> {
         .iter()
         .flat_map(|r| [r.iteration as f64, r.max_force, r.max_energy, r.seconds])
         .collect();
-    dataset(
+    array(
         g,
         "history",
         &flat,
         &[rows.len(), 4],
-        "1",
         "per iteration: iteration, largest force, highest energy, seconds",
     )
 }
@@ -297,21 +288,20 @@ pub fn write_points(g: &hdf5::Group, points: &[Point]) -> hdf5::Result<()> {
     };
     for (k, name) in POINT_COLUMNS.iter().enumerate() {
         let v: Vec<f64> = points.iter().map(|p| value(p, k)).collect();
-        dataset(g, name, &v, &[n], "1", "per branch point")?;
+        array(g, name, &v, &[n], "per branch point")?;
     }
     let dim = points.first().map_or(0, |p| p.x.len());
     let x: Vec<f64> = points.iter().flat_map(|p| p.x.iter().copied()).collect();
-    dataset(g, "x", &x, &[n, dim], "1", "free coefficients")?;
+    array(g, "x", &x, &[n, dim], "free coefficients")?;
     let lowest: Vec<f64> = points
         .iter()
         .flat_map(|p| p.lowest.iter().copied())
         .collect();
-    dataset(
+    array(
         g,
         "lowest",
         &lowest,
         &[lowest.len()],
-        "1",
         "lowest eigenvalues, point after point",
     )
 }
@@ -332,14 +322,14 @@ pub fn write_bifurcations(g: &hdf5::Group, bifurcations: &[Bifurcation]) -> hdf5
         ("iterations", col(&|b| b.iterations as f64)),
         ("bracket", col(&|b| b.bracket)),
     ] {
-        dataset(g, name, &v, &[n], "1", "per bifurcation")?;
+        array(g, name, &v, &[n], "per bifurcation")?;
     }
     let dim = bifurcations.first().map_or(0, |b| b.mode.len());
     let modes: Vec<f64> = bifurcations
         .iter()
         .flat_map(|b| b.mode.iter().copied())
         .collect();
-    dataset(g, "mode", &modes, &[n, dim], "1", "critical modes")
+    array(g, "mode", &modes, &[n, dim], "critical modes")
 }
 
 /// Reads what a checkpoint file holds, each refusal naming the group,

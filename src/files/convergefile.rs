@@ -40,7 +40,7 @@ pub fn write_h5(path: &std::path::Path, scene: &Scene, studies: &[Study]) -> Res
                     &g,
                     "value",
                     &col(&|l| l.value),
-                    &[n],
+                    &[("level", n)],
                     "1",
                     "the knob's value at each level",
                 )?;
@@ -48,7 +48,7 @@ pub fn write_h5(path: &std::path::Path, scene: &Scene, studies: &[Study]) -> Res
                     &g,
                     "seconds",
                     &col(&|l| l.seconds),
-                    &[n],
+                    &[("level", n)],
                     "s",
                     "wall time of the level",
                 )?;
@@ -56,7 +56,7 @@ pub fn write_h5(path: &std::path::Path, scene: &Scene, studies: &[Study]) -> Res
                     &g,
                     "iterations",
                     &col(&|l| l.iterations as f64),
-                    &[n],
+                    &[("level", n)],
                     "1",
                     "iterations of the solver",
                 )?;
@@ -64,7 +64,7 @@ pub fn write_h5(path: &std::path::Path, scene: &Scene, studies: &[Study]) -> Res
                     &g,
                     "evaluations",
                     &col(&|l| l.evaluations as f64),
-                    &[n],
+                    &[("level", n)],
                     "1",
                     "energy evaluations (image gradients for neb)",
                 )?;
@@ -72,7 +72,7 @@ pub fn write_h5(path: &std::path::Path, scene: &Scene, studies: &[Study]) -> Res
                     &g,
                     "quantity",
                     &col(&|l| l.quantity),
-                    &[n],
+                    &[("level", n)],
                     "energy",
                     "minimum energy (relax) or barrier (neb)",
                 )?;
@@ -80,7 +80,7 @@ pub fn write_h5(path: &std::path::Path, scene: &Scene, studies: &[Study]) -> Res
                     &g,
                     "error",
                     &col(&|l| l.error),
-                    &[n],
+                    &[("level", n)],
                     "energy",
                     "|quantity - reference|",
                 )?;
@@ -88,7 +88,7 @@ pub fn write_h5(path: &std::path::Path, scene: &Scene, studies: &[Study]) -> Res
                     &g,
                     "noise",
                     &col(&|l| l.noise),
-                    &[n],
+                    &[("level", n)],
                     "energy",
                     "rounding noise of the quantity (spread under 2-ulp moves of the shape)",
                 )?;
@@ -96,7 +96,7 @@ pub fn write_h5(path: &std::path::Path, scene: &Scene, studies: &[Study]) -> Res
                     &g,
                     "at_floor",
                     &col(&|l| f64::from(u8::from(l.at_floor()))),
-                    &[n],
+                    &[("level", n)],
                     "1",
                     "1 where the error is at most 10 times the rounding noise",
                 )?;

@@ -127,14 +127,235 @@ pub fn read_f64(loc: &Location, name: &str) -> hdf5::Result<f64> {
     loc.attr(name)?.read_scalar::<f64>()
 }
 
-/// Writes a dataset of `f64` with `shape` (row-major `data`), with attributes
-/// `units` and `description`; a non-finite entry is an error, never stored.
+/// One named axis of a dataset: its dimension's name and length. Every axis
+/// gets an HDF5 dimension scale of that name (the netCDF-4 convention, which
+/// `xarray.open_dataset(…, engine="h5netcdf", group=…)` and netCDF readers
+/// read as named dimensions): the dataset of that name and length in the
+/// dataset's own group or the nearest group above it (a coordinate, or a
+/// [`dimension`], written before the datasets on it), else a new dimension
+/// without coordinate values in the dataset's own group. A group of fields
+/// (`coefficients`, `terms`) so holds only its fields: their dimensions live
+/// in the group above.
+pub type Dim<'a> = (&'a str, usize);
+
+/// The H5DS functions of the bundled HDF5's high-level library (linked by
+/// `hdf5-metno-sys` with its `hl` feature).
+mod ds {
+    use hdf5_sys::h5::herr_t;
+    use hdf5_sys::h5i::hid_t;
+    use std::os::raw::{c_char, c_uint};
+    extern "C" {
+        pub fn H5DSset_scale(dsid: hid_t, dimname: *const c_char) -> herr_t;
+        pub fn H5DSattach_scale(did: hid_t, dsid: hid_t, idx: c_uint) -> herr_t;
+    }
+}
+
+/// Makes `ds` a dimension scale named `name` (its `CLASS` and `NAME`).
+fn make_scale(ds: &hdf5::Dataset, name: &str) -> hdf5::Result<()> {
+    let c = std::ffi::CString::new(name).map_err(|e| hdf5::Error::from(e.to_string()))?;
+    // SAFETY: `ds.id()` is an open dataset and `c` a NUL-terminated string that
+    // outlives the call; the crate's lock serializes calls into the library.
+    hdf5::sync::sync(|| hdf5::h5check(unsafe { ds::H5DSset_scale(ds.id(), c.as_ptr()) }))
+        .map_err(|e| hdf5::Error::from(format!("dimension scale `{name}`: {e}")))?;
+    Ok(())
+}
+
+/// Attaches the dimension scale `scale` to axis `axis` of `ds`.
+fn attach(ds: &hdf5::Dataset, scale: &hdf5::Dataset, axis: usize) -> hdf5::Result<()> {
+    let idx = std::os::raw::c_uint::try_from(axis).map_err(|e| hdf5::Error::from(e.to_string()))?;
+    // SAFETY: both ids are open datasets of one file; the crate's lock
+    // serializes calls into the library.
+    hdf5::sync::sync(|| hdf5::h5check(unsafe { ds::H5DSattach_scale(ds.id(), scale.id(), idx) }))
+        .map_err(|e| {
+        hdf5::Error::from(format!(
+            "attaching dimension `{}` to axis {axis} of `{}`: {e}",
+            scale.name(),
+            ds.name()
+        ))
+    })?;
+    Ok(())
+}
+
+/// The `NAME` netCDF gives a dimension without coordinate values.
+fn dimension_only(len: usize) -> String {
+    format!("This is a netCDF dimension but not a netCDF variable.{len:10}")
+}
+
+/// The dimension scale `name` of length `len` for a dataset in `group`: the
+/// dataset of that name and shape `[len]` in `group` or the nearest group
+/// above it (made a scale if it is not yet one), or a new dimension without
+/// coordinate values in `group`.
+fn scale(group: &hdf5::Group, name: &str, len: usize) -> hdf5::Result<hdf5::Dataset> {
+    let file = group.file()?;
+    let mut at = group.name();
+    loop {
+        let g = file.group(&at)?;
+        if let Ok(ds) = g.dataset(name) {
+            if ds.shape() == [len] {
+                if ds.attr("CLASS").is_err() {
+                    make_scale(&ds, name)?;
+                }
+                return Ok(ds);
+            }
+        }
+        if at == "/" {
+            return new_dimension(group, name, len);
+        }
+        at = match at.rfind('/') {
+            Some(0) | None => "/".to_string(),
+            Some(i) => at[..i].to_string(),
+        };
+    }
+}
+
+/// A new dimension `name` of length `len` without coordinate values in
+/// `group` (netCDF's marker dataset: no data stored).
+fn new_dimension(group: &hdf5::Group, name: &str, len: usize) -> hdf5::Result<hdf5::Dataset> {
+    if group.link_exists(name) {
+        return Err(hdf5::Error::from(format!(
+            "dimension `{name}` of `{}`: the group already has an object of that name",
+            group.name()
+        )));
+    }
+    let ds = group.new_dataset::<f32>().shape([len]).create(name)?;
+    attr_str(
+        &ds,
+        "description",
+        "a dimension without coordinate values (netCDF's marker: no data stored)",
+    )?;
+    make_scale(&ds, &dimension_only(len))?;
+    Ok(ds)
+}
+
+/// Writes the dimension `name` of length `len` without coordinate values in
+/// `group`, for the datasets of `group` and of the groups below it (the
+/// coefficients of each field in `coefficients/`).
+pub fn dimension(group: &hdf5::Group, name: &str, len: usize) -> hdf5::Result<()> {
+    new_dimension(group, name, len).map(|_| ())
+}
+
+/// Names the axes of `ds` (in `group`) by `dims`, each a dimension scale of
+/// the group; a 1-D dataset named as its own dimension is that dimension's
+/// coordinate. Its `long_name` is `long_name`.
+fn label(
+    group: &hdf5::Group,
+    ds: &hdf5::Dataset,
+    name: &str,
+    dims: &[Dim],
+    long_name: &str,
+) -> hdf5::Result<()> {
+    attr_str(ds, "long_name", long_name)?;
+    if let [(d, _)] = dims {
+        if *d == name {
+            return make_scale(ds, name);
+        }
+    }
+    for (axis, (d, len)) in dims.iter().enumerate() {
+        attach(ds, &scale(group, d, *len)?, axis)?;
+    }
+    Ok(())
+}
+
+/// Writes a dataset of `f64` with the named axes `dims` (row-major `data`),
+/// with attributes `units`, `description` and `long_name` (the description);
+/// a non-finite entry is an error, never stored.
 pub fn dataset(
     group: &hdf5::Group,
     name: &str,
     data: &[f64],
-    shape: &[usize],
+    dims: &[Dim],
     units: &str,
+    description: &str,
+) -> hdf5::Result<()> {
+    if let Some(i) = data.iter().position(|x| !x.is_finite()) {
+        return Err(hdf5::Error::from(format!(
+            "refusing to store dataset `{name}`: entry {i} is {}",
+            data[i]
+        )));
+    }
+    let shape: Vec<usize> = dims.iter().map(|d| d.1).collect();
+    let ds = group.new_dataset::<f64>().shape(shape).create(name)?;
+    ds.write_raw(data)?;
+    attr_str(&ds, "units", units)?;
+    attr_str(&ds, "description", description)?;
+    label(group, &ds, name, dims, description)
+}
+
+/// Writes the integer coordinate `name` = 0, 1, … `len − 1` of `group`: the
+/// index of a dimension that has no other coordinate (images, points).
+pub fn index(group: &hdf5::Group, name: &str, len: usize, long_name: &str) -> hdf5::Result<()> {
+    let values: Vec<i64> = (0..len as i64).collect();
+    let ds = group.new_dataset::<i64>().shape([len]).create(name)?;
+    ds.write_raw(&values)?;
+    attr_str(&ds, "units", "1")?;
+    attr_str(&ds, "description", long_name)?;
+    label(group, &ds, name, &[(name, len)], long_name)
+}
+
+/// Writes the string coordinate `name` of `group` with the values `labels`
+/// (the components `x`, `y`, `z` of a point).
+pub fn labels(
+    group: &hdf5::Group,
+    name: &str,
+    labels: &[&str],
+    long_name: &str,
+) -> hdf5::Result<()> {
+    let values = labels
+        .iter()
+        .map(|l| {
+            l.parse::<VarLenUnicode>()
+                .map_err(|e| hdf5::Error::from(e.to_string()))
+        })
+        .collect::<hdf5::Result<Vec<_>>>()?;
+    let ds = group
+        .new_dataset::<VarLenUnicode>()
+        .shape([labels.len()])
+        .create(name)?;
+    ds.write_raw(&values)?;
+    attr_str(&ds, "description", long_name)?;
+    label(group, &ds, name, &[(name, labels.len())], long_name)
+}
+
+/// Writes a `u8` dataset (a mask) on the dimension `dim`, with a description.
+pub fn mask(
+    group: &hdf5::Group,
+    name: &str,
+    data: &[u8],
+    dim: &str,
+    description: &str,
+) -> hdf5::Result<()> {
+    let ds = group.new_dataset::<u8>().shape([data.len()]).create(name)?;
+    ds.write_raw(data)?;
+    attr_str(&ds, "description", description)?;
+    label(group, &ds, name, &[(dim, data.len())], description)
+}
+
+/// Writes a 1-D dataset of strings on the dimension `dim`, with a description.
+pub fn strings(
+    group: &hdf5::Group,
+    name: &str,
+    data: &[&str],
+    dim: &str,
+    description: &str,
+) -> hdf5::Result<()> {
+    let values: Vec<VarLenUnicode> = data.iter().map(|s| s.parse().unwrap_or_default()).collect();
+    let ds = group
+        .new_dataset::<VarLenUnicode>()
+        .shape([data.len()])
+        .create(name)?;
+    ds.write_raw(&values)?;
+    attr_str(&ds, "description", description)?;
+    label(group, &ds, name, &[(dim, data.len())], description)
+}
+
+/// Writes a dataset of `f64` with `shape` and a description, without named
+/// dimensions: the arrays of checkpoint files, which only this program reads
+/// (and whose groups it lists, so they hold nothing else).
+pub fn array(
+    group: &hdf5::Group,
+    name: &str,
+    data: &[f64],
+    shape: &[usize],
     description: &str,
 ) -> hdf5::Result<()> {
     if let Some(i) = data.iter().position(|x| !x.is_finite()) {
@@ -147,14 +368,6 @@ pub fn dataset(
         .new_dataset::<f64>()
         .shape(shape.to_vec())
         .create(name)?;
-    ds.write_raw(data)?;
-    attr_str(&ds, "units", units)?;
-    attr_str(&ds, "description", description)
-}
-
-/// Writes a `u8` dataset (a mask) with a description.
-pub fn mask(group: &hdf5::Group, name: &str, data: &[u8], description: &str) -> hdf5::Result<()> {
-    let ds = group.new_dataset::<u8>().shape([data.len()]).create(name)?;
     ds.write_raw(data)?;
     attr_str(&ds, "description", description)
 }

@@ -2,15 +2,17 @@
 //! the other critical points found, and the bands between neighbouring minima.
 
 use crate::error::Result;
-use crate::files::h5::{attr_bool, attr_str, attr_u64, dataset, err, write_atomically};
+use crate::files::h5::{self, attr_bool, attr_str, attr_u64, dataset, err, write_atomically};
 use crate::jobs::minima::Network;
 use std::path::Path;
 
 /// Value of the root attribute `format` of a network file.
 pub const FORMAT: &str = "pellicle-network";
 
-/// Value of the root attribute `format_version`.
-pub const FORMAT_VERSION: u64 = 1;
+/// Value of the root attribute `format_version`: 2 names every dataset's
+/// dimensions with HDF5 dimension scales (`minimum`, `coefficient`, `saddle`,
+/// `edge`) and gives each a `long_name`; its arrays are those of version 1.
+pub const FORMAT_VERSION: u64 = 2;
 
 /// Writes `net` to `path` atomically (see [`write_atomically`]).
 pub fn write_network(path: &Path, net: &Network) -> Result<()> {
@@ -29,24 +31,25 @@ pub fn write_network(path: &Path, net: &Network) -> Result<()> {
             let g = file.create_group("minima")?;
             attr_u64(&g, "count", n as u64)?;
             let col = |f: &dyn Fn(usize) -> f64| (0..n).map(f).collect::<Vec<f64>>();
-            dataset(&g, "energy", &col(&|i| m[i].critical.energy), &[n], "energy", "energy of each minimum, ascending")?;
-            dataset(&g, "class", &col(&|i| m[i].class as f64), &[n], "1", "minima equal up to the mirror psi -> -psi (where that is a symmetry of the scene) share a class")?;
-            dataset(&g, "end_rotation", &col(&|i| m[i].end_rotation), &[n], "rad", "psi(L0)")?;
-            dataset(&g, "folds_back", &col(&|i| f64::from(u8::from(m[i].folds_back))), &[n], "1", "1 where the profile turns back along the axis (z' < 0 at a sample): a fold that may pass through itself")?;
+            dataset(&g, "energy", &col(&|i| m[i].critical.energy), &[("minimum", n)], "energy", "energy of each minimum, ascending")?;
+            dataset(&g, "class", &col(&|i| m[i].class as f64), &[("minimum", n)], "1", "minima equal up to the mirror psi -> -psi (where that is a symmetry of the scene) share a class")?;
+            dataset(&g, "end_rotation", &col(&|i| m[i].end_rotation), &[("minimum", n)], "rad", "psi(L0)")?;
+            dataset(&g, "folds_back", &col(&|i| f64::from(u8::from(m[i].folds_back))), &[("minimum", n)], "1", "1 where the profile turns back along the axis (z' < 0 at a sample): a fold that may pass through itself")?;
             attr_str(&g, "found", &m.iter().map(|c| c.critical.found.as_str()).collect::<Vec<_>>().join("; "))?;
+            h5::dimension(&g, "coefficient", m.first().map_or(0, |c| c.coefficients[0].len()))?;
             let coefficients = g.create_group("coefficients")?;
             for (f, name) in net.scene.field_names().iter().enumerate() {
                 let len = m.first().map_or(0, |c| c.coefficients[f].len());
                 let data: Vec<f64> = m.iter().flat_map(|c| c.coefficients[f].iter().copied()).collect();
-                dataset(&coefficients, name, &data, &[n, len], "field units", &format!("B-spline coefficients of {name} of each minimum (full array); shape [minimum, coefficient]"))?;
+                dataset(&coefficients, name, &data, &[("minimum", n), ("coefficient", len)], "field units", &format!("B-spline coefficients of {name} of each minimum (full array); shape [minimum, coefficient]"))?;
             }
             let s = &net.saddles;
             if !s.is_empty() {
                 let k = s.len();
                 let g = file.create_group("saddles")?;
                 let col = |f: &dyn Fn(usize) -> f64| (0..k).map(f).collect::<Vec<f64>>();
-                dataset(&g, "energy", &col(&|i| s[i].energy), &[k], "energy", "energy of each critical point with unstable directions found by the search, ascending")?;
-                dataset(&g, "unstable", &col(&|i| s[i].unstable as f64), &[k], "1", "its number of negative eigenvalues of H v = mu M v")?;
+                dataset(&g, "energy", &col(&|i| s[i].energy), &[("saddle", k)], "energy", "energy of each critical point with unstable directions found by the search, ascending")?;
+                dataset(&g, "unstable", &col(&|i| s[i].unstable as f64), &[("saddle", k)], "1", "its number of negative eigenvalues of H v = mu M v")?;
                 attr_str(&g, "found", &s.iter().map(|c| c.found.as_str()).collect::<Vec<_>>().join("; "))?;
             }
             let e = &net.edges;
@@ -54,14 +57,14 @@ pub fn write_network(path: &Path, net: &Network) -> Result<()> {
                 let k = e.len();
                 let g = file.create_group("edges")?;
                 let col = |f: &dyn Fn(usize) -> f64| (0..k).map(f).collect::<Vec<f64>>();
-                dataset(&g, "from", &col(&|i| e[i].from as f64), &[k], "1", "index into minima/ of the band's start")?;
-                dataset(&g, "to", &col(&|i| e[i].to as f64), &[k], "1", "index into minima/ of the band's end")?;
-                dataset(&g, "saddle_energy", &col(&|i| e[i].saddle_energy), &[k], "energy", "the band's saddle energy (refined where the refinement succeeded)")?;
-                dataset(&g, "forward", &col(&|i| e[i].forward), &[k], "energy", "saddle energy minus the start's energy")?;
-                dataset(&g, "backward", &col(&|i| e[i].backward), &[k], "energy", "saddle energy minus the end's energy")?;
-                dataset(&g, "first_order", &col(&|i| f64::from(u8::from(e[i].first_order))), &[k], "1", "1 where its saddle has exactly one negative eigenvalue")?;
-                dataset(&g, "iterations", &col(&|i| e[i].iterations as f64), &[k], "1", "band iterations")?;
-                dataset(&g, "mirrored", &col(&|i| e[i].mirrored.map_or(-1.0, |(a, _)| a as f64)), &[k], "1", "-1 for a band of its own; else the start (index into minima/) of the band whose mirror image this is, whose barriers it has by symmetry")?;
+                dataset(&g, "from", &col(&|i| e[i].from as f64), &[("edge", k)], "1", "index into minima/ of the band's start")?;
+                dataset(&g, "to", &col(&|i| e[i].to as f64), &[("edge", k)], "1", "index into minima/ of the band's end")?;
+                dataset(&g, "saddle_energy", &col(&|i| e[i].saddle_energy), &[("edge", k)], "energy", "the band's saddle energy (refined where the refinement succeeded)")?;
+                dataset(&g, "forward", &col(&|i| e[i].forward), &[("edge", k)], "energy", "saddle energy minus the start's energy")?;
+                dataset(&g, "backward", &col(&|i| e[i].backward), &[("edge", k)], "energy", "saddle energy minus the end's energy")?;
+                dataset(&g, "first_order", &col(&|i| f64::from(u8::from(e[i].first_order))), &[("edge", k)], "1", "1 where its saddle has exactly one negative eigenvalue")?;
+                dataset(&g, "iterations", &col(&|i| e[i].iterations as f64), &[("edge", k)], "1", "band iterations")?;
+                dataset(&g, "mirrored", &col(&|i| e[i].mirrored.map_or(-1.0, |(a, _)| a as f64)), &[("edge", k)], "1", "-1 for a band of its own; else the start (index into minima/) of the band whose mirror image this is, whose barriers it has by symmetry")?;
             }
             Ok(())
         })()

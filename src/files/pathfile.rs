@@ -21,8 +21,13 @@ pub const FORMAT: &str = "pellicle-path";
 /// Value of the root attribute `format_version`: 2 adds the `chain` group and the
 /// images' `is_minimum`; 3 has the endpoints' `solver` groups of shape files of
 /// version 2 (gradients in the dual L² norm). Versions 1 and 2 are read the same
-/// way.
-pub const FORMAT_VERSION: u64 = 3;
+/// way. 4 names every dataset's dimensions with HDF5 dimension scales
+/// (`image`, an integer coordinate, `profile_s`, `iteration`, `minimum`,
+/// `segment`, `stage`, `eigenvalue`, `free_coefficient`, `refinement_step`,
+/// and in each image those of a shape file of version 3) and gives each a
+/// `long_name`; its arrays are those of version 3, and versions 1 to 3 are
+/// read the same way.
+pub const FORMAT_VERSION: u64 = 4;
 
 /// Points per segment of the stored interpolated profile.
 const PROFILE_POINTS: usize = 20;
@@ -341,11 +346,17 @@ fn write_path_group(file: &hdf5::File, t: &Transition) -> hdf5::Result<()> {
     let (s, band) = (&t.profile, &t.band);
     let pg = file.create_group("path")?;
     let m = band.images.len();
+    h5::index(
+        &pg,
+        "image",
+        m,
+        "index of the image along the band (endpoints first and last)",
+    )?;
     dataset(
         &pg,
         "arclength",
         &s.s,
-        &[m],
+        &[("image", m)],
         "length",
         "arclength of each image along the band in its metric, from the start",
     )?;
@@ -353,7 +364,7 @@ fn write_path_group(file: &hdf5::File, t: &Transition) -> hdf5::Result<()> {
         &pg,
         "energy",
         &s.energies,
-        &[m],
+        &[("image", m)],
         "energy",
         "energy of each image (endpoints first and last)",
     )?;
@@ -361,7 +372,7 @@ fn write_path_group(file: &hdf5::File, t: &Transition) -> hdf5::Result<()> {
         &pg,
         "tangential_force",
         &s.slopes.iter().map(|d| -d).collect::<Vec<_>>(),
-        &[m],
+        &[("image", m)],
         "energy/length",
         "-dE/ds along the band's tangent",
     )?;
@@ -369,7 +380,7 @@ fn write_path_group(file: &hdf5::File, t: &Transition) -> hdf5::Result<()> {
         &pg,
         "perpendicular_force",
         &band.perpendicular,
-        &[m],
+        &[("image", m)],
         "energy/length",
         "norm of the potential force perpendicular to the band (0 at the endpoints)",
     )?;
@@ -378,7 +389,7 @@ fn write_path_group(file: &hdf5::File, t: &Transition) -> hdf5::Result<()> {
         &pg,
         "profile_s",
         &ps,
-        &[ps.len()],
+        &[("profile_s", ps.len())],
         "length",
         "arclength of the interpolated profile (cubic Hermite per segment)",
     )?;
@@ -386,7 +397,7 @@ fn write_path_group(file: &hdf5::File, t: &Transition) -> hdf5::Result<()> {
         &pg,
         "profile_energy",
         &pe,
-        &[pe.len()],
+        &[("profile_s", pe.len())],
         "energy",
         "interpolated energy along the band",
     )?;
@@ -440,7 +451,7 @@ fn write_saddle(file: &hdf5::File, t: &Transition) -> hdf5::Result<()> {
                 &sg,
                 "refinement_gradient_norms",
                 &r.gradient_norms,
-                &[r.gradient_norms.len()],
+                &[("refinement_step", r.gradient_norms.len())],
                 "energy/length",
                 "|g|_M^-1 = sqrt(g^T M^-1 g) at the start and after each accepted Newton step of the saddle refinement",
             )?;
@@ -449,7 +460,7 @@ fn write_saddle(file: &hdf5::File, t: &Transition) -> hdf5::Result<()> {
         &sg,
         "eigenvalues",
         &sd.eigenvalues,
-        &[sd.eigenvalues.len()],
+        &[("eigenvalue", sd.eigenvalues.len())],
         "energy/length^2",
         "the lowest eigenvalues (at most 8) of H v = lambda M v at the saddle image, ascending",
     )?;
@@ -457,7 +468,7 @@ fn write_saddle(file: &hdf5::File, t: &Transition) -> hdf5::Result<()> {
         &sg,
         "unstable_mode",
         &sd.unstable_mode,
-        &[sd.unstable_mode.len()],
+        &[("free_coefficient", sd.unstable_mode.len())],
         "1",
         "eigenvector of the lowest eigenvalue on the free coefficients, unit in the metric",
     )?;
@@ -475,7 +486,7 @@ fn write_history(file: &hdf5::File, hist: &[crate::numerics::neb::HistoryRow]) -
         &hg,
         "iteration",
         &col(&|r| r.iteration as f64),
-        &[hist.len()],
+        &[("iteration", hist.len())],
         "1",
         "iteration",
     )?;
@@ -483,7 +494,7 @@ fn write_history(file: &hdf5::File, hist: &[crate::numerics::neb::HistoryRow]) -
         &hg,
         "max_force",
         &col(&|r| r.max_force),
-        &[hist.len()],
+        &[("iteration", hist.len())],
         "energy/length",
         "largest force of the convergence test",
     )?;
@@ -491,7 +502,7 @@ fn write_history(file: &hdf5::File, hist: &[crate::numerics::neb::HistoryRow]) -
         &hg,
         "max_energy",
         &col(&|r| r.max_energy),
-        &[hist.len()],
+        &[("iteration", hist.len())],
         "energy",
         "highest image energy",
     )?;
@@ -499,7 +510,7 @@ fn write_history(file: &hdf5::File, hist: &[crate::numerics::neb::HistoryRow]) -
         &hg,
         "seconds",
         &col(&|r| r.seconds),
-        &[hist.len()],
+        &[("iteration", hist.len())],
         "s",
         "wall time since the band started",
     )?;
@@ -517,7 +528,7 @@ fn write_stiffening(
     let col = |f: &dyn Fn(&crate::jobs::stiffen::Stage) -> f64| {
         stages.iter().map(f).collect::<Vec<f64>>()
     };
-    let n = [stages.len()];
+    let n = [("stage", stages.len())];
     dataset(
         &g,
         "k_rod",
@@ -576,7 +587,7 @@ fn write_chain(file: &hdf5::File, chain: &Chain) -> hdf5::Result<()> {
         &g,
         "minimum_images",
         &float(chain.minimum_images()),
-        &[k + 1],
+        &[("minimum", k + 1)],
         "1",
         "index into images/ of each minimum along the path (the endpoints first and last)",
     )?;
@@ -584,7 +595,7 @@ fn write_chain(file: &hdf5::File, chain: &Chain) -> hdf5::Result<()> {
         &g,
         "minimum_energies",
         &minima,
-        &[k + 1],
+        &[("minimum", k + 1)],
         "energy",
         "energy of each minimum along the path",
     )?;
@@ -592,7 +603,7 @@ fn write_chain(file: &hdf5::File, chain: &Chain) -> hdf5::Result<()> {
         &g,
         "saddle_images",
         &float(chain.saddle_images()),
-        &[k],
+        &[("segment", k)],
         "1",
         "index into images/ of the saddle of each segment",
     )?;
@@ -601,7 +612,7 @@ fn write_chain(file: &hdf5::File, chain: &Chain) -> hdf5::Result<()> {
         &g,
         "saddle_energies",
         &saddles,
-        &[k],
+        &[("segment", k)],
         "energy",
         "energy of the saddle of each segment (refined where the refinement succeeded)",
     )?;
@@ -611,7 +622,7 @@ fn write_chain(file: &hdf5::File, chain: &Chain) -> hdf5::Result<()> {
         &g,
         "forward_barriers",
         &forward,
-        &[k],
+        &[("segment", k)],
         "energy",
         "saddle energy minus the energy of the minimum before it",
     )?;
@@ -619,7 +630,7 @@ fn write_chain(file: &hdf5::File, chain: &Chain) -> hdf5::Result<()> {
         &g,
         "backward_barriers",
         &backward,
-        &[k],
+        &[("segment", k)],
         "energy",
         "saddle energy minus the energy of the minimum after it",
     )?;
@@ -627,7 +638,7 @@ fn write_chain(file: &hdf5::File, chain: &Chain) -> hdf5::Result<()> {
         &g,
         "first_order",
         &per(&|t| f64::from(u8::from(t.saddle.is_first_order()))),
-        &[k],
+        &[("segment", k)],
         "1",
         "1 where the segment's saddle has exactly one negative Hessian eigenvalue",
     )?;
@@ -635,7 +646,7 @@ fn write_chain(file: &hdf5::File, chain: &Chain) -> hdf5::Result<()> {
         &g,
         "converged",
         &per(&|t| f64::from(u8::from(t.band.converged))),
-        &[k],
+        &[("segment", k)],
         "1",
         "1 where the segment's band converged",
     )?;
@@ -643,7 +654,7 @@ fn write_chain(file: &hdf5::File, chain: &Chain) -> hdf5::Result<()> {
         &g,
         "iterations",
         &per(&|t| t.band.iterations as f64),
-        &[k],
+        &[("segment", k)],
         "1",
         "band iterations of each segment",
     )?;

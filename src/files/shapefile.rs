@@ -3,7 +3,7 @@
 //! documented in the README ("Shape files").
 
 use crate::error::{Error, Result};
-use crate::files::h5::{self, attr_bool, attr_f64, attr_str, attr_u64, dataset, err, mask};
+use crate::files::h5::{self, attr_bool, attr_f64, attr_str, attr_u64, dataset, err, labels, mask};
 use crate::jobs::adapt::{Adapted, Estimate};
 use crate::jobs::inextensible::Constrained;
 use crate::model::samples::Samples;
@@ -19,8 +19,11 @@ pub const FORMAT: &str = "pellicle-shape";
 /// dual L² norm and `min_hessian_eigenvalue` in the L² metric (version 1: the
 /// Euclidean norm and `H` alone) and adds `rounding_floor` and
 /// `hessian_condition_number`. Version 1 files are read the same way (their
-/// coefficients mean the same).
-pub const FORMAT_VERSION: u64 = 2;
+/// coefficients mean the same). 3 names every dataset's dimensions with HDF5
+/// dimension scales (`v`, `u`, `xyz`, `coefficient`, `knot`, `level`, `span`)
+/// and gives each a `long_name`; the arrays are those of version 2, and
+/// versions 1 and 2 are read the same way.
+pub const FORMAT_VERSION: u64 = 3;
 
 /// Everything a shape file records.
 pub struct ShapeRecord<'a> {
@@ -140,7 +143,7 @@ fn write_adapt(group: &hdf5::Group, a: &Adapted) -> hdf5::Result<()> {
         &g,
         "n",
         &col(&|l| l.n as f64),
-        &[m],
+        &[("level", m)],
         "1",
         "coefficients per field of each level",
     )?;
@@ -148,7 +151,7 @@ fn write_adapt(group: &hdf5::Group, a: &Adapted) -> hdf5::Result<()> {
         &g,
         "energy",
         &col(&|l| l.energy),
-        &[m],
+        &[("level", m)],
         "energy",
         "minimum energy of each level",
     )?;
@@ -156,7 +159,7 @@ fn write_adapt(group: &hdf5::Group, a: &Adapted) -> hdf5::Result<()> {
         &g,
         "fine_energy",
         &col(&|l| l.fine_energy),
-        &[m],
+        &[("level", m)],
         "energy",
         "minimum energy of each level with every span bisected",
     )?;
@@ -164,7 +167,7 @@ fn write_adapt(group: &hdf5::Group, a: &Adapted) -> hdf5::Result<()> {
         &g,
         "estimate",
         &col(&|l| l.estimate),
-        &[m],
+        &[("level", m)],
         "1",
         "estimated relative energy error of each level, (energy - fine_energy)/|fine_energy|",
     )?;
@@ -172,7 +175,7 @@ fn write_adapt(group: &hdf5::Group, a: &Adapted) -> hdf5::Result<()> {
         &g,
         "seconds",
         &col(&|l| l.seconds),
-        &[m],
+        &[("level", m)],
         "s",
         "wall time from the start of the refinement to the end of each level",
     )?;
@@ -180,7 +183,7 @@ fn write_adapt(group: &hdf5::Group, a: &Adapted) -> hdf5::Result<()> {
         &g,
         "indicators",
         &a.indicators,
-        &[a.indicators.len()],
+        &[("span", a.indicators.len())],
         "energy",
         "the last level's error indicator per knot span (in span order; the spans of spline/knots)",
     )?;
@@ -225,7 +228,7 @@ pub fn write_spline(group: &hdf5::Group, model: &Model) -> hdf5::Result<()> {
         &spline,
         "knots",
         &knots.knots,
-        &[knots.knots.len()],
+        &[("knot", knots.knots.len())],
         "length",
         "clamped knot vector in v (p+1 repeated end knots)",
     )?;
@@ -283,13 +286,21 @@ fn write_coefficients(
     model: &Model,
     x: &[f64],
 ) -> hdf5::Result<()> {
+    let full = model.dofs().fields_of(x);
+    h5::dimension(group, "coefficient", model.dofs().n())?;
     let coeffs = group.create_group("coefficients")?;
     let fixed = group.create_group("fixed")?;
-    let full = model.dofs().fields_of(x);
     for (f, name) in scene.field_names().iter().enumerate() {
         let (units, meaning) = field_meta(name);
         let desc = format!("B-spline coefficients of {meaning} (full array, fixed ones included)");
-        dataset(&coeffs, name, &full[f], &[full[f].len()], units, &desc)?;
+        dataset(
+            &coeffs,
+            name,
+            &full[f],
+            &[("coefficient", full[f].len())],
+            units,
+            &desc,
+        )?;
         let m: Vec<u8> = (0..full[f].len())
             .map(|i| model.dofs().is_fixed(i, f) as u8)
             .collect();
@@ -297,6 +308,7 @@ fn write_coefficients(
             &fixed,
             name,
             &m,
+            "coefficient",
             "1 where the boundary conditions fix the coefficient, 0 where it is free",
         )?;
     }
@@ -312,7 +324,7 @@ fn write_samples(group: &hdf5::Group, s: &Samples) -> hdf5::Result<()> {
         &samples,
         "v",
         &s.v,
-        &[nv],
+        &[("v", nv)],
         "length",
         "uniform grid of the reference rod coordinate v in [0, L0]",
     )?;
@@ -329,7 +341,7 @@ fn write_samples(group: &hdf5::Group, s: &Samples) -> hdf5::Result<()> {
             &samples,
             name,
             &field.values[0],
-            &[nv],
+            &[("v", nv)],
             units,
             field.description,
         )?;
@@ -337,7 +349,7 @@ fn write_samples(group: &hdf5::Group, s: &Samples) -> hdf5::Result<()> {
             &samples,
             &format!("d{name}"),
             &field.values[1],
-            &[nv],
+            &[("v", nv)],
             &du("length"),
             &format!("first v-derivative of {name}"),
         )?;
@@ -345,19 +357,19 @@ fn write_samples(group: &hdf5::Group, s: &Samples) -> hdf5::Result<()> {
             &samples,
             &format!("dd{name}"),
             &field.values[2],
-            &[nv],
+            &[("v", nv)],
             &du("length^2"),
             &format!("second v-derivative of {name}"),
         )?;
     }
     for (k, (name, units, desc)) in STRAIN_META.iter().enumerate() {
-        dataset(&samples, name, &s.strains[k], &[nv], units, desc)?;
+        dataset(&samples, name, &s.strains[k], &[("v", nv)], units, desc)?;
     }
     dataset(
         &samples,
         "energy_density",
         &s.density,
-        &[nv],
+        &[("v", nv)],
         "energy/length^2",
         "energy density w(v) per unit reference area (before the factor rho)",
     )?;
@@ -373,7 +385,7 @@ fn write_surface(group: &hdf5::Group, s: &Samples) -> hdf5::Result<()> {
         &surface,
         "u",
         &s.u,
-        &[nu],
+        &[("u", nu)],
         "length",
         "circumferential reference coordinate u in [0, 2 pi R0], both ends included",
     )?;
@@ -381,15 +393,16 @@ fn write_surface(group: &hdf5::Group, s: &Samples) -> hdf5::Result<()> {
         &surface,
         "v",
         &s.v,
-        &[nv],
+        &[("v", nv)],
         "length",
         "the v grid of the rows",
     )?;
+    labels(&surface, "xyz", &["x", "y", "z"], "Cartesian component")?;
     dataset(
         &surface,
         "x",
         &s.surface,
-        &[nv, nu, 3],
+        &[("v", nv), ("u", nu), ("xyz", 3)],
         "length",
         "surface points x(u_j, v_i) = (r cos t, r sin t, z), t = u/R0 + psi; shape [n_v, n_u, 3]",
     )?;

@@ -4,14 +4,19 @@
 //! write it.
 
 use crate::error::Result;
-use crate::files::h5::{attr_str, attr_u64, dataset, err, mask, read_f64, write_atomically};
+use crate::files::h5::{self, attr_str, attr_u64, dataset, err, mask, read_f64, write_atomically};
 use crate::sweep::plan::{Job, Sweep};
 use crate::sweep::run::{files, state, State};
-use hdf5::types::VarLenUnicode;
 use std::path::{Path, PathBuf};
 
 /// Value of the root attribute `format` of a summary file.
 pub const FORMAT: &str = "pellicle-sweep";
+
+/// Value of the root attribute `format_version`: 2 names the datasets'
+/// dimension (`point`, an integer coordinate, in the root and in `axes`) with
+/// HDF5 dimension scales and gives each a `long_name`; its arrays are those of
+/// version 1.
+pub const FORMAT_VERSION: u64 = 2;
 
 /// One row of the summary.
 #[derive(Clone, Debug, PartialEq)]
@@ -119,47 +124,42 @@ pub fn write(path: &Path, sweep: &Sweep, rows: &[Row]) -> Result<()> {
         (|| -> hdf5::Result<()> {
             let n = rows.len();
             attr_str(file, "format", FORMAT)?;
-            attr_u64(file, "format_version", 1)?;
+            attr_u64(file, "format_version", FORMAT_VERSION)?;
             attr_str(file, "pellicle_version", env!("CARGO_PKG_VERSION"))?;
             attr_str(file, "sweep", &sweep.source)?;
             attr_str(file, "job", sweep.job.name())?;
             attr_u64(file, "points", n as u64)?;
             let col = |f: &dyn Fn(&Row) -> f64| rows.iter().map(f).collect::<Vec<f64>>();
-            dataset(file, "index", &col(&|r| r.index as f64), &[n], "1", "the point's index in the sweep")?;
+            h5::index(file, "point", n, "the point's index in the sweep")?;
+            dataset(file, "index", &col(&|r| r.index as f64), &[("point", n)], "1", "the point's index in the sweep")?;
             let axes = file.create_group("axes")?;
             for (k, key) in sweep.keys.iter().enumerate() {
-                dataset(&axes, key, &col(&|r| r.values[k]), &[n], "scene units", &format!("the value of `{key}` at each point"))?;
+                dataset(&axes, key, &col(&|r| r.values[k]), &[("point", n)], "scene units", &format!("the value of `{key}` at each point"))?;
             }
-            dataset(file, "status", &col(&|r| f64::from(r.status)), &[n], "1", "the job's exit code: 0 a minimum / a first-order saddle, 2 not converged, 3 converged to another critical point (all three done); 1 failed; -1 missing; -2 killed by a signal")?;
-            dataset(file, "seconds", &col(&|r| r.seconds), &[n], "s", "wall time of the point's job (0 where missing)")?;
+            dataset(file, "status", &col(&|r| f64::from(r.status)), &[("point", n)], "1", "the job's exit code: 0 a minimum / a first-order saddle, 2 not converged, 3 converged to another critical point (all three done); 1 failed; -1 missing; -2 killed by a signal")?;
+            dataset(file, "seconds", &col(&|r| r.seconds), &[("point", n)], "s", "wall time of the point's job (0 where missing)")?;
             let done: Vec<u8> = rows.iter().map(|r| u8::from(r.numbers.is_some())).collect();
-            mask(file, "done", &done, "1 where the point has a result (the job's numbers below are its; 0 elsewhere, where they are 0)")?;
+            mask(file, "done", &done, "point", "1 where the point has a result (the job's numbers below are its; 0 elsewhere, where they are 0)")?;
             let number = |k: usize| col(&|r| r.numbers.as_ref().map_or(0.0, |v| v[k]));
             match sweep.job {
                 Job::Relax => {
-                    dataset(file, "energy", &number(0), &[n], "energy", "the relaxed energy")?;
-                    dataset(file, "iterations", &number(1), &[n], "1", "iterations of the endpoint finder")?;
+                    dataset(file, "energy", &number(0), &[("point", n)], "energy", "the relaxed energy")?;
+                    dataset(file, "iterations", &number(1), &[("point", n)], "1", "iterations of the endpoint finder")?;
                 }
                 Job::Continue => {
-                    dataset(file, "branches", &number(0), &[n], "1", "branches followed (the first and its side branches)")?;
-                    dataset(file, "bifurcations", &number(1), &[n], "1", "bifurcations located on the first branch")?;
-                    dataset(file, "jumps", &number(2), &[n], "1", "snap-throughs past folds where a minimum disappears")?;
-                    dataset(file, "end_energy", &number(3), &[n], "energy", "the first branch's energy at its last point")?;
+                    dataset(file, "branches", &number(0), &[("point", n)], "1", "branches followed (the first and its side branches)")?;
+                    dataset(file, "bifurcations", &number(1), &[("point", n)], "1", "bifurcations located on the first branch")?;
+                    dataset(file, "jumps", &number(2), &[("point", n)], "1", "snap-throughs past folds where a minimum disappears")?;
+                    dataset(file, "end_energy", &number(3), &[("point", n)], "energy", "the first branch's energy at its last point")?;
                 }
                 Job::Neb => {
-                    dataset(file, "forward_barrier", &number(0), &[n], "energy", "the saddle's energy minus the first endpoint's")?;
-                    dataset(file, "backward_barrier", &number(1), &[n], "energy", "the saddle's energy minus the last endpoint's")?;
-                    dataset(file, "iterations", &number(2), &[n], "1", "band iterations")?;
+                    dataset(file, "forward_barrier", &number(0), &[("point", n)], "energy", "the saddle's energy minus the first endpoint's")?;
+                    dataset(file, "backward_barrier", &number(1), &[("point", n)], "energy", "the saddle's energy minus the last endpoint's")?;
+                    dataset(file, "iterations", &number(2), &[("point", n)], "1", "band iterations")?;
                 }
             }
-            let strings = |name: &str, f: &dyn Fn(&Row) -> &str, description: &str| -> hdf5::Result<()> {
-                let data: Vec<VarLenUnicode> = rows
-                    .iter()
-                    .map(|r| f(r).parse().unwrap_or_default())
-                    .collect();
-                let ds = file.new_dataset::<VarLenUnicode>().shape([n]).create(name)?;
-                ds.write(&data)?;
-                attr_str(&ds, "description", description)
+            let strings = |name: &str, f: &dyn Fn(&Row) -> &str, description: &str| {
+                h5::strings(file, name, &rows.iter().map(f).collect::<Vec<_>>(), "point", description)
             };
             strings("file", &|r| r.file.as_str(), "the result file's name in the sweep's folder (empty unless done)")?;
             strings("reason", &|r| r.reason.as_str(), "why the point failed (empty unless failed)")?;

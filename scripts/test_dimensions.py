@@ -1,0 +1,186 @@
+"""Named dimensions in every file the binary writes (issue 17): every group of
+a shape, path, branch, network, convergence and sweep-summary file opens with
+`xarray.open_dataset(FILE, engine="h5netcdf", group=G)` with no phony
+dimension, its variables equal the h5py reading, its coordinates have the
+right lengths and order; and the binary still reads files without dimension
+scales (the versions before)."""
+import shutil
+import subprocess
+import warnings
+
+import h5py
+import numpy as np
+import pytest
+import xarray as xr
+
+from testsupport import REPO, pellicle_bin
+
+MARKER = b"This is a netCDF dimension but not a netCDF variable."
+
+
+def run(*args, cwd=REPO):
+    done = subprocess.run([str(pellicle_bin()), *map(str, args)], cwd=cwd,
+                          capture_output=True, text=True)
+    assert done.returncode in (0, 2, 3), done.stderr
+    return done
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    """One file of every kind, written by the binary (small samples)."""
+    d = tmp_path_factory.mktemp("dims")
+    scene = d / "small.toml"
+    scene.write_text((REPO / "configs/default.toml").read_text()
+                     .replace("samples_v = 201", "samples_v = 21")
+                     .replace("samples_u = 65", "samples_u = 9")
+                     .replace("images = 15", "images = 7"))
+    out = {k: d / f"{k}.h5" for k in ["shape", "path", "branch", "network"]}
+    run("relax", scene, "--guess", "twist:1", "-o", out["shape"])
+    run("neb", scene, "--no-estimate", "-o", out["path"])
+    run("continue", "configs/thesis/radius-1-2-1.toml", "--param", "boundary.R_base",
+        "--to", "2.3", "-o", out["branch"])
+    run("minima", scene, "-o", out["network"])
+    run("converge", scene, "--knobs", "n", "-o", d / "converge")
+    out["converge"] = d / "converge.h5"
+    sweep = d / "sweep.toml"
+    sweep.write_text(f'scene = "{scene}"\njob = "neb"\noutput = "out"\ngrid = "product"\n'
+                     '[axes]\n"moduli.T" = [4.0, 8.0]\n"boundary.delta" = [0.4]\n')
+    run("sweep", sweep, "--jobs", "2")
+    out["summary"] = d / "out" / "summary.h5"
+    return out
+
+
+def groups(path):
+    names = ["/"]
+    with h5py.File(path) as f:
+        f.visititems(lambda n, o: names.append("/" + n) if isinstance(o, h5py.Group) else None)
+    return names
+
+
+def datasets(group):
+    return [k for k, v in group.items() if isinstance(v, h5py.Dataset)
+            and not bytes(v.attrs.get("NAME", b"")).startswith(MARKER)]
+
+
+KINDS = ["shape", "path", "branch", "network", "converge", "summary"]
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_every_group_opens_with_named_dimensions_and_the_h5py_values(files, kind):
+    path = files[kind]
+    opened = 0
+    with h5py.File(path) as f:
+        for g in groups(path):
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")  # xarray warns before it invents phony dims
+                ds = xr.open_dataset(path, engine="h5netcdf", group=g)
+            with ds:
+                assert not [d for d in ds.dims if str(d).startswith("phony")], (kind, g)
+                for name in datasets(f[g]):
+                    raw = f[g][name]
+                    var = ds[name]
+                    assert var.shape == raw.shape, (kind, g, name)
+                    if raw.dtype.kind in "fiu":
+                        np.testing.assert_array_equal(var.values, raw[()], err_msg=f"{g}/{name}")
+                        if name not in ds.dims:
+                            assert "long_name" in var.attrs, (kind, g, name)
+            opened += 1
+    assert opened >= 2
+
+
+def test_shape_coordinates(files):
+    with h5py.File(files["shape"]) as f:
+        nv, nu = len(f["samples/v"]), len(f["surface/u"])
+    s = xr.open_dataset(files["shape"], engine="h5netcdf", group="samples")
+    assert s.sizes["v"] == nv == 21 and s["tau"].dims == ("v",)
+    assert np.all(np.diff(s["v"].values) > 0) and s["v"].attrs["units"] == "length"
+    surf = xr.open_dataset(files["shape"], engine="h5netcdf", group="surface")
+    assert surf["x"].dims == ("v", "u", "xyz") and surf.sizes["u"] == nu == 9
+    assert list(surf["xyz"].values) == ["x", "y", "z"]
+    assert np.all(np.diff(surf["u"].values) > 0)
+    # x = r cos(u/R0 + psi): the surface's first column is the profile
+    r = s["r"].values
+    np.testing.assert_allclose(np.hypot(surf["x"].sel(xyz="x"), surf["x"].sel(xyz="y"))[:, 0], r,
+                               rtol=1e-12)
+    c = xr.open_dataset(files["shape"], engine="h5netcdf", group="coefficients")
+    assert set(c.data_vars) == {"r", "psi", "z"} and c["r"].dims == ("coefficient",)
+
+
+def test_path_coordinates(files):
+    p = xr.open_dataset(files["path"], engine="h5netcdf", group="path")
+    assert list(p["image"].values) == list(range(9))  # 7 movable and the 2 endpoints
+    assert p["energy"].dims == ("image",) and p["profile_energy"].dims == ("profile_s",)
+    assert np.all(np.diff(p["arclength"].values) > 0)
+    assert np.all(np.diff(p["profile_s"].values) >= 0) and p.sizes["profile_s"] == 20 * 8 + 1
+    h = xr.open_dataset(files["path"], engine="h5netcdf", group="history")
+    assert h["max_force"].dims == ("iteration",) and "iteration" in h.coords
+    img = xr.open_dataset(files["path"], engine="h5netcdf", group="images/004/samples")
+    assert img["tau"].dims == ("v",) and img.sizes["v"] == 21
+
+
+def test_branch_coordinates(files):
+    with h5py.File(files["branch"]) as f:
+        n = int(f["branches/000"].attrs["points"])
+        assert "jumps" in f, "the radius kinematics snaps through"
+    b = xr.open_dataset(files["branch"], engine="h5netcdf", group="branches/000")
+    assert list(b["point"].values) == list(range(n))
+    assert b["lowest_eigenvalues"].dims == ("point", "eigenvalue")
+    c = xr.open_dataset(files["branch"], engine="h5netcdf", group="branches/000/coefficients")
+    assert set(c.data_vars) == {"r", "psi", "z"} and c["r"].dims == ("point", "coefficient")
+    t = xr.open_dataset(files["branch"], engine="h5netcdf", group="branches/000/terms")
+    assert all(t[k].dims == ("point",) for k in t.data_vars)
+    j = xr.open_dataset(files["branch"], engine="h5netcdf", group="jumps")
+    assert j["fold"].dims == ("jump",)
+
+
+def test_sweep_summary_coordinates(files):
+    s = xr.open_dataset(files["summary"], engine="h5netcdf")
+    assert list(s["point"].values) == [0, 1]
+    np.testing.assert_array_equal(s["index"].values, [0, 1])
+    a = xr.open_dataset(files["summary"], engine="h5netcdf", group="axes")
+    assert set(a.data_vars) == {"moduli.T", "boundary.delta"}
+    assert a["moduli.T"].dims == ("point",)
+
+
+def strip_dimensions(path):
+    """Makes `path` a file as the versions before wrote it: no dimension
+    scales, no `long_name`, the previous format version."""
+    with h5py.File(path, "r+") as f:
+        scales, data = [], []
+        f.visititems(lambda n, o: (scales if o.attrs.get("CLASS") == b"DIMENSION_SCALE"
+                                   else data).append(n) if isinstance(o, h5py.Dataset) else None)
+        for n in data:
+            for a in ["DIMENSION_LIST", "long_name"]:
+                if a in f[n].attrs:
+                    del f[n].attrs[a]
+        for n in scales:
+            if bytes(f[n].attrs.get("NAME", b"")).startswith(MARKER) or n.endswith(("image", "xyz")) \
+                    and f[n].dtype.kind in "iO":
+                del f[n]
+            else:
+                for a in ["CLASS", "NAME", "REFERENCE_LIST", "long_name"]:
+                    if a in f[n].attrs:
+                        del f[n].attrs[a]
+        f.attrs["format_version"] = int(f.attrs["format_version"]) - 1
+
+
+def test_the_binary_reads_files_without_dimension_scales(files, tmp_path):
+    shape, path = tmp_path / "old-shape.h5", tmp_path / "old-path.h5"
+    shutil.copy(files["shape"], shape)
+    shutil.copy(files["path"], path)
+    strip_dimensions(shape)
+    strip_dimensions(path)
+    with h5py.File(path) as f:
+        assert "DIMENSION_LIST" not in f["path/energy"].attrs and "image" not in f["path"]
+        assert f.attrs["format_version"] == 3
+    relaxed = tmp_path / "again.h5"
+    scene = files["shape"].parent / "small.toml"
+    run("relax", scene, "--guess", shape, "-o", relaxed)
+    with h5py.File(relaxed) as a, h5py.File(files["shape"]) as b:
+        assert abs(a.attrs["energy"] - b.attrs["energy"]) < 1e-10
+    done = run("inspect", path)
+    assert "barrier" in done.stdout
+    again = tmp_path / "again-path.h5"
+    run("neb", scene, "--initial", path, "--no-estimate", "-o", again)
+    with h5py.File(again) as a, h5py.File(files["path"]) as b:
+        assert abs(a.attrs["forward_barrier"] - b.attrs["forward_barrier"]) < 1e-8
