@@ -119,6 +119,9 @@ pub fn bin() -> std::process::Command {
 /// this test process.
 pub fn tmpdir(name: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("pellicle-test-{name}-{}", std::process::id()));
+    // empty: a folder of an earlier run whose process had the same id (ids
+    // are reused) would hold its files
+    let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
 }
