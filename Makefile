@@ -9,7 +9,8 @@
 #              slurm packages; about a minute); .ci/run runs it after make test
 # The bundled HDF5 (hdf5-metno, feature `static`) is compiled with cmake, which a
 # fresh machine lacks: a project-local virtual environment provides it, together
-# with the Python packages of scripts/, and is put first on PATH for every step.
+# with the Python packages of scripts/ and the reader package python/ (pellicle,
+# installed editable), and is put first on PATH for every step.
 
 VENV := .venv
 PY := $(CURDIR)/$(VENV)/bin/python
@@ -20,10 +21,11 @@ BIN := target/release/pellicle
 
 venv: $(VENV)/.installed
 
-$(VENV)/.installed: scripts/requirements.txt
+$(VENV)/.installed: scripts/requirements.txt python/pyproject.toml
 	python3 -m venv $(VENV)
 	$(VENV)/bin/pip install --quiet --upgrade pip
 	$(VENV)/bin/pip install --quiet -r scripts/requirements.txt
+	$(VENV)/bin/pip install --quiet -e python
 	touch $@
 
 build: venv

@@ -34,9 +34,9 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")  # file output only
-import h5py  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import pellicle  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import plot_branch  # noqa: E402
@@ -71,8 +71,7 @@ def lowest_minimum(binary, scene, work):
         r = run(binary, "relax", scene, "--guess", guess, "-o", out, "--no-estimate")
         if r.returncode != 0:
             continue
-        with h5py.File(out, "r") as f:
-            e = float(f.attrs["energy"])
+        e = pellicle.open_shape(out).attrs["energy"]
         if best is None or e < best[0] - 1e-9 * abs(best[0]):
             best = (e, out, guess)
     if best is None:
@@ -80,10 +79,10 @@ def lowest_minimum(binary, scene, work):
     return best
 
 
-def draw_shape(ax, f):
-    """The surface of shape file `f` coloured by its energy density."""
-    x = f["surface/x"][()]
-    w = f["samples/energy_density"][()]
+def draw_shape(ax, shape):
+    """The surface of the shape (pellicle.Shape) coloured by its energy density."""
+    x = pellicle.surface(shape)
+    w = shape.samples["energy_density"].values
     step = max(1, len(w) // MAX_ROWS)
     x, w = x[::step], w[::step]
     striped_surface(ax, x, w, density_norm(w.min(), w.max()))
@@ -99,9 +98,9 @@ def fig41(binary, out, work, summary):
             scene = THESIS / f"fig4.1-{fam}-{s}.toml"
             e, path, guess = lowest_minimum(binary, scene, work)
             ax = fig.add_subplot(len(SETS), len(FAMILIES), row * len(FAMILIES) + col + 1, projection="3d")
-            with h5py.File(path, "r") as f:
-                draw_shape(ax, f)
-                psi = f["samples/psi"][-1]
+            shape = pellicle.open_shape(path)
+            draw_shape(ax, shape)
+            psi = float(shape.samples["psi"][-1])
             ax.set_title(f"{FAMILIES[fam] if row == 0 else ''}\n(B1, B2, T) = ({s.replace('-', ', ')})\n"
                          f"E = {e:.5g}, psi(L0) = {psi:+.3f}", fontsize=8)
             summary.append(f"fig4.1 {fam} {s}: E = {e:.10g}, psi(L0) = {psi:+.6f} (from {guess})")
@@ -163,9 +162,9 @@ def fig43(binary, out, work, summary):
         if r.returncode != 0:
             sys.exit(f"gallery.py: error: relax {scene}: {r.stderr}")
         ax = fig.add_subplot(2, len(CONES), len(CONES) + k + 1, projection="3d")
-        with h5py.File(shape, "r") as f:
-            draw_shape(ax, f)
-            e = float(f.attrs["energy"])
+        minimum = pellicle.open_shape(shape)
+        draw_shape(ax, minimum)
+        e = minimum.attrs["energy"]
         ax.set_title(f"its minimum with the same ends: E = {e:.6g}", fontsize=9)
         summary.append(f"fig4.3 cone-{cone}: A = {a}, B = {b}, R0 c = {r0 * c:.6g}; relaxed E = {e:.10g}")
     fig.suptitle("Thesis Fig. 4.3: cones and flat annuli of the reduced model (top) and the energy's minima (bottom)")

@@ -1,30 +1,19 @@
-"""What plot_shape.py and plot_path.py share: opening a pellicle HDF5 file of a
-given format, the colour scale of energy densities, and drawing a striped surface
-coloured by energy density."""
+"""What the plot scripts share: reading a pellicle file through the package
+(python/pellicle) with a one-line refusal, the colour scale of energy densities,
+and drawing a striped surface coloured by energy density."""
 import sys
 
-import h5py
 from matplotlib import cm, colors
 
 
-def open_file(path, expected, program):
-    """Open `path` read-only; exit with status 1 and a message naming `program`
-    unless it is HDF5 with the root attribute `format` equal to `expected`."""
-    kind = expected.removeprefix("pellicle-")
+def load(reader, path, program):
+    """`reader(path)` (one of the package's `pellicle.open_*`); exits with status
+    1 and a message naming `program` if the file cannot be read as HDF5 or is
+    not of the reader's kind (root attribute `format`)."""
     try:
-        f = h5py.File(path, "r")
-    except OSError as e:
-        sys.exit(f"{program}: error: cannot read {path} as HDF5: {e}")
-    fmt = f.attrs.get("format")
-    if isinstance(fmt, bytes):
-        fmt = fmt.decode()
-    if fmt != expected:
-        f.close()
-        sys.exit(
-            f"{program}: error: {path} is not a pellicle {kind} file "
-            f"(root attribute 'format' is {fmt!r}, expected {expected!r})"
-        )
-    return f
+        return reader(path)
+    except (OSError, ValueError) as e:
+        sys.exit(f"{program}: error: {e}")
 
 
 def density_norm(wmin, wmax):

@@ -36,9 +36,9 @@ import matplotlib
 matplotlib.use("Agg")  # file output only, no display needed
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from pellicle_plot import open_file  # noqa: E402
+import pellicle  # noqa: E402
+from pellicle_plot import load  # noqa: E402
 
-FORMAT = "pellicle-branch"
 MAX_SHAPES = 6
 N_U = 48  # points around the circumference of a drawn shape
 
@@ -73,36 +73,33 @@ def main(argv=None):
     parser.add_argument("file")
     parser.add_argument("-o", "--output")
     args = parser.parse_args(argv)
-    f = open_file(args.file, FORMAT, "plot_branch.py")
-    key = f.attrs["parameter"]
-    key = key.decode() if isinstance(key, bytes) else str(key)
-    scene = f.attrs["scene"]
-    scene = scene.decode() if isinstance(scene, bytes) else str(scene)
+    continuation = load(pellicle.open_branch, args.file, "plot_branch.py")
+    key = continuation.attrs["parameter"]
+    scene = continuation.attrs["scene"]
     r0 = 1.0
     for line in scene.splitlines():
         if line.replace(" ", "").startswith("R0="):
             r0 = float(line.split("=", 1)[1].split("#")[0])
-    names = sorted(f["branches"].keys())
-    branches = [f["branches"][n] for n in names]
+    branches = continuation.branches
+    jumps = continuation.jumps
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
 
     first = branches[0]
-    p0, e0 = first["parameter"][:], first["energy"][:]
+    p0, e0 = first.points["parameter"].values, first.points["energy"].values
     monotone = len(p0) > 1 and (np.all(np.diff(p0) > 0) or np.all(np.diff(p0) < 0))
 
     # the start, the folds where a minimum disappears, the other branches' ends,
     # then the first branch's bifurcations
-    shapes = [(names[0], 0)]
-    if "jumps" in f:
-        for k, j in zip(f["jumps/branch"][:].astype(int), f["jumps/bifurcation"][:].astype(int)):
-            shapes.append((names[k], int(branches[k]["bifurcations/point"][j])))
-    shapes += [(n, len(b["parameter"]) - 1) for n, b in zip(names[1:], branches[1:])]
-    if "bifurcations" in first:
-        shapes += [(names[0], int(i)) for i in first["bifurcations/point"][:]]
+    shapes = [(0, 0)]
+    if jumps is not None:
+        for k, j in zip(jumps["branch"].values.astype(int), jumps["bifurcation"].values.astype(int)):
+            shapes.append((int(k), int(branches[k].bifurcations["point"][j])))
+    shapes += [(k, len(b.points["parameter"]) - 1) for k, b in enumerate(branches) if k > 0]
+    if first.bifurcations is not None:
+        shapes += [(0, int(i)) for i in first.bifurcations["point"].values]
     shapes = list(dict.fromkeys(shapes))[:MAX_SHAPES]
 
-    barriers = [f["jumps/barriers"][n] for n in sorted(f["jumps/barriers"])] if "jumps" in f else []
-    barriers = [b for b in barriers if len(b["parameter"]) > 0]
+    barriers = [b for b in continuation.barriers if len(b["parameter"]) > 0]
     top = 4 if barriers else 3
     fig = plt.figure(figsize=(3.2 * MAX_SHAPES, 8.5))
     grid = fig.add_gridspec(2, 12)
@@ -112,20 +109,20 @@ def main(argv=None):
     (ax_e, ax_rel, ax_psi) = panels[:3]
     # where the top's rotation is held (every end rotation zero), the rotation
     # at mid-height shows the twist instead
-    held = all(np.all(np.abs(b["end_rotation"][:]) < 1e-12) for b in branches)
+    held = all(np.all(np.abs(b.points["end_rotation"].values) < 1e-12) for b in branches)
     rotation = "psi(L0/2)" if held else "psi(L0)"
 
     def twist(b):
         if not held:
-            return b["end_rotation"][:]
-        psi = b["samples/psi"][:]
+            return b.points["end_rotation"].values
+        psi = b.samples["psi"].values
         return psi[:, psi.shape[1] // 2]
 
-    for k, (name, b) in enumerate(zip(names, branches)):
-        p, e, psi = b["parameter"][:], b["energy"][:], twist(b)
-        stable = b["unstable"][:] == 0
+    for k, b in enumerate(branches):
+        p, e, psi = b.points["parameter"].values, b.points["energy"].values, twist(b)
+        stable = b.points["unstable"].values == 0
         c = colours[k % len(colours)]
-        label = f"branch {name}"
+        label = f"branch {b.name}"
         draw_branch(ax_e, p, e, stable, c, label)
         draw_branch(ax_psi, p, psi, stable, c, label)
         if monotone:
@@ -133,39 +130,39 @@ def main(argv=None):
             inside = (p >= p0.min()) & (p <= p0.max())
             rel = e[inside] - np.interp(p[inside], p0[order], e0[order])
             draw_branch(ax_rel, p[inside], rel, stable[inside], c, label)
-        if "bifurcations" in b:
-            idx = b["bifurcations/point"][:].astype(int)
-            fold = b["bifurcations/fold"][:].astype(bool)
+        if b.bifurcations is not None:
+            idx = b.bifurcations["point"].values.astype(int)
+            fold = b.bifurcations["fold"].values.astype(bool)
             for i, is_fold in zip(idx, fold):
                 style = dict(marker="v" if is_fold else "o", color="k", zorder=5, markersize=7, linestyle="none")
                 ax_e.plot(p[i], e[i], **style)
                 ax_psi.plot(p[i], psi[i], **style)
                 if monotone:
                     ax_rel.plot(p[i], e[i] - np.interp(p[i], p0[np.argsort(p0)], e0[np.argsort(p0)]), **style)
-    if "jumps" in f:
-        j = f["jumps"]
-        for a, b, e0, e1, r0_, r1 in zip(j["fold"][:], j["past"][:], j["fold_energy"][:], j["energy"][:],
-                                         j["fold_end_rotation"][:], j["end_rotation"][:]):
+    if jumps is not None:
+        j = {name: jumps[name].values for name in jumps.data_vars}
+        for a, b, e0, e1, r0_, r1 in zip(j["fold"], j["past"], j["fold_energy"], j["energy"],
+                                         j["fold_end_rotation"], j["end_rotation"]):
             arrow = dict(arrowstyle="->", color="crimson", lw=1.5)
             ax_e.annotate("", xy=(b, e1), xytext=(a, e0), arrowprops=arrow)
             ax_psi.annotate("", xy=(b, r1), xytext=(a, r0_), arrowprops=arrow)
     if barriers:
         ax_b = panels[3]
         for k, b in enumerate(barriers):
-            p = b["parameter"][:]
-            ax_b.plot(p, b["forward"][:], "o-", color=colours[k % len(colours)],
+            p = b["parameter"].values
+            ax_b.plot(p, b["forward"].values, "o-", color=colours[k % len(colours)],
                       label=f"jump {k}: forward (from the minimum that disappears)")
-            ax_b.plot(p, b["backward"][:], "s--", color=colours[k % len(colours)], label=f"jump {k}: backward")
+            ax_b.plot(p, b["backward"].values, "s--", color=colours[k % len(colours)], label=f"jump {k}: backward")
         ax_b.set(xlabel=key, ylabel="barrier", title="barriers between the coexisting minima (NEB)")
         ax_b.legend(fontsize=6)
     # the energy axis shows the minima: unstable branches far above are clipped
-    stable_e = np.concatenate([b["energy"][:][b["unstable"][:] == 0] for b in branches])
+    stable_e = np.concatenate([b.points["energy"].values[b.points["unstable"].values == 0] for b in branches])
     if len(stable_e) > 1 and np.ptp(stable_e) > 0:
         lo, hi = stable_e.min(), stable_e.max()
         ax_e.set_ylim(lo - 0.15 * (hi - lo), hi + 0.35 * (hi - lo))
     ax_e.plot([], [], "kv", linestyle="none", label="fold")
     ax_e.plot([], [], "ko", linestyle="none", label="branch point")
-    if "jumps" in f:
+    if jumps is not None:
         ax_e.plot([], [], color="crimson", label="snap-through")
     ax_e.set(xlabel=key, ylabel="energy", title="energy (solid: minimum, dashed: unstable)")
     ax_psi.set(xlabel=key, ylabel=f"{rotation} [rad]",
@@ -177,17 +174,18 @@ def main(argv=None):
         ax_rel.text(0.5, 0.5, "the first branch folds:\nno relative energies", ha="center", transform=ax_rel.transAxes)
     ax_e.legend(fontsize=7)
 
-    for j, (name, i) in enumerate(shapes):
-        b = f["branches"][name]
-        s = b["samples"]
-        x = surface(s["r"][i], s["psi"][i], s["z"][i], r0)
+    for j, (k, i) in enumerate(shapes):
+        b = branches[k]
+        s = b.samples.isel(point=i)
+        x = surface(s["r"].values, s["psi"].values, s["z"].values, r0)
         ax = fig.add_subplot(grid[1, j * shape_width:(j + 1) * shape_width], projection="3d")
         faces = np.full(x.shape[:2] + (4,), (0.55, 0.7, 0.9, 1.0))
         faces[:, ::4, :3] *= 0.45
         ax.plot_surface(x[..., 0], x[..., 1], x[..., 2], facecolors=faces, rstride=1, cstride=1,
                         linewidth=0, antialiased=False, shade=False)
-        ax.set_title(f"branch {name}, {key} = {b['parameter'][i]:.5g}\n"
-                     f"E = {b['energy'][i]:.6g}, unstable {int(b['unstable'][i])}", fontsize=8)
+        point = b.points.isel(point=i)
+        ax.set_title(f"branch {b.name}, {key} = {float(point['parameter']):.5g}\n"
+                     f"E = {float(point['energy']):.6g}, unstable {int(point['unstable'])}", fontsize=8)
         ax.set_box_aspect((1, 1, max(1.0, float(np.ptp(x[..., 2])) / max(float(np.ptp(x[..., 0])), 1e-9))))
         ax.set_axis_off()
     out = Path(args.output) if args.output else Path(args.file).with_suffix(".png")

@@ -9,14 +9,14 @@ are left out since they have no place on a log axis). Exits with status 1 and a
 message if the file is not a pellicle convergence file.
 """
 import argparse
-import sys
 from pathlib import Path
 
-import h5py
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import pellicle  # noqa: E402
+from pellicle_plot import load  # noqa: E402
 
 
 def main():
@@ -25,33 +25,26 @@ def main():
     ap.add_argument("-o", "--output", type=Path)
     args = ap.parse_args()
     out = args.output or args.file.with_suffix(".png")
-    try:
-        f = h5py.File(args.file, "r")
-    except OSError as e:
-        sys.exit(f"plot_convergence.py: error: cannot read {args.file} as HDF5: {e}")
-    with f:
-        if f.attrs.get("format") != "pellicle-convergence":
-            sys.exit(f"plot_convergence.py: error: {args.file} is not a pellicle convergence file")
-        fig, ax = plt.subplots(figsize=(7, 5))
-        for knob in f:
-            g = f[knob]
-            t, err, val = g["seconds"][()], g["error"][()], g["value"][()]
-            keep = err > 0
-            if not keep.any():
-                continue
-            label = f"{knob} ({g.attrs['reference_kind']} reference"
-            if "observed_order" in g.attrs:
-                label += f", order {g.attrs['observed_order']:.2f}"
-            ax.loglog(t[keep], err[keep], "o-", label=label + ")")
-            for ti, ei, vi in zip(t[keep], err[keep], val[keep]):
-                ax.annotate(f"{vi:g}", (ti, ei), textcoords="offset points", xytext=(4, 4), fontsize="x-small")
-        ax.set_xlabel("wall time [s]")
-        ax.set_ylabel("error of the quantity of interest [energy]")
-        ax.set_title(f"{f.attrs['scene_name']}: error against run time")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize="small")
-        fig.tight_layout()
-        fig.savefig(out, dpi=120)
+    study = load(pellicle.open_convergence, args.file, "plot_convergence.py")
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for knob, g in study.knobs.items():
+        t, err, val = g["seconds"].values, g["error"].values, g["value"].values
+        keep = err > 0
+        if not keep.any():
+            continue
+        label = f"{knob} ({g.attrs['reference_kind']} reference"
+        if "observed_order" in g.attrs:
+            label += f", order {g.attrs['observed_order']:.2f}"
+        ax.loglog(t[keep], err[keep], "o-", label=label + ")")
+        for ti, ei, vi in zip(t[keep], err[keep], val[keep]):
+            ax.annotate(f"{vi:g}", (ti, ei), textcoords="offset points", xytext=(4, 4), fontsize="x-small")
+    ax.set_xlabel("wall time [s]")
+    ax.set_ylabel("error of the quantity of interest [energy]")
+    ax.set_title(f"{study.attrs['scene_name']}: error against run time")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize="small")
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
     print(f"wrote {out}")
 
 

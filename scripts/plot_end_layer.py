@@ -27,9 +27,8 @@ import matplotlib
 matplotlib.use("Agg")  # file output only, no display needed
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from pellicle_plot import open_file  # noqa: E402
-
-FORMAT = "pellicle-shape"
+import pellicle  # noqa: E402
+from pellicle_plot import load  # noqa: E402
 
 
 def derivative_coefficients(t, c, p):
@@ -62,13 +61,13 @@ def evaluate(t, c, p, x):
     return out
 
 
-def fields(f, v):
-    """r, r', psi', z' of shape file f at the parameters v."""
-    t = f["spline/knots"][()]
-    p = int(f["spline"].attrs["degree"])
+def fields(shape, v):
+    """r, r', psi', z' of the shape (pellicle.Shape) at the parameters v."""
+    t = shape.spline["knots"].values
+    p = int(shape.spline.attrs["degree"])
     out = {}
     for name in ("r", "psi", "z"):
-        c = f["coefficients/" + name][()]
+        c = shape.coefficients[name].values
         if name == "r":
             out["r"] = evaluate(t, c, p, v)
         td, cd = derivative_coefficients(t, c, p)
@@ -94,23 +93,23 @@ def main():
     args = ap.parse_args()
     fig, (ax_slope, ax_w) = plt.subplots(1, 2, figsize=(11, 4.2))
     for path in args.shapes:
-        f = open_file(path, FORMAT, "plot_end_layer.py")
-        if f.attrs["model"] != "full":
+        shape = load(pellicle.open_shape, path, "plot_end_layer.py")
+        if shape.attrs["model"] != "full":
             sys.exit(f"plot_end_layer.py: {path}: a reduced-model shape has no stretching (no end layer)")
-        scene = tomllib.loads(f.attrs["scene"])
+        scene = tomllib.loads(shape.attrs["scene"])
         r0, l0 = scene["geometry"]["R0"], scene["geometry"]["L0"]
         k_rod, k_con = scene["moduli"]["K_rod"], scene["moduli"]["K_con"]
         d = np.concatenate([[0.0], np.logspace(-6, np.log10(0.5), 300)]) * l0
         v = d if args.end == "base" else l0 - d
-        y = fields(f, v)
+        y = fields(shape, v)
         w = stretching_density(y, r0, k_rod, k_con)
         # share of the stretching energy within 0.05 of the end (trapezoid on a fine grid)
         whole = np.linspace(0.0, l0, 4001)
-        ww = stretching_density(fields(f, whole), r0, k_rod, k_con)
+        ww = stretching_density(fields(shape, whole), r0, k_rod, k_con)
         near = whole <= 0.05 if args.end == "base" else whole >= l0 - 0.05
         total = np.trapezoid(ww, whole)
         share = np.trapezoid(np.where(near, ww, 0.0), whole) / total if total > 0 else 0.0
-        n = len(f["coefficients/r"])
+        n = len(shape.coefficients["r"])
         label = f"K = {k_rod:.0e}, n = {n}"
         print(f"{path}: {label}: r'({args.end}) = {y['dr'][0]:.6f}, stretching energy within 0.05 of the {args.end}: {100 * share:.1f} %")
         ax_slope.semilogx(d[1:], y["dr"][1:], label=label)

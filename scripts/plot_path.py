@@ -34,38 +34,16 @@ import matplotlib
 matplotlib.use("Agg")  # file output only, no display needed
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import pellicle  # noqa: E402
 from matplotlib import cm  # noqa: E402
-from pellicle_plot import density_norm, open_file, striped_surface  # noqa: E402
+from pellicle_plot import density_norm, load, striped_surface  # noqa: E402
 
-FORMAT = "pellicle-path"
 MAX_SHAPES = 7  # shapes in the strip, at most
 MAX_ROWS = 80  # surface rows (v) drawn per shape; more are thinned out for speed
 
 
-def open_path(path):
-    """Open `path` read-only, exiting with status 1 unless it is a path file."""
-    return open_file(path, FORMAT, "plot_path.py")
-
-
-def attr(f, name, default=None):
-    """Root attribute `name` as a plain Python value (or `default` if absent)."""
-    if name not in f.attrs:
-        return default
-    value = f.attrs[name]
-    if isinstance(value, bytes):
-        return value.decode()
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
-
-
-def units(ds):
-    u = ds.attrs.get("units", "")
-    return u.decode() if isinstance(u, bytes) else str(u)
-
-
-def image_name(k):
-    return f"{k:03d}"
+def units(da):
+    return da.attrs.get("units", "")
 
 
 def highest_image(energy):
@@ -75,10 +53,10 @@ def highest_image(energy):
     return int(np.argmax(energy))
 
 
-def climbing_index(f, n_total):
+def climbing_index(band, n_total):
     """The climbing image's index, or None if there is none (or it is out of range)."""
-    c = attr(f, "climbing_image", -1)
-    return int(c) if c is not None and 0 <= int(c) < n_total else None
+    c = int(band.attrs.get("climbing_image", -1))
+    return c if 0 <= c < n_total else None
 
 
 def choose_images(n_total, highest, count=MAX_SHAPES):
@@ -94,16 +72,16 @@ def choose_images(n_total, highest, count=MAX_SHAPES):
     return picks
 
 
-def plot_chain(ax, f, s, de):
+def plot_chain(ax, band, s, de):
     """A path through intermediate minima (group `chain` with more than one
     segment): the intermediate minima (diamonds) and every segment's saddle (small
     stars) with its forward/backward barriers, on the profile `de` against `s`."""
-    chain = f.get("chain")
+    chain = band.chain
     if chain is None or int(chain.attrs.get("segments", 1)) < 2:
         return
-    minima = chain["minimum_images"][()].astype(int)[1:-1]
-    saddles = chain["saddle_images"][()].astype(int)
-    fwd, bwd = chain["forward_barriers"][()], chain["backward_barriers"][()]
+    minima = chain["minimum_images"].values.astype(int)[1:-1]
+    saddles = chain["saddle_images"].values.astype(int)
+    fwd, bwd = chain["forward_barriers"].values, chain["backward_barriers"].values
     ax.plot(s[minima], de[minima], "D", color="tab:green", mec="black", ms=9, zorder=4,
             label="intermediate minima")
     ax.plot(s[saddles], de[saddles], "*", color="gold", mec="black", ms=12, zorder=4,
@@ -113,17 +91,17 @@ def plot_chain(ax, f, s, de):
                     xytext=(0, 12), ha="center", fontsize="x-small", color="darkgoldenrod")
 
 
-def plot_profile(ax, f):
+def plot_profile(ax, band):
     """Energy against arclength: images, interpolated profile, saddle, barriers."""
-    s_ds, e_ds = f["path/arclength"], f["path/energy"]
-    s, e = s_ds[()], e_ds[()]
+    s_da, e_da = band.path["arclength"], band.path["energy"]
+    s, e = s_da.values, e_da.values
     e0 = e[0]
     n_total = len(e)
     highest = highest_image(e)
-    climber = climbing_index(f, n_total)
-    eu = units(e_ds)
+    climber = climbing_index(band, n_total)
+    eu = units(e_da)
 
-    ps, pe = f["path/profile_s"][()], f["path/profile_energy"][()]
+    ps, pe = band.profile["profile_s"].values, band.profile["profile_energy"].values
     if len(ps):
         ax.plot(ps, pe - e0, "-", color="tab:blue", lw=1.5, label="interpolated profile")
     interior = np.arange(1, n_total - 1)
@@ -133,12 +111,12 @@ def plot_profile(ax, f):
         ax.plot(s[climber], e[climber] - e0, "o", mfc="none", mec="tab:red", mew=2.2, ms=14,
                 label=f"climbing image {climber}")
 
-    plot_chain(ax, f, s, e - e0)
+    plot_chain(ax, band, s, e - e0)
 
-    fwd, bwd = attr(f, "forward_barrier"), attr(f, "backward_barrier")
-    s_sad, e_sad = attr(f, "saddle_arclength"), attr(f, "saddle_energy")
+    fwd, bwd = band.attrs.get("forward_barrier"), band.attrs.get("backward_barrier")
+    s_sad, e_sad = band.attrs.get("saddle_arclength"), band.attrs.get("saddle_energy")
     if s_sad is not None and e_sad is not None:
-        refined = "saddle" in f and bool(f["saddle"].attrs.get("refined", False))
+        refined = band.saddle is not None and bool(band.saddle.attrs.get("refined", False))
         how = "refined on the exact Hessian" if refined else "interpolated"
         ax.plot(s_sad, e_sad - e0, "*", color="tab:orange", mec="black", ms=16, zorder=5,
                 label=f"saddle ({how}) at s = {s_sad:.4g}")
@@ -165,7 +143,7 @@ def plot_profile(ax, f):
                     ha="center", fontsize="x-small")
 
     ax.margins(y=0.12)
-    ax.set_xlabel(f"arclength s [{units(s_ds)}]")
+    ax.set_xlabel(f"arclength s [{units(s_da)}]")
     ax.set_ylabel(f"E - E_start [{eu}]\n(E_start = {e0:.8g})")
     title = "barrier profile"
     if fwd is not None and bwd is not None:
@@ -175,22 +153,23 @@ def plot_profile(ax, f):
     ax.legend(fontsize="small", loc="best")
 
 
-def plot_history(ax, f):
+def plot_history(ax, band):
     """Largest force against iteration, log scale."""
-    if "history" not in f or "max_force" not in f["history"] or len(f["history/max_force"]) == 0:
+    history = band.history
+    if "max_force" not in history or len(history["max_force"]) == 0:
         ax.text(0.5, 0.5, "no history", ha="center", va="center", transform=ax.transAxes)
         ax.set_axis_off()
         return
-    it = f["history/iteration"][()]
-    force_ds = f["history/max_force"]
-    force = force_ds[()]
+    it = history["iteration"].values
+    force_da = history["max_force"]
+    force = force_da.values
     positive = force > 0
     ax.semilogy(it[positive], force[positive], "-", color="tab:purple", lw=1.2)
     ax.set_xlabel("iteration")
-    ax.set_ylabel(f"largest force [{units(force_ds)}]")
+    ax.set_ylabel(f"largest force [{units(force_da)}]")
     title = "optimization history"
-    if "seconds" in f["history"] and len(f["history/seconds"]):
-        title += f" ({f['history/seconds'][-1]:.3g} s)"
+    if "seconds" in history and len(history["seconds"]):
+        title += f" ({float(history['seconds'][-1]):.3g} s)"
     ax.set_title(title, fontsize="medium")
     ax.grid(alpha=0.3, which="major")
     ax.grid(alpha=0.1, which="minor")
@@ -201,23 +180,23 @@ def thinned_rows(n_rows):
     return np.unique(np.round(np.linspace(0, n_rows - 1, min(n_rows, MAX_ROWS))).astype(int))
 
 
-def plot_strip(fig, f):
+def plot_strip(fig, band):
     """3D small multiples of the chosen images with common axes and colour scale."""
-    e = f["path/energy"][()]
+    e = band.path["energy"].values
     n_total = len(e)
     highest = highest_image(e)
-    climber = climbing_index(f, n_total)
+    climber = climbing_index(band, n_total)
     picks = choose_images(n_total, highest)
 
     shapes = []
     for k in picks:
-        g = f["images"][image_name(k)]
-        x = g["surface/x"][()]
-        w = g["samples/energy_density"][()] if "energy_density" in g["samples"] else None
+        image = band.images[k]
+        x = pellicle.surface(image)
+        w = image.samples["energy_density"].values if "energy_density" in image.samples else None
         rows = x.shape[0]
         if w is not None and len(w) != rows:
             w = np.interp(np.linspace(0, 1, rows), np.linspace(0, 1, len(w)), w)
-        energy = g.attrs.get("energy", e[k])
+        energy = image.attrs.get("energy", e[k])
         shapes.append((k, x, w, float(energy)))
 
     pts = np.concatenate([x.reshape(-1, 3) for _, x, _, _ in shapes])
@@ -255,24 +234,25 @@ def plot_strip(fig, f):
         ax.set_title(f"{title}\nE = {energy:.6g}", fontsize="small",
                      color="tab:red" if k == climber or k == highest else "black")
     w_units = ""
-    g0 = f["images"][image_name(picks[0])]
-    if "energy_density" in g0["samples"]:
-        w_units = units(g0["samples/energy_density"])
+    samples = band.images[picks[0]].samples
+    if "energy_density" in samples:
+        w_units = units(samples["energy_density"])
     bar = fig.colorbar(cm.ScalarMappable(norm, "viridis"), ax=axes, shrink=0.7, pad=0.02)
     bar.set_label(f"energy density w [{w_units}]")
 
 
-def suptitle(f):
-    n = attr(f, "images", len(f["path/energy"]) - 2)
-    conv = "converged" if attr(f, "converged", 0) else "NOT converged"
+def suptitle(band):
+    a = band.attrs
+    n = a.get("images", len(band.path["energy"]) - 2)
+    conv = "converged" if a.get("converged", 0) else "NOT converged"
     line1 = (
-        f"{attr(f, 'scene_name', '?')} ({attr(f, 'model', '?')} model): NEB with {n} images, "
-        f"{attr(f, 'optimizer', '?')} / {attr(f, 'metric', '?')} metric, "
-        f"{conv} after {attr(f, 'iterations', '?')} iterations ({attr(f, 'status', '?')})"
+        f"{a.get('scene_name', '?')} ({a.get('model', '?')} model): NEB with {n} images, "
+        f"{a.get('optimizer', '?')} / {a.get('metric', '?')} metric, "
+        f"{conv} after {a.get('iterations', '?')} iterations ({a.get('status', '?')})"
     )
-    if "saddle" not in f:
+    if band.saddle is None:
         return line1
-    sa = f["saddle"].attrs
+    sa = band.saddle.attrs
     order = "first-order saddle" if sa.get("is_first_order", 0) else "NOT a first-order saddle"
     line2 = (
         f"saddle check at image {sa.get('image', '?')}: E = {sa.get('energy', float('nan')):.8g}, "
@@ -289,16 +269,16 @@ def main():
     args = parser.parse_args()
     out = args.output or args.file.with_suffix(".png")
 
-    with open_path(args.file) as f:
-        fig = plt.figure(figsize=(16, 9.5), layout="constrained")
-        top, bottom = fig.subfigures(2, 1, height_ratios=[1, 1.1])
-        ax_profile, ax_history = top.subplots(1, 2, width_ratios=[2.3, 1])
-        plot_profile(ax_profile, f)
-        plot_history(ax_history, f)
-        plot_strip(bottom, f)
-        fig.suptitle(suptitle(f))
-        fig.savefig(out, dpi=110)
-        plt.close(fig)
+    band = load(pellicle.open_path, args.file, "plot_path.py")
+    fig = plt.figure(figsize=(16, 9.5), layout="constrained")
+    top, bottom = fig.subfigures(2, 1, height_ratios=[1, 1.1])
+    ax_profile, ax_history = top.subplots(1, 2, width_ratios=[2.3, 1])
+    plot_profile(ax_profile, band)
+    plot_history(ax_history, band)
+    plot_strip(bottom, band)
+    fig.suptitle(suptitle(band))
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
     print(f"wrote {out}")
 
 

@@ -21,10 +21,9 @@ import matplotlib
 matplotlib.use("Agg")  # file output only, no display needed
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import pellicle  # noqa: E402
 from matplotlib import cm  # noqa: E402
-from pellicle_plot import density_norm, open_file, striped_surface  # noqa: E402
-
-FORMAT = "pellicle-shape"
+from pellicle_plot import density_norm, load, striped_surface  # noqa: E402
 
 # (panel title, sampled fields) for the profile panels, top to bottom.
 PANELS = [
@@ -34,39 +33,33 @@ PANELS = [
 ]
 
 
-def open_shape(path):
-    """Open `path` read-only, exiting with status 1 unless it is a shape file."""
-    return open_file(path, FORMAT, "plot_shape.py")
-
-
-def plot_surface(ax, f):
+def plot_surface(ax, shape):
     """3D surface coloured by energy density, with equal axis scales."""
-    x = f["surface/x"][()]
-    w = f["samples/energy_density"][()]
+    x = pellicle.surface(shape)
+    w = shape.samples["energy_density"]
     norm = density_norm(float(w.min()), float(w.max()))
-    striped_surface(ax, x, w, norm)
+    striped_surface(ax, x, w.values, norm)
     ax.set_box_aspect(np.ptp(x.reshape(-1, 3), axis=0))
     ax.set_xlabel("x")
     ax.set_ylabel("y")
     ax.set_zlabel("z")
     bar = plt.colorbar(cm.ScalarMappable(norm, "viridis"), ax=ax, shrink=0.6, pad=0.1)
-    w_ds = f["samples/energy_density"]
-    bar.set_label(f"energy density w [{w_ds.attrs['units']}]")
+    bar.set_label(f"energy density w [{w.attrs['units']}]")
 
 
-def plot_profiles(axes, f):
+def plot_profiles(axes, shape):
     """One panel per entry of PANELS, each field against v."""
-    v = f["samples/v"]
+    samples = shape.samples
     for ax, (title, names) in zip(axes, PANELS):
         for name in names + (["gamma"] if title == "shape fields" else []):
-            if name not in f["samples"]:
+            if name not in samples:
                 continue  # gamma exists only for the reduced model
-            ds = f["samples"][name]
-            ax.plot(v[()], ds[()], label=f"{name} [{ds.attrs['units']}]")
+            da = samples[name]
+            ax.plot(samples.v, da, label=f"{name} [{da.attrs['units']}]")
         ax.set_title(title, fontsize="medium")
         ax.grid(alpha=0.3)
         ax.legend(fontsize="small", loc="best")
-    axes[-1].set_xlabel(f"v [{v.attrs['units']}]")
+    axes[-1].set_xlabel(f"v [{samples.v.attrs['units']}]")
 
 
 def main():
@@ -76,16 +69,16 @@ def main():
     args = parser.parse_args()
     out = args.output or args.file.with_suffix(".png")
 
-    with open_shape(args.file) as f:
-        fig = plt.figure(figsize=(13, 8), layout="constrained")
-        left, right = fig.subfigures(1, 2, width_ratios=[1.1, 1])
-        plot_surface(left.add_subplot(projection="3d"), f)
-        plot_profiles(right.subplots(len(PANELS), 1, sharex=True), f)
-        fig.suptitle(
-            f"{f.attrs['scene_name']}: energy {f.attrs['energy']:.6g}, "
-            f"solver {f['solver'].attrs['status']}"
-        )
-        fig.savefig(out, dpi=120)
+    shape = load(pellicle.open_shape, args.file, "plot_shape.py")
+    fig = plt.figure(figsize=(13, 8), layout="constrained")
+    left, right = fig.subfigures(1, 2, width_ratios=[1.1, 1])
+    plot_surface(left.add_subplot(projection="3d"), shape)
+    plot_profiles(right.subplots(len(PANELS), 1, sharex=True), shape)
+    fig.suptitle(
+        f"{shape.attrs['scene_name']}: energy {shape.attrs['energy']:.6g}, "
+        f"solver {shape.solver['status']}"
+    )
+    fig.savefig(out, dpi=120)
     print(f"wrote {out}")
 
 

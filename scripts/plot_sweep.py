@@ -42,11 +42,12 @@ import matplotlib
 matplotlib.use("Agg")  # file output only, no display needed
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import pellicle  # noqa: E402
+import xarray as xr  # noqa: E402
 from matplotlib import colors  # noqa: E402
 from matplotlib.patches import Patch, Rectangle  # noqa: E402
-from pellicle_plot import open_file  # noqa: E402
+from pellicle_plot import load  # noqa: E402
 
-FORMAT = "pellicle-sweep"
 PROGRAM = "plot_sweep.py"
 DEFAULT_QUANTITY = {"neb": "forward_barrier", "relax": "energy", "continue": "end_energy"}
 # the per-point datasets that are not quantities
@@ -54,17 +55,18 @@ NOT_QUANTITIES = {"index", "done", "file", "reason"}
 SAME_MINIMUM = "relax to the same minimum"  # neb's reason when there is no transition
 
 
-def text(value):
-    """An HDF5 string attribute or element as str."""
-    return value.decode() if isinstance(value, bytes) else str(value)
+def axis_names(summary):
+    """The keys of the sweep's axes, sorted: the coordinates of the Dataset of
+    `pellicle.open_sweep` besides `point`."""
+    return sorted(k for k in summary.coords if k != "point")
 
 
 def axis_keys(summary, x=None, y=None):
     """The keys `(x, y)` of the two axes drawn: `x`, `y` if given (both must be
     axes), else the summary's two axes, the one that varies fastest over the
-    points' index as x. Raises ValueError unless there are exactly two (or the
-    two named exist)."""
-    keys = sorted(summary["axes"].keys())
+    points' index as x (`summary`: the Dataset of `pellicle.open_sweep`).
+    Raises ValueError unless there are exactly two (or the two named exist)."""
+    keys = axis_names(summary)
     if x is not None or y is not None:
         if x is None or y is None:
             raise ValueError("give both --x and --y, or neither")
@@ -77,8 +79,8 @@ def axis_keys(summary, x=None, y=None):
     if len(keys) != 2:
         raise ValueError(f"a heat map needs a sweep of 2 axes, this one has {len(keys)} "
                          f"({', '.join(keys) or 'none'})")
-    order = np.argsort(summary["index"][()], kind="stable")
-    changes = [np.count_nonzero(np.diff(summary["axes"][k][()][order])) for k in keys]
+    order = np.argsort(summary["point"].values, kind="stable")
+    changes = [np.count_nonzero(np.diff(summary[k].values[order])) for k in keys]
     return (keys[1], keys[0]) if changes[1] >= changes[0] else (keys[0], keys[1])
 
 
@@ -87,11 +89,11 @@ def positions(summary, x, y):
     `(i, j)`: `xs[j]`, `ys[i]`. Raises ValueError unless each combination of an
     x value and a y value is exactly one point (a product grid; the other axes,
     if any, constant)."""
-    xv, yv = summary["axes"][x][()], summary["axes"][y][()]
+    xv, yv = summary[x].values, summary[y].values
     xs, j = np.unique(xv, return_inverse=True)
     ys, i = np.unique(yv, return_inverse=True)
-    for k in summary["axes"].keys():
-        if k not in (x, y) and len(np.unique(summary["axes"][k][()])) > 1:
+    for k in axis_names(summary):
+        if k not in (x, y) and len(np.unique(summary[k].values)) > 1:
             raise ValueError(f"the axis {k!r} varies too: not a product grid over {x} and {y}")
     counts = np.zeros((len(ys), len(xs)), dtype=int)
     np.add.at(counts, (i, j), 1)
@@ -102,30 +104,32 @@ def positions(summary, x, y):
 
 
 def cells(summary, name, x, y):
-    """The per-point dataset `name` on the grid: `a[i, j]` at `(xs[j], ys[i])`."""
+    """The per-point variable `name` on the grid: `a[i, j]` at `(xs[j], ys[i])`."""
     xs, ys, i, j = positions(summary, x, y)
     out = np.zeros((len(ys), len(xs)), dtype=summary[name].dtype)
-    out[i, j] = summary[name][()]
+    out[i, j] = summary[name].values
     return out
 
 
 def default_quantity(summary):
     """The quantity drawn when none is asked for: the job's headline number."""
-    job = text(summary.attrs.get("job", ""))
-    return DEFAULT_QUANTITY.get(job, "forward_barrier")
+    return DEFAULT_QUANTITY.get(summary.attrs.get("job", ""), "forward_barrier")
 
 
 def grid(summary, quantity=None, x=None, y=None):
     """The heat map's data: the x axis's values `xs`, the y axis's `ys` and the
     masked array `z[i, j]` of `quantity` at `(xs[j], ys[i])`, masked exactly
-    where the point is not done (`done` = 0). `summary` is an open summary file
-    (h5py); `quantity` defaults to the job's headline number, `x` and `y` to
+    where the point is not done (`done` = 0). `summary` is the Dataset of
+    `pellicle.open_sweep`, or an open summary file (h5py), which is read by
+    its name; `quantity` defaults to the job's headline number, `x` and `y` to
     the axes as `axis_keys` chooses. Raises ValueError for a sweep that is not
     a 2-axis product grid or has no such quantity."""
+    if not isinstance(summary, xr.Dataset):
+        summary = pellicle.open_sweep(summary.filename)
     x, y = axis_keys(summary, x, y)
     quantity = quantity or default_quantity(summary)
-    if quantity not in summary or quantity in NOT_QUANTITIES or quantity == "axes":
-        names = sorted(k for k in summary.keys() if k not in NOT_QUANTITIES | {"axes"})
+    if quantity not in summary.data_vars or quantity in NOT_QUANTITIES:
+        names = sorted(k for k in summary.data_vars if k not in NOT_QUANTITIES)
         raise ValueError(f"the summary has no quantity {quantity!r} (it has: {', '.join(names)})")
     values = cells(summary, quantity, x, y).astype(float)
     done = cells(summary, "done", x, y)
@@ -159,7 +163,7 @@ def point_scene(path, summary):
     """The scene (parsed TOML) of one point of the sweep: the `.toml` next to
     the first point's result in the summary's folder, or None."""
     folder = Path(path).parent
-    for name in summary["file"].asstr()[()]:
+    for name in summary["file"].values:
         if name:
             scene = folder / Path(name).with_suffix(".toml")
             if scene.is_file():
@@ -214,22 +218,19 @@ def main(argv=None):
     parser.add_argument("--no-pitchfork", action="store_true",
                         help="do not draw the closed-form pitchfork delta_c(T)")
     args = parser.parse_args(argv)
-    f = open_file(args.file, FORMAT, PROGRAM)
-    with f:
-        try:
-            x, y = axis_keys(f, args.x, args.y)
-            quantity = args.quantity or default_quantity(f)
-            xs, ys, z = grid(f, quantity, x, y)
-        except ValueError as e:
-            sys.exit(f"{PROGRAM}: error: {args.file}: {e}")
-        job = text(f.attrs.get("job", ""))
-        status = cells(f, "status", x, y)
-        reason_cells = np.empty(status.shape, dtype=object)
-        _, _, i, j = positions(f, x, y)
-        reason_cells[i, j] = f["reason"].asstr()[()]
-        units = text(f[quantity].attrs.get("units", ""))
-        units = "" if units == "1" else units  # counts and codes: no unit to name
-        scene = point_scene(args.file, f)
+    summary = load(pellicle.open_sweep, args.file, PROGRAM)
+    try:
+        x, y = axis_keys(summary, args.x, args.y)
+        quantity = args.quantity or default_quantity(summary)
+        xs, ys, z = grid(summary, quantity, x, y)
+    except ValueError as e:
+        sys.exit(f"{PROGRAM}: error: {args.file}: {e}")
+    job = summary.attrs.get("job", "")
+    status = cells(summary, "status", x, y)
+    reason_cells = cells(summary, "reason", x, y)
+    units = summary[quantity].attrs.get("units", "")
+    units = "" if units == "1" else units  # counts and codes: no unit to name
+    scene = point_scene(args.file, summary)
 
     xlog, ylog = geometric(xs), geometric(ys)
     xe, ye = edges(xs, xlog), edges(ys, ylog)
@@ -299,7 +300,7 @@ def main(argv=None):
     ax.minorticks_off()
     ax.set_xlabel(x)
     ax.set_ylabel(y)
-    name = text(scene.get("name", "")) if scene else ""
+    name = scene.get("name", "") if scene else ""
     ax.set_title(f"{job} sweep{' of ' + repr(name) if name else ''}: {quantity}, "
                  f"{len(xs)} × {len(ys)} points", fontsize=10)
     if handles:
