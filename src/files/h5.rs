@@ -141,12 +141,13 @@ pub type Dim<'a> = (&'a str, usize);
 /// The H5DS functions of the bundled HDF5's high-level library (linked by
 /// `hdf5-metno-sys` with its `hl` feature).
 mod ds {
-    use hdf5_sys::h5::herr_t;
+    use hdf5_sys::h5::{herr_t, htri_t};
     use hdf5_sys::h5i::hid_t;
     use std::os::raw::{c_char, c_uint};
     extern "C" {
         pub fn H5DSset_scale(dsid: hid_t, dimname: *const c_char) -> herr_t;
         pub fn H5DSattach_scale(did: hid_t, dsid: hid_t, idx: c_uint) -> herr_t;
+        pub fn H5DSis_scale(did: hid_t) -> htri_t;
     }
 }
 
@@ -158,6 +159,14 @@ fn make_scale(ds: &hdf5::Dataset, name: &str) -> hdf5::Result<()> {
     hdf5::sync::sync(|| hdf5::h5check(unsafe { ds::H5DSset_scale(ds.id(), c.as_ptr()) }))
         .map_err(|e| hdf5::Error::from(format!("dimension scale `{name}`: {e}")))?;
     Ok(())
+}
+
+/// Whether `ds` is a dimension scale (without a failing lookup: HDF5's error
+/// stack is costly).
+fn is_scale(ds: &hdf5::Dataset) -> bool {
+    // SAFETY: `ds.id()` is an open dataset; the crate's lock serializes calls
+    // into the library.
+    hdf5::sync::sync(|| unsafe { ds::H5DSis_scale(ds.id()) }) > 0
 }
 
 /// Attaches the dimension scale `scale` to axis `axis` of `ds`.
@@ -186,25 +195,26 @@ fn dimension_only(len: usize) -> String {
 /// above it (made a scale if it is not yet one), or a new dimension without
 /// coordinate values in `group`.
 fn scale(group: &hdf5::Group, name: &str, len: usize) -> hdf5::Result<hdf5::Dataset> {
-    let file = group.file()?;
-    let mut at = group.name();
+    let mut at = group.clone();
     loop {
-        let g = file.group(&at)?;
-        if let Ok(ds) = g.dataset(name) {
-            if ds.shape() == [len] {
-                if ds.attr("CLASS").is_err() {
-                    make_scale(&ds, name)?;
+        // `link_exists` first: a failing lookup fills HDF5's costly error stack
+        if at.link_exists(name) {
+            if let Ok(ds) = at.dataset(name) {
+                if ds.shape() == [len] {
+                    if !is_scale(&ds) {
+                        make_scale(&ds, name)?;
+                    }
+                    return Ok(ds);
                 }
-                return Ok(ds);
             }
         }
-        if at == "/" {
-            return new_dimension(group, name, len);
-        }
-        at = match at.rfind('/') {
-            Some(0) | None => "/".to_string(),
-            Some(i) => at[..i].to_string(),
+        let path = at.name();
+        let parent = match path.rfind('/') {
+            _ if path == "/" => return new_dimension(group, name, len),
+            Some(0) | None => "/",
+            Some(i) => &path[..i],
         };
+        at = group.file()?.group(parent)?;
     }
 }
 
