@@ -65,6 +65,21 @@ fn wait_at_most(mut child: std::process::Child, limit: Duration) -> std::process
     child.wait_with_output().unwrap()
 }
 
+/// Runs the binary with `args`, `scene` and `-o out`, which must exit 1
+/// within 20 s; its stderr.
+fn refused(args: &[&str], scene: &Path, out: &Path) -> String {
+    let child = bin()
+        .args(args)
+        .arg(scene)
+        .arg("-o")
+        .arg(out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    assert_exit(&wait_at_most(child, Duration::from_secs(20)), 1)
+}
+
 /// The three scenes of issue 16 that once aborted or ran until killed are
 /// refused before any work, naming the key and the estimate.
 #[test]
@@ -85,17 +100,7 @@ fn scenes_beyond_the_memory_are_refused_up_front_with_the_estimate() {
         let scene = dir.join("big.toml");
         std::fs::write(&scene, base.replace(from, to)).unwrap();
         let out = dir.join("big.h5");
-        let child = bin()
-            .arg(job)
-            .arg(&scene)
-            .arg("-o")
-            .arg(&out)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let run = wait_at_most(child, Duration::from_secs(20));
-        let stderr = assert_exit(&run, 1);
+        let stderr = refused(&[job], &scene, &out);
         assert!(
             stderr.contains(key) && stderr.contains("GB of memory") && stderr.contains("lower it"),
             "{to}: {stderr}"
@@ -116,17 +121,7 @@ fn scenes_beyond_the_time_limit_are_refused_up_front_with_the_estimate() {
     std::fs::write(&scene, base.replace("n = 16", "n = 4096")).unwrap();
     let out = dir.join("fine.h5");
     for job in ["neb", "relax"] {
-        let child = bin()
-            .args(["--max-hours", "0.0001", job])
-            .arg(&scene)
-            .arg("-o")
-            .arg(&out)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let run = wait_at_most(child, Duration::from_secs(20));
-        let stderr = assert_exit(&run, 1);
+        let stderr = refused(&["--max-hours", "0.0001", job], &scene, &out);
         assert!(
             stderr.contains("discretization.n")
                 && stderr.contains("would take about")

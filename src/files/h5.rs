@@ -277,15 +277,8 @@ pub fn dataset(
     units: &str,
     description: &str,
 ) -> hdf5::Result<()> {
-    if let Some(i) = data.iter().position(|x| !x.is_finite()) {
-        return Err(hdf5::Error::from(format!(
-            "refusing to store dataset `{name}`: entry {i} is {}",
-            data[i]
-        )));
-    }
     let shape: Vec<usize> = dims.iter().map(|d| d.1).collect();
-    let ds = group.new_dataset::<f64>().shape(shape).create(name)?;
-    ds.write_raw(data)?;
+    let ds = finite(group, name, data, &shape)?;
     attr_str(&ds, "units", units)?;
     attr_str(&ds, "description", description)?;
     label(group, &ds, name, dims, description)
@@ -310,20 +303,7 @@ pub fn labels(
     labels: &[&str],
     long_name: &str,
 ) -> hdf5::Result<()> {
-    let values = labels
-        .iter()
-        .map(|l| {
-            l.parse::<VarLenUnicode>()
-                .map_err(|e| hdf5::Error::from(e.to_string()))
-        })
-        .collect::<hdf5::Result<Vec<_>>>()?;
-    let ds = group
-        .new_dataset::<VarLenUnicode>()
-        .shape([labels.len()])
-        .create(name)?;
-    ds.write_raw(&values)?;
-    attr_str(&ds, "description", long_name)?;
-    label(group, &ds, name, &[(name, labels.len())], long_name)
+    strings(group, name, labels, name, long_name)
 }
 
 /// Writes a `u8` dataset (a mask) on the dimension `dim`, with a description.
@@ -340,7 +320,8 @@ pub fn mask(
     label(group, &ds, name, &[(dim, data.len())], description)
 }
 
-/// Writes a 1-D dataset of strings on the dimension `dim`, with a description.
+/// Writes a 1-D dataset of strings on the dimension `dim` (its coordinate
+/// where `dim` is `name`), with a description.
 pub fn strings(
     group: &hdf5::Group,
     name: &str,
@@ -348,7 +329,13 @@ pub fn strings(
     dim: &str,
     description: &str,
 ) -> hdf5::Result<()> {
-    let values: Vec<VarLenUnicode> = data.iter().map(|s| s.parse().unwrap_or_default()).collect();
+    let values = data
+        .iter()
+        .map(|s| {
+            s.parse::<VarLenUnicode>()
+                .map_err(|e| hdf5::Error::from(format!("`{name}`: {e}")))
+        })
+        .collect::<hdf5::Result<Vec<_>>>()?;
     let ds = group
         .new_dataset::<VarLenUnicode>()
         .shape([data.len()])
@@ -368,6 +355,18 @@ pub fn array(
     shape: &[usize],
     description: &str,
 ) -> hdf5::Result<()> {
+    let ds = finite(group, name, data, shape)?;
+    attr_str(&ds, "description", description)
+}
+
+/// Writes the dataset `name` of `f64` with `shape` (row-major `data`); a
+/// non-finite entry is an error, never stored.
+fn finite(
+    group: &hdf5::Group,
+    name: &str,
+    data: &[f64],
+    shape: &[usize],
+) -> hdf5::Result<hdf5::Dataset> {
     if let Some(i) = data.iter().position(|x| !x.is_finite()) {
         return Err(hdf5::Error::from(format!(
             "refusing to store dataset `{name}`: entry {i} is {}",
@@ -379,7 +378,7 @@ pub fn array(
         .shape(shape.to_vec())
         .create(name)?;
     ds.write_raw(data)?;
-    attr_str(&ds, "description", description)
+    Ok(ds)
 }
 
 /// Creates `path` atomically: `fill` writes into a temporary file beside it, which

@@ -70,18 +70,10 @@ pub fn memory(scene: &Scene, job: Job) -> Estimate {
         Job::Shape => 3.0 * dim * F64,
         Job::Band => 4.0 * hessian + 3.0 * dim * F64,
     };
-    // the key named is the one furthest above its default (n = 16, 15 images,
-    // 201 × 65 samples): the one to lower
-    let (over_n, over_images) = (n / 16.0, images / 17.0);
-    let (over_v, over_u) = (sv / 201.0, su / 65.0);
     let parts = [
         (
             model + images * per_image,
-            if over_images > over_n {
-                "neb.images"
-            } else {
-                "discretization.n"
-            },
+            mesh_key(n, images),
             format!(
                 "{dim} coefficients{}",
                 if images > 1.0 {
@@ -93,13 +85,7 @@ pub fn memory(scene: &Scene, job: Job) -> Estimate {
         ),
         (
             images * shape_samples,
-            if over_images > over_u.max(over_v) {
-                "neb.images"
-            } else if over_u >= over_v {
-                "output.samples_u"
-            } else {
-                "output.samples_v"
-            },
+            samples_key(images, sv, su),
             format!(
                 "{images} sampled surface{} of {sv} × {su} points",
                 if images > 1.0 { "s" } else { "" }
@@ -107,6 +93,29 @@ pub fn memory(scene: &Scene, job: Job) -> Estimate {
         ),
     ];
     largest(parts)
+}
+
+/// The key of a part that grows with the mesh and the images: the one
+/// furthest above its default (n = 16, 15 images: 17 in all), the one to lower.
+fn mesh_key(n: f64, images: f64) -> &'static str {
+    if images / 17.0 > n / 16.0 {
+        "neb.images"
+    } else {
+        "discretization.n"
+    }
+}
+
+/// The key of a part that grows with the images and their `sv × su` samples:
+/// the one furthest above its default (17 images, 201 × 65 samples).
+fn samples_key(images: f64, sv: f64, su: f64) -> &'static str {
+    let (over_v, over_u) = (sv / 201.0, su / 65.0);
+    if images / 17.0 > over_u.max(over_v) {
+        "neb.images"
+    } else if over_u >= over_v {
+        "output.samples_u"
+    } else {
+        "output.samples_v"
+    }
 }
 
 /// The sum of `parts`, named by the largest one.
@@ -168,27 +177,11 @@ pub fn time(scene: &Scene, job: Job) -> Estimate {
             )
         }
     };
-    let (over_n, over_images) = (n / 16.0, images / 17.0);
-    let (over_v, over_u) = (sv / 201.0, su / 65.0);
     largest([
-        (
-            solve,
-            if over_images > over_n {
-                "neb.images"
-            } else {
-                "discretization.n"
-            },
-            what,
-        ),
+        (solve, mesh_key(n, images), what),
         (
             images * sv * su * SAMPLE_SECONDS,
-            if over_images > over_u.max(over_v) {
-                "neb.images"
-            } else if over_u >= over_v {
-                "output.samples_u"
-            } else {
-                "output.samples_v"
-            },
+            samples_key(images, sv, su),
             format!("{images} sampled surface(s) of {sv} × {su} points"),
         ),
     ])
