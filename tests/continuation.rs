@@ -42,17 +42,26 @@ fn scene() -> pellicle::scene::Scene {
     pellicle::scene::Scene::from_toml(&text, "default", "x.toml").unwrap()
 }
 
+/// The default scene's branches from the compressed state over δ = 0.01 … 0.1
+/// (through the pitchfork), followed once for the tests that read them.
+fn pitchfork() -> &'static branch::Continuation {
+    static C: std::sync::OnceLock<branch::Continuation> = std::sync::OnceLock::new();
+    C.get_or_init(|| {
+        branch::run(
+            &scene(),
+            &Guess::Compressed,
+            &request(0.01, 0.1),
+            &mut Silent,
+            &mut quiet,
+        )
+        .unwrap()
+    })
+}
+
 #[test]
 fn the_compressed_state_loses_stability_to_two_mirror_twisted_branches() {
     let scene = scene();
-    let c = branch::run(
-        &scene,
-        &Guess::Compressed,
-        &request(0.01, 0.1),
-        &mut Silent,
-        &mut quiet,
-    )
-    .unwrap();
+    let c = pitchfork();
     let (r0, l0) = (scene.r0, scene.l0);
     let (k, t) = (scene.moduli.k_rod, scene.moduli.t);
     let compressed = |d: f64| std::f64::consts::PI * r0 * k * d * d / l0;
@@ -130,14 +139,7 @@ fn the_compressed_state_loses_stability_to_two_mirror_twisted_branches() {
 #[test]
 fn branch_points_agree_with_the_endpoint_finder_from_the_same_shape() {
     let scene = scene();
-    let c = branch::run(
-        &scene,
-        &Guess::Compressed,
-        &request(0.01, 0.1),
-        &mut Silent,
-        &mut quiet,
-    )
-    .unwrap();
+    let c = pitchfork();
     let family = SceneFamily::new(&c.scene, "boundary.delta").unwrap();
     let twisted = &c.branches[1].branch;
     for p in [

@@ -286,6 +286,17 @@ fn rand_name() -> String {
 
 /// `relax` of the default scene writing to `out`, through `bash -c` with the
 /// shell's `prefix` (limits) before it.
+/// `relax` (after the shell's `prefix`) onto the old file `dir/name` fails
+/// with one error naming it, and leaves it and no temporary file.
+fn failed_write_keeps_the_old_file(prefix: &str, dir: &Path, name: &str) {
+    let out = dir.join(name);
+    std::fs::write(&out, "old file").unwrap();
+    let stderr = assert_exit(&relax_with(prefix, &out), 1);
+    assert!(stderr.contains(name), "{stderr}");
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "old file");
+    assert!(temporaries(dir).is_empty(), "{:?}", temporaries(dir));
+}
+
 fn relax_with(prefix: &str, out: &Path) -> std::process::Output {
     Command::new("bash")
         .arg("-c")
@@ -343,24 +354,12 @@ fn unwritable_outputs_are_clean_errors_that_leave_existing_files_untouched() {
     assert!(temporaries(&dir).is_empty(), "{:?}", temporaries(&dir));
     // a file size limit below the shape file's size (SIGXFSZ ignored, so that
     // the write fails with EFBIG as on a full disk)
-    let out = dir.join("limited.h5");
-    std::fs::write(&out, "old file").unwrap();
-    let run = relax_with("trap '' XFSZ; ulimit -f 64;", &out);
-    let stderr = assert_exit(&run, 1);
-    assert!(stderr.contains("limited.h5"), "{stderr}");
-    assert_eq!(std::fs::read_to_string(&out).unwrap(), "old file");
-    assert!(temporaries(&dir).is_empty(), "{:?}", temporaries(&dir));
+    failed_write_keeps_the_old_file("trap '' XFSZ; ulimit -f 64;", &dir, "limited.h5");
     // a full disk and a read-only folder, on tmpfs
     let full = dir.join("full");
     match Mount::tmpfs(&full, "size=256k") {
         Some(_mounted) => {
-            let out = full.join("shape.h5");
-            std::fs::write(&out, "old file").unwrap();
-            let run = relax_with("", &out);
-            let stderr = assert_exit(&run, 1);
-            assert!(stderr.contains("shape.h5"), "{stderr}");
-            assert_eq!(std::fs::read_to_string(&out).unwrap(), "old file");
-            assert!(temporaries(&full).is_empty(), "{:?}", temporaries(&full));
+            failed_write_keeps_the_old_file("", &full, "shape.h5");
         }
         None => {
             println!("no tmpfs mount here: the full disk is tested by the file size limit only")
