@@ -52,25 +52,25 @@ pub fn attr_f64(loc: &Location, name: &str, x: f64) -> hdf5::Result<()> {
             "refusing to store attribute `{name}` = {x}"
         )));
     }
-    loc.new_attr::<f64>().create(name)?.write_scalar(&x)
+    raw::attribute(loc, name, raw::Kind::F64, std::ptr::from_ref(&x).cast())
 }
 
 /// Writes a scalar `u64` attribute.
 pub fn attr_u64(loc: &Location, name: &str, x: u64) -> hdf5::Result<()> {
-    loc.new_attr::<u64>().create(name)?.write_scalar(&x)
+    raw::attribute(loc, name, raw::Kind::U64, std::ptr::from_ref(&x).cast())
 }
 
 /// Writes a boolean as a `u8` attribute (0 or 1).
 pub fn attr_bool(loc: &Location, name: &str, x: bool) -> hdf5::Result<()> {
-    loc.new_attr::<u8>().create(name)?.write_scalar(&(x as u8))
+    let b = x as u8;
+    raw::attribute(loc, name, raw::Kind::U8, std::ptr::from_ref(&b).cast())
 }
 
 /// Writes a variable-length UTF-8 string attribute.
 pub fn attr_str(loc: &Location, name: &str, s: &str) -> hdf5::Result<()> {
-    let v: VarLenUnicode = s.parse().map_err(|e| hdf5::Error::from(format!("{e}")))?;
-    loc.new_attr::<VarLenUnicode>()
-        .create(name)?
-        .write_scalar(&v)
+    let c = raw::cstring(s)?;
+    let p = c.as_ptr();
+    raw::attribute(loc, name, raw::Kind::Utf8, std::ptr::from_ref(&p).cast())
 }
 
 /// Reads a string attribute: variable-length (UTF-8 or ASCII, as this program
@@ -138,15 +138,16 @@ pub fn read_f64(loc: &Location, name: &str) -> hdf5::Result<f64> {
 /// in the group above.
 pub type Dim<'a> = (&'a str, usize);
 
+mod raw;
+
 /// The H5DS functions of the bundled HDF5's high-level library (linked by
 /// `hdf5-metno-sys` with its `hl` feature).
 mod ds {
     use hdf5_sys::h5::{herr_t, htri_t};
     use hdf5_sys::h5i::hid_t;
-    use std::os::raw::{c_char, c_uint};
+    use std::os::raw::c_char;
     extern "C" {
         pub fn H5DSset_scale(dsid: hid_t, dimname: *const c_char) -> herr_t;
-        pub fn H5DSattach_scale(did: hid_t, dsid: hid_t, idx: c_uint) -> herr_t;
         pub fn H5DSis_scale(did: hid_t) -> htri_t;
     }
 }
@@ -169,22 +170,6 @@ fn is_scale(ds: &hdf5::Dataset) -> bool {
     hdf5::sync::sync(|| unsafe { ds::H5DSis_scale(ds.id()) }) > 0
 }
 
-/// Attaches the dimension scale `scale` to axis `axis` of `ds`.
-fn attach(ds: &hdf5::Dataset, scale: &hdf5::Dataset, axis: usize) -> hdf5::Result<()> {
-    let idx = std::os::raw::c_uint::try_from(axis).map_err(|e| hdf5::Error::from(e.to_string()))?;
-    // SAFETY: both ids are open datasets of one file; the crate's lock
-    // serializes calls into the library.
-    hdf5::sync::sync(|| hdf5::h5check(unsafe { ds::H5DSattach_scale(ds.id(), scale.id(), idx) }))
-        .map_err(|e| {
-        hdf5::Error::from(format!(
-            "attaching dimension `{}` to axis {axis} of `{}`: {e}",
-            scale.name(),
-            ds.name()
-        ))
-    })?;
-    Ok(())
-}
-
 /// The `NAME` netCDF gives a dimension without coordinate values.
 fn dimension_only(len: usize) -> String {
     format!("This is a netCDF dimension but not a netCDF variable.{len:10}")
@@ -193,8 +178,76 @@ fn dimension_only(len: usize) -> String {
 /// The dimension scale `name` of length `len` for a dataset in `group`: the
 /// dataset of that name and shape `[len]` in `group` or the nearest group
 /// above it (made a scale if it is not yet one), or a new dimension without
-/// coordinate values in `group`.
-fn scale(group: &hdf5::Group, name: &str, len: usize) -> hdf5::Result<hdf5::Dataset> {
+/// coordinate values in `group`; its index in [`SCALES`].
+fn scale(group: &hdf5::Group, name: &str, len: usize) -> hdf5::Result<usize> {
+    let key = (group.id(), name, len);
+    let known = SCALES.with_borrow(|s| {
+        s.lookups
+            .iter()
+            .find(|(g, n, l, _)| (*g, n.as_str(), *l) == key)
+            .map(|l| l.3)
+    });
+    if let Some(k) = known {
+        return Ok(k);
+    }
+    let ds = find_scale(group, name, len)?;
+    let path = ds.name();
+    Ok(SCALES.with_borrow_mut(|s| {
+        let k = match s.scales.iter().position(|sc| sc.path == path) {
+            Some(k) => k,
+            None => {
+                s.scales.push(Scale {
+                    path,
+                    ds,
+                    attached: Vec::new(),
+                });
+                s.scales.len() - 1
+            }
+        };
+        s.lookups.push((group.id(), name.to_string(), len, k));
+        k
+    }))
+}
+
+/// A dimension scale of the file being written, as [`scale`] found it.
+struct Scale {
+    /// its path in the file
+    path: String,
+    ds: hdf5::Dataset,
+    /// the axes attached to it so far: its `REFERENCE_LIST`, written when the
+    /// file is filled
+    attached: Vec<raw::Reference>,
+}
+
+/// The dimension scales of the file a thread is writing, and the lookups that
+/// found them: (the id of the group looked up from, which HDF5 never gives to
+/// a second object; the name; the length; the index in `scales`).
+#[derive(Default)]
+struct Scales {
+    scales: Vec<Scale>,
+    lookups: Vec<(hdf5_sys::h5i::hid_t, String, usize, usize)>,
+}
+
+thread_local! {
+    /// The dimension scales of the file this thread is writing: the datasets of
+    /// a group share a few, and looking one up opens groups and datasets.
+    /// [`write_atomically`] writes their reference lists and empties it before
+    /// the file closes (an open scale would keep the file open).
+    static SCALES: std::cell::RefCell<Scales> = std::cell::RefCell::new(Scales::default());
+}
+
+/// Writes the `REFERENCE_LIST` of every scale in [`SCALES`] with attachments.
+fn write_reference_lists() -> hdf5::Result<()> {
+    SCALES.with_borrow(|s| {
+        s.scales
+            .iter()
+            .filter(|s| !s.attached.is_empty())
+            .try_for_each(|s| raw::reference_list(&s.ds, &s.attached))
+    })
+}
+
+/// [`scale`] without the cache.
+fn find_scale(group: &hdf5::Group, name: &str, len: usize) -> hdf5::Result<hdf5::Dataset> {
     let mut at = group.clone();
     loop {
         // `link_exists` first: a failing lookup fills HDF5's costly error stack
@@ -260,9 +313,17 @@ fn label(
             return make_scale(ds, name);
         }
     }
-    for (axis, (d, len)) in dims.iter().enumerate() {
-        attach(ds, &scale(group, d, *len)?, axis)?;
-    }
+    let found = dims
+        .iter()
+        .map(|(d, len)| scale(group, d, *len))
+        .collect::<hdf5::Result<Vec<_>>>()?;
+    let ids: Vec<_> = SCALES.with_borrow(|s| found.iter().map(|&k| s.scales[k].ds.id()).collect());
+    let entries = raw::dimension_list(ds, &ids)?;
+    SCALES.with_borrow_mut(|s| {
+        for (&k, e) in found.iter().zip(entries) {
+            s.scales[k].attached.push(e);
+        }
+    });
     Ok(())
 }
 
@@ -288,8 +349,7 @@ pub fn dataset(
 /// index of a dimension that has no other coordinate (images, points).
 pub fn index(group: &hdf5::Group, name: &str, len: usize, long_name: &str) -> hdf5::Result<()> {
     let values: Vec<i64> = (0..len as i64).collect();
-    let ds = group.new_dataset::<i64>().shape([len]).create(name)?;
-    ds.write_raw(&values)?;
+    let ds = raw::dataset(group, name, raw::Kind::I64, &[len], values.as_ptr().cast())?;
     attr_str(&ds, "units", "1")?;
     attr_str(&ds, "description", long_name)?;
     label(group, &ds, name, &[(name, len)], long_name)
@@ -314,8 +374,13 @@ pub fn mask(
     dim: &str,
     description: &str,
 ) -> hdf5::Result<()> {
-    let ds = group.new_dataset::<u8>().shape([data.len()]).create(name)?;
-    ds.write_raw(data)?;
+    let ds = raw::dataset(
+        group,
+        name,
+        raw::Kind::U8,
+        &[data.len()],
+        data.as_ptr().cast(),
+    )?;
     attr_str(&ds, "description", description)?;
     label(group, &ds, name, &[(dim, data.len())], description)
 }
@@ -373,12 +438,14 @@ fn finite(
             data[i]
         )));
     }
-    let ds = group
-        .new_dataset::<f64>()
-        .shape(shape.to_vec())
-        .create(name)?;
-    ds.write_raw(data)?;
-    Ok(ds)
+    let expected: usize = shape.iter().product();
+    if data.len() != expected {
+        return Err(hdf5::Error::from(format!(
+            "dataset `{name}`: {} values for the shape {shape:?}",
+            data.len()
+        )));
+    }
+    raw::dataset(group, name, raw::Kind::F64, shape, data.as_ptr().cast())
 }
 
 /// Creates `path` atomically: `fill` writes into a temporary file beside it, which
@@ -396,7 +463,10 @@ pub fn write_atomically(path: &Path, fill: impl FnOnce(&File) -> Result<()>) -> 
         std::process::id()
     ));
     let result = File::create(&tmp).map_err(err(&tmp)).and_then(|f| {
-        let r = fill(&f);
+        let r = fill(&f).and_then(|_| write_reference_lists().map_err(err(&tmp)));
+        // the scales are closed before the file (an open object would keep it
+        // open past the sync below)
+        SCALES.take();
         drop(f);
         // on disk before it replaces the old file (a crash then leaves one of
         // the two whole)
