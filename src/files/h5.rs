@@ -149,6 +149,10 @@ mod ds {
     extern "C" {
         pub fn H5DSset_scale(dsid: hid_t, dimname: *const c_char) -> herr_t;
         pub fn H5DSis_scale(did: hid_t) -> htri_t;
+        #[cfg(test)]
+        pub fn H5DSis_attached(did: hid_t, dsid: hid_t, idx: std::os::raw::c_uint) -> htri_t;
+        #[cfg(test)]
+        pub fn H5DSget_num_scales(did: hid_t, idx: std::os::raw::c_uint) -> std::os::raw::c_int;
     }
 }
 
@@ -488,5 +492,73 @@ pub fn write_atomically(path: &Path, fill: impl FnOnce(&File) -> Result<()>) -> 
             let _ = std::fs::remove_file(&tmp);
             Err(e)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Whether HDF5's own reader of dimension scales finds `scale` attached to
+    /// axis `axis` of `ds` (it checks both the dataset's `DIMENSION_LIST` and
+    /// the scale's `REFERENCE_LIST`), and `ds` has one scale on that axis.
+    fn attached(ds: &hdf5::Dataset, scale: &hdf5::Dataset, axis: u32) -> bool {
+        hdf5::sync::sync(|| {
+            // SAFETY: both are open datasets; the lock serializes the calls
+            unsafe {
+                ds::H5DSis_attached(ds.id(), scale.id(), axis) > 0
+                    && ds::H5DSget_num_scales(ds.id(), axis) == 1
+            }
+        })
+    }
+
+    #[test]
+    fn scales_shared_across_groups_list_every_attachment() {
+        let dir = std::env::temp_dir().join(format!("pellicle-h5-scales-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("scales.h5");
+        write_atomically(&path, |file| {
+            (|| -> hdf5::Result<()> {
+                // a dimension in the root, shared by datasets of two groups
+                // (as the coefficients and fixed masks of a shape)
+                dimension(file, "coefficient", 4)?;
+                for g in ["a", "b"] {
+                    let g = file.create_group(g)?;
+                    dataset(
+                        &g,
+                        "r",
+                        &[1.0, 2.0, 3.0, 4.0],
+                        &[("coefficient", 4)],
+                        "1",
+                        "r",
+                    )?;
+                    mask(&g, "m", &[0, 1, 1, 0], "coefficient", "m")?;
+                }
+                // a coordinate and a 2-D dataset on it and a new dimension
+                let s = file.create_group("s")?;
+                dataset(&s, "v", &[0.0, 0.5, 1.0], &[("v", 3)], "length", "v")?;
+                dataset(&s, "f", &[0.0; 3], &[("v", 3)], "1", "f")?;
+                dataset(&s, "x", &[0.0; 6], &[("v", 3), ("u", 2)], "1", "x")?;
+                Ok(())
+            })()
+            .map_err(err(&path))
+        })
+        .unwrap();
+        let f = File::open(&path).unwrap();
+        let coefficient = f.dataset("coefficient").unwrap();
+        for name in ["a/r", "a/m", "b/r", "b/m"] {
+            assert!(
+                attached(&f.dataset(name).unwrap(), &coefficient, 0),
+                "{name}"
+            );
+        }
+        let (v, u) = (f.dataset("s/v").unwrap(), f.dataset("s/u").unwrap());
+        assert!(attached(&f.dataset("s/f").unwrap(), &v, 0));
+        let x = f.dataset("s/x").unwrap();
+        assert!(attached(&x, &v, 0) && attached(&x, &u, 1));
+        assert!(!attached(&x, &u, 0));
+        assert_eq!(x.read_raw::<f64>().unwrap(), vec![0.0; 6]);
+        assert_eq!(read_str(&x, "units").unwrap(), "1");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
