@@ -324,11 +324,13 @@ fn random_scenes_never_produce_a_nan() {
                     assert!(b.iter().all(|v| v.is_finite()));
                 }
                 if let Ok(s) = pellicle::model::samples::sample(&sc, &model, &r.x, 21, 9) {
+                    let mut surface = Vec::new();
+                    s.surface_into(&mut surface);
                     assert!(s
                         .strains
                         .iter()
                         .flatten()
-                        .chain(&s.surface)
+                        .chain(&surface)
                         .chain(&s.density)
                         .all(|v| v.is_finite()));
                 }

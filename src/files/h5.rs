@@ -466,7 +466,14 @@ pub fn write_atomically(path: &Path, fill: impl FnOnce(&File) -> Result<()>) -> 
         path.file_name().and_then(|n| n.to_str()).unwrap_or("out"),
         std::process::id()
     ));
-    let result = File::create(&tmp).map_err(err(&tmp)).and_then(|f| {
+    // each object's metadata leaves the cache when the object closes: a path
+    // file's thousands of attributes otherwise stay in memory until the file
+    // closes, and fresh pages cost more than the early writes (callgrind: 133M
+    // -> 127M instructions, 2859 -> 1586 page faults for the default path file)
+    let opened = File::with_options()
+        .with_fapl(|p| p.evict_on_close(true))
+        .create(&tmp);
+    let result = opened.map_err(err(&tmp)).and_then(|f| {
         let r = fill(&f).and_then(|_| write_reference_lists().map_err(err(&tmp)));
         // the scales are closed before the file (an open object would keep it
         // open past the sync below)

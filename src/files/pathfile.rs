@@ -418,9 +418,17 @@ fn write_images(
     let m = band.images.len();
     let minimum_images = chain.minimum_images();
     let ig = file.create_group("images")?;
+    let mut surface = Vec::new();
     for (i, (x, (b, smp))) in band.images.iter().zip(sampled).enumerate() {
         let g = ig.create_group(&format!("{i:03}"))?;
-        write_content(&g, scene, model, x, band.energies[i], b, smp)?;
+        write_content(
+            &g,
+            scene,
+            model,
+            (x, band.energies[i], b),
+            smp,
+            &mut surface,
+        )?;
         attr_bool(&g, "is_endpoint", i == 0 || i == m - 1)?;
         let minimum = minimum_images.iter().position(|&j| j == i);
         attr_bool(&g, "is_minimum", minimum.is_some())?;

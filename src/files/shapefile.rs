@@ -125,7 +125,14 @@ fn fill(file: &hdf5::File, rec: &ShapeRecord) -> hdf5::Result<()> {
     if let Some(a) = rec.adapted {
         write_adapt(file, a)?;
     }
-    write_content(file, scene, model, &rel.x, rel.energy, &rec.breakdown, s)
+    write_content(
+        file,
+        scene,
+        model,
+        (&rel.x, rel.energy, &rec.breakdown),
+        s,
+        &mut Vec::new(),
+    )
 }
 
 /// The `adapt` group of `relax --adapt`: one row per refinement level and the
@@ -237,20 +244,21 @@ pub fn write_spline(group: &hdf5::Group, model: &Model) -> hdf5::Result<()> {
 }
 
 /// One shape's content in `group`: attribute `energy` and the groups `energy`,
-/// `coefficients`, `fixed`, `samples` and `surface`.
+/// `coefficients`, `fixed`, `samples` and `surface`, of the shape with free
+/// coefficients `x`, energy `total` and its terms `breakdown`; `surface` is a
+/// buffer for its surface points (kept by the caller across shapes).
 pub fn write_content(
     group: &hdf5::Group,
     scene: &Scene,
     model: &Model,
-    x: &[f64],
-    total: f64,
-    breakdown: &[f64; 6],
+    (x, total, breakdown): (&[f64], f64, &[f64; 6]),
     s: &Samples,
+    surface: &mut Vec<f64>,
 ) -> hdf5::Result<()> {
     write_energy(group, scene, total, breakdown)?;
     write_coefficients(group, scene, model, x)?;
     write_samples(group, s)?;
-    write_surface(group, s)
+    write_surface(group, s, surface)
 }
 
 /// The attribute `energy` and the group `energy`: the total and each term the
@@ -377,8 +385,9 @@ fn write_samples(group: &hdf5::Group, s: &Samples) -> hdf5::Result<()> {
 }
 
 /// The group `surface`: the surface points on the `u` × `v` grid.
-fn write_surface(group: &hdf5::Group, s: &Samples) -> hdf5::Result<()> {
+fn write_surface(group: &hdf5::Group, s: &Samples, points: &mut Vec<f64>) -> hdf5::Result<()> {
     let nv = s.v.len();
+    s.surface_into(points);
     let surface = group.create_group("surface")?;
     let nu = s.u.len();
     dataset(
@@ -401,7 +410,7 @@ fn write_surface(group: &hdf5::Group, s: &Samples) -> hdf5::Result<()> {
     dataset(
         &surface,
         "x",
-        &s.surface,
+        points,
         &[("v", nv), ("u", nu), ("xyz", 3)],
         "length",
         "surface points x(u_j, v_i) = (r cos t, r sin t, z), t = u/R0 + psi; shape [n_v, n_u, 3]",

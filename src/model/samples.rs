@@ -29,8 +29,35 @@ pub struct Samples {
     pub density: Vec<f64>,
     /// `u_j = 2πR0 · j/(n_u − 1)`: the first and last columns coincide, closing the surface.
     pub u: Vec<f64>,
-    /// `surface[(i·n_u + j)·3 + c]`: coordinate `c` of `x(u_j, v_i)`.
-    pub surface: Vec<f64>,
+}
+
+impl Samples {
+    /// The 3D surface on the `(v, u)` grid into `out` (cleared first; length
+    /// units): `out[(i·n_u + j)·3 + c]` is coordinate `c` of
+    /// `x(u_j, v_i) = (r cos θ, r sin θ, z)`, `θ = u_j/R0 + ψ`, from the sampled
+    /// `r`, `ψ`, `z`. Into a buffer the caller keeps: a path file writes one
+    /// surface per image, and fresh pages for each cost more than computing it.
+    pub fn surface_into(&self, out: &mut Vec<f64>) {
+        let nu = self.u.len();
+        // u_j/R0 = 2π j/(n_u − 1); cos and sin of θ by the angle sum: one sine
+        // and cosine per row and per column instead of per point
+        let around: Vec<(f64, f64)> = (0..nu)
+            .map(|j| (std::f64::consts::TAU * j as f64 / (nu - 1) as f64).sin_cos())
+            .collect();
+        let [r, psi, z] = [0, 1, 2].map(|f| &self.fields[f].values[0]);
+        out.clear();
+        out.reserve(self.v.len() * nu * 3);
+        for i in 0..self.v.len() {
+            let (sin_psi, cos_psi) = psi[i].sin_cos();
+            for &(sin_u, cos_u) in &around {
+                let (c, s) = (
+                    cos_u * cos_psi - sin_u * sin_psi,
+                    sin_u * cos_psi + cos_u * sin_psi,
+                );
+                out.extend_from_slice(&[r[i] * c, r[i] * s, z[i]]);
+            }
+        }
+    }
 }
 
 /// Samples the shape with free coefficients `x` on `nv × nu` points. Fails, naming
@@ -42,11 +69,9 @@ pub fn sample(scene: &Scene, model: &Model, x: &[f64], nv: usize, nu: usize) -> 
     let u: Vec<f64> = (0..nu)
         .map(|j| std::f64::consts::TAU * scene.r0 * j as f64 / (nu - 1) as f64)
         .collect();
-    let around: Vec<(f64, f64)> = u.iter().map(|uj| (uj / scene.r0).sin_cos()).collect();
     let points = model.surface(x, &v)?;
     let mut strains: [Vec<f64>; 6] = Default::default();
     let mut density = Vec::with_capacity(nv);
-    let mut surface = Vec::with_capacity(nv * nu * 3);
     let mut rpz: [[Vec<f64>; 3]; 3] = Default::default();
     for (p, &vi) in points.iter().zip(&v) {
         for (f, vals) in [p.r, p.psi, p.z].iter().enumerate() {
@@ -65,16 +90,6 @@ pub fn sample(scene: &Scene, model: &Model, x: &[f64], nv: usize, nu: usize) -> 
             &scene.moduli,
             &scene.spontaneous_at(vi),
         ));
-        // cos and sin of θ = u/R0 + ψ by the angle sum: one sine and cosine per
-        // row and per column instead of per point
-        let (sin_psi, cos_psi) = p.psi[0].sin_cos();
-        for &(sin_u, cos_u) in &around {
-            let (c, s) = (
-                cos_u * cos_psi - sin_u * sin_psi,
-                sin_u * cos_psi + cos_u * sin_psi,
-            );
-            surface.extend_from_slice(&[p.r[0] * c, p.r[0] * s, p.z[0]]);
-        }
     }
     let [r, psi, z] = rpz;
     let mut fields = vec![
@@ -116,7 +131,6 @@ pub fn sample(scene: &Scene, model: &Model, x: &[f64], nv: usize, nu: usize) -> 
         .flat_map(|f| f.values.iter().flatten())
         .chain(strains.iter().flatten())
         .chain(&density)
-        .chain(&surface)
         .all(|x| x.is_finite());
     if !all_finite {
         return Err(Error::Shape(
@@ -129,6 +143,5 @@ pub fn sample(scene: &Scene, model: &Model, x: &[f64], nv: usize, nu: usize) -> 
         strains,
         density,
         u,
-        surface,
     })
 }
