@@ -46,7 +46,9 @@
 //! Each iteration costs one energy (a gradient at the climbing image) per image
 //! for the trust test, and one energy, gradient and Hessian per moved image with
 //! the banded `P` ([`SaddleFree`]: spectrum slicing of the negative modes,
-//! `O(dim kd²)` per factorization), images in parallel.
+//! `O(dim kd²)` per factorization), images in parallel: one task per image
+//! does its whole iteration ([`move_image`]), so the thread pool is woken once
+//! per iteration, not once per phase.
 
 use super::forces::tangent_at;
 use super::saddle_free::SaddleFree;
@@ -260,29 +262,23 @@ fn settled(history: &[HistoryRow], highest: f64) -> bool {
     }
 }
 
-/// The local models `P = |H| + (μ + t)M` of the movable images of a band with
-/// the movable images' `points` and `forces` ([`SaddleFree`], in parallel); the
-/// climbing image has no tangent stiffness `t`.
-fn local_models(
+/// The local model `P = |H| + (μ + t)M` of the movable image `i` with its
+/// `point` ([`SaddleFree`]); the climbing image has no tangent stiffness `t`.
+fn local_model(
     m_banded: &SymBanded,
     shift: f64,
-    points: &[Point],
+    point: &Point,
     forces: &Forces,
+    i: usize,
     climber: Option<usize>,
-) -> Result<Vec<SaddleFree>> {
+) -> Option<SaddleFree> {
     let (taus, dist) = (&forces.taus, &forces.dist);
-    (1..points.len() + 1)
-        .into_par_iter()
-        .map(|i| {
-            let stiffness = if climber == Some(i) {
-                0.0
-            } else {
-                dot(&points[i - 1].1, &taus[i - 1]).abs() / dist[i - 1].min(dist[i])
-            };
-            SaddleFree::new(&points[i - 1].2, m_banded, shift + stiffness)
-        })
-        .collect::<Option<_>>()
-        .ok_or_else(|| NebError("the Hessian of an image has non-finite entries (or its negative modes could not be bracketed): the band cannot take a Newton step".into()))
+    let stiffness = if climber == Some(i) {
+        0.0
+    } else {
+        dot(&point.1, &taus[i - 1]).abs() / dist[i - 1].min(dist[i])
+    };
+    SaddleFree::new(&point.2, m_banded, shift + stiffness)
 }
 
 /// `d` shortened to metric length `r` if it is longer.
@@ -295,73 +291,105 @@ fn cap(metric: &dyn Metric, d: Vec<f64>, r: f64) -> Vec<f64> {
     }
 }
 
-/// Every image's trial position: the climbing image's [`climbing_step`], the
-/// others' model step with their spacing moves, each at most its `radius`.
-fn trial_positions(
-    metric: &dyn Metric,
-    shift: f64,
-    images: &[Vec<f64>],
-    (points, spectra, radius): (&[Point], &[SaddleFree], &[f64]),
-    forces: &Forces,
-    climber: Option<usize>,
-) -> Vec<Vec<f64>> {
-    let m = images.len();
-    (0..m)
-        .into_par_iter()
-        .map(|i| {
-            if i == 0 || i == m - 1 {
-                return images[i].clone();
-            }
-            let (g, tau, r) = (&points[i - 1].1, &forces.taus[i - 1], radius[i - 1]);
-            let d = if climber == Some(i) {
-                climbing_step(&spectra[i - 1], shift, metric, g, tau, r)
-            } else {
-                spectra[i - 1].constrained_step(g, &metric.lower(tau), forces.along[i])
-            };
-            axpy(&images[i], 1.0, &cap(metric, d, r))
-        })
-        .collect()
-}
+/// What one movable image's part of an iteration leaves: its position, its
+/// energy, gradient and Hessian there if it moved (`None` if it stayed, or its
+/// accepted position left the domain and it stays), and its trust radius.
+type Moved = (Vec<f64>, Option<Point>, f64);
 
-/// The second-order corrections of the trial positions `moved` whose energy
-/// (in `tested`) the model of their image mispredicts by more than its size (not
-/// the climbing image's): the Newton step of the same model `P` from the trial
-/// point, across the path, with its energy (`None` where no correction is
-/// needed or it leaves the domain). In a curved stiff valley a straight step
-/// leaves the floor by a distance quadratic in its length, at an energy the
-/// quadratic model does not see; the correction takes it back (as in SQP
-/// against the Maratos effect).
-fn corrections<L: Landscape + ?Sized>(
+/// One iteration's move of the movable image `i` of the band `images` (its
+/// `point`, its trust `radius`, the band's `forces`, the climbing image
+/// `climber`): the step of its local model (the climbing image's
+/// [`climbing_step`], the others' model step with their spacing move, at most
+/// `radius`), the trust test of its energy (the climbing image's gradient too),
+/// one second-order correction of a mispredicted step (not the climbing
+/// image's: the Newton step of the same model `P` from the trial point, across
+/// the path; in a curved stiff valley a straight step leaves the floor by a
+/// distance quadratic in its length, at an energy the quadratic model does not
+/// see, and the correction takes it back, as in SQP against the Maratos
+/// effect), the radius update, and the evaluation where it moved. `None` if
+/// its local model cannot be made.
+#[allow(clippy::too_many_arguments)]
+fn move_image<L: Landscape + ?Sized>(
     landscape: &L,
     metric: &dyn Metric,
+    (m_banded, shift): (&SymBanded, f64),
     images: &[Vec<f64>],
-    (moved, tested): (&[Vec<f64>], &[Trial]),
-    (points, spectra, radius): (&[Point], &[SaddleFree], &[f64]),
-    taus: &[Vec<f64>],
+    i: usize,
+    (point, radius): (&Point, f64),
+    forces: &Forces,
     climber: Option<usize>,
-) -> Vec<Option<(Vec<f64>, f64)>> {
-    (0..images.len() - 2)
-        .into_par_iter()
-        .map(|k| {
-            let (e0, g0, h0) = &points[k];
-            let d = axpy(&moved[k + 1], -1.0, &images[k + 1]);
-            let bad = tested[k].is_none_or(|(e, _)| model_error(*e0, g0, h0, &d, e) > 1.0);
-            if climber == Some(k + 1) || !bad {
-                return None;
-            }
-            let (_, g) = landscape.gradient(&moved[k + 1])?;
-            let c = spectra[k].constrained_step(&g, &metric.lower(&taus[k]), 0.0);
-            let x = axpy(&moved[k + 1], 1.0, &cap(metric, c, radius[k]));
+) -> Option<Moved> {
+    let spectrum = local_model(m_banded, shift, point, forces, i, climber)?;
+    let (e0, g0, h0) = point;
+    let tau = &forces.taus[i - 1];
+    let climbing = climber == Some(i);
+    let d = if climbing {
+        climbing_step(&spectrum, shift, metric, g0, tau, radius)
+    } else {
+        spectrum.constrained_step(g0, &metric.lower(tau), forces.along[i])
+    };
+    let moved = axpy(&images[i], 1.0, &cap(metric, d, radius));
+    // the step is tested against its model (energy alone; the climbing
+    // image's gradient too, for its Newton decrement there)
+    let tested: Trial = if climbing {
+        landscape
+            .gradient(&moved)
+            .map(|(e, g)| (e, Some(dot(&g, &spectrum.solve(&g)).max(0.0).sqrt())))
+    } else {
+        landscape.energy(&moved).map(|e| (e, None))
+    };
+    let d = axpy(&moved, -1.0, &images[i]);
+    let bad = tested.is_none_or(|(e, _)| model_error(*e0, g0, h0, &d, e) > 1.0);
+    let correction = if climbing || !bad {
+        None
+    } else {
+        landscape.gradient(&moved).and_then(|(_, g)| {
+            let c = spectrum.constrained_step(&g, &metric.lower(tau), 0.0);
+            let x = axpy(&moved, 1.0, &cap(metric, c, radius));
             landscape.energy(&x).map(|e| (x, e))
         })
-        .collect()
+    };
+    // the climbing image's Newton decrement `√(gᵀP⁻¹g)` before its step
+    let decrement = climbing.then(|| dot(g0, &spectrum.solve(g0)).max(0.0).sqrt());
+    let length = metric.norm(&d);
+    let (target, trial) = match correction {
+        Some((x, e)) => (x, Some((e, None))),
+        None => (moved, tested),
+    };
+    let mut radius = radius;
+    let dist = &forces.dist;
+    let good = trial.is_some_and(|(e, gnorm)| {
+        let q = model_error(*e0, g0, h0, &d, e);
+        if q < 0.25 && length >= 0.8 * radius {
+            // no step longer than the distance to the nearer neighbour
+            radius = (2.0 * radius).min(dist[i - 1].min(dist[i]));
+        } else if q > 0.5 {
+            radius = 0.5 * length;
+        }
+        // The climbing image seeks a saddle: its Newton decrement (the
+        // gradient in the norm of its local model, which discounts the stiff
+        // directions) may not more than double.
+        q <= 1.0 && gnorm.is_none_or(|g| decrement.is_some_and(|d0| g < 2.0 * d0))
+    });
+    if !good {
+        radius = (0.25 * length).max(f64::MIN_POSITIVE);
+    }
+    // the image is evaluated where it now is (one whose accepted position
+    // leaves the domain stays where it was)
+    Some(match good && target != images[i] {
+        true => match landscape.hessian(&target) {
+            Some(p) => (target, Some(p), radius),
+            None => (images[i].clone(), None, radius),
+        },
+        false => (images[i].clone(), None, radius),
+    })
 }
 
 /// One iteration's move of the band `images` (the movable images' `points`, their
 /// trust `radius`, the band's `forces`, the climbing image `climber`): each
-/// image's step of its local model, the trust tests (with one second-order
-/// correction of a mispredicted step), and the evaluation of the moved images.
-/// Updates `points` and `radius`; returns the new images.
+/// movable image's [`move_image`], in parallel, one task per image (a task
+/// does the whole of its image's iteration, so that the threads are woken once
+/// per iteration). Updates `points` and `radius`; returns the new images.
 #[allow(clippy::too_many_arguments)]
 fn step<L: Landscape + ?Sized>(
     landscape: &L,
@@ -375,91 +403,32 @@ fn step<L: Landscape + ?Sized>(
     climber: Option<usize>,
 ) -> Result<Vec<Vec<f64>>> {
     let m = images.len();
-    let (taus, dist) = (&forces.taus, &forces.dist);
-    let spectra = local_models(m_banded, shift, points, forces, climber)?;
-    let moved = trial_positions(
-        metric,
-        shift,
-        images,
-        (points, &spectra, radius),
-        forces,
-        climber,
-    );
-    // Each image's step is tested against its model (energy alone; the
-    // climbing image's gradient too) …
-    let trials = &moved[1..m - 1];
-    let tested: Vec<Trial> = trials
-        .par_iter()
-        .enumerate()
-        .map(|(k, x)| {
-            if climber == Some(k + 1) {
-                let spectrum = &spectra[k];
-                landscape
-                    .gradient(x)
-                    .map(|(e, g)| (e, Some(dot(&g, &spectrum.solve(&g)).max(0.0).sqrt())))
-            } else {
-                landscape.energy(x).map(|e| (e, None))
-            }
+    let moved: Vec<Moved> = (1..m - 1)
+        .into_par_iter()
+        .map(|i| {
+            move_image(
+                landscape,
+                metric,
+                (m_banded, shift),
+                images,
+                i,
+                (&points[i - 1], radius[i - 1]),
+                forces,
+                climber,
+            )
         })
-        .collect();
-    let corrected = corrections(
-        landscape,
-        metric,
-        images,
-        (&moved, &tested),
-        (points, &spectra, radius),
-        taus,
-        climber,
-    );
-    // the climbing image's Newton decrement `√(gᵀP⁻¹g)` before its step
-    let decrement = climber.map(|c| {
-        let g = &points[c - 1].1;
-        dot(g, &spectra[c - 1].solve(g)).max(0.0).sqrt()
-    });
-    let mut accepted = images.to_vec();
-    for (k, (trial, correction)) in tested.into_iter().zip(corrected).enumerate() {
-        let ((e0, g0, h0), d) = (&points[k], axpy(&moved[k + 1], -1.0, &images[k + 1]));
-        let length = metric.norm(&d);
-        let (target, trial) = match correction {
-            Some((x, e)) => (x, Some((e, None))),
-            None => (moved[k + 1].clone(), trial),
-        };
-        let good = trial.is_some_and(|(e, gnorm)| {
-            let q = model_error(*e0, g0, h0, &d, e);
-            if q < 0.25 && length >= 0.8 * radius[k] {
-                // no step longer than the distance to the nearer neighbour
-                radius[k] = (2.0 * radius[k]).min(dist[k].min(dist[k + 1]));
-            } else if q > 0.5 {
-                radius[k] = 0.5 * length;
-            }
-            // The climbing image seeks a saddle: its Newton decrement (the
-            // gradient in the norm of its local model, which discounts the
-            // stiff directions) may not more than double.
-            q <= 1.0 && gnorm.is_none_or(|g| decrement.is_some_and(|d0| g < 2.0 * d0))
-        });
-        if good {
-            accepted[k + 1] = target;
-        } else {
-            radius[k] = (0.25 * length).max(f64::MIN_POSITIVE);
+        .collect::<Option<_>>()
+        .ok_or_else(|| NebError("the Hessian of an image has non-finite entries (or its negative modes could not be bracketed): the band cannot take a Newton step".into()))?;
+    let mut next = Vec::with_capacity(m);
+    next.push(images[0].clone());
+    for (k, (x, p, r)) in moved.into_iter().enumerate() {
+        next.push(x);
+        if let Some(p) = p {
+            points[k] = p;
         }
+        radius[k] = r;
     }
-    // … and the moved images are evaluated where they now are (one whose
-    // accepted position leaves the domain stays where it was).
-    let moved: Vec<usize> = (1..m - 1).filter(|&i| accepted[i] != images[i]).collect();
-    let evaluated = evaluate(
-        landscape,
-        &moved
-            .iter()
-            .map(|&i| accepted[i].clone())
-            .collect::<Vec<_>>(),
-    );
-    let mut next = accepted;
-    for (&i, p) in moved.iter().zip(evaluated) {
-        match p {
-            Some(p) => points[i - 1] = p,
-            None => next[i] = images[i].clone(),
-        }
-    }
+    next.push(images[m - 1].clone());
     Ok(next)
 }
 
