@@ -3,7 +3,7 @@
 //! matrix `|H| + cM` (banded against the dense
 //! eigendecomposition it replaced) as the mesh is refined, and of the whole NEB job
 //! (endpoints, band, saddle refinement) of the default scene and of a stiff one
-//! (`T = 1e4`). `cargo bench`.
+//! (`T = 1e4`), and of writing the default band's path file. `cargo bench`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use pellicle::jobs::guess::Guess;
@@ -275,8 +275,48 @@ fn whole_neb(c: &mut Criterion) {
     g.finish();
 }
 
+/// Writing the path file of the default scene's band (n = 16 and 256; the
+/// scene's 201 × 65 surface samples per image): the samples, every HDF5 object
+/// with its attributes and dimension scales, the sync to disk and the rename,
+/// into the system's temporary folder.
+fn path_file(c: &mut Criterion) {
+    let mut g = c.benchmark_group("path file");
+    g.sample_size(20);
+    let dir = std::env::temp_dir().join(format!("pellicle-bench-{}", std::process::id()));
+    for n in [16, 256] {
+        let (scene, model, _, _) = default_at(n);
+        let guess = |g: &Option<String>| g.as_ref().unwrap().parse::<Guess>().unwrap();
+        let (from, to) = (guess(&scene.neb.from), guess(&scene.neb.to));
+        let (a, z, _) = transition::endpoints(
+            &scene,
+            &model,
+            transition::EndpointSource::Guesses(from, to),
+            |_| None::<Quiet>,
+        )
+        .unwrap();
+        let chain = pellicle::jobs::chain::run(
+            &scene,
+            &model,
+            &a,
+            &z,
+            None,
+            &mut pellicle::numerics::Silent,
+        )
+        .unwrap();
+        let out = dir.join(format!("n{n}.h5"));
+        g.bench_function(format!("n = {n}"), |b| {
+            b.iter(|| {
+                pellicle::files::pathfile::write_path(&out, &scene, &model, &chain, None).unwrap()
+            })
+        });
+    }
+    g.finish();
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 criterion_group!(
     benches,
+    path_file,
     evaluations,
     band_iteration,
     image_matrix,
