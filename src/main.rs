@@ -387,16 +387,19 @@ fn neb(args: NebArgs) -> Result<ExitCode> {
         &a,
         &b,
         band,
-        job.estimate,
         &mut stage,
         &mut stages_done,
         &mut bar,
     );
-    let (chain, estimate) = match ran {
+    let chain = match ran {
         Err(Error::Stopped) => return Ok(ExitCode::from(pellicle::error::STOPPED_EXIT)),
         other => other?,
     };
-    let code = finish_neb(&out, &scene, &model, &chain, estimate)?;
+    let code = finish_neb(&out, &scene, &model, &chain, || {
+        job.estimate
+            .then(|| pellicle::jobs::adapt::chain_barrier_estimate(&scene, &model, &chain))
+            .flatten()
+    })?;
     // the path file is written: the checkpoint has served
     checkpoints::served(&recorder)?;
     Ok(code)
@@ -420,13 +423,9 @@ fn neb_adapted(
     for (n, barrier, estimate) in &a.levels {
         eprintln!("adapt: band on n = {n}: barrier {barrier:.10}, estimated relative error {estimate:.2e}");
     }
-    let code = finish_neb(
-        out,
-        &a.scene,
-        &a.model,
-        &a.chain,
-        a.estimate.clone().map(Ok),
-    )?;
+    let code = finish_neb(out, &a.scene, &a.model, &a.chain, || {
+        a.estimate.clone().map(Ok)
+    })?;
     if !a.converged {
         eprintln!(
             "warning: the refinement stopped short of its tolerance: {}",
@@ -447,22 +446,17 @@ fn show_level(what: &str, l: &pellicle::jobs::adapt::AdaptLevel) {
     )
 }
 
-/// Writes the path file of `chain`, prints its report and the barrier estimate,
-/// and returns the exit status.
+/// Writes the path file of `chain` with the barrier estimate `estimate` makes
+/// (while the file is written), prints its report and the estimate, and
+/// returns the exit status.
 fn finish_neb(
     out: &PathBuf,
     scene: &Scene,
     model: &Model,
     chain: &pellicle::jobs::chain::Chain,
-    estimate: Option<Result<pellicle::jobs::adapt::BarrierEstimate>>,
+    estimate: impl FnOnce() -> Option<Result<pellicle::jobs::adapt::BarrierEstimate>> + Send,
 ) -> Result<ExitCode> {
-    pathfile::write_path(
-        out,
-        scene,
-        model,
-        chain,
-        estimate.as_ref().and_then(|e| e.as_ref().ok()),
-    )?;
+    let estimate = pathfile::write_path(out, scene, model, chain, estimate)?;
     let mut stdout = std::io::stdout();
     let _ = write!(stdout, "{}", report::chain(scene, chain));
     match &estimate {

@@ -5,6 +5,7 @@
 use crate::error::{Error, Result};
 use crate::files::h5::{self, attr_bool, attr_f64, attr_str, attr_u64, dataset, err};
 use crate::files::shapefile::{write_content, write_solver, write_spline};
+use crate::jobs::adapt::BarrierEstimate;
 use crate::jobs::chain::Chain;
 use crate::jobs::transition::Transition;
 use crate::model::samples;
@@ -234,13 +235,47 @@ pub fn read_band(path: &Path, scene: &Scene, model: &Model) -> Result<Vec<Vec<f6
 
 /// Writes the transition path `chain` to `path` atomically: the joined band as the
 /// path, its images and its highest saddle, and the `chain` group (one segment
-/// unless the band met intermediate minima).
-pub fn write_path(
+/// unless the band met intermediate minima), with the barrier's error estimate
+/// that `estimate` makes (`None`: none made; `Err`: making it failed), which it
+/// returns. `estimate` runs on a thread of its own while the file is written
+/// (HDF5 writes on one thread; the estimate's parallel parts use the thread
+/// pool meanwhile), and its attributes are written last.
+pub fn write_path<E>(
     path: &Path,
     scene: &Scene,
     model: &Model,
     chain: &Chain,
-    estimate: Option<&crate::jobs::adapt::BarrierEstimate>,
+    estimate: E,
+) -> Result<Option<Result<BarrierEstimate>>>
+where
+    E: FnOnce() -> Option<Result<BarrierEstimate>> + Send,
+{
+    std::thread::scope(|s| {
+        let estimating = s.spawn(estimate);
+        let mut made = None;
+        let written = write_with(path, scene, model, chain, || {
+            let e = estimating
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+            made.insert(e)
+                .as_ref()
+                .and_then(|e| e.as_ref().ok())
+                .cloned()
+        });
+        // the estimate is joined before the file closes, or here if the
+        // writing failed first
+        written.map(|()| made.unwrap_or_else(|| None))
+    })
+}
+
+/// [`write_path`] with the estimate that `estimate` returns when the rest of
+/// the file is written.
+fn write_with(
+    path: &Path,
+    scene: &Scene,
+    model: &Model,
+    chain: &Chain,
+    estimate: impl FnOnce() -> Option<BarrierEstimate>,
 ) -> Result<()> {
     let t = &chain.whole;
     // Sample every image first (in parallel; the HDF5 writes below are serial): a
@@ -270,7 +305,7 @@ pub fn write_path(
         .collect::<Result<Vec<_>>>()?;
     h5::write_atomically(path, |file| {
         (|| -> hdf5::Result<()> {
-            write_root(file, scene, chain, estimate)?;
+            write_root(file, scene, chain)?;
             write_spline(file, model)?;
             write_path_group(file, t)?;
             write_images(file, scene, model, chain, &sampled)?;
@@ -279,20 +314,20 @@ pub fn write_path(
                 write_stiffening(file, scene, &chain.stiffening)?;
             }
             write_saddle(file, t)?;
-            write_history(file, &t.band.history)
+            write_history(file, &t.band.history)?;
+            if let Some(e) = estimate() {
+                attr_f64(file, "barrier_error_estimate", e.relative)?;
+                attr_f64(file, "bisected_forward_barrier", e.fine_barrier)?;
+            }
+            Ok(())
         })()
         .map_err(err(path))
     })
 }
 
 /// The root attributes: format, scene, the band's status and settings, the
-/// endpoints and the barriers (with the error estimate where one was made).
-fn write_root(
-    file: &hdf5::File,
-    scene: &Scene,
-    chain: &Chain,
-    estimate: Option<&crate::jobs::adapt::BarrierEstimate>,
-) -> hdf5::Result<()> {
+/// endpoints and the barriers (the error estimate's are written last).
+fn write_root(file: &hdf5::File, scene: &Scene, chain: &Chain) -> hdf5::Result<()> {
     let t = &chain.whole;
     let band = &t.band;
     let (from, to) = (&chain.minima[0], &chain.minima[chain.minima.len() - 1]);
@@ -325,10 +360,6 @@ fn write_root(
     attr_str(file, "from", &from.origin)?;
     attr_str(file, "to", &to.origin)?;
     attr_f64(file, "forward_barrier", s.forward_barrier)?;
-    if let Some(e) = estimate {
-        attr_f64(file, "barrier_error_estimate", e.relative)?;
-        attr_f64(file, "bisected_forward_barrier", e.fine_barrier)?;
-    }
     attr_f64(file, "backward_barrier", s.backward_barrier)?;
     attr_f64(file, "saddle_energy", s.interpolated_max.1)?;
     attr_f64(file, "saddle_arclength", s.interpolated_max.0)?;

@@ -1,11 +1,11 @@
 //! The NEB job from two relaxed endpoints: the band (through the softened
 //! stages of [`crate::jobs::stiffen`] where the scene is stiff and no stored
 //! band is given), the chain of bands through intermediate minima
-//! ([`crate::jobs::chain`]), and the barrier's discretization error estimate
-//! ([`crate::jobs::adapt::chain_barrier_estimate`]).
+//! ([`crate::jobs::chain`]). (The barrier's discretization error estimate,
+//! [`crate::jobs::adapt::chain_barrier_estimate`], is made while the path file
+//! is written.)
 
 use crate::error::Result;
-use crate::jobs::adapt::{chain_barrier_estimate, BarrierEstimate};
 use crate::jobs::chain::{self, Chain};
 use crate::jobs::stiffen::{self, Stage};
 use crate::jobs::transition::Endpoint;
@@ -15,20 +15,18 @@ use crate::scene::Scene;
 
 /// The chain between `a` and `b` from the stored `band` (or the straight one),
 /// with its stiffening stages (each followed by the observer `stage(factor)`
-/// makes; `stages_done` is shown them when they are over) and, with `estimate`,
-/// the barrier's error estimate (`Err` where making it failed: reported, not
-/// fatal). The observer `bar()` makes follows the band at the scene's moduli.
+/// makes; `stages_done` is shown them when they are over). The observer
+/// `bar()` makes follows the band at the scene's moduli.
 pub fn run(
     scene: &Scene,
     model: &Model,
     a: &Endpoint,
     b: &Endpoint,
     band: Option<Vec<Vec<f64>>>,
-    estimate: bool,
     stage: &mut dyn FnMut(f64) -> Box<dyn BandObserver>,
     stages_done: &mut dyn FnMut(&[Stage]),
     bar: &mut dyn FnMut() -> Box<dyn BandObserver>,
-) -> Result<(Chain, Option<Result<BarrierEstimate>>)> {
+) -> Result<Chain> {
     let (band, stiffening) = match band {
         Some(band) => (Some(band), vec![]),
         None => match stiffen::run(scene, a, b, stage)? {
@@ -41,8 +39,5 @@ pub fn run(
     };
     let mut chain = chain::run(scene, model, a, b, band, bar().as_mut())?;
     chain.stiffening = stiffening;
-    let estimate = estimate
-        .then(|| chain_barrier_estimate(scene, model, &chain))
-        .flatten();
-    Ok((chain, estimate))
+    Ok(chain)
 }
