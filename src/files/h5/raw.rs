@@ -26,12 +26,25 @@ pub enum Kind {
     Utf8,
 }
 
+impl Kind {
+    /// Bytes per element in memory (a string: its pointer).
+    fn size(self) -> usize {
+        match self {
+            Kind::F64 | Kind::U64 | Kind::I64 => 8,
+            Kind::U8 => 1,
+            Kind::Utf8 => std::mem::size_of::<*const std::os::raw::c_char>(),
+        }
+    }
+}
+
 /// The objects every write shares (never closed: they live as long as the
 /// process and hold no file).
 struct Kit {
     /// dataset creation: no modification times (files stay the same from
     /// run to run)
     dcpl: hid_t,
+    /// the same with the compact layout (the data in the object header)
+    compact: hid_t,
     /// attribute creation: UTF-8 names
     acpl: hid_t,
     scalar: hid_t,
@@ -53,6 +66,11 @@ fn kit() -> hdf5::Result<&'static Kit> {
                 use hdf5_sys::{h5p, h5s, h5t};
                 let dcpl = hdf5::h5check(h5p::H5Pcreate(*h5p::H5P_CLS_DATASET_CREATE))?;
                 hdf5::h5check(h5p::H5Pset_obj_track_times(dcpl, 0))?;
+                let compact = hdf5::h5check(h5p::H5Pcopy(dcpl))?;
+                hdf5::h5check(h5p::H5Pset_layout(
+                    compact,
+                    hdf5_sys::h5d::H5D_layout_t::H5D_COMPACT,
+                ))?;
                 let acpl = hdf5::h5check(h5p::H5Pcreate(*h5p::H5P_CLS_ATTRIBUTE_CREATE))?;
                 hdf5::h5check(h5p::H5Pset_char_encoding(acpl, H5T_CSET_UTF8))?;
                 let scalar = hdf5::h5check(h5s::H5Screate(h5s::H5S_class_t::H5S_SCALAR))?;
@@ -79,6 +97,7 @@ fn kit() -> hdf5::Result<&'static Kit> {
                 ))?;
                 Ok(Kit {
                     dcpl,
+                    compact,
                     acpl,
                     scalar,
                     utf8,
@@ -252,8 +271,15 @@ pub fn attribute(
     .map_err(|e| hdf5::Error::from(format!("attribute `{name}`: {e}")))
 }
 
+/// The largest dataset (bytes) stored with the compact layout, its data in its
+/// object header (which holds at most 64 KiB): one write with the header
+/// instead of a header and a block of its own (a path file's ~500 small
+/// datasets: 1973 -> 1328 writes). Larger ones are contiguous.
+const COMPACT_BYTES: usize = 16 << 10;
+
 /// Creates the dataset `name` of `kind` with `shape` in `group` and
-/// writes `data` (row-major, `shape`'s product of elements of `kind`).
+/// writes `data` (row-major, `shape`'s product of elements of `kind`); compact
+/// up to [`COMPACT_BYTES`], else contiguous.
 pub fn dataset(
     group: &hdf5::Group,
     name: &str,
@@ -263,6 +289,12 @@ pub fn dataset(
 ) -> hdf5::Result<hdf5::Dataset> {
     let c = cstring(name)?;
     let (kit, ty) = (kit()?, type_id(kind)?);
+    let bytes = shape.iter().product::<usize>() * kind.size();
+    let layout = if bytes > 0 && bytes <= COMPACT_BYTES {
+        kit.compact
+    } else {
+        kit.dcpl
+    };
     let mut dims = [0 as hsize_t; 4];
     if shape.len() > dims.len() {
         return Err(hdf5::Error::from(format!(
@@ -291,7 +323,7 @@ pub fn dataset(
                 ty,
                 space,
                 H5P_DEFAULT,
-                kit.dcpl,
+                layout,
                 H5P_DEFAULT,
             );
             h5s::H5Sclose(space);
