@@ -454,7 +454,7 @@ fn finish_neb(
     scene: &Scene,
     model: &Model,
     chain: &pellicle::jobs::chain::Chain,
-    estimate: impl FnOnce() -> Option<Result<pellicle::jobs::adapt::BarrierEstimate>> + Send,
+    estimate: impl FnOnce() -> Option<Result<pellicle::jobs::adapt::BarrierEstimate>>,
 ) -> Result<ExitCode> {
     let estimate = pathfile::write_path(out, scene, model, chain, estimate)?;
     let mut stdout = std::io::stdout();
@@ -967,7 +967,15 @@ fn main() -> ExitCode {
         return ExitCode::from(1);
     }
     resources::set_max_hours(cli.max_hours);
-    let result = match cli.command {
+    // The command runs on a thread of the pool, so that its parallel parts
+    // start there and a parallel call with one task (a band of one movable
+    // image) runs inline instead of waking a worker and waiting for it.
+    finish(rayon::scope(|_| run(cli.command)))
+}
+
+/// Runs `command`.
+fn run(command: Command) -> Result<ExitCode> {
+    match command {
         Command::Relax {
             scene,
             guess,
@@ -1061,7 +1069,11 @@ fn main() -> ExitCode {
             checkpoint,
             resume,
         }),
-    };
+    }
+}
+
+/// The exit status of a command's `result`, its error printed.
+fn finish(result: Result<ExitCode>) -> ExitCode {
     result.unwrap_or_else(|e| {
         eprintln!("error: {e}");
         ExitCode::from(1)

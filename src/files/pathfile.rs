@@ -237,9 +237,10 @@ pub fn read_band(path: &Path, scene: &Scene, model: &Model) -> Result<Vec<Vec<f6
 /// path, its images and its highest saddle, and the `chain` group (one segment
 /// unless the band met intermediate minima), with the barrier's error estimate
 /// that `estimate` makes (`None`: none made; `Err`: making it failed), which it
-/// returns. `estimate` runs on a thread of its own while the file is written
-/// (HDF5 writes on one thread; the estimate's parallel parts use the thread
-/// pool meanwhile), and its attributes are written last.
+/// returns. The images are sampled first (in parallel); then the file is
+/// written on a thread of its own (HDF5 writes on one thread and this one uses
+/// no thread pool) while `estimate` runs on the calling thread (its parallel
+/// parts on the pool), and the estimate's attributes are written last.
 pub fn write_path<E>(
     path: &Path,
     scene: &Scene,
@@ -248,41 +249,42 @@ pub fn write_path<E>(
     estimate: E,
 ) -> Result<Option<Result<BarrierEstimate>>>
 where
-    E: FnOnce() -> Option<Result<BarrierEstimate>> + Send,
+    E: FnOnce() -> Option<Result<BarrierEstimate>>,
 {
+    let sampled = sample_images(scene, model, chain)?;
+    let (made_tx, made_rx) = std::sync::mpsc::channel();
     std::thread::scope(|s| {
-        let estimating = s.spawn(estimate);
-        let mut made = None;
-        let written = write_with(path, scene, model, chain, || {
-            let e = estimating
-                .join()
-                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-            made.insert(e)
-                .as_ref()
-                .and_then(|e| e.as_ref().ok())
-                .cloned()
+        let sampled = &sampled;
+        let writer = s.spawn(move || {
+            write_with(path, scene, model, chain, sampled, || {
+                // an estimate that panicked leaves no file (the panic goes on
+                // below)
+                made_rx.recv().map_err(|_| {
+                    hdf5::Error::from("the barrier's error estimate did not finish".to_string())
+                })
+            })
         });
-        // the estimate is joined before the file closes, or here if the
-        // writing failed first
-        written.map(|()| made.unwrap_or_else(|| None))
+        let made = estimate();
+        // the writer's receiver lives until it has received (or failed)
+        let _ = made_tx.send(made.as_ref().and_then(|e| e.as_ref().ok()).cloned());
+        writer
+            .join()
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+            .map(|()| made)
     })
 }
 
-/// [`write_path`] with the estimate that `estimate` returns when the rest of
-/// the file is written.
-fn write_with(
-    path: &Path,
+/// Each image's energy terms and samples (in parallel): a singular image is an
+/// error before anything is written (the first such image's, whatever the
+/// number of threads).
+fn sample_images(
     scene: &Scene,
     model: &Model,
     chain: &Chain,
-    estimate: impl FnOnce() -> Option<BarrierEstimate>,
-) -> Result<()> {
-    let t = &chain.whole;
-    // Sample every image first (in parallel; the HDF5 writes below are serial): a
-    // singular image is an error before anything is written (the first such
-    // image's, whatever the number of threads).
-    let band = &t.band;
-    let sampled = band
+) -> Result<Vec<([f64; 6], samples::Samples)>> {
+    chain
+        .whole
+        .band
         .images
         .par_iter()
         .map(|x| {
@@ -302,20 +304,33 @@ fn write_with(
         })
         .collect::<Vec<Result<_>>>()
         .into_iter()
-        .collect::<Result<Vec<_>>>()?;
+        .collect()
+}
+
+/// [`write_path`]'s file with the images' `sampled` terms and samples and the
+/// estimate that `estimate` returns when the rest is written.
+fn write_with(
+    path: &Path,
+    scene: &Scene,
+    model: &Model,
+    chain: &Chain,
+    sampled: &[([f64; 6], samples::Samples)],
+    estimate: impl FnOnce() -> hdf5::Result<Option<BarrierEstimate>>,
+) -> Result<()> {
+    let t = &chain.whole;
     h5::write_atomically(path, |file| {
         (|| -> hdf5::Result<()> {
             write_root(file, scene, chain)?;
             write_spline(file, model)?;
             write_path_group(file, t)?;
-            write_images(file, scene, model, chain, &sampled)?;
+            write_images(file, scene, model, chain, sampled)?;
             write_chain(file, chain)?;
             if !chain.stiffening.is_empty() {
                 write_stiffening(file, scene, &chain.stiffening)?;
             }
             write_saddle(file, t)?;
             write_history(file, &t.band.history)?;
-            if let Some(e) = estimate() {
+            if let Some(e) = estimate()? {
                 attr_f64(file, "barrier_error_estimate", e.relative)?;
                 attr_f64(file, "bisected_forward_barrier", e.fine_barrier)?;
             }
