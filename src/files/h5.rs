@@ -52,25 +52,22 @@ pub fn attr_f64(loc: &Location, name: &str, x: f64) -> hdf5::Result<()> {
             "refusing to store attribute `{name}` = {x}"
         )));
     }
-    raw::attribute(loc, name, raw::Kind::F64, std::ptr::from_ref(&x).cast())
+    raw::attribute(loc, name, raw::Value::F64(x))
 }
 
 /// Writes a scalar `u64` attribute.
 pub fn attr_u64(loc: &Location, name: &str, x: u64) -> hdf5::Result<()> {
-    raw::attribute(loc, name, raw::Kind::U64, std::ptr::from_ref(&x).cast())
+    raw::attribute(loc, name, raw::Value::U64(x))
 }
 
 /// Writes a boolean as a `u8` attribute (0 or 1).
 pub fn attr_bool(loc: &Location, name: &str, x: bool) -> hdf5::Result<()> {
-    let b = x as u8;
-    raw::attribute(loc, name, raw::Kind::U8, std::ptr::from_ref(&b).cast())
+    raw::attribute(loc, name, raw::Value::U8(x as u8))
 }
 
 /// Writes a variable-length UTF-8 string attribute.
 pub fn attr_str(loc: &Location, name: &str, s: &str) -> hdf5::Result<()> {
-    let c = raw::cstring(s)?;
-    let p = c.as_ptr();
-    raw::attribute(loc, name, raw::Kind::Utf8, std::ptr::from_ref(&p).cast())
+    raw::attribute(loc, name, raw::Value::Str(s))
 }
 
 /// Reads a string attribute: variable-length (UTF-8 or ASCII, as this program
@@ -353,7 +350,7 @@ pub fn dataset(
 /// index of a dimension that has no other coordinate (images, points).
 pub fn index(group: &hdf5::Group, name: &str, len: usize, long_name: &str) -> hdf5::Result<()> {
     let values: Vec<i64> = (0..len as i64).collect();
-    let ds = raw::dataset(group, name, raw::Kind::I64, &[len], values.as_ptr().cast())?;
+    let ds = raw::dataset(group, name, raw::Values::I64(&values), &[len])?;
     attr_str(&ds, "units", "1")?;
     attr_str(&ds, "description", long_name)?;
     label(group, &ds, name, &[(name, len)], long_name)
@@ -378,13 +375,7 @@ pub fn mask(
     dim: &str,
     description: &str,
 ) -> hdf5::Result<()> {
-    let ds = raw::dataset(
-        group,
-        name,
-        raw::Kind::U8,
-        &[data.len()],
-        data.as_ptr().cast(),
-    )?;
+    let ds = raw::dataset(group, name, raw::Values::U8(data), &[data.len()])?;
     attr_str(&ds, "description", description)?;
     label(group, &ds, name, &[(dim, data.len())], description)
 }
@@ -442,14 +433,7 @@ fn finite(
             data[i]
         )));
     }
-    let expected: usize = shape.iter().product();
-    if data.len() != expected {
-        return Err(hdf5::Error::from(format!(
-            "dataset `{name}`: {} values for the shape {shape:?}",
-            data.len()
-        )));
-    }
-    raw::dataset(group, name, raw::Kind::F64, shape, data.as_ptr().cast())
+    raw::dataset(group, name, raw::Values::F64(data), shape)
 }
 
 /// Creates `path` atomically: `fill` writes into a temporary file beside it, which
@@ -466,6 +450,8 @@ pub fn write_atomically(path: &Path, fill: impl FnOnce(&File) -> Result<()>) -> 
         path.file_name().and_then(|n| n.to_str()).unwrap_or("out"),
         std::process::id()
     ));
+    // scales left by a fill that panicked on this thread belong to that file
+    SCALES.take();
     // each object's metadata leaves the cache when the object closes: a path
     // file's thousands of attributes otherwise stay in memory until the file
     // closes, and fresh pages cost more than the early writes (callgrind: 133M
@@ -567,5 +553,24 @@ mod tests {
         assert_eq!(x.read_raw::<f64>().unwrap(), vec![0.0; 6]);
         assert_eq!(read_str(&x, "units").unwrap(), "1");
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn values_that_do_not_fill_their_shape_and_strings_with_nul_are_refused() {
+        let dir = std::env::temp_dir().join(format!("pellicle-h5-refused-{}", std::process::id()));
+        let path = dir.join("refused.h5");
+        let refusal = |fill: &dyn Fn(&File) -> hdf5::Result<()>| {
+            let e = write_atomically(&path, |file| fill(file).map_err(err(&path)))
+                .unwrap_err()
+                .to_string();
+            // nothing is left behind
+            assert!(!path.exists(), "{e}");
+            e
+        };
+        let e = refusal(&|f| dataset(f, "x", &[1.0, 2.0], &[("v", 3)], "1", "x"));
+        assert!(e.contains("`x`") && e.contains("2 values"), "{e}");
+        let e = refusal(&|f| attr_str(f, "note", "a\0b"));
+        assert!(e.contains("`note`") && e.contains("NUL"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -16,23 +16,37 @@ use hdf5_sys::h5t::H5T_cset_t::H5T_CSET_UTF8;
 use std::ffi::{c_void, CString};
 use std::sync::OnceLock;
 
-/// The element type of a dataset or attribute.
+/// The value of a scalar attribute.
 #[derive(Clone, Copy)]
-pub enum Kind {
-    F64,
-    U64,
-    U8,
-    I64,
-    Utf8,
+pub enum Value<'a> {
+    F64(f64),
+    U64(u64),
+    U8(u8),
+    /// variable-length UTF-8
+    Str(&'a str),
 }
 
-impl Kind {
-    /// Bytes per element in memory (a string: its pointer).
-    fn size(self) -> usize {
-        match self {
-            Kind::F64 | Kind::U64 | Kind::I64 => 8,
-            Kind::U8 => 1,
-            Kind::Utf8 => std::mem::size_of::<*const std::os::raw::c_char>(),
+/// The values of a dataset, row-major.
+#[derive(Clone, Copy)]
+pub enum Values<'a> {
+    F64(&'a [f64]),
+    U8(&'a [u8]),
+    I64(&'a [i64]),
+}
+
+impl Values<'_> {
+    /// The number of values, their bytes, their HDF5 type and where they are.
+    fn parts(&self) -> (usize, usize, hid_t, *const c_void) {
+        use hdf5_sys::h5t;
+        match *self {
+            Values::F64(v) => (
+                v.len(),
+                8 * v.len(),
+                *h5t::H5T_IEEE_F64LE,
+                v.as_ptr().cast(),
+            ),
+            Values::U8(v) => (v.len(), v.len(), *h5t::H5T_STD_U8LE, v.as_ptr().cast()),
+            Values::I64(v) => (v.len(), 8 * v.len(), *h5t::H5T_STD_I64LE, v.as_ptr().cast()),
         }
     }
 }
@@ -223,36 +237,34 @@ pub fn reference_list(scale: &hdf5::Dataset, entries: &[Reference]) -> hdf5::Res
     .map_err(|e| hdf5::Error::from(format!("dimension scale `{}`: {e}", scale.name())))
 }
 
-/// The HDF5 type of `kind` (in the file and in memory).
-fn type_id(kind: Kind) -> hdf5::Result<hid_t> {
-    use hdf5_sys::h5t;
-    Ok(match kind {
-        Kind::F64 => *h5t::H5T_IEEE_F64LE,
-        Kind::U64 => *h5t::H5T_STD_U64LE,
-        Kind::U8 => *h5t::H5T_STD_U8LE,
-        Kind::I64 => *h5t::H5T_STD_I64LE,
-        Kind::Utf8 => kit()?.utf8,
-    })
-}
-
 /// `s` as a C string (an interior NUL is an error).
-pub fn cstring(s: &str) -> hdf5::Result<CString> {
-    CString::new(s).map_err(|_| hdf5::Error::from(format!("`{s}` holds a NUL character")))
+fn cstring(s: &str) -> hdf5::Result<CString> {
+    CString::new(s).map_err(|_| hdf5::Error::from(format!("{s:?} holds a NUL character")))
 }
 
-/// Writes the scalar attribute `name` of `loc` from `value`, which points
-/// to one element of `kind` (a `*const c_char` for [`Kind::Utf8`]).
-pub fn attribute(
-    loc: &hdf5::Location,
-    name: &str,
-    kind: Kind,
-    value: *const c_void,
-) -> hdf5::Result<()> {
+/// Writes the scalar attribute `name` of `loc` with `value`.
+pub fn attribute(loc: &hdf5::Location, name: &str, value: Value) -> hdf5::Result<()> {
+    use hdf5_sys::h5t;
     let c = cstring(name)?;
-    let (kit, ty) = (kit()?, type_id(kind)?);
+    let kit = kit()?;
+    // the value's bytes (a string: a pointer to its NUL-terminated copy)
+    let text = match value {
+        Value::Str(s) => {
+            Some(cstring(s).map_err(|e| hdf5::Error::from(format!("attribute `{name}`: {e}")))?)
+        }
+        _ => None,
+    };
+    let pointer = text.as_ref().map_or(std::ptr::null(), |t| t.as_ptr());
+    let (ty, data): (hid_t, *const c_void) = match &value {
+        Value::F64(x) => (*h5t::H5T_IEEE_F64LE, std::ptr::from_ref(x).cast()),
+        Value::U64(x) => (*h5t::H5T_STD_U64LE, std::ptr::from_ref(x).cast()),
+        Value::U8(x) => (*h5t::H5T_STD_U8LE, std::ptr::from_ref(x).cast()),
+        Value::Str(_) => (kit.utf8, std::ptr::from_ref(&pointer).cast()),
+    };
     hdf5::sync::sync(|| {
-        // SAFETY: `loc` is open, `c` outlives the calls, `value` points to
-        // one element of `ty`; the attribute is closed on every path
+        // SAFETY: `loc` is open, `c`, `text` and `pointer` outlive the calls,
+        // `data` points to one element of `ty`; the attribute is closed on
+        // every path
         unsafe {
             use hdf5_sys::h5a;
             let a = hdf5::h5check(h5a::H5Acreate2(
@@ -263,7 +275,7 @@ pub fn attribute(
                 kit.acpl,
                 H5P_DEFAULT,
             ))?;
-            let written = hdf5::h5check(h5a::H5Awrite(a, ty, value));
+            let written = hdf5::h5check(h5a::H5Awrite(a, ty, data));
             h5a::H5Aclose(a);
             written.map(|_| ())
         }
@@ -277,19 +289,23 @@ pub fn attribute(
 /// datasets: 1973 -> 1328 writes). Larger ones are contiguous.
 const COMPACT_BYTES: usize = 16 << 10;
 
-/// Creates the dataset `name` of `kind` with `shape` in `group` and
-/// writes `data` (row-major, `shape`'s product of elements of `kind`); compact
-/// up to [`COMPACT_BYTES`], else contiguous.
+/// Creates the dataset `name` with `shape` in `group` and writes `values`
+/// (row-major; as many as `shape` holds); compact up to [`COMPACT_BYTES`], else
+/// contiguous.
 pub fn dataset(
     group: &hdf5::Group,
     name: &str,
-    kind: Kind,
+    values: Values,
     shape: &[usize],
-    data: *const c_void,
 ) -> hdf5::Result<hdf5::Dataset> {
     let c = cstring(name)?;
-    let (kit, ty) = (kit()?, type_id(kind)?);
-    let bytes = shape.iter().product::<usize>() * kind.size();
+    let kit = kit()?;
+    let (len, bytes, ty, data) = values.parts();
+    if len != shape.iter().product::<usize>() {
+        return Err(hdf5::Error::from(format!(
+            "dataset `{name}`: {len} values for the shape {shape:?}"
+        )));
+    }
     let layout = if bytes > 0 && bytes <= COMPACT_BYTES {
         kit.compact
     } else {
@@ -308,7 +324,8 @@ pub fn dataset(
     }
     hdf5::sync::sync(|| {
         // SAFETY: `group` is open, `c` and `dims` outlive the calls, `data`
-        // holds the dataspace's elements of `ty`; the dataspace is closed on
+        // holds the dataspace's elements of `ty` (checked above; `values`
+        // outlives the call); the dataspace is closed on
         // every path and the dataset is owned by the returned handle
         unsafe {
             use hdf5_sys::{h5d, h5s};
