@@ -138,7 +138,6 @@ fn the_compressed_state_loses_stability_to_two_mirror_twisted_branches() {
 
 #[test]
 fn branch_points_agree_with_the_endpoint_finder_from_the_same_shape() {
-    let scene = scene();
     let c = pitchfork();
     let family = SceneFamily::new(&c.scene, "boundary.delta").unwrap();
     let twisted = &c.branches[1].branch;
