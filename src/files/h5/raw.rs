@@ -38,15 +38,26 @@ impl Values<'_> {
     /// The number of values, their bytes, their HDF5 type and where they are.
     fn parts(&self) -> (usize, usize, hid_t, *const c_void) {
         use hdf5_sys::h5t;
+        use std::mem::size_of_val;
         match *self {
             Values::F64(v) => (
                 v.len(),
-                8 * v.len(),
+                size_of_val(v),
                 *h5t::H5T_IEEE_F64LE,
                 v.as_ptr().cast(),
             ),
-            Values::U8(v) => (v.len(), v.len(), *h5t::H5T_STD_U8LE, v.as_ptr().cast()),
-            Values::I64(v) => (v.len(), 8 * v.len(), *h5t::H5T_STD_I64LE, v.as_ptr().cast()),
+            Values::U8(v) => (
+                v.len(),
+                size_of_val(v),
+                *h5t::H5T_STD_U8LE,
+                v.as_ptr().cast(),
+            ),
+            Values::I64(v) => (
+                v.len(),
+                size_of_val(v),
+                *h5t::H5T_STD_I64LE,
+                v.as_ptr().cast(),
+            ),
         }
     }
 }
