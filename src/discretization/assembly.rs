@@ -35,7 +35,8 @@ struct Work {
     full_gradient: Vec<f64>,
     /// The Hessian by the interleaved full coefficients (band as the free one's).
     full_hessian: SymBanded,
-    /// A point's `t_j = (h B)_j` by local slot, for each local variable `j`.
+    /// A point's `t_j = (h B)_j` by local slot, for each local variable `j`
+    /// (for the degrees that `by_degree!` reads at run time).
     t: Vec<f64>,
 }
 
@@ -52,6 +53,45 @@ const fn fields_of<const M: usize>(variables: &[(usize, usize); M]) -> usize {
     fields
 }
 
+/// The most fields a [`Density`] may have.
+pub const MAX_FIELDS: usize = 3;
+
+/// Where each field's variables begin in `variables`: entry `f` is the first
+/// variable of a field `≥ f` (`M` if none), so that field `f`'s are `[f] ..
+/// [f + 1]`; fails to compile unless the variables belong to at most
+/// [`MAX_FIELDS`] fields and are ordered by field and, within one, by strictly
+/// increasing derivative order (0, 1, 2: so at most three per field).
+const fn field_variables<const M: usize>(
+    variables: &[(usize, usize); M],
+) -> [usize; MAX_FIELDS + 1] {
+    let mut j = 0;
+    while j < M {
+        assert!(
+            variables[j].0 < MAX_FIELDS,
+            "a density has at most MAX_FIELDS fields"
+        );
+        assert!(
+            j == 0
+                || variables[j - 1].0 < variables[j].0
+                || variables[j - 1].0 == variables[j].0 && variables[j - 1].1 < variables[j].1,
+            "variables ordered by field and, within a field, by increasing derivative order"
+        );
+        assert!(variables[j].1 <= 2, "derivative orders 0, 1 and 2");
+        j += 1;
+    }
+    let mut start = [M; MAX_FIELDS + 1];
+    let mut f = 0;
+    while f <= MAX_FIELDS {
+        let mut j = 0;
+        while j < M && variables[j].0 < f {
+            j += 1;
+        }
+        start[f] = j;
+        f += 1;
+    }
+    start
+}
+
 /// An energy density `w(y)` per unit `v`, of `M` local variables.
 pub trait Density<const M: usize>: Sync {
     /// What local variable `j` is: `(field, derivative order)`, with order 0, 1 or 2.
@@ -60,6 +100,12 @@ pub trait Density<const M: usize>: Sync {
     /// The number of fields the variables belong to (one more than the largest
     /// field index).
     const FIELDS: usize = fields_of(&Self::VARIABLES);
+
+    /// The variables of each field `f`, `FIELD_VARIABLES[f] .. FIELD_VARIABLES[f + 1]`
+    /// (a density of more than [`MAX_FIELDS`] fields, or whose variables are
+    /// not ordered by field and then by increasing derivative order, does not
+    /// compile).
+    const FIELD_VARIABLES: [usize; MAX_FIELDS + 1] = field_variables(&Self::VARIABLES);
 
     /// The density at quadrature point `point` for local values `y`, or `None` where
     /// the shape is not admissible there.
@@ -466,9 +512,9 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
     /// `fields · (p + 1)` coefficients are consecutive (slot `a · fields + f` for
     /// basis function `a` of field `f`), so that its local Hessian `Bᵀ h B` (`B`
     /// the basis values of each local variable) adds to consecutive entries of
-    /// the band; the free rows and columns are then copied out. With `t_j = (h
-    /// B)_j` by slot, row `(a, f)` of the local Hessian is `Σ_{j of field f}
-    /// N_j(a) t_j`, added on and right of the diagonal only.
+    /// the band ([`SplineLandscape::add_point_hessian`] for the degrees the
+    /// compiler knows, [`SplineLandscape::add_point_hessian_any`] for the
+    /// others); the free rows and columns are then copied out.
     fn local_hessians<const P1: usize>(
         &self,
         x: &[f64],
@@ -486,7 +532,9 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
         work.full_gradient.resize(size, 0.0);
         work.full_hessian.reset(size, hess.kd());
         work.t.clear();
-        work.t.resize(M * nloc, 0.0);
+        if P1 == 0 {
+            work.t.resize(M * nloc, 0.0);
+        }
         let (c, full_g, full_h, t) = (
             &work.coefficients,
             &mut work.full_gradient,
@@ -500,35 +548,138 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
             let wk = self.basis.weight[k] * self.prefactor;
             let first = self.basis.first[k] * fields;
             let out = &mut full_g[first..first + nloc];
-            t.iter_mut().for_each(|v| *v = 0.0);
             for (j, &(f, d)) in vars.iter().enumerate() {
-                let nj = &self.basis.at(d, k)[..m];
                 let gj = wk * dw[j];
-                let tj = &mut t[j * nloc..(j + 1) * nloc];
-                for (a, n) in nj.iter().enumerate() {
+                for (a, n) in self.basis.at(d, k)[..m].iter().enumerate() {
                     out[a * fields + f] += gj * n;
                 }
-                for (l, &(g, dl)) in vars.iter().enumerate() {
-                    let hjl = wk * hw[j][l];
-                    for (b, n) in self.basis.at(dl, k)[..m].iter().enumerate() {
-                        tj[b * fields + g] += hjl * n;
-                    }
-                }
             }
-            for (j, &(f, d)) in vars.iter().enumerate() {
-                let tj = &t[j * nloc..(j + 1) * nloc];
-                for (a, &n) in self.basis.at(d, k)[..m].iter().enumerate() {
-                    let slot = a * fields + f;
-                    let row = &mut full_h.upper_row_mut(first + slot)[..nloc - slot];
-                    for (v, tv) in row.iter_mut().zip(&tj[slot..]) {
-                        *v += n * tv;
-                    }
-                }
+            if P1 > 0 {
+                self.add_point_hessian::<P1>(k, wk, &hw, first, full_h);
+            } else {
+                self.add_point_hessian_any(k, wk, &hw, first, full_h, t);
             }
         }
         self.dofs.free_entries(full_g, grad);
         self.dofs.free_band(full_h, hess);
         Some(total)
+    }
+}
+
+impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
+    /// Adds `wk Bᵀ h B`, the local Hessian of quadrature point `k` (`h` the
+    /// density's Hessian by the local variables, `B` their basis values, `wk`
+    /// the point's weight times the prefactor), to the interleaved full Hessian
+    /// `full` at its point's first slot `first`, for a degree known to the
+    /// compiler (`P1 = p + 1 > 0`), by blocks of fields `f ≤ g`
+    /// ([`SplineLandscape::add_block`]).
+    fn add_point_hessian<const P1: usize>(
+        &self,
+        k: usize,
+        wk: f64,
+        h: &[[f64; M]; M],
+        first: usize,
+        full: &mut SymBanded,
+    ) {
+        let n: [[f64; P1]; M] = std::array::from_fn(|j| {
+            let nj = self.basis.at(D::VARIABLES[j].1, k);
+            std::array::from_fn(|a| nj[a])
+        });
+        let w = full.kd() + 1;
+        let rows = full.rows_mut(first, D::FIELDS * P1);
+        // the blocks one by one, so that each one's fields are constants
+        self.add_block::<0, 0, P1>(wk, h, &n, w, rows);
+        self.add_block::<0, 1, P1>(wk, h, &n, w, rows);
+        self.add_block::<0, 2, P1>(wk, h, &n, w, rows);
+        self.add_block::<1, 1, P1>(wk, h, &n, w, rows);
+        self.add_block::<1, 2, P1>(wk, h, &n, w, rows);
+        self.add_block::<2, 2, P1>(wk, h, &n, w, rows);
+    }
+
+    /// Adds block `(F, G)` (`F ≤ G`; nothing for a field the density does not
+    /// have) of a point's local Hessian `wk Bᵀ h B` to `rows`, the point's rows
+    /// of the upper band (each `w` long): `t_j = Σ_{l of G} wk h_jl N_l` for
+    /// each variable `j` of field `F`, then row `a` of the block is `Σ_{j of F}
+    /// N_j(a) t_j`. Each entry is added once, on or right of the diagonal: the
+    /// lower half of a diagonal block is left out, and an entry of an
+    /// off-diagonal block below the diagonal goes to its mirror.
+    #[inline(always)]
+    fn add_block<const F: usize, const G: usize, const P1: usize>(
+        &self,
+        wk: f64,
+        h: &[[f64; M]; M],
+        n: &[[f64; P1]; M],
+        w: usize,
+        rows: &mut [f64],
+    ) {
+        if G >= D::FIELDS {
+            return;
+        }
+        let (fields, range) = (D::FIELDS, D::FIELD_VARIABLES);
+        let vars = range[F]..range[F + 1];
+        let mut t = [[0.0; P1]; 3];
+        for (tj, j) in t.iter_mut().zip(vars.clone()) {
+            for l in range[G]..range[G + 1] {
+                let c = wk * h[j][l];
+                for b in 0..P1 {
+                    tj[b] += c * n[l][b];
+                }
+            }
+        }
+        for a in 0..P1 {
+            let mut row = [0.0; P1];
+            for (tj, j) in t.iter().zip(vars.clone()) {
+                for b in 0..P1 {
+                    row[b] += n[j][a] * tj[b];
+                }
+            }
+            let s1 = a * fields + F;
+            for (b, v) in row.iter().enumerate() {
+                let s2 = b * fields + G;
+                if s1 <= s2 {
+                    rows[s1 * w + s2 - s1] += v;
+                } else if F != G {
+                    rows[s2 * w + s1 - s2] += v;
+                }
+            }
+        }
+    }
+
+    /// [`SplineLandscape::add_point_hessian`] for any degree, with `t` of
+    /// length `M · fields · (p + 1)` as work array: with `t_j = wk (h B)_j` by
+    /// slot, row `(a, f)` of the local Hessian is `Σ_{j of field f} N_j(a) t_j`,
+    /// added on and right of the diagonal only.
+    fn add_point_hessian_any(
+        &self,
+        k: usize,
+        wk: f64,
+        h: &[[f64; M]; M],
+        first: usize,
+        full: &mut SymBanded,
+        t: &mut [f64],
+    ) {
+        let m = self.basis.degree() + 1;
+        let (fields, vars) = (D::FIELDS, D::VARIABLES);
+        let nloc = fields * m;
+        t.iter_mut().for_each(|v| *v = 0.0);
+        for (j, tj) in t.chunks_exact_mut(nloc).enumerate() {
+            for (l, &(g, dl)) in vars.iter().enumerate() {
+                let hjl = wk * h[j][l];
+                for (b, n) in self.basis.at(dl, k).iter().enumerate() {
+                    tj[b * fields + g] += hjl * n;
+                }
+            }
+        }
+        for (j, &(f, d)) in vars.iter().enumerate() {
+            let tj = &t[j * nloc..(j + 1) * nloc];
+            for (a, &n) in self.basis.at(d, k).iter().enumerate() {
+                let slot = a * fields + f;
+                let row = &mut full.upper_row_mut(first + slot)[..nloc - slot];
+                for (v, tv) in row.iter_mut().zip(&tj[slot..]) {
+                    *v += n * tv;
+                }
+            }
+        }
     }
 }
 
@@ -586,5 +737,72 @@ impl<D: Density<M>, const M: usize> Landscape for SplineLandscape<D, M> {
         }
         let e = self.prefactor * total;
         (e.is_finite() && grad.iter().all(|g| g.is_finite()) && hess.is_finite()).then_some(e)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::discretization::bspline::Knots;
+
+    /// A density of three fields whose variables skip orders and a field's
+    /// value, and whose Hessian couples every pair of them.
+    struct Coupled;
+
+    impl Density<6> for Coupled {
+        const VARIABLES: [(usize, usize); 6] = [(0, 0), (0, 1), (0, 2), (1, 1), (2, 0), (2, 2)];
+
+        fn eval<T: Scalar>(&self, point: usize, y: [T; 6]) -> Option<T> {
+            let c = 1.0 + 0.1 * point as f64;
+            let s = y[0] * y[1] + y[2] * y[3] * c + y[4] * y[5] + y[1] * y[5] + y[3] * y[4];
+            Some(s * s + y[0] * y[0] * y[3] + y[2] * y[4] * y[4] * c + y[5] * y[5] * y[1])
+        }
+    }
+
+    #[test]
+    fn field_variables_are_the_ranges_of_each_field() {
+        assert_eq!(Coupled::FIELD_VARIABLES, [0, 3, 4, 6]);
+        assert_eq!(field_variables(&[(0, 0), (0, 1), (0, 2)]), [0, 3, 3, 3]);
+        assert_eq!(field_variables(&[(0, 1), (2, 0), (2, 2)]), [0, 1, 1, 3]);
+    }
+
+    /// The Hessians of the degrees the compiler knows (`p + 1 = 4 … 8`, by
+    /// blocks of fields) equal the any-degree assembly's to rounding, with the
+    /// same energy and gradient, on a mesh where some coefficients are fixed.
+    #[test]
+    fn the_fixed_degree_assembly_agrees_with_the_any_degree_one() {
+        for p in 3..=7 {
+            let n = p + 6;
+            let land = SplineLandscape {
+                basis: Basis::new(Knots::clamped(n, p, 2.0), p + 1),
+                dofs: Dofs::new(n, 3, |i, f| {
+                    (i == 0 && f != 1 || i == n - 1 && f == 2).then_some(0.3)
+                }),
+                density: Coupled,
+                prefactor: 1.3,
+                projection: None,
+            };
+            let dim = land.dim();
+            let x: Vec<f64> = (0..dim).map(|i| (0.7 * i as f64).sin()).collect();
+            let mut work = Work::default();
+            let mut fixed = (vec![0.0; dim], SymBanded::zeros(dim, land.bandwidth()));
+            let mut any = fixed.clone();
+            let e = by_degree!(
+                land,
+                local_hessians,
+                &x,
+                &mut work,
+                &mut fixed.0,
+                &mut fixed.1
+            );
+            let e0 = land.local_hessians::<0>(&x, &mut work, &mut any.0, &mut any.1);
+            assert_eq!(e, e0, "p = {p}");
+            assert_eq!(fixed.0, any.0, "p = {p}");
+            let (h, h0) = (fixed.1.to_dense(), any.1.to_dense());
+            let scale = h0.amax();
+            assert!(scale > 1.0, "p = {p}: a Hessian that is not trivial");
+            let err = (h - h0).amax();
+            assert!(err <= 1e-14 * scale, "p = {p}: {err:e} of {scale:e}");
+        }
     }
 }

@@ -84,6 +84,14 @@ impl SymBanded {
         &mut self.band[i * w..(i + 1) * w]
     }
 
+    /// Rows `first .. first + count` of the upper band, one after the other:
+    /// entry `(first + i, first + i + d)` is at `i · (kd + 1) + d`.
+    #[inline]
+    pub fn rows_mut(&mut self, first: usize, count: usize) -> &mut [f64] {
+        let w = self.kd + 1;
+        &mut self.band[first * w..(first + count) * w]
+    }
+
     /// Adds `s` to every diagonal entry.
     pub fn add_diagonal(&mut self, s: f64) {
         for i in 0..self.n {

@@ -131,7 +131,8 @@ pub fn density_hessian(
             None => Grad::from(values[i]),
         }
     }));
-    let (w, g) = density_gradient(&Frame::new(seeded, r0)?, moduli, spont);
+    let frame = Frame::new(seeded, r0)?;
+    let (w, g) = density_gradient(&frame, moduli, spont);
     let mut h = [[0.0; 7]; 7];
     for (a, &i) in FIRST_ORDER.iter().enumerate() {
         for (b, &j) in FIRST_ORDER.iter().enumerate() {
@@ -142,17 +143,21 @@ pub fn density_hessian(
             h[i][u] = g[u].d[a];
         }
     }
-    let slopes = Frame::new(jet, r0)?.second_order_slopes();
+    let slopes = frame.values().second_order_slopes();
+    let mut block = [[0.0; 3]; 3];
     for (k, b) in moduli.of_terms().into_iter().zip(slopes) {
         if k != 0.0 {
-            for (p, &u) in SECOND_ORDER.iter().enumerate() {
-                for (q, &v) in SECOND_ORDER.iter().enumerate().skip(p) {
-                    h[u][v] += k * b[p] * b[q];
-                    if v != u {
-                        h[v][u] = h[u][v];
-                    }
+            for p in 0..3 {
+                for q in p..3 {
+                    block[p][q] += k * b[p] * b[q];
                 }
             }
+        }
+    }
+    for (p, &u) in SECOND_ORDER.iter().enumerate() {
+        for (q, &v) in SECOND_ORDER.iter().enumerate().skip(p) {
+            h[u][v] += block[p][q];
+            h[v][u] = h[u][v];
         }
     }
     Some((w.re, g.map(|x| x.re), h))

@@ -135,6 +135,25 @@ impl<T: Scalar> Frame<T> {
         frame.g_second.re().is_finite().then_some(frame)
     }
 
+    /// The frame of the jet's values (real parts), equal to the bit to
+    /// [`Frame::new`] on them: a dual number's value follows the `f64` formula.
+    pub fn values(&self) -> Frame<f64> {
+        let jet = Jet::from_array(self.jet.to_array().map(|x| x.re()));
+        Frame {
+            jet,
+            r0: self.r0,
+            f_metric: self.f_metric.re(),
+            g_metric: self.g_metric.re(),
+            sqrt_g: self.sqrt_g.re(),
+            h: self.h.re(),
+            d: self.d.re(),
+            e_second: self.e_second.re(),
+            f_second: self.f_second.re(),
+            g_second: self.g_second.re(),
+            r_dpsi: self.r_dpsi.re(),
+        }
+    }
+
     /// The first fundamental form's `E = r²/R0²` (no strain reads it; computed
     /// on request).
     pub fn e_metric(&self) -> T {
