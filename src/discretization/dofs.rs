@@ -89,10 +89,17 @@ impl Dofs {
     /// half-bandwidth, which the free ordering never widens).
     pub fn free_band(&self, full: &SymBanded, out: &mut SymBanded) {
         let kd = out.kd();
-        for (i, &si) in self.full_of_free.iter().enumerate() {
+        let free = &self.full_of_free;
+        for (i, &si) in free.iter().enumerate() {
             let (from, to) = (full.upper_row(si), out.upper_row_mut(i));
+            // where the next kd free coefficients are the next kd full ones
+            // (no fixed one among them), the row is the full row
+            if free.get(i + kd) == Some(&(si + kd)) {
+                to.copy_from_slice(from);
+                continue;
+            }
             for (d, o) in to.iter_mut().enumerate() {
-                *o = match self.full_of_free.get(i + d) {
+                *o = match free.get(i + d) {
                     Some(&sj) if sj - si <= kd => from[sj - si],
                     _ => 0.0,
                 };
@@ -132,5 +139,47 @@ impl Dofs {
             }
         }
         x
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The free band is the dense full matrix's free rows and columns, with
+    /// fixed coefficients at the ends, in the middle, and none (the rows copied
+    /// whole, the rows near a fixed one entry by entry).
+    #[test]
+    fn the_free_band_is_the_free_rows_and_columns() {
+        let (n, fields, kd) = (7, 3, 5);
+        let cases: [&dyn Fn(usize, usize) -> Option<f64>; 3] = [
+            &|i, f| (i == 0 || i == n - 1 && f == 2).then_some(1.0),
+            &|i, f| (i == 3 && f == 1).then_some(1.0),
+            &|_, _| None,
+        ];
+        for fixed in cases {
+            let dofs = Dofs::new(n, fields, fixed);
+            let size = n * fields;
+            let mut full = SymBanded::zeros(size, kd);
+            for i in 0..size {
+                for j in i..(i + kd + 1).min(size) {
+                    full.add(i, j, (1 + i * 31 + j * 7) as f64);
+                }
+            }
+            let mut out = SymBanded::zeros(dofs.free(), kd);
+            dofs.free_band(&full, &mut out);
+            let (dense, free) = (full.to_dense(), out.to_dense());
+            let rows = &dofs.full_of_free;
+            for (a, &i) in rows.iter().enumerate() {
+                for (b, &j) in rows.iter().enumerate() {
+                    let expect = if a.abs_diff(b) <= kd {
+                        dense[(i, j)]
+                    } else {
+                        0.0
+                    };
+                    assert_eq!(free[(a, b)], expect, "({a}, {b})");
+                }
+            }
+        }
     }
 }

@@ -164,9 +164,13 @@ impl SymBanded {
         Some((sigma, p.cholesky()?))
     }
 
-    /// Whether every stored entry is finite.
+    /// Whether every stored entry is finite (an entry is not finite exactly
+    /// when its exponent bits are all ones; or-ing those tests, without a
+    /// branch, lets the compiler vectorize the pass).
     pub fn is_finite(&self) -> bool {
-        self.band.iter().all(|x| x.is_finite())
+        const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
+        let not_finite = |x: &f64| (x.to_bits() & EXPONENT == EXPONENT) as u64;
+        self.band.iter().fold(0, |any, x| any | not_finite(x)) == 0
     }
 
     /// The product `A x`.
@@ -454,6 +458,27 @@ impl BandCholesky {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `is_finite` is false for a NaN or an infinity anywhere in the band and
+    /// true for the extreme finite values.
+    #[test]
+    fn is_finite_finds_every_non_finite_entry() {
+        let mut a = SymBanded::zeros(7, 2);
+        for (i, x) in [f64::MAX, f64::MIN, f64::MIN_POSITIVE, 5e-324, -0.0]
+            .into_iter()
+            .enumerate()
+        {
+            a.add(i, i + 1, x);
+        }
+        assert!(a.is_finite());
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for (i, j) in [(0, 0), (3, 5), (6, 6)] {
+                let mut b = a.clone();
+                b.add(i, j, bad);
+                assert!(!b.is_finite(), "{bad} at ({i}, {j})");
+            }
+        }
+    }
 
     fn example(n: usize, kd: usize) -> SymBanded {
         let mut a = SymBanded::zeros(n, kd);
