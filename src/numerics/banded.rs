@@ -179,12 +179,18 @@ impl SymBanded {
         let w = self.kd + 1;
         let mut y = vec![0.0; self.n];
         for i in 0..self.n {
-            let row = &self.band[i * w..(i + 1) * w];
-            y[i] += row[0] * x[i];
-            for d in 1..w.min(self.n - i) {
-                y[i] += row[d] * x[i + d];
-                y[i + d] += row[d] * x[i];
+            // row i's entries within the matrix, and the x and y they meet
+            let len = w.min(self.n - i);
+            let row = &self.band[i * w..i * w + len];
+            let (xs, ys) = (&x[i..i + len], &mut y[i..i + len]);
+            // y_i is complete but for row i (the rows above added theirs), so
+            // it is summed in a register in the same order as entry by entry
+            let mut yi = ys[0] + row[0] * xs[0];
+            for ((a, xd), yd) in row[1..].iter().zip(&xs[1..]).zip(&mut ys[1..]) {
+                yi += a * xd;
+                *yd += a * xs[0];
             }
+            ys[0] = yi;
         }
         y
     }
