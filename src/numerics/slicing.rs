@@ -23,6 +23,11 @@ const CLUSTER: f64 = 1e-12;
 /// Inverse-iteration steps per shift.
 const STEPS: usize = 2;
 
+/// Inverse-iteration steps per shift from a guess ([`negative_modes_near`]):
+/// one more, since its shift is already close (a step is a solve; a shift is
+/// a factorization, several times dearer).
+const GUESS_STEPS: usize = 3;
+
 /// Shifts (factorizations) per isolated eigenvalue at most: the midpoint, then
 /// Rayleigh quotients.
 const MAX_SHIFTS: usize = 4;
@@ -30,6 +35,12 @@ const MAX_SHIFTS: usize = 4;
 /// Relative residual `‖Hv − ρMv‖ / (‖Mv‖ (|ρ| + resolution))` at which the
 /// Rayleigh quotient iteration of an isolated eigenvalue stops.
 const RESIDUAL: f64 = 1e-11;
+
+/// Relative residual (as for [`RESIDUAL`]) up to which the Ritz pairs refined
+/// from guesses are accepted ([`negative_modes_near`]): about the worst that
+/// the bisection leaves in a cluster, where no Rayleigh quotient iteration
+/// follows (3e-10 in this module's tests).
+const ACCEPT: f64 = 1e-9;
 
 /// The LU factor of `H − θM`, with `θ` moved by a quarter of `width` (the
 /// bracket's) where it is exactly an eigenvalue.
@@ -89,13 +100,74 @@ fn lower_bound(h: &SymBanded, m: &SymBanded, resolution: f64) -> Option<f64> {
 /// before inverse iteration.
 /// `None` if `H` or `M` has non-finite entries or no bracket is found.
 pub fn negative_modes(h: &SymBanded, m: &SymBanded, resolution: f64) -> Option<Vec<Mode>> {
+    negative_modes_near(h, m, resolution, &[])
+}
+
+/// Every eigenpair of `H v = λ M v` with `λ < 0`, as [`negative_modes`], from
+/// `guess`: the negative modes of a nearby pencil (the same band image one
+/// iteration before). Where there are as many negative eigenvalues as guesses,
+/// each guess is refined by Rayleigh quotient iteration from its own vector
+/// (and its Rayleigh quotient on this pencil where that is negative, else its
+/// eigenvalue), without the bisection; the result is kept if every Ritz pair on
+/// the refined vectors has a negative eigenvalue and a relative residual of at
+/// most [`ACCEPT`] (then they are the negative modes: there are exactly as
+/// many). Otherwise, and without guesses, this is [`negative_modes`].
+pub fn negative_modes_near(
+    h: &SymBanded,
+    m: &SymBanded,
+    resolution: f64,
+    guess: &[Mode],
+) -> Option<Vec<Mode>> {
     assert!(resolution > 0.0, "negative_modes: resolution must be > 0");
     let k = count(h, m, 0.0, resolution)?;
     if k == 0 {
         return Some(vec![]);
     }
+    let fits = guess.len() == k
+        && guess
+            .iter()
+            .all(|g| g.lambda < 0.0 && g.lambda.is_finite() && g.v.len() == h.n());
+    if fits {
+        if let Some(modes) = refine_guesses(h, m, resolution, guess) {
+            return Some(modes);
+        }
+    }
     let modes = modes_below(h, m, (0.0, k), k, resolution)?;
     Some(modes.into_iter().filter(|mode| mode.lambda < 0.0).collect())
+}
+
+/// The guesses of [`negative_modes_near`] refined one by one (each shift
+/// within `λ < 0`), and the Ritz pairs on them; `None` unless every pair has
+/// a negative eigenvalue and a relative residual of at most [`ACCEPT`].
+fn refine_guesses(
+    h: &SymBanded,
+    m: &SymBanded,
+    resolution: f64,
+    guess: &[Mode],
+) -> Option<Vec<Mode>> {
+    let mut vectors: Vec<Vec<f64>> = vec![];
+    for g in guess {
+        let first = vectors.len();
+        vectors.push(g.v.clone());
+        orthonormalize(&mut vectors, first, &|x| norm_m(m, x), m)?;
+        // the guess's Rayleigh quotient on this pencil is the better shift (its
+        // error is quadratic in the vector's); a guess that is an eigenvector
+        // already (an image that did not move) needs no factorization
+        let (small, rho) = converged(h, m, &vectors[first], resolution);
+        if small {
+            continue;
+        }
+        let theta = if rho < 0.0 { rho } else { g.lambda };
+        let width = ISOLATED * (resolution + theta.abs());
+        let bracket = (f64::NEG_INFINITY, 0.0);
+        let start = (theta, GUESS_STEPS);
+        refine(h, m, &mut vectors, first, bracket, start, width, resolution)?;
+    }
+    let modes = rayleigh_ritz(h, m, &vectors)?;
+    modes
+        .iter()
+        .all(|mode| mode.lambda < 0.0 && relative_residual(h, m, &mode.v, resolution).0 <= ACCEPT)
+        .then_some(modes)
 }
 
 /// The `k` lowest eigenpairs of `H v = λ M v` (fewer if the dimension is smaller),
@@ -194,50 +266,102 @@ fn modes_below(
         open.push((mid, b, cm, cb));
         open.push((a, mid, ca, cm));
     }
-    let norm_m = |x: &[f64]| dot(x, &m.mul_vec(x)).max(0.0).sqrt();
     let dim = h.n();
     let mut vectors: Vec<Vec<f64>> = vec![];
     for (a, b, size) in brackets {
         let first = vectors.len();
         vectors.extend((0..size).map(|j| start_vector(dim, first + j)));
-        // Inverse iteration from the bracket's midpoint; for an isolated
-        // eigenvalue the shift then moves to the Rayleigh quotient while that stays
-        // in the bracket (Rayleigh quotient iteration, cubic near the eigenvalue).
-        let mut theta = 0.5 * (a + b);
-        for _ in 0..MAX_SHIFTS {
-            let lu = factor(h, m, theta, b - a);
-            let mut overflow = false;
-            for _ in 0..STEPS {
-                let solved: Vec<Vec<f64>> = vectors[first..]
-                    .iter()
-                    .map(|v| lu.solve(&m.mul_vec(v)))
-                    .collect();
-                // a shift at an eigenvalue to rounding (a pivot of the size of
-                // rounding errors) can overflow: the vectors are then kept
-                overflow = solved.iter().flatten().any(|x| !x.is_finite());
-                if overflow {
-                    break;
-                }
-                vectors.truncate(first);
-                vectors.extend(solved);
-                orthonormalize(&mut vectors, first, &norm_m, m)?;
-            }
-            if overflow || size > 1 {
-                break;
-            }
-            let v = &vectors[first];
-            let (hv, mv) = (h.mul_vec(v), m.mul_vec(v));
-            let rho = dot(v, &hv);
-            let residual: f64 = hv.iter().zip(&mv).map(|(x, y)| (x - rho * y).powi(2)).sum();
-            if residual.sqrt() <= RESIDUAL * dot(&mv, &mv).sqrt() * (rho.abs() + resolution) {
-                break;
-            }
-            if rho > a && rho <= b {
-                theta = rho;
-            }
-        }
+        // from the bracket's midpoint, moving the shift within the bracket
+        refine(
+            h,
+            m,
+            &mut vectors,
+            first,
+            (a, b),
+            (0.5 * (a + b), STEPS),
+            b - a,
+            resolution,
+        )?;
     }
     rayleigh_ritz(h, m, &vectors)
+}
+
+/// The `M`-norm `√(xᵀMx)`.
+fn norm_m(m: &SymBanded, x: &[f64]) -> f64 {
+    dot(x, &m.mul_vec(x)).max(0.0).sqrt()
+}
+
+/// Whether the Rayleigh quotient `ρ = vᵀHv` of `v` (`vᵀMv = 1`) has a relative
+/// residual `‖Hv − ρMv‖ / (‖Mv‖ (|ρ| + resolution))` of at most [`RESIDUAL`];
+/// and `ρ`.
+fn converged(h: &SymBanded, m: &SymBanded, v: &[f64], resolution: f64) -> (bool, f64) {
+    let (residual, rho) = relative_residual(h, m, v, resolution);
+    (residual <= RESIDUAL, rho)
+}
+
+/// The relative residual `‖Hv − ρMv‖ / (‖Mv‖ (|ρ| + resolution))` of `v`
+/// (`vᵀMv = 1`) and its Rayleigh quotient `ρ = vᵀHv`.
+fn relative_residual(h: &SymBanded, m: &SymBanded, v: &[f64], resolution: f64) -> (f64, f64) {
+    let (hv, mv) = (h.mul_vec(v), m.mul_vec(v));
+    let rho = dot(v, &hv);
+    let residual: f64 = hv.iter().zip(&mv).map(|(x, y)| (x - rho * y).powi(2)).sum();
+    (
+        residual.sqrt() / (dot(&mv, &mv).sqrt() * (rho.abs() + resolution)),
+        rho,
+    )
+}
+
+/// Inverse iteration of `vectors[first..]` (M-orthonormal to the vectors
+/// before them at every step) from the shift `theta` in the bracket `(a, b]`,
+/// `steps` steps per shift: one shift for several vectors (a cluster); for one (an
+/// isolated eigenvalue) the shift then moves to the Rayleigh quotient while
+/// that stays in the bracket (Rayleigh quotient iteration, cubic near the
+/// eigenvalue), at most [`MAX_SHIFTS`] shifts, until [`converged`]. A shift
+/// that is an eigenvalue exactly is moved by a quarter of `width`. `None` if a
+/// vector vanishes in the orthonormalization.
+#[allow(clippy::too_many_arguments)]
+fn refine(
+    h: &SymBanded,
+    m: &SymBanded,
+    vectors: &mut Vec<Vec<f64>>,
+    first: usize,
+    (a, b): (f64, f64),
+    (mut theta, steps): (f64, usize),
+    width: f64,
+    resolution: f64,
+) -> Option<()> {
+    let norm_m = |x: &[f64]| norm_m(m, x);
+    let size = vectors.len() - first;
+    for _ in 0..MAX_SHIFTS {
+        let lu = factor(h, m, theta, width);
+        let mut overflow = false;
+        for _ in 0..steps {
+            let solved: Vec<Vec<f64>> = vectors[first..]
+                .iter()
+                .map(|v| lu.solve(&m.mul_vec(v)))
+                .collect();
+            // a shift at an eigenvalue to rounding (a pivot of the size of
+            // rounding errors) can overflow: the vectors are then kept
+            overflow = solved.iter().flatten().any(|x| !x.is_finite());
+            if overflow {
+                break;
+            }
+            vectors.truncate(first);
+            vectors.extend(solved);
+            orthonormalize(vectors, first, &norm_m, m)?;
+        }
+        if overflow || size > 1 {
+            break;
+        }
+        let (small, rho) = converged(h, m, &vectors[first], resolution);
+        if small {
+            break;
+        }
+        if rho > a && rho <= b {
+            theta = rho;
+        }
+    }
+    Some(())
 }
 
 /// A deterministic start vector, different for each index (a low-discrepancy
@@ -357,6 +481,67 @@ mod tests {
         let values = order.iter().map(|&i| eig.eigenvalues[i]).collect();
         let vectors = DMatrix::from_fn(h.n(), h.n(), |r, c| v[(r, order[c])]);
         (values, vectors)
+    }
+
+    /// `negative_modes_near` finds the negative modes of the dense
+    /// decomposition from guesses of a nearby pencil (one, several over eleven
+    /// decades), from exact ones, and, falling back to the bisection, from
+    /// guesses that do not fit: too few, too many, a vector that leads to a
+    /// positive eigenvalue, a non-finite eigenvalue.
+    #[test]
+    fn negative_modes_from_guesses_are_the_dense_ones() {
+        let n = 40;
+        let m = metric(n);
+        for lambdas in [
+            vec![-2.0, 40.0, 40.0, 3.0, 9.0, 17.0, 6.0, 12.0],
+            vec![-1e7, 5.0, -3.0, 2e3, -2.9, 1e2, -1e-4, 40.0, 8.0, 300.0],
+        ] {
+            let h = pencil(n, 3, &lambdas);
+            let (values, vectors) = dense(&h, &m);
+            let expect = values.iter().filter(|&&x| x < 0.0).count();
+            // the pencil moved by 2 % (a band image one iteration before)
+            let moved: Vec<f64> = lambdas.iter().map(|x| 1.02 * x).collect();
+            let nearby = negative_modes(&pencil(n, 3, &moved), &m, 1.0).unwrap();
+            let exact = negative_modes(&h, &m, 1.0).unwrap();
+            let mut positive = exact.clone();
+            positive[0].v = vectors.column(n - 1).iter().cloned().collect();
+            let mut infinite = exact.clone();
+            infinite[0].lambda = f64::NEG_INFINITY;
+            let guesses = [
+                nearby.clone(),
+                exact.clone(),
+                exact[..expect - 1].to_vec(),
+                [exact.clone(), exact[..1].to_vec()].concat(),
+                positive,
+                infinite,
+            ];
+            // exact guesses, and a nearby isolated one, are refined without the
+            // bisection (the nearby cluster of the second pencil may fall back);
+            // the vector that leads to a positive eigenvalue is refused
+            if expect == 1 {
+                assert!(refine_guesses(&h, &m, 1.0, &guesses[0]).is_some());
+            }
+            assert!(
+                refine_guesses(&h, &m, 1.0, &guesses[1]).is_some(),
+                "{lambdas:?}"
+            );
+            assert!(
+                refine_guesses(&h, &m, 1.0, &guesses[4]).is_none(),
+                "{lambdas:?}"
+            );
+            for (case, guess) in guesses.iter().enumerate() {
+                let modes = negative_modes_near(&h, &m, 1.0, guess).unwrap();
+                assert_eq!(modes.len(), expect, "{lambdas:?}, guess {case}");
+                for (i, mode) in modes.iter().enumerate() {
+                    let scale = 1.0 + values[i].abs();
+                    let err = (mode.lambda - values[i]).abs();
+                    assert!(err < 1e-9 * scale, "guess {case}, mode {i}: {err:e}");
+                    let u: Vec<f64> = vectors.column(i).iter().cloned().collect();
+                    let overlap = dot(&u, &m.mul_vec(&mode.v)).abs();
+                    assert!(overlap > 1.0 - 1e-8, "guess {case}, mode {i}: {overlap}");
+                }
+            }
+        }
     }
 
     #[test]

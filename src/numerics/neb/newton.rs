@@ -62,6 +62,7 @@ use crate::numerics::banded::SymBanded;
 use crate::numerics::landscape::Landscape;
 use crate::numerics::metric::Metric;
 use crate::numerics::minimize::{gradient_floor, FLOOR_FACTOR};
+use crate::numerics::slicing::Mode;
 use crate::numerics::vector::axpy;
 use crate::numerics::vector::dot;
 use rayon::prelude::*;
@@ -263,11 +264,12 @@ fn settled(history: &[HistoryRow], highest: f64) -> bool {
 }
 
 /// The local model `P = |H| + (μ + t)M` of the movable image `i` with its
-/// `point` ([`SaddleFree`]); the climbing image has no tangent stiffness `t`.
+/// `point` ([`SaddleFree`], its negative modes from `guess`, the image's of the
+/// iteration before); the climbing image has no tangent stiffness `t`.
 fn local_model(
     m_banded: &SymBanded,
     shift: f64,
-    point: &Point,
+    (point, guess): (&Point, &[Mode]),
     forces: &Forces,
     i: usize,
     climber: Option<usize>,
@@ -278,7 +280,61 @@ fn local_model(
     } else {
         dot(&point.1, &taus[i - 1]).abs() / dist[i - 1].min(dist[i])
     };
-    SaddleFree::new(&point.2, m_banded, shift + stiffness)
+    SaddleFree::near(&point.2, m_banded, shift + stiffness, guess)
+}
+
+/// Each movable image's negative modes back to back, as a checkpoint stores
+/// them: per image the count `k`, then `k` times the eigenvalue and the vector.
+fn flat_modes(modes: &[Vec<Mode>]) -> Vec<f64> {
+    let mut out = vec![];
+    for image in modes {
+        out.push(image.len() as f64);
+        for mode in image {
+            out.push(mode.lambda);
+            out.extend_from_slice(&mode.v);
+        }
+    }
+    out
+}
+
+/// The `images` movable images' negative modes saved by [`flat_modes`] in
+/// `memory` (none where a state saved before they were kept has no
+/// `modes`), refused unless they fit vectors of `dim` entries.
+fn saved_modes(memory: &checkpoint::Memory, images: usize, dim: usize) -> Result<Vec<Vec<Mode>>> {
+    if !memory.iter().any(|(name, _)| name == "modes") {
+        return Ok(vec![vec![]; images]);
+    }
+    let flat = checkpoint::entry(memory, "modes", None)?;
+    let bad = || {
+        NebError(format!(
+            "the band's saved `modes` do not fit {images} images of dimension {dim}"
+        ))
+    };
+    let mut rest = flat;
+    let mut out = Vec::with_capacity(images);
+    for _ in 0..images {
+        let (&k, tail) = rest.split_first().ok_or_else(bad)?;
+        let k = checkpoint::as_count(k, "modes")?;
+        if tail.len() < k * (dim + 1) {
+            return Err(bad());
+        }
+        let (these, tail) = tail.split_at(k * (dim + 1));
+        out.push(
+            these
+                .chunks(dim + 1)
+                .map(|c| Mode {
+                    lambda: c[0],
+                    v: c[1..].to_vec(),
+                })
+                .collect(),
+        );
+        rest = tail;
+    }
+    if rest.is_empty() {
+        Ok(out)
+    } else {
+        Err(bad())
+    }
 }
 
 /// `d` shortened to metric length `r` if it is longer.
@@ -293,12 +349,13 @@ fn cap(metric: &dyn Metric, d: Vec<f64>, r: f64) -> Vec<f64> {
 
 /// What one movable image's part of an iteration leaves: its position, its
 /// energy, gradient and Hessian there if it moved (`None` if it stayed, or its
-/// accepted position left the domain and it stays), and its trust radius.
-type Moved = (Vec<f64>, Option<Point>, f64);
+/// accepted position left the domain and it stays), its trust radius, and the
+/// negative modes of its local model (the next iteration's guess).
+type Moved = (Vec<f64>, Option<Point>, f64, Vec<Mode>);
 
 /// One iteration's move of the movable image `i` of the band `images` (its
-/// `point`, its trust `radius`, the band's `forces`, the climbing image
-/// `climber`): the step of its local model (the climbing image's
+/// `point`, its trust `radius`, its negative modes of the iteration before, the
+/// band's `forces`, the climbing image `climber`): the step of its local model (the climbing image's
 /// [`climbing_step`], the others' model step with their spacing move, at most
 /// `radius`), the trust test of its energy (the climbing image's gradient too),
 /// one second-order correction of a mispredicted step (not the climbing
@@ -315,11 +372,11 @@ fn move_image<L: Landscape + ?Sized>(
     (m_banded, shift): (&SymBanded, f64),
     images: &[Vec<f64>],
     i: usize,
-    (point, radius): (&Point, f64),
+    (point, radius, guess): (&Point, f64, &[Mode]),
     forces: &Forces,
     climber: Option<usize>,
 ) -> Option<Moved> {
-    let spectrum = local_model(m_banded, shift, point, forces, i, climber)?;
+    let spectrum = local_model(m_banded, shift, (point, guess), forces, i, climber)?;
     let (e0, g0, h0) = point;
     let tau = &forces.taus[i - 1];
     let climbing = climber == Some(i);
@@ -376,20 +433,22 @@ fn move_image<L: Landscape + ?Sized>(
     }
     // the image is evaluated where it now is (one whose accepted position
     // leaves the domain stays where it was)
+    let modes = spectrum.modes().to_vec();
     Some(match good && target != images[i] {
         true => match landscape.hessian(&target) {
-            Some(p) => (target, Some(p), radius),
-            None => (images[i].clone(), None, radius),
+            Some(p) => (target, Some(p), radius, modes),
+            None => (images[i].clone(), None, radius, modes),
         },
-        false => (images[i].clone(), None, radius),
+        false => (images[i].clone(), None, radius, modes),
     })
 }
 
 /// One iteration's move of the band `images` (the movable images' `points`, their
-/// trust `radius`, the band's `forces`, the climbing image `climber`): each
-/// movable image's [`move_image`], in parallel, one task per image (a task
-/// does the whole of its image's iteration, so that the threads are woken once
-/// per iteration). Updates `points` and `radius`; returns the new images.
+/// trust `radius` and negative `modes`, the band's `forces`, the climbing image
+/// `climber`): each movable image's [`move_image`], in parallel, one task per
+/// image (a task does the whole of its image's iteration, so that the threads
+/// are woken once per iteration). Updates `points`, `radius` and `modes`;
+/// returns the new images.
 #[allow(clippy::too_many_arguments)]
 fn step<L: Landscape + ?Sized>(
     landscape: &L,
@@ -397,8 +456,7 @@ fn step<L: Landscape + ?Sized>(
     m_banded: &SymBanded,
     shift: f64,
     images: &[Vec<f64>],
-    points: &mut [Point],
-    radius: &mut [f64],
+    (points, radius, modes): (&mut [Point], &mut [f64], &mut [Vec<Mode>]),
     forces: &Forces,
     climber: Option<usize>,
 ) -> Result<Vec<Vec<f64>>> {
@@ -412,7 +470,7 @@ fn step<L: Landscape + ?Sized>(
                 (m_banded, shift),
                 images,
                 i,
-                (&points[i - 1], radius[i - 1]),
+                (&points[i - 1], radius[i - 1], &modes[i - 1]),
                 forces,
                 climber,
             )
@@ -421,12 +479,13 @@ fn step<L: Landscape + ?Sized>(
         .ok_or_else(|| NebError("the Hessian of an image has non-finite entries (or its negative modes could not be bracketed): the band cannot take a Newton step".into()))?;
     let mut next = Vec::with_capacity(m);
     next.push(images[0].clone());
-    for (k, (x, p, r)) in moved.into_iter().enumerate() {
+    for (k, (x, p, r, v)) in moved.into_iter().enumerate() {
         next.push(x);
         if let Some(p) = p {
             points[k] = p;
         }
         radius[k] = r;
+        modes[k] = v;
     }
     next.push(images[m - 1].clone());
     Ok(next)
@@ -457,10 +516,13 @@ pub fn run<L: Landscape + ?Sized>(
     let length: f64 = distances(metric, &start).iter().sum();
     let mut radius = vec![settings.max_step.min(length); m - 2];
     let (mut climbing_on, mut moves, mut history, mut iteration) = (false, 0, vec![], 0);
+    // each movable image's negative modes of the iteration before
+    let mut modes: Vec<Vec<Mode>> = vec![vec![]; m - 2];
     let mut images = start;
     if let Some(state) = resume {
         radius = checkpoint::entry(&state.memory, "radius", Some(m - 2))?.to_vec();
         moves = checkpoint::count(&state.memory, "moves")?;
+        modes = saved_modes(&state.memory, m - 2, dim)?;
         (images, climbing_on, history, iteration) = (
             state.images,
             state.climbing_on,
@@ -489,6 +551,7 @@ pub fn run<L: Landscape + ?Sized>(
             memory: vec![
                 ("radius".into(), radius.clone()),
                 ("moves".into(), vec![moves as f64]),
+                ("modes".into(), flat_modes(&modes)),
             ],
         };
         if observer.state(&state) == Flow::Stop {
@@ -502,6 +565,7 @@ pub fn run<L: Landscape + ?Sized>(
                 // saddle has no image. Move images to it.
                 moves += 1;
                 images = images_beside(metric, &images, c);
+                modes.iter_mut().for_each(Vec::clear);
                 points = evaluate(landscape, &images[1..m - 1])
                     .into_iter()
                     .collect::<Option<_>>()
@@ -589,8 +653,7 @@ pub fn run<L: Landscape + ?Sized>(
             &m_banded,
             shift,
             &images,
-            &mut points,
-            &mut radius,
+            (&mut points, &mut radius, &mut modes),
             &band,
             climber,
         )?;

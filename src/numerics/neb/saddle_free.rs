@@ -12,7 +12,7 @@
 //! matrix formed.
 
 use crate::numerics::banded::{BandCholesky, BandLu, SymBanded};
-use crate::numerics::slicing::{negative_modes, Mode};
+use crate::numerics::slicing::{negative_modes_near, Mode};
 use crate::numerics::vector::dot;
 
 /// The factor of `A = H + c′M`: Cholesky where it is positive definite (no mode
@@ -52,10 +52,17 @@ impl SaddleFree {
     /// `P` for the Hessian `h` in the metric `m` with shift `shift` (> 0); `None`
     /// if `h` has non-finite entries.
     pub fn new(h: &SymBanded, m: &SymBanded, shift: f64) -> Option<Self> {
+        Self::near(h, m, shift, &[])
+    }
+
+    /// [`SaddleFree::new`], its negative modes found from `guess`, those of a
+    /// nearby Hessian ([`negative_modes_near`]; the same modes to the slicing's
+    /// residual tolerance).
+    pub fn near(h: &SymBanded, m: &SymBanded, shift: f64, guess: &[Mode]) -> Option<Self> {
         if !h.is_finite() {
             return None;
         }
-        let modes = negative_modes(h, m, shift)?;
+        let modes = negative_modes_near(h, m, shift, guess)?;
         let m_modes = modes.iter().map(|mode| m.mul_vec(&mode.v)).collect();
         let mut factored_shift = shift;
         while modes
@@ -126,6 +133,11 @@ impl SaddleFree {
         u.iter().zip(&w).map(|(a, b)| a + c * b).collect()
     }
 
+    /// The negative modes `H v = λ M v`, ascending.
+    pub(super) fn modes(&self) -> &[Mode] {
+        &self.modes
+    }
+
     /// The lowest mode `(v, λ)` (`vᵀMv = 1`) if it is negative.
     pub(super) fn lowest_negative(&self) -> Option<(&[f64], f64)> {
         self.modes
@@ -142,6 +154,7 @@ impl SaddleFree {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::numerics::slicing::negative_modes;
     use nalgebra::{DMatrix, DVector};
 
     /// A tridiagonal SPD metric and a banded `H` with eigenvalues of both signs
