@@ -6,7 +6,9 @@
 //! cluster, Rayleigh quotient iteration for an isolated one), and a Rayleigh–Ritz
 //! step on the vectors found cleans them up. Every factorization costs
 //! `O(dim · kd²)`; there are about `log₂(|λ_min| / resolution) + 10 k` of them for
-//! `k` negative eigenvalues.
+//! `k` negative eigenvalues. From the modes of a nearby pencil
+//! ([`negative_modes_near`]) one inertia count and a Rayleigh quotient
+//! iteration per mode usually do.
 
 use crate::numerics::banded::{BandLu, SymBanded};
 use crate::numerics::vector::dot;

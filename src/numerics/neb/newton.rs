@@ -46,7 +46,8 @@
 //! Each iteration costs one energy (a gradient at the climbing image) per image
 //! for the trust test, and one energy, gradient and Hessian per moved image with
 //! the banded `P` ([`SaddleFree`]: spectrum slicing of the negative modes,
-//! `O(dim kd²)` per factorization), images in parallel: one task per image
+//! `O(dim kd²)` per factorization, started from the image's modes of the
+//! iteration before), images in parallel: one task per image
 //! does its whole iteration ([`move_image`]), so the thread pool is woken once
 //! per iteration, not once per phase.
 
