@@ -112,7 +112,7 @@ pub fn negative_modes(h: &SymBanded, m: &SymBanded, resolution: f64) -> Option<V
 /// (and its Rayleigh quotient on this pencil where that is negative, else its
 /// eigenvalue), without the bisection; the result is kept if every Ritz pair on
 /// the refined vectors has a negative eigenvalue and a relative residual of at
-/// most [`ACCEPT`] (then they are the negative modes: there are exactly as
+/// most `ACCEPT` = 1e-9 (then they are the negative modes: there are exactly as
 /// many). Otherwise, and without guesses, this is [`negative_modes`].
 pub fn negative_modes_near(
     h: &SymBanded,
