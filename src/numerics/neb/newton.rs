@@ -355,9 +355,10 @@ fn cap(metric: &dyn Metric, d: Vec<f64>, r: f64) -> Vec<f64> {
 type Moved = (Vec<f64>, Option<Point>, f64, Vec<Mode>);
 
 /// One iteration's move of the movable image `i` of the band `images` (its
-/// `point`, its trust `radius`, its negative modes of the iteration before, the
-/// band's `forces`, the climbing image `climber`): the step of its local model (the climbing image's
-/// [`climbing_step`], the others' model step with their spacing move, at most
+/// `point`, its trust `radius`, its negative modes of the iteration before,
+/// the band's `forces`, the climbing image `climber`): the step of its local
+/// model (the climbing image's [`climbing_step`], the others' model step with
+/// their spacing move, at most
 /// `radius`), the trust test of its energy (the climbing image's gradient too),
 /// one second-order correction of a mispredicted step (not the climbing
 /// image's: the Newton step of the same model `P` from the trial point, across
@@ -681,6 +682,45 @@ mod tests {
             s += len;
         }
         panic!("{p:?} is not on the polyline");
+    }
+
+    /// The images' negative modes come back from their checkpoint form as
+    /// they were; a form that does not fit the band is refused, and a state
+    /// without them resumes without guesses.
+    #[test]
+    fn saved_modes_round_trip_and_refuse_what_does_not_fit() {
+        let mode = |lambda: f64, x: f64| Mode {
+            lambda,
+            v: vec![x, -x, 2.0 * x],
+        };
+        let modes = vec![
+            vec![],
+            vec![mode(-3.0, 0.5), mode(-1.0, 0.25)],
+            vec![mode(-7.0, 1.0)],
+        ];
+        let memory = |v: Vec<f64>| vec![("modes".to_string(), v)];
+        let flat = flat_modes(&modes);
+        let back = saved_modes(&memory(flat.clone()), 3, 3).unwrap();
+        assert_eq!(back.len(), 3);
+        for (a, b) in back.iter().zip(&modes) {
+            assert_eq!(a.len(), b.len());
+            for (x, y) in a.iter().zip(b) {
+                assert_eq!((x.lambda, &x.v), (y.lambda, &y.v));
+            }
+        }
+        let short = flat[..flat.len() - 1].to_vec();
+        let long = [flat.clone(), vec![0.0]].concat();
+        let mut fraction = flat.clone();
+        fraction[0] = 0.5;
+        for bad in [short, long, fraction] {
+            assert!(saved_modes(&memory(bad), 3, 3).is_err());
+        }
+        assert!(
+            saved_modes(&memory(flat), 3, 4).is_err(),
+            "another dimension"
+        );
+        let none = saved_modes(&vec![("radius".to_string(), vec![1.0])], 3, 3).unwrap();
+        assert!(none.iter().all(Vec::is_empty));
     }
 
     #[test]
