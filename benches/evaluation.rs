@@ -18,6 +18,26 @@ fn config(name: &str) -> Scene {
 
 use pellicle::numerics::Silent as Quiet;
 
+/// The two endpoint guesses the scene's `[neb]` table names.
+fn neb_guesses(scene: &Scene) -> (Guess, Guess) {
+    let guess = |g: &Option<String>| g.as_ref().unwrap().parse::<Guess>().unwrap();
+    (guess(&scene.neb.from), guess(&scene.neb.to))
+}
+
+/// The scene's two endpoints, relaxed from [`neb_guesses`] at the same time,
+/// as `pellicle neb` relaxes them.
+fn relaxed_endpoints(scene: &Scene, model: &Model) -> (transition::Endpoint, transition::Endpoint) {
+    let (from, to) = neb_guesses(scene);
+    let (a, z, _) = transition::endpoints(
+        scene,
+        model,
+        transition::EndpointSource::Guesses(from, to),
+        |_| None::<Quiet>,
+    )
+    .unwrap();
+    (a, z)
+}
+
 /// One energy; energy and gradient; energy, gradient and Hessian, of the
 /// default scene at n = 16 and 256 (criterion's throughput is per Gauss point),
 /// in the standard and (n = 16) the projected stretching form.
@@ -67,10 +87,7 @@ fn band_iteration(c: &mut Criterion) {
     g.sample_size(10);
     for n in [16, 256] {
         let (mut scene, model, _, _) = default_at(n);
-        let guess = |g: &Option<String>| g.as_ref().unwrap().parse::<Guess>().unwrap();
-        let (from, to) = (guess(&scene.neb.from), guess(&scene.neb.to));
-        let a = transition::endpoint(&scene, &model, &from, None::<Quiet>).unwrap();
-        let z = transition::endpoint(&scene, &model, &to, None::<Quiet>).unwrap();
+        let (a, z) = relaxed_endpoints(&scene, &model);
         let metric = transition::metric(&scene, &model).unwrap();
         let start = neb::interpolate(&a.relaxation.x, &z.relaxation.x, scene.neb.images);
         scene.neb.settings.max_iter = 1;
@@ -245,8 +262,7 @@ fn whole_neb(c: &mut Criterion) {
         ("stress/stiff-t1e4", config("stress/stiff-t1e4")),
     ];
     for (name, scene) in scenes {
-        let guess = |g: &Option<String>| g.as_ref().unwrap().parse::<Guess>().unwrap();
-        let (from, to) = (guess(&scene.neb.from), guess(&scene.neb.to));
+        let (from, to) = neb_guesses(&scene);
         g.bench_function(name, |b| {
             b.iter(|| {
                 let model = Model::new(&scene);
@@ -285,15 +301,7 @@ fn path_file(c: &mut Criterion) {
     let dir = std::env::temp_dir().join(format!("pellicle-bench-{}", std::process::id()));
     for n in [16, 256] {
         let (scene, model, _, _) = default_at(n);
-        let guess = |g: &Option<String>| g.as_ref().unwrap().parse::<Guess>().unwrap();
-        let (from, to) = (guess(&scene.neb.from), guess(&scene.neb.to));
-        let (a, z, _) = transition::endpoints(
-            &scene,
-            &model,
-            transition::EndpointSource::Guesses(from, to),
-            |_| None::<Quiet>,
-        )
-        .unwrap();
+        let (a, z) = relaxed_endpoints(&scene, &model);
         let chain = pellicle::jobs::chain::run(
             &scene,
             &model,

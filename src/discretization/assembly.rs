@@ -617,6 +617,7 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
         }
         let (fields, range) = (D::FIELDS, D::FIELD_VARIABLES);
         let vars = range[F]..range[F + 1];
+        // a field has at most three variables (orders 0, 1, 2: field_variables)
         let mut t = [[0.0; P1]; 3];
         for (tj, j) in t.iter_mut().zip(vars.clone()) {
             for l in range[G]..range[G + 1] {
