@@ -1,6 +1,7 @@
 //! An energy, gradient or Hessian evaluation of a pellicle landscape allocates
-//! nothing on the heap once its thread has evaluated once (issue 13): counted by
-//! a global allocator that counts the allocations of the thread under test.
+//! nothing on the heap once its thread has evaluated once, and neither does an
+//! iteration of the Newton band after its first (issue 13): counted by a global
+//! allocator that counts the allocations of the threads under test.
 
 mod common;
 
@@ -19,24 +20,35 @@ struct Counting;
 
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+/// The allocations of the threads of [`band_pool`], whenever they allocate.
+static POOL_ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
 thread_local! {
     static COUNTING: Cell<bool> = const { Cell::new(false) };
+    /// Set on the threads of [`band_pool`].
+    static IN_BAND_POOL: Cell<bool> = const { Cell::new(false) };
+}
+
+/// Counts one allocation where this thread is counted.
+fn count() {
+    if COUNTING.with(Cell::get) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+    if IN_BAND_POOL.with(Cell::get) {
+        POOL_ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
 }
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.with(Cell::get) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
+        count();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, size: usize) -> *mut u8 {
-        if COUNTING.with(Cell::get) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
+        count();
         unsafe { System.realloc(ptr, layout, size) }
     }
 }
@@ -154,4 +166,103 @@ fn alternating_between_meshes_allocates_nothing_after_the_first_of_each() {
         round(&mut lands);
     });
     assert_eq!(count, 0, "{count} allocations");
+}
+
+/// A pool of two threads whose allocations [`POOL_ALLOCATIONS`] counts (the
+/// other tests of this file run on other threads).
+fn band_pool() -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .start_handler(|_| IN_BAND_POOL.with(|c| c.set(true)))
+        .build()
+        .unwrap()
+}
+
+/// A band observer that notes the pool's allocations between consecutive
+/// iterations: `counts[k]` for `k ≥ 1` are those of iteration `k − 1`'s move
+/// and iteration `k`'s forces and tests (its own list has room for 1000
+/// iterations, so that it does not allocate itself).
+struct PerIteration {
+    counts: Vec<usize>,
+    last: usize,
+}
+
+impl Default for PerIteration {
+    fn default() -> Self {
+        PerIteration {
+            counts: Vec::with_capacity(1000),
+            last: POOL_ALLOCATIONS.load(Ordering::SeqCst),
+        }
+    }
+}
+
+impl pellicle::numerics::neb::BandObserver for PerIteration {
+    fn iteration(&mut self, _: &pellicle::numerics::neb::HistoryRow, _: Option<usize>) {
+        let now = POOL_ALLOCATIONS.load(Ordering::SeqCst);
+        self.counts.push(now - self.last);
+        self.last = now;
+    }
+}
+
+/// A Newton band iteration after the first allocates nothing, with the images
+/// moved in parallel on two threads: the default scene's band, relaxed once
+/// and then moved off its path by a smooth perturbation (of 2 % of the
+/// neighbour distance), relaxes again. Its images keep their numbers of
+/// negative modes, the one exception the band's documentation names (a mode
+/// more than an image ever had needs a vector).
+#[test]
+fn newton_band_iterations_allocate_nothing_after_the_first() {
+    use pellicle::jobs::transition;
+    use pellicle::numerics::neb;
+    let scene = common::config("default");
+    let model = Model::new(&scene);
+    let guess = |g: &Option<String>| g.as_ref().unwrap().parse::<Guess>().unwrap();
+    let (a, z, _) = transition::endpoints(
+        &scene,
+        &model,
+        transition::EndpointSource::Guesses(guess(&scene.neb.from), guess(&scene.neb.to)),
+        |_| None::<common::Quiet>,
+    )
+    .unwrap();
+    let metric = transition::metric(&scene, &model).unwrap();
+    let settings = &scene.neb.settings;
+    assert_eq!(settings.optimizer, neb::optimizer::OptimizerKind::Newton);
+    let pool = band_pool();
+    let run = |start: Vec<Vec<f64>>, observer: &mut PerIteration| {
+        pool.install(|| {
+            neb::run(
+                model.landscape(),
+                metric.as_ref(),
+                neb::precondition::Preconditioning::None,
+                start,
+                settings,
+                observer,
+            )
+        })
+        .unwrap()
+    };
+    let start = neb::interpolate(&a.relaxation.x, &z.relaxation.x, scene.neb.images);
+    let relaxed = run(start, &mut PerIteration::default());
+    assert!(relaxed.converged, "{}", relaxed.reason);
+    let spacing = neb::distances(metric.as_ref(), &relaxed.images)[0];
+    let mut start = relaxed.images.clone();
+    let m = start.len();
+    for (i, x) in start.iter_mut().enumerate().take(m - 1).skip(1) {
+        let bump: Vec<f64> = (0..x.len())
+            .map(|j| (0.37 * (i * x.len() + j) as f64).sin())
+            .collect();
+        let size = metric.norm(&bump);
+        x.iter_mut()
+            .zip(&bump)
+            .for_each(|(a, b)| *a += 0.02 * spacing * b / size);
+    }
+    let mut observer = PerIteration::default();
+    let again = run(start, &mut observer);
+    assert!(again.converged, "{}", again.reason);
+    let counts = &observer.counts;
+    assert!(counts.len() >= 4, "too few iterations to tell: {counts:?}");
+    assert!(
+        counts[2..].iter().all(|&c| c == 0),
+        "allocations per iteration: {counts:?}"
+    );
 }

@@ -68,6 +68,14 @@ impl SymBanded {
         self.band.resize(n * (kd + 1), 0.0);
     }
 
+    /// Makes this a copy of `other`, reusing the storage (no allocation where
+    /// it is large enough).
+    pub fn copy_from(&mut self, other: &SymBanded) {
+        self.n = other.n;
+        self.kd = other.kd;
+        self.band.clone_from(&other.band);
+    }
+
     /// Row `i` of the upper band: entry `d` is `(i, i + d)` for `d ≤ kd`
     /// (entries past the matrix's end are unused).
     #[inline]
@@ -175,9 +183,17 @@ impl SymBanded {
 
     /// The product `A x`.
     pub fn mul_vec(&self, x: &[f64]) -> Vec<f64> {
-        assert_eq!(x.len(), self.n);
-        let w = self.kd + 1;
         let mut y = vec![0.0; self.n];
+        self.mul_vec_into(x, &mut y);
+        y
+    }
+
+    /// The product `A x` into `y` (its old values are overwritten).
+    pub fn mul_vec_into(&self, x: &[f64], y: &mut [f64]) {
+        assert_eq!(x.len(), self.n);
+        assert_eq!(y.len(), self.n);
+        let w = self.kd + 1;
+        y.iter_mut().for_each(|v| *v = 0.0);
         for i in 0..self.n {
             // row i's entries within the matrix, and the x and y they meet
             let len = w.min(self.n - i);
@@ -192,14 +208,45 @@ impl SymBanded {
             }
             ys[0] = yi;
         }
-        y
+    }
+
+    /// `aᵀ A b`, without a work array: the same sum as `Σᵢ (A b)ᵢ aᵢ` with
+    /// [`SymBanded::mul_vec`]'s `(A b)ᵢ` (each summed in the same order: the
+    /// rows above `i` by their column `i`, then row `i`), to the bit.
+    pub fn bilinear(&self, a: &[f64], b: &[f64]) -> f64 {
+        assert_eq!(a.len(), self.n);
+        assert_eq!(b.len(), self.n);
+        let w = self.kd + 1;
+        (0..self.n)
+            .map(|i| {
+                let mut yi = 0.0;
+                for r in i.saturating_sub(self.kd)..i {
+                    yi += self.band[r * w + (i - r)] * b[r];
+                }
+                let len = w.min(self.n - i);
+                let row = &self.band[i * w..i * w + len];
+                yi += row[0] * b[i];
+                for (x, bd) in row[1..].iter().zip(&b[i + 1..i + len]) {
+                    yi += x * bd;
+                }
+                yi * a[i]
+            })
+            .sum()
     }
 
     /// The product `|A| |x|` of the entries' magnitudes (a rounding-error scale).
     pub fn abs_mul_vec(&self, x: &[f64]) -> Vec<f64> {
-        assert_eq!(x.len(), self.n);
-        let w = self.kd + 1;
         let mut y = vec![0.0; self.n];
+        self.abs_mul_vec_into(x, &mut y);
+        y
+    }
+
+    /// [`SymBanded::abs_mul_vec`] into `y` (its old values are overwritten).
+    pub fn abs_mul_vec_into(&self, x: &[f64], y: &mut [f64]) {
+        assert_eq!(x.len(), self.n);
+        assert_eq!(y.len(), self.n);
+        let w = self.kd + 1;
+        y.iter_mut().for_each(|v| *v = 0.0);
         for i in 0..self.n {
             let row = &self.band[i * w..(i + 1) * w];
             y[i] += (row[0] * x[i]).abs();
@@ -208,7 +255,6 @@ impl SymBanded {
                 y[i + d] += (row[d] * x[i]).abs();
             }
         }
-        y
     }
 
     /// The same matrix as a dense one.
@@ -219,7 +265,17 @@ impl SymBanded {
     /// Banded Cholesky factor `A = L Lᵀ` in `O(n kd²)`, or `None` if `A` is not
     /// (numerically) positive definite: a pivot `≤ 0` or not finite.
     pub fn cholesky(&self) -> Option<BandCholesky> {
-        self.factor(self.band.clone())
+        let mut c = BandCholesky::default();
+        self.cholesky_into(&mut c).then_some(c)
+    }
+
+    /// [`SymBanded::cholesky`] into `c`, reusing its storage; false (and `c`
+    /// unusable) where `A` is not positive definite.
+    pub fn cholesky_into(&self, c: &mut BandCholesky) -> bool {
+        c.l.clone_from(&self.band);
+        c.n = self.n;
+        c.kd = self.kd;
+        factor_in_place(self.n, self.kd, &mut c.l)
     }
 
     /// The banded Cholesky factor of `A + s·B` (`B`'s half-bandwidth at most this
@@ -235,34 +291,8 @@ impl SymBanded {
                 l[i * (self.kd + 1) + d] += s * b.band[i * (b.kd + 1) + d];
             }
         }
-        self.factor(l)
-    }
-
-    /// Factors the band `l` (this matrix's shape) in place.
-    fn factor(&self, mut l: Vec<f64>) -> Option<BandCholesky> {
         let (n, kd) = (self.n, self.kd);
-        let w = kd + 1;
-        // l[j * w + (i − j)] holds L_ij for j ≤ i ≤ j + kd (column storage).
-        for j in 0..n {
-            let mut d = l[j * w];
-            for k in j.saturating_sub(kd)..j {
-                let ljk = l[k * w + (j - k)];
-                d -= ljk * ljk;
-            }
-            if !(d > 0.0) || !d.is_finite() {
-                return None;
-            }
-            let d = d.sqrt();
-            l[j * w] = d;
-            for i in j + 1..(j + w).min(n) {
-                let mut s = l[j * w + (i - j)];
-                for k in i.saturating_sub(kd)..j {
-                    s -= l[k * w + (i - k)] * l[k * w + (j - k)];
-                }
-                l[j * w + (i - j)] = s / d;
-            }
-        }
-        Some(BandCholesky { n, kd, l })
+        factor_in_place(n, kd, &mut l).then_some(BandCholesky { n, kd, l })
     }
 
     /// The number of eigenvalues of the pencil `A v = λ B v` below `theta` (`B`
@@ -276,12 +306,19 @@ impl SymBanded {
     /// right of their diagonals (consecutive entries of the upper band), so the
     /// inner loop is one multiply-add over a contiguous row.
     pub fn count_below(&self, b: &SymBanded, theta: f64) -> Option<usize> {
-        let mut a = self.clone();
-        a.add_scaled(-theta, b);
+        self.count_below_in(b, theta, &mut BandWork::default())
+    }
+
+    /// [`SymBanded::count_below`] in the work arrays `work`.
+    pub fn count_below_in(&self, b: &SymBanded, theta: f64, work: &mut BandWork) -> Option<usize> {
+        work.matrix.copy_from(self);
+        work.matrix.add_scaled(-theta, b);
         let (n, kd) = (self.n, self.kd);
         let w = kd + 1;
-        let mut band = a.band;
-        let mut pivot_row = vec![0.0; w];
+        let band = &mut work.matrix.band;
+        let pivot_row = &mut work.rows;
+        pivot_row.clear();
+        pivot_row.resize(w, 0.0);
         let mut below = 0;
         for j in 0..n {
             let last = (j + kd).min(n - 1);
@@ -316,11 +353,21 @@ impl SymBanded {
     /// LAPACK's `dgbtrf`). `None` if a pivot column vanishes (the matrix is
     /// singular) or an entry is not finite.
     pub fn lu(&self) -> Option<BandLu> {
+        let mut lu = BandLu::default();
+        self.lu_into(&mut lu, &mut BandWork::default())
+            .then_some(lu)
+    }
+
+    /// [`SymBanded::lu`] into `out`, reusing its storage, in the work arrays
+    /// `scratch`; false (and `out` unusable) where it fails.
+    pub fn lu_into(&self, out: &mut BandLu, scratch: &mut BandWork) -> bool {
         let (n, kd) = (self.n, self.kd);
         // Row i of the work array holds columns i − kd ..= i + 2 kd.
         let w = 3 * kd + 1;
         let at = |i: usize, j: usize| i * w + (j + kd - i);
-        let mut work = vec![0.0; n * w];
+        let work = &mut scratch.rows;
+        work.clear();
+        work.resize(n * w, 0.0);
         // the upper band row by row (entry (i, i + d) at offset kd + d of row i),
         // and each row's entries left of the diagonal from the rows above
         for i in 0..n {
@@ -331,8 +378,11 @@ impl SymBanded {
                 work[at(i + d, i)] = x;
             }
         }
-        let mut lower = vec![0.0; n * kd];
-        let mut piv = vec![0; n];
+        let (lower, piv) = (&mut out.lower, &mut out.piv);
+        lower.clear();
+        lower.resize(n * kd, 0.0);
+        piv.clear();
+        piv.resize(n, 0);
         for j in 0..n {
             let last = (j + kd).min(n - 1);
             let right = (j + 2 * kd).min(n - 1);
@@ -344,7 +394,7 @@ impl SymBanded {
             }
             let pivot = work[at(r, j)];
             if pivot == 0.0 || !pivot.is_finite() {
-                return None;
+                return false;
             }
             piv[j] = r;
             if r != j {
@@ -367,25 +417,68 @@ impl SymBanded {
                 }
             }
         }
-        let mut upper = vec![0.0; n * (2 * kd + 1)];
+        let upper = &mut out.upper;
+        upper.clear();
+        upper.resize(n * (2 * kd + 1), 0.0);
         for (i, row) in upper.chunks_exact_mut(2 * kd + 1).enumerate() {
             let len = (2 * kd + 1).min(n - i);
             row[..len].copy_from_slice(&work[at(i, i)..at(i, i) + len]);
         }
-        Some(BandLu {
-            n,
-            kd,
-            upper,
-            lower,
-            piv,
-        })
+        (out.n, out.kd) = (n, kd);
+        true
     }
+}
+
+/// The work arrays of [`SymBanded::count_below_in`] and
+/// [`SymBanded::lu_into`], kept by a caller that factors many matrices of one
+/// shape so that it allocates nothing after the first.
+#[derive(Clone, Debug, Default)]
+pub struct BandWork {
+    matrix: SymBanded,
+    rows: Vec<f64>,
+}
+
+impl BandWork {
+    /// Room for the work of an `n × n` matrix of half-bandwidth `kd`, so that
+    /// no later use on that shape allocates.
+    pub fn reserve(&mut self, n: usize, kd: usize) {
+        self.matrix.reset(n, kd);
+        self.rows.reserve(n * (3 * kd + 1));
+    }
+}
+
+/// Factors the upper band `l` of an `n × n` matrix of half-bandwidth `kd` in
+/// place into its Cholesky factor (`l[j · (kd + 1) + (i − j)] = L_ij`); false
+/// at a pivot `≤ 0` or not finite.
+fn factor_in_place(n: usize, kd: usize, l: &mut [f64]) -> bool {
+    let w = kd + 1;
+    // l[j * w + (i − j)] holds L_ij for j ≤ i ≤ j + kd (column storage).
+    for j in 0..n {
+        let mut d = l[j * w];
+        for k in j.saturating_sub(kd)..j {
+            let ljk = l[k * w + (j - k)];
+            d -= ljk * ljk;
+        }
+        if !(d > 0.0) || !d.is_finite() {
+            return false;
+        }
+        let d = d.sqrt();
+        l[j * w] = d;
+        for i in j + 1..(j + w).min(n) {
+            let mut s = l[j * w + (i - j)];
+            for k in i.saturating_sub(kd)..j {
+                s -= l[k * w + (i - k)] * l[k * w + (j - k)];
+            }
+            l[j * w + (i - j)] = s / d;
+        }
+    }
+    true
 }
 
 /// The banded LU factors of a [`SymBanded`] with partial pivoting: row
 /// interchanges `piv`, the multipliers `lower` (`kd` per column) and the upper
 /// factor `U` with half-bandwidth `2 kd` (`upper[i * (2kd + 1) + (j − i)]`).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct BandLu {
     n: usize,
     kd: usize,
@@ -395,10 +488,25 @@ pub struct BandLu {
 }
 
 impl BandLu {
+    /// Room for the factors of an `n × n` matrix of half-bandwidth `kd`, so
+    /// that no later factorization of that shape into it allocates.
+    pub fn reserve(&mut self, n: usize, kd: usize) {
+        self.upper.reserve(n * (2 * kd + 1));
+        self.lower.reserve(n * kd);
+        self.piv.reserve(n);
+    }
+
     /// Solves `A x = b`.
     pub fn solve(&self, b: &[f64]) -> Vec<f64> {
-        let (n, kd) = (self.n, self.kd);
         let mut y = b.to_vec();
+        self.solve_in_place(&mut y);
+        y
+    }
+
+    /// Solves `A x = y` in place (`y` becomes `x`).
+    pub fn solve_in_place(&self, y: &mut [f64]) {
+        let (n, kd) = (self.n, self.kd);
+        assert_eq!(y.len(), n);
         for j in 0..n {
             y.swap(j, self.piv[j]);
             for i in j + 1..(j + kd + 1).min(n) {
@@ -414,12 +522,11 @@ impl BandLu {
             }
             y[i] = s / row[0];
         }
-        y
     }
 }
 
 /// A banded Cholesky factor `L` of a symmetric positive definite [`SymBanded`].
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct BandCholesky {
     n: usize,
     kd: usize,
@@ -429,8 +536,15 @@ pub struct BandCholesky {
 impl BandCholesky {
     /// Solves `L y = b`.
     pub fn solve_lower(&self, b: &[f64]) -> Vec<f64> {
-        let w = self.kd + 1;
         let mut y = b.to_vec();
+        self.solve_lower_in_place(&mut y);
+        y
+    }
+
+    /// Solves `L y = b` in place (`b` becomes `y`).
+    fn solve_lower_in_place(&self, y: &mut [f64]) {
+        assert_eq!(y.len(), self.n);
+        let w = self.kd + 1;
         for i in 0..self.n {
             let mut s = y[i];
             for k in i.saturating_sub(self.kd)..i {
@@ -438,13 +552,19 @@ impl BandCholesky {
             }
             y[i] = s / self.l[i * w];
         }
-        y
     }
 
     /// Solves `Lᵀ x = y`.
     pub fn solve_upper(&self, y: &[f64]) -> Vec<f64> {
-        let w = self.kd + 1;
         let mut x = y.to_vec();
+        self.solve_upper_in_place(&mut x);
+        x
+    }
+
+    /// Solves `Lᵀ x = y` in place (`y` becomes `x`).
+    fn solve_upper_in_place(&self, x: &mut [f64]) {
+        assert_eq!(x.len(), self.n);
+        let w = self.kd + 1;
         for i in (0..self.n).rev() {
             let mut s = x[i];
             for k in i + 1..(i + w).min(self.n) {
@@ -452,12 +572,19 @@ impl BandCholesky {
             }
             x[i] = s / self.l[i * w];
         }
-        x
     }
 
     /// Solves `A x = b`.
     pub fn solve(&self, b: &[f64]) -> Vec<f64> {
-        self.solve_upper(&self.solve_lower(b))
+        let mut x = b.to_vec();
+        self.solve_in_place(&mut x);
+        x
+    }
+
+    /// Solves `A x = b` in place (`b` becomes `x`).
+    pub fn solve_in_place(&self, b: &mut [f64]) {
+        self.solve_lower_in_place(b);
+        self.solve_upper_in_place(b);
     }
 }
 

@@ -8,11 +8,25 @@ pub trait Metric: Sync {
     /// `aᵀ M b`.
     fn dot(&self, a: &[f64], b: &[f64]) -> f64;
 
+    /// The metric gradient `M⁻¹ g` of a (Euclidean) gradient `g`, into `out`.
+    fn raise_into(&self, g: &[f64], out: &mut [f64]);
+
+    /// The covector `M a` of a vector `a`, into `out`.
+    fn lower_into(&self, a: &[f64], out: &mut [f64]);
+
     /// The metric gradient `M⁻¹ g` of a (Euclidean) gradient `g`.
-    fn raise(&self, g: &[f64]) -> Vec<f64>;
+    fn raise(&self, g: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; g.len()];
+        self.raise_into(g, &mut out);
+        out
+    }
 
     /// The covector `M a` of a vector `a`.
-    fn lower(&self, a: &[f64]) -> Vec<f64>;
+    fn lower(&self, a: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; a.len()];
+        self.lower_into(a, &mut out);
+        out
+    }
 
     /// The matrix `M` in banded storage (for the local models and the saddle check).
     fn banded(&self, dim: usize) -> SymBanded;
@@ -26,7 +40,13 @@ pub trait Metric: Sync {
     /// gradient): the metric size of the steepest-descent direction, for the
     /// pellicle's L² metric the L² size of the residual, independent of the mesh.
     fn dual_norm(&self, g: &[f64]) -> f64 {
-        self.raise(g)
+        self.dual_norm_with(g, &mut vec![0.0; g.len()])
+    }
+
+    /// [`Metric::dual_norm`] with `scratch` (of `g`'s length) for `M⁻¹g`.
+    fn dual_norm_with(&self, g: &[f64], scratch: &mut [f64]) -> f64 {
+        self.raise_into(g, scratch);
+        scratch
             .iter()
             .zip(g)
             .map(|(x, y)| x * y)
@@ -58,12 +78,12 @@ impl Metric for Euclidean {
         a.iter().zip(b).map(|(x, y)| x * y).sum()
     }
 
-    fn raise(&self, g: &[f64]) -> Vec<f64> {
-        g.to_vec()
+    fn raise_into(&self, g: &[f64], out: &mut [f64]) {
+        out.copy_from_slice(g);
     }
 
-    fn lower(&self, a: &[f64]) -> Vec<f64> {
-        a.to_vec()
+    fn lower_into(&self, a: &[f64], out: &mut [f64]) {
+        out.copy_from_slice(a);
     }
 
     fn banded(&self, dim: usize) -> SymBanded {
@@ -104,15 +124,16 @@ impl BandedMetric {
 
 impl Metric for BandedMetric {
     fn dot(&self, a: &[f64], b: &[f64]) -> f64 {
-        self.m.mul_vec(b).iter().zip(a).map(|(x, y)| x * y).sum()
+        self.m.bilinear(a, b)
     }
 
-    fn raise(&self, g: &[f64]) -> Vec<f64> {
-        self.chol.solve(g)
+    fn raise_into(&self, g: &[f64], out: &mut [f64]) {
+        out.copy_from_slice(g);
+        self.chol.solve_in_place(out);
     }
 
-    fn lower(&self, a: &[f64]) -> Vec<f64> {
-        self.m.mul_vec(a)
+    fn lower_into(&self, a: &[f64], out: &mut [f64]) {
+        self.m.mul_vec_into(a, out);
     }
 
     fn banded(&self, _dim: usize) -> SymBanded {

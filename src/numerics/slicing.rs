@@ -8,11 +8,12 @@
 //! `O(dim · kd²)`; there are about `log₂(|λ_min| / resolution) + 10 k` of them for
 //! `k` negative eigenvalues. From the modes of a nearby pencil
 //! ([`negative_modes_near`]) one inertia count and a Rayleigh quotient
-//! iteration per mode usually do.
+//! iteration per mode usually do. A caller that slices many pencils of one
+//! shape keeps a [`Slicing`], the work arrays, and allocates nothing after the
+//! first.
 
-use crate::numerics::banded::{BandLu, SymBanded};
+use crate::numerics::banded::{BandLu, BandWork, SymBanded};
 use crate::numerics::vector::dot;
-use nalgebra::DMatrix;
 
 /// Relative width (of `resolution + |λ|`) to which an isolated eigenvalue is
 /// bracketed before inverse iteration.
@@ -44,19 +45,6 @@ const RESIDUAL: f64 = 1e-11;
 /// follows (3e-10 in this module's tests).
 const ACCEPT: f64 = 1e-9;
 
-/// The LU factor of `H − θM`, with `θ` moved by a quarter of `width` (the
-/// bracket's) where it is exactly an eigenvalue.
-fn factor(h: &SymBanded, m: &SymBanded, mut theta: f64, width: f64) -> BandLu {
-    loop {
-        let mut shifted = h.clone();
-        shifted.add_scaled(-theta, m);
-        match shifted.lu() {
-            Some(lu) => return lu,
-            None => theta += 0.25 * width.max(f64::EPSILON * theta.abs()),
-        }
-    }
-}
-
 /// The eigenvalue resolution the callers of this module use for `H v = λ M v`:
 /// `1e-12` of the largest diagonal ratio `|h_ii| / m_ii` (a bound on `|λ|_max`'s
 /// order), at least `1e-12 · f64::MIN_POSITIVE`.
@@ -73,27 +61,6 @@ pub fn resolution(h: &SymBanded, m: &SymBanded) -> f64 {
 pub struct Mode {
     pub lambda: f64,
     pub v: Vec<f64>,
-}
-
-/// The count of eigenvalues of `H v = λ M v` below `theta`; a shift whose
-/// factorization breaks down (a pivot overflows) is moved by `1e-9` of the scale:
-/// the count is that of a point just as good.
-fn count(h: &SymBanded, m: &SymBanded, theta: f64, resolution: f64) -> Option<usize> {
-    h.count_below(m, theta)
-        .or_else(|| h.count_below(m, theta + 1e-9 * (theta.abs() + resolution)))
-}
-
-/// A shift below every eigenvalue: `−resolution · 4^j` for the least `j` with no
-/// eigenvalue below it.
-fn lower_bound(h: &SymBanded, m: &SymBanded, resolution: f64) -> Option<f64> {
-    let mut lo = -resolution;
-    while count(h, m, lo, resolution)? > 0 {
-        lo *= 4.0;
-        if !lo.is_finite() {
-            return None;
-        }
-    }
-    Some(lo)
 }
 
 /// Every eigenpair of `H v = λ M v` with `λ < 0`, ascending, M-orthonormal.
@@ -120,56 +87,9 @@ pub fn negative_modes_near(
     resolution: f64,
     guess: &[Mode],
 ) -> Option<Vec<Mode>> {
-    assert!(resolution > 0.0, "negative_modes: resolution must be > 0");
-    let k = count(h, m, 0.0, resolution)?;
-    if k == 0 {
-        return Some(vec![]);
-    }
-    let fits = guess.len() == k
-        && guess
-            .iter()
-            .all(|g| g.lambda < 0.0 && g.lambda.is_finite() && g.v.len() == h.n());
-    if fits {
-        if let Some(modes) = refine_guesses(h, m, resolution, guess) {
-            return Some(modes);
-        }
-    }
-    let modes = modes_below(h, m, (0.0, k), k, resolution)?;
-    Some(modes.into_iter().filter(|mode| mode.lambda < 0.0).collect())
-}
-
-/// The guesses of [`negative_modes_near`] refined one by one (each shift
-/// within `λ < 0`), and the Ritz pairs on them; `None` unless every pair has
-/// a negative eigenvalue and a relative residual of at most [`ACCEPT`].
-fn refine_guesses(
-    h: &SymBanded,
-    m: &SymBanded,
-    resolution: f64,
-    guess: &[Mode],
-) -> Option<Vec<Mode>> {
-    let mut vectors: Vec<Vec<f64>> = vec![];
-    for g in guess {
-        let first = vectors.len();
-        vectors.push(g.v.clone());
-        orthonormalize(&mut vectors, first, &|x| norm_m(m, x), m)?;
-        // the guess's Rayleigh quotient on this pencil is the better shift (its
-        // error is quadratic in the vector's); a guess that is an eigenvector
-        // already (an image that did not move) needs no factorization
-        let (small, rho) = converged(h, m, &vectors[first], resolution);
-        if small {
-            continue;
-        }
-        let theta = if rho < 0.0 { rho } else { g.lambda };
-        let width = ISOLATED * (resolution + theta.abs());
-        let bracket = (f64::NEG_INFINITY, 0.0);
-        let start = (theta, GUESS_STEPS);
-        refine(h, m, &mut vectors, first, bracket, start, width, resolution)?;
-    }
-    let modes = rayleigh_ritz(h, m, &vectors)?;
-    modes
-        .iter()
-        .all(|mode| mode.lambda < 0.0 && relative_residual(h, m, &mode.v, resolution).0 <= ACCEPT)
-        .then_some(modes)
+    let mut modes = guess.to_vec();
+    Slicing::default().negative_modes(h, m, resolution, &mut modes)?;
+    Some(modes)
 }
 
 /// The `k` lowest eigenpairs of `H v = λ M v` (fewer if the dimension is smaller),
@@ -181,17 +101,19 @@ pub fn lowest_modes(h: &SymBanded, m: &SymBanded, k: usize, resolution: f64) -> 
     if k == 0 {
         return Some(vec![]);
     }
+    let mut work = Slicing::default();
     let (mut hi, mut step) = (0.0, resolution);
-    let mut below = count(h, m, hi, resolution)?;
+    let mut below = work.count(h, m, hi, resolution)?;
     while below < k {
         hi += step;
         step *= 4.0;
         if !hi.is_finite() {
             return None;
         }
-        below = count(h, m, hi, resolution)?;
+        below = work.count(h, m, hi, resolution)?;
     }
-    let mut modes = modes_below(h, m, (hi, below), k, resolution)?;
+    let mut modes = vec![];
+    work.modes_below(h, m, (hi, below), k, resolution, &mut modes)?;
     modes.truncate(k);
     Some(modes)
 }
@@ -203,6 +125,7 @@ pub fn lowest_modes(h: &SymBanded, m: &SymBanded, k: usize, resolution: f64) -> 
 /// `O(log₂(λ_max / max h_ii/m_ii) + log₂(1/rel))` factorizations.
 pub fn highest_eigenvalue(h: &SymBanded, m: &SymBanded, rel: f64, resolution: f64) -> Option<f64> {
     let n = h.n();
+    let mut work = Slicing::default();
     let mut lo = (0..n)
         .map(|i| h.get(i, i) / m.get(i, i))
         .fold(f64::NEG_INFINITY, f64::max);
@@ -211,7 +134,7 @@ pub fn highest_eigenvalue(h: &SymBanded, m: &SymBanded, rel: f64, resolution: f6
     }
     let mut step = lo.abs().max(resolution);
     let mut hi = lo + step;
-    while count(h, m, hi, resolution)? < n {
+    while work.count(h, m, hi, resolution)? < n {
         lo = hi;
         step *= 2.0;
         hi += step;
@@ -224,7 +147,7 @@ pub fn highest_eigenvalue(h: &SymBanded, m: &SymBanded, rel: f64, resolution: f6
         if mid <= lo || mid >= hi {
             break;
         }
-        if count(h, m, mid, resolution)? < n {
+        if work.count(h, m, mid, resolution)? < n {
             lo = mid;
         } else {
             hi = mid;
@@ -233,172 +156,657 @@ pub fn highest_eigenvalue(h: &SymBanded, m: &SymBanded, rel: f64, resolution: f6
     Some(0.5 * (lo + hi))
 }
 
-/// The eigenpairs of the `k` lowest eigenvalues (and of any cluster the `k`-th
-/// belongs to) among those below `hi`, where `count_hi` eigenvalues lie below `hi`
-/// (`k ≤ count_hi`): all Ritz pairs on the vectors found, ascending.
-fn modes_below(
-    h: &SymBanded,
-    m: &SymBanded,
-    (hi, count_hi): (f64, usize),
-    k: usize,
-    resolution: f64,
-) -> Option<Vec<Mode>> {
-    let count = |theta: f64| count(h, m, theta, resolution);
-    let lo = lower_bound(h, m, resolution)?.min(hi - resolution);
-    let mut open: Vec<(f64, f64, usize, usize)> = vec![(lo, hi, 0, count_hi)];
-    let mut brackets = vec![];
-    while let Some((a, b, ca, cb)) = open.pop() {
-        if cb <= ca || ca >= k {
-            continue;
-        }
-        let scale = resolution + a.abs().max(b.abs());
-        let width = b - a;
-        let mid = 0.5 * (a + b);
-        if (cb - ca == 1 && width <= ISOLATED * scale)
-            || width <= CLUSTER * scale
-            || mid <= a
-            || mid >= b
-        {
-            brackets.push((a, b, cb - ca));
-            continue;
-        }
-        // Rounding can make the inertia counts of a nearly singular `H − θM`
-        // non-monotone in θ; the count at the midpoint is kept between the ends'.
-        let cm = count(mid)?.clamp(ca, cb);
-        open.push((mid, b, cm, cb));
-        open.push((a, mid, ca, cm));
-    }
-    let dim = h.n();
-    let mut vectors: Vec<Vec<f64>> = vec![];
-    for (a, b, size) in brackets {
-        let first = vectors.len();
-        vectors.extend((0..size).map(|j| start_vector(dim, first + j)));
-        // from the bracket's midpoint, moving the shift within the bracket
-        refine(
-            h,
-            m,
-            &mut vectors,
-            first,
-            (a, b),
-            (0.5 * (a + b), STEPS),
-            b - a,
-            resolution,
-        )?;
-    }
-    rayleigh_ritz(h, m, &vectors)
-}
-
 /// The `M`-norm `√(xᵀMx)`.
 fn norm_m(m: &SymBanded, x: &[f64]) -> f64 {
-    dot(x, &m.mul_vec(x)).max(0.0).sqrt()
+    m.bilinear(x, x).max(0.0).sqrt()
 }
 
-/// Whether the Rayleigh quotient `ρ = vᵀHv` of `v` (`vᵀMv = 1`) has a relative
-/// residual `‖Hv − ρMv‖ / (‖Mv‖ (|ρ| + resolution))` of at most [`RESIDUAL`];
-/// and `ρ`.
-fn converged(h: &SymBanded, m: &SymBanded, v: &[f64], resolution: f64) -> (bool, f64) {
-    let (residual, rho) = relative_residual(h, m, v, resolution);
-    (residual <= RESIDUAL, rho)
+/// The work arrays of the slicing of pencils of one shape: a caller that
+/// slices many (a band image, iteration after iteration) keeps one and
+/// allocates nothing after the first, unless a pencil has more negative modes
+/// than any before.
+#[derive(Debug, Default)]
+pub struct Slicing {
+    /// the inertia counts' and the LU factorizations' work arrays
+    band: BandWork,
+    /// `H − θM` and its LU factor
+    shifted: SymBanded,
+    lu: BandLu,
+    /// the vectors being refined are `vectors[..used]` (the others are kept
+    /// for their storage)
+    vectors: Vec<Vec<f64>>,
+    used: usize,
+    /// one inverse-iteration step's solutions, for `vectors[first..used]`
+    solved: Vec<Vec<f64>>,
+    /// `H v` and `M v` of one vector
+    hv: Vec<f64>,
+    mv: Vec<f64>,
+    /// `H vⱼ` and `M vⱼ` of every vector (the Rayleigh–Ritz step)
+    hvs: Vec<Vec<f64>>,
+    mvs: Vec<Vec<f64>>,
+    /// the Rayleigh–Ritz step's `k × k` arrays, row-major
+    dense: Dense,
+    /// the bisection's open brackets `(a, b, count(a), count(b))` and those
+    /// it has narrowed enough `(a, b, eigenvalues in them)`
+    open: Vec<(f64, f64, usize, usize)>,
+    brackets: Vec<(f64, f64, usize)>,
+    /// modes no longer in use, kept for their vectors' storage
+    spare: Vec<Mode>,
+}
+
+/// The `k × k` arrays of a Rayleigh–Ritz step, row-major.
+#[derive(Debug, Default)]
+struct Dense {
+    hk: Vec<f64>,
+    mk: Vec<f64>,
+    /// the Cholesky factor `L` of `mk`, then its inverse
+    l: Vec<f64>,
+    linv: Vec<f64>,
+    /// `L⁻¹ hk L⁻ᵀ`, then its eigenvalues on the diagonal
+    c: Vec<f64>,
+    /// scratch for a product
+    t: Vec<f64>,
+    /// the eigenvectors of `c` (columns), then `y = L⁻ᵀ q`
+    q: Vec<f64>,
+    y: Vec<f64>,
+    order: Vec<usize>,
+}
+
+/// `v` resized to `n` zeros (no allocation where it is large enough).
+fn zeroed(v: &mut Vec<f64>, n: usize) {
+    v.clear();
+    v.resize(n, 0.0);
+}
+
+/// `modes` made `k` long: the modes dropped (from the end) are kept in
+/// `spare` for their vectors' storage, and the modes added taken from there
+/// where it has some (their values unspecified).
+fn resize_modes(modes: &mut Vec<Mode>, spare: &mut Vec<Mode>, k: usize) {
+    while modes.len() > k {
+        if let Some(mode) = modes.pop() {
+            spare.push(mode);
+        }
+    }
+    while modes.len() < k {
+        modes.push(spare.pop().unwrap_or(Mode {
+            lambda: 0.0,
+            v: vec![],
+        }));
+    }
+}
+
+/// `v` made `n` long, its entries unspecified (for a buffer that is then
+/// overwritten whole).
+fn sized(v: &mut Vec<f64>, n: usize) {
+    v.resize(n, 0.0);
+}
+
+/// `pool[..count]`, each made `n` long with unspecified entries (the pool
+/// grown where it is shorter).
+fn ensure(pool: &mut Vec<Vec<f64>>, count: usize, n: usize) {
+    while pool.len() < count {
+        pool.push(vec![]);
+    }
+    for v in &mut pool[..count] {
+        sized(v, n);
+    }
+}
+
+/// The negative modes (or a cluster's size) that [`Slicing::reserve`] makes
+/// room for.
+const RESERVED_MODES: usize = 4;
+
+impl Slicing {
+    /// Room for the slicing of `n × n` pencils of half-bandwidth `kd` with up
+    /// to [`RESERVED_MODES`] negative modes, into `modes` (the list that
+    /// [`Slicing::negative_modes`] fills), so that slicing them allocates
+    /// nothing (unless a bisection needs more than 64 halvings): a caller that
+    /// keeps the work arrays calls this once for the shape.
+    pub fn reserve(&mut self, n: usize, kd: usize, modes: &mut Vec<Mode>) {
+        let k = RESERVED_MODES;
+        self.band.reserve(n, kd);
+        self.shifted.reset(n, kd);
+        self.lu.reserve(n, kd);
+        for pool in [
+            &mut self.vectors,
+            &mut self.solved,
+            &mut self.hvs,
+            &mut self.mvs,
+        ] {
+            while pool.len() < k {
+                pool.push(Vec::with_capacity(n));
+            }
+        }
+        for v in [&mut self.hv, &mut self.mv] {
+            v.reserve(n);
+        }
+        let d = &mut self.dense;
+        for a in [
+            &mut d.hk,
+            &mut d.mk,
+            &mut d.l,
+            &mut d.linv,
+            &mut d.c,
+            &mut d.t,
+            &mut d.q,
+            &mut d.y,
+        ] {
+            a.reserve(k * k);
+        }
+        d.order.reserve(k);
+        // the bisection's stack grows by one open bracket per halving
+        self.open.reserve(64);
+        self.brackets.reserve(k);
+        modes.reserve(k);
+        self.spare.reserve(2 * k);
+        while self.spare.len() < k {
+            self.spare.push(Mode {
+                lambda: 0.0,
+                v: Vec::with_capacity(n),
+            });
+        }
+    }
+
+    /// Every eigenpair of `H v = λ M v` with `λ < 0` into `modes`, as
+    /// [`negative_modes_near`] with `modes` on entry as its guesses (none:
+    /// [`negative_modes`]). `None` (and `modes` unspecified) where that fails.
+    pub fn negative_modes(
+        &mut self,
+        h: &SymBanded,
+        m: &SymBanded,
+        resolution: f64,
+        modes: &mut Vec<Mode>,
+    ) -> Option<()> {
+        assert!(resolution > 0.0, "negative_modes: resolution must be > 0");
+        let k = self.count(h, m, 0.0, resolution)?;
+        if k == 0 {
+            resize_modes(modes, &mut self.spare, 0);
+            return Some(());
+        }
+        let fits = modes.len() == k
+            && modes
+                .iter()
+                .all(|g| g.lambda < 0.0 && g.lambda.is_finite() && g.v.len() == h.n());
+        if fits && self.refine_guesses(h, m, resolution, modes).is_some() {
+            return Some(());
+        }
+        self.modes_below(h, m, (0.0, k), k, resolution, modes)?;
+        let negative = modes.iter().take_while(|mode| mode.lambda < 0.0).count();
+        resize_modes(modes, &mut self.spare, negative);
+        Some(())
+    }
+
+    /// The count of eigenvalues of `H v = λ M v` below `theta`; a shift whose
+    /// factorization breaks down (a pivot overflows) is moved by `1e-9` of the
+    /// scale: the count is that of a point just as good.
+    fn count(
+        &mut self,
+        h: &SymBanded,
+        m: &SymBanded,
+        theta: f64,
+        resolution: f64,
+    ) -> Option<usize> {
+        h.count_below_in(m, theta, &mut self.band).or_else(|| {
+            h.count_below_in(m, theta + 1e-9 * (theta.abs() + resolution), &mut self.band)
+        })
+    }
+
+    /// A shift below every eigenvalue: `−resolution · 4^j` for the least `j`
+    /// with no eigenvalue below it.
+    fn lower_bound(&mut self, h: &SymBanded, m: &SymBanded, resolution: f64) -> Option<f64> {
+        let mut lo = -resolution;
+        while self.count(h, m, lo, resolution)? > 0 {
+            lo *= 4.0;
+            if !lo.is_finite() {
+                return None;
+            }
+        }
+        Some(lo)
+    }
+
+    /// The LU factor of `H − θM` into [`Slicing::lu`], with `θ` moved by a
+    /// quarter of `width` (the bracket's) where it is exactly an eigenvalue.
+    fn factor(&mut self, h: &SymBanded, m: &SymBanded, mut theta: f64, width: f64) {
+        loop {
+            self.shifted.copy_from(h);
+            self.shifted.add_scaled(-theta, m);
+            if self.shifted.lu_into(&mut self.lu, &mut self.band) {
+                return;
+            }
+            theta += 0.25 * width.max(f64::EPSILON * theta.abs());
+        }
+    }
+
+    /// Appends a copy of `x` to the vectors being refined.
+    fn push_vector(&mut self, x: impl Iterator<Item = f64>) {
+        if self.used == self.vectors.len() {
+            self.vectors.push(vec![]);
+        }
+        let v = &mut self.vectors[self.used];
+        v.clear();
+        v.extend(x);
+        self.used += 1;
+    }
+
+    /// The guesses `modes` refined one by one (each shift within `λ < 0`), and
+    /// the Ritz pairs on them into `modes`; `None` unless every pair has a
+    /// negative eigenvalue and a relative residual of at most [`ACCEPT`].
+    fn refine_guesses(
+        &mut self,
+        h: &SymBanded,
+        m: &SymBanded,
+        resolution: f64,
+        modes: &mut Vec<Mode>,
+    ) -> Option<()> {
+        self.used = 0;
+        for g in modes.iter() {
+            let first = self.used;
+            self.push_vector(g.v.iter().copied());
+            orthonormalize(&mut self.vectors[..self.used], first, m)?;
+            // the guess's Rayleigh quotient on this pencil is the better shift
+            // (its error is quadratic in the vector's); a guess that is an
+            // eigenvector already (an image that did not move) needs no
+            // factorization
+            let (small, rho) = self.converged(h, m, first, resolution);
+            if small {
+                continue;
+            }
+            let theta = if rho < 0.0 { rho } else { g.lambda };
+            let width = ISOLATED * (resolution + theta.abs());
+            let bracket = (f64::NEG_INFINITY, 0.0);
+            let start = (theta, GUESS_STEPS);
+            self.refine(h, m, first, bracket, start, width, resolution)?;
+        }
+        self.rayleigh_ritz(h, m, modes)?;
+        let (hv, mv) = (&mut self.hv, &mut self.mv);
+        modes
+            .iter()
+            .all(|mode| {
+                mode.lambda < 0.0
+                    && relative_residual(h, m, &mode.v, (hv, mv), resolution).0 <= ACCEPT
+            })
+            .then_some(())
+    }
+
+    /// The eigenpairs of the `k` lowest eigenvalues (and of any cluster the
+    /// `k`-th belongs to) among those below `hi`, where `count_hi` eigenvalues
+    /// lie below `hi` (`k ≤ count_hi`): all Ritz pairs on the vectors found,
+    /// ascending, into `modes`.
+    fn modes_below(
+        &mut self,
+        h: &SymBanded,
+        m: &SymBanded,
+        (hi, count_hi): (f64, usize),
+        k: usize,
+        resolution: f64,
+        modes: &mut Vec<Mode>,
+    ) -> Option<()> {
+        let lo = self.lower_bound(h, m, resolution)?.min(hi - resolution);
+        self.open.clear();
+        self.brackets.clear();
+        self.open.push((lo, hi, 0, count_hi));
+        while let Some((a, b, ca, cb)) = self.open.pop() {
+            if cb <= ca || ca >= k {
+                continue;
+            }
+            let scale = resolution + a.abs().max(b.abs());
+            let width = b - a;
+            let mid = 0.5 * (a + b);
+            if (cb - ca == 1 && width <= ISOLATED * scale)
+                || width <= CLUSTER * scale
+                || mid <= a
+                || mid >= b
+            {
+                self.brackets.push((a, b, cb - ca));
+                continue;
+            }
+            // Rounding can make the inertia counts of a nearly singular
+            // `H − θM` non-monotone in θ; the count at the midpoint is kept
+            // between the ends'.
+            let cm = self.count(h, m, mid, resolution)?.clamp(ca, cb);
+            self.open.push((mid, b, cm, cb));
+            self.open.push((a, mid, ca, cm));
+        }
+        let dim = h.n();
+        self.used = 0;
+        for j in 0..self.brackets.len() {
+            let (a, b, size) = self.brackets[j];
+            let first = self.used;
+            for i in 0..size {
+                self.push_vector(start_vector(dim, first + i));
+            }
+            // from the bracket's midpoint, moving the shift within the bracket
+            self.refine(
+                h,
+                m,
+                first,
+                (a, b),
+                (0.5 * (a + b), STEPS),
+                b - a,
+                resolution,
+            )?;
+        }
+        self.rayleigh_ritz(h, m, modes)
+    }
+
+    /// Whether the Rayleigh quotient `ρ = vᵀHv` of `vectors[j]` (`vᵀMv = 1`)
+    /// has a relative residual `‖Hv − ρMv‖ / (‖Mv‖ (|ρ| + resolution))` of at
+    /// most [`RESIDUAL`]; and `ρ`.
+    fn converged(
+        &mut self,
+        h: &SymBanded,
+        m: &SymBanded,
+        j: usize,
+        resolution: f64,
+    ) -> (bool, f64) {
+        let buffers = (&mut self.hv, &mut self.mv);
+        let (residual, rho) = relative_residual(h, m, &self.vectors[j], buffers, resolution);
+        (residual <= RESIDUAL, rho)
+    }
+
+    /// Inverse iteration of `vectors[first..used]` (M-orthonormal to the
+    /// vectors before them at every step) from the shift `theta` in the bracket
+    /// `(a, b]`, `steps` steps per shift: one shift for several vectors (a
+    /// cluster); for one (an isolated eigenvalue) the shift then moves to the
+    /// Rayleigh quotient while that stays in the bracket (Rayleigh quotient
+    /// iteration, cubic near the eigenvalue), at most [`MAX_SHIFTS`] shifts,
+    /// until [`Slicing::converged`]. A shift that is an eigenvalue exactly is
+    /// moved by a quarter of `width`. `None` if a vector vanishes in the
+    /// orthonormalization.
+    #[allow(clippy::too_many_arguments)]
+    fn refine(
+        &mut self,
+        h: &SymBanded,
+        m: &SymBanded,
+        first: usize,
+        (a, b): (f64, f64),
+        (mut theta, steps): (f64, usize),
+        width: f64,
+        resolution: f64,
+    ) -> Option<()> {
+        let size = self.used - first;
+        ensure(&mut self.solved, size, h.n());
+        for _ in 0..MAX_SHIFTS {
+            self.factor(h, m, theta, width);
+            let mut overflow = false;
+            for _ in 0..steps {
+                for (v, x) in self.vectors[first..self.used].iter().zip(&mut self.solved) {
+                    m.mul_vec_into(v, x);
+                    self.lu.solve_in_place(x);
+                }
+                // a shift at an eigenvalue to rounding (a pivot of the size of
+                // rounding errors) can overflow: the vectors are then kept
+                overflow = self.solved[..size].iter().flatten().any(|x| !x.is_finite());
+                if overflow {
+                    break;
+                }
+                for (v, x) in self.vectors[first..self.used]
+                    .iter_mut()
+                    .zip(&mut self.solved)
+                {
+                    std::mem::swap(v, x);
+                }
+                orthonormalize(&mut self.vectors[..self.used], first, m)?;
+            }
+            if overflow || size > 1 {
+                break;
+            }
+            let (small, rho) = self.converged(h, m, first, resolution);
+            if small {
+                break;
+            }
+            if rho > a && rho <= b {
+                theta = rho;
+            }
+        }
+        Some(())
+    }
+
+    /// The Ritz pairs of `H v = λ M v` on the span of `vectors[..used]`
+    /// (M-orthonormal), ascending, into `modes`: the `k × k` pencil reduced by
+    /// the Cholesky factor of its `M` part and solved by Jacobi rotations.
+    fn rayleigh_ritz(&mut self, h: &SymBanded, m: &SymBanded, modes: &mut Vec<Mode>) -> Option<()> {
+        let (k, n) = (self.used, h.n());
+        let vectors = &self.vectors[..k];
+        ensure(&mut self.hvs, k, n);
+        ensure(&mut self.mvs, k, n);
+        for ((v, hv), mv) in vectors.iter().zip(&mut self.hvs).zip(&mut self.mvs) {
+            h.mul_vec_into(v, hv);
+            m.mul_vec_into(v, mv);
+        }
+        let d = &mut self.dense;
+        for a in [
+            &mut d.hk,
+            &mut d.mk,
+            &mut d.l,
+            &mut d.linv,
+            &mut d.c,
+            &mut d.t,
+            &mut d.q,
+            &mut d.y,
+        ] {
+            zeroed(a, k * k);
+        }
+        for i in 0..k {
+            for j in 0..k {
+                d.hk[i * k + j] =
+                    0.5 * (dot(&vectors[i], &self.hvs[j]) + dot(&vectors[j], &self.hvs[i]));
+                d.mk[i * k + j] =
+                    0.5 * (dot(&vectors[i], &self.mvs[j]) + dot(&vectors[j], &self.mvs[i]));
+            }
+        }
+        cholesky_dense(&d.mk, &mut d.l, k)?;
+        invert_lower(&d.l, &mut d.linv, k)?;
+        // c = L⁻¹ hk L⁻ᵀ, symmetrized
+        multiply(&d.linv, &d.hk, &mut d.t, k, false);
+        multiply(&d.t, &d.linv, &mut d.c, k, true);
+        for i in 0..k {
+            for j in i + 1..k {
+                let s = 0.5 * (d.c[i * k + j] + d.c[j * k + i]);
+                (d.c[i * k + j], d.c[j * k + i]) = (s, s);
+            }
+        }
+        jacobi(&mut d.c, &mut d.q, k);
+        // y = L⁻ᵀ q
+        for i in 0..k {
+            for j in 0..k {
+                let mut s = 0.0;
+                for p in 0..k {
+                    s += d.linv[p * k + i] * d.q[p * k + j];
+                }
+                d.y[i * k + j] = s;
+            }
+        }
+        d.order.clear();
+        d.order.extend(0..k);
+        let c = &d.c;
+        d.order
+            .sort_by(|&a, &b| c[a * k + a].total_cmp(&c[b * k + b]));
+        let vectors = &self.vectors[..k];
+        let (order, y, c) = (&self.dense.order, &self.dense.y, &self.dense.c);
+        resize_modes(modes, &mut self.spare, k);
+        for (mode, &i) in modes.iter_mut().zip(order) {
+            zeroed(&mut mode.v, n);
+            for (j, u) in vectors.iter().enumerate() {
+                mode.v
+                    .iter_mut()
+                    .zip(u)
+                    .for_each(|(x, b)| *x += y[j * k + i] * b);
+            }
+            mode.lambda = c[i * k + i];
+        }
+        Some(())
+    }
 }
 
 /// The relative residual `‖Hv − ρMv‖ / (‖Mv‖ (|ρ| + resolution))` of `v`
-/// (`vᵀMv = 1`) and its Rayleigh quotient `ρ = vᵀHv`.
-fn relative_residual(h: &SymBanded, m: &SymBanded, v: &[f64], resolution: f64) -> (f64, f64) {
-    let (hv, mv) = (h.mul_vec(v), m.mul_vec(v));
-    let rho = dot(v, &hv);
-    let residual: f64 = hv.iter().zip(&mv).map(|(x, y)| (x - rho * y).powi(2)).sum();
+/// (`vᵀMv = 1`) and its Rayleigh quotient `ρ = vᵀHv`, with `H v` and `M v`
+/// in `(hv, mv)`.
+fn relative_residual(
+    h: &SymBanded,
+    m: &SymBanded,
+    v: &[f64],
+    (hv, mv): (&mut Vec<f64>, &mut Vec<f64>),
+    resolution: f64,
+) -> (f64, f64) {
+    sized(hv, v.len());
+    sized(mv, v.len());
+    h.mul_vec_into(v, hv);
+    m.mul_vec_into(v, mv);
+    let rho = dot(v, hv);
+    let residual: f64 = hv
+        .iter()
+        .zip(mv.iter())
+        .map(|(x, y)| (x - rho * y).powi(2))
+        .sum();
     (
-        residual.sqrt() / (dot(&mv, &mv).sqrt() * (rho.abs() + resolution)),
+        residual.sqrt() / (dot(mv, mv).sqrt() * (rho.abs() + resolution)),
         rho,
     )
 }
 
-/// Inverse iteration of `vectors[first..]` (M-orthonormal to the vectors
-/// before them at every step) from the shift `theta` in the bracket `(a, b]`,
-/// `steps` steps per shift: one shift for several vectors (a cluster); for one (an
-/// isolated eigenvalue) the shift then moves to the Rayleigh quotient while
-/// that stays in the bracket (Rayleigh quotient iteration, cubic near the
-/// eigenvalue), at most [`MAX_SHIFTS`] shifts, until [`converged`]. A shift
-/// that is an eigenvalue exactly is moved by a quarter of `width`. `None` if a
-/// vector vanishes in the orthonormalization.
-#[allow(clippy::too_many_arguments)]
-fn refine(
-    h: &SymBanded,
-    m: &SymBanded,
-    vectors: &mut Vec<Vec<f64>>,
-    first: usize,
-    (a, b): (f64, f64),
-    (mut theta, steps): (f64, usize),
-    width: f64,
-    resolution: f64,
-) -> Option<()> {
-    let norm_m = |x: &[f64]| norm_m(m, x);
-    let size = vectors.len() - first;
-    for _ in 0..MAX_SHIFTS {
-        let lu = factor(h, m, theta, width);
-        let mut overflow = false;
-        for _ in 0..steps {
-            let solved: Vec<Vec<f64>> = vectors[first..]
-                .iter()
-                .map(|v| lu.solve(&m.mul_vec(v)))
-                .collect();
-            // a shift at an eigenvalue to rounding (a pivot of the size of
-            // rounding errors) can overflow: the vectors are then kept
-            overflow = solved.iter().flatten().any(|x| !x.is_finite());
-            if overflow {
-                break;
+/// The Cholesky factor `L` (lower, row-major) of the `k × k` symmetric `a`;
+/// `None` unless `a` is positive definite.
+fn cholesky_dense(a: &[f64], l: &mut [f64], k: usize) -> Option<()> {
+    for j in 0..k {
+        let mut d = a[j * k + j];
+        for p in 0..j {
+            d -= l[j * k + p] * l[j * k + p];
+        }
+        if !(d > 0.0) {
+            return None;
+        }
+        let d = d.sqrt();
+        l[j * k + j] = d;
+        for i in j + 1..k {
+            let mut s = a[i * k + j];
+            for p in 0..j {
+                s -= l[i * k + p] * l[j * k + p];
             }
-            vectors.truncate(first);
-            vectors.extend(solved);
-            orthonormalize(vectors, first, &norm_m, m)?;
-        }
-        if overflow || size > 1 {
-            break;
-        }
-        let (small, rho) = converged(h, m, &vectors[first], resolution);
-        if small {
-            break;
-        }
-        if rho > a && rho <= b {
-            theta = rho;
+            l[i * k + j] = s / d;
         }
     }
     Some(())
 }
 
+/// The inverse of the lower triangular `k × k` `l` (row-major) into `inv`;
+/// `None` at a zero diagonal entry.
+fn invert_lower(l: &[f64], inv: &mut [f64], k: usize) -> Option<()> {
+    for j in 0..k {
+        if l[j * k + j] == 0.0 {
+            return None;
+        }
+        inv[j * k + j] = 1.0 / l[j * k + j];
+        for i in j + 1..k {
+            let mut s = 0.0;
+            for p in j..i {
+                s += l[i * k + p] * inv[p * k + j];
+            }
+            inv[i * k + j] = -s / l[i * k + i];
+        }
+    }
+    Some(())
+}
+
+/// `out = a b` (`a bᵀ` where `transpose_b`) of `k × k` row-major arrays.
+fn multiply(a: &[f64], b: &[f64], out: &mut [f64], k: usize, transpose_b: bool) {
+    for i in 0..k {
+        for j in 0..k {
+            let mut s = 0.0;
+            for p in 0..k {
+                let bpj = if transpose_b {
+                    b[j * k + p]
+                } else {
+                    b[p * k + j]
+                };
+                s += a[i * k + p] * bpj;
+            }
+            out[i * k + j] = s;
+        }
+    }
+}
+
+/// The eigenvalues (left on the diagonal of `c`) and eigenvectors (the
+/// columns of `q`) of the symmetric `k × k` `c` (row-major) by cyclic Jacobi
+/// rotations, until the off-diagonal part is below `ε` of the whole (at most
+/// 60 sweeps; quadratic convergence makes it a handful).
+fn jacobi(c: &mut [f64], q: &mut [f64], k: usize) {
+    for i in 0..k {
+        for j in 0..k {
+            q[i * k + j] = if i == j { 1.0 } else { 0.0 };
+        }
+    }
+    for _ in 0..60 {
+        let total: f64 = c.iter().map(|x| x * x).sum();
+        let off: f64 = (0..k)
+            .flat_map(|i| (0..k).filter(move |&j| j != i).map(move |j| (i, j)))
+            .map(|(i, j)| c[i * k + j] * c[i * k + j])
+            .sum();
+        if !(off > f64::EPSILON * f64::EPSILON * total) {
+            return;
+        }
+        for p in 0..k {
+            for r in p + 1..k {
+                let apr = c[p * k + r];
+                if apr == 0.0 {
+                    continue;
+                }
+                let theta = (c[r * k + r] - c[p * k + p]) / (2.0 * apr);
+                let t = if theta.abs() > 1e150 {
+                    0.5 / theta
+                } else {
+                    theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt())
+                };
+                let cs = 1.0 / (t * t + 1.0).sqrt();
+                let sn = t * cs;
+                for i in 0..k {
+                    let (x, y) = (c[i * k + p], c[i * k + r]);
+                    c[i * k + p] = cs * x - sn * y;
+                    c[i * k + r] = sn * x + cs * y;
+                }
+                for i in 0..k {
+                    let (x, y) = (c[p * k + i], c[r * k + i]);
+                    c[p * k + i] = cs * x - sn * y;
+                    c[r * k + i] = sn * x + cs * y;
+                }
+                for i in 0..k {
+                    let (x, y) = (q[i * k + p], q[i * k + r]);
+                    q[i * k + p] = cs * x - sn * y;
+                    q[i * k + r] = sn * x + cs * y;
+                }
+            }
+        }
+    }
+}
+
 /// A deterministic start vector, different for each index (a low-discrepancy
 /// sequence), so that it is not orthogonal to any fixed mode in practice.
-fn start_vector(dim: usize, index: usize) -> Vec<f64> {
+fn start_vector(dim: usize, index: usize) -> impl Iterator<Item = f64> {
     let golden = 0.618_033_988_749_894_9;
-    (0..dim)
-        .map(|i| ((i + 1) as f64 * golden * (index + 1) as f64 + 0.1 * index as f64).fract() - 0.5)
-        .collect()
+    (0..dim).map(move |i| {
+        ((i + 1) as f64 * golden * (index + 1) as f64 + 0.1 * index as f64).fract() - 0.5
+    })
 }
 
 /// Modified Gram–Schmidt in `M` of `vectors[first..]` against all earlier ones and
 /// each other; `None` if a vector vanishes (it lay in the span of the others).
-fn orthonormalize(
-    vectors: &mut [Vec<f64>],
-    first: usize,
-    norm_m: &dyn Fn(&[f64]) -> f64,
-    m: &SymBanded,
-) -> Option<()> {
+fn orthonormalize(vectors: &mut [Vec<f64>], first: usize, m: &SymBanded) -> Option<()> {
     for j in first..vectors.len() {
         let (done, rest) = vectors.split_at_mut(j);
         let v = &mut rest[0];
         for _ in 0..2 {
             for u in done.iter() {
-                let c = dot(&m.mul_vec(u), v);
+                let c = m.bilinear(v, u);
                 v.iter_mut().zip(u).for_each(|(x, y)| *x -= c * y);
             }
         }
-        let mut n = norm_m(v);
+        let mut n = norm_m(m, v);
         if n.is_infinite() {
             // inverse iteration at a shift that is an eigenvalue to rounding
             // grows a vector whose square overflows: scaled first
             let big = v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
             v.iter_mut().for_each(|x| *x /= big);
-            n = norm_m(v);
+            n = norm_m(m, v);
         }
         if !(n > 0.0) || !n.is_finite() {
             return None;
@@ -408,41 +816,18 @@ fn orthonormalize(
     Some(())
 }
 
-/// The Ritz pairs of `H v = λ M v` on the span of `vectors` (M-orthonormal),
-/// ascending.
-fn rayleigh_ritz(h: &SymBanded, m: &SymBanded, vectors: &[Vec<f64>]) -> Option<Vec<Mode>> {
-    let k = vectors.len();
-    let hv: Vec<Vec<f64>> = vectors.iter().map(|v| h.mul_vec(v)).collect();
-    let mv: Vec<Vec<f64>> = vectors.iter().map(|v| m.mul_vec(v)).collect();
-    let hk = DMatrix::from_fn(k, k, |i, j| {
-        0.5 * (dot(&vectors[i], &hv[j]) + dot(&vectors[j], &hv[i]))
-    });
-    let mk = DMatrix::from_fn(k, k, |i, j| {
-        0.5 * (dot(&vectors[i], &mv[j]) + dot(&vectors[j], &mv[i]))
-    });
-    let linv = mk.cholesky()?.l().try_inverse()?;
-    let c = &linv * hk * linv.transpose();
-    let eig = ((&c + c.transpose()) * 0.5).symmetric_eigen();
-    let y = linv.transpose() * eig.eigenvectors;
-    let mut modes: Vec<Mode> = (0..k)
-        .map(|i| {
-            let mut v = vec![0.0; h.n()];
-            for (j, u) in vectors.iter().enumerate() {
-                v.iter_mut().zip(u).for_each(|(x, b)| *x += y[(j, i)] * b);
-            }
-            Mode {
-                lambda: eig.eigenvalues[i],
-                v,
-            }
-        })
-        .collect();
-    modes.sort_by(|a, b| a.lambda.total_cmp(&b.lambda));
-    Some(modes)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::DMatrix;
+
+    /// Whether the guesses are refined without the bisection.
+    fn refined(h: &SymBanded, m: &SymBanded, guess: &[Mode]) -> bool {
+        let mut modes = guess.to_vec();
+        Slicing::default()
+            .refine_guesses(h, m, 1.0, &mut modes)
+            .is_some()
+    }
 
     /// A tridiagonal SPD metric of dimension `n`.
     fn metric(n: usize) -> SymBanded {
@@ -521,16 +906,10 @@ mod tests {
             // bisection (the nearby cluster of the second pencil may fall back);
             // the vector that leads to a positive eigenvalue is refused
             if expect == 1 {
-                assert!(refine_guesses(&h, &m, 1.0, &guesses[0]).is_some());
+                assert!(refined(&h, &m, &guesses[0]));
             }
-            assert!(
-                refine_guesses(&h, &m, 1.0, &guesses[1]).is_some(),
-                "{lambdas:?}"
-            );
-            assert!(
-                refine_guesses(&h, &m, 1.0, &guesses[4]).is_none(),
-                "{lambdas:?}"
-            );
+            assert!(refined(&h, &m, &guesses[1]), "{lambdas:?}");
+            assert!(!refined(&h, &m, &guesses[4]), "{lambdas:?}");
             for (case, guess) in guesses.iter().enumerate() {
                 let modes = negative_modes_near(&h, &m, 1.0, guess).unwrap();
                 assert_eq!(modes.len(), expect, "{lambdas:?}, guess {case}");

@@ -236,8 +236,21 @@ pub fn hessian_spectrum(h: &SymBanded, norms: &Norms) -> Result<Spectrum> {
 /// Hessian `h` (`|H|` entrywise) and metric `M`: the size of one rounding of each
 /// term the gradient sums.
 pub fn gradient_floor(h: &SymBanded, metric: &dyn Metric, x: &[f64]) -> f64 {
-    let abs_x: Vec<f64> = x.iter().map(|v| v.abs()).collect();
-    f64::EPSILON * metric.dual_norm(&h.abs_mul_vec(&abs_x))
+    gradient_floor_with(h, metric, x, [&mut vec![], &mut vec![]])
+}
+
+/// [`gradient_floor`] with two work vectors (made `x`'s length).
+pub fn gradient_floor_with(
+    h: &SymBanded,
+    metric: &dyn Metric,
+    x: &[f64],
+    [abs_x, product]: [&mut Vec<f64>; 2],
+) -> f64 {
+    abs_x.clear();
+    abs_x.extend(x.iter().map(|v| v.abs()));
+    product.resize(x.len(), 0.0);
+    h.abs_mul_vec_into(abs_x, product);
+    f64::EPSILON * metric.dual_norm_with(product, abs_x)
 }
 
 /// What [`drive`] returns: the final point, iterations, why it stopped, the

@@ -18,12 +18,38 @@ pub fn improved_tangent(
     e: f64,
     e_next: f64,
 ) -> Vec<f64> {
-    let plus = axpy(next, -1.0, x);
-    let minus = axpy(x, -1.0, prev);
-    let t = if e_next > e && e > e_prev {
-        plus
+    let (mut t, mut minus) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+    improved_tangent_into(
+        metric,
+        [prev, x, next],
+        [e_prev, e, e_next],
+        &mut t,
+        &mut minus,
+    );
+    t
+}
+
+/// [`improved_tangent`] of the images `[prev, x, next]` with energies
+/// `[e_prev, e, e_next]` into `t`, with `minus` (of the same length) for the
+/// difference to the previous image.
+pub fn improved_tangent_into(
+    metric: &dyn Metric,
+    [prev, x, next]: [&[f64]; 3],
+    [e_prev, e, e_next]: [f64; 3],
+    t: &mut [f64],
+    minus: &mut [f64],
+) {
+    let difference = |out: &mut [f64], a: &[f64], b: &[f64]| {
+        out.iter_mut()
+            .zip(a.iter().zip(b))
+            .for_each(|(o, (p, q))| *o = p + -1.0 * q);
+    };
+    difference(t, next, x);
+    difference(minus, x, prev);
+    if e_next > e && e > e_prev {
+        // the difference to the next image, already in `t`
     } else if e_next < e && e < e_prev {
-        minus
+        t.copy_from_slice(minus);
     } else {
         let (d_next, d_prev) = ((e_next - e).abs(), (e_prev - e).abs());
         let (dmax, dmin) = (d_next.max(d_prev), d_next.min(d_prev));
@@ -32,20 +58,19 @@ pub fn improved_tangent(
         } else {
             (dmin, dmax)
         };
-        let blend: Vec<f64> = plus
-            .iter()
-            .zip(&minus)
-            .map(|(p, m)| wp * p + wm * m)
-            .collect();
+        t.iter_mut()
+            .zip(minus.iter())
+            .for_each(|(p, m)| *p = wp * *p + wm * m);
         // Equal energies on both sides: fall back to the bisector of the two differences.
-        if blend.iter().all(|v| *v == 0.0) {
-            axpy(&plus, 1.0, &minus)
-        } else {
-            blend
+        if t.iter().all(|v| *v == 0.0) {
+            difference(t, next, x);
+            t.iter_mut()
+                .zip(minus.iter())
+                .for_each(|(p, m)| *p += 1.0 * m);
         }
-    };
-    let n = metric.norm(&t);
-    t.iter().map(|v| v / n).collect()
+    }
+    let n = metric.norm(t);
+    t.iter_mut().for_each(|v| *v /= n);
 }
 
 /// The improved tangent at movable image `i` of the band `images` with `energies`.
@@ -64,6 +89,24 @@ pub fn tangent_at(
         energies[i],
         energies[i + 1],
     )
+}
+
+/// [`tangent_at`] into `t`, with `minus` as in [`improved_tangent_into`].
+pub fn tangent_at_into(
+    metric: &dyn Metric,
+    images: &[Vec<f64>],
+    energies: &[f64],
+    i: usize,
+    t: &mut [f64],
+    minus: &mut [f64],
+) {
+    improved_tangent_into(
+        metric,
+        [&images[i - 1], &images[i], &images[i + 1]],
+        [energies[i - 1], energies[i], energies[i + 1]],
+        t,
+        minus,
+    );
 }
 
 /// The NEB force on one movable image, and its parts for the convergence test.

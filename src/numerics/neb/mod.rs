@@ -153,14 +153,20 @@ fn band_energies(first: f64, inner: impl Iterator<Item = f64>, last: f64) -> (Ve
         .chain(inner)
         .chain(std::iter::once(last))
         .collect();
+    let highest = highest_movable(&energies);
+    (energies, highest)
+}
+
+/// The index of the highest movable image of a band with `energies` (the
+/// last of equal ones).
+fn highest_movable(energies: &[f64]) -> usize {
     #[allow(
         clippy::expect_used,
         reason = "a band run refuses fewer than 3 images before it evaluates one"
     )]
-    let highest = (1..energies.len() - 1)
+    (1..energies.len() - 1)
         .max_by(|&i, &j| energies[i].total_cmp(&energies[j]))
-        .expect("one movable image");
-    (energies, highest)
+        .expect("one movable image")
 }
 
 /// The linear interpolation with `images` movable images between `a` and `b`.
@@ -176,6 +182,22 @@ pub fn distances(metric: &dyn Metric, points: &[Vec<f64>]) -> Vec<f64> {
         .windows(2)
         .map(|w| metric.norm(&axpy(&w[1], -1.0, &w[0])))
         .collect()
+}
+
+/// [`distances`] into `out` (made one shorter than `points`), with `scratch`
+/// for each difference.
+fn distances_into(
+    metric: &dyn Metric,
+    points: &[Vec<f64>],
+    out: &mut Vec<f64>,
+    scratch: &mut Vec<f64>,
+) {
+    out.clear();
+    for w in points.windows(2) {
+        scratch.clear();
+        scratch.extend(w[1].iter().zip(&w[0]).map(|(a, b)| a + -1.0 * b));
+        out.push(metric.norm(scratch));
+    }
 }
 
 /// `count` (≥ 2) points at equal arclength in `metric` along the polyline

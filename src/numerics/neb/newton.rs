@@ -51,20 +51,21 @@
 //! does its whole iteration ([`move_image`]), so the thread pool is woken once
 //! per iteration, not once per phase.
 
-use super::forces::tangent_at;
+use super::forces::tangent_at_into;
 use super::saddle_free::SaddleFree;
 use super::stop::{self, least_force};
 use super::{
-    band_energies, checkpoint, distances, resample, spacing_ratio, Band, BandObserver, BandState,
-    Flow, HistoryRow, NebSettings,
+    checkpoint, distances, distances_into, highest_movable, resample, spacing_ratio, Band,
+    BandObserver, BandState, Flow, HistoryRow, NebSettings,
 };
 use super::{NebError, Result};
 use crate::numerics::banded::SymBanded;
 use crate::numerics::landscape::Landscape;
 use crate::numerics::metric::Metric;
-use crate::numerics::minimize::{gradient_floor, FLOOR_FACTOR};
+#[cfg(doc)]
+use crate::numerics::minimize::gradient_floor;
+use crate::numerics::minimize::{gradient_floor_with, FLOOR_FACTOR};
 use crate::numerics::slicing::Mode;
-use crate::numerics::vector::axpy;
 use crate::numerics::vector::dot;
 use rayon::prelude::*;
 use std::time::Instant;
@@ -83,17 +84,85 @@ pub const SETTLED: f64 = 1e-3;
 /// most about 1.1).
 pub const UNEVEN: f64 = 0.02;
 
-/// A trial position's energy and, for the climbing image, its Newton decrement
-/// there; `None` outside the landscape's domain.
-type Trial = Option<(f64, Option<f64>)>;
+/// One movable image's state, kept from one iteration to the next, and its
+/// work arrays: an iteration after the first allocates nothing for it (unless
+/// its Hessian has more negative modes than before).
+#[derive(Default)]
+struct Image {
+    /// Energy, gradient and Hessian at the image.
+    e: f64,
+    g: Vec<f64>,
+    h: SymBanded,
+    /// Trust radius (metric norm).
+    radius: f64,
+    /// Its local model `P`, which keeps its negative modes (the next
+    /// iteration's guesses).
+    spectrum: SaddleFree,
+    /// Where it moved this iteration (`moved`), with its gradient and Hessian
+    /// there (`next_g`, `next_h`, swapped in).
+    moved: bool,
+    next: Vec<f64>,
+    next_g: Vec<f64>,
+    next_h: SymBanded,
+    /// Work vectors: the step, `Mτ`, the climbing direction and its covector,
+    /// a trial point and its gradient, a solve, a correction.
+    d: Vec<f64>,
+    m_tau: Vec<f64>,
+    direction: Vec<f64>,
+    m_direction: Vec<f64>,
+    trial: Vec<f64>,
+    trial_g: Vec<f64>,
+    solved: Vec<f64>,
+    correction: Vec<f64>,
+}
 
-/// Energy, gradient and Hessian of one image.
-type Point = (f64, Vec<f64>, SymBanded);
+impl Image {
+    /// Evaluates the image at `x` (energy, gradient, Hessian); false outside
+    /// the landscape's domain. The first evaluation learns the Hessian's shape
+    /// from [`Landscape::hessian`] and sizes the work arrays.
+    fn evaluate<L: Landscape + ?Sized>(&mut self, landscape: &L, x: &[f64]) -> bool {
+        let n = landscape.dim();
+        if self.g.len() != n {
+            let Some((e, g, h)) = landscape.hessian(x) else {
+                return false;
+            };
+            (self.e, self.g, self.next_h) = (e, g, h.clone());
+            self.h = h;
+            for v in [
+                &mut self.next,
+                &mut self.next_g,
+                &mut self.d,
+                &mut self.m_tau,
+                &mut self.direction,
+                &mut self.m_direction,
+                &mut self.trial,
+                &mut self.trial_g,
+                &mut self.solved,
+                &mut self.correction,
+            ] {
+                *v = vec![0.0; n];
+            }
+            return true;
+        }
+        match landscape.hessian_into(x, &mut self.g, &mut self.h) {
+            Some(e) => {
+                self.e = e;
+                true
+            }
+            None => false,
+        }
+    }
+}
 
-/// Energies, gradients and Hessians of `xs` in parallel, in order; `None` if any is
-/// outside the landscape.
-fn evaluate<L: Landscape + ?Sized>(landscape: &L, xs: &[Vec<f64>]) -> Vec<Option<Point>> {
-    xs.par_iter().map(|x| landscape.hessian(x)).collect()
+/// Evaluates every movable image of `images` in `work` (in parallel; a result
+/// that does not depend on the number of threads); false if one is outside the
+/// landscape.
+fn evaluate<L: Landscape + ?Sized>(landscape: &L, images: &[Vec<f64>], work: &mut [Image]) -> bool {
+    let m = images.len();
+    work.par_iter_mut()
+        .zip(&images[1..m - 1])
+        .map(|(w, x)| w.evaluate(landscape, x))
+        .reduce(|| true, |a, b| a && b)
 }
 
 /// The signed distance each image of `band` has to move along the band (metric
@@ -102,23 +171,44 @@ fn evaluate<L: Landscape + ?Sized>(landscape: &L, xs: &[Vec<f64>]) -> Vec<Option
 /// image, if any (the string method's reparametrization, E, Ren & Vanden-Eijnden,
 /// J. Chem. Phys. 126, 164103, 2007). Zero at the fixed images.
 pub fn spacing_moves(metric: &dyn Metric, band: &[Vec<f64>], climber: Option<usize>) -> Vec<f64> {
-    let m = band.len();
-    let mut s = vec![0.0];
-    for d in distances(metric, band) {
-        s.push(s[s.len() - 1] + d);
+    let mut moves = vec![0.0; band.len()];
+    spacing_moves_into(&distances(metric, band), climber, &mut moves);
+    moves
+}
+
+/// [`spacing_moves`] of a band with neighbour distances `dist` into `moves`
+/// (one longer than `dist`).
+fn spacing_moves_into(dist: &[f64], climber: Option<usize>, moves: &mut [f64]) {
+    let m = moves.len();
+    // the arclength of each image first
+    moves[0] = 0.0;
+    for (k, d) in dist.iter().enumerate() {
+        moves[k + 1] = moves[k] + d;
     }
-    let mut fixed = vec![0, m - 1];
-    fixed.extend(climber);
+    let mut fixed = [0, m - 1, m - 1];
+    let count = match climber {
+        Some(c) => {
+            fixed = [0, c, m - 1];
+            3
+        }
+        None => {
+            fixed[1] = m - 1;
+            2
+        }
+    };
+    let fixed = &mut fixed[..count];
     fixed.sort_unstable();
-    let mut moves = vec![0.0; m];
     for w in fixed.windows(2) {
         let (lo, hi) = (w[0], w[1]);
+        let (s_lo, s_hi) = (moves[lo], moves[hi]);
         for k in lo + 1..hi {
-            let target = s[lo] + (s[hi] - s[lo]) * (k - lo) as f64 / (hi - lo) as f64;
-            moves[k] = target - s[k];
+            let target = s_lo + (s_hi - s_lo) * (k - lo) as f64 / (hi - lo) as f64;
+            moves[k] = target - moves[k];
         }
     }
-    moves
+    for &k in fixed.iter() {
+        moves[k] = 0.0;
+    }
 }
 
 /// How many times a band moves images beside a climbing image that sits next to
@@ -145,41 +235,44 @@ pub fn images_beside(metric: &dyn Metric, band: &[Vec<f64>], c: usize) -> Vec<Ve
 /// the model's terms, `|ΔE − g·d − ½dᵀHd| / (|g·d| + ½|dᵀHd|)` (with a rounding
 /// allowance of `1e-12 |E|`).
 fn model_error(e0: f64, g0: &[f64], h0: &SymBanded, d: &[f64], e: f64) -> f64 {
-    let (linear, quadratic) = (dot(g0, d), 0.5 * dot(d, &h0.mul_vec(d)));
+    let (linear, quadratic) = (dot(g0, d), 0.5 * h0.bilinear(d, d));
     let rounding = 1e-12 * (e0.abs() + e.abs()) + f64::MIN_POSITIVE;
     (e - e0 - linear - quadratic).abs() / (linear.abs() + quadratic.abs() + rounding)
 }
 
-/// The climbing image's step, at most `radius` along its direction: along its
-/// lowest mode `v` when that is negative, else along `tau`, Newton up to the
-/// maximum where the curvature is negative, else `slope/(curvature + shift)`
-/// uphill; the `P`-Newton step on the rest.
-fn climbing_step(
-    spectrum: &SaddleFree,
-    shift: f64,
-    metric: &dyn Metric,
-    grad: &[f64],
-    tau: &[f64],
-    radius: f64,
-) -> Vec<f64> {
-    let (e, curvature) = match spectrum.lowest_negative() {
-        Some((v, lambda)) => (v.to_vec(), lambda),
-        None => (tau.to_vec(), spectrum.curvature(tau)),
+/// The climbing image's step into `w.d`, at most `radius` along its direction:
+/// along its lowest mode `v` when that is negative, else along `tau`, Newton up
+/// to the maximum where the curvature is negative, else
+/// `slope/(curvature + shift)` uphill; the `P`-Newton step on the rest.
+fn climbing_step(w: &mut Image, shift: f64, metric: &dyn Metric, tau: &[f64], radius: f64) {
+    let curvature = match w.spectrum.lowest_negative() {
+        Some((v, lambda)) => {
+            w.direction.copy_from_slice(v);
+            lambda
+        }
+        None => {
+            w.direction.copy_from_slice(tau);
+            w.spectrum.curvature(tau)
+        }
     };
-    let slope = dot(grad, &e);
+    let slope = dot(&w.g, &w.direction);
     let a = if curvature < 0.0 {
         -slope / curvature
     } else {
         slope / (curvature + shift)
     }
     .clamp(-radius, radius);
-    spectrum.constrained_step(grad, &metric.lower(&e), a)
+    metric.lower_into(&w.direction, &mut w.m_direction);
+    w.spectrum
+        .constrained_step_into(&w.g, &w.m_direction, a, &mut w.d);
 }
 
-/// The forces on a band: the movable images' unit tangents `taus`, the neighbour
-/// distances `dist` (`m − 1`), `−∇E·τ` and `‖F⊥‖` per image (zero at the
-/// endpoints), the largest perpendicular force of the images that do not climb,
-/// and the climbing image's `‖M⁻¹∇E‖_M` (zero if none climbs).
+/// The forces on a band, in arrays kept from one iteration to the next: the
+/// movable images' unit tangents `taus`, the neighbour distances `dist`
+/// (`m − 1`), `−∇E·τ` and `‖F⊥‖` per image (zero at the endpoints), the largest
+/// perpendicular force of the images that do not climb, and the climbing
+/// image's `‖M⁻¹∇E‖_M` (zero if none climbs).
+#[derive(Default)]
 struct Forces {
     taus: Vec<Vec<f64>>,
     dist: Vec<f64>,
@@ -194,6 +287,8 @@ struct Forces {
     /// Each image's rounding floor of the gradient, `ε ‖|H||x|‖_{M⁻¹}`
     /// ([`gradient_floor`]; zero at the endpoints).
     floor: Vec<f64>,
+    /// Work vectors.
+    scratch: [Vec<f64>; 2],
 }
 
 impl Forces {
@@ -203,51 +298,58 @@ impl Forces {
     fn tolerance(&self, i: usize, force_tol: f64) -> f64 {
         force_tol.max(FLOOR_FACTOR * self.floor[i])
     }
-}
 
-/// The [`Forces`] of the band `images` with `energies` and the movable images'
-/// `points`, `climber` the climbing image if any.
-fn forces(
-    metric: &dyn Metric,
-    images: &[Vec<f64>],
-    energies: &[f64],
-    points: &[Point],
-    climber: Option<usize>,
-) -> Forces {
-    let m = images.len();
-    let taus: Vec<Vec<f64>> = (1..m - 1)
-        .map(|i| tangent_at(metric, images, energies, i))
-        .collect();
-    let dist = distances(metric, images);
-    let (mut tangential, mut perpendicular) = (vec![0.0; m], vec![0.0; m]);
-    let (mut max_perp, mut climb_force) = (0.0f64, 0.0);
-    let mut floor = vec![0.0; m];
-    for i in 1..m - 1 {
-        let (g, tau) = (&points[i - 1].1, &taus[i - 1]);
-        floor[i] = gradient_floor(&points[i - 1].2, metric, &images[i]);
-        let grad_m = metric.raise(g);
-        let along = dot(g, tau);
-        tangential[i] = -along;
-        perpendicular[i] = metric.norm(&axpy(&grad_m, -along, tau));
-        if climber == Some(i) {
-            climb_force = metric.norm(&grad_m);
-        } else {
-            max_perp = max_perp.max(perpendicular[i]);
+    /// The forces of the band `images` with `energies` and the movable images
+    /// `work`, `climber` the climbing image if any.
+    fn update(
+        &mut self,
+        metric: &dyn Metric,
+        images: &[Vec<f64>],
+        energies: &[f64],
+        work: &[Image],
+        climber: Option<usize>,
+    ) {
+        let (m, n) = (images.len(), images[0].len());
+        self.taus.resize_with(m - 2, Vec::new);
+        for v in self.taus.iter_mut().chain(&mut self.scratch) {
+            v.resize(n, 0.0);
         }
-    }
-    let along = spacing_moves(metric, images, climber);
-    let mean = dist.iter().sum::<f64>() / dist.len() as f64;
-    let uneven = along.iter().fold(0.0f64, |a, s| a.max(s.abs())) / mean.max(f64::MIN_POSITIVE);
-    Forces {
-        floor,
-        along,
-        uneven,
-        taus,
-        dist,
-        tangential,
-        perpendicular,
-        max_perp,
-        climb_force,
+        let [a, b] = &mut self.scratch;
+        for (i, tau) in (1..m - 1).zip(&mut self.taus) {
+            tangent_at_into(metric, images, energies, i, tau, a);
+        }
+        distances_into(metric, images, &mut self.dist, a);
+        for v in [
+            &mut self.tangential,
+            &mut self.perpendicular,
+            &mut self.floor,
+            &mut self.along,
+        ] {
+            v.clear();
+            v.resize(m, 0.0);
+        }
+        let (mut max_perp, mut climb_force) = (0.0f64, 0.0);
+        for i in 1..m - 1 {
+            let (w, tau) = (&work[i - 1], &self.taus[i - 1]);
+            self.floor[i] = gradient_floor_with(&w.h, metric, &images[i], [a, b]);
+            a.resize(n, 0.0);
+            metric.raise_into(&w.g, a);
+            let along = dot(&w.g, tau);
+            self.tangential[i] = -along;
+            b.clear();
+            b.extend(a.iter().zip(tau).map(|(x, t)| x + -along * t));
+            self.perpendicular[i] = metric.norm(b);
+            if climber == Some(i) {
+                climb_force = metric.norm(a);
+            } else {
+                max_perp = max_perp.max(self.perpendicular[i]);
+            }
+        }
+        spacing_moves_into(&self.dist, climber, &mut self.along);
+        let mean = self.dist.iter().sum::<f64>() / self.dist.len() as f64;
+        self.uneven =
+            self.along.iter().fold(0.0f64, |a, s| a.max(s.abs())) / mean.max(f64::MIN_POSITIVE);
+        (self.max_perp, self.climb_force) = (max_perp, climb_force);
     }
 }
 
@@ -264,29 +366,9 @@ fn settled(history: &[HistoryRow], highest: f64) -> bool {
     }
 }
 
-/// The local model `P = |H| + (μ + t)M` of the movable image `i` with its
-/// `point` ([`SaddleFree`], its negative modes from `guess`, the image's of the
-/// iteration before); the climbing image has no tangent stiffness `t`.
-fn local_model(
-    m_banded: &SymBanded,
-    shift: f64,
-    (point, guess): (&Point, &[Mode]),
-    forces: &Forces,
-    i: usize,
-    climber: Option<usize>,
-) -> Option<SaddleFree> {
-    let (taus, dist) = (&forces.taus, &forces.dist);
-    let stiffness = if climber == Some(i) {
-        0.0
-    } else {
-        dot(&point.1, &taus[i - 1]).abs() / dist[i - 1].min(dist[i])
-    };
-    SaddleFree::near(&point.2, m_banded, shift + stiffness, guess)
-}
-
 /// Each movable image's negative modes back to back, as a checkpoint stores
 /// them: per image the count `k`, then `k` times the eigenvalue and the vector.
-fn flat_modes(modes: &[Vec<Mode>]) -> Vec<f64> {
+fn flat_modes<'a>(modes: impl Iterator<Item = &'a [Mode]>) -> Vec<f64> {
     let mut out = vec![];
     for image in modes {
         out.push(image.len() as f64);
@@ -339,86 +421,110 @@ fn saved_modes(memory: &checkpoint::Memory, images: usize, dim: usize) -> Result
 }
 
 /// `d` shortened to metric length `r` if it is longer.
-fn cap(metric: &dyn Metric, d: Vec<f64>, r: f64) -> Vec<f64> {
-    let n = metric.norm(&d);
+fn cap(metric: &dyn Metric, d: &mut [f64], r: f64) {
+    let n = metric.norm(d);
     if n > r {
-        d.iter().map(|x| x * r / n).collect()
-    } else {
-        d
+        d.iter_mut().for_each(|x| *x = *x * r / n);
     }
 }
 
-/// What one movable image's part of an iteration leaves: its position, its
-/// energy, gradient and Hessian there if it moved (`None` if it stayed, or its
-/// accepted position left the domain and it stays), its trust radius, and the
-/// negative modes of its local model (the next iteration's guess).
-type Moved = (Vec<f64>, Option<Point>, f64, Vec<Mode>);
+/// `out = a + d` (`out`, `a`, `d` of one length).
+fn moved_by(out: &mut [f64], a: &[f64], d: &[f64]) {
+    out.iter_mut()
+        .zip(a.iter().zip(d))
+        .for_each(|(o, (x, y))| *o = x + 1.0 * y);
+}
 
 /// One iteration's move of the movable image `i` of the band `images` (its
-/// `point`, its trust `radius`, its negative modes of the iteration before,
-/// the band's `forces`, the climbing image `climber`): the step of its local
-/// model (the climbing image's [`climbing_step`], the others' model step with
-/// their spacing move, at most
-/// `radius`), the trust test of its energy (the climbing image's gradient too),
-/// one second-order correction of a mispredicted step (not the climbing
-/// image's: the Newton step of the same model `P` from the trial point, across
-/// the path; in a curved stiff valley a straight step leaves the floor by a
-/// distance quadratic in its length, at an energy the quadratic model does not
-/// see, and the correction takes it back, as in SQP against the Maratos
-/// effect), the radius update, and the evaluation where it moved. `None` if
-/// its local model cannot be made.
-#[allow(clippy::too_many_arguments)]
+/// state `w`: point, trust radius, local model with the negative modes of the
+/// iteration before; the band's `forces`, the climbing image `climber`): the
+/// step of its local model `P = |H| + (μ + t)M` ([`SaddleFree`]; the climbing
+/// image, which has no tangent stiffness `t`, takes [`climbing_step`], the
+/// others their model step with their spacing move), at most its radius, the
+/// trust test of its energy (the climbing image's gradient too), one
+/// second-order correction of a mispredicted step (not the climbing image's:
+/// the Newton step of the same model `P` from the trial point, across the path;
+/// in a curved stiff valley a straight step leaves the floor by a distance
+/// quadratic in its length, at an energy the quadratic model does not see, and
+/// the correction takes it back, as in SQP against the Maratos effect), the
+/// radius update, and the evaluation where it moved (into `w.next`, `w.moved`
+/// set). `None` if its local model cannot be made.
 fn move_image<L: Landscape + ?Sized>(
     landscape: &L,
     metric: &dyn Metric,
     (m_banded, shift): (&SymBanded, f64),
-    images: &[Vec<f64>],
-    i: usize,
-    (point, radius, guess): (&Point, f64, &[Mode]),
+    (images, i): (&[Vec<f64>], usize),
+    w: &mut Image,
     forces: &Forces,
     climber: Option<usize>,
-) -> Option<Moved> {
-    let spectrum = local_model(m_banded, shift, (point, guess), forces, i, climber)?;
-    let (e0, g0, h0) = point;
-    let tau = &forces.taus[i - 1];
+) -> Option<()> {
+    let (taus, dist) = (&forces.taus, &forces.dist);
+    let tau = &taus[i - 1];
     let climbing = climber == Some(i);
-    let d = if climbing {
-        climbing_step(&spectrum, shift, metric, g0, tau, radius)
+    let stiffness = if climbing {
+        0.0
     } else {
-        spectrum.constrained_step(g0, &metric.lower(tau), forces.along[i])
+        dot(&w.g, tau).abs() / dist[i - 1].min(dist[i])
     };
-    let moved = axpy(&images[i], 1.0, &cap(metric, d, radius));
+    if !w.spectrum.update(&w.h, m_banded, shift + stiffness) {
+        return None;
+    }
+    let x = &images[i];
+    let radius = w.radius;
+    metric.lower_into(tau, &mut w.m_tau);
+    if climbing {
+        climbing_step(w, shift, metric, tau, radius);
+    } else {
+        w.spectrum
+            .constrained_step_into(&w.g, &w.m_tau, forces.along[i], &mut w.d);
+    }
+    cap(metric, &mut w.d, radius);
+    moved_by(&mut w.next, x, &w.d);
     // the step is tested against its model (energy alone; the climbing
     // image's gradient too, for its Newton decrement there)
-    let tested: Trial = if climbing {
-        landscape
-            .gradient(&moved)
-            .map(|(e, g)| (e, Some(dot(&g, &spectrum.solve(&g)).max(0.0).sqrt())))
+    let tested: Option<(f64, Option<f64>)> = if climbing {
+        landscape.gradient_into(&w.next, &mut w.trial_g).map(|e| {
+            w.spectrum.solve_into(&w.trial_g, &mut w.solved);
+            (e, Some(dot(&w.trial_g, &w.solved).max(0.0).sqrt()))
+        })
     } else {
-        landscape.energy(&moved).map(|e| (e, None))
+        landscape.energy(&w.next).map(|e| (e, None))
     };
-    let d = axpy(&moved, -1.0, &images[i]);
-    let bad = tested.is_none_or(|(e, _)| model_error(*e0, g0, h0, &d, e) > 1.0);
-    let correction = if climbing || !bad {
+    // the step taken, after the cap
+    w.d.iter_mut()
+        .zip(w.next.iter().zip(x))
+        .for_each(|(d, (a, b))| *d = a + -1.0 * b);
+    let bad = tested.is_none_or(|(e, _)| model_error(w.e, &w.g, &w.h, &w.d, e) > 1.0);
+    let corrected = if climbing || !bad {
         None
     } else {
-        landscape.gradient(&moved).and_then(|(_, g)| {
-            let c = spectrum.constrained_step(&g, &metric.lower(tau), 0.0);
-            let x = axpy(&moved, 1.0, &cap(metric, c, radius));
-            landscape.energy(&x).map(|e| (x, e))
-        })
+        landscape
+            .gradient_into(&w.next, &mut w.trial_g)
+            .and_then(|_| {
+                w.spectrum
+                    .constrained_step_into(&w.trial_g, &w.m_tau, 0.0, &mut w.correction);
+                cap(metric, &mut w.correction, radius);
+                moved_by(&mut w.trial, &w.next, &w.correction);
+                landscape.energy(&w.trial)
+            })
     };
     // the climbing image's Newton decrement `√(gᵀP⁻¹g)` before its step
-    let decrement = climbing.then(|| dot(g0, &spectrum.solve(g0)).max(0.0).sqrt());
-    let length = metric.norm(&d);
-    let (target, trial) = match correction {
-        Some((x, e)) => (x, Some((e, None))),
-        None => (moved, tested),
+    let decrement = climbing.then(|| {
+        w.spectrum.solve_into(&w.g, &mut w.solved);
+        dot(&w.g, &w.solved).max(0.0).sqrt()
+    });
+    let length = metric.norm(&w.d);
+    let trial = match corrected {
+        Some(e) => {
+            // the corrected point is the one tested
+            std::mem::swap(&mut w.next, &mut w.trial);
+            Some((e, None))
+        }
+        None => tested,
     };
     let mut radius = radius;
-    let dist = &forces.dist;
     let good = trial.is_some_and(|(e, gnorm)| {
-        let q = model_error(*e0, g0, h0, &d, e);
+        let q = model_error(w.e, &w.g, &w.h, &w.d, e);
         if q < 0.25 && length >= 0.8 * radius {
             // no step longer than the distance to the nearer neighbour
             radius = (2.0 * radius).min(dist[i - 1].min(dist[i]));
@@ -433,70 +539,75 @@ fn move_image<L: Landscape + ?Sized>(
     if !good {
         radius = (0.25 * length).max(f64::MIN_POSITIVE);
     }
+    w.radius = radius;
     // the image is evaluated where it now is (one whose accepted position
     // leaves the domain stays where it was)
-    let modes = spectrum.modes().to_vec();
-    Some(match good && target != images[i] {
-        true => match landscape.hessian(&target) {
-            Some(p) => (target, Some(p), radius, modes),
-            None => (images[i].clone(), None, radius, modes),
-        },
-        false => (images[i].clone(), None, radius, modes),
-    })
+    w.moved = good
+        && w.next != *x
+        && match landscape.hessian_into(&w.next, &mut w.next_g, &mut w.next_h) {
+            Some(e) => {
+                w.e = e;
+                std::mem::swap(&mut w.g, &mut w.next_g);
+                std::mem::swap(&mut w.h, &mut w.next_h);
+                true
+            }
+            None => false,
+        };
+    Some(())
 }
 
-/// One iteration's move of the band `images` (the movable images' `points`, their
-/// trust `radius` and negative `modes`, the band's `forces`, the climbing image
-/// `climber`): each movable image's [`move_image`], in parallel, one task per
-/// image (a task does the whole of its image's iteration, so that the threads
-/// are woken once per iteration). Updates `points`, `radius` and `modes`;
-/// returns the new images.
+/// One iteration's move of the band `images` (the movable images' states
+/// `work`, the band's `forces`, the climbing image `climber`): each movable
+/// image's [`move_image`], in parallel, one task per image (a task does the
+/// whole of its image's iteration, so that the threads are woken once per
+/// iteration), then the images that moved take their new places. Allocates
+/// nothing.
 #[allow(clippy::too_many_arguments)]
 fn step<L: Landscape + ?Sized>(
     landscape: &L,
     metric: &dyn Metric,
     m_banded: &SymBanded,
     shift: f64,
-    images: &[Vec<f64>],
-    (points, radius, modes): (&mut [Point], &mut [f64], &mut [Vec<Mode>]),
+    images: &mut [Vec<f64>],
+    work: &mut [Image],
     forces: &Forces,
     climber: Option<usize>,
-) -> Result<Vec<Vec<f64>>> {
-    let m = images.len();
-    let moved: Vec<Moved> = (1..m - 1)
-        .into_par_iter()
-        .map(|i| {
+) -> Result<()> {
+    let band: &[Vec<f64>] = images;
+    let made = work
+        .par_iter_mut()
+        .enumerate()
+        .map(|(k, w)| {
             move_image(
                 landscape,
                 metric,
                 (m_banded, shift),
-                images,
-                i,
-                (&points[i - 1], radius[i - 1], &modes[i - 1]),
+                (band, k + 1),
+                w,
                 forces,
                 climber,
             )
+            .is_some()
         })
-        .collect::<Option<_>>()
-        .ok_or_else(|| NebError("the Hessian of an image has non-finite entries (or its negative modes could not be bracketed): the band cannot take a Newton step".into()))?;
-    let mut next = Vec::with_capacity(m);
-    next.push(images[0].clone());
-    for (k, (x, p, r, v)) in moved.into_iter().enumerate() {
-        next.push(x);
-        if let Some(p) = p {
-            points[k] = p;
-        }
-        radius[k] = r;
-        modes[k] = v;
+        .reduce(|| true, |a, b| a && b);
+    if !made {
+        return Err(NebError("the Hessian of an image has non-finite entries (or its negative modes could not be bracketed): the band cannot take a Newton step".into()));
     }
-    next.push(images[m - 1].clone());
-    Ok(next)
+    for (x, w) in images[1..].iter_mut().zip(work.iter_mut()) {
+        if w.moved {
+            std::mem::swap(x, &mut w.next);
+        }
+    }
+    Ok(())
 }
 
 /// Relaxes the band `start` (endpoints first and last, held fixed) on `landscape`
 /// by Newton steps with the shift `settings.shift` (`μ`, energy per squared metric
 /// length; see the module's documentation). `settings.spring` and `optimizer` are
-/// not used; `max_step` is the initial trust radius (metric norm).
+/// not used; `max_step` is the initial trust radius (metric norm). An iteration
+/// after the first allocates nothing (no heap allocation), unless an image's
+/// Hessian has more negative modes than before, images are moved beside the
+/// climbing image, or the observer keeps the band's state.
 pub fn run<L: Landscape + ?Sized>(
     landscape: &L,
     metric: &dyn Metric,
@@ -516,15 +627,20 @@ pub fn run<L: Landscape + ?Sized>(
     let dim = landscape.dim();
     let m_banded = metric.banded(dim);
     let length: f64 = distances(metric, &start).iter().sum();
-    let mut radius = vec![settings.max_step.min(length); m - 2];
+    let mut work: Vec<Image> = (0..m - 2).map(|_| Image::default()).collect();
+    for w in &mut work {
+        w.radius = settings.max_step.min(length);
+    }
     let (mut climbing_on, mut moves, mut history, mut iteration) = (false, 0, vec![], 0);
-    // each movable image's negative modes of the iteration before
-    let mut modes: Vec<Vec<Mode>> = vec![vec![]; m - 2];
     let mut images = start;
     if let Some(state) = resume {
-        radius = checkpoint::entry(&state.memory, "radius", Some(m - 2))?.to_vec();
+        let radius = checkpoint::entry(&state.memory, "radius", Some(m - 2))?;
         moves = checkpoint::count(&state.memory, "moves")?;
-        modes = saved_modes(&state.memory, m - 2, dim)?;
+        let modes = saved_modes(&state.memory, m - 2, dim)?;
+        for ((w, &r), modes) in work.iter_mut().zip(radius).zip(modes) {
+            w.radius = r;
+            w.spectrum.guess_modes(modes);
+        }
         (images, climbing_on, history, iteration) = (
             state.images,
             state.climbing_on,
@@ -532,6 +648,8 @@ pub fn run<L: Landscape + ?Sized>(
             state.iteration,
         );
     }
+    // the history grows by a row per iteration: room for every one the cap allows
+    history.reserve(settings.max_iter.saturating_sub(iteration) + 2);
     let ends = [&images[0], &images[m - 1]]
         .map(|x| landscape.gradient(x))
         .into_iter()
@@ -539,10 +657,11 @@ pub fn run<L: Landscape + ?Sized>(
         .ok_or_else(|| {
             NebError("an endpoint of the band is outside the landscape's domain".into())
         })?;
-    let mut points: Vec<Point> = evaluate(landscape, &images[1..m - 1])
-        .into_iter()
-        .collect::<Option<_>>()
-        .ok_or_else(|| NebError("an image of the initial band is outside the landscape's domain (try more images or another initial path)".into()))?;
+    if !evaluate(landscape, &images, &mut work) {
+        return Err(NebError("an image of the initial band is outside the landscape's domain (try more images or another initial path)".into()));
+    }
+    let mut energies = vec![0.0; m];
+    let mut band = Forces::default();
     let (t0, before) = (Instant::now(), history.last().map_or(0.0, |r| r.seconds));
     loop {
         let state = || BandState {
@@ -551,15 +670,23 @@ pub fn run<L: Landscape + ?Sized>(
             history: history.clone(),
             climbing_on,
             memory: vec![
-                ("radius".into(), radius.clone()),
+                ("radius".into(), work.iter().map(|w| w.radius).collect()),
                 ("moves".into(), vec![moves as f64]),
-                ("modes".into(), flat_modes(&modes)),
+                (
+                    "modes".into(),
+                    flat_modes(work.iter().map(|w| w.spectrum.modes())),
+                ),
             ],
         };
         if observer.state(&state) == Flow::Stop {
             return Err(checkpoint::stopped());
         }
-        let (energies, highest) = band_energies(ends[0].0, points.iter().map(|p| p.0), ends[1].0);
+        energies[0] = ends[0].0;
+        energies[m - 1] = ends[1].0;
+        for (e, w) in energies[1..m - 1].iter_mut().zip(&work) {
+            *e = w.e;
+        }
+        let highest = highest_movable(&energies);
         let climber = climbing_on.then_some(highest);
         if let Some(c) = climber.filter(|&c| (c == 1 || c == m - 2) && m >= 5) {
             if moves < MAX_MOVES {
@@ -567,19 +694,18 @@ pub fn run<L: Landscape + ?Sized>(
                 // saddle has no image. Move images to it.
                 moves += 1;
                 images = images_beside(metric, &images, c);
-                modes.iter_mut().for_each(Vec::clear);
-                points = evaluate(landscape, &images[1..m - 1])
-                    .into_iter()
-                    .collect::<Option<_>>()
-                    .ok_or_else(|| NebError("an image moved beside the climbing image is outside the landscape's domain".into()))?;
+                work.iter_mut().for_each(|w| w.spectrum.forget_modes());
+                if !evaluate(landscape, &images, &mut work) {
+                    return Err(NebError("an image moved beside the climbing image is outside the landscape's domain".into()));
+                }
                 let dist = distances(metric, &images);
-                for (k, r) in radius.iter_mut().enumerate() {
-                    *r = r.min(dist[k].min(dist[k + 1]));
+                for (k, w) in work.iter_mut().enumerate() {
+                    w.radius = w.radius.min(dist[k].min(dist[k + 1]));
                 }
                 continue;
             }
         }
-        let band = forces(metric, &images, &energies, &points, climber);
+        band.update(metric, &images, &energies, &work, climber);
         let (max_perp, climb_force) = (band.max_perp, band.climb_force);
         let max_force = max_perp.max(climb_force);
         let row = HistoryRow {
@@ -599,17 +725,16 @@ pub fn run<L: Landscape + ?Sized>(
             None => !settings.climb,
         };
         let converged = relaxed && climbed && band.uneven <= UNEVEN;
-        // images whose force is above `force_tol`, within their rounding floor
-        let at_floor: Vec<usize> = (1..m - 1)
-            .filter(|&i| {
-                let force = if climber == Some(i) {
-                    climb_force
-                } else {
-                    band.perpendicular[i]
-                };
-                force > settings.force_tol
-            })
-            .collect();
+        // the images whose force is above `force_tol`, within their rounding
+        // floor: how many, and the largest floor
+        let above_tol = |i: &usize| {
+            let force = if climber == Some(*i) {
+                climb_force
+            } else {
+                band.perpendicular[*i]
+            };
+            force > settings.force_tol
+        };
         let stop = stop::decide(
             settings,
             &history,
@@ -618,11 +743,11 @@ pub fn run<L: Landscape + ?Sized>(
             Some(stop::STALL_WINDOW),
         )
         .map(|stop| match stop {
-            stop::Stop::Converged if !at_floor.is_empty() => stop::Stop::AtFloor {
-                images: at_floor.len(),
-                floor: at_floor
-                    .iter()
-                    .map(|&i| FLOOR_FACTOR * band.floor[i])
+            stop::Stop::Converged if (1..m - 1).any(|i| above_tol(&i)) => stop::Stop::AtFloor {
+                images: (1..m - 1).filter(above_tol).count(),
+                floor: (1..m - 1)
+                    .filter(above_tol)
+                    .map(|i| FLOOR_FACTOR * band.floor[i])
                     .fold(0.0, f64::max),
             },
             other => other,
@@ -632,7 +757,7 @@ pub fn run<L: Landscape + ?Sized>(
                 images,
                 energies,
                 [&ends[0].1, &ends[1].1],
-                points.iter().map(|p| p.1.clone()),
+                work.iter().map(|w| w.g.clone()),
                 (band.tangential, band.perpendicular),
                 climber,
                 stop,
@@ -649,13 +774,13 @@ pub fn run<L: Landscape + ?Sized>(
             history.pop();
             continue;
         }
-        images = step(
+        step(
             landscape,
             metric,
             &m_banded,
             shift,
-            &images,
-            (&mut points, &mut radius, &mut modes),
+            &mut images,
+            &mut work,
             &band,
             climber,
         )?;
@@ -667,6 +792,7 @@ pub fn run<L: Landscape + ?Sized>(
 mod tests {
     use super::*;
     use crate::numerics::metric::Euclidean;
+    use crate::numerics::vector::axpy;
 
     /// The arclength coordinate of the point `p` on the polyline `band`.
     fn arclength_of(band: &[Vec<f64>], p: &[f64]) -> f64 {
@@ -699,7 +825,7 @@ mod tests {
             vec![mode(-7.0, 1.0)],
         ];
         let memory = |v: Vec<f64>| vec![("modes".to_string(), v)];
-        let flat = flat_modes(&modes);
+        let flat = flat_modes(modes.iter().map(Vec::as_slice));
         let back = saved_modes(&memory(flat.clone()), 3, 3).unwrap();
         assert_eq!(back.len(), 3);
         for (a, b) in back.iter().zip(&modes) {

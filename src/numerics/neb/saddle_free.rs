@@ -11,27 +11,14 @@
 //! invariant) and by `1/(|λᵢ| + c)` on each mode: `O(dim · kd²)` per use, no dense
 //! matrix formed.
 
-use crate::numerics::banded::{BandCholesky, BandLu, SymBanded};
-use crate::numerics::slicing::{negative_modes_near, Mode};
+use crate::numerics::banded::{BandCholesky, BandLu, BandWork, SymBanded};
+use crate::numerics::slicing::{Mode, Slicing};
 use crate::numerics::vector::dot;
 
-/// The factor of `A = H + c′M`: Cholesky where it is positive definite (no mode
-/// below `−c′`), else LU with interchanges.
-enum Factor {
-    Cholesky(BandCholesky),
-    Lu(BandLu),
-}
-
-impl Factor {
-    fn solve(&self, b: &[f64]) -> Vec<f64> {
-        match self {
-            Factor::Cholesky(c) => c.solve(b),
-            Factor::Lu(l) => l.solve(b),
-        }
-    }
-}
-
-/// The matrix `P = |H| + cM` of one image.
+/// The matrix `P = |H| + cM` of one image, and the work arrays that make it:
+/// kept from one iteration to the next, it allocates nothing after the first
+/// (unless its Hessian has more negative modes than before).
+#[derive(Debug, Default)]
 pub struct SaddleFree {
     h: SymBanded,
     m: SymBanded,
@@ -42,10 +29,23 @@ pub struct SaddleFree {
     /// `A` stays well conditioned); `A` equals `P` on the complement of the modes
     /// up to `(c′ − c)M`.
     factored_shift: f64,
-    factor: Factor,
+    /// `A`, and its factor: Cholesky where it is positive definite (no mode
+    /// below `−c′`), else LU with interchanges (`lu_used`)
+    a: SymBanded,
+    cholesky: BandCholesky,
+    lu: BandLu,
+    lu_used: bool,
     /// The negative modes, ascending, and `M vᵢ`.
     modes: Vec<Mode>,
     m_modes: Vec<Vec<f64>>,
+    /// the slicing's and the LU factorization's work arrays
+    slicing: Slicing,
+    band: BandWork,
+    /// work vectors of the solves and products
+    rest: Vec<f64>,
+    along: Vec<f64>,
+    u: Vec<f64>,
+    w: Vec<f64>,
 }
 
 impl SaddleFree {
@@ -56,36 +56,80 @@ impl SaddleFree {
     }
 
     /// [`SaddleFree::new`], its negative modes found from `guess`, those of a
-    /// nearby Hessian ([`negative_modes_near`]; the same modes to the slicing's
-    /// residual tolerance).
+    /// nearby Hessian ([`crate::numerics::slicing::negative_modes_near`]; the
+    /// same modes to the slicing's residual tolerance).
     pub fn near(h: &SymBanded, m: &SymBanded, shift: f64, guess: &[Mode]) -> Option<Self> {
+        let mut p = SaddleFree {
+            modes: guess.to_vec(),
+            ..SaddleFree::default()
+        };
+        p.update(h, m, shift).then_some(p)
+    }
+
+    /// Makes this `P` for the Hessian `h` in the metric `m` with shift `shift`
+    /// (> 0), its negative modes found from the modes it had (those of a nearby
+    /// Hessian: the same image one iteration before), reusing its storage;
+    /// false (and this unusable until an update succeeds) if `h` has
+    /// non-finite entries or its modes cannot be bracketed.
+    pub fn update(&mut self, h: &SymBanded, m: &SymBanded, shift: f64) -> bool {
         if !h.is_finite() {
-            return None;
+            return false;
         }
-        let modes = negative_modes_near(h, m, shift, guess)?;
-        let m_modes = modes.iter().map(|mode| m.mul_vec(&mode.v)).collect();
+        let (n, kd) = (h.n(), h.kd());
+        if (self.a.n(), self.a.kd()) != (n, kd) {
+            // the first update of this shape: room for all that follow
+            self.slicing.reserve(n, kd, &mut self.modes);
+            self.lu.reserve(n, kd);
+            self.band.reserve(n, kd);
+            self.m_modes.resize_with(4, || Vec::with_capacity(n));
+        }
+        if self
+            .slicing
+            .negative_modes(h, m, shift, &mut self.modes)
+            .is_none()
+        {
+            self.modes.clear();
+            return false;
+        }
+        while self.m_modes.len() < self.modes.len() {
+            self.m_modes.push(vec![]);
+        }
+        for (mode, mv) in self.modes.iter().zip(&mut self.m_modes) {
+            mv.resize(n, 0.0);
+            m.mul_vec_into(&mode.v, mv);
+        }
         let mut factored_shift = shift;
-        while modes
+        while self
+            .modes
             .iter()
             .any(|mode| (mode.lambda + factored_shift).abs() < 1e-3 * shift)
         {
             factored_shift += 2e-3 * shift;
         }
-        let mut a = h.clone();
-        a.add_scaled(factored_shift, m);
-        let factor = match a.cholesky() {
-            Some(c) => Factor::Cholesky(c),
-            None => Factor::Lu(a.lu()?),
-        };
-        Some(SaddleFree {
-            h: h.clone(),
-            m: m.clone(),
-            shift,
-            factored_shift,
-            factor,
-            modes,
-            m_modes,
-        })
+        self.a.copy_from(h);
+        self.a.add_scaled(factored_shift, m);
+        self.lu_used = !self.a.cholesky_into(&mut self.cholesky);
+        if self.lu_used && !self.a.lu_into(&mut self.lu, &mut self.band) {
+            return false;
+        }
+        self.h.copy_from(h);
+        self.m.copy_from(m);
+        (self.shift, self.factored_shift) = (shift, factored_shift);
+        for v in [&mut self.rest, &mut self.along, &mut self.u, &mut self.w] {
+            v.resize(n, 0.0);
+        }
+        true
+    }
+
+    /// Forgets the negative modes (the next [`SaddleFree::update`] finds them
+    /// without guesses).
+    pub(super) fn forget_modes(&mut self) {
+        self.modes.clear();
+    }
+
+    /// Takes `modes` as the guesses of the next [`SaddleFree::update`].
+    pub(super) fn guess_modes(&mut self, modes: Vec<Mode>) {
+        self.modes = modes;
     }
 
     /// The weight of mode `i` in `P − A`: `|λᵢ| + c − (λᵢ + c′)`.
@@ -94,18 +138,43 @@ impl SaddleFree {
         lambda.abs() + self.shift - (lambda + self.factored_shift)
     }
 
-    /// `P⁻¹ c` for a covector `c`: `Σᵢ vᵢ (vᵢ·c)/(|λᵢ| + c) + A⁻¹(c − Σᵢ M vᵢ (vᵢ·c))`.
-    pub(super) fn solve(&self, c: &[f64]) -> Vec<f64> {
-        let mut rest = c.to_vec();
-        let mut along = vec![0.0; c.len()];
+    /// `P⁻¹ c` for a covector `c` into `x`, with the work vectors `rest` and
+    /// `along` (of `c`'s length):
+    /// `Σᵢ vᵢ (vᵢ·c)/(|λᵢ| + c) + A⁻¹(c − Σᵢ M vᵢ (vᵢ·c))`.
+    fn solve_with(&self, c: &[f64], x: &mut [f64], [rest, along]: [&mut [f64]; 2]) {
+        rest.copy_from_slice(c);
+        along.iter_mut().for_each(|a| *a = 0.0);
         for (mode, mv) in self.modes.iter().zip(&self.m_modes) {
             let beta = dot(&mode.v, c);
             rest.iter_mut().zip(mv).for_each(|(r, x)| *r -= beta * x);
             let s = beta / (mode.lambda.abs() + self.shift);
             along.iter_mut().zip(&mode.v).for_each(|(a, x)| *a += s * x);
         }
-        let mut x = self.factor.solve(&rest);
-        x.iter_mut().zip(&along).for_each(|(a, b)| *a += b);
+        x.copy_from_slice(rest);
+        if self.lu_used {
+            self.lu.solve_in_place(x);
+        } else {
+            self.cholesky.solve_in_place(x);
+        }
+        x.iter_mut().zip(along.iter()).for_each(|(a, b)| *a += b);
+    }
+
+    /// `P⁻¹ c` for a covector `c` into `x`, in this matrix's work vectors.
+    pub(super) fn solve_into(&mut self, c: &[f64], x: &mut [f64]) {
+        let (mut rest, mut along) = (
+            std::mem::take(&mut self.rest),
+            std::mem::take(&mut self.along),
+        );
+        self.solve_with(c, x, [&mut rest, &mut along]);
+        (self.rest, self.along) = (rest, along);
+    }
+
+    /// `P⁻¹ c` for a covector `c`.
+    #[cfg(test)]
+    fn solve(&self, c: &[f64]) -> Vec<f64> {
+        let n = c.len();
+        let mut x = vec![0.0; n];
+        self.solve_with(c, &mut x, [&mut vec![0.0; n], &mut vec![0.0; n]]);
         x
     }
 
@@ -122,15 +191,52 @@ impl SaddleFree {
         dot(a, &hb) + low_rank
     }
 
+    /// The step `d` minimizing `½ dᵀP d + ∇E·d` (gradient `grad`) among the
+    /// steps with `τᵀM d = along` (`m_tau = Mτ`), into `d`, with the work
+    /// vectors `[u, w, rest, along]` (of `grad`'s length):
+    /// `d = u + w (a − τᵀM u)/(τᵀM w)`, `u = −P⁻¹∇E`, `w = P⁻¹ M τ`.
+    fn constrained_step_with(
+        &self,
+        (grad, m_tau, along): (&[f64], &[f64], f64),
+        d: &mut [f64],
+        [u, w, rest, spare]: [&mut [f64]; 4],
+    ) {
+        // −∇E in `d` first
+        d.iter_mut().zip(grad).for_each(|(x, g)| *x = -g);
+        self.solve_with(d, u, [&mut *rest, &mut *spare]);
+        self.solve_with(m_tau, w, [rest, spare]);
+        let c = (along - dot(m_tau, u)) / dot(m_tau, w);
+        d.iter_mut()
+            .zip(u.iter().zip(w.iter()))
+            .for_each(|(x, (a, b))| *x = a + c * b);
+    }
+
+    /// The step of [`SaddleFree::constrained_step`] into `d`, in this matrix's
+    /// work vectors.
+    pub(super) fn constrained_step_into(
+        &mut self,
+        grad: &[f64],
+        m_tau: &[f64],
+        along: f64,
+        d: &mut [f64],
+    ) {
+        let mut work =
+            [&mut self.u, &mut self.w, &mut self.rest, &mut self.along].map(std::mem::take);
+        let [u, w, rest, spare] = &mut work;
+        self.constrained_step_with((grad, m_tau, along), d, [u, w, rest, spare]);
+        [self.u, self.w, self.rest, self.along] = work;
+    }
+
     /// The step `d` minimizing `½ dᵀP d + ∇E·d` (gradient `grad`) among the steps
     /// with `τᵀM d = along` (`m_tau = Mτ`): `d = u + w (a − τᵀM u)/(τᵀM w)`,
     /// `u = −P⁻¹∇E`, `w = P⁻¹ M τ`.
     pub(super) fn constrained_step(&self, grad: &[f64], m_tau: &[f64], along: f64) -> Vec<f64> {
-        let minus_grad: Vec<f64> = grad.iter().map(|g| -g).collect();
-        let u = self.solve(&minus_grad);
-        let w = self.solve(m_tau);
-        let c = (along - dot(m_tau, &u)) / dot(m_tau, &w);
-        u.iter().zip(&w).map(|(a, b)| a + c * b).collect()
+        let n = grad.len();
+        let mut d = vec![0.0; n];
+        let mut work = [(); 4].map(|_| vec![0.0; n]);
+        let [u, w, rest, spare] = &mut work;
+        self.constrained_step_with((grad, m_tau, along), &mut d, [u, w, rest, spare]);
+        d
     }
 
     /// The negative modes `H v = λ M v`, ascending.
@@ -147,7 +253,7 @@ impl SaddleFree {
 
     /// `τᵀ H τ`.
     pub(super) fn curvature(&self, tau: &[f64]) -> f64 {
-        dot(tau, &self.h.mul_vec(tau))
+        self.h.bilinear(tau, tau)
     }
 }
 
