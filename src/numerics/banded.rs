@@ -2,6 +2,13 @@
 //! so that the cost of Newton steps stays linear in the number of unknowns.
 
 use nalgebra::DMatrix;
+use std::cell::RefCell;
+
+thread_local! {
+    /// Each thread's work array for [`SymBanded::bilinear`] (which never
+    /// calls itself, so the borrow is never nested).
+    static PRODUCT: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
+}
 
 /// A symmetric `n × n` matrix with half-bandwidth `kd` (entries with `|i − j| > kd`
 /// are zero). Only the upper band is stored: `band[i * (kd + 1) + (j − i)]` for
@@ -210,28 +217,16 @@ impl SymBanded {
         }
     }
 
-    /// `aᵀ A b`, without a work array: the same sum as `Σᵢ (A b)ᵢ aᵢ` with
-    /// [`SymBanded::mul_vec`]'s `(A b)ᵢ` (each summed in the same order: the
-    /// rows above `i` by their column `i`, then row `i`), to the bit.
+    /// `aᵀ A b`: `Σᵢ (A b)ᵢ aᵢ` with [`SymBanded::mul_vec`]'s `A b`, into a
+    /// work array of the thread's (no allocation after its first use at the
+    /// dimension).
     pub fn bilinear(&self, a: &[f64], b: &[f64]) -> f64 {
         assert_eq!(a.len(), self.n);
-        assert_eq!(b.len(), self.n);
-        let w = self.kd + 1;
-        (0..self.n)
-            .map(|i| {
-                let mut yi = 0.0;
-                for r in i.saturating_sub(self.kd)..i {
-                    yi += self.band[r * w + (i - r)] * b[r];
-                }
-                let len = w.min(self.n - i);
-                let row = &self.band[i * w..i * w + len];
-                yi += row[0] * b[i];
-                for (x, bd) in row[1..].iter().zip(&b[i + 1..i + len]) {
-                    yi += x * bd;
-                }
-                yi * a[i]
-            })
-            .sum()
+        PRODUCT.with_borrow_mut(|y| {
+            y.resize(self.n, 0.0);
+            self.mul_vec_into(b, y);
+            y.iter().zip(a).map(|(x, y)| x * y).sum()
+        })
     }
 
     /// The product `|A| |x|` of the entries' magnitudes (a rounding-error scale).
@@ -281,18 +276,26 @@ impl SymBanded {
     /// The banded Cholesky factor of `A + s·B` (`B`'s half-bandwidth at most this
     /// one's), as [`SymBanded::cholesky`] of the sum, without forming it apart.
     pub fn cholesky_shifted(&self, s: f64, b: &SymBanded) -> Option<BandCholesky> {
+        let mut c = BandCholesky::default();
+        self.cholesky_shifted_into(s, b, &mut c).then_some(c)
+    }
+
+    /// [`SymBanded::cholesky_shifted`] into `c`, reusing its storage; false
+    /// (and `c` unusable) where `A + s·B` is not positive definite.
+    pub fn cholesky_shifted_into(&self, s: f64, b: &SymBanded, c: &mut BandCholesky) -> bool {
         assert!(
             b.n == self.n && b.kd <= self.kd,
             "cholesky_shifted: shapes differ"
         );
-        let mut l = self.band.clone();
+        let l = &mut c.l;
+        l.clone_from(&self.band);
         for i in 0..self.n {
             for d in 0..=b.kd.min(self.n - 1 - i) {
                 l[i * (self.kd + 1) + d] += s * b.band[i * (b.kd + 1) + d];
             }
         }
-        let (n, kd) = (self.n, self.kd);
-        factor_in_place(n, kd, &mut l).then_some(BandCholesky { n, kd, l })
+        (c.n, c.kd) = (self.n, self.kd);
+        factor_in_place(self.n, self.kd, l)
     }
 
     /// The number of eigenvalues of the pencil `A v = λ B v` below `theta` (`B`

@@ -88,7 +88,7 @@ pub fn negative_modes_near(
     guess: &[Mode],
 ) -> Option<Vec<Mode>> {
     let mut modes = guess.to_vec();
-    Slicing::default().negative_modes(h, m, resolution, &mut modes)?;
+    Slicing::default().negative_modes(h, m, resolution, (&mut modes, &mut vec![]))?;
     Some(modes)
 }
 
@@ -113,7 +113,7 @@ pub fn lowest_modes(h: &SymBanded, m: &SymBanded, k: usize, resolution: f64) -> 
         below = work.count(h, m, hi, resolution)?;
     }
     let mut modes = vec![];
-    work.modes_below(h, m, (hi, below), k, resolution, &mut modes)?;
+    work.modes_below(h, m, (hi, below), k, resolution, (&mut modes, &mut vec![]))?;
     modes.truncate(k);
     Some(modes)
 }
@@ -161,12 +161,16 @@ fn norm_m(m: &SymBanded, x: &[f64]) -> f64 {
     m.bilinear(x, x).max(0.0).sqrt()
 }
 
-/// The work arrays of the slicing of pencils of one shape: a caller that
-/// slices many (a band image, iteration after iteration) keeps one and
-/// allocates nothing after the first, unless a pencil has more negative modes
-/// than any before.
+/// The work arrays of the slicing: they hold nothing from one call to the
+/// next, so one thread keeps one for every pencil it slices (a band's images,
+/// iteration after iteration), and it allocates nothing after its first
+/// pencil of a shape ([`Slicing::reserve`]), unless a pencil has more than 4
+/// negative modes for the first time. The modes found, and the spare ones
+/// whose vectors they reuse, are the caller's.
 #[derive(Debug, Default)]
 pub struct Slicing {
+    /// the shape `(n, kd)` last reserved for
+    shape: (usize, usize),
     /// the inertia counts' and the LU factorizations' work arrays
     band: BandWork,
     /// `H − θM` and its LU factor
@@ -190,8 +194,6 @@ pub struct Slicing {
     /// it has narrowed enough `(a, b, eigenvalues in them)`
     open: Vec<(f64, f64, usize, usize)>,
     brackets: Vec<(f64, f64, usize)>,
-    /// modes no longer in use, kept for their vectors' storage
-    spare: Vec<Mode>,
 }
 
 /// The `k × k` arrays of a Rayleigh–Ritz step, row-major.
@@ -258,11 +260,12 @@ const RESERVED_MODES: usize = 4;
 
 impl Slicing {
     /// Room for the slicing of `n × n` pencils of half-bandwidth `kd` with up
-    /// to [`RESERVED_MODES`] negative modes, into `modes` (the list that
-    /// [`Slicing::negative_modes`] fills), so that slicing them allocates
-    /// nothing (unless a bisection needs more than 64 halvings): a caller that
-    /// keeps the work arrays calls this once for the shape.
-    pub fn reserve(&mut self, n: usize, kd: usize, modes: &mut Vec<Mode>) {
+    /// to [`RESERVED_MODES`] negative modes, so that slicing them allocates
+    /// nothing (unless a bisection needs more than 64 halvings; the list of
+    /// modes filled is the caller's). [`Slicing::negative_modes`] calls it for
+    /// each new shape; capacities only grow.
+    fn reserve(&mut self, n: usize, kd: usize) {
+        self.shape = (n, kd);
         let k = RESERVED_MODES;
         self.band.reserve(n, kd);
         self.shifted.reset(n, kd);
@@ -297,43 +300,49 @@ impl Slicing {
         // the bisection's stack grows by one open bracket per halving
         self.open.reserve(64);
         self.brackets.reserve(k);
-        modes.reserve(k);
-        self.spare.reserve(2 * k);
-        while self.spare.len() < k {
-            self.spare.push(Mode {
-                lambda: 0.0,
-                v: Vec::with_capacity(n),
-            });
-        }
     }
 
     /// Every eigenpair of `H v = λ M v` with `λ < 0` into `modes`, as
     /// [`negative_modes_near`] with `modes` on entry as its guesses (none:
-    /// [`negative_modes`]). `None` (and `modes` unspecified) where that fails.
+    /// [`negative_modes`]); modes no longer needed go to `spare`, and new ones
+    /// reuse those there. `None` (and `modes` unspecified) where that fails.
     pub fn negative_modes(
         &mut self,
         h: &SymBanded,
         m: &SymBanded,
         resolution: f64,
-        modes: &mut Vec<Mode>,
+        (modes, spare): (&mut Vec<Mode>, &mut Vec<Mode>),
     ) -> Option<()> {
         assert!(resolution > 0.0, "negative_modes: resolution must be > 0");
+        if self.shape != (h.n(), h.kd()) {
+            self.reserve(h.n(), h.kd());
+        }
         let k = self.count(h, m, 0.0, resolution)?;
         if k == 0 {
-            resize_modes(modes, &mut self.spare, 0);
+            resize_modes(modes, spare, 0);
             return Some(());
         }
         let fits = modes.len() == k
             && modes
                 .iter()
                 .all(|g| g.lambda < 0.0 && g.lambda.is_finite() && g.v.len() == h.n());
-        if fits && self.refine_guesses(h, m, resolution, modes).is_some() {
+        if fits
+            && self
+                .refine_guesses(h, m, resolution, (modes, spare))
+                .is_some()
+        {
             return Some(());
         }
-        self.modes_below(h, m, (0.0, k), k, resolution, modes)?;
+        self.modes_below(h, m, (0.0, k), k, resolution, (modes, spare))?;
         let negative = modes.iter().take_while(|mode| mode.lambda < 0.0).count();
-        resize_modes(modes, &mut self.spare, negative);
+        resize_modes(modes, spare, negative);
         Some(())
+    }
+
+    /// The work arrays of the banded factorizations, for a caller's own (they
+    /// hold nothing between calls either).
+    pub fn band_work(&mut self) -> &mut BandWork {
+        &mut self.band
     }
 
     /// The count of eigenvalues of `H v = λ M v` below `theta`; a shift whose
@@ -396,7 +405,7 @@ impl Slicing {
         h: &SymBanded,
         m: &SymBanded,
         resolution: f64,
-        modes: &mut Vec<Mode>,
+        (modes, spare): (&mut Vec<Mode>, &mut Vec<Mode>),
     ) -> Option<()> {
         self.used = 0;
         for g in modes.iter() {
@@ -417,7 +426,7 @@ impl Slicing {
             let start = (theta, GUESS_STEPS);
             self.refine(h, m, first, bracket, start, width, resolution)?;
         }
-        self.rayleigh_ritz(h, m, modes)?;
+        self.rayleigh_ritz(h, m, (modes, spare))?;
         let (hv, mv) = (&mut self.hv, &mut self.mv);
         modes
             .iter()
@@ -439,7 +448,7 @@ impl Slicing {
         (hi, count_hi): (f64, usize),
         k: usize,
         resolution: f64,
-        modes: &mut Vec<Mode>,
+        modes: (&mut Vec<Mode>, &mut Vec<Mode>),
     ) -> Option<()> {
         let lo = self.lower_bound(h, m, resolution)?.min(hi - resolution);
         self.open.clear();
@@ -565,7 +574,12 @@ impl Slicing {
     /// The Ritz pairs of `H v = λ M v` on the span of `vectors[..used]`
     /// (M-orthonormal), ascending, into `modes`: the `k × k` pencil reduced by
     /// the Cholesky factor of its `M` part and solved by Jacobi rotations.
-    fn rayleigh_ritz(&mut self, h: &SymBanded, m: &SymBanded, modes: &mut Vec<Mode>) -> Option<()> {
+    fn rayleigh_ritz(
+        &mut self,
+        h: &SymBanded,
+        m: &SymBanded,
+        (modes, spare): (&mut Vec<Mode>, &mut Vec<Mode>),
+    ) -> Option<()> {
         let (k, n) = (self.used, h.n());
         let vectors = &self.vectors[..k];
         ensure(&mut self.hvs, k, n);
@@ -624,7 +638,7 @@ impl Slicing {
             .sort_by(|&a, &b| c[a * k + a].total_cmp(&c[b * k + b]));
         let vectors = &self.vectors[..k];
         let (order, y, c) = (&self.dense.order, &self.dense.y, &self.dense.c);
-        resize_modes(modes, &mut self.spare, k);
+        resize_modes(modes, spare, k);
         for (mode, &i) in modes.iter_mut().zip(order) {
             zeroed(&mut mode.v, n);
             for (j, u) in vectors.iter().enumerate() {
@@ -825,7 +839,7 @@ mod tests {
     fn refined(h: &SymBanded, m: &SymBanded, guess: &[Mode]) -> bool {
         let mut modes = guess.to_vec();
         Slicing::default()
-            .refine_guesses(h, m, 1.0, &mut modes)
+            .refine_guesses(h, m, 1.0, (&mut modes, &mut vec![]))
             .is_some()
     }
 

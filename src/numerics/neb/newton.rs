@@ -49,7 +49,10 @@
 //! `O(dim kd²)` per factorization, started from the image's modes of the
 //! iteration before), images in parallel: one task per image
 //! does its whole iteration ([`move_image`]), so the thread pool is woken once
-//! per iteration, not once per phase.
+//! per iteration, not once per phase. An image keeps only its state from one
+//! iteration to the next (point, radius, negative modes); the work arrays of
+//! its iteration, `P` among them, are its thread's, so that they stay hot in
+//! cache, and an iteration after a band's first allocates nothing.
 
 use super::forces::tangent_at_into;
 use super::saddle_free::SaddleFree;
@@ -68,6 +71,7 @@ use crate::numerics::minimize::{gradient_floor_with, FLOOR_FACTOR};
 use crate::numerics::slicing::Mode;
 use crate::numerics::vector::dot;
 use rayon::prelude::*;
+use std::cell::RefCell;
 use std::time::Instant;
 
 /// Iterations without a halving of the largest perpendicular force, and with the
@@ -84,28 +88,44 @@ pub const SETTLED: f64 = 1e-3;
 /// most about 1.1).
 pub const UNEVEN: f64 = 0.02;
 
-/// One movable image's state, kept from one iteration to the next, and its
-/// work arrays: an iteration after the first allocates nothing for it (unless
-/// its Hessian has more negative modes than before).
+/// One movable image's state, kept from one iteration to the next.
 #[derive(Default)]
 struct Image {
     /// Energy, gradient and Hessian at the image.
     e: f64,
     g: Vec<f64>,
     h: SymBanded,
+    /// The metric gradient `M⁻¹∇E` there, and the gradient's rounding floor
+    /// `ε ‖|H||x|‖_{M⁻¹}` ([`gradient_floor`]): made where the image is
+    /// evaluated, in its parallel task, for the band's forces.
+    raised: Vec<f64>,
+    floor: f64,
     /// Trust radius (metric norm).
     radius: f64,
-    /// Its local model `P`, which keeps its negative modes (the next
-    /// iteration's guesses).
-    spectrum: SaddleFree,
-    /// Where it moved this iteration (`moved`), with its gradient and Hessian
-    /// there (`next_g`, `next_h`, swapped in).
+    /// The negative modes of its last local model (the next one's guesses),
+    /// and spare modes kept for their vectors' storage.
+    modes: Vec<Mode>,
+    spare: Vec<Mode>,
+    /// Where it moved this iteration, if it moved (`moved`).
     moved: bool,
     next: Vec<f64>,
+}
+
+/// The work arrays of an image's iteration, one set per thread: they hold
+/// nothing from one image's turn to the next, so the images a thread moves
+/// share them, hot in cache, and a band iteration after the first allocates
+/// nothing (an image's own arrays would be cold at each of its turns, and
+/// every image of every band stage would touch fresh pages).
+#[derive(Default)]
+struct Scratch {
+    /// The local model `P`, with the modes of the image it serves swapped in.
+    spectrum: SaddleFree,
+    /// The gradient and Hessian at the point an image moves to (swapped with
+    /// the image's when it moves).
     next_g: Vec<f64>,
     next_h: SymBanded,
-    /// Work vectors: the step, `Mτ`, the climbing direction and its covector,
-    /// a trial point and its gradient, a solve, a correction.
+    /// The step, `Mτ`, the climbing direction and its covector, a trial point
+    /// and its gradient, a solve, a correction.
     d: Vec<f64>,
     m_tau: Vec<f64>,
     direction: Vec<f64>,
@@ -116,52 +136,94 @@ struct Image {
     correction: Vec<f64>,
 }
 
+impl Scratch {
+    /// The arrays sized for images of dimension `n` with Hessians shaped as
+    /// `h` (no allocation where they are already).
+    fn fit(&mut self, n: usize, h: &SymBanded) {
+        for v in [
+            &mut self.next_g,
+            &mut self.d,
+            &mut self.m_tau,
+            &mut self.direction,
+            &mut self.m_direction,
+            &mut self.trial,
+            &mut self.trial_g,
+            &mut self.solved,
+            &mut self.correction,
+        ] {
+            v.resize(n, 0.0);
+        }
+        if (self.next_h.n(), self.next_h.kd()) != (h.n(), h.kd()) {
+            self.next_h.reset(h.n(), h.kd());
+        }
+    }
+}
+
+thread_local! {
+    /// Each thread's [`Scratch`]. An image's iteration never starts another
+    /// (nothing in it runs on the thread pool), so the borrow is never nested.
+    static SCRATCH: RefCell<Scratch> = RefCell::new(Scratch::default());
+}
+
 impl Image {
-    /// Evaluates the image at `x` (energy, gradient, Hessian); false outside
-    /// the landscape's domain. The first evaluation learns the Hessian's shape
-    /// from [`Landscape::hessian`] and sizes the work arrays.
-    fn evaluate<L: Landscape + ?Sized>(&mut self, landscape: &L, x: &[f64]) -> bool {
+    /// Evaluates the image at `x` (energy, gradient, Hessian, and what the
+    /// forces need of them); false outside the landscape's domain. The first
+    /// evaluation learns the Hessian's shape from [`Landscape::hessian`] and
+    /// sizes the image's arrays.
+    fn evaluate<L: Landscape + ?Sized>(
+        &mut self,
+        landscape: &L,
+        metric: &dyn Metric,
+        x: &[f64],
+    ) -> bool {
         let n = landscape.dim();
         if self.g.len() != n {
             let Some((e, g, h)) = landscape.hessian(x) else {
                 return false;
             };
-            (self.e, self.g, self.next_h) = (e, g, h.clone());
-            self.h = h;
-            for v in [
-                &mut self.next,
-                &mut self.next_g,
-                &mut self.d,
-                &mut self.m_tau,
-                &mut self.direction,
-                &mut self.m_direction,
-                &mut self.trial,
-                &mut self.trial_g,
-                &mut self.solved,
-                &mut self.correction,
-            ] {
-                *v = vec![0.0; n];
+            (self.e, self.g, self.h) = (e, g, h);
+            self.raised = vec![0.0; n];
+            self.next = vec![0.0; n];
+        } else {
+            match landscape.hessian_into(x, &mut self.g, &mut self.h) {
+                Some(e) => self.e = e,
+                None => return false,
             }
-            return true;
         }
-        match landscape.hessian_into(x, &mut self.g, &mut self.h) {
-            Some(e) => {
-                self.e = e;
-                true
-            }
-            None => false,
-        }
+        SCRATCH.with_borrow_mut(|s| {
+            s.fit(n, &self.h);
+            self.floor = derive(metric, (x, &self.g, &self.h), &mut self.raised, s);
+        });
+        true
     }
+}
+
+/// What the band's forces need of an image at `x` with gradient `g` and
+/// Hessian `h`: its metric gradient `M⁻¹g` into `raised`, and its gradient's
+/// rounding floor, returned.
+fn derive(
+    metric: &dyn Metric,
+    (x, g, h): (&[f64], &[f64], &SymBanded),
+    raised: &mut [f64],
+    s: &mut Scratch,
+) -> f64 {
+    metric.raise_into(g, raised);
+    gradient_floor_with(h, metric, x, [&mut s.trial, &mut s.solved])
 }
 
 /// Evaluates every movable image of `images` in `work` (in parallel; a result
 /// that does not depend on the number of threads); false if one is outside the
 /// landscape.
-fn evaluate<L: Landscape + ?Sized>(landscape: &L, images: &[Vec<f64>], work: &mut [Image]) -> bool {
+fn evaluate<L: Landscape + ?Sized>(
+    landscape: &L,
+    metric: &dyn Metric,
+    images: &[Vec<f64>],
+    work: &mut [Image],
+) -> bool {
     let m = images.len();
     work.par_iter_mut()
         .zip(&images[1..m - 1])
-        .map(|(w, x)| w.evaluate(landscape, x))
+        .map(|(w, x)| w.evaluate(landscape, metric, x))
         .reduce(|| true, |a, b| a && b)
 }
 
@@ -240,31 +302,38 @@ fn model_error(e0: f64, g0: &[f64], h0: &SymBanded, d: &[f64], e: f64) -> f64 {
     (e - e0 - linear - quadratic).abs() / (linear.abs() + quadratic.abs() + rounding)
 }
 
-/// The climbing image's step into `w.d`, at most `radius` along its direction:
-/// along its lowest mode `v` when that is negative, else along `tau`, Newton up
-/// to the maximum where the curvature is negative, else
+/// The climbing image's step into `s.d` (gradient `g`), at most `radius`
+/// along its direction: along its lowest mode `v` when that is negative, else
+/// along `tau`, Newton up to the maximum where the curvature is negative, else
 /// `slope/(curvature + shift)` uphill; the `P`-Newton step on the rest.
-fn climbing_step(w: &mut Image, shift: f64, metric: &dyn Metric, tau: &[f64], radius: f64) {
-    let curvature = match w.spectrum.lowest_negative() {
+fn climbing_step(
+    s: &mut Scratch,
+    g: &[f64],
+    shift: f64,
+    metric: &dyn Metric,
+    tau: &[f64],
+    radius: f64,
+) {
+    let curvature = match s.spectrum.lowest_negative() {
         Some((v, lambda)) => {
-            w.direction.copy_from_slice(v);
+            s.direction.copy_from_slice(v);
             lambda
         }
         None => {
-            w.direction.copy_from_slice(tau);
-            w.spectrum.curvature(tau)
+            s.direction.copy_from_slice(tau);
+            s.spectrum.curvature(tau)
         }
     };
-    let slope = dot(&w.g, &w.direction);
+    let slope = dot(g, &s.direction);
     let a = if curvature < 0.0 {
         -slope / curvature
     } else {
         slope / (curvature + shift)
     }
     .clamp(-radius, radius);
-    metric.lower_into(&w.direction, &mut w.m_direction);
-    w.spectrum
-        .constrained_step_into(&w.g, &w.m_direction, a, &mut w.d);
+    metric.lower_into(&s.direction, &mut s.m_direction);
+    s.spectrum
+        .constrained_step_into(g, &s.m_direction, a, &mut s.d);
 }
 
 /// The forces on a band, in arrays kept from one iteration to the next: the
@@ -331,16 +400,14 @@ impl Forces {
         let (mut max_perp, mut climb_force) = (0.0f64, 0.0);
         for i in 1..m - 1 {
             let (w, tau) = (&work[i - 1], &self.taus[i - 1]);
-            self.floor[i] = gradient_floor_with(&w.h, metric, &images[i], [a, b]);
-            a.resize(n, 0.0);
-            metric.raise_into(&w.g, a);
+            self.floor[i] = w.floor;
             let along = dot(&w.g, tau);
             self.tangential[i] = -along;
             b.clear();
-            b.extend(a.iter().zip(tau).map(|(x, t)| x + -along * t));
+            b.extend(w.raised.iter().zip(tau).map(|(x, t)| x + -along * t));
             self.perpendicular[i] = metric.norm(b);
             if climber == Some(i) {
-                climb_force = metric.norm(a);
+                climb_force = metric.norm(&w.raised);
             } else {
                 max_perp = max_perp.max(self.perpendicular[i]);
             }
@@ -436,25 +503,45 @@ fn moved_by(out: &mut [f64], a: &[f64], d: &[f64]) {
 }
 
 /// One iteration's move of the movable image `i` of the band `images` (its
-/// state `w`: point, trust radius, local model with the negative modes of the
-/// iteration before; the band's `forces`, the climbing image `climber`): the
-/// step of its local model `P = |H| + (μ + t)M` ([`SaddleFree`]; the climbing
-/// image, which has no tangent stiffness `t`, takes [`climbing_step`], the
-/// others their model step with their spacing move), at most its radius, the
-/// trust test of its energy (the climbing image's gradient too), one
-/// second-order correction of a mispredicted step (not the climbing image's:
-/// the Newton step of the same model `P` from the trial point, across the path;
-/// in a curved stiff valley a straight step leaves the floor by a distance
-/// quadratic in its length, at an energy the quadratic model does not see, and
-/// the correction takes it back, as in SQP against the Maratos effect), the
-/// radius update, and the evaluation where it moved (into `w.next`, `w.moved`
-/// set). `None` if its local model cannot be made.
+/// state `w`: point, trust radius, the negative modes of its local model of
+/// the iteration before; the band's `forces`, the climbing image `climber`),
+/// in the thread's [`Scratch`]: the step of its local model
+/// `P = |H| + (μ + t)M` ([`SaddleFree`]; the climbing image, which has no
+/// tangent stiffness `t`, takes [`climbing_step`], the others their model step
+/// with their spacing move), at most its radius, the trust test of its energy
+/// (the climbing image's gradient too), one second-order correction of a
+/// mispredicted step (not the climbing image's: the Newton step of the same
+/// model `P` from the trial point, across the path; in a curved stiff valley a
+/// straight step leaves the floor by a distance quadratic in its length, at an
+/// energy the quadratic model does not see, and the correction takes it back,
+/// as in SQP against the Maratos effect), the radius update, and the
+/// evaluation where it moved (into `w.next`, `w.moved` set). `None` if its
+/// local model cannot be made.
 fn move_image<L: Landscape + ?Sized>(
+    landscape: &L,
+    metric: &dyn Metric,
+    model: (&SymBanded, f64),
+    at: (&[Vec<f64>], usize),
+    w: &mut Image,
+    forces: &Forces,
+    climber: Option<usize>,
+) -> Option<()> {
+    SCRATCH.with_borrow_mut(|s| {
+        s.fit(w.g.len(), &w.h);
+        s.spectrum.swap_modes(&mut w.modes, &mut w.spare);
+        let moved = move_with(landscape, metric, model, at, (w, s), forces, climber);
+        s.spectrum.swap_modes(&mut w.modes, &mut w.spare);
+        moved
+    })
+}
+
+/// [`move_image`] in the work arrays `s`, the image's modes in `s.spectrum`.
+fn move_with<L: Landscape + ?Sized>(
     landscape: &L,
     metric: &dyn Metric,
     (m_banded, shift): (&SymBanded, f64),
     (images, i): (&[Vec<f64>], usize),
-    w: &mut Image,
+    (w, s): (&mut Image, &mut Scratch),
     forces: &Forces,
     climber: Option<usize>,
 ) -> Option<()> {
@@ -466,65 +553,65 @@ fn move_image<L: Landscape + ?Sized>(
     } else {
         dot(&w.g, tau).abs() / dist[i - 1].min(dist[i])
     };
-    if !w.spectrum.update(&w.h, m_banded, shift + stiffness) {
+    if !s.spectrum.update(&w.h, m_banded, shift + stiffness) {
         return None;
     }
     let x = &images[i];
     let radius = w.radius;
-    metric.lower_into(tau, &mut w.m_tau);
+    metric.lower_into(tau, &mut s.m_tau);
     if climbing {
-        climbing_step(w, shift, metric, tau, radius);
+        climbing_step(s, &w.g, shift, metric, tau, radius);
     } else {
-        w.spectrum
-            .constrained_step_into(&w.g, &w.m_tau, forces.along[i], &mut w.d);
+        s.spectrum
+            .constrained_step_into(&w.g, &s.m_tau, forces.along[i], &mut s.d);
     }
-    cap(metric, &mut w.d, radius);
-    moved_by(&mut w.next, x, &w.d);
+    cap(metric, &mut s.d, radius);
+    moved_by(&mut w.next, x, &s.d);
     // the step is tested against its model (energy alone; the climbing
     // image's gradient too, for its Newton decrement there)
     let tested: Option<(f64, Option<f64>)> = if climbing {
-        landscape.gradient_into(&w.next, &mut w.trial_g).map(|e| {
-            w.spectrum.solve_into(&w.trial_g, &mut w.solved);
-            (e, Some(dot(&w.trial_g, &w.solved).max(0.0).sqrt()))
+        landscape.gradient_into(&w.next, &mut s.trial_g).map(|e| {
+            s.spectrum.solve_into(&s.trial_g, &mut s.solved);
+            (e, Some(dot(&s.trial_g, &s.solved).max(0.0).sqrt()))
         })
     } else {
         landscape.energy(&w.next).map(|e| (e, None))
     };
     // the step taken, after the cap
-    w.d.iter_mut()
+    s.d.iter_mut()
         .zip(w.next.iter().zip(x))
         .for_each(|(d, (a, b))| *d = a + -1.0 * b);
-    let bad = tested.is_none_or(|(e, _)| model_error(w.e, &w.g, &w.h, &w.d, e) > 1.0);
+    let bad = tested.is_none_or(|(e, _)| model_error(w.e, &w.g, &w.h, &s.d, e) > 1.0);
     let corrected = if climbing || !bad {
         None
     } else {
         landscape
-            .gradient_into(&w.next, &mut w.trial_g)
+            .gradient_into(&w.next, &mut s.trial_g)
             .and_then(|_| {
-                w.spectrum
-                    .constrained_step_into(&w.trial_g, &w.m_tau, 0.0, &mut w.correction);
-                cap(metric, &mut w.correction, radius);
-                moved_by(&mut w.trial, &w.next, &w.correction);
-                landscape.energy(&w.trial)
+                s.spectrum
+                    .constrained_step_into(&s.trial_g, &s.m_tau, 0.0, &mut s.correction);
+                cap(metric, &mut s.correction, radius);
+                moved_by(&mut s.trial, &w.next, &s.correction);
+                landscape.energy(&s.trial)
             })
     };
     // the climbing image's Newton decrement `√(gᵀP⁻¹g)` before its step
     let decrement = climbing.then(|| {
-        w.spectrum.solve_into(&w.g, &mut w.solved);
-        dot(&w.g, &w.solved).max(0.0).sqrt()
+        s.spectrum.solve_into(&w.g, &mut s.solved);
+        dot(&w.g, &s.solved).max(0.0).sqrt()
     });
-    let length = metric.norm(&w.d);
+    let length = metric.norm(&s.d);
     let trial = match corrected {
         Some(e) => {
             // the corrected point is the one tested
-            std::mem::swap(&mut w.next, &mut w.trial);
+            std::mem::swap(&mut w.next, &mut s.trial);
             Some((e, None))
         }
         None => tested,
     };
     let mut radius = radius;
     let good = trial.is_some_and(|(e, gnorm)| {
-        let q = model_error(w.e, &w.g, &w.h, &w.d, e);
+        let q = model_error(w.e, &w.g, &w.h, &s.d, e);
         if q < 0.25 && length >= 0.8 * radius {
             // no step longer than the distance to the nearer neighbour
             radius = (2.0 * radius).min(dist[i - 1].min(dist[i]));
@@ -541,14 +628,16 @@ fn move_image<L: Landscape + ?Sized>(
     }
     w.radius = radius;
     // the image is evaluated where it now is (one whose accepted position
-    // leaves the domain stays where it was)
+    // leaves the domain stays where it was); its old gradient and Hessian
+    // arrays become the scratch's
     w.moved = good
         && w.next != *x
-        && match landscape.hessian_into(&w.next, &mut w.next_g, &mut w.next_h) {
+        && match landscape.hessian_into(&w.next, &mut s.next_g, &mut s.next_h) {
             Some(e) => {
                 w.e = e;
-                std::mem::swap(&mut w.g, &mut w.next_g);
-                std::mem::swap(&mut w.h, &mut w.next_h);
+                std::mem::swap(&mut w.g, &mut s.next_g);
+                std::mem::swap(&mut w.h, &mut s.next_h);
+                w.floor = derive(metric, (&w.next, &w.g, &w.h), &mut w.raised, s);
                 true
             }
             None => false,
@@ -638,8 +727,7 @@ pub fn run<L: Landscape + ?Sized>(
         moves = checkpoint::count(&state.memory, "moves")?;
         let modes = saved_modes(&state.memory, m - 2, dim)?;
         for ((w, &r), modes) in work.iter_mut().zip(radius).zip(modes) {
-            w.radius = r;
-            w.spectrum.guess_modes(modes);
+            (w.radius, w.modes) = (r, modes);
         }
         (images, climbing_on, history, iteration) = (
             state.images,
@@ -657,7 +745,7 @@ pub fn run<L: Landscape + ?Sized>(
         .ok_or_else(|| {
             NebError("an endpoint of the band is outside the landscape's domain".into())
         })?;
-    if !evaluate(landscape, &images, &mut work) {
+    if !evaluate(landscape, metric, &images, &mut work) {
         return Err(NebError("an image of the initial band is outside the landscape's domain (try more images or another initial path)".into()));
     }
     let mut energies = vec![0.0; m];
@@ -674,7 +762,7 @@ pub fn run<L: Landscape + ?Sized>(
                 ("moves".into(), vec![moves as f64]),
                 (
                     "modes".into(),
-                    flat_modes(work.iter().map(|w| w.spectrum.modes())),
+                    flat_modes(work.iter().map(|w| w.modes.as_slice())),
                 ),
             ],
         };
@@ -694,8 +782,10 @@ pub fn run<L: Landscape + ?Sized>(
                 // saddle has no image. Move images to it.
                 moves += 1;
                 images = images_beside(metric, &images, c);
-                work.iter_mut().for_each(|w| w.spectrum.forget_modes());
-                if !evaluate(landscape, &images, &mut work) {
+                for w in &mut work {
+                    w.spare.append(&mut w.modes);
+                }
+                if !evaluate(landscape, metric, &images, &mut work) {
                     return Err(NebError("an image moved beside the climbing image is outside the landscape's domain".into()));
                 }
                 let dist = distances(metric, &images);

@@ -11,13 +11,35 @@
 //! invariant) and by `1/(|λᵢ| + c)` on each mode: `O(dim · kd²)` per use, no dense
 //! matrix formed.
 
-use crate::numerics::banded::{BandCholesky, BandLu, BandWork, SymBanded};
+use crate::numerics::banded::{BandCholesky, BandLu, SymBanded};
 use crate::numerics::slicing::{Mode, Slicing};
 use crate::numerics::vector::dot;
+use std::cell::RefCell;
 
-/// The matrix `P = |H| + cM` of one image, and the work arrays that make it:
+thread_local! {
+    /// Each thread's slicing work arrays, shared by the matrices it makes:
+    /// they hold nothing from one slicing to the next, and one set per image
+    /// would be cold in cache at each of its turns (and every image of every
+    /// band stage would touch fresh pages). A slicing never starts another,
+    /// so the borrow is never nested.
+    static SLICING: RefCell<Slicing> = RefCell::new(Slicing::default());
+}
+
+/// Room in each of `modes` and `spare` for all of their modes, so that moving
+/// modes between them allocates nothing.
+fn room_for_all(modes: &mut Vec<Mode>, spare: &mut Vec<Mode>) {
+    let total = modes.len() + spare.len();
+    modes.reserve(total - modes.len());
+    spare.reserve(total - spare.len());
+}
+
+/// The modes [`SaddleFree::update`] keeps room for.
+const ROOM: usize = 4;
+
+/// The matrix `P = |H| + cM` of one image, and the work vectors of its uses:
 /// kept from one iteration to the next, it allocates nothing after the first
-/// (unless its Hessian has more negative modes than before).
+/// (unless its Hessian has more than 4 negative modes for the first time, or
+/// `A` needs its first LU factor).
 #[derive(Debug, Default)]
 pub struct SaddleFree {
     h: SymBanded,
@@ -29,18 +51,18 @@ pub struct SaddleFree {
     /// `A` stays well conditioned); `A` equals `P` on the complement of the modes
     /// up to `(c′ − c)M`.
     factored_shift: f64,
-    /// `A`, and its factor: Cholesky where it is positive definite (no mode
-    /// below `−c′`), else LU with interchanges (`lu_used`)
-    a: SymBanded,
+    /// The factor of `A`: Cholesky where it is positive definite (no mode
+    /// below `−c′`), else LU with interchanges (`lu_used`; `a` holds `A` for
+    /// it).
     cholesky: BandCholesky,
+    a: SymBanded,
     lu: BandLu,
     lu_used: bool,
-    /// The negative modes, ascending, and `M vᵢ`.
+    /// The negative modes, ascending, and `M vᵢ`; spare modes, kept for their
+    /// vectors' storage.
     modes: Vec<Mode>,
+    spare: Vec<Mode>,
     m_modes: Vec<Vec<f64>>,
-    /// the slicing's and the LU factorization's work arrays
-    slicing: Slicing,
-    band: BandWork,
     /// work vectors of the solves and products
     rest: Vec<f64>,
     along: Vec<f64>,
@@ -75,19 +97,28 @@ impl SaddleFree {
         if !h.is_finite() {
             return false;
         }
-        let (n, kd) = (h.n(), h.kd());
-        if (self.a.n(), self.a.kd()) != (n, kd) {
-            // the first update of this shape: room for all that follow
-            self.slicing.reserve(n, kd, &mut self.modes);
-            self.lu.reserve(n, kd);
-            self.band.reserve(n, kd);
-            self.m_modes.resize_with(4, || Vec::with_capacity(n));
+        let n = h.n();
+        if (self.h.n(), self.h.kd()) != (n, h.kd()) {
+            // the first update of this shape: room for an LU factor of `A`
+            self.a.reset(n, h.kd());
+            self.lu.reserve(n, h.kd());
         }
-        if self
-            .slicing
-            .negative_modes(h, m, shift, &mut self.modes)
-            .is_none()
-        {
+        // room for 4 modes (the first update, or modes given without it)
+        if self.m_modes.len() < ROOM {
+            self.m_modes.resize_with(ROOM, || Vec::with_capacity(n));
+        }
+        while self.modes.len() + self.spare.len() < ROOM {
+            self.spare.push(Mode {
+                lambda: 0.0,
+                v: Vec::with_capacity(n),
+            });
+        }
+        room_for_all(&mut self.modes, &mut self.spare);
+        let modes = (&mut self.modes, &mut self.spare);
+        let found = SLICING.with_borrow_mut(|s| s.negative_modes(h, m, shift, modes));
+        // (again where the slicing made new modes, in the same update)
+        room_for_all(&mut self.modes, &mut self.spare);
+        if found.is_none() {
             self.modes.clear();
             return false;
         }
@@ -106,11 +137,14 @@ impl SaddleFree {
         {
             factored_shift += 2e-3 * shift;
         }
-        self.a.copy_from(h);
-        self.a.add_scaled(factored_shift, m);
-        self.lu_used = !self.a.cholesky_into(&mut self.cholesky);
-        if self.lu_used && !self.a.lu_into(&mut self.lu, &mut self.band) {
-            return false;
+        self.lu_used = !h.cholesky_shifted_into(factored_shift, m, &mut self.cholesky);
+        if self.lu_used {
+            self.a.copy_from(h);
+            self.a.add_scaled(factored_shift, m);
+            let (a, lu) = (&self.a, &mut self.lu);
+            if !SLICING.with_borrow_mut(|s| a.lu_into(lu, s.band_work())) {
+                return false;
+            }
         }
         self.h.copy_from(h);
         self.m.copy_from(m);
@@ -121,15 +155,12 @@ impl SaddleFree {
         true
     }
 
-    /// Forgets the negative modes (the next [`SaddleFree::update`] finds them
-    /// without guesses).
-    pub(super) fn forget_modes(&mut self) {
-        self.modes.clear();
-    }
-
-    /// Takes `modes` as the guesses of the next [`SaddleFree::update`].
-    pub(super) fn guess_modes(&mut self, modes: Vec<Mode>) {
-        self.modes = modes;
+    /// Exchanges its negative modes (the next [`SaddleFree::update`]'s
+    /// guesses) and its spare modes with `modes` and `spare`: a matrix shared
+    /// by several images takes up each one's in turn.
+    pub(super) fn swap_modes(&mut self, modes: &mut Vec<Mode>, spare: &mut Vec<Mode>) {
+        std::mem::swap(&mut self.modes, modes);
+        std::mem::swap(&mut self.spare, spare);
     }
 
     /// The weight of mode `i` in `P − A`: `|λᵢ| + c − (λᵢ + c′)`.
@@ -237,11 +268,6 @@ impl SaddleFree {
         let [u, w, rest, spare] = &mut work;
         self.constrained_step_with((grad, m_tau, along), &mut d, [u, w, rest, spare]);
         d
-    }
-
-    /// The negative modes `H v = λ M v`, ascending.
-    pub(super) fn modes(&self) -> &[Mode] {
-        &self.modes
     }
 
     /// The lowest mode `(v, λ)` (`vᵀMv = 1`) if it is negative.
