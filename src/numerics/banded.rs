@@ -537,6 +537,12 @@ pub struct BandCholesky {
 }
 
 impl BandCholesky {
+    /// Room for the factor of an `n × n` matrix of half-bandwidth `kd`, so
+    /// that no later factorization of that shape into it allocates.
+    pub fn reserve(&mut self, n: usize, kd: usize) {
+        self.l.reserve(n * (kd + 1));
+    }
+
     /// Solves `L y = b`.
     pub fn solve_lower(&self, b: &[f64]) -> Vec<f64> {
         let mut y = b.to_vec();

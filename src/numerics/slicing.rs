@@ -263,8 +263,12 @@ impl Slicing {
     /// to [`RESERVED_MODES`] negative modes, so that slicing them allocates
     /// nothing (unless a bisection needs more than 64 halvings; the list of
     /// modes filled is the caller's). [`Slicing::negative_modes`] calls it for
-    /// each new shape; capacities only grow.
-    fn reserve(&mut self, n: usize, kd: usize) {
+    /// each new shape; capacities only grow, and a shape already reserved for
+    /// costs nothing.
+    pub fn reserve(&mut self, n: usize, kd: usize) {
+        if self.shape == (n, kd) {
+            return;
+        }
         self.shape = (n, kd);
         let k = RESERVED_MODES;
         self.band.reserve(n, kd);
@@ -314,9 +318,7 @@ impl Slicing {
         (modes, spare): (&mut Vec<Mode>, &mut Vec<Mode>),
     ) -> Option<()> {
         assert!(resolution > 0.0, "negative_modes: resolution must be > 0");
-        if self.shape != (h.n(), h.kd()) {
-            self.reserve(h.n(), h.kd());
-        }
+        self.reserve(h.n(), h.kd());
         let k = self.count(h, m, 0.0, resolution)?;
         if k == 0 {
             resize_modes(modes, spare, 0);

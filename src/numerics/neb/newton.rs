@@ -137,9 +137,9 @@ struct Scratch {
 }
 
 impl Scratch {
-    /// The arrays sized for images of dimension `n` with Hessians shaped as
-    /// `h` (no allocation where they are already).
-    fn fit(&mut self, n: usize, h: &SymBanded) {
+    /// The arrays sized for images of dimension `n` with Hessians of
+    /// half-bandwidth `kd` (no allocation where they are already).
+    fn fit(&mut self, n: usize, kd: usize) {
         for v in [
             &mut self.next_g,
             &mut self.d,
@@ -153,9 +153,10 @@ impl Scratch {
         ] {
             v.resize(n, 0.0);
         }
-        if (self.next_h.n(), self.next_h.kd()) != (h.n(), h.kd()) {
-            self.next_h.reset(h.n(), h.kd());
+        if (self.next_h.n(), self.next_h.kd()) != (n, kd) {
+            self.next_h.reset(n, kd);
         }
+        self.spectrum.reserve(n, kd);
     }
 }
 
@@ -191,7 +192,7 @@ impl Image {
             }
         }
         SCRATCH.with_borrow_mut(|s| {
-            s.fit(n, &self.h);
+            s.fit(n, self.h.kd());
             self.floor = derive(metric, (x, &self.g, &self.h), &mut self.raised, s);
         });
         true
@@ -527,7 +528,7 @@ fn move_image<L: Landscape + ?Sized>(
     climber: Option<usize>,
 ) -> Option<()> {
     SCRATCH.with_borrow_mut(|s| {
-        s.fit(w.g.len(), &w.h);
+        s.fit(w.g.len(), w.h.kd());
         s.spectrum.swap_modes(&mut w.modes, &mut w.spare);
         let moved = move_with(landscape, metric, model, at, (w, s), forces, climber);
         s.spectrum.swap_modes(&mut w.modes, &mut w.spare);
@@ -748,6 +749,10 @@ pub fn run<L: Landscape + ?Sized>(
     if !evaluate(landscape, metric, &images, &mut work) {
         return Err(NebError("an image of the initial band is outside the landscape's domain (try more images or another initial path)".into()));
     }
+    // every thread of the pool gets its work arrays now, not at its first
+    // image (which may come at any iteration)
+    let kd = work[0].h.kd();
+    rayon::broadcast(|_| SCRATCH.with_borrow_mut(|s| s.fit(dim, kd)));
     let mut energies = vec![0.0; m];
     let mut band = Forces::default();
     let (t0, before) = (Instant::now(), history.last().map_or(0.0, |r| r.seconds));

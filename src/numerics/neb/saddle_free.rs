@@ -98,15 +98,8 @@ impl SaddleFree {
             return false;
         }
         let n = h.n();
-        if (self.h.n(), self.h.kd()) != (n, h.kd()) {
-            // the first update of this shape: room for an LU factor of `A`
-            self.a.reset(n, h.kd());
-            self.lu.reserve(n, h.kd());
-        }
+        self.reserve(n, h.kd());
         // room for 4 modes (the first update, or modes given without it)
-        if self.m_modes.len() < ROOM {
-            self.m_modes.resize_with(ROOM, || Vec::with_capacity(n));
-        }
         while self.modes.len() + self.spare.len() < ROOM {
             self.spare.push(Mode {
                 lambda: 0.0,
@@ -153,6 +146,28 @@ impl SaddleFree {
             v.resize(n, 0.0);
         }
         true
+    }
+
+    /// Room for `P` of `n × n` Hessians of half-bandwidth `kd` (at least the
+    /// metric's) and up to 4 negative modes, and for the thread's slicing of
+    /// them, so that no update of that shape allocates (a shape already
+    /// reserved for costs nothing).
+    pub(super) fn reserve(&mut self, n: usize, kd: usize) {
+        if (self.a.n(), self.a.kd()) == (n, kd) {
+            return;
+        }
+        for b in [&mut self.h, &mut self.m, &mut self.a] {
+            b.reset(n, kd);
+        }
+        self.cholesky.reserve(n, kd);
+        self.lu.reserve(n, kd);
+        if self.m_modes.len() < ROOM {
+            self.m_modes.resize_with(ROOM, || Vec::with_capacity(n));
+        }
+        for v in [&mut self.rest, &mut self.along, &mut self.u, &mut self.w] {
+            v.resize(n, 0.0);
+        }
+        SLICING.with_borrow_mut(|s| s.reserve(n, kd));
     }
 
     /// Exchanges its negative modes (the next [`SaddleFree::update`]'s
