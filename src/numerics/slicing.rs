@@ -214,6 +214,24 @@ struct Dense {
     order: Vec<usize>,
 }
 
+impl Dense {
+    /// Its `k × k` arrays.
+    fn arrays(&mut self) -> [&mut Vec<f64>; 8] {
+        let Dense {
+            hk,
+            mk,
+            l,
+            linv,
+            c,
+            t,
+            q,
+            y,
+            order: _,
+        } = self;
+        [hk, mk, l, linv, c, t, q, y]
+    }
+}
+
 /// `v` resized to `n` zeros (no allocation where it is large enough).
 fn zeroed(v: &mut Vec<f64>, n: usize) {
     v.clear();
@@ -288,16 +306,7 @@ impl Slicing {
             v.reserve(n);
         }
         let d = &mut self.dense;
-        for a in [
-            &mut d.hk,
-            &mut d.mk,
-            &mut d.l,
-            &mut d.linv,
-            &mut d.c,
-            &mut d.t,
-            &mut d.q,
-            &mut d.y,
-        ] {
+        for a in d.arrays() {
             a.reserve(k * k);
         }
         d.order.reserve(k);
@@ -591,16 +600,7 @@ impl Slicing {
             m.mul_vec_into(v, mv);
         }
         let d = &mut self.dense;
-        for a in [
-            &mut d.hk,
-            &mut d.mk,
-            &mut d.l,
-            &mut d.linv,
-            &mut d.c,
-            &mut d.t,
-            &mut d.q,
-            &mut d.y,
-        ] {
+        for a in d.arrays() {
             zeroed(a, k * k);
         }
         for i in 0..k {
