@@ -99,6 +99,7 @@ pub struct Frame<T> {
 impl<T: Scalar> Frame<T> {
     /// The frame at `jet` on a pellicle of reference radius `r0`, or `None` where the
     /// surface is singular (`r ≤ 0`, `h = 0`) or a value is not finite.
+    #[inline(always)]
     pub fn new(jet: Jet<T>, r0: f64) -> Option<Self> {
         let Jet {
             r,
@@ -161,17 +162,20 @@ impl<T: Scalar> Frame<T> {
     }
 
     /// Rod stretch `λ_rod = √G`.
+    #[inline(always)]
     pub fn lambda_rod(&self) -> T {
         self.sqrt_g
     }
 
     /// Connector stretch `λ_con = D/√G`.
+    #[inline(always)]
     pub fn lambda_con(&self) -> T {
         self.d / self.sqrt_g
     }
 
     /// Geodesic curvature of the rod `κ1 = −(G m − F n)/(G D)` with
     /// `m = r(r ψ'' + 2 r' ψ')/R0`, `n = r' r'' + z' z'' + r ψ'(r ψ'' + r' ψ')`.
+    #[inline(always)]
     pub fn kappa1(&self) -> T {
         let Jet {
             r,
@@ -189,17 +193,20 @@ impl<T: Scalar> Frame<T> {
     }
 
     /// Normal curvature of the rod `κ2 = g/√G`.
+    #[inline(always)]
     pub fn kappa2(&self) -> T {
         self.g_second / self.sqrt_g
     }
 
     /// Twist `τ = (F g − G f)/(√G D)`.
+    #[inline(always)]
     pub fn tau(&self) -> T {
         (self.f_metric * self.g_second - self.g_metric * self.f_second) / (self.sqrt_g * self.d)
     }
 
     /// Normal curvature of the connectors `κ_con = (e G² − 2 f F G + g F²)/(G D²)`,
     /// computed as `(G (e G − 2 f F) + g F²)/(G D²)`.
+    #[inline(always)]
     pub fn kappa_con(&self) -> T {
         let (ff, gg) = (self.f_metric, self.g_metric);
         (gg * (self.e_second * gg - self.f_second * ff * 2.0) + self.g_second * (ff * ff))
@@ -213,6 +220,7 @@ impl<T: Scalar> Frame<T> {
     }
 
     /// Strain `i` in [`Strains::to_array`] order.
+    #[inline(always)]
     pub fn strain(&self, i: usize) -> T {
         match i {
             0 => self.lambda_rod(),
@@ -234,6 +242,7 @@ impl<T: Scalar> Frame<T> {
     /// order, so that it costs a small multiple of the strains themselves.
     /// Evaluated in [`crate::numerics::scalar::Grad`] it gives the second
     /// derivatives as well (forward over reverse).
+    #[inline(always)]
     pub fn pull_back(&self, strains: &[T; 6], bar: [Option<T>; 6]) -> [T; 7] {
         let Jet {
             r,
