@@ -53,6 +53,10 @@ const fn fields_of<const M: usize>(variables: &[(usize, usize); M]) -> usize {
     fields
 }
 
+/// The quadrature points whose density Hessians an evaluation makes before it
+/// assembles them ([`SplineLandscape::local_hessians`]).
+const POINT_RUN: usize = 16;
+
 /// The most fields a [`Density`] may have.
 pub const MAX_FIELDS: usize = 3;
 
@@ -542,22 +546,33 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
             &mut work.t,
         );
         let mut total = 0.0;
-        for k in 0..self.basis.points() {
-            let (w, dw, hw) = self.density.eval_hessian(k, self.local::<P1>(c, k))?;
-            total += self.basis.weight[k] * w;
-            let wk = self.basis.weight[k] * self.prefactor;
-            let first = self.basis.first[k] * fields;
-            let out = &mut full_g[first..first + nloc];
-            for (j, &(f, d)) in vars.iter().enumerate() {
-                let gj = wk * dw[j];
-                for (a, n) in self.basis.at(d, k)[..m].iter().enumerate() {
-                    out[a * fields + f] += gj * n;
-                }
+        // the density's derivatives of a run of points first, then their
+        // assembly, in the same point order (the same sums): each of the two
+        // loops, some 20 KB of code, then stays in the instruction cache,
+        // which the two together overflow
+        let mut local = [(0.0, [0.0; M], [[0.0; M]; M]); POINT_RUN];
+        let points = self.basis.points();
+        for start in (0..points).step_by(POINT_RUN) {
+            let run = start..(start + POINT_RUN).min(points);
+            for (k, out) in run.clone().zip(&mut local) {
+                *out = self.density.eval_hessian(k, self.local::<P1>(c, k))?;
             }
-            if P1 > 0 {
-                self.add_point_hessian::<P1>(k, wk, &hw, first, full_h);
-            } else {
-                self.add_point_hessian_any(k, wk, &hw, first, full_h, t);
+            for (k, (w, dw, hw)) in run.zip(&local) {
+                total += self.basis.weight[k] * w;
+                let wk = self.basis.weight[k] * self.prefactor;
+                let first = self.basis.first[k] * fields;
+                let out = &mut full_g[first..first + nloc];
+                for (j, &(f, d)) in vars.iter().enumerate() {
+                    let gj = wk * dw[j];
+                    for (a, n) in self.basis.at(d, k)[..m].iter().enumerate() {
+                        out[a * fields + f] += gj * n;
+                    }
+                }
+                if P1 > 0 {
+                    self.add_point_hessian::<P1>(k, wk, hw, first, full_h);
+                } else {
+                    self.add_point_hessian_any(k, wk, hw, first, full_h, t);
+                }
             }
         }
         self.dofs.free_entries(full_g, grad);
