@@ -1,7 +1,8 @@
 //! An energy, gradient or Hessian evaluation of a pellicle landscape allocates
 //! nothing on the heap once its thread has evaluated once, and neither does an
-//! iteration of the Newton band after its first (issue 13): counted by a global
-//! allocator that counts the allocations of the threads under test.
+//! iteration of a band after its first, Newton or force-following (issue 13):
+//! counted by a global allocator that counts the allocations of the threads
+//! under test.
 
 mod common;
 
@@ -168,14 +169,23 @@ fn alternating_between_meshes_allocates_nothing_after_the_first_of_each() {
     assert_eq!(count, 0, "{count} allocations");
 }
 
+/// Held by the test that has a [`band_pool`]: the pools' threads share one
+/// count, so their tests take turns.
+static BAND_POOL_IN_USE: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// A pool of two threads whose allocations [`POOL_ALLOCATIONS`] counts (the
-/// other tests of this file run on other threads).
-fn band_pool() -> rayon::ThreadPool {
-    rayon::ThreadPoolBuilder::new()
+/// other tests of this file run on other threads), and the turn of its test
+/// (held while the guard lives).
+fn band_pool() -> (rayon::ThreadPool, std::sync::MutexGuard<'static, ()>) {
+    let turn = BAND_POOL_IN_USE
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(2)
         .start_handler(|_| IN_BAND_POOL.with(|c| c.set(true)))
         .build()
-        .unwrap()
+        .unwrap();
+    (pool, turn)
 }
 
 /// A band observer that notes the pool's allocations between consecutive
@@ -227,7 +237,7 @@ fn newton_band_iterations_allocate_nothing_after_the_first() {
     let metric = transition::metric(&scene, &model).unwrap();
     let settings = &scene.neb.settings;
     assert_eq!(settings.optimizer, neb::optimizer::OptimizerKind::Newton);
-    let pool = band_pool();
+    let (pool, _turn) = band_pool();
     let run = |start: Vec<Vec<f64>>, observer: &mut PerIteration| {
         pool.install(|| {
             neb::run(
@@ -265,4 +275,70 @@ fn newton_band_iterations_allocate_nothing_after_the_first() {
         counts[2..].iter().all(|&c| c == 0),
         "allocations per iteration: {counts:?}"
     );
+}
+
+/// A band iteration of the force-following optimizers (FIRE and L-BFGS, on
+/// the forces themselves and with each image's local model, whose Hessians
+/// are remade every 10 iterations) allocates nothing after the first, on two
+/// threads: the default scene's straight band, 60 iterations each (the
+/// climbing image switches on on the way for L-BFGS; the optimizers reset
+/// their memories when a step is shortened or the climber changes).
+#[test]
+fn force_following_band_iterations_allocate_nothing_after_the_first() {
+    use pellicle::jobs::transition;
+    use pellicle::numerics::neb::{self, optimizer::OptimizerKind, precondition::Preconditioning};
+    let scene = common::config("default");
+    let model = Model::new(&scene);
+    let guess = |g: &Option<String>| g.as_ref().unwrap().parse::<Guess>().unwrap();
+    let (a, z, _) = transition::endpoints(
+        &scene,
+        &model,
+        transition::EndpointSource::Guesses(guess(&scene.neb.from), guess(&scene.neb.to)),
+        |_| None::<common::Quiet>,
+    )
+    .unwrap();
+    let metric = transition::metric(&scene, &model).unwrap();
+    let (pool, _turn) = band_pool();
+    let start = neb::interpolate(&a.relaxation.x, &z.relaxation.x, scene.neb.images);
+    let local = Preconditioning::Local {
+        shift: 30.0,
+        refresh: 10,
+    };
+    for (optimizer, preconditioning, name) in [
+        (OptimizerKind::Fire, Preconditioning::None, "FIRE"),
+        (OptimizerKind::Fire, local, "FIRE, local"),
+        (OptimizerKind::Lbfgs, Preconditioning::None, "L-BFGS"),
+        (OptimizerKind::Lbfgs, local, "L-BFGS, local"),
+    ] {
+        let settings = neb::NebSettings {
+            optimizer,
+            spring: 3.0,
+            max_iter: 60,
+            ..scene.neb.settings
+        };
+        let mut observer = PerIteration::default();
+        let band = pool
+            .install(|| {
+                neb::run(
+                    model.landscape(),
+                    metric.as_ref(),
+                    preconditioning,
+                    start.clone(),
+                    &settings,
+                    &mut observer,
+                )
+            })
+            .unwrap();
+        let counts = &observer.counts;
+        assert!(
+            counts.len() >= 40,
+            "{name}: {} iterations ({})",
+            counts.len(),
+            band.reason
+        );
+        assert!(
+            counts[2..].iter().all(|&c| c == 0),
+            "{name}: allocations per iteration: {counts:?}"
+        );
+    }
 }

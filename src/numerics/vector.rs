@@ -30,15 +30,53 @@ pub fn two_loop(
 ) -> Vec<f64> {
     let mut q = q.to_vec();
     let mut alphas = Vec::with_capacity(pairs.len());
+    first_loop(pairs, &mut q, &dot, &mut alphas);
+    let mut q = initial(q);
+    second_loop(pairs, &mut q, &dot, &alphas);
+    q
+}
+
+/// [`two_loop`] in place: `q` becomes `H q`, with `initial` applying the
+/// initial inverse Hessian in place and `alphas` for the first loop's
+/// coefficients (no allocation where it has room for one per pair).
+pub fn two_loop_in_place(
+    pairs: &VecDeque<(Vec<f64>, Vec<f64>)>,
+    q: &mut [f64],
+    dot: impl Fn(&[f64], &[f64]) -> f64,
+    initial: impl FnOnce(&mut [f64]),
+    alphas: &mut Vec<f64>,
+) {
+    alphas.clear();
+    first_loop(pairs, q, &dot, alphas);
+    initial(q);
+    second_loop(pairs, q, &dot, alphas);
+}
+
+/// The two-loop recursion's first loop (newest pair first), its coefficients
+/// pushed onto `alphas`.
+fn first_loop(
+    pairs: &VecDeque<(Vec<f64>, Vec<f64>)>,
+    q: &mut [f64],
+    dot: &impl Fn(&[f64], &[f64]) -> f64,
+    alphas: &mut Vec<f64>,
+) {
     for (s, y) in pairs.iter().rev() {
-        let a = dot(s, &q) / dot(y, s);
+        let a = dot(s, q) / dot(y, s);
         q.iter_mut().zip(y).for_each(|(qi, yi)| *qi -= a * yi);
         alphas.push(a);
     }
-    let mut q = initial(q);
-    for ((s, y), a) in pairs.iter().zip(alphas.into_iter().rev()) {
-        let b = dot(y, &q) / dot(y, s);
+}
+
+/// The two-loop recursion's second loop (oldest pair first), with the first
+/// loop's `alphas` (newest first).
+fn second_loop(
+    pairs: &VecDeque<(Vec<f64>, Vec<f64>)>,
+    q: &mut [f64],
+    dot: &impl Fn(&[f64], &[f64]) -> f64,
+    alphas: &[f64],
+) {
+    for ((s, y), a) in pairs.iter().zip(alphas.iter().rev()) {
+        let b = dot(y, q) / dot(y, s);
         q.iter_mut().zip(s).for_each(|(qi, si)| *qi += (a - b) * si);
     }
-    q
 }

@@ -4,7 +4,6 @@
 //! Phys. 113, 9901, 2000). All vectors are in the metric's sense.
 
 use crate::numerics::metric::Metric;
-use crate::numerics::vector::axpy;
 
 /// The unit tangent at image `i` (with neighbours `prev`, `next`) from the energies
 /// `e_prev, e, e_next`: the difference towards the higher neighbour, or at an
@@ -139,21 +138,66 @@ pub fn image_force(
     k: f64,
     climbing: bool,
 ) -> ImageForce {
-    let along: f64 = grad.iter().zip(tau).map(|(g, t)| g * t).sum();
-    let perp = axpy(&grad_m.iter().map(|g| -g).collect::<Vec<_>>(), along, tau);
-    let perpendicular = metric.norm(&perp);
-    let (force, spring) = if climbing {
-        let minus_grad: Vec<f64> = grad_m.iter().map(|g| -g).collect();
-        (axpy(&minus_grad, 2.0 * along, tau), 0.0)
-    } else {
-        let spring = k * (metric.norm(&axpy(next, -1.0, x)) - metric.norm(&axpy(x, -1.0, prev)));
-        (axpy(&perp, spring, tau), spring)
-    };
-    ImageForce {
-        force,
-        perpendicular,
-        tangential: -along,
-        spring,
+    let mut out = ImageForce {
+        force: vec![0.0; x.len()],
+        perpendicular: 0.0,
+        tangential: 0.0,
+        spring: 0.0,
         climbing,
+    };
+    let mut scratch = vec![0.0; x.len()];
+    image_force_into(
+        metric,
+        [prev, x, next],
+        (tau, grad, grad_m),
+        (k, climbing),
+        &mut out,
+        &mut scratch,
+    );
+    out
+}
+
+/// [`image_force`] of the image `x` with neighbours `prev`, `next` into `out`
+/// (its `force` of the images' length), with `scratch` of that length: the same
+/// numbers, without allocating.
+pub fn image_force_into(
+    metric: &dyn Metric,
+    [prev, x, next]: [&[f64]; 3],
+    (tau, grad, grad_m): (&[f64], &[f64], &[f64]),
+    (k, climbing): (f64, bool),
+    out: &mut ImageForce,
+    scratch: &mut [f64],
+) {
+    let along: f64 = grad.iter().zip(tau).map(|(g, t)| g * t).sum();
+    // the perpendicular force `−M⁻¹∇E + (∇E·τ)τ` in `out.force` first
+    let force = &mut out.force;
+    force
+        .iter_mut()
+        .zip(grad_m.iter().zip(tau))
+        .for_each(|(f, (g, t))| *f = -g + along * t);
+    out.perpendicular = metric.norm(force);
+    out.tangential = -along;
+    out.climbing = climbing;
+    let difference = |out: &mut [f64], a: &[f64], b: &[f64]| {
+        out.iter_mut()
+            .zip(a.iter().zip(b))
+            .for_each(|(o, (p, q))| *o = p + -1.0 * q);
+    };
+    if climbing {
+        force
+            .iter_mut()
+            .zip(grad_m.iter().zip(tau))
+            .for_each(|(f, (g, t))| *f = -g + 2.0 * along * t);
+        out.spring = 0.0;
+    } else {
+        difference(scratch, next, x);
+        let ahead = metric.norm(scratch);
+        difference(scratch, x, prev);
+        let spring = k * (ahead - metric.norm(scratch));
+        force
+            .iter_mut()
+            .zip(tau)
+            .for_each(|(f, t)| *f += spring * t);
+        out.spring = spring;
     }
 }

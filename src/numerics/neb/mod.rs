@@ -16,11 +16,12 @@ pub mod saddle;
 pub mod saddle_free;
 pub mod stop;
 
+use crate::numerics::banded::SymBanded;
 use crate::numerics::landscape::Landscape;
 use crate::numerics::metric::Metric;
 use crate::numerics::vector::axpy;
 pub use checkpoint::{BandState, Begin, Flow};
-use forces::{image_force, tangent_at};
+use forces::{image_force_into, tangent_at_into, ImageForce};
 use optimizer::{optimizer, BandSpace, OptimizerKind};
 use precondition::{preconditioner, Preconditioning};
 use rayon::prelude::*;
@@ -146,17 +147,6 @@ impl Band {
     }
 }
 
-/// The energies of a band: the endpoints' `first` and `last` around the movable
-/// images' `inner`, and the index of the highest movable image.
-fn band_energies(first: f64, inner: impl Iterator<Item = f64>, last: f64) -> (Vec<f64>, usize) {
-    let energies: Vec<f64> = std::iter::once(first)
-        .chain(inner)
-        .chain(std::iter::once(last))
-        .collect();
-    let highest = highest_movable(&energies);
-    (energies, highest)
-}
-
 /// The index of the highest movable image of a band with `energies` (the
 /// last of equal ones).
 fn highest_movable(energies: &[f64]) -> usize {
@@ -237,6 +227,20 @@ fn evaluate<L: Landscape + ?Sized>(landscape: &L, xs: &[Vec<f64>]) -> Option<Vec
     xs.par_iter().map(|x| landscape.gradient(x)).collect()
 }
 
+/// [`evaluate`] into `evals` (one per point, each gradient of the landscape's
+/// dimension), in parallel; false if a point is outside the landscape.
+fn evaluate_into<L: Landscape + ?Sized>(
+    landscape: &L,
+    xs: &[Vec<f64>],
+    evals: &mut [(f64, Vec<f64>)],
+) -> bool {
+    evals
+        .par_iter_mut()
+        .zip(xs)
+        .map(|((e, g), x)| landscape.gradient_into(x, g).map(|v| *e = v).is_some())
+        .reduce(|| true, |a, b| a && b)
+}
+
 /// The ratio of the largest to the smallest of the neighbour distances `dist`.
 pub fn spacing_ratio(dist: &[f64]) -> f64 {
     let (lo, hi) = dist
@@ -249,86 +253,101 @@ pub fn spacing_ratio(dist: &[f64]) -> f64 {
 /// force with its unit tangent, `−∇E·τ` and `‖F⊥‖` per image (zero at the
 /// endpoints), the largest perpendicular force of the images that do not climb and
 /// the climbing image's force (zero if none climbs).
+#[derive(Default)]
 struct SpringForces {
-    parts: Vec<(forces::ImageForce, Vec<f64>)>,
+    parts: Vec<(ImageForce, Vec<f64>)>,
     tangential: Vec<f64>,
     perpendicular: Vec<f64>,
     max_perp: f64,
     climb_force: f64,
+    /// work vectors: a metric gradient and a difference
+    raised: Vec<f64>,
+    minus: Vec<f64>,
 }
 
-/// The [`SpringForces`] of `images` with `energies` and the movable images'
-/// energies and gradients `evals`, springs `spring`, `climber` climbing.
-fn spring_forces(
-    metric: &dyn Metric,
-    images: &[Vec<f64>],
-    energies: &[f64],
-    evals: &[(f64, Vec<f64>)],
-    spring: f64,
-    climber: Option<usize>,
-) -> SpringForces {
-    let m = images.len();
-    let mut out = SpringForces {
-        parts: Vec::with_capacity(m - 2),
-        tangential: vec![0.0; m],
-        perpendicular: vec![0.0; m],
-        max_perp: 0.0,
-        climb_force: 0.0,
-    };
-    for i in 1..m - 1 {
-        let tau = tangent_at(metric, images, energies, i);
-        let grad = &evals[i - 1].1;
-        let f = image_force(
-            metric,
-            &images[i],
-            &images[i - 1],
-            &images[i + 1],
-            &tau,
-            grad,
-            &metric.raise(grad),
-            spring,
-            climber == Some(i),
-        );
-        if climber == Some(i) {
-            out.climb_force = metric.norm(&f.force);
-        } else {
-            out.max_perp = out.max_perp.max(f.perpendicular);
+impl SpringForces {
+    /// The forces of `images` with `energies` and the movable images'
+    /// energies and gradients `evals`, springs `spring`, `climber` climbing, in
+    /// place (no allocation after the first for a band of one shape).
+    fn update(
+        &mut self,
+        metric: &dyn Metric,
+        (images, energies): (&[Vec<f64>], &[f64]),
+        evals: &[(f64, Vec<f64>)],
+        spring: f64,
+        climber: Option<usize>,
+    ) {
+        let (m, dim) = (images.len(), images[0].len());
+        self.parts.resize_with(m - 2, || {
+            let force = ImageForce {
+                force: vec![0.0; dim],
+                perpendicular: 0.0,
+                tangential: 0.0,
+                spring: 0.0,
+                climbing: false,
+            };
+            (force, vec![0.0; dim])
+        });
+        for v in [&mut self.tangential, &mut self.perpendicular] {
+            v.clear();
+            v.resize(m, 0.0);
         }
-        out.tangential[i] = f.tangential;
-        out.perpendicular[i] = f.perpendicular;
-        out.parts.push((f, tau));
+        for v in [&mut self.raised, &mut self.minus] {
+            v.resize(dim, 0.0);
+        }
+        (self.max_perp, self.climb_force) = (0.0, 0.0);
+        for i in 1..m - 1 {
+            let (f, tau) = &mut self.parts[i - 1];
+            tangent_at_into(metric, images, energies, i, tau, &mut self.minus);
+            let grad = &evals[i - 1].1;
+            metric.raise_into(grad, &mut self.raised);
+            image_force_into(
+                metric,
+                [&images[i - 1], &images[i], &images[i + 1]],
+                (tau, grad, &self.raised),
+                (spring, climber == Some(i)),
+                f,
+                &mut self.minus,
+            );
+            if climber == Some(i) {
+                self.climb_force = metric.norm(&f.force);
+            } else {
+                self.max_perp = self.max_perp.max(f.perpendicular);
+            }
+            self.tangential[i] = f.tangential;
+            self.perpendicular[i] = f.perpendicular;
+        }
     }
-    out
 }
 
-/// The band `images` moved by `dr` (the movable images' steps, concatenated) and
-/// evaluated there; a step that leaves the landscape's domain is halved until it
-/// does not (an error once it is below `1e-12 × max_step`). Returns the new
-/// images, their evaluations and whether the step was shortened.
+/// The band `images` moved by `dr` (the movable images' steps, concatenated) into
+/// `trial` and evaluated there into `trial_evals`; a step that leaves the
+/// landscape's domain is halved until it does not (an error once it is below
+/// `1e-12 × max_step`). Returns whether the step was shortened.
 fn take_step<L: Landscape + ?Sized>(
     landscape: &L,
     space: &BandSpace,
-    images: &[Vec<f64>],
-    mut dr: Vec<f64>,
-    max_step: f64,
-) -> Result<(Vec<Vec<f64>>, Vec<(f64, Vec<f64>)>, bool)> {
+    (images, dr, max_step): (&[Vec<f64>], &mut [f64], f64),
+    trial: &mut [Vec<f64>],
+    trial_evals: &mut [(f64, Vec<f64>)],
+) -> Result<bool> {
     let (m, dim) = (images.len(), space.dim);
     let mut shortened = false;
     loop {
-        let trial: Vec<Vec<f64>> = (0..m)
-            .map(|i| {
-                if i == 0 || i == m - 1 {
-                    images[i].clone()
-                } else {
-                    axpy(&images[i], 1.0, &dr[(i - 1) * dim..i * dim])
-                }
-            })
-            .collect();
-        if let Some(e) = evaluate(landscape, &trial[1..m - 1]) {
-            return Ok((trial, e, shortened));
+        for (i, t) in trial.iter_mut().enumerate() {
+            t.clear();
+            if i == 0 || i == m - 1 {
+                t.extend_from_slice(&images[i]);
+            } else {
+                let d = &dr[(i - 1) * dim..i * dim];
+                t.extend(images[i].iter().zip(d).map(|(x, y)| x + 1.0 * y));
+            }
+        }
+        if evaluate_into(landscape, &trial[1..m - 1], trial_evals) {
+            return Ok(shortened);
         }
         if dr.iter().all(|x| x.abs() < 1e-300)
-            || shortened && space.max_block_norm(&dr) < 1e-12 * max_step
+            || shortened && space.max_block_norm(dr) < 1e-12 * max_step
         {
             return Err(NebError(
                 "the band cannot move without leaving the landscape's domain".into(),
@@ -366,7 +385,19 @@ pub fn run<L: Landscape + ?Sized>(
     };
     let dim = landscape.dim();
     let mut precond = preconditioner(preconditioning, metric, dim);
-    let hessian = |x: &[f64]| landscape.hessian(x).map(|h| h.2);
+    let hessian = |x: &[f64], g: &mut Vec<f64>, h: &mut SymBanded| {
+        if g.len() == dim {
+            return landscape.hessian_into(x, g, h).is_some();
+        }
+        // the first: the shapes from the allocating form
+        match landscape.hessian(x) {
+            Some((_, grad, hess)) => {
+                (*g, *h) = (grad, hess);
+                true
+            }
+            None => false,
+        }
+    };
     let (mut climbing_on, mut last_climber, mut history, mut iteration) = (false, None, vec![], 0);
     let mut images = start;
     if let Some(state) = resume {
@@ -394,8 +425,24 @@ pub fn run<L: Landscape + ?Sized>(
         evaluate(landscape, &[images[0].clone(), images[m - 1].clone()]).ok_or_else(|| {
             NebError("an endpoint of the band is outside the landscape's domain".into())
         })?;
-    let mut evals = evaluate(landscape, &images[1..m - 1])
-        .ok_or_else(|| NebError("an image of the initial band is outside the landscape's domain (try more images or another initial path)".into()))?;
+    let mut evals = vec![(0.0, vec![0.0; dim]); m - 2];
+    if !evaluate_into(landscape, &images[1..m - 1], &mut evals) {
+        return Err(NebError("an image of the initial band is outside the landscape's domain (try more images or another initial path)".into()));
+    }
+    // every thread of the pool evaluates a gradient now, so that its
+    // evaluations' work arrays are made before the first iteration, not at
+    // the first image a thread takes (which may come at any iteration)
+    rayon::broadcast(|_| {
+        let mut g = vec![0.0; dim];
+        let _ = landscape.gradient_into(&images[1], &mut g);
+    });
+    // the work arrays of the iterations: made here and in the first one, then
+    // reused (the history has room for every row the cap allows)
+    let (mut trial, mut trial_evals) = (images.clone(), evals.clone());
+    let (mut energies, mut band) = (Vec::with_capacity(m), SpringForces::default());
+    let (mut directions, mut dr) = (vec![0.0; (m - 2) * dim], vec![0.0; (m - 2) * dim]);
+    let (mut dist, mut difference) = (Vec::with_capacity(m), Vec::with_capacity(dim));
+    history.reserve(settings.max_iter.saturating_sub(iteration) + 2);
     let (t0, before) = (Instant::now(), history.last().map_or(0.0, |r| r.seconds));
     loop {
         let state = || {
@@ -426,9 +473,19 @@ pub fn run<L: Landscape + ?Sized>(
         if observer.state(&state) == Flow::Stop {
             return Err(checkpoint::stopped());
         }
-        let (energies, highest) = band_energies(ends[0].0, evals.iter().map(|e| e.0), ends[1].0);
+        energies.clear();
+        energies.push(ends[0].0);
+        energies.extend(evals.iter().map(|e| e.0));
+        energies.push(ends[1].0);
+        let highest = highest_movable(&energies);
         let climber = climbing_on.then_some(highest);
-        let band = spring_forces(metric, &images, &energies, &evals, settings.spring, climber);
+        band.update(
+            metric,
+            (&images, &energies),
+            &evals,
+            settings.spring,
+            climber,
+        );
         let max_perp = band.max_perp;
         // The forces change character when another image starts to climb.
         if climbing_on && last_climber != Some(highest) {
@@ -445,7 +502,7 @@ pub fn run<L: Landscape + ?Sized>(
         observer.iteration(&row, climber);
         let converged = max_perp <= settings.force_tol
             && (!settings.climb || (climbing_on && band.climb_force <= settings.force_tol));
-        let dist = distances(metric, &images);
+        distances_into(metric, &images, &mut dist, &mut difference);
         if let Some(stop) = stop::decide(
             settings,
             &history,
@@ -458,7 +515,10 @@ pub fn run<L: Landscape + ?Sized>(
                 energies,
                 [&ends[0].1, &ends[1].1],
                 evals.into_iter().map(|e| e.1),
-                (band.tangential, band.perpendicular),
+                (
+                    std::mem::take(&mut band.tangential),
+                    std::mem::take(&mut band.perpendicular),
+                ),
                 climber,
                 stop,
                 (iteration, history),
@@ -474,25 +534,32 @@ pub fn run<L: Landscape + ?Sized>(
             continue;
         }
         precond.prepare(&hessian, &images[1..m - 1], iteration)?;
-        let directions: Vec<f64> = band
+        for ((i, (f, tau)), out) in band
             .parts
             .iter()
             .enumerate()
-            .flat_map(|(i, (f, tau))| precond.direction(i, f, tau, &evals[i].1, settings.spring))
-            .collect();
+            .zip(directions.chunks_mut(dim))
+        {
+            precond.direction(i, (f, tau, &evals[i].1), settings.spring, out);
+        }
         let space = BandSpace {
             metric,
             geometry: precond.as_ref(),
             dim,
         };
-        let dr = opt.step(&space, &directions, settings.max_step);
-        let (new_images, new_evals, shortened) =
-            take_step(landscape, &space, &images, dr, settings.max_step)?;
+        opt.step(&space, &directions, settings.max_step, &mut dr);
+        let shortened = take_step(
+            landscape,
+            &space,
+            (&images, &mut dr, settings.max_step),
+            &mut trial,
+            &mut trial_evals,
+        )?;
         if shortened {
             opt.reset();
         }
-        images = new_images;
-        evals = new_evals;
+        std::mem::swap(&mut images, &mut trial);
+        std::mem::swap(&mut evals, &mut trial_evals);
         iteration += 1;
     }
 }

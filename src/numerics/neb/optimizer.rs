@@ -7,7 +7,7 @@ use super::checkpoint::{self, Memory};
 use super::precondition::Preconditioner;
 use super::{NebError, Result};
 use crate::numerics::metric::Metric;
-use crate::numerics::vector::two_loop;
+use crate::numerics::vector::two_loop_in_place;
 use serde::Deserialize;
 use std::collections::VecDeque;
 
@@ -37,14 +37,13 @@ impl BandSpace<'_> {
             .fold(0.0, f64::max)
     }
 
-    /// `a` scaled so that no image moves farther than `max_step`.
-    pub fn cap(&self, mut a: Vec<f64>, max_step: f64) -> Vec<f64> {
-        let largest = self.max_block_norm(&a);
+    /// Scales `a` so that no image moves farther than `max_step`.
+    pub fn cap(&self, a: &mut [f64], max_step: f64) {
+        let largest = self.max_block_norm(a);
         if largest > max_step {
             let s = max_step / largest;
             a.iter_mut().for_each(|v| *v *= s);
         }
-        a
     }
 }
 
@@ -60,9 +59,12 @@ pub enum OptimizerKind {
 }
 
 /// A band optimizer: from the forces at the current band, the displacement to take.
+/// It keeps its work arrays: a step after the first on a band of one length
+/// allocates nothing.
 pub trait BandOptimizer {
-    /// The displacement for forces `force` (no image moves farther than `max_step`).
-    fn step(&mut self, space: &BandSpace, force: &[f64], max_step: f64) -> Vec<f64>;
+    /// The displacement for forces `force` into `dr` (of the same length; no
+    /// image moves farther than `max_step`).
+    fn step(&mut self, space: &BandSpace, force: &[f64], max_step: f64, dr: &mut [f64]);
 
     /// Forgets the history (after a step had to be shortened or the forces changed
     /// character, e.g. when the climbing image switches on).
@@ -91,7 +93,8 @@ pub fn optimizer(kind: OptimizerKind) -> Option<Box<dyn BandOptimizer>> {
 /// `α_start = 0.1`, `f_α = 0.99`, time step 0.1 growing to at most 1.
 #[derive(Clone, Debug)]
 pub struct Fire {
-    v: Option<Vec<f64>>,
+    /// the velocity; empty after a reset (then zero)
+    v: Vec<f64>,
     dt: f64,
     alpha: f64,
     since_reset: usize,
@@ -107,7 +110,7 @@ const FIRE_F_A: f64 = 0.99;
 impl Default for Fire {
     fn default() -> Self {
         Fire {
-            v: None,
+            v: Vec::new(),
             dt: 0.1,
             alpha: FIRE_A_START,
             since_reset: 0,
@@ -116,11 +119,15 @@ impl Default for Fire {
 }
 
 impl BandOptimizer for Fire {
-    fn step(&mut self, space: &BandSpace, force: &[f64], max_step: f64) -> Vec<f64> {
-        let mut v = self.v.take().unwrap_or_else(|| vec![0.0; force.len()]);
-        let power = space.dot(&v, force);
+    fn step(&mut self, space: &BandSpace, force: &[f64], max_step: f64, dr: &mut [f64]) {
+        let v = &mut self.v;
+        if v.len() != force.len() {
+            v.clear();
+            v.resize(force.len(), 0.0);
+        }
+        let power = space.dot(v, force);
         if power > 0.0 {
-            let (vn, fn_) = (space.dot(&v, &v).sqrt(), space.dot(force, force).sqrt());
+            let (vn, fn_) = (space.dot(v, v).sqrt(), space.dot(force, force).sqrt());
             for (vi, fi) in v.iter_mut().zip(force) {
                 *vi = (1.0 - self.alpha) * *vi + self.alpha * vn * fi / fn_;
             }
@@ -138,14 +145,15 @@ impl BandOptimizer for Fire {
         for (vi, fi) in v.iter_mut().zip(force) {
             *vi += self.dt * fi;
         }
-        let dr = space.cap(v.iter().map(|x| self.dt * x).collect(), max_step);
-        self.v = Some(v);
-        dr
+        dr.iter_mut()
+            .zip(v.iter())
+            .for_each(|(d, x)| *d = self.dt * x);
+        space.cap(dr, max_step);
     }
 
     fn memory(&self) -> Memory {
         vec![
-            ("velocity".into(), self.v.clone().unwrap_or_default()),
+            ("velocity".into(), self.v.clone()),
             (
                 "fire".into(),
                 vec![self.dt, self.alpha, self.since_reset as f64],
@@ -162,14 +170,14 @@ impl BandOptimizer for Fire {
             )));
         }
         let fire = checkpoint::entry(memory, "fire", Some(3))?;
-        self.v = (!v.is_empty()).then(|| v.to_vec());
+        self.v = v.to_vec();
         (self.dt, self.alpha) = (fire[0], fire[1]);
         self.since_reset = checkpoint::as_count(fire[2], "fire")?;
         Ok(())
     }
 
     fn reset(&mut self) {
-        self.v = None;
+        self.v.clear();
         self.alpha = FIRE_A_START;
         self.since_reset = 0;
         self.dt *= FIRE_F_DEC;
@@ -185,9 +193,14 @@ impl BandOptimizer for Fire {
 pub struct BandLbfgs {
     memory: usize,
     pairs: VecDeque<(Vec<f64>, Vec<f64>)>,
+    /// The last step and the forces it was taken at.
     last: Option<(Vec<f64>, Vec<f64>)>,
     /// Trust radius: the longest step now allowed (at most `max_step`).
     radius: Option<f64>,
+    /// Vectors of the band's length no pair holds, kept for their storage, and
+    /// the two-loop recursion's coefficients.
+    spare: Vec<Vec<f64>>,
+    alphas: Vec<f64>,
 }
 
 impl BandLbfgs {
@@ -195,32 +208,76 @@ impl BandLbfgs {
     pub fn new(memory: usize) -> Self {
         BandLbfgs {
             memory,
-            pairs: VecDeque::new(),
+            pairs: VecDeque::with_capacity(memory),
             last: None,
             radius: None,
+            spare: Vec::new(),
+            alphas: Vec::with_capacity(memory),
+        }
+    }
+
+    /// Room for a memory full of pairs of vectors of length `len`, and for the
+    /// last step, its forces and a force change: made once, so that later
+    /// steps allocate nothing.
+    fn fit(&mut self, len: usize) {
+        let held = 2 * self.pairs.len() + 2 * usize::from(self.last.is_some());
+        let all = 2 * self.memory + 3;
+        if held + self.spare.len() < all {
+            self.spare.reserve(all);
+            self.pairs
+                .reserve(self.memory.saturating_sub(self.pairs.len()));
+            while held + self.spare.len() < all {
+                self.spare.push(Vec::with_capacity(len));
+            }
+        }
+    }
+
+    /// A vector of length `len` from the spare ones (its entries to be overwritten).
+    fn vector(&mut self, len: usize) -> Vec<f64> {
+        let mut v = self.spare.pop().unwrap_or_default();
+        v.resize(len, 0.0);
+        v
+    }
+
+    /// Forgets every pair, keeping their vectors.
+    fn forget_pairs(&mut self) {
+        for (s, y) in self.pairs.drain(..) {
+            self.spare.extend([s, y]);
         }
     }
 }
 
 impl BandOptimizer for BandLbfgs {
-    fn step(&mut self, space: &BandSpace, force: &[f64], max_step: f64) -> Vec<f64> {
+    fn step(&mut self, space: &BandSpace, force: &[f64], max_step: f64, dr: &mut [f64]) {
+        let len = force.len();
+        self.fit(len);
         let mut radius = self.radius.unwrap_or(max_step).min(max_step);
-        if let Some((dr, f_old)) = self.last.take() {
+        if let Some((step, f_old)) = self.last.take() {
             // A step that increased the force norm was too long: forget and shrink.
             if space.dot(force, force) > space.dot(&f_old, &f_old) {
-                self.pairs.clear();
+                self.forget_pairs();
                 radius = (0.5 * radius).max(1e-6 * max_step);
             } else {
                 radius = (1.5 * radius).min(max_step);
             }
-            let y: Vec<f64> = f_old.iter().zip(force).map(|(a, b)| a - b).collect();
+            let mut y = self.vector(len);
+            y.iter_mut()
+                .zip(f_old.iter().zip(force))
+                .for_each(|(d, (a, b))| *d = a - b);
             // Keep only pairs with clearly positive curvature (angle below ~84°).
-            if space.dot(&dr, &y) > 0.1 * space.dot(&dr, &dr).sqrt() * space.dot(&y, &y).sqrt() {
+            if space.dot(&step, &y)
+                > 0.1 * space.dot(&step, &step).sqrt() * space.dot(&y, &y).sqrt()
+            {
                 if self.pairs.len() == self.memory {
-                    self.pairs.pop_front();
+                    if let Some((s, y)) = self.pairs.pop_front() {
+                        self.spare.extend([s, y]);
+                    }
                 }
-                self.pairs.push_back((dr, y));
+                self.pairs.push_back((step, y));
+            } else {
+                self.spare.extend([step, y]);
             }
+            self.spare.push(f_old);
         }
         self.radius = Some(radius);
         // Two-loop recursion on the "gradient" −F: d = H F.
@@ -228,24 +285,31 @@ impl BandOptimizer for BandLbfgs {
             Some((s, y)) => space.dot(s, y) / space.dot(y, y),
             None => max_step / space.max_block_norm(force).max(f64::MIN_POSITIVE),
         };
-        let initial = |mut q: Vec<f64>| {
-            q.iter_mut().for_each(|x| *x *= h0);
-            q
-        };
-        let mut q = two_loop(&self.pairs, force, |a, b| space.dot(a, b), initial);
-        if space.dot(&q, force) <= 0.0 {
-            self.pairs.clear();
+        dr.copy_from_slice(force);
+        two_loop_in_place(
+            &self.pairs,
+            dr,
+            |a, b| space.dot(a, b),
+            |q| q.iter_mut().for_each(|x| *x *= h0),
+            &mut self.alphas,
+        );
+        if space.dot(dr, force) <= 0.0 {
+            self.forget_pairs();
             let h = radius / space.max_block_norm(force).max(f64::MIN_POSITIVE);
-            q = force.iter().map(|f| h * f).collect();
+            dr.iter_mut().zip(force).for_each(|(d, f)| *d = h * f);
         }
-        let dr = space.cap(q, radius);
-        self.last = Some((dr.clone(), force.to_vec()));
-        dr
+        space.cap(dr, radius);
+        let (mut step, mut f_now) = (self.vector(len), self.vector(len));
+        step.copy_from_slice(dr);
+        f_now.copy_from_slice(force);
+        self.last = Some((step, f_now));
     }
 
     fn reset(&mut self) {
-        self.pairs.clear();
-        self.last = None;
+        self.forget_pairs();
+        if let Some((s, f)) = self.last.take() {
+            self.spare.extend([s, f]);
+        }
     }
 
     fn memory(&self) -> Memory {

@@ -4,14 +4,16 @@
 //! the same; only the way there changes.
 
 use super::forces::ImageForce;
-use super::saddle_free::SaddleFree;
+use super::saddle_free::{reserve_thread, SaddleFree};
 use super::{NebError, Result};
 use crate::numerics::banded::SymBanded;
 use crate::numerics::metric::Metric;
 use rayon::prelude::*;
 
-/// The landscape's exact Hessian at a point, `None` outside its domain.
-pub type HessianFn<'a> = dyn Fn(&[f64]) -> Option<SymBanded> + Sync + 'a;
+/// The landscape's exact Hessian at a point `x` into `h`, with `g` for its
+/// gradient (both made to the landscape's shape where they are empty); false
+/// outside its domain.
+pub type HessianFn<'a> = dyn Fn(&[f64], &mut Vec<f64>, &mut SymBanded) -> bool + Sync + 'a;
 
 /// Which preconditioner a band run uses.
 #[derive(Clone, Copy)]
@@ -33,16 +35,16 @@ pub trait Preconditioner: Send {
         -> Result<()>;
 
     /// The step direction of movable image `i` (0-based among the movable ones)
-    /// with NEB force `force`, unit tangent `tau`, Euclidean gradient `grad` and
-    /// spring constant `k`.
+    /// with NEB force `force`, unit tangent `tau` and Euclidean gradient `grad`
+    /// (`image`: the three) and spring constant `k`, into `out` (of the
+    /// images' length); allocates nothing after its first call for a band.
     fn direction(
-        &self,
+        &mut self,
         i: usize,
-        force: &ImageForce,
-        tau: &[f64],
-        grad: &[f64],
+        image: (&ImageForce, &[f64], &[f64]),
         k: f64,
-    ) -> Vec<f64>;
+        out: &mut [f64],
+    );
 
     /// The optimizer's inner product of two directions of movable image `i`.
     fn dot(&self, i: usize, a: &[f64], b: &[f64]) -> f64;
@@ -63,7 +65,11 @@ pub fn preconditioner<'a>(
 ) -> Box<dyn Preconditioner + 'a> {
     match kind {
         Preconditioning::None => Box::new(Plain { metric }),
-        Preconditioning::Fixed(p) => Box::new(Fixed { metric, p }),
+        Preconditioning::Fixed(p) => Box::new(Fixed {
+            metric,
+            p,
+            lowered: vec![],
+        }),
         Preconditioning::Local { shift, refresh } => {
             Box::new(Local::new(metric, dim, shift, refresh))
         }
@@ -80,8 +86,14 @@ impl Preconditioner for Plain<'_> {
         Ok(())
     }
 
-    fn direction(&self, _: usize, force: &ImageForce, _: &[f64], _: &[f64], _: f64) -> Vec<f64> {
-        force.force.clone()
+    fn direction(
+        &mut self,
+        _: usize,
+        (force, _, _): (&ImageForce, &[f64], &[f64]),
+        _: f64,
+        out: &mut [f64],
+    ) {
+        out.copy_from_slice(&force.force);
     }
 
     fn dot(&self, _: usize, a: &[f64], b: &[f64]) -> f64 {
@@ -93,6 +105,8 @@ impl Preconditioner for Plain<'_> {
 struct Fixed<'a> {
     metric: &'a dyn Metric,
     p: &'a dyn Metric,
+    /// `M F`, a work vector
+    lowered: Vec<f64>,
 }
 
 impl Preconditioner for Fixed<'_> {
@@ -100,8 +114,16 @@ impl Preconditioner for Fixed<'_> {
         Ok(())
     }
 
-    fn direction(&self, _: usize, force: &ImageForce, _: &[f64], _: &[f64], _: f64) -> Vec<f64> {
-        self.p.raise(&self.metric.lower(&force.force))
+    fn direction(
+        &mut self,
+        _: usize,
+        (force, _, _): (&ImageForce, &[f64], &[f64]),
+        _: f64,
+        out: &mut [f64],
+    ) {
+        self.lowered.resize(force.force.len(), 0.0);
+        self.metric.lower_into(&force.force, &mut self.lowered);
+        self.p.raise_into(&self.lowered, out);
     }
 
     fn dot(&self, _: usize, a: &[f64], b: &[f64]) -> f64 {
@@ -126,17 +148,24 @@ impl Preconditioner for Fixed<'_> {
 /// `τ` the move is carried by the soft directions `w`, so that the springs do not
 /// push an image up the stiff walls of a curved valley (which moving along the
 /// secant `τ` itself would do). The Hessians (the costly part) are recomputed every
-/// `refresh` iterations, in parallel over the images.
+/// `refresh` iterations, in parallel over the images, into the arrays of the
+/// last ones (no allocation after the first).
 struct Local<'a> {
     metric: &'a dyn Metric,
     /// The metric in banded storage.
     m: SymBanded,
     shift: f64,
     refresh: usize,
-    /// The iteration the matrices are of, and those of the movable images.
-    spectra: Option<(usize, Vec<SaddleFree>)>,
+    /// The iteration the matrices are of (`None` before the first), the
+    /// matrices of the movable images, and the gradients and Hessians they
+    /// were made from.
+    made_at: Option<usize>,
+    spectra: Vec<SaddleFree>,
+    hessians: Vec<(Vec<f64>, SymBanded)>,
     /// The movable images they were made at.
     at: Vec<Vec<f64>>,
+    /// `M τ`, a work vector
+    m_tau: Vec<f64>,
 }
 
 impl<'a> Local<'a> {
@@ -146,8 +175,11 @@ impl<'a> Local<'a> {
             m: metric.banded(dim),
             shift,
             refresh: refresh.max(1),
-            spectra: None,
+            made_at: None,
+            spectra: vec![],
+            hessians: vec![],
             at: vec![],
+            m_tau: vec![],
         }
     }
 
@@ -156,7 +188,7 @@ impl<'a> Local<'a> {
         reason = "the band loop prepares the preconditioner before it asks for directions"
     )]
     fn spectrum(&self, i: usize) -> &SaddleFree {
-        &self.spectra.as_ref().expect("prepared before use").1[i]
+        self.spectra.get(i).expect("prepared before use")
     }
 }
 
@@ -167,48 +199,82 @@ impl Preconditioner for Local<'_> {
         images: &[Vec<f64>],
         iteration: usize,
     ) -> Result<()> {
-        if let Some((at, _)) = self.spectra {
+        if let Some(at) = self.made_at {
             if iteration < at + self.refresh {
                 return Ok(());
             }
         }
-        let (shift, m) = (self.shift, &self.m);
-        let spectra = images
-            .par_iter()
-            .map(|x| hessian(x).and_then(|h| SaddleFree::new(&h, m, shift)))
-            .collect::<Option<Vec<_>>>()
-            .ok_or_else(|| {
-                NebError(
-                    "the Hessian of an image is undefined: the local preconditioner cannot be built"
-                        .into(),
-                )
-            })?;
-        self.spectra = Some((iteration, spectra));
-        self.at = images.to_vec();
+        if self.made_at.is_none() {
+            // every thread of the pool evaluates a Hessian and slices one now,
+            // at the first, so that a later refresh on a thread new to them
+            // allocates nothing
+            let kd = self.m.kd();
+            rayon::broadcast(|_| {
+                let (mut g, mut h) = (Vec::new(), SymBanded::default());
+                if hessian(&images[0], &mut g, &mut h) {
+                    reserve_thread(h.n(), h.kd().max(kd));
+                }
+            });
+        }
+        let (shift, m, count) = (self.shift, &self.m, images.len());
+        self.spectra.resize_with(count, SaddleFree::default);
+        self.hessians.resize_with(count, Default::default);
+        // each matrix from its Hessian alone, as a new one (its modes of the
+        // last refresh are not taken as guesses)
+        let made = self
+            .spectra
+            .par_iter_mut()
+            .zip(self.hessians.par_iter_mut())
+            .zip(images)
+            .map(|((p, (g, h)), x)| {
+                hessian(x, g, h) && {
+                    p.forget_modes();
+                    p.update(h, m, shift)
+                }
+            })
+            .reduce(|| true, |a, b| a && b);
+        if !made {
+            self.made_at = None;
+            return Err(NebError(
+                "the Hessian of an image is undefined: the local preconditioner cannot be built"
+                    .into(),
+            ));
+        }
+        self.made_at = Some(iteration);
+        self.at.resize_with(count, Vec::new);
+        for (a, x) in self.at.iter_mut().zip(images) {
+            a.clear();
+            a.extend_from_slice(x);
+        }
         Ok(())
     }
 
     fn anchor(&self) -> Option<(usize, &[Vec<f64>])> {
-        self.spectra.as_ref().map(|(i, _)| (*i, self.at.as_slice()))
+        self.made_at.map(|i| (i, self.at.as_slice()))
     }
 
     fn direction(
-        &self,
+        &mut self,
         i: usize,
-        force: &ImageForce,
-        tau: &[f64],
-        grad: &[f64],
+        (force, tau, grad): (&ImageForce, &[f64], &[f64]),
         k: f64,
-    ) -> Vec<f64> {
-        let s = self.spectrum(i);
+        out: &mut [f64],
+    ) {
         let along = if force.climbing {
-            -force.tangential / (s.curvature(tau).abs() + self.shift)
+            -force.tangential / (self.spectrum(i).curvature(tau).abs() + self.shift)
         } else if k > 0.0 {
             force.spring / (2.0 * k)
         } else {
             0.0
         };
-        s.constrained_step(grad, &self.metric.lower(tau), along)
+        self.m_tau.resize(tau.len(), 0.0);
+        self.metric.lower_into(tau, &mut self.m_tau);
+        #[allow(
+            clippy::expect_used,
+            reason = "the band loop prepares the preconditioner before it asks for directions"
+        )]
+        let s = self.spectra.get_mut(i).expect("prepared before use");
+        s.constrained_step_into(grad, &self.m_tau, along, out);
     }
 
     fn dot(&self, i: usize, a: &[f64], b: &[f64]) -> f64 {
@@ -240,7 +306,10 @@ mod tests {
 
     fn prepared<'a>(metric: &'a BandedMetric, h: &SymBanded, shift: f64) -> Local<'a> {
         let mut p = Local::new(metric, N, shift, 1);
-        let hessian = |_: &[f64]| Some(h.clone());
+        let hessian = |_: &[f64], _: &mut Vec<f64>, into: &mut SymBanded| {
+            *into = h.clone();
+            true
+        };
         p.prepare(&hessian, &[vec![0.0; N]], 0).unwrap();
         p
     }
@@ -268,7 +337,7 @@ mod tests {
         // an indefinite Hessian: one negative eigenvalue
         let (metric, mut h) = matrices(1.0);
         h.add(0, 0, -6.0);
-        let p = prepared(&metric, &h, 0.3);
+        let mut p = prepared(&metric, &h, 0.3);
         let grad = [0.4, -1.0, 0.2, 0.7];
         let t = [1.0, 0.5, -0.2, 0.1];
         let tau: Vec<f64> = t.iter().map(|x| x / metric.norm(&t)).collect();
@@ -281,7 +350,8 @@ mod tests {
                 climbing,
             };
             let k = 2.0;
-            let d = p.direction(0, &force, &tau, &grad, k);
+            let mut d = vec![0.0; N];
+            p.direction(0, (&force, &tau, &grad), k, &mut d);
             // it moves by a along τ …
             let a = if climbing {
                 let curvature: f64 = h.mul_vec(&tau).iter().zip(&tau).map(|(x, y)| x * y).sum();

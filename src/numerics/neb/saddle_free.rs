@@ -25,6 +25,20 @@ thread_local! {
     static SLICING: RefCell<Slicing> = RefCell::new(Slicing::default());
 }
 
+thread_local! {
+    /// Each thread's products `Hb` and `Mb` of [`SaddleFree::dot`] (which a
+    /// band optimizer calls for every image at every iteration).
+    static PRODUCTS: RefCell<(Vec<f64>, Vec<f64>)> = const { RefCell::new((Vec::new(), Vec::new())) };
+}
+
+/// Room in this thread's slicing work arrays for Hessians of `n` coefficients
+/// and half-bandwidth `kd` (as a [`SaddleFree`] of that shape makes at its
+/// first update on a thread): for a caller that starts every thread of its pool
+/// with them, so that no later update allocates on a thread new to it.
+pub(super) fn reserve_thread(n: usize, kd: usize) {
+    SLICING.with_borrow_mut(|s| s.reserve(n, kd));
+}
+
 /// Room in each of `modes` and `spare` for all of their modes, so that moving
 /// modes between them allocates nothing.
 fn room_for_all(modes: &mut Vec<Mode>, spare: &mut Vec<Mode>) {
@@ -170,6 +184,13 @@ impl SaddleFree {
         SLICING.with_borrow_mut(|s| s.reserve(n, kd));
     }
 
+    /// Forgets its negative modes (keeping their vectors' storage as spare
+    /// modes): the next [`SaddleFree::update`] finds them without guesses, as
+    /// [`SaddleFree::new`] does.
+    pub(super) fn forget_modes(&mut self) {
+        self.spare.append(&mut self.modes);
+    }
+
     /// Exchanges its negative modes (the next [`SaddleFree::update`]'s
     /// guesses) and its spare modes with `modes` and `spare`: a matrix shared
     /// by several images takes up each one's in turn.
@@ -224,17 +245,22 @@ impl SaddleFree {
         x
     }
 
-    /// `aᵀ P b`.
+    /// `aᵀ P b` (the products `Hb`, `Mb` in this thread's [`PRODUCTS`]).
     pub(super) fn dot(&self, a: &[f64], b: &[f64]) -> f64 {
-        let mut hb = self.h.mul_vec(b);
-        let mb = self.m.mul_vec(b);
-        hb.iter_mut()
-            .zip(&mb)
-            .for_each(|(x, y)| *x += self.factored_shift * y);
         let low_rank: f64 = (0..self.modes.len())
             .map(|i| self.correction(i) * dot(&self.m_modes[i], a) * dot(&self.m_modes[i], b))
             .sum();
-        dot(a, &hb) + low_rank
+        PRODUCTS.with_borrow_mut(|(hb, mb)| {
+            for v in [&mut *hb, &mut *mb] {
+                v.resize(b.len(), 0.0);
+            }
+            self.h.mul_vec_into(b, hb);
+            self.m.mul_vec_into(b, mb);
+            hb.iter_mut()
+                .zip(mb.iter())
+                .for_each(|(x, y)| *x += self.factored_shift * y);
+            dot(a, hb) + low_rank
+        })
     }
 
     /// The step `d` minimizing `½ dᵀP d + ∇E·d` (gradient `grad`) among the
@@ -276,6 +302,7 @@ impl SaddleFree {
     /// The step `d` minimizing `½ dᵀP d + ∇E·d` (gradient `grad`) among the steps
     /// with `τᵀM d = along` (`m_tau = Mτ`): `d = u + w (a − τᵀM u)/(τᵀM w)`,
     /// `u = −P⁻¹∇E`, `w = P⁻¹ M τ`.
+    #[cfg(test)]
     pub(super) fn constrained_step(&self, grad: &[f64], m_tau: &[f64], along: f64) -> Vec<f64> {
         let n = grad.len();
         let mut d = vec![0.0; n];
