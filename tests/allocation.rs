@@ -214,16 +214,14 @@ impl pellicle::numerics::neb::BandObserver for PerIteration {
     }
 }
 
-/// A Newton band iteration after the first allocates nothing, with the images
-/// moved in parallel on two threads: the default scene's band, relaxed once
-/// and then moved off its path by a smooth perturbation (of 2 % of the
-/// neighbour distance), relaxes again. Its images keep their numbers of
-/// negative modes, the one exception the band's documentation names (a mode
-/// more than an image ever had needs a vector).
-#[test]
-fn newton_band_iterations_allocate_nothing_after_the_first() {
+/// The default scene, its model, its two relaxed minima and its band metric.
+fn default_ends() -> (
+    pellicle::scene::Scene,
+    Model,
+    [pellicle::jobs::transition::Endpoint; 2],
+    Box<dyn pellicle::numerics::metric::Metric>,
+) {
     use pellicle::jobs::transition;
-    use pellicle::numerics::neb;
     let scene = common::config("default");
     let model = Model::new(&scene);
     let guess = |g: &Option<String>| g.as_ref().unwrap().parse::<Guess>().unwrap();
@@ -235,29 +233,40 @@ fn newton_band_iterations_allocate_nothing_after_the_first() {
     )
     .unwrap();
     let metric = transition::metric(&scene, &model).unwrap();
-    let settings = &scene.neb.settings;
-    assert_eq!(settings.optimizer, neb::optimizer::OptimizerKind::Newton);
-    let (pool, _turn) = band_pool();
-    let run = |start: Vec<Vec<f64>>, observer: &mut PerIteration| {
-        pool.install(|| {
+    (scene, model, [a, z], metric)
+}
+
+/// The default scene's band relaxed by the Newton band on `pool` from the
+/// straight band between the minima `ends`, each movable image then moved off
+/// it by a smooth perturbation of 2 % of the neighbour distance.
+fn perturbed_band(
+    pool: &rayon::ThreadPool,
+    (scene, model, metric): (
+        &pellicle::scene::Scene,
+        &Model,
+        &dyn pellicle::numerics::metric::Metric,
+    ),
+    [a, z]: &[pellicle::jobs::transition::Endpoint; 2],
+) -> Vec<Vec<f64>> {
+    use pellicle::numerics::neb;
+    let start = neb::interpolate(&a.relaxation.x, &z.relaxation.x, scene.neb.images);
+    let relaxed = pool
+        .install(|| {
             neb::run(
                 model.landscape(),
-                metric.as_ref(),
+                metric,
                 neb::precondition::Preconditioning::None,
                 start,
-                settings,
-                observer,
+                &scene.neb.settings,
+                &mut PerIteration::default(),
             )
         })
-        .unwrap()
-    };
-    let start = neb::interpolate(&a.relaxation.x, &z.relaxation.x, scene.neb.images);
-    let relaxed = run(start, &mut PerIteration::default());
+        .unwrap();
     assert!(relaxed.converged, "{}", relaxed.reason);
-    let spacing = neb::distances(metric.as_ref(), &relaxed.images)[0];
-    let mut start = relaxed.images.clone();
-    let m = start.len();
-    for (i, x) in start.iter_mut().enumerate().take(m - 1).skip(1) {
+    let spacing = neb::distances(metric, &relaxed.images)[0];
+    let mut band = relaxed.images;
+    let m = band.len();
+    for (i, x) in band.iter_mut().enumerate().take(m - 1).skip(1) {
         let bump: Vec<f64> = (0..x.len())
             .map(|j| (0.37 * (i * x.len() + j) as f64).sin())
             .collect();
@@ -266,8 +275,36 @@ fn newton_band_iterations_allocate_nothing_after_the_first() {
             .zip(&bump)
             .for_each(|(a, b)| *a += 0.02 * spacing * b / size);
     }
+    band
+}
+
+/// A Newton band iteration after the first allocates nothing, with the images
+/// moved in parallel on two threads: the default scene's band, relaxed once
+/// and then moved off its path by a smooth perturbation (of 2 % of the
+/// neighbour distance), relaxes again. Its images keep their numbers of
+/// negative modes, the one exception the band's documentation names (a mode
+/// more than an image ever had needs a vector).
+#[test]
+fn newton_band_iterations_allocate_nothing_after_the_first() {
+    use pellicle::numerics::neb;
+    let (scene, model, ends, metric) = default_ends();
+    let settings = &scene.neb.settings;
+    assert_eq!(settings.optimizer, neb::optimizer::OptimizerKind::Newton);
+    let (pool, _turn) = band_pool();
+    let start = perturbed_band(&pool, (&scene, &model, metric.as_ref()), &ends);
     let mut observer = PerIteration::default();
-    let again = run(start, &mut observer);
+    let again = pool
+        .install(|| {
+            neb::run(
+                model.landscape(),
+                metric.as_ref(),
+                neb::precondition::Preconditioning::None,
+                start,
+                settings,
+                &mut observer,
+            )
+        })
+        .unwrap();
     assert!(again.converged, "{}", again.reason);
     let counts = &observer.counts;
     assert!(counts.len() >= 4, "too few iterations to tell: {counts:?}");
@@ -280,26 +317,18 @@ fn newton_band_iterations_allocate_nothing_after_the_first() {
 /// A band iteration of the force-following optimizers (FIRE and L-BFGS, on
 /// the forces themselves and with each image's local model, whose Hessians
 /// are remade every 10 iterations) allocates nothing after the first, on two
-/// threads: the default scene's straight band, 60 iterations each (the
-/// climbing image switches on on the way for L-BFGS; the optimizers reset
-/// their memories when a step is shortened or the climber changes).
+/// threads: the default scene's relaxed band moved off its path as for the
+/// Newton band, 60 iterations each (the optimizers reset their memories when
+/// a step is shortened or the climber changes). Its images keep at most one
+/// negative mode (the straight band's have more than the 4 a thread's
+/// slicing reserves room for, the exception the band's documentation names,
+/// and which thread meets them first varies from run to run).
 #[test]
 fn force_following_band_iterations_allocate_nothing_after_the_first() {
-    use pellicle::jobs::transition;
     use pellicle::numerics::neb::{self, optimizer::OptimizerKind, precondition::Preconditioning};
-    let scene = common::config("default");
-    let model = Model::new(&scene);
-    let guess = |g: &Option<String>| g.as_ref().unwrap().parse::<Guess>().unwrap();
-    let (a, z, _) = transition::endpoints(
-        &scene,
-        &model,
-        transition::EndpointSource::Guesses(guess(&scene.neb.from), guess(&scene.neb.to)),
-        |_| None::<common::Quiet>,
-    )
-    .unwrap();
-    let metric = transition::metric(&scene, &model).unwrap();
+    let (scene, model, ends, metric) = default_ends();
     let (pool, _turn) = band_pool();
-    let start = neb::interpolate(&a.relaxation.x, &z.relaxation.x, scene.neb.images);
+    let start = perturbed_band(&pool, (&scene, &model, metric.as_ref()), &ends);
     let local = Preconditioning::Local {
         shift: 30.0,
         refresh: 10,

@@ -217,6 +217,13 @@ impl SymBanded {
         }
     }
 
+    /// Room in this thread's work array of [`SymBanded::bilinear`] for
+    /// matrices of dimension `n`: for a caller that starts every thread of its
+    /// pool with it, so that no later product on a thread allocates.
+    pub fn reserve_thread(n: usize) {
+        PRODUCT.with_borrow_mut(|y| y.reserve(n.saturating_sub(y.len())));
+    }
+
     /// `aᵀ A b`: `Σᵢ (A b)ᵢ aᵢ` with [`SymBanded::mul_vec`]'s `A b`, into a
     /// work array of the thread's (no allocation after its first use at the
     /// dimension).

@@ -4,7 +4,7 @@
 //! the same; only the way there changes.
 
 use super::forces::ImageForce;
-use super::saddle_free::{reserve_thread, SaddleFree};
+use super::saddle_free::SaddleFree;
 use super::{NebError, Result};
 use crate::numerics::banded::SymBanded;
 use crate::numerics::metric::Metric;
@@ -204,19 +204,20 @@ impl Preconditioner for Local<'_> {
                 return Ok(());
             }
         }
+        let (shift, m, count) = (self.shift, &self.m, images.len());
         if self.made_at.is_none() {
-            // every thread of the pool evaluates a Hessian and slices one now,
-            // at the first, so that a later refresh on a thread new to them
-            // allocates nothing
-            let kd = self.m.kd();
+            // every thread of the pool evaluates a Hessian and makes its `P`
+            // now, at the first, so that a later refresh on a thread new to
+            // them allocates nothing (the evaluations', the slicing's and the
+            // banded products' work arrays are the thread's)
             rayon::broadcast(|_| {
                 let (mut g, mut h) = (Vec::new(), SymBanded::default());
                 if hessian(&images[0], &mut g, &mut h) {
-                    reserve_thread(h.n(), h.kd().max(kd));
+                    let _ = SaddleFree::new(&h, m, shift);
+                    SymBanded::reserve_thread(h.n());
                 }
             });
         }
-        let (shift, m, count) = (self.shift, &self.m, images.len());
         self.spectra.resize_with(count, SaddleFree::default);
         self.hessians.resize_with(count, Default::default);
         // each matrix from its Hessian alone, as a new one (its modes of the

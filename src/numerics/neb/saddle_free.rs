@@ -31,14 +31,6 @@ thread_local! {
     static PRODUCTS: RefCell<(Vec<f64>, Vec<f64>)> = const { RefCell::new((Vec::new(), Vec::new())) };
 }
 
-/// Room in this thread's slicing work arrays for Hessians of `n` coefficients
-/// and half-bandwidth `kd` (as a [`SaddleFree`] of that shape makes at its
-/// first update on a thread): for a caller that starts every thread of its pool
-/// with them, so that no later update allocates on a thread new to it.
-pub(super) fn reserve_thread(n: usize, kd: usize) {
-    SLICING.with_borrow_mut(|s| s.reserve(n, kd));
-}
-
 /// Room in each of `modes` and `spare` for all of their modes, so that moving
 /// modes between them allocates nothing.
 fn room_for_all(modes: &mut Vec<Mode>, spare: &mut Vec<Mode>) {
