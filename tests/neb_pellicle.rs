@@ -363,7 +363,10 @@ fn a_pellicle_band_does_not_depend_on_the_thread_count() {
             .map(|x| x.to_bits())
             .collect::<Vec<u64>>()
     };
-    assert_eq!(bits(&run(1)), bits(&run(2)));
+    let one = bits(&run(1));
+    // two and three threads take the images in turn in other ways
+    assert_eq!(one, bits(&run(2)));
+    assert_eq!(one, bits(&run(3)));
 }
 
 /// The default band's saddle is the minimum of family c. The map turning the cell

@@ -47,9 +47,10 @@
 //! for the trust test, and one energy, gradient and Hessian per moved image with
 //! the banded `P` ([`SaddleFree`]: spectrum slicing of the negative modes,
 //! `O(dim kd²)` per factorization, started from the image's modes of the
-//! iteration before), images in parallel: one task per image
-//! does its whole iteration ([`move_image`]), so the thread pool is woken once
-//! per iteration, not once per phase. An image keeps only its state from one
+//! iteration before), images in parallel: a thread does an image's whole
+//! iteration ([`move_image`]) and then takes the next image, the costliest
+//! first ([`step`]), so the thread pool is woken once per iteration, not once
+//! per phase, and its threads finish together. An image keeps only its state from one
 //! iteration to the next (point, radius, negative modes); the work arrays of
 //! its iteration, `P` among them, are its thread's, so that they stay hot in
 //! cache, and an iteration after a band's first allocates nothing.
@@ -109,6 +110,9 @@ struct Image {
     /// Where it moved this iteration, if it moved (`moved`).
     moved: bool,
     next: Vec<f64>,
+    /// How long its last move took (seconds): the order of the next one's
+    /// ([`step`]).
+    cost: f64,
 }
 
 /// The work arrays of an image's iteration, one set per thread: they hold
@@ -646,12 +650,38 @@ fn move_with<L: Landscape + ?Sized>(
     Some(())
 }
 
+/// The movable images' states of a band, shared by the threads of one
+/// iteration's move, each of which takes the image of an index no other takes.
+struct Shared(*mut Image);
+
+// SAFETY: the threads reach the images only through `Shared::image`, whose
+// callers take each index once (see `step`); an `Image` is `Send`.
+unsafe impl Sync for Shared {}
+
+impl Shared {
+    /// The image at `k`.
+    ///
+    /// # Safety
+    /// `k` is within the slice `Shared` was made of, which outlives the
+    /// reference, and no other reference to that image exists meanwhile.
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn image(&self, k: usize) -> &mut Image {
+        // SAFETY: as the caller promises
+        unsafe { &mut *self.0.add(k) }
+    }
+}
+
 /// One iteration's move of the band `images` (the movable images' states
 /// `work`, the band's `forces`, the climbing image `climber`): each movable
-/// image's [`move_image`], in parallel, one task per image (a task does the
-/// whole of its image's iteration, so that the threads are woken once per
-/// iteration), then the images that moved take their new places. Allocates
-/// nothing.
+/// image's [`move_image`], in parallel, then the images that moved take their
+/// new places. The threads of the pool take the images one at a time in
+/// `order`, rearranged here so that the images whose last moves took longest
+/// come first (longest processing time first: the threads then finish
+/// together, where in the images' own order one may still move a costly image
+/// while the other has nothing left). A thread's task takes images until none
+/// is left, so the pool is woken once per iteration. The result does not
+/// depend on the order or on the threads: each image's move reads the band
+/// and writes its own state only. Allocates nothing.
 #[allow(clippy::too_many_arguments)]
 fn step<L: Landscape + ?Sized>(
     landscape: &L,
@@ -659,16 +689,28 @@ fn step<L: Landscape + ?Sized>(
     m_banded: &SymBanded,
     shift: f64,
     images: &mut [Vec<f64>],
-    work: &mut [Image],
+    (work, order): (&mut [Image], &mut [usize]),
     forces: &Forces,
     climber: Option<usize>,
 ) -> Result<()> {
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
     let band: &[Vec<f64>] = images;
-    let made = work
-        .par_iter_mut()
-        .enumerate()
-        .map(|(k, w)| {
-            move_image(
+    order.sort_unstable_by(|&a, &b| work[b].cost.total_cmp(&work[a].cost).then(a.cmp(&b)));
+    let (next, failed) = (AtomicUsize::new(0), AtomicBool::new(false));
+    let shared = Shared(work.as_mut_ptr());
+    let order: &[usize] = order;
+    (0..rayon::current_num_threads().min(order.len()))
+        .into_par_iter()
+        .for_each(|_| loop {
+            let Some(&k) = order.get(next.fetch_add(1, Ordering::Relaxed)) else {
+                break;
+            };
+            // SAFETY: `order` is a permutation of the images' indices, and
+            // the counter hands each of its places to one task only, so that
+            // no image is reached twice; `work` outlives the tasks.
+            let w = unsafe { shared.image(k) };
+            let t = Instant::now();
+            let moved = move_image(
                 landscape,
                 metric,
                 (m_banded, shift),
@@ -676,11 +718,13 @@ fn step<L: Landscape + ?Sized>(
                 w,
                 forces,
                 climber,
-            )
-            .is_some()
-        })
-        .reduce(|| true, |a, b| a && b);
-    if !made {
+            );
+            w.cost = t.elapsed().as_secs_f64();
+            if moved.is_none() {
+                failed.store(true, Ordering::Relaxed);
+            }
+        });
+    if failed.into_inner() {
         return Err(NebError("the Hessian of an image has non-finite entries (or its negative modes could not be bracketed): the band cannot take a Newton step".into()));
     }
     for (x, w) in images[1..].iter_mut().zip(work.iter_mut()) {
@@ -718,6 +762,7 @@ pub fn run<L: Landscape + ?Sized>(
     let m_banded = metric.banded(dim);
     let length: f64 = distances(metric, &start).iter().sum();
     let mut work: Vec<Image> = (0..m - 2).map(|_| Image::default()).collect();
+    let mut order: Vec<usize> = (0..m - 2).collect();
     for w in &mut work {
         w.radius = settings.max_step.min(length);
     }
@@ -875,7 +920,7 @@ pub fn run<L: Landscape + ?Sized>(
             &m_banded,
             shift,
             &mut images,
-            &mut work,
+            (&mut work, &mut order),
             &band,
             climber,
         )?;
