@@ -697,31 +697,32 @@ fn step<L: Landscape + ?Sized>(
     let band: &[Vec<f64>] = images;
     order.sort_unstable_by(|&a, &b| work[b].cost.total_cmp(&work[a].cost).then(a.cmp(&b)));
     let (next, failed) = (AtomicUsize::new(0), AtomicBool::new(false));
+    // the indices the tasks take are within `work` (a permutation of them)
+    assert_eq!(order.len(), work.len(), "one place in the order per image");
     let shared = Shared(work.as_mut_ptr());
     let order: &[usize] = order;
     (0..rayon::current_num_threads().min(order.len()))
         .into_par_iter()
-        .for_each(|_| loop {
-            let Some(&k) = order.get(next.fetch_add(1, Ordering::Relaxed)) else {
-                break;
-            };
-            // SAFETY: `order` is a permutation of the images' indices, and
-            // the counter hands each of its places to one task only, so that
-            // no image is reached twice; `work` outlives the tasks.
-            let w = unsafe { shared.image(k) };
-            let t = Instant::now();
-            let moved = move_image(
-                landscape,
-                metric,
-                (m_banded, shift),
-                (band, k + 1),
-                w,
-                forces,
-                climber,
-            );
-            w.cost = t.elapsed().as_secs_f64();
-            if moved.is_none() {
-                failed.store(true, Ordering::Relaxed);
+        .for_each(|_| {
+            while let Some(&k) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
+                // SAFETY: `order` is a permutation of the images' indices, and
+                // the counter hands each of its places to one task only, so that
+                // no image is reached twice; `work` outlives the tasks.
+                let w = unsafe { shared.image(k) };
+                let t = Instant::now();
+                let moved = move_image(
+                    landscape,
+                    metric,
+                    (m_banded, shift),
+                    (band, k + 1),
+                    w,
+                    forces,
+                    climber,
+                );
+                w.cost = t.elapsed().as_secs_f64();
+                if moved.is_none() {
+                    failed.store(true, Ordering::Relaxed);
+                }
             }
         });
     if failed.into_inner() {
