@@ -5,6 +5,13 @@
 
 use crate::numerics::metric::Metric;
 
+/// `a − b` into `out`.
+fn difference(out: &mut [f64], a: &[f64], b: &[f64]) {
+    out.iter_mut()
+        .zip(a.iter().zip(b))
+        .for_each(|(o, (p, q))| *o = p + -1.0 * q);
+}
+
 /// The unit tangent at image `i` (with neighbours `prev`, `next`) from the energies
 /// `e_prev, e, e_next`: the difference towards the higher neighbour, or at an
 /// extremum the energy-weighted blend of both differences.
@@ -38,11 +45,6 @@ pub fn improved_tangent_into(
     t: &mut [f64],
     minus: &mut [f64],
 ) {
-    let difference = |out: &mut [f64], a: &[f64], b: &[f64]| {
-        out.iter_mut()
-            .zip(a.iter().zip(b))
-            .for_each(|(o, (p, q))| *o = p + -1.0 * q);
-    };
     difference(t, next, x);
     difference(minus, x, prev);
     if e_next > e && e > e_prev {
@@ -123,43 +125,12 @@ pub struct ImageForce {
     pub climbing: bool,
 }
 
-/// The force on image `x` with unit tangent `tau`, metric gradient `grad_m = M⁻¹∇E`
-/// and Euclidean gradient `grad` (`∇E·τ = grad·τ`), spring constant `k` acting on the
-/// distances to the neighbours, or the climbing-image force `−∇E + 2(∇E·τ)τ`.
-#[allow(clippy::too_many_arguments)]
-pub fn image_force(
-    metric: &dyn Metric,
-    x: &[f64],
-    prev: &[f64],
-    next: &[f64],
-    tau: &[f64],
-    grad: &[f64],
-    grad_m: &[f64],
-    k: f64,
-    climbing: bool,
-) -> ImageForce {
-    let mut out = ImageForce {
-        force: vec![0.0; x.len()],
-        perpendicular: 0.0,
-        tangential: 0.0,
-        spring: 0.0,
-        climbing,
-    };
-    let mut scratch = vec![0.0; x.len()];
-    image_force_into(
-        metric,
-        [prev, x, next],
-        (tau, grad, grad_m),
-        (k, climbing),
-        &mut out,
-        &mut scratch,
-    );
-    out
-}
-
-/// [`image_force`] of the image `x` with neighbours `prev`, `next` into `out`
-/// (its `force` of the images' length), with `scratch` of that length: the same
-/// numbers, without allocating.
+/// The force on image `x` (neighbours `prev`, `next`) with unit tangent `tau`,
+/// metric gradient `grad_m = M⁻¹∇E` and Euclidean gradient `grad`
+/// (`∇E·τ = grad·τ`), spring constant `k` acting on the distances to the
+/// neighbours, or the climbing-image force `−∇E + 2(∇E·τ)τ`, into `out` (its
+/// `force` of the images' length), with `scratch` of that length for the
+/// differences to the neighbours.
 pub fn image_force_into(
     metric: &dyn Metric,
     [prev, x, next]: [&[f64]; 3],
@@ -178,11 +149,6 @@ pub fn image_force_into(
     out.perpendicular = metric.norm(force);
     out.tangential = -along;
     out.climbing = climbing;
-    let difference = |out: &mut [f64], a: &[f64], b: &[f64]| {
-        out.iter_mut()
-            .zip(a.iter().zip(b))
-            .for_each(|(o, (p, q))| *o = p + -1.0 * q);
-    };
     if climbing {
         force
             .iter_mut()
