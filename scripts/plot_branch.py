@@ -5,8 +5,9 @@
 Usage: plot_branch.py FILE.h5 [-o OUT.png]
 
 Draws to one PNG (default: FILE with a .png suffix):
-  * the energy `branches/NNN/energy` against the parameter
-    `branches/NNN/parameter`, one colour per branch, solid where the point is a
+  * the energy `branches/energy` against the parameter `branches/parameter`
+    (each branch's points, as the package splits them), one colour per branch,
+    solid where the point is a
     minimum (`unstable` = 0) and dashed where it has unstable directions;
   * where the first branch is monotone in the parameter (no fold), the same
     energies relative to the first branch's at the same parameter (so that
@@ -14,11 +15,11 @@ Draws to one PNG (default: FILE with a .png suffix):
   * the end rotation `end_rotation` (psi(L0)) against the parameter, styled alike
     (where every end rotation is zero, the top's rotation being held, the
     rotation at mid-height from `samples/psi` instead);
-  * the located bifurcations `branches/NNN/bifurcations` on every panel: folds
+  * the located bifurcations `branches/bifurcations` on every panel: folds
     as triangles, branch points as circles;
   * the snap-throughs `jumps` as arrows from the fold to the minimum the shape
     falls to (energy and end-rotation panels) and, where the file has barrier
-    rows (`jumps/barriers/NNN`), a fourth panel: the forward and backward
+    rows (`jumps/barriers`), a fourth panel: the forward and backward
     barriers between the two minima against the parameter;
   * a strip of shapes (at most 6): the first branch's first point, each
     bifurcation of the first branch, and the last point of every other branch,

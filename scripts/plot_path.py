@@ -12,8 +12,9 @@ Draws to one PNG (default: FILE with a .png suffix):
     and the forward and backward barriers (arrows, and in the title);
   * the optimization history: the largest force against the iteration (log scale);
   * a strip of shapes along the path: up to 7 images chosen evenly, always
-    including both endpoints and the highest image, each drawn in 3D from
-    `images/NNN/surface/x` with common axes, coloured by the energy density on
+    including both endpoints and the highest image, each drawn in 3D (the
+    file's surfaces where it stores them, else computed from the sampled r, psi,
+    z by the package) with common axes, coloured by the energy density on
     one common scale, every fourth strip of faces along u darkened so that the
     rods' twist shows; each titled with its index and energy.
 
@@ -22,7 +23,7 @@ Draws to one PNG (default: FILE with a .png suffix):
     (small stars, labelled with its forward / backward barriers).
 
 `climbing_image` and `image_max_index` index all images, endpoints included
-(the same index as the `path` datasets and the `images/NNN` groups).
+(the same index as the `path` datasets and the images' `image` axis).
 
 Exits with status 1 and a message if FILE is not a pellicle path file.
 """

@@ -31,46 +31,61 @@ def branch_file(tmp_path_factory):
     return out
 
 
+def rows(f, k):
+    """The rows of branch k in the stacked `branches` group (format 3)."""
+    g = f["branches"]
+    first, n = int(g["first_point"][k]), int(g["points"][k])
+    return slice(first, first + n)
+
+
 def test_the_file_holds_every_branch_with_consistent_rows(branch_file):
     with h5py.File(branch_file, "r") as f:
-        assert f.attrs["format"] == "pellicle-branch"
+        assert f.attrs["format"] == "pellicle-branch" and f.attrs["format_version"] == 3
         assert f.attrs["parameter"] == "boundary.delta"
-        names = sorted(f["branches"])
-        assert len(names) == f.attrs["branches"] >= 3
-        for name in names:
-            b = f["branches"][name]
-            n = len(b["parameter"])
-            assert n == b.attrs["points"]
-            for ds in ["energy", "end_rotation", "gradient_norm", "unstable", "step", "slope",
-                       "corrector_iterations"]:
-                assert b[ds].shape == (n,), ds
-                assert np.all(np.isfinite(b[ds][:])), ds
-            assert sorted(b["terms"]) == sorted(TERMS)
-            total = sum(b["terms"][t][:] for t in TERMS)
-            assert np.allclose(total, b["energy"][:], rtol=1e-12, atol=0)
-            assert b["lowest_eigenvalues"].shape[0] == n
-            assert b["coefficients/psi"].shape == (n, 16)
-            s = b["samples"]
-            assert s["r"].shape == s["v"].shape == (n, 201)
-            # the end rotation is the sampled psi at v = L0
-            assert np.allclose(s["psi"][:, -1], b["end_rotation"][:], rtol=0, atol=1e-14)
+        b = f["branches"]
+        nb = len(b["branch"])
+        assert nb == f.attrs["branches"] >= 3
+        n = len(b["parameter"])
+        assert b["points"][()].sum() == n
+        # the branches' rows follow each other, in order
+        assert b["first_point"][()].tolist() == np.cumsum([0, *b["points"][:-1]]).tolist()
+        of = b["branch_index"][()]
+        for k in range(nb):
+            assert np.all(of[rows(f, k)] == k)
+        for ds in ["energy", "end_rotation", "gradient_norm", "unstable", "step", "slope",
+                   "corrector_iterations"]:
+            assert b[ds].shape == (n,), ds
+            assert np.all(np.isfinite(b[ds][:])), ds
+        assert sorted(b["terms"]) == sorted(TERMS)
+        total = sum(b["terms"][t][:] for t in TERMS)
+        assert np.allclose(total, b["energy"][:], rtol=1e-12, atol=0)
+        assert b["lowest_eigenvalues"].shape[0] == n
+        assert b["coefficients/psi"].shape == (n, 16)
+        s = b["samples"]
+        assert s["r"].shape == s["v"].shape == (n, 201)
+        # the end rotation is the sampled psi at v = L0
+        assert np.allclose(s["psi"][:, -1], b["end_rotation"][:], rtol=0, atol=1e-14)
+        # the first branch starts at the start shape, reached by no step
+        assert b["step"][0] == 0
 
 
 def test_the_compressed_branch_has_the_closed_form_energy_and_one_branch_point(branch_file):
     with h5py.File(branch_file, "r") as f:
-        b = f["branches/000"]
-        delta = b["parameter"][:]
+        b = f["branches"]
+        first = rows(f, 0)
+        delta = b["parameter"][first]
         # rho 2 pi R0 L0 K_rod/2 (delta/L0)^2 with R0 = 1, L0 = 4, K_rod = 100
-        assert np.allclose(b["energy"][:], 25 * math.pi * delta**2, rtol=1e-12, atol=0)
+        assert np.allclose(b["energy"][first], 25 * math.pi * delta**2, rtol=1e-12, atol=0)
         bif = b["bifurcations"]
-        assert list(bif["fold"][:]) == [0]
-        at = bif["parameter"][0]
+        mine = bif["branch_index"][()] == 0
+        assert list(bif["fold"][mine]) == [0]
+        at = bif["parameter"][mine][0]
         assert abs(at - 4 / 101) < 1e-8
-        assert delta[int(bif["point"][0])] == at
-        unstable = b["unstable"][:]
+        assert b["parameter"][int(bif["point_index"][mine][0])] == at
+        unstable = b["unstable"][first]
         assert np.all(unstable[delta < at - 1e-6] == 0) and np.all(unstable[delta > at + 1e-6] >= 1)
         # the side branches start there and twist with opposite handedness
-        ends = [f["branches"][n]["end_rotation"][-1] for n in ("001", "002")]
+        ends = [b["end_rotation"][rows(f, k)][-1] for k in (1, 2)]
         assert ends[0] > 0.1 and abs(ends[0] + ends[1]) < 1e-9
 
 
@@ -107,15 +122,19 @@ def test_the_snap_throughs_and_their_barriers_are_stored(snap_file, tmp_path):
     with h5py.File(snap_file, "r") as f:
         j = f["jumps"]
         assert len(j["fold"]) == 2
+        bif = f["branches/bifurcations"]
+        barriers = f["jumps/barriers"]
         for i in range(2):
             k, b = int(j["branch"][i]), int(j["bifurcation"][i])
-            branch = f["branches"][f"{k:03}"]
-            assert branch["bifurcations/fold"][b] == 1
-            assert branch["bifurcations/parameter"][b] == j["fold"][i] < j["past"][i]
+            # the jump's fold is the b-th bifurcation of its branch
+            at = np.flatnonzero(bif["branch_index"][()] == k)[b]
+            assert bif["fold"][at] == 1
+            assert bif["parameter"][at] == j["fold"][i] < j["past"][i]
             assert j["energy"][i] < j["fold_energy"][i]
-            rows = f["jumps/barriers"][f"{i:03}"]
-            forward = rows["forward"][:]
-            assert len(forward) >= 3 and np.all(np.diff(forward) > 0) and np.all(rows["first_order"][:] == 1)
+            mine = barriers["jump_index"][()] == i
+            forward = barriers["forward"][mine]
+            assert len(forward) >= 3 and np.all(np.diff(forward) > 0)
+            assert np.all(barriers["first_order"][mine] == 1)
         assert j["coefficients/psi"].shape == (2, 16)
     out = tmp_path / "a.png"
     run = subprocess.run([sys.executable, str(PLOT), str(snap_file), "-o", str(out)],

@@ -2,9 +2,7 @@
 a shape, path, branch, network, convergence and sweep-summary file opens with
 `xarray.open_dataset(FILE, engine="h5netcdf", group=G)` with no phony
 dimension, its variables equal the h5py reading, its coordinates have the
-right lengths and order; and the binary still reads files without dimension
-scales (the versions before)."""
-import shutil
+right lengths and order. (Files of the versions before: test_old_files.py.)"""
 import subprocess
 import warnings
 
@@ -114,23 +112,32 @@ def test_path_coordinates(files):
     assert np.all(np.diff(p["profile_s"].values) >= 0) and p.sizes["profile_s"] == 20 * 8 + 1
     h = xr.open_dataset(files["path"], engine="h5netcdf", group="history")
     assert h["max_force"].dims == ("iteration",) and "iteration" in h.coords
-    img = xr.open_dataset(files["path"], engine="h5netcdf", group="images/004/samples")
-    assert img["tau"].dims == ("v",) and img.sizes["v"] == 21
+    img = xr.open_dataset(files["path"], engine="h5netcdf", group="images")
+    assert img["tau"].dims == ("image", "v") and img.sizes == {"image": 9, "v": 21, "u": 9}
+    assert list(img["image"].values) == list(range(9)) and img["energy"].dims == ("image",)
+    np.testing.assert_array_equal(img["energy"].values, p["energy"].values)
+    assert "surface" not in img, "surfaces are stored only where the scene asks"
+    c = xr.open_dataset(files["path"], engine="h5netcdf", group="images/coefficients")
+    assert c["r"].dims == ("image", "coefficient") and c.sizes == {"image": 9, "coefficient": 16}
 
 
 def test_branch_coordinates(files):
     with h5py.File(files["branch"]) as f:
-        n = int(f["branches/000"].attrs["points"])
+        n = int(f["branches/points"][()].sum())
+        nb = int(f.attrs["branches"])
         assert "jumps" in f, "the radius kinematics snaps through"
-    b = xr.open_dataset(files["branch"], engine="h5netcdf", group="branches/000")
-    assert list(b["point"].values) == list(range(n))
+    b = xr.open_dataset(files["branch"], engine="h5netcdf", group="branches")
+    assert list(b["point"].values) == list(range(n)) and list(b["branch"].values) == list(range(nb))
     assert b["lowest_eigenvalues"].dims == ("point", "eigenvalue")
-    c = xr.open_dataset(files["branch"], engine="h5netcdf", group="branches/000/coefficients")
+    assert b["origin"].dims == b["first_point"].dims == ("branch",)
+    c = xr.open_dataset(files["branch"], engine="h5netcdf", group="branches/coefficients")
     assert set(c.data_vars) == {"r", "psi", "z"} and c["r"].dims == ("point", "coefficient")
-    t = xr.open_dataset(files["branch"], engine="h5netcdf", group="branches/000/terms")
+    t = xr.open_dataset(files["branch"], engine="h5netcdf", group="branches/terms")
     assert all(t[k].dims == ("point",) for k in t.data_vars)
     j = xr.open_dataset(files["branch"], engine="h5netcdf", group="jumps")
     assert j["fold"].dims == ("jump",)
+    r = xr.open_dataset(files["branch"], engine="h5netcdf", group="jumps/barriers")
+    assert r["forward"].dims == r["jump_index"].dims == ("band",)
 
 
 def test_sweep_summary_coordinates(files):
@@ -140,47 +147,3 @@ def test_sweep_summary_coordinates(files):
     a = xr.open_dataset(files["summary"], engine="h5netcdf", group="axes")
     assert set(a.data_vars) == {"moduli.T", "boundary.delta"}
     assert a["moduli.T"].dims == ("point",)
-
-
-def strip_dimensions(path):
-    """Makes `path` a file as the versions before wrote it: no dimension
-    scales, no `long_name`, the previous format version."""
-    with h5py.File(path, "r+") as f:
-        scales, data = [], []
-        f.visititems(lambda n, o: (scales if o.attrs.get("CLASS") == b"DIMENSION_SCALE"
-                                   else data).append(n) if isinstance(o, h5py.Dataset) else None)
-        for n in data:
-            for a in ["DIMENSION_LIST", "long_name"]:
-                if a in f[n].attrs:
-                    del f[n].attrs[a]
-        for n in scales:
-            if bytes(f[n].attrs.get("NAME", b"")).startswith(MARKER) or n.endswith(("image", "xyz")) \
-                    and f[n].dtype.kind in "iO":
-                del f[n]
-            else:
-                for a in ["CLASS", "NAME", "REFERENCE_LIST", "long_name"]:
-                    if a in f[n].attrs:
-                        del f[n].attrs[a]
-        f.attrs["format_version"] = int(f.attrs["format_version"]) - 1
-
-
-def test_the_binary_reads_files_without_dimension_scales(files, tmp_path):
-    shape, path = tmp_path / "old-shape.h5", tmp_path / "old-path.h5"
-    shutil.copy(files["shape"], shape)
-    shutil.copy(files["path"], path)
-    strip_dimensions(shape)
-    strip_dimensions(path)
-    with h5py.File(path) as f:
-        assert "DIMENSION_LIST" not in f["path/energy"].attrs and "image" not in f["path"]
-        assert f.attrs["format_version"] == 3
-    relaxed = tmp_path / "again.h5"
-    scene = files["shape"].parent / "small.toml"
-    run("relax", scene, "--guess", shape, "-o", relaxed)
-    with h5py.File(relaxed) as a, h5py.File(files["shape"]) as b:
-        assert abs(a.attrs["energy"] - b.attrs["energy"]) < 1e-10
-    done = run("inspect", path)
-    assert "barrier" in done.stdout
-    again = tmp_path / "again-path.h5"
-    run("neb", scene, "--initial", path, "--no-estimate", "-o", again)
-    with h5py.File(again) as a, h5py.File(files["path"]) as b:
-        assert abs(a.attrs["forward_barrier"] - b.attrs["forward_barrier"]) < 1e-8

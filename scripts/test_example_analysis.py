@@ -48,7 +48,7 @@ def test_it_picks_the_lowest_barrier_and_draws_its_strains(summary, tmp_path):
     assert f"{barrier[best]:.6g}" in run.stdout and name in run.stdout
     with h5py.File(summary.parent / name) as f:
         image = int(f["saddle"].attrs["image"])
-        assert f"saddle: image {image} of {len(f['images'])}," in run.stdout
+        assert f"saddle: image {image} of {len(f['path/energy'])}," in run.stdout
     assert re.search(rf"wrote {re.escape(str(out))}$", run.stdout.strip())
 
 

@@ -93,11 +93,13 @@ def groups_with_data(f):
 
 
 def check_all(f, mapping):
-    """`same` for every group of `mapping` (name: Dataset), which covers every
-    group of the file with data."""
+    """`same` for every group of `mapping` (name: Dataset, or None for a group
+    the caller compares otherwise), which covers every group of the file with
+    data."""
     assert groups_with_data(f) <= set(mapping)
     for name, ds in mapping.items():
-        same(ds, f[name] if name else f)
+        if ds is not None:
+            same(ds, f[name] if name else f)
 
 
 def shape_groups(s, prefix=""):
@@ -149,13 +151,22 @@ def test_path_round_trip(files):
     p = pellicle.open_path(files["path"])
     with h5py.File(files["path"]) as f:
         mapping = {"path": xr.merge([p.path, p.profile]), "history": p.history, "saddle": p.saddle,
-                   "chain": p.chain, "spline": p.spline}
-        for k, image in enumerate(p.images):
-            mapping.update(shape_groups(image, f"images/{k:03d}/"))
-            assert_attrs(image.attrs, f[f"images/{k:03d}"])
+                   "chain": p.chain, "chain/solver": p.solvers, "spline": p.spline, "images": p.stacked,
+                   "images/coefficients": p.coefficients, "images/fixed": p.fixed}
         check_all(f, mapping)
         assert_attrs(p.attrs, f)
-        assert sorted(f["images"]) == [f"{k:03d}" for k in range(len(p.images))]
+        assert f.attrs["format_version"] == 5
+        # each image's Shape is its row of the stacked arrays
+        for k, image in enumerate(p.images):
+            assert image.attrs["energy"] == f["images/energy"][k] == f["path/energy"][k]
+            for name, v in image.samples.data_vars.items():
+                np.testing.assert_array_equal(v.values, f["images"][name][k], err_msg=name)
+            for name, v in image.coefficients.data_vars.items():
+                np.testing.assert_array_equal(v.values, f["images/coefficients"][name][k], err_msg=name)
+            minimum = k in f["chain/minimum_images"][()].astype(int)
+            assert bool(image.attrs["is_minimum"]) == minimum == bool(image.solver)
+        m = list(f["chain/minimum_images"][()].astype(int)).index(0)
+        assert p.images[0].solver["status"] == f["chain/solver/status"].asstr()[m]
     assert p.stiffening is None
 
 
@@ -192,21 +203,34 @@ def test_profile(files):
 def test_branch_round_trip(files):
     c = pellicle.open_branch(files["branch"])
     with h5py.File(files["branch"]) as f:
-        mapping = {"jumps": c.jumps, "jumps/coefficients": c.jump_coefficients}
-        mapping.update({f"jumps/barriers/{k:03d}": b for k, b in enumerate(c.barriers)})
-        for b in c.branches:
-            g = f"branches/{b.name}"
-            mapping.update({g: b.points, f"{g}/terms": b.terms, f"{g}/coefficients": b.coefficients,
-                            f"{g}/samples": b.samples})
-            if b.bifurcations is not None:
-                mapping.update({f"{g}/bifurcations": b.bifurcations, f"{g}/bifurcations/mode": b.modes})
-        check_all(f, mapping)
+        s = c.stacked
+        mapping = {"jumps": c.jumps, "jumps/coefficients": c.jump_coefficients,
+                   "branches": s, "branches/terms": xr.Dataset(
+                       {k: v for k, v in xr.concat([b.terms.drop_vars("point") for b in c.branches],
+                                                   "point").data_vars.items()}),
+                   "branches/coefficients": xr.concat([b.coefficients.drop_vars("point") for b in c.branches],
+                                                      "point"),
+                   "branches/samples": xr.concat([b.samples.drop_vars("point") for b in c.branches], "point")}
+        check_all(f, {k: v for k, v in mapping.items()} | {
+            "branches/bifurcations": None, "branches/bifurcations/mode": None, "jumps/barriers": None})
         assert_attrs(c.attrs, f)
-        assert [b.name for b in c.branches] == sorted(f["branches"])
-        for b in c.branches:
-            assert_attrs(b.attrs, f["branches"][b.name])
+        assert f.attrs["format_version"] == 3
+        assert [b.name for b in c.branches] == [f"{k:03d}" for k in range(len(f["branches/branch"]))]
+        for k, b in enumerate(c.branches):
+            assert b.attrs["stop"] == f["branches/stop"].asstr()[k]
+            first = int(f["branches/first_point"][k])
+            rows = slice(first, first + b.attrs["points"])
+            np.testing.assert_array_equal(b.points["energy"].values, f["branches/energy"][rows])
+            np.testing.assert_array_equal(b.coefficients["psi"].values, f["branches/coefficients/psi"][rows])
+            if b.bifurcations is not None:
+                mine = f["branches/bifurcations/branch_index"][()] == k
+                np.testing.assert_array_equal(b.bifurcations["point"].values + first,
+                                              f["branches/bifurcations/point_index"][mine])
+                np.testing.assert_array_equal(b.modes["r"].values, f["branches/bifurcations/mode/r"][mine])
+        of = f["jumps/barriers/jump_index"][()]
         for k, b in enumerate(c.barriers):
-            assert_attrs(b.attrs, f[f"jumps/barriers/{k:03d}"])
+            np.testing.assert_array_equal(b["forward"].values, f["jumps/barriers/forward"][of == k])
+            assert b.attrs["stop"] == f["jumps/barriers_stop"].asstr()[k]
 
 
 def test_branch_dimensions(files):
@@ -285,18 +309,14 @@ def test_the_package_agrees_with_xarray_open_dataset(files):
     agrees(files["path"], "path", xr.merge([p.path, p.profile]).reset_coords("arclength"))
     for name in ("history", "saddle", "chain", "spline"):
         agrees(files["path"], name, getattr(p, name))
-    for name, ds in shape_groups(p.images[-1], f"images/{len(p.images) - 1:03d}/").items():
-        agrees(files["path"], name, ds)
+    agrees(files["path"], "images", p.stacked)
+    agrees(files["path"], "images/coefficients", p.coefficients.drop_vars("image"))
+    agrees(files["path"], "images/fixed", p.fixed)
+    agrees(files["path"], "chain/solver", p.solvers)
     c = pellicle.open_branch(files["branch"])
-    b = c.branches[0]
-    agrees(files["branch"], "branches/000", b.points)
-    for name in ("terms", "coefficients", "samples"):
-        agrees(files["branch"], f"branches/000/{name}", getattr(b, name).drop_vars("point"))
-    agrees(files["branch"], "branches/000/bifurcations", b.bifurcations)
-    agrees(files["branch"], "branches/000/bifurcations/mode", b.modes)
+    agrees(files["branch"], "branches", c.stacked)
     agrees(files["branch"], "jumps", c.jumps)
     agrees(files["branch"], "jumps/coefficients", c.jump_coefficients)
-    agrees(files["branch"], "jumps/barriers/001", c.barriers[1])
     n = pellicle.open_network(files["network"])
     for name, ds in (("minima", n.minima), ("minima/coefficients", n.coefficients), ("saddles", n.saddles),
                      ("edges", n.edges)):
@@ -369,7 +389,7 @@ OPEN = {"shape": pellicle.open_shape, "reduced": pellicle.open_shape, "path": pe
         "convergence": pellicle.open_convergence}
 
 
-@pytest.mark.parametrize("kind", list(OPEN))
+@pytest.mark.parametrize("kind", [k for k in OPEN if k not in ("path", "branch")])  # test_old_files.py
 def test_files_without_dimension_scales_read_the_same(files, tmp_path, kind):
     old = tmp_path / "old.h5"
     without_scales(files[kind], old)

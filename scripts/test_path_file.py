@@ -223,7 +223,7 @@ def test_neb_exit_code(neb_run):
 
 def test_format(pf):
     assert pf.attrs["format"] == "pellicle-path"
-    assert pf.attrs["format_version"] == 4
+    assert pf.attrs["format_version"] == 5
 
 
 def test_single_band_chain_group(neb_run):
@@ -232,7 +232,7 @@ def test_single_band_chain_group(neb_run):
     run, out = neb_run
     assert run.returncode == 0, run.stderr
     with h5py.File(out, "r") as f:
-        assert f.attrs["format_version"] == 4
+        assert f.attrs["format_version"] == 5
         c = f["chain"]
         n = len(f["path/energy"])
         assert c.attrs["segments"] == 1 and c.attrs["split_iterations"] == 0
@@ -241,8 +241,12 @@ def test_single_band_chain_group(neb_run):
         assert c["saddle_energies"][0] == f["saddle"].attrs["energy"]
         assert c["forward_barriers"][0] == pytest.approx(f.attrs["forward_barrier"], rel=1e-12)
         assert c["backward_barriers"][0] == pytest.approx(f.attrs["backward_barrier"], rel=1e-12)
-        minima = [k for k in range(n) if f[f"images/{k:03d}"].attrs["is_minimum"]]
+        minima = [k for k in range(n) if f["images/is_minimum"][k]]
         assert minima == [0, n - 1]
+        # the endpoints' relaxations: converged to a minimum, recomputed from their numbers
+        s = f["chain/solver"]
+        assert np.all(s["gradient_norm"][()] <= s["gradient_tol"][()])
+        assert np.all(s["min_hessian_eigenvalue"][()] > 0)
 
 
 @pytest.fixture(scope="module")
@@ -284,9 +288,18 @@ def test_chain_of_minima_and_saddles(chain_file):
         assert c["converged"][()].tolist() == [1.0, 1.0]
         m = mins[1]
         assert e[m] < min(e[m - 1], e[m + 1], *e[sads])
-        flags = [bool(f[f"images/{k:03d}"].attrs["is_minimum"]) for k in range(len(e))]
+        flags = f["images/is_minimum"][()].astype(bool)
         assert [k for k, x in enumerate(flags) if x] == mins.tolist()
-        assert "solver" in f[f"images/{m:03d}"]
+        origins = f["images/origin"].asstr()[()]
+        assert [k for k, o in enumerate(origins) if o] == mins.tolist()
+        assert origins[m].startswith("relaxed from an interior band image")
+        assert list(f["chain/minimum_origins"].asstr()[()]) == [origins[k] for k in mins]
+        # every minimum along the chain was relaxed to a minimum: its gradient
+        # below the tolerance and its lowest eigenvalue positive
+        s = f["chain/solver"]
+        assert s["gradient_norm"].shape == (3,)
+        assert np.all(s["gradient_norm"][()] <= s["gradient_tol"][()])
+        assert np.all(s["min_hessian_eigenvalue"][()] > 0)
         # the file's barrier is the highest saddle's
         top = c["saddle_energies"][()].max()
         assert f.attrs["forward_barrier"] == pytest.approx(top - e[0], rel=1e-12)
@@ -344,16 +357,25 @@ def test_endpoints_lowest_at_their_ends(pf):
         assert e[-1] < e[top + 1], e
 
 
-def test_image_groups(pf):
-    n = int(pf.attrs["images"])
-    names = sorted(pf["images"].keys())
-    assert names == [f"{k:03d}" for k in range(n + 2)]
-    for name in names:
-        g = pf["images"][name]
-        assert "energy" in g.attrs
-        x = g["surface/x"]
-        assert x.shape == (len(g["surface/v"]), len(g["surface/u"]), 3), name
-        assert g.attrs["energy"] == pytest.approx(pf["path/energy"][int(name)], rel=1e-12), name
+def test_stacked_images(pf):
+    """Format 5: every per-image array in `images` has `image` as its first
+    dimension with one row per image of the band, the energies are the path's,
+    what all images share is stored once, and no surface unless the scene asks."""
+    m = int(pf.attrs["images"]) + 2
+    g = pf["images"]
+    assert g["image"][()].tolist() == list(range(m))
+    nv, nu = len(g["v"]), len(g["u"])
+    for name, ds in g.items():
+        if not isinstance(ds, h5py.Dataset) or name in ("image", "v", "u", "coefficient"):
+            continue
+        assert ds.shape in ((m,), (m, nv)), name
+    np.testing.assert_allclose(g["energy"][()], pf["path/energy"][()], rtol=0, atol=0)
+    terms = [t for t in TERMS if t in g]
+    np.testing.assert_allclose(sum(g[t][()] for t in terms), g["energy"][()], rtol=1e-12)
+    assert g["is_endpoint"][()].tolist() == [1] + [0] * (m - 2) + [1]
+    n = len(pf["spline/knots"]) - pf["spline"].attrs["degree"] - 1
+    assert g["coefficients/gamma"].shape == (m, n) and g["fixed/gamma"].shape == (n,)
+    assert "surface" not in g and not any(isinstance(v, h5py.Group) and k.isdigit() for k, v in g.items())
 
 
 def test_path_dataset_lengths(pf):
@@ -398,8 +420,8 @@ def test_no_nan(pf):
 
 
 def test_units_and_description(pf):
-    """Every dataset is described and has units, except the images' 0/1 masks
-    `fixed/*`, which (as in shape files) carry a description only, and the
+    """Every dataset is described and has units, except the 0/1 masks (`fixed/*`,
+    `is_endpoint`, ...), which (as in shape files) carry a description only, and the
     dimension scales without numbers (a dimension without coordinate values,
     the `xyz` labels)."""
     for name in dataset_names(pf):
@@ -407,7 +429,8 @@ def test_units_and_description(pf):
         assert "description" in attrs, name
         marker = bytes(attrs.get("NAME", b"")).startswith(b"This is a netCDF dimension")
         numbers = pf[name].dtype.kind in "fiu" and not marker
-        if name.split("/")[-2:-1] != ["fixed"] and numbers:
+        mask = pf[name].dtype == np.uint8
+        if not mask and numbers:
             assert "units" in attrs, name
 
 

@@ -215,13 +215,18 @@ fn the_cli_writes_a_branch_file() {
         "{stdout}"
     );
     let file = hdf5::File::open(&out).unwrap();
-    let g = file.group("branches/001").unwrap();
-    let psi: Vec<f64> = g.dataset("end_rotation").unwrap().read_raw().unwrap();
-    let delta: Vec<f64> = g.dataset("parameter").unwrap().read_raw().unwrap();
+    let g = file.group("branches").unwrap();
+    let read = |name: &str| -> Vec<f64> { g.dataset(name).unwrap().read_raw().unwrap() };
+    let (psi, delta, of) = (read("end_rotation"), read("parameter"), read("branch_index"));
     assert_eq!(psi.len(), delta.len());
-    assert!(psi[psi.len() - 1].abs() > 0.1);
-    let r = file.dataset("branches/000/coefficients/r").unwrap();
-    assert_eq!(r.shape()[1], 16);
+    // branch 1 (twisted) ends twisted: its last point is the one before branch 2's first
+    let (first, points) = (read("first_point"), read("points"));
+    assert_eq!(first[1] + points[1], first[2]);
+    let last = first[2] as usize - 1;
+    assert_eq!(of[last], 1.0);
+    assert!(psi[last].abs() > 0.1);
+    let r = file.dataset("branches/coefficients/r").unwrap();
+    assert_eq!(r.shape(), [psi.len(), 16]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

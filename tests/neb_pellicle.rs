@@ -320,11 +320,9 @@ fn a_stored_path_restarts_the_band() {
     assert_eq!(run.status.code(), Some(0));
     let stored = hdf5::File::open(&first)
         .unwrap()
-        .group("images")
+        .dataset("images/image")
         .unwrap()
-        .member_names()
-        .unwrap()
-        .len();
+        .size();
     let text = String::from_utf8_lossy(&run.stdout);
     assert!(
         text.contains(&format!("; {} images,", stored - 2)),
@@ -447,18 +445,14 @@ fn the_whole_neb_job_does_not_depend_on_the_thread_count() {
     for name in ["saddle_energy", "forward_barrier", "barrier_error_estimate"] {
         assert_eq!(attr(&f1, name), attr(&f2, name), "{name}");
     }
-    let images = f1.group("images").unwrap().member_names().unwrap();
-    assert_eq!(images.len(), 17);
-    for i in &images {
-        for name in [
-            "coefficients/r",
-            "coefficients/psi",
-            "samples/kappa1",
-            "surface/x",
-        ] {
-            let path = format!("images/{i}/{name}");
-            assert_eq!(data(&f1, &path), data(&f2, &path), "{path}");
-        }
+    assert_eq!(f1.dataset("images/image").unwrap().size(), 17);
+    for name in [
+        "images/coefficients/r",
+        "images/coefficients/psi",
+        "images/kappa1",
+        "images/energy",
+    ] {
+        assert_eq!(data(&f1, name), data(&f2, name), "{name}");
     }
     for name in ["path/energy", "path/profile_energy", "saddle/unstable_mode"] {
         assert_eq!(data(&f1, name), data(&f2, name), "{name}");

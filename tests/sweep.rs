@@ -431,7 +431,7 @@ fn a_continue_sweep_locates_each_points_pitchfork() {
         let t = p.values[0];
         let f = hdf5::File::open(s.output.join(format!("{}.h5", p.name()))).unwrap();
         let at: Vec<f64> = f
-            .dataset("branches/000/bifurcations/parameter")
+            .dataset("branches/bifurcations/parameter")
             .unwrap()
             .read_raw()
             .unwrap();

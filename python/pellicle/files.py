@@ -1,7 +1,7 @@
 """The readers: each opens one kind of file, checks its root attribute `format`
 and reads it with h5py into xarray Datasets with named dimensions.
 
-The dimension names are those of the files' HDF5 dimension scales (README, the
+The dimension names are those of the files' HDF5 dimension scales (docs/files.md, the
 file sections), but every Dataset is built here from the datasets' names and
 shapes, so files written before the dimension scales existed read the same way:
 their integer coordinates (`image`, `point`) and `xyz` are made here as the
@@ -14,6 +14,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 
 import h5py
 import numpy as np
@@ -105,9 +106,10 @@ class Shape:
 
     attrs: the root attributes of a shape file (`energy` the total, `scene` the
         scene's TOML text, `scene_name`, `model`, `guess`, `format_version`, ...),
-        of an image its group's (`energy`, `is_endpoint`, `is_minimum`, `origin`).
+        of an image `energy`, `is_endpoint`, `is_minimum` and, for a minimum,
+        `origin`.
     energy: the energy terms (`rod_stretch`, ..., `connector_bending`) and `total`.
-    solver: the `solver` group's attributes (status, gradient norm, lowest
+    solver: the endpoint finder's report (status, gradient norm, lowest
         eigenvalue, ...); empty for an image that is not a minimum.
     spline: `knots` on `knot`, attributes `degree`, `n`, `q` (an image: the
         path file's spline; None where the file has none).
@@ -116,10 +118,16 @@ class Shape:
     fixed: 1 where the boundary conditions fix a coefficient, same names and dims.
     samples: the fields, their derivatives, the strains and `energy_density` on
         the coordinate `v` (evenly spaced in [0, L0]).
-    surface: `x` on (`v`, `u`, `xyz`): the points (r cos θ, r sin θ, z), with the
-        coordinates `v`, `u` (in [0, 2π R0], both ends) and `xyz` = x, y, z.
+    grid: the surface's grid: the coordinate `u` (in [0, 2π R0], both ends).
+    stored_surface: the surface the file stores (`x` on `v`, `u`, `xyz`), or
+        None where it stores none (path files unless the scene set
+        `output.surfaces = true`; shape files where it set false).
     adapt: the levels of `relax --adapt` (`n`, `energy`, `fine_energy`,
         `estimate`, `seconds` on `level`; `indicators` on `span`), else None.
+    surface: `x` on (`v`, `u`, `xyz`): the points (r cos θ, r sin θ, z),
+        θ = u/R0 + ψ, with the coordinates `v`, `u` and `xyz` = x, y, z: the
+        stored surface, else computed from the sampled r, ψ, z as the program
+        computes it (equal to its stored surface to rounding).
     """
 
     attrs: dict
@@ -129,8 +137,43 @@ class Shape:
     coefficients: xr.Dataset
     fixed: xr.Dataset
     samples: xr.Dataset
-    surface: xr.Dataset
+    grid: xr.Dataset
+    stored_surface: xr.Dataset | None
     adapt: xr.Dataset | None
+
+    @cached_property
+    def surface(self) -> xr.Dataset:
+        if self.stored_surface is not None:
+            return self.stored_surface
+        x = surface_points(self.samples["r"].values, self.samples["psi"].values,
+                           self.samples["z"].values, self.grid.sizes["u"])
+        return xr.Dataset(
+            {"x": (("v", "u", "xyz"), x, {"units": "length", "long_name": SURFACE_DESCRIPTION,
+                                           "description": SURFACE_DESCRIPTION})},
+            coords={"v": self.samples["v"], "u": self.grid["u"],
+                    "xyz": ("xyz", np.array(["x", "y", "z"], dtype=object),
+                            {"long_name": "Cartesian component"})})
+
+
+SURFACE_DESCRIPTION = ("surface points x(u_j, v_i) = (r cos t, r sin t, z), t = u/R0 + psi, "
+                       "from the sampled r, psi, z")
+
+
+def surface_points(r: np.ndarray, psi: np.ndarray, z: np.ndarray, n_u: int) -> np.ndarray:
+    """The surface points `x[v, u, xyz]` (length units) of the sampled fields
+    `r`, `psi`, `z` (on the `v` grid, last axis) at the `n_u` points
+    `u_j = 2π R0 j/(n_u − 1)` (both ends: the grid closes), as the program
+    computes them: `θ = u_j/R0 + ψ` by the angle sum, so that the result
+    equals a stored surface to rounding. Leading axes of the fields (e.g.
+    `image`) are kept."""
+    t = 2.0 * np.pi * np.arange(n_u) / (n_u - 1)
+    sin_u, cos_u = np.sin(t), np.cos(t)
+    sin_p, cos_p = np.sin(psi)[..., None], np.cos(psi)[..., None]
+    c = cos_u * cos_p - sin_u * sin_p
+    s = sin_u * cos_p + cos_u * sin_p
+    r = np.asarray(r)[..., None]
+    zz = np.broadcast_to(np.asarray(z)[..., None], c.shape)
+    return np.stack([r * c, r * s, zz], axis=-1)
 
 
 def _spline(g: h5py.Group) -> xr.Dataset:
@@ -138,8 +181,12 @@ def _spline(g: h5py.Group) -> xr.Dataset:
 
 
 def _shape(g: h5py.Group, spline: xr.Dataset | None) -> Shape:
-    surface = _coordinate(_dataset(g["surface"], ("v", "u", "xyz"), coords=("v", "u", "xyz")), "xyz",
-                          np.array(["x", "y", "z"], dtype=object), long_name="Cartesian component")
+    """A shape file's root or an image group of a path file of format 4 or before."""
+    s = g["surface"]
+    stored = None
+    if "x" in s:
+        stored = _coordinate(_dataset(s, ("v", "u", "xyz"), coords=("v", "u", "xyz")), "xyz",
+                             np.array(["x", "y", "z"], dtype=object), long_name="Cartesian component")
     energy = {k: v for k, v in _attrs(g["energy"]).items() if k != "units"}
     return Shape(
         attrs=_attrs(g),
@@ -149,7 +196,8 @@ def _shape(g: h5py.Group, spline: xr.Dataset | None) -> Shape:
         coefficients=_dataset(g["coefficients"], ("coefficient",)),
         fixed=_dataset(g["fixed"], ("coefficient",)),
         samples=_dataset(g["samples"], ("v",), coords=("v",)),
-        surface=surface,
+        grid=xr.Dataset(coords={"u": _variable(s["u"], ("u",))}),
+        stored_surface=stored,
         adapt=_optional(g, "adapt", lambda a: _dataset(a, ("level",), indicators=("span",))),
     )
 
@@ -163,7 +211,8 @@ def open_shape(path: FileName) -> Shape:
 
 def surface(shape: Shape | FileName) -> np.ndarray:
     """The surface points `x[v, u, xyz]` (length units) of a Shape or of the
-    shape file at a path: row i at `v_i`, column j at `u_j`."""
+    shape file at a path: row i at `v_i`, column j at `u_j` (stored, or
+    computed from the sampled fields where the file stores none)."""
     if not isinstance(shape, Shape):
         shape = open_shape(shape)
     return shape.surface["x"].values
@@ -174,11 +223,12 @@ class TransitionPath:
     """A path file (`pellicle neb`): the band between two minima.
 
     Units: energies in modulus × length, arclengths in the band's metric
-    (length units for the L2 metric), forces in energy/length, times in s.
+    (length units for the L2 metric), forces in energy/length, times in s;
+    the images' quantities as in Shape.
 
     attrs: the root attributes (`forward_barrier`, `backward_barrier`,
         `saddle_energy`, `saddle_arclength`, `climbing_image`, `converged`,
-        `scene`, ...).
+        `scene`, `format_version`, ...).
     path: `energy`, `tangential_force`, `perpendicular_force` on the integer
         coordinate `image` (0 the start, the last the end), with `arclength` a
         coordinate on `image` (`path.energy.plot(x="arclength")`).
@@ -188,9 +238,20 @@ class TransitionPath:
         `refined`, ...; `eigenvalues` on `eigenvalue`, `unstable_mode` on
         `free_coefficient`, `refinement_gradient_norms` on `refinement_step`).
     chain: the band's segments (`saddle_images`, `forward_barriers`, ... on
-        `segment`; `minimum_images`, `minimum_energies` on `minimum`), or None.
+        `segment`; `minimum_images`, `minimum_energies`, `minimum_origins` on
+        `minimum`), or None.
     stiffening: the softened stages (`k_rod`, `k_con`, ... on `stage`), or None.
     spline: the knots all images share (as in Shape), or None.
+    solvers: the endpoint finder's report of each minimum along the path
+        (`method`, `status`, `converged`, `gradient_norm`, ... on `minimum`,
+        as in a shape file's `solver` group; format 5), or None.
+    stacked: every image at once: `energy` and its terms, `is_endpoint`,
+        `is_minimum`, `origin` on `image`; the sampled fields, derivatives,
+        strains and `energy_density` on (`image`, `v`) (`stacked.tau` is τ of
+        every image); `surface` on (`image`, `v`, `u`, `xyz`) where the file
+        stores it. Coordinates `image`, `v`, `u`.
+    coefficients: `r`, `psi`, `z` (reduced: `gamma`) on (`image`,
+        `coefficient`); `fixed`: which of them the ends fix, on `coefficient`.
     images: every image as a Shape, in the order of `image`.
     """
 
@@ -202,6 +263,10 @@ class TransitionPath:
     chain: xr.Dataset | None
     stiffening: xr.Dataset | None
     spline: xr.Dataset | None
+    solvers: xr.Dataset | None
+    stacked: xr.Dataset
+    coefficients: xr.Dataset
+    fixed: xr.Dataset
     images: list[Shape]
 
 
@@ -212,12 +277,145 @@ def _band(g: h5py.Group) -> xr.Dataset:
                   "index of the image along the band (endpoints first and last)")
 
 
+STACKED_REQUIRED = ("image", "v", "u", "energy", "is_endpoint", "is_minimum", "origin", "r", "psi", "z")
+STACKED_DIMS = {1: ("image",), 2: ("image", "v"), 4: ("image", "v", "u", "xyz")}
+
+
+def _stacked(path: FileName, g: h5py.Group) -> tuple[xr.Dataset, xr.Dataset, xr.Dataset]:
+    """The `images` group of a path file of format 5: (stacked, coefficients,
+    fixed), each array checked against the lengths of `image`, `v`, `u` and
+    `coefficient`; a missing array or one of the wrong shape is a ValueError
+    naming it."""
+    missing = [k for k in STACKED_REQUIRED if k not in g] + \
+              [k for k in ("coefficients", "fixed") if not isinstance(g.get(k), h5py.Group)]
+    if missing:
+        raise ValueError(f"{path}: the group `images` lacks {', '.join(f'`{m}`' for m in missing)}")
+    sizes = {d: g[d].shape[0] if g[d].ndim == 1 else -1 for d in ("image", "v", "u")}
+    sizes["xyz"] = 3
+    data, coords = {}, {}
+    for name, ds in g.items():
+        if not isinstance(ds, h5py.Dataset):
+            continue
+        if name in ("image", "v", "u", "xyz"):
+            coords[name] = _variable(ds, (name,))
+            continue
+        if ds.is_scale:  # a dimension without values (`coefficient`)
+            continue
+        dims = STACKED_DIMS.get(ds.ndim)
+        if dims is None or ds.shape != tuple(sizes[d] for d in dims):
+            expected = " or ".join(str(tuple(sizes[d] for d in dd)) for dd in STACKED_DIMS.values())
+            raise ValueError(f"{path}: `images/{name}` has the shape {ds.shape}, expected one of {expected} "
+                             f"(image, v, u, xyz)")
+        data[name] = _variable(ds, dims)
+    n_image = sizes["image"]
+
+    def fields(sub: str, dims: tuple[str, ...]) -> xr.Dataset:
+        out = {}
+        for name, ds in g[sub].items():
+            if not isinstance(ds, h5py.Dataset) or ds.ndim != len(dims) or (len(dims) == 2 and ds.shape[0] != n_image):
+                raise ValueError(f"{path}: `images/{sub}/{name}` has the shape {ds.shape}, expected {dims}"
+                                 f" with {n_image} images")
+            out[name] = _variable(ds, dims)
+        try:
+            return xr.Dataset(out)
+        except ValueError as e:
+            raise ValueError(f"{path}: the arrays of `images/{sub}` do not fit together: {e}") from e
+
+    coefficients = fields("coefficients", ("image", "coefficient"))
+    fixed = fields("fixed", ("coefficient",))
+    if coefficients.sizes.get("coefficient") != fixed.sizes.get("coefficient"):
+        raise ValueError(f"{path}: `images/coefficients` and `images/fixed` differ in their number of coefficients")
+    stacked = xr.Dataset(data, coords, _attrs(g))
+    return stacked, coefficients.assign_coords(image=stacked["image"]), fixed
+
+
+def _solver_rows(chain: h5py.Group | None) -> dict[int, dict]:
+    """The minima's solver reports of a path file of format 5 by image index
+    (`chain/solver` on `minimum`), with counts as int and flags as 0/1."""
+    if chain is None or "solver" not in chain:
+        return {}
+    images = chain["minimum_images"][()].astype(int)
+    columns = {name: (ds.asstr()[()] if h5py.check_string_dtype(ds.dtype) else ds[()])
+               for name, ds in chain["solver"].items() if not ds.is_scale}
+    rows = {}
+    for k, image in enumerate(images):
+        row = {}
+        for name, values in columns.items():
+            v = values[k]
+            row[name] = int(v) if name in ("iterations", "evaluations") or values.dtype == np.uint8 \
+                else _value(v) if not isinstance(v, str) else v
+        rows[int(image)] = row
+    return rows
+
+
+def _stacked_shapes(stacked: xr.Dataset, coefficients: xr.Dataset, fixed: xr.Dataset,
+                    spline: xr.Dataset | None, solvers: dict[int, dict]) -> list[Shape]:
+    """Each image of a format-5 path file as a Shape (views of the stacked arrays)."""
+    terms = [t for t in TERMS if t in stacked]
+    sample_names = [k for k, v in stacked.data_vars.items() if v.dims == ("image", "v")]
+    samples_all = stacked[sample_names]
+    grid = xr.Dataset(coords={"u": stacked["u"].variable})
+    shapes = []
+    for k in range(stacked.sizes["image"]):
+        minimum = bool(stacked["is_minimum"].values[k])
+        attrs = {"energy": float(stacked["energy"].values[k]),
+                 "is_endpoint": int(stacked["is_endpoint"].values[k]), "is_minimum": int(minimum)}
+        if minimum:
+            attrs["origin"] = str(stacked["origin"].values[k])
+        energy = {t: float(stacked[t].values[k]) for t in terms}
+        energy["total"] = attrs["energy"]
+        stored = None
+        if "surface" in stacked:
+            stored = xr.Dataset({"x": stacked["surface"].isel(image=k, drop=True)})
+        shapes.append(Shape(
+            attrs=attrs, energy=energy, solver=solvers.get(k, {}), spline=spline,
+            coefficients=coefficients.isel(image=k, drop=True), fixed=fixed,
+            samples=samples_all.isel(image=k, drop=True).drop_vars("u", errors="ignore"),
+            grid=grid, stored_surface=stored, adapt=None))
+    return shapes
+
+
+def _grouped(images: list[Shape]) -> tuple[xr.Dataset, xr.Dataset, xr.Dataset]:
+    """(stacked, coefficients, fixed) of the per-image groups of a path file of
+    format 4 or before, stacked here as format 5 stores them."""
+    index = xr.Variable(("image",), np.arange(len(images)), {"units": "1"})
+    samples = xr.concat([s.samples for s in images], "image")
+    flags = {
+        "energy": ("image", [s.attrs["energy"] for s in images]),
+        "is_endpoint": ("image", np.array([s.attrs.get("is_endpoint", 0) for s in images], dtype=np.uint8)),
+        "is_minimum": ("image", np.array([s.attrs.get("is_minimum", 0) for s in images], dtype=np.uint8)),
+        "origin": ("image", np.array([s.attrs.get("origin", "") for s in images], dtype=object)),
+    }
+    for t in TERMS:
+        if t in images[0].energy:
+            flags[t] = ("image", [s.energy[t] for s in images])
+    stacked = samples.assign(flags).assign_coords(image=index, u=images[0].grid["u"])
+    if all(s.stored_surface is not None for s in images):
+        stacked["surface"] = xr.concat([s.stored_surface["x"] for s in images], "image")
+    coefficients = xr.concat([s.coefficients for s in images], "image").assign_coords(image=index)
+    return stacked, coefficients, images[0].fixed
+
+
+TERMS = ("rod_stretch", "connector_stretch", "geodesic_bending", "normal_bending", "twist",
+         "connector_bending")
+
+
 def open_path(path: FileName) -> TransitionPath:
     """The path file at `path` (format `pellicle-path`, written by `pellicle
-    neb`). Raises ValueError for a file of another kind."""
+    neb`; every format version). Raises ValueError for a file of another kind
+    or a format-5 file whose image arrays are missing or do not fit."""
     with _open(path, "pellicle-path") as f:
         band = _band(f["path"])
         spline = _optional(f, "spline", _spline)
+        if int(_value(f.attrs.get("format_version", 0))) >= 5:
+            stacked, coefficients, fixed = _stacked(path, f["images"])
+            if stacked.sizes["image"] != band.sizes["image"]:
+                raise ValueError(f"{path}: `images` holds {stacked.sizes['image']} images but `path` "
+                                 f"{band.sizes['image']}")
+            images = _stacked_shapes(stacked, coefficients, fixed, spline, _solver_rows(f.get("chain")))
+        else:
+            images = [_shape(f["images"][k], spline) for k in sorted(f["images"])]
+            stacked, coefficients, fixed = _grouped(images)
         return TransitionPath(
             attrs=_attrs(f),
             path=band.drop_dims("profile_s"),
@@ -227,10 +425,15 @@ def open_path(path: FileName) -> TransitionPath:
                 s, ("eigenvalue",), unstable_mode=("free_coefficient",),
                 refinement_gradient_norms=("refinement_step",))),
             chain=_optional(f, "chain", lambda c: _dataset(
-                c, ("segment",), minimum_images=("minimum",), minimum_energies=("minimum",))),
+                c, ("segment",), minimum_images=("minimum",), minimum_energies=("minimum",),
+                minimum_origins=("minimum",))),
             stiffening=_optional(f, "stiffening", lambda s: _dataset(s, ("stage",))),
             spline=spline,
-            images=[_shape(f["images"][k], spline) for k in sorted(f["images"])],
+            solvers=_optional(f, "chain/solver", lambda s: _dataset(s, ("minimum",))),
+            stacked=stacked,
+            coefficients=coefficients,
+            fixed=fixed,
+            images=images,
         )
 
 
@@ -281,11 +484,16 @@ class Continuation:
     """A branch file (`pellicle continue`).
 
     attrs: the root attributes (`parameter` the dotted key, `from`, `to`,
-        `scene`, `given_scene`, `model`, ...).
+        `scene`, `given_scene`, `model`, `format_version`, ...).
     branches: every branch, 000 (through the start shape) first.
-    jumps: the snap-throughs (`branch`, `bifurcation`, `fold`, `past`,
-        `fold_energy`, `energy`, `fold_end_rotation`, `end_rotation` on `jump`),
-        or None where no minimum disappears at a fold.
+    stacked: the points of every branch at once (format 3; built here for
+        older files): `parameter`, `energy`, ... on `point`, with `branch_index`
+        the branch of each point; the branches' `origin`, `stop`, `points`,
+        `first_point` on `branch`.
+    jumps: the snap-throughs (`branch`, `bifurcation` (its index among the
+        branch's bifurcations), `fold`, `past`, `fold_energy`, `energy`,
+        `fold_end_rotation`, `end_rotation` on `jump`), or None where no
+        minimum disappears at a fold.
     jump_coefficients: the minima they fall to, `r`, `psi`, `z` on (`jump`,
         `coefficient`), or None.
     barriers: per jump, the barriers between the two minima (`parameter`,
@@ -295,12 +503,14 @@ class Continuation:
 
     attrs: dict
     branches: list[Branch]
+    stacked: xr.Dataset
     jumps: xr.Dataset | None
     jump_coefficients: xr.Dataset | None
     barriers: list[xr.Dataset]
 
 
 def _branch(name: str, b: h5py.Group) -> Branch:
+    """A branch's group of a branch file of format 2 or before."""
     points = _index(_dataset(b, ("point",), coords=("point",), lowest_eigenvalues=("point", "eigenvalue")),
                     "point", "index of the point along the branch")
     point = points["point"]
@@ -316,19 +526,103 @@ def _branch(name: str, b: h5py.Group) -> Branch:
     )
 
 
+BRANCH_LEVEL = ("origin", "stop", "points", "first_point")
+
+
+def _stacked_branches(path: FileName, g: h5py.Group) -> tuple[xr.Dataset, list[Branch]]:
+    """The group `branches` of a branch file of format 3: the stacked points
+    and each branch as a Branch of its own rows (points numbered from 0 along
+    it, bifurcations at those numbers); arrays that do not fit are a
+    ValueError naming them."""
+    try:
+        stacked = _dataset(g, ("point",), coords=("point", "branch"), lowest_eigenvalues=("point", "eigenvalue"),
+                           **{k: ("branch",) for k in BRANCH_LEVEL})
+        terms = _dataset(g["terms"], ("point",))
+        coefficients = _dataset(g["coefficients"], ("point", "coefficient"))
+        samples = _dataset(g["samples"], ("point", "sample"))
+        bif = _optional(g, "bifurcations", lambda b: _dataset(b, ("bifurcation",)))
+        modes = _optional(g, "bifurcations/mode", lambda b: _dataset(b, ("bifurcation", "coefficient")))
+        for name, ds in (("terms", terms), ("coefficients", coefficients), ("samples", samples)):
+            if ds.sizes.get("point", stacked.sizes["point"]) != stacked.sizes["point"]:
+                raise ValueError(f"`branches/{name}` has {ds.sizes['point']} points, `branches/energy` "
+                                 f"{stacked.sizes['point']}")
+    except (KeyError, ValueError) as e:
+        raise ValueError(f"{path}: the group `branches` is not a branch file's of format 3: {e}") from e
+    first, counts = stacked["first_point"].values.astype(int), stacked["points"].values.astype(int)
+    if np.any(first + counts > stacked.sizes["point"]) or np.any(first < 0):
+        raise ValueError(f"{path}: `branches/first_point` and `branches/points` reach past the "
+                         f"{stacked.sizes['point']} stacked points")
+    branches = []
+    for k in range(stacked.sizes["branch"]):
+        rows = slice(int(first[k]), int(first[k] + counts[k]))
+        local = np.arange(counts[k])
+        point = xr.Variable(("point",), local, {"units": "1", "long_name": "index of the point along the branch"})
+
+        def take(ds, point=point, rows=rows):
+            return ds.isel(point=rows).assign_coords(point=point)
+
+        points = take(stacked.drop_dims("branch").drop_vars("branch_index"))
+        bifurcations = mode = None
+        if bif is not None:
+            mine = np.flatnonzero(bif["branch_index"].values.astype(int) == k)
+            if len(mine):
+                bifurcations = bif.isel(bifurcation=mine).drop_vars("branch_index")
+                bifurcations = bifurcations.assign(
+                    point=("bifurcation", bifurcations["point_index"].values - first[k],
+                           {"units": "1", "long_name": "index of each bifurcation's point along its branch"}))
+                bifurcations = bifurcations.drop_vars("point_index")
+                mode = modes.isel(bifurcation=mine) if modes is not None else None
+        branches.append(Branch(
+            name=f"{k:03d}",
+            attrs={"origin": str(stacked["origin"].values[k]), "stop": str(stacked["stop"].values[k]),
+                   "points": int(counts[k])},
+            points=points, terms=take(terms), coefficients=take(coefficients), samples=take(samples),
+            bifurcations=bifurcations, modes=mode))
+    return stacked, branches
+
+
+def _concat_branches(branches: list[Branch]) -> xr.Dataset:
+    """The stacked points of the branches of a file of format 2 or before."""
+    counts = [b.points.sizes["point"] for b in branches]
+    points = xr.concat([b.points.drop_vars("point") for b in branches], "point")
+    of = np.concatenate([np.full(n, k, dtype=float) for k, n in enumerate(counts)])
+    return points.assign(branch_index=("point", of),
+                         origin=("branch", np.array([b.attrs["origin"] for b in branches], dtype=object)),
+                         stop=("branch", np.array([b.attrs["stop"] for b in branches], dtype=object)),
+                         points=("branch", np.array(counts, dtype=float)),
+                         first_point=("branch", np.cumsum([0] + counts[:-1]).astype(float)))
+
+
 def open_branch(path: FileName) -> Continuation:
     """The branch file at `path` (format `pellicle-branch`, written by
-    `pellicle continue`). Raises ValueError for a file of another kind."""
+    `pellicle continue`; every format version). Raises ValueError for a file
+    of another kind or a format-3 file whose arrays do not fit."""
     with _open(path, "pellicle-branch") as f:
         jumps = f.get("jumps")
+        if int(_value(f.attrs.get("format_version", 0))) >= 3:
+            stacked, branches = _stacked_branches(path, f["branches"])
+            barriers = []
+            if jumps is not None:
+                rows = _dataset(jumps["barriers"], ("band",))
+                of = rows["jump_index"].values.astype(int)
+                stops = jumps["barriers_stop"].asstr()[()]
+                for i in range(jumps["fold"].shape[0]):
+                    one = rows.isel(band=np.flatnonzero(of == i)).drop_vars("jump_index")
+                    barriers.append(one.assign_attrs(stop=str(stops[i])))
+            jump_table = None if jumps is None else _dataset(jumps, ("jump",))
+        else:
+            branches = [_branch(k, f["branches"][k]) for k in sorted(f["branches"])]
+            stacked = _concat_branches(branches)
+            barriers = [] if jumps is None else \
+                [_dataset(jumps["barriers"][k], ("band",)) for k in sorted(jumps["barriers"])]
+            jump_table = None if jumps is None else _dataset(jumps, ("jump",))
         return Continuation(
             attrs=_attrs(f),
-            branches=[_branch(k, f["branches"][k]) for k in sorted(f["branches"])],
-            jumps=None if jumps is None else _dataset(jumps, ("jump",)),
-            jump_coefficients=None if jumps is None else
-            _dataset(jumps["coefficients"], ("jump", "coefficient")),
-            barriers=[] if jumps is None else
-            [_dataset(jumps["barriers"][k], ("band",)) for k in sorted(jumps["barriers"])],
+            branches=branches,
+            stacked=stacked,
+            jumps=jump_table,
+            jump_coefficients=None if jumps is None else _dataset(jumps["coefficients"], ("jump", "coefficient")),
+            barriers=barriers,
         )
 
 

@@ -1,9 +1,12 @@
 //! Branch files (format `pellicle-branch`): the branches of `pellicle continue`,
-//! one group per branch with one row per point, and the located bifurcations.
+//! every point of every branch stacked on one `point` axis, the located
+//! bifurcations and the snap-throughs with their barriers.
 
 use crate::error::Result;
-use crate::files::h5::{self, attr_f64, attr_str, attr_u64, dataset, err, mask, write_atomically};
-use crate::jobs::branch::{BranchRecord, Continuation};
+use crate::files::h5::{
+    self, attr_f64, attr_str, attr_u64, dataset, err, mask, strings, write_atomically,
+};
+use crate::jobs::branch::Continuation;
 use crate::numerics::continuation::Kind;
 use crate::physics::energy::TERM_NAMES;
 use std::path::Path;
@@ -11,12 +14,15 @@ use std::path::Path;
 /// Value of the root attribute `format` of a branch file.
 pub const FORMAT: &str = "pellicle-branch";
 
-/// Value of the root attribute `format_version`: 2 names every dataset's
-/// dimensions with HDF5 dimension scales (`point`, an integer coordinate in
-/// each branch's groups, `eigenvalue`, `coefficient`, `sample`,
-/// `bifurcation`, `jump`, `band`) and gives each a `long_name`; its arrays
-/// are those of version 1.
-pub const FORMAT_VERSION: u64 = 2;
+/// Value of the root attribute `format_version`: 3 stacks the points of every
+/// branch on one `point` axis in the group `branches` (each point's branch in
+/// `branch_index`, each branch's `origin`, `stop`, `points` and `first_point`
+/// on `branch`), the bifurcations of every branch on one `bifurcation` axis
+/// and the barrier rows of every jump on one `band` axis, instead of a group
+/// per branch and per jump. 2 named every dataset's dimensions with HDF5
+/// dimension scales; its arrays were those of version 1. Versions 1 and 2 are
+/// read by the Python package as before.
+pub const FORMAT_VERSION: u64 = 3;
 
 /// Writes `c` to `path` atomically (see [`write_atomically`]).
 pub fn write_branches(path: &Path, c: &Continuation) -> Result<()> {
@@ -42,76 +48,148 @@ pub fn write_branches(path: &Path, c: &Continuation) -> Result<()> {
             if !c.jumps.is_empty() {
                 write_jumps(&file.create_group("jumps")?, c)?;
             }
-            let group = file.create_group("branches")?;
-            for (k, b) in c.branches.iter().enumerate() {
-                write_branch(&group.create_group(&format!("{k:03}"))?, c, b)?;
-            }
-            Ok(())
+            write_branch_group(&file.create_group("branches")?, c)
         })()
         .map_err(err(path))
     })
 }
 
-/// One branch's group.
-fn write_branch(g: &hdf5::Group, c: &Continuation, b: &BranchRecord) -> hdf5::Result<()> {
-    let points = &b.branch.points;
-    let n = points.len();
-    attr_str(g, "origin", &b.origin.describe())?;
-    attr_str(g, "stop", b.branch.stop.describe())?;
-    attr_u64(g, "points", n as u64)?;
-    let col = |f: &dyn Fn(usize) -> f64| (0..n).map(f).collect::<Vec<f64>>();
+/// The index of each branch's first point among the stacked points, and the
+/// number of points in all.
+fn first_points(c: &Continuation) -> (Vec<usize>, usize) {
+    let mut first = Vec::with_capacity(c.branches.len());
+    let mut total = 0;
+    for b in &c.branches {
+        first.push(total);
+        total += b.branch.points.len();
+    }
+    (first, total)
+}
+
+/// The group `branches`: the branches on `branch`, every point of every
+/// branch on `point` (branch 0's first), and the bifurcations.
+fn write_branch_group(g: &hdf5::Group, c: &Continuation) -> hdf5::Result<()> {
+    let (first, n) = first_points(c);
+    let nb = c.branches.len();
+    h5::index(g, "branch", nb, "index of the branch (0 through the start shape, then the side branches of its branch points)")?;
+    let origins: Vec<String> = c.branches.iter().map(|b| b.origin.describe()).collect();
+    let origins: Vec<&str> = origins.iter().map(String::as_str).collect();
+    strings(g, "origin", &origins, "branch", "where each branch starts")?;
+    let stops: Vec<&str> = c
+        .branches
+        .iter()
+        .map(|b| b.branch.stop.describe())
+        .collect();
+    strings(g, "stop", &stops, "branch", "why each branch ends")?;
+    let counts: Vec<f64> = c
+        .branches
+        .iter()
+        .map(|b| b.branch.points.len() as f64)
+        .collect();
+    dataset(
+        g,
+        "points",
+        &counts,
+        &[("branch", nb)],
+        "1",
+        "the number of points of each branch",
+    )?;
+    let firsts: Vec<f64> = first.iter().map(|&f| f as f64).collect();
+    dataset(
+        g,
+        "first_point",
+        &firsts,
+        &[("branch", nb)],
+        "1",
+        "index of each branch's first point on `point` (its points follow in order along it)",
+    )?;
+    h5::index(
+        g,
+        "point",
+        n,
+        "index of the point among the points of every branch, branch by branch",
+    )?;
+    let on = [("point", n)];
+    let of_point: Vec<f64> = c
+        .branches
+        .iter()
+        .enumerate()
+        .flat_map(|(k, b)| std::iter::repeat_n(k as f64, b.branch.points.len()))
+        .collect();
+    dataset(
+        g,
+        "branch_index",
+        &of_point,
+        &on,
+        "1",
+        "the branch of each point (index on `branch`)",
+    )?;
+    let points: Vec<&crate::numerics::continuation::Point> =
+        c.branches.iter().flat_map(|b| &b.branch.points).collect();
+    let col = |f: &dyn Fn(&crate::numerics::continuation::Point) -> f64| {
+        points.iter().map(|p| f(p)).collect::<Vec<f64>>()
+    };
     let units = "scene units of the parameter";
-    h5::index(g, "point", n, "index of the point along the branch")?;
     dataset(
         g,
         "parameter",
-        &col(&|i| points[i].lambda),
-        &[("point", n)],
+        &col(&|p| p.lambda),
+        &on,
         units,
         &format!("the value of `{}` at each point", c.key),
     )?;
     dataset(
         g,
         "energy",
-        &col(&|i| points[i].energy),
-        &[("point", n)],
+        &col(&|p| p.energy),
+        &on,
         "energy",
         "total energy",
     )?;
     let terms = g.create_group("terms")?;
     for (t, name) in TERM_NAMES.iter().enumerate() {
         if c.scene.model.has_term(t) {
+            let data: Vec<f64> = c
+                .branches
+                .iter()
+                .flat_map(|b| b.terms.iter().map(|x| x[t]))
+                .collect();
             dataset(
                 &terms,
                 name,
-                &col(&|i| b.terms[i][t]),
-                &[("point", n)],
+                &data,
+                &on,
                 "energy",
                 &format!("the energy term {name}"),
             )?;
         }
     }
+    let ends: Vec<f64> = c
+        .branches
+        .iter()
+        .flat_map(|b| b.end_rotation.iter().copied())
+        .collect();
     dataset(
         g,
         "end_rotation",
-        &b.end_rotation,
-        &[("point", n)],
+        &ends,
+        &on,
         "rad",
         "psi(L0): the rotation of the top end",
     )?;
     dataset(
         g,
         "gradient_norm",
-        &col(&|i| points[i].gradient_norm),
-        &[("point", n)],
+        &col(&|p| p.gradient_norm),
+        &on,
         "energy/length",
         "|grad E|_{M^-1} of the converged corrector",
     )?;
     dataset(
         g,
         "unstable",
-        &col(&|i| points[i].unstable as f64),
-        &[("point", n)],
+        &col(&|p| p.unstable as f64),
+        &on,
         "1",
         "number of negative eigenvalues of H v = mu M v (0: a minimum)",
     )?;
@@ -131,33 +209,39 @@ fn write_branch(g: &hdf5::Group, c: &Continuation, b: &BranchRecord) -> hdf5::Re
     dataset(
         g,
         "corrector_iterations",
-        &col(&|i| points[i].iterations as f64),
-        &[("point", n)],
+        &col(&|p| p.iterations as f64),
+        &on,
         "1",
         "Newton steps of each point's corrector",
     )?;
-    dataset(g, "step", &col(&|i| points[i].step), &[("point", n)], "1", "the arclength step that reached each point (in |(dx, dlambda/(to - from))|, x in the L2 metric; 0 at the first)")?;
+    dataset(g, "step", &col(&|p| p.step), &on, "1", "the arclength step that reached each point (in |(dx, dlambda/(to - from))|, x in the L2 metric; 0 at a branch's first)")?;
     dataset(
         g,
         "slope",
-        &col(&|i| points[i].slope),
-        &[("point", n)],
-        "scene units of the parameter",
+        &col(&|p| p.slope),
+        &on,
+        units,
         "d(parameter)/ds of the unit tangent (zero at a fold)",
     )?;
-    let fields = c.scene.field_names();
-    h5::dimension(g, "coefficient", b.coefficients[0][0].len())?;
+    write_point_fields(g, c, n)?;
+    write_bifurcations(g, c, &first)
+}
+
+/// The groups `coefficients` (on `point, coefficient`) and `samples` (on
+/// `point, sample`) of every point.
+fn write_point_fields(g: &hdf5::Group, c: &Continuation, n: usize) -> hdf5::Result<()> {
+    let records = &c.branches;
+    let len = records[0].coefficients[0][0].len();
+    h5::dimension(g, "coefficient", len)?;
     let coefficients = g.create_group("coefficients")?;
-    for (f, name) in fields.iter().enumerate() {
-        let len = b.coefficients[0][f].len();
-        let data: Vec<f64> = b
-            .coefficients
+    for (f, name) in c.scene.field_names().iter().enumerate() {
+        let data: Vec<f64> = records
             .iter()
-            .flat_map(|p| p[f].iter().copied())
+            .flat_map(|b| b.coefficients.iter().flat_map(|p| p[f].iter().copied()))
             .collect();
         dataset(&coefficients, name, &data, &[("point", n), ("coefficient", len)], "field units", &format!("B-spline coefficients of {name} at each point (full array, fixed ones included); shape [point, coefficient]"))?;
     }
-    let m = b.samples[0][0].len();
+    let m = records[0].samples[0][0].len();
     h5::dimension(g, "sample", m)?;
     let samples = g.create_group("samples")?;
     for (k, (name, units, description)) in [
@@ -173,10 +257,9 @@ fn write_branch(g: &hdf5::Group, c: &Continuation, b: &BranchRecord) -> hdf5::Re
     .into_iter()
     .enumerate()
     {
-        let data: Vec<f64> = b
-            .samples
+        let data: Vec<f64> = records
             .iter()
-            .flat_map(|s| s[k].iter().copied())
+            .flat_map(|b| b.samples.iter().flat_map(|s| s[k].iter().copied()))
             .collect();
         dataset(
             &samples,
@@ -187,59 +270,83 @@ fn write_branch(g: &hdf5::Group, c: &Continuation, b: &BranchRecord) -> hdf5::Re
             &format!("{description}; shape [point, sample]"),
         )?;
     }
-    let bif = &b.branch.bifurcations;
-    if !bif.is_empty() {
-        let m = bif.len();
-        let bg = g.create_group("bifurcations")?;
-        let bcol = |f: &dyn Fn(usize) -> f64| (0..m).map(f).collect::<Vec<f64>>();
-        dataset(
-            &bg,
-            "point",
-            &bcol(&|j| bif[j].index as f64),
-            &[("bifurcation", m)],
-            "1",
-            "index of each bifurcation's point in the branch's rows",
-        )?;
-        dataset(
-            &bg,
-            "parameter",
-            &bcol(&|j| points[bif[j].index].lambda),
-            &[("bifurcation", m)],
-            units,
-            "the located parameter of each bifurcation",
-        )?;
-        dataset(
-            &bg,
-            "bracket",
-            &bcol(&|j| bif[j].bracket),
-            &[("bifurcation", m)],
-            units,
-            "width of the final bracket of the location in the parameter",
-        )?;
-        dataset(
-            &bg,
-            "crossing",
-            &bcol(&|j| bif[j].crossing as f64),
-            &[("bifurcation", m)],
-            "1",
-            "which eigenvalue crosses zero there (0 the lowest)",
-        )?;
-        let folds: Vec<u8> = bif.iter().map(|x| u8::from(x.kind == Kind::Fold)).collect();
-        mask(&bg, "fold", &folds, "bifurcation", "1 where the bifurcation is a fold (the branch turns back), 0 where it is a branch point (another branch crosses, as at a symmetry-breaking pitchfork)")?;
-        let model = crate::model::Model::new(&c.scene);
-        let dofs = model.dofs();
-        let modes = bg.create_group("mode")?;
-        for (f, name) in fields.iter().enumerate() {
-            let len = dofs.n();
-            let mut data = vec![];
-            for x in bif {
-                let full: Vec<f64> = (0..len)
-                    .map(|i| dofs.index(i, f).map_or(0.0, |k| x.mode[k]))
-                    .collect();
-                data.extend(full);
-            }
-            dataset(&modes, name, &data, &[("bifurcation", m), ("coefficient", len)], "field units", &format!("the critical eigenvector's {name} coefficients (zero at fixed ones), M-normalized; shape [bifurcation, coefficient]"))?;
-        }
+    Ok(())
+}
+
+/// The group `bifurcations`: every branch's located bifurcations, branch by
+/// branch, where there are any.
+fn write_bifurcations(g: &hdf5::Group, c: &Continuation, first: &[usize]) -> hdf5::Result<()> {
+    let all: Vec<(usize, &crate::numerics::continuation::Bifurcation)> = c
+        .branches
+        .iter()
+        .enumerate()
+        .flat_map(|(k, b)| b.branch.bifurcations.iter().map(move |x| (k, x)))
+        .collect();
+    if all.is_empty() {
+        return Ok(());
+    }
+    let m = all.len();
+    let on = [("bifurcation", m)];
+    let bg = g.create_group("bifurcations")?;
+    let col = |f: &dyn Fn(usize, &crate::numerics::continuation::Bifurcation) -> f64| {
+        all.iter().map(|(k, x)| f(*k, x)).collect::<Vec<f64>>()
+    };
+    let units = "scene units of the parameter";
+    dataset(
+        &bg,
+        "branch_index",
+        &col(&|k, _| k as f64),
+        &on,
+        "1",
+        "the branch of each bifurcation (index on `branch`)",
+    )?;
+    dataset(
+        &bg,
+        "point_index",
+        &col(&|k, x| (first[k] + x.index) as f64),
+        &on,
+        "1",
+        "index of each bifurcation's point on `point`",
+    )?;
+    dataset(
+        &bg,
+        "parameter",
+        &col(&|k, x| c.branches[k].branch.points[x.index].lambda),
+        &on,
+        units,
+        "the located parameter of each bifurcation",
+    )?;
+    dataset(
+        &bg,
+        "bracket",
+        &col(&|_, x| x.bracket),
+        &on,
+        units,
+        "width of the final bracket of the location in the parameter",
+    )?;
+    dataset(
+        &bg,
+        "crossing",
+        &col(&|_, x| x.crossing as f64),
+        &on,
+        "1",
+        "which eigenvalue crosses zero there (0 the lowest)",
+    )?;
+    let folds: Vec<u8> = all
+        .iter()
+        .map(|(_, x)| u8::from(x.kind == Kind::Fold))
+        .collect();
+    mask(&bg, "fold", &folds, "bifurcation", "1 where the bifurcation is a fold (the branch turns back), 0 where it is a branch point (another branch crosses, as at a symmetry-breaking pitchfork)")?;
+    let model = crate::model::Model::new(&c.scene);
+    let dofs = model.dofs();
+    let modes = bg.create_group("mode")?;
+    let len = dofs.n();
+    for (f, name) in c.scene.field_names().iter().enumerate() {
+        let data: Vec<f64> = all
+            .iter()
+            .flat_map(|(_, x)| (0..len).map(move |i| dofs.index(i, f).map_or(0.0, |k| x.mode[k])))
+            .collect();
+        dataset(&modes, name, &data, &[("bifurcation", m), ("coefficient", len)], "field units", &format!("the critical eigenvector's {name} coefficients (zero at fixed ones), M-normalized; shape [bifurcation, coefficient]"))?;
     }
     Ok(())
 }
@@ -264,7 +371,7 @@ fn write_jumps(g: &hdf5::Group, c: &Continuation) -> hdf5::Result<()> {
         &col(&|i| jumps[i].bifurcation as f64),
         &[("jump", n)],
         "1",
-        "the fold (index into the branch's bifurcations/)",
+        "the fold: index among its branch's bifurcations (the rows of branches/bifurcations/ with its branch_index, in order)",
     )?;
     dataset(
         g,
@@ -324,47 +431,78 @@ fn write_jumps(g: &hdf5::Group, c: &Continuation) -> hdf5::Result<()> {
             .collect();
         dataset(&coefficients, name, &data, &[("jump", n), ("coefficient", len)], "field units", &format!("B-spline coefficients of {name} of the minimum the shape falls to; shape [jump, coefficient]"))?;
     }
-    for (i, j) in jumps.iter().enumerate() {
-        let b = g.create_group(&format!("barriers/{i:03}"))?;
-        attr_str(&b, "stop", &j.barriers_stop)?;
-        let rows = &j.barriers;
-        let m = rows.len();
-        let rcol = |f: &dyn Fn(&crate::jobs::branch::BarrierRow) -> f64| {
-            rows.iter().map(f).collect::<Vec<f64>>()
-        };
-        dataset(&b, "parameter", &rcol(&|r| r.lambda), &[("band", m)], units, "the parameter of each band (the branch's stable points before the fold, nearest first)")?;
-        dataset(
-            &b,
-            "forward",
-            &rcol(&|r| r.forward),
-            &[("band", m)],
-            "energy",
-            "saddle energy minus the energy of the minimum that disappears at the fold",
-        )?;
-        dataset(
-            &b,
-            "backward",
-            &rcol(&|r| r.backward),
-            &[("band", m)],
-            "energy",
-            "saddle energy minus the energy of the minimum it falls to",
-        )?;
-        dataset(
-            &b,
-            "first_order",
-            &rcol(&|r| f64::from(u8::from(r.first_order))),
-            &[("band", m)],
-            "1",
-            "1 where the band's saddle has exactly one negative eigenvalue",
-        )?;
-        dataset(
-            &b,
-            "iterations",
-            &rcol(&|r| r.iterations as f64),
-            &[("band", m)],
-            "1",
-            "band iterations",
-        )?;
-    }
+    let stops: Vec<&str> = jumps.iter().map(|j| j.barriers_stop.as_str()).collect();
+    strings(
+        g,
+        "barriers_stop",
+        &stops,
+        "jump",
+        "why each jump's barrier rows end",
+    )?;
+    write_barriers(&g.create_group("barriers")?, jumps)
+}
+
+/// The group `jumps/barriers`: every jump's barrier rows on one `band` axis,
+/// jump by jump (each row's jump in `jump_index`).
+fn write_barriers(b: &hdf5::Group, jumps: &[crate::jobs::branch::Jump]) -> hdf5::Result<()> {
+    let rows: Vec<(usize, &crate::jobs::branch::BarrierRow)> = jumps
+        .iter()
+        .enumerate()
+        .flat_map(|(i, j)| j.barriers.iter().map(move |r| (i, r)))
+        .collect();
+    let on = [("band", rows.len())];
+    let rcol = |f: &dyn Fn(&crate::jobs::branch::BarrierRow) -> f64| {
+        rows.iter().map(|(_, r)| f(r)).collect::<Vec<f64>>()
+    };
+    let units = "scene units of the parameter";
+    let of_row: Vec<f64> = rows.iter().map(|(i, _)| *i as f64).collect();
+    dataset(
+        b,
+        "jump_index",
+        &of_row,
+        &on,
+        "1",
+        "the jump of each band (index on `jump`)",
+    )?;
+    dataset(
+        b,
+        "parameter",
+        &rcol(&|r| r.lambda),
+        &on,
+        units,
+        "the parameter of each band (the branch's stable points before the fold, nearest first)",
+    )?;
+    dataset(
+        b,
+        "forward",
+        &rcol(&|r| r.forward),
+        &on,
+        "energy",
+        "saddle energy minus the energy of the minimum that disappears at the fold",
+    )?;
+    dataset(
+        b,
+        "backward",
+        &rcol(&|r| r.backward),
+        &on,
+        "energy",
+        "saddle energy minus the energy of the minimum it falls to",
+    )?;
+    dataset(
+        b,
+        "first_order",
+        &rcol(&|r| f64::from(u8::from(r.first_order))),
+        &on,
+        "1",
+        "1 where the band's saddle has exactly one negative eigenvalue",
+    )?;
+    dataset(
+        b,
+        "iterations",
+        &rcol(&|r| r.iterations as f64),
+        &on,
+        "1",
+        "band iterations",
+    )?;
     Ok(())
 }

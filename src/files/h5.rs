@@ -124,6 +124,12 @@ pub fn read_f64(loc: &Location, name: &str) -> hdf5::Result<f64> {
     loc.attr(name)?.read_scalar::<f64>()
 }
 
+/// Reads an unsigned integer attribute (any integer type HDF5 converts to
+/// `u64` without loss; the files' versions and counts).
+pub fn read_u64(loc: &Location, name: &str) -> hdf5::Result<u64> {
+    loc.attr(name)?.read_scalar::<u64>()
+}
+
 /// One named axis of a dataset: its dimension's name and length. Every axis
 /// gets an HDF5 dimension scale of that name (the netCDF-4 convention, which
 /// `xarray.open_dataset(…, engine="h5netcdf", group=…)` and netCDF readers

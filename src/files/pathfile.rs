@@ -1,10 +1,12 @@
 //! HDF5 path files: a band between two endpoints with every image's shape, the
 //! profile, the barriers, the saddle and the optimization history. The layout is
-//! documented in the README ("Path files").
+//! documented in `docs/files.md` ("Path files").
 
 use crate::error::{Error, Result};
 use crate::files::h5::{self, attr_bool, attr_f64, attr_str, attr_u64, dataset, err};
-use crate::files::shapefile::{write_content, write_solver, write_spline};
+use crate::files::h5::{mask, strings};
+use crate::files::images;
+use crate::files::shapefile::{solver_entries, write_spline, Entry};
 use crate::jobs::adapt::BarrierEstimate;
 use crate::jobs::chain::Chain;
 use crate::jobs::transition::Transition;
@@ -12,23 +14,22 @@ use crate::model::samples;
 use crate::model::Model;
 use crate::numerics::neb::optimizer::OptimizerKind;
 use crate::numerics::neb::profile::hermite;
-use crate::scene::Scene;
+use crate::scene::{Scene, SurfaceFile};
 use rayon::prelude::*;
 use std::path::Path;
 
 /// Value of the root attribute `format` of a path file.
 pub const FORMAT: &str = "pellicle-path";
 
-/// Value of the root attribute `format_version`: 2 adds the `chain` group and the
-/// images' `is_minimum`; 3 has the endpoints' `solver` groups of shape files of
-/// version 2 (gradients in the dual L² norm). Versions 1 and 2 are read the same
-/// way. 4 names every dataset's dimensions with HDF5 dimension scales
-/// (`image`, an integer coordinate, `profile_s`, `iteration`, `minimum`,
-/// `segment`, `stage`, `eigenvalue`, `free_coefficient`, `refinement_step`,
-/// and in each image those of a shape file of version 3) and gives each a
-/// `long_name`; its arrays are those of version 3, and versions 1 to 3 are
-/// read the same way.
-pub const FORMAT_VERSION: u64 = 4;
+/// Value of the root attribute `format_version`. 5 stacks every image's
+/// quantities in one array on `image` in the group `images` (instead of a
+/// group per image), stores the images' surfaces only where the scene asks
+/// (`output.surfaces = true`), and the minima's solver reports in
+/// `chain/solver`. Before it: 2 added the `chain` group and the images'
+/// `is_minimum`; 3 the endpoints' `solver` groups of shape files of version 2
+/// (gradients in the dual L² norm); 4 named every dataset's dimensions with
+/// HDF5 dimension scales. Versions 1 to 4 are read as before.
+pub const FORMAT_VERSION: u64 = 5;
 
 /// Points per segment of the stored interpolated profile.
 const PROFILE_POINTS: usize = 20;
@@ -201,34 +202,33 @@ pub fn read_band(path: &Path, scene: &Scene, model: &Model) -> Result<Vec<Vec<f6
             ),
         });
     }
-    let images = file.group("images").map_err(&e)?;
-    let mut names = images.member_names().map_err(&e)?;
-    names.sort();
-    names
+    let version = h5::read_u64(&file, "format_version").map_err(&e)?;
+    let coefficients = images::read_coefficients(&file, version, scene.field_names())
+        .map_err(|why| Error::file(path, why))?;
+    let m = file.dataset("path/energy").map_err(&e)?.size();
+    if coefficients.len() != m {
+        return Err(Error::file(
+            path,
+            format!(
+                "the file holds the coefficients of {} images but `path/energy` has {m}",
+                coefficients.len()
+            ),
+        ));
+    }
+    let n = scene.discretization.n;
+    coefficients
         .iter()
-        .map(|name| {
-            let c = scene
-                .field_names()
-                .iter()
-                .map(|f| {
-                    images
-                        .dataset(&format!("{name}/coefficients/{f}"))
-                        .and_then(|d| h5::read_f64s(&d))
-                })
-                .collect::<hdf5::Result<Vec<_>>>()
-                .map_err(&e)?;
-            if c.iter().flatten().any(|x| !x.is_finite())
-                || c.iter().any(|v| v.len() != scene.discretization.n)
-            {
+        .enumerate()
+        .map(|(i, c)| {
+            if c.iter().flatten().any(|x| !x.is_finite()) || c.iter().any(|v| v.len() != n) {
                 return Err(Error::file(
                     path,
                     format!(
-                        "image {name}: the stored coefficients are not {} finite numbers per field",
-                        scene.discretization.n
+                        "image {i}: the stored coefficients are not {n} finite numbers per field"
                     ),
                 ));
             }
-            Ok(model.dofs().free_of(&c))
+            Ok(model.dofs().free_of(c))
         })
         .collect()
 }
@@ -451,37 +451,87 @@ fn write_path_group(file: &hdf5::File, t: &Transition) -> hdf5::Result<()> {
     Ok(())
 }
 
-/// The `images` group: each image as a shape (`sampled`: its energy terms and
-/// samples), marked as endpoint or minimum, a minimum with its relaxation.
+/// The `images` group ([`images::write`]): each image's shape, the minima
+/// among them with their origin.
 fn write_images(
     file: &hdf5::File,
     scene: &Scene,
     model: &Model,
     chain: &Chain,
-    sampled: &[([f64; 6], crate::model::samples::Samples)],
+    sampled: &[([f64; 6], samples::Samples)],
 ) -> hdf5::Result<()> {
     let band = &chain.whole.band;
-    let m = band.images.len();
     let minimum_images = chain.minimum_images();
-    let ig = file.create_group("images")?;
-    let mut surface = Vec::new();
-    for (i, (x, (b, smp))) in band.images.iter().zip(sampled).enumerate() {
-        let g = ig.create_group(&format!("{i:03}"))?;
-        write_content(
-            &g,
-            scene,
-            model,
-            (x, band.energies[i], b),
-            smp,
-            &mut surface,
-        )?;
-        attr_bool(&g, "is_endpoint", i == 0 || i == m - 1)?;
-        let minimum = minimum_images.iter().position(|&j| j == i);
-        attr_bool(&g, "is_minimum", minimum.is_some())?;
-        if let Some(k) = minimum {
-            let e = &chain.minima[k];
-            write_solver(&g, &e.relaxation)?;
-            attr_str(&g, "origin", &e.origin)?;
+    let list: Vec<images::Image> = band
+        .images
+        .iter()
+        .zip(sampled)
+        .enumerate()
+        .map(|(i, (x, (terms, samples)))| images::Image {
+            x,
+            energy: band.energies[i],
+            terms: *terms,
+            samples,
+            origin: minimum_images
+                .iter()
+                .position(|&j| j == i)
+                .map(|k| chain.minima[k].origin.as_str()),
+        })
+        .collect();
+    images::write(
+        file,
+        scene,
+        model,
+        &list,
+        scene.output.surfaces_of(SurfaceFile::Path),
+    )
+}
+
+/// The group `chain/solver`: how the endpoint finder ended for each minimum
+/// along the path, one dataset per entry of a shape file's `solver` group, on
+/// `minimum`.
+fn write_minimum_solvers(chain_group: &hdf5::Group, chain: &Chain) -> hdf5::Result<()> {
+    let g = chain_group.create_group("solver")?;
+    let k = chain.minima.len();
+    let entries: Vec<_> = chain
+        .minima
+        .iter()
+        .map(|e| solver_entries(&e.relaxation))
+        .collect();
+    for (j, (name, _)) in entries[0].iter().enumerate() {
+        let description = format!("the endpoint finder's `{name}` for each minimum along the path (as in a shape file's solver group)");
+        let column = entries.iter().map(|row| &row[j].1);
+        match &entries[0][j].1 {
+            Entry::Str(_) => {
+                let texts: Vec<&str> = column
+                    .map(|e| match e {
+                        Entry::Str(s) => s.as_str(),
+                        _ => "",
+                    })
+                    .collect();
+                strings(&g, name, &texts, "minimum", &description)?;
+            }
+            Entry::Flag(_) => {
+                let flags: Vec<u8> = column
+                    .map(|e| u8::from(matches!(e, Entry::Flag(true))))
+                    .collect();
+                mask(&g, name, &flags, "minimum", &description)?;
+            }
+            Entry::Number(_) | Entry::Count(_) => {
+                let numbers: Vec<f64> = column
+                    .map(|e| match e {
+                        Entry::Number(x) => *x,
+                        Entry::Count(c) => *c as f64,
+                        _ => 0.0,
+                    })
+                    .collect();
+                let units = match *name {
+                    "gradient_norm" | "gradient_tol" | "rounding_floor" => "energy/length",
+                    "min_hessian_eigenvalue" => "energy/length^2",
+                    _ => "1",
+                };
+                dataset(&g, name, &numbers, &[("minimum", k)], units, &description)?;
+            }
         }
     }
     Ok(())
@@ -653,6 +703,15 @@ fn write_chain(file: &hdf5::File, chain: &Chain) -> hdf5::Result<()> {
         "energy",
         "energy of each minimum along the path",
     )?;
+    let origins: Vec<&str> = chain.minima.iter().map(|e| e.origin.as_str()).collect();
+    strings(
+        &g,
+        "minimum_origins",
+        &origins,
+        "minimum",
+        "how each minimum along the path was made (a guess, a file, or the band it interrupted)",
+    )?;
+    write_minimum_solvers(&g, chain)?;
     dataset(
         &g,
         "saddle_images",

@@ -1,6 +1,6 @@
 //! HDF5 shape files: one relaxed shape with its scene, coefficients, energy,
 //! solver report, sampled fields and strains, and 3D surface. The layout is
-//! documented in the README ("Shape files").
+//! documented in `docs/files.md` ("Shape files").
 
 use crate::error::{Error, Result};
 use crate::files::h5::{self, attr_bool, attr_f64, attr_str, attr_u64, dataset, err, labels, mask};
@@ -10,7 +10,7 @@ use crate::model::samples::Samples;
 use crate::model::Model;
 use crate::numerics::minimize::{Relaxation, Status};
 use crate::physics::energy::TERM_NAMES;
-use crate::scene::Scene;
+use crate::scene::{Scene, SurfaceFile};
 use std::path::Path;
 
 /// Value of the root attribute `format` of a shape file.
@@ -21,9 +21,11 @@ pub const FORMAT: &str = "pellicle-shape";
 /// `hessian_condition_number`. Version 1 files are read the same way (their
 /// coefficients mean the same). 3 names every dataset's dimensions with HDF5
 /// dimension scales (`v`, `u`, `xyz`, `coefficient`, `knot`, `level`, `span`)
-/// and gives each a `long_name`; the arrays are those of version 2, and
-/// versions 1 and 2 are read the same way.
-pub const FORMAT_VERSION: u64 = 3;
+/// and gives each a `long_name`. 4 leaves out `surface/x` (keeping the grids
+/// `surface/u`, `surface/v`) where the scene says `output.surfaces = false`;
+/// its arrays are otherwise those of version 3, and versions 1 to 3 are read
+/// the same way.
+pub const FORMAT_VERSION: u64 = 4;
 
 /// Everything a shape file records.
 pub struct ShapeRecord<'a> {
@@ -46,7 +48,7 @@ pub struct ShapeRecord<'a> {
 }
 
 /// Units and meaning of a model field's coefficients.
-fn field_meta(name: &str) -> (&'static str, &'static str) {
+pub(crate) fn field_meta(name: &str) -> (&'static str, &'static str) {
     match name {
         "r" => ("length", "radius r(v)"),
         "psi" => ("rad", "rotation psi(v) about the axis"),
@@ -55,7 +57,7 @@ fn field_meta(name: &str) -> (&'static str, &'static str) {
     }
 }
 
-const STRAIN_META: [(&str, &str, &str); 6] = [
+pub(crate) const STRAIN_META: [(&str, &str, &str); 6] = [
     ("lambda_rod", "1", "rod stretch sqrt(G)"),
     ("lambda_con", "1", "connector stretch D/sqrt(G)"),
     (
@@ -125,14 +127,7 @@ fn fill(file: &hdf5::File, rec: &ShapeRecord) -> hdf5::Result<()> {
     if let Some(a) = rec.adapted {
         write_adapt(file, a)?;
     }
-    write_content(
-        file,
-        scene,
-        model,
-        (&rel.x, rel.energy, &rec.breakdown),
-        s,
-        &mut Vec::new(),
-    )
+    write_content(file, scene, model, (&rel.x, rel.energy, &rec.breakdown), s)
 }
 
 /// The `adapt` group of `relax --adapt`: one row per refinement level and the
@@ -197,30 +192,45 @@ fn write_adapt(group: &hdf5::Group, a: &Adapted) -> hdf5::Result<()> {
     Ok(())
 }
 
+/// One entry of a solver report: a string, a flag, a number or a count.
+pub(crate) enum Entry {
+    Str(String),
+    Flag(bool),
+    Number(f64),
+    Count(u64),
+}
+
+/// How the endpoint finder ended, entry by entry: the `solver` group's
+/// attributes of a shape file, and the `chain/solver` datasets of a path file.
+pub(crate) fn solver_entries(rel: &Relaxation) -> [(&'static str, Entry); 12] {
+    use Entry::*;
+    [
+        ("method", Str(format!("{:?}", rel.method).to_lowercase())),
+        ("status", Str(rel.status.to_string())),
+        ("converged", Flag(rel.status == Status::Converged)),
+        ("gradient_norm", Number(rel.gradient_norm)),
+        ("gradient_tol", Number(rel.gradient_tol)),
+        ("iterations", Count(rel.iterations)),
+        ("evaluations", Count(rel.evaluations)),
+        ("min_hessian_eigenvalue", Number(rel.spectrum.lowest)),
+        ("is_minimum", Flag(rel.is_minimum())),
+        ("at_rounding_floor", Flag(rel.at_rounding_floor())),
+        ("rounding_floor", Number(rel.floor_estimate)),
+        ("hessian_condition_number", Number(rel.spectrum.condition())),
+    ]
+}
+
 /// The `solver` group: how the endpoint finder ended.
 pub fn write_solver(group: &hdf5::Group, rel: &Relaxation) -> hdf5::Result<()> {
     let solver = group.create_group("solver")?;
-    attr_str(
-        &solver,
-        "method",
-        &format!("{:?}", rel.method).to_lowercase(),
-    )?;
-    attr_str(&solver, "status", &rel.status.to_string())?;
-    attr_bool(&solver, "converged", rel.status == Status::Converged)?;
-    attr_f64(&solver, "gradient_norm", rel.gradient_norm)?;
-    attr_f64(&solver, "gradient_tol", rel.gradient_tol)?;
-    attr_u64(&solver, "iterations", rel.iterations)?;
-    attr_u64(&solver, "evaluations", rel.evaluations)?;
-    attr_f64(&solver, "min_hessian_eigenvalue", rel.spectrum.lowest)?;
-    attr_bool(&solver, "is_minimum", rel.is_minimum())?;
-    attr_bool(&solver, "at_rounding_floor", rel.at_rounding_floor())?;
-    attr_f64(&solver, "rounding_floor", rel.floor_estimate)?;
-    attr_f64(
-        &solver,
-        "hessian_condition_number",
-        rel.spectrum.condition(),
-    )?;
-
+    for (name, entry) in solver_entries(rel) {
+        match entry {
+            Entry::Str(s) => attr_str(&solver, name, &s)?,
+            Entry::Flag(b) => attr_bool(&solver, name, b)?,
+            Entry::Number(x) => attr_f64(&solver, name, x)?,
+            Entry::Count(k) => attr_u64(&solver, name, k)?,
+        }
+    }
     Ok(())
 }
 
@@ -244,21 +254,25 @@ pub fn write_spline(group: &hdf5::Group, model: &Model) -> hdf5::Result<()> {
 }
 
 /// One shape's content in `group`: attribute `energy` and the groups `energy`,
-/// `coefficients`, `fixed`, `samples` and `surface`, of the shape with free
-/// coefficients `x`, energy `total` and its terms `breakdown`; `surface` is a
-/// buffer for its surface points (kept by the caller across shapes).
-pub fn write_content(
+/// `coefficients`, `fixed`, `samples` and `surface` (its grids, and its points
+/// unless the scene's `output.surfaces` is false), of the shape with free
+/// coefficients `x`, energy `total` and its terms `breakdown`.
+fn write_content(
     group: &hdf5::Group,
     scene: &Scene,
     model: &Model,
     (x, total, breakdown): (&[f64], f64, &[f64; 6]),
     s: &Samples,
-    surface: &mut Vec<f64>,
 ) -> hdf5::Result<()> {
     write_energy(group, scene, total, breakdown)?;
     write_coefficients(group, scene, model, x)?;
     write_samples(group, s)?;
-    write_surface(group, s, surface)
+    let mut points = Vec::new();
+    let stored = scene.output.surfaces_of(SurfaceFile::Shape);
+    if stored {
+        s.surface_into(&mut points);
+    }
+    write_surface(group, s, stored.then_some(&points[..]))
 }
 
 /// The attribute `energy` and the group `energy`: the total and each term the
@@ -323,81 +337,97 @@ fn write_coefficients(
     Ok(())
 }
 
-/// The group `samples`: the fields with two derivatives, the strains and the
-/// energy density on the uniform `v` grid.
-fn write_samples(group: &hdf5::Group, s: &Samples) -> hdf5::Result<()> {
-    let samples = group.create_group("samples")?;
-    let nv = s.v.len();
-    dataset(
-        &samples,
-        "v",
-        &s.v,
-        &[("v", nv)],
-        "length",
-        "uniform grid of the reference rod coordinate v in [0, L0]",
-    )?;
+/// One sampled quantity of a shape on the `v` grid: its dataset's name, units,
+/// description and values (a field, one of its derivatives, a strain, or the
+/// energy density).
+pub(crate) struct Column<'a> {
+    pub name: String,
+    pub units: String,
+    pub description: String,
+    pub values: &'a [f64],
+}
+
+/// The sampled quantities of `s` in the order they are written: each field
+/// with its first and second `v`-derivatives, the six strains, the energy
+/// density.
+pub(crate) fn columns(s: &Samples) -> Vec<Column<'_>> {
+    let mut out = Vec::with_capacity(s.fields.len() * 3 + 7);
     for field in &s.fields {
         let (name, units) = (field.name, field.units);
-        let du = |k: &str| {
+        let per = |k: &str| {
             if units == "1" {
                 format!("1/{k}")
             } else {
                 format!("{units}/{k}")
             }
         };
-        dataset(
-            &samples,
-            name,
-            &field.values[0],
-            &[("v", nv)],
-            units,
-            field.description,
-        )?;
-        dataset(
-            &samples,
-            &format!("d{name}"),
-            &field.values[1],
-            &[("v", nv)],
-            &du("length"),
-            &format!("first v-derivative of {name}"),
-        )?;
-        dataset(
-            &samples,
-            &format!("dd{name}"),
-            &field.values[2],
-            &[("v", nv)],
-            &du("length^2"),
-            &format!("second v-derivative of {name}"),
-        )?;
+        out.push(Column {
+            name: name.to_string(),
+            units: units.to_string(),
+            description: field.description.to_string(),
+            values: &field.values[0],
+        });
+        out.push(Column {
+            name: format!("d{name}"),
+            units: per("length"),
+            description: format!("first v-derivative of {name}"),
+            values: &field.values[1],
+        });
+        out.push(Column {
+            name: format!("dd{name}"),
+            units: per("length^2"),
+            description: format!("second v-derivative of {name}"),
+            values: &field.values[2],
+        });
     }
     for (k, (name, units, desc)) in STRAIN_META.iter().enumerate() {
-        dataset(&samples, name, &s.strains[k], &[("v", nv)], units, desc)?;
+        out.push(Column {
+            name: name.to_string(),
+            units: units.to_string(),
+            description: desc.to_string(),
+            values: &s.strains[k],
+        });
     }
-    dataset(
-        &samples,
-        "energy_density",
-        &s.density,
-        &[("v", nv)],
-        "energy/length^2",
-        "energy density w(v) per unit reference area (before the factor rho)",
-    )?;
+    out.push(Column {
+        name: "energy_density".into(),
+        units: "energy/length^2".into(),
+        description: "energy density w(v) per unit reference area (before the factor rho)".into(),
+        values: &s.density,
+    });
+    out
+}
+
+/// The description of the `v` grid's coordinate.
+pub(crate) const V_GRID: &str = "uniform grid of the reference rod coordinate v in [0, L0]";
+/// The description of the `u` grid's coordinate.
+pub(crate) const U_GRID: &str =
+    "circumferential reference coordinate u in [0, 2 pi R0], both ends included";
+
+/// The group `samples`: the fields with two derivatives, the strains and the
+/// energy density on the uniform `v` grid.
+fn write_samples(group: &hdf5::Group, s: &Samples) -> hdf5::Result<()> {
+    let samples = group.create_group("samples")?;
+    let nv = s.v.len();
+    dataset(&samples, "v", &s.v, &[("v", nv)], "length", V_GRID)?;
+    for c in columns(s) {
+        dataset(
+            &samples,
+            &c.name,
+            c.values,
+            &[("v", nv)],
+            &c.units,
+            &c.description,
+        )?;
+    }
     Ok(())
 }
 
-/// The group `surface`: the surface points on the `u` × `v` grid.
-fn write_surface(group: &hdf5::Group, s: &Samples, points: &mut Vec<f64>) -> hdf5::Result<()> {
-    let nv = s.v.len();
-    s.surface_into(points);
+/// The group `surface`: the `u` and `v` grids and, where `points` (the
+/// surface points of [`Samples::surface_into`]) are given, the surface `x`.
+fn write_surface(group: &hdf5::Group, s: &Samples, points: Option<&[f64]>) -> hdf5::Result<()> {
+    let (nv, nu) = (s.v.len(), s.u.len());
     let surface = group.create_group("surface")?;
-    let nu = s.u.len();
-    dataset(
-        &surface,
-        "u",
-        &s.u,
-        &[("u", nu)],
-        "length",
-        "circumferential reference coordinate u in [0, 2 pi R0], both ends included",
-    )?;
+    dataset(&surface, "u", &s.u, &[("u", nu)], "length", U_GRID)?;
     dataset(
         &surface,
         "v",
@@ -406,17 +436,23 @@ fn write_surface(group: &hdf5::Group, s: &Samples, points: &mut Vec<f64>) -> hdf
         "length",
         "the v grid of the rows",
     )?;
-    labels(&surface, "xyz", &["x", "y", "z"], "Cartesian component")?;
-    dataset(
-        &surface,
-        "x",
-        points,
-        &[("v", nv), ("u", nu), ("xyz", 3)],
-        "length",
-        "surface points x(u_j, v_i) = (r cos t, r sin t, z), t = u/R0 + psi; shape [n_v, n_u, 3]",
-    )?;
+    if let Some(points) = points {
+        labels(&surface, "xyz", &["x", "y", "z"], "Cartesian component")?;
+        dataset(
+            &surface,
+            "x",
+            points,
+            &[("v", nv), ("u", nu), ("xyz", 3)],
+            "length",
+            SURFACE,
+        )?;
+    }
     Ok(())
 }
+
+/// The description of a surface's points.
+pub(crate) const SURFACE: &str =
+    "surface points x(u_j, v_i) = (r cos t, r sin t, z), t = u/R0 + psi, from the sampled r, psi, z";
 
 /// A shape read back from a file.
 #[derive(Clone, Debug)]

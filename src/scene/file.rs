@@ -151,4 +151,5 @@ pub(super) struct OutputFile {
     pub(super) path: Option<String>,
     pub(super) samples_v: Option<usize>,
     pub(super) samples_u: Option<usize>,
+    pub(super) surfaces: Option<bool>,
 }

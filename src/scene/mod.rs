@@ -235,6 +235,28 @@ pub struct OutputSettings {
     pub samples_v: usize,
     /// Number of `u` samples around the circumference for the 3D surface.
     pub samples_u: usize,
+    /// `output.surfaces`: whether files store their shapes' 3-D surfaces
+    /// (`None`: each kind's default, [`OutputSettings::surfaces_of`]).
+    pub surfaces: Option<bool>,
+}
+
+/// The files whose shapes may carry their 3-D surfaces.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SurfaceFile {
+    /// A shape file (one shape): its surface is stored unless the scene says
+    /// `output.surfaces = false`.
+    Shape,
+    /// A path file (a shape per image): the surfaces are stored only where the
+    /// scene says `output.surfaces = true` (they are a pure function of the
+    /// sampled `r, ψ, z`, which the Python package turns into the surface).
+    Path,
+}
+
+impl OutputSettings {
+    /// Whether a file of kind `file` stores its shapes' surfaces.
+    pub fn surfaces_of(&self, file: SurfaceFile) -> bool {
+        self.surfaces.unwrap_or(file == SurfaceFile::Shape)
+    }
 }
 
 /// Where in the TOML `text` the parse error `e` is: the key where the parser

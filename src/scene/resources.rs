@@ -60,7 +60,7 @@ pub fn memory(scene: &Scene, job: Job) -> Estimate {
     let band = fields * (p + 1.0);
     let hessian = dim * (band + 1.0) * F64;
     let model = n * q * (p + 1.0) * 3.0 * F64 + hessian;
-    let (sv, su) = (scene.output.samples_v as f64, scene.output.samples_u as f64);
+    let (sv, su) = (scene.output.samples_v as f64, surface_columns(scene, job));
     let shape_samples = (sv * su * 3.0 + sv * FIELDS_PER_SAMPLE) * F64;
     let images = match job {
         Job::Shape => 1.0,
@@ -93,6 +93,22 @@ pub fn memory(scene: &Scene, job: Job) -> Estimate {
         ),
     ];
     largest(parts)
+}
+
+/// The surface points per `v` sample that `job`'s file stores: `samples_u`
+/// where it stores its surfaces (`output.surfaces`: a shape file unless the
+/// scene says false, a path file only where it says true), else none (the
+/// sampled fields alone, counted apart).
+fn surface_columns(scene: &Scene, job: Job) -> f64 {
+    let file = match job {
+        Job::Shape => super::SurfaceFile::Shape,
+        Job::Band => super::SurfaceFile::Path,
+    };
+    if scene.output.surfaces_of(file) {
+        scene.output.samples_u as f64
+    } else {
+        0.0
+    }
 }
 
 /// The key of a part that grows with the mesh and the images: the one
@@ -158,7 +174,7 @@ pub fn time(scene: &Scene, job: Job) -> Estimate {
     let d = &scene.discretization;
     let n = d.n as f64;
     let points = n * d.q as f64;
-    let (sv, su) = (scene.output.samples_v as f64, scene.output.samples_u as f64);
+    let (sv, su) = (scene.output.samples_v as f64, surface_columns(scene, job));
     let (images, solve, what) = match job {
         Job::Shape => (
             1.0,
@@ -276,18 +292,26 @@ mod tests {
         Scene::from_toml(&text, "default", "test").expect("a valid scene")
     }
 
-    /// The path file of the default scene holds 17 surfaces of 201 × 65
-    /// points: 17 · (201 · 65 · 3 + 201 · 40) · 8 bytes = 6.4 MB, the bulk of
-    /// its estimate; `samples_u = 1e7` makes one shape's surface the 48.24 GB
-    /// that the allocator once failed to find.
+    /// The path file of the default scene with `output.surfaces = true` holds
+    /// 17 surfaces of 201 × 65 points: 17 · (201 · 65 · 3 + 201 · 40) · 8
+    /// bytes = 6.4 MB, the bulk of its estimate; without them (the default)
+    /// the estimate is less by 17 · 201 · 65 · 3 · 8 bytes; `samples_u = 1e7`
+    /// makes one shape's surface the 48.24 GB that the allocator once failed
+    /// to find.
     #[test]
     fn the_estimate_counts_the_surfaces_and_the_band() {
-        let band = memory(&scene("", ""), Job::Band);
+        let band = memory(
+            &scene("samples_u = 65", "samples_u = 65\nsurfaces = true"),
+            Job::Band,
+        );
         let surfaces = 17.0 * (201.0 * 65.0 * 3.0 + 201.0 * 40.0) * 8.0;
         assert!(
             band.amount > surfaces && band.amount < 1.2 * surfaces,
             "{band:?}"
         );
+        let bare = memory(&scene("", ""), Job::Band);
+        let points = 17.0 * 201.0 * 65.0 * 3.0 * 8.0;
+        assert!((band.amount - bare.amount - points).abs() < 1e-6 * points, "{bare:?}");
         let wide = memory(&scene("samples_u = 65", "samples_u = 10000000"), Job::Shape);
         assert!((wide.amount - 48.24e9).abs() < 0.01 * 48.24e9, "{wide:?}");
         assert_eq!(wide.key, "output.samples_u");
@@ -324,8 +348,8 @@ mod tests {
         assert!(base.amount > 0.01 && base.amount < 1.0, "{base:?}");
         let fine = time(&scene("n = 16", "n = 4096"), Job::Band);
         assert_eq!(fine.key, "discretization.n");
-        let samples = 17.0 * 201.0 * 65.0 * SAMPLE_SECONDS;
-        let ratio = (fine.amount - samples) / (base.amount - samples);
+        // the default path file stores no surfaces: no sampling time counted
+        let ratio = fine.amount / base.amount;
         assert!((ratio / 256f64.powf(1.45) - 1.0).abs() < 0.2, "{ratio}");
         let many = time(&scene("images = 15", "images = 1500"), Job::Band);
         assert_eq!(many.key, "neb.images");

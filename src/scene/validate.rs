@@ -180,6 +180,7 @@ pub(super) fn output(c: &Checker, o: Option<&OutputFile>, name: &str) -> Result<
             .unwrap_or_else(|| format!("paths/{name}.h5")),
         samples_v: o.and_then(|o| o.samples_v).unwrap_or(201),
         samples_u: o.and_then(|o| o.samples_u).unwrap_or(65),
+        surfaces: o.and_then(|o| o.surfaces),
     };
     if output.samples_v < 2 {
         return c.fail(

@@ -57,16 +57,23 @@ fn numbers(job: Job, path: &Path) -> Option<Vec<f64>> {
         }
         Job::Continue => {
             let branches = f.attr("branches").ok()?.read_scalar::<u64>().ok()?;
-            let first = f.group("branches/000").ok()?;
-            let energy: Vec<f64> =
-                crate::files::h5::read_f64s(&first.dataset("energy").ok()?).ok()?;
-            let bifurcations = first.dataset("bifurcations/point").map_or(0, |d| d.size());
+            // the branch file's points are stacked branch by branch: the
+            // first branch's are the first `points[0]`
+            let g = f.group("branches").ok()?;
+            let read = |name: &str| crate::files::h5::read_f64s(&g.dataset(name).ok()?).ok();
+            let first_points = *read("points")?.first()? as usize;
+            let energy = read("energy")?;
+            let bifurcations = g
+                .dataset("bifurcations/branch_index")
+                .ok()
+                .and_then(|d| crate::files::h5::read_f64s(&d).ok())
+                .map_or(0, |b| b.iter().filter(|&&k| k == 0.0).count());
             let jumps = f.dataset("jumps/fold").map_or(0, |d| d.size());
             Some(vec![
                 branches as f64,
                 bifurcations as f64,
                 jumps as f64,
-                *energy.last()?,
+                *energy.get(first_points.checked_sub(1)?)?,
             ])
         }
     }
