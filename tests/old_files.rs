@@ -299,3 +299,79 @@ fn a_format_5_file_holds_the_numbers_of_the_format_4_file_image_by_image() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A format-5 path file edited by hand is refused by name by `neb --initial`:
+/// an image's row missing from one field's coefficients, a field's
+/// coefficients missing, and more rows of coefficients than images.
+#[test]
+fn an_edited_format_5_file_is_refused_naming_the_array() {
+    let dir = common::tmpdir("format-5-edited");
+    let good = dir.join("good.h5");
+    let run = common::bin()
+        .arg("neb")
+        .arg(data("tiny.toml"))
+        .arg("--no-estimate")
+        .arg("-o")
+        .arg(&good)
+        .output()
+        .unwrap();
+    common::assert_exit(&run, 0);
+    let m = hdf5::File::open(&good).unwrap().dataset("images/image").unwrap().size();
+    // rewrites `name` as `rows` rows of its width (or removes it for 0)
+    let edit = |tag: &str, name: &str, rows: usize| -> PathBuf {
+        let path = dir.join(format!("{tag}.h5"));
+        std::fs::copy(&good, &path).unwrap();
+        let f = hdf5::File::open_rw(&path).unwrap();
+        let old = f.dataset(name).unwrap();
+        let width = old.shape()[1];
+        drop(old);
+        f.unlink(name).unwrap();
+        if rows > 0 {
+            f.new_dataset::<f64>()
+                .shape([rows, width])
+                .create(name)
+                .unwrap()
+                .write_raw(&vec![1.0; rows * width])
+                .unwrap();
+        }
+        path
+    };
+    let refused = |path: &Path, names: &[&str]| {
+        let run = common::bin()
+            .arg("neb")
+            .arg(data("tiny.toml"))
+            .arg("--initial")
+            .arg(path)
+            .arg("--no-estimate")
+            .arg("-o")
+            .arg(dir.join("out.h5"))
+            .output()
+            .unwrap();
+        let stderr = common::assert_exit(&run, 1);
+        assert!(stderr.contains(&path.display().to_string()), "{stderr}");
+        for n in names {
+            assert!(stderr.contains(n), "{n}: {stderr}");
+        }
+        assert!(!dir.join("out.h5").exists(), "nothing is written");
+    };
+    refused(&edit("short", "images/coefficients/psi", m - 1), &["images/coefficients/psi", "shape"]);
+    refused(&edit("missing", "images/coefficients/z", 0), &["images/coefficients/z"]);
+    let long = dir.join("long.h5");
+    std::fs::copy(&good, &long).unwrap();
+    {
+        let f = hdf5::File::open_rw(&long).unwrap();
+        for field in ["r", "psi", "z"] {
+            let name = format!("images/coefficients/{field}");
+            let width = f.dataset(&name).unwrap().shape()[1];
+            f.unlink(&name).unwrap();
+            f.new_dataset::<f64>()
+                .shape([m + 1, width])
+                .create(name.as_str())
+                .unwrap()
+                .write_raw(&vec![1.0; (m + 1) * width])
+                .unwrap();
+        }
+    }
+    refused(&long, &["path/energy", &format!("{}", m + 1)]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
