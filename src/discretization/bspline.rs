@@ -299,6 +299,61 @@ impl Knots {
     }
 }
 
+/// The basis and its first two derivatives tabulated at given parameters (a
+/// shape's sample points): fields on the same knots are evaluated there as
+/// dot products, with no basis evaluation per field or per shape.
+#[derive(Clone, Debug)]
+pub struct Table {
+    /// The parameters.
+    pub t: Vec<f64>,
+    /// Index of the first of the `p + 1` non-zero basis functions at each.
+    first: Vec<usize>,
+    /// `values[d][i * (p+1) + a]`: derivative `d` of basis function
+    /// `first[i] + a` at `t[i]`.
+    values: [Vec<f64>; 3],
+    width: usize,
+}
+
+impl Knots {
+    /// The basis tabulated at the parameters `ts` (each in `[0, length]`).
+    pub fn tabulate(&self, ts: &[f64]) -> Table {
+        let width = self.degree + 1;
+        let mut table = Table {
+            t: ts.to_vec(),
+            first: Vec::with_capacity(ts.len()),
+            values: std::array::from_fn(|_| Vec::with_capacity(ts.len() * width)),
+            width,
+        };
+        for &t in ts {
+            let s = self.span(t);
+            table.first.push(s - self.degree);
+            let d = self.basis_derivatives(s, t);
+            for k in 0..3 {
+                table.values[k].extend_from_slice(&d[k]);
+            }
+        }
+        table
+    }
+}
+
+impl Table {
+    /// `[value, first, second derivative]` of each field with coefficients
+    /// `coeffs` (on the tabulated knots) at the `i`-th parameter: the same
+    /// sums as [`Knots::evaluate_fields`].
+    pub fn fields<const F: usize>(&self, coeffs: [&[f64]; F], i: usize) -> [[f64; 3]; F] {
+        let (first, w) = (self.first[i], self.width);
+        coeffs.map(|c| {
+            std::array::from_fn(|k| {
+                self.values[k][i * w..(i + 1) * w]
+                    .iter()
+                    .enumerate()
+                    .map(|(a, b)| b * c[first + a])
+                    .sum()
+            })
+        })
+    }
+}
+
 /// The basis tabulated at the Gauss points of every knot span: what the energy
 /// quadrature needs, computed once per discretization.
 #[derive(Clone, Debug)]

@@ -282,6 +282,12 @@ fn sample_images(
     model: &Model,
     chain: &Chain,
 ) -> Result<Vec<([f64; 6], samples::Samples)>> {
+    let sampler = samples::Sampler::new(
+        scene,
+        model,
+        scene.output.samples_v,
+        scene.output.samples_u,
+    );
     chain
         .whole
         .band
@@ -291,16 +297,7 @@ fn sample_images(
             let b = model
                 .breakdown(x)
                 .ok_or_else(|| Error::Shape("an image is singular at a quadrature point".into()))?;
-            Ok((
-                b,
-                samples::sample(
-                    scene,
-                    model,
-                    x,
-                    scene.output.samples_v,
-                    scene.output.samples_u,
-                )?,
-            ))
+            Ok((b, sampler.sample(scene, model, x)?))
         })
         .collect::<Vec<Result<_>>>()
         .into_iter()

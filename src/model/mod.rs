@@ -8,7 +8,7 @@ pub mod pellicle;
 pub mod reduced;
 pub mod samples;
 
-use crate::discretization::bspline::Basis;
+use crate::discretization::bspline::{Basis, Table};
 use crate::discretization::dofs::Dofs;
 use crate::error::{Error, Result};
 use crate::numerics::banded::SymBanded;
@@ -92,18 +92,24 @@ impl Model {
     /// The surface at the increasing parameters `vs` (for the reduced model `ψ` and
     /// `z` are integrated from `ψ(0) = z(0) = 0`, see [`reduced::surface_points`]).
     pub fn surface(&self, x: &[f64], vs: &[f64]) -> Result<Vec<SurfacePoint>> {
+        self.surface_on(x, &self.basis().knots.tabulate(vs))
+    }
+
+    /// [`Model::surface`] at the parameters of `table`, the basis tabulated
+    /// there once for many shapes (the full model's fields are then dot
+    /// products; the reduced model integrates `ψ` and `z` as there).
+    pub fn surface_on(&self, x: &[f64], table: &Table) -> Result<Vec<SurfacePoint>> {
         match self {
             Model::Full(m) => {
                 let c = m.dofs.fields_of(x);
-                Ok(vs
-                    .iter()
-                    .map(|&v| {
-                        let [r, psi, z] = m.basis.knots.evaluate_fields([&c[0], &c[1], &c[2]], v);
+                Ok((0..table.t.len())
+                    .map(|i| {
+                        let [r, psi, z] = table.fields([&c[0], &c[1], &c[2]], i);
                         SurfacePoint { r, psi, z }
                     })
                     .collect())
             }
-            Model::Reduced(m) => reduced::surface_points(m, x, vs),
+            Model::Reduced(m) => reduced::surface_points(m, x, &table.t),
         }
     }
 
