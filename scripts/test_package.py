@@ -22,7 +22,7 @@ import pellicle
 from testsupport import REPO, pellicle_bin
 
 BARE = b"This is a netCDF dimension but not a netCDF variable."
-SCRIPTS = ["pellicle_plot.py", "plot_shape.py", "plot_path.py", "plot_branch.py", "plot_convergence.py",
+SCRIPTS = ["pellicle_plot.py", "plot_shape.py", "plot_path.py", "plot_branch.py", "plot_convergence.py", "plot_network.py",
            "plot_end_layer.py", "plot_sweep.py", "gallery.py", "example_analysis.py"]
 
 
@@ -257,7 +257,8 @@ def test_network_round_trip(files):
     n = pellicle.open_network(files["network"])
     with h5py.File(files["network"]) as f:
         check_all(f, {"minima": n.minima, "minima/coefficients": n.coefficients, "saddles": n.saddles,
-                      "edges": n.edges})
+                      "edges": n.edges, "tree": n.tree})
+        assert n.search == dict(f["search"].attrs)
         assert_attrs(n.attrs, f)
     assert set(n.minima.sizes) == {"minimum"} and n.minima.sizes["minimum"] == n.minima.attrs["count"]
     assert np.all(np.diff(n.minima["energy"]) >= 0)  # ascending (mirror twins: equal)
@@ -319,7 +320,7 @@ def test_the_package_agrees_with_xarray_open_dataset(files):
     agrees(files["branch"], "jumps/coefficients", c.jump_coefficients)
     n = pellicle.open_network(files["network"])
     for name, ds in (("minima", n.minima), ("minima/coefficients", n.coefficients), ("saddles", n.saddles),
-                     ("edges", n.edges)):
+                     ("edges", n.edges), ("tree", n.tree)):
         agrees(files["network"], name, ds)
     agrees(files["convergence"], "q", pellicle.open_convergence(files["convergence"]).knobs["q"])
     sweep = pellicle.open_sweep(files["sweep"])

@@ -126,9 +126,11 @@ enum Command {
         #[arg(long, value_name = "CHECKPOINT", conflicts_with_all = ["scene", "param", "to", "from", "guess", "output", "step", "max_step", "max_points", "no_switch", "switch_all", "checkpoint"])]
         resume: Option<PathBuf>,
     },
-    /// Find the distinct minima of SCENE from a set of guesses plus deflation,
-    /// group them up to the mirror, and run a band between each and its nearest
-    /// neighbours; write the transition network to a network file.
+    /// Find the distinct minima of SCENE (guess scans, the minima's mirror and
+    /// flip images, minima carried from even moduli, deflation, and the minima
+    /// beside the saddles of bands), group them up to the scene's symmetries,
+    /// and run a band between each and its nearest neighbours; write the
+    /// transition network and its disconnectivity tree to a network file.
     ///
     /// Exit status: 0 done; 1 bad input or a failure (nothing written).
     Minima {
@@ -137,15 +139,18 @@ enum Command {
         /// Output network file (default: the scene's output.path with `-minima` before `.h5`).
         #[arg(short, long)]
         output: Option<PathBuf>,
-        /// Comma-separated start guesses (as for relax --guess).
+        /// Comma-separated start guesses (as for relax --guess); NAME:A..B/STEP is a family (twist:-8..8/0.1).
         #[arg(long, default_value = pellicle::jobs::minima::DEFAULT_GUESSES, allow_hyphen_values = true)]
         guesses: String,
-        /// Bands from each minimum to this many nearest others.
+        /// Bands from each minimum to this many nearest others (and to its symmetric twins; 0: no bands).
         #[arg(long, default_value_t = 2)]
         neighbours: usize,
         /// Rounds of deflated Newton at most.
-        #[arg(long, default_value_t = 4)]
+        #[arg(long, default_value_t = 8)]
         rounds: usize,
+        /// The deflation stops after this many rounds in a row found nothing new.
+        #[arg(long, default_value_t = 2)]
+        quiet: usize,
     },
     /// Run a parameter sweep: every point of SWEEP.toml (a base scene, axes over
     /// numeric scene keys, a job) as its own process, skipping the points already
@@ -813,14 +818,16 @@ fn minima(
     output: Option<PathBuf>,
     guesses: &str,
     neighbours: usize,
-    rounds: usize,
+    (rounds, quiet): (usize, usize),
 ) -> Result<ExitCode> {
     let scene = Scene::load(scene_path)?;
     resources::check(&scene, resources::Job::Band)?;
-    let guesses = guesses
-        .split(',')
-        .map(|g| g.trim().parse::<Guess>())
-        .collect::<Result<Vec<_>>>()?;
+    let guesses = pellicle::jobs::scan::parse_families(guesses)?;
+    if quiet == 0 {
+        return Err(Error::Usage(
+            "minima --quiet: must be at least 1 round".into(),
+        ));
+    }
     let out = output.unwrap_or_else(|| {
         let p = PathBuf::from(&scene.output.path);
         p.with_file_name(format!(
@@ -833,6 +840,7 @@ fn minima(
         guesses,
         neighbours,
         rounds,
+        quiet,
     };
     let net = pellicle::jobs::minima::run(&scene, &request)?;
     spinner.finish();
@@ -1033,7 +1041,8 @@ fn run(command: Command) -> Result<ExitCode> {
             guesses,
             neighbours,
             rounds,
-        } => minima(&scene, output, &guesses, neighbours, rounds),
+            quiet,
+        } => minima(&scene, output, &guesses, neighbours, (rounds, quiet)),
         Command::Continue {
             scene,
             param,

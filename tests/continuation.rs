@@ -217,7 +217,11 @@ fn the_cli_writes_a_branch_file() {
     let file = hdf5::File::open(&out).unwrap();
     let g = file.group("branches").unwrap();
     let read = |name: &str| -> Vec<f64> { g.dataset(name).unwrap().read_raw().unwrap() };
-    let (psi, delta, of) = (read("end_rotation"), read("parameter"), read("branch_index"));
+    let (psi, delta, of) = (
+        read("end_rotation"),
+        read("parameter"),
+        read("branch_index"),
+    );
     assert_eq!(psi.len(), delta.len());
     // branch 1 (twisted) ends twisted: its last point is the one before branch 2's first
     let (first, points) = (read("first_point"), read("points"));

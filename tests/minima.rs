@@ -1,5 +1,6 @@
-//! `pellicle minima` (issue 14): every minimum of a scene from guesses plus
-//! deflation, classes up to the mirror, and the bands between neighbours.
+//! `pellicle minima`: every minimum of a scene from guesses, their images,
+//! deflation and bands, classes up to the scene's symmetries, the bands
+//! between neighbours and the disconnectivity tree.
 
 mod common;
 
@@ -13,7 +14,8 @@ fn request(guesses: &str) -> Request {
             .map(|g| g.parse::<Guess>().unwrap())
             .collect(),
         neighbours: 1,
-        rounds: 4,
+        rounds: 8,
+        quiet: 2,
     }
 }
 

@@ -316,7 +316,11 @@ fn an_edited_format_5_file_is_refused_naming_the_array() {
         .output()
         .unwrap();
     common::assert_exit(&run, 0);
-    let m = hdf5::File::open(&good).unwrap().dataset("images/image").unwrap().size();
+    let m = hdf5::File::open(&good)
+        .unwrap()
+        .dataset("images/image")
+        .unwrap()
+        .size();
     // rewrites `name` as `rows` rows of its width (or removes it for 0)
     let edit = |tag: &str, name: &str, rows: usize| -> PathBuf {
         let path = dir.join(format!("{tag}.h5"));
@@ -354,8 +358,14 @@ fn an_edited_format_5_file_is_refused_naming_the_array() {
         }
         assert!(!dir.join("out.h5").exists(), "nothing is written");
     };
-    refused(&edit("short", "images/coefficients/psi", m - 1), &["images/coefficients/psi", "shape"]);
-    refused(&edit("missing", "images/coefficients/z", 0), &["images/coefficients/z"]);
+    refused(
+        &edit("short", "images/coefficients/psi", m - 1),
+        &["images/coefficients/psi", "shape"],
+    );
+    refused(
+        &edit("missing", "images/coefficients/z", 0),
+        &["images/coefficients/z"],
+    );
     let long = dir.join("long.h5");
     std::fs::copy(&good, &long).unwrap();
     {

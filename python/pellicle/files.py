@@ -628,10 +628,12 @@ def open_branch(path: FileName) -> Continuation:
 
 @dataclass(frozen=True)
 class Network:
-    """A network file (`pellicle minima`): every minimum found and the bands
-    between them. Energies in modulus × length, `end_rotation` in rad.
+    """A network file (`pellicle minima`): every minimum found, the bands
+    between them and their disconnectivity tree. Energies in modulus ×
+    length, `end_rotation` in rad.
 
-    attrs: the root attributes (`scene`, `guesses`, `mirror_symmetric`, ...).
+    attrs: the root attributes (`scene`, `guesses`, `mirror_symmetric`,
+        `symmetries`, ...).
     minima: `energy` (ascending), `class`, `end_rotation`, `folds_back` on
         `minimum`; attributes `count`, `found`.
     coefficients: the minima's `r`, `psi`, `z` (reduced: `gamma`) on
@@ -639,6 +641,10 @@ class Network:
     saddles: `energy`, `unstable` on `saddle`; attribute `found`.
     edges: `from`, `to` (indices into the minima), `saddle_energy`, `forward`,
         `backward`, `first_order`, `iterations`, `mirrored` on `edge`.
+    tree: the disconnectivity tree (format 3): `energy`, `left`, `right`,
+        `edge` on `join` (minima are the sets 0 … K−1, join j makes the set
+        K + j), or None.
+    search: what each part of the search added (format 3; empty before).
     """
 
     attrs: dict
@@ -646,6 +652,8 @@ class Network:
     coefficients: xr.Dataset
     saddles: xr.Dataset
     edges: xr.Dataset
+    tree: xr.Dataset | None
+    search: dict
 
 
 def open_network(path: FileName) -> Network:
@@ -656,8 +664,10 @@ def open_network(path: FileName) -> Network:
             attrs=_attrs(f),
             minima=_dataset(f["minima"], ("minimum",)),
             coefficients=_dataset(f["minima/coefficients"], ("minimum", "coefficient")),
-            saddles=_dataset(f["saddles"], ("saddle",)),
-            edges=_dataset(f["edges"], ("edge",)),
+            saddles=_dataset(f["saddles"], ("saddle",)) if "saddles" in f else xr.Dataset(),
+            edges=_dataset(f["edges"], ("edge",)) if "edges" in f else xr.Dataset(),
+            tree=_optional(f, "tree", lambda g: _dataset(g, ("join",))),
+            search=_attrs(f["search"]) if "search" in f else {},
         )
 
 

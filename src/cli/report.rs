@@ -498,16 +498,35 @@ pub fn continuation(c: &crate::jobs::branch::Continuation) -> String {
 
 /// The summary of `minima`: the minima and the bands between them.
 pub fn network(n: &crate::jobs::minima::Network) -> String {
+    let r = &n.report;
+    let symmetries: Vec<&str> = n.symmetries.iter().map(|m| m.name()).collect();
     let mut out = format!(
-        "scene `{}`: {} model, n = {}; {} minima ({} classes{}), {} other critical points, from {} guesses plus deflation\n",
+        "scene `{}`: {} model, n = {}; {} minima ({} classes{}), {} other critical points\n",
         n.scene.name,
         n.scene.model.name(),
         n.scene.discretization.n,
         n.minima.len(),
         n.minima.iter().map(|m| m.class + 1).max().unwrap_or(0),
-        if n.mirror { " up to the mirror" } else { "; the mirror is not a symmetry" },
+        if symmetries.is_empty() {
+            "; neither the mirror nor the flip is a symmetry".to_string()
+        } else {
+            format!(" up to the {}", symmetries.join(" and the "))
+        },
         n.saddles.len(),
-        n.guesses.len()
+    );
+    out += &format!(
+        "search: {} guesses reach {} minima; their images add {}, carrying from even moduli {}, deflation {} ({} rounds, {}), bands {} ({} pass{}, {})\n",
+        r.guesses,
+        r.from_guesses,
+        r.from_images,
+        r.carried,
+        r.from_deflation,
+        r.rounds,
+        if r.settled { "each search ended with rounds that found nothing" } else { "stopped at the cap on rounds" },
+        r.from_bands,
+        r.passes,
+        if r.passes == 1 { "" } else { "es" },
+        if r.closed { "the last found no new minimum" } else { "stopped at the cap on passes with new minima still turning up" },
     );
     out += &format!(
         "{:>7}  {:>5}  {:>20}  {:>10}  found\n",
@@ -541,12 +560,27 @@ pub fn network(n: &crate::jobs::minima::Network) -> String {
                 e.forward,
                 e.backward,
                 if let Some((a, b)) = e.mirrored {
-                    format!("the mirror image of band {a} - {b}")
+                    format!("the symmetric image of band {a} - {b}")
                 } else if e.first_order {
                     format!("first-order saddle ({} iterations)", e.iterations)
                 } else {
                     format!("NOT a first-order saddle ({} iterations)", e.iterations)
                 }
+            );
+        }
+    }
+    if !n.tree.is_empty() {
+        out += "disconnectivity tree (minima k < K, joins K + j):\n";
+        let k = n.minima.len();
+        for (j, t) in n.tree.iter().enumerate() {
+            out += &format!(
+                "  join {:>3}: {:>4} + {:>4} at {:>20.12} (band {} - {})\n",
+                k + j,
+                t.left,
+                t.right,
+                t.energy,
+                n.edges[t.edge].from,
+                n.edges[t.edge].to
             );
         }
     }

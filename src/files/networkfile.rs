@@ -9,10 +9,13 @@ use std::path::Path;
 /// Value of the root attribute `format` of a network file.
 pub const FORMAT: &str = "pellicle-network";
 
-/// Value of the root attribute `format_version`: 2 names every dataset's
-/// dimensions with HDF5 dimension scales (`minimum`, `coefficient`, `saddle`,
-/// `edge`) and gives each a `long_name`; its arrays are those of version 1.
-pub const FORMAT_VERSION: u64 = 2;
+/// Value of the root attribute `format_version`: 3 adds the disconnectivity
+/// tree (`tree/*` on `join`), the symmetries (`symmetries`, of which
+/// `mirror_symmetric` is one) and the search's account (`search/*`
+/// attributes); 2 named every dataset's dimensions with HDF5 dimension scales
+/// (`minimum`, `coefficient`, `saddle`, `edge`) and gave each a `long_name`;
+/// its arrays were those of version 1.
+pub const FORMAT_VERSION: u64 = 3;
 
 /// Writes `net` to `path` atomically (see [`write_atomically`]).
 pub fn write_network(path: &Path, net: &Network) -> Result<()> {
@@ -26,13 +29,16 @@ pub fn write_network(path: &Path, net: &Network) -> Result<()> {
             attr_str(file, "model", net.scene.model.name())?;
             attr_str(file, "guesses", &net.guesses.join(","))?;
             attr_bool(file, "mirror_symmetric", net.mirror)?;
+            let symmetries: Vec<&str> = net.symmetries.iter().map(|m| m.name()).collect();
+            attr_str(file, "symmetries", &symmetries.join(","))?;
+            write_report(&file.create_group("search")?, &net.report)?;
             let m = &net.minima;
             let n = m.len();
             let g = file.create_group("minima")?;
             attr_u64(&g, "count", n as u64)?;
             let col = |f: &dyn Fn(usize) -> f64| (0..n).map(f).collect::<Vec<f64>>();
             dataset(&g, "energy", &col(&|i| m[i].critical.energy), &[("minimum", n)], "energy", "energy of each minimum, ascending")?;
-            dataset(&g, "class", &col(&|i| m[i].class as f64), &[("minimum", n)], "1", "minima equal up to the mirror psi -> -psi (where that is a symmetry of the scene) share a class")?;
+            dataset(&g, "class", &col(&|i| m[i].class as f64), &[("minimum", n)], "1", "minima that the scene's symmetries (the mirror psi -> -psi, the flip v -> L0 - v, where they are symmetries) map onto each other share a class")?;
             dataset(&g, "end_rotation", &col(&|i| m[i].end_rotation), &[("minimum", n)], "rad", "psi(L0)")?;
             dataset(&g, "folds_back", &col(&|i| f64::from(u8::from(m[i].folds_back))), &[("minimum", n)], "1", "1 where the profile turns back along the axis (z' < 0 at a sample): a fold that may pass through itself")?;
             attr_str(&g, "found", &m.iter().map(|c| c.critical.found.as_str()).collect::<Vec<_>>().join("; "))?;
@@ -66,8 +72,65 @@ pub fn write_network(path: &Path, net: &Network) -> Result<()> {
                 dataset(&g, "iterations", &col(&|i| e[i].iterations as f64), &[("edge", k)], "1", "band iterations")?;
                 dataset(&g, "mirrored", &col(&|i| e[i].mirrored.map_or(-1.0, |(a, _)| a as f64)), &[("edge", k)], "1", "-1 for a band of its own; else the start (index into minima/) of the band whose mirror image this is, whose barriers it has by symmetry")?;
             }
+            if !net.tree.is_empty() {
+                write_tree(&file.create_group("tree")?, net)?;
+            }
             Ok(())
         })()
         .map_err(err(path))
     })
+}
+
+/// The group `search`: what each part of the search added (attributes).
+fn write_report(g: &hdf5::Group, r: &crate::jobs::minima::Report) -> hdf5::Result<()> {
+    for (name, value) in [
+        ("guesses", r.guesses),
+        ("from_guesses", r.from_guesses),
+        ("from_images", r.from_images),
+        ("carried", r.carried),
+        ("from_deflation", r.from_deflation),
+        ("from_bands", r.from_bands),
+        ("deflation_rounds", r.rounds),
+        ("band_passes", r.passes),
+    ] {
+        attr_u64(g, name, value as u64)?;
+    }
+    attr_bool(g, "settled", r.settled)?;
+    attr_bool(g, "closed", r.closed)
+}
+
+/// The group `tree`: the disconnectivity tree, one join per row on `join`
+/// (minima are the sets `0 … K−1`, join `j` makes the set `K + j`).
+fn write_tree(g: &hdf5::Group, net: &Network) -> hdf5::Result<()> {
+    let t = &net.tree;
+    let k = t.len();
+    let col =
+        |f: &dyn Fn(&crate::numerics::network::Join) -> f64| t.iter().map(f).collect::<Vec<f64>>();
+    let on = [("join", k)];
+    dataset(
+        g,
+        "energy",
+        &col(&|j| j.energy),
+        &on,
+        "energy",
+        "the saddle energy at which the two sets join (ascending)",
+    )?;
+    dataset(g, "left", &col(&|j| j.left as f64), &on, "1", "one set joined: a minimum (index into minima/, below the minima's count K) or the set of join j (K + j)")?;
+    dataset(
+        g,
+        "right",
+        &col(&|j| j.right as f64),
+        &on,
+        "1",
+        "the other set joined, numbered as left",
+    )?;
+    dataset(
+        g,
+        "edge",
+        &col(&|j| j.edge as f64),
+        &on,
+        "1",
+        "the band (index into edges/) whose saddle joins them",
+    )?;
+    Ok(())
 }

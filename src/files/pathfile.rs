@@ -282,12 +282,8 @@ fn sample_images(
     model: &Model,
     chain: &Chain,
 ) -> Result<Vec<([f64; 6], samples::Samples)>> {
-    let sampler = samples::Sampler::new(
-        scene,
-        model,
-        scene.output.samples_v,
-        scene.output.samples_u,
-    );
+    let sampler =
+        samples::Sampler::new(scene, model, scene.output.samples_v, scene.output.samples_u);
     chain
         .whole
         .band

@@ -1,23 +1,52 @@
-//! The `minima` job: the distinct minima of a scene from a set of guesses plus
-//! deflation ([`crate::numerics::deflation`]), completed by their mirror images
-//! and grouped into classes under the mirror `ψ → −ψ` where that is a symmetry
-//! of the scene (the fixed coefficients of `ψ` are zero and the energy of every
-//! minimum found is that of its image to `1e-10`), and a band between each
-//! minimum and its nearest neighbours: a transition network.
+//! The `minima` job: every minimum of a scene it can reach, the transition
+//! network between them, and the network's disconnectivity tree. The search
+//! combines, until nothing new turns up:
+//!
+//! 1. **scans** of guess families ([`crate::jobs::scan`]): every guess relaxed
+//!    by the route `relax` takes;
+//! 2. **images** of every minimum under the mirror and the flip
+//!    ([`crate::jobs::symmetry`]), relaxed: the twins a symmetry implies and,
+//!    where it is no symmetry, nearby starts;
+//! 3. **carried minima**: where the scene's bending and twist moduli are
+//!    uneven (the largest over 10 × the smallest), the minima of the scene
+//!    with all three at the smallest, relaxed step by step (geometric, 12
+//!    steps) to the scene's values: shapes that a continuation in the moduli
+//!    brings to the scene;
+//! 4. **deflation** ([`crate::numerics::deflation`]) from a few guesses
+//!    ([`DEFLATION_STARTS`]) and from every minimum, round after round until
+//!    [`Request::quiet`] rounds in a row find nothing new;
+//! 5. **bands** (chains: a band that meets an intermediate minimum is split
+//!    there, [`crate::jobs::chain`]) from each minimum to its mirror twin and
+//!    its nearest others, and the minima on both sides of every saddle they
+//!    find (the saddle pushed along its unstable mode and relaxed); minima
+//!    found by bands go through 2 and 5 again (at most [`PASSES`] passes).
+//!
+//! Minima that a symmetry of the scene maps onto each other share a class.
 
 use crate::error::{Error, Result};
-use crate::jobs::guess::{self, Guess};
+use crate::jobs::chain;
+use crate::jobs::guess::Guess;
+use crate::jobs::scan;
+use crate::jobs::symmetry::Map;
 use crate::jobs::transition;
 use crate::model::Model;
 use crate::numerics::deflation::{self, Critical, Settings};
-use crate::numerics::landscape::Landscape;
-use crate::numerics::metric::Metric;
-use crate::numerics::minimize;
-use crate::scene::{ModelKind, Scene};
+use crate::numerics::metric::{same_point, Metric};
+use crate::numerics::minimize::{self, Norms};
+use crate::numerics::network::{self, Join};
+use crate::numerics::vector::axpy;
+use crate::numerics::Silent;
+use crate::scene::Scene;
 
 /// The guesses `minima` starts from unless told otherwise.
-pub const DEFAULT_GUESSES: &str =
-    "compressed,cylinder,twist:0.5,twist:-0.5,twist:1,twist:-1,twist:2,twist:-2,twist:4,twist:-4,twist:8,twist:-8,bulge:0.3,bulge:-0.3";
+pub const DEFAULT_GUESSES: &str = "compressed,cylinder,twist:-8..8/0.1,bulge:-0.5..0.5/0.1";
+
+/// Passes of bands and the searches their new minima start, at most.
+pub const PASSES: usize = 3;
+
+/// The metric size of the push off a band's saddle along its unstable mode
+/// before the endpoint finder relaxes it.
+pub const SADDLE_PUSH: f64 = 0.05;
 
 /// What `minima` asks for.
 #[derive(Clone, Debug, PartialEq)]
@@ -27,13 +56,15 @@ pub struct Request {
     pub neighbours: usize,
     /// Rounds of deflated Newton at most.
     pub rounds: usize,
+    /// The deflation stops after this many rounds in a row found nothing new.
+    pub quiet: usize,
 }
 
 /// A minimum of the network.
 #[derive(Clone, Debug)]
 pub struct Minimum {
     pub critical: Critical,
-    /// Its class: minima equal up to the mirror share one.
+    /// Its class: minima a symmetry of the scene maps onto each other share one.
     pub class: usize,
     /// `ψ(L0)` (rad).
     pub end_rotation: f64,
@@ -45,7 +76,7 @@ pub struct Minimum {
     pub folds_back: bool,
 }
 
-/// A converged band between two minima.
+/// A converged band (a segment of a chain) between two minima.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Edge {
     /// Indices into the minima.
@@ -58,9 +89,30 @@ pub struct Edge {
     /// The band's saddle is first-order (only converged bands are kept).
     pub first_order: bool,
     pub iterations: usize,
-    /// The band (from, to) this one is the mirror image of, where its barriers
-    /// are that band's by symmetry (and no band of its own was run).
+    /// The band (from, to) this one is the image of under a symmetry, where
+    /// its barriers are that band's (and no band of its own was run).
     pub mirrored: Option<(usize, usize)>,
+}
+
+/// How the search went: what each of its parts added.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Report {
+    /// Guesses relaxed, and the distinct minima they reached.
+    pub guesses: usize,
+    pub from_guesses: usize,
+    /// Minima added by the images, by carrying, by deflation, and by the bands
+    /// (their intermediate minima and the minima beside their saddles).
+    pub from_images: usize,
+    pub carried: usize,
+    pub from_deflation: usize,
+    pub from_bands: usize,
+    /// Deflation rounds run in all, and whether every deflation stopped
+    /// because `quiet` rounds in a row found nothing (not at the cap).
+    pub rounds: usize,
+    pub settled: bool,
+    /// Passes of bands run, and whether the last found no new minimum.
+    pub passes: usize,
+    pub closed: bool,
 }
 
 /// A scene's minima, its other critical points found on the way, and the
@@ -74,43 +126,159 @@ pub struct Network {
     /// The critical points with unstable directions, ascending in energy.
     pub saddles: Vec<Critical>,
     pub edges: Vec<Edge>,
-    /// Whether the mirror `ψ → −ψ` is a symmetry of the scene (it joins classes
-    /// only then).
+    /// The maps that are symmetries of the scene (they join classes).
+    pub symmetries: Vec<Map>,
+    /// Whether the mirror `ψ → −ψ` is one of them.
     pub mirror: bool,
+    /// The disconnectivity tree of the minima and edges.
+    pub tree: Vec<Join>,
+    pub report: Report,
     /// Guesses that gave no start (with the reason) and bands that failed.
     pub notes: Vec<String>,
 }
 
-/// The mirror `ψ → −ψ` (the reduced model: `γ → −γ`) on free coefficients.
-fn mirror(model: &Model, x: &[f64]) -> Vec<f64> {
-    let mut fields = model.dofs().fields_of(x);
-    let f = match model {
-        Model::Full(_) => 1,
-        Model::Reduced(_) => 0,
-    };
-    fields[f].iter_mut().for_each(|c| *c = -*c);
-    model.dofs().free_of(&fields)
+impl Network {
+    /// The network's edges as the generic network's.
+    pub fn graph_edges(&self) -> Vec<network::Edge> {
+        self.edges
+            .iter()
+            .map(|e| network::Edge {
+                a: e.from,
+                b: e.to,
+                top: e.saddle_energy,
+            })
+            .collect()
+    }
 }
 
-/// Whether the mirror maps the scene's fixed coefficients to themselves and
-/// keeps the energy of `points` (to `1e-10` relative): a symmetry.
-fn mirror_is_symmetry(scene: &Scene, model: &Model, points: &[Vec<f64>]) -> bool {
-    let d = model.dofs();
-    let f = usize::from(scene.model == ModelKind::Full);
-    let zero = vec![0.0; d.free()];
-    let fixed_even = d.field(&zero, f).iter().all(|c| *c == 0.0);
-    fixed_even
-        && points.iter().all(
-            |x| match (model.energy(x), model.energy(&mirror(model, x))) {
-                (Some(a), Some(b)) => (a - b).abs() <= 1e-10 * a.abs().max(1e-300),
-                _ => false,
+/// How a minimum was found (indices into the pool, renumbered when the
+/// network is sorted).
+#[derive(Clone, Debug)]
+enum Origin {
+    Guess(String),
+    Image(Map, usize),
+    Carried(f64),
+    /// The deflation's own account (its round).
+    Deflation(String),
+    Passed(usize, usize),
+    Beside(usize, usize),
+}
+
+impl Origin {
+    /// The account of the origin with the minima numbered by `rank`.
+    fn describe(&self, rank: &[usize]) -> String {
+        match self {
+            Origin::Guess(g) => format!("guess {g}"),
+            Origin::Image(m, k) => format!("{} image of minimum {}", m.name(), rank[*k]),
+            Origin::Carried(low) => {
+                format!("carried from a minimum at (B1, B2, T) all {low}")
+            }
+            Origin::Deflation(how) => match how.rfind("round ") {
+                Some(i) if how.starts_with("deflated") => format!("deflation, {}", &how[i..]),
+                _ => "deflation, below a saddle it found".to_string(),
             },
-        )
+            Origin::Passed(a, b) => format!("passed by band {} - {}", rank[*a], rank[*b]),
+            Origin::Beside(a, b) => {
+                format!("beside the saddle of band {} - {}", rank[*a], rank[*b])
+            }
+        }
+    }
 }
 
-/// Finds the minima of `scene` from `request.guesses` plus deflation, and runs
-/// a band from each to its `request.neighbours` nearest others (metric
-/// distance; each pair once).
+/// The minima found so far, each once with its origin, and the other
+/// critical points.
+struct Pool<'a> {
+    model: &'a Model,
+    metric: &'a dyn Metric,
+    norms: &'a Norms,
+    scene: &'a Scene,
+    minima: Vec<Critical>,
+    origins: Vec<Origin>,
+    saddles: Vec<Critical>,
+}
+
+impl Pool<'_> {
+    /// The index of the minimum at `x`, if known.
+    fn index(&self, x: &[f64]) -> Option<usize> {
+        self.minima
+            .iter()
+            .position(|c| same_point(self.metric, &c.x, x))
+    }
+
+    /// Adds the minimum at `x` (found as `how`) if it is new and is one;
+    /// whether it was added.
+    fn add(&mut self, x: Vec<f64>, how: Origin) -> bool {
+        if self.index(&x).is_some() {
+            return false;
+        }
+        match deflation::critical(self.model, self.metric, x, String::new()) {
+            Some(c) if c.unstable == 0 => {
+                self.minima.push(c);
+                self.origins.push(how);
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// Adds a critical point the deflation found: a minimum, or another.
+    fn add_critical(&mut self, c: Critical) -> bool {
+        if c.unstable == 0 {
+            if self.index(&c.x).is_some() {
+                return false;
+            }
+            self.origins.push(Origin::Deflation(c.found.clone()));
+            self.minima.push(c);
+            true
+        } else {
+            if !self
+                .saddles
+                .iter()
+                .any(|s| same_point(self.metric, &s.x, &c.x))
+            {
+                self.saddles.push(c);
+            }
+            false
+        }
+    }
+
+    /// The endpoint finder from `x0` on the scene's own mesh: a minimum, or
+    /// `None`.
+    fn relax(&self, x0: Vec<f64>) -> Option<Vec<f64>> {
+        let r = minimize::relax(
+            self.model.landscape(),
+            self.norms,
+            x0,
+            &self.scene.solver,
+            None::<Silent>,
+        )
+        .ok()?;
+        (r.status.accepted() && r.is_minimum()).then_some(r.x)
+    }
+
+    /// The images under both maps of the minima from `from` on (and of the
+    /// minima they add), relaxed; the number of minima added.
+    fn images(&mut self, from: usize) -> usize {
+        let before = self.minima.len();
+        let mut k = from;
+        while k < self.minima.len() {
+            for map in Map::ALL {
+                let image = map.apply(self.model, &self.minima[k].x);
+                if self.index(&image).is_some() {
+                    continue;
+                }
+                if let Some(x) = self.relax(image) {
+                    self.add(x, Origin::Image(map, k));
+                }
+            }
+            k += 1;
+        }
+        self.minima.len() - before
+    }
+}
+
+/// Finds the minima of `scene` (the module's search) and the network of bands
+/// between each and its `request.neighbours` nearest others.
 pub fn run(scene: &Scene, request: &Request) -> Result<Network> {
     if scene.boundary.height.is_some() {
         return Err(Error::Usage(
@@ -121,207 +289,399 @@ pub fn run(scene: &Scene, request: &Request) -> Result<Network> {
     let metric = model.metric(scene.r0)?;
     let norms = transition::solver_norms(scene, &model)?;
     let mut notes = vec![];
-    let mut starts = vec![];
-    let mut guesses = vec![];
-    for g in &request.guesses {
-        match guess::start(scene, &model, g) {
-            Ok(x) => {
-                starts.push(x);
-                guesses.push(g.to_string());
-            }
-            Err(e) => notes.push(format!("guess {g} skipped: {e}")),
-        }
-    }
-    if starts.is_empty() {
-        return Err(Error::Usage("no guess gives a start shape".into()));
-    }
-    let minimizer = |x0: &[f64]| {
-        let r = minimize::relax(
-            model.landscape(),
-            &norms,
-            x0.to_vec(),
-            &scene.solver,
-            None::<crate::numerics::Silent>,
-        )
-        .ok()?;
-        (r.status.accepted() && r.is_minimum()).then_some(r.x)
+    let mut pool = Pool {
+        model: &model,
+        metric: &metric,
+        norms: &norms,
+        scene,
+        minima: vec![],
+        origins: vec![],
+        saddles: vec![],
     };
+    let mut report = Report {
+        guesses: request.guesses.len(),
+        settled: true,
+        ..Report::default()
+    };
+    for r in scan::minima(scene, &model, &metric, &request.guesses) {
+        pool.add(r.x, Origin::Guess(r.guess.to_string()));
+    }
+    report.from_guesses = pool.minima.len();
+    if pool.minima.is_empty() {
+        return Err(Error::Usage(
+            "no guess relaxes to a minimum: give other --guesses".into(),
+        ));
+    }
+    report.from_images += pool.images(0);
+    let before = pool.minima.len();
+    report.carried = carry(scene, &mut pool)?;
+    report.from_images += pool.images(before);
     let settings = Settings {
         tol: scene.solver.gradient_tol,
         max_rounds: request.rounds,
+        quiet_rounds: request.quiet,
         ..Settings::default()
     };
-    let found = deflation::search(&model, &metric, &starts, &minimizer, &settings);
-    let (mut minima, mut saddles): (Vec<Critical>, Vec<Critical>) =
-        found.into_iter().partition(|c| c.unstable == 0);
-    let symmetric = mirror_is_symmetry(
-        scene,
-        &model,
-        &minima.iter().map(|c| c.x.clone()).collect::<Vec<_>>(),
-    );
-    if symmetric {
-        // the mirror images not found are minima too (by symmetry)
-        for j in 0..minima.len() {
-            let image = mirror(&model, &minima[j].x);
-            if !minima
+    let mut searched = 0;
+    let mut edges: Vec<Edge> = vec![];
+    let mut banded = 0;
+    for pass in 1..=PASSES {
+        // deflation from the minima not searched from yet (and, the first
+        // time, from a few of the guesses themselves)
+        let before = pool.minima.len();
+        let mut searches: Vec<Vec<Vec<f64>>> = vec![];
+        if pass == 1 {
+            searches.push(deflation_guesses(scene, &model));
+        }
+        searches.push(
+            pool.minima[searched..]
                 .iter()
-                .any(|c| crate::numerics::metric::same_point(&metric, &c.x, &image))
-            {
-                let c = &minima[j];
-                minima.push(Critical {
-                    x: image,
-                    mode: mirror(&model, &c.mode),
-                    found: format!("mirror image of the one {}", c.found),
-                    ..c.clone()
-                });
+                .map(|c| c.x.clone())
+                .collect(),
+        );
+        searched = pool.minima.len();
+        for starts in searches {
+            let minimizer = |x0: &[f64]| pool.relax(x0.to_vec());
+            let found = deflation::search(&model, &metric, &starts, &minimizer, &settings);
+            report.rounds += found.rounds;
+            report.settled &= found.settled(&settings);
+            for c in found.found {
+                pool.add_critical(c);
             }
         }
+        report.from_deflation += pool.minima.len() - before;
+        report.from_images += pool.images(before);
+        // bands from the minima not banded yet
+        let before = pool.minima.len();
+        report.passes = pass;
+        bands(
+            &mut pool,
+            banded,
+            request.neighbours,
+            &mut edges,
+            &mut notes,
+        );
+        banded = before;
+        let added = pool.minima.len() - before;
+        report.from_bands += added;
+        report.from_images += pool.images(before);
+        report.closed = pool.minima.len() == before;
+        if report.closed {
+            break;
+        }
     }
-    minima.sort_by(|a, b| a.energy.total_cmp(&b.energy));
-    saddles.sort_by(|a, b| a.energy.total_cmp(&b.energy));
+    finish(scene, &model, &metric, pool, edges, request, report, notes)
+}
+
+/// The starts of deflated Newton besides the minima: the guesses of
+/// [`DEFLATION_STARTS`] (shapes far from every minimum, from which deflated
+/// Newton reaches critical points the endpoint finder does not).
+fn deflation_guesses(scene: &Scene, model: &Model) -> Vec<Vec<f64>> {
+    DEFLATION_STARTS
+        .split(',')
+        .filter_map(|g| g.parse::<Guess>().ok())
+        .filter_map(|g| crate::jobs::guess::start(scene, model, &g).ok())
+        .collect()
+}
+
+/// The guesses deflated Newton starts from besides the minima.
+pub const DEFLATION_STARTS: &str =
+    "compressed,cylinder,twist:0.5,twist:-0.5,twist:1,twist:-1,twist:2,twist:-2,twist:4,twist:-4,twist:8,twist:-8,bulge:0.3,bulge:-0.3";
+
+/// The network from the pool: the minima in ascending energy with their
+/// classes under the maps that are symmetries, the edges renumbered, the
+/// tree.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    scene: &Scene,
+    model: &Model,
+    metric: &dyn Metric,
+    pool: Pool,
+    edges: Vec<Edge>,
+    request: &Request,
+    report: Report,
+    notes: Vec<String>,
+) -> Result<Network> {
+    let Pool {
+        mut minima,
+        origins,
+        mut saddles,
+        ..
+    } = pool;
     let xs: Vec<Vec<f64>> = minima.iter().map(|c| c.x.clone()).collect();
-    let reflect = |x: &[f64]| mirror(&model, x);
-    let symmetries: Vec<deflation::Symmetry> = if symmetric { vec![&reflect] } else { vec![] };
-    let class = deflation::classes(&metric, &xs, &symmetries);
-    let minima: Vec<Minimum> = minima
+    let symmetries: Vec<Map> = Map::ALL
+        .into_iter()
+        .filter(|m| m.is_symmetry(model, &xs))
+        .collect();
+    // ascending in energy; `rank[k]` the new index of minimum k
+    let mut order: Vec<usize> = (0..minima.len()).collect();
+    order.sort_by(|&a, &b| minima[a].energy.total_cmp(&minima[b].energy));
+    let mut rank = vec![0; minima.len()];
+    for (new, &old) in order.iter().enumerate() {
+        rank[old] = new;
+    }
+    for (c, o) in minima.iter_mut().zip(&origins) {
+        c.found = o.describe(&rank);
+    }
+    let sorted: Vec<Critical> = order.iter().map(|&k| minima[k].clone()).collect();
+    let sorted_xs: Vec<Vec<f64>> = sorted.iter().map(|c| c.x.clone()).collect();
+    let maps: Vec<Box<dyn Fn(&[f64]) -> Vec<f64> + '_>> = symmetries
+        .iter()
+        .map(|&m| Box::new(move |x: &[f64]| m.apply(model, x)) as Box<dyn Fn(&[f64]) -> Vec<f64>>)
+        .collect();
+    let refs: Vec<deflation::Symmetry> = maps
+        .iter()
+        .map(|b| b.as_ref() as deflation::Symmetry)
+        .collect();
+    let class = deflation::classes(metric, &sorted_xs, &refs);
+    let m = scene.output.samples_v;
+    let vs: Vec<f64> = (0..m)
+        .map(|i| scene.l0 * i as f64 / (m - 1) as f64)
+        .collect();
+    let minima: Vec<Minimum> = sorted
         .into_iter()
         .zip(class)
         .map(|(c, class)| {
-            let m = scene.output.samples_v;
-            let vs: Vec<f64> = (0..m)
-                .map(|i| scene.l0 * i as f64 / (m - 1) as f64)
-                .collect();
             let surface = model.surface(&c.x, &vs)?;
-            let coefficients = model.dofs().fields_of(&c.x);
             Ok(Minimum {
+                coefficients: model.dofs().fields_of(&c.x),
+                end_rotation: surface[m - 1].psi[0],
+                folds_back: surface.iter().any(|p| p.z[1] < 0.0),
                 critical: c,
                 class,
-                end_rotation: surface[m - 1].psi[0],
-                coefficients,
-                folds_back: surface.iter().any(|p| p.z[1] < 0.0),
             })
         })
         .collect::<Result<_>>()?;
-    // each minimum's mirror image among the minima, where the mirror is a symmetry
-    let twins: Vec<Option<usize>> = xs
-        .iter()
-        .map(|x| {
-            let image = mirror(&model, x);
-            symmetric
-                .then(|| {
-                    xs.iter()
-                        .position(|y| crate::numerics::metric::same_point(&metric, y, &image))
-                })
-                .flatten()
+    let edges: Vec<Edge> = edges
+        .into_iter()
+        .map(|e| Edge {
+            from: rank[e.from],
+            to: rank[e.to],
+            mirrored: e.mirrored.map(|(a, b)| (rank[a], rank[b])),
+            ..e
         })
         .collect();
-    let edges = bands(
-        (scene, &model, &metric),
-        &minima,
-        &twins,
-        request.neighbours,
-        &mut notes,
-    );
-    Ok(Network {
+    saddles.sort_by(|a, b| a.energy.total_cmp(&b.energy));
+    let mut net = Network {
         scene: scene.clone(),
-        guesses,
+        guesses: request.guesses.iter().map(|g| g.to_string()).collect(),
         minima,
         saddles,
         edges,
-        mirror: symmetric,
+        mirror: symmetries.contains(&Map::Mirror),
+        symmetries,
+        tree: vec![],
+        report,
         notes,
-    })
+    };
+    net.tree = network::tree(net.minima.len(), &net.graph_edges());
+    Ok(net)
 }
 
-/// The bands from each minimum to its mirror twin and to its `k` nearest
-/// others, each pair once (in order of the pairs); a pair whose mirror image (`twins`: each minimum's
-/// mirror image, where the mirror is a symmetry) has a band already gets that
-/// band's barriers, by symmetry, instead of a band of its own.
-fn bands(
-    (scene, model, metric): (&Scene, &Model, &dyn Metric),
-    minima: &[Minimum],
-    twins: &[Option<usize>],
-    k: usize,
-    notes: &mut Vec<String>,
-) -> Vec<Edge> {
-    let n = minima.len();
-    let distance = |i: usize, j: usize| {
-        let d: Vec<f64> = minima[i]
-            .critical
-            .x
-            .iter()
-            .zip(&minima[j].critical.x)
-            .map(|(a, b)| a - b)
-            .collect();
-        metric.norm(&d)
+/// Where the scene's bending and twist moduli are uneven (the largest over 10
+/// × the smallest), the minima of the scene with all three at the smallest,
+/// carried to the scene's values by relaxing each at 12 geometric steps; the
+/// number of minima added.
+fn carry(scene: &Scene, pool: &mut Pool) -> Result<usize> {
+    let m = scene.moduli;
+    let (low, high) = (m.b1.min(m.b2).min(m.t), m.b1.max(m.b2).max(m.t));
+    if !(low > 0.0 && high > 10.0 * low) {
+        return Ok(0);
+    }
+    const STEPS: usize = 12;
+    let at = |s: f64| {
+        let mut sc = scene.clone();
+        let f = |v: f64| low * (v / low).powf(s);
+        sc.moduli.b1 = f(m.b1);
+        sc.moduli.b2 = f(m.b2);
+        sc.moduli.t = f(m.t);
+        sc
     };
-    // each minimum with its mirror twin (the chiral switch) …
-    let mut pairs: Vec<(usize, usize)> = (0..n)
-        .filter_map(|i| twins[i].filter(|&j| j > i).map(|j| (i, j)))
+    let soft = at(0.0);
+    let soft_model = Model::new(&soft);
+    let soft_metric = soft_model.metric(scene.r0)?;
+    let guesses = scan::parse_families(DEFAULT_GUESSES)?;
+    let start = scan::minima(&soft, &soft_model, &soft_metric, &guesses);
+    let stages: Vec<(Model, Norms, Scene)> = (1..STEPS)
+        .map(|k| {
+            let sc = at(k as f64 / STEPS as f64);
+            let model = Model::new(&sc);
+            let norms = transition::solver_norms(&sc, &model)?;
+            Ok((model, norms, sc))
+        })
+        .collect::<Result<_>>()?;
+    let before = pool.minima.len();
+    for r in start {
+        let mut x = r.x;
+        let carried = stages.iter().all(|(model, norms, sc)| {
+            match minimize::relax(
+                model.landscape(),
+                norms,
+                x.clone(),
+                &sc.solver,
+                None::<Silent>,
+            ) {
+                Ok(rel) if rel.status.accepted() => {
+                    x = rel.x;
+                    true
+                }
+                _ => false,
+            }
+        });
+        if carried {
+            if let Some(y) = pool.relax(x) {
+                pool.add(y, Origin::Carried(low));
+            }
+        }
+    }
+    Ok(pool.minima.len() - before)
+}
+
+/// The image of each minimum of `pool` under each map of `maps` among the
+/// minima (`None` where it is not one of them).
+fn twins(pool: &Pool, maps: &[Map]) -> Vec<Vec<Option<usize>>> {
+    maps.iter()
+        .map(|m| {
+            pool.minima
+                .iter()
+                .map(|c| pool.index(&m.apply(pool.model, &c.x)))
+                .collect()
+        })
+        .collect()
+}
+
+/// The bands (chains) from each minimum from `from` on to its twins under the
+/// maps that are symmetries and to its `k` nearest others (none at all for
+/// `k = 0`), each pair once
+/// (pairs banded before left out): their converged segments are `edges`, the
+/// minima they pass and those beside their saddles join the pool. A pair whose
+/// image under a symmetry has an edge gets that edge's barriers instead of a
+/// band of its own.
+fn bands(pool: &mut Pool, from: usize, k: usize, edges: &mut Vec<Edge>, notes: &mut Vec<String>) {
+    let n = pool.minima.len();
+    if k == 0 {
+        return;
+    }
+    let xs: Vec<Vec<f64>> = pool.minima.iter().map(|c| c.x.clone()).collect();
+    let maps: Vec<Map> = Map::ALL
+        .into_iter()
+        .filter(|m| m.is_symmetry(pool.model, &xs))
         .collect();
-    // … and with its nearest others
-    for i in 0..n {
+    let twins = twins(pool, &maps);
+    let distance = |i: usize, j: usize| pool.metric.norm(&axpy(&xs[i], -1.0, &xs[j]));
+    let mut pairs: Vec<(usize, usize)> = vec![];
+    let mut push = |pair: (usize, usize)| {
+        let pair = (pair.0.min(pair.1), pair.0.max(pair.1));
+        if pair.0 != pair.1 && !pairs.contains(&pair) {
+            pairs.push(pair);
+        }
+    };
+    for i in from..n {
+        for t in &twins {
+            if let Some(j) = t[i] {
+                push((i, j));
+            }
+        }
         let mut others: Vec<usize> = (0..n).filter(|&j| j != i).collect();
         others.sort_by(|&a, &b| distance(i, a).total_cmp(&distance(i, b)));
         for &j in others.iter().take(k) {
-            let pair = (i.min(j), i.max(j));
-            if !pairs.contains(&pair) {
-                pairs.push(pair);
-            }
+            push((i, j));
         }
     }
     pairs.sort_unstable();
-    let mut edges = vec![];
     for (i, j) in pairs {
-        if let (Some(a), Some(b)) = (twins[i], twins[j]) {
-            let image = edges
-                .iter()
-                .find(|e: &&Edge| (e.from, e.to) == (a, b) || (e.from, e.to) == (b, a))
-                .cloned();
-            if let Some(e) = image {
-                let forward_first = e.from == a;
-                edges.push(Edge {
+        if let Some(e) = image_edge(edges, &twins, i, j) {
+            edges.push(e);
+            continue;
+        }
+        band(pool, (i, j), edges, notes);
+    }
+}
+
+/// The edge `i – j` as the image under a symmetry of an edge there is.
+fn image_edge(edges: &[Edge], twins: &[Vec<Option<usize>>], i: usize, j: usize) -> Option<Edge> {
+    for t in twins {
+        for e in edges.iter().filter(|e| e.mirrored.is_none()) {
+            let (a, b) = (
+                t.get(e.from).copied().flatten(),
+                t.get(e.to).copied().flatten(),
+            );
+            let forward = (a, b) == (Some(i), Some(j));
+            if forward || (a, b) == (Some(j), Some(i)) {
+                return Some(Edge {
                     from: i,
                     to: j,
-                    forward: if forward_first { e.forward } else { e.backward },
-                    backward: if forward_first { e.backward } else { e.forward },
+                    forward: if forward { e.forward } else { e.backward },
+                    backward: if forward { e.backward } else { e.forward },
                     mirrored: Some((e.from, e.to)),
-                    ..e
+                    ..e.clone()
                 });
-                continue;
             }
         }
-        let end = |m: &Minimum, name: String| {
-            transition::endpoint_at(
-                scene,
-                model,
-                m.critical.x.clone(),
-                name,
-                None::<crate::numerics::Silent>,
-            )
-        };
-        let t = end(&minima[i], format!("minimum {i}"))
-            .and_then(|a| Ok((a, end(&minima[j], format!("minimum {j}"))?)))
-            .and_then(|(a, b)| {
-                transition::run(scene, model, &a, &b, None, &mut crate::numerics::Silent)
-            });
-        match t {
-            Ok(t) if !t.band.converged => notes.push(format!(
-                "band {i} - {j} did not converge ({} iterations: {}); no barrier is kept",
+    }
+    None
+}
+
+/// The chain from minimum `i` to `j`: its converged segments as edges, the
+/// minima it passes and those on both sides of its saddles added to the pool.
+fn band(pool: &mut Pool, (i, j): (usize, usize), edges: &mut Vec<Edge>, notes: &mut Vec<String>) {
+    let (scene, model) = (pool.scene, pool.model);
+    let end = |k: usize| {
+        transition::endpoint_at(
+            scene,
+            model,
+            pool.minima[k].x.clone(),
+            format!("minimum {k}"),
+            None::<Silent>,
+        )
+    };
+    let c = match end(i)
+        .and_then(|a| Ok((a, end(j)?)))
+        .and_then(|(a, b)| chain::run(scene, model, &a, &b, None, &mut Silent))
+    {
+        Ok(c) => c,
+        Err(e) => {
+            notes.push(format!("band {i} - {j} failed: {e}"));
+            return;
+        }
+    };
+    // the chain's minima among the pool's (its intermediate ones added)
+    let at: Vec<usize> = c
+        .minima
+        .iter()
+        .map(|m| {
+            let x = &m.relaxation.x;
+            pool.index(x).unwrap_or_else(|| {
+                pool.add(x.clone(), Origin::Passed(i, j));
+                pool.index(x).unwrap_or(i)
+            })
+        })
+        .collect();
+    for (s, t) in c.segments.iter().enumerate() {
+        let (a, b) = (at[s], at[s + 1]);
+        if !t.band.converged {
+            notes.push(format!(
+                "band {a} - {b} (of {i} - {j}) did not converge ({} iterations: {}); no barrier is kept",
                 t.band.iterations, t.band.reason
-            )),
-            Ok(t) => edges.push(Edge {
-                from: i,
-                to: j,
-                forward: t.profile.forward_barrier,
-                backward: t.profile.backward_barrier,
-                saddle_energy: t.profile.interpolated_max.1,
-                first_order: t.saddle.is_first_order(),
-                iterations: t.band.iterations,
-                mirrored: None,
-            }),
-            Err(e) => notes.push(format!("band {i} - {j} failed: {e}")),
+            ));
+            continue;
+        }
+        edges.push(Edge {
+            from: a,
+            to: b,
+            forward: t.profile.forward_barrier,
+            backward: t.profile.backward_barrier,
+            saddle_energy: t.profile.interpolated_max.1,
+            first_order: t.saddle.is_first_order(),
+            iterations: t.band.iterations,
+            mirrored: None,
+        });
+        let saddle = &t.band.images[t.saddle.image];
+        for side in [1.0, -1.0] {
+            let pushed = axpy(saddle, side * SADDLE_PUSH, &t.saddle.unstable_mode);
+            if let Some(x) = pool.relax(pushed) {
+                pool.add(x, Origin::Beside(a, b));
+            }
         }
     }
-    edges
 }

@@ -5,7 +5,8 @@
 //! knots ([`adapt`]), transitions and chains of bands ([`transition`],
 //! [`chain`]), branches of critical points under a varied scene key
 //! ([`branch`]), every minimum of a scene and the bands between them
-//! ([`minima`]), and the studies `converge` and `compare`.
+//! ([`minima`]; guess scans [`scan`], the mirror and flip [`symmetry`]), and
+//! the studies `converge` and `compare`.
 
 pub mod adapt;
 pub mod branch;
@@ -18,5 +19,7 @@ pub mod minima;
 pub mod nested;
 pub mod path;
 pub mod relax;
+pub mod scan;
 pub mod stiffen;
+pub mod symmetry;
 pub mod transition;

@@ -1,9 +1,9 @@
 //! A shape sampled for output: fields, strains and energy density on a uniform `v`
 //! grid, and the 3D surface on a `(v, u)` grid.
 
+use crate::discretization::bspline::Table;
 use crate::error::{Error, Result};
 use crate::model::Model;
-use crate::discretization::bspline::Table;
 use crate::physics::energy::{self, Spontaneous};
 use crate::physics::strain::Frame;
 use crate::scene::{ModelKind, Scene};

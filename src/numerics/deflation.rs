@@ -18,7 +18,8 @@
 //!   ways along its lowest mode: from a minimum over its softest direction
 //!   toward its saddles). A new critical point that is not a minimum is left
 //!   the same way and relaxed by the minimizer: the minima it separates. Rounds
-//!   stop when one finds nothing new, or after `max_rounds`.
+//!   stop when `quiet_rounds` in a row find nothing new, or after `max_rounds`;
+//!   the search says which ([`Search`]).
 //! - Two points are **the same** by [`same_point`]; under a set of symmetries
 //!   ([`classes`]) when one's image is the same as the other.
 
@@ -46,19 +47,23 @@ pub struct Settings {
     pub max_step: f64,
     /// Rounds of deflated Newton over all starts at most.
     pub max_rounds: usize,
+    /// The search stops after this many rounds in a row found nothing new.
+    pub quiet_rounds: usize,
     /// Size (metric norm) of the push along a saddle's lowest mode before the
     /// minimizer relaxes it.
     pub push: f64,
 }
 
 impl Default for Settings {
-    /// Tolerance `1e-9`, 100 steps of at most 0.5, 3 rounds, push 0.05.
+    /// Tolerance `1e-9`, 100 steps of at most 0.5, at most 8 rounds, stop
+    /// after 2 quiet ones, push 0.05.
     fn default() -> Self {
         Settings {
             tol: 1e-9,
             max_iter: 100,
             max_step: 0.5,
-            max_rounds: 3,
+            max_rounds: 8,
+            quiet_rounds: 2,
             push: 0.05,
         }
     }
@@ -142,23 +147,63 @@ pub fn deflated_newton<L: Landscape + ?Sized>(
 
 /// The inertia (negative eigenvalues of `H v = μ M v`) of `h` and its lowest
 /// mode (`vᵀMv = 1`).
+/// `x` as a critical point of `landscape` (found as `how`): its energy, its
+/// number of negative eigenvalues of `H v = μ M v` (`M` the metric's) and its
+/// lowest eigenvector; `None` where the landscape or the spectrum fails there.
+pub fn critical<L: Landscape + ?Sized>(
+    landscape: &L,
+    metric: &dyn Metric,
+    x: Vec<f64>,
+    how: String,
+) -> Option<Critical> {
+    let (energy, _, h) = landscape.hessian(&x)?;
+    let (unstable, mode) = stability(&h, &metric.banded(landscape.dim()))?;
+    Some(Critical {
+        x,
+        energy,
+        unstable,
+        mode,
+        found: how,
+    })
+}
+
 fn stability(h: &SymBanded, m: &SymBanded) -> Option<(usize, Vec<f64>)> {
     let unstable = h.count_below(m, 0.0)?;
     let mode = lowest_modes(h, m, 1, resolution(h, m))?.pop()?.v;
     Some((unstable, mode))
 }
 
+/// What a search found and how it ended.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Search {
+    /// The distinct critical points, in the order found.
+    pub found: Vec<Critical>,
+    /// Rounds of deflated Newton run.
+    pub rounds: usize,
+    /// Rounds at the end, in a row, that found nothing new.
+    pub quiet: usize,
+}
+
+impl Search {
+    /// Whether the search stopped because [`Settings::quiet_rounds`] rounds in
+    /// a row found nothing (not at the cap on rounds).
+    pub fn settled(&self, settings: &Settings) -> bool {
+        self.quiet >= settings.quiet_rounds
+    }
+}
+
 /// The distinct critical points reached from `starts`: the minima the caller's
 /// `minimize` (from a point to a minimum, `None` where it fails) finds from each
 /// start, then deflated Newton's from every start round after round, and the
-/// minima below every saddle found. In the order found.
+/// minima below every saddle found, until `settings.quiet_rounds` rounds in a
+/// row find nothing new or `settings.max_rounds` rounds.
 pub fn search<L: Landscape + ?Sized>(
     landscape: &L,
     metric: &dyn Metric,
     starts: &[Vec<f64>],
     minimize: &dyn Fn(&[f64]) -> Option<Vec<f64>>,
     settings: &Settings,
-) -> Vec<Critical> {
+) -> Search {
     let m = metric.banded(landscape.dim());
     let mut found: Vec<Critical> = vec![];
     // adds `x` if it is new; returns whether it is a new saddle
@@ -196,7 +241,9 @@ pub fn search<L: Landscape + ?Sized>(
         }
     }
     let mut beside_done = 0;
+    let (mut rounds, mut quiet) = (0, 0);
     for round in 1..=settings.max_rounds {
+        rounds = round;
         let before = found.len();
         // from every start, and from beside every point found in the last
         // round (pushed both ways along its lowest mode: from a minimum toward
@@ -229,38 +276,58 @@ pub fn search<L: Landscape + ?Sized>(
                 descend(&mut found, j);
             }
         }
-        if found.len() == before {
+        quiet = if found.len() == before { quiet + 1 } else { 0 };
+        if quiet >= settings.quiet_rounds {
             break;
         }
     }
-    found
+    Search {
+        found,
+        rounds,
+        quiet,
+    }
 }
 
 /// A symmetry: a map of the coordinates that keeps the landscape.
 pub type Symmetry<'a> = &'a dyn Fn(&[f64]) -> Vec<f64>;
 
 /// The class of each point of `points` under `symmetries` (maps of the
-/// coordinates): points `i < j` are in one class when a symmetry maps `i` to
-/// (the same point as) `j`. Classes are numbered in order of first appearance.
+/// coordinates): points are in one class when a chain of symmetries (each
+/// map or its inverse, one after another) maps one to (the same point as) the
+/// other. Classes are numbered in order of first appearance.
 pub fn classes(metric: &dyn Metric, points: &[Vec<f64>], symmetries: &[Symmetry]) -> Vec<usize> {
-    let mut class: Vec<usize> = vec![];
-    let mut next = 0;
-    for (j, x) in points.iter().enumerate() {
-        let twin = (0..j).find(|&i| {
-            same_point(metric, &points[i], x)
-                || symmetries
-                    .iter()
-                    .any(|s| same_point(metric, &s(&points[i]), x))
-        });
-        match twin {
-            Some(i) => class.push(class[i]),
-            None => {
-                class.push(next);
-                next += 1;
+    let n = points.len();
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn root(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    for i in 0..n {
+        let images: Vec<Vec<f64>> = symmetries.iter().map(|s| s(&points[i])).collect();
+        for j in 0..n {
+            if i != j
+                && (same_point(metric, &points[i], &points[j])
+                    || images.iter().any(|y| same_point(metric, y, &points[j])))
+            {
+                let (a, b) = (root(&mut parent, i), root(&mut parent, j));
+                parent[a.max(b)] = a.min(b);
             }
         }
     }
-    class
+    let mut number: Vec<Option<usize>> = vec![None; n];
+    let mut next = 0;
+    (0..n)
+        .map(|i| {
+            let r = root(&mut parent, i);
+            *number[r].get_or_insert_with(|| {
+                next += 1;
+                next - 1
+            })
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -345,14 +412,17 @@ mod tests {
             max_rounds: 20,
             ..Settings::default()
         };
-        let found = search(
+        let search = search(
             &land,
             &Euclidean,
             &[vec![0.2, 0.3]],
             &minimizer(&land),
             &settings,
         );
-        found
+        // it stopped because two rounds in a row found nothing new
+        assert!(search.settled(&settings) && search.quiet == 2, "{search:?}");
+        assert!(search.rounds < settings.max_rounds);
+        search.found
     }
 
     #[test]

@@ -1,7 +1,8 @@
 //! Numerics that know no pellicle: the [`landscape::Landscape`] trait (a smooth
 //! function with exact gradient and banded Hessian), banded linear algebra,
 //! metrics, spectrum slicing, Gauss rules, dual-number scalars, the endpoint
-//! finder ([`minimize`]) and the nudged elastic band ([`neb`]). Tested on
+//! finder ([`minimize`]), the nudged elastic band ([`neb`]) and networks of
+//! minima ([`network`]). Tested on
 //! textbook potentials; imports nothing else of the crate. Its errors are its
 //! own ([`minimize::MinimizeError`], [`neb::NebError`]).
 
@@ -14,6 +15,7 @@ pub mod landscape;
 pub mod metric;
 pub mod minimize;
 pub mod neb;
+pub mod network;
 pub mod resume;
 pub mod scalar;
 pub mod slicing;

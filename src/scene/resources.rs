@@ -311,7 +311,10 @@ mod tests {
         );
         let bare = memory(&scene("", ""), Job::Band);
         let points = 17.0 * 201.0 * 65.0 * 3.0 * 8.0;
-        assert!((band.amount - bare.amount - points).abs() < 1e-6 * points, "{bare:?}");
+        assert!(
+            (band.amount - bare.amount - points).abs() < 1e-6 * points,
+            "{bare:?}"
+        );
         let wide = memory(&scene("samples_u = 65", "samples_u = 10000000"), Job::Shape);
         assert!((wide.amount - 48.24e9).abs() < 0.01 * 48.24e9, "{wide:?}");
         assert_eq!(wide.key, "output.samples_u");
