@@ -198,12 +198,17 @@ enum Command {
         /// Start from the band of this path file (its ends are relaxed again).
         #[arg(long, conflicts_with_all = ["from", "to"])]
         initial: Option<PathBuf>,
+        /// Run the lowest path between the endpoints through this network file
+        /// (written by `pellicle minima` of the same scene): the chain of its
+        /// bands whose highest saddle is lowest.
+        #[arg(long, value_name = "NETWORK", conflicts_with = "initial")]
+        network: Option<PathBuf>,
         /// Output path file (default: the scene's `output.path`).
         #[arg(short, long)]
         output: Option<PathBuf>,
         /// Adapt the knots of both endpoints (as `relax --adapt TOL`) and run the
         /// band on the union of their knots (stored in the path file's scene).
-        #[arg(long, value_name = "TOL", allow_hyphen_values = true, conflicts_with_all = ["from", "to", "initial"])]
+        #[arg(long, value_name = "TOL", allow_hyphen_values = true, conflicts_with_all = ["from", "to", "initial", "network"])]
         adapt: Option<f64>,
         /// With --adapt: the most coefficients per field a level may have.
         #[arg(long, default_value_t = 4096, requires = "adapt")]
@@ -220,7 +225,7 @@ enum Command {
         checkpoint: Option<PathBuf>,
         /// Continue the job stopped in this checkpoint file (its scene, arguments
         /// and output are the checkpoint's).
-        #[arg(long, value_name = "CHECKPOINT", conflicts_with_all = ["scene", "from", "to", "initial", "output", "adapt", "no_estimate", "checkpoint"])]
+        #[arg(long, value_name = "CHECKPOINT", conflicts_with_all = ["scene", "from", "to", "initial", "network", "output", "adapt", "no_estimate", "checkpoint"])]
         resume: Option<PathBuf>,
     },
     /// Print the barrier table and a text profile of a path file.
@@ -275,6 +280,7 @@ struct NebArgs {
     from: Option<PathBuf>,
     to: Option<PathBuf>,
     initial: Option<PathBuf>,
+    network: Option<PathBuf>,
     output: Option<PathBuf>,
     adapt: Option<(f64, usize)>,
     estimate: bool,
@@ -321,6 +327,7 @@ fn neb(args: NebArgs) -> Result<ExitCode> {
                 from: abs(&args.from)?,
                 to: abs(&args.to)?,
                 initial: abs(&args.initial)?,
+                network: abs(&args.network)?,
                 output: absolute(&out)?,
                 estimate: args.estimate,
             };
@@ -359,6 +366,11 @@ fn neb(args: NebArgs) -> Result<ExitCode> {
             EndpointSource::Guesses(a, b)
         }
     };
+    let network = job
+        .network
+        .as_ref()
+        .map(|p| pellicle::files::networkfile::read_graph(p, &scene, &model))
+        .transpose()?;
     let recorder =
         checkpoints::begin(checkpoint, Job::Neb(job.clone()), scene.checkpoint, resumed)?;
     // the two endpoints relax at the same time: one line each
@@ -386,12 +398,12 @@ fn neb(args: NebArgs) -> Result<ExitCode> {
             &recorder,
         )
     };
-    let ran = pellicle::jobs::path::run(
+    let ran = pellicle::jobs::path::run_with(
         &scene,
         &model,
         &a,
         &b,
-        band,
+        (band, network.as_ref()),
         &mut stage,
         &mut stages_done,
         &mut bar,
@@ -1010,6 +1022,7 @@ fn run(command: Command) -> Result<ExitCode> {
             from,
             to,
             initial,
+            network,
             output,
             adapt,
             max_n,
@@ -1021,6 +1034,7 @@ fn run(command: Command) -> Result<ExitCode> {
             from,
             to,
             initial,
+            network,
             output,
             adapt: adapt.map(|t| (t, max_n)),
             estimate: !no_estimate,

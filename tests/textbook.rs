@@ -651,3 +651,108 @@ fn a_band_stopped_and_resumed_ends_where_the_uninterrupted_band_ends() {
         println!("{kind:?}: {n} iterations, climbing from {climbs}: resumed to the bit");
     }
 }
+
+/// Four wells in a bowl with a bump at the centre: `A = (−1.5, 0)` and
+/// `B = (1.5, 0)` (depth 3), `C = (0, 1.5)` (depth 2) and `D = (0, −1.5)`
+/// (depth 1), Gaussian wells of width 0.6 and a bump of height 4 at the
+/// origin: two routes from A to B, over the deep well C and over the shallow
+/// well D, the bump closing the direct one. By construction (the landscape
+/// is symmetric under `y → −y` but for the wells' depths) the route over C
+/// has the lower saddles.
+struct TwoRoutes;
+
+impl TwoRoutes {
+    const WELLS: [(f64, f64, f64); 4] = [
+        (-1.5, 0.0, 3.0),
+        (1.5, 0.0, 3.0),
+        (0.0, 1.5, 2.0),
+        (0.0, -1.5, 1.0),
+    ];
+    const WIDTH: f64 = 0.6;
+    const BUMP: f64 = 4.0;
+
+    /// Energy, gradient and Hessian `[xx, xy, yy]` at `p`.
+    fn jet(p: &[f64]) -> (f64, [f64; 2], [f64; 3]) {
+        let (x, y) = (p[0], p[1]);
+        let mut e = 0.1 * (x * x + y * y);
+        let mut g = [0.2 * x, 0.2 * y];
+        let mut h = [0.2, 0.0, 0.2];
+        let s2 = Self::WIDTH * Self::WIDTH;
+        let mut add = |cx: f64, cy: f64, a: f64| {
+            let (dx, dy) = (x - cx, y - cy);
+            let f = a * (-(dx * dx + dy * dy) / (2.0 * s2)).exp();
+            e += f;
+            g[0] -= f * dx / s2;
+            g[1] -= f * dy / s2;
+            h[0] += f * (dx * dx / s2 - 1.0) / s2;
+            h[1] += f * dx * dy / (s2 * s2);
+            h[2] += f * (dy * dy / s2 - 1.0) / s2;
+        };
+        for (cx, cy, depth) in Self::WELLS {
+            add(cx, cy, -depth);
+        }
+        add(0.0, 0.0, Self::BUMP);
+        (e, g, h)
+    }
+}
+
+impl Landscape for TwoRoutes {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn energy(&self, p: &[f64]) -> Option<f64> {
+        Some(Self::jet(p).0)
+    }
+    fn gradient(&self, p: &[f64]) -> Option<(f64, Vec<f64>)> {
+        let (e, g, _) = Self::jet(p);
+        Some((e, g.to_vec()))
+    }
+    fn hessian(&self, p: &[f64]) -> Option<(f64, Vec<f64>, SymBanded)> {
+        let (e, g, h) = Self::jet(p);
+        let mut m = SymBanded::zeros(2, 1);
+        m.add(0, 0, h[0]);
+        m.add(0, 1, h[1]);
+        m.add(1, 1, h[2]);
+        Some((e, g.to_vec(), m))
+    }
+}
+
+/// On [`TwoRoutes`], the network of the converged bands between its four
+/// minima has the minimax path A → C → B (not over the shallow D, nor the
+/// direct band), whose highest saddle is below every other route's; and its
+/// disconnectivity tree joins A and B through C first, D last.
+#[test]
+fn the_minimax_path_and_the_tree_of_a_landscape_with_two_routes() {
+    use pellicle::numerics::network::{minimax_path, tree, Edge};
+    let land = TwoRoutes;
+    let [a, b, c, d] =
+        [[-1.5, 0.0], [1.5, 0.0], [0.0, 1.5], [0.0, -1.5]].map(|x0| minimum(&land, x0));
+    let minima = [a, b, c, d];
+    let s = settings(OptimizerKind::Newton);
+    let mut edges = vec![];
+    for (i, j) in [(0, 2), (2, 1), (0, 3), (3, 1)] {
+        let band = band(&land, &minima[i], &minima[j], &s);
+        assert!(band.converged, "{i} - {j}: {}", band.reason);
+        let top = band
+            .energies
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max);
+        edges.push(Edge { a: i, b: j, top });
+    }
+    let (nodes, used) = minimax_path(4, &edges, 0, 1).expect("a path");
+    assert_eq!(nodes, [0, 2, 1]);
+    let over_c = used
+        .iter()
+        .map(|&k| edges[k].top)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let over_d = edges[2].top.max(edges[3].top);
+    assert!(over_c < over_d, "over C {over_c}, over D {over_d}");
+    let joins = tree(4, &edges);
+    assert_eq!(joins.len(), 3);
+    // the last join brings in D alone, at the lower of its two saddles
+    let last = joins[2];
+    assert!(last.left == 3 || last.right == 3, "{joins:?}");
+    assert_eq!(last.energy, edges[2].top.min(edges[3].top));
+    assert!(joins.windows(2).all(|w| w[0].energy <= w[1].energy));
+}

@@ -10,7 +10,7 @@
 //!
 //! Layout: root attributes `format`, `version`, `job` (`neb` or `continue`),
 //! `scene` (the TOML text as given), `scene_name`, `output`, `threads`; for
-//! `neb` `estimate` (0/1) and `from`, `to`, `initial` where given; for
+//! `neb` `estimate` (0/1) and `from`, `to`, `initial`, `network` where given; for
 //! `continue` `guess`, `param`, `to`, `switch`, `switch_all`, `barriers` and
 //! `from`, `step`, `max_step`, `max_points` where given. `finished/NNN` per
 //! finished band run (`images` [m, dim], `energies` [m], `gradients` [m, dim],
@@ -47,6 +47,8 @@ pub struct NebJob {
     pub from: Option<PathBuf>,
     pub to: Option<PathBuf>,
     pub initial: Option<PathBuf>,
+    /// A network file whose lowest path the job runs (`--network`).
+    pub network: Option<PathBuf>,
     /// The path file the job writes.
     pub output: PathBuf,
     /// Whether it estimates the barrier's discretization error.
@@ -125,6 +127,7 @@ fn fill(file: &hdf5::File, c: &Checkpoint) -> hdf5::Result<()> {
                 ("from", &job.from),
                 ("to", &job.to),
                 ("initial", &job.initial),
+                ("network", &job.network),
             ] {
                 if let Some(p) = p {
                     attr_str(file, name, &p.to_string_lossy())?;
@@ -711,6 +714,7 @@ impl Reader<'_> {
                 from: path("from")?,
                 to: path("to")?,
                 initial: path("initial")?,
+                network: path("network")?,
                 output: PathBuf::from(self.text(f, "", "output")?),
                 estimate: self.flag(f, "", "estimate")?,
             }),

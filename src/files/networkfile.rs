@@ -1,9 +1,14 @@
 //! Network files (format `pellicle-network`): the minima of `pellicle minima`,
-//! the other critical points found, and the bands between neighbouring minima.
+//! the other critical points found, the bands between neighbouring minima and
+//! their disconnectivity tree; read back as the graph `neb --network` runs on.
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::files::h5::{self, attr_bool, attr_str, attr_u64, dataset, err, write_atomically};
+use crate::jobs::lowest::Graph;
 use crate::jobs::minima::Network;
+use crate::model::Model;
+use crate::numerics::network;
+use crate::scene::Scene;
 use std::path::Path;
 
 /// Value of the root attribute `format` of a network file.
@@ -70,7 +75,8 @@ pub fn write_network(path: &Path, net: &Network) -> Result<()> {
                 dataset(&g, "backward", &col(&|i| e[i].backward), &[("edge", k)], "energy", "saddle energy minus the end's energy")?;
                 dataset(&g, "first_order", &col(&|i| f64::from(u8::from(e[i].first_order))), &[("edge", k)], "1", "1 where its saddle has exactly one negative eigenvalue")?;
                 dataset(&g, "iterations", &col(&|i| e[i].iterations as f64), &[("edge", k)], "1", "band iterations")?;
-                dataset(&g, "mirrored", &col(&|i| e[i].mirrored.map_or(-1.0, |(a, _)| a as f64)), &[("edge", k)], "1", "-1 for a band of its own; else the start (index into minima/) of the band whose mirror image this is, whose barriers it has by symmetry")?;
+                dataset(&g, "mirrored", &col(&|i| e[i].mirrored.map_or(-1.0, |(a, _)| a as f64)), &[("edge", k)], "1", "-1 for a band of its own; else the start (index into minima/) of the band whose symmetric image this is, whose barriers it has by symmetry")?;
+                write_bands(&g, e)?;
             }
             if !net.tree.is_empty() {
                 write_tree(&file.create_group("tree")?, net)?;
@@ -79,6 +85,129 @@ pub fn write_network(path: &Path, net: &Network) -> Result<()> {
         })()
         .map_err(err(path))
     })
+}
+
+/// `edges/band`: each edge's band, its images' free coefficients (where
+/// every band has as many images), for `neb --network`.
+fn write_bands(g: &hdf5::Group, edges: &[crate::jobs::minima::Edge]) -> hdf5::Result<()> {
+    let m = edges[0].band.len();
+    let dim = edges[0].band.first().map_or(0, Vec::len);
+    if m == 0
+        || edges
+            .iter()
+            .any(|e| e.band.len() != m || e.band.iter().any(|x| x.len() != dim))
+    {
+        return Ok(());
+    }
+    let data: Vec<f64> = edges
+        .iter()
+        .flat_map(|e| e.band.iter().flatten().copied())
+        .collect();
+    dataset(
+        g,
+        "band",
+        &data,
+        &[("edge", edges.len()), ("image", m), ("free_coefficient", dim)],
+        "field units",
+        "each converged band's images (the free coefficients, from its start to its end): the start of neb --network",
+    )
+}
+
+/// A network file read back as the graph `neb --network` runs on.
+pub fn read_graph(path: &Path, scene: &Scene, model: &Model) -> Result<Graph> {
+    let file = h5::open(path, FORMAT, "network")?;
+    let e = err(path);
+    let stored = h5::stored_scene(&file, path, "stored")?;
+    let diff = scene.differences(&stored);
+    if !diff.is_empty() {
+        return Err(Error::Mismatch {
+            path: path.to_path_buf(),
+            reason: format!(
+                "this network belongs to another scene (`{}`): its {} differ from scene `{}`; run `pellicle minima` on this scene",
+                stored.name,
+                diff.join(", "),
+                scene.name
+            ),
+        });
+    }
+    let read = |name: &str| {
+        file.dataset(name)
+            .and_then(|d| h5::read_f64s(&d))
+            .map_err(&e)
+    };
+    let n = scene.discretization.n;
+    let fields = scene
+        .field_names()
+        .iter()
+        .map(|f| read(&format!("minima/coefficients/{f}")))
+        .collect::<Result<Vec<_>>>()?;
+    let count = fields[0].len() / n.max(1);
+    if fields
+        .iter()
+        .any(|c| c.len() != count * n || c.iter().any(|x| !x.is_finite()))
+    {
+        return Err(Error::file(
+            path,
+            format!("`minima/coefficients` are not {n} finite numbers per field for each minimum"),
+        ));
+    }
+    let minima: Vec<Vec<f64>> = (0..count)
+        .map(|k| {
+            let full: Vec<Vec<f64>> = fields
+                .iter()
+                .map(|c| c[k * n..(k + 1) * n].to_vec())
+                .collect();
+            model.dofs().free_of(&full)
+        })
+        .collect();
+    let mut edges = vec![];
+    if file.link_exists("edges") {
+        let (from, to, top) = (
+            read("edges/from")?,
+            read("edges/to")?,
+            read("edges/saddle_energy")?,
+        );
+        let dim = model.dofs().free();
+        let bands = file.dataset("edges/band").ok();
+        let band_data = bands.as_ref().map(h5::read_f64s).transpose().map_err(&e)?;
+        let m = bands
+            .as_ref()
+            .map_or(0, |b| b.shape().get(1).copied().unwrap_or(0));
+        let index =
+            |x: f64| (x.fract() == 0.0 && x >= 0.0 && (x as usize) < count).then_some(x as usize);
+        for k in 0..from.len() {
+            let (Some(a), Some(b)) = (index(from[k]), to.get(k).copied().and_then(index)) else {
+                return Err(Error::file(path, format!("`edges/from` and `edges/to` of edge {k} are not indices of its {count} minima")));
+            };
+            let saddle = top
+                .get(k)
+                .copied()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| {
+                    Error::file(
+                        path,
+                        format!("`edges/saddle_energy` of edge {k} is missing or not finite"),
+                    )
+                })?;
+            let band = match &band_data {
+                Some(d) if d.len() == from.len() * m * dim => (0..m)
+                    .map(|i| d[(k * m + i) * dim..(k * m + i + 1) * dim].to_vec())
+                    .collect(),
+                Some(_) => {
+                    return Err(Error::file(
+                        path,
+                        format!(
+                            "`edges/band` is not {} bands of images of {dim} free coefficients",
+                            from.len()
+                        ),
+                    ));
+                }
+                None => vec![],
+            };
+            edges.push((network::Edge { a, b, top: saddle }, band));
+        }
+    }
+    Ok(Graph { minima, edges })
 }
 
 /// The group `search`: what each part of the search added (attributes).

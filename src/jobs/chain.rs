@@ -86,6 +86,62 @@ impl Chain {
     }
 }
 
+/// The chain through the minima `stops` in order: the band from each to the
+/// next (from `bands[k]` where given, see [`transition::run`], or the
+/// straight band where that one does not converge and the straight one
+/// does), itself split at any intermediate minimum it meets, joined;
+/// `observer` sees every band.
+pub fn through(
+    scene: &Scene,
+    model: &Model,
+    stops: &[Endpoint],
+    bands: Vec<Option<Vec<Vec<f64>>>>,
+    observer: &mut dyn BandObserver,
+) -> Result<Chain> {
+    let metric = transition::metric(scene, model)?;
+    let legs = stops.len().saturating_sub(1);
+    let mut budget = MAX_SEGMENTS.saturating_sub(legs);
+    let (mut split_iterations, mut capped) = (0, false);
+    let mut minima = vec![stops[0].clone()];
+    let mut segments = vec![];
+    for (w, band) in stops.windows(2).zip(bands) {
+        let given = band.is_some();
+        let mut leg = |band| {
+            relax(
+                scene,
+                model,
+                metric.as_ref(),
+                &w[0],
+                &w[1],
+                band,
+                observer,
+                (&mut budget, &mut split_iterations, &mut capped),
+            )
+        };
+        let (mut inner, mut parts) = leg(band)?;
+        // a given band that does not converge again: the straight one instead
+        // where that converges
+        if given && !parts.iter().all(|t| t.band.converged) {
+            let (straight_inner, straight) = leg(None)?;
+            if straight.iter().all(|t| t.band.converged) {
+                (inner, parts) = (straight_inner, straight);
+            }
+        }
+        minima.extend(inner);
+        minima.push(w[1].clone());
+        segments.extend(parts);
+    }
+    let whole = join(metric.as_ref(), &segments);
+    Ok(Chain {
+        minima,
+        segments,
+        whole,
+        split_iterations,
+        capped,
+        stiffening: vec![],
+    })
+}
+
 /// Runs the band between `from` and `to` (from `initial` if given, see
 /// [`transition::run`]) and splits it at every intermediate minimum it meets, as
 /// the module says; `observer` sees every band.

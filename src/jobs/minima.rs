@@ -92,6 +92,9 @@ pub struct Edge {
     /// The band (from, to) this one is the image of under a symmetry, where
     /// its barriers are that band's (and no band of its own was run).
     pub mirrored: Option<(usize, usize)>,
+    /// The converged band's images (free coefficients), `from` first: a
+    /// band's image under the symmetry where `mirrored`.
+    pub band: Vec<Vec<f64>>,
 }
 
 /// How the search went: what each of its parts added.
@@ -162,6 +165,8 @@ enum Origin {
     Deflation(String),
     Passed(usize, usize),
     Beside(usize, usize),
+    /// A minimum the caller gave (of a chain).
+    Given(String),
 }
 
 impl Origin {
@@ -181,6 +186,7 @@ impl Origin {
             Origin::Beside(a, b) => {
                 format!("beside the saddle of band {} - {}", rank[*a], rank[*b])
             }
+            Origin::Given(how) => how.clone(),
         }
     }
 }
@@ -371,6 +377,56 @@ pub fn run(scene: &Scene, request: &Request) -> Result<Network> {
         }
     }
     finish(scene, &model, &metric, pool, edges, request, report, notes)
+}
+
+/// The network around the minima `seeds` (each with how it was found): the
+/// seeds, their images, and the bands (chains) between each and its
+/// `neighbours` nearest others and twins, with the minima those pass and find
+/// beside their saddles (at most [`PASSES`] passes) — no scans, no
+/// deflation. The network a band between two minima makes of the minima it
+/// met.
+pub fn around(scene: &Scene, seeds: Vec<(Vec<f64>, String)>, neighbours: usize) -> Result<Network> {
+    let model = Model::new(scene);
+    let metric = model.metric(scene.r0)?;
+    let norms = transition::solver_norms(scene, &model)?;
+    let mut pool = Pool {
+        model: &model,
+        metric: &metric,
+        norms: &norms,
+        scene,
+        minima: vec![],
+        origins: vec![],
+        saddles: vec![],
+    };
+    for (x, how) in seeds {
+        pool.add(x, Origin::Given(how));
+    }
+    let mut report = Report {
+        from_guesses: pool.minima.len(),
+        settled: true,
+        ..Report::default()
+    };
+    report.from_images = pool.images(0);
+    let (mut edges, mut notes, mut banded) = (vec![], vec![], 0);
+    for pass in 1..=PASSES {
+        let before = pool.minima.len();
+        report.passes = pass;
+        bands(&mut pool, banded, neighbours, &mut edges, &mut notes);
+        banded = before;
+        report.from_bands += pool.minima.len() - before;
+        report.from_images += pool.images(before);
+        report.closed = pool.minima.len() == before;
+        if report.closed {
+            break;
+        }
+    }
+    let request = Request {
+        guesses: vec![],
+        neighbours,
+        rounds: 0,
+        quiet: 0,
+    };
+    finish(scene, &model, &metric, pool, edges, &request, report, notes)
 }
 
 /// The starts of deflated Newton besides the minima: the guesses of
@@ -590,7 +646,7 @@ fn bands(pool: &mut Pool, from: usize, k: usize, edges: &mut Vec<Edge>, notes: &
     }
     pairs.sort_unstable();
     for (i, j) in pairs {
-        if let Some(e) = image_edge(edges, &twins, i, j) {
+        if let Some(e) = image_edge(pool.model, edges, (&maps, &twins), i, j) {
             edges.push(e);
             continue;
         }
@@ -598,9 +654,16 @@ fn bands(pool: &mut Pool, from: usize, k: usize, edges: &mut Vec<Edge>, notes: &
     }
 }
 
-/// The edge `i – j` as the image under a symmetry of an edge there is.
-fn image_edge(edges: &[Edge], twins: &[Vec<Option<usize>>], i: usize, j: usize) -> Option<Edge> {
-    for t in twins {
+/// The edge `i – j` as the image under a symmetry (`maps`, with each
+/// minimum's image under it in `twins`) of an edge there is, its band mapped.
+fn image_edge(
+    model: &Model,
+    edges: &[Edge],
+    (maps, twins): (&[Map], &[Vec<Option<usize>>]),
+    i: usize,
+    j: usize,
+) -> Option<Edge> {
+    for (map, t) in maps.iter().zip(twins) {
         for e in edges.iter().filter(|e| e.mirrored.is_none()) {
             let (a, b) = (
                 t.get(e.from).copied().flatten(),
@@ -608,12 +671,17 @@ fn image_edge(edges: &[Edge], twins: &[Vec<Option<usize>>], i: usize, j: usize) 
             );
             let forward = (a, b) == (Some(i), Some(j));
             if forward || (a, b) == (Some(j), Some(i)) {
+                let mut band: Vec<Vec<f64>> = e.band.iter().map(|x| map.apply(model, x)).collect();
+                if !forward {
+                    band.reverse();
+                }
                 return Some(Edge {
                     from: i,
                     to: j,
                     forward: if forward { e.forward } else { e.backward },
                     backward: if forward { e.backward } else { e.forward },
                     mirrored: Some((e.from, e.to)),
+                    band,
                     ..e.clone()
                 });
             }
@@ -675,6 +743,7 @@ fn band(pool: &mut Pool, (i, j): (usize, usize), edges: &mut Vec<Edge>, notes: &
             first_order: t.saddle.is_first_order(),
             iterations: t.band.iterations,
             mirrored: None,
+            band: t.band.images.clone(),
         });
         let saddle = &t.band.images[t.saddle.image];
         for side in [1.0, -1.0] {

@@ -3,7 +3,7 @@
 //! endpoint finder with nested levels and stiffening stages ([`nested`],
 //! [`stiffen`]), the reduced model's constraints ([`inextensible`]), adaptive
 //! knots ([`adapt`]), transitions and chains of bands ([`transition`],
-//! [`chain`]), branches of critical points under a varied scene key
+//! [`chain`]; the lowest path through a network of minima, [`lowest`]), branches of critical points under a varied scene key
 //! ([`branch`]), every minimum of a scene and the bands between them
 //! ([`minima`]; guess scans [`scan`], the mirror and flip [`symmetry`]), and
 //! the studies `converge` and `compare`.
@@ -15,6 +15,7 @@ pub mod compare;
 pub mod converge;
 pub mod guess;
 pub mod inextensible;
+pub mod lowest;
 pub mod minima;
 pub mod nested;
 pub mod path;

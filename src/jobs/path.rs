@@ -1,22 +1,61 @@
 //! The NEB job from two relaxed endpoints: the band (through the softened
 //! stages of [`crate::jobs::stiffen`] where the scene is stiff and no stored
 //! band is given), the chain of bands through intermediate minima
-//! ([`crate::jobs::chain`]). (The barrier's discretization error estimate,
+//! ([`crate::jobs::chain`]), and the lowest path through a network of minima
+//! ([`crate::jobs::lowest`]). (The barrier's discretization error estimate,
 //! [`crate::jobs::adapt::chain_barrier_estimate`], is made while the path file
 //! is written.)
 
 use crate::error::Result;
 use crate::jobs::chain::{self, Chain};
+use crate::jobs::lowest::{self, Graph};
 use crate::jobs::stiffen::{self, Stage};
 use crate::jobs::transition::Endpoint;
 use crate::model::Model;
 use crate::numerics::neb::BandObserver;
 use crate::scene::Scene;
 
+/// The path between `a` and `b`: through `network` where given, its lowest
+/// path ([`lowest::path`]); else the chain from the stored `band` (or the
+/// straight one), with its stiffening stages (each followed by the observer
+/// `stage(factor)` makes; `stages_done` is shown them when they are over),
+/// and where that chain met intermediate minima and the scene asks for it
+/// (`neb.lowest_path`), the lowest path through the network around them. The
+/// observer `bar()` makes follows the bands at the scene's moduli.
+#[allow(clippy::too_many_arguments)]
+pub fn run_with(
+    scene: &Scene,
+    model: &Model,
+    a: &Endpoint,
+    b: &Endpoint,
+    (band, network): (Option<Vec<Vec<f64>>>, Option<&Graph>),
+    stage: &mut dyn FnMut(f64) -> Box<dyn BandObserver>,
+    stages_done: &mut dyn FnMut(&[Stage]),
+    bar: &mut dyn FnMut() -> Box<dyn BandObserver>,
+) -> Result<Chain> {
+    if let Some(graph) = network {
+        return lowest::path(scene, model, (a, b), graph, bar().as_mut());
+    }
+    let chain = run(scene, model, a, b, band, stage, stages_done, bar)?;
+    if chain.segments.len() < 2 || !scene.neb.lowest_path {
+        return Ok(chain);
+    }
+    let graph = lowest::around(scene, &chain)?;
+    match lowest::path(scene, model, (a, b), &graph, bar().as_mut()) {
+        Ok(mut low) if low.converged() || !chain.converged() => {
+            low.split_iterations += chain.iterations_in_all();
+            low.stiffening = chain.stiffening;
+            Ok(low)
+        }
+        _ => Ok(chain),
+    }
+}
+
 /// The chain between `a` and `b` from the stored `band` (or the straight one),
 /// with its stiffening stages (each followed by the observer `stage(factor)`
 /// makes; `stages_done` is shown them when they are over). The observer
 /// `bar()` makes follows the band at the scene's moduli.
+#[allow(clippy::too_many_arguments)]
 pub fn run(
     scene: &Scene,
     model: &Model,

@@ -133,6 +133,7 @@ pub(super) struct NebFile {
     pub(super) metric: Option<MetricKind>,
     pub(super) perturbation: Option<f64>,
     pub(super) grow: Option<bool>,
+    pub(super) lowest_path: Option<bool>,
     pub(super) preconditioner: Option<PreconditionerKind>,
     pub(super) shift: Option<f64>,
     pub(super) refresh: Option<usize>,

@@ -134,6 +134,11 @@ pub struct NebScene {
     /// (stages relaxed without climbing, see `neb::grow`) instead of starting with
     /// all of them (default true).
     pub grow: bool,
+    /// `neb.lowest_path` (default true): where the band between the two
+    /// endpoints meets intermediate minima, the path reported is the lowest
+    /// through the network of the minima it met ([`crate::jobs::lowest`]),
+    /// not the chain the straight band split into.
+    pub lowest_path: bool,
     pub preconditioner: BandPreconditioner,
 }
 

@@ -251,6 +251,7 @@ pub(super) fn neb(c: &Checker, nf: Option<&NebFile>) -> Result<NebScene> {
             nf.and_then(|n| n.perturbation).unwrap_or(0.0),
         )?,
         grow: nf.and_then(|n| n.grow).unwrap_or(true),
+        lowest_path: nf.and_then(|n| n.lowest_path).unwrap_or(true),
         preconditioner: match optimizer {
             OptimizerKind::Newton => BandPreconditioner::None,
             _ => band_preconditioner(c, nf, settings.spring)?,
