@@ -5,6 +5,7 @@
 use clap::{Parser, Subcommand};
 use pellicle::cli::progress::{BandProgress, Spinner};
 use pellicle::cli::report;
+use pellicle::cli::testhook;
 use pellicle::error::{Error, Result};
 use pellicle::files::{pathfile, shapefile};
 use pellicle::jobs::guess::Guess;
@@ -395,6 +396,8 @@ fn neb(args: NebArgs) -> Result<ExitCode> {
         Err(Error::Stopped) => return Ok(ExitCode::from(pellicle::error::STOPPED_EXIT)),
         other => other?,
     };
+    // a test's pause after the last band (nothing unless asked)
+    testhook::reached("bands-done");
     let code = finish_neb(&out, &scene, &model, &chain, || {
         job.estimate
             .then(|| pellicle::jobs::adapt::chain_barrier_estimate(&scene, &model, &chain))
@@ -457,6 +460,8 @@ fn finish_neb(
     estimate: impl FnOnce() -> Option<Result<pellicle::jobs::adapt::BarrierEstimate>>,
 ) -> Result<ExitCode> {
     let estimate = pathfile::write_path(out, scene, model, chain, estimate)?;
+    // a test's pause with the file in place (nothing unless asked)
+    testhook::reached("written");
     let mut stdout = std::io::stdout();
     let _ = write!(stdout, "{}", report::chain(scene, chain));
     match &estimate {
@@ -628,6 +633,8 @@ fn relax(
         bracket: bracket.as_ref().and_then(|b| b.as_ref().ok()),
     };
     shapefile::write_shape(&out, &record)?;
+    // a test's pause with the file in place (nothing unless asked)
+    testhook::reached("written");
     // The file is in place; a closed stdout (e.g. `| head`) must not lose it.
     let mut stdout = std::io::stdout();
     let table = report::relaxation(

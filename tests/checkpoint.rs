@@ -1,18 +1,25 @@
-//! Checkpoints of `pellicle neb` and `continue`: SIGTERM at a random band
-//! iteration (branch step) stops the job with a checkpoint (exit 4), and
+//! Checkpoints of `pellicle neb` and `continue`: a SIGTERM at a chosen band
+//! iteration (branch step) stops the job there with a checkpoint (exit 4), and
 //! `--resume` (once with one thread) ends at the uninterrupted job's path
-//! (branch) file, every dataset equal to the bit but the wall times; a SIGKILL at a random moment while
-//! checkpoints are written every iteration leaves the previous checkpoint
-//! whole, and the job resumes from it to the same file; bad checkpoint keys
-//! and files are refused with their names.
+//! (branch) file, every dataset and attribute equal to the bit but the wall
+//! times; a SIGKILL at a chosen top of an iteration, and one that lands while
+//! a checkpoint is being written, leave the previous checkpoint whole, and the
+//! job resumes from it to the same file; bad checkpoint keys and files are
+//! refused with their names.
+//!
+//! The jobs are sequenced on events, never on sleeps: each pauses at the top
+//! of its `K`-th band iteration or branch step (`PELLICLE_TEST_PAUSE`,
+//! `src/cli/testhook.rs`) and the test signals it there; a write is caught by
+//! its temporary file, the job stopped (SIGSTOP) and the file seen still
+//! there before the SIGKILL.
 
 mod common;
-use common::{assert_exit, bin, tmpdir, Rng};
+use common::contents::{contents, differences};
+use common::{assert_exit, bin, finished, tmpdir, Pause, Rng};
 use pellicle::files::checkpointfile;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command};
-use std::time::{Duration, Instant};
+use std::process::{Child, Command, Stdio};
 
 /// The default scene at `n = 256` (a job of about a second, 100-odd band
 /// iterations over four grown band runs) with a checkpoint every iteration.
@@ -37,43 +44,28 @@ fn neb(scene: &Path, out: &Path) -> Command {
     c
 }
 
-/// Every dataset of the HDF5 file `path` by its full name, but the wall times.
-fn datasets(path: &Path) -> BTreeMap<String, Vec<f64>> {
-    fn walk(g: &hdf5::Group, at: &str, out: &mut BTreeMap<String, Vec<f64>>) {
-        for name in g.member_names().unwrap() {
-            let full = format!("{at}/{name}");
-            if let Ok(d) = g.dataset(&name) {
-                if let Ok(v) = d.read_raw::<f64>() {
-                    out.insert(full, v);
-                }
-            } else if let Ok(sub) = g.group(&name) {
-                walk(&sub, &full, out);
-            }
-        }
-    }
-    let f = hdf5::File::open(path).unwrap();
-    let mut out = BTreeMap::new();
-    walk(&f, "", &mut out);
-    out.retain(|k, _| !k.ends_with("/seconds"));
-    out
+/// Whether the entry `name` of a file's [`contents`] is a wall time (the
+/// history's `seconds`), the one thing a resumed job may write differently.
+fn wall_time(name: &str) -> bool {
+    name.ends_with("/seconds") || name.contains("/seconds@")
 }
 
-/// Asserts that the file `out` has the datasets `expected`, each equal to the
-/// bit (`what` names the run in a failure).
-fn same_datasets(expected: &BTreeMap<String, Vec<f64>>, out: &Path, what: &str) {
-    let got = datasets(out);
-    assert_eq!(
-        got.keys().collect::<Vec<_>>(),
-        expected.keys().collect::<Vec<_>>(),
-        "{what}"
+/// Asserts that the file `out` holds what `expected` (a [`contents`]) holds,
+/// every object and attribute to the bit but the wall times (`what` names the
+/// run in a failure).
+fn same_contents(expected: &BTreeMap<String, String>, out: &Path, what: &str) {
+    let diff = differences(expected, &contents(out), wall_time);
+    assert!(
+        diff.is_empty(),
+        "{what}: {} entries differ: {:#?}",
+        diff.len(),
+        &diff[..diff.len().min(3)]
     );
-    for (k, v) in expected {
-        assert!(got[k] == *v, "{what}: `{k}` differs");
-    }
 }
 
 /// Band iterations done so far according to the checkpoint at `path` (none
-/// while it cannot be read).
+/// while it cannot be read): the iterations of the finished band runs, each
+/// with its last top, and the current run's.
 fn progress(path: &Path) -> Option<usize> {
     let c = checkpointfile::read(path).ok()?;
     Some(
@@ -82,45 +74,14 @@ fn progress(path: &Path) -> Option<usize> {
     )
 }
 
-fn signal(child: &Child, sig: &str) {
-    let ok = Command::new("kill")
-        .arg(format!("-{sig}"))
-        .arg(child.id().to_string())
-        .status()
-        .unwrap()
-        .success();
-    assert!(ok, "kill -{sig}");
-}
-
-/// Waits for `child` at most a minute.
-fn wait(mut child: Child) -> std::process::Output {
-    let t0 = Instant::now();
-    while child.try_wait().unwrap().is_none() {
-        assert!(t0.elapsed() < Duration::from_secs(60), "the job hangs");
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    child.wait_with_output().unwrap()
-}
-
-/// Waits (at most a minute) for the checkpoint `path` to appear; the moment
-/// it did.
-fn first_checkpoint(path: &Path) -> Instant {
-    let t0 = Instant::now();
-    while !path.exists() {
-        assert!(t0.elapsed() < Duration::from_secs(60), "no checkpoint");
-        std::thread::sleep(Duration::from_millis(1));
-    }
-    Instant::now()
-}
-
 /// Resumes the `job` stopped in `checkpoint` (with `threads` threads where
 /// given) and asserts that it ends well, removes its checkpoint and writes
-/// `out` with the datasets `expected` (`what` names the run in a failure).
+/// `out` with the contents `expected` (`what` names the run in a failure).
 fn assert_resumed(
     job: &str,
     checkpoint: &Path,
     threads: Option<&str>,
-    (expected, out): (&BTreeMap<String, Vec<f64>>, &Path),
+    (expected, out): (&BTreeMap<String, String>, &Path),
     what: &str,
 ) {
     let mut c = bin();
@@ -128,12 +89,13 @@ fn assert_resumed(
     if let Some(n) = threads {
         c.env("RAYON_NUM_THREADS", n);
     }
-    assert_exit(&c.output().unwrap(), 0);
+    let stderr = assert_exit(&c.output().unwrap(), 0);
+    assert!(stderr.contains("resuming from"), "{what}: {stderr}");
     assert!(
         !checkpoint.exists(),
         "{what}: the resumed job removes its checkpoint"
     );
-    same_datasets(expected, out, what);
+    same_contents(expected, out, what);
 }
 
 fn resume(checkpoint: &Path) -> std::process::Output {
@@ -145,8 +107,25 @@ fn resume(checkpoint: &Path) -> std::process::Output {
         .unwrap()
 }
 
+/// Spawns `cmd` pausing at `point` (its output piped).
+fn paused(cmd: &mut Command, pause: &Pause, point: &str) -> Child {
+    let mut child = pause
+        .at(cmd, point)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    pause.wait(&mut child);
+    child
+}
+
+/// A uniform pick in `lo..=hi`.
+fn pick(rng: &mut Rng, lo: usize, hi: usize) -> usize {
+    lo + (((rng.next() + 1.0) * 0.5 * (hi - lo + 1) as f64) as usize).min(hi - lo)
+}
+
 #[test]
-fn sigterm_at_a_random_iteration_then_resume_ends_at_the_uninterrupted_path() {
+fn sigterm_at_a_chosen_iteration_then_resume_ends_at_the_uninterrupted_path() {
     let dir = tmpdir("checkpoint-term");
     let scene = scene(&dir);
     let reference = dir.join("reference.h5");
@@ -155,35 +134,30 @@ fn sigterm_at_a_random_iteration_then_resume_ends_at_the_uninterrupted_path() {
         !dir.join("reference.checkpoint.h5").exists(),
         "a finished job removes its checkpoint"
     );
-    let expected = datasets(&reference);
+    let expected = contents(&reference);
     let mut rng = Rng(15);
     for round in 0..3 {
         let out = dir.join(format!("run{round}.h5"));
         let checkpoint = dir.join(format!("run{round}.checkpoint.h5"));
-        let target = 2 + ((rng.next() + 1.0) * 30.0) as usize;
-        let child = neb(&scene, &out)
-            .stdout(std::process::Stdio::piped())
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .unwrap();
-        let t0 = Instant::now();
-        while progress(&checkpoint).is_none_or(|k| k < target) {
-            assert!(
-                t0.elapsed() < Duration::from_secs(60),
-                "no checkpoint at {target}"
-            );
-            std::thread::sleep(Duration::from_millis(1));
-        }
-        signal(&child, "TERM");
-        let stopped = wait(child);
+        let k = pick(&mut rng, 2, 60);
+        let pause = Pause::new(&dir, &format!("pause{round}"));
+        let mut child = paused(&mut neb(&scene, &out), &pause, &format!("top:{k}"));
+        let before = progress(&checkpoint).expect("a checkpoint of the top before");
+        pause.signal(&mut child, libc::SIGTERM, 1);
+        pause.go();
+        let stopped = finished(child);
         let stderr = assert_exit(&stopped, 4);
-        assert!(stderr.contains("--resume"), "{stderr}");
+        assert!(
+            stderr.contains("stopped by a signal") && stderr.contains("--resume"),
+            "{stderr}"
+        );
         assert!(!out.exists(), "a stopped job writes no path file");
         let at = progress(&checkpoint).expect("the checkpoint reads back");
-        assert!(
-            at >= target,
-            "stopped at {at}, before the signal at {target}"
-        );
+        println!("round {round}: top {k}: checkpoint at {before} before the signal, {at} after");
+        // the signal stopped the band at the top it arrived at: the one after
+        // the last checkpoint written every iteration
+        assert_eq!(at, k - 1, "stopped at {at}, the signal came at top {k}");
+        assert_eq!(before + 1, at);
         // the last round resumes with one thread: the images' evaluations are
         // ordered, so the band does not depend on the number of threads
         let threads = (round == 2).then_some("1");
@@ -192,71 +166,90 @@ fn sigterm_at_a_random_iteration_then_resume_ends_at_the_uninterrupted_path() {
             &checkpoint,
             threads,
             (&expected, &out),
-            &format!("round {round} (stopped at iteration {at})"),
-        );
-        println!(
-            "round {round}: SIGTERM after iteration {target}, stopped at {at}, resumed to the bit"
+            &format!("round {round} (stopped at top {k})"),
         );
     }
 }
 
+/// Stops the running child `pid` (SIGSTOP) and waits until it has stopped;
+/// false if it had ended instead.
+fn stop(pid: u32) -> bool {
+    common::send(pid, libc::SIGSTOP);
+    let mut status = 0;
+    // SAFETY: waitpid(2) on our own child writes only `status`.
+    let r = unsafe { libc::waitpid(pid as libc::pid_t, &mut status, libc::WUNTRACED) };
+    assert_eq!(r, pid as libc::pid_t);
+    libc::WIFSTOPPED(status)
+}
+
+/// SIGKILL at the top of a chosen band iteration (twice), and while a
+/// checkpoint is being written (twice: the checkpoint's temporary file seen,
+/// the job stopped, the file seen still there, then the kill): the last
+/// complete checkpoint is the one before, it reads back whole, and the job
+/// resumes from it to the uninterrupted path file.
 #[test]
-fn sigkill_while_checkpoints_are_written_leaves_the_previous_one_whole() {
+fn sigkill_at_a_top_or_during_a_checkpoint_write_leaves_the_previous_one_whole() {
     let dir = tmpdir("checkpoint-kill");
     let scene = scene(&dir);
     let reference = dir.join("reference.h5");
-    // how long the bands take: from the first checkpoint to the end
-    let child = neb(&scene, &reference)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let first = first_checkpoint(&dir.join("reference.checkpoint.h5"));
-    assert_exit(&wait(child), 0);
-    let bands = first.elapsed();
-    let expected = datasets(&reference);
+    assert_exit(&neb(&scene, &reference).output().unwrap(), 0);
+    let expected = contents(&reference);
     let mut rng = Rng(16);
-    let mut resumed_runs = 0;
-    for round in 0..8 {
-        if resumed_runs == 4 {
-            break;
-        }
+    for (round, during_write) in [false, false, true, true].into_iter().enumerate() {
         let out = dir.join(format!("run{round}.h5"));
         let checkpoint = dir.join(format!("run{round}.checkpoint.h5"));
-        let child = neb(&scene, &out)
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .unwrap();
-        // once the first checkpoint exists, a random moment of the bands' time:
-        // checkpoints are written every iteration, so most moments fall during
-        // or between writes
-        first_checkpoint(&checkpoint);
-        std::thread::sleep(bands.mul_f64(0.45 * (rng.next() + 1.0)));
-        signal(&child, "KILL");
-        let killed = wait(child);
-        if killed.status.code() == Some(0) {
-            // the job had finished: no moment to test
-            continue;
-        }
-        assert_eq!(killed.status.code(), None, "killed by the signal");
+        let k = pick(&mut rng, 2, 60);
+        let pause = Pause::new(&dir, &format!("pause{round}"));
+        let mut child = paused(&mut neb(&scene, &out), &pause, &format!("top:{k}"));
+        let pid = child.id();
+        let tmp = dir.join(format!(".run{round}.checkpoint.h5.tmp-{pid}"));
+        // writes seen too late (their file gone once the job had stopped)
+        let mut seen = 0;
+        let before = if during_write {
+            pause.go();
+            // the next checkpoint's write: its temporary file, still there
+            // with the job stopped
+            loop {
+                if tmp.exists() {
+                    assert!(stop(pid), "the job ended while a write was caught");
+                    if tmp.exists() {
+                        break;
+                    }
+                    seen += 1;
+                    common::send(pid, libc::SIGCONT);
+                }
+                assert!(
+                    child.try_wait().unwrap().is_none(),
+                    "the job ended before a checkpoint write was caught ({seen} seen too late)"
+                );
+            }
+            progress(&checkpoint).expect("the previous checkpoint reads back")
+        } else {
+            progress(&checkpoint).expect("a checkpoint before the pause")
+        };
+        common::send(pid, libc::SIGKILL);
+        let killed = child.wait().unwrap();
+        assert_eq!(killed.code(), None, "killed by the signal");
         let c = checkpointfile::read(&checkpoint).expect("the last checkpoint reads back whole");
+        assert_eq!(progress(&checkpoint), Some(before), "round {round}");
+        // the checkpoint of the top before the one killed (iterations count
+        // from 0 at the first top)
+        assert_eq!(before + 2, k + seen, "round {round}");
+        assert_eq!(
+            tmp.exists(),
+            during_write,
+            "round {round}: the interrupted write's file"
+        );
+        let _ = std::fs::remove_file(&tmp);
         let r = resume(&checkpoint);
         assert_exit(&r, 0);
-        let got = datasets(&out);
-        for (k, v) in &expected {
-            assert!(
-                got.get(k) == Some(v),
-                "round {round}: `{k}` differs after the resume"
-            );
-        }
-        resumed_runs += 1;
+        same_contents(&expected, &out, &format!("round {round}"));
         println!(
-            "round {round}: SIGKILL with {} band run(s) finished, resumed to the bit",
+            "round {round}: SIGKILL at top {k}{} with {} band run(s) finished, the checkpoint at {before}, resumed to the bit",
+            if during_write { ", during the next checkpoint's write" } else { "" },
             c.finished.len()
         );
     }
-    assert_eq!(resumed_runs, 4);
 }
 
 #[test]
@@ -310,9 +303,11 @@ fn bad_checkpoint_keys_and_files_are_refused_with_their_names() {
 
 /// `continue` on the thesis's radius kinematics (1, 2, 1) in `R_base` (three
 /// branches, a snap-through and its barrier bands: about 20 band runs), with
-/// a checkpoint every band iteration and branch step: SIGTERM while the first
-/// branch is followed, and while the barrier bands run; `--resume` ends at
-/// the uninterrupted job's branch file, every dataset to the bit.
+/// a checkpoint every band iteration and branch step: SIGTERM at a chosen
+/// step of the first branch, and at a chosen iteration of the barrier bands;
+/// `--resume` ends at the uninterrupted job's branch file, every dataset and
+/// attribute to the bit but the wall times. A neb checkpoint is refused by
+/// `continue --resume`.
 #[test]
 fn sigterm_during_a_continuation_then_resume_ends_at_the_uninterrupted_branches() {
     let dir = tmpdir("checkpoint-continue");
@@ -334,68 +329,66 @@ fn sigterm_during_a_continuation_then_resume_ends_at_the_uninterrupted_branches(
     };
     let reference = dir.join("reference.h5");
     assert_exit(&job(&reference).output().unwrap(), 0);
-    let expected = datasets(&reference);
-    // (bands finished, branches finished, points of the branch in progress)
+    let expected = contents(&reference);
+    // (bands finished, branches finished, points of the branch in progress,
+    // iteration of the band in progress)
     let progress = |p: &Path| {
         checkpointfile::read(p).ok().map(|c| {
             (
                 c.finished.len(),
                 c.branches.len(),
                 c.current_branch.map_or(0, |s| s.points.len()),
+                c.current.map(|s| s.iteration),
             )
         })
     };
     let mut rng = Rng(17);
-    type Reached = Box<dyn Fn((usize, usize, usize)) -> bool>;
-    let targets: [Reached; 2] = [
-        {
-            let k = 3 + ((rng.next() + 1.0) * 8.0) as usize;
-            Box::new(move |(_, branches, points)| branches > 0 || points >= k)
-        },
-        {
-            let k = 2 + ((rng.next() + 1.0) * 5.0) as usize;
-            Box::new(move |(bands, _, _)| bands >= k)
-        },
-    ];
-    for (round, reached) in targets.iter().enumerate() {
+    // the job's tops: the first branch's steps (about 25), the other two
+    // branches', then the barrier bands' iterations (from about top 130)
+    for (round, k) in [pick(&mut rng, 3, 15), pick(&mut rng, 140, 300)]
+        .into_iter()
+        .enumerate()
+    {
         let out = dir.join(format!("run{round}.h5"));
         let checkpoint = dir.join(format!("run{round}.checkpoint.h5"));
-        let child = job(&out)
-            .stdout(std::process::Stdio::piped())
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .unwrap();
-        let t0 = Instant::now();
-        while !progress(&checkpoint).is_some_and(reached) {
-            assert!(t0.elapsed() < Duration::from_secs(60), "no checkpoint");
-            std::thread::sleep(Duration::from_millis(1));
-        }
-        signal(&child, "TERM");
-        let stderr = assert_exit(&wait(child), 4);
+        let pause = Pause::new(&dir, &format!("pause{round}"));
+        let mut child = paused(&mut job(&out), &pause, &format!("top:{k}"));
+        let before = progress(&checkpoint).expect("the checkpoint of the top before");
+        pause.signal(&mut child, libc::SIGTERM, 1);
+        pause.go();
+        let stderr = assert_exit(&finished(child), 4);
         assert!(stderr.contains("continue --resume"), "{stderr}");
         let at = progress(&checkpoint).expect("the checkpoint reads back");
+        println!("round {round}: SIGTERM at top {k}: (bands, branches, points, band iteration) = {at:?}, {before:?} at the top before");
+        // the stop wrote the state of the top it came at, after the one before
+        assert!(at != before, "{at:?}");
+        if round == 0 {
+            assert!(
+                at.0 == 0 && at.1 == 0 && at.2 >= before.2 && at.3.is_none(),
+                "in the first branch: {at:?}"
+            );
+        } else {
+            assert!(
+                at.0 >= 1 && at.1 == 3 && at.3.is_some(),
+                "in a barrier band: {at:?}"
+            );
+        }
         assert_resumed(
             "continue",
             &checkpoint,
             None,
             (&expected, &out),
-            &format!("round {round} (stopped at {at:?})"),
-        );
-        println!(
-            "round {round}: stopped at (bands, branches, points) = {at:?}, resumed to the bit"
+            &format!("round {round} (stopped at top {k}: {at:?})"),
         );
     }
     // a neb checkpoint is not resumed by continue
     let neb_dir = tmpdir("checkpoint-continue-neb");
     let neb_scene = self::scene(&neb_dir);
-    let child = neb(&neb_scene, &neb_dir.join("p.h5"))
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    first_checkpoint(&neb_dir.join("p.checkpoint.h5"));
-    signal(&child, "TERM");
-    let _ = wait(child);
+    let pause = Pause::new(&neb_dir, "pause");
+    let mut child = paused(&mut neb(&neb_scene, &neb_dir.join("p.h5")), &pause, "top:2");
+    pause.signal(&mut child, libc::SIGTERM, 1);
+    pause.go();
+    assert_exit(&finished(child), 4);
     let run = bin()
         .arg("continue")
         .arg("--resume")

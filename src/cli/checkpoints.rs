@@ -115,6 +115,8 @@ impl Recorder {
     /// checkpoint and stops on a signal, or writes it when it is due.
     fn top(&mut self, state: &dyn Fn() -> Current) -> Flow {
         self.last.1 += 1;
+        // a test's pause at this top (`top:K`; nothing unless asked)
+        super::testhook::top();
         if self.stop.load(Ordering::Relaxed) {
             match self.write(state()) {
                 Ok(()) => eprintln!(

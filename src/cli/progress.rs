@@ -41,6 +41,8 @@ impl Spinner {
 
 impl<I: State<Float = f64>> Observe<I> for Spinner {
     fn observe_iter(&mut self, state: &I, kv: &KV) -> Result<(), Error> {
+        // a test's pause in a relaxation (nothing unless asked)
+        super::testhook::reached("relaxation");
         let g = kv
             .get("gradient_norm")
             .and_then(|v| v.get_float())

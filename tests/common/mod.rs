@@ -1,6 +1,8 @@
 //! Shared helpers of the integration tests.
 #![allow(dead_code)]
 
+pub mod contents;
+
 use pellicle::jobs::guess::{self, Guess};
 use pellicle::model::Model;
 use pellicle::numerics::minimize::{self, Relaxation};
@@ -179,4 +181,93 @@ pub fn rust_files(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
         }
     }
     out
+}
+
+/// The longest a test waits for an event of a job it runs (a marker file, an
+/// exit): far above any run here, only a hang reaches it.
+pub const PATIENCE: std::time::Duration = std::time::Duration::from_secs(180);
+
+/// Waits (at most [`PATIENCE`]) until `done()` holds, failing with `what` if
+/// `child` ends first or the time runs out.
+pub fn wait_for(child: &mut std::process::Child, what: &str, mut done: impl FnMut() -> bool) {
+    let t0 = std::time::Instant::now();
+    while !done() {
+        if let Some(exit) = child.try_wait().unwrap() {
+            if done() {
+                return;
+            }
+            panic!("the job ended ({exit}) before {what}");
+        }
+        assert!(t0.elapsed() < PATIENCE, "no {what} after {PATIENCE:?}");
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+}
+
+/// Waits (at most [`PATIENCE`]) for `child` to end; its output.
+pub fn finished(mut child: std::process::Child) -> std::process::Output {
+    let t0 = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if t0.elapsed() > PATIENCE {
+            let _ = child.kill();
+            panic!("the job ran longer than {PATIENCE:?}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// Sends the signal `sig` to the process `pid`.
+pub fn send(pid: u32, sig: i32) {
+    // SAFETY: kill(2) has no memory effects.
+    let r = unsafe { libc::kill(pid as libc::pid_t, sig) };
+    assert_eq!(r, 0, "kill({pid}, {sig})");
+}
+
+/// A pause of a job at one point (`src/cli/testhook.rs`): the folder of its
+/// marker files.
+pub struct Pause(pub std::path::PathBuf);
+
+impl Pause {
+    /// A pause with the marker folder `dir/name` (made empty).
+    pub fn new(dir: &std::path::Path, name: &str) -> Pause {
+        let d = dir.join(name);
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        Pause(d)
+    }
+
+    /// `cmd` pausing at `point` (`top:K`, `relaxation`, `bands-done`, `written`).
+    pub fn at<'a>(
+        &self,
+        cmd: &'a mut std::process::Command,
+        point: &str,
+    ) -> &'a mut std::process::Command {
+        cmd.env("PELLICLE_TEST_PAUSE", point)
+            .env("PELLICLE_TEST_PAUSE_DIR", &self.0)
+    }
+
+    /// Waits until the job `child` (or a process it started) has paused.
+    pub fn wait(&self, child: &mut std::process::Child) {
+        let marker = self.0.join("paused");
+        wait_for(child, "the pause", || marker.exists());
+    }
+
+    /// Sends `sig` to `pid` and waits until the paused job has acknowledged it
+    /// as its `n`-th signal (its handlers have run).
+    pub fn signal_to(&self, child: &mut std::process::Child, pid: u32, sig: i32, n: usize) {
+        send(pid, sig);
+        let marker = self.0.join(format!("signal-{n}"));
+        wait_for(child, "the signal's acknowledgement", || marker.exists());
+    }
+
+    /// [`Pause::signal_to`] the job `child` itself.
+    pub fn signal(&self, child: &mut std::process::Child, sig: i32, n: usize) {
+        let pid = child.id();
+        self.signal_to(child, pid, sig, n)
+    }
+
+    /// Lets the paused job go on.
+    pub fn go(&self) {
+        std::fs::write(self.0.join("go"), "").unwrap();
+    }
 }
