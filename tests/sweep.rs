@@ -69,16 +69,50 @@ fn a_product_sweep_agrees_with_direct_relaxations_and_resumes() {
             rel.energy
         );
     }
-    // a rerun runs nothing and leaves the results as they were
-    let result = s.output.join(format!("{}.h5", s.points[0].name()));
-    let before = std::fs::metadata(&result).unwrap().modified().unwrap();
+    // a rerun runs nothing and leaves the points' files as they were: every
+    // file dated back (so that a rewrite, even within the file system's time
+    // granularity, shows as a new date), then the same file (inode), date and
+    // bytes after the rerun; the summary is written again, equal
+    let old = std::time::UNIX_EPOCH + std::time::Duration::from_secs(1_000_000_000);
+    let files = || -> std::collections::BTreeMap<String, (u64, std::time::SystemTime, Vec<u8>)> {
+        use std::os::unix::fs::MetadataExt;
+        std::fs::read_dir(&s.output)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.file_name().unwrap() != "summary.h5")
+            .map(|p| {
+                let m = std::fs::metadata(&p).unwrap();
+                let name = p.file_name().unwrap().to_string_lossy().to_string();
+                (
+                    name,
+                    (m.ino(), m.modified().unwrap(), std::fs::read(&p).unwrap()),
+                )
+            })
+            .collect()
+    };
+    for p in std::fs::read_dir(&s.output).unwrap() {
+        let f = std::fs::File::options()
+            .append(true)
+            .open(p.unwrap().path())
+            .unwrap();
+        f.set_modified(old).unwrap();
+    }
+    let before = files();
+    assert!(before.len() >= 4 * 3, "{:?}", before.keys());
+    assert!(before.values().all(|(_, t, _)| *t == old));
     let (code, text) = sweep(&[], &file);
     assert_eq!(code, 0);
     assert!(text.contains("ran 0 points (4 skipped as done)"), "{text}");
+    let after = files();
     assert_eq!(
-        std::fs::metadata(&result).unwrap().modified().unwrap(),
-        before
+        after.keys().collect::<Vec<_>>(),
+        before.keys().collect::<Vec<_>>()
     );
+    for (name, was) in &before {
+        assert!(after[name] == *was, "{name} was touched by the rerun");
+    }
+    assert_eq!(summary(&s.output.join("summary.h5")), rows);
+    let result = s.output.join(format!("{}.h5", s.points[0].name()));
     // a result removed is redone, and only it
     std::fs::remove_file(&result).unwrap();
     let (_, text) = sweep(&["--status"], &file);
@@ -274,37 +308,40 @@ fn sigterm_stops_a_sweep_which_a_rerun_finishes() {
     std::fs::write(&scene, text.replace("n = 16", "n = 64")).unwrap();
     let file = dir.join("slow.toml");
     std::fs::write(&file, "scene = \"scene.toml\"\njob = \"neb\"\noutput = \"slow\"\n[axes]\n\"moduli.T\" = [1.0, 1.1, 1.2, 1.3]\n").unwrap();
-    let child = common::bin()
+    // the first point's job pauses at its third band iteration (the sweep
+    // passes its environment on), and the sweep gets SIGTERM there
+    let pause = common::Pause::new(&dir, "pause");
+    let mut child = pause
+        .at(&mut common::bin(), "top:3")
         .arg("sweep")
         .arg(&file)
         .stdout(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    // once the first point runs
-    let log = |d: &Path| {
-        std::fs::read_dir(d).ok().is_some_and(|mut e| {
-            e.any(|f| f.unwrap().path().extension().is_some_and(|x| x == "log"))
-        })
-    };
-    let t0 = std::time::Instant::now();
-    while !log(&dir.join("slow")) {
-        assert!(
-            t0.elapsed().as_secs() < 60,
-            "the sweep never started a point"
-        );
-        std::thread::sleep(std::time::Duration::from_millis(5));
-    }
-    let kill = std::process::Command::new("kill")
-        .arg("-TERM")
-        .arg(child.id().to_string())
-        .status()
-        .unwrap();
-    assert!(kill.success());
-    let out = child.wait_with_output().unwrap();
+    pause.wait(&mut child);
+    let sweep_pid = child.id();
+    // acknowledged by the job: the sweep passed the signal on
+    pause.signal_to(&mut child, sweep_pid, libc::SIGTERM, 1);
+    pause.go();
+    let out = common::finished(child);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(4), "{stdout}");
     assert!(stdout.contains("stopped by a signal"), "{stdout}");
     assert!(dir.join("slow/summary.h5").exists());
+    // no further point started: one log, of the stopped point, which stays
+    // missing
+    let logs = std::fs::read_dir(dir.join("slow"))
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .path()
+                .extension()
+                .is_some_and(|x| x == "log")
+        })
+        .count();
+    assert_eq!(logs, 1, "{stdout}");
+    assert!(stdout.contains("0 of 4 points done, 4 missing"), "{stdout}");
     let names: Vec<String> = std::fs::read_dir(dir.join("slow"))
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
@@ -338,36 +375,35 @@ fn a_stopped_neb_point_resumes_from_its_checkpoint() {
         "scene = \"scene.toml\"\njob = \"neb\"\noutput = \"resume\"\n[axes]\n\"moduli.T\" = [1.0]\n",
     )
     .unwrap();
-    let child = common::bin()
+    // the point's job pauses at the top of its 20th band iteration, where the
+    // sweep gets SIGTERM and passes it on
+    let pause = common::Pause::new(&dir, "pause");
+    let mut child = pause
+        .at(&mut common::bin(), "top:20")
         .arg("sweep")
         .arg(&file)
         .stdout(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let checkpoint = |d: &Path| {
-        std::fs::read_dir(d).ok().and_then(|e| {
-            e.map(|f| f.unwrap().path())
-                .find(|p| p.to_string_lossy().ends_with(".checkpoint.h5"))
-        })
-    };
-    let t0 = std::time::Instant::now();
-    let at = loop {
-        if let Some(p) = checkpoint(&dir.join("resume")) {
-            break p;
-        }
-        assert!(t0.elapsed().as_secs() < 60, "no checkpoint");
-        std::thread::sleep(std::time::Duration::from_millis(2));
-    };
-    std::thread::sleep(std::time::Duration::from_millis(100));
-    let kill = std::process::Command::new("kill")
-        .arg("-TERM")
-        .arg(child.id().to_string())
-        .status()
-        .unwrap();
-    assert!(kill.success());
-    let out = child.wait_with_output().unwrap();
+    pause.wait(&mut child);
+    let sweep_pid = child.id();
+    pause.signal_to(&mut child, sweep_pid, libc::SIGTERM, 1);
+    pause.go();
+    let out = common::finished(child);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(4), "{stdout}");
+    let at = std::fs::read_dir(dir.join("resume"))
+        .unwrap()
+        .map(|f| f.unwrap().path())
+        .find(|p| p.to_string_lossy().ends_with(".checkpoint.h5"))
+        .expect("the stopped point's checkpoint");
+    // stopped mid-band, at the top the signal came at
+    let c = pellicle::files::checkpointfile::read(&at).unwrap();
+    assert_eq!(
+        c.finished.iter().map(|b| b.iterations + 1).sum::<usize>()
+            + c.current.as_ref().map_or(0, |s| s.iteration),
+        19
+    );
     assert!(at.exists(), "the stopped point keeps its checkpoint");
     let (code, text) = sweep(&["--status"], &file);
     assert_eq!(code, 0);
