@@ -1,6 +1,7 @@
 //! Fuzzing of every reader (issue 16), on the stable toolchain: structure-aware
 //! generators start from valid files and mutate them, and every input must end
-//! in a value or a refusal — no panic, no input taking over a second.
+//! in a value or a refusal — no panic, no input taking over 200 times the CPU time of the
+//! unmutated input read the same way (measured in the same test).
 //!
 //! - **scenes** (`Scene::from_toml`, then the memory estimate; one in 200
 //!   accepted small scenes is also built into a model and evaluated at its
@@ -26,7 +27,6 @@ mod common;
 use common::Rng;
 use pellicle::scene::Scene;
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
 
 /// The budget multiplier.
 fn scale() -> usize {
@@ -244,6 +244,38 @@ fn mutate_toml(rng: &mut Rng, text: &str) -> String {
     lines.join("\n") + "\n"
 }
 
+/// The CPU time this thread has used (`CLOCK_THREAD_CPUTIME_ID`): what an
+/// input costs, whatever else the machine runs meanwhile.
+fn cpu() -> f64 {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime(2) writes only `t`.
+    let r = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
+    assert_eq!(r, 0);
+    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
+}
+
+/// How many times the reference's CPU time an input may take: far above any
+/// input seen (the slowest take a few times the reference), far below what a
+/// reader that follows a huge extent or loops on a bad value takes.
+const SLOWER: f64 = 200.0;
+
+/// The CPU time of the slowest of `runs` (each once, then all again, the
+/// largest kept): the reference an input is measured against.
+fn reference(runs: &mut [&mut dyn FnMut()]) -> f64 {
+    let mut most: f64 = 0.0;
+    for _ in 0..3 {
+        for r in runs.iter_mut() {
+            let t0 = cpu();
+            r();
+            most = most.max(cpu() - t0);
+        }
+    }
+    most
+}
+
 /// What a fuzzed reader's inputs ended in.
 #[derive(Default, Debug)]
 struct Outcomes {
@@ -251,16 +283,27 @@ struct Outcomes {
     accepted: usize,
     refused: usize,
     panics: Vec<String>,
+    /// The CPU time of the reference input (the unmutated base, read the same
+    /// way) and the inputs that took more than [`SLOWER`] times it.
+    reference: f64,
     slow: Vec<(f64, String)>,
     slowest: f64,
 }
 
 impl Outcomes {
+    /// Outcomes measured against the CPU time `reference` of an unmutated input.
+    fn against(reference: f64) -> Self {
+        Outcomes {
+            reference,
+            ..Default::default()
+        }
+    }
+
     /// Runs `f` on one input (`label` names it in a report): a panic or a run
-    /// over a second is recorded.
+    /// over [`SLOWER`] times the reference's CPU time is recorded.
     fn run(&mut self, label: impl Fn() -> String, f: impl FnOnce() -> bool) {
         self.inputs += 1;
-        let t0 = Instant::now();
+        let t0 = cpu();
         match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
             Ok(true) => self.accepted += 1,
             Ok(false) => self.refused += 1,
@@ -274,23 +317,26 @@ impl Outcomes {
                     .push(format!("{msg}\n--- input ---\n{}", label()));
             }
         }
-        let s = t0.elapsed().as_secs_f64();
+        let s = cpu() - t0;
         self.slowest = self.slowest.max(s);
-        if s > 1.0 {
+        if s > SLOWER * self.reference {
             self.slow.push((s, label()));
         }
     }
 
     fn check(&self, what: &str) {
         println!(
-            "{what}: {} inputs, {} accepted, {} refused, {} panics, {} over 1 s (slowest {:.3} s)",
+            "{what}: {} inputs, {} accepted, {} refused, {} panics, {} over {SLOWER} times the unmutated input's {:.2e} s (slowest {:.2e} s CPU, {:.1} times)",
             self.inputs,
             self.accepted,
             self.refused,
             self.panics.len(),
             self.slow.len(),
-            self.slowest
+            self.reference,
+            self.slowest,
+            self.slowest / self.reference
         );
+        assert!(self.reference > 0.0, "{what}: no reference time");
         assert!(
             self.panics.is_empty(),
             "{what}: panics:\n{}",
@@ -372,7 +418,17 @@ fn scene_input(text: &str, deep: bool) -> bool {
 fn mutated_scenes_end_in_a_scene_or_a_named_refusal() {
     let bases = base_scenes();
     let mut rng = Rng(0x5EED);
-    let mut out = Outcomes::default();
+    // the reference: every base scene, read deep (built and evaluated)
+    let mut runs: Vec<Box<dyn FnMut()>> = bases
+        .iter()
+        .map(|b| Box::new(move || assert!(scene_input(b, true))) as Box<dyn FnMut()>)
+        .collect();
+    let mut out = Outcomes::against(reference(
+        &mut runs
+            .iter_mut()
+            .map(|r| r as &mut dyn FnMut())
+            .collect::<Vec<_>>(),
+    ));
     quietly(|| {
         for k in 0..4000 * scale() {
             let base = &bases[k % bases.len()];
@@ -393,8 +449,14 @@ fn mutated_sweep_files_end_in_a_sweep_or_a_named_refusal() {
         "scene = {scene:?}\njob = \"continue\"\noutput = \"out\"\ngrid = \"product\"\nguess = \"compressed\"\n[continue]\nparam = \"boundary.delta\"\nto = 0.1\n[axes]\n\"moduli.T\" = [1.0, 2.0]\n\"moduli.B1\" = {{ from = 0.5, to = 1.5, steps = 3 }}\n"
     );
     let mut rng = Rng(0x5EEE);
-    let mut out = Outcomes::default();
     let file = dir.join("sweep.toml");
+    // the unmutated sweep is accepted, with its 2 × 3 points: the reference
+    std::fs::write(&file, &base).unwrap();
+    let s = pellicle::sweep::plan::Sweep::load(&file).unwrap();
+    assert_eq!(s.points.len(), 6);
+    let mut out = Outcomes::against(reference(&mut [&mut || {
+        pellicle::sweep::plan::Sweep::load(&file).unwrap();
+    }]));
     quietly(|| {
         for _ in 0..300 * scale() {
             let text = mutate_toml(&mut rng, &base);
@@ -410,6 +472,12 @@ fn mutated_sweep_files_end_in_a_sweep_or_a_named_refusal() {
         }
     });
     out.check("sweep files");
+    // the mutations reach both sides: sweeps that still load and refusals
+    // (each naming its key, checked above)
+    assert!(
+        out.accepted >= out.inputs / 20 && out.refused >= out.inputs / 4,
+        "{out:?}"
+    );
 }
 
 /// Every object of an HDF5 file: `(path, is_group)`, and every attribute as
@@ -668,27 +736,24 @@ fn base_files(dir: &Path) -> (PathBuf, PathBuf, PathBuf, Scene) {
     };
     run(&["relax", "--guess", "twist:2", "--no-estimate"], &shape);
     run(&["neb", "--no-estimate"], &path);
-    // a checkpoint: a band stopped at its first iteration
+    // a checkpoint: a band stopped by SIGTERM at the top of its second
+    // iteration (a pause there, `src/cli/testhook.rs`)
     let ck = dir.join("path-ck.checkpoint.h5");
-    let scene_ck = dir.join("ck.toml");
-    std::fs::write(&scene_ck, text.clone() + "\n[checkpoint]\nevery = 1\n").unwrap();
-    let mut child = common::bin()
+    let pause = common::Pause::new(dir, "pause");
+    let mut child = pause
+        .at(&mut common::bin(), "top:2")
         .arg("neb")
-        .arg(&scene_ck)
+        .arg(&scene_path)
         .arg("-o")
         .arg(dir.join("path-ck.h5"))
         .arg("--no-estimate")
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
-    while !ck.exists() {
-        std::thread::sleep(Duration::from_millis(1));
-    }
-    let _ = std::process::Command::new("kill")
-        .arg("-TERM")
-        .arg(child.id().to_string())
-        .status();
-    let _ = child.wait();
+    pause.wait(&mut child);
+    pause.signal(&mut child, libc::SIGTERM, 1);
+    pause.go();
+    assert_eq!(common::finished(child).status.code(), Some(4));
     assert!(ck.exists());
     (
         shape,
@@ -762,7 +827,9 @@ fn mutated_shape_path_and_checkpoint_files_end_in_a_value_or_a_named_refusal() {
             names
         };
         let mut unnamed = vec![];
-        let mut out = Outcomes::default();
+        // the reference: the unmutated file, read the same way
+        std::fs::write(&work, &bytes).unwrap();
+        let mut out = Outcomes::against(reference(&mut [&mut || read(&work).unwrap()]));
         quietly(|| {
             for _ in 0..600 * scale() {
                 std::fs::write(&work, &bytes).unwrap();
