@@ -1,7 +1,8 @@
 # pellicle: two commands on a fresh machine.
 #   make run   build (release) and run the default scene's whole job: both twisted
 #              endpoints and the band between them (paths/default.h5 and .png)
-#   make test  cargo tests and the Python tests
+#   make test  cargo tests (with the ignored mount tests of tests/faults.rs where
+#              this machine can mount a tmpfs) and the Python tests
 #   make gallery  the thesis's figures of Ch. 4 in docs/gallery (about 30 s)
 #   make fuzz  every reader on over 10^6 generated inputs (tests/fuzz.rs at
 #              200 times the budget of make test; about 30 minutes on the 2-core VM)
@@ -37,6 +38,11 @@ run: build
 
 test: build
 	cargo test --release
+	@# the tests that need a tmpfs mount (ignored by cargo test): run where
+	@# this machine lets us mount one, else said so
+	@d=$$(mktemp -d) && if mount -t tmpfs -o size=64k tmpfs $$d 2>/dev/null && umount $$d; then \
+	  rmdir $$d; cargo test --release --test faults -- --ignored; \
+	else rmdir $$d; echo "make test: no tmpfs mount here (needs root): the full-disk and read-only tests of tests/faults.rs stay ignored"; fi
 	PELLICLE_BIN=$(CURDIR)/$(BIN) $(PY) -m pytest -q scripts
 
 fuzz: build

@@ -171,17 +171,6 @@ fn sigterm_at_a_chosen_iteration_then_resume_ends_at_the_uninterrupted_path() {
     }
 }
 
-/// Stops the running child `pid` (SIGSTOP) and waits until it has stopped;
-/// false if it had ended instead.
-fn stop(pid: u32) -> bool {
-    common::send(pid, libc::SIGSTOP);
-    let mut status = 0;
-    // SAFETY: waitpid(2) on our own child writes only `status`.
-    let r = unsafe { libc::waitpid(pid as libc::pid_t, &mut status, libc::WUNTRACED) };
-    assert_eq!(r, pid as libc::pid_t);
-    libc::WIFSTOPPED(status)
-}
-
 /// SIGKILL at the top of a chosen band iteration (twice), and while a
 /// checkpoint is being written (twice: the checkpoint's temporary file seen,
 /// the job stopped, the file seen still there, then the kill): the last
@@ -211,7 +200,7 @@ fn sigkill_at_a_top_or_during_a_checkpoint_write_leaves_the_previous_one_whole()
             // with the job stopped
             loop {
                 if tmp.exists() {
-                    assert!(stop(pid), "the job ended while a write was caught");
+                    assert!(common::stop(pid), "the job ended while a write was caught");
                     if tmp.exists() {
                         break;
                     }

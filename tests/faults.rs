@@ -6,7 +6,7 @@
 //! a full disk give clean errors and leave existing files untouched.
 
 mod common;
-use common::{assert_exit, bin, tmpdir, Rng};
+use common::{assert_exit, bin, tmpdir};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -186,26 +186,40 @@ fn complete(path: &Path, format: &str) -> bool {
     }
 }
 
-/// SIGKILL at 50 random moments of `relax` and of `neb` (uniform over the
-/// job's wall time, its writing included): the output path holds the old
-/// file byte for byte or a complete new one every time, and a clean run
-/// leaves no temporary file.
+/// SIGKILL during the write of `relax`'s shape file and of `neb`'s path file
+/// (with many samples, so that a write takes a while), landing at chosen
+/// points of the write: once the temporary file beside the output has
+/// reached 0, 20, 40, 60, 80 and 95 % of the finished file's size, the job is
+/// stopped (SIGSTOP), the temporary file seen still there, and killed: the
+/// output path then holds the old file byte for byte every time. A job killed
+/// once its file is in place (a pause there, `src/cli/testhook.rs`) leaves a
+/// complete new one. A clean run leaves no temporary file.
 #[test]
 fn sigkill_during_a_write_leaves_the_old_file_or_a_complete_new_one() {
     let dir = tmpdir("faults-kill");
-    let mut rng = Rng(16);
+    let scene = dir.join("big.toml");
+    let text = std::fs::read_to_string(DEFAULT).unwrap();
+    assert!(text.contains("samples_v = 201") && text.contains("samples_u = 65"));
+    std::fs::write(
+        &scene,
+        text.replace("samples_v = 201", "samples_v = 801")
+            .replace("samples_u = 65", "samples_u = 129"),
+    )
+    .unwrap();
+    const AT: [f64; 6] = [0.0, 0.2, 0.4, 0.6, 0.8, 0.95];
     for (job, format) in [("relax", "pellicle-shape"), ("neb", "pellicle-path")] {
         let out = dir.join(format!("{job}.h5"));
         let job_with = |guess: &str, out: &Path| {
             let mut c = bin();
             c.arg(job)
-                .arg(DEFAULT)
+                .arg(&scene)
                 .arg("-o")
                 .arg(out)
                 .arg("--no-estimate");
             if job == "relax" {
                 c.args(["--guess", guess]);
             }
+            c.stdout(Stdio::null()).stderr(Stdio::null());
             c
         };
         let run = |out: &Path| job_with("twist:2", out);
@@ -213,39 +227,64 @@ fn sigkill_during_a_write_leaves_the_old_file_or_a_complete_new_one() {
         // wall times)
         assert_exit(&job_with("twist:-2", &out).output().unwrap(), 0);
         let old = std::fs::read(&out).unwrap();
-        let t0 = Instant::now();
         assert_exit(&run(&dir.join("new.h5")).output().unwrap(), 0);
-        let seconds = t0.elapsed().as_secs_f64();
+        let size = std::fs::metadata(dir.join("new.h5")).unwrap().len() as f64;
         assert!(temporaries(&dir).is_empty(), "{:?}", temporaries(&dir));
-        let (mut kept, mut replaced) = (0, 0);
-        for _ in 0..50 {
-            std::fs::write(&out, &old).unwrap();
-            let child = run(&out)
-                .stdout(Stdio::null())
-                .stderr(Stdio::null())
-                .spawn()
-                .unwrap();
-            std::thread::sleep(Duration::from_secs_f64(seconds * 0.6 * (rng.next() + 1.0)));
-            let _ = Command::new("kill")
-                .arg("-KILL")
-                .arg(child.id().to_string())
-                .status();
-            let _ = wait_at_most(child, Duration::from_secs(60));
-            let now = std::fs::read(&out).unwrap();
-            if now == old {
-                kept += 1;
-            } else {
-                assert!(
-                    complete(&out, format),
-                    "{job}: a broken file at the output path"
-                );
-                replaced += 1;
+        let mut late = vec![];
+        for at in AT {
+            // the job stopped with its temporary file at `at` of the size
+            let mut tries = 0;
+            loop {
+                tries += 1;
+                assert!(tries <= 20, "{job}: no write caught at {at} in 20 runs");
+                std::fs::write(&out, &old).unwrap();
+                let mut child = run(&out).spawn().unwrap();
+                let pid = child.id();
+                let tmp = dir.join(format!(".{job}.h5.tmp-{pid}"));
+                let grown = || std::fs::metadata(&tmp).is_ok_and(|m| m.len() as f64 >= at * size);
+                while !grown() && child.try_wait().unwrap().is_none() {}
+                let stopped = common::stop(pid);
+                let caught = stopped && tmp.exists();
+                if stopped {
+                    common::send(pid, libc::SIGKILL);
+                    let _ = child.wait();
+                }
+                let now = std::fs::read(&out).unwrap();
+                if caught {
+                    assert!(
+                        now == old,
+                        "{job}: killed at {at} of the write, the old file changed"
+                    );
+                    assert!(tmp.exists(), "{job}: the interrupted write's file");
+                } else {
+                    // the write had ended: its file is whole
+                    assert!(now == old || complete(&out, format), "{job}: a broken file");
+                }
+                for t in temporaries(&dir) {
+                    std::fs::remove_file(dir.join(t)).unwrap();
+                }
+                if caught {
+                    break;
+                }
             }
-            for t in temporaries(&dir) {
-                std::fs::remove_file(dir.join(t)).unwrap();
-            }
+            late.push(tries - 1);
         }
-        println!("{job}: 50 SIGKILLs, the old file kept {kept} times, a complete new one {replaced} times");
+        // killed with the new file in place: a complete new one
+        std::fs::write(&out, &old).unwrap();
+        let pause = common::Pause::new(&dir, &format!("pause-{job}"));
+        let mut child = pause.at(&mut run(&out), "written").spawn().unwrap();
+        pause.wait(&mut child);
+        common::send(child.id(), libc::SIGKILL);
+        assert_eq!(child.wait().unwrap().code(), None);
+        let now = std::fs::read(&out).unwrap();
+        assert!(
+            now != old && complete(&out, format),
+            "{job}: the new file, complete"
+        );
+        assert!(temporaries(&dir).is_empty(), "{:?}", temporaries(&dir));
+        println!(
+            "{job}: SIGKILL at {AT:?} of the write kept the old file (runs whose write ended first: {late:?}); after the write, a complete new one"
+        );
     }
 }
 
@@ -333,10 +372,10 @@ impl Drop for Mount {
     }
 }
 
-/// An output path that is a directory, a read-only folder, a full disk (a
-/// small tmpfs, where the machine can mount one) and a file size limit (the
-/// same fault by `ulimit -f`, anywhere): each a clean one-line error, exit 1,
-/// the existing files untouched and no temporary file left.
+/// An output path that is a directory and a file size limit (the fault of
+/// a full disk by `ulimit -f`, anywhere): each a clean one-line error, exit
+/// 1, the existing files untouched and no temporary file left. (A real full
+/// disk and a read-only folder need a mount: the two ignored tests below.)
 #[test]
 fn unwritable_outputs_are_clean_errors_that_leave_existing_files_untouched() {
     let dir = tmpdir("faults-unwritable");
@@ -355,26 +394,41 @@ fn unwritable_outputs_are_clean_errors_that_leave_existing_files_untouched() {
     // a file size limit below the shape file's size (SIGXFSZ ignored, so that
     // the write fails with EFBIG as on a full disk)
     failed_write_keeps_the_old_file("trap '' XFSZ; ulimit -f 64;", &dir, "limited.h5");
-    // a full disk and a read-only folder, on tmpfs
-    let full = dir.join("full");
-    match Mount::tmpfs(&full, "size=256k") {
-        Some(_mounted) => {
-            failed_write_keeps_the_old_file("", &full, "shape.h5");
-        }
-        None => {
-            println!("no tmpfs mount here: the full disk is tested by the file size limit only")
-        }
-    }
-    let ro = dir.join("ro");
-    match Mount::tmpfs(&ro, "ro,size=256k") {
-        Some(_mounted) => {
-            let run = relax_with("", &ro.join("shape.h5"));
-            let stderr = assert_exit(&run, 1);
-            assert!(
-                stderr.contains("shape.h5") && stderr.contains("Read-only"),
-                "{stderr}"
-            );
-        }
-        None => println!("no tmpfs mount here: the read-only folder is not tested"),
-    }
+}
+
+/// A tmpfs mounted at `dir` with `options`, which the test needs: it fails
+/// (never passes silently) where the machine does not let it mount.
+fn mounted(dir: &Path, options: &str) -> Mount {
+    Mount::tmpfs(dir, options).unwrap_or_else(|| {
+        panic!("cannot mount a tmpfs at {} (needs root): run this test only where `mount` works, as `make test` does", dir.display())
+    })
+}
+
+/// A full disk (a tmpfs of 256 kB, smaller than the shape file): a clean
+/// one-line error naming the file, exit 1, the old file untouched and no
+/// temporary file left. Ignored by `cargo test` (it needs root to mount);
+/// `make test` runs it with `--ignored` where `mount` works, and says so
+/// where it does not.
+#[test]
+#[ignore = "needs a tmpfs mount (root): `make test` runs it where mount works"]
+fn a_full_disk_is_a_clean_error_that_leaves_the_old_file() {
+    let full = tmpdir("faults-full").join("full");
+    let _mounted = mounted(&full, "size=256k");
+    failed_write_keeps_the_old_file("", &full, "shape.h5");
+}
+
+/// A read-only folder (a read-only tmpfs): a clean error naming the file and
+/// the cause, exit 1. Ignored as the one above.
+#[test]
+#[ignore = "needs a tmpfs mount (root): `make test` runs it where mount works"]
+fn a_read_only_folder_is_a_clean_error() {
+    let ro = tmpdir("faults-ro").join("ro");
+    let _mounted = mounted(&ro, "ro,size=256k");
+    let run = relax_with("", &ro.join("shape.h5"));
+    let stderr = assert_exit(&run, 1);
+    assert!(
+        stderr.contains("shape.h5") && stderr.contains("Read-only"),
+        "{stderr}"
+    );
+    assert!(!ro.join("shape.h5").exists());
 }

@@ -271,3 +271,14 @@ impl Pause {
         std::fs::write(self.0.join("go"), "").unwrap();
     }
 }
+
+/// Stops the running child `pid` (SIGSTOP) and waits until it has stopped;
+/// false if it had ended instead (it is then reaped).
+pub fn stop(pid: u32) -> bool {
+    send(pid, libc::SIGSTOP);
+    let mut status = 0;
+    // SAFETY: waitpid(2) on our own child writes only `status`.
+    let r = unsafe { libc::waitpid(pid as libc::pid_t, &mut status, libc::WUNTRACED) };
+    assert_eq!(r, pid as libc::pid_t);
+    libc::WIFSTOPPED(status)
+}
