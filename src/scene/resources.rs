@@ -317,7 +317,9 @@ mod tests {
 
     /// The default job is estimated at a fraction of a second (0.09 s wall
     /// measured), and the time grows as `n^1.45` with the mesh (its iterations
-    /// as `n^0.45`) and linearly with the images and the samples.
+    /// as `n^0.45`) and linearly with the images and the samples: the
+    /// formula's own proportions (against the binary's measured runs:
+    /// tests/estimate.rs).
     #[test]
     fn the_time_estimate_scales_with_the_mesh_images_and_samples() {
         let base = time(&scene("", ""), Job::Band);
