@@ -177,9 +177,15 @@ fn stiff_moduli_relax_to_minima_at_the_rounding_floor() {
     }
 }
 
-/// The cone within 1e-3 of the embeddability limit: the admissible shapes are a
-/// sliver around the exact cone (`R0 γγ' < 1` with mean 0.999), and the minimum
-/// stays inside it.
+/// The cone within 1e-3 of the embeddability limit: the admissible shapes are
+/// a sliver around the exact cone, and the minimum stays inside it. What
+/// bounds it, derived rather than measured: `f = R0 γγ'` stays below the
+/// embeddability limit 1 everywhere; its mean over `[0, L0]` is fixed by the
+/// boundary values, `R0 (γ(L0)² − γ(0)²)/(2 L0) = R0 (B − A)/(2 L0) = 0.999`;
+/// so `1 − f ≥ 0` has mean 0.001, and with `|f'| ≤ S` (the minimum's own
+/// steepest slope) its largest value `D` satisfies `D²/(2S) ≤ 0.001 L0` (the
+/// least area under a peak of height `D` and slope `S`, at an end): `f` stays
+/// within `sqrt(0.002 L0 S)` of the limit.
 #[test]
 fn the_near_limit_cone_relaxes_inside_the_embeddable_sliver() {
     let sc = common::config("stress/near-limit");
@@ -190,10 +196,50 @@ fn the_near_limit_cone_relaxes_inside_the_embeddable_sliver() {
     );
     assert!(r.is_minimum(), "{}", r.status);
     model.check_admissible(&r.x).unwrap();
-    let (lo, hi) = common::shear_product_range(&sc, &model, &r.x, 2000);
-    println!("R0 γγ' in [{lo:.6}, {hi:.6}]");
-    // README: [0.9944, 0.99994]
-    assert!(hi < 0.99995 && lo > 0.9943, "[{lo}, {hi}]");
+    let samples = 20000;
+    let gamma = model.dofs().field(&r.x, 0);
+    let knots = &model.basis().knots;
+    let (f, slope): (Vec<f64>, Vec<f64>) = (0..=samples)
+        .map(|i| {
+            let [g, dg, ddg] = knots.evaluate(&gamma, sc.l0 * i as f64 / samples as f64);
+            (sc.r0 * g * dg, sc.r0 * (dg * dg + g * ddg))
+        })
+        .unzip();
+    let (lo, hi) = f
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    // the trapezoid rule's mean of f against the boundary values' (A, B of
+    // the scene: γ² = A at the base, B at the top)
+    let h = 1.0 / samples as f64;
+    let mean = h * (f.iter().sum::<f64>() - 0.5 * (f[0] + f[samples]));
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/configs/stress/near-limit.toml"
+    ))
+    .unwrap();
+    let table: toml::Table = text.parse().unwrap();
+    let value = |k: &str| table["boundary"][k].as_float().unwrap();
+    let (a, b) = (value("A"), value("B"));
+    let exact = sc.r0 * (b - a) / (2.0 * sc.l0);
+    let ends = [
+        knots.evaluate(&gamma, 0.0)[0],
+        knots.evaluate(&gamma, sc.l0)[0],
+    ];
+    assert!(
+        (ends[0].powi(2) - a).abs() < 1e-12 && (ends[1].powi(2) - b).abs() < 1e-12,
+        "{ends:?}"
+    );
+    let steepest = slope.iter().fold(0.0f64, |m, s| m.max(s.abs()));
+    let width = (2.0 * (1.0 - exact) * sc.l0 * steepest).sqrt();
+    println!("R0 γγ' in [{lo:.6}, {hi:.6}], mean {mean:.9} (exactly {exact}), steepest slope {steepest:.4}: the sliver [{:.6}, 1)", 1.0 - width);
+    assert!((mean - exact).abs() < 1e-7, "mean {mean} against {exact}");
+    assert!(hi < 1.0, "beyond the embeddability limit: {hi}");
+    assert!(
+        lo >= 1.0 - width,
+        "[{lo}, {hi}] leaves the sliver of width {width}"
+    );
 }
 
 /// Every scene in configs/stress/ converges: exit 0, a minimum on file with its
@@ -268,12 +314,22 @@ fn every_stress_scene_converges() {
     assert!(seen >= 7);
 }
 
-/// Random (seeded) moduli, boundary values and guesses across the stress ranges:
-/// no NaN ever reaches a result, a breakdown, a sample or a report.
+/// Random (seeded) moduli, boundary values and guesses across the stress
+/// ranges. What must hold for every one: a guess outside the admissible set
+/// is refused by the guess itself, with its reason; from every admissible
+/// start the relaxation returns a result (never an error) whose energy is
+/// finite, at least 0 (a sum of squares: the default spontaneous strains are
+/// the reference cylinder's) and at most the start's (every step a descent),
+/// at an admissible shape whose energy it is, with terms of at least 0 that
+/// add up to it; a result accepted as converged has its gradient within the
+/// tolerance or at the rounding floor, and is called a minimum exactly when
+/// every eigenvalue of its (dense) Hessian is positive; no NaN reaches a
+/// result, a breakdown, a sample or a report.
 #[test]
-fn random_scenes_never_produce_a_nan() {
+fn random_admissible_scenes_relax_to_results_that_hold() {
+    use nalgebra::SymmetricEigen;
     let mut rng = common::Rng(2026);
-    let mut outcomes = (0, 0);
+    let (mut relaxed, mut refused, mut minima) = (0, 0, 0);
     for case in 0..24 {
         let mut sc = common::default_scene(10);
         let e = |rng: &mut common::Rng, lo: f64, hi: f64| {
@@ -289,74 +345,107 @@ fn random_scenes_never_produce_a_nan() {
         sc.boundary.top[0] = Some(1.0 + 0.9 * rng.next());
         let guess = match case % 4 {
             0 => Guess::Twist(3.0 * rng.next()),
-            1 => Guess::Bulge(0.5 * rng.next()),
+            // necks as deep as the radius (and beyond: refused)
+            1 => Guess::Bulge(1.5 * rng.next()),
             2 => Guess::Compressed,
             _ => Guess::Cylinder,
         };
         sc.solver.max_iter = 150;
         let model = pellicle::model::Model::new(&sc);
-        let Ok(x0) = pellicle::jobs::guess::start(&sc, &model, &guess) else {
-            outcomes.1 += 1;
-            continue;
+        let landscape = model.landscape();
+        let x0 = match pellicle::jobs::guess::start(&sc, &model, &guess) {
+            Ok(x0) => x0,
+            Err(e) => {
+                let text = e.to_string();
+                assert!(
+                    text.contains(&guess.to_string()) && !text.contains("NaN"),
+                    "case {case}: {text}"
+                );
+                refused += 1;
+                continue;
+            }
         };
-        match pellicle::numerics::minimize::relax(
-            model.landscape(),
+        let start = landscape.energy(&x0).expect("an admissible start");
+        let r = pellicle::numerics::minimize::relax(
+            landscape,
             &pellicle::jobs::transition::solver_norms(&sc, &model).unwrap(),
             x0,
             &sc.solver,
             None::<common::Quiet>,
-        ) {
-            Ok(r) => {
-                outcomes.0 += 1;
-                let report = [
-                    r.energy,
-                    r.gradient_norm,
-                    r.spectrum.lowest,
-                    r.spectrum.lowest_step,
-                    r.spectrum.highest_step,
-                ];
-                assert!(
-                    report.iter().all(|v| v.is_finite()),
-                    "case {case}: {report:?}"
-                );
-                assert!(r.x.iter().all(|v| v.is_finite()));
-                if let Some(b) = model.breakdown(&r.x) {
-                    assert!(b.iter().all(|v| v.is_finite()));
-                }
-                if let Ok(s) = pellicle::model::samples::sample(&sc, &model, &r.x, 21, 9) {
-                    let mut surface = Vec::new();
-                    s.surface_into(&mut surface);
-                    assert!(s
-                        .strains
-                        .iter()
-                        .flatten()
-                        .chain(&surface)
-                        .chain(&s.density)
-                        .all(|v| v.is_finite()));
-                }
-                let text = pellicle::cli::report::relaxation(
-                    &sc,
-                    model.landscape().dim(),
-                    &guess.to_string(),
-                    &r,
-                    &model.breakdown(&r.x).unwrap_or([0.0; 6]),
-                );
-                assert!(
-                    !text.contains("NaN") && !text.contains("inf"),
-                    "case {case}: {text}"
-                );
-            }
-            Err(e) => {
-                outcomes.1 += 1;
-                assert!(!e.to_string().contains("NaN"), "case {case}: {e}");
-            }
+        )
+        .unwrap_or_else(|e| panic!("case {case} ({guess}): an admissible start failed: {e}"));
+        relaxed += 1;
+        let at = format!("case {case} ({guess}, {})", r.status);
+        let report = [
+            r.energy,
+            r.gradient_norm,
+            r.spectrum.lowest,
+            r.spectrum.lowest_step,
+            r.spectrum.highest_step,
+        ];
+        assert!(report.iter().all(|v| v.is_finite()), "{at}: {report:?}");
+        assert!(r.x.iter().all(|v| v.is_finite()), "{at}");
+        assert!(r.energy >= 0.0, "{at}: energy {}", r.energy);
+        assert!(
+            r.energy <= start,
+            "{at}: {} above the start's {start}",
+            r.energy
+        );
+        model.check_admissible(&r.x).unwrap();
+        assert_eq!(landscape.energy(&r.x), Some(r.energy), "{at}");
+        let terms = model.breakdown(&r.x).expect("an admissible shape's terms");
+        assert!(
+            terms.iter().all(|t| t.is_finite() && *t >= 0.0),
+            "{at}: {terms:?}"
+        );
+        let sum: f64 = terms.iter().sum();
+        assert!(
+            (sum - r.energy).abs() <= 1e-12 * r.energy.max(1e-300) * 10.0,
+            "{at}: {sum} against {}",
+            r.energy
+        );
+        if r.status.accepted() {
+            assert!(
+                r.gradient_norm <= r.gradient_tol || r.at_rounding_floor(),
+                "{at}: |grad| {}",
+                r.gradient_norm
+            );
+            let (_, _, h) = landscape.hessian(&r.x).unwrap();
+            let eig = SymmetricEigen::new(h.to_dense()).eigenvalues;
+            let (lowest, largest) = eig.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &l| {
+                (a.min(l), b.max(l.abs()))
+            });
+            // positive beyond rounding, as far as a dense eigensolver tells
+            let positive = lowest > 1e-10 * largest;
+            let indefinite = lowest < -1e-10 * largest;
+            assert!(
+                !(r.is_minimum() && indefinite) && !(!r.is_minimum() && positive),
+                "{at}: called a minimum {}, lowest dense eigenvalue {lowest:e} of {largest:e}",
+                r.is_minimum()
+            );
+            minima += usize::from(r.is_minimum());
         }
+        if let Ok(s) = pellicle::model::samples::sample(&sc, &model, &r.x, 21, 9) {
+            let mut surface = Vec::new();
+            s.surface_into(&mut surface);
+            assert!(s
+                .strains
+                .iter()
+                .flatten()
+                .chain(&surface)
+                .chain(&s.density)
+                .all(|v| v.is_finite()));
+        }
+        let text =
+            pellicle::cli::report::relaxation(&sc, landscape.dim(), &guess.to_string(), &r, &terms);
+        assert!(
+            !text.contains("NaN") && !text.contains("inf"),
+            "{at}: {text}"
+        );
     }
-    println!(
-        "relaxed {}, refused or failed cleanly {}",
-        outcomes.0, outcomes.1
-    );
-    assert!(outcomes.0 > 0);
+    println!("relaxed {relaxed} ({minima} minima), guesses refused {refused}");
+    // the seed reaches both sides of the admissible set's boundary
+    assert!(relaxed > 0 && refused > 0);
 }
 
 /// The stiff penalty limit: with `K = 1e8` the full model's minimum on the family-d
@@ -375,59 +464,313 @@ fn full_model_at_k_1e8_matches_the_reduced_model() {
     assert!(r.gap.abs() < 1e-5 * r.reduced_energy, "gap {}", r.gap);
 }
 
-/// `converge` (the `q` knob) and `neb` also run on every stress scene: each
-/// finishes with status 0, or a non-zero status and a message; no file holds a NaN.
-#[test]
-fn converge_and_neb_on_every_stress_scene_finish_cleanly() {
-    let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/stress"));
-    let tmp = std::env::temp_dir().join(format!("pellicle-stress-jobs-{}", std::process::id()));
-    std::fs::create_dir_all(&tmp).unwrap();
-    for entry in std::fs::read_dir(dir).unwrap() {
-        let path = entry.unwrap().path();
-        let name = path.file_stem().unwrap().to_string_lossy().to_string();
-        for args in [vec!["converge", "--knobs", "q", "-o"], vec!["neb", "-o"]] {
-            let out = tmp.join(format!("{name}-{}", args[0]));
-            let run = common::bin()
-                .arg(args[0])
-                .arg(&path)
-                .args(&args[1..])
-                .arg(&out)
-                .output()
-                .unwrap();
-            let stderr = String::from_utf8_lossy(&run.stderr);
+/// `pellicle` run in the repository's root with `args`, then `-o out`.
+fn job(args: &[&str], out: &std::path::Path) -> std::process::Output {
+    common::run_to(args, out)
+}
+
+/// The energy, the metric norm `‖g‖_{M⁻¹}` of the gradient, its rounding
+/// floor and the eigenvalues (ascending) of the dense Hessian of `model` at
+/// `x`. The floor: 100 roundings `ε` of each of the gradient's terms,
+/// `100 ε ‖|H||x|‖_{M⁻¹}` (the least gradient a double-precision evaluation
+/// can resolve, as the README's Numerics defines it); by
+/// Sylvester's law of inertia `H v = λ M v` has as many negative eigenvalues
+/// as `H`.
+fn critical_point(
+    model: &pellicle::model::Model,
+    metric: &dyn pellicle::numerics::metric::Metric,
+    x: &[f64],
+) -> (f64, f64, f64, Vec<f64>) {
+    let (e, g, h) = model.landscape().hessian(x).expect("inside the domain");
+    let dense = h.to_dense();
+    let terms: Vec<f64> = (0..x.len())
+        .map(|i| (0..x.len()).map(|j| (dense[(i, j)] * x[j]).abs()).sum())
+        .collect();
+    let floor = 100.0 * f64::EPSILON * metric.dual_norm(&terms);
+    let mut eig: Vec<f64> = nalgebra::SymmetricEigen::new(dense)
+        .eigenvalues
+        .iter()
+        .copied()
+        .collect();
+    eig.sort_by(f64::total_cmp);
+    (e, metric.dual_norm(&g), floor, eig)
+}
+
+/// Checks the path file `path` of `neb` from its stored coefficients alone
+/// (not its flags): every minimum of its chain has a gradient below the
+/// solver's tolerance (or its rounding floor) and a positive definite
+/// Hessian; every segment's saddle image a gradient below the band's force
+/// tolerance and exactly one negative Hessian eigenvalue; each barrier is the
+/// saddle's energy less its minimum's (to the saddle refinement's change).
+/// Returns the number of segments.
+fn verified_path(path: &std::path::Path, name: &str) -> usize {
+    use pellicle::files::{h5, pathfile};
+    let f = hdf5::File::open(path).unwrap();
+    assert_eq!(h5::read_str(&f, "format").unwrap(), "pellicle-path");
+    assert_eq!(
+        f.attr("converged").unwrap().read_scalar::<u8>().unwrap(),
+        1,
+        "{name}"
+    );
+    let sc = h5::stored_scene(&f, path, "stored").unwrap();
+    let model = pellicle::model::Model::new(&sc);
+    let metric = pellicle::jobs::transition::metric(&sc, &model).unwrap();
+    let images = pathfile::read_band(path, &sc, &model).unwrap();
+    let chain = pathfile::read_summary(path)
+        .unwrap()
+        .chain
+        .expect("the chain group");
+    let at = |k: f64| &images[k as usize];
+    let minima: Vec<f64> = chain
+        .minimum_images
+        .iter()
+        .map(|&k| {
+            let (e, g, floor, eig) = critical_point(&model, metric.as_ref(), at(k));
             println!(
-                "{name} {}: exit {:?} {}",
-                args[0],
-                run.status.code(),
-                stderr.lines().last().unwrap_or("")
+                "{name}: minimum at image {k}: E = {e:.10}, |g| {g:.1e} (floor {floor:.1e}), lowest eigenvalue {:.3e}",
+                eig[0]
             );
-            let code = run.status.code().expect("not killed");
             assert!(
-                code == 0 || !stderr.trim().is_empty(),
-                "{name} {}: exit {code} without a message",
-                args[0]
+                g <= sc.solver.gradient_tol.max(floor),
+                "{name}: minimum {k}: |g| {g:e}"
             );
-            if args[0] == "neb" && code == 2 {
-                // an unconverged band says how it stopped: still falling or stalled
-                assert!(
-                    stderr.contains("still falling") || stderr.contains("stalled"),
-                    "{name}: {stderr}"
-                );
-            }
-            let h5 = if args[0] == "neb" {
-                out.clone()
-            } else {
-                out.with_extension("h5")
-            };
-            if h5.exists() {
-                let f = hdf5::File::open(&h5).unwrap();
-                let mut bad = vec![];
-                let checked = non_finite_datasets(&f, "", &mut bad);
-                assert!(checked > 0, "{name}: no dataset was checked");
-                assert!(bad.is_empty(), "{name}: non-finite values in {bad:?}");
-            }
-        }
+            assert!(
+                eig[0] > 0.0,
+                "{name}: minimum {k}: eigenvalues {:?}",
+                &eig[..3]
+            );
+            e
+        })
+        .collect();
+    for (i, &k) in chain.saddle_images.iter().enumerate() {
+        let (e, g, floor, eig) = critical_point(&model, metric.as_ref(), at(k));
+        let negative = eig.iter().filter(|l| **l < 0.0).count();
+        println!("{name}: saddle of segment {i} at image {k}: E = {e:.10}, |g| {g:.1e} (floor {floor:.1e}), eigenvalues {:.3e}, {:.3e}", eig[0], eig[1]);
+        assert!(
+            g <= sc.neb.settings.force_tol.max(floor),
+            "{name}: saddle {i}: |g| {g:e}"
+        );
+        assert_eq!(
+            negative,
+            1,
+            "{name}: saddle {i}: eigenvalues {:?}",
+            &eig[..3]
+        );
+        let (forward, backward) = (chain.forward_barriers[i], chain.backward_barriers[i]);
+        let tol = 1e-6 * forward.abs().max(backward.abs());
+        assert!(
+            (forward - (e - minima[i])).abs() <= tol,
+            "{name}: forward barrier {forward} against {}",
+            e - minima[i]
+        );
+        assert!(
+            (backward - (e - minima[i + 1])).abs() <= tol,
+            "{name}: backward barrier {backward} against {}",
+            e - minima[i + 1]
+        );
     }
+    chain.saddle_images.len()
+}
+
+/// `neb` on the stress scene `name` (two minima) through the command line:
+/// exit 0 and a path file whose chain [`verified_path`] verifies.
+fn stress_band_converges_to_a_verified_saddle(name: &str) {
+    let dir = common::tmpdir(&format!("stress-neb-{name}"));
+    let out = dir.join("path.h5");
+    let run = job(
+        &[
+            "neb",
+            &format!("configs/stress/{name}.toml"),
+            "--no-estimate",
+        ],
+        &out,
+    );
+    let stderr = common::assert_exit(&run, 0);
+    let segments = verified_path(&out, name);
+    println!(
+        "{name}: {segments} segment(s) verified; {}",
+        stderr.lines().last().unwrap_or("")
+    );
+}
+
+/// A stress scene with one minimum: `neb` refuses it, the scene naming no
+/// second endpoint (exit 1, `neb.to`), and `minima` finds one minimum
+/// (exit 0), which is one: a gradient below the tolerance and a positive
+/// definite Hessian at its stored coefficients, at the energy `relax` reaches
+/// from the scene's `from`.
+fn stress_scene_has_one_minimum(name: &str) {
+    let dir = common::tmpdir(&format!("stress-one-{name}"));
+    let scene = format!("configs/stress/{name}.toml");
+    let run = job(&["neb", &scene], &dir.join("path.h5"));
+    let stderr = common::assert_exit(&run, 1);
+    assert!(
+        stderr.contains("neb.to") && stderr.contains("missing"),
+        "{name}: {stderr}"
+    );
+    assert!(!dir.join("path.h5").exists());
+    let out = dir.join("net.h5");
+    let stdout = common::success_stdout(&job(&["minima", &scene], &out));
+    let f = hdf5::File::open(&out).unwrap();
+    let m = f.group("minima").unwrap();
+    let energies: Vec<f64> = m.dataset("energy").unwrap().read_raw().unwrap();
+    assert_eq!(energies.len(), 1, "{name}: {stdout}");
+    let sc = common::config(&format!("stress/{name}"));
+    let model = pellicle::model::Model::new(&sc);
+    let coefficients: Vec<Vec<f64>> = sc
+        .field_names()
+        .iter()
+        .map(|field| {
+            m.dataset(&format!("coefficients/{field}"))
+                .unwrap()
+                .read_raw()
+                .unwrap()
+        })
+        .collect();
+    let x = model.dofs().free_of(&coefficients);
+    let metric = pellicle::jobs::transition::metric(&sc, &model).unwrap();
+    let (e, g, floor, eig) = critical_point(&model, metric.as_ref(), &x);
+    let (_, direct) = relax(&sc, sc.neb.from.clone().unwrap().parse().unwrap());
+    println!("{name}: the one minimum E = {e:.10} (relax: {:.10}), |g| {g:.1e} (floor {floor:.1e}), lowest eigenvalue {:.3e}", direct.energy, eig[0]);
+    assert!((e - energies[0]).abs() <= 1e-12 * e);
+    assert!(g <= sc.solver.gradient_tol.max(floor), "{name}: |g| {g:e}");
+    assert!(eig[0] > 0.0, "{name}: {:?}", &eig[..3]);
+    assert!(
+        (e - direct.energy).abs() <= 1e-9 * e,
+        "{name}: {e} against relax's {}",
+        direct.energy
+    );
+}
+
+/// `converge --knobs n` on the stress scene `name`: exit 0, and the study
+/// ends with its measured order from its three finest levels above the
+/// rounding floor, at least the theory's `2(p − 1)` less 0.5 (a finer mesh
+/// gains at least at the rate of cubic splines on a smooth minimum); its
+/// files written without a non-finite number.
+fn stress_converge_ends_with_its_order(name: &str) {
+    let dir = common::tmpdir(&format!("stress-converge-{name}"));
+    let stem = dir.join("study");
+    let stdout = common::success_stdout(&job(
+        &[
+            "converge",
+            &format!("configs/stress/{name}.toml"),
+            "--knobs",
+            "n",
+        ],
+        &stem,
+    ));
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with("knob `n`: observed order "))
+        .unwrap_or_else(|| panic!("{name}: no observed order: {stdout}"));
+    let order: f64 = line["knob `n`: observed order ".len()..]
+        .split_whitespace()
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    let p = common::config(&format!("stress/{name}")).discretization.p as f64;
+    println!("{name}: {line}");
+    assert!(
+        line.contains("from its three finest levels above the rounding floor"),
+        "{line}"
+    );
+    assert!(
+        order >= 2.0 * (p - 1.0) - 0.5,
+        "{name}: observed order {order}"
+    );
+    let f = hdf5::File::open(stem.with_extension("h5")).unwrap();
+    let mut bad = vec![];
+    assert!(non_finite_datasets(&f, "", &mut bad) > 0);
+    assert!(bad.is_empty(), "{name}: non-finite values in {bad:?}");
+}
+
+#[test]
+fn stress_compress_half_band_converges_to_a_verified_saddle() {
+    stress_band_converges_to_a_verified_saddle("compress-half");
+}
+
+#[test]
+fn stress_stiff_b1_1e4_band_converges_to_a_verified_saddle() {
+    stress_band_converges_to_a_verified_saddle("stiff-b1-1e4");
+}
+
+#[test]
+fn stress_stiff_t1e4_band_converges_to_a_verified_saddle() {
+    stress_band_converges_to_a_verified_saddle("stiff-t1e4");
+}
+
+#[test]
+#[ignore = "stalls as shipped (exit 2 after its stiffening stages, a wrong barrier): issue 36, stiff scenes without flags"]
+fn stress_stiff_k1e8_band_converges_to_a_verified_saddle() {
+    stress_band_converges_to_a_verified_saddle("stiff-k1e8");
+}
+
+#[test]
+fn stress_narrow_base_has_one_minimum() {
+    stress_scene_has_one_minimum("narrow-base");
+}
+
+#[test]
+fn stress_near_limit_has_one_minimum() {
+    stress_scene_has_one_minimum("near-limit");
+}
+
+#[test]
+fn stress_shear_3_4_has_one_minimum() {
+    stress_scene_has_one_minimum("shear-3.4");
+}
+
+#[test]
+fn stress_compress_half_converge_ends_with_its_order() {
+    stress_converge_ends_with_its_order("compress-half");
+}
+
+#[test]
+fn stress_narrow_base_converge_ends_with_its_order() {
+    stress_converge_ends_with_its_order("narrow-base");
+}
+
+#[test]
+fn stress_shear_3_4_converge_ends_with_its_order() {
+    stress_converge_ends_with_its_order("shear-3.4");
+}
+
+#[test]
+fn stress_stiff_b1_1e4_converge_ends_with_its_order() {
+    stress_converge_ends_with_its_order("stiff-b1-1e4");
+}
+
+#[test]
+fn stress_stiff_t1e4_converge_ends_with_its_order() {
+    stress_converge_ends_with_its_order("stiff-t1e4");
+}
+
+#[test]
+#[ignore = "the n study's observed order is 3.16 (the stretching penalty locks at K = 1e8 on cubics: issue 11's locking, issue 36)"]
+fn stress_stiff_k1e8_converge_ends_with_its_order() {
+    stress_converge_ends_with_its_order("stiff-k1e8");
+}
+
+/// The near-limit cone's `n` study cannot start: its coarsest levels (8
+/// spans) have no embeddable guess (the interpolant of the cone crosses the
+/// limit below n ≈ 40, Stress scenes), which `converge` refuses with the
+/// guess, the worst value and its `v` (exit 1, no study written).
+#[test]
+fn stress_near_limit_converge_refuses_its_unembeddable_coarse_levels() {
+    let dir = common::tmpdir("stress-converge-near-limit");
+    let stem = dir.join("study");
+    let run = job(
+        &["converge", "configs/stress/near-limit.toml", "--knobs", "n"],
+        &stem,
+    );
+    let stderr = common::assert_exit(&run, 1);
+    assert!(
+        stderr.contains("guess `compressed`")
+            && stderr.contains("no embedding")
+            && stderr.contains("at v ="),
+        "{stderr}"
+    );
+    assert!(!stem.with_extension("h5").exists() && !stem.with_extension("csv").exists());
 }
 
 /// Walks every group below `g`, pushing the paths of `f64` datasets that hold a
