@@ -241,9 +241,16 @@ fn default_chiral_switch_converges_to_a_first_order_saddle_either_way_round() {
     assert!((t.saddle.energy - swapped.saddle.energy).abs() <= 1e-6 * t.saddle.energy);
 }
 
+/// The default barrier under refinement on uniform cubic knots with 8, 16,
+/// 32, 64 and 128 spans (`n = p + spans`: each space nested in the next, `h`
+/// halved): the differences of successive levels shrink, and their last
+/// observed order (4.11; 4.37 and 4.42 before it) is within 0.5 of
+/// `2(p − 1) = 4`, the order of the energy at a
+/// critical point of a nested spline space (the saddle's and the minimum's
+/// alike; tests/convergence.rs for the minimum).
 #[test]
-fn the_default_barrier_converges_under_refinement() {
-    let barriers: Vec<f64> = [12usize, 16, 24, 32]
+fn the_default_barrier_converges_at_order_4_on_halved_nested_meshes() {
+    let barriers: Vec<f64> = [11usize, 19, 35, 67, 131]
         .iter()
         .map(|&n| {
             let t = common::band(&default_with(n), "twist:2", "twist:-2");
@@ -257,14 +264,15 @@ fn the_default_barrier_converges_under_refinement() {
             b
         })
         .collect();
-    let d: Vec<f64> = barriers.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
-    println!("successive differences {d:?}");
+    let d: Vec<f64> = barriers.windows(2).map(|w| w[0] - w[1]).collect();
+    let orders: Vec<f64> = d.windows(2).map(|w| (w[0] / w[1]).abs().log2()).collect();
+    println!("successive differences {d:?}, observed orders {orders:.2?}");
     assert!(
-        d.windows(2).all(|w| w[1] < w[0]),
+        d.windows(2).all(|w| w[1].abs() < w[0].abs()),
         "differences must shrink: {d:?}"
     );
-    // measured: 3.5e-4 (README), 6.8e-5 of the barrier
-    assert!(d[2] < 1e-4 * barriers[3], "last difference {}", d[2]);
+    let last = orders[orders.len() - 1];
+    assert!((last - 4.0).abs() < 0.5, "observed orders {orders:?}");
 }
 
 #[test]

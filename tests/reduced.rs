@@ -214,16 +214,49 @@ fn embeddability_violations_are_refused_with_the_worst_point() {
     model.check_admissible(&rel.x).unwrap();
 }
 
+/// The reduced-d minimum is curved (`K ≠ 0`: neither a cylinder nor a cone):
+/// the cone through its boundary values (`compressed`, `γ²` linear, `K ≡ 0`)
+/// is not a critical point (its gradient far above the tolerance) and lies
+/// above the minimum by far more than the rounding; the minimum's Gaussian
+/// curvature from the fundamental forms of its reconstructed surface equals
+/// `−(γγ')'` from its spline (to 1e-6), and is non-zero beyond that agreement.
 #[test]
 fn the_reduced_d_minimum_has_curvature() {
     let sc = common::config("reduced-d");
     let (model, rel) = relax(&sc, Guess::Compressed);
-    assert!(rel.is_minimum());
-    let (lo, hi) = common::shear_product_range(&sc, &model, &rel.x, 20);
-    assert!(
-        hi - lo > 0.05,
-        "γγ' ranges over [{lo}, {hi}]: nearly constant"
+    assert!(rel.is_minimum(), "{}", rel.status);
+    let cone = common::start(&sc, &model, &Guess::Compressed);
+    let (e_cone, g) = model.landscape().gradient(&cone).unwrap();
+    let norms = pellicle::jobs::transition::solver_norms(&sc, &model).unwrap();
+    use pellicle::numerics::metric::Metric;
+    let g_cone = norms.residual.dual_norm(&g);
+    let noise = pellicle::numerics::landscape::energy_noise(model.landscape(), &rel.x);
+    println!(
+        "cone: E = {e_cone:.10}, |g| {g_cone:.2e}; minimum: E = {:.10} (noise {noise:.1e})",
+        rel.energy
     );
+    assert!(
+        g_cone > 1e3 * sc.solver.gradient_tol,
+        "the cone is critical: |g| {g_cone}"
+    );
+    assert!(
+        e_cone - rel.energy > 1e6 * noise,
+        "{e_cone} against {}",
+        rel.energy
+    );
+    let vs: Vec<f64> = (0..=40).map(|i| sc.l0 * i as f64 / 40.0).collect();
+    let pts = model.surface(&rel.x, &vs).unwrap();
+    let gamma = model.dofs().field(&rel.x, 0);
+    let (mut worst, mut largest) = (0.0f64, 0.0f64);
+    for (p, &v) in pts.iter().zip(&vs) {
+        let [g, dg, ddg] = model.basis().knots.evaluate(&gamma, v);
+        let k = Frame::new(p.jet(), sc.r0).unwrap().gaussian_curvature();
+        worst = worst.max((k + (dg * dg + g * ddg)).abs());
+        largest = largest.max(k.abs());
+    }
+    println!("max |K| = {largest:.4}, |K + (γγ')'| at most {worst:.1e}");
+    assert!(worst < 1e-6, "{worst:e}");
+    assert!(largest > 1e4 * worst.max(1e-12), "max |K| {largest}");
 }
 
 #[test]
