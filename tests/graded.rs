@@ -121,36 +121,100 @@ fn graded_knots_resolve_the_end_layer_of_stiff_stretching() {
     assert!((graded - reference).abs() < 0.1 * (uniform - reference).abs());
 }
 
+/// The value at `v` of the clamped spline of degree `p` on `knots` with the
+/// coefficients `c`, by the Cox–de Boor recursion (the tests' own evaluation,
+/// independent of the crate's basis).
+fn de_boor(knots: &[f64], p: usize, c: &[f64], v: f64) -> f64 {
+    let n = c.len();
+    // the span: knots[k] <= v < knots[k + 1], the last one closed
+    let k = (p..n)
+        .rev()
+        .find(|&k| knots[k] <= v)
+        .unwrap_or(p)
+        .min(n - 1);
+    let mut d: Vec<f64> = (0..=p).map(|j| c[j + k - p]).collect();
+    for r in 1..=p {
+        for j in (r..=p).rev() {
+            let i = j + k - p;
+            let denom = knots[i + p + 1 - r] - knots[i];
+            let a = if denom > 0.0 {
+                (v - knots[i]) / denom
+            } else {
+                0.0
+            };
+            d[j] = (1.0 - a) * d[j - 1] + a * d[j];
+        }
+    }
+    d[p]
+}
+
+/// A shape of a scene with knots graded 4:1, written by `relax` (the binary):
+/// the stored knot vector is what the definition of grading says, checked on
+/// its own numbers (clamped, the span widths symmetric, growing by one ratio
+/// from each end to the middle span, which is 4 end spans); the stored
+/// coefficients on the stored knots, evaluated by the test's own de Boor
+/// recursion, give the stored samples of `r`, `ψ` and `z`; the file is the
+/// scene's guess (0 iterations to the same energy) and refused by the
+/// uniform scene, naming the discretization.
 #[test]
 fn graded_knots_are_stored_and_read_back_with_the_shape() {
+    let dir = common::tmpdir("graded-shape");
     let sc = scene(16, 4.0, 100.0);
-    let (model, rel) = relax(&sc, Guess::Twist(2.0));
-    assert!(rel.is_minimum());
-    let dir = std::env::temp_dir().join(format!("pellicle-graded-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let scene_path = dir.join("graded.toml");
+    std::fs::write(&scene_path, &sc.source).unwrap();
     let path = dir.join("graded.h5");
-    let samples = pellicle::model::samples::sample(&sc, &model, &rel.x, 21, 5).unwrap();
-    let record = pellicle::files::shapefile::ShapeRecord {
-        adapted: None,
-        estimate: None,
-        constrained: None,
-        bracket: None,
-        scene: &sc,
-        model: &model,
-        relaxation: &rel,
-        breakdown: model.breakdown(&rel.x).unwrap(),
-        samples: &samples,
-        guess: "twist:2".into(),
-    };
-    pellicle::files::shapefile::write_shape(&path, &record).unwrap();
+    let run = common::bin()
+        .arg("relax")
+        .arg(&scene_path)
+        .args(["--guess", "twist:2", "--no-estimate", "-o"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    common::assert_exit(&run, 0);
     let file = hdf5::File::open(&path).unwrap();
-    let knots: Vec<f64> = file.dataset("spline/knots").unwrap().read_raw().unwrap();
-    assert_eq!(knots, model.basis().knots.knots);
-    assert_eq!(
-        knots,
-        pellicle::discretization::bspline::Knots::graded(16, 3, sc.l0, 4.0).knots
+    let read = |name: &str| -> Vec<f64> { file.dataset(name).unwrap().read_raw().unwrap() };
+    let knots = read("spline/knots");
+    let (n, p, l0) = (16, 3, sc.l0);
+    assert_eq!(knots.len(), n + p + 1);
+    assert!(knots[..=p].iter().all(|&t| t == 0.0) && knots[n..].iter().all(|&t| t == l0));
+    let widths: Vec<f64> = knots[p..=n].windows(2).map(|w| w[1] - w[0]).collect();
+    let spans = n - p;
+    assert_eq!(widths.len(), spans);
+    let middle = (spans - 1) / 2;
+    for k in 0..spans {
+        assert!(
+            (widths[k] - widths[spans - 1 - k]).abs() < 1e-12,
+            "{widths:?}"
+        );
+    }
+    let ratio = widths[1] / widths[0];
+    for k in 0..middle {
+        assert!(
+            (widths[k + 1] / widths[k] - ratio).abs() < 1e-12,
+            "{widths:?}"
+        );
+    }
+    assert!(
+        (widths[middle] / widths[0] - 4.0).abs() < 1e-12,
+        "{widths:?}"
     );
+    assert!(ratio > 1.0);
+    let v = read("samples/v");
+    for field in ["r", "psi", "z"] {
+        let c = read(&format!("coefficients/{field}"));
+        let samples = read(&format!("samples/{field}"));
+        let worst = v
+            .iter()
+            .zip(&samples)
+            .map(|(&v, s)| (de_boor(&knots, p, &c, v) - s).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            worst < 1e-12,
+            "{field}: the stored spline is {worst:e} off its samples"
+        );
+    }
     // the saved shape is a guess for the same scene: the minimum at once
+    let model = pellicle::model::Model::new(&sc);
     let saved = pellicle::files::shapefile::read_shape_for(&path, &sc).unwrap();
     let x0 = pellicle::jobs::guess::start(&sc, &model, &Guess::File(path.clone())).unwrap();
     let again = pellicle::numerics::minimize::relax(
@@ -167,5 +231,4 @@ fn graded_knots_are_stored_and_read_back_with_the_shape() {
     let err =
         pellicle::files::shapefile::read_shape_for(&path, &scene(16, 1.0, 100.0)).unwrap_err();
     assert!(err.to_string().contains("discretization"), "{err}");
-    std::fs::remove_dir_all(&dir).ok();
 }

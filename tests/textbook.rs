@@ -218,6 +218,22 @@ fn mueller_brown_saddles_with_the_local_preconditioner() {
             "saddle at {x:?}"
         );
         assert!(sd.is_first_order(), "eigenvalues {:?}", sd.eigenvalues);
+        // the same band as without it: both converged, image by image
+        assert!(plain.converged, "{}", plain.reason);
+        assert_eq!(plain.climbing, band.climbing);
+        let apart = plain
+            .images
+            .iter()
+            .zip(&band.images)
+            .map(|(a, b)| {
+                a.iter()
+                    .zip(b)
+                    .map(|(x, y)| (x - y).abs())
+                    .fold(0.0, f64::max)
+            })
+            .fold(0.0, f64::max);
+        println!("the two bands' images at most {apart:.1e} apart");
+        assert!(apart < 1e-5, "the bands differ by {apart}");
     }
 }
 
@@ -630,7 +646,19 @@ fn a_band_stopped_and_resumed_ends_where_the_uninterrupted_band_ends() {
             let err = run(&mut stop).expect_err("stopped");
             assert_eq!(err.0, neb::checkpoint::STOPPED);
             let state = stop.kept.expect("a state at the stop");
-            assert_eq!(state.history.len(), at.min(state.history.len()));
+            // the state at the top of iteration `at`: the rows of the
+            // iterations before it, those of the uninterrupted band
+            assert_eq!(state.iteration, at);
+            assert_eq!(state.history.len(), at, "{kind:?}, stopped at {at}");
+            let row = |r: &neb::HistoryRow| (r.iteration, r.max_force, r.max_energy);
+            assert!(
+                state
+                    .history
+                    .iter()
+                    .map(row)
+                    .eq(whole.history[..at].iter().map(row)),
+                "{kind:?}, stopped at {at}: the kept history differs"
+            );
             let resumed = run(&mut BeginWith(Some(neb::Begin::Resume(state)))).unwrap();
             assert!(
                 same_band(&whole, &resumed),
