@@ -82,6 +82,62 @@ def test_plot_branch_writes_a_png(branch_file, tmp_path):
     assert out.read_bytes()[:8] == PNG_MAGIC
 
 
+def drawn_pieces(ax, colour):
+    """The points of the lines of `ax` in `colour` that are drawn as lines
+    (not markers): a list of (x, y, linestyle) per piece."""
+    from matplotlib.colors import same_color
+
+    return [(ln.get_xdata(), ln.get_ydata(), ln.get_linestyle()) for ln in ax.get_lines()
+            if same_color(ln.get_color(), colour) and ln.get_linestyle() != "None"]
+
+
+def test_plot_branch_draws_each_branch_its_stability_and_bifurcations(branch_file, tmp_path,
+                                                                     monkeypatch):
+    """What plot_branch.py draws, read from the figure's objects against the
+    file (h5py): on the energy and end-rotation panels each branch is drawn
+    through every one of its points, in pieces solid exactly where the point
+    is a minimum (`unstable` = 0, recomputed from the file) and dashed
+    elsewhere; each bifurcation is a marker at its point (a circle for a
+    branch point, a triangle for a fold); one shape is drawn per branch
+    start, bifurcation and branch end, titled with its branch."""
+    import matplotlib.pyplot as plt
+    import plot_branch
+    from testsupport import drawn_figure
+
+    fig = drawn_figure(monkeypatch, plot_branch, [branch_file, "-o", tmp_path / "b.png"])
+    ax_e, ax_rel, ax_psi = fig.axes[:3]
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    with h5py.File(branch_file, "r") as f:
+        names = sorted(f["branches"])
+        for k, name in enumerate(names):
+            b = f["branches"][name]
+            p, e, psi = b["parameter"][:], b["energy"][:], b["end_rotation"][:]
+            stable = b["unstable"][:] == 0
+            for ax, y in ((ax_e, e), (ax_psi, psi)):
+                pieces = drawn_pieces(ax, colours[k % len(colours)])
+                assert pieces, name
+                covered = np.zeros(len(p), dtype=bool)
+                for x, yy, style in pieces:
+                    at = [int(np.flatnonzero(p == xi)[0]) for xi in x]
+                    assert np.array_equal(yy, y[at]), name
+                    covered[at] = True
+                    # solid exactly on a run of minima (the run's last point
+                    # joins the next run)
+                    assert style == ("-" if stable[at[0]] else "--"), (name, at)
+                    assert np.all(stable[at[:-1]] == stable[at[0]]), (name, at)
+                assert covered.all(), name
+            if "bifurcations" in b:
+                for i, fold in zip(b["bifurcations/point"][:], b["bifurcations/fold"][:]):
+                    marker = "v" if fold else "o"
+                    hits = [ln for ln in ax_e.get_lines() if ln.get_marker() == marker
+                            and len(ln.get_xdata()) == 1 and ln.get_xdata()[0] == p[int(i)]
+                            and ln.get_ydata()[0] == e[int(i)]]
+                    assert hits, (name, int(i))
+        titles = [a.get_title() for a in fig.axes[3:] if a.name == "3d"]
+        assert titles and all(t.startswith("branch ") for t in titles)
+        assert {t.split(",")[0] for t in titles} == {f"branch {n}" for n in names}
+
+
 def test_plot_branch_refuses_another_file(tmp_path):
     other = tmp_path / "other.h5"
     with h5py.File(other, "w") as f:

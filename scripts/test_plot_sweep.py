@@ -98,6 +98,47 @@ def test_plot_sweep_writes_a_png(summary_path, tmp_path):
     assert len(data) > 1000 and data[:8] == PNG_MAGIC
 
 
+def test_plot_sweep_draws_the_summarys_barriers_and_the_pitchfork(summary_path, tmp_path,
+                                                                   monkeypatch):
+    """What plot_sweep.py draws, read from the figure's objects against the
+    summary (h5py): one cell per point at its axis values (T along x), the
+    cell's colour value the point's forward barrier and masked where the
+    point is not done; a hatched patch over exactly the cells not done; each
+    done cell labelled with its barrier; the colour scale from the least to
+    the largest barrier; the pitchfork 4T/(100 + T) of the default scene."""
+    from matplotlib.patches import Rectangle
+    from testsupport import drawn_figure
+
+    fig = drawn_figure(monkeypatch, plot_sweep, [summary_path, "-o", tmp_path / "m.png"])
+    ax = fig.axes[0]
+    (mesh,) = ax.collections
+    z = mesh.get_array().reshape(len(DELTA_VALUES), len(T_VALUES))
+    with h5py.File(summary_path, "r") as f:
+        t, d = f["axes/moduli.T"][()], f["axes/boundary.delta"][()]
+        done, barrier = f["done"][()], f["forward_barrier"][()]
+    expected = np.ma.masked_all(z.shape)
+    for k in range(len(done)):
+        i, j = DELTA_VALUES.index(d[k]), T_VALUES.index(t[k])
+        if done[k]:
+            expected[i, j] = barrier[k]
+    assert np.array_equal(np.ma.getmaskarray(z), np.ma.getmaskarray(expected))
+    assert np.array_equal(z.compressed(), expected.compressed())
+    hatched = [p for p in ax.patches if isinstance(p, Rectangle) and p.get_hatch() == "//"]
+    assert len(hatched) == np.count_nonzero(done == 0)
+    for k in np.flatnonzero(done == 0):
+        over = [p for p in hatched if p.get_x() < t[k] < p.get_x() + p.get_width()
+                and p.get_y() < d[k] < p.get_y() + p.get_height()]
+        assert len(over) == 1, (t[k], d[k])
+    labels = sorted(txt.get_text() for txt in ax.texts)
+    assert labels == sorted(f"{b:.3g}" for b in barrier[done == 1])
+    shown = barrier[done == 1]
+    assert (mesh.norm.vmin, mesh.norm.vmax) == (shown.min(), shown.max())
+    (pitchfork,) = [ln for ln in ax.get_lines() if ln.get_label().startswith("pitchfork")]
+    x, y = pitchfork.get_xdata(), pitchfork.get_ydata()
+    assert np.allclose(y, 4 * x / (100 + x), rtol=1e-12)
+    assert x[0] <= min(T_VALUES) and x[-1] >= max(T_VALUES)
+
+
 def refused(path, *extra):
     run = subprocess.run([sys.executable, str(PLOT), str(path), "-o", str(path.with_suffix(".png")),
                           *extra], capture_output=True, text=True)

@@ -93,10 +93,30 @@ def test_all_finite(shape):
             assert np.all(np.isfinite(shape[name][()])), name
 
 
-def test_solver_converged_to_minimum(shape):
+def test_solver_converged_to_minimum(shape, scene):
+    """The flags recomputed from the file's numbers: converged means the
+    gradient within its tolerance (or within 100 times its rounding floor,
+    the solver's own criterion); a minimum means converged with the smallest
+    Hessian eigenvalue positive. The energy is the integral of the sampled
+    density, rho * 2 pi R0 * int w dv (Simpson's rule on the samples: to
+    1e-5, the density having kinks at the knots, where the splines' second
+    derivatives do), and the
+    shape is a left-handed or right-handed twist (the guess twist:2): its end
+    rotation psi(L0) away from 0."""
     solver = shape["solver"].attrs
-    assert solver["converged"] == 1
-    assert solver["is_minimum"] == 1
+    g, tol, floor = solver["gradient_norm"], solver["gradient_tol"], solver["rounding_floor"]
+    converged = g <= tol or g <= 100 * floor
+    is_minimum = converged and solver["min_hessian_eigenvalue"] > 0
+    assert converged and is_minimum
+    assert solver["converged"] == int(converged)
+    assert solver["is_minimum"] == int(is_minimum)
+    v, w = shape["samples/v"][()], shape["samples/energy_density"][()]
+    h = v[1] - v[0]
+    assert np.allclose(np.diff(v), h, rtol=1e-12) and len(v) % 2 == 1
+    simpson = h / 3 * (w[0] + w[-1] + 4 * w[1:-1:2].sum() + 2 * w[2:-1:2].sum())
+    rho, r0 = scene["moduli"]["rho"], scene["geometry"]["R0"]
+    assert rho * 2 * math.pi * r0 * simpson == pytest.approx(shape.attrs["energy"], rel=1e-5)
+    assert abs(shape["samples/psi"][-1]) > 0.5
 
 
 def test_clamped_spline_starts_at_first_coefficient(shape):
@@ -112,6 +132,41 @@ def test_plot_writes_png(shape_path, tmp_path):
     assert run.returncode == 0, run.stderr
     assert out.stat().st_size > 0
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_plot_shows_the_files_profiles_surface_and_energy(shape_path, tmp_path, monkeypatch):
+    """What plot_shape.py draws, read from the figure's objects against the
+    file (h5py): each profile panel's lines are the sampled fields against v,
+    labelled with their units; the surface has one face per pair of adjacent
+    samples, coloured on a scale from the least to the largest energy
+    density; the title names the file's energy and solver status."""
+    import plot_shape
+    from testsupport import drawn_figure
+
+    fig = drawn_figure(monkeypatch, plot_shape, [shape_path, "-o", tmp_path / "s.png"])
+    with h5py.File(shape_path, "r") as f:
+        v = f["samples/v"][()]
+        samples = {k: f["samples"][k] for k in f["samples"]}
+        units = {k: d.attrs["units"] for k, d in samples.items()}
+        values = {k: d[()] for k, d in samples.items()}
+        energy, status = f.attrs["energy"], f["solver"].attrs["status"]
+        x = f["surface/x"][()]
+    left, right = fig.subfigs
+    panels = right.axes
+    assert [a.get_title() for a in panels] == [t for t, _ in plot_shape.PANELS]
+    for ax, (_, names) in zip(panels, plot_shape.PANELS):
+        lines = ax.get_lines()
+        assert [ln.get_label() for ln in lines] == [f"{n} [{units[n]}]" for n in names]
+        for line, name in zip(lines, names):
+            assert np.array_equal(line.get_xdata(), v)
+            assert np.array_equal(line.get_ydata(), values[name]), name
+    surface_ax = left.axes[0]
+    (surface,) = surface_ax.collections
+    assert len(surface.get_facecolors()) == (x.shape[0] - 1) * (x.shape[1] - 1)
+    w = values["energy_density"]
+    colour_bar = left.axes[1]
+    assert np.allclose(colour_bar.get_ylim(), (w.min(), w.max()), rtol=1e-12)
+    assert f"energy {energy:.6g}" in fig.get_suptitle() and str(status) in fig.get_suptitle()
 
 
 def test_plot_rejects_foreign_hdf5(tmp_path):
