@@ -33,6 +33,10 @@ fn scene(dir: &std::path::Path, name: &str, edits: &[(&str, &str)]) -> (std::pat
 
 /// The CPU time (user and system, all threads) of the binary run with `args`
 /// on one thread, which must succeed.
+#[allow(
+    clippy::zombie_processes,
+    reason = "the child is reaped by wait4, which also gives its CPU time"
+)]
 fn cpu_seconds(args: &[&std::ffi::OsStr]) -> f64 {
     let child = common::bin()
         .args(args)

@@ -419,7 +419,11 @@ fn random_admissible_scenes_relax_to_results_that_hold() {
             let positive = lowest > 1e-10 * largest;
             let indefinite = lowest < -1e-10 * largest;
             assert!(
-                !(r.is_minimum() && indefinite) && !(!r.is_minimum() && positive),
+                if r.is_minimum() {
+                    !indefinite
+                } else {
+                    !positive
+                },
                 "{at}: called a minimum {}, lowest dense eigenvalue {lowest:e} of {largest:e}",
                 r.is_minimum()
             );
