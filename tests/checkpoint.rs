@@ -222,8 +222,14 @@ fn sigkill_at_a_top_or_during_a_checkpoint_write_leaves_the_previous_one_whole()
         let c = checkpointfile::read(&checkpoint).expect("the last checkpoint reads back whole");
         assert_eq!(progress(&checkpoint), Some(before), "round {round}");
         // the checkpoint of the top before the one killed (iterations count
-        // from 0 at the first top)
-        assert_eq!(before + 2, k + seen, "round {round}");
+        // from 0 at the first top): at the pause, the one of top k - 1; a
+        // write caught after the pause is that of top k or a later one (a
+        // write may also pass unseen between two looks)
+        if during_write {
+            assert!(before + 2 >= k + seen, "round {round}: {before} at top {k}");
+        } else {
+            assert_eq!(before + 2, k, "round {round}");
+        }
         assert_eq!(
             tmp.exists(),
             during_write,

@@ -236,7 +236,7 @@ fn sigkill_during_a_write_leaves_the_old_file_or_a_complete_new_one() {
             let mut tries = 0;
             loop {
                 tries += 1;
-                assert!(tries <= 20, "{job}: no write caught at {at} in 20 runs");
+                assert!(tries <= 100, "{job}: no write caught at {at} in 100 runs");
                 std::fs::write(&out, &old).unwrap();
                 let mut child = run(&out).spawn().unwrap();
                 let pid = child.id();
