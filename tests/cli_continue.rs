@@ -48,22 +48,31 @@ struct Branch {
 fn branches(path: &Path) -> Vec<Branch> {
     let f = hdf5::File::open(path).unwrap();
     let g = f.group("branches").unwrap();
-    let mut names = g.member_names().unwrap();
-    names.sort();
-    names
-        .iter()
-        .map(|n| {
-            let b = g.group(n).unwrap();
-            let read = |d: &str| -> Vec<f64> {
-                b.dataset(d)
-                    .map(|d| d.read_raw().unwrap())
-                    .unwrap_or_default()
-            };
+    let read = |d: &str| -> Vec<f64> {
+        g.dataset(d)
+            .map(|d| d.read_raw().unwrap())
+            .unwrap_or_default()
+    };
+    // the points of every branch stacked branch by branch (format 3)
+    let (first, points) = (read("first_point"), read("points"));
+    let (parameter, step, unstable) = (read("parameter"), read("step"), read("unstable"));
+    let (of, at) = (
+        read("bifurcations/branch_index"),
+        read("bifurcations/parameter"),
+    );
+    (0..first.len())
+        .map(|k| {
+            let rows = first[k] as usize..(first[k] + points[k]) as usize;
             Branch {
-                parameter: read("parameter"),
-                step: read("step"),
-                unstable: read("unstable"),
-                bifurcations: read("bifurcations/parameter"),
+                parameter: parameter[rows.clone()].to_vec(),
+                step: step[rows.clone()].to_vec(),
+                unstable: unstable[rows].to_vec(),
+                bifurcations: of
+                    .iter()
+                    .zip(&at)
+                    .filter(|(b, _)| **b == k as f64)
+                    .map(|(_, p)| *p)
+                    .collect(),
             }
         })
         .collect()
@@ -203,21 +212,27 @@ fn continue_barriers_sets_the_bands_per_snap_through() {
         let f = hdf5::File::open(&out).unwrap();
         let j = f.group("jumps").unwrap();
         let folds: Vec<f64> = j.dataset("fold").unwrap().read_raw().unwrap();
+        // every jump's barrier rows stacked jump by jump (format 3)
         let b = j.group("barriers").unwrap();
-        let mut names = b.member_names().unwrap();
-        names.sort();
-        assert_eq!(names.len(), folds.len());
-        names
+        let read = |d: &str| -> Vec<f64> { b.dataset(d).unwrap().read_raw().unwrap() };
+        let of = read("jump_index");
+        let (parameter, forward, first) = (read("parameter"), read("forward"), read("first_order"));
+        let mine = |k: usize, v: &[f64]| -> Vec<f64> {
+            of.iter()
+                .zip(v)
+                .filter(|(j, _)| **j == k as f64)
+                .map(|(_, x)| *x)
+                .collect()
+        };
+        folds
             .iter()
-            .zip(&folds)
-            .map(|(name, fold)| {
-                let g = b.group(name).unwrap();
-                let read = |d: &str| -> Vec<f64> { g.dataset(d).unwrap().read_raw().unwrap() };
+            .enumerate()
+            .map(|(k, fold)| {
                 (
                     *fold,
-                    read("parameter"),
-                    read("forward"),
-                    read("first_order"),
+                    mine(k, &parameter),
+                    mine(k, &forward),
+                    mine(k, &first),
                 )
             })
             .collect::<Vec<_>>()

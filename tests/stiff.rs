@@ -597,12 +597,12 @@ fn stress_band_converges_to_a_verified_saddle(name: &str) {
     );
 }
 
-/// A stress scene with one minimum: `neb` refuses it, the scene naming no
-/// second endpoint (exit 1, `neb.to`), and `minima` finds one minimum
-/// (exit 0), which is one: a gradient below the tolerance and a positive
-/// definite Hessian at its stored coefficients, at the energy `relax` reaches
-/// from the scene's `from`.
-fn stress_scene_has_one_minimum(name: &str) {
+/// A stress scene whose `[neb]` names one endpoint: `neb` refuses it, the
+/// scene naming no second endpoint (exit 1, `neb.to`), and `minima` lists
+/// `count` minima (exit 0), each one: a gradient below the tolerance and a
+/// positive definite Hessian at its stored coefficients, the lowest at the
+/// energy `relax` reaches from the scene's `from`.
+fn stress_scene_minima(name: &str, count: usize) {
     let dir = common::tmpdir(&format!("stress-one-{name}"));
     let scene = format!("configs/stress/{name}.toml");
     let run = job(&["neb", &scene], &dir.join("path.h5"));
@@ -617,9 +617,10 @@ fn stress_scene_has_one_minimum(name: &str) {
     let f = hdf5::File::open(&out).unwrap();
     let m = f.group("minima").unwrap();
     let energies: Vec<f64> = m.dataset("energy").unwrap().read_raw().unwrap();
-    assert_eq!(energies.len(), 1, "{name}: {stdout}");
+    assert_eq!(energies.len(), count, "{name}: {stdout}");
     let sc = common::config(&format!("stress/{name}"));
     let model = pellicle::model::Model::new(&sc);
+    let n = sc.discretization.n;
     let coefficients: Vec<Vec<f64>> = sc
         .field_names()
         .iter()
@@ -630,17 +631,21 @@ fn stress_scene_has_one_minimum(name: &str) {
                 .unwrap()
         })
         .collect();
-    let x = model.dofs().free_of(&coefficients);
     let metric = pellicle::jobs::transition::metric(&sc, &model).unwrap();
-    let (e, g, floor, eig) = critical_point(&model, metric.as_ref(), &x);
     let (_, direct) = relax(&sc, sc.neb.from.clone().unwrap().parse().unwrap());
-    println!("{name}: the one minimum E = {e:.10} (relax: {:.10}), |g| {g:.1e} (floor {floor:.1e}), lowest eigenvalue {:.3e}", direct.energy, eig[0]);
-    assert!((e - energies[0]).abs() <= 1e-12 * e);
-    assert!(g <= sc.solver.gradient_tol.max(floor), "{name}: |g| {g:e}");
-    assert!(eig[0] > 0.0, "{name}: {:?}", &eig[..3]);
+    for (k, energy) in energies.iter().enumerate() {
+        let row: Vec<Vec<f64>> = coefficients.iter().map(|c| c[k * n..(k + 1) * n].to_vec()).collect();
+        let x = model.dofs().free_of(&row);
+        let (e, g, floor, eig) = critical_point(&model, metric.as_ref(), &x);
+        println!("{name}: minimum {k}: E = {e:.10} (relax: {:.10}), |g| {g:.1e} (floor {floor:.1e}), lowest eigenvalue {:.3e}", direct.energy, eig[0]);
+        assert!((e - energy).abs() <= 1e-12 * e);
+        assert!(g <= sc.solver.gradient_tol.max(floor), "{name}: |g| {g:e}");
+        assert!(eig[0] > 0.0, "{name}: {:?}", &eig[..3]);
+    }
     assert!(
-        (e - direct.energy).abs() <= 1e-9 * e,
-        "{name}: {e} against relax's {}",
+        (energies[0] - direct.energy).abs() <= 1e-9 * energies[0],
+        "{name}: {} against relax's {}",
+        energies[0],
         direct.energy
     );
 }
@@ -710,18 +715,19 @@ fn stress_stiff_k1e8_band_converges_to_a_verified_saddle() {
 }
 
 #[test]
-fn stress_narrow_base_has_one_minimum() {
-    stress_scene_has_one_minimum("narrow-base");
+fn stress_narrow_base_has_three_minima() {
+    // the flip of its compressed minimum relaxes to a twisted pair above it
+    stress_scene_minima("narrow-base", 3);
 }
 
 #[test]
 fn stress_near_limit_has_one_minimum() {
-    stress_scene_has_one_minimum("near-limit");
+    stress_scene_minima("near-limit", 1);
 }
 
 #[test]
 fn stress_shear_3_4_has_one_minimum() {
-    stress_scene_has_one_minimum("shear-3.4");
+    stress_scene_minima("shear-3.4", 1);
 }
 
 #[test]
