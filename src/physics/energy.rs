@@ -1,6 +1,7 @@
 //! The elastic energy density of MODEL.md §3 and its moduli.
 
 use crate::numerics::scalar::{Grad, Scalar};
+use crate::physics::forms::Forms;
 use crate::physics::strain::{Frame, Jet};
 
 /// Elastic moduli of a scene (all `≥ 0`): surface density `ρ` multiplies everything.
@@ -38,8 +39,10 @@ pub const TERM_NAMES: [&str; 6] = [
 pub type Spontaneous = [f64; 4];
 
 /// The six terms of the energy density `w` at one point (energy per unit reference
-/// area). A term whose modulus is zero is not evaluated and is returned as zero.
-pub fn terms<T: Scalar>(frame: &Frame<T>, moduli: &Moduli, spont: &Spontaneous) -> [T; 6] {
+/// area) of any surface, from its fundamental forms (an axisymmetric
+/// [`Frame`] dereferences to its own). A term whose modulus is zero is not
+/// evaluated and is returned as zero.
+pub fn terms<T: Scalar>(frame: &Forms<T>, moduli: &Moduli, spont: &Spontaneous) -> [T; 6] {
     let zero = T::from(0.0);
     let quad = |k: f64, x: T, x0: f64| -> T {
         let d = x - x0;
@@ -68,7 +71,7 @@ pub fn terms<T: Scalar>(frame: &Frame<T>, moduli: &Moduli, spont: &Spontaneous) 
 }
 
 /// The energy density `w` at one point: the sum of [`terms`].
-pub fn density<T: Scalar>(frame: &Frame<T>, moduli: &Moduli, spont: &Spontaneous) -> T {
+pub fn density<T: Scalar>(frame: &Forms<T>, moduli: &Moduli, spont: &Spontaneous) -> T {
     let t = terms(frame, moduli, spont);
     t[0] + t[1] + t[2] + t[3] + t[4] + t[5]
 }
