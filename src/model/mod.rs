@@ -1,9 +1,11 @@
 //! The two pellicle models behind one interface: a local kinematics maps the spline
 //! fields' values at a point to the jet `(r, r', r'', ψ', ψ'', z', z'')`, and the one
 //! strain and energy code does the rest. The landscape is [`pellicle`]; its two
-//! instances are [`full`] and [`reduced`]; [`Model`] is either.
+//! instances are [`full`] and [`reduced`]; [`Model`] is either. The full model's
+//! second variation on non-axisymmetric perturbations is [`modes`].
 
 pub mod full;
+pub mod modes;
 pub mod pellicle;
 pub mod reduced;
 pub mod samples;
