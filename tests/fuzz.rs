@@ -148,6 +148,8 @@ const WORDS: &[&str] = &[
     "neb",
     "output",
     "checkpoint",
+    "stability",
+    "modes",
     "spontaneous",
     "model",
     "name",

@@ -5,7 +5,8 @@
 //! knots ([`adapt`]), transitions and chains of bands ([`transition`],
 //! [`chain`]), branches of critical points under a varied scene key
 //! ([`branch`]), every minimum of a scene and the bands between them
-//! ([`minima`]), and the studies `converge` and `compare`.
+//! ([`minima`]), the check of an axisymmetric state against non-axisymmetric
+//! modes ([`stability`]), and the studies `converge` and `compare`.
 
 pub mod adapt;
 pub mod branch;
@@ -18,5 +19,6 @@ pub mod minima;
 pub mod nested;
 pub mod path;
 pub mod relax;
+pub mod stability;
 pub mod stiffen;
 pub mod transition;

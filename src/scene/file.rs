@@ -21,6 +21,7 @@ pub(super) struct SceneFile {
     pub(super) output: Option<OutputFile>,
     pub(super) neb: Option<NebFile>,
     pub(super) checkpoint: Option<CheckpointFile>,
+    pub(super) stability: Option<StabilityFile>,
 }
 
 #[derive(Deserialize)]
@@ -143,6 +144,14 @@ pub(super) struct NebFile {
 pub(super) struct CheckpointFile {
     pub(super) every: Option<usize>,
     pub(super) seconds: Option<f64>,
+}
+
+/// `[stability]`: the check against non-axisymmetric modes. `modes` is read
+/// as a signed integer so that a negative one is refused with the reason.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct StabilityFile {
+    pub(super) modes: Option<i64>,
 }
 
 #[derive(Deserialize)]

@@ -77,6 +77,21 @@ pub struct Scene {
     pub output: OutputSettings,
     pub neb: NebScene,
     pub checkpoint: CheckpointEvery,
+    /// `[stability]`: the check of an axisymmetric state against
+    /// non-axisymmetric modes.
+    pub stability: StabilitySettings,
+}
+
+/// The default highest mode of the check against non-axisymmetric shapes
+/// (`stability.modes`): chosen from the lowest eigenvalue of each mode at the
+/// shipped scenes' relaxed minima (see [`crate::model::modes`]).
+pub const DEFAULT_MODES: usize = 8;
+
+/// The check of an axisymmetric state against non-axisymmetric shapes
+/// (MODEL.md §7): its Fourier modes `m = 1 ..= modes` (none for 0).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct StabilitySettings {
+    pub modes: usize,
 }
 
 /// Which inner product the band uses.
@@ -291,6 +306,12 @@ impl Scene {
         let output = validate::output(&c, raw.output.as_ref(), &name)?;
         let neb = validate::neb(&c, raw.neb.as_ref())?;
         let checkpoint = validate::checkpoint(&c, raw.checkpoint.as_ref())?;
+        let stability = validate::stability(
+            &c,
+            raw.stability.as_ref(),
+            model,
+            discretization.stretching,
+        )?;
         Ok(Scene {
             name,
             source: text.to_string(),
@@ -306,6 +327,7 @@ impl Scene {
             output,
             neb,
             checkpoint,
+            stability,
         })
     }
 

@@ -20,6 +20,12 @@
 //! converge runs to `neb.max_iter` iterations, which the estimate does not
 //! assume. The limit is [`max_hours`] hours (24 unless `--max-hours` says
 //! otherwise).
+//!
+//! The check against non-axisymmetric modes (`stability.modes = M`) adds, per
+//! state checked (a shape; a band's two endpoints and its saddle), the general
+//! density's Hessian at every Gauss point and `M` mode blocks of twice the
+//! Hessian's size with their slicing: in memory each thread's block and its
+//! factorizations, in time a cost per Gauss point and mode.
 
 use super::Scene;
 use crate::error::{Error, Result};
@@ -70,9 +76,18 @@ pub fn memory(scene: &Scene, job: Job) -> Estimate {
         Job::Shape => 3.0 * dim * F64,
         Job::Band => 4.0 * hessian + 3.0 * dim * F64,
     };
+    // the check's general-density Hessians (18 × 18 per point) and, per
+    // thread, a mode block and its metric with the slicing's copies and LU
+    // factor (about eight blocks of 6n × 6(p + 1))
+    let check = if scene.stability.modes > 0 {
+        let threads = rayon::current_num_threads() as f64;
+        n * q * 324.0 * F64 + threads * 8.0 * 6.0 * n * 6.0 * (p + 1.0) * F64
+    } else {
+        0.0
+    };
     let parts = [
         (
-            model + images * per_image,
+            model + images * per_image + check,
             mesh_key(n, images),
             format!(
                 "{dim} coefficients{}",
@@ -119,7 +134,7 @@ fn samples_key(images: f64, sv: f64, su: f64) -> &'static str {
 }
 
 /// The sum of `parts`, named by the largest one.
-fn largest(parts: [(f64, &'static str, String); 2]) -> Estimate {
+fn largest<const N: usize>(parts: [(f64, &'static str, String); N]) -> Estimate {
     let amount = parts.iter().map(|p| p.0).sum();
     let (_, key, what) = parts
         .into_iter()
@@ -144,6 +159,34 @@ const SHAPE_SECONDS_PER_POINT: f64 = 60e-6;
 /// Seconds per output sample of a surface, sampled and written (1.9 s more for
 /// the default job's 17 surfaces at 201 × 6500 points than at 201 × 65: 85 ns).
 const SAMPLE_SECONDS: f64 = 100e-9;
+
+/// Seconds per Gauss point of the general density's Hessian at a state, the
+/// check's part shared by its modes (measured PLACEHOLDER).
+const CHECK_SECONDS_PER_POINT: f64 = 5e-6;
+
+/// Seconds per Gauss point of one mode block: its assembly, inertia and
+/// lowest eigenpairs (measured PLACEHOLDER).
+const MODE_SECONDS_PER_POINT: f64 = 5e-6;
+
+/// The states a job checks against non-axisymmetric modes: the shape, or a
+/// band's two endpoints and its saddle.
+fn checked_states(job: Job) -> f64 {
+    match job {
+        Job::Shape => 1.0,
+        Job::Band => 3.0,
+    }
+}
+
+/// The part of [`time`] that the check against non-axisymmetric modes takes
+/// (seconds; 0 without a check).
+pub fn check_time(scene: &Scene, job: Job) -> f64 {
+    let modes = scene.stability.modes as f64;
+    if modes == 0.0 {
+        return 0.0;
+    }
+    let points = scene.discretization.n as f64 * scene.discretization.q as f64;
+    checked_states(job) * points * (CHECK_SECONDS_PER_POINT + modes * MODE_SECONDS_PER_POINT)
+}
 
 /// The band's typical iteration count at `n` spans: 38, 49, 77, 114 and 265
 /// iterations were measured for the default scene at n = 16, 64, 128, 256 and
@@ -177,12 +220,20 @@ pub fn time(scene: &Scene, job: Job) -> Estimate {
             )
         }
     };
+    let (modes, states) = (scene.stability.modes, checked_states(job));
     largest([
         (solve, mesh_key(n, images), what),
         (
             images * sv * su * SAMPLE_SECONDS,
             samples_key(images, sv, su),
             format!("{images} sampled surface(s) of {sv} × {su} points"),
+        ),
+        (
+            check_time(scene, job),
+            "stability.modes",
+            format!(
+                "the check of {states} state(s) against {modes} non-axisymmetric modes × {points} Gauss points"
+            ),
         ),
     ])
 }
@@ -301,6 +352,25 @@ mod tests {
         assert_eq!(many.key, "neb.images");
     }
 
+    /// An absurd number of modes checked is refused by the time it would
+    /// take, naming `stability.modes`; the default's check is a small part of
+    /// the default job's estimate, and none is counted without a check.
+    #[test]
+    fn an_absurd_mode_range_is_refused_naming_its_key() {
+        let s = scene("[output]", "[stability]\nmodes = 1000000000\n[output]");
+        let err = check_within(&s, Job::Shape, 1e15, 24.0)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("stability.modes") && err.contains("non-axisymmetric modes"),
+            "{err}"
+        );
+        let base = time(&scene("", ""), Job::Band);
+        let off = time(&scene("[output]", "[stability]\nmodes = 0\n[output]"), Job::Band);
+        assert!(off.amount < base.amount && base.amount < 1.2 * off.amount);
+        assert!(check_within(&scene("", ""), Job::Band, 1e15, 24.0).is_ok());
+    }
+
     #[test]
     fn a_scene_beyond_half_the_memory_is_refused_naming_the_key() {
         let s = scene("samples_u = 65", "samples_u = 10000000");
@@ -325,11 +395,15 @@ mod tests {
         let fine = time(&scene("n = 16", "n = 4096"), Job::Band);
         assert_eq!(fine.key, "discretization.n");
         let samples = 17.0 * 201.0 * 65.0 * SAMPLE_SECONDS;
-        let ratio = (fine.amount - samples) / (base.amount - samples);
+        let check = |s: &Scene| check_time(s, Job::Band);
+        let fine_scene = scene("n = 16", "n = 4096");
+        let ratio = (fine.amount - samples - check(&fine_scene))
+            / (base.amount - samples - check(&scene("", "")));
         assert!((ratio / 256f64.powf(1.45) - 1.0).abs() < 0.2, "{ratio}");
         let many = time(&scene("images = 15", "images = 1500"), Job::Band);
         assert_eq!(many.key, "neb.images");
-        assert!((many.amount / base.amount / (1502.0 / 17.0) - 1.0).abs() < 1e-12);
+        let c = check(&scene("", ""));
+        assert!(((many.amount - c) / (base.amount - c) / (1502.0 / 17.0) - 1.0).abs() < 1e-12);
         assert!(time(&scene("", ""), Job::Shape).amount < base.amount);
         let wide = time(&scene("samples_u = 65", "samples_u = 650000"), Job::Shape);
         assert_eq!(wide.key, "output.samples_u");

@@ -4,11 +4,12 @@
 use super::check::Checker;
 use super::file::{
     CheckpointFile, DiscretizationFile, GeometryFile, ModuliFile, NebFile, OutputFile, SolverFile,
-    SpontaneousFile,
+    SpontaneousFile, StabilityFile,
 };
 use super::{
     BandPreconditioner, CheckpointEvery, Discretization, MetricKind, ModelKind, NebScene,
-    OutputSettings, PreconditionerKind, StrainProfile, Stretching,
+    OutputSettings, PreconditionerKind, StabilitySettings, StrainProfile, Stretching,
+    DEFAULT_MODES,
 };
 use crate::error::Result;
 use crate::numerics::minimize::{Method, SolverSettings};
@@ -274,6 +275,45 @@ pub(super) fn checkpoint(c: &Checker, cf: Option<&CheckpointFile>) -> Result<Che
             .map(|s| c.positive("checkpoint.seconds", s))
             .transpose()?,
     })
+}
+
+/// `[stability]`: the highest Fourier mode `M` of the check against
+/// non-axisymmetric shapes, an integer ≥ 0 (0: no check). The default is
+/// [`DEFAULT_MODES`] for the full model with standard stretching and 0 where
+/// mode blocks do not exist (the reduced model, projected stretching), where
+/// a mode range given explicitly is refused by name. How large an `M` may be
+/// is the resource estimate's to say ([`super::resources`]).
+pub(super) fn stability(
+    c: &Checker,
+    s: Option<&StabilityFile>,
+    model: ModelKind,
+    stretching: Stretching,
+) -> Result<StabilitySettings> {
+    const KEY: &str = "stability.modes";
+    let unsupported = match (model, stretching) {
+        (ModelKind::Reduced, _) => Some("the reduced model: its kinematics of a shear γ(u, v) is not derived, so it has no mode blocks; remove the key or set it to 0"),
+        (_, Stretching::Projected) => Some("projected stretching (discretization.stretching = \"projected\"): its mode blocks are not implemented; use \"standard\" stretching for the check, or set the key to 0"),
+        _ => None,
+    };
+    let modes = match (s.and_then(|s| s.modes), unsupported) {
+        (None, None) => DEFAULT_MODES,
+        (None, Some(_)) | (Some(0), Some(_)) => 0,
+        (Some(m), _) if m < 0 => {
+            return c.fail(
+                KEY,
+                format!("must be ≥ 0 (the highest Fourier mode m checked; 0 for no check), got {m}"),
+            )
+        }
+        (Some(_), Some(why)) => return c.fail(KEY, format!("not available with {why}")),
+        (Some(m), None) => usize::try_from(m).map_err(|_| {
+            crate::error::Error::Scene {
+                file: c.file.to_string(),
+                key: KEY.into(),
+                reason: format!("{m} is beyond this machine's integers"),
+            }
+        })?,
+    };
+    Ok(StabilitySettings { modes })
 }
 
 /// The band preconditioner of the `[neb]` table (default `local`): `neb.shift` and
