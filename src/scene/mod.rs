@@ -83,9 +83,14 @@ pub struct Scene {
 }
 
 /// The default highest mode of the check against non-axisymmetric shapes
-/// (`stability.modes`): chosen from the lowest eigenvalue of each mode at the
-/// shipped scenes' relaxed minima (see [`crate::model::modes`]).
-pub const DEFAULT_MODES: usize = 8;
+/// (`stability.modes`), from the lowest eigenvalue of each mode `m = 1 ..=
+/// 16, 24, 32, 48, 64` at the 43 relaxed minima of the shipped scenes of the
+/// full model (tests/stability.rs): every minimum that is unstable in some
+/// mode is unstable in one up to 3, and at every other the lowest eigenvalue
+/// never falls from mode 2 on (it rises towards a plateau), so the modes up
+/// to 4 give every verdict that the modes up to 64 give there. Each mode
+/// costs about as much as a slicing of the Hessian at twice its size.
+pub const DEFAULT_MODES: usize = 4;
 
 /// The check of an axisymmetric state against non-axisymmetric shapes
 /// (MODEL.md §7): its Fourier modes `m = 1 ..= modes` (none for 0).

@@ -161,12 +161,14 @@ const SHAPE_SECONDS_PER_POINT: f64 = 60e-6;
 const SAMPLE_SECONDS: f64 = 100e-9;
 
 /// Seconds per Gauss point of the general density's Hessian at a state, the
-/// check's part shared by its modes (measured PLACEHOLDER).
-const CHECK_SECONDS_PER_POINT: f64 = 5e-6;
+/// check's part shared by its modes (29–48 µs measured on the default
+/// scene's twisted minimum at n = 16, 64, 256 and 1024).
+const CHECK_SECONDS_PER_POINT: f64 = 40e-6;
 
 /// Seconds per Gauss point of one mode block: its assembly, inertia and
-/// lowest eigenpairs (measured PLACEHOLDER).
-const MODE_SECONDS_PER_POINT: f64 = 5e-6;
+/// lowest eigenpairs (39–48 µs measured as for [`CHECK_SECONDS_PER_POINT`],
+/// the slicing most of it).
+const MODE_SECONDS_PER_POINT: f64 = 45e-6;
 
 /// The states a job checks against non-axisymmetric modes: the shape, or a
 /// band's two endpoints and its saddle.
@@ -353,8 +355,8 @@ mod tests {
     }
 
     /// An absurd number of modes checked is refused by the time it would
-    /// take, naming `stability.modes`; the default's check is a small part of
-    /// the default job's estimate, and none is counted without a check.
+    /// take, naming `stability.modes`; the check's part is counted once, and
+    /// not at all without a check.
     #[test]
     fn an_absurd_mode_range_is_refused_naming_its_key() {
         let s = scene("[output]", "[stability]\nmodes = 1000000000\n[output]");
@@ -366,8 +368,10 @@ mod tests {
             "{err}"
         );
         let base = time(&scene("", ""), Job::Band);
-        let off = time(&scene("[output]", "[stability]\nmodes = 0\n[output]"), Job::Band);
-        assert!(off.amount < base.amount && base.amount < 1.2 * off.amount);
+        let off = scene("[output]", "[stability]\nmodes = 0\n[output]");
+        assert_eq!(check_time(&off, Job::Band), 0.0);
+        let check = check_time(&scene("", ""), Job::Band);
+        assert!(check > 0.0 && (time(&off, Job::Band).amount + check - base.amount).abs() < 1e-12);
         assert!(check_within(&scene("", ""), Job::Band, 1e15, 24.0).is_ok());
     }
 
