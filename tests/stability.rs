@@ -30,7 +30,7 @@ fn relaxed_minimum(scene: &Scene, guess: &str) -> Option<(Model, Vec<f64>)> {
     shape
         .relaxation
         .is_minimum()
-        .then(|| (shape.model, shape.relaxation.x))
+        .then_some((shape.model, shape.relaxation.x))
 }
 
 /// The family-c compressed cylinder (every field held at both ends), whose

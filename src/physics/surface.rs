@@ -114,12 +114,9 @@ pub fn forms<T: Scalar>(y: &[T; JET], r0: f64) -> Option<Forms<T>> {
     let normal = cross(&xu, &xv);
     let d2 = dot(&normal, &normal);
     let g_metric = dot(&xv, &xv);
-    if !(r.re() > 0.0)
-        || !(d2.re() > 0.0)
-        || !(g_metric.re() > 0.0)
-        || !d2.re().is_finite()
-        || !g_metric.re().is_finite()
-    {
+    // positive and finite (false for NaN)
+    let regular = |x: T| x.re() > 0.0 && x.re().is_finite();
+    if !(regular(r) && regular(d2) && regular(g_metric)) {
         return None;
     }
     let d = d2.sqrt();
