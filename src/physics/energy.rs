@@ -76,6 +76,35 @@ pub fn density<T: Scalar>(frame: &Forms<T>, moduli: &Moduli, spont: &Spontaneous
     t[0] + t[1] + t[2] + t[3] + t[4] + t[5]
 }
 
+/// The energy density `w` at a point of any surface with the fundamental
+/// forms `forms`, its strains and each term's derivative by its strain,
+/// `k (x − x*)` (`None` where the modulus is zero: the term and the strain
+/// are not evaluated, and the strain is returned as zero): what a reverse
+/// mode through the strains ([`Forms::pull_back`]) starts from.
+#[allow(clippy::type_complexity)]
+#[inline(always)]
+pub fn strain_adjoints<T: Scalar>(
+    forms: &Forms<T>,
+    moduli: &Moduli,
+    spont: &Spontaneous,
+) -> (T, [T; 6], [Option<T>; 6]) {
+    let zero = T::from(0.0);
+    let reference = [1.0, 1.0, spont[0], spont[1], spont[2], spont[3]];
+    let mut terms = [zero; 6];
+    let mut strains = [zero; 6];
+    let mut bar = [None; 6];
+    for (i, k) in moduli.of_terms().into_iter().enumerate() {
+        if k != 0.0 {
+            strains[i] = forms.strain(i);
+            let d = strains[i] - reference[i];
+            terms[i] = d * d * (0.5 * k);
+            bar[i] = Some(d * k);
+        }
+    }
+    let w = terms[0] + terms[1] + terms[2] + terms[3] + terms[4] + terms[5];
+    (w, strains, bar)
+}
+
 /// The energy density `w` at one point and its derivatives by the jet `[r, r',
 /// r'', ψ', ψ'', z', z'']`: each term's derivative by its strain, `k (x − x*)`,
 /// pulled back through the strains in reverse mode ([`Frame::pull_back`]). A

@@ -7,7 +7,7 @@
 //! axisymmetric jet of [`crate::physics::strain`] is the `u`-independent case
 //! ([`axisymmetric`]).
 
-use crate::numerics::scalar::{Hess, Scalar};
+use crate::numerics::scalar::{Grad, Hess, Scalar};
 use crate::physics::energy::{self, Moduli, Spontaneous};
 use crate::physics::forms::Forms;
 use crate::physics::strain::Jet;
@@ -148,12 +148,143 @@ pub fn density<T: Scalar>(
     Some(energy::density(&forms(y, r0)?, moduli, spont))
 }
 
+/// The density `w` at jet `y` and its gradient by the jet, or `None` where
+/// the surface is singular, by reverse mode: each term's derivative by its
+/// strain, `k (x − x*)`, through the strains' adjoint ([`Forms::pull_back`])
+/// and then the adjoint of [`forms`] and [`vectors`], line by line in reverse
+/// order (a small multiple of the density's own cost). The values of `ψ`
+/// and `z` get zero. Evaluated on [`Grad`] it carries the Hessian (forward
+/// over reverse: [`density_hessian`]).
+#[inline(always)]
+pub fn density_gradient<T: Scalar>(
+    y: &[T; JET],
+    r0: f64,
+    moduli: &Moduli,
+    spont: &Spontaneous,
+) -> Option<(T, [T; JET])> {
+    let f = |field: usize, entry: usize| y[index(field, entry)];
+    let (r, ru, rv, puu, puv, pvv) = (f(0, 0), f(0, DU), f(0, DV), f(1, DUU), f(1, DUV), f(1, DVV));
+    let (pu, pv) = (f(1, DU), f(1, DV));
+    let tu = pu + 1.0 / r0;
+    let (r_tu, r_pv) = (r * tu, r * pv);
+    let [xu, xv, xuu, xuv, xvv] = vectors(y, r0);
+    let forms = forms(y, r0)?;
+    let (w, strains, bar) = energy::strain_adjoints(&forms, moduli, spont);
+    let a = forms.pull_back(&strains, bar);
+    let zero = T::from(0.0);
+    let normal = cross(&xu, &xv);
+    let d = forms.d;
+    // e, f, g = (x··N̂)/D with N̂ = x_u × x_v (not normalized)
+    let (e_b, f_b, g_b) = (a.e_second / d, a.f_second / d, a.g_second / d);
+    let d_b = a.d - (a.e_second * forms.e_second + a.f_second * forms.f_second + a.g_second * forms.g_second) / d;
+    let mut xu_b = [zero; 3];
+    let mut xv_b = [zero; 3];
+    let mut xuu_b = [zero; 3];
+    let mut xuv_b = [zero; 3];
+    let mut xvv_b = [zero; 3];
+    // D = √(N̂·N̂)
+    let n2_b = d_b / (d * 2.0);
+    let mut normal_b = [zero; 3];
+    for i in 0..3 {
+        xuu_b[i] = e_b * normal[i];
+        xuv_b[i] = f_b * normal[i];
+        xvv_b[i] = g_b * normal[i] + a.m * xu[i] + a.n * xv[i];
+        normal_b[i] = e_b * xuu[i] + f_b * xuv[i] + g_b * xvv[i] + n2_b * normal[i] * 2.0;
+        // m = x_u·x_vv, n = x_v·x_vv, F = x_u·x_v, G = x_v·x_v
+        xu_b[i] = a.m * xvv[i] + a.f_metric * xv[i];
+        xv_b[i] = a.n * xvv[i] + a.f_metric * xu[i] + a.g_metric * xv[i] * 2.0;
+    }
+    // N̂ = x_u × x_v
+    let (xu_c, xv_c) = (cross(&xv, &normal_b), cross(&normal_b, &xu));
+    for i in 0..3 {
+        xu_b[i] = xu_b[i] + xu_c[i];
+        xv_b[i] = xv_b[i] + xv_c[i];
+    }
+    let mut out = [zero; JET];
+    let (mut r_b, mut ru_b, mut rv_b) = (zero, zero, zero);
+    let (mut pu_b, mut pv_b, mut tu_b, mut r_tu_b, mut r_pv_b) = (zero, zero, zero, zero, zero);
+    // x_vv = (r_vv − rψ_v ψ_v, 2 r_v ψ_v + r ψ_vv, z_vv)
+    out[index(0, DVV)] = xvv_b[0];
+    r_pv_b = r_pv_b - xvv_b[0] * pv;
+    pv_b = pv_b - xvv_b[0] * r_pv + xvv_b[1] * rv * 2.0;
+    rv_b = rv_b + xvv_b[1] * pv * 2.0;
+    r_b = r_b + xvv_b[1] * pvv;
+    out[index(1, DVV)] = xvv_b[1] * r;
+    out[index(2, DVV)] = xvv_b[2];
+    // x_uv = (r_uv − r θ_u ψ_v, r_u ψ_v + r_v θ_u + r ψ_uv, z_uv)
+    out[index(0, DUV)] = xuv_b[0];
+    r_tu_b = r_tu_b - xuv_b[0] * pv;
+    pv_b = pv_b - xuv_b[0] * r_tu + xuv_b[1] * ru;
+    ru_b = ru_b + xuv_b[1] * pv;
+    rv_b = rv_b + xuv_b[1] * tu;
+    tu_b = tu_b + xuv_b[1] * rv;
+    r_b = r_b + xuv_b[1] * puv;
+    out[index(1, DUV)] = xuv_b[1] * r;
+    out[index(2, DUV)] = xuv_b[2];
+    // x_uu = (r_uu − r θ_u θ_u, 2 r_u θ_u + r ψ_uu, z_uu)
+    out[index(0, DUU)] = xuu_b[0];
+    r_tu_b = r_tu_b - xuu_b[0] * tu;
+    tu_b = tu_b - xuu_b[0] * r_tu + xuu_b[1] * ru * 2.0;
+    ru_b = ru_b + xuu_b[1] * tu * 2.0;
+    r_b = r_b + xuu_b[1] * puu;
+    out[index(1, DUU)] = xuu_b[1] * r;
+    out[index(2, DUU)] = xuu_b[2];
+    // x_v = (r_v, r ψ_v, z_v), x_u = (r_u, r θ_u, z_u)
+    rv_b = rv_b + xv_b[0];
+    r_pv_b = r_pv_b + xv_b[1];
+    out[index(2, DV)] = xv_b[2];
+    ru_b = ru_b + xu_b[0];
+    r_tu_b = r_tu_b + xu_b[1];
+    out[index(2, DU)] = xu_b[2];
+    // r ψ_v, r θ_u, θ_u = 1/R0 + ψ_u
+    r_b = r_b + r_pv_b * pv + r_tu_b * tu;
+    pv_b = pv_b + r_pv_b * r;
+    tu_b = tu_b + r_tu_b * r;
+    pu_b = pu_b + tu_b;
+    out[index(0, VALUE)] = r_b;
+    out[index(0, DU)] = ru_b;
+    out[index(0, DV)] = rv_b;
+    out[index(1, DU)] = pu_b;
+    out[index(1, DV)] = pv_b;
+    Some((w, out))
+}
+
 /// The density `w` at jet `y`, its gradient and its (symmetric) Hessian by the
-/// jet, or `None` where the surface is singular: [`density`] on second-order
-/// dual numbers seeded with the [`ACTIVE`] entries (the rows and columns of
-/// the values of `ψ` and `z` are zero).
+/// jet, or `None` where the surface is singular: [`density_gradient`] on dual
+/// numbers seeded with the [`ACTIVE`] entries (forward over reverse), the
+/// Hessian symmetrized; the rows and columns of the values of `ψ` and `z`
+/// are zero.
 #[allow(clippy::type_complexity)]
 pub fn density_hessian(
+    y: &[f64; JET],
+    r0: f64,
+    moduli: &Moduli,
+    spont: &Spontaneous,
+) -> Option<(f64, [f64; JET], [[f64; JET]; JET])> {
+    const A: usize = JET - 2;
+    let mut seeded = [Grad::<A>::from(0.0); JET];
+    for (a, &i) in ACTIVE.iter().enumerate() {
+        seeded[i] = Grad::variable(y[i], a);
+    }
+    for i in [index(1, VALUE), index(2, VALUE)] {
+        seeded[i] = Grad::from(y[i]);
+    }
+    let (w, gd) = density_gradient(&seeded, r0, moduli, spont)?;
+    let mut g = [0.0; JET];
+    let mut h = [[0.0; JET]; JET];
+    for (a, &i) in ACTIVE.iter().enumerate() {
+        g[i] = gd[i].re;
+        for (b, &j) in ACTIVE.iter().enumerate() {
+            h[i][j] = 0.5 * (gd[i].d[b] + gd[j].d[a]);
+        }
+    }
+    Some((w.re, g, h))
+}
+
+/// [`density_hessian`] by second-order forward mode ([`density`] on
+/// [`Hess`]): the test oracle of the reverse mode.
+#[allow(clippy::type_complexity)]
+pub fn density_hessian_forward(
     y: &[f64; JET],
     r0: f64,
     moduli: &Moduli,
@@ -224,6 +355,45 @@ mod tests {
         ];
         for (a, b) in pairs {
             assert!((a - b).abs() <= 1e-15 * (1.0 + b.abs()), "{a} vs {b}");
+        }
+    }
+
+    /// The reverse-mode gradient and forward-over-reverse Hessian equal the
+    /// second-order forward mode's to 1e-13 of their largest entry, at
+    /// random jets with every `u`-derivative nonzero, every modulus nonzero
+    /// and each one zero in turn.
+    #[test]
+    fn the_reverse_mode_agrees_with_forward_mode() {
+        let mut seed = 11u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for zero in 0..7 {
+            let mut m = moduli();
+            if zero < 6 {
+                *[&mut m.k_rod, &mut m.k_con, &mut m.b1, &mut m.b2, &mut m.t, &mut m.b_con][zero] = 0.0;
+            }
+            for _ in 0..50 {
+                let mut y: [f64; JET] = std::array::from_fn(|_| 0.6 * next());
+                y[0] = 1.0 + 0.5 * next();
+                y[index(2, DV)] = 1.0 + 0.4 * next();
+                let r0 = 1.0 + 0.3 * next();
+                let sp = [next(), next(), next(), next()];
+                let (w, g, h) = density_hessian(&y, r0, &m, &sp).unwrap();
+                let (w2, g2, h2) = density_hessian_forward(&y, r0, &m, &sp).unwrap();
+                let (_, g1) = density_gradient(&y, r0, &m, &sp).unwrap();
+                let scale = h2.iter().flatten().chain(&g2).fold(w2.abs(), |a, b| a.max(b.abs()));
+                assert!((w - w2).abs() <= 1e-14 * scale);
+                for i in 0..JET {
+                    assert!((g[i] - g2[i]).abs() <= 1e-13 * scale, "{zero} g {i}");
+                    assert_eq!(g1[i], g[i]);
+                    for j in 0..JET {
+                        let e = (h[i][j] - h2[i][j]).abs();
+                        assert!(e <= 1e-13 * scale, "{zero} ({i}, {j}): {e:e} of {scale:e}");
+                    }
+                }
+            }
         }
     }
 
