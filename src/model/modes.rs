@@ -41,6 +41,11 @@ use crate::numerics::slicing::{self, Mode};
 use crate::physics::strain::Jet;
 use crate::physics::surface::{self, DU, DUU, DUV, DV, DVV, JET, VALUE};
 
+/// How the slicing of a block of `m ≥ 1` groups its pairs: a bracket of
+/// relative width 1e-3, 6 steps of block inverse iteration
+/// ([`slicing::lowest_modes_grouped`]).
+const GROUPS: (f64, usize) = (1e-2, 8);
+
 /// The general density's Hessian at every quadrature point of an axisymmetric
 /// state of the full model, from which the block of any mode is assembled.
 #[derive(Clone, Debug)]
@@ -301,13 +306,21 @@ impl ModeBlock {
 
     /// The `k` lowest eigenpairs of `H v = λ M v` (fewer where there are
     /// fewer unknowns), ascending, M-orthonormal, by spectrum slicing, or
-    /// `None` where that fails (non-finite entries).
+    /// `None` where that fails (non-finite entries). For `m ≥ 1`, whose
+    /// eigenvalues come in pairs, a bracket narrower than 1e-3 (relative) is
+    /// refined as one group by 6 steps of block inverse iteration
+    /// ([`slicing::lowest_modes_grouped`]) instead of being bisected to the
+    /// rounding of a pair.
     pub fn lowest(&self, k: usize) -> Option<Vec<Mode>> {
         if self.hessian.n() == 0 {
             return Some(vec![]);
         }
         let resolution = slicing::resolution(&self.hessian, &self.metric);
-        slicing::lowest_modes(&self.hessian, &self.metric, k, resolution)
+        if self.m == 0 {
+            slicing::lowest_modes(&self.hessian, &self.metric, k, resolution)
+        } else {
+            slicing::lowest_modes_grouped(&self.hessian, &self.metric, k, resolution, GROUPS)
+        }
     }
 
     /// The perturbation of the free unknowns `v` as full coefficient arrays.

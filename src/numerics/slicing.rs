@@ -118,6 +118,60 @@ pub fn lowest_modes(h: &SymBanded, m: &SymBanded, k: usize, resolution: f64) -> 
     Some(modes)
 }
 
+/// The `k` lowest eigenpairs of `H v = λ M v` as [`lowest_modes`] (fewer if
+/// the dimension is smaller; ascending, M-orthonormal, whatever their
+/// signs), for a pencil whose eigenvalues come in equal groups (a symmetry's
+/// multiplicities, e.g. pairs): a bracket of several eigenvalues narrower
+/// than `group` (relative, of `resolution + |λ|`) is refined as one group,
+/// by `steps` steps of block inverse iteration from its midpoint, instead of
+/// being bisected to [`CLUSTER`] = 1e-12 (some 40 more factorizations per
+/// group). Each step divides the error of the group's vectors by about the
+/// distance of the next eigenvalue from the shift over `group` times the
+/// group's: with `group = 1e-3` and the next eigenvalue 10 % away, 6 steps
+/// leave about 1e-12 of the vectors and 1e-24 of the eigenvalues. The
+/// bracket's top starts at the smallest diagonal ratio `h_ii/m_ii` (a
+/// Rayleigh quotient, so at least the lowest eigenvalue) and doubles its
+/// distance from there.
+pub fn lowest_modes_grouped(
+    h: &SymBanded,
+    m: &SymBanded,
+    k: usize,
+    resolution: f64,
+    (group, steps): (f64, usize),
+) -> Option<Vec<Mode>> {
+    assert!(resolution > 0.0, "lowest_modes_grouped: resolution must be > 0");
+    assert!(group > 0.0 && steps > 0, "lowest_modes_grouped: a group's width and steps");
+    let k = k.min(h.n());
+    if k == 0 {
+        return Some(vec![]);
+    }
+    let mut work = Slicing {
+        grouping: Some((group, steps)),
+        ..Slicing::default()
+    };
+    let smallest = (0..h.n())
+        .map(|i| h.get(i, i) / m.get(i, i))
+        .fold(f64::INFINITY, f64::min);
+    if !smallest.is_finite() {
+        return None;
+    }
+    let mut step = smallest.abs().max(resolution);
+    let mut hi = smallest.max(0.0) + resolution;
+    let mut below = work.count(h, m, hi, resolution)?;
+    while below < k {
+        hi += step;
+        step *= 2.0;
+        if !hi.is_finite() {
+            return None;
+        }
+        below = work.count(h, m, hi, resolution)?;
+    }
+    let mut modes = vec![];
+    work.modes_below(h, m, (hi, below), k, resolution, (&mut modes, &mut vec![]))?;
+    modes.truncate(k);
+    Some(modes)
+}
+
 /// The largest eigenvalue of `H v = λ M v`, to `rel` relative (of `resolution +
 /// |λ|`), by bisection on inertia counts. The bracket starts at the largest
 /// diagonal ratio `h_ii / m_ii` (the Rayleigh quotient of a unit vector, so a
@@ -194,6 +248,10 @@ pub struct Slicing {
     /// it has narrowed enough `(a, b, eigenvalues in them)`
     open: Vec<(f64, f64, usize, usize)>,
     brackets: Vec<(f64, f64, usize)>,
+    /// `(relative width, inverse-iteration steps)` of a bracket of several
+    /// eigenvalues refined as one group ([`lowest_modes_grouped`]); `None`
+    /// for [`CLUSTER`] and [`STEPS`]
+    grouping: Option<(f64, usize)>,
 }
 
 /// The `k × k` arrays of a Rayleigh–Ritz step, row-major.
@@ -472,8 +530,9 @@ impl Slicing {
             let scale = resolution + a.abs().max(b.abs());
             let width = b - a;
             let mid = 0.5 * (a + b);
+            let cluster = self.grouping.map_or(CLUSTER, |g| g.0);
             if (cb - ca == 1 && width <= ISOLATED * scale)
-                || width <= CLUSTER * scale
+                || width <= cluster * scale
                 || mid <= a
                 || mid >= b
             {
@@ -496,12 +555,16 @@ impl Slicing {
                 self.push_vector(start_vector(dim, first + i));
             }
             // from the bracket's midpoint, moving the shift within the bracket
+            let steps = match self.grouping {
+                Some((_, steps)) if size > 1 => steps,
+                _ => STEPS,
+            };
             self.refine(
                 h,
                 m,
                 first,
                 (a, b),
-                (0.5 * (a + b), STEPS),
+                (0.5 * (a + b), steps),
                 b - a,
                 resolution,
             )?;
@@ -884,6 +947,66 @@ mod tests {
         let values = order.iter().map(|&i| eig.eigenvalues[i]).collect();
         let vectors = DMatrix::from_fn(h.n(), h.n(), |r, c| v[(r, order[c])]);
         (values, vectors)
+    }
+
+    /// Two interleaved copies of the textbook second-difference matrix
+    /// (`2` on the diagonal, `−1` beside it: eigenvalues `2 − 2 cos(jπ/(n +
+    /// 1))`, here each twice), shifted by `−0.05` so that the lowest pairs are
+    /// negative, in the identity metric and in a tridiagonal one coupling
+    /// only each copy's own entries: `lowest_modes_grouped` gives the lowest
+    /// eight, the pairs equal, as the closed form (identity) and the dense
+    /// decomposition and `lowest_modes` (both) give them, with eigenvectors
+    /// to the residual of rounding.
+    #[test]
+    fn grouped_lowest_modes_are_the_textbook_pairs() {
+        let n = 60;
+        let mut h = SymBanded::zeros(2 * n, 2);
+        let mut coupled = SymBanded::zeros(2 * n, 2);
+        for i in 0..n {
+            for c in 0..2 {
+                h.add(2 * i + c, 2 * i + c, 2.0 - 0.05);
+                coupled.add(2 * i + c, 2 * i + c, 2.0 + 0.1 * (i % 3) as f64);
+                if i + 1 < n {
+                    h.add(2 * i + c, 2 * i + 2 + c, -1.0);
+                    coupled.add(2 * i + c, 2 * i + 2 + c, 0.4);
+                }
+            }
+        }
+        let identity = {
+            let mut m = SymBanded::zeros(2 * n, 2);
+            m.add_diagonal(1.0);
+            m
+        };
+        for (m, closed) in [(&identity, true), (&coupled, false)] {
+            let res = resolution(&h, m);
+            let grouped = lowest_modes_grouped(&h, m, 8, res, (1e-3, 6)).unwrap();
+            let plain = lowest_modes(&h, m, 8, res).unwrap();
+            let (exact, _) = dense(&h, m);
+            assert!(grouped[0].lambda < 0.0 && grouped[2].lambda < 0.0);
+            for (j, mode) in grouped.iter().enumerate() {
+                let expect = if closed {
+                    let q = (j / 2 + 1) as f64 * std::f64::consts::PI / (n + 1) as f64;
+                    2.0 - 2.0 * q.cos() - 0.05
+                } else {
+                    exact[j]
+                };
+                assert!((mode.lambda - expect).abs() < 1e-12, "{j}: {} vs {expect}", mode.lambda);
+                assert!((mode.lambda - exact[j]).abs() < 1e-12);
+                assert!((mode.lambda - plain[j].lambda).abs() < 1e-12);
+                let (hv, mv) = (h.mul_vec(&mode.v), m.mul_vec(&mode.v));
+                let r: f64 = hv
+                    .iter()
+                    .zip(&mv)
+                    .map(|(a, b)| (a - mode.lambda * b).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                assert!(r < 1e-10, "{j}: residual {r:e}");
+                assert!((dot(&mode.v, &mv) - 1.0).abs() < 1e-12);
+            }
+            for pair in grouped.chunks(2) {
+                assert!((pair[0].lambda - pair[1].lambda).abs() < 1e-13);
+            }
+        }
     }
 
     /// `negative_modes_near` finds the negative modes of the dense

@@ -120,6 +120,17 @@ fn mesh_key(n: f64, images: f64) -> &'static str {
     }
 }
 
+/// The key of the check's part, which grows with the mesh and the modes
+/// checked: the one furthest above its default (n = 16,
+/// [`super::DEFAULT_MODES`]), the one to lower.
+fn check_key(n: f64, modes: f64) -> &'static str {
+    if modes / super::DEFAULT_MODES as f64 > n / 16.0 {
+        "stability.modes"
+    } else {
+        "discretization.n"
+    }
+}
+
 /// The key of a part that grows with the images and their `sv × su` samples:
 /// the one furthest above its default (17 images, 201 × 65 samples).
 fn samples_key(images: f64, sv: f64, su: f64) -> &'static str {
@@ -161,14 +172,14 @@ const SHAPE_SECONDS_PER_POINT: f64 = 60e-6;
 const SAMPLE_SECONDS: f64 = 100e-9;
 
 /// Seconds per Gauss point of the general density's Hessian at a state, the
-/// check's part shared by its modes (29–48 µs measured on the default
-/// scene's twisted minimum at n = 16, 64, 256 and 1024).
-const CHECK_SECONDS_PER_POINT: f64 = 40e-6;
+/// check's part shared by its modes (3.4–9 µs measured on the default
+/// scene's twisted minimum at n = 16, 64, 256 and 1024, one thread).
+const CHECK_SECONDS_PER_POINT: f64 = 6e-6;
 
-/// Seconds per Gauss point of one mode block: its assembly, inertia and
-/// lowest eigenpairs (39–48 µs measured as for [`CHECK_SECONDS_PER_POINT`],
-/// the slicing most of it).
-const MODE_SECONDS_PER_POINT: f64 = 45e-6;
+/// Seconds per Gauss point of one mode block: its assembly (5–14 µs), inertia
+/// and lowest eigenpairs (about 20 inertia counts and 2 LU factorizations of
+/// the block: 24–35 µs in all, measured as for [`CHECK_SECONDS_PER_POINT`]).
+const MODE_SECONDS_PER_POINT: f64 = 30e-6;
 
 /// The states a job checks against non-axisymmetric modes: the shape, or a
 /// band's two endpoints and its saddle.
@@ -232,7 +243,7 @@ pub fn time(scene: &Scene, job: Job) -> Estimate {
         ),
         (
             check_time(scene, job),
-            "stability.modes",
+            check_key(n, modes as f64),
             format!(
                 "the check of {states} state(s) against {modes} non-axisymmetric modes × {points} Gauss points"
             ),
