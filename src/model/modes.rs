@@ -99,7 +99,9 @@ pub struct ModeVector {
 
 impl ModeBlocks {
     /// The general density's Hessian at the quadrature points of the
-    /// axisymmetric state `x` (free coefficients of `model`). Refused by name
+    /// axisymmetric state `x` (free coefficients of `model`; a height
+    /// constraint's multiplier term `μ z'`, which only the reduced model's
+    /// jobs add, is linear and would add nothing). Refused by name
     /// for the reduced model (the kinematics of a shear `γ(u, v)` is not
     /// derived) and for projected stretching (its moments along `v` at each
     /// `u` are not implemented), and where `x` does not fit or is singular.
