@@ -5,8 +5,9 @@
 //! knots ([`adapt`]), transitions and chains of bands ([`transition`],
 //! [`chain`]; the lowest path through a network of minima, [`lowest`]), branches of critical points under a varied scene key
 //! ([`branch`]), every minimum of a scene and the bands between them
-//! ([`minima`]; guess scans [`scan`], the mirror and flip [`symmetry`]), and
-//! the studies `converge` and `compare`.
+//! ([`minima`]; guess scans [`scan`], the mirror and flip [`symmetry`]), the
+//! check of an axisymmetric state against non-axisymmetric modes
+//! ([`stability`]), and the studies `converge` and `compare`.
 
 pub mod adapt;
 pub mod branch;
@@ -21,6 +22,7 @@ pub mod nested;
 pub mod path;
 pub mod relax;
 pub mod scan;
+pub mod stability;
 pub mod stiffen;
 pub mod symmetry;
 pub mod transition;

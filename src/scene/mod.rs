@@ -77,6 +77,26 @@ pub struct Scene {
     pub output: OutputSettings,
     pub neb: NebScene,
     pub checkpoint: CheckpointEvery,
+    /// `[stability]`: the check of an axisymmetric state against
+    /// non-axisymmetric modes.
+    pub stability: StabilitySettings,
+}
+
+/// The default highest mode of the check against non-axisymmetric shapes
+/// (`stability.modes`), from the lowest eigenvalue of each mode `m = 1 ..=
+/// 16, 24, 32, 48, 64` at the 43 relaxed minima of the shipped scenes of the
+/// full model (tests/stability.rs): every minimum that is unstable in some
+/// mode is unstable in one up to 3, and at every other the lowest eigenvalue
+/// never falls from mode 2 on (it rises towards a plateau), so the modes up
+/// to 4 give every verdict that the modes up to 64 give there. Each mode
+/// costs about as much as a slicing of the Hessian at twice its size.
+pub const DEFAULT_MODES: usize = 4;
+
+/// The check of an axisymmetric state against non-axisymmetric shapes
+/// (MODEL.md §7): its Fourier modes `m = 1 ..= modes` (none for 0).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct StabilitySettings {
+    pub modes: usize,
 }
 
 /// Which inner product the band uses.
@@ -318,6 +338,12 @@ impl Scene {
         let output = validate::output(&c, raw.output.as_ref(), &name)?;
         let neb = validate::neb(&c, raw.neb.as_ref())?;
         let checkpoint = validate::checkpoint(&c, raw.checkpoint.as_ref())?;
+        let stability = validate::stability(
+            &c,
+            raw.stability.as_ref(),
+            model,
+            discretization.stretching,
+        )?;
         Ok(Scene {
             name,
             source: text.to_string(),
@@ -333,6 +359,7 @@ impl Scene {
             output,
             neb,
             checkpoint,
+            stability,
         })
     }
 
