@@ -1,6 +1,6 @@
 //! One band loop for every optimizer (issue 38, item 3): the Newton band and
 //! the force-following optimizers (FIRE and L-BFGS, with each of their
-//! preconditioners) share one skeleton in `numerics/neb/run.rs`, with the step
+//! preconditioners) share one skeleton, `numerics/neb/skeleton.rs`, with the step
 //! the part that differs. The skeleton must take the same steps as the two
 //! loops it replaced, to the bit: each case below runs the default scene's
 //! band (configs/default.toml, its band grown from one movable image as the

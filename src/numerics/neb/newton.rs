@@ -55,14 +55,14 @@
 //! its iteration, `P` among them, are its thread's, so that they stay hot in
 //! cache, and an iteration after a band's first allocates nothing.
 
+use super::checkpoint::{self, Memory};
 use super::forces::tangent_at_into;
 use super::saddle_free::SaddleFree;
-use super::stop::{self, least_force};
+use super::skeleton::{Assessment, Ending, Step};
+use super::stop::{self, least_force, Stop};
 use super::{
-    checkpoint, distances, distances_into, highest_movable, resample, spacing_ratio, Band,
-    BandObserver, BandState, Flow, HistoryRow, NebSettings,
+    distances, distances_into, resample, spacing_ratio, HistoryRow, NebError, NebSettings, Result,
 };
-use super::{NebError, Result};
 use crate::numerics::banded::SymBanded;
 use crate::numerics::landscape::Landscape;
 use crate::numerics::metric::Metric;
@@ -736,155 +736,169 @@ fn step<L: Landscape + ?Sized>(
     Ok(())
 }
 
-/// Relaxes the band `start` (endpoints first and last, held fixed) on `landscape`
-/// by Newton steps with the shift `settings.shift` (`μ`, energy per squared metric
-/// length; see the module's documentation). `settings.spring` and `optimizer` are
-/// not used; `max_step` is the initial trust radius (metric norm). An iteration
-/// after the first allocates nothing (no heap allocation), unless an image's
-/// Hessian has more negative modes than before, images are moved beside the
-/// climbing image, or the observer keeps the band's state.
-pub fn run<L: Landscape + ?Sized>(
-    landscape: &L,
-    metric: &dyn Metric,
-    start: Vec<Vec<f64>>,
-    settings: &NebSettings,
-    observer: &mut dyn BandObserver,
-) -> Result<Band> {
-    let shift = settings.shift;
-    let m = start.len();
-    if m < 3 {
-        return Err(NebError("a band needs at least one movable image".into()));
+/// The Newton band of `m` images as the band loop ([`super::skeleton`]) drives
+/// it: its movable images' states (in the order their threads take them,
+/// [`step`]), its forces, the metric in banded storage, and how many times it
+/// moved images beside the climbing image. An iteration after the first
+/// allocates nothing (no heap allocation), unless an image's Hessian has more
+/// negative modes than before, images are moved beside the climbing image, or
+/// the observer keeps the band's state.
+pub struct NewtonBand<'a, L: ?Sized> {
+    landscape: &'a L,
+    metric: &'a dyn Metric,
+    /// `neb.shift` (`μ`), `neb.force_tol` and `neb.climb`.
+    shift: f64,
+    force_tol: f64,
+    climb: bool,
+    m_banded: SymBanded,
+    work: Vec<Image>,
+    order: Vec<usize>,
+    forces: Forces,
+    moves: usize,
+}
+
+impl<'a, L: Landscape + ?Sized> NewtonBand<'a, L> {
+    /// The Newton band `start` on `landscape` in `metric` with the shift
+    /// `settings.shift` (`μ`, energy per squared metric length; see the
+    /// module's documentation). `settings.spring` and `optimizer` are not
+    /// used; `max_step` is the initial trust radius (metric norm, at most the
+    /// band's length).
+    pub fn new(
+        landscape: &'a L,
+        metric: &'a dyn Metric,
+        start: &[Vec<f64>],
+        settings: &NebSettings,
+    ) -> Self {
+        let m = start.len();
+        let length: f64 = distances(metric, start).iter().sum();
+        let mut work: Vec<Image> = (0..m - 2).map(|_| Image::default()).collect();
+        for w in &mut work {
+            w.radius = settings.max_step.min(length);
+        }
+        NewtonBand {
+            landscape,
+            metric,
+            shift: settings.shift,
+            force_tol: settings.force_tol,
+            climb: settings.climb,
+            m_banded: metric.banded(landscape.dim()),
+            work,
+            order: (0..m - 2).collect(),
+            forces: Forces::default(),
+            moves: 0,
+        }
     }
-    let resume = match checkpoint::resolve(observer.begin(), &start)? {
-        Ok(resume) => resume,
-        Err(done) => return Ok(done),
-    };
-    let dim = landscape.dim();
-    let m_banded = metric.banded(dim);
-    let length: f64 = distances(metric, &start).iter().sum();
-    let mut work: Vec<Image> = (0..m - 2).map(|_| Image::default()).collect();
-    let mut order: Vec<usize> = (0..m - 2).collect();
-    for w in &mut work {
-        w.radius = settings.max_step.min(length);
+}
+
+impl<L: Landscape + ?Sized> Step for NewtonBand<'_, L> {
+    const STALL_WINDOW: Option<usize> = Some(stop::STALL_WINDOW);
+
+    fn memory(&self) -> Memory {
+        let work = &self.work;
+        vec![
+            ("radius".into(), work.iter().map(|w| w.radius).collect()),
+            ("moves".into(), vec![self.moves as f64]),
+            (
+                "modes".into(),
+                flat_modes(work.iter().map(|w| w.modes.as_slice())),
+            ),
+        ]
     }
-    let (mut climbing_on, mut moves, mut history, mut iteration) = (false, 0, vec![], 0);
-    let mut images = start;
-    if let Some(state) = resume {
-        let radius = checkpoint::entry(&state.memory, "radius", Some(m - 2))?;
-        moves = checkpoint::count(&state.memory, "moves")?;
-        let modes = saved_modes(&state.memory, m - 2, dim)?;
-        for ((w, &r), modes) in work.iter_mut().zip(radius).zip(modes) {
+
+    fn restore(&mut self, memory: &Memory) -> Result<()> {
+        let images = self.work.len();
+        let radius = checkpoint::entry(memory, "radius", Some(images))?;
+        self.moves = checkpoint::count(memory, "moves")?;
+        let modes = saved_modes(memory, images, self.landscape.dim())?;
+        for ((w, &r), modes) in self.work.iter_mut().zip(radius).zip(modes) {
             (w.radius, w.modes) = (r, modes);
         }
-        (images, climbing_on, history, iteration) = (
-            state.images,
-            state.climbing_on,
-            state.history,
-            state.iteration,
-        );
+        Ok(())
     }
-    // the history grows by a row per iteration: room for every one the cap allows
-    history.reserve(settings.max_iter.saturating_sub(iteration) + 2);
-    let ends = [&images[0], &images[m - 1]]
-        .map(|x| landscape.gradient(x))
-        .into_iter()
-        .collect::<Option<Vec<_>>>()
-        .ok_or_else(|| {
-            NebError("an endpoint of the band is outside the landscape's domain".into())
-        })?;
-    if !evaluate(landscape, metric, &images, &mut work) {
-        return Err(NebError("an image of the initial band is outside the landscape's domain (try more images or another initial path)".into()));
+
+    fn evaluate(&mut self, images: &[Vec<f64>]) -> bool {
+        evaluate(self.landscape, self.metric, images, &mut self.work)
     }
-    // every thread of the pool gets its work arrays now, not at its first
-    // image (which may come at any iteration)
-    let kd = work[0].h.kd();
-    rayon::broadcast(|_| SCRATCH.with_borrow_mut(|s| s.fit(dim, kd)));
-    let mut energies = vec![0.0; m];
-    let mut band = Forces::default();
-    let (t0, before) = (Instant::now(), history.last().map_or(0.0, |r| r.seconds));
-    loop {
-        let state = || BandState {
-            images: images.clone(),
-            iteration,
-            history: history.clone(),
-            climbing_on,
-            memory: vec![
-                ("radius".into(), work.iter().map(|w| w.radius).collect()),
-                ("moves".into(), vec![moves as f64]),
-                (
-                    "modes".into(),
-                    flat_modes(work.iter().map(|w| w.modes.as_slice())),
-                ),
-            ],
-        };
-        if observer.state(&state) == Flow::Stop {
-            return Err(checkpoint::stopped());
-        }
-        energies[0] = ends[0].0;
-        energies[m - 1] = ends[1].0;
-        for (e, w) in energies[1..m - 1].iter_mut().zip(&work) {
+
+    fn warm(&self, _: &[Vec<f64>]) {
+        let (dim, kd) = (self.landscape.dim(), self.work[0].h.kd());
+        rayon::broadcast(|_| SCRATCH.with_borrow_mut(|s| s.fit(dim, kd)));
+    }
+
+    fn energies(&self, out: &mut [f64]) {
+        for (e, w) in out.iter_mut().zip(&self.work) {
             *e = w.e;
         }
-        let highest = highest_movable(&energies);
-        let climber = climbing_on.then_some(highest);
-        if let Some(c) = climber.filter(|&c| (c == 1 || c == m - 2) && m >= 5) {
-            if moves < MAX_MOVES {
-                // The climbing image sits next to an endpoint: that side of the
-                // saddle has no image. Move images to it.
-                moves += 1;
-                images = images_beside(metric, &images, c);
-                for w in &mut work {
-                    w.spare.append(&mut w.modes);
-                }
-                if !evaluate(landscape, metric, &images, &mut work) {
-                    return Err(NebError("an image moved beside the climbing image is outside the landscape's domain".into()));
-                }
-                let dist = distances(metric, &images);
-                for (k, w) in work.iter_mut().enumerate() {
-                    w.radius = w.radius.min(dist[k].min(dist[k + 1]));
-                }
-                continue;
-            }
-        }
-        band.update(metric, &images, &energies, &work, climber);
-        let (max_perp, climb_force) = (band.max_perp, band.climb_force);
-        let max_force = max_perp.max(climb_force);
-        let row = HistoryRow {
-            iteration,
-            max_force,
-            max_energy: energies[highest],
-            seconds: before + t0.elapsed().as_secs_f64(),
+    }
+
+    fn rearrange(&mut self, images: &mut Vec<Vec<f64>>, climber: Option<usize>) -> Result<bool> {
+        let m = images.len();
+        let Some(c) = climber.filter(|&c| (c == 1 || c == m - 2) && m >= 5) else {
+            return Ok(false);
         };
-        history.push(row);
-        observer.iteration(&row, climber);
-        let tol = |i: usize| band.tolerance(i, settings.force_tol);
+        if self.moves >= MAX_MOVES {
+            return Ok(false);
+        }
+        // The climbing image sits next to an endpoint: that side of the
+        // saddle has no image. Move images to it.
+        self.moves += 1;
+        *images = images_beside(self.metric, images, c);
+        for w in &mut self.work {
+            w.spare.append(&mut w.modes);
+        }
+        if !evaluate(self.landscape, self.metric, images, &mut self.work) {
+            return Err(NebError(
+                "an image moved beside the climbing image is outside the landscape's domain".into(),
+            ));
+        }
+        let dist = distances(self.metric, images);
+        for (k, w) in self.work.iter_mut().enumerate() {
+            w.radius = w.radius.min(dist[k].min(dist[k + 1]));
+        }
+        Ok(true)
+    }
+
+    fn forces(
+        &mut self,
+        images: &[Vec<f64>],
+        energies: &[f64],
+        climber: Option<usize>,
+    ) -> Assessment {
+        let m = images.len();
+        let band = &mut self.forces;
+        band.update(self.metric, images, energies, &self.work, climber);
+        let tol = |i: usize| band.tolerance(i, self.force_tol);
         let relaxed = (1..m - 1)
             .filter(|&i| climber != Some(i))
             .all(|i| band.perpendicular[i] <= tol(i));
         let climbed = match climber {
-            Some(c) => climb_force <= tol(c),
-            None => !settings.climb,
+            Some(c) => band.climb_force <= tol(c),
+            None => !self.climb,
         };
-        let converged = relaxed && climbed && band.uneven <= UNEVEN;
-        // the images whose force is above `force_tol`, within their rounding
-        // floor: how many, and the largest floor
+        Assessment {
+            max_perp: band.max_perp,
+            climb_force: band.climb_force,
+            converged: relaxed && climbed && band.uneven <= UNEVEN,
+            spacing: spacing_ratio(&band.dist),
+        }
+    }
+
+    /// A band converged with images whose force is above `force_tol` but
+    /// within their rounding floor stops [`stop::Stop::AtFloor`]: how many,
+    /// and the largest floor.
+    fn refine(&self, stop: Stop, climber: Option<usize>) -> Stop {
+        let band = &self.forces;
+        let m = band.perpendicular.len();
         let above_tol = |i: &usize| {
             let force = if climber == Some(*i) {
-                climb_force
+                band.climb_force
             } else {
                 band.perpendicular[*i]
             };
-            force > settings.force_tol
+            force > self.force_tol
         };
-        let stop = stop::decide(
-            settings,
-            &history,
-            converged,
-            (iteration, spacing_ratio(&band.dist)),
-            Some(stop::STALL_WINDOW),
-        )
-        .map(|stop| match stop {
-            stop::Stop::Converged if (1..m - 1).any(|i| above_tol(&i)) => stop::Stop::AtFloor {
+        match stop {
+            Stop::Converged if (1..m - 1).any(|i| above_tol(&i)) => Stop::AtFloor {
                 images: (1..m - 1).filter(above_tol).count(),
                 floor: (1..m - 1)
                     .filter(above_tol)
@@ -892,40 +906,31 @@ pub fn run<L: Landscape + ?Sized>(
                     .fold(0.0, f64::max),
             },
             other => other,
-        });
-        if let Some(stop) = stop {
-            let band = Band::stopped(
-                images,
-                energies,
-                [&ends[0].1, &ends[1].1],
-                work.iter().map(|w| w.g.clone()),
-                (band.tangential, band.perpendicular),
-                climber,
-                stop,
-                (iteration, history),
-            );
-            observer.end(&band);
-            return Ok(band);
         }
-        if settings.climb
-            && !climbing_on
-            && (max_perp <= settings.climb_threshold || settled(&history, energies[highest]))
-        {
-            climbing_on = true;
-            history.pop();
-            continue;
-        }
+    }
+
+    fn settled(&self, history: &[HistoryRow], highest: f64) -> bool {
+        settled(history, highest)
+    }
+
+    fn step(&mut self, images: &mut Vec<Vec<f64>>, climber: Option<usize>, _: usize) -> Result<()> {
         step(
-            landscape,
-            metric,
-            &m_banded,
-            shift,
-            &mut images,
-            (&mut work, &mut order),
-            &band,
+            self.landscape,
+            self.metric,
+            &self.m_banded,
+            self.shift,
+            images,
+            (&mut self.work, &mut self.order),
+            &self.forces,
             climber,
-        )?;
-        iteration += 1;
+        )
+    }
+
+    fn finish(self) -> Ending {
+        Ending {
+            gradients: self.work.iter().map(|w| w.g.clone()).collect(),
+            forces: (self.forces.tangential, self.forces.perpendicular),
+        }
     }
 }
 

@@ -52,7 +52,7 @@ impl BandSpace<'_> {
 #[serde(rename_all = "lowercase")]
 pub enum OptimizerKind {
     /// Newton-like steps of each image's local model with implicit springs and
-    /// trust radii: its own loop, [`super::newton`].
+    /// trust radii: its own step, [`super::newton::NewtonBand`].
     Newton,
     Fire,
     Lbfgs,
@@ -79,7 +79,7 @@ pub trait BandOptimizer {
 }
 
 /// The force-following optimizer of `kind` with its default parameters (`None` for
-/// the Newton band, which has its own loop).
+/// the Newton band, whose step is [`super::newton::NewtonBand`]).
 pub fn optimizer(kind: OptimizerKind) -> Option<Box<dyn BandOptimizer>> {
     match kind {
         OptimizerKind::Newton => None,
