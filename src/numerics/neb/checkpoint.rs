@@ -7,7 +7,7 @@
 //! takes the same steps as the run it was taken from, to the bit, with the
 //! same number of threads.
 
-use super::{Band, HistoryRow, NebError, Result};
+use super::band::{Band, HistoryRow, NebError, Result};
 
 /// Named flat arrays of numbers: an optimizer's memory (velocities, time step,
 /// L-BFGS pairs, trust radii), in the form a checkpoint file stores. Counts and

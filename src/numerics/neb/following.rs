@@ -7,14 +7,15 @@
 //! convergence. It has no stall test ([`stop::decide`] without a window:
 //! L-BFGS on Müller–Brown plateaus for long, then converges).
 
+use super::band::{NebError, NebSettings, Result};
 use super::checkpoint::{self, Memory};
 use super::forces::{image_force_into, tangent_at_into, ImageForce};
 use super::optimizer::{BandOptimizer, BandSpace};
+use super::polyline::{distances_into, spacing_ratio};
 use super::precondition::{preconditioner, Preconditioner, Preconditioning};
-use super::skeleton::{Assessment, Ending, Step};
+use super::skeleton::{evaluate_into, Assessment, Ending, Step};
 #[cfg(doc)]
 use super::stop;
-use super::{distances_into, evaluate_into, spacing_ratio, NebError, NebSettings, Result};
 use crate::numerics::banded::SymBanded;
 use crate::numerics::landscape::Landscape;
 use crate::numerics::metric::Metric;

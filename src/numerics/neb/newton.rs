@@ -55,14 +55,13 @@
 //! its iteration, `P` among them, are its thread's, so that they stay hot in
 //! cache, and an iteration after a band's first allocates nothing.
 
+use super::band::{HistoryRow, NebError, NebSettings, Result};
 use super::checkpoint::{self, Memory};
 use super::forces::tangent_at_into;
+use super::polyline::{distances, distances_into, resample, spacing_ratio};
 use super::saddle_free::SaddleFree;
 use super::skeleton::{Assessment, Ending, Step};
 use super::stop::{self, least_force, Stop};
-use super::{
-    distances, distances_into, resample, spacing_ratio, HistoryRow, NebError, NebSettings, Result,
-};
 use crate::numerics::banded::SymBanded;
 use crate::numerics::landscape::Landscape;
 use crate::numerics::metric::Metric;

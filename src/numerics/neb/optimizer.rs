@@ -3,12 +3,12 @@
 //! quasi-Newton. Both see the band as one vector of the movable images and use the
 //! band metric (the sum of the images' metric inner products).
 
+pub use super::band::OptimizerKind;
+use super::band::{NebError, Result};
 use super::checkpoint::{self, Memory};
 use super::precondition::Preconditioner;
-use super::{NebError, Result};
 use crate::numerics::metric::Metric;
 use crate::numerics::vector::two_loop_in_place;
-use serde::Deserialize;
 use std::collections::VecDeque;
 
 /// The band as one vector: `images` blocks of `dim` coordinates. Steps are measured
@@ -45,17 +45,6 @@ impl BandSpace<'_> {
             a.iter_mut().for_each(|v| *v *= s);
         }
     }
-}
-
-/// Which band optimizer a scene uses.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum OptimizerKind {
-    /// Newton-like steps of each image's local model with implicit springs and
-    /// trust radii: its own step, [`super::newton::NewtonBand`].
-    Newton,
-    Fire,
-    Lbfgs,
 }
 
 /// A band optimizer: from the forces at the current band, the displacement to take.

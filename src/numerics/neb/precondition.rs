@@ -3,9 +3,9 @@
 //! so the converged band (and the convergence test, which looks at the forces) is
 //! the same; only the way there changes.
 
+use super::band::{NebError, Result};
 use super::forces::ImageForce;
 use super::saddle_free::SaddleFree;
-use super::{NebError, Result};
 use crate::numerics::banded::SymBanded;
 use crate::numerics::metric::Metric;
 use rayon::prelude::*;

@@ -7,14 +7,103 @@
 //! ([`super::following`]) is a [`Step`]: how the images are evaluated, their
 //! forces and convergence, and how the band moves.
 
-use super::checkpoint::{self, Memory};
+use super::band::{Band, HistoryRow, NebError, NebSettings, Result};
+use super::checkpoint::{self, BandState, Begin, Flow, Memory};
 use super::stop::{self, Stop};
-use super::{
-    evaluate, highest_movable, Band, BandObserver, BandState, Flow, HistoryRow, NebError,
-    NebSettings, Result,
-};
 use crate::numerics::landscape::Landscape;
+use rayon::prelude::*;
 use std::time::Instant;
+
+/// Follows a band run (e.g. a progress bar) and may keep its state to resume it
+/// ([`super::checkpoint`]): a run asks [`BandObserver::begin`] how to begin, offers its
+/// state at the top of every iteration ([`BandObserver::state`]) and shows the
+/// observer the band it ends with ([`BandObserver::end`]). The defaults start
+/// afresh, keep nothing and never stop.
+pub trait BandObserver {
+    fn iteration(&mut self, row: &HistoryRow, climbing: Option<usize>);
+
+    /// How the run begins.
+    fn begin(&mut self) -> Begin {
+        Begin::Fresh
+    }
+
+    /// At the top of an iteration: `state` makes the run's state there (called
+    /// only if the observer keeps it). [`Flow::Stop`] stops the run.
+    fn state(&mut self, _state: &dyn Fn() -> BandState) -> Flow {
+        Flow::Go
+    }
+
+    /// The band the run ends with.
+    fn end(&mut self, _band: &Band) {}
+}
+
+/// The index of the highest movable image of a band with `energies` (the
+/// last of equal ones).
+fn highest_movable(energies: &[f64]) -> usize {
+    #[allow(
+        clippy::expect_used,
+        reason = "a band run refuses fewer than 3 images before it evaluates one"
+    )]
+    (1..energies.len() - 1)
+        .max_by(|&i, &j| energies[i].total_cmp(&energies[j]))
+        .expect("one movable image")
+}
+
+/// Energies and gradients of `xs` in parallel (in order, so the result does not
+/// depend on the number of threads); `None` if any is outside the landscape.
+pub fn evaluate<L: Landscape + ?Sized>(
+    landscape: &L,
+    xs: &[Vec<f64>],
+) -> Option<Vec<(f64, Vec<f64>)>> {
+    xs.par_iter().map(|x| landscape.gradient(x)).collect()
+}
+
+/// [`evaluate`] into `evals` (one per point, each gradient of the landscape's
+/// dimension), in parallel; false if a point is outside the landscape.
+pub fn evaluate_into<L: Landscape + ?Sized>(
+    landscape: &L,
+    xs: &[Vec<f64>],
+    evals: &mut [(f64, Vec<f64>)],
+) -> bool {
+    evals
+        .par_iter_mut()
+        .zip(xs)
+        .map(|((e, g), x)| landscape.gradient_into(x, g).map(|v| *e = v).is_some())
+        .reduce(|| true, |a, b| a && b)
+}
+
+/// The band a run ends with: its `images` and `energies`, the endpoints'
+/// gradients `ends` around the movable images' `inner` ones, the per-image
+/// `(tangential, perpendicular)` forces, the `climber`, why it stopped, and its
+/// `(iterations, history)`.
+#[allow(clippy::too_many_arguments)]
+fn stopped_band(
+    images: Vec<Vec<f64>>,
+    energies: Vec<f64>,
+    ends: [&Vec<f64>; 2],
+    inner: impl Iterator<Item = Vec<f64>>,
+    (tangential, perpendicular): (Vec<f64>, Vec<f64>),
+    climber: Option<usize>,
+    stop: Stop,
+    (iterations, history): (usize, Vec<HistoryRow>),
+) -> Band {
+    let gradients = std::iter::once(ends[0].clone())
+        .chain(inner)
+        .chain(std::iter::once(ends[1].clone()))
+        .collect();
+    Band {
+        images,
+        energies,
+        gradients,
+        tangential,
+        perpendicular,
+        climbing: climber,
+        converged: matches!(stop, stop::Stop::Converged | stop::Stop::AtFloor { .. }),
+        iterations,
+        reason: stop.to_string(),
+        history,
+    }
+}
 
 /// The forces of a band at one iteration, as the loop's stop rule needs them.
 #[derive(Clone, Copy, Debug)]
@@ -184,7 +273,7 @@ pub fn drive<L: Landscape + ?Sized, S: Step>(
         if let Some(stop) = stop {
             let stop = stepper.refine(stop, climber);
             let ending = stepper.finish();
-            let band = Band::stopped(
+            let band = stopped_band(
                 images,
                 energies,
                 [&ends[0].1, &ends[1].1],

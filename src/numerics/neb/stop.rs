@@ -1,6 +1,6 @@
 //! Why a band run stops, in one vocabulary for every band optimizer.
 
-use super::{HistoryRow, NebSettings};
+use super::band::{HistoryRow, NebSettings};
 use std::fmt;
 
 /// The band stops as stalled when its largest force has not fallen below 0.9 × its
