@@ -1,22 +1,20 @@
-//! Scenes: the TOML files under `configs/` that say what to compute. Parsing
-//! refuses unknown keys ([`file`]), and [`Scene::from_toml`] validates every
-//! value before any work is done ([`validate`] per table, [`boundary`] for the
-//! presets), naming the key and the reason when it refuses one ([`check`]).
+//! Scenes: the TOML files under `configs/` that say what to compute, as the
+//! types here hold them. Parsing refuses unknown keys ([`file`]), and
+//! [`Scene::from_toml`] ([`source`]) validates every value before any work is
+//! done ([`validate`] per table, [`boundary`] for the presets), naming the key
+//! and the reason when it refuses one ([`check`]).
 
 mod boundary;
 mod check;
 mod file;
 pub mod resources;
+pub mod source;
 mod validate;
 
-use crate::error::{Error, Result};
 use crate::numerics::minimize::SolverSettings;
 use crate::numerics::neb::NebSettings;
 use crate::physics::energy::{Moduli, Spontaneous};
-use check::{key_at, Checker};
-use file::SceneFile;
 use serde::Deserialize;
-use std::path::Path;
 
 /// Fields of the full model: radius `r`, rotation `ψ`, height `z`.
 pub const FIELD_NAMES: [&str; 3] = ["r", "psi", "z"];
@@ -284,85 +282,7 @@ impl OutputSettings {
     }
 }
 
-/// Where in the TOML `text` the parse error `e` is: the key where the parser
-/// stopped; its line where it has none; the file where the parser names no
-/// place.
-pub fn error_key(text: &str, e: &toml::de::Error) -> String {
-    match e.span() {
-        Some(s) => {
-            let key = key_at(text, s.start);
-            if key.is_empty() {
-                let before = text.get(..s.start).unwrap_or(text);
-                format!("line {}", before.matches('\n').count() + 1)
-            } else {
-                key
-            }
-        }
-        None => "(the file)".into(),
-    }
-}
-
 impl Scene {
-    /// Reads and validates the scene at `path`; the name defaults to the file stem.
-    pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| Error::file(path, format!("cannot read the scene: {e}")))?;
-        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("scene");
-        Scene::from_toml(&text, stem, &path.display().to_string())
-    }
-
-    /// Parses and validates scene text. `default_name` is used when the text sets no
-    /// `name`; `file` is only used in error messages.
-    pub fn from_toml(text: &str, default_name: &str, file: &str) -> Result<Self> {
-        let c = Checker { file };
-        let raw: SceneFile = toml::from_str(text).map_err(|e| {
-            let key = error_key(text, &e);
-            Error::Scene {
-                file: file.to_string(),
-                key,
-                reason: e.message().to_string(),
-            }
-        })?;
-        let name = raw.name.unwrap_or_else(|| default_name.to_string());
-        let model = raw.model.unwrap_or(ModelKind::Full);
-        // in the order of the file's tables, so that the first refusal is the same
-        let (r0, l0) = validate::geometry(&c, &raw.geometry)?;
-        let moduli = validate::moduli(&c, model, &raw.moduli)?;
-        let spontaneous = validate::spontaneous(&c, raw.spontaneous.as_ref(), r0, l0)?;
-        let boundary = match model {
-            ModelKind::Full => boundary::boundary(&c, &raw.boundary, r0, l0)?,
-            ModelKind::Reduced => boundary::reduced_boundary(&c, &raw.boundary, r0, l0)?,
-        };
-        let discretization = validate::discretization(&c, &raw.discretization, l0)?;
-        let (solver, solver_nested) = validate::solver(&c, raw.solver.as_ref())?;
-        let output = validate::output(&c, raw.output.as_ref(), &name)?;
-        let neb = validate::neb(&c, raw.neb.as_ref())?;
-        let checkpoint = validate::checkpoint(&c, raw.checkpoint.as_ref())?;
-        let stability = validate::stability(
-            &c,
-            raw.stability.as_ref(),
-            model,
-            discretization.stretching,
-        )?;
-        Ok(Scene {
-            name,
-            source: text.to_string(),
-            model,
-            r0,
-            l0,
-            moduli,
-            spontaneous,
-            boundary,
-            discretization,
-            solver,
-            solver_nested,
-            output,
-            neb,
-            checkpoint,
-            stability,
-        })
-    }
-
     /// Names of the spline fields of the scene's model.
     pub fn field_names(&self) -> &'static [&'static str] {
         match self.model {
@@ -374,130 +294,6 @@ impl Scene {
     /// Spontaneous strains `[κ1*, κ2*, τ*, κ_con*]` at `v`.
     pub fn spontaneous_at(&self, v: f64) -> Spontaneous {
         self.spontaneous.clone().map(|p| p.at(v))
-    }
-
-    /// This scene with the explicit interior knots `interior` (strictly
-    /// increasing inside `(0, L0)`; degree, rule and everything else unchanged,
-    /// also where the scene was changed after it was read). Its source is
-    /// rewritten with `discretization.knots` in place of `n` and `grading`
-    /// (comments are not kept), so that a file storing it can be read back with
-    /// the same knots.
-    pub fn with_knots(&self, interior: &[f64]) -> Result<Scene> {
-        let fail = |e: String| {
-            Error::Solver(format!(
-                "cannot rewrite scene `{}` with new knots: {e}",
-                self.name
-            ))
-        };
-        if !(interior.windows(2).all(|w| w[0] < w[1])
-            && interior.iter().all(|&x| x > 0.0 && x < self.l0))
-        {
-            return Err(fail(
-                "the knots are not strictly increasing inside (0, L0)".into(),
-            ));
-        }
-        let mut table: toml::Table =
-            toml::from_str(&self.source).map_err(|e| fail(e.to_string()))?;
-        let d = table
-            .get_mut("discretization")
-            .and_then(|d| d.as_table_mut())
-            .ok_or_else(|| fail("it has no [discretization] table".into()))?;
-        d.remove("n");
-        d.remove("grading");
-        d.insert(
-            "knots".into(),
-            toml::Value::Array(interior.iter().map(|&x| toml::Value::Float(x)).collect()),
-        );
-        table.insert("name".into(), toml::Value::String(self.name.clone()));
-        let mut scene = self.clone();
-        scene.source = toml::to_string(&table).map_err(|e| fail(e.to_string()))?;
-        scene.discretization.n = interior.len() + scene.discretization.p + 1;
-        scene.discretization.grading = 1.0;
-        scene.discretization.interior = Some(interior.to_vec());
-        Ok(scene)
-    }
-
-    /// The number at the dotted key `key` of the scene's source (e.g.
-    /// `boundary.delta`, `moduli.T`, `boundary.top.z`), a key of one of the
-    /// tables that define the energy landscape ([`PARAMETER_TABLES`]). An error
-    /// names the key and why it is not such a number.
-    pub fn value(&self, key: &str) -> Result<f64> {
-        let table = self.parameter_table(key)?;
-        let refuse = |reason: String| self.key_error(key, reason);
-        let mut at: &toml::Value = &toml::Value::Table(table);
-        for part in key.split('.') {
-            at = at.get(part).ok_or_else(|| {
-                refuse(
-                    "the scene file does not set it: write its value into the scene to vary it"
-                        .into(),
-                )
-            })?;
-        }
-        match at {
-            toml::Value::Float(x) => Ok(*x),
-            toml::Value::Integer(i) => Ok(*i as f64),
-            other => Err(refuse(format!(
-                "it is a {}, not a number",
-                other.type_str()
-            ))),
-        }
-    }
-
-    /// This scene with the number `value` at the dotted key `key` (as for
-    /// [`Scene::value`]), validated again as a whole: an error names the key
-    /// and the reason where the value is refused (a negative modulus, an
-    /// impossible boundary value). The source is rewritten (comments are not
-    /// kept).
-    pub fn with_value(&self, key: &str, value: f64) -> Result<Scene> {
-        self.value(key)?;
-        let mut table = self.parameter_table(key)?;
-        let parts: Vec<&str> = key.split('.').collect();
-        let not_found = || {
-            Error::Usage(format!(
-                "`{key}` is not a table's number in scene `{}`",
-                self.name
-            ))
-        };
-        let (last, tables) = parts.split_last().ok_or_else(not_found)?;
-        let mut at = &mut table;
-        for part in tables {
-            at = at
-                .get_mut(*part)
-                .and_then(|t| t.as_table_mut())
-                .ok_or_else(not_found)?;
-        }
-        at.insert(last.to_string(), toml::Value::Float(value));
-        table.insert("name".into(), toml::Value::String(self.name.clone()));
-        let text = toml::to_string(&table).map_err(|e| self.key_error(key, e.to_string()))?;
-        Scene::from_toml(
-            &text,
-            &self.name,
-            &format!("{} with {key} = {value}", self.name),
-        )
-    }
-
-    /// The scene's source as a TOML table, if `key` lies in one of the
-    /// [`PARAMETER_TABLES`].
-    fn parameter_table(&self, key: &str) -> Result<toml::Table> {
-        let first = key.split('.').next().unwrap_or_default();
-        if !PARAMETER_TABLES.contains(&first) || !key.contains('.') {
-            return Err(self.key_error(
-                key,
-                format!(
-                    "a parameter is a numeric key of one of the tables [{}] (e.g. boundary.delta, moduli.T)",
-                    PARAMETER_TABLES.join("], [")
-                ),
-            ));
-        }
-        toml::from_str(&self.source).map_err(|e| self.key_error(key, e.to_string()))
-    }
-
-    fn key_error(&self, key: &str, reason: String) -> Error {
-        Error::Scene {
-            file: self.name.clone(),
-            key: key.to_string(),
-            reason,
-        }
     }
 
     /// Names of the scene properties in which `other` differs from `self` as a

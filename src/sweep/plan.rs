@@ -155,7 +155,7 @@ impl Sweep {
             reason,
         };
         let raw: SweepFile = toml::from_str(&text)
-            .map_err(|e| fail(&crate::scene::error_key(&text, &e), e.message().to_string()))?;
+            .map_err(|e| fail(&crate::scene::source::error_key(&text, &e), e.message().to_string()))?;
         let dir = path.parent().unwrap_or(Path::new(""));
         let base = Scene::load(&dir.join(&raw.scene))?;
         if raw.guess.is_some() && raw.job == Job::Neb {

@@ -2,8 +2,8 @@
 //! backtracking line search that evaluates only energies at trial points, so a trial
 //! outside the landscape's domain is simply shortened.
 
+use super::norms::Norms;
 use super::problem::LandscapeProblem;
-use super::Norms;
 use crate::numerics::landscape::Landscape;
 use crate::numerics::metric::Metric;
 use crate::numerics::vector::{dot, two_loop};

@@ -3,16 +3,18 @@
 
 mod lbfgs;
 mod newton;
+mod norms;
 mod problem;
 pub mod subproblem;
 
 pub use lbfgs::{Lbfgs, LbfgsState};
 pub use newton::{NewtonState, NewtonTrustRegion};
+pub use norms::{gradient_floor, gradient_floor_with, Norms, FLOOR_FACTOR};
 pub use problem::LandscapeProblem;
 
 use crate::numerics::banded::SymBanded;
 use crate::numerics::landscape::Landscape;
-use crate::numerics::metric::{BandedMetric, Metric};
+use crate::numerics::metric::Metric;
 use argmin::core::observers::{Observe, ObserverMode};
 use argmin::core::{Executor, IterState, Solver, State, TerminationReason};
 use serde::Deserialize;
@@ -24,27 +26,6 @@ pub struct MinimizeError(pub String);
 
 /// Results of the endpoint finder.
 pub type Result<T> = std::result::Result<T, MinimizeError>;
-
-/// The two norms of the endpoint finder, both of a function space so that they
-/// mean the same on every mesh: `step` measures steps (the trust region, the
-/// longest L-BFGS step; for the pellicle the H² norm), `residual` the gradient in
-/// its dual norm `‖g‖_{M⁻¹}` (for the pellicle `M` is the L² metric, so this is
-/// the L² size of the residual).
-#[derive(Clone, Debug)]
-pub struct Norms {
-    pub step: BandedMetric,
-    pub residual: BandedMetric,
-}
-
-impl Norms {
-    /// Euclidean norms on `dim` coordinates (for textbook landscapes).
-    pub fn euclidean(dim: usize) -> Self {
-        Norms {
-            step: BandedMetric::identity(dim),
-            residual: BandedMetric::identity(dim),
-        }
-    }
-}
 
 /// Which minimizer to use.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
@@ -123,11 +104,6 @@ pub struct Relaxation {
     /// The Hessian's spectrum at `x`.
     pub spectrum: Spectrum,
 }
-
-/// How far above the rounding floor's estimate a stalled gradient may be and still
-/// count as at the floor: the estimate `ε ‖|H||x|‖_{M⁻¹}` bounds one rounding of
-/// each term, and a gradient sums tens of them per coefficient.
-pub const FLOOR_FACTOR: f64 = 100.0;
 
 /// The smallest eigenvalue in the step norm certifies a minimum when it exceeds
 /// this multiple of `ε max |λ|` (see [`Spectrum::certifies_minimum`]).
@@ -230,27 +206,6 @@ pub fn hessian_spectrum(h: &SymBanded, norms: &Norms) -> Result<Spectrum> {
         lowest_step,
         highest_step: highest.abs().max(lowest_step.abs()),
     })
-}
-
-/// The rounding floor's estimate `ε ‖|H||x|‖_{M⁻¹}` of the gradient at `x`, for
-/// Hessian `h` (`|H|` entrywise) and metric `M`: the size of one rounding of each
-/// term the gradient sums.
-pub fn gradient_floor(h: &SymBanded, metric: &dyn Metric, x: &[f64]) -> f64 {
-    gradient_floor_with(h, metric, x, [&mut vec![], &mut vec![]])
-}
-
-/// [`gradient_floor`] with two work vectors (made `x`'s length).
-pub fn gradient_floor_with(
-    h: &SymBanded,
-    metric: &dyn Metric,
-    x: &[f64],
-    [abs_x, product]: [&mut Vec<f64>; 2],
-) -> f64 {
-    abs_x.clear();
-    abs_x.extend(x.iter().map(|v| v.abs()));
-    product.resize(x.len(), 0.0);
-    h.abs_mul_vec_into(abs_x, product);
-    f64::EPSILON * metric.dual_norm_with(product, abs_x)
 }
 
 /// What [`drive`] returns: the final point, iterations, why it stopped, the

@@ -1,9 +1,9 @@
 //! Newton's method in a trust region, with the landscape's exact banded Hessian,
 //! as an argmin [`Solver`].
 
+use super::norms::{gradient_floor, Norms, FLOOR_FACTOR};
 use super::problem::LandscapeProblem;
 use super::subproblem;
-use super::{Norms, FLOOR_FACTOR};
 use crate::numerics::banded::SymBanded;
 use crate::numerics::landscape::Landscape;
 use crate::numerics::metric::Metric;
@@ -25,7 +25,7 @@ pub type NewtonState = IterState<Vec<f64>, Vec<f64>, (), SymBanded, (), f64>;
 /// It stops when `‖g‖_{M⁻¹} ≤ gradient_tol`, or at the rounding floor: once a
 /// Newton step (`H` positive definite, inside the region) predicts a decrease
 /// lost in the energy's rounding (`≤ 1e3 ε max(|Π|, 1)`) while `‖g‖_{M⁻¹}` is
-/// within [`FLOOR_FACTOR`] of its rounding floor ([`super::gradient_floor`]),
+/// within [`FLOOR_FACTOR`] of its rounding floor ([`gradient_floor`]),
 /// that step is the last (taken if it lowers `‖g‖_{M⁻¹}`).
 #[derive(Clone, Debug)]
 pub struct NewtonTrustRegion {
@@ -126,7 +126,7 @@ impl<L: Landscape + ?Sized> Solver<LandscapeProblem<'_, L>, NewtonState> for New
             self.radius = (2.0 * self.radius).min(self.max_radius);
         }
         if step.lambda == 0.0 && step.predicted <= rounding {
-            let floor = super::gradient_floor(&h, &self.norms.residual, &x);
+            let floor = gradient_floor(&h, &self.norms.residual, &x);
             if gnorm <= FLOOR_FACTOR * floor {
                 self.resolved = Some((step.predicted, floor));
             }
