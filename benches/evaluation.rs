@@ -153,7 +153,7 @@ fn default_at(n: usize) -> (Scene, Model, pellicle::numerics::minimize::Norms, V
     scene.discretization.n = n;
     let model = Model::new(&scene);
     let x0 = pellicle::jobs::guess::start(&scene, &model, &Guess::Twist(2.0)).unwrap();
-    let norms = pellicle::jobs::transition::solver_norms(&scene, &model).unwrap();
+    let norms = pellicle::jobs::norms::solver_norms(&scene, &model).unwrap();
     (scene, model, norms, x0)
 }
 

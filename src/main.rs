@@ -8,7 +8,7 @@ use pellicle::cli::report;
 use pellicle::cli::testhook;
 use pellicle::error::{Error, Result};
 use pellicle::files::{pathfile, shapefile};
-use pellicle::jobs::guess::Guess;
+use pellicle::jobs::guess::{Guess, Named};
 use pellicle::jobs::transition::{self, EndpointSource};
 use pellicle::model::samples;
 use pellicle::model::Model;
@@ -339,6 +339,7 @@ fn neb(args: NebArgs) -> Result<ExitCode> {
             if let (Some((tol, max_n)), None, None) = (args.adapt, &args.from, &args.initial) {
                 resources::check(&scene, resources::Job::Band)?;
                 let (a, b) = pellicle::jobs::guess::band_ends(&scene)?;
+                let (a, b) = (shapefile::resolve(a)?, shapefile::resolve(b)?);
                 return neb_adapted(&scene, &a, &b, tol, max_n, &out);
             }
             (job, None, checkpoint)
@@ -358,13 +359,13 @@ fn neb(args: NebArgs) -> Result<ExitCode> {
             label: p.display().to_string(),
         },
         (None, Some(a), Some(b)) => {
-            shapefile::read_shape_for(a, &scene)?;
-            shapefile::read_shape_for(b, &scene)?;
-            EndpointSource::Guesses(Guess::File(a.clone()), Guess::File(b.clone()))
+            let a = Guess::Shape(Box::new(shapefile::read_shape_for(a, &scene)?));
+            let b = Guess::Shape(Box::new(shapefile::read_shape_for(b, &scene)?));
+            EndpointSource::Guesses(a, b)
         }
         _ => {
             let (a, b) = pellicle::jobs::guess::band_ends(&scene)?;
-            EndpointSource::Guesses(a, b)
+            EndpointSource::Guesses(shapefile::resolve(a)?, shapefile::resolve(b)?)
         }
     };
     let network = job
@@ -388,7 +389,7 @@ fn neb(args: NebArgs) -> Result<ExitCode> {
             &recorder,
         )
     };
-    let mut stages_done = |stages: &[pellicle::jobs::stiffen::Stage]| {
+    let mut stages_done = |stages: &[pellicle::jobs::stiffen_band::Stage]| {
         for s in stages {
             eprintln!("{}", report::stage(&scene, s));
         }
@@ -546,7 +547,8 @@ fn converge(
         .iter()
         .map(|k| converge::knob(k))
         .collect::<Result<Vec<_>>>()?;
-    let studies = converge::studies(&scene, job, &knobs, |knob| {
+    let starts = converge::starts(&scene, job, shapefile::resolve)?;
+    let studies = converge::studies(&scene, &starts, &knobs, |knob| {
         Spinner::new(&format!("converge {} {knob}", scene.name))
     })?;
     let csv = stem.with_extension("csv");
@@ -597,7 +599,7 @@ fn relax(
 ) -> Result<ExitCode> {
     let scene = Scene::load(scene_path)?;
     resources::check(&scene, resources::Job::Shape)?;
-    let guess: Guess = guess.parse()?;
+    let guess = shapefile::guess(guess)?;
     let out = output.unwrap_or_else(|| PathBuf::from(&scene.output.path));
     let spinner = || Some(Spinner::new(&format!("relax {}", scene.name)));
     let mut show = |l: &pellicle::jobs::adapt::AdaptLevel| show_level("", l);
@@ -841,7 +843,7 @@ fn minima(
 ) -> Result<ExitCode> {
     let scene = Scene::load(scene_path)?;
     resources::check(&scene, resources::Job::Band)?;
-    let guesses = pellicle::jobs::scan::parse_families(guesses)?;
+    let guesses = pellicle::jobs::scan::parse_families_with(guesses, shapefile::resolve)?;
     if quiet == 0 {
         return Err(Error::Usage(
             "minima --quiet: must be at least 1 round".into(),
@@ -904,8 +906,8 @@ fn continue_branch(args: ContinueArgs) -> Result<ExitCode> {
                 ))
             });
             // a saved shape by its absolute path (a resumed job may run elsewhere)
-            let guess = match args.guess.parse::<Guess>()? {
-                Guess::File(p) => absolute(&p)?.display().to_string(),
+            let guess = match args.guess.parse::<Named>()? {
+                Named::File(p) => absolute(&p)?.display().to_string(),
                 _ => args.guess.clone(),
             };
             let checkpoint = args
@@ -940,7 +942,7 @@ fn continue_branch(args: ContinueArgs) -> Result<ExitCode> {
             resources::Job::Shape
         },
     )?;
-    let guess: Guess = job.guess.parse()?;
+    let guess = shapefile::guess(&job.guess)?;
     let recorder = checkpoints::begin(
         checkpoint,
         Job::Continue(job.clone()),

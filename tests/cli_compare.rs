@@ -98,7 +98,7 @@ fn compare_prints_the_table_of_the_stiffnesses_asked_for() {
         ];
         let f = pellicle::numerics::minimize::relax(
             model.landscape(),
-            &pellicle::jobs::transition::solver_norms(&sc, &model).unwrap(),
+            &pellicle::jobs::norms::solver_norms(&sc, &model).unwrap(),
             model.dofs().free_of(&c),
             &sc.solver,
             None::<common::Quiet>,

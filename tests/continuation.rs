@@ -147,7 +147,7 @@ fn branch_points_agree_with_the_endpoint_finder_from_the_same_shape() {
     ] {
         let at = family.scene_at(p.lambda).unwrap();
         let model = Model::new(&at);
-        let norms = pellicle::jobs::transition::solver_norms(&at, &model).unwrap();
+        let norms = pellicle::jobs::norms::solver_norms(&at, &model).unwrap();
         let rel = minimize::relax(
             model.landscape(),
             &norms,
@@ -327,7 +327,8 @@ fn a_branch_in_a_modulus_from_a_saved_shape_obeys_the_envelope_theorem() {
     };
     let c = branch::run(
         &scene,
-        &Guess::File(shape.clone()),
+        &pellicle::files::shapefile::resolve(pellicle::jobs::guess::Named::File(shape.clone()))
+            .unwrap(),
         &r,
         &mut Silent,
         &mut quiet,

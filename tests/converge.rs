@@ -2,7 +2,12 @@
 //! theory, Richardson references, and the study's files.
 
 mod common;
-use pellicle::jobs::converge::{self, Job};
+use pellicle::jobs::converge::{self, Job, Starts};
+
+/// What a relax study of `scene` starts from: the guess the scene names.
+fn relax_start(scene: &pellicle::scene::Scene) -> Starts {
+    converge::starts(scene, Job::Relax, pellicle::files::shapefile::resolve).unwrap()
+}
 
 fn default_with_degree(p: usize) -> pellicle::scene::Scene {
     let mut s = common::default_scene(16);
@@ -14,7 +19,11 @@ fn default_with_degree(p: usize) -> pellicle::scene::Scene {
 #[test]
 fn observed_order_in_n_matches_2_p_minus_1_for_cubics_and_quartics() {
     for p in [3usize, 4] {
-        let st = converge::study(&default_with_degree(p), Job::Relax, "n").unwrap();
+        let st = {
+            let sc = default_with_degree(p);
+            converge::study(&sc, &relax_start(&sc), "n")
+        }
+        .unwrap();
         let order = st.observed_order.expect("an order from three levels");
         let theory = 2.0 * (p as f64 - 1.0);
         println!(
@@ -49,8 +58,16 @@ fn observed_order_in_n_matches_2_p_minus_1_for_cubics_and_quartics() {
 #[test]
 fn richardson_references_of_two_degrees_agree() {
     let (a, b) = (
-        converge::study(&default_with_degree(3), Job::Relax, "n").unwrap(),
-        converge::study(&default_with_degree(4), Job::Relax, "n").unwrap(),
+        {
+            let sc = default_with_degree(3);
+            converge::study(&sc, &relax_start(&sc), "n")
+        }
+        .unwrap(),
+        {
+            let sc = default_with_degree(4);
+            converge::study(&sc, &relax_start(&sc), "n")
+        }
+        .unwrap(),
     );
     assert!(
         (a.reference - b.reference).abs() < 1e-8 * a.reference,
@@ -106,9 +123,9 @@ fn the_study_is_written_as_csv_and_hdf5() {
 #[test]
 fn the_p_study_is_measured_against_the_richardson_limit_in_n() {
     let scene = default_with_degree(3);
-    let n = converge::study(&scene, Job::Relax, "n").unwrap();
+    let n = converge::study(&scene, &relax_start(&scene), "n").unwrap();
     assert_eq!(n.reference_kind, "richardson");
-    let mut p = converge::study(&scene, Job::Relax, "p").unwrap();
+    let mut p = converge::study(&scene, &relax_start(&scene), "p").unwrap();
     assert_eq!(p.reference_kind, "finest level");
     assert_eq!(p.levels[p.levels.len() - 1].error, 0.0);
     converge::refer_p_to_n(&mut p, &n);

@@ -779,11 +779,11 @@ fn mutated_shape_path_and_checkpoint_files_end_in_a_value_or_a_named_refusal() {
             "shape files (relax --guess FILE)",
             &shape,
             Box::new(|p: &Path| {
-                shapefile::read_shape_for(p, &scene).map_err(|e| e.to_string())?;
+                let saved = shapefile::read_shape_for(p, &scene).map_err(|e| e.to_string())?;
                 pellicle::jobs::guess::start(
                     &scene,
                     &model,
-                    &pellicle::jobs::guess::Guess::File(p.to_path_buf()),
+                    &pellicle::jobs::guess::Guess::Shape(Box::new(saved)),
                 )
                 .map(|_| ())
                 .map_err(|e| e.to_string())

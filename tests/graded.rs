@@ -5,7 +5,7 @@
 mod common;
 use common::{relax, Quiet};
 use pellicle::jobs::converge::{self, Job};
-use pellicle::jobs::guess::Guess;
+use pellicle::jobs::guess::{Guess, Named};
 use pellicle::scene::Scene;
 
 /// The default scene with `n` coefficients, knots graded by `grading`, and
@@ -31,8 +31,12 @@ fn graded_knots_converge_at_order_2_p_minus_1_to_the_uniform_limit() {
             s.discretization.q = p + 1;
             s
         };
-        let graded = converge::study(&degree(scene(16, 4.0, 100.0)), Job::Relax, "n").unwrap();
-        let uniform = converge::study(&degree(scene(16, 1.0, 100.0)), Job::Relax, "n").unwrap();
+        let study = |s: Scene| {
+            let starts = converge::starts(&s, Job::Relax, Named::builtin).unwrap();
+            converge::study(&s, &starts, "n").unwrap()
+        };
+        let graded = study(degree(scene(16, 4.0, 100.0)));
+        let uniform = study(degree(scene(16, 1.0, 100.0)));
         let order = graded.observed_order.expect("an order");
         let theory = 2.0 * (p as f64 - 1.0);
         println!(
@@ -216,10 +220,11 @@ fn graded_knots_are_stored_and_read_back_with_the_shape() {
     // the saved shape is a guess for the same scene: the minimum at once
     let model = pellicle::model::Model::new(&sc);
     let saved = pellicle::files::shapefile::read_shape_for(&path, &sc).unwrap();
-    let x0 = pellicle::jobs::guess::start(&sc, &model, &Guess::File(path.clone())).unwrap();
+    let x0 =
+        pellicle::jobs::guess::start(&sc, &model, &Guess::Shape(Box::new(saved.clone()))).unwrap();
     let again = pellicle::numerics::minimize::relax(
         model.landscape(),
-        &pellicle::jobs::transition::solver_norms(&sc, &model).unwrap(),
+        &pellicle::jobs::norms::solver_norms(&sc, &model).unwrap(),
         x0,
         &sc.solver,
         None::<Quiet>,

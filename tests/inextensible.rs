@@ -126,12 +126,15 @@ fn the_constrained_minimum_converges_under_refinement() {
 /// levels with at least `converged_from` coefficients lie within 1e-8 of the
 /// Richardson limit (asserted); the study and its observed order.
 fn refined(preset: &str, converged_from: f64) -> (pellicle::jobs::converge::Study, f64) {
-    let study = pellicle::jobs::converge::study(
-        &reduced(preset, 0.5, 16),
-        pellicle::jobs::converge::Job::Relax,
-        "n",
+    use pellicle::jobs::converge;
+    let scene = reduced(preset, 0.5, 16);
+    let starts = converge::starts(
+        &scene,
+        converge::Job::Relax,
+        pellicle::files::shapefile::resolve,
     )
     .unwrap();
+    let study = converge::study(&scene, &starts, "n").unwrap();
     let order = study.observed_order.expect("an order");
     println!("order {order:.3}, limit {:.12}", study.reference);
     for level in study.levels.iter().filter(|l| l.value >= converged_from) {

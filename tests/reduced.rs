@@ -227,7 +227,7 @@ fn the_reduced_d_minimum_has_curvature() {
     assert!(rel.is_minimum(), "{}", rel.status);
     let cone = common::start(&sc, &model, &Guess::Compressed);
     let (e_cone, g) = model.landscape().gradient(&cone).unwrap();
-    let norms = pellicle::jobs::transition::solver_norms(&sc, &model).unwrap();
+    let norms = pellicle::jobs::norms::solver_norms(&sc, &model).unwrap();
     use pellicle::numerics::metric::Metric;
     let g_cone = norms.residual.dual_norm(&g);
     let noise = pellicle::numerics::landscape::energy_noise(model.landscape(), &rel.x);

@@ -368,7 +368,7 @@ fn random_admissible_scenes_relax_to_results_that_hold() {
         let start = landscape.energy(&x0).expect("an admissible start");
         let r = pellicle::numerics::minimize::relax(
             landscape,
-            &pellicle::jobs::transition::solver_norms(&sc, &model).unwrap(),
+            &pellicle::jobs::norms::solver_norms(&sc, &model).unwrap(),
             x0,
             &sc.solver,
             None::<common::Quiet>,

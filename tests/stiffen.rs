@@ -31,7 +31,7 @@ fn carried(scene: &Scene, from: &str, to: &str) -> (usize, pellicle::jobs::chain
     let mut quiet = |_: f64| -> Box<dyn pellicle::numerics::neb::BandObserver> {
         Box::new(pellicle::numerics::Silent)
     };
-    let (band, stages) = pellicle::jobs::stiffen::run(scene, &a, &b, &mut quiet)
+    let (band, stages) = pellicle::jobs::stiffen_band::run(scene, &a, &b, &mut quiet)
         .unwrap()
         .expect("stages");
     let factors: Vec<f64> = stages.iter().map(|s| s.factor).collect();

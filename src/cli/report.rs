@@ -265,7 +265,7 @@ pub fn relax_stage(scene: &Scene, st: &crate::jobs::stiffen::RelaxStage) -> Stri
 }
 
 /// One softened stage of a stiff scene's band ([`crate::jobs::stiffen`]), one line.
-pub fn stage(scene: &Scene, st: &crate::jobs::stiffen::Stage) -> String {
+pub fn stage(scene: &Scene, st: &crate::jobs::stiffen_band::Stage) -> String {
     format!(
         "stiffening: band at K_rod = {:.3e}, K_con = {:.3e} ({:.1e} × the scene's): {} after {} iterations, forward barrier {:.10}",
         st.factor * scene.moduli.k_rod,

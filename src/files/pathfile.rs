@@ -619,10 +619,10 @@ fn write_history(file: &hdf5::File, hist: &[crate::numerics::neb::HistoryRow]) -
 fn write_stiffening(
     file: &hdf5::File,
     scene: &Scene,
-    stages: &[crate::jobs::stiffen::Stage],
+    stages: &[crate::jobs::stiffen_band::Stage],
 ) -> hdf5::Result<()> {
     let g = file.create_group("stiffening")?;
-    let col = |f: &dyn Fn(&crate::jobs::stiffen::Stage) -> f64| {
+    let col = |f: &dyn Fn(&crate::jobs::stiffen_band::Stage) -> f64| {
         stages.iter().map(f).collect::<Vec<f64>>()
     };
     let n = [("stage", stages.len())];

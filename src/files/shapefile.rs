@@ -4,8 +4,8 @@
 
 use crate::error::{Error, Result};
 use crate::files::h5::{self, attr_bool, attr_f64, attr_str, attr_u64, dataset, err, labels, mask};
-use crate::jobs::adapt::{Adapted, Estimate};
-use crate::jobs::inextensible::Constrained;
+use crate::jobs::guess::{Guess, Named};
+use crate::jobs::outcome::{AdaptLevel, Adapted, Bracket, Constrained, Estimate};
 use crate::model::samples::Samples;
 use crate::model::Model;
 use crate::numerics::minimize::{Relaxation, Status};
@@ -41,7 +41,7 @@ pub struct ShapeRecord<'a> {
     /// The discretization error estimate against the bisected knots, if made.
     pub estimate: Option<&'a Estimate>,
     /// The error bracket of a minimum with projected stretching, if made.
-    pub bracket: Option<&'a crate::jobs::adapt::Bracket>,
+    pub bracket: Option<&'a Bracket>,
     /// The height constraint's force and height (reduced model, presets b and c),
     /// and in preset c the held end rotation.
     pub constrained: Option<&'a Constrained>,
@@ -137,7 +137,7 @@ fn write_adapt(group: &hdf5::Group, a: &Adapted) -> hdf5::Result<()> {
     attr_bool(&g, "converged", a.converged)?;
     attr_str(&g, "reason", &a.reason)?;
     attr_f64(&g, "tolerance", a.tolerance)?;
-    let col = |f: &dyn Fn(&crate::jobs::adapt::AdaptLevel) -> f64| {
+    let col = |f: &dyn Fn(&AdaptLevel) -> f64| {
         a.levels.iter().map(f).collect::<Vec<f64>>()
     };
     let m = a.levels.len();
@@ -454,14 +454,7 @@ fn write_surface(group: &hdf5::Group, s: &Samples, points: Option<&[f64]>) -> hd
 pub(crate) const SURFACE: &str =
     "surface points x(u_j, v_i) = (r cos t, r sin t, z), t = u/R0 + psi, from the sampled r, psi, z";
 
-/// A shape read back from a file.
-#[derive(Clone, Debug)]
-pub struct SavedShape {
-    pub scene: Scene,
-    /// Full coefficient arrays `[r, ψ, z]`.
-    pub coefficients: Vec<Vec<f64>>,
-    pub energy: f64,
-}
+pub use crate::jobs::guess::SavedShape;
 
 /// Reads the shape file at `path`.
 pub fn read_shape(path: &Path) -> Result<SavedShape> {
@@ -483,6 +476,7 @@ pub fn read_shape(path: &Path) -> Result<SavedShape> {
         ));
     }
     Ok(SavedShape {
+        path: path.to_path_buf(),
         scene,
         coefficients,
         energy,
@@ -490,27 +484,25 @@ pub fn read_shape(path: &Path) -> Result<SavedShape> {
 }
 
 /// Reads a shape from `path` for use in `scene`, refusing one whose scene differs
-/// in geometry, moduli, spontaneous strains, boundary conditions or discretization.
+/// in geometry, moduli, spontaneous strains, boundary conditions or discretization
+/// ([`SavedShape::check_for`]).
 pub fn read_shape_for(path: &Path, scene: &Scene) -> Result<SavedShape> {
     let saved = read_shape(path)?;
-    let diff = scene.differences(&saved.scene);
-    if !diff.is_empty() {
-        return Err(Error::Mismatch {
-            path: path.to_path_buf(),
-            reason: format!(
-                "this shape belongs to another scene (`{}`): its {} differ from scene `{}`; relax it with its own scene, or start from a built-in guess",
-                saved.scene.name,
-                diff.join(", "),
-                scene.name
-            ),
-        });
-    }
-    let n = scene.discretization.n;
-    if saved.coefficients.iter().any(|c| c.len() != n) {
-        return Err(Error::Mismatch {
-            path: path.to_path_buf(),
-            reason: format!("the stored coefficient arrays do not have n = {n} entries"),
-        });
-    }
+    saved.check_for(scene)?;
     Ok(saved)
+}
+
+/// The guess `named` names, its shape file read where it names one: what a
+/// job starts from ([`Guess::Shape`]; jobs read no file).
+pub fn resolve(named: Named) -> Result<Guess> {
+    match named {
+        Named::Guess(g) => Ok(g),
+        Named::File(p) => Ok(Guess::Shape(Box::new(read_shape(&p)?))),
+    }
+}
+
+/// The guess the text `name` names (as for `relax --guess`), its shape file
+/// read where it names one ([`resolve`]).
+pub fn guess(name: &str) -> Result<Guess> {
+    resolve(name.parse()?)
 }

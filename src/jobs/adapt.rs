@@ -25,44 +25,13 @@ use crate::numerics::minimize::Relaxation;
 use crate::scene::Scene;
 use std::time::Instant;
 
+pub use crate::jobs::outcome::{AdaptLevel, Adapted, Bracket, Estimate};
+
 /// Fraction of the estimate whose spans are bisected (Dörfler's θ).
 const MARKED_FRACTION: f64 = 0.5;
 
 /// Largest ratio of neighbouring span lengths after a refinement.
 const NEIGHBOUR_RATIO: f64 = 2.0;
-
-/// One level of the refinement.
-#[derive(Clone, Debug)]
-pub struct AdaptLevel {
-    /// Coefficients per field.
-    pub n: usize,
-    /// Minimum energy on this level's knots.
-    pub energy: f64,
-    /// Minimum energy with every span bisected.
-    pub fine_energy: f64,
-    /// Estimated relative energy error `2^r/(2^r − 1) · |Π_h − Π_{h/2}| / |Π_{h/2}|` (the denominator raised to the rounding noise where smaller).
-    pub estimate: f64,
-    /// Newton iterations on this level and on its bisection.
-    pub iterations: (u64, u64),
-    /// Wall time since the start of the refinement [s].
-    pub seconds: f64,
-}
-
-/// The result: the last level's scene (explicit knots), model and minimum.
-pub struct Adapted {
-    pub scene: Scene,
-    pub model: Model,
-    pub relaxation: Relaxation,
-    pub levels: Vec<AdaptLevel>,
-    /// The last level's indicator per span (energy units), in span order.
-    pub indicators: Vec<f64>,
-    /// Whether the last level's estimate is below the tolerance.
-    pub converged: bool,
-    /// Why the refinement stopped.
-    pub reason: String,
-    /// The tolerance on the estimated relative energy error.
-    pub tolerance: f64,
-}
 
 /// Refines the knots of `scene` from the free coefficients `x0` until the
 /// estimated relative energy error is at most `tol`, or until the next bisection
@@ -159,21 +128,6 @@ fn level(scene: &Scene, model: &Model, x: Vec<f64>) -> Result<(Relaxation, Estim
     Ok((rel, e, eta))
 }
 
-/// The discretization error of a minimum, estimated against its bisection.
-#[derive(Clone, Debug)]
-pub struct Estimate {
-    /// The minimum energy with every span bisected, from the same spline.
-    pub fine_energy: f64,
-    /// `2^r/(2^r − 1) · |Π_h − Π_{h/2}| / |Π_{h/2}|` (the denominator raised to the rounding noise where smaller), `r = 2(p − 1)`.
-    pub relative: f64,
-    /// Newton iterations of the bisected relaxation.
-    pub iterations: u64,
-    /// Whether `|Π_h − Π_{h/2}|` is at most 10 × the energies' rounding noise
-    /// ([`crate::numerics::landscape::energy_noise`]): the estimate then only says that the
-    /// error is below that noise.
-    pub at_floor: bool,
-}
-
 /// Refuses the bisection estimates for a scene whose energy is not monotone under
 /// refinement: with `discretization.stretching = "projected"` the discrete
 /// minimum lies below the limit on coarse meshes and can stay nearly unchanged
@@ -187,22 +141,6 @@ fn bisection_applies(scene: &Scene) -> Result<()> {
         ));
     }
     Ok(())
-}
-
-/// The error bracket of a minimum with projected stretching: the projected
-/// energy never exceeds the standard form's of the same shape (`bᵀAb ≤ bᵀG⁻¹b ≤
-/// ∫ε²` on the same quadrature), and the standard form's minimum, which is
-/// conforming, lies above the limit; so where the projected minimum lies below
-/// the limit (end layers too thin for the mesh), the limit lies between the two
-/// energies of the projected minimum.
-#[derive(Clone, Copy, Debug)]
-pub struct Bracket {
-    /// The standard form's energy of the projected minimum.
-    pub standard_energy: f64,
-    /// `(E_standard − E_projected) / |E_projected|`: the strain energy the
-    /// projection does not see, relative; where the projected minimum lies below
-    /// the limit, its relative error is at most this.
-    pub width: f64,
 }
 
 /// The [`Bracket`] of the minimum `rel` of `scene`; `None` unless the scene has
@@ -492,7 +430,7 @@ pub fn adapt_band(
     let mut quiet = |_: f64| -> Box<dyn crate::numerics::neb::BandObserver> {
         Box::new(crate::numerics::Silent)
     };
-    let (mut initial, stiffening) = match crate::jobs::stiffen::run(&scene, &a, &b, &mut quiet)? {
+    let (mut initial, stiffening) = match crate::jobs::stiffen_band::run(&scene, &a, &b, &mut quiet)? {
         Some((band, stages)) => (Some(band), stages),
         None => (None, vec![]),
     };

@@ -40,7 +40,7 @@ pub struct Chain {
     pub capped: bool,
     /// The softened stages the band was carried through before it ran at the
     /// scene's stretching ([`crate::jobs::stiffen`]); empty if there were none.
-    pub stiffening: Vec<crate::jobs::stiffen::Stage>,
+    pub stiffening: Vec<crate::jobs::stiffen_band::Stage>,
 }
 
 impl Chain {

@@ -59,7 +59,7 @@ pub fn matching_full_scene(reduced: &Scene, k: f64) -> Result<Scene> {
 }
 
 fn relax_quietly(model: &Model, x0: Vec<f64>, scene: &Scene) -> Result<Relaxation> {
-    let norms = crate::jobs::transition::solver_norms(&scene, &model)?;
+    let norms = crate::jobs::norms::solver_norms(&scene, &model)?;
     let rel = minimize::relax(model.landscape(), &norms, x0, &scene.solver, None::<Silent>)?;
     rel.require_minimum(|why| {
         format!(

@@ -3,7 +3,7 @@
 //! level costs and how far its quantity of interest is from a reference.
 
 use crate::error::{Error, Result};
-use crate::jobs::guess;
+use crate::jobs::guess::{self, Guess, Named};
 use crate::jobs::transition;
 use crate::model::Model;
 use crate::numerics::landscape::energy_noise;
@@ -18,6 +18,39 @@ pub enum Job {
     Relax,
     /// The barrier `E_saddle − E_start` of the scene's band.
     Neb,
+}
+
+/// What every level of a study starts from, its guesses made before the
+/// study (a saved shape read by the caller): `relax` relaxes the one guess,
+/// `neb` runs the band between the two.
+#[derive(Clone, Debug)]
+pub enum Starts {
+    Relax(Guess),
+    Neb(Guess, Guess),
+}
+
+impl Starts {
+    /// What the study measures.
+    pub fn job(&self) -> Job {
+        match self {
+            Starts::Relax(_) => Job::Relax,
+            Starts::Neb(..) => Job::Neb,
+        }
+    }
+}
+
+/// The starts `scene` names for `job`: `relax` from `neb.from` (or
+/// `compressed`, [`guess::study_start`]), `neb` between `neb.from` and `neb.to`
+/// ([`guess::band_ends`]), each named guess made a [`Guess`] by `resolve` (the
+/// caller's, which reads a shape file).
+pub fn starts(scene: &Scene, job: Job, resolve: impl Fn(Named) -> Result<Guess>) -> Result<Starts> {
+    Ok(match job {
+        Job::Relax => Starts::Relax(resolve(guess::study_start(scene)?)?),
+        Job::Neb => {
+            let (from, to) = guess::band_ends(scene)?;
+            Starts::Neb(resolve(from)?, resolve(to)?)
+        }
+    })
 }
 
 /// One level of one knob.
@@ -112,12 +145,12 @@ fn with(scene: &Scene, job: Job, knob: &str, value: f64) -> Scene {
 }
 
 /// Runs one level: its quantity, time, iterations and evaluations.
-fn run_level(scene: &Scene, job: Job) -> Result<StudyLevel> {
+fn run_level(scene: &Scene, starts: &Starts) -> Result<StudyLevel> {
     let model = Model::new(scene);
     let t0 = Instant::now();
-    let (quantity, noise, iterations, evaluations) = match job {
-        Job::Relax => {
-            let x0 = guess::start(scene, &model, &guess::study_start(scene)?)?;
+    let (quantity, noise, iterations, evaluations) = match starts {
+        Starts::Relax(start) => {
+            let x0 = guess::start(scene, &model, start)?;
             // under a height constraint the minimum is reached at a height `h`
             // within the solver's tolerance of the target `H`, which moves the
             // energy by `μ (H − h)` to first order (`μ = −dΠ*/dH`, about
@@ -140,10 +173,9 @@ fn run_level(scene: &Scene, job: Job) -> Result<StudyLevel> {
             let noise = energy_noise(model.landscape(), &r.x) + height_noise;
             (r.energy, noise, r.iterations, r.evaluations)
         }
-        Job::Neb => {
-            let (from, to) = guess::band_ends(scene)?;
-            let a = transition::endpoint(scene, &model, &from, None::<Silent>)?;
-            let b = transition::endpoint(scene, &model, &to, None::<Silent>)?;
+        Starts::Neb(from, to) => {
+            let a = transition::endpoint(scene, &model, from, None::<Silent>)?;
+            let b = transition::endpoint(scene, &model, to, None::<Silent>)?;
             let t = transition::run(scene, &model, &a, &b, None, &mut Silent)?;
             if !t.band.converged || !t.saddle.is_first_order() {
                 return Err(Error::Solver(format!(
@@ -173,11 +205,12 @@ fn run_level(scene: &Scene, job: Job) -> Result<StudyLevel> {
     })
 }
 
-/// Refines `knob` of `scene` through its levels.
-pub fn study(scene: &Scene, job: Job, knob: &'static str) -> Result<Study> {
+/// Refines `knob` of `scene` through its levels, each started from `starts`.
+pub fn study(scene: &Scene, starts: &Starts, knob: &'static str) -> Result<Study> {
+    let job = starts.job();
     let mut levels = vec![];
     for value in self::levels(scene, job, knob)? {
-        let mut l = run_level(&with(scene, job, knob, value), job)?;
+        let mut l = run_level(&with(scene, job, knob, value), starts)?;
         l.value = value;
         levels.push(l);
     }
@@ -260,14 +293,14 @@ pub fn knob(name: &str) -> Result<&'static str> {
 /// ends (a progress display).
 pub fn studies<G>(
     scene: &Scene,
-    job: Job,
+    starts: &Starts,
     knobs: &[&'static str],
     mut started: impl FnMut(&str) -> G,
 ) -> Result<Vec<Study>> {
     let mut studies = vec![];
     for &knob in knobs {
         let guard = started(knob);
-        let st = study(scene, job, knob);
+        let st = study(scene, starts, knob);
         drop(guard);
         studies.push(st?);
     }
@@ -276,7 +309,7 @@ pub fn studies<G>(
             Some(n) => n.clone(),
             None => {
                 let _guard = started("n (reference for p)");
-                study(scene, job, "n")?
+                study(scene, starts, "n")?
             }
         };
         refer_p_to_n(&mut studies[at], &n_study);

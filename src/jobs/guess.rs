@@ -1,7 +1,10 @@
 //! Initial guesses for the endpoint finder, as full coefficient arrays `[r, ψ, z]`.
+//!
+//! A guess is named by text ([`Named`]: `twist:1.5`, or a shape file); a job
+//! takes a [`Guess`], in which a shape file has already been read (by the
+//! caller, through `files::shapefile::resolve`): jobs read no file.
 
 use crate::error::{Error, Result};
-use crate::files::shapefile;
 use crate::model::Model;
 use crate::scene::{ModelKind, Scene};
 use std::path::PathBuf;
@@ -19,11 +22,57 @@ pub enum Guess {
     Twist(f64),
     /// [`Guess::Compressed`] plus `amplitude · sin(πv/L0)` on `r`: positive bulges, negative necks.
     Bulge(f64),
-    /// A shape saved by an earlier run of the same scene.
+    /// A shape saved by an earlier run of the same scene, read from its file.
+    Shape(Box<SavedShape>),
+}
+
+/// A shape read back from a shape file: the file, the scene it was made
+/// with, its full coefficient arrays `[r, ψ, z]` (or `[γ]`) and its energy.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SavedShape {
+    pub path: PathBuf,
+    pub scene: Scene,
+    pub coefficients: Vec<Vec<f64>>,
+    pub energy: f64,
+}
+
+impl SavedShape {
+    /// Refuses the shape for `scene` where its scene differs in geometry,
+    /// moduli, spontaneous strains, boundary conditions or discretization, or
+    /// its arrays do not have the scene's `n` entries (naming the file).
+    pub fn check_for(&self, scene: &Scene) -> Result<()> {
+        let diff = scene.differences(&self.scene);
+        if !diff.is_empty() {
+            return Err(Error::Mismatch {
+                path: self.path.clone(),
+                reason: format!(
+                    "this shape belongs to another scene (`{}`): its {} differ from scene `{}`; relax it with its own scene, or start from a built-in guess",
+                    self.scene.name,
+                    diff.join(", "),
+                    scene.name
+                ),
+            });
+        }
+        let n = scene.discretization.n;
+        if self.coefficients.iter().any(|c| c.len() != n) {
+            return Err(Error::Mismatch {
+                path: self.path.clone(),
+                reason: format!("the stored coefficient arrays do not have n = {n} entries"),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// A guess as text names it: a built-in [`Guess`], or a shape file (`FILE.h5`)
+/// that is read before a job sees it.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Named {
+    Guess(Guess),
     File(PathBuf),
 }
 
-impl std::str::FromStr for Guess {
+impl std::str::FromStr for Named {
     type Err = Error;
 
     /// `cylinder`, `compressed`, `twist:A`, `bulge:A`, or a path to an `.h5` file.
@@ -40,14 +89,48 @@ impl std::str::FromStr for Guess {
                     bad("the amplitude must be a finite number, e.g. twist:1.5 or bulge:-0.2")
                 })
         };
-        match s.split_once(':') {
-            _ if s == "cylinder" => Ok(Guess::Cylinder),
-            _ if s == "compressed" => Ok(Guess::Compressed),
-            Some(("twist", a)) => Ok(Guess::Twist(amplitude(a)?)),
-            Some(("bulge", a)) => Ok(Guess::Bulge(amplitude(a)?)),
-            _ if s.ends_with(".h5") => Ok(Guess::File(PathBuf::from(s))),
-            _ => Err(bad("expected cylinder, compressed, twist:AMPLITUDE, bulge:AMPLITUDE or a shape file FILE.h5")),
+        let guess = match s.split_once(':') {
+            _ if s == "cylinder" => Guess::Cylinder,
+            _ if s == "compressed" => Guess::Compressed,
+            Some(("twist", a)) => Guess::Twist(amplitude(a)?),
+            Some(("bulge", a)) => Guess::Bulge(amplitude(a)?),
+            _ if s.ends_with(".h5") => return Ok(Named::File(PathBuf::from(s))),
+            _ => return Err(bad("expected cylinder, compressed, twist:AMPLITUDE, bulge:AMPLITUDE or a shape file FILE.h5")),
+        };
+        Ok(Named::Guess(guess))
+    }
+}
+
+impl std::fmt::Display for Named {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        match self {
+            Named::Guess(g) => g.fmt(f),
+            Named::File(p) => write!(f, "{}", p.display()),
         }
+    }
+}
+
+impl Named {
+    /// The built-in guess this names; a shape file is refused (it is read
+    /// first, by `files::shapefile::resolve`).
+    pub fn builtin(self) -> Result<Guess> {
+        match self {
+            Named::Guess(g) => Ok(g),
+            Named::File(p) => Err(Error::Guess {
+                guess: p.display().to_string(),
+                reason: "a shape file is read before a job starts from it: give a built-in guess here".into(),
+            }),
+        }
+    }
+}
+
+impl std::str::FromStr for Guess {
+    type Err = Error;
+
+    /// A built-in guess (as for [`Named`]); a shape file is refused
+    /// ([`Named::builtin`]).
+    fn from_str(s: &str) -> Result<Self> {
+        s.parse::<Named>()?.builtin()
     }
 }
 
@@ -58,15 +141,15 @@ impl std::fmt::Display for Guess {
             Guess::Compressed => f.write_str("compressed"),
             Guess::Twist(a) => write!(f, "twist:{a}"),
             Guess::Bulge(a) => write!(f, "bulge:{a}"),
-            Guess::File(p) => write!(f, "{}", p.display()),
+            Guess::Shape(saved) => write!(f, "{}", saved.path.display()),
         }
     }
 }
 
 /// The band's endpoints the scene names, `neb.from` and `neb.to`; a missing one
 /// is refused by its key.
-pub fn band_ends(scene: &Scene) -> Result<(Guess, Guess)> {
-    let named = |key: &str, value: &Option<String>| -> Result<Guess> {
+pub fn band_ends(scene: &Scene) -> Result<(Named, Named)> {
+    let named = |key: &str, value: &Option<String>| -> Result<Named> {
         value
             .as_deref()
             .ok_or_else(|| Error::Scene {
@@ -82,7 +165,7 @@ pub fn band_ends(scene: &Scene) -> Result<(Guess, Guess)> {
 
 /// The guess a study of one shape starts from: `neb.from`, or `compressed` where
 /// the scene names none.
-pub fn study_start(scene: &Scene) -> Result<Guess> {
+pub fn study_start(scene: &Scene) -> Result<Named> {
     scene.neb.from.as_deref().unwrap_or("compressed").parse()
 }
 
@@ -181,7 +264,10 @@ pub fn coefficients(scene: &Scene, model: &Model, guess: &Guess) -> Result<Vec<V
                 }
             }
         }
-        Guess::File(path) => c = shapefile::read_shape_for(path, scene)?.coefficients,
+        Guess::Shape(saved) => {
+            saved.check_for(scene)?;
+            c = saved.coefficients.clone();
+        }
     }
     Ok(c)
 }

@@ -46,6 +46,8 @@ use crate::numerics::Silent;
 use crate::physics::kinematics::{Kinematics, Reduced};
 use crate::scene::Scene;
 
+pub use crate::jobs::outcome::{Constrained, HeldRotation};
+
 /// The height residual `|h − H|` at which the outer iteration stops, relative
 /// to `L0` (see also [`HEIGHT_FLOOR`]).
 pub const HEIGHT_TOL: f64 = 1e-12;
@@ -66,40 +68,6 @@ const MAX_OUTER: usize = 80;
 /// on 8192 coefficients), far below a physical asymmetry (a spontaneous twist
 /// `τ* = 0.3` changes the test energy by order 1).
 const SYMMETRY_TOL: f64 = 1e-9;
-
-/// The constrained minimum.
-#[derive(Clone, Debug)]
-pub struct Constrained {
-    /// The minimum of the Lagrangian at the final `μ`, with `x` the free
-    /// coefficients, `energy` the elastic energy `Π` (without the multiplier
-    /// term), `gradient_norm` that of the Lagrangian (the stationarity residual,
-    /// in preset c among the antisymmetric shears) and `iterations` the Newton
-    /// iterations of all the relaxations.
-    pub relaxation: Relaxation,
-    /// The axial force `μ = −dΠ*/dH` (energy per length; > 0 compresses).
-    pub force: f64,
-    /// The height `∫ z' dv` reached.
-    pub height: f64,
-    /// The target height `H`.
-    pub target: f64,
-    /// Values of `μ` tried (each a relaxation).
-    pub outer: usize,
-    /// Newton iterations of all the relaxations.
-    pub inner_iterations: u64,
-    /// Preset c: the end rotation held.
-    pub rotation: Option<HeldRotation>,
-}
-
-/// Preset c's end rotation `ψ(L0) = 0`, held by the symmetry of the shear.
-#[derive(Clone, Copy, Debug)]
-pub struct HeldRotation {
-    /// `ψ(L0) = ∫₀^L0 ψ' dv` of the minimum (radians; 0 up to rounding).
-    pub value: f64,
-    /// Directions of the whole space (no symmetry assumed) on the surface of
-    /// both constraints along which the Lagrangian falls: 0 at a constrained
-    /// minimum.
-    pub unstable: usize,
-}
 
 /// An integral of the reduced kinematics as a density: the height `∫ z' dv` or
 /// the end rotation `∫ ψ' dv`.
@@ -126,7 +94,7 @@ pub fn relax_scene(scene: &Scene, model: &Model, x0: Vec<f64>) -> Result<Relaxat
     }
     Ok(minimize::relax(
         model.landscape(),
-        &crate::jobs::transition::solver_norms(scene, model)?,
+        &crate::jobs::norms::solver_norms(scene, model)?,
         x0,
         &scene.solver,
         None::<Silent>,
@@ -177,7 +145,7 @@ pub fn relax(scene: &Scene, model: &Model, x0: Vec<f64>) -> Result<Constrained> 
             scene.name
         )));
     };
-    let full_norms = crate::jobs::transition::solver_norms(scene, model)?;
+    let full_norms = crate::jobs::norms::solver_norms(scene, model)?;
     let fold = if scene.boundary.rotation_held {
         antisymmetric_shears(scene, reduced)?
     } else {

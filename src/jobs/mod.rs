@@ -1,13 +1,16 @@
 //! What the program does with a scene: initial guesses ([`guess`]), one shape
-//! ([`relax`]), the
-//! endpoint finder with nested levels and stiffening stages ([`nested`],
-//! [`stiffen`]), the reduced model's constraints ([`inextensible`]), adaptive
-//! knots ([`adapt`]), transitions and chains of bands ([`transition`],
-//! [`chain`]; the lowest path through a network of minima, [`lowest`]), branches of critical points under a varied scene key
-//! ([`branch`]), every minimum of a scene and the bands between them
-//! ([`minima`]; guess scans [`scan`], the mirror and flip [`symmetry`]), the
-//! check of an axisymmetric state against non-axisymmetric modes
-//! ([`stability`]), and the studies `converge` and `compare`.
+//! ([`relax`]), the endpoint finder with nested levels and stiffening stages
+//! ([`nested`], [`stiffen`]; their norms and the band's metric, [`norms`]),
+//! the reduced model's constraints ([`inextensible`]), adaptive knots
+//! ([`adapt`]; what the relaxations report, [`outcome`]), transitions and
+//! chains of bands ([`transition`], [`stiffen_band`], [`chain`]; the lowest
+//! path through a network of minima, [`lowest`]), branches of critical points
+//! under a varied scene key ([`branch`]), every minimum of a scene and the
+//! bands between them ([`minima`]; guess scans [`scan`], the mirror and flip
+//! [`symmetry`]), the check of an axisymmetric state against
+//! non-axisymmetric modes ([`stability`]), and the studies `converge` and
+//! `compare`. Jobs read and write no file: a saved shape reaches them read
+//! ([`guess::Guess::Shape`]), and their results go to `files` from the caller.
 
 pub mod adapt;
 pub mod branch;
@@ -19,10 +22,13 @@ pub mod inextensible;
 pub mod lowest;
 pub mod minima;
 pub mod nested;
+pub mod norms;
+pub mod outcome;
 pub mod path;
 pub mod relax;
 pub mod scan;
 pub mod stability;
 pub mod stiffen;
+pub mod stiffen_band;
 pub mod symmetry;
 pub mod transition;

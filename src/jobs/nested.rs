@@ -94,7 +94,7 @@ where
     }
     let relaxation = minimize::relax(
         model.landscape(),
-        &crate::jobs::transition::solver_norms(scene, model)?,
+        &crate::jobs::norms::solver_norms(scene, model)?,
         start,
         &scene.solver,
         observer,
@@ -125,7 +125,7 @@ fn coarse(
             Some((p, x)) => transfer(p, &m, x),
         };
         m.check_admissible(&x)?;
-        let norms = crate::jobs::transition::solver_norms(&s, &m)?;
+        let norms = crate::jobs::norms::solver_norms(&s, &m)?;
         let r = minimize::relax(
             m.landscape(),
             &norms,

@@ -1,5 +1,5 @@
 //! The NEB job from two relaxed endpoints: the band (through the softened
-//! stages of [`crate::jobs::stiffen`] where the scene is stiff and no stored
+//! stages of [`crate::jobs::stiffen_band`] where the scene is stiff and no stored
 //! band is given), the chain of bands through intermediate minima
 //! ([`crate::jobs::chain`]), and the lowest path through a network of minima
 //! ([`crate::jobs::lowest`]). (The barrier's discretization error estimate,
@@ -9,7 +9,7 @@
 use crate::error::Result;
 use crate::jobs::chain::{self, Chain};
 use crate::jobs::lowest::{self, Graph};
-use crate::jobs::stiffen::{self, Stage};
+use crate::jobs::stiffen_band::{self, Stage};
 use crate::jobs::transition::Endpoint;
 use crate::model::Model;
 use crate::numerics::neb::BandObserver;
@@ -68,7 +68,7 @@ pub fn run(
 ) -> Result<Chain> {
     let (band, stiffening) = match band {
         Some(band) => (Some(band), vec![]),
-        None => match stiffen::run(scene, a, b, stage)? {
+        None => match stiffen_band::run(scene, a, b, stage)? {
             Some((images, stages)) => {
                 stages_done(&stages);
                 (Some(images), stages)

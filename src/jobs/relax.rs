@@ -89,7 +89,7 @@ where
         }
         None => {
             // a built-in guess of a stiff scene is relaxed at softened stretching first
-            let (stages, given_up, nested) = if matches!(guess, Guess::File(_)) {
+            let (stages, given_up, nested) = if matches!(guess, Guess::Shape(_)) {
                 (
                     vec![],
                     None,

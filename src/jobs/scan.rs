@@ -5,22 +5,32 @@
 //! they reach.
 
 use crate::error::{Error, Result};
-use crate::jobs::guess::{self, Guess};
+use crate::jobs::guess::{self, Guess, Named};
 use crate::model::Model;
 use crate::numerics::metric::{same_point, Metric};
 use crate::numerics::Silent;
 use crate::scene::Scene;
 use rayon::prelude::*;
 
-/// The guesses of a comma-separated list in which an entry `NAME:A..B/STEP`
-/// (NAME `twist` or `bulge`) stands for the amplitudes `A, A + STEP, …` up to
-/// `B` (both ends included; at most 10⁴ of them). Each refusal names the entry.
+/// The guesses of a comma-separated list of built-in guesses in which an
+/// entry `NAME:A..B/STEP` (NAME `twist` or `bulge`) stands for the amplitudes
+/// `A, A + STEP, …` up to `B` (both ends included; at most 10⁴ of them). Each
+/// refusal names the entry.
 pub fn parse_families(list: &str) -> Result<Vec<Guess>> {
+    parse_families_with(list, Named::builtin)
+}
+
+/// [`parse_families`] where an entry may also name a shape file: each single
+/// entry made a [`Guess`] by `resolve` (the caller's, which reads the file).
+pub fn parse_families_with(
+    list: &str,
+    resolve: impl Fn(Named) -> Result<Guess>,
+) -> Result<Vec<Guess>> {
     let mut out = vec![];
     for entry in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
         match family(entry)? {
             Some(g) => out.extend(g),
-            None => out.push(entry.parse()?),
+            None => out.push(resolve(entry.parse()?)?),
         }
     }
     Ok(out)

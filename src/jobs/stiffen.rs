@@ -1,7 +1,8 @@
-//! Continuation in the stretching moduli: a band between minima of a scene with
-//! stiff stretching ([`run`]), and a shape relaxed from a built-in guess
-//! ([`relax`]), are first relaxed with `K_rod` and `K_con` scaled down, then
-//! carried over to ten times the stiffness at each stage, up to the scene's.
+//! Continuation in the stretching moduli: a shape relaxed from a built-in guess
+//! ([`relax`]), and a band between minima of a scene with stiff stretching
+//! ([`crate::jobs::stiffen_band`], on the stages made here), are first relaxed
+//! with `K_rod` and `K_con` scaled down, then carried over to ten times the
+//! stiffness at each stage, up to the scene's.
 //!
 //! Why: at stiff stretching the minimum energy path follows a curved manifold of
 //! nearly inextensible shapes, and the straight band between two minima cuts far
@@ -17,10 +18,9 @@
 
 use crate::error::Result;
 use crate::jobs::nested::Nested;
-use crate::jobs::transition::{self, Endpoint};
+use crate::jobs::norms::solver_norms;
 use crate::model::Model;
 use crate::numerics::minimize::{self, LbfgsState, NewtonState};
-use crate::numerics::neb::BandObserver;
 use crate::numerics::Silent;
 use crate::scene::{ModelKind, Scene};
 use argmin::core::observers::Observe;
@@ -31,21 +31,6 @@ pub const START_RATIO: f64 = 5e3;
 
 /// The factor between the stiffness of successive stages.
 pub const STEP: f64 = 10.0;
-
-/// One softened stage of the band.
-#[derive(Clone, Debug)]
-pub struct Stage {
-    /// The factor on the scene's `K_rod` and `K_con`.
-    pub factor: f64,
-    /// Band iterations of this stage.
-    pub iterations: usize,
-    /// Whether the stage's band converged.
-    pub converged: bool,
-    /// Why the stage's band stopped.
-    pub reason: String,
-    /// The stage's forward barrier (energy units).
-    pub forward_barrier: f64,
-}
 
 /// The stretching-to-bending ratio `max(K_rod, K_con) R0² / max(B1, B2, T,
 /// B_con)` of `scene`, or `None` without bending or twist moduli.
@@ -83,52 +68,6 @@ pub fn softened(scene: &Scene, factor: f64) -> Scene {
     s.moduli.k_rod *= factor;
     s.moduli.k_con *= factor;
     s
-}
-
-/// Runs the softened stages between the minima `from` and `to` of `scene` (each
-/// stage's endpoints relaxed again from theirs, its band from the stage before,
-/// the softest from the straight band) and returns the last stage's band, to
-/// start the band at the scene's own stiffness, with the stages. `None` if
-/// [`factors`] is empty. `observer` is made for each stage from its factor. A
-/// stage that does not converge is recorded and its band carried on: it is still
-/// closer to the stiffer path than the straight band.
-pub fn run(
-    scene: &Scene,
-    from: &Endpoint,
-    to: &Endpoint,
-    observer: &mut dyn FnMut(f64) -> Box<dyn BandObserver>,
-) -> Result<Option<(Vec<Vec<f64>>, Vec<Stage>)>> {
-    let factors = factors(scene);
-    if factors.is_empty() {
-        return Ok(None);
-    }
-    let mut band: Option<Vec<Vec<f64>>> = None;
-    let mut stages = vec![];
-    for factor in factors {
-        let soft = softened(scene, factor);
-        let model = Model::new(&soft);
-        let end = |e: &Endpoint| {
-            transition::endpoint_at(
-                &soft,
-                &model,
-                e.relaxation.x.clone(),
-                e.origin.clone(),
-                None::<crate::numerics::Silent>,
-            )
-        };
-        let (a, b) = (end(from)?, end(to)?);
-        let mut obs = observer(factor);
-        let t = transition::run(&soft, &model, &a, &b, band.take(), obs.as_mut())?;
-        stages.push(Stage {
-            factor,
-            iterations: t.band.iterations,
-            converged: t.band.converged,
-            reason: t.band.reason.clone(),
-            forward_barrier: t.profile.forward_barrier,
-        });
-        band = Some(t.band.images);
-    }
-    Ok(band.map(|b| (b, stages)))
 }
 
 /// One softened stage of a relaxation.
@@ -183,7 +122,7 @@ where
         let rel = if j == 0 {
             crate::jobs::nested::relax(&soft, &m, x, None::<Silent>)?.relaxation
         } else {
-            let norms = transition::solver_norms(&soft, &m)?;
+            let norms = solver_norms(&soft, &m)?;
             minimize::relax(m.landscape(), &norms, x, &soft.solver, None::<Silent>)?
         };
         if !rel.is_minimum() {
@@ -200,7 +139,7 @@ where
         });
         x = rel.x;
     }
-    let norms = transition::solver_norms(scene, model)?;
+    let norms = solver_norms(scene, model)?;
     let relaxation = minimize::relax(model.landscape(), &norms, x, &scene.solver, observer)?;
     Ok(Relaxed {
         stages,

@@ -3,15 +3,16 @@
 
 use crate::error::{Error, Result};
 use crate::jobs::guess::{self, Guess};
+pub use crate::jobs::norms::{metric, solver_norms};
 use crate::model::Model;
-use crate::numerics::metric::{same_point, BandedMetric, Euclidean, Metric};
-use crate::numerics::minimize::{LbfgsState, NewtonState, Norms, Relaxation};
+use crate::numerics::metric::{same_point, BandedMetric, Metric};
+use crate::numerics::minimize::{LbfgsState, NewtonState, Relaxation};
 use crate::numerics::neb::precondition::Preconditioning;
 use crate::numerics::neb::profile::{profile, Profile};
 use crate::numerics::neb::refine::{refine, Refinement};
 use crate::numerics::neb::saddle::{analyse, Saddle};
 use crate::numerics::neb::{self, Band, BandObserver};
-use crate::scene::{BandPreconditioner, MetricKind, Scene};
+use crate::scene::{BandPreconditioner, Scene};
 use argmin::core::observers::Observe;
 
 /// A relaxed endpoint.
@@ -86,23 +87,6 @@ fn refine_climber(
         band.gradients[c] = r.gradient.clone();
     }
     Some(r)
-}
-
-/// The endpoint finder's norms for `scene`: steps in the model's H² norm, the
-/// gradient in the dual of its L² metric.
-pub fn solver_norms(scene: &Scene, model: &Model) -> Result<Norms> {
-    Ok(Norms {
-        step: model.step_metric(scene.r0)?,
-        residual: model.metric(scene.r0)?,
-    })
-}
-
-/// The band's metric for `scene`.
-pub fn metric(scene: &Scene, model: &Model) -> Result<Box<dyn Metric>> {
-    Ok(match scene.neb.metric {
-        MetricKind::Euclidean => Box::new(Euclidean),
-        MetricKind::L2 => Box::new(model.metric(scene.r0)?),
-    })
 }
 
 /// Adds to the interior images of a linear band a fixed smooth perturbation of
@@ -180,7 +164,7 @@ where
     O: Observe<NewtonState> + Observe<LbfgsState> + 'static,
 {
     let x0 = guess::start(scene, model, guess)?;
-    if matches!(guess, Guess::File(_)) {
+    if matches!(guess, Guess::Shape(_)) {
         return endpoint_at(scene, model, x0, guess.to_string(), observer);
     }
     admissible_unconstrained(scene, model, &x0)?;
@@ -193,7 +177,7 @@ where
 /// Where a band's two endpoints come from.
 pub enum EndpointSource {
     /// Two guesses: the scene's `neb.from` and `neb.to` ([`guess::band_ends`]), or
-    /// two saved shapes ([`Guess::File`]).
+    /// two saved shapes ([`Guess::Shape`]).
     Guesses(Guess, Guess),
     /// The first and last images of a stored band (read from the path file
     /// `label`), which also starts the band.

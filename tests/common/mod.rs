@@ -64,7 +64,7 @@ pub fn relax(scene: &Scene, guess: Guess) -> (Model, Relaxation) {
     let x0 = start(scene, &model, &guess);
     let rel = minimize::relax(
         model.landscape(),
-        &pellicle::jobs::transition::solver_norms(scene, &model).unwrap(),
+        &pellicle::jobs::norms::solver_norms(scene, &model).unwrap(),
         x0,
         &scene.solver,
         None::<Quiet>,
