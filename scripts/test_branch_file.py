@@ -123,11 +123,12 @@ def test_plot_branch_draws_each_branch_its_stability_and_bifurcations(branch_fil
     ax_e, ax_rel, ax_psi = fig.axes[:3]
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     with h5py.File(branch_file, "r") as f:
-        names = sorted(f["branches"])
+        g = f["branches"]
+        names = [f"{k:03d}" for k in range(len(g["branch"]))]
         for k, name in enumerate(names):
-            b = f["branches"][name]
-            p, e, psi = b["parameter"][:], b["energy"][:], b["end_rotation"][:]
-            stable = b["unstable"][:] == 0
+            at_rows = rows(f, k)
+            p, e, psi = g["parameter"][at_rows], g["energy"][at_rows], g["end_rotation"][at_rows]
+            stable = g["unstable"][at_rows] == 0
             for ax, y in ((ax_e, e), (ax_psi, psi)):
                 pieces = drawn_pieces(ax, colours[k % len(colours)])
                 assert pieces, name
@@ -141,8 +142,10 @@ def test_plot_branch_draws_each_branch_its_stability_and_bifurcations(branch_fil
                     assert style == ("-" if stable[at[0]] else "--"), (name, at)
                     assert np.all(stable[at[:-1]] == stable[at[0]]), (name, at)
                 assert covered.all(), name
-            if "bifurcations" in b:
-                for i, fold in zip(b["bifurcations/point"][:], b["bifurcations/fold"][:]):
+            if "bifurcations" in g:
+                mine = g["bifurcations/branch_index"][()] == k
+                local = g["bifurcations/point_index"][mine] - g["first_point"][k]
+                for i, fold in zip(local, g["bifurcations/fold"][mine]):
                     marker = "v" if fold else "o"
                     hits = [ln for ln in ax_e.get_lines() if ln.get_marker() == marker
                             and len(ln.get_xdata()) == 1 and ln.get_xdata()[0] == p[int(i)]

@@ -263,7 +263,8 @@ def test_network_round_trip(files):
     assert set(n.minima.sizes) == {"minimum"} and n.minima.sizes["minimum"] == n.minima.attrs["count"]
     assert np.all(np.diff(n.minima["energy"]) >= 0)  # ascending (mirror twins: equal)
     assert n.coefficients["gamma"].dims == ("minimum", "coefficient")
-    assert set(n.saddles.sizes) == {"saddle"} and set(n.edges.sizes) == {"edge"}
+    assert set(n.saddles.sizes) == {"saddle"} and set(n.edges.sizes) == {"edge", "image", "free_coefficient"}
+    assert n.edges["band"].dims == ("edge", "image", "free_coefficient")
 
 
 def test_convergence_round_trip(files):

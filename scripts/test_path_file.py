@@ -292,7 +292,10 @@ def test_chain_of_minima_and_saddles(chain_file):
         assert [k for k, x in enumerate(flags) if x] == mins.tolist()
         origins = f["images/origin"].asstr()[()]
         assert [k for k, o in enumerate(origins) if o] == mins.tolist()
-        assert origins[m].startswith("relaxed from an interior band image")
+        # the intermediate minimum: relaxed from the straight band's image, or
+        # the network's minimum on the lowest path through the minima it met
+        assert origins[m].startswith("relaxed from an interior band image") or \
+            origins[m].endswith("of the network"), origins[m]
         assert list(f["chain/minimum_origins"].asstr()[()]) == [origins[k] for k in mins]
         # every minimum along the chain was relaxed to a minimum: its gradient
         # below the tolerance and its lowest eigenvalue positive

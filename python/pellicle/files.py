@@ -640,7 +640,9 @@ class Network:
         (`minimum`, `coefficient`).
     saddles: `energy`, `unstable` on `saddle`; attribute `found`.
     edges: `from`, `to` (indices into the minima), `saddle_energy`, `forward`,
-        `backward`, `first_order`, `iterations`, `mirrored` on `edge`.
+        `backward`, `first_order`, `iterations`, `mirrored` on `edge`; `band`
+        (each band's images' free coefficients) on (`edge`, `image`,
+        `free_coefficient`).
     tree: the disconnectivity tree (format 3): `energy`, `left`, `right`,
         `edge` on `join` (minima are the sets 0 … K−1, join j makes the set
         K + j), or None.
@@ -665,7 +667,8 @@ def open_network(path: FileName) -> Network:
             minima=_dataset(f["minima"], ("minimum",)),
             coefficients=_dataset(f["minima/coefficients"], ("minimum", "coefficient")),
             saddles=_dataset(f["saddles"], ("saddle",)) if "saddles" in f else xr.Dataset(),
-            edges=_dataset(f["edges"], ("edge",)) if "edges" in f else xr.Dataset(),
+            edges=_dataset(f["edges"], ("edge",), band=("edge", "image", "free_coefficient"))
+            if "edges" in f else xr.Dataset(),
             tree=_optional(f, "tree", lambda g: _dataset(g, ("join",))),
             search=_attrs(f["search"]) if "search" in f else {},
         )
