@@ -372,12 +372,39 @@ fn neb(args: NebArgs) -> Result<ExitCode> {
         .as_ref()
         .map(|p| pellicle::files::networkfile::read_graph(p, &scene, &model))
         .transpose()?;
+    let fresh = resumed.is_none();
     let recorder =
         checkpoints::begin(checkpoint, Job::Neb(job.clone()), scene.checkpoint, resumed)?;
     // the two endpoints relax at the same time: one line each
     let lines = indicatif::MultiProgress::new();
     let spin = |what: &str| Some(Spinner::in_group(&lines, &format!("endpoint {what}")));
     let (a, b, band) = transition::endpoints(&scene, &model, source, spin)?;
+    if fresh {
+        if let Some(err) =
+            pellicle::jobs::adapt::start_calls_for_adapting(&scene, &model, &a.relaxation)
+        {
+            let tol = scene.accuracy.tolerance;
+            let line = format!(
+                "the start's estimated discretization error {err:.1e} is over {} × discretization.tolerance = {tol:.0e}",
+                pellicle::scene::Accuracy::AUTO_FACTOR
+            );
+            if job.from.is_some() || job.initial.is_some() || job.network.is_some() {
+                return Err(Error::Usage(format!(
+                    "{line}: the band would not resolve its barrier; run neb --adapt {tol:e} from the scene's guesses, or set discretization.auto_adapt = false to run these knots anyway"
+                )));
+            }
+            println!("{line}: the knots are adapted to the endpoints and the barrier (as neb --adapt {tol:e}; discretization.auto_adapt = false keeps the scene's knots)");
+            let (ga, gb) = pellicle::jobs::guess::band_ends(&scene)?;
+            return neb_adapted(
+                &scene,
+                &ga,
+                &gb,
+                tol,
+                pellicle::jobs::relax::AUTO_MAX_N,
+                &out,
+            );
+        }
+    }
     let max_iter = scene.neb.settings.max_iter;
     let mut stage = |f: f64| -> Box<dyn pellicle::numerics::neb::BandObserver> {
         Checkpointed::boxed(
@@ -476,11 +503,31 @@ fn finish_neb(
     chain: &pellicle::jobs::chain::Chain,
     estimate: impl FnOnce() -> Option<Result<pellicle::jobs::adapt::BarrierEstimate>>,
 ) -> Result<ExitCode> {
-    let estimate = pathfile::write_path(out, scene, model, chain, estimate)?;
+    let checks = match pellicle::jobs::stability::check_path(scene, model, chain) {
+        Some(Ok(c)) => c,
+        Some(Err(err)) => {
+            eprintln!("note: no check against non-axisymmetric modes: {err}");
+            vec![]
+        }
+        None => vec![],
+    };
+    let states: Vec<(&str, &pellicle::jobs::stability::Stability, bool)> = checks
+        .iter()
+        .map(|(n, s, saddle)| (*n, s, *saddle))
+        .collect();
+    let estimate = pathfile::write_path(out, scene, model, (chain, &states), estimate)?;
     // a test's pause with the file in place (nothing unless asked)
     testhook::reached("written");
     let mut stdout = std::io::stdout();
     let _ = write!(stdout, "{}", report::chain(scene, chain));
+    for (name, st, saddle) in &states {
+        let _ = write!(stdout, "{name}: {}", report::stability(st, *saddle));
+    }
+    let unstable: Vec<&str> = states
+        .iter()
+        .filter(|(_, st, _)| !st.verdict().is_stable())
+        .map(|(n, _, _)| *n)
+        .collect();
     match &estimate {
         Some(Ok(e)) => {
             let _ = writeln!(
@@ -496,11 +543,21 @@ fn finish_neb(
                 );
             }
         }
-        Some(Err(err)) => eprintln!("note: no barrier error estimate: {err}"),
+        Some(Err(err)) => eprintln!(
+            "warning: the barrier is unresolved: no discretization error estimate could be made ({err}); the file says so (barrier_unresolved)"
+        ),
         None => {}
     }
     let _ = writeln!(stdout, "wrote {}", out.display());
     Ok(match (chain.converged(), chain.first_order()) {
+        (true, true) if !unstable.is_empty() => {
+            eprintln!(
+                "warning: not a transition path in three dimensions: the {} {} unstable in non-axisymmetric modes (stability.modes = 0 skips the check)",
+                unstable.join(" and the "),
+                if unstable.len() == 1 { "is" } else { "are" }
+            );
+            ExitCode::from(3)
+        }
         (true, true) => ExitCode::SUCCESS,
         (false, _) => {
             eprintln!(
@@ -627,6 +684,9 @@ fn relax(
             );
         }
     }
+    if let Some(why) = &r.auto {
+        println!("{why}");
+    }
     let (scene, model, rel) = (&r.scene, &r.model, &r.relaxation);
     let (adapted, constrained) = (r.adapted(), r.constrained());
     let (estimate, bracket, breakdown) = (&r.estimate, &r.bracket, r.breakdown);
@@ -648,6 +708,7 @@ fn relax(
         estimate: estimate.as_ref().and_then(|e| e.as_ref().ok()),
         constrained,
         bracket: bracket.as_ref().and_then(|b| b.as_ref().ok()),
+        stability: r.stability.as_ref().and_then(|s| s.as_ref().ok()),
     };
     shapefile::write_shape(&out, &record)?;
     // a test's pause with the file in place (nothing unless asked)
@@ -695,7 +756,22 @@ fn relax(
         Some(Err(err)) => eprintln!("note: no error bracket: {err}"),
         None => {}
     }
+    let unstable = match &r.stability {
+        Some(Ok(st)) => {
+            let _ = write!(stdout, "{}", report::stability(st, false));
+            !st.verdict().is_stable()
+        }
+        Some(Err(err)) => {
+            eprintln!("note: no check against non-axisymmetric modes: {err}");
+            false
+        }
+        None => false,
+    };
     let _ = writeln!(stdout, "wrote {}", out.display());
+    if unstable {
+        eprintln!("warning: the shape is a minimum among axisymmetric shapes only: it is unstable in a non-axisymmetric mode (stability.modes = 0 skips the check)");
+        return Ok(ExitCode::from(3));
+    }
     if let Some(a) = adapted.filter(|a| !a.converged) {
         eprintln!(
             "warning: the refinement stopped short of its tolerance: {}",

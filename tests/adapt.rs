@@ -384,15 +384,34 @@ fn relax_estimates_its_discretization_error_and_warns() {
         "{estimate} against {truth}"
     );
 
+    // locked stretching, 98 % off on its own knots: with auto_adapt off the
+    // estimate says so in a warning; by default the knots are adapted by
+    // themselves, in one line, to the scene's tolerance
     let locked = stiff(1e8, "n = 16");
-    let (code, _, stderr, out) = relax_cli(&locked.source, "locked", &["--guess", "twist:2"]);
-    assert_eq!(code, Some(0), "{stderr}");
+    let own = format!(
+        "{}\n",
+        locked
+            .source
+            .replace("[discretization]", "[discretization]\nauto_adapt = false")
+    );
+    let (code, _, stderr, out) = relax_cli(&own, "locked", &["--guess", "twist:2"]);
+    assert!(matches!(code, Some(0 | 3)), "{stderr}");
     assert!(
         stderr.contains("warning: the estimated discretization error")
             && stderr.contains("relax --adapt"),
         "{stderr}"
     );
     assert!(solver_attr::<f64>(&out, "error_estimate").unwrap() > 0.5);
+    let (code, stdout, stderr, out) = relax_cli(&locked.source, "locked", &["--guess", "twist:2"]);
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(
+        stdout.contains("over 10 × discretization.tolerance = 1e-3: the knots were adapted"),
+        "{stdout}"
+    );
+    assert!(!stderr.contains("warning"), "{stderr}");
+    let f = hdf5::File::open(&out).unwrap();
+    let estimates: Vec<f64> = f.dataset("adapt/estimate").unwrap().read_raw().unwrap();
+    assert!(*estimates.last().unwrap() <= 1e-3, "{estimates:?}");
 
     let floor = default_text()
         .replace("n = 16", "n = 260")

@@ -65,11 +65,7 @@ fn mode_zero_is_the_axisymmetric_hessian() {
         assert_eq!(block.hessian.kd(), h.kd());
         let scale = amax(&h);
         let err = (block.hessian.to_dense() - h.to_dense()).amax();
-        assert!(
-            err <= 1e-13 * scale,
-            "{}: {err:e} of {scale:e}",
-            scene.name
-        );
+        assert!(err <= 1e-13 * scale, "{}: {err:e} of {scale:e}", scene.name);
         assert_eq!(block.metric, model.l2_metric(scene.r0), "{}", scene.name);
     }
 }
@@ -132,7 +128,14 @@ fn modes_above_zero_have_their_eigenvalues_in_equal_pairs() {
 /// trapezoid rule on `nu` points in `u`, through the general density at the
 /// perturbed fields' 18-jets: no block code. The perturbation's
 /// `u`-derivatives are exact (`∂u cos(ku) = −k sin(ku)`).
-fn general_energy(model: &Model, x: &[f64], m: usize, shape: &ModeShape, eps: f64, nu: usize) -> f64 {
+fn general_energy(
+    model: &Model,
+    x: &[f64],
+    m: usize,
+    shape: &ModeShape,
+    eps: f64,
+    nu: usize,
+) -> f64 {
     let Model::Full(full) = model else {
         panic!("the full model")
     };
@@ -254,7 +257,10 @@ fn the_block_is_the_second_derivative_of_the_general_energy() {
             let (d1, d2) = (second(2e-3), second(1e-3));
             let fd = (4.0 * d2 - d1) / 3.0;
             let err = (fd - form).abs() / form.abs();
-            println!("{} m = {m}: form {form:.10e}, relative error {err:.1e}", scene.name);
+            println!(
+                "{} m = {m}: form {form:.10e}, relative error {err:.1e}",
+                scene.name
+            );
             assert!(
                 err <= 1e-7,
                 "{} m = {m}: block {form} vs differences {fd} ({d1}, {d2}): {err:e}",

@@ -46,7 +46,9 @@ fn lowest(scene: &Path, args: &[&str], out: &Path) -> hdf5::File {
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&run.stdout).to_string();
-    common::assert_exit(&run, 0);
+    // the check against non-axisymmetric modes may say the path is none in
+    // three dimensions: the axisymmetric path is what is tested here
+    common::assert_axisymmetric_success(&run);
     let f = hdf5::File::open(out).unwrap();
     let segments = f64s(&f, "chain/converged");
     assert!(!segments.is_empty());
@@ -88,7 +90,7 @@ fn t_1e3_the_lowest_path_between_the_twins_converges_below_the_straight_chain() 
         .arg(dir.join("straight.h5"))
         .output()
         .unwrap();
-    assert!(matches!(run.status.code(), Some(0 | 2)));
+    assert!(matches!(run.status.code(), Some(0 | 2 | 3)));
     let g = hdf5::File::open(dir.join("straight.h5")).unwrap();
     assert!(
         f64s(&g, "chain/saddle_energies").len() > 2,
@@ -239,5 +241,102 @@ fn neb_runs_the_lowest_path_of_a_stored_network() {
         stderr.contains("another scene") && stderr.contains("net.h5"),
         "{stderr}"
     );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Random (seeded) variants of the default scene across the ranges where
+/// half the barriers once came without an error (K from 1e1 to 1e5, B1, B2,
+/// T from 0.1 to 100, δ from 0.1 to 1.2; n = 16): every band that converges
+/// to a first-order saddle has its barrier's discretization error estimate
+/// in the file (from the saddle refined on the bisected knots, or from the
+/// band continued there), or where both fail says so in a warning and in the
+/// file (`barrier_unresolved`, with why); at least three in four have the
+/// estimate.
+#[test]
+fn every_converged_band_of_random_scenes_has_its_barrier_error_estimate() {
+    let dir = common::tmpdir("rugged-random");
+    let mut rng = common::Rng(0x5EED_BA5E);
+    // uniform in [0, 1) (the generator's values lie in [−1, 1))
+    let unit = |rng: &mut common::Rng| 0.5 * (rng.next() + 1.0);
+    let log =
+        |rng: &mut common::Rng, lo: f64, hi: f64| (lo.ln() + unit(rng) * (hi / lo).ln()).exp();
+    let (mut converged, mut estimated) = (0, 0);
+    for k in 0..10 {
+        let kk = log(&mut rng, 1e1, 1e5);
+        let (b1, b2, t) = (
+            log(&mut rng, 0.1, 100.0),
+            log(&mut rng, 0.1, 100.0),
+            log(&mut rng, 0.1, 100.0),
+        );
+        let delta = 0.1 + 1.1 * unit(&mut rng);
+        let s = scene(
+            &dir,
+            &format!("r{k}"),
+            "default",
+            &[
+                ("K_rod = 100.0", &format!("K_rod = {kk:?}")),
+                ("K_con = 100.0", &format!("K_con = {kk:?}")),
+                ("B1 = 1.0", &format!("B1 = {b1:?}")),
+                ("B2 = 2.0", &format!("B2 = {b2:?}")),
+                ("T = 1.0", &format!("T = {t:?}")),
+                ("delta = 0.5", &format!("delta = {delta:?}")),
+            ],
+        );
+        let out = dir.join(format!("r{k}.h5"));
+        let run = common::bin()
+            .arg("neb")
+            .arg(&s)
+            .arg("-o")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&run.stderr).to_string();
+        if !out.exists() {
+            println!(
+                "scene {k}: no path file (exit {:?}): {}",
+                run.status.code(),
+                stderr.lines().last().unwrap_or("")
+            );
+            continue;
+        }
+        let f = hdf5::File::open(&out).unwrap();
+        let ok = f.attr("converged").unwrap().read_scalar::<u8>().unwrap() == 1
+            && f64s(&f, "chain/first_order").iter().all(|&c| c == 1.0);
+        if !ok {
+            println!("scene {k}: the band did not converge to first-order saddles");
+            continue;
+        }
+        converged += 1;
+        let e = f
+            .attr("barrier_error_estimate")
+            .map(|a| a.read_scalar::<f64>().unwrap());
+        let unresolved = pellicle::files::h5::read_str(&f, "barrier_unresolved");
+        match (e, unresolved) {
+            (Ok(e), Err(_)) => {
+                assert!(e.is_finite() && e >= 0.0, "scene {k}: {e}");
+                estimated += 1;
+                println!(
+                    "scene {k}: barrier {:.6}, estimate {e:.2e}",
+                    attr(&f, "forward_barrier")
+                );
+            }
+            // both routes failed: said in a warning and in the file, with why
+            (Err(_), Ok(why)) => {
+                assert!(
+                    stderr.contains("warning: the barrier is unresolved"),
+                    "{stderr}"
+                );
+                assert!(!why.is_empty());
+                println!("scene {k} (K {kk:.3e}, B1 {b1:.3}, B2 {b2:.3}, T {t:.3}, δ {delta:.3}): unresolved: {why}");
+            }
+            (e, u) => panic!(
+                "scene {k}: estimate {e:?} and unresolved {u:?} at once, or neither: {stderr}"
+            ),
+        }
+    }
+    println!("{converged} converged bands, {estimated} estimated");
+    assert!(converged >= 5, "{converged}");
+    // most converged bands get their estimate (once half came without one)
+    assert!(4 * estimated >= 3 * converged, "{estimated} of {converged}");
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -69,7 +69,10 @@ fn the_compressed_cylinder_is_unstable_in_modes_one_and_two() {
         panic!("{:?}", check.verdict())
     };
     assert_eq!((m, directions), (1, 8));
-    assert!((lambda - closed[0]).abs() < 1e-4 * closed[0].abs(), "{lambda}");
+    assert!(
+        (lambda - closed[0]).abs() < 1e-4 * closed[0].abs(),
+        "{lambda}"
+    );
     let blocks = ModeBlocks::new(&model, &x).unwrap();
     for c in &check.modes {
         assert_eq!(c, &stability::check_mode(&blocks, c.m).unwrap());
@@ -139,11 +142,9 @@ fn bad_input_is_refused_by_name() {
             .unwrap_err()
             .to_string()
     };
-    let default = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/configs/default.toml"
-    ))
-    .unwrap();
+    let default =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"))
+            .unwrap();
     let reduced = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/configs/reduced-b.toml"
@@ -177,7 +178,10 @@ fn bad_input_is_refused_by_name() {
     // projected stretching
     let projected = default.replace("q = 4", "q = 4\nstretching = \"projected\"");
     let e = scene_error(format!("{projected}\n[stability]\nmodes = 4\n"));
-    assert!(e.contains("`stability.modes`") && e.contains("projected"), "{e}");
+    assert!(
+        e.contains("`stability.modes`") && e.contains("projected"),
+        "{e}"
+    );
     let p = Scene::from_toml(&projected, "projected", "p").unwrap();
     assert_eq!(p.stability.modes, 0);
     let model = Model::new(&p);
@@ -197,14 +201,19 @@ fn bad_input_is_refused_by_name() {
     let e = resources::check(&absurd, resources::Job::Shape)
         .unwrap_err()
         .to_string();
-    assert!(e.contains("`stability.modes`") && e.contains("hours"), "{e}");
+    assert!(
+        e.contains("`stability.modes`") && e.contains("hours"),
+        "{e}"
+    );
     // a state of another scene
     let scene = common::config("default");
     let model = Model::new(&scene);
     let other = common::default_scene(24);
     let other_model = Model::new(&other);
     let x = common::start(&other, &other_model, &Guess::Twist(2.0));
-    let e = stability::check(&scene, &model, &x).unwrap_err().to_string();
+    let e = stability::check(&scene, &model, &x)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("another scene"), "{e}");
 }
 
@@ -266,7 +275,10 @@ fn the_default_modes_decide_the_verdict_at_every_shipped_minimum() {
                 continue;
             };
             let energy = model.landscape().energy(&x).unwrap();
-            if seen.iter().any(|e| (e - energy).abs() <= 1e-8 * (1.0 + energy.abs())) {
+            if seen
+                .iter()
+                .any(|e| (e - energy).abs() <= 1e-8 * (1.0 + energy.abs()))
+            {
                 continue;
             }
             seen.push(energy);

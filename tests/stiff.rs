@@ -276,8 +276,11 @@ fn every_stress_scene_converges() {
             run.status.code(),
             stderr.lines().last().unwrap_or("")
         );
+        let three_d = stderr.contains("unstable in a non-axisymmetric mode");
         match run.status.code() {
-            Some(0) => {
+            // a minimum among axisymmetric shapes (the check against
+            // non-axisymmetric modes may find it unstable in three dimensions)
+            Some(0) | Some(3) if run.status.code() == Some(0) || three_d => {
                 let f = hdf5::File::open(&out).unwrap();
                 let solver = f.group("solver").unwrap();
                 assert_eq!(
@@ -589,7 +592,7 @@ fn stress_band_converges_to_a_verified_saddle(name: &str) {
         ],
         &out,
     );
-    let stderr = common::assert_exit(&run, 0);
+    let stderr = common::assert_axisymmetric_success(&run);
     let segments = verified_path(&out, name);
     println!(
         "{name}: {segments} segment(s) verified; {}",
@@ -634,7 +637,10 @@ fn stress_scene_minima(name: &str, count: usize) {
     let metric = pellicle::jobs::transition::metric(&sc, &model).unwrap();
     let (_, direct) = relax(&sc, sc.neb.from.clone().unwrap().parse().unwrap());
     for (k, energy) in energies.iter().enumerate() {
-        let row: Vec<Vec<f64>> = coefficients.iter().map(|c| c[k * n..(k + 1) * n].to_vec()).collect();
+        let row: Vec<Vec<f64>> = coefficients
+            .iter()
+            .map(|c| c[k * n..(k + 1) * n].to_vec())
+            .collect();
         let x = model.dofs().free_of(&row);
         let (e, g, floor, eig) = critical_point(&model, metric.as_ref(), &x);
         println!("{name}: minimum {k}: E = {e:.10} (relax: {:.10}), |g| {g:.1e} (floor {floor:.1e}), lowest eigenvalue {:.3e}", direct.energy, eig[0]);
@@ -708,10 +714,35 @@ fn stress_stiff_t1e4_band_converges_to_a_verified_saddle() {
     stress_band_converges_to_a_verified_saddle("stiff-t1e4");
 }
 
+/// `stiff-k1e8` as shipped (n = 16, 98 % off from locking): `neb` adapts its
+/// knots by itself (the start's estimate far above `discretization.tolerance`)
+/// and its verified barrier lands within 1 % of 13.16121, the converged value
+/// the stress scenes' page derives from the family-c and family-b minima.
 #[test]
-#[ignore = "stalls as shipped (exit 2 after its stiffening stages, a wrong barrier): issue 36, stiff scenes without flags"]
 fn stress_stiff_k1e8_band_converges_to_a_verified_saddle() {
     stress_band_converges_to_a_verified_saddle("stiff-k1e8");
+    let dir = common::tmpdir("stress-neb-stiff-k1e8-barrier");
+    let out = dir.join("path.h5");
+    let run = job(&["neb", "configs/stress/stiff-k1e8.toml"], &out);
+    let stdout = String::from_utf8_lossy(&run.stdout).to_string();
+    common::assert_axisymmetric_success(&run);
+    assert!(
+        stdout.contains("the knots are adapted to the endpoints and the barrier"),
+        "{stdout}"
+    );
+    let f = hdf5::File::open(&out).unwrap();
+    let barrier = f
+        .attr("forward_barrier")
+        .unwrap()
+        .read_scalar::<f64>()
+        .unwrap();
+    assert!((barrier / 13.16121 - 1.0).abs() < 0.01, "{barrier}");
+    let estimate = f
+        .attr("barrier_error_estimate")
+        .unwrap()
+        .read_scalar::<f64>()
+        .unwrap();
+    assert!(estimate <= 1e-3, "{estimate}");
 }
 
 #[test]

@@ -124,6 +124,9 @@ class Shape:
         `output.surfaces = true`; shape files where it set false).
     adapt: the levels of `relax --adapt` (`n`, `energy`, `fine_energy`,
         `estimate`, `seconds` on `level`; `indicators` on `span`), else None.
+    stability: the check against non-axisymmetric modes (`negative`,
+        `lowest_eigenvalues` on (`state`, `mode`, ...), `verdict`, `stable`,
+        the unstable eigenvectors on `vector`), else None.
     surface: `x` on (`v`, `u`, `xyz`): the points (r cos θ, r sin θ, z),
         θ = u/R0 + ψ, with the coordinates `v`, `u` and `xyz` = x, y, z: the
         stored surface, else computed from the sampled r, ψ, z as the program
@@ -140,6 +143,7 @@ class Shape:
     grid: xr.Dataset
     stored_surface: xr.Dataset | None
     adapt: xr.Dataset | None
+    stability: xr.Dataset | None = None
 
     @cached_property
     def surface(self) -> xr.Dataset:
@@ -180,6 +184,21 @@ def _spline(g: h5py.Group) -> xr.Dataset:
     return _dataset(g, ("knot",))
 
 
+def _stability(g: h5py.Group) -> xr.Dataset:
+    """A `stability` group: per state and mode the unstable directions and the
+    lowest eigenvalues, each state's verdict, and the unstable eigenvectors
+    (`state_index`, `m`, `lambda` on `vector`; `a_r`, ..., `b_z` on
+    (`vector`, `coefficient`)) where there are any."""
+    ds = _dataset(g, ("state",), coords=("state", "mode"), negative=("state", "mode"),
+                  lowest_eigenvalues=("state", "mode", "eigenvalue"))
+    if "vectors" in g:
+        v = g["vectors"]
+        vectors = _dataset(v, ("vector",), **{k: ("vector", "coefficient") for k in v
+                                            if k[:2] in ("a_", "b_")})
+        ds = ds.assign(vectors.data_vars)
+    return ds
+
+
 def _shape(g: h5py.Group, spline: xr.Dataset | None) -> Shape:
     """A shape file's root or an image group of a path file of format 4 or before."""
     s = g["surface"]
@@ -199,6 +218,7 @@ def _shape(g: h5py.Group, spline: xr.Dataset | None) -> Shape:
         grid=xr.Dataset(coords={"u": _variable(s["u"], ("u",))}),
         stored_surface=stored,
         adapt=_optional(g, "adapt", lambda a: _dataset(a, ("level",), indicators=("span",))),
+        stability=_optional(g, "stability", _stability),
     )
 
 
@@ -245,6 +265,9 @@ class TransitionPath:
     solvers: the endpoint finder's report of each minimum along the path
         (`method`, `status`, `converged`, `gradient_norm`, ... on `minimum`,
         as in a shape file's `solver` group; format 5), or None.
+    stability: the check of the start, end and saddle against
+        non-axisymmetric modes (as in Shape, `state` = start, end, saddle),
+        or None.
     stacked: every image at once: `energy` and its terms, `is_endpoint`,
         `is_minimum`, `origin` on `image`; the sampled fields, derivatives,
         strains and `energy_density` on (`image`, `v`) (`stacked.tau` is τ of
@@ -264,6 +287,7 @@ class TransitionPath:
     stiffening: xr.Dataset | None
     spline: xr.Dataset | None
     solvers: xr.Dataset | None
+    stability: xr.Dataset | None
     stacked: xr.Dataset
     coefficients: xr.Dataset
     fixed: xr.Dataset
@@ -430,6 +454,7 @@ def open_path(path: FileName) -> TransitionPath:
             stiffening=_optional(f, "stiffening", lambda s: _dataset(s, ("stage",))),
             spline=spline,
             solvers=_optional(f, "chain/solver", lambda s: _dataset(s, ("minimum",))),
+            stability=_optional(f, "stability", _stability),
             stacked=stacked,
             coefficients=coefficients,
             fixed=fixed,
@@ -647,6 +672,8 @@ class Network:
         `edge` on `join` (minima are the sets 0 … K−1, join j makes the set
         K + j), or None.
     search: what each part of the search added (format 3; empty before).
+    stability: each minimum's check against non-axisymmetric modes (as in
+        Shape, `state` = "minimum k"), or None.
     """
 
     attrs: dict
@@ -656,6 +683,7 @@ class Network:
     edges: xr.Dataset
     tree: xr.Dataset | None
     search: dict
+    stability: xr.Dataset | None = None
 
 
 def open_network(path: FileName) -> Network:
@@ -671,6 +699,7 @@ def open_network(path: FileName) -> Network:
             if "edges" in f else xr.Dataset(),
             tree=_optional(f, "tree", lambda g: _dataset(g, ("join",))),
             search=_attrs(f["search"]) if "search" in f else {},
+            stability=_optional(f, "minima/stability", _stability),
         )
 
 

@@ -529,12 +529,17 @@ pub fn network(n: &crate::jobs::minima::Network) -> String {
         if r.closed { "the last found no new minimum" } else { "stopped at the cap on passes with new minima still turning up" },
     );
     out += &format!(
-        "{:>7}  {:>5}  {:>20}  {:>10}  found\n",
-        "minimum", "class", "energy", "psi(L0)"
+        "{:>7}  {:>5}  {:>20}  {:>10}  {:>12}  found\n",
+        "minimum", "class", "energy", "psi(L0)", "3D"
     );
     for (i, m) in n.minima.iter().enumerate() {
+        let three = match m.stability.as_ref().map(|s| s.verdict()) {
+            None => "-".to_string(),
+            Some(crate::jobs::stability::Verdict::Stable { modes }) => format!("stable to {modes}"),
+            Some(crate::jobs::stability::Verdict::Unstable { m, .. }) => format!("unstable m={m}"),
+        };
         out += &format!(
-            "{i:>7}  {:>5}  {:>20.12}  {:>+10.6}  {}{}\n",
+            "{i:>7}  {:>5}  {:>20.12}  {:>+10.6}  {three:>12}  {}{}\n",
             m.class,
             m.critical.energy,
             m.end_rotation,
@@ -585,4 +590,29 @@ pub fn network(n: &crate::jobs::minima::Network) -> String {
         }
     }
     out
+}
+
+/// The check of a state against non-axisymmetric modes in one line: each
+/// mode's lowest eigenvalue (and its unstable directions, where it has some)
+/// and the verdict, as for a minimum or (`saddle`) a first-order saddle among
+/// axisymmetric shapes.
+pub fn stability(st: &crate::jobs::stability::Stability, saddle: bool) -> String {
+    let modes: Vec<String> = st
+        .modes
+        .iter()
+        .map(|c| {
+            let low = c.lowest.first().map_or("-".into(), |l| format!("{l:.3e}"));
+            if c.negative > 0 {
+                format!("m = {}: {low} ({} unstable)", c.m, c.negative)
+            } else {
+                format!("m = {}: {low}", c.m)
+            }
+        })
+        .collect();
+    let v = st.verdict();
+    format!(
+        "non-axisymmetric modes (lowest eigenvalue of H v = lambda M v, L2 metric averaged over u) {}: {}\n",
+        modes.join(", "),
+        if saddle { v.as_saddle() } else { v.as_minimum() }
+    )
 }

@@ -12,3 +12,4 @@ pub mod images;
 pub mod networkfile;
 pub mod pathfile;
 pub mod shapefile;
+pub mod stability;

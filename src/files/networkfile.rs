@@ -54,6 +54,16 @@ pub fn write_network(path: &Path, net: &Network) -> Result<()> {
                 let data: Vec<f64> = m.iter().flat_map(|c| c.coefficients[f].iter().copied()).collect();
                 dataset(&coefficients, name, &data, &[("minimum", n), ("coefficient", len)], "field units", &format!("B-spline coefficients of {name} of each minimum (full array); shape [minimum, coefficient]"))?;
             }
+            let checks: Vec<(String, &crate::jobs::stability::Stability)> = m
+                .iter()
+                .enumerate()
+                .filter_map(|(k, c)| c.stability.as_ref().map(|s| (format!("minimum {k}"), s)))
+                .collect();
+            if checks.len() == n {
+                let states: Vec<(&str, &crate::jobs::stability::Stability, bool)> =
+                    checks.iter().map(|(name, s)| (name.as_str(), *s, false)).collect();
+                crate::files::stability::write(&g, &states)?;
+            }
             let s = &net.saddles;
             if !s.is_empty() {
                 let k = s.len();

@@ -9,6 +9,7 @@ use crate::files::images;
 use crate::files::shapefile::{solver_entries, write_spline, Entry};
 use crate::jobs::adapt::BarrierEstimate;
 use crate::jobs::chain::Chain;
+use crate::jobs::stability::Stability;
 use crate::jobs::transition::Transition;
 use crate::model::samples;
 use crate::model::Model;
@@ -234,8 +235,9 @@ pub fn read_band(path: &Path, scene: &Scene, model: &Model) -> Result<Vec<Vec<f6
 }
 
 /// Writes the transition path `chain` to `path` atomically: the joined band as the
-/// path, its images and its highest saddle, and the `chain` group (one segment
-/// unless the band met intermediate minima), with the barrier's error estimate
+/// path, its images and its highest saddle, the `chain` group (one segment
+/// unless the band met intermediate minima), the `stability` group of the
+/// checks `stability` (none: no group), with the barrier's error estimate
 /// that `estimate` makes (`None`: none made; `Err`: making it failed), which it
 /// returns. The images are sampled first (in parallel); then the file is
 /// written on a thread of its own (HDF5 writes on one thread and this one uses
@@ -245,7 +247,7 @@ pub fn write_path<E>(
     path: &Path,
     scene: &Scene,
     model: &Model,
-    chain: &Chain,
+    (chain, stability): (&Chain, &[(&str, &Stability, bool)]),
     estimate: E,
 ) -> Result<Option<Result<BarrierEstimate>>>
 where
@@ -256,7 +258,7 @@ where
     std::thread::scope(|s| {
         let sampled = &sampled;
         let writer = s.spawn(move || {
-            write_with(path, scene, model, chain, sampled, || {
+            write_with(path, scene, model, (chain, stability), sampled, || {
                 // an estimate that panicked leaves no file (the panic goes on
                 // below)
                 made_rx.recv().map_err(|_| {
@@ -266,7 +268,10 @@ where
         });
         let made = estimate();
         // the writer's receiver lives until it has received (or failed)
-        let _ = made_tx.send(made.as_ref().and_then(|e| e.as_ref().ok()).cloned());
+        let _ = made_tx.send(made.as_ref().map(|e| match e {
+            Ok(e) => Ok(e.clone()),
+            Err(why) => Err(why.to_string()),
+        }));
         writer
             .join()
             .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
@@ -306,9 +311,9 @@ fn write_with(
     path: &Path,
     scene: &Scene,
     model: &Model,
-    chain: &Chain,
+    (chain, stability): (&Chain, &[(&str, &Stability, bool)]),
     sampled: &[([f64; 6], samples::Samples)],
-    estimate: impl FnOnce() -> hdf5::Result<Option<BarrierEstimate>>,
+    estimate: impl FnOnce() -> hdf5::Result<Option<std::result::Result<BarrierEstimate, String>>>,
 ) -> Result<()> {
     let t = &chain.whole;
     h5::write_atomically(path, |file| {
@@ -322,10 +327,15 @@ fn write_with(
                 write_stiffening(file, scene, &chain.stiffening)?;
             }
             write_saddle(file, t)?;
+            crate::files::stability::write(file, stability)?;
             write_history(file, &t.band.history)?;
-            if let Some(e) = estimate()? {
-                attr_f64(file, "barrier_error_estimate", e.relative)?;
-                attr_f64(file, "bisected_forward_barrier", e.fine_barrier)?;
+            match estimate()? {
+                Some(Ok(e)) => {
+                    attr_f64(file, "barrier_error_estimate", e.relative)?;
+                    attr_f64(file, "bisected_forward_barrier", e.fine_barrier)?;
+                }
+                Some(Err(why)) => attr_str(file, "barrier_unresolved", &why)?,
+                None => {}
             }
             Ok(())
         })()

@@ -45,6 +45,8 @@ pub struct ShapeRecord<'a> {
     /// The height constraint's force and height (reduced model, presets b and c),
     /// and in preset c the held end rotation.
     pub constrained: Option<&'a Constrained>,
+    /// The check against non-axisymmetric modes, if made.
+    pub stability: Option<&'a crate::jobs::stability::Stability>,
 }
 
 /// Units and meaning of a model field's coefficients.
@@ -126,6 +128,9 @@ fn fill(file: &hdf5::File, rec: &ShapeRecord) -> hdf5::Result<()> {
     write_spline(file, model)?;
     if let Some(a) = rec.adapted {
         write_adapt(file, a)?;
+    }
+    if let Some(st) = rec.stability {
+        crate::files::stability::write(file, &[("shape", st, false)])?;
     }
     write_content(file, scene, model, (&rel.x, rel.energy, &rec.breakdown), s)
 }

@@ -433,16 +433,23 @@ pub fn barrier_estimate(
     })
 }
 
-/// The [`barrier_estimate`] of a chain's highest saddle; `None` unless every
-/// band converged and the highest saddle was refined and is first order.
+/// The barrier error estimate of a chain's highest saddle, `None` unless
+/// every band converged to a first-order saddle: [`barrier_estimate`] (the
+/// saddle refined again on the bisected knots) where the saddle was refined;
+/// where that fails, or the saddle was not refined, [`band_estimate`] (the
+/// highest segment's band continued on the bisected knots); an `Err` only
+/// where both fail: the barrier is then unresolved.
 pub fn chain_barrier_estimate(
     scene: &Scene,
     model: &Model,
     chain: &crate::jobs::chain::Chain,
 ) -> Option<Result<BarrierEstimate>> {
     let t = &chain.whole;
+    if !(chain.converged() && chain.first_order()) {
+        return None;
+    }
     let refined = t.refinement.as_ref().is_some_and(|r| r.stop.succeeded());
-    (chain.converged() && chain.first_order() && refined).then(|| {
+    let direct = refined.then(|| {
         barrier_estimate(
             scene,
             model,
@@ -451,6 +458,111 @@ pub fn chain_barrier_estimate(
             &t.band.images[0],
             t.profile.forward_barrier,
         )
+    });
+    Some(match direct {
+        Some(Ok(e)) => Ok(e),
+        Some(Err(first)) => band_estimate(scene, model, chain).map_err(|second| {
+            Error::Solver(format!(
+                "{first}; the band continued on the bisected knots: {second}"
+            ))
+        }),
+        None => band_estimate(scene, model, chain),
+    })
+}
+
+/// The barrier error estimate from the band itself on the bisected knots:
+/// the highest segment's band carried over exactly to every span bisected
+/// (it starts near converged), its ends relaxed there, relaxed as a band with
+/// its saddle refined; the forward barrier of the chain is then the highest
+/// saddle minus the start, compared with the coarse one as in
+/// [`barrier_estimate`]. Refused where that band does not converge to a
+/// refined first-order saddle.
+pub fn band_estimate(
+    scene: &Scene,
+    model: &Model,
+    chain: &crate::jobs::chain::Chain,
+) -> Result<BarrierEstimate> {
+    bisection_applies(scene)?;
+    let highest = (0..chain.segments.len())
+        .max_by(|&i, &j| {
+            chain.segments[i]
+                .saddle
+                .energy
+                .total_cmp(&chain.segments[j].saddle.energy)
+        })
+        .ok_or_else(|| Error::Solver("a chain without segments".into()))?;
+    let segment = &chain.segments[highest];
+    let all: Vec<usize> = (0..model.basis().knots.spans()).collect();
+    let start = &chain.whole.band.images[0];
+    let (fine_scene, fine_model, fine_start) = bisected(scene, model, start, &all)?;
+    let carried: Vec<Vec<f64>> = segment
+        .band
+        .images
+        .iter()
+        .map(|x| carry(model, &fine_model, &all, x))
+        .collect();
+    let end = |x: &Vec<f64>, origin: &str| {
+        crate::jobs::transition::endpoint_at(
+            &fine_scene,
+            &fine_model,
+            x.clone(),
+            origin.to_string(),
+            None::<crate::numerics::Silent>,
+        )
+    };
+    let (a, b) = (
+        end(&carried[0], "the segment's start on the bisected knots")?,
+        end(
+            &carried[carried.len() - 1],
+            "the segment's end on the bisected knots",
+        )?,
+    );
+    let t = crate::jobs::transition::run(
+        &fine_scene,
+        &fine_model,
+        &a,
+        &b,
+        Some(carried.clone()),
+        &mut crate::numerics::Silent,
+    )?;
+    let refined = t.refinement.as_ref().is_some_and(|r| r.stop.succeeded());
+    if !(t.band.converged && refined && t.saddle.is_first_order()) {
+        return Err(Error::Solver(format!(
+            "the band on the bisected knots did not end at a refined first-order saddle ({})",
+            t.band.reason
+        )));
+    }
+    // the chain's start on the bisected knots (the segment may start later)
+    let first = relax(&fine_scene, &fine_model, fine_start.clone())?;
+    let saddle = &t.band.images[t.saddle.image];
+    let fine_barrier = t.saddle.energy - first.energy;
+    let barrier = chain.whole.profile.forward_barrier;
+    let noise = crate::numerics::landscape::energy_noise(fine_model.landscape(), saddle)
+        + crate::numerics::landscape::energy_noise(fine_model.landscape(), &first.x);
+    let coarse_saddle = carry(
+        model,
+        &fine_model,
+        &all,
+        &segment.band.images[segment.saddle.image],
+    );
+    let at_saddle = indicators(model, &fine_model, saddle, &coarse_saddle)?;
+    let at_start = indicators(model, &fine_model, &first.x, &fine_start)?;
+    Ok(BarrierEstimate {
+        fine_barrier,
+        relative: relative(
+            richardson(scene) * (barrier - fine_barrier).abs(),
+            fine_barrier,
+            noise,
+        ),
+        refinement: format!(
+            "not used; the band continued on the bisected knots converged after {} iterations",
+            t.band.iterations
+        ),
+        indicators: at_saddle
+            .iter()
+            .zip(&at_start)
+            .map(|(p, q)| p + q)
+            .collect(),
     })
 }
 
@@ -701,4 +813,22 @@ mod tests {
             "{len:?}"
         );
     }
+}
+
+/// The estimated relative discretization error of the band's start `start`
+/// where it calls for adapting the knots before a band
+/// ([`crate::scene::Accuracy::wants_adapting`]); estimated only on scenes
+/// whose stretching the band softens first ([`crate::jobs::stiffen`]: where
+/// locking makes the standard knots far too coarse), so that other scenes pay
+/// nothing; `None` where no estimate is made, it fails, or it is within the
+/// margin.
+pub fn start_calls_for_adapting(scene: &Scene, model: &Model, start: &Relaxation) -> Option<f64> {
+    if !scene.accuracy.auto_adapt || crate::jobs::stiffen::factors(scene).is_empty() {
+        return None;
+    }
+    let e = estimate(scene, model, start).ok()?;
+    scene
+        .accuracy
+        .wants_adapting(e.relative)
+        .then_some(e.relative)
 }

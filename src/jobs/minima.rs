@@ -21,7 +21,9 @@
 //!    find (the saddle pushed along its unstable mode and relaxed); minima
 //!    found by bands go through 2 and 5 again (at most [`PASSES`] passes).
 //!
-//! Minima that a symmetry of the scene maps onto each other share a class.
+//! Minima that a symmetry of the scene maps onto each other share a class;
+//! each minimum is checked against non-axisymmetric modes where the scene
+//! asks for it ([`crate::jobs::stability`]).
 
 use crate::error::{Error, Result};
 use crate::jobs::chain;
@@ -74,6 +76,8 @@ pub struct Minimum {
     /// scene's `output.samples_v` points): a fold that may pass through itself,
     /// which the energy does not forbid.
     pub folds_back: bool,
+    /// Its check against non-axisymmetric modes, where the scene asks for one.
+    pub stability: Option<crate::jobs::stability::Stability>,
 }
 
 /// A converged band (a segment of a chain) between two minima.
@@ -494,10 +498,19 @@ fn finish(
     let vs: Vec<f64> = (0..m)
         .map(|i| scene.l0 * i as f64 / (m - 1) as f64)
         .collect();
+    let checks: Vec<Option<crate::jobs::stability::Stability>> = if scene.stability.modes > 0 {
+        sorted
+            .iter()
+            .map(|c| crate::jobs::stability::check(scene, model, &c.x).map(Some))
+            .collect::<Result<_>>()?
+    } else {
+        vec![None; sorted.len()]
+    };
     let minima: Vec<Minimum> = sorted
         .into_iter()
         .zip(class)
-        .map(|(c, class)| {
+        .zip(checks)
+        .map(|((c, class), stability)| {
             let surface = model.surface(&c.x, &vs)?;
             Ok(Minimum {
                 coefficients: model.dofs().fields_of(&c.x),
@@ -505,6 +518,7 @@ fn finish(
                 folds_back: surface.iter().any(|p| p.z[1] < 0.0),
                 critical: c,
                 class,
+                stability,
             })
         })
         .collect::<Result<_>>()?;

@@ -2,14 +2,16 @@
 //! needs — the reduced model's constraints ([`crate::jobs::inextensible`]),
 //! adaptive knots ([`crate::jobs::adapt`]), or the endpoint finder through the
 //! softened stages of a stiff scene ([`crate::jobs::stiffen`]) and nested
-//! levels ([`crate::jobs::nested`]) — with the energy's terms and its error
-//! estimate (or, for projected stretching, its bracket).
+//! levels ([`crate::jobs::nested`]) — with the energy's terms, its error
+//! estimate (or, for projected stretching, its bracket) and, for a minimum,
+//! its check against non-axisymmetric modes ([`crate::jobs::stability`]).
 
 use crate::error::{Error, Result};
 use crate::jobs::adapt::{self, AdaptLevel, Adapted, Bracket, Estimate};
 use crate::jobs::guess::{self, Guess};
 use crate::jobs::inextensible::{self, Constrained};
 use crate::jobs::nested::Nested;
+use crate::jobs::stability::{self, Stability};
 use crate::jobs::stiffen::RelaxStage;
 use crate::model::Model;
 use crate::numerics::minimize::{LbfgsState, NewtonState, Relaxation};
@@ -44,7 +46,18 @@ pub struct RelaxedShape {
     pub breakdown: [f64; 6],
     pub estimate: Option<Result<Estimate>>,
     pub bracket: Option<Result<Bracket>>,
+    /// The check against non-axisymmetric modes `1 ..= stability.modes` of a
+    /// minimum among axisymmetric shapes, where the scene asks for one
+    /// (`Err` where making it failed).
+    pub stability: Option<Result<Stability>>,
+    /// Why the knots were adapted without `--adapt`, where they were (the
+    /// estimate far above `discretization.tolerance`).
+    pub auto: Option<String>,
 }
+
+/// The most coefficients per field the knots adapted without `--adapt` may
+/// reach (`relax --adapt`'s default cap).
+pub const AUTO_MAX_N: usize = 4096;
 
 impl RelaxedShape {
     /// The constrained minimum, where the route was the height constraint.
@@ -82,6 +95,7 @@ where
 {
     let model = Model::new(&scene);
     let x0 = guess::start(&scene, &model, guess)?;
+    let start = x0.clone();
     let (scene, model, relaxation, route) = match adapt {
         None if scene.boundary.height.is_some() => {
             let c = inextensible::relax(&scene, &model, x0)?;
@@ -121,10 +135,35 @@ where
     let adapted = matches!(route, Route::Adapted(_));
     let estimate = (!adapted && estimate && relaxation.is_minimum() && bracket.is_none())
         .then(|| adapt::estimate(&scene, &model, &relaxation));
+    // far above the scene's tolerance: the knots adapted as `--adapt` would
+    let (scene, model, relaxation, route, estimate, auto) = match &estimate {
+        Some(Ok(e)) if scene.accuracy.wants_adapting(e.relative) => {
+            let tol = scene.accuracy.tolerance;
+            let why = format!(
+                "the estimated discretization error {:.1e} is over {} × discretization.tolerance = {tol:.0e}: the knots were adapted to it (as relax --adapt {tol:e}; discretization.auto_adapt = false keeps the scene's knots)",
+                e.relative,
+                crate::scene::Accuracy::AUTO_FACTOR
+            );
+            let a = adapt::adapt(&scene, start, tol, AUTO_MAX_N, level)?;
+            (
+                a.scene.clone(),
+                a.model.clone(),
+                a.relaxation.clone(),
+                Route::Adapted(a),
+                None,
+                Some(why),
+            )
+        }
+        _ => (scene, model, relaxation, route, estimate, None),
+    };
     let breakdown = model.breakdown(&relaxation.x).ok_or_else(|| {
         Error::Shape("the relaxed shape is singular at a quadrature point".into())
     })?;
+    let stability = (scene.stability.modes > 0 && relaxation.is_minimum())
+        .then(|| stability::check(&scene, &model, &relaxation.x));
     Ok(RelaxedShape {
+        auto,
+        stability,
         scene,
         model,
         relaxation,

@@ -169,3 +169,29 @@ pub fn check_mode(blocks: &ModeBlocks, m: usize) -> Result<ModeCheck> {
         unstable,
     })
 }
+
+/// The checks of a path's two ends (as minima) and of its highest saddle (as
+/// a first-order saddle) where the scene asks for them
+/// (`stability.modes > 0`): `(state, check, is the saddle)` in the order
+/// start, end, saddle.
+pub fn check_path(
+    scene: &Scene,
+    model: &Model,
+    chain: &crate::jobs::chain::Chain,
+) -> Option<Result<Vec<(&'static str, Stability, bool)>>> {
+    if scene.stability.modes == 0 {
+        return None;
+    }
+    let band = &chain.whole.band;
+    let states = [
+        ("start", &band.images[0], false),
+        ("end", &band.images[band.images.len() - 1], false),
+        ("saddle", &band.images[chain.whole.saddle.image], true),
+    ];
+    Some(
+        states
+            .into_par_iter()
+            .map(|(name, x, saddle)| Ok((name, check(scene, model, x)?, saddle)))
+            .collect(),
+    )
+}

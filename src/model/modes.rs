@@ -149,9 +149,7 @@ impl ModeBlocks {
     pub fn block(&self, m: usize) -> ModeBlock {
         let u = Self::unknowns(m);
         let (n, p) = (self.basis.n(), self.basis.degree());
-        let dofs = Dofs::new(n, u, |i, phi| {
-            self.dofs.is_fixed(i, phi % 3).then_some(0.0)
-        });
+        let dofs = Dofs::new(n, u, |i, phi| self.dofs.is_fixed(i, phi % 3).then_some(0.0));
         let kd = u * (p + 1) - 1;
         let mut full = SymBanded::zeros(n * u, kd);
         let nloc = u * (p + 1);
@@ -208,7 +206,8 @@ impl ModeBlocks {
     fn local_hessian(&self, m: usize, k: usize) -> [f64; 18 * 18] {
         let kk = m as f64 / self.r0;
         let pi = std::f64::consts::PI;
-        let factor = self.rho * self.basis.weight[k] * if m == 0 { 2.0 } else { 1.0 } * pi * self.r0;
+        let factor =
+            self.rho * self.basis.weight[k] * if m == 0 { 2.0 } else { 1.0 } * pi * self.r0;
         let h = &self.hessians[k];
         let mut out = [0.0; 18 * 18];
         let parts: &[[(usize, f64); JET]] = &[cos_part(kk), sin_part(kk)];

@@ -139,8 +139,14 @@ pub fn lowest_modes_grouped(
     resolution: f64,
     (group, steps): (f64, usize),
 ) -> Option<Vec<Mode>> {
-    assert!(resolution > 0.0, "lowest_modes_grouped: resolution must be > 0");
-    assert!(group > 0.0 && steps > 0, "lowest_modes_grouped: a group's width and steps");
+    assert!(
+        resolution > 0.0,
+        "lowest_modes_grouped: resolution must be > 0"
+    );
+    assert!(
+        group > 0.0 && steps > 0,
+        "lowest_modes_grouped: a group's width and steps"
+    );
     let k = k.min(h.n());
     if k == 0 {
         return Some(vec![]);
@@ -990,7 +996,11 @@ mod tests {
                 } else {
                     exact[j]
                 };
-                assert!((mode.lambda - expect).abs() < 1e-12, "{j}: {} vs {expect}", mode.lambda);
+                assert!(
+                    (mode.lambda - expect).abs() < 1e-12,
+                    "{j}: {} vs {expect}",
+                    mode.lambda
+                );
                 assert!((mode.lambda - exact[j]).abs() < 1e-12);
                 assert!((mode.lambda - plain[j].lambda).abs() < 1e-12);
                 let (hv, mv) = (h.mul_vec(&mode.v), m.mul_vec(&mode.v));

@@ -260,7 +260,10 @@ mod tests {
                 a.f_metric, a.g_metric, a.d, a.e_second, a.f_second, a.g_second, a.m, a.n,
             ];
             for (g, e) in got.iter().zip(expect) {
-                assert!((g - e).abs() <= 1e-14 * (1.0 + e.abs()), "{mask:b}: {g} vs {e}");
+                assert!(
+                    (g - e).abs() <= 1e-14 * (1.0 + e.abs()),
+                    "{mask:b}: {g} vs {e}"
+                );
             }
         }
     }

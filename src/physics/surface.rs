@@ -131,9 +131,15 @@ pub fn forms<T: Scalar>(y: &[T; JET], r0: f64) -> Option<Forms<T>> {
         m: dot(&xu, &xvv),
         n: dot(&xv, &xvv),
     };
-    let finite = [forms.e_second, forms.f_second, forms.g_second, forms.m, forms.n]
-        .iter()
-        .all(|x| x.re().is_finite());
+    let finite = [
+        forms.e_second,
+        forms.f_second,
+        forms.g_second,
+        forms.m,
+        forms.n,
+    ]
+    .iter()
+    .all(|x| x.re().is_finite());
     finite.then_some(forms)
 }
 
@@ -176,7 +182,9 @@ pub fn density_gradient<T: Scalar>(
     let d = forms.d;
     // e, f, g = (x··N̂)/D with N̂ = x_u × x_v (not normalized)
     let (e_b, f_b, g_b) = (a.e_second / d, a.f_second / d, a.g_second / d);
-    let d_b = a.d - (a.e_second * forms.e_second + a.f_second * forms.f_second + a.g_second * forms.g_second) / d;
+    let d_b = a.d
+        - (a.e_second * forms.e_second + a.f_second * forms.f_second + a.g_second * forms.g_second)
+            / d;
     let mut xu_b = [zero; 3];
     let mut xv_b = [zero; 3];
     let mut xuu_b = [zero; 3];
@@ -366,13 +374,22 @@ mod tests {
     fn the_reverse_mode_agrees_with_forward_mode() {
         let mut seed = 11u64;
         let mut next = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
         };
         for zero in 0..7 {
             let mut m = moduli();
             if zero < 6 {
-                *[&mut m.k_rod, &mut m.k_con, &mut m.b1, &mut m.b2, &mut m.t, &mut m.b_con][zero] = 0.0;
+                *[
+                    &mut m.k_rod,
+                    &mut m.k_con,
+                    &mut m.b1,
+                    &mut m.b2,
+                    &mut m.t,
+                    &mut m.b_con,
+                ][zero] = 0.0;
             }
             for _ in 0..50 {
                 let mut y: [f64; JET] = std::array::from_fn(|_| 0.6 * next());
@@ -383,7 +400,11 @@ mod tests {
                 let (w, g, h) = density_hessian(&y, r0, &m, &sp).unwrap();
                 let (w2, g2, h2) = density_hessian_forward(&y, r0, &m, &sp).unwrap();
                 let (_, g1) = density_gradient(&y, r0, &m, &sp).unwrap();
-                let scale = h2.iter().flatten().chain(&g2).fold(w2.abs(), |a, b| a.max(b.abs()));
+                let scale = h2
+                    .iter()
+                    .flatten()
+                    .chain(&g2)
+                    .fold(w2.abs(), |a, b| a.max(b.abs()));
                 assert!((w - w2).abs() <= 1e-14 * scale);
                 for i in 0..JET {
                     assert!((g[i] - g2[i]).abs() <= 1e-13 * scale, "{zero} g {i}");

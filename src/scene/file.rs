@@ -105,6 +105,8 @@ pub(super) struct DiscretizationFile {
     pub(super) grading: Option<f64>,
     pub(super) knots: Option<Vec<f64>>,
     pub(super) stretching: Option<String>,
+    pub(super) tolerance: Option<f64>,
+    pub(super) auto_adapt: Option<bool>,
 }
 
 #[derive(Deserialize)]

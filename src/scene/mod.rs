@@ -80,6 +80,36 @@ pub struct Scene {
     /// `[stability]`: the check of an axisymmetric state against
     /// non-axisymmetric modes.
     pub stability: StabilitySettings,
+    /// The discretization error the scene accepts, and whether the jobs adapt
+    /// the knots by themselves where it is far exceeded.
+    pub accuracy: Accuracy,
+}
+
+/// How accurate a scene's results must be (`discretization.tolerance`,
+/// `discretization.auto_adapt`): where a minimum's estimated relative
+/// discretization error exceeds [`Accuracy::AUTO_FACTOR`] × `tolerance`,
+/// `relax` adapts the knots to `tolerance` (as `relax --adapt`), and `neb`
+/// adapts them to its endpoints and barrier (as `neb --adapt`), unless
+/// `auto_adapt` is false.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Accuracy {
+    /// The relative discretization error aimed at (default 1e-3, the level
+    /// above which the jobs warn).
+    pub tolerance: f64,
+    pub auto_adapt: bool,
+}
+
+impl Accuracy {
+    /// How far over the tolerance an estimate must be for the jobs to adapt
+    /// the knots by themselves: a wide margin, so that a scene near its
+    /// tolerance runs on its own knots and only a badly unresolved one (such
+    /// as the locked `stress/stiff-k1e8`, 98 % off at n = 16) is adapted.
+    pub const AUTO_FACTOR: f64 = 10.0;
+
+    /// Whether an estimated relative error `estimate` calls for adapting.
+    pub fn wants_adapting(&self, estimate: f64) -> bool {
+        self.auto_adapt && estimate > Self::AUTO_FACTOR * self.tolerance
+    }
 }
 
 /// The default highest mode of the check against non-axisymmetric shapes
@@ -338,12 +368,9 @@ impl Scene {
         let output = validate::output(&c, raw.output.as_ref(), &name)?;
         let neb = validate::neb(&c, raw.neb.as_ref())?;
         let checkpoint = validate::checkpoint(&c, raw.checkpoint.as_ref())?;
-        let stability = validate::stability(
-            &c,
-            raw.stability.as_ref(),
-            model,
-            discretization.stretching,
-        )?;
+        let accuracy = validate::accuracy(&c, &raw.discretization)?;
+        let stability =
+            validate::stability(&c, raw.stability.as_ref(), model, discretization.stretching)?;
         Ok(Scene {
             name,
             source: text.to_string(),
@@ -360,6 +387,7 @@ impl Scene {
             neb,
             checkpoint,
             stability,
+            accuracy,
         })
     }
 

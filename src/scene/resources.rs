@@ -441,8 +441,7 @@ mod tests {
         // the default path file stores no surfaces: no sampling time counted
         let check = |s: &Scene| check_time(s, Job::Band);
         let fine_scene = scene("n = 16", "n = 4096");
-        let ratio =
-            (fine.amount - check(&fine_scene)) / (base.amount - check(&scene("", "")));
+        let ratio = (fine.amount - check(&fine_scene)) / (base.amount - check(&scene("", "")));
         assert!((ratio / 256f64.powf(1.45) - 1.0).abs() < 0.2, "{ratio}");
         let many = time(&scene("images = 15", "images = 1500"), Job::Band);
         assert_eq!(many.key, "neb.images");

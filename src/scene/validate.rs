@@ -7,7 +7,7 @@ use super::file::{
     SpontaneousFile, StabilityFile,
 };
 use super::{
-    BandPreconditioner, CheckpointEvery, Discretization, MetricKind, ModelKind, NebScene,
+    Accuracy, BandPreconditioner, CheckpointEvery, Discretization, MetricKind, ModelKind, NebScene,
     OutputSettings, PreconditionerKind, StabilitySettings, StrainProfile, Stretching,
     DEFAULT_MODES,
 };
@@ -87,6 +87,22 @@ pub(super) fn spontaneous(
 
 /// `[discretization]`: degree `p ≥ 3`, `n ≥ p + 1` coefficients or explicit
 /// interior knots, `q ≥ 1` Gauss points per span, grading ≥ 1, the stretching form.
+/// `discretization.tolerance` (a relative error in `(0, 1)`, default 1e-3)
+/// and `discretization.auto_adapt` (default true).
+pub(super) fn accuracy(c: &Checker, d: &DiscretizationFile) -> Result<Accuracy> {
+    let tolerance = c.finite("discretization.tolerance", d.tolerance.unwrap_or(1e-3))?;
+    if !(tolerance > 0.0 && tolerance < 1.0) {
+        return c.fail(
+            "discretization.tolerance",
+            format!("a relative discretization error must lie in (0, 1), got {tolerance}"),
+        );
+    }
+    Ok(Accuracy {
+        tolerance,
+        auto_adapt: d.auto_adapt.unwrap_or(true),
+    })
+}
+
 pub(super) fn discretization(
     c: &Checker,
     d: &DiscretizationFile,
@@ -303,16 +319,16 @@ pub(super) fn stability(
         (Some(m), _) if m < 0 => {
             return c.fail(
                 KEY,
-                format!("must be ≥ 0 (the highest Fourier mode m checked; 0 for no check), got {m}"),
+                format!(
+                    "must be ≥ 0 (the highest Fourier mode m checked; 0 for no check), got {m}"
+                ),
             )
         }
         (Some(_), Some(why)) => return c.fail(KEY, format!("not available with {why}")),
-        (Some(m), None) => usize::try_from(m).map_err(|_| {
-            crate::error::Error::Scene {
-                file: c.file.to_string(),
-                key: KEY.into(),
-                reason: format!("{m} is beyond this machine's integers"),
-            }
+        (Some(m), None) => usize::try_from(m).map_err(|_| crate::error::Error::Scene {
+            file: c.file.to_string(),
+            key: KEY.into(),
+            reason: format!("{m} is beyond this machine's integers"),
         })?,
     };
     Ok(StabilitySettings { modes })

@@ -136,6 +136,21 @@ pub fn assert_exit(run: &std::process::Output, code: i32) -> String {
     stderr
 }
 
+/// Asserts that the command `run` exited with 0, or with 3 for the one reason
+/// that its axisymmetric result (a minimum, a first-order saddle) is unstable
+/// in a non-axisymmetric mode (the `[stability]` check); returns its stderr.
+pub fn assert_axisymmetric_success(run: &std::process::Output) -> String {
+    let stderr = String::from_utf8_lossy(&run.stderr).to_string();
+    let three_d = stderr.contains("not a transition path in three dimensions")
+        || stderr.contains("unstable in a non-axisymmetric mode");
+    assert!(
+        run.status.code() == Some(0) || (run.status.code() == Some(3) && three_d),
+        "exit {:?}: {stderr}",
+        run.status.code()
+    );
+    stderr
+}
+
 /// Runs the binary in the repository's root with `args`, then `-o out`.
 pub fn run_to(args: &[&str], out: &std::path::Path) -> std::process::Output {
     bin()
