@@ -67,6 +67,7 @@ impl Scene {
         let output = validate::output(&c, raw.output.as_ref(), &name)?;
         let neb = validate::neb(&c, raw.neb.as_ref())?;
         let checkpoint = validate::checkpoint(&c, raw.checkpoint.as_ref())?;
+        let accuracy = validate::accuracy(&c, &raw.discretization)?;
         let stability =
             validate::stability(&c, raw.stability.as_ref(), model, discretization.stretching)?;
         Ok(Scene {
@@ -85,6 +86,7 @@ impl Scene {
             neb,
             checkpoint,
             stability,
+            accuracy,
         })
     }
 
