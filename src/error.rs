@@ -21,10 +21,22 @@ pub enum Error {
     /// A guess the scene cannot use.
     #[error("guess `{guess}`: {reason}")]
     Guess { guess: String, reason: String },
-    /// A command or job used in a way it does not support (a missing argument, a
-    /// scene the job cannot take): says what to do instead.
+    /// A command-line argument the command cannot use (missing, out of range,
+    /// naming what does not exist, a checkpoint of another command): says
+    /// which and what to give instead.
     #[error("{0}")]
-    Usage(String),
+    Argument(String),
+    /// A scene the job cannot take (a constraint, boundary condition or
+    /// discretization it does not support): says what to do instead.
+    #[error("{0}")]
+    Refused(String),
+    /// A Slurm array task's environment that names no task of the sweep.
+    #[error("{0}")]
+    Environment(String),
+    /// A failure of the operating system (signal handlers, the program's own
+    /// path).
+    #[error("{0}")]
+    System(String),
     /// A shape that does not exist (no embedding, singular strains): where, and
     /// by how much.
     #[error("{0}")]
@@ -39,6 +51,9 @@ pub enum Error {
     /// A failure of the band engine.
     #[error(transparent)]
     Neb(crate::numerics::neb::NebError),
+    /// A branch that could not be followed.
+    #[error(transparent)]
+    Continuation(crate::numerics::continuation::ContinuationError),
     /// A job stopped by SIGTERM or SIGINT (through the observer of its bands
     /// or branches), its checkpoint written.
     #[error("{}", crate::numerics::resume::STOPPED)]
@@ -48,25 +63,25 @@ pub enum Error {
 impl From<crate::numerics::neb::NebError> for Error {
     /// [`Error::Stopped`] for a band stopped by its observer, else [`Error::Neb`].
     fn from(e: crate::numerics::neb::NebError) -> Self {
-        if e.0 == crate::numerics::resume::STOPPED {
-            Error::Stopped
-        } else {
-            Error::Neb(e)
+        match e {
+            crate::numerics::neb::NebError::Stopped => Error::Stopped,
+            e => Error::Neb(e),
+        }
+    }
+}
+
+impl From<crate::numerics::continuation::ContinuationError> for Error {
+    /// [`Error::Stopped`] for a branch stopped by its observer, else
+    /// [`Error::Continuation`].
+    fn from(e: crate::numerics::continuation::ContinuationError) -> Self {
+        match e {
+            crate::numerics::continuation::ContinuationError::Stopped => Error::Stopped,
+            e => Error::Continuation(e),
         }
     }
 }
 
 impl Error {
-    /// A solver failure with `reason`; [`Error::Stopped`] for a run stopped by
-    /// its observer.
-    pub fn solver(reason: String) -> Self {
-        if reason == crate::numerics::resume::STOPPED {
-            Error::Stopped
-        } else {
-            Error::Solver(reason)
-        }
-    }
-
     /// A file error for `path` with `reason`.
     pub fn file(path: impl Into<PathBuf>, reason: impl std::fmt::Display) -> Self {
         Error::File {
@@ -76,9 +91,41 @@ impl Error {
     }
 }
 
-/// The exit status of a job stopped by SIGTERM or SIGINT ([`Error::Stopped`];
-/// its checkpoint written), and of a sweep stopped so.
-pub const STOPPED_EXIT: u8 = 4;
+/// The exit status of every command, and what a sweep reads from its points'
+/// jobs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Exit {
+    /// 0: done, and what was asked for.
+    Done = 0,
+    /// 1: an error (printed on stderr).
+    Failed = 1,
+    /// 2: it did not converge (or stalled, or the refinement stopped short of
+    /// its tolerance, or a branch did not reach its end, or a sweep's points
+    /// failed).
+    NotConverged = 2,
+    /// 3: a critical point that is not what was asked (not a minimum, a
+    /// saddle that is not first order, a state unstable in three dimensions).
+    NotAsked = 3,
+    /// 4: stopped by SIGTERM or SIGINT ([`Error::Stopped`]), its checkpoint
+    /// written; a sweep stopped so.
+    Stopped = 4,
+}
+
+impl Exit {
+    /// Whether a job that exited with `code` finished (done, not converged,
+    /// or not what was asked: its result file written).
+    pub fn finished(code: i32) -> bool {
+        [Exit::Done, Exit::NotConverged, Exit::NotAsked]
+            .iter()
+            .any(|e| *e as i32 == code)
+    }
+}
+
+impl From<Exit> for std::process::ExitCode {
+    fn from(e: Exit) -> Self {
+        std::process::ExitCode::from(e as u8)
+    }
+}
 
 /// Shorthand for results with [`Error`].
 pub type Result<T> = std::result::Result<T, Error>;

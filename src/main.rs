@@ -3,17 +3,9 @@
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used))]
 
 use clap::{Parser, Subcommand};
-use pellicle::cli::progress::{BandProgress, Spinner};
-use pellicle::cli::report;
-use pellicle::cli::testhook;
-use pellicle::error::{Error, Result};
-use pellicle::files::{pathfile, shapefile};
-use pellicle::jobs::guess::{Guess, Named};
-use pellicle::jobs::transition::{self, EndpointSource};
-use pellicle::model::samples;
-use pellicle::model::Model;
-use pellicle::scene::{resources, ModelKind, Scene};
-use std::io::Write;
+use pellicle::cli;
+use pellicle::error::{Exit, Result};
+use pellicle::scene::resources;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -243,8 +235,8 @@ enum Command {
         /// Scene file (TOML).
         scene: PathBuf,
         /// What to measure: the minimum energy (relax) or the barrier (neb).
-        #[arg(long, value_enum, default_value_t = StudyJob::Relax)]
-        job: StudyJob,
+        #[arg(long, value_enum, default_value_t = cli::studies::StudyJob::Relax)]
+        job: cli::studies::StudyJob,
         /// Knobs to refine, comma-separated.
         #[arg(long, value_delimiter = ',', default_value = "n,p,q,tol")]
         knobs: Vec<String>,
@@ -266,802 +258,6 @@ enum Command {
     },
 }
 
-/// What a `converge` study measures.
-#[derive(Clone, Copy, clap::ValueEnum)]
-enum StudyJob {
-    /// The minimum energy from the scene's first endpoint guess.
-    Relax,
-    /// The barrier of the scene's band.
-    Neb,
-}
-
-/// What `neb` was asked.
-struct NebArgs {
-    scene: Option<PathBuf>,
-    from: Option<PathBuf>,
-    to: Option<PathBuf>,
-    initial: Option<PathBuf>,
-    network: Option<PathBuf>,
-    output: Option<PathBuf>,
-    adapt: Option<(f64, usize)>,
-    estimate: bool,
-    checkpoint: Option<PathBuf>,
-    resume: Option<PathBuf>,
-}
-
-/// `path` made absolute against the working directory (a resumed job may run
-/// elsewhere).
-fn absolute(path: &std::path::Path) -> Result<PathBuf> {
-    std::path::absolute(path).map_err(|e| Error::file(path, e.to_string()))
-}
-
-fn neb(args: NebArgs) -> Result<ExitCode> {
-    use pellicle::cli::checkpoints::{self, Checkpointed};
-    use pellicle::files::checkpointfile::{self, Job, NebJob};
-    // the job: as the checkpoint stored it, or from the arguments
-    let (job, resumed, checkpoint) = match &args.resume {
-        Some(ck) => {
-            let c = checkpointfile::read(ck)?;
-            let Job::Neb(job) = c.job.clone() else {
-                return Err(checkpoints::other_job(ck, &c));
-            };
-            (job, Some(c), ck.clone())
-        }
-        None => {
-            let scene = match (&args.scene, &args.from) {
-                (Some(p), _) => Scene::load(p)?,
-                (None, Some(a)) => shapefile::read_shape(a)?.scene,
-                (None, None) => {
-                    return Err(Error::Usage(
-                        "neb: give a scene, or two saved shapes with --from A.h5 --to B.h5".into(),
-                    ))
-                }
-            };
-            let out = args
-                .output
-                .clone()
-                .unwrap_or_else(|| PathBuf::from(&scene.output.path));
-            let abs = |p: &Option<PathBuf>| p.as_deref().map(absolute).transpose();
-            let job = NebJob {
-                scene: scene.source.clone(),
-                scene_name: scene.name.clone(),
-                from: abs(&args.from)?,
-                to: abs(&args.to)?,
-                initial: abs(&args.initial)?,
-                network: abs(&args.network)?,
-                output: absolute(&out)?,
-                estimate: args.estimate,
-            };
-            let checkpoint = args
-                .checkpoint
-                .clone()
-                .unwrap_or_else(|| checkpoints::default_path(&out));
-            if let (Some((tol, max_n)), None, None) = (args.adapt, &args.from, &args.initial) {
-                resources::check(&scene, resources::Job::Band)?;
-                let (a, b) = pellicle::jobs::guess::band_ends(&scene)?;
-                let (a, b) = (shapefile::resolve(a)?, shapefile::resolve(b)?);
-                return neb_adapted(&scene, &a, &b, tol, max_n, &out);
-            }
-            (job, None, checkpoint)
-        }
-    };
-    let scene = Scene::from_toml(
-        &job.scene,
-        &job.scene_name,
-        &format!("{} (scene of the job)", checkpoint.display()),
-    )?;
-    resources::check(&scene, resources::Job::Band)?;
-    let model = Model::new(&scene);
-    let out = job.output.clone();
-    let source = match (&job.initial, &job.from, &job.to) {
-        (Some(p), _, _) => EndpointSource::Band {
-            images: pathfile::read_band(p, &scene, &model)?,
-            label: p.display().to_string(),
-        },
-        (None, Some(a), Some(b)) => {
-            let a = Guess::Shape(Box::new(shapefile::read_shape_for(a, &scene)?));
-            let b = Guess::Shape(Box::new(shapefile::read_shape_for(b, &scene)?));
-            EndpointSource::Guesses(a, b)
-        }
-        _ => {
-            let (a, b) = pellicle::jobs::guess::band_ends(&scene)?;
-            EndpointSource::Guesses(shapefile::resolve(a)?, shapefile::resolve(b)?)
-        }
-    };
-    let network = job
-        .network
-        .as_ref()
-        .map(|p| pellicle::files::networkfile::read_graph(p, &scene, &model))
-        .transpose()?;
-    let fresh = resumed.is_none();
-    let recorder =
-        checkpoints::begin(checkpoint, Job::Neb(job.clone()), scene.checkpoint, resumed)?;
-    // the two endpoints relax at the same time: one line each
-    let lines = indicatif::MultiProgress::new();
-    let spin = |what: &str| Some(Spinner::in_group(&lines, &format!("endpoint {what}")));
-    let (a, b, band) = transition::endpoints(&scene, &model, source, spin)?;
-    if fresh {
-        if let Some(err) =
-            pellicle::jobs::adapt::start_calls_for_adapting(&scene, &model, &a.relaxation)
-        {
-            let tol = scene.accuracy.tolerance;
-            let line = format!(
-                "the start's estimated discretization error {err:.1e} is over {} × discretization.tolerance = {tol:.0e}",
-                pellicle::scene::Accuracy::AUTO_FACTOR
-            );
-            if job.from.is_some() || job.initial.is_some() || job.network.is_some() {
-                return Err(Error::Usage(format!(
-                    "{line}: the band would not resolve its barrier; run neb --adapt {tol:e} from the scene's guesses, or set discretization.auto_adapt = false to run these knots anyway"
-                )));
-            }
-            println!("{line}: the knots are adapted to the endpoints and the barrier (as neb --adapt {tol:e}; discretization.auto_adapt = false keeps the scene's knots)");
-            let (ga, gb) = pellicle::jobs::guess::band_ends(&scene)?;
-            let (ga, gb) = (shapefile::resolve(ga)?, shapefile::resolve(gb)?);
-            return neb_adapted(
-                &scene,
-                &ga,
-                &gb,
-                tol,
-                pellicle::jobs::relax::AUTO_MAX_N,
-                &out,
-            );
-        }
-    }
-    let max_iter = scene.neb.settings.max_iter;
-    let mut stage = |f: f64| -> Box<dyn pellicle::numerics::neb::BandObserver> {
-        Checkpointed::boxed(
-            Box::new(BandProgress::new(
-                &format!("band {} at {f:.1e} × K", scene.name),
-                max_iter,
-            )),
-            &recorder,
-        )
-    };
-    let mut stages_done = |stages: &[pellicle::jobs::stiffen_band::Stage]| {
-        for s in stages {
-            eprintln!("{}", report::stage(&scene, s));
-        }
-    };
-    let mut bar = || -> Box<dyn pellicle::numerics::neb::BandObserver> {
-        Checkpointed::boxed(
-            Box::new(BandProgress::new(&format!("band {}", scene.name), max_iter)),
-            &recorder,
-        )
-    };
-    let ran = pellicle::jobs::path::run_with(
-        &scene,
-        &model,
-        &a,
-        &b,
-        (band, network.as_ref()),
-        &mut stage,
-        &mut stages_done,
-        &mut bar,
-    );
-    let chain = match ran {
-        Err(Error::Stopped) => return Ok(ExitCode::from(pellicle::error::STOPPED_EXIT)),
-        other => other?,
-    };
-    // a test's pause after the last band (nothing unless asked)
-    testhook::reached("bands-done");
-    let code = finish_neb(&out, &scene, &model, &chain, || {
-        job.estimate
-            .then(|| pellicle::jobs::adapt::chain_barrier_estimate(&scene, &model, &chain))
-            .flatten()
-    })?;
-    // the path file is written: the checkpoint has served
-    checkpoints::served(&recorder)?;
-    Ok(code)
-}
-
-/// `neb --adapt`: the band on knots adapted to its endpoints and its barrier
-/// ([`pellicle::jobs::adapt::adapt_band`]).
-fn neb_adapted(
-    scene: &Scene,
-    from: &Guess,
-    to: &Guess,
-    tol: f64,
-    max_n: usize,
-    out: &PathBuf,
-) -> Result<ExitCode> {
-    let mut show = |l: &pellicle::jobs::adapt::AdaptLevel| show_level("endpoint level ", l);
-    let mut bar = BandProgress::new(&format!("band {}", scene.name), scene.neb.settings.max_iter);
-    let a = pellicle::jobs::adapt::adapt_band(scene, from, to, tol, max_n, &mut bar, &mut show);
-    bar.finish();
-    let a = a?;
-    for (n, barrier, estimate) in &a.levels {
-        eprintln!("adapt: band on n = {n}: barrier {barrier:.10}, estimated relative error {estimate:.2e}");
-    }
-    let code = finish_neb(out, &a.scene, &a.model, &a.chain, || {
-        a.estimate.clone().map(Ok)
-    })?;
-    if !a.converged {
-        eprintln!(
-            "warning: the refinement stopped short of its tolerance: {}",
-            a.reason
-        );
-        if code == ExitCode::SUCCESS {
-            return Ok(ExitCode::from(2));
-        }
-    }
-    Ok(code)
-}
-
-/// Prints one finished refinement level on stderr (`what` names its kind).
-fn show_level(what: &str, l: &pellicle::jobs::adapt::AdaptLevel) {
-    eprintln!(
-        "adapt: {what}n = {}, energy {:.10}, estimated relative error {:.2e} ({:.1} s)",
-        l.n, l.energy, l.estimate, l.seconds
-    )
-}
-
-/// Writes the path file of `chain` with the barrier estimate `estimate` makes
-/// (while the file is written), prints its report and the estimate, and
-/// returns the exit status.
-fn finish_neb(
-    out: &PathBuf,
-    scene: &Scene,
-    model: &Model,
-    chain: &pellicle::jobs::chain::Chain,
-    estimate: impl FnOnce() -> Option<Result<pellicle::jobs::adapt::BarrierEstimate>>,
-) -> Result<ExitCode> {
-    let checks = match pellicle::jobs::stability::check_path(scene, model, chain) {
-        Some(Ok(c)) => c,
-        Some(Err(err)) => {
-            eprintln!("note: no check against non-axisymmetric modes: {err}");
-            vec![]
-        }
-        None => vec![],
-    };
-    let states: Vec<(&str, &pellicle::jobs::stability::Stability, bool)> = checks
-        .iter()
-        .map(|(n, s, saddle)| (*n, s, *saddle))
-        .collect();
-    let estimate = pathfile::write_path(out, scene, model, (chain, &states), estimate)?;
-    // a test's pause with the file in place (nothing unless asked)
-    testhook::reached("written");
-    let mut stdout = std::io::stdout();
-    let _ = write!(stdout, "{}", report::chain(scene, chain));
-    for (name, st, saddle) in &states {
-        let _ = write!(stdout, "{name}: {}", report::stability(st, *saddle));
-    }
-    let unstable: Vec<&str> = states
-        .iter()
-        .filter(|(_, st, _)| !st.verdict().is_stable())
-        .map(|(n, _, _)| *n)
-        .collect();
-    match &estimate {
-        Some(Ok(e)) => {
-            let _ = writeln!(
-                stdout,
-                "barrier discretization error: estimated {:.2e} relative (with every span bisected the forward barrier is {:.12}; saddle refinement there {})",
-                e.relative, e.fine_barrier, e.refinement
-            );
-            if e.relative > pellicle::jobs::adapt::WARN_ABOVE {
-                eprintln!(
-                    "warning: the barrier's estimated discretization error {:.1e} (relative, against every knot span bisected) is above {:.0e}: raise n, or use neb --adapt TOL",
-                    e.relative,
-                    pellicle::jobs::adapt::WARN_ABOVE
-                );
-            }
-        }
-        Some(Err(err)) => eprintln!(
-            "warning: the barrier is unresolved: no discretization error estimate could be made ({err}); the file says so (barrier_unresolved)"
-        ),
-        None => {}
-    }
-    let _ = writeln!(stdout, "wrote {}", out.display());
-    Ok(match (chain.converged(), chain.first_order()) {
-        (true, true) if !unstable.is_empty() => {
-            eprintln!(
-                "warning: not a transition path in three dimensions: the {} {} unstable in non-axisymmetric modes (stability.modes = 0 skips the check)",
-                unstable.join(" and the "),
-                if unstable.len() == 1 { "is" } else { "are" }
-            );
-            ExitCode::from(3)
-        }
-        (true, true) => ExitCode::SUCCESS,
-        (false, _) => {
-            eprintln!(
-                "warning: the band did not converge: {}",
-                chain.whole.band.reason
-            );
-            ExitCode::from(2)
-        }
-        (true, false) => {
-            eprintln!("warning: the band converged, but a saddle of the path is not first order (the highest has {} negative Hessian eigenvalues)", chain.whole.saddle.negative);
-            ExitCode::from(3)
-        }
-    })
-}
-
-fn inspect(path: &PathBuf) -> Result<ExitCode> {
-    let _ = write!(std::io::stdout(), "{}", report::inspect(path)?);
-    Ok(ExitCode::SUCCESS)
-}
-
-fn converge(
-    scene_path: &PathBuf,
-    job: StudyJob,
-    knobs: &[String],
-    output: Option<PathBuf>,
-) -> Result<ExitCode> {
-    use pellicle::files::convergefile;
-    use pellicle::jobs::converge::{self, Job};
-    let scene = Scene::load(scene_path)?;
-    resources::check(
-        &scene,
-        match job {
-            StudyJob::Relax => resources::Job::Shape,
-            StudyJob::Neb => resources::Job::Band,
-        },
-    )?;
-    let job = match job {
-        StudyJob::Relax => Job::Relax,
-        StudyJob::Neb => Job::Neb,
-    };
-    let stem = output.unwrap_or_else(|| PathBuf::from(format!("paths/{}-converge", scene.name)));
-    let knobs = knobs
-        .iter()
-        .map(|k| converge::knob(k))
-        .collect::<Result<Vec<_>>>()?;
-    let starts = converge::starts(&scene, job, shapefile::resolve)?;
-    let studies = converge::studies(&scene, &starts, &knobs, |knob| {
-        Spinner::new(&format!("converge {} {knob}", scene.name))
-    })?;
-    let csv = stem.with_extension("csv");
-    convergefile::write_csv(&csv, &studies)?;
-    convergefile::write_h5(&stem.with_extension("h5"), &scene, &studies)?;
-    let _ = write!(
-        std::io::stdout(),
-        "{}\nwrote {} and {}\n",
-        converge::markdown(&studies),
-        csv.display(),
-        stem.with_extension("h5").display()
-    );
-    Ok(ExitCode::SUCCESS)
-}
-
-fn compare(scene_path: &PathBuf, ks: &[f64]) -> Result<ExitCode> {
-    let scene = Scene::load(scene_path)?;
-    resources::check(&scene, resources::Job::Shape)?;
-    if scene.model != ModelKind::Reduced {
-        return Err(Error::Scene {
-            file: scene_path.display().to_string(),
-            key: "model".into(),
-            reason: "the comparison starts from a reduced scene (model = \"reduced\")".into(),
-        });
-    }
-    if let Some(k) = ks.iter().find(|k| !(**k > 0.0) || !k.is_finite()) {
-        return Err(Error::Usage(format!(
-            "--k: every stiffness must be a finite number > 0 (got {k})"
-        )));
-    }
-    let rows = pellicle::jobs::compare::full_versus_reduced(&scene, ks)?;
-    let _ = write!(
-        std::io::stdout(),
-        "{}",
-        pellicle::jobs::compare::table(&rows)
-    );
-    Ok(ExitCode::SUCCESS)
-}
-
-/// `relax`, or with `adapt = Some((tol, max_n))` `relax --adapt`; `estimate`:
-/// estimate the discretization error of a plain `relax` against its bisection.
-fn relax(
-    scene_path: &PathBuf,
-    guess: &str,
-    output: Option<PathBuf>,
-    adapt: Option<(f64, usize)>,
-    estimate: bool,
-) -> Result<ExitCode> {
-    let scene = Scene::load(scene_path)?;
-    resources::check(&scene, resources::Job::Shape)?;
-    let guess = shapefile::guess(guess)?;
-    let out = output.unwrap_or_else(|| PathBuf::from(&scene.output.path));
-    let spinner = || Some(Spinner::new(&format!("relax {}", scene.name)));
-    let mut show = |l: &pellicle::jobs::adapt::AdaptLevel| show_level("", l);
-    let r = pellicle::jobs::relax::run(scene.clone(), &guess, adapt, estimate, spinner, &mut show)?;
-    if let pellicle::jobs::relax::Route::Finder {
-        stages,
-        given_up,
-        nested,
-    } = &r.route
-    {
-        for st in stages {
-            println!("{}", report::relax_stage(&r.scene, st));
-        }
-        if let Some(why) = given_up {
-            println!("stiffening: given up, relaxed from the guess: {why}");
-        }
-        for l in &nested.levels {
-            println!(
-                "nested: n = {} relaxed in {} iterations, E = {:.12}",
-                l.n, l.iterations, l.energy
-            );
-        }
-        if let Some(why) = &nested.fallback {
-            println!(
-                "nested: given up, relaxed directly on n = {}: {why}",
-                r.scene.discretization.n
-            );
-        }
-    }
-    if let Some(why) = &r.auto {
-        println!("{why}");
-    }
-    let (scene, model, rel) = (&r.scene, &r.model, &r.relaxation);
-    let (adapted, constrained) = (r.adapted(), r.constrained());
-    let (estimate, bracket, breakdown) = (&r.estimate, &r.bracket, r.breakdown);
-    let s = samples::sample(
-        scene,
-        model,
-        &rel.x,
-        scene.output.samples_v,
-        scene.output.samples_u,
-    )?;
-    let record = shapefile::ShapeRecord {
-        scene,
-        model,
-        relaxation: rel,
-        breakdown,
-        samples: &s,
-        guess: guess.to_string(),
-        adapted,
-        estimate: estimate.as_ref().and_then(|e| e.as_ref().ok()),
-        constrained,
-        bracket: bracket.as_ref().and_then(|b| b.as_ref().ok()),
-        stability: r.stability.as_ref().and_then(|s| s.as_ref().ok()),
-    };
-    shapefile::write_shape(&out, &record)?;
-    // a test's pause with the file in place (nothing unless asked)
-    testhook::reached("written");
-    // The file is in place; a closed stdout (e.g. `| head`) must not lose it.
-    let mut stdout = std::io::stdout();
-    let table = report::relaxation(
-        scene,
-        model.landscape().dim(),
-        &guess.to_string(),
-        &rel,
-        &breakdown,
-    );
-    let _ = write!(stdout, "{table}");
-    if let Some(a) = adapted {
-        let _ = write!(stdout, "{}", report::adaptation(a));
-    }
-    if let Some(c) = constrained {
-        let _ = write!(stdout, "{}", report::constrained(c));
-    }
-    match estimate {
-        Some(Ok(e)) => {
-            let _ = write!(stdout, "{}", report::estimate(e));
-            if e.relative > pellicle::jobs::adapt::WARN_ABOVE && !e.at_floor {
-                eprintln!(
-                    "warning: the estimated discretization error {:.1e} (relative, against every knot span bisected) is above {:.0e}: the energy is not resolved on these knots; raise n, grade the knots toward the ends (discretization.grading), or use relax --adapt TOL",
-                    e.relative,
-                    pellicle::jobs::adapt::WARN_ABOVE
-                );
-            }
-        }
-        Some(Err(err)) => eprintln!("note: no discretization error estimate: {err}"),
-        None => {}
-    }
-    match bracket {
-        Some(Ok(b)) => {
-            let _ = write!(stdout, "{}", report::bracket(rel, b));
-            if b.width > pellicle::jobs::adapt::WARN_ABOVE {
-                eprintln!(
-                    "warning: the projection does not see stretching energy {:.1e} (relative) of this shape: its end layers are thinner than the mesh resolves, and the minimum may lie that far below the limit; refine or grade the knots toward the ends (discretization.grading)",
-                    b.width
-                );
-            }
-        }
-        Some(Err(err)) => eprintln!("note: no error bracket: {err}"),
-        None => {}
-    }
-    let unstable = match &r.stability {
-        Some(Ok(st)) => {
-            let _ = write!(stdout, "{}", report::stability(st, false));
-            !st.verdict().is_stable()
-        }
-        Some(Err(err)) => {
-            eprintln!("note: no check against non-axisymmetric modes: {err}");
-            false
-        }
-        None => false,
-    };
-    let _ = writeln!(stdout, "wrote {}", out.display());
-    if unstable {
-        eprintln!("warning: the shape is a minimum among axisymmetric shapes only: it is unstable in a non-axisymmetric mode (stability.modes = 0 skips the check)");
-        return Ok(ExitCode::from(3));
-    }
-    if let Some(a) = adapted.filter(|a| !a.converged) {
-        eprintln!(
-            "warning: the refinement stopped short of its tolerance: {}",
-            a.reason
-        );
-        return Ok(ExitCode::from(2));
-    }
-    Ok(match (&rel.status, rel.is_minimum()) {
-        (_, true) => ExitCode::SUCCESS,
-        (status, false) if status.accepted() => {
-            eprintln!("warning: the result is a critical point but not a minimum (smallest Hessian eigenvalue {:.3e})", rel.spectrum.lowest);
-            ExitCode::from(3)
-        }
-        (status, _) => {
-            eprintln!("warning: the relaxation did not converge: {status}");
-            ExitCode::from(2)
-        }
-    })
-}
-
-/// `sweep`: run the share's missing points (unless `status` or `merge`), then
-/// write the summary (unless `status`) and list the points' states.
-fn sweep_command(
-    path: &PathBuf,
-    jobs: usize,
-    shard: Option<&str>,
-    status: bool,
-    merge: bool,
-) -> Result<ExitCode> {
-    use pellicle::sweep::{plan::Sweep, run, summary};
-    let sweep = Sweep::load(path)?;
-    let shard = match shard {
-        Some(s) => run::Shard::parse(s)?,
-        None => run::Shard::from_slurm(|v| std::env::var(v).ok())
-            .transpose()?
-            .unwrap_or(run::Shard::ALL),
-    };
-    let (mut failed_now, mut interrupted) = (0, false);
-    if !status && !merge {
-        let exe = std::env::current_exe()
-            .map_err(|e| Error::Usage(format!("cannot find this program: {e}")))?;
-        let share = sweep
-            .points
-            .iter()
-            .filter(|p| shard.contains(p.index))
-            .count();
-        println!(
-            "sweep: {} points ({} job), share {}/{} holds {share}, {jobs} at a time",
-            sweep.points.len(),
-            sweep.job.name(),
-            shard.index,
-            shard.count
-        );
-        let seen = |p: &pellicle::sweep::plan::Point, s: &run::Status| {
-            println!(
-                "point {} ({}): {} in {:.2} s",
-                p.index,
-                p.name(),
-                if s.finished() {
-                    format!("exit {}", s.exit_code.unwrap_or(-2))
-                } else {
-                    format!("FAILED: {}", s.reason)
-                },
-                s.seconds
-            );
-        };
-        let skipped = sweep
-            .points
-            .iter()
-            .filter(|p| {
-                shard.contains(p.index) && matches!(run::state(&sweep, p), run::State::Done(_))
-            })
-            .count();
-        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-        for signal in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
-            signal_hook::flag::register(signal, std::sync::Arc::clone(&stop))
-                .map_err(|e| Error::Usage(format!("cannot handle signal {signal}: {e}")))?;
-        }
-        let ran = run::run(&sweep, (shard, jobs), &exe, &stop, &seen)?;
-        failed_now = ran.iter().filter(|(_, s)| !s.finished()).count();
-        println!(
-            "ran {} points ({skipped} skipped as done), {failed_now} failed",
-            ran.len()
-        );
-        if stop.load(std::sync::atomic::Ordering::Relaxed) {
-            interrupted = true;
-            println!("stopped by a signal: the running points were stopped and stay missing (neb points resume from their checkpoints)");
-        }
-    }
-    let rows = summary::rows(&sweep);
-    if !status {
-        std::fs::create_dir_all(&sweep.output)
-            .map_err(|e| Error::file(&sweep.output, e.to_string()))?;
-        summary::write(&summary::path(&sweep), &sweep, &rows)?;
-        println!("wrote {}", summary::path(&sweep).display());
-    }
-    let done = rows.iter().filter(|r| r.numbers.is_some()).count();
-    let missing: Vec<usize> = rows
-        .iter()
-        .filter(|r| r.status == -1)
-        .map(|r| r.index)
-        .collect();
-    let failed: Vec<&summary::Row> = rows
-        .iter()
-        .filter(|r| r.numbers.is_none() && r.status != -1)
-        .collect();
-    println!(
-        "{done} of {} points done, {} missing, {} failed",
-        rows.len(),
-        missing.len(),
-        failed.len()
-    );
-    if !missing.is_empty() {
-        println!("missing: {missing:?}");
-        let resumable: Vec<usize> = missing
-            .iter()
-            .filter(|&&i| run::resumable(&sweep, &sweep.points[i]))
-            .copied()
-            .collect();
-        if !resumable.is_empty() {
-            println!("resumable from their checkpoints: {resumable:?}");
-        }
-    }
-    for r in &failed {
-        println!("failed: point {}: {}", r.index, r.reason);
-    }
-    Ok(if interrupted {
-        ExitCode::from(pellicle::error::STOPPED_EXIT)
-    } else if failed_now > 0 {
-        ExitCode::from(2)
-    } else {
-        ExitCode::SUCCESS
-    })
-}
-
-/// `minima`: the network's table and file.
-fn minima(
-    scene_path: &PathBuf,
-    output: Option<PathBuf>,
-    guesses: &str,
-    neighbours: usize,
-    (rounds, quiet): (usize, usize),
-) -> Result<ExitCode> {
-    let scene = Scene::load(scene_path)?;
-    resources::check(&scene, resources::Job::Band)?;
-    let guesses = pellicle::jobs::scan::parse_families_with(guesses, shapefile::resolve)?;
-    if quiet == 0 {
-        return Err(Error::Usage(
-            "minima --quiet: must be at least 1 round".into(),
-        ));
-    }
-    let out = output.unwrap_or_else(|| {
-        let p = PathBuf::from(&scene.output.path);
-        p.with_file_name(format!(
-            "{}-minima.h5",
-            p.file_stem().and_then(|s| s.to_str()).unwrap_or("out")
-        ))
-    });
-    let spinner = Spinner::new(&format!("minima of {}", scene.name));
-    let request = pellicle::jobs::minima::Request {
-        guesses,
-        neighbours,
-        rounds,
-        quiet,
-    };
-    let net = pellicle::jobs::minima::run(&scene, &request)?;
-    spinner.finish();
-    pellicle::files::networkfile::write_network(&out, &net)?;
-    let _ = write!(std::io::stdout(), "{}", report::network(&net));
-    for note in &net.notes {
-        eprintln!("note: {note}");
-    }
-    let _ = writeln!(std::io::stdout(), "wrote {}", out.display());
-    Ok(ExitCode::SUCCESS)
-}
-
-/// `continue`: the branches, a table of their bifurcations, the branch file.
-/// What `continue` was asked.
-struct ContinueArgs {
-    scene: Option<PathBuf>,
-    guess: String,
-    output: Option<PathBuf>,
-    request: Option<pellicle::jobs::branch::Request>,
-    checkpoint: Option<PathBuf>,
-    resume: Option<PathBuf>,
-}
-
-fn continue_branch(args: ContinueArgs) -> Result<ExitCode> {
-    use pellicle::cli::checkpoints::{self, Checkpointed, Followed};
-    use pellicle::files::checkpointfile::{self, ContinueJob, Job};
-    let (job, resumed, checkpoint) = match (&args.resume, &args.scene, &args.request) {
-        (Some(ck), _, _) => {
-            let c = checkpointfile::read(ck)?;
-            let Job::Continue(job) = c.job.clone() else {
-                return Err(checkpoints::other_job(ck, &c));
-            };
-            (job, Some(c), ck.clone())
-        }
-        (None, Some(scene_path), Some(request)) => {
-            let scene = Scene::load(scene_path)?;
-            let out = args.output.clone().unwrap_or_else(|| {
-                let p = PathBuf::from(&scene.output.path);
-                p.with_file_name(format!(
-                    "{}-branch.h5",
-                    p.file_stem().and_then(|s| s.to_str()).unwrap_or("out")
-                ))
-            });
-            // a saved shape by its absolute path (a resumed job may run elsewhere)
-            let guess = match args.guess.parse::<Named>()? {
-                Named::File(p) => absolute(&p)?.display().to_string(),
-                _ => args.guess.clone(),
-            };
-            let checkpoint = args
-                .checkpoint
-                .clone()
-                .unwrap_or_else(|| checkpoints::default_path(&out));
-            let job = ContinueJob {
-                scene: scene.source.clone(),
-                scene_name: scene.name.clone(),
-                guess,
-                request: request.clone(),
-                output: absolute(&out)?,
-            };
-            (job, None, checkpoint)
-        }
-        _ => {
-            return Err(Error::Usage(
-                "continue: give a scene, --param and --to (or --resume CHECKPOINT.h5)".into(),
-            ))
-        }
-    };
-    let scene = Scene::from_toml(
-        &job.scene,
-        &job.scene_name,
-        &format!("{} (scene of the job)", checkpoint.display()),
-    )?;
-    resources::check(
-        &scene,
-        if job.request.barriers > 0 {
-            resources::Job::Band
-        } else {
-            resources::Job::Shape
-        },
-    )?;
-    let guess = shapefile::guess(&job.guess)?;
-    let recorder = checkpoints::begin(
-        checkpoint,
-        Job::Continue(job.clone()),
-        scene.checkpoint,
-        resumed,
-    )?;
-    let mut spinner = Spinner::new(&format!("continue {} in {}", scene.name, job.request.key));
-    let mut band = || -> Box<dyn pellicle::numerics::neb::BandObserver> {
-        Checkpointed::boxed(Box::new(pellicle::numerics::Silent), &recorder)
-    };
-    let ran = pellicle::jobs::branch::run(
-        &scene,
-        &guess,
-        &job.request,
-        &mut Followed::new(&mut spinner, &recorder),
-        &mut band,
-    );
-    spinner.finish();
-    let c = match ran {
-        Err(Error::Stopped) => return Ok(ExitCode::from(pellicle::error::STOPPED_EXIT)),
-        other => other?,
-    };
-    let out = &job.output;
-    pellicle::files::branchfile::write_branches(out, &c)?;
-    checkpoints::served(&recorder)?;
-    let mut stdout = std::io::stdout();
-    let _ = write!(stdout, "{}", report::continuation(&c));
-    for why in &c.failed_switches {
-        eprintln!("warning: no side branch from {why}");
-    }
-    let _ = writeln!(stdout, "wrote {}", out.display());
-    let first = &c.branches[0].branch;
-    Ok(
-        if first.stop == pellicle::numerics::continuation::Stop::Reached {
-            ExitCode::SUCCESS
-        } else {
-            eprintln!("warning: the branch {}", first.stop.describe());
-            ExitCode::from(2)
-        },
-    )
-}
-
 fn main() -> ExitCode {
     pellicle::cli::panic::install();
     let cli = Cli::parse();
@@ -1070,7 +266,7 @@ fn main() -> ExitCode {
             "error: --max-hours: must be a finite number of hours > 0 (got {})",
             cli.max_hours
         );
-        return ExitCode::from(1);
+        return Exit::Failed.into();
     }
     resources::set_max_hours(cli.max_hours);
     // The command runs on a thread of the pool, so that its parallel parts
@@ -1080,7 +276,7 @@ fn main() -> ExitCode {
 }
 
 /// Runs `command`.
-fn run(command: Command) -> Result<ExitCode> {
+fn run(command: Command) -> Result<Exit> {
     match command {
         Command::Relax {
             scene,
@@ -1089,20 +285,20 @@ fn run(command: Command) -> Result<ExitCode> {
             adapt,
             max_n,
             no_estimate,
-        } => relax(
+        } => cli::relax::run(
             &scene,
             &guess,
             output,
             adapt.map(|tol| (tol, max_n)),
             !no_estimate,
         ),
-        Command::Compare { scene, k } => compare(&scene, &k),
+        Command::Compare { scene, k } => cli::studies::compare(&scene, &k),
         Command::Converge {
             scene,
             job,
             knobs,
             output,
-        } => converge(&scene, job, &knobs, output),
+        } => cli::studies::converge(&scene, job, &knobs, output),
         Command::Neb {
             scene,
             from,
@@ -1115,7 +311,7 @@ fn run(command: Command) -> Result<ExitCode> {
             no_estimate,
             checkpoint,
             resume,
-        } => neb(NebArgs {
+        } => cli::neb::run(cli::neb::NebArgs {
             scene,
             from,
             to,
@@ -1127,14 +323,14 @@ fn run(command: Command) -> Result<ExitCode> {
             checkpoint,
             resume,
         }),
-        Command::Inspect { path } => inspect(&path),
+        Command::Inspect { path } => cli::studies::inspect(&path),
         Command::Sweep {
             sweep,
             jobs,
             shard,
             status,
             merge,
-        } => sweep_command(&sweep, jobs, shard.as_deref(), status, merge),
+        } => cli::sweep::run(&sweep, jobs, shard.as_deref(), status, merge),
         Command::Minima {
             scene,
             output,
@@ -1142,7 +338,7 @@ fn run(command: Command) -> Result<ExitCode> {
             neighbours,
             rounds,
             quiet,
-        } => minima(&scene, output, &guesses, neighbours, (rounds, quiet)),
+        } => cli::minima::run(&scene, output, &guesses, neighbours, (rounds, quiet)),
         Command::Continue {
             scene,
             param,
@@ -1158,7 +354,7 @@ fn run(command: Command) -> Result<ExitCode> {
             barriers,
             checkpoint,
             resume,
-        } => continue_branch(ContinueArgs {
+        } => cli::branch::run(cli::branch::ContinueArgs {
             scene,
             guess,
             output,
@@ -1182,9 +378,11 @@ fn run(command: Command) -> Result<ExitCode> {
 }
 
 /// The exit status of a command's `result`, its error printed.
-fn finish(result: Result<ExitCode>) -> ExitCode {
-    result.unwrap_or_else(|e| {
-        eprintln!("error: {e}");
-        ExitCode::from(1)
-    })
+fn finish(result: Result<Exit>) -> ExitCode {
+    result
+        .unwrap_or_else(|e| {
+            eprintln!("error: {e}");
+            Exit::Failed
+        })
+        .into()
 }

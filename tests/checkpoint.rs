@@ -9,7 +9,7 @@
 //!
 //! The jobs are sequenced on events, never on sleeps: each pauses at the top
 //! of its `K`-th band iteration or branch step (`PELLICLE_TEST_PAUSE`,
-//! `src/cli/testhook.rs`) and the test signals it there; a write is caught by
+//! `src/control/testhook.rs`) and the test signals it there; a write is caught by
 //! its temporary file, the job stopped (SIGSTOP) and the file seen still
 //! there before the SIGKILL.
 

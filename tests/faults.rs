@@ -192,7 +192,7 @@ fn complete(path: &Path, format: &str) -> bool {
 /// reached 0, 20, 40, 60, 80 and 95 % of the finished file's size, the job is
 /// stopped (SIGSTOP), the temporary file seen still there, and killed: the
 /// output path then holds the old file byte for byte every time. A job killed
-/// once its file is in place (a pause there, `src/cli/testhook.rs`) leaves a
+/// once its file is in place (a pause there, `src/control/testhook.rs`) leaves a
 /// complete new one. A clean run leaves no temporary file.
 #[test]
 fn sigkill_during_a_write_leaves_the_old_file_or_a_complete_new_one() {

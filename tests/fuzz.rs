@@ -739,7 +739,7 @@ fn base_files(dir: &Path) -> (PathBuf, PathBuf, PathBuf, Scene) {
     run(&["relax", "--guess", "twist:2", "--no-estimate"], &shape);
     run(&["neb", "--no-estimate"], &path);
     // a checkpoint: a band stopped by SIGTERM at the top of its second
-    // iteration (a pause there, `src/cli/testhook.rs`)
+    // iteration (a pause there, `src/control/testhook.rs`)
     let ck = dir.join("path-ck.checkpoint.h5");
     let pause = common::Pause::new(dir, "pause");
     let mut child = pause

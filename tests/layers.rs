@@ -22,7 +22,7 @@ mod common;
 
 use std::collections::{BTreeMap, BTreeSet};
 
-const LAYERS: [&str; 10] = [
+const LAYERS: [&str; 11] = [
     "numerics",
     "error",
     "physics",
@@ -31,6 +31,7 @@ const LAYERS: [&str; 10] = [
     "model",
     "jobs",
     "files",
+    "control",
     "sweep",
     "cli",
 ];
@@ -40,103 +41,6 @@ type Module = Vec<String>;
 
 /// The module graph: each module and the modules it names.
 type Graph = BTreeMap<Module, BTreeSet<Module>>;
-
-/// The text of `source` with its comments and the contents of its string and
-/// character literals blanked (line breaks kept, so that lines still count).
-fn code(source: &str) -> String {
-    let chars: Vec<char> = source.chars().collect();
-    let mut out = String::with_capacity(source.len());
-    let mut i = 0;
-    // blank one character, keeping line breaks
-    let blank = |c: char| if c == '\n' { '\n' } else { ' ' };
-    while i < chars.len() {
-        let c = chars[i];
-        let next = chars.get(i + 1).copied();
-        if c == '/' && next == Some('/') {
-            while i < chars.len() && chars[i] != '\n' {
-                out.push(' ');
-                i += 1;
-            }
-        } else if c == '/' && next == Some('*') {
-            // block comments nest
-            let mut depth = 0;
-            while i < chars.len() {
-                if chars[i] == '/' && chars.get(i + 1) == Some(&'*') {
-                    depth += 1;
-                    out.push_str("  ");
-                    i += 2;
-                } else if chars[i] == '*' && chars.get(i + 1) == Some(&'/') {
-                    depth -= 1;
-                    out.push_str("  ");
-                    i += 2;
-                    if depth == 0 {
-                        break;
-                    }
-                } else {
-                    out.push(blank(chars[i]));
-                    i += 1;
-                }
-            }
-        } else if c == 'r' && matches!(next, Some('"') | Some('#')) && {
-            // a raw string r"…" or r#"…"# (not an identifier ending in r)
-            let prev = i.checked_sub(1).map(|p| chars[p]);
-            let hashes = chars[i + 1..].iter().take_while(|&&h| h == '#').count();
-            !prev.is_some_and(|p| p.is_alphanumeric() || p == '_')
-                && chars.get(i + 1 + hashes) == Some(&'"')
-        } {
-            let hashes = chars[i + 1..].iter().take_while(|&&h| h == '#').count();
-            out.push('"');
-            i += 2 + hashes;
-            while i < chars.len() {
-                if chars[i] == '"' && chars[i + 1..].iter().take(hashes).all(|&h| h == '#') {
-                    i += 1 + hashes;
-                    break;
-                }
-                out.push(blank(chars[i]));
-                i += 1;
-            }
-            out.push('"');
-        } else if c == '"' {
-            out.push('"');
-            i += 1;
-            while i < chars.len() && chars[i] != '"' {
-                if chars[i] == '\\' {
-                    out.push(' ');
-                    i += 1;
-                }
-                if i < chars.len() {
-                    out.push(blank(chars[i]));
-                    i += 1;
-                }
-            }
-            out.push('"');
-            i += 1;
-        } else if c == '\'' {
-            // a character literal ('x', '\n', '\u{..}') or a lifetime ('a)
-            let literal = match next {
-                Some('\\') => true,
-                Some(_) => chars.get(i + 2) == Some(&'\''),
-                None => false,
-            };
-            out.push('\'');
-            i += 1;
-            if literal {
-                while i < chars.len() && chars[i] != '\'' {
-                    if chars[i] == '\\' {
-                        i += 1;
-                    }
-                    i += 1;
-                }
-                out.push('\'');
-                i += 1;
-            }
-        } else {
-            out.push(c);
-            i += 1;
-        }
-    }
-    out
-}
 
 /// A token of code: an identifier (or keyword), `::`, or one other character.
 fn tokens(code: &str) -> Vec<String> {
@@ -195,7 +99,11 @@ fn path_tree(tokens: &[String], mut at: usize) -> (Vec<Vec<String>>, usize) {
                     }
                 }
             }
-            Some(t) if t.chars().next().is_some_and(|c| c.is_alphabetic() || c == '_') => {
+            Some(t)
+                if t.chars()
+                    .next()
+                    .is_some_and(|c| c.is_alphabetic() || c == '_') =>
+            {
                 prefix.push(t.to_string());
                 at += 1;
                 if tokens.get(at).map(String::as_str) == Some("::") {
@@ -226,7 +134,7 @@ fn module_of(rel: &str) -> Module {
 /// paths, in `use` items and in code; `super` inside an inline module (`mod
 /// tests { use super::*; }`) is the file's module.
 fn references(module: &Module, text: &str) -> Vec<Vec<String>> {
-    let toks = tokens(&code(text));
+    let toks = tokens(&common::source::code(text));
     // the child modules the file declares (`mod x;`, `pub mod x;`)
     let children: BTreeSet<&str> = toks
         .windows(3)
@@ -378,10 +286,7 @@ fn cycles(g: &Graph) -> Vec<Vec<Module>> {
 
 /// The edges of `g` from a folder to a later layer, as `a::b -> c::d`.
 fn layer_violations(g: &Graph) -> Vec<String> {
-    let rank = |m: &Module| {
-        m.first()
-            .and_then(|f| LAYERS.iter().position(|l| l == f))
-    };
+    let rank = |m: &Module| m.first().and_then(|f| LAYERS.iter().position(|l| l == f));
     let mut out = vec![];
     for (from, tos) in g {
         for to in tos {
@@ -517,7 +422,10 @@ fn a_planted_circle_is_found() {
     let file = |rel: &str, text: &str| (rel.to_string(), text.to_string());
     let base = vec![
         file("lib.rs", "pub mod jobs;\npub mod files;"),
-        file("jobs/mod.rs", "pub mod transition;\npub mod stiffen;\npub mod nested;"),
+        file(
+            "jobs/mod.rs",
+            "pub mod transition;\npub mod stiffen;\npub mod nested;",
+        ),
         file(
             "jobs/transition.rs",
             "use crate::{jobs::nested, numerics::metric::Metric};",
@@ -549,9 +457,6 @@ fn a_planted_circle_is_found() {
         "fn g() { let _ = crate::files::shapefile::read(); }",
     );
     let g = graph(&across);
-    assert_eq!(
-        layer_violations(&g),
-        ["jobs::nested -> files::shapefile"]
-    );
+    assert_eq!(layer_violations(&g), ["jobs::nested -> files::shapefile"]);
     assert_eq!(cycles(&g).len(), 1);
 }

@@ -4,7 +4,7 @@
 //! a signal during the endpoints' relaxation (the job stops at the band's
 //! first iteration) and one after the last band (the job finishes). Each
 //! signal is sent at a pause of the job (`PELLICLE_TEST_PAUSE`,
-//! `src/cli/testhook.rs`) and acknowledged by it: sequenced on events, not on
+//! `src/control/testhook.rs`) and acknowledged by it: sequenced on events, not on
 //! time. The default scene, n = 16.
 
 mod common;

@@ -644,7 +644,7 @@ fn a_band_stopped_and_resumed_ends_where_the_uninterrupted_band_ends() {
         for at in [1, 3, climbs, climbs + 1, n / 2, n - 1] {
             let mut stop = StopAt { at, kept: None };
             let err = run(&mut stop).expect_err("stopped");
-            assert_eq!(err.0, neb::checkpoint::STOPPED);
+            assert!(matches!(err, neb::NebError::Stopped), "{err}");
             let state = stop.kept.expect("a state at the stop");
             // the state at the top of iteration `at`: the rows of the
             // iterations before it, those of the uninterrupted band
@@ -675,7 +675,10 @@ fn a_band_stopped_and_resumed_ends_where_the_uninterrupted_band_ends() {
         let mut other = stop.kept.unwrap();
         other.images[0][0] += 1e-9;
         let err = run(&mut BeginWith(Some(neb::Begin::Resume(other)))).unwrap_err();
-        assert!(err.0.contains("does not fit"), "{}", err.0);
+        assert!(
+            matches!(&err, neb::NebError::Saved(m) if m.contains("does not fit")),
+            "{err}"
+        );
         println!("{kind:?}: {n} iterations, climbing from {climbs}: resumed to the bit");
     }
 }

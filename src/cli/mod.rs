@@ -1,11 +1,17 @@
-//! What the command line shows: text summaries ([`report`]) and progress bars
-//! ([`progress`]), observers of the solvers; the `neb` and `continue` jobs'
-//! checkpoints ([`checkpoints`]), kept by observers of their bands and
-//! branches; what a panic shows ([`panic`]); and the pauses the tests
-//! sequence on ([`testhook`]: only with its environment variables set).
+//! The commands' bodies, one module each (their clap definitions and the
+//! dispatch are in `main.rs`): [`relax`], [`neb`], [`branch`] (`continue`),
+//! [`minima`], [`sweep`], and [`studies`] (`inspect`, `converge`,
+//! `compare`). What the command line shows: text summaries ([`report`]) and
+//! progress bars ([`progress`]), observers of the solvers; and what a panic
+//! shows ([`panic`]). The checkpoints the observers keep, and the tests'
+//! pauses, are [`crate::control`]'s.
 
-pub mod checkpoints;
+pub mod branch;
+pub mod minima;
+pub mod neb;
 pub mod panic;
 pub mod progress;
+pub mod relax;
 pub mod report;
-pub mod testhook;
+pub mod studies;
+pub mod sweep;

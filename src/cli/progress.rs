@@ -42,7 +42,7 @@ impl Spinner {
 impl<I: State<Float = f64>> Observe<I> for Spinner {
     fn observe_iter(&mut self, state: &I, kv: &KV) -> Result<(), Error> {
         // a test's pause in a relaxation (nothing unless asked)
-        super::testhook::reached("relaxation");
+        crate::control::testhook::reached("relaxation");
         let g = kv
             .get("gradient_norm")
             .and_then(|v| v.get_float())
@@ -114,4 +114,12 @@ impl crate::numerics::continuation::ContinuationObserver for Spinner {
             p.lambda, p.energy, p.unstable
         ));
     }
+}
+
+/// Prints one finished refinement level on stderr (`what` names its kind).
+pub fn show_level(what: &str, l: &crate::jobs::adapt::AdaptLevel) {
+    eprintln!(
+        "adapt: {what}n = {}, energy {:.10}, estimated relative error {:.2e} ({:.1} s)",
+        l.n, l.energy, l.estimate, l.seconds
+    )
 }

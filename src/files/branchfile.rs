@@ -431,7 +431,8 @@ fn write_jumps(g: &hdf5::Group, c: &Continuation) -> hdf5::Result<()> {
             .collect();
         dataset(&coefficients, name, &data, &[("jump", n), ("coefficient", len)], "field units", &format!("B-spline coefficients of {name} of the minimum the shape falls to; shape [jump, coefficient]"))?;
     }
-    let stops: Vec<&str> = jumps.iter().map(|j| j.barriers_stop.as_str()).collect();
+    let stops: Vec<String> = jumps.iter().map(|j| j.barriers_stop.to_string()).collect();
+    let stops: Vec<&str> = stops.iter().map(String::as_str).collect();
     strings(
         g,
         "barriers_stop",

@@ -1,8 +1,9 @@
 //! HDF5 files: helpers and atomic writes ([`h5`]), shape files ([`shapefile`]),
-//! path files ([`pathfile`], their stacked images in [`images`]), branch files ([`branchfile`]), network files
-//! ([`networkfile`]), convergence studies ([`convergefile`]) and the `neb` job's
-//! checkpoints ([`checkpointfile`]), readable with
-//! h5py.
+//! path files ([`pathfile`], their stacked images in [`images`]), branch files
+//! ([`branchfile`]), network files ([`networkfile`]), the stability group
+//! ([`stability`]), convergence studies ([`convergefile`]), sweep summaries
+//! ([`sweepfile`]) and the `neb` and `continue` jobs' checkpoints
+//! ([`checkpointfile`]), readable with h5py.
 
 pub mod branchfile;
 pub mod checkpointfile;
@@ -13,3 +14,4 @@ pub mod networkfile;
 pub mod pathfile;
 pub mod shapefile;
 pub mod stability;
+pub mod sweepfile;

@@ -142,9 +142,7 @@ fn write_adapt(group: &hdf5::Group, a: &Adapted) -> hdf5::Result<()> {
     attr_bool(&g, "converged", a.converged)?;
     attr_str(&g, "reason", &a.reason)?;
     attr_f64(&g, "tolerance", a.tolerance)?;
-    let col = |f: &dyn Fn(&AdaptLevel) -> f64| {
-        a.levels.iter().map(f).collect::<Vec<f64>>()
-    };
+    let col = |f: &dyn Fn(&AdaptLevel) -> f64| a.levels.iter().map(f).collect::<Vec<f64>>();
     let m = a.levels.len();
     dataset(
         &g,

@@ -45,7 +45,7 @@ pub fn adapt(
     done: &mut dyn FnMut(&AdaptLevel),
 ) -> Result<Adapted> {
     if !(tol > 0.0 && tol.is_finite()) {
-        return Err(Error::Usage(format!(
+        return Err(Error::Argument(format!(
             "--adapt: the tolerance must be a positive number (a relative energy error), got {tol}"
         )));
     }
@@ -136,7 +136,7 @@ fn level(scene: &Scene, model: &Model, x: Vec<f64>) -> Result<(Relaxation, Estim
 /// under one bisection does not measure the error.
 fn bisection_applies(scene: &Scene) -> Result<()> {
     if scene.discretization.stretching == crate::scene::Stretching::Projected {
-        return Err(Error::Usage(
+        return Err(Error::Refused(
             "no bisection error estimate with discretization.stretching = \"projected\": its minimum approaches the limit from below and can stall over a bisection, so the change does not measure the error; `relax` brackets the limit instead (the standard form's energy of the same shape), or use the standard form for estimates and --adapt".into(),
         ));
     }
@@ -542,10 +542,11 @@ pub fn adapt_band(
     let mut quiet = |_: f64| -> Box<dyn crate::numerics::neb::BandObserver> {
         Box::new(crate::numerics::Silent)
     };
-    let (mut initial, stiffening) = match crate::jobs::stiffen_band::run(&scene, &a, &b, &mut quiet)? {
-        Some((band, stages)) => (Some(band), stages),
-        None => (None, vec![]),
-    };
+    let (mut initial, stiffening) =
+        match crate::jobs::stiffen_band::run(&scene, &a, &b, &mut quiet)? {
+            Some((band, stages)) => (Some(band), stages),
+            None => (None, vec![]),
+        };
     let mut levels = vec![];
     loop {
         let mut chain = crate::jobs::chain::run(&scene, &model, &a, &b, initial, observer)?;

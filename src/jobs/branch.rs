@@ -42,7 +42,7 @@ impl<'a> SceneFamily<'a> {
         let scene = self.scene_at(lambda)?;
         let model = Model::new(&scene);
         if fixed_pattern(&model) != self.fixed {
-            return Err(Error::Usage(format!(
+            return Err(Error::Argument(format!(
                 "`{}` = {lambda} changes which coefficients are free (a boundary condition that fixes or frees an end): a branch cannot cross it",
                 self.key
             )));
@@ -172,7 +172,45 @@ pub struct Jump {
     pub barriers: Vec<BarrierRow>,
     /// Why the barrier rows end (the other minimum no longer exists, a band
     /// failed, or the cap on bands).
-    pub barriers_stop: String,
+    pub barriers_stop: BarriersStop,
+}
+
+/// Why a snap-through's barrier rows end.
+#[derive(Clone, Debug, PartialEq)]
+pub enum BarriersStop {
+    /// No bands were asked for.
+    NotAsked,
+    /// The cap of this many bands was reached.
+    Cap(usize),
+    /// The branch's stable points before the fold ran out first.
+    RanOut,
+    /// At this parameter value a minimum is not found.
+    NoMinimum(f64),
+    /// At this parameter value the minimum it fell to relaxes to the branch's.
+    Gone(f64),
+    /// At this parameter value the band did not converge, for this reason.
+    NotConverged(f64, String),
+    /// At this parameter value the band failed with this error.
+    Failed(f64, String),
+}
+
+impl std::fmt::Display for BarriersStop {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        match self {
+            BarriersStop::NotAsked => write!(f, "no bands asked for"),
+            BarriersStop::Cap(bands) => write!(f, "the cap of {bands} bands"),
+            BarriersStop::RanOut => write!(f, "the branch's stable points before the fold ran out"),
+            BarriersStop::NoMinimum(l) => write!(f, "at {l} a minimum is not found"),
+            BarriersStop::Gone(l) => write!(
+                f,
+                "at {l} the minimum it fell to no longer exists (it relaxes to the branch's)"
+            ),
+            BarriersStop::NotConverged(l, reason) => {
+                write!(f, "at {l} the band did not converge: {reason}")
+            }
+            BarriersStop::Failed(l, e) => write!(f, "at {l}: {e}"),
+        }
+    }
 }
 
 /// One band across a snap-through's two minima at one parameter value.
@@ -208,7 +246,7 @@ pub fn run(
         None => scene.value(key)?,
     };
     if !(from.is_finite() && request.to.is_finite()) || from == request.to {
-        return Err(Error::Usage(format!(
+        return Err(Error::Argument(format!(
             "continue needs two different finite values of `{key}` (from {from} to {})",
             request.to
         )));
@@ -216,7 +254,7 @@ pub fn run(
     let start_scene = scene.with_value(key, from)?;
     scene.with_value(key, request.to)?;
     if start_scene.boundary.height.is_some() {
-        return Err(Error::Usage(
+        return Err(Error::Refused(
             "continue does not support a height held by an axial force (the reduced model's presets b and c): its critical points are those of a Lagrangian; continue the full model, or the reduced model with free ends".into(),
         ));
     }
@@ -239,8 +277,7 @@ pub fn run(
         max_points: request.max_points.unwrap_or(defaults.max_points),
         ..defaults
     };
-    let first = continuation::follow(&family, &metric, &settings, &relaxed.relaxation.x, observer)
-        .map_err(Error::solver)?;
+    let first = continuation::follow(&family, &metric, &settings, &relaxed.relaxation.x, observer)?;
     let mut branches = vec![(Origin::Start, first)];
     let mut failed_switches = vec![];
     if request.switch {
@@ -251,8 +288,7 @@ pub fn run(
                 continue;
             }
             for side in [1.0, -1.0] {
-                match continuation::switch(&family, &metric, &settings, (first, b), side, observer)
-                    .map_err(Error::solver)?
+                match continuation::switch(&family, &metric, &settings, (first, b), side, observer)?
                 {
                     Some(branch) => switched.push((
                         Origin::Switched {
@@ -354,14 +390,14 @@ fn snap_through(
         end_rotation: end_rotation(&scene, &model, &landed.relaxation.x)?,
         coefficients: model.dofs().fields_of(&landed.relaxation.x),
         barriers: vec![],
-        barriers_stop: "no bands asked for".into(),
+        barriers_stop: BarriersStop::NotAsked,
     };
     if bands == 0 {
         return Ok(jump);
     }
     let mut other = landed.relaxation.x;
     let mut band: Option<Vec<Vec<f64>>> = None;
-    jump.barriers_stop = format!("the cap of {bands} bands");
+    jump.barriers_stop = BarriersStop::Cap(bands);
     for p in branch.points[..b.index]
         .iter()
         .rev()
@@ -376,15 +412,12 @@ fn snap_through(
             transition::endpoint_at(&scene, &model, p.x.clone(), "branch".into(), quiet()),
             transition::endpoint_at(&scene, &model, other.clone(), "fallen".into(), quiet()),
         ) else {
-            jump.barriers_stop = format!("at {} a minimum is not found", p.lambda);
+            jump.barriers_stop = BarriersStop::NoMinimum(p.lambda);
             break;
         };
         let metric = transition::metric(&scene, &model)?;
         if crate::numerics::metric::same_point(metric.as_ref(), &a.relaxation.x, &z.relaxation.x) {
-            jump.barriers_stop = format!(
-                "at {} the minimum it fell to no longer exists (it relaxes to the branch's)",
-                p.lambda
-            );
+            jump.barriers_stop = BarriersStop::Gone(p.lambda);
             break;
         }
         // from the previous band; where that does not converge, afresh
@@ -397,15 +430,12 @@ fn snap_through(
         let t = match t {
             Ok(t) if t.band.converged => t,
             Ok(t) => {
-                jump.barriers_stop = format!(
-                    "at {} the band did not converge: {}",
-                    p.lambda, t.band.reason
-                );
+                jump.barriers_stop = BarriersStop::NotConverged(p.lambda, t.band.reason);
                 break;
             }
             Err(Error::Stopped) => return Err(Error::Stopped),
             Err(e) => {
-                jump.barriers_stop = format!("at {}: {e}", p.lambda);
+                jump.barriers_stop = BarriersStop::Failed(p.lambda, e.to_string());
                 break;
             }
         };
@@ -419,8 +449,8 @@ fn snap_through(
         other = z.relaxation.x;
         band = Some(t.band.images);
     }
-    if jump.barriers.len() < bands && jump.barriers_stop.starts_with("the cap") {
-        jump.barriers_stop = "the branch's stable points before the fold ran out".into();
+    if jump.barriers.len() < bands && jump.barriers_stop == BarriersStop::Cap(bands) {
+        jump.barriers_stop = BarriersStop::RanOut;
     }
     Ok(jump)
 }

@@ -31,7 +31,7 @@ pub struct Row {
 /// and discretization unchanged.
 pub fn matching_full_scene(reduced: &Scene, k: f64) -> Result<Scene> {
     let (Some(g0), Some(gl)) = (reduced.boundary.base[0], reduced.boundary.top[0]) else {
-        return Err(Error::Usage(format!(
+        return Err(Error::Refused(format!(
             "scene `{}`: the comparison needs γ fixed at both ends",
             reduced.name
         )));

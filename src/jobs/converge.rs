@@ -100,7 +100,7 @@ pub struct Study {
 pub fn levels(scene: &Scene, job: Job, knob: &str) -> Result<Vec<f64>> {
     let d = &scene.discretization;
     if d.interior.is_some() && (knob == "n" || knob == "p") {
-        return Err(Error::Usage(format!(
+        return Err(Error::Refused(format!(
             "converge: knob `{knob}` sets n on uniform or graded knots, but this scene gives explicit knots (discretization.knots): refine it with `relax --adapt`, or drop the knots"
         )));
     }
@@ -117,7 +117,7 @@ pub fn levels(scene: &Scene, job: Job, knob: &str) -> Result<Vec<f64>> {
         ("tol", Job::Relax) => vec![1e-3, 1e-5, 1e-7, 1e-9, 1e-11],
         ("tol", Job::Neb) => vec![1e-2, 1e-3, 1e-4, 1e-5, 1e-6],
         (k, _) => {
-            return Err(Error::Usage(format!(
+            return Err(Error::Argument(format!(
                 "converge: no knob `{k}` for this job (knobs: n, p, q, tol, and images for neb)"
             )))
         }
@@ -280,7 +280,7 @@ pub const KNOBS: [&str; 5] = ["n", "p", "q", "tol", "images"];
 /// The knob named `name`, or an error listing the known ones.
 pub fn knob(name: &str) -> Result<&'static str> {
     KNOBS.iter().copied().find(|k| *k == name).ok_or_else(|| {
-        Error::Usage(format!(
+        Error::Argument(format!(
             "--knobs: unknown knob `{name}` (known: {})",
             KNOBS.join(", ")
         ))

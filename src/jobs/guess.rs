@@ -118,7 +118,9 @@ impl Named {
             Named::Guess(g) => Ok(g),
             Named::File(p) => Err(Error::Guess {
                 guess: p.display().to_string(),
-                reason: "a shape file is read before a job starts from it: give a built-in guess here".into(),
+                reason:
+                    "a shape file is read before a job starts from it: give a built-in guess here"
+                        .into(),
             }),
         }
     }

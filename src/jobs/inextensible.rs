@@ -140,7 +140,7 @@ impl Problem<'_> {
 /// `scene.boundary.height` (and in preset c the end rotation).
 pub fn relax(scene: &Scene, model: &Model, x0: Vec<f64>) -> Result<Constrained> {
     let (Model::Reduced(reduced), Some(target)) = (model, scene.boundary.height) else {
-        return Err(Error::Usage(format!(
+        return Err(Error::Refused(format!(
             "scene `{}` has no height constraint (the reduced model with preset b or c has one)",
             scene.name
         )));
@@ -162,7 +162,7 @@ pub fn relax(scene: &Scene, model: &Model, x0: Vec<f64>) -> Result<Constrained> 
     };
     let y0 = fold.project(&x0);
     if !fold.is_identity() && y0.iter().all(|y| y.abs() <= 1e-12) {
-        return Err(Error::Usage(format!(
+        return Err(Error::Refused(format!(
             "scene `{}` holds the end rotation (preset c), and the guess has no shear antisymmetric about the middle, which is the only kind that keeps ψ(L0) = 0: start from twist:1 (an S-shaped shear)",
             scene.name
         )));
@@ -201,7 +201,7 @@ fn antisymmetric_shears(scene: &Scene, reduced: &ReducedModel) -> Result<Fold> {
         .zip(interior.iter().rev())
         .all(|(a, b)| (a + b - l0).abs() <= 1e-12 * l0);
     if !symmetric {
-        return Err(Error::Usage(format!(
+        return Err(Error::Refused(format!(
             "scene `{}` holds the end rotation (preset c), which the reduced model keeps by the symmetry about the middle: its knots must be symmetric about L0/2 (uniform, graded, or explicit knots in mirror pairs)",
             scene.name
         )));
@@ -223,7 +223,7 @@ fn antisymmetric_shears(scene: &Scene, reduced: &ReducedModel) -> Result<Fold> {
         _ => Some("undefined".to_string()),
     };
     if let Some(energies) = differs {
-        return Err(Error::Usage(format!(
+        return Err(Error::Refused(format!(
             "scene `{}` holds the end rotation (preset c), which the reduced model keeps by the symmetry γ(v) → −γ(L0 − v) of the energy; this scene's energy is not symmetric ({energies} on a test shear and its image): its spontaneous strains break it (τ* ≠ 0, or a profile that is not symmetric about the middle)",
             scene.name
         )));

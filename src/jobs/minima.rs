@@ -291,7 +291,7 @@ impl Pool<'_> {
 /// between each and its `request.neighbours` nearest others.
 pub fn run(scene: &Scene, request: &Request) -> Result<Network> {
     if scene.boundary.height.is_some() {
-        return Err(Error::Usage(
+        return Err(Error::Refused(
             "minima does not support a height held by an axial force (the reduced model's presets b and c)".into(),
         ));
     }
@@ -318,7 +318,7 @@ pub fn run(scene: &Scene, request: &Request) -> Result<Network> {
     }
     report.from_guesses = pool.minima.len();
     if pool.minima.is_empty() {
-        return Err(Error::Usage(
+        return Err(Error::Argument(
             "no guess relaxes to a minimum: give other --guesses".into(),
         ));
     }

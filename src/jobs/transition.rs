@@ -227,7 +227,7 @@ where
 fn admissible_unconstrained(scene: &Scene, model: &Model, x0: &[f64]) -> Result<()> {
     model.check_admissible(x0)?;
     if scene.boundary.height.is_some() {
-        return Err(Error::Usage(format!(
+        return Err(Error::Refused(format!(
             "scene `{}`: the band does not hold the reduced model's height constraint (presets b and c) yet; relax its shapes with `pellicle relax`",
             scene.name
         )));
@@ -275,7 +275,7 @@ pub fn run(
     let metric = metric(scene, model)?;
     if same_point(metric.as_ref(), &from.relaxation.x, &to.relaxation.x) {
         let distance = from.distance_to(metric.as_ref(), &to.relaxation.x);
-        return Err(Error::Usage(format!(
+        return Err(Error::Refused(format!(
             "the endpoints `{}` and `{}` relax to the same minimum (E = {:.12}, metric distance {distance:.1e}): there is no transition between them; name two distinct minima (neb.from and neb.to, or --from and --to)",
             from.origin, to.origin, from.relaxation.energy
         )));

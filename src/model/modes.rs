@@ -108,7 +108,7 @@ impl ModeBlocks {
     pub fn new(model: &Model, x: &[f64]) -> Result<Self> {
         let full = full_of(model)?;
         if x.len() != full.dim() {
-            return Err(Error::Usage(format!(
+            return Err(Error::Refused(format!(
                 "the state has {} coefficients, the scene's model {}: it belongs to another scene",
                 x.len(),
                 full.dim()

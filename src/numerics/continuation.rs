@@ -48,6 +48,23 @@ use crate::numerics::resume::{Flow, STOPPED};
 use crate::numerics::slicing::{lowest_modes, resolution};
 use crate::numerics::vector::{axpy, dot};
 
+/// Why a branch could not be followed, each kind with its cause.
+#[derive(Debug, PartialEq, thiserror::Error)]
+pub enum ContinuationError {
+    /// Stopped by its observer at the top of a step ([`Flow::Stop`]), its
+    /// state kept to resume it.
+    #[error("{}", STOPPED)]
+    Stopped,
+    /// A saved state that does not fit this branch (a checkpoint of another
+    /// run).
+    #[error("{0}")]
+    Saved(String),
+    /// A start the following cannot take: no critical point there, or a
+    /// singular point of the branch.
+    #[error("{0}")]
+    Start(String),
+}
+
 /// A one-parameter family of landscapes on one space of coefficients.
 pub trait Family: Sync {
     /// The landscape at parameter `lambda`.
@@ -243,7 +260,7 @@ pub trait ContinuationObserver {
     }
 
     /// At the top of a step: `state` makes the state there. [`Flow::Stop`]
-    /// stops the following with the error [`STOPPED`].
+    /// stops the following with [`ContinuationError::Stopped`].
     fn state(&mut self, _state: &dyn Fn() -> FollowState) -> Flow {
         Flow::Go
     }
@@ -457,43 +474,47 @@ impl<F: Family> Problem<'_, F> {
         start: State,
         tangent: Tangent,
         observer: &mut dyn ContinuationObserver,
-    ) -> Result<Branch, String> {
+    ) -> Result<Branch, ContinuationError> {
         let s = self.settings;
         let (span, signed) = ((s.to - s.from).abs(), s.to - s.from);
-        let (mut points, mut current, mut tangent, mut ds, mut bifurcations) =
-            match observer.begin() {
-                Begin::Done(branch) => {
-                    self.check(&branch.points, &branch.bifurcations, &start.point.x)?;
-                    return Ok(branch);
+        let (mut points, mut current, mut tangent, mut ds, mut bifurcations) = match observer
+            .begin()
+        {
+            Begin::Done(branch) => {
+                self.check(&branch.points, &branch.bifurcations, &start.point.x)?;
+                return Ok(branch);
+            }
+            Begin::Resume(st) => {
+                self.check(&st.points, &st.bifurcations, &start.point.x)?;
+                if st.current.x.len() != start.point.x.len()
+                    || st.tangent.0.len() != st.current.x.len()
+                {
+                    return Err(ContinuationError::Saved(
+                        "the branch's saved state does not fit this branch (another dimension)"
+                            .into(),
+                    ));
                 }
-                Begin::Resume(st) => {
-                    self.check(&st.points, &st.bifurcations, &start.point.x)?;
-                    if st.current.x.len() != start.point.x.len()
-                        || st.tangent.0.len() != st.current.x.len()
-                    {
-                        return Err(
-                            "the branch's saved state does not fit this branch (another dimension)"
-                                .into(),
-                        );
-                    }
-                    let (_, _, hessian, dg) = self
-                        .evaluate(&st.current.x, st.hat)
-                        .ok_or("the branch's saved point is outside the family's landscapes")?;
-                    let current = State {
-                        point: st.current,
-                        hat: st.hat,
-                        hessian,
-                        dg,
-                    };
-                    (st.points, current, st.tangent, st.step, st.bifurcations)
-                }
-                Begin::Fresh => {
-                    let mut current = start;
-                    current.point.slope = tangent.1 * signed;
-                    observer.point(&current.point);
-                    (points, current, tangent, s.step, vec![])
-                }
-            };
+                let (_, _, hessian, dg) =
+                    self.evaluate(&st.current.x, st.hat).ok_or_else(|| {
+                        ContinuationError::Saved(
+                            "the branch's saved point is outside the family's landscapes".into(),
+                        )
+                    })?;
+                let current = State {
+                    point: st.current,
+                    hat: st.hat,
+                    hessian,
+                    dg,
+                };
+                (st.points, current, st.tangent, st.step, st.bifurcations)
+            }
+            Begin::Fresh => {
+                let mut current = start;
+                current.point.slope = tangent.1 * signed;
+                observer.point(&current.point);
+                (points, current, tangent, s.step, vec![])
+            }
+        };
         let stop = loop {
             let state = || FollowState {
                 points: points.clone(),
@@ -504,7 +525,7 @@ impl<F: Family> Problem<'_, F> {
                 bifurcations: bifurcations.clone(),
             };
             if observer.state(&state) == Flow::Stop {
-                return Err(STOPPED.into());
+                return Err(ContinuationError::Stopped);
             }
             if points.len() + 1 >= s.max_points {
                 break Stop::MaxPoints;
@@ -611,7 +632,7 @@ impl<F: Family> Problem<'_, F> {
         points: &[Point],
         bifurcations: &[Bifurcation],
         x: &[f64],
-    ) -> Result<(), String> {
+    ) -> Result<(), ContinuationError> {
         let fits = points.iter().all(|p| p.x.len() == x.len())
             && bifurcations
                 .iter()
@@ -619,7 +640,7 @@ impl<F: Family> Problem<'_, F> {
         if fits {
             Ok(())
         } else {
-            Err("the branch's saved state does not fit this branch (another dimension, or a bifurcation past its points)".into())
+            Err(ContinuationError::Saved("the branch's saved state does not fit this branch (another dimension, or a bifurcation past its points)".into()))
         }
     }
 }
@@ -671,18 +692,18 @@ pub fn follow<F: Family>(
     settings: &Settings,
     x0: &[f64],
     observer: &mut dyn ContinuationObserver,
-) -> Result<Branch, String> {
+) -> Result<Branch, ContinuationError> {
     let problem = Problem::new(family, metric, settings, x0.len());
     let zero = vec![0.0; x0.len()];
     let start = problem.correct(x0.to_vec(), 0.0, (&zero, 1.0, 0.0)).ok_or_else(|| {
-        format!(
+        ContinuationError::Start(format!(
             "no critical point found from the start at {}: Newton's method did not reach ‖∇E‖ ≤ {:e} in {} steps",
             settings.from, settings.tol, settings.max_corrector
-        )
+        ))
     })?;
     let tangent = problem
         .tangent(&start, (&zero, 1.0))
-        .ok_or("the start is a singular point of the branch (a fold or branch point): start a little away from it")?;
+        .ok_or_else(|| ContinuationError::Start("the start is a singular point of the branch (a fold or branch point): start a little away from it".into()))?;
     problem.follow(vec![], start, tangent, observer)
 }
 
@@ -717,7 +738,7 @@ pub fn switch<F: Family>(
     (branch, bifurcation): (&Branch, &Bifurcation),
     direction: f64,
     observer: &mut dyn ContinuationObserver,
-) -> Result<Option<Branch>, String> {
+) -> Result<Option<Branch>, ContinuationError> {
     let at = &branch.points[bifurcation.index];
     let problem = Problem::new(family, metric, settings, at.x.len());
     let hat = (at.lambda - settings.from) / (settings.to - settings.from);
@@ -1053,7 +1074,7 @@ mod tests {
                 tops: 0,
                 kept: None,
             };
-            assert_eq!(run(&mut stop).unwrap_err(), STOPPED);
+            assert_eq!(run(&mut stop).unwrap_err(), ContinuationError::Stopped);
             let state = stop.kept.unwrap();
             let resumed = run(&mut BeginWith(Some(Begin::Resume(state)))).unwrap();
             assert!(resumed == whole, "stopped at step {at} of {}", tops.tops);
@@ -1069,7 +1090,10 @@ mod tests {
         let mut other = stop.kept.unwrap();
         other.current.x.push(0.0);
         let err = run(&mut BeginWith(Some(Begin::Resume(other)))).unwrap_err();
-        assert!(err.contains("does not fit"), "{err}");
+        assert!(
+            matches!(&err, ContinuationError::Saved(m) if m.contains("does not fit")),
+            "{err}"
+        );
         // a side branch of the pitchfork
         let (settings, branch) = pitchfork_branch();
         let b = &branch.bifurcations[0];
@@ -1090,7 +1114,7 @@ mod tests {
                 tops: 0,
                 kept: None,
             };
-            assert_eq!(side(&mut stop).unwrap_err(), STOPPED);
+            assert_eq!(side(&mut stop).unwrap_err(), ContinuationError::Stopped);
             let resumed = side(&mut BeginWith(Some(Begin::Resume(stop.kept.unwrap()))))
                 .unwrap()
                 .unwrap();

@@ -18,8 +18,8 @@ pub enum Begin<S, D> {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Flow {
     Go,
-    /// Stop now (the observer has kept the state): the run returns an error
-    /// with the message [`STOPPED`].
+    /// Stop now (the observer has kept the state): the run returns its
+    /// error's `Stopped` variant, whose message is [`STOPPED`].
     Stop,
 }
 

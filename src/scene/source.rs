@@ -167,7 +167,7 @@ impl Scene {
         let mut table = self.parameter_table(key)?;
         let parts: Vec<&str> = key.split('.').collect();
         let not_found = || {
-            Error::Usage(format!(
+            Error::Argument(format!(
                 "`{key}` is not a table's number in scene `{}`",
                 self.name
             ))

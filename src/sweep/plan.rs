@@ -15,30 +15,11 @@
 //! ```
 
 use crate::error::{Error, Result};
+pub use crate::files::sweepfile::Job;
 use crate::scene::Scene;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-
-/// The job every point runs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Job {
-    Relax,
-    Neb,
-    Continue,
-}
-
-impl Job {
-    /// The command's name.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Job::Relax => "relax",
-            Job::Neb => "neb",
-            Job::Continue => "continue",
-        }
-    }
-}
 
 /// How the axes combine.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Default)]
@@ -154,8 +135,12 @@ impl Sweep {
             key: key.to_string(),
             reason,
         };
-        let raw: SweepFile = toml::from_str(&text)
-            .map_err(|e| fail(&crate::scene::source::error_key(&text, &e), e.message().to_string()))?;
+        let raw: SweepFile = toml::from_str(&text).map_err(|e| {
+            fail(
+                &crate::scene::source::error_key(&text, &e),
+                e.message().to_string(),
+            )
+        })?;
         let dir = path.parent().unwrap_or(Path::new(""));
         let base = Scene::load(&dir.join(&raw.scene))?;
         if raw.guess.is_some() && raw.job == Job::Neb {

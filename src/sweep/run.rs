@@ -14,8 +14,9 @@
 //! (a neb or continue job writes its checkpoint and ends), whose points stay
 //! missing.
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Exit, Result};
 use crate::files::h5;
+use crate::files::sweepfile::{self, Row};
 use crate::sweep::plan::{hash, Job, Point, Sweep};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -38,7 +39,7 @@ impl Shard {
     /// `I/N` with `0 ≤ I < N`.
     pub fn parse(text: &str) -> Result<Shard> {
         let bad = || {
-            Error::Usage(format!(
+            Error::Argument(format!(
                 "--shard {text}: give I/N with 0 ≤ I < N (e.g. 0/4)"
             ))
         };
@@ -61,25 +62,25 @@ impl Shard {
         let num = |name: &str| -> Result<Option<usize>> {
             var(name)
                 .map(|v| {
-                    v.trim()
-                        .parse::<usize>()
-                        .map_err(|_| Error::Usage(format!("{name} = {v:?} is not a task number")))
+                    v.trim().parse::<usize>().map_err(|_| {
+                        Error::Environment(format!("{name} = {v:?} is not a task number"))
+                    })
                 })
                 .transpose()
         };
         Some((|| {
             let id: usize = id.trim().parse().map_err(|_| {
-                Error::Usage(format!("SLURM_ARRAY_TASK_ID = {id:?} is not a task number"))
+                Error::Environment(format!("SLURM_ARRAY_TASK_ID = {id:?} is not a task number"))
             })?;
             let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
             let count = match num("SLURM_ARRAY_TASK_COUNT")? {
                 Some(c) => c,
                 None => num("SLURM_ARRAY_TASK_MAX")?
                     .map(|max| max + 1 - min)
-                    .ok_or_else(|| Error::Usage("a Slurm array task without SLURM_ARRAY_TASK_COUNT or SLURM_ARRAY_TASK_MAX".into()))?,
+                    .ok_or_else(|| Error::Environment("a Slurm array task without SLURM_ARRAY_TASK_COUNT or SLURM_ARRAY_TASK_MAX".into()))?,
             };
             if id < min || id - min >= count {
-                return Err(Error::Usage(format!(
+                return Err(Error::Environment(format!(
                     "SLURM_ARRAY_TASK_ID = {id} is outside the array ({min} … {})",
                     min + count - 1
                 )));
@@ -109,9 +110,10 @@ pub struct Status {
 }
 
 impl Status {
-    /// Whether the job finished with a result (exit 0, 2 or 3).
+    /// Whether the job finished with a result (exit 0, 2 or 3,
+    /// [`Exit::finished`]).
     pub fn finished(&self) -> bool {
-        matches!(self.exit_code, Some(0 | 2 | 3))
+        self.exit_code.is_some_and(Exit::finished)
     }
 }
 
@@ -288,8 +290,8 @@ pub fn run_point(
     // a job stopped by a signal (its own exit status, or killed while the
     // sweep stops) leaves its point missing; one that finished before it heard
     // the signal has its result
-    let finished = exit.filter(|e| matches!(e.code(), Some(0 | 2 | 3)));
-    let stopped = exit.is_none_or(|e| e.code() == Some(crate::error::STOPPED_EXIT.into()))
+    let finished = exit.filter(|e| e.code().is_some_and(Exit::finished));
+    let stopped = exit.is_none_or(|e| e.code() == Some(Exit::Stopped as i32))
         || (stop.load(Ordering::Relaxed) && finished.is_none());
     let Some(exit) = exit.filter(|_| !stopped) else {
         // the job's temporary files beside its result and checkpoint (see
@@ -304,7 +306,7 @@ pub fn run_point(
         return Ok(None);
     };
     let seconds = t0.elapsed().as_secs_f64();
-    let reason = if matches!(exit.code(), Some(0 | 2 | 3)) {
+    let reason = if exit.code().is_some_and(Exit::finished) {
         String::new()
     } else {
         let text = std::fs::read_to_string(&f.log).unwrap_or_default();
@@ -386,4 +388,50 @@ pub fn run(
         .unwrap_or_else(std::sync::PoisonError::into_inner);
     done.sort_by_key(|(i, _)| *i);
     Ok(done)
+}
+
+/// Every point's row, from its files.
+pub fn rows(sweep: &Sweep) -> Vec<Row> {
+    sweep
+        .points
+        .iter()
+        .map(|p| {
+            let result = files(sweep, p).result;
+            let name = result
+                .file_name()
+                .map(|n| n.to_string_lossy().to_string())
+                .unwrap_or_default();
+            let (status, reason, seconds, file, numbers) = match state(sweep, p) {
+                State::Done(s) => (
+                    s.exit_code.unwrap_or(-2),
+                    s.reason,
+                    s.seconds,
+                    name,
+                    sweepfile::numbers(sweep.job, &result),
+                ),
+                State::Failed(s) => (
+                    s.exit_code.unwrap_or(-2),
+                    s.reason,
+                    s.seconds,
+                    String::new(),
+                    None,
+                ),
+                State::Missing => (-1, String::new(), 0.0, String::new(), None),
+            };
+            Row {
+                index: p.index,
+                values: p.values.clone(),
+                status,
+                reason,
+                seconds,
+                file,
+                numbers,
+            }
+        })
+        .collect()
+}
+
+/// The summary's path: `summary.h5` in the sweep's folder.
+pub fn summary_path(sweep: &Sweep) -> PathBuf {
+    sweep.output.join("summary.h5")
 }

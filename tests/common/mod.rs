@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod contents;
+pub mod source;
 
 use pellicle::jobs::guess::{self, Guess};
 use pellicle::model::Model;
@@ -238,7 +239,7 @@ pub fn send(pid: u32, sig: i32) {
     assert_eq!(r, 0, "kill({pid}, {sig})");
 }
 
-/// A pause of a job at one point (`src/cli/testhook.rs`): the folder of its
+/// A pause of a job at one point (`src/control/testhook.rs`): the folder of its
 /// marker files.
 pub struct Pause(pub std::path::PathBuf);
 

@@ -19,10 +19,22 @@ use argmin::core::observers::{Observe, ObserverMode};
 use argmin::core::{Executor, IterState, Solver, State, TerminationReason};
 use serde::Deserialize;
 
-/// A failure of the endpoint finder, with its cause.
+/// Why the endpoint finder gave no minimum, each kind with its cause.
 #[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct MinimizeError(pub String);
+pub enum MinimizeError {
+    /// A start the finder cannot take (another dimension than the
+    /// landscape's, an inadmissible shape).
+    #[error("{0}")]
+    Start(String),
+    /// The finder failed on the way or at its end (the solver's failure, no
+    /// point, an inadmissible result, a Hessian without finite spectrum).
+    #[error("{0}")]
+    Failed(String),
+    /// It ended at a point that is not a minimum
+    /// ([`Relaxation::require_minimum`]).
+    #[error("{0}")]
+    NotMinimum(String),
+}
 
 /// Results of the endpoint finder.
 pub type Result<T> = std::result::Result<T, MinimizeError>;
@@ -135,7 +147,7 @@ impl Relaxation {
             "{}; smallest Hessian eigenvalue {:.3e}",
             self.status, self.spectrum.lowest
         );
-        Err(MinimizeError(context(&why)))
+        Err(MinimizeError::NotMinimum(context(&why)))
     }
 }
 
@@ -180,7 +192,7 @@ const HIGHEST_REL: f64 = 1e-3;
 /// [`HIGHEST_REL`].
 pub fn hessian_spectrum(h: &SymBanded, norms: &Norms) -> Result<Spectrum> {
     let failed = || {
-        MinimizeError(
+        MinimizeError::Failed(
             "the Hessian at the result has no finite spectrum (non-finite entries)".into(),
         )
     };
@@ -241,7 +253,7 @@ where
     }
     let mut res = exec
         .run()
-        .map_err(|e| MinimizeError(format!("minimizer failed: {e}")))?;
+        .map_err(|e| MinimizeError::Failed(format!("minimizer failed: {e}")))?;
     let evaluations = res.state.get_func_counts().values().sum();
     let reason = res.state.get_termination_reason().cloned();
     let cost = res.state.get_cost();
@@ -252,12 +264,50 @@ where
     Ok((
         res.state
             .take_param()
-            .ok_or_else(|| MinimizeError("the minimizer ended without a point".into()))?,
+            .ok_or_else(|| MinimizeError::Failed("the minimizer ended without a point".into()))?,
         res.state.get_iter(),
         reason,
         evaluations,
         last,
     ))
+}
+
+/// How a run that ended for `reason` with the gradient norm `gradient_norm`
+/// stands: converged to the tolerance; at the iteration cap; else at the
+/// rounding floor (`floor_estimate`) or without progress, with what limits it.
+fn status(
+    reason: Option<TerminationReason>,
+    gradient_norm: f64,
+    floor_estimate: f64,
+    spectrum: &Spectrum,
+    settings: &SolverSettings,
+) -> Status {
+    if gradient_norm <= settings.gradient_tol {
+        Status::Converged
+    } else {
+        match reason {
+            Some(TerminationReason::MaxItersReached) => Status::IterationCap,
+            Some(other) => {
+                let why = match other {
+                    TerminationReason::SolverExit(why) => why,
+                    other => other.text().to_string(),
+                };
+                // Say what limits a stalled run: the rounding floor of the gradient,
+                // set by the size of its terms, and the Hessian's condition number.
+                let why = format!(
+                    "{why}; |grad|_M^-1 = {gradient_norm:.3e} > {:.1e}, rounding floor estimate eps·|H||x| = {floor_estimate:.1e}, Hessian condition number {:.1e}",
+                    settings.gradient_tol,
+                    spectrum.condition()
+                );
+                if gradient_norm <= FLOOR_FACTOR * floor_estimate {
+                    Status::RoundingFloor(why)
+                } else {
+                    Status::NoProgress(why)
+                }
+            }
+            None => Status::NoProgress("stopped without a reason".into()),
+        }
+    }
 }
 
 /// Minimizes `landscape` from `x0` with `settings`, steps measured in
@@ -276,14 +326,14 @@ where
     O: Observe<NewtonState> + Observe<LbfgsState> + 'static,
 {
     if x0.len() != landscape.dim() {
-        return Err(MinimizeError(format!(
+        return Err(MinimizeError::Start(format!(
             "initial guess has {} coordinates, the landscape {}",
             x0.len(),
             landscape.dim()
         )));
     }
     if landscape.energy(&x0).is_none() {
-        return Err(MinimizeError(
+        return Err(MinimizeError::Start(
             "the initial guess is not an admissible shape (singular strains at a quadrature point)"
                 .into(),
         ));
@@ -321,39 +371,14 @@ where
     let (energy, g, h) = match last {
         Some(last) => last,
         None => landscape.hessian(&x).ok_or_else(|| {
-            MinimizeError("the result is not an admissible shape (singular strains)".into())
+            MinimizeError::Failed("the result is not an admissible shape (singular strains)".into())
         })?,
     };
     let metric = &norms.residual;
     let gradient_norm = metric.dual_norm(&g);
     let spectrum = hessian_spectrum(&h, norms)?;
     let floor_estimate = gradient_floor(&h, metric, &x);
-    let status = if gradient_norm <= settings.gradient_tol {
-        Status::Converged
-    } else {
-        match reason {
-            Some(TerminationReason::MaxItersReached) => Status::IterationCap,
-            Some(other) => {
-                let why = match other {
-                    TerminationReason::SolverExit(why) => why,
-                    other => other.text().to_string(),
-                };
-                // Say what limits a stalled run: the rounding floor of the gradient,
-                // set by the size of its terms, and the Hessian's condition number.
-                let why = format!(
-                    "{why}; |grad|_M^-1 = {gradient_norm:.3e} > {:.1e}, rounding floor estimate eps·|H||x| = {floor_estimate:.1e}, Hessian condition number {:.1e}",
-                    settings.gradient_tol,
-                    spectrum.condition()
-                );
-                if gradient_norm <= FLOOR_FACTOR * floor_estimate {
-                    Status::RoundingFloor(why)
-                } else {
-                    Status::NoProgress(why)
-                }
-            }
-            None => Status::NoProgress("stopped without a reason".into()),
-        }
-    };
+    let status = status(reason, gradient_norm, floor_estimate, &spectrum, settings);
     Ok(Relaxation {
         x,
         energy,

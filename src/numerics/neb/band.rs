@@ -13,10 +13,28 @@ pub enum OptimizerKind {
     Lbfgs,
 }
 
-/// A failure of the band engine, with its cause.
+/// Why the band engine gave no band, each kind with its cause.
 #[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct NebError(pub String);
+pub enum NebError {
+    /// Stopped by its observer at the top of an iteration ([`Flow::Stop`],
+    /// [`crate::numerics::resume`]), its state kept to resume it.
+    ///
+    /// [`Flow::Stop`]: crate::numerics::resume::Flow::Stop
+    #[error("{}", crate::numerics::resume::STOPPED)]
+    Stopped,
+    /// A band the engine cannot start: too few images, an endpoint or image
+    /// outside the landscape's domain.
+    #[error("{0}")]
+    Band(String),
+    /// A saved state that does not fit the band or its optimizer (a
+    /// checkpoint of another run).
+    #[error("{0}")]
+    Saved(String),
+    /// A step the band cannot take (an undefined Hessian, no move inside the
+    /// domain).
+    #[error("{0}")]
+    Step(String),
+}
 
 /// Results of the band engine.
 pub type Result<T> = std::result::Result<T, NebError>;

@@ -32,23 +32,18 @@ pub struct BandState {
 /// How a band run begins.
 pub type Begin = crate::numerics::resume::Begin<BandState, Band>;
 
-pub use crate::numerics::resume::{Flow, STOPPED};
-
-/// The error of a run stopped by its observer.
-pub fn stopped() -> NebError {
-    NebError(STOPPED.into())
-}
+pub use crate::numerics::resume::Flow;
 
 /// The array `name` of `memory`, refused unless it has `len` entries (any
 /// length where `len` is `None`).
 pub fn entry<'a>(memory: &'a Memory, name: &str, len: Option<usize>) -> Result<&'a [f64]> {
     let (_, v) = memory.iter().find(|(n, _)| n == name).ok_or_else(|| {
-        NebError(format!(
+        NebError::Saved(format!(
             "the band's saved state has no `{name}`: it was saved by another optimizer"
         ))
     })?;
     match len {
-        Some(l) if v.len() != l => Err(NebError(format!(
+        Some(l) if v.len() != l => Err(NebError::Saved(format!(
             "the band's saved `{name}` has {} entries, not {l}",
             v.len()
         ))),
@@ -66,7 +61,7 @@ pub fn as_count(x: f64, name: &str) -> Result<usize> {
     if x >= 0.0 && x.fract() == 0.0 && x < 2f64.powi(53) {
         Ok(x as usize)
     } else {
-        Err(NebError(format!(
+        Err(NebError::Saved(format!(
             "the band's saved `{name}` is {x}, not a count"
         )))
     }
@@ -78,7 +73,7 @@ pub fn optional(memory: &Memory, name: &str) -> Result<Option<f64>> {
     match v {
         [] => Ok(None),
         [x] => Ok(Some(*x)),
-        _ => Err(NebError(format!(
+        _ => Err(NebError::Saved(format!(
             "the band's saved `{name}` has {} entries, not 0 or 1",
             v.len()
         ))),
@@ -89,7 +84,7 @@ pub fn optional(memory: &Memory, name: &str) -> Result<Option<f64>> {
 pub fn rows(memory: &Memory, name: &str, len: usize) -> Result<Vec<Vec<f64>>> {
     let v = entry(memory, name, None)?;
     if len == 0 || v.len() % len != 0 {
-        return Err(NebError(format!(
+        return Err(NebError::Saved(format!(
             "the band's saved `{name}` has {} entries, not a multiple of {len}",
             v.len()
         )));
@@ -109,7 +104,7 @@ pub fn check_against(images: &[Vec<f64>], start: &[Vec<f64>]) -> Result<()> {
     if fits {
         Ok(())
     } else {
-        Err(NebError(
+        Err(NebError::Saved(
             "the band's saved state does not fit this band (other images or endpoints): it belongs to another run".into(),
         ))
     }

@@ -120,7 +120,7 @@ fn take_step<L: Landscape + ?Sized>(
         if dr.iter().all(|x| x.abs() < 1e-300)
             || shortened && space.max_block_norm(dr) < 1e-12 * max_step
         {
-            return Err(NebError(
+            return Err(NebError::Step(
                 "the band cannot move without leaving the landscape's domain".into(),
             ));
         }

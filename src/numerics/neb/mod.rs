@@ -54,7 +54,9 @@ pub fn run<L: Landscape + ?Sized>(
 ) -> Result<Band> {
     let m = start.len();
     if m < 3 {
-        return Err(NebError("a band needs at least one movable image".into()));
+        return Err(NebError::Band(
+            "a band needs at least one movable image".into(),
+        ));
     }
     match optimizer(settings.optimizer) {
         None => {

@@ -460,7 +460,7 @@ fn saved_modes(memory: &checkpoint::Memory, images: usize, dim: usize) -> Result
     }
     let flat = checkpoint::entry(memory, "modes", None)?;
     let bad = || {
-        NebError(format!(
+        NebError::Saved(format!(
             "the band's saved `modes` do not fit {images} images of dimension {dim}"
         ))
     };
@@ -725,7 +725,7 @@ fn step<L: Landscape + ?Sized>(
             }
         });
     if failed.into_inner() {
-        return Err(NebError("the Hessian of an image has non-finite entries (or its negative modes could not be bracketed): the band cannot take a Newton step".into()));
+        return Err(NebError::Step("the Hessian of an image has non-finite entries (or its negative modes could not be bracketed): the band cannot take a Newton step".into()));
     }
     for (x, w) in images[1..].iter_mut().zip(work.iter_mut()) {
         if w.moved {
@@ -846,7 +846,7 @@ impl<L: Landscape + ?Sized> Step for NewtonBand<'_, L> {
             w.spare.append(&mut w.modes);
         }
         if !evaluate(self.landscape, self.metric, images, &mut self.work) {
-            return Err(NebError(
+            return Err(NebError::Step(
                 "an image moved beside the climbing image is outside the landscape's domain".into(),
             ));
         }

@@ -153,7 +153,7 @@ impl BandOptimizer for Fire {
     fn restore(&mut self, memory: &Memory, len: usize) -> Result<()> {
         let v = checkpoint::entry(memory, "velocity", None)?;
         if !v.is_empty() && v.len() != len {
-            return Err(NebError(format!(
+            return Err(NebError::Saved(format!(
                 "the band's saved velocity has {} entries, not {len}",
                 v.len()
             )));
@@ -324,7 +324,7 @@ impl BandOptimizer for BandLbfgs {
             checkpoint::rows(memory, "pairs_y", len)?,
         );
         if s.len() != y.len() || s.len() > self.memory {
-            return Err(NebError(format!(
+            return Err(NebError::Saved(format!(
                 "the band's saved L-BFGS memory has {} steps and {} force changes (at most {} pairs)",
                 s.len(),
                 y.len(),
@@ -334,7 +334,7 @@ impl BandOptimizer for BandLbfgs {
         let last = checkpoint::rows(memory, "last_step", len)?;
         let last_force = checkpoint::rows(memory, "last_force", len)?;
         if last.len() > 1 || last.len() != last_force.len() {
-            return Err(NebError(
+            return Err(NebError::Saved(
                 "the band's saved last L-BFGS step does not fit its force".into(),
             ));
         }

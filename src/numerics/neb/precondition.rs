@@ -236,7 +236,7 @@ impl Preconditioner for Local<'_> {
             .reduce(|| true, |a, b| a && b);
         if !made {
             self.made_at = None;
-            return Err(NebError(
+            return Err(NebError::Step(
                 "the Hessian of an image is undefined: the local preconditioner cannot be built"
                     .into(),
             ));

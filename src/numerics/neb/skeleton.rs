@@ -197,6 +197,26 @@ pub trait Step {
     fn finish(self) -> Ending;
 }
 
+/// The energies and gradients of the band's ends, and the step's first
+/// evaluation of its movable images (then warmed); refused where any is
+/// outside the landscape's domain.
+fn first_evaluation<L: Landscape + ?Sized, S: Step>(
+    landscape: &L,
+    stepper: &mut S,
+    images: &[Vec<f64>],
+) -> Result<Vec<(f64, Vec<f64>)>> {
+    let m = images.len();
+    let ends =
+        evaluate(landscape, &[images[0].clone(), images[m - 1].clone()]).ok_or_else(|| {
+            NebError::Band("an endpoint of the band is outside the landscape's domain".into())
+        })?;
+    if !stepper.evaluate(images) {
+        return Err(NebError::Band("an image of the initial band is outside the landscape's domain (try more images or another initial path)".into()));
+    }
+    stepper.warm(images);
+    Ok(ends)
+}
+
 /// Relaxes the band `start` (endpoints first and last, held fixed, at least
 /// one movable image) on `landscape` by the steps of `stepper`, followed (and
 /// perhaps begun, kept and stopped) by `observer`.
@@ -223,14 +243,7 @@ pub fn drive<L: Landscape + ?Sized, S: Step>(
             state.iteration,
         );
     }
-    let ends =
-        evaluate(landscape, &[images[0].clone(), images[m - 1].clone()]).ok_or_else(|| {
-            NebError("an endpoint of the band is outside the landscape's domain".into())
-        })?;
-    if !stepper.evaluate(&images) {
-        return Err(NebError("an image of the initial band is outside the landscape's domain (try more images or another initial path)".into()));
-    }
-    stepper.warm(&images);
+    let ends = first_evaluation(landscape, &mut stepper, &images)?;
     // the history grows by a row per iteration: room for every one the cap allows
     history.reserve(settings.max_iter.saturating_sub(iteration) + 2);
     let mut energies = vec![0.0; m];
@@ -244,7 +257,7 @@ pub fn drive<L: Landscape + ?Sized, S: Step>(
             memory: stepper.memory(),
         };
         if observer.state(&state) == Flow::Stop {
-            return Err(checkpoint::stopped());
+            return Err(NebError::Stopped);
         }
         energies[0] = ends[0].0;
         energies[m - 1] = ends[1].0;

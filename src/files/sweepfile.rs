@@ -1,13 +1,41 @@
 //! A sweep's summary file (format `pellicle-sweep`): one row per point with its
 //! axis values, state, the job's main numbers read from its result file, and
-//! the file's name; built from the points' files, so any share or rerun can
-//! write it.
+//! the file's name. The rows are built by the sweep from its points' files
+//! ([`crate::sweep::run::rows`]), so any share or rerun can write it.
 
 use crate::error::Result;
 use crate::files::h5::{self, attr_str, attr_u64, dataset, err, mask, read_f64, write_atomically};
-use crate::sweep::plan::{Job, Sweep};
-use crate::sweep::run::{files, state, State};
-use std::path::{Path, PathBuf};
+use serde::Deserialize;
+use std::path::Path;
+
+/// The job every point of a sweep runs (the sweep file's `job`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Job {
+    Relax,
+    Neb,
+    Continue,
+}
+
+impl Job {
+    /// The command's name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Job::Relax => "relax",
+            Job::Neb => "neb",
+            Job::Continue => "continue",
+        }
+    }
+}
+
+/// What the summary says of its sweep besides the rows.
+pub struct Head<'a> {
+    /// The sweep file's text.
+    pub source: &'a str,
+    pub job: Job,
+    /// The axes' keys, sorted.
+    pub keys: &'a [String],
+}
 
 /// Value of the root attribute `format` of a summary file.
 pub const FORMAT: &str = "pellicle-sweep";
@@ -39,7 +67,7 @@ pub struct Row {
 }
 
 /// The job's numbers in the result file `path`.
-fn numbers(job: Job, path: &Path) -> Option<Vec<f64>> {
+pub fn numbers(job: Job, path: &Path) -> Option<Vec<f64>> {
     let f = hdf5::File::open(path).ok()?;
     match job {
         Job::Relax => {
@@ -79,61 +107,15 @@ fn numbers(job: Job, path: &Path) -> Option<Vec<f64>> {
     }
 }
 
-/// Every point's row, from its files.
-pub fn rows(sweep: &Sweep) -> Vec<Row> {
-    sweep
-        .points
-        .iter()
-        .map(|p| {
-            let result = files(sweep, p).result;
-            let name = result
-                .file_name()
-                .map(|n| n.to_string_lossy().to_string())
-                .unwrap_or_default();
-            let (status, reason, seconds, file, numbers) = match state(sweep, p) {
-                State::Done(s) => (
-                    s.exit_code.unwrap_or(-2),
-                    s.reason,
-                    s.seconds,
-                    name,
-                    numbers(sweep.job, &result),
-                ),
-                State::Failed(s) => (
-                    s.exit_code.unwrap_or(-2),
-                    s.reason,
-                    s.seconds,
-                    String::new(),
-                    None,
-                ),
-                State::Missing => (-1, String::new(), 0.0, String::new(), None),
-            };
-            Row {
-                index: p.index,
-                values: p.values.clone(),
-                status,
-                reason,
-                seconds,
-                file,
-                numbers,
-            }
-        })
-        .collect()
-}
-
-/// The summary's path: `summary.h5` in the sweep's folder.
-pub fn path(sweep: &Sweep) -> PathBuf {
-    sweep.output.join("summary.h5")
-}
-
 /// Writes the summary of `rows` to `path` atomically.
-pub fn write(path: &Path, sweep: &Sweep, rows: &[Row]) -> Result<()> {
+pub fn write(path: &Path, sweep: &Head, rows: &[Row]) -> Result<()> {
     write_atomically(path, |file| {
         (|| -> hdf5::Result<()> {
             let n = rows.len();
             attr_str(file, "format", FORMAT)?;
             attr_u64(file, "format_version", FORMAT_VERSION)?;
             attr_str(file, "pellicle_version", env!("CARGO_PKG_VERSION"))?;
-            attr_str(file, "sweep", &sweep.source)?;
+            attr_str(file, "sweep", sweep.source)?;
             attr_str(file, "job", sweep.job.name())?;
             attr_u64(file, "points", n as u64)?;
             let col = |f: &dyn Fn(&Row) -> f64| rows.iter().map(f).collect::<Vec<f64>>();

@@ -266,7 +266,7 @@ pub fn begin(
 
 /// The refusal of the checkpoint `c` (at `path`) by a command of another job.
 pub fn other_job(path: &Path, c: &Checkpoint) -> crate::error::Error {
-    crate::error::Error::Usage(format!(
+    crate::error::Error::Argument(format!(
         "{}: a checkpoint of a `{}` job: resume it with `pellicle {} --resume`",
         path.display(),
         c.job.name(),
@@ -314,7 +314,13 @@ fn on_signals(stop: &Arc<AtomicBool>) -> crate::error::Result<()> {
     for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
         signal_hook::flag::register_conditional_shutdown(sig, 1, stop.clone())
             .and_then(|_| signal_hook::flag::register(sig, stop.clone()))
-            .map_err(|e| crate::error::Error::Usage(format!("cannot handle signals: {e}")))?;
+            .map_err(|e| crate::error::Error::System(format!("cannot handle signals: {e}")))?;
     }
     Ok(())
+}
+
+/// `path` made absolute against the working directory (a resumed job may run
+/// elsewhere).
+pub fn absolute(path: &Path) -> crate::error::Result<PathBuf> {
+    std::path::absolute(path).map_err(|e| crate::error::Error::file(path, e.to_string()))
 }

@@ -1,0 +1,319 @@
+//! `pellicle neb`: the band between two minima of a scene (or two saved
+//! shapes, a stored band or network), resumable from its checkpoint; on
+//! knots adapted to it with `--adapt`; its path file, report and exit status.
+
+use crate::cli::progress::{show_level, BandProgress, Spinner};
+use crate::cli::report;
+use crate::control::checkpoints::absolute;
+use crate::control::testhook;
+use crate::error::{Error, Exit, Result};
+use crate::files::checkpointfile::NebJob;
+use crate::files::{pathfile, shapefile};
+use crate::jobs::guess::Guess;
+use crate::jobs::transition::{self, EndpointSource};
+use crate::model::Model;
+use crate::scene::{resources, Scene};
+use std::io::Write;
+use std::ops::ControlFlow;
+use std::path::PathBuf;
+
+/// What `neb` was asked.
+pub struct NebArgs {
+    pub scene: Option<PathBuf>,
+    pub from: Option<PathBuf>,
+    pub to: Option<PathBuf>,
+    pub initial: Option<PathBuf>,
+    pub network: Option<PathBuf>,
+    pub output: Option<PathBuf>,
+    pub adapt: Option<(f64, usize)>,
+    pub estimate: bool,
+    pub checkpoint: Option<PathBuf>,
+    pub resume: Option<PathBuf>,
+}
+
+pub fn run(args: NebArgs) -> Result<Exit> {
+    use crate::control::checkpoints::{self, Checkpointed};
+    use crate::files::checkpointfile::{self, Job};
+    // the job: as the checkpoint stored it, or from the arguments
+    let (job, resumed, checkpoint) = match &args.resume {
+        Some(ck) => {
+            let c = checkpointfile::read(ck)?;
+            let Job::Neb(job) = c.job.clone() else {
+                return Err(checkpoints::other_job(ck, &c));
+            };
+            (job, Some(c), ck.clone())
+        }
+        None => match new_job(&args)? {
+            ControlFlow::Continue((job, checkpoint)) => (job, None, checkpoint),
+            ControlFlow::Break(exit) => return Ok(exit),
+        },
+    };
+    let scene = Scene::from_toml(
+        &job.scene,
+        &job.scene_name,
+        &format!("{} (scene of the job)", checkpoint.display()),
+    )?;
+    resources::check(&scene, resources::Job::Band)?;
+    let model = Model::new(&scene);
+    let out = job.output.clone();
+    let source = source(&job, &scene, &model)?;
+    let network = job
+        .network
+        .as_ref()
+        .map(|p| crate::files::networkfile::read_graph(p, &scene, &model))
+        .transpose()?;
+    let fresh = resumed.is_none();
+    let recorder =
+        checkpoints::begin(checkpoint, Job::Neb(job.clone()), scene.checkpoint, resumed)?;
+    // the two endpoints relax at the same time: one line each
+    let lines = indicatif::MultiProgress::new();
+    let spin = |what: &str| Some(Spinner::in_group(&lines, &format!("endpoint {what}")));
+    let (a, b, band) = transition::endpoints(&scene, &model, source, spin)?;
+    if fresh {
+        if let Some(err) =
+            crate::jobs::adapt::start_calls_for_adapting(&scene, &model, &a.relaxation)
+        {
+            return auto_adapted(&scene, &job, err, &out);
+        }
+    }
+    let max_iter = scene.neb.settings.max_iter;
+    let mut stage = |f: f64| -> Box<dyn crate::numerics::neb::BandObserver> {
+        Checkpointed::boxed(
+            Box::new(BandProgress::new(
+                &format!("band {} at {f:.1e} × K", scene.name),
+                max_iter,
+            )),
+            &recorder,
+        )
+    };
+    let mut stages_done = |stages: &[crate::jobs::stiffen_band::Stage]| {
+        for s in stages {
+            eprintln!("{}", report::stage(&scene, s));
+        }
+    };
+    let mut bar = || -> Box<dyn crate::numerics::neb::BandObserver> {
+        Checkpointed::boxed(
+            Box::new(BandProgress::new(&format!("band {}", scene.name), max_iter)),
+            &recorder,
+        )
+    };
+    let ran = crate::jobs::path::run_with(
+        &scene,
+        &model,
+        &a,
+        &b,
+        (band, network.as_ref()),
+        &mut stage,
+        &mut stages_done,
+        &mut bar,
+    );
+    let chain = match ran {
+        Err(Error::Stopped) => return Ok(Exit::Stopped),
+        other => other?,
+    };
+    // a test's pause after the last band (nothing unless asked)
+    testhook::reached("bands-done");
+    let code = finish_neb(&out, &scene, &model, &chain, || {
+        job.estimate
+            .then(|| crate::jobs::adapt::chain_barrier_estimate(&scene, &model, &chain))
+            .flatten()
+    })?;
+    // the path file is written: the checkpoint has served
+    checkpoints::served(&recorder)?;
+    Ok(code)
+}
+
+/// `neb --adapt`: the band on knots adapted to its endpoints and its barrier
+/// ([`crate::jobs::adapt::adapt_band`]).
+pub fn neb_adapted(
+    scene: &Scene,
+    from: &Guess,
+    to: &Guess,
+    tol: f64,
+    max_n: usize,
+    out: &PathBuf,
+) -> Result<Exit> {
+    let mut show = |l: &crate::jobs::adapt::AdaptLevel| show_level("endpoint level ", l);
+    let mut bar = BandProgress::new(&format!("band {}", scene.name), scene.neb.settings.max_iter);
+    let a = crate::jobs::adapt::adapt_band(scene, from, to, tol, max_n, &mut bar, &mut show);
+    bar.finish();
+    let a = a?;
+    for (n, barrier, estimate) in &a.levels {
+        eprintln!("adapt: band on n = {n}: barrier {barrier:.10}, estimated relative error {estimate:.2e}");
+    }
+    let code = finish_neb(out, &a.scene, &a.model, &a.chain, || {
+        a.estimate.clone().map(Ok)
+    })?;
+    if !a.converged {
+        eprintln!(
+            "warning: the refinement stopped short of its tolerance: {}",
+            a.reason
+        );
+        if code == Exit::Done {
+            return Ok(Exit::NotConverged);
+        }
+    }
+    Ok(code)
+}
+
+/// Writes the path file of `chain` with the barrier estimate `estimate` makes
+/// (while the file is written), prints its report and the estimate, and
+/// returns the exit status.
+pub fn finish_neb(
+    out: &PathBuf,
+    scene: &Scene,
+    model: &Model,
+    chain: &crate::jobs::chain::Chain,
+    estimate: impl FnOnce() -> Option<Result<crate::jobs::adapt::BarrierEstimate>>,
+) -> Result<Exit> {
+    let checks = match crate::jobs::stability::check_path(scene, model, chain) {
+        Some(Ok(c)) => c,
+        Some(Err(err)) => {
+            eprintln!("note: no check against non-axisymmetric modes: {err}");
+            vec![]
+        }
+        None => vec![],
+    };
+    let states: Vec<(&str, &crate::jobs::stability::Stability, bool)> = checks
+        .iter()
+        .map(|(n, s, saddle)| (*n, s, *saddle))
+        .collect();
+    let estimate = pathfile::write_path(out, scene, model, (chain, &states), estimate)?;
+    // a test's pause with the file in place (nothing unless asked)
+    testhook::reached("written");
+    let mut stdout = std::io::stdout();
+    let _ = write!(stdout, "{}", report::chain(scene, chain));
+    for (name, st, saddle) in &states {
+        let _ = write!(stdout, "{name}: {}", report::stability(st, *saddle));
+    }
+    let unstable: Vec<&str> = states
+        .iter()
+        .filter(|(_, st, _)| !st.verdict().is_stable())
+        .map(|(n, _, _)| *n)
+        .collect();
+    match &estimate {
+        Some(Ok(e)) => {
+            let _ = writeln!(
+                stdout,
+                "barrier discretization error: estimated {:.2e} relative (with every span bisected the forward barrier is {:.12}; saddle refinement there {})",
+                e.relative, e.fine_barrier, e.refinement
+            );
+            if e.relative > crate::jobs::adapt::WARN_ABOVE {
+                eprintln!(
+                    "warning: the barrier's estimated discretization error {:.1e} (relative, against every knot span bisected) is above {:.0e}: raise n, or use neb --adapt TOL",
+                    e.relative,
+                    crate::jobs::adapt::WARN_ABOVE
+                );
+            }
+        }
+        Some(Err(err)) => eprintln!(
+            "warning: the barrier is unresolved: no discretization error estimate could be made ({err}); the file says so (barrier_unresolved)"
+        ),
+        None => {}
+    }
+    let _ = writeln!(stdout, "wrote {}", out.display());
+    Ok(match (chain.converged(), chain.first_order()) {
+        (true, true) if !unstable.is_empty() => {
+            eprintln!(
+                "warning: not a transition path in three dimensions: the {} {} unstable in non-axisymmetric modes (stability.modes = 0 skips the check)",
+                unstable.join(" and the "),
+                if unstable.len() == 1 { "is" } else { "are" }
+            );
+            Exit::NotAsked
+        }
+        (true, true) => Exit::Done,
+        (false, _) => {
+            eprintln!(
+                "warning: the band did not converge: {}",
+                chain.whole.band.reason
+            );
+            Exit::NotConverged
+        }
+        (true, false) => {
+            eprintln!("warning: the band converged, but a saddle of the path is not first order (the highest has {} negative Hessian eigenvalues)", chain.whole.saddle.negative);
+            Exit::NotAsked
+        }
+    })
+}
+
+/// The job of a `neb` that does not resume: from the arguments, with its
+/// checkpoint's path; or, with `--adapt` from the scene's guesses, the exit
+/// status of the band on adapted knots (run here).
+fn new_job(args: &NebArgs) -> Result<ControlFlow<Exit, (NebJob, PathBuf)>> {
+    let scene = match (&args.scene, &args.from) {
+        (Some(p), _) => Scene::load(p)?,
+        (None, Some(a)) => shapefile::read_shape(a)?.scene,
+        (None, None) => {
+            return Err(Error::Argument(
+                "neb: give a scene, or two saved shapes with --from A.h5 --to B.h5".into(),
+            ))
+        }
+    };
+    let out = args
+        .output
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(&scene.output.path));
+    let abs = |p: &Option<PathBuf>| p.as_deref().map(absolute).transpose();
+    let job = NebJob {
+        scene: scene.source.clone(),
+        scene_name: scene.name.clone(),
+        from: abs(&args.from)?,
+        to: abs(&args.to)?,
+        initial: abs(&args.initial)?,
+        network: abs(&args.network)?,
+        output: absolute(&out)?,
+        estimate: args.estimate,
+    };
+    let checkpoint = args
+        .checkpoint
+        .clone()
+        .unwrap_or_else(|| crate::control::checkpoints::default_path(&out));
+    if let (Some((tol, max_n)), None, None) = (args.adapt, &args.from, &args.initial) {
+        resources::check(&scene, resources::Job::Band)?;
+        let (a, b) = crate::jobs::guess::band_ends(&scene)?;
+        let (a, b) = (shapefile::resolve(a)?, shapefile::resolve(b)?);
+        return neb_adapted(&scene, &a, &b, tol, max_n, &out).map(ControlFlow::Break);
+    }
+    Ok(ControlFlow::Continue((job, checkpoint)))
+}
+
+/// Where the band of `job` starts: a stored band, two saved shapes, or the
+/// scene's guesses (a saved-shape guess read here).
+fn source(job: &NebJob, scene: &Scene, model: &Model) -> Result<EndpointSource> {
+    Ok(match (&job.initial, &job.from, &job.to) {
+        (Some(p), _, _) => EndpointSource::Band {
+            images: pathfile::read_band(p, scene, model)?,
+            label: p.display().to_string(),
+        },
+        (None, Some(a), Some(b)) => {
+            let a = Guess::Shape(Box::new(shapefile::read_shape_for(a, scene)?));
+            let b = Guess::Shape(Box::new(shapefile::read_shape_for(b, scene)?));
+            EndpointSource::Guesses(a, b)
+        }
+        _ => {
+            let (a, b) = crate::jobs::guess::band_ends(scene)?;
+            EndpointSource::Guesses(shapefile::resolve(a)?, shapefile::resolve(b)?)
+        }
+    })
+}
+
+/// A fresh band whose start's estimated discretization error `err` calls for
+/// adapting the knots (`discretization.auto_adapt`): run on knots adapted to
+/// the scene's guesses (as `neb --adapt`), refused where the job starts from
+/// saved shapes, a stored band or a network.
+fn auto_adapted(scene: &Scene, job: &NebJob, err: f64, out: &PathBuf) -> Result<Exit> {
+    let tol = scene.accuracy.tolerance;
+    let line = format!(
+        "the start's estimated discretization error {err:.1e} is over {} × discretization.tolerance = {tol:.0e}",
+        crate::scene::Accuracy::AUTO_FACTOR
+    );
+    if job.from.is_some() || job.initial.is_some() || job.network.is_some() {
+        return Err(Error::Refused(format!(
+            "{line}: the band would not resolve its barrier; run neb --adapt {tol:e} from the scene's guesses, or set discretization.auto_adapt = false to run these knots anyway"
+        )));
+    }
+    println!("{line}: the knots are adapted to the endpoints and the barrier (as neb --adapt {tol:e}; discretization.auto_adapt = false keeps the scene's knots)");
+    let (ga, gb) = crate::jobs::guess::band_ends(scene)?;
+    let (ga, gb) = (shapefile::resolve(ga)?, shapefile::resolve(gb)?);
+    neb_adapted(scene, &ga, &gb, tol, crate::jobs::relax::AUTO_MAX_N, out)
+}

@@ -1,0 +1,183 @@
+//! `pellicle relax`: one shape from a guess (or on adapted knots with
+//! `--adapt`), its shape file, report, warnings and exit status.
+
+use crate::cli::progress::{show_level, Spinner};
+use crate::cli::report;
+use crate::control::testhook;
+use crate::error::{Exit, Result};
+use crate::files::shapefile;
+use crate::jobs::relax::RelaxedShape;
+use crate::model::samples;
+use crate::scene::{resources, Scene};
+use std::io::Write;
+use std::path::PathBuf;
+
+/// `relax`, or with `adapt = Some((tol, max_n))` `relax --adapt`; `estimate`:
+/// estimate the discretization error of a plain `relax` against its bisection.
+pub fn run(
+    scene_path: &PathBuf,
+    guess: &str,
+    output: Option<PathBuf>,
+    adapt: Option<(f64, usize)>,
+    estimate: bool,
+) -> Result<Exit> {
+    let scene = Scene::load(scene_path)?;
+    resources::check(&scene, resources::Job::Shape)?;
+    let guess = shapefile::guess(guess)?;
+    let out = output.unwrap_or_else(|| PathBuf::from(&scene.output.path));
+    let spinner = || Some(Spinner::new(&format!("relax {}", scene.name)));
+    let mut show = |l: &crate::jobs::adapt::AdaptLevel| show_level("", l);
+    let r = crate::jobs::relax::run(scene.clone(), &guess, adapt, estimate, spinner, &mut show)?;
+    show_route(&r);
+    let (scene, model, rel) = (&r.scene, &r.model, &r.relaxation);
+    let (adapted, constrained) = (r.adapted(), r.constrained());
+    let (estimate, bracket, breakdown) = (&r.estimate, &r.bracket, r.breakdown);
+    let s = samples::sample(
+        scene,
+        model,
+        &rel.x,
+        scene.output.samples_v,
+        scene.output.samples_u,
+    )?;
+    let record = shapefile::ShapeRecord {
+        scene,
+        model,
+        relaxation: rel,
+        breakdown,
+        samples: &s,
+        guess: guess.to_string(),
+        adapted,
+        estimate: estimate.as_ref().and_then(|e| e.as_ref().ok()),
+        constrained,
+        bracket: bracket.as_ref().and_then(|b| b.as_ref().ok()),
+        stability: r.stability.as_ref().and_then(|s| s.as_ref().ok()),
+    };
+    shapefile::write_shape(&out, &record)?;
+    // a test's pause with the file in place (nothing unless asked)
+    testhook::reached("written");
+    // The file is in place; a closed stdout (e.g. `| head`) must not lose it.
+    let mut stdout = std::io::stdout();
+    let table = report::relaxation(
+        scene,
+        model.landscape().dim(),
+        &guess.to_string(),
+        &rel,
+        &breakdown,
+    );
+    let _ = write!(stdout, "{table}");
+    if let Some(a) = adapted {
+        let _ = write!(stdout, "{}", report::adaptation(a));
+    }
+    if let Some(c) = constrained {
+        let _ = write!(stdout, "{}", report::constrained(c));
+    }
+    show_estimates(&mut stdout, &r);
+    let unstable = match &r.stability {
+        Some(Ok(st)) => {
+            let _ = write!(stdout, "{}", report::stability(st, false));
+            !st.verdict().is_stable()
+        }
+        Some(Err(err)) => {
+            eprintln!("note: no check against non-axisymmetric modes: {err}");
+            false
+        }
+        None => false,
+    };
+    let _ = writeln!(stdout, "wrote {}", out.display());
+    if unstable {
+        eprintln!("warning: the shape is a minimum among axisymmetric shapes only: it is unstable in a non-axisymmetric mode (stability.modes = 0 skips the check)");
+        return Ok(Exit::NotAsked);
+    }
+    Ok(status(&r))
+}
+
+/// Prints on stdout how the shape was reached: the stiffening stages, the
+/// nested levels, and why the knots were adapted without `--adapt`.
+fn show_route(r: &RelaxedShape) {
+    if let crate::jobs::relax::Route::Finder {
+        stages,
+        given_up,
+        nested,
+    } = &r.route
+    {
+        for st in stages {
+            println!("{}", report::relax_stage(&r.scene, st));
+        }
+        if let Some(why) = given_up {
+            println!("stiffening: given up, relaxed from the guess: {why}");
+        }
+        for l in &nested.levels {
+            println!(
+                "nested: n = {} relaxed in {} iterations, E = {:.12}",
+                l.n, l.iterations, l.energy
+            );
+        }
+        if let Some(why) = &nested.fallback {
+            println!(
+                "nested: given up, relaxed directly on n = {}: {why}",
+                r.scene.discretization.n
+            );
+        }
+    }
+    if let Some(why) = &r.auto {
+        println!("{why}");
+    }
+}
+
+/// Prints the discretization error estimate or the projection's bracket, and
+/// warns where either is above [`crate::jobs::adapt::WARN_ABOVE`].
+fn show_estimates(stdout: &mut std::io::Stdout, r: &RelaxedShape) {
+    let rel = &r.relaxation;
+    match &r.estimate {
+        Some(Ok(e)) => {
+            let _ = write!(stdout, "{}", report::estimate(e));
+            if e.relative > crate::jobs::adapt::WARN_ABOVE && !e.at_floor {
+                eprintln!(
+                    "warning: the estimated discretization error {:.1e} (relative, against every knot span bisected) is above {:.0e}: the energy is not resolved on these knots; raise n, grade the knots toward the ends (discretization.grading), or use relax --adapt TOL",
+                    e.relative,
+                    crate::jobs::adapt::WARN_ABOVE
+                );
+            }
+        }
+        Some(Err(err)) => eprintln!("note: no discretization error estimate: {err}"),
+        None => {}
+    }
+    match &r.bracket {
+        Some(Ok(b)) => {
+            let _ = write!(stdout, "{}", report::bracket(rel, b));
+            if b.width > crate::jobs::adapt::WARN_ABOVE {
+                eprintln!(
+                    "warning: the projection does not see stretching energy {:.1e} (relative) of this shape: its end layers are thinner than the mesh resolves, and the minimum may lie that far below the limit; refine or grade the knots toward the ends (discretization.grading)",
+                    b.width
+                );
+            }
+        }
+        Some(Err(err)) => eprintln!("note: no error bracket: {err}"),
+        None => {}
+    }
+}
+
+/// The exit status of a stable shape `r` (the instability in three dimensions
+/// is told before): not converged where the refinement or the relaxation
+/// stopped short, not what was asked where it is not a minimum.
+fn status(r: &RelaxedShape) -> Exit {
+    let rel = &r.relaxation;
+    if let Some(a) = r.adapted().filter(|a| !a.converged) {
+        eprintln!(
+            "warning: the refinement stopped short of its tolerance: {}",
+            a.reason
+        );
+        return Exit::NotConverged;
+    }
+    match (&rel.status, rel.is_minimum()) {
+        (_, true) => Exit::Done,
+        (status, false) if status.accepted() => {
+            eprintln!("warning: the result is a critical point but not a minimum (smallest Hessian eigenvalue {:.3e})", rel.spectrum.lowest);
+            Exit::NotAsked
+        }
+        (status, _) => {
+            eprintln!("warning: the relaxation did not converge: {status}");
+            Exit::NotConverged
+        }
+    }
+}
