@@ -105,7 +105,19 @@ def check_all(f, mapping):
 def shape_groups(s, prefix=""):
     """The groups of a shape (named under `prefix`) and their Datasets, the spline not."""
     return {prefix + k: getattr(s, k) for k in ("coefficients", "fixed", "samples", "surface", "adapt")
-            if getattr(s, k) is not None}
+            if getattr(s, k) is not None} | stability_groups(s.stability, prefix + "stability")
+
+
+def stability_groups(ds, name):
+    """The `stability` group `name` and its `vectors` subgroup, split from the
+    one Dataset the package reads them into (nothing where there is no check)."""
+    if ds is None:
+        return {}
+    vectors = [k for k, v in ds.data_vars.items() if "vector" in v.dims]
+    out = {name: ds.drop_vars(vectors + [c for c in ds.coords if "vector" in ds[c].dims])}
+    if vectors:
+        out[name + "/vectors"] = xr.Dataset({k: ds[k] for k in vectors})
+    return out
 
 
 def increasing(values):

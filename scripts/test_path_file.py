@@ -17,6 +17,7 @@ import sys
 import h5py
 import numpy as np
 import pytest
+import pellicle
 
 from testsupport import REPO, TERMS, binary_path
 
@@ -261,9 +262,31 @@ def chain_file(tmp_path_factory):
         [binary_path(), "neb", REPO / "configs" / "chiral-1-1-100-chain.toml", "-o", out],
         cwd=REPO, capture_output=True, text=True, timeout=3600,
     )
-    assert run.returncode == 0, f"pellicle neb failed:\n{run.stdout}\n{run.stderr}"
+    # exit 3: the chain is a path among axisymmetric shapes, but its start
+    # (twist:0.8) and its highest saddle are unstable in mode 1
+    assert run.returncode == 3, f"pellicle neb:\n{run.stdout}\n{run.stderr}"
+    assert "not a transition path in three dimensions" in run.stderr
     assert "passes 1 intermediate minimum" in run.stdout
     return out
+
+
+def test_chain_stability(chain_file):
+    """The file's stability group says what the exit status said: the start and
+    the saddle unstable in mode 1, the end stable in every mode; each state's
+    count of unstable directions per mode is the count of negative values among
+    its stored lowest eigenvalues, and every unstable direction has its vector."""
+    s = pellicle.open_path(chain_file).stability
+    assert list(s["state"].values) == ["start", "end", "saddle"]
+    assert list(s["mode"].values) == [1, 2, 3, 4]
+    negative = s["negative"].values
+    lowest = s["lowest_eigenvalues"].values
+    assert np.array_equal(negative, (lowest < 0).sum(axis=-1))
+    assert negative[0, 0] > 0 and negative[2, 0] > 0 and negative[1].sum() == 0
+    assert negative[:, 1:].sum() == 0
+    assert s["stable"].values.tolist() == [0, 1, 0]
+    assert s.sizes["vector"] == negative.sum()
+    assert set(s["m"].values) == {1}
+    np.testing.assert_array_equal(np.sort(s["lambda"].values), np.sort(lowest[lowest < 0]))
 
 
 def test_chain_of_minima_and_saddles(chain_file):
