@@ -223,7 +223,7 @@ def test_branch_round_trip(files):
                    "branches/coefficients": xr.concat([b.coefficients.drop_vars("point") for b in c.branches],
                                                       "point"),
                    "branches/samples": xr.concat([b.samples.drop_vars("point") for b in c.branches], "point")}
-        check_all(f, {k: v for k, v in mapping.items()} | {
+        check_all(f, {k: v for k, v in mapping.items()} | mode_groups(c) | {
             "branches/bifurcations": None, "branches/bifurcations/mode": None, "jumps/barriers": None})
         assert_attrs(c.attrs, f)
         assert f.attrs["format_version"] == 3
@@ -243,6 +243,39 @@ def test_branch_round_trip(files):
         for k, b in enumerate(c.barriers):
             np.testing.assert_array_equal(b["forward"].values, f["jumps/barriers/forward"][of == k])
             assert b.attrs["stop"] == f["jumps/barriers_stop"].asstr()[k]
+
+
+def mode_groups(c):
+    """The branch file's groups of the non-axisymmetric modes, split from the
+    Datasets the package reads them into."""
+    out = {} if c.modes is None else {"branches/modes": c.modes}
+    b = c.mode_bifurcations
+    if b is not None:
+        vector = [k for k in b.data_vars if k[:2] in ("a_", "b_")]
+        fields = [k for k, v in b.data_vars.items() if "coefficient" in v.dims and k not in vector]
+        out |= {"branches/mode_bifurcations": b.drop_vars(vector + fields),
+                "branches/mode_bifurcations/coefficients": xr.Dataset({k: b[k] for k in fields}),
+                "branches/mode_bifurcations/vector": xr.Dataset({k: b[k] for k in vector})}
+    return out
+
+
+def test_branch_modes(files):
+    """The branch's check against the non-axisymmetric modes: a row per point
+    and mode, the counts even (the pairs of m >= 1); each located change lies
+    between the two points whose counts differ, with those counts."""
+    c = pellicle.open_branch(files["branch"])
+    m = c.modes
+    assert m is not None and dict(m.sizes) == {"point": c.stacked.sizes["point"], "mode": m.attrs["max_mode"]}
+    assert np.all(m["negative"].values % 2 == 0)
+    np.testing.assert_array_equal(m["negative"].values > 0, m["lowest_eigenvalue"].values < 0)
+    b = c.mode_bifurcations
+    for k in range(0 if b is None else b.sizes["mode_bifurcation"]):
+        row = b.isel(mode_bifurcation=k)
+        i, mode = int(row["point_index"]), int(row["mode"]) - 1
+        before, after = m["negative"].values[i, mode], m["negative"].values[i + 1, mode]
+        assert (before, after) == (row["negative_before"], row["negative_after"])
+        lo, hi = sorted(c.stacked["parameter"].values[i:i + 2])
+        assert lo <= row["parameter"] <= hi
 
 
 def test_branch_dimensions(files):

@@ -524,6 +524,15 @@ class Continuation:
     barriers: per jump, the barriers between the two minima (`parameter`,
         `forward`, `backward`, `first_order`, `iterations` on `band`; attribute
         `stop`); empty without jumps.
+    modes: every point's check against the non-axisymmetric modes
+        (`negative`, `lowest_eigenvalue` on (`point`, `mode`); attribute
+        `max_mode`), or None where the scene asked for none.
+    mode_bifurcations: the located changes of a mode's unstable directions
+        (`branch_index`, `point_index`, `mode`, `negative_before`,
+        `negative_after`, `parameter`, `bracket`, `steps`, `energy`,
+        `eigenvalue` on `mode_bifurcation`; the critical point's `r`, `psi`,
+        `z` and the crossing eigenvector's `a_r`, ..., `b_z` on
+        (`mode_bifurcation`, `coefficient`)), or None where there are none.
     """
 
     attrs: dict
@@ -532,6 +541,8 @@ class Continuation:
     jumps: xr.Dataset | None
     jump_coefficients: xr.Dataset | None
     barriers: list[xr.Dataset]
+    modes: xr.Dataset | None = None
+    mode_bifurcations: xr.Dataset | None = None
 
 
 def _branch(name: str, b: h5py.Group) -> Branch:
@@ -648,7 +659,18 @@ def open_branch(path: FileName) -> Continuation:
             jumps=jump_table,
             jump_coefficients=None if jumps is None else _dataset(jumps["coefficients"], ("jump", "coefficient")),
             barriers=barriers,
+            modes=_optional(f, "branches/modes", lambda g: _dataset(g, ("point", "mode"), coords=("mode",))),
+            mode_bifurcations=_optional(f, "branches/mode_bifurcations", _mode_bifurcations),
         )
+
+
+def _mode_bifurcations(g: h5py.Group) -> xr.Dataset:
+    """A branch file's `branches/mode_bifurcations`, its `coefficients` and
+    `vector` on (`mode_bifurcation`, `coefficient`) merged in."""
+    ds = _dataset(g, ("mode_bifurcation",))
+    for sub in ("coefficients", "vector"):
+        ds = ds.assign(_dataset(g[sub], ("mode_bifurcation", "coefficient")).data_vars)
+    return ds
 
 
 @dataclass(frozen=True)

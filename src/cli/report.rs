@@ -466,6 +466,9 @@ pub fn continuation(c: &crate::jobs::branch::Continuation) -> String {
                 b.end_rotation[bif.index]
             );
         }
+        if let Some(modes) = &c.modes {
+            out += &branch_modes(modes, k, key);
+        }
     }
     for j in &c.jumps {
         out += &format!(
@@ -492,6 +495,57 @@ pub fn continuation(c: &crate::jobs::branch::Continuation) -> String {
             }
         }
         out += &format!("  barriers stop: {}\n", j.barriers_stop);
+    }
+    out
+}
+
+/// The lines of branch `k`'s non-axisymmetric modes: the least lowest
+/// eigenvalue of each mode over the branch's points where a point is, and
+/// each located change of a mode's unstable directions.
+fn branch_modes(modes: &crate::jobs::branch_modes::BranchModes, k: usize, key: &str) -> String {
+    let Some(points) = modes.points.get(k) else {
+        return String::new();
+    };
+    let least: Vec<String> = (0..modes.max_mode)
+        .map(|m| {
+            let (at, value) = points
+                .iter()
+                .enumerate()
+                .map(|(i, p)| (i, p.lowest[m]))
+                .fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
+            let unstable = points.iter().filter(|p| p.negative[m] > 0).count();
+            format!(
+                "m = {}: {value:.4e} (point {at}){}",
+                m + 1,
+                if unstable > 0 {
+                    format!(", unstable at {unstable} of {} points", points.len())
+                } else {
+                    String::new()
+                }
+            )
+        })
+        .collect();
+    let mut out = format!(
+        "  non-axisymmetric modes along the branch (least lowest eigenvalue of H v = lambda M v): {}\n",
+        least.join(", ")
+    );
+    for b in modes.bifurcations.iter().filter(|b| b.branch == k) {
+        out += &format!(
+            "  mode {} bifurcation after point {}: unstable directions {} -> {} at {key} = {:.12} (bracket {:.1e}, {} regula falsi steps), E = {:.12}: {}\n",
+            b.m,
+            b.after,
+            b.before,
+            b.past,
+            b.lambda,
+            b.bracket,
+            b.steps,
+            b.energy,
+            if b.past > b.before {
+                "the axisymmetric state loses stability to a non-axisymmetric shape"
+            } else {
+                "the axisymmetric state regains stability in this mode"
+            }
+        );
     }
     out
 }

@@ -7,6 +7,7 @@ use crate::files::h5::{
     self, attr_f64, attr_str, attr_u64, dataset, err, mask, strings, write_atomically,
 };
 use crate::jobs::branch::Continuation;
+use crate::jobs::branch_modes::{BranchModes, ModeBifurcation, PointModes};
 use crate::numerics::continuation::Kind;
 use crate::physics::energy::TERM_NAMES;
 use std::path::Path;
@@ -224,7 +225,11 @@ fn write_branch_group(g: &hdf5::Group, c: &Continuation) -> hdf5::Result<()> {
         "d(parameter)/ds of the unit tangent (zero at a fold)",
     )?;
     write_point_fields(g, c, n)?;
-    write_bifurcations(g, c, &first)
+    write_bifurcations(g, c, &first)?;
+    match &c.modes {
+        Some(modes) => write_modes(g, c, modes, &first),
+        None => Ok(()),
+    }
 }
 
 /// The groups `coefficients` (on `point, coefficient`) and `samples` (on
@@ -347,6 +352,85 @@ fn write_bifurcations(g: &hdf5::Group, c: &Continuation, first: &[usize]) -> hdf
             .flat_map(|(_, x)| (0..len).map(move |i| dofs.index(i, f).map_or(0.0, |k| x.mode[k])))
             .collect();
         dataset(&modes, name, &data, &[("bifurcation", m), ("coefficient", len)], "field units", &format!("the critical eigenvector's {name} coefficients (zero at fixed ones), M-normalized; shape [bifurcation, coefficient]"))?;
+    }
+    Ok(())
+}
+
+/// The groups `modes` (every point's check against the non-axisymmetric
+/// modes, on `point, mode`) and `mode_bifurcations` (the located changes of a
+/// mode's unstable directions, where there are any).
+fn write_modes(
+    g: &hdf5::Group,
+    c: &Continuation,
+    modes: &BranchModes,
+    first: &[usize],
+) -> hdf5::Result<()> {
+    let mg = g.create_group("modes")?;
+    attr_u64(&mg, "max_mode", modes.max_mode as u64)?;
+    let nm = modes.max_mode;
+    let m: Vec<f64> = (1..=nm).map(|m| m as f64).collect();
+    dataset(&mg, "mode", &m, &[("mode", nm)], "1", "the Fourier mode m of the perturbation a(v) cos(mu/R0) + b(v) sin(mu/R0)")?;
+    let rows: Vec<&PointModes> = modes.points.iter().flatten().collect();
+    let dims = [("point", rows.len()), ("mode", nm)];
+    let negative: Vec<f64> = rows
+        .iter()
+        .flat_map(|p| p.negative.iter().map(|&k| k as f64))
+        .collect();
+    dataset(&mg, "negative", &negative, &dims, "1", "unstable directions of each mode at each point (negative eigenvalues of its block, a pair counted twice)")?;
+    let lowest: Vec<f64> = rows.iter().flat_map(|p| p.lowest.iter().copied()).collect();
+    dataset(&mg, "lowest_eigenvalue", &lowest, &dims, "energy/length^3", "the lowest eigenvalue of each mode's block at each point, H v = lambda M v in the L2 metric of the surface averaged over u")?;
+    if modes.bifurcations.is_empty() {
+        return Ok(());
+    }
+    write_mode_bifurcations(&g.create_group("mode_bifurcations")?, c, &modes.bifurcations, first)
+}
+
+/// The group `mode_bifurcations`: per located change of a mode's unstable
+/// directions its branch, bracket, mode and counts, the critical point's
+/// coefficients and the crossing eigenvector.
+fn write_mode_bifurcations(
+    g: &hdf5::Group,
+    c: &Continuation,
+    all: &[ModeBifurcation],
+    first: &[usize],
+) -> hdf5::Result<()> {
+    let on = [("mode_bifurcation", all.len())];
+    let col = |f: &dyn Fn(&ModeBifurcation) -> f64| all.iter().map(f).collect::<Vec<f64>>();
+    let units = "scene units of the parameter";
+    for (name, values, units, description) in [
+        ("branch_index", col(&|b| b.branch as f64), "1", "the branch of each change (index on `branch`)"),
+        ("point_index", col(&|b| (first[b.branch] + b.after) as f64), "1", "the point before each change (index on `point`; the change lies between it and the next)"),
+        ("mode", col(&|b| b.m as f64), "1", "the Fourier mode m that changes"),
+        ("negative_before", col(&|b| b.before as f64), "1", "the mode's unstable directions at the point before"),
+        ("negative_after", col(&|b| b.past as f64), "1", "the mode's unstable directions at the point after"),
+        ("parameter", col(&|b| b.lambda), units, "the located parameter of each change (regula falsi on the crossing eigenvalue)"),
+        ("bracket", col(&|b| b.bracket), units, "width of the final bracket of the location in the parameter"),
+        ("steps", col(&|b| b.steps as f64), "1", "regula falsi steps of the location"),
+        ("energy", col(&|b| b.energy), "energy", "the energy of the branch's critical point at the located parameter"),
+        ("eigenvalue", col(&|b| b.vector.lambda), "energy/length^3", "the crossing eigenvalue of the mode's block there (near zero)"),
+    ] {
+        dataset(g, name, &values, &on, units, description)?;
+    }
+    let len = all[0].coefficients[0].len();
+    let dims = [("mode_bifurcation", all.len()), ("coefficient", len)];
+    let coefficients = g.create_group("coefficients")?;
+    for (f, name) in c.scene.field_names().iter().enumerate() {
+        let data: Vec<f64> = all.iter().flat_map(|b| b.coefficients[f].iter().copied()).collect();
+        dataset(&coefficients, name, &data, &dims, "field units", &format!("B-spline coefficients of {name} of the branch's critical point at the located parameter (full array); shape [mode_bifurcation, coefficient]"))?;
+    }
+    let vector = g.create_group("vector")?;
+    for (f, field) in ["r", "psi", "z"].iter().enumerate() {
+        for (part, trig) in [("a", "cos"), ("b", "sin")] {
+            let data: Vec<f64> = all
+                .iter()
+                .flat_map(|b| {
+                    let shape = &b.vector.shape;
+                    let v = if part == "a" { &shape.a[f] } else { &shape.b[f] };
+                    v.iter().copied()
+                })
+                .collect();
+            dataset(&vector, &format!("{part}_{field}"), &data, &dims, "field units", &format!("the crossing eigenvector's {trig}(mu/R0) part of {field} (full array, zero at fixed coefficients), M-normalized; shape [mode_bifurcation, coefficient]"))?;
+        }
     }
     Ok(())
 }

@@ -6,7 +6,8 @@
 use crate::error::{Error, Result};
 use crate::jobs::guess::Guess;
 use crate::model::Model;
-use crate::numerics::continuation::{self, Branch, ContinuationObserver, Family, Kind, Settings};
+use crate::jobs::branch_modes::{self, BranchModes};
+use crate::numerics::continuation::{self, Branch, ContinuationObserver, Family, Kind, Point, Settings};
 use crate::numerics::neb::BandObserver;
 use crate::scene::Scene;
 
@@ -146,6 +147,10 @@ pub struct Continuation {
     pub failed_switches: Vec<String>,
     /// The snap-throughs past the folds where a minimum disappears.
     pub jumps: Vec<Jump>,
+    /// Every point's check against the non-axisymmetric modes and the mode
+    /// bifurcations (none where the scene asks for no check,
+    /// `stability.modes = 0`).
+    pub modes: Option<BranchModes>,
 }
 
 /// A snap-through: a minimum of a branch that disappears at a fold, and the
@@ -288,10 +293,11 @@ pub fn run(
             }
         }
     }
-    let branches = branches
+    let branches: Vec<BranchRecord> = branches
         .into_iter()
         .map(|(origin, branch)| record(&family, origin, branch))
         .collect::<Result<_>>()?;
+    let modes = check_modes(&family, &branches, (request.to - from).abs())?;
     Ok(Continuation {
         scene: start_scene,
         given: scene.source.clone(),
@@ -301,7 +307,24 @@ pub fn run(
         branches,
         failed_switches,
         jumps,
+        modes,
     })
+}
+
+/// Every point's check against the modes `1 ..= stability.modes` of the
+/// family's base scene, and the mode bifurcations (`range` = `|to − from|`);
+/// none without a check.
+fn check_modes(
+    family: &SceneFamily,
+    branches: &[BranchRecord],
+    range: f64,
+) -> Result<Option<BranchModes>> {
+    let max_mode = family.base.stability.modes;
+    if max_mode == 0 {
+        return Ok(None);
+    }
+    let points: Vec<&[Point]> = branches.iter().map(|b| b.branch.points.as_slice()).collect();
+    branch_modes::check(&points, &|l| family.at_value(l), max_mode, range).map(Some)
 }
 
 /// The end rotation `ψ(L0)` of `x` in `model` of `scene`.

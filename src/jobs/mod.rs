@@ -11,6 +11,7 @@
 
 pub mod adapt;
 pub mod branch;
+pub mod branch_modes;
 pub mod chain;
 pub mod compare;
 pub mod converge;

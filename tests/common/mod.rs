@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod contents;
+pub mod cylinder;
 
 use pellicle::jobs::guess::{self, Guess};
 use pellicle::model::Model;
