@@ -2,7 +2,7 @@
 //! iteration (branch step) stops the job there with a checkpoint (exit 4), and
 //! `--resume` (once with one thread) ends at the uninterrupted job's path
 //! (branch) file, every dataset and attribute equal to the bit but the wall
-//! times; a SIGKILL at a chosen top of an iteration, and one that lands while
+//! times (the checks against non-axisymmetric modes included); a SIGKILL at a chosen top of an iteration, and one that lands while
 //! a checkpoint is being written, leave the previous checkpoint whole, and the
 //! job resumes from it to the same file; bad checkpoint keys and files are
 //! refused with their names.
@@ -135,6 +135,8 @@ fn sigterm_at_a_chosen_iteration_then_resume_ends_at_the_uninterrupted_path() {
         "a finished job removes its checkpoint"
     );
     let expected = contents(&reference);
+    // the check against non-axisymmetric modes is part of what resumes
+    assert!(expected.contains_key("/stability/lowest_eigenvalues"));
     let mut rng = Rng(15);
     for round in 0..3 {
         let out = dir.join(format!("run{round}.h5"));
@@ -325,6 +327,9 @@ fn sigterm_during_a_continuation_then_resume_ends_at_the_uninterrupted_branches(
     let reference = dir.join("reference.h5");
     assert_exit(&job(&reference).output().unwrap(), 0);
     let expected = contents(&reference);
+    // every point's modes and their located changes are part of what resumes
+    assert!(expected.contains_key("/branches/modes/negative"));
+    assert!(expected.contains_key("/branches/mode_bifurcations/vector/a_r"));
     // (bands finished, branches finished, points of the branch in progress,
     // iteration of the band in progress)
     let progress = |p: &Path| {
