@@ -189,6 +189,35 @@ fn certificate(c: &mut Criterion) {
     g.finish();
 }
 
+/// The check against the non-axisymmetric modes 1 ..= 4 (`stability.modes`'s
+/// default) at the relaxed right-handed twist of the default scene, n = 16
+/// and 48: the mode blocks' assembly, inertia and lowest eigenpairs, on the
+/// threads the machine has; and one mode's parts alone.
+fn stability_check(c: &mut Criterion) {
+    let mut g = c.benchmark_group("stability check");
+    for n in [16, 48] {
+        let (scene, model, norms, x0) = default_at(n);
+        let x = relaxed(&scene, &model, &norms, x0);
+        g.bench_function(format!("modes 1..=4, n = {n}"), |b| {
+            b.iter(|| pellicle::jobs::stability::check(&scene, &model, std::hint::black_box(&x)).unwrap())
+        });
+        let blocks = pellicle::model::modes::ModeBlocks::new(&model, &x).unwrap();
+        g.bench_function(format!("the general density's Hessians, n = {n}"), |b| {
+            b.iter(|| pellicle::model::modes::ModeBlocks::new(&model, std::hint::black_box(&x)).unwrap())
+        });
+        g.bench_function(format!("mode 1's block, n = {n}"), |b| b.iter(|| blocks.block(1)));
+        let block = blocks.block(1);
+        g.bench_function(format!("mode 1's inertia, n = {n}"), |b| b.iter(|| block.negative().unwrap()));
+        g.bench_function(format!("mode 1's lowest 4 eigenpairs, n = {n}"), |b| {
+            b.iter(|| block.lowest(4).unwrap())
+        });
+        g.bench_function(format!("mode 1's lowest 2 eigenpairs, n = {n}"), |b| {
+            b.iter(|| block.lowest(2).unwrap())
+        });
+    }
+    g.finish();
+}
+
 /// `relax` of the default scene from `twist:2` (the endpoint finder and its
 /// certificate), n = 256, 1024 and 4096.
 fn relax(c: &mut Criterion) {
@@ -330,6 +359,7 @@ criterion_group!(
     band_iteration,
     image_matrix,
     certificate,
+    stability_check,
     relax,
     relax_nested,
     estimate,

@@ -130,6 +130,31 @@ fn the_default_twisted_minimum_is_a_minimum_in_three_dimensions() {
     }
 }
 
+/// The mirror twins of the default scene (`twist:2`, `twist:-2`) are
+/// recognised as such (`stability::is_mirror_image`, which lets a band's end
+/// reuse its start's check), and rightly: the end's own check has the
+/// start's counts and lowest eigenvalues to 1e-9 relative. A state that is
+/// not the start's mirror image (the compressed one, the start itself) is
+/// not taken for it.
+#[test]
+fn mirror_twins_have_the_same_check() {
+    let scene = common::config("default");
+    let (model, a) = relaxed_minimum(&scene, "twist:2").unwrap();
+    let (_, b) = relaxed_minimum(&scene, "twist:-2").unwrap();
+    assert!(stability::is_mirror_image(&model, &a, &b));
+    assert!(stability::is_mirror_image(&model, &b, &a));
+    let (ca, cb) = (stability::check(&scene, &model, &a).unwrap(), stability::check(&scene, &model, &b).unwrap());
+    for (p, q) in ca.modes.iter().zip(&cb.modes) {
+        assert_eq!(p.negative, q.negative);
+        for (x, y) in p.lowest.iter().zip(&q.lowest) {
+            assert!((x - y).abs() <= 1e-9 * x.abs(), "mode {}: {x} vs {y}", p.m);
+        }
+    }
+    let compressed = common::start(&scene, &model, &Guess::Compressed);
+    assert!(!stability::is_mirror_image(&model, &a, &compressed));
+    assert!(!stability::is_mirror_image(&model, &a, &a));
+}
+
 /// Input the check cannot take is refused by name: a mode range on the
 /// reduced model and on projected stretching (the scene key, and the
 /// check's own refusal of their models naming `model` and

@@ -7,6 +7,7 @@
 
 use crate::error::{Error, Result};
 use crate::model::modes::{ModeBlocks, ModeVector};
+use crate::jobs::symmetry::Map;
 use crate::model::Model;
 use crate::scene::Scene;
 use rayon::prelude::*;
@@ -173,7 +174,11 @@ pub fn check_mode(blocks: &ModeBlocks, m: usize) -> Result<ModeCheck> {
 /// The checks of a path's two ends (as minima) and of its highest saddle (as
 /// a first-order saddle) where the scene asks for them
 /// (`stability.modes > 0`): `(state, check, is the saddle)` in the order
-/// start, end, saddle.
+/// start, end, saddle. Where the end is the mirror image of the start
+/// ([`is_mirror_image`]) and the start is stable, the end's check is the
+/// start's: the mirror (`ψ → −ψ`, `u → −u`) maps each mode block of one to
+/// that of the other by an orthogonal change of unknowns, so their spectra
+/// are the same (they have no unstable vectors to map).
 pub fn check_path(
     scene: &Scene,
     model: &Model,
@@ -183,15 +188,32 @@ pub fn check_path(
         return None;
     }
     let band = &chain.whole.band;
-    let states = [
-        ("start", &band.images[0], false),
-        ("end", &band.images[band.images.len() - 1], false),
-        ("saddle", &band.images[chain.whole.saddle.image], true),
-    ];
-    Some(
-        states
-            .into_par_iter()
-            .map(|(name, x, saddle)| Ok((name, check(scene, model, x)?, saddle)))
-            .collect(),
-    )
+    let (start, end) = (&band.images[0], &band.images[band.images.len() - 1]);
+    let saddle = &band.images[chain.whole.saddle.image];
+    let twins = is_mirror_image(model, start, end);
+    Some((|| {
+        let ((first, top), last) = rayon::join(
+            || rayon::join(|| check(scene, model, start), || check(scene, model, saddle)),
+            || (!twins).then(|| check(scene, model, end)),
+        );
+        let first = first?;
+        let last = match last {
+            Some(last) => last?,
+            None if first.verdict().is_stable() => first.clone(),
+            None => check(scene, model, end)?,
+        };
+        Ok(vec![("start", first, false), ("end", last, false), ("saddle", top?, true)])
+    })())
+}
+
+/// Whether the state `b` is the mirror image of `a` (`ψ → −ψ`) to `1e-12`
+/// of each coefficient's size, the mirror a symmetry of `model` there
+/// ([`Map::is_symmetry`]).
+pub fn is_mirror_image(model: &Model, a: &[f64], b: &[f64]) -> bool {
+    let image = Map::Mirror.apply(model, a);
+    image
+        .iter()
+        .zip(b)
+        .all(|(x, y)| (x - y).abs() <= 1e-12 * (1.0 + x.abs()))
+        && Map::Mirror.is_symmetry(model, &[a.to_vec()])
 }

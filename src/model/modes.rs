@@ -37,6 +37,7 @@ use crate::model::full::FullModel;
 use crate::model::Model;
 use crate::numerics::banded::SymBanded;
 use crate::numerics::landscape::Landscape;
+use crate::numerics::lanczos;
 use crate::numerics::slicing::{self, Mode};
 use crate::physics::strain::Jet;
 use crate::physics::surface::{self, DU, DUU, DUV, DV, DVV, JET, VALUE};
@@ -306,8 +307,11 @@ impl ModeBlock {
     }
 
     /// The `k` lowest eigenpairs of `H v = λ M v` (fewer where there are
-    /// fewer unknowns), ascending, M-orthonormal, by spectrum slicing, or
-    /// `None` where that fails (non-finite entries). For `m ≥ 1`, whose
+    /// fewer unknowns), ascending, M-orthonormal, or `None` where that fails
+    /// (non-finite entries). Where the block is positive definite, by block
+    /// Lanczos on its shift-inverted pencil ([`lanczos::lowest_modes`]: one
+    /// factorization, certified by an inertia count); else, or where that
+    /// does not answer, by spectrum slicing. For `m ≥ 1`, whose
     /// eigenvalues come in pairs, a bracket narrower than 1e-3 (relative) is
     /// refined as one group by 6 steps of block inverse iteration
     /// ([`slicing::lowest_modes_grouped`]) instead of being bisected to the
@@ -317,6 +321,11 @@ impl ModeBlock {
             return Some(vec![]);
         }
         let resolution = slicing::resolution(&self.hessian, &self.metric);
+        // a stable block: one factorization and a Krylov basis, certified by
+        // an inertia count (where that does not answer, spectrum slicing)
+        if let Some(modes) = lanczos::lowest_modes(&self.hessian, &self.metric, k, resolution) {
+            return Some(modes);
+        }
         if self.m == 0 {
             slicing::lowest_modes(&self.hessian, &self.metric, k, resolution)
         } else {

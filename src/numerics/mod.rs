@@ -11,6 +11,7 @@ pub mod continuation;
 pub mod deflation;
 pub mod fold;
 pub mod gauss;
+pub mod lanczos;
 pub mod landscape;
 pub mod metric;
 pub mod minimize;

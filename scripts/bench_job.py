@@ -1,0 +1,104 @@
+"""Whole-process benchmark of `pellicle` jobs: each variant run in turn
+(interleaved, so that a change of the machine's load falls on all of them),
+`--runs` times after one warm-up run each; prints per variant the median and
+the quartiles of the wall time and the median CPU time (user + system of the
+process), with the machine's `lscpu` model name.
+
+A variant is `NAME=SCENE[:THREADS][@KEY=VALUE,...]`: the job `pellicle neb
+SCENE` on `THREADS` threads (RAYON_NUM_THREADS; default 2), with the scene's
+keys `KEY` set to `VALUE` (a copy of the scene is written next to the output;
+`KEY` is `table.key`, replaced where the table has it or appended to the
+table). Example (the stability check's cost on the default job):
+
+    python scripts/bench_job.py on=configs/default.toml \\
+        off=configs/default.toml@stability.modes=0 --runs 21
+
+The binary is $PELLICLE_BIN (default target/release/pellicle).
+"""
+import argparse
+import os
+import re
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def machine() -> str:
+    out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
+    found = re.search(r"Model name:\s*(.+)", out)
+    return found.group(1).strip() if found else "unknown"
+
+
+def with_keys(text: str, keys: dict[str, str]) -> str:
+    """The scene text with each `table.key` set to its value."""
+    for dotted, value in keys.items():
+        table, key = dotted.rsplit(".", 1)
+        header = f"[{table}]"
+        line = re.compile(rf"^{re.escape(key)}\s*=.*$", re.M)
+        if header in text:
+            head, _, rest = text.partition(header)
+            body, sep, tail = rest.partition("\n[")
+            body = line.sub(f"{key} = {value}", body) if line.search(body) else f"{body.rstrip()}\n{key} = {value}\n"
+            text = head + header + body + (sep + tail if sep else "")
+        else:
+            text += f"\n{header}\n{key} = {value}\n"
+    return text
+
+
+def variant(spec: str, workdir: Path) -> tuple[str, Path, str]:
+    name, _, rest = spec.partition("=")
+    scene, _, keys = rest.partition("@")
+    scene, _, threads = scene.partition(":")
+    path = Path(scene)
+    if keys:
+        pairs = dict(k.split("=", 1) for k in keys.split(","))
+        path = workdir / f"{name}.toml"
+        path.write_text(with_keys((REPO / scene).read_text(), pairs))
+    return name, path, threads or "2"
+
+
+def run(binary: str, scene: Path, threads: str, out: Path) -> tuple[float, float]:
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    done = subprocess.run([binary, "neb", str(scene), "-o", str(out)], cwd=REPO, capture_output=True,
+                          env={**os.environ, "RAYON_NUM_THREADS": threads})
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if done.returncode not in (0, 2, 3):
+        sys.exit(f"{scene}: exit {done.returncode}\n{done.stderr.decode()}")
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("variants", nargs="+")
+    parser.add_argument("--runs", type=int, default=21)
+    args = parser.parse_args()
+    binary = os.environ.get("PELLICLE_BIN", str(REPO / "target" / "release" / "pellicle"))
+    with tempfile.TemporaryDirectory() as d:
+        work = Path(d)
+        variants = [variant(v, work) for v in args.variants]
+        times = {name: [] for name, _, _ in variants}
+        for k in range(args.runs + 1):
+            for name, scene, threads in variants:
+                t = run(binary, scene, threads, work / f"{name}.h5")
+                if k > 0:
+                    times[name].append(t)
+    print(f"machine: {machine()}, {os.cpu_count()} CPUs; {args.runs} runs each, interleaved")
+    print(f"{'variant':12} {'wall median':>12} {'quartiles':>19} {'CPU median':>11}")
+    for name, rows in times.items():
+        wall = sorted(w for w, _ in rows)
+        q = statistics.quantiles(wall, n=4)
+        cpu = statistics.median(c for _, c in rows)
+        print(f"{name:12} {statistics.median(wall) * 1e3:9.1f} ms {q[0] * 1e3:8.1f}–{q[2] * 1e3:5.1f} ms {cpu * 1e3:8.1f} ms")
+
+
+if __name__ == "__main__":
+    main()
