@@ -133,7 +133,7 @@ impl Basis {
             }
         }
         let after = norm_m(m, &v)?;
-        if !(after > 1e-10 * before) {
+        if after.is_nan() || after <= 1e-10 * before {
             return None;
         }
         v.iter_mut().for_each(|x| *x /= after);
