@@ -19,7 +19,8 @@ Draws to one PNG (default: SUMMARY with a .png suffix):
   * the points not done (`done` = 0: failed or missing) hatched grey, with a
     legend naming why (for neb, endpoints that relax to one minimum: no
     twisted minima), and the points done with a warning status (exit 2 not
-    converged, exit 3 not a minimum / not a first-order saddle) outlined red;
+    converged, exit 3 not a minimum / not a first-order saddle, among
+    axisymmetric shapes or in three dimensions) outlined red;
   * where the axes are `moduli.T` and `boundary.delta` of a family-b scene
     (compressed by delta, the top free to turn), the closed-form pitchfork of
     the compressed cylinder, delta_c = L0 T / (K_rod R0^2 + T) (README,
@@ -262,8 +263,8 @@ def main(argv=None):
     if warned.any():
         handles.append(Patch(fill=False, edgecolor="red", linewidth=1.8,
                              label=f"done with exit 2 (not converged) or 3 (not a "
-                                   f"{'first-order saddle' if job == 'neb' else 'minimum'}) "
-                                   f"({int(warned.sum())})"))
+                                   f"{'first-order saddle' if job == 'neb' else 'minimum'}, "
+                                   f"or unstable in three dimensions) ({int(warned.sum())})"))
     if not args.no_values:
         for a in range(len(ys)):
             for b in range(len(xs)):
