@@ -14,6 +14,7 @@
 
 pub mod adapt;
 pub mod branch;
+pub mod branch_modes;
 pub mod chain;
 pub mod compare;
 pub mod converge;

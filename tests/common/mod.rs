@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod contents;
+pub mod cylinder;
 pub mod source;
 
 use pellicle::jobs::guess::{self, Guess};
