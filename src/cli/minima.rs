@@ -7,11 +7,11 @@ use crate::error::{Error, Exit, Result};
 use crate::files::shapefile;
 use crate::scene::{resources, Scene};
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// `minima`: the network's table and file.
 pub fn run(
-    scene_path: &PathBuf,
+    scene_path: &Path,
     output: Option<PathBuf>,
     guesses: &str,
     neighbours: usize,

@@ -15,7 +15,7 @@ use crate::model::Model;
 use crate::scene::{resources, Scene};
 use std::io::Write;
 use std::ops::ControlFlow;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// What `neb` was asked.
 pub struct NebArgs {
@@ -131,7 +131,7 @@ pub fn neb_adapted(
     to: &Guess,
     tol: f64,
     max_n: usize,
-    out: &PathBuf,
+    out: &Path,
 ) -> Result<Exit> {
     let mut show = |l: &crate::jobs::adapt::AdaptLevel| show_level("endpoint level ", l);
     let mut bar = BandProgress::new(&format!("band {}", scene.name), scene.neb.settings.max_iter);
@@ -160,7 +160,7 @@ pub fn neb_adapted(
 /// (while the file is written), prints its report and the estimate, and
 /// returns the exit status.
 pub fn finish_neb(
-    out: &PathBuf,
+    out: &Path,
     scene: &Scene,
     model: &Model,
     chain: &crate::jobs::chain::Chain,
@@ -301,7 +301,7 @@ fn source(job: &NebJob, scene: &Scene, model: &Model) -> Result<EndpointSource> 
 /// adapting the knots (`discretization.auto_adapt`): run on knots adapted to
 /// the scene's guesses (as `neb --adapt`), refused where the job starts from
 /// saved shapes, a stored band or a network.
-fn auto_adapted(scene: &Scene, job: &NebJob, err: f64, out: &PathBuf) -> Result<Exit> {
+fn auto_adapted(scene: &Scene, job: &NebJob, err: f64, out: &Path) -> Result<Exit> {
     let tol = scene.accuracy.tolerance;
     let line = format!(
         "the start's estimated discretization error {err:.1e} is over {} × discretization.tolerance = {tol:.0e}",

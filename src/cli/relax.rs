@@ -10,12 +10,12 @@ use crate::jobs::relax::RelaxedShape;
 use crate::model::samples;
 use crate::scene::{resources, Scene};
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// `relax`, or with `adapt = Some((tol, max_n))` `relax --adapt`; `estimate`:
 /// estimate the discretization error of a plain `relax` against its bisection.
 pub fn run(
-    scene_path: &PathBuf,
+    scene_path: &Path,
     guess: &str,
     output: Option<PathBuf>,
     adapt: Option<(f64, usize)>,
@@ -61,7 +61,7 @@ pub fn run(
         scene,
         model.landscape().dim(),
         &guess.to_string(),
-        &rel,
+        rel,
         &breakdown,
     );
     let _ = write!(stdout, "{table}");

@@ -8,7 +8,7 @@ use crate::error::{Error, Exit, Result};
 use crate::files::shapefile;
 use crate::scene::{resources, ModelKind, Scene};
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// What a `converge` study measures.
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -19,13 +19,13 @@ pub enum StudyJob {
     Neb,
 }
 
-pub fn inspect(path: &PathBuf) -> Result<Exit> {
+pub fn inspect(path: &Path) -> Result<Exit> {
     let _ = write!(std::io::stdout(), "{}", report::inspect(path)?);
     Ok(Exit::Done)
 }
 
 pub fn converge(
-    scene_path: &PathBuf,
+    scene_path: &Path,
     job: StudyJob,
     knobs: &[String],
     output: Option<PathBuf>,
@@ -66,7 +66,7 @@ pub fn converge(
     Ok(Exit::Done)
 }
 
-pub fn compare(scene_path: &PathBuf, ks: &[f64]) -> Result<Exit> {
+pub fn compare(scene_path: &Path, ks: &[f64]) -> Result<Exit> {
     let scene = Scene::load(scene_path)?;
     resources::check(&scene, resources::Job::Shape)?;
     if scene.model != ModelKind::Reduced {
@@ -76,7 +76,7 @@ pub fn compare(scene_path: &PathBuf, ks: &[f64]) -> Result<Exit> {
             reason: "the comparison starts from a reduced scene (model = \"reduced\")".into(),
         });
     }
-    if let Some(k) = ks.iter().find(|k| !(**k > 0.0) || !k.is_finite()) {
+    if let Some(k) = ks.iter().find(|k| **k <= 0.0 || !k.is_finite()) {
         return Err(Error::Argument(format!(
             "--k: every stiffness must be a finite number > 0 (got {k})"
         )));

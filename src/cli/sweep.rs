@@ -3,12 +3,12 @@
 
 use crate::error::{Error, Exit, Result};
 use crate::sweep::{plan::Sweep, run};
-use std::path::PathBuf;
+use std::path::Path;
 
 /// `sweep`: run the share's missing points (unless `status` or `merge`), then
 /// write the summary (unless `status`) and list the points' states.
 pub fn run(
-    path: &PathBuf,
+    path: &Path,
     jobs: usize,
     shard: Option<&str>,
     status: bool,
