@@ -2,13 +2,15 @@
 //! fields' values at a point to the jet `(r, r', r'', ψ', ψ'', z', z'')`, and the one
 //! strain and energy code does the rest. The landscape is [`pellicle`]; its two
 //! instances are [`full`] and [`reduced`]; [`Model`] is either. The full model's
-//! second variation on non-axisymmetric perturbations is [`modes`].
+//! second variation on non-axisymmetric perturbations is [`modes`]; shapes without
+//! axial symmetry (fields of `u` and `v`) are [`surface`]'s own landscape.
 
 pub mod full;
 pub mod modes;
 pub mod pellicle;
 pub mod reduced;
 pub mod samples;
+pub mod surface;
 
 use crate::discretization::bspline::{Basis, Table};
 use crate::discretization::dofs::Dofs;

@@ -105,6 +105,9 @@ pub(super) struct DiscretizationFile {
     pub(super) grading: Option<f64>,
     pub(super) knots: Option<Vec<f64>>,
     pub(super) stretching: Option<String>,
+    pub(super) n_u: Option<usize>,
+    pub(super) p_u: Option<usize>,
+    pub(super) q_u: Option<usize>,
 }
 
 #[derive(Deserialize)]

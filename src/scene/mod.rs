@@ -228,6 +228,22 @@ pub struct Discretization {
     pub interior: Option<Vec<f64>>,
     /// How the stretching strains enter the energy.
     pub stretching: Stretching,
+    /// The discretization around the cell (`discretization.n_u`, `p_u`,
+    /// `q_u`) of a surface without axial symmetry; `None` (no `n_u`) for
+    /// today's axisymmetric fields of `v` alone.
+    pub around: Option<Around>,
+}
+
+/// The fields' discretization in `u` around the cell, for shapes without
+/// axial symmetry ([`crate::model::surface`]): periodic B-splines of degree
+/// `p` (≥ 3, default 3) on `n ≥ p + 1` uniform spans of the circumference
+/// `2πR0`, integrated by `q ≥ p + 1` Gauss points per span (default `p + 1`,
+/// the least that integrates every product of two splines exactly).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Around {
+    pub n: usize,
+    pub p: usize,
+    pub q: usize,
 }
 
 /// How the stretching energy is discretized (`discretization.stretching`).
@@ -333,7 +349,7 @@ impl Scene {
             ModelKind::Full => boundary::boundary(&c, &raw.boundary, r0, l0)?,
             ModelKind::Reduced => boundary::reduced_boundary(&c, &raw.boundary, r0, l0)?,
         };
-        let discretization = validate::discretization(&c, &raw.discretization, l0)?;
+        let discretization = validate::discretization(&c, &raw.discretization, l0, model)?;
         let (solver, solver_nested) = validate::solver(&c, raw.solver.as_ref())?;
         let output = validate::output(&c, raw.output.as_ref(), &name)?;
         let neb = validate::neb(&c, raw.neb.as_ref())?;
@@ -521,7 +537,7 @@ impl Scene {
             d.push("boundary conditions");
         }
         if self.discretization != other.discretization {
-            d.push("discretization (n, p, q, grading, knots, stretching)");
+            d.push("discretization (n, p, q, grading, knots, stretching, n_u, p_u, q_u)");
         }
         d
     }

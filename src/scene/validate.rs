@@ -7,7 +7,7 @@ use super::file::{
     SpontaneousFile, StabilityFile,
 };
 use super::{
-    BandPreconditioner, CheckpointEvery, Discretization, MetricKind, ModelKind, NebScene,
+    Around, BandPreconditioner, CheckpointEvery, Discretization, MetricKind, ModelKind, NebScene,
     OutputSettings, PreconditionerKind, StabilitySettings, StrainProfile, Stretching,
     DEFAULT_MODES,
 };
@@ -86,11 +86,13 @@ pub(super) fn spontaneous(
 }
 
 /// `[discretization]`: degree `p ≥ 3`, `n ≥ p + 1` coefficients or explicit
-/// interior knots, `q ≥ 1` Gauss points per span, grading ≥ 1, the stretching form.
+/// interior knots, `q ≥ 1` Gauss points per span, grading ≥ 1, the stretching
+/// form, and the discretization around the cell ([`around`]).
 pub(super) fn discretization(
     c: &Checker,
     d: &DiscretizationFile,
     l0: f64,
+    model: ModelKind,
 ) -> Result<Discretization> {
     let p = d.p.unwrap_or(3);
     if p < 3 {
@@ -138,14 +140,64 @@ pub(super) fn discretization(
             format!("must be ≥ 1 (the middle span over an end span; 1 is uniform), got {grading}"),
         );
     }
+    let stretching = stretching(c, d)?;
     Ok(Discretization {
         n,
         p,
         q,
         grading,
         interior,
-        stretching: stretching(c, d)?,
+        stretching,
+        around: around(c, d, model, stretching)?,
     })
+}
+
+/// `discretization.n_u`, `p_u`, `q_u`: none without `n_u` (the axisymmetric
+/// model; `p_u` and `q_u` alone are refused); with it the full model and
+/// standard stretching, degree `p_u ≥ 3` (default 3), `n_u ≥ p_u + 1`
+/// coefficients around the cell, `q_u ≥ p_u + 1` Gauss points per span
+/// (default `p_u + 1`).
+fn around(
+    c: &Checker,
+    d: &DiscretizationFile,
+    model: ModelKind,
+    stretching: Stretching,
+) -> Result<Option<Around>> {
+    let Some(n) = d.n_u else {
+        for (key, given) in [("discretization.p_u", d.p_u), ("discretization.q_u", d.q_u)] {
+            if given.is_some() {
+                return c.fail(key, "belongs to a surface without axial symmetry: give discretization.n_u (coefficients around the cell) too, or remove it");
+            }
+        }
+        return Ok(None);
+    };
+    if model == ModelKind::Reduced {
+        return c.fail("discretization.n_u", "shapes without axial symmetry exist for the full model only: the reduced model's kinematics of a shear γ(u, v) is not derived; remove n_u or use model = \"full\"");
+    }
+    if stretching == Stretching::Projected {
+        return c.fail("discretization.stretching", "\"projected\" stretching is not implemented for shapes without axial symmetry (discretization.n_u): its strains' moments along v at every u; use \"standard\"");
+    }
+    let p = d.p_u.unwrap_or(3);
+    if p < 3 {
+        return c.fail(
+            "discretization.p_u",
+            format!("the degree around the cell must be ≥ 3 (got {p}): the strains need continuous second derivatives"),
+        );
+    }
+    if n < p + 1 {
+        return c.fail(
+            "discretization.n_u",
+            format!("needs n_u ≥ p_u + 1 = {} coefficients around the cell (got {n}): a periodic spline of degree {p} has p_u + 1 functions on every span", p + 1),
+        );
+    }
+    let q = d.q_u.unwrap_or(p + 1);
+    if q < p + 1 {
+        return c.fail(
+            "discretization.q_u",
+            format!("needs q_u ≥ p_u + 1 = {} Gauss points per span around the cell (got {q}): fewer do not integrate the products of two splines exactly, and the energy then admits spurious states", p + 1),
+        );
+    }
+    Ok(Some(Around { n, p, q }))
 }
 
 /// `[solver]`: the endpoint finder's settings, and whether it relaxes through

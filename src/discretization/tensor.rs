@@ -1,0 +1,380 @@
+//! A landscape of three fields on a surface: tensor-product B-splines,
+//! periodic in `u` ([`crate::discretization::periodic`]: uniform knots,
+//! `n_u` coefficients) and clamped in `v` ([`Basis`]: `n_v` coefficients),
+//! `f(u, v) = Σ c_{jv, iu} N_iu(u) M_jv(v)`, and an energy
+//! `prefactor · ∫∫ w(y(u, v)) du dv` of a density of the 18-number jet `y`
+//! of [`crate::physics::surface`] (each field's value and its `∂u, ∂v, ∂uu,
+//! ∂uv, ∂vv`) by the product of the two Gauss rules.
+//!
+//! The coefficients are ordered `v`-major, `(jv, iu, f) → (jv n_u + iu) · 3 +
+//! f`, as in [`Dofs`] with `jv n_u + iu` as its spline index: two
+//! coefficients share a point only where their `v` indices differ by at most
+//! `p_v` (their `u` indices by anything, the basis wrapping around), so the
+//! Hessian is banded with half-bandwidth `3 n_u (p_v + 1) − 1`.
+//!
+//! Gradient and Hessian are exact: the density gives its own by the jet
+//! ([`SurfaceDensity`]), and the chain rule to a point's `3 (p_u + 1)(p_v +
+//! 1)` local coefficients is applied to them (`Φᵀ H_w Φ` per pair of fields,
+//! `Φ` the `6 × (p_u + 1)(p_v + 1)` matrix of the basis products that make a
+//! field's six jet entries), never by differentiating through the
+//! coefficients. Knows no pellicle: a density is any function of the jet.
+
+use crate::discretization::bspline::Basis;
+use crate::discretization::dofs::Dofs;
+use crate::discretization::periodic::PeriodicBasis;
+use crate::numerics::banded::SymBanded;
+use crate::numerics::landscape::Landscape;
+use crate::physics::surface::{ENTRIES, JET};
+
+/// Fields of a surface landscape (`r, ψ, z` for the pellicle).
+pub const FIELDS: usize = 3;
+
+/// The derivative orders `(in u, in v)` of each jet entry of a field, in
+/// [`crate::physics::surface`]'s order (value, `∂u`, `∂v`, `∂uu`, `∂uv`,
+/// `∂vv`).
+pub const ORDERS: [(usize, usize); ENTRIES] = [(0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2)];
+
+/// The density's Hessian by the jet (`18 × 18`).
+pub type JetHessian = [[f64; JET]; JET];
+
+/// An energy density per unit area `du dv` of the jet of three fields at a
+/// quadrature point (which it may depend on, e.g. through actuation).
+pub trait SurfaceDensity: Sync {
+    /// The density at point `point` for jet `y`, or `None` where the surface
+    /// is not admissible there.
+    fn eval(&self, point: usize, y: &[f64; JET]) -> Option<f64>;
+
+    /// The density and its gradient by the jet, or `None`.
+    fn eval_gradient(&self, point: usize, y: &[f64; JET]) -> Option<(f64, [f64; JET])>;
+
+    /// The density, its gradient and its symmetric Hessian by the jet, or `None`.
+    fn eval_hessian(&self, point: usize, y: &[f64; JET]) -> Option<(f64, [f64; JET], JetHessian)>;
+}
+
+/// The landscape of the free coefficients of three tensor-product fields
+/// under a [`SurfaceDensity`].
+#[derive(Clone, Debug)]
+pub struct TensorLandscape<D> {
+    /// The periodic basis in `u` and its rule.
+    pub u: PeriodicBasis,
+    /// The clamped basis in `v` and its rule.
+    pub v: Basis,
+    /// Free and fixed coefficients: `n_v n_u` splines (index `jv n_u + iu`)
+    /// of [`FIELDS`] fields.
+    pub dofs: Dofs,
+    pub density: D,
+    /// Constant factor in front of the integral (`ρ` for the pellicle).
+    pub prefactor: f64,
+}
+
+/// A point's local coefficient slots: for local `(a, b)` (`u`, `v`) the
+/// interleaved index of field 0, `((jv0 + b) n_u + iu(a)) · 3`, at `a (p_v +
+/// 1) + b`.
+fn slots<D>(l: &TensorLandscape<D>, ku: usize, kv: usize, out: &mut Vec<usize>) {
+    let (mu, mv) = (l.u.knots.degree() + 1, l.v.degree() + 1);
+    let nu = l.u.knots.n();
+    let jv0 = l.v.first[kv];
+    out.clear();
+    for a in 0..mu {
+        let iu = l.u.index(ku, a);
+        for b in 0..mv {
+            out.push(((jv0 + b) * nu + iu) * FIELDS);
+        }
+    }
+}
+
+impl<D: SurfaceDensity> TensorLandscape<D> {
+    /// Number of coefficients per field in `u`.
+    pub fn n_u(&self) -> usize {
+        self.u.knots.n()
+    }
+
+    /// Number of coefficients per field in `v`.
+    pub fn n_v(&self) -> usize {
+        self.v.n()
+    }
+
+    /// Number of quadrature points (`u` points × `v` points; point `kv ·
+    /// u_points + ku`).
+    pub fn points(&self) -> usize {
+        self.u.points() * self.v.points()
+    }
+
+    /// The quadrature weight of point `k` (area: `Σ = period · L`).
+    pub fn weight(&self, k: usize) -> f64 {
+        let nu = self.u.points();
+        self.u.weight[k % nu] * self.v.weight[k / nu]
+    }
+
+    /// Half-bandwidth of the Hessian: `3 n_u (p_v + 1) − 1`.
+    pub fn bandwidth(&self) -> usize {
+        FIELDS * self.n_u() * (self.v.degree() + 1) - 1
+    }
+
+    /// Contractions in `v` at `v` point `kv` of the interleaved full
+    /// coefficients `c`: `t[(iu · 3 + f) · 3 + β] = Σ_b c_{(jv0 + b, iu), f}
+    /// M_b⁽ᵝ⁾(v_kv)` for every `iu`, so that the jet at a `u` point is a short
+    /// sum over its `p_u + 1` functions.
+    fn contract_v(&self, c: &[f64], kv: usize, t: &mut [f64]) {
+        let nu = self.n_u();
+        let jv0 = self.v.first[kv];
+        t.iter_mut().for_each(|x| *x = 0.0);
+        for beta in 0..3 {
+            for (b, m) in self.v.at(beta, kv).iter().enumerate() {
+                let row = &c[(jv0 + b) * nu * FIELDS..(jv0 + b + 1) * nu * FIELDS];
+                for iu in 0..nu {
+                    for f in 0..FIELDS {
+                        t[(iu * FIELDS + f) * 3 + beta] += m * row[iu * FIELDS + f];
+                    }
+                }
+            }
+        }
+    }
+
+    /// The jet at `u` point `ku` from the contractions `t` of its `v` point.
+    fn jet(&self, t: &[f64], ku: usize) -> [f64; JET] {
+        let mut y = [0.0; JET];
+        for (e, &(alpha, beta)) in ORDERS.iter().enumerate() {
+            for (a, n) in self.u.at(alpha, ku).iter().enumerate() {
+                let iu = self.u.index(ku, a);
+                for f in 0..FIELDS {
+                    y[f * ENTRIES + e] += n * t[(iu * FIELDS + f) * 3 + beta];
+                }
+            }
+        }
+        y
+    }
+
+    /// The jet at every quadrature point for free coefficients `x` (point
+    /// order as [`TensorLandscape::points`]).
+    pub fn jets(&self, x: &[f64]) -> Vec<[f64; JET]> {
+        let mut c = Vec::new();
+        self.dofs.fill(x, &mut c);
+        let mut t = vec![0.0; self.n_u() * FIELDS * 3];
+        let mut out = Vec::with_capacity(self.points());
+        for kv in 0..self.v.points() {
+            self.contract_v(&c, kv, &mut t);
+            for ku in 0..self.u.points() {
+                out.push(self.jet(&t, ku));
+            }
+        }
+        out
+    }
+
+    /// The energy of each quadrature point, `prefactor · weight · w` (energy
+    /// units; their sum is the energy), or `None` where the surface is
+    /// inadmissible.
+    pub fn point_energies(&self, x: &[f64]) -> Option<Vec<f64>> {
+        self.jets(x)
+            .iter()
+            .enumerate()
+            .map(|(k, y)| Some(self.prefactor * self.weight(k) * self.density.eval(k, y)?))
+            .collect()
+    }
+
+    /// Energy and, where `grad` is given, its gradient by the free
+    /// coefficients (written there).
+    fn evaluate(&self, x: &[f64], grad: Option<&mut [f64]>) -> Option<f64> {
+        let (nu, npu) = (self.n_u(), self.u.points());
+        let mut c = Vec::new();
+        self.dofs.fill(x, &mut c);
+        let mut t = vec![0.0; nu * FIELDS * 3];
+        let want = grad.is_some();
+        let mut full = if want { vec![0.0; c.len()] } else { vec![] };
+        let mut acc = vec![0.0; if want { nu * FIELDS * 3 } else { 0 }];
+        let mut total = 0.0;
+        for kv in 0..self.v.points() {
+            self.contract_v(&c, kv, &mut t);
+            acc.iter_mut().for_each(|x| *x = 0.0);
+            for ku in 0..npu {
+                let k = kv * npu + ku;
+                let y = self.jet(&t, ku);
+                let w = self.weight(k);
+                if !want {
+                    total += w * self.density.eval(k, &y)?;
+                    continue;
+                }
+                let (e, g) = self.density.eval_gradient(k, &y)?;
+                total += w * e;
+                for (ent, &(alpha, beta)) in ORDERS.iter().enumerate() {
+                    for (a, n) in self.u.at(alpha, ku).iter().enumerate() {
+                        let iu = self.u.index(ku, a);
+                        for f in 0..FIELDS {
+                            acc[(iu * FIELDS + f) * 3 + beta] += w * n * g[f * ENTRIES + ent];
+                        }
+                    }
+                }
+            }
+            if want {
+                let jv0 = self.v.first[kv];
+                for beta in 0..3 {
+                    for (b, m) in self.v.at(beta, kv).iter().enumerate() {
+                        let row = &mut full[(jv0 + b) * nu * FIELDS..(jv0 + b + 1) * nu * FIELDS];
+                        for iu in 0..nu {
+                            for f in 0..FIELDS {
+                                row[iu * FIELDS + f] += m * acc[(iu * FIELDS + f) * 3 + beta];
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        if let Some(grad) = grad {
+            self.dofs.free_entries(&full, grad);
+            grad.iter_mut().for_each(|g| *g *= self.prefactor);
+        }
+        let e = self.prefactor * total;
+        e.is_finite().then_some(e)
+    }
+
+    /// Energy, gradient (written to `grad`) and Hessian (written to `hess`,
+    /// of the landscape's dimension and [`TensorLandscape::bandwidth`]).
+    fn evaluate_hessian(&self, x: &[f64], grad: &mut [f64], hess: &mut SymBanded) -> Option<f64> {
+        let (nu, npu) = (self.n_u(), self.u.points());
+        let (mu, mv) = (self.u.knots.degree() + 1, self.v.degree() + 1);
+        let local = mu * mv;
+        let mut c = Vec::new();
+        self.dofs.fill(x, &mut c);
+        let mut t = vec![0.0; nu * FIELDS * 3];
+        let mut full_g = vec![0.0; c.len()];
+        let kd = self.bandwidth();
+        let mut full_h = SymBanded::zeros(c.len(), kd);
+        let mut slot = Vec::with_capacity(local);
+        // Φ[e][l]: the basis product of jet entry e at local slot l
+        let mut phi = vec![0.0; ENTRIES * local];
+        let mut th = vec![0.0; ENTRIES * local];
+        let mut block = vec![0.0; local * local];
+        let mut total = 0.0;
+        for kv in 0..self.v.points() {
+            self.contract_v(&c, kv, &mut t);
+            for ku in 0..npu {
+                let k = kv * npu + ku;
+                let y = self.jet(&t, ku);
+                let (e, g, h) = self.density.eval_hessian(k, &y)?;
+                let w = self.weight(k);
+                total += w * e;
+                slots(self, ku, kv, &mut slot);
+                for (ent, &(alpha, beta)) in ORDERS.iter().enumerate() {
+                    let (nu_a, nv_b) = (self.u.at(alpha, ku), self.v.at(beta, kv));
+                    let row = &mut phi[ent * local..(ent + 1) * local];
+                    for a in 0..mu {
+                        for b in 0..mv {
+                            row[a * mv + b] = nu_a[a] * nv_b[b];
+                        }
+                    }
+                }
+                for f in 0..FIELDS {
+                    for l in 0..local {
+                        let s: f64 = (0..ENTRIES)
+                            .map(|ent| g[f * ENTRIES + ent] * phi[ent * local + l])
+                            .sum();
+                        full_g[slot[l] + f] += w * s;
+                    }
+                }
+                for f in 0..FIELDS {
+                    for gf in f..FIELDS {
+                        // th = (w H_fg) Φ, block = Φᵀ th
+                        th.iter_mut().for_each(|x| *x = 0.0);
+                        for e1 in 0..ENTRIES {
+                            let out = &mut th[e1 * local..(e1 + 1) * local];
+                            for e2 in 0..ENTRIES {
+                                let hv = w * h[f * ENTRIES + e1][gf * ENTRIES + e2];
+                                if hv == 0.0 {
+                                    continue;
+                                }
+                                for (o, p) in out.iter_mut().zip(&phi[e2 * local..(e2 + 1) * local]) {
+                                    *o += hv * p;
+                                }
+                            }
+                        }
+                        block.iter_mut().for_each(|x| *x = 0.0);
+                        for e1 in 0..ENTRIES {
+                            let trow = &th[e1 * local..(e1 + 1) * local];
+                            for l1 in 0..local {
+                                let p = phi[e1 * local + l1];
+                                if p == 0.0 {
+                                    continue;
+                                }
+                                let out = &mut block[l1 * local..(l1 + 1) * local];
+                                for (o, tv) in out.iter_mut().zip(trow) {
+                                    *o += p * tv;
+                                }
+                            }
+                        }
+                        for l1 in 0..local {
+                            let i = slot[l1] + f;
+                            for l2 in 0..local {
+                                let j = slot[l2] + gf;
+                                let v = block[l1 * local + l2];
+                                // a diagonal block's lower half mirrors its upper
+                                // half (left out); an off-diagonal block's entry
+                                // below the diagonal goes to its mirror
+                                if f == gf {
+                                    if i <= j {
+                                        full_h.upper_row_mut(i)[j - i] += v;
+                                    }
+                                } else if i < j {
+                                    full_h.upper_row_mut(i)[j - i] += v;
+                                } else {
+                                    full_h.upper_row_mut(j)[i - j] += v;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        self.dofs.free_entries(&full_g, grad);
+        grad.iter_mut().for_each(|g| *g *= self.prefactor);
+        self.dofs.free_band(&full_h, hess);
+        scale(hess, self.prefactor);
+        let e = self.prefactor * total;
+        e.is_finite().then_some(e)
+    }
+}
+
+/// Multiplies every entry of `h` by `s`.
+fn scale(h: &mut SymBanded, s: f64) {
+    for i in 0..h.n() {
+        h.upper_row_mut(i).iter_mut().for_each(|x| *x *= s);
+    }
+}
+
+impl<D: SurfaceDensity> Landscape for TensorLandscape<D> {
+    fn dim(&self) -> usize {
+        self.dofs.free()
+    }
+
+    fn energy(&self, x: &[f64]) -> Option<f64> {
+        self.evaluate(x, None)
+    }
+
+    fn gradient(&self, x: &[f64]) -> Option<(f64, Vec<f64>)> {
+        let mut grad = vec![0.0; self.dim()];
+        let e = self.gradient_into(x, &mut grad)?;
+        Some((e, grad))
+    }
+
+    fn hessian(&self, x: &[f64]) -> Option<(f64, Vec<f64>, SymBanded)> {
+        let mut grad = vec![0.0; self.dim()];
+        let mut hess = SymBanded::zeros(self.dim(), self.bandwidth());
+        let e = self.hessian_into(x, &mut grad, &mut hess)?;
+        Some((e, grad, hess))
+    }
+
+    fn gradient_into(&self, x: &[f64], grad: &mut [f64]) -> Option<f64> {
+        let e = self.evaluate(x, Some(grad))?;
+        grad.iter().all(|g| g.is_finite()).then_some(e)
+    }
+
+    /// `hess` must have the landscape's dimension and
+    /// [`TensorLandscape::bandwidth`].
+    fn hessian_into(&self, x: &[f64], grad: &mut [f64], hess: &mut SymBanded) -> Option<f64> {
+        assert!(
+            hess.n() == self.dim() && hess.kd() == self.bandwidth(),
+            "hessian_into: the matrix has the wrong shape"
+        );
+        let e = self.evaluate_hessian(x, grad, hess)?;
+        (grad.iter().all(|g| g.is_finite()) && hess.is_finite()).then_some(e)
+    }
+}

@@ -1,0 +1,531 @@
+//! The surface model of shapes without axial symmetry (MODEL.md §7, issue
+//! 40): the fields `r, ψ, z` as functions of `(u, v)`, tensor-product
+//! B-splines periodic in `u` (`discretization.n_u`, `p_u`: uniform knots on
+//! the circumference `2πR0`) and clamped in `v` on the scene's knots, the
+//! general density of [`crate::physics::surface`] integrated by Gauss–Legendre
+//! in both directions ([`crate::discretization::tensor`]), with exact
+//! gradient and banded Hessian. The energy is `ρ ∫∫ w du dv`; on fields that
+//! do not depend on `u` it is the axisymmetric model's (the `u` integral a
+//! factor `2πR0`).
+//!
+//! # Why cylindrical fields
+//!
+//! MODEL.md §7 offers cylindrical `r, ψ, z` (breaks down at `r → 0`) or
+//! Cartesian components of `x(u, v)` (no such limit). This model uses the
+//! cylindrical fields, for three measured reasons:
+//!
+//! - **The axisymmetric states are in the space exactly.** A `u`-constant
+//!   coefficient array is the axisymmetric shape, so every axisymmetric
+//!   minimum, guess and saved shape embeds without error
+//!   ([`SurfaceModel::embed`]), energies, gradients and Hessians agree with
+//!   the axisymmetric model's to rounding (tests/surface.rs), and the mode
+//!   blocks of the stability check are the Hessian's own blocks. A
+//!   polynomial spline cannot hold a circle: Cartesian fields interpolating
+//!   the reference cylinder itself (whose energy is 0) at `n_u = 16`, `p_u =
+//!   3` give it the energy `1.2e-5` per unit `B_con`, `2.0e-7` at `n_u = 32`
+//!   (tests/surface.rs, `cartesian_splines_cannot_hold_the_reference_cylinder`:
+//!   the connector curvature `−1/R0` is only approximated, error `O(h⁴)`), so
+//!   every axisymmetric state would sit at a discretization error off the
+//!   axisymmetric model and the exact comparisons the issue asks for would
+//!   not exist.
+//! - **The ends stay coefficients.** A value that an end fixes (MODEL.md §6,
+//!   §7 "Ends") is fixed for every `u` by fixing the end row of coefficients;
+//!   a free one is free per `u`. In Cartesian fields `r = R0` at an end is
+//!   the nonlinear constraint `x² + y² = R0²` (and `ψ = 0` a constraint on a
+//!   ring that a spline cannot even represent), which the endpoint finder
+//!   and the band, which take unconstrained landscapes, would need
+//!   multipliers or a parametrization of the edge for.
+//! - **The shapes the issue asks for stay far from the axis.** The bent
+//!   shapes grown here from unstable modes keep `min r / R0` above 0.7
+//!   (printed by the tests); a cell bent past its own radius is refused by
+//!   name ([`SurfaceModel::check_admissible`]), never returned.
+//!
+//! # The rule in `u`
+//!
+//! `q_u` Gauss–Legendre points on each of the `n_u` periodic spans (default
+//! `p_u + 1`, the scene refuses fewer). It is exact for every piecewise
+//! polynomial of degree `2 q_u − 1 ≥ 2 p_u + 1` on the spans, hence for every
+//! product of two spline derivatives: the metric, and the second variation at
+//! any `u`-independent state (whose jet Hessian does not depend on `u`) —
+//! every mode the discretization holds, the discrete Fourier modes `m = 0 …
+//! n_u/2` of the coefficients, is integrated exactly, so the Hessian's
+//! spectrum at an axisymmetric state is exactly the union of those modes'
+//! blocks (tests/surface.rs). No finite rule integrates the nonlinear energy
+//! of a non-axisymmetric state exactly; [`SurfaceModel::rule_check`]
+//! re-evaluates a state on twice as many points in `u` and in `v` and
+//! reports the difference, which for the states this model relaxes is at
+//! rounding level while an under-integrated rule's states fail it (the
+//! Fourier-collocation artifacts of issue 40; tests/surface.rs).
+
+use crate::discretization::bspline::Basis;
+use crate::discretization::dofs::Dofs;
+use crate::discretization::periodic::{PeriodicBasis, PeriodicKnots};
+use crate::discretization::tensor::{JetHessian, SurfaceDensity, TensorLandscape, FIELDS};
+use crate::error::{Error, Result};
+use crate::model::modes::{ModeBlocks, ModeShape};
+use crate::model::Model;
+use crate::numerics::banded::SymBanded;
+use crate::numerics::landscape::Landscape;
+use crate::numerics::metric::{BandedMetric, Metric};
+use crate::numerics::minimize::Norms;
+use crate::physics::energy::{Moduli, Spontaneous};
+use crate::physics::surface::{self, JET};
+use crate::scene::{Around, ModelKind, Scene, Stretching};
+use std::f64::consts::PI;
+
+/// The pellicle's general density `w` (MODEL.md §3 on §7's kinematics) at
+/// each quadrature point of a surface landscape.
+#[derive(Clone, Debug)]
+pub struct PellicleSurface {
+    pub r0: f64,
+    pub moduli: Moduli,
+    /// Spontaneous strains at each quadrature point (point order of
+    /// [`TensorLandscape::points`]).
+    pub spontaneous: Vec<Spontaneous>,
+}
+
+impl SurfaceDensity for PellicleSurface {
+    fn eval(&self, point: usize, y: &[f64; JET]) -> Option<f64> {
+        surface::density(y, self.r0, &self.moduli, &self.spontaneous[point])
+    }
+
+    fn eval_gradient(&self, point: usize, y: &[f64; JET]) -> Option<(f64, [f64; JET])> {
+        surface::density_gradient(y, self.r0, &self.moduli, &self.spontaneous[point])
+    }
+
+    fn eval_hessian(&self, point: usize, y: &[f64; JET]) -> Option<(f64, [f64; JET], JetHessian)> {
+        surface::density_hessian(y, self.r0, &self.moduli, &self.spontaneous[point])
+    }
+}
+
+/// The surface model of a scene with `discretization.n_u`: its landscape of
+/// the free coefficients, ordered `v`-major (`(jv, iu, f)`, see
+/// [`crate::discretization::tensor`]).
+#[derive(Clone, Debug)]
+pub struct SurfaceModel {
+    pub landscape: TensorLandscape<PellicleSurface>,
+    /// The scene's reference radius `R0` (the circumference is `2πR0`).
+    pub r0: f64,
+    /// The axisymmetric full model of the same scene (the space
+    /// [`SurfaceModel::embed`] maps from).
+    pub axisymmetric: Model,
+}
+
+/// A state re-evaluated on a finer rule ([`SurfaceModel::rule_check`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RuleCheck {
+    /// The energy on the model's own rule (energy units).
+    pub energy: f64,
+    /// The energy on `q_u`, `q_v` twice the model's.
+    pub finer_energy: f64,
+    /// `|finer − energy| / |finer|`.
+    pub relative_difference: f64,
+    /// `‖∇Π‖_{M⁻¹}` on the finer rule, `M` the u-averaged L² metric: whether
+    /// the state is still a critical point there (energy per length^{3/2}).
+    pub finer_gradient_norm: f64,
+}
+
+impl RuleCheck {
+    /// Whether the finer rule agrees: energy within `energy_tol` relative,
+    /// gradient within `gradient_tol`.
+    pub fn agrees(&self, energy_tol: f64, gradient_tol: f64) -> bool {
+        self.relative_difference <= energy_tol && self.finer_gradient_norm <= gradient_tol
+    }
+}
+
+/// The discretization around the cell that `scene` asks for, or the
+/// refusal naming `discretization.n_u`.
+pub fn around_of(scene: &Scene) -> Result<Around> {
+    scene.discretization.around.ok_or_else(|| Error::Scene {
+        file: scene.name.clone(),
+        key: "discretization.n_u".into(),
+        reason: "missing: shapes without axial symmetry need the number of coefficients around the cell".into(),
+    })
+}
+
+impl SurfaceModel {
+    /// The surface model of `scene` (which must set `discretization.n_u`;
+    /// the scene's validation has refused the reduced model and projected
+    /// stretching with it).
+    pub fn new(scene: &Scene) -> Result<Self> {
+        let a = around_of(scene)?;
+        Self::with_rule(scene, a.q, scene.discretization.q)
+    }
+
+    /// The surface model of `scene` with `q_u` Gauss points per span in `u`
+    /// and `q_v` per span in `v` (any `≥ 1`: under-integrated rules are for
+    /// studies of what they admit).
+    pub fn with_rule(scene: &Scene, q_u: usize, q_v: usize) -> Result<Self> {
+        let a = around_of(scene)?;
+        if scene.model != ModelKind::Full || scene.discretization.stretching != Stretching::Standard {
+            return Err(Error::Scene {
+                file: scene.name.clone(),
+                key: "discretization.n_u".into(),
+                reason: "the surface model is the full model with standard stretching".into(),
+            });
+        }
+        if q_u == 0 || q_v == 0 {
+            return Err(Error::Usage("a rule needs at least one Gauss point per span".into()));
+        }
+        let d = &scene.discretization;
+        let v = Basis::new(d.knots(scene.l0), q_v);
+        let u = PeriodicBasis::new(PeriodicKnots::new(a.n, a.p, 2.0 * PI * scene.r0), q_u);
+        let (n_u, n_v) = (a.n, v.n());
+        let bc = scene.boundary.clone();
+        let dofs = Dofs::new(n_v * n_u, FIELDS, |i, f| match i / n_u {
+            0 => bc.base[f],
+            jv if jv == n_v - 1 => bc.top[f],
+            _ => None,
+        });
+        let mut spontaneous = Vec::with_capacity(u.points() * v.points());
+        for &vk in &v.v {
+            let s = scene.spontaneous_at(vk);
+            spontaneous.extend(std::iter::repeat_n(s, u.points()));
+        }
+        let mut axis_scene = scene.clone();
+        axis_scene.discretization.q = q_v;
+        Ok(SurfaceModel {
+            landscape: TensorLandscape {
+                u,
+                v,
+                dofs,
+                density: PellicleSurface {
+                    r0: scene.r0,
+                    moduli: scene.moduli,
+                    spontaneous,
+                },
+                prefactor: scene.moduli.rho,
+            },
+            r0: scene.r0,
+            axisymmetric: Model::new(&axis_scene),
+        })
+    }
+
+    /// Coefficients per field around the cell.
+    pub fn n_u(&self) -> usize {
+        self.landscape.n_u()
+    }
+
+    /// Coefficients per field along the cell.
+    pub fn n_v(&self) -> usize {
+        self.landscape.n_v()
+    }
+
+    /// Which coefficients are free (spline index `jv n_u + iu`).
+    pub fn dofs(&self) -> &Dofs {
+        &self.landscape.dofs
+    }
+
+    /// The full coefficient arrays of `r, ψ, z` for free coefficients `x`,
+    /// each of `n_v n_u` entries at `jv n_u + iu` (`v` index `jv`, `u` index
+    /// `iu`).
+    pub fn coefficients(&self, x: &[f64]) -> [Vec<f64>; 3] {
+        std::array::from_fn(|f| self.dofs().field(x, f))
+    }
+
+    /// The free coefficients of the full arrays `c` (as
+    /// [`SurfaceModel::coefficients`]; fixed entries ignored).
+    pub fn free_of(&self, c: &[Vec<f64>; 3]) -> Vec<f64> {
+        self.dofs().free_of(c)
+    }
+
+    /// The axisymmetric state `x` (free coefficients of the scene's
+    /// axisymmetric model, [`SurfaceModel::axisymmetric`]) as a surface:
+    /// every ring of coefficients `u`-constant (a periodic spline with equal
+    /// coefficients is that constant). Refused where `x` has the wrong size.
+    pub fn embed(&self, x: &[f64]) -> Result<Vec<f64>> {
+        let axis = self.axisymmetric.dofs();
+        if x.len() != axis.free() {
+            return Err(Error::Usage(format!(
+                "the axisymmetric state has {} coefficients, the scene's axisymmetric model {}: it belongs to another scene",
+                x.len(),
+                axis.free()
+            )));
+        }
+        let fields = axis.fields_of(x);
+        let n_u = self.n_u();
+        let c: [Vec<f64>; 3] = std::array::from_fn(|f| {
+            fields[f]
+                .iter()
+                .flat_map(|&cf| std::iter::repeat_n(cf, n_u))
+                .collect()
+        });
+        Ok(self.free_of(&c))
+    }
+
+    /// The `u`-average of the state `x` as free coefficients of the
+    /// axisymmetric model: each ring's mean coefficient (the mean of a
+    /// uniform periodic spline's coefficients is its mean value over `u`).
+    pub fn mean_over_u(&self, x: &[f64]) -> Vec<f64> {
+        let n_u = self.n_u();
+        let c = self.coefficients(x);
+        let means: Vec<Vec<f64>> = c
+            .iter()
+            .map(|f| f.chunks(n_u).map(|ring| ring.iter().sum::<f64>() / n_u as f64).collect())
+            .collect();
+        self.axisymmetric.dofs().free_of(&means)
+    }
+
+    /// The coefficients in `u` of the periodic splines that interpolate
+    /// `cos(m u/R0)` and `sin(m u/R0)` at the Greville abscissae.
+    pub fn fourier_coefficients(&self, m: usize) -> Result<[Vec<f64>; 2]> {
+        let knots = &self.landscape.u.knots;
+        let k = m as f64 / self.r0;
+        let fail = || Error::Solver("the periodic interpolation is singular (rounding)".into());
+        Ok([
+            knots.interpolate(|u| (k * u).cos()).ok_or_else(fail)?,
+            knots.interpolate(|u| (k * u).sin()).ok_or_else(fail)?,
+        ])
+    }
+
+    /// `x` plus `amplitude` times the mode-`m` perturbation `shape`
+    /// (`δf = a_f(v) cos(mu/R0) + b_f(v) sin(mu/R0)` on the axisymmetric
+    /// model's coefficients in `v`, as [`crate::model::modes`] gives it), its
+    /// `u` dependence interpolated by the periodic splines
+    /// ([`SurfaceModel::fourier_coefficients`]; exact in `v`, `O(h^{p_u+1})`
+    /// in `u`). Entries at fixed coefficients are left out (a mode's are
+    /// zero there).
+    pub fn add_mode(&self, x: &[f64], m: usize, shape: &ModeShape, amplitude: f64) -> Result<Vec<f64>> {
+        let n_v = self.n_v();
+        if shape.a.iter().chain(&shape.b).any(|f| f.len() != n_v) {
+            return Err(Error::Usage(format!(
+                "the mode has coefficients for another mesh (not {n_v} per field)"
+            )));
+        }
+        let [cos, sin] = self.fourier_coefficients(m)?;
+        let n_u = self.n_u();
+        let mut c = self.coefficients(x);
+        for (f, cf) in c.iter_mut().enumerate() {
+            for jv in 0..n_v {
+                let (a, b) = (shape.a[f][jv], shape.b[f][jv]);
+                for iu in 0..n_u {
+                    cf[jv * n_u + iu] += amplitude * (a * cos[iu] + b * sin[iu]);
+                }
+            }
+        }
+        Ok(self.free_of(&c))
+    }
+
+    /// The `mode:M:A` start: the axisymmetric state `x` (free coefficients
+    /// of [`SurfaceModel::axisymmetric`]) embedded, plus `amplitude` times
+    /// its lowest mode-`m` eigenvector of the stability check (M-orthonormal
+    /// in the u-averaged L² metric, so `amplitude` is the perturbation's RMS
+    /// size over the surface, a length^{3/2}; its sign is the eigensolver's).
+    pub fn mode_guess(&self, x: &[f64], m: usize, amplitude: f64) -> Result<Vec<f64>> {
+        let blocks = ModeBlocks::new(&self.axisymmetric, x)?;
+        let block = blocks.block(m);
+        let lowest = block
+            .lowest(1)
+            .and_then(|l| l.into_iter().next())
+            .ok_or_else(|| Error::Solver(format!("mode {m} has no eigenvector (no free coefficients, or a non-finite block)")))?;
+        let shape = block.vector(&lowest).shape;
+        self.add_mode(&self.embed(x)?, m, &shape, amplitude)
+    }
+
+    /// The state `x` shifted by `steps` knot spacings `2πR0/n_u` in `u`
+    /// (the fields at `u` become those at `u − steps h`): a cyclic shift of
+    /// every ring of coefficients, a symmetry of the energy where the
+    /// actuation does not depend on `u`.
+    pub fn shifted(&self, x: &[f64], steps: usize) -> Vec<f64> {
+        let n_u = self.n_u();
+        let mut c = self.coefficients(x);
+        for f in c.iter_mut() {
+            for ring in f.chunks_mut(n_u) {
+                ring.rotate_right(steps % n_u);
+            }
+        }
+        self.free_of(&c)
+    }
+
+    /// The jet (`r, ψ, z` and their `∂u, ∂v, ∂uu, ∂uv, ∂vv`, in
+    /// [`crate::physics::surface`]'s order) of the state `x` at `(u, v)`.
+    pub fn jet_at(&self, x: &[f64], u: f64, v: f64) -> [f64; JET] {
+        let c = self.coefficients(x);
+        let knots_v = &self.landscape.v.knots;
+        let knots_u = &self.landscape.u.knots;
+        let sv = knots_v.span(v);
+        let dv = knots_v.basis_derivatives(sv, v);
+        let (su, du) = knots_u.basis_derivatives(u);
+        let (n_u, p_v) = (self.n_u(), knots_v.degree);
+        let mut y = [0.0; JET];
+        for (e, &(alpha, beta)) in crate::discretization::tensor::ORDERS.iter().enumerate() {
+            for (a, nu) in du[alpha].iter().enumerate() {
+                let iu = knots_u.index(su, a);
+                for (b, nv) in dv[beta].iter().enumerate() {
+                    let i = (sv - p_v + b) * n_u + iu;
+                    for f in 0..FIELDS {
+                        y[surface::index(f, e)] += nu * nv * c[f][i];
+                    }
+                }
+            }
+        }
+        y
+    }
+
+    /// Refuses a shape that does not exist or that cylindrical fields cannot
+    /// hold: singular at a quadrature point, or with a wall that reaches the
+    /// axis (`r ≤ 0`). `r > 0` everywhere follows from positive
+    /// coefficients (a spline lies in their convex hull); where some are not,
+    /// `r` is sampled on 8 × 8 points per span and the lowest value named.
+    pub fn check_admissible(&self, x: &[f64]) -> Result<()> {
+        let c = self.coefficients(x);
+        if c[0].iter().any(|r| *r <= 0.0) {
+            let (n_u, spans_v) = (self.n_u(), self.landscape.v.knots.spans());
+            let (period, l0) = (self.landscape.u.knots.period(), self.landscape.v.knots.length());
+            let mut worst = (f64::INFINITY, 0.0, 0.0);
+            for i in 0..=8 * n_u {
+                for j in 0..=8 * spans_v {
+                    let (u, v) = (period * i as f64 / (8 * n_u) as f64, l0 * j as f64 / (8 * spans_v) as f64);
+                    let r = self.jet_at(x, u, v)[0];
+                    if r < worst.0 {
+                        worst = (r, u, v);
+                    }
+                }
+            }
+            if worst.0 <= 0.0 {
+                return Err(Error::Shape(format!(
+                    "the wall reaches the axis (r = {:.3e} at u = {:.4}, v = {:.4}): the cylindrical fields r, ψ, z of the surface model cannot hold a cell bent past its own radius",
+                    worst.0, worst.1, worst.2
+                )));
+            }
+        }
+        if self.landscape.energy(x).is_none() {
+            return Err(Error::Shape(
+                "the surface is singular at a quadrature point (r ≤ 0 or x_u × x_v = 0 or x_v = 0)".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The smallest `r` over the quadrature points of `x` (length), or
+    /// `None` where none is finite.
+    pub fn min_radius(&self, x: &[f64]) -> Option<f64> {
+        self.landscape
+            .jets(x)
+            .iter()
+            .map(|y| y[0])
+            .fold(None, |m: Option<f64>, r| Some(m.map_or(r, |m| m.min(r))))
+    }
+
+    /// `x` re-evaluated on twice the Gauss points per span in `u` and in
+    /// `v`: the energy's difference and the gradient there. Refused where
+    /// `x` is singular on either rule.
+    pub fn rule_check(&self, x: &[f64], scene: &Scene) -> Result<RuleCheck> {
+        let finer = SurfaceModel::with_rule(scene, 2 * self.landscape.u.q, 2 * self.landscape.v.q)?;
+        let singular = || Error::Shape("the state is singular on the finer rule".into());
+        let energy = self.landscape.energy(x).ok_or_else(singular)?;
+        let (finer_energy, g) = finer.landscape.gradient(x).ok_or_else(singular)?;
+        let metric = self.metric()?;
+        Ok(RuleCheck {
+            energy,
+            finer_energy,
+            relative_difference: (finer_energy - energy).abs() / finer_energy.abs().max(f64::MIN_POSITIVE),
+            finer_gradient_norm: metric.dual_norm(&g),
+        })
+    }
+
+    /// The exact Gram matrices `∫ N⁽ᵈ⁾ N⁽ᵈ⁾ du` (`d = 0, 1, 2`, dense `n_u ×
+    /// n_u`) of the periodic basis, by `p_u + 1` points per span whatever
+    /// the energy's rule.
+    fn u_grams(&self) -> [Vec<f64>; 3] {
+        let knots = self.landscape.u.knots.clone();
+        let q = knots.degree() + 1;
+        let basis = PeriodicBasis::new(knots, q);
+        std::array::from_fn(|d| basis.derivative_gram(d))
+    }
+
+    /// `Σ_terms (1/2πR0) ∫∫ (δr_t² + R0² δψ_t² + δz_t²) du dv` on the free
+    /// coefficients, for the terms `(weight, u order, v order)`: the
+    /// Kronecker products of the exact `u` and `v` Gram matrices.
+    fn gram(&self, terms: &[(f64, usize, usize)]) -> SymBanded {
+        let dofs = self.dofs();
+        let (n_u, n_v, p_v) = (self.n_u(), self.n_v(), self.landscape.v.degree());
+        let gu = self.u_grams();
+        let vbasis = Basis::new(self.landscape.v.knots.clone(), p_v + 1);
+        let gv: Vec<SymBanded> = (0..3).map(|d| vbasis.derivative_gram(d)).collect();
+        let fw = [1.0, self.r0 * self.r0, 1.0];
+        let average = 1.0 / (2.0 * PI * self.r0);
+        let mut m = SymBanded::zeros(dofs.free(), self.landscape.bandwidth());
+        for jv in 0..n_v {
+            for jv2 in jv..(jv + p_v + 1).min(n_v) {
+                for iu in 0..n_u {
+                    for iu2 in 0..n_u {
+                        let value: f64 = terms
+                            .iter()
+                            .map(|&(w, du, dv)| w * gu[du][iu * n_u + iu2] * gv[dv].get(jv, jv2))
+                            .sum();
+                        if value == 0.0 {
+                            continue;
+                        }
+                        for (f, w) in fw.iter().enumerate() {
+                            if let (Some(a), Some(b)) =
+                                (dofs.index(jv * n_u + iu, f), dofs.index(jv2 * n_u + iu2, f))
+                            {
+                                if a <= b || jv != jv2 {
+                                    m.add(a, b, average * w * value);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        m
+    }
+
+    /// The u-averaged L² metric `(1/2πR0) ∫∫ (δr² + R0² δψ² + δz²) du dv`
+    /// on the free coefficients (length³ per squared coefficient): on
+    /// `u`-constant directions the axisymmetric model's
+    /// [`Model::l2_metric`], and the metric of [`crate::model::modes`].
+    pub fn l2_metric(&self) -> SymBanded {
+        self.gram(&[(1.0, 0, 0)])
+    }
+
+    /// The u-averaged H² metric: [`SurfaceModel::l2_metric`] plus `R0⁴` times
+    /// `(1/2πR0) ∫∫ |∂²δ|² du dv` (`|∂²δ|² = δ_uu² + 2δ_uv² + δ_vv²` per
+    /// field, weighted as there): on `u`-constant directions the axisymmetric
+    /// [`Model::step_metric`].
+    pub fn step_matrix(&self) -> SymBanded {
+        let r4 = self.r0.powi(4);
+        self.gram(&[(1.0, 0, 0), (r4, 0, 2), (2.0 * r4, 1, 1), (r4, 2, 0)])
+    }
+
+    /// The L² metric ready to apply and invert.
+    pub fn metric(&self) -> Result<BandedMetric> {
+        BandedMetric::new(self.l2_metric())
+            .ok_or_else(|| Error::Solver("the surface's L² metric is not positive definite (no free coefficients?)".into()))
+    }
+
+    /// The endpoint finder's norms: steps in the H² metric, the gradient in
+    /// the L² metric's dual (as [`crate::jobs::transition::solver_norms`]
+    /// for the axisymmetric model).
+    pub fn norms(&self) -> Result<Norms> {
+        Ok(Norms {
+            step: BandedMetric::new(self.step_matrix())
+                .ok_or_else(|| Error::Solver("the surface's H² metric is not positive definite".into()))?,
+            residual: self.metric()?,
+        })
+    }
+}
+
+/// The surface model is the landscape of its free coefficients.
+impl Landscape for SurfaceModel {
+    fn dim(&self) -> usize {
+        self.landscape.dim()
+    }
+    fn energy(&self, x: &[f64]) -> Option<f64> {
+        self.landscape.energy(x)
+    }
+    fn gradient(&self, x: &[f64]) -> Option<(f64, Vec<f64>)> {
+        self.landscape.gradient(x)
+    }
+    fn hessian(&self, x: &[f64]) -> Option<(f64, Vec<f64>, SymBanded)> {
+        self.landscape.hessian(x)
+    }
+    fn gradient_into(&self, x: &[f64], grad: &mut [f64]) -> Option<f64> {
+        self.landscape.gradient_into(x, grad)
+    }
+    fn hessian_into(&self, x: &[f64], grad: &mut [f64], hess: &mut SymBanded) -> Option<f64> {
+        self.landscape.hessian_into(x, grad, hess)
+    }
+}
