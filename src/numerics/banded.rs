@@ -314,7 +314,11 @@ impl SymBanded {
     ///
     /// Right-looking: each pivot's row, scaled, updates the rows below it on and
     /// right of their diagonals (consecutive entries of the upper band), so the
-    /// inner loop is one multiply-add over a contiguous row.
+    /// inner loop is one multiply-add over a contiguous row; the pivots are
+    /// taken [`PIVOT_BLOCK`] at a time, each row below a block receiving the
+    /// block's updates in one pass (the same operations on every entry in the
+    /// same order as one pivot at a time, so the same bits, with a quarter of
+    /// the passes over the trailing rows).
     pub fn count_below(&self, b: &SymBanded, theta: f64) -> Option<usize> {
         self.count_below_in(b, theta, &mut BandWork::default())
     }
@@ -326,34 +330,94 @@ impl SymBanded {
         let (n, kd) = (self.n, self.kd);
         let w = kd + 1;
         let band = &mut work.matrix.band;
-        let pivot_row = &mut work.rows;
-        pivot_row.clear();
-        pivot_row.resize(w, 0.0);
+        // the block's pivot rows, each as it is when it pivots (zero past its end)
+        let pivots = &mut work.rows;
+        pivots.clear();
+        pivots.resize(PIVOT_BLOCK * w, 0.0);
+        let mut d = [0.0; PIVOT_BLOCK];
         let mut below = 0;
-        for j in 0..n {
-            let last = (j + kd).min(n - 1);
-            let row = &band[j * w..j * w + (last - j + 1)];
-            let mut d = row[0];
-            if !d.is_finite() {
-                return None;
-            }
-            if d == 0.0 {
-                let scale: f64 = row.iter().map(|x| x.abs()).sum();
-                d = -f64::EPSILON * scale.max(f64::MIN_POSITIVE);
-            }
-            if d < 0.0 {
-                below += 1;
-            }
-            let len = last - j + 1;
-            pivot_row[..len].copy_from_slice(row);
-            // row i −= (a_ji / d) · row j, on and right of i's diagonal
-            for i in j + 1..=last {
-                let f = pivot_row[i - j] / d;
-                let target = &mut band[i * w..i * w + (last - i + 1)];
-                for (x, p) in target.iter_mut().zip(&pivot_row[i - j..len]) {
-                    *x -= f * p;
+        let mut j0 = 0;
+        while j0 < n {
+            let nb = PIVOT_BLOCK.min(n - j0);
+            // the block's pivots, each updating the block's later rows (over
+            // their whole extent, so that they are final when they pivot)
+            for jj in 0..nb {
+                let j = j0 + jj;
+                let last = (j + kd).min(n - 1);
+                let len = last - j + 1;
+                let row = &band[j * w..j * w + len];
+                let mut dj = row[0];
+                if !dj.is_finite() {
+                    return None;
+                }
+                if dj == 0.0 {
+                    let scale: f64 = row.iter().map(|x| x.abs()).sum();
+                    dj = -f64::EPSILON * scale.max(f64::MIN_POSITIVE);
+                }
+                if dj < 0.0 {
+                    below += 1;
+                }
+                d[jj] = dj;
+                let p = &mut pivots[jj * w..(jj + 1) * w];
+                p[..len].copy_from_slice(row);
+                p[len..].iter_mut().for_each(|x| *x = 0.0);
+                let p = &pivots[jj * w..jj * w + len];
+                for i in j + 1..=last.min(j0 + nb - 1) {
+                    let f = p[i - j] / dj;
+                    let target = &mut band[i * w..i * w + (last - i + 1)];
+                    for (x, q) in target.iter_mut().zip(&p[i - j..len]) {
+                        *x -= f * q;
+                    }
                 }
             }
+            // the rows below the block: entry (i, k) is updated by the block's
+            // pivots j with k ≤ j + kd (k ≥ i, so also i ≤ j + kd), in order
+            let reach = (j0 + nb - 1 + kd).min(n - 1);
+            for i in j0 + nb..=reach {
+                let row_end = reach;
+                let target = &mut band[i * w..i * w + (row_end - i + 1)];
+                // multipliers of the pivots that reach row i (zero for the others)
+                let mut f = [0.0; PIVOT_BLOCK];
+                for jj in 0..nb {
+                    let j = j0 + jj;
+                    if i <= j + kd {
+                        f[jj] = pivots[jj * w + (i - j)] / d[jj];
+                    }
+                }
+                // columns reached by every pivot of the block: k ≤ j0 + kd
+                let full = if i <= j0 + kd { (j0 + kd).min(n - 1) - i + 1 } else { 0 };
+                if nb == PIVOT_BLOCK && full > 0 {
+                    let p: [&[f64]; PIVOT_BLOCK] = std::array::from_fn(|jj| {
+                        let o = jj * w + (i - j0 - jj);
+                        &pivots[o..o + full]
+                    });
+                    for (k, x) in target[..full].iter_mut().enumerate() {
+                        let mut t = *x;
+                        t -= f[0] * p[0][k];
+                        t -= f[1] * p[1][k];
+                        t -= f[2] * p[2][k];
+                        t -= f[3] * p[3][k];
+                        *x = t;
+                    }
+                } else {
+                    for (k, x) in target[..full].iter_mut().enumerate() {
+                        for jj in 0..nb {
+                            *x -= f[jj] * pivots[jj * w + (i + k - j0 - jj)];
+                        }
+                    }
+                }
+                // the columns past j0 + kd: only the later pivots reach them
+                for (c, x) in target.iter_mut().enumerate().skip(full) {
+                    let k = i + c;
+                    for jj in 0..nb {
+                        let j = j0 + jj;
+                        if k <= j + kd && i <= j + kd {
+                            *x -= f[jj] * pivots[jj * w + (k - j)];
+                        }
+                    }
+                }
+            }
+            j0 += nb;
         }
         Some(below)
     }
@@ -439,6 +503,9 @@ impl SymBanded {
     }
 }
 
+/// Pivots eliminated together by [`SymBanded::count_below_in`].
+const PIVOT_BLOCK: usize = 4;
+
 /// The work arrays of [`SymBanded::count_below_in`] and
 /// [`SymBanded::lu_into`], kept by a caller that factors many matrices of one
 /// shape so that it allocates nothing after the first.
@@ -463,23 +530,30 @@ impl BandWork {
 fn factor_in_place(n: usize, kd: usize, l: &mut [f64]) -> bool {
     let w = kd + 1;
     // l[j * w + (i − j)] holds L_ij for j ≤ i ≤ j + kd (column storage).
+    // Right-looking: column j, once final, updates the rows below it on and
+    // right of their diagonals (consecutive entries), each entry by the
+    // columns before it in increasing order, the same operations as the
+    // dot products of the left-looking form, so the same bits.
     for j in 0..n {
-        let mut d = l[j * w];
-        for k in j.saturating_sub(kd)..j {
-            let ljk = l[k * w + (j - k)];
-            d -= ljk * ljk;
-        }
+        let d = l[j * w];
         if !(d > 0.0) || !d.is_finite() {
             return false;
         }
         let d = d.sqrt();
         l[j * w] = d;
-        for i in j + 1..(j + w).min(n) {
-            let mut s = l[j * w + (i - j)];
-            for k in i.saturating_sub(kd)..j {
-                s -= l[k * w + (i - k)] * l[k * w + (j - k)];
+        let last = (j + kd).min(n - 1);
+        let len = last - j + 1;
+        for x in &mut l[j * w + 1..j * w + len] {
+            *x /= d;
+        }
+        let (head, tail) = l.split_at_mut((j + 1) * w);
+        let column = &head[j * w..j * w + len];
+        for i in j + 1..=last {
+            let lij = column[i - j];
+            let target = &mut tail[(i - j - 1) * w..(i - j - 1) * w + (last - i + 1)];
+            for (x, c) in target.iter_mut().zip(&column[i - j..]) {
+                *x -= lij * c;
             }
-            l[j * w + (i - j)] = s / d;
         }
     }
     true
@@ -703,6 +777,108 @@ mod tests {
             );
             let back = chol.solve(&p.mul_vec(&x));
             assert!(back.iter().zip(&x).all(|(p, q)| (p - q).abs() < 1e-8));
+        }
+    }
+
+    /// The unblocked `LDLᵀ` of `A − θB` without interchanges, one pivot at a
+    /// time (the oracle of the blocked [`SymBanded::count_below_in`]): the
+    /// count and the eliminated band.
+    fn count_below_unblocked(a: &SymBanded, b: &SymBanded, theta: f64) -> (Option<usize>, Vec<f64>) {
+        let mut m = a.clone();
+        m.add_scaled(-theta, b);
+        let (n, kd) = (a.n, a.kd);
+        let w = kd + 1;
+        let band = &mut m.band;
+        let mut below = 0;
+        for j in 0..n {
+            let last = (j + kd).min(n - 1);
+            let row: Vec<f64> = band[j * w..j * w + (last - j + 1)].to_vec();
+            let mut d = row[0];
+            if !d.is_finite() {
+                return (None, m.band);
+            }
+            if d == 0.0 {
+                let scale: f64 = row.iter().map(|x| x.abs()).sum();
+                d = -f64::EPSILON * scale.max(f64::MIN_POSITIVE);
+            }
+            if d < 0.0 {
+                below += 1;
+            }
+            for i in j + 1..=last {
+                let f = row[i - j] / d;
+                let target = &mut band[i * w..i * w + (last - i + 1)];
+                for (x, p) in target.iter_mut().zip(&row[i - j..]) {
+                    *x -= f * p;
+                }
+            }
+        }
+        (Some(below), m.band)
+    }
+
+    /// The blocked inertia count leaves the same bits in every entry as one
+    /// pivot at a time, and counts the same, for sizes that do and do not
+    /// fill the last block, bandwidths from 0 to beyond the size, shifts
+    /// across the spectrum, and an exactly vanishing pivot.
+    #[test]
+    fn the_blocked_inertia_count_is_the_unblocked_one_bit_for_bit() {
+        for (n, kd) in [(1, 0), (5, 0), (7, 2), (9, 3), (13, 4), (30, 7), (31, 12), (6, 10)] {
+            let a = indefinite(n, kd);
+            let b = example(n, kd.min(2));
+            for theta in [-50.0, -3.3, 0.0, 0.7, 12.0, 200.0] {
+                let mut work = BandWork::default();
+                let count = a.count_below_in(&b, theta, &mut work);
+                let (expect, band) = count_below_unblocked(&a, &b, theta);
+                assert_eq!(count, expect, "n {n} kd {kd} θ {theta}");
+                assert!(
+                    work.matrix.band.iter().zip(&band).all(|(x, y)| x.to_bits() == y.to_bits()),
+                    "n {n} kd {kd} θ {theta}"
+                );
+            }
+        }
+        // a pivot that vanishes exactly
+        let mut a = SymBanded::zeros(6, 2);
+        for i in 0..6 {
+            a.add(i, i, if i == 2 { 0.0 } else { 1.0 + i as f64 });
+        }
+        a.add(2, 3, 0.5);
+        let zero = SymBanded::zeros(6, 2);
+        let mut work = BandWork::default();
+        assert_eq!(a.count_below_in(&zero, 0.0, &mut work), count_below_unblocked(&a, &zero, 0.0).0);
+    }
+
+    /// The right-looking Cholesky factor has the same bits as the
+    /// left-looking dot products it replaced.
+    #[test]
+    fn the_right_looking_cholesky_is_the_left_looking_one_bit_for_bit() {
+        fn left_looking(n: usize, kd: usize, l: &mut [f64]) -> bool {
+            let w = kd + 1;
+            for j in 0..n {
+                let mut d = l[j * w];
+                for k in j.saturating_sub(kd)..j {
+                    let ljk = l[k * w + (j - k)];
+                    d -= ljk * ljk;
+                }
+                if !(d > 0.0) || !d.is_finite() {
+                    return false;
+                }
+                let d = d.sqrt();
+                l[j * w] = d;
+                for i in j + 1..(j + w).min(n) {
+                    let mut s = l[j * w + (i - j)];
+                    for k in i.saturating_sub(kd)..j {
+                        s -= l[k * w + (i - k)] * l[k * w + (j - k)];
+                    }
+                    l[j * w + (i - j)] = s / d;
+                }
+            }
+            true
+        }
+        for (n, kd) in [(1, 0), (6, 0), (7, 2), (13, 4), (30, 7), (31, 12), (6, 10)] {
+            let a = example(n, kd);
+            let c = a.cholesky().unwrap();
+            let mut l = a.band.clone();
+            assert!(left_looking(n, kd, &mut l));
+            assert!(c.l.iter().zip(&l).all(|(x, y)| x.to_bits() == y.to_bits()), "n {n} kd {kd}");
         }
     }
 
