@@ -10,52 +10,57 @@
 //!
 //! # Why cylindrical fields
 //!
-//! MODEL.md §7 offers cylindrical `r, ψ, z` (breaks down at `r → 0`) or
+//! MODEL.md §7 offers cylindrical `r, ψ, z` (break down at `r → 0`) or
 //! Cartesian components of `x(u, v)` (no such limit). This model uses the
-//! cylindrical fields, for three measured reasons:
+//! cylindrical fields; what was measured (tests/surface_representation.rs,
+//! tests/surface_relax.rs):
 //!
-//! - **The axisymmetric states are in the space exactly.** A `u`-constant
-//!   coefficient array is the axisymmetric shape, so every axisymmetric
+//! - **Axisymmetric states are in the space exactly.** A `u`-constant ring
+//!   of coefficients is the axisymmetric shape, so every axisymmetric
 //!   minimum, guess and saved shape embeds without error
-//!   ([`SurfaceModel::embed`]), energies, gradients and Hessians agree with
-//!   the axisymmetric model's to rounding (tests/surface.rs), and the mode
-//!   blocks of the stability check are the Hessian's own blocks. A
-//!   polynomial spline cannot hold a circle: Cartesian fields interpolating
-//!   the reference cylinder itself (whose energy is 0) at `n_u = 16`, `p_u =
-//!   3` give it the energy `1.2e-5` per unit `B_con`, `2.0e-7` at `n_u = 32`
-//!   (tests/surface.rs, `cartesian_splines_cannot_hold_the_reference_cylinder`:
-//!   the connector curvature `−1/R0` is only approximated, error `O(h⁴)`), so
-//!   every axisymmetric state would sit at a discretization error off the
-//!   axisymmetric model and the exact comparisons the issue asks for would
-//!   not exist.
-//! - **The ends stay coefficients.** A value that an end fixes (MODEL.md §6,
-//!   §7 "Ends") is fixed for every `u` by fixing the end row of coefficients;
-//!   a free one is free per `u`. In Cartesian fields `r = R0` at an end is
-//!   the nonlinear constraint `x² + y² = R0²` (and `ψ = 0` a constraint on a
-//!   ring that a spline cannot even represent), which the endpoint finder
-//!   and the band, which take unconstrained landscapes, would need
-//!   multipliers or a parametrization of the edge for.
-//! - **The shapes the issue asks for stay far from the axis.** The bent
-//!   shapes grown here from unstable modes keep `min r / R0` above 0.7
-//!   (printed by the tests); a cell bent past its own radius is refused by
+//!   ([`SurfaceModel::embed`]); energy, gradient and Hessian agree with the
+//!   axisymmetric model's to 1e-13, and the mode blocks of the stability
+//!   check are exactly the Hessian's blocks (tests/surface_modes.rs). A
+//!   polynomial spline cannot hold a circle: Cartesian periodic cubics
+//!   interpolating the stress-free reference cylinder give it an energy of
+//!   2.6e-3, 1.1e-4, 6.6e-6, 4.1e-7 per unit length (`K_con = 100`, `B_con
+//!   = 1`) at `n_u` = 8, 16, 32, 64 — at `n_u = 16` about 1e-4 of a
+//!   typical minimum's energy, a floor under every comparison with the
+//!   axisymmetric model.
+//! - **The ends stay coefficients.** A value an end fixes (MODEL.md §6, §7
+//!   "Ends") is fixed for every `u` by fixing that end's ring of
+//!   coefficients; a free one is free per `u`. In Cartesian fields `r = R0`
+//!   is the nonlinear `x² + y² = R0²` (and `ψ = 0` a ring a spline cannot
+//!   hold), which the endpoint finder and the band, on unconstrained
+//!   landscapes, would need multipliers or an edge parametrization for.
+//! - **The price: cells bent towards the axis.** The buckled minimum of
+//!   `thesis/fig4.1-b-1-1-100` (grown from its compressed state's unstable
+//!   mode 1) brings its wall within 0.19–0.24 R0 of the axis. There `θ = u/R0
+//!   + ψ` turns fast (`∂u θ ≈ 5/R0`), the fields have sharp features, and
+//!   the energy converges slowly in `n_u`: 4.735 at `n_u = 16`, 4.490 at 32
+//!   (n = 16). The same cross-section interpolated at `n_u = 16` is off by
+//!   2.5e-2 in position in these fields, by 4.6e-3 in Cartesian ones. Such
+//!   shapes need `n_u ≥ 32` here (a Cartesian or displaced-axis variant
+//!   would need fewer); a shape whose wall reaches the axis is refused by
 //!   name ([`SurfaceModel::check_admissible`]), never returned.
 //!
 //! # The rule in `u`
 //!
 //! `q_u` Gauss–Legendre points on each of the `n_u` periodic spans (default
-//! `p_u + 1`, the scene refuses fewer). It is exact for every piecewise
+//! `p_u + 1`; the scene refuses fewer). It is exact for every piecewise
 //! polynomial of degree `2 q_u − 1 ≥ 2 p_u + 1` on the spans, hence for every
-//! product of two spline derivatives: the metric, and the second variation at
-//! any `u`-independent state (whose jet Hessian does not depend on `u`) —
-//! every mode the discretization holds, the discrete Fourier modes `m = 0 …
-//! n_u/2` of the coefficients, is integrated exactly, so the Hessian's
+//! product of two spline derivatives: the metric, and the second variation
+//! at any `u`-independent state (whose jet Hessian does not depend on `u`).
+//! Every mode the discretization holds — the discrete Fourier modes `m = 0 …
+//! ⌊n_u/2⌋` of the coefficients — is integrated exactly, so the Hessian's
 //! spectrum at an axisymmetric state is exactly the union of those modes'
-//! blocks (tests/surface.rs). No finite rule integrates the nonlinear energy
-//! of a non-axisymmetric state exactly; [`SurfaceModel::rule_check`]
-//! re-evaluates a state on twice as many points in `u` and in `v` and
-//! reports the difference, which for the states this model relaxes is at
-//! rounding level while an under-integrated rule's states fail it (the
-//! Fourier-collocation artifacts of issue 40; tests/surface.rs).
+//! blocks (tests/surface_modes.rs). No finite rule integrates the nonlinear
+//! energy of a non-axisymmetric state exactly; [`SurfaceModel::rule_check`]
+//! re-evaluates a state on twice the points per span in `u` and `v` and
+//! reports the difference: 9.5e-5 relative at the buckled minimum above
+//! (`n_u = 16`), against 8e-2 for the "minimum" that one point per span
+//! certifies there (the Fourier-collocation artifacts of issue 40;
+//! tests/surface_relax.rs).
 
 use crate::discretization::bspline::Basis;
 use crate::discretization::dofs::Dofs;
