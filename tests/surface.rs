@@ -219,3 +219,96 @@ fn gradient_and_hessian_match_finite_differences_on_random_surfaces() {
         }
     }
 }
+
+/// The refusal of `text` as a scene, as a string.
+fn refusal(text: &str) -> String {
+    Scene::from_toml(text, "bad", "bad.toml").unwrap_err().to_string()
+}
+
+/// Bad input is refused naming its key: `n_u` too small for `p_u`, a
+/// degree or a rule around the cell too low, `p_u` or `q_u` without `n_u`,
+/// `n_u` with the reduced model or with projected stretching; the surface
+/// model of a scene without `n_u` names the missing key; without `n_u`
+/// nothing around the cell is read.
+#[test]
+fn bad_discretizations_around_the_cell_are_refused_by_name() {
+    let default = common::config("default").source;
+    let with = |extra: &str| default.replace("[discretization]", &format!("[discretization]\n{extra}"));
+    for (extra, key, says) in [
+        ("n_u = 3", "discretization.n_u", "n_u ≥ p_u + 1 = 4"),
+        ("n_u = 5\np_u = 5", "discretization.n_u", "n_u ≥ p_u + 1 = 6"),
+        ("n_u = 8\np_u = 2", "discretization.p_u", "≥ 3"),
+        ("n_u = 8\nq_u = 3", "discretization.q_u", "q_u ≥ p_u + 1 = 4"),
+        ("p_u = 4", "discretization.p_u", "discretization.n_u"),
+        ("q_u = 6", "discretization.q_u", "discretization.n_u"),
+        ("n_u = 8\nstretching = \"projected\"", "discretization.stretching", "not implemented"),
+    ] {
+        let e = refusal(&with(extra));
+        assert!(e.contains(&format!("`{key}`")) && e.contains(says), "{extra}: {e}");
+    }
+    let reduced = common::config("reduced-b").source;
+    let e = refusal(&reduced.replace("[discretization]", "[discretization]\nn_u = 8"));
+    assert!(e.contains("`discretization.n_u`") && e.contains("full model only"), "{e}");
+    let scene = common::config("default");
+    assert_eq!(scene.discretization.around, None);
+    let e = SurfaceModel::new(&scene).unwrap_err().to_string();
+    assert!(e.contains("`discretization.n_u`"), "{e}");
+    let s = around(&scene, 8, "p_u = 4\nq_u = 7");
+    let a = s.discretization.around.unwrap();
+    assert_eq!((a.n, a.p, a.q), (8, 4, 7));
+    assert_eq!(around(&scene, 8, "").discretization.around.unwrap().q, 4);
+}
+
+/// A state whose wall reaches the axis is refused by name, saying that the
+/// cylindrical fields cannot hold it; a milder bend is not; a mode-2 perturbation added
+/// by `add_mode` is, at the Greville abscissae in `u`, exactly `A (a cos +
+/// b sin)` of the mode's splines in `v`.
+#[test]
+fn a_wall_on_the_axis_is_refused_and_modes_embed_as_given() {
+    let base = common::config("default");
+    let scene = around(&base, 8, "");
+    let surface = SurfaceModel::new(&scene).unwrap();
+    let axis = &surface.axisymmetric;
+    let x = common::start(&scene, axis, &Guess::Compressed);
+    let y = surface.embed(&x).unwrap();
+    surface.check_admissible(&y).unwrap();
+    // r → r − 1.2 R0 cos(u/R0) on the interior rings: r < 0 on one side
+    let shape = pellicle::model::modes::ModeShape {
+        a: [
+            (0..surface.n_v()).map(|j| if j == 0 || j + 1 == surface.n_v() { 0.0 } else { -1.2 }).collect(),
+            vec![0.0; surface.n_v()],
+            vec![0.0; surface.n_v()],
+        ],
+        b: [vec![0.0; surface.n_v()], vec![0.0; surface.n_v()], vec![0.0; surface.n_v()]],
+    };
+    let bad = surface.add_mode(&y, 1, &shape, 1.0).unwrap();
+    let e = surface.check_admissible(&bad).unwrap_err().to_string();
+    assert!(e.contains("reaches the axis") && e.contains("cylindrical"), "{e}");
+    let mild = surface.add_mode(&y, 1, &shape, 0.3).unwrap();
+    surface.check_admissible(&mild).unwrap();
+    // the perturbation at the Greville abscissae
+    let mut rng = Rng(5);
+    let random = |rng: &mut Rng| -> Vec<f64> {
+        (0..surface.n_v()).map(|j| if j == 0 || j + 1 == surface.n_v() { 0.0 } else { 0.05 * rng.next() }).collect()
+    };
+    let shape = pellicle::model::modes::ModeShape {
+        a: [random(&mut rng), random(&mut rng), random(&mut rng)],
+        b: [random(&mut rng), random(&mut rng), random(&mut rng)],
+    };
+    let m = 2;
+    let moved = surface.add_mode(&y, m, &shape, 0.7).unwrap();
+    let knots_v = &axis.basis().knots;
+    let k = m as f64 / scene.r0;
+    for u in surface.landscape.u.knots.greville() {
+        for v in [0.3, 1.7, 3.9] {
+            let (j0, j1) = (surface.jet_at(&y, u, v), surface.jet_at(&moved, u, v));
+            for f in 0..3 {
+                let a = knots_v.evaluate(&shape.a[f], v)[0];
+                let b = knots_v.evaluate(&shape.b[f], v)[0];
+                let expect = 0.7 * (a * (k * u).cos() + b * (k * u).sin());
+                let got = j1[f * 6] - j0[f * 6];
+                assert!((got - expect).abs() < 1e-13, "f {f} u {u} v {v}: {got} vs {expect}");
+            }
+        }
+    }
+}

@@ -129,7 +129,10 @@ fn a_cell_bent_towards_the_axis_in_either_representation() {
         let y = [r[0] * s, r[1] * s + r[0] * c * tu, r[2] * s + 2.0 * r[1] * c * tu - r[0] * (s * tu * tu - c * tuu)];
         [x, y, z]
     };
-    println!("the cross-section nearest the axis: v = {v_star:.3}, r_min = {r_min:.4}");
+    let turn = (0..1024)
+        .map(|i| (1.0 / scene.r0 + cyl(period * i as f64 / 1024.0)[1][1]).abs())
+        .fold(0.0, f64::max);
+    println!("the cross-section nearest the axis: v = {v_star:.3}, r_min = {r_min:.4}, largest ∂u θ = {turn:.3} (1/R0 on the cylinder)");
     for n_u in [8usize, 16] {
         let knots = PeriodicKnots::new(n_u, 3, period);
         let cyl_fit: Vec<Vec<f64>> = (0..3).map(|f| knots.interpolate(|u| cyl(u)[f][0]).unwrap()).collect();

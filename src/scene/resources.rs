@@ -26,6 +26,13 @@
 //! density's Hessian at every Gauss point and `M` mode blocks of twice the
 //! Hessian's size with their slicing: in memory each thread's block and its
 //! factorizations, in time a cost per Gauss point and mode.
+//!
+//! A surface without axial symmetry (`discretization.n_u`) has `3 n n_u`
+//! unknowns and a Hessian of half-bandwidth `3 n_u (p + 1)`: in memory the
+//! Hessian and the copies its factorizations and slicing keep (about eight
+//! for a shape), in time the Hessian's assembly per Gauss point and its
+//! banded factorizations, `O(dim · kd²)` each, which grow as `n n_u³` and
+//! dominate at large `n_u` ([`surface_memory`], [`surface_time`]).
 
 use super::Scene;
 use crate::error::{Error, Result};
@@ -59,6 +66,9 @@ pub struct Estimate {
 
 /// The memory estimate of `job` on `scene`, in bytes.
 pub fn memory(scene: &Scene, job: Job) -> Estimate {
+    if scene.discretization.around.is_some() {
+        return surface_memory(scene, job);
+    }
     let d = &scene.discretization;
     let (n, p, q) = (d.n as f64, d.p as f64, d.q as f64);
     let fields = scene.field_names().len() as f64;
@@ -227,6 +237,9 @@ fn band_iterations(n: f64) -> f64 {
 /// The typical run time of `job` on `scene`, in seconds on one thread of the
 /// machine the constants were measured on.
 pub fn time(scene: &Scene, job: Job) -> Estimate {
+    if scene.discretization.around.is_some() {
+        return surface_time(scene, job);
+    }
     let d = &scene.discretization;
     let n = d.n as f64;
     let points = n * d.q as f64;
@@ -263,6 +276,109 @@ pub fn time(scene: &Scene, job: Job) -> Estimate {
             format!(
                 "the check of {states} state(s) against {modes} non-axisymmetric modes × {points} Gauss points"
             ),
+        ),
+    ])
+}
+
+/// Seconds per Gauss point of the surface model's Hessian (the general
+/// density's jet Hessian and its chain rule to 48 local coefficients:
+/// 10.7–14.5 µs measured at n = 32, n_u = 16 on the README's VM under load,
+/// tests/surface_scale.rs).
+const SURFACE_HESSIAN_SECONDS_PER_POINT: f64 = 12e-6;
+
+/// Seconds per `dim · kd²` of one banded factorization or inertia count of
+/// the surface Hessian (6.9 ms for the Cholesky factor and 5.9 ms for an
+/// inertia count at dim = 1456, kd = 191: 0.13 and 0.11 ns).
+const FACTOR_SECONDS: f64 = 0.13e-9;
+
+/// Hessians and factorizations of one relaxed surface: about 15 Newton
+/// iterations (6–16 measured) and the certificate's slicing (about 150
+/// inertia counts), rounded up.
+const SURFACE_SHAPE_WORK: (f64, f64) = (20.0, 200.0);
+
+/// Factorizations per image and band iteration of a band of surfaces (its
+/// local model and the image's inertia): an extrapolation from the
+/// axisymmetric band, not measured on surfaces.
+const SURFACE_BAND_FACTORS: f64 = 3.0;
+
+/// Unknowns, half-bandwidth and Gauss points of a surface scene.
+fn surface_size(scene: &Scene) -> (f64, f64, f64) {
+    let d = &scene.discretization;
+    let a = d.around.map_or((1.0, 1.0, 1.0), |a| (a.n as f64, a.p as f64, a.q as f64));
+    let (n, p, q) = (d.n as f64, d.p as f64, d.q as f64);
+    (3.0 * n * a.0, 3.0 * a.0 * (p + 1.0), n * q * a.0 * a.2)
+}
+
+/// The key of a surface part that grows with both meshes and the images:
+/// the one furthest above its default (n = n_u = 16, 17 images).
+fn surface_key(scene: &Scene, images: f64) -> &'static str {
+    let n = scene.discretization.n as f64;
+    let n_u = scene.discretization.around.map_or(0.0, |a| a.n as f64);
+    if images / 17.0 > (n / 16.0).max(n_u / 16.0) {
+        "neb.images"
+    } else if n_u >= n {
+        "discretization.n_u"
+    } else {
+        "discretization.n"
+    }
+}
+
+/// [`memory`] for a surface: per image the Hessian and the copies of it that
+/// its factorizations and slicing keep (eight for a shape; four and the
+/// coefficients for each image of a band, as for the axisymmetric band), the
+/// density's spontaneous strains at every Gauss point, and the samples.
+pub fn surface_memory(scene: &Scene, job: Job) -> Estimate {
+    let (dim, kd, points) = surface_size(scene);
+    let hessian = dim * (kd + 1.0) * F64;
+    let (images, per_image) = match job {
+        Job::Shape => (1.0, 8.0 * hessian + 3.0 * dim * F64),
+        Job::Band => (scene.neb.images as f64 + 2.0, 4.0 * hessian + 3.0 * dim * F64),
+    };
+    let (sv, su) = (scene.output.samples_v as f64, scene.output.samples_u as f64);
+    let shape_samples = (sv * su * (3.0 + FIELDS_PER_SAMPLE)) * F64;
+    largest([
+        (
+            images * per_image + points * 5.0 * F64,
+            surface_key(scene, images),
+            format!("{dim} coefficients of a surface with a Hessian of half-bandwidth {kd}{}", if images > 1.0 { format!(" in each of {images} images") } else { String::new() }),
+        ),
+        (
+            images * shape_samples,
+            samples_key(images, sv, su),
+            format!("{images} sampled surface(s) of {sv} × {su} points"),
+        ),
+    ])
+}
+
+/// [`time`] for a surface: Hessians per Gauss point and banded
+/// factorizations per `dim · kd²` ([`SURFACE_SHAPE_WORK`] for a shape,
+/// [`SURFACE_BAND_FACTORS`] per image and iteration of a band).
+pub fn surface_time(scene: &Scene, job: Job) -> Estimate {
+    let (dim, kd, points) = surface_size(scene);
+    let hessian = points * SURFACE_HESSIAN_SECONDS_PER_POINT;
+    let factor = dim * kd * kd * FACTOR_SECONDS;
+    let (images, solve, what) = match job {
+        Job::Shape => {
+            let (h, f) = SURFACE_SHAPE_WORK;
+            (1.0, h * hessian + f * factor, format!("one surface of {dim} coefficients (half-bandwidth {kd}) and {points} Gauss points"))
+        }
+        Job::Band => {
+            let images = scene.neb.images as f64 + 2.0;
+            let iterations = band_iterations(scene.discretization.n as f64);
+            (
+                images,
+                images * iterations * (hessian + SURFACE_BAND_FACTORS * factor),
+                format!("{images} images × about {iterations:.0} band iterations of a surface of {dim} coefficients"),
+            )
+        }
+    };
+    let (sv, su) = (scene.output.samples_v as f64, scene.output.samples_u as f64);
+    largest([
+        (solve, surface_key(scene, images), what),
+        (
+            images * sv * su * SAMPLE_SECONDS,
+            samples_key(images, sv, su),
+            format!("{images} sampled surface(s) of {sv} × {su} points"),
         ),
     ])
 }
@@ -452,6 +568,30 @@ mod tests {
         let wide = time(&scene("samples_u = 65", "samples_u = 650000"), Job::Shape);
         assert_eq!(wide.key, "output.samples_u");
         assert!((wide.amount - 201.0 * 650000.0 * SAMPLE_SECONDS).abs() < 0.01 * wide.amount);
+    }
+
+    /// An oversized surface is refused naming the mesh that drives it:
+    /// `discretization.n_u` where it is the larger, `discretization.n`
+    /// otherwise; the scale point of issue 40 (n = 32, n_u = 16) passes, its
+    /// relax estimated at a few seconds; the memory grows as `n n_u²`.
+    #[test]
+    fn an_oversized_surface_is_refused_naming_its_key() {
+        let surface = |n: usize, n_u: usize| scene("n = 16", &format!("n = {n}\nn_u = {n_u}"));
+        let small = surface(32, 16);
+        assert!(check_within(&small, Job::Shape, 16e9, 24.0).is_ok());
+        let t = time(&small, Job::Shape).amount;
+        assert!(t > 0.5 && t < 10.0, "{t}");
+        let m = |s: &Scene| memory(s, Job::Shape).amount;
+        let ratio = m(&surface(32, 128)) / m(&surface(32, 64));
+        assert!((ratio / 4.0 - 1.0).abs() < 0.05, "{ratio}");
+        let err = check_within(&surface(64, 2048), Job::Shape, 16e9, 24.0).unwrap_err().to_string();
+        assert!(err.contains("`discretization.n_u`") && err.contains("memory"), "{err}");
+        let err = check_within(&surface(100000, 64), Job::Shape, 1e15, 24.0).unwrap_err().to_string();
+        assert!(err.contains("`discretization.n`"), "{err}");
+        let err = check_within(&surface(512, 512), Job::Shape, 1e15, 24.0).unwrap_err().to_string();
+        assert!(err.contains("`discretization.n_u`") && err.contains("hours"), "{err}");
+        // without n_u nothing changes
+        assert_eq!(memory(&scene("", ""), Job::Shape), memory(&scene("n = 16", "n = 16"), Job::Shape));
     }
 
     /// A mesh that fits in memory but would run for days is refused by its
