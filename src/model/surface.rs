@@ -112,7 +112,8 @@ pub struct SurfaceModel {
     /// The scene's reference radius `R0` (the circumference is `2πR0`).
     pub r0: f64,
     /// The axisymmetric full model of the same scene (the space
-    /// [`SurfaceModel::embed`] maps from).
+    /// [`SurfaceModel::embed`] maps from; where the actuation depends on
+    /// `u`, with the spontaneous strains' means over `u`).
     pub axisymmetric: Model,
 }
 
@@ -151,7 +152,9 @@ pub fn around_of(scene: &Scene) -> Result<Around> {
 impl SurfaceModel {
     /// The surface model of `scene` (which must set `discretization.n_u`;
     /// the scene's validation has refused the reduced model and projected
-    /// stretching with it).
+    /// stretching with it): the spontaneous strains at every Gauss point
+    /// of `(u, v)`, with the actuation around the cell where the scene has
+    /// one ([`Scene::spontaneous_around`]).
     pub fn new(scene: &Scene) -> Result<Self> {
         let a = around_of(scene)?;
         Self::with_rule(scene, a.q, scene.discretization.q)
@@ -184,8 +187,11 @@ impl SurfaceModel {
         });
         let mut spontaneous = Vec::with_capacity(u.points() * v.points());
         for &vk in &v.v {
-            let s = scene.spontaneous_at(vk);
-            spontaneous.extend(std::iter::repeat_n(s, u.points()));
+            if scene.actuation_depends_on_u() {
+                spontaneous.extend(u.u.iter().map(|&uk| scene.spontaneous_around(uk, vk)));
+            } else {
+                spontaneous.extend(std::iter::repeat_n(scene.spontaneous_at(vk), u.points()));
+            }
         }
         let mut axis_scene = scene.clone();
         axis_scene.discretization.q = q_v;

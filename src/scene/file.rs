@@ -58,6 +58,18 @@ pub(super) struct SpontaneousFile {
     pub(super) kappa2: Option<toml::Value>,
     pub(super) tau: Option<toml::Value>,
     pub(super) kappa_con: Option<toml::Value>,
+    pub(super) around: Option<Vec<AroundFile>>,
+}
+
+/// `[[spontaneous.around]]`: one term of a spontaneous strain's Fourier
+/// series around the cell.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct AroundFile {
+    pub(super) strain: String,
+    pub(super) m: i64,
+    pub(super) cos: Option<toml::Value>,
+    pub(super) sin: Option<toml::Value>,
 }
 
 #[derive(Clone, Copy, PartialEq, Deserialize)]

@@ -66,8 +66,13 @@ pub struct Scene {
     /// Reference length `L0`.
     pub l0: f64,
     pub moduli: Moduli,
-    /// Spontaneous `κ1*, κ2*, τ*, κ_con*` as functions of `v`.
+    /// Spontaneous `κ1*, κ2*, τ*, κ_con*` as functions of `v` (their means
+    /// over `u` where [`Scene::actuation`] adds terms that depend on `u`).
     pub spontaneous: [StrainProfile; 4],
+    /// Terms of the spontaneous strains' Fourier series around the cell
+    /// (`[[spontaneous.around]]`; none for uniform actuation), which need
+    /// `discretization.n_u`.
+    pub actuation: Vec<Actuation>,
     pub boundary: Boundary,
     pub discretization: Discretization,
     pub solver: SolverSettings,
@@ -193,6 +198,23 @@ impl StrainProfile {
             }
         }
     }
+}
+
+/// The spontaneous strains' names in scene files, in the order of
+/// [`Spontaneous`] (`κ1*, κ2*, τ*, κ_con*`).
+pub const STRAIN_NAMES: [&str; 4] = ["kappa1", "kappa2", "tau", "kappa_con"];
+
+/// One term of a spontaneous strain's Fourier series in `u` (rods actuated
+/// around the cell, MODEL.md §7 "Actuation"): `cos(v) cos(m u/R0) + sin(v)
+/// sin(m u/R0)` added to strain `strain` ([`STRAIN_NAMES`] order), with
+/// `m ≥ 1` and each coefficient a constant or a table in `v` (per unit
+/// length, as the strain).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Actuation {
+    pub strain: usize,
+    pub m: usize,
+    pub cos: StrainProfile,
+    pub sin: StrainProfile,
 }
 
 /// Fixed values at one end, one per field of the model (`[r, ψ, z]` or `[γ]`),
@@ -345,11 +367,18 @@ impl Scene {
         let (r0, l0) = validate::geometry(&c, &raw.geometry)?;
         let moduli = validate::moduli(&c, model, &raw.moduli)?;
         let spontaneous = validate::spontaneous(&c, raw.spontaneous.as_ref(), r0, l0)?;
+        let actuation = validate::actuation(&c, raw.spontaneous.as_ref(), l0)?;
         let boundary = match model {
             ModelKind::Full => boundary::boundary(&c, &raw.boundary, r0, l0)?,
             ModelKind::Reduced => boundary::reduced_boundary(&c, &raw.boundary, r0, l0)?,
         };
         let discretization = validate::discretization(&c, &raw.discretization, l0, model)?;
+        if !actuation.is_empty() && discretization.around.is_none() {
+            return c.fail(
+                "spontaneous.around",
+                "an actuation that depends on u needs a surface without axial symmetry: give discretization.n_u (coefficients around the cell)",
+            );
+        }
         let (solver, solver_nested) = validate::solver(&c, raw.solver.as_ref())?;
         let output = validate::output(&c, raw.output.as_ref(), &name)?;
         let neb = validate::neb(&c, raw.neb.as_ref())?;
@@ -368,6 +397,7 @@ impl Scene {
             l0,
             moduli,
             spontaneous,
+            actuation,
             boundary,
             discretization,
             solver,
@@ -387,9 +417,26 @@ impl Scene {
         }
     }
 
-    /// Spontaneous strains `[κ1*, κ2*, τ*, κ_con*]` at `v`.
+    /// Spontaneous strains `[κ1*, κ2*, τ*, κ_con*]` at `v` (their means over
+    /// `u` where the actuation depends on `u`).
     pub fn spontaneous_at(&self, v: f64) -> Spontaneous {
         self.spontaneous.clone().map(|p| p.at(v))
+    }
+
+    /// Spontaneous strains at `(u, v)`: [`Scene::spontaneous_at`] plus the
+    /// actuation's terms in `u`.
+    pub fn spontaneous_around(&self, u: f64, v: f64) -> Spontaneous {
+        let mut s = self.spontaneous_at(v);
+        for a in &self.actuation {
+            let angle = a.m as f64 * u / self.r0;
+            s[a.strain] += a.cos.at(v) * angle.cos() + a.sin.at(v) * angle.sin();
+        }
+        s
+    }
+
+    /// Whether the spontaneous strains depend on `u`.
+    pub fn actuation_depends_on_u(&self) -> bool {
+        !self.actuation.is_empty()
     }
 
     /// This scene with the explicit interior knots `interior` (strictly
@@ -530,7 +577,7 @@ impl Scene {
         if self.moduli != other.moduli {
             d.push("moduli");
         }
-        if self.spontaneous != other.spontaneous {
+        if self.spontaneous != other.spontaneous || self.actuation != other.actuation {
             d.push("spontaneous strains");
         }
         if self.boundary != other.boundary {

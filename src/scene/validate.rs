@@ -7,7 +7,7 @@ use super::file::{
     SpontaneousFile, StabilityFile,
 };
 use super::{
-    Around, BandPreconditioner, CheckpointEvery, Discretization, MetricKind, ModelKind, NebScene,
+    Actuation, Around, BandPreconditioner, CheckpointEvery, Discretization, MetricKind, ModelKind, NebScene,
     OutputSettings, PreconditionerKind, StabilitySettings, StrainProfile, Stretching,
     DEFAULT_MODES,
 };
@@ -83,6 +83,39 @@ pub(super) fn spontaneous(
             l0,
         )?,
     ])
+}
+
+/// `[[spontaneous.around]]`: each term's strain (one of
+/// [`super::STRAIN_NAMES`]), mode `m ≥ 1` and coefficients (constants or `v`
+/// tables, 0 where absent; at least one given).
+pub(super) fn actuation(c: &Checker, sp: Option<&SpontaneousFile>, l0: f64) -> Result<Vec<Actuation>> {
+    let Some(terms) = sp.and_then(|s| s.around.as_ref()) else {
+        return Ok(vec![]);
+    };
+    let mut out = vec![];
+    for (i, t) in terms.iter().enumerate() {
+        let key = |k: &str| format!("spontaneous.around[{i}].{k}");
+        let Some(strain) = super::STRAIN_NAMES.iter().position(|n| *n == t.strain) else {
+            return c.fail(&key("strain"), format!("`{}` is not a spontaneous strain: one of {}", t.strain, super::STRAIN_NAMES.join(", ")));
+        };
+        if t.m < 1 {
+            return c.fail(&key("m"), format!("the mode around the cell must be ≥ 1 (got {}): the part that does not depend on u is the strain's own key, spontaneous.{}", t.m, t.strain));
+        }
+        if t.cos.is_none() && t.sin.is_none() {
+            return c.fail(&key("cos"), "missing: give `cos` or `sin` (a number or a table { v = [...], value = [...] })");
+        }
+        out.push(Actuation {
+            strain,
+            m: usize::try_from(t.m).map_err(|_| crate::error::Error::Scene {
+                file: c.file.to_string(),
+                key: key("m"),
+                reason: format!("{} is beyond this machine's integers", t.m),
+            })?,
+            cos: c.profile(&key("cos"), t.cos.as_ref(), 0.0, l0)?,
+            sin: c.profile(&key("sin"), t.sin.as_ref(), 0.0, l0)?,
+        });
+    }
+    Ok(out)
 }
 
 /// `[discretization]`: degree `p ≥ 3`, `n ≥ p + 1` coefficients or explicit
