@@ -75,6 +75,16 @@ fn cost_per_gauss_point_and_relax_time() {
     for r in rows {
         println!("{r}");
     }
+    // the general density's own Hessian by its jet at the same points: the
+    // rest of the surface Hessian's cost is the chain rule and the assembly
+    let jets = surface.landscape.jets(&y);
+    let d = &surface.landscape.density;
+    let jet_hessians = time(5, || {
+        for (k, j) in jets.iter().enumerate() {
+            std::hint::black_box(pellicle::physics::surface::density_hessian(j, d.r0, &d.moduli, &d.spontaneous[k]));
+        }
+    });
+    println!("of which the jet Hessian (physics::surface::density_hessian): {:.2} µs per Gauss point", jet_hessians / points2 * 1e6);
     let (_, _, h) = surface.hessian(&y).unwrap();
     let mut shifted = h.clone();
     shifted.add_diagonal(1e3);
@@ -104,6 +114,30 @@ fn cost_per_gauss_point_and_relax_time() {
         rel.evaluations,
         rel.energy,
         rel.status,
+        rel.is_minimum()
+    );
+}
+
+/// A harder relax at the same size: `thesis/fig4.1-b-1-1-100` at n = 32,
+/// n_u = 16 from its compressed state plus 0.05 of its unstable mode 1 to
+/// its buckled minimum (printed).
+#[test]
+fn relax_time_of_the_buckling() {
+    let text = common::config("thesis/fig4.1-b-1-1-100").source.replace("n = 16", "n = 32");
+    let base = Scene::from_toml(&text, "buckled", "test").unwrap();
+    let (_, axial) = common::relax(&base, Guess::Compressed);
+    let scene = Scene::from_toml(&text.replace("[discretization]", "[discretization]\nn_u = 16"), "buckled", "test").unwrap();
+    let surface = SurfaceModel::new(&scene).unwrap();
+    let start = surface.mode_guess(&axial.x, 1, 0.05).unwrap();
+    let norms = surface.norms().unwrap();
+    let t = Instant::now();
+    let rel = minimize::relax(&surface, &norms, start, &scene.solver, None::<common::Quiet>).unwrap();
+    println!(
+        "relax of the buckling ({} unknowns): {:.2} s, {} iterations, E = {:.10}, minimum {}",
+        surface.dim(),
+        t.elapsed().as_secs_f64(),
+        rel.iterations,
+        rel.energy,
         rel.is_minimum()
     );
 }

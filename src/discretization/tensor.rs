@@ -229,7 +229,9 @@ impl<D: SurfaceDensity> TensorLandscape<D> {
 
     /// Energy, gradient (written to `grad`) and Hessian (written to `hess`,
     /// of the landscape's dimension and [`TensorLandscape::bandwidth`]).
-    fn evaluate_hessian(&self, x: &[f64], grad: &mut [f64], hess: &mut SymBanded) -> Option<f64> {
+    /// (`any`: the chain rule of any number of local slots even where the
+    /// compiler knows theirs, for the tests.)
+    fn evaluate_hessian(&self, x: &[f64], grad: &mut [f64], hess: &mut SymBanded, any: bool) -> Option<f64> {
         let (nu, npu) = (self.n_u(), self.u.points());
         let (mu, mv) = (self.u.knots.degree() + 1, self.v.degree() + 1);
         let local = mu * mv;
@@ -263,64 +265,12 @@ impl<D: SurfaceDensity> TensorLandscape<D> {
                         }
                     }
                 }
-                for f in 0..FIELDS {
-                    for l in 0..local {
-                        let s: f64 = (0..ENTRIES)
-                            .map(|ent| g[f * ENTRIES + ent] * phi[ent * local + l])
-                            .sum();
-                        full_g[slot[l] + f] += w * s;
-                    }
-                }
-                for f in 0..FIELDS {
-                    for gf in f..FIELDS {
-                        // th = (w H_fg) Φ, block = Φᵀ th
-                        th.iter_mut().for_each(|x| *x = 0.0);
-                        for e1 in 0..ENTRIES {
-                            let out = &mut th[e1 * local..(e1 + 1) * local];
-                            for e2 in 0..ENTRIES {
-                                let hv = w * h[f * ENTRIES + e1][gf * ENTRIES + e2];
-                                if hv == 0.0 {
-                                    continue;
-                                }
-                                for (o, p) in out.iter_mut().zip(&phi[e2 * local..(e2 + 1) * local]) {
-                                    *o += hv * p;
-                                }
-                            }
-                        }
-                        block.iter_mut().for_each(|x| *x = 0.0);
-                        for e1 in 0..ENTRIES {
-                            let trow = &th[e1 * local..(e1 + 1) * local];
-                            for l1 in 0..local {
-                                let p = phi[e1 * local + l1];
-                                if p == 0.0 {
-                                    continue;
-                                }
-                                let out = &mut block[l1 * local..(l1 + 1) * local];
-                                for (o, tv) in out.iter_mut().zip(trow) {
-                                    *o += p * tv;
-                                }
-                            }
-                        }
-                        for l1 in 0..local {
-                            let i = slot[l1] + f;
-                            for l2 in 0..local {
-                                let j = slot[l2] + gf;
-                                let v = block[l1 * local + l2];
-                                // a diagonal block's lower half mirrors its upper
-                                // half (left out); an off-diagonal block's entry
-                                // below the diagonal goes to its mirror
-                                if f == gf {
-                                    if i <= j {
-                                        full_h.upper_row_mut(i)[j - i] += v;
-                                    }
-                                } else if i < j {
-                                    full_h.upper_row_mut(i)[j - i] += v;
-                                } else {
-                                    full_h.upper_row_mut(j)[i - j] += v;
-                                }
-                            }
-                        }
-                    }
+                let point = Point { phi: &phi, g: &g, h: &h, w, slot: &slot };
+                match if any { 0 } else { local } {
+                    16 => point.add::<16>(&mut full_g, &mut full_h),
+                    20 => point.add::<20>(&mut full_g, &mut full_h),
+                    25 => point.add::<25>(&mut full_g, &mut full_h),
+                    _ => point.add_any(local, &mut full_g, &mut full_h, (&mut th, &mut block)),
                 }
             }
         }
@@ -330,6 +280,117 @@ impl<D: SurfaceDensity> TensorLandscape<D> {
         scale(hess, self.prefactor);
         let e = self.prefactor * total;
         e.is_finite().then_some(e)
+    }
+}
+
+/// One quadrature point's share of the gradient and Hessian: `Φ` (the
+/// basis products of each jet entry at each local slot, `ENTRIES × local`
+/// row-major), the density's gradient `g` and Hessian `h` by the jet, the
+/// point's weight `w` and its slots' interleaved indices of field 0.
+struct Point<'a> {
+    phi: &'a [f64],
+    g: &'a [f64; JET],
+    h: &'a JetHessian,
+    w: f64,
+    slot: &'a [usize],
+}
+
+/// Adds `v` to entry `(i, j)` of the upper band of `full`, or to its mirror
+/// `(j, i)` below the diagonal: for the diagonal blocks (`same`) only
+/// `i ≤ j` (the lower half mirrors it), for the others every entry.
+#[inline(always)]
+fn add_entry(full: &mut SymBanded, i: usize, j: usize, v: f64, same: bool) {
+    if i <= j {
+        full.upper_row_mut(i)[j - i] += v;
+    } else if !same {
+        full.upper_row_mut(j)[i - j] += v;
+    }
+}
+
+impl Point<'_> {
+    /// Adds the point's `w Φᵀ g` to `full_g` and `w Φᵀ H_fg Φ` per pair of
+    /// fields `f ≤ g` to `full_h`, for `L` local slots known to the compiler.
+    fn add<const L: usize>(&self, full_g: &mut [f64], full_h: &mut SymBanded) {
+        let phi: [[f64; L]; ENTRIES] =
+            std::array::from_fn(|e| std::array::from_fn(|l| self.phi[e * L + l]));
+        for f in 0..FIELDS {
+            for l in 0..L {
+                let mut s = 0.0;
+                for (e, row) in phi.iter().enumerate() {
+                    s += self.g[f * ENTRIES + e] * row[l];
+                }
+                full_g[self.slot[l] + f] += self.w * s;
+            }
+        }
+        for f in 0..FIELDS {
+            for gf in f..FIELDS {
+                let mut th = [[0.0; L]; ENTRIES];
+                for (e1, out) in th.iter_mut().enumerate() {
+                    for (e2, p) in phi.iter().enumerate() {
+                        let hv = self.w * self.h[f * ENTRIES + e1][gf * ENTRIES + e2];
+                        for l in 0..L {
+                            out[l] += hv * p[l];
+                        }
+                    }
+                }
+                for l1 in 0..L {
+                    let mut row = [0.0; L];
+                    for (p, t) in phi.iter().zip(&th) {
+                        let c = p[l1];
+                        for l2 in 0..L {
+                            row[l2] += c * t[l2];
+                        }
+                    }
+                    let i = self.slot[l1] + f;
+                    for (l2, v) in row.iter().enumerate() {
+                        add_entry(full_h, i, self.slot[l2] + gf, *v, f == gf);
+                    }
+                }
+            }
+        }
+    }
+
+    /// [`Point::add`] for any number `local` of slots, in the work arrays
+    /// `th` (`ENTRIES × local`) and `block` (`local × local`).
+    fn add_any(&self, local: usize, full_g: &mut [f64], full_h: &mut SymBanded, (th, block): (&mut [f64], &mut [f64])) {
+        let phi = self.phi;
+        for f in 0..FIELDS {
+            for l in 0..local {
+                let s: f64 = (0..ENTRIES).map(|e| self.g[f * ENTRIES + e] * phi[e * local + l]).sum();
+                full_g[self.slot[l] + f] += self.w * s;
+            }
+        }
+        for f in 0..FIELDS {
+            for gf in f..FIELDS {
+                th.iter_mut().for_each(|x| *x = 0.0);
+                for e1 in 0..ENTRIES {
+                    let out = &mut th[e1 * local..(e1 + 1) * local];
+                    for e2 in 0..ENTRIES {
+                        let hv = self.w * self.h[f * ENTRIES + e1][gf * ENTRIES + e2];
+                        for (o, p) in out.iter_mut().zip(&phi[e2 * local..(e2 + 1) * local]) {
+                            *o += hv * p;
+                        }
+                    }
+                }
+                block.iter_mut().for_each(|x| *x = 0.0);
+                for e1 in 0..ENTRIES {
+                    let trow = &th[e1 * local..(e1 + 1) * local];
+                    for l1 in 0..local {
+                        let p = phi[e1 * local + l1];
+                        let out = &mut block[l1 * local..(l1 + 1) * local];
+                        for (o, tv) in out.iter_mut().zip(trow) {
+                            *o += p * tv;
+                        }
+                    }
+                }
+                for l1 in 0..local {
+                    let i = self.slot[l1] + f;
+                    for l2 in 0..local {
+                        add_entry(full_h, i, self.slot[l2] + gf, block[l1 * local + l2], f == gf);
+                    }
+                }
+            }
+        }
     }
 }
 
@@ -374,7 +435,96 @@ impl<D: SurfaceDensity> Landscape for TensorLandscape<D> {
             hess.n() == self.dim() && hess.kd() == self.bandwidth(),
             "hessian_into: the matrix has the wrong shape"
         );
-        let e = self.evaluate_hessian(x, grad, hess)?;
+        let e = self.evaluate_hessian(x, grad, hess, false)?;
         (grad.iter().all(|g| g.is_finite()) && hess.is_finite()).then_some(e)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::discretization::bspline::Knots;
+    use crate::discretization::periodic::PeriodicKnots;
+
+    /// A smooth density coupling every jet entry, depending on the point.
+    struct Toy;
+
+    impl Toy {
+        fn parts(&self, point: usize, y: &[f64; JET]) -> f64 {
+            let c = 1.0 + 0.01 * (point % 7) as f64;
+            let s: f64 = y.iter().enumerate().map(|(i, v)| (0.3 + 0.1 * i as f64) * v).sum();
+            let q: f64 = y.iter().enumerate().map(|(i, v)| (1.0 + 0.05 * i as f64) * v * v).sum();
+            c * q + 0.2 * s * s * s + (0.5 * s).sin()
+        }
+    }
+
+    impl SurfaceDensity for Toy {
+        fn eval(&self, point: usize, y: &[f64; JET]) -> Option<f64> {
+            Some(self.parts(point, y))
+        }
+        fn eval_gradient(&self, point: usize, y: &[f64; JET]) -> Option<(f64, [f64; JET])> {
+            let (e, g, _) = self.eval_hessian(point, y)?;
+            Some((e, g))
+        }
+        fn eval_hessian(&self, point: usize, y: &[f64; JET]) -> Option<(f64, [f64; JET], JetHessian)> {
+            let c = 1.0 + 0.01 * (point % 7) as f64;
+            let a: [f64; JET] = std::array::from_fn(|i| 0.3 + 0.1 * i as f64);
+            let s: f64 = y.iter().zip(&a).map(|(v, w)| v * w).sum();
+            let ds = 0.6 * s * s + 0.5 * (0.5 * s).cos();
+            let dds = 1.2 * s - 0.25 * (0.5 * s).sin();
+            let g = std::array::from_fn(|i| 2.0 * c * (1.0 + 0.05 * i as f64) * y[i] + ds * a[i]);
+            let h = std::array::from_fn(|i| {
+                std::array::from_fn(|j| dds * a[i] * a[j] + if i == j { 2.0 * c * (1.0 + 0.05 * i as f64) } else { 0.0 })
+            });
+            Some((self.parts(point, y), g, h))
+        }
+    }
+
+    fn toy(n_u: usize, p_u: usize, n_v: usize, p_v: usize) -> TensorLandscape<Toy> {
+        TensorLandscape {
+            u: PeriodicBasis::new(PeriodicKnots::new(n_u, p_u, 2.5), p_u + 1),
+            v: Basis::new(Knots::clamped(n_v, p_v, 1.7), p_v + 1),
+            dofs: Dofs::new(n_u * n_v, FIELDS, |i, f| (i < n_u && f != 1).then_some(0.2)),
+            density: Toy,
+            prefactor: 1.3,
+        }
+    }
+
+    /// The chain rule for local sizes the compiler knows (16, 20, 25) gives
+    /// the any-size chain rule's gradient and Hessian to rounding; the
+    /// gradient matches central differences of the energy and the Hessian
+    /// those of the gradient (1e-6 of the largest entry), also where `n_u =
+    /// p_u + 1` (every function on every span).
+    #[test]
+    fn the_chain_rule_is_exact_and_the_fixed_sizes_agree() {
+        for (n_u, p_u, n_v, p_v) in [(5, 3, 6, 3), (4, 3, 5, 4), (6, 4, 7, 4), (7, 5, 6, 3)] {
+            let land = toy(n_u, p_u, n_v, p_v);
+            let dim = land.dim();
+            let x: Vec<f64> = (0..dim).map(|i| 0.3 * (0.7 * i as f64).sin()).collect();
+            let (mut g1, mut g2) = (vec![0.0; dim], vec![0.0; dim]);
+            let (mut h1, mut h2) = (SymBanded::zeros(dim, land.bandwidth()), SymBanded::zeros(dim, land.bandwidth()));
+            let e1 = land.evaluate_hessian(&x, &mut g1, &mut h1, false).unwrap();
+            let e2 = land.evaluate_hessian(&x, &mut g2, &mut h2, true).unwrap();
+            assert_eq!(e1, e2);
+            let scale = h2.to_dense().amax();
+            assert!((h1.to_dense() - h2.to_dense()).amax() <= 1e-14 * scale);
+            assert!(g1.iter().zip(&g2).all(|(a, b)| (a - b).abs() <= 1e-14 * scale));
+            let (_, g) = land.gradient(&x).unwrap();
+            let gs = g.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
+            assert!(g.iter().zip(&g1).all(|(a, b)| (a - b).abs() <= 1e-13 * gs));
+            let eps = 1e-6;
+            for i in 0..dim {
+                let (mut a, mut b) = (x.clone(), x.clone());
+                a[i] += eps;
+                b[i] -= eps;
+                let fd = (land.energy(&a).unwrap() - land.energy(&b).unwrap()) / (2.0 * eps);
+                assert!((fd - g[i]).abs() <= 1e-6 * gs, "g[{i}]: {fd} vs {}", g[i]);
+                let (ga, gb) = (land.gradient(&a).unwrap().1, land.gradient(&b).unwrap().1);
+                for j in 0..dim {
+                    let fd = (ga[j] - gb[j]) / (2.0 * eps);
+                    assert!((fd - h1.get(i, j)).abs() <= 1e-6 * scale, "H[{i}, {j}]");
+                }
+            }
+        }
     }
 }
