@@ -58,11 +58,11 @@ fn moments(us: &[f64], ws: &[f64], prof: impl Fn(f64) -> [[f64; 3]; 2]) -> [[[[f
     let mut mom = [[[[0.0; 3]; 3]; 2]; 2];
     for (&u, &w) in us.iter().zip(ws) {
         let p = prof(u);
-        for s in 0..2 {
-            for t in 0..2 {
-                for a in 0..3 {
-                    for b in 0..3 {
-                        mom[s][t][a][b] += w * p[s][a] * p[t][b];
+        for (ms, ps) in mom.iter_mut().zip(&p) {
+            for (mst, pt) in ms.iter_mut().zip(&p) {
+                for (row, pa) in mst.iter_mut().zip(ps) {
+                    for (x, pb) in row.iter_mut().zip(pt) {
+                        *x += w * pa * pb;
                     }
                 }
             }
@@ -100,8 +100,8 @@ fn profile_block(
         for a in 0..p1 {
             for b in 0..p1 {
                 let (i, j) = (basis.first[k] + a, basis.first[k] + b);
-                for s in 0..parts {
-                    for t in 0..parts {
+                for (s, mom_s) in mom.iter().enumerate().take(parts) {
+                    for (t, mom_st) in mom_s.iter().enumerate().take(parts) {
                         for f in 0..3 {
                             for g in 0..3 {
                                 let (Some(r), Some(c)) = (dofs.index(i, f + 3 * s), dofs.index(j, g + 3 * t)) else {
@@ -115,13 +115,13 @@ fn profile_block(
                                             sum += hv
                                                 * basis.at(be1, k)[a]
                                                 * basis.at(be2, k)[b]
-                                                * mom[s][t][al1][al2];
+                                                * mom_st[al1][al2];
                                         }
                                     }
                                 }
                                 h[(r, c)] += rho * wk * sum;
                                 if f == g {
-                                    m[(r, c)] += wk * weights[f] * basis.at(0, k)[a] * basis.at(0, k)[b] * mom[s][t][0][0]
+                                    m[(r, c)] += wk * weights[f] * basis.at(0, k)[a] * basis.at(0, k)[b] * mom_st[0][0]
                                         / (2.0 * PI * d.r0);
                                 }
                             }
@@ -239,9 +239,9 @@ fn the_surface_hessian_at_an_axisymmetric_state_is_the_union_of_its_mode_blocks(
                     let mut p = [[0.0; 3]; 2];
                     for a in 0..4 {
                         let iu = knots.index(s, a) as f64;
-                        for o in 0..3 {
-                            p[0][o] += (theta * iu).cos() * d[o][a];
-                            p[1][o] += (theta * iu).sin() * d[o][a];
+                        for (o, dk) in d.iter().enumerate() {
+                            p[0][o] += (theta * iu).cos() * dk[a];
+                            p[1][o] += (theta * iu).sin() * dk[a];
                         }
                     }
                     p

@@ -167,8 +167,8 @@ impl PeriodicBasis {
                 b.weight.push(0.5 * h * w);
                 b.span.push(s);
                 let d = b.knots.extended.basis_derivatives(s + b.knots.degree(), u);
-                for k in 0..3 {
-                    b.values[k].extend_from_slice(&d[k]);
+                for (values, dk) in b.values.iter_mut().zip(&d) {
+                    values.extend_from_slice(dk);
                 }
             }
         }

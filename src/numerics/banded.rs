@@ -536,7 +536,8 @@ fn factor_in_place(n: usize, kd: usize, l: &mut [f64]) -> bool {
     // dot products of the left-looking form, so the same bits.
     for j in 0..n {
         let d = l[j * w];
-        if !(d > 0.0) || !d.is_finite() {
+        let positive = d > 0.0 && d.is_finite();
+        if !positive {
             return false;
         }
         let d = d.sqrt();
@@ -858,7 +859,8 @@ mod tests {
                     let ljk = l[k * w + (j - k)];
                     d -= ljk * ljk;
                 }
-                if !(d > 0.0) || !d.is_finite() {
+                let positive = d > 0.0 && d.is_finite();
+                if !positive {
                     return false;
                 }
                 let d = d.sqrt();
