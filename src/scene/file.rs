@@ -120,6 +120,8 @@ pub(super) struct DiscretizationFile {
     pub(super) n_u: Option<usize>,
     pub(super) p_u: Option<usize>,
     pub(super) q_u: Option<usize>,
+    pub(super) tolerance: Option<f64>,
+    pub(super) auto_adapt: Option<bool>,
 }
 
 #[derive(Deserialize)]
