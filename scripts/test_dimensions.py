@@ -32,8 +32,13 @@ def files(tmp_path_factory):
                      .replace("samples_v = 201", "samples_v = 21")
                      .replace("samples_u = 65", "samples_u = 9")
                      .replace("images = 15", "images = 7"))
-    out = {k: d / f"{k}.h5" for k in ["shape", "path", "branch", "network"]}
+    out = {k: d / f"{k}.h5" for k in ["shape", "path", "branch", "network", "surface"]}
     run("relax", scene, "--guess", "twist:1", "-o", out["shape"])
+    bent = d / "bent.toml"
+    bent.write_text((REPO / "configs/surface/bent.toml").read_text()
+                    .replace("samples_v = 101", "samples_v = 21")
+                    .replace("samples_u = 65", "samples_u = 9"))
+    run("relax", bent, "--guess", "twist:2", "-o", out["surface"])
     run("neb", scene, "--no-estimate", "-o", out["path"])
     run("continue", "configs/thesis/radius-1-2-1.toml", "--param", "boundary.R_base",
         "--to", "2.3", "-o", out["branch"])
@@ -60,7 +65,7 @@ def datasets(group):
             and not bytes(v.attrs.get("NAME", b"")).startswith(MARKER)]
 
 
-KINDS = ["shape", "path", "branch", "network", "converge", "summary"]
+KINDS = ["shape", "path", "branch", "network", "converge", "summary", "surface"]
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -102,6 +107,16 @@ def test_shape_coordinates(files):
                                rtol=1e-12)
     c = xr.open_dataset(files["shape"], engine="h5netcdf", group="coefficients")
     assert set(c.data_vars) == {"r", "psi", "z"} and c["r"].dims == ("coefficient",)
+
+
+def test_surface_shape_coordinates(files):
+    """A shape without axial symmetry: its 2-D coefficients on
+    (coefficient_v, coefficient_u), its samples on (v, u)."""
+    c = xr.open_dataset(files["surface"], engine="h5netcdf", group="around/coefficients")
+    assert c["r"].dims == ("coefficient_v", "coefficient_u") and c.sizes == {"coefficient_v": 16, "coefficient_u": 16}
+    s = xr.open_dataset(files["surface"], engine="h5netcdf", group="around/samples")
+    assert s["tau"].dims == ("v", "u") and s.sizes == {"v": 21, "u": 9}
+    assert np.all(np.diff(s["u"].values) > 0) and s["u"].values[-1] == pytest.approx(2 * np.pi)
 
 
 def test_path_coordinates(files):

@@ -208,3 +208,66 @@ def test_reduced_shape_file(tmp_path):
         x = f["surface/x"][()]
         assert np.allclose(x[:, 0, 2], f["samples/z"][()])
         assert x[0, 0, 2] == 0.0
+
+
+def _bspline_basis(knots, degree, x):
+    """Every B-spline of the knot vector `knots` at the points `x` by the
+    Cox–de Boor recursion: `[len(x), len(knots) - degree - 1]` (the last
+    knot span closed at its right end)."""
+    knots = np.asarray(knots, dtype=float)
+    x = np.asarray(x, dtype=float)
+    last = np.flatnonzero(knots < knots[-1])[-1]
+    b = np.zeros((len(x), len(knots) - 1))
+    for i in range(len(knots) - 1):
+        b[:, i] = (knots[i] <= x) & (x < knots[i + 1])
+    b[x == knots[-1], last] = 1.0
+    for k in range(1, degree + 1):
+        nb = np.zeros((len(x), len(knots) - 1 - k))
+        for i in range(len(knots) - 1 - k):
+            left = knots[i + k] - knots[i]
+            right = knots[i + k + 1] - knots[i + 1]
+            if left > 0:
+                nb[:, i] += (x - knots[i]) / left * b[:, i]
+            if right > 0:
+                nb[:, i] += (knots[i + k + 1] - x) / right * b[:, i + 1]
+        b = nb
+    return b
+
+
+def test_surface_shape_file_round_trips_through_the_package(tmp_path):
+    """A shape without axial symmetry (configs/surface/bent.toml): the package
+    reads its `around` group; the 2-D coefficients evaluated here as tensor
+    products (clamped B-splines on the file's knots in v, periodic uniform
+    ones in u, function i supported on [i h, (i + 4) h]) give the sampled
+    r, psi, z to 1e-12; the surface computed from the samples is the stored
+    one; the root's coefficients are the rings' means; the certificate and the
+    finer rule are there."""
+    import pellicle
+
+    out = tmp_path / "bent.h5"
+    scene = tmp_path / "bent.toml"
+    scene.write_text((REPO / "configs" / "surface" / "bent.toml").read_text()
+                     .replace("samples_v = 101", "samples_v = 41").replace("samples_u = 65", "samples_u = 33"))
+    run = subprocess.run([pellicle_bin(), "relax", scene, "--guess", "twist:2", "-o", out],
+                         cwd=REPO, capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    s = pellicle.open_shape(out)
+    a = s.around
+    assert a is not None and a.attrs["n_u"] == 16 and a.attrs["is_minimum"] == 1
+    assert a.attrs["negative_eigenvalues"] == 0 and a.attrs["finer_rule_relative_difference"] < 1e-8
+    assert a.coefficients["r"].dims == ("coefficient_v", "coefficient_u")
+    assert a.samples["tau"].dims == ("v", "u") and a.samples.sizes == {"v": 41, "u": 33}
+    v, u = a.samples["v"].values, a.samples["u"].values
+    mv = _bspline_basis(s.spline["knots"].values, int(s.spline.attrs["degree"]), v)
+    period, n_u = a.attrs["period"], a.attrs["n_u"]
+    h = period / n_u
+    cardinal = np.arange(5.0)
+    nu = np.stack([_bspline_basis(cardinal, 3, np.mod(u - i * h, period) / h)[:, 0] for i in range(n_u)], axis=1)
+    for f in ("r", "psi", "z"):
+        c = a.coefficients[f].values
+        np.testing.assert_allclose(mv @ c @ nu.T, a.samples[f].values, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(c.mean(axis=1), s.coefficients[f].values, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(a.surface_points(), s.stored_surface["x"].values, rtol=0, atol=1e-14)
+    assert abs(sum(s.energy[t] for t in TERMS) - s.energy["total"]) < 1e-12 * s.energy["total"]
+    assert np.ptp(a.samples["r"].values, axis=1).max() > 1e-3, "the cell is bent"
+    assert pellicle.open_shape(REPO / "tests" / "data" / "format-v4" / "shape.h5").around is None

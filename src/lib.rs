@@ -10,7 +10,9 @@
 //! The folders are layers; each imports only those before it in this list:
 //! `numerics`, `error`, `physics`, `discretization`, `scene`, `model`, `jobs`,
 //! `files`, `sweep`, `cli` (and `main.rs` all of them). One exception: a guess may be a
-//! saved shape, so [`jobs::guess`] reads it through [`files::shapefile`].
+//! saved shape, so [`jobs::guess`] reads it through [`files::shapefile`] (and
+//! [`jobs::surface_guess`], for shapes without axial symmetry, through
+//! [`files::surfaceshape`] too).
 
 // No panic from input: `unwrap` and `expect` only where a panic is impossible,
 // each with its reason (tests/panics.rs checks the same without clippy).

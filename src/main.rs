@@ -317,6 +317,7 @@ fn neb(args: NebArgs) -> Result<ExitCode> {
                     ))
                 }
             };
+            pellicle::jobs::surface::refuse(&scene, "neb")?;
             let out = args
                 .output
                 .clone()
@@ -587,6 +588,7 @@ fn converge(
     use pellicle::files::convergefile;
     use pellicle::jobs::converge::{self, Job};
     let scene = Scene::load(scene_path)?;
+    pellicle::jobs::surface::refuse(&scene, "converge")?;
     resources::check(
         &scene,
         match job {
@@ -654,6 +656,9 @@ fn relax(
 ) -> Result<ExitCode> {
     let scene = Scene::load(scene_path)?;
     resources::check(&scene, resources::Job::Shape)?;
+    if scene.discretization.around.is_some() {
+        return relax_surface(&scene, guess, output, adapt.is_some());
+    }
     let guess: Guess = guess.parse()?;
     let out = output.unwrap_or_else(|| PathBuf::from(&scene.output.path));
     let spinner = || Some(Spinner::new(&format!("relax {}", scene.name)));
@@ -792,6 +797,71 @@ fn relax(
     })
 }
 
+/// `relax` on a scene with `discretization.n_u` (a shape without axial
+/// symmetry, [`pellicle::jobs::surface`]): the table, the Hessian's inertia,
+/// the finer rule, the shape file; exit status as for `relax` (3 also where
+/// the finer rule disagrees).
+fn relax_surface(scene: &Scene, guess: &str, output: Option<PathBuf>, adapt: bool) -> Result<ExitCode> {
+    use pellicle::jobs::surface::{self, SurfaceGuess};
+    if adapt {
+        return Err(Error::Scene {
+            file: scene.name.clone(),
+            key: "discretization.n_u".into(),
+            reason: "relax --adapt does not adapt the knots of shapes without axial symmetry yet: run relax without --adapt".into(),
+        });
+    }
+    let guess: SurfaceGuess = guess.parse()?;
+    let out = output.unwrap_or_else(|| PathBuf::from(&scene.output.path));
+    let spinner = Spinner::new(&format!("relax {} (surface)", scene.name));
+    let r = surface::relax(scene, &guess);
+    spinner.finish();
+    let r = r?;
+    let rel = &r.relaxation;
+    let (nv, nu) = (scene.output.samples_v, scene.output.samples_u);
+    let model = &r.surface.axisymmetric;
+    let mean = samples::sample(scene, model, &r.surface.mean_over_u(&rel.x), nv, nu)?;
+    let s = pellicle::model::surface_samples::sample(scene, &r.surface, &rel.x, nv, nu)?;
+    let record = pellicle::files::surfaceshape::SurfaceRecord {
+        scene,
+        relaxed: &r,
+        mean_samples: &mean,
+        samples: &s,
+        guess: guess.to_string(),
+    };
+    pellicle::files::surfaceshape::write(&out, &record)?;
+    testhook::reached("written");
+    let mut stdout = std::io::stdout();
+    let a = scene.discretization.around.as_ref();
+    let _ = write!(stdout, "{}", report::relaxation(scene, r.relaxation.x.len(), &guess.to_string(), rel, &r.breakdown));
+    let _ = writeln!(
+        stdout,
+        "around the cell: n_u = {}, p_u = {}, q_u = {}; {} negative eigenvalues of the 2-D Hessian (inertia of its LDLᵀ); {:.2} s",
+        a.map_or(0, |a| a.n),
+        a.map_or(0, |a| a.p),
+        a.map_or(0, |a| a.q),
+        r.negative.map_or("unknown".to_string(), |k| k.to_string()),
+        r.seconds
+    );
+    let _ = writeln!(
+        stdout,
+        "finer rule (twice the Gauss points per span in u and v): energy {:.12}, relative difference {:.2e} (tolerance {:.0e}), gradient there {:.2e}",
+        r.rule.finer_energy, r.rule.relative_difference, r.rule_tolerance, r.rule.finer_gradient_norm
+    );
+    let _ = writeln!(stdout, "wrote {}", out.display());
+    Ok(if r.is_minimum() {
+        ExitCode::SUCCESS
+    } else if !rel.status.accepted() {
+        eprintln!("warning: the relaxation did not converge: {}", rel.status);
+        ExitCode::from(2)
+    } else if !r.resolved() {
+        eprintln!("warning: the state is not resolved: on twice the Gauss points its energy differs by {:.1e} relative (more than {:.0e}); raise discretization.n_u or q_u", r.rule.relative_difference, r.rule_tolerance);
+        ExitCode::from(3)
+    } else {
+        eprintln!("warning: the result is a critical point but not a minimum ({} negative eigenvalues, smallest {:.3e})", r.negative.map_or("?".to_string(), |k| k.to_string()), rel.spectrum.lowest);
+        ExitCode::from(3)
+    })
+}
+
 /// `sweep`: run the share's missing points (unless `status` or `merge`), then
 /// write the summary (unless `status`) and list the points' states.
 fn sweep_command(
@@ -916,6 +986,7 @@ fn minima(
     (rounds, quiet): (usize, usize),
 ) -> Result<ExitCode> {
     let scene = Scene::load(scene_path)?;
+    pellicle::jobs::surface::refuse(&scene, "minima")?;
     resources::check(&scene, resources::Job::Band)?;
     let guesses = pellicle::jobs::scan::parse_families(guesses)?;
     if quiet == 0 {
@@ -972,6 +1043,7 @@ fn continue_branch(args: ContinueArgs) -> Result<ExitCode> {
         }
         (None, Some(scene_path), Some(request)) => {
             let scene = Scene::load(scene_path)?;
+            pellicle::jobs::surface::refuse(&scene, "continue")?;
             let out = args.output.clone().unwrap_or_else(|| {
                 let p = PathBuf::from(&scene.output.path);
                 p.with_file_name(format!(

@@ -19,7 +19,7 @@ const LAYERS: [&str; 10] = [
 ];
 
 /// `(file, folder it may import although later)`.
-const EXCEPTIONS: [(&str, &str); 1] = [("src/jobs/guess.rs", "files")];
+const EXCEPTIONS: [(&str, &str); 2] = [("src/jobs/guess.rs", "files"), ("src/jobs/surface_guess.rs", "files")];
 
 #[test]
 fn every_folder_imports_only_the_layers_before_it() {

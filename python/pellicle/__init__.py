@@ -6,6 +6,7 @@
     shape = pellicle.open_shape("paths/default-right.h5")      # relax
     shape.samples.tau.plot()                                   # tau over v
     x = pellicle.surface(shape)                                # [v, u, xyz]
+    bent = pellicle.open_shape("paths/surface-bent.h5").around  # n_u scenes: r(v, u), ...
     band = pellicle.open_path("paths/default.h5")              # neb
     band.path.energy.plot(x="arclength"); pellicle.profile(band).plot()
     saddle = band.images[band.saddle.attrs["image"]]           # a Shape
@@ -20,6 +21,7 @@ another kind (the root attribute `format`) is refused with a ValueError naming
 the file.
 """
 from .files import (
+    Around,
     Branch,
     Continuation,
     Convergence,
@@ -37,7 +39,7 @@ from .files import (
 )
 
 __all__ = [
-    "Branch", "Continuation", "Convergence", "Network", "Shape", "TransitionPath",
+    "Around", "Branch", "Continuation", "Convergence", "Network", "Shape", "TransitionPath",
     "open_branch", "open_convergence", "open_network", "open_path", "open_shape",
     "open_sweep", "profile", "surface",
 ]

@@ -96,6 +96,51 @@ def _optional(g: h5py.Group, name: str, read: Callable[[h5py.Group], xr.Dataset]
 
 
 @dataclass(frozen=True)
+class Around:
+    """A shape without axial symmetry (a scene with `discretization.n_u`): the
+    group `around` of its shape file (docs/files.md, "Shapes without axial
+    symmetry").
+
+    attrs: `n_u`, `degree_u`, `q_u`, `period` (2π R0), `R0`,
+        `negative_eigenvalues` (of the 2-D Hessian, by its inertia),
+        `is_minimum` (the certificate), the finer rule's `finer_rule_energy`,
+        `finer_rule_relative_difference`, `finer_rule_gradient_norm`,
+        `finer_rule_q_u`, `finer_rule_q_v`, `rule_tolerance`, `resolved`.
+    coefficients: `r`, `psi`, `z` on (`coefficient_v`, `coefficient_u`): the
+        tensor-product B-spline coefficients, fixed ones included, with
+        `knots_u` (uniform, periodic) on `knot_u`.
+    fixed: 1 where the ends fix the ring of coefficients at a `v` index, on
+        `coefficient_v`.
+    samples: `r`, `psi`, `z`, the six strains and `energy_density` on
+        (`v`, `u`), coordinates `v` and `u` (both ends of `u` included).
+    """
+
+    attrs: dict
+    coefficients: xr.Dataset
+    fixed: xr.Dataset
+    samples: xr.Dataset
+
+    def surface_points(self) -> np.ndarray:
+        """The surface `x[v, u, xyz]` from the sampled fields, `(r cos θ, r sin θ,
+        z)` with `θ = u/R0 + ψ(u, v)`, as the program computes it."""
+        s = self.samples
+        theta = s["u"].values[None, :] / self.attrs["R0"] + s["psi"].values
+        r = s["r"].values
+        return np.stack([r * np.cos(theta), r * np.sin(theta), s["z"].values], axis=-1)
+
+
+def _around(g: h5py.Group) -> Around:
+    coefficients = _dataset(g["coefficients"], ("coefficient_v", "coefficient_u"))
+    coefficients = coefficients.assign(knots_u=_variable(g["knots_u"], ("knot_u",)))
+    return Around(
+        attrs=_attrs(g),
+        coefficients=coefficients,
+        fixed=_dataset(g["fixed"], ("coefficient_v",)),
+        samples=_dataset(g["samples"], ("v", "u"), coords=("v", "u")),
+    )
+
+
+@dataclass(frozen=True)
 class Shape:
     """One shape: a shape file (`pellicle relax`) or one image of a path file.
 
@@ -127,10 +172,14 @@ class Shape:
     stability: the check against non-axisymmetric modes (`negative`,
         `lowest_eigenvalues` on (`state`, `mode`, ...), `verdict`, `stable`,
         the unstable eigenvectors on `vector`), else None.
+    around: a shape without axial symmetry (Around: its 2-D coefficients and
+        samples on (`v`, `u`)), else None; `coefficients` and `samples` then
+        hold its `u`-average, `energy` and `solver` the 2-D shape's own.
     surface: `x` on (`v`, `u`, `xyz`): the points (r cos θ, r sin θ, z),
         θ = u/R0 + ψ, with the coordinates `v`, `u` and `xyz` = x, y, z: the
         stored surface, else computed from the sampled r, ψ, z as the program
-        computes it (equal to its stored surface to rounding).
+        computes it (equal to its stored surface to rounding; for a shape
+        without axial symmetry from `around.samples`).
     """
 
     attrs: dict
@@ -144,13 +193,17 @@ class Shape:
     stored_surface: xr.Dataset | None
     adapt: xr.Dataset | None
     stability: xr.Dataset | None = None
+    around: Around | None = None
 
     @cached_property
     def surface(self) -> xr.Dataset:
         if self.stored_surface is not None:
             return self.stored_surface
-        x = surface_points(self.samples["r"].values, self.samples["psi"].values,
-                           self.samples["z"].values, self.grid.sizes["u"])
+        if self.around is not None:
+            x = self.around.surface_points()
+        else:
+            x = surface_points(self.samples["r"].values, self.samples["psi"].values,
+                               self.samples["z"].values, self.grid.sizes["u"])
         return xr.Dataset(
             {"x": (("v", "u", "xyz"), x, {"units": "length", "long_name": SURFACE_DESCRIPTION,
                                            "description": SURFACE_DESCRIPTION})},
@@ -219,6 +272,7 @@ def _shape(g: h5py.Group, spline: xr.Dataset | None) -> Shape:
         stored_surface=stored,
         adapt=_optional(g, "adapt", lambda a: _dataset(a, ("level",), indicators=("span",))),
         stability=_optional(g, "stability", _stability),
+        around=_around(g["around"]) if "around" in g else None,
     )
 
 

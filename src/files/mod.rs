@@ -13,3 +13,4 @@ pub mod networkfile;
 pub mod pathfile;
 pub mod shapefile;
 pub mod stability;
+pub mod surfaceshape;

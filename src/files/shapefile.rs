@@ -282,7 +282,7 @@ fn write_content(
 
 /// The attribute `energy` and the group `energy`: the total and each term the
 /// scene's model has (energy units).
-fn write_energy(
+pub(crate) fn write_energy(
     group: &hdf5::Group,
     scene: &Scene,
     total: f64,
@@ -307,7 +307,7 @@ fn write_energy(
 
 /// The groups `coefficients` (each field's full array) and `fixed` (which of
 /// them the boundary conditions fix).
-fn write_coefficients(
+pub(crate) fn write_coefficients(
     group: &hdf5::Group,
     scene: &Scene,
     model: &Model,
@@ -410,7 +410,7 @@ pub(crate) const U_GRID: &str =
 
 /// The group `samples`: the fields with two derivatives, the strains and the
 /// energy density on the uniform `v` grid.
-fn write_samples(group: &hdf5::Group, s: &Samples) -> hdf5::Result<()> {
+pub(crate) fn write_samples(group: &hdf5::Group, s: &Samples) -> hdf5::Result<()> {
     let samples = group.create_group("samples")?;
     let nv = s.v.len();
     dataset(&samples, "v", &s.v, &[("v", nv)], "length", V_GRID)?;
@@ -429,7 +429,7 @@ fn write_samples(group: &hdf5::Group, s: &Samples) -> hdf5::Result<()> {
 
 /// The group `surface`: the `u` and `v` grids and, where `points` (the
 /// surface points of [`Samples::surface_into`]) are given, the surface `x`.
-fn write_surface(group: &hdf5::Group, s: &Samples, points: Option<&[f64]>) -> hdf5::Result<()> {
+pub(crate) fn write_surface(group: &hdf5::Group, s: &Samples, points: Option<&[f64]>) -> hdf5::Result<()> {
     let (nv, nu) = (s.v.len(), s.u.len());
     let surface = group.create_group("surface")?;
     dataset(&surface, "u", &s.u, &[("u", nu)], "length", U_GRID)?;

@@ -24,5 +24,7 @@ pub mod relax;
 pub mod scan;
 pub mod stability;
 pub mod stiffen;
+pub mod surface;
+pub mod surface_guess;
 pub mod symmetry;
 pub mod transition;

@@ -11,6 +11,7 @@ pub mod pellicle;
 pub mod reduced;
 pub mod samples;
 pub mod surface;
+pub mod surface_samples;
 
 use crate::discretization::bspline::{Basis, Table};
 use crate::discretization::dofs::Dofs;

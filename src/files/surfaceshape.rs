@@ -1,0 +1,169 @@
+//! Shape files of shapes without axial symmetry (a scene with
+//! `discretization.n_u`; `docs/files.md`, "Shapes without axial
+//! symmetry"): a shape file of the same format and version whose root holds
+//! what an axisymmetric one does — the energy and its terms, the solver's
+//! report, the `v` spline — with `coefficients`, `fixed` and `samples` of
+//! the state's `u`-average (its axisymmetric part) and `surface/x` the 2-D
+//! surface itself, plus the group `around`: the 2-D coefficients of each
+//! field on `(coefficient_v, coefficient_u)`, the fields, strains and
+//! energy density sampled on `(v, u)`, the basis in `u`, the Hessian's
+//! inertia and the re-evaluation on the finer rule.
+
+use crate::error::{Error, Result};
+use crate::files::h5::{self, attr_bool, attr_f64, attr_u64, dataset, err, mask};
+use crate::files::shapefile::{self, STRAIN_META, U_GRID, V_GRID};
+use crate::jobs::surface::SurfaceRelaxed;
+use crate::model::samples::Samples;
+use crate::model::surface::SurfaceModel;
+use crate::model::surface_samples::SurfaceSamples;
+use crate::scene::{Scene, SurfaceFile};
+use std::path::Path;
+
+/// The group of a shape file that holds the 2-D shape.
+pub const GROUP: &str = "around";
+
+/// Everything a 2-D shape file records.
+pub struct SurfaceRecord<'a> {
+    pub scene: &'a Scene,
+    pub relaxed: &'a SurfaceRelaxed,
+    /// The `u`-average sampled by the axisymmetric model.
+    pub mean_samples: &'a Samples,
+    /// The 2-D state sampled on the same grids.
+    pub samples: &'a SurfaceSamples,
+    pub guess: String,
+}
+
+/// Writes `rec` to `path` atomically.
+pub fn write(path: &Path, rec: &SurfaceRecord) -> Result<()> {
+    h5::write_atomically(path, |file| fill(file, rec).map_err(err(path)))
+}
+
+fn fill(file: &hdf5::File, rec: &SurfaceRecord) -> hdf5::Result<()> {
+    let (scene, r) = (rec.scene, rec.relaxed);
+    let surface = &r.surface;
+    let rel = &r.relaxation;
+    h5::attr_str(file, "format", shapefile::FORMAT)?;
+    attr_u64(file, "format_version", shapefile::FORMAT_VERSION)?;
+    h5::attr_str(file, "pellicle_version", env!("CARGO_PKG_VERSION"))?;
+    h5::attr_str(file, "scene", &scene.source)?;
+    h5::attr_str(file, "scene_name", &scene.name)?;
+    h5::attr_str(file, "model", scene.model.name())?;
+    h5::attr_str(file, "guess", &rec.guess)?;
+    shapefile::write_solver(file, rel)?;
+    let axis = &surface.axisymmetric;
+    shapefile::write_spline(file, axis)?;
+    shapefile::write_energy(file, scene, rel.energy, &r.breakdown)?;
+    shapefile::write_coefficients(file, scene, axis, &surface.mean_over_u(&rel.x))?;
+    shapefile::write_samples(file, rec.mean_samples)?;
+    let stored = scene.output.surfaces_of(SurfaceFile::Shape);
+    shapefile::write_surface(file, rec.mean_samples, stored.then_some(&rec.samples.points[..]))?;
+    write_around(file, scene, r, rec.samples)
+}
+
+/// The group [`GROUP`].
+fn write_around(file: &hdf5::File, scene: &Scene, r: &SurfaceRelaxed, s: &SurfaceSamples) -> hdf5::Result<()> {
+    let surface = &r.surface;
+    let g = file.create_group(GROUP)?;
+    let knots = &surface.landscape.u.knots;
+    let (n_u, n_v) = (surface.n_u(), surface.n_v());
+    attr_u64(&g, "n_u", n_u as u64)?;
+    attr_u64(&g, "degree_u", knots.degree() as u64)?;
+    attr_u64(&g, "q_u", surface.landscape.u.q as u64)?;
+    attr_f64(&g, "period", knots.period())?;
+    attr_f64(&g, "R0", scene.r0)?;
+    attr_u64(&g, "negative_eigenvalues", r.negative.map_or(u64::MAX, |k| k as u64))?;
+    attr_bool(&g, "inertia_known", r.negative.is_some())?;
+    attr_bool(&g, "is_minimum", r.is_minimum())?;
+    attr_f64(&g, "finer_rule_energy", r.rule.finer_energy)?;
+    attr_f64(&g, "finer_rule_relative_difference", r.rule.relative_difference)?;
+    attr_f64(&g, "finer_rule_gradient_norm", r.rule.finer_gradient_norm)?;
+    attr_u64(&g, "finer_rule_q_u", 2 * surface.landscape.u.q as u64)?;
+    attr_u64(&g, "finer_rule_q_v", 2 * surface.landscape.v.q as u64)?;
+    attr_f64(&g, "rule_tolerance", r.rule_tolerance)?;
+    attr_bool(&g, "resolved", r.resolved())?;
+    attr_f64(&g, "seconds", r.seconds)?;
+    let period = knots.period();
+    let u_knots: Vec<f64> = (0..=n_u).map(|i| period * i as f64 / n_u as f64).collect();
+    dataset(&g, "knots_u", &u_knots, &[("knot_u", n_u + 1)], "length", "uniform periodic knots in u on [0, 2 pi R0] (the basis wraps around)")?;
+    h5::dimension(&g, "coefficient_v", n_v)?;
+    h5::dimension(&g, "coefficient_u", n_u)?;
+    let coeffs = g.create_group("coefficients")?;
+    let fixed = g.create_group("fixed")?;
+    let c = surface.coefficients(&r.relaxation.x);
+    for (f, name) in scene.field_names().iter().enumerate() {
+        let (units, meaning) = shapefile::field_meta(name);
+        dataset(
+            &coeffs,
+            name,
+            &c[f],
+            &[("coefficient_v", n_v), ("coefficient_u", n_u)],
+            units,
+            &format!("tensor-product B-spline coefficients of {} (full array, fixed ones included; row: v index, column: u index)", meaning.replace("(v)", "(u, v)")),
+        )?;
+        let m: Vec<u8> = (0..n_v).map(|jv| surface.dofs().is_fixed(jv * n_u, f) as u8).collect();
+        mask(&fixed, name, &m, "coefficient_v", "1 where the boundary conditions fix the whole ring of coefficients at this v index, 0 where it is free")?;
+    }
+    let samples = g.create_group("samples")?;
+    let (nv, nu) = (s.v.len(), s.u.len());
+    dataset(&samples, "v", &s.v, &[("v", nv)], "length", V_GRID)?;
+    dataset(&samples, "u", &s.u, &[("u", nu)], "length", U_GRID)?;
+    let dims = [("v", nv), ("u", nu)];
+    for (f, name) in scene.field_names().iter().enumerate() {
+        let (units, meaning) = shapefile::field_meta(name);
+        dataset(&samples, name, &s.fields[f], &dims, units, &meaning.replace("(v)", "(u, v)"))?;
+    }
+    for (k, (name, units, desc)) in STRAIN_META.iter().enumerate() {
+        dataset(&samples, name, &s.strains[k], &dims, units, desc)?;
+    }
+    dataset(
+        &samples,
+        "energy_density",
+        &s.density,
+        &dims,
+        "energy/length^2",
+        "energy density w(u, v) per unit reference area (before the factor rho)",
+    )?;
+    Ok(())
+}
+
+/// Whether the shape file at `path` holds a shape without axial symmetry.
+pub fn is_surface(path: &Path) -> Result<bool> {
+    let file = h5::open(path, shapefile::FORMAT, "shape")?;
+    Ok(file.link_exists(GROUP))
+}
+
+/// The full 2-D coefficient arrays `[r, ψ, z]` (each `n_v n_u`, index `jv n_u
+/// + iu`) of the 2-D shape at `path`, refused where its scene differs from
+/// `scene` or its arrays do not fit `surface`.
+pub fn read_for(path: &Path, scene: &Scene, surface: &SurfaceModel) -> Result<[Vec<f64>; 3]> {
+    let saved = shapefile::read_shape(path)?;
+    // the discretization compared includes n_u, p_u, q_u
+    let diff = scene.differences(&saved.scene);
+    if !diff.is_empty() {
+        return Err(Error::Mismatch {
+            path: path.to_path_buf(),
+            reason: format!(
+                "this shape belongs to another scene (`{}`): its {} differ from scene `{}`; relax it with its own scene, or start from a built-in guess",
+                saved.scene.name,
+                diff.join(", "),
+                scene.name
+            ),
+        });
+    }
+    let file = h5::open(path, shapefile::FORMAT, "shape")?;
+    let e = err(path);
+    let g = file.group(&format!("{GROUP}/coefficients")).map_err(&e)?;
+    let n = surface.n_u() * surface.n_v();
+    let mut out: [Vec<f64>; 3] = Default::default();
+    for (f, name) in scene.field_names().iter().enumerate() {
+        let c = g.dataset(name).and_then(|d| h5::read_f64s(&d)).map_err(&e)?;
+        if c.len() != n || c.iter().any(|x| !x.is_finite()) {
+            return Err(Error::file(
+                path,
+                format!("`{GROUP}/coefficients/{name}`: expected {n} finite coefficients (n_v × n_u = {} × {})", surface.n_v(), surface.n_u()),
+            ));
+        }
+        out[f] = c;
+    }
+    Ok(out)
+}
