@@ -12,8 +12,9 @@
 //! `numerics`, `error`, `physics`, `discretization`, `scene`, `model`, `jobs`,
 //! `files`, `control`, `sweep`, `cli` (and `main.rs` all of them), and no
 //! module reaches back to one that reaches it (`tests/layers.rs`). A guess
-//! that is a saved shape is read by the caller ([`files::shapefile::resolve`])
-//! before the job sees it. Where each part lives: `docs/source-layout.md`.
+//! that is a saved shape is read by the caller ([`files::shapefile::resolve`],
+//! [`files::surfaceshape::resolve`]) before the job sees it. Where each part
+//! lives: `docs/source-layout.md`.
 
 // No panic from input: `unwrap` and `expect` only where a panic is impossible,
 // each with its reason (tests/panics.rs checks the same without clippy).

@@ -35,6 +35,7 @@ pub fn run(args: ContinueArgs) -> Result<Exit> {
         }
         (None, Some(scene_path), Some(request)) => {
             let scene = Scene::load(scene_path)?;
+            crate::jobs::surface::refuse(&scene, "continue")?;
             let out = args.output.clone().unwrap_or_else(|| {
                 let p = PathBuf::from(&scene.output.path);
                 p.with_file_name(format!(

@@ -18,6 +18,7 @@ pub fn run(
     (rounds, quiet): (usize, usize),
 ) -> Result<Exit> {
     let scene = Scene::load(scene_path)?;
+    crate::jobs::surface::refuse(&scene, "minima")?;
     resources::check(&scene, resources::Job::Band)?;
     let guesses = crate::jobs::scan::parse_families_with(guesses, shapefile::resolve)?;
     if quiet == 0 {

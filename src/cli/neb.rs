@@ -249,6 +249,7 @@ fn new_job(args: &NebArgs) -> Result<ControlFlow<Exit, (NebJob, PathBuf)>> {
             ))
         }
     };
+    crate::jobs::surface::refuse(&scene, "neb")?;
     let out = args
         .output
         .clone()

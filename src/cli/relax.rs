@@ -23,6 +23,9 @@ pub fn run(
 ) -> Result<Exit> {
     let scene = Scene::load(scene_path)?;
     resources::check(&scene, resources::Job::Shape)?;
+    if scene.discretization.around.is_some() {
+        return run_surface(&scene, guess, output, adapt.is_some());
+    }
     let guess = shapefile::guess(guess)?;
     let out = output.unwrap_or_else(|| PathBuf::from(&scene.output.path));
     let spinner = || Some(Spinner::new(&format!("relax {}", scene.name)));
@@ -179,5 +182,63 @@ fn status(r: &RelaxedShape) -> Exit {
             eprintln!("warning: the relaxation did not converge: {status}");
             Exit::NotConverged
         }
+    }
+}
+
+/// `relax` on a scene with `discretization.n_u` (a shape without axial
+/// symmetry, [`crate::jobs::surface`]): the table, the Hessian's inertia,
+/// the finer rule, the shape file; exit status as for `relax` (3 also where
+/// the finer rule disagrees).
+fn run_surface(scene: &Scene, guess: &str, output: Option<PathBuf>, adapt: bool) -> Result<Exit> {
+    use crate::files::surfaceshape;
+    use crate::jobs::surface::{self, NamedSurface};
+    if adapt {
+        return Err(crate::error::Error::Scene {
+            file: scene.name.clone(),
+            key: "discretization.n_u".into(),
+            reason: "relax --adapt does not adapt the knots of shapes without axial symmetry yet: run relax without --adapt".into(),
+        });
+    }
+    let named: NamedSurface = guess.parse()?;
+    let guess = surfaceshape::resolve(named, scene, &crate::model::surface::SurfaceModel::new(scene)?)?;
+    let out = output.unwrap_or_else(|| PathBuf::from(&scene.output.path));
+    let spinner = Spinner::new(&format!("relax {} (surface)", scene.name));
+    let r = surface::relax(scene, &guess);
+    spinner.finish();
+    let r = r?;
+    let rel = &r.relaxation;
+    let (nv, nu) = (scene.output.samples_v, scene.output.samples_u);
+    let mean = samples::sample(scene, &r.surface.axisymmetric, &r.surface.mean_over_u(&rel.x), nv, nu)?;
+    let s = crate::model::surface_samples::sample(scene, &r.surface, &rel.x, nv, nu)?;
+    let record = surfaceshape::SurfaceRecord {
+        scene,
+        relaxed: &r,
+        mean_samples: &mean,
+        samples: &s,
+        guess: guess.to_string(),
+    };
+    surfaceshape::write(&out, &record)?;
+    testhook::reached("written");
+    let mut stdout = std::io::stdout();
+    let _ = write!(stdout, "{}", report::relaxation(scene, rel.x.len(), &guess.to_string(), rel, &r.breakdown));
+    let _ = writeln!(stdout, "{}", report::surface(scene, &r));
+    let _ = writeln!(stdout, "wrote {}", out.display());
+    Ok(surface_exit(&r))
+}
+
+/// The exit status of a 2-D relaxation, its warning on stderr.
+fn surface_exit(r: &crate::jobs::surface::SurfaceRelaxed) -> Exit {
+    let rel = &r.relaxation;
+    if r.is_minimum() {
+        Exit::Done
+    } else if !rel.status.accepted() {
+        eprintln!("warning: the relaxation did not converge: {}", rel.status);
+        Exit::NotConverged
+    } else if !r.resolved() {
+        eprintln!("warning: the state is not resolved: on twice the Gauss points its energy differs by {:.1e} relative (more than {:.0e}); raise discretization.n_u or q_u", r.rule.relative_difference, r.rule_tolerance);
+        Exit::NotAsked
+    } else {
+        eprintln!("warning: the result is a critical point but not a minimum ({} negative eigenvalues, smallest {:.3e})", r.negative.map_or("?".to_string(), |k| k.to_string()), rel.spectrum.lowest);
+        Exit::NotAsked
     }
 }

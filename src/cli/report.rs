@@ -670,3 +670,21 @@ pub fn stability(st: &crate::jobs::stability::Stability, saddle: bool) -> String
         if saddle { v.as_saddle() } else { v.as_minimum() }
     )
 }
+
+/// The lines of a 2-D relaxation after its table: the discretization
+/// around the cell and the Hessian's inertia, and the finer rule.
+pub fn surface(scene: &crate::scene::Scene, r: &crate::jobs::surface::SurfaceRelaxed) -> String {
+    let a = scene.discretization.around.as_ref();
+    format!(
+        "around the cell: n_u = {}, p_u = {}, q_u = {}; {} negative eigenvalues of the 2-D Hessian (inertia of its LDLᵀ); {:.2} s\nfiner rule (twice the Gauss points per span in u and v): energy {:.12}, relative difference {:.2e} (tolerance {:.0e}), gradient there {:.2e}",
+        a.map_or(0, |a| a.n),
+        a.map_or(0, |a| a.p),
+        a.map_or(0, |a| a.q),
+        r.negative.map_or("unknown".to_string(), |k| k.to_string()),
+        r.seconds,
+        r.rule.finer_energy,
+        r.rule.relative_difference,
+        r.rule_tolerance,
+        r.rule.finer_gradient_norm
+    )
+}

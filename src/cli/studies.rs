@@ -33,6 +33,7 @@ pub fn converge(
     use crate::files::convergefile;
     use crate::jobs::converge::{self, Job};
     let scene = Scene::load(scene_path)?;
+    crate::jobs::surface::refuse(&scene, "converge")?;
     resources::check(
         &scene,
         match job {

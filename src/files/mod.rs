@@ -14,4 +14,5 @@ pub mod networkfile;
 pub mod pathfile;
 pub mod shapefile;
 pub mod stability;
+pub mod surfaceshape;
 pub mod sweepfile;

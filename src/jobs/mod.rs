@@ -31,5 +31,7 @@ pub mod scan;
 pub mod stability;
 pub mod stiffen;
 pub mod stiffen_band;
+pub mod surface;
+pub mod surface_guess;
 pub mod symmetry;
 pub mod transition;

@@ -58,6 +58,18 @@ pub(super) struct SpontaneousFile {
     pub(super) kappa2: Option<toml::Value>,
     pub(super) tau: Option<toml::Value>,
     pub(super) kappa_con: Option<toml::Value>,
+    pub(super) around: Option<Vec<AroundFile>>,
+}
+
+/// `[[spontaneous.around]]`: one term of a spontaneous strain's Fourier
+/// series around the cell.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct AroundFile {
+    pub(super) strain: String,
+    pub(super) m: i64,
+    pub(super) cos: Option<toml::Value>,
+    pub(super) sin: Option<toml::Value>,
 }
 
 #[derive(Clone, Copy, PartialEq, Deserialize)]
@@ -105,6 +117,9 @@ pub(super) struct DiscretizationFile {
     pub(super) grading: Option<f64>,
     pub(super) knots: Option<Vec<f64>>,
     pub(super) stretching: Option<String>,
+    pub(super) n_u: Option<usize>,
+    pub(super) p_u: Option<usize>,
+    pub(super) q_u: Option<usize>,
     pub(super) tolerance: Option<f64>,
     pub(super) auto_adapt: Option<bool>,
 }

@@ -64,8 +64,13 @@ pub struct Scene {
     /// Reference length `L0`.
     pub l0: f64,
     pub moduli: Moduli,
-    /// Spontaneous `κ1*, κ2*, τ*, κ_con*` as functions of `v`.
+    /// Spontaneous `κ1*, κ2*, τ*, κ_con*` as functions of `v` (their means
+    /// over `u` where [`Scene::actuation`] adds terms that depend on `u`).
     pub spontaneous: [StrainProfile; 4],
+    /// Terms of the spontaneous strains' Fourier series around the cell
+    /// (`[[spontaneous.around]]`; none for uniform actuation), which need
+    /// `discretization.n_u`.
+    pub actuation: Vec<Actuation>,
     pub boundary: Boundary,
     pub discretization: Discretization,
     pub solver: SolverSettings,
@@ -223,6 +228,23 @@ impl StrainProfile {
     }
 }
 
+/// The spontaneous strains' names in scene files, in the order of
+/// [`Spontaneous`] (`κ1*, κ2*, τ*, κ_con*`).
+pub const STRAIN_NAMES: [&str; 4] = ["kappa1", "kappa2", "tau", "kappa_con"];
+
+/// One term of a spontaneous strain's Fourier series in `u` (rods actuated
+/// around the cell, MODEL.md §7 "Actuation"): `cos(v) cos(m u/R0) + sin(v)
+/// sin(m u/R0)` added to strain `strain` ([`STRAIN_NAMES`] order), with
+/// `m ≥ 1` and each coefficient a constant or a table in `v` (per unit
+/// length, as the strain).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Actuation {
+    pub strain: usize,
+    pub m: usize,
+    pub cos: StrainProfile,
+    pub sin: StrainProfile,
+}
+
 /// Fixed values at one end, one per field of the model (`[r, ψ, z]` or `[γ]`),
 /// `None` where free.
 pub type End = Vec<Option<f64>>;
@@ -256,6 +278,22 @@ pub struct Discretization {
     pub interior: Option<Vec<f64>>,
     /// How the stretching strains enter the energy.
     pub stretching: Stretching,
+    /// The discretization around the cell (`discretization.n_u`, `p_u`,
+    /// `q_u`) of a surface without axial symmetry; `None` (no `n_u`) for
+    /// today's axisymmetric fields of `v` alone.
+    pub around: Option<Around>,
+}
+
+/// The fields' discretization in `u` around the cell, for shapes without
+/// axial symmetry ([`crate::model::surface`]): periodic B-splines of degree
+/// `p` (≥ 3, default 3) on `n ≥ p + 1` uniform spans of the circumference
+/// `2πR0`, integrated by `q ≥ p + 1` Gauss points per span (default `p + 1`,
+/// the least that integrates every product of two splines exactly).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Around {
+    pub n: usize,
+    pub p: usize,
+    pub q: usize,
 }
 
 /// How the stretching energy is discretized (`discretization.stretching`).
@@ -321,9 +359,26 @@ impl Scene {
         }
     }
 
-    /// Spontaneous strains `[κ1*, κ2*, τ*, κ_con*]` at `v`.
+    /// Spontaneous strains `[κ1*, κ2*, τ*, κ_con*]` at `v` (their means over
+    /// `u` where the actuation depends on `u`).
     pub fn spontaneous_at(&self, v: f64) -> Spontaneous {
         self.spontaneous.clone().map(|p| p.at(v))
+    }
+
+    /// Spontaneous strains at `(u, v)`: [`Scene::spontaneous_at`] plus the
+    /// actuation's terms in `u`.
+    pub fn spontaneous_around(&self, u: f64, v: f64) -> Spontaneous {
+        let mut s = self.spontaneous_at(v);
+        for a in &self.actuation {
+            let angle = a.m as f64 * u / self.r0;
+            s[a.strain] += a.cos.at(v) * angle.cos() + a.sin.at(v) * angle.sin();
+        }
+        s
+    }
+
+    /// Whether the spontaneous strains depend on `u`.
+    pub fn actuation_depends_on_u(&self) -> bool {
+        !self.actuation.is_empty()
     }
 
     /// Names of the scene properties in which `other` differs from `self` as a
@@ -340,7 +395,7 @@ impl Scene {
         if self.moduli != other.moduli {
             d.push("moduli");
         }
-        if self.spontaneous != other.spontaneous {
+        if self.spontaneous != other.spontaneous || self.actuation != other.actuation {
             d.push("spontaneous strains");
         }
         if self.boundary != other.boundary {

@@ -58,11 +58,18 @@ impl Scene {
         let (r0, l0) = validate::geometry(&c, &raw.geometry)?;
         let moduli = validate::moduli(&c, model, &raw.moduli)?;
         let spontaneous = validate::spontaneous(&c, raw.spontaneous.as_ref(), r0, l0)?;
+        let actuation = validate::actuation(&c, raw.spontaneous.as_ref(), l0)?;
         let boundary = match model {
             ModelKind::Full => boundary::boundary(&c, &raw.boundary, r0, l0)?,
             ModelKind::Reduced => boundary::reduced_boundary(&c, &raw.boundary, r0, l0)?,
         };
-        let discretization = validate::discretization(&c, &raw.discretization, l0)?;
+        let discretization = validate::discretization(&c, &raw.discretization, l0, model)?;
+        if !actuation.is_empty() && discretization.around.is_none() {
+            return c.fail(
+                "spontaneous.around",
+                "an actuation that depends on u needs a surface without axial symmetry: give discretization.n_u (coefficients around the cell)",
+            );
+        }
         let (solver, solver_nested) = validate::solver(&c, raw.solver.as_ref())?;
         let output = validate::output(&c, raw.output.as_ref(), &name)?;
         let neb = validate::neb(&c, raw.neb.as_ref())?;
@@ -78,6 +85,7 @@ impl Scene {
             l0,
             moduli,
             spontaneous,
+            actuation,
             boundary,
             discretization,
             solver,
