@@ -199,15 +199,23 @@ fn stability_check(c: &mut Criterion) {
         let (scene, model, norms, x0) = default_at(n);
         let x = relaxed(&scene, &model, &norms, x0);
         g.bench_function(format!("modes 1..=4, n = {n}"), |b| {
-            b.iter(|| pellicle::jobs::stability::check(&scene, &model, std::hint::black_box(&x)).unwrap())
+            b.iter(|| {
+                pellicle::jobs::stability::check(&scene, &model, std::hint::black_box(&x)).unwrap()
+            })
         });
         let blocks = pellicle::model::modes::ModeBlocks::new(&model, &x).unwrap();
         g.bench_function(format!("the general density's Hessians, n = {n}"), |b| {
-            b.iter(|| pellicle::model::modes::ModeBlocks::new(&model, std::hint::black_box(&x)).unwrap())
+            b.iter(|| {
+                pellicle::model::modes::ModeBlocks::new(&model, std::hint::black_box(&x)).unwrap()
+            })
         });
-        g.bench_function(format!("mode 1's block, n = {n}"), |b| b.iter(|| blocks.block(1)));
+        g.bench_function(format!("mode 1's block, n = {n}"), |b| {
+            b.iter(|| blocks.block(1))
+        });
         let block = blocks.block(1);
-        g.bench_function(format!("mode 1's inertia, n = {n}"), |b| b.iter(|| block.negative().unwrap()));
+        g.bench_function(format!("mode 1's inertia, n = {n}"), |b| {
+            b.iter(|| block.negative().unwrap())
+        });
         g.bench_function(format!("mode 1's lowest 4 eigenpairs, n = {n}"), |b| {
             b.iter(|| block.lowest(4).unwrap())
         });

@@ -73,7 +73,11 @@ fn the_compressed_cylinder_loses_mode_one_at_the_closed_form_compression() {
         let c = follow(&scene, Guess::Compressed, 0.005, 0.1);
         assert_eq!(c.branches.len(), 1);
         for p in &c.branches[0].coefficients {
-            assert!(p[1].iter().all(|psi| psi.abs() < 1e-12), "n = {n}: psi {:?}", p[1]);
+            assert!(
+                p[1].iter().all(|psi| psi.abs() < 1e-12),
+                "n = {n}: psi {:?}",
+                p[1]
+            );
         }
         let modes = c.modes.as_ref().expect("the scene asks for modes 1 and 2");
         assert_eq!(modes.max_mode, 2);
@@ -85,9 +89,16 @@ fn the_compressed_cylinder_loses_mode_one_at_the_closed_form_compression() {
             .min_by(|a, b| a.lambda.total_cmp(&b.lambda))
             .expect("mode 1 loses stability on the range");
         assert_eq!((first.before, first.past), (0, 2), "n = {n}");
-        assert!(first.bracket <= LOCATE_TOL * 0.095, "n = {n}: bracket {:e}", first.bracket);
+        assert!(
+            first.bracket <= LOCATE_TOL * 0.095,
+            "n = {n}: bracket {:e}",
+            first.bracket
+        );
         let exact = closed_form_onset(&scene, (0.005, 0.05));
-        println!("n = {n}: mode 1 loses stability at delta = {:.12} (closed form {exact:.12})", first.lambda);
+        println!(
+            "n = {n}: mode 1 loses stability at delta = {:.12} (closed form {exact:.12})",
+            first.lambda
+        );
         errors.push((first.lambda - exact).abs());
         // mode 1 is stable at every point before it, unstable at the next
         let rows = &modes.points[0];
@@ -113,20 +124,41 @@ fn the_twisted_minimum_is_unstable_in_mode_one_below_a_located_compression() {
     let rows = &modes.points[0];
     assert!(c.branches[0].branch.points.iter().all(|p| p.unstable == 0));
     let [b] = modes.bifurcations.as_slice() else {
-        panic!("{:?}", modes.bifurcations.iter().map(|b| (b.m, b.lambda)).collect::<Vec<_>>());
+        panic!(
+            "{:?}",
+            modes
+                .bifurcations
+                .iter()
+                .map(|b| (b.m, b.lambda))
+                .collect::<Vec<_>>()
+        );
     };
     assert_eq!((b.m, b.before, b.past), (1, 2, 0));
     assert!(b.bracket <= LOCATE_TOL * 1.15);
     assert!(rows[..=b.after].iter().all(|p| p.negative[0] == 2));
     assert!(rows[b.after + 1..].iter().all(|p| p.negative[0] == 0));
     for m in 1..4 {
-        let least = rows.iter().map(|p| p.lowest[m]).fold(f64::INFINITY, f64::min);
+        let least = rows
+            .iter()
+            .map(|p| p.lowest[m])
+            .fold(f64::INFINITY, f64::min);
         assert!(least > 0.0, "mode {}: {least:e}", m + 1);
     }
-    println!("mode 1 of the twisted minimum is stable from delta = {:.12}", b.lambda);
+    println!(
+        "mode 1 of the twisted minimum is stable from delta = {:.12}",
+        b.lambda
+    );
     for (delta, unstable) in [(b.lambda - 2e-3, 2), (b.lambda + 2e-3, 0)] {
         let at = scene.with_value("boundary.delta", delta).unwrap();
-        let shape = relax::run(at, &Guess::Twist(2.0), None, false, || None::<Silent>, &mut |_| {}).unwrap();
+        let shape = relax::run(
+            at,
+            &Guess::Twist(2.0),
+            None,
+            false,
+            || None::<Silent>,
+            &mut |_| {},
+        )
+        .unwrap();
         assert!(shape.relaxation.is_minimum());
         let check = shape.stability.expect("checked").unwrap();
         assert_eq!(check.mode(1).unwrap().negative, unstable, "delta = {delta}");

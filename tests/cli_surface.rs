@@ -33,11 +33,19 @@ fn integrated(f: &hdf5::File, rho: f64) -> f64 {
     let (nv, nu) = (v.len(), u.len());
     assert!(nv % 2 == 1);
     let du = u[1] - u[0];
-    let ring: Vec<f64> = (0..nv).map(|i| (0..nu - 1).map(|j| w[i * nu + j]).sum::<f64>() * du).collect();
+    let ring: Vec<f64> = (0..nv)
+        .map(|i| (0..nu - 1).map(|j| w[i * nu + j]).sum::<f64>() * du)
+        .collect();
     let hv = v[1] - v[0];
     let simpson: f64 = (0..nv)
         .map(|i| {
-            let c = if i == 0 || i == nv - 1 { 1.0 } else if i % 2 == 1 { 4.0 } else { 2.0 };
+            let c = if i == 0 || i == nv - 1 {
+                1.0
+            } else if i % 2 == 1 {
+                4.0
+            } else {
+                2.0
+            };
             c * ring[i]
         })
         .sum::<f64>()
@@ -69,7 +77,10 @@ fn the_bent_scene_relaxes_to_a_certified_bent_minimum_and_round_trips() {
     let seconds = t.elapsed().as_secs_f64();
     let stdout = common::success_stdout(&run);
     println!("{stdout}relax: {seconds:.2} s");
-    assert!(stdout.contains("0 negative eigenvalues of the 2-D Hessian"), "{stdout}");
+    assert!(
+        stdout.contains("0 negative eigenvalues of the 2-D Hessian"),
+        "{stdout}"
+    );
     let scene = Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join(BENT)).unwrap();
     let f = hdf5::File::open(&out).unwrap();
     let g = f.group("around").unwrap();
@@ -80,8 +91,14 @@ fn the_bent_scene_relaxes_to_a_certified_bent_minimum_and_round_trips() {
     assert!(rule <= 1e-8, "{rule:e}");
     let energy: f64 = attr(&f, "energy");
     let terms = f.group("energy").unwrap();
-    let sum: f64 = pellicle::physics::energy::TERM_NAMES.iter().map(|n| attr::<f64>(&terms, n)).sum();
-    assert!((sum - energy).abs() <= 1e-12 * energy, "{sum} against {energy}");
+    let sum: f64 = pellicle::physics::energy::TERM_NAMES
+        .iter()
+        .map(|n| attr::<f64>(&terms, n))
+        .sum();
+    assert!(
+        (sum - energy).abs() <= 1e-12 * energy,
+        "{sum} against {energy}"
+    );
     let by_samples = integrated(&f, scene.moduli.rho);
     println!("E = {energy:.12}, from the sampled density {by_samples:.12}, finer rule {rule:.2e}");
     assert!((by_samples - energy).abs() <= 2e-4 * energy);
@@ -98,28 +115,43 @@ fn the_bent_scene_relaxes_to_a_certified_bent_minimum_and_round_trips() {
     let r = data(&f, "around/coefficients/r");
     let spread = r
         .chunks(n_u)
-        .map(|ring| ring.iter().cloned().fold(f64::MIN, f64::max) - ring.iter().cloned().fold(f64::MAX, f64::min))
+        .map(|ring| {
+            ring.iter().cloned().fold(f64::MIN, f64::max)
+                - ring.iter().cloned().fold(f64::MAX, f64::min)
+        })
         .fold(0.0, f64::max);
     println!("largest spread of r around a ring of coefficients: {spread:.4e}");
     assert!(spread > 1e-3);
     // the mirror twin
     let twin = dir.join("twin.h5");
-    common::success_stdout(&common::run_to(&["relax", BENT, "--guess", "twist:-2"], &twin));
+    common::success_stdout(&common::run_to(
+        &["relax", BENT, "--guess", "twist:-2"],
+        &twin,
+    ));
     let e_twin: f64 = attr(&hdf5::File::open(&twin).unwrap(), "energy");
-    assert!((e_twin - energy).abs() <= 1e-12 * energy, "{e_twin} against {energy}");
+    assert!(
+        (e_twin - energy).abs() <= 1e-12 * energy,
+        "{e_twin} against {energy}"
+    );
     // read back: by the library, and as the guess of a relaxation
     let surface = SurfaceModel::new(&scene).unwrap();
     let c = surfaceshape::read_for(&out, &scene, &surface).unwrap();
     assert_eq!(c[0], r);
     assert!(surfaceshape::is_surface(&out).unwrap());
     let again = dir.join("again.h5");
-    let stdout = common::success_stdout(&common::run_to(&["relax", BENT, "--guess", out.to_str().unwrap()], &again));
+    let stdout = common::success_stdout(&common::run_to(
+        &["relax", BENT, "--guess", out.to_str().unwrap()],
+        &again,
+    ));
     assert!(stdout.contains("converged after 0 iterations"), "{stdout}");
     let e_again: f64 = attr(&hdf5::File::open(&again).unwrap(), "energy");
     assert_eq!(e_again, energy);
     // a mode of the axisymmetric twisted minimum reaches the same minimum
     let moded = dir.join("mode.h5");
-    let stdout = common::success_stdout(&common::run_to(&["relax", BENT, "--guess", "mode:1:0.05:twist:2"], &moded));
+    let stdout = common::success_stdout(&common::run_to(
+        &["relax", BENT, "--guess", "mode:1:0.05:twist:2"],
+        &moded,
+    ));
     let e_mode: f64 = attr(&hdf5::File::open(&moded).unwrap(), "energy");
     println!("{stdout}");
     assert!((e_mode - energy).abs() <= 1e-10 * energy);
@@ -134,31 +166,74 @@ fn the_bent_scene_relaxes_to_a_certified_bent_minimum_and_round_trips() {
 fn saved_shapes_as_guesses_and_shapes_of_other_scenes() {
     let dir = common::tmpdir("cli-surface-saved");
     let axis = dir.join("axis.h5");
-    common::success_stdout(&common::run_to(&["relax", "configs/default.toml", "--guess", "twist:2"], &axis));
-    for guess in [axis.display().to_string(), format!("mode:1:0.02:{}", axis.display())] {
+    common::success_stdout(&common::run_to(
+        &["relax", "configs/default.toml", "--guess", "twist:2"],
+        &axis,
+    ));
+    for guess in [
+        axis.display().to_string(),
+        format!("mode:1:0.02:{}", axis.display()),
+    ] {
         let out = dir.join("from-axis.h5");
-        let stdout = common::success_stdout(&common::run_to(&["relax", BENT, "--guess", &guess], &out));
-        assert!(stdout.contains("0 negative eigenvalues"), "{guess}: {stdout}");
+        let stdout =
+            common::success_stdout(&common::run_to(&["relax", BENT, "--guess", &guess], &out));
+        assert!(
+            stdout.contains("0 negative eigenvalues"),
+            "{guess}: {stdout}"
+        );
     }
     let other = dir.join("other.h5");
-    common::success_stdout(&common::run_to(&["relax", "configs/chiral-1-1-100.toml", "--guess", "twist:2"], &other));
-    let run = common::run_to(&["relax", BENT, "--guess", other.to_str().unwrap()], &dir.join("x.h5"));
+    common::success_stdout(&common::run_to(
+        &["relax", "configs/chiral-1-1-100.toml", "--guess", "twist:2"],
+        &other,
+    ));
+    let run = common::run_to(
+        &["relax", BENT, "--guess", other.to_str().unwrap()],
+        &dir.join("x.h5"),
+    );
     let e = common::assert_exit(&run, 1);
     assert!(e.contains("another scene") && e.contains("moduli"), "{e}");
     // a 2-D scene with n_u = 12
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(BENT)).unwrap().replace("n_u = 16", "n_u = 12");
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(BENT))
+        .unwrap()
+        .replace("n_u = 16", "n_u = 12");
     let scene12 = dir.join("bent12.toml");
     std::fs::write(&scene12, text).unwrap();
     let shape12 = dir.join("bent12.h5");
-    common::success_stdout(&common::run_to(&["relax", scene12.to_str().unwrap(), "--guess", "twist:2"], &shape12));
-    let run = common::run_to(&["relax", BENT, "--guess", shape12.to_str().unwrap()], &dir.join("x.h5"));
+    common::success_stdout(&common::run_to(
+        &["relax", scene12.to_str().unwrap(), "--guess", "twist:2"],
+        &shape12,
+    ));
+    let run = common::run_to(
+        &["relax", BENT, "--guess", shape12.to_str().unwrap()],
+        &dir.join("x.h5"),
+    );
     let e = common::assert_exit(&run, 1);
-    assert!(e.contains("another scene") && e.contains("discretization"), "{e}");
-    let run = common::run_to(&["relax", "configs/default.toml", "--guess", shape12.to_str().unwrap()], &dir.join("x.h5"));
+    assert!(
+        e.contains("another scene") && e.contains("discretization"),
+        "{e}"
+    );
+    let run = common::run_to(
+        &[
+            "relax",
+            "configs/default.toml",
+            "--guess",
+            shape12.to_str().unwrap(),
+        ],
+        &dir.join("x.h5"),
+    );
     let e = common::assert_exit(&run, 1);
     assert!(e.contains("another scene"), "{e}");
     // a 2-D shape is no base of a mode
-    let run = common::run_to(&["relax", BENT, "--guess", &format!("mode:1:0.1:{}", shape12.display())], &dir.join("x.h5"));
+    let run = common::run_to(
+        &[
+            "relax",
+            BENT,
+            "--guess",
+            &format!("mode:1:0.1:{}", shape12.display()),
+        ],
+        &dir.join("x.h5"),
+    );
     let e = common::assert_exit(&run, 1);
     assert!(e.contains("without axial symmetry"), "{e}");
     assert!(!dir.join("x.h5").exists());
@@ -184,7 +259,13 @@ fn bad_guesses_are_refused_by_name() {
     ] {
         let run = common::run_to(&["relax", BENT, "--guess", guess], &out);
         let e = common::assert_exit(&run, 1);
-        assert!(e.contains(&format!("guess `{}", guess.split(':').take(3).collect::<Vec<_>>().join(":"))) && e.contains(says), "{guess}: {e}");
+        assert!(
+            e.contains(&format!(
+                "guess `{}",
+                guess.split(':').take(3).collect::<Vec<_>>().join(":")
+            )) && e.contains(says),
+            "{guess}: {e}"
+        );
         assert!(!out.exists());
     }
 }
@@ -197,7 +278,10 @@ fn bad_guesses_are_refused_by_name() {
 fn commands_without_2d_support_refuse_by_name() {
     let dir = common::tmpdir("cli-surface-refuse");
     let shape = dir.join("bent.h5");
-    common::success_stdout(&common::run_to(&["relax", BENT, "--guess", "twist:2"], &shape));
+    common::success_stdout(&common::run_to(
+        &["relax", BENT, "--guess", "twist:2"],
+        &shape,
+    ));
     let s = shape.to_str().unwrap();
     let out = dir.join("out.h5");
     for args in [

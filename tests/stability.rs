@@ -143,7 +143,10 @@ fn mirror_twins_have_the_same_check() {
     let (_, b) = relaxed_minimum(&scene, "twist:-2").unwrap();
     assert!(stability::is_mirror_image(&model, &a, &b));
     assert!(stability::is_mirror_image(&model, &b, &a));
-    let (ca, cb) = (stability::check(&scene, &model, &a).unwrap(), stability::check(&scene, &model, &b).unwrap());
+    let (ca, cb) = (
+        stability::check(&scene, &model, &a).unwrap(),
+        stability::check(&scene, &model, &b).unwrap(),
+    );
     for (p, q) in ca.modes.iter().zip(&cb.modes) {
         assert_eq!(p.negative, q.negative);
         for (x, y) in p.lowest.iter().zip(&q.lowest) {

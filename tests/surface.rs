@@ -19,9 +19,10 @@ use pellicle::scene::Scene;
 /// `scene` with `n_u` coefficients around the cell (and `extra` lines) in
 /// its `[discretization]` table.
 fn around(scene: &Scene, n_u: usize, extra: &str) -> Scene {
-    let text = scene
-        .source
-        .replace("[discretization]", &format!("[discretization]\nn_u = {n_u}\n{extra}"));
+    let text = scene.source.replace(
+        "[discretization]",
+        &format!("[discretization]\nn_u = {n_u}\n{extra}"),
+    );
     Scene::from_toml(&text, &scene.name, "test").unwrap()
 }
 
@@ -96,7 +97,11 @@ fn u_constant_coefficients_give_the_axisymmetric_energy_gradient_and_hessian() {
             let g = p.transpose() * nalgebra::DVector::from_vec(g2);
             let gscale = g1.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
             for (a, b) in g.iter().zip(&g1) {
-                assert!((a - b).abs() <= 1e-13 * gscale, "{} n_u = {n_u}: g {a} vs {b}", base.name);
+                assert!(
+                    (a - b).abs() <= 1e-13 * gscale,
+                    "{} n_u = {n_u}: g {a} vs {b}",
+                    base.name
+                );
             }
             let h = p.transpose() * h2.to_dense() * &p;
             let h1 = h1.to_dense();
@@ -110,10 +115,18 @@ fn u_constant_coefficients_give_the_axisymmetric_energy_gradient_and_hessian() {
             // the metrics restrict likewise
             let m = p.transpose() * surface.l2_metric().to_dense() * &p;
             let m1 = axis.l2_metric(base.r0).to_dense();
-            assert!((&m - &m1).amax() <= 1e-13 * m1.amax(), "{} n_u = {n_u}: L²", base.name);
+            assert!(
+                (&m - &m1).amax() <= 1e-13 * m1.amax(),
+                "{} n_u = {n_u}: L²",
+                base.name
+            );
             let a = p.transpose() * surface.step_matrix().to_dense() * &p;
             let a1 = axis.step_metric(base.r0).unwrap().matrix().to_dense();
-            assert!((&a - &a1).amax() <= 1e-13 * a1.amax(), "{} n_u = {n_u}: H²", base.name);
+            assert!(
+                (&a - &a1).amax() <= 1e-13 * a1.amax(),
+                "{} n_u = {n_u}: H²",
+                base.name
+            );
             // and back
             let back = surface.mean_over_u(&y);
             for (a, b) in back.iter().zip(&x) {
@@ -165,13 +178,18 @@ fn shifts_in_u_and_rotations_leave_the_energy_unchanged() {
         let mut free = surface.clone();
         let n = free.n_u() * free.n_v();
         free.landscape.dofs = Dofs::new(n, 3, |_, _| None);
-        let mut y = free.dofs().free_of(&surface.coefficients(&random_surface(&surface, &scene, 7, 0.03)));
+        let mut y = free
+            .dofs()
+            .free_of(&surface.coefficients(&random_surface(&surface, &scene, 7, 0.03)));
         let e = free.energy(&y).unwrap();
         let (_, g) = free.gradient(&y).unwrap();
         let gscale = g.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
         for f in [1, 2] {
             let along: f64 = (0..n).map(|i| g[free.dofs().index(i, f).unwrap()]).sum();
-            assert!(along.abs() <= 1e-12 * gscale * n as f64, "field {f}: {along:e}");
+            assert!(
+                along.abs() <= 1e-12 * gscale * n as f64,
+                "field {f}: {along:e}"
+            );
         }
         for i in 0..n {
             y[free.dofs().index(i, 1).unwrap()] += 0.7;
@@ -205,8 +223,15 @@ fn gradient_and_hessian_match_finite_differences_on_random_surfaces() {
                 a[i] += eps;
                 b[i] -= eps;
                 let fd = (surface.energy(&a).unwrap() - surface.energy(&b).unwrap()) / (2.0 * eps);
-                assert!((fd - g[i]).abs() <= 1e-6 * gscale, "{name} g[{i}]: {fd} vs {}", g[i]);
-                let (ga, gb) = (surface.gradient(&a).unwrap().1, surface.gradient(&b).unwrap().1);
+                assert!(
+                    (fd - g[i]).abs() <= 1e-6 * gscale,
+                    "{name} g[{i}]: {fd} vs {}",
+                    g[i]
+                );
+                let (ga, gb) = (
+                    surface.gradient(&a).unwrap().1,
+                    surface.gradient(&b).unwrap().1,
+                );
                 for j in 0..y.len() {
                     let fd = (ga[j] - gb[j]) / (2.0 * eps);
                     assert!(
@@ -222,7 +247,9 @@ fn gradient_and_hessian_match_finite_differences_on_random_surfaces() {
 
 /// The refusal of `text` as a scene, as a string.
 fn refusal(text: &str) -> String {
-    Scene::from_toml(text, "bad", "bad.toml").unwrap_err().to_string()
+    Scene::from_toml(text, "bad", "bad.toml")
+        .unwrap_err()
+        .to_string()
 }
 
 /// Bad input is refused naming its key: `n_u` too small for `p_u`, a
@@ -233,22 +260,41 @@ fn refusal(text: &str) -> String {
 #[test]
 fn bad_discretizations_around_the_cell_are_refused_by_name() {
     let default = common::config("default").source;
-    let with = |extra: &str| default.replace("[discretization]", &format!("[discretization]\n{extra}"));
+    let with =
+        |extra: &str| default.replace("[discretization]", &format!("[discretization]\n{extra}"));
     for (extra, key, says) in [
         ("n_u = 3", "discretization.n_u", "n_u ≥ p_u + 1 = 4"),
-        ("n_u = 5\np_u = 5", "discretization.n_u", "n_u ≥ p_u + 1 = 6"),
+        (
+            "n_u = 5\np_u = 5",
+            "discretization.n_u",
+            "n_u ≥ p_u + 1 = 6",
+        ),
         ("n_u = 8\np_u = 2", "discretization.p_u", "≥ 3"),
-        ("n_u = 8\nq_u = 3", "discretization.q_u", "q_u ≥ p_u + 1 = 4"),
+        (
+            "n_u = 8\nq_u = 3",
+            "discretization.q_u",
+            "q_u ≥ p_u + 1 = 4",
+        ),
         ("p_u = 4", "discretization.p_u", "discretization.n_u"),
         ("q_u = 6", "discretization.q_u", "discretization.n_u"),
-        ("n_u = 8\nstretching = \"projected\"", "discretization.stretching", "not implemented"),
+        (
+            "n_u = 8\nstretching = \"projected\"",
+            "discretization.stretching",
+            "not implemented",
+        ),
     ] {
         let e = refusal(&with(extra));
-        assert!(e.contains(&format!("`{key}`")) && e.contains(says), "{extra}: {e}");
+        assert!(
+            e.contains(&format!("`{key}`")) && e.contains(says),
+            "{extra}: {e}"
+        );
     }
     let reduced = common::config("reduced-b").source;
     let e = refusal(&reduced.replace("[discretization]", "[discretization]\nn_u = 8"));
-    assert!(e.contains("`discretization.n_u`") && e.contains("full model only"), "{e}");
+    assert!(
+        e.contains("`discretization.n_u`") && e.contains("full model only"),
+        "{e}"
+    );
     let scene = common::config("default");
     assert_eq!(scene.discretization.around, None);
     let e = SurfaceModel::new(&scene).unwrap_err().to_string();
@@ -275,21 +321,44 @@ fn a_wall_on_the_axis_is_refused_and_modes_embed_as_given() {
     // r → r − 1.2 R0 cos(u/R0) on the interior rings: r < 0 on one side
     let shape = pellicle::model::modes::ModeShape {
         a: [
-            (0..surface.n_v()).map(|j| if j == 0 || j + 1 == surface.n_v() { 0.0 } else { -1.2 }).collect(),
+            (0..surface.n_v())
+                .map(|j| {
+                    if j == 0 || j + 1 == surface.n_v() {
+                        0.0
+                    } else {
+                        -1.2
+                    }
+                })
+                .collect(),
             vec![0.0; surface.n_v()],
             vec![0.0; surface.n_v()],
         ],
-        b: [vec![0.0; surface.n_v()], vec![0.0; surface.n_v()], vec![0.0; surface.n_v()]],
+        b: [
+            vec![0.0; surface.n_v()],
+            vec![0.0; surface.n_v()],
+            vec![0.0; surface.n_v()],
+        ],
     };
     let bad = surface.add_mode(&y, 1, &shape, 1.0).unwrap();
     let e = surface.check_admissible(&bad).unwrap_err().to_string();
-    assert!(e.contains("reaches the axis") && e.contains("cylindrical"), "{e}");
+    assert!(
+        e.contains("reaches the axis") && e.contains("cylindrical"),
+        "{e}"
+    );
     let mild = surface.add_mode(&y, 1, &shape, 0.3).unwrap();
     surface.check_admissible(&mild).unwrap();
     // the perturbation at the Greville abscissae
     let mut rng = Rng(5);
     let random = |rng: &mut Rng| -> Vec<f64> {
-        (0..surface.n_v()).map(|j| if j == 0 || j + 1 == surface.n_v() { 0.0 } else { 0.05 * rng.next() }).collect()
+        (0..surface.n_v())
+            .map(|j| {
+                if j == 0 || j + 1 == surface.n_v() {
+                    0.0
+                } else {
+                    0.05 * rng.next()
+                }
+            })
+            .collect()
     };
     let shape = pellicle::model::modes::ModeShape {
         a: [random(&mut rng), random(&mut rng), random(&mut rng)],
@@ -307,7 +376,10 @@ fn a_wall_on_the_axis_is_refused_and_modes_embed_as_given() {
                 let b = knots_v.evaluate(&shape.b[f], v)[0];
                 let expect = 0.7 * (a * (k * u).cos() + b * (k * u).sin());
                 let got = j1[f * 6] - j0[f * 6];
-                assert!((got - expect).abs() < 1e-13, "f {f} u {u} v {v}: {got} vs {expect}");
+                assert!(
+                    (got - expect).abs() < 1e-13,
+                    "f {f} u {u} v {v}: {got} vs {expect}"
+                );
             }
         }
     }

@@ -25,9 +25,10 @@ use std::f64::consts::PI;
 /// The default scene with `n_u` around the cell and the actuation terms
 /// `terms` (TOML of `[[spontaneous.around]]` tables).
 fn actuated(n_u: usize, terms: &str) -> Scene {
-    let text = common::config("default")
-        .source
-        .replace("[discretization]", &format!("[discretization]\nn_u = {n_u}\n"));
+    let text = common::config("default").source.replace(
+        "[discretization]",
+        &format!("[discretization]\nn_u = {n_u}\n"),
+    );
     Scene::from_toml(&format!("{text}\n{terms}"), "actuated", "test").unwrap()
 }
 
@@ -37,7 +38,14 @@ fn one_sided(a: f64) -> String {
 }
 
 fn relax(surface: &SurfaceModel, scene: &Scene, y: Vec<f64>) -> Relaxation {
-    minimize::relax(surface, &surface.norms().unwrap(), y, &scene.solver, None::<common::Quiet>).unwrap()
+    minimize::relax(
+        surface,
+        &surface.norms().unwrap(),
+        y,
+        &scene.solver,
+        None::<common::Quiet>,
+    )
+    .unwrap()
 }
 
 /// The default scene's right-handed twisted minimum, relaxed by today's model.
@@ -98,7 +106,14 @@ fn a_small_one_sided_actuation_bends_the_cell_with_the_mode_one_slope() {
             }
         }
     }
-    let response: Vec<f64> = block.hessian.cholesky().unwrap().solve(&force).iter().map(|x| -x).collect();
+    let response: Vec<f64> = block
+        .hessian
+        .cholesky()
+        .unwrap()
+        .solve(&force)
+        .iter()
+        .map(|x| -x)
+        .collect();
     let shape = block.shape(&response);
     let mut bends = vec![];
     for a in [1e-4, 2e-4] {
@@ -110,7 +125,10 @@ fn a_small_one_sided_actuation_bends_the_cell_with_the_mode_one_slope() {
         let predicted = surface.add_mode(&y0, 1, &shape, a).unwrap();
         let bend = distance(&surface, &rel.x, &y0);
         let off = distance(&surface, &rel.x, &predicted);
-        println!("a = {a:e}: bend {bend:.6e}, against the mode-1 response {:.3e} relative", off / bend);
+        println!(
+            "a = {a:e}: bend {bend:.6e}, against the mode-1 response {:.3e} relative",
+            off / bend
+        );
         assert!(off <= 1e-3 * bend, "a = {a}: {off:e} of {bend:e}");
         bends.push((rel.x.clone(), y0, surface));
     }
@@ -131,8 +149,18 @@ fn a_small_one_sided_actuation_bends_the_cell_with_the_mode_one_slope() {
 #[test]
 fn shifting_the_actuation_shifts_the_minimum() {
     let (_, x0) = twisted();
-    let table = |c: f64| format!("{{ v = [0.0, 1.5, 1.6, 2.4, 2.5, 4.0], value = [0.0, 0.0, {c:e}, {c:e}, 0.0, 0.0] }}");
-    let scene = actuated(12, &format!("[[spontaneous.around]]\nstrain = \"kappa2\"\nm = 1\ncos = {}\n", table(0.3)));
+    let table = |c: f64| {
+        format!(
+            "{{ v = [0.0, 1.5, 1.6, 2.4, 2.5, 4.0], value = [0.0, 0.0, {c:e}, {c:e}, 0.0, 0.0] }}"
+        )
+    };
+    let scene = actuated(
+        12,
+        &format!(
+            "[[spontaneous.around]]\nstrain = \"kappa2\"\nm = 1\ncos = {}\n",
+            table(0.3)
+        ),
+    );
     let surface = SurfaceModel::new(&scene).unwrap();
     let rel = relax(&surface, &scene, surface.embed(&x0).unwrap());
     assert!(rel.is_minimum(), "{}", rel.status);
@@ -149,12 +177,24 @@ fn shifting_the_actuation_shifts_the_minimum() {
     let moved = surface.shifted(&rel.x, 1);
     let (e, g) = shifted_surface.gradient(&moved).unwrap();
     let g = shifted_surface.metric().unwrap().dual_norm(&g);
-    println!("E = {:.12}, shifted {e:.12}, gradient there {g:.2e}; not shifted it is {:.2e}", rel.energy,
-        shifted_surface.metric().unwrap().dual_norm(&shifted_surface.gradient(&rel.x).unwrap().1));
+    println!(
+        "E = {:.12}, shifted {e:.12}, gradient there {g:.2e}; not shifted it is {:.2e}",
+        rel.energy,
+        shifted_surface
+            .metric()
+            .unwrap()
+            .dual_norm(&shifted_surface.gradient(&rel.x).unwrap().1)
+    );
     assert!((e - rel.energy).abs() <= 1e-12 * rel.energy);
     assert!(g <= 10.0 * scene.solver.gradient_tol);
     // the unshifted minimum is no critical point of the shifted scene
-    assert!(shifted_surface.metric().unwrap().dual_norm(&shifted_surface.gradient(&rel.x).unwrap().1) > 1e3 * g.max(1e-12));
+    assert!(
+        shifted_surface
+            .metric()
+            .unwrap()
+            .dual_norm(&shifted_surface.gradient(&rel.x).unwrap().1)
+            > 1e3 * g.max(1e-12)
+    );
 }
 
 /// An actuation term that does not depend on `u` (zero coefficients) is
@@ -173,7 +213,10 @@ fn an_actuation_that_does_not_depend_on_u_keeps_the_axisymmetric_minimum() {
         let rel = relax(&surface, &scene, start);
         assert!(rel.is_minimum());
         let d = distance(&surface, &rel.x, &y0);
-        println!("from mode {m}: back within {d:.2e}, E = {:.12} (axisymmetric {e0:.12})", rel.energy);
+        println!(
+            "from mode {m}: back within {d:.2e}, E = {:.12} (axisymmetric {e0:.12})",
+            rel.energy
+        );
         assert!(d < 1e-7 && (rel.energy - e0).abs() <= 1e-10 * e0);
     }
 }
@@ -219,9 +262,13 @@ fn one_sided_actuation_bends_the_cell_then_snaps() {
             cx.hypot(cy),
             check.relative_difference
         );
-        let snapped = bends.last().is_some_and(|(_, b)| bend > 5.0 * b) || bends.iter().any(|(s, _)| *s > 0.5);
+        let snapped = bends.last().is_some_and(|(_, b)| bend > 5.0 * b)
+            || bends.iter().any(|(s, _)| *s > 0.5);
         if snapped {
-            assert!(a > 0.2 && rmin < 0.5 && check.relative_difference <= 1e-3, "a = {a}: {check:?}");
+            assert!(
+                a > 0.2 && rmin < 0.5 && check.relative_difference <= 1e-3,
+                "a = {a}: {check:?}"
+            );
         } else {
             assert!(a <= 0.2 && rmin > 0.9, "a = {a}: bend {bend}");
             assert!(check.relative_difference <= 1e-8, "a = {a}: {check:?}");
@@ -238,15 +285,31 @@ fn one_sided_actuation_bends_the_cell_then_snaps() {
 #[test]
 fn bad_actuation_is_refused_by_name() {
     let default = common::config("default").source;
-    let refuse = |text: String| Scene::from_toml(&text, "bad", "bad.toml").unwrap_err().to_string();
+    let refuse = |text: String| {
+        Scene::from_toml(&text, "bad", "bad.toml")
+            .unwrap_err()
+            .to_string()
+    };
     let e = refuse(format!("{default}\n{}", one_sided(0.3)));
-    assert!(e.contains("`spontaneous.around`") && e.contains("discretization.n_u"), "{e}");
+    assert!(
+        e.contains("`spontaneous.around`") && e.contains("discretization.n_u"),
+        "{e}"
+    );
     let with_u = default.replace("[discretization]", "[discretization]\nn_u = 8\n");
     for (term, key) in [
-        ("strain = \"kappa3\"\nm = 1\ncos = 0.1", "spontaneous.around[0].strain"),
-        ("strain = \"tau\"\nm = 0\ncos = 0.1", "spontaneous.around[0].m"),
+        (
+            "strain = \"kappa3\"\nm = 1\ncos = 0.1",
+            "spontaneous.around[0].strain",
+        ),
+        (
+            "strain = \"tau\"\nm = 0\ncos = 0.1",
+            "spontaneous.around[0].m",
+        ),
         ("strain = \"tau\"\nm = 2", "spontaneous.around[0].cos"),
-        ("strain = \"tau\"\nm = 2\nsin = { v = [0.0, 3.0], value = [1.0, 2.0] }", "spontaneous.around[0].sin.v"),
+        (
+            "strain = \"tau\"\nm = 2\nsin = { v = [0.0, 3.0], value = [1.0, 2.0] }",
+            "spontaneous.around[0].sin.v",
+        ),
     ] {
         let e = refuse(format!("{with_u}\n[[spontaneous.around]]\n{term}\n"));
         assert!(e.contains(&format!("`{key}`")), "{term}: {e}");

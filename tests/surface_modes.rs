@@ -41,9 +41,10 @@ use std::f64::consts::PI;
 
 /// `scene` with `n_u` coefficients around the cell.
 fn around(scene: &Scene, n_u: usize) -> Scene {
-    let text = scene
-        .source
-        .replace("[discretization]", &format!("[discretization]\nn_u = {n_u}\n"));
+    let text = scene.source.replace(
+        "[discretization]",
+        &format!("[discretization]\nn_u = {n_u}\n"),
+    );
     Scene::from_toml(&text, &scene.name, "test").unwrap()
 }
 
@@ -83,7 +84,9 @@ fn profile_block(
     dofs: &Dofs,
     mom: &[[[[f64; 3]; 3]; 2]; 2],
 ) -> (DMatrix<f64>, DMatrix<f64>) {
-    let Model::Full(full) = axis else { panic!("the full model") };
+    let Model::Full(full) = axis else {
+        panic!("the full model")
+    };
     let d = &full.density;
     let rho = full.prefactor / (2.0 * PI * d.r0);
     let basis = &full.basis;
@@ -94,7 +97,8 @@ fn profile_block(
     let weights = [1.0, d.r0 * d.r0, 1.0];
     for (k, y) in full.local_values(x).into_iter().enumerate() {
         let jet = surface::axisymmetric(&Jet::from_array(y));
-        let (_, _, hw) = surface::density_hessian(&jet, d.r0, &d.moduli, &d.spontaneous[k]).unwrap();
+        let (_, _, hw) =
+            surface::density_hessian(&jet, d.r0, &d.moduli, &d.spontaneous[k]).unwrap();
         let wk = basis.weight[k];
         let p1 = basis.degree() + 1;
         for a in 0..p1 {
@@ -104,7 +108,9 @@ fn profile_block(
                     for (t, mom_st) in mom_s.iter().enumerate().take(parts) {
                         for f in 0..3 {
                             for g in 0..3 {
-                                let (Some(r), Some(c)) = (dofs.index(i, f + 3 * s), dofs.index(j, g + 3 * t)) else {
+                                let (Some(r), Some(c)) =
+                                    (dofs.index(i, f + 3 * s), dofs.index(j, g + 3 * t))
+                                else {
                                     continue;
                                 };
                                 let mut sum = 0.0;
@@ -121,7 +127,11 @@ fn profile_block(
                                 }
                                 h[(r, c)] += rho * wk * sum;
                                 if f == g {
-                                    m[(r, c)] += wk * weights[f] * basis.at(0, k)[a] * basis.at(0, k)[b] * mom_st[0][0]
+                                    m[(r, c)] += wk
+                                        * weights[f]
+                                        * basis.at(0, k)[a]
+                                        * basis.at(0, k)[b]
+                                        * mom_st[0][0]
                                         / (2.0 * PI * d.r0);
                                 }
                             }
@@ -154,7 +164,9 @@ fn fourier_columns(surface: &SurfaceModel, dofs: &Dofs, m: usize) -> DMatrix<f64
     let mut t = DMatrix::zeros(surface.dim(), dofs.free());
     for jv in 0..n_v {
         for phi in 0..dofs.fields() {
-            let Some(col) = dofs.index(jv, phi) else { continue };
+            let Some(col) = dofs.index(jv, phi) else {
+                continue;
+            };
             let (f, s) = (phi % 3, phi / 3);
             for iu in 0..n_u {
                 let row = surface.dofs().index(jv * n_u + iu, f).unwrap();
@@ -171,7 +183,9 @@ fn fourier_columns(surface: &SurfaceModel, dofs: &Dofs, m: usize) -> DMatrix<f64
 /// n_u/2`), else `a` and `b` (as `model::modes` orders them).
 fn mode_dofs(axis: &Model, six: bool) -> Dofs {
     let d = axis.dofs();
-    Dofs::new(d.n(), if six { 6 } else { 3 }, |i, phi| d.is_fixed(i, phi % 3).then_some(0.0))
+    Dofs::new(d.n(), if six { 6 } else { 3 }, |i, phi| {
+        d.is_fixed(i, phi % 3).then_some(0.0)
+    })
 }
 
 fn amax(a: &DMatrix<f64>) -> f64 {
@@ -192,7 +206,11 @@ fn minimum(scene: &Scene, guess: Guess) -> (Model, Vec<f64>) {
 fn the_surface_hessian_at_an_axisymmetric_state_is_the_union_of_its_mode_blocks() {
     let cases = [
         (common::config("default"), Guess::Twist(2.0), vec![7, 8]),
-        (common::config("thesis/fig4.1-b-1-1-100"), Guess::Compressed, vec![6]),
+        (
+            common::config("thesis/fig4.1-b-1-1-100"),
+            Guess::Compressed,
+            vec![6],
+        ),
     ];
     for (scene, guess, sizes) in cases {
         let (axis, x) = minimum(&scene, guess);
@@ -202,7 +220,9 @@ fn the_surface_hessian_at_an_axisymmetric_state_is_the_union_of_its_mode_blocks(
         for m in 1..=3 {
             let k = m as f64 / r0;
             let npts = 64;
-            let us: Vec<f64> = (0..npts).map(|i| 2.0 * PI * r0 * i as f64 / npts as f64).collect();
+            let us: Vec<f64> = (0..npts)
+                .map(|i| 2.0 * PI * r0 * i as f64 / npts as f64)
+                .collect();
             let ws = vec![2.0 * PI * r0 / npts as f64; npts];
             let mom = moments(&us, &ws, |u| {
                 let (c, s) = ((k * u).cos(), (k * u).sin());
@@ -212,9 +232,18 @@ fn the_surface_hessian_at_an_axisymmetric_state_is_the_union_of_its_mode_blocks(
             let (h, mm) = profile_block(&axis, &x, &block.dofs, &mom);
             let hb = block.hessian.to_dense();
             let err = (&h - &hb).amax();
-            assert!(err <= 1e-12 * amax(&hb), "{} m = {m}: {err:e} of {:e}", scene.name, amax(&hb));
+            assert!(
+                err <= 1e-12 * amax(&hb),
+                "{} m = {m}: {err:e} of {:e}",
+                scene.name,
+                amax(&hb)
+            );
             let err = (&mm - block.metric.to_dense()).amax();
-            assert!(err <= 1e-13 * amax(&mm), "{} m = {m}: metric {err:e}", scene.name);
+            assert!(
+                err <= 1e-13 * amax(&mm),
+                "{} m = {m}: metric {err:e}",
+                scene.name
+            );
         }
         for n_u in sizes {
             let surface = SurfaceModel::new(&around(&scene, n_u)).unwrap();
@@ -248,9 +277,18 @@ fn the_surface_hessian_at_an_axisymmetric_state_is_the_union_of_its_mode_blocks(
                 });
                 let (hp, mp) = profile_block(&axis, &x, &dofs, &mom);
                 let err = (&hm - &hp).amax();
-                assert!(err <= 1e-12 * amax(&hp), "{} n_u = {n_u} m = {m}: {err:e} of {:e}", scene.name, amax(&hp));
+                assert!(
+                    err <= 1e-12 * amax(&hp),
+                    "{} n_u = {n_u} m = {m}: {err:e} of {:e}",
+                    scene.name,
+                    amax(&hp)
+                );
                 let err = (&mm - &mp).amax();
-                assert!(err <= 1e-12 * amax(&mp), "{} n_u = {n_u} m = {m}: metric {err:e}", scene.name);
+                assert!(
+                    err <= 1e-12 * amax(&mp),
+                    "{} n_u = {n_u} m = {m}: metric {err:e}",
+                    scene.name
+                );
                 let e = pencil_eigenvalues(&hm, &mm);
                 negative += e.iter().filter(|l| **l < 0.0).count();
                 println!(
@@ -262,15 +300,31 @@ fn the_surface_hessian_at_an_axisymmetric_state_is_the_union_of_its_mode_blocks(
             // 3. the union of the blocks' spectra is the surface Hessian's
             union.sort_by(f64::total_cmp);
             assert_eq!(union.len(), all.len());
-            let worst = union.iter().zip(&all).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-            let relative = union.iter().zip(&all).map(|(a, b)| (a - b).abs() / b.abs()).fold(0.0, f64::max);
+            let worst = union
+                .iter()
+                .zip(&all)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            let relative = union
+                .iter()
+                .zip(&all)
+                .map(|(a, b)| (a - b).abs() / b.abs())
+                .fold(0.0, f64::max);
             println!(
                 "{} n_u = {n_u}: {} eigenvalues, largest |λ| {size:.3e}, union against the whole: {worst:.2e} (each relative to itself at most {relative:.2e})",
                 scene.name,
                 all.len()
             );
-            assert!(worst <= 1e-13 * size, "{} n_u = {n_u}: {worst:e} of {size:e}", scene.name);
-            assert!(relative <= 1e-10, "{} n_u = {n_u}: {relative:e}", scene.name);
+            assert!(
+                worst <= 1e-13 * size,
+                "{} n_u = {n_u}: {worst:e} of {size:e}",
+                scene.name
+            );
+            assert!(
+                relative <= 1e-10,
+                "{} n_u = {n_u}: {relative:e}",
+                scene.name
+            );
             let (_, _, band) = surface.hessian(&y).unwrap();
             assert_eq!(band.count_below(&surface.l2_metric(), 0.0), Some(negative));
             assert_eq!(all.iter().filter(|l| **l < 0.0).count(), negative);
@@ -285,7 +339,10 @@ fn the_surface_hessian_at_an_axisymmetric_state_is_the_union_of_its_mode_blocks(
 /// the negative eigenvalue of the stability check.
 #[test]
 fn the_restricted_mode_eigenvalues_converge_to_the_mode_blocks() {
-    for (name, guess) in [("default", Guess::Twist(2.0)), ("thesis/fig4.1-b-1-1-100", Guess::Compressed)] {
+    for (name, guess) in [
+        ("default", Guess::Twist(2.0)),
+        ("thesis/fig4.1-b-1-1-100", Guess::Compressed),
+    ] {
         let scene = common::config(name);
         let (axis, x) = minimum(&scene, guess);
         let blocks = ModeBlocks::new(&axis, &x).unwrap();
@@ -299,14 +356,20 @@ fn the_restricted_mode_eigenvalues_converge_to_the_mode_blocks() {
                 let dofs = mode_dofs(&axis, true);
                 let t = fourier_columns(&surface, &dofs, m);
                 let h2 = h2.to_dense();
-                let (hm, mm) = (t.transpose() * &h2 * &t, t.transpose() * surface.l2_metric().to_dense() * &t);
+                let (hm, mm) = (
+                    t.transpose() * &h2 * &t,
+                    t.transpose() * surface.l2_metric().to_dense() * &t,
+                );
                 let e = pencil_eigenvalues(&hm, &mm)[0];
                 errors.push((e - exact).abs() / exact.abs());
                 println!("{name} m = {m} n_u = {n_u}: {e:.10e} against {exact:.10e}");
             }
             let orders: Vec<f64> = errors.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
             println!("{name} m = {m}: relative errors {errors:?}, orders {orders:.2?}");
-            assert!(orders.iter().all(|o| *o > 3.0), "{name} m = {m}: {orders:?}");
+            assert!(
+                orders.iter().all(|o| *o > 3.0),
+                "{name} m = {m}: {orders:?}"
+            );
         }
     }
 }

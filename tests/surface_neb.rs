@@ -60,43 +60,86 @@ fn distance(metric: &dyn Metric, a: &[f64], b: &[f64]) -> f64 {
 /// the axis (measured 0.30), resolved to 1e-3 (measured 2.7e-5).
 #[test]
 fn a_band_between_bent_mirror_twins_converges_to_a_first_order_saddle() {
-    let scene = Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/surface/bent.toml")).unwrap();
+    let scene =
+        Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/surface/bent.toml"))
+            .unwrap();
     let t = std::time::Instant::now();
-    let right = surface::relax(&scene, &SurfaceGuess::Axisymmetric(pellicle::jobs::guess::Guess::Twist(2.0))).unwrap();
-    let left = surface::relax(&scene, &SurfaceGuess::Axisymmetric(pellicle::jobs::guess::Guess::Twist(-2.0))).unwrap();
+    let right = surface::relax(
+        &scene,
+        &SurfaceGuess::Axisymmetric(pellicle::jobs::guess::Guess::Twist(2.0)),
+    )
+    .unwrap();
+    let left = surface::relax(
+        &scene,
+        &SurfaceGuess::Axisymmetric(pellicle::jobs::guess::Guess::Twist(-2.0)),
+    )
+    .unwrap();
     assert!(right.is_minimum() && left.is_minimum());
     let model = &right.surface;
     let metric = model.metric().unwrap();
     let (a, b) = (&right.relaxation.x, &left.relaxation.x);
     let apart = distance(&metric, a, b);
     let (ea, eb) = (right.relaxation.energy, left.relaxation.energy);
-    println!("minima: E = {ea:.12}, {eb:.12}, apart {apart:.4e} ({:.2} s)", t.elapsed().as_secs_f64());
+    println!(
+        "minima: E = {ea:.12}, {eb:.12}, apart {apart:.4e} ({:.2} s)",
+        t.elapsed().as_secs_f64()
+    );
     assert!(apart > 0.1);
     assert!((ea - eb).abs() <= 1e-12 * ea);
     assert!(distance(&metric, &mirrored(model, a), b) <= 1e-8 * apart);
     let t = std::time::Instant::now();
     let start = neb::interpolate(a, b, 9);
     let settings = scene.neb.settings;
-    let band = neb::run(model, &metric, Preconditioning::None, start, &settings, &mut pellicle::numerics::Silent).unwrap();
+    let band = neb::run(
+        model,
+        &metric,
+        Preconditioning::None,
+        start,
+        &settings,
+        &mut pellicle::numerics::Silent,
+    )
+    .unwrap();
     println!(
         "band: {} in {} iterations, {:.2} s; energies {:?}",
         band.reason,
         band.iterations,
         t.elapsed().as_secs_f64(),
-        band.energies.iter().map(|e| format!("{e:.6}")).collect::<Vec<_>>()
+        band.energies
+            .iter()
+            .map(|e| format!("{e:.6}"))
+            .collect::<Vec<_>>()
     );
     assert!(band.converged, "{}", band.reason);
     let c = band.climbing.unwrap_or_else(|| {
-        (1..band.images.len() - 1).max_by(|&i, &j| band.energies[i].total_cmp(&band.energies[j])).unwrap()
+        (1..band.images.len() - 1)
+            .max_by(|&i, &j| band.energies[i].total_cmp(&band.energies[j]))
+            .unwrap()
     });
-    let tangent: Vec<f64> = band.images[c + 1].iter().zip(&band.images[c - 1]).map(|(p, q)| p - q).collect();
-    let r = refine::refine(model, &metric, &band.images[c], &tangent, 1e-8, settings.max_step, 50).unwrap();
+    let tangent: Vec<f64> = band.images[c + 1]
+        .iter()
+        .zip(&band.images[c - 1])
+        .map(|(p, q)| p - q)
+        .collect();
+    let r = refine::refine(
+        model,
+        &metric,
+        &band.images[c],
+        &tangent,
+        1e-8,
+        settings.max_step,
+        50,
+    )
+    .unwrap();
     assert!(r.stop.succeeded(), "{:?}", r.stop);
     let s = saddle::analyse(model, &metric, &r.x, c).unwrap();
     let (e, g) = model.gradient(&r.x).unwrap();
     let gnorm = metric.dual_norm(&g);
     let asymmetric = distance(&metric, &mirrored(model, &r.x), &r.x);
-    let bent = distance(&metric, &r.x, &model.embed(&model.mean_over_u(&r.x)).unwrap());
+    let bent = distance(
+        &metric,
+        &r.x,
+        &model.embed(&model.mean_over_u(&r.x)).unwrap(),
+    );
     let check = model.rule_check(&r.x, &scene).unwrap();
     println!(
         "saddle: image {c}, E = {e:.12} (barrier {:.6e}), |g| = {gnorm:.2e}, {} negative eigenvalues, lowest {:?}; mirror distance {asymmetric:.2e}, bend {bent:.4e}, finer rule {:.2e}",
@@ -114,11 +157,23 @@ fn a_band_between_bent_mirror_twins_converges_to_a_first_order_saddle() {
     // the mirror image of the saddle is a saddle of the same energy
     let twin = mirrored(model, &r.x);
     let (et, gt) = model.gradient(&twin).unwrap();
-    println!("mirrored saddle: E = {et:.12}, |g| = {:.2e}, {asymmetric:.3e} from the saddle", metric.dual_norm(&gt));
+    println!(
+        "mirrored saddle: E = {et:.12}, |g| = {:.2e}, {asymmetric:.3e} from the saddle",
+        metric.dual_norm(&gt)
+    );
     assert!((et - e).abs() <= 1e-12 * e && metric.dual_norm(&gt) <= 1e-8);
     // the lowest image relaxes to a minimum below both ends
-    let low = (1..band.images.len() - 1).min_by(|&i, &j| band.energies[i].total_cmp(&band.energies[j])).unwrap();
-    let rel = pellicle::numerics::minimize::relax(model, &model.norms().unwrap(), band.images[low].clone(), &scene.solver, None::<pellicle::numerics::Silent>).unwrap();
+    let low = (1..band.images.len() - 1)
+        .min_by(|&i, &j| band.energies[i].total_cmp(&band.energies[j]))
+        .unwrap();
+    let rel = pellicle::numerics::minimize::relax(
+        model,
+        &model.norms().unwrap(),
+        band.images[low].clone(),
+        &scene.solver,
+        None::<pellicle::numerics::Silent>,
+    )
+    .unwrap();
     let (_, _, h) = model.hessian(&rel.x).unwrap();
     let negative = h.count_below(&model.l2_metric(), 0.0);
     let check = model.rule_check(&rel.x, &scene).unwrap();

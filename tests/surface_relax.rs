@@ -15,14 +15,22 @@ use pellicle::scene::Scene;
 
 /// `scene` with `n_u` coefficients around the cell.
 fn around(scene: &Scene, n_u: usize) -> Scene {
-    let text = scene
-        .source
-        .replace("[discretization]", &format!("[discretization]\nn_u = {n_u}\n"));
+    let text = scene.source.replace(
+        "[discretization]",
+        &format!("[discretization]\nn_u = {n_u}\n"),
+    );
     Scene::from_toml(&text, &scene.name, "test").unwrap()
 }
 
 fn relax(surface: &SurfaceModel, scene: &Scene, y: Vec<f64>) -> Relaxation {
-    minimize::relax(surface, &surface.norms().unwrap(), y, &scene.solver, None::<common::Quiet>).unwrap()
+    minimize::relax(
+        surface,
+        &surface.norms().unwrap(),
+        y,
+        &scene.solver,
+        None::<common::Quiet>,
+    )
+    .unwrap()
 }
 
 /// The RMS distance of `y` from its own `u`-average (the u-averaged L²
@@ -37,7 +45,10 @@ fn asymmetry(surface: &SurfaceModel, y: &[f64]) -> f64 {
 /// compressed state (an axisymmetric minimum, unstable in mode 1 with λ ≈
 /// −250) plus 0.05 of its mode-1 eigenvector, relaxed in 2-D.
 fn buckled(scene: &Scene, surface: &SurfaceModel) -> (Relaxation, Relaxation) {
-    let (_, axial) = common::relax(&common::config("thesis/fig4.1-b-1-1-100"), Guess::Compressed);
+    let (_, axial) = common::relax(
+        &common::config("thesis/fig4.1-b-1-1-100"),
+        Guess::Compressed,
+    );
     assert!(axial.is_minimum());
     let start = surface.mode_guess(&axial.x, 1, 0.05).unwrap();
     let t = std::time::Instant::now();
@@ -129,10 +140,15 @@ fn an_under_integrated_rule_admits_a_state_that_the_model_rejects() {
     assert!(difference > 1e-2, "{difference:e}");
     assert!(g > 1e6 * scene.solver.gradient_tol, "{g:e}");
     let own_check = surface.rule_check(&own.x, &scene).unwrap();
-    assert!(own_check.relative_difference < 1e-3 && own_check.relative_difference < 1e-1 * difference);
+    assert!(
+        own_check.relative_difference < 1e-3 && own_check.relative_difference < 1e-1 * difference
+    );
     let back = relax(&surface, &scene, spurious.x.clone());
     assert!(back.is_minimum());
-    println!("the model's finder from it: E = {:.12} (its minimum {:.12})", back.energy, own.energy);
+    println!(
+        "the model's finder from it: E = {:.12} (its minimum {:.12})",
+        back.energy, own.energy
+    );
     assert!((back.energy - own.energy).abs() <= 1e-10 * own.energy);
 }
 
@@ -147,7 +163,9 @@ fn an_under_integrated_rule_admits_a_state_that_the_model_rejects() {
 #[ignore]
 fn convergence_in_n_u_and_n_v() {
     for (n, n_u) in [(16, 16), (16, 32), (32, 16), (24, 24), (32, 32)] {
-        let text = common::config("thesis/fig4.1-b-1-1-100").source.replace("n = 16", &format!("n = {n}"));
+        let text = common::config("thesis/fig4.1-b-1-1-100")
+            .source
+            .replace("n = 16", &format!("n = {n}"));
         let base = Scene::from_toml(&text, "buckled", "test").unwrap();
         let (_, axial) = common::relax(&base, Guess::Compressed);
         let scene = around(&base, n_u);

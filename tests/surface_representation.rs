@@ -23,7 +23,11 @@ fn dot(a: &V3, b: &V3) -> f64 {
 }
 
 fn cross(a: &V3, b: &V3) -> V3 {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 /// The forms of MODEL.md §7 from Cartesian vectors `x_u, x_v, x_uu, x_uv,
@@ -57,7 +61,15 @@ fn cartesian_forms([xu, xv, xuu, xuv, xvv]: [V3; 5]) -> Forms<f64> {
 #[test]
 fn cartesian_splines_cannot_hold_the_reference_cylinder() {
     let r0 = 1.0;
-    let moduli = Moduli { rho: 1.0, k_rod: 0.0, k_con: 100.0, b1: 0.0, b2: 0.0, t: 0.0, b_con: 1.0 };
+    let moduli = Moduli {
+        rho: 1.0,
+        k_rod: 0.0,
+        k_con: 100.0,
+        b1: 0.0,
+        b2: 0.0,
+        t: 0.0,
+        b_con: 1.0,
+    };
     let spont = [0.0, 0.0, 0.0, -1.0 / r0];
     let (xg, wg) = gauss::legendre(8);
     let mut previous = f64::INFINITY;
@@ -81,7 +93,10 @@ fn cartesian_splines_cannot_hold_the_reference_cylinder() {
                 e += 0.5 * h * w * energy::density(&forms, &moduli, &spont);
             }
         }
-        println!("Cartesian cubic splines, n_u = {n_u}: energy per unit length {e:.3e} (ratio {:.1})", previous / e);
+        println!(
+            "Cartesian cubic splines, n_u = {n_u}: energy per unit length {e:.3e} (ratio {:.1})",
+            previous / e
+        );
         assert!(e > 0.0 && e < previous / 12.0);
         previous = e;
     }
@@ -98,11 +113,20 @@ fn cartesian_splines_cannot_hold_the_reference_cylinder() {
 fn a_cell_bent_towards_the_axis_in_either_representation() {
     let base = common::config("thesis/fig4.1-b-1-1-100");
     let (_, axial) = common::relax(&base, Guess::Compressed);
-    let text = base.source.replace("[discretization]", "[discretization]\nn_u = 32\n");
+    let text = base
+        .source
+        .replace("[discretization]", "[discretization]\nn_u = 32\n");
     let scene = Scene::from_toml(&text, "bent", "test").unwrap();
     let surface = SurfaceModel::new(&scene).unwrap();
     let start = surface.mode_guess(&axial.x, 1, 0.05).unwrap();
-    let rel = minimize::relax(&surface, &surface.norms().unwrap(), start, &scene.solver, None::<common::Quiet>).unwrap();
+    let rel = minimize::relax(
+        &surface,
+        &surface.norms().unwrap(),
+        start,
+        &scene.solver,
+        None::<common::Quiet>,
+    )
+    .unwrap();
     assert!(rel.is_minimum());
     let period = 2.0 * PI * scene.r0;
     // the cross-section nearest the axis
@@ -119,14 +143,26 @@ fn a_cell_bent_towards_the_axis_in_either_representation() {
     // the cross-section's fields and Cartesian position, value and ∂u, ∂uu
     let cyl = |u: f64| {
         let y = surface.jet_at(&rel.x, u, v_star);
-        [[y[0], y[1], y[3]], [y[6], y[7], y[9]], [y[12], y[13], y[15]]]
+        [
+            [y[0], y[1], y[3]],
+            [y[6], y[7], y[9]],
+            [y[12], y[13], y[15]],
+        ]
     };
     let cart = |[r, p, z]: [[f64; 3]; 3], u: f64| -> [[f64; 3]; 3] {
         // θ = u/R0 + ψ; x = r cos θ, y = r sin θ
         let (t, tu, tuu) = (u / scene.r0 + p[0], 1.0 / scene.r0 + p[1], p[2]);
         let (c, s) = (t.cos(), t.sin());
-        let x = [r[0] * c, r[1] * c - r[0] * s * tu, r[2] * c - 2.0 * r[1] * s * tu - r[0] * (c * tu * tu + s * tuu)];
-        let y = [r[0] * s, r[1] * s + r[0] * c * tu, r[2] * s + 2.0 * r[1] * c * tu - r[0] * (s * tu * tu - c * tuu)];
+        let x = [
+            r[0] * c,
+            r[1] * c - r[0] * s * tu,
+            r[2] * c - 2.0 * r[1] * s * tu - r[0] * (c * tu * tu + s * tuu),
+        ];
+        let y = [
+            r[0] * s,
+            r[1] * s + r[0] * c * tu,
+            r[2] * s + 2.0 * r[1] * c * tu - r[0] * (s * tu * tu - c * tuu),
+        ];
         [x, y, z]
     };
     let turn = (0..1024)
@@ -135,8 +171,12 @@ fn a_cell_bent_towards_the_axis_in_either_representation() {
     println!("the cross-section nearest the axis: v = {v_star:.3}, r_min = {r_min:.4}, largest ∂u θ = {turn:.3} (1/R0 on the cylinder)");
     for n_u in [8usize, 16] {
         let knots = PeriodicKnots::new(n_u, 3, period);
-        let cyl_fit: Vec<Vec<f64>> = (0..3).map(|f| knots.interpolate(|u| cyl(u)[f][0]).unwrap()).collect();
-        let cart_fit: Vec<Vec<f64>> = (0..3).map(|f| knots.interpolate(|u| cart(cyl(u), u)[f][0]).unwrap()).collect();
+        let cyl_fit: Vec<Vec<f64>> = (0..3)
+            .map(|f| knots.interpolate(|u| cyl(u)[f][0]).unwrap())
+            .collect();
+        let cart_fit: Vec<Vec<f64>> = (0..3)
+            .map(|f| knots.interpolate(|u| cart(cyl(u), u)[f][0]).unwrap())
+            .collect();
         let (mut pos, mut second) = ([0.0_f64; 2], [0.0_f64; 2]);
         for i in 0..1024 {
             let u = period * i as f64 / 1024.0;

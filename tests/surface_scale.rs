@@ -43,7 +43,10 @@ fn cost_per_gauss_point_and_relax_time() {
     let axis = Model::new(&scene);
     let x = common::start(&scene, &axis, &Guess::Twist(2.0));
     let y = surface.embed(&x).unwrap();
-    let (points2, points1) = (surface.landscape.points() as f64, (scene.discretization.n - 3) as f64 * 4.0);
+    let (points2, points1) = (
+        surface.landscape.points() as f64,
+        (scene.discretization.n - 3) as f64 * 4.0,
+    );
     println!(
         "surface: {} unknowns, half-bandwidth {}, {} Gauss points",
         surface.dim(),
@@ -81,17 +84,30 @@ fn cost_per_gauss_point_and_relax_time() {
     let d = &surface.landscape.density;
     let jet_hessians = time(5, || {
         for (k, j) in jets.iter().enumerate() {
-            std::hint::black_box(pellicle::physics::surface::density_hessian(j, d.r0, &d.moduli, &d.spontaneous[k]));
+            std::hint::black_box(pellicle::physics::surface::density_hessian(
+                j,
+                d.r0,
+                &d.moduli,
+                &d.spontaneous[k],
+            ));
         }
     });
-    println!("of which the jet Hessian (physics::surface::density_hessian): {:.2} µs per Gauss point", jet_hessians / points2 * 1e6);
+    println!(
+        "of which the jet Hessian (physics::surface::density_hessian): {:.2} µs per Gauss point",
+        jet_hessians / points2 * 1e6
+    );
     let (_, _, h) = surface.hessian(&y).unwrap();
     let mut shifted = h.clone();
     shifted.add_diagonal(1e3);
     let chol = time(5, || {
         shifted.cholesky().unwrap();
     });
-    println!("banded Cholesky of the surface Hessian (n = {}, kd = {}): {:.1} ms", h.n(), h.kd(), chol * 1e3);
+    println!(
+        "banded Cholesky of the surface Hessian (n = {}, kd = {}): {:.1} ms",
+        h.n(),
+        h.kd(),
+        chol * 1e3
+    );
     let norms = surface.norms().unwrap();
     let m = surface.l2_metric();
     let count = time(5, || {
@@ -100,13 +116,27 @@ fn cost_per_gauss_point_and_relax_time() {
     let lu = time(3, || {
         h.lu().unwrap();
     });
-    println!("an inertia count (LDLT of H − θM): {:.1} ms; a banded LU: {:.1} ms", count * 1e3, lu * 1e3);
+    println!(
+        "an inertia count (LDLT of H − θM): {:.1} ms; a banded LU: {:.1} ms",
+        count * 1e3,
+        lu * 1e3
+    );
     let spectrum = time(3, || {
         minimize::hessian_spectrum(&h, &norms).unwrap();
     });
-    println!("the certificate's spectrum (slicing): {:.0} ms", spectrum * 1e3);
+    println!(
+        "the certificate's spectrum (slicing): {:.0} ms",
+        spectrum * 1e3
+    );
     let start = Instant::now();
-    let rel = minimize::relax(&surface, &norms, y.clone(), &scene.solver, None::<common::Quiet>).unwrap();
+    let rel = minimize::relax(
+        &surface,
+        &norms,
+        y.clone(),
+        &scene.solver,
+        None::<common::Quiet>,
+    )
+    .unwrap();
     println!(
         "relax from the embedded twist:2 guess: {:.2} s, {} iterations, {} evaluations, E = {:.10}, {}, minimum {}",
         start.elapsed().as_secs_f64(),
@@ -123,15 +153,29 @@ fn cost_per_gauss_point_and_relax_time() {
 /// its buckled minimum (printed).
 #[test]
 fn relax_time_of_the_buckling() {
-    let text = common::config("thesis/fig4.1-b-1-1-100").source.replace("n = 16", "n = 32");
+    let text = common::config("thesis/fig4.1-b-1-1-100")
+        .source
+        .replace("n = 16", "n = 32");
     let base = Scene::from_toml(&text, "buckled", "test").unwrap();
     let (_, axial) = common::relax(&base, Guess::Compressed);
-    let scene = Scene::from_toml(&text.replace("[discretization]", "[discretization]\nn_u = 16"), "buckled", "test").unwrap();
+    let scene = Scene::from_toml(
+        &text.replace("[discretization]", "[discretization]\nn_u = 16"),
+        "buckled",
+        "test",
+    )
+    .unwrap();
     let surface = SurfaceModel::new(&scene).unwrap();
     let start = surface.mode_guess(&axial.x, 1, 0.05).unwrap();
     let norms = surface.norms().unwrap();
     let t = Instant::now();
-    let rel = minimize::relax(&surface, &norms, start, &scene.solver, None::<common::Quiet>).unwrap();
+    let rel = minimize::relax(
+        &surface,
+        &norms,
+        start,
+        &scene.solver,
+        None::<common::Quiet>,
+    )
+    .unwrap();
     println!(
         "relax of the buckling ({} unknowns): {:.2} s, {} iterations, E = {:.10}, minimum {}",
         surface.dim(),

@@ -200,7 +200,11 @@ fn run_surface(scene: &Scene, guess: &str, output: Option<PathBuf>, adapt: bool)
         });
     }
     let named: NamedSurface = guess.parse()?;
-    let guess = surfaceshape::resolve(named, scene, &crate::model::surface::SurfaceModel::new(scene)?)?;
+    let guess = surfaceshape::resolve(
+        named,
+        scene,
+        &crate::model::surface::SurfaceModel::new(scene)?,
+    )?;
     let out = output.unwrap_or_else(|| PathBuf::from(&scene.output.path));
     let spinner = Spinner::new(&format!("relax {} (surface)", scene.name));
     let r = surface::relax(scene, &guess);
@@ -208,7 +212,13 @@ fn run_surface(scene: &Scene, guess: &str, output: Option<PathBuf>, adapt: bool)
     let r = r?;
     let rel = &r.relaxation;
     let (nv, nu) = (scene.output.samples_v, scene.output.samples_u);
-    let mean = samples::sample(scene, &r.surface.axisymmetric, &r.surface.mean_over_u(&rel.x), nv, nu)?;
+    let mean = samples::sample(
+        scene,
+        &r.surface.axisymmetric,
+        &r.surface.mean_over_u(&rel.x),
+        nv,
+        nu,
+    )?;
     let s = crate::model::surface_samples::sample(scene, &r.surface, &rel.x, nv, nu)?;
     let record = surfaceshape::SurfaceRecord {
         scene,
@@ -220,7 +230,11 @@ fn run_surface(scene: &Scene, guess: &str, output: Option<PathBuf>, adapt: bool)
     surfaceshape::write(&out, &record)?;
     testhook::reached("written");
     let mut stdout = std::io::stdout();
-    let _ = write!(stdout, "{}", report::relaxation(scene, rel.x.len(), &guess.to_string(), rel, &r.breakdown));
+    let _ = write!(
+        stdout,
+        "{}",
+        report::relaxation(scene, rel.x.len(), &guess.to_string(), rel, &r.breakdown)
+    );
     let _ = writeln!(stdout, "{}", report::surface(scene, &r));
     let _ = writeln!(stdout, "wrote {}", out.display());
     Ok(surface_exit(&r))

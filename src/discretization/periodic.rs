@@ -33,9 +33,7 @@ impl PeriodicKnots {
             "bad periodic knot request"
         );
         let h = period / n as f64;
-        let knots = (0..=n + 2 * p)
-            .map(|k| (k as f64 - p as f64) * h)
-            .collect();
+        let knots = (0..=n + 2 * p).map(|k| (k as f64 - p as f64) * h).collect();
         PeriodicKnots {
             n,
             degree: p,
@@ -224,18 +222,25 @@ mod tests {
         for (n, p) in [(4, 3), (7, 3), (12, 4), (9, 2)] {
             let knots = PeriodicKnots::new(n, p, 2.0 * std::f64::consts::PI * 1.3);
             let h = knots.spacing();
-            let c: Vec<f64> = (0..n).map(|i| (1.7 * i as f64).sin() + 0.1 * i as f64).collect();
+            let c: Vec<f64> = (0..n)
+                .map(|i| (1.7 * i as f64).sin() + 0.1 * i as f64)
+                .collect();
             let mut shifted = c.clone();
             shifted.rotate_right(1);
             for k in 0..40 {
                 let u = 0.37 * k as f64 - 3.0;
                 let (_, d) = knots.basis_derivatives(u);
                 let sums: Vec<f64> = d.iter().map(|x| x.iter().sum()).collect();
-                assert!((sums[0] - 1.0).abs() < 1e-14 && sums[1].abs() < 1e-12 && sums[2].abs() < 1e-11);
+                assert!(
+                    (sums[0] - 1.0).abs() < 1e-14 && sums[1].abs() < 1e-12 && sums[2].abs() < 1e-11
+                );
                 let a = knots.evaluate(&shifted, u + h);
                 let b = knots.evaluate(&c, u);
                 for j in 0..3 {
-                    assert!((a[j] - b[j]).abs() < 1e-12 * (1.0 + b[j].abs()), "n {n} p {p}");
+                    assert!(
+                        (a[j] - b[j]).abs() < 1e-12 * (1.0 + b[j].abs()),
+                        "n {n} p {p}"
+                    );
                 }
             }
             let exact = PeriodicBasis::new(knots.clone(), p + 1);

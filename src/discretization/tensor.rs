@@ -231,7 +231,13 @@ impl<D: SurfaceDensity> TensorLandscape<D> {
     /// of the landscape's dimension and [`TensorLandscape::bandwidth`]).
     /// (`any`: the chain rule of any number of local slots even where the
     /// compiler knows theirs, for the tests.)
-    fn evaluate_hessian(&self, x: &[f64], grad: &mut [f64], hess: &mut SymBanded, any: bool) -> Option<f64> {
+    fn evaluate_hessian(
+        &self,
+        x: &[f64],
+        grad: &mut [f64],
+        hess: &mut SymBanded,
+        any: bool,
+    ) -> Option<f64> {
         let (nu, npu) = (self.n_u(), self.u.points());
         let (mu, mv) = (self.u.knots.degree() + 1, self.v.degree() + 1);
         let local = mu * mv;
@@ -265,7 +271,13 @@ impl<D: SurfaceDensity> TensorLandscape<D> {
                         }
                     }
                 }
-                let point = Point { phi: &phi, g: &g, h: &h, w, slot: &slot };
+                let point = Point {
+                    phi: &phi,
+                    g: &g,
+                    h: &h,
+                    w,
+                    slot: &slot,
+                };
                 match if any { 0 } else { local } {
                     16 => point.add::<16>(&mut full_g, &mut full_h),
                     20 => point.add::<20>(&mut full_g, &mut full_h),
@@ -352,11 +364,19 @@ impl Point<'_> {
 
     /// [`Point::add`] for any number `local` of slots, in the work arrays
     /// `th` (`ENTRIES × local`) and `block` (`local × local`).
-    fn add_any(&self, local: usize, full_g: &mut [f64], full_h: &mut SymBanded, (th, block): (&mut [f64], &mut [f64])) {
+    fn add_any(
+        &self,
+        local: usize,
+        full_g: &mut [f64],
+        full_h: &mut SymBanded,
+        (th, block): (&mut [f64], &mut [f64]),
+    ) {
         let phi = self.phi;
         for f in 0..FIELDS {
             for l in 0..local {
-                let s: f64 = (0..ENTRIES).map(|e| self.g[f * ENTRIES + e] * phi[e * local + l]).sum();
+                let s: f64 = (0..ENTRIES)
+                    .map(|e| self.g[f * ENTRIES + e] * phi[e * local + l])
+                    .sum();
                 full_g[self.slot[l] + f] += self.w * s;
             }
         }
@@ -386,7 +406,13 @@ impl Point<'_> {
                 for l1 in 0..local {
                     let i = self.slot[l1] + f;
                     for l2 in 0..local {
-                        add_entry(full_h, i, self.slot[l2] + gf, block[l1 * local + l2], f == gf);
+                        add_entry(
+                            full_h,
+                            i,
+                            self.slot[l2] + gf,
+                            block[l1 * local + l2],
+                            f == gf,
+                        );
                     }
                 }
             }
@@ -452,8 +478,16 @@ mod tests {
     impl Toy {
         fn parts(&self, point: usize, y: &[f64; JET]) -> f64 {
             let c = 1.0 + 0.01 * (point % 7) as f64;
-            let s: f64 = y.iter().enumerate().map(|(i, v)| (0.3 + 0.1 * i as f64) * v).sum();
-            let q: f64 = y.iter().enumerate().map(|(i, v)| (1.0 + 0.05 * i as f64) * v * v).sum();
+            let s: f64 = y
+                .iter()
+                .enumerate()
+                .map(|(i, v)| (0.3 + 0.1 * i as f64) * v)
+                .sum();
+            let q: f64 = y
+                .iter()
+                .enumerate()
+                .map(|(i, v)| (1.0 + 0.05 * i as f64) * v * v)
+                .sum();
             c * q + 0.2 * s * s * s + (0.5 * s).sin()
         }
     }
@@ -466,7 +500,11 @@ mod tests {
             let (e, g, _) = self.eval_hessian(point, y)?;
             Some((e, g))
         }
-        fn eval_hessian(&self, point: usize, y: &[f64; JET]) -> Option<(f64, [f64; JET], JetHessian)> {
+        fn eval_hessian(
+            &self,
+            point: usize,
+            y: &[f64; JET],
+        ) -> Option<(f64, [f64; JET], JetHessian)> {
             let c = 1.0 + 0.01 * (point % 7) as f64;
             let a: [f64; JET] = std::array::from_fn(|i| 0.3 + 0.1 * i as f64);
             let s: f64 = y.iter().zip(&a).map(|(v, w)| v * w).sum();
@@ -474,7 +512,14 @@ mod tests {
             let dds = 1.2 * s - 0.25 * (0.5 * s).sin();
             let g = std::array::from_fn(|i| 2.0 * c * (1.0 + 0.05 * i as f64) * y[i] + ds * a[i]);
             let h = std::array::from_fn(|i| {
-                std::array::from_fn(|j| dds * a[i] * a[j] + if i == j { 2.0 * c * (1.0 + 0.05 * i as f64) } else { 0.0 })
+                std::array::from_fn(|j| {
+                    dds * a[i] * a[j]
+                        + if i == j {
+                            2.0 * c * (1.0 + 0.05 * i as f64)
+                        } else {
+                            0.0
+                        }
+                })
             });
             Some((self.parts(point, y), g, h))
         }
@@ -502,13 +547,19 @@ mod tests {
             let dim = land.dim();
             let x: Vec<f64> = (0..dim).map(|i| 0.3 * (0.7 * i as f64).sin()).collect();
             let (mut g1, mut g2) = (vec![0.0; dim], vec![0.0; dim]);
-            let (mut h1, mut h2) = (SymBanded::zeros(dim, land.bandwidth()), SymBanded::zeros(dim, land.bandwidth()));
+            let (mut h1, mut h2) = (
+                SymBanded::zeros(dim, land.bandwidth()),
+                SymBanded::zeros(dim, land.bandwidth()),
+            );
             let e1 = land.evaluate_hessian(&x, &mut g1, &mut h1, false).unwrap();
             let e2 = land.evaluate_hessian(&x, &mut g2, &mut h2, true).unwrap();
             assert_eq!(e1, e2);
             let scale = h2.to_dense().amax();
             assert!((h1.to_dense() - h2.to_dense()).amax() <= 1e-14 * scale);
-            assert!(g1.iter().zip(&g2).all(|(a, b)| (a - b).abs() <= 1e-14 * scale));
+            assert!(g1
+                .iter()
+                .zip(&g2)
+                .all(|(a, b)| (a - b).abs() <= 1e-14 * scale));
             let (_, g) = land.gradient(&x).unwrap();
             let gs = g.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
             assert!(g.iter().zip(&g1).all(|(a, b)| (a - b).abs() <= 1e-13 * gs));

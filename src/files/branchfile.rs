@@ -369,7 +369,14 @@ fn write_modes(
     attr_u64(&mg, "max_mode", modes.max_mode as u64)?;
     let nm = modes.max_mode;
     let m: Vec<f64> = (1..=nm).map(|m| m as f64).collect();
-    dataset(&mg, "mode", &m, &[("mode", nm)], "1", "the Fourier mode m of the perturbation a(v) cos(mu/R0) + b(v) sin(mu/R0)")?;
+    dataset(
+        &mg,
+        "mode",
+        &m,
+        &[("mode", nm)],
+        "1",
+        "the Fourier mode m of the perturbation a(v) cos(mu/R0) + b(v) sin(mu/R0)",
+    )?;
     let rows: Vec<&PointModes> = modes.points.iter().flatten().collect();
     let dims = [("point", rows.len()), ("mode", nm)];
     let negative: Vec<f64> = rows
@@ -382,7 +389,12 @@ fn write_modes(
     if modes.bifurcations.is_empty() {
         return Ok(());
     }
-    write_mode_bifurcations(&g.create_group("mode_bifurcations")?, c, &modes.bifurcations, first)
+    write_mode_bifurcations(
+        &g.create_group("mode_bifurcations")?,
+        c,
+        &modes.bifurcations,
+        first,
+    )
 }
 
 /// The group `mode_bifurcations`: per located change of a mode's unstable
@@ -415,7 +427,10 @@ fn write_mode_bifurcations(
     let dims = [("mode_bifurcation", all.len()), ("coefficient", len)];
     let coefficients = g.create_group("coefficients")?;
     for (f, name) in c.scene.field_names().iter().enumerate() {
-        let data: Vec<f64> = all.iter().flat_map(|b| b.coefficients[f].iter().copied()).collect();
+        let data: Vec<f64> = all
+            .iter()
+            .flat_map(|b| b.coefficients[f].iter().copied())
+            .collect();
         dataset(&coefficients, name, &data, &dims, "field units", &format!("B-spline coefficients of {name} of the branch's critical point at the located parameter (full array); shape [mode_bifurcation, coefficient]"))?;
     }
     let vector = g.create_group("vector")?;
@@ -425,7 +440,11 @@ fn write_mode_bifurcations(
                 .iter()
                 .flat_map(|b| {
                     let shape = &b.vector.shape;
-                    let v = if part == "a" { &shape.a[f] } else { &shape.b[f] };
+                    let v = if part == "a" {
+                        &shape.a[f]
+                    } else {
+                        &shape.b[f]
+                    };
                     v.iter().copied()
                 })
                 .collect();

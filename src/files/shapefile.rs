@@ -427,7 +427,11 @@ pub(crate) fn write_samples(group: &hdf5::Group, s: &Samples) -> hdf5::Result<()
 
 /// The group `surface`: the `u` and `v` grids and, where `points` (the
 /// surface points of [`Samples::surface_into`]) are given, the surface `x`.
-pub(crate) fn write_surface(group: &hdf5::Group, s: &Samples, points: Option<&[f64]>) -> hdf5::Result<()> {
+pub(crate) fn write_surface(
+    group: &hdf5::Group,
+    s: &Samples,
+    points: Option<&[f64]>,
+) -> hdf5::Result<()> {
     let (nv, nu) = (s.v.len(), s.u.len());
     let surface = group.create_group("surface")?;
     dataset(&surface, "u", &s.u, &[("u", nu)], "length", U_GRID)?;

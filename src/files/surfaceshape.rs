@@ -58,12 +58,21 @@ fn fill(file: &hdf5::File, rec: &SurfaceRecord) -> hdf5::Result<()> {
     shapefile::write_coefficients(file, scene, axis, &surface.mean_over_u(&rel.x))?;
     shapefile::write_samples(file, rec.mean_samples)?;
     let stored = scene.output.surfaces_of(SurfaceFile::Shape);
-    shapefile::write_surface(file, rec.mean_samples, stored.then_some(&rec.samples.points[..]))?;
+    shapefile::write_surface(
+        file,
+        rec.mean_samples,
+        stored.then_some(&rec.samples.points[..]),
+    )?;
     write_around(file, scene, r, rec.samples)
 }
 
 /// The group [`GROUP`].
-fn write_around(file: &hdf5::File, scene: &Scene, r: &SurfaceRelaxed, s: &SurfaceSamples) -> hdf5::Result<()> {
+fn write_around(
+    file: &hdf5::File,
+    scene: &Scene,
+    r: &SurfaceRelaxed,
+    s: &SurfaceSamples,
+) -> hdf5::Result<()> {
     let surface = &r.surface;
     let g = file.create_group(GROUP)?;
     let knots = &surface.landscape.u.knots;
@@ -73,11 +82,19 @@ fn write_around(file: &hdf5::File, scene: &Scene, r: &SurfaceRelaxed, s: &Surfac
     attr_u64(&g, "q_u", surface.landscape.u.q as u64)?;
     attr_f64(&g, "period", knots.period())?;
     attr_f64(&g, "R0", scene.r0)?;
-    attr_u64(&g, "negative_eigenvalues", r.negative.map_or(u64::MAX, |k| k as u64))?;
+    attr_u64(
+        &g,
+        "negative_eigenvalues",
+        r.negative.map_or(u64::MAX, |k| k as u64),
+    )?;
     attr_bool(&g, "inertia_known", r.negative.is_some())?;
     attr_bool(&g, "is_minimum", r.is_minimum())?;
     attr_f64(&g, "finer_rule_energy", r.rule.finer_energy)?;
-    attr_f64(&g, "finer_rule_relative_difference", r.rule.relative_difference)?;
+    attr_f64(
+        &g,
+        "finer_rule_relative_difference",
+        r.rule.relative_difference,
+    )?;
     attr_f64(&g, "finer_rule_gradient_norm", r.rule.finer_gradient_norm)?;
     attr_u64(&g, "finer_rule_q_u", 2 * surface.landscape.u.q as u64)?;
     attr_u64(&g, "finer_rule_q_v", 2 * surface.landscape.v.q as u64)?;
@@ -86,7 +103,14 @@ fn write_around(file: &hdf5::File, scene: &Scene, r: &SurfaceRelaxed, s: &Surfac
     attr_f64(&g, "seconds", r.seconds)?;
     let period = knots.period();
     let u_knots: Vec<f64> = (0..=n_u).map(|i| period * i as f64 / n_u as f64).collect();
-    dataset(&g, "knots_u", &u_knots, &[("knot_u", n_u + 1)], "length", "uniform periodic knots in u on [0, 2 pi R0] (the basis wraps around)")?;
+    dataset(
+        &g,
+        "knots_u",
+        &u_knots,
+        &[("knot_u", n_u + 1)],
+        "length",
+        "uniform periodic knots in u on [0, 2 pi R0] (the basis wraps around)",
+    )?;
     h5::dimension(&g, "coefficient_v", n_v)?;
     h5::dimension(&g, "coefficient_u", n_u)?;
     let coeffs = g.create_group("coefficients")?;
@@ -102,7 +126,9 @@ fn write_around(file: &hdf5::File, scene: &Scene, r: &SurfaceRelaxed, s: &Surfac
             units,
             &format!("tensor-product B-spline coefficients of {} (full array, fixed ones included; row: v index, column: u index)", meaning.replace("(v)", "(u, v)")),
         )?;
-        let m: Vec<u8> = (0..n_v).map(|jv| surface.dofs().is_fixed(jv * n_u, f) as u8).collect();
+        let m: Vec<u8> = (0..n_v)
+            .map(|jv| surface.dofs().is_fixed(jv * n_u, f) as u8)
+            .collect();
         mask(&fixed, name, &m, "coefficient_v", "1 where the boundary conditions fix the whole ring of coefficients at this v index, 0 where it is free")?;
     }
     let samples = g.create_group("samples")?;
@@ -112,7 +138,14 @@ fn write_around(file: &hdf5::File, scene: &Scene, r: &SurfaceRelaxed, s: &Surfac
     let dims = [("v", nv), ("u", nu)];
     for (f, name) in scene.field_names().iter().enumerate() {
         let (units, meaning) = shapefile::field_meta(name);
-        dataset(&samples, name, &s.fields[f], &dims, units, &meaning.replace("(v)", "(u, v)"))?;
+        dataset(
+            &samples,
+            name,
+            &s.fields[f],
+            &dims,
+            units,
+            &meaning.replace("(v)", "(u, v)"),
+        )?;
     }
     for (k, (name, units, desc)) in STRAIN_META.iter().enumerate() {
         dataset(&samples, name, &s.strains[k], &dims, units, desc)?;
@@ -143,11 +176,18 @@ pub fn resolve(named: NamedSurface, scene: &Scene, surface: &SurfaceModel) -> Re
                     });
                 }
             }
-            SurfaceGuess::Mode { m, amplitude, base: shapefile::resolve(base)? }
+            SurfaceGuess::Mode {
+                m,
+                amplitude,
+                base: shapefile::resolve(base)?,
+            }
         }
         NamedSurface::File(p) if is_surface(&p)? => {
             let coefficients = read_for(&p, scene, surface)?;
-            SurfaceGuess::Saved { path: p, coefficients }
+            SurfaceGuess::Saved {
+                path: p,
+                coefficients,
+            }
         }
         NamedSurface::File(p) => SurfaceGuess::Axisymmetric(shapefile::resolve(Named::File(p))?),
     })
@@ -183,7 +223,10 @@ pub fn read_for(path: &Path, scene: &Scene, surface: &SurfaceModel) -> Result<[V
     let n = surface.n_u() * surface.n_v();
     let mut out: [Vec<f64>; 3] = Default::default();
     for (f, name) in scene.field_names().iter().enumerate() {
-        let c = g.dataset(name).and_then(|d| h5::read_f64s(&d)).map_err(&e)?;
+        let c = g
+            .dataset(name)
+            .and_then(|d| h5::read_f64s(&d))
+            .map_err(&e)?;
         if c.len() != n || c.iter().any(|x| !x.is_finite()) {
             return Err(Error::file(
                 path,

@@ -4,10 +4,12 @@
 //! each point's energy terms, end rotation and coefficients.
 
 use crate::error::{Error, Result};
+use crate::jobs::branch_modes::{self, BranchModes};
 use crate::jobs::guess::Guess;
 use crate::model::Model;
-use crate::jobs::branch_modes::{self, BranchModes};
-use crate::numerics::continuation::{self, Branch, ContinuationObserver, Family, Kind, Point, Settings};
+use crate::numerics::continuation::{
+    self, Branch, ContinuationObserver, Family, Kind, Point, Settings,
+};
 use crate::numerics::neb::BandObserver;
 use crate::scene::Scene;
 
@@ -359,7 +361,10 @@ fn check_modes(
     if max_mode == 0 {
         return Ok(None);
     }
-    let points: Vec<&[Point]> = branches.iter().map(|b| b.branch.points.as_slice()).collect();
+    let points: Vec<&[Point]> = branches
+        .iter()
+        .map(|b| b.branch.points.as_slice())
+        .collect();
     branch_modes::check(&points, &|l| family.at_value(l), max_mode, range).map(Some)
 }
 

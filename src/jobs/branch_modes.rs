@@ -94,7 +94,12 @@ pub fn check(
                 }
             }
         }
-        points.push(checks.iter().map(|modes| point_modes(modes)).collect::<Result<_>>()?);
+        points.push(
+            checks
+                .iter()
+                .map(|modes| point_modes(modes))
+                .collect::<Result<_>>()?,
+        );
     }
     Ok(BranchModes {
         max_mode,
@@ -231,14 +236,21 @@ fn critical_at(
             ))
         })?;
     let block = ModeBlocks::new(&model, &x)?.block(m);
-    let modes = block
-        .lowest(crossing + 1)
-        .ok_or_else(|| Error::Solver(format!("the block of mode {m} has non-finite entries at {lambda}")))?;
+    let modes = block.lowest(crossing + 1).ok_or_else(|| {
+        Error::Solver(format!(
+            "the block of mode {m} has non-finite entries at {lambda}"
+        ))
+    })?;
     let mode = modes.get(crossing).ok_or_else(|| {
-        Error::Solver(format!("mode {m} has fewer than {} eigenvalues", crossing + 1))
+        Error::Solver(format!(
+            "mode {m} has fewer than {} eigenvalues",
+            crossing + 1
+        ))
     })?;
     let energy = model.landscape().energy(&x).ok_or_else(|| {
-        Error::Shape(format!("the branch's critical point at {lambda} is singular"))
+        Error::Shape(format!(
+            "the branch's critical point at {lambda} is singular"
+        ))
     })?;
     Ok(Trial {
         lambda,

@@ -6,8 +6,8 @@
 //! callers' own: it is the landscape's Hessian.
 
 use crate::error::{Error, Result};
-use crate::model::modes::{ModeBlocks, ModeVector};
 use crate::jobs::symmetry::Map;
+use crate::model::modes::{ModeBlocks, ModeVector};
 use crate::model::Model;
 use crate::scene::Scene;
 use rayon::prelude::*;
@@ -193,7 +193,12 @@ pub fn check_path(
     let twins = is_mirror_image(model, start, end);
     Some((|| {
         let ((first, top), last) = rayon::join(
-            || rayon::join(|| check(scene, model, start), || check(scene, model, saddle)),
+            || {
+                rayon::join(
+                    || check(scene, model, start),
+                    || check(scene, model, saddle),
+                )
+            },
             || (!twins).then(|| check(scene, model, end)),
         );
         let first = first?;
@@ -202,7 +207,11 @@ pub fn check_path(
             None if first.verdict().is_stable() => first.clone(),
             None => check(scene, model, end)?,
         };
-        Ok(vec![("start", first, false), ("end", last, false), ("saddle", top?, true)])
+        Ok(vec![
+            ("start", first, false),
+            ("end", last, false),
+            ("saddle", top?, true),
+        ])
     })())
 }
 

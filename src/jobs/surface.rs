@@ -75,10 +75,17 @@ pub fn relax(scene: &Scene, guess: &SurfaceGuess) -> Result<SurfaceRelaxed> {
     let t = std::time::Instant::now();
     let surface = SurfaceModel::new(scene)?;
     let y0 = start(scene, &surface, guess)?;
-    let relaxation = minimize::relax(&surface, &surface.norms()?, y0, &scene.solver, None::<Silent>)?;
+    let relaxation = minimize::relax(
+        &surface,
+        &surface.norms()?,
+        y0,
+        &scene.solver,
+        None::<Silent>,
+    )?;
     surface.check_admissible(&relaxation.x)?;
-    let breakdown = surface_samples::breakdown(&surface, &relaxation.x)
-        .ok_or_else(|| Error::Shape("the relaxed surface is singular at a quadrature point".into()))?;
+    let breakdown = surface_samples::breakdown(&surface, &relaxation.x).ok_or_else(|| {
+        Error::Shape("the relaxed surface is singular at a quadrature point".into())
+    })?;
     let negative = crate::numerics::landscape::Landscape::hessian(&surface, &relaxation.x)
         .and_then(|(_, _, h)| h.count_below(&surface.l2_metric(), 0.0));
     let rule = surface.rule_check(&relaxation.x, scene)?;

@@ -23,10 +23,17 @@ pub enum SurfaceGuess {
     /// axisymmetric model, embedded, plus `A` times its lowest mode-`M`
     /// eigenvector of the stability check (M-orthonormal in the u-averaged
     /// L² metric: `A` is the perturbation's RMS size, length^{3/2}).
-    Mode { m: usize, amplitude: f64, base: Guess },
+    Mode {
+        m: usize,
+        amplitude: f64,
+        base: Guess,
+    },
     /// A 2-D shape saved by `relax` on the same scene: its file and its full
     /// 2-D coefficient arrays `[r, ψ, z]` (each `n_v n_u`, index `jv n_u + iu`).
-    Saved { path: PathBuf, coefficients: [Vec<f64>; 3] },
+    Saved {
+        path: PathBuf,
+        coefficients: [Vec<f64>; 3],
+    },
 }
 
 /// A 2-D guess as text names it: its shape files not yet read.
@@ -35,7 +42,11 @@ pub enum NamedSurface {
     /// A built-in axisymmetric guess.
     Axisymmetric(Guess),
     /// `mode:M:A[:BASE]`, `BASE` built in or a saved axisymmetric shape.
-    Mode { m: usize, amplitude: f64, base: Named },
+    Mode {
+        m: usize,
+        amplitude: f64,
+        base: Named,
+    },
     /// A shape file (2-D or axisymmetric: decided when it is read).
     File(PathBuf),
 }
@@ -54,17 +65,19 @@ impl std::str::FromStr for NamedSurface {
             let m = parts.next().unwrap_or("");
             let a = parts.next().unwrap_or("");
             let base = parts.next().unwrap_or("compressed");
-            let m: usize = m
-                .parse()
-                .ok()
-                .filter(|m| *m >= 1)
-                .ok_or_else(|| bad(format!("the mode M of mode:M:A must be an integer ≥ 1 (got `{m}`), e.g. mode:1:0.05")))?;
+            let m: usize = m.parse().ok().filter(|m| *m >= 1).ok_or_else(|| {
+                bad(format!(
+                    "the mode M of mode:M:A must be an integer ≥ 1 (got `{m}`), e.g. mode:1:0.05"
+                ))
+            })?;
             let amplitude: f64 = a
                 .parse()
                 .ok()
                 .filter(|a: &f64| a.is_finite())
                 .ok_or_else(|| bad(format!("the amplitude A of mode:M:A must be a finite number (got `{a}`), e.g. mode:1:0.05")))?;
-            let base: Named = base.parse().map_err(|e| bad(format!("its axisymmetric state: {e}")))?;
+            let base: Named = base
+                .parse()
+                .map_err(|e| bad(format!("its axisymmetric state: {e}")))?;
             return Ok(NamedSurface::Mode { m, amplitude, base });
         }
         match s.parse::<Named>() {
@@ -143,7 +156,9 @@ pub fn start(scene: &Scene, surface: &SurfaceModel, guess: &SurfaceGuess) -> Res
         },
     };
     let y = match guess {
-        SurfaceGuess::Axisymmetric(g) => surface.embed(&axisymmetric_state(scene, g, false)?).map_err(named)?,
+        SurfaceGuess::Axisymmetric(g) => surface
+            .embed(&axisymmetric_state(scene, g, false)?)
+            .map_err(named)?,
         SurfaceGuess::Mode { m, amplitude, base } => {
             let n_u = surface.n_u();
             if 2 * m > n_u {
@@ -160,4 +175,3 @@ pub fn start(scene: &Scene, surface: &SurfaceModel, guess: &SurfaceGuess) -> Res
     surface.check_admissible(&y).map_err(named)?;
     Ok(y)
 }
-

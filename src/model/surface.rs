@@ -145,7 +145,9 @@ pub fn around_of(scene: &Scene) -> Result<Around> {
     scene.discretization.around.ok_or_else(|| Error::Scene {
         file: scene.name.clone(),
         key: "discretization.n_u".into(),
-        reason: "missing: shapes without axial symmetry need the number of coefficients around the cell".into(),
+        reason:
+            "missing: shapes without axial symmetry need the number of coefficients around the cell"
+                .into(),
     })
 }
 
@@ -165,7 +167,8 @@ impl SurfaceModel {
     /// studies of what they admit).
     pub fn with_rule(scene: &Scene, q_u: usize, q_v: usize) -> Result<Self> {
         let a = around_of(scene)?;
-        if scene.model != ModelKind::Full || scene.discretization.stretching != Stretching::Standard {
+        if scene.model != ModelKind::Full || scene.discretization.stretching != Stretching::Standard
+        {
             return Err(Error::Scene {
                 file: scene.name.clone(),
                 key: "discretization.n_u".into(),
@@ -173,7 +176,9 @@ impl SurfaceModel {
             });
         }
         if q_u == 0 || q_v == 0 {
-            return Err(Error::Refused("a rule needs at least one Gauss point per span".into()));
+            return Err(Error::Refused(
+                "a rule needs at least one Gauss point per span".into(),
+            ));
         }
         let d = &scene.discretization;
         let v = Basis::new(d.knots(scene.l0), q_v);
@@ -272,7 +277,11 @@ impl SurfaceModel {
         let c = self.coefficients(x);
         let means: Vec<Vec<f64>> = c
             .iter()
-            .map(|f| f.chunks(n_u).map(|ring| ring.iter().sum::<f64>() / n_u as f64).collect())
+            .map(|f| {
+                f.chunks(n_u)
+                    .map(|ring| ring.iter().sum::<f64>() / n_u as f64)
+                    .collect()
+            })
             .collect();
         self.axisymmetric.dofs().free_of(&means)
     }
@@ -296,7 +305,13 @@ impl SurfaceModel {
     /// ([`SurfaceModel::fourier_coefficients`]; exact in `v`, `O(h^{p_u+1})`
     /// in `u`). Entries at fixed coefficients are left out (a mode's are
     /// zero there).
-    pub fn add_mode(&self, x: &[f64], m: usize, shape: &ModeShape, amplitude: f64) -> Result<Vec<f64>> {
+    pub fn add_mode(
+        &self,
+        x: &[f64],
+        m: usize,
+        shape: &ModeShape,
+        amplitude: f64,
+    ) -> Result<Vec<f64>> {
         let n_v = self.n_v();
         if shape.a.iter().chain(&shape.b).any(|f| f.len() != n_v) {
             return Err(Error::Refused(format!(
@@ -328,7 +343,11 @@ impl SurfaceModel {
         let lowest = block
             .lowest(1)
             .and_then(|l| l.into_iter().next())
-            .ok_or_else(|| Error::Solver(format!("mode {m} has no eigenvector (no free coefficients, or a non-finite block)")))?;
+            .ok_or_else(|| {
+                Error::Solver(format!(
+                    "mode {m} has no eigenvector (no free coefficients, or a non-finite block)"
+                ))
+            })?;
         let shape = block.vector(&lowest).shape;
         self.add_mode(&self.embed(x)?, m, &shape, amplitude)
     }
@@ -382,11 +401,17 @@ impl SurfaceModel {
         let c = self.coefficients(x);
         if c[0].iter().any(|r| *r <= 0.0) {
             let (n_u, spans_v) = (self.n_u(), self.landscape.v.knots.spans());
-            let (period, l0) = (self.landscape.u.knots.period(), self.landscape.v.knots.length());
+            let (period, l0) = (
+                self.landscape.u.knots.period(),
+                self.landscape.v.knots.length(),
+            );
             let mut worst = (f64::INFINITY, 0.0, 0.0);
             for i in 0..=8 * n_u {
                 for j in 0..=8 * spans_v {
-                    let (u, v) = (period * i as f64 / (8 * n_u) as f64, l0 * j as f64 / (8 * spans_v) as f64);
+                    let (u, v) = (
+                        period * i as f64 / (8 * n_u) as f64,
+                        l0 * j as f64 / (8 * spans_v) as f64,
+                    );
                     let r = self.jet_at(x, u, v)[0];
                     if r < worst.0 {
                         worst = (r, u, v);
@@ -402,7 +427,8 @@ impl SurfaceModel {
         }
         if self.landscape.energy(x).is_none() {
             return Err(Error::Shape(
-                "the surface is singular at a quadrature point (r ≤ 0 or x_u × x_v = 0 or x_v = 0)".into(),
+                "the surface is singular at a quadrature point (r ≤ 0 or x_u × x_v = 0 or x_v = 0)"
+                    .into(),
             ));
         }
         Ok(())
@@ -430,7 +456,8 @@ impl SurfaceModel {
         Ok(RuleCheck {
             energy,
             finer_energy,
-            relative_difference: (finer_energy - energy).abs() / finer_energy.abs().max(f64::MIN_POSITIVE),
+            relative_difference: (finer_energy - energy).abs()
+                / finer_energy.abs().max(f64::MIN_POSITIVE),
             finer_gradient_norm: metric.dual_norm(&g),
         })
     }
@@ -503,8 +530,11 @@ impl SurfaceModel {
 
     /// The L² metric ready to apply and invert.
     pub fn metric(&self) -> Result<BandedMetric> {
-        BandedMetric::new(self.l2_metric())
-            .ok_or_else(|| Error::Solver("the surface's L² metric is not positive definite (no free coefficients?)".into()))
+        BandedMetric::new(self.l2_metric()).ok_or_else(|| {
+            Error::Solver(
+                "the surface's L² metric is not positive definite (no free coefficients?)".into(),
+            )
+        })
     }
 
     /// The endpoint finder's norms: steps in the H² metric, the gradient in
@@ -512,8 +542,9 @@ impl SurfaceModel {
     /// for the axisymmetric model).
     pub fn norms(&self) -> Result<Norms> {
         Ok(Norms {
-            step: BandedMetric::new(self.step_matrix())
-                .ok_or_else(|| Error::Solver("the surface's H² metric is not positive definite".into()))?,
+            step: BandedMetric::new(self.step_matrix()).ok_or_else(|| {
+                Error::Solver("the surface's H² metric is not positive definite".into())
+            })?,
             residual: self.metric()?,
         })
     }

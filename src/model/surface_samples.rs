@@ -32,11 +32,21 @@ pub struct SurfaceSamples {
 
 /// Samples the state `x` of `surface` on `nv × nu` points (each at least 2).
 /// Refused, naming the place, where the surface is singular at a sample.
-pub fn sample(scene: &Scene, surface: &SurfaceModel, x: &[f64], nv: usize, nu: usize) -> Result<SurfaceSamples> {
+pub fn sample(
+    scene: &Scene,
+    surface: &SurfaceModel,
+    x: &[f64],
+    nv: usize,
+    nu: usize,
+) -> Result<SurfaceSamples> {
     if nv < 2 || nu < 2 {
-        return Err(Error::Refused("a surface is sampled on at least 2 × 2 points".into()));
+        return Err(Error::Refused(
+            "a surface is sampled on at least 2 × 2 points".into(),
+        ));
     }
-    let v: Vec<f64> = (0..nv).map(|i| scene.l0 * i as f64 / (nv - 1) as f64).collect();
+    let v: Vec<f64> = (0..nv)
+        .map(|i| scene.l0 * i as f64 / (nv - 1) as f64)
+        .collect();
     let u: Vec<f64> = (0..nu)
         .map(|j| 2.0 * std::f64::consts::PI * scene.r0 * j as f64 / (nu - 1) as f64)
         .collect();
@@ -49,16 +59,26 @@ pub fn sample(scene: &Scene, surface: &SurfaceModel, x: &[f64], nv: usize, nu: u
         for &uj in &u {
             let y: [f64; JET] = surface.jet_at(x, uj, vi);
             let forms = surface::forms(&y, scene.r0).ok_or_else(|| {
-                Error::Shape(format!("the surface is singular at u = {uj:.4}, v = {vi:.4}"))
+                Error::Shape(format!(
+                    "the surface is singular at u = {uj:.4}, v = {vi:.4}"
+                ))
             })?;
-            let (r, psi, z) = (y[surface::index(0, surface::VALUE)], y[surface::index(1, surface::VALUE)], y[surface::index(2, surface::VALUE)]);
+            let (r, psi, z) = (
+                y[surface::index(0, surface::VALUE)],
+                y[surface::index(1, surface::VALUE)],
+                y[surface::index(2, surface::VALUE)],
+            );
             for (f, value) in fields.iter_mut().zip([r, psi, z]) {
                 f.push(value);
             }
             for (k, s) in strains.iter_mut().enumerate() {
                 s.push(forms.strain(k));
             }
-            density.push(energy::density(&forms, &scene.moduli, &scene.spontaneous_around(uj, vi)));
+            density.push(energy::density(
+                &forms,
+                &scene.moduli,
+                &scene.spontaneous_around(uj, vi),
+            ));
             let theta = uj / scene.r0 + psi;
             points.extend_from_slice(&[r * theta.cos(), r * theta.sin(), z]);
         }

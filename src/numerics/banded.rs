@@ -374,8 +374,7 @@ impl SymBanded {
             // pivots j with k ≤ j + kd (k ≥ i, so also i ≤ j + kd), in order
             let reach = (j0 + nb - 1 + kd).min(n - 1);
             for i in j0 + nb..=reach {
-                let row_end = reach;
-                let target = &mut band[i * w..i * w + (row_end - i + 1)];
+                let target = &mut band[i * w..i * w + (reach - i + 1)];
                 // multipliers of the pivots that reach row i (zero for the others)
                 let mut f = [0.0; PIVOT_BLOCK];
                 for jj in 0..nb {
@@ -385,7 +384,11 @@ impl SymBanded {
                     }
                 }
                 // columns reached by every pivot of the block: k ≤ j0 + kd
-                let full = if i <= j0 + kd { (j0 + kd).min(n - 1) - i + 1 } else { 0 };
+                let full = if i <= j0 + kd {
+                    (j0 + kd).min(n - 1) - i + 1
+                } else {
+                    0
+                };
                 if nb == PIVOT_BLOCK && full > 0 {
                     let p: [&[f64]; PIVOT_BLOCK] = std::array::from_fn(|jj| {
                         let o = jj * w + (i - j0 - jj);
@@ -784,7 +787,11 @@ mod tests {
     /// The unblocked `LDLᵀ` of `A − θB` without interchanges, one pivot at a
     /// time (the oracle of the blocked [`SymBanded::count_below_in`]): the
     /// count and the eliminated band.
-    fn count_below_unblocked(a: &SymBanded, b: &SymBanded, theta: f64) -> (Option<usize>, Vec<f64>) {
+    fn count_below_unblocked(
+        a: &SymBanded,
+        b: &SymBanded,
+        theta: f64,
+    ) -> (Option<usize>, Vec<f64>) {
         let mut m = a.clone();
         m.add_scaled(-theta, b);
         let (n, kd) = (a.n, a.kd);
@@ -822,7 +829,16 @@ mod tests {
     /// across the spectrum, and an exactly vanishing pivot.
     #[test]
     fn the_blocked_inertia_count_is_the_unblocked_one_bit_for_bit() {
-        for (n, kd) in [(1, 0), (5, 0), (7, 2), (9, 3), (13, 4), (30, 7), (31, 12), (6, 10)] {
+        for (n, kd) in [
+            (1, 0),
+            (5, 0),
+            (7, 2),
+            (9, 3),
+            (13, 4),
+            (30, 7),
+            (31, 12),
+            (6, 10),
+        ] {
             let a = indefinite(n, kd);
             let b = example(n, kd.min(2));
             for theta in [-50.0, -3.3, 0.0, 0.7, 12.0, 200.0] {
@@ -831,7 +847,11 @@ mod tests {
                 let (expect, band) = count_below_unblocked(&a, &b, theta);
                 assert_eq!(count, expect, "n {n} kd {kd} θ {theta}");
                 assert!(
-                    work.matrix.band.iter().zip(&band).all(|(x, y)| x.to_bits() == y.to_bits()),
+                    work.matrix
+                        .band
+                        .iter()
+                        .zip(&band)
+                        .all(|(x, y)| x.to_bits() == y.to_bits()),
                     "n {n} kd {kd} θ {theta}"
                 );
             }
@@ -844,7 +864,10 @@ mod tests {
         a.add(2, 3, 0.5);
         let zero = SymBanded::zeros(6, 2);
         let mut work = BandWork::default();
-        assert_eq!(a.count_below_in(&zero, 0.0, &mut work), count_below_unblocked(&a, &zero, 0.0).0);
+        assert_eq!(
+            a.count_below_in(&zero, 0.0, &mut work),
+            count_below_unblocked(&a, &zero, 0.0).0
+        );
     }
 
     /// The right-looking Cholesky factor has the same bits as the
@@ -880,7 +903,10 @@ mod tests {
             let c = a.cholesky().unwrap();
             let mut l = a.band.clone();
             assert!(left_looking(n, kd, &mut l));
-            assert!(c.l.iter().zip(&l).all(|(x, y)| x.to_bits() == y.to_bits()), "n {n} kd {kd}");
+            assert!(
+                c.l.iter().zip(&l).all(|(x, y)| x.to_bits() == y.to_bits()),
+                "n {n} kd {kd}"
+            );
         }
     }
 

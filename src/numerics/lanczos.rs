@@ -93,7 +93,10 @@ pub fn lowest_modes_from(
         if basis.len() >= MAX_BASIS.min(n) {
             return None;
         }
-        block = grown.iter().map(|&j| apply(&factor, m, &basis.q[j])).collect();
+        block = grown
+            .iter()
+            .map(|&j| apply(&factor, m, &basis.q[j]))
+            .collect();
     }
 }
 
@@ -182,7 +185,12 @@ impl Basis {
             };
             let (v, hv, mv) = (combine(&self.q), combine(&self.hq), combine(&self.mq));
             let rho = dot(&v, &hv) / dot(&v, &mv);
-            let residual = hv.iter().zip(&mv).map(|(a, b)| (a - rho * b).powi(2)).sum::<f64>().sqrt()
+            let residual = hv
+                .iter()
+                .zip(&mv)
+                .map(|(a, b)| (a - rho * b).powi(2))
+                .sum::<f64>()
+                .sqrt()
                 / (dot(&mv, &mv).sqrt() * (rho.abs() + resolution));
             if !(residual.is_finite() && (complete || residual <= RESIDUAL)) {
                 return None;
@@ -196,7 +204,10 @@ impl Basis {
         modes.sort_by(|a, b| a.lambda.total_cmp(&b.lambda));
         let top = modes[k - 1].lambda;
         let theta = top + MARGIN * (top.abs() + resolution);
-        let ritz_below = order.iter().filter(|&&i| eigen.eigenvalues[i] < theta).count();
+        let ritz_below = order
+            .iter()
+            .filter(|&&i| eigen.eigenvalues[i] < theta)
+            .count();
         (h.count_below(m, theta)? == ritz_below).then_some(modes)
     }
 }
@@ -233,7 +244,10 @@ mod tests {
     fn elements(n: usize, copies: usize) -> (SymBanded, SymBanded) {
         let h = 1.0 / (n + 1) as f64;
         let size = n * copies;
-        let (mut a, mut m) = (SymBanded::zeros(size, copies), SymBanded::zeros(size, copies));
+        let (mut a, mut m) = (
+            SymBanded::zeros(size, copies),
+            SymBanded::zeros(size, copies),
+        );
         for i in 0..n {
             for c in 0..copies {
                 let p = i * copies + c;
@@ -267,11 +281,23 @@ mod tests {
             assert_eq!(modes.len(), 6);
             for (i, mode) in modes.iter().enumerate() {
                 let exact = closed_form(200, i / copies + 1);
-                assert!((mode.lambda - exact).abs() <= 1e-12 * exact, "{copies}: {} vs {exact}", mode.lambda);
+                assert!(
+                    (mode.lambda - exact).abs() <= 1e-12 * exact,
+                    "{copies}: {} vs {exact}",
+                    mode.lambda
+                );
                 let hv = h.mul_vec(&mode.v);
                 let mv = m.mul_vec(&mode.v);
-                let r: f64 = hv.iter().zip(&mv).map(|(a, b)| (a - mode.lambda * b).powi(2)).sum::<f64>().sqrt();
-                assert!(r <= 1e-9 * mode.lambda * dot(&mv, &mv).sqrt(), "residual {r:e}");
+                let r: f64 = hv
+                    .iter()
+                    .zip(&mv)
+                    .map(|(a, b)| (a - mode.lambda * b).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                assert!(
+                    r <= 1e-9 * mode.lambda * dot(&mv, &mv).sqrt(),
+                    "residual {r:e}"
+                );
                 for (j, other) in modes.iter().enumerate() {
                     let g = m.bilinear(&mode.v, &other.v);
                     let expected = if i == j { 1.0 } else { 0.0 };
@@ -287,7 +313,9 @@ mod tests {
     fn random_pencils_agree_with_spectrum_slicing() {
         let mut state = 7_u64;
         let mut next = || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
         };
         for (n, kd) in [(40, 3), (90, 7), (150, 12)] {
@@ -304,7 +332,12 @@ mod tests {
             let mine = lowest_modes(&h, &m, 5, resolution).unwrap();
             let sliced = slicing::lowest_modes(&h, &m, 5, resolution).unwrap();
             for (a, b) in mine.iter().zip(&sliced) {
-                assert!((a.lambda - b.lambda).abs() <= 1e-10 * b.lambda.abs(), "n = {n}: {} vs {}", a.lambda, b.lambda);
+                assert!(
+                    (a.lambda - b.lambda).abs() <= 1e-10 * b.lambda.abs(),
+                    "n = {n}: {} vs {}",
+                    a.lambda,
+                    b.lambda
+                );
             }
         }
     }
@@ -324,7 +357,17 @@ mod tests {
         }
         let resolution = slicing::resolution(&h, &m);
         let blind: Vec<Vec<f64>> = (0..2)
-            .map(|b| (0..n).map(|i| if i == 0 { 0.0 } else { 1.0 + (i * (b + 1)) as f64 }).collect())
+            .map(|b| {
+                (0..n)
+                    .map(|i| {
+                        if i == 0 {
+                            0.0
+                        } else {
+                            1.0 + (i * (b + 1)) as f64
+                        }
+                    })
+                    .collect()
+            })
             .collect();
         assert!(lowest_modes_from(&h, &m, 3, resolution, blind).is_none());
         let modes = lowest_modes(&h, &m, 3, resolution).unwrap();

@@ -304,7 +304,9 @@ const SURFACE_BAND_FACTORS: f64 = 3.0;
 /// Unknowns, half-bandwidth and Gauss points of a surface scene.
 fn surface_size(scene: &Scene) -> (f64, f64, f64) {
     let d = &scene.discretization;
-    let a = d.around.map_or((1.0, 1.0, 1.0), |a| (a.n as f64, a.p as f64, a.q as f64));
+    let a = d
+        .around
+        .map_or((1.0, 1.0, 1.0), |a| (a.n as f64, a.p as f64, a.q as f64));
     let (n, p, q) = (d.n as f64, d.p as f64, d.q as f64);
     (3.0 * n * a.0, 3.0 * a.0 * (p + 1.0), n * q * a.0 * a.2)
 }
@@ -332,7 +334,10 @@ pub fn surface_memory(scene: &Scene, job: Job) -> Estimate {
     let hessian = dim * (kd + 1.0) * F64;
     let (images, per_image) = match job {
         Job::Shape => (1.0, 8.0 * hessian + 3.0 * dim * F64),
-        Job::Band => (scene.neb.images as f64 + 2.0, 4.0 * hessian + 3.0 * dim * F64),
+        Job::Band => (
+            scene.neb.images as f64 + 2.0,
+            4.0 * hessian + 3.0 * dim * F64,
+        ),
     };
     let (sv, su) = (scene.output.samples_v as f64, scene.output.samples_u as f64);
     let shape_samples = (sv * su * (3.0 + FIELDS_PER_SAMPLE)) * F64;
@@ -340,7 +345,14 @@ pub fn surface_memory(scene: &Scene, job: Job) -> Estimate {
         (
             images * per_image + points * 5.0 * F64,
             surface_key(scene, images),
-            format!("{dim} coefficients of a surface with a Hessian of half-bandwidth {kd}{}", if images > 1.0 { format!(" in each of {images} images") } else { String::new() }),
+            format!(
+                "{dim} coefficients of a surface with a Hessian of half-bandwidth {kd}{}",
+                if images > 1.0 {
+                    format!(" in each of {images} images")
+                } else {
+                    String::new()
+                }
+            ),
         ),
         (
             images * shape_samples,
@@ -583,14 +595,29 @@ mod tests {
         let m = |s: &Scene| memory(s, Job::Shape).amount;
         let ratio = m(&surface(32, 128)) / m(&surface(32, 64));
         assert!((ratio / 4.0 - 1.0).abs() < 0.05, "{ratio}");
-        let err = check_within(&surface(64, 2048), Job::Shape, 16e9, 24.0).unwrap_err().to_string();
-        assert!(err.contains("`discretization.n_u`") && err.contains("memory"), "{err}");
-        let err = check_within(&surface(100000, 64), Job::Shape, 1e15, 24.0).unwrap_err().to_string();
+        let err = check_within(&surface(64, 2048), Job::Shape, 16e9, 24.0)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("`discretization.n_u`") && err.contains("memory"),
+            "{err}"
+        );
+        let err = check_within(&surface(100000, 64), Job::Shape, 1e15, 24.0)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("`discretization.n`"), "{err}");
-        let err = check_within(&surface(512, 512), Job::Shape, 1e15, 24.0).unwrap_err().to_string();
-        assert!(err.contains("`discretization.n_u`") && err.contains("hours"), "{err}");
+        let err = check_within(&surface(512, 512), Job::Shape, 1e15, 24.0)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("`discretization.n_u`") && err.contains("hours"),
+            "{err}"
+        );
         // without n_u nothing changes
-        assert_eq!(memory(&scene("", ""), Job::Shape), memory(&scene("n = 16", "n = 16"), Job::Shape));
+        assert_eq!(
+            memory(&scene("", ""), Job::Shape),
+            memory(&scene("n = 16", "n = 16"), Job::Shape)
+        );
     }
 
     /// A mesh that fits in memory but would run for days is refused by its

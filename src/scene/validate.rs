@@ -7,10 +7,9 @@ use super::file::{
     SpontaneousFile, StabilityFile,
 };
 use super::{
-    Accuracy, Actuation, Around, BandPreconditioner, CheckpointEvery, Discretization, MetricKind, ModelKind,
-    NebScene,
-    OutputSettings, PreconditionerKind, StabilitySettings, StrainProfile, Stretching,
-    DEFAULT_MODES,
+    Accuracy, Actuation, Around, BandPreconditioner, CheckpointEvery, Discretization, MetricKind,
+    ModelKind, NebScene, OutputSettings, PreconditionerKind, StabilitySettings, StrainProfile,
+    Stretching, DEFAULT_MODES,
 };
 use crate::error::Result;
 use crate::numerics::minimize::{Method, SolverSettings};
@@ -89,7 +88,11 @@ pub(super) fn spontaneous(
 /// `[[spontaneous.around]]`: each term's strain (one of
 /// [`super::STRAIN_NAMES`]), mode `m ≥ 1` and coefficients (constants or `v`
 /// tables, 0 where absent; at least one given).
-pub(super) fn actuation(c: &Checker, sp: Option<&SpontaneousFile>, l0: f64) -> Result<Vec<Actuation>> {
+pub(super) fn actuation(
+    c: &Checker,
+    sp: Option<&SpontaneousFile>,
+    l0: f64,
+) -> Result<Vec<Actuation>> {
     let Some(terms) = sp.and_then(|s| s.around.as_ref()) else {
         return Ok(vec![]);
     };
@@ -97,13 +100,23 @@ pub(super) fn actuation(c: &Checker, sp: Option<&SpontaneousFile>, l0: f64) -> R
     for (i, t) in terms.iter().enumerate() {
         let key = |k: &str| format!("spontaneous.around[{i}].{k}");
         let Some(strain) = super::STRAIN_NAMES.iter().position(|n| *n == t.strain) else {
-            return c.fail(&key("strain"), format!("`{}` is not a spontaneous strain: one of {}", t.strain, super::STRAIN_NAMES.join(", ")));
+            return c.fail(
+                &key("strain"),
+                format!(
+                    "`{}` is not a spontaneous strain: one of {}",
+                    t.strain,
+                    super::STRAIN_NAMES.join(", ")
+                ),
+            );
         };
         if t.m < 1 {
             return c.fail(&key("m"), format!("the mode around the cell must be ≥ 1 (got {}): the part that does not depend on u is the strain's own key, spontaneous.{}", t.m, t.strain));
         }
         if t.cos.is_none() && t.sin.is_none() {
-            return c.fail(&key("cos"), "missing: give `cos` or `sin` (a number or a table { v = [...], value = [...] })");
+            return c.fail(
+                &key("cos"),
+                "missing: give `cos` or `sin` (a number or a table { v = [...], value = [...] })",
+            );
         }
         out.push(Actuation {
             strain,

@@ -63,4 +63,3 @@ pub fn spectrum(scene: &Scene, delta: f64, m: usize, jmax: usize) -> Vec<f64> {
     out.sort_by(f64::total_cmp);
     out
 }
-
