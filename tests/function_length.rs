@@ -24,13 +24,12 @@ const SCHEMA_WRITERS: [(&str, &str); 2] = [
 ];
 
 /// `(file below src/, function)`: over [`MAX`] lines, to be split.
-const NOT_YET_SPLIT: [(&str, &str); 9] = [
+const NOT_YET_SPLIT: [(&str, &str); 8] = [
     ("numerics/continuation.rs", "follow"),
     ("sweep/plan.rs", "load"),
     ("numerics/minimize/subproblem.rs", "solve"),
     ("scene/boundary.rs", "boundary"),
     ("discretization/assembly.rs", "projected_hessian"),
-    ("sweep/run.rs", "run_point"),
     ("jobs/branch.rs", "snap_through"),
     ("numerics/neb/newton.rs", "move_with"),
     ("jobs/branch.rs", "run"),

@@ -11,21 +11,84 @@ use crate::scene::{resources, Scene};
 use std::io::Write;
 use std::path::PathBuf;
 
-/// `continue`: the branches, a table of their bifurcations, the branch file.
-/// What `continue` was asked.
-pub struct ContinueArgs {
+/// What `continue` is asked.
+#[derive(clap::Args, serde::Serialize, Clone, Debug, PartialEq)]
+pub struct Args {
+    /// Scene file (TOML), e.g. configs/default.toml.
+    #[arg(required_unless_present = "resume")]
     pub scene: Option<PathBuf>,
+    /// The dotted scene key that varies, e.g. boundary.delta, moduli.T,
+    /// spontaneous.tau (a number of [geometry], [moduli], [spontaneous] or [boundary]).
+    #[arg(long, required_unless_present = "resume")]
+    pub param: Option<String>,
+    /// Its last value.
+    #[arg(long, allow_hyphen_values = true, required_unless_present = "resume")]
+    pub to: Option<f64>,
+    /// Its first value (default: the scene's).
+    #[arg(long, allow_hyphen_values = true)]
+    pub from: Option<f64>,
+    /// The start shape at the first value, relaxed as by `relax --guess`:
+    /// cylinder, compressed, twist:A, bulge:A or FILE.h5.
+    #[arg(long, default_value = "compressed", allow_hyphen_values = true)]
     pub guess: String,
+    /// Output branch file (default: the scene's output.path with `-branch` before `.h5`).
+    #[arg(short, long)]
     pub output: Option<PathBuf>,
-    pub request: Option<crate::jobs::branch::Request>,
+    /// The first arclength step (the coefficients' L2 norm and fractions of
+    /// the range |to - from| together; default 0.02).
+    #[arg(long)]
+    pub step: Option<f64>,
+    /// The largest arclength step (default 0.1).
+    #[arg(long)]
+    pub max_step: Option<f64>,
+    /// Points per branch at most (default 2000).
+    #[arg(long)]
+    pub max_points: Option<usize>,
+    /// Do not follow the branches that leave the branch points.
+    #[arg(long)]
+    pub no_switch: bool,
+    /// Follow the branches of every branch point, not only of those where a
+    /// minimum loses stability.
+    #[arg(long, conflicts_with = "no_switch")]
+    pub switch_all: bool,
+    /// Bands (NEB runs) per snap-through for its barrier against the
+    /// parameter, at the stable points before the fold (0: none).
+    #[arg(long, default_value_t = 8)]
+    pub barriers: usize,
+    /// Checkpoint file (default: OUTPUT's stem + `.checkpoint.h5` beside it),
+    /// written on SIGTERM/SIGINT and as the scene's `[checkpoint]` asks;
+    /// removed when the job has written its branch file.
+    #[arg(long)]
     pub checkpoint: Option<PathBuf>,
+    /// Continue the job stopped in this checkpoint file (its scene, arguments
+    /// and output are the checkpoint's).
+    #[arg(long, value_name = "CHECKPOINT", conflicts_with_all = ["scene", "param", "to", "from", "guess", "output", "step", "max_step", "max_points", "no_switch", "switch_all", "checkpoint"])]
     pub resume: Option<PathBuf>,
 }
 
-pub fn run(args: ContinueArgs) -> Result<Exit> {
+impl Args {
+    /// The continuation asked for, if `--param` and `--to` are given.
+    fn request(&self) -> Option<crate::jobs::branch::Request> {
+        let (key, to) = (self.param.clone()?, self.to?);
+        Some(crate::jobs::branch::Request {
+            key,
+            from: self.from,
+            to,
+            step: self.step,
+            max_step: self.max_step,
+            max_points: self.max_points,
+            switch: !self.no_switch,
+            switch_all: self.switch_all,
+            barriers: self.barriers,
+        })
+    }
+}
+
+/// `continue`: the branches, a table of their bifurcations, the branch file.
+pub fn run(args: Args) -> Result<Exit> {
     use crate::control::checkpoints::{self, Checkpointed, Followed};
     use crate::files::checkpointfile::{self, ContinueJob, Job};
-    let (job, resumed, checkpoint) = match (&args.resume, &args.scene, &args.request) {
+    let (job, resumed, checkpoint) = match (&args.resume, &args.scene, args.request()) {
         (Some(ck), _, _) => {
             let c = checkpointfile::read(ck)?;
             let Job::Continue(job) = c.job.clone() else {
@@ -56,7 +119,7 @@ pub fn run(args: ContinueArgs) -> Result<Exit> {
                 scene: scene.source.clone(),
                 scene_name: scene.name.clone(),
                 guess,
-                request: request.clone(),
+                request,
                 output: absolute(&out)?,
             };
             (job, None, checkpoint)

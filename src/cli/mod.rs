@@ -1,12 +1,15 @@
-//! The commands' bodies, one module each (their clap definitions and the
-//! dispatch are in `main.rs`): [`relax`], [`neb`], [`branch`] (`continue`),
-//! [`minima`], [`sweep`], and [`studies`] (`inspect`, `converge`,
-//! `compare`). What the command line shows: text summaries ([`report`]) and
+//! The command line ([`line`]: the commands and their dispatch) and the
+//! commands, one module each with its arguments' definition and its body:
+//! [`relax`], [`neb`], [`branch`] (`continue`), [`minima`], [`sweep`], and
+//! [`studies`] (`inspect`, `converge`, `compare`); a command's line built from
+//! those definitions ([`argv`], for the sweep's points). What the command line shows: text summaries ([`report`]) and
 //! progress bars ([`progress`]), observers of the solvers; and what a panic
 //! shows ([`panic`]). The checkpoints the observers keep, and the tests'
 //! pauses, are [`crate::control`]'s.
 
+pub mod argv;
 pub mod branch;
+pub mod line;
 pub mod minima;
 pub mod neb;
 pub mod panic;

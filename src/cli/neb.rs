@@ -17,21 +17,54 @@ use std::io::Write;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
-/// What `neb` was asked.
-pub struct NebArgs {
+/// What `neb` is asked.
+#[derive(clap::Args, serde::Serialize, Clone, Debug, PartialEq)]
+pub struct Args {
+    /// Scene file (TOML), e.g. configs/default.toml.
     pub scene: Option<PathBuf>,
+    /// Start from this saved shape (with --to).
+    #[arg(long, requires = "to")]
     pub from: Option<PathBuf>,
+    /// End at this saved shape (with --from).
+    #[arg(long, requires = "from")]
     pub to: Option<PathBuf>,
+    /// Start from the band of this path file (its ends are relaxed again).
+    #[arg(long, conflicts_with_all = ["from", "to"])]
     pub initial: Option<PathBuf>,
+    /// Run the lowest path between the endpoints through this network file
+    /// (written by `pellicle minima` of the same scene): the chain of its
+    /// bands whose highest saddle is lowest.
+    #[arg(long, value_name = "NETWORK", conflicts_with = "initial")]
     pub network: Option<PathBuf>,
+    /// Output path file (default: the scene's `output.path`).
+    #[arg(short, long)]
     pub output: Option<PathBuf>,
-    pub adapt: Option<(f64, usize)>,
-    pub estimate: bool,
+    /// Adapt the knots of both endpoints (as `relax --adapt TOL`) and run the
+    /// band on the union of their knots (stored in the path file's scene).
+    #[arg(long, value_name = "TOL", allow_hyphen_values = true, conflicts_with_all = ["from", "to", "initial", "network"])]
+    pub adapt: Option<f64>,
+    /// With --adapt: the most coefficients per field a level may have.
+    #[arg(long, default_value_t = 4096, requires = "adapt")]
+    pub max_n: usize,
+    /// Skip the barrier's discretization error estimate (the saddle and the
+    /// start refined again with every knot span bisected).
+    #[arg(long)]
+    pub no_estimate: bool,
+    /// Checkpoint file (default: OUTPUT's stem + `.checkpoint.h5` beside it),
+    /// written on SIGTERM/SIGINT and as the scene's `neb.checkpoint_every` /
+    /// `neb.checkpoint_seconds` ask; removed when the job has written its path
+    /// file.
+    #[arg(long, conflicts_with = "adapt")]
     pub checkpoint: Option<PathBuf>,
+    /// Continue the job stopped in this checkpoint file (its scene, arguments
+    /// and output are the checkpoint's).
+    #[arg(long, value_name = "CHECKPOINT", conflicts_with_all = ["scene", "from", "to", "initial", "network", "output", "adapt", "no_estimate", "checkpoint"])]
     pub resume: Option<PathBuf>,
 }
 
-pub fn run(args: NebArgs) -> Result<Exit> {
+/// `neb`: a new job from the arguments, or the one stopped in `--resume`'s
+/// checkpoint; its band, path file and exit status.
+pub fn run(args: Args) -> Result<Exit> {
     use crate::control::checkpoints::{self, Checkpointed};
     use crate::files::checkpointfile::{self, Job};
     // the job: as the checkpoint stored it, or from the arguments
@@ -239,7 +272,7 @@ pub fn finish_neb(
 /// The job of a `neb` that does not resume: from the arguments, with its
 /// checkpoint's path; or, with `--adapt` from the scene's guesses, the exit
 /// status of the band on adapted knots (run here).
-fn new_job(args: &NebArgs) -> Result<ControlFlow<Exit, (NebJob, PathBuf)>> {
+fn new_job(args: &Args) -> Result<ControlFlow<Exit, (NebJob, PathBuf)>> {
     let scene = match (&args.scene, &args.from) {
         (Some(p), _) => Scene::load(p)?,
         (None, Some(a)) => shapefile::read_shape(a)?.scene,
@@ -263,13 +296,17 @@ fn new_job(args: &NebArgs) -> Result<ControlFlow<Exit, (NebJob, PathBuf)>> {
         initial: abs(&args.initial)?,
         network: abs(&args.network)?,
         output: absolute(&out)?,
-        estimate: args.estimate,
+        estimate: !args.no_estimate,
     };
     let checkpoint = args
         .checkpoint
         .clone()
         .unwrap_or_else(|| crate::control::checkpoints::default_path(&out));
-    if let (Some((tol, max_n)), None, None) = (args.adapt, &args.from, &args.initial) {
+    if let (Some((tol, max_n)), None, None) = (
+        args.adapt.map(|t| (t, args.max_n)),
+        &args.from,
+        &args.initial,
+    ) {
         resources::check(&scene, resources::Job::Band)?;
         let (a, b) = crate::jobs::guess::band_ends(&scene)?;
         let (a, b) = (shapefile::resolve(a)?, shapefile::resolve(b)?);

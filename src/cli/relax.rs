@@ -10,18 +10,45 @@ use crate::jobs::relax::RelaxedShape;
 use crate::model::samples;
 use crate::scene::{resources, Scene};
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-/// `relax`, or with `adapt = Some((tol, max_n))` `relax --adapt`; `estimate`:
-/// estimate the discretization error of a plain `relax` against its bisection.
-pub fn run(
-    scene_path: &Path,
-    guess: &str,
-    output: Option<PathBuf>,
-    adapt: Option<(f64, usize)>,
-    estimate: bool,
-) -> Result<Exit> {
-    let scene = Scene::load(scene_path)?;
+/// What `relax` is asked.
+#[derive(clap::Args, serde::Serialize, Clone, Debug, PartialEq)]
+pub struct Args {
+    /// Scene file (TOML), e.g. configs/default.toml.
+    pub scene: PathBuf,
+    /// Initial guess: cylinder, compressed, twist:AMPLITUDE, bulge:AMPLITUDE or FILE.h5.
+    #[arg(long, default_value = "compressed", allow_hyphen_values = true)]
+    pub guess: String,
+    /// Output file (default: the scene's `output.path`).
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// Refine the knots until the estimated relative energy error is at most
+    /// TOL (each level against its bisection); the file stores the adapted
+    /// knots in its scene. Exit status 2 if the cap --max-n stops it first.
+    #[arg(long, value_name = "TOL", allow_hyphen_values = true)]
+    pub adapt: Option<f64>,
+    /// With --adapt: the most coefficients per field a level may have.
+    #[arg(long, default_value_t = 4096, requires = "adapt")]
+    pub max_n: usize,
+    /// Skip the discretization error estimate (a second relaxation with every
+    /// knot span bisected, from the minimum carried over).
+    #[arg(long, conflicts_with = "adapt")]
+    pub no_estimate: bool,
+}
+
+/// `relax`, or with `--adapt` `relax --adapt`.
+pub fn run(args: Args) -> Result<Exit> {
+    let Args {
+        scene: scene_path,
+        guess,
+        output,
+        adapt,
+        max_n,
+        no_estimate,
+    } = args;
+    let (guess, adapt, estimate) = (guess.as_str(), adapt.map(|tol| (tol, max_n)), !no_estimate);
+    let scene = Scene::load(&scene_path)?;
     resources::check(&scene, resources::Job::Shape)?;
     if scene.discretization.around.is_some() {
         return run_surface(&scene, guess, output, adapt.is_some());

@@ -8,10 +8,11 @@ use crate::error::{Error, Exit, Result};
 use crate::files::shapefile;
 use crate::scene::{resources, ModelKind, Scene};
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// What a `converge` study measures.
-#[derive(Clone, Copy, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
 pub enum StudyJob {
     /// The minimum energy from the scene's first endpoint guess.
     Relax,
@@ -19,20 +20,46 @@ pub enum StudyJob {
     Neb,
 }
 
-pub fn inspect(path: &Path) -> Result<Exit> {
-    let _ = write!(std::io::stdout(), "{}", report::inspect(path)?);
+/// What `inspect` is asked.
+#[derive(clap::Args, serde::Serialize, Clone, Debug, PartialEq)]
+pub struct InspectArgs {
+    /// Path file written by `pellicle neb`.
+    pub path: PathBuf,
+}
+
+/// `inspect`: the barrier table and a text profile of a path file.
+pub fn inspect(args: InspectArgs) -> Result<Exit> {
+    let _ = write!(std::io::stdout(), "{}", report::inspect(&args.path)?);
     Ok(Exit::Done)
 }
 
-pub fn converge(
-    scene_path: &Path,
-    job: StudyJob,
-    knobs: &[String],
-    output: Option<PathBuf>,
-) -> Result<Exit> {
+/// What `converge` is asked.
+#[derive(clap::Args, serde::Serialize, Clone, Debug, PartialEq)]
+pub struct ConvergeArgs {
+    /// Scene file (TOML).
+    pub scene: PathBuf,
+    /// What to measure: the minimum energy (relax) or the barrier (neb).
+    #[arg(long, value_enum, default_value_t = StudyJob::Relax)]
+    pub job: StudyJob,
+    /// Knobs to refine, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "n,p,q,tol")]
+    pub knobs: Vec<String>,
+    /// Output file stem: writes STEM.csv and STEM.h5 (default paths/<scene>-converge).
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+}
+
+/// `converge`: the study's table, its CSV and HDF5 files.
+pub fn converge(args: ConvergeArgs) -> Result<Exit> {
+    let ConvergeArgs {
+        scene: scene_path,
+        job,
+        knobs,
+        output,
+    } = args;
     use crate::files::convergefile;
     use crate::jobs::converge::{self, Job};
-    let scene = Scene::load(scene_path)?;
+    let scene = Scene::load(&scene_path)?;
     crate::jobs::surface::refuse(&scene, "converge")?;
     resources::check(
         &scene,
@@ -67,7 +94,19 @@ pub fn converge(
     Ok(Exit::Done)
 }
 
-pub fn compare(scene_path: &Path, ks: &[f64]) -> Result<Exit> {
+/// What `compare` is asked.
+#[derive(clap::Args, serde::Serialize, Clone, Debug, PartialEq)]
+pub struct CompareArgs {
+    /// Reduced scene file (TOML), e.g. configs/reduced-d.toml.
+    pub scene: PathBuf,
+    /// Stiffnesses K, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "1e2,1e3,1e4,1e5,1e6")]
+    pub k: Vec<f64>,
+}
+
+/// `compare`: the table of the full model against the reduced one.
+pub fn compare(args: CompareArgs) -> Result<Exit> {
+    let (scene_path, ks) = (args.scene.as_path(), args.k.as_slice());
     let scene = Scene::load(scene_path)?;
     resources::check(&scene, resources::Job::Shape)?;
     if scene.model != ModelKind::Reduced {

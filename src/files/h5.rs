@@ -442,6 +442,15 @@ fn finite(
     raw::dataset(group, name, raw::Values::F64(data), shape)
 }
 
+/// The temporary file beside `path` that the process `pid` writes before it
+/// replaces `path` ([`write_atomically`]): `.NAME.tmp-PID`.
+pub fn temporary(path: &Path, pid: u32) -> PathBuf {
+    path.with_file_name(format!(
+        ".{}.tmp-{pid}",
+        path.file_name().and_then(|n| n.to_str()).unwrap_or("out"),
+    ))
+}
+
 /// Creates `path` atomically: `fill` writes into a temporary file beside it, which
 /// replaces `path` only when `fill` succeeded, so an interrupted or failed run never
 /// leaves a half-written file in place of a good one.
@@ -450,12 +459,7 @@ pub fn write_atomically(path: &Path, fill: impl FnOnce(&File) -> Result<()>) -> 
         std::fs::create_dir_all(dir)
             .map_err(|e| Error::file(dir, format!("cannot create the output folder: {e}")))?;
     }
-    let mut tmp = PathBuf::from(path);
-    tmp.set_file_name(format!(
-        ".{}.tmp-{}",
-        path.file_name().and_then(|n| n.to_str()).unwrap_or("out"),
-        std::process::id()
-    ));
+    let tmp = temporary(path, std::process::id());
     // scales left by a fill that panicked on this thread belong to that file
     SCALES.take();
     // each object's metadata leaves the cache when the object closes: a path

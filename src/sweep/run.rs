@@ -17,8 +17,9 @@
 use crate::error::{Error, Exit, Result};
 use crate::files::h5;
 use crate::files::sweepfile::{self, Row};
-use crate::sweep::plan::{hash, Job, Point, Sweep};
+use crate::sweep::plan::{hash, ContinueFile, Job, Point, Sweep};
 use serde::{Deserialize, Serialize};
+use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -207,8 +208,58 @@ fn terminate(pid: u32) {
     }
 }
 
-/// Runs `point`'s job with the program `exe`: its scene file, the job's
-/// output in the log (appended to), then its status file. A neb or continue job keeps a
+/// What one point's process is asked to do; the caller turns it into this
+/// program's command line ([`Program::line`]) from the commands' own
+/// definitions.
+#[derive(Clone, Copy, Debug)]
+pub enum Invocation<'a> {
+    /// Continue the point's job stopped in `checkpoint`.
+    Resume { job: Job, checkpoint: &'a Path },
+    /// Run `job` on the point's `scene` file with its result to `result`, its
+    /// checkpoint (neb, continue) to `checkpoint`, from the sweep's `guess`
+    /// (relax, continue) along its `continuation` (continue).
+    Start {
+        job: Job,
+        scene: &'a Path,
+        result: &'a Path,
+        checkpoint: Option<&'a Path>,
+        guess: Option<&'a str>,
+        continuation: Option<&'a ContinueFile>,
+    },
+}
+
+/// The program that runs a sweep's points: its executable and the command
+/// line (after the program's name) of an [`Invocation`].
+pub struct Program<'a> {
+    pub exe: &'a Path,
+    pub line: &'a (dyn Fn(&Invocation) -> Result<Vec<OsString>> + Sync),
+}
+
+/// What `point`'s process is asked: to resume from its own checkpoint
+/// ([`resumable`]), or to start (a stale checkpoint removed first).
+fn invocation<'a>(sweep: &'a Sweep, point: &Point, f: &'a Files) -> Invocation<'a> {
+    if resumable(sweep, point) {
+        return Invocation::Resume {
+            job: sweep.job,
+            checkpoint: &f.checkpoint,
+        };
+    }
+    let _ = std::fs::remove_file(&f.checkpoint);
+    Invocation::Start {
+        job: sweep.job,
+        scene: &f.scene,
+        result: &f.result,
+        checkpoint: (sweep.job != Job::Relax).then_some(f.checkpoint.as_path()),
+        guess: sweep
+            .guess
+            .as_deref()
+            .filter(|_| matches!(sweep.job, Job::Relax | Job::Continue)),
+        continuation: sweep.continuation.as_ref(),
+    }
+}
+
+/// Runs `point`'s job with `program`: its scene file, the job's output in the
+/// log (appended to), then its status file. A neb or continue job keeps a
 /// checkpoint beside the point's files and resumes from it when one of its
 /// own is there ([`resumable`]). When `stop` is set while the job runs, the
 /// job gets SIGTERM (a neb or continue job then writes its checkpoint and ends) and is
@@ -217,9 +268,10 @@ fn terminate(pid: u32) {
 pub fn run_point(
     sweep: &Sweep,
     point: &Point,
-    exe: &Path,
+    program: &Program,
     stop: &AtomicBool,
 ) -> Result<Option<Status>> {
+    let exe = program.exe;
     let f = files(sweep, point);
     write_atomically(&f.scene, &point.scene.source)?;
     let log = std::fs::OpenOptions::new()
@@ -230,45 +282,48 @@ pub fn run_point(
     let err = log
         .try_clone()
         .map_err(|e| Error::file(&f.log, e.to_string()))?;
-    let mut cmd = std::process::Command::new(exe);
-    cmd.arg("--max-hours")
-        .arg(crate::scene::resources::max_hours().to_string());
-    if resumable(sweep, point) {
-        cmd.arg(sweep.job.name()).arg("--resume").arg(&f.checkpoint);
-    } else {
-        let _ = std::fs::remove_file(&f.checkpoint);
-        cmd.arg(sweep.job.name())
-            .arg(&f.scene)
-            .arg("-o")
-            .arg(&f.result);
-        if sweep.job != Job::Relax {
-            cmd.arg("--checkpoint").arg(&f.checkpoint);
-        }
-        if let (Job::Relax | Job::Continue, Some(g)) = (sweep.job, &sweep.guess) {
-            cmd.arg("--guess").arg(g);
-        }
-        if let Some(c) = &sweep.continuation {
-            cmd.arg("--param")
-                .arg(&c.param)
-                .arg("--to")
-                .arg(c.to.to_string());
-            if let Some(from) = c.from {
-                cmd.arg("--from").arg(from.to_string());
-            }
-        }
-    }
+    let line = (program.line)(&invocation(sweep, point, &f))?;
     let t0 = Instant::now();
-    let mut child = cmd
+    let mut child = std::process::Command::new(exe)
+        .args(line)
         .stdout(log)
         .stderr(err)
         .spawn()
         .map_err(|e| Error::file(exe, format!("cannot run the job: {e}")))?;
-    let exit = loop {
-        if let Some(exit) = child
-            .try_wait()
-            .map_err(|e| Error::file(exe, e.to_string()))?
-        {
-            break Some(exit);
+    let exit = wait_or_stop(&mut child, stop).map_err(|e| Error::file(exe, e.to_string()))?;
+    // a job stopped by a signal (its own exit status, or killed while the
+    // sweep stops) leaves its point missing; one that finished before it heard
+    // the signal has its result
+    let finished = exit.filter(|e| e.code().is_some_and(Exit::finished));
+    let stopped = exit.is_none_or(|e| e.code() == Some(Exit::Stopped as i32))
+        || (stop.load(Ordering::Relaxed) && finished.is_none());
+    let Some(exit) = exit.filter(|_| !stopped) else {
+        // the job's temporary files beside its result and checkpoint
+        for out in [&f.result, &f.checkpoint] {
+            let _ = std::fs::remove_file(h5::temporary(out, child.id()));
+        }
+        return Ok(None);
+    };
+    let status = Status {
+        exit_code: exit.code(),
+        seconds: t0.elapsed().as_secs_f64(),
+        reason: reason(exit, &f.log),
+    };
+    let text = toml::to_string(&status).map_err(|e| Error::Solver(e.to_string()))?;
+    write_atomically(&f.status, &text)?;
+    Ok(Some(status))
+}
+
+/// Waits for `child` to end; when `stop` is set first, sends it SIGTERM and
+/// waits up to [`GRACE`] before killing it. Its exit status, `None` if it
+/// could not be had.
+fn wait_or_stop(
+    child: &mut std::process::Child,
+    stop: &AtomicBool,
+) -> std::io::Result<Option<std::process::ExitStatus>> {
+    loop {
+        if let Some(exit) = child.try_wait()? {
+            return Ok(Some(exit));
         }
         if stop.load(Ordering::Relaxed) {
             terminate(child.id());
@@ -280,54 +335,31 @@ pub fn run_point(
                     _ => break None,
                 }
             };
-            break ended.or_else(|| {
+            return Ok(ended.or_else(|| {
                 let _ = child.kill();
                 child.wait().ok()
-            });
+            }));
         }
         std::thread::sleep(POLL);
-    };
-    // a job stopped by a signal (its own exit status, or killed while the
-    // sweep stops) leaves its point missing; one that finished before it heard
-    // the signal has its result
-    let finished = exit.filter(|e| e.code().is_some_and(Exit::finished));
-    let stopped = exit.is_none_or(|e| e.code() == Some(Exit::Stopped as i32))
-        || (stop.load(Ordering::Relaxed) && finished.is_none());
-    let Some(exit) = exit.filter(|_| !stopped) else {
-        // the job's temporary files beside its result and checkpoint (see
-        // files::h5::write_atomically)
-        for out in [&f.result, &f.checkpoint] {
-            let name = out
-                .file_name()
-                .map(|n| n.to_string_lossy().to_string())
-                .unwrap_or_default();
-            let _ = std::fs::remove_file(out.with_file_name(format!(".{name}.tmp-{}", child.id())));
-        }
-        return Ok(None);
-    };
-    let seconds = t0.elapsed().as_secs_f64();
-    let reason = if exit.code().is_some_and(Exit::finished) {
-        String::new()
-    } else {
-        let text = std::fs::read_to_string(&f.log).unwrap_or_default();
-        let last = text
-            .lines()
-            .rev()
-            .find(|l| l.starts_with("error"))
-            .unwrap_or("");
-        match exit.code() {
-            Some(c) => format!("exit status {c}: {last}"),
-            None => format!("killed by a signal ({exit})"),
-        }
-    };
-    let status = Status {
-        exit_code: exit.code(),
-        seconds,
-        reason,
-    };
-    let text = toml::to_string(&status).map_err(|e| Error::Solver(e.to_string()))?;
-    write_atomically(&f.status, &text)?;
-    Ok(Some(status))
+    }
+}
+
+/// Why a job that ended with `exit` did not finish (empty if it did): its
+/// exit status and the last error line of its log `log`.
+fn reason(exit: std::process::ExitStatus, log: &Path) -> String {
+    if exit.code().is_some_and(Exit::finished) {
+        return String::new();
+    }
+    let text = std::fs::read_to_string(log).unwrap_or_default();
+    let last = text
+        .lines()
+        .rev()
+        .find(|l| l.starts_with("error"))
+        .unwrap_or("");
+    match exit.code() {
+        Some(c) => format!("exit status {c}: {last}"),
+        None => format!("killed by a signal ({exit})"),
+    }
 }
 
 /// How often a running job is checked for its end or a stop.
@@ -342,7 +374,7 @@ const POLL: std::time::Duration = std::time::Duration::from_millis(20);
 pub fn run(
     sweep: &Sweep,
     (shard, jobs): (Shard, usize),
-    exe: &Path,
+    program: &Program,
     stop: &AtomicBool,
     seen: &(dyn Fn(&Point, &Status) + Sync),
 ) -> Result<Vec<(usize, Status)>> {
@@ -367,7 +399,7 @@ pub fn run(
                 }
                 let k = next.fetch_add(1, Ordering::Relaxed);
                 let Some(p) = todo.get(k) else { break };
-                let status = match run_point(sweep, p, exe, stop) {
+                let status = match run_point(sweep, p, program, stop) {
                     Ok(Some(status)) => status,
                     Ok(None) => break,
                     Err(e) => Status {
