@@ -25,7 +25,8 @@
 //!   where it does not.
 
 use crate::numerics::banded::{BandCholesky, SymBanded};
-use crate::numerics::slicing::Mode;
+use crate::numerics::slicing::{ritz_residual, start_vector, Mode};
+use crate::numerics::vector::dot;
 use nalgebra::{DMatrix, SymmetricEigen};
 
 /// Vectors per block.
@@ -48,7 +49,9 @@ const MARGIN: f64 = 1e-6;
 /// inertia count finds an eigenvalue the basis missed.
 pub fn lowest_modes(h: &SymBanded, m: &SymBanded, k: usize, resolution: f64) -> Option<Vec<Mode>> {
     let n = h.n();
-    let start: Vec<Vec<f64>> = (0..BLOCK.min(n)).map(|b| start_vector(n, b)).collect();
+    let start: Vec<Vec<f64>> = (0..BLOCK.min(n))
+        .map(|b| start_vector(n, b).collect())
+        .collect();
     lowest_modes_from(h, m, k, resolution, start)
 }
 
@@ -185,13 +188,7 @@ impl Basis {
             };
             let (v, hv, mv) = (combine(&self.q), combine(&self.hq), combine(&self.mq));
             let rho = dot(&v, &hv) / dot(&v, &mv);
-            let residual = hv
-                .iter()
-                .zip(&mv)
-                .map(|(a, b)| (a - rho * b).powi(2))
-                .sum::<f64>()
-                .sqrt()
-                / (dot(&mv, &mv).sqrt() * (rho.abs() + resolution));
+            let residual = ritz_residual(&hv, &mv, rho, resolution);
             if !(residual.is_finite() && (complete || residual <= RESIDUAL)) {
                 return None;
             }
@@ -212,23 +209,10 @@ impl Basis {
     }
 }
 
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
 /// `‖v‖_M`, or `None` where it is not finite.
 fn norm_m(m: &SymBanded, v: &[f64]) -> Option<f64> {
     let norm = m.bilinear(v, v).max(0.0).sqrt();
     norm.is_finite().then_some(norm)
-}
-
-/// A deterministic start vector, different for each index (a low-discrepancy
-/// sequence), so that it is not orthogonal to any fixed mode in practice.
-fn start_vector(dim: usize, index: usize) -> Vec<f64> {
-    let golden = 0.618_033_988_749_894_9;
-    (0..dim)
-        .map(|i| ((i + 1) as f64 * golden * (index + 2) as f64 + 0.37 * index as f64).fract() - 0.5)
-        .collect()
 }
 
 #[cfg(test)]

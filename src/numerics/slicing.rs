@@ -739,15 +739,14 @@ fn relative_residual(
     h.mul_vec_into(v, hv);
     m.mul_vec_into(v, mv);
     let rho = dot(v, hv);
-    let residual: f64 = hv
-        .iter()
-        .zip(mv.iter())
-        .map(|(x, y)| (x - rho * y).powi(2))
-        .sum();
-    (
-        residual.sqrt() / (dot(mv, mv).sqrt() * (rho.abs() + resolution)),
-        rho,
-    )
+    (ritz_residual(hv, mv, rho, resolution), rho)
+}
+
+/// The relative residual `‖Hv − ρ Mv‖ / (‖Mv‖ (|ρ| + resolution))` of the
+/// Ritz pair `(ρ, v)`, from `hv = Hv` and `mv = Mv`.
+pub(crate) fn ritz_residual(hv: &[f64], mv: &[f64], rho: f64, resolution: f64) -> f64 {
+    let residual: f64 = hv.iter().zip(mv).map(|(x, y)| (x - rho * y).powi(2)).sum();
+    residual.sqrt() / (dot(mv, mv).sqrt() * (rho.abs() + resolution))
 }
 
 /// The Cholesky factor `L` (lower, row-major) of the `k × k` symmetric `a`;
@@ -866,7 +865,7 @@ fn jacobi(c: &mut [f64], q: &mut [f64], k: usize) {
 
 /// A deterministic start vector, different for each index (a low-discrepancy
 /// sequence), so that it is not orthogonal to any fixed mode in practice.
-fn start_vector(dim: usize, index: usize) -> impl Iterator<Item = f64> {
+pub(crate) fn start_vector(dim: usize, index: usize) -> impl Iterator<Item = f64> {
     let golden = 0.618_033_988_749_894_9;
     (0..dim).map(move |i| {
         ((i + 1) as f64 * golden * (index + 1) as f64 + 0.1 * index as f64).fract() - 0.5
