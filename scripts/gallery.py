@@ -21,10 +21,12 @@ Writes to the output folder (default docs/gallery):
     and the minimum `pellicle relax` finds with the same end values (bottom);
   * summary.txt: what each run printed that the README's paragraph quotes.
 
-The binary is $PELLICLE_BIN or target/release/pellicle (not built here). Exits
+The binary is $PELLICLE_BIN or target/release/pellicle (not built here); its
+runs go as many at once as the machine has cores. Exits
 with status 1 and the binary's message if a run fails.
 """
 import argparse
+import concurrent.futures
 import os
 import subprocess
 import sys
@@ -40,7 +42,7 @@ import pellicle  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import plot_branch  # noqa: E402
-from pellicle_plot import density_norm, striped_surface  # noqa: E402
+from pellicle_plot import density_norm, quad_surface, striped_surface  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
 THESIS = REPO / "configs" / "thesis"
@@ -62,20 +64,32 @@ def run(binary, *args):
     return subprocess.run([str(binary), *map(str, args)], cwd=REPO, capture_output=True, text=True)
 
 
-def lowest_minimum(binary, scene, work):
-    """The shape file of the lowest certified minimum `relax` reaches from
-    GUESSES in `scene` (the first of equal energies, to 1e-9), and its guess."""
-    best = None
-    for i, guess in enumerate(GUESSES):
-        out = work / f"{scene.stem}-{i}.h5"
-        r = run(binary, "relax", scene, "--guess", guess, "-o", out, "--no-estimate")
-        if r.returncode != 0:
+def lowest_minima_runs(start, scenes, work):
+    """Starts the relaxations of each of `scenes` from GUESSES: a list of
+    (scene, shape file, guess, future of the completed process)."""
+    runs = []
+    for scene in scenes:
+        for i, guess in enumerate(GUESSES):
+            out = work / f"{scene.stem}-{i}.h5"
+            runs.append((scene, out, guess, start("relax", scene, "--guess", guess, "-o", out, "--no-estimate")))
+    return runs
+
+
+def lowest_minima(runs):
+    """For each scene of `runs` (from lowest_minima_runs), the lowest certified
+    minimum `relax` reached from GUESSES (the first of equal energies, to
+    1e-9, in the order of GUESSES): a dict from the scene to (energy, shape
+    file, guess)."""
+    best = {}
+    for scene, out, guess, ran in runs:
+        if ran.result().returncode != 0:
             continue
         e = pellicle.open_shape(out).attrs["energy"]
-        if best is None or e < best[0] - 1e-9 * abs(best[0]):
-            best = (e, out, guess)
-    if best is None:
-        sys.exit(f"gallery.py: error: no guess relaxes to a minimum in {scene}")
+        if scene not in best or e < best[scene][0] - 1e-9 * abs(best[scene][0]):
+            best[scene] = (e, out, guess)
+    for scene, _, _, _ in runs:
+        if scene not in best:
+            sys.exit(f"gallery.py: error: no guess relaxes to a minimum in {scene}")
     return best
 
 
@@ -91,12 +105,16 @@ def draw_shape(ax, shape):
     ax.set_axis_off()
 
 
-def fig41(binary, out, work, summary):
+def fig41_runs(start, work):
+    return lowest_minima_runs(start, [THESIS / f"fig4.1-{fam}-{s}.toml" for s in SETS for fam in FAMILIES], work)
+
+
+def fig41(runs, out, summary):
     fig = plt.figure(figsize=(13, 15))
+    best = lowest_minima(runs)
     for row, s in enumerate(SETS):
         for col, fam in enumerate(FAMILIES):
-            scene = THESIS / f"fig4.1-{fam}-{s}.toml"
-            e, path, guess = lowest_minimum(binary, scene, work)
+            e, path, guess = best[THESIS / f"fig4.1-{fam}-{s}.toml"]
             ax = fig.add_subplot(len(SETS), len(FAMILIES), row * len(FAMILIES) + col + 1, projection="3d")
             shape = pellicle.open_shape(path)
             draw_shape(ax, shape)
@@ -110,17 +128,26 @@ def fig41(binary, out, work, summary):
     plt.close(fig)
 
 
-def fig42(binary, out, work, summary):
+def fig42_runs(start, work):
+    """Starts the continuations: a list of (name, set, branch file, future)."""
+    runs = []
     for name, key, to in SEQUENCES:
         for s in ["100-1-1", "1-2-1"]:
             branch = work / f"{name}-{s}.h5"
-            r = run(binary, "continue", THESIS / f"{name}-{s}.toml", "--param", key, "--to", to, "-o", branch)
-            if r.returncode != 0:
-                sys.exit(f"gallery.py: error: continue {name}-{s}: {r.stderr}")
-            summary.extend(f"fig4.2 {name} {s}: {line}" for line in r.stdout.splitlines()
-                           if "bifurcation" in line or "snap-through" in line)
-            plot_branch.main([str(branch), "-o", str(out / f"fig4.2-{name}-{s}.png")])
-            plt.close("all")
+            runs.append((name, s, branch, start("continue", THESIS / f"{name}-{s}.toml", "--param", key,
+                                                "--to", to, "-o", branch)))
+    return runs
+
+
+def fig42(runs, out, summary):
+    for name, s, branch, ran in runs:
+        r = ran.result()
+        if r.returncode != 0:
+            sys.exit(f"gallery.py: error: continue {name}-{s}: {r.stderr}")
+        summary.extend(f"fig4.2 {name} {s}: {line}" for line in r.stdout.splitlines()
+                       if "bifurcation" in line or "snap-through" in line)
+        plot_branch.main([str(branch), "-o", str(out / f"fig4.2-{name}-{s}.png")])
+        plt.close("all")
 
 
 def cone_surface(a, b, r0, l0, n_v=121, n_u=49):
@@ -141,7 +168,14 @@ def cone_surface(a, b, r0, l0, n_v=121, n_u=49):
     return x, c
 
 
-def fig43(binary, out, work, summary):
+def fig43_runs(start, work):
+    """Starts the cones' relaxations: a list of (shape file, future)."""
+    shapes = [work / f"cone-{cone}.h5" for cone in CONES]
+    return [(shape, start("relax", THESIS / f"cone-{cone}.toml", "-o", shape, "--no-estimate"))
+            for cone, shape in zip(CONES, shapes)]
+
+
+def fig43(runs, out, summary):
     fig = plt.figure(figsize=(13, 9))
     for k, cone in enumerate(CONES):
         scene = THESIS / f"cone-{cone}.toml"
@@ -152,13 +186,11 @@ def fig43(binary, out, work, summary):
         ax = fig.add_subplot(2, len(CONES), k + 1, projection="3d")
         faces = np.full(x.shape[:2] + (4,), (0.55, 0.7, 0.9, 1.0))
         faces[:, ::4, :3] *= 0.45
-        ax.plot_surface(x[..., 0], x[..., 1], x[..., 2], facecolors=faces, rstride=1, cstride=1,
-                        linewidth=0, antialiased=False, shade=False)
+        quad_surface(ax, x, faces)
         ax.set_box_aspect(tuple(np.maximum(np.ptp(x.reshape(-1, 3), axis=0), 1e-9)))
         ax.set_axis_off()
         ax.set_title(f"square-root shear A = {a}, B = {b}\nR0 gamma gamma' = {r0 * c:.4g} (closed form)", fontsize=9)
-        shape = work / f"cone-{cone}.h5"
-        r = run(binary, "relax", scene, "-o", shape, "--no-estimate")
+        shape, r = runs[k][0], runs[k][1].result()
         if r.returncode != 0:
             sys.exit(f"gallery.py: error: relax {scene}: {r.stderr}")
         ax = fig.add_subplot(2, len(CONES), len(CONES) + k + 1, projection="3d")
@@ -189,9 +221,14 @@ def main(argv=None):
         work = Path(args.work) if args.work else Path(tmp)
         work.mkdir(parents=True, exist_ok=True)
         summary = []
-        fig41(binary, out, work, summary)
-        fig42(binary, out, work, summary)
-        fig43(binary, out, work, summary)
+        # every run starts at once (as many at a time as the machine has
+        # cores); the figures are drawn as their runs end
+        with concurrent.futures.ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+            start = lambda *a: pool.submit(run, binary, *a)  # noqa: E731
+            runs = (fig41_runs(start, work), fig42_runs(start, work), fig43_runs(start, work))
+            fig41(runs[0], out, summary)
+            fig42(runs[1], out, summary)
+            fig43(runs[2], out, summary)
     (out / "summary.txt").write_text("\n".join(summary) + "\n")
     print(f"wrote {out}")
 

@@ -1,9 +1,11 @@
 """What the plot scripts share: reading a pellicle file through the package
 (python/pellicle) with a one-line refusal, the colour scale of energy densities,
-and drawing a striped surface coloured by energy density."""
+and drawing a (striped) surface by its quads."""
 import sys
 
+import numpy as np
 from matplotlib import cm, colors
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 
 def load(reader, path, program):
@@ -33,7 +35,17 @@ def striped_surface(ax, x, w, norm):
     faces along u darkened: the rods' stripes show the twist."""
     facecolors = cm.viridis(norm(w[:, None].repeat(x.shape[1], axis=1)))
     facecolors[:, ::4, :3] *= 0.45
-    ax.plot_surface(
-        x[..., 0], x[..., 1], x[..., 2],
-        facecolors=facecolors, rstride=1, cstride=1, linewidth=0, antialiased=False, shade=False,
-    )
+    quad_surface(ax, x, facecolors)
+
+
+def quad_surface(ax, x, facecolors):
+    """Draw the surface `x[v, u, xyz]` on the 3D axes `ax` as one collection of
+    its quads, the quad with corner `(i, j)` in the colour `facecolors[i, j]`
+    (RGBA): what `ax.plot_surface(..., facecolors=, rstride=1, cstride=1,
+    shade=False, linewidth=0)` draws, with the colours handed over as one array
+    (plot_surface converts them one at a time, most of a gallery's run)."""
+    had_data = ax.has_data()
+    quads = np.stack([x[:-1, :-1], x[1:, :-1], x[1:, 1:], x[:-1, 1:]], axis=2).reshape(-1, 4, 3)
+    faces = np.ascontiguousarray(facecolors[:-1, :-1]).reshape(-1, 4)
+    ax.add_collection3d(Poly3DCollection(quads, facecolors=faces, linewidths=0, antialiased=False))
+    ax.auto_scale_xyz(x[..., 0], x[..., 1], x[..., 2], had_data)

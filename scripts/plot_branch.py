@@ -38,7 +38,7 @@ matplotlib.use("Agg")  # file output only, no display needed
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pellicle  # noqa: E402
-from pellicle_plot import load  # noqa: E402
+from pellicle_plot import load, quad_surface  # noqa: E402
 
 MAX_SHAPES = 6
 N_U = 48  # points around the circumference of a drawn shape
@@ -182,8 +182,7 @@ def main(argv=None):
         ax = fig.add_subplot(grid[1, j * shape_width:(j + 1) * shape_width], projection="3d")
         faces = np.full(x.shape[:2] + (4,), (0.55, 0.7, 0.9, 1.0))
         faces[:, ::4, :3] *= 0.45
-        ax.plot_surface(x[..., 0], x[..., 1], x[..., 2], facecolors=faces, rstride=1, cstride=1,
-                        linewidth=0, antialiased=False, shade=False)
+        quad_surface(ax, x, faces)
         point = b.points.isel(point=i)
         ax.set_title(f"branch {b.name}, {key} = {float(point['parameter']):.5g}\n"
                      f"E = {float(point['energy']):.6g}, unstable {int(point['unstable'])}", fontsize=8)
