@@ -3,6 +3,8 @@ a shape, path, branch, network, convergence and sweep-summary file opens with
 `xarray.open_dataset(FILE, engine="h5netcdf", group=G)` with no phony
 dimension, its variables equal the h5py reading, its coordinates have the
 right lengths and order. (Files of the versions before: test_old_files.py.)"""
+import concurrent.futures
+import os
 import subprocess
 import warnings
 
@@ -33,22 +35,27 @@ def files(tmp_path_factory):
                      .replace("samples_u = 65", "samples_u = 9")
                      .replace("images = 15", "images = 7"))
     out = {k: d / f"{k}.h5" for k in ["shape", "path", "branch", "network", "surface"]}
-    run("relax", scene, "--guess", "twist:1", "-o", out["shape"])
     bent = d / "bent.toml"
     bent.write_text((REPO / "configs/surface/bent.toml").read_text()
                     .replace("samples_v = 101", "samples_v = 21")
                     .replace("samples_u = 65", "samples_u = 9"))
-    run("relax", bent, "--guess", "twist:2", "-o", out["surface"])
-    run("neb", scene, "--no-estimate", "-o", out["path"])
-    run("continue", "configs/thesis/radius-1-2-1.toml", "--param", "boundary.R_base",
-        "--to", "2.3", "-o", out["branch"])
-    run("minima", scene, "-o", out["network"])
-    run("converge", scene, "--knobs", "n", "-o", d / "converge")
-    out["converge"] = d / "converge.h5"
     sweep = d / "sweep.toml"
     sweep.write_text(f'scene = "{scene}"\njob = "neb"\noutput = "out"\ngrid = "product"\n'
                      '[axes]\n"moduli.T" = [4.0, 8.0]\n"boundary.delta" = [0.4]\n')
-    run("sweep", sweep, "--jobs", "2")
+    jobs = [
+        ("relax", scene, "--guess", "twist:1", "-o", out["shape"]),
+        ("relax", bent, "--guess", "twist:2", "-o", out["surface"]),
+        ("neb", scene, "--no-estimate", "-o", out["path"]),
+        ("continue", "configs/thesis/radius-1-2-1.toml", "--param", "boundary.R_base", "--to", "2.3",
+         "-o", out["branch"]),
+        ("minima", scene, "-o", out["network"]),
+        ("converge", scene, "--knobs", "n", "-o", d / "converge"),
+        ("sweep", sweep, "--jobs", "2"),
+    ]
+    # independent runs: as many at once as the machine has cores
+    with concurrent.futures.ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        list(pool.map(lambda job: run(*job), jobs))
+    out["converge"] = d / "converge.h5"
     out["summary"] = d / "out" / "summary.h5"
     return out
 
