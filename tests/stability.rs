@@ -158,6 +158,77 @@ fn mirror_twins_have_the_same_check() {
     assert!(!stability::is_mirror_image(&model, &a, &a));
 }
 
+/// The ends' checks that `neb` makes beside the band (`check_ends`) are
+/// what `check_path` reports for a path whose ends are those states, and are
+/// not taken for other ends: planted checks (marked by an impossible
+/// `max_mode`) come back for the band's own end states only; for a start
+/// moved by 1e-3 both ends are checked again. The checks themselves are the
+/// states' own (`check`).
+#[test]
+fn a_paths_end_checks_made_beside_the_band_serve_those_ends_only() {
+    use pellicle::jobs::transition;
+    let scene = common::config("default");
+    let model = Model::new(&scene);
+    let guess = |g: &Option<String>| g.as_ref().unwrap().parse::<Guess>().unwrap();
+    let (a, b, _) = transition::endpoints(
+        &scene,
+        &model,
+        transition::EndpointSource::Guesses(guess(&scene.neb.from), guess(&scene.neb.to)),
+        |_| None::<common::Quiet>,
+    )
+    .unwrap();
+    let silent = || -> Box<dyn pellicle::numerics::neb::BandObserver> {
+        Box::new(pellicle::numerics::Silent)
+    };
+    let chain = pellicle::jobs::path::run(
+        &scene,
+        &model,
+        &a,
+        &b,
+        None,
+        &mut |_| silent(),
+        &mut |_| {},
+        &mut || silent(),
+    )
+    .unwrap();
+    let (xa, xb) = (&a.relaxation.x, &b.relaxation.x);
+    let ends = stability::check_ends(&scene, &model, xa, xb)
+        .unwrap()
+        .unwrap();
+    assert_eq!(ends.start.1, stability::check(&scene, &model, xa).unwrap());
+    let own_end = stability::check(&scene, &model, xb).unwrap();
+    for (p, q) in ends.end.1.modes.iter().zip(&own_end.modes) {
+        assert_eq!(p.negative, q.negative);
+        for (x, y) in p.lowest.iter().zip(&q.lowest) {
+            assert!((x - y).abs() <= 1e-9 * x.abs(), "mode {}: {x} vs {y}", p.m);
+        }
+    }
+    let planted = |mut e: stability::EndChecks| {
+        e.start.1.max_mode = 1001;
+        e.end.1.max_mode = 1002;
+        e
+    };
+    let max_modes = |ends: Option<stability::EndChecks>| -> Vec<(&str, usize)> {
+        stability::check_path(&scene, &model, &chain, ends)
+            .unwrap()
+            .unwrap()
+            .iter()
+            .map(|(name, st, _)| (*name, st.max_mode))
+            .collect()
+    };
+    let m = scene.stability.modes;
+    assert_eq!(
+        max_modes(Some(planted(ends.clone()))),
+        [("start", 1001), ("end", 1002), ("saddle", m)]
+    );
+    let mut elsewhere = planted(ends);
+    elsewhere.start.0[0] += 1e-3;
+    assert_eq!(
+        max_modes(Some(elsewhere)),
+        [("start", m), ("end", m), ("saddle", m)]
+    );
+}
+
 /// Input the check cannot take is refused by name: a mode range on the
 /// reduced model and on projected stretching (the scene key, and the
 /// check's own refusal of their models naming `model` and

@@ -10,6 +10,7 @@ use crate::error::{Error, Exit, Result};
 use crate::files::checkpointfile::NebJob;
 use crate::files::{pathfile, shapefile};
 use crate::jobs::guess::Guess;
+use crate::jobs::stability::EndChecks;
 use crate::jobs::transition::{self, EndpointSource};
 use crate::model::Model;
 use crate::scene::{resources, Scene};
@@ -130,23 +131,39 @@ pub fn run(args: Args) -> Result<Exit> {
             &recorder,
         )
     };
-    let ran = crate::jobs::path::run_with(
-        &scene,
-        &model,
-        &a,
-        &b,
-        (band, network.as_ref()),
-        &mut stage,
-        &mut stages_done,
-        &mut bar,
-    );
+    // the ends' checks against non-axisymmetric modes run beside the band
+    // (whose first stage, one movable image, leaves a core free)
+    let mut ends = None;
+    let ran = rayon::in_place_scope(|s| {
+        s.spawn(|_| {
+            ends = crate::jobs::stability::check_ends(
+                &scene,
+                &model,
+                &a.relaxation.x,
+                &b.relaxation.x,
+            );
+        });
+        crate::jobs::path::run_with(
+            &scene,
+            &model,
+            &a,
+            &b,
+            (band, network.as_ref()),
+            &mut stage,
+            &mut stages_done,
+            &mut bar,
+        )
+    });
     let chain = match ran {
         Err(Error::Stopped) => return Ok(Exit::Stopped),
         other => other?,
     };
     // a test's pause after the last band (nothing unless asked)
     testhook::reached("bands-done");
-    let code = finish_neb(&out, &scene, &model, &chain, || {
+    // a failed check of the ends is made again beside the saddle's, which
+    // then reports it
+    let ends = ends.and_then(Result::ok);
+    let code = finish_neb(&out, &scene, &model, (&chain, ends), || {
         job.estimate
             .then(|| crate::jobs::adapt::chain_barrier_estimate(&scene, &model, &chain))
             .flatten()
@@ -174,7 +191,7 @@ pub fn neb_adapted(
     for (n, barrier, estimate) in &a.levels {
         eprintln!("adapt: band on n = {n}: barrier {barrier:.10}, estimated relative error {estimate:.2e}");
     }
-    let code = finish_neb(out, &a.scene, &a.model, &a.chain, || {
+    let code = finish_neb(out, &a.scene, &a.model, (&a.chain, None), || {
         a.estimate.clone().map(Ok)
     })?;
     if !a.converged {
@@ -190,16 +207,17 @@ pub fn neb_adapted(
 }
 
 /// Writes the path file of `chain` with the barrier estimate `estimate` makes
-/// (while the file is written), prints its report and the estimate, and
-/// returns the exit status.
+/// (while the file is written) and the checks against non-axisymmetric modes
+/// (of the ends: `ends` where made already), prints its report and the
+/// estimate, and returns the exit status.
 pub fn finish_neb(
     out: &Path,
     scene: &Scene,
     model: &Model,
-    chain: &crate::jobs::chain::Chain,
+    (chain, ends): (&crate::jobs::chain::Chain, Option<EndChecks>),
     estimate: impl FnOnce() -> Option<Result<crate::jobs::adapt::BarrierEstimate>>,
 ) -> Result<Exit> {
-    let checks = match crate::jobs::stability::check_path(scene, model, chain) {
+    let checks = match crate::jobs::stability::check_path(scene, model, chain, ends) {
         Some(Ok(c)) => c,
         Some(Err(err)) => {
             eprintln!("note: no check against non-axisymmetric modes: {err}");

@@ -171,18 +171,59 @@ pub fn check_mode(blocks: &ModeBlocks, m: usize) -> Result<ModeCheck> {
     })
 }
 
-/// The checks of a path's two ends (as minima) and of its highest saddle (as
-/// a first-order saddle) where the scene asks for them
-/// (`stability.modes > 0`): `(state, check, is the saddle)` in the order
-/// start, end, saddle. Where the end is the mirror image of the start
+/// The checks of a band's two ends as minima, each with the state it
+/// checked: made while the band runs ([`check_ends`]) and taken by
+/// [`check_path`] where the path's ends are those states.
+#[derive(Clone, Debug)]
+pub struct EndChecks {
+    pub start: (Vec<f64>, Stability),
+    pub end: (Vec<f64>, Stability),
+}
+
+/// The checks of the states `start` and `end` where the scene asks for them
+/// (`stability.modes > 0`). Where `end` is the mirror image of `start`
 /// ([`is_mirror_image`]) and the start is stable, the end's check is the
 /// start's: the mirror (`ψ → −ψ`, `u → −u`) maps each mode block of one to
 /// that of the other by an orthogonal change of unknowns, so their spectra
 /// are the same (they have no unstable vectors to map).
+pub fn check_ends(
+    scene: &Scene,
+    model: &Model,
+    start: &[f64],
+    end: &[f64],
+) -> Option<Result<EndChecks>> {
+    (scene.stability.modes > 0).then(|| ends_checked(scene, model, start, end))
+}
+
+/// [`check_ends`] on a scene that asks for the check.
+fn ends_checked(scene: &Scene, model: &Model, start: &[f64], end: &[f64]) -> Result<EndChecks> {
+    let twins = is_mirror_image(model, start, end);
+    let (first, last) = rayon::join(
+        || check(scene, model, start),
+        || (!twins).then(|| check(scene, model, end)),
+    );
+    let first = first?;
+    let last = match last {
+        Some(last) => last?,
+        None if first.verdict().is_stable() => first.clone(),
+        None => check(scene, model, end)?,
+    };
+    Ok(EndChecks {
+        start: (start.to_vec(), first),
+        end: (end.to_vec(), last),
+    })
+}
+
+/// The checks of a path's two ends (as minima, [`check_ends`]) and of its
+/// highest saddle (as a first-order saddle) where the scene asks for them
+/// (`stability.modes > 0`): `(state, check, is the saddle)` in the order
+/// start, end, saddle. The ends' checks are `ends` where those are of the
+/// path's end states, else made here beside the saddle's.
 pub fn check_path(
     scene: &Scene,
     model: &Model,
     chain: &crate::jobs::chain::Chain,
+    ends: Option<EndChecks>,
 ) -> Option<Result<Vec<(&'static str, Stability, bool)>>> {
     if scene.stability.modes == 0 {
         return None;
@@ -190,29 +231,21 @@ pub fn check_path(
     let band = &chain.whole.band;
     let (start, end) = (&band.images[0], &band.images[band.images.len() - 1]);
     let saddle = &band.images[chain.whole.saddle.image];
-    let twins = is_mirror_image(model, start, end);
-    Some((|| {
-        let ((first, top), last) = rayon::join(
-            || {
-                rayon::join(
-                    || check(scene, model, start),
-                    || check(scene, model, saddle),
-                )
-            },
-            || (!twins).then(|| check(scene, model, end)),
-        );
-        let first = first?;
-        let last = match last {
-            Some(last) => last?,
-            None if first.verdict().is_stable() => first.clone(),
-            None => check(scene, model, end)?,
-        };
+    let ends = ends.filter(|e| e.start.0 == *start && e.end.0 == *end);
+    let (ends, top) = match ends {
+        Some(e) => (Ok(e), check(scene, model, saddle)),
+        None => rayon::join(
+            || ends_checked(scene, model, start, end),
+            || check(scene, model, saddle),
+        ),
+    };
+    Some(ends.and_then(|e| {
         Ok(vec![
-            ("start", first, false),
-            ("end", last, false),
+            ("start", e.start.1, false),
+            ("end", e.end.1, false),
             ("saddle", top?, true),
         ])
-    })())
+    }))
 }
 
 /// Whether the state `b` is the mirror image of `a` (`ψ → −ψ`) to `1e-12`
