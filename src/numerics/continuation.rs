@@ -286,6 +286,31 @@ struct State {
 /// A unit tangent `(t_x, t_λ̂)`.
 type Tangent = (Vec<f64>, f64);
 
+/// A branch being followed, at the top of a step: the points before the
+/// current one, the current point, its unit tangent, the next arclength step
+/// and the bifurcations located so far.
+struct Walk {
+    points: Vec<Point>,
+    current: State,
+    tangent: Tangent,
+    ds: f64,
+    bifurcations: Vec<Bifurcation>,
+}
+
+impl Walk {
+    /// Its state, to resume the following from.
+    fn saved(&self) -> FollowState {
+        FollowState {
+            points: self.points.clone(),
+            current: self.current.point.clone(),
+            hat: self.current.hat,
+            tangent: self.tangent.clone(),
+            step: self.ds,
+            bifurcations: self.bifurcations.clone(),
+        }
+    }
+}
+
 /// The continuation's problem: the family, the metric, the settings.
 struct Problem<'a, F: Family> {
     family: &'a F,
@@ -476,153 +501,160 @@ impl<F: Family> Problem<'_, F> {
         observer: &mut dyn ContinuationObserver,
     ) -> Result<Branch, ContinuationError> {
         let s = self.settings;
-        let (span, signed) = ((s.to - s.from).abs(), s.to - s.from);
-        let (mut points, mut current, mut tangent, mut ds, mut bifurcations) = match observer
-            .begin()
-        {
+        let signed = s.to - s.from;
+        let mut walk = match observer.begin() {
             Begin::Done(branch) => {
                 self.check(&branch.points, &branch.bifurcations, &start.point.x)?;
                 return Ok(branch);
             }
-            Begin::Resume(st) => {
-                self.check(&st.points, &st.bifurcations, &start.point.x)?;
-                if st.current.x.len() != start.point.x.len()
-                    || st.tangent.0.len() != st.current.x.len()
-                {
-                    return Err(ContinuationError::Saved(
-                        "the branch's saved state does not fit this branch (another dimension)"
-                            .into(),
-                    ));
-                }
-                let (_, _, hessian, dg) =
-                    self.evaluate(&st.current.x, st.hat).ok_or_else(|| {
-                        ContinuationError::Saved(
-                            "the branch's saved point is outside the family's landscapes".into(),
-                        )
-                    })?;
-                let current = State {
-                    point: st.current,
-                    hat: st.hat,
-                    hessian,
-                    dg,
-                };
-                (st.points, current, st.tangent, st.step, st.bifurcations)
-            }
+            Begin::Resume(st) => self.resume(st, &start.point.x)?,
             Begin::Fresh => {
                 let mut current = start;
                 current.point.slope = tangent.1 * signed;
                 observer.point(&current.point);
-                (points, current, tangent, s.step, vec![])
+                Walk {
+                    points,
+                    current,
+                    tangent,
+                    ds: s.step,
+                    bifurcations: vec![],
+                }
             }
         };
         let stop = loop {
-            let state = || FollowState {
-                points: points.clone(),
-                current: current.point.clone(),
-                hat: current.hat,
-                tangent: tangent.clone(),
-                step: ds,
-                bifurcations: bifurcations.clone(),
-            };
+            let state = || walk.saved();
             if observer.state(&state) == Flow::Stop {
                 return Err(ContinuationError::Stopped);
             }
-            if points.len() + 1 >= s.max_points {
+            if walk.points.len() + 1 >= s.max_points {
                 break Stop::MaxPoints;
             }
-            let next = self.along(&current, &tangent, ds).and_then(|st| {
-                let t = self.tangent(&st, (&tangent.0, tangent.1))?;
-                let cos = self.metric.dot(&t.0, &tangent.0) + t.1 * tangent.1;
-                (cos >= MIN_COS).then_some((st, t))
-            });
-            let Some((mut next, next_tangent)) = next else {
-                ds *= 0.5;
-                if ds < s.min_step {
+            let ds = walk.ds;
+            let Some((mut next, next_tangent)) = self.step(&walk.current, &walk.tangent, ds) else {
+                walk.ds *= 0.5;
+                if walk.ds < s.min_step {
                     break Stop::StepTooSmall;
                 }
                 continue;
             };
             next.point.step = ds;
             next.point.slope = next_tangent.1 * signed;
-            // a bifurcation between the two points, if it lies in the range
-            let mut found = None;
-            if next.point.unstable != current.point.unstable {
-                let j = next.point.unstable.min(current.point.unstable);
-                if let Some((mut at, mode, iterations, bracket)) =
-                    self.locate(&current, &next, &tangent, ds, j)
-                {
-                    if let Some(t) = self.tangent(&at, (&tangent.0, tangent.1)) {
-                        at.point.slope = t.1 * signed;
-                    }
-                    at.point.step = self
-                        .metric
-                        .dot(&axpy(&at.point.x, -1.0, &current.point.x), &tangent.0)
-                        + (at.hat - current.hat) * tangent.1;
-                    let kind = if tangent.1 * next_tangent.1 < 0.0 {
-                        Kind::Fold
-                    } else {
-                        Kind::BranchPoint
-                    };
-                    if (0.0..=1.0).contains(&at.hat) {
-                        let bifurcation = Bifurcation {
-                            kind,
-                            index: 0,
-                            crossing: j,
-                            mode,
-                            iterations,
-                            bracket: bracket * span,
-                        };
-                        found = Some((at.point, bifurcation));
-                    }
-                }
-            }
-            let end = if next.hat > 1.0 {
-                Some((1.0, Stop::Reached))
-            } else if next.hat < 0.0 {
-                Some((0.0, Stop::Returned))
-            } else {
-                None
-            };
+            let found = self.bifurcation_between(&walk, &next, &next_tangent);
+            let end = range_end(next.hat);
             let last = end
                 .as_ref()
-                .map(|(hat, _)| self.at_hat(&current, &next, *hat));
-            points.push(current.point);
+                .map(|(hat, _)| self.at_hat(&walk.current, &next, *hat));
+            walk.points.push(walk.current.point);
             if let Some((point, mut bifurcation)) = found {
-                bifurcation.index = points.len();
+                bifurcation.index = walk.points.len();
                 observer.point(&point);
-                points.push(point);
-                bifurcations.push(bifurcation);
+                walk.points.push(point);
+                walk.bifurcations.push(bifurcation);
             }
             if let (Some((_, stop)), Some(last)) = (end, last) {
                 if let Some(mut last) = last {
                     last.point.step = ds;
                     last.point.slope = next.point.slope;
                     observer.point(&last.point);
-                    points.push(last.point);
+                    walk.points.push(last.point);
                 }
-                let branch = Branch {
-                    points,
-                    bifurcations,
-                    stop,
-                };
-                observer.end(&branch);
-                return Ok(branch);
+                return Ok(finish(walk.points, walk.bifurcations, stop, observer));
             }
             observer.point(&next.point);
             if next.point.iterations <= FAST {
-                ds = (1.5 * ds).min(s.max_step);
+                walk.ds = (1.5 * ds).min(s.max_step);
             }
-            current = next;
-            tangent = next_tangent;
+            walk.current = next;
+            walk.tangent = next_tangent;
         };
-        points.push(current.point);
-        let branch = Branch {
-            points,
-            bifurcations,
-            stop,
+        walk.points.push(walk.current.point);
+        Ok(finish(walk.points, walk.bifurcations, stop, observer))
+    }
+
+    /// The walk resumed from the saved state `st`, its current point's Hessian
+    /// and `∂∇E/∂λ̂` evaluated again; refuses a state that does not fit a
+    /// branch whose points have the dimension of `x`.
+    fn resume(&self, st: FollowState, x: &[f64]) -> Result<Walk, ContinuationError> {
+        self.check(&st.points, &st.bifurcations, x)?;
+        if st.current.x.len() != x.len() || st.tangent.0.len() != st.current.x.len() {
+            return Err(ContinuationError::Saved(
+                "the branch's saved state does not fit this branch (another dimension)".into(),
+            ));
+        }
+        let (_, _, hessian, dg) = self.evaluate(&st.current.x, st.hat).ok_or_else(|| {
+            ContinuationError::Saved(
+                "the branch's saved point is outside the family's landscapes".into(),
+            )
+        })?;
+        let current = State {
+            point: st.current,
+            hat: st.hat,
+            hessian,
+            dg,
         };
-        observer.end(&branch);
-        Ok(branch)
+        Ok(Walk {
+            points: st.points,
+            current,
+            tangent: st.tangent,
+            ds: st.step,
+            bifurcations: st.bifurcations,
+        })
+    }
+
+    /// The corrected point at arclength `ds` from `current` along `tangent`
+    /// and its unit tangent, if the corrector converges and the tangent turns
+    /// by at most `acos` [`MIN_COS`].
+    fn step(&self, current: &State, tangent: &Tangent, ds: f64) -> Option<(State, Tangent)> {
+        self.along(current, tangent, ds).and_then(|st| {
+            let t = self.tangent(&st, (&tangent.0, tangent.1))?;
+            let cos = self.metric.dot(&t.0, &tangent.0) + t.1 * tangent.1;
+            (cos >= MIN_COS).then_some((st, t))
+        })
+    }
+
+    /// The bifurcation between the walk's current point and `next` (with its
+    /// tangent `next_tangent`, a step of `walk.ds` on), if the number of
+    /// unstable directions changes between them and the located point lies in
+    /// the range: the located point (its step the arclength from the current
+    /// point along the tangent) and the bifurcation (its `index` still 0).
+    fn bifurcation_between(
+        &self,
+        walk: &Walk,
+        next: &State,
+        next_tangent: &Tangent,
+    ) -> Option<(Point, Bifurcation)> {
+        let (current, tangent) = (&walk.current, &walk.tangent);
+        if next.point.unstable == current.point.unstable {
+            return None;
+        }
+        let s = self.settings;
+        let (span, signed) = ((s.to - s.from).abs(), s.to - s.from);
+        let j = next.point.unstable.min(current.point.unstable);
+        let (mut at, mode, iterations, bracket) =
+            self.locate(current, next, tangent, walk.ds, j)?;
+        if let Some(t) = self.tangent(&at, (&tangent.0, tangent.1)) {
+            at.point.slope = t.1 * signed;
+        }
+        at.point.step = self
+            .metric
+            .dot(&axpy(&at.point.x, -1.0, &current.point.x), &tangent.0)
+            + (at.hat - current.hat) * tangent.1;
+        let kind = if tangent.1 * next_tangent.1 < 0.0 {
+            Kind::Fold
+        } else {
+            Kind::BranchPoint
+        };
+        (0.0..=1.0).contains(&at.hat).then(|| {
+            let bifurcation = Bifurcation {
+                kind,
+                index: 0,
+                crossing: j,
+                mode,
+                iterations,
+                bracket: bracket * span,
+            };
+            (at.point, bifurcation)
+        })
     }
 
     /// Refuses saved `points` and `bifurcations` that do not fit a branch whose
@@ -643,6 +675,35 @@ impl<F: Family> Problem<'_, F> {
             Err(ContinuationError::Saved("the branch's saved state does not fit this branch (another dimension, or a bifurcation past its points)".into()))
         }
     }
+}
+
+/// Where a step to `λ̂ = hat` leaves the range: `λ̂ = 1` past its end, `λ̂ = 0`
+/// back past its start, with why the branch stops there; `None` inside it.
+fn range_end(hat: f64) -> Option<(f64, Stop)> {
+    if hat > 1.0 {
+        Some((1.0, Stop::Reached))
+    } else if hat < 0.0 {
+        Some((0.0, Stop::Returned))
+    } else {
+        None
+    }
+}
+
+/// The branch of `points` and `bifurcations`, stopped for `stop`, shown to the
+/// observer's end.
+fn finish(
+    points: Vec<Point>,
+    bifurcations: Vec<Bifurcation>,
+    stop: Stop,
+    observer: &mut dyn ContinuationObserver,
+) -> Branch {
+    let branch = Branch {
+        points,
+        bifurcations,
+        stop,
+    };
+    observer.end(&branch);
+    branch
 }
 
 /// Solves the bordered system `[[H, f], [cᵀ, d]] (z, ζ) = (r, ρ)` by block
