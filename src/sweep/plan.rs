@@ -130,142 +130,34 @@ impl Sweep {
     pub fn load(path: &Path) -> Result<Sweep> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| Error::file(path, format!("cannot read the sweep: {e}")))?;
-        let fail = |key: &str, reason: String| Error::Scene {
-            file: path.display().to_string(),
-            key: key.to_string(),
-            reason,
-        };
         let raw: SweepFile = toml::from_str(&text).map_err(|e| {
-            fail(
+            refusal(
+                path,
                 &crate::scene::source::error_key(&text, &e),
                 e.message().to_string(),
             )
         })?;
         let dir = path.parent().unwrap_or(Path::new(""));
         let base = Scene::load(&dir.join(&raw.scene))?;
-        if raw.guess.is_some() && raw.job == Job::Neb {
-            return Err(fail(
-                "guess",
-                "not used by job = \"neb\" (a band's ends are the scene's neb.from and neb.to)"
-                    .into(),
-            ));
-        }
-        match (&raw.continuation, raw.job) {
-            (None, Job::Continue) => {
-                return Err(fail(
-                    "continue",
-                    "missing: job = \"continue\" needs a [continue] table with param and to".into(),
-                ))
-            }
-            (Some(c), Job::Continue) => {
-                base.with_value(&c.param, c.to)
-                    .map_err(|e| fail("continue.to", e.to_string()))?;
-                if raw.axes.contains_key(&c.param) {
-                    return Err(fail(
-                        "continue.param",
-                        format!("`{}` is also an axis", c.param),
-                    ));
-                }
-            }
-            (Some(_), _) => return Err(fail("continue", "only used by job = \"continue\"".into())),
-            (None, _) => {}
-        }
+        check_job(&raw, &base, path)?;
         if raw.axes.is_empty() {
-            return Err(fail("axes", "give at least one axis".into()));
+            return Err(refusal(path, "axes", "give at least one axis".into()));
         }
         let mut columns = vec![];
         for (key, axis) in &raw.axes {
-            let values = match axis {
-                AxisFile::List(v) => v.clone(),
-                AxisFile::Range(r) => {
-                    if r.steps == 0 || (r.steps == 1 && r.from != r.to) {
-                        return Err(fail(
-                            &format!("axes.{key}.steps"),
-                            "needs ≥ 2 steps for a range (1 where from = to)".into(),
-                        ));
-                    }
-                    (0..r.steps)
-                        .map(|i| {
-                            if r.steps == 1 {
-                                r.from
-                            } else {
-                                r.from + (r.to - r.from) * i as f64 / (r.steps - 1) as f64
-                            }
-                        })
-                        .collect()
-                }
-            };
-            if values.is_empty() || values.iter().any(|v| !v.is_finite()) {
-                return Err(fail(
-                    &format!("axes.{key}"),
-                    "needs at least one value, all finite".into(),
-                ));
-            }
+            let values = axis_values(key, axis, path)?;
             base.value(key)?;
             columns.push(values);
         }
         let keys: Vec<String> = raw.axes.keys().cloned().collect();
         let combos = match raw.grid {
-            Grid::Zip => {
-                let n = columns[0].len();
-                if let Some((k, c)) = keys.iter().zip(&columns).find(|(_, c)| c.len() != n) {
-                    return Err(fail(
-                        &format!("axes.{k}"),
-                        format!(
-                            "has {} values, the first axis {n}: zipped axes need one length",
-                            c.len()
-                        ),
-                    ));
-                }
-                (0..n)
-                    .map(|i| columns.iter().map(|c| c[i]).collect())
-                    .collect::<Vec<Vec<f64>>>()
-            }
-            Grid::Product => {
-                let total = columns
-                    .iter()
-                    .try_fold(1usize, |a, c| a.checked_mul(c.len()))
-                    .unwrap_or(usize::MAX);
-                if total > MAX_POINTS {
-                    return Err(fail(
-                        "axes",
-                        format!("the product has {total} points, more than {MAX_POINTS}"),
-                    ));
-                }
-                let mut combos: Vec<Vec<f64>> = vec![vec![]];
-                for c in &columns {
-                    combos = combos
-                        .into_iter()
-                        .flat_map(|p| c.iter().map(move |v| [p.clone(), vec![*v]].concat()))
-                        .collect();
-                }
-                combos
-            }
+            Grid::Zip => zipped(&keys, &columns, path)?,
+            Grid::Product => product(&columns, path)?,
         };
         let points = combos
             .into_iter()
             .enumerate()
-            .map(|(index, values)| {
-                let mut scene = base.clone();
-                for (key, v) in keys.iter().zip(&values) {
-                    scene = scene
-                        .with_value(key, *v)
-                        .map_err(|e| fail(key, format!("point {index}: {e}")))?;
-                }
-                let need = match raw.job {
-                    Job::Relax => crate::scene::resources::Job::Shape,
-                    Job::Neb | Job::Continue => crate::scene::resources::Job::Band,
-                };
-                crate::scene::resources::check(&scene, need)
-                    .map_err(|e| fail("axes", format!("point {index}: {e}")))?;
-                let hash = hash(&scene.source);
-                Ok(Point {
-                    index,
-                    values,
-                    scene,
-                    hash,
-                })
-            })
+            .map(|(index, values)| point(&base, &keys, values, index, raw.job, path))
             .collect::<Result<Vec<_>>>()?;
         Ok(Sweep {
             source: text,
@@ -277,4 +169,162 @@ impl Sweep {
             points,
         })
     }
+}
+
+/// The refusal of the value of `key` in the sweep file `path`, for `reason`.
+fn refusal(path: &Path, key: &str, reason: String) -> Error {
+    Error::Scene {
+        file: path.display().to_string(),
+        key: key.to_string(),
+        reason,
+    }
+}
+
+/// Refuses a sweep file (`path`) whose `guess` or `[continue]` table does
+/// not fit its job: a guess for `neb`, a `continue` job without the table or
+/// with a parameter that is also an axis or a `to` that `base` refuses, a
+/// table for another job.
+fn check_job(raw: &SweepFile, base: &Scene, path: &Path) -> Result<()> {
+    if raw.guess.is_some() && raw.job == Job::Neb {
+        return Err(refusal(
+            path,
+            "guess",
+            "not used by job = \"neb\" (a band's ends are the scene's neb.from and neb.to)".into(),
+        ));
+    }
+    match (&raw.continuation, raw.job) {
+        (None, Job::Continue) => Err(refusal(
+            path,
+            "continue",
+            "missing: job = \"continue\" needs a [continue] table with param and to".into(),
+        )),
+        (Some(c), Job::Continue) => {
+            base.with_value(&c.param, c.to)
+                .map_err(|e| refusal(path, "continue.to", e.to_string()))?;
+            if raw.axes.contains_key(&c.param) {
+                return Err(refusal(
+                    path,
+                    "continue.param",
+                    format!("`{}` is also an axis", c.param),
+                ));
+            }
+            Ok(())
+        }
+        (Some(_), _) => Err(refusal(
+            path,
+            "continue",
+            "only used by job = \"continue\"".into(),
+        )),
+        (None, _) => Ok(()),
+    }
+}
+
+/// The values of the axis `key` of the sweep file `path`: its list, or its
+/// range's `steps` values from `from` to `to`, ends included; refused if
+/// empty, not finite, or a range of too few steps.
+fn axis_values(key: &str, axis: &AxisFile, path: &Path) -> Result<Vec<f64>> {
+    let values = match axis {
+        AxisFile::List(v) => v.clone(),
+        AxisFile::Range(r) => {
+            if r.steps == 0 || (r.steps == 1 && r.from != r.to) {
+                return Err(refusal(
+                    path,
+                    &format!("axes.{key}.steps"),
+                    "needs ≥ 2 steps for a range (1 where from = to)".into(),
+                ));
+            }
+            (0..r.steps)
+                .map(|i| {
+                    if r.steps == 1 {
+                        r.from
+                    } else {
+                        r.from + (r.to - r.from) * i as f64 / (r.steps - 1) as f64
+                    }
+                })
+                .collect()
+        }
+    };
+    if values.is_empty() || values.iter().any(|v| !v.is_finite()) {
+        return Err(refusal(
+            path,
+            &format!("axes.{key}"),
+            "needs at least one value, all finite".into(),
+        ));
+    }
+    Ok(values)
+}
+
+/// The zipped grid of the axes `keys` with the values `columns` (the `i`-th
+/// values together); refused (in the sweep file `path`) where their lengths
+/// differ.
+fn zipped(keys: &[String], columns: &[Vec<f64>], path: &Path) -> Result<Vec<Vec<f64>>> {
+    let n = columns[0].len();
+    if let Some((k, c)) = keys.iter().zip(columns).find(|(_, c)| c.len() != n) {
+        return Err(refusal(
+            path,
+            &format!("axes.{k}"),
+            format!(
+                "has {} values, the first axis {n}: zipped axes need one length",
+                c.len()
+            ),
+        ));
+    }
+    Ok((0..n)
+        .map(|i| columns.iter().map(|c| c[i]).collect())
+        .collect())
+}
+
+/// The product grid of the axes' values `columns` (the first varying
+/// slowest); refused (in the sweep file `path`) over [`MAX_POINTS`] points.
+fn product(columns: &[Vec<f64>], path: &Path) -> Result<Vec<Vec<f64>>> {
+    let total = columns
+        .iter()
+        .try_fold(1usize, |a, c| a.checked_mul(c.len()))
+        .unwrap_or(usize::MAX);
+    if total > MAX_POINTS {
+        return Err(refusal(
+            path,
+            "axes",
+            format!("the product has {total} points, more than {MAX_POINTS}"),
+        ));
+    }
+    let mut combos: Vec<Vec<f64>> = vec![vec![]];
+    for c in columns {
+        combos = combos
+            .into_iter()
+            .flat_map(|p| c.iter().map(move |v| [p.clone(), vec![*v]].concat()))
+            .collect();
+    }
+    Ok(combos)
+}
+
+/// The point `index` of the sweep file `path`: `base` with the axes `keys` at
+/// `values`, its scene validated and checked for the resources of `job`.
+fn point(
+    base: &Scene,
+    keys: &[String],
+    values: Vec<f64>,
+    index: usize,
+    job: Job,
+    path: &Path,
+) -> Result<Point> {
+    let mut scene = base.clone();
+    for (key, v) in keys.iter().zip(&values) {
+        scene = scene
+            .with_value(key, *v)
+            .map_err(|e| refusal(path, key, format!("point {index}: {e}")))?;
+    }
+    let need = match job {
+        Job::Relax => crate::scene::resources::Job::Shape,
+        Job::Neb | Job::Continue => crate::scene::resources::Job::Band,
+    };
+    crate::scene::resources::check(&scene, need)
+        .map_err(|e| refusal(path, "axes", format!("point {index}: {e}")))?;
+    let hash = hash(&scene.source);
+    Ok(Point {
+        index,
+        values,
+        scene,
+        hash,
+    })
 }
