@@ -24,8 +24,7 @@ const SCHEMA_WRITERS: [(&str, &str); 2] = [
 ];
 
 /// `(file below src/, function)`: over [`MAX`] lines, to be split.
-const NOT_YET_SPLIT: [(&str, &str); 7] = [
-    ("numerics/minimize/subproblem.rs", "solve"),
+const NOT_YET_SPLIT: [(&str, &str); 6] = [
     ("scene/boundary.rs", "boundary"),
     ("discretization/assembly.rs", "projected_hessian"),
     ("sweep/run.rs", "run_point"),

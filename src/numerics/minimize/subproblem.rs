@@ -6,9 +6,10 @@
 //! Optimization*, Algorithm 4.3, in the metric `M`), so every factorization costs
 //! `O(dim · kd²)`.
 
-use crate::numerics::banded::SymBanded;
+use crate::numerics::banded::{BandCholesky, SymBanded};
 use crate::numerics::metric::{BandedMetric, Metric};
 use crate::numerics::vector::dot;
+use std::ops::ControlFlow;
 
 /// A step of the subproblem.
 #[derive(Clone, Debug)]
@@ -30,52 +31,122 @@ const MAX_ITER: usize = 100;
 /// Solves the subproblem for Hessian `h`, gradient `g`, metric `metric` and radius
 /// `delta > 0`.
 pub fn solve(h: &SymBanded, metric: &BandedMetric, g: &[f64], delta: f64) -> Step {
-    let n = g.len();
-    let m = metric.matrix();
-    let gnorm = metric.dual_norm(g);
-    let factor = |lam: f64| h.cholesky_shifted(lam, m);
-    let finish = |p: Vec<f64>, lam: f64| {
-        let hp = h.mul_vec(&p);
-        let predicted = -(dot(g, &p) + 0.5 * dot(&p, &hp));
-        Step {
-            length: metric.norm(&p),
-            p,
-            predicted: predicted.max(0.0),
-            lambda: lam,
-        }
+    let sub = Subproblem {
+        h,
+        metric,
+        g,
+        gnorm: metric.dual_norm(g),
+        delta,
     };
-    let neg = |g: &[f64]| g.iter().map(|x| -x).collect::<Vec<_>>();
-
     // The Newton step, if H is positive definite and the step fits. Otherwise the
     // optimal shift lies in [λ_lo, λ_hi]: λ* ≥ −λ_min(H, M) ≥ max −Hᵢᵢ/Mᵢᵢ (a
     // Rayleigh quotient), and at λ = ‖g‖_{M⁻¹}/Δ + σ, with σ a shift that makes
     // H + σM positive definite, ‖p‖_M ≤ Δ.
-    // φ(λ) = 1/‖p‖_M − 1/Δ with ‖p‖_M' = −‖q‖²/‖p‖_M, q = L⁻¹Mp: Newton's step on φ.
-    let newton = |chol: &crate::numerics::banded::BandCholesky, p: &[f64], pn: f64, lam: f64| {
-        let q = chol.solve_lower(&metric.lower(p));
-        lam + (pn / dot(&q, &q).sqrt()).powi(2) * (pn - delta) / delta
+    let start = if let Some(chol) = h.cholesky() {
+        sub.newton_start(&chol)
+    } else {
+        sub.shifted_start()
     };
-    let (mut lam_lo, mut lam_hi, mut lam) = if let Some(chol) = h.cholesky() {
-        let p = chol.solve(&neg(g));
-        let pn = metric.norm(&p);
-        if pn <= delta {
-            return finish(p, 0.0);
+    match start {
+        ControlFlow::Break(step) => step,
+        ControlFlow::Continue(bracket) => sub.secular(bracket),
+    }
+}
+
+/// The subproblem: Hessian `h`, metric, gradient `g` (and its dual norm
+/// `gnorm = ‖g‖_{M⁻¹}`) and radius `delta`.
+struct Subproblem<'a> {
+    h: &'a SymBanded,
+    metric: &'a BandedMetric,
+    g: &'a [f64],
+    gnorm: f64,
+    delta: f64,
+}
+
+/// A bracket `[lo, hi]` of the optimal shift `λ*` and the shift `lam` to try
+/// next.
+struct Bracket {
+    lo: f64,
+    hi: f64,
+    lam: f64,
+}
+
+/// The next shift in `[lo, hi]` where Newton's step on the secular equation
+/// leaves it: their geometric mean, at least 1% of the way from `lo`.
+fn bisect(lo: f64, hi: f64) -> f64 {
+    ((lo * hi).sqrt()).max(lo + 0.01 * (hi - lo))
+}
+
+impl Subproblem<'_> {
+    /// The Cholesky factor of `H + λM`, if it is positive definite.
+    fn factor(&self, lam: f64) -> Option<BandCholesky> {
+        self.h.cholesky_shifted(lam, self.metric.matrix())
+    }
+
+    /// `−g`.
+    fn minus_g(&self) -> Vec<f64> {
+        self.g.iter().map(|x| -x).collect()
+    }
+
+    /// The step `p` at the shift `lam`, with its length and predicted decrease.
+    fn finish(&self, p: Vec<f64>, lam: f64) -> Step {
+        let hp = self.h.mul_vec(&p);
+        let predicted = -(dot(self.g, &p) + 0.5 * dot(&p, &hp));
+        Step {
+            length: self.metric.norm(&p),
+            p,
+            predicted: predicted.max(0.0),
+            lambda: lam,
         }
-        // The first secular step from λ = 0, with the factor at hand.
-        let hi = gnorm / delta;
-        let next = newton(&chol, &p, pn, 0.0);
-        (
-            0.0,
+    }
+
+    /// The steepest-descent step to the boundary, `−Δ M⁻¹g / ‖g‖_{M⁻¹}` (shift
+    /// `∞`): where no shift is found.
+    fn steepest(&self) -> Step {
+        let t = self.delta / self.gnorm.max(f64::MIN_POSITIVE);
+        self.finish(
+            self.metric.raise(self.g).iter().map(|x| -t * x).collect(),
+            f64::INFINITY,
+        )
+    }
+
+    /// Newton's step on the secular equation from the shift `lam`, where `chol`
+    /// factors `H + λM` and `p` (of length `pn`) solves `(H + λM) p = −g`:
+    /// `φ(λ) = 1/‖p‖_M − 1/Δ` with `‖p‖_M' = −‖q‖²/‖p‖_M`, `q = L⁻¹Mp`.
+    fn newton(&self, chol: &BandCholesky, p: &[f64], pn: f64, lam: f64) -> f64 {
+        let q = chol.solve_lower(&self.metric.lower(p));
+        lam + (pn / dot(&q, &q).sqrt()).powi(2) * (pn - self.delta) / self.delta
+    }
+
+    /// With `H` positive definite (`chol` its factor): the Newton step if it
+    /// fits, else the bracket `[0, ‖g‖_{M⁻¹}/Δ]` and the first secular step
+    /// from `λ = 0`, with the factor at hand.
+    fn newton_start(&self, chol: &BandCholesky) -> ControlFlow<Step, Bracket> {
+        let p = chol.solve(&self.minus_g());
+        let pn = self.metric.norm(&p);
+        if pn <= self.delta {
+            return ControlFlow::Break(self.finish(p, 0.0));
+        }
+        let hi = self.gnorm / self.delta;
+        let next = self.newton(chol, &p, pn, 0.0);
+        ControlFlow::Continue(Bracket {
+            lo: 0.0,
             hi,
-            if next > 0.0 && next < hi {
+            lam: if next > 0.0 && next < hi {
                 next
             } else {
                 0.5 * hi
             },
-        )
-    } else {
-        // A shift σ that makes H + σM positive definite, by quadrupling from the
-        // Rayleigh bound; the last that failed is a lower bound for λ*.
+        })
+    }
+
+    /// With `H` not positive definite: a shift `σ` that makes `H + σM` positive
+    /// definite, by quadrupling from the Rayleigh bound (the last that failed
+    /// a lower bound for `λ*`), and the bracket it makes, tried at `σ`; the
+    /// steepest-descent step if no finite shift does.
+    fn shifted_start(&self) -> ControlFlow<Step, Bracket> {
+        let (h, m) = (self.h, self.metric.matrix());
+        let n = self.g.len();
         let mut lo = (0..n)
             .map(|i| -h.get(i, i) / m.get(i, i))
             .fold(0.0, f64::max);
@@ -83,89 +154,100 @@ pub fn solve(h: &SymBanded, metric: &BandedMetric, g: &[f64], delta: f64) -> Ste
             .map(|i| h.get(i, i).abs() / m.get(i, i))
             .fold(0.0, f64::max);
         let mut sigma = (2.0 * lo).max(1e-8 * scale).max(f64::MIN_POSITIVE);
-        while factor(sigma).is_none() {
+        while self.factor(sigma).is_none() {
             lo = sigma;
             sigma *= 4.0;
             if !sigma.is_finite() {
-                let t = delta / gnorm.max(f64::MIN_POSITIVE);
-                return finish(
-                    metric.raise(g).iter().map(|x| -t * x).collect(),
-                    f64::INFINITY,
-                );
+                return ControlFlow::Break(self.steepest());
             }
         }
-        (lo, gnorm / delta + sigma, sigma)
-    };
-    let mut best: Option<(Vec<f64>, f64)> = None;
-    let bisect = |lo: f64, hi: f64| ((lo * hi).sqrt()).max(lo + 0.01 * (hi - lo));
-    for _ in 0..MAX_ITER {
-        if lam_hi - lam_lo <= 1e-12 * lam_hi.max(f64::MIN_POSITIVE) && best.is_some() {
-            break;
-        }
-        let Some(chol) = factor(lam) else {
-            lam_lo = lam_lo.max(lam);
-            lam = bisect(lam_lo, lam_hi);
-            continue;
-        };
-        let p = chol.solve(&neg(g));
-        let pn = metric.norm(&p);
-        if (pn - delta).abs() <= BOUNDARY_TOL * delta {
-            return finish(p, lam);
-        }
-        if pn < delta {
-            lam_hi = lam_hi.min(lam);
-            best = Some((p.clone(), lam));
-        } else {
-            lam_lo = lam_lo.max(lam);
-        }
-        let next = newton(&chol, &p, pn, lam);
-        lam = if next > lam_lo && next < lam_hi && next.is_finite() {
-            next
-        } else {
-            bisect(lam_lo, lam_hi)
-        };
+        ControlFlow::Continue(Bracket {
+            lo,
+            hi: self.gnorm / self.delta + sigma,
+            lam: sigma,
+        })
     }
-    // The hard case: the gradient has (almost) no component along the lowest
-    // eigenvector, so no shift puts p(λ) on the boundary. Add the lowest
-    // eigenvector z of H v = λ M v (by inverse iteration on H + λM) to reach it:
-    // ‖p + τz‖_M = Δ.
-    match best {
-        Some((p, lam)) => {
-            let pn = metric.norm(&p);
-            if pn >= (1.0 - BOUNDARY_TOL) * delta || lam_lo <= 0.0 {
-                return finish(p, lam);
+
+    /// The Moré–Sorensen iteration on the secular equation from `bracket`: the
+    /// step at the first shift that puts `p` on the boundary (within
+    /// [`BOUNDARY_TOL`]); else the hard case from the best step inside it, or
+    /// the steepest-descent step if there is none.
+    fn secular(&self, bracket: Bracket) -> Step {
+        let Bracket {
+            lo: mut lam_lo,
+            hi: mut lam_hi,
+            mut lam,
+        } = bracket;
+        let delta = self.delta;
+        let mut best: Option<(Vec<f64>, f64)> = None;
+        for _ in 0..MAX_ITER {
+            if lam_hi - lam_lo <= 1e-12 * lam_hi.max(f64::MIN_POSITIVE) && best.is_some() {
+                break;
             }
-            let Some(chol) = factor(lam) else {
-                return finish(p, lam);
+            let Some(chol) = self.factor(lam) else {
+                lam_lo = lam_lo.max(lam);
+                lam = bisect(lam_lo, lam_hi);
+                continue;
             };
-            let mut z: Vec<f64> = (0..n)
-                .map(|i| 1.0 + 0.1 * ((i * 7919) % 13) as f64)
-                .collect();
-            for _ in 0..8 {
-                z = chol.solve(&metric.lower(&z));
-                let zn = metric.norm(&z);
-                z.iter_mut().for_each(|v| *v /= zn);
+            let p = chol.solve(&self.minus_g());
+            let pn = self.metric.norm(&p);
+            if (pn - delta).abs() <= BOUNDARY_TOL * delta {
+                return self.finish(p, lam);
             }
-            // τ solves ‖p‖² + 2τ⟨p, z⟩ + τ² = Δ²; take the root with the lower model value.
-            let pz = metric.dot(&p, &z);
-            let disc = (pz * pz + delta * delta - pn * pn).sqrt();
-            let candidates = [-pz + disc, -pz - disc].map(|tau| {
-                p.iter()
-                    .zip(&z)
-                    .map(|(a, b)| a + tau * b)
-                    .collect::<Vec<f64>>()
-            });
-            let model = |q: &Vec<f64>| dot(g, q) + 0.5 * dot(q, &h.mul_vec(q));
-            let [a, b] = candidates;
-            finish(if model(&a) <= model(&b) { a } else { b }, lam)
+            if pn < delta {
+                lam_hi = lam_hi.min(lam);
+                best = Some((p.clone(), lam));
+            } else {
+                lam_lo = lam_lo.max(lam);
+            }
+            let next = self.newton(&chol, &p, pn, lam);
+            lam = if next > lam_lo && next < lam_hi && next.is_finite() {
+                next
+            } else {
+                bisect(lam_lo, lam_hi)
+            };
         }
-        None => {
-            let t = delta / gnorm.max(f64::MIN_POSITIVE);
-            finish(
-                metric.raise(g).iter().map(|x| -t * x).collect(),
-                f64::INFINITY,
-            )
+        match best {
+            Some((p, lam)) => self.hard_case(p, lam, lam_lo),
+            None => self.steepest(),
         }
+    }
+
+    /// The hard case: the gradient has (almost) no component along the lowest
+    /// eigenvector, so no shift puts `p(λ)` on the boundary. Adds the lowest
+    /// eigenvector `z` of `H v = λ M v` (by inverse iteration on `H + λM`) to
+    /// the best step `p` inside the boundary (at the shift `lam`) to reach it:
+    /// `‖p + τz‖_M = Δ`. `p` itself where it is near the boundary, the lower
+    /// bound `lam_lo` of the shift is not positive, or `H + λM` does not factor.
+    fn hard_case(&self, p: Vec<f64>, lam: f64, lam_lo: f64) -> Step {
+        let (metric, delta) = (self.metric, self.delta);
+        let pn = metric.norm(&p);
+        if pn >= (1.0 - BOUNDARY_TOL) * delta || lam_lo <= 0.0 {
+            return self.finish(p, lam);
+        }
+        let Some(chol) = self.factor(lam) else {
+            return self.finish(p, lam);
+        };
+        let mut z: Vec<f64> = (0..self.g.len())
+            .map(|i| 1.0 + 0.1 * ((i * 7919) % 13) as f64)
+            .collect();
+        for _ in 0..8 {
+            z = chol.solve(&metric.lower(&z));
+            let zn = metric.norm(&z);
+            z.iter_mut().for_each(|v| *v /= zn);
+        }
+        // τ solves ‖p‖² + 2τ⟨p, z⟩ + τ² = Δ²; take the root with the lower model value.
+        let pz = metric.dot(&p, &z);
+        let disc = (pz * pz + delta * delta - pn * pn).sqrt();
+        let candidates = [-pz + disc, -pz - disc].map(|tau| {
+            p.iter()
+                .zip(&z)
+                .map(|(a, b)| a + tau * b)
+                .collect::<Vec<f64>>()
+        });
+        let model = |q: &Vec<f64>| dot(self.g, q) + 0.5 * dot(q, &self.h.mul_vec(q));
+        let [a, b] = candidates;
+        self.finish(if model(&a) <= model(&b) { a } else { b }, lam)
     }
 }
 
