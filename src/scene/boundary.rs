@@ -65,81 +65,109 @@ pub(super) fn boundary(c: &Checker, b: &BoundaryFile, r0: f64, l0: f64) -> Resul
                 "missing: give `preset` (a, b, c or d) or explicit `base` and `top` tables",
             )
         }
-        None => {
-            for (key, given) in [
-                ("boundary.delta", b.delta.is_some()),
-                ("boundary.R_base", b.r_base.is_some()),
-                ("boundary.R_top", b.r_top.is_some()),
-            ] {
-                if given {
-                    return c.fail(key, "only used with a `preset`; with explicit ends give the values in `base`/`top`");
-                }
-            }
-            let end = |e: &Option<EndFile>| {
-                e.as_ref()
-                    .map(|e| vec![e.r, e.psi, e.z])
-                    .unwrap_or(vec![None; 3])
-            };
-            Boundary {
-                base: end(&b.base),
-                top: end(&b.top),
-                height: None,
-                rotation_held: false,
-            }
-        }
+        None => explicit_ends(c, b)?,
         Some(Preset::Cone) => {
             return c.fail(
                 "boundary.preset",
                 "preset `cone` belongs to the reduced model: set `model = \"reduced\"`",
             )
         }
-        Some(preset) => {
-            let (name, needs_delta, needs_rb, needs_rt) = match preset {
-                Preset::A => ("a", false, true, false),
-                Preset::B => ("b", true, false, false),
-                Preset::C => ("c", true, false, false),
-                _ => ("d", false, true, true),
-            };
-            let delta = preset_parameter(c, name, "boundary.delta", b.delta, needs_delta)?;
-            let rb = preset_parameter(c, name, "boundary.R_base", b.r_base, needs_rb)?;
-            let rt = preset_parameter(c, name, "boundary.R_top", b.r_top, needs_rt)?;
-            if needs_delta && delta >= l0 {
-                return c.fail("boundary.delta", format!("the compression must be below L0 = {l0} (got {delta}): the ends would meet or cross"));
-            }
-            if needs_rb && rb <= 0.0 {
-                return c.fail("boundary.R_base", format!("must be > 0 (got {rb})"));
-            }
-            if needs_rt && rt <= 0.0 {
-                return c.fail("boundary.R_top", format!("must be > 0 (got {rt})"));
-            }
-            match preset {
-                Preset::A => Boundary {
-                    base: vec![Some(rb), Some(0.0), Some(0.0)],
-                    top: vec![Some(r0), None, None],
-                    height: None,
-                    rotation_held: false,
-                },
-                Preset::B => Boundary {
-                    base: vec![Some(r0), Some(0.0), Some(0.0)],
-                    top: vec![Some(r0), None, Some(l0 - delta)],
-                    height: None,
-                    rotation_held: false,
-                },
-                Preset::C => Boundary {
-                    base: vec![Some(r0), Some(0.0), Some(0.5 * delta)],
-                    top: vec![Some(r0), Some(0.0), Some(l0 - 0.5 * delta)],
-                    height: None,
-                    rotation_held: false,
-                },
-                _ => Boundary {
-                    base: vec![Some(rb), Some(0.0), Some(0.0)],
-                    top: vec![Some(rt), None, None],
-                    height: None,
-                    rotation_held: false,
-                },
-            }
-        }
+        Some(preset) => preset_ends(c, b, preset, r0, l0)?,
     };
+    check_ends(c, &bc)?;
+    Ok(bc)
+}
+
+/// The full model's explicit `base`/`top` ends (`[r, ψ, z]`, free where not
+/// given); refuses the presets' parameters beside them.
+fn explicit_ends(c: &Checker, b: &BoundaryFile) -> Result<Boundary> {
+    for (key, given) in [
+        ("boundary.delta", b.delta.is_some()),
+        ("boundary.R_base", b.r_base.is_some()),
+        ("boundary.R_top", b.r_top.is_some()),
+    ] {
+        if given {
+            return c.fail(
+                key,
+                "only used with a `preset`; with explicit ends give the values in `base`/`top`",
+            );
+        }
+    }
+    let end = |e: &Option<EndFile>| {
+        e.as_ref()
+            .map(|e| vec![e.r, e.psi, e.z])
+            .unwrap_or(vec![None; 3])
+    };
+    Ok(Boundary {
+        base: end(&b.base),
+        top: end(&b.top),
+        height: None,
+        rotation_held: false,
+    })
+}
+
+/// The full model's ends of `preset` (a, b, c or d, not `cone`) on a pellicle
+/// of radius `r0` and length `l0`: its parameters (the compression `δ`, the
+/// end radii `R_base`, `R_top`; lengths in the units of `r0` and `l0`)
+/// required where it uses them, refused where not, and checked (`δ < L0`,
+/// radii > 0).
+fn preset_ends(
+    c: &Checker,
+    b: &BoundaryFile,
+    preset: Preset,
+    r0: f64,
+    l0: f64,
+) -> Result<Boundary> {
+    let (name, needs_delta, needs_rb, needs_rt) = match preset {
+        Preset::A => ("a", false, true, false),
+        Preset::B => ("b", true, false, false),
+        Preset::C => ("c", true, false, false),
+        _ => ("d", false, true, true),
+    };
+    let delta = preset_parameter(c, name, "boundary.delta", b.delta, needs_delta)?;
+    let rb = preset_parameter(c, name, "boundary.R_base", b.r_base, needs_rb)?;
+    let rt = preset_parameter(c, name, "boundary.R_top", b.r_top, needs_rt)?;
+    if needs_delta && delta >= l0 {
+        return c.fail("boundary.delta", format!("the compression must be below L0 = {l0} (got {delta}): the ends would meet or cross"));
+    }
+    if needs_rb && rb <= 0.0 {
+        return c.fail("boundary.R_base", format!("must be > 0 (got {rb})"));
+    }
+    if needs_rt && rt <= 0.0 {
+        return c.fail("boundary.R_top", format!("must be > 0 (got {rt})"));
+    }
+    Ok(match preset {
+        Preset::A => Boundary {
+            base: vec![Some(rb), Some(0.0), Some(0.0)],
+            top: vec![Some(r0), None, None],
+            height: None,
+            rotation_held: false,
+        },
+        Preset::B => Boundary {
+            base: vec![Some(r0), Some(0.0), Some(0.0)],
+            top: vec![Some(r0), None, Some(l0 - delta)],
+            height: None,
+            rotation_held: false,
+        },
+        Preset::C => Boundary {
+            base: vec![Some(r0), Some(0.0), Some(0.5 * delta)],
+            top: vec![Some(r0), Some(0.0), Some(l0 - 0.5 * delta)],
+            height: None,
+            rotation_held: false,
+        },
+        _ => Boundary {
+            base: vec![Some(rb), Some(0.0), Some(0.0)],
+            top: vec![Some(rt), None, None],
+            height: None,
+            rotation_held: false,
+        },
+    })
+}
+
+/// Refuses full-model ends `bc` that do not make an isolated minimum: a value
+/// not finite, a radius not positive, `ψ` or `z` free at both ends (a gauge
+/// left free), or the top's `z` not above the base's.
+fn check_ends(c: &Checker, bc: &Boundary) -> Result<()> {
     for (end, vals) in [("base", &bc.base), ("top", &bc.top)] {
         for (f, v) in FIELD_NAMES.iter().zip(vals) {
             if let Some(x) = v {
@@ -169,7 +197,7 @@ pub(super) fn boundary(c: &Checker, b: &BoundaryFile, r0: f64, l0: f64) -> Resul
             );
         }
     }
-    Ok(bc)
+    Ok(())
 }
 
 /// Boundary conditions of the reduced model: `γ` fixed or free at each end, or the
