@@ -24,8 +24,7 @@ const SCHEMA_WRITERS: [(&str, &str); 2] = [
 ];
 
 /// `(file below src/, function)`: over [`MAX`] lines, to be split.
-const NOT_YET_SPLIT: [(&str, &str); 5] = [
-    ("discretization/assembly.rs", "projected_hessian"),
+const NOT_YET_SPLIT: [(&str, &str); 4] = [
     ("sweep/run.rs", "run_point"),
     ("jobs/branch.rs", "snap_through"),
     ("numerics/neb/newton.rs", "move_with"),

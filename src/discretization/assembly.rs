@@ -40,6 +40,22 @@ struct Work {
     t: Vec<f64>,
 }
 
+/// The two stretching strains (rod `[0]`, connector `[1]`) at every quadrature
+/// point `k` with their derivatives, for the projected stretching energy's
+/// Hessian ([`SplineLandscape::strain_derivatives`]); `nloc = fields · (p + 1)`
+/// local coefficients and `M` local variables per point.
+struct StrainDerivatives {
+    /// `[(k · M + j) · nloc + α]`: the derivative of local variable `j` by local
+    /// coefficient `α` ([`SplineLandscape::chain`] at each point).
+    chain: Vec<f64>,
+    /// `ε_c` at `[k]`.
+    eps: [Vec<f64>; 2],
+    /// `∂ε_c/∂c_α` at `[k · nloc + α]`.
+    gradient: [Vec<f64>; 2],
+    /// `∂²ε_c/∂y_j∂y_l` at `[(k · M + j) · M + l]`.
+    second: [Vec<f64>; 2],
+}
+
 /// One more than the largest field index of `variables` (0 for none).
 const fn fields_of<const M: usize>(variables: &[(usize, usize); M]) -> usize {
     let mut fields = 0;
@@ -325,9 +341,27 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
         grad: &mut [f64],
         hess: &mut SymBanded,
     ) -> Option<f64> {
-        let fields = self.dofs.fields();
+        let d = self.strain_derivatives(values)?;
+        let mut total = 0.0;
+        for (c, kc) in p.moduli.iter().enumerate() {
+            if *kc == 0.0 {
+                continue;
+            }
+            let moments = p.moments(&self.basis.weight, &d.eps[c]);
+            total += 0.5 * kc * dot(&moments, &p.a.mul_vec(&moments));
+            let hat = p.smoothed(&moments);
+            self.add_projected_local(&d, (c, *kc), &hat, grad, hess);
+            self.add_projected_moments(p, *kc, &d.gradient[c], hess);
+        }
+        Some(total)
+    }
+
+    /// The two stretching strains at every point of `values`, with their
+    /// derivatives by the local coefficients and by the local variables
+    /// (`None` where the density gives no strains at a point).
+    fn strain_derivatives(&self, values: &[[f64; M]]) -> Option<StrainDerivatives> {
         let m = self.basis.degree() + 1;
-        let nloc = fields * m;
+        let nloc = self.dofs.fields() * m;
         let points = values.len();
         let mut b = vec![0.0; points * M * nloc];
         let mut eps = [vec![0.0; points], vec![0.0; points]];
@@ -350,97 +384,131 @@ impl<D: Density<M>, const M: usize> SplineLandscape<D, M> {
                 }
             }
         }
-        let mut total = 0.0;
+        Some(StrainDerivatives {
+            chain: b,
+            eps,
+            gradient: gl,
+            second: hy,
+        })
+    }
+
+    /// Adds the local part of strain `c`'s projected stretching energy (modulus
+    /// `kc`, times the prefactor), `K Σ_k w_k ε̂_k (∇ε_k, ∇²ε_k)`, to `grad` and
+    /// `hess`; `hat` is the smoothed moments `ε̂` at each point.
+    fn add_projected_local(
+        &self,
+        d: &StrainDerivatives,
+        (c, kc): (usize, f64),
+        hat: &[f64],
+        grad: &mut [f64],
+        hess: &mut SymBanded,
+    ) {
+        let m = self.basis.degree() + 1;
+        let nloc = self.dofs.fields() * m;
         let mut hloc = vec![0.0; nloc * nloc];
         let mut hb = vec![0.0; M * nloc];
-        for (c, kc) in p.moduli.iter().enumerate() {
-            if *kc == 0.0 {
-                continue;
+        for (k, e) in hat.iter().enumerate() {
+            let coef = self.prefactor * kc * self.basis.weight[k] * e;
+            let bk = &d.chain[k * M * nloc..(k + 1) * M * nloc];
+            let h = &d.second[c][k * M * M..(k + 1) * M * M];
+            for j in 0..M {
+                for al in 0..nloc {
+                    hb[j * nloc + al] = (0..M).map(|l| h[j * M + l] * bk[l * nloc + al]).sum();
+                }
             }
-            let moments = p.moments(&self.basis.weight, &eps[c]);
-            total += 0.5 * kc * dot(&moments, &p.a.mul_vec(&moments));
-            // the local part, K Σ_k w_k ε̂_k (∇ε_k, ∇²ε_k)
-            for (k, e) in p.smoothed(&moments).iter().enumerate() {
-                let coef = self.prefactor * kc * self.basis.weight[k] * e;
-                let bk = &b[k * M * nloc..(k + 1) * M * nloc];
-                let h = &hy[c][k * M * M..(k + 1) * M * M];
-                for j in 0..M {
-                    for al in 0..nloc {
-                        hb[j * nloc + al] = (0..M).map(|l| h[j * M + l] * bk[l * nloc + al]).sum();
-                    }
-                }
-                for al in 0..nloc {
-                    hloc[al * nloc..(al + 1) * nloc]
-                        .iter_mut()
-                        .enumerate()
-                        .for_each(|(be, v)| {
-                            *v = (0..M).map(|j| bk[j * nloc + al] * hb[j * nloc + be]).sum();
-                        });
-                }
-                for al in 0..nloc {
-                    let Some(i) = self.free_index(k, al / m, al % m) else {
+            for al in 0..nloc {
+                hloc[al * nloc..(al + 1) * nloc]
+                    .iter_mut()
+                    .enumerate()
+                    .for_each(|(be, v)| {
+                        *v = (0..M).map(|j| bk[j * nloc + al] * hb[j * nloc + be]).sum();
+                    });
+            }
+            for al in 0..nloc {
+                let Some(i) = self.free_index(k, al / m, al % m) else {
+                    continue;
+                };
+                grad[i] += coef * d.gradient[c][k * nloc + al];
+                for be in 0..nloc {
+                    let Some(i2) = self.free_index(k, be / m, be % m) else {
                         continue;
                     };
-                    grad[i] += coef * gl[c][k * nloc + al];
-                    for be in 0..nloc {
-                        let Some(i2) = self.free_index(k, be / m, be % m) else {
-                            continue;
-                        };
-                        if i <= i2 && hloc[al * nloc + be] != 0.0 {
-                            hess.add(i, i2, coef * hloc[al * nloc + be]);
-                        }
+                    if i <= i2 && hloc[al * nloc + be] != 0.0 {
+                        hess.add(i, i2, coef * hloc[al * nloc + be]);
                     }
                 }
             }
-            // J_i over the coefficient slots `coefficient · fields + field` from
-            // `reach[i].0 · fields`
-            let width = (m + p.coupling) * fields;
-            let mut rows = vec![0.0; p.splines * width];
-            for k in 0..points {
-                for (a, n) in p.at(k).iter().enumerate() {
-                    let i = p.first[k] + a;
-                    let base = p.reach[i].0;
-                    for al in 0..nloc {
-                        let slot = (self.basis.first[k] + al % m - base) * fields + al / m;
-                        rows[i * width + slot] += self.basis.weight[k] * n * gl[c][k * nloc + al];
-                    }
-                }
-            }
-            let free = |i: usize, slot: usize| {
+        }
+    }
+
+    /// `J_i = Σ_k w_k N_i(v_k) ∇ε_k` of each moment `i` for one strain's
+    /// gradient `gl` by the local coefficients (`gl[k · nloc + α]`): rows of
+    /// `width` over the coefficient slots `coefficient · fields + field` from
+    /// `reach[i].0 · fields`; with `width`.
+    fn moment_rows(&self, p: &StretchProjection, gl: &[f64]) -> (Vec<f64>, usize) {
+        let fields = self.dofs.fields();
+        let m = self.basis.degree() + 1;
+        let nloc = fields * m;
+        let width = (m + p.coupling) * fields;
+        let mut rows = vec![0.0; p.splines * width];
+        for k in 0..gl.len() / nloc {
+            for (a, n) in p.at(k).iter().enumerate() {
+                let i = p.first[k] + a;
                 let base = p.reach[i].0;
-                self.dofs.index(base + slot / fields, slot % fields)
-            };
-            for i in 0..p.splines {
-                for j in i..(i + p.a.kd() + 1).min(p.splines) {
-                    let aij = self.prefactor * kc * p.a.get(i, j);
-                    let (ri, rj) = (
-                        &rows[i * width..(i + 1) * width],
-                        &rows[j * width..(j + 1) * width],
-                    );
-                    for (s1, x1) in ri.iter().enumerate() {
-                        let Some(u) = (*x1 != 0.0).then(|| free(i, s1)).flatten() else {
+                for al in 0..nloc {
+                    let slot = (self.basis.first[k] + al % m - base) * fields + al / m;
+                    rows[i * width + slot] += self.basis.weight[k] * n * gl[k * nloc + al];
+                }
+            }
+        }
+        (rows, width)
+    }
+
+    /// Adds the moment part of one strain's projected stretching energy
+    /// (modulus `kc`, times the prefactor), `K Jᵀ A J = K Σ_ij A_ij J_i J_jᵀ`, to
+    /// `hess`; `gl` is the strain's gradient by the local coefficients.
+    fn add_projected_moments(
+        &self,
+        p: &StretchProjection,
+        kc: f64,
+        gl: &[f64],
+        hess: &mut SymBanded,
+    ) {
+        let fields = self.dofs.fields();
+        let (rows, width) = self.moment_rows(p, gl);
+        let free = |i: usize, slot: usize| {
+            let base = p.reach[i].0;
+            self.dofs.index(base + slot / fields, slot % fields)
+        };
+        for i in 0..p.splines {
+            for j in i..(i + p.a.kd() + 1).min(p.splines) {
+                let aij = self.prefactor * kc * p.a.get(i, j);
+                let (ri, rj) = (
+                    &rows[i * width..(i + 1) * width],
+                    &rows[j * width..(j + 1) * width],
+                );
+                for (s1, x1) in ri.iter().enumerate() {
+                    let Some(u) = (*x1 != 0.0).then(|| free(i, s1)).flatten() else {
+                        continue;
+                    };
+                    for (s2, x2) in rj.iter().enumerate() {
+                        let Some(v) = (*x2 != 0.0).then(|| free(j, s2)).flatten() else {
                             continue;
                         };
-                        for (s2, x2) in rj.iter().enumerate() {
-                            let Some(v) = (*x2 != 0.0).then(|| free(j, s2)).flatten() else {
-                                continue;
-                            };
-                            // Σ_ij A_ij J_i J_jᵀ: the pair (i, j) and, for i ≠ j, (j, i)
-                            if i == j {
-                                if u <= v {
-                                    hess.add(u, v, aij * x1 * x2);
-                                }
-                            } else if u == v {
-                                hess.add(u, v, 2.0 * aij * x1 * x2);
-                            } else {
+                        // the pair (i, j) and, for i ≠ j, (j, i)
+                        if i == j {
+                            if u <= v {
                                 hess.add(u, v, aij * x1 * x2);
                             }
+                        } else if u == v {
+                            hess.add(u, v, 2.0 * aij * x1 * x2);
+                        } else {
+                            hess.add(u, v, aij * x1 * x2);
                         }
                     }
                 }
             }
         }
-        Some(total)
     }
 }
 
