@@ -24,11 +24,9 @@ const SCHEMA_WRITERS: [(&str, &str); 2] = [
 ];
 
 /// `(file below src/, function)`: over [`MAX`] lines, to be split.
-const NOT_YET_SPLIT: [(&str, &str); 4] = [
+const NOT_YET_SPLIT: [(&str, &str); 2] = [
     ("sweep/run.rs", "run_point"),
-    ("jobs/branch.rs", "snap_through"),
     ("numerics/neb/newton.rs", "move_with"),
-    ("jobs/branch.rs", "run"),
 ];
 
 /// Each function of the source text `text`: its name, the line of its `fn`

@@ -10,6 +10,7 @@ use crate::model::Model;
 use crate::numerics::continuation::{
     self, Branch, ContinuationObserver, Family, Kind, Point, Settings,
 };
+use crate::numerics::metric::Metric;
 use crate::numerics::neb::BandObserver;
 use crate::scene::Scene;
 
@@ -248,6 +249,57 @@ pub fn run(
     band: &mut dyn FnMut() -> Box<dyn BandObserver>,
 ) -> Result<Continuation> {
     let key = request.key.as_str();
+    let (from, start_scene) = start(scene, request)?;
+    let relaxed = crate::jobs::relax::run(
+        start_scene.clone(),
+        guess,
+        None,
+        false,
+        || None::<crate::numerics::Silent>,
+        &mut |_| {},
+    )?;
+    let family = SceneFamily::new(&start_scene, key)?;
+    let model = Model::new(&start_scene);
+    let metric = model.metric(start_scene.r0)?;
+    let settings = settings(&start_scene, request, from);
+    let first = continuation::follow(&family, &metric, &settings, &relaxed.relaxation.x, observer)?;
+    let mut branches = vec![(Origin::Start, first)];
+    let mut failed_switches = vec![];
+    if request.switch {
+        let switched = switch_branches(
+            (&family, &metric, &settings),
+            &branches[0].1,
+            request.switch_all,
+            observer,
+        )?;
+        branches.extend(switched.branches);
+        failed_switches = switched.failed;
+    }
+    let jumps = snap_throughs(&family, &settings, &branches, (request.barriers, band))?;
+    let branches: Vec<BranchRecord> = branches
+        .into_iter()
+        .map(|(origin, branch)| record(&family, origin, branch))
+        .collect::<Result<_>>()?;
+    let modes = check_modes(&family, &branches, (request.to - from).abs())?;
+    Ok(Continuation {
+        scene: start_scene,
+        given: scene.source.clone(),
+        key: key.to_string(),
+        guess: guess.to_string(),
+        settings,
+        branches,
+        failed_switches,
+        jumps,
+        modes,
+    })
+}
+
+/// The first value of `request.key` (`request.from`, or the scene's) and
+/// `scene` with the key at it; refused unless the first and last values are
+/// two different finite values that the scene accepts, or where the scene
+/// holds a height by an axial force.
+fn start(scene: &Scene, request: &Request) -> Result<(f64, Scene)> {
+    let key = request.key.as_str();
     let from = match request.from {
         Some(f) => f,
         None => scene.value(key)?,
@@ -265,54 +317,77 @@ pub fn run(
             "continue does not support a height held by an axial force (the reduced model's presets b and c): its critical points are those of a Lagrangian; continue the full model, or the reduced model with free ends".into(),
         ));
     }
-    let relaxed = crate::jobs::relax::run(
-        start_scene.clone(),
-        guess,
-        None,
-        false,
-        || None::<crate::numerics::Silent>,
-        &mut |_| {},
-    )?;
-    let family = SceneFamily::new(&start_scene, key)?;
-    let model = Model::new(&start_scene);
-    let metric = model.metric(start_scene.r0)?;
+    Ok((from, start_scene))
+}
+
+/// The following's settings from `from` to `request.to`: the defaults of
+/// [`Settings::new`] with the request's steps and cap on points where it gives
+/// them, and the start scene's gradient tolerance.
+fn settings(start_scene: &Scene, request: &Request, from: f64) -> Settings {
     let defaults = Settings::new(from, request.to);
-    let settings = Settings {
+    Settings {
         tol: start_scene.solver.gradient_tol,
         step: request.step.unwrap_or(defaults.step),
         max_step: request.max_step.unwrap_or(defaults.max_step),
         max_points: request.max_points.unwrap_or(defaults.max_points),
         ..defaults
-    };
-    let first = continuation::follow(&family, &metric, &settings, &relaxed.relaxation.x, observer)?;
-    let mut branches = vec![(Origin::Start, first)];
-    let mut failed_switches = vec![];
-    if request.switch {
-        let first = &branches[0].1;
-        let mut switched = vec![];
-        for (k, b) in first.bifurcations.iter().enumerate() {
-            if b.kind != Kind::BranchPoint || (b.crossing > 0 && !request.switch_all) {
-                continue;
-            }
-            for side in [1.0, -1.0] {
-                match continuation::switch(&family, &metric, &settings, (first, b), side, observer)?
-                {
-                    Some(branch) => switched.push((
-                        Origin::Switched {
-                            bifurcation: k,
-                            side,
-                        },
-                        branch,
-                    )),
-                    None => failed_switches.push(format!(
-                        "bifurcation {k} (λ = {}), side {side:+}: no corrector converged on the side branch",
-                        first.points[b.index].lambda
-                    )),
-                }
+    }
+}
+
+/// The branches switched onto from a branch's branch points, and a reason for
+/// each side where none could be started.
+struct Switched {
+    branches: Vec<(Origin, Branch)>,
+    failed: Vec<String>,
+}
+
+/// The branches that leave the branch points of `first` (those where its
+/// lowest eigenvalue crosses zero, or with `all` every one), both sides of
+/// each, followed in `family` with `metric` and `settings`.
+fn switch_branches(
+    (family, metric, settings): (&SceneFamily, &dyn Metric, &Settings),
+    first: &Branch,
+    all: bool,
+    observer: &mut dyn ContinuationObserver,
+) -> Result<Switched> {
+    let mut switched = vec![];
+    let mut failed = vec![];
+    for (k, b) in first.bifurcations.iter().enumerate() {
+        if b.kind != Kind::BranchPoint || (b.crossing > 0 && !all) {
+            continue;
+        }
+        for side in [1.0, -1.0] {
+            match continuation::switch(family, metric, settings, (first, b), side, observer)? {
+                Some(branch) => switched.push((
+                    Origin::Switched {
+                        bifurcation: k,
+                        side,
+                    },
+                    branch,
+                )),
+                None => failed.push(format!(
+                    "bifurcation {k} (λ = {}), side {side:+}: no corrector converged on the side branch",
+                    first.points[b.index].lambda
+                )),
             }
         }
-        branches.extend(switched);
     }
+    Ok(Switched {
+        branches: switched,
+        failed,
+    })
+}
+
+/// The snap-throughs of `branches` (in their order, each in the order of its
+/// bifurcations): one past each fold where a minimum disappears (stable
+/// before it, unstable after), each with up to `bands` bands of its barrier
+/// (their observers made by `band`).
+fn snap_throughs(
+    family: &SceneFamily,
+    settings: &Settings,
+    branches: &[(Origin, Branch)],
+    (bands, band): (usize, &mut dyn FnMut() -> Box<dyn BandObserver>),
+) -> Result<Vec<Jump>> {
     let mut jumps = vec![];
     for (k, (_, branch)) in branches.iter().enumerate() {
         for (j, b) in branch.bifurcations.iter().enumerate() {
@@ -322,31 +397,16 @@ pub fn run(
             if b.kind == Kind::Fold && before.unstable == 0 && after.is_some_and(|p| p.unstable > 0)
             {
                 jumps.push(snap_through(
-                    &family,
-                    &settings,
+                    family,
+                    settings,
                     (k, branch),
                     j,
-                    (request.barriers, &mut *band),
+                    (bands, &mut *band),
                 )?);
             }
         }
     }
-    let branches: Vec<BranchRecord> = branches
-        .into_iter()
-        .map(|(origin, branch)| record(&family, origin, branch))
-        .collect::<Result<_>>()?;
-    let modes = check_modes(&family, &branches, (request.to - from).abs())?;
-    Ok(Continuation {
-        scene: start_scene,
-        given: scene.source.clone(),
-        key: key.to_string(),
-        guess: guess.to_string(),
-        settings,
-        branches,
-        failed_switches,
-        jumps,
-        modes,
-    })
+    Ok(jumps)
 }
 
 /// Every point's check against the modes `1 ..= stability.modes` of the
@@ -386,14 +446,32 @@ fn snap_through(
     j: usize,
     (bands, observer): (usize, &mut dyn FnMut() -> Box<dyn BandObserver>),
 ) -> Result<Jump> {
-    use crate::jobs::transition;
+    let (mut jump, landed) = landing(family, settings, (k, branch), j)?;
+    if bands == 0 {
+        return Ok(jump);
+    }
+    let before = &branch.points[..branch.bifurcations[j].index];
+    (jump.barriers, jump.barriers_stop) = barriers(family, before, landed, (bands, observer))?;
+    Ok(jump)
+}
+
+/// The snap-through past fold `j` of `branch` (number `k`) without its
+/// barriers: the minimum that the endpoint finder reaches from the fold's
+/// shape at [`PAST_FOLD`] of the range beyond it, with the fold's and its
+/// energies and end rotations; and that minimum's free coefficients.
+fn landing(
+    family: &SceneFamily,
+    settings: &Settings,
+    (k, branch): (usize, &Branch),
+    j: usize,
+) -> Result<(Jump, Vec<f64>)> {
     let b = &branch.bifurcations[j];
     let fold = &branch.points[b.index];
     let before = &branch.points[b.index - 1];
     let direction = (fold.lambda - before.lambda).signum();
     let past = fold.lambda + direction * PAST_FOLD * (settings.to - settings.from).abs();
     let (scene, model) = family.at_value(past)?;
-    let landed = transition::endpoint_at(
+    let landed = crate::jobs::transition::endpoint_at(
         &scene,
         &model,
         fold.x.clone(),
@@ -407,7 +485,7 @@ fn snap_through(
         ))
     })?;
     let (fold_scene, fold_model) = family.at_value(fold.lambda)?;
-    let mut jump = Jump {
+    let jump = Jump {
         branch: k,
         bifurcation: j,
         fold: fold.lambda,
@@ -420,18 +498,28 @@ fn snap_through(
         barriers: vec![],
         barriers_stop: BarriersStop::NotAsked,
     };
-    if bands == 0 {
-        return Ok(jump);
-    }
-    let mut other = landed.relaxation.x;
+    Ok((jump, landed.relaxation.x))
+}
+
+/// The barrier rows of a snap-through, at most `bands` (each band's observer
+/// made by `observer`), and why they end: at the stable points of `before`
+/// (the branch's points before the fold) from the fold back, the band between
+/// the branch's minimum and the other one, relaxed from its neighbour's (the
+/// first from `fallen`, the landed minimum's free coefficients), each band
+/// started from the previous one and, where that does not converge, afresh.
+fn barriers(
+    family: &SceneFamily,
+    before: &[Point],
+    fallen: Vec<f64>,
+    (bands, observer): (usize, &mut dyn FnMut() -> Box<dyn BandObserver>),
+) -> Result<(Vec<BarrierRow>, BarriersStop)> {
+    use crate::jobs::transition;
+    let mut rows = vec![];
+    let mut stop = BarriersStop::Cap(bands);
+    let mut other = fallen;
     let mut band: Option<Vec<Vec<f64>>> = None;
-    jump.barriers_stop = BarriersStop::Cap(bands);
-    for p in branch.points[..b.index]
-        .iter()
-        .rev()
-        .take_while(|p| p.unstable == 0)
-    {
-        if jump.barriers.len() == bands {
+    for p in before.iter().rev().take_while(|p| p.unstable == 0) {
+        if rows.len() == bands {
             break;
         }
         let (scene, model) = family.at_value(p.lambda)?;
@@ -440,34 +528,34 @@ fn snap_through(
             transition::endpoint_at(&scene, &model, p.x.clone(), "branch".into(), quiet()),
             transition::endpoint_at(&scene, &model, other.clone(), "fallen".into(), quiet()),
         ) else {
-            jump.barriers_stop = BarriersStop::NoMinimum(p.lambda);
+            stop = BarriersStop::NoMinimum(p.lambda);
             break;
         };
         let metric = transition::metric(&scene, &model)?;
         if crate::numerics::metric::same_point(metric.as_ref(), &a.relaxation.x, &z.relaxation.x) {
-            jump.barriers_stop = BarriersStop::Gone(p.lambda);
+            stop = BarriersStop::Gone(p.lambda);
             break;
         }
         // from the previous band; where that does not converge, afresh
         let mut run =
             |initial| transition::run(&scene, &model, &a, &z, initial, observer().as_mut());
         let t = match run(band.take()) {
-            Ok(t) if !t.band.converged && !jump.barriers.is_empty() => run(None),
+            Ok(t) if !t.band.converged && !rows.is_empty() => run(None),
             other => other,
         };
         let t = match t {
             Ok(t) if t.band.converged => t,
             Ok(t) => {
-                jump.barriers_stop = BarriersStop::NotConverged(p.lambda, t.band.reason);
+                stop = BarriersStop::NotConverged(p.lambda, t.band.reason);
                 break;
             }
             Err(Error::Stopped) => return Err(Error::Stopped),
             Err(e) => {
-                jump.barriers_stop = BarriersStop::Failed(p.lambda, e.to_string());
+                stop = BarriersStop::Failed(p.lambda, e.to_string());
                 break;
             }
         };
-        jump.barriers.push(BarrierRow {
+        rows.push(BarrierRow {
             lambda: p.lambda,
             forward: t.profile.forward_barrier,
             backward: t.profile.backward_barrier,
@@ -477,10 +565,10 @@ fn snap_through(
         other = z.relaxation.x;
         band = Some(t.band.images);
     }
-    if jump.barriers.len() < bands && jump.barriers_stop == BarriersStop::Cap(bands) {
-        jump.barriers_stop = BarriersStop::RanOut;
+    if rows.len() < bands && stop == BarriersStop::Cap(bands) {
+        stop = BarriersStop::RanOut;
     }
-    Ok(jump)
+    Ok((rows, stop))
 }
 
 /// The pellicle quantities of every point of `branch`.
