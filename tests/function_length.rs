@@ -24,10 +24,7 @@ const SCHEMA_WRITERS: [(&str, &str); 2] = [
 ];
 
 /// `(file below src/, function)`: over [`MAX`] lines, to be split.
-const NOT_YET_SPLIT: [(&str, &str); 2] = [
-    ("sweep/run.rs", "run_point"),
-    ("numerics/neb/newton.rs", "move_with"),
-];
+const NOT_YET_SPLIT: [(&str, &str); 1] = [("sweep/run.rs", "run_point")];
 
 /// Each function of the source text `text`: its name, the line of its `fn`
 /// (from 1) and its length in lines.

@@ -543,15 +543,43 @@ fn move_image<L: Landscape + ?Sized>(
 fn move_with<L: Landscape + ?Sized>(
     landscape: &L,
     metric: &dyn Metric,
-    (m_banded, shift): (&SymBanded, f64),
+    model: (&SymBanded, f64),
     (images, i): (&[Vec<f64>], usize),
     (w, s): (&mut Image, &mut Scratch),
     forces: &Forces,
     climber: Option<usize>,
 ) -> Option<()> {
+    let climbing = climber == Some(i);
+    let x = &images[i];
+    let radius = w.radius;
+    model_step(metric, model, (x, i), (w, s), forces, climbing)?;
+    let (trial, decrement) = trust_test(landscape, metric, x, (w, s), climbing, radius);
+    let length = metric.norm(&s.d);
+    let nearer = forces.dist[i - 1].min(forces.dist[i]);
+    let (good, radius) = judge(w, &s.d, (trial, decrement), (radius, length, nearer));
+    w.radius = radius;
+    // the image is evaluated where it now is (one whose accepted position
+    // leaves the domain stays where it was)
+    w.moved = good && w.next != *x && evaluate_moved(landscape, metric, w, s);
+    Some(())
+}
+
+/// The step of the local model `P = |H| + (μ + t)M` of the movable image `i`
+/// at `x` (state `w`; `model` the metric's matrix `M` and the shift `μ`; the
+/// tangent stiffness `t = |∇E·τ|/d`, zero for the climbing image) into `s.d`,
+/// capped at the image's radius, and the point it leads to into `w.next`
+/// (`Mτ` into `s.m_tau`): the climbing image's [`climbing_step`], the others'
+/// model step with their spacing move. `None` if `P` cannot be made.
+fn model_step(
+    metric: &dyn Metric,
+    (m_banded, shift): (&SymBanded, f64),
+    (x, i): (&[f64], usize),
+    (w, s): (&mut Image, &mut Scratch),
+    forces: &Forces,
+    climbing: bool,
+) -> Option<()> {
     let (taus, dist) = (&forces.taus, &forces.dist);
     let tau = &taus[i - 1];
-    let climbing = climber == Some(i);
     let stiffness = if climbing {
         0.0
     } else {
@@ -560,7 +588,6 @@ fn move_with<L: Landscape + ?Sized>(
     if !s.spectrum.update(&w.h, m_banded, shift + stiffness) {
         return None;
     }
-    let x = &images[i];
     let radius = w.radius;
     metric.lower_into(tau, &mut s.m_tau);
     if climbing {
@@ -571,6 +598,24 @@ fn move_with<L: Landscape + ?Sized>(
     }
     cap(metric, &mut s.d, radius);
     moved_by(&mut w.next, x, &s.d);
+    Some(())
+}
+
+/// The test of the step from `x` to `w.next` (the step taken, after the cap,
+/// into `s.d`): the energy there (the climbing image's Newton decrement
+/// `√(gᵀP⁻¹g)` there too), `None` outside the domain; where the model
+/// mispredicts it (not for the climbing image), the energy after one
+/// second-order correction (the model's Newton step across the path from
+/// there, capped at `radius`), whose point then replaces `w.next`. With the
+/// climbing image's Newton decrement before its step.
+fn trust_test<L: Landscape + ?Sized>(
+    landscape: &L,
+    metric: &dyn Metric,
+    x: &[f64],
+    (w, s): (&mut Image, &mut Scratch),
+    climbing: bool,
+    radius: f64,
+) -> (Option<(f64, Option<f64>)>, Option<f64>) {
     // the step is tested against its model (energy alone; the climbing
     // image's gradient too, for its Newton decrement there)
     let tested: Option<(f64, Option<f64>)> = if climbing {
@@ -604,7 +649,6 @@ fn move_with<L: Landscape + ?Sized>(
         s.spectrum.solve_into(&w.g, &mut s.solved);
         dot(&w.g, &s.solved).max(0.0).sqrt()
     });
-    let length = metric.norm(&s.d);
     let trial = match corrected {
         Some(e) => {
             // the corrected point is the one tested
@@ -613,12 +657,27 @@ fn move_with<L: Landscape + ?Sized>(
         }
         None => tested,
     };
+    (trial, decrement)
+}
+
+/// Whether the step `d` of image `w` (metric length `length`, from trust
+/// radius `radius`) is accepted on its `trial` (see [`trust_test`]; with the
+/// climbing image's Newton decrement before it), and the radius after it:
+/// doubled (to at most `nearer`, the distance to the nearer neighbour) after
+/// a good prediction at the radius, half the step's length after a poor one,
+/// a quarter of it after a refused one.
+fn judge(
+    w: &Image,
+    d: &[f64],
+    (trial, decrement): (Option<(f64, Option<f64>)>, Option<f64>),
+    (radius, length, nearer): (f64, f64, f64),
+) -> (bool, f64) {
     let mut radius = radius;
     let good = trial.is_some_and(|(e, gnorm)| {
-        let q = model_error(w.e, &w.g, &w.h, &s.d, e);
+        let q = model_error(w.e, &w.g, &w.h, d, e);
         if q < 0.25 && length >= 0.8 * radius {
             // no step longer than the distance to the nearer neighbour
-            radius = (2.0 * radius).min(dist[i - 1].min(dist[i]));
+            radius = (2.0 * radius).min(nearer);
         } else if q > 0.5 {
             radius = 0.5 * length;
         }
@@ -630,23 +689,29 @@ fn move_with<L: Landscape + ?Sized>(
     if !good {
         radius = (0.25 * length).max(f64::MIN_POSITIVE);
     }
-    w.radius = radius;
-    // the image is evaluated where it now is (one whose accepted position
-    // leaves the domain stays where it was); its old gradient and Hessian
-    // arrays become the scratch's
-    w.moved = good
-        && w.next != *x
-        && match landscape.hessian_into(&w.next, &mut s.next_g, &mut s.next_h) {
-            Some(e) => {
-                w.e = e;
-                std::mem::swap(&mut w.g, &mut s.next_g);
-                std::mem::swap(&mut w.h, &mut s.next_h);
-                w.floor = derive(metric, (&w.next, &w.g, &w.h), &mut w.raised, s);
-                true
-            }
-            None => false,
-        };
-    Some(())
+    (good, radius)
+}
+
+/// Evaluates image `w` where it moved (`w.next`): its energy, gradient,
+/// Hessian and what the forces need of them, its old gradient and Hessian
+/// arrays becoming the scratch's; false (the image unchanged) where that is
+/// outside the domain.
+fn evaluate_moved<L: Landscape + ?Sized>(
+    landscape: &L,
+    metric: &dyn Metric,
+    w: &mut Image,
+    s: &mut Scratch,
+) -> bool {
+    match landscape.hessian_into(&w.next, &mut s.next_g, &mut s.next_h) {
+        Some(e) => {
+            w.e = e;
+            std::mem::swap(&mut w.g, &mut s.next_g);
+            std::mem::swap(&mut w.h, &mut s.next_h);
+            w.floor = derive(metric, (&w.next, &w.g, &w.h), &mut w.raised, s);
+            true
+        }
+        None => false,
+    }
 }
 
 /// The movable images' states of a band, shared by the threads of one
