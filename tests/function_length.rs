@@ -1,9 +1,7 @@
 //! No function in `src/` is longer than [`MAX`] lines (issue 38), but the
 //! listed exceptions: schema writers that are one statement per dataset
-//! ([`SCHEMA_WRITERS`], also named in `docs/source-layout.md`), and the
-//! functions not yet split ([`NOT_YET_SPLIT`], a list that may only shrink:
-//! the test fails where one of them is at most [`MAX`] lines, so that it
-//! leaves the list when it is split).
+//! ([`SCHEMA_WRITERS`], also named in `docs/source-layout.md`; the test fails
+//! where one of them is at most [`MAX`] lines, so that it leaves the list).
 //!
 //! A function is counted on the code without comments and literals
 //! (`common::source::code`): from the line of its `fn` to the line of the
@@ -21,18 +19,6 @@ const MAX: usize = 100;
 const SCHEMA_WRITERS: [(&str, &str); 2] = [
     ("files/branchfile.rs", "write_branch_group"),
     ("files/checkpointfile.rs", "fill"),
-];
-
-/// `(file below src/, function)`: over [`MAX`] lines, to be split.
-const NOT_YET_SPLIT: [(&str, &str); 8] = [
-    ("numerics/continuation.rs", "follow"),
-    ("sweep/plan.rs", "load"),
-    ("numerics/minimize/subproblem.rs", "solve"),
-    ("scene/boundary.rs", "boundary"),
-    ("discretization/assembly.rs", "projected_hessian"),
-    ("jobs/branch.rs", "snap_through"),
-    ("numerics/neb/newton.rs", "move_with"),
-    ("jobs/branch.rs", "run"),
 ];
 
 /// Each function of the source text `text`: its name, the line of its `fn`
@@ -127,23 +113,17 @@ fn long_functions() -> Vec<(String, String, usize)> {
 #[test]
 fn no_function_is_over_the_limit_but_the_listed_ones() {
     let long = long_functions();
-    let listed = |f: &str, n: &str| {
-        SCHEMA_WRITERS
-            .iter()
-            .chain(&NOT_YET_SPLIT)
-            .any(|(lf, ln)| *lf == f && *ln == n)
-    };
+    let listed = |f: &str, n: &str| SCHEMA_WRITERS.iter().any(|(lf, ln)| *lf == f && *ln == n);
     let over: Vec<String> = long
         .iter()
         .filter(|(f, n, _)| !listed(f, n))
         .map(|(f, n, l)| format!("src/{f}: fn {n} has {l} lines (at most {MAX})"))
         .collect();
     assert!(over.is_empty(), "{}", over.join("\n"));
-    // every listed function is still long: the lists hold no function split
+    // every listed function is still long: the list holds no function split
     // or gone
     let stale: Vec<String> = SCHEMA_WRITERS
         .iter()
-        .chain(&NOT_YET_SPLIT)
         .filter(|(f, n)| !long.iter().any(|(lf, ln, _)| lf == f && ln == n))
         .map(|(f, n)| format!("src/{f}: fn {n} is listed but not over {MAX} lines"))
         .collect();

@@ -66,7 +66,7 @@ pub struct Args {
 /// `neb`: a new job from the arguments, or the one stopped in `--resume`'s
 /// checkpoint; its band, path file and exit status.
 pub fn run(args: Args) -> Result<Exit> {
-    use crate::control::checkpoints::{self, Checkpointed};
+    use crate::control::checkpoints;
     use crate::files::checkpointfile::{self, Job};
     // the job: as the checkpoint stored it, or from the arguments
     let (job, resumed, checkpoint) = match &args.resume {
@@ -110,50 +110,13 @@ pub fn run(args: Args) -> Result<Exit> {
             return auto_adapted(&scene, &job, err, &out);
         }
     }
-    let max_iter = scene.neb.settings.max_iter;
-    let mut stage = |f: f64| -> Box<dyn crate::numerics::neb::BandObserver> {
-        Checkpointed::boxed(
-            Box::new(BandProgress::new(
-                &format!("band {} at {f:.1e} × K", scene.name),
-                max_iter,
-            )),
-            &recorder,
-        )
-    };
-    let mut stages_done = |stages: &[crate::jobs::stiffen_band::Stage]| {
-        for s in stages {
-            eprintln!("{}", report::stage(&scene, s));
-        }
-    };
-    let mut bar = || -> Box<dyn crate::numerics::neb::BandObserver> {
-        Checkpointed::boxed(
-            Box::new(BandProgress::new(&format!("band {}", scene.name), max_iter)),
-            &recorder,
-        )
-    };
-    // the ends' checks against non-axisymmetric modes run beside the band
-    // (whose first stage, one movable image, leaves a core free)
-    let mut ends = None;
-    let ran = rayon::in_place_scope(|s| {
-        s.spawn(|_| {
-            ends = crate::jobs::stability::check_ends(
-                &scene,
-                &model,
-                &a.relaxation.x,
-                &b.relaxation.x,
-            );
-        });
-        crate::jobs::path::run_with(
-            &scene,
-            &model,
-            &a,
-            &b,
-            (band, network.as_ref()),
-            &mut stage,
-            &mut stages_done,
-            &mut bar,
-        )
-    });
+    let (ran, ends) = bands(
+        &scene,
+        &model,
+        (&a, &b),
+        (band, network.as_ref()),
+        &recorder,
+    );
     let chain = match ran {
         Err(Error::Stopped) => return Ok(Exit::Stopped),
         other => other?,
@@ -171,6 +134,53 @@ pub fn run(args: Args) -> Result<Exit> {
     // the path file is written: the checkpoint has served
     checkpoints::served(&recorder)?;
     Ok(code)
+}
+
+/// The bands between `a` and `b` (from the stored `band`, or through the
+/// `network`), each followed by a progress bar and the checkpoint `recorder`;
+/// beside them, the ends' checks against non-axisymmetric modes (the band's
+/// first stage, one movable image, leaves a core free).
+fn bands(
+    scene: &Scene,
+    model: &Model,
+    (a, b): (&transition::Endpoint, &transition::Endpoint),
+    (band, network): (Option<Vec<Vec<f64>>>, Option<&crate::jobs::lowest::Graph>),
+    recorder: &crate::control::checkpoints::Shared,
+) -> (Result<crate::jobs::chain::Chain>, Option<Result<EndChecks>>) {
+    use crate::control::checkpoints::Checkpointed;
+    use crate::numerics::neb::BandObserver;
+    let max_iter = scene.neb.settings.max_iter;
+    let mut stage = |f: f64| -> Box<dyn BandObserver> {
+        let label = format!("band {} at {f:.1e} × K", scene.name);
+        Checkpointed::boxed(Box::new(BandProgress::new(&label, max_iter)), recorder)
+    };
+    let mut stages_done = |stages: &[crate::jobs::stiffen_band::Stage]| {
+        for s in stages {
+            eprintln!("{}", report::stage(scene, s));
+        }
+    };
+    let mut bar = || -> Box<dyn BandObserver> {
+        let label = format!("band {}", scene.name);
+        Checkpointed::boxed(Box::new(BandProgress::new(&label, max_iter)), recorder)
+    };
+    let mut ends = None;
+    let ran = rayon::in_place_scope(|s| {
+        s.spawn(|_| {
+            ends =
+                crate::jobs::stability::check_ends(scene, model, &a.relaxation.x, &b.relaxation.x);
+        });
+        crate::jobs::path::run_with(
+            scene,
+            model,
+            a,
+            b,
+            (band, network),
+            &mut stage,
+            &mut stages_done,
+            &mut bar,
+        )
+    });
+    (ran, ends)
 }
 
 /// `neb --adapt`: the band on knots adapted to its endpoints and its barrier
