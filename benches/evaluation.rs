@@ -351,8 +351,14 @@ fn path_file(c: &mut Criterion) {
         let out = dir.join(format!("n{n}.h5"));
         g.bench_function(format!("n = {n}"), |b| {
             b.iter(|| {
-                pellicle::files::pathfile::write_path(&out, &scene, &model, (&chain, &[]), || None)
-                    .unwrap()
+                pellicle::files::pathfile::write_path(
+                    &out,
+                    &scene,
+                    &model,
+                    &chain,
+                    (Vec::new, || None),
+                )
+                .unwrap()
             })
         });
     }

@@ -227,7 +227,8 @@ pub fn finish_neb(
     (chain, ends): (&crate::jobs::chain::Chain, Option<EndChecks>),
     estimate: impl FnOnce() -> Option<Result<crate::jobs::adapt::BarrierEstimate>>,
 ) -> Result<Exit> {
-    let checks = match crate::jobs::stability::check_path(scene, model, chain, ends) {
+    // the checks run while the file's images are written
+    let checks = || match crate::jobs::stability::check_path(scene, model, chain, ends) {
         Some(Ok(c)) => c,
         Some(Err(err)) => {
             eprintln!("note: no check against non-axisymmetric modes: {err}");
@@ -235,11 +236,11 @@ pub fn finish_neb(
         }
         None => vec![],
     };
+    let (checks, estimate) = pathfile::write_path(out, scene, model, chain, (checks, estimate))?;
     let states: Vec<(&str, &crate::jobs::stability::Stability, bool)> = checks
         .iter()
         .map(|(n, s, saddle)| (*n, s, *saddle))
         .collect();
-    let estimate = pathfile::write_path(out, scene, model, (chain, &states), estimate)?;
     // a test's pause with the file in place (nothing unless asked)
     testhook::reached("written");
     let mut stdout = std::io::stdout();

@@ -234,40 +234,55 @@ pub fn read_band(path: &Path, scene: &Scene, model: &Model) -> Result<Vec<Vec<f6
         .collect()
 }
 
+/// The checks of a path's states against non-axisymmetric modes: `(state,
+/// check, is the saddle)`.
+pub type StateChecks = Vec<(&'static str, Stability, bool)>;
+
 /// Writes the transition path `chain` to `path` atomically: the joined band as the
 /// path, its images and its highest saddle, the `chain` group (one segment
 /// unless the band met intermediate minima), the `stability` group of the
-/// checks `stability` (none: no group), with the barrier's error estimate
-/// that `estimate` makes (`None`: none made; `Err`: making it failed), which it
-/// returns. The images are sampled first (in parallel); then the file is
-/// written on a thread of its own (HDF5 writes on one thread and this one uses
-/// no thread pool) while `estimate` runs on the calling thread (its parallel
-/// parts on the pool), and the estimate's attributes are written last.
-pub fn write_path<E>(
+/// checks that `checks` makes (none: no group), with the barrier's error
+/// estimate that `estimate` makes (`None`: none made; `Err`: making it
+/// failed); returns the checks and the estimate. The images are sampled
+/// first (in parallel); then the file is written on a thread of its own (HDF5
+/// writes on one thread and this one uses no thread pool) while `checks` and
+/// then `estimate` run on the calling thread (their parallel parts on the
+/// pool), and their groups and attributes are written last.
+pub fn write_path<C, E>(
     path: &Path,
     scene: &Scene,
     model: &Model,
-    (chain, stability): (&Chain, &[(&str, &Stability, bool)]),
-    estimate: E,
-) -> Result<Option<Result<BarrierEstimate>>>
+    chain: &Chain,
+    (checks, estimate): (C, E),
+) -> Result<(StateChecks, Option<Result<BarrierEstimate>>)>
 where
+    C: FnOnce() -> StateChecks,
     E: FnOnce() -> Option<Result<BarrierEstimate>>,
 {
     let sampled = sample_images(scene, model, chain)?;
+    let (checked_tx, checked_rx) = std::sync::mpsc::channel();
     let (made_tx, made_rx) = std::sync::mpsc::channel();
     std::thread::scope(|s| {
         let sampled = &sampled;
         let writer = s.spawn(move || {
-            write_with(path, scene, model, (chain, stability), sampled, || {
-                // an estimate that panicked leaves no file (the panic goes on
-                // below)
+            // a check or an estimate that panicked leaves no file (the panic
+            // goes on below)
+            let checked = || {
+                checked_rx.recv().map_err(|_| {
+                    hdf5::Error::from("the stability checks did not finish".to_string())
+                })
+            };
+            let made = || {
                 made_rx.recv().map_err(|_| {
                     hdf5::Error::from("the barrier's error estimate did not finish".to_string())
                 })
-            })
+            };
+            write_with(path, scene, model, chain, sampled, (checked, made))
         });
+        let checks = checks();
+        // the writer's receivers live until they have received (or failed)
+        let _ = checked_tx.send(checks.clone());
         let made = estimate();
-        // the writer's receiver lives until it has received (or failed)
         let _ = made_tx.send(made.as_ref().map(|e| match e {
             Ok(e) => Ok(e.clone()),
             Err(why) => Err(why.to_string()),
@@ -275,7 +290,7 @@ where
         writer
             .join()
             .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
-            .map(|()| made)
+            .map(|()| (checks, made))
     })
 }
 
@@ -311,9 +326,12 @@ fn write_with(
     path: &Path,
     scene: &Scene,
     model: &Model,
-    (chain, stability): (&Chain, &[(&str, &Stability, bool)]),
+    chain: &Chain,
     sampled: &[([f64; 6], samples::Samples)],
-    estimate: impl FnOnce() -> hdf5::Result<Option<std::result::Result<BarrierEstimate, String>>>,
+    (checked, estimate): (
+        impl FnOnce() -> hdf5::Result<StateChecks>,
+        impl FnOnce() -> hdf5::Result<Option<std::result::Result<BarrierEstimate, String>>>,
+    ),
 ) -> Result<()> {
     let t = &chain.whole;
     h5::write_atomically(path, |file| {
@@ -327,8 +345,13 @@ fn write_with(
                 write_stiffening(file, scene, &chain.stiffening)?;
             }
             write_saddle(file, t)?;
-            crate::files::stability::write(file, stability)?;
             write_history(file, &t.band.history)?;
+            let checks = checked()?;
+            let states: Vec<(&str, &Stability, bool)> = checks
+                .iter()
+                .map(|(n, st, saddle)| (*n, st, *saddle))
+                .collect();
+            crate::files::stability::write(file, &states)?;
             match estimate()? {
                 Some(Ok(e)) => {
                     attr_f64(file, "barrier_error_estimate", e.relative)?;
