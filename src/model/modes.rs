@@ -155,28 +155,32 @@ impl ModeBlocks {
         let mut full = SymBanded::zeros(n * u, kd);
         let nloc = u * (p + 1);
         let mut local = vec![0.0; nloc * nloc];
+        // g[(φ, d), (b, χ)] = Σ_e hy[(φ, d), (χ, e)] N_b^(e)
+        let mut g = vec![0.0; 3 * u * nloc];
         for k in 0..self.basis.points() {
             let hy = self.local_hessian(m, k);
-            local.iter_mut().for_each(|x| *x = 0.0);
-            // local[(a, φ), (b, χ)] = Σ_{d, e} N_a^(d) N_b^(e) hy[(φ, d), (χ, e)]
-            for phi in 0..u {
-                for d in 0..3 {
-                    let na = self.basis.at(d, k);
-                    for chi in 0..u {
-                        for e in 0..3 {
-                            let h = hy[(phi * 3 + d) * 18 + chi * 3 + e];
-                            if h == 0.0 {
-                                continue;
-                            }
-                            let nb = self.basis.at(e, k);
-                            for (a, x) in na.iter().enumerate() {
-                                let row = &mut local[(a * u + phi) * nloc..];
-                                let c = h * x;
-                                for (b, y) in nb.iter().enumerate() {
-                                    row[b * u + chi] += c * y;
-                                }
+            g.iter_mut().for_each(|x| *x = 0.0);
+            for row in 0..3 * u {
+                let out = &mut g[row * nloc..(row + 1) * nloc];
+                for chi in 0..u {
+                    for e in 0..3 {
+                        let h = hy[row * 18 + chi * 3 + e];
+                        if h != 0.0 {
+                            for (b, y) in self.basis.at(e, k).iter().enumerate() {
+                                out[b * u + chi] += h * y;
                             }
                         }
+                    }
+                }
+            }
+            // local[(a, φ), (b, χ)] = Σ_d N_a^(d) g[(φ, d), (b, χ)]
+            local.iter_mut().for_each(|x| *x = 0.0);
+            for phi in 0..u {
+                for d in 0..3 {
+                    let from = &g[(phi * 3 + d) * nloc..(phi * 3 + d + 1) * nloc];
+                    for (a, x) in self.basis.at(d, k).iter().enumerate() {
+                        let row = &mut local[(a * u + phi) * nloc..(a * u + phi + 1) * nloc];
+                        row.iter_mut().zip(from).for_each(|(r, f)| *r += x * f);
                     }
                 }
             }

@@ -32,8 +32,14 @@ use nalgebra::{DMatrix, SymmetricEigen};
 /// Vectors per block.
 pub const BLOCK: usize = 2;
 
-/// The relative residual every returned pair meets.
-pub const RESIDUAL: f64 = 1e-9;
+/// The relative residual every returned pair meets. A Ritz value errs by
+/// about the square of its vector's residual over the gap to the next
+/// eigenvalue (the pencil is symmetric), so the eigenvalues are good to
+/// about 1e-12 relative where the vectors are to 1e-6; the callers report
+/// eigenvalues (`tests` hold them to 1e-12 against closed forms and to 1e-10
+/// against spectrum slicing). At 1e-9 the default scene's lowest four of mode
+/// 1 take 1.5 times as long (criterion group `stability check`, n = 16).
+pub const RESIDUAL: f64 = 1e-6;
 
 /// The most basis vectors before giving up.
 pub const MAX_BASIS: usize = 120;
@@ -279,7 +285,7 @@ mod tests {
                     .sum::<f64>()
                     .sqrt();
                 assert!(
-                    r <= 1e-9 * mode.lambda * dot(&mv, &mv).sqrt(),
+                    r <= RESIDUAL * (mode.lambda + resolution) * dot(&mv, &mv).sqrt(),
                     "residual {r:e}"
                 );
                 for (j, other) in modes.iter().enumerate() {
