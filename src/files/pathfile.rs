@@ -9,7 +9,7 @@ use crate::files::images;
 use crate::files::shapefile::{solver_entries, write_spline, Entry};
 use crate::jobs::adapt::BarrierEstimate;
 use crate::jobs::chain::Chain;
-use crate::jobs::stability::Stability;
+use crate::jobs::stability::{Stability, StateChecks};
 use crate::jobs::transition::Transition;
 use crate::model::samples;
 use crate::model::Model;
@@ -233,10 +233,6 @@ pub fn read_band(path: &Path, scene: &Scene, model: &Model) -> Result<Vec<Vec<f6
         })
         .collect()
 }
-
-/// The checks of a path's states against non-axisymmetric modes: `(state,
-/// check, is the saddle)`.
-pub type StateChecks = Vec<(&'static str, Stability, bool)>;
 
 /// Writes the transition path `chain` to `path` atomically: the joined band as the
 /// path, its images and its highest saddle, the `chain` group (one segment

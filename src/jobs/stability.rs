@@ -171,6 +171,9 @@ pub fn check_mode(blocks: &ModeBlocks, m: usize) -> Result<ModeCheck> {
     })
 }
 
+/// The checks of a path's states: `(state, check, is the saddle)`.
+pub type StateChecks = Vec<(&'static str, Stability, bool)>;
+
 /// The checks of a band's two ends as minima, each with the state it
 /// checked: made while the band runs ([`check_ends`]) and taken by
 /// [`check_path`] where the path's ends are those states.
@@ -224,7 +227,7 @@ pub fn check_path(
     model: &Model,
     chain: &crate::jobs::chain::Chain,
     ends: Option<EndChecks>,
-) -> Option<Result<Vec<(&'static str, Stability, bool)>>> {
+) -> Option<Result<StateChecks>> {
     if scene.stability.modes == 0 {
         return None;
     }
