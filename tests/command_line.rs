@@ -8,7 +8,7 @@
 use clap::Parser;
 use pellicle::cli::argv::{self, Global};
 use pellicle::cli::line::{Cli, Command};
-use pellicle::cli::{branch, minima, neb, relax, studies, sweep};
+use pellicle::cli::{branch, compare, minima, neb, relax, sweep};
 use pellicle::sweep::plan::{ContinueFile, Job};
 use pellicle::sweep::run::Invocation;
 use std::ffi::OsString;
@@ -139,7 +139,7 @@ fn defaults_are_left_out_and_equal_the_parsers() {
 
 #[test]
 fn a_list_argument_is_refused_by_name() {
-    let a = studies::CompareArgs {
+    let a = compare::Args {
         scene: "r.toml".into(),
         k: vec![1e2, 1e3],
     };

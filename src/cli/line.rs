@@ -3,7 +3,7 @@
 //! parsed line to the command's body ([`run`]).
 
 use crate::cli::argv::Global;
-use crate::cli::{branch, minima, neb, relax, studies, sweep};
+use crate::cli::{branch, compare, converge, inspect, minima, neb, relax, sweep};
 use crate::error::{Error, Exit, Result};
 
 /// `pellicle`: its global options and one command.
@@ -66,19 +66,19 @@ pub enum Command {
     /// or a failure.
     Neb(neb::Args),
     /// Print the barrier table and a text profile of a path file.
-    Inspect(studies::InspectArgs),
+    Inspect(inspect::Args),
     /// Refine one knob at a time and report error against run time.
     ///
     /// Knobs: n (coefficients), p (degree), q (Gauss points), tol (the gradient or
     /// force tolerance), images (neb). Prints a markdown table and writes the same
     /// as CSV (and HDF5) beside OUTPUT.
-    Converge(studies::ConvergeArgs),
+    Converge(converge::Args),
     /// Compare the full model with stiff stretching against the reduced model.
     ///
     /// SCENE is a reduced scene with γ fixed at both ends; for each K the full
     /// family-d scene with R_base = R0√(1+γ₀²), R_top = R0√(1+γ_L²) and
     /// K_rod = K_con = K is relaxed from the reduced minimum. Prints a table.
-    Compare(studies::CompareArgs),
+    Compare(compare::Args),
 }
 
 /// Runs the command of `cli` under its global options.
@@ -96,8 +96,8 @@ pub fn run(cli: Cli) -> Result<Exit> {
         Command::Minima(a) => minima::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Neb(a) => neb::run(a),
-        Command::Inspect(a) => studies::inspect(a),
-        Command::Converge(a) => studies::converge(a),
-        Command::Compare(a) => studies::compare(a),
+        Command::Inspect(a) => inspect::run(a),
+        Command::Converge(a) => converge::run(a),
+        Command::Compare(a) => compare::run(a),
     }
 }

@@ -1,7 +1,7 @@
 //! The command line ([`line`]: the commands and their dispatch) and the
 //! commands, one module each with its arguments' definition and its body:
-//! [`relax`], [`neb`], [`branch`] (`continue`), [`minima`], [`sweep`], and
-//! [`studies`] (`inspect`, `converge`, `compare`); a command's line built from
+//! [`relax`], [`neb`], [`branch`] (`continue`), [`minima`], [`sweep`],
+//! [`inspect`], [`converge`] and [`compare`]; a command's line built from
 //! those definitions ([`argv`], for the sweep's points). What the command line shows: text summaries ([`report`]) and
 //! progress bars ([`progress`]), observers of the solvers; and what a panic
 //! shows ([`panic`]). The checkpoints the observers keep, and the tests'
@@ -9,6 +9,9 @@
 
 pub mod argv;
 pub mod branch;
+pub mod compare;
+pub mod converge;
+pub mod inspect;
 pub mod line;
 pub mod minima;
 pub mod neb;
@@ -16,5 +19,4 @@ pub mod panic;
 pub mod progress;
 pub mod relax;
 pub mod report;
-pub mod studies;
 pub mod sweep;

@@ -1,12 +1,10 @@
-//! The studies and the reader: `pellicle inspect` (what a file holds),
-//! `converge` (a scene's results under refined knobs) and `compare` (the full
-//! model against the reduced one).
+//! `pellicle converge`: a scene's minimum energy or barrier under refined
+//! knobs, its table and its CSV and HDF5 files.
 
 use crate::cli::progress::Spinner;
-use crate::cli::report;
-use crate::error::{Error, Exit, Result};
+use crate::error::{Exit, Result};
 use crate::files::shapefile;
-use crate::scene::{resources, ModelKind, Scene};
+use crate::scene::{resources, Scene};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -20,22 +18,9 @@ pub enum StudyJob {
     Neb,
 }
 
-/// What `inspect` is asked.
-#[derive(clap::Args, serde::Serialize, Clone, Debug, PartialEq)]
-pub struct InspectArgs {
-    /// Path file written by `pellicle neb`.
-    pub path: PathBuf,
-}
-
-/// `inspect`: the barrier table and a text profile of a path file.
-pub fn inspect(args: InspectArgs) -> Result<Exit> {
-    let _ = write!(std::io::stdout(), "{}", report::inspect(&args.path)?);
-    Ok(Exit::Done)
-}
-
 /// What `converge` is asked.
 #[derive(clap::Args, serde::Serialize, Clone, Debug, PartialEq)]
-pub struct ConvergeArgs {
+pub struct Args {
     /// Scene file (TOML).
     pub scene: PathBuf,
     /// What to measure: the minimum energy (relax) or the barrier (neb).
@@ -50,8 +35,8 @@ pub struct ConvergeArgs {
 }
 
 /// `converge`: the study's table, its CSV and HDF5 files.
-pub fn converge(args: ConvergeArgs) -> Result<Exit> {
-    let ConvergeArgs {
+pub fn run(args: Args) -> Result<Exit> {
+    let Args {
         scene: scene_path,
         job,
         knobs,
@@ -91,37 +76,5 @@ pub fn converge(args: ConvergeArgs) -> Result<Exit> {
         csv.display(),
         stem.with_extension("h5").display()
     );
-    Ok(Exit::Done)
-}
-
-/// What `compare` is asked.
-#[derive(clap::Args, serde::Serialize, Clone, Debug, PartialEq)]
-pub struct CompareArgs {
-    /// Reduced scene file (TOML), e.g. configs/reduced-d.toml.
-    pub scene: PathBuf,
-    /// Stiffnesses K, comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "1e2,1e3,1e4,1e5,1e6")]
-    pub k: Vec<f64>,
-}
-
-/// `compare`: the table of the full model against the reduced one.
-pub fn compare(args: CompareArgs) -> Result<Exit> {
-    let (scene_path, ks) = (args.scene.as_path(), args.k.as_slice());
-    let scene = Scene::load(scene_path)?;
-    resources::check(&scene, resources::Job::Shape)?;
-    if scene.model != ModelKind::Reduced {
-        return Err(Error::Scene {
-            file: scene_path.display().to_string(),
-            key: "model".into(),
-            reason: "the comparison starts from a reduced scene (model = \"reduced\")".into(),
-        });
-    }
-    if let Some(k) = ks.iter().find(|k| **k <= 0.0 || !k.is_finite()) {
-        return Err(Error::Argument(format!(
-            "--k: every stiffness must be a finite number > 0 (got {k})"
-        )));
-    }
-    let rows = crate::jobs::compare::full_versus_reduced(&scene, ks)?;
-    let _ = write!(std::io::stdout(), "{}", crate::jobs::compare::table(&rows));
     Ok(Exit::Done)
 }
