@@ -17,7 +17,8 @@
 //!   basis is M-orthonormal, so the projected pencil is `(QᵀHQ, I)`, solved
 //!   by a dense symmetric eigensolver); it stops when the `k` lowest Ritz
 //!   pairs have relative residuals `‖Hv − ρMv‖ / (‖Mv‖ (|ρ| + resolution))`
-//!   at most [`RESIDUAL`], or gives up (`None`) at [`MAX_BASIS`] vectors.
+//!   at most [`RESIDUAL`] (or at the rounding floor of `H v`, [`FLOOR`]),
+//!   or gives up (`None`) at [`MAX_BASIS`] vectors.
 //! - **Certificate.** Ritz values bound the eigenvalues of their rank from
 //!   above, but a start block without a component along an eigenvector never
 //!   finds it. So one inertia count at `θ = ρ_k + margin` must equal the
@@ -40,6 +41,13 @@ pub const BLOCK: usize = 2;
 /// against spectrum slicing). At 1e-9 the default scene's lowest four of mode
 /// 1 take 1.5 times as long (criterion group `stability check`, n = 16).
 pub const RESIDUAL: f64 = 1e-6;
+
+/// The rounding floor of a residual, in units of `ε ‖|H| |v|‖ / ‖Mv‖` (the
+/// rounding error of `H v` in its terms' own size): on a fine mesh `H v` of
+/// a smooth `v` cancels terms far larger than itself, so no residual falls
+/// below a few of these, and a pair there is as converged as its arithmetic
+/// allows.
+const FLOOR: f64 = 64.0;
 
 /// The most basis vectors before giving up.
 pub const MAX_BASIS: usize = 120;
@@ -159,7 +167,8 @@ impl Basis {
         Some(self.q.len() - 1)
     }
 
-    /// The `k` lowest Ritz pairs, if each meets [`RESIDUAL`] and the inertia
+    /// The `k` lowest Ritz pairs, if each meets [`RESIDUAL`] or its rounding
+    /// floor ([`FLOOR`]) and the inertia
     /// count at the margin above the `k`-th agrees (`complete`: the basis
     /// spans an invariant subspace or everything, so residuals are at
     /// rounding, which is then not required to meet [`RESIDUAL`]).
@@ -195,7 +204,12 @@ impl Basis {
             let (v, hv, mv) = (combine(&self.q), combine(&self.hq), combine(&self.mq));
             let rho = dot(&v, &hv) / dot(&v, &mv);
             let residual = ritz_residual(&hv, &mv, rho, resolution);
-            if !(residual.is_finite() && (complete || residual <= RESIDUAL)) {
+            // the rounding floor, relative as the residual is
+            let floor =
+                FLOOR * f64::EPSILON * h.abs_mul_vec(&v).iter().map(|x| x * x).sum::<f64>().sqrt()
+                    / (dot(&mv, &mv).sqrt() * (rho.abs() + resolution));
+            let bound = RESIDUAL.max(floor);
+            if !(residual.is_finite() && (complete || residual <= bound)) {
                 return None;
             }
             let scale = dot(&v, &mv).sqrt();
@@ -255,8 +269,62 @@ mod tests {
     /// The closed form of [`elements`]: `λ_j = (6/h²)(1 − cos jπh)/(2 + cos jπh)`.
     fn closed_form(n: usize, j: usize) -> f64 {
         let h = 1.0 / (n + 1) as f64;
-        let c = (j as f64 * PI * h).cos();
-        6.0 / (h * h) * (1.0 - c) / (2.0 + c)
+        let x = j as f64 * PI * h;
+        // 1 − cos x as 2 sin²(x/2): no cancellation on a fine mesh
+        6.0 / (h * h) * 2.0 * (0.5 * x).sin().powi(2) / (2.0 + x.cos())
+    }
+
+    /// The biharmonic of finite differences, `H = L²/h³` with `L =
+    /// tridiag(−1, 2, −1)` and `u = u'' = 0` at both ends, `M = h I`, on `n`
+    /// interior nodes: the eigenvalues `(2 sin(jπh/2))⁴ / h⁴`, `h = 1/(n+1)`
+    /// (the sines are `L`'s eigenvectors).
+    fn biharmonic(n: usize) -> (SymBanded, SymBanded, impl Fn(usize) -> f64) {
+        let h = 1.0 / (n + 1) as f64;
+        let (mut a, mut m) = (SymBanded::zeros(n, 2), SymBanded::zeros(n, 2));
+        for i in 0..n {
+            let ends = usize::from(i == 0) + usize::from(i == n - 1);
+            a.add(i, i, (6.0 - ends as f64) / h.powi(3));
+            if i + 1 < n {
+                a.add(i, i + 1, -4.0 / h.powi(3));
+            }
+            if i + 2 < n {
+                a.add(i, i + 2, 1.0 / h.powi(3));
+            }
+            m.add(i, i, h);
+        }
+        let exact = move |j: usize| (2.0 * (0.5 * j as f64 * PI * h).sin()).powi(4) / h.powi(4);
+        (a, m, exact)
+    }
+
+    /// On the biharmonic of 500 nodes `H v` of the smooth lowest mode
+    /// cancels terms of size `16/h⁴ ≈ 1e12` against an eigenvalue of 97, and
+    /// its residual stays above [`RESIDUAL`]: the pair at the rounding floor
+    /// is accepted, and both eigenvalues equal the closed form and spectrum
+    /// slicing's to 1e-6 relative (the entries' own rounding moves the
+    /// lowest by 3e-7).
+    #[test]
+    fn a_fine_mesh_is_answered_at_the_rounding_floor() {
+        let (h, m, exact) = biharmonic(500);
+        let resolution = slicing::resolution(&h, &m);
+        let modes = lowest_modes(&h, &m, 2, resolution).expect("the floor's pairs");
+        let sliced = slicing::lowest_modes(&h, &m, 2, resolution).unwrap();
+        let mut floored = 0;
+        for (i, (mode, other)) in modes.iter().zip(&sliced).enumerate() {
+            let e = exact(i + 1);
+            for reference in [e, other.lambda] {
+                assert!(
+                    (mode.lambda - reference).abs() <= 1e-6 * e,
+                    "{}: {} vs {reference}",
+                    i + 1,
+                    mode.lambda
+                );
+            }
+            let (hv, mv) = (h.mul_vec(&mode.v), m.mul_vec(&mode.v));
+            if ritz_residual(&hv, &mv, mode.lambda, resolution) > RESIDUAL {
+                floored += 1;
+            }
+        }
+        assert!(floored > 0, "no pair needed the floor");
     }
 
     /// The lowest eigenpairs of the elements on 200 nodes equal the closed
