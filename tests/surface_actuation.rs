@@ -16,7 +16,6 @@ use pellicle::model::surface::SurfaceModel;
 use pellicle::model::Model;
 use pellicle::numerics::landscape::Landscape;
 use pellicle::numerics::metric::Metric;
-use pellicle::numerics::minimize::{self, Relaxation};
 use pellicle::physics::strain::Jet;
 use pellicle::physics::surface::{self, DU, DUU, DUV, DV, DVV, VALUE};
 use pellicle::scene::Scene;
@@ -35,17 +34,6 @@ fn actuated(n_u: usize, terms: &str) -> Scene {
 /// `κ2* = a cos(u/R0)` on all of `v`.
 fn one_sided(a: f64) -> String {
     format!("[[spontaneous.around]]\nstrain = \"kappa2\"\nm = 1\ncos = {a:e}\n")
-}
-
-fn relax(surface: &SurfaceModel, scene: &Scene, y: Vec<f64>) -> Relaxation {
-    minimize::relax(
-        surface,
-        &surface.norms().unwrap(),
-        y,
-        &scene.solver,
-        None::<common::Quiet>,
-    )
-    .unwrap()
 }
 
 /// The default scene's right-handed twisted minimum, relaxed by today's model.
@@ -120,7 +108,7 @@ fn a_small_one_sided_actuation_bends_the_cell_with_the_mode_one_slope() {
         let scene = actuated(16, &one_sided(a));
         let surface = SurfaceModel::new(&scene).unwrap();
         let y0 = surface.embed(&x0).unwrap();
-        let rel = relax(&surface, &scene, y0.clone());
+        let rel = common::relax_surface(&surface, &scene, y0.clone());
         assert!(rel.is_minimum(), "{}", rel.status);
         let predicted = surface.add_mode(&y0, 1, &shape, a).unwrap();
         let bend = distance(&surface, &rel.x, &y0);
@@ -162,7 +150,7 @@ fn shifting_the_actuation_shifts_the_minimum() {
         ),
     );
     let surface = SurfaceModel::new(&scene).unwrap();
-    let rel = relax(&surface, &scene, surface.embed(&x0).unwrap());
+    let rel = common::relax_surface(&surface, &scene, surface.embed(&x0).unwrap());
     assert!(rel.is_minimum(), "{}", rel.status);
     let h = 2.0 * PI * scene.r0 / 12.0;
     let shifted_scene = actuated(
@@ -210,7 +198,7 @@ fn an_actuation_that_does_not_depend_on_u_keeps_the_axisymmetric_minimum() {
     let y0 = surface.embed(&x0).unwrap();
     for m in [1, 2] {
         let start = surface.mode_guess(&x0, m, 0.05).unwrap();
-        let rel = relax(&surface, &scene, start);
+        let rel = common::relax_surface(&surface, &scene, start);
         assert!(rel.is_minimum());
         let d = distance(&surface, &rel.x, &y0);
         println!(
@@ -241,7 +229,8 @@ fn one_sided_actuation_bends_the_cell_then_snaps() {
         let scene = actuated(16, &one_sided(a));
         let surface = SurfaceModel::new(&scene).unwrap();
         let y0 = surface.embed(&x0).unwrap();
-        let rel = relax(&surface, &scene, start.take().unwrap_or_else(|| y0.clone()));
+        let rel =
+            common::relax_surface(&surface, &scene, start.take().unwrap_or_else(|| y0.clone()));
         assert!(rel.is_minimum(), "a = {a}: {}", rel.status);
         let check = surface.rule_check(&rel.x, &scene).unwrap();
         // the top ring's centre: the mean of (x, y) over u
@@ -332,7 +321,8 @@ fn the_snap_at_twice_the_coefficients_around_the_cell() {
         let scene = actuated(32, &one_sided(a));
         let surface = SurfaceModel::new(&scene).unwrap();
         let y0 = surface.embed(&x0).unwrap();
-        let rel = relax(&surface, &scene, start.take().unwrap_or_else(|| y0.clone()));
+        let rel =
+            common::relax_surface(&surface, &scene, start.take().unwrap_or_else(|| y0.clone()));
         let check = surface.rule_check(&rel.x, &scene).unwrap();
         println!(
             "n_u = 32, a = {a}: E = {:.10}, minimum {}, bend {:.4e}, min r {:.4}, finer rule {:.2e}",

@@ -10,7 +10,7 @@ use pellicle::jobs::guess::Guess;
 use pellicle::model::surface::SurfaceModel;
 use pellicle::numerics::landscape::Landscape;
 use pellicle::numerics::metric::Metric;
-use pellicle::numerics::minimize::{self, Relaxation};
+use pellicle::numerics::minimize::Relaxation;
 use pellicle::scene::Scene;
 
 /// `scene` with `n_u` coefficients around the cell.
@@ -20,17 +20,6 @@ fn around(scene: &Scene, n_u: usize) -> Scene {
         &format!("[discretization]\nn_u = {n_u}\n"),
     );
     Scene::from_toml(&text, &scene.name, "test").unwrap()
-}
-
-fn relax(surface: &SurfaceModel, scene: &Scene, y: Vec<f64>) -> Relaxation {
-    minimize::relax(
-        surface,
-        &surface.norms().unwrap(),
-        y,
-        &scene.solver,
-        None::<common::Quiet>,
-    )
-    .unwrap()
 }
 
 /// The RMS distance of `y` from its own `u`-average (the u-averaged L²
@@ -52,7 +41,7 @@ fn buckled(scene: &Scene, surface: &SurfaceModel) -> (Relaxation, Relaxation) {
     assert!(axial.is_minimum());
     let start = surface.mode_guess(&axial.x, 1, 0.05).unwrap();
     let t = std::time::Instant::now();
-    let rel = relax(surface, scene, start);
+    let rel = common::relax_surface(surface, scene, start);
     println!(
         "relax: {:.2} s, {} iterations, E = {:.12} (axisymmetric {:.12}), {}, |g| = {:.2e}, lowest eigenvalue {:.4e}",
         t.elapsed().as_secs_f64(),
@@ -95,7 +84,7 @@ fn a_minimum_grown_from_an_unstable_mode_is_certified_and_resolved() {
     println!("finer rule: {check:?}");
     assert!(check.relative_difference <= 1e-3, "{check:?}");
     let finer = SurfaceModel::with_rule(&scene, 8, 8).unwrap();
-    let again = relax(&finer, &scene, rel.x.clone());
+    let again = common::relax_surface(&finer, &scene, rel.x.clone());
     assert!(again.is_minimum());
     let d: Vec<f64> = again.x.iter().zip(&rel.x).map(|(p, q)| p - q).collect();
     let moved = surface.l2_metric().bilinear(&d, &d).sqrt();
@@ -128,7 +117,7 @@ fn an_under_integrated_rule_admits_a_state_that_the_model_rejects() {
     let (axial, own) = buckled(&scene, &surface);
     let coarse = SurfaceModel::with_rule(&scene, 1, scene.discretization.q).unwrap();
     let start = surface.mode_guess(&axial.x, 1, 0.05).unwrap();
-    let spurious = relax(&coarse, &scene, start);
+    let spurious = common::relax_surface(&coarse, &scene, start);
     assert!(spurious.is_minimum(), "{}", spurious.status);
     let (e, g) = surface.gradient(&spurious.x).unwrap();
     let g = surface.metric().unwrap().dual_norm(&g);
@@ -143,7 +132,7 @@ fn an_under_integrated_rule_admits_a_state_that_the_model_rejects() {
     assert!(
         own_check.relative_difference < 1e-3 && own_check.relative_difference < 1e-1 * difference
     );
-    let back = relax(&surface, &scene, spurious.x.clone());
+    let back = common::relax_surface(&surface, &scene, spurious.x.clone());
     assert!(back.is_minimum());
     println!(
         "the model's finder from it: E = {:.12} (its minimum {:.12})",
@@ -172,7 +161,7 @@ fn convergence_in_n_u_and_n_v() {
         let surface = SurfaceModel::new(&scene).unwrap();
         let start = surface.mode_guess(&axial.x, 1, 0.05).unwrap();
         let t = std::time::Instant::now();
-        let rel = relax(&surface, &scene, start);
+        let rel = common::relax_surface(&surface, &scene, start);
         let check = surface.rule_check(&rel.x, &scene).unwrap();
         println!(
             "n = {n}, n_u = {n_u}: {:.2} s, {} iterations, E = {:.10}, minimum {}, min r {:.4}, asymmetry {:.4}, finer rule {:.2e} (gradient there {:.2e})",

@@ -344,18 +344,9 @@ mod tests {
                     "{copies}: {} vs {exact}",
                     mode.lambda
                 );
-                let hv = h.mul_vec(&mode.v);
-                let mv = m.mul_vec(&mode.v);
-                let r: f64 = hv
-                    .iter()
-                    .zip(&mv)
-                    .map(|(a, b)| (a - mode.lambda * b).powi(2))
-                    .sum::<f64>()
-                    .sqrt();
-                assert!(
-                    r <= RESIDUAL * (mode.lambda + resolution) * dot(&mv, &mv).sqrt(),
-                    "residual {r:e}"
-                );
+                let (hv, mv) = (h.mul_vec(&mode.v), m.mul_vec(&mode.v));
+                let r = ritz_residual(&hv, &mv, mode.lambda, resolution);
+                assert!(r <= RESIDUAL, "relative residual {r:e}");
                 for (j, other) in modes.iter().enumerate() {
                     let g = m.bilinear(&mode.v, &other.v);
                     let expected = if i == j { 1.0 } else { 0.0 };

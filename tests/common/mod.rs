@@ -114,6 +114,23 @@ pub fn band(scene: &Scene, from: &str, to: &str) -> pellicle::jobs::transition::
     transition::run(scene, &model, &a, &b, None, &mut pellicle::numerics::Silent).unwrap()
 }
 
+/// Relaxes the surface model `surface` of `scene` from `y` by the endpoint
+/// finder with the scene's solver settings, in the model's own norms.
+pub fn relax_surface(
+    surface: &pellicle::model::surface::SurfaceModel,
+    scene: &Scene,
+    y: Vec<f64>,
+) -> Relaxation {
+    minimize::relax(
+        surface,
+        &surface.norms().unwrap(),
+        y,
+        &scene.solver,
+        None::<Quiet>,
+    )
+    .unwrap()
+}
+
 /// The `pellicle` binary of this build.
 pub fn bin() -> std::process::Command {
     std::process::Command::new(env!("CARGO_BIN_EXE_pellicle"))
