@@ -34,11 +34,16 @@ def files(tmp_path_factory):
                      .replace("samples_v = 201", "samples_v = 21")
                      .replace("samples_u = 65", "samples_u = 9")
                      .replace("images = 15", "images = 7"))
-    out = {k: d / f"{k}.h5" for k in ["shape", "path", "branch", "network", "surface"]}
+    out = {k: d / f"{k}.h5" for k in ["shape", "path", "branch", "network", "surface", "surface_path"]}
     bent = d / "bent.toml"
     bent.write_text((REPO / "configs/surface/bent.toml").read_text()
                     .replace("samples_v = 101", "samples_v = 21")
                     .replace("samples_u = 65", "samples_u = 9"))
+    # a small 2-D band (n = n_u = 8, 5 images: about 6 s), its surfaces stored
+    bent_band = d / "bent_band.toml"
+    bent_band.write_text(bent.read_text().replace("n = 16", "n = 8").replace("n_u = 16", "n_u = 8")
+                         .replace("images = 15", "images = 5")
+                         .replace("samples_u = 9", "samples_u = 9\nsurfaces = true"))
     sweep = d / "sweep.toml"
     sweep.write_text(f'scene = "{scene}"\njob = "neb"\noutput = "out"\ngrid = "product"\n'
                      '[axes]\n"moduli.T" = [4.0, 8.0]\n"boundary.delta" = [0.4]\n')
@@ -46,6 +51,7 @@ def files(tmp_path_factory):
         ("relax", scene, "--guess", "twist:1", "-o", out["shape"]),
         ("relax", bent, "--guess", "twist:2", "-o", out["surface"]),
         ("neb", scene, "--no-estimate", "-o", out["path"]),
+        ("neb", bent_band, "-o", out["surface_path"]),
         ("continue", "configs/thesis/radius-1-2-1.toml", "--param", "boundary.R_base", "--to", "2.3",
          "-o", out["branch"]),
         ("minima", scene, "-o", out["network"]),
@@ -72,7 +78,7 @@ def datasets(group):
             and not bytes(v.attrs.get("NAME", b"")).startswith(MARKER)]
 
 
-KINDS = ["shape", "path", "branch", "network", "converge", "summary", "surface"]
+KINDS = ["shape", "path", "branch", "network", "converge", "summary", "surface", "surface_path"]
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -169,3 +175,26 @@ def test_sweep_summary_coordinates(files):
     a = xr.open_dataset(files["summary"], engine="h5netcdf", group="axes")
     assert set(a.data_vars) == {"moduli.T", "boundary.delta"}
     assert a["moduli.T"].dims == ("point",)
+
+
+def test_surface_path_coordinates(files):
+    """A band of shapes without axial symmetry: each image's 2-D coefficients
+    on (image, coefficient_v, coefficient_u), its samples on (image, v, u),
+    its finer rule on image; its stored surfaces equal the package's computed
+    ones to 1e-14, and the images' u-averages are the `images` group's."""
+    import pellicle
+    img = xr.open_dataset(files["surface_path"], engine="h5netcdf", group="images")
+    m = img.sizes["image"]
+    assert m >= 7 and img["tau"].dims == ("image", "v")
+    c = xr.open_dataset(files["surface_path"], engine="h5netcdf", group="around/coefficients")
+    assert c["r"].dims == ("image", "coefficient_v", "coefficient_u")
+    assert c.sizes == {"image": m, "coefficient_v": 8, "coefficient_u": 8}
+    s = xr.open_dataset(files["surface_path"], engine="h5netcdf", group="around/samples")
+    assert s["tau"].dims == ("image", "v", "u") and s.sizes == {"image": m, "v": 21, "u": 9}
+    a = xr.open_dataset(files["surface_path"], engine="h5netcdf", group="around")
+    assert a["finer_rule_relative_difference"].dims == ("image",)
+    assert a["surface"].dims == ("image", "v", "u", "xyz")
+    p = pellicle.open_path(files["surface_path"])
+    np.testing.assert_allclose(p.around.surface_points(), a["surface"].values, rtol=0, atol=1e-14)
+    # the images' u-averages: the mean over one period of the 2-D coefficients
+    np.testing.assert_allclose(p.coefficients["r"].values, c["r"].values.mean(axis=2), rtol=1e-14, atol=1e-14)

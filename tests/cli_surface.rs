@@ -4,7 +4,7 @@
 //! its shape file holds the 2-D coefficients and samples (their energy
 //! density integrated independently gives the energy), and reads back as a
 //! guess; the guesses `mode:M:A[:BASE]`, axisymmetric shapes and bad ones;
-//! every command that does not take a 2-D scene refuses it naming
+//! every command that does not take a 2-D scene yet refuses it naming
 //! `discretization.n_u`.
 
 mod common;
@@ -271,22 +271,14 @@ fn bad_guesses_are_refused_by_name() {
 }
 
 /// Every command that does not take a 2-D scene yet refuses it naming
-/// `discretization.n_u`, exit 1, instead of ignoring `n_u`: `neb` (from
-/// the scene and from two 2-D shapes), `continue`, `minima`, `converge`,
-/// `relax --adapt`.
+/// `discretization.n_u`, exit 1, instead of ignoring `n_u`: `continue`,
+/// `minima`, `converge`, `relax --adapt` (`neb`'s refusals:
+/// tests/cli_surface_neb.rs).
 #[test]
 fn commands_without_2d_support_refuse_by_name() {
     let dir = common::tmpdir("cli-surface-refuse");
-    let shape = dir.join("bent.h5");
-    common::success_stdout(&common::run_to(
-        &["relax", BENT, "--guess", "twist:2"],
-        &shape,
-    ));
-    let s = shape.to_str().unwrap();
     let out = dir.join("out.h5");
     for args in [
-        vec!["neb", BENT],
-        vec!["neb", "--from", s, "--to", s],
         vec!["continue", BENT, "--param", "boundary.delta", "--to", "0.6"],
         vec!["minima", BENT],
         vec!["converge", BENT],

@@ -98,45 +98,63 @@ def _optional(g: h5py.Group, name: str, read: Callable[[h5py.Group], xr.Dataset]
 @dataclass(frozen=True)
 class Around:
     """A shape without axial symmetry (a scene with `discretization.n_u`): the
-    group `around` of its shape file (docs/files.md, "Shapes without axial
-    symmetry").
+    group `around` of its shape file, or of a path file every image's
+    (docs/files.md, "Shapes without axial symmetry", "Paths without axial
+    symmetry"). In a path file every array but the shared ones (`knots_u`,
+    `fixed`, the grids) has `image` as its first dimension.
 
-    attrs: `n_u`, `degree_u`, `q_u`, `period` (2π R0), `R0`,
+    attrs: `n_u`, `degree_u`, `q_u`, `period` (2π R0), `R0`, `finer_rule_q_u`,
+        `finer_rule_q_v`, `rule_tolerance`, `resolved`; a shape's also
         `negative_eigenvalues` (of the 2-D Hessian, by its inertia),
-        `is_minimum` (the certificate), the finer rule's `finer_rule_energy`,
-        `finer_rule_relative_difference`, `finer_rule_gradient_norm`,
-        `finer_rule_q_u`, `finer_rule_q_v`, `rule_tolerance`, `resolved`.
-    coefficients: `r`, `psi`, `z` on (`coefficient_v`, `coefficient_u`): the
-        tensor-product B-spline coefficients, fixed ones included, with
-        `knots_u` (uniform, periodic) on `knot_u`.
+        `is_minimum` (the certificate), `finer_rule_energy`,
+        `finer_rule_relative_difference`, `finer_rule_gradient_norm`.
+    coefficients: `r`, `psi`, `z` on ([`image`,] `coefficient_v`,
+        `coefficient_u`): the tensor-product B-spline coefficients, fixed
+        ones included, with `knots_u` (uniform, periodic) on `knot_u`.
     fixed: 1 where the ends fix the ring of coefficients at a `v` index, on
         `coefficient_v`.
     samples: `r`, `psi`, `z`, the six strains and `energy_density` on
-        (`v`, `u`), coordinates `v` and `u` (both ends of `u` included).
+        ([`image`,] `v`, `u`), coordinates `v` and `u` (both ends of `u`
+        included).
+    rules: a path's re-evaluation of each image on the finer rule
+        (`finer_rule_energy`, `finer_rule_relative_difference`,
+        `finer_rule_gradient_norm`, `resolved` on `image`), and its stored
+        surfaces (`surface` on `image`, `v`, `u`, `xyz`) where the scene
+        asked; None for a shape.
     """
 
     attrs: dict
     coefficients: xr.Dataset
     fixed: xr.Dataset
     samples: xr.Dataset
+    rules: xr.Dataset | None = None
 
     def surface_points(self) -> np.ndarray:
-        """The surface `x[v, u, xyz]` from the sampled fields, `(r cos θ, r sin θ,
-        z)` with `θ = u/R0 + ψ(u, v)`, as the program computes it."""
+        """The surface `x[..., v, u, xyz]` from the sampled fields, `(r cos θ,
+        r sin θ, z)` with `θ = u/R0 + ψ(u, v)`, as the program computes it
+        (a path's on `image` first)."""
         s = self.samples
-        theta = s["u"].values[None, :] / self.attrs["R0"] + s["psi"].values
+        theta = s["u"].values / self.attrs["R0"] + s["psi"].values
         r = s["r"].values
         return np.stack([r * np.cos(theta), r * np.sin(theta), s["z"].values], axis=-1)
 
 
 def _around(g: h5py.Group) -> Around:
-    coefficients = _dataset(g["coefficients"], ("coefficient_v", "coefficient_u"))
+    """The group `around` of a shape file, or (with the dimension `image`) of
+    a path file."""
+    lead = ("image",) if "image" in g else ()
+    coefficients = _dataset(g["coefficients"], lead + ("coefficient_v", "coefficient_u"))
     coefficients = coefficients.assign(knots_u=_variable(g["knots_u"], ("knot_u",)))
+    rules = None
+    if lead:
+        rules = _dataset(g, ("image",), coords=("image", "xyz"), knots_u=("knot_u",),
+                         surface=("image", "v", "u", "xyz")).drop_vars("knots_u")
     return Around(
         attrs=_attrs(g),
         coefficients=coefficients,
         fixed=_dataset(g["fixed"], ("coefficient_v",)),
-        samples=_dataset(g["samples"], ("v", "u"), coords=("v", "u")),
+        samples=_dataset(g["samples"], lead + ("v", "u"), coords=("v", "u")),
+        rules=rules,
     )
 
 
@@ -330,6 +348,11 @@ class TransitionPath:
     coefficients: `r`, `psi`, `z` (reduced: `gamma`) on (`image`,
         `coefficient`); `fixed`: which of them the ends fix, on `coefficient`.
     images: every image as a Shape, in the order of `image`.
+    around: a band of shapes without axial symmetry (Around, every image's
+        2-D coefficients and samples on `image` first, and their finer
+        rule's check in `around.rules`), else None; `stacked` and
+        `coefficients` then hold each image's `u`-average, the energies the
+        2-D model's own.
     """
 
     attrs: dict
@@ -346,6 +369,7 @@ class TransitionPath:
     coefficients: xr.Dataset
     fixed: xr.Dataset
     images: list[Shape]
+    around: Around | None = None
 
 
 def _band(g: h5py.Group) -> xr.Dataset:
@@ -513,6 +537,7 @@ def open_path(path: FileName) -> TransitionPath:
             coefficients=coefficients,
             fixed=fixed,
             images=images,
+            around=_optional(f, "around", _around),
         )
 
 

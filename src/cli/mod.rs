@@ -1,6 +1,6 @@
 //! The command line ([`line`]: the commands and their dispatch) and the
 //! commands, one module each with its arguments' definition and its body:
-//! [`relax`], [`neb`], [`branch`] (`continue`), [`minima`], [`sweep`],
+//! [`relax`], [`neb`] (on 2-D scenes [`neb_surface`]), [`branch`] (`continue`), [`minima`], [`sweep`],
 //! [`inspect`], [`converge`] and [`compare`]; a command's line built from
 //! those definitions ([`argv`], for the sweep's points). What the command line shows: text summaries ([`report`]) and
 //! progress bars ([`progress`]), observers of the solvers; and what a panic
@@ -15,6 +15,7 @@ pub mod inspect;
 pub mod line;
 pub mod minima;
 pub mod neb;
+pub mod neb_surface;
 pub mod panic;
 pub mod progress;
 pub mod relax;

@@ -311,7 +311,9 @@ fn new_job(args: &Args) -> Result<ControlFlow<Exit, (NebJob, PathBuf)>> {
             ))
         }
     };
-    crate::jobs::surface::refuse(&scene, "neb")?;
+    if scene.discretization.around.is_some() {
+        return crate::cli::neb_surface::run(args, &scene).map(ControlFlow::Break);
+    }
     let out = args
         .output
         .clone()

@@ -269,17 +269,19 @@ fn run_surface(scene: &Scene, guess: &str, output: Option<PathBuf>, adapt: bool)
 
 /// The exit status of a 2-D relaxation, its warning on stderr.
 fn surface_exit(r: &crate::jobs::surface::SurfaceRelaxed) -> Exit {
-    let rel = &r.relaxation;
-    if r.is_minimum() {
-        Exit::Done
-    } else if !rel.status.accepted() {
-        eprintln!("warning: the relaxation did not converge: {}", rel.status);
-        Exit::NotConverged
-    } else if !r.resolved() {
-        eprintln!("warning: the state is not resolved: on twice the Gauss points its energy differs by {:.1e} relative (more than {:.0e}); raise discretization.n_u or q_u", r.rule.relative_difference, r.rule_tolerance);
-        Exit::NotAsked
-    } else {
-        eprintln!("warning: the result is a critical point but not a minimum ({} negative eigenvalues, smallest {:.3e})", r.negative.map_or("?".to_string(), |k| k.to_string()), rel.spectrum.lowest);
-        Exit::NotAsked
+    match r.not_minimum() {
+        None => Exit::Done,
+        Some(why) if !r.relaxation.status.accepted() => {
+            eprintln!("warning: {why}");
+            Exit::NotConverged
+        }
+        Some(why) if !r.resolved() => {
+            eprintln!("warning: the state is {why}; raise discretization.n_u or q_u");
+            Exit::NotAsked
+        }
+        Some(why) => {
+            eprintln!("warning: the result is {why}");
+            Exit::NotAsked
+        }
     }
 }

@@ -688,3 +688,31 @@ pub fn surface(scene: &crate::scene::Scene, r: &crate::jobs::surface::SurfaceRel
         r.rule.finer_gradient_norm
     )
 }
+
+/// The 2-D lines of a band's report: the highest saddle's order by the 2-D
+/// Hessian's inertia and every image's re-evaluation on the finer rule.
+pub fn surface_path(
+    scene: &crate::scene::Scene,
+    p: &crate::jobs::surface_band::SurfacePath,
+) -> String {
+    let a = scene.discretization.around.as_ref();
+    let saddle = &p.chain.whole.saddle;
+    let (worst, d) = p
+        .rules
+        .iter()
+        .enumerate()
+        .map(|(i, r)| (i, r.relative_difference))
+        .max_by(|x, y| x.1.total_cmp(&y.1))
+        .unwrap_or((0, 0.0));
+    format!(
+        "around the cell: n_u = {}, p_u = {}, q_u = {}; the highest saddle (image {}) has {} negative eigenvalues of the 2-D Hessian (inertia of its LDLᵀ)\nfiner rule (twice the Gauss points per span in u and v): at the saddle relative difference {:.2e}; largest over the images {:.2e} (image {worst}; tolerance {:.0e})",
+        a.map_or(0, |a| a.n),
+        a.map_or(0, |a| a.p),
+        a.map_or(0, |a| a.q),
+        saddle.image,
+        saddle.negative,
+        p.saddle_rule().relative_difference,
+        d,
+        crate::jobs::surface::RULE_TOLERANCE
+    )
+}

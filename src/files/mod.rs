@@ -1,7 +1,8 @@
 //! HDF5 files: helpers and atomic writes ([`h5`]), shape files ([`shapefile`]),
 //! path files ([`pathfile`], their stacked images in [`images`]), branch files
 //! ([`branchfile`]), network files ([`networkfile`]), the stability group
-//! ([`stability`]), convergence studies ([`convergefile`]), sweep summaries
+//! ([`stability`]), shapes and paths without axial symmetry ([`surfaceshape`],
+//! [`surfacepath`]), convergence studies ([`convergefile`]), sweep summaries
 //! ([`sweepfile`]) and the `neb` and `continue` jobs' checkpoints
 //! ([`checkpointfile`]), readable with h5py.
 
@@ -14,5 +15,6 @@ pub mod networkfile;
 pub mod pathfile;
 pub mod shapefile;
 pub mod stability;
+pub mod surfacepath;
 pub mod surfaceshape;
 pub mod sweepfile;

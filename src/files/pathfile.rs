@@ -335,7 +335,17 @@ fn write_with(
             write_root(file, scene, chain)?;
             write_spline(file, model)?;
             write_path_group(file, t)?;
-            write_images(file, scene, model, chain, sampled)?;
+            let xs: Vec<&[f64]> = t.band.images.iter().map(|x| &x[..]).collect();
+            let sampled: Vec<([f64; 6], &samples::Samples)> =
+                sampled.iter().map(|(b, s)| (*b, s)).collect();
+            write_images(
+                file,
+                (scene, model),
+                chain,
+                &xs,
+                &sampled,
+                scene.output.surfaces_of(SurfaceFile::Path),
+            )?;
             write_chain(file, chain)?;
             if !chain.stiffening.is_empty() {
                 write_stiffening(file, scene, &chain.stiffening)?;
@@ -364,7 +374,7 @@ fn write_with(
 
 /// The root attributes: format, scene, the band's status and settings, the
 /// endpoints and the barriers (the error estimate's are written last).
-fn write_root(file: &hdf5::File, scene: &Scene, chain: &Chain) -> hdf5::Result<()> {
+pub(super) fn write_root(file: &hdf5::File, scene: &Scene, chain: &Chain) -> hdf5::Result<()> {
     let t = &chain.whole;
     let band = &t.band;
     let (from, to) = (&chain.minima[0], &chain.minima[chain.minima.len() - 1]);
@@ -410,7 +420,7 @@ fn write_root(file: &hdf5::File, scene: &Scene, chain: &Chain) -> hdf5::Result<(
 
 /// The `path` group: each image's arclength, energy and forces, and the
 /// interpolated profile.
-fn write_path_group(file: &hdf5::File, t: &Transition) -> hdf5::Result<()> {
+pub(super) fn write_path_group(file: &hdf5::File, t: &Transition) -> hdf5::Result<()> {
     let (s, band) = (&t.profile, &t.band);
     let pg = file.create_group("path")?;
     let m = band.images.len();
@@ -473,19 +483,20 @@ fn write_path_group(file: &hdf5::File, t: &Transition) -> hdf5::Result<()> {
     Ok(())
 }
 
-/// The `images` group ([`images::write`]): each image's shape, the minima
-/// among them with their origin.
-fn write_images(
+/// The `images` group ([`images::write`]): each image's shape (its free
+/// coefficients `xs` in `model`, terms and samples `sampled`), the minima
+/// among them with their origin; the surfaces where `surfaces` is set.
+pub(super) fn write_images(
     file: &hdf5::File,
-    scene: &Scene,
-    model: &Model,
+    (scene, model): (&Scene, &Model),
     chain: &Chain,
-    sampled: &[([f64; 6], samples::Samples)],
+    xs: &[&[f64]],
+    sampled: &[([f64; 6], &samples::Samples)],
+    surfaces: bool,
 ) -> hdf5::Result<()> {
     let band = &chain.whole.band;
     let minimum_images = chain.minimum_images();
-    let list: Vec<images::Image> = band
-        .images
+    let list: Vec<images::Image> = xs
         .iter()
         .zip(sampled)
         .enumerate()
@@ -500,13 +511,7 @@ fn write_images(
                 .map(|k| chain.minima[k].origin.as_str()),
         })
         .collect();
-    images::write(
-        file,
-        scene,
-        model,
-        &list,
-        scene.output.surfaces_of(SurfaceFile::Path),
-    )
+    images::write(file, scene, model, &list, surfaces)
 }
 
 /// The group `chain/solver`: how the endpoint finder ended for each minimum
@@ -560,7 +565,7 @@ fn write_minimum_solvers(chain_group: &hdf5::Group, chain: &Chain) -> hdf5::Resu
 }
 
 /// The `saddle` group: the highest image's Hessian analysis and refinement.
-fn write_saddle(file: &hdf5::File, t: &Transition) -> hdf5::Result<()> {
+pub(super) fn write_saddle(file: &hdf5::File, t: &Transition) -> hdf5::Result<()> {
     let sg = file.create_group("saddle")?;
     let sd = &t.saddle;
     attr_u64(&sg, "image", sd.image as u64)?;
@@ -603,7 +608,10 @@ fn write_saddle(file: &hdf5::File, t: &Transition) -> hdf5::Result<()> {
 }
 
 /// The `history` group: the band's force and highest energy per iteration.
-fn write_history(file: &hdf5::File, hist: &[crate::numerics::neb::HistoryRow]) -> hdf5::Result<()> {
+pub(super) fn write_history(
+    file: &hdf5::File,
+    hist: &[crate::numerics::neb::HistoryRow],
+) -> hdf5::Result<()> {
     let hg = file.create_group("history")?;
     let col = |f: &dyn Fn(&crate::numerics::neb::HistoryRow) -> f64| {
         hist.iter().map(f).collect::<Vec<f64>>()
@@ -700,7 +708,7 @@ fn write_stiffening(
 
 /// The `chain` group: the minima and saddles along the path and each segment's
 /// barriers and band.
-fn write_chain(file: &hdf5::File, chain: &Chain) -> hdf5::Result<()> {
+pub(super) fn write_chain(file: &hdf5::File, chain: &Chain) -> hdf5::Result<()> {
     let g = file.create_group("chain")?;
     let k = chain.segments.len();
     attr_u64(&g, "segments", k as u64)?;

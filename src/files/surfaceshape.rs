@@ -75,13 +75,7 @@ fn write_around(
 ) -> hdf5::Result<()> {
     let surface = &r.surface;
     let g = file.create_group(GROUP)?;
-    let knots = &surface.landscape.u.knots;
-    let (n_u, n_v) = (surface.n_u(), surface.n_v());
-    attr_u64(&g, "n_u", n_u as u64)?;
-    attr_u64(&g, "degree_u", knots.degree() as u64)?;
-    attr_u64(&g, "q_u", surface.landscape.u.q as u64)?;
-    attr_f64(&g, "period", knots.period())?;
-    attr_f64(&g, "R0", scene.r0)?;
+    write_basis(&g, scene, surface)?;
     attr_u64(
         &g,
         "negative_eigenvalues",
@@ -96,69 +90,125 @@ fn write_around(
         r.rule.relative_difference,
     )?;
     attr_f64(&g, "finer_rule_gradient_norm", r.rule.finer_gradient_norm)?;
-    attr_u64(&g, "finer_rule_q_u", 2 * surface.landscape.u.q as u64)?;
-    attr_u64(&g, "finer_rule_q_v", 2 * surface.landscape.v.q as u64)?;
     attr_f64(&g, "rule_tolerance", r.rule_tolerance)?;
     attr_bool(&g, "resolved", r.resolved())?;
     attr_f64(&g, "seconds", r.seconds)?;
+    write_states(&g, scene, surface, &[(&r.relaxation.x, s)], None)
+}
+
+/// What every 2-D state of `surface` (the model of `scene`) shares, in the
+/// group `g`: the basis in `u` (`n_u`, `degree_u`, `q_u`, `period`, `R0`,
+/// `knots_u`), the finer rule's points, the dimensions `coefficient_v` and
+/// `coefficient_u`, and the masks `fixed` of the rings the ends fix.
+pub(crate) fn write_basis(
+    g: &hdf5::Group,
+    scene: &Scene,
+    surface: &SurfaceModel,
+) -> hdf5::Result<()> {
+    let knots = &surface.landscape.u.knots;
+    let (n_u, n_v) = (surface.n_u(), surface.n_v());
+    attr_u64(g, "n_u", n_u as u64)?;
+    attr_u64(g, "degree_u", knots.degree() as u64)?;
+    attr_u64(g, "q_u", surface.landscape.u.q as u64)?;
+    attr_f64(g, "period", knots.period())?;
+    attr_f64(g, "R0", scene.r0)?;
+    attr_u64(g, "finer_rule_q_u", 2 * surface.landscape.u.q as u64)?;
+    attr_u64(g, "finer_rule_q_v", 2 * surface.landscape.v.q as u64)?;
     let period = knots.period();
     let u_knots: Vec<f64> = (0..=n_u).map(|i| period * i as f64 / n_u as f64).collect();
     dataset(
-        &g,
+        g,
         "knots_u",
         &u_knots,
         &[("knot_u", n_u + 1)],
         "length",
         "uniform periodic knots in u on [0, 2 pi R0] (the basis wraps around)",
     )?;
-    h5::dimension(&g, "coefficient_v", n_v)?;
-    h5::dimension(&g, "coefficient_u", n_u)?;
-    let coeffs = g.create_group("coefficients")?;
+    h5::dimension(g, "coefficient_v", n_v)?;
+    h5::dimension(g, "coefficient_u", n_u)?;
     let fixed = g.create_group("fixed")?;
-    let c = surface.coefficients(&r.relaxation.x);
     for (f, name) in scene.field_names().iter().enumerate() {
-        let (units, meaning) = shapefile::field_meta(name);
-        dataset(
-            &coeffs,
-            name,
-            &c[f],
-            &[("coefficient_v", n_v), ("coefficient_u", n_u)],
-            units,
-            &format!("tensor-product B-spline coefficients of {} (full array, fixed ones included; row: v index, column: u index)", meaning.replace("(v)", "(u, v)")),
-        )?;
         let m: Vec<u8> = (0..n_v)
             .map(|jv| surface.dofs().is_fixed(jv * n_u, f) as u8)
             .collect();
         mask(&fixed, name, &m, "coefficient_v", "1 where the boundary conditions fix the whole ring of coefficients at this v index, 0 where it is free")?;
     }
-    let samples = g.create_group("samples")?;
-    let (nv, nu) = (s.v.len(), s.u.len());
-    dataset(&samples, "v", &s.v, &[("v", nv)], "length", V_GRID)?;
-    dataset(&samples, "u", &s.u, &[("u", nu)], "length", U_GRID)?;
-    let dims = [("v", nv), ("u", nu)];
+    Ok(())
+}
+
+/// The 2-D `states` (free coefficients of `surface` and their samples, all
+/// on the same grids) in the group `g`: the groups `coefficients` (on
+/// `(coefficient_v, coefficient_u)`) and `samples` (the grids, the fields,
+/// strains and energy density on `(v, u)`); with `image` (the name of the
+/// group's dimension of the states), every array stacked on it first.
+pub(crate) fn write_states(
+    g: &hdf5::Group,
+    scene: &Scene,
+    surface: &SurfaceModel,
+    states: &[(&[f64], &SurfaceSamples)],
+    image: Option<&str>,
+) -> hdf5::Result<()> {
+    let (n_u, n_v) = (surface.n_u(), surface.n_v());
+    let lead: Vec<(&str, usize)> = image.map(|d| (d, states.len())).into_iter().collect();
+    let dims = |rest: &[(&'static str, usize)]| -> Vec<(&str, usize)> {
+        lead.iter().copied().chain(rest.iter().copied()).collect()
+    };
+    let stacked = |each: &dyn Fn(&SurfaceSamples) -> &[f64]| -> Vec<f64> {
+        states
+            .iter()
+            .flat_map(|(_, s)| each(s).iter().copied())
+            .collect()
+    };
+    let coeffs = g.create_group("coefficients")?;
+    let c: Vec<[Vec<f64>; 3]> = states
+        .iter()
+        .map(|(x, _)| surface.coefficients(x))
+        .collect();
     for (f, name) in scene.field_names().iter().enumerate() {
         let (units, meaning) = shapefile::field_meta(name);
+        let all: Vec<f64> = c.iter().flat_map(|c| c[f].iter().copied()).collect();
+        dataset(
+            &coeffs,
+            name,
+            &all,
+            &dims(&[("coefficient_v", n_v), ("coefficient_u", n_u)]),
+            units,
+            &format!("tensor-product B-spline coefficients of {} (full array, fixed ones included; row: v index, column: u index)", meaning.replace("(v)", "(u, v)")),
+        )?;
+    }
+    let samples = g.create_group("samples")?;
+    let first = states
+        .first()
+        .ok_or_else(|| hdf5::Error::from("no 2-D state to write".to_string()))?
+        .1;
+    let (nv, nu) = (first.v.len(), first.u.len());
+    dataset(&samples, "v", &first.v, &[("v", nv)], "length", V_GRID)?;
+    dataset(&samples, "u", &first.u, &[("u", nu)], "length", U_GRID)?;
+    let grid = dims(&[("v", nv), ("u", nu)]);
+    for (f, name) in scene.field_names().iter().enumerate() {
+        let (units, meaning) = shapefile::field_meta(name);
+        let all = stacked(&|s| &s.fields[f]);
         dataset(
             &samples,
             name,
-            &s.fields[f],
-            &dims,
+            &all,
+            &grid,
             units,
             &meaning.replace("(v)", "(u, v)"),
         )?;
     }
     for (k, (name, units, desc)) in STRAIN_META.iter().enumerate() {
-        dataset(&samples, name, &s.strains[k], &dims, units, desc)?;
+        let all = stacked(&|s| &s.strains[k]);
+        dataset(&samples, name, &all, &grid, units, desc)?;
     }
     dataset(
         &samples,
         "energy_density",
-        &s.density,
-        &dims,
+        &stacked(&|s| &s.density),
+        &grid,
         "energy/length^2",
         "energy density w(u, v) per unit reference area (before the factor rho)",
-    )?;
-    Ok(())
+    )
 }
 
 /// The 2-D guess `named` with its shape files read: a 2-D shape file of

@@ -21,6 +21,70 @@ pub const MAX_SEGMENTS: usize = 16;
 /// minimum already known exceeds this fraction of the band's arclength.
 pub const DISTINCT: f64 = 1e-3;
 
+/// What a chain asks of its model: the band's metric, a band between two
+/// minima (from a start where given, see [`transition::run`]), a minimum
+/// relaxed from an image (refused unless certified), and how many movable
+/// images a segment gets. The axisymmetric model's is [`Axisymmetric`]; the
+/// surface model's is in [`crate::jobs::surface_band`].
+pub trait Segments {
+    /// The band's metric.
+    fn metric(&self) -> &dyn Metric;
+    /// The band from `a` to `b`, from `initial` where given, analysed.
+    fn band(
+        &self,
+        a: &Endpoint,
+        b: &Endpoint,
+        initial: Option<Vec<Vec<f64>>>,
+        observer: &mut dyn BandObserver,
+    ) -> Result<Transition>;
+    /// The minimum relaxed from `x` (made as `origin` says), refused unless
+    /// it is one.
+    fn minimum_at(&self, x: Vec<f64>, origin: String) -> Result<Endpoint>;
+    /// The movable images of a segment's band.
+    fn images(&self) -> usize;
+}
+
+/// The chain's model for an axisymmetric scene.
+pub struct Axisymmetric<'a> {
+    scene: &'a Scene,
+    model: &'a Model,
+    metric: Box<dyn Metric>,
+}
+
+impl<'a> Axisymmetric<'a> {
+    pub fn new(scene: &'a Scene, model: &'a Model) -> Result<Self> {
+        Ok(Axisymmetric {
+            scene,
+            model,
+            metric: transition::metric(scene, model)?,
+        })
+    }
+}
+
+impl Segments for Axisymmetric<'_> {
+    fn metric(&self) -> &dyn Metric {
+        self.metric.as_ref()
+    }
+
+    fn band(
+        &self,
+        a: &Endpoint,
+        b: &Endpoint,
+        initial: Option<Vec<Vec<f64>>>,
+        observer: &mut dyn BandObserver,
+    ) -> Result<Transition> {
+        transition::run(self.scene, self.model, a, b, initial, observer)
+    }
+
+    fn minimum_at(&self, x: Vec<f64>, origin: String) -> Result<Endpoint> {
+        transition::endpoint_at(self.scene, self.model, x, origin, None::<Silent>)
+    }
+
+    fn images(&self) -> usize {
+        self.scene.neb.images
+    }
+}
+
 /// A transition path as a chain of bands.
 pub struct Chain {
     /// The minima in order along the path: the two endpoints first and last, the
@@ -98,7 +162,7 @@ pub fn through(
     bands: Vec<Option<Vec<Vec<f64>>>>,
     observer: &mut dyn BandObserver,
 ) -> Result<Chain> {
-    let metric = transition::metric(scene, model)?;
+    let segments_of = Axisymmetric::new(scene, model)?;
     let legs = stops.len().saturating_sub(1);
     let mut budget = MAX_SEGMENTS.saturating_sub(legs);
     let (mut split_iterations, mut capped) = (0, false);
@@ -108,9 +172,7 @@ pub fn through(
         let given = band.is_some();
         let mut leg = |band| {
             relax(
-                scene,
-                model,
-                metric.as_ref(),
+                &segments_of,
                 &w[0],
                 &w[1],
                 band,
@@ -131,7 +193,7 @@ pub fn through(
         minima.push(w[1].clone());
         segments.extend(parts);
     }
-    let whole = join(metric.as_ref(), &segments);
+    let whole = join(segments_of.metric(), &segments);
     Ok(Chain {
         minima,
         segments,
@@ -153,13 +215,27 @@ pub fn run(
     initial: Option<Vec<Vec<f64>>>,
     observer: &mut dyn BandObserver,
 ) -> Result<Chain> {
-    let metric = transition::metric(scene, model)?;
+    run_on(
+        &Axisymmetric::new(scene, model)?,
+        from,
+        to,
+        initial,
+        observer,
+    )
+}
+
+/// [`run`] on the model `segments_of`.
+pub fn run_on(
+    segments_of: &dyn Segments,
+    from: &Endpoint,
+    to: &Endpoint,
+    initial: Option<Vec<Vec<f64>>>,
+    observer: &mut dyn BandObserver,
+) -> Result<Chain> {
     let mut budget = MAX_SEGMENTS - 1;
     let (mut split_iterations, mut capped) = (0, false);
     let (inner, segments) = relax(
-        scene,
-        model,
-        metric.as_ref(),
+        segments_of,
         from,
         to,
         initial,
@@ -169,7 +245,7 @@ pub fn run(
     let mut minima = vec![from.clone()];
     minima.extend(inner);
     minima.push(to.clone());
-    let whole = join(metric.as_ref(), &segments);
+    let whole = join(segments_of.metric(), &segments);
     Ok(Chain {
         minima,
         segments,
@@ -183,22 +259,20 @@ pub fn run(
 /// The band from `a` to `b` split at its intermediate minima while `budget`
 /// (splits still allowed) lasts: the intermediate minima in order and the bands
 /// between. The iterations of split bands are added to `split_iterations`.
-#[allow(clippy::too_many_arguments)]
 fn relax(
-    scene: &Scene,
-    model: &Model,
-    metric: &dyn Metric,
+    segments_of: &dyn Segments,
     a: &Endpoint,
     b: &Endpoint,
     initial: Option<Vec<Vec<f64>>>,
     observer: &mut dyn BandObserver,
     (budget, split_iterations, capped): (&mut usize, &mut usize, &mut bool),
 ) -> Result<(Vec<Endpoint>, Vec<Transition>)> {
-    let t = transition::run(scene, model, a, b, initial, observer)?;
+    let metric = segments_of.metric();
+    let t = segments_of.band(a, b, initial, observer)?;
     // An unconverged band's dips need not lie on a minimum energy path: it is
     // not split.
     let mut found = if t.band.converged {
-        intermediate_minima(scene, model, metric, &t, a, b)
+        intermediate_minima(segments_of, &t, a, b)
     } else {
         vec![]
     };
@@ -212,7 +286,7 @@ fn relax(
     *budget -= found.len();
     *split_iterations += t.band.iterations;
     let images = &t.band.images;
-    let count = scene.neb.images + 2;
+    let count = segments_of.images() + 2;
     let mut cuts: Vec<(usize, &Endpoint)> = vec![(0, a)];
     cuts.extend(found.iter().map(|(i, e)| (*i, e)));
     cuts.push((images.len() - 1, b));
@@ -225,9 +299,7 @@ fn relax(
         part[last] = right.relaxation.x.clone();
         let start = neb::resample(metric, &part, count);
         let (inner, bands) = relax(
-            scene,
-            model,
-            metric,
+            segments_of,
             left,
             right,
             Some(start),
@@ -248,9 +320,7 @@ fn relax(
 /// band's arclength from `a`, `b` and each other: their indices and the minima, in
 /// order along the band.
 fn intermediate_minima(
-    scene: &Scene,
-    model: &Model,
-    metric: &dyn Metric,
+    segments_of: &dyn Segments,
     t: &Transition,
     a: &Endpoint,
     b: &Endpoint,
@@ -264,15 +334,13 @@ fn intermediate_minima(
             continue;
         }
         let origin = format!("relaxed from an interior band image at E = {:.6}", e[i]);
-        let Ok(minimum) =
-            transition::endpoint_at(scene, model, images[i].clone(), origin, None::<Silent>)
-        else {
+        let Ok(minimum) = segments_of.minimum_at(images[i].clone(), origin) else {
             continue;
         };
         let x = &minimum.relaxation.x;
         let distinct = known
             .iter()
-            .all(|y| minimum.distance_to(metric, y) > DISTINCT * length);
+            .all(|y| minimum.distance_to(segments_of.metric(), y) > DISTINCT * length);
         if distinct {
             known.push(x.clone());
             found.push((i, minimum));

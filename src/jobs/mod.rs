@@ -32,6 +32,7 @@ pub mod stability;
 pub mod stiffen;
 pub mod stiffen_band;
 pub mod surface;
+pub mod surface_band;
 pub mod surface_guess;
 pub mod symmetry;
 pub mod transition;

@@ -24,7 +24,7 @@ pub fn refuse(scene: &Scene, command: &str) -> Result<()> {
         file: scene.name.clone(),
         key: "discretization.n_u".into(),
         reason: format!(
-            "`{command}` does not take shapes without axial symmetry yet (only `relax` does); remove n_u for the axisymmetric model"
+            "`{command}` does not take shapes without axial symmetry yet (only `relax` and `neb` do); remove n_u for the axisymmetric model"
         ),
     })
 }
@@ -61,20 +61,52 @@ impl SurfaceRelaxed {
         self.relaxation.is_minimum() && self.negative == Some(0) && self.resolved()
     }
 
+    /// Why the state is not a certified minimum (`None` where it is one).
+    pub fn not_minimum(&self) -> Option<String> {
+        let rel = &self.relaxation;
+        if !rel.status.accepted() {
+            Some(format!("the relaxation did not converge: {}", rel.status))
+        } else if !self.resolved() {
+            Some(format!(
+                "not resolved: on twice the Gauss points its energy differs by {:.1e} relative (more than {:.0e})",
+                self.rule.relative_difference, self.rule_tolerance
+            ))
+        } else if self.is_minimum() {
+            None
+        } else {
+            Some(format!(
+                "a critical point but not a minimum ({} negative eigenvalues of the 2-D Hessian, smallest {:.3e})",
+                self.negative.map_or("?".to_string(), |k| k.to_string()),
+                rel.spectrum.lowest
+            ))
+        }
+    }
+
     /// Whether the finer rule agrees with the model's to the tolerance.
     pub fn resolved(&self) -> bool {
         self.rule.relative_difference <= self.rule_tolerance
     }
 }
 
-/// Relaxes the 2-D scene `scene` from `guess` by the endpoint finder in the
-/// surface's norms (steps in the u-averaged H² metric, the gradient in the L²
-/// dual), then counts the Hessian's negative eigenvalues by its inertia and
-/// re-evaluates the state on the finer rule.
+/// Relaxes the 2-D scene `scene` from `guess` ([`relax_from`]).
 pub fn relax(scene: &Scene, guess: &SurfaceGuess) -> Result<SurfaceRelaxed> {
     let t = std::time::Instant::now();
     let surface = SurfaceModel::new(scene)?;
     let y0 = start(scene, &surface, guess)?;
+    relax_from(scene, surface, y0, t)
+}
+
+/// Relaxes `surface` (the model of `scene`) from the free coefficients `y0`
+/// by the endpoint finder in the surface's norms (steps in the u-averaged H²
+/// metric, the gradient in the L² dual), then counts the Hessian's negative
+/// eigenvalues by its inertia and re-evaluates the state on the finer rule;
+/// `started` is when the job began (for its `seconds`).
+pub fn relax_from(
+    scene: &Scene,
+    surface: SurfaceModel,
+    y0: Vec<f64>,
+    started: std::time::Instant,
+) -> Result<SurfaceRelaxed> {
     let relaxation = minimize::relax(
         &surface,
         &surface.norms()?,
@@ -96,6 +128,6 @@ pub fn relax(scene: &Scene, guess: &SurfaceGuess) -> Result<SurfaceRelaxed> {
         negative,
         rule,
         rule_tolerance: RULE_TOLERANCE,
-        seconds: t.elapsed().as_secs_f64(),
+        seconds: started.elapsed().as_secs_f64(),
     })
 }

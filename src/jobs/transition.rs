@@ -5,6 +5,7 @@ use crate::error::{Error, Result};
 use crate::jobs::guess::{self, Guess};
 pub use crate::jobs::norms::{metric, solver_norms};
 use crate::model::Model;
+use crate::numerics::landscape::Landscape;
 use crate::numerics::metric::{same_point, BandedMetric, Metric};
 use crate::numerics::minimize::{LbfgsState, NewtonState, Relaxation};
 use crate::numerics::neb::precondition::Preconditioning;
@@ -61,7 +62,7 @@ pub const SADDLE_MAX_ITER: usize = 50;
 /// Refines the climbing image `c` of a converged `band` on the exact Hessian and,
 /// where that succeeds, puts the refined saddle in its place.
 fn refine_climber(
-    model: &Model,
+    landscape: &dyn Landscape,
     metric: &dyn Metric,
     band: &mut Band,
     max_step: f64,
@@ -73,7 +74,7 @@ fn refine_climber(
         .map(|(a, b)| a - b)
         .collect();
     let r = refine(
-        model.landscape(),
+        landscape,
         metric,
         &band.images[c],
         &tangent,
@@ -135,10 +136,13 @@ fn perturb(
 
 /// The mean of the two endpoints' Hessians, positive definite at two minima: a
 /// preconditioner for the band optimizer.
-fn endpoint_hessian(model: &Model, from: &Endpoint, to: &Endpoint) -> Result<BandedMetric> {
+pub fn endpoint_hessian(
+    landscape: &dyn Landscape,
+    from: &Endpoint,
+    to: &Endpoint,
+) -> Result<BandedMetric> {
     let hess = |e: &Endpoint| {
-        model
-            .landscape()
+        landscape
             .hessian(&e.relaxation.x)
             .map(|h| h.2)
             .ok_or_else(|| Error::Shape("the Hessian of an endpoint is undefined".into()))
@@ -308,14 +312,15 @@ pub fn run(
     let preconditioning = match scene.neb.preconditioner {
         BandPreconditioner::None => Preconditioning::None,
         BandPreconditioner::Hessian => {
-            mean_hessian = endpoint_hessian(model, from, to)?;
+            mean_hessian = endpoint_hessian(model.landscape(), from, to)?;
             Preconditioning::Fixed(&mean_hessian)
         }
         BandPreconditioner::Local { shift, refresh } => Preconditioning::Local { shift, refresh },
     };
-    let mut band = if grown {
+    let landscape = model.landscape();
+    let band = if grown {
         neb::grow::run(
-            model.landscape(),
+            landscape,
             metric.as_ref(),
             preconditioning,
             start,
@@ -325,7 +330,7 @@ pub fn run(
         )?
     } else {
         neb::run(
-            model.landscape(),
+            landscape,
             metric.as_ref(),
             preconditioning,
             start,
@@ -333,26 +338,30 @@ pub fn run(
             observer,
         )?
     };
-    let refinement = refine_climber(model, metric.as_ref(), &mut band, settings.max_step);
-    let mut profile = profile(
-        metric.as_ref(),
-        &band.images,
-        &band.energies,
-        &band.gradients,
-    );
+    analysed(landscape, metric.as_ref(), band, settings.max_step)
+}
+
+/// The finished (or stopped) `band` on `landscape` analysed: its climbing
+/// image refined on the exact Hessian (steps up to `max_step` in `metric`)
+/// and put in its place, the profile, and the Hessian analysis of the
+/// climbing (or highest) image.
+pub fn analysed(
+    landscape: &dyn Landscape,
+    metric: &dyn Metric,
+    mut band: Band,
+    max_step: f64,
+) -> Result<Transition> {
+    let refinement = refine_climber(landscape, metric, &mut band, max_step);
+    let mut profile = profile(metric, &band.images, &band.energies, &band.gradients);
     if let (Some(c), Some(r)) = (band.climbing, &refinement) {
         if r.stop.succeeded() {
             profile.set_saddle(c, r.energy);
         }
     }
     let image = band.climbing.unwrap_or(profile.image_max.0);
-    let saddle = analyse(
-        model.landscape(),
-        metric.as_ref(),
-        &band.images[image],
-        image,
-    )
-    .ok_or_else(|| Error::Shape("the Hessian at the highest image could not be analysed".into()))?;
+    let saddle = analyse(landscape, metric, &band.images[image], image).ok_or_else(|| {
+        Error::Shape("the Hessian at the highest image could not be analysed".into())
+    })?;
     let g = &band.gradients[image];
     let saddle_force = metric.norm(&metric.raise(g));
     Ok(Transition {

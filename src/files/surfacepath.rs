@@ -1,0 +1,166 @@
+//! Path files of bands between shapes without axial symmetry (a scene with
+//! `discretization.n_u`; `docs/files.md`, "Paths without axial symmetry"): a
+//! path file of the same format and version whose root, `path`, `chain`,
+//! `saddle` and `history` are as for an axisymmetric band (the energies,
+//! barriers and saddle the 2-D model's own, the saddle's order by the 2-D
+//! Hessian's inertia), whose `images` hold each image's `u`-average (its
+//! axisymmetric part) and the 2-D energy, and which adds the group `around`:
+//! every image's 2-D coefficients on `(image, coefficient_v, coefficient_u)`,
+//! its fields, strains and energy density on `(image, v, u)`, its surface
+//! where the scene asks, and its re-evaluation on the finer rule on `image`.
+
+use crate::error::{Error, Result};
+use crate::files::h5::{self, attr_bool, attr_f64, dataset, err, mask};
+use crate::files::pathfile;
+use crate::files::shapefile::{write_spline, SURFACE};
+use crate::files::surfaceshape::{write_basis, write_states, GROUP};
+use crate::jobs::surface::RULE_TOLERANCE;
+use crate::jobs::surface_band::SurfacePath;
+use crate::model::samples::{self, Samples};
+use crate::model::surface::SurfaceModel;
+use crate::model::surface_samples::{self as surface_samples, SurfaceSamples};
+use crate::scene::{Scene, SurfaceFile};
+use rayon::prelude::*;
+use std::path::Path;
+
+/// One image sampled: its `u`-average (free coefficients of the axisymmetric
+/// model) and their samples, its 2-D energy terms and 2-D samples.
+struct Sampled {
+    mean: Vec<f64>,
+    mean_samples: Samples,
+    terms: [f64; 6],
+    samples: SurfaceSamples,
+}
+
+/// Writes the 2-D path `p` on `surface` (the model of `scene`) to `path`
+/// atomically. The images are sampled first (in parallel): a singular image
+/// is an error before anything is written.
+pub fn write(path: &Path, scene: &Scene, surface: &SurfaceModel, p: &SurfacePath) -> Result<()> {
+    let axis = &surface.axisymmetric;
+    let (nv, nu) = (scene.output.samples_v, scene.output.samples_u);
+    let sampler = samples::Sampler::new(scene, axis, nv, nu);
+    let sampled = p
+        .chain
+        .whole
+        .band
+        .images
+        .par_iter()
+        .map(|x| {
+            let mean = surface.mean_over_u(x);
+            let terms = surface_samples::breakdown(surface, x)
+                .ok_or_else(|| Error::Shape("an image is singular at a quadrature point".into()))?;
+            Ok(Sampled {
+                mean_samples: sampler.sample(scene, axis, &mean)?,
+                mean,
+                terms,
+                samples: surface_samples::sample(scene, surface, x, nv, nu)?,
+            })
+        })
+        .collect::<Result<Vec<Sampled>>>()?;
+    let chain = &p.chain;
+    let t = &chain.whole;
+    h5::write_atomically(path, |file| {
+        (|| -> hdf5::Result<()> {
+            pathfile::write_root(file, scene, chain)?;
+            write_spline(file, axis)?;
+            pathfile::write_path_group(file, t)?;
+            let means: Vec<&[f64]> = sampled.iter().map(|s| &s.mean[..]).collect();
+            let terms: Vec<([f64; 6], &Samples)> =
+                sampled.iter().map(|s| (s.terms, &s.mean_samples)).collect();
+            pathfile::write_images(file, (scene, axis), chain, &means, &terms, false)?;
+            pathfile::write_chain(file, chain)?;
+            pathfile::write_saddle(file, t)?;
+            pathfile::write_history(file, &t.band.history)?;
+            write_around(file, scene, surface, p, &sampled)
+        })()
+        .map_err(err(path))
+    })
+}
+
+/// The group [`GROUP`] of a 2-D path file.
+fn write_around(
+    file: &hdf5::File,
+    scene: &Scene,
+    surface: &SurfaceModel,
+    p: &SurfacePath,
+    sampled: &[Sampled],
+) -> hdf5::Result<()> {
+    let g = file.create_group(GROUP)?;
+    let m = sampled.len();
+    h5::index(
+        &g,
+        "image",
+        m,
+        "index of the image along the band (endpoints first and last)",
+    )?;
+    write_basis(&g, scene, surface)?;
+    attr_f64(&g, "rule_tolerance", RULE_TOLERANCE)?;
+    attr_bool(&g, "resolved", p.resolved())?;
+    let states: Vec<(&[f64], &SurfaceSamples)> = p
+        .chain
+        .whole
+        .band
+        .images
+        .iter()
+        .zip(sampled)
+        .map(|(x, s)| (&x[..], &s.samples))
+        .collect();
+    write_states(&g, scene, surface, &states, Some("image"))?;
+    let column = |f: &dyn Fn(&crate::model::surface::RuleCheck) -> f64| -> Vec<f64> {
+        p.rules.iter().map(f).collect()
+    };
+    dataset(
+        &g,
+        "finer_rule_energy",
+        &column(&|r| r.finer_energy),
+        &[("image", m)],
+        "energy",
+        "each image's energy on twice the Gauss points per span in u and v",
+    )?;
+    dataset(
+        &g,
+        "finer_rule_relative_difference",
+        &column(&|r| r.relative_difference),
+        &[("image", m)],
+        "1",
+        "|finer-rule energy - energy| / |finer-rule energy| of each image",
+    )?;
+    dataset(
+        &g,
+        "finer_rule_gradient_norm",
+        &column(&|r| r.finer_gradient_norm),
+        &[("image", m)],
+        "energy/length^1.5",
+        "the gradient's dual L2 norm on the finer rule at each image",
+    )?;
+    let resolved: Vec<u8> = p
+        .rules
+        .iter()
+        .map(|r| u8::from(r.relative_difference <= RULE_TOLERANCE))
+        .collect();
+    mask(
+        &g,
+        "resolved",
+        &resolved,
+        "image",
+        "1 where the image's energy on the finer rule agrees to rule_tolerance",
+    )?;
+    if scene.output.surfaces_of(SurfaceFile::Path) {
+        let first = &sampled[0].samples;
+        let (nv, nu) = (first.v.len(), first.u.len());
+        h5::labels(&g, "xyz", &["x", "y", "z"], "Cartesian component")?;
+        let all: Vec<f64> = sampled
+            .iter()
+            .flat_map(|s| s.samples.points.iter().copied())
+            .collect();
+        dataset(
+            &g,
+            "surface",
+            &all,
+            &[("image", m), ("v", nv), ("u", nu), ("xyz", 3)],
+            "length",
+            SURFACE,
+        )?;
+    }
+    Ok(())
+}

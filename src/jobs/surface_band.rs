@@ -1,0 +1,201 @@
+//! The band between two shapes without axial symmetry (a scene with
+//! `discretization.n_u`, issue 40): both ends relaxed and certified as by the
+//! 2-D `relax` ([`crate::jobs::surface`]), the band run by the same engine as
+//! the axisymmetric one in the surface's u-averaged L² metric, split at every
+//! intermediate minimum it meets ([`crate::jobs::chain`]), each saddle refined
+//! on the exact 2-D Hessian and its order counted by that Hessian's inertia;
+//! then every image of the path re-evaluated on the finer rule.
+
+use crate::error::{Error, Result};
+use crate::jobs::chain::{self, Chain, Segments};
+use crate::jobs::surface::{self, SurfaceGuess, SurfaceRelaxed};
+use crate::jobs::transition::{self, Endpoint, Transition};
+use crate::model::surface::{RuleCheck, SurfaceModel};
+use crate::numerics::metric::{same_point, BandedMetric, Metric};
+use crate::numerics::neb::precondition::Preconditioning;
+use crate::numerics::neb::{self, BandObserver};
+use crate::scene::{BandPreconditioner, MetricKind, Scene};
+use rayon::prelude::*;
+
+/// A chain's model for a 2-D scene (see [`Segments`]).
+pub struct Surface<'a> {
+    scene: &'a Scene,
+    surface: &'a SurfaceModel,
+    metric: BandedMetric,
+}
+
+impl<'a> Surface<'a> {
+    /// The 2-D model `surface` of `scene`; refused where the scene asks for a
+    /// band metric the surface model does not have (`neb.metric`).
+    pub fn new(scene: &'a Scene, surface: &'a SurfaceModel) -> Result<Self> {
+        if scene.neb.metric != MetricKind::L2 {
+            return Err(Error::Scene {
+                file: scene.name.clone(),
+                key: "neb.metric".into(),
+                reason: "a band of shapes without axial symmetry runs in the u-averaged L² metric only: set neb.metric = \"l2\"".into(),
+            });
+        }
+        Ok(Surface {
+            scene,
+            surface,
+            metric: surface.metric()?,
+        })
+    }
+}
+
+impl Segments for Surface<'_> {
+    fn metric(&self) -> &dyn Metric {
+        &self.metric
+    }
+
+    /// The band from `a` to `b`: from `initial` (its ends replaced by `a` and
+    /// `b`), or the straight band, grown from one movable image unless the
+    /// scene says `neb.grow = false` (no perturbation: `neb.perturbation` is
+    /// the axisymmetric model's); preconditioned as `neb.preconditioner` says.
+    fn band(
+        &self,
+        a: &Endpoint,
+        b: &Endpoint,
+        initial: Option<Vec<Vec<f64>>>,
+        observer: &mut dyn BandObserver,
+    ) -> Result<Transition> {
+        let (xa, xb) = (&a.relaxation.x, &b.relaxation.x);
+        if same_point(&self.metric, xa, xb) {
+            return Err(Error::Refused(format!(
+                "the endpoints `{}` and `{}` relax to the same minimum (E = {:.12}): there is no transition between them; name two distinct minima",
+                a.origin, b.origin, a.relaxation.energy
+            )));
+        }
+        let settings = self.scene.neb.settings;
+        let grown = initial.is_none() && self.scene.neb.grow;
+        let start = match initial {
+            Some(mut band) => {
+                let m = band.len();
+                band[0] = xa.clone();
+                band[m - 1] = xb.clone();
+                band
+            }
+            None => neb::interpolate(xa, xb, if grown { 1 } else { self.images() }),
+        };
+        let mean_hessian;
+        let preconditioning = match self.scene.neb.preconditioner {
+            BandPreconditioner::None => Preconditioning::None,
+            BandPreconditioner::Hessian => {
+                mean_hessian = transition::endpoint_hessian(self.surface, a, b)?;
+                Preconditioning::Fixed(&mean_hessian)
+            }
+            BandPreconditioner::Local { shift, refresh } => {
+                Preconditioning::Local { shift, refresh }
+            }
+        };
+        let band = if grown {
+            neb::grow::run(
+                self.surface,
+                &self.metric,
+                preconditioning,
+                start,
+                self.images(),
+                &settings,
+                observer,
+            )?
+        } else {
+            neb::run(
+                self.surface,
+                &self.metric,
+                preconditioning,
+                start,
+                &settings,
+                observer,
+            )?
+        };
+        transition::analysed(self.surface, &self.metric, band, settings.max_step)
+    }
+
+    /// The 2-D minimum relaxed from `x` and certified as `relax` certifies one
+    /// (converged, no negative eigenvalue by inertia, resolved on the finer
+    /// rule).
+    fn minimum_at(&self, x: Vec<f64>, origin: String) -> Result<Endpoint> {
+        self.surface.check_admissible(&x)?;
+        let r = surface::relax_from(
+            self.scene,
+            self.surface.clone(),
+            x,
+            std::time::Instant::now(),
+        )?;
+        certified(origin, r)
+    }
+
+    fn images(&self) -> usize {
+        self.scene.neb.images
+    }
+}
+
+/// The endpoint `r` (made as `origin` says), refused unless it is a certified
+/// 2-D minimum.
+fn certified(origin: String, r: SurfaceRelaxed) -> Result<Endpoint> {
+    match r.not_minimum() {
+        None => Ok(Endpoint {
+            origin,
+            relaxation: r.relaxation,
+        }),
+        Some(why) => Err(Error::Refused(format!(
+            "endpoint `{origin}` is not a certified minimum of the 2-D scene ({why}): a band needs two stable shapes"
+        ))),
+    }
+}
+
+/// The two ends of a 2-D band, relaxed from `from` and `to` at the same time
+/// and certified (the first one's refusal is reported where both fail).
+pub fn endpoints(
+    scene: &Scene,
+    from: &SurfaceGuess,
+    to: &SurfaceGuess,
+) -> Result<(Endpoint, Endpoint)> {
+    let (a, b) = rayon::join(|| surface::relax(scene, from), || surface::relax(scene, to));
+    Ok((
+        certified(from.to_string(), a?)?,
+        certified(to.to_string(), b?)?,
+    ))
+}
+
+/// A 2-D transition path: the chain of bands and every image of its joined
+/// band re-evaluated on the finer rule (in the order of the images).
+pub struct SurfacePath {
+    pub chain: Chain,
+    pub rules: Vec<RuleCheck>,
+}
+
+impl SurfacePath {
+    /// The finer rule's check of the highest saddle's image.
+    pub fn saddle_rule(&self) -> &RuleCheck {
+        &self.rules[self.chain.whole.saddle.image]
+    }
+
+    /// Whether every image agrees with the finer rule to
+    /// [`surface::RULE_TOLERANCE`] in energy.
+    pub fn resolved(&self) -> bool {
+        self.rules
+            .iter()
+            .all(|r| r.relative_difference <= surface::RULE_TOLERANCE)
+    }
+}
+
+/// The path from `a` to `b` on `surface` (the model of `scene`), split at its
+/// intermediate minima, each band followed by `observer`; every image of the
+/// result then re-evaluated on the finer rule (in parallel).
+pub fn run(
+    scene: &Scene,
+    surface: &SurfaceModel,
+    (a, b): (&Endpoint, &Endpoint),
+    observer: &mut dyn BandObserver,
+) -> Result<SurfacePath> {
+    let chain = chain::run_on(&Surface::new(scene, surface)?, a, b, None, observer)?;
+    let rules = chain
+        .whole
+        .band
+        .images
+        .par_iter()
+        .map(|x| surface.rule_check(x, scene))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(SurfacePath { chain, rules })
+}

@@ -1,0 +1,166 @@
+//! `pellicle neb` on a scene with `discretization.n_u` (issue 40, items 4
+//! and 5): the bent scene of `configs/surface/bent.toml` on a small mesh
+//! (n = n_u = 8, 5 images) from its two mirror-twin guesses and from two
+//! saved 2-D shapes; the chain through the intermediate minima the band
+//! meets; the 2-D path file checked against the library (energies
+//! re-evaluated on the stored coefficients, the saddle's order by the 2-D
+//! Hessian's inertia, the minima's gradients); and the refusals.
+
+mod common;
+
+use pellicle::model::surface::SurfaceModel;
+use pellicle::numerics::landscape::Landscape;
+use pellicle::numerics::metric::Metric;
+use pellicle::scene::Scene;
+use std::path::{Path, PathBuf};
+
+/// The small bent scene in `dir` (its path file `out`).
+fn small_scene(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/surface/bent.toml"),
+    )
+    .unwrap()
+    .replace("n = 16", "n = 8")
+    .replace("n_u = 16", "n_u = 8")
+    .replace("images = 15", "images = 5")
+    .replace("samples_v = 101", "samples_v = 21")
+    .replace("samples_u = 65", "samples_u = 17");
+    let p = dir.join("small.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn f64s(f: &hdf5::File, name: &str) -> Vec<f64> {
+    f.dataset(name).unwrap().read_raw().unwrap()
+}
+
+fn attr<T: hdf5::H5Type>(g: &hdf5::Location, name: &str) -> T {
+    g.attr(name).unwrap().read_scalar().unwrap()
+}
+
+/// Image `i`'s free coefficients from the file's `around/coefficients`.
+fn image(f: &hdf5::File, surface: &SurfaceModel, i: usize) -> Vec<f64> {
+    let per = surface.n_u() * surface.n_v();
+    let c: [Vec<f64>; 3] = ["r", "psi", "z"].map(|name| {
+        f64s(f, &format!("around/coefficients/{name}"))[i * per..(i + 1) * per].to_vec()
+    });
+    surface.free_of(&c)
+}
+
+/// The band between the twins from the scene's guesses: exit 0; the report
+/// names the 2-D Hessian's inertia; the file's energies are the library's on
+/// its stored 2-D coefficients (1e-12 relative); the highest saddle has one
+/// negative eigenvalue of the 2-D Hessian by an independent count
+/// (`count_below` on the stored state) and its gradient is at 1e-8; every
+/// minimum along the path is a critical point (gradient at 1e-6) without a
+/// negative eigenvalue; the ends are twins (same energy to 1e-12); every
+/// image agrees with the finer rule to 1e-3, as the file says. From the
+/// two saved shapes `--from`/`--to` the same path comes out (barrier to
+/// 1e-9).
+#[test]
+fn a_band_between_bent_twins_from_the_command_line() {
+    let dir = common::tmpdir("cli-surface-neb");
+    let scene_file = small_scene(&dir);
+    let sf = scene_file.to_str().unwrap();
+    let out = dir.join("band.h5");
+    let stdout = common::success_stdout(&common::run_to(&["neb", sf], &out));
+    assert!(
+        stdout.contains("negative eigenvalues of the 2-D Hessian"),
+        "{stdout}"
+    );
+    let scene = Scene::load(&scene_file).unwrap();
+    let surface = SurfaceModel::new(&scene).unwrap();
+    let metric = surface.metric().unwrap();
+    let f = hdf5::File::open(&out).unwrap();
+    let energies = f64s(&f, "images/energy");
+    let m = energies.len();
+    assert!(m >= 7);
+    for (i, e) in energies.iter().enumerate() {
+        let x = image(&f, &surface, i);
+        let (own, _) = surface.gradient(&x).unwrap();
+        assert!(
+            (own - e).abs() <= 1e-12 * e.abs(),
+            "image {i}: {own} vs {e}"
+        );
+    }
+    assert!((energies[0] - energies[m - 1]).abs() <= 1e-12 * energies[0]);
+    let saddle = f.group("saddle").unwrap();
+    let s: u64 = attr(&saddle, "image");
+    let x = image(&f, &surface, s as usize);
+    let (_, g, h) = surface.hessian(&x).unwrap();
+    assert_eq!(h.count_below(&surface.l2_metric(), 0.0), Some(1));
+    assert!(metric.dual_norm(&g) <= 1e-8, "{}", metric.dual_norm(&g));
+    let minima = f64s(&f, "chain/minimum_images");
+    println!(
+        "{} minima along the path at images {minima:?}",
+        minima.len()
+    );
+    for &k in &minima {
+        let x = image(&f, &surface, k as usize);
+        let (_, g, h) = surface.hessian(&x).unwrap();
+        assert!(
+            metric.dual_norm(&g) <= 1e-6,
+            "minimum at {k}: {}",
+            metric.dual_norm(&g)
+        );
+        assert_eq!(
+            h.count_below(&surface.l2_metric(), 0.0),
+            Some(0),
+            "minimum at {k}"
+        );
+    }
+    let rules = f64s(&f, "around/finer_rule_relative_difference");
+    assert_eq!(rules.len(), m);
+    assert!(rules.iter().all(|d| *d <= 1e-3), "{rules:?}");
+    let barrier: f64 = attr(&f, "forward_barrier");
+    assert!(barrier > 1e-3);
+    // the same band from two saved 2-D shapes
+    let (a, b) = (dir.join("a.h5"), dir.join("b.h5"));
+    common::success_stdout(&common::run_to(&["relax", sf, "--guess", "twist:2"], &a));
+    common::success_stdout(&common::run_to(&["relax", sf, "--guess", "twist:-2"], &b));
+    let again = dir.join("again.h5");
+    common::success_stdout(&common::run_to(
+        &[
+            "neb",
+            "--from",
+            a.to_str().unwrap(),
+            "--to",
+            b.to_str().unwrap(),
+        ],
+        &again,
+    ));
+    let other: f64 = attr(&hdf5::File::open(&again).unwrap(), "forward_barrier");
+    assert!((other - barrier).abs() <= 1e-9, "{other} vs {barrier}");
+}
+
+/// What `neb` does not take on a 2-D scene yet is refused naming
+/// `discretization.n_u` (exit 1, nothing written); two ends that relax to
+/// the same minimum are refused as for an axisymmetric band.
+#[test]
+fn what_a_2d_band_does_not_take_is_refused_by_name() {
+    let dir = common::tmpdir("cli-surface-neb-refuse");
+    let scene_file = small_scene(&dir);
+    let sf = scene_file.to_str().unwrap();
+    let out = dir.join("out.h5");
+    let other = dir.join("x.h5");
+    let o = other.to_str().unwrap();
+    for args in [
+        vec!["neb", sf, "--adapt", "1e-3"],
+        vec!["neb", sf, "--initial", o],
+        vec!["neb", sf, "--checkpoint", o],
+    ] {
+        let run = common::run_to(&args, &out);
+        let e = common::assert_exit(&run, 1);
+        assert!(e.contains("`discretization.n_u`"), "{args:?}: {e}");
+        assert!(!out.exists(), "{args:?}");
+    }
+    let text = std::fs::read_to_string(&scene_file)
+        .unwrap()
+        .replace("to = \"twist:-2\"", "to = \"twist:2.5\"");
+    let same = dir.join("same.toml");
+    std::fs::write(&same, text).unwrap();
+    let run = common::run_to(&["neb", same.to_str().unwrap()], &out);
+    let e = common::assert_exit(&run, 1);
+    assert!(e.contains("same minimum"), "{e}");
+    assert!(!out.exists());
+}
