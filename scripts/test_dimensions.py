@@ -34,7 +34,7 @@ def files(tmp_path_factory):
                      .replace("samples_v = 201", "samples_v = 21")
                      .replace("samples_u = 65", "samples_u = 9")
                      .replace("images = 15", "images = 7"))
-    out = {k: d / f"{k}.h5" for k in ["shape", "path", "branch", "network", "surface", "surface_path"]}
+    out = {k: d / f"{k}.h5" for k in ["shape", "path", "branch", "network", "surface", "surface_path", "surface_branch"]}
     bent = d / "bent.toml"
     bent.write_text((REPO / "configs/surface/bent.toml").read_text()
                     .replace("samples_v = 101", "samples_v = 21")
@@ -52,6 +52,8 @@ def files(tmp_path_factory):
         ("relax", bent, "--guess", "twist:2", "-o", out["surface"]),
         ("neb", scene, "--no-estimate", "-o", out["path"]),
         ("neb", bent_band, "-o", out["surface_path"]),
+        ("continue", bent_band, "--param", "spontaneous.around.0.cos", "--from", "0.05", "--to", "0.4",
+         "--guess", "twist:2", "-o", out["surface_branch"]),
         ("continue", "configs/thesis/radius-1-2-1.toml", "--param", "boundary.R_base", "--to", "2.3",
          "-o", out["branch"]),
         ("minima", scene, "-o", out["network"]),
@@ -78,7 +80,7 @@ def datasets(group):
             and not bytes(v.attrs.get("NAME", b"")).startswith(MARKER)]
 
 
-KINDS = ["shape", "path", "branch", "network", "converge", "summary", "surface", "surface_path"]
+KINDS = ["shape", "path", "branch", "network", "converge", "summary", "surface", "surface_path", "surface_branch"]
 
 
 @pytest.mark.parametrize("kind", KINDS)

@@ -271,15 +271,24 @@ fn bad_guesses_are_refused_by_name() {
 }
 
 /// Every command that does not take a 2-D scene yet refuses it naming
-/// `discretization.n_u`, exit 1, instead of ignoring `n_u`: `continue`,
-/// `minima`, `converge`, `relax --adapt` (`neb`'s refusals:
+/// `discretization.n_u`, exit 1, instead of ignoring `n_u`: `continue
+/// --checkpoint`, `minima`, `converge`, `relax --adapt` (`neb`'s refusals:
 /// tests/cli_surface_neb.rs).
 #[test]
 fn commands_without_2d_support_refuse_by_name() {
     let dir = common::tmpdir("cli-surface-refuse");
     let out = dir.join("out.h5");
     for args in [
-        vec!["continue", BENT, "--param", "boundary.delta", "--to", "0.6"],
+        vec![
+            "continue",
+            BENT,
+            "--param",
+            "boundary.delta",
+            "--to",
+            "0.6",
+            "--checkpoint",
+            "x.h5",
+        ],
         vec!["minima", BENT],
         vec!["converge", BENT],
         vec!["relax", BENT, "--adapt", "1e-3"],

@@ -120,7 +120,17 @@ class Around:
         (`finer_rule_energy`, `finer_rule_relative_difference`,
         `finer_rule_gradient_norm`, `resolved` on `image`), and its stored
         surfaces (`surface` on `image`, `v`, `u`, `xyz`) where the scene
-        asked; None for a shape.
+        asked; a branch's of each point (on `point`); None for a shape.
+    jumps: a branch file's snapped minima, `r`, `psi`, `z` on (`jump`,
+        `coefficient_v`, `coefficient_u`), else None.
+    modes: a branch file's 2-D critical eigenvectors of its bifurcations,
+        `r`, `psi`, `z` on (`bifurcation`, `coefficient_v`,
+        `coefficient_u`), else None (`branches/bifurcations/mode` holds
+        their `u`-averages).
+
+    In a branch file (`Continuation.around`) the arrays are on `point`, and
+    no samples are stored (`samples` is empty: a point's fields are its
+    coefficients' tensor products).
     """
 
     attrs: dict
@@ -128,6 +138,8 @@ class Around:
     fixed: xr.Dataset
     samples: xr.Dataset
     rules: xr.Dataset | None = None
+    jumps: xr.Dataset | None = None
+    modes: xr.Dataset | None = None
 
     def surface_points(self) -> np.ndarray:
         """The surface `x[..., v, u, xyz]` from the sampled fields, `(r cos θ,
@@ -137,6 +149,21 @@ class Around:
         theta = s["u"].values / self.attrs["R0"] + s["psi"].values
         r = s["r"].values
         return np.stack([r * np.cos(theta), r * np.sin(theta), s["z"].values], axis=-1)
+
+
+def _branch_around(g: h5py.Group) -> Around:
+    """The group `around` of a branch file."""
+    coefficients = _dataset(g["coefficients"], ("point", "coefficient_v", "coefficient_u"))
+    return Around(
+        attrs=_attrs(g),
+        coefficients=coefficients.assign(knots_u=_variable(g["knots_u"], ("knot_u",))),
+        fixed=_dataset(g["fixed"], ("coefficient_v",)),
+        samples=xr.Dataset(),
+        rules=_dataset(g, ("point",), coords=("point",), knots_u=("knot_u",)).drop_vars("knots_u"),
+        jumps=_optional(g, "jumps/coefficients", lambda c: _dataset(c, ("jump", "coefficient_v", "coefficient_u"))),
+        modes=_optional(g, "bifurcations/mode",
+                        lambda c: _dataset(c, ("bifurcation", "coefficient_v", "coefficient_u"))),
+    )
 
 
 def _around(g: h5py.Group) -> Around:
@@ -622,6 +649,7 @@ class Continuation:
     barriers: list[xr.Dataset]
     modes: xr.Dataset | None = None
     mode_bifurcations: xr.Dataset | None = None
+    around: Around | None = None
 
 
 def _branch(name: str, b: h5py.Group) -> Branch:
@@ -740,6 +768,7 @@ def open_branch(path: FileName) -> Continuation:
             barriers=barriers,
             modes=_optional(f, "branches/modes", lambda g: _dataset(g, ("point", "mode"), coords=("mode",))),
             mode_bifurcations=_optional(f, "branches/mode_bifurcations", _mode_bifurcations),
+            around=_optional(f, "around", _branch_around),
         )
 
 

@@ -9,6 +9,7 @@ use crate::files::shapefile;
 use crate::jobs::guess::Named;
 use crate::scene::{resources, Scene};
 use std::io::Write;
+use std::ops::ControlFlow;
 use std::path::PathBuf;
 
 /// What `continue` is asked.
@@ -87,7 +88,7 @@ impl Args {
 /// `continue`: the branches, a table of their bifurcations, the branch file.
 pub fn run(args: Args) -> Result<Exit> {
     use crate::control::checkpoints::{self, Checkpointed, Followed};
-    use crate::files::checkpointfile::{self, ContinueJob, Job};
+    use crate::files::checkpointfile::{self, Job};
     let (job, resumed, checkpoint) = match (&args.resume, &args.scene, args.request()) {
         (Some(ck), _, _) => {
             let c = checkpointfile::read(ck)?;
@@ -96,34 +97,10 @@ pub fn run(args: Args) -> Result<Exit> {
             };
             (job, Some(c), ck.clone())
         }
-        (None, Some(scene_path), Some(request)) => {
-            let scene = Scene::load(scene_path)?;
-            crate::jobs::surface::refuse(&scene, "continue")?;
-            let out = args.output.clone().unwrap_or_else(|| {
-                let p = PathBuf::from(&scene.output.path);
-                p.with_file_name(format!(
-                    "{}-branch.h5",
-                    p.file_stem().and_then(|s| s.to_str()).unwrap_or("out")
-                ))
-            });
-            // a saved shape by its absolute path (a resumed job may run elsewhere)
-            let guess = match args.guess.parse::<Named>()? {
-                Named::File(p) => absolute(&p)?.display().to_string(),
-                _ => args.guess.clone(),
-            };
-            let checkpoint = args
-                .checkpoint
-                .clone()
-                .unwrap_or_else(|| checkpoints::default_path(&out));
-            let job = ContinueJob {
-                scene: scene.source.clone(),
-                scene_name: scene.name.clone(),
-                guess,
-                request,
-                output: absolute(&out)?,
-            };
-            (job, None, checkpoint)
-        }
+        (None, Some(scene_path), Some(request)) => match new_job(&args, scene_path, request)? {
+            ControlFlow::Continue((job, checkpoint)) => (job, None, checkpoint),
+            ControlFlow::Break(exit) => return Ok(exit),
+        },
         _ => {
             return Err(Error::Argument(
                 "continue: give a scene, --param and --to (or --resume CHECKPOINT.h5)".into(),
@@ -184,4 +161,44 @@ pub fn run(args: Args) -> Result<Exit> {
             Exit::NotConverged
         },
     )
+}
+
+/// The job of a `continue` that does not resume: from the arguments and the
+/// scene at `scene_path`, with its checkpoint's path; or, on a scene with
+/// `discretization.n_u`, the exit status of the 2-D job (run here).
+fn new_job(
+    args: &Args,
+    scene_path: &std::path::Path,
+    request: crate::jobs::branch::Request,
+) -> Result<ControlFlow<Exit, (crate::files::checkpointfile::ContinueJob, PathBuf)>> {
+    let scene = Scene::load(scene_path)?;
+    let out = args.output.clone().unwrap_or_else(|| {
+        let p = PathBuf::from(&scene.output.path);
+        p.with_file_name(format!(
+            "{}-branch.h5",
+            p.file_stem().and_then(|s| s.to_str()).unwrap_or("out")
+        ))
+    });
+    if scene.discretization.around.is_some() {
+        let asked = (args.guess.as_str(), args.checkpoint.is_some());
+        return crate::cli::branch_surface::run(&scene, asked, &request, &out)
+            .map(ControlFlow::Break);
+    }
+    // a saved shape by its absolute path (a resumed job may run elsewhere)
+    let guess = match args.guess.parse::<Named>()? {
+        Named::File(p) => absolute(&p)?.display().to_string(),
+        _ => args.guess.clone(),
+    };
+    let checkpoint = args
+        .checkpoint
+        .clone()
+        .unwrap_or_else(|| crate::control::checkpoints::default_path(&out));
+    let job = crate::files::checkpointfile::ContinueJob {
+        scene: scene.source.clone(),
+        scene_name: scene.name.clone(),
+        guess,
+        request,
+        output: absolute(&out)?,
+    };
+    Ok(ControlFlow::Continue((job, checkpoint)))
 }

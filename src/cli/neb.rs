@@ -312,7 +312,21 @@ fn new_job(args: &Args) -> Result<ControlFlow<Exit, (NebJob, PathBuf)>> {
         }
     };
     if scene.discretization.around.is_some() {
-        return crate::cli::neb_surface::run(args, &scene).map(ControlFlow::Break);
+        let unsupported = [
+            ("--initial", args.initial.is_some()),
+            ("--network", args.network.is_some()),
+            ("--adapt", args.adapt.is_some()),
+            ("--checkpoint", args.checkpoint.is_some()),
+        ]
+        .into_iter()
+        .find_map(|(flag, given)| given.then_some(flag));
+        let asked = crate::cli::neb_surface::Asked {
+            from: args.from.as_deref(),
+            to: args.to.as_deref(),
+            output: args.output.as_deref(),
+            unsupported,
+        };
+        return crate::cli::neb_surface::run(&asked, &scene).map(ControlFlow::Break);
     }
     let out = args
         .output

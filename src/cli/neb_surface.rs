@@ -2,7 +2,6 @@
 //! symmetry, [`crate::jobs::surface_band`]): both ends relaxed and certified,
 //! the band and its chain, the 2-D path file, the report and the exit status.
 
-use crate::cli::neb::Args;
 use crate::cli::progress::{BandProgress, Spinner};
 use crate::cli::report;
 use crate::control::testhook;
@@ -13,21 +12,38 @@ use crate::jobs::surface_band::{self, SurfacePath};
 use crate::model::surface::SurfaceModel;
 use crate::scene::{resources, Scene};
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+/// What `neb` is asked on a 2-D scene: the shape files `--from`/`--to`,
+/// the output, and the first option given that a 2-D scene does not take
+/// yet.
+pub struct Asked<'a> {
+    pub from: Option<&'a Path>,
+    pub to: Option<&'a Path>,
+    pub output: Option<&'a Path>,
+    pub unsupported: Option<&'a str>,
+}
 
 /// `neb` on the 2-D `scene`: from `--from`/`--to` (2-D shapes of the scene,
 /// or axisymmetric ones, embedded) or the scene's `neb.from` and `neb.to`
-/// (guesses as for the 2-D `relax`); what it does not take yet refused by
-/// name.
-pub fn run(args: &Args, scene: &Scene) -> Result<Exit> {
-    refuse_options(args, scene)?;
+/// (guesses as for the 2-D `relax`); an option it does not take yet refused
+/// naming `discretization.n_u`.
+pub fn run(asked: &Asked, scene: &Scene) -> Result<Exit> {
+    if let Some(flag) = asked.unsupported {
+        return Err(Error::Scene {
+            file: scene.name.clone(),
+            key: "discretization.n_u".into(),
+            reason: format!(
+                "neb {flag} does not take shapes without axial symmetry yet: run neb from two guesses or with --from/--to"
+            ),
+        });
+    }
     resources::check(scene, resources::Job::Band)?;
     let surface = SurfaceModel::new(scene)?;
-    let (from, to) = ends(args, scene, &surface)?;
-    let out = args
+    let (from, to) = ends(asked, scene, &surface)?;
+    let out = asked
         .output
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(&scene.output.path));
+        .map_or_else(|| PathBuf::from(&scene.output.path), Path::to_path_buf);
     let spinner = Spinner::new(&format!("endpoints {} (surface)", scene.name));
     let ends = surface_band::endpoints(scene, &from, &to);
     spinner.finish();
@@ -48,52 +64,29 @@ pub fn run(args: &Args, scene: &Scene) -> Result<Exit> {
     Ok(exit(&path))
 }
 
-/// The options of `neb` that a 2-D scene does not take yet, refused naming
-/// `discretization.n_u`.
-fn refuse_options(args: &Args, scene: &Scene) -> Result<()> {
-    let given = [
-        ("--initial", args.initial.is_some()),
-        ("--network", args.network.is_some()),
-        ("--adapt", args.adapt.is_some()),
-        ("--checkpoint", args.checkpoint.is_some()),
-    ];
-    match given.iter().find(|(_, g)| *g) {
-        None => Ok(()),
-        Some((flag, _)) => Err(Error::Scene {
-            file: scene.name.clone(),
-            key: "discretization.n_u".into(),
-            reason: format!(
-                "neb {flag} does not take shapes without axial symmetry yet: run neb from two guesses or with --from/--to"
-            ),
-        }),
-    }
-}
-
 /// The two ends: `--from`/`--to` where given, else the scene's `neb.from`
 /// and `neb.to`, their shape files read.
 fn ends(
-    args: &Args,
+    asked: &Asked,
     scene: &Scene,
     surface: &SurfaceModel,
 ) -> Result<(SurfaceGuess, SurfaceGuess)> {
-    let named =
-        |key: &str, file: &Option<PathBuf>, value: &Option<String>| -> Result<NamedSurface> {
-            if let Some(p) = file {
-                return Ok(NamedSurface::File(p.clone()));
-            }
-            value
-                .as_deref()
-                .ok_or_else(|| Error::Scene {
-                    file: scene.name.clone(),
-                    key: format!("neb.{key}"),
-                    reason:
-                        "missing: name both endpoints (guesses as for relax), or give --from/--to"
-                            .into(),
-                })?
-                .parse()
-        };
-    let from = named("from", &args.from, &scene.neb.from)?;
-    let to = named("to", &args.to, &scene.neb.to)?;
+    let named = |key: &str, file: Option<&Path>, value: &Option<String>| -> Result<NamedSurface> {
+        if let Some(p) = file {
+            return Ok(NamedSurface::File(p.to_path_buf()));
+        }
+        value
+            .as_deref()
+            .ok_or_else(|| Error::Scene {
+                file: scene.name.clone(),
+                key: format!("neb.{key}"),
+                reason: "missing: name both endpoints (guesses as for relax), or give --from/--to"
+                    .into(),
+            })?
+            .parse()
+    };
+    let from = named("from", asked.from, &scene.neb.from)?;
+    let to = named("to", asked.to, &scene.neb.to)?;
     Ok((
         surfaceshape::resolve(from, scene, surface)?,
         surfaceshape::resolve(to, scene, surface)?,

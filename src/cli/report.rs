@@ -716,3 +716,27 @@ pub fn surface_path(
         crate::jobs::surface::RULE_TOLERANCE
     )
 }
+
+/// The 2-D lines of a `continue`'s report: every point's re-evaluation on
+/// the finer rule.
+pub fn surface_branch(
+    scene: &crate::scene::Scene,
+    sc: &crate::jobs::surface_branch::SurfaceContinuation,
+) -> String {
+    let a = scene.discretization.around.as_ref();
+    let (worst, d) = sc
+        .rules
+        .iter()
+        .enumerate()
+        .map(|(i, r)| (i, r.relative_difference))
+        .max_by(|x, y| x.1.total_cmp(&y.1))
+        .unwrap_or((0, 0.0));
+    format!(
+        "around the cell: n_u = {}, p_u = {}, q_u = {}; stability by the inertia of the 2-D Hessian\nfiner rule (twice the Gauss points per span in u and v): largest relative difference over the {} points {d:.2e} (point {worst}; tolerance {:.0e})",
+        a.map_or(0, |a| a.n),
+        a.map_or(0, |a| a.p),
+        a.map_or(0, |a| a.q),
+        sc.rules.len(),
+        crate::jobs::surface::RULE_TOLERANCE
+    )
+}

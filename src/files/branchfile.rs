@@ -27,6 +27,15 @@ pub const FORMAT_VERSION: u64 = 3;
 
 /// Writes `c` to `path` atomically (see [`write_atomically`]).
 pub fn write_branches(path: &Path, c: &Continuation) -> Result<()> {
+    write_branches_with(path, c, |_| Ok(()))
+}
+
+/// [`write_branches`], with what `more` writes into the file last.
+pub fn write_branches_with(
+    path: &Path,
+    c: &Continuation,
+    more: impl FnOnce(&hdf5::File) -> hdf5::Result<()>,
+) -> Result<()> {
     write_atomically(path, |file| {
         (|| -> hdf5::Result<()> {
             attr_str(file, "format", FORMAT)?;
@@ -49,7 +58,8 @@ pub fn write_branches(path: &Path, c: &Continuation) -> Result<()> {
             if !c.jumps.is_empty() {
                 write_jumps(&file.create_group("jumps")?, c)?;
             }
-            write_branch_group(&file.create_group("branches")?, c)
+            write_branch_group(&file.create_group("branches")?, c)?;
+            more(file)
         })()
         .map_err(err(path))
     })

@@ -1,8 +1,8 @@
 //! HDF5 files: helpers and atomic writes ([`h5`]), shape files ([`shapefile`]),
 //! path files ([`pathfile`], their stacked images in [`images`]), branch files
 //! ([`branchfile`]), network files ([`networkfile`]), the stability group
-//! ([`stability`]), shapes and paths without axial symmetry ([`surfaceshape`],
-//! [`surfacepath`]), convergence studies ([`convergefile`]), sweep summaries
+//! ([`stability`]), shapes, paths and branches without axial symmetry
+//! ([`surfaceshape`], [`surfacepath`], [`surfacebranch`]), convergence studies ([`convergefile`]), sweep summaries
 //! ([`sweepfile`]) and the `neb` and `continue` jobs' checkpoints
 //! ([`checkpointfile`]), readable with h5py.
 
@@ -15,6 +15,7 @@ pub mod networkfile;
 pub mod pathfile;
 pub mod shapefile;
 pub mod stability;
+pub mod surfacebranch;
 pub mod surfacepath;
 pub mod surfaceshape;
 pub mod sweepfile;

@@ -137,10 +137,8 @@ pub(crate) fn write_basis(
 }
 
 /// The 2-D `states` (free coefficients of `surface` and their samples, all
-/// on the same grids) in the group `g`: the groups `coefficients` (on
-/// `(coefficient_v, coefficient_u)`) and `samples` (the grids, the fields,
-/// strains and energy density on `(v, u)`); with `image` (the name of the
-/// group's dimension of the states), every array stacked on it first.
+/// on the same grids) in the group `g`: [`write_coefficients`] and
+/// [`write_samples`].
 pub(crate) fn write_states(
     g: &hdf5::Group,
     scene: &Scene,
@@ -148,22 +146,33 @@ pub(crate) fn write_states(
     states: &[(&[f64], &SurfaceSamples)],
     image: Option<&str>,
 ) -> hdf5::Result<()> {
+    let xs: Vec<&[f64]> = states.iter().map(|(x, _)| *x).collect();
+    write_coefficients(g, scene, surface, &xs, image)?;
+    let samples: Vec<&SurfaceSamples> = states.iter().map(|(_, s)| *s).collect();
+    write_samples(g, scene, &samples, image)
+}
+
+/// The leading dimension `image` of `count` stacked states (none without).
+fn lead(image: Option<&str>, count: usize) -> Vec<(&str, usize)> {
+    image.map(|d| (d, count)).into_iter().collect()
+}
+
+/// The group `coefficients` of the 2-D states `xs` (free coefficients of
+/// `surface`) in `g`: each field's full arrays on `(coefficient_v,
+/// coefficient_u)`; with `image` (the name of the group's dimension of the
+/// states), stacked on it first.
+pub(crate) fn write_coefficients(
+    g: &hdf5::Group,
+    scene: &Scene,
+    surface: &SurfaceModel,
+    xs: &[&[f64]],
+    image: Option<&str>,
+) -> hdf5::Result<()> {
     let (n_u, n_v) = (surface.n_u(), surface.n_v());
-    let lead: Vec<(&str, usize)> = image.map(|d| (d, states.len())).into_iter().collect();
-    let dims = |rest: &[(&'static str, usize)]| -> Vec<(&str, usize)> {
-        lead.iter().copied().chain(rest.iter().copied()).collect()
-    };
-    let stacked = |each: &dyn Fn(&SurfaceSamples) -> &[f64]| -> Vec<f64> {
-        states
-            .iter()
-            .flat_map(|(_, s)| each(s).iter().copied())
-            .collect()
-    };
+    let mut dims = lead(image, xs.len());
+    dims.extend([("coefficient_v", n_v), ("coefficient_u", n_u)]);
     let coeffs = g.create_group("coefficients")?;
-    let c: Vec<[Vec<f64>; 3]> = states
-        .iter()
-        .map(|(x, _)| surface.coefficients(x))
-        .collect();
+    let c: Vec<[Vec<f64>; 3]> = xs.iter().map(|x| surface.coefficients(x)).collect();
     for (f, name) in scene.field_names().iter().enumerate() {
         let (units, meaning) = shapefile::field_meta(name);
         let all: Vec<f64> = c.iter().flat_map(|c| c[f].iter().copied()).collect();
@@ -171,20 +180,38 @@ pub(crate) fn write_states(
             &coeffs,
             name,
             &all,
-            &dims(&[("coefficient_v", n_v), ("coefficient_u", n_u)]),
+            &dims,
             units,
             &format!("tensor-product B-spline coefficients of {} (full array, fixed ones included; row: v index, column: u index)", meaning.replace("(v)", "(u, v)")),
         )?;
     }
+    Ok(())
+}
+
+/// The group `samples` of the 2-D `states`' samples (all on the same grids)
+/// in `g`: the grids, the fields, strains and energy density on `(v, u)`;
+/// with `image`, stacked on it first.
+pub(crate) fn write_samples(
+    g: &hdf5::Group,
+    scene: &Scene,
+    states: &[&SurfaceSamples],
+    image: Option<&str>,
+) -> hdf5::Result<()> {
+    let stacked = |each: &dyn Fn(&SurfaceSamples) -> &[f64]| -> Vec<f64> {
+        states
+            .iter()
+            .flat_map(|s| each(s).iter().copied())
+            .collect()
+    };
     let samples = g.create_group("samples")?;
     let first = states
         .first()
-        .ok_or_else(|| hdf5::Error::from("no 2-D state to write".to_string()))?
-        .1;
+        .ok_or_else(|| hdf5::Error::from("no 2-D state to write".to_string()))?;
     let (nv, nu) = (first.v.len(), first.u.len());
     dataset(&samples, "v", &first.v, &[("v", nv)], "length", V_GRID)?;
     dataset(&samples, "u", &first.u, &[("u", nu)], "length", U_GRID)?;
-    let grid = dims(&[("v", nv), ("u", nu)]);
+    let mut grid = lead(image, states.len());
+    grid.extend([("v", nv), ("u", nu)]);
     for (f, name) in scene.field_names().iter().enumerate() {
         let (units, meaning) = shapefile::field_meta(name);
         let all = stacked(&|s| &s.fields[f]);

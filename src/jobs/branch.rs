@@ -57,7 +57,12 @@ impl<'a> SceneFamily<'a> {
 
 /// Which coefficients of `model` are fixed.
 fn fixed_pattern(model: &Model) -> Vec<bool> {
-    let d = model.dofs();
+    fixed_of(model.dofs())
+}
+
+/// Which coefficients of `d` are fixed (coefficient by coefficient, field by
+/// field).
+pub fn fixed_of(d: &crate::discretization::dofs::Dofs) -> Vec<bool> {
     (0..d.n())
         .flat_map(|i| (0..d.fields()).map(move |f| d.is_fixed(i, f)))
         .collect()
@@ -298,7 +303,7 @@ pub fn run(
 /// `scene` with the key at it; refused unless the first and last values are
 /// two different finite values that the scene accepts, or where the scene
 /// holds a height by an axial force.
-fn start(scene: &Scene, request: &Request) -> Result<(f64, Scene)> {
+pub fn start(scene: &Scene, request: &Request) -> Result<(f64, Scene)> {
     let key = request.key.as_str();
     let from = match request.from {
         Some(f) => f,
@@ -323,7 +328,7 @@ fn start(scene: &Scene, request: &Request) -> Result<(f64, Scene)> {
 /// The following's settings from `from` to `request.to`: the defaults of
 /// [`Settings::new`] with the request's steps and cap on points where it gives
 /// them, and the start scene's gradient tolerance.
-fn settings(start_scene: &Scene, request: &Request, from: f64) -> Settings {
+pub fn settings(start_scene: &Scene, request: &Request, from: f64) -> Settings {
     let defaults = Settings::new(from, request.to);
     Settings {
         tol: start_scene.solver.gradient_tol,
@@ -336,16 +341,16 @@ fn settings(start_scene: &Scene, request: &Request, from: f64) -> Settings {
 
 /// The branches switched onto from a branch's branch points, and a reason for
 /// each side where none could be started.
-struct Switched {
-    branches: Vec<(Origin, Branch)>,
-    failed: Vec<String>,
+pub struct Switched {
+    pub branches: Vec<(Origin, Branch)>,
+    pub failed: Vec<String>,
 }
 
 /// The branches that leave the branch points of `first` (those where its
 /// lowest eigenvalue crosses zero, or with `all` every one), both sides of
 /// each, followed in `family` with `metric` and `settings`.
-fn switch_branches(
-    (family, metric, settings): (&SceneFamily, &dyn Metric, &Settings),
+pub fn switch_branches<F: Family>(
+    (family, metric, settings): (&F, &dyn Metric, &Settings),
     first: &Branch,
     all: bool,
     observer: &mut dyn ContinuationObserver,
@@ -585,21 +590,9 @@ fn record(family: &SceneFamily, origin: Origin, branch: Branch) -> Result<Branch
                 p.lambda
             ))
         })?);
-        let m = scene.output.samples_v;
-        let vs: Vec<f64> = (0..m)
-            .map(|i| scene.l0 * i as f64 / (m - 1) as f64)
-            .collect();
-        let surface = model.surface(&p.x, &vs)?;
-        end_rotation.push(surface[m - 1].psi[0]);
-        let field = |f: fn(&crate::model::pellicle::SurfacePoint) -> f64| {
-            surface.iter().map(f).collect::<Vec<f64>>()
-        };
-        samples.push([
-            vs.clone(),
-            field(|s| s.r[0]),
-            field(|s| s.psi[0]),
-            field(|s| s.z[0]),
-        ]);
+        let (rotation, sampled) = profile_samples(&scene, &model, &p.x)?;
+        end_rotation.push(rotation);
+        samples.push(sampled);
         coefficients.push(model.dofs().fields_of(&p.x));
     }
     Ok(BranchRecord {
@@ -610,4 +603,27 @@ fn record(family: &SceneFamily, origin: Origin, branch: Branch) -> Result<Branch
         coefficients,
         samples,
     })
+}
+
+/// The end rotation `ψ(L0)` of `x` in `model` of `scene`, and its shape
+/// sampled at `output.samples_v` evenly spaced `v` in `[0, L0]`: `[v, r, ψ,
+/// z]`.
+pub fn profile_samples(scene: &Scene, model: &Model, x: &[f64]) -> Result<(f64, [Vec<f64>; 4])> {
+    let m = scene.output.samples_v;
+    let vs: Vec<f64> = (0..m)
+        .map(|i| scene.l0 * i as f64 / (m - 1) as f64)
+        .collect();
+    let surface = model.surface(x, &vs)?;
+    let field = |f: fn(&crate::model::pellicle::SurfacePoint) -> f64| {
+        surface.iter().map(f).collect::<Vec<f64>>()
+    };
+    Ok((
+        surface[m - 1].psi[0],
+        [
+            vs.clone(),
+            field(|s| s.r[0]),
+            field(|s| s.psi[0]),
+            field(|s| s.z[0]),
+        ],
+    ))
 }

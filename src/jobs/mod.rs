@@ -33,6 +33,7 @@ pub mod stiffen;
 pub mod stiffen_band;
 pub mod surface;
 pub mod surface_band;
+pub mod surface_branch;
 pub mod surface_guess;
 pub mod symmetry;
 pub mod transition;

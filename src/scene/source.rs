@@ -148,7 +148,7 @@ impl Scene {
         let refuse = |reason: String| self.key_error(key, reason);
         let mut at: &toml::Value = &toml::Value::Table(table);
         for part in key.split('.') {
-            at = at.get(part).ok_or_else(|| {
+            at = entry(at, part).ok_or_else(|| {
                 refuse(
                     "the scene file does not set it: write its value into the scene to vary it"
                         .into(),
@@ -172,7 +172,7 @@ impl Scene {
     /// kept).
     pub fn with_value(&self, key: &str, value: f64) -> Result<Scene> {
         self.value(key)?;
-        let mut table = self.parameter_table(key)?;
+        let table = self.parameter_table(key)?;
         let parts: Vec<&str> = key.split('.').collect();
         let not_found = || {
             Error::Argument(format!(
@@ -180,15 +180,15 @@ impl Scene {
                 self.name
             ))
         };
-        let (last, tables) = parts.split_last().ok_or_else(not_found)?;
-        let mut at = &mut table;
-        for part in tables {
-            at = at
-                .get_mut(*part)
-                .and_then(|t| t.as_table_mut())
-                .ok_or_else(not_found)?;
+        let mut root = toml::Value::Table(table);
+        let mut at = &mut root;
+        for part in &parts {
+            at = entry_mut(at, part).ok_or_else(not_found)?;
         }
-        at.insert(last.to_string(), toml::Value::Float(value));
+        *at = toml::Value::Float(value);
+        let toml::Value::Table(mut table) = root else {
+            return Err(not_found());
+        };
         table.insert("name".into(), toml::Value::String(self.name.clone()));
         let text = toml::to_string(&table).map_err(|e| self.key_error(key, e.to_string()))?;
         Scene::from_toml(
@@ -220,5 +220,22 @@ impl Scene {
             key: key.to_string(),
             reason,
         }
+    }
+}
+
+/// The entry `part` of a table, or the element of index `part` of an array
+/// (as in `spontaneous.around.0.cos`, the first `[[spontaneous.around]]`).
+fn entry<'a>(at: &'a toml::Value, part: &str) -> Option<&'a toml::Value> {
+    match at {
+        toml::Value::Array(a) => part.parse::<usize>().ok().and_then(|i| a.get(i)),
+        _ => at.get(part),
+    }
+}
+
+/// [`entry`], mutable.
+fn entry_mut<'a>(at: &'a mut toml::Value, part: &str) -> Option<&'a mut toml::Value> {
+    match at {
+        toml::Value::Array(a) => part.parse::<usize>().ok().and_then(move |i| a.get_mut(i)),
+        _ => at.get_mut(part),
     }
 }

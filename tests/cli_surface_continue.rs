@@ -1,0 +1,164 @@
+//! `pellicle continue` on a scene with `discretization.n_u` (issue 40, items
+//! 2 and 4): the one-sided actuation `κ2* = a cos(u/R0)` of
+//! `configs/surface/bent.toml` (on a small mesh, n = n_u = 8) followed in
+//! `a` (`spontaneous.around.0.cos`) from the bent twisted minimum. Whether
+//! the strong actuation snaps the cell or bends it smoothly: the branch
+//! bends smoothly and stably up to a fold where the minimum disappears, and
+//! the cell snaps past it to a strongly bent minimum. The fold is checked
+//! without the continuation (the endpoint finder on either side of it) and
+//! by the 2-D Hessian's inertia at the located point; the file's energies
+//! are the library's on its stored 2-D coefficients.
+
+mod common;
+
+use pellicle::model::surface::SurfaceModel;
+use pellicle::numerics::landscape::Landscape;
+use pellicle::numerics::metric::Metric;
+use pellicle::scene::Scene;
+use std::path::{Path, PathBuf};
+
+const KEY: &str = "spontaneous.around.0.cos";
+
+/// The small bent scene in `dir`.
+fn small_scene(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/surface/bent.toml"),
+    )
+    .unwrap()
+    .replace("n = 16", "n = 8")
+    .replace("n_u = 16", "n_u = 8")
+    .replace("samples_v = 101", "samples_v = 21")
+    .replace("samples_u = 65", "samples_u = 17");
+    let p = dir.join("small.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn f64s(f: &hdf5::Group, name: &str) -> Vec<f64> {
+    f.dataset(name).unwrap().read_raw().unwrap()
+}
+
+/// Row `i` of the 2-D coefficient arrays under `group` as free coefficients.
+fn state(f: &hdf5::File, group: &str, surface: &SurfaceModel, i: usize) -> Vec<f64> {
+    let per = surface.n_u() * surface.n_v();
+    let c: [Vec<f64>; 3] = ["r", "psi", "z"]
+        .map(|name| f64s(f, &format!("{group}/{name}"))[i * per..(i + 1) * per].to_vec());
+    surface.free_of(&c)
+}
+
+/// The scene and its model at `a`.
+fn at(scene: &Scene, a: f64) -> (Scene, SurfaceModel) {
+    let s = scene.with_value(KEY, a).unwrap();
+    let m = SurfaceModel::new(&s).unwrap();
+    (s, m)
+}
+
+/// From `a` = 0.05 to 0.4: the branch turns back at one fold (exit 2, as
+/// for any branch that turns back) with `a` between 0.2 and 0.3 (measured
+/// 0.2464; 0.2347 at n = n_u = 16), every point before it stable; the
+/// file's energy at every point is the library's on the stored 2-D
+/// coefficients at that `a` (1e-12). At the located fold the 2-D Hessian
+/// has one eigenvalue within 1e-3 of zero (inertia at ±1e-3) and none
+/// below. The endpoint finder from the fold's state finds a minimum 0.002
+/// before it within 0.05 (metric) of the fold's state, and 0.002 past it
+/// snaps to a minimum more than 0.3 below in energy: the fold is where the
+/// continuation put it, to 2e-3. The snapped minimum the file stores has no
+/// negative eigenvalue, its gradient at 1e-6, and its wall within 0.6 R0 of
+/// the axis (the twisted cell's stays beyond 0.8 R0).
+#[test]
+fn one_sided_actuation_bends_the_cell_then_snaps_at_a_located_fold() {
+    let dir = common::tmpdir("cli-surface-continue");
+    let scene_file = small_scene(&dir);
+    let out = dir.join("branch.h5");
+    let run = common::run_to(
+        &[
+            "continue",
+            scene_file.to_str().unwrap(),
+            "--param",
+            KEY,
+            "--from",
+            "0.05",
+            "--to",
+            "0.4",
+            "--guess",
+            "twist:2",
+        ],
+        &out,
+    );
+    let stderr = common::assert_exit(&run, 2);
+    assert!(stderr.contains("turned back"), "{stderr}");
+    let scene = Scene::load(&scene_file).unwrap();
+    let f = hdf5::File::open(&out).unwrap();
+    let b = f.group("branches").unwrap();
+    let (lambda, energy, unstable) = (
+        f64s(&b, "parameter"),
+        f64s(&b, "energy"),
+        f64s(&b, "unstable"),
+    );
+    let folds = f64s(&b, "bifurcations/point_index");
+    assert_eq!(folds.len(), 1, "one fold");
+    let k = folds[0] as usize;
+    let fold = lambda[k];
+    println!("fold at a = {fold:.10}, E = {:.10}", energy[k]);
+    assert!(fold > 0.2 && fold < 0.3, "{fold}");
+    assert!(unstable[..k].iter().all(|&u| u == 0.0), "{unstable:?}");
+    for i in 0..lambda.len() {
+        let (_, surface) = at(&scene, lambda[i]);
+        let x = state(&f, "around/coefficients", &surface, i);
+        let (e, _) = surface.gradient(&x).unwrap();
+        assert!(
+            (e - energy[i]).abs() <= 1e-12 * e.abs(),
+            "point {i}: {e} vs {}",
+            energy[i]
+        );
+    }
+    // the 2-D Hessian at the fold: one eigenvalue at zero, none below
+    let (fold_scene, surface) = at(&scene, fold);
+    let x = state(&f, "around/coefficients", &surface, k);
+    let (_, _, h) = surface.hessian(&x).unwrap();
+    let m = surface.l2_metric();
+    assert_eq!(h.count_below(&m, -1e-3), Some(0));
+    assert_eq!(h.count_below(&m, 1e-3), Some(1));
+    // the endpoint finder on either side of the fold
+    let metric = surface.metric().unwrap();
+    let relaxed = |a: f64| {
+        let (s, model) = at(&fold_scene, a);
+        let r =
+            pellicle::jobs::surface::relax_from(&s, model, x.clone(), std::time::Instant::now())
+                .unwrap();
+        assert!(r.is_minimum(), "at a = {a}: {:?}", r.not_minimum());
+        r
+    };
+    let before = relaxed(fold - 0.002);
+    let d: Vec<f64> = before
+        .relaxation
+        .x
+        .iter()
+        .zip(&x)
+        .map(|(p, q)| p - q)
+        .collect();
+    println!(
+        "before the fold: E = {:.8}, {:.3e} from the fold's state",
+        before.relaxation.energy,
+        metric.norm(&d)
+    );
+    assert!(metric.norm(&d) <= 0.05);
+    let past = relaxed(fold + 0.002);
+    println!("past the fold: E = {:.8}", past.relaxation.energy);
+    assert!(past.relaxation.energy < energy[k] - 0.3);
+    // the snapped minimum the file stores
+    let jumps = f.group("jumps").unwrap();
+    let at_past = f64s(&jumps, "past")[0];
+    let (past_scene, surface) = at(&scene, at_past);
+    let y = state(&f, "around/jumps/coefficients", &surface, 0);
+    let (_, g, h) = surface.hessian(&y).unwrap();
+    assert_eq!(h.count_below(&surface.l2_metric(), 0.0), Some(0));
+    let metric = surface.metric().unwrap();
+    assert!(metric.dual_norm(&g) <= 1e-6, "{}", metric.dual_norm(&g));
+    let (low, twisted) = (
+        surface.min_radius(&y).unwrap(),
+        surface.min_radius(&before.relaxation.x).unwrap(),
+    );
+    println!("min r: snapped {low:.4}, before the fold {twisted:.4}");
+    assert!(low < 0.6 * past_scene.r0 && twisted > 0.8 * past_scene.r0);
+}
