@@ -1,11 +1,15 @@
 """What the plot scripts share: reading a pellicle file through the package
 (python/pellicle) with a one-line refusal, the colour scale of energy densities,
-and drawing a (striped) surface by its quads."""
+drawing a (striped) surface by its quads, and a shape without axial symmetry:
+its surface coloured by the density on (v, u) with its rods (u = const lines)."""
 import sys
 
 import numpy as np
 from matplotlib import cm, colors
+from mpl_toolkits.mplot3d import proj3d
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+RODS = 16  # rods (u = const lines) drawn around a surface without axial symmetry (see rod_columns)
 
 
 def load(reader, path, program):
@@ -49,3 +53,57 @@ def quad_surface(ax, x, facecolors):
     faces = np.ascontiguousarray(facecolors[:-1, :-1]).reshape(-1, 4)
     ax.add_collection3d(Poly3DCollection(quads, facecolors=faces, linewidths=0, antialiased=False))
     ax.auto_scale_xyz(x[..., 0], x[..., 1], x[..., 2], had_data)
+
+
+def density_surface(ax, x, w, norm):
+    """Draw the surface `x[v, u, xyz]` of a shape without axial symmetry on the
+    3D axes `ax`, the quad with corner `(i, j)` coloured by the energy density
+    `w[i, j]` (on the same (v, u) grid) through `norm` (viridis): no stripes,
+    the rods are drawn as lines by `draw_rods` once the view is set."""
+    quad_surface(ax, x, cm.viridis(norm(np.asarray(w))))
+
+
+def rod_columns(n_u, count=RODS):
+    """The `u` indices of the rods drawn on a surface of `n_u` samples around
+    the cell (both ends of the closed grid): `count` of the `n_u - 1` distinct
+    ones from u = 0, evenly spread (the nearest samples to `k (n_u - 1)/count`:
+    every fourth of 65), or every one where there are no more than `count`."""
+    distinct = n_u - 1
+    if distinct <= count:
+        return np.arange(distinct)
+    return np.unique(np.round(np.arange(count) * distinct / count).astype(int))
+
+
+def facing_viewer(ax, x):
+    """`mask[v, u]`: where the surface `x[v, u, xyz]` (closed grid in u, u along
+    the rods' circle and v along them) turns its outer side to the viewer of
+    the 3D axes `ax` in their current view, limits and box aspect: the sign of
+    the projected tangents' cross product `x_u × x_v` (the outward normal
+    where θ = u/R0 + ψ grows with u and z with v, as on a cell)."""
+    n_v, n_u = x.shape[:2]
+    px, py, _ = proj3d.proj_transform(x[..., 0].ravel(), x[..., 1].ravel(), x[..., 2].ravel(),
+                                      ax.get_proj())
+    p = np.stack([px, py], axis=-1).reshape(n_v, n_u, 2)[:, :-1]
+    du = np.roll(p, -1, axis=1) - np.roll(p, 1, axis=1)
+    dv = np.gradient(p, axis=0) if n_v > 1 else np.zeros_like(p)
+    front = du[..., 0] * dv[..., 1] - du[..., 1] * dv[..., 0] > 0
+    return np.concatenate([front, front[:, :1]], axis=1)
+
+
+def draw_rods(ax, x, count=RODS, color="black", linewidth=0.6):
+    """Draw the rods of the surface `x[v, u, xyz]` on the 3D axes `ax`: the
+    lines `u = const` at `rod_columns`, each where the surface faces the
+    viewer (`facing_viewer`; NaN elsewhere, so that a rod behind the cell is
+    not drawn through it), over the surface (the axes' computed z-order off:
+    artists drawn in the order added). Call after the view, the limits and
+    the box aspect are set. Returns the lines (gid "rod"); rod `j`'s points
+    are `x[:, j]` where drawn."""
+    ax.computed_zorder = False
+    front = facing_viewer(ax, x)
+    lines = []
+    for j in rod_columns(x.shape[1], count):
+        xs = np.where(front[:, j, None], x[:, j], np.nan)
+        (line,) = ax.plot(xs[:, 0], xs[:, 1], xs[:, 2], color=color, linewidth=linewidth,
+                          alpha=0.8, gid="rod")
+        lines.append(line)
+    return lines

@@ -16,7 +16,12 @@ Draws to one PNG (default: FILE with a .png suffix):
     file's surfaces where it stores them, else computed from the sampled r, psi,
     z by the package) with common axes, coloured by the energy density on
     one common scale, every fourth strip of faces along u darkened so that the
-    rods' twist shows; each titled with its index and energy.
+    rods' twist shows; each titled with its index and energy. For a band of
+    shapes without axial symmetry (group `around`) each image's own 2-D
+    surface (`around/surface` where stored, else from `around/samples`),
+    coloured by its density `around/samples/energy_density` on (v, u) on one
+    common scale, with 16 of its rods (u = const lines,
+    pellicle_plot.rod_columns) drawn where they face the viewer.
 
   * for a path through intermediate minima (group `chain` with more than one
     segment), the intermediate minima (diamonds) and the saddle of every segment
@@ -37,7 +42,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pellicle  # noqa: E402
 from matplotlib import cm  # noqa: E402
-from pellicle_plot import density_norm, load, striped_surface  # noqa: E402
+from pellicle_plot import density_norm, density_surface, draw_rods, load, striped_surface  # noqa: E402
 
 MAX_SHAPES = 7  # shapes in the strip, at most
 MAX_ROWS = 80  # surface rows (v) drawn per shape; more are thinned out for speed
@@ -189,15 +194,23 @@ def plot_strip(fig, band):
     climber = climbing_index(band, n_total)
     picks = choose_images(n_total, highest)
 
+    around = band.around
+    if around is not None:
+        stored = around.rules is not None and "surface" in around.rules
+        xs_all = around.rules["surface"].values if stored else around.surface_points()
+        ws_all = around.samples["energy_density"].values
     shapes = []
     for k in picks:
         image = band.images[k]
+        energy = image.attrs.get("energy", e[k])
+        if around is not None:
+            shapes.append((k, xs_all[k], ws_all[k], float(energy)))
+            continue
         x = pellicle.surface(image)
         w = image.samples["energy_density"].values if "energy_density" in image.samples else None
         rows = x.shape[0]
         if w is not None and len(w) != rows:
             w = np.interp(np.linspace(0, 1, rows), np.linspace(0, 1, len(w)), w)
-        energy = image.attrs.get("energy", e[k])
         shapes.append((k, x, w, float(energy)))
 
     pts = np.concatenate([x.reshape(-1, 3) for _, x, _, _ in shapes])
@@ -213,12 +226,17 @@ def plot_strip(fig, band):
         keep = thinned_rows(x.shape[0])
         xs = x[keep]
         wv = w[keep] if w is not None else np.full(len(keep), 0.5 * (norm.vmin + norm.vmax))
-        striped_surface(ax, xs, wv, norm)
+        if around is not None:
+            density_surface(ax, xs, wv, norm)
+        else:
+            striped_surface(ax, xs, wv, norm)
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(lo[1], hi[1])
         ax.set_zlim(lo[2], hi[2])
         ax.set_box_aspect(ptp, zoom=1.1)
         ax.view_init(elev=12, azim=-60)
+        if around is not None:
+            draw_rods(ax, xs)
         ax.tick_params(labelsize="x-small", pad=0)
         ax.set_xticklabels([])
         ax.set_yticklabels([])
@@ -235,11 +253,11 @@ def plot_strip(fig, band):
         ax.set_title(f"{title}\nE = {energy:.6g}", fontsize="small",
                      color="tab:red" if k == climber or k == highest else "black")
     w_units = ""
-    samples = band.images[picks[0]].samples
+    samples = around.samples if around is not None else band.images[picks[0]].samples
     if "energy_density" in samples:
         w_units = units(samples["energy_density"])
     bar = fig.colorbar(cm.ScalarMappable(norm, "viridis"), ax=axes, shrink=0.7, pad=0.02)
-    bar.set_label(f"energy density w [{w_units}]")
+    bar.set_label(f"energy density {'w(u, v)' if around is not None else 'w'} [{w_units}]")
 
 
 def suptitle(band):
@@ -263,11 +281,11 @@ def suptitle(band):
     return line1 + "\n" + line2
 
 
-def main():
+def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("file", type=Path, help="pellicle path file (.h5)")
     parser.add_argument("-o", "--output", type=Path, help="PNG to write (default: FILE.png)")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     out = args.output or args.file.with_suffix(".png")
 
     band = load(pellicle.open_path, args.file, "plot_path.py")

@@ -522,3 +522,67 @@ def test_choose_images():
             assert picks == sorted(set(picks))
             assert picks[0] == 0 and picks[-1] == n_total - 1 and highest in picks
             assert 5 <= len(picks) <= plot_path.MAX_SHAPES
+
+
+# ---------------------------------------------------------------- a band without axial symmetry
+
+@pytest.fixture(scope="module")
+def bent_band(tmp_path_factory):
+    """A small band of configs/surface/bent.toml (n = 8, n_u = 8, 5 movable
+    images, 21 x 17 samples on (v, u)) between the bent twisted minimum and its
+    mirror twin: a path file with the group `around`."""
+    from testsupport import pellicle_bin
+
+    folder = tmp_path_factory.mktemp("bent-band")
+    scene = folder / "small.toml"
+    text = (REPO / "configs" / "surface" / "bent.toml").read_text()
+    for old, new in [("n = 16", "n = 8"), ("n_u = 16", "n_u = 8"), ("images = 15", "images = 5"),
+                     ("samples_v = 101", "samples_v = 21"), ("samples_u = 65", "samples_u = 17")]:
+        assert f"\n{old}\n" in text, old
+        text = text.replace(f"\n{old}\n", f"\n{new}\n")
+    scene.write_text(text)
+    out = folder / "band.h5"
+    run = subprocess.run([pellicle_bin(), "neb", scene, "-o", out], cwd=REPO, capture_output=True,
+                         text=True, timeout=3600)
+    assert run.returncode == 0, f"pellicle neb:\n{run.stdout}\n{run.stderr}"
+    return out
+
+
+def test_plot_draws_a_band_without_axial_symmetry_from_around(bent_band, tmp_path, monkeypatch):
+    """plot_path.py on a band of shapes without axial symmetry: each shape of
+    the strip is the image's 2-D surface (`around`), its faces in the colours of
+    the image's own density w(u, v) at their corners on the strip's common
+    scale (from the least to the largest w of the images shown: the colour
+    bar's), with its 16 rods drawn on its front; the u-averages' densities,
+    which the strip drew before, span another range and do not vary around
+    the cell, the 2-D ones do."""
+    import plot_path
+    from matplotlib import cm, colors
+    from testsupport import check_rods, drawn_figure, sorted_channels
+
+    fig = drawn_figure(monkeypatch, plot_path, [bent_band, "-o", tmp_path / "band.png"])
+    band = pellicle.open_path(bent_band)
+    around = band.around
+    assert around is not None
+    energy = band.path["energy"].values
+    picks = plot_path.choose_images(len(energy), plot_path.highest_image(energy))
+    w = around.samples["energy_density"].values[picks]
+    x = around.surface_points()[picks]
+    assert w.shape == x.shape[:3] == (len(picks), 21, 17)
+    _, bottom = fig.subfigs
+    strip = [ax for ax in bottom.axes if ax.name == "3d"]
+    (colour_bar,) = [ax for ax in bottom.axes if ax.name != "3d"]
+    assert len(strip) == len(picks) == plot_path.MAX_SHAPES
+    assert np.allclose(colour_bar.get_ylim(), (w.min(), w.max()), rtol=1e-12)
+    average = band.stacked["energy_density"].values[picks]
+    assert not np.allclose((average.min(), average.max()), (w.min(), w.max()), rtol=1e-2)
+    norm = colors.Normalize(w.min(), w.max())
+    for ax, k, wk, xk in zip(strip, picks, w, x):
+        assert ax.get_title().startswith(f"image {k}")
+        (surface,) = ax.collections
+        expected = cm.viridis(norm(wk[:-1, :-1]))
+        np.testing.assert_allclose(sorted_channels(surface.get_facecolors()), sorted_channels(expected),
+                                   rtol=0, atol=1e-12)
+        check_rods(ax, xk, 16)
+    # the highest image's density varies around the cell over most of the scale
+    assert np.ptp(w[picks.index(plot_path.highest_image(energy))], axis=1).max() > 0.3 * np.ptp(w)

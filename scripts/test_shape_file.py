@@ -271,3 +271,48 @@ def test_surface_shape_file_round_trips_through_the_package(tmp_path):
     assert abs(sum(s.energy[t] for t in TERMS) - s.energy["total"]) < 1e-12 * s.energy["total"]
     assert np.ptp(a.samples["r"].values, axis=1).max() > 1e-3, "the cell is bent"
     assert pellicle.open_shape(REPO / "tests" / "data" / "format-v4" / "shape.h5").around is None
+
+
+@pytest.fixture(scope="module")
+def bent_shape_path(tmp_path_factory):
+    """The bent twisted minimum of configs/surface/bent.toml (a shape without
+    axial symmetry: 101 x 65 samples on (v, u)), relaxed once."""
+    out = tmp_path_factory.mktemp("bent") / "bent.h5"
+    run = subprocess.run([pellicle_bin(), "relax", REPO / "configs" / "surface" / "bent.toml",
+                          "--guess", "twist:2", "-o", out], cwd=REPO, capture_output=True, text=True)
+    assert run.returncode == 0, f"pellicle relax failed:\n{run.stdout}\n{run.stderr}"
+    return out
+
+
+def test_plot_colours_a_shape_without_axial_symmetry_by_its_2d_density(bent_shape_path, tmp_path, monkeypatch):
+    """plot_shape.py on the bent cell: the surface's faces take the colours of
+    the 2-D density w(u, v) (`around/samples/energy_density`) at their
+    corners, on the colour bar's scale from its least to its largest value;
+    they vary around the cell, which the u-average's density (a colour per
+    hoop, on a narrower range) cannot; 16 rods are drawn on the surface's
+    front."""
+    import pellicle
+    import plot_shape
+    from matplotlib import cm, colors
+    from testsupport import check_rods, drawn_figure, sorted_channels
+
+    fig = drawn_figure(monkeypatch, plot_shape, [bent_shape_path, "-o", tmp_path / "bent.png"])
+    shape = pellicle.open_shape(bent_shape_path)
+    w = shape.around.samples["energy_density"].values
+    average = shape.samples["energy_density"].values
+    x = shape.stored_surface["x"].values
+    assert w.shape == x.shape[:2] == (101, 65)
+    left, _ = fig.subfigs
+    surface_ax, colour_bar = left.axes
+    (surface,) = surface_ax.collections
+    faces = surface.get_facecolors()
+    assert len(faces) == 100 * 64
+    # the scale is the 2-D density's, not the u-average's
+    assert np.allclose(colour_bar.get_ylim(), (w.min(), w.max()), rtol=1e-12)
+    assert w.max() - w.min() > 2 * (average.max() - average.min())
+    expected = cm.viridis(colors.Normalize(w.min(), w.max())(w[:-1, :-1]))
+    np.testing.assert_allclose(sorted_channels(faces), sorted_channels(expected), rtol=0, atol=1e-12)
+    # the colours vary around the cell: w does, over most of the colour range
+    assert np.ptp(w, axis=1).max() > 0.5 * np.ptp(w)
+    check_rods(surface_ax, x, 16)
+    assert "n_u = 16" in fig.get_suptitle()
