@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Reproduce the thesis's figures of Ch. 4 with the pellicle binary (`make gallery`).
+"""Reproduce the thesis's figures of Ch. 4, and two of shapes without axial symmetry (`make gallery`).
 
 Usage: gallery.py [--bin PELLICLE] [-o docs/gallery] [--work DIR]
 
@@ -19,6 +19,16 @@ Writes to the output folder (default docs/gallery):
     square-root shear gamma^2 = A (1 - v/L0) + B v/L0 of
     configs/thesis/cone-K.toml drawn from MODEL.md §4's closed form (top row),
     and the minimum `pellicle relax` finds with the same end values (bottom);
+  * surface-bent.png: a shape without axial symmetry, the bent twisted
+    minimum of configs/surface/bent.toml (`relax --guess twist:2`), drawn by
+    plot_shape.py (the surface coloured by its density w(u, v), its rods);
+  * band-symmetry.png: a band between shapes of different symmetry, drawn by
+    plot_path.py: BAND's scene (a scene of configs/thesis/, no actuation
+    around the cell) with `discretization.n_u` and a `[neb]` table added,
+    from its axisymmetric twisted minimum (`relax` of the thesis scene
+    itself, embedded by `neb --from`) to the buckled minimum without axial symmetry
+    that `relax --guess mode:1:0.05` reaches on the 2-D scene, which is
+    relaxed again with more points around the cell (its energy's error);
   * summary.txt: what each run printed that the README's paragraph quotes.
 
 The binary is $PELLICLE_BIN or target/release/pellicle (not built here); its
@@ -28,6 +38,7 @@ with status 1 and the binary's message if a run fails.
 import argparse
 import concurrent.futures
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -42,6 +53,8 @@ import pellicle  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import plot_branch  # noqa: E402
+import plot_path  # noqa: E402
+import plot_shape  # noqa: E402
 from pellicle_plot import density_norm, quad_surface, striped_surface  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
@@ -57,6 +70,13 @@ GUESSES = ["compressed", "twist:1", "twist:-1", "twist:2", "twist:-2"]
 SEQUENCES = [("radius", "boundary.R_base", "3.0"), ("compress", "boundary.delta", "1.0")]
 CONES = [1, 2, 3]
 MAX_ROWS = 80  # surface rows drawn per shape
+SURFACE = REPO / "configs" / "surface" / "bent.toml"
+# The band between shapes of different symmetry: the thesis scene, the points
+# around the cell of its 2-D copy, the band's movable images and iteration cap,
+# the axisymmetric start's guess and the 2-D end's; `finer_n_u`: the end relaxed
+# again with that many points around the cell (its energy's error in n_u).
+BAND = {"scene": THESIS / "fig4.1-c-1-1-100.toml", "n_u": 12, "images": 5, "max_iter": 2000,
+        "start": "twist:1", "end": "mode:1:0.05", "finer_n_u": 16}
 
 
 def run(binary, *args):
@@ -205,6 +225,92 @@ def fig43(runs, out, summary):
     plt.close(fig)
 
 
+def surface_runs(start, work):
+    """Starts the relaxation of the bent cell: (shape file, future)."""
+    shape = work / "surface-bent.h5"
+    return shape, start("relax", SURFACE, "--guess", "twist:2", "-o", shape)
+
+
+def printed(stdout, prefixes):
+    """The lines of `stdout` that start with one of `prefixes` (stripped), a
+    wall time at the end (`; 0.68 s`) left off: the summary holds numbers that
+    do not change from run to run."""
+    return [re.sub(r"; [0-9.]+ s$", "", line.strip()) for line in stdout.splitlines()
+            if line.strip().startswith(tuple(prefixes))]
+
+
+def surface_figure(runs, out, summary):
+    shape, ran = runs
+    r = ran.result()
+    if r.returncode != 0:
+        sys.exit(f"gallery.py: error: relax {SURFACE} --guess twist:2: {r.stderr}")
+    summary.extend(f"surface bent: {line}" for line in printed(r.stdout, ["Newton:", "total", "around the cell",
+                                                                        "finer rule"]))
+    plot_shape.main([str(shape), "-o", str(out / "surface-bent.png")])
+    plt.close("all")
+
+
+def band_scene(work, n_u):
+    """BAND's scene with `discretization.n_u = n_u`, smaller samples and a
+    `[neb]` table: a 2-D scene of the band (a file in `work`)."""
+    text = BAND["scene"].read_text()
+    for old, new in [("\nq = 4\n", f"\nq = 4\nn_u = {n_u}\n"),
+                     ("\nsamples_v = 201\n", "\nsamples_v = 101\n"),
+                     ("\nsamples_u = 65\n", "\nsamples_u = 33\n")]:
+        if old not in text:
+            sys.exit(f"gallery.py: error: {BAND['scene']} has no line {old.strip()!r}")
+        text = text.replace(old, new)
+    name = f"{BAND['scene'].stem}-n_u-{n_u}"
+    text = text.replace(f'name = "{BAND["scene"].stem}"', f'name = "{name}"')
+    text += f"\n[neb]\nimages = {BAND['images']}\nmax_iter = {BAND['max_iter']}\n"
+    scene = work / f"{name}.toml"
+    scene.write_text(text)
+    return scene
+
+
+def band_job(binary, work):
+    """The band's runs, one after the other: the axisymmetric start on the
+    thesis scene, the 2-D end on the 2-D scene, the band between them, and the
+    end again on the scene with BAND["finer_n_u"] points around the cell. The
+    band file and a list of (what, completed process) up to the first that
+    fails."""
+    scene, finer = band_scene(work, BAND["n_u"]), band_scene(work, BAND["finer_n_u"])
+    start, end, band = work / "band-start.h5", work / "band-end.h5", work / "band-symmetry.h5"
+    runs = [
+        (f"relax {BAND['scene'].name} --guess {BAND['start']}",
+         ("relax", BAND["scene"], "--guess", BAND["start"], "-o", start, "--no-estimate")),
+        (f"relax {scene.name} --guess {BAND['end']}", ("relax", scene, "--guess", BAND["end"], "-o", end)),
+        (f"neb {scene.name} --from {start.name} --to {end.name}",
+         ("neb", scene, "--from", start, "--to", end, "-o", band)),
+        (f"relax {finer.name} --guess {BAND['end']}",
+         ("relax", finer, "--guess", BAND["end"], "-o", work / "band-end-finer.h5")),
+    ]
+    done = []
+    for what, args in runs:
+        done.append((what, run(binary, *args)))
+        if done[-1][1].returncode != 0:
+            break
+    return band, done
+
+
+def band_figure(ran, out, summary):
+    band, done = ran.result()
+    for what, r in done:
+        if r.returncode != 0:
+            sys.exit(f"gallery.py: error: {what} (exit {r.returncode}): {r.stdout[-2000:]}{r.stderr}")
+    (_, start), (_, end), (_, neb), (_, finer) = done
+    summary.extend(f"band start: {line}" for line in printed(start.stdout, ["total", "non-axisymmetric modes"]))
+    summary.extend(f"band end: {line}" for line in printed(end.stdout, ["total", "around the cell", "finer rule"]))
+    # the endpoints' files by their names, not the (temporary) folder's
+    summary.extend(f"band: {line.replace(str(band.parent) + os.sep, '')}" for line in printed(neb.stdout, [
+        "scene", "endpoints:", "band:", "saddle refinement", "highest image", "barriers:", "saddle check",
+        "the path passes", "minimum ", "saddle ", "around the cell", "finer rule"]))
+    summary.extend(f"band end, n_u = {BAND['finer_n_u']}: {line}"
+                   for line in printed(finer.stdout, ["total", "around the cell"]))
+    plot_path.main([str(band), "-o", str(out / "band-symmetry.png")])
+    plt.close("all")
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     default_bin = os.environ.get("PELLICLE_BIN", str(REPO / "target" / "release" / "pellicle"))
@@ -225,10 +331,14 @@ def main(argv=None):
         # cores); the figures are drawn as their runs end
         with concurrent.futures.ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
             start = lambda *a: pool.submit(run, binary, *a)  # noqa: E731
-            runs = (fig41_runs(start, work), fig42_runs(start, work), fig43_runs(start, work))
+            band = pool.submit(band_job, binary, work)  # the longest: first
+            runs = (fig41_runs(start, work), fig42_runs(start, work), fig43_runs(start, work),
+                    surface_runs(start, work))
             fig41(runs[0], out, summary)
             fig42(runs[1], out, summary)
             fig43(runs[2], out, summary)
+            surface_figure(runs[3], out, summary)
+            band_figure(band, out, summary)
     (out / "summary.txt").write_text("\n".join(summary) + "\n")
     print(f"wrote {out}")
 
