@@ -3,7 +3,7 @@
 #              endpoints and the band between them (paths/default.h5 and .png)
 #   make test  cargo tests (with the ignored mount tests of tests/faults.rs where
 #              this machine can mount a tmpfs) and the Python tests
-#   make gallery  the thesis's figures of Ch. 4 in docs/gallery (about 30 s)
+#   make gallery  the thesis's figures of Ch. 4 and two of shapes without axial symmetry in docs/gallery (about three minutes)
 #   make fuzz  every reader on over 10^6 generated inputs (tests/fuzz.rs at
 #              200 times the budget of make test; about 30 minutes on the 2-core VM)
 #   make test-slurm  a sweep on a single-node Slurm started here (root, Debian's

@@ -401,3 +401,83 @@ fn sigterm_during_a_continuation_then_resume_ends_at_the_uninterrupted_branches(
         "{stderr}"
     );
 }
+
+/// The small 2-D bent scene (n = n_u = 8, 5 images; `configs/surface/bent.toml`)
+/// with a checkpoint every band iteration and branch step.
+fn surface_scene(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/configs/surface/bent.toml"
+    ))
+    .unwrap()
+    .replace("n = 16", "n = 8")
+    .replace("n_u = 16", "n_u = 8")
+    .replace("images = 15", "images = 5")
+    .replace("samples_v = 101", "samples_v = 21")
+    .replace("samples_u = 65", "samples_u = 17")
+        + "\n[checkpoint]\nevery = 1\n";
+    let p = dir.join("surface.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// Shapes without axial symmetry resume as the axisymmetric jobs do: `neb`
+/// on the small 2-D scene (a chain of four bands, about 180 iterations)
+/// stopped by SIGTERM at a chosen iteration (exit 4, its checkpoint
+/// readable), and `continue` of its actuation amplitude
+/// (`spontaneous.around.0.cos` from 0.05 to 0.24, before its fold) stopped at
+/// a chosen step, each `--resume`d to its uninterrupted file, every dataset
+/// and attribute to the bit but the wall times (the 2-D group `around`
+/// included).
+#[test]
+fn sigterm_during_2d_jobs_then_resume_ends_at_the_uninterrupted_files() {
+    let dir = tmpdir("checkpoint-surface");
+    let scene = surface_scene(&dir);
+    let continued = |out: &Path| {
+        let mut c = bin();
+        c.arg("continue")
+            .arg(&scene)
+            .args(["--param", "spontaneous.around.0.cos", "--from", "0.05"])
+            .args(["--to", "0.24", "--guess", "twist:2", "-o"])
+            .arg(out);
+        c
+    };
+    let mut rng = Rng(19);
+    for (job, k) in [
+        ("neb", pick(&mut rng, 5, 150)),
+        ("continue", pick(&mut rng, 3, 8)),
+    ] {
+        let command = |out: &Path| match job {
+            "neb" => {
+                let mut c = bin();
+                c.arg("neb").arg(&scene).arg("-o").arg(out);
+                c
+            }
+            _ => continued(out),
+        };
+        let reference = dir.join(format!("{job}-reference.h5"));
+        assert_exit(&command(&reference).output().unwrap(), 0);
+        let expected = contents(&reference);
+        assert!(expected.contains_key("/around/coefficients/r"), "{job}");
+        let out = dir.join(format!("{job}.h5"));
+        let checkpoint = dir.join(format!("{job}.checkpoint.h5"));
+        let pause = Pause::new(&dir, &format!("pause-{job}"));
+        let mut child = paused(&mut command(&out), &pause, &format!("top:{k}"));
+        pause.signal(&mut child, libc::SIGTERM, 1);
+        pause.go();
+        let stderr = assert_exit(&finished(child), 4);
+        assert!(stderr.contains(&format!("{job} --resume")), "{stderr}");
+        assert!(!out.exists() && checkpoint.exists(), "{job}");
+        assert!(
+            checkpointfile::read(&checkpoint).is_ok(),
+            "{job}: the checkpoint reads back"
+        );
+        assert_resumed(
+            job,
+            &checkpoint,
+            None,
+            (&expected, &out),
+            &format!("2-D {job} stopped at top {k}"),
+        );
+    }
+}

@@ -271,9 +271,8 @@ fn bad_guesses_are_refused_by_name() {
 }
 
 /// Every command that does not take a 2-D scene yet refuses it naming
-/// `discretization.n_u`, exit 1, instead of ignoring `n_u`: `continue
-/// --checkpoint`, `minima`, `converge`, `relax --adapt` (`neb`'s refusals:
-/// tests/cli_surface_neb.rs).
+/// `discretization.n_u`, exit 1, instead of ignoring `n_u`: `minima`,
+/// `converge`, `relax --adapt` (`neb`'s refusals: tests/cli_surface_neb.rs).
 #[test]
 fn commands_without_2d_support_refuse_by_name() {
     let dir = common::tmpdir("cli-surface-refuse");
@@ -298,4 +297,55 @@ fn commands_without_2d_support_refuse_by_name() {
         assert!(e.contains("`discretization.n_u`"), "{args:?}: {e}");
         assert!(!out.exists(), "{args:?}");
     }
+}
+
+/// A sweep over the one-sided actuation's amplitude (`spontaneous.around.0.cos`,
+/// an entry of an array of tables) on a small 2-D scene (n = n_u = 8), with
+/// `relax` and with `continue` at each point: every point runs on the
+/// surface model (exit 0; `continue` to a = 0.2, before the fold, with a
+/// checkpoint kept as for any point), and the summary's energies are those of
+/// the library's 2-D relaxation at each amplitude (1e-12 relative).
+#[test]
+fn sweeps_run_2d_points() {
+    use pellicle::jobs::guess::Guess;
+    use pellicle::jobs::surface::{self, SurfaceGuess};
+    let dir = common::tmpdir("cli-surface-sweep");
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(BENT))
+        .unwrap()
+        .replace("n = 16", "n = 8")
+        .replace("n_u = 16", "n_u = 8")
+        .replace("samples_v = 101", "samples_v = 21")
+        .replace("samples_u = 65", "samples_u = 17");
+    std::fs::write(dir.join("small.toml"), &text).unwrap();
+    let sweep = |job: &str, extra: &str| {
+        let file = dir.join(format!("{job}.toml"));
+        std::fs::write(
+            &file,
+            format!("scene = \"small.toml\"\njob = \"{job}\"\noutput = \"{job}\"\nguess = \"twist:2\"\n{extra}[axes]\n\"spontaneous.around.0.cos\" = [0.1, 0.15]\n"),
+        )
+        .unwrap();
+        let run = common::bin()
+            .args(["sweep", file.to_str().unwrap(), "--jobs", "2"])
+            .output()
+            .unwrap();
+        common::assert_exit(&run, 0);
+        hdf5::File::open(dir.join(job).join("summary.h5")).unwrap()
+    };
+    let scene = Scene::load(&dir.join("small.toml")).unwrap();
+    let relaxed = sweep("relax", "");
+    let energies: Vec<f64> = relaxed.dataset("energy").unwrap().read_raw().unwrap();
+    for (a, e) in [0.1, 0.15].iter().zip(&energies) {
+        let at = scene.with_value("spontaneous.around.0.cos", *a).unwrap();
+        let r = surface::relax(&at, &SurfaceGuess::Axisymmetric(Guess::Twist(2.0))).unwrap();
+        assert!(r.is_minimum());
+        let own = r.relaxation.energy;
+        println!("a = {a}: sweep {e:.12}, library {own:.12}");
+        assert!((own - e).abs() <= 1e-12 * own, "{own} vs {e}");
+    }
+    let continued = sweep(
+        "continue",
+        "continue = { param = \"moduli.T\", from = 1.0, to = 1.2 }\n",
+    );
+    let status: Vec<f64> = continued.dataset("status").unwrap().read_raw().unwrap();
+    assert_eq!(status, vec![0.0, 0.0]);
 }

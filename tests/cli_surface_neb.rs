@@ -133,9 +133,10 @@ fn a_band_between_bent_twins_from_the_command_line() {
     assert!((other - barrier).abs() <= 1e-9, "{other} vs {barrier}");
 }
 
-/// What `neb` does not take on a 2-D scene yet is refused naming
-/// `discretization.n_u` (exit 1, nothing written); two ends that relax to
-/// the same minimum are refused as for an axisymmetric band.
+/// What `neb` does not take on a 2-D scene yet (`--adapt`, `--initial`,
+/// `--network`) is refused naming `discretization.n_u` (exit 1, nothing
+/// written); two ends that relax to the same minimum are refused as for an
+/// axisymmetric band.
 #[test]
 fn what_a_2d_band_does_not_take_is_refused_by_name() {
     let dir = common::tmpdir("cli-surface-neb-refuse");
@@ -147,7 +148,7 @@ fn what_a_2d_band_does_not_take_is_refused_by_name() {
     for args in [
         vec!["neb", sf, "--adapt", "1e-3"],
         vec!["neb", sf, "--initial", o],
-        vec!["neb", sf, "--checkpoint", o],
+        vec!["neb", sf, "--network", o],
     ] {
         let run = common::run_to(&args, &out);
         let e = common::assert_exit(&run, 1);

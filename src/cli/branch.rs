@@ -9,7 +9,6 @@ use crate::files::shapefile;
 use crate::jobs::guess::Named;
 use crate::scene::{resources, Scene};
 use std::io::Write;
-use std::ops::ControlFlow;
 use std::path::PathBuf;
 
 /// What `continue` is asked.
@@ -97,10 +96,10 @@ pub fn run(args: Args) -> Result<Exit> {
             };
             (job, Some(c), ck.clone())
         }
-        (None, Some(scene_path), Some(request)) => match new_job(&args, scene_path, request)? {
-            ControlFlow::Continue((job, checkpoint)) => (job, None, checkpoint),
-            ControlFlow::Break(exit) => return Ok(exit),
-        },
+        (None, Some(scene_path), Some(request)) => {
+            let (job, checkpoint) = new_job(&args, scene_path, request)?;
+            (job, None, checkpoint)
+        }
         _ => {
             return Err(Error::Argument(
                 "continue: give a scene, --param and --to (or --resume CHECKPOINT.h5)".into(),
@@ -112,14 +111,28 @@ pub fn run(args: Args) -> Result<Exit> {
         &job.scene_name,
         &format!("{} (scene of the job)", checkpoint.display()),
     )?;
+    let two_d = scene.discretization.around.is_some();
     resources::check(
         &scene,
-        if job.request.barriers > 0 {
+        if job.request.barriers > 0 && !two_d {
             resources::Job::Band
         } else {
             resources::Job::Shape
         },
     )?;
+    if two_d {
+        let recorder = checkpoints::begin(
+            checkpoint,
+            Job::Continue(job.clone()),
+            scene.checkpoint,
+            resumed,
+        )?;
+        let code = crate::cli::branch_surface::run(&job, &scene, &recorder)?;
+        if code != Exit::Stopped {
+            checkpoints::served(&recorder)?;
+        }
+        return Ok(code);
+    }
     let guess = shapefile::guess(&job.guess)?;
     let recorder = checkpoints::begin(
         checkpoint,
@@ -164,13 +177,12 @@ pub fn run(args: Args) -> Result<Exit> {
 }
 
 /// The job of a `continue` that does not resume: from the arguments and the
-/// scene at `scene_path`, with its checkpoint's path; or, on a scene with
-/// `discretization.n_u`, the exit status of the 2-D job (run here).
+/// scene at `scene_path`, with its checkpoint's path.
 fn new_job(
     args: &Args,
     scene_path: &std::path::Path,
     request: crate::jobs::branch::Request,
-) -> Result<ControlFlow<Exit, (crate::files::checkpointfile::ContinueJob, PathBuf)>> {
+) -> Result<(crate::files::checkpointfile::ContinueJob, PathBuf)> {
     let scene = Scene::load(scene_path)?;
     let out = args.output.clone().unwrap_or_else(|| {
         let p = PathBuf::from(&scene.output.path);
@@ -179,15 +191,21 @@ fn new_job(
             p.file_stem().and_then(|s| s.to_str()).unwrap_or("out")
         ))
     });
-    if scene.discretization.around.is_some() {
-        let asked = (args.guess.as_str(), args.checkpoint.is_some());
-        return crate::cli::branch_surface::run(&scene, asked, &request, &out)
-            .map(ControlFlow::Break);
-    }
     // a saved shape by its absolute path (a resumed job may run elsewhere)
-    let guess = match args.guess.parse::<Named>()? {
-        Named::File(p) => absolute(&p)?.display().to_string(),
-        _ => args.guess.clone(),
+    let file = if scene.discretization.around.is_some() {
+        match args.guess.parse::<crate::jobs::surface::NamedSurface>()? {
+            crate::jobs::surface::NamedSurface::File(p) => Some(p),
+            _ => None,
+        }
+    } else {
+        match args.guess.parse::<Named>()? {
+            Named::File(p) => Some(p),
+            _ => None,
+        }
+    };
+    let guess = match file {
+        Some(p) => absolute(&p)?.display().to_string(),
+        None => args.guess.clone(),
     };
     let checkpoint = args
         .checkpoint
@@ -200,5 +218,5 @@ fn new_job(
         request,
         output: absolute(&out)?,
     };
-    Ok(ControlFlow::Continue((job, checkpoint)))
+    Ok((job, checkpoint))
 }

@@ -1,36 +1,26 @@
 //! `pellicle continue` on a scene with `discretization.n_u` (shapes without
-//! axial symmetry, [`crate::jobs::surface_branch`]): the 2-D branches, their
-//! table, the 2-D branch file and the exit status.
+//! axial symmetry, [`crate::jobs::surface_branch`]): the 2-D branches
+//! (checkpointed as the axisymmetric job's), their table, the 2-D branch file
+//! and the exit status.
 
 use crate::cli::progress::Spinner;
 use crate::cli::report;
+use crate::control::checkpoints::{Followed, Shared};
 use crate::error::{Error, Exit, Result};
+use crate::files::checkpointfile::ContinueJob;
 use crate::files::surfaceshape;
-use crate::jobs::branch::Request;
 use crate::jobs::surface::NamedSurface;
 use crate::model::surface::SurfaceModel;
-use crate::scene::{resources, Scene};
+use crate::scene::Scene;
 use std::io::Write;
-use std::path::Path;
 
-/// `continue` on the 2-D `scene` as `request` asks, from `guess` (a guess
-/// as for the 2-D `relax`), written to `out`; a checkpoint asked for
-/// (`checkpoint`) refused by name.
-pub fn run(
-    scene: &Scene,
-    (guess, checkpoint): (&str, bool),
-    request: &Request,
-    out: &Path,
-) -> Result<Exit> {
-    if checkpoint {
-        return Err(Error::Scene {
-            file: scene.name.clone(),
-            key: "discretization.n_u".into(),
-            reason: "continue --checkpoint does not take shapes without axial symmetry yet: run continue without it".into(),
-        });
-    }
-    resources::check(scene, resources::Job::Shape)?;
-    let named: NamedSurface = guess.parse()?;
+/// The `continue` job `job` on its 2-D `scene`, from its guess (a guess as
+/// for the 2-D `relax`), each branch followed by a spinner and the
+/// checkpoint `recorder` (a resumed job's finished branches taken as they
+/// were). Stopped by a signal: [`Exit::Stopped`], the checkpoint written.
+pub fn run(job: &ContinueJob, scene: &Scene, recorder: &Shared) -> Result<Exit> {
+    let request = &job.request;
+    let named: NamedSurface = job.guess.parse()?;
     let start = scene.with_value(
         &request.key,
         request.from.unwrap_or(scene.value(&request.key)?),
@@ -43,9 +33,18 @@ pub fn run(
         "continue {} in {} (surface)",
         scene.name, request.key
     ));
-    let ran = crate::jobs::surface_branch::run(scene, &guess, request, &mut spinner);
+    let ran = crate::jobs::surface_branch::run(
+        scene,
+        &guess,
+        request,
+        &mut Followed::new(&mut spinner, recorder),
+    );
     spinner.finish();
-    let sc = ran?;
+    let sc = match ran {
+        Err(Error::Stopped) => return Ok(Exit::Stopped),
+        other => other?,
+    };
+    let out = &job.output;
     crate::files::surfacebranch::write(out, &sc)?;
     let c = &sc.continuation;
     let mut stdout = std::io::stdout();

@@ -88,6 +88,15 @@ pub fn run(args: Args) -> Result<Exit> {
         &format!("{} (scene of the job)", checkpoint.display()),
     )?;
     resources::check(&scene, resources::Job::Band)?;
+    if scene.discretization.around.is_some() {
+        let recorder =
+            checkpoints::begin(checkpoint, Job::Neb(job.clone()), scene.checkpoint, resumed)?;
+        let code = crate::cli::neb_surface::run(&job, &scene, &recorder)?;
+        if code != Exit::Stopped {
+            checkpoints::served(&recorder)?;
+        }
+        return Ok(code);
+    }
     let model = Model::new(&scene);
     let out = job.output.clone();
     let source = source(&job, &scene, &model)?;
@@ -312,21 +321,14 @@ fn new_job(args: &Args) -> Result<ControlFlow<Exit, (NebJob, PathBuf)>> {
         }
     };
     if scene.discretization.around.is_some() {
-        let unsupported = [
-            ("--initial", args.initial.is_some()),
-            ("--network", args.network.is_some()),
-            ("--adapt", args.adapt.is_some()),
-            ("--checkpoint", args.checkpoint.is_some()),
-        ]
-        .into_iter()
-        .find_map(|(flag, given)| given.then_some(flag));
-        let asked = crate::cli::neb_surface::Asked {
-            from: args.from.as_deref(),
-            to: args.to.as_deref(),
-            output: args.output.as_deref(),
-            unsupported,
-        };
-        return crate::cli::neb_surface::run(&asked, &scene).map(ControlFlow::Break);
+        crate::cli::neb_surface::refuse(
+            &scene,
+            [
+                ("--initial", args.initial.is_some()),
+                ("--network", args.network.is_some()),
+                ("--adapt", args.adapt.is_some()),
+            ],
+        )?;
     }
     let out = args
         .output

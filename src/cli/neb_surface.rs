@@ -1,61 +1,63 @@
 //! `pellicle neb` on a scene with `discretization.n_u` (shapes without axial
 //! symmetry, [`crate::jobs::surface_band`]): both ends relaxed and certified,
-//! the band and its chain, the 2-D path file, the report and the exit status.
+//! the band and its chain (checkpointed as the axisymmetric job's), the 2-D
+//! path file, the report and the exit status.
 
 use crate::cli::progress::{BandProgress, Spinner};
 use crate::cli::report;
+use crate::control::checkpoints::{Checkpointed, Shared};
 use crate::control::testhook;
 use crate::error::{Error, Exit, Result};
+use crate::files::checkpointfile::NebJob;
 use crate::files::{surfacepath, surfaceshape};
 use crate::jobs::surface::{NamedSurface, SurfaceGuess};
 use crate::jobs::surface_band::{self, SurfacePath};
 use crate::model::surface::SurfaceModel;
-use crate::scene::{resources, Scene};
+use crate::scene::Scene;
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-/// What `neb` is asked on a 2-D scene: the shape files `--from`/`--to`,
-/// the output, and the first option given that a 2-D scene does not take
-/// yet.
-pub struct Asked<'a> {
-    pub from: Option<&'a Path>,
-    pub to: Option<&'a Path>,
-    pub output: Option<&'a Path>,
-    pub unsupported: Option<&'a str>,
-}
-
-/// `neb` on the 2-D `scene`: from `--from`/`--to` (2-D shapes of the scene,
-/// or axisymmetric ones, embedded) or the scene's `neb.from` and `neb.to`
-/// (guesses as for the 2-D `relax`); an option it does not take yet refused
-/// naming `discretization.n_u`.
-pub fn run(asked: &Asked, scene: &Scene) -> Result<Exit> {
-    if let Some(flag) = asked.unsupported {
-        return Err(Error::Scene {
+/// The refusal, naming `discretization.n_u`, of the first option of `neb`
+/// that is `given` and that a 2-D scene does not take yet.
+pub fn refuse<const N: usize>(scene: &Scene, given: [(&str, bool); N]) -> Result<()> {
+    match given.iter().find(|(_, g)| *g) {
+        None => Ok(()),
+        Some((flag, _)) => Err(Error::Scene {
             file: scene.name.clone(),
             key: "discretization.n_u".into(),
             reason: format!(
                 "neb {flag} does not take shapes without axial symmetry yet: run neb from two guesses or with --from/--to"
             ),
-        });
+        }),
     }
-    resources::check(scene, resources::Job::Band)?;
+}
+
+/// The `neb` job `job` on its 2-D `scene`: from `--from`/`--to` (2-D shapes
+/// of the scene, or axisymmetric ones, embedded) or the scene's `neb.from`
+/// and `neb.to` (guesses as for the 2-D `relax`); each band followed by a
+/// progress bar and the checkpoint `recorder` (a resumed job's finished
+/// bands taken as they were). Stopped by a signal: [`Exit::Stopped`], the
+/// checkpoint written.
+pub fn run(job: &NebJob, scene: &Scene, recorder: &Shared) -> Result<Exit> {
     let surface = SurfaceModel::new(scene)?;
-    let (from, to) = ends(asked, scene, &surface)?;
-    let out = asked
-        .output
-        .map_or_else(|| PathBuf::from(&scene.output.path), Path::to_path_buf);
+    let (from, to) = ends(job, scene, &surface)?;
+    let out = &job.output;
     let spinner = Spinner::new(&format!("endpoints {} (surface)", scene.name));
     let ends = surface_band::endpoints(scene, &from, &to);
     spinner.finish();
     let (a, b) = ends?;
-    let mut bar = BandProgress::new(
+    let bar = BandProgress::new(
         &format!("band {} (surface)", scene.name),
         scene.neb.settings.max_iter,
     );
-    let path = surface_band::run(scene, &surface, (&a, &b), &mut bar);
-    bar.finish();
-    let path = path?;
-    surfacepath::write(&out, scene, &surface, &path)?;
+    let mut observer = Checkpointed::boxed(Box::new(bar), recorder);
+    let path = surface_band::run(scene, &surface, (&a, &b), observer.as_mut());
+    drop(observer);
+    let path = match path {
+        Err(Error::Stopped) => return Ok(Exit::Stopped),
+        other => other?,
+    };
+    surfacepath::write(out, scene, &surface, &path)?;
     testhook::reached("written");
     let mut stdout = std::io::stdout();
     let _ = write!(stdout, "{}", report::chain(scene, &path.chain));
@@ -67,7 +69,7 @@ pub fn run(asked: &Asked, scene: &Scene) -> Result<Exit> {
 /// The two ends: `--from`/`--to` where given, else the scene's `neb.from`
 /// and `neb.to`, their shape files read.
 fn ends(
-    asked: &Asked,
+    job: &NebJob,
     scene: &Scene,
     surface: &SurfaceModel,
 ) -> Result<(SurfaceGuess, SurfaceGuess)> {
@@ -85,8 +87,8 @@ fn ends(
             })?
             .parse()
     };
-    let from = named("from", asked.from, &scene.neb.from)?;
-    let to = named("to", asked.to, &scene.neb.to)?;
+    let from = named("from", job.from.as_deref(), &scene.neb.from)?;
+    let to = named("to", job.to.as_deref(), &scene.neb.to)?;
     Ok((
         surfaceshape::resolve(from, scene, surface)?,
         surfaceshape::resolve(to, scene, surface)?,
