@@ -53,7 +53,8 @@ fn image(f: &hdf5::File, surface: &SurfaceModel, i: usize) -> Vec<f64> {
 /// negative eigenvalue of the 2-D Hessian by an independent count
 /// (`count_below` on the stored state) and its gradient is at 1e-8; every
 /// minimum along the path is a critical point (gradient at 1e-6) without a
-/// negative eigenvalue; the ends are twins (same energy to 1e-12); every
+/// negative eigenvalue, and none recurs along the path (farther apart than
+/// 1e-3 of its arclength); the ends are twins (same energy to 1e-12); every
 /// image agrees with the finer rule to 1e-3, as the file says. From the
 /// two saved shapes `--from`/`--to` the same path comes out (barrier to
 /// 1e-9).

@@ -193,6 +193,7 @@ pub fn through(
         minima.push(w[1].clone());
         segments.extend(parts);
     }
+    split_iterations += without_loops(segments_of.metric(), &mut minima, &mut segments);
     let whole = join(segments_of.metric(), &segments);
     Ok(Chain {
         minima,
@@ -234,7 +235,7 @@ pub fn run_on(
 ) -> Result<Chain> {
     let mut budget = MAX_SEGMENTS - 1;
     let (mut split_iterations, mut capped) = (0, false);
-    let (inner, segments) = relax(
+    let (inner, mut segments) = relax(
         segments_of,
         from,
         to,
@@ -245,6 +246,7 @@ pub fn run_on(
     let mut minima = vec![from.clone()];
     minima.extend(inner);
     minima.push(to.clone());
+    split_iterations += without_loops(segments_of.metric(), &mut minima, &mut segments);
     let whole = join(segments_of.metric(), &segments);
     Ok(Chain {
         minima,
@@ -349,6 +351,58 @@ fn intermediate_minima(
     found
 }
 
+/// Cuts the loops out of a chain ([`cut_loops`]): a minimum that recurs
+/// further along it is the same point to [`DISTINCT`] × the whole chain's
+/// arclength in `metric` (a band split at an intermediate minimum can meet
+/// one that an earlier part of the chain already passes). Returns the band
+/// iterations of the segments left out.
+fn without_loops(
+    metric: &dyn Metric,
+    minima: &mut Vec<Endpoint>,
+    segments: &mut Vec<Transition>,
+) -> usize {
+    let length: f64 = segments
+        .iter()
+        .map(|t| t.profile.s[t.profile.s.len() - 1])
+        .sum();
+    let same =
+        |a: &Endpoint, b: &Endpoint| a.distance_to(metric, &b.relaxation.x) <= DISTINCT * length;
+    cut_loops(minima, segments, same)
+        .iter()
+        .map(|t| t.band.iterations)
+        .sum()
+}
+
+/// Where a minimum of the chain `minima` (joined by `segments`, segment `k`
+/// from minimum `k` to `k + 1`) recurs further along it (`same`), the
+/// segments between its first and its last occurrence are left out and one
+/// occurrence stays: the first, or the chain's end where it recurs there (so
+/// that the ends keep their origins); from the start of the chain on.
+/// Returns the segments left out.
+fn cut_loops<M, S>(
+    minima: &mut Vec<M>,
+    segments: &mut Vec<S>,
+    same: impl Fn(&M, &M) -> bool,
+) -> Vec<S> {
+    let mut dropped = vec![];
+    let mut i = 0;
+    while i < minima.len() {
+        let last = (i + 1..minima.len())
+            .rev()
+            .find(|&j| same(&minima[i], &minima[j]));
+        if let Some(j) = last {
+            dropped.extend(segments.drain(i..j));
+            if j == minima.len() - 1 {
+                minima.drain(i..j);
+            } else {
+                minima.drain(i + 1..=j);
+            }
+        }
+        i += 1;
+    }
+    dropped
+}
+
 /// The segments joined into one band and analysed as one: images, energies,
 /// gradients and forces concatenated (each shared minimum once), histories one
 /// after the other, the profile over the whole, and the highest segment's saddle
@@ -426,5 +480,54 @@ fn join(metric: &dyn Metric, segments: &[Transition]) -> Transition {
         saddle,
         saddle_force: top.saddle_force,
         refinement: top.refinement.clone(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::cut_loops;
+
+    /// A chain of labelled minima (equal labels: the same point) and its
+    /// segments `(from, to)` by position, cut.
+    fn cut(labels: &[u8]) -> (Vec<u8>, Vec<(usize, usize)>, Vec<(usize, usize)>) {
+        let mut minima = labels.to_vec();
+        let mut segments: Vec<(usize, usize)> = (0..labels.len() - 1).map(|k| (k, k + 1)).collect();
+        let dropped = cut_loops(&mut minima, &mut segments, |a, b| a == b);
+        (minima, segments, dropped)
+    }
+
+    #[test]
+    fn a_chain_without_recurring_minima_is_kept() {
+        let (minima, segments, dropped) = cut(&[0, 1, 2, 3]);
+        assert_eq!(minima, vec![0, 1, 2, 3]);
+        assert_eq!(segments, vec![(0, 1), (1, 2), (2, 3)]);
+        assert!(dropped.is_empty());
+    }
+
+    /// `0 → A → B → C → D → A → B → A → D → C → 9` (the shape of a chain the
+    /// 2-D band of configs/surface/bent.toml met): the first `A` is joined by
+    /// the segment after its last occurrence, then `D`'s loop is cut the same
+    /// way; what stays is a chain from each kept minimum on by the segment
+    /// that leaves its last occurrence.
+    #[test]
+    fn recurring_minima_are_cut_from_their_first_to_their_last_occurrence() {
+        let labels = [0, 1, 2, 3, 4, 1, 2, 1, 4, 3, 9];
+        let (minima, segments, dropped) = cut(&labels);
+        assert_eq!(minima, vec![0, 1, 4, 3, 9]);
+        assert_eq!(segments, vec![(0, 1), (7, 8), (8, 9), (9, 10)]);
+        assert_eq!(dropped.len(), 6);
+        for (k, (from, to)) in segments.iter().enumerate() {
+            // each segment joins the kept minima it stands between
+            assert_eq!((labels[*from], labels[*to]), (minima[k], minima[k + 1]));
+        }
+    }
+
+    /// Where the end recurs inside the chain, the end stays (its origin) and
+    /// the chain reaches it by the segment into its first occurrence.
+    #[test]
+    fn a_recurring_end_stays_the_end() {
+        let (minima, segments, _) = cut(&[0, 1, 5, 2, 5]);
+        assert_eq!(minima, vec![0, 1, 5]);
+        assert_eq!(segments, vec![(0, 1), (1, 2)]);
     }
 }
