@@ -489,9 +489,12 @@ mod tests {
 
     /// A chain of labelled minima (equal labels: the same point) and its
     /// segments `(from, to)` by position, cut.
-    fn cut(labels: &[u8]) -> (Vec<u8>, Vec<(usize, usize)>, Vec<(usize, usize)>) {
+    /// A segment by the positions of the minima it joins.
+    type Segment = (usize, usize);
+
+    fn cut(labels: &[u8]) -> (Vec<u8>, Vec<Segment>, Vec<Segment>) {
         let mut minima = labels.to_vec();
-        let mut segments: Vec<(usize, usize)> = (0..labels.len() - 1).map(|k| (k, k + 1)).collect();
+        let mut segments: Vec<Segment> = (0..labels.len() - 1).map(|k| (k, k + 1)).collect();
         let dropped = cut_loops(&mut minima, &mut segments, |a, b| a == b);
         (minima, segments, dropped)
     }
