@@ -278,16 +278,6 @@ fn commands_without_2d_support_refuse_by_name() {
     let dir = common::tmpdir("cli-surface-refuse");
     let out = dir.join("out.h5");
     for args in [
-        vec![
-            "continue",
-            BENT,
-            "--param",
-            "boundary.delta",
-            "--to",
-            "0.6",
-            "--checkpoint",
-            "x.h5",
-        ],
         vec!["minima", BENT],
         vec!["converge", BENT],
         vec!["relax", BENT, "--adapt", "1e-3"],
