@@ -1,5 +1,5 @@
 //! Cost of one energy, gradient and Hessian evaluation of the default scene (per
-//! Gauss point), of one iteration of the Newton band, of one image's Newton-band
+//! Gauss point) and of the surface model beside the axisymmetric one, of one iteration of the Newton band, of one image's Newton-band
 //! matrix `|H| + cM` (banded against the dense
 //! eigendecomposition it replaced) as the mesh is refined, and of the whole NEB job
 //! (endpoints, band, saddle refinement) of the default scene and of a stiff one
@@ -72,6 +72,62 @@ fn evaluations(c: &mut Criterion) {
         });
         g.bench_function(format!("energy, gradient and Hessian, {label}"), |b| {
             b.iter(|| land.hessian_into(std::hint::black_box(&x), &mut grad, &mut hess))
+        });
+    }
+    g.finish();
+}
+
+/// One energy; energy and gradient; energy, gradient and banded Hessian of
+/// the surface model (shapes without axial symmetry) at the bent twisted
+/// minimum of configs/surface/bent.toml (n = 16, n_u = 16) and at n = 32,
+/// beside the axisymmetric model of the same scene at its `u`-average
+/// (criterion's throughput is per Gauss point: `n q · n_u q_u` of the
+/// surface, `n q` of the axisymmetric model).
+fn surface_evaluations(c: &mut Criterion) {
+    use pellicle::jobs::surface::{self, SurfaceGuess};
+    use pellicle::numerics::banded::SymBanded;
+    use pellicle::numerics::landscape::Landscape;
+    let mut g = c.benchmark_group("surface evaluation");
+    for n in [16, 32] {
+        let mut scene = config("surface/bent");
+        scene.discretization.n = n;
+        let r = surface::relax(&scene, &SurfaceGuess::Axisymmetric(Guess::Twist(2.0))).unwrap();
+        let (model, x) = (&r.surface, &r.relaxation.x);
+        g.throughput(criterion::Throughput::Elements(
+            model.landscape.points() as u64
+        ));
+        let (mut grad, mut hess) = (
+            vec![0.0; model.dim()],
+            SymBanded::zeros(model.dim(), model.landscape.bandwidth()),
+        );
+        let label = format!("surface, n = {n}, n_u = 16");
+        g.bench_function(format!("energy, {label}"), |b| {
+            b.iter(|| model.energy(std::hint::black_box(x)))
+        });
+        g.bench_function(format!("energy and gradient, {label}"), |b| {
+            b.iter(|| model.gradient_into(std::hint::black_box(x), &mut grad))
+        });
+        g.bench_function(format!("energy, gradient and Hessian, {label}"), |b| {
+            b.iter(|| model.hessian_into(std::hint::black_box(x), &mut grad, &mut hess))
+        });
+        let axis = &model.axisymmetric;
+        let mean = model.mean_over_u(x);
+        let (points, kd) = match axis {
+            Model::Full(m) => (m.basis.points(), m.bandwidth()),
+            Model::Reduced(m) => (m.basis.points(), m.bandwidth()),
+        };
+        g.throughput(criterion::Throughput::Elements(points as u64));
+        let land = axis.landscape();
+        let (mut grad, mut hess) = (vec![0.0; land.dim()], SymBanded::zeros(land.dim(), kd));
+        let label = format!("axisymmetric, n = {n}");
+        g.bench_function(format!("energy, {label}"), |b| {
+            b.iter(|| land.energy(std::hint::black_box(&mean)))
+        });
+        g.bench_function(format!("energy and gradient, {label}"), |b| {
+            b.iter(|| land.gradient_into(std::hint::black_box(&mean), &mut grad))
+        });
+        g.bench_function(format!("energy, gradient and Hessian, {label}"), |b| {
+            b.iter(|| land.hessian_into(std::hint::black_box(&mean), &mut grad, &mut hess))
         });
     }
     g.finish();
@@ -370,6 +426,7 @@ criterion_group!(
     benches,
     path_file,
     evaluations,
+    surface_evaluations,
     band_iteration,
     image_matrix,
     certificate,

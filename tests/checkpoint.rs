@@ -402,25 +402,6 @@ fn sigterm_during_a_continuation_then_resume_ends_at_the_uninterrupted_branches(
     );
 }
 
-/// The small 2-D bent scene (n = n_u = 8, 5 images; `configs/surface/bent.toml`)
-/// with a checkpoint every band iteration and branch step.
-fn surface_scene(dir: &Path) -> PathBuf {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/configs/surface/bent.toml"
-    ))
-    .unwrap()
-    .replace("n = 16", "n = 8")
-    .replace("n_u = 16", "n_u = 8")
-    .replace("images = 15", "images = 5")
-    .replace("samples_v = 101", "samples_v = 21")
-    .replace("samples_u = 65", "samples_u = 17")
-        + "\n[checkpoint]\nevery = 1\n";
-    let p = dir.join("surface.toml");
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
 /// Shapes without axial symmetry resume as the axisymmetric jobs do: `neb`
 /// on the small 2-D scene (a chain of four bands, about 180 iterations)
 /// stopped by SIGTERM at a chosen iteration (exit 4, its checkpoint
@@ -432,7 +413,7 @@ fn surface_scene(dir: &Path) -> PathBuf {
 #[test]
 fn sigterm_during_2d_jobs_then_resume_ends_at_the_uninterrupted_files() {
     let dir = tmpdir("checkpoint-surface");
-    let scene = surface_scene(&dir);
+    let scene = common::small_bent(&dir, "[checkpoint]\nevery = 1\n");
     let continued = |out: &Path| {
         let mut c = bin();
         c.arg("continue")

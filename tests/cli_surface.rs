@@ -300,13 +300,7 @@ fn sweeps_run_2d_points() {
     use pellicle::jobs::guess::Guess;
     use pellicle::jobs::surface::{self, SurfaceGuess};
     let dir = common::tmpdir("cli-surface-sweep");
-    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(BENT))
-        .unwrap()
-        .replace("n = 16", "n = 8")
-        .replace("n_u = 16", "n_u = 8")
-        .replace("samples_v = 101", "samples_v = 21")
-        .replace("samples_u = 65", "samples_u = 17");
-    std::fs::write(dir.join("small.toml"), &text).unwrap();
+    let small = common::small_bent(&dir, "");
     let sweep = |job: &str, extra: &str| {
         let file = dir.join(format!("{job}.toml"));
         std::fs::write(
@@ -321,7 +315,7 @@ fn sweeps_run_2d_points() {
         common::assert_exit(&run, 0);
         hdf5::File::open(dir.join(job).join("summary.h5")).unwrap()
     };
-    let scene = Scene::load(&dir.join("small.toml")).unwrap();
+    let scene = Scene::load(&small).unwrap();
     let relaxed = sweep("relax", "");
     let energies: Vec<f64> = relaxed.dataset("energy").unwrap().read_raw().unwrap();
     for (a, e) in [0.1, 0.15].iter().zip(&energies) {

@@ -15,24 +15,8 @@ use pellicle::model::surface::SurfaceModel;
 use pellicle::numerics::landscape::Landscape;
 use pellicle::numerics::metric::Metric;
 use pellicle::scene::Scene;
-use std::path::{Path, PathBuf};
 
 const KEY: &str = "spontaneous.around.0.cos";
-
-/// The small bent scene in `dir`.
-fn small_scene(dir: &Path) -> PathBuf {
-    let text = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/surface/bent.toml"),
-    )
-    .unwrap()
-    .replace("n = 16", "n = 8")
-    .replace("n_u = 16", "n_u = 8")
-    .replace("samples_v = 101", "samples_v = 21")
-    .replace("samples_u = 65", "samples_u = 17");
-    let p = dir.join("small.toml");
-    std::fs::write(&p, text).unwrap();
-    p
-}
 
 fn f64s(f: &hdf5::Group, name: &str) -> Vec<f64> {
     f.dataset(name).unwrap().read_raw().unwrap()
@@ -68,7 +52,7 @@ fn at(scene: &Scene, a: f64) -> (Scene, SurfaceModel) {
 #[test]
 fn one_sided_actuation_bends_the_cell_then_snaps_at_a_located_fold() {
     let dir = common::tmpdir("cli-surface-continue");
-    let scene_file = small_scene(&dir);
+    let scene_file = common::small_bent(&dir, "");
     let out = dir.join("branch.h5");
     let run = common::run_to(
         &[

@@ -12,23 +12,6 @@ use pellicle::model::surface::SurfaceModel;
 use pellicle::numerics::landscape::Landscape;
 use pellicle::numerics::metric::Metric;
 use pellicle::scene::Scene;
-use std::path::{Path, PathBuf};
-
-/// The small bent scene in `dir` (its path file `out`).
-fn small_scene(dir: &Path) -> PathBuf {
-    let text = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/surface/bent.toml"),
-    )
-    .unwrap()
-    .replace("n = 16", "n = 8")
-    .replace("n_u = 16", "n_u = 8")
-    .replace("images = 15", "images = 5")
-    .replace("samples_v = 101", "samples_v = 21")
-    .replace("samples_u = 65", "samples_u = 17");
-    let p = dir.join("small.toml");
-    std::fs::write(&p, text).unwrap();
-    p
-}
 
 fn f64s(f: &hdf5::File, name: &str) -> Vec<f64> {
     f.dataset(name).unwrap().read_raw().unwrap()
@@ -61,7 +44,7 @@ fn image(f: &hdf5::File, surface: &SurfaceModel, i: usize) -> Vec<f64> {
 #[test]
 fn a_band_between_bent_twins_from_the_command_line() {
     let dir = common::tmpdir("cli-surface-neb");
-    let scene_file = small_scene(&dir);
+    let scene_file = common::small_bent(&dir, "");
     let sf = scene_file.to_str().unwrap();
     let out = dir.join("band.h5");
     let stdout = common::success_stdout(&common::run_to(&["neb", sf], &out));
@@ -141,7 +124,7 @@ fn a_band_between_bent_twins_from_the_command_line() {
 #[test]
 fn what_a_2d_band_does_not_take_is_refused_by_name() {
     let dir = common::tmpdir("cli-surface-neb-refuse");
-    let scene_file = small_scene(&dir);
+    let scene_file = common::small_bent(&dir, "");
     let sf = scene_file.to_str().unwrap();
     let out = dir.join("out.h5");
     let other = dir.join("x.h5");

@@ -697,13 +697,7 @@ pub fn surface_path(
 ) -> String {
     let a = scene.discretization.around.as_ref();
     let saddle = &p.chain.whole.saddle;
-    let (worst, d) = p
-        .rules
-        .iter()
-        .enumerate()
-        .map(|(i, r)| (i, r.relative_difference))
-        .max_by(|x, y| x.1.total_cmp(&y.1))
-        .unwrap_or((0, 0.0));
+    let (worst, d) = worst_rule(&p.rules);
     format!(
         "around the cell: n_u = {}, p_u = {}, q_u = {}; the highest saddle (image {}) has {} negative eigenvalues of the 2-D Hessian (inertia of its LDLᵀ)\nfiner rule (twice the Gauss points per span in u and v): at the saddle relative difference {:.2e}; largest over the images {:.2e} (image {worst}; tolerance {:.0e})",
         a.map_or(0, |a| a.n),
@@ -724,13 +718,7 @@ pub fn surface_branch(
     sc: &crate::jobs::surface_branch::SurfaceContinuation,
 ) -> String {
     let a = scene.discretization.around.as_ref();
-    let (worst, d) = sc
-        .rules
-        .iter()
-        .enumerate()
-        .map(|(i, r)| (i, r.relative_difference))
-        .max_by(|x, y| x.1.total_cmp(&y.1))
-        .unwrap_or((0, 0.0));
+    let (worst, d) = worst_rule(&sc.rules);
     format!(
         "around the cell: n_u = {}, p_u = {}, q_u = {}; stability by the inertia of the 2-D Hessian\nfiner rule (twice the Gauss points per span in u and v): largest relative difference over the {} points {d:.2e} (point {worst}; tolerance {:.0e})",
         a.map_or(0, |a| a.n),
@@ -739,4 +727,14 @@ pub fn surface_branch(
         sc.rules.len(),
         crate::jobs::surface::RULE_TOLERANCE
     )
+}
+
+/// The state (its index) whose finer rule differs most, and that difference.
+fn worst_rule(rules: &[crate::model::surface::RuleCheck]) -> (usize, f64) {
+    rules
+        .iter()
+        .enumerate()
+        .map(|(i, r)| (i, r.relative_difference))
+        .max_by(|x, y| x.1.total_cmp(&y.1))
+        .unwrap_or((0, 0.0))
 }

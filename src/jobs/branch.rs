@@ -395,20 +395,14 @@ fn snap_throughs(
 ) -> Result<Vec<Jump>> {
     let mut jumps = vec![];
     for (k, (_, branch)) in branches.iter().enumerate() {
-        for (j, b) in branch.bifurcations.iter().enumerate() {
-            // a minimum that disappears: stable before the fold, unstable after
-            let before = &branch.points[b.index - 1];
-            let after = branch.points.get(b.index + 1);
-            if b.kind == Kind::Fold && before.unstable == 0 && after.is_some_and(|p| p.unstable > 0)
-            {
-                jumps.push(snap_through(
-                    family,
-                    settings,
-                    (k, branch),
-                    j,
-                    (bands, &mut *band),
-                )?);
-            }
+        for j in vanishing_folds(branch) {
+            jumps.push(snap_through(
+                family,
+                settings,
+                (k, branch),
+                j,
+                (bands, &mut *band),
+            )?);
         }
     }
     Ok(jumps)
@@ -460,6 +454,32 @@ fn snap_through(
     Ok(jump)
 }
 
+/// The bifurcations of `branch` (their indices) that are folds where a
+/// minimum disappears: stable before the fold, unstable after.
+pub fn vanishing_folds(branch: &Branch) -> impl Iterator<Item = usize> + '_ {
+    branch
+        .bifurcations
+        .iter()
+        .enumerate()
+        .filter(|(_, b)| {
+            let before = &branch.points[b.index - 1];
+            let after = branch.points.get(b.index + 1);
+            b.kind == Kind::Fold && before.unstable == 0 && after.is_some_and(|p| p.unstable > 0)
+        })
+        .map(|(j, _)| j)
+}
+
+/// The point of bifurcation `j` of `branch` and the parameter [`PAST_FOLD`]
+/// of the range (`settings`) beyond it, in the direction the branch came.
+pub fn past_fold<'b>(settings: &Settings, branch: &'b Branch, j: usize) -> (&'b Point, f64) {
+    let b = &branch.bifurcations[j];
+    let fold = &branch.points[b.index];
+    let before = &branch.points[b.index - 1];
+    let direction = (fold.lambda - before.lambda).signum();
+    let past = fold.lambda + direction * PAST_FOLD * (settings.to - settings.from).abs();
+    (fold, past)
+}
+
 /// The snap-through past fold `j` of `branch` (number `k`) without its
 /// barriers: the minimum that the endpoint finder reaches from the fold's
 /// shape at [`PAST_FOLD`] of the range beyond it, with the fold's and its
@@ -470,11 +490,7 @@ fn landing(
     (k, branch): (usize, &Branch),
     j: usize,
 ) -> Result<(Jump, Vec<f64>)> {
-    let b = &branch.bifurcations[j];
-    let fold = &branch.points[b.index];
-    let before = &branch.points[b.index - 1];
-    let direction = (fold.lambda - before.lambda).signum();
-    let past = fold.lambda + direction * PAST_FOLD * (settings.to - settings.from).abs();
+    let (fold, past) = past_fold(settings, branch, j);
     let (scene, model) = family.at_value(past)?;
     let landed = crate::jobs::transition::endpoint_at(
         &scene,

@@ -10,13 +10,11 @@
 //! snapped minimum, is re-evaluated on the finer rule.
 
 use crate::error::{Error, Result};
-use crate::jobs::branch::{
-    self, BarriersStop, BranchRecord, Continuation, Jump, Origin, Request, PAST_FOLD,
-};
+use crate::jobs::branch::{self, BarriersStop, BranchRecord, Continuation, Jump, Origin, Request};
 use crate::jobs::surface::{self, SurfaceGuess};
 use crate::model::surface::{RuleCheck, SurfaceModel};
 use crate::model::surface_samples;
-use crate::numerics::continuation::{self, Branch, ContinuationObserver, Family, Kind, Settings};
+use crate::numerics::continuation::{self, Branch, ContinuationObserver, Family, Settings};
 use crate::scene::Scene;
 use rayon::prelude::*;
 
@@ -164,7 +162,7 @@ pub fn run(
 
 /// The snap-throughs of `branches`: past each fold where a minimum
 /// disappears (stable before it, unstable after), the minimum the 2-D
-/// relaxation reaches from the fold's state at [`PAST_FOLD`] of the range
+/// relaxation reaches from the fold's state at [`branch::PAST_FOLD`] of the range
 /// beyond it; with their 2-D states.
 fn snap_throughs(
     family: &SurfaceFamily,
@@ -173,15 +171,10 @@ fn snap_throughs(
 ) -> Result<(Vec<Jump>, Vec<Vec<f64>>)> {
     let (mut jumps, mut landed) = (vec![], vec![]);
     for (k, (_, branch)) in branches.iter().enumerate() {
-        for (j, b) in branch.bifurcations.iter().enumerate() {
-            let before = &branch.points[b.index - 1];
-            let after = branch.points.get(b.index + 1);
-            if b.kind == Kind::Fold && before.unstable == 0 && after.is_some_and(|p| p.unstable > 0)
-            {
-                let (jump, x) = landing(family, settings, (k, branch), j)?;
-                jumps.push(jump);
-                landed.push(x);
-            }
+        for j in branch::vanishing_folds(branch) {
+            let (jump, x) = landing(family, settings, (k, branch), j)?;
+            jumps.push(jump);
+            landed.push(x);
         }
     }
     Ok((jumps, landed))
@@ -195,11 +188,7 @@ fn landing(
     (k, branch): (usize, &Branch),
     j: usize,
 ) -> Result<(Jump, Vec<f64>)> {
-    let b = &branch.bifurcations[j];
-    let fold = &branch.points[b.index];
-    let before = &branch.points[b.index - 1];
-    let direction = (fold.lambda - before.lambda).signum();
-    let past = fold.lambda + direction * PAST_FOLD * (settings.to - settings.from).abs();
+    let (fold, past) = branch::past_fold(settings, branch, j);
     let (scene, surface) = family.at_value(past)?;
     let axis = surface.axisymmetric.clone();
     let r = surface::relax_from(&scene, surface, fold.x.clone(), std::time::Instant::now())?;

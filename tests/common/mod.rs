@@ -316,3 +316,22 @@ pub fn stop(pid: u32) -> bool {
     assert_eq!(r, pid as libc::pid_t);
     libc::WIFSTOPPED(status)
 }
+
+/// `configs/surface/bent.toml` on a small mesh (n = n_u = 8, 5 movable
+/// images, 21 × 17 samples) written to `dir/small.toml` with `extra` (TOML)
+/// after it: the 2-D scene of the command-line tests (a relax in a fraction
+/// of a second, a band in about ten).
+pub fn small_bent(dir: &std::path::Path, extra: &str) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/surface/bent.toml"),
+    )
+    .unwrap()
+    .replace("n = 16", "n = 8")
+    .replace("n_u = 16", "n_u = 8")
+    .replace("images = 15", "images = 5")
+    .replace("samples_v = 101", "samples_v = 21")
+    .replace("samples_u = 65", "samples_u = 17");
+    let p = dir.join("small.toml");
+    std::fs::write(&p, format!("{text}\n{extra}")).unwrap();
+    p
+}
