@@ -161,19 +161,8 @@ pub fn run(args: Args) -> Result<Exit> {
     checkpoints::served(&recorder)?;
     let mut stdout = std::io::stdout();
     let _ = write!(stdout, "{}", report::continuation(&c));
-    for why in &c.failed_switches {
-        eprintln!("warning: no side branch from {why}");
-    }
     let _ = writeln!(stdout, "wrote {}", out.display());
-    let first = &c.branches[0].branch;
-    Ok(
-        if first.stop == crate::numerics::continuation::Stop::Reached {
-            Exit::Done
-        } else {
-            eprintln!("warning: the branch {}", first.stop.describe());
-            Exit::NotConverged
-        },
-    )
+    Ok(crate::cli::branch_surface::exit(&c))
 }
 
 /// The job of a `continue` that does not resume: from the arguments and the

@@ -50,17 +50,22 @@ pub fn run(job: &ContinueJob, scene: &Scene, recorder: &Shared) -> Result<Exit> 
     let mut stdout = std::io::stdout();
     let _ = write!(stdout, "{}", report::continuation(c));
     let _ = writeln!(stdout, "{}", report::surface_branch(scene, &sc));
+    let _ = writeln!(stdout, "wrote {}", out.display());
+    Ok(exit(c))
+}
+
+/// The exit status of a `continue` (2-D or axisymmetric), its failed
+/// switches and a first branch that ends short of `--to` warned of on
+/// stderr: done where the first branch reaches the range's end.
+pub fn exit(c: &crate::jobs::branch::Continuation) -> Exit {
     for why in &c.failed_switches {
         eprintln!("warning: no side branch from {why}");
     }
-    let _ = writeln!(stdout, "wrote {}", out.display());
     let first = &c.branches[0].branch;
-    Ok(
-        if first.stop == crate::numerics::continuation::Stop::Reached {
-            Exit::Done
-        } else {
-            eprintln!("warning: the branch {}", first.stop.describe());
-            Exit::NotConverged
-        },
-    )
+    if first.stop == crate::numerics::continuation::Stop::Reached {
+        Exit::Done
+    } else {
+        eprintln!("warning: the branch {}", first.stop.describe());
+        Exit::NotConverged
+    }
 }

@@ -73,22 +73,14 @@ fn ends(
     scene: &Scene,
     surface: &SurfaceModel,
 ) -> Result<(SurfaceGuess, SurfaceGuess)> {
-    let named = |key: &str, file: Option<&Path>, value: &Option<String>| -> Result<NamedSurface> {
-        if let Some(p) = file {
-            return Ok(NamedSurface::File(p.to_path_buf()));
+    let named = |end: &str, file: Option<&Path>| -> Result<NamedSurface> {
+        match file {
+            Some(p) => Ok(NamedSurface::File(p.to_path_buf())),
+            None => crate::jobs::guess::band_end(scene, end)?.parse(),
         }
-        value
-            .as_deref()
-            .ok_or_else(|| Error::Scene {
-                file: scene.name.clone(),
-                key: format!("neb.{key}"),
-                reason: "missing: name both endpoints (guesses as for relax), or give --from/--to"
-                    .into(),
-            })?
-            .parse()
     };
-    let from = named("from", job.from.as_deref(), &scene.neb.from)?;
-    let to = named("to", job.to.as_deref(), &scene.neb.to)?;
+    let from = named("from", job.from.as_deref())?;
+    let to = named("to", job.to.as_deref())?;
     Ok((
         surfaceshape::resolve(from, scene, surface)?,
         surfaceshape::resolve(to, scene, surface)?,

@@ -267,19 +267,15 @@ pub fn run(
     let model = Model::new(&start_scene);
     let metric = model.metric(start_scene.r0)?;
     let settings = settings(&start_scene, request, from);
-    let first = continuation::follow(&family, &metric, &settings, &relaxed.relaxation.x, observer)?;
-    let mut branches = vec![(Origin::Start, first)];
-    let mut failed_switches = vec![];
-    if request.switch {
-        let switched = switch_branches(
-            (&family, &metric, &settings),
-            &branches[0].1,
-            request.switch_all,
-            observer,
-        )?;
-        branches.extend(switched.branches);
-        failed_switches = switched.failed;
-    }
+    let Switched {
+        branches,
+        failed: failed_switches,
+    } = follow_all(
+        (&family, &metric, &settings),
+        &relaxed.relaxation.x,
+        request,
+        observer,
+    )?;
     let jumps = snap_throughs(&family, &settings, &branches, (request.barriers, band))?;
     let branches: Vec<BranchRecord> = branches
         .into_iter()
@@ -339,8 +335,39 @@ pub fn settings(start_scene: &Scene, request: &Request, from: f64) -> Settings {
     }
 }
 
-/// The branches switched onto from a branch's branch points, and a reason for
-/// each side where none could be started.
+/// The branch through the critical point `x` of `family` and, where `request`
+/// asks (`switch`, `switch_all`), the branches that leave its branch points
+/// ([`switch_branches`]), followed with `metric` and `settings`: the first
+/// branch first.
+pub fn follow_all<F: Family>(
+    (family, metric, settings): (&F, &dyn Metric, &Settings),
+    x: &[f64],
+    request: &Request,
+    observer: &mut dyn ContinuationObserver,
+) -> Result<Switched> {
+    let first = continuation::follow(family, metric, settings, x, observer)?;
+    if !request.switch {
+        return Ok(Switched {
+            branches: vec![(Origin::Start, first)],
+            failed: vec![],
+        });
+    }
+    let switched = switch_branches(
+        (family, metric, settings),
+        &first,
+        request.switch_all,
+        observer,
+    )?;
+    let mut branches = vec![(Origin::Start, first)];
+    branches.extend(switched.branches);
+    Ok(Switched {
+        branches,
+        failed: switched.failed,
+    })
+}
+
+/// Branches and a reason for each side of a branch point where none could
+/// be started.
 pub struct Switched {
     pub branches: Vec<(Origin, Branch)>,
     pub failed: Vec<String>,

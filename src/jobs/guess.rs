@@ -151,18 +151,25 @@ impl std::fmt::Display for Guess {
 /// The band's endpoints the scene names, `neb.from` and `neb.to`; a missing one
 /// is refused by its key.
 pub fn band_ends(scene: &Scene) -> Result<(Named, Named)> {
-    let named = |key: &str, value: &Option<String>| -> Result<Named> {
-        value
-            .as_deref()
-            .ok_or_else(|| Error::Scene {
-                file: scene.name.clone(),
-                key: format!("neb.{key}"),
-                reason: "missing: name both endpoints (guesses as for relax), or give --from/--to"
-                    .into(),
-            })?
-            .parse()
+    Ok((
+        band_end(scene, "from")?.parse()?,
+        band_end(scene, "to")?.parse()?,
+    ))
+}
+
+/// The text of the scene's `neb.from` (`end` = "from") or `neb.to`, refused
+/// by its key where the scene does not name it.
+pub fn band_end<'a>(scene: &'a Scene, end: &str) -> Result<&'a str> {
+    let value = if end == "from" {
+        &scene.neb.from
+    } else {
+        &scene.neb.to
     };
-    Ok((named("from", &scene.neb.from)?, named("to", &scene.neb.to)?))
+    value.as_deref().ok_or_else(|| Error::Scene {
+        file: scene.name.clone(),
+        key: format!("neb.{end}"),
+        reason: "missing: name both endpoints (guesses as for relax), or give --from/--to".into(),
+    })
 }
 
 /// The guess a study of one shape starts from: `neb.from`, or `compressed` where

@@ -14,7 +14,7 @@ use crate::jobs::branch::{self, BarriersStop, BranchRecord, Continuation, Jump, 
 use crate::jobs::surface::{self, SurfaceGuess};
 use crate::model::surface::{RuleCheck, SurfaceModel};
 use crate::model::surface_samples;
-use crate::numerics::continuation::{self, Branch, ContinuationObserver, Family, Settings};
+use crate::numerics::continuation::{Branch, ContinuationObserver, Family, Settings};
 use crate::scene::Scene;
 use rayon::prelude::*;
 
@@ -103,19 +103,15 @@ pub fn run(
     let family = SurfaceFamily::new(&start_scene, key)?;
     let metric = relaxed.surface.metric()?;
     let settings = branch::settings(&start_scene, request, from);
-    let first = continuation::follow(&family, &metric, &settings, &relaxed.relaxation.x, observer)?;
-    let mut branches = vec![(Origin::Start, first)];
-    let mut failed_switches = vec![];
-    if request.switch {
-        let switched = branch::switch_branches(
-            (&family, &metric, &settings),
-            &branches[0].1,
-            request.switch_all,
-            observer,
-        )?;
-        branches.extend(switched.branches);
-        failed_switches = switched.failed;
-    }
+    let branch::Switched {
+        branches,
+        failed: failed_switches,
+    } = branch::follow_all(
+        (&family, &metric, &settings),
+        &relaxed.relaxation.x,
+        request,
+        observer,
+    )?;
     let (jumps, landed) = snap_throughs(&family, &settings, &branches)?;
     let states: Vec<Vec<f64>> = branches
         .iter()
