@@ -51,6 +51,15 @@ pub fn run(job: &ContinueJob, scene: &Scene, recorder: &Shared) -> Result<Exit> 
     let _ = write!(stdout, "{}", report::continuation(c));
     let _ = writeln!(stdout, "{}", report::surface_branch(scene, &sc));
     let _ = writeln!(stdout, "wrote {}", out.display());
+    let tol = crate::jobs::surface::RULE_TOLERANCE;
+    if let Some(why) = sc.rules.iter().find_map(|r| r.turn_warning(tol)) {
+        eprintln!("warning: a point of the branches is {why}");
+    }
+    for (k, (_, rule)) in sc.landed.iter().enumerate() {
+        if let Some(why) = rule.turn_warning(tol) {
+            eprintln!("warning: the snapped minimum of jump {k} is {why}");
+        }
+    }
     Ok(exit(c))
 }
 

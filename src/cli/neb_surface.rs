@@ -87,10 +87,14 @@ fn ends(
     ))
 }
 
-/// The exit status of a 2-D path, its warning on stderr: done where every
-/// band converged to first-order saddles and every image agrees with the
-/// finer rule.
+/// The exit status of a 2-D path, its warnings on stderr (the turned
+/// images' whatever the status): done where every band converged to
+/// first-order saddles and every image agrees with the finer rule.
 fn exit(p: &SurfacePath) -> Exit {
+    let tol = crate::jobs::surface::RULE_TOLERANCE;
+    if let Some(why) = p.rules.iter().find_map(|r| r.turn_warning(tol)) {
+        eprintln!("warning: an image of the path is {why}");
+    }
     let chain = &p.chain;
     if !chain.converged() {
         eprintln!(

@@ -267,8 +267,12 @@ fn run_surface(scene: &Scene, guess: &str, output: Option<PathBuf>, adapt: bool)
     Ok(surface_exit(&r))
 }
 
-/// The exit status of a 2-D relaxation, its warning on stderr.
+/// The exit status of a 2-D relaxation, its warnings on stderr (the turned
+/// state's whatever the status).
 fn surface_exit(r: &crate::jobs::surface::SurfaceRelaxed) -> Exit {
+    if let Some(why) = r.rule.turn_warning(r.rule_tolerance) {
+        eprintln!("warning: the state is {why}");
+    }
     match r.not_minimum() {
         None => Exit::Done,
         Some(why) if !r.relaxation.status.accepted() => {

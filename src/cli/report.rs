@@ -672,11 +672,11 @@ pub fn stability(st: &crate::jobs::stability::Stability, saddle: bool) -> String
 }
 
 /// The lines of a 2-D relaxation after its table: the discretization
-/// around the cell and the Hessian's inertia, and the finer rule.
+/// around the cell and the Hessian's inertia, the finer rule and the turn.
 pub fn surface(scene: &crate::scene::Scene, r: &crate::jobs::surface::SurfaceRelaxed) -> String {
     let a = scene.discretization.around.as_ref();
     format!(
-        "around the cell: n_u = {}, p_u = {}, q_u = {}; {} negative eigenvalues of the 2-D Hessian (inertia of its LDLᵀ); {:.2} s\nfiner rule (twice the Gauss points per span in u and v): energy {:.12}, relative difference {:.2e} (tolerance {:.0e}), gradient there {:.2e}",
+        "around the cell: n_u = {}, p_u = {}, q_u = {}; {} negative eigenvalues of the 2-D Hessian (inertia of its LDLᵀ); {:.2} s\nfiner rule (twice the Gauss points per span in u and v): energy {:.12}, relative difference {:.2e} (tolerance {:.0e}), gradient there {:.2e}\nturned half a knot spacing about the axis: energy {:.12}, relative difference {:.2e} (tolerance {:.0e})",
         a.map_or(0, |a| a.n),
         a.map_or(0, |a| a.p),
         a.map_or(0, |a| a.q),
@@ -685,21 +685,26 @@ pub fn surface(scene: &crate::scene::Scene, r: &crate::jobs::surface::SurfaceRel
         r.rule.finer_energy,
         r.rule.relative_difference,
         r.rule_tolerance,
-        r.rule.finer_gradient_norm
+        r.rule.finer_gradient_norm,
+        r.rule.turned_energy,
+        r.rule.turn_difference,
+        r.rule_tolerance,
     )
 }
 
 /// The 2-D lines of a band's report: the highest saddle's order by the 2-D
-/// Hessian's inertia and every image's re-evaluation on the finer rule.
+/// Hessian's inertia and every image's re-evaluation on the finer rule and
+/// turned.
 pub fn surface_path(
     scene: &crate::scene::Scene,
     p: &crate::jobs::surface_band::SurfacePath,
 ) -> String {
     let a = scene.discretization.around.as_ref();
     let saddle = &p.chain.whole.saddle;
-    let (worst, d) = worst_rule(&p.rules);
+    let (worst, d) = worst_rule(&p.rules, |r| r.relative_difference);
+    let (turned, t) = worst_rule(&p.rules, |r| r.turn_difference);
     format!(
-        "around the cell: n_u = {}, p_u = {}, q_u = {}; the highest saddle (image {}) has {} negative eigenvalues of the 2-D Hessian (inertia of its LDLᵀ)\nfiner rule (twice the Gauss points per span in u and v): at the saddle relative difference {:.2e}; largest over the images {:.2e} (image {worst}; tolerance {:.0e})",
+        "around the cell: n_u = {}, p_u = {}, q_u = {}; the highest saddle (image {}) has {} negative eigenvalues of the 2-D Hessian (inertia of its LDLᵀ)\nfiner rule (twice the Gauss points per span in u and v): at the saddle relative difference {:.2e}; largest over the images {:.2e} (image {worst}; tolerance {tol:.0e})\nturned half a knot spacing about the axis: at the saddle relative difference {:.2e}; largest over the images {t:.2e} (image {turned}; tolerance {tol:.0e})",
         a.map_or(0, |a| a.n),
         a.map_or(0, |a| a.p),
         a.map_or(0, |a| a.q),
@@ -707,34 +712,42 @@ pub fn surface_path(
         saddle.negative,
         p.saddle_rule().relative_difference,
         d,
-        crate::jobs::surface::RULE_TOLERANCE
+        p.saddle_rule().turn_difference,
+        tol = crate::jobs::surface::RULE_TOLERANCE
     )
 }
 
 /// The 2-D lines of a `continue`'s report: every point's re-evaluation on
-/// the finer rule.
+/// the finer rule and turned.
 pub fn surface_branch(
     scene: &crate::scene::Scene,
     sc: &crate::jobs::surface_branch::SurfaceContinuation,
 ) -> String {
     let a = scene.discretization.around.as_ref();
-    let (worst, d) = worst_rule(&sc.rules);
+    let (worst, d) = worst_rule(&sc.rules, |r| r.relative_difference);
+    let (turned, t) = worst_rule(&sc.rules, |r| r.turn_difference);
     format!(
-        "around the cell: n_u = {}, p_u = {}, q_u = {}; stability by the inertia of the 2-D Hessian\nfiner rule (twice the Gauss points per span in u and v): largest relative difference over the {} points {d:.2e} (point {worst}; tolerance {:.0e})",
+        "around the cell: n_u = {}, p_u = {}, q_u = {}; stability by the inertia of the 2-D Hessian\nfiner rule (twice the Gauss points per span in u and v): largest relative difference over the {points} points {d:.2e} (point {worst}; tolerance {tol:.0e})\nturned half a knot spacing about the axis: largest relative difference over the {points} points {t:.2e} (point {turned}; tolerance {tol:.0e})",
         a.map_or(0, |a| a.n),
         a.map_or(0, |a| a.p),
         a.map_or(0, |a| a.q),
-        sc.rules.len(),
-        crate::jobs::surface::RULE_TOLERANCE
+        points = sc.rules.len(),
+        tol = crate::jobs::surface::RULE_TOLERANCE
     )
 }
 
-/// The state (its index) whose finer rule differs most, and that difference.
-fn worst_rule(rules: &[crate::model::surface::RuleCheck]) -> (usize, f64) {
+/// The state (its index) whose check `difference` (of its [`RuleCheck`]s)
+/// is largest, and that difference.
+///
+/// [`RuleCheck`]: crate::model::surface::RuleCheck
+fn worst_rule(
+    rules: &[crate::model::surface::RuleCheck],
+    difference: impl Fn(&crate::model::surface::RuleCheck) -> f64,
+) -> (usize, f64) {
     rules
         .iter()
         .enumerate()
-        .map(|(i, r)| (i, r.relative_difference))
+        .map(|(i, r)| (i, difference(r)))
         .max_by(|x, y| x.1.total_cmp(&y.1))
         .unwrap_or((0, 0.0))
 }

@@ -10,8 +10,8 @@
 
 use crate::error::Result;
 use crate::files::branchfile;
-use crate::files::h5::{self, attr_bool, attr_f64, dataset, mask};
-use crate::files::surfaceshape::{write_basis, write_coefficients, GROUP};
+use crate::files::h5::{self, attr_bool, attr_f64, dataset};
+use crate::files::surfaceshape::{write_basis, write_checks, write_coefficients, GROUP};
 use crate::jobs::surface::RULE_TOLERANCE;
 use crate::jobs::surface_branch::SurfaceContinuation;
 use std::path::Path;
@@ -36,38 +36,13 @@ fn write_around(file: &hdf5::File, sc: &SurfaceContinuation) -> hdf5::Result<()>
     let resolved: Vec<u8> = sc
         .rules
         .iter()
-        .map(|r| u8::from(r.relative_difference <= RULE_TOLERANCE))
+        .map(|r| u8::from(r.resolved(RULE_TOLERANCE)))
         .collect();
     attr_f64(&g, "rule_tolerance", RULE_TOLERANCE)?;
     attr_bool(&g, "resolved", resolved.iter().all(|&r| r == 1))?;
     let xs: Vec<&[f64]> = sc.states.iter().map(|x| &x[..]).collect();
     write_coefficients(&g, scene, &sc.surface, &xs, Some("point"))?;
-    let column = |f: &dyn Fn(&crate::model::surface::RuleCheck) -> f64| -> Vec<f64> {
-        sc.rules.iter().map(f).collect()
-    };
-    dataset(
-        &g,
-        "finer_rule_energy",
-        &column(&|r| r.finer_energy),
-        &[("point", n)],
-        "energy",
-        "each point's energy on twice the Gauss points per span in u and v",
-    )?;
-    dataset(
-        &g,
-        "finer_rule_relative_difference",
-        &column(&|r| r.relative_difference),
-        &[("point", n)],
-        "1",
-        "|finer-rule energy - energy| / |finer-rule energy| of each point",
-    )?;
-    mask(
-        &g,
-        "resolved",
-        &resolved,
-        "point",
-        "1 where the point's energy on the finer rule agrees to rule_tolerance",
-    )?;
+    write_checks(&g, &sc.rules, "point")?;
     if !sc.modes.is_empty() {
         write_modes(&g, sc)?;
     }
@@ -79,8 +54,28 @@ fn write_around(file: &hdf5::File, sc: &SurfaceContinuation) -> hdf5::Result<()>
             sc.landed.len(),
             "index of the snap-through (as jumps/jump)",
         )?;
-        let xs: Vec<&[f64]> = sc.landed.iter().map(|x| &x[..]).collect();
+        let xs: Vec<&[f64]> = sc.landed.iter().map(|(x, _)| &x[..]).collect();
         write_coefficients(&jg, scene, &sc.surface, &xs, Some("jump"))?;
+        let jumps = sc.landed.len();
+        dataset(
+            &jg,
+            "turned_energy",
+            &sc.landed.iter().map(|(_, r)| r.turned_energy).collect::<Vec<_>>(),
+            &[("jump", jumps)],
+            "energy",
+            "each snapped minimum's energy turned half a knot spacing about the axis (the actuation with it)",
+        )?;
+        dataset(
+            &jg,
+            "turned_relative_difference",
+            &sc.landed
+                .iter()
+                .map(|(_, r)| r.turn_difference)
+                .collect::<Vec<_>>(),
+            &[("jump", jumps)],
+            "1",
+            "|turned energy - energy| / |energy| of each snapped minimum",
+        )?;
     }
     Ok(())
 }

@@ -10,10 +10,10 @@
 //! where the scene asks, and its re-evaluation on the finer rule on `image`.
 
 use crate::error::{Error, Result};
-use crate::files::h5::{self, attr_bool, attr_f64, dataset, err, mask};
+use crate::files::h5::{self, attr_bool, attr_f64, dataset, err};
 use crate::files::pathfile;
 use crate::files::shapefile::{write_spline, SURFACE};
-use crate::files::surfaceshape::{write_basis, write_states, GROUP};
+use crate::files::surfaceshape::{write_basis, write_checks, write_states, GROUP};
 use crate::jobs::surface::RULE_TOLERANCE;
 use crate::jobs::surface_band::SurfacePath;
 use crate::model::samples::{self, Samples};
@@ -106,45 +106,7 @@ fn write_around(
         .map(|(x, s)| (&x[..], &s.samples))
         .collect();
     write_states(&g, scene, surface, &states, Some("image"))?;
-    let column = |f: &dyn Fn(&crate::model::surface::RuleCheck) -> f64| -> Vec<f64> {
-        p.rules.iter().map(f).collect()
-    };
-    dataset(
-        &g,
-        "finer_rule_energy",
-        &column(&|r| r.finer_energy),
-        &[("image", m)],
-        "energy",
-        "each image's energy on twice the Gauss points per span in u and v",
-    )?;
-    dataset(
-        &g,
-        "finer_rule_relative_difference",
-        &column(&|r| r.relative_difference),
-        &[("image", m)],
-        "1",
-        "|finer-rule energy - energy| / |finer-rule energy| of each image",
-    )?;
-    dataset(
-        &g,
-        "finer_rule_gradient_norm",
-        &column(&|r| r.finer_gradient_norm),
-        &[("image", m)],
-        "energy/length^1.5",
-        "the gradient's dual L2 norm on the finer rule at each image",
-    )?;
-    let resolved: Vec<u8> = p
-        .rules
-        .iter()
-        .map(|r| u8::from(r.relative_difference <= RULE_TOLERANCE))
-        .collect();
-    mask(
-        &g,
-        "resolved",
-        &resolved,
-        "image",
-        "1 where the image's energy on the finer rule agrees to rule_tolerance",
-    )?;
+    write_checks(&g, &p.rules, "image")?;
     if scene.output.surfaces_of(SurfaceFile::Path) {
         let first = &sampled[0].samples;
         let (nv, nu) = (first.v.len(), first.u.len());

@@ -13,7 +13,7 @@ use crate::error::{Error, Result};
 use crate::files::h5::{self, attr_bool, attr_f64, attr_u64, dataset, err, mask};
 use crate::files::shapefile::{self, STRAIN_META, U_GRID, V_GRID};
 use crate::jobs::guess::Named;
-use crate::jobs::surface::SurfaceRelaxed;
+use crate::jobs::surface::{SurfaceRelaxed, RULE_TOLERANCE};
 use crate::jobs::surface_guess::{NamedSurface, SurfaceGuess};
 use crate::model::samples::Samples;
 use crate::model::surface::SurfaceModel;
@@ -90,6 +90,8 @@ fn write_around(
         r.rule.relative_difference,
     )?;
     attr_f64(&g, "finer_rule_gradient_norm", r.rule.finer_gradient_norm)?;
+    attr_f64(&g, "turned_energy", r.rule.turned_energy)?;
+    attr_f64(&g, "turned_relative_difference", r.rule.turn_difference)?;
     attr_f64(&g, "rule_tolerance", r.rule_tolerance)?;
     attr_bool(&g, "resolved", r.resolved())?;
     attr_f64(&g, "seconds", r.seconds)?;
@@ -313,4 +315,41 @@ pub fn read_for(path: &Path, scene: &Scene, surface: &SurfaceModel) -> Result<[V
         out[f] = c;
     }
     Ok(out)
+}
+
+/// Each 2-D state's checks ([`RuleCheck`], states along the dimension
+/// `axis`, e.g. `image` or `point`), in the group `g`: its energy, relative
+/// difference and gradient on the finer rule, its energy and relative
+/// difference turned half a knot spacing about the axis, and the mask
+/// `resolved` (the finer rule within [`RULE_TOLERANCE`]).
+///
+/// [`RuleCheck`]: crate::model::surface::RuleCheck
+pub fn write_checks(
+    g: &hdf5::Group,
+    rules: &[crate::model::surface::RuleCheck],
+    axis: &str,
+) -> hdf5::Result<()> {
+    type Column = fn(&crate::model::surface::RuleCheck) -> f64;
+    let columns: [(&str, Column, &str, String); 5] = [
+        ("finer_rule_energy", |r| r.finer_energy, "energy", format!("each {axis}'s energy on twice the Gauss points per span in u and v")),
+        ("finer_rule_relative_difference", |r| r.relative_difference, "1", format!("|finer-rule energy - energy| / |finer-rule energy| of each {axis}")),
+        ("finer_rule_gradient_norm", |r| r.finer_gradient_norm, "energy/length^1.5", format!("the gradient's dual L2 norm on the finer rule at each {axis}")),
+        ("turned_energy", |r| r.turned_energy, "energy", format!("each {axis}'s energy turned half a knot spacing about the axis (the actuation with it)")),
+        ("turned_relative_difference", |r| r.turn_difference, "1", format!("|turned energy - energy| / |energy| of each {axis}")),
+    ];
+    for (name, column, units, what) in columns {
+        let values: Vec<f64> = rules.iter().map(column).collect();
+        dataset(g, name, &values, &[(axis, rules.len())], units, &what)?;
+    }
+    let resolved: Vec<u8> = rules
+        .iter()
+        .map(|r| u8::from(r.resolved(RULE_TOLERANCE)))
+        .collect();
+    mask(
+        g,
+        "resolved",
+        &resolved,
+        axis,
+        &format!("1 where the {axis}'s energy on the finer rule agrees to rule_tolerance"),
+    )
 }

@@ -39,16 +39,19 @@ pub struct SurfaceRelaxed {
     /// the inertia of `H`'s banded `LDLᵀ`; `None` where it could not be
     /// factorized.
     pub negative: Option<usize>,
-    /// The state on twice the Gauss points per span in `u` and `v`.
+    /// The state on twice the Gauss points per span in `u` and `v`, and
+    /// turned half a knot spacing about the axis.
     pub rule: RuleCheck,
     /// The energy's relative difference on the finer rule above which the
-    /// state is not resolved (reported, and not certified a minimum).
+    /// state is not resolved (reported, and not certified a minimum); the
+    /// turned state's above it is warned of.
     pub rule_tolerance: f64,
     pub seconds: f64,
 }
 
-/// The finer rule's relative energy difference above which `relax` does not
-/// call a 2-D state resolved: the artifacts of an under-integrated rule
+/// The relative energy difference on the finer rule above which a 2-D
+/// state is not resolved (and turned half a knot spacing about the axis,
+/// above which it is warned of): the artifacts of an under-integrated rule
 /// differ by percents (tests/surface_relax.rs), resolved minima by 1e-4 or
 /// less.
 pub const RULE_TOLERANCE: f64 = 1e-3;
@@ -66,11 +69,8 @@ impl SurfaceRelaxed {
         let rel = &self.relaxation;
         if !rel.status.accepted() {
             Some(format!("the relaxation did not converge: {}", rel.status))
-        } else if !self.resolved() {
-            Some(format!(
-                "not resolved: on twice the Gauss points its energy differs by {:.1e} relative (more than {:.0e})",
-                self.rule.relative_difference, self.rule_tolerance
-            ))
+        } else if let Some(why) = self.rule.unresolved(self.rule_tolerance) {
+            Some(why)
         } else if self.is_minimum() {
             None
         } else {
@@ -82,9 +82,10 @@ impl SurfaceRelaxed {
         }
     }
 
-    /// Whether the finer rule agrees with the model's to the tolerance.
+    /// Whether the finer rule agrees with the model's energy to the
+    /// tolerance ([`RuleCheck::resolved`]).
     pub fn resolved(&self) -> bool {
-        self.rule.relative_difference <= self.rule_tolerance
+        self.rule.resolved(self.rule_tolerance)
     }
 }
 

@@ -172,11 +172,11 @@ impl SurfacePath {
     }
 
     /// Whether every image agrees with the finer rule to
-    /// [`surface::RULE_TOLERANCE`] in energy.
+    /// [`surface::RULE_TOLERANCE`] in energy ([`RuleCheck::resolved`]).
     pub fn resolved(&self) -> bool {
         self.rules
             .iter()
-            .all(|r| r.relative_difference <= surface::RULE_TOLERANCE)
+            .all(|r| r.resolved(surface::RULE_TOLERANCE))
     }
 }
 

@@ -60,6 +60,9 @@ impl Family for SurfaceFamily<'_> {
     }
 }
 
+/// A snapped minimum: its 2-D free coefficients and its checks.
+pub type Landed = (Vec<f64>, RuleCheck);
+
 /// A 2-D `continue`: the branches as the axisymmetric job records them (each
 /// point's energy terms the 2-D state's, its coefficients, samples and end
 /// rotation its `u`-average's), with every point's 2-D state and finer rule,
@@ -70,8 +73,9 @@ pub struct SurfaceContinuation {
     pub states: Vec<Vec<f64>>,
     /// Every point re-evaluated on the finer rule, in the same order.
     pub rules: Vec<RuleCheck>,
-    /// The 2-D free coefficients of each jump's snapped minimum.
-    pub landed: Vec<Vec<f64>>,
+    /// The 2-D free coefficients of each jump's snapped minimum, and its
+    /// re-evaluation on the finer rule and turned.
+    pub landed: Vec<Landed>,
     /// The 2-D critical eigenvector (free coefficients, unit in the
     /// u-averaged L² metric) of every bifurcation, branch by branch (the
     /// records hold their `u`-averages).
@@ -164,26 +168,26 @@ fn snap_throughs(
     family: &SurfaceFamily,
     settings: &Settings,
     branches: &[(Origin, Branch)],
-) -> Result<(Vec<Jump>, Vec<Vec<f64>>)> {
+) -> Result<(Vec<Jump>, Vec<Landed>)> {
     let (mut jumps, mut landed) = (vec![], vec![]);
     for (k, (_, branch)) in branches.iter().enumerate() {
         for j in branch::vanishing_folds(branch) {
-            let (jump, x) = landing(family, settings, (k, branch), j)?;
+            let (jump, x, rule) = landing(family, settings, (k, branch), j)?;
             jumps.push(jump);
-            landed.push(x);
+            landed.push((x, rule));
         }
     }
     Ok((jumps, landed))
 }
 
 /// The snap-through past fold `j` of `branch` (number `k`): the certified
-/// 2-D minimum relaxed from the fold's state just past it.
+/// 2-D minimum relaxed from the fold's state just past it, and its checks.
 fn landing(
     family: &SurfaceFamily,
     settings: &Settings,
     (k, branch): (usize, &Branch),
     j: usize,
-) -> Result<(Jump, Vec<f64>)> {
+) -> Result<(Jump, Vec<f64>, RuleCheck)> {
     let (fold, past) = branch::past_fold(settings, branch, j);
     let (scene, surface) = family.at_value(past)?;
     let axis = surface.axisymmetric.clone();
@@ -210,7 +214,7 @@ fn landing(
         barriers: vec![],
         barriers_stop: BarriersStop::NotAsked,
     };
-    Ok((jump, x))
+    Ok((jump, x, r.rule))
 }
 
 /// The end rotation `ψ(L0)` of the `u`-average of the 2-D state `x`.

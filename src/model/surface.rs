@@ -117,7 +117,9 @@ pub struct SurfaceModel {
     pub axisymmetric: Model,
 }
 
-/// A state re-evaluated on a finer rule ([`SurfaceModel::rule_check`]).
+/// A state re-evaluated on a finer rule and turned about the axis
+/// ([`SurfaceModel::rule_check`]): the two checks that a 2-D state is one of
+/// the continuum's, not of the rule's or of the mesh's.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RuleCheck {
     /// The energy on the model's own rule (energy units).
@@ -129,6 +131,14 @@ pub struct RuleCheck {
     /// `‖∇Π‖_{M⁻¹}` on the finer rule, `M` the u-averaged L² metric: whether
     /// the state is still a critical point there (energy per length^{3/2}).
     pub finer_gradient_norm: f64,
+    /// The energy of the state turned half a knot spacing about the axis
+    /// ([`SurfaceModel::turned`]; the actuation turned with it): in the
+    /// continuum the turn is a symmetry, so a state the mesh around the
+    /// cell resolves keeps its energy (energy units).
+    pub turned_energy: f64,
+    /// `|turned − energy| / |energy|`: large where the mesh pins a shape
+    /// that the continuum would turn freely, or holds one it cannot resolve.
+    pub turn_difference: f64,
 }
 
 impl RuleCheck {
@@ -136,6 +146,34 @@ impl RuleCheck {
     /// gradient within `gradient_tol`.
     pub fn agrees(&self, energy_tol: f64, gradient_tol: f64) -> bool {
         self.relative_difference <= energy_tol && self.finer_gradient_norm <= gradient_tol
+    }
+
+    /// Whether the state is resolved by the rule: its energy within `tol`
+    /// relative on the finer rule (the certificate's test).
+    pub fn resolved(&self, tol: f64) -> bool {
+        self.relative_difference <= tol
+    }
+
+    /// Why the rule does not resolve the state to `tol` (`None` where it does).
+    pub fn unresolved(&self, tol: f64) -> Option<String> {
+        (!self.resolved(tol)).then(|| {
+            format!(
+                "not resolved: on twice the Gauss points its energy differs by {:.1e} relative (more than {tol:.0e})",
+                self.relative_difference
+            )
+        })
+    }
+
+    /// The warning where the turned state's energy differs by more than
+    /// `tol` relative: reported, not yet part of the certificate
+    /// (docs/surface.md, "Turned half a knot spacing").
+    pub fn turn_warning(&self, tol: f64) -> Option<String> {
+        (self.turn_difference > tol).then(|| {
+            format!(
+                "not resolved by the mesh around the cell: turned half a knot spacing about the axis its energy differs by {:.1e} relative (more than {tol:.0e}; the continuum's energy does not change); raise discretization.n_u",
+                self.turn_difference
+            )
+        })
     }
 }
 
@@ -166,6 +204,14 @@ impl SurfaceModel {
     /// and `q_v` per span in `v` (any `≥ 1`: under-integrated rules are for
     /// studies of what they admit).
     pub fn with_rule(scene: &Scene, q_u: usize, q_v: usize) -> Result<Self> {
+        Self::turned_model(scene, q_u, q_v, 0.0)
+    }
+
+    /// [`SurfaceModel::with_rule`] with the actuation around the cell
+    /// turned: the spontaneous strains at `u` those of the scene at `u +
+    /// turn` (length), the model in which [`SurfaceModel::turned`] states
+    /// have their unturned energies.
+    pub fn turned_model(scene: &Scene, q_u: usize, q_v: usize, turn: f64) -> Result<Self> {
         let a = around_of(scene)?;
         if scene.model != ModelKind::Full || scene.discretization.stretching != Stretching::Standard
         {
@@ -193,7 +239,10 @@ impl SurfaceModel {
         let mut spontaneous = Vec::with_capacity(u.points() * v.points());
         for &vk in &v.v {
             if scene.actuation_depends_on_u() {
-                spontaneous.extend(u.u.iter().map(|&uk| scene.spontaneous_around(uk, vk)));
+                spontaneous.extend(
+                    u.u.iter()
+                        .map(|&uk| scene.spontaneous_around(uk + turn, vk)),
+                );
             } else {
                 spontaneous.extend(std::iter::repeat_n(scene.spontaneous_at(vk), u.points()));
             }
@@ -367,6 +416,32 @@ impl SurfaceModel {
         self.free_of(&c)
     }
 
+    /// The state `x` turned about the axis by `turn` (length along `u`):
+    /// every field at `u` taken from `u + turn`, interpolated on the
+    /// periodic splines at their Greville abscissae (exact where `turn` is
+    /// a multiple of the knot spacing, [`SurfaceModel::shifted`];
+    /// `O(h^{p_u + 1})` otherwise). With `ψ` relabelled too the cell turns as a rigid
+    /// body by `−turn/R0` besides its material lines, so the ends' fixed
+    /// values stay. A symmetry of the continuum's energy where the
+    /// actuation turns with it.
+    pub fn turned(&self, x: &[f64], turn: f64) -> Result<Vec<f64>> {
+        let knots = &self.landscape.u.knots;
+        let n_u = self.n_u();
+        let mut c = self.coefficients(x);
+        for f in c.iter_mut() {
+            for ring in f.chunks_mut(n_u) {
+                let from = ring.to_vec();
+                let to = knots
+                    .interpolate(|u| knots.evaluate(&from, u + turn)[0])
+                    .ok_or_else(|| {
+                        Error::Solver("the periodic interpolation is singular (rounding)".into())
+                    })?;
+                ring.copy_from_slice(&to);
+            }
+        }
+        Ok(self.free_of(&c))
+    }
+
     /// The jet (`r, ψ, z` and their `∂u, ∂v, ∂uu, ∂uv, ∂vv`, in
     /// [`crate::physics::surface`]'s order) of the state `x` at `(u, v)`.
     pub fn jet_at(&self, x: &[f64], u: f64, v: f64) -> [f64; JET] {
@@ -445,20 +520,36 @@ impl SurfaceModel {
     }
 
     /// `x` re-evaluated on twice the Gauss points per span in `u` and in
-    /// `v`: the energy's difference and the gradient there. Refused where
-    /// `x` is singular on either rule.
+    /// `v` (the energy's difference and the gradient there), and turned
+    /// half a knot spacing about the axis on the model's own rule
+    /// ([`SurfaceModel::turned`], the actuation turned with it: the energy's
+    /// difference). Refused where `x` is singular on either rule or turned.
     pub fn rule_check(&self, x: &[f64], scene: &Scene) -> Result<RuleCheck> {
-        let finer = SurfaceModel::with_rule(scene, 2 * self.landscape.u.q, 2 * self.landscape.v.q)?;
+        let (q_u, q_v) = (self.landscape.u.q, self.landscape.v.q);
+        let finer = SurfaceModel::with_rule(scene, 2 * q_u, 2 * q_v)?;
         let singular = || Error::Shape("the state is singular on the finer rule".into());
         let energy = self.landscape.energy(x).ok_or_else(singular)?;
         let (finer_energy, g) = finer.landscape.gradient(x).ok_or_else(singular)?;
         let metric = self.metric()?;
+        let turn = 0.5 * self.landscape.u.knots.spacing();
+        let turned_actuation;
+        let landscape = if scene.actuation_depends_on_u() {
+            turned_actuation = SurfaceModel::turned_model(scene, q_u, q_v, turn)?;
+            &turned_actuation.landscape
+        } else {
+            &self.landscape
+        };
+        let turned_energy = landscape
+            .energy(&self.turned(x, turn)?)
+            .ok_or_else(|| Error::Shape("the state turned about the axis is singular".into()))?;
+        let relative = |a: f64, b: f64| (a - b).abs() / b.abs().max(f64::MIN_POSITIVE);
         Ok(RuleCheck {
             energy,
             finer_energy,
-            relative_difference: (finer_energy - energy).abs()
-                / finer_energy.abs().max(f64::MIN_POSITIVE),
+            relative_difference: relative(energy, finer_energy),
             finer_gradient_norm: metric.dual_norm(&g),
+            turned_energy,
+            turn_difference: relative(turned_energy, energy),
         })
     }
 
