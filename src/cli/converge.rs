@@ -1,5 +1,7 @@
 //! `pellicle converge`: a scene's minimum energy or barrier under refined
-//! knobs, its table and its CSV and HDF5 files.
+//! knobs, its table and its CSV and HDF5 files; on a scene with
+//! `discretization.n_u` each level the 2-D job's (its guesses read as the 2-D
+//! `relax` and `neb` read them).
 
 use crate::cli::progress::Spinner;
 use crate::error::{Exit, Result};
@@ -26,9 +28,10 @@ pub struct Args {
     /// What to measure: the minimum energy (relax) or the barrier (neb).
     #[arg(long, value_enum, default_value_t = StudyJob::Relax)]
     pub job: StudyJob,
-    /// Knobs to refine, comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "n,p,q,tol")]
-    pub knobs: Vec<String>,
+    /// Knobs to refine, comma-separated (n, n_u, p, q, tol, images): default
+    /// n,p,q,tol, on a scene with discretization.n_u n,n_u,q,tol.
+    #[arg(long, value_delimiter = ',')]
+    pub knobs: Option<Vec<String>>,
     /// Output file stem: writes STEM.csv and STEM.h5 (default paths/<scene>-converge).
     #[arg(short, long)]
     pub output: Option<PathBuf>,
@@ -45,7 +48,6 @@ pub fn run(args: Args) -> Result<Exit> {
     use crate::files::convergefile;
     use crate::jobs::converge::{self, Job};
     let scene = Scene::load(&scene_path)?;
-    crate::jobs::surface::refuse(&scene, "converge")?;
     resources::check(
         &scene,
         match job {
@@ -58,11 +60,22 @@ pub fn run(args: Args) -> Result<Exit> {
         StudyJob::Neb => Job::Neb,
     };
     let stem = output.unwrap_or_else(|| PathBuf::from(format!("paths/{}-converge", scene.name)));
+    let surface = scene.discretization.around.is_some();
+    let knobs = knobs.unwrap_or_else(|| {
+        let default = if surface { "n,n_u,q,tol" } else { "n,p,q,tol" };
+        default.split(',').map(String::from).collect()
+    });
     let knobs = knobs
         .iter()
         .map(|k| converge::knob(k))
         .collect::<Result<Vec<_>>>()?;
-    let starts = converge::starts(&scene, job, shapefile::resolve)?;
+    let starts = if surface {
+        let model = crate::model::surface::SurfaceModel::new(&scene)?;
+        let resolve = |named| crate::files::surfaceshape::resolve(named, &scene, &model);
+        converge::surface_starts(&scene, job, resolve)?
+    } else {
+        converge::starts(&scene, job, shapefile::resolve)?
+    };
     let studies = converge::studies(&scene, &starts, &knobs, |knob| {
         Spinner::new(&format!("converge {} {knob}", scene.name))
     })?;

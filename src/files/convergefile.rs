@@ -1,5 +1,8 @@
 //! Convergence files: the studies of `pellicle converge` as CSV (one row per
-//! level) and as HDF5 (format `pellicle-convergence`), one group per knob.
+//! level) and as HDF5 (format `pellicle-convergence`), one group per knob. A
+//! study of a 2-D scene (`discretization.n_u`) adds to each group the dataset
+//! `finer_rule_relative_difference` (and to the CSV its column); a study of an
+//! axisymmetric scene writes neither, as before.
 
 use crate::error::{Error, Result};
 use crate::files::h5::{attr_f64, attr_str, dataset, err, write_atomically};
@@ -19,7 +22,8 @@ pub fn write_csv(path: &std::path::Path, studies: &[Study]) -> Result<()> {
 }
 
 /// The studies as HDF5: one group per knob with datasets per column and the
-/// reference, its kind and the observed order as attributes.
+/// reference, its kind and the observed order as attributes; on a 2-D scene
+/// also `finer_rule_relative_difference` ([`StudyLevel::finer_rule`]).
 pub fn write_h5(path: &std::path::Path, scene: &Scene, studies: &[Study]) -> Result<()> {
     write_atomically(path, |file| {
         (|| -> hdf5::Result<()> {
@@ -100,6 +104,17 @@ pub fn write_h5(path: &std::path::Path, scene: &Scene, studies: &[Study]) -> Res
                     "1",
                     "1 where the error is at most 10 times the rounding noise",
                 )?;
+                let rules: Option<Vec<f64>> = st.levels.iter().map(|l| l.finer_rule).collect();
+                if let Some(rules) = rules {
+                    dataset(
+                        &g,
+                        "finer_rule_relative_difference",
+                        &rules,
+                        &[("level", n)],
+                        "1",
+                        "|E_finer - E| / |E_finer| on twice the Gauss points per span in u and v (the minimum's for relax, the highest saddle's for neb)",
+                    )?;
+                }
             }
             Ok(())
         })()
