@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
+import pellicle
+
 from testsupport import REPO, pellicle_bin
 
 MARKER = b"This is a netCDF dimension but not a netCDF variable."
@@ -58,12 +60,14 @@ def files(tmp_path_factory):
          "-o", out["branch"]),
         ("minima", scene, "-o", out["network"]),
         ("converge", scene, "--knobs", "n", "-o", d / "converge"),
+        ("converge", bent_band, "--knobs", "q", "-o", d / "surface_converge"),
         ("sweep", sweep, "--jobs", "2"),
     ]
     # independent runs: as many at once as the machine has cores
     with concurrent.futures.ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
         list(pool.map(lambda job: run(*job), jobs))
     out["converge"] = d / "converge.h5"
+    out["surface_converge"] = d / "surface_converge.h5"
     out["summary"] = d / "out" / "summary.h5"
     return out
 
@@ -80,7 +84,8 @@ def datasets(group):
             and not bytes(v.attrs.get("NAME", b"")).startswith(MARKER)]
 
 
-KINDS = ["shape", "path", "branch", "network", "converge", "summary", "surface", "surface_path", "surface_branch"]
+KINDS = ["shape", "path", "branch", "network", "converge", "summary", "surface", "surface_path", "surface_branch",
+         "surface_converge"]
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -132,6 +137,20 @@ def test_surface_shape_coordinates(files):
     s = xr.open_dataset(files["surface"], engine="h5netcdf", group="around/samples")
     assert s["tau"].dims == ("v", "u") and s.sizes == {"v": 21, "u": 9}
     assert np.all(np.diff(s["u"].values) > 0) and s["u"].values[-1] == pytest.approx(2 * np.pi)
+
+
+def test_convergence_finer_rule(files):
+    """A study of a 2-D scene stores each level's finer rule on `level`; one
+    of an axisymmetric scene has no such dataset (its readers see what they
+    saw before)."""
+    with xr.open_dataset(files["surface_converge"], engine="h5netcdf", group="q") as q:
+        rule = q["finer_rule_relative_difference"]
+        assert rule.dims == ("level",) and q.sizes["level"] == 4
+        assert np.all((rule.values > 0) & (rule.values < 1e-3))
+    with h5py.File(files["converge"]) as f:
+        assert "finer_rule_relative_difference" not in f["n"]
+    c = pellicle.open_convergence(files["surface_converge"])
+    assert "finer_rule_relative_difference" in c.knobs["q"]
 
 
 def test_path_coordinates(files):

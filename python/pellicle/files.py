@@ -858,9 +858,11 @@ class Convergence:
     times in s.
 
     attrs: the root attributes (`scene`, `scene_name`).
-    knobs: per refined knob (`n`, `p`, `q`, `tol`, `images`) its levels:
-        `value`, `seconds`, `iterations`, `evaluations`, `quantity`, `error`,
-        `noise`, `at_floor` on `level`, with the attributes `reference`,
+    knobs: per refined knob (`n`, `n_u`, `p`, `q`, `tol`, `images`) its
+        levels: `value`, `seconds`, `iterations`, `evaluations`, `quantity`,
+        `error`, `noise`, `at_floor` on `level`, on a scene with
+        `discretization.n_u` also `finer_rule_relative_difference` (absent in
+        a study of an axisymmetric scene), with the attributes `reference`,
         `reference_kind` and (where observed) `observed_order`.
     """
 

@@ -192,10 +192,10 @@ pub fn levels(scene: &Scene, job: Job, knob: &str) -> Result<Vec<f64>> {
 /// `d`, `around` its `n_u`, `p_u`, `q_u`): fewer than the axisymmetric ones,
 /// as a 2-D level costs what `n_u` axisymmetric ones do and more (the banded
 /// Hessian's bandwidth grows with `n_u`; the bent scene of
-/// `configs/surface/bent.toml`, relaxed on one core of an AMD EPYC: 0.1, 0.24,
-/// 1.1, 7.4 s at `n_u` = 8, 16, 32, 64 and `n` = 8, and 0.6, 1.1, 2.7, 5.4 s
-/// at `n − p` = 8, 16, 32, 64 spans and `n_u = 16`; a band takes tens of
-/// relaxations' time per level).
+/// `configs/surface/bent.toml`, relaxed on the shared 2-core AMD EPYC VM:
+/// 0.1, 0.24, 1.1, 7.4 s at `n_u` = 8, 16, 32, 64 and `n` = 8, 26 s at
+/// `n_u = 64` and `n = 16`, and 0.5 to 5 s at `n − p` = 8 … 64 spans and
+/// `n_u = 16`; a band takes tens of relaxations' time per level).
 ///
 /// - `n`: spans `n − p` doubling from 8 to 64 for `relax` (as the
 ///   axisymmetric study's first four), 6 to 24 for `neb`, at the scene's `n_u`.
