@@ -28,7 +28,10 @@ Writes to the output folder (default docs/gallery):
     from its axisymmetric twisted minimum (`relax` of the thesis scene
     itself, embedded by `neb --from`) to the buckled minimum without axial symmetry
     that `relax --guess mode:1:0.05` reaches on the 2-D scene, which is
-    relaxed again with more points around the cell (its energy's error);
+    relaxed again with more points around the cell (its energy's error); the
+    mesh around the cell does not resolve the buckled cell (turned half a knot
+    spacing its energy changes: those runs exit 3 with that one warning,
+    which the gallery accepts and its summary records);
   * summary.txt: what each run printed that the README's paragraph quotes.
 
 The binary is $PELLICLE_BIN or target/release/pellicle (not built here); its
@@ -288,25 +291,35 @@ def band_job(binary, work):
     done = []
     for what, args in runs:
         done.append((what, run(binary, *args)))
-        if done[-1][1].returncode != 0:
+        if not band_run_passed(done[-1][1]):
             break
     return band, done
+
+
+def band_run_passed(r):
+    """Whether a run of the band's job passed: exit 0, or exit 3 with the one
+    warning that the mesh around the cell does not resolve the buckled cell
+    (turned half a knot spacing its energy changes; docs/surface.md): the
+    band shows the change of symmetry, its barriers are the mesh's."""
+    around = "not resolved by the mesh around the cell"
+    return r.returncode == 0 or (r.returncode == 3 and r.stderr.count("warning:") == 1 and around in r.stderr)
 
 
 def band_figure(ran, out, summary):
     band, done = ran.result()
     for what, r in done:
-        if r.returncode != 0:
+        if not band_run_passed(r):
             sys.exit(f"gallery.py: error: {what} (exit {r.returncode}): {r.stdout[-2000:]}{r.stderr}")
     (_, start), (_, end), (_, neb), (_, finer) = done
     summary.extend(f"band start: {line}" for line in printed(start.stdout, ["total", "non-axisymmetric modes"]))
-    summary.extend(f"band end: {line}" for line in printed(end.stdout, ["total", "around the cell", "finer rule"]))
+    summary.extend(f"band end: {line}" for line in printed(end.stdout, ["total", "around the cell", "finer rule",
+                                                                          "turned half"]))
     # the endpoints' files by their names, not the (temporary) folder's
     summary.extend(f"band: {line.replace(str(band.parent) + os.sep, '')}" for line in printed(neb.stdout, [
         "scene", "endpoints:", "band:", "saddle refinement", "highest image", "barriers:", "saddle check",
-        "the path passes", "minimum ", "saddle ", "around the cell", "finer rule"]))
+        "the path passes", "minimum ", "saddle ", "around the cell", "finer rule", "turned half"]))
     summary.extend(f"band end, n_u = {BAND['finer_n_u']}: {line}"
-                   for line in printed(finer.stdout, ["total", "around the cell"]))
+                   for line in printed(finer.stdout, ["total", "around the cell", "turned half"]))
     plot_path.main([str(band), "-o", str(out / "band-symmetry.png")])
     plt.close("all")
 

@@ -530,7 +530,8 @@ def test_choose_images():
 def bent_band(tmp_path_factory):
     """A small band of configs/surface/bent.toml (n = 8, n_u = 8, 5 movable
     images, 21 x 17 samples on (v, u)) between the bent twisted minimum and its
-    mirror twin: a path file with the group `around`."""
+    mirror twin: a path file with the group `around` (`neb` exits 3: the mesh
+    around the cell does not resolve the snapped minima it passes)."""
     from testsupport import pellicle_bin
 
     folder = tmp_path_factory.mktemp("bent-band")
@@ -544,7 +545,10 @@ def bent_band(tmp_path_factory):
     out = folder / "band.h5"
     run = subprocess.run([pellicle_bin(), "neb", scene, "-o", out], cwd=REPO, capture_output=True,
                          text=True, timeout=3600)
-    assert run.returncode == 0, f"pellicle neb:\n{run.stdout}\n{run.stderr}"
+    # exit 3 for the one reason that the mesh around the cell (n_u = 8) does not
+    # resolve the minima the band passes (docs/surface.md); the file is written
+    assert run.returncode == 3 and run.stderr.count("warning:") == 1, f"pellicle neb:\n{run.stdout}\n{run.stderr}"
+    assert "not resolved by the mesh around the cell" in run.stderr, run.stderr
     return out
 
 

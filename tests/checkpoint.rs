@@ -75,10 +75,11 @@ fn progress(path: &Path) -> Option<usize> {
 }
 
 /// Resumes the `job` stopped in `checkpoint` (with `threads` threads where
-/// given) and asserts that it ends well, removes its checkpoint and writes
-/// `out` with the contents `expected` (`what` names the run in a failure).
+/// given) and asserts that it ends with the uninterrupted job's exit status
+/// `code`, removes its checkpoint and writes `out` with the contents
+/// `expected` (`what` names the run in a failure).
 fn assert_resumed(
-    job: &str,
+    (job, code): (&str, i32),
     checkpoint: &Path,
     threads: Option<&str>,
     (expected, out): (&BTreeMap<String, String>, &Path),
@@ -89,7 +90,7 @@ fn assert_resumed(
     if let Some(n) = threads {
         c.env("RAYON_NUM_THREADS", n);
     }
-    let stderr = assert_exit(&c.output().unwrap(), 0);
+    let stderr = assert_exit(&c.output().unwrap(), code);
     assert!(stderr.contains("resuming from"), "{what}: {stderr}");
     assert!(
         !checkpoint.exists(),
@@ -164,7 +165,7 @@ fn sigterm_at_a_chosen_iteration_then_resume_ends_at_the_uninterrupted_path() {
         // ordered, so the band does not depend on the number of threads
         let threads = (round == 2).then_some("1");
         assert_resumed(
-            "neb",
+            ("neb", 0),
             &checkpoint,
             threads,
             (&expected, &out),
@@ -374,7 +375,7 @@ fn sigterm_during_a_continuation_then_resume_ends_at_the_uninterrupted_branches(
             );
         }
         assert_resumed(
-            "continue",
+            ("continue", 0),
             &checkpoint,
             None,
             (&expected, &out),
@@ -407,9 +408,10 @@ fn sigterm_during_a_continuation_then_resume_ends_at_the_uninterrupted_branches(
 /// stopped by SIGTERM at a chosen iteration (exit 4, its checkpoint
 /// readable), and `continue` of its actuation amplitude
 /// (`spontaneous.around.0.cos` from 0.05 to 0.24, before its fold) stopped at
-/// a chosen step, each `--resume`d to its uninterrupted file, every dataset
-/// and attribute to the bit but the wall times (the 2-D group `around`
-/// included).
+/// a chosen step, each `--resume`d to its uninterrupted file and exit status
+/// (3 for the band, whose intermediate minima the mesh around the cell does
+/// not resolve), every dataset and attribute to the bit but the wall times
+/// (the 2-D group `around` included).
 #[test]
 fn sigterm_during_2d_jobs_then_resume_ends_at_the_uninterrupted_files() {
     let dir = tmpdir("checkpoint-surface");
@@ -437,7 +439,16 @@ fn sigterm_during_2d_jobs_then_resume_ends_at_the_uninterrupted_files() {
             _ => continued(out),
         };
         let reference = dir.join(format!("{job}-reference.h5"));
-        assert_exit(&command(&reference).output().unwrap(), 0);
+        // the band passes minima the mesh around the cell (n_u = 8) does not
+        // resolve (tests/cli_surface_neb.rs): exit 3, the file written
+        let run = command(&reference).output().unwrap();
+        let code = if job == "neb" {
+            common::unresolved_around_stdout(&run);
+            3
+        } else {
+            assert_exit(&run, 0);
+            0
+        };
         let expected = contents(&reference);
         assert!(expected.contains_key("/around/coefficients/r"), "{job}");
         let out = dir.join(format!("{job}.h5"));
@@ -454,7 +465,7 @@ fn sigterm_during_2d_jobs_then_resume_ends_at_the_uninterrupted_files() {
             "{job}: the checkpoint reads back"
         );
         assert_resumed(
-            job,
+            (job, code),
             &checkpoint,
             None,
             (&expected, &out),

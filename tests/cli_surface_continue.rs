@@ -48,7 +48,10 @@ fn at(scene: &Scene, a: f64) -> (Scene, SurfaceModel) {
 /// snaps to a minimum more than 0.3 below in energy: the fold is where the
 /// continuation put it, to 2e-3. The snapped minimum the file stores has no
 /// negative eigenvalue, its gradient at 1e-6, and its wall within 0.6 R0 of
-/// the axis (the twisted cell's stays beyond 0.8 R0).
+/// the axis (the twisted cell's stays beyond 0.8 R0); turned half a knot
+/// spacing about the axis its energy changes by more than 1e-3 (the mesh
+/// does not resolve it: warned of, stored, and as the library computes it),
+/// every point's of the branch up to the fold by less.
 #[test]
 fn one_sided_actuation_bends_the_cell_then_snaps_at_a_located_fold() {
     let dir = common::tmpdir("cli-surface-continue");
@@ -145,4 +148,23 @@ fn one_sided_actuation_bends_the_cell_then_snaps_at_a_located_fold() {
     );
     println!("min r: snapped {low:.4}, before the fold {twisted:.4}");
     assert!(low < 0.6 * past_scene.r0 && twisted > 0.8 * past_scene.r0);
+    // the mesh around the cell resolves the bend up to the fold, not the
+    // snapped minimum: turned half a knot spacing, the branch's points up to
+    // the fold keep their energy to 1e-3 and the snapped one does not, as
+    // stored, computed here and warned of (at n_u = 8 the saddles that
+    // return from the fold do not either: up to 3.4e-2; at n_u = 16 every
+    // point is within 7.6e-5, docs/surface.md)
+    let points = f64s(&f.group("around").unwrap(), "turned_relative_difference");
+    assert!(points[..=k].iter().all(|d| *d < 1e-3), "{points:?}");
+    let stored = f64s(
+        &f.group("around/jumps").unwrap(),
+        "turned_relative_difference",
+    )[0];
+    let check = surface.rule_check(&y, &past_scene).unwrap();
+    println!("snapped minimum turned: {stored:.3e}");
+    assert!(stored > 1e-3 && (check.turn_difference - stored).abs() <= 1e-12);
+    assert!(
+        stderr.contains("snapped minimum of jump 0 is not resolved by the mesh around the cell"),
+        "{stderr}"
+    );
 }

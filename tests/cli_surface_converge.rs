@@ -14,9 +14,9 @@ fn f64s(g: &hdf5::Group, name: &str) -> Vec<f64> {
 }
 
 /// `relax` of the small bent scene at `n_u` from the study's start (the
-/// scene's `neb.from`, `twist:2`): a certified minimum (exit 0); its energy
-/// and its stored finer rule's relative difference.
-fn relaxed(dir: &Path, small: &str, n_u: usize) -> (f64, f64) {
+/// scene's `neb.from`, `twist:2`): a certified minimum (exit 0); its energy,
+/// its stored finer rule's relative difference and its turned one.
+fn relaxed(dir: &Path, small: &str, n_u: usize) -> (f64, f64, f64) {
     let scene = dir.join(format!("small-{n_u}.toml"));
     std::fs::write(
         &scene,
@@ -30,14 +30,13 @@ fn relaxed(dir: &Path, small: &str, n_u: usize) -> (f64, f64) {
     ));
     let f = hdf5::File::open(&out).unwrap();
     let energy = f.attr("energy").unwrap().read_scalar::<f64>().unwrap();
-    let rule = f
-        .group("around")
-        .unwrap()
-        .attr("finer_rule_relative_difference")
-        .unwrap()
-        .read_scalar::<f64>()
-        .unwrap();
-    (energy, rule)
+    let around = f.group("around").unwrap();
+    let attr = |name: &str| around.attr(name).unwrap().read_scalar::<f64>().unwrap();
+    (
+        energy,
+        attr("finer_rule_relative_difference"),
+        attr("turned_relative_difference"),
+    )
 }
 
 /// `converge --job relax --knobs n_u` on the small bent scene (n = 8): exit
@@ -49,7 +48,9 @@ fn relaxed(dir: &Path, small: &str, n_u: usize) -> (f64, f64) {
 /// the coarser triple 8, 16, 32 reads 5.6: the levels approach the asymptotic
 /// range from above), the Richardson reference below the finest level by less
 /// than the finest difference, each error the distance to it; the table and
-/// the CSV carry the finer rule (its column last in the CSV).
+/// the CSV carry the finer rule and the turned difference (the CSV's last
+/// two columns), each level's turned difference as `relax` stores it (1e-12;
+/// below 1e-3: the bent minimum is resolved around the cell at every level).
 #[test]
 fn converge_n_u_on_a_2d_scene_matches_separate_relax_runs() {
     let dir = common::tmpdir("cli-surface-converge");
@@ -68,7 +69,7 @@ fn converge_n_u_on_a_2d_scene_matches_separate_relax_runs() {
         &stem,
     ));
     println!("{stdout}");
-    assert!(stdout.contains("| finer rule |"), "{stdout}");
+    assert!(stdout.contains("| finer rule | turned |"), "{stdout}");
     assert_eq!(
         stdout.lines().filter(|l| l.starts_with("| n_u |")).count(),
         4
@@ -77,12 +78,18 @@ fn converge_n_u_on_a_2d_scene_matches_separate_relax_runs() {
     assert_eq!(f.member_names().unwrap(), ["n_u"]);
     let g = f.group("n_u").unwrap();
     assert_eq!(f64s(&g, "value"), [8.0, 16.0, 32.0, 64.0]);
-    let (energies, rules) = (
+    let (energies, rules, turned) = (
         f64s(&g, "quantity"),
         f64s(&g, "finer_rule_relative_difference"),
+        f64s(&g, "turned_relative_difference"),
     );
     for (k, n_u) in [8, 16, 32, 64].into_iter().enumerate() {
-        let (e, rule) = relaxed(&dir, &small, n_u);
+        let (e, rule, turn) = relaxed(&dir, &small, n_u);
+        assert!(
+            (turned[k] - turn).abs() <= 1e-12 && turn < 1e-3,
+            "n_u = {n_u}: turned {} vs {turn}",
+            turned[k]
+        );
         println!(
             "n_u = {n_u}: relax {e} {rule:e}, converge {} {:e}",
             energies[k], rules[k]
@@ -116,10 +123,12 @@ fn converge_n_u_on_a_2d_scene_matches_separate_relax_runs() {
     assert!(lines
         .next()
         .unwrap()
-        .ends_with(",reference_kind,finer_rule_relative_difference"));
-    for (line, rule) in lines.zip(&rules) {
-        let last: f64 = line.rsplit(',').next().unwrap().parse().unwrap();
-        assert_eq!(last, *rule, "{line}");
+        .ends_with(",reference_kind,finer_rule_relative_difference,turned_relative_difference"));
+    for ((line, rule), turn) in lines.zip(&rules).zip(&turned) {
+        let mut fields = line.rsplit(',');
+        let last: f64 = fields.next().unwrap().parse().unwrap();
+        let before: f64 = fields.next().unwrap().parse().unwrap();
+        assert_eq!((before, last), (*rule, *turn), "{line}");
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }

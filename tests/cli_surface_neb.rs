@@ -30,8 +30,11 @@ fn image(f: &hdf5::File, surface: &SurfaceModel, i: usize) -> Vec<f64> {
     surface.free_of(&c)
 }
 
-/// The band between the twins from the scene's guesses: exit 0; the report
-/// names the 2-D Hessian's inertia; the file's energies are the library's on
+/// The band between the twins from the scene's guesses: exit 3 for the one
+/// reason that the mesh around the cell (n_u = 8) does not resolve the
+/// minima the path passes (the ends it does: turned half a knot spacing
+/// they keep their energy to 1e-3, the worst image changes by more, as the
+/// library computes it); the report names the 2-D Hessian's inertia; the file's energies are the library's on
 /// its stored 2-D coefficients (1e-12 relative); the highest saddle has one
 /// negative eigenvalue of the 2-D Hessian by an independent count
 /// (`count_below` on the stored state) and its gradient is at 1e-8; every
@@ -39,15 +42,15 @@ fn image(f: &hdf5::File, surface: &SurfaceModel, i: usize) -> Vec<f64> {
 /// negative eigenvalue, and none recurs along the path (farther apart than
 /// 1e-3 of its arclength); the ends are twins (same energy to 1e-12); every
 /// image agrees with the finer rule to 1e-3, as the file says. From the
-/// two saved shapes `--from`/`--to` the same path comes out (barrier to
-/// 1e-9).
+/// two saved shapes `--from`/`--to` (each `relax` exit 0) the same path
+/// comes out (barrier to 1e-9, exit 3 again).
 #[test]
 fn a_band_between_bent_twins_from_the_command_line() {
     let dir = common::tmpdir("cli-surface-neb");
     let scene_file = common::small_bent(&dir, "");
     let sf = scene_file.to_str().unwrap();
     let out = dir.join("band.h5");
-    let stdout = common::success_stdout(&common::run_to(&["neb", sf], &out));
+    let stdout = common::unresolved_around_stdout(&common::run_to(&["neb", sf], &out));
     assert!(
         stdout.contains("negative eigenvalues of the 2-D Hessian"),
         "{stdout}"
@@ -96,6 +99,21 @@ fn a_band_between_bent_twins_from_the_command_line() {
     let rules = f64s(&f, "around/finer_rule_relative_difference");
     assert_eq!(rules.len(), m);
     assert!(rules.iter().all(|d| *d <= 1e-3), "{rules:?}");
+    // the ends are resolved around the cell; the minima the path passes are
+    // not (their walls near the axis): turned half a knot spacing, the
+    // energy of one at least changes by more than 1e-3, as stored and as
+    // computed here
+    let turned = f64s(&f, "around/turned_relative_difference");
+    assert!(turned[0] < 1e-3 && turned[m - 1] < 1e-3, "{turned:?}");
+    let (worst, most) =
+        turned
+            .iter()
+            .enumerate()
+            .fold((0, 0.0), |w, (i, d)| if *d > w.1 { (i, *d) } else { w });
+    assert!(most > 1e-3, "{turned:?}");
+    let x = image(&f, &surface, worst);
+    let check = surface.rule_check(&x, &scene).unwrap();
+    assert!((check.turn_difference - most).abs() <= 1e-12, "{check:?}");
     let barrier: f64 = attr(&f, "forward_barrier");
     assert!(barrier > 1e-3);
     // the same band from two saved 2-D shapes
@@ -103,7 +121,7 @@ fn a_band_between_bent_twins_from_the_command_line() {
     common::success_stdout(&common::run_to(&["relax", sf, "--guess", "twist:2"], &a));
     common::success_stdout(&common::run_to(&["relax", sf, "--guess", "twist:-2"], &b));
     let again = dir.join("again.h5");
-    common::success_stdout(&common::run_to(
+    common::unresolved_around_stdout(&common::run_to(
         &[
             "neb",
             "--from",

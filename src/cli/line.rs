@@ -26,8 +26,9 @@ pub enum Command {
     /// Relax one shape of SCENE and write it to an HDF5 shape file.
     ///
     /// Exit status: 0 a minimum; 2 not converged (the file is written, marked so);
-    /// 3 converged to a critical point that is not a minimum (written, marked so);
-    /// 1 bad input or a failure (nothing written).
+    /// 3 converged to a critical point that is not a minimum, or (with
+    /// discretization.n_u) a state the rule or the mesh around the cell does not
+    /// resolve (written, marked so); 1 bad input or a failure (nothing written).
     Relax(relax::Args),
     /// Follow the branch of critical points through a shape of SCENE as one
     /// numeric scene key varies, with its folds and branch points, and the
@@ -61,7 +62,8 @@ pub enum Command {
     /// With --from/--to the endpoints are two saved shapes (of SCENE, or of the scene
     /// stored in the first file). Exit status: 0 converged to a first-order saddle;
     /// 2 not converged (the file is written, marked so); 3 converged but the highest
-    /// image is not a first-order saddle (written); 4 stopped by SIGTERM or
+    /// image is not a first-order saddle, or (with discretization.n_u) an image is
+    /// not resolved by the rule or the mesh around the cell (written); 4 stopped by SIGTERM or
     /// SIGINT with a checkpoint written (continue with --resume); 1 bad input
     /// or a failure.
     Neb(neb::Args),

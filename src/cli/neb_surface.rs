@@ -89,11 +89,16 @@ fn ends(
 
 /// The exit status of a 2-D path, its warnings on stderr (the turned
 /// images' whatever the status): done where every band converged to
-/// first-order saddles and every image agrees with the finer rule.
+/// first-order saddles, every image agrees with the finer rule and the mesh
+/// around the cell resolves every image (turned half a knot spacing).
 fn exit(p: &SurfacePath) -> Exit {
     let tol = crate::jobs::surface::RULE_TOLERANCE;
-    if let Some(why) = p.rules.iter().find_map(|r| r.turn_warning(tol)) {
-        eprintln!("warning: an image of the path is {why}");
+    let turn = p.rules.iter().enumerate().find_map(|(i, r)| {
+        r.turn_warning(tol)
+            .map(|why| format!("image {i} of the path is {why}"))
+    });
+    if let Some(why) = &turn {
+        eprintln!("warning: {why}");
     }
     let chain = &p.chain;
     if !chain.converged() {
@@ -107,6 +112,8 @@ fn exit(p: &SurfacePath) -> Exit {
         Exit::NotAsked
     } else if !p.resolved() {
         eprintln!("warning: an image of the path is not resolved: on twice the Gauss points its energy differs by more than {:.0e} relative; raise discretization.n_u or q_u", crate::jobs::surface::RULE_TOLERANCE);
+        Exit::NotAsked
+    } else if turn.is_some() {
         Exit::NotAsked
     } else {
         Exit::Done

@@ -268,12 +268,16 @@ fn run_surface(scene: &Scene, guess: &str, output: Option<PathBuf>, adapt: bool)
 }
 
 /// The exit status of a 2-D relaxation, its warnings on stderr (the turned
-/// state's whatever the status).
+/// state's whatever the status): done where the state is a certified
+/// minimum that the mesh around the cell resolves (turned half a knot
+/// spacing, [`crate::model::surface::RuleCheck::turn_warning`]).
 fn surface_exit(r: &crate::jobs::surface::SurfaceRelaxed) -> Exit {
-    if let Some(why) = r.rule.turn_warning(r.rule_tolerance) {
+    let turn = r.rule.turn_warning(r.rule_tolerance);
+    if let Some(why) = &turn {
         eprintln!("warning: the state is {why}");
     }
     match r.not_minimum() {
+        None if turn.is_some() => Exit::NotAsked,
         None => Exit::Done,
         Some(why) if !r.relaxation.status.accepted() => {
             eprintln!("warning: {why}");

@@ -104,20 +104,30 @@ pub fn write_h5(path: &std::path::Path, scene: &Scene, studies: &[Study]) -> Res
                     "1",
                     "1 where the error is at most 10 times the rounding noise",
                 )?;
-                let rules: Option<Vec<f64>> = st.levels.iter().map(|l| l.finer_rule).collect();
-                if let Some(rules) = rules {
-                    dataset(
-                        &g,
-                        "finer_rule_relative_difference",
-                        &rules,
-                        &[("level", n)],
-                        "1",
-                        "|E_finer - E| / |E_finer| on twice the Gauss points per span in u and v (the minimum's for relax, the highest saddle's for neb)",
-                    )?;
-                }
+                write_checks(&g, st)?;
             }
             Ok(())
         })()
         .map_err(err(path))
     })
+}
+
+/// The 2-D checks of a study's levels in its group `g`, where its scene has
+/// `discretization.n_u` (none otherwise): each level's finer-rule and
+/// turned relative energy differences ([`StudyLevel::finer_rule`],
+/// [`StudyLevel::turned`]) on `level`.
+fn write_checks(g: &hdf5::Group, st: &Study) -> hdf5::Result<()> {
+    let n = st.levels.len();
+    type Check = fn(&StudyLevel) -> Option<f64>;
+    let checks: [(&str, Check, &str); 2] = [
+        ("finer_rule_relative_difference", |l| l.finer_rule, "|E_finer - E| / |E_finer| on twice the Gauss points per span in u and v (the minimum's for relax, the highest saddle's for neb)"),
+        ("turned_relative_difference", |l| l.turned, "|E_turned - E| / |E| of the same state turned half a knot spacing about the axis"),
+    ];
+    for (name, check, what) in checks {
+        let values: Option<Vec<f64>> = st.levels.iter().map(check).collect();
+        if let Some(values) = values {
+            dataset(g, name, &values, &[("level", n)], "1", what)?;
+        }
+    }
+    Ok(())
 }

@@ -117,6 +117,11 @@ pub struct StudyLevel {
     /// minimum's for `relax`, the highest saddle's for `neb`); `None` on an
     /// axisymmetric scene, which has no such check.
     pub finer_rule: Option<f64>,
+    /// On a 2-D scene the relative energy difference of the same state
+    /// turned half a knot spacing about the axis
+    /// ([`crate::model::surface::RuleCheck::turn_difference`]); `None` on an
+    /// axisymmetric scene.
+    pub turned: Option<f64>,
 }
 
 impl StudyLevel {
@@ -281,6 +286,7 @@ fn measured(quantity: f64, noise: f64, iterations: u64, evaluations: u64) -> Stu
         noise,
         error: 0.0,
         finer_rule: None,
+        turned: None,
     }
 }
 
@@ -349,6 +355,7 @@ fn surface_relax_level(scene: &Scene, start: &SurfaceGuess, label: &str) -> Resu
     let noise = energy_noise(&r.surface, &rel.x);
     let mut level = measured(rel.energy, noise, rel.iterations, rel.evaluations);
     level.finer_rule = Some(r.rule.relative_difference);
+    level.turned = Some(r.rule.turn_difference);
     Ok(level)
 }
 
@@ -384,6 +391,7 @@ fn surface_band_level(
         iterations * scene.neb.images as u64,
     );
     level.finer_rule = Some(path.saddle_rule().relative_difference);
+    level.turned = Some(path.saddle_rule().turn_difference);
     Ok(level)
 }
 
@@ -539,14 +547,14 @@ pub fn has_finer_rule(studies: &[Study]) -> bool {
         .any(|st| st.levels.iter().any(|l| l.finer_rule.is_some()))
 }
 
-/// The studies as a markdown table; on a 2-D scene with the column `finer
-/// rule`, each level's [`StudyLevel::finer_rule`] (a blank cell where a level
-/// has none).
+/// The studies as a markdown table; on a 2-D scene with the columns `finer
+/// rule` and `turned`, each level's [`StudyLevel::finer_rule`] and
+/// [`StudyLevel::turned`] (blank cells where a level has none).
 pub fn markdown(studies: &[Study]) -> String {
     let rule = has_finer_rule(studies);
     let mut s = String::from("| knob | value | time [s] | iterations | evaluations | quantity | error | rounding noise | reference |");
     s += if rule {
-        " finer rule |\n|---|---|---|---|---|---|---|---|---|---|\n"
+        " finer rule | turned |\n|---|---|---|---|---|---|---|---|---|---|---|\n"
     } else {
         "\n|---|---|---|---|---|---|---|---|---|\n"
     };
@@ -570,8 +578,10 @@ pub fn markdown(studies: &[Study]) -> String {
                 st.reference_kind
             );
             if rule {
-                s += &l.finer_rule.map_or(String::new(), |d| format!(" {d:.1e}"));
-                s += " |";
+                for check in [l.finer_rule, l.turned] {
+                    s += &check.map_or(String::new(), |d| format!(" {d:.1e}"));
+                    s += " |";
+                }
             }
             s += "\n";
         }
@@ -585,16 +595,16 @@ pub fn markdown(studies: &[Study]) -> String {
 }
 
 /// The studies as CSV (one row per level); on a 2-D scene with the last
-/// column `finer_rule_relative_difference` ([`StudyLevel::finer_rule`], an
-/// empty field where a level has none), which an axisymmetric scene's CSV
-/// does not have.
+/// columns `finer_rule_relative_difference` and `turned_relative_difference`
+/// ([`StudyLevel::finer_rule`], [`StudyLevel::turned`]; empty fields where a
+/// level has none), which an axisymmetric scene's CSV does not have.
 pub fn csv(studies: &[Study]) -> String {
     let rule = has_finer_rule(studies);
     let mut s = String::from(
         "knob,value,seconds,iterations,evaluations,quantity,error,noise,at_floor,reference,reference_kind",
     );
     s += if rule {
-        ",finer_rule_relative_difference\n"
+        ",finer_rule_relative_difference,turned_relative_difference\n"
     } else {
         "\n"
     };
@@ -615,7 +625,9 @@ pub fn csv(studies: &[Study]) -> String {
                 st.reference_kind
             );
             if rule {
-                s += &l.finer_rule.map_or(",".into(), |d| format!(",{d:.17e}"));
+                for check in [l.finer_rule, l.turned] {
+                    s += &check.map_or(",".into(), |d| format!(",{d:.17e}"));
+                }
             }
             s += "\n";
         }

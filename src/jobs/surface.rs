@@ -24,7 +24,7 @@ pub fn refuse(scene: &Scene, command: &str) -> Result<()> {
         file: scene.name.clone(),
         key: "discretization.n_u".into(),
         reason: format!(
-            "`{command}` does not take shapes without axial symmetry yet (only `relax` and `neb` do); remove n_u for the axisymmetric model"
+            "`{command}` does not take shapes without axial symmetry yet (relax, neb, continue, converge and sweep do); remove n_u for the axisymmetric model"
         ),
     })
 }

@@ -170,6 +170,22 @@ pub fn assert_axisymmetric_success(run: &std::process::Output) -> String {
     stderr
 }
 
+/// The stdout of the 2-D command `run`, which must have exited 3 for the one
+/// reason that the mesh around the cell does not resolve a state it
+/// reports (turned half a knot spacing about the axis, its energy changes:
+/// the warning names it); the file is written.
+pub fn unresolved_around_stdout(run: &std::process::Output) -> String {
+    let stderr = String::from_utf8_lossy(&run.stderr).to_string();
+    let stdout = String::from_utf8_lossy(&run.stdout).to_string();
+    assert_eq!(run.status.code(), Some(3), "{stdout}{stderr}");
+    assert_eq!(stderr.matches("warning:").count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("not resolved by the mesh around the cell"),
+        "{stderr}"
+    );
+    stdout
+}
+
 /// Runs the binary in the repository's root with `args`, then `-o out`.
 pub fn run_to(args: &[&str], out: &std::path::Path) -> std::process::Output {
     bin()
