@@ -13,6 +13,13 @@ table). Example (the stability check's cost on the default job):
     python scripts/bench_job.py on=configs/default.toml \\
         off=configs/default.toml@stability.modes=0 --runs 21
 
+`--command` runs another command than `neb` on each variant's scene, its
+own arguments after it (quoted as one), e.g. the 2-D relaxation at
+n_u = 16, n_v = 32:
+
+    python scripts/bench_job.py r=configs/surface/bent.toml@discretization.n=32 \\
+        --command "relax --guess twist:2" --runs 11
+
 The binary is $PELLICLE_BIN (default target/release/pellicle).
 """
 import argparse
@@ -63,11 +70,13 @@ def variant(spec: str, workdir: Path) -> tuple[str, Path, str]:
     return name, path, threads or "2"
 
 
-def run(binary: str, scene: Path, threads: str, out: Path) -> tuple[float, float]:
+def run(binary: str, command: list[str], scene: Path, threads: str, out: Path) -> tuple[float, float]:
+    """One run of `binary COMMAND[0] SCENE COMMAND[1:] -o OUT` on `threads`
+    threads: its wall and CPU times (s)."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
-    done = subprocess.run([binary, "neb", str(scene), "-o", str(out)], cwd=REPO, capture_output=True,
-                          env={**os.environ, "RAYON_NUM_THREADS": threads})
+    done = subprocess.run([binary, command[0], str(scene), *command[1:], "-o", str(out)], cwd=REPO,
+                          capture_output=True, env={**os.environ, "RAYON_NUM_THREADS": threads})
     wall = time.perf_counter() - start
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if done.returncode not in (0, 2, 3):
@@ -80,7 +89,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("variants", nargs="+")
     parser.add_argument("--runs", type=int, default=21)
+    parser.add_argument("--command", default="neb", help="the command and its arguments (default: neb)")
     args = parser.parse_args()
+    command = args.command.split()
     binary = os.environ.get("PELLICLE_BIN", str(REPO / "target" / "release" / "pellicle"))
     with tempfile.TemporaryDirectory() as d:
         work = Path(d)
@@ -88,10 +99,10 @@ def main() -> None:
         times = {name: [] for name, _, _ in variants}
         for k in range(args.runs + 1):
             for name, scene, threads in variants:
-                t = run(binary, scene, threads, work / f"{name}.h5")
+                t = run(binary, command, scene, threads, work / f"{name}.h5")
                 if k > 0:
                     times[name].append(t)
-    print(f"machine: {machine()}, {os.cpu_count()} CPUs; {args.runs} runs each, interleaved")
+    print(f"machine: {machine()}, {os.cpu_count()} CPUs; `{args.command}`, {args.runs} runs each, interleaved")
     print(f"{'variant':12} {'wall median':>12} {'quartiles':>19} {'CPU median':>11}")
     for name, rows in times.items():
         wall = sorted(w for w, _ in rows)
