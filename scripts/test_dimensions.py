@@ -219,3 +219,26 @@ def test_surface_path_coordinates(files):
     np.testing.assert_allclose(p.around.surface_points(), a["surface"].values, rtol=0, atol=1e-14)
     # the images' u-averages: the mean over one period of the 2-D coefficients
     np.testing.assert_allclose(p.coefficients["r"].values, c["r"].values.mean(axis=2), rtol=1e-14, atol=1e-14)
+
+
+def test_surface_turned_checks(files):
+    """The turn check of every 2-D state (docs/surface.md) on its axis: a
+    path's images on `image`, a branch's points on `point` and its snapped
+    minima on `jump`, as the package reads them; relative differences equal
+    |turned - energy| / |energy| of the stored energies (1e-12), and the
+    band's ends (the bent twins) are resolved, some image between them not
+    (n_u = 8)."""
+    import pellicle
+    p = pellicle.open_path(files["surface_path"])
+    r = p.around.rules
+    assert r["turned_energy"].dims == r["turned_relative_difference"].dims == ("image",)
+    e = p.stacked["energy"].values
+    np.testing.assert_allclose(r["turned_relative_difference"].values,
+                               np.abs(r["turned_energy"].values - e) / np.abs(e), rtol=1e-12, atol=0)
+    d = r["turned_relative_difference"].values
+    assert d[0] < 1e-3 and d[-1] < 1e-3 and d.max() > 1e-3, d
+    b = pellicle.open_branch(files["surface_branch"])
+    assert b.around.rules["turned_relative_difference"].dims == ("point",)
+    j = b.around.jumps
+    assert j["turned_relative_difference"].dims == ("jump",) and j.sizes["jump"] >= 1
+    assert (j["turned_relative_difference"].values > 1e-3).all(), "the snapped minimum at n_u = 8 is not resolved"

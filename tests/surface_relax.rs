@@ -64,9 +64,12 @@ fn buckled(scene: &Scene, surface: &SurfaceModel) -> (Relaxation, Relaxation) {
 /// relative (the wall's sharp turn near the axis), and relaxed there it is a
 /// certified minimum again that moves by 3e-5 of its asymmetry (both within
 /// 1e-3 asserted); its twin shifted by half a turn is a minimum of the same
-/// energy.
+/// energy. The rule resolves it; the mesh around the cell does not: turned
+/// half a knot spacing about the axis its energy changes by more than 1e-3
+/// (docs/surface.md; as for the buckled cell of fig4.1-c in
+/// tests/surface_turn.rs).
 #[test]
-fn a_minimum_grown_from_an_unstable_mode_is_certified_and_resolved() {
+fn a_minimum_grown_from_an_unstable_mode_is_certified_and_resolved_by_the_rule() {
     let scene = around(&common::config("thesis/fig4.1-b-1-1-100"), 16);
     let surface = SurfaceModel::new(&scene).unwrap();
     let (axial, rel) = buckled(&scene, &surface);
@@ -83,6 +86,7 @@ fn a_minimum_grown_from_an_unstable_mode_is_certified_and_resolved() {
     let check = surface.rule_check(&rel.x, &scene).unwrap();
     println!("finer rule: {check:?}");
     assert!(check.relative_difference <= 1e-3, "{check:?}");
+    assert!(check.turn_difference > 1e-3, "{check:?}");
     let finer = SurfaceModel::with_rule(&scene, 8, 8).unwrap();
     let again = common::relax_surface(&finer, &scene, rel.x.clone());
     assert!(again.is_minimum());

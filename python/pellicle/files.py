@@ -107,7 +107,9 @@ class Around:
         `finer_rule_q_v`, `rule_tolerance`, `resolved`; a shape's also
         `negative_eigenvalues` (of the 2-D Hessian, by its inertia),
         `is_minimum` (the certificate), `finer_rule_energy`,
-        `finer_rule_relative_difference`, `finer_rule_gradient_norm`.
+        `finer_rule_relative_difference`, `finer_rule_gradient_norm`, and
+        the state turned half a knot spacing about the axis: `turned_energy`,
+        `turned_relative_difference` (docs/surface.md).
     coefficients: `r`, `psi`, `z` on ([`image`,] `coefficient_v`,
         `coefficient_u`): the tensor-product B-spline coefficients, fixed
         ones included, with `knots_u` (uniform, periodic) on `knot_u`.
@@ -118,11 +120,15 @@ class Around:
         included).
     rules: a path's re-evaluation of each image on the finer rule
         (`finer_rule_energy`, `finer_rule_relative_difference`,
-        `finer_rule_gradient_norm`, `resolved` on `image`), and its stored
+        `finer_rule_gradient_norm`, `resolved` on `image`) and turned half a
+        knot spacing about the axis (`turned_energy`,
+        `turned_relative_difference` on `image`), and its stored
         surfaces (`surface` on `image`, `v`, `u`, `xyz`) where the scene
         asked; a branch's of each point (on `point`); None for a shape.
     jumps: a branch file's snapped minima, `r`, `psi`, `z` on (`jump`,
-        `coefficient_v`, `coefficient_u`), else None.
+        `coefficient_v`, `coefficient_u`), with `turned_energy` and
+        `turned_relative_difference` on `jump` where the file has them, else
+        None.
     modes: a branch file's 2-D critical eigenvectors of its bifurcations,
         `r`, `psi`, `z` on (`bifurcation`, `coefficient_v`,
         `coefficient_u`), else None (`branches/bifurcations/mode` holds
@@ -160,10 +166,19 @@ def _branch_around(g: h5py.Group) -> Around:
         fixed=_dataset(g["fixed"], ("coefficient_v",)),
         samples=xr.Dataset(),
         rules=_dataset(g, ("point",), coords=("point",), knots_u=("knot_u",)).drop_vars("knots_u"),
-        jumps=_optional(g, "jumps/coefficients", lambda c: _dataset(c, ("jump", "coefficient_v", "coefficient_u"))),
+        jumps=_optional(g, "jumps", _jumps),
         modes=_optional(g, "bifurcations/mode",
                         lambda c: _dataset(c, ("bifurcation", "coefficient_v", "coefficient_u"))),
     )
+
+
+def _jumps(g: h5py.Group) -> xr.Dataset:
+    """The group `around/jumps` of a branch file: the snapped minima's
+    coefficients, and their turned energies where stored."""
+    jumps = _dataset(g["coefficients"], ("jump", "coefficient_v", "coefficient_u"))
+    turned = {name: _variable(g[name], ("jump",))
+              for name in ("turned_energy", "turned_relative_difference") if name in g}
+    return jumps.assign(turned)
 
 
 def _around(g: h5py.Group) -> Around:
@@ -377,7 +392,7 @@ class TransitionPath:
     images: every image as a Shape, in the order of `image`.
     around: a band of shapes without axial symmetry (Around, every image's
         2-D coefficients and samples on `image` first, and their finer
-        rule's check in `around.rules`), else None; `stacked` and
+        rule's and turn's checks in `around.rules`), else None; `stacked` and
         `coefficients` then hold each image's `u`-average, the energies the
         2-D model's own.
     """
