@@ -100,7 +100,7 @@ fn a_scene_rewritten_with_knots_differs_only_in_its_discretization() {
     assert_eq!(t.discretization.n, knots.len() + 4);
     assert_eq!(
         s.differences(&t),
-        vec!["discretization (n, p, q, grading, knots, stretching)"]
+        vec!["discretization (n, p, q, grading, knots, stretching, n_u, p_u, q_u)"]
     );
     assert_eq!(t.name, s.name);
     // its stored text reads back as the same scene

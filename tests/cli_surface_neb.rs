@@ -43,7 +43,9 @@ fn image(f: &hdf5::File, surface: &SurfaceModel, i: usize) -> Vec<f64> {
 /// 1e-3 of its arclength); the ends are twins (same energy to 1e-12); every
 /// image agrees with the finer rule to 1e-3, as the file says. From the
 /// two saved shapes `--from`/`--to` (each `relax` exit 0) the same path
-/// comes out (barrier to 1e-9, exit 3 again).
+/// comes out (barrier to 1e-9, exit 3 again), and from the stored band
+/// (`--initial`) too, in fewer band iterations; a stored band without the
+/// group `around` and a band of another scene are refused by name.
 #[test]
 fn a_band_between_bent_twins_from_the_command_line() {
     let dir = common::tmpdir("cli-surface-neb");
@@ -133,10 +135,63 @@ fn a_band_between_bent_twins_from_the_command_line() {
     ));
     let other: f64 = attr(&hdf5::File::open(&again).unwrap(), "forward_barrier");
     assert!((other - barrier).abs() <= 1e-9, "{other} vs {barrier}");
+    // from the stored band (`--initial`, its ends relaxed again): the same
+    // barrier in fewer band iterations
+    let restarted = dir.join("restarted.h5");
+    let stdout2 = common::unresolved_around_stdout(&common::run_to(
+        &["neb", sf, "--initial", out.to_str().unwrap()],
+        &restarted,
+    ));
+    let other: f64 = attr(&hdf5::File::open(&restarted).unwrap(), "forward_barrier");
+    assert!((other - barrier).abs() <= 1e-9, "{other} vs {barrier}");
+    let iterations = |s: &str| -> usize {
+        let line = s
+            .lines()
+            .find(|l| l.starts_with("band: converged"))
+            .unwrap();
+        line.split("after ")
+            .nth(1)
+            .unwrap()
+            .split(' ')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let (first, again) = (iterations(&stdout), iterations(&stdout2));
+    println!("band iterations: {first} from the guesses, {again} from the stored band");
+    assert!(again < first, "{again} vs {first}");
+    // a stored band without its 2-D group, and one of another scene, are
+    // refused naming the file and why (exit 1, nothing written)
+    let bare = dir.join("bare.h5");
+    std::fs::copy(&out, &bare).unwrap();
+    hdf5::File::open_rw(&bare)
+        .unwrap()
+        .unlink("around")
+        .unwrap();
+    let axial = dir.join("axial.h5");
+    common::assert_axisymmetric_success(&common::run_to(
+        &[
+            "neb",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"),
+            "--no-estimate",
+        ],
+        &axial,
+    ));
+    let refused = dir.join("refused.h5");
+    for (file, why) in [
+        (&bare, "no group `around`"),
+        (&axial, "belongs to another scene"),
+    ] {
+        let run = common::run_to(&["neb", sf, "--initial", file.to_str().unwrap()], &refused);
+        let e = common::assert_exit(&run, 1);
+        assert!(e.contains(why) && e.contains(file.to_str().unwrap()), "{e}");
+        assert!(!refused.exists());
+    }
 }
 
-/// What `neb` does not take on a 2-D scene yet (`--adapt`, `--initial`,
-/// `--network`) is refused naming `discretization.n_u` (exit 1, nothing
+/// What `neb` does not take on a 2-D scene yet (`--adapt`, `--network`) is
+/// refused naming `discretization.n_u` (exit 1, nothing
 /// written); two ends that relax to the same minimum are refused as for an
 /// axisymmetric band.
 #[test]
@@ -149,7 +204,6 @@ fn what_a_2d_band_does_not_take_is_refused_by_name() {
     let o = other.to_str().unwrap();
     for args in [
         vec!["neb", sf, "--adapt", "1e-3"],
-        vec!["neb", sf, "--initial", o],
         vec!["neb", sf, "--network", o],
     ] {
         let run = common::run_to(&args, &out);

@@ -324,7 +324,6 @@ fn new_job(args: &Args) -> Result<ControlFlow<Exit, (NebJob, PathBuf)>> {
         crate::cli::neb_surface::refuse(
             &scene,
             [
-                ("--initial", args.initial.is_some()),
                 ("--network", args.network.is_some()),
                 ("--adapt", args.adapt.is_some()),
             ],

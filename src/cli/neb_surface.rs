@@ -26,21 +26,30 @@ pub fn refuse<const N: usize>(scene: &Scene, given: [(&str, bool); N]) -> Result
             file: scene.name.clone(),
             key: "discretization.n_u".into(),
             reason: format!(
-                "neb {flag} does not take shapes without axial symmetry yet: run neb from two guesses or with --from/--to"
+                "neb {flag} does not take shapes without axial symmetry yet: run neb from two guesses, with --from/--to or with --initial"
             ),
         }),
     }
 }
 
-/// The `neb` job `job` on its 2-D `scene`: from `--from`/`--to` (2-D shapes
-/// of the scene, or axisymmetric ones, embedded) or the scene's `neb.from`
-/// and `neb.to` (guesses as for the 2-D `relax`); each band followed by a
+/// The `neb` job `job` on its 2-D `scene`: from the band of a 2-D path file
+/// (`--initial`, its ends relaxed again), `--from`/`--to` (2-D shapes of the
+/// scene, or axisymmetric ones, embedded) or the scene's `neb.from` and
+/// `neb.to` (guesses as for the 2-D `relax`); each band followed by a
 /// progress bar and the checkpoint `recorder` (a resumed job's finished
 /// bands taken as they were). Stopped by a signal: [`Exit::Stopped`], the
 /// checkpoint written.
 pub fn run(job: &NebJob, scene: &Scene, recorder: &Shared) -> Result<Exit> {
     let surface = SurfaceModel::new(scene)?;
-    let (from, to) = ends(job, scene, &surface)?;
+    let initial = job
+        .initial
+        .as_deref()
+        .map(|p| surfacepath::read_band(p, scene, &surface))
+        .transpose()?;
+    let (from, to) = match (&initial, job.initial.as_deref()) {
+        (Some(band), Some(p)) => band_ends(p, &surface, band)?,
+        _ => ends(job, scene, &surface)?,
+    };
     let out = &job.output;
     let spinner = Spinner::new(&format!("endpoints {} (surface)", scene.name));
     let ends = surface_band::endpoints(scene, &from, &to);
@@ -51,7 +60,7 @@ pub fn run(job: &NebJob, scene: &Scene, recorder: &Shared) -> Result<Exit> {
         scene.neb.settings.max_iter,
     );
     let mut observer = Checkpointed::boxed(Box::new(bar), recorder);
-    let path = surface_band::run(scene, &surface, (&a, &b), observer.as_mut());
+    let path = surface_band::run(scene, &surface, (&a, &b), initial, observer.as_mut());
     drop(observer);
     let path = match path {
         Err(Error::Stopped) => return Ok(Exit::Stopped),
@@ -64,6 +73,23 @@ pub fn run(job: &NebJob, scene: &Scene, recorder: &Shared) -> Result<Exit> {
     let _ = writeln!(stdout, "{}", report::surface_path(scene, &path));
     let _ = writeln!(stdout, "wrote {}", out.display());
     Ok(exit(&path))
+}
+
+/// The two ends of the stored band `band` (of the path file `path`): its
+/// first and last images, relaxed again as saved shapes are.
+fn band_ends(
+    path: &Path,
+    surface: &SurfaceModel,
+    band: &[Vec<f64>],
+) -> Result<(SurfaceGuess, SurfaceGuess)> {
+    let (Some(first), Some(last)) = (band.first(), band.last()) else {
+        return Err(Error::file(path, "the stored band has no images"));
+    };
+    let saved = |x: &Vec<f64>| SurfaceGuess::Saved {
+        path: path.to_path_buf(),
+        coefficients: surface.coefficients(x),
+    };
+    Ok((saved(first), saved(last)))
 }
 
 /// The two ends: `--from`/`--to` where given, else the scene's `neb.from`

@@ -178,14 +178,12 @@ fn check_summary(p: &PathSummary) -> std::result::Result<(), String> {
     Ok(())
 }
 
-/// The free coefficients of every image (endpoints included) of the path file at
-/// `path`, as a start for a band of `scene`: refused unless its scene has the same
-/// configuration space (model, geometry, boundary conditions, discretization). Its
-/// moduli and spontaneous strains may differ (continuation in an energy
-/// parameter: the band of a softer scene starts a stiffer one).
-pub fn read_band(path: &Path, scene: &Scene, model: &Model) -> Result<Vec<Vec<f64>>> {
+/// The path file `path` opened as a start of a band of `scene`: refused
+/// where it belongs to a scene with another configuration space (only
+/// moduli and spontaneous strains may differ; with `discretization.n_u`,
+/// the discretization around the cell compared too).
+pub fn open_band(path: &Path, scene: &Scene) -> Result<hdf5::File> {
     let file = h5::open(path, FORMAT, "path")?;
-    let e = err(path);
     let stored = h5::stored_scene(&file, path, "stored")?;
     let diff: Vec<&str> = scene
         .differences(&stored)
@@ -203,6 +201,17 @@ pub fn read_band(path: &Path, scene: &Scene, model: &Model) -> Result<Vec<Vec<f6
             ),
         });
     }
+    Ok(file)
+}
+
+/// The free coefficients of every image (endpoints included) of the path file at
+/// `path`, as a start for a band of `scene`: refused unless its scene has the same
+/// configuration space (model, geometry, boundary conditions, discretization). Its
+/// moduli and spontaneous strains may differ (continuation in an energy
+/// parameter: the band of a softer scene starts a stiffer one).
+pub fn read_band(path: &Path, scene: &Scene, model: &Model) -> Result<Vec<Vec<f64>>> {
+    let file = open_band(path, scene)?;
+    let e = err(path);
     let version = h5::read_u64(&file, "format_version").map_err(&e)?;
     let coefficients = images::read_coefficients(&file, version, scene.field_names())
         .map_err(|why| Error::file(path, why))?;

@@ -13,7 +13,9 @@ use crate::error::{Error, Result};
 use crate::files::h5::{self, attr_bool, attr_f64, dataset, err};
 use crate::files::pathfile;
 use crate::files::shapefile::{write_spline, SURFACE};
-use crate::files::surfaceshape::{write_basis, write_checks, write_states, GROUP};
+use crate::files::surfaceshape::{
+    read_coefficients, write_basis, write_checks, write_states, GROUP,
+};
 use crate::jobs::surface::RULE_TOLERANCE;
 use crate::jobs::surface_band::SurfacePath;
 use crate::model::samples::{self, Samples};
@@ -125,4 +127,26 @@ fn write_around(
         )?;
     }
     Ok(())
+}
+
+/// The images of the 2-D path file `path` as free coefficients of
+/// `surface` (the model of `scene`): the start of `neb --initial` on a 2-D
+/// scene. Refused where the file belongs to a scene with another
+/// configuration space ([`pathfile::open_band`]: `n_u`, `p_u`, `q_u`
+/// included), has no group `around` (a band of the axisymmetric model), or
+/// its coefficients are not one row of `n_v × n_u` finite numbers per image
+/// of `path/energy`.
+pub fn read_band(path: &Path, scene: &Scene, surface: &SurfaceModel) -> Result<Vec<Vec<f64>>> {
+    let file = pathfile::open_band(path, scene)?;
+    if file.group(GROUP).is_err() {
+        return Err(Error::file(
+            path,
+            format!("no group `{GROUP}`: a band of the axisymmetric model, not of shapes without axial symmetry; start from two shapes with --from/--to"),
+        ));
+    }
+    let m = file.dataset("path/energy").map_err(err(path))?.size();
+    Ok(read_coefficients(&file, path, scene, surface, m)?
+        .iter()
+        .map(|c| surface.free_of(c))
+        .collect())
 }

@@ -297,22 +297,40 @@ pub fn read_for(path: &Path, scene: &Scene, surface: &SurfaceModel) -> Result<[V
         });
     }
     let file = h5::open(path, shapefile::FORMAT, "shape")?;
+    let mut states = read_coefficients(&file, path, scene, surface, 1)?;
+    Ok(states.remove(0))
+}
+
+/// The 2-D coefficient arrays `[r, ψ, z]` of `states` states stored in the
+/// group `around/coefficients` of `file` (read from `path`; one state, or
+/// stacked on a first axis), each `n_v n_u` entries of `surface`'s basis;
+/// refused, naming the dataset, where one has another size or a non-finite
+/// entry, or is missing.
+pub fn read_coefficients(
+    file: &hdf5::File,
+    path: &Path,
+    scene: &Scene,
+    surface: &SurfaceModel,
+    states: usize,
+) -> Result<Vec<[Vec<f64>; 3]>> {
     let e = err(path);
     let g = file.group(&format!("{GROUP}/coefficients")).map_err(&e)?;
     let n = surface.n_u() * surface.n_v();
-    let mut out: [Vec<f64>; 3] = Default::default();
+    let mut out: Vec<[Vec<f64>; 3]> = vec![Default::default(); states];
     for (f, name) in scene.field_names().iter().enumerate() {
         let c = g
             .dataset(name)
             .and_then(|d| h5::read_f64s(&d))
             .map_err(&e)?;
-        if c.len() != n || c.iter().any(|x| !x.is_finite()) {
+        if c.len() != states * n || c.iter().any(|x| !x.is_finite()) {
             return Err(Error::file(
                 path,
-                format!("`{GROUP}/coefficients/{name}`: expected {n} finite coefficients (n_v × n_u = {} × {})", surface.n_v(), surface.n_u()),
+                format!("`{GROUP}/coefficients/{name}`: expected {states} × {n} finite coefficients (states × n_v × n_u = {states} × {} × {})", surface.n_v(), surface.n_u()),
             ));
         }
-        out[f] = c;
+        for (k, state) in out.iter_mut().enumerate() {
+            state[f] = c[k * n..(k + 1) * n].to_vec();
+        }
     }
     Ok(out)
 }

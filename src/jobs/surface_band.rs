@@ -180,16 +180,18 @@ impl SurfacePath {
     }
 }
 
-/// The path from `a` to `b` on `surface` (the model of `scene`), split at its
-/// intermediate minima, each band followed by `observer`; every image of the
-/// result then re-evaluated on the finer rule (in parallel).
+/// The path from `a` to `b` on `surface` (the model of `scene`), from the
+/// band `initial` where given (its ends replaced by `a` and `b`), split at
+/// its intermediate minima, each band followed by `observer`; every image of
+/// the result then re-evaluated on the finer rule and turned (in parallel).
 pub fn run(
     scene: &Scene,
     surface: &SurfaceModel,
     (a, b): (&Endpoint, &Endpoint),
+    initial: Option<Vec<Vec<f64>>>,
     observer: &mut dyn BandObserver,
 ) -> Result<SurfacePath> {
-    let chain = chain::run_on(&Surface::new(scene, surface)?, a, b, None, observer)?;
+    let chain = chain::run_on(&Surface::new(scene, surface)?, a, b, initial, observer)?;
     let rules = chain
         .whole
         .band

@@ -402,7 +402,7 @@ impl Scene {
             d.push("boundary conditions");
         }
         if self.discretization != other.discretization {
-            d.push("discretization (n, p, q, grading, knots, stretching)");
+            d.push("discretization (n, p, q, grading, knots, stretching, n_u, p_u, q_u)");
         }
         d
     }
