@@ -168,3 +168,134 @@ fn one_sided_actuation_bends_the_cell_then_snaps_at_a_located_fold() {
         "{stderr}"
     );
 }
+
+/// The compressed cylinder of family c (every field held at both ends, n =
+/// 16), with `extra` lines in its `[discretization]` and the tables `more`.
+fn cylinder(dir: &std::path::Path, name: &str, extra: &str, more: &str) -> std::path::PathBuf {
+    let text = format!(
+        "name = \"{name}\"\n[geometry]\nR0 = 1.0\nL0 = 4.0\n[moduli]\nrho = 1.0\nK_rod = 100.0\nK_con = 100.0\nB1 = 1.0\nB2 = 2.0\nT = 1.0\nB_con = 1.0\n\
+         [boundary]\npreset = \"c\"\ndelta = 0.1\n[discretization]\nn = 16\np = 3\n{extra}[output]\nsamples_v = 21\nsamples_u = 9\n{more}"
+    );
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// The `continue` of `scene` in the compression from 0.005 to 0.05 from
+/// `compressed` (with `args`): exit 0, its branch file.
+fn compressed(scene: &std::path::Path, args: &[&str], out: &std::path::Path) -> hdf5::File {
+    let mut all = vec![
+        "continue",
+        scene.to_str().unwrap(),
+        "--param",
+        "boundary.delta",
+        "--from",
+        "0.005",
+        "--to",
+        "0.05",
+        "--guess",
+        "compressed",
+    ];
+    all.extend(args);
+    common::success_stdout(&common::run_to(&all, out));
+    hdf5::File::open(out).unwrap()
+}
+
+/// A non-axisymmetric bifurcation of an axisymmetric branch, switched onto
+/// (issue 40, item 4): the compressed cylinder continued in `δ` on the
+/// surface model. The 2-D Hessian's inertia finds one branch point on the
+/// cylinder's branch, where a pair of eigenvalues (mode 1's cos and sin)
+/// crosses zero; it converges to the mode-1 onset that the axisymmetric
+/// job's mode blocks locate (`[stability] modes = 1`), by more than 16 times
+/// from n_u = 8 to 16 (measured 6.1e-5 and 1.6e-6: the spline profiles of
+/// the mode around the cell against `cos u/R0`, tests/surface_modes.rs).
+/// At n_u = 8 the job switches onto both side branches (± the critical
+/// mode): past the onset their cells buckle sideways (RMS distance from
+/// their own u-average above 1e-2; the cylinder's points below 1e-10, the
+/// located branch point itself, singular along the mode, below 1e-4) at an
+/// energy below the cylinder's, and each has at most one unstable direction,
+/// its eigenvalue within 1e-2 of zero (−2.3e-3 at δ = 0.05; the cylinder's
+/// pair is at −1.2): the buckle turned about the axis, a symmetry of the
+/// continuum that only the mesh breaks. Every point is resolved around the
+/// cell (turned half a knot spacing, 1e-3).
+#[test]
+fn the_compressed_cylinder_buckles_sideways_at_the_mode_one_onset() {
+    let dir = common::tmpdir("cli-surface-buckle");
+    let axial = cylinder(&dir, "cylinder", "", "[stability]\nmodes = 1\n");
+    let f = compressed(&axial, &[], &dir.join("axial.h5"));
+    let m = f.group("branches/mode_bifurcations").unwrap();
+    let (modes, at) = (f64s(&m, "mode"), f64s(&m, "parameter"));
+    let onset = at[modes.iter().position(|&k| k == 1.0).unwrap()];
+    let mut off = vec![];
+    for n_u in [8, 16] {
+        let scene_file = cylinder(
+            &dir,
+            &format!("cylinder-{n_u}"),
+            &format!("n_u = {n_u}\n"),
+            "",
+        );
+        let switch: &[&str] = if n_u == 8 { &[] } else { &["--no-switch"] };
+        let f = compressed(&scene_file, switch, &dir.join(format!("c{n_u}.h5")));
+        let b = f.group("branches").unwrap();
+        let bif = f64s(&b, "bifurcations/parameter");
+        assert_eq!(bif.len(), 1, "n_u = {n_u}: {bif:?}");
+        println!(
+            "n_u = {n_u}: branch point at {:.12}, mode-1 onset {onset:.12}",
+            bif[0]
+        );
+        off.push((bif[0] - onset).abs());
+        let (unstable, lowest) = (f64s(&b, "unstable"), f64s(&b, "lowest_eigenvalues"));
+        let k = f64s(&b, "bifurcations/point_index")[0] as usize;
+        // the located branch point itself lies at the crossing (either side)
+        assert_eq!(
+            (unstable[k - 1], unstable[k + 1]),
+            (0.0, 2.0),
+            "n_u = {n_u}"
+        );
+        let turned = f64s(&f.group("around").unwrap(), "turned_relative_difference");
+        assert!(turned.iter().all(|d| *d < 1e-3), "{turned:?}");
+        if n_u == 16 {
+            continue;
+        }
+        let scene = pellicle::scene::Scene::load(&scene_file).unwrap();
+        let surface = SurfaceModel::new(&scene).unwrap();
+        let asymmetry = |i: usize| {
+            let y = state(&f, "around/coefficients", &surface, i);
+            let mean = surface.embed(&surface.mean_over_u(&y)).unwrap();
+            let d: Vec<f64> = y.iter().zip(&mean).map(|(p, q)| p - q).collect();
+            surface.l2_metric().bilinear(&d, &d).sqrt()
+        };
+        let (first, points) = (f64s(&b, "first_point"), f64s(&b, "points"));
+        assert_eq!(first.len(), 3, "the cylinder and two side branches");
+        let energy = f64s(&b, "energy");
+        let cylinder_end = energy[points[0] as usize - 1];
+        // the branch point itself, where the Hessian is singular along the
+        // mode, is fixed along it only to the corrector's tolerance
+        let cyl: Vec<f64> = (0..points[0] as usize).map(asymmetry).collect();
+        assert!(
+            cyl.iter()
+                .enumerate()
+                .all(|(i, a)| *a < if i == k { 1e-4 } else { 1e-10 }),
+            "{cyl:?}"
+        );
+        for side in 1..3 {
+            let (s, n) = (first[side] as usize, points[side] as usize);
+            let end = s + n - 1;
+            println!(
+                "side branch {side}: E = {:.12} at the end (cylinder {cylinder_end:.12}), asymmetry {:.3e}, lowest eigenvalue {:.3e}",
+                energy[end],
+                asymmetry(end),
+                lowest[4 * end]
+            );
+            assert!(energy[end] < cylinder_end && asymmetry(end) > 1e-2);
+            for i in s..=end {
+                assert!(unstable[i] <= 1.0, "point {i}: {}", unstable[i]);
+                if unstable[i] == 1.0 {
+                    assert!(lowest[4 * i] > -1e-2, "point {i}: {}", lowest[4 * i]);
+                }
+            }
+        }
+        assert!(lowest[4 * (points[0] as usize - 1)] < -1.0);
+    }
+    assert!(off[0] > 1e-6 && off[1] * 16.0 < off[0], "{off:?}");
+}
