@@ -120,26 +120,26 @@ pub fn run(args: Args) -> Result<Exit> {
             resources::Job::Shape
         },
     )?;
-    if two_d {
-        let recorder = checkpoints::begin(
-            checkpoint,
-            Job::Continue(job.clone()),
-            scene.checkpoint,
-            resumed,
-        )?;
-        let code = crate::cli::branch_surface::run(&job, &scene, &recorder)?;
-        if code != Exit::Stopped {
-            checkpoints::served(&recorder)?;
-        }
-        return Ok(code);
-    }
-    let guess = shapefile::guess(&job.guess)?;
+    // an axisymmetric guess read before the checkpoint begins (the 2-D job
+    // reads its own)
+    let guess = if two_d {
+        None
+    } else {
+        Some(shapefile::guess(&job.guess)?)
+    };
     let recorder = checkpoints::begin(
         checkpoint,
         Job::Continue(job.clone()),
         scene.checkpoint,
         resumed,
     )?;
+    let Some(guess) = guess else {
+        let code = crate::cli::branch_surface::run(&job, &scene, &recorder)?;
+        if code != Exit::Stopped {
+            checkpoints::served(&recorder)?;
+        }
+        return Ok(code);
+    };
     let mut spinner = Spinner::new(&format!("continue {} in {}", scene.name, job.request.key));
     let mut band = || -> Box<dyn crate::numerics::neb::BandObserver> {
         Checkpointed::boxed(Box::new(crate::numerics::Silent), &recorder)

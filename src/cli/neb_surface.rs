@@ -41,15 +41,15 @@ pub fn refuse<const N: usize>(scene: &Scene, given: [(&str, bool); N]) -> Result
 /// checkpoint written.
 pub fn run(job: &NebJob, scene: &Scene, recorder: &Shared) -> Result<Exit> {
     let surface = SurfaceModel::new(scene)?;
-    let initial = job
-        .initial
-        .as_deref()
-        .map(|p| surfacepath::read_band(p, scene, &surface))
-        .transpose()?;
-    let (from, to) = match (&initial, job.initial.as_deref()) {
-        (Some(band), Some(p)) => band_ends(p, &surface, band)?,
-        _ => ends(job, scene, &surface)?,
+    let initial = match job.initial.as_deref() {
+        Some(p) => Some((p, surfacepath::read_band(p, scene, &surface)?)),
+        None => None,
     };
+    let (from, to) = match &initial {
+        Some((p, band)) => band_ends(p, &surface, band)?,
+        None => ends(job, scene, &surface)?,
+    };
+    let initial = initial.map(|(_, band)| band);
     let out = &job.output;
     let spinner = Spinner::new(&format!("endpoints {} (surface)", scene.name));
     let ends = surface_band::endpoints(scene, &from, &to);

@@ -105,23 +105,38 @@ impl PeriodicKnots {
             .collect()
     }
 
+    /// The collocation matrix of the basis at the Greville abscissae moved
+    /// by `shift` (length): entry `(i, j)` is function `j` at `g_i + shift`.
+    fn collocation(&self, shift: f64) -> nalgebra::DMatrix<f64> {
+        let mut a = nalgebra::DMatrix::<f64>::zeros(self.n, self.n);
+        for (row, &u) in self.greville().iter().enumerate() {
+            let (s, d) = self.basis_derivatives(u + shift);
+            for (k, b) in d[0].iter().enumerate() {
+                a[(row, self.index(s, k))] += b;
+            }
+        }
+        a
+    }
+
     /// The coefficients of the periodic spline that interpolates `f` at the
     /// Greville abscissae (a circulant system, solved densely: `n` is a few
     /// dozen), or `None` where rounding makes it singular: in exact arithmetic
     /// it never is (the symbol of the cardinal B-spline sampled at its centres
     /// has no zero on the unit circle).
     pub fn interpolate(&self, f: impl Fn(f64) -> f64) -> Option<Vec<f64>> {
-        let g = self.greville();
-        let n = self.n;
-        let mut a = nalgebra::DMatrix::<f64>::zeros(n, n);
-        for (row, &u) in g.iter().enumerate() {
-            let (s, d) = self.basis_derivatives(u);
-            for (k, b) in d[0].iter().enumerate() {
-                a[(row, self.index(s, k))] += b;
-            }
-        }
-        let rhs = nalgebra::DVector::from_iterator(n, g.iter().map(|&u| f(u)));
-        a.lu().solve(&rhs).map(|c| c.iter().copied().collect())
+        let rhs = nalgebra::DVector::from_iterator(self.n, self.greville().iter().map(|&u| f(u)));
+        self.collocation(0.0)
+            .lu()
+            .solve(&rhs)
+            .map(|c| c.iter().copied().collect())
+    }
+
+    /// The matrix `T` that maps a spline's coefficients `c` to those of the
+    /// spline interpolating `u ↦ Σ c_j N_j(u + shift)` at the Greville
+    /// abscissae (as [`PeriodicKnots::interpolate`] would, for every `c` at
+    /// once), or `None` where rounding makes the collocation singular.
+    pub fn shift_operator(&self, shift: f64) -> Option<nalgebra::DMatrix<f64>> {
+        self.collocation(0.0).lu().solve(&self.collocation(shift))
     }
 }
 
@@ -216,7 +231,8 @@ mod tests {
     /// Partition of unity and its derivatives; a cyclic shift of the
     /// coefficients by one is the spline shifted by `h`; the rule of `p + 1`
     /// points per span integrates a product of two splines as a rule of
-    /// twice as many points does; interpolation reproduces a spline.
+    /// twice as many points does; interpolation reproduces a spline; the
+    /// shift operator maps a spline to the interpolant of its moved copy.
     #[test]
     fn the_periodic_basis_is_shift_invariant_and_exact() {
         for (n, p) in [(4, 3), (7, 3), (12, 4), (9, 2)] {
@@ -255,6 +271,16 @@ mod tests {
             let back = knots.interpolate(|u| knots.evaluate(&c, u)[0]).unwrap();
             for (x, y) in back.iter().zip(&c) {
                 assert!((x - y).abs() < 1e-12);
+            }
+            // the shift operator is the interpolation of the moved spline
+            let turn = 0.37 * knots.spacing();
+            let moved = knots
+                .interpolate(|u| knots.evaluate(&c, u + turn)[0])
+                .unwrap();
+            let t = knots.shift_operator(turn).unwrap();
+            let by_t = &t * nalgebra::DVector::from_column_slice(&c);
+            for (x, y) in by_t.iter().zip(&moved) {
+                assert!((x - y).abs() < 1e-12, "{x} vs {y}");
             }
         }
     }

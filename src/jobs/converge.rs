@@ -398,13 +398,13 @@ fn surface_band_level(
 /// The mesh size of `knob`'s levels up to a constant, for the knobs whose
 /// study has an observed order: `h ∝ 1/(n − p)` for `n` (clamped knots: `n − p`
 /// spans), `h_u = 2πR0/n_u ∝ 1/n_u` for `n_u` (periodic knots: `n_u` spans).
-fn spacing(scene: &Scene, knob: &str) -> Option<Box<dyn Fn(f64) -> f64>> {
-    let p = scene.discretization.p as f64;
-    match knob {
-        "n" => Some(Box::new(move |n: f64| 1.0 / (n - p))),
-        "n_u" => Some(Box::new(|n_u: f64| 1.0 / n_u)),
-        _ => None,
-    }
+fn spacing(scene: &Scene, knob: &str) -> Option<impl Fn(f64) -> f64> {
+    let offset = match knob {
+        "n" => scene.discretization.p as f64,
+        "n_u" => 0.0,
+        _ => return None,
+    };
+    Some(move |n: f64| 1.0 / (n - offset))
 }
 
 /// Refines `knob` of `scene` through its levels, each started from `starts`

@@ -165,8 +165,9 @@ impl RuleCheck {
     }
 
     /// The warning where the turned state's energy differs by more than
-    /// `tol` relative: reported, not yet part of the certificate
-    /// (docs/surface.md, "Turned half a knot spacing").
+    /// `tol` relative: part of a command's verdict (`relax` and `neb` exit
+    /// 3), not of the certificate `is_minimum` (docs/surface.md, "Turned
+    /// half a knot spacing").
     pub fn turn_warning(&self, tol: f64) -> Option<String> {
         (self.turn_difference > tol).then(|| {
             format!(
@@ -425,18 +426,15 @@ impl SurfaceModel {
     /// values stay. A symmetry of the continuum's energy where the
     /// actuation turns with it.
     pub fn turned(&self, x: &[f64], turn: f64) -> Result<Vec<f64>> {
-        let knots = &self.landscape.u.knots;
+        let t = self.landscape.u.knots.shift_operator(turn).ok_or_else(|| {
+            Error::Solver("the periodic interpolation is singular (rounding)".into())
+        })?;
         let n_u = self.n_u();
         let mut c = self.coefficients(x);
         for f in c.iter_mut() {
             for ring in f.chunks_mut(n_u) {
-                let from = ring.to_vec();
-                let to = knots
-                    .interpolate(|u| knots.evaluate(&from, u + turn)[0])
-                    .ok_or_else(|| {
-                        Error::Solver("the periodic interpolation is singular (rounding)".into())
-                    })?;
-                ring.copy_from_slice(&to);
+                let to = &t * nalgebra::DVector::from_column_slice(ring);
+                ring.copy_from_slice(to.as_slice());
             }
         }
         Ok(self.free_of(&c))
