@@ -36,7 +36,8 @@ def files(tmp_path_factory):
                      .replace("samples_v = 201", "samples_v = 21")
                      .replace("samples_u = 65", "samples_u = 9")
                      .replace("images = 15", "images = 7"))
-    out = {k: d / f"{k}.h5" for k in ["shape", "path", "branch", "network", "surface", "surface_path", "surface_branch"]}
+    out = {k: d / f"{k}.h5" for k in ["shape", "path", "branch", "network", "surface", "surface_path", "surface_branch",
+                                        "surface_network"]}
     bent = d / "bent.toml"
     bent.write_text((REPO / "configs/surface/bent.toml").read_text()
                     .replace("samples_v = 101", "samples_v = 21")
@@ -59,6 +60,7 @@ def files(tmp_path_factory):
         ("continue", "configs/thesis/radius-1-2-1.toml", "--param", "boundary.R_base", "--to", "2.3",
          "-o", out["branch"]),
         ("minima", scene, "-o", out["network"]),
+        ("minima", bent_band, "--neighbours", "0", "--rounds", "1", "--quiet", "1", "-o", out["surface_network"]),
         ("converge", scene, "--knobs", "n", "-o", d / "converge"),
         ("converge", bent_band, "--knobs", "q", "-o", d / "surface_converge"),
         ("sweep", sweep, "--jobs", "2"),
@@ -85,7 +87,7 @@ def datasets(group):
 
 
 KINDS = ["shape", "path", "branch", "network", "converge", "summary", "surface", "surface_path", "surface_branch",
-         "surface_converge"]
+         "surface_converge", "surface_network"]
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -242,3 +244,20 @@ def test_surface_turned_checks(files):
     j = b.around.jumps
     assert j["turned_relative_difference"].dims == ("jump",) and j.sizes["jump"] >= 1
     assert (j["turned_relative_difference"].values > 1e-3).all(), "the snapped minimum at n_u = 8 is not resolved"
+
+
+def test_surface_network(files):
+    """A 2-D network file as the package reads it: the minima's coefficients
+    on (minimum, coefficient_v, coefficient_u) equal to h5py's, each minimum
+    resolved (finer rule and turned within 1e-3), the basis in u as
+    attributes (n_u = 8)."""
+    n = pellicle.open_network(files["surface_network"])
+    c = n.coefficients
+    assert c["r"].dims == ("minimum", "coefficient_v", "coefficient_u")
+    with h5py.File(files["surface_network"]) as f:
+        np.testing.assert_array_equal(c["psi"].values, f["minima/coefficients/psi"][()])
+    assert c.sizes["coefficient_u"] == n.minima.attrs["n_u"] == 8
+    m = n.minima
+    assert m.sizes["minimum"] >= 1 and (m["turned_relative_difference"].values <= 1e-3).all()
+    assert (m["finer_rule_relative_difference"].values <= 1e-3).all()
+    assert m["knots_u"].dims == ("knot_u",)

@@ -271,14 +271,15 @@ fn bad_guesses_are_refused_by_name() {
 }
 
 /// Every command that does not take a 2-D scene yet refuses it naming
-/// `discretization.n_u`, exit 1, instead of ignoring `n_u`: `minima`,
-/// `relax --adapt` (`neb`'s refusals: tests/cli_surface_neb.rs; `converge`
-/// takes 2-D scenes: tests/cli_surface_converge.rs).
+/// `discretization.n_u`, exit 1, instead of ignoring `n_u`: `relax
+/// --adapt` (`neb`'s refusals: tests/cli_surface_neb.rs; `converge` and
+/// `minima` take 2-D scenes: tests/cli_surface_converge.rs,
+/// tests/cli_surface_minima.rs).
 #[test]
 fn commands_without_2d_support_refuse_by_name() {
     let dir = common::tmpdir("cli-surface-refuse");
     let out = dir.join("out.h5");
-    for args in [vec!["minima", BENT], vec!["relax", BENT, "--adapt", "1e-3"]] {
+    for args in [vec!["relax", BENT, "--adapt", "1e-3"]] {
         let run = common::run_to(&args, &out);
         let e = common::assert_exit(&run, 1);
         assert!(e.contains("`discretization.n_u`"), "{args:?}: {e}");

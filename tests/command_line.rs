@@ -91,7 +91,7 @@ fn every_command_with_every_field_set_parses_back_to_itself() {
     let m = minima::Args {
         scene: "s.toml".into(),
         output: None,
-        guesses: "twist:-8..8/0.1,cylinder".into(),
+        guesses: Some("twist:-8..8/0.1,cylinder".into()),
         neighbours: 0,
         rounds: 3,
         quiet: 1,

@@ -805,9 +805,15 @@ class Network:
     attrs: the root attributes (`scene`, `guesses`, `mirror_symmetric`,
         `symmetries`, ...).
     minima: `energy` (ascending), `class`, `end_rotation`, `folds_back` on
-        `minimum`; attributes `count`, `found`.
+        `minimum`; attributes `count`, `found`. On a scene with
+        `discretization.n_u` (shapes without axial symmetry): `energy`,
+        `class`, `turned_copies`, the finer rule's and the turned checks
+        (`finer_rule_energy`, `turned_relative_difference`, ...) on
+        `minimum`, `knots_u` on `knot_u`, and the basis in `u` (`n_u`,
+        `degree_u`, ...) as attributes.
     coefficients: the minima's `r`, `psi`, `z` (reduced: `gamma`) on
-        (`minimum`, `coefficient`).
+        (`minimum`, `coefficient`); on a 2-D scene on (`minimum`,
+        `coefficient_v`, `coefficient_u`).
     saddles: `energy`, `unstable` on `saddle`; attribute `found`.
     edges: `from`, `to` (indices into the minima), `saddle_energy`, `forward`,
         `backward`, `first_order`, `iterations`, `mirrored` on `edge`; `band`
@@ -835,10 +841,13 @@ def open_network(path: FileName) -> Network:
     """The network file at `path` (format `pellicle-network`, written by
     `pellicle minima`). Raises ValueError for a file of another kind."""
     with _open(path, "pellicle-network") as f:
+        around = "n_u" in f["minima"].attrs
         return Network(
             attrs=_attrs(f),
-            minima=_dataset(f["minima"], ("minimum",)),
-            coefficients=_dataset(f["minima/coefficients"], ("minimum", "coefficient")),
+            minima=_dataset(f["minima"], ("minimum",), knots_u=("knot_u",)),
+            coefficients=_dataset(f["minima/coefficients"],
+                                  ("minimum", "coefficient_v", "coefficient_u") if around
+                                  else ("minimum", "coefficient")),
             saddles=_dataset(f["saddles"], ("saddle",)) if "saddles" in f else xr.Dataset(),
             edges=_dataset(f["edges"], ("edge",), band=("edge", "image", "free_coefficient"))
             if "edges" in f else xr.Dataset(),

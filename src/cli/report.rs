@@ -605,12 +605,23 @@ pub fn network(n: &crate::jobs::minima::Network) -> String {
             }
         );
     }
-    if !n.edges.is_empty() {
+    out + &edges_and_tree(&n.edges, &n.tree, n.minima.len())
+}
+
+/// A network's edges and disconnectivity tree (of `minima` minima) as
+/// tables.
+fn edges_and_tree(
+    edges: &[crate::jobs::minima::Edge],
+    tree: &[crate::numerics::network::Join],
+    minima: usize,
+) -> String {
+    let mut out = String::new();
+    if !edges.is_empty() {
         out += &format!(
             "{:>4} {:>4}  {:>20}  {:>20}  {:>20}  band\n",
             "from", "to", "saddle energy", "forward barrier", "backward barrier"
         );
-        for e in &n.edges {
+        for e in edges {
             out += &format!(
                 "{:>4} {:>4}  {:>20.12}  {:>20.12}  {:>20.12}  {}\n",
                 e.from,
@@ -628,22 +639,74 @@ pub fn network(n: &crate::jobs::minima::Network) -> String {
             );
         }
     }
-    if !n.tree.is_empty() {
+    if !tree.is_empty() {
         out += "disconnectivity tree (minima k < K, joins K + j):\n";
-        let k = n.minima.len();
-        for (j, t) in n.tree.iter().enumerate() {
+        let k = minima;
+        for (j, t) in tree.iter().enumerate() {
             out += &format!(
                 "  join {:>3}: {:>4} + {:>4} at {:>20.12} (band {} - {})\n",
                 k + j,
                 t.left,
                 t.right,
                 t.energy,
-                n.edges[t.edge].from,
-                n.edges[t.edge].to
+                edges[t.edge].from,
+                edges[t.edge].to
             );
         }
     }
     out
+}
+
+/// The 2-D network's table: the minima with their classes, finer-rule and
+/// turned differences and turned copies, the search's account, the edges
+/// and the tree.
+pub fn surface_network(n: &crate::jobs::surface_minima::SurfaceNetwork) -> String {
+    let r = &n.report;
+    let around = n.scene.discretization.around.as_ref();
+    let mut out = format!(
+        "scene `{}`: surface model, n = {}, n_u = {}; {} {} ({} classes{}), {} other critical points\n",
+        n.scene.name,
+        n.scene.discretization.n,
+        around.map_or(0, |a| a.n),
+        n.minima.len(),
+        minima_word(n.minima.len()),
+        n.minima.iter().map(|m| m.class + 1).max().unwrap_or(0),
+        if n.symmetries.is_empty() {
+            "; neither the mirror nor a turn is a symmetry".to_string()
+        } else {
+            format!(" up to the {}", n.symmetries.join(" and every "))
+        },
+        n.saddles.len(),
+    );
+    out += &format!(
+        "search: {} guesses reach {} minima; mirror images add {}, deflation {} ({} rounds, {}), bands {} ({} pass{}, {})\n",
+        r.guesses,
+        r.from_guesses,
+        r.from_images,
+        r.from_deflation,
+        r.rounds,
+        if r.settled { "each search ended with rounds that found nothing" } else { "stopped at the cap on rounds" },
+        r.from_bands,
+        r.passes,
+        if r.passes == 1 { "" } else { "es" },
+        if r.closed { "the last found no new minimum" } else { "stopped at the cap on passes with new minima still turning up" },
+    );
+    out += &format!(
+        "{:>7}  {:>5}  {:>20}  {:>10}  {:>10}  {:>6}  found\n",
+        "minimum", "class", "energy", "finer rule", "turned", "copies"
+    );
+    for (i, m) in n.minima.iter().enumerate() {
+        out += &format!(
+            "{i:>7}  {:>5}  {:>20.12}  {:>10.1e}  {:>10.1e}  {:>6}  {}\n",
+            m.class,
+            m.critical.energy,
+            m.rule.relative_difference,
+            m.rule.turn_difference,
+            m.turned_copies,
+            m.critical.found,
+        );
+    }
+    out + &edges_and_tree(&n.edges, &n.tree, n.minima.len())
 }
 
 /// The check of a state against non-axisymmetric modes in one line: each

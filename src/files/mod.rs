@@ -2,7 +2,7 @@
 //! path files ([`pathfile`], their stacked images in [`images`]), branch files
 //! ([`branchfile`]), network files ([`networkfile`]), the stability group
 //! ([`stability`]), shapes, paths and branches without axial symmetry
-//! ([`surfaceshape`], [`surfacepath`], [`surfacebranch`]), convergence studies ([`convergefile`]), sweep summaries
+//! ([`surfaceshape`], [`surfacepath`], [`surfacebranch`], [`surfacenetwork`]), convergence studies ([`convergefile`]), sweep summaries
 //! ([`sweepfile`]) and the `neb` and `continue` jobs' checkpoints
 //! ([`checkpointfile`]), readable with h5py.
 
@@ -16,6 +16,7 @@ pub mod pathfile;
 pub mod shapefile;
 pub mod stability;
 pub mod surfacebranch;
+pub mod surfacenetwork;
 pub mod surfacepath;
 pub mod surfaceshape;
 pub mod sweepfile;

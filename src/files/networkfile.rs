@@ -64,37 +64,122 @@ pub fn write_network(path: &Path, net: &Network) -> Result<()> {
                     checks.iter().map(|(name, s)| (name.as_str(), *s, false)).collect();
                 crate::files::stability::write(&g, &states)?;
             }
-            let s = &net.saddles;
-            if !s.is_empty() {
-                let k = s.len();
-                let g = file.create_group("saddles")?;
-                let col = |f: &dyn Fn(usize) -> f64| (0..k).map(f).collect::<Vec<f64>>();
-                dataset(&g, "energy", &col(&|i| s[i].energy), &[("saddle", k)], "energy", "energy of each critical point with unstable directions found by the search, ascending")?;
-                dataset(&g, "unstable", &col(&|i| s[i].unstable as f64), &[("saddle", k)], "1", "its number of negative eigenvalues of H v = mu M v")?;
-                attr_str(&g, "found", &s.iter().map(|c| c.found.as_str()).collect::<Vec<_>>().join("; "))?;
-            }
-            let e = &net.edges;
-            if !e.is_empty() {
-                let k = e.len();
-                let g = file.create_group("edges")?;
-                let col = |f: &dyn Fn(usize) -> f64| (0..k).map(f).collect::<Vec<f64>>();
-                dataset(&g, "from", &col(&|i| e[i].from as f64), &[("edge", k)], "1", "index into minima/ of the band's start")?;
-                dataset(&g, "to", &col(&|i| e[i].to as f64), &[("edge", k)], "1", "index into minima/ of the band's end")?;
-                dataset(&g, "saddle_energy", &col(&|i| e[i].saddle_energy), &[("edge", k)], "energy", "the band's saddle energy (refined where the refinement succeeded)")?;
-                dataset(&g, "forward", &col(&|i| e[i].forward), &[("edge", k)], "energy", "saddle energy minus the start's energy")?;
-                dataset(&g, "backward", &col(&|i| e[i].backward), &[("edge", k)], "energy", "saddle energy minus the end's energy")?;
-                dataset(&g, "first_order", &col(&|i| f64::from(u8::from(e[i].first_order))), &[("edge", k)], "1", "1 where its saddle has exactly one negative eigenvalue")?;
-                dataset(&g, "iterations", &col(&|i| e[i].iterations as f64), &[("edge", k)], "1", "band iterations")?;
-                dataset(&g, "mirrored", &col(&|i| e[i].mirrored.map_or(-1.0, |(a, _)| a as f64)), &[("edge", k)], "1", "-1 for a band of its own; else the start (index into minima/) of the band whose symmetric image this is, whose barriers it has by symmetry")?;
-                write_bands(&g, e)?;
-            }
+            write_saddles(file, &net.saddles)?;
+            write_edges(file, &net.edges)?;
             if !net.tree.is_empty() {
-                write_tree(&file.create_group("tree")?, net)?;
+                write_tree(&file.create_group("tree")?, &net.tree)?;
             }
             Ok(())
         })()
         .map_err(err(path))
     })
+}
+
+/// The group `saddles` (where there are any): each critical point with
+/// unstable directions, ascending in energy.
+pub(crate) fn write_saddles(
+    file: &hdf5::File,
+    s: &[crate::numerics::deflation::Critical],
+) -> hdf5::Result<()> {
+    if !s.is_empty() {
+        let k = s.len();
+        let g = file.create_group("saddles")?;
+        let col = |f: &dyn Fn(usize) -> f64| (0..k).map(f).collect::<Vec<f64>>();
+        dataset(
+            &g,
+            "energy",
+            &col(&|i| s[i].energy),
+            &[("saddle", k)],
+            "energy",
+            "energy of each critical point with unstable directions found by the search, ascending",
+        )?;
+        dataset(
+            &g,
+            "unstable",
+            &col(&|i| s[i].unstable as f64),
+            &[("saddle", k)],
+            "1",
+            "its number of negative eigenvalues of H v = mu M v",
+        )?;
+        attr_str(
+            &g,
+            "found",
+            &s.iter()
+                .map(|c| c.found.as_str())
+                .collect::<Vec<_>>()
+                .join("; "),
+        )?;
+    }
+    Ok(())
+}
+
+/// The group `edges` (where there are any): each converged band's
+/// barriers and images.
+pub(crate) fn write_edges(file: &hdf5::File, e: &[crate::jobs::minima::Edge]) -> hdf5::Result<()> {
+    if !e.is_empty() {
+        let k = e.len();
+        let g = file.create_group("edges")?;
+        let col = |f: &dyn Fn(usize) -> f64| (0..k).map(f).collect::<Vec<f64>>();
+        dataset(
+            &g,
+            "from",
+            &col(&|i| e[i].from as f64),
+            &[("edge", k)],
+            "1",
+            "index into minima/ of the band's start",
+        )?;
+        dataset(
+            &g,
+            "to",
+            &col(&|i| e[i].to as f64),
+            &[("edge", k)],
+            "1",
+            "index into minima/ of the band's end",
+        )?;
+        dataset(
+            &g,
+            "saddle_energy",
+            &col(&|i| e[i].saddle_energy),
+            &[("edge", k)],
+            "energy",
+            "the band's saddle energy (refined where the refinement succeeded)",
+        )?;
+        dataset(
+            &g,
+            "forward",
+            &col(&|i| e[i].forward),
+            &[("edge", k)],
+            "energy",
+            "saddle energy minus the start's energy",
+        )?;
+        dataset(
+            &g,
+            "backward",
+            &col(&|i| e[i].backward),
+            &[("edge", k)],
+            "energy",
+            "saddle energy minus the end's energy",
+        )?;
+        dataset(
+            &g,
+            "first_order",
+            &col(&|i| f64::from(u8::from(e[i].first_order))),
+            &[("edge", k)],
+            "1",
+            "1 where its saddle has exactly one negative eigenvalue",
+        )?;
+        dataset(
+            &g,
+            "iterations",
+            &col(&|i| e[i].iterations as f64),
+            &[("edge", k)],
+            "1",
+            "band iterations",
+        )?;
+        dataset(&g, "mirrored", &col(&|i| e[i].mirrored.map_or(-1.0, |(a, _)| a as f64)), &[("edge", k)], "1", "-1 for a band of its own; else the start (index into minima/) of the band whose symmetric image this is, whose barriers it has by symmetry")?;
+        write_bands(&g, e)?;
+    }
+    Ok(())
 }
 
 /// `edges/band`: each edge's band, its images' free coefficients (where
@@ -221,7 +306,7 @@ pub fn read_graph(path: &Path, scene: &Scene, model: &Model) -> Result<Graph> {
 }
 
 /// The group `search`: what each part of the search added (attributes).
-fn write_report(g: &hdf5::Group, r: &crate::jobs::minima::Report) -> hdf5::Result<()> {
+pub(crate) fn write_report(g: &hdf5::Group, r: &crate::jobs::minima::Report) -> hdf5::Result<()> {
     for (name, value) in [
         ("guesses", r.guesses),
         ("from_guesses", r.from_guesses),
@@ -240,8 +325,10 @@ fn write_report(g: &hdf5::Group, r: &crate::jobs::minima::Report) -> hdf5::Resul
 
 /// The group `tree`: the disconnectivity tree, one join per row on `join`
 /// (minima are the sets `0 … K−1`, join `j` makes the set `K + j`).
-fn write_tree(g: &hdf5::Group, net: &Network) -> hdf5::Result<()> {
-    let t = &net.tree;
+pub(crate) fn write_tree(
+    g: &hdf5::Group,
+    t: &[crate::numerics::network::Join],
+) -> hdf5::Result<()> {
     let k = t.len();
     let col =
         |f: &dyn Fn(&crate::numerics::network::Join) -> f64| t.iter().map(f).collect::<Vec<f64>>();

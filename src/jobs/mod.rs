@@ -35,5 +35,6 @@ pub mod surface;
 pub mod surface_band;
 pub mod surface_branch;
 pub mod surface_guess;
+pub mod surface_minima;
 pub mod symmetry;
 pub mod transition;

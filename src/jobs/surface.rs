@@ -1,9 +1,7 @@
 //! The jobs on a scene with `discretization.n_u` (shapes without axial
 //! symmetry, [`crate::model::surface`]): the relaxation from a guess of
 //! [`crate::jobs::surface_guess`] with its certificate (the 2-D Hessian's
-//! inertia) and its re-evaluation on a finer rule ([`relax`]), and the
-//! refusal, naming `discretization.n_u`, of every command that does not
-//! take such a scene yet ([`refuse`]).
+//! inertia) and its re-evaluation on a finer rule ([`relax`]).
 
 use crate::error::{Error, Result};
 pub use crate::jobs::surface_guess::{start, NamedSurface, SurfaceGuess};
@@ -12,22 +10,6 @@ use crate::model::surface_samples;
 use crate::numerics::minimize::{self, Relaxation};
 use crate::numerics::Silent;
 use crate::scene::Scene;
-
-/// The refusal of `command` on a scene with `discretization.n_u` (none on
-/// an axisymmetric scene): the commands that do not take 2-D scenes yet say
-/// so by the key, never ignore it.
-pub fn refuse(scene: &Scene, command: &str) -> Result<()> {
-    if scene.discretization.around.is_none() {
-        return Ok(());
-    }
-    Err(Error::Scene {
-        file: scene.name.clone(),
-        key: "discretization.n_u".into(),
-        reason: format!(
-            "`{command}` does not take shapes without axial symmetry yet (relax, neb, continue, converge and sweep do); remove n_u for the axisymmetric model"
-        ),
-    })
-}
 
 /// A relaxed 2-D shape: its model, the relaxation, the energy's terms, the
 /// inertia of the Hessian at it, and its re-evaluation on a finer rule.

@@ -417,6 +417,57 @@ impl SurfaceModel {
         self.free_of(&c)
     }
 
+    /// The mirror image of the state `x` (a left-handed cell for a
+    /// right-handed one): reflected through the plane through the axis at
+    /// `u = 0`, so that `r̃(u, v) = r(−u, v)`, `ψ̃(u, v) = −ψ(−u, v)`, `z̃(u,
+    /// v) = z(−u, v)`. Exact on the splines: the periodic function `N_j`
+    /// (support `[j h, (j + p + 1) h]`) reflected is `N_k`, `k = −j − p − 1`
+    /// mod `n_u`. The mirror flips `κ1` and `τ` (MODEL.md §3): it is a
+    /// symmetry of the energy where `κ1*`, `τ*` are odd in `u` (zero where
+    /// they do not depend on it), `κ2*`, `κ_con*` even, and the ends' fixed
+    /// values are kept ([`SurfaceModel::mirror_is_symmetry`]).
+    pub fn mirrored(&self, x: &[f64]) -> Vec<f64> {
+        self.free_of(&self.mirrored_fields(x))
+    }
+
+    /// The full coefficient arrays of [`SurfaceModel::mirrored`] (the fixed
+    /// ones mirrored too).
+    fn mirrored_fields(&self, x: &[f64]) -> [Vec<f64>; 3] {
+        let (n_u, p) = (self.n_u(), self.landscape.u.knots.degree());
+        let mut c = self.coefficients(x);
+        for (f, field) in c.iter_mut().enumerate() {
+            let sign = if f == 1 { -1.0 } else { 1.0 };
+            for ring in field.chunks_mut(n_u) {
+                let old = ring.to_vec();
+                for (k, value) in ring.iter_mut().enumerate() {
+                    *value = sign * old[(3 * n_u - k - p - 1) % n_u];
+                }
+            }
+        }
+        c
+    }
+
+    /// Whether the mirror is a symmetry of the model at the states
+    /// `points`: it keeps the fixed coefficients (to `1e-12` of their size)
+    /// and the energy of every point (to `1e-10` relative).
+    pub fn mirror_is_symmetry(&self, points: &[Vec<f64>]) -> bool {
+        points.iter().all(|x| {
+            let image = self.mirrored_fields(x);
+            let y = self.free_of(&image);
+            let kept = self.coefficients(&y);
+            let fixed_kept = image.iter().zip(&kept).all(|(a, b)| {
+                a.iter()
+                    .zip(b)
+                    .all(|(a, b)| (a - b).abs() <= 1e-12 * (1.0 + a.abs()))
+            });
+            fixed_kept
+                && match (self.landscape.energy(x), self.landscape.energy(&y)) {
+                    (Some(a), Some(b)) => (a - b).abs() <= 1e-10 * a.abs().max(1e-300),
+                    _ => false,
+                }
+        })
+    }
+
     /// The state `x` turned about the axis by `turn` (length along `u`):
     /// every field at `u` taken from `u + turn`, interpolated on the
     /// periodic splines at their Greville abscissae (exact where `turn` is
