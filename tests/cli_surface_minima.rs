@@ -176,7 +176,11 @@ fn turned_copies_of_the_buckled_cylinder_are_one_minimum() {
 /// rounding) and the band between them, which stays axisymmetric: its
 /// saddle and barriers are those of the axisymmetric band run without the
 /// symmetry-breaking perturbation (1e-9 relative; both pass the straight
-/// cylinder, not a first-order saddle, and say so).
+/// cylinder, not a first-order saddle, and say so). `neb --network` on the
+/// network file runs its lowest path from the stored band: the same saddle
+/// (1e-12) after no band iteration, exit 3 as for any band through a
+/// higher-order saddle; the axisymmetric scene refuses the 2-D network
+/// naming `n_u`, and the 2-D scene refuses a network of another scene.
 #[test]
 fn the_band_between_the_twisted_twins_in_2d_is_the_axisymmetric_band() {
     let dir = common::tmpdir("cli-surface-minima-default");
@@ -223,6 +227,35 @@ fn the_band_between_the_twisted_twins_in_2d_is_the_axisymmetric_band() {
     );
     assert_eq!(f64s(&f, "edges/first_order"), [0.0]);
     assert_eq!(f64s(&f, "tree/energy"), top);
+    let net = dir.join("net.h5");
+    let through = dir.join("through.h5");
+    let n = net.to_str().unwrap();
+    let run = common::run_to(&["neb", around.to_str().unwrap(), "--network", n], &through);
+    let stdout = String::from_utf8_lossy(&run.stdout).to_string();
+    common::assert_exit(&run, 3);
+    assert!(stdout.contains("converged after 0 iterations"), "{stdout}");
+    let t = hdf5::File::open(&through).unwrap();
+    let again: f64 = t
+        .group("saddle")
+        .unwrap()
+        .attr("energy")
+        .unwrap()
+        .read_scalar()
+        .unwrap();
+    assert!(
+        (again - top[0]).abs() <= 1e-12 * top[0],
+        "{again} vs {}",
+        top[0]
+    );
+    let refused = dir.join("refused.h5");
+    let run = common::run_to(&["neb", axial.to_str().unwrap(), "--network", n], &refused);
+    let e = common::assert_exit(&run, 1);
+    assert!(e.contains("another scene") && e.contains("n_u"), "{e}");
+    let bent = common::small_bent(&dir, "");
+    let run = common::run_to(&["neb", bent.to_str().unwrap(), "--network", n], &refused);
+    let e = common::assert_exit(&run, 1);
+    assert!(e.contains("another scene"), "{e}");
+    assert!(!refused.exists());
 }
 
 /// Bad 2-D guesses are refused naming the guess, before any work.

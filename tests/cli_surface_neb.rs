@@ -190,22 +190,17 @@ fn a_band_between_bent_twins_from_the_command_line() {
     }
 }
 
-/// What `neb` does not take on a 2-D scene yet (`--adapt`, `--network`) is
-/// refused naming `discretization.n_u` (exit 1, nothing
-/// written); two ends that relax to the same minimum are refused as for an
-/// axisymmetric band.
+/// What `neb` does not take on a 2-D scene yet (`--adapt`) is refused
+/// naming `discretization.n_u` (exit 1, nothing written; `--network`:
+/// tests/cli_surface_minima.rs); two ends that relax to the same minimum
+/// are refused as for an axisymmetric band.
 #[test]
 fn what_a_2d_band_does_not_take_is_refused_by_name() {
     let dir = common::tmpdir("cli-surface-neb-refuse");
     let scene_file = common::small_bent(&dir, "");
     let sf = scene_file.to_str().unwrap();
     let out = dir.join("out.h5");
-    let other = dir.join("x.h5");
-    let o = other.to_str().unwrap();
-    for args in [
-        vec!["neb", sf, "--adapt", "1e-3"],
-        vec!["neb", sf, "--network", o],
-    ] {
+    for args in [vec!["neb", sf, "--adapt", "1e-3"]] {
         let run = common::run_to(&args, &out);
         let e = common::assert_exit(&run, 1);
         assert!(e.contains("`discretization.n_u`"), "{args:?}: {e}");

@@ -321,13 +321,7 @@ fn new_job(args: &Args) -> Result<ControlFlow<Exit, (NebJob, PathBuf)>> {
         }
     };
     if scene.discretization.around.is_some() {
-        crate::cli::neb_surface::refuse(
-            &scene,
-            [
-                ("--network", args.network.is_some()),
-                ("--adapt", args.adapt.is_some()),
-            ],
-        )?;
+        crate::cli::neb_surface::refuse(&scene, [("--adapt", args.adapt.is_some())])?;
     }
     let out = args
         .output

@@ -11,7 +11,7 @@ use crate::error::{Error, Exit, Result};
 use crate::files::checkpointfile::NebJob;
 use crate::files::{surfacepath, surfaceshape};
 use crate::jobs::surface::{NamedSurface, SurfaceGuess};
-use crate::jobs::surface_band::{self, SurfacePath};
+use crate::jobs::surface_band::{self, Start, SurfacePath};
 use crate::model::surface::SurfaceModel;
 use crate::scene::Scene;
 use std::io::Write;
@@ -26,7 +26,7 @@ pub fn refuse<const N: usize>(scene: &Scene, given: [(&str, bool); N]) -> Result
             file: scene.name.clone(),
             key: "discretization.n_u".into(),
             reason: format!(
-                "neb {flag} does not take shapes without axial symmetry yet: run neb from two guesses, with --from/--to or with --initial"
+                "neb {flag} does not take shapes without axial symmetry yet: run neb from two guesses, with --from/--to, --initial or --network"
             ),
         }),
     }
@@ -35,12 +35,18 @@ pub fn refuse<const N: usize>(scene: &Scene, given: [(&str, bool); N]) -> Result
 /// The `neb` job `job` on its 2-D `scene`: from the band of a 2-D path file
 /// (`--initial`, its ends relaxed again), `--from`/`--to` (2-D shapes of the
 /// scene, or axisymmetric ones, embedded) or the scene's `neb.from` and
-/// `neb.to` (guesses as for the 2-D `relax`); each band followed by a
+/// `neb.to` (guesses as for the 2-D `relax`); with `--network`, the lowest
+/// path through a 2-D network file of the scene; each band followed by a
 /// progress bar and the checkpoint `recorder` (a resumed job's finished
 /// bands taken as they were). Stopped by a signal: [`Exit::Stopped`], the
 /// checkpoint written.
 pub fn run(job: &NebJob, scene: &Scene, recorder: &Shared) -> Result<Exit> {
     let surface = SurfaceModel::new(scene)?;
+    let network = job
+        .network
+        .as_deref()
+        .map(|p| crate::files::surfacenetwork::read_graph(p, scene, &surface))
+        .transpose()?;
     let initial = match job.initial.as_deref() {
         Some(p) => Some((p, surfacepath::read_band(p, scene, &surface)?)),
         None => None,
@@ -49,7 +55,11 @@ pub fn run(job: &NebJob, scene: &Scene, recorder: &Shared) -> Result<Exit> {
         Some((p, band)) => band_ends(p, &surface, band)?,
         None => ends(job, scene, &surface)?,
     };
-    let initial = initial.map(|(_, band)| band);
+    let start = match (initial, &network) {
+        (Some((_, band)), _) => Start::Band(band),
+        (None, Some(graph)) => Start::Network(graph),
+        (None, None) => Start::Straight,
+    };
     let out = &job.output;
     let spinner = Spinner::new(&format!("endpoints {} (surface)", scene.name));
     let ends = surface_band::endpoints(scene, &from, &to);
@@ -60,7 +70,7 @@ pub fn run(job: &NebJob, scene: &Scene, recorder: &Shared) -> Result<Exit> {
         scene.neb.settings.max_iter,
     );
     let mut observer = Checkpointed::boxed(Box::new(bar), recorder);
-    let path = surface_band::run(scene, &surface, (&a, &b), initial, observer.as_mut());
+    let path = surface_band::run(scene, &surface, (&a, &b), start, observer.as_mut());
     drop(observer);
     let path = match path {
         Err(Error::Stopped) => return Ok(Exit::Stopped),

@@ -210,21 +210,8 @@ fn write_bands(g: &hdf5::Group, edges: &[crate::jobs::minima::Edge]) -> hdf5::Re
 
 /// A network file read back as the graph `neb --network` runs on.
 pub fn read_graph(path: &Path, scene: &Scene, model: &Model) -> Result<Graph> {
-    let file = h5::open(path, FORMAT, "network")?;
+    let file = open_for(path, scene)?;
     let e = err(path);
-    let stored = h5::stored_scene(&file, path, "stored")?;
-    let diff = scene.differences(&stored);
-    if !diff.is_empty() {
-        return Err(Error::Mismatch {
-            path: path.to_path_buf(),
-            reason: format!(
-                "this network belongs to another scene (`{}`): its {} differ from scene `{}`; run `pellicle minima` on this scene",
-                stored.name,
-                diff.join(", "),
-                scene.name
-            ),
-        });
-    }
     let read = |name: &str| {
         file.dataset(name)
             .and_then(|d| h5::read_f64s(&d))
@@ -255,6 +242,45 @@ pub fn read_graph(path: &Path, scene: &Scene, model: &Model) -> Result<Graph> {
             model.dofs().free_of(&full)
         })
         .collect();
+    let edges = read_edges(&file, path, count, model.dofs().free())?;
+    Ok(Graph { minima, edges })
+}
+
+/// The network file `path` opened, refused by name unless it is one and
+/// belongs to `scene` (the same configuration space and energy).
+pub(crate) fn open_for(path: &Path, scene: &Scene) -> Result<hdf5::File> {
+    let file = h5::open(path, FORMAT, "network")?;
+    let stored = h5::stored_scene(&file, path, "stored")?;
+    let diff = scene.differences(&stored);
+    if !diff.is_empty() {
+        return Err(Error::Mismatch {
+            path: path.to_path_buf(),
+            reason: format!(
+                "this network belongs to another scene (`{}`): its {} differ from scene `{}`; run `pellicle minima` on this scene",
+                stored.name,
+                diff.join(", "),
+                scene.name
+            ),
+        });
+    }
+    Ok(file)
+}
+
+/// The edges of the network file `file` (at `path`, of `count` minima of
+/// `dim` free coefficients): each with its band where the file stores them
+/// (`edges/band`), refused by name where an index or an energy is bad.
+pub(crate) fn read_edges(
+    file: &hdf5::File,
+    path: &Path,
+    count: usize,
+    dim: usize,
+) -> Result<Vec<(network::Edge, Vec<Vec<f64>>)>> {
+    let e = err(path);
+    let read = |name: &str| {
+        file.dataset(name)
+            .and_then(|d| h5::read_f64s(&d))
+            .map_err(&e)
+    };
     let mut edges = vec![];
     if file.link_exists("edges") {
         let (from, to, top) = (
@@ -262,7 +288,6 @@ pub fn read_graph(path: &Path, scene: &Scene, model: &Model) -> Result<Graph> {
             read("edges/to")?,
             read("edges/saddle_energy")?,
         );
-        let dim = model.dofs().free();
         let bands = file.dataset("edges/band").ok();
         let band_data = bands.as_ref().map(h5::read_f64s).transpose().map_err(&e)?;
         let m = bands
@@ -302,7 +327,7 @@ pub fn read_graph(path: &Path, scene: &Scene, model: &Model) -> Result<Graph> {
             edges.push((network::Edge { a, b, top: saddle }, band));
         }
     }
-    Ok(Graph { minima, edges })
+    Ok(edges)
 }
 
 /// The group `search`: what each part of the search added (attributes).

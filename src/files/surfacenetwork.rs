@@ -4,14 +4,17 @@
 //! in `minima` — each field's coefficients on `(minimum, coefficient_v,
 //! coefficient_u)`, the basis in `u`, every minimum's re-evaluation on the
 //! finer rule and turned, and its turned copies — and the same `search`,
-//! `saddles`, `edges` and `tree` groups.
+//! `saddles`, `edges` and `tree` groups; read back as the graph `neb
+//! --network` runs on ([`read_graph`]).
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::files::h5::{self, attr_str, attr_u64, dataset, err, write_atomically};
 use crate::files::networkfile::{self, write_edges, write_report, write_saddles, write_tree};
 use crate::files::surfaceshape::{write_basis, write_checks, write_coefficients};
+use crate::jobs::lowest::Graph;
 use crate::jobs::surface_minima::SurfaceNetwork;
 use crate::model::surface::SurfaceModel;
+use crate::scene::Scene;
 use std::path::Path;
 
 /// Writes `net` (of the 2-D model `surface`) to `path` atomically.
@@ -72,4 +75,34 @@ fn write_minima(g: &hdf5::Group, net: &SurfaceNetwork, surface: &SurfaceModel) -
     write_coefficients(g, &net.scene, surface, &refs, Some("minimum"))?;
     let rules: Vec<_> = m.iter().map(|c| c.rule).collect();
     write_checks(g, &rules, "minimum")
+}
+
+/// A 2-D network file read back as the graph `neb --network` runs on
+/// `surface` (the model of `scene`); refused by name where it belongs to
+/// another scene or its coefficients are not `n_v × n_u` finite numbers per
+/// field and minimum.
+pub fn read_graph(path: &Path, scene: &Scene, surface: &SurfaceModel) -> Result<Graph> {
+    let file = networkfile::open_for(path, scene)?;
+    let per = surface.n_u() * surface.n_v();
+    let read = |name: &str| -> Result<Vec<f64>> {
+        file.dataset(&format!("minima/coefficients/{name}"))
+            .and_then(|d| h5::read_f64s(&d))
+            .map_err(err(path))
+    };
+    let fields = [read("r")?, read("psi")?, read("z")?];
+    let count = fields[0].len() / per.max(1);
+    if fields
+        .iter()
+        .any(|c| c.len() != count * per || c.iter().any(|x| !x.is_finite()))
+    {
+        return Err(Error::file(
+            path,
+            format!("`minima/coefficients` are not n_v × n_u = {per} finite numbers per field for each minimum"),
+        ));
+    }
+    let minima: Vec<Vec<f64>> = (0..count)
+        .map(|k| surface.free_of(&fields.clone().map(|c| c[k * per..(k + 1) * per].to_vec())))
+        .collect();
+    let edges = networkfile::read_edges(&file, path, count, surface.dofs().free())?;
+    Ok(Graph { minima, edges })
 }

@@ -162,7 +162,16 @@ pub fn through(
     bands: Vec<Option<Vec<Vec<f64>>>>,
     observer: &mut dyn BandObserver,
 ) -> Result<Chain> {
-    let segments_of = Axisymmetric::new(scene, model)?;
+    through_on(&Axisymmetric::new(scene, model)?, stops, bands, observer)
+}
+
+/// [`through`] on the model `segments_of` (axisymmetric or 2-D).
+pub fn through_on(
+    segments_of: &dyn Segments,
+    stops: &[Endpoint],
+    bands: Vec<Option<Vec<Vec<f64>>>>,
+    observer: &mut dyn BandObserver,
+) -> Result<Chain> {
     let legs = stops.len().saturating_sub(1);
     let mut budget = MAX_SEGMENTS.saturating_sub(legs);
     let (mut split_iterations, mut capped) = (0, false);
@@ -172,7 +181,7 @@ pub fn through(
         let given = band.is_some();
         let mut leg = |band| {
             relax(
-                &segments_of,
+                segments_of,
                 &w[0],
                 &w[1],
                 band,

@@ -372,7 +372,13 @@ fn surface_band_level(
 ) -> Result<StudyLevel> {
     let surface = SurfaceModel::new(scene)?;
     let (a, b) = surface_band::endpoints(scene, from, to)?;
-    let path = surface_band::run(scene, &surface, (&a, &b), None, &mut Silent)?;
+    let path = surface_band::run(
+        scene,
+        &surface,
+        (&a, &b),
+        surface_band::Start::Straight,
+        &mut Silent,
+    )?;
     let chain = &path.chain;
     if !chain.converged() || !chain.first_order() {
         return Err(Error::Solver(format!(

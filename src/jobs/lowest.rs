@@ -6,14 +6,13 @@
 //! one around the minima a straight band met ([`crate::jobs::minima::around`]).
 
 use crate::error::{Error, Result};
-use crate::jobs::chain::{self, Chain};
+use crate::jobs::chain::{self, Axisymmetric, Chain, Segments};
 use crate::jobs::minima::Network;
-use crate::jobs::transition::{self, Endpoint};
+use crate::jobs::transition::Endpoint;
 use crate::model::Model;
 use crate::numerics::metric::same_point;
 use crate::numerics::neb::BandObserver;
 use crate::numerics::network::{self, Edge};
-use crate::numerics::Silent;
 use crate::scene::Scene;
 
 /// A network of minima: their free coefficients and the converged bands
@@ -47,16 +46,27 @@ impl From<&Network> for Graph {
 pub fn path(
     scene: &Scene,
     model: &Model,
+    ends: (&Endpoint, &Endpoint),
+    graph: &Graph,
+    observer: &mut dyn BandObserver,
+) -> Result<Chain> {
+    path_on(&Axisymmetric::new(scene, model)?, ends, graph, observer)
+}
+
+/// [`path`] on the model `segments_of` (axisymmetric or 2-D): the network's
+/// minima on the way relaxed and certified by it.
+pub fn path_on(
+    segments_of: &dyn Segments,
     (a, b): (&Endpoint, &Endpoint),
     graph: &Graph,
     observer: &mut dyn BandObserver,
 ) -> Result<Chain> {
-    let metric = model.metric(scene.r0)?;
+    let metric = segments_of.metric();
     let find = |e: &Endpoint| {
         graph
             .minima
             .iter()
-            .position(|x| same_point(&metric, x, &e.relaxation.x))
+            .position(|x| same_point(metric, x, &e.relaxation.x))
             .ok_or_else(|| {
                 Error::Solver(format!(
                     "the endpoint {} is not among the network's {} minima: run `pellicle minima` on this scene (with a guess that reaches it)",
@@ -76,12 +86,9 @@ pub fn path(
         })?;
     let mut stops = vec![a.clone()];
     for &k in &nodes[1..nodes.len() - 1] {
-        stops.push(transition::endpoint_at(
-            scene,
-            model,
+        stops.push(segments_of.minimum_at(
             graph.minima[k].clone(),
             format!("minimum {k} of the network"),
-            None::<Silent>,
         )?);
     }
     stops.push(b.clone());
@@ -97,7 +104,7 @@ pub fn path(
             (band.len() >= 3).then_some(band)
         })
         .collect();
-    chain::through(scene, model, &stops, bands, observer)
+    chain::through_on(segments_of, &stops, bands, observer)
 }
 
 /// The network around the minima of `chain` (its images under the scene's

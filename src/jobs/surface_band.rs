@@ -180,18 +180,32 @@ impl SurfacePath {
     }
 }
 
-/// The path from `a` to `b` on `surface` (the model of `scene`), from the
-/// band `initial` where given (its ends replaced by `a` and `b`), split at
-/// its intermediate minima, each band followed by `observer`; every image of
-/// the result then re-evaluated on the finer rule and turned (in parallel).
+/// Where a 2-D band starts: the straight band, a stored one (its ends
+/// replaced by the endpoints), or the lowest path through a network of
+/// minima of the same scene ([`crate::jobs::lowest::path_on`]).
+pub enum Start<'a> {
+    Straight,
+    Band(Vec<Vec<f64>>),
+    Network(&'a crate::jobs::lowest::Graph),
+}
+
+/// The path from `a` to `b` on `surface` (the model of `scene`) from
+/// `start`, split at its intermediate minima, each band followed by
+/// `observer`; every image of the result then re-evaluated on the finer
+/// rule and turned (in parallel).
 pub fn run(
     scene: &Scene,
     surface: &SurfaceModel,
     (a, b): (&Endpoint, &Endpoint),
-    initial: Option<Vec<Vec<f64>>>,
+    start: Start,
     observer: &mut dyn BandObserver,
 ) -> Result<SurfacePath> {
-    let chain = chain::run_on(&Surface::new(scene, surface)?, a, b, initial, observer)?;
+    let segments = Surface::new(scene, surface)?;
+    let chain = match start {
+        Start::Straight => chain::run_on(&segments, a, b, None, observer)?,
+        Start::Band(band) => chain::run_on(&segments, a, b, Some(band), observer)?,
+        Start::Network(graph) => crate::jobs::lowest::path_on(&segments, (a, b), graph, observer)?,
+    };
     let rules = chain
         .whole
         .band

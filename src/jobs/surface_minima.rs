@@ -35,7 +35,7 @@ use crate::error::{Error, Result};
 use crate::jobs::chain::Segments;
 use crate::jobs::minima::{Edge, Report, PASSES, SADDLE_PUSH};
 use crate::jobs::surface::{self, SurfaceGuess, RULE_TOLERANCE};
-use crate::jobs::surface_band::{self, Surface};
+use crate::jobs::surface_band::{self, Start, Surface};
 use crate::model::surface::{RuleCheck, SurfaceModel};
 use crate::numerics::deflation::{self, Critical, Settings};
 use crate::numerics::metric::{same_point, BandedMetric, Metric};
@@ -461,7 +461,7 @@ fn band(pool: &mut Pool, (i, j): (usize, usize), edges: &mut Vec<Edge>) {
             segments.minimum_at(pool.minima[k].critical.x.clone(), format!("minimum {k}"))
         };
         let (a, b) = (end(i)?, end(j)?);
-        surface_band::run(scene, surface, (&a, &b), None, &mut Silent)
+        surface_band::run(scene, surface, (&a, &b), Start::Straight, &mut Silent)
     });
     let path = match path {
         Ok(p) => p,
