@@ -11,8 +11,9 @@
 //!   booleans, arrays, tables and dates; table headers dropped or doubled;
 //!   random bytes flipped, inserted and deleted.
 //! - **sweep files** (`Sweep::load`): the same on a sweep file's text.
-//! - **shape, path and checkpoint files** (`relax --guess FILE`'s reading,
-//!   `inspect`, `neb --initial`'s reading, `--resume`'s reading): groups,
+//! - **shape, path, network and checkpoint files** (`relax --guess FILE`'s
+//!   reading, `inspect`, `neb --initial`'s reading, `neb --network`'s
+//!   reading of axisymmetric and 2-D networks, `--resume`'s reading): groups,
 //!   datasets and attributes removed; datasets replaced by other lengths,
 //!   ranks, integer and string types, empty and scalar ones, non-finite
 //!   entries, and extents of 2³³ entries with nothing stored; attributes
@@ -765,12 +766,52 @@ fn base_files(dir: &Path) -> (PathBuf, PathBuf, PathBuf, Scene) {
     )
 }
 
+/// Network files written by `minima` (one deflation round, two guesses),
+/// for `neb --network`'s readers: of the small default scene, and of the
+/// same scene on the surface model (n = n_u = 8); each with its scene.
+fn network_files(dir: &Path) -> [(PathBuf, Scene); 2] {
+    let base =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"))
+            .unwrap()
+            .replace("samples_v = 201", "samples_v = 9")
+            .replace("samples_u = 65", "samples_u = 5")
+            .replace("images = 15", "images = 5")
+            .replace("n = 16", "n = 8");
+    let around = base.replace("n = 8", "n = 8\nn_u = 8");
+    [("net", base), ("net2d", around)].map(|(name, text)| {
+        let scene_path = dir.join(format!("{name}.toml"));
+        std::fs::write(&scene_path, &text).unwrap();
+        let out = dir.join(format!("{name}.h5"));
+        let o = common::bin()
+            .args([
+                "minima",
+                scene_path.to_str().unwrap(),
+                "--rounds",
+                "1",
+                "--quiet",
+                "1",
+            ])
+            .args(["--guesses", "twist:2,twist:-2", "--neighbours", "1", "-o"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        (
+            out,
+            Scene::from_toml(&text, name, &format!("{name}.toml")).unwrap(),
+        )
+    })
+}
+
 #[test]
 fn mutated_shape_path_and_checkpoint_files_end_in_a_value_or_a_named_refusal() {
     use pellicle::files::{checkpointfile, pathfile, shapefile};
     let dir = common::tmpdir("fuzz-h5");
     let (shape, path, ck, scene) = base_files(&dir);
     let model = pellicle::model::Model::new(&scene);
+    let [(net, net_scene), (net2d, net2d_scene)] = network_files(&dir);
+    let net_model = pellicle::model::Model::new(&net_scene);
+    let surface = pellicle::model::surface::SurfaceModel::new(&net2d_scene).unwrap();
     let work = dir.join("case.h5");
     let mut rng = Rng(0x5EEF);
     type Reader<'a> = Box<dyn Fn(&Path) -> Result<(), String> + 'a>;
@@ -796,6 +837,24 @@ fn mutated_shape_path_and_checkpoint_files_end_in_a_value_or_a_named_refusal() {
                 let a = pellicle::cli::report::inspect(p).map(|_| ());
                 let b = pathfile::read_band(p, &scene, &model).map(|_| ());
                 a.or(b).map_err(|e| e.to_string())
+            }),
+        ),
+        (
+            "network files (neb --network)",
+            &net,
+            Box::new(|p: &Path| {
+                pellicle::files::networkfile::read_graph(p, &net_scene, &net_model)
+                    .map(|_| ())
+                    .map_err(|e| e.to_string())
+            }),
+        ),
+        (
+            "2-D network files (neb --network on a scene with n_u)",
+            &net2d,
+            Box::new(|p: &Path| {
+                pellicle::files::surfacenetwork::read_graph(p, &net2d_scene, &surface)
+                    .map(|_| ())
+                    .map_err(|e| e.to_string())
             }),
         ),
         (
