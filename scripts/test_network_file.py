@@ -29,6 +29,22 @@ def network_file(tmp_path_factory):
     return out
 
 
+@pytest.fixture(scope="module")
+def surface_network_file(tmp_path_factory):
+    """A network of the default scene on the surface model (n = n_u = 8):
+    the twisted twins and the band between them."""
+    d = tmp_path_factory.mktemp("surface-network")
+    scene = d / "around.toml"
+    scene.write_text((REPO / "configs/default.toml").read_text().replace("n = 16", "n = 8\nn_u = 8")
+                     .replace("images = 15", "images = 5").replace("samples_v = 201", "samples_v = 21")
+                     .replace("samples_u = 65", "samples_u = 9"))
+    out = d / "n.h5"
+    run = subprocess.run([str(pellicle_bin()), "minima", str(scene), "--guesses", "twist:2,twist:-2",
+                          "--rounds", "1", "--quiet", "1", "-o", str(out)], cwd=REPO, capture_output=True, text=True)
+    assert run.returncode == 0, run.stdout + run.stderr
+    return out
+
+
 def kruskal(k, edges):
     """The single-linkage joins of k minima by the edges `(a, b, top)`,
     lowest first: the brute-force tree."""
@@ -53,6 +69,11 @@ def members(tree, k, s):
     return members(tree, k, int(tree["left"][j])) | members(tree, k, int(tree["right"][j]))
 
 
+@pytest.fixture(params=["axisymmetric", "surface"])
+def any_network_file(request, network_file, surface_network_file):
+    return network_file if request.param == "axisymmetric" else surface_network_file
+
+
 def test_the_tree_is_the_single_linkage_of_the_edges(network_file):
     n = pellicle.open_network(network_file)
     assert n.attrs["format_version"] == 3
@@ -70,7 +91,8 @@ def test_the_tree_is_the_single_linkage_of_the_edges(network_file):
     assert n.search["settled"] == 1 and n.search["guesses"] >= 100
 
 
-def test_the_picture_draws_the_tree(network_file, tmp_path):
+def test_the_picture_draws_the_tree(any_network_file, tmp_path):
+    network_file = any_network_file
     spec = importlib.util.spec_from_file_location("plot_network", PLOT)
     plot = importlib.util.module_from_spec(spec)
     sys.path.insert(0, str(REPO / "scripts"))
@@ -96,3 +118,14 @@ def test_the_picture_draws_the_tree(network_file, tmp_path):
                          text=True)
     assert run.returncode == 0, run.stderr
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_surface_network_has_the_twins_end_rotations(surface_network_file):
+    """The 2-D network's end rotations are the u-average of psi's last ring
+    of coefficients (the end's values, v clamped), opposite for the mirror
+    twins."""
+    n = pellicle.open_network(surface_network_file)
+    psi = n.coefficients["psi"].values
+    np.testing.assert_allclose(n.minima["end_rotation"].values, psi[:, -1, :].mean(axis=1), rtol=1e-14, atol=0)
+    rot = n.minima["end_rotation"].values
+    assert len(rot) == 2 and abs(rot[0] + rot[1]) < 1e-9 * abs(rot[0]) and abs(rot[0]) > 1

@@ -807,7 +807,7 @@ class Network:
     minima: `energy` (ascending), `class`, `end_rotation`, `folds_back` on
         `minimum`; attributes `count`, `found`. On a scene with
         `discretization.n_u` (shapes without axial symmetry): `energy`,
-        `class`, `turned_copies`, the finer rule's and the turned checks
+        `class`, `end_rotation` (averaged over u), `turned_copies`, the finer rule's and the turned checks
         (`finer_rule_energy`, `turned_relative_difference`, ...) on
         `minimum`, `knots_u` on `knot_u`, and the basis in `u` (`n_u`,
         `degree_u`, ...) as attributes.

@@ -692,14 +692,15 @@ pub fn surface_network(n: &crate::jobs::surface_minima::SurfaceNetwork) -> Strin
         if r.closed { "the last found no new minimum" } else { "stopped at the cap on passes with new minima still turning up" },
     );
     out += &format!(
-        "{:>7}  {:>5}  {:>20}  {:>10}  {:>10}  {:>6}  found\n",
-        "minimum", "class", "energy", "finer rule", "turned", "copies"
+        "{:>7}  {:>5}  {:>20}  {:>10}  {:>10}  {:>10}  {:>6}  found\n",
+        "minimum", "class", "energy", "psi(L0)", "finer rule", "turned", "copies"
     );
     for (i, m) in n.minima.iter().enumerate() {
         out += &format!(
-            "{i:>7}  {:>5}  {:>20.12}  {:>10.1e}  {:>10.1e}  {:>6}  {}\n",
+            "{i:>7}  {:>5}  {:>20.12}  {:>+10.6}  {:>10.1e}  {:>10.1e}  {:>6}  {}\n",
             m.class,
             m.critical.energy,
+            m.end_rotation,
             m.rule.relative_difference,
             m.rule.turn_difference,
             m.turned_copies,

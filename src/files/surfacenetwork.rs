@@ -60,6 +60,14 @@ fn write_minima(g: &hdf5::Group, net: &SurfaceNetwork, surface: &SurfaceModel) -
         "energy of each minimum, ascending",
     )?;
     dataset(g, "class", &col(&|i| m[i].class as f64), &on, "1", "minima that the mirror (u -> -u, psi -> -psi, where it is a symmetry) maps onto each other share a class")?;
+    dataset(
+        g,
+        "end_rotation",
+        &col(&|i| m[i].end_rotation),
+        &on,
+        "rad",
+        "psi(L0) averaged over u",
+    )?;
     dataset(g, "turned_copies", &col(&|i| m[i].turned_copies as f64), &on, "1", "copies of each minimum turned about the axis that the search met and did not keep (where every turn is a symmetry)")?;
     attr_str(
         g,

@@ -77,6 +77,8 @@ pub struct SurfaceMinimum {
     /// Minima the mirror maps onto each other (where it is a symmetry)
     /// share a class.
     pub class: usize,
+    /// `ψ(L0)` averaged over `u` (rad).
+    pub end_rotation: f64,
     /// Full 2-D coefficient arrays `[r, ψ, z]`, each `n_v n_u` (index
     /// `jv n_u + iu`).
     pub coefficients: [Vec<f64>; 3],
@@ -571,6 +573,7 @@ fn finish(pool: Pool, edges: Vec<Edge>, guesses: Vec<String>, report: Report) ->
                 ..f.critical.clone()
             },
             class,
+            end_rotation: end_rotation(surface, &f.critical.x),
             coefficients: surface.coefficients(&f.critical.x),
             rule: f.rule,
             turned_copies: f.copies,
@@ -605,6 +608,15 @@ fn finish(pool: Pool, edges: Vec<Edge>, guesses: Vec<String>, report: Report) ->
     };
     net.tree = network::tree(net.minima.len(), &net.graph_edges());
     net
+}
+
+/// `ψ(L0)` of the state `x` averaged over `u`: the mean of the last ring
+/// of `ψ`'s coefficients (clamped in `v`, so the ring is the end's values;
+/// the mean of a uniform periodic spline's coefficients is its mean).
+fn end_rotation(surface: &SurfaceModel, x: &[f64]) -> f64 {
+    let n_u = surface.n_u();
+    let psi = &surface.coefficients(x)[1];
+    psi[psi.len() - n_u..].iter().sum::<f64>() / n_u as f64
 }
 
 /// `how` (an account of how a minimum was found, naming minima by their
