@@ -122,7 +122,9 @@ fn the_bent_cell_and_its_mirror_twin_are_one_class_and_unresolved_states_are_set
 /// = 8): every rotation about the axis is a symmetry, so the buckles grown
 /// along mode 1 both ways (one the other turned by half the circumference,
 /// as the library's relaxations show: a cyclic shift by n_u/2, 1e-6) are
-/// one minimum with its turned copies counted, at the 2-D `relax`'s energy.
+/// one minimum with its turned copies counted, at the 2-D `relax`'s energy;
+/// the saddles deflation finds between the mesh's pinned copies are copies
+/// too, so no other critical point is listed.
 #[test]
 fn turned_copies_of_the_buckled_cylinder_are_one_minimum() {
     let dir = common::tmpdir("cli-surface-minima-orbit");
@@ -169,6 +171,7 @@ fn turned_copies_of_the_buckled_cylinder_are_one_minimum() {
     );
     assert!(f64s(&f, "minima/turned_copies")[0] >= 1.0);
     assert_eq!(text(&f, "symmetries"), "mirror,turn");
+    assert!(!f.link_exists("saddles"));
 }
 
 /// The default scene on the surface model (n = n_u = 8, 5 images): the two

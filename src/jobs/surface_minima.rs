@@ -29,7 +29,10 @@
 //! pins some. A minimum is a turned copy of a known one where their energies
 //! agree to [`RULE_TOLERANCE`] relative and the known one turned by the best
 //! angle ([`aligned_distance`]) lies within [`ORBIT`] of it, relative to its
-//! non-axisymmetric part; the copies are counted, not kept.
+//! non-axisymmetric part; the copies are counted, not kept. The same holds
+//! for the saddles: one on a minimum's circle (where the mesh pins the
+//! circle's states, minima and saddles alternate) counts as the minimum's
+//! copy, and turned copies of one saddle are listed once.
 
 use crate::error::{Error, Result};
 use crate::jobs::chain::Segments;
@@ -196,19 +199,22 @@ impl Pool<'_> {
         {
             return Some((i, false));
         }
+        let known: Vec<&Critical> = self.minima.iter().map(|f| &f.critical).collect();
+        self.turned_copy(&known, x).map(|i| (i, true))
+    }
+
+    /// Where every turn is a symmetry, the index among `known` of the
+    /// critical point of which `x` is a turned copy: energies within
+    /// [`RULE_TOLERANCE`], within [`ORBIT`] up to the best turn.
+    fn turned_copy(&self, known: &[&Critical], x: &[f64]) -> Option<usize> {
         if !self.turns {
             return None;
         }
         let energy = crate::numerics::landscape::Landscape::energy(self.surface, x)?;
-        self.minima
-            .iter()
-            .position(|f| {
-                let e = f.critical.energy;
-                (energy - e).abs() <= RULE_TOLERANCE * e.abs()
-                    && aligned_distance(self.surface, self.metric, &f.critical.x, x)
-                        .is_some_and(|d| d <= ORBIT)
-            })
-            .map(|i| (i, true))
+        known.iter().position(|c| {
+            (energy - c.energy).abs() <= RULE_TOLERANCE * c.energy.abs()
+                && aligned_distance(self.surface, self.metric, &c.x, x).is_some_and(|d| d <= ORBIT)
+        })
     }
 
     /// The resolution check of `x` (found as `how`), or a note why it is
@@ -243,10 +249,15 @@ impl Pool<'_> {
     /// resolved; whether a minimum was added.
     fn add_critical(&mut self, c: Critical) -> bool {
         if c.unstable > 0 {
-            let known = self
-                .saddles
-                .iter()
-                .any(|s| same_point(self.metric, &s.x, &c.x));
+            // a saddle on a minimum's circle of turned copies (where the mesh
+            // pins them, minima and saddles alternate) is one of its copies
+            if let Some((i, true)) = self.index(&c.x) {
+                self.minima[i].copies += 1;
+                return false;
+            }
+            let saddles: Vec<&Critical> = self.saddles.iter().collect();
+            let known = saddles.iter().any(|s| same_point(self.metric, &s.x, &c.x))
+                || self.turned_copy(&saddles, &c.x).is_some();
             if !known && self.resolved(&c.x, &c.found, c.energy).is_some() {
                 self.saddles.push(c);
             }
