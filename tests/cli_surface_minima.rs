@@ -261,9 +261,11 @@ fn the_band_between_the_twisted_twins_in_2d_is_the_axisymmetric_band() {
     assert!(!refused.exists());
 }
 
-/// Bad 2-D guesses are refused naming the guess, before any work.
+/// Bad 2-D guesses are refused naming the guess, and a band metric the 2-D
+/// band does not take naming `neb.metric` (where bands are asked for),
+/// before any work.
 #[test]
-fn a_bad_2d_guess_is_refused_by_name() {
+fn a_bad_2d_guess_or_band_metric_is_refused_by_name() {
     let dir = common::tmpdir("cli-surface-minima-refuse");
     let small = common::small_bent(&dir, "");
     let out = dir.join("net.h5");
@@ -278,5 +280,13 @@ fn a_bad_2d_guess_is_refused_by_name() {
     );
     let e = common::assert_exit(&run, 1);
     assert!(e.contains("mode:0:0.1") && e.contains("integer ≥ 1"), "{e}");
+    let text = std::fs::read_to_string(&small)
+        .unwrap()
+        .replace("metric = \"l2\"", "metric = \"euclidean\"");
+    let euclidean = dir.join("euclidean.toml");
+    std::fs::write(&euclidean, text).unwrap();
+    let run = common::run_to(&["minima", euclidean.to_str().unwrap()], &out);
+    let e = common::assert_exit(&run, 1);
+    assert!(e.contains("`neb.metric`"), "{e}");
     assert!(!out.exists());
 }

@@ -328,6 +328,10 @@ impl Pool<'_> {
 /// bands between each and its `request.neighbours` nearest others.
 pub fn run(scene: &Scene, request: &SurfaceRequest) -> Result<SurfaceNetwork> {
     let surface = SurfaceModel::new(scene)?;
+    if request.neighbours > 0 {
+        // a band setting the 2-D band refuses, refused before the search
+        Surface::new(scene, &surface)?;
+    }
     let metric = surface.metric()?;
     let norms = surface.norms()?;
     let mut pool = Pool {
