@@ -24,6 +24,17 @@ fn text(f: &hdf5::File, name: &str) -> String {
         .to_string()
 }
 
+/// The saddle energy a path file stores (`saddle` attribute `energy`).
+fn saddle_energy(path: &std::path::Path) -> f64 {
+    let f = hdf5::File::open(path).unwrap();
+    f.group("saddle")
+        .unwrap()
+        .attr("energy")
+        .unwrap()
+        .read_scalar()
+        .unwrap()
+}
+
 /// Minimum `k`'s full coefficient arrays `[r, ψ, z]` in the network file.
 fn coefficients(f: &hdf5::File, surface: &SurfaceModel, k: usize) -> [Vec<f64>; 3] {
     let per = surface.n_u() * surface.n_v();
@@ -211,14 +222,7 @@ fn the_band_between_the_twisted_twins_in_2d_is_the_axisymmetric_band() {
     let path = dir.join("axial.h5");
     let run = common::run_to(&["neb", axial.to_str().unwrap(), "--no-estimate"], &path);
     common::assert_exit(&run, 3);
-    let p = hdf5::File::open(&path).unwrap();
-    let saddle: f64 = p
-        .group("saddle")
-        .unwrap()
-        .attr("energy")
-        .unwrap()
-        .read_scalar()
-        .unwrap();
+    let saddle = saddle_energy(&path);
     let turned = f64s(&f, "minima/turned_relative_difference");
     assert!(turned.iter().all(|d| *d < 1e-12), "{turned:?}");
     let top = f64s(&f, "edges/saddle_energy");
@@ -237,14 +241,7 @@ fn the_band_between_the_twisted_twins_in_2d_is_the_axisymmetric_band() {
     let stdout = String::from_utf8_lossy(&run.stdout).to_string();
     common::assert_exit(&run, 3);
     assert!(stdout.contains("converged after 0 iterations"), "{stdout}");
-    let t = hdf5::File::open(&through).unwrap();
-    let again: f64 = t
-        .group("saddle")
-        .unwrap()
-        .attr("energy")
-        .unwrap()
-        .read_scalar()
-        .unwrap();
+    let again = saddle_energy(&through);
     assert!(
         (again - top[0]).abs() <= 1e-12 * top[0],
         "{again} vs {}",

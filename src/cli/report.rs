@@ -568,19 +568,12 @@ pub fn network(n: &crate::jobs::minima::Network) -> String {
         },
         n.saddles.len(),
     );
-    out += &format!(
-        "search: {} guesses reach {} minima; their images add {}, carrying from even moduli {}, deflation {} ({} rounds, {}), bands {} ({} pass{}, {})\n",
-        r.guesses,
-        r.from_guesses,
-        r.from_images,
-        r.carried,
-        r.from_deflation,
-        r.rounds,
-        if r.settled { "each search ended with rounds that found nothing" } else { "stopped at the cap on rounds" },
-        r.from_bands,
-        r.passes,
-        if r.passes == 1 { "" } else { "es" },
-        if r.closed { "the last found no new minimum" } else { "stopped at the cap on passes with new minima still turning up" },
+    out += &search_account(
+        r,
+        &format!(
+            "their images add {}, carrying from even moduli {}",
+            r.from_images, r.carried
+        ),
     );
     out += &format!(
         "{:>7}  {:>5}  {:>20}  {:>10}  {:>12}  found\n",
@@ -606,6 +599,23 @@ pub fn network(n: &crate::jobs::minima::Network) -> String {
         );
     }
     out + &edges_and_tree(&n.edges, &n.tree, n.minima.len())
+}
+
+/// The search's account in one line, with what the images (and carrying)
+/// added in `images`.
+fn search_account(r: &crate::jobs::minima::Report, images: &str) -> String {
+    format!(
+        "search: {} guesses reach {} minima; {images}, deflation {} ({} rounds, {}), bands {} ({} pass{}, {})\n",
+        r.guesses,
+        r.from_guesses,
+        r.from_deflation,
+        r.rounds,
+        if r.settled { "each search ended with rounds that found nothing" } else { "stopped at the cap on rounds" },
+        r.from_bands,
+        r.passes,
+        if r.passes == 1 { "" } else { "es" },
+        if r.closed { "the last found no new minimum" } else { "stopped at the cap on passes with new minima still turning up" },
+    )
 }
 
 /// A network's edges and disconnectivity tree (of `minima` minima) as
@@ -678,19 +688,7 @@ pub fn surface_network(n: &crate::jobs::surface_minima::SurfaceNetwork) -> Strin
         },
         n.saddles.len(),
     );
-    out += &format!(
-        "search: {} guesses reach {} minima; mirror images add {}, deflation {} ({} rounds, {}), bands {} ({} pass{}, {})\n",
-        r.guesses,
-        r.from_guesses,
-        r.from_images,
-        r.from_deflation,
-        r.rounds,
-        if r.settled { "each search ended with rounds that found nothing" } else { "stopped at the cap on rounds" },
-        r.from_bands,
-        r.passes,
-        if r.passes == 1 { "" } else { "es" },
-        if r.closed { "the last found no new minimum" } else { "stopped at the cap on passes with new minima still turning up" },
-    );
+    out += &search_account(r, &format!("mirror images add {}", r.from_images));
     out += &format!(
         "{:>7}  {:>5}  {:>20}  {:>10}  {:>10}  {:>10}  {:>6}  found\n",
         "minimum", "class", "energy", "psi(L0)", "finer rule", "turned", "copies"

@@ -101,6 +101,31 @@ pub struct Edge {
     pub band: Vec<Vec<f64>>,
 }
 
+impl Edge {
+    /// The edge `a – b` of the converged band `t` (a band of its own).
+    pub fn of_segment(t: &transition::Transition, (a, b): (usize, usize)) -> Edge {
+        Edge {
+            from: a,
+            to: b,
+            forward: t.profile.forward_barrier,
+            backward: t.profile.backward_barrier,
+            saddle_energy: t.profile.interpolated_max.1,
+            first_order: t.saddle.is_first_order(),
+            iterations: t.band.iterations,
+            mirrored: None,
+            band: t.band.images.clone(),
+        }
+    }
+}
+
+/// The starts beside the saddle of the band `t`: its saddle image pushed
+/// both ways along its unstable mode by [`SADDLE_PUSH`] (relaxed, the
+/// minima the saddle separates).
+pub fn beside_saddle(t: &transition::Transition) -> [Vec<f64>; 2] {
+    let saddle = &t.band.images[t.saddle.image];
+    [1.0, -1.0].map(|side| axpy(saddle, side * SADDLE_PUSH, &t.saddle.unstable_mode))
+}
+
 /// How the search went: what each of its parts added.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Report {
@@ -147,15 +172,20 @@ pub struct Network {
 impl Network {
     /// The network's edges as the generic network's.
     pub fn graph_edges(&self) -> Vec<network::Edge> {
-        self.edges
-            .iter()
-            .map(|e| network::Edge {
-                a: e.from,
-                b: e.to,
-                top: e.saddle_energy,
-            })
-            .collect()
+        graph_edges(&self.edges)
     }
+}
+
+/// `edges` as the generic network's (each band's ends and saddle energy).
+pub fn graph_edges(edges: &[Edge]) -> Vec<network::Edge> {
+    edges
+        .iter()
+        .map(|e| network::Edge {
+            a: e.from,
+            b: e.to,
+            top: e.saddle_energy,
+        })
+        .collect()
 }
 
 /// How a minimum was found (indices into the pool, renumbered when the
@@ -748,20 +778,8 @@ fn band(pool: &mut Pool, (i, j): (usize, usize), edges: &mut Vec<Edge>, notes: &
             ));
             continue;
         }
-        edges.push(Edge {
-            from: a,
-            to: b,
-            forward: t.profile.forward_barrier,
-            backward: t.profile.backward_barrier,
-            saddle_energy: t.profile.interpolated_max.1,
-            first_order: t.saddle.is_first_order(),
-            iterations: t.band.iterations,
-            mirrored: None,
-            band: t.band.images.clone(),
-        });
-        let saddle = &t.band.images[t.saddle.image];
-        for side in [1.0, -1.0] {
-            let pushed = axpy(saddle, side * SADDLE_PUSH, &t.saddle.unstable_mode);
+        edges.push(Edge::of_segment(t, (a, b)));
+        for pushed in beside_saddle(t) {
             if let Some(x) = pool.relax(pushed) {
                 pool.add(x, Origin::Beside(a, b));
             }

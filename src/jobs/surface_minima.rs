@@ -36,7 +36,7 @@
 
 use crate::error::{Error, Result};
 use crate::jobs::chain::Segments;
-use crate::jobs::minima::{Edge, Report, PASSES, SADDLE_PUSH};
+use crate::jobs::minima::{beside_saddle, Edge, Report, PASSES};
 use crate::jobs::surface::{self, SurfaceGuess, RULE_TOLERANCE};
 use crate::jobs::surface_band::{self, Start, Surface};
 use crate::model::surface::{RuleCheck, SurfaceModel};
@@ -108,20 +108,6 @@ pub struct SurfaceNetwork {
     pub tree: Vec<Join>,
     pub report: Report,
     pub notes: Vec<String>,
-}
-
-impl SurfaceNetwork {
-    /// The network's edges as the generic network's.
-    pub fn graph_edges(&self) -> Vec<network::Edge> {
-        self.edges
-            .iter()
-            .map(|e| network::Edge {
-                a: e.from,
-                b: e.to,
-                top: e.saddle_energy,
-            })
-            .collect()
-    }
 }
 
 /// A minimum found, with its check and how it was found.
@@ -520,21 +506,9 @@ fn band(pool: &mut Pool, (i, j): (usize, usize), edges: &mut Vec<Edge>) {
             continue;
         }
         if unresolved.is_none() {
-            edges.push(Edge {
-                from: a,
-                to: b,
-                forward: t.profile.forward_barrier,
-                backward: t.profile.backward_barrier,
-                saddle_energy: t.profile.interpolated_max.1,
-                first_order: t.saddle.is_first_order(),
-                iterations: t.band.iterations,
-                mirrored: None,
-                band: t.band.images.clone(),
-            });
+            edges.push(Edge::of_segment(t, (a, b)));
         }
-        let saddle = &t.band.images[t.saddle.image];
-        for side in [1.0, -1.0] {
-            let pushed = axpy(saddle, side * SADDLE_PUSH, &t.saddle.unstable_mode);
+        for pushed in beside_saddle(t) {
             if let Some(x) = pool.relax(pushed) {
                 pool.add(x, format!("beside the saddle of band {a} - {b}"));
             }
@@ -621,7 +595,10 @@ fn finish(pool: Pool, edges: Vec<Edge>, guesses: Vec<String>, report: Report) ->
         report,
         notes,
     };
-    net.tree = network::tree(net.minima.len(), &net.graph_edges());
+    net.tree = network::tree(
+        net.minima.len(),
+        &crate::jobs::minima::graph_edges(&net.edges),
+    );
     net
 }
 
