@@ -160,17 +160,23 @@ pub fn aligned_distance(
             (best, at) = (d, c);
         }
     }
+    // golden section: each step keeps one of its two inner points
     let golden = 0.5 * (5f64.sqrt() - 1.0);
     let (mut a, mut b) = (at - h, at + h);
+    let (mut c1, mut c2) = (b - golden * (b - a), a + golden * (b - a));
+    let (mut d1, mut d2) = (distance(c1)?, distance(c2)?);
     for _ in 0..40 {
-        let (c1, c2) = (b - golden * (b - a), a + golden * (b - a));
-        if distance(c1)? < distance(c2)? {
-            b = c2;
+        if d1 < d2 {
+            (b, c2, d2) = (c2, c1, d1);
+            c1 = b - golden * (b - a);
+            d1 = distance(c1)?;
         } else {
-            a = c1;
+            (a, c1, d1) = (c1, c2, d2);
+            c2 = a + golden * (b - a);
+            d2 = distance(c2)?;
         }
     }
-    let d = distance(0.5 * (a + b))?.min(best);
+    let d = d1.min(d2).min(best);
     Some(d / part.max(f64::MIN_POSITIVE))
 }
 
@@ -253,6 +259,12 @@ impl Pool<'_> {
             self.minima[i].copies += usize::from(copy);
             return false;
         }
+        self.push_minimum(c)
+    }
+
+    /// Adds the minimum `c`, known to be new, if it is resolved; whether it
+    /// was added.
+    fn push_minimum(&mut self, c: Critical) -> bool {
         let Some(rule) = self.resolved(&c.x, &c.found, c.energy) else {
             return false;
         };
@@ -272,7 +284,7 @@ impl Pool<'_> {
             return false;
         }
         match deflation::critical(self.surface, self.metric, x, how) {
-            Some(c) if c.unstable == 0 => self.add_critical(c),
+            Some(c) if c.unstable == 0 => self.push_minimum(c),
             _ => false,
         }
     }
