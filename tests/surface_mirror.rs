@@ -1,14 +1,15 @@
 //! The two symmetries `minima` uses on 2-D scenes (issue 40): the mirror
 //! ([`SurfaceModel::mirrored`]: `u → −u`, `ψ → −ψ`), exact on the splines
-//! and a symmetry where the actuation keeps it (numerically checked); and the distance of two states up to a turn about
-//! the axis ([`aligned_distance`]), small for turned copies and of order
-//! one for distinct shapes.
+//! and a symmetry where the actuation keeps it (numerically checked); and the
+//! distance of two states up to a turn about the axis ([`best_turn`]),
+//! small for turned copies (at the turn that made them) and of order one
+//! for distinct shapes.
 
 mod common;
 
 use pellicle::jobs::guess::Guess;
 use pellicle::jobs::surface::{self, SurfaceGuess};
-use pellicle::jobs::surface_minima::{aligned_distance, ORBIT};
+use pellicle::jobs::turns::{best_turn, ORBIT};
 use pellicle::model::surface::SurfaceModel;
 use pellicle::numerics::landscape::Landscape;
 use pellicle::physics::surface::{index, DU, DUU, DUV, DV, DVV, VALUE};
@@ -113,8 +114,9 @@ fn the_mirror_is_a_symmetry_only_where_the_scene_is_mirror_symmetric() {
     assert!(!surface.mirror_is_symmetry(&[x]));
 }
 
-/// A state turned by a fraction of a knot spacing is within a small part
-/// of [`ORBIT`] of it up to a turn (the interpolation's error), and the
+/// A state turned by a fraction of a knot spacing (or several) is within a
+/// small part of [`ORBIT`] of it up to a turn (the interpolation's error),
+/// the best turn undoing the turn (to 1e-6 of a spacing), and the
 /// bent minimum is far from its mirror twin up to any turn (the actuation
 /// pins one side).
 #[test]
@@ -126,12 +128,21 @@ fn turned_copies_are_close_up_to_a_turn_and_distinct_shapes_are_not() {
     let h = s.landscape.u.knots.spacing();
     for turn in [0.37 * h, 2.6 * h, 5.0 * h] {
         let y = s.turned(x, turn).unwrap();
-        let d = aligned_distance(s, &metric, x, &y).unwrap();
-        println!("turned by {:.2} h: {d:.2e}", turn / h);
+        let best = best_turn(s, &metric, x, &y).unwrap();
+        let d = best.distance;
+        let circumference = s.n_u() as f64 * h;
+        let back = (best.by + turn).rem_euclid(circumference);
+        let off = back.min(circumference - back);
+        println!(
+            "turned by {:.2} h: {d:.2e}, turned back by {:.6} h",
+            turn / h,
+            best.by / h
+        );
         assert!(d < 0.1 * ORBIT, "{turn}: {d:.2e}");
+        assert!(off < 1e-6 * h, "{turn}: turned back by {} h", best.by / h);
     }
     let twin = s.mirrored(x);
-    let d = aligned_distance(s, &metric, x, &twin).unwrap();
+    let d = best_turn(s, &metric, x, &twin).unwrap().distance;
     println!("the mirror twin: {d:.2e}");
     assert!(d > 10.0 * ORBIT, "{d:.2e}");
 }

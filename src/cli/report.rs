@@ -766,7 +766,7 @@ pub fn surface_path(
     let (worst, d) = worst_rule(&p.rules, |r| r.relative_difference);
     let (turned, t) = worst_rule(&p.rules, |r| r.turn_difference);
     format!(
-        "around the cell: n_u = {}, p_u = {}, q_u = {}; the highest saddle (image {}) has {} negative eigenvalues of the 2-D Hessian (inertia of its LDLᵀ)\nfiner rule (twice the Gauss points per span in u and v): at the saddle relative difference {:.2e}; largest over the images {:.2e} (image {worst}; tolerance {tol:.0e})\nturned half a knot spacing about the axis: at the saddle relative difference {:.2e}; largest over the images {t:.2e} (image {turned}; tolerance {tol:.0e})",
+        "around the cell: n_u = {}, p_u = {}, q_u = {}; the highest saddle (image {}) has {} negative eigenvalues of the 2-D Hessian (inertia of its LDLᵀ)\nfiner rule (twice the Gauss points per span in u and v): at the saddle relative difference {:.2e}; largest over the images {:.2e} (image {worst}; tolerance {tol:.0e})\nturned half a knot spacing about the axis: at the saddle relative difference {:.2e}; largest over the images {t:.2e} (image {turned}; tolerance {tol:.0e})\n{}",
         a.map_or(0, |a| a.n),
         a.map_or(0, |a| a.p),
         a.map_or(0, |a| a.q),
@@ -775,7 +775,26 @@ pub fn surface_path(
         p.saddle_rule().relative_difference,
         d,
         p.saddle_rule().turn_difference,
+        turned_barrier(&p.rules, saddle.image),
         tol = crate::jobs::surface::RULE_TOLERANCE
+    )
+}
+
+/// How the barrier from the first image to the highest saddle's image
+/// `saddle` changes with every image turned half a knot spacing: the part
+/// of its error that the mesh's pinning shows (a turn is a symmetry of the
+/// continuum), not the whole (docs/surface.md).
+fn turned_barrier(rules: &[crate::model::surface::RuleCheck], saddle: usize) -> String {
+    let barrier = rules[saddle].energy - rules[0].energy;
+    let turned = rules[saddle].turned_energy - rules[0].turned_energy;
+    let change = turned - barrier;
+    let relative = if barrier != 0.0 {
+        format!(" ({:.1e} of itself)", (change / barrier).abs())
+    } else {
+        String::new()
+    };
+    format!(
+        "turned half a knot spacing, the barrier from the first end {barrier:.6e} changes by {change:.2e}{relative}: the part of its error the mesh's pinning shows"
     )
 }
 

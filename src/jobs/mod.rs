@@ -8,7 +8,8 @@
 //! under a varied scene key ([`branch`]), every minimum of a scene and the
 //! bands between them ([`minima`]; guess scans [`scan`], the mirror and flip
 //! [`symmetry`]), the check of an axisymmetric state against
-//! non-axisymmetric modes ([`stability`]), and the studies `converge` and
+//! non-axisymmetric modes ([`stability`]), turns of 2-D states about the axis
+//! ([`turns`]), and the studies `converge` and
 //! `compare`. Jobs read and write no file: a saved shape reaches them read
 //! ([`guess::Guess::Shape`]), and their results go to `files` from the caller.
 
@@ -38,3 +39,4 @@ pub mod surface_guess;
 pub mod surface_minima;
 pub mod symmetry;
 pub mod transition;
+pub mod turns;

@@ -1,6 +1,7 @@
 //! The band between two shapes without axial symmetry (a scene with
 //! `discretization.n_u`, issue 40): both ends relaxed and certified as by the
-//! 2-D `relax` ([`crate::jobs::surface`]), the band run by the same engine as
+//! 2-D `relax` ([`crate::jobs::surface`]), the band (started along the turn
+//! between turned twins, [`crate::jobs::turns`]) run by the same engine as
 //! the axisymmetric one in the surface's u-averaged L² metric, split at every
 //! intermediate minimum it meets ([`crate::jobs::chain`]), each saddle refined
 //! on the exact 2-D Hessian and its order counted by that Hessian's inertia;
@@ -10,6 +11,7 @@ use crate::error::{Error, Result};
 use crate::jobs::chain::{self, Chain, Segments};
 use crate::jobs::surface::{self, SurfaceGuess, SurfaceRelaxed};
 use crate::jobs::transition::{self, Endpoint, Transition};
+use crate::jobs::turns;
 use crate::model::surface::{RuleCheck, SurfaceModel};
 use crate::numerics::metric::{same_point, BandedMetric, Metric};
 use crate::numerics::neb::precondition::Preconditioning;
@@ -43,13 +45,44 @@ impl<'a> Surface<'a> {
     }
 }
 
+impl Surface<'_> {
+    /// The band of `movable` images a band from `a` to `b` starts from: `a`
+    /// turned step by step where `b` is its turned copy
+    /// ([`turns::turn_path`], the shorter way round; the straight band
+    /// would pass their mean), the straight band otherwise. Refused where
+    /// the two are turned copies and every turn is a symmetry (the
+    /// actuation does not depend on `u`): they are one minimum of the
+    /// continuum, and a barrier between them would be the mesh's.
+    fn start(&self, a: &Endpoint, b: &Endpoint, movable: usize) -> Result<Vec<Vec<f64>>> {
+        let (xa, xb) = (&a.relaxation.x, &b.relaxation.x);
+        let turn = turns::best_turn(self.surface, &self.metric, xb, xa).filter(|t| t.copies());
+        let Some(turn) = turn else {
+            return Ok(neb::interpolate(xa, xb, movable));
+        };
+        if !self.scene.actuation_depends_on_u() {
+            return Err(Error::Refused(format!(
+                "the endpoints `{}` and `{}` are turned copies of one minimum (to {:.1e} of its non-axisymmetric part) and every turn about the axis is a symmetry of the scene: there is no transition between them",
+                a.origin, b.origin, turn.distance
+            )));
+        }
+        let circumference = self.surface.n_u() as f64 * self.surface.landscape.u.knots.spacing();
+        let by = turn.by.rem_euclid(circumference);
+        let by = if by > 0.5 * circumference {
+            by - circumference
+        } else {
+            by
+        };
+        turns::turn_path(self.surface, (xa, xb), by, movable)
+    }
+}
+
 impl Segments for Surface<'_> {
     fn metric(&self) -> &dyn Metric {
         &self.metric
     }
 
     /// The band from `a` to `b`: from `initial` (its ends replaced by `a` and
-    /// `b`), or the straight band, grown from one movable image unless the
+    /// `b`), or from [`Surface::start`], grown from one movable image unless the
     /// scene says `neb.grow = false` (no perturbation: `neb.perturbation` is
     /// the axisymmetric model's); preconditioned as `neb.preconditioner` says.
     fn band(
@@ -75,7 +108,7 @@ impl Segments for Surface<'_> {
                 band[m - 1] = xb.clone();
                 band
             }
-            None => neb::interpolate(xa, xb, if grown { 1 } else { self.images() }),
+            None => self.start(a, b, if grown { 1 } else { self.images() })?,
         };
         let mean_hessian;
         let preconditioning = match self.scene.neb.preconditioner {

@@ -28,7 +28,7 @@
 //! non-axisymmetric minimum is one of a circle of them, of which the mesh
 //! pins some. A minimum is a turned copy of a known one where their energies
 //! agree to [`RULE_TOLERANCE`] relative and the known one turned by the best
-//! angle ([`aligned_distance`]) lies within [`ORBIT`] of it, relative to its
+//! angle ([`best_turn`]) lies within [`ORBIT`](crate::jobs::turns::ORBIT) of it, relative to its
 //! non-axisymmetric part; the copies are counted, not kept. The same holds
 //! for the saddles: one on a minimum's circle (where the mesh pins the
 //! circle's states, minima and saddles alternate) counts as the minimum's
@@ -39,6 +39,7 @@ use crate::jobs::chain::Segments;
 use crate::jobs::minima::{beside_saddle, Edge, Report, PASSES};
 use crate::jobs::surface::{self, SurfaceGuess, RULE_TOLERANCE};
 use crate::jobs::surface_band::{self, Start, Surface};
+use crate::jobs::turns::best_turn;
 use crate::model::surface::{RuleCheck, SurfaceModel};
 use crate::numerics::deflation::{self, Critical, Settings};
 use crate::numerics::metric::{same_point, BandedMetric, Metric};
@@ -54,13 +55,6 @@ use rayon::prelude::*;
 /// one (a family of 161 twists, as on axisymmetric scenes, would cost 161
 /// 2-D relaxations).
 pub const SURFACE_GUESSES: &str = "compressed,cylinder,twist:-2,twist:2,mode:1:0.05,mode:2:0.05";
-
-/// The largest distance, relative to a minimum's non-axisymmetric part (its
-/// distance from its own mean over `u`), between it and a known minimum
-/// turned by the best angle for the two to be turned copies: the turn's
-/// interpolation is `O(h^{p_u + 1})` of that part, about 1e-3 of it at a
-/// resolved `n_u`, against order 1 for distinct shapes.
-pub const ORBIT: f64 = 1e-2;
 
 /// What `minima` asks for on a 2-D scene.
 pub struct SurfaceRequest {
@@ -134,52 +128,6 @@ struct Pool<'a> {
     notes: Vec<String>,
 }
 
-/// `min_c ‖turned(y, c) − x‖_M` over the turns `c` about the axis (length
-/// along `u`), relative to `x`'s non-axisymmetric part `‖x − x̄‖_M`: the
-/// turn on a grid of a quarter knot spacing, then golden-section search
-/// within a quarter spacing of the best (40 steps: 1e-9 of the spacing).
-/// `None` where a turn fails.
-pub fn aligned_distance(
-    surface: &SurfaceModel,
-    metric: &dyn Metric,
-    x: &[f64],
-    y: &[f64],
-) -> Option<f64> {
-    let mean = surface.embed(&surface.mean_over_u(x)).ok()?;
-    let part = metric.norm(&axpy(x, -1.0, &mean));
-    let distance = |c: f64| -> Option<f64> {
-        let t = surface.turned(y, c).ok()?;
-        Some(metric.norm(&axpy(&t, -1.0, x)))
-    };
-    let h = 0.25 * surface.landscape.u.knots.spacing();
-    let (mut best, mut at) = (f64::INFINITY, 0.0);
-    for k in 0..4 * surface.n_u() {
-        let c = k as f64 * h;
-        let d = distance(c)?;
-        if d < best {
-            (best, at) = (d, c);
-        }
-    }
-    // golden section: each step keeps one of its two inner points
-    let golden = 0.5 * (5f64.sqrt() - 1.0);
-    let (mut a, mut b) = (at - h, at + h);
-    let (mut c1, mut c2) = (b - golden * (b - a), a + golden * (b - a));
-    let (mut d1, mut d2) = (distance(c1)?, distance(c2)?);
-    for _ in 0..40 {
-        if d1 < d2 {
-            (b, c2, d2) = (c2, c1, d1);
-            c1 = b - golden * (b - a);
-            d1 = distance(c1)?;
-        } else {
-            (a, c1, d1) = (c1, c2, d2);
-            c2 = a + golden * (b - a);
-            d2 = distance(c2)?;
-        }
-    }
-    let d = d1.min(d2).min(best);
-    Some(d / part.max(f64::MIN_POSITIVE))
-}
-
 impl Pool<'_> {
     /// The index of the minimum at `x` (or of which `x` is a turned copy),
     /// and whether `x` is a copy.
@@ -197,7 +145,7 @@ impl Pool<'_> {
 
     /// Where every turn is a symmetry, the index among `known` of the
     /// critical point of which `x` is a turned copy: energies within
-    /// [`RULE_TOLERANCE`], within [`ORBIT`] up to the best turn.
+    /// [`RULE_TOLERANCE`], within [`ORBIT`](crate::jobs::turns::ORBIT) up to the best turn.
     fn turned_copy(&self, known: &[&Critical], x: &[f64]) -> Option<usize> {
         if !self.turns {
             return None;
@@ -205,7 +153,7 @@ impl Pool<'_> {
         let energy = crate::numerics::landscape::Landscape::energy(self.surface, x)?;
         known.iter().position(|c| {
             (energy - c.energy).abs() <= RULE_TOLERANCE * c.energy.abs()
-                && aligned_distance(self.surface, self.metric, &c.x, x).is_some_and(|d| d <= ORBIT)
+                && best_turn(self.surface, self.metric, &c.x, x).is_some_and(|t| t.copies())
         })
     }
 
