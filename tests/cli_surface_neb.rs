@@ -41,7 +41,8 @@ fn image(f: &hdf5::File, surface: &SurfaceModel, i: usize) -> Vec<f64> {
 /// minimum along the path is a critical point (gradient at 1e-6) without a
 /// negative eigenvalue, and none recurs along the path (farther apart than
 /// 1e-3 of its arclength); the ends are twins (same energy to 1e-12); every
-/// image agrees with the finer rule to 1e-3, as the file says. From the
+/// image agrees with the finer rule to 1e-3, as the file says; no barrier
+/// estimate is made (the path is the mesh's). From the
 /// two saved shapes `--from`/`--to` (each `relax` exit 0) the same path
 /// comes out (barrier to 1e-9, exit 3 again), and from the stored band
 /// (`--initial`) too, in fewer band iterations; a stored band without the
@@ -61,6 +62,9 @@ fn a_band_between_bent_twins_from_the_command_line() {
     let surface = SurfaceModel::new(&scene).unwrap();
     let metric = surface.metric().unwrap();
     let f = hdf5::File::open(&out).unwrap();
+    // the mesh's barrier (exit 3): no estimate on twice the mesh
+    assert!(f.attr("barrier_error_estimate").is_err());
+    assert!(!stdout.contains("barrier discretization error"), "{stdout}");
     let energies = f64s(&f, "images/energy");
     let m = energies.len();
     assert!(m >= 7);

@@ -13,21 +13,6 @@ use pellicle::jobs::surface::{self, SurfaceGuess};
 use pellicle::model::surface::SurfaceModel;
 use pellicle::numerics::landscape::Landscape;
 
-/// The compressed cylinder of family c past its mode-1 onset (δ = 0.05;
-/// n = 16, `n_u` around the cell), its rods actuated by `κ2* = a cos(2u/R0)`
-/// (none where `a` is `None`; the band from the two mode-1 buckles of
-/// opposite sign).
-fn buckled(a: Option<f64>, n_u: usize) -> String {
-    let around = a.map_or(String::new(), |a| {
-        format!("[[spontaneous.around]]\nstrain = \"kappa2\"\nm = 2\ncos = {a:e}\n")
-    });
-    format!(
-        "name = \"buckled\"\n[geometry]\nR0 = 1.0\nL0 = 4.0\n[moduli]\nrho = 1.0\nK_rod = 100.0\nK_con = 100.0\nB1 = 1.0\nB2 = 2.0\nT = 1.0\nB_con = 1.0\n{around}\
-         [boundary]\npreset = \"c\"\ndelta = 0.05\n[discretization]\nn = 16\np = 3\nn_u = {n_u}\n[output]\nsamples_v = 21\nsamples_u = 13\n\
-         [neb]\nmetric = \"l2\"\nfrom = \"mode:1:0.05\"\nto = \"mode:1:-0.05\"\nimages = 9\n"
-    )
-}
-
 fn f64s(f: &hdf5::File, name: &str) -> Vec<f64> {
     f.dataset(name).unwrap().read_raw().unwrap()
 }
@@ -38,7 +23,9 @@ fn f64s(f: &hdf5::File, name: &str) -> Vec<f64> {
 /// dependence on the spontaneous strain.
 fn slopes_around(n_u: usize, x0: &[f64]) -> Vec<f64> {
     let eps = 1e-3;
-    let model = |a: f64| SurfaceModel::new(&common::scene(&buckled(Some(a), n_u))).unwrap();
+    let model = |a: f64| {
+        SurfaceModel::new(&common::scene(&common::turned_scene(Some(a), 16, n_u))).unwrap()
+    };
     let (up, down) = (model(eps), model(-eps));
     (0..n_u)
         .map(|k| {
@@ -64,8 +51,8 @@ fn half_turn_harmonic(samples: &[f64]) -> f64 {
     2.0 / n * c.hypot(s)
 }
 
-/// The shipped scene of the turned twins: [`buckled`] with `a` = 0.02 and
-/// n_u = 12.
+/// The shipped scene of the turned twins (a = 0.02, n = 16, n_u = 12; the
+/// others here are it with another `a`, `n_u`: [`common::turned_scene`]).
 const TURNED: &str = "configs/surface/turned.toml";
 
 /// `minima` on [`TURNED`] with the two buckles as guesses: two
@@ -116,7 +103,7 @@ fn the_band_between_turned_twins_runs_along_the_turn_to_a_first_order_saddle() {
     );
     assert_eq!(f64s(&f, "edges/first_order"), [1.0]);
     let barrier = f64s(&f, "edges/forward")[0];
-    let scene = common::scene(&buckled(None, n_u));
+    let scene = common::scene(&common::turned_scene(None, 16, n_u));
     let mode = SurfaceGuess::Mode {
         m: 1,
         amplitude: 0.05,
@@ -155,7 +142,7 @@ fn the_band_between_turned_twins_runs_along_the_turn_to_a_first_order_saddle() {
 fn a_band_between_turned_copies_of_one_minimum_is_refused() {
     let dir = common::tmpdir("surface-turn-refused");
     let scene_file = dir.join("buckled.toml");
-    std::fs::write(&scene_file, buckled(None, 8)).unwrap();
+    std::fs::write(&scene_file, common::turned_scene(None, 16, 8)).unwrap();
     let out = dir.join("p.h5");
     let run = common::run_to(&["neb", scene_file.to_str().unwrap()], &out);
     let e = common::assert_exit(&run, 1);

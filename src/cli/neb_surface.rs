@@ -12,6 +12,7 @@ use crate::files::checkpointfile::NebJob;
 use crate::files::{surfacepath, surfaceshape};
 use crate::jobs::surface::{NamedSurface, SurfaceGuess};
 use crate::jobs::surface_band::{self, Start, SurfacePath};
+use crate::jobs::surface_estimate::{self, SurfaceEstimate};
 use crate::model::surface::SurfaceModel;
 use crate::scene::Scene;
 use std::io::Write;
@@ -76,13 +77,54 @@ pub fn run(job: &NebJob, scene: &Scene, recorder: &Shared) -> Result<Exit> {
         Err(Error::Stopped) => return Ok(Exit::Stopped),
         other => other?,
     };
-    surfacepath::write(out, scene, &surface, &path)?;
+    // a path the rule or the mesh does not resolve has the mesh's barrier
+    // already (exit 3): no estimate on twice the mesh
+    let resolved = path.resolved() && path.turn_warning().is_none();
+    let estimate = (job.estimate && resolved)
+        .then(|| {
+            let spinner = Spinner::new(&format!("barrier estimate {} (surface)", scene.name));
+            let e = surface_estimate::estimate(scene, &surface, &path.chain);
+            spinner.finish();
+            e
+        })
+        .flatten()
+        .map(|e| e.map_err(|err| err.to_string()));
+    surfacepath::write(out, scene, &surface, (&path, estimate.as_ref()))?;
     testhook::reached("written");
     let mut stdout = std::io::stdout();
     let _ = write!(stdout, "{}", report::chain(scene, &path.chain));
     let _ = writeln!(stdout, "{}", report::surface_path(scene, &path));
+    print_estimate(&mut stdout, estimate.as_ref());
     let _ = writeln!(stdout, "wrote {}", out.display());
     Ok(exit(&path))
+}
+
+/// The barrier's estimate on stdout, a warning on stderr where it is above
+/// [`crate::jobs::adapt::WARN_ABOVE`] or could not be made.
+fn print_estimate(
+    stdout: &mut std::io::Stdout,
+    estimate: Option<&std::result::Result<SurfaceEstimate, String>>,
+) {
+    match estimate {
+        Some(Ok(e)) => {
+            let _ = writeln!(
+                stdout,
+                "barrier discretization error: estimated {:.2e} relative (with every span bisected, n = {}, n_u = {}, the forward barrier is {:.12}; saddle refinement there {})",
+                e.relative, e.n, e.n_u, e.fine_barrier, e.refinement
+            );
+            if e.relative > crate::jobs::adapt::WARN_ABOVE {
+                eprintln!(
+                    "warning: the barrier's estimated discretization error {:.1e} (relative, against every span bisected along and around the cell) is above {:.0e}: raise n and n_u",
+                    e.relative,
+                    crate::jobs::adapt::WARN_ABOVE
+                );
+            }
+        }
+        Some(Err(err)) => eprintln!(
+            "warning: the barrier is unresolved: no discretization error estimate could be made ({err}); the file says so (barrier_unresolved)"
+        ),
+        None => {}
+    }
 }
 
 /// The two ends of the stored band `band` (of the path file `path`): its
@@ -128,11 +170,7 @@ fn ends(
 /// first-order saddles, every image agrees with the finer rule and the mesh
 /// around the cell resolves every image (turned half a knot spacing).
 fn exit(p: &SurfacePath) -> Exit {
-    let tol = crate::jobs::surface::RULE_TOLERANCE;
-    let turn = p.rules.iter().enumerate().find_map(|(i, r)| {
-        r.turn_warning(tol)
-            .map(|why| format!("image {i} of the path is {why}"))
-    });
+    let turn = p.turn_warning();
     if let Some(why) = &turn {
         eprintln!("warning: {why}");
     }

@@ -7,10 +7,11 @@
 //! axisymmetric part) and the 2-D energy, and which adds the group `around`:
 //! every image's 2-D coefficients on `(image, coefficient_v, coefficient_u)`,
 //! its fields, strains and energy density on `(image, v, u)`, its surface
-//! where the scene asks, and its re-evaluation on the finer rule on `image`.
+//! where the scene asks, and its re-evaluation on the finer rule on `image`;
+//! the barrier's error estimate on the bisected mesh as root attributes.
 
 use crate::error::{Error, Result};
-use crate::files::h5::{self, attr_bool, attr_f64, dataset, err};
+use crate::files::h5::{self, attr_bool, attr_f64, attr_str, dataset, err};
 use crate::files::pathfile;
 use crate::files::shapefile::{write_spline, SURFACE};
 use crate::files::surfaceshape::{
@@ -18,6 +19,7 @@ use crate::files::surfaceshape::{
 };
 use crate::jobs::surface::RULE_TOLERANCE;
 use crate::jobs::surface_band::SurfacePath;
+use crate::jobs::surface_estimate::SurfaceEstimate;
 use crate::model::samples::{self, Samples};
 use crate::model::surface::SurfaceModel;
 use crate::model::surface_samples::{self as surface_samples, SurfaceSamples};
@@ -37,7 +39,15 @@ struct Sampled {
 /// Writes the 2-D path `p` on `surface` (the model of `scene`) to `path`
 /// atomically. The images are sampled first (in parallel): a singular image
 /// is an error before anything is written.
-pub fn write(path: &Path, scene: &Scene, surface: &SurfaceModel, p: &SurfacePath) -> Result<()> {
+pub fn write(
+    path: &Path,
+    scene: &Scene,
+    surface: &SurfaceModel,
+    (p, estimate): (
+        &SurfacePath,
+        Option<&std::result::Result<SurfaceEstimate, String>>,
+    ),
+) -> Result<()> {
     let axis = &surface.axisymmetric;
     let (nv, nu) = (scene.output.samples_v, scene.output.samples_u);
     let sampler = samples::Sampler::new(scene, axis, nv, nu);
@@ -73,7 +83,16 @@ pub fn write(path: &Path, scene: &Scene, surface: &SurfaceModel, p: &SurfacePath
             pathfile::write_chain(file, chain)?;
             pathfile::write_saddle(file, t)?;
             pathfile::write_history(file, &t.band.history)?;
-            write_around(file, scene, surface, p, &sampled)
+            write_around(file, scene, surface, p, &sampled)?;
+            match estimate {
+                Some(Ok(e)) => {
+                    attr_f64(file, "barrier_error_estimate", e.relative)?;
+                    attr_f64(file, "bisected_forward_barrier", e.fine_barrier)?;
+                }
+                Some(Err(why)) => attr_str(file, "barrier_unresolved", why)?,
+                None => {}
+            }
+            Ok(())
         })()
         .map_err(err(path))
     })

@@ -199,17 +199,23 @@ fn estimate_with_indicators(
     Ok((e, eta))
 }
 
-/// The Richardson factor `2^r/(2^r − 1)` of the energy's order `r = 2(p − 1)`:
-/// the true error over the change under one bisection, in the asymptotic range.
+/// [`richardson_of`] the scene's degree.
 fn richardson(scene: &Scene) -> f64 {
-    let r = 2.0 * (scene.discretization.p as f64 - 1.0);
+    richardson_of(scene.discretization.p)
+}
+
+/// The Richardson factor `2^r/(2^r − 1)` of the energy's order `r = 2(p −
+/// 1)` for splines of degree `p`: the true error over the change under one
+/// bisection, in the asymptotic range.
+pub fn richardson_of(p: usize) -> f64 {
+    let r = 2.0 * (p as f64 - 1.0);
     2f64.powf(r) / (2f64.powf(r) - 1.0)
 }
 
 /// `change / |reference|`, with `|reference|` raised to the rounding `noise`
 /// where it is smaller (a vanishing energy or barrier), so that the result is
 /// finite; 0 where nothing changed.
-fn relative(change: f64, reference: f64, noise: f64) -> f64 {
+pub fn relative(change: f64, reference: f64, noise: f64) -> f64 {
     if change == 0.0 {
         0.0
     } else {

@@ -211,6 +211,16 @@ impl SurfacePath {
             .iter()
             .all(|r| r.resolved(surface::RULE_TOLERANCE))
     }
+
+    /// The first image the mesh around the cell does not resolve (turned
+    /// half a knot spacing its energy changes by more than
+    /// [`surface::RULE_TOLERANCE`]) and why.
+    pub fn turn_warning(&self) -> Option<String> {
+        self.rules.iter().enumerate().find_map(|(i, r)| {
+            r.turn_warning(surface::RULE_TOLERANCE)
+                .map(|why| format!("image {i} of the path is {why}"))
+        })
+    }
 }
 
 /// Where a 2-D band starts: the straight band, a stored one (its ends

@@ -351,3 +351,19 @@ pub fn small_bent(dir: &std::path::Path, extra: &str) -> std::path::PathBuf {
     std::fs::write(&p, format!("{text}\n{extra}")).unwrap();
     p
 }
+
+/// `configs/surface/turned.toml` (the buckled cylinder, its rods actuated
+/// by `κ2* = a cos(2u/R0)`) as TOML text with `a` (no actuation where
+/// `None`) and `n`, `n_u` of its own.
+pub fn turned_scene(a: Option<f64>, n: usize, n_u: usize) -> String {
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/surface/turned.toml"),
+    )
+    .unwrap();
+    let around = "[[spontaneous.around]]\nstrain = \"kappa2\"\nm = 2\ncos = 0.02\n";
+    assert!(text.contains(around) && text.contains("\nn = 16\n") && text.contains("\nn_u = 12\n"));
+    let actuated = a.map_or(String::new(), |a| around.replace("0.02", &format!("{a:e}")));
+    text.replace(around, &actuated)
+        .replace("\nn = 16\n", &format!("\nn = {n}\n"))
+        .replace("\nn_u = 12\n", &format!("\nn_u = {n_u}\n"))
+}

@@ -1,0 +1,176 @@
+//! The barrier's discretization error estimate of a 2-D band (issue 40), as
+//! the axisymmetric band's ([`crate::jobs::adapt::barrier_estimate`]) but
+//! with every span bisected in both directions: `n_u` doubled around the
+//! cell and every knot span along it halved. The highest saddle and the
+//! first end are carried over to that mesh ([`carry`]), the saddle refined
+//! there on the exact 2-D Hessian along its unstable mode and the end
+//! relaxed; the change of the forward barrier, times the Richardson factor
+//! of the lower degree, relative to the bisected barrier, estimates the
+//! band's barrier's error. A turn half a knot spacing
+//! ([`crate::model::surface::RuleCheck`]) shows only the mesh's pinning.
+
+use crate::error::{Error, Result};
+use crate::jobs::adapt::{relative, richardson_of};
+use crate::jobs::chain::Chain;
+use crate::jobs::surface;
+use crate::jobs::transition::{SADDLE_MAX_ITER, SADDLE_TOL};
+use crate::model::surface::SurfaceModel;
+use crate::numerics::landscape::energy_noise;
+use crate::numerics::neb::refine::refine;
+use crate::scene::Scene;
+
+/// A 2-D band's barrier estimate.
+#[derive(Clone, Debug)]
+pub struct SurfaceEstimate {
+    /// Coefficients per field along the cell (`n`) and around it (`n_u`) of
+    /// the bisected mesh.
+    pub n: usize,
+    pub n_u: usize,
+    /// The forward barrier (saddle minus first end) there (energy units).
+    pub fine_barrier: f64,
+    /// `2^r/(2^r − 1) · |B_h − B_{h/2}| / |B_{h/2}|`, `r = 2(min(p, p_u) −
+    /// 1)` (the denominator raised to the rounding noise where smaller).
+    pub relative: f64,
+    /// How the saddle refinement on the bisected mesh stopped.
+    pub refinement: String,
+}
+
+/// `scene` with every knot span bisected: `n − p` spans along the cell
+/// become `2(n − p)`, `n_u` around it `2 n_u` (the rules per span kept).
+pub fn bisected_scene(scene: &Scene) -> Result<Scene> {
+    let mut fine = scene.clone();
+    let d = &mut fine.discretization;
+    let around = d.around.as_mut().ok_or_else(|| Error::Scene {
+        file: scene.name.clone(),
+        key: "discretization.n_u".into(),
+        reason: "the 2-D barrier estimate needs a scene with coefficients around the cell".into(),
+    })?;
+    around.n *= 2;
+    d.n = 2 * (d.n - d.p) + d.p;
+    Ok(fine)
+}
+
+/// The state `x` of `coarse` carried over to `fine`: each field interpolated
+/// at `fine`'s Greville abscissae, first around the cell ring by ring, then
+/// along it column by column (exact where the meshes nest, as uniform knots
+/// bisected do: the coarse splines are fine ones). `None` where the
+/// periodic interpolation is singular.
+pub fn carry(coarse: &SurfaceModel, fine: &SurfaceModel, x: &[f64]) -> Option<Vec<f64>> {
+    let (cu, fu) = (&coarse.landscape.u.knots, &fine.landscape.u.knots);
+    let (cv, fv) = (&coarse.landscape.v.knots, &fine.landscape.v.knots);
+    let (nu, fnu, fnv) = (coarse.n_u(), fine.n_u(), fine.n_v());
+    let mut fields: [Vec<f64>; 3] = Default::default();
+    for (out, c) in fields.iter_mut().zip(coarse.coefficients(x)) {
+        let rings = c
+            .chunks(nu)
+            .map(|ring| fu.interpolate(|u| cu.evaluate(ring, u)[0]))
+            .collect::<Option<Vec<Vec<f64>>>>()?;
+        *out = vec![0.0; fnv * fnu];
+        for k in 0..fnu {
+            let column: Vec<f64> = rings.iter().map(|r| r[k]).collect();
+            let along = fv.interpolate(|v| cv.evaluate(&column, v)[0]);
+            for (j, value) in along.into_iter().enumerate() {
+                out[j * fnu + k] = value;
+            }
+        }
+    }
+    Some(fine.free_of(&fields))
+}
+
+/// The estimate of the barrier of `chain` (a 2-D band on `surface`, the
+/// model of `scene`): `None` unless every band converged to a first-order
+/// saddle and the highest was refined on the exact Hessian; an `Err` where
+/// the bisected mesh cannot be built or its refinement or relaxation fails
+/// (the barrier is then unresolved).
+pub fn estimate(
+    scene: &Scene,
+    surface: &SurfaceModel,
+    chain: &Chain,
+) -> Option<Result<SurfaceEstimate>> {
+    let t = &chain.whole;
+    let refined = t.refinement.as_ref().is_some_and(|r| r.stop.succeeded());
+    (chain.converged() && chain.first_order() && refined).then(|| {
+        let saddle = &t.band.images[t.saddle.image];
+        let start = &t.band.images[0];
+        let barrier = t.profile.forward_barrier;
+        bisected(
+            scene,
+            surface,
+            (saddle, &t.saddle.unstable_mode),
+            start,
+            barrier,
+        )
+    })
+}
+
+/// [`estimate`] from the `saddle` and its unstable mode, the first end
+/// `start` and the band's forward `barrier`.
+fn bisected(
+    scene: &Scene,
+    surface: &SurfaceModel,
+    (saddle, mode): (&[f64], &[f64]),
+    start: &[f64],
+    barrier: f64,
+) -> Result<SurfaceEstimate> {
+    let fine_scene = bisected_scene(scene)?;
+    let fine = SurfaceModel::new(&fine_scene)?;
+    let singular = || {
+        Error::Solver(
+            "the periodic interpolation onto the bisected mesh is singular (rounding)".into(),
+        )
+    };
+    let s = carry(surface, &fine, saddle).ok_or_else(singular)?;
+    let shifted: Vec<f64> = saddle.iter().zip(mode).map(|(a, b)| a + b).collect();
+    // a direction, not a shape: the carried-over difference
+    let direction: Vec<f64> = carry(surface, &fine, &shifted)
+        .ok_or_else(singular)?
+        .iter()
+        .zip(&s)
+        .map(|(a, b)| a - b)
+        .collect();
+    let a = carry(surface, &fine, start).ok_or_else(singular)?;
+    let metric = fine.metric()?;
+    let (refined, relaxed) = rayon::join(
+        || {
+            refine(
+                &fine,
+                &metric,
+                &s,
+                &direction,
+                SADDLE_TOL,
+                scene.neb.settings.max_step,
+                SADDLE_MAX_ITER,
+            )
+        },
+        || surface::relax_from(&fine_scene, fine.clone(), a, std::time::Instant::now()),
+    );
+    let refined = refined.ok_or_else(|| {
+        Error::Shape("the saddle carried over to the bisected mesh is outside the landscape".into())
+    })?;
+    if !refined.stop.succeeded() {
+        return Err(Error::Solver(format!(
+            "the saddle refinement on the bisected mesh {}",
+            refined.stop
+        )));
+    }
+    let start = relaxed?;
+    if let Some(why) = start.not_minimum() {
+        return Err(Error::Solver(format!(
+            "the first end relaxed on the bisected mesh is not a minimum ({why})"
+        )));
+    }
+    let fine_barrier = refined.energy - start.relaxation.energy;
+    let noise = energy_noise(&fine, &refined.x) + energy_noise(&fine, &start.relaxation.x);
+    let p = scene.discretization.p.min(fine.landscape.u.knots.degree());
+    Ok(SurfaceEstimate {
+        n: fine_scene.discretization.n,
+        n_u: fine.n_u(),
+        fine_barrier,
+        relative: relative(
+            richardson_of(p) * (barrier - fine_barrier).abs(),
+            fine_barrier,
+            noise,
+        ),
+        refinement: refined.stop.to_string(),
+    })
+}

@@ -1,0 +1,96 @@
+//! The barrier's discretization error estimate of a 2-D band (issue 40,
+//! [`pellicle::jobs::surface_estimate`]): states carried over exactly to the
+//! mesh with every span bisected along and around the cell, and the
+//! estimate's bisected barrier equal to an independent band's on that mesh.
+
+mod common;
+
+use pellicle::jobs::surface::{self, SurfaceGuess};
+use pellicle::jobs::surface_estimate::{bisected_scene, carry};
+use pellicle::model::surface::SurfaceModel;
+
+/// The root attribute `name` of the path file `path`.
+fn attr(path: &std::path::Path, name: &str) -> f64 {
+    hdf5::File::open(path)
+        .unwrap()
+        .attr(name)
+        .unwrap()
+        .read_scalar()
+        .unwrap()
+}
+
+/// A 2-D state carried to the bisected mesh (uniform knots: the coarse
+/// splines are fine ones) has the same fields and derivatives at every
+/// point (1e-11 of their size), though neither point is a knot of both.
+#[test]
+fn a_state_carried_to_the_bisected_mesh_keeps_its_fields() {
+    let scene = common::scene(&common::turned_scene(Some(0.02), 8, 8));
+    let coarse = SurfaceModel::new(&scene).unwrap();
+    let fine = SurfaceModel::new(&bisected_scene(&scene).unwrap()).unwrap();
+    assert_eq!((fine.n_u(), fine.n_v()), (16, 13));
+    let mode = SurfaceGuess::Mode {
+        m: 1,
+        amplitude: 0.05,
+        base: "compressed".parse().unwrap(),
+    };
+    let x = surface::relax(&scene, &mode).unwrap().relaxation.x;
+    let y = carry(&coarse, &fine, &x).unwrap();
+    let mut worst: f64 = 0.0;
+    for (u, v) in [
+        (0.1, 0.3),
+        (1.7, 2.2),
+        (3.3, 0.05),
+        (5.9, 3.95),
+        (4.4, 1.234),
+    ] {
+        let (a, b) = (coarse.jet_at(&x, u, v), fine.jet_at(&y, u, v));
+        for (p, q) in a.iter().zip(&b) {
+            worst = worst.max((p - q).abs() / (1.0 + p.abs()));
+        }
+    }
+    assert!(worst < 1e-11, "the carried state differs by {worst:.1e}");
+}
+
+/// `neb` on the turned twins at n = n_u = 8 estimates its barrier on the
+/// mesh with every span bisected (n = 13, n_u = 16): the bisected barrier
+/// it stores equals that of a band run on that mesh from its own guesses
+/// (1e-8), and the estimate is `16/15 |B − B_fine| / B_fine` (cubic in both
+/// directions, 1e-12). Its 1.3e-1 is above 1e-3, which is warned of; the
+/// exit stays 0 (a converged first-order saddle, every image resolved).
+#[test]
+fn the_2d_barrier_estimate_is_the_band_on_the_bisected_mesh() {
+    let dir = common::tmpdir("surface-estimate");
+    let coarse = dir.join("coarse.toml");
+    let fine = dir.join("fine.toml");
+    std::fs::write(&coarse, common::turned_scene(Some(0.02), 8, 8)).unwrap();
+    std::fs::write(&fine, common::turned_scene(Some(0.02), 13, 16)).unwrap();
+    let (a, b) = (dir.join("coarse.h5"), dir.join("fine.h5"));
+    let run = common::run_to(&["neb", coarse.to_str().unwrap()], &a);
+    let stderr = common::assert_exit(&run, 0);
+    assert!(
+        stderr.contains("the barrier's estimated discretization error"),
+        "{stderr}"
+    );
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(stdout.contains("n = 13, n_u = 16"), "{stdout}");
+    let run = common::run_to(&["neb", fine.to_str().unwrap(), "--no-estimate"], &b);
+    common::assert_exit(&run, 0);
+    let bisected = attr(&a, "bisected_forward_barrier");
+    let independent = attr(&b, "forward_barrier");
+    println!("bisected barrier {bisected:.12e}, the band there {independent:.12e}");
+    assert!(
+        (bisected - independent).abs() <= 1e-8 * independent,
+        "{bisected} vs {independent}"
+    );
+    let barrier = attr(&a, "forward_barrier");
+    let expected = 16.0 / 15.0 * (barrier - bisected).abs() / bisected;
+    let stored = attr(&a, "barrier_error_estimate");
+    assert!(
+        (stored - expected).abs() <= 1e-12 * expected,
+        "{stored} vs {expected}"
+    );
+    assert!(!hdf5::File::open(&b)
+        .unwrap()
+        .attr("barrier_error_estimate")
+        .is_ok());
+}
