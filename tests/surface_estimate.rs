@@ -1,7 +1,8 @@
 //! The barrier's discretization error estimate of a 2-D band (issue 40,
 //! [`pellicle::jobs::surface_estimate`]): states carried over exactly to the
 //! mesh with every span bisected along and around the cell, and the
-//! estimate's bisected barrier equal to an independent band's on that mesh.
+//! estimates' bisected barrier and energy equal to an independent band's
+//! and relaxation's on that mesh.
 
 mod common;
 
@@ -93,4 +94,66 @@ fn the_2d_barrier_estimate_is_the_band_on_the_bisected_mesh() {
         .unwrap()
         .attr("barrier_error_estimate")
         .is_ok());
+}
+
+/// The solver attribute `name` of the shape file `path`.
+fn solver(path: &std::path::Path, name: &str) -> f64 {
+    hdf5::File::open(path)
+        .unwrap()
+        .group("solver")
+        .unwrap()
+        .attr(name)
+        .unwrap()
+        .read_scalar()
+        .unwrap()
+}
+
+/// `relax` on the turned twins' scene at n = n_u = 8 estimates the
+/// buckle's energy error on the bisected mesh: the bisected energy it
+/// stores equals that of a `relax` on that mesh from the guess (1e-10),
+/// and the estimate is `16/15 |E − E_fine| / E_fine` (1e-12); with
+/// `--no-estimate` none is stored.
+#[test]
+fn the_2d_energy_estimate_is_the_relaxation_on_the_bisected_mesh() {
+    let dir = common::tmpdir("surface-estimate-relax");
+    let coarse = dir.join("coarse.toml");
+    let fine = dir.join("fine.toml");
+    std::fs::write(&coarse, common::turned_scene(Some(0.02), 8, 8)).unwrap();
+    std::fs::write(&fine, common::turned_scene(Some(0.02), 13, 16)).unwrap();
+    let (a, b) = (dir.join("coarse.h5"), dir.join("fine.h5"));
+    let guess = ["--guess", "mode:1:0.05"];
+    let run = common::run_to(
+        &[&["relax", coarse.to_str().unwrap()][..], &guess].concat(),
+        &a,
+    );
+    let stdout = common::success_stdout(&run);
+    assert!(
+        stdout.contains("discretization error: estimated"),
+        "{stdout}"
+    );
+    let run = common::run_to(
+        &[
+            &["relax", fine.to_str().unwrap(), "--no-estimate"][..],
+            &guess,
+        ]
+        .concat(),
+        &b,
+    );
+    common::success_stdout(&run);
+    let bisected = solver(&a, "bisected_energy");
+    let independent = attr(&b, "energy");
+    println!("bisected energy {bisected:.12e}, the relaxation there {independent:.12e}");
+    assert!(
+        (bisected - independent).abs() <= 1e-10 * independent,
+        "{bisected} vs {independent}"
+    );
+    let energy = attr(&a, "energy");
+    let expected = 16.0 / 15.0 * (energy - bisected).abs() / bisected;
+    let stored = solver(&a, "error_estimate");
+    assert!(
+        (stored - expected).abs() <= 1e-12 * expected,
+        "{stored} vs {expected}"
+    );
+    let f = hdf5::File::open(&b).unwrap();
+    assert!(f.group("solver").unwrap().attr("error_estimate").is_err());
 }

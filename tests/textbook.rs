@@ -152,6 +152,33 @@ fn mueller_brown_minima() -> [Vec<f64>; 3] {
     [[-0.56, 1.44], [0.62, 0.03], [-0.05, 0.47]].map(|x0| minimum(&MullerBrown, x0))
 }
 
+/// `minimize::converge` (the descent without the certificate's spectrum)
+/// ends at the minimum `relax` certifies, from starts beside each of the
+/// three Müller–Brown minima (1e-10), with the same energy; held to one
+/// iteration from a start far off it refuses, naming the tolerance.
+#[test]
+fn converge_reaches_the_certified_minima_and_refuses_short_of_the_tolerance() {
+    let mut s = SolverSettings {
+        method: Method::Newton,
+        gradient_tol: 1e-12,
+        max_iter: 200,
+        lbfgs_memory: 10,
+        initial_radius: 0.1,
+    };
+    let norms = minimize::Norms::euclidean(2);
+    for m in mueller_brown_minima() {
+        let start = vec![m[0] + 0.02, m[1] - 0.015];
+        let (x, e, _) = minimize::converge(&MullerBrown, &norms, start, &s).unwrap();
+        let d = ((x[0] - m[0]).powi(2) + (x[1] - m[1]).powi(2)).sqrt();
+        assert!(d < 1e-10, "{x:?} vs {m:?}");
+        let own = MullerBrown.energy(&m).unwrap();
+        assert!((e - own).abs() <= 1e-12 * own.abs(), "{e} vs {own}");
+    }
+    s.max_iter = 1;
+    let err = minimize::converge(&MullerBrown, &norms, vec![-0.2, 0.9], &s).unwrap_err();
+    assert!(err.to_string().contains("above the tolerance"), "{err}");
+}
+
 #[test]
 fn mueller_brown_saddles_with_both_optimizers() {
     let mb = MullerBrown;

@@ -51,7 +51,7 @@ pub fn run(args: Args) -> Result<Exit> {
     let scene = Scene::load(&scene_path)?;
     resources::check(&scene, resources::Job::Shape)?;
     if scene.discretization.around.is_some() {
-        return run_surface(&scene, guess, output, adapt.is_some());
+        return run_surface(&scene, guess, output, (adapt.is_some(), estimate));
     }
     let guess = shapefile::guess(guess)?;
     let out = output.unwrap_or_else(|| PathBuf::from(&scene.output.path));
@@ -154,16 +154,19 @@ fn show_route(r: &RelaxedShape) {
     }
 }
 
-/// Prints the discretization error estimate or the projection's bracket, and
-/// warns where either is above [`crate::jobs::adapt::WARN_ABOVE`].
-fn show_estimates(stdout: &mut std::io::Stdout, r: &RelaxedShape) {
-    let rel = &r.relaxation;
-    match &r.estimate {
+/// Prints the discretization error estimate `estimate`, warning where it is
+/// above [`crate::jobs::adapt::WARN_ABOVE`] with `remedy`.
+fn show_estimate(
+    stdout: &mut std::io::Stdout,
+    estimate: Option<&crate::error::Result<crate::jobs::outcome::Estimate>>,
+    remedy: &str,
+) {
+    match estimate {
         Some(Ok(e)) => {
             let _ = write!(stdout, "{}", report::estimate(e));
             if e.relative > crate::jobs::adapt::WARN_ABOVE && !e.at_floor {
                 eprintln!(
-                    "warning: the estimated discretization error {:.1e} (relative, against every knot span bisected) is above {:.0e}: the energy is not resolved on these knots; raise n, grade the knots toward the ends (discretization.grading), or use relax --adapt TOL",
+                    "warning: the estimated discretization error {:.1e} (relative, against every knot span bisected) is above {:.0e}: the energy is not resolved on these knots; {remedy}",
                     e.relative,
                     crate::jobs::adapt::WARN_ABOVE
                 );
@@ -172,6 +175,17 @@ fn show_estimates(stdout: &mut std::io::Stdout, r: &RelaxedShape) {
         Some(Err(err)) => eprintln!("note: no discretization error estimate: {err}"),
         None => {}
     }
+}
+
+/// Prints the discretization error estimate or the projection's bracket, and
+/// warns where either is above [`crate::jobs::adapt::WARN_ABOVE`].
+fn show_estimates(stdout: &mut std::io::Stdout, r: &RelaxedShape) {
+    let rel = &r.relaxation;
+    show_estimate(
+        stdout,
+        r.estimate.as_ref(),
+        "raise n, grade the knots toward the ends (discretization.grading), or use relax --adapt TOL",
+    );
     match &r.bracket {
         Some(Ok(b)) => {
             let _ = write!(stdout, "{}", report::bracket(rel, b));
@@ -214,9 +228,16 @@ fn status(r: &RelaxedShape) -> Exit {
 
 /// `relax` on a scene with `discretization.n_u` (a shape without axial
 /// symmetry, [`crate::jobs::surface`]): the table, the Hessian's inertia,
-/// the finer rule, the shape file; exit status as for `relax` (3 also where
-/// the finer rule disagrees).
-fn run_surface(scene: &Scene, guess: &str, output: Option<PathBuf>, adapt: bool) -> Result<Exit> {
+/// the finer rule, the discretization error estimate (where `estimate`
+/// asks and the state is a certified minimum the mesh resolves), the shape
+/// file; exit status as for `relax` (3 also where the finer rule
+/// disagrees).
+fn run_surface(
+    scene: &Scene,
+    guess: &str,
+    output: Option<PathBuf>,
+    (adapt, estimate): (bool, bool),
+) -> Result<Exit> {
     use crate::files::surfaceshape;
     use crate::jobs::surface::{self, NamedSurface};
     if adapt {
@@ -238,6 +259,13 @@ fn run_surface(scene: &Scene, guess: &str, output: Option<PathBuf>, adapt: bool)
     spinner.finish();
     let r = r?;
     let rel = &r.relaxation;
+    let resolved = r.not_minimum().is_none() && r.rule.turn_warning(r.rule_tolerance).is_none();
+    let estimate = (estimate && resolved).then(|| {
+        let spinner = Spinner::new(&format!("estimate {} (surface)", scene.name));
+        let e = crate::jobs::surface_estimate::minimum(scene, &r.surface, rel);
+        spinner.finish();
+        e
+    });
     let (nv, nu) = (scene.output.samples_v, scene.output.samples_u);
     let mean = samples::sample(
         scene,
@@ -253,6 +281,7 @@ fn run_surface(scene: &Scene, guess: &str, output: Option<PathBuf>, adapt: bool)
         mean_samples: &mean,
         samples: &s,
         guess: guess.to_string(),
+        estimate: estimate.as_ref().and_then(|e| e.as_ref().ok()),
     };
     surfaceshape::write(&out, &record)?;
     testhook::reached("written");
@@ -263,6 +292,7 @@ fn run_surface(scene: &Scene, guess: &str, output: Option<PathBuf>, adapt: bool)
         report::relaxation(scene, rel.x.len(), &guess.to_string(), rel, &r.breakdown)
     );
     let _ = writeln!(stdout, "{}", report::surface(scene, &r));
+    show_estimate(&mut stdout, estimate.as_ref(), "raise n and n_u");
     let _ = writeln!(stdout, "wrote {}", out.display());
     Ok(surface_exit(&r))
 }

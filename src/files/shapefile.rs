@@ -101,10 +101,7 @@ fn fill(file: &hdf5::File, rec: &ShapeRecord) -> hdf5::Result<()> {
 
     write_solver(file, rel)?;
     if let Some(e) = rec.estimate {
-        let solver = file.group("solver")?;
-        attr_f64(&solver, "error_estimate", e.relative)?;
-        attr_f64(&solver, "bisected_energy", e.fine_energy)?;
-        attr_bool(&solver, "error_estimate_at_floor", e.at_floor)?;
+        write_estimate(file, e)?;
     }
     if let Some(b) = rec.bracket {
         let solver = file.group("solver")?;
@@ -224,6 +221,15 @@ pub(crate) fn solver_entries(rel: &Relaxation) -> [(&'static str, Entry); 12] {
 }
 
 /// The `solver` group: how the endpoint finder ended.
+/// The discretization error estimate `e` as attributes of `group`'s
+/// `solver` (written by [`write_solver`]).
+pub fn write_estimate(group: &hdf5::Group, e: &Estimate) -> hdf5::Result<()> {
+    let solver = group.group("solver")?;
+    attr_f64(&solver, "error_estimate", e.relative)?;
+    attr_f64(&solver, "bisected_energy", e.fine_energy)?;
+    attr_bool(&solver, "error_estimate_at_floor", e.at_floor)
+}
+
 pub fn write_solver(group: &hdf5::Group, rel: &Relaxation) -> hdf5::Result<()> {
     let solver = group.create_group("solver")?;
     for (name, entry) in solver_entries(rel) {

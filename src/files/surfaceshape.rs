@@ -13,6 +13,7 @@ use crate::error::{Error, Result};
 use crate::files::h5::{self, attr_bool, attr_f64, attr_u64, dataset, err, mask};
 use crate::files::shapefile::{self, STRAIN_META, U_GRID, V_GRID};
 use crate::jobs::guess::Named;
+use crate::jobs::outcome::Estimate;
 use crate::jobs::surface::{SurfaceRelaxed, RULE_TOLERANCE};
 use crate::jobs::surface_guess::{NamedSurface, SurfaceGuess};
 use crate::model::samples::Samples;
@@ -33,6 +34,8 @@ pub struct SurfaceRecord<'a> {
     /// The 2-D state sampled on the same grids.
     pub samples: &'a SurfaceSamples,
     pub guess: String,
+    /// The discretization error estimate, where one was made.
+    pub estimate: Option<&'a Estimate>,
 }
 
 /// Writes `rec` to `path` atomically.
@@ -52,6 +55,9 @@ fn fill(file: &hdf5::File, rec: &SurfaceRecord) -> hdf5::Result<()> {
     h5::attr_str(file, "model", scene.model.name())?;
     h5::attr_str(file, "guess", &rec.guess)?;
     shapefile::write_solver(file, rel)?;
+    if let Some(e) = rec.estimate {
+        shapefile::write_estimate(file, e)?;
+    }
     let axis = &surface.axisymmetric;
     shapefile::write_spline(file, axis)?;
     shapefile::write_energy(file, scene, rel.energy, &r.breakdown)?;

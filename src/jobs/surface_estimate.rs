@@ -8,16 +8,18 @@
 //! of the lower degree, relative to the bisected barrier, estimates the
 //! band's barrier's error. A turn half a knot spacing
 //! ([`crate::model::surface::RuleCheck`]) shows only the mesh's pinning.
+//! [`minimum`] is the same estimate of a 2-D minimum's energy.
 
 use crate::error::{Error, Result};
 use crate::jobs::adapt::{relative, richardson_of};
 use crate::jobs::chain::Chain;
-use crate::jobs::surface;
+use crate::jobs::outcome::Estimate;
 use crate::jobs::transition::{SADDLE_MAX_ITER, SADDLE_TOL};
 use crate::model::surface::SurfaceModel;
 use crate::numerics::landscape::energy_noise;
+use crate::numerics::minimize::{self, Relaxation};
 use crate::numerics::neb::refine::refine;
-use crate::scene::Scene;
+use crate::scene::{resources, Scene};
 
 /// A 2-D band's barrier estimate.
 #[derive(Clone, Debug)]
@@ -36,7 +38,9 @@ pub struct SurfaceEstimate {
 }
 
 /// `scene` with every knot span bisected: `n − p` spans along the cell
-/// become `2(n − p)`, `n_u` around it `2 n_u` (the rules per span kept).
+/// become `2(n − p)`, `n_u` around it `2 n_u` (the rules per span kept);
+/// refused where one shape of it is beyond the resource limits
+/// ([`resources::check`]: the estimate is then not made, the job is).
 pub fn bisected_scene(scene: &Scene) -> Result<Scene> {
     let mut fine = scene.clone();
     let d = &mut fine.discretization;
@@ -47,6 +51,7 @@ pub fn bisected_scene(scene: &Scene) -> Result<Scene> {
     })?;
     around.n *= 2;
     d.n = 2 * (d.n - d.p) + d.p;
+    resources::check(&fine, resources::Job::Shape)?;
     Ok(fine)
 }
 
@@ -142,7 +147,7 @@ fn bisected(
                 SADDLE_MAX_ITER,
             )
         },
-        || surface::relax_from(&fine_scene, fine.clone(), a, std::time::Instant::now()),
+        || relaxed_on(&fine_scene, &fine, a),
     );
     let refined = refined.ok_or_else(|| {
         Error::Shape("the saddle carried over to the bisected mesh is outside the landscape".into())
@@ -153,14 +158,9 @@ fn bisected(
             refined.stop
         )));
     }
-    let start = relaxed?;
-    if let Some(why) = start.not_minimum() {
-        return Err(Error::Solver(format!(
-            "the first end relaxed on the bisected mesh is not a minimum ({why})"
-        )));
-    }
-    let fine_barrier = refined.energy - start.relaxation.energy;
-    let noise = energy_noise(&fine, &refined.x) + energy_noise(&fine, &start.relaxation.x);
+    let (start, start_energy, _) = relaxed?;
+    let fine_barrier = refined.energy - start_energy;
+    let noise = energy_noise(&fine, &refined.x) + energy_noise(&fine, &start);
     let p = scene.discretization.p.min(fine.landscape.u.knots.degree());
     Ok(SurfaceEstimate {
         n: fine_scene.discretization.n,
@@ -172,5 +172,45 @@ fn bisected(
             noise,
         ),
         refinement: refined.stop.to_string(),
+    })
+}
+
+/// The refusal of a carry whose periodic interpolation is singular.
+fn singular() -> Error {
+    Error::Solver("the periodic interpolation onto the bisected mesh is singular (rounding)".into())
+}
+
+/// `start` relaxed on the bisected mesh `fine` (of `fine_scene`) by the
+/// scene's solver to its tolerance ([`minimize::converge`]: a start carried
+/// over from a certified minimum, whose certificate is the coarse one's):
+/// the point, its energy and the iterations.
+fn relaxed_on(
+    fine_scene: &Scene,
+    fine: &SurfaceModel,
+    start: Vec<f64>,
+) -> Result<(Vec<f64>, f64, u64)> {
+    minimize::converge(fine, &fine.norms()?, start, &fine_scene.solver)
+        .map_err(|e| Error::Solver(format!("the relaxation on the bisected mesh: {e}")))
+}
+
+/// The discretization error estimate of the 2-D minimum `rel` of `surface`
+/// (the model of `scene`), as `relax`'s on an axisymmetric scene
+/// ([`crate::jobs::adapt::estimate`]) with every span bisected along and
+/// around the cell: `rel` carried over exactly and relaxed there, the
+/// change times the Richardson factor of the lower degree, relative to the
+/// bisected energy.
+pub fn minimum(scene: &Scene, surface: &SurfaceModel, rel: &Relaxation) -> Result<Estimate> {
+    let fine_scene = bisected_scene(scene)?;
+    let fine = SurfaceModel::new(&fine_scene)?;
+    let start = carry(surface, &fine, &rel.x).ok_or_else(singular)?;
+    let (x, energy, iterations) = relaxed_on(&fine_scene, &fine, start)?;
+    let change = (rel.energy - energy).abs();
+    let noise = energy_noise(surface, &rel.x) + energy_noise(&fine, &x);
+    let p = scene.discretization.p.min(fine.landscape.u.knots.degree());
+    Ok(Estimate {
+        fine_energy: energy,
+        relative: relative(richardson_of(p) * change, energy, noise),
+        iterations,
+        at_floor: change <= 10.0 * noise,
     })
 }

@@ -310,17 +310,25 @@ fn status(
     }
 }
 
-/// Minimizes `landscape` from `x0` with `settings`, steps measured in
-/// `norms.step` and the gradient in `norms.residual`'s dual norm (the stop on
-/// `‖∇Π‖_{M⁻¹}`, the minimum check on `H v = λ M v`), reporting progress to
-/// `observer`.
-pub fn relax<L, O>(
+/// Where a descent ended: the point, iterations, why it stopped, the
+/// landscape evaluations, and the energy, gradient and Hessian there.
+struct Descent {
+    x: Vec<f64>,
+    iterations: u64,
+    reason: Option<TerminationReason>,
+    evaluations: u64,
+    last: (f64, Vec<f64>, SymBanded),
+}
+
+/// The minimizer of `settings` run from `x0` ([`relax`] without its
+/// certificate).
+fn descend<L, O>(
     landscape: &L,
     norms: &Norms,
     x0: Vec<f64>,
     settings: &SolverSettings,
     observer: Option<O>,
-) -> Result<Relaxation>
+) -> Result<Descent>
 where
     L: Landscape + ?Sized,
     O: Observe<NewtonState> + Observe<LbfgsState> + 'static,
@@ -374,6 +382,69 @@ where
             MinimizeError::Failed("the result is not an admissible shape (singular strains)".into())
         })?,
     };
+    Ok(Descent {
+        x,
+        iterations,
+        reason,
+        evaluations,
+        last: (energy, g, h),
+    })
+}
+
+/// The minimizer of `settings` run from `x0` to its gradient tolerance,
+/// without [`relax`]'s spectrum: for a start already beside a certified
+/// minimum (the same minimum on a refined mesh), where the certificate's
+/// spectrum slicing would cost many times the descent. The point, its
+/// energy and the iterations; refused where neither the tolerance nor the
+/// rounding floor (within [`FLOOR_FACTOR`] of [`gradient_floor`]) is
+/// reached.
+pub fn converge<L: Landscape + ?Sized>(
+    landscape: &L,
+    norms: &Norms,
+    x0: Vec<f64>,
+    settings: &SolverSettings,
+) -> Result<(Vec<f64>, f64, u64)> {
+    let d = descend(
+        landscape,
+        norms,
+        x0,
+        settings,
+        None::<crate::numerics::Silent>,
+    )?;
+    let (_, g, h) = &d.last;
+    let gradient_norm = norms.residual.dual_norm(g);
+    let floor = gradient_floor(h, &norms.residual, &d.x);
+    if gradient_norm > settings.gradient_tol && gradient_norm > FLOOR_FACTOR * floor {
+        return Err(MinimizeError::Failed(format!(
+            "stopped at |grad|_M^-1 = {gradient_norm:.3e} above the tolerance {:.1e} and the rounding floor estimate {floor:.1e} after {} iterations",
+            settings.gradient_tol, d.iterations
+        )));
+    }
+    Ok((d.x, d.last.0, d.iterations))
+}
+
+/// Minimizes `landscape` from `x0` with `settings`, steps measured in
+/// `norms.step` and the gradient in `norms.residual`'s dual norm (the stop on
+/// `‖∇Π‖_{M⁻¹}`, the minimum check on `H v = λ M v`), reporting progress to
+/// `observer`.
+pub fn relax<L, O>(
+    landscape: &L,
+    norms: &Norms,
+    x0: Vec<f64>,
+    settings: &SolverSettings,
+    observer: Option<O>,
+) -> Result<Relaxation>
+where
+    L: Landscape + ?Sized,
+    O: Observe<NewtonState> + Observe<LbfgsState> + 'static,
+{
+    let Descent {
+        x,
+        iterations,
+        reason,
+        evaluations,
+        last: (energy, g, h),
+    } = descend(landscape, norms, x0, settings, observer)?;
     let metric = &norms.residual;
     let gradient_norm = metric.dual_norm(&g);
     let spectrum = hessian_spectrum(&h, norms)?;
