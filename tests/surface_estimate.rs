@@ -20,6 +20,29 @@ fn attr(path: &std::path::Path, name: &str) -> f64 {
         .unwrap()
 }
 
+/// Asserts that the bisected value of `what` (beside its coarse value)
+/// equals the `independent` run's on the bisected mesh to `tol` relative,
+/// and that the `stored` estimate is `16/15 |coarse − bisected| / bisected`
+/// (cubic in both directions; 1e-12).
+fn assert_estimate(
+    what: &str,
+    (coarse, bisected): (f64, f64),
+    independent: f64,
+    stored: f64,
+    tol: f64,
+) {
+    println!("bisected {what} {bisected:.12e}, the run there {independent:.12e}");
+    assert!(
+        (bisected - independent).abs() <= tol * independent.abs(),
+        "{what}: {bisected} vs {independent}"
+    );
+    let expected = 16.0 / 15.0 * (coarse - bisected).abs() / bisected.abs();
+    assert!(
+        (stored - expected).abs() <= 1e-12 * expected,
+        "{what}: {stored} vs {expected}"
+    );
+}
+
 /// A 2-D state carried to the bisected mesh (uniform knots: the coarse
 /// splines are fine ones) has the same fields and derivatives at every
 /// point (1e-11 of their size), though neither point is a knot of both.
@@ -76,24 +99,18 @@ fn the_2d_barrier_estimate_is_the_band_on_the_bisected_mesh() {
     assert!(stdout.contains("n = 13, n_u = 16"), "{stdout}");
     let run = common::run_to(&["neb", fine.to_str().unwrap(), "--no-estimate"], &b);
     common::assert_exit(&run, 0);
-    let bisected = attr(&a, "bisected_forward_barrier");
-    let independent = attr(&b, "forward_barrier");
-    println!("bisected barrier {bisected:.12e}, the band there {independent:.12e}");
-    assert!(
-        (bisected - independent).abs() <= 1e-8 * independent,
-        "{bisected} vs {independent}"
+    assert_estimate(
+        "barrier",
+        (
+            attr(&a, "forward_barrier"),
+            attr(&a, "bisected_forward_barrier"),
+        ),
+        attr(&b, "forward_barrier"),
+        attr(&a, "barrier_error_estimate"),
+        1e-8,
     );
-    let barrier = attr(&a, "forward_barrier");
-    let expected = 16.0 / 15.0 * (barrier - bisected).abs() / bisected;
-    let stored = attr(&a, "barrier_error_estimate");
-    assert!(
-        (stored - expected).abs() <= 1e-12 * expected,
-        "{stored} vs {expected}"
-    );
-    assert!(!hdf5::File::open(&b)
-        .unwrap()
-        .attr("barrier_error_estimate")
-        .is_ok());
+    let f = hdf5::File::open(&b).unwrap();
+    assert!(f.attr("barrier_error_estimate").is_err());
 }
 
 /// The solver attribute `name` of the shape file `path`.
@@ -140,19 +157,12 @@ fn the_2d_energy_estimate_is_the_relaxation_on_the_bisected_mesh() {
         &b,
     );
     common::success_stdout(&run);
-    let bisected = solver(&a, "bisected_energy");
-    let independent = attr(&b, "energy");
-    println!("bisected energy {bisected:.12e}, the relaxation there {independent:.12e}");
-    assert!(
-        (bisected - independent).abs() <= 1e-10 * independent,
-        "{bisected} vs {independent}"
-    );
-    let energy = attr(&a, "energy");
-    let expected = 16.0 / 15.0 * (energy - bisected).abs() / bisected;
-    let stored = solver(&a, "error_estimate");
-    assert!(
-        (stored - expected).abs() <= 1e-12 * expected,
-        "{stored} vs {expected}"
+    assert_estimate(
+        "energy",
+        (attr(&a, "energy"), solver(&a, "bisected_energy")),
+        attr(&b, "energy"),
+        solver(&a, "error_estimate"),
+        1e-10,
     );
     let f = hdf5::File::open(&b).unwrap();
     assert!(f.group("solver").unwrap().attr("error_estimate").is_err());

@@ -168,14 +168,15 @@ fn converge_reaches_the_certified_minima_and_refuses_short_of_the_tolerance() {
     let norms = minimize::Norms::euclidean(2);
     for m in mueller_brown_minima() {
         let start = vec![m[0] + 0.02, m[1] - 0.015];
-        let (x, e, _) = minimize::converge(&MullerBrown, &norms, start, &s).unwrap();
+        let (x, e, _) = minimize::converge(&MullerBrown, &norms, start, &s, None::<Quiet>).unwrap();
         let d = ((x[0] - m[0]).powi(2) + (x[1] - m[1]).powi(2)).sqrt();
         assert!(d < 1e-10, "{x:?} vs {m:?}");
         let own = MullerBrown.energy(&m).unwrap();
         assert!((e - own).abs() <= 1e-12 * own.abs(), "{e} vs {own}");
     }
     s.max_iter = 1;
-    let err = minimize::converge(&MullerBrown, &norms, vec![-0.2, 0.9], &s).unwrap_err();
+    let err =
+        minimize::converge(&MullerBrown, &norms, vec![-0.2, 0.9], &s, None::<Quiet>).unwrap_err();
     assert!(err.to_string().contains("above the tolerance"), "{err}");
 }
 

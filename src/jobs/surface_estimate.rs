@@ -19,6 +19,7 @@ use crate::model::surface::SurfaceModel;
 use crate::numerics::landscape::energy_noise;
 use crate::numerics::minimize::{self, Relaxation};
 use crate::numerics::neb::refine::refine;
+use crate::numerics::Silent;
 use crate::scene::{resources, Scene};
 
 /// A 2-D band's barrier estimate.
@@ -189,8 +190,14 @@ fn relaxed_on(
     fine: &SurfaceModel,
     start: Vec<f64>,
 ) -> Result<(Vec<f64>, f64, u64)> {
-    minimize::converge(fine, &fine.norms()?, start, &fine_scene.solver)
-        .map_err(|e| Error::Solver(format!("the relaxation on the bisected mesh: {e}")))
+    minimize::converge(
+        fine,
+        &fine.norms()?,
+        start,
+        &fine_scene.solver,
+        None::<Silent>,
+    )
+    .map_err(|e| Error::Solver(format!("the relaxation on the bisected mesh: {e}")))
 }
 
 /// The discretization error estimate of the 2-D minimum `rel` of `surface`

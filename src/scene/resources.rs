@@ -32,7 +32,11 @@
 //! Hessian and the copies its factorizations and slicing keep (about eight
 //! for a shape), in time the Hessian's assembly per Gauss point and its
 //! banded factorizations, `O(dim · kd²)` each, which grow as `n n_u³` and
-//! dominate at large `n_u` ([`surface_memory`], [`surface_time`]).
+//! dominate at large `n_u` ([`surface_memory`], [`surface_time`]). Their
+//! discretization error estimates, on the mesh with every span bisected,
+//! are not in these: the estimate checks that mesh as a shape of its own
+//! and is left out, not the job, where it is beyond the limits
+//! (`jobs/surface_estimate.rs`).
 
 use super::Scene;
 use crate::error::{Error, Result};

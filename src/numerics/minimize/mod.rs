@@ -394,23 +394,23 @@ where
 /// The minimizer of `settings` run from `x0` to its gradient tolerance,
 /// without [`relax`]'s spectrum: for a start already beside a certified
 /// minimum (the same minimum on a refined mesh), where the certificate's
-/// spectrum slicing would cost many times the descent. The point, its
+/// spectrum slicing would cost many times the descent (progress to
+/// `observer`, as for [`relax`]). The point, its
 /// energy and the iterations; refused where neither the tolerance nor the
 /// rounding floor (within [`FLOOR_FACTOR`] of [`gradient_floor`]) is
 /// reached.
-pub fn converge<L: Landscape + ?Sized>(
+pub fn converge<L, O>(
     landscape: &L,
     norms: &Norms,
     x0: Vec<f64>,
     settings: &SolverSettings,
-) -> Result<(Vec<f64>, f64, u64)> {
-    let d = descend(
-        landscape,
-        norms,
-        x0,
-        settings,
-        None::<crate::numerics::Silent>,
-    )?;
+    observer: Option<O>,
+) -> Result<(Vec<f64>, f64, u64)>
+where
+    L: Landscape + ?Sized,
+    O: Observe<NewtonState> + Observe<LbfgsState> + 'static,
+{
+    let d = descend(landscape, norms, x0, settings, observer)?;
     let (_, g, h) = &d.last;
     let gradient_norm = norms.residual.dual_norm(g);
     let floor = gradient_floor(h, &norms.residual, &d.x);
