@@ -120,11 +120,6 @@ fn bisected(
 ) -> Result<SurfaceEstimate> {
     let fine_scene = bisected_scene(scene)?;
     let fine = SurfaceModel::new(&fine_scene)?;
-    let singular = || {
-        Error::Solver(
-            "the periodic interpolation onto the bisected mesh is singular (rounding)".into(),
-        )
-    };
     let s = carry(surface, &fine, saddle).ok_or_else(singular)?;
     let shifted: Vec<f64> = saddle.iter().zip(mode).map(|(a, b)| a + b).collect();
     // a direction, not a shape: the carried-over difference
