@@ -338,6 +338,8 @@ fn an_edited_format_5_file_is_refused_naming_the_array() {
                 .write_raw(&vec![1.0; rows * width])
                 .unwrap();
         }
+        // closed here, not when dropped: the command below must lock it
+        f.close().unwrap();
         path
     };
     let refused = |path: &Path, names: &[&str]| {
