@@ -4,11 +4,13 @@
 the quartiles of the wall time and the median CPU time (user + system of the
 process), with the machine's `lscpu` model name.
 
-A variant is `NAME=SCENE[:THREADS][@KEY=VALUE,...]`: the job `pellicle neb
-SCENE` on `THREADS` threads (RAYON_NUM_THREADS; default 2), with the scene's
-keys `KEY` set to `VALUE` (a copy of the scene is written next to the output;
-`KEY` is `table.key`, replaced where the table has it or appended to the
-table). Example (the stability check's cost on the default job):
+A variant is `NAME=SCENE[:THREADS][@KEY=VALUE,...][%VAR=VALUE,...]`: the job
+`pellicle neb SCENE` on `THREADS` threads (RAYON_NUM_THREADS; default 2),
+with the scene's keys `KEY` set to `VALUE` (a copy of the scene is written
+next to the output; `KEY` is `table.key`, replaced where the table has it or
+appended to the table) and the environment's `VAR` set to `VALUE` (e.g.
+`%PELLICLE_PORTABLE=1`: the portable copies of the loops also compiled for
+AVX2). Example (the stability check's cost on the default job):
 
     python scripts/bench_job.py on=configs/default.toml \\
         off=configs/default.toml@stability.modes=0 --runs 21
@@ -58,8 +60,9 @@ def with_keys(text: str, keys: dict[str, str]) -> str:
     return text
 
 
-def variant(spec: str, workdir: Path) -> tuple[str, Path, str]:
+def variant(spec: str, workdir: Path) -> tuple[str, Path, str, dict[str, str]]:
     name, _, rest = spec.partition("=")
+    rest, _, env = rest.partition("%")
     scene, _, keys = rest.partition("@")
     scene, _, threads = scene.partition(":")
     path = Path(scene)
@@ -67,16 +70,18 @@ def variant(spec: str, workdir: Path) -> tuple[str, Path, str]:
         pairs = dict(k.split("=", 1) for k in keys.split(","))
         path = workdir / f"{name}.toml"
         path.write_text(with_keys((REPO / scene).read_text(), pairs))
-    return name, path, threads or "2"
+    environment = dict(e.split("=", 1) for e in env.split(",")) if env else {}
+    return name, path, threads or "2", environment
 
 
-def run(binary: str, command: list[str], scene: Path, threads: str, out: Path) -> tuple[float, float]:
+def run(binary: str, command: list[str], scene: Path, threads: str, env: dict[str, str],
+        out: Path) -> tuple[float, float]:
     """One run of `binary COMMAND[0] SCENE COMMAND[1:] -o OUT` on `threads`
-    threads: its wall and CPU times (s)."""
+    threads with the variables `env` set: its wall and CPU times (s)."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     done = subprocess.run([binary, command[0], str(scene), *command[1:], "-o", str(out)], cwd=REPO,
-                          capture_output=True, env={**os.environ, "RAYON_NUM_THREADS": threads})
+                          capture_output=True, env={**os.environ, **env, "RAYON_NUM_THREADS": threads})
     wall = time.perf_counter() - start
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if done.returncode not in (0, 2, 3):
@@ -96,10 +101,10 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as d:
         work = Path(d)
         variants = [variant(v, work) for v in args.variants]
-        times = {name: [] for name, _, _ in variants}
+        times = {name: [] for name, _, _, _ in variants}
         for k in range(args.runs + 1):
-            for name, scene, threads in variants:
-                t = run(binary, command, scene, threads, work / f"{name}.h5")
+            for name, scene, threads, env in variants:
+                t = run(binary, command, scene, threads, env, work / f"{name}.h5")
                 if k > 0:
                     times[name].append(t)
     print(f"machine: {machine()}, {os.cpu_count()} CPUs; `{args.command}`, {args.runs} runs each, interleaved")

@@ -24,6 +24,7 @@ use crate::discretization::dofs::Dofs;
 use crate::discretization::periodic::PeriodicBasis;
 use crate::numerics::banded::SymBanded;
 use crate::numerics::landscape::Landscape;
+use crate::numerics::wide;
 use crate::physics::surface::{ENTRIES, JET};
 
 /// Fields of a surface landscape (`r, ψ, z` for the pellicle).
@@ -115,6 +116,7 @@ impl<D: SurfaceDensity> TensorLandscape<D> {
     /// coefficients `c`: `t[(iu · 3 + f) · 3 + β] = Σ_b c_{(jv0 + b, iu), f}
     /// M_b⁽ᵝ⁾(v_kv)` for every `iu`, so that the jet at a `u` point is a short
     /// sum over its `p_u + 1` functions.
+    #[inline(always)]
     fn contract_v(&self, c: &[f64], kv: usize, t: &mut [f64]) {
         let nu = self.n_u();
         let jv0 = self.v.first[kv];
@@ -132,6 +134,7 @@ impl<D: SurfaceDensity> TensorLandscape<D> {
     }
 
     /// The jet at `u` point `ku` from the contractions `t` of its `v` point.
+    #[inline(always)]
     fn jet(&self, t: &[f64], ku: usize) -> [f64; JET] {
         let mut y = [0.0; JET];
         for (e, &(alpha, beta)) in ORDERS.iter().enumerate() {
@@ -238,6 +241,38 @@ impl<D: SurfaceDensity> TensorLandscape<D> {
         hess: &mut SymBanded,
         any: bool,
     ) -> Option<f64> {
+        #[cfg(target_arch = "x86_64")]
+        if wide::avx2() {
+            // SAFETY: the CPU has AVX2 (`wide::avx2`).
+            return unsafe { self.evaluate_hessian_avx2(x, grad, hess, any) };
+        }
+        self.evaluate_hessian_here(x, grad, hess, any)
+    }
+
+    /// [`TensorLandscape::evaluate_hessian`] compiled for AVX2 (the
+    /// density's Hessian with it, inlined): the same bits, faster.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn evaluate_hessian_avx2(
+        &self,
+        x: &[f64],
+        grad: &mut [f64],
+        hess: &mut SymBanded,
+        any: bool,
+    ) -> Option<f64> {
+        self.evaluate_hessian_here(x, grad, hess, any)
+    }
+
+    /// [`TensorLandscape::evaluate_hessian`] for the instructions of its
+    /// caller (inlined into each).
+    #[inline(always)]
+    fn evaluate_hessian_here(
+        &self,
+        x: &[f64],
+        grad: &mut [f64],
+        hess: &mut SymBanded,
+        any: bool,
+    ) -> Option<f64> {
         let (nu, npu) = (self.n_u(), self.u.points());
         let (mu, mv) = (self.u.knots.degree() + 1, self.v.degree() + 1);
         let local = mu * mv;
@@ -322,6 +357,7 @@ fn add_entry(full: &mut SymBanded, i: usize, j: usize, v: f64, same: bool) {
 impl Point<'_> {
     /// Adds the point's `w Φᵀ g` to `full_g` and `w Φᵀ H_fg Φ` per pair of
     /// fields `f ≤ g` to `full_h`, for `L` local slots known to the compiler.
+    #[inline(always)]
     fn add<const L: usize>(&self, full_g: &mut [f64], full_h: &mut SymBanded) {
         let phi: [[f64; L]; ENTRIES] =
             std::array::from_fn(|e| std::array::from_fn(|l| self.phi[e * L + l]));

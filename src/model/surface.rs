@@ -98,6 +98,9 @@ impl SurfaceDensity for PellicleSurface {
         surface::density_gradient(y, self.r0, &self.moduli, &self.spontaneous[point])
     }
 
+    /// (Inlined into the 2-D Hessian, whose AVX2 copy then builds the
+    /// density with its instructions.)
+    #[inline(always)]
     fn eval_hessian(&self, point: usize, y: &[f64; JET]) -> Option<(f64, [f64; JET], JetHessian)> {
         surface::density_hessian(y, self.r0, &self.moduli, &self.spontaneous[point])
     }

@@ -1,6 +1,7 @@
 //! Symmetric banded matrices: storage, products and a banded Cholesky solve,
 //! so that the cost of Newton steps stays linear in the number of unknowns.
 
+use crate::numerics::wide::on_avx2;
 use nalgebra::DMatrix;
 use std::cell::RefCell;
 
@@ -197,14 +198,21 @@ impl SymBanded {
 
     /// The product `A x` into `y` (its old values are overwritten).
     pub fn mul_vec_into(&self, x: &[f64], y: &mut [f64]) {
-        assert_eq!(x.len(), self.n);
-        assert_eq!(y.len(), self.n);
-        let w = self.kd + 1;
+        let this = self;
+        on_avx2!(SymBanded::mul_vec_into_here, (this: &SymBanded, x: &[f64], y: &mut [f64]) -> ())
+    }
+
+    /// [`SymBanded::mul_vec_into`] for the instructions of its caller.
+    #[inline(always)]
+    fn mul_vec_into_here(this: &SymBanded, x: &[f64], y: &mut [f64]) {
+        assert_eq!(x.len(), this.n);
+        assert_eq!(y.len(), this.n);
+        let w = this.kd + 1;
         y.iter_mut().for_each(|v| *v = 0.0);
-        for i in 0..self.n {
+        for i in 0..this.n {
             // row i's entries within the matrix, and the x and y they meet
-            let len = w.min(self.n - i);
-            let row = &self.band[i * w..i * w + len];
+            let len = w.min(this.n - i);
+            let row = &this.band[i * w..i * w + len];
             let (xs, ys) = (&x[i..i + len], &mut y[i..i + len]);
             // y_i is complete but for row i (the rows above added theirs), so
             // it is summed in a register in the same order as entry by entry
@@ -325,9 +333,21 @@ impl SymBanded {
 
     /// [`SymBanded::count_below`] in the work arrays `work`.
     pub fn count_below_in(&self, b: &SymBanded, theta: f64, work: &mut BandWork) -> Option<usize> {
-        work.matrix.copy_from(self);
+        let this = self;
+        on_avx2!(SymBanded::count_below_in_here, (this: &SymBanded, b: &SymBanded, theta: f64, work: &mut BandWork) -> Option<usize>)
+    }
+
+    /// [`SymBanded::count_below_in`] for the instructions of its caller.
+    #[inline(always)]
+    fn count_below_in_here(
+        this: &SymBanded,
+        b: &SymBanded,
+        theta: f64,
+        work: &mut BandWork,
+    ) -> Option<usize> {
+        work.matrix.copy_from(this);
         work.matrix.add_scaled(-theta, b);
-        let (n, kd) = (self.n, self.kd);
+        let (n, kd) = (this.n, this.kd);
         let w = kd + 1;
         let band = &mut work.matrix.band;
         // the block's pivot rows, each as it is when it pivots (zero past its end)
@@ -370,56 +390,7 @@ impl SymBanded {
                     }
                 }
             }
-            // the rows below the block: entry (i, k) is updated by the block's
-            // pivots j with k ≤ j + kd (k ≥ i, so also i ≤ j + kd), in order
-            let reach = (j0 + nb - 1 + kd).min(n - 1);
-            for i in j0 + nb..=reach {
-                let target = &mut band[i * w..i * w + (reach - i + 1)];
-                // multipliers of the pivots that reach row i (zero for the others)
-                let mut f = [0.0; PIVOT_BLOCK];
-                for jj in 0..nb {
-                    let j = j0 + jj;
-                    if i <= j + kd {
-                        f[jj] = pivots[jj * w + (i - j)] / d[jj];
-                    }
-                }
-                // columns reached by every pivot of the block: k ≤ j0 + kd
-                let full = if i <= j0 + kd {
-                    (j0 + kd).min(n - 1) - i + 1
-                } else {
-                    0
-                };
-                if nb == PIVOT_BLOCK && full > 0 {
-                    let p: [&[f64]; PIVOT_BLOCK] = std::array::from_fn(|jj| {
-                        let o = jj * w + (i - j0 - jj);
-                        &pivots[o..o + full]
-                    });
-                    for (k, x) in target[..full].iter_mut().enumerate() {
-                        let mut t = *x;
-                        t -= f[0] * p[0][k];
-                        t -= f[1] * p[1][k];
-                        t -= f[2] * p[2][k];
-                        t -= f[3] * p[3][k];
-                        *x = t;
-                    }
-                } else {
-                    for (k, x) in target[..full].iter_mut().enumerate() {
-                        for jj in 0..nb {
-                            *x -= f[jj] * pivots[jj * w + (i + k - j0 - jj)];
-                        }
-                    }
-                }
-                // the columns past j0 + kd: only the later pivots reach them
-                for (c, x) in target.iter_mut().enumerate().skip(full) {
-                    let k = i + c;
-                    for jj in 0..nb {
-                        let j = j0 + jj;
-                        if k <= j + kd && i <= j + kd {
-                            *x -= f[jj] * pivots[jj * w + (k - j)];
-                        }
-                    }
-                }
-            }
+            below_block(band, pivots, &d, (j0, nb), (n, kd));
             j0 += nb;
         }
         Some(below)
@@ -438,7 +409,14 @@ impl SymBanded {
     /// [`SymBanded::lu`] into `out`, reusing its storage, in the work arrays
     /// `scratch`; false (and `out` unusable) where it fails.
     pub fn lu_into(&self, out: &mut BandLu, scratch: &mut BandWork) -> bool {
-        let (n, kd) = (self.n, self.kd);
+        let this = self;
+        on_avx2!(SymBanded::lu_into_here, (this: &SymBanded, out: &mut BandLu, scratch: &mut BandWork) -> bool)
+    }
+
+    /// [`SymBanded::lu_into`] for the instructions of its caller.
+    #[inline(always)]
+    fn lu_into_here(this: &SymBanded, out: &mut BandLu, scratch: &mut BandWork) -> bool {
+        let (n, kd) = (this.n, this.kd);
         // Row i of the work array holds columns i − kd ..= i + 2 kd.
         let w = 3 * kd + 1;
         let at = |i: usize, j: usize| i * w + (j + kd - i);
@@ -449,7 +427,7 @@ impl SymBanded {
         // and each row's entries left of the diagonal from the rows above
         for i in 0..n {
             let len = (kd + 1).min(n - i);
-            let row = &self.band[i * (kd + 1)..i * (kd + 1) + len];
+            let row = &this.band[i * (kd + 1)..i * (kd + 1) + len];
             work[at(i, i)..at(i, i) + len].copy_from_slice(row);
             for (d, &x) in row.iter().enumerate().skip(1) {
                 work[at(i + d, i)] = x;
@@ -506,6 +484,71 @@ impl SymBanded {
     }
 }
 
+/// The rows below a block of [`PIVOT_BLOCK`] pivots (`nb` of them, from row
+/// `j0`; `pivots` their rows as they pivoted, `d` their pivots) updated by
+/// the block in one pass, in [`SymBanded::count_below_in`]'s elimination of
+/// the upper band `band` of an `n × n` matrix of half-bandwidth `kd`.
+#[inline(always)]
+fn below_block(
+    band: &mut [f64],
+    pivots: &[f64],
+    d: &[f64; PIVOT_BLOCK],
+    (j0, nb): (usize, usize),
+    (n, kd): (usize, usize),
+) {
+    let w = kd + 1;
+    // the rows below the block: entry (i, k) is updated by the block's
+    // pivots j with k ≤ j + kd (k ≥ i, so also i ≤ j + kd), in order
+    let reach = (j0 + nb - 1 + kd).min(n - 1);
+    for i in j0 + nb..=reach {
+        let target = &mut band[i * w..i * w + (reach - i + 1)];
+        // multipliers of the pivots that reach row i (zero for the others)
+        let mut f = [0.0; PIVOT_BLOCK];
+        for jj in 0..nb {
+            let j = j0 + jj;
+            if i <= j + kd {
+                f[jj] = pivots[jj * w + (i - j)] / d[jj];
+            }
+        }
+        // columns reached by every pivot of the block: k ≤ j0 + kd
+        let full = if i <= j0 + kd {
+            (j0 + kd).min(n - 1) - i + 1
+        } else {
+            0
+        };
+        if nb == PIVOT_BLOCK && full > 0 {
+            let p: [&[f64]; PIVOT_BLOCK] = std::array::from_fn(|jj| {
+                let o = jj * w + (i - j0 - jj);
+                &pivots[o..o + full]
+            });
+            for (k, x) in target[..full].iter_mut().enumerate() {
+                let mut t = *x;
+                t -= f[0] * p[0][k];
+                t -= f[1] * p[1][k];
+                t -= f[2] * p[2][k];
+                t -= f[3] * p[3][k];
+                *x = t;
+            }
+        } else {
+            for (k, x) in target[..full].iter_mut().enumerate() {
+                for jj in 0..nb {
+                    *x -= f[jj] * pivots[jj * w + (i + k - j0 - jj)];
+                }
+            }
+        }
+        // the columns past j0 + kd: only the later pivots reach them
+        for (c, x) in target.iter_mut().enumerate().skip(full) {
+            let k = i + c;
+            for jj in 0..nb {
+                let j = j0 + jj;
+                if k <= j + kd && i <= j + kd {
+                    *x -= f[jj] * pivots[jj * w + (k - j)];
+                }
+            }
+        }
+    }
+}
+
 /// Pivots eliminated together by [`SymBanded::count_below_in`].
 const PIVOT_BLOCK: usize = 4;
 
@@ -531,6 +574,12 @@ impl BandWork {
 /// place into its Cholesky factor (`l[j · (kd + 1) + (i − j)] = L_ij`); false
 /// at a pivot `≤ 0` or not finite.
 fn factor_in_place(n: usize, kd: usize, l: &mut [f64]) -> bool {
+    on_avx2!(factor_in_place_here, (n: usize, kd: usize, l: &mut [f64]) -> bool)
+}
+
+/// [`factor_in_place`] for the instructions of its caller.
+#[inline(always)]
+fn factor_in_place_here(n: usize, kd: usize, l: &mut [f64]) -> bool {
     let w = kd + 1;
     // l[j * w + (i − j)] holds L_ij for j ≤ i ≤ j + kd (column storage).
     // Right-looking: column j, once final, updates the rows below it on and

@@ -1,6 +1,7 @@
 //! Numerics that know no pellicle: the [`landscape::Landscape`] trait (a smooth
 //! function with exact gradient and banded Hessian), banded linear algebra,
-//! metrics, spectrum slicing, Gauss rules, dual-number scalars, the endpoint
+//! metrics, spectrum slicing, Gauss rules, dual-number scalars, the choice of
+//! the CPU's wide vector instructions ([`wide`]), the endpoint
 //! finder ([`minimize`]), the nudged elastic band ([`neb`]) and networks of
 //! minima ([`network`]). Tested on
 //! textbook potentials; imports nothing else of the crate. Its errors are its
@@ -21,6 +22,7 @@ pub mod resume;
 pub mod scalar;
 pub mod slicing;
 pub mod vector;
+pub mod wide;
 
 /// An observer of the endpoint finder and of the band that ignores everything.
 pub struct Silent;

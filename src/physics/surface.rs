@@ -87,6 +87,8 @@ fn cross<T: Scalar>(a: &Vector<T>, b: &Vector<T>) -> Vector<T> {
 /// The vectors `[x_u, x_v, x_uu, x_uv, x_vv]` of the surface at jet `y` on a
 /// pellicle of reference radius `r0`, by their components on the local frame
 /// `(e_r, e_θ, e_z)` at `θ` (MODEL.md §7's table; `θ_u = 1/R0 + ψ_u`).
+/// Inlined, as [`density_hessian`] is.
+#[inline(always)]
 pub fn vectors<T: Scalar>(y: &[T; JET], r0: f64) -> [Vector<T>; 5] {
     let f = |field: usize, entry: usize| y[index(field, entry)];
     let (r, ru, rv, ruu, ruv, rvv) = (f(0, 0), f(0, DU), f(0, DV), f(0, DUU), f(0, DUV), f(0, DVV));
@@ -261,8 +263,10 @@ pub fn density_gradient<T: Scalar>(
 /// jet, or `None` where the surface is singular: [`density_gradient`] on dual
 /// numbers seeded with the [`ACTIVE`] entries (forward over reverse), the
 /// Hessian symmetrized; the rows and columns of the values of `ψ` and `z`
-/// are zero.
+/// are zero. Inlined into its callers, so that the 2-D Hessian's AVX2 copy
+/// ([`crate::numerics::wide`]) builds it with its instructions.
 #[allow(clippy::type_complexity)]
+#[inline(always)]
 pub fn density_hessian(
     y: &[f64; JET],
     r0: f64,
