@@ -24,7 +24,7 @@ use crate::discretization::dofs::Dofs;
 use crate::discretization::periodic::PeriodicBasis;
 use crate::numerics::banded::SymBanded;
 use crate::numerics::landscape::Landscape;
-use crate::numerics::wide;
+use crate::numerics::wide::on_avx2;
 use crate::physics::surface::{ENTRIES, JET};
 
 /// Fields of a surface landscape (`r, ψ, z` for the pellicle).
@@ -241,26 +241,10 @@ impl<D: SurfaceDensity> TensorLandscape<D> {
         hess: &mut SymBanded,
         any: bool,
     ) -> Option<f64> {
-        #[cfg(target_arch = "x86_64")]
-        if wide::avx2() {
-            // SAFETY: the CPU has AVX2 (`wide::avx2`).
-            return unsafe { self.evaluate_hessian_avx2(x, grad, hess, any) };
-        }
-        self.evaluate_hessian_here(x, grad, hess, any)
-    }
-
-    /// [`TensorLandscape::evaluate_hessian`] compiled for AVX2 (the
-    /// density's Hessian with it, inlined): the same bits, faster.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn evaluate_hessian_avx2(
-        &self,
-        x: &[f64],
-        grad: &mut [f64],
-        hess: &mut SymBanded,
-        any: bool,
-    ) -> Option<f64> {
-        self.evaluate_hessian_here(x, grad, hess, any)
+        let this = self;
+        on_avx2!(<D: SurfaceDensity> TensorLandscape::<D>::evaluate_hessian_here,
+            (this: &TensorLandscape<D>, x: &[f64], grad: &mut [f64], hess: &mut SymBanded, any: bool)
+                -> Option<f64>)
     }
 
     /// [`TensorLandscape::evaluate_hessian`] for the instructions of its

@@ -33,12 +33,15 @@ fn detected() -> bool {
 /// through a copy compiled for AVX2 where [`avx2`] says so (`here` is
 /// inlined into it and built with the wider instructions), else directly:
 /// `on_avx2!(here, (a: &[f64], b: usize) -> bool)` in the body of a
-/// function with `a` and `b` in scope (`here` a path without `Self`).
+/// function with `a` and `b` in scope (`here` a path without `Self`; a
+/// method by its type's path, its receiver the first argument); with one
+/// type parameter of the caller's, `on_avx2!(<D: Bound> Type::<D>::here,
+/// (this: &Type<D>, …) -> R)`.
 macro_rules! on_avx2 {
-    ($here:path, ($($arg:ident: $ty:ty),*) -> $ret:ty) => {{
+    ($(<$g:ident: $bound:path>)? $here:path, ($($arg:ident: $ty:ty),*) -> $ret:ty) => {{
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2")]
-        fn wide($($arg: $ty),*) -> $ret {
+        fn wide$(<$g: $bound>)?($($arg: $ty),*) -> $ret {
             $here($($arg),*)
         }
         #[cfg(target_arch = "x86_64")]
