@@ -14,7 +14,7 @@
 //! there before the SIGKILL.
 
 mod common;
-use common::contents::{contents, differences};
+use common::contents::{contents, same_contents};
 use common::{assert_exit, bin, finished, tmpdir, Pause, Rng};
 use pellicle::files::checkpointfile;
 use std::collections::BTreeMap;
@@ -42,25 +42,6 @@ fn neb(scene: &Path, out: &Path) -> Command {
         .arg(out)
         .arg("--no-estimate");
     c
-}
-
-/// Whether the entry `name` of a file's [`contents`] is a wall time (the
-/// history's `seconds`), the one thing a resumed job may write differently.
-fn wall_time(name: &str) -> bool {
-    name.ends_with("/seconds") || name.contains("/seconds@")
-}
-
-/// Asserts that the file `out` holds what `expected` (a [`contents`]) holds,
-/// every object and attribute to the bit but the wall times (`what` names the
-/// run in a failure).
-fn same_contents(expected: &BTreeMap<String, String>, out: &Path, what: &str) {
-    let diff = differences(expected, &contents(out), wall_time);
-    assert!(
-        diff.is_empty(),
-        "{what}: {} entries differ: {:#?}",
-        diff.len(),
-        &diff[..diff.len().min(3)]
-    );
 }
 
 /// Band iterations done so far according to the checkpoint at `path` (none

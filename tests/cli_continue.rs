@@ -312,12 +312,8 @@ fn continue_checkpoint_writes_the_job_at_the_path_named() {
         .unwrap();
     assert_exit(&run, 0);
     assert!(!ck.exists());
-    let diff = common::contents::differences(
-        &common::contents::contents(&reference),
-        &common::contents::contents(&out),
-        |k| k.ends_with("/seconds") || k.contains("/seconds@"),
-    );
-    assert!(diff.is_empty(), "{:?}", &diff[..diff.len().min(3)]);
+    let reference = common::contents::contents(&reference);
+    common::contents::same_contents(&reference, &out, "the resumed branch file");
 }
 
 /// A job that fails (its guess has no shape: a neck deeper than the radius;

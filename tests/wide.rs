@@ -7,14 +7,9 @@
 //! test prints which it compared.
 
 mod common;
-use common::contents::{contents, differences};
+use common::contents::{contents, same_contents};
 use common::{bin, success_stdout, tmpdir};
 use std::path::Path;
-
-/// Whether the entry `name` of a file's contents is a wall time.
-fn wall_time(name: &str) -> bool {
-    name.ends_with("/seconds") || name.contains("/seconds@")
-}
 
 /// Runs `pellicle neb scene -o out`, with `PELLICLE_PORTABLE` set where
 /// `portable`.
@@ -38,13 +33,7 @@ fn same_both_ways(dir: &Path, name: &str, scene: &Path) {
     );
     neb(scene, &wide, false);
     neb(scene, &portable, true);
-    let diff = differences(&contents(&wide), &contents(&portable), wall_time);
-    assert!(
-        diff.is_empty(),
-        "{name}: {} entries differ: {:#?}",
-        diff.len(),
-        &diff[..diff.len().min(3)]
-    );
+    same_contents(&contents(&wide), &portable, name);
 }
 
 /// The 2-D band between the turned twins (n = n_u = 8, with its barrier's

@@ -148,3 +148,23 @@ pub fn differences(
     }
     out
 }
+
+/// Whether the entry `name` of a file's [`contents`] is a wall time (the
+/// history's `seconds`), the one thing two runs of one job may write
+/// differently.
+pub fn wall_time(name: &str) -> bool {
+    name.ends_with("/seconds") || name.contains("/seconds@")
+}
+
+/// Asserts that the file `out` holds what `expected` (a [`contents`]) holds,
+/// every object and attribute to the bit but the wall times (`what` names the
+/// run in a failure).
+pub fn same_contents(expected: &BTreeMap<String, String>, out: &Path, what: &str) {
+    let diff = differences(expected, &contents(out), wall_time);
+    assert!(
+        diff.is_empty(),
+        "{what}: {} entries differ: {:#?}",
+        diff.len(),
+        &diff[..diff.len().min(3)]
+    );
+}
