@@ -39,9 +39,13 @@ REPO = Path(__file__).resolve().parent.parent
 
 
 def machine() -> str:
+    """`lscpu`'s model name and CPU family: a VM's model name can stay the
+    same on hosts of different speed, its family tells them apart."""
     out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
     found = re.search(r"Model name:\s*(.+)", out)
-    return found.group(1).strip() if found else "unknown"
+    family = re.search(r"CPU family:\s*(.+)", out)
+    name = found.group(1).strip() if found else "unknown"
+    return f"{name} (CPU family {family.group(1).strip()})" if family else name
 
 
 def with_keys(text: str, keys: dict[str, str]) -> str:
