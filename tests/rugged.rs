@@ -104,6 +104,33 @@ fn t_1e3_the_lowest_path_between_the_twins_converges_below_the_straight_chain() 
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// At `T = 1e3` the straight band stalls for some `neb.shift` (10.1 here,
+/// on this build: force 1e3 after 271 iterations) and converges for others
+/// (10.0); the minima its dips relax to seed the network all the same, and
+/// the lowest path, and its highest saddle, do not depend on the shift.
+#[test]
+fn t_1e3_the_lowest_path_does_not_depend_on_whether_the_straight_band_stalls() {
+    let dir = common::tmpdir("rugged-t1e3-shift");
+    let barrier = |shift: &str| {
+        let edits = [("T = 1.0", "T = 1000.0"), ("shift = 10.0", shift)];
+        let s = scene(&dir, "shifted", "default", &edits);
+        let f = lowest(&s, &[], &dir.join("low.h5"));
+        let e = attr(&f, "saddle_energy");
+        (e, attr(&f, "forward_barrier"))
+    };
+    let (e0, b0) = barrier("shift = 10.0");
+    let (e1, b1) = barrier("shift = 10.1");
+    assert!(
+        (e0 - e1).abs() <= 1e-8 * e0.abs(),
+        "saddle {e0} at shift 10, {e1} at 10.1"
+    );
+    assert!(
+        (b0 - b1).abs() <= 1e-8 * b0.abs(),
+        "barrier {b0} at shift 10, {b1} at 10.1"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn t_1e4_the_lowest_path_converges_and_is_the_same_both_ways() {
     let dir = common::tmpdir("rugged-t1e4");

@@ -326,6 +326,23 @@ fn relax(
     Ok((minima, segments))
 }
 
+/// The minima the one band of `chain` met where it did not converge (stalled,
+/// or stopped at its cap): its dips relaxed as [`intermediate_minima`] relaxes
+/// a converged band's, in order along it; none for a chain of several
+/// segments or a converged one. A stalled band's dips need not lie on a
+/// minimum energy path, so the chain is not split there, but the minima they
+/// relax to are minima of the landscape: the seeds of a network whose lowest
+/// path may converge where the straight band did not.
+pub fn stalled_minima(segments_of: &dyn Segments, chain: &Chain) -> Vec<Endpoint> {
+    match (&chain.segments[..], &chain.minima[..]) {
+        ([t], [a, b]) if !t.band.converged => intermediate_minima(segments_of, t, a, b)
+            .into_iter()
+            .map(|(_, m)| m)
+            .collect(),
+        _ => vec![],
+    }
+}
+
 /// The interior images of `t`'s band (not its climbing image) whose energy is below
 /// both neighbours' and which relax to a minimum farther than [`DISTINCT`] × the
 /// band's arclength from `a`, `b` and each other: their indices and the minima, in

@@ -107,11 +107,10 @@ pub fn path_on(
     chain::through_on(segments_of, &stops, bands, observer)
 }
 
-/// The network around the minima of `chain` (its images under the scene's
-/// symmetries, bands between neighbours, the minima those meet).
-pub fn around(scene: &Scene, chain: &Chain) -> Result<Graph> {
-    let seeds = chain
-        .minima
+/// The network around `minima` (their images under the scene's symmetries,
+/// bands between neighbours, the minima those meet).
+pub fn around(scene: &Scene, minima: &[Endpoint]) -> Result<Graph> {
+    let seeds = minima
         .iter()
         .map(|m| (m.relaxation.x.clone(), m.origin.clone()))
         .collect();

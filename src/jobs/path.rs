@@ -19,8 +19,10 @@ use crate::scene::Scene;
 /// path ([`lowest::path`]); else the chain from the stored `band` (or the
 /// straight one), with its stiffening stages (each followed by the observer
 /// `stage(factor)` makes; `stages_done` is shown them when they are over),
-/// and where that chain met intermediate minima and the scene asks for it
-/// (`neb.lowest_path`), the lowest path through the network around them. The
+/// and where that chain met intermediate minima (or its band did not converge
+/// and its dips relax to minima, [`chain::stalled_minima`]) and the scene
+/// asks for it (`neb.lowest_path`), the lowest path through the network
+/// around them. The
 /// observer `bar()` makes follows the bands at the scene's moduli.
 #[allow(clippy::too_many_arguments)]
 pub fn run_with(
@@ -37,10 +39,21 @@ pub fn run_with(
         return lowest::path(scene, model, (a, b), graph, bar().as_mut());
     }
     let chain = run(scene, model, a, b, band, stage, stages_done, bar)?;
-    if chain.segments.len() < 2 || !scene.neb.lowest_path {
+    if !scene.neb.lowest_path {
         return Ok(chain);
     }
-    let graph = lowest::around(scene, &chain)?;
+    // the minima the chain passes, or those the dips of a band that did not
+    // converge relax to
+    let seeds = if chain.segments.len() >= 2 {
+        chain.minima.clone()
+    } else {
+        let met = chain::stalled_minima(&chain::Axisymmetric::new(scene, model)?, &chain);
+        if met.is_empty() {
+            return Ok(chain);
+        }
+        [vec![a.clone()], met, vec![b.clone()]].concat()
+    };
+    let graph = lowest::around(scene, &seeds)?;
     match lowest::path(scene, model, (a, b), &graph, bar().as_mut()) {
         Ok(mut low) if low.converged() || !chain.converged() => {
             low.split_iterations += chain.iterations_in_all();
