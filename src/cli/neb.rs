@@ -147,8 +147,11 @@ pub fn run(args: Args) -> Result<Exit> {
 
 /// The bands between `a` and `b` (from the stored `band`, or through the
 /// `network`), each followed by a progress bar and the checkpoint `recorder`;
-/// beside them, the ends' checks against non-axisymmetric modes (the band's
-/// first stage, one movable image, leaves a core free).
+/// beside them, the ends' checks against non-axisymmetric modes on a thread
+/// of their own, one after the other where the job has one thread (the
+/// band's first stage, one movable image, leaves a core free; in the band's
+/// thread pool the checks' parallel modes would take both its threads first
+/// and hold the band's start back until they were done).
 fn bands(
     scene: &Scene,
     model: &Model,
@@ -172,12 +175,9 @@ fn bands(
         let label = format!("band {}", scene.name);
         Checkpointed::boxed(Box::new(BandProgress::new(&label, max_iter)), recorder)
     };
-    let mut ends = None;
-    let ran = rayon::in_place_scope(|s| {
-        s.spawn(|_| {
-            ends =
-                crate::jobs::stability::check_ends(scene, model, &a.relaxation.x, &b.relaxation.x);
-        });
+    let check =
+        || crate::jobs::stability::check_ends_aside(scene, model, &a.relaxation.x, &b.relaxation.x);
+    let run = || {
         crate::jobs::path::run_with(
             scene,
             model,
@@ -188,8 +188,19 @@ fn bands(
             &mut stages_done,
             &mut bar,
         )
-    });
-    (ran, ends)
+    };
+    if rayon::current_num_threads() == 1 {
+        let ends = check();
+        return (run(), ends);
+    }
+    std::thread::scope(|t| {
+        let ends = t.spawn(check);
+        let ran = run();
+        let ends = ends
+            .join()
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        (ran, ends)
+    })
 }
 
 /// `neb --adapt`: the band on knots adapted to its endpoints and its barrier

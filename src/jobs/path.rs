@@ -46,6 +46,8 @@ pub fn run_with(
     // converge relax to
     let seeds = if chain.segments.len() >= 2 {
         chain.minima.clone()
+    } else if chain.converged() {
+        return Ok(chain);
     } else {
         let met = chain::stalled_minima(&chain::Axisymmetric::new(scene, model)?, &chain);
         if met.is_empty() {
