@@ -188,9 +188,10 @@ pub struct NebScene {
     /// all of them (default true).
     pub grow: bool,
     /// `neb.lowest_path` (default true): where the band between the two
-    /// endpoints meets intermediate minima, the path reported is the lowest
+    /// endpoints meets intermediate minima (or does not converge and its dips
+    /// relax to minima other than its ends), the path reported is the lowest
     /// through the network of the minima it met ([`crate::jobs::lowest`]),
-    /// not the chain the straight band split into.
+    /// not the chain the straight band split into (or the band).
     pub lowest_path: bool,
     pub preconditioner: BandPreconditioner,
 }
