@@ -175,8 +175,7 @@ fn bands(
         let label = format!("band {}", scene.name);
         Checkpointed::boxed(Box::new(BandProgress::new(&label, max_iter)), recorder)
     };
-    let check =
-        || crate::jobs::stability::check_ends_aside(scene, model, &a.relaxation.x, &b.relaxation.x);
+    let (x, y) = (&a.relaxation.x, &b.relaxation.x);
     let run = || {
         crate::jobs::path::run_with(
             scene,
@@ -190,11 +189,11 @@ fn bands(
         )
     };
     if rayon::current_num_threads() == 1 {
-        let ends = check();
+        let ends = crate::jobs::stability::check_ends(scene, model, x, y);
         return (run(), ends);
     }
     std::thread::scope(|t| {
-        let ends = t.spawn(check);
+        let ends = t.spawn(|| crate::jobs::stability::check_ends_aside(scene, model, x, y));
         let ran = run();
         let ends = ends
             .join()

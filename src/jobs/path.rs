@@ -22,8 +22,8 @@ use crate::scene::Scene;
 /// and where that chain met intermediate minima (or its band did not converge
 /// and its dips relax to minima, [`chain::stalled_minima`]) and the scene
 /// asks for it (`neb.lowest_path`), the lowest path through the network
-/// around them. The
-/// observer `bar()` makes follows the bands at the scene's moduli.
+/// around them. The observer `bar()` makes follows the bands at the scene's
+/// moduli.
 #[allow(clippy::too_many_arguments)]
 pub fn run_with(
     scene: &Scene,
