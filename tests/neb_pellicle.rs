@@ -417,8 +417,10 @@ fn the_default_saddle_is_the_minimum_of_family_c() {
 }
 
 /// The whole `neb` job (endpoints relaxed at the same time, the band, the
-/// refinement, the barrier estimate with its parallel parts, the images sampled
-/// in parallel) writes the same numbers to the bit with one thread as with two.
+/// refinement, the barrier estimate with its parallel parts and, with two
+/// threads, its start relaxed on the bisected knots beside the band, the
+/// checks and the estimate side by side, the images sampled in parallel)
+/// writes the same numbers to the bit with one thread as with two.
 #[test]
 fn the_whole_neb_job_does_not_depend_on_the_thread_count() {
     let dir = common::tmpdir("threads");
@@ -450,7 +452,12 @@ fn the_whole_neb_job_does_not_depend_on_the_thread_count() {
             .unwrap()
             .to_bits()
     };
-    for name in ["saddle_energy", "forward_barrier", "barrier_error_estimate"] {
+    for name in [
+        "saddle_energy",
+        "forward_barrier",
+        "barrier_error_estimate",
+        "bisected_forward_barrier",
+    ] {
         assert_eq!(attr(&f1, name), attr(&f2, name), "{name}");
     }
     assert_eq!(f1.dataset("images/image").unwrap().size(), 17);

@@ -119,12 +119,12 @@ pub fn run(args: Args) -> Result<Exit> {
             return auto_adapted(&scene, &job, err, &out);
         }
     }
-    let (ran, ends) = bands(
+    let (ran, aside) = bands(
         &scene,
         &model,
         (&a, &b),
         (band, network.as_ref()),
-        &recorder,
+        (&recorder, job.estimate),
     );
     let chain = match ran {
         Err(Error::Stopped) => return Ok(Exit::Stopped),
@@ -134,10 +134,13 @@ pub fn run(args: Args) -> Result<Exit> {
     testhook::reached("bands-done");
     // a failed check of the ends is made again beside the saddle's, which
     // then reports it
-    let ends = ends.and_then(Result::ok);
+    let ends = aside.ends.and_then(Result::ok);
     let code = finish_neb(&out, &scene, &model, (&chain, ends), || {
         job.estimate
-            .then(|| crate::jobs::adapt::chain_barrier_estimate(&scene, &model, &chain))
+            .then(|| {
+                let ahead = aside.fine_start.as_ref();
+                crate::jobs::adapt::chain_barrier_estimate(&scene, &model, &chain, ahead)
+            })
             .flatten()
     })?;
     // the path file is written: the checkpoint has served
@@ -145,20 +148,32 @@ pub fn run(args: Args) -> Result<Exit> {
     Ok(code)
 }
 
+/// What is made beside the bands: the ends' checks against non-axisymmetric
+/// modes, and the start's relaxation on the bisected knots that the
+/// barrier's error estimate needs.
+struct Aside {
+    ends: Option<Result<EndChecks>>,
+    fine_start: Option<crate::jobs::adapt::FineStart>,
+}
+
 /// The bands between `a` and `b` (from the stored `band`, or through the
 /// `network`), each followed by a progress bar and the checkpoint `recorder`;
-/// beside them, the ends' checks against non-axisymmetric modes on a thread
-/// of their own, one after the other where the job has one thread (the
-/// band's first stage, one movable image, leaves a core free; in the band's
-/// thread pool the checks' parallel modes would take both its threads first
-/// and hold the band's start back until they were done).
+/// beside them the ends' checks and, where the job makes the barrier's error
+/// `estimate` and has more than one thread, the start's relaxation on the
+/// bisected knots ([`Aside`]), on a thread of their own in a pool of one
+/// thread, which first starts the HDF5 library for the path file's writer
+/// (the band's first stage, one movable image, leaves a core free; in
+/// the band's thread pool the checks' parallel modes would take both its
+/// threads first and hold the band's start back until they were done). A job
+/// of one thread checks the ends first, and relaxes the start for the
+/// estimate only when the band has converged (the same bits either way).
 fn bands(
     scene: &Scene,
     model: &Model,
     (a, b): (&transition::Endpoint, &transition::Endpoint),
     (band, network): (Option<Vec<Vec<f64>>>, Option<&crate::jobs::lowest::Graph>),
-    recorder: &crate::control::checkpoints::Shared,
-) -> (Result<crate::jobs::chain::Chain>, Option<Result<EndChecks>>) {
+    (recorder, estimate): (&crate::control::checkpoints::Shared, bool),
+) -> (Result<crate::jobs::chain::Chain>, Aside) {
     use crate::control::checkpoints::Checkpointed;
     use crate::numerics::neb::BandObserver;
     let max_iter = scene.neb.settings.max_iter;
@@ -188,17 +203,34 @@ fn bands(
             &mut bar,
         )
     };
+    let ends = || crate::jobs::stability::check_ends(scene, model, x, y);
     if rayon::current_num_threads() == 1 {
-        let ends = crate::jobs::stability::check_ends(scene, model, x, y);
-        return (run(), ends);
+        let ends = ends();
+        let fine_start = None;
+        return (run(), Aside { ends, fine_start });
     }
+    let aside = || {
+        // the path file's writer then finds the library started
+        crate::files::h5::warm();
+        Aside {
+            ends: ends(),
+            fine_start: estimate
+                .then(|| crate::jobs::adapt::fine_start(scene, model, x))
+                .flatten(),
+        }
+    };
     std::thread::scope(|t| {
-        let ends = t.spawn(|| crate::jobs::stability::check_ends_aside(scene, model, x, y));
+        let aside = t.spawn(
+            || match rayon::ThreadPoolBuilder::new().num_threads(1).build() {
+                Ok(pool) => pool.install(aside),
+                Err(_) => aside(),
+            },
+        );
         let ran = run();
-        let ends = ends
+        let aside = aside
             .join()
             .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-        (ran, ends)
+        (ran, aside)
     })
 }
 
@@ -244,7 +276,7 @@ pub fn finish_neb(
     scene: &Scene,
     model: &Model,
     (chain, ends): (&crate::jobs::chain::Chain, Option<EndChecks>),
-    estimate: impl FnOnce() -> Option<Result<crate::jobs::adapt::BarrierEstimate>>,
+    estimate: impl FnOnce() -> Option<Result<crate::jobs::adapt::BarrierEstimate>> + Send,
 ) -> Result<Exit> {
     // the checks run while the file's images are written
     let checks = || match crate::jobs::stability::check_path(scene, model, chain, ends) {

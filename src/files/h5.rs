@@ -442,6 +442,15 @@ fn finite(
     raw::dataset(group, name, raw::Values::F64(data), shape)
 }
 
+/// Starts the HDF5 library (the first call into it does, which takes a
+/// large part of a millisecond: docs/benchmarks.md), so that a job can pay
+/// for it on a thread that has a core to itself rather than in its writer;
+/// later calls cost nothing. A library that cannot start is reported where
+/// a file is written.
+pub fn warm() {
+    let _ = hdf5::plist::FileAccess::try_new();
+}
+
 /// The temporary file beside `path` that the process `pid` writes before it
 /// replaces `path` ([`write_atomically`]): `.NAME.tmp-PID`.
 pub fn temporary(path: &Path, pid: u32) -> PathBuf {

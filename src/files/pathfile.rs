@@ -251,8 +251,8 @@ pub fn read_band(path: &Path, scene: &Scene, model: &Model) -> Result<Vec<Vec<f6
 /// failed); returns the checks and the estimate. The images are sampled
 /// first (in parallel); then the file is written on a thread of its own (HDF5
 /// writes on one thread and this one uses no thread pool) while `checks` and
-/// then `estimate` run on the calling thread (their parallel parts on the
-/// pool), and their groups and attributes are written last.
+/// `estimate` run side by side on the pool, and their groups and attributes
+/// are written last.
 pub fn write_path<C, E>(
     path: &Path,
     scene: &Scene,
@@ -261,8 +261,8 @@ pub fn write_path<C, E>(
     (checks, estimate): (C, E),
 ) -> Result<(StateChecks, Option<Result<BarrierEstimate>>)>
 where
-    C: FnOnce() -> StateChecks,
-    E: FnOnce() -> Option<Result<BarrierEstimate>>,
+    C: FnOnce() -> StateChecks + Send,
+    E: FnOnce() -> Option<Result<BarrierEstimate>> + Send,
 {
     let sampled = sample_images(scene, model, chain)?;
     let (checked_tx, checked_rx) = std::sync::mpsc::channel();
@@ -284,14 +284,24 @@ where
             };
             write_with(path, scene, model, chain, sampled, (checked, made))
         });
-        let checks = checks();
-        // the writer's receivers live until they have received (or failed)
-        let _ = checked_tx.send(checks.clone());
-        let made = estimate();
-        let _ = made_tx.send(made.as_ref().map(|e| match e {
-            Ok(e) => Ok(e.clone()),
-            Err(why) => Err(why.to_string()),
-        }));
+        // the checks and the estimate are independent: side by side, each
+        // sent to the writer when it is made (the writer's receivers live
+        // until they have received, or failed)
+        let (checks, made) = rayon::join(
+            move || {
+                let checks = checks();
+                let _ = checked_tx.send(checks.clone());
+                checks
+            },
+            move || {
+                let made = estimate();
+                let _ = made_tx.send(made.as_ref().map(|e| match e {
+                    Ok(e) => Ok(e.clone()),
+                    Err(why) => Err(why.to_string()),
+                }));
+                made
+            },
+        );
         writer
             .join()
             .unwrap_or_else(|panic| std::panic::resume_unwind(panic))

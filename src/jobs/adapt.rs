@@ -306,15 +306,58 @@ pub struct BarrierEstimate {
     pub indicators: Vec<f64>,
 }
 
+/// A band's start relaxed on its knots with every span bisected: the part
+/// of the barrier estimate that needs the start alone, made ahead (beside
+/// the band, where a core is free) by [`fine_start`].
+pub struct FineStart {
+    /// The start (free coefficients of the coarse model) it was relaxed from.
+    from: Vec<f64>,
+    /// Its relaxation on the bisected knots; `None` where that failed (the
+    /// estimate then relaxes it again and reports why).
+    relaxed: Option<Relaxation>,
+}
+
+impl FineStart {
+    /// The relaxation made ahead, where it was made from `start` (the same
+    /// bits) and succeeded.
+    fn of(ahead: Option<&FineStart>, start: &[f64]) -> Option<Relaxation> {
+        let same = |f: &&FineStart| {
+            f.from.len() == start.len()
+                && f.from
+                    .iter()
+                    .zip(start)
+                    .all(|(a, b)| a.to_bits() == b.to_bits())
+        };
+        ahead.filter(same).and_then(|f| f.relaxed.clone())
+    }
+}
+
+/// The start `start` (free coefficients of `model`) relaxed on the knots with
+/// every span bisected, as the barrier estimate relaxes it; `None` where the
+/// scene makes no bisection estimate.
+pub fn fine_start(scene: &Scene, model: &Model, start: &[f64]) -> Option<FineStart> {
+    bisection_applies(scene).ok()?;
+    let all: Vec<usize> = (0..model.basis().knots.spans()).collect();
+    let relaxed = bisected(scene, model, start, &all)
+        .and_then(|(s, m, a)| relax(&s, &m, a))
+        .ok();
+    Some(FineStart {
+        from: start.to_vec(),
+        relaxed,
+    })
+}
+
 /// See [`BarrierEstimate`]; `saddle` and `start` are free coefficients of
-/// `model`, `mode` the saddle's unstable mode, `barrier` the band's.
+/// `model`, `mode` the saddle's unstable mode, `barrier` the band's; the
+/// start's relaxation on the bisected knots taken from `ahead` where it was
+/// made from `start` ([`fine_start`]).
 pub fn barrier_estimate(
     scene: &Scene,
     model: &Model,
-    saddle: &[f64],
-    mode: &[f64],
+    (saddle, mode): (&[f64], &[f64]),
     start: &[f64],
     barrier: f64,
+    ahead: Option<&FineStart>,
 ) -> Result<BarrierEstimate> {
     bisection_applies(scene)?;
     let all: Vec<usize> = (0..model.basis().knots.spans()).collect();
@@ -328,22 +371,24 @@ pub fn barrier_estimate(
         .collect();
     let a = carry(model, &fine_model, &all, start);
     let metric = crate::jobs::transition::metric(&fine_scene, &fine_model)?;
+    let refine = || {
+        crate::numerics::neb::refine::refine(
+            fine_model.landscape(),
+            metric.as_ref(),
+            &s,
+            &direction,
+            crate::jobs::transition::SADDLE_TOL,
+            scene.neb.settings.max_step,
+            crate::jobs::transition::SADDLE_MAX_ITER,
+        )
+    };
     // the saddle's refinement and the start's relaxation are independent: in
-    // parallel (each deterministic, so the result does not depend on threads)
-    let (refined, start) = rayon::join(
-        || {
-            crate::numerics::neb::refine::refine(
-                fine_model.landscape(),
-                metric.as_ref(),
-                &s,
-                &direction,
-                crate::jobs::transition::SADDLE_TOL,
-                scene.neb.settings.max_step,
-                crate::jobs::transition::SADDLE_MAX_ITER,
-            )
-        },
-        || relax(&fine_scene, &fine_model, a.clone()),
-    );
+    // parallel (each deterministic, so the result does not depend on threads
+    // nor on whether the start was relaxed ahead)
+    let (refined, start) = match FineStart::of(ahead, start) {
+        Some(relaxed) => (refine(), Ok(relaxed)),
+        None => rayon::join(refine, || relax(&fine_scene, &fine_model, a.clone())),
+    };
     let refined = refined.ok_or_else(|| {
         Error::Shape(
             "the saddle carried over to the bisected knots is outside the landscape".into(),
@@ -387,6 +432,7 @@ pub fn chain_barrier_estimate(
     scene: &Scene,
     model: &Model,
     chain: &crate::jobs::chain::Chain,
+    ahead: Option<&FineStart>,
 ) -> Option<Result<BarrierEstimate>> {
     let t = &chain.whole;
     if !(chain.converged() && chain.first_order()) {
@@ -397,20 +443,20 @@ pub fn chain_barrier_estimate(
         barrier_estimate(
             scene,
             model,
-            &t.band.images[t.saddle.image],
-            &t.saddle.unstable_mode,
+            (&t.band.images[t.saddle.image], &t.saddle.unstable_mode),
             &t.band.images[0],
             t.profile.forward_barrier,
+            ahead,
         )
     });
     Some(match direct {
         Some(Ok(e)) => Ok(e),
-        Some(Err(first)) => band_estimate(scene, model, chain).map_err(|second| {
+        Some(Err(first)) => band_estimate(scene, model, chain, ahead).map_err(|second| {
             Error::Solver(format!(
                 "{first}; the band continued on the bisected knots: {second}"
             ))
         }),
-        None => band_estimate(scene, model, chain),
+        None => band_estimate(scene, model, chain, ahead),
     })
 }
 
@@ -425,6 +471,7 @@ pub fn band_estimate(
     scene: &Scene,
     model: &Model,
     chain: &crate::jobs::chain::Chain,
+    ahead: Option<&FineStart>,
 ) -> Result<BarrierEstimate> {
     bisection_applies(scene)?;
     let highest = (0..chain.segments.len())
@@ -477,7 +524,10 @@ pub fn band_estimate(
         )));
     }
     // the chain's start on the bisected knots (the segment may start later)
-    let first = relax(&fine_scene, &fine_model, fine_start.clone())?;
+    let first = match FineStart::of(ahead, start) {
+        Some(relaxed) => relaxed,
+        None => relax(&fine_scene, &fine_model, fine_start.clone())?,
+    };
     let saddle = &t.band.images[t.saddle.image];
     let fine_barrier = t.saddle.energy - first.energy;
     let barrier = chain.whole.profile.forward_barrier;
@@ -568,7 +618,7 @@ pub fn adapt_band(
             converged,
             reason,
         };
-        let e = match chain_barrier_estimate(&scene, &model, &chain) {
+        let e = match chain_barrier_estimate(&scene, &model, &chain, None) {
             Some(Ok(e)) => e,
             // the band stands; only its error is unknown
             Some(Err(err)) => {

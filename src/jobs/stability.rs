@@ -198,25 +198,6 @@ pub fn check_ends(
     (scene.stability.modes > 0).then(|| ends_checked(scene, model, start, end))
 }
 
-/// [`check_ends`] on a thread pool of its own of one thread (its modes one
-/// after the other), for a caller that runs it beside work in the global
-/// pool: the global pool's threads are then left to that work. On the
-/// global pool where the pool of one thread cannot be made.
-pub fn check_ends_aside(
-    scene: &Scene,
-    model: &Model,
-    start: &[f64],
-    end: &[f64],
-) -> Option<Result<EndChecks>> {
-    if scene.stability.modes == 0 {
-        return None;
-    }
-    match rayon::ThreadPoolBuilder::new().num_threads(1).build() {
-        Ok(pool) => pool.install(|| check_ends(scene, model, start, end)),
-        Err(_) => check_ends(scene, model, start, end),
-    }
-}
-
 /// [`check_ends`] on a scene that asks for the check.
 fn ends_checked(scene: &Scene, model: &Model, start: &[f64], end: &[f64]) -> Result<EndChecks> {
     let twins = is_mirror_image(model, start, end);
