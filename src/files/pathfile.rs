@@ -248,11 +248,12 @@ pub fn read_band(path: &Path, scene: &Scene, model: &Model) -> Result<Vec<Vec<f6
 /// unless the band met intermediate minima), the `stability` group of the
 /// checks that `checks` makes (none: no group), with the barrier's error
 /// estimate that `estimate` makes (`None`: none made; `Err`: making it
-/// failed); returns the checks and the estimate. The images are sampled
-/// first (in parallel); then the file is written on a thread of its own (HDF5
-/// writes on one thread and this one uses no thread pool) while `checks` and
-/// `estimate` run side by side on the pool, and their groups and attributes
-/// are written last.
+/// failed); returns the checks and the estimate. The file is written on a
+/// thread of its own (HDF5 writes on one thread and this one uses no thread
+/// pool), which starts with what needs no samples while the images are
+/// sampled on the pool (in parallel; a singular image is then the error, and
+/// the file is not written); then `checks` and `estimate` run side by side
+/// on the pool, and their groups and attributes are written last.
 pub fn write_path<C, E>(
     path: &Path,
     scene: &Scene,
@@ -264,14 +265,19 @@ where
     C: FnOnce() -> StateChecks + Send,
     E: FnOnce() -> Option<Result<BarrierEstimate>> + Send,
 {
-    let sampled = sample_images(scene, model, chain)?;
+    let (sampled_tx, sampled_rx) = std::sync::mpsc::channel();
     let (checked_tx, checked_rx) = std::sync::mpsc::channel();
     let (made_tx, made_rx) = std::sync::mpsc::channel();
     std::thread::scope(|s| {
-        let sampled = &sampled;
         let writer = s.spawn(move || {
-            // a check or an estimate that panicked leaves no file (the panic
-            // goes on below)
+            // images that could not be sampled, or a check or an estimate
+            // that panicked, leave no file (the error or the panic goes on
+            // below)
+            let sampled = || {
+                sampled_rx
+                    .recv()
+                    .map_err(|_| hdf5::Error::from("the images were not sampled".to_string()))
+            };
             let checked = || {
                 checked_rx.recv().map_err(|_| {
                     hdf5::Error::from("the stability checks did not finish".to_string())
@@ -282,8 +288,17 @@ where
                     hdf5::Error::from("the barrier's error estimate did not finish".to_string())
                 })
             };
-            write_with(path, scene, model, chain, sampled, (checked, made))
+            write_with(path, scene, model, chain, (sampled, checked, made))
         });
+        match sample_images(scene, model, chain) {
+            // the writer's receivers live until they have received (or failed)
+            Ok(sampled) => drop(sampled_tx.send(sampled)),
+            Err(e) => {
+                drop((sampled_tx, checked_tx, made_tx));
+                let _ = writer.join();
+                return Err(e);
+            }
+        }
         // the checks and the estimate are independent: side by side, each
         // sent to the writer when it is made (the writer's receivers live
         // until they have received, or failed)
@@ -310,8 +325,7 @@ where
 }
 
 /// Each image's energy terms and samples (in parallel): a singular image is an
-/// error before anything is written (the first such image's, whatever the
-/// number of threads).
+/// error (the first such image's, whatever the number of threads).
 fn sample_images(
     scene: &Scene,
     model: &Model,
@@ -335,15 +349,16 @@ fn sample_images(
         .collect()
 }
 
-/// [`write_path`]'s file with the images' `sampled` terms and samples and the
-/// estimate that `estimate` returns when the rest is written.
+/// [`write_path`]'s file: what needs no samples first, then the images'
+/// terms and samples that `sampled` returns, then the checks and the
+/// estimate that `checked` and `estimate` return.
 fn write_with(
     path: &Path,
     scene: &Scene,
     model: &Model,
     chain: &Chain,
-    sampled: &[([f64; 6], samples::Samples)],
-    (checked, estimate): (
+    (sampled, checked, estimate): (
+        impl FnOnce() -> hdf5::Result<Vec<([f64; 6], samples::Samples)>>,
         impl FnOnce() -> hdf5::Result<StateChecks>,
         impl FnOnce() -> hdf5::Result<Option<std::result::Result<BarrierEstimate, String>>>,
     ),
@@ -354,7 +369,14 @@ fn write_with(
             write_root(file, scene, chain)?;
             write_spline(file, model)?;
             write_path_group(file, t)?;
+            write_chain(file, chain)?;
+            if !chain.stiffening.is_empty() {
+                write_stiffening(file, scene, &chain.stiffening)?;
+            }
+            write_saddle(file, t)?;
+            write_history(file, &t.band.history)?;
             let xs: Vec<&[f64]> = t.band.images.iter().map(|x| &x[..]).collect();
+            let sampled = sampled()?;
             let sampled: Vec<([f64; 6], &samples::Samples)> =
                 sampled.iter().map(|(b, s)| (*b, s)).collect();
             write_images(
@@ -365,12 +387,6 @@ fn write_with(
                 &sampled,
                 scene.output.surfaces_of(SurfaceFile::Path),
             )?;
-            write_chain(file, chain)?;
-            if !chain.stiffening.is_empty() {
-                write_stiffening(file, scene, &chain.stiffening)?;
-            }
-            write_saddle(file, t)?;
-            write_history(file, &t.band.history)?;
             let checks = checked()?;
             let states: Vec<(&str, &Stability, bool)> = checks
                 .iter()
