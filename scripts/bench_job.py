@@ -22,7 +22,11 @@ n_u = 16, n_v = 32:
     python scripts/bench_job.py r=configs/surface/bent.toml@discretization.n=32 \\
         --command "relax --guess twist:2" --runs 11
 
-The binary is $PELLICLE_BIN (default target/release/pellicle).
+The binary is $PELLICLE_BIN (default target/release/pellicle), or a
+variant's own `%PELLICLE_BIN=PATH`: two builds compared run by run, e.g.
+
+    python scripts/bench_job.py old=configs/default.toml%PELLICLE_BIN=/tmp/old \
+        new=configs/default.toml --runs 31
 """
 import argparse
 import os
@@ -108,7 +112,7 @@ def main() -> None:
         times = {name: [] for name, _, _, _ in variants}
         for k in range(args.runs + 1):
             for name, scene, threads, env in variants:
-                t = run(binary, command, scene, threads, env, work / f"{name}.h5")
+                t = run(env.get("PELLICLE_BIN", binary), command, scene, threads, env, work / f"{name}.h5")
                 if k > 0:
                     times[name].append(t)
     print(f"machine: {machine()}, {os.cpu_count()} CPUs; `{args.command}`, {args.runs} runs each, interleaved")
