@@ -37,7 +37,7 @@ def files(tmp_path_factory):
                      .replace("samples_u = 65", "samples_u = 9")
                      .replace("images = 15", "images = 7"))
     out = {k: d / f"{k}.h5" for k in ["shape", "path", "branch", "network", "surface", "surface_path", "surface_branch",
-                                        "surface_network"]}
+                                        "surface_network", "surface_adapted"]}
     bent = d / "bent.toml"
     bent.write_text((REPO / "configs/surface/bent.toml").read_text()
                     .replace("samples_v = 101", "samples_v = 21")
@@ -53,6 +53,7 @@ def files(tmp_path_factory):
     jobs = [
         ("relax", scene, "--guess", "twist:1", "-o", out["shape"]),
         ("relax", bent, "--guess", "twist:2", "-o", out["surface"]),
+        ("relax", bent_band, "--guess", "twist:2", "--adapt", "1e-4", "-o", out["surface_adapted"]),
         ("neb", scene, "--no-estimate", "-o", out["path"]),
         ("neb", bent_band, "-o", out["surface_path"]),
         ("continue", bent_band, "--param", "spontaneous.around.0.cos", "--from", "0.05", "--to", "0.4",
@@ -87,7 +88,7 @@ def datasets(group):
 
 
 KINDS = ["shape", "path", "branch", "network", "converge", "summary", "surface", "surface_path", "surface_branch",
-         "surface_converge", "surface_network"]
+         "surface_converge", "surface_network", "surface_adapted"]
 
 
 @pytest.mark.parametrize("kind", KINDS)

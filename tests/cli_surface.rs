@@ -3,9 +3,9 @@
 //! bent minimum certified by the 2-D Hessian's inertia and the finer rule;
 //! its shape file holds the 2-D coefficients and samples (their energy
 //! density integrated independently gives the energy), and reads back as a
-//! guess; the guesses `mode:M:A[:BASE]`, axisymmetric shapes and bad ones;
-//! every command that does not take a 2-D scene yet refuses it naming
-//! `discretization.n_u`.
+//! guess; the guesses `mode:M:A[:BASE]`, axisymmetric shapes and bad ones
+//! (`relax --adapt`: tests/surface_adapt.rs; what `neb` refuses on a 2-D
+//! scene: tests/cli_surface_neb.rs).
 
 mod common;
 
@@ -267,23 +267,6 @@ fn bad_guesses_are_refused_by_name() {
             "{guess}: {e}"
         );
         assert!(!out.exists());
-    }
-}
-
-/// Every command that does not take a 2-D scene yet refuses it naming
-/// `discretization.n_u`, exit 1, instead of ignoring `n_u`: `relax
-/// --adapt` (`neb`'s refusals: tests/cli_surface_neb.rs; `converge` and
-/// `minima` take 2-D scenes: tests/cli_surface_converge.rs,
-/// tests/cli_surface_minima.rs).
-#[test]
-fn commands_without_2d_support_refuse_by_name() {
-    let dir = common::tmpdir("cli-surface-refuse");
-    let out = dir.join("out.h5");
-    for args in [vec!["relax", BENT, "--adapt", "1e-3"]] {
-        let run = common::run_to(&args, &out);
-        let e = common::assert_exit(&run, 1);
-        assert!(e.contains("`discretization.n_u`"), "{args:?}: {e}");
-        assert!(!out.exists(), "{args:?}");
     }
 }
 

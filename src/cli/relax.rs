@@ -10,7 +10,7 @@ use crate::jobs::relax::RelaxedShape;
 use crate::model::samples;
 use crate::scene::{resources, Scene};
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// What `relax` is asked.
 #[derive(clap::Args, serde::Serialize, Clone, Debug, PartialEq)]
@@ -51,7 +51,7 @@ pub fn run(args: Args) -> Result<Exit> {
     let scene = Scene::load(&scene_path)?;
     resources::check(&scene, resources::Job::Shape)?;
     if scene.discretization.around.is_some() {
-        return run_surface(&scene, guess, output, (adapt.is_some(), estimate));
+        return run_surface(&scene, guess, output, (adapt, estimate));
     }
     let guess = shapefile::guess(guess)?;
     let out = output.unwrap_or_else(|| PathBuf::from(&scene.output.path));
@@ -236,17 +236,10 @@ fn run_surface(
     scene: &Scene,
     guess: &str,
     output: Option<PathBuf>,
-    (adapt, estimate): (bool, bool),
+    (adapt, estimate): (Option<(f64, usize)>, bool),
 ) -> Result<Exit> {
     use crate::files::surfaceshape;
     use crate::jobs::surface::{self, NamedSurface};
-    if adapt {
-        return Err(crate::error::Error::Scene {
-            file: scene.name.clone(),
-            key: "discretization.n_u".into(),
-            reason: "relax --adapt does not adapt the knots of shapes without axial symmetry yet: run relax without --adapt".into(),
-        });
-    }
     let named: NamedSurface = guess.parse()?;
     let guess = surfaceshape::resolve(
         named,
@@ -254,18 +247,85 @@ fn run_surface(
         &crate::model::surface::SurfaceModel::new(scene)?,
     )?;
     let out = output.unwrap_or_else(|| PathBuf::from(&scene.output.path));
+    if let Some((tol, max_n)) = adapt {
+        return run_surface_adapted(scene, &guess, &out, (tol, max_n));
+    }
     let spinner = Spinner::new(&format!("relax {} (surface)", scene.name));
     let r = surface::relax(scene, &guess);
     spinner.finish();
     let r = r?;
-    let rel = &r.relaxation;
     let resolved = r.not_minimum().is_none() && r.rule.turn_warning(r.rule_tolerance).is_none();
     let estimate = (estimate && resolved).then(|| {
         let spinner = Spinner::new(&format!("estimate {} (surface)", scene.name));
-        let e = crate::jobs::surface_estimate::minimum(scene, &r.surface, rel);
+        let e = crate::jobs::surface_estimate::minimum(scene, &r.surface, &r.relaxation);
         spinner.finish();
         e
     });
+    let e = estimate.as_ref().and_then(|e| e.as_ref().ok());
+    write_surface(scene, &r, (&guess, e, None), &out)?;
+    show_estimate(&mut std::io::stdout(), estimate.as_ref(), "raise n and n_u");
+    let _ = writeln!(std::io::stdout(), "wrote {}", out.display());
+    Ok(surface_exit(&r))
+}
+
+/// `relax --adapt tol` on a 2-D scene ([`crate::jobs::surface_adapt`]): a
+/// line per level, the last level's shape file with the levels, the report;
+/// exit status as for a 2-D `relax`, 2 where `max_n` or the resource limits
+/// stopped the refinement short of `tol`.
+fn run_surface_adapted(
+    scene: &Scene,
+    guess: &crate::jobs::surface::SurfaceGuess,
+    out: &Path,
+    (tol, max_n): (f64, usize),
+) -> Result<Exit> {
+    let mut show = |l: &crate::jobs::surface_adapt::SurfaceLevel| {
+        eprintln!("{}", report::surface_level(l));
+    };
+    let a = crate::jobs::surface_adapt::adapt(scene, guess, (tol, max_n), &mut show)?;
+    write_surface(
+        &a.scene,
+        &a.relaxed,
+        (guess, Some(&a.estimate), Some(&a)),
+        out,
+    )?;
+    let mut stdout = std::io::stdout();
+    let _ = writeln!(
+        stdout,
+        "adapt: {} levels, the last n = {}, n_u = {}: estimated relative error {:.2e} ({})",
+        a.levels.len(),
+        a.scene.discretization.n,
+        a.relaxed.surface.n_u(),
+        a.estimate.relative,
+        a.reason
+    );
+    let _ = writeln!(stdout, "wrote {}", out.display());
+    match surface_exit(&a.relaxed) {
+        Exit::Done if !a.converged => {
+            eprintln!(
+                "warning: the refinement stopped short of its tolerance: {}",
+                a.reason
+            );
+            Ok(Exit::NotConverged)
+        }
+        code => Ok(code),
+    }
+}
+
+/// Samples the 2-D state `r` of `scene`, writes its shape file `out` (with
+/// the `guess` it came from, its `estimate` and the `adapted` levels where
+/// made) and prints its report.
+fn write_surface(
+    scene: &Scene,
+    r: &crate::jobs::surface::SurfaceRelaxed,
+    (guess, estimate, adapted): (
+        &crate::jobs::surface::SurfaceGuess,
+        Option<&crate::jobs::outcome::Estimate>,
+        Option<&crate::jobs::surface_adapt::SurfaceAdapted>,
+    ),
+    out: &Path,
+) -> Result<()> {
+    use crate::files::surfaceshape;
+    let rel = &r.relaxation;
     let (nv, nu) = (scene.output.samples_v, scene.output.samples_u);
     let mean = samples::sample(
         scene,
@@ -277,13 +337,14 @@ fn run_surface(
     let s = crate::model::surface_samples::sample(scene, &r.surface, &rel.x, nv, nu)?;
     let record = surfaceshape::SurfaceRecord {
         scene,
-        relaxed: &r,
+        relaxed: r,
         mean_samples: &mean,
         samples: &s,
         guess: guess.to_string(),
-        estimate: estimate.as_ref().and_then(|e| e.as_ref().ok()),
+        estimate,
+        adapted,
     };
-    surfaceshape::write(&out, &record)?;
+    surfaceshape::write(out, &record)?;
     testhook::reached("written");
     let mut stdout = std::io::stdout();
     let _ = write!(
@@ -291,10 +352,8 @@ fn run_surface(
         "{}",
         report::relaxation(scene, rel.x.len(), &guess.to_string(), rel, &r.breakdown)
     );
-    let _ = writeln!(stdout, "{}", report::surface(scene, &r));
-    show_estimate(&mut stdout, estimate.as_ref(), "raise n and n_u");
-    let _ = writeln!(stdout, "wrote {}", out.display());
-    Ok(surface_exit(&r))
+    let _ = writeln!(stdout, "{}", report::surface(scene, r));
+    Ok(())
 }
 
 /// The exit status of a 2-D relaxation, its warnings on stderr (the turned

@@ -754,6 +754,29 @@ pub fn surface(scene: &crate::scene::Scene, r: &crate::jobs::surface::SurfaceRel
     )
 }
 
+/// The line of one level of `relax --adapt` on a 2-D scene: its mesh, energy
+/// and estimate, the energy rises that choose the next level's directions,
+/// and which it refined.
+pub fn surface_level(l: &crate::jobs::surface_adapt::SurfaceLevel) -> String {
+    let rise = |d: Option<f64>| d.map_or("undefined".to_string(), |d| format!("{d:+.2e}"));
+    let next = match l.refined {
+        [true, true] => "; next: n_u doubled and every span along the cell bisected",
+        [true, false] => "; next: n_u doubled",
+        [false, true] => "; next: every span along the cell bisected",
+        [false, false] => "",
+    };
+    format!(
+        "adapt: n = {}, n_u = {}, energy {:.10}, estimated relative error {:.2e}; bisected minimum coarsened around the cell {}, along it {}{next} ({:.1} s)",
+        l.n,
+        l.n_u,
+        l.energy,
+        l.estimate,
+        rise(l.coarsened[0]),
+        rise(l.coarsened[1]),
+        l.seconds
+    )
+}
+
 /// The 2-D lines of a band's report: the highest saddle's order by the 2-D
 /// Hessian's inertia and every image's re-evaluation on the finer rule and
 /// turned.

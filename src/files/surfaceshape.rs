@@ -15,6 +15,7 @@ use crate::files::shapefile::{self, STRAIN_META, U_GRID, V_GRID};
 use crate::jobs::guess::Named;
 use crate::jobs::outcome::Estimate;
 use crate::jobs::surface::{SurfaceRelaxed, RULE_TOLERANCE};
+use crate::jobs::surface_adapt::{SurfaceAdapted, SurfaceLevel};
 use crate::jobs::surface_guess::{NamedSurface, SurfaceGuess};
 use crate::model::samples::Samples;
 use crate::model::surface::SurfaceModel;
@@ -36,6 +37,8 @@ pub struct SurfaceRecord<'a> {
     pub guess: String,
     /// The discretization error estimate, where one was made.
     pub estimate: Option<&'a Estimate>,
+    /// The levels of `relax --adapt`, where the mesh was refined.
+    pub adapted: Option<&'a SurfaceAdapted>,
 }
 
 /// Writes `rec` to `path` atomically.
@@ -58,6 +61,9 @@ fn fill(file: &hdf5::File, rec: &SurfaceRecord) -> hdf5::Result<()> {
     if let Some(e) = rec.estimate {
         shapefile::write_estimate(file, e)?;
     }
+    if let Some(a) = rec.adapted {
+        write_adapt(file, a)?;
+    }
     let axis = &surface.axisymmetric;
     shapefile::write_spline(file, axis)?;
     shapefile::write_energy(file, scene, rel.energy, &r.breakdown)?;
@@ -70,6 +76,78 @@ fn fill(file: &hdf5::File, rec: &SurfaceRecord) -> hdf5::Result<()> {
         stored.then_some(&rec.samples.points[..]),
     )?;
     write_around(file, scene, r, rec.samples)
+}
+
+/// The `adapt` group of `relax --adapt` on a 2-D scene: one row per level
+/// (as an axisymmetric shape file's, with `n_u` and the energy rises that
+/// chose the directions refined).
+fn write_adapt(file: &hdf5::File, a: &SurfaceAdapted) -> hdf5::Result<()> {
+    let g = file.create_group("adapt")?;
+    attr_bool(&g, "converged", a.converged)?;
+    h5::attr_str(&g, "reason", &a.reason)?;
+    attr_f64(&g, "tolerance", a.tolerance)?;
+    attr_f64(&g, "share", crate::jobs::surface_adapt::SHARE)?;
+    type Column = fn(&SurfaceLevel) -> f64;
+    let columns: [(&str, Column, &str, &str); 6] = [
+        (
+            "n",
+            |l| l.n as f64,
+            "1",
+            "coefficients per field along the cell of each level",
+        ),
+        (
+            "n_u",
+            |l| l.n_u as f64,
+            "1",
+            "coefficients per field around the cell of each level",
+        ),
+        (
+            "energy",
+            |l| l.energy,
+            "energy",
+            "minimum energy of each level",
+        ),
+        (
+            "fine_energy",
+            |l| l.fine_energy,
+            "energy",
+            "minimum energy of each level with every span bisected along and around the cell",
+        ),
+        (
+            "estimate",
+            |l| l.estimate,
+            "1",
+            "estimated relative energy error of each level against its bisection",
+        ),
+        (
+            "seconds",
+            |l| l.seconds,
+            "s",
+            "wall time from the start of the refinement to the end of each level",
+        ),
+    ];
+    let m = a.levels.len();
+    for (name, column, units, what) in columns {
+        let values: Vec<f64> = a.levels.iter().map(column).collect();
+        dataset(&g, name, &values, &[("level", m)], units, what)?;
+    }
+    let rises = [
+        ("coarsened_u", "refined_u", "around"),
+        ("coarsened_v", "refined_v", "along"),
+    ];
+    for (k, (name, flag, way)) in rises.into_iter().enumerate() {
+        // stored where every level's is defined (an interpolated state
+        // outside the landscape has none)
+        let values: Option<Vec<f64>> = a.levels.iter().map(|l| l.coarsened[k]).collect();
+        if let Some(values) = values {
+            let what = format!("energy rise of the bisected minimum interpolated back to the level's mesh {way} the cell");
+            dataset(&g, name, &values, &[("level", m)], "energy", &what)?;
+        }
+        let refined: Vec<u8> = a.levels.iter().map(|l| u8::from(l.refined[k])).collect();
+        let what = format!("whether the next level refined the mesh {way} the cell");
+        mask(&g, flag, &refined, "level", &what)?;
+    }
+    Ok(())
 }
 
 /// The group [`GROUP`].

@@ -9,7 +9,8 @@
 //! bands between them ([`minima`]; guess scans [`scan`], the mirror and flip
 //! [`symmetry`]), the check of an axisymmetric state against
 //! non-axisymmetric modes ([`stability`]), turns of 2-D states about the axis
-//! ([`turns`]), a 2-D barrier's error estimate ([`surface_estimate`]), and the studies `converge` and
+//! ([`turns`]), a 2-D barrier's error estimate ([`surface_estimate`]) and the 2-D mesh
+//! refined to a tolerance ([`surface_adapt`]), and the studies `converge` and
 //! `compare`. Jobs read and write no file: a saved shape reaches them read
 //! ([`guess::Guess::Shape`]), and their results go to `files` from the caller.
 
@@ -33,6 +34,7 @@ pub mod stability;
 pub mod stiffen;
 pub mod stiffen_band;
 pub mod surface;
+pub mod surface_adapt;
 pub mod surface_band;
 pub mod surface_branch;
 pub mod surface_estimate;

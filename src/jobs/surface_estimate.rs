@@ -172,7 +172,7 @@ fn bisected(
 }
 
 /// The refusal of a carry whose periodic interpolation is singular.
-fn singular() -> Error {
+pub fn singular() -> Error {
     Error::Solver("the periodic interpolation onto the bisected mesh is singular (rounding)".into())
 }
 
@@ -202,6 +202,25 @@ fn relaxed_on(
 /// change times the Richardson factor of the lower degree, relative to the
 /// bisected energy.
 pub fn minimum(scene: &Scene, surface: &SurfaceModel, rel: &Relaxation) -> Result<Estimate> {
+    Ok(bisected_minimum(scene, surface, rel)?.estimate)
+}
+
+/// The 2-D minimum `rel` of `surface` relaxed on the bisected mesh, and the
+/// estimate [`minimum`] makes of it.
+pub struct Bisected {
+    pub scene: Scene,
+    pub surface: SurfaceModel,
+    /// The relaxed state there (its free coefficients).
+    pub x: Vec<f64>,
+    pub estimate: Estimate,
+}
+
+/// [`minimum`] with the bisected mesh and its relaxed state.
+pub fn bisected_minimum(
+    scene: &Scene,
+    surface: &SurfaceModel,
+    rel: &Relaxation,
+) -> Result<Bisected> {
     let fine_scene = bisected_scene(scene)?;
     let fine = SurfaceModel::new(&fine_scene)?;
     let start = carry(surface, &fine, &rel.x).ok_or_else(singular)?;
@@ -209,10 +228,16 @@ pub fn minimum(scene: &Scene, surface: &SurfaceModel, rel: &Relaxation) -> Resul
     let change = (rel.energy - energy).abs();
     let noise = energy_noise(surface, &rel.x) + energy_noise(&fine, &x);
     let p = scene.discretization.p.min(fine.landscape.u.knots.degree());
-    Ok(Estimate {
+    let estimate = Estimate {
         fine_energy: energy,
         relative: relative(richardson_of(p) * change, energy, noise),
         iterations,
         at_floor: change <= 10.0 * noise,
+    };
+    Ok(Bisected {
+        scene: fine_scene,
+        surface: fine,
+        x,
+        estimate,
     })
 }

@@ -165,6 +165,36 @@ impl Scene {
         }
     }
 
+    /// This 2-D scene on a uniform mesh of `n` coefficients per field along
+    /// the cell and `n_u` around it (`discretization.n`, `discretization.n_u`
+    /// rewritten in the source, comments not kept), validated again as a
+    /// whole: the levels of `relax --adapt` on a surface.
+    pub fn with_mesh(&self, n: usize, n_u: usize) -> Result<Scene> {
+        let fail = |e: String| {
+            Error::Solver(format!(
+                "cannot rewrite scene `{}` with n = {n}, n_u = {n_u}: {e}",
+                self.name
+            ))
+        };
+        let mut table: toml::Table =
+            toml::from_str(&self.source).map_err(|e| fail(e.to_string()))?;
+        let d = table
+            .get_mut("discretization")
+            .and_then(|d| d.as_table_mut())
+            .ok_or_else(|| fail("it has no [discretization] table".into()))?;
+        for (key, value) in [("n", n), ("n_u", n_u)] {
+            let value = i64::try_from(value).map_err(|e| fail(e.to_string()))?;
+            d.insert(key.into(), toml::Value::Integer(value));
+        }
+        table.insert("name".into(), toml::Value::String(self.name.clone()));
+        let text = toml::to_string(&table).map_err(|e| fail(e.to_string()))?;
+        Scene::from_toml(
+            &text,
+            &self.name,
+            &format!("{} with n = {n}, n_u = {n_u}", self.name),
+        )
+    }
+
     /// This scene with the number `value` at the dotted key `key` (as for
     /// [`Scene::value`]), validated again as a whole: an error names the key
     /// and the reason where the value is refused (a negative modulus, an

@@ -1,0 +1,207 @@
+//! `relax --adapt TOL` on a scene with `discretization.n_u` (issue 40): the
+//! mesh refined level by level until the minimum's estimated discretization
+//! error ([`crate::jobs::surface_estimate::minimum`], against every span
+//! bisected along and around the cell) is at most `TOL`.
+//!
+//! The 2-D mesh is uniform in both directions (periodic uniform knots around
+//! the cell, uniform clamped knots along it), so a level refines a whole
+//! direction: `n_u` doubled, every span along the cell bisected, or both.
+//! The choice follows what each direction is worth to the bisected minimum
+//! `x_f` (energy `E_f`): interpolated back to the level's mesh around the
+//! cell, its spans along the cell kept bisected, its energy rises by `ΔE_u`;
+//! interpolated back along the cell, `n_u` kept doubled, by `ΔE_v`. A
+//! direction is refined where its rise is at least [`SHARE`] of the larger
+//! (an axisymmetric state has `ΔE_u` at rounding: only the spans along the
+//! cell are bisected). The next level starts from `x_f` interpolated to its
+//! mesh (`x_f` itself where both directions are refined), and is certified
+//! as every 2-D relaxation is ([`crate::jobs::surface::SurfaceRelaxed`]).
+
+use crate::error::{Error, Result};
+use crate::jobs::outcome::Estimate;
+use crate::jobs::surface::{self, SurfaceGuess, SurfaceRelaxed};
+use crate::jobs::surface_estimate::{bisected_minimum, bisected_scene, carry, singular, Bisected};
+use crate::model::surface::SurfaceModel;
+use crate::numerics::landscape::Landscape;
+use crate::scene::{resources, Scene};
+use std::time::Instant;
+
+/// The least share of the larger energy rise (`ΔE_u` or `ΔE_v`) for which a
+/// direction is refined: a direction worth a quarter of the other is worth
+/// its cost, one worth less is left for a later level.
+pub const SHARE: f64 = 0.25;
+
+/// One level of the refinement.
+#[derive(Clone, Debug)]
+pub struct SurfaceLevel {
+    /// Coefficients per field along the cell (`n`) and around it (`n_u`).
+    pub n: usize,
+    pub n_u: usize,
+    /// The level's minimum energy, and that with every span bisected in both
+    /// directions (energy units).
+    pub energy: f64,
+    pub fine_energy: f64,
+    /// The estimated relative energy error ([`Estimate::relative`]).
+    pub estimate: f64,
+    /// `ΔE_u`, `ΔE_v`: the bisected minimum's energy rise when interpolated
+    /// back to the level's mesh around the cell and along it (energy units;
+    /// `None` where the interpolated state is outside the landscape: that
+    /// direction is refined).
+    pub coarsened: [Option<f64>; 2],
+    /// Whether the next level refined the mesh around the cell and along
+    /// it (neither for the last level).
+    pub refined: [bool; 2],
+    /// Wall time since the start of the refinement [s].
+    pub seconds: f64,
+}
+
+/// The result: the last level's scene (its `n` and `n_u` in the source),
+/// minimum and estimate, every level, and why the refinement stopped.
+pub struct SurfaceAdapted {
+    pub scene: Scene,
+    pub relaxed: SurfaceRelaxed,
+    pub estimate: Estimate,
+    pub levels: Vec<SurfaceLevel>,
+    /// Whether the last level's estimate is at most the tolerance (or at the
+    /// energies' rounding floor).
+    pub converged: bool,
+    pub reason: String,
+    pub tolerance: f64,
+}
+
+/// `relax --adapt tol` of the 2-D scene `scene` from `guess`: levels until
+/// the estimate is at most `tol`, or the next level would have more than
+/// `max_n` coefficients per field in a direction or be beyond the resource
+/// limits (stopped short, with the reason). `show` sees each level when it
+/// is done. A level that is not a certified minimum is an error naming it.
+pub fn adapt(
+    scene: &Scene,
+    guess: &SurfaceGuess,
+    (tol, max_n): (f64, usize),
+    show: &mut dyn FnMut(&SurfaceLevel),
+) -> Result<SurfaceAdapted> {
+    let t0 = Instant::now();
+    let mut scene = scene.clone();
+    let mut relaxed = surface::relax(&scene, guess)?;
+    let mut levels = vec![];
+    loop {
+        let (n, n_u) = (scene.discretization.n, relaxed.surface.n_u());
+        if let Some(why) = relaxed.not_minimum() {
+            return Err(Error::Solver(format!(
+                "relax --adapt: the level with n = {n}, n_u = {n_u} is not a certified minimum: {why}"
+            )));
+        }
+        let b = bisected_minimum(&scene, &relaxed.surface, &relaxed.relaxation)?;
+        let coarsened = coarsened(&scene, &b)?;
+        let level = SurfaceLevel {
+            n,
+            n_u,
+            energy: relaxed.relaxation.energy,
+            fine_energy: b.estimate.fine_energy,
+            estimate: b.estimate.relative,
+            coarsened,
+            refined: [false; 2],
+            seconds: t0.elapsed().as_secs_f64(),
+        };
+        let next = if b.estimate.relative <= tol {
+            Err((
+                true,
+                format!("the estimate is at most the tolerance {tol:e}"),
+            ))
+        } else if b.estimate.at_floor {
+            Err((
+                true,
+                "the estimate is at the energies' rounding floor".into(),
+            ))
+        } else {
+            next_scene(&scene, coarsened, max_n).map_err(|why| (false, why))
+        };
+        let (next, refined) = match next {
+            Ok(next) => next,
+            Err((converged, reason)) => {
+                show(&level);
+                levels.push(level);
+                return Ok(SurfaceAdapted {
+                    scene,
+                    relaxed,
+                    estimate: b.estimate,
+                    levels,
+                    converged,
+                    reason,
+                    tolerance: tol,
+                });
+            }
+        };
+        let level = SurfaceLevel { refined, ..level };
+        show(&level);
+        levels.push(level);
+        let surface = SurfaceModel::new(&next)?;
+        let start = if surface.n_u() == b.surface.n_u()
+            && next.discretization.n == b.scene.discretization.n
+        {
+            b.x
+        } else {
+            carry(&b.surface, &surface, &b.x).ok_or_else(singular)?
+        };
+        relaxed = surface::relax_from(&next, surface, start, t0)?;
+        scene = next;
+    }
+}
+
+/// `ΔE_u` and `ΔE_v` of the bisected minimum `b` of `scene` ([`SurfaceLevel::coarsened`]).
+fn coarsened(scene: &Scene, b: &Bisected) -> Result<[Option<f64>; 2]> {
+    let fine = &b.scene.discretization;
+    let around = |n: usize, n_u: usize| -> Result<Option<f64>> {
+        let mut s = scene.clone();
+        s.discretization.n = n;
+        if let Some(a) = s.discretization.around.as_mut() {
+            a.n = n_u;
+        }
+        let m = SurfaceModel::new(&s)?;
+        let x = carry(&b.surface, &m, &b.x).ok_or_else(singular)?;
+        Ok(m.energy(&x).map(|e| e - b.estimate.fine_energy))
+    };
+    let (n, n_u) = (
+        scene.discretization.n,
+        scene.discretization.around.map_or(0, |a| a.n),
+    );
+    let fine_n_u = fine.around.map_or(0, |a| a.n);
+    Ok([around(fine.n, n_u)?, around(n, fine_n_u)?])
+}
+
+/// The next level's scene after `scene` with the rises `[ΔE_u, ΔE_v]`
+/// ([`SHARE`]; a direction whose rise is undefined is refined, both where
+/// neither rises), and which directions it refines; `Err` with the reason
+/// where it would have more than `max_n` coefficients per field in a
+/// direction or be beyond the resource limits.
+fn next_scene(
+    scene: &Scene,
+    [du, dv]: [Option<f64>; 2],
+    max_n: usize,
+) -> std::result::Result<(Scene, [bool; 2]), String> {
+    let d = &scene.discretization;
+    let n_u = d.around.map_or(0, |a| a.n);
+    let (du, dv) = (du.unwrap_or(f64::INFINITY), dv.unwrap_or(f64::INFINITY));
+    let top = du.max(dv);
+    let (around, along) = if top > 0.0 && top.is_finite() {
+        (du >= SHARE * top, dv >= SHARE * top)
+    } else if top > 0.0 {
+        (du.is_infinite(), dv.is_infinite())
+    } else {
+        (true, true)
+    };
+    let n = if along { 2 * (d.n - d.p) + d.p } else { d.n };
+    let n_u = if around { 2 * n_u } else { n_u };
+    if n.max(n_u) > max_n {
+        return Err(format!(
+            "the next level (n = {n}, n_u = {n_u}) would have more than --max-n {max_n} coefficients per field in a direction"
+        ));
+    }
+    let next = scene.with_mesh(n, n_u).map_err(|e| e.to_string())?;
+    // its own estimate bisects it again: both within the limits
+    resources::check(&next, resources::Job::Shape)
+        .and_then(|()| bisected_scene(&next).map(|_| ()))
+        .map_err(|e| {
+            format!("the next level (n = {n}, n_u = {n_u}) is beyond the resource limits: {e}")
+        })?;
+    Ok((next, [around, along]))
+}

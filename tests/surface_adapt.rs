@@ -1,0 +1,176 @@
+//! `relax --adapt TOL` on a scene with `discretization.n_u` (issue 40, item
+//! 4; `src/jobs/surface_adapt.rs`): the uniform 2-D mesh refined level by
+//! level, around the cell (`n_u` doubled), along it (every span bisected) or
+//! both, as the bisected minimum's energy rise when interpolated back to each
+//! direction says, until the estimate is at most TOL. The small bent scene
+//! of the command-line tests (n = n_u = 8, `κ2* = 0.15 cos(u/R0)`) and the
+//! same scene without its actuation around the cell (an axisymmetric
+//! minimum).
+
+mod common;
+
+use pellicle::scene::Scene;
+use std::path::{Path, PathBuf};
+
+/// The one-sided actuation of the bent scene, removed for the axisymmetric one.
+const AROUND: &str = "[[spontaneous.around]]\nstrain = \"kappa2\"\nm = 1\ncos = 0.15\n";
+
+fn data(f: &hdf5::File, name: &str) -> Vec<f64> {
+    f.dataset(name).unwrap().read_raw().unwrap()
+}
+
+fn flags(f: &hdf5::File, name: &str) -> Vec<u8> {
+    f.dataset(name).unwrap().read_raw().unwrap()
+}
+
+fn attr<T: hdf5::H5Type>(g: &hdf5::Group, name: &str) -> T {
+    g.attr(name).unwrap().read_scalar().unwrap()
+}
+
+/// The small bent scene in `dir`, without its actuation around the cell
+/// where `axisymmetric`, with `n` and `n_u` of its own where given.
+fn scene(dir: &Path, name: &str, axisymmetric: bool, mesh: Option<(usize, usize)>) -> PathBuf {
+    let small = std::fs::read_to_string(common::small_bent(dir, "")).unwrap();
+    assert!(small.contains(AROUND) && small.contains("\nn = 8\n") && small.contains("\nn_u = 8\n"));
+    let mut text = if axisymmetric {
+        small.replace(AROUND, "")
+    } else {
+        small
+    };
+    if let Some((n, n_u)) = mesh {
+        text = text
+            .replace("\nn = 8\n", &format!("\nn = {n}\n"))
+            .replace("\nn_u = 8\n", &format!("\nn_u = {n_u}\n"));
+    }
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// `pellicle relax SCENE --guess twist:2 ARGS -o OUT`: its exit status
+/// checked, the file opened.
+fn relax(scene: &Path, args: &[&str], out: &Path, code: i32) -> (hdf5::File, String) {
+    let run = common::bin()
+        .args(["relax", scene.to_str().unwrap(), "--guess", "twist:2"])
+        .args(args)
+        .arg("-o")
+        .arg(out)
+        .output()
+        .unwrap();
+    let stderr = common::assert_exit(&run, code);
+    (hdf5::File::open(out).unwrap(), stderr)
+}
+
+/// The levels' `n` follow one bisection of every span along the cell where
+/// `refined_v` says, `n_u` one doubling where `refined_u` says; the last
+/// level refines nothing.
+fn levels_follow_their_flags(f: &hdf5::File) {
+    let (n, n_u) = (data(f, "adapt/n"), data(f, "adapt/n_u"));
+    let (ru, rv) = (flags(f, "adapt/refined_u"), flags(f, "adapt/refined_v"));
+    let p = 3.0;
+    for k in 0..n.len() - 1 {
+        let along = if rv[k] == 1 {
+            2.0 * (n[k] - p) + p
+        } else {
+            n[k]
+        };
+        let around = if ru[k] == 1 { 2.0 * n_u[k] } else { n_u[k] };
+        assert_eq!((n[k + 1], n_u[k + 1]), (along, around), "level {k}");
+        assert!(ru[k] + rv[k] > 0, "level {k} refines something");
+    }
+    assert_eq!((ru[n.len() - 1], rv[n.len() - 1]), (0, 0));
+}
+
+/// An axisymmetric minimum: interpolating the bisected minimum back around
+/// the cell costs nothing (a `u`-independent state is held exactly by any
+/// `n_u`: its rise is rounding, below 1e-12 of the energy), so every level
+/// bisects the spans along the cell only and `n_u` stays 8. The last
+/// level's estimate is within TOL and falls level by level, and its energy
+/// is the axisymmetric model's (no `n_u`) on the same `n`, to 1e-10: the
+/// same minimum by another model's code.
+#[test]
+fn an_axisymmetric_minimum_is_refined_along_the_cell_only() {
+    let dir = common::tmpdir("surface-adapt-axi");
+    let s = scene(&dir, "axi", true, None);
+    let (f, _) = relax(&s, &["--adapt", "1e-5"], &dir.join("axi.h5"), 0);
+    levels_follow_their_flags(&f);
+    let (n_u, energy) = (data(&f, "adapt/n_u"), data(&f, "adapt/energy"));
+    assert!(n_u.len() >= 3 && n_u.iter().all(|&m| m == 8.0), "{n_u:?}");
+    let last = energy[energy.len() - 1];
+    for (k, rise) in data(&f, "adapt/coarsened_u").iter().enumerate() {
+        assert!(rise.abs() < 1e-12 * last, "level {k}: {rise:e}");
+    }
+    let estimate = data(&f, "adapt/estimate");
+    assert!(estimate.windows(2).all(|w| w[1] < w[0]), "{estimate:?}");
+    assert!(estimate[estimate.len() - 1] <= 1e-5);
+    assert_eq!(attr::<u8>(&f.group("adapt").unwrap(), "converged"), 1);
+    // the file's scene is the last level's: the 1-D model on its n
+    let stored: hdf5::types::VarLenUnicode = f.attr("scene").unwrap().read_scalar().unwrap();
+    let stored = Scene::from_toml(stored.as_str(), "stored", "the shape file").unwrap();
+    let n = data(&f, "adapt/n")[energy.len() - 1] as usize;
+    assert_eq!(stored.discretization.n, n);
+    let flat = stored.source.replace("n_u = 8", "");
+    let flat_path = dir.join("flat.toml");
+    std::fs::write(&flat_path, flat).unwrap();
+    let (g, _) = relax(&flat_path, &["--no-estimate"], &dir.join("flat.h5"), 0);
+    let e: f64 = attr(&g, "energy");
+    assert!((e - last).abs() <= 1e-10 * last, "{e} against {last}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The bent minimum: the spans along the cell are bisected while their rise
+/// dominates; at n = 23 the rise around the cell is the larger and the
+/// next level refines both (`n_u` 8 → 16). The last level (n = 43, n_u =
+/// 16) is within TOL, its file's scene has that mesh, and its energy is a
+/// plain `relax` on that mesh from the guess (another start, the same
+/// minimum) to 1e-9; the file's estimate is the last level's.
+#[test]
+fn the_bent_minimum_is_refined_around_the_cell_where_that_pays() {
+    let dir = common::tmpdir("surface-adapt-bent");
+    let s = scene(&dir, "bent", false, None);
+    let (f, stderr) = relax(&s, &["--adapt", "1e-5"], &dir.join("bent.h5"), 0);
+    assert!(stderr.contains("next: n_u doubled"), "{stderr}");
+    levels_follow_their_flags(&f);
+    assert_eq!(data(&f, "adapt/n"), vec![8.0, 13.0, 23.0, 43.0]);
+    assert_eq!(data(&f, "adapt/n_u"), vec![8.0, 8.0, 8.0, 16.0]);
+    let (du, dv) = (data(&f, "adapt/coarsened_u"), data(&f, "adapt/coarsened_v"));
+    assert!(dv[0] > 4.0 * du[0] && du[2] > 0.25 * dv[2], "{du:?} {dv:?}");
+    let estimate = data(&f, "adapt/estimate");
+    let last = estimate[estimate.len() - 1];
+    assert!(last <= 1e-5, "{estimate:?}");
+    let stored: f64 = attr(&f.group("solver").unwrap(), "error_estimate");
+    assert_eq!(stored.to_bits(), last.to_bits());
+    let energy = data(&f, "adapt/energy");
+    let e_last = energy[energy.len() - 1];
+    let fine = scene(&dir, "fine", false, Some((43, 16)));
+    let (g, _) = relax(&fine, &["--no-estimate"], &dir.join("fine.h5"), 0);
+    let e: f64 = attr(&g, "energy");
+    assert!((e - e_last).abs() <= 1e-9 * e_last, "{e} against {e_last}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A tolerance the cap `--max-n` does not let the refinement reach: exit 2,
+/// the warning names the cap, and the file holds the last level allowed,
+/// marked not converged with the reason.
+#[test]
+fn a_refinement_stopped_by_max_n_exits_2_with_its_last_level() {
+    let dir = common::tmpdir("surface-adapt-cap");
+    let s = scene(&dir, "bent", false, None);
+    let (f, stderr) = relax(
+        &s,
+        &["--adapt", "1e-8", "--max-n", "16"],
+        &dir.join("cap.h5"),
+        2,
+    );
+    assert!(stderr.contains("--max-n 16"), "{stderr}");
+    let g = f.group("adapt").unwrap();
+    assert_eq!(attr::<u8>(&g, "converged"), 0);
+    let reason: hdf5::types::VarLenUnicode = g.attr("reason").unwrap().read_scalar().unwrap();
+    assert!(
+        reason.as_str().contains("--max-n 16"),
+        "{}",
+        reason.as_str()
+    );
+    assert_eq!(data(&f, "adapt/n"), vec![8.0, 13.0]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
