@@ -194,22 +194,14 @@ fn a_band_between_bent_twins_from_the_command_line() {
     }
 }
 
-/// What `neb` does not take on a 2-D scene yet (`--adapt`) is refused
-/// naming `discretization.n_u` (exit 1, nothing written; `--network`:
-/// tests/cli_surface_minima.rs); two ends that relax to the same minimum
-/// are refused as for an axisymmetric band.
+/// Two ends that relax to the same minimum are refused as for an
+/// axisymmetric band (exit 1, nothing written; `--adapt`:
+/// tests/surface_adapt.rs).
 #[test]
-fn what_a_2d_band_does_not_take_is_refused_by_name() {
+fn two_ends_at_the_same_minimum_are_refused() {
     let dir = common::tmpdir("cli-surface-neb-refuse");
     let scene_file = common::small_bent(&dir, "");
-    let sf = scene_file.to_str().unwrap();
     let out = dir.join("out.h5");
-    for args in [vec!["neb", sf, "--adapt", "1e-3"]] {
-        let run = common::run_to(&args, &out);
-        let e = common::assert_exit(&run, 1);
-        assert!(e.contains("`discretization.n_u`"), "{args:?}: {e}");
-        assert!(!out.exists(), "{args:?}");
-    }
     let text = std::fs::read_to_string(&scene_file)
         .unwrap()
         .replace("to = \"twist:-2\"", "to = \"twist:2.5\"");

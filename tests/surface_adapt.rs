@@ -174,3 +174,51 @@ fn a_refinement_stopped_by_max_n_exits_2_with_its_last_level() {
     assert_eq!(data(&f, "adapt/n"), vec![8.0, 13.0]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `neb --adapt` on the small bent scene (its ends the bent twisted minimum
+/// and its mirror twin): each end refined as `relax --adapt` refines it (a
+/// line per level on stderr, both to n = 23, n_u = 8 at 1e-4), the band on
+/// that mesh (the path file's scene has it), its ends' energies those of
+/// `relax --adapt` on the same guess (1e-9). Only the ends are refined: the
+/// band passes snapped states that the mesh around the cell does not
+/// resolve, which the turn check reports (exit 3, written).
+#[test]
+fn neb_adapt_runs_the_band_on_its_ends_adapted_mesh() {
+    let dir = common::tmpdir("surface-adapt-neb");
+    let s = scene(&dir, "bent", false, None);
+    let run = common::bin()
+        .args([
+            "neb",
+            s.to_str().unwrap(),
+            "--adapt",
+            "1e-4",
+            "--no-estimate",
+            "-o",
+        ])
+        .arg(dir.join("path.h5"))
+        .output()
+        .unwrap();
+    let stderr = common::assert_exit(&run, 3);
+    for end in ["from", "to"] {
+        assert!(
+            stderr.contains(&format!("endpoint {end}: adapt: n = 23, n_u = 8")),
+            "{stderr}"
+        );
+    }
+    assert!(
+        stderr.contains("not resolved by the mesh around the cell"),
+        "{stderr}"
+    );
+    let f = hdf5::File::open(dir.join("path.h5")).unwrap();
+    let stored: hdf5::types::VarLenUnicode = f.attr("scene").unwrap().read_scalar().unwrap();
+    let stored = Scene::from_toml(stored.as_str(), "stored", "the path file").unwrap();
+    assert_eq!(stored.discretization.n, 23);
+    assert_eq!(stored.discretization.around.map(|a| a.n), Some(8));
+    let energy = data(&f, "images/energy");
+    let (g, _) = relax(&s, &["--adapt", "1e-4"], &dir.join("end.h5"), 0);
+    let e: f64 = attr(&g, "energy");
+    for end in [energy[0], energy[energy.len() - 1]] {
+        assert!((end - e).abs() <= 1e-9 * e, "{end} against {e}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

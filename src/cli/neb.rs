@@ -362,9 +362,6 @@ fn new_job(args: &Args) -> Result<ControlFlow<Exit, (NebJob, PathBuf)>> {
             ))
         }
     };
-    if scene.discretization.around.is_some() {
-        crate::cli::neb_surface::refuse(&scene, [("--adapt", args.adapt.is_some())])?;
-    }
     let out = args
         .output
         .clone()
@@ -390,6 +387,11 @@ fn new_job(args: &Args) -> Result<ControlFlow<Exit, (NebJob, PathBuf)>> {
         &args.initial,
     ) {
         resources::check(&scene, resources::Job::Band)?;
+        if scene.discretization.around.is_some() {
+            let adapted =
+                crate::cli::neb_surface::adapted(&scene, (tol, max_n), &out, !args.no_estimate);
+            return adapted.map(ControlFlow::Break);
+        }
         let (a, b) = crate::jobs::guess::band_ends(&scene)?;
         let (a, b) = (shapefile::resolve(a)?, shapefile::resolve(b)?);
         return neb_adapted(&scene, &a, &b, tol, max_n, &out).map(ControlFlow::Break);

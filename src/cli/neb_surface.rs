@@ -1,7 +1,8 @@
 //! `pellicle neb` on a scene with `discretization.n_u` (shapes without axial
 //! symmetry, [`crate::jobs::surface_band`]): both ends relaxed and certified,
 //! the band and its chain (checkpointed as the axisymmetric job's), the 2-D
-//! path file, the report and the exit status.
+//! path file, the report and the exit status; with `--adapt`, the band on
+//! the mesh refined for its ends.
 
 use crate::cli::progress::{BandProgress, Spinner};
 use crate::cli::report;
@@ -17,21 +18,6 @@ use crate::model::surface::SurfaceModel;
 use crate::scene::Scene;
 use std::io::Write;
 use std::path::Path;
-
-/// The refusal, naming `discretization.n_u`, of the first option of `neb`
-/// that is `given` and that a 2-D scene does not take yet.
-pub fn refuse<const N: usize>(scene: &Scene, given: [(&str, bool); N]) -> Result<()> {
-    match given.iter().find(|(_, g)| *g) {
-        None => Ok(()),
-        Some((flag, _)) => Err(Error::Scene {
-            file: scene.name.clone(),
-            key: "discretization.n_u".into(),
-            reason: format!(
-                "neb {flag} does not take shapes without axial symmetry yet: run neb from two guesses, with --from/--to, --initial or --network"
-            ),
-        }),
-    }
-}
 
 /// The `neb` job `job` on its 2-D `scene`: from the band of a 2-D path file
 /// (`--initial`, its ends relaxed again), `--from`/`--to` (2-D shapes of the
@@ -77,26 +63,96 @@ pub fn run(job: &NebJob, scene: &Scene, recorder: &Shared) -> Result<Exit> {
         Err(Error::Stopped) => return Ok(Exit::Stopped),
         other => other?,
     };
+    finish(scene, &surface, &path, (out, job.estimate))
+}
+
+/// `neb --adapt tol` on the 2-D `scene` from its `neb.from` and `neb.to`:
+/// each end refined as `relax --adapt` refines it (a line per level on
+/// stderr), the band on the finer of their meshes
+/// ([`crate::jobs::surface_adapt::band_ends`]), its path file `out` (whose
+/// scene has that mesh) with the barrier's estimate unless `estimate` is
+/// false; exit status as for a 2-D band, 2 where an end's refinement stopped
+/// short of `tol`.
+pub fn adapted(
+    scene: &Scene,
+    (tol, max_n): (f64, usize),
+    out: &Path,
+    estimate: bool,
+) -> Result<Exit> {
+    use crate::jobs::surface_adapt;
+    let surface = SurfaceModel::new(scene)?;
+    let named = |end: &str| -> Result<SurfaceGuess> {
+        let n: NamedSurface = crate::jobs::guess::band_end(scene, end)?.parse()?;
+        surfaceshape::resolve(n, scene, &surface)
+    };
+    let (from, to) = (named("from")?, named("to")?);
+    let show = |end: &str, l: &surface_adapt::SurfaceLevel| {
+        eprintln!("endpoint {end}: {}", report::surface_level(l));
+    };
+    let ends = surface_adapt::band_ends(scene, (&from, &to), (tol, max_n), &show)?;
+    let (s, fine) = (&ends.scene, &ends.surface);
+    eprintln!(
+        "adapt: band on n = {}, n_u = {} (the finer of the two ends' adapted meshes)",
+        s.discretization.n,
+        fine.n_u()
+    );
+    let mut bar = BandProgress::new(
+        &format!("band {} (surface)", s.name),
+        s.neb.settings.max_iter,
+    );
+    let path = surface_band::run(s, fine, (&ends.from, &ends.to), Start::Straight, &mut bar);
+    bar.finish();
+    let code = finish(s, fine, &path?, (out, estimate))?;
+    let short: Vec<String> = ends
+        .adapted
+        .iter()
+        .zip(["from", "to"])
+        .filter(|(a, _)| !a.converged)
+        .map(|(a, end)| format!("endpoint {end}: {}", a.reason))
+        .collect();
+    if short.is_empty() {
+        return Ok(code);
+    }
+    eprintln!(
+        "warning: the refinement stopped short of its tolerance: {}",
+        short.join("; ")
+    );
+    Ok(if code == Exit::Done {
+        Exit::NotConverged
+    } else {
+        code
+    })
+}
+
+/// The barrier's estimate of the 2-D `path` on `surface` (the model of
+/// `scene`; unless `estimate` is false or the path is not resolved), its
+/// path file `out`, report and exit status.
+fn finish(
+    scene: &Scene,
+    surface: &SurfaceModel,
+    path: &SurfacePath,
+    (out, estimate): (&Path, bool),
+) -> Result<Exit> {
     // a path the rule or the mesh does not resolve has the mesh's barrier
     // already (exit 3): no estimate on twice the mesh
     let resolved = path.resolved() && path.turn_warning().is_none();
-    let estimate = (job.estimate && resolved)
+    let estimate = (estimate && resolved)
         .then(|| {
             let spinner = Spinner::new(&format!("barrier estimate {} (surface)", scene.name));
-            let e = surface_estimate::estimate(scene, &surface, &path.chain);
+            let e = surface_estimate::estimate(scene, surface, &path.chain);
             spinner.finish();
             e
         })
         .flatten()
         .map(|e| e.map_err(|err| err.to_string()));
-    surfacepath::write(out, scene, &surface, (&path, estimate.as_ref()))?;
+    surfacepath::write(out, scene, surface, (path, estimate.as_ref()))?;
     testhook::reached("written");
     let mut stdout = std::io::stdout();
     let _ = write!(stdout, "{}", report::chain(scene, &path.chain));
-    let _ = writeln!(stdout, "{}", report::surface_path(scene, &path));
+    let _ = writeln!(stdout, "{}", report::surface_path(scene, path));
     print_estimate(&mut stdout, estimate.as_ref());
     let _ = writeln!(stdout, "wrote {}", out.display());
-    Ok(exit(&path))
+    Ok(exit(path))
 }
 
 /// The barrier's estimate on stdout, a warning on stderr where it is above

@@ -15,11 +15,15 @@
 //! cell are bisected). The next level starts from `x_f` interpolated to its
 //! mesh (`x_f` itself where both directions are refined), and is certified
 //! as every 2-D relaxation is ([`crate::jobs::surface::SurfaceRelaxed`]).
+//! `neb --adapt` runs its band on the finer of its two ends' adapted meshes
+//! ([`band_ends`]).
 
 use crate::error::{Error, Result};
 use crate::jobs::outcome::Estimate;
 use crate::jobs::surface::{self, SurfaceGuess, SurfaceRelaxed};
+use crate::jobs::surface_band::certified;
 use crate::jobs::surface_estimate::{bisected_minimum, bisected_scene, carry, singular, Bisected};
+use crate::jobs::transition::Endpoint;
 use crate::model::surface::SurfaceModel;
 use crate::numerics::landscape::Landscape;
 use crate::scene::{resources, Scene};
@@ -204,4 +208,63 @@ fn next_scene(
             format!("the next level (n = {n}, n_u = {n_u}) is beyond the resource limits: {e}")
         })?;
     Ok((next, [around, along]))
+}
+
+/// The two ends of `neb --adapt` on a 2-D scene: each guess refined as
+/// `relax --adapt` refines it ([`adapt`]), the finer of their meshes in each
+/// direction (`n` and `n_u` of one refinement sequence: the coarser mesh's
+/// splines are the finer one's), and both ends relaxed again there from
+/// their adapted minima and certified.
+pub struct AdaptedEnds {
+    /// The scene on the common mesh (its `n` and `n_u` in the source).
+    pub scene: Scene,
+    pub surface: SurfaceModel,
+    pub from: Endpoint,
+    pub to: Endpoint,
+    /// Each end's refinement.
+    pub adapted: [SurfaceAdapted; 2],
+}
+
+/// [`AdaptedEnds`] of `scene` from the guesses `from` and `to` (refined side
+/// by side, each deterministic), to `tol` with at most `max_n` coefficients
+/// per field in a direction; `show` sees each level with the end's name
+/// (`from`, `to`).
+pub fn band_ends(
+    scene: &Scene,
+    (from, to): (&SurfaceGuess, &SurfaceGuess),
+    (tol, max_n): (f64, usize),
+    show: &(dyn Fn(&str, &SurfaceLevel) + Sync),
+) -> Result<AdaptedEnds> {
+    let end = |guess: &SurfaceGuess, name: &str| {
+        adapt(scene, guess, (tol, max_n), &mut |l: &SurfaceLevel| {
+            show(name, l)
+        })
+    };
+    let (a, b) = rayon::join(|| end(from, "from"), || end(to, "to"));
+    let (a, b) = (a?, b?);
+    let n = a.scene.discretization.n.max(b.scene.discretization.n);
+    let n_u = a.relaxed.surface.n_u().max(b.relaxed.surface.n_u());
+    let common = scene.with_mesh(n, n_u)?;
+    resources::check(&common, resources::Job::Band)?;
+    let surface = SurfaceModel::new(&common)?;
+    let relaxed = |ad: &SurfaceAdapted| -> Result<SurfaceRelaxed> {
+        let x = &ad.relaxed.relaxation.x;
+        let start = if ad.relaxed.surface.n_u() == n_u && ad.scene.discretization.n == n {
+            x.clone()
+        } else {
+            carry(&ad.relaxed.surface, &surface, x).ok_or_else(singular)?
+        };
+        surface::relax_from(&common, SurfaceModel::new(&common)?, start, Instant::now())
+    };
+    let (ra, rb) = rayon::join(|| relaxed(&a), || relaxed(&b));
+    let origin = |guess: &SurfaceGuess| format!("{guess} (adapted, n = {n}, n_u = {n_u})");
+    let from = certified(origin(from), ra?)?;
+    let to = certified(origin(to), rb?)?;
+    Ok(AdaptedEnds {
+        scene: common,
+        surface,
+        from,
+        to,
+        adapted: [a, b],
+    })
 }

@@ -165,7 +165,7 @@ impl Segments for Surface<'_> {
 
 /// The endpoint `r` (made as `origin` says), refused unless it is a certified
 /// 2-D minimum.
-fn certified(origin: String, r: SurfaceRelaxed) -> Result<Endpoint> {
+pub fn certified(origin: String, r: SurfaceRelaxed) -> Result<Endpoint> {
     match r.not_minimum() {
         None => Ok(Endpoint {
             origin,
