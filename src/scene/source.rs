@@ -118,21 +118,17 @@ impl Scene {
                 "the knots are not strictly increasing inside (0, L0)".into(),
             ));
         }
-        let mut table: toml::Table =
-            toml::from_str(&self.source).map_err(|e| fail(e.to_string()))?;
-        let d = table
-            .get_mut("discretization")
-            .and_then(|d| d.as_table_mut())
-            .ok_or_else(|| fail("it has no [discretization] table".into()))?;
-        d.remove("n");
-        d.remove("grading");
-        d.insert(
-            "knots".into(),
-            toml::Value::Array(interior.iter().map(|&x| toml::Value::Float(x)).collect()),
-        );
-        table.insert("name".into(), toml::Value::String(self.name.clone()));
+        let source = self.with_discretization(&fail, |d| {
+            d.remove("n");
+            d.remove("grading");
+            d.insert(
+                "knots".into(),
+                toml::Value::Array(interior.iter().map(|&x| toml::Value::Float(x)).collect()),
+            );
+            Ok(())
+        })?;
         let mut scene = self.clone();
-        scene.source = toml::to_string(&table).map_err(|e| fail(e.to_string()))?;
+        scene.source = source;
         scene.discretization.n = interior.len() + scene.discretization.p + 1;
         scene.discretization.grading = 1.0;
         scene.discretization.interior = Some(interior.to_vec());
@@ -165,6 +161,25 @@ impl Scene {
         }
     }
 
+    /// The scene's source with its `[discretization]` table edited by `edit`
+    /// (and its name written in), as TOML text; `fail` makes the error of a
+    /// source that cannot be read or written, or has no such table.
+    fn with_discretization(
+        &self,
+        fail: &dyn Fn(String) -> Error,
+        edit: impl FnOnce(&mut toml::Table) -> Result<()>,
+    ) -> Result<String> {
+        let mut table: toml::Table =
+            toml::from_str(&self.source).map_err(|e| fail(e.to_string()))?;
+        let d = table
+            .get_mut("discretization")
+            .and_then(|d| d.as_table_mut())
+            .ok_or_else(|| fail("it has no [discretization] table".into()))?;
+        edit(d)?;
+        table.insert("name".into(), toml::Value::String(self.name.clone()));
+        toml::to_string(&table).map_err(|e| fail(e.to_string()))
+    }
+
     /// This 2-D scene on a uniform mesh of `n` coefficients per field along
     /// the cell and `n_u` around it (`discretization.n`, `discretization.n_u`
     /// rewritten in the source, comments not kept), validated again as a
@@ -176,18 +191,13 @@ impl Scene {
                 self.name
             ))
         };
-        let mut table: toml::Table =
-            toml::from_str(&self.source).map_err(|e| fail(e.to_string()))?;
-        let d = table
-            .get_mut("discretization")
-            .and_then(|d| d.as_table_mut())
-            .ok_or_else(|| fail("it has no [discretization] table".into()))?;
-        for (key, value) in [("n", n), ("n_u", n_u)] {
-            let value = i64::try_from(value).map_err(|e| fail(e.to_string()))?;
-            d.insert(key.into(), toml::Value::Integer(value));
-        }
-        table.insert("name".into(), toml::Value::String(self.name.clone()));
-        let text = toml::to_string(&table).map_err(|e| fail(e.to_string()))?;
+        let text = self.with_discretization(&fail, |d| {
+            for (key, value) in [("n", n), ("n_u", n_u)] {
+                let value = i64::try_from(value).map_err(|e| fail(e.to_string()))?;
+                d.insert(key.into(), toml::Value::Integer(value));
+            }
+            Ok(())
+        })?;
         Scene::from_toml(
             &text,
             &self.name,
