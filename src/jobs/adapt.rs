@@ -780,6 +780,32 @@ mod tests {
     use super::*;
     use crate::discretization::bspline::Knots;
 
+    /// The start relaxed ahead ([`fine_start`]) is the relaxation the
+    /// estimate would make itself, to the bit, and is taken for that start
+    /// only: a start one ulp away (or none made) relaxes anew.
+    #[test]
+    fn a_start_relaxed_ahead_is_taken_for_its_own_start_only() {
+        let text =
+            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"))
+                .unwrap();
+        let scene = Scene::from_toml(&text, "default", "test").unwrap();
+        let model = Model::new(&scene);
+        let guess: crate::jobs::guess::Guess = "twist:2".parse().unwrap();
+        let x = crate::jobs::guess::start(&scene, &model, &guess).unwrap();
+        let ahead = fine_start(&scene, &model, &x).unwrap();
+        let taken = FineStart::of(Some(&ahead), &x).unwrap();
+        let all: Vec<usize> = (0..model.basis().knots.spans()).collect();
+        let (s, m, a) = bisected(&scene, &model, &x, &all).unwrap();
+        let direct = relax(&s, &m, a).unwrap();
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
+        assert_eq!(bits(&taken.x), bits(&direct.x));
+        assert_eq!(taken.energy.to_bits(), direct.energy.to_bits());
+        let mut other = x.clone();
+        other[0] = other[0].next_up();
+        assert!(FineStart::of(Some(&ahead), &other).is_none());
+        assert!(FineStart::of(None, &x).is_none());
+    }
+
     #[test]
     fn marking_takes_the_largest_spans_up_to_half_the_sum() {
         assert_eq!(mark(&[1.0, 5.0, 0.5, 3.0, 0.5]), vec![1]);
