@@ -79,6 +79,20 @@ fn levels_follow_their_flags(f: &hdf5::File) {
         assert!(ru[k] + rv[k] > 0, "level {k} refines something");
     }
     assert_eq!((ru[n.len() - 1], rv[n.len() - 1]), (0, 0));
+    // the choice is the rule of src/jobs/surface_adapt.rs applied to the
+    // stored rises: a direction whose rise is at least a quarter of the
+    // larger (both where neither rises)
+    if let (Ok(du), Ok(dv)) = (
+        f.dataset("adapt/coarsened_u"),
+        f.dataset("adapt/coarsened_v"),
+    ) {
+        let (du, dv): (Vec<f64>, Vec<f64>) = (du.read_raw().unwrap(), dv.read_raw().unwrap());
+        for k in 0..n.len() - 1 {
+            let top = du[k].max(dv[k]);
+            let rule = |d: f64| u8::from(top <= 0.0 || d >= 0.25 * top);
+            assert_eq!((ru[k], rv[k]), (rule(du[k]), rule(dv[k])), "level {k}");
+        }
+    }
 }
 
 /// An axisymmetric minimum: interpolating the bisected minimum back around

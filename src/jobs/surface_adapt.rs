@@ -139,15 +139,19 @@ pub fn adapt(
         show(&level);
         levels.push(level);
         let surface = SurfaceModel::new(&next)?;
-        let start = if surface.n_u() == b.surface.n_u()
-            && next.discretization.n == b.scene.discretization.n
-        {
-            b.x
-        } else {
-            carry(&b.surface, &surface, &b.x).ok_or_else(singular)?
-        };
+        let start = onto(&b.surface, &surface, b.x)?;
         relaxed = surface::relax_from(&next, surface, start, t0)?;
         scene = next;
+    }
+}
+
+/// The state `x` of `from` on the mesh of `to`: itself where the meshes are
+/// the same, else interpolated ([`carry`]).
+fn onto(from: &SurfaceModel, to: &SurfaceModel, x: Vec<f64>) -> Result<Vec<f64>> {
+    if from.n_u() == to.n_u() && from.n_v() == to.n_v() {
+        Ok(x)
+    } else {
+        carry(from, to, &x).ok_or_else(singular)
     }
 }
 
@@ -248,13 +252,12 @@ pub fn band_ends(
     resources::check(&common, resources::Job::Band)?;
     let surface = SurfaceModel::new(&common)?;
     let relaxed = |ad: &SurfaceAdapted| -> Result<SurfaceRelaxed> {
-        let x = &ad.relaxed.relaxation.x;
-        let start = if ad.relaxed.surface.n_u() == n_u && ad.scene.discretization.n == n {
-            x.clone()
-        } else {
-            carry(&ad.relaxed.surface, &surface, x).ok_or_else(singular)?
-        };
-        surface::relax_from(&common, SurfaceModel::new(&common)?, start, Instant::now())
+        let start = onto(
+            &ad.relaxed.surface,
+            &surface,
+            ad.relaxed.relaxation.x.clone(),
+        )?;
+        surface::relax_from(&common, surface.clone(), start, Instant::now())
     };
     let (ra, rb) = rayon::join(|| relaxed(&a), || relaxed(&b));
     let origin = |guess: &SurfaceGuess| format!("{guess} (adapted, n = {n}, n_u = {n_u})");
