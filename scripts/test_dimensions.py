@@ -37,7 +37,7 @@ def files(tmp_path_factory):
                      .replace("samples_u = 65", "samples_u = 9")
                      .replace("images = 15", "images = 7"))
     out = {k: d / f"{k}.h5" for k in ["shape", "path", "branch", "network", "surface", "surface_path", "surface_branch",
-                                        "surface_network", "surface_adapted"]}
+                                        "surface_network", "surface_adapted", "surface_adapted_path"]}
     bent = d / "bent.toml"
     bent.write_text((REPO / "configs/surface/bent.toml").read_text()
                     .replace("samples_v = 101", "samples_v = 21")
@@ -47,6 +47,11 @@ def files(tmp_path_factory):
     bent_band.write_text(bent.read_text().replace("n = 16", "n = 8").replace("n_u = 16", "n_u = 8")
                          .replace("images = 15", "images = 5")
                          .replace("samples_u = 9", "samples_u = 9\nsurfaces = true"))
+    # the turned twins at n = n_u = 8: `neb --adapt 1e-2` runs two bands (about 9 s)
+    turned = d / "turned.toml"
+    turned.write_text((REPO / "configs/surface/turned.toml").read_text()
+                      .replace("\nn = 16\n", "\nn = 8\n").replace("\nn_u = 12\n", "\nn_u = 8\n")
+                      .replace("samples_v = 41", "samples_v = 21").replace("samples_u = 49", "samples_u = 9"))
     sweep = d / "sweep.toml"
     sweep.write_text(f'scene = "{scene}"\njob = "neb"\noutput = "out"\ngrid = "product"\n'
                      '[axes]\n"moduli.T" = [4.0, 8.0]\n"boundary.delta" = [0.4]\n')
@@ -56,6 +61,7 @@ def files(tmp_path_factory):
         ("relax", bent_band, "--guess", "twist:2", "--adapt", "1e-4", "-o", out["surface_adapted"]),
         ("neb", scene, "--no-estimate", "-o", out["path"]),
         ("neb", bent_band, "-o", out["surface_path"]),
+        ("neb", turned, "--adapt", "1e-2", "-o", out["surface_adapted_path"]),
         ("continue", bent_band, "--param", "spontaneous.around.0.cos", "--from", "0.05", "--to", "0.4",
          "--guess", "twist:2", "-o", out["surface_branch"]),
         ("continue", "configs/thesis/radius-1-2-1.toml", "--param", "boundary.R_base", "--to", "2.3",
@@ -88,7 +94,7 @@ def datasets(group):
 
 
 KINDS = ["shape", "path", "branch", "network", "converge", "summary", "surface", "surface_path", "surface_branch",
-         "surface_converge", "surface_network", "surface_adapted"]
+         "surface_converge", "surface_network", "surface_adapted", "surface_adapted_path"]
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -262,3 +268,15 @@ def test_surface_network(files):
     assert m.sizes["minimum"] >= 1 and (m["turned_relative_difference"].values <= 1e-3).all()
     assert (m["finer_rule_relative_difference"].values <= 1e-3).all()
     assert m["knots_u"].dims == ("knot_u",)
+
+
+def test_an_adapted_2d_band_reads_its_levels(files):
+    """`neb --adapt` on a 2-D scene: `open_path(...).adapt` holds the bands'
+    levels as the file does, its last estimate the root's."""
+    p = pellicle.open_path(files["surface_adapted_path"])
+    with h5py.File(files["surface_adapted_path"]) as f:
+        for name in ("n", "n_u", "forward_barrier", "estimate", "refined_u", "refined_v"):
+            np.testing.assert_array_equal(p.adapt[name].values, f["adapt"][name][()], err_msg=name)
+        assert p.adapt.attrs["converged"] == 1
+        assert p.adapt["estimate"].values[-1] <= p.adapt.attrs["tolerance"] < p.adapt["estimate"].values[0]
+        np.testing.assert_array_equal(p.adapt["estimate"].values[-1], f.attrs["barrier_error_estimate"])

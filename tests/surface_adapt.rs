@@ -2,10 +2,13 @@
 //! 4; `src/jobs/surface_adapt.rs`): the uniform 2-D mesh refined level by
 //! level, around the cell (`n_u` doubled), along it (every span bisected) or
 //! both, as the bisected minimum's energy rise when interpolated back to each
-//! direction says, until the estimate is at most TOL. The small bent scene
+//! direction says, until the estimate is at most TOL; and `neb --adapt TOL`
+//! (`src/jobs/surface_band_adapt.rs`), its ends and then its band refined
+//! so. The small bent scene
 //! of the command-line tests (n = n_u = 8, `κ2* = 0.15 cos(u/R0)`) and the
 //! same scene without its actuation around the cell (an axisymmetric
-//! minimum).
+//! minimum); the turned twins of `configs/surface/turned.toml` at n = n_u =
+//! 8 for the band.
 
 mod common;
 
@@ -234,5 +237,120 @@ fn neb_adapt_runs_the_band_on_its_ends_adapted_mesh() {
     for end in [energy[0], energy[energy.len() - 1]] {
         assert!((end - e).abs() <= 1e-9 * e, "{end} against {e}");
     }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `pellicle neb SCENE ARGS -o OUT`: its exit status checked, the file
+/// opened, stderr.
+fn neb(scene: &Path, args: &[&str], out: &Path, code: i32) -> (hdf5::File, String) {
+    let run = common::bin()
+        .arg("neb")
+        .arg(scene)
+        .args(args)
+        .arg("-o")
+        .arg(out)
+        .output()
+        .unwrap();
+    let stderr = common::assert_exit(&run, code);
+    (hdf5::File::open(out).unwrap(), stderr)
+}
+
+/// `neb --adapt` refines the band itself, not only its ends: the turned
+/// twins (`configs/surface/turned.toml` at n = n_u = 8, whose ends are
+/// already within 1e-2) run a band whose barrier's estimate is above 1e-2,
+/// then one on the mesh refined as the bisected barrier says, started from
+/// the first band interpolated, until the estimate is at most 1e-2. Each
+/// level's barrier is that of a plain `neb` on its mesh from the straight
+/// band (1e-8), and so is the last one's estimate (1e-6).
+#[test]
+fn neb_adapt_refines_the_band_until_its_barrier_estimate_meets_the_tolerance() {
+    let dir = common::tmpdir("surface-adapt-band");
+    let mesh = |n: usize, n_u: usize| {
+        let p = dir.join(format!("turned-{n}-{n_u}.toml"));
+        std::fs::write(&p, common::turned_scene(Some(0.02), n, n_u)).unwrap();
+        p
+    };
+    let (f, stderr) = neb(&mesh(8, 8), &["--adapt", "1e-2"], &dir.join("path.h5"), 0);
+    let g = f.group("adapt").unwrap();
+    assert_eq!(attr::<u8>(&g, "converged"), 1, "{stderr}");
+    levels_follow_their_flags(&f);
+    let (n, n_u) = (data(&f, "adapt/n"), data(&f, "adapt/n_u"));
+    let (estimate, barrier) = (
+        data(&f, "adapt/estimate"),
+        data(&f, "adapt/forward_barrier"),
+    );
+    let last = n.len() - 1;
+    assert!(
+        last >= 1 && estimate[0] > 1e-2 && estimate[last] <= 1e-2,
+        "{estimate:?}"
+    );
+    assert!(estimate[..last].iter().all(|e| *e > 1e-2), "{estimate:?}");
+    assert_eq!(flags(&f, "adapt/estimated"), vec![1; last + 1]);
+    let stored: f64 = f
+        .attr("barrier_error_estimate")
+        .unwrap()
+        .read_scalar()
+        .unwrap();
+    assert_eq!(stored, estimate[last]);
+    let scene: hdf5::types::VarLenUnicode = f.attr("scene").unwrap().read_scalar().unwrap();
+    let scene = Scene::from_toml(scene.as_str(), "stored", "the path file").unwrap();
+    assert_eq!(
+        (
+            scene.discretization.n as f64,
+            scene.discretization.around.map(|a| a.n as f64)
+        ),
+        (n[last], Some(n_u[last]))
+    );
+    for k in [0, last] {
+        let out = dir.join(format!("plain-{k}.h5"));
+        let (plain, _) = neb(&mesh(n[k] as usize, n_u[k] as usize), &[], &out, 0);
+        let b: f64 = plain
+            .attr("forward_barrier")
+            .unwrap()
+            .read_scalar()
+            .unwrap();
+        assert!(
+            (b - barrier[k]).abs() <= 1e-8 * b,
+            "level {k}: {b} against {}",
+            barrier[k]
+        );
+        let e: f64 = plain
+            .attr("barrier_error_estimate")
+            .unwrap()
+            .read_scalar()
+            .unwrap();
+        assert!(
+            (e - estimate[k]).abs() <= 1e-6 * e,
+            "level {k}: {e} against {}",
+            estimate[k]
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Where the band passes states the mesh around the cell does not resolve
+/// (the small bent scene's snapped shapes), `neb --adapt` doubles `n_u`
+/// without an estimate; `--max-n` stops it there: exit 3 (the path is the
+/// mesh's), the one band written with no estimate, and the reason named.
+#[test]
+fn neb_adapt_refines_around_the_cell_where_the_band_is_not_resolved_there() {
+    let dir = common::tmpdir("surface-adapt-band-turn");
+    let s = scene(&dir, "bent", false, None);
+    let args = ["--adapt", "1e-3", "--max-n", "13"];
+    let (f, stderr) = neb(&s, &args, &dir.join("path.h5"), 3);
+    assert!(
+        stderr.contains("not resolved by the mesh around the cell")
+            && stderr.contains("(n = 13, n_u = 16) would have more than --max-n 13"),
+        "{stderr}"
+    );
+    let g = f.group("adapt").unwrap();
+    assert_eq!(attr::<u8>(&g, "converged"), 0);
+    assert_eq!(
+        (data(&f, "adapt/n"), data(&f, "adapt/n_u")),
+        (vec![13.0], vec![8.0])
+    );
+    assert!(data(&f, "adapt/turned_relative_difference")[0] > 1e-3);
+    assert_eq!(flags(&f, "adapt/estimated"), vec![0]);
+    assert!(f.dataset("adapt/estimate").is_err() && f.attr("barrier_error_estimate").is_err());
     std::fs::remove_dir_all(&dir).unwrap();
 }

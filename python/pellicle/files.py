@@ -395,6 +395,11 @@ class TransitionPath:
         rule's and turn's checks in `around.rules`), else None; `stacked` and
         `coefficients` then hold each image's `u`-average, the energies the
         2-D model's own.
+    adapt: the bands of `neb --adapt` on a 2-D scene (`n`, `n_u`,
+        `forward_barrier`, `turned_relative_difference`,
+        `finer_rule_relative_difference`, `seconds`, `estimated`,
+        `refined_u`, `refined_v` and, where every band has one, `estimate` on
+        `level`; attributes `converged`, `reason`, `tolerance`), else None.
     """
 
     attrs: dict
@@ -412,6 +417,7 @@ class TransitionPath:
     fixed: xr.Dataset
     images: list[Shape]
     around: Around | None = None
+    adapt: xr.Dataset | None = None
 
 
 def _band(g: h5py.Group) -> xr.Dataset:
@@ -580,6 +586,7 @@ def open_path(path: FileName) -> TransitionPath:
             fixed=fixed,
             images=images,
             around=_optional(f, "around", _around),
+            adapt=_optional(f, "adapt", lambda a: _dataset(a, ("level",))),
         )
 
 

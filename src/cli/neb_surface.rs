@@ -13,6 +13,7 @@ use crate::files::checkpointfile::NebJob;
 use crate::files::{surfacepath, surfaceshape};
 use crate::jobs::surface::{NamedSurface, SurfaceGuess};
 use crate::jobs::surface_band::{self, Start, SurfacePath};
+use crate::jobs::surface_band_adapt;
 use crate::jobs::surface_estimate::{self, SurfaceEstimate};
 use crate::model::surface::SurfaceModel;
 use crate::scene::Scene;
@@ -63,16 +64,19 @@ pub fn run(job: &NebJob, scene: &Scene, recorder: &Shared) -> Result<Exit> {
         Err(Error::Stopped) => return Ok(Exit::Stopped),
         other => other?,
     };
-    finish(scene, &surface, &path, (out, job.estimate))
+    let estimate = estimated(scene, &surface, &path, job.estimate);
+    finish(scene, &surface, &path, out, (estimate, None))
 }
 
 /// `neb --adapt tol` on the 2-D `scene` from its `neb.from` and `neb.to`:
 /// each end refined as `relax --adapt` refines it (a line per level on
-/// stderr), the band on the finer of their meshes
-/// ([`crate::jobs::surface_adapt::band_ends`]), its path file `out` (whose
-/// scene has that mesh) with the barrier's estimate unless `estimate` is
-/// false; exit status as for a 2-D band, 2 where an end's refinement stopped
-/// short of `tol`.
+/// stderr, [`crate::jobs::surface_adapt::band_ends`]), then bands on meshes
+/// refined until the barrier's estimate is at most `tol`
+/// ([`crate::jobs::surface_band_adapt`]; a line per band), the last one's
+/// path file `out` (whose scene has its mesh). With `estimate` false
+/// (`--no-estimate`) one band runs on the ends' mesh, without the estimate.
+/// Exit status as for a 2-D band, 2 where a refinement stopped short of
+/// `tol`.
 pub fn adapted(
     scene: &Scene,
     (tol, max_n): (f64, usize),
@@ -90,26 +94,43 @@ pub fn adapted(
         eprintln!("endpoint {end}: {}", report::surface_level(l));
     };
     let ends = surface_adapt::band_ends(scene, (&from, &to), (tol, max_n), &show)?;
-    let (s, fine) = (&ends.scene, &ends.surface);
-    eprintln!(
-        "adapt: band on n = {}, n_u = {} (the finer of the two ends' adapted meshes)",
-        s.discretization.n,
-        fine.n_u()
-    );
-    let mut bar = BandProgress::new(
-        &format!("band {} (surface)", s.name),
-        s.neb.settings.max_iter,
-    );
-    let path = surface_band::run(s, fine, (&ends.from, &ends.to), Start::Straight, &mut bar);
-    bar.finish();
-    let code = finish(s, fine, &path?, (out, estimate))?;
-    let short: Vec<String> = ends
+    let mut short: Vec<String> = ends
         .adapted
         .iter()
         .zip(["from", "to"])
         .filter(|(a, _)| !a.converged)
         .map(|(a, end)| format!("endpoint {end}: {}", a.reason))
         .collect();
+    eprintln!(
+        "adapt: bands from n = {}, n_u = {} (the finer of the two ends' adapted meshes)",
+        ends.scene.discretization.n,
+        ends.surface.n_u()
+    );
+    let mut bar = BandProgress::new(
+        &format!("band {} (surface)", scene.name),
+        scene.neb.settings.max_iter,
+    );
+    let code = if estimate {
+        let mut level = |l: &surface_band_adapt::BandLevel| eprintln!("{}", report::band_level(l));
+        let a = surface_band_adapt::adapt(ends, (tol, max_n), &mut bar, &mut level);
+        bar.finish();
+        let a = a?;
+        if !a.converged {
+            short.push(format!("the band: {}", a.reason));
+        }
+        finish(
+            &a.scene,
+            &a.surface,
+            &a.path,
+            out,
+            (a.estimate.clone(), Some(&a)),
+        )?
+    } else {
+        let (s, fine) = (&ends.scene, &ends.surface);
+        let path = surface_band::run(s, fine, (&ends.from, &ends.to), Start::Straight, &mut bar);
+        bar.finish();
+        finish(s, fine, &path?, out, (None, None))?
+    };
     if short.is_empty() {
         return Ok(code);
     }
@@ -125,18 +146,17 @@ pub fn adapted(
 }
 
 /// The barrier's estimate of the 2-D `path` on `surface` (the model of
-/// `scene`; unless `estimate` is false or the path is not resolved), its
-/// path file `out`, report and exit status.
-fn finish(
+/// `scene`) where `wanted` and the path is resolved: a path the rule or
+/// the mesh does not resolve has the mesh's barrier already (exit 3), no
+/// estimate on twice the mesh.
+fn estimated(
     scene: &Scene,
     surface: &SurfaceModel,
     path: &SurfacePath,
-    (out, estimate): (&Path, bool),
-) -> Result<Exit> {
-    // a path the rule or the mesh does not resolve has the mesh's barrier
-    // already (exit 3): no estimate on twice the mesh
+    wanted: bool,
+) -> Option<std::result::Result<SurfaceEstimate, String>> {
     let resolved = path.resolved() && path.turn_warning().is_none();
-    let estimate = (estimate && resolved)
+    (wanted && resolved)
         .then(|| {
             let spinner = Spinner::new(&format!("barrier estimate {} (surface)", scene.name));
             let e = surface_estimate::estimate(scene, surface, &path.chain);
@@ -144,8 +164,23 @@ fn finish(
             e
         })
         .flatten()
-        .map(|e| e.map_err(|err| err.to_string()));
-    surfacepath::write(out, scene, surface, (path, estimate.as_ref()))?;
+        .map(|e| e.map_err(|err| err.to_string()))
+}
+
+/// The 2-D `path` on `surface` (the model of `scene`) with its barrier's
+/// `estimate` and, from `neb --adapt`, its refinement `adapted`: its path
+/// file `out`, report and exit status.
+fn finish(
+    scene: &Scene,
+    surface: &SurfaceModel,
+    path: &SurfacePath,
+    out: &Path,
+    (estimate, adapted): (
+        Option<std::result::Result<SurfaceEstimate, String>>,
+        Option<&surface_band_adapt::AdaptedPath>,
+    ),
+) -> Result<Exit> {
+    surfacepath::write(out, scene, surface, (path, estimate.as_ref(), adapted))?;
     testhook::reached("written");
     let mut stdout = std::io::stdout();
     let _ = write!(stdout, "{}", report::chain(scene, &path.chain));

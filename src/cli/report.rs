@@ -759,12 +759,7 @@ pub fn surface(scene: &crate::scene::Scene, r: &crate::jobs::surface::SurfaceRel
 /// and which it refined.
 pub fn surface_level(l: &crate::jobs::surface_adapt::SurfaceLevel) -> String {
     let rise = |d: Option<f64>| d.map_or("undefined".to_string(), |d| format!("{d:+.2e}"));
-    let next = match l.refined {
-        [true, true] => "; next: n_u doubled and every span along the cell bisected",
-        [true, false] => "; next: n_u doubled",
-        [false, true] => "; next: every span along the cell bisected",
-        [false, false] => "",
-    };
+    let next = next_mesh(l.refined);
     format!(
         "adapt: n = {}, n_u = {}, energy {:.10}, estimated relative error {:.2e}; bisected minimum coarsened around the cell {}, along it {}{next} ({:.1} s)",
         l.n,
@@ -774,6 +769,36 @@ pub fn surface_level(l: &crate::jobs::surface_adapt::SurfaceLevel) -> String {
         rise(l.coarsened[0]),
         rise(l.coarsened[1]),
         l.seconds
+    )
+}
+
+/// What the next level of a 2-D refinement refines, after `refined` (around
+/// the cell, along it).
+fn next_mesh(refined: [bool; 2]) -> &'static str {
+    match refined {
+        [true, true] => "; next: n_u doubled and every span along the cell bisected",
+        [true, false] => "; next: n_u doubled",
+        [false, true] => "; next: every span along the cell bisected",
+        [false, false] => "",
+    }
+}
+
+/// A band of `neb --adapt` on a 2-D scene, on one line.
+pub fn band_level(l: &crate::jobs::surface_band_adapt::BandLevel) -> String {
+    let change = |d: Option<f64>| d.map_or("undefined".to_string(), |d| format!("{d:.2e}"));
+    let estimate = match (l.estimate, l.coarsened) {
+        (Some(e), Some([u, v])) => format!(
+            "estimated relative error {e:.2e}; bisected barrier coarsened around the cell changes by {}, along it by {}",
+            change(u),
+            change(v)
+        ),
+        (Some(e), None) => format!("estimated relative error {e:.2e}"),
+        (None, _) => "no estimate".to_string(),
+    };
+    let next = next_mesh(l.refined);
+    format!(
+        "adapt: band on n = {}, n_u = {}: barrier {:.10}, turned {:.2e}, finer rule {:.2e}, {estimate}{next} ({:.1} s)",
+        l.n, l.n_u, l.barrier, l.turned, l.finer_rule, l.seconds
     )
 }
 

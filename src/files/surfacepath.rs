@@ -11,7 +11,7 @@
 //! the barrier's error estimate on the bisected mesh as root attributes.
 
 use crate::error::{Error, Result};
-use crate::files::h5::{self, attr_bool, attr_f64, attr_str, dataset, err};
+use crate::files::h5::{self, attr_bool, attr_f64, attr_str, dataset, err, mask};
 use crate::files::pathfile;
 use crate::files::shapefile::{write_spline, SURFACE};
 use crate::files::surfaceshape::{
@@ -19,6 +19,7 @@ use crate::files::surfaceshape::{
 };
 use crate::jobs::surface::RULE_TOLERANCE;
 use crate::jobs::surface_band::SurfacePath;
+use crate::jobs::surface_band_adapt::{AdaptedPath, BandLevel};
 use crate::jobs::surface_estimate::SurfaceEstimate;
 use crate::model::samples::{self, Samples};
 use crate::model::surface::SurfaceModel;
@@ -43,9 +44,10 @@ pub fn write(
     path: &Path,
     scene: &Scene,
     surface: &SurfaceModel,
-    (p, estimate): (
+    (p, estimate, adapted): (
         &SurfacePath,
         Option<&std::result::Result<SurfaceEstimate, String>>,
+        Option<&AdaptedPath>,
     ),
 ) -> Result<()> {
     let axis = &surface.axisymmetric;
@@ -92,10 +94,94 @@ pub fn write(
                 Some(Err(why)) => attr_str(file, "barrier_unresolved", why)?,
                 None => {}
             }
+            if let Some(a) = adapted {
+                write_adapt(file, a)?;
+            }
             Ok(())
         })()
         .map_err(err(path))
     })
+}
+
+/// The `adapt` group of `neb --adapt` on a 2-D scene: one row per band
+/// ([`crate::jobs::surface_band_adapt`]).
+fn write_adapt(file: &hdf5::File, a: &AdaptedPath) -> hdf5::Result<()> {
+    let g = file.create_group("adapt")?;
+    attr_bool(&g, "converged", a.converged)?;
+    attr_str(&g, "reason", &a.reason)?;
+    attr_f64(&g, "tolerance", a.tolerance)?;
+    attr_f64(&g, "share", crate::jobs::surface_adapt::SHARE)?;
+    type Column = fn(&BandLevel) -> f64;
+    let columns: [(&str, Column, &str, &str); 6] = [
+        (
+            "n",
+            |l| l.n as f64,
+            "1",
+            "coefficients per field along the cell of each band",
+        ),
+        (
+            "n_u",
+            |l| l.n_u as f64,
+            "1",
+            "coefficients per field around the cell of each band",
+        ),
+        (
+            "forward_barrier",
+            |l| l.barrier,
+            "energy",
+            "forward barrier of each band",
+        ),
+        (
+            "turned_relative_difference",
+            |l| l.turned,
+            "1",
+            "largest relative energy change over the band's images turned half a knot spacing",
+        ),
+        (
+            "finer_rule_relative_difference",
+            |l| l.finer_rule,
+            "1",
+            "largest relative energy difference over the band's images on the finer rule",
+        ),
+        (
+            "seconds",
+            |l| l.seconds,
+            "s",
+            "wall time from the start of the band's refinement to the end of each band",
+        ),
+    ];
+    let m = a.levels.len();
+    for (name, column, units, what) in columns {
+        let values: Vec<f64> = a.levels.iter().map(column).collect();
+        dataset(&g, name, &values, &[("level", m)], units, what)?;
+    }
+    // stored where every band has one (a band the mesh does not resolve has none)
+    let estimates: Option<Vec<f64>> = a.levels.iter().map(|l| l.estimate).collect();
+    if let Some(values) = estimates {
+        let what = "estimated relative error of each band's barrier against its bisection";
+        dataset(&g, "estimate", &values, &[("level", m)], "1", what)?;
+    }
+    let made: Vec<u8> = a
+        .levels
+        .iter()
+        .map(|l| u8::from(l.estimate.is_some()))
+        .collect();
+    mask(
+        &g,
+        "estimated",
+        &made,
+        "level",
+        "whether the band's barrier estimate was made",
+    )?;
+    for (k, (flag, way)) in [("refined_u", "around"), ("refined_v", "along")]
+        .into_iter()
+        .enumerate()
+    {
+        let refined: Vec<u8> = a.levels.iter().map(|l| u8::from(l.refined[k])).collect();
+        let what = format!("whether the next band's mesh was refined {way} the cell");
+        mask(&g, flag, &refined, "level", &what)?;
+    }
+    Ok(())
 }
 
 /// The group [`GROUP`] of a 2-D path file.

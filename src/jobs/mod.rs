@@ -10,7 +10,8 @@
 //! [`symmetry`]), the check of an axisymmetric state against
 //! non-axisymmetric modes ([`stability`]), turns of 2-D states about the axis
 //! ([`turns`]), a 2-D barrier's error estimate ([`surface_estimate`]) and the 2-D mesh
-//! refined to a tolerance ([`surface_adapt`]), and the studies `converge` and
+//! refined to a tolerance for a shape ([`surface_adapt`]) and for a band
+//! ([`surface_band_adapt`]), and the studies `converge` and
 //! `compare`. Jobs read and write no file: a saved shape reaches them read
 //! ([`guess::Guess::Shape`]), and their results go to `files` from the caller.
 
@@ -36,6 +37,7 @@ pub mod stiffen_band;
 pub mod surface;
 pub mod surface_adapt;
 pub mod surface_band;
+pub mod surface_band_adapt;
 pub mod surface_branch;
 pub mod surface_estimate;
 pub mod surface_guess;

@@ -117,7 +117,10 @@ pub fn adapt(
                 "the estimate is at the energies' rounding floor".into(),
             ))
         } else {
-            next_scene(&scene, coarsened, max_n).map_err(|why| (false, why))
+            let refined = directions(coarsened);
+            refined_scene(&scene, refined, max_n, resources::Job::Shape)
+                .map(|next| (next, refined))
+                .map_err(|why| (false, why))
         };
         let (next, refined) = match next {
             Ok(next) => next,
@@ -147,7 +150,7 @@ pub fn adapt(
 
 /// The state `x` of `from` on the mesh of `to`: itself where the meshes are
 /// the same, else interpolated ([`carry`]).
-fn onto(from: &SurfaceModel, to: &SurfaceModel, x: Vec<f64>) -> Result<Vec<f64>> {
+pub fn onto(from: &SurfaceModel, to: &SurfaceModel, x: Vec<f64>) -> Result<Vec<f64>> {
     if from.n_u() == to.n_u() && from.n_v() == to.n_v() {
         Ok(x)
     } else {
@@ -157,46 +160,59 @@ fn onto(from: &SurfaceModel, to: &SurfaceModel, x: Vec<f64>) -> Result<Vec<f64>>
 
 /// `ΔE_u` and `ΔE_v` of the bisected minimum `b` of `scene` ([`SurfaceLevel::coarsened`]).
 fn coarsened(scene: &Scene, b: &Bisected) -> Result<[Option<f64>; 2]> {
-    let fine = &b.scene.discretization;
-    let around = |n: usize, n_u: usize| -> Result<Option<f64>> {
+    let [u, v] = halfway(scene, &b.scene)?;
+    let rise = |m: &SurfaceModel| -> Result<Option<f64>> {
+        let x = carry(&b.surface, m, &b.x).ok_or_else(singular)?;
+        Ok(m.energy(&x).map(|e| e - b.estimate.fine_energy))
+    };
+    Ok([rise(&u)?, rise(&v)?])
+}
+
+/// The models of the two meshes between `scene`'s and its bisection `fine`:
+/// back to `scene`'s mesh around the cell (`fine`'s `n`, `scene`'s `n_u`),
+/// and back along it (`scene`'s `n`, `fine`'s `n_u`).
+pub fn halfway(scene: &Scene, fine: &Scene) -> Result<[SurfaceModel; 2]> {
+    let mesh = |n: usize, n_u: usize| -> Result<SurfaceModel> {
         let mut s = scene.clone();
         s.discretization.n = n;
         if let Some(a) = s.discretization.around.as_mut() {
             a.n = n_u;
         }
-        let m = SurfaceModel::new(&s)?;
-        let x = carry(&b.surface, &m, &b.x).ok_or_else(singular)?;
-        Ok(m.energy(&x).map(|e| e - b.estimate.fine_energy))
+        SurfaceModel::new(&s)
     };
-    let (n, n_u) = (
-        scene.discretization.n,
-        scene.discretization.around.map_or(0, |a| a.n),
-    );
-    let fine_n_u = fine.around.map_or(0, |a| a.n);
-    Ok([around(fine.n, n_u)?, around(n, fine_n_u)?])
+    let n_u = |s: &Scene| s.discretization.around.map_or(0, |a| a.n);
+    let (n, fine_n) = (scene.discretization.n, fine.discretization.n);
+    Ok([mesh(fine_n, n_u(scene))?, mesh(n, n_u(fine))?])
 }
 
-/// The next level's scene after `scene` with the rises `[ΔE_u, ΔE_v]`
-/// ([`SHARE`]; a direction whose rise is undefined is refined, both where
-/// neither rises), and which directions it refines; `Err` with the reason
-/// where it would have more than `max_n` coefficients per field in a
-/// direction or be beyond the resource limits.
-fn next_scene(
-    scene: &Scene,
-    [du, dv]: [Option<f64>; 2],
-    max_n: usize,
-) -> std::result::Result<(Scene, [bool; 2]), String> {
-    let d = &scene.discretization;
-    let n_u = d.around.map_or(0, |a| a.n);
+/// Which directions, around the cell and along it, to refine after the
+/// rises `[ΔE_u, ΔE_v]` ([`SHARE`]; a direction whose rise is undefined is
+/// refined, both where neither rises).
+pub fn directions([du, dv]: [Option<f64>; 2]) -> [bool; 2] {
     let (du, dv) = (du.unwrap_or(f64::INFINITY), dv.unwrap_or(f64::INFINITY));
     let top = du.max(dv);
-    let (around, along) = if top > 0.0 && top.is_finite() {
-        (du >= SHARE * top, dv >= SHARE * top)
+    if top > 0.0 && top.is_finite() {
+        [du >= SHARE * top, dv >= SHARE * top]
     } else if top > 0.0 {
-        (du.is_infinite(), dv.is_infinite())
+        [du.is_infinite(), dv.is_infinite()]
     } else {
-        (true, true)
-    };
+        [true, true]
+    }
+}
+
+/// The next level's scene after `scene` with `n_u` doubled where `around`
+/// and every span along the cell bisected where `along`; `Err` with the
+/// reason where it would have more than `max_n` coefficients per field in a
+/// direction, or it (for `job`) or its bisection (for its own estimate) is
+/// beyond the resource limits.
+pub fn refined_scene(
+    scene: &Scene,
+    [around, along]: [bool; 2],
+    max_n: usize,
+    job: resources::Job,
+) -> std::result::Result<Scene, String> {
+    let d = &scene.discretization;
+    let n_u = d.around.map_or(0, |a| a.n);
     let n = if along { 2 * (d.n - d.p) + d.p } else { d.n };
     let n_u = if around { 2 * n_u } else { n_u };
     if n.max(n_u) > max_n {
@@ -205,13 +221,12 @@ fn next_scene(
         ));
     }
     let next = scene.with_mesh(n, n_u).map_err(|e| e.to_string())?;
-    // its own estimate bisects it again: both within the limits
-    resources::check(&next, resources::Job::Shape)
+    resources::check(&next, job)
         .and_then(|()| bisected_scene(&next).map(|_| ()))
         .map_err(|e| {
             format!("the next level (n = {n}, n_u = {n_u}) is beyond the resource limits: {e}")
         })?;
-    Ok((next, [around, along]))
+    Ok(next)
 }
 
 /// The two ends of `neb --adapt` on a 2-D scene: each guess refined as

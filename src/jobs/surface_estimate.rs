@@ -93,6 +93,26 @@ pub fn estimate(
     surface: &SurfaceModel,
     chain: &Chain,
 ) -> Option<Result<SurfaceEstimate>> {
+    estimate_on_bisected(scene, surface, chain).map(|r| r.map(|(e, _)| e))
+}
+
+/// The bisected mesh of a 2-D barrier's estimate and its refined saddle and
+/// relaxed first end there.
+pub struct BisectedPath {
+    pub scene: Scene,
+    pub surface: SurfaceModel,
+    /// The saddle refined there and the first end relaxed there (their free
+    /// coefficients).
+    pub saddle: Vec<f64>,
+    pub start: Vec<f64>,
+}
+
+/// [`estimate`] with its bisected mesh and states.
+pub fn estimate_on_bisected(
+    scene: &Scene,
+    surface: &SurfaceModel,
+    chain: &Chain,
+) -> Option<Result<(SurfaceEstimate, BisectedPath)>> {
     let t = &chain.whole;
     let refined = t.refinement.as_ref().is_some_and(|r| r.stop.succeeded());
     (chain.converged() && chain.first_order() && refined).then(|| {
@@ -117,7 +137,7 @@ fn bisected(
     (saddle, mode): (&[f64], &[f64]),
     start: &[f64],
     barrier: f64,
-) -> Result<SurfaceEstimate> {
+) -> Result<(SurfaceEstimate, BisectedPath)> {
     let fine_scene = bisected_scene(scene)?;
     let fine = SurfaceModel::new(&fine_scene)?;
     let s = carry(surface, &fine, saddle).ok_or_else(singular)?;
@@ -158,7 +178,7 @@ fn bisected(
     let fine_barrier = refined.energy - start_energy;
     let noise = energy_noise(&fine, &refined.x) + energy_noise(&fine, &start);
     let p = scene.discretization.p.min(fine.landscape.u.knots.degree());
-    Ok(SurfaceEstimate {
+    let estimate = SurfaceEstimate {
         n: fine_scene.discretization.n,
         n_u: fine.n_u(),
         fine_barrier,
@@ -168,7 +188,14 @@ fn bisected(
             noise,
         ),
         refinement: refined.stop.to_string(),
-    })
+    };
+    let states = BisectedPath {
+        scene: fine_scene,
+        surface: fine,
+        saddle: refined.x,
+        start,
+    };
+    Ok((estimate, states))
 }
 
 /// The refusal of a carry whose periodic interpolation is singular.
