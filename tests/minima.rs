@@ -23,7 +23,7 @@ fn request(guesses: &str) -> Request {
 fn the_default_scene_has_its_twisted_twins_and_the_compressed_saddle() {
     let scene = common::config("default");
     let net = minima::run(&scene, &request("compressed,twist:2")).unwrap();
-    assert!(net.mirror);
+    assert!(net.mirror());
     // the lowest minima: the right- and left-handed twins of the endpoint
     // finder from twist:±2
     let twisted = common::relax(&scene, Guess::Twist(2.0)).1.energy;

@@ -33,7 +33,7 @@ pub fn write_network(path: &Path, net: &Network) -> Result<()> {
             attr_str(file, "scene_name", &net.scene.name)?;
             attr_str(file, "model", net.scene.model.name())?;
             attr_str(file, "guesses", &net.guesses.join(","))?;
-            attr_bool(file, "mirror_symmetric", net.mirror)?;
+            attr_bool(file, "mirror_symmetric", net.mirror())?;
             let symmetries: Vec<&str> = net.symmetries.iter().map(|m| m.name()).collect();
             attr_str(file, "symmetries", &symmetries.join(","))?;
             write_report(&file.create_group("search")?, &net.report)?;

@@ -102,6 +102,16 @@ pub struct Edge {
 }
 
 impl Edge {
+    /// The edge with its minima renumbered by `rank` (`rank[old] = new`).
+    pub fn renumbered(self, rank: &[usize]) -> Edge {
+        Edge {
+            from: rank[self.from],
+            to: rank[self.to],
+            mirrored: self.mirrored.map(|(a, b)| (rank[a], rank[b])),
+            ..self
+        }
+    }
+
     /// The edge `a – b` of the converged band `t` (a band of its own).
     pub fn of_segment(t: &transition::Transition, (a, b): (usize, usize)) -> Edge {
         Edge {
@@ -148,20 +158,21 @@ pub struct Report {
 }
 
 /// A scene's minima, its other critical points found on the way, and the
-/// bands between neighbouring minima.
+/// bands between neighbouring minima: of the axisymmetric model (minima
+/// [`Minimum`], the symmetries [`Map`]s) or of the surface model
+/// ([`crate::jobs::surface_minima::SurfaceNetwork`]).
 #[derive(Clone, Debug)]
-pub struct Network {
+pub struct Network<M = Minimum, S = Map> {
     pub scene: Scene,
     pub guesses: Vec<String>,
     /// Ascending in energy.
-    pub minima: Vec<Minimum>,
+    pub minima: Vec<M>,
     /// The critical points with unstable directions, ascending in energy.
     pub saddles: Vec<Critical>,
     pub edges: Vec<Edge>,
-    /// The maps that are symmetries of the scene (they join classes).
-    pub symmetries: Vec<Map>,
-    /// Whether the mirror `ψ → −ψ` is one of them.
-    pub mirror: bool,
+    /// The symmetries of the scene (those that map minima onto each other
+    /// join classes).
+    pub symmetries: Vec<S>,
     /// The disconnectivity tree of the minima and edges.
     pub tree: Vec<Join>,
     pub report: Report,
@@ -169,11 +180,59 @@ pub struct Network {
     pub notes: Vec<String>,
 }
 
-impl Network {
+impl<M, S> Network<M, S> {
+    /// The network of `scene` from its parts: the `minima` ascending in
+    /// energy (and `edges` numbered so), the `saddles` sorted here, the tree
+    /// built.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        scene: &Scene,
+        guesses: Vec<String>,
+        minima: Vec<M>,
+        mut saddles: Vec<Critical>,
+        edges: Vec<Edge>,
+        symmetries: Vec<S>,
+        report: Report,
+        notes: Vec<String>,
+    ) -> Self {
+        saddles.sort_by(|a, b| a.energy.total_cmp(&b.energy));
+        let tree = network::tree(minima.len(), &graph_edges(&edges));
+        Network {
+            scene: scene.clone(),
+            guesses,
+            minima,
+            saddles,
+            edges,
+            symmetries,
+            tree,
+            report,
+            notes,
+        }
+    }
+
     /// The network's edges as the generic network's.
     pub fn graph_edges(&self) -> Vec<network::Edge> {
         graph_edges(&self.edges)
     }
+}
+
+impl Network {
+    /// Whether the mirror `ψ → −ψ` is one of the scene's symmetries.
+    pub fn mirror(&self) -> bool {
+        self.symmetries.contains(&Map::Mirror)
+    }
+}
+
+/// The order of `energies` ascending (`order[new] = old`) and its inverse
+/// (`rank[old] = new`): how a network numbers the minima it found.
+pub fn ascending(energies: &[f64]) -> (Vec<usize>, Vec<usize>) {
+    let mut order: Vec<usize> = (0..energies.len()).collect();
+    order.sort_by(|&a, &b| energies[a].total_cmp(&energies[b]));
+    let mut rank = vec![0; energies.len()];
+    for (new, &old) in order.iter().enumerate() {
+        rank[old] = new;
+    }
+    (order, rank)
 }
 
 /// `edges` as the generic network's (each band's ends and saddle energy).
@@ -495,7 +554,7 @@ fn finish(
     let Pool {
         mut minima,
         origins,
-        mut saddles,
+        saddles,
         ..
     } = pool;
     let xs: Vec<Vec<f64>> = minima.iter().map(|c| c.x.clone()).collect();
@@ -503,13 +562,8 @@ fn finish(
         .into_iter()
         .filter(|m| m.is_symmetry(model, &xs))
         .collect();
-    // ascending in energy; `rank[k]` the new index of minimum k
-    let mut order: Vec<usize> = (0..minima.len()).collect();
-    order.sort_by(|&a, &b| minima[a].energy.total_cmp(&minima[b].energy));
-    let mut rank = vec![0; minima.len()];
-    for (new, &old) in order.iter().enumerate() {
-        rank[old] = new;
-    }
+    let energies: Vec<f64> = minima.iter().map(|c| c.energy).collect();
+    let (order, rank) = ascending(&energies);
     for (c, o) in minima.iter_mut().zip(&origins) {
         c.found = o.describe(&rank);
     }
@@ -552,30 +606,17 @@ fn finish(
             })
         })
         .collect::<Result<_>>()?;
-    let edges: Vec<Edge> = edges
-        .into_iter()
-        .map(|e| Edge {
-            from: rank[e.from],
-            to: rank[e.to],
-            mirrored: e.mirrored.map(|(a, b)| (rank[a], rank[b])),
-            ..e
-        })
-        .collect();
-    saddles.sort_by(|a, b| a.energy.total_cmp(&b.energy));
-    let mut net = Network {
-        scene: scene.clone(),
-        guesses: request.guesses.iter().map(|g| g.to_string()).collect(),
+    let edges: Vec<Edge> = edges.into_iter().map(|e| e.renumbered(&rank)).collect();
+    Ok(Network::new(
+        scene,
+        request.guesses.iter().map(|g| g.to_string()).collect(),
         minima,
         saddles,
         edges,
-        mirror: symmetries.contains(&Map::Mirror),
         symmetries,
-        tree: vec![],
         report,
         notes,
-    };
-    net.tree = network::tree(net.minima.len(), &net.graph_edges());
-    Ok(net)
+    ))
 }
 
 /// Where the scene's bending and twist moduli are uneven (the largest over 10

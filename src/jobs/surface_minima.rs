@@ -36,7 +36,7 @@
 
 use crate::error::{Error, Result};
 use crate::jobs::chain::Segments;
-use crate::jobs::minima::{beside_saddle, Edge, Report, PASSES};
+use crate::jobs::minima::{ascending, beside_saddle, Edge, Network, Report, PASSES};
 use crate::jobs::surface::{self, SurfaceGuess, RULE_TOLERANCE};
 use crate::jobs::surface_band::{self, Start, Surface};
 use crate::jobs::turns::best_turn;
@@ -44,7 +44,6 @@ use crate::model::surface::{RuleCheck, SurfaceModel};
 use crate::numerics::deflation::{self, Critical, Settings};
 use crate::numerics::metric::{same_point, BandedMetric, Metric};
 use crate::numerics::minimize::{self, Norms};
-use crate::numerics::network::{self, Join};
 use crate::numerics::vector::axpy;
 use crate::numerics::Silent;
 use crate::scene::Scene;
@@ -85,24 +84,11 @@ pub struct SurfaceMinimum {
     pub turned_copies: usize,
 }
 
-/// The minima of a 2-D scene, its other critical points, and the bands
-/// between neighbours.
-#[derive(Clone, Debug)]
-pub struct SurfaceNetwork {
-    pub scene: Scene,
-    pub guesses: Vec<String>,
-    /// Ascending in energy.
-    pub minima: Vec<SurfaceMinimum>,
-    /// The resolved critical points with unstable directions, ascending.
-    pub saddles: Vec<Critical>,
-    pub edges: Vec<Edge>,
-    /// The symmetries of the scene: `mirror` (discrete, joins classes) and
-    /// `turn` (every rotation about the axis: turned copies are one minimum).
-    pub symmetries: Vec<&'static str>,
-    pub tree: Vec<Join>,
-    pub report: Report,
-    pub notes: Vec<String>,
-}
+/// The minima of a 2-D scene, its other critical points (the resolved
+/// ones), and the bands between neighbours; its symmetries `mirror`
+/// (discrete, joins classes) and `turn` (every rotation about the axis:
+/// turned copies are one minimum).
+pub type SurfaceNetwork = Network<SurfaceMinimum, &'static str>;
 
 /// A minimum found, with its check and how it was found.
 struct Found {
@@ -486,23 +472,14 @@ fn finish(pool: Pool, edges: Vec<Edge>, guesses: Vec<String>, report: Report) ->
         metric,
         turns,
         minima,
-        mut saddles,
+        saddles,
         notes,
         ..
     } = pool;
     let xs: Vec<Vec<f64>> = minima.iter().map(|f| f.critical.x.clone()).collect();
     let mirror = !xs.is_empty() && surface.mirror_is_symmetry(&xs);
-    let mut order: Vec<usize> = (0..minima.len()).collect();
-    order.sort_by(|&a, &b| {
-        minima[a]
-            .critical
-            .energy
-            .total_cmp(&minima[b].critical.energy)
-    });
-    let mut rank = vec![0; minima.len()];
-    for (new, &old) in order.iter().enumerate() {
-        rank[old] = new;
-    }
+    let energies: Vec<f64> = minima.iter().map(|f| f.critical.energy).collect();
+    let (order, rank) = ascending(&energies);
     let sorted: Vec<&Found> = order.iter().map(|&k| &minima[k]).collect();
     let sorted_xs: Vec<Vec<f64>> = sorted.iter().map(|f| f.critical.x.clone()).collect();
     let reflect = |x: &[f64]| surface.mirrored(x);
@@ -528,15 +505,7 @@ fn finish(pool: Pool, edges: Vec<Edge>, guesses: Vec<String>, report: Report) ->
             turned_copies: f.copies,
         })
         .collect();
-    let edges: Vec<Edge> = edges
-        .into_iter()
-        .map(|e| Edge {
-            from: rank[e.from],
-            to: rank[e.to],
-            ..e
-        })
-        .collect();
-    saddles.sort_by(|a, b| a.energy.total_cmp(&b.energy));
+    let edges: Vec<Edge> = edges.into_iter().map(|e| e.renumbered(&rank)).collect();
     let mut symmetries = vec![];
     if mirror {
         symmetries.push("mirror");
@@ -544,22 +513,9 @@ fn finish(pool: Pool, edges: Vec<Edge>, guesses: Vec<String>, report: Report) ->
     if turns {
         symmetries.push("turn");
     }
-    let mut net = SurfaceNetwork {
-        scene: scene.clone(),
-        guesses,
-        minima,
-        saddles,
-        edges,
-        symmetries,
-        tree: vec![],
-        report,
-        notes,
-    };
-    net.tree = network::tree(
-        net.minima.len(),
-        &crate::jobs::minima::graph_edges(&net.edges),
-    );
-    net
+    Network::new(
+        scene, guesses, minima, saddles, edges, symmetries, report, notes,
+    )
 }
 
 /// `ψ(L0)` of the state `x` averaged over `u`: the mean of the last ring
