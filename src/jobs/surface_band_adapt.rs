@@ -23,9 +23,11 @@
 //! two ends relaxed there and certified. The refinement stops without
 //! reaching `TOL` where a band does not converge to first-order saddles,
 //! the estimate cannot be made, or the next level would exceed `--max-n` or
-//! the resource limits; the last level's path is the result.
+//! the resource limits; the last level's path is the result. Where the next
+//! level cannot start (an end not certified there) or its band fails, the
+//! band before it is the result, with the reason.
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::jobs::surface;
 use crate::jobs::surface_adapt::{directions, halfway, onto, refined_scene, AdaptedEnds};
 use crate::jobs::surface_band::{self, certified, Start, SurfacePath};
@@ -106,9 +108,29 @@ pub fn adapt(
         ..
     } = ends;
     let mut start = Start::Straight;
-    let mut levels = vec![];
+    let mut levels: Vec<BandLevel> = vec![];
+    let mut before: Option<Done> = None;
     loop {
-        let path = surface_band::run(&scene, &surface, (&from, &to), start, observer)?;
+        let path = match surface_band::run(&scene, &surface, (&from, &to), start, observer) {
+            Ok(path) => path,
+            Err(err) => {
+                // a band that fails after the first leaves the one before it
+                let kept = if matches!(err, Error::Stopped) {
+                    None
+                } else {
+                    before.take()
+                };
+                let Some(done) = kept else {
+                    return Err(err);
+                };
+                let why = format!(
+                    "the band on n = {}, n_u = {} failed: {err}",
+                    scene.discretization.n,
+                    surface.n_u()
+                );
+                return Ok(done.into_result(levels, (false, why), tol));
+            }
+        };
         let (mut level, next, estimate) = judge(&scene, &surface, &path, tol)?;
         level.seconds = t0.elapsed().as_secs_f64();
         let next = match next {
@@ -117,39 +139,88 @@ pub fn adapt(
                 .map_err(|e| (false, format!("{why}, but {e}"))),
             Next::Stop(converged, reason) => Err((converged, reason)),
         };
+        let done = Done {
+            scene,
+            surface,
+            path,
+            estimate,
+        };
         let (next, dirs) = match next {
             Ok(next) => next,
-            Err((converged, reason)) => {
+            Err(stop) => {
                 show(&level);
                 levels.push(level);
-                return Ok(AdaptedPath {
-                    scene,
-                    surface,
-                    path,
-                    estimate,
-                    levels,
-                    converged,
-                    reason,
-                    tolerance: tol,
-                });
+                return Ok(done.into_result(levels, stop, tol));
             }
         };
         level.refined = dirs;
         show(&level);
         levels.push(level);
-        let fine = SurfaceModel::new(&next)?;
-        let images = path
-            .chain
-            .whole
-            .band
-            .images
-            .into_iter()
-            .map(|x| onto(&surface, &fine, x))
-            .collect::<Result<Vec<_>>>()?;
-        (from, to) = relaxed_ends(&next, &fine, (&from, &to), &images)?;
+        let images = done.path.chain.whole.band.images.clone();
+        let started = next_level(&next, &done.surface, (&from, &to), images);
+        let (fine, ends, images) = match started {
+            Ok(started) => started,
+            Err(err) => {
+                let why = format!("the next level could not start: {err}");
+                return Ok(done.into_result(levels, (false, why), tol));
+            }
+        };
+        (from, to) = ends;
         start = Start::Band(images);
         (scene, surface) = (next, fine);
+        before = Some(done);
     }
+}
+
+/// A level's band, kept until the next one has run.
+struct Done {
+    scene: Scene,
+    surface: SurfaceModel,
+    path: SurfacePath,
+    estimate: Option<std::result::Result<SurfaceEstimate, String>>,
+}
+
+impl Done {
+    /// The refinement's result with this band the last, after `levels`,
+    /// stopped (`converged` or not) for `reason`.
+    fn into_result(
+        self,
+        levels: Vec<BandLevel>,
+        (converged, reason): (bool, String),
+        tolerance: f64,
+    ) -> AdaptedPath {
+        AdaptedPath {
+            scene: self.scene,
+            surface: self.surface,
+            path: self.path,
+            estimate: self.estimate,
+            levels,
+            converged,
+            reason,
+            tolerance,
+        }
+    }
+}
+
+/// A level ready to run: its model, its two ends and its starting band.
+type Started = (SurfaceModel, (Endpoint, Endpoint), Vec<Vec<f64>>);
+
+/// The next level on `scene`: its model, the ends `from` and `to` there
+/// ([`relaxed_ends`]) and the band `images` of the model `coarse`
+/// interpolated to it.
+fn next_level(
+    scene: &Scene,
+    coarse: &SurfaceModel,
+    (from, to): (&Endpoint, &Endpoint),
+    images: Vec<Vec<f64>>,
+) -> Result<Started> {
+    let fine = SurfaceModel::new(scene)?;
+    let images = images
+        .into_iter()
+        .map(|x| onto(coarse, &fine, x))
+        .collect::<Result<Vec<_>>>()?;
+    let ends = relaxed_ends(scene, &fine, (from, to), &images)?;
+    Ok((fine, ends, images))
 }
 
 /// The level of `path` on `surface` (the model of `scene`), what it asks of
