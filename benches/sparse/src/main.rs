@@ -76,7 +76,10 @@ fn main() {
         "/../../configs/surface/turned.toml"
     ))
     .expect("the shipped scene");
-    let reps: usize = std::env::var("REPS").ok().and_then(|s| s.parse().ok()).unwrap_or(5);
+    let reps: usize = std::env::var("REPS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(5);
     let args: Vec<String> = std::env::args().skip(1).collect();
     let meshes: Vec<(usize, usize)> = if args.is_empty() {
         vec![(32, 16), (32, 32), (64, 32), (32, 64)]
@@ -102,8 +105,9 @@ fn main() {
         let (_, _, h) = surface.hessian(&x).expect("a Hessian");
         let m = surface.l2_metric();
         let mut work = BandWork::default();
-        let (banded_ldlt, banded_negative) =
-            timed(reps, || h.count_below_in(&m, 0.0, &mut work).expect("an inertia"));
+        let (banded_ldlt, banded_negative) = timed(reps, || {
+            h.count_below_in(&m, 0.0, &mut work).expect("an inertia")
+        });
         let mut chol = BandCholesky::default();
         let (banded_cholesky, ok) = timed(reps, || h.cholesky_shifted_into(1e3, &m, &mut chol));
         assert!(ok, "H + 1e3 M is positive definite");
@@ -141,6 +145,9 @@ fn main() {
             "| {n} | {n_u} | {dim} | {kd} | {:.2} | {banded_ldlt:.2} ms | {banded_cholesky:.2} ms | {sparse_ldlt:.2} ms | {symbolic_ms:.2} ms | {banded_negative} / {sparse_negative} |",
             symbolic.len_val() as f64 / band as f64
         );
-        assert_eq!(banded_negative, sparse_negative, "the inertias differ at n = {n}, n_u = {n_u}");
+        assert_eq!(
+            banded_negative, sparse_negative,
+            "the inertias differ at n = {n}, n_u = {n_u}"
+        );
     }
 }
