@@ -33,9 +33,10 @@ impl Turn {
 
 /// `min_c ‖turned(y, c) − x‖_M` over the turns `c` about the axis, relative
 /// to `x`'s non-axisymmetric part `‖x − x̄‖_M`: the turn on a grid of a
-/// quarter knot spacing, then golden-section search within a quarter
-/// spacing of the best (40 steps, each keeping one inner point: 1e-9 of the
-/// spacing). `None` where a turn fails.
+/// quarter knot spacing (three interpolations and cyclic shifts), then
+/// golden-section search within a quarter spacing of the best (40 steps,
+/// each keeping one inner point: 1e-9 of the spacing). `None` where a turn
+/// fails.
 pub fn best_turn(
     surface: &SurfaceModel,
     metric: &dyn Metric,
@@ -48,13 +49,20 @@ pub fn best_turn(
         let t = surface.turned(y, c).ok()?;
         Some(metric.norm(&axpy(&t, -1.0, x)))
     };
-    let h = 0.25 * surface.landscape.u.knots.spacing();
+    let (n_u, h) = (surface.n_u(), 0.25 * surface.landscape.u.knots.spacing());
+    // the grid's turns k h = q spacings + r h: y turned by r h (one
+    // interpolation each, r = 1, 2, 3), then shifted by q spacings (exact:
+    // a cyclic shift of the coefficients, [`SurfaceModel::shifted`])
+    let mut quarters = vec![y.to_vec()];
+    for r in 1..4 {
+        quarters.push(surface.turned(y, r as f64 * h).ok()?);
+    }
     let (mut best, mut at) = (f64::INFINITY, 0.0);
-    for k in 0..4 * surface.n_u() {
-        let c = k as f64 * h;
-        let d = distance(c)?;
+    for k in 0..4 * n_u {
+        let t = surface.shifted(&quarters[k % 4], n_u - k / 4);
+        let d = metric.norm(&axpy(&t, -1.0, x));
         if d < best {
-            (best, at) = (d, c);
+            (best, at) = (d, k as f64 * h);
         }
     }
     let golden = 0.5 * (5f64.sqrt() - 1.0);
