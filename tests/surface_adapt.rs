@@ -53,8 +53,16 @@ fn scene(dir: &Path, name: &str, axisymmetric: bool, mesh: Option<(usize, usize)
 /// `pellicle relax SCENE --guess twist:2 ARGS -o OUT`: its exit status
 /// checked, the file opened.
 fn relax(scene: &Path, args: &[&str], out: &Path, code: i32) -> (hdf5::File, String) {
+    let args = [&["--guess", "twist:2"], args].concat();
+    run("relax", scene, &args, out, code)
+}
+
+/// `pellicle COMMAND SCENE ARGS -o OUT`: its exit status checked, the file
+/// opened, stderr.
+fn run(command: &str, scene: &Path, args: &[&str], out: &Path, code: i32) -> (hdf5::File, String) {
     let run = common::bin()
-        .args(["relax", scene.to_str().unwrap(), "--guess", "twist:2"])
+        .arg(command)
+        .arg(scene)
         .args(args)
         .arg("-o")
         .arg(out)
@@ -240,19 +248,14 @@ fn neb_adapt_runs_the_band_on_its_ends_adapted_mesh() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// `pellicle neb SCENE ARGS -o OUT`: its exit status checked, the file
-/// opened, stderr.
+/// The root attribute `name` of the file `f`.
+fn root(f: &hdf5::File, name: &str) -> f64 {
+    f.attr(name).unwrap().read_scalar().unwrap()
+}
+
+/// `pellicle neb SCENE ARGS -o OUT` ([`run`]).
 fn neb(scene: &Path, args: &[&str], out: &Path, code: i32) -> (hdf5::File, String) {
-    let run = common::bin()
-        .arg("neb")
-        .arg(scene)
-        .args(args)
-        .arg("-o")
-        .arg(out)
-        .output()
-        .unwrap();
-    let stderr = common::assert_exit(&run, code);
-    (hdf5::File::open(out).unwrap(), stderr)
+    run("neb", scene, args, out, code)
 }
 
 /// `neb --adapt` refines the band itself, not only its ends: the turned
@@ -286,12 +289,7 @@ fn neb_adapt_refines_the_band_until_its_barrier_estimate_meets_the_tolerance() {
     );
     assert!(estimate[..last].iter().all(|e| *e > 1e-2), "{estimate:?}");
     assert_eq!(flags(&f, "adapt/estimated"), vec![1; last + 1]);
-    let stored: f64 = f
-        .attr("barrier_error_estimate")
-        .unwrap()
-        .read_scalar()
-        .unwrap();
-    assert_eq!(stored, estimate[last]);
+    assert_eq!(root(&f, "barrier_error_estimate"), estimate[last]);
     let scene: hdf5::types::VarLenUnicode = f.attr("scene").unwrap().read_scalar().unwrap();
     let scene = Scene::from_toml(scene.as_str(), "stored", "the path file").unwrap();
     assert_eq!(
@@ -304,26 +302,16 @@ fn neb_adapt_refines_the_band_until_its_barrier_estimate_meets_the_tolerance() {
     for k in [0, last] {
         let out = dir.join(format!("plain-{k}.h5"));
         let (plain, _) = neb(&mesh(n[k] as usize, n_u[k] as usize), &[], &out, 0);
-        let b: f64 = plain
-            .attr("forward_barrier")
-            .unwrap()
-            .read_scalar()
-            .unwrap();
-        assert!(
-            (b - barrier[k]).abs() <= 1e-8 * b,
-            "level {k}: {b} against {}",
-            barrier[k]
-        );
-        let e: f64 = plain
-            .attr("barrier_error_estimate")
-            .unwrap()
-            .read_scalar()
-            .unwrap();
-        assert!(
-            (e - estimate[k]).abs() <= 1e-6 * e,
-            "level {k}: {e} against {}",
-            estimate[k]
-        );
+        for (name, adapted, tol) in [
+            ("forward_barrier", barrier[k], 1e-8),
+            ("barrier_error_estimate", estimate[k], 1e-6),
+        ] {
+            let b = root(&plain, name);
+            assert!(
+                (b - adapted).abs() <= tol * b,
+                "level {k}: {name} {b} against {adapted}"
+            );
+        }
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }

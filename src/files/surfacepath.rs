@@ -15,7 +15,8 @@ use crate::files::h5::{self, attr_bool, attr_f64, attr_str, dataset, err, mask};
 use crate::files::pathfile;
 use crate::files::shapefile::{write_spline, SURFACE};
 use crate::files::surfaceshape::{
-    read_coefficients, write_basis, write_checks, write_states, GROUP,
+    adapt_group, read_coefficients, write_basis, write_checks, write_levels, write_states, Column,
+    GROUP,
 };
 use crate::jobs::surface::RULE_TOLERANCE;
 use crate::jobs::surface_band::SurfacePath;
@@ -106,13 +107,8 @@ pub fn write(
 /// The `adapt` group of `neb --adapt` on a 2-D scene: one row per band
 /// ([`crate::jobs::surface_band_adapt`]).
 fn write_adapt(file: &hdf5::File, a: &AdaptedPath) -> hdf5::Result<()> {
-    let g = file.create_group("adapt")?;
-    attr_bool(&g, "converged", a.converged)?;
-    attr_str(&g, "reason", &a.reason)?;
-    attr_f64(&g, "tolerance", a.tolerance)?;
-    attr_f64(&g, "share", crate::jobs::surface_adapt::SHARE)?;
-    type Column = fn(&BandLevel) -> f64;
-    let columns: [(&str, Column, &str, &str); 6] = [
+    let g = adapt_group(file, (a.converged, &a.reason), a.tolerance)?;
+    let columns: [Column<BandLevel>; 6] = [
         (
             "n",
             |l| l.n as f64,
@@ -150,11 +146,8 @@ fn write_adapt(file: &hdf5::File, a: &AdaptedPath) -> hdf5::Result<()> {
             "wall time from the start of the band's refinement to the end of each band",
         ),
     ];
+    write_levels(&g, &a.levels, &columns)?;
     let m = a.levels.len();
-    for (name, column, units, what) in columns {
-        let values: Vec<f64> = a.levels.iter().map(column).collect();
-        dataset(&g, name, &values, &[("level", m)], units, what)?;
-    }
     // stored where every band has one (a band the mesh does not resolve has none)
     let estimates: Option<Vec<f64>> = a.levels.iter().map(|l| l.estimate).collect();
     if let Some(values) = estimates {

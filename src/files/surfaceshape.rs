@@ -82,13 +82,8 @@ fn fill(file: &hdf5::File, rec: &SurfaceRecord) -> hdf5::Result<()> {
 /// (as an axisymmetric shape file's, with `n_u` and the energy rises that
 /// chose the directions refined).
 fn write_adapt(file: &hdf5::File, a: &SurfaceAdapted) -> hdf5::Result<()> {
-    let g = file.create_group("adapt")?;
-    attr_bool(&g, "converged", a.converged)?;
-    h5::attr_str(&g, "reason", &a.reason)?;
-    attr_f64(&g, "tolerance", a.tolerance)?;
-    attr_f64(&g, "share", crate::jobs::surface_adapt::SHARE)?;
-    type Column = fn(&SurfaceLevel) -> f64;
-    let columns: [(&str, Column, &str, &str); 6] = [
+    let g = adapt_group(file, (a.converged, &a.reason), a.tolerance)?;
+    let columns: [Column<SurfaceLevel>; 6] = [
         (
             "n",
             |l| l.n as f64,
@@ -126,11 +121,8 @@ fn write_adapt(file: &hdf5::File, a: &SurfaceAdapted) -> hdf5::Result<()> {
             "wall time from the start of the refinement to the end of each level",
         ),
     ];
+    write_levels(&g, &a.levels, &columns)?;
     let m = a.levels.len();
-    for (name, column, units, what) in columns {
-        let values: Vec<f64> = a.levels.iter().map(column).collect();
-        dataset(&g, name, &values, &[("level", m)], units, what)?;
-    }
     let rises = [
         ("coarsened_u", "refined_u", "around"),
         ("coarsened_v", "refined_v", "along"),
@@ -146,6 +138,34 @@ fn write_adapt(file: &hdf5::File, a: &SurfaceAdapted) -> hdf5::Result<()> {
         let refined: Vec<u8> = a.levels.iter().map(|l| u8::from(l.refined[k])).collect();
         let what = format!("whether the next level refined the mesh {way} the cell");
         mask(&g, flag, &refined, "level", &what)?;
+    }
+    Ok(())
+}
+
+/// The group `adapt` of a 2-D refinement (`relax --adapt`, `neb --adapt`):
+/// whether it met its `tolerance` and why it stopped, and the least share
+/// of the larger rise for which a direction is refined.
+pub fn adapt_group(
+    file: &hdf5::File,
+    (converged, reason): (bool, &str),
+    tolerance: f64,
+) -> hdf5::Result<hdf5::Group> {
+    let g = file.create_group("adapt")?;
+    attr_bool(&g, "converged", converged)?;
+    h5::attr_str(&g, "reason", reason)?;
+    attr_f64(&g, "tolerance", tolerance)?;
+    attr_f64(&g, "share", crate::jobs::surface_adapt::SHARE)?;
+    Ok(g)
+}
+
+/// A dataset on `level`: its name, value per level, units and description.
+pub type Column<L> = (&'static str, fn(&L) -> f64, &'static str, &'static str);
+
+/// The `columns` of `levels` in `g`, each on the dimension `level`.
+pub fn write_levels<L>(g: &hdf5::Group, levels: &[L], columns: &[Column<L>]) -> hdf5::Result<()> {
+    for &(name, column, units, what) in columns {
+        let values: Vec<f64> = levels.iter().map(column).collect();
+        dataset(g, name, &values, &[("level", levels.len())], units, what)?;
     }
     Ok(())
 }
