@@ -326,13 +326,21 @@ impl SymBanded {
     /// taken [`PIVOT_BLOCK`] at a time, each row below a block receiving the
     /// block's updates in one pass (the same operations on every entry in the
     /// same order as one pivot at a time, so the same bits, with a quarter of
-    /// the passes over the trailing rows).
+    /// the passes over the trailing rows). From a half-bandwidth of
+    /// [`crate::numerics::sparse::WIDE`] on, the count is the sparse `LDLᵀ`'s
+    /// ([`crate::numerics::sparse::count_below`]) where it has no vanishing pivot.
     pub fn count_below(&self, b: &SymBanded, theta: f64) -> Option<usize> {
         self.count_below_in(b, theta, &mut BandWork::default())
     }
 
     /// [`SymBanded::count_below`] in the work arrays `work`.
     pub fn count_below_in(&self, b: &SymBanded, theta: f64, work: &mut BandWork) -> Option<usize> {
+        if self.kd >= crate::numerics::sparse::WIDE {
+            let rows = |j: usize| (self.upper_row(j), b.upper_row(j));
+            if let Some(below) = crate::numerics::sparse::count_below(self.n, &rows, theta) {
+                return Some(below);
+            }
+        }
         let this = self;
         on_avx2!(SymBanded::count_below_in_here, (this: &SymBanded, b: &SymBanded, theta: f64, work: &mut BandWork) -> Option<usize>)
     }

@@ -1,5 +1,6 @@
 //! Numerics that know no pellicle: the [`landscape::Landscape`] trait (a smooth
-//! function with exact gradient and banded Hessian), banded linear algebra,
+//! function with exact gradient and banded Hessian), banded linear algebra
+//! (wide bands' inertia counts by a sparse factorization, [`sparse`]),
 //! metrics, spectrum slicing, Gauss rules, dual-number scalars, the choice of
 //! the CPU's wide vector instructions ([`wide`]), the endpoint
 //! finder ([`minimize`]), the nudged elastic band ([`neb`]) and networks of
@@ -21,6 +22,7 @@ pub mod network;
 pub mod resume;
 pub mod scalar;
 pub mod slicing;
+pub mod sparse;
 pub mod vector;
 pub mod wide;
 
