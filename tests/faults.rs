@@ -242,8 +242,13 @@ fn sigkill_during_a_write_leaves_the_old_file_or_a_complete_new_one() {
                 let pid = child.id();
                 let tmp = dir.join(format!(".{job}.h5.tmp-{pid}"));
                 let grown = || std::fs::metadata(&tmp).is_ok_and(|m| m.len() as f64 >= at * size);
-                while !grown() && child.try_wait().unwrap().is_none() {}
-                let stopped = common::stop(pid);
+                // a job that ended before its file grew so far is reaped by
+                // try_wait: no signal may go to its pid then
+                let mut ended = false;
+                while !grown() && !ended {
+                    ended = child.try_wait().unwrap().is_some();
+                }
+                let stopped = !ended && common::stop(pid);
                 let caught = stopped && tmp.exists();
                 if stopped {
                     common::send(pid, libc::SIGKILL);
