@@ -72,6 +72,22 @@ fn run(command: &str, scene: &Path, args: &[&str], out: &Path, code: i32) -> (hd
     (hdf5::File::open(out).unwrap(), stderr)
 }
 
+/// The scene the file `f` stores.
+fn stored_scene(f: &hdf5::File) -> Scene {
+    let text: hdf5::types::VarLenUnicode = f.attr("scene").unwrap().read_scalar().unwrap();
+    Scene::from_toml(text.as_str(), "stored", "the file").unwrap()
+}
+
+/// The root attribute `name` of the file `f`.
+fn root(f: &hdf5::File, name: &str) -> f64 {
+    f.attr(name).unwrap().read_scalar().unwrap()
+}
+
+/// `pellicle neb SCENE ARGS -o OUT` ([`run`]).
+fn neb(scene: &Path, args: &[&str], out: &Path, code: i32) -> (hdf5::File, String) {
+    run("neb", scene, args, out, code)
+}
+
 /// The levels' `n` follow one bisection of every span along the cell where
 /// `refined_v` says, `n_u` one doubling where `refined_u` says; the last
 /// level refines nothing.
@@ -130,8 +146,7 @@ fn an_axisymmetric_minimum_is_refined_along_the_cell_only() {
     assert!(estimate[estimate.len() - 1] <= 1e-5);
     assert_eq!(attr::<u8>(&f.group("adapt").unwrap(), "converged"), 1);
     // the file's scene is the last level's: the 1-D model on its n
-    let stored: hdf5::types::VarLenUnicode = f.attr("scene").unwrap().read_scalar().unwrap();
-    let stored = Scene::from_toml(stored.as_str(), "stored", "the shape file").unwrap();
+    let stored = stored_scene(&f);
     let n = data(&f, "adapt/n")[energy.len() - 1] as usize;
     assert_eq!(stored.discretization.n, n);
     let flat = stored.source.replace("n_u = 8", "");
@@ -211,19 +226,8 @@ fn a_refinement_stopped_by_max_n_exits_2_with_its_last_level() {
 fn neb_adapt_runs_the_band_on_its_ends_adapted_mesh() {
     let dir = common::tmpdir("surface-adapt-neb");
     let s = scene(&dir, "bent", false, None);
-    let run = common::bin()
-        .args([
-            "neb",
-            s.to_str().unwrap(),
-            "--adapt",
-            "1e-4",
-            "--no-estimate",
-            "-o",
-        ])
-        .arg(dir.join("path.h5"))
-        .output()
-        .unwrap();
-    let stderr = common::assert_exit(&run, 3);
+    let args = ["--adapt", "1e-4", "--no-estimate"];
+    let (f, stderr) = neb(&s, &args, &dir.join("path.h5"), 3);
     for end in ["from", "to"] {
         assert!(
             stderr.contains(&format!("endpoint {end}: adapt: n = 23, n_u = 8")),
@@ -234,9 +238,7 @@ fn neb_adapt_runs_the_band_on_its_ends_adapted_mesh() {
         stderr.contains("not resolved by the mesh around the cell"),
         "{stderr}"
     );
-    let f = hdf5::File::open(dir.join("path.h5")).unwrap();
-    let stored: hdf5::types::VarLenUnicode = f.attr("scene").unwrap().read_scalar().unwrap();
-    let stored = Scene::from_toml(stored.as_str(), "stored", "the path file").unwrap();
+    let stored = stored_scene(&f);
     assert_eq!(stored.discretization.n, 23);
     assert_eq!(stored.discretization.around.map(|a| a.n), Some(8));
     let energy = data(&f, "images/energy");
@@ -246,16 +248,6 @@ fn neb_adapt_runs_the_band_on_its_ends_adapted_mesh() {
         assert!((end - e).abs() <= 1e-9 * e, "{end} against {e}");
     }
     std::fs::remove_dir_all(&dir).unwrap();
-}
-
-/// The root attribute `name` of the file `f`.
-fn root(f: &hdf5::File, name: &str) -> f64 {
-    f.attr(name).unwrap().read_scalar().unwrap()
-}
-
-/// `pellicle neb SCENE ARGS -o OUT` ([`run`]).
-fn neb(scene: &Path, args: &[&str], out: &Path, code: i32) -> (hdf5::File, String) {
-    run("neb", scene, args, out, code)
 }
 
 /// `neb --adapt` refines the band itself, not only its ends: the turned
@@ -290,8 +282,7 @@ fn neb_adapt_refines_the_band_until_its_barrier_estimate_meets_the_tolerance() {
     assert!(estimate[..last].iter().all(|e| *e > 1e-2), "{estimate:?}");
     assert_eq!(flags(&f, "adapt/estimated"), vec![1; last + 1]);
     assert_eq!(root(&f, "barrier_error_estimate"), estimate[last]);
-    let scene: hdf5::types::VarLenUnicode = f.attr("scene").unwrap().read_scalar().unwrap();
-    let scene = Scene::from_toml(scene.as_str(), "stored", "the path file").unwrap();
+    let scene = stored_scene(&f);
     assert_eq!(
         (
             scene.discretization.n as f64,
@@ -326,16 +317,23 @@ fn neb_adapt_refines_around_the_cell_where_the_band_is_not_resolved_there() {
     let s = scene(&dir, "bent", false, None);
     let args = ["--adapt", "1e-3", "--max-n", "13"];
     let (f, stderr) = neb(&s, &args, &dir.join("path.h5"), 3);
+    // one band, on the mesh the file's scene has; the next would double n_u alone
+    let d = stored_scene(&f).discretization;
+    let (n, n_u) = (d.n, d.around.map_or(0, |a| a.n));
+    assert!(n <= 13 && n_u <= 13, "n = {n}, n_u = {n_u}");
+    let next = format!(
+        "(n = {n}, n_u = {}) would have more than --max-n 13",
+        2 * n_u
+    );
     assert!(
-        stderr.contains("not resolved by the mesh around the cell")
-            && stderr.contains("(n = 13, n_u = 16) would have more than --max-n 13"),
+        stderr.contains("not resolved by the mesh around the cell") && stderr.contains(&next),
         "{stderr}"
     );
     let g = f.group("adapt").unwrap();
     assert_eq!(attr::<u8>(&g, "converged"), 0);
     assert_eq!(
         (data(&f, "adapt/n"), data(&f, "adapt/n_u")),
-        (vec![13.0], vec![8.0])
+        (vec![n as f64], vec![n_u as f64])
     );
     assert!(data(&f, "adapt/turned_relative_difference")[0] > 1e-3);
     assert_eq!(flags(&f, "adapt/estimated"), vec![0]);

@@ -811,8 +811,8 @@ pub fn surface_path(
 ) -> String {
     let a = scene.discretization.around.as_ref();
     let saddle = &p.chain.whole.saddle;
-    let (worst, d) = worst_rule(&p.rules, |r| r.relative_difference);
-    let (turned, t) = worst_rule(&p.rules, |r| r.turn_difference);
+    let (worst, d) = crate::model::surface::RuleCheck::worst(&p.rules, |r| r.relative_difference);
+    let (turned, t) = crate::model::surface::RuleCheck::worst(&p.rules, |r| r.turn_difference);
     format!(
         "around the cell: n_u = {}, p_u = {}, q_u = {}; the highest saddle (image {}) has {} negative eigenvalues of the 2-D Hessian (inertia of its LDLᵀ)\nfiner rule (twice the Gauss points per span in u and v): at the saddle relative difference {:.2e}; largest over the images {:.2e} (image {worst}; tolerance {tol:.0e})\nturned half a knot spacing about the axis: at the saddle relative difference {:.2e}; largest over the images {t:.2e} (image {turned}; tolerance {tol:.0e})\n{}",
         a.map_or(0, |a| a.n),
@@ -853,8 +853,8 @@ pub fn surface_branch(
     sc: &crate::jobs::surface_branch::SurfaceContinuation,
 ) -> String {
     let a = scene.discretization.around.as_ref();
-    let (worst, d) = worst_rule(&sc.rules, |r| r.relative_difference);
-    let (turned, t) = worst_rule(&sc.rules, |r| r.turn_difference);
+    let (worst, d) = crate::model::surface::RuleCheck::worst(&sc.rules, |r| r.relative_difference);
+    let (turned, t) = crate::model::surface::RuleCheck::worst(&sc.rules, |r| r.turn_difference);
     format!(
         "around the cell: n_u = {}, p_u = {}, q_u = {}; stability by the inertia of the 2-D Hessian\nfiner rule (twice the Gauss points per span in u and v): largest relative difference over the {points} points {d:.2e} (point {worst}; tolerance {tol:.0e})\nturned half a knot spacing about the axis: largest relative difference over the {points} points {t:.2e} (point {turned}; tolerance {tol:.0e})",
         a.map_or(0, |a| a.n),
@@ -863,20 +863,4 @@ pub fn surface_branch(
         points = sc.rules.len(),
         tol = crate::jobs::surface::RULE_TOLERANCE
     )
-}
-
-/// The state (its index) whose check `difference` (of its [`RuleCheck`]s)
-/// is largest, and that difference.
-///
-/// [`RuleCheck`]: crate::model::surface::RuleCheck
-fn worst_rule(
-    rules: &[crate::model::surface::RuleCheck],
-    difference: impl Fn(&crate::model::surface::RuleCheck) -> f64,
-) -> (usize, f64) {
-    rules
-        .iter()
-        .enumerate()
-        .map(|(i, r)| (i, difference(r)))
-        .max_by(|x, y| x.1.total_cmp(&y.1))
-        .unwrap_or((0, 0.0))
 }

@@ -35,7 +35,7 @@ use crate::jobs::surface_estimate::{
     carry, estimate_on_bisected, singular, BisectedPath, SurfaceEstimate,
 };
 use crate::jobs::transition::Endpoint;
-use crate::model::surface::SurfaceModel;
+use crate::model::surface::{RuleCheck, SurfaceModel};
 use crate::numerics::landscape::Landscape;
 use crate::numerics::neb::BandObserver;
 use crate::scene::{resources, Scene};
@@ -236,9 +236,7 @@ fn judge(
     Next,
     Option<std::result::Result<SurfaceEstimate, String>>,
 )> {
-    let worst = |f: fn(&crate::model::surface::RuleCheck) -> f64| {
-        path.rules.iter().map(f).fold(0.0, f64::max)
-    };
+    let worst = |f: fn(&RuleCheck) -> f64| RuleCheck::worst(&path.rules, f).1;
     let chain = &path.chain;
     let mut level = BandLevel {
         n: scene.discretization.n,

@@ -145,6 +145,17 @@ pub struct RuleCheck {
 }
 
 impl RuleCheck {
+    /// The state (its index in `rules`) whose check `difference` is the
+    /// largest, and that difference (`(0, 0)` for no states).
+    pub fn worst(rules: &[RuleCheck], difference: impl Fn(&RuleCheck) -> f64) -> (usize, f64) {
+        rules
+            .iter()
+            .enumerate()
+            .map(|(i, r)| (i, difference(r)))
+            .max_by(|x, y| x.1.total_cmp(&y.1))
+            .unwrap_or((0, 0.0))
+    }
+
     /// Whether the finer rule agrees: energy within `energy_tol` relative,
     /// gradient within `gradient_tol`.
     pub fn agrees(&self, energy_tol: f64, gradient_tol: f64) -> bool {
