@@ -1,9 +1,10 @@
-//! The inertia counts of wide banded pencils by the sparse `LDLᵀ`
-//! (`src/numerics/sparse.rs`) against a dense symmetric eigendecomposition
-//! (nalgebra's), on a textbook matrix: the 5-point Laplacian of a grid.
+//! The sparse factorizations of wide banded matrices
+//! (`src/numerics/sparse.rs`: inertia counts, Cholesky and indefinite
+//! factors) against dense algebra (nalgebra's symmetric eigendecomposition
+//! and LU), on a textbook matrix: the 5-point Laplacian of a grid.
 
 use pellicle::numerics::banded::SymBanded;
-use pellicle::numerics::sparse::{count_below, WIDE};
+use pellicle::numerics::sparse::{count_below, Cholesky, Indefinite, WIDE};
 
 /// The 5-point Laplacian of a `rows × cols` grid numbered along its
 /// rows, with a random-looking diagonal: half-bandwidth `cols`, nearly
@@ -50,5 +51,139 @@ fn the_sparse_count_is_the_dense_spectrum_s_below_the_shift() {
             assert_eq!(count_below(n, &rows, theta), Some(k + 1), "θ = {theta}");
             assert_eq!(a.count_below(b, theta), Some(k + 1), "θ = {theta}");
         }
+    }
+}
+
+/// A vector that is no eigenvector of anything here.
+fn rhs(n: usize) -> Vec<f64> {
+    (0..n).map(|i| (i as f64 * 1.3).sin() + 0.1).collect()
+}
+
+/// The largest relative difference between `x` and `y`, by `y`'s largest
+/// entry.
+fn relative_difference(x: &[f64], y: &[f64]) -> f64 {
+    let scale = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    x.iter()
+        .zip(y)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()))
+        / scale
+}
+
+/// The diagonal matrix with entries `1 + ½ cos(0.3 i)`, half-bandwidth 0.
+fn diagonal(n: usize) -> SymBanded {
+    let mut b = SymBanded::zeros(n, 0);
+    for i in 0..n {
+        b.add(i, i, 1.0 + 0.5 * (i as f64 * 0.3).cos());
+    }
+    b
+}
+
+/// `a + s b` as a dense matrix.
+fn dense_sum(a: &SymBanded, s: f64, b: &SymBanded) -> nalgebra::DMatrix<f64> {
+    a.to_dense() + b.to_dense() * s
+}
+
+/// On a grid as wide as [`WIDE`] the Cholesky factor (sparse: the type
+/// itself, and `SymBanded::cholesky` and its shifted form, which use it)
+/// solves as nalgebra's dense LU does, its quadratic form `xᵀA⁻¹x` is the
+/// dense one, and a matrix with a negative eigenvalue has no factor (and
+/// solves to NaN).
+#[test]
+fn the_sparse_cholesky_solves_as_dense_algebra_and_refuses_the_indefinite() {
+    let a = grid(3, WIDE + 4);
+    let n = a.n();
+    let b = diagonal(n);
+    let x = rhs(n);
+    for s in [0.0, 0.7] {
+        let exact = dense_sum(&a, s, &b)
+            .lu()
+            .solve(&nalgebra::DVector::from_vec(x.clone()));
+        let exact: Vec<f64> = exact.expect("nonsingular").iter().copied().collect();
+        let mut direct = Cholesky::default();
+        let rows = |j: usize| (a.upper_row(j), b.upper_row(j));
+        assert_eq!(direct.factor(n, &rows, s), Some(true));
+        let mut y = x.clone();
+        direct.solve_in_place(&mut y);
+        assert!(relative_difference(&y, &exact) < 1e-12, "s = {s}");
+        let banded = a.cholesky_shifted(s, &b).expect("positive definite");
+        let y = banded.solve(&x);
+        assert!(relative_difference(&y, &exact) < 1e-12, "s = {s}");
+        let form: f64 = x.iter().zip(&exact).map(|(p, q)| p * q).sum();
+        assert!(
+            (banded.inverse_form(&x) - form).abs() < 1e-12 * form,
+            "s = {s}"
+        );
+    }
+    // shifted just past its least eigenvalue, positive definite; short of
+    // it, not
+    let least = a.to_dense().symmetric_eigenvalues().min();
+    let lifted = |s: f64| a.cholesky_shifted(s, &diagonal_identity(n));
+    assert!(lifted(-least + 1e-3).is_some());
+    assert!(lifted(-least - 1e-3).is_none());
+    let mut direct = Cholesky::default();
+    let identity = diagonal_identity(n);
+    let rows = |j: usize| (a.upper_row(j), identity.upper_row(j));
+    assert_eq!(direct.factor(n, &rows, -least - 1e-3), Some(false));
+    // a factor that failed solves to NaN, never to a number
+    let mut y = x.clone();
+    direct.solve_in_place(&mut y);
+    assert!(y.iter().all(|v| v.is_nan()));
+}
+
+/// The identity, half-bandwidth 0.
+fn diagonal_identity(n: usize) -> SymBanded {
+    let mut b = SymBanded::zeros(n, 0);
+    b.add_diagonal(1.0);
+    b
+}
+
+/// On a grid as wide as [`WIDE`], shifted into the middle of its spectrum
+/// and next to an eigenvalue (as inverse iteration shifts it), the
+/// indefinite factor (the type itself, and `SymBanded::lu`, which uses it)
+/// solves as nalgebra's dense LU does, to the condition number's share.
+#[test]
+fn the_sparse_indefinite_factor_solves_as_dense_algebra() {
+    let a = grid(3, WIDE + 4);
+    let n = a.n();
+    let mut lambda: Vec<f64> = a
+        .to_dense()
+        .symmetric_eigenvalues()
+        .iter()
+        .copied()
+        .collect();
+    lambda.sort_by(f64::total_cmp);
+    let x = rhs(n);
+    let identity = diagonal_identity(n);
+    for (theta, tol) in [
+        (0.5 * (lambda[n / 2] + lambda[n / 2 + 1]), 1e-11),
+        (lambda[n / 3] + 1e-7, 1e-5),
+    ] {
+        let mut shifted = a.clone();
+        shifted.add_scaled(-theta, &identity);
+        let dense = shifted.to_dense();
+        let exact = dense
+            .clone()
+            .lu()
+            .solve(&nalgebra::DVector::from_vec(x.clone()));
+        let exact: Vec<f64> = exact.expect("nonsingular").iter().copied().collect();
+        let mut direct = Indefinite::default();
+        let rows = |j: usize| (shifted.upper_row(j), &[][..]);
+        assert_eq!(direct.factor(n, &rows, 0.0), Some(true));
+        let mut y = x.clone();
+        direct.solve_in_place(&mut y);
+        assert!(relative_difference(&y, &exact) < tol, "θ = {theta}");
+        let y = shifted.lu().expect("nonsingular").solve(&x);
+        assert!(relative_difference(&y, &exact) < tol, "θ = {theta}");
+        // the backward error ‖Ay − x‖∞ / (‖A‖∞ ‖y‖∞) is rounding's, whatever
+        // the conditioning
+        let r = shifted.mul_vec(&y);
+        let norm = dense
+            .row_iter()
+            .map(|row| row.abs().sum())
+            .fold(0.0, f64::max);
+        let y_max = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let x_max = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let backward = relative_difference(&r, &x) * x_max / (norm * y_max);
+        assert!(backward < 1e-15, "θ = {theta}: backward error {backward:e}");
     }
 }

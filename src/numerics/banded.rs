@@ -1,6 +1,11 @@
-//! Symmetric banded matrices: storage, products and a banded Cholesky solve,
-//! so that the cost of Newton steps stays linear in the number of unknowns.
+//! Symmetric banded matrices: storage, products and banded factorizations
+//! (Cholesky, LU, inertia counts), so that the cost of Newton steps stays
+//! linear in the number of unknowns. From a half-bandwidth of
+//! [`sparse::WIDE`] on, the factorizations are sparse ones
+//! ([`crate::numerics::sparse`]) behind the same types, the banded ones
+//! the fallback where a sparse one cannot be made.
 
+use crate::numerics::sparse;
 use crate::numerics::wide::on_avx2;
 use nalgebra::DMatrix;
 use std::cell::RefCell;
@@ -273,7 +278,10 @@ impl SymBanded {
     }
 
     /// Banded Cholesky factor `A = L Lᵀ` in `O(n kd²)`, or `None` if `A` is not
-    /// (numerically) positive definite: a pivot `≤ 0` or not finite.
+    /// (numerically) positive definite: a pivot `≤ 0` or not finite. From a
+    /// half-bandwidth of [`sparse::WIDE`] on, the sparse factor
+    /// `A = Pᵀ L Lᵀ P` ([`sparse::Cholesky`]; banded where faer cannot
+    /// analyse the pattern).
     pub fn cholesky(&self) -> Option<BandCholesky> {
         let mut c = BandCholesky::default();
         self.cholesky_into(&mut c).then_some(c)
@@ -282,10 +290,27 @@ impl SymBanded {
     /// [`SymBanded::cholesky`] into `c`, reusing its storage; false (and `c`
     /// unusable) where `A` is not positive definite.
     pub fn cholesky_into(&self, c: &mut BandCholesky) -> bool {
+        (c.n, c.kd) = (self.n, self.kd);
+        if let Some(factored) = self.cholesky_wide(0.0, None, c) {
+            return factored;
+        }
         c.l.clone_from(&self.band);
-        c.n = self.n;
-        c.kd = self.kd;
         factor_in_place(self.n, self.kd, &mut c.l)
+    }
+
+    /// The sparse Cholesky factor of `A + s·B` into `c` where this is wide
+    /// ([`sparse::WIDE`]): whether it is positive definite; `None` (and `c`
+    /// left to the banded factor) where it is narrow or faer cannot analyse
+    /// its pattern.
+    fn cholesky_wide(&self, s: f64, b: Option<&SymBanded>, c: &mut BandCholesky) -> Option<bool> {
+        c.wide = false;
+        if self.kd < sparse::WIDE {
+            return None;
+        }
+        let rows = |j: usize| (self.upper_row(j), b.map_or(&[][..], |b| b.upper_row(j)));
+        let factored = c.sparse.factor(self.n, &rows, s)?;
+        c.wide = true;
+        Some(factored)
     }
 
     /// The banded Cholesky factor of `A + s·B` (`B`'s half-bandwidth at most this
@@ -302,6 +327,10 @@ impl SymBanded {
             b.n == self.n && b.kd <= self.kd,
             "cholesky_shifted: shapes differ"
         );
+        (c.n, c.kd) = (self.n, self.kd);
+        if let Some(factored) = self.cholesky_wide(s, Some(b), c) {
+            return factored;
+        }
         let l = &mut c.l;
         l.clone_from(&self.band);
         for i in 0..self.n {
@@ -309,7 +338,6 @@ impl SymBanded {
                 l[i * (self.kd + 1) + d] += s * b.band[i * (b.kd + 1) + d];
             }
         }
-        (c.n, c.kd) = (self.n, self.kd);
         factor_in_place(self.n, self.kd, l)
     }
 
@@ -327,17 +355,17 @@ impl SymBanded {
     /// block's updates in one pass (the same operations on every entry in the
     /// same order as one pivot at a time, so the same bits, with a quarter of
     /// the passes over the trailing rows). From a half-bandwidth of
-    /// [`crate::numerics::sparse::WIDE`] on, the count is the sparse `LDLᵀ`'s
-    /// ([`crate::numerics::sparse::count_below`]) where it has no vanishing pivot.
+    /// [`sparse::WIDE`] on, the count is the sparse `LDLᵀ`'s
+    /// ([`sparse::count_below`]) where it has no vanishing pivot.
     pub fn count_below(&self, b: &SymBanded, theta: f64) -> Option<usize> {
         self.count_below_in(b, theta, &mut BandWork::default())
     }
 
     /// [`SymBanded::count_below`] in the work arrays `work`.
     pub fn count_below_in(&self, b: &SymBanded, theta: f64, work: &mut BandWork) -> Option<usize> {
-        if self.kd >= crate::numerics::sparse::WIDE {
+        if self.kd >= sparse::WIDE {
             let rows = |j: usize| (self.upper_row(j), b.upper_row(j));
-            if let Some(below) = crate::numerics::sparse::count_below(self.n, &rows, theta) {
+            if let Some(below) = sparse::count_below(self.n, &rows, theta) {
                 return Some(below);
             }
         }
@@ -407,7 +435,10 @@ impl SymBanded {
     /// The banded LU factorization with partial pivoting of this matrix (which may
     /// be indefinite), `O(n kd²)`: the factor's upper band grows to `2 kd` (as in
     /// LAPACK's `dgbtrf`). `None` if a pivot column vanishes (the matrix is
-    /// singular) or an entry is not finite.
+    /// singular) or an entry is not finite. From a half-bandwidth of
+    /// [`sparse::WIDE`] on, the sparse symmetric factor `A = Pᵀ L B Lᵀ P`
+    /// ([`sparse::Indefinite`]), banded where it cannot be made or a pivot
+    /// inside a supernode vanishes.
     pub fn lu(&self) -> Option<BandLu> {
         let mut lu = BandLu::default();
         self.lu_into(&mut lu, &mut BandWork::default())
@@ -417,6 +448,14 @@ impl SymBanded {
     /// [`SymBanded::lu`] into `out`, reusing its storage, in the work arrays
     /// `scratch`; false (and `out` unusable) where it fails.
     pub fn lu_into(&self, out: &mut BandLu, scratch: &mut BandWork) -> bool {
+        out.wide = false;
+        if self.kd >= sparse::WIDE {
+            let rows = |j: usize| (self.upper_row(j), &[][..]);
+            if out.sparse.factor(self.n, &rows, 0.0) == Some(true) {
+                (out.n, out.kd, out.wide) = (self.n, self.kd, true);
+                return true;
+            }
+        }
         let this = self;
         on_avx2!(SymBanded::lu_into_here, (this: &SymBanded, out: &mut BandLu, scratch: &mut BandWork) -> bool)
     }
@@ -572,9 +611,12 @@ pub struct BandWork {
 impl BandWork {
     /// Room for the work of an `n × n` matrix of half-bandwidth `kd`, so that
     /// no later use on that shape allocates.
+    /// (Nothing for a wide one, which factors sparse.)
     pub fn reserve(&mut self, n: usize, kd: usize) {
-        self.matrix.reset(n, kd);
-        self.rows.reserve(n * (3 * kd + 1));
+        if kd < sparse::WIDE {
+            self.matrix.reset(n, kd);
+            self.rows.reserve(n * (3 * kd + 1));
+        }
     }
 }
 
@@ -622,7 +664,8 @@ fn factor_in_place_here(n: usize, kd: usize, l: &mut [f64]) -> bool {
 
 /// The banded LU factors of a [`SymBanded`] with partial pivoting: row
 /// interchanges `piv`, the multipliers `lower` (`kd` per column) and the upper
-/// factor `U` with half-bandwidth `2 kd` (`upper[i * (2kd + 1) + (j − i)]`).
+/// factor `U` with half-bandwidth `2 kd` (`upper[i * (2kd + 1) + (j − i)]`);
+/// or, where `wide`, its sparse symmetric factor.
 #[derive(Clone, Debug, Default)]
 pub struct BandLu {
     n: usize,
@@ -630,15 +673,20 @@ pub struct BandLu {
     upper: Vec<f64>,
     lower: Vec<f64>,
     piv: Vec<usize>,
+    sparse: sparse::Indefinite,
+    wide: bool,
 }
 
 impl BandLu {
     /// Room for the factors of an `n × n` matrix of half-bandwidth `kd`, so
-    /// that no later factorization of that shape into it allocates.
+    /// that no later factorization of that shape into it allocates
+    /// (nothing for a wide one, which factors sparse).
     pub fn reserve(&mut self, n: usize, kd: usize) {
-        self.upper.reserve(n * (2 * kd + 1));
-        self.lower.reserve(n * kd);
-        self.piv.reserve(n);
+        if kd < sparse::WIDE {
+            self.upper.reserve(n * (2 * kd + 1));
+            self.lower.reserve(n * kd);
+            self.piv.reserve(n);
+        }
     }
 
     /// Solves `A x = b`.
@@ -652,6 +700,9 @@ impl BandLu {
     pub fn solve_in_place(&self, y: &mut [f64]) {
         let (n, kd) = (self.n, self.kd);
         assert_eq!(y.len(), n);
+        if self.wide {
+            return self.sparse.solve_in_place(y);
+        }
         for j in 0..n {
             y.swap(j, self.piv[j]);
             for i in j + 1..(j + kd + 1).min(n) {
@@ -670,26 +721,25 @@ impl BandLu {
     }
 }
 
-/// A banded Cholesky factor `L` of a symmetric positive definite [`SymBanded`].
+/// A banded Cholesky factor `L` of a symmetric positive definite
+/// [`SymBanded`], or, where `wide`, its sparse factor.
 #[derive(Clone, Debug, Default)]
 pub struct BandCholesky {
     n: usize,
     kd: usize,
     l: Vec<f64>,
+    sparse: sparse::Cholesky,
+    wide: bool,
 }
 
 impl BandCholesky {
     /// Room for the factor of an `n × n` matrix of half-bandwidth `kd`, so
-    /// that no later factorization of that shape into it allocates.
+    /// that no later factorization of that shape into it allocates
+    /// (nothing for a wide one, which factors sparse).
     pub fn reserve(&mut self, n: usize, kd: usize) {
-        self.l.reserve(n * (kd + 1));
-    }
-
-    /// Solves `L y = b`.
-    pub fn solve_lower(&self, b: &[f64]) -> Vec<f64> {
-        let mut y = b.to_vec();
-        self.solve_lower_in_place(&mut y);
-        y
+        if kd < sparse::WIDE {
+            self.l.reserve(n * (kd + 1));
+        }
     }
 
     /// Solves `L y = b` in place (`b` becomes `y`).
@@ -705,13 +755,6 @@ impl BandCholesky {
         }
     }
 
-    /// Solves `Lᵀ x = y`.
-    pub fn solve_upper(&self, y: &[f64]) -> Vec<f64> {
-        let mut x = y.to_vec();
-        self.solve_upper_in_place(&mut x);
-        x
-    }
-
     /// Solves `Lᵀ x = y` in place (`y` becomes `x`).
     fn solve_upper_in_place(&self, x: &mut [f64]) {
         assert_eq!(x.len(), self.n);
@@ -725,6 +768,18 @@ impl BandCholesky {
         }
     }
 
+    /// `xᵀ A⁻¹ x`: `‖L⁻¹ x‖²` of the banded factor, `x · A⁻¹x` of the
+    /// sparse one.
+    pub fn inverse_form(&self, x: &[f64]) -> f64 {
+        let mut y = x.to_vec();
+        if self.wide {
+            self.sparse.solve_in_place(&mut y);
+            return crate::numerics::vector::dot(x, &y);
+        }
+        self.solve_lower_in_place(&mut y);
+        crate::numerics::vector::dot(&y, &y)
+    }
+
     /// Solves `A x = b`.
     pub fn solve(&self, b: &[f64]) -> Vec<f64> {
         let mut x = b.to_vec();
@@ -734,6 +789,9 @@ impl BandCholesky {
 
     /// Solves `A x = b` in place (`b` becomes `x`).
     pub fn solve_in_place(&self, b: &mut [f64]) {
+        if self.wide {
+            return self.sparse.solve_in_place(b);
+        }
         self.solve_lower_in_place(b);
         self.solve_upper_in_place(b);
     }

@@ -1,44 +1,57 @@
-//! Sylvester inertia counts of wide symmetric banded pencils by a sparse
-//! `LDLᵀ` factorization (faer's supernodal one, on an approximate minimum
-//! degree ordering, one thread). A band whose half-bandwidth is at least
+//! Sparse factorizations of wide symmetric banded matrices, faer's
+//! supernodal ones on an approximate minimum degree ordering, one thread:
+//! Sylvester inertia counts (`LDLᵀ` without pivoting), Cholesky factors
+//! (`LLᵀ`) and factors of indefinite matrices (`LBLᵀ` with Bunch–Kaufman
+//! pivoting inside each supernode). A band whose half-bandwidth is at least
 //! [`WIDE`] is mostly zeros inside the band where it comes from a mesh of
 //! two dimensions: the sparse factor has less fill and runs dense blocks
-//! (`benches/sparse` measures it against the banded one). The pattern is
-//! the entries where either matrix of the pencil is nonzero; its symbolic
-//! analysis is kept per thread and made again only for another pattern.
+//! (`benches/sparse` measures it against the banded one). A matrix's
+//! pattern is its entries that are nonzero (for a pencil's count, those of
+//! either matrix); a pattern's symbolic analysis is kept per thread, the
+//! last [`KEPT`] of them, and made again only for another pattern.
 
-use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
+use faer::perm::PermRef;
 use faer::sparse::linalg::cholesky::supernodal::SupernodalLdltRef;
 use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholesky, SymbolicCholeskyRaw,
-    SymmetricOrdering,
+    factorize_symbolic_cholesky, CholeskySymbolicParams, IntranodeLbltRef, LltRef,
+    SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
 };
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
-use faer::{Par, Side};
+use faer::{Conj, MatMut, Par, Side};
 use std::cell::RefCell;
+use std::sync::Arc;
 
-/// The half-bandwidth from which `SymBanded::count_below` factors sparse.
+/// The half-bandwidth from which [`crate::numerics::banded::SymBanded`]
+/// factors sparse.
 pub const WIDE: usize = 256;
 
-/// A pattern's symbolic analysis and the work arrays of its numeric factor.
-struct Analysed {
+/// The symbolic analyses each thread keeps (a band's Hessian and its
+/// metric, or a pencil, have different patterns).
+const KEPT: usize = 4;
+
+/// A lower pattern (by columns) and its supernodal symbolic analysis.
+#[derive(Debug)]
+struct Pattern {
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
     symbolic: SymbolicCholesky<usize>,
-    values: Vec<f64>,
-    work: MemBuffer,
 }
 
 thread_local! {
-    /// The last pattern this thread factored.
-    static LAST: RefCell<Option<Analysed>> = const { RefCell::new(None) };
+    /// The patterns this thread factored last, the latest last.
+    static PATTERNS: RefCell<Vec<Arc<Pattern>>> = const { RefCell::new(Vec::new()) };
+    /// This thread's work memory for numeric factorizations and solves.
+    static WORK: RefCell<MemBuffer> = RefCell::new(MemBuffer::new(StackReq::empty()));
+    /// This thread's `LDLᵀ` values of [`count_below`].
+    static PIVOTS: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
 }
 
 /// The rows of a symmetric banded pencil's two matrices above their
 /// diagonal: row `j` of each from its diagonal entry on (its half-bandwidth
-/// plus one entries, or fewer at the end).
+/// plus one entries, or fewer at the end; the second may be empty).
 pub type Rows<'a> = &'a dyn Fn(usize) -> (&'a [f64], &'a [f64]);
 
 /// The lower triangle of `a − θ b` (`n × n`, by its `rows`) by columns
@@ -61,27 +74,72 @@ fn lower(n: usize, rows: Rows, theta: f64) -> (Vec<usize>, Vec<usize>, Vec<f64>)
 }
 
 /// The symbolic analysis of the lower pattern `(col_ptr, row_idx)` of an
-/// `n × n` matrix, supernodal, with its numeric work arrays.
-fn analyse(n: usize, col_ptr: Vec<usize>, row_idx: Vec<usize>) -> Option<Analysed> {
-    let pattern = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
-    let params = CholeskySymbolicParams {
-        supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
-        ..Default::default()
-    };
-    let symbolic =
-        factorize_symbolic_cholesky(pattern, Side::Lower, SymmetricOrdering::Amd, params).ok()?;
-    let values = vec![0.0; symbolic.len_val()];
-    let work = MemBuffer::try_new(
-        symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
-    )
-    .ok()?;
-    Some(Analysed {
-        col_ptr,
-        row_idx,
-        symbolic,
-        values,
-        work,
+/// `n × n` matrix, supernodal: this thread's kept one for that pattern, or
+/// a new one (then kept, the oldest dropped); `None` where faer refuses it.
+fn analysed(n: usize, col_ptr: Vec<usize>, row_idx: Vec<usize>) -> Option<Arc<Pattern>> {
+    PATTERNS.with_borrow_mut(|kept| {
+        if let Some(at) = kept
+            .iter()
+            .position(|p| p.col_ptr == col_ptr && p.row_idx == row_idx)
+        {
+            let pattern = kept.remove(at);
+            kept.push(pattern.clone());
+            return Some(pattern);
+        }
+        let shape = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
+        let params = CholeskySymbolicParams {
+            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+            ..Default::default()
+        };
+        let symbolic =
+            factorize_symbolic_cholesky(shape, Side::Lower, SymmetricOrdering::Amd, params).ok()?;
+        let pattern = Arc::new(Pattern {
+            col_ptr,
+            row_idx,
+            symbolic,
+        });
+        if kept.len() == KEPT {
+            kept.remove(0);
+        }
+        kept.push(pattern.clone());
+        Some(pattern)
     })
+}
+
+/// `f` on this thread's work memory, grown to at least `req` (`None` where
+/// it cannot be allocated).
+fn in_work<R>(req: StackReq, f: impl FnOnce(&mut MemStack) -> R) -> Option<R> {
+    WORK.with_borrow_mut(|work| {
+        let bytes = req.unaligned_bytes_required();
+        if work.len() < bytes {
+            *work = MemBuffer::try_new(StackReq::new::<u8>(bytes)).ok()?;
+        }
+        Some(f(MemStack::new(work)))
+    })
+}
+
+/// The matrix `a − θ b` (by its `rows`) on its analysed pattern: the
+/// pattern and the values on it.
+fn matrix(n: usize, rows: Rows, theta: f64) -> Option<(Arc<Pattern>, Vec<f64>)> {
+    let (col_ptr, row_idx, values) = lower(n, rows, theta);
+    Some((analysed(n, col_ptr, row_idx)?, values))
+}
+
+impl Pattern {
+    /// The matrix of this pattern with the `values`.
+    fn with<'a>(&'a self, values: &'a [f64]) -> SparseColMatRef<'a, usize, f64> {
+        let n = self.col_ptr.len() - 1;
+        SparseColMatRef::new(
+            SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx),
+            values,
+        )
+    }
+}
+
+/// `x` as a column for faer.
+fn column(x: &mut [f64]) -> MatMut<'_, f64> {
+    let n = x.len();
+    MatMut::from_column_major_slice_mut(x, n, 1)
 }
 
 /// The number of eigenvalues of `a v = λ b v` below `theta` (`a`, `b`
@@ -90,31 +148,25 @@ fn analyse(n: usize, col_ptr: Vec<usize>, row_idx: Vec<usize>) -> Option<Analyse
 /// vanishes or is not finite (the banded count then decides: it takes a
 /// vanishing pivot as negative).
 pub fn count_below(n: usize, rows: Rows, theta: f64) -> Option<usize> {
-    let (col_ptr, row_idx, values) = lower(n, rows, theta);
-    LAST.with_borrow_mut(|last| {
-        let same = last
-            .as_ref()
-            .is_some_and(|l| l.col_ptr == col_ptr && l.row_idx == row_idx);
-        if !same {
-            *last = Some(analyse(n, col_ptr, row_idx)?);
-        }
-        let l = last.as_mut()?;
-        let matrix = SparseColMatRef::new(
-            SymbolicSparseColMatRef::new_checked(n, n, &l.col_ptr, None, &l.row_idx),
-            &values,
-        );
-        l.symbolic
-            .factorize_numeric_ldlt(
-                &mut l.values,
-                matrix,
-                Side::Lower,
-                LdltRegularization::default(),
-                Par::Seq,
-                MemStack::new(&mut l.work),
-                Default::default(),
-            )
-            .ok()?;
-        negative_pivots(&l.symbolic, &l.values)
+    let (pattern, values) = matrix(n, rows, theta)?;
+    let symbolic = &pattern.symbolic;
+    PIVOTS.with_borrow_mut(|pivots| {
+        pivots.resize(symbolic.len_val(), 0.0);
+        let req = symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default());
+        in_work(req, |stack| {
+            symbolic
+                .factorize_numeric_ldlt(
+                    pivots,
+                    pattern.with(&values),
+                    Side::Lower,
+                    LdltRegularization::default(),
+                    Par::Seq,
+                    stack,
+                    Default::default(),
+                )
+                .ok()
+        })??;
+        negative_pivots(symbolic, pivots)
     })
 }
 
@@ -137,4 +189,162 @@ fn negative_pivots(symbolic: &SymbolicCholesky<usize>, values: &[f64]) -> Option
         }
     }
     Some(below)
+}
+
+/// A sparse Cholesky factor `A = Pᵀ L Lᵀ P` (`P` the ordering's
+/// permutation) of a symmetric positive definite matrix. The default holds
+/// no factor.
+#[derive(Clone, Debug, Default)]
+pub struct Cholesky {
+    pattern: Option<Arc<Pattern>>,
+    values: Vec<f64>,
+}
+
+impl Cholesky {
+    /// Factors `a + s b` (`n × n`, by the banded `rows` of `a` and `b`) into
+    /// this, reusing its storage: `Some(true)` where it is factored,
+    /// `Some(false)` where a pivot is not positive (the matrix is not
+    /// positive definite), `None` where faer cannot analyse it.
+    pub fn factor(&mut self, n: usize, rows: Rows, s: f64) -> Option<bool> {
+        self.pattern = None;
+        let (pattern, values) = matrix(n, rows, -s)?;
+        let symbolic = &pattern.symbolic;
+        self.values.resize(symbolic.len_val(), 0.0);
+        let req = symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default());
+        let factored = in_work(req, |stack| {
+            symbolic
+                .factorize_numeric_llt(
+                    &mut self.values,
+                    pattern.with(&values),
+                    Side::Lower,
+                    Default::default(),
+                    Par::Seq,
+                    stack,
+                    Default::default(),
+                )
+                .is_ok()
+        })?;
+        if factored {
+            self.pattern = Some(pattern);
+        }
+        Some(factored)
+    }
+
+    /// Solves `A x = b` in place (`b` becomes `x`); all NaN where this
+    /// holds no factor (its factorization failed) or the solve's work
+    /// memory cannot be allocated.
+    pub fn solve_in_place(&self, b: &mut [f64]) {
+        let solved = self.pattern.as_ref().and_then(|pattern| {
+            let symbolic = &pattern.symbolic;
+            let req = symbolic.solve_in_place_scratch::<f64>(1, Par::Seq);
+            in_work(req, |stack| {
+                LltRef::new(symbolic, &self.values).solve_in_place_with_conj(
+                    Conj::No,
+                    column(b),
+                    Par::Seq,
+                    stack,
+                )
+            })
+        });
+        if solved.is_none() {
+            b.fill(f64::NAN);
+        }
+    }
+}
+
+/// A sparse factor `A = Pᵀ L B Lᵀ P` of a symmetric, possibly indefinite,
+/// matrix: `B` block diagonal with 1 × 1 and 2 × 2 blocks (Bunch–Kaufman
+/// pivoting inside each supernode), `P` the ordering's permutation and the
+/// pivoting's. The default holds no factor.
+#[derive(Clone, Debug, Default)]
+pub struct Indefinite {
+    pattern: Option<Arc<Pattern>>,
+    values: Vec<f64>,
+    subdiagonal: Vec<f64>,
+    forward: Vec<usize>,
+    inverse: Vec<usize>,
+}
+
+impl Indefinite {
+    /// Factors `a + s b` (`n × n`, by the banded `rows` of `a` and `b`) into
+    /// this, reusing its storage: `Some(true)` where it is factored,
+    /// `Some(false)` where an entry of the factor is not finite or a 1 × 1
+    /// pivot vanishes (pivoting inside a supernode cannot avoid it; a
+    /// banded LU with interchanges across the whole band may), `None`
+    /// where faer cannot analyse it.
+    pub fn factor(&mut self, n: usize, rows: Rows, s: f64) -> Option<bool> {
+        self.pattern = None;
+        let (pattern, values) = matrix(n, rows, -s)?;
+        let symbolic = &pattern.symbolic;
+        self.values.resize(symbolic.len_val(), 0.0);
+        self.subdiagonal.resize(n, 0.0);
+        for p in [&mut self.forward, &mut self.inverse] {
+            p.resize(n, 0);
+        }
+        let params = Default::default();
+        let req = symbolic.factorize_numeric_intranode_lblt_scratch::<f64>(Par::Seq, params);
+        in_work(req, |stack| {
+            symbolic.factorize_numeric_intranode_lblt(
+                &mut self.values,
+                &mut self.subdiagonal,
+                &mut self.forward,
+                &mut self.inverse,
+                pattern.with(&values),
+                Side::Lower,
+                Par::Seq,
+                stack,
+                params,
+            );
+        })?;
+        let sound = self
+            .values
+            .iter()
+            .chain(&self.subdiagonal)
+            .all(|x| x.is_finite())
+            && self.pivots_nonzero(&pattern.symbolic);
+        if sound {
+            self.pattern = Some(pattern);
+        }
+        Some(sound)
+    }
+
+    /// Whether every 1 × 1 pivot of the factor is nonzero (a 2 × 2 block
+    /// is where the subdiagonal entry beside it is nonzero).
+    fn pivots_nonzero(&self, symbolic: &SymbolicCholesky<usize>) -> bool {
+        let SymbolicCholeskyRaw::Supernodal(s) = symbolic.raw() else {
+            return false;
+        };
+        let factor = SupernodalLdltRef::new(s, &self.values);
+        let mut k = 0;
+        for node in 0..s.n_supernodes() {
+            let block = factor.supernode(node).val();
+            for j in 0..block.ncols() {
+                let in_block =
+                    self.subdiagonal[k] != 0.0 || (k > 0 && self.subdiagonal[k - 1] != 0.0);
+                if !in_block && block[(j, j)] == 0.0 {
+                    return false;
+                }
+                k += 1;
+            }
+        }
+        true
+    }
+
+    /// Solves `A x = b` in place (`b` becomes `x`); all NaN where this
+    /// holds no factor (its factorization failed) or the solve's work
+    /// memory cannot be allocated.
+    pub fn solve_in_place(&self, b: &mut [f64]) {
+        let solved = self.pattern.as_ref().and_then(|pattern| {
+            let symbolic = &pattern.symbolic;
+            let perm = PermRef::new_checked(&self.forward, &self.inverse, b.len());
+            let req = symbolic.solve_in_place_scratch::<f64>(1, Par::Seq);
+            in_work(req, |stack| {
+                IntranodeLbltRef::new(symbolic, &self.values, &self.subdiagonal, perm)
+                    .solve_in_place_with_conj(Conj::No, column(b), Par::Seq, stack)
+            })
+        });
+        if solved.is_none() {
+            b.fill(f64::NAN);
+        }
+    }
 }

@@ -112,10 +112,11 @@ impl Subproblem<'_> {
 
     /// Newton's step on the secular equation from the shift `lam`, where `chol`
     /// factors `H + λM` and `p` (of length `pn`) solves `(H + λM) p = −g`:
-    /// `φ(λ) = 1/‖p‖_M − 1/Δ` with `‖p‖_M' = −‖q‖²/‖p‖_M`, `q = L⁻¹Mp`.
+    /// `φ(λ) = 1/‖p‖_M − 1/Δ` with `‖p‖_M' = −‖q‖²/‖p‖_M`, `‖q‖² =
+    /// (Mp)ᵀ (H + λM)⁻¹ Mp` (`q = L⁻¹Mp` for the factor `L Lᵀ`).
     fn newton(&self, chol: &BandCholesky, p: &[f64], pn: f64, lam: f64) -> f64 {
-        let q = chol.solve_lower(&self.metric.lower(p));
-        lam + (pn / dot(&q, &q).sqrt()).powi(2) * (pn - self.delta) / self.delta
+        let q2 = chol.inverse_form(&self.metric.lower(p));
+        lam + (pn / q2.sqrt()).powi(2) * (pn - self.delta) / self.delta
     }
 
     /// With `H` positive definite (`chol` its factor): the Newton step if it
