@@ -1,10 +1,20 @@
 //! The sparse factorizations of wide banded matrices
 //! (`src/numerics/sparse.rs`: inertia counts, Cholesky and indefinite
 //! factors) against dense algebra (nalgebra's symmetric eigendecomposition
-//! and LU), on a textbook matrix: the 5-point Laplacian of a grid.
+//! and LU), on a textbook matrix: the 5-point Laplacian of a grid; and a
+//! band on a wide mesh against the same band with every factor banded.
 
+mod common;
 use pellicle::numerics::banded::SymBanded;
-use pellicle::numerics::sparse::{count_below, Cholesky, Indefinite, WIDE};
+use pellicle::numerics::sparse::{count_below, Cholesky, Indefinite, Kind};
+
+/// The half-bandwidth from which every factorization is sparse.
+fn wide() -> usize {
+    [Kind::Inertia, Kind::Cholesky, Kind::Indefinite]
+        .map(Kind::from)
+        .into_iter()
+        .fold(0, usize::max)
+}
 
 /// The 5-point Laplacian of a `rows × cols` grid numbered along its
 /// rows, with a random-looking diagonal: half-bandwidth `cols`, nearly
@@ -24,14 +34,14 @@ fn grid(rows: usize, cols: usize) -> SymBanded {
     a
 }
 
-/// On a grid as wide as [`WIDE`] the count (by the sparse factor)
+/// On a grid as wide as [`wide`] the count (by the sparse factor)
 /// is the number of eigenvalues below `θ` of the dense symmetric
 /// eigendecomposition, with `b` the identity and with a diagonal `b`,
 /// at shifts between eigenvalues.
 #[test]
 fn the_sparse_count_is_the_dense_spectrum_s_below_the_shift() {
-    let a = grid(3, WIDE + 4);
-    assert!(a.kd() >= WIDE);
+    let a = grid(3, wide() + 4);
+    assert!(a.kd() >= wide());
     let n = a.n();
     let (mut identity, mut diagonal) = (SymBanded::zeros(n, 0), SymBanded::zeros(n, 0));
     for i in 0..n {
@@ -83,14 +93,14 @@ fn dense_sum(a: &SymBanded, s: f64, b: &SymBanded) -> nalgebra::DMatrix<f64> {
     a.to_dense() + b.to_dense() * s
 }
 
-/// On a grid as wide as [`WIDE`] the Cholesky factor (sparse: the type
+/// On a grid as wide as [`wide`] the Cholesky factor (sparse: the type
 /// itself, and `SymBanded::cholesky` and its shifted form, which use it)
 /// solves as nalgebra's dense LU does, its quadratic form `xᵀA⁻¹x` is the
 /// dense one, and a matrix with a negative eigenvalue has no factor (and
 /// solves to NaN).
 #[test]
 fn the_sparse_cholesky_solves_as_dense_algebra_and_refuses_the_indefinite() {
-    let a = grid(3, WIDE + 4);
+    let a = grid(3, wide() + 4);
     let n = a.n();
     let b = diagonal(n);
     let x = rhs(n);
@@ -137,13 +147,13 @@ fn diagonal_identity(n: usize) -> SymBanded {
     b
 }
 
-/// On a grid as wide as [`WIDE`], shifted into the middle of its spectrum
+/// On a grid as wide as [`wide`], shifted into the middle of its spectrum
 /// and next to an eigenvalue (as inverse iteration shifts it), the
 /// indefinite factor (the type itself, and `SymBanded::lu`, which uses it)
 /// solves as nalgebra's dense LU does, to the condition number's share.
 #[test]
 fn the_sparse_indefinite_factor_solves_as_dense_algebra() {
-    let a = grid(3, WIDE + 4);
+    let a = grid(3, wide() + 4);
     let n = a.n();
     let mut lambda: Vec<f64> = a
         .to_dense()
@@ -186,4 +196,70 @@ fn the_sparse_indefinite_factor_solves_as_dense_algebra() {
         let backward = relative_difference(&r, &x) * x_max / (norm * y_max);
         assert!(backward < 1e-15, "θ = {theta}: backward error {backward:e}");
     }
+}
+
+/// Runs `pellicle neb scene --no-estimate -o out`, every factor banded
+/// where `banded` (`PELLICLE_BANDED`), and returns the file.
+fn neb(scene: &std::path::Path, out: &std::path::Path, banded: bool) -> hdf5::File {
+    let mut c = common::bin();
+    c.arg("neb")
+        .arg(scene)
+        .arg("--no-estimate")
+        .arg("-o")
+        .arg(out);
+    if banded {
+        c.env("PELLICLE_BANDED", "1");
+    } else {
+        c.env_remove("PELLICLE_BANDED");
+    }
+    common::success_stdout(&c.output().unwrap());
+    hdf5::File::open(out).unwrap()
+}
+
+/// The turned twins on a mesh wide enough for sparse factors (n = 8,
+/// n_u = 24: half-bandwidth 287): the band with the sparse factors is the
+/// band with the banded ones (`PELLICLE_BANDED`), an independent
+/// factorization of every matrix: the same iterations, the images' energies
+/// and the barrier to 1e-10 relative, the saddle's order and its lowest
+/// eigenvalues (the spectrum slicing's) to 1e-8.
+#[test]
+fn a_wide_band_with_sparse_factors_is_the_band_with_banded_ones() {
+    let dir = common::tmpdir("sparse-band");
+    let scene = dir.join("turned.toml");
+    std::fs::write(&scene, common::turned_scene(Some(0.02), 8, 24)).unwrap();
+    let sparse = neb(&scene, &dir.join("sparse.h5"), false);
+    let banded = neb(&scene, &dir.join("banded.h5"), true);
+    let count =
+        |g: &hdf5::Location, name: &str| g.attr(name).unwrap().read_scalar::<u64>().unwrap();
+    assert_eq!(count(&sparse.group("around").unwrap(), "n_u"), 24);
+    assert_eq!(count(&sparse, "iterations"), count(&banded, "iterations"));
+    let close = |x: &[f64], y: &[f64], tol: f64, what: &str| {
+        assert_eq!(x.len(), y.len(), "{what}");
+        for (a, b) in x.iter().zip(y) {
+            assert!((a - b).abs() <= tol * b.abs(), "{what}: {a} against {b}");
+        }
+    };
+    let data = |f: &hdf5::File, name: &str| f.dataset(name).unwrap().read_raw::<f64>().unwrap();
+    let attr =
+        |f: &hdf5::File, name: &str| vec![f.attr(name).unwrap().read_scalar::<f64>().unwrap()];
+    close(
+        &data(&sparse, "images/energy"),
+        &data(&banded, "images/energy"),
+        1e-10,
+        "energies",
+    );
+    close(
+        &attr(&sparse, "forward_barrier"),
+        &attr(&banded, "forward_barrier"),
+        1e-10,
+        "barrier",
+    );
+    let (s, b) = (
+        sparse.group("saddle").unwrap(),
+        banded.group("saddle").unwrap(),
+    );
+    assert_eq!(count(&s, "negative_eigenvalues"), 1);
+    assert_eq!(count(&b, "negative_eigenvalues"), 1);
+    let lowest = |g: &hdf5::Group| g.dataset("eigenvalues").unwrap().read_raw::<f64>().unwrap();
+    close(&lowest(&s), &lowest(&b), 1e-8, "the saddle's eigenvalues");
 }

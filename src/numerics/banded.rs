@@ -1,9 +1,9 @@
 //! Symmetric banded matrices: storage, products and banded factorizations
 //! (Cholesky, LU, inertia counts), so that the cost of Newton steps stays
-//! linear in the number of unknowns. From a half-bandwidth of
-//! [`sparse::WIDE`] on, the factorizations are sparse ones
-//! ([`crate::numerics::sparse`]) behind the same types, the banded ones
-//! the fallback where a sparse one cannot be made.
+//! linear in the number of unknowns. On wide bands ([`sparse::wide`]) the
+//! factorizations are sparse ones ([`crate::numerics::sparse`]) behind the
+//! same types, the banded ones the fallback where a sparse one cannot be
+//! made.
 
 use crate::numerics::sparse;
 use crate::numerics::wide::on_avx2;
@@ -278,8 +278,8 @@ impl SymBanded {
     }
 
     /// Banded Cholesky factor `A = L Lᵀ` in `O(n kd²)`, or `None` if `A` is not
-    /// (numerically) positive definite: a pivot `≤ 0` or not finite. From a
-    /// half-bandwidth of [`sparse::WIDE`] on, the sparse factor
+    /// (numerically) positive definite: a pivot `≤ 0` or not finite. On a
+    /// wide band ([`sparse::Kind::Cholesky`]), the sparse factor
     /// `A = Pᵀ L Lᵀ P` ([`sparse::Cholesky`]; banded where faer cannot
     /// analyse the pattern).
     pub fn cholesky(&self) -> Option<BandCholesky> {
@@ -299,12 +299,12 @@ impl SymBanded {
     }
 
     /// The sparse Cholesky factor of `A + s·B` into `c` where this is wide
-    /// ([`sparse::WIDE`]): whether it is positive definite; `None` (and `c`
+    /// ([`sparse::Kind::Cholesky`]): whether it is positive definite; `None` (and `c`
     /// left to the banded factor) where it is narrow or faer cannot analyse
     /// its pattern.
     fn cholesky_wide(&self, s: f64, b: Option<&SymBanded>, c: &mut BandCholesky) -> Option<bool> {
         c.wide = false;
-        if self.kd < sparse::WIDE {
+        if !sparse::wide(sparse::Kind::Cholesky, self.kd) {
             return None;
         }
         let rows = |j: usize| (self.upper_row(j), b.map_or(&[][..], |b| b.upper_row(j)));
@@ -354,8 +354,8 @@ impl SymBanded {
     /// taken [`PIVOT_BLOCK`] at a time, each row below a block receiving the
     /// block's updates in one pass (the same operations on every entry in the
     /// same order as one pivot at a time, so the same bits, with a quarter of
-    /// the passes over the trailing rows). From a half-bandwidth of
-    /// [`sparse::WIDE`] on, the count is the sparse `LDLᵀ`'s
+    /// the passes over the trailing rows). On a wide band
+    /// ([`sparse::Kind::Inertia`]), the count is the sparse `LDLᵀ`'s
     /// ([`sparse::count_below`]) where it has no vanishing pivot.
     pub fn count_below(&self, b: &SymBanded, theta: f64) -> Option<usize> {
         self.count_below_in(b, theta, &mut BandWork::default())
@@ -363,7 +363,7 @@ impl SymBanded {
 
     /// [`SymBanded::count_below`] in the work arrays `work`.
     pub fn count_below_in(&self, b: &SymBanded, theta: f64, work: &mut BandWork) -> Option<usize> {
-        if self.kd >= sparse::WIDE {
+        if sparse::wide(sparse::Kind::Inertia, self.kd) {
             let rows = |j: usize| (self.upper_row(j), b.upper_row(j));
             if let Some(below) = sparse::count_below(self.n, &rows, theta) {
                 return Some(below);
@@ -435,8 +435,8 @@ impl SymBanded {
     /// The banded LU factorization with partial pivoting of this matrix (which may
     /// be indefinite), `O(n kd²)`: the factor's upper band grows to `2 kd` (as in
     /// LAPACK's `dgbtrf`). `None` if a pivot column vanishes (the matrix is
-    /// singular) or an entry is not finite. From a half-bandwidth of
-    /// [`sparse::WIDE`] on, the sparse symmetric factor `A = Pᵀ L B Lᵀ P`
+    /// singular) or an entry is not finite. On a wide band
+    /// ([`sparse::Kind::Indefinite`]), the sparse symmetric factor `A = Pᵀ L B Lᵀ P`
     /// ([`sparse::Indefinite`]), banded where it cannot be made or a pivot
     /// inside a supernode vanishes.
     pub fn lu(&self) -> Option<BandLu> {
@@ -449,7 +449,7 @@ impl SymBanded {
     /// `scratch`; false (and `out` unusable) where it fails.
     pub fn lu_into(&self, out: &mut BandLu, scratch: &mut BandWork) -> bool {
         out.wide = false;
-        if self.kd >= sparse::WIDE {
+        if sparse::wide(sparse::Kind::Indefinite, self.kd) {
             let rows = |j: usize| (self.upper_row(j), &[][..]);
             if out.sparse.factor(self.n, &rows, 0.0) == Some(true) {
                 (out.n, out.kd, out.wide) = (self.n, self.kd, true);
@@ -613,7 +613,7 @@ impl BandWork {
     /// no later use on that shape allocates.
     /// (Nothing for a wide one, which factors sparse.)
     pub fn reserve(&mut self, n: usize, kd: usize) {
-        if kd < sparse::WIDE {
+        if !sparse::wide(sparse::Kind::Inertia, kd) || !sparse::wide(sparse::Kind::Indefinite, kd) {
             self.matrix.reset(n, kd);
             self.rows.reserve(n * (3 * kd + 1));
         }
@@ -682,7 +682,7 @@ impl BandLu {
     /// that no later factorization of that shape into it allocates
     /// (nothing for a wide one, which factors sparse).
     pub fn reserve(&mut self, n: usize, kd: usize) {
-        if kd < sparse::WIDE {
+        if !sparse::wide(sparse::Kind::Indefinite, kd) {
             self.upper.reserve(n * (2 * kd + 1));
             self.lower.reserve(n * kd);
             self.piv.reserve(n);
@@ -737,7 +737,7 @@ impl BandCholesky {
     /// that no later factorization of that shape into it allocates
     /// (nothing for a wide one, which factors sparse).
     pub fn reserve(&mut self, n: usize, kd: usize) {
-        if kd < sparse::WIDE {
+        if !sparse::wide(sparse::Kind::Cholesky, kd) {
             self.l.reserve(n * (kd + 1));
         }
     }

@@ -2,10 +2,10 @@
 //! supernodal ones on an approximate minimum degree ordering, one thread:
 //! Sylvester inertia counts (`LDLᵀ` without pivoting), Cholesky factors
 //! (`LLᵀ`) and factors of indefinite matrices (`LBLᵀ` with Bunch–Kaufman
-//! pivoting inside each supernode). A band whose half-bandwidth is at least
-//! [`WIDE`] is mostly zeros inside the band where it comes from a mesh of
-//! two dimensions: the sparse factor has less fill and runs dense blocks
-//! (`benches/sparse` measures it against the banded one). A matrix's
+//! pivoting inside each supernode). A wide band ([`wide`]) is mostly zeros
+//! inside the band where it comes from a mesh of two dimensions: the sparse
+//! factor has less fill and runs dense blocks (`benches/sparse` measures it
+//! against the banded one). A matrix's
 //! pattern is its entries that are nonzero (for a pencil's count, those of
 //! either matrix); a pattern's symbolic analysis is kept per thread, the
 //! last [`KEPT`] of them, and made again only for another pattern.
@@ -24,9 +24,42 @@ use faer::{Conj, MatMut, Par, Side};
 use std::cell::RefCell;
 use std::sync::Arc;
 
-/// The half-bandwidth from which [`crate::numerics::banded::SymBanded`]
-/// factors sparse.
-pub const WIDE: usize = 256;
+/// A factorization that [`crate::numerics::banded::SymBanded`] makes
+/// sparse on a wide band, from the half-bandwidth [`Kind::from`] on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// The inertia count's `LDLᵀ` ([`count_below`]).
+    Inertia,
+    /// The Cholesky factor ([`Cholesky`]).
+    Cholesky,
+    /// The factor of an indefinite matrix ([`Indefinite`]), where the
+    /// banded one is an LU with interchanges.
+    Indefinite,
+}
+
+impl Kind {
+    /// The half-bandwidth from which this factorization is sparse: where the
+    /// sparse one is faster on the 2-D Hessians of
+    /// `configs/surface/turned.toml` at n = 32 (`benches/sparse`,
+    /// docs/surface.md "Banded or sparse").
+    pub const fn from(self) -> usize {
+        match self {
+            Kind::Inertia => 160,
+            Kind::Cholesky => 128,
+            Kind::Indefinite => 64,
+        }
+    }
+}
+
+/// Whether a factorization `kind` of a matrix of half-bandwidth `kd` is
+/// sparse: from [`Kind::from`] on, unless `PELLICLE_BANDED` is set in the
+/// environment at the first call (then every factor is banded: to measure
+/// the banded factors on wide meshes, or to test one against the other).
+pub fn wide(kind: Kind, kd: usize) -> bool {
+    use std::sync::OnceLock;
+    static BANDED: OnceLock<bool> = OnceLock::new();
+    kd >= kind.from() && !*BANDED.get_or_init(|| std::env::var_os("PELLICLE_BANDED").is_some())
+}
 
 /// The symbolic analyses each thread keeps (a band's Hessian and its
 /// metric, or a pencil, have different patterns).
@@ -74,36 +107,28 @@ fn lower(n: usize, rows: Rows, theta: f64) -> (Vec<usize>, Vec<usize>, Vec<f64>)
 }
 
 /// The symbolic analysis of the lower pattern `(col_ptr, row_idx)` of an
-/// `n × n` matrix, supernodal: this thread's kept one for that pattern, or
-/// a new one (then kept, the oldest dropped); `None` where faer refuses it.
+/// `n × n` matrix, supernodal, kept as this thread's latest (the oldest
+/// dropped); `None` where faer refuses it.
 fn analysed(n: usize, col_ptr: Vec<usize>, row_idx: Vec<usize>) -> Option<Arc<Pattern>> {
+    let shape = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
+    let params = CholeskySymbolicParams {
+        supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+        ..Default::default()
+    };
+    let symbolic =
+        factorize_symbolic_cholesky(shape, Side::Lower, SymmetricOrdering::Amd, params).ok()?;
+    let pattern = Arc::new(Pattern {
+        col_ptr,
+        row_idx,
+        symbolic,
+    });
     PATTERNS.with_borrow_mut(|kept| {
-        if let Some(at) = kept
-            .iter()
-            .position(|p| p.col_ptr == col_ptr && p.row_idx == row_idx)
-        {
-            let pattern = kept.remove(at);
-            kept.push(pattern.clone());
-            return Some(pattern);
-        }
-        let shape = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
-        let params = CholeskySymbolicParams {
-            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
-            ..Default::default()
-        };
-        let symbolic =
-            factorize_symbolic_cholesky(shape, Side::Lower, SymmetricOrdering::Amd, params).ok()?;
-        let pattern = Arc::new(Pattern {
-            col_ptr,
-            row_idx,
-            symbolic,
-        });
         if kept.len() == KEPT {
             kept.remove(0);
         }
         kept.push(pattern.clone());
-        Some(pattern)
-    })
+    });
+    Some(pattern)
 }
 
 /// `f` on this thread's work memory, grown to at least `req` (`None` where
@@ -119,13 +144,52 @@ fn in_work<R>(req: StackReq, f: impl FnOnce(&mut MemStack) -> R) -> Option<R> {
 }
 
 /// The matrix `a − θ b` (by its `rows`) on its analysed pattern: the
-/// pattern and the values on it.
+/// pattern and the values on it. A pattern this thread keeps is filled in
+/// one pass over the band (and becomes the latest); another is analysed.
 fn matrix(n: usize, rows: Rows, theta: f64) -> Option<(Arc<Pattern>, Vec<f64>)> {
+    let kept: Vec<Arc<Pattern>> = PATTERNS.with_borrow(|kept| kept.iter().rev().cloned().collect());
+    for pattern in kept {
+        if let Some(values) = pattern.values(n, rows, theta) {
+            PATTERNS.with_borrow_mut(|kept| {
+                kept.retain(|p| !Arc::ptr_eq(p, &pattern));
+                kept.push(pattern.clone());
+            });
+            return Some((pattern, values));
+        }
+    }
     let (col_ptr, row_idx, values) = lower(n, rows, theta);
     Some((analysed(n, col_ptr, row_idx)?, values))
 }
 
 impl Pattern {
+    /// The values of `a − θ b` (`n × n`, by its `rows`) on this pattern;
+    /// `None` where the matrix's nonzero entries are not this pattern.
+    fn values(&self, n: usize, rows: Rows, theta: f64) -> Option<Vec<f64>> {
+        if self.col_ptr.len() != n + 1 {
+            return None;
+        }
+        let mut values = Vec::with_capacity(self.row_idx.len());
+        for j in 0..n {
+            let (ra, rb) = rows(j);
+            let ra = &ra[..ra.len().min(n - j)];
+            let column = &self.row_idx[self.col_ptr[j]..self.col_ptr[j + 1]];
+            let mut at = column.iter();
+            for (d, &ad) in ra.iter().enumerate() {
+                let bd = rb.get(d).copied().unwrap_or(0.0);
+                if ad != 0.0 || bd != 0.0 {
+                    if at.next() != Some(&(j + d)) {
+                        return None;
+                    }
+                    values.push(ad - theta * bd);
+                }
+            }
+            if at.next().is_some() {
+                return None;
+            }
+        }
+        Some(values)
+    }
+
     /// The matrix of this pattern with the `values`.
     fn with<'a>(&'a self, values: &'a [f64]) -> SparseColMatRef<'a, usize, f64> {
         let n = self.col_ptr.len() - 1;

@@ -1,14 +1,18 @@
-//! The 2-D Hessian's factorizations, banded (what the program runs) against
-//! sparse (faer's supernodal `LDLᵀ` on an approximate-minimum-degree
-//! ordering), on one thread each: for each mesh of
+//! The 2-D Hessian's factorizations as the program makes them
+//! (`SymBanded`: sparse on wide bands, `numerics::sparse::Kind::from`,
+//! banded in every case where `PELLICLE_BANDED` is set) and faer's
+//! supernodal `LDLᵀ` on an approximate-minimum-degree ordering called
+//! directly, on one thread each: for each mesh of
 //! `configs/surface/turned.toml` (`n`, `n_u` edited) the Hessian at its
 //! `mode:1:0.05` start, then the median over `REPS` runs (default 5) of the
-//! banded `LDLᵀ` inertia count of `H` (`count_below` at θ = 0), the banded
-//! Cholesky factor of `H + 10³ M` (`M` the u-averaged L² metric), and the
-//! sparse numeric `LDLᵀ` of `H` (its symbolic analysis once). The two
-//! inertias must agree: the run fails where they do not.
+//! program's inertia count of `H` (`count_below` at θ = 0), its Cholesky
+//! factor of `H + 10³ M` (`M` the u-averaged L² metric), its LU (or
+//! indefinite) factor of `H`, and faer's numeric `LDLᵀ` of `H` (its
+//! symbolic analysis once). The program's inertia and the direct `LDLᵀ`'s
+//! must agree: the run fails where they do not.
 //!
 //!     cargo run --release --manifest-path benches/sparse/Cargo.toml [N:N_U ...]
+//!     PELLICLE_BANDED=1 cargo run --release --manifest-path benches/sparse/Cargo.toml
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
@@ -22,7 +26,8 @@ use faer::{Par, Side};
 use pellicle::files::surfaceshape::resolve;
 use pellicle::jobs::surface_guess::{start, NamedSurface};
 use pellicle::model::surface::SurfaceModel;
-use pellicle::numerics::banded::{BandCholesky, BandWork, SymBanded};
+use pellicle::numerics::banded::{BandCholesky, BandLu, BandWork, SymBanded};
+use pellicle::numerics::sparse::{wide, Kind};
 use pellicle::numerics::landscape::Landscape;
 use pellicle::scene::Scene;
 use std::time::Instant;
@@ -91,8 +96,8 @@ fn main() {
             })
             .collect()
     };
-    println!("| n | n_u | unknowns | half-bandwidth | nnz(L) sparse / banded | banded LDLT inertia | banded Cholesky | sparse LDLT | sparse symbolic (once) | negative pivots |");
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!("| n | n_u | unknowns | half-bandwidth | nnz(L) sparse / banded | factors (inertia, Cholesky, LU) | inertia count | Cholesky | LU | faer's LDLT | its symbolic (once) | negative pivots |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     for (n, n_u) in meshes {
         let scene_text = text
             .replace("\nn = 16\n", &format!("\nn = {n}\n"))
@@ -105,12 +110,15 @@ fn main() {
         let (_, _, h) = surface.hessian(&x).expect("a Hessian");
         let m = surface.l2_metric();
         let mut work = BandWork::default();
-        let (banded_ldlt, banded_negative) = timed(reps, || {
+        let (count_ms, negative) = timed(reps, || {
             h.count_below_in(&m, 0.0, &mut work).expect("an inertia")
         });
         let mut chol = BandCholesky::default();
-        let (banded_cholesky, ok) = timed(reps, || h.cholesky_shifted_into(1e3, &m, &mut chol));
+        let (cholesky_ms, ok) = timed(reps, || h.cholesky_shifted_into(1e3, &m, &mut chol));
         assert!(ok, "H + 1e3 M is positive definite");
+        let mut lu = BandLu::default();
+        let (lu_ms, ok) = timed(reps, || h.lu_into(&mut lu, &mut work));
+        assert!(ok, "H is nonsingular");
         let a = lower(&h, &m);
         let params = CholeskySymbolicParams {
             supernodal_flop_ratio_threshold:
@@ -141,12 +149,15 @@ fn main() {
         let sparse_negative = negative_pivots(&symbolic, &values);
         let (dim, kd) = (h.n(), h.kd());
         let band = dim * (kd + 1) - kd * (kd + 1) / 2;
+        let factors = [Kind::Inertia, Kind::Cholesky, Kind::Indefinite]
+            .map(|kind| if wide(kind, kd) { "sparse" } else { "banded" })
+            .join(", ");
         println!(
-            "| {n} | {n_u} | {dim} | {kd} | {:.2} | {banded_ldlt:.2} ms | {banded_cholesky:.2} ms | {sparse_ldlt:.2} ms | {symbolic_ms:.2} ms | {banded_negative} / {sparse_negative} |",
+            "| {n} | {n_u} | {dim} | {kd} | {:.2} | {factors} | {count_ms:.2} ms | {cholesky_ms:.2} ms | {lu_ms:.2} ms | {sparse_ldlt:.2} ms | {symbolic_ms:.2} ms | {negative} / {sparse_negative} |",
             symbolic.len_val() as f64 / band as f64
         );
         assert_eq!(
-            banded_negative, sparse_negative,
+            negative, sparse_negative,
             "the inertias differ at n = {n}, n_u = {n_u}"
         );
     }
