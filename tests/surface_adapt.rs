@@ -8,7 +8,7 @@
 //! of the command-line tests (n = n_u = 8, `κ2* = 0.15 cos(u/R0)`) and the
 //! same scene without its actuation around the cell (an axisymmetric
 //! minimum); the turned twins of `configs/surface/turned.toml` at n = n_u =
-//! 8 for the band.
+//! 8 for the band (and, in process, the band kept where the next one fails).
 
 mod common;
 
@@ -339,4 +339,88 @@ fn neb_adapt_refines_around_the_cell_where_the_band_is_not_resolved_there() {
     assert_eq!(flags(&f, "adapt/estimated"), vec![0]);
     assert!(f.dataset("adapt/estimate").is_err() && f.attr("barrier_error_estimate").is_err());
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Watches the bands of `neb --adapt` and lets every one begin fresh until
+/// `failing` is set; from then on a band begins from a saved state that
+/// does not fit it (as a checkpoint of another run would), so it fails.
+struct FailAfter {
+    failing: std::rc::Rc<std::cell::Cell<bool>>,
+}
+
+impl pellicle::numerics::neb::BandObserver for FailAfter {
+    fn iteration(&mut self, _: &pellicle::numerics::neb::HistoryRow, _: Option<usize>) {}
+
+    fn begin(&mut self) -> pellicle::numerics::neb::Begin {
+        if !self.failing.get() {
+            return pellicle::numerics::neb::Begin::Fresh;
+        }
+        pellicle::numerics::neb::Begin::Resume(pellicle::numerics::neb::BandState {
+            images: vec![vec![0.0]; 3],
+            iteration: 0,
+            history: vec![],
+            climbing_on: false,
+            memory: vec![],
+        })
+    }
+}
+
+/// Where the next level's band fails (here: it begins from a saved state
+/// of another run, from the first band after the first level is shown),
+/// `neb --adapt` keeps the band before it: the turned twins at n = n_u = 8
+/// with 1e-2 (whose first band asks for a finer one) end with that band on
+/// its own mesh, one level, not converged, and the reason naming the
+/// failed band's mesh and its error.
+#[test]
+fn neb_adapt_keeps_the_band_before_one_that_fails() {
+    use pellicle::jobs::{guess, surface_adapt, surface_band_adapt};
+    let scene = Scene::from_toml(
+        &common::turned_scene(Some(0.02), 8, 8),
+        "turned",
+        "turned.toml",
+    )
+    .unwrap();
+    let surface = pellicle::model::surface::SurfaceModel::new(&scene).unwrap();
+    let end = |name: &str| {
+        let named: pellicle::jobs::surface_guess::NamedSurface =
+            guess::band_end(&scene, name).unwrap().parse().unwrap();
+        pellicle::files::surfaceshape::resolve(named, &scene, &surface).unwrap()
+    };
+    let (from, to) = (end("from"), end("to"));
+    let (tol, max_n) = (1e-2, 64);
+    let ends = surface_adapt::band_ends(&scene, (&from, &to), (tol, max_n), &|_, _| {}).unwrap();
+    let failing = std::rc::Rc::new(std::cell::Cell::new(false));
+    let mut observer = FailAfter {
+        failing: failing.clone(),
+    };
+    let mut shown = vec![];
+    let mut show = |l: &surface_band_adapt::BandLevel| {
+        shown.push((l.n, l.n_u, l.refined));
+        failing.set(true);
+    };
+    let a = surface_band_adapt::adapt(ends, (tol, max_n), &mut observer, &mut show).unwrap();
+    assert_eq!(shown.len(), 1);
+    let (n, n_u, refined) = shown[0];
+    assert!(
+        refined.iter().any(|r| *r),
+        "the first level asks for a finer one"
+    );
+    assert_eq!(a.levels.len(), 1);
+    assert!(!a.converged);
+    assert_eq!((a.scene.discretization.n, a.surface.n_u()), (n, n_u));
+    let images = &a.path.chain.whole.band.images;
+    assert!(images.iter().all(|x| x.len() == images[0].len()));
+    assert!(
+        a.reason.starts_with("the band on n = ")
+            && a.reason.contains("failed")
+            && a.reason.contains("does not fit"),
+        "{}",
+        a.reason
+    );
+    assert!(
+        !a.reason
+            .contains(&format!("the band on n = {n}, n_u = {n_u} ")),
+        "{}",
+        a.reason
+    );
 }
