@@ -610,8 +610,8 @@ pub struct BandWork {
 
 impl BandWork {
     /// Room for the work of an `n × n` matrix of half-bandwidth `kd`, so that
-    /// no later use on that shape allocates.
-    /// (Nothing for a wide one, which factors sparse.)
+    /// no later use on that shape allocates (nothing where both the count
+    /// and the LU of that shape are sparse).
     pub fn reserve(&mut self, n: usize, kd: usize) {
         if !sparse::wide(sparse::Kind::Inertia, kd) || !sparse::wide(sparse::Kind::Indefinite, kd) {
             self.matrix.reset(n, kd);
