@@ -454,3 +454,75 @@ fn sigterm_during_2d_jobs_then_resume_ends_at_the_uninterrupted_files() {
         );
     }
 }
+
+/// A SIGTERM in the lowest path that follows the straight band (the rugged
+/// scene of tests/rugged.rs, `T = 1e3` at `neb.shift = 10.1`, where the
+/// straight band stalls and its dips seed the network) stops the job there
+/// with its checkpoint (exit 4; the stop is not taken for the lowest path's
+/// failure, after which the straight band's chain would be written as the
+/// result), and `--resume` ends at the uninterrupted path file. The signal
+/// comes at a top in the job's last band run, a leg of the lowest path:
+/// the tops of the whole job and of that run are read from the
+/// uninterrupted job's checkpoint at `bands-done`.
+#[test]
+fn sigterm_in_the_lowest_path_stops_the_job_and_resume_ends_at_its_path() {
+    let dir = tmpdir("checkpoint-lowest");
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"))
+            .unwrap()
+            .replace("T = 1.0", "T = 1000.0")
+            .replace("shift = 10.0", "shift = 10.1")
+            + "\n[checkpoint]\nevery = 1\n";
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, text).unwrap();
+    let reference = dir.join("reference.h5");
+    let pause = Pause::new(&dir, "done");
+    let child = paused(&mut neb(&scene, &reference), &pause, "bands-done");
+    let c = checkpointfile::read(&dir.join("reference.checkpoint.h5")).unwrap();
+    let total = progress(&dir.join("reference.checkpoint.h5")).unwrap();
+    let last = c.finished.last().unwrap().iterations + 1;
+    pause.go();
+    let run = finished(child);
+    let code = run.status.code().unwrap();
+    assert!(
+        matches!(code, 0 | 3),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let expected = contents(&reference);
+    let f = hdf5::File::open(&reference).unwrap();
+    let split: u64 = f
+        .group("chain")
+        .unwrap()
+        .attr("split_iterations")
+        .unwrap()
+        .read_scalar()
+        .unwrap();
+    // the straight band's iterations are counted in the lowest path's
+    assert!(
+        split > 100,
+        "the lowest path follows the straight band: {split}"
+    );
+    let k = total - last + 1 + (last - 1) / 2;
+    println!("{total} tops in all, the last band run's {last}: the signal at top {k}");
+    let out = dir.join("run.h5");
+    let checkpoint = dir.join("run.checkpoint.h5");
+    let pause = Pause::new(&dir, "lowest");
+    let mut child = paused(&mut neb(&scene, &out), &pause, &format!("top:{k}"));
+    pause.signal(&mut child, libc::SIGTERM, 1);
+    pause.go();
+    let stderr = assert_exit(&finished(child), 4);
+    assert!(stderr.contains("stopped by a signal"), "{stderr}");
+    assert!(!out.exists(), "a stopped job writes no path file");
+    // the last checkpoint is from before the signal (a leg of no band
+    // iteration, started at the network's converged band, writes none)
+    let at = progress(&checkpoint).expect("the checkpoint reads back");
+    assert!(at < k, "checkpoint at {at}, the signal at top {k}");
+    assert_resumed(
+        ("neb", code),
+        &checkpoint,
+        None,
+        (&expected, &out),
+        &format!("stopped at top {k}, in the lowest path"),
+    );
+}

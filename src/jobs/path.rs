@@ -6,7 +6,7 @@
 //! [`crate::jobs::adapt::chain_barrier_estimate`], is made while the path file
 //! is written.)
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::jobs::chain::{self, Chain};
 use crate::jobs::lowest::{self, Graph};
 use crate::jobs::stiffen_band::{self, Stage};
@@ -57,6 +57,8 @@ pub fn run_with(
     };
     let graph = lowest::around(scene, &seeds)?;
     match lowest::path(scene, model, (a, b), &graph, bar().as_mut()) {
+        // stopped by a signal in the lowest path: the checkpoint, not the chain
+        Err(Error::Stopped) => Err(Error::Stopped),
         Ok(mut low) if low.converged() || !chain.converged() => {
             low.split_iterations += chain.iterations_in_all();
             low.stiffening = chain.stiffening;
