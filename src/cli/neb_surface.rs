@@ -15,6 +15,7 @@ use crate::jobs::surface::{NamedSurface, SurfaceGuess};
 use crate::jobs::surface_band::{self, Start, SurfacePath};
 use crate::jobs::surface_band_adapt;
 use crate::jobs::surface_estimate::{self, SurfaceEstimate};
+use crate::jobs::surface_lowest;
 use crate::model::surface::SurfaceModel;
 use crate::scene::Scene;
 use std::io::Write;
@@ -24,7 +25,9 @@ use std::path::Path;
 /// (`--initial`, its ends relaxed again), `--from`/`--to` (2-D shapes of the
 /// scene, or axisymmetric ones, embedded) or the scene's `neb.from` and
 /// `neb.to` (guesses as for the 2-D `relax`); with `--network`, the lowest
-/// path through a 2-D network file of the scene; each band followed by a
+/// path through a 2-D network file of the scene (and where the straight band
+/// stalls, through the network around the minima its dips relax to,
+/// [`surface_lowest`]); each band followed by a
 /// progress bar and the checkpoint `recorder` (a resumed job's finished
 /// bands taken as they were). Stopped by a signal: [`Exit::Stopped`], the
 /// checkpoint written.
@@ -58,7 +61,15 @@ pub fn run(job: &NebJob, scene: &Scene, recorder: &Shared) -> Result<Exit> {
         scene.neb.settings.max_iter,
     );
     let mut observer = Checkpointed::boxed(Box::new(bar), recorder);
-    let path = surface_band::run(scene, &surface, (&a, &b), start, observer.as_mut());
+    let mut told = |what: String| eprintln!("band: {what}");
+    let path = surface_lowest::run(
+        scene,
+        &surface,
+        (&a, &b),
+        start,
+        observer.as_mut(),
+        &mut told,
+    );
     drop(observer);
     let path = match path {
         Err(Error::Stopped) => return Ok(Exit::Stopped),

@@ -7,7 +7,7 @@
 
 use crate::error::{Error, Result};
 use crate::jobs::chain::{self, Axisymmetric, Chain, Segments};
-use crate::jobs::minima::Network;
+use crate::jobs::minima::{Network, NetworkMinimum};
 use crate::jobs::transition::Endpoint;
 use crate::model::Model;
 use crate::numerics::metric::same_point;
@@ -24,10 +24,10 @@ pub struct Graph {
     pub edges: Vec<(Edge, Vec<Vec<f64>>)>,
 }
 
-impl From<&Network> for Graph {
-    fn from(n: &Network) -> Self {
+impl<M: NetworkMinimum, S> From<&Network<M, S>> for Graph {
+    fn from(n: &Network<M, S>) -> Self {
         Graph {
-            minima: n.minima.iter().map(|m| m.critical.x.clone()).collect(),
+            minima: n.minima.iter().map(|m| m.critical().x.clone()).collect(),
             edges: n
                 .graph_edges()
                 .into_iter()

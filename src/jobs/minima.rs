@@ -157,6 +157,18 @@ pub struct Report {
     pub closed: bool,
 }
 
+/// A minimum of a network as the lowest path sees it: its critical point
+/// (of the axisymmetric model, [`Minimum`], or of the surface model).
+pub trait NetworkMinimum {
+    fn critical(&self) -> &Critical;
+}
+
+impl NetworkMinimum for Minimum {
+    fn critical(&self) -> &Critical {
+        &self.critical
+    }
+}
+
 /// A scene's minima, its other critical points found on the way, and the
 /// bands between neighbouring minima: of the axisymmetric model (minima
 /// [`Minimum`], the symmetries [`Map`]s) or of the surface model

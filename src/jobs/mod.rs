@@ -11,7 +11,8 @@
 //! non-axisymmetric modes ([`stability`]), turns of 2-D states about the axis
 //! ([`turns`]), a 2-D barrier's error estimate ([`surface_estimate`]) and the 2-D mesh
 //! refined to a tolerance for a shape ([`surface_adapt`]) and for a band
-//! ([`surface_band_adapt`]), and the studies `converge` and
+//! ([`surface_band_adapt`]), the lowest path of a 2-D band that stalled
+//! ([`surface_lowest`]), and the studies `converge` and
 //! `compare`. Jobs read and write no file: a saved shape reaches them read
 //! ([`guess::Guess::Shape`]), and their results go to `files` from the caller.
 
@@ -41,6 +42,7 @@ pub mod surface_band_adapt;
 pub mod surface_branch;
 pub mod surface_estimate;
 pub mod surface_guess;
+pub mod surface_lowest;
 pub mod surface_minima;
 pub mod symmetry;
 pub mod transition;

@@ -84,6 +84,12 @@ pub struct SurfaceMinimum {
     pub turned_copies: usize,
 }
 
+impl crate::jobs::minima::NetworkMinimum for SurfaceMinimum {
+    fn critical(&self) -> &Critical {
+        &self.critical
+    }
+}
+
 /// The minima of a 2-D scene, its other critical points (the resolved
 /// ones), and the bands between neighbours; its symmetries `mirror`
 /// (discrete, joins classes) and `turn` (every rotation about the axis:
@@ -111,10 +117,34 @@ struct Pool<'a> {
     saddles: Vec<Critical>,
     /// The states set aside and their energies.
     set_aside: Vec<(Vec<f64>, f64)>,
+    /// Pairs of minima whose band is known not to converge (the stalled
+    /// band of [`around`]): not banded again.
+    stalled: Vec<(usize, usize)>,
     notes: Vec<String>,
 }
 
-impl Pool<'_> {
+impl<'a> Pool<'a> {
+    /// An empty pool of the 2-D model `surface` of `scene`.
+    fn new(
+        scene: &'a Scene,
+        surface: &'a SurfaceModel,
+        metric: &'a BandedMetric,
+        norms: &'a Norms,
+    ) -> Self {
+        Pool {
+            scene,
+            surface,
+            metric,
+            norms,
+            turns: !scene.actuation_depends_on_u(),
+            minima: vec![],
+            saddles: vec![],
+            set_aside: vec![],
+            stalled: vec![],
+            notes: vec![],
+        }
+    }
+
     /// The index of the minimum at `x` (or of which `x` is a turned copy),
     /// and whether `x` is a copy.
     fn index(&self, x: &[f64]) -> Option<(usize, bool)> {
@@ -266,24 +296,8 @@ pub fn run(scene: &Scene, request: &SurfaceRequest) -> Result<SurfaceNetwork> {
     }
     let metric = surface.metric()?;
     let norms = surface.norms()?;
-    let mut pool = Pool {
-        scene,
-        surface: &surface,
-        metric: &metric,
-        norms: &norms,
-        turns: !scene.actuation_depends_on_u(),
-        minima: vec![],
-        saddles: vec![],
-        set_aside: vec![],
-        notes: vec![],
-    };
-    let mut report = Report {
-        guesses: request.guesses.len(),
-        settled: true,
-        ..Report::default()
-    };
+    let mut pool = Pool::new(scene, &surface, &metric, &norms);
     let starts = guess_starts(&mut pool, &request.guesses);
-    report.from_guesses = pool.minima.len();
     if pool.minima.is_empty() {
         return Err(Error::Argument(format!(
             "no guess relaxes to a resolved minimum of the 2-D scene: give other --guesses{}",
@@ -292,9 +306,74 @@ pub fn run(scene: &Scene, request: &SurfaceRequest) -> Result<SurfaceNetwork> {
                 .map_or(String::new(), |n| format!(" (first: {n})"))
         )));
     }
+    let report = Report {
+        guesses: request.guesses.len(),
+        from_guesses: pool.minima.len(),
+        settled: true,
+        ..Report::default()
+    };
+    let guesses = request.guesses.iter().map(|g| g.to_string()).collect();
+    let (pool, edges, report) = searched(pool, starts, request, report);
+    Ok(finish(pool, edges, guesses, report))
+}
+
+/// The network of the 2-D model `surface` of `scene` around the minima
+/// `seeds` (each with how it was found; one the rule or the mesh does not
+/// resolve is set aside with a note): the seeds, their mirror images, and
+/// the bands (2-D chains) between each and its `neighbours` nearest others
+/// and its mirror twin, with the minima those pass and find beside their
+/// saddles (at most [`PASSES`] passes): no deflation; not the band between
+/// the two states of `stalled`, known not to converge. The network a 2-D
+/// band that stalled makes of the minima its dips relax to
+/// ([`crate::jobs::surface_lowest`]).
+pub fn around(
+    scene: &Scene,
+    surface: &SurfaceModel,
+    seeds: Vec<(Vec<f64>, String)>,
+    neighbours: usize,
+    stalled: (&[f64], &[f64]),
+) -> Result<SurfaceNetwork> {
+    Surface::new(scene, surface)?;
+    let metric = surface.metric()?;
+    let norms = surface.norms()?;
+    let mut pool = Pool::new(scene, surface, &metric, &norms);
+    for (x, how) in seeds {
+        pool.add(x, how);
+    }
+    if let (Some((i, _)), Some((j, _))) = (pool.index(stalled.0), pool.index(stalled.1)) {
+        pool.stalled.push((i.min(j), i.max(j)));
+    }
+    let report = Report {
+        from_guesses: pool.minima.len(),
+        settled: true,
+        ..Report::default()
+    };
+    let request = SurfaceRequest {
+        guesses: vec![],
+        neighbours,
+        rounds: 0,
+        quiet: 0,
+    };
+    let (pool, edges, report) = searched(pool, vec![], &request, report);
+    Ok(finish(pool, edges, vec![], report))
+}
+
+/// Steps 2 to 4 of the search from the minima in `pool`: their mirror
+/// images, then pass after pass (at most [`PASSES`]) deflation from
+/// `starts` (the first pass) and the minima new to the pass (none where
+/// `request.rounds` is 0) and bands to `request.neighbours` nearest others,
+/// until a pass finds no new minimum; the pool, the edges and `report`
+/// filled in.
+fn searched<'a>(
+    mut pool: Pool<'a>,
+    starts: Vec<Vec<f64>>,
+    request: &SurfaceRequest,
+    mut report: Report,
+) -> (Pool<'a>, Vec<Edge>, Report) {
+    let (surface, metric) = (pool.surface, pool.metric);
     report.from_images += pool.images(0);
     let settings = Settings {
-        tol: scene.solver.gradient_tol,
+        tol: pool.scene.solver.gradient_tol,
         max_rounds: request.rounds,
         quiet_rounds: request.quiet,
         ..Settings::default()
@@ -308,7 +387,7 @@ pub fn run(scene: &Scene, request: &SurfaceRequest) -> Result<SurfaceNetwork> {
         searched = pool.minima.len();
         if request.rounds > 0 {
             let minimizer = |x0: &[f64]| pool.relax(x0.to_vec());
-            let found = deflation::search(&surface, &metric, &from, &minimizer, &settings);
+            let found = deflation::search(surface, metric, &from, &minimizer, &settings);
             report.rounds += found.rounds;
             report.settled &= found.settled(&settings);
             for c in found.found {
@@ -328,8 +407,7 @@ pub fn run(scene: &Scene, request: &SurfaceRequest) -> Result<SurfaceNetwork> {
             break;
         }
     }
-    let guesses = request.guesses.iter().map(|g| g.to_string()).collect();
-    Ok(finish(pool, edges, guesses, report))
+    (pool, edges, report)
 }
 
 /// Each guess's start, relaxed (in parallel) and added to the pool; the
@@ -380,7 +458,7 @@ fn bands(pool: &mut Pool, from: usize, k: usize, edges: &mut Vec<Edge>) {
     let mut pairs: Vec<(usize, usize)> = vec![];
     let mut push = |(a, b): (usize, usize)| {
         let pair = (a.min(b), a.max(b));
-        if a != b && !pairs.contains(&pair) {
+        if a != b && !pairs.contains(&pair) && !pool.stalled.contains(&pair) {
             pairs.push(pair);
         }
     };
