@@ -6,15 +6,16 @@
 
 mod common;
 
+use pellicle::jobs::chain::Chain;
 use pellicle::jobs::lowest::Graph;
-use pellicle::jobs::surface_band::{self, Start};
+use pellicle::jobs::surface_band::{self, Start, SurfacePath};
 use pellicle::jobs::{guess, surface_minima};
 use pellicle::model::surface::SurfaceModel;
 use pellicle::numerics::Silent;
 use pellicle::scene::Scene;
 
 /// The highest saddle of a chain's segments.
-fn top(chain: &pellicle::jobs::chain::Chain) -> f64 {
+fn top(chain: &Chain) -> f64 {
     chain
         .segments
         .iter()
@@ -26,8 +27,9 @@ fn top(chain: &pellicle::jobs::chain::Chain) -> f64 {
 /// around the cell), 7 images: the straight band between the bent twins
 /// splits into three converged bands through the two snapped minima. The
 /// network around those four minima (seeded with them, each banded to its
-/// nearest other and its mirror twin, the ends' pair left out as if it had
-/// stalled) is an independent route to the same path: its lowest path from
+/// nearest other and its mirror twin, the straight band given as known
+/// between the ends but none of its segments, so that its pair is not
+/// banded again) is an independent route to the same path: its lowest path from
 /// `twist:2` to `twist:-2` runs through both snapped minima, every leg
 /// converged to a first-order saddle of the 2-D Hessian, with the chain's
 /// highest saddle and barrier (1e-8 relative) and every image resolved.
@@ -56,8 +58,18 @@ fn the_network_around_the_chains_minima_gives_the_chains_path() {
         .iter()
         .map(|m| (m.relaxation.x.clone(), m.origin.clone()))
         .collect();
-    let ends = (&a.relaxation.x[..], &b.relaxation.x[..]);
-    let network = surface_minima::around(&scene, &surface, seeds, 1, ends).unwrap();
+    let (chain_top, chain_minima) = (top(chain), chain.minima.clone());
+    // the straight band known between the ends, none of its segments
+    let SurfacePath { chain, rules } = straight;
+    let ends_only = SurfacePath {
+        chain: Chain {
+            minima: vec![a.clone(), b.clone()],
+            segments: vec![],
+            ..chain
+        },
+        rules,
+    };
+    let network = surface_minima::around(&scene, &surface, seeds, 1, Some(&ends_only)).unwrap();
     println!(
         "network: {} minima, {} bands, notes {:?}",
         network.minima.len(),
@@ -80,13 +92,13 @@ fn the_network_around_the_chains_minima_gives_the_chains_path() {
     for m in &c.minima[1..3] {
         let e = m.relaxation.energy;
         assert!(
-            chain.minima[1..3]
+            chain_minima[1..3]
                 .iter()
                 .any(|n| (n.relaxation.energy - e).abs() <= 1e-10 * e),
             "{e}"
         );
     }
-    let (t0, t1) = (top(chain), top(c));
+    let (t0, t1) = (chain_top, top(c));
     println!("highest saddle: the chain's {t0:.12}, the lowest path's {t1:.12}");
     assert!((t0 - t1).abs() <= 1e-8 * t0, "{t0} vs {t1}");
     std::fs::remove_dir_all(&dir).unwrap();

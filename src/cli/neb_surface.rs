@@ -26,8 +26,8 @@ use std::path::Path;
 /// scene, or axisymmetric ones, embedded) or the scene's `neb.from` and
 /// `neb.to` (guesses as for the 2-D `relax`); with `--network`, the lowest
 /// path through a 2-D network file of the scene (and where the straight band
-/// stalls, through the network around the minima its dips relax to,
-/// [`surface_lowest`]); each band followed by a
+/// meets intermediate minima or stalls, through the network around the
+/// minima it met, [`surface_lowest`]); each band followed by a
 /// progress bar and the checkpoint `recorder` (a resumed job's finished
 /// bands taken as they were). Stopped by a signal: [`Exit::Stopped`], the
 /// checkpoint written.

@@ -38,7 +38,7 @@ use crate::error::{Error, Result};
 use crate::jobs::chain::Segments;
 use crate::jobs::minima::{ascending, beside_saddle, Edge, Network, Report, PASSES};
 use crate::jobs::surface::{self, SurfaceGuess, RULE_TOLERANCE};
-use crate::jobs::surface_band::{self, Start, Surface};
+use crate::jobs::surface_band::{self, Start, Surface, SurfacePath};
 use crate::jobs::turns::best_turn;
 use crate::model::surface::{RuleCheck, SurfaceModel};
 use crate::numerics::deflation::{self, Critical, Settings};
@@ -117,9 +117,9 @@ struct Pool<'a> {
     saddles: Vec<Critical>,
     /// The states set aside and their energies.
     set_aside: Vec<(Vec<f64>, f64)>,
-    /// Pairs of minima whose band is known not to converge (the stalled
-    /// band of [`around`]): not banded again.
-    stalled: Vec<(usize, usize)>,
+    /// Pairs of minima whose band is known (the straight band of
+    /// [`around`] and its segments): not banded again.
+    banded: Vec<(usize, usize)>,
     notes: Vec<String>,
 }
 
@@ -140,7 +140,7 @@ impl<'a> Pool<'a> {
             minima: vec![],
             saddles: vec![],
             set_aside: vec![],
-            stalled: vec![],
+            banded: vec![],
             notes: vec![],
         }
     }
@@ -313,25 +313,26 @@ pub fn run(scene: &Scene, request: &SurfaceRequest) -> Result<SurfaceNetwork> {
         ..Report::default()
     };
     let guesses = request.guesses.iter().map(|g| g.to_string()).collect();
-    let (pool, edges, report) = searched(pool, starts, request, report);
+    let (pool, edges, report) = searched(pool, starts, request, (vec![], report));
     Ok(finish(pool, edges, guesses, report))
 }
 
 /// The network of the 2-D model `surface` of `scene` around the minima
 /// `seeds` (each with how it was found; one the rule or the mesh does not
-/// resolve is set aside with a note): the seeds, their mirror images, and
-/// the bands (2-D chains) between each and its `neighbours` nearest others
-/// and its mirror twin, with the minima those pass and find beside their
-/// saddles (at most [`PASSES`] passes): no deflation; not the band between
-/// the two states of `stalled`, known not to converge. The network a 2-D
-/// band that stalled makes of the minima its dips relax to
-/// ([`crate::jobs::surface_lowest`]).
+/// resolve is set aside with a note) and the straight band between two of
+/// them where given, `straight` (from its first minimum to its last; its
+/// converged segments are edges, and neither its ends' pair nor a
+/// segment's is banded again): the seeds, their mirror images, and the bands (2-D
+/// chains) between each and its `neighbours` nearest others and its mirror
+/// twin, with the minima those pass and find beside their saddles (at most
+/// [`PASSES`] passes); no deflation. The network a 2-D band makes of the
+/// minima it met ([`crate::jobs::surface_lowest`]).
 pub fn around(
     scene: &Scene,
     surface: &SurfaceModel,
     seeds: Vec<(Vec<f64>, String)>,
     neighbours: usize,
-    stalled: (&[f64], &[f64]),
+    straight: Option<&SurfacePath>,
 ) -> Result<SurfaceNetwork> {
     Surface::new(scene, surface)?;
     let metric = surface.metric()?;
@@ -340,35 +341,55 @@ pub fn around(
     for (x, how) in seeds {
         pool.add(x, how);
     }
-    if let (Some((i, _)), Some((j, _))) = (pool.index(stalled.0), pool.index(stalled.1)) {
-        pool.stalled.push((i.min(j), i.max(j)));
-    }
     let report = Report {
         from_guesses: pool.minima.len(),
         settled: true,
         ..Report::default()
     };
+    let mut edges = vec![];
+    if let Some(straight) = straight {
+        banded(&mut pool, straight, &mut edges);
+    }
     let request = SurfaceRequest {
         guesses: vec![],
         neighbours,
         rounds: 0,
         quiet: 0,
     };
-    let (pool, edges, report) = searched(pool, vec![], &request, report);
+    let (pool, edges, report) = searched(pool, vec![], &request, (edges, report));
     Ok(finish(pool, edges, vec![], report))
+}
+
+/// The straight band `straight` between two minima of the pool recorded
+/// ([`record`]; nothing where an end is not among them), and the pairs of
+/// minima it joins (its ends, each segment's) marked banded.
+fn banded(pool: &mut Pool, straight: &SurfacePath, edges: &mut Vec<Edge>) {
+    let minima = &straight.chain.minima;
+    let index = |pool: &Pool, k: usize| pool.index(&minima[k].relaxation.x).map(|(i, _)| i);
+    let (Some(i), Some(j)) = (index(pool, 0), index(pool, minima.len() - 1)) else {
+        return;
+    };
+    let at = record(pool, (i, j), straight, edges);
+    let pair = |a: usize, b: usize| (a.min(b), a.max(b));
+    pool.banded.push(pair(i, j));
+    for w in at.windows(2) {
+        if let [Some(a), Some(b)] = *w {
+            pool.banded.push(pair(a, b));
+        }
+    }
 }
 
 /// Steps 2 to 4 of the search from the minima in `pool`: their mirror
 /// images, then pass after pass (at most [`PASSES`]) deflation from
 /// `starts` (the first pass) and the minima new to the pass (none where
 /// `request.rounds` is 0) and bands to `request.neighbours` nearest others,
-/// until a pass finds no new minimum; the pool, the edges and `report`
-/// filled in.
+/// until a pass finds no new minimum; the pool, and the `edges` and
+/// `report` given filled in.
 fn searched<'a>(
     mut pool: Pool<'a>,
     starts: Vec<Vec<f64>>,
     request: &SurfaceRequest,
-    mut report: Report,
+    (mut edges, mut report): (Vec<Edge>, Report),
 ) -> (Pool<'a>, Vec<Edge>, Report) {
     let (surface, metric) = (pool.surface, pool.metric);
     report.from_images += pool.images(0);
@@ -379,7 +400,6 @@ fn searched<'a>(
         ..Settings::default()
     };
     let (mut searched, mut banded) = (0, 0);
-    let mut edges: Vec<Edge> = vec![];
     for pass in 1..=PASSES {
         let before = pool.minima.len();
         let mut from: Vec<Vec<f64>> = if pass == 1 { starts.clone() } else { vec![] };
@@ -458,7 +478,7 @@ fn bands(pool: &mut Pool, from: usize, k: usize, edges: &mut Vec<Edge>) {
     let mut pairs: Vec<(usize, usize)> = vec![];
     let mut push = |(a, b): (usize, usize)| {
         let pair = (a.min(b), a.max(b));
-        if a != b && !pairs.contains(&pair) && !pool.stalled.contains(&pair) {
+        if a != b && !pairs.contains(&pair) && !pool.banded.contains(&pair) {
             pairs.push(pair);
         }
     };
@@ -478,9 +498,7 @@ fn bands(pool: &mut Pool, from: usize, k: usize, edges: &mut Vec<Edge>) {
     }
 }
 
-/// The 2-D chain from minimum `i` to `j`: its converged segments as edges
-/// (none where an image of the path is not resolved), the minima it passes
-/// and those beside its saddles added to the pool.
+/// The 2-D chain from minimum `i` to `j`, recorded ([`record`]).
 fn band(pool: &mut Pool, (i, j): (usize, usize), edges: &mut Vec<Edge>) {
     let (scene, surface) = (pool.scene, pool.surface);
     let path = Surface::new(scene, surface).and_then(|segments| {
@@ -497,6 +515,19 @@ fn band(pool: &mut Pool, (i, j): (usize, usize), edges: &mut Vec<Edge>) {
             return;
         }
     };
+    record(pool, (i, j), &path, edges);
+}
+
+/// The 2-D chain `path` from minimum `i` to `j` of the pool: its converged
+/// segments as edges (none where an image of the path is not resolved),
+/// the minima it passes and those beside its saddles added to the pool;
+/// the pool's index of each minimum along it (`None` for one set aside).
+fn record(
+    pool: &mut Pool,
+    (i, j): (usize, usize),
+    path: &SurfacePath,
+    edges: &mut Vec<Edge>,
+) -> Vec<Option<usize>> {
     let c = &path.chain;
     let at: Vec<Option<usize>> = c
         .minima
@@ -538,6 +569,7 @@ fn band(pool: &mut Pool, (i, j): (usize, usize), edges: &mut Vec<Edge>) {
             }
         }
     }
+    at
 }
 
 /// The network from the pool: the minima ascending in energy with their

@@ -192,8 +192,7 @@ pub struct NebScene {
     /// relax to minima other than its ends), the path reported is the lowest
     /// through the network of the minima it met ([`crate::jobs::lowest`]),
     /// not the chain the straight band split into (or the band); on a 2-D
-    /// scene only where the band does not converge
-    /// ([`crate::jobs::surface_lowest`]).
+    /// scene [`crate::jobs::surface_lowest`].
     pub lowest_path: bool,
     pub preconditioner: BandPreconditioner,
 }
