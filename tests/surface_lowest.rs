@@ -9,7 +9,7 @@ mod common;
 use pellicle::jobs::chain::Chain;
 use pellicle::jobs::lowest::Graph;
 use pellicle::jobs::surface_band::{self, Start, SurfacePath};
-use pellicle::jobs::{guess, surface_minima};
+use pellicle::jobs::{guess, surface_lowest, surface_minima};
 use pellicle::model::surface::SurfaceModel;
 use pellicle::numerics::Silent;
 use pellicle::scene::Scene;
@@ -33,6 +33,11 @@ fn top(chain: &Chain) -> f64 {
 /// `twist:2` to `twist:-2` runs through both snapped minima, every leg
 /// converged to a first-order saddle of the 2-D Hessian, with the chain's
 /// highest saddle and barrier (1e-8 relative) and every image resolved.
+/// What `neb` runs ([`surface_lowest::run`]: the straight band, the
+/// network around the minima it met with its segments, the lowest path)
+/// says it builds the network and nothing else, and ends at the same
+/// highest saddle through both snapped minima, every leg converged and
+/// first order, the straight band's iterations counted.
 #[test]
 fn the_network_around_the_chains_minima_gives_the_chains_path() {
     let dir = common::tmpdir("surface-lowest");
@@ -59,6 +64,7 @@ fn the_network_around_the_chains_minima_gives_the_chains_path() {
         .map(|m| (m.relaxation.x.clone(), m.origin.clone()))
         .collect();
     let (chain_top, chain_minima) = (top(chain), chain.minima.clone());
+    let chain_iterations = chain.iterations_in_all();
     // the straight band known between the ends, none of its segments
     let SurfacePath { chain, rules } = straight;
     let ends_only = SurfacePath {
@@ -101,6 +107,34 @@ fn the_network_around_the_chains_minima_gives_the_chains_path() {
     let (t0, t1) = (chain_top, top(c));
     println!("highest saddle: the chain's {t0:.12}, the lowest path's {t1:.12}");
     assert!((t0 - t1).abs() <= 1e-8 * t0, "{t0} vs {t1}");
+    // what `neb` runs: the straight band, then the network around the
+    // minima it met (with its segments) and the lowest path through it
+    let mut told = vec![];
+    let shipped = surface_lowest::run(
+        &scene,
+        &surface,
+        (&a, &b),
+        Start::Straight,
+        &mut Silent,
+        &mut |what| told.push(what),
+    )
+    .unwrap();
+    println!("{told:?}");
+    assert_eq!(told.len(), 1, "{told:?}");
+    assert!(
+        told[0].starts_with("the band met 2 other minima"),
+        "{told:?}"
+    );
+    let s = &shipped.chain;
+    assert_eq!(s.minima.len(), 4);
+    assert!(s.converged() && s.first_order() && shipped.resolved());
+    assert!(
+        s.split_iterations >= chain_iterations,
+        "{}",
+        s.split_iterations
+    );
+    let t2 = top(s);
+    assert!((t0 - t2).abs() <= 1e-8 * t0, "{t0} vs {t2}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
