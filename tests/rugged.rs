@@ -36,6 +36,11 @@ fn attr(f: &hdf5::File, name: &str) -> f64 {
 /// segment converged and first order, forward and backward barriers equal to
 /// 1e-8 (mirror-twin ends), the highest saddle that of the chain's.
 fn lowest(scene: &Path, args: &[&str], out: &Path) -> hdf5::File {
+    told(scene, args, out).0
+}
+
+/// [`lowest`] and what `neb` said on stderr.
+fn told(scene: &Path, args: &[&str], out: &Path) -> (hdf5::File, String) {
     let run = common::bin()
         .arg("neb")
         .arg(scene)
@@ -63,7 +68,7 @@ fn lowest(scene: &Path, args: &[&str], out: &Path) -> hdf5::File {
         .into_iter()
         .fold(f64::NEG_INFINITY, f64::max);
     assert!((attr(&f, "saddle_energy") - top).abs() <= 1e-10 * top.abs());
-    f
+    (f, String::from_utf8_lossy(&run.stderr).to_string())
 }
 
 #[test]
@@ -111,15 +116,19 @@ fn t_1e3_the_lowest_path_between_the_twins_converges_below_the_straight_chain() 
 #[test]
 fn t_1e3_the_lowest_path_does_not_depend_on_whether_the_straight_band_stalls() {
     let dir = common::tmpdir("rugged-t1e3-shift");
-    let barrier = |shift: &str| {
+    // each run says what the straight band did and builds the network
+    let barrier = |shift: &str, did: &str| {
         let edits = [("T = 1.0", "T = 1000.0"), ("shift = 10.0", shift)];
         let s = scene(&dir, "shifted", "default", &edits);
-        let f = lowest(&s, &[], &dir.join("low.h5"));
+        let (f, stderr) = told(&s, &[], &dir.join("low.h5"));
+        let said = format!("band: the band {did} ");
+        assert!(stderr.contains(&said), "{shift}: {stderr}");
+        assert!(stderr.contains("(neb.lowest_path)"), "{shift}: {stderr}");
         let e = attr(&f, "saddle_energy");
         (e, attr(&f, "forward_barrier"))
     };
-    let (e0, b0) = barrier("shift = 10.0");
-    let (e1, b1) = barrier("shift = 10.1");
+    let (e0, b0) = barrier("shift = 10.0", "met");
+    let (e1, b1) = barrier("shift = 10.1", "did not converge and its dips relax to");
     assert!(
         (e0 - e1).abs() <= 1e-8 * e0.abs(),
         "saddle {e0} at shift 10, {e1} at 10.1"

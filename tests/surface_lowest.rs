@@ -33,7 +33,7 @@ fn top(chain: &Chain) -> f64 {
 /// `twist:2` to `twist:-2` runs through both snapped minima, every leg
 /// converged to a first-order saddle of the 2-D Hessian, with the chain's
 /// highest saddle and barrier (1e-8 relative) and every image resolved.
-/// What `neb` runs ([`surface_lowest::run`]: the straight band, the
+/// What `neb` runs after the straight band ([`surface_lowest::after`]: the
 /// network around the minima it met with its segments, the lowest path)
 /// says it builds the network and nothing else, and ends at the same
 /// highest saddle through both snapped minima, every leg converged and
@@ -66,14 +66,13 @@ fn the_network_around_the_chains_minima_gives_the_chains_path() {
     let (chain_top, chain_minima) = (top(chain), chain.minima.clone());
     let chain_iterations = chain.iterations_in_all();
     // the straight band known between the ends, none of its segments
-    let SurfacePath { chain, rules } = straight;
     let ends_only = SurfacePath {
         chain: Chain {
             minima: vec![a.clone(), b.clone()],
             segments: vec![],
-            ..chain
+            ..straight.chain.clone()
         },
-        rules,
+        rules: straight.rules.clone(),
     };
     let network = surface_minima::around(&scene, &surface, seeds, 1, Some(&ends_only)).unwrap();
     println!(
@@ -107,14 +106,14 @@ fn the_network_around_the_chains_minima_gives_the_chains_path() {
     let (t0, t1) = (chain_top, top(c));
     println!("highest saddle: the chain's {t0:.12}, the lowest path's {t1:.12}");
     assert!((t0 - t1).abs() <= 1e-8 * t0, "{t0} vs {t1}");
-    // what `neb` runs: the straight band, then the network around the
+    // what `neb` runs after the straight band: the network around the
     // minima it met (with its segments) and the lowest path through it
     let mut told = vec![];
-    let shipped = surface_lowest::run(
+    let shipped = surface_lowest::after(
         &scene,
         &surface,
         (&a, &b),
-        Start::Straight,
+        straight,
         &mut Silent,
         &mut |what| told.push(what),
     )

@@ -201,6 +201,7 @@ fn bands(
             &mut stage,
             &mut stages_done,
             &mut bar,
+            &mut |what: String| eprintln!("band: {what}"),
         )
     };
     let ends = || crate::jobs::stability::check_ends(scene, model, x, y);

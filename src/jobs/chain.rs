@@ -86,6 +86,7 @@ impl Segments for Axisymmetric<'_> {
 }
 
 /// A transition path as a chain of bands.
+#[derive(Clone)]
 pub struct Chain {
     /// The minima in order along the path: the two endpoints first and last, the
     /// intermediate ones between.

@@ -3,7 +3,9 @@
 //! ([`crate::numerics::network::minimax_path`], the route whose highest
 //! saddle is lowest), run again as a chain of bands from the network's own
 //! bands. The network is a stored one (`neb --network`, from `minima`) or the
-//! one around the minima a straight band met ([`crate::jobs::minima::around`]).
+//! one around the minima a straight band met ([`seeds`];
+//! [`crate::jobs::minima::around`], [`crate::jobs::surface_minima::around`]),
+//! whose lowest path is reported where [`prefer`] says.
 
 use crate::error::{Error, Result};
 use crate::jobs::chain::{self, Axisymmetric, Chain, Segments};
@@ -107,12 +109,73 @@ pub fn path_on(
     chain::through_on(segments_of, &stops, bands, observer)
 }
 
-/// The network around `minima` (their images under the scene's symmetries,
-/// bands between neighbours, the minima those meet).
-pub fn around(scene: &Scene, minima: &[Endpoint]) -> Result<Graph> {
+/// The nearest others each minimum of the network around a straight band's
+/// minima is banded to.
+pub const NEIGHBOURS: usize = 2;
+
+/// Minima a network starts from: the free coefficients of each, with how it
+/// was found.
+pub type Seeds = Vec<(Vec<f64>, String)>;
+
+/// The minima the network around the straight band's `chain` starts from
+/// (its ends first and last, each with how it was found) and what is said of
+/// them: the minima the chain passes, or those its dips relax to where its
+/// one band did not converge ([`chain::stalled_minima`]); `None` where it
+/// converged as one band, or its dips relax to no other minimum.
+pub fn seeds(segments_of: &dyn Segments, chain: &Chain) -> Option<(Seeds, String)> {
+    let (minima, why) = if chain.segments.len() >= 2 {
+        (chain.minima.clone(), "met")
+    } else if chain.converged() {
+        return None;
+    } else {
+        let met = chain::stalled_minima(segments_of, chain);
+        if met.is_empty() {
+            return None;
+        }
+        let (a, b) = (&chain.minima[0], &chain.minima[1]);
+        let minima = [vec![a.clone()], met, vec![b.clone()]].concat();
+        (minima, "did not converge and its dips relax to")
+    };
+    let told = format!(
+        "the band {why} {} other minima: the lowest path through the network around them and the ends (neb.lowest_path)",
+        minima.len() - 2
+    );
     let seeds = minima
-        .iter()
-        .map(|m| (m.relaxation.x.clone(), m.origin.clone()))
+        .into_iter()
+        .map(|m| (m.relaxation.x, m.origin))
         .collect();
-    Ok(Graph::from(&crate::jobs::minima::around(scene, seeds, 2)?))
+    Some((seeds, told))
+}
+
+/// Which path is reported, the lowest path `low` (a path of which
+/// `chain_of` gives the chain) or the straight band's `chain`: `low` where it
+/// converged or `chain` did not, with the straight band's iterations counted
+/// in its `split_iterations`; else why `chain` is kept, described with the
+/// `network` the lowest path ran through. A stop by signal passes through.
+pub fn prefer<P, M, S>(
+    chain: &Chain,
+    low: Result<P>,
+    chain_of: fn(&mut P) -> &mut Chain,
+    network: &Network<M, S>,
+) -> Result<std::result::Result<P, String>> {
+    let why = match low {
+        Err(Error::Stopped) => return Err(Error::Stopped),
+        Err(e) => format!("no lowest path ({e})"),
+        Ok(mut low) => {
+            let own = chain_of(&mut low);
+            if own.converged() || !chain.converged() {
+                own.split_iterations += chain.iterations_in_all();
+                return Ok(Ok(low));
+            }
+            "the lowest path did not converge".to_string()
+        }
+    };
+    let notes = network.notes.first().map_or(String::new(), |n| {
+        format!("; {} notes, the first: {n}", network.notes.len())
+    });
+    Ok(Err(format!(
+        "{why}; the straight band's chain is kept. The network has {} minima and {} converged bands{notes}",
+        network.minima.len(),
+        network.edges.len(),
+    )))
 }

@@ -11,8 +11,8 @@
 //! non-axisymmetric modes ([`stability`]), turns of 2-D states about the axis
 //! ([`turns`]), a 2-D barrier's error estimate ([`surface_estimate`]) and the 2-D mesh
 //! refined to a tolerance for a shape ([`surface_adapt`]) and for a band
-//! ([`surface_band_adapt`]), the lowest path of a 2-D band that stalled
-//! ([`surface_lowest`]), and the studies `converge` and
+//! ([`surface_band_adapt`]), the lowest path of a 2-D band that met
+//! intermediate minima or stalled ([`surface_lowest`]), and the studies `converge` and
 //! `compare`. Jobs read and write no file: a saved shape reaches them read
 //! ([`guess::Guess::Shape`]), and their results go to `files` from the caller.
 

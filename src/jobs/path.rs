@@ -6,7 +6,7 @@
 //! [`crate::jobs::adapt::chain_barrier_estimate`], is made while the path file
 //! is written.)
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::jobs::chain::{self, Chain};
 use crate::jobs::lowest::{self, Graph};
 use crate::jobs::stiffen_band::{self, Stage};
@@ -22,8 +22,10 @@ use crate::scene::Scene;
 /// and where that chain met intermediate minima (or its band did not converge
 /// and its dips relax to minima, [`chain::stalled_minima`]) and the scene
 /// asks for it (`neb.lowest_path`), the lowest path through the network
-/// around them. The observer `bar()` makes follows the bands at the scene's
-/// moduli.
+/// around them ([`lowest::seeds`], [`lowest::prefer`]; `told` is told the
+/// minima the network starts from before it is built, and why the chain is
+/// kept where it is). The observer `bar()` makes follows the bands at the
+/// scene's moduli.
 #[allow(clippy::too_many_arguments)]
 pub fn run_with(
     scene: &Scene,
@@ -34,6 +36,7 @@ pub fn run_with(
     stage: &mut dyn FnMut(f64) -> Box<dyn BandObserver>,
     stages_done: &mut dyn FnMut(&[Stage]),
     bar: &mut dyn FnMut() -> Box<dyn BandObserver>,
+    told: &mut dyn FnMut(String),
 ) -> Result<Chain> {
     if let Some(graph) = network {
         return lowest::path(scene, model, (a, b), graph, bar().as_mut());
@@ -42,29 +45,22 @@ pub fn run_with(
     if !scene.neb.lowest_path {
         return Ok(chain);
     }
-    // the minima the chain passes, or those the dips of a band that did not
-    // converge relax to
-    let seeds = if chain.segments.len() >= 2 {
-        chain.minima.clone()
-    } else if chain.converged() {
+    let Some((seeds, what)) = lowest::seeds(&chain::Axisymmetric::new(scene, model)?, &chain)
+    else {
         return Ok(chain);
-    } else {
-        let met = chain::stalled_minima(&chain::Axisymmetric::new(scene, model)?, &chain);
-        if met.is_empty() {
-            return Ok(chain);
-        }
-        [vec![a.clone()], met, vec![b.clone()]].concat()
     };
-    let graph = lowest::around(scene, &seeds)?;
-    match lowest::path(scene, model, (a, b), &graph, bar().as_mut()) {
-        // stopped by a signal in the lowest path: the checkpoint, not the chain
-        Err(Error::Stopped) => Err(Error::Stopped),
-        Ok(mut low) if low.converged() || !chain.converged() => {
-            low.split_iterations += chain.iterations_in_all();
+    told(what);
+    let network = crate::jobs::minima::around(scene, seeds, lowest::NEIGHBOURS)?;
+    let low = lowest::path(scene, model, (a, b), &Graph::from(&network), bar().as_mut());
+    match lowest::prefer(&chain, low, |c| c, &network)? {
+        Ok(mut low) => {
             low.stiffening = chain.stiffening;
             Ok(low)
         }
-        _ => Ok(chain),
+        Err(why) => {
+            told(why);
+            Ok(chain)
+        }
     }
 }
 

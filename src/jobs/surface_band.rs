@@ -193,6 +193,7 @@ pub fn endpoints(
 
 /// A 2-D transition path: the chain of bands and every image of its joined
 /// band re-evaluated on the finer rule (in the order of the images).
+#[derive(Clone)]
 pub struct SurfacePath {
     pub chain: Chain,
     pub rules: Vec<RuleCheck>,
