@@ -177,8 +177,7 @@ fn the_sparse_indefinite_factor_solves_as_dense_algebra() {
             .solve(&nalgebra::DVector::from_vec(x.clone()));
         let exact: Vec<f64> = exact.expect("nonsingular").iter().copied().collect();
         let mut direct = Indefinite::default();
-        let rows = |j: usize| (shifted.upper_row(j), &[][..]);
-        assert_eq!(direct.factor(n, &rows, 0.0), Some(true));
+        assert_eq!(direct.factor(n, &|j| shifted.upper_row(j)), Some(true));
         let mut y = x.clone();
         direct.solve_in_place(&mut y);
         assert!(relative_difference(&y, &exact) < tol, "θ = {theta}");

@@ -450,8 +450,7 @@ impl SymBanded {
     pub fn lu_into(&self, out: &mut BandLu, scratch: &mut BandWork) -> bool {
         out.wide = false;
         if sparse::wide(sparse::Kind::Indefinite, self.kd) {
-            let rows = |j: usize| (self.upper_row(j), &[][..]);
-            if out.sparse.factor(self.n, &rows, 0.0) == Some(true) {
+            if out.sparse.factor(self.n, &|j| self.upper_row(j)) == Some(true) {
                 (out.n, out.kd, out.wide) = (self.n, self.kd, true);
                 return true;
             }

@@ -19,7 +19,7 @@ use faer::sparse::linalg::cholesky::{
     SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
 };
 use faer::sparse::linalg::SupernodalThreshold;
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par, Side};
 use std::cell::RefCell;
 use std::sync::Arc;
@@ -65,11 +65,11 @@ pub fn wide(kind: Kind, kd: usize) -> bool {
 /// metric, or a pencil, have different patterns).
 const KEPT: usize = 4;
 
-/// A lower pattern (by columns) and its supernodal symbolic analysis.
+/// A lower pattern (by columns, checked once) and its supernodal symbolic
+/// analysis.
 #[derive(Debug)]
 struct Pattern {
-    col_ptr: Vec<usize>,
-    row_idx: Vec<usize>,
+    shape: SymbolicSparseColMat<usize>,
     symbolic: SymbolicCholesky<usize>,
 }
 
@@ -78,8 +78,8 @@ thread_local! {
     static PATTERNS: RefCell<Vec<Arc<Pattern>>> = const { RefCell::new(Vec::new()) };
     /// This thread's work memory for numeric factorizations and solves.
     static WORK: RefCell<MemBuffer> = RefCell::new(MemBuffer::new(StackReq::empty()));
-    /// This thread's `LDLᵀ` values of [`count_below`].
-    static PIVOTS: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
+    /// This thread's matrix values and `LDLᵀ` values of [`count_below`].
+    static PIVOTS: RefCell<(Vec<f64>, Vec<f64>)> = const { RefCell::new((Vec::new(), Vec::new())) };
 }
 
 /// The rows of a symmetric banded pencil's two matrices above their
@@ -87,41 +87,54 @@ thread_local! {
 /// plus one entries, or fewer at the end; the second may be empty).
 pub type Rows<'a> = &'a dyn Fn(usize) -> (&'a [f64], &'a [f64]);
 
-/// The lower triangle of `a − θ b` (`n × n`, by its `rows`) by columns
-/// (`col_ptr`, `row_idx`, the values) on the entries where `a` or `b` is
-/// nonzero.
-fn lower(n: usize, rows: Rows, theta: f64) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
-    let (mut col_ptr, mut row_idx, mut values) = (vec![0], vec![], vec![]);
-    for j in 0..n {
-        let (ra, rb) = rows(j);
-        for (d, &ad) in ra.iter().enumerate().take(n - j) {
+/// The entries of column `j` of the lower triangle of `a − θ b` (`n × n`,
+/// by its `rows`) where `a` or `b` is nonzero: each row index and value, in
+/// increasing rows.
+fn column_entries<'a>(
+    n: usize,
+    rows: Rows<'a>,
+    theta: f64,
+    j: usize,
+) -> impl Iterator<Item = (usize, f64)> + 'a {
+    let (ra, rb) = rows(j);
+    ra.iter()
+        .take(n - j)
+        .enumerate()
+        .filter_map(move |(d, &ad)| {
             let bd = rb.get(d).copied().unwrap_or(0.0);
-            if ad != 0.0 || bd != 0.0 {
-                row_idx.push(j + d);
-                values.push(ad - theta * bd);
-            }
+            (ad != 0.0 || bd != 0.0).then(|| (j + d, ad - theta * bd))
+        })
+}
+
+/// The lower triangle of `a − θ b` (`n × n`, by its `rows`) by columns
+/// (`col_ptr`, `row_idx`) on the entries where `a` or `b` is nonzero, its
+/// values into `values`.
+fn lower(n: usize, rows: Rows, theta: f64, values: &mut Vec<f64>) -> (Vec<usize>, Vec<usize>) {
+    let (mut col_ptr, mut row_idx) = (vec![0], vec![]);
+    values.clear();
+    for j in 0..n {
+        for (i, v) in column_entries(n, rows, theta, j) {
+            row_idx.push(i);
+            values.push(v);
         }
         col_ptr.push(row_idx.len());
     }
-    (col_ptr, row_idx, values)
+    (col_ptr, row_idx)
 }
 
 /// The symbolic analysis of the lower pattern `(col_ptr, row_idx)` of an
 /// `n × n` matrix, supernodal, kept as this thread's latest (the oldest
 /// dropped); `None` where faer refuses it.
 fn analysed(n: usize, col_ptr: Vec<usize>, row_idx: Vec<usize>) -> Option<Arc<Pattern>> {
-    let shape = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
+    let shape = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
     let params = CholeskySymbolicParams {
         supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
         ..Default::default()
     };
     let symbolic =
-        factorize_symbolic_cholesky(shape, Side::Lower, SymmetricOrdering::Amd, params).ok()?;
-    let pattern = Arc::new(Pattern {
-        col_ptr,
-        row_idx,
-        symbolic,
-    });
+        factorize_symbolic_cholesky(shape.as_ref(), Side::Lower, SymmetricOrdering::Amd, params)
+            .ok()?;
+    let pattern = Arc::new(Pattern { shape, symbolic });
     PATTERNS.with_borrow_mut(|kept| {
         if kept.len() == KEPT {
             kept.remove(0);
@@ -144,59 +157,50 @@ fn in_work<R>(req: StackReq, f: impl FnOnce(&mut MemStack) -> R) -> Option<R> {
 }
 
 /// The matrix `a − θ b` (by its `rows`) on its analysed pattern: the
-/// pattern and the values on it. A pattern this thread keeps is filled in
-/// one pass over the band (and becomes the latest); another is analysed.
-fn matrix(n: usize, rows: Rows, theta: f64) -> Option<(Arc<Pattern>, Vec<f64>)> {
+/// pattern, its values into `values`. A pattern this thread keeps is filled
+/// in one pass over the band (and becomes the latest); another is analysed.
+fn matrix(n: usize, rows: Rows, theta: f64, values: &mut Vec<f64>) -> Option<Arc<Pattern>> {
     let kept: Vec<Arc<Pattern>> = PATTERNS.with_borrow(|kept| kept.iter().rev().cloned().collect());
     for pattern in kept {
-        if let Some(values) = pattern.values(n, rows, theta) {
+        if pattern.fill(n, rows, theta, values) {
             PATTERNS.with_borrow_mut(|kept| {
                 kept.retain(|p| !Arc::ptr_eq(p, &pattern));
                 kept.push(pattern.clone());
             });
-            return Some((pattern, values));
+            return Some(pattern);
         }
     }
-    let (col_ptr, row_idx, values) = lower(n, rows, theta);
-    Some((analysed(n, col_ptr, row_idx)?, values))
+    let (col_ptr, row_idx) = lower(n, rows, theta, values);
+    analysed(n, col_ptr, row_idx)
 }
 
 impl Pattern {
-    /// The values of `a − θ b` (`n × n`, by its `rows`) on this pattern;
-    /// `None` where the matrix's nonzero entries are not this pattern.
-    fn values(&self, n: usize, rows: Rows, theta: f64) -> Option<Vec<f64>> {
-        if self.col_ptr.len() != n + 1 {
-            return None;
+    /// Whether the nonzero entries of `a − θ b` (`n × n`, by its `rows`) are
+    /// this pattern; then their values are in `values`.
+    fn fill(&self, n: usize, rows: Rows, theta: f64, values: &mut Vec<f64>) -> bool {
+        let (col_ptr, row_idx) = (self.shape.col_ptr(), self.shape.row_idx());
+        if col_ptr.len() != n + 1 {
+            return false;
         }
-        let mut values = Vec::with_capacity(self.row_idx.len());
+        values.clear();
         for j in 0..n {
-            let (ra, rb) = rows(j);
-            let ra = &ra[..ra.len().min(n - j)];
-            let column = &self.row_idx[self.col_ptr[j]..self.col_ptr[j + 1]];
-            let mut at = column.iter();
-            for (d, &ad) in ra.iter().enumerate() {
-                let bd = rb.get(d).copied().unwrap_or(0.0);
-                if ad != 0.0 || bd != 0.0 {
-                    if at.next() != Some(&(j + d)) {
-                        return None;
-                    }
-                    values.push(ad - theta * bd);
+            let mut at = row_idx[col_ptr[j]..col_ptr[j + 1]].iter();
+            for (i, v) in column_entries(n, rows, theta, j) {
+                if at.next() != Some(&i) {
+                    return false;
                 }
+                values.push(v);
             }
             if at.next().is_some() {
-                return None;
+                return false;
             }
         }
-        Some(values)
+        true
     }
 
     /// The matrix of this pattern with the `values`.
     fn with<'a>(&'a self, values: &'a [f64]) -> SparseColMatRef<'a, usize, f64> {
-        let n = self.col_ptr.len() - 1;
-        SparseColMatRef::new(
-            SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx),
-            values,
-        )
+        SparseColMatRef::new(self.shape.as_ref(), values)
     }
 }
 
@@ -212,16 +216,16 @@ fn column(x: &mut [f64]) -> MatMut<'_, f64> {
 /// vanishes or is not finite (the banded count then decides: it takes a
 /// vanishing pivot as negative).
 pub fn count_below(n: usize, rows: Rows, theta: f64) -> Option<usize> {
-    let (pattern, values) = matrix(n, rows, theta)?;
-    let symbolic = &pattern.symbolic;
-    PIVOTS.with_borrow_mut(|pivots| {
+    PIVOTS.with_borrow_mut(|(values, pivots)| {
+        let pattern = matrix(n, rows, theta, values)?;
+        let symbolic = &pattern.symbolic;
         pivots.resize(symbolic.len_val(), 0.0);
         let req = symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default());
         in_work(req, |stack| {
             symbolic
                 .factorize_numeric_ldlt(
                     pivots,
-                    pattern.with(&values),
+                    pattern.with(values),
                     Side::Lower,
                     LdltRegularization::default(),
                     Par::Seq,
@@ -261,6 +265,8 @@ fn negative_pivots(symbolic: &SymbolicCholesky<usize>, values: &[f64]) -> Option
 #[derive(Clone, Debug, Default)]
 pub struct Cholesky {
     pattern: Option<Arc<Pattern>>,
+    /// The factored matrix's values on its pattern.
+    input: Vec<f64>,
     values: Vec<f64>,
 }
 
@@ -271,7 +277,7 @@ impl Cholesky {
     /// positive definite), `None` where faer cannot analyse it.
     pub fn factor(&mut self, n: usize, rows: Rows, s: f64) -> Option<bool> {
         self.pattern = None;
-        let (pattern, values) = matrix(n, rows, -s)?;
+        let pattern = matrix(n, rows, -s, &mut self.input)?;
         let symbolic = &pattern.symbolic;
         self.values.resize(symbolic.len_val(), 0.0);
         let req = symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default());
@@ -279,7 +285,7 @@ impl Cholesky {
             symbolic
                 .factorize_numeric_llt(
                     &mut self.values,
-                    pattern.with(&values),
+                    pattern.with(&self.input),
                     Side::Lower,
                     Default::default(),
                     Par::Seq,
@@ -323,6 +329,8 @@ impl Cholesky {
 #[derive(Clone, Debug, Default)]
 pub struct Indefinite {
     pattern: Option<Arc<Pattern>>,
+    /// The factored matrix's values on its pattern.
+    input: Vec<f64>,
     values: Vec<f64>,
     subdiagonal: Vec<f64>,
     forward: Vec<usize>,
@@ -330,15 +338,17 @@ pub struct Indefinite {
 }
 
 impl Indefinite {
-    /// Factors `a + s b` (`n × n`, by the banded `rows` of `a` and `b`) into
-    /// this, reusing its storage: `Some(true)` where it is factored,
-    /// `Some(false)` where an entry of the factor is not finite or a 1 × 1
+    /// Factors the symmetric `a` (`n × n`, by its banded `rows`, the upper
+    /// band from each diagonal entry on) into this, reusing its storage:
+    /// `Some(true)` where it is factored, `Some(false)` where an entry of
+    /// the factor is not finite or a 1 × 1
     /// pivot vanishes (pivoting inside a supernode cannot avoid it; a
     /// banded LU with interchanges across the whole band may), `None`
     /// where faer cannot analyse it.
-    pub fn factor(&mut self, n: usize, rows: Rows, s: f64) -> Option<bool> {
+    pub fn factor<'a>(&mut self, n: usize, rows: &'a dyn Fn(usize) -> &'a [f64]) -> Option<bool> {
         self.pattern = None;
-        let (pattern, values) = matrix(n, rows, -s)?;
+        let pencil = |j: usize| (rows(j), &[][..]);
+        let pattern = matrix(n, &pencil, 0.0, &mut self.input)?;
         let symbolic = &pattern.symbolic;
         self.values.resize(symbolic.len_val(), 0.0);
         self.subdiagonal.resize(n, 0.0);
@@ -353,7 +363,7 @@ impl Indefinite {
                 &mut self.subdiagonal,
                 &mut self.forward,
                 &mut self.inverse,
-                pattern.with(&values),
+                pattern.with(&self.input),
                 Side::Lower,
                 Par::Seq,
                 stack,
