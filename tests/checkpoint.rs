@@ -455,6 +455,85 @@ fn sigterm_during_2d_jobs_then_resume_ends_at_the_uninterrupted_files() {
     }
 }
 
+/// The rugged scene of tests/rugged.rs (`T = 1e3`, `neb.shift = 10.1`: the
+/// straight band stalls and its dips seed the network), checkpointed at
+/// every band iteration, in `dir`.
+fn rugged(dir: &Path) -> PathBuf {
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"))
+            .unwrap()
+            .replace("T = 1.0", "T = 1000.0")
+            .replace("shift = 10.0", "shift = 10.1")
+            + "\n[checkpoint]\nevery = 1\n";
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, text).unwrap();
+    scene
+}
+
+/// A SIGTERM while the network around the straight band's minima is built
+/// (at the first iteration of its first band, the `network` pause; its
+/// bands are not kept in checkpoints) stops the job there (exit 4), its
+/// checkpoint holding the straight band's runs and none in progress, and
+/// `--resume` (which builds the network again) ends at the uninterrupted
+/// path file: `neb` on `scene`, whose straight band `did` meet the minima.
+fn stopped_while_the_network_is_built(dir: &Path, scene: &Path, did: &str) {
+    let reference = dir.join("reference.h5");
+    let run = neb(scene, &reference).output().unwrap();
+    let code = run.status.code().unwrap();
+    let said = String::from_utf8_lossy(&run.stderr).to_string();
+    assert!(matches!(code, 0 | 3), "{said}");
+    assert!(said.contains(&format!("band: the band {did} ")), "{said}");
+    let expected = contents(&reference);
+    let out = dir.join("run.h5");
+    let checkpoint = dir.join("run.checkpoint.h5");
+    let pause = Pause::new(dir, "network");
+    let mut child = paused(&mut neb(scene, &out), &pause, "network");
+    pause.signal(&mut child, libc::SIGTERM, 1);
+    pause.go();
+    let stderr = assert_exit(&finished(child), 4);
+    assert!(
+        stderr.contains("stopped by a signal: checkpoint"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("(neb.lowest_path)"), "{stderr}");
+    assert!(!out.exists(), "a stopped job writes no path file");
+    let c = checkpointfile::read(&checkpoint).expect("the checkpoint reads back");
+    assert!(c.current.is_none(), "no band run in progress");
+    assert!(!c.finished.is_empty(), "the straight band's runs are kept");
+    assert_resumed(
+        ("neb", code),
+        &checkpoint,
+        None,
+        (&expected, &out),
+        "stopped while the network was built",
+    );
+}
+
+/// [`stopped_while_the_network_is_built`] on the rugged scene, whose
+/// straight band stalls.
+#[test]
+fn sigterm_while_the_network_is_built_stops_the_job_and_resume_ends_at_its_path() {
+    let dir = tmpdir("checkpoint-network");
+    let scene = rugged(&dir);
+    let did = "did not converge and its dips relax to";
+    stopped_while_the_network_is_built(&dir, &scene, did);
+}
+
+/// [`stopped_while_the_network_is_built`] on the small bent 2-D scene at
+/// n = 8, n_u = 32 with 7 images (tests/surface_lowest.rs), whose straight
+/// band splits at two snapped minima.
+#[test]
+fn sigterm_while_a_2d_network_is_built_stops_the_job_and_resume_ends_at_its_path() {
+    let dir = tmpdir("checkpoint-surface-network");
+    let scene = common::small_bent(&dir, "[checkpoint]\nevery = 1\n");
+    let text = std::fs::read_to_string(&scene)
+        .unwrap()
+        .replace("n_u = 8", "n_u = 32")
+        .replace("images = 5", "images = 7");
+    std::fs::write(&scene, text).unwrap();
+    stopped_while_the_network_is_built(&dir, &scene, "met 2 other minima:");
+}
+
 /// A SIGTERM in the lowest path that follows the straight band (the rugged
 /// scene of tests/rugged.rs, `T = 1e3` at `neb.shift = 10.1`, where the
 /// straight band stalls and its dips seed the network) stops the job there
@@ -467,14 +546,7 @@ fn sigterm_during_2d_jobs_then_resume_ends_at_the_uninterrupted_files() {
 #[test]
 fn sigterm_in_the_lowest_path_stops_the_job_and_resume_ends_at_its_path() {
     let dir = tmpdir("checkpoint-lowest");
-    let text =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml"))
-            .unwrap()
-            .replace("T = 1.0", "T = 1000.0")
-            .replace("shift = 10.0", "shift = 10.1")
-            + "\n[checkpoint]\nevery = 1\n";
-    let scene = dir.join("scene.toml");
-    std::fs::write(&scene, text).unwrap();
+    let scene = rugged(&dir);
     let reference = dir.join("reference.h5");
     let pause = Pause::new(&dir, "done");
     let child = paused(&mut neb(&scene, &reference), &pause, "bands-done");

@@ -74,7 +74,8 @@ fn the_network_around_the_chains_minima_gives_the_chains_path() {
         },
         rules: straight.rules.clone(),
     };
-    let network = surface_minima::around(&scene, &surface, seeds, 1, Some(&ends_only)).unwrap();
+    let network =
+        surface_minima::around(&scene, &surface, seeds, 1, Some(&ends_only), &mut Silent).unwrap();
     println!(
         "network: {} minima, {} bands, notes {:?}",
         network.minima.len(),
@@ -114,7 +115,7 @@ fn the_network_around_the_chains_minima_gives_the_chains_path() {
         &surface,
         (&a, &b),
         straight,
-        &mut Silent,
+        (&mut Silent, &mut Silent),
         &mut |what| told.push(what),
     )
     .unwrap();

@@ -191,18 +191,16 @@ fn bands(
         Checkpointed::boxed(Box::new(BandProgress::new(&label, max_iter)), recorder)
     };
     let (x, y) = (&a.relaxation.x, &b.relaxation.x);
+    let mut unkept = crate::control::checkpoints::Unkept::new(recorder);
     let run = || {
-        crate::jobs::path::run_with(
-            scene,
-            model,
-            a,
-            b,
-            (band, network),
-            &mut stage,
-            &mut stages_done,
-            &mut bar,
-            &mut |what: String| eprintln!("band: {what}"),
-        )
+        let followers = crate::jobs::path::Followers {
+            stage: &mut stage,
+            stages_done: &mut stages_done,
+            bar: &mut bar,
+            network: &mut unkept,
+            told: &mut |what: String| eprintln!("band: {what}"),
+        };
+        crate::jobs::path::run_with(scene, model, a, b, (band, network), followers)
     };
     let ends = || crate::jobs::stability::check_ends(scene, model, x, y);
     if rayon::current_num_threads() == 1 {

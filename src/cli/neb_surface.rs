@@ -62,12 +62,13 @@ pub fn run(job: &NebJob, scene: &Scene, recorder: &Shared) -> Result<Exit> {
     );
     let mut observer = Checkpointed::boxed(Box::new(bar), recorder);
     let mut told = |what: String| eprintln!("band: {what}");
+    let mut unkept = crate::control::checkpoints::Unkept::new(recorder);
     let path = surface_lowest::run(
         scene,
         &surface,
         (&a, &b),
         start,
-        observer.as_mut(),
+        (observer.as_mut(), &mut unkept),
         &mut told,
     );
     drop(observer);

@@ -118,18 +118,7 @@ impl Recorder {
         // a test's pause at this top (`top:K`; nothing unless asked)
         super::testhook::top();
         if self.stop.load(Ordering::Relaxed) {
-            match self.write(state()) {
-                Ok(()) => eprintln!(
-                    "stopped by a signal: checkpoint {} written; continue with `pellicle {} --resume {}`",
-                    self.path.display(),
-                    self.job.name(),
-                    self.path.display()
-                ),
-                Err(e) => {
-                    eprintln!("stopped by a signal; the checkpoint could not be written: {e}")
-                }
-            }
-            return Flow::Stop;
+            return self.stopped(Some(state()));
         }
         let due = self.every.iterations.is_some_and(|n| self.last.1 >= n)
             || self
@@ -137,18 +126,34 @@ impl Recorder {
                 .seconds
                 .is_some_and(|s| self.last.0.elapsed().as_secs_f64() >= s);
         if due {
-            if let Err(e) = self.write(state()) {
+            if let Err(e) = self.write(Some(state())) {
                 eprintln!("warning: checkpoint not written (the job goes on): {e}");
             }
         }
         Flow::Go
     }
 
-    fn write(&mut self, current: Current) -> crate::error::Result<()> {
+    /// Stopped by a signal with the run in progress `current` (none between
+    /// runs): writes the checkpoint and says so.
+    fn stopped(&mut self, current: Option<Current>) -> Flow {
+        match self.write(current) {
+            Ok(()) => eprintln!(
+                "stopped by a signal: checkpoint {} written; continue with `pellicle {} --resume {}`",
+                self.path.display(),
+                self.job.name(),
+                self.path.display()
+            ),
+            Err(e) => eprintln!("stopped by a signal; the checkpoint could not be written: {e}"),
+        }
+        Flow::Stop
+    }
+
+    fn write(&mut self, current: Option<Current>) -> crate::error::Result<()> {
         self.last = (Instant::now(), 0);
         let (current, current_branch) = match current {
-            Current::Band(s) => (Some(s), None),
-            Current::Branch(s) => (None, Some(s)),
+            Some(Current::Band(s)) => (Some(s), None),
+            Some(Current::Branch(s)) => (None, Some(s)),
+            None => (None, None),
         };
         checkpointfile::write(
             &self.path,
@@ -196,6 +201,37 @@ impl BandObserver for Checkpointed {
 
     fn end(&mut self, band: &Band) {
         self.recorder.borrow_mut().bands.finished.push(band.clone());
+    }
+}
+
+/// An observer of the bands a job runs without keeping them: those of the
+/// network around the minima a straight band met, which a resumed job runs
+/// again. At the top of each iteration a signal stops the job, its
+/// checkpoint holding the band runs finished so far and none in progress.
+pub struct Unkept {
+    recorder: Shared,
+}
+
+impl Unkept {
+    /// The observer of the recorder's job.
+    pub fn new(recorder: &Shared) -> Self {
+        Unkept {
+            recorder: recorder.clone(),
+        }
+    }
+}
+
+impl BandObserver for Unkept {
+    fn iteration(&mut self, _row: &HistoryRow, _climbing: Option<usize>) {}
+
+    fn state(&mut self, _state: &dyn Fn() -> BandState) -> Flow {
+        // a test's pause here (`network`; nothing unless asked)
+        super::testhook::reached("network");
+        let mut recorder = self.recorder.borrow_mut();
+        if recorder.stop.load(Ordering::Relaxed) {
+            return recorder.stopped(None);
+        }
+        Flow::Go
     }
 }
 

@@ -17,6 +17,9 @@
 //!   sent during the pause stops the job at exactly that top;
 //! - `relaxation`: the first iteration of a relaxation that a spinner shows
 //!   (in `neb`, one of the endpoints');
+//! - `network`: in `neb`, the top of the first iteration of a band of the
+//!   network around the minima a straight band met (`neb.lowest_path`),
+//!   before the job looks at its stop flag;
 //! - `bands-done`: in `neb`, after the last band run, before the barrier's
 //!   error estimate and the path file;
 //! - `written`: once `relax` or `neb` has put its output file in place,

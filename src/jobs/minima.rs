@@ -35,6 +35,7 @@ use crate::model::Model;
 use crate::numerics::deflation::{self, Critical, Settings};
 use crate::numerics::metric::{same_point, Metric};
 use crate::numerics::minimize::{self, Norms};
+use crate::numerics::neb::BandObserver;
 use crate::numerics::network::{self, Join};
 use crate::numerics::vector::axpy;
 use crate::numerics::Silent;
@@ -465,13 +466,8 @@ pub fn run(scene: &Scene, request: &Request) -> Result<Network> {
         // bands from the minima not banded yet
         let before = pool.minima.len();
         report.passes = pass;
-        bands(
-            &mut pool,
-            banded,
-            request.neighbours,
-            &mut edges,
-            &mut notes,
-        );
+        let (from, k) = (banded, request.neighbours);
+        bands(&mut pool, (from, k), &mut edges, &mut notes, &mut Silent)?;
         banded = before;
         let added = pool.minima.len() - before;
         report.from_bands += added;
@@ -489,8 +485,14 @@ pub fn run(scene: &Scene, request: &Request) -> Result<Network> {
 /// `neighbours` nearest others and twins, with the minima those pass and find
 /// beside their saddles (at most [`PASSES`] passes) — no scans, no
 /// deflation. The network a band between two minima makes of the minima it
-/// met.
-pub fn around(scene: &Scene, seeds: Vec<(Vec<f64>, String)>, neighbours: usize) -> Result<Network> {
+/// met. Its bands are followed by `observer`, whose stop (by a signal) ends
+/// the search with [`Error::Stopped`].
+pub fn around(
+    scene: &Scene,
+    seeds: Vec<(Vec<f64>, String)>,
+    neighbours: usize,
+    observer: &mut dyn BandObserver,
+) -> Result<Network> {
     let model = Model::new(scene);
     let metric = model.metric(scene.r0)?;
     let norms = transition::solver_norms(scene, &model)?;
@@ -516,7 +518,13 @@ pub fn around(scene: &Scene, seeds: Vec<(Vec<f64>, String)>, neighbours: usize) 
     for pass in 1..=PASSES {
         let before = pool.minima.len();
         report.passes = pass;
-        bands(&mut pool, banded, neighbours, &mut edges, &mut notes);
+        bands(
+            &mut pool,
+            (banded, neighbours),
+            &mut edges,
+            &mut notes,
+            observer,
+        )?;
         banded = before;
         report.from_bands += pool.minima.len() - before;
         report.from_images += pool.images(before);
@@ -710,10 +718,16 @@ fn twins(pool: &Pool, maps: &[Map]) -> Vec<Vec<Option<usize>>> {
 /// minima they pass and those beside their saddles join the pool. A pair whose
 /// image under a symmetry has an edge gets that edge's barriers instead of a
 /// band of its own.
-fn bands(pool: &mut Pool, from: usize, k: usize, edges: &mut Vec<Edge>, notes: &mut Vec<String>) {
+fn bands(
+    pool: &mut Pool,
+    (from, k): (usize, usize),
+    edges: &mut Vec<Edge>,
+    notes: &mut Vec<String>,
+    observer: &mut dyn BandObserver,
+) -> Result<()> {
     let n = pool.minima.len();
     if k == 0 {
-        return;
+        return Ok(());
     }
     let xs: Vec<Vec<f64>> = pool.minima.iter().map(|c| c.x.clone()).collect();
     let maps: Vec<Map> = Map::ALL
@@ -747,8 +761,9 @@ fn bands(pool: &mut Pool, from: usize, k: usize, edges: &mut Vec<Edge>, notes: &
             edges.push(e);
             continue;
         }
-        band(pool, (i, j), edges, notes);
+        band(pool, (i, j), (edges, notes), observer)?;
     }
+    Ok(())
 }
 
 /// The edge `i – j` as the image under a symmetry (`maps`, with each
@@ -789,7 +804,12 @@ fn image_edge(
 
 /// The chain from minimum `i` to `j`: its converged segments as edges, the
 /// minima it passes and those on both sides of its saddles added to the pool.
-fn band(pool: &mut Pool, (i, j): (usize, usize), edges: &mut Vec<Edge>, notes: &mut Vec<String>) {
+fn band(
+    pool: &mut Pool,
+    (i, j): (usize, usize),
+    (edges, notes): (&mut Vec<Edge>, &mut Vec<String>),
+    observer: &mut dyn BandObserver,
+) -> Result<()> {
     let (scene, model) = (pool.scene, pool.model);
     let end = |k: usize| {
         transition::endpoint_at(
@@ -802,12 +822,13 @@ fn band(pool: &mut Pool, (i, j): (usize, usize), edges: &mut Vec<Edge>, notes: &
     };
     let c = match end(i)
         .and_then(|a| Ok((a, end(j)?)))
-        .and_then(|(a, b)| chain::run(scene, model, &a, &b, None, &mut Silent))
+        .and_then(|(a, b)| chain::run(scene, model, &a, &b, None, observer))
     {
         Ok(c) => c,
+        Err(Error::Stopped) => return Err(Error::Stopped),
         Err(e) => {
             notes.push(format!("band {i} - {j} failed: {e}"));
-            return;
+            return Ok(());
         }
     };
     // the chain's minima among the pool's (its intermediate ones added)
@@ -838,4 +859,5 @@ fn band(pool: &mut Pool, (i, j): (usize, usize), edges: &mut Vec<Edge>, notes: &
             }
         }
     }
+    Ok(())
 }

@@ -15,33 +15,42 @@ use crate::model::Model;
 use crate::numerics::neb::BandObserver;
 use crate::scene::Scene;
 
+/// Who follows the bands of a job and hears what it does.
+pub struct Followers<'a> {
+    /// Makes the observer of each softened stage's band (for its factor).
+    pub stage: &'a mut dyn FnMut(f64) -> Box<dyn BandObserver>,
+    /// Shown the softened stages when they are over.
+    pub stages_done: &'a mut dyn FnMut(&[Stage]),
+    /// Makes the observer of each band at the scene's moduli.
+    pub bar: &'a mut dyn FnMut() -> Box<dyn BandObserver>,
+    /// Follows the bands of the network around the minima the straight band
+    /// met (its stop ends the job).
+    pub network: &'a mut dyn BandObserver,
+    /// Told what the job does: the minima the network starts from before it
+    /// is built, and why the chain is kept where it is.
+    pub told: &'a mut dyn FnMut(String),
+}
+
 /// The path between `a` and `b`: through `network` where given, its lowest
 /// path ([`lowest::path`]); else the chain from the stored `band` (or the
-/// straight one), with its stiffening stages (each followed by the observer
-/// `stage(factor)` makes; `stages_done` is shown them when they are over),
-/// and where that chain met intermediate minima (or its band did not converge
-/// and its dips relax to minima, [`chain::stalled_minima`]) and the scene
-/// asks for it (`neb.lowest_path`), the lowest path through the network
-/// around them ([`lowest::seeds`], [`lowest::prefer`]; `told` is told the
-/// minima the network starts from before it is built, and why the chain is
-/// kept where it is). The observer `bar()` makes follows the bands at the
-/// scene's moduli.
-#[allow(clippy::too_many_arguments)]
+/// straight one), with its stiffening stages, and where that chain met
+/// intermediate minima (or its band did not converge and its dips relax to
+/// minima, [`chain::stalled_minima`]) and the scene asks for it
+/// (`neb.lowest_path`), the lowest path through the network around them
+/// ([`lowest::seeds`], [`lowest::prefer`]). Its bands followed, and what it
+/// does told, by `f`.
 pub fn run_with(
     scene: &Scene,
     model: &Model,
     a: &Endpoint,
     b: &Endpoint,
     (band, network): (Option<Vec<Vec<f64>>>, Option<&Graph>),
-    stage: &mut dyn FnMut(f64) -> Box<dyn BandObserver>,
-    stages_done: &mut dyn FnMut(&[Stage]),
-    bar: &mut dyn FnMut() -> Box<dyn BandObserver>,
-    told: &mut dyn FnMut(String),
+    f: Followers,
 ) -> Result<Chain> {
     if let Some(graph) = network {
-        return lowest::path(scene, model, (a, b), graph, bar().as_mut());
+        return lowest::path(scene, model, (a, b), graph, (f.bar)().as_mut());
     }
-    let chain = run(scene, model, a, b, band, stage, stages_done, bar)?;
+    let chain = run(scene, model, a, b, band, f.stage, f.stages_done, f.bar)?;
     if !scene.neb.lowest_path {
         return Ok(chain);
     }
@@ -49,16 +58,22 @@ pub fn run_with(
     else {
         return Ok(chain);
     };
-    told(what);
-    let network = crate::jobs::minima::around(scene, seeds, lowest::NEIGHBOURS)?;
-    let low = lowest::path(scene, model, (a, b), &Graph::from(&network), bar().as_mut());
+    (f.told)(what);
+    let network = crate::jobs::minima::around(scene, seeds, lowest::NEIGHBOURS, f.network)?;
+    let low = lowest::path(
+        scene,
+        model,
+        (a, b),
+        &Graph::from(&network),
+        (f.bar)().as_mut(),
+    );
     match lowest::prefer(&chain, low, |c| c, &network)? {
         Ok(mut low) => {
             low.stiffening = chain.stiffening;
             Ok(low)
         }
         Err(why) => {
-            told(why);
+            (f.told)(why);
             Ok(chain)
         }
     }

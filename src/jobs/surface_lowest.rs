@@ -24,14 +24,14 @@ use crate::scene::Scene;
 /// The path from `a` to `b` on `surface` (the model of `scene`) from
 /// `start` ([`surface_band::run`]); where that is the straight band, the
 /// lowest path where the scene asks for it and the band calls for it
-/// ([`after`]). Every band followed by `observer`; `told` is told what is
-/// done.
+/// ([`after`]). Its bands followed by `observer` (the network's by
+/// `network`); `told` is told what is done.
 pub fn run(
     scene: &Scene,
     surface: &SurfaceModel,
     (a, b): (&Endpoint, &Endpoint),
     start: Start,
-    observer: &mut dyn BandObserver,
+    (observer, network): (&mut dyn BandObserver, &mut dyn BandObserver),
     told: &mut dyn FnMut(String),
 ) -> Result<SurfacePath> {
     let straight = matches!(start, Start::Straight);
@@ -39,7 +39,7 @@ pub fn run(
     if !straight {
         return Ok(path);
     }
-    after(scene, surface, (a, b), path, observer, told)
+    after(scene, surface, (a, b), path, (observer, network), told)
 }
 
 /// What is reported after the straight band `path` from `a` to `b`: where
@@ -47,15 +47,16 @@ pub fn run(
 /// other minima, and the scene asks for it (`neb.lowest_path`), the lowest
 /// path through the network around them (`told` is told what is done: the
 /// minima the network starts from before it is built, and why the straight
-/// band's chain is kept where it is), its bands followed by `observer` and
-/// the straight band's iterations counted in its `split_iterations`; else
-/// `path`.
+/// band's chain is kept where it is), the network's bands followed by
+/// `network` (whose stop ends it with [`crate::error::Error::Stopped`]), the
+/// lowest path's by `observer`, and the straight band's iterations counted
+/// in its `split_iterations`; else `path`.
 pub fn after(
     scene: &Scene,
     surface: &SurfaceModel,
     (a, b): (&Endpoint, &Endpoint),
     path: SurfacePath,
-    observer: &mut dyn BandObserver,
+    (observer, network): (&mut dyn BandObserver, &mut dyn BandObserver),
     told: &mut dyn FnMut(String),
 ) -> Result<SurfacePath> {
     if !scene.neb.lowest_path {
@@ -65,7 +66,8 @@ pub fn after(
         return Ok(path);
     };
     told(what);
-    let network = surface_minima::around(scene, surface, seeds, lowest::NEIGHBOURS, Some(&path))?;
+    let neighbours = lowest::NEIGHBOURS;
+    let network = surface_minima::around(scene, surface, seeds, neighbours, Some(&path), network)?;
     let graph = Graph::from(&network);
     let low = surface_band::run(scene, surface, (a, b), Start::Network(&graph), observer);
     match lowest::prefer(&path.chain, low, |p| &mut p.chain, &network)? {

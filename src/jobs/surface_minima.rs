@@ -44,6 +44,7 @@ use crate::model::surface::{RuleCheck, SurfaceModel};
 use crate::numerics::deflation::{self, Critical, Settings};
 use crate::numerics::metric::{same_point, BandedMetric, Metric};
 use crate::numerics::minimize::{self, Norms};
+use crate::numerics::neb::BandObserver;
 use crate::numerics::vector::axpy;
 use crate::numerics::Silent;
 use crate::scene::Scene;
@@ -313,7 +314,7 @@ pub fn run(scene: &Scene, request: &SurfaceRequest) -> Result<SurfaceNetwork> {
         ..Report::default()
     };
     let guesses = request.guesses.iter().map(|g| g.to_string()).collect();
-    let (pool, edges, report) = searched(pool, starts, request, (vec![], report));
+    let (pool, edges, report) = searched(pool, starts, request, (vec![], report), &mut Silent)?;
     Ok(finish(pool, edges, guesses, report))
 }
 
@@ -326,13 +327,16 @@ pub fn run(scene: &Scene, request: &SurfaceRequest) -> Result<SurfaceNetwork> {
 /// chains) between each and its `neighbours` nearest others and its mirror
 /// twin, with the minima those pass and find beside their saddles (at most
 /// [`PASSES`] passes); no deflation. The network a 2-D band makes of the
-/// minima it met ([`crate::jobs::surface_lowest`]).
+/// minima it met ([`crate::jobs::surface_lowest`]). Its bands are followed
+/// by `observer`, whose stop (by a signal) ends the search with
+/// [`Error::Stopped`].
 pub fn around(
     scene: &Scene,
     surface: &SurfaceModel,
     seeds: Vec<(Vec<f64>, String)>,
     neighbours: usize,
     straight: Option<&SurfacePath>,
+    observer: &mut dyn BandObserver,
 ) -> Result<SurfaceNetwork> {
     Surface::new(scene, surface)?;
     let metric = surface.metric()?;
@@ -356,7 +360,7 @@ pub fn around(
         rounds: 0,
         quiet: 0,
     };
-    let (pool, edges, report) = searched(pool, vec![], &request, (edges, report));
+    let (pool, edges, report) = searched(pool, vec![], &request, (edges, report), observer)?;
     Ok(finish(pool, edges, vec![], report))
 }
 
@@ -384,13 +388,15 @@ fn banded(pool: &mut Pool, straight: &SurfacePath, edges: &mut Vec<Edge>) {
 /// `starts` (the first pass) and the minima new to the pass (none where
 /// `request.rounds` is 0) and bands to `request.neighbours` nearest others,
 /// until a pass finds no new minimum; the pool, and the `edges` and
-/// `report` given filled in.
+/// `report` given filled in. The bands are followed by `observer`; its stop
+/// ends the search ([`Error::Stopped`]).
 fn searched<'a>(
     mut pool: Pool<'a>,
     starts: Vec<Vec<f64>>,
     request: &SurfaceRequest,
     (mut edges, mut report): (Vec<Edge>, Report),
-) -> (Pool<'a>, Vec<Edge>, Report) {
+    observer: &mut dyn BandObserver,
+) -> Result<(Pool<'a>, Vec<Edge>, Report)> {
     let (surface, metric) = (pool.surface, pool.metric);
     report.from_images += pool.images(0);
     let settings = Settings {
@@ -418,7 +424,12 @@ fn searched<'a>(
         report.from_images += pool.images(before);
         let before = pool.minima.len();
         report.passes = pass;
-        bands(&mut pool, banded, request.neighbours, &mut edges);
+        bands(
+            &mut pool,
+            (banded, request.neighbours),
+            &mut edges,
+            observer,
+        )?;
         banded = before;
         report.from_bands += pool.minima.len() - before;
         report.from_images += pool.images(before);
@@ -427,7 +438,7 @@ fn searched<'a>(
             break;
         }
     }
-    (pool, edges, report)
+    Ok((pool, edges, report))
 }
 
 /// Each guess's start, relaxed (in parallel) and added to the pool; the
@@ -467,10 +478,15 @@ fn guess_starts(pool: &mut Pool, guesses: &[SurfaceGuess]) -> Vec<Vec<f64>> {
 /// The bands (2-D chains) from each minimum from `from` on to its mirror
 /// twin and to its `k` nearest others (none for `k = 0`), each pair once
 /// (pairs banded before left out).
-fn bands(pool: &mut Pool, from: usize, k: usize, edges: &mut Vec<Edge>) {
+fn bands(
+    pool: &mut Pool,
+    (from, k): (usize, usize),
+    edges: &mut Vec<Edge>,
+    observer: &mut dyn BandObserver,
+) -> Result<()> {
     let n = pool.minima.len();
     if k == 0 {
-        return;
+        return Ok(());
     }
     let xs: Vec<Vec<f64>> = pool.minima.iter().map(|f| f.critical.x.clone()).collect();
     let twin = |i: usize| pool.index(&pool.surface.mirrored(&xs[i])).map(|(j, _)| j);
@@ -494,28 +510,37 @@ fn bands(pool: &mut Pool, from: usize, k: usize, edges: &mut Vec<Edge>) {
     }
     pairs.sort_unstable();
     for pair in pairs {
-        band(pool, pair, edges);
+        band(pool, pair, edges, observer)?;
     }
+    Ok(())
 }
 
-/// The 2-D chain from minimum `i` to `j`, recorded ([`record`]).
-fn band(pool: &mut Pool, (i, j): (usize, usize), edges: &mut Vec<Edge>) {
+/// The 2-D chain from minimum `i` to `j`, recorded ([`record`]); followed
+/// by `observer`, whose stop passes through.
+fn band(
+    pool: &mut Pool,
+    (i, j): (usize, usize),
+    edges: &mut Vec<Edge>,
+    observer: &mut dyn BandObserver,
+) -> Result<()> {
     let (scene, surface) = (pool.scene, pool.surface);
     let path = Surface::new(scene, surface).and_then(|segments| {
         let end = |k: usize| {
             segments.minimum_at(pool.minima[k].critical.x.clone(), format!("minimum {k}"))
         };
         let (a, b) = (end(i)?, end(j)?);
-        surface_band::run(scene, surface, (&a, &b), Start::Straight, &mut Silent)
+        surface_band::run(scene, surface, (&a, &b), Start::Straight, observer)
     });
     let path = match path {
         Ok(p) => p,
+        Err(Error::Stopped) => return Err(Error::Stopped),
         Err(e) => {
             pool.notes.push(format!("band {i} - {j} failed: {e}"));
-            return;
+            return Ok(());
         }
     };
     record(pool, (i, j), &path, edges);
+    Ok(())
 }
 
 /// The 2-D chain `path` from minimum `i` to `j` of the pool: its converged
