@@ -519,21 +519,6 @@ fn sigterm_while_the_network_is_built_stops_the_job_and_resume_ends_at_its_path(
     stopped_while_the_network_is_built(&dir, &scene, did);
 }
 
-/// [`stopped_while_the_network_is_built`] on the small bent 2-D scene at
-/// n = 8, n_u = 32 with 7 images (tests/surface_lowest.rs), whose straight
-/// band splits at two snapped minima.
-#[test]
-fn sigterm_while_a_2d_network_is_built_stops_the_job_and_resume_ends_at_its_path() {
-    let dir = tmpdir("checkpoint-surface-network");
-    let scene = common::small_bent(&dir, "[checkpoint]\nevery = 1\n");
-    let text = std::fs::read_to_string(&scene)
-        .unwrap()
-        .replace("n_u = 8", "n_u = 32")
-        .replace("images = 5", "images = 7");
-    std::fs::write(&scene, text).unwrap();
-    stopped_while_the_network_is_built(&dir, &scene, "met 2 other minima:");
-}
-
 /// A SIGTERM in the lowest path that follows the straight band (the rugged
 /// scene of tests/rugged.rs, `T = 1e3` at `neb.shift = 10.1`, where the
 /// straight band stalls and its dips seed the network) stops the job there

@@ -11,8 +11,29 @@ use pellicle::jobs::lowest::Graph;
 use pellicle::jobs::surface_band::{self, Start, SurfacePath};
 use pellicle::jobs::{guess, surface_lowest, surface_minima};
 use pellicle::model::surface::SurfaceModel;
+use pellicle::numerics::neb::{BandObserver, BandState, Flow, HistoryRow};
 use pellicle::numerics::Silent;
 use pellicle::scene::Scene;
+
+/// An observer that stops its band at the top of its `k`-th iteration, as
+/// a job's observer does on a signal, and counts the tops it saw.
+struct StopAt {
+    k: usize,
+    tops: usize,
+}
+
+impl BandObserver for StopAt {
+    fn iteration(&mut self, _row: &HistoryRow, _climbing: Option<usize>) {}
+
+    fn state(&mut self, _state: &dyn Fn() -> BandState) -> Flow {
+        self.tops += 1;
+        if self.tops == self.k {
+            Flow::Stop
+        } else {
+            Flow::Go
+        }
+    }
+}
 
 /// The highest saddle of a chain's segments.
 fn top(chain: &Chain) -> f64 {
@@ -180,5 +201,44 @@ fn a_stalled_2d_band_whose_dips_are_not_resolved_is_kept() {
         diff.iter().all(|(k, _, _)| k.contains("scene")),
         "{diff:#?}"
     );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A stop of a network band's observer (a signal in `neb`) ends the search
+/// for the network around given 2-D minima with `Error::Stopped`, not a
+/// note of a failed band: on the small bent scene (n = n_u = 8) the network
+/// around its ends, `twist:2` and `twist:-2`, stopped at the third top of
+/// its first band; the same search with an observer that does not stop
+/// bands the pair and returns its network.
+#[test]
+fn a_stop_in_a_network_band_ends_the_search() {
+    let dir = common::tmpdir("surface-lowest-stop");
+    let text = std::fs::read_to_string(common::small_bent(&dir, "")).unwrap();
+    let scene = Scene::from_toml(&text, "small", "small.toml").unwrap();
+    let surface = SurfaceModel::new(&scene).unwrap();
+    let end = |name: &str| {
+        let named: pellicle::jobs::surface_guess::NamedSurface =
+            guess::band_end(&scene, name).unwrap().parse().unwrap();
+        pellicle::files::surfaceshape::resolve(named, &scene, &surface).unwrap()
+    };
+    let (a, b) = surface_band::endpoints(&scene, &end("from"), &end("to")).unwrap();
+    let seeds = || {
+        [&a, &b]
+            .iter()
+            .map(|m| (m.relaxation.x.clone(), m.origin.clone()))
+            .collect()
+    };
+    let mut stop = StopAt { k: 3, tops: 0 };
+    let stopped = surface_minima::around(&scene, &surface, seeds(), 1, None, &mut stop);
+    assert!(
+        matches!(stopped, Err(pellicle::error::Error::Stopped)),
+        "{:?}",
+        stopped.map(|n| n.notes)
+    );
+    assert_eq!(stop.tops, 3, "no band after the stopped one");
+    let mut go = StopAt { k: 0, tops: 0 };
+    let network = surface_minima::around(&scene, &surface, seeds(), 1, None, &mut go).unwrap();
+    assert!(go.tops > 3, "{}", go.tops);
+    assert!(network.minima.len() >= 2, "{:?}", network.notes);
     std::fs::remove_dir_all(&dir).unwrap();
 }
