@@ -9,6 +9,7 @@ mod common;
 use pellicle::jobs::chain::Chain;
 use pellicle::jobs::lowest::Graph;
 use pellicle::jobs::surface_band::{self, Start, SurfacePath};
+use pellicle::jobs::transition::Endpoint;
 use pellicle::jobs::{guess, surface_lowest, surface_minima};
 use pellicle::model::surface::SurfaceModel;
 use pellicle::numerics::neb::{BandObserver, BandState, Flow, HistoryRow};
@@ -33,6 +34,20 @@ impl BandObserver for StopAt {
             Flow::Go
         }
     }
+}
+
+/// The scene of the TOML `text`, its 2-D model, and its ends (`neb.from`
+/// and `neb.to`) relaxed.
+fn ends(text: &str) -> (Scene, SurfaceModel, Endpoint, Endpoint) {
+    let scene = Scene::from_toml(text, "small", "small.toml").unwrap();
+    let surface = SurfaceModel::new(&scene).unwrap();
+    let end = |name: &str| {
+        let named: pellicle::jobs::surface_guess::NamedSurface =
+            guess::band_end(&scene, name).unwrap().parse().unwrap();
+        pellicle::files::surfaceshape::resolve(named, &scene, &surface).unwrap()
+    };
+    let (a, b) = surface_band::endpoints(&scene, &end("from"), &end("to")).unwrap();
+    (scene, surface, a, b)
 }
 
 /// The highest saddle of a chain's segments.
@@ -66,14 +81,7 @@ fn the_network_around_the_chains_minima_gives_the_chains_path() {
         .unwrap()
         .replace("n_u = 8", "n_u = 32")
         .replace("images = 5", "images = 7");
-    let scene = Scene::from_toml(&text, "small", "small.toml").unwrap();
-    let surface = SurfaceModel::new(&scene).unwrap();
-    let end = |name: &str| {
-        let named: pellicle::jobs::surface_guess::NamedSurface =
-            guess::band_end(&scene, name).unwrap().parse().unwrap();
-        pellicle::files::surfaceshape::resolve(named, &scene, &surface).unwrap()
-    };
-    let (a, b) = surface_band::endpoints(&scene, &end("from"), &end("to")).unwrap();
+    let (scene, surface, a, b) = ends(&text);
     let straight =
         surface_band::run(&scene, &surface, (&a, &b), Start::Straight, &mut Silent).unwrap();
     let chain = &straight.chain;
@@ -214,14 +222,7 @@ fn a_stalled_2d_band_whose_dips_are_not_resolved_is_kept() {
 fn a_stop_in_a_network_band_ends_the_search() {
     let dir = common::tmpdir("surface-lowest-stop");
     let text = std::fs::read_to_string(common::small_bent(&dir, "")).unwrap();
-    let scene = Scene::from_toml(&text, "small", "small.toml").unwrap();
-    let surface = SurfaceModel::new(&scene).unwrap();
-    let end = |name: &str| {
-        let named: pellicle::jobs::surface_guess::NamedSurface =
-            guess::band_end(&scene, name).unwrap().parse().unwrap();
-        pellicle::files::surfaceshape::resolve(named, &scene, &surface).unwrap()
-    };
-    let (a, b) = surface_band::endpoints(&scene, &end("from"), &end("to")).unwrap();
+    let (scene, surface, a, b) = ends(&text);
     let seeds = || {
         [&a, &b]
             .iter()
