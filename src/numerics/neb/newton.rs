@@ -306,13 +306,14 @@ fn model_error(e0: f64, g0: &[f64], h0: &SymBanded, d: &[f64], e: f64) -> f64 {
     (e - e0 - linear - quadratic).abs() / (linear.abs() + quadratic.abs() + rounding)
 }
 
-/// The climbing image's step into `s.d` (gradient `g`), at most `radius`
+/// The climbing image's step into `s.d` (gradient `g`, Hessian `h`, the one
+/// `s.spectrum` was made from), at most `radius`
 /// along its direction: along its lowest mode `v` when that is negative, else
 /// along `tau`, Newton up to the maximum where the curvature is negative, else
 /// `slope/(curvature + shift)` uphill; the `P`-Newton step on the rest.
 fn climbing_step(
     s: &mut Scratch,
-    g: &[f64],
+    (g, h): (&[f64], &SymBanded),
     shift: f64,
     metric: &dyn Metric,
     tau: &[f64],
@@ -325,7 +326,7 @@ fn climbing_step(
         }
         None => {
             s.direction.copy_from_slice(tau);
-            s.spectrum.curvature(tau)
+            h.bilinear(tau, tau)
         }
     };
     let slope = dot(g, &s.direction);
@@ -591,7 +592,7 @@ fn model_step(
     let radius = w.radius;
     metric.lower_into(tau, &mut s.m_tau);
     if climbing {
-        climbing_step(s, &w.g, shift, metric, tau, radius);
+        climbing_step(s, (&w.g, &w.h), shift, metric, tau, radius);
     } else {
         s.spectrum
             .constrained_step_into(&w.g, &s.m_tau, forces.along[i], &mut s.d);

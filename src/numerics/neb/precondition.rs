@@ -190,6 +190,15 @@ impl<'a> Local<'a> {
     fn spectrum(&self, i: usize) -> &SaddleFree {
         self.spectra.get(i).expect("prepared before use")
     }
+
+    /// The Hessian image `i`'s matrix was made from.
+    #[allow(
+        clippy::expect_used,
+        reason = "the band loop prepares the preconditioner before it asks for directions"
+    )]
+    fn hessian(&self, i: usize) -> &SymBanded {
+        &self.hessians.get(i).expect("prepared before use").1
+    }
 }
 
 impl Preconditioner for Local<'_> {
@@ -262,7 +271,7 @@ impl Preconditioner for Local<'_> {
         out: &mut [f64],
     ) {
         let along = if force.climbing {
-            -force.tangential / (self.spectrum(i).curvature(tau).abs() + self.shift)
+            -force.tangential / (self.hessian(i).bilinear(tau, tau).abs() + self.shift)
         } else if k > 0.0 {
             force.spring / (2.0 * k)
         } else {
@@ -279,7 +288,7 @@ impl Preconditioner for Local<'_> {
     }
 
     fn dot(&self, i: usize, a: &[f64], b: &[f64]) -> f64 {
-        self.spectrum(i).dot(a, b)
+        self.spectrum(i).dot((self.hessian(i), &self.m), a, b)
     }
 }
 

@@ -45,11 +45,11 @@ const ROOM: usize = 4;
 /// The matrix `P = |H| + cM` of one image, and the work vectors of its uses:
 /// kept from one iteration to the next, it allocates nothing after the first
 /// (unless its Hessian has more than 4 negative modes for the first time, or
-/// `A` needs its first LU factor).
+/// `A` needs its first LU factor). It keeps no copy of `H` or `M`: its
+/// product [`SaddleFree::dot`] is given the `H` and `M` it was made from
+/// again.
 #[derive(Debug, Default)]
 pub struct SaddleFree {
-    h: SymBanded,
-    m: SymBanded,
     /// The shift `c` (energy per squared metric length).
     shift: f64,
     /// The shift `c′ ≥ c` of the factored `A = H + c′M`: `c` unless a mode lies
@@ -145,8 +145,6 @@ impl SaddleFree {
                 return false;
             }
         }
-        self.h.copy_from(h);
-        self.m.copy_from(m);
         (self.shift, self.factored_shift) = (shift, factored_shift);
         for v in [&mut self.rest, &mut self.along, &mut self.u, &mut self.w] {
             v.resize(n, 0.0);
@@ -162,9 +160,7 @@ impl SaddleFree {
         if (self.a.n(), self.a.kd()) == (n, kd) {
             return;
         }
-        for b in [&mut self.h, &mut self.m, &mut self.a] {
-            b.reset(n, kd);
-        }
+        self.a.reset(n, kd);
         self.cholesky.reserve(n, kd);
         self.lu.reserve(n, kd);
         if self.m_modes.len() < ROOM {
@@ -237,8 +233,9 @@ impl SaddleFree {
         x
     }
 
-    /// `aᵀ P b` (the products `Hb`, `Mb` in this thread's [`PRODUCTS`]).
-    pub(super) fn dot(&self, a: &[f64], b: &[f64]) -> f64 {
+    /// `aᵀ P b` for the `h` and `m` this `P` was made from (the products
+    /// `Hb`, `Mb` in this thread's [`PRODUCTS`]).
+    pub(super) fn dot(&self, (h, m): (&SymBanded, &SymBanded), a: &[f64], b: &[f64]) -> f64 {
         let low_rank: f64 = (0..self.modes.len())
             .map(|i| self.correction(i) * dot(&self.m_modes[i], a) * dot(&self.m_modes[i], b))
             .sum();
@@ -246,8 +243,8 @@ impl SaddleFree {
             for v in [&mut *hb, &mut *mb] {
                 v.resize(b.len(), 0.0);
             }
-            self.h.mul_vec_into(b, hb);
-            self.m.mul_vec_into(b, mb);
+            h.mul_vec_into(b, hb);
+            m.mul_vec_into(b, mb);
             hb.iter_mut()
                 .zip(mb.iter())
                 .for_each(|(x, y)| *x += self.factored_shift * y);
@@ -309,11 +306,6 @@ impl SaddleFree {
         self.modes
             .first()
             .map(|mode| (mode.v.as_slice(), mode.lambda))
-    }
-
-    /// `τᵀ H τ`.
-    pub(super) fn curvature(&self, tau: &[f64]) -> f64 {
-        self.h.bilinear(tau, tau)
     }
 }
 
@@ -380,7 +372,7 @@ mod tests {
             let expect = dense_p(&h, &m, c);
             let scale = expect.norm();
             let pab = (a.transpose() * &expect * &b)[0];
-            let got = p.dot(a.as_slice(), b.as_slice());
+            let got = p.dot((&h, &m), a.as_slice(), b.as_slice());
             assert!(
                 (got - pab).abs() < 1e-10 * scale,
                 "{drops:?}: {got} vs {pab}"
@@ -420,7 +412,7 @@ mod tests {
                 z[k] = 1.0;
                 let c = dot(&m_tau, &z);
                 z.iter_mut().zip(&tau).for_each(|(a, b)| *a -= c * b);
-                let residual = p.dot(&z, &d) + dot(&z, &grad);
+                let residual = p.dot((&h, &m), &z, &d) + dot(&z, &grad);
                 assert!(residual.abs() < 1e-10, "{along}: {residual}");
             }
         }
