@@ -221,33 +221,70 @@ fn a_refinement_stopped_by_max_n_exits_2_with_its_last_level() {
 /// that mesh (the path file's scene has it), its ends' energies those of
 /// `relax --adapt` on the same guess (1e-9). Only the ends are refined: the
 /// band passes snapped states that the mesh around the cell does not
-/// resolve, which the turn check reports (exit 3, written).
+/// resolve, which the turn check reports (exit 3, written). The same scene
+/// with its knots along the cell listed (`discretization.knots`, those of
+/// n = 8 written out) is refined the same way, each span cut at its
+/// midpoint, and gives the same band (every image's energy to 1e-10).
 #[test]
 fn neb_adapt_runs_the_band_on_its_ends_adapted_mesh() {
     let dir = common::tmpdir("surface-adapt-neb");
-    let s = scene(&dir, "bent", false, None);
-    let args = ["--adapt", "1e-4", "--no-estimate"];
-    let (f, stderr) = neb(&s, &args, &dir.join("path.h5"), 3);
-    for end in ["from", "to"] {
+    let uniform = scene(&dir, "bent", false, None);
+    let listed = dir.join("listed.toml");
+    let text = std::fs::read_to_string(&uniform).unwrap();
+    let knots = stored_knots(&common::scene(&text));
+    std::fs::write(
+        &listed,
+        text.replace("\nn = 8\n", &format!("\nknots = {knots:?}\n")),
+    )
+    .unwrap();
+    let mut paths = vec![];
+    for (name, s) in [("uniform", &uniform), ("listed", &listed)] {
+        let args = ["--adapt", "1e-4", "--no-estimate"];
+        let (f, stderr) = neb(s, &args, &dir.join(format!("{name}.h5")), 3);
+        for end in ["from", "to"] {
+            assert!(
+                stderr.contains(&format!("endpoint {end}: adapt: n = 23, n_u = 8")),
+                "{stderr}"
+            );
+        }
         assert!(
-            stderr.contains(&format!("endpoint {end}: adapt: n = 23, n_u = 8")),
+            stderr.contains("not resolved by the mesh around the cell"),
             "{stderr}"
         );
+        let stored = stored_scene(&f);
+        assert_eq!(stored.discretization.n, 23);
+        assert_eq!(stored.discretization.around.map(|a| a.n), Some(8));
+        let energy = data(&f, "images/energy");
+        let (g, _) = relax(
+            s,
+            &["--adapt", "1e-4"],
+            &dir.join(format!("{name}-end.h5")),
+            0,
+        );
+        let e: f64 = attr(&g, "energy");
+        for end in [energy[0], energy[energy.len() - 1]] {
+            assert!((end - e).abs() <= 1e-9 * e, "{end} against {e}");
+        }
+        paths.push((stored_knots(&stored), energy));
     }
+    let [(ka, ea), (kb, eb)] = &paths[..] else {
+        unreachable!()
+    };
+    assert_eq!(ka.len(), kb.len());
     assert!(
-        stderr.contains("not resolved by the mesh around the cell"),
-        "{stderr}"
+        ka.iter().zip(kb).all(|(a, b)| (a - b).abs() <= 1e-12),
+        "{ka:?} vs {kb:?}"
     );
-    let stored = stored_scene(&f);
-    assert_eq!(stored.discretization.n, 23);
-    assert_eq!(stored.discretization.around.map(|a| a.n), Some(8));
-    let energy = data(&f, "images/energy");
-    let (g, _) = relax(&s, &["--adapt", "1e-4"], &dir.join("end.h5"), 0);
-    let e: f64 = attr(&g, "energy");
-    for end in [energy[0], energy[energy.len() - 1]] {
-        assert!((end - e).abs() <= 1e-9 * e, "{end} against {e}");
+    assert_eq!(ea.len(), eb.len());
+    for (a, b) in ea.iter().zip(eb) {
+        assert!((a - b).abs() <= 1e-10 * a.abs(), "{ea:?} vs {eb:?}");
     }
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The interior knots along the cell of `scene`.
+fn stored_knots(scene: &Scene) -> Vec<f64> {
+    scene.discretization.knots(scene.l0).interior().to_vec()
 }
 
 /// `neb --adapt` refines the band itself, not only its ends: the turned

@@ -167,3 +167,50 @@ fn the_2d_energy_estimate_is_the_relaxation_on_the_bisected_mesh() {
     let f = hdf5::File::open(&b).unwrap();
     assert!(f.group("solver").unwrap().attr("error_estimate").is_err());
 }
+
+/// A 2-D scene whose knots along the cell are listed
+/// (`discretization.knots`, here the uniform ones of `n = 8` written out)
+/// is bisected along the cell as its `n = 8` twin is: the same knots (to
+/// rounding), `n_u` doubled, and the same estimate of the minimum's energy
+/// (its bisected energy to 1e-10). Bisecting by `n` alone would leave the
+/// listed knots as they were.
+#[test]
+fn listed_knots_are_bisected_along_the_cell() {
+    let text = common::turned_scene(Some(0.02), 8, 8);
+    let scene = common::scene(&text);
+    let interior = scene.discretization.knots(scene.l0).interior().to_vec();
+    let listed = common::scene(&text.replace("\nn = 8\n", &format!("\nknots = {interior:?}\n")));
+    assert!(listed.discretization.interior.is_some());
+    let (a, b) = (
+        bisected_scene(&scene).unwrap(),
+        bisected_scene(&listed).unwrap(),
+    );
+    let (ka, kb) = (
+        a.discretization.knots(a.l0).knots,
+        b.discretization.knots(b.l0).knots,
+    );
+    assert_eq!((ka.len(), kb.len()), (17, 17), "{kb:?}");
+    for (p, q) in ka.iter().zip(&kb) {
+        assert!((p - q).abs() <= 1e-14 * scene.l0, "{ka:?} vs {kb:?}");
+    }
+    let mode = SurfaceGuess::Mode {
+        m: 1,
+        amplitude: 0.05,
+        base: "compressed".parse().unwrap(),
+    };
+    let estimate = |s: &pellicle::scene::Scene| {
+        let r = surface::relax(s, &mode).unwrap();
+        pellicle::jobs::surface_estimate::minimum(s, &r.surface, &r.relaxation).unwrap()
+    };
+    let (ea, eb) = (estimate(&scene), estimate(&listed));
+    println!(
+        "bisected energies {:.12e} {:.12e}",
+        ea.fine_energy, eb.fine_energy
+    );
+    assert!(
+        (ea.fine_energy - eb.fine_energy).abs() <= 1e-10 * ea.fine_energy.abs(),
+        "{} vs {}",
+        ea.fine_energy,
+        eb.fine_energy
+    );
+}

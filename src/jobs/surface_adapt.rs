@@ -3,9 +3,11 @@
 //! error ([`crate::jobs::surface_estimate::minimum`], against every span
 //! bisected along and around the cell) is at most `TOL`.
 //!
-//! The 2-D mesh is uniform in both directions (periodic uniform knots around
-//! the cell, uniform clamped knots along it), so a level refines a whole
-//! direction: `n_u` doubled, every span along the cell bisected, or both.
+//! The 2-D mesh has periodic uniform knots around the cell and the scene's
+//! clamped knots along it (`n` graded, or listed by `discretization.knots`),
+//! and a level refines a whole direction: `n_u` doubled, every span along
+//! the cell bisected (`n` graded anew, or each listed span cut at its
+//! midpoint), or both.
 //! The choice follows what each direction is worth to the bisected minimum
 //! `x_f` (energy `E_f`): interpolated back to the level's mesh around the
 //! cell, its spans along the cell kept bisected, its energy rises by `ΔE_u`;
@@ -22,7 +24,9 @@ use crate::error::{Error, Result};
 use crate::jobs::outcome::Estimate;
 use crate::jobs::surface::{self, SurfaceGuess, SurfaceRelaxed};
 use crate::jobs::surface_band::certified;
-use crate::jobs::surface_estimate::{bisected_minimum, bisected_scene, carry, singular, Bisected};
+use crate::jobs::surface_estimate::{
+    bisected_minimum, bisected_scene, carry, listed_knots_bisected, singular, Bisected,
+};
 use crate::jobs::transition::Endpoint;
 use crate::model::surface::SurfaceModel;
 use crate::numerics::landscape::Landscape;
@@ -172,17 +176,12 @@ fn coarsened(scene: &Scene, b: &Bisected) -> Result<[Option<f64>; 2]> {
 /// back to `scene`'s mesh around the cell (`fine`'s `n`, `scene`'s `n_u`),
 /// and back along it (`scene`'s `n`, `fine`'s `n_u`).
 pub fn halfway(scene: &Scene, fine: &Scene) -> Result<[SurfaceModel; 2]> {
-    let mesh = |n: usize, n_u: usize| -> Result<SurfaceModel> {
-        let mut s = scene.clone();
-        s.discretization.n = n;
-        if let Some(a) = s.discretization.around.as_mut() {
-            a.n = n_u;
-        }
+    let mesh = |along: &Scene, around: &Scene| -> Result<SurfaceModel> {
+        let mut s = along.clone();
+        s.discretization.around = around.discretization.around;
         SurfaceModel::new(&s)
     };
-    let n_u = |s: &Scene| s.discretization.around.map_or(0, |a| a.n);
-    let (n, fine_n) = (scene.discretization.n, fine.discretization.n);
-    Ok([mesh(fine_n, n_u(scene))?, mesh(n, n_u(fine))?])
+    Ok([mesh(fine, scene)?, mesh(scene, fine)?])
 }
 
 /// Which directions, around the cell and along it, to refine after the
@@ -220,7 +219,14 @@ pub fn refined_scene(
             "the next level (n = {n}, n_u = {n_u}) would have more than --max-n {max_n} coefficients per field in a direction"
         ));
     }
-    let next = scene.with_mesh(n, n_u).map_err(|e| e.to_string())?;
+    let next = match d.interior {
+        None => scene.with_mesh(n, n_u),
+        Some(_) if along => scene
+            .with_knots(&listed_knots_bisected(scene))
+            .and_then(|s| s.with_n_u(n_u)),
+        Some(_) => scene.with_n_u(n_u),
+    }
+    .map_err(|e| e.to_string())?;
     resources::check(&next, job)
         .and_then(|()| bisected_scene(&next).map(|_| ()))
         .map_err(|e| {
@@ -261,9 +267,16 @@ pub fn band_ends(
     };
     let (a, b) = rayon::join(|| end(from, "from"), || end(to, "to"));
     let (a, b) = (a?, b?);
-    let n = a.scene.discretization.n.max(b.scene.discretization.n);
+    // both meshes along the cell are the scene's with every span bisected
+    // as often as their n says: the finer holds the coarser
+    let finer = if a.scene.discretization.n >= b.scene.discretization.n {
+        &a
+    } else {
+        &b
+    };
+    let n = finer.scene.discretization.n;
     let n_u = a.relaxed.surface.n_u().max(b.relaxed.surface.n_u());
-    let common = scene.with_mesh(n, n_u)?;
+    let common = finer.scene.with_n_u(n_u)?;
     resources::check(&common, resources::Job::Band)?;
     let surface = SurfaceModel::new(&common)?;
     let relaxed = |ad: &SurfaceAdapted| -> Result<SurfaceRelaxed> {

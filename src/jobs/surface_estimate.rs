@@ -39,9 +39,11 @@ pub struct SurfaceEstimate {
 }
 
 /// `scene` with every knot span bisected: `n − p` spans along the cell
-/// become `2(n − p)`, `n_u` around it `2 n_u` (the rules per span kept);
-/// refused where one shape of it is beyond the resource limits
-/// ([`resources::check`]: the estimate is then not made, the job is).
+/// become `2(n − p)` (`n` graded as before, or each listed span
+/// `discretization.knots` cut at its midpoint), `n_u` around it `2 n_u`
+/// (the rules per span kept); refused where one shape of it is beyond the
+/// resource limits ([`resources::check`]: the estimate is then not made,
+/// the job is).
 pub fn bisected_scene(scene: &Scene) -> Result<Scene> {
     let mut fine = scene.clone();
     let d = &mut fine.discretization;
@@ -51,9 +53,20 @@ pub fn bisected_scene(scene: &Scene) -> Result<Scene> {
         reason: "the 2-D barrier estimate needs a scene with coefficients around the cell".into(),
     })?;
     around.n *= 2;
+    if d.interior.is_some() {
+        d.interior = Some(listed_knots_bisected(scene));
+    }
     d.n = 2 * (d.n - d.p) + d.p;
     resources::check(&fine, resources::Job::Shape)?;
     Ok(fine)
+}
+
+/// The interior knots along the cell of `scene` with every span cut at its
+/// midpoint (for a scene that lists its knots, `discretization.knots`).
+pub fn listed_knots_bisected(scene: &Scene) -> Vec<f64> {
+    let knots = scene.discretization.knots(scene.l0);
+    let every: Vec<usize> = (0..knots.spans()).collect();
+    knots.bisect(&every, &[]).0.interior().to_vec()
 }
 
 /// The state `x` of `coarse` carried over to `fine`: each field interpolated

@@ -180,29 +180,46 @@ impl Scene {
         toml::to_string(&table).map_err(|e| fail(e.to_string()))
     }
 
-    /// This 2-D scene on a uniform mesh of `n` coefficients per field along
-    /// the cell and `n_u` around it (`discretization.n`, `discretization.n_u`
+    /// This 2-D scene on a mesh of `n` coefficients per field along the
+    /// cell and `n_u` around it (`discretization.n`, `discretization.n_u`
     /// rewritten in the source, comments not kept), validated again as a
-    /// whole: the levels of `relax --adapt` on a surface.
+    /// whole: the levels of `relax --adapt` on a surface. A scene that lists
+    /// its knots along the cell (`discretization.knots`) keeps them and is
+    /// refused here unless they give `n`: [`Scene::with_knots`] changes them,
+    /// [`Scene::with_n_u`] then `n_u`.
     pub fn with_mesh(&self, n: usize, n_u: usize) -> Result<Scene> {
+        self.with_counts(&[("n", n), ("n_u", n_u)])
+    }
+
+    /// This 2-D scene with `n_u` coefficients around the cell
+    /// (`discretization.n_u` rewritten in the source, comments not kept),
+    /// its knots along the cell as they are, validated again as a whole.
+    pub fn with_n_u(&self, n_u: usize) -> Result<Scene> {
+        self.with_counts(&[("n_u", n_u)])
+    }
+
+    /// This scene with the `[discretization]` integers `counts` (key, value)
+    /// rewritten in the source, validated again as a whole.
+    fn with_counts(&self, counts: &[(&str, usize)]) -> Result<Scene> {
+        let what = counts
+            .iter()
+            .map(|(key, value)| format!("{key} = {value}"))
+            .collect::<Vec<_>>()
+            .join(", ");
         let fail = |e: String| {
             Error::Solver(format!(
-                "cannot rewrite scene `{}` with n = {n}, n_u = {n_u}: {e}",
+                "cannot rewrite scene `{}` with {what}: {e}",
                 self.name
             ))
         };
         let text = self.with_discretization(&fail, |d| {
-            for (key, value) in [("n", n), ("n_u", n_u)] {
+            for &(key, value) in counts {
                 let value = i64::try_from(value).map_err(|e| fail(e.to_string()))?;
                 d.insert(key.into(), toml::Value::Integer(value));
             }
             Ok(())
         })?;
-        Scene::from_toml(
-            &text,
-            &self.name,
-            &format!("{} with n = {n}, n_u = {n_u}", self.name),
-        )
+        Scene::from_toml(&text, &self.name, &format!("{} with {what}", self.name))
     }
 
     /// This scene with the number `value` at the dotted key `key` (as for
