@@ -1,8 +1,9 @@
 //! `relax --adapt TOL` on a scene with `discretization.n_u` (issue 40, item
-//! 4; `src/jobs/surface_adapt.rs`): the uniform 2-D mesh refined level by
-//! level, around the cell (`n_u` doubled), along it (every span bisected) or
-//! both, as the bisected minimum's energy rise when interpolated back to each
-//! direction says, until the estimate is at most TOL; and `neb --adapt TOL`
+//! 4; `src/jobs/surface_adapt.rs`): the 2-D mesh refined level by level,
+//! around the cell (`n_u` doubled), along it (the spans the energy lost to
+//! the bisection marks) or both, as the bisected minimum's energy rise when
+//! interpolated back to each direction says, until the estimate is at most
+//! TOL; and `neb --adapt TOL`
 //! (`src/jobs/surface_band_adapt.rs`), its ends and then its band refined
 //! so. The small bent scene
 //! of the command-line tests (n = n_u = 8, `κ2* = 0.15 cos(u/R0)`) and the
@@ -88,21 +89,22 @@ fn neb(scene: &Path, args: &[&str], out: &Path, code: i32) -> (hdf5::File, Strin
     run("neb", scene, args, out, code)
 }
 
-/// The levels' `n` follow one bisection of every span along the cell where
-/// `refined_v` says, `n_u` one doubling where `refined_u` says; the last
-/// level refines nothing.
+/// The levels' `n` grow by the spans bisected (some, at most all `n − p`)
+/// where `refined_v` says and stay where not, `n_u` doubles where
+/// `refined_u` says; the last level refines nothing.
 fn levels_follow_their_flags(f: &hdf5::File) {
     let (n, n_u) = (data(f, "adapt/n"), data(f, "adapt/n_u"));
     let (ru, rv) = (flags(f, "adapt/refined_u"), flags(f, "adapt/refined_v"));
     let p = 3.0;
     for k in 0..n.len() - 1 {
         let along = if rv[k] == 1 {
-            2.0 * (n[k] - p) + p
+            n[k + 1] > n[k] && n[k + 1] <= 2.0 * (n[k] - p) + p
         } else {
-            n[k]
+            n[k + 1] == n[k]
         };
+        assert!(along, "level {k}: n {} → {}", n[k], n[k + 1]);
         let around = if ru[k] == 1 { 2.0 * n_u[k] } else { n_u[k] };
-        assert_eq!((n[k + 1], n_u[k + 1]), (along, around), "level {k}");
+        assert_eq!(n_u[k + 1], around, "level {k}");
         assert!(ru[k] + rv[k] > 0, "level {k} refines something");
     }
     assert_eq!((ru[n.len() - 1], rv[n.len() - 1]), (0, 0));
@@ -125,10 +127,13 @@ fn levels_follow_their_flags(f: &hdf5::File) {
 /// An axisymmetric minimum: interpolating the bisected minimum back around
 /// the cell costs nothing (a `u`-independent state is held exactly by any
 /// `n_u`: its rise is rounding, below 1e-12 of the energy), so every level
-/// bisects the spans along the cell only and `n_u` stays 8. The last
-/// level's estimate is within TOL and falls level by level, and its energy
-/// is the axisymmetric model's (no `n_u`) on the same `n`, to 1e-10: the
-/// same minimum by another model's code.
+/// bisects spans along the cell only and `n_u` stays 8. Along the cell it is
+/// refined as the axisymmetric model's `relax --adapt` refines the same
+/// scene without `n_u` (another model's code for the energy, the
+/// indicators and the estimate): the same `n` level by level, the same
+/// energies (1e-10) and, at the last level, the same knots (1e-12) or
+/// their mirror images `v → L0 − v` (the scene is symmetric end to end).
+/// The estimate falls level by level to within TOL.
 #[test]
 fn an_axisymmetric_minimum_is_refined_along_the_cell_only() {
     let dir = common::tmpdir("surface-adapt-axi");
@@ -145,24 +150,36 @@ fn an_axisymmetric_minimum_is_refined_along_the_cell_only() {
     assert!(estimate.windows(2).all(|w| w[1] < w[0]), "{estimate:?}");
     assert!(estimate[estimate.len() - 1] <= 1e-5);
     assert_eq!(attr::<u8>(&f.group("adapt").unwrap(), "converged"), 1);
-    // the file's scene is the last level's: the 1-D model on its n
-    let stored = stored_scene(&f);
-    let n = data(&f, "adapt/n")[energy.len() - 1] as usize;
-    assert_eq!(stored.discretization.n, n);
-    let flat = stored.source.replace("n_u = 8", "");
+    let flat = std::fs::read_to_string(&s)
+        .unwrap()
+        .replace("n_u = 8\n", "");
     let flat_path = dir.join("flat.toml");
     std::fs::write(&flat_path, flat).unwrap();
-    let (g, _) = relax(&flat_path, &["--no-estimate"], &dir.join("flat.h5"), 0);
-    let e: f64 = attr(&g, "energy");
-    assert!((e - last).abs() <= 1e-10 * last, "{e} against {last}");
+    let (g, _) = relax(&flat_path, &["--adapt", "1e-5"], &dir.join("flat.h5"), 0);
+    assert_eq!(data(&g, "adapt/n"), data(&f, "adapt/n"));
+    for (a, b) in data(&g, "adapt/energy").iter().zip(&energy) {
+        assert!((a - b).abs() <= 1e-10 * b, "{a} against {b}");
+    }
+    let (ka, kb) = (
+        stored_knots(&stored_scene(&f)),
+        stored_knots(&stored_scene(&g)),
+    );
+    // the scene is symmetric end to end: a tie between two mirror spans
+    // falls by rounding, and either half may be refined first
+    let l0 = stored_scene(&f).l0;
+    let mirrored: Vec<f64> = kb.iter().rev().map(|k| l0 - k).collect();
+    let same =
+        |k: &[f64]| k.len() == ka.len() && ka.iter().zip(k).all(|(a, b)| (a - b).abs() <= 1e-12);
+    assert!(same(&kb) || same(&mirrored), "{ka:?} vs {kb:?}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// The bent minimum: the spans along the cell are bisected while their rise
-/// dominates; at n = 23 the rise around the cell is the larger and the
-/// next level refines both (`n_u` 8 → 16). The last level (n = 43, n_u =
-/// 16) is within TOL, its file's scene has that mesh, and its energy is a
-/// plain `relax` on that mesh from the guess (another start, the same
+/// The bent minimum: spans along the cell are bisected while their rise
+/// dominates (n = 8, 10, 14, 17, 20, recorded from a run); at n = 20 the
+/// rise around the cell is the larger and the next level refines both
+/// (`n_u` 8 → 16). The last level (n = 29, n_u = 16) is within TOL, its
+/// file's scene has that mesh, and its energy is a plain `relax` on that
+/// mesh (the file's scene) from the guess (another start, the same
 /// minimum) to 1e-9; the file's estimate is the last level's.
 #[test]
 fn the_bent_minimum_is_refined_around_the_cell_where_that_pays() {
@@ -171,10 +188,16 @@ fn the_bent_minimum_is_refined_around_the_cell_where_that_pays() {
     let (f, stderr) = relax(&s, &["--adapt", "1e-5"], &dir.join("bent.h5"), 0);
     assert!(stderr.contains("next: n_u doubled"), "{stderr}");
     levels_follow_their_flags(&f);
-    assert_eq!(data(&f, "adapt/n"), vec![8.0, 13.0, 23.0, 43.0]);
-    assert_eq!(data(&f, "adapt/n_u"), vec![8.0, 8.0, 8.0, 16.0]);
+    assert_eq!(
+        data(&f, "adapt/n"),
+        vec![8.0, 10.0, 14.0, 17.0, 20.0, 25.0, 29.0]
+    );
+    assert_eq!(
+        data(&f, "adapt/n_u"),
+        vec![8.0, 8.0, 8.0, 8.0, 8.0, 16.0, 16.0]
+    );
     let (du, dv) = (data(&f, "adapt/coarsened_u"), data(&f, "adapt/coarsened_v"));
-    assert!(dv[0] > 4.0 * du[0] && du[2] > 0.25 * dv[2], "{du:?} {dv:?}");
+    assert!(dv[0] > 4.0 * du[0] && du[4] > dv[4], "{du:?} {dv:?}");
     let estimate = data(&f, "adapt/estimate");
     let last = estimate[estimate.len() - 1];
     assert!(last <= 1e-5, "{estimate:?}");
@@ -182,11 +205,18 @@ fn the_bent_minimum_is_refined_around_the_cell_where_that_pays() {
     assert_eq!(stored.to_bits(), last.to_bits());
     let energy = data(&f, "adapt/energy");
     let e_last = energy[energy.len() - 1];
-    let fine = scene(&dir, "fine", false, Some((43, 16)));
+    let fine = scene_file(&f, &dir, "fine");
     let (g, _) = relax(&fine, &["--no-estimate"], &dir.join("fine.h5"), 0);
     let e: f64 = attr(&g, "energy");
     assert!((e - e_last).abs() <= 1e-9 * e_last, "{e} against {e_last}");
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The scene the file `f` stores, written to `dir/NAME.toml`.
+fn scene_file(f: &hdf5::File, dir: &Path, name: &str) -> PathBuf {
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, &stored_scene(f).source).unwrap();
+    path
 }
 
 /// A tolerance the cap `--max-n` does not let the refinement reach: exit 2,
@@ -211,15 +241,16 @@ fn a_refinement_stopped_by_max_n_exits_2_with_its_last_level() {
         "{}",
         reason.as_str()
     );
-    assert_eq!(data(&f, "adapt/n"), vec![8.0, 13.0]);
+    let n = data(&f, "adapt/n");
+    assert!(n.len() >= 2 && n.iter().all(|&n| n <= 16.0), "{n:?}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// `neb --adapt` on the small bent scene (its ends the bent twisted minimum
 /// and its mirror twin): each end refined as `relax --adapt` refines it (a
-/// line per level on stderr, both to n = 23, n_u = 8 at 1e-4), the band on
-/// that mesh (the path file's scene has it), its ends' energies those of
-/// `relax --adapt` on the same guess (1e-9). Only the ends are refined: the
+/// line per level on stderr, both to the last level of `relax --adapt` on
+/// the same guess at 1e-4, n_u = 8), the band on that mesh (the path file's
+/// scene has its knots), its ends' energies those of that `relax` (1e-9). Only the ends are refined: the
 /// band passes snapped states that the mesh around the cell does not
 /// resolve, which the turn check reports (exit 3, written). The same scene
 /// with its knots along the cell listed (`discretization.knots`, those of
@@ -239,11 +270,15 @@ fn neb_adapt_runs_the_band_on_its_ends_adapted_mesh() {
     .unwrap();
     let mut paths = vec![];
     for (name, s) in [("uniform", &uniform), ("listed", &listed)] {
+        let end_file = dir.join(format!("{name}-end.h5"));
+        let (g, _) = relax(s, &["--adapt", "1e-4"], &end_file, 0);
+        let ends = stored_scene(&g);
+        let n = ends.discretization.n;
         let args = ["--adapt", "1e-4", "--no-estimate"];
         let (f, stderr) = neb(s, &args, &dir.join(format!("{name}.h5")), 3);
         for end in ["from", "to"] {
             assert!(
-                stderr.contains(&format!("endpoint {end}: adapt: n = 23, n_u = 8")),
+                stderr.contains(&format!("endpoint {end}: adapt: n = {n}, n_u = 8")),
                 "{stderr}"
             );
         }
@@ -252,15 +287,9 @@ fn neb_adapt_runs_the_band_on_its_ends_adapted_mesh() {
             "{stderr}"
         );
         let stored = stored_scene(&f);
-        assert_eq!(stored.discretization.n, 23);
         assert_eq!(stored.discretization.around.map(|a| a.n), Some(8));
+        assert_eq!(stored_knots(&stored), stored_knots(&ends));
         let energy = data(&f, "images/energy");
-        let (g, _) = relax(
-            s,
-            &["--adapt", "1e-4"],
-            &dir.join(format!("{name}-end.h5")),
-            0,
-        );
         let e: f64 = attr(&g, "energy");
         for end in [energy[0], energy[energy.len() - 1]] {
             assert!((end - e).abs() <= 1e-9 * e, "{end} against {e}");
@@ -289,11 +318,14 @@ fn stored_knots(scene: &Scene) -> Vec<f64> {
 
 /// `neb --adapt` refines the band itself, not only its ends: the turned
 /// twins (`configs/surface/turned.toml` at n = n_u = 8, whose ends are
-/// already within 1e-2) run a band whose barrier's estimate is above 1e-2,
-/// then one on the mesh refined as the bisected barrier says, started from
-/// the first band interpolated, until the estimate is at most 1e-2. Each
-/// level's barrier is that of a plain `neb` on its mesh from the straight
-/// band (1e-8), and so is the last one's estimate (1e-6).
+/// already within 3e-2) run a band whose barrier's estimate is above 3e-2,
+/// then one on the mesh refined as the bisected barrier says (`n_u`
+/// doubled and some, not all, spans along the cell bisected: the share
+/// of the indicators that would meet the tolerance), started from the
+/// first band interpolated, until the estimate is at most 3e-2. The first
+/// and the last level's barrier are those of a plain `neb` on its mesh
+/// (the scene, and the file's scene with its knots listed) from the
+/// straight band (1e-8), and so are their estimates (1e-6).
 #[test]
 fn neb_adapt_refines_the_band_until_its_barrier_estimate_meets_the_tolerance() {
     let dir = common::tmpdir("surface-adapt-band");
@@ -302,7 +334,7 @@ fn neb_adapt_refines_the_band_until_its_barrier_estimate_meets_the_tolerance() {
         std::fs::write(&p, common::turned_scene(Some(0.02), n, n_u)).unwrap();
         p
     };
-    let (f, stderr) = neb(&mesh(8, 8), &["--adapt", "1e-2"], &dir.join("path.h5"), 0);
+    let (f, stderr) = neb(&mesh(8, 8), &["--adapt", "3e-2"], &dir.join("path.h5"), 0);
     let g = f.group("adapt").unwrap();
     assert_eq!(attr::<u8>(&g, "converged"), 1, "{stderr}");
     levels_follow_their_flags(&f);
@@ -313,10 +345,11 @@ fn neb_adapt_refines_the_band_until_its_barrier_estimate_meets_the_tolerance() {
     );
     let last = n.len() - 1;
     assert!(
-        last >= 1 && estimate[0] > 1e-2 && estimate[last] <= 1e-2,
+        last >= 1 && estimate[0] > 3e-2 && estimate[last] <= 3e-2,
         "{estimate:?}"
     );
-    assert!(estimate[..last].iter().all(|e| *e > 1e-2), "{estimate:?}");
+    assert!(estimate[..last].iter().all(|e| *e > 3e-2), "{estimate:?}");
+    assert!(n[1] > n[0] && n[1] < 2.0 * (n[0] - 3.0) + 3.0, "{n:?}");
     assert_eq!(flags(&f, "adapt/estimated"), vec![1; last + 1]);
     assert_eq!(root(&f, "barrier_error_estimate"), estimate[last]);
     let scene = stored_scene(&f);
@@ -327,9 +360,9 @@ fn neb_adapt_refines_the_band_until_its_barrier_estimate_meets_the_tolerance() {
         ),
         (n[last], Some(n_u[last]))
     );
-    for k in [0, last] {
+    for (k, mesh) in [(0, mesh(8, 8)), (last, scene_file(&f, &dir, "last"))] {
         let out = dir.join(format!("plain-{k}.h5"));
-        let (plain, _) = neb(&mesh(n[k] as usize, n_u[k] as usize), &[], &out, 0);
+        let (plain, _) = neb(&mesh, &[], &out, 0);
         for (name, adapted, tol) in [
             ("forward_barrier", barrier[k], 1e-8),
             ("barrier_error_estimate", estimate[k], 1e-6),

@@ -114,7 +114,7 @@ pub fn adapted(
         .map(|(a, end)| format!("endpoint {end}: {}", a.reason))
         .collect();
     eprintln!(
-        "adapt: bands from n = {}, n_u = {} (the finer of the two ends' adapted meshes)",
+        "adapt: bands from n = {}, n_u = {} (a mesh holding both ends' adapted meshes)",
         ends.scene.discretization.n,
         ends.surface.n_u()
     );

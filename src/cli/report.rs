@@ -759,7 +759,7 @@ pub fn surface(scene: &crate::scene::Scene, r: &crate::jobs::surface::SurfaceRel
 /// and which it refined.
 pub fn surface_level(l: &crate::jobs::surface_adapt::SurfaceLevel) -> String {
     let rise = |d: Option<f64>| d.map_or("undefined".to_string(), |d| format!("{d:+.2e}"));
-    let next = next_mesh(l.refined);
+    let next = next_mesh(l.refined, (l.bisected_along, l.spans_along));
     format!(
         "adapt: n = {}, n_u = {}, energy {:.10}, estimated relative error {:.2e}; bisected minimum coarsened around the cell {}, along it {}{next} ({:.1} s)",
         l.n,
@@ -773,13 +773,18 @@ pub fn surface_level(l: &crate::jobs::surface_adapt::SurfaceLevel) -> String {
 }
 
 /// What the next level of a 2-D refinement refines, after `refined` (around
-/// the cell, along it).
-fn next_mesh(refined: [bool; 2]) -> &'static str {
+/// the cell, along it) with `bisected` of the level's `spans` along the cell.
+fn next_mesh(refined: [bool; 2], (bisected, spans): (usize, usize)) -> String {
+    let along = if bisected == spans {
+        "every span along the cell bisected".to_string()
+    } else {
+        format!("{bisected} of {spans} spans along the cell bisected")
+    };
     match refined {
-        [true, true] => "; next: n_u doubled and every span along the cell bisected",
-        [true, false] => "; next: n_u doubled",
-        [false, true] => "; next: every span along the cell bisected",
-        [false, false] => "",
+        [true, true] => format!("; next: n_u doubled and {along}"),
+        [true, false] => "; next: n_u doubled".to_string(),
+        [false, true] => format!("; next: {along}"),
+        [false, false] => String::new(),
     }
 }
 
@@ -795,7 +800,7 @@ pub fn band_level(l: &crate::jobs::surface_band_adapt::BandLevel) -> String {
         (Some(e), None) => format!("estimated relative error {e:.2e}"),
         (None, _) => "no estimate".to_string(),
     };
-    let next = next_mesh(l.refined);
+    let next = next_mesh(l.refined, (l.bisected_along, l.spans_along));
     format!(
         "adapt: band on n = {}, n_u = {}: barrier {:.10}, turned {:.2e}, finer rule {:.2e}, {estimate}{next} ({:.1} s)",
         l.n, l.n_u, l.barrier, l.turned, l.finer_rule, l.seconds

@@ -28,7 +28,7 @@ use std::time::Instant;
 pub use crate::jobs::outcome::{AdaptLevel, Adapted, Bracket, Estimate};
 
 /// Fraction of the estimate whose spans are bisected (Dörfler's θ).
-const MARKED_FRACTION: f64 = 0.5;
+pub const MARKED_FRACTION: f64 = 0.5;
 
 /// Largest ratio of neighbouring span lengths after a refinement.
 const NEIGHBOUR_RATIO: f64 = 2.0;
@@ -86,7 +86,7 @@ pub fn adapt(
         };
         done(&level);
         levels.push(level);
-        let marked = balance(&knots, &mark(&indicators));
+        let marked = spans_to_bisect(&knots, &indicators, MARKED_FRACTION);
         let floor = fine.at_floor && estimate > tol;
         let (converged, reason) = if estimate <= tol {
             (
@@ -635,7 +635,7 @@ pub fn adapt_band(
         };
         levels.push((n, t.profile.forward_barrier, e.relative));
         let knots = model.basis().knots.clone();
-        let marked = balance(&knots, &mark(&e.indicators));
+        let marked = spans_to_bisect(&knots, &e.indicators, MARKED_FRACTION);
         if e.relative <= tol {
             let reason = format!(
                 "the barrier's estimated relative error {:.2e} ≤ tolerance {tol:.1e}",
@@ -727,16 +727,29 @@ fn indicators(coarse: &Model, fine: &Model, x_fine: &[f64], start: &[f64]) -> Re
     Ok(eta.into_iter().map(f64::abs).collect())
 }
 
-/// The spans holding at least [`MARKED_FRACTION`] of the indicator's sum, the
-/// largest first.
-fn mark(eta: &[f64]) -> Vec<usize> {
+/// The spans of `knots` a level bisects after the indicators `eta` (one per
+/// span): those holding the fraction `share` of their sum, the largest first
+/// (Dörfler marking, [`MARKED_FRACTION`] here), and their neighbours where
+/// needed so that neighbouring spans differ in length by at most
+/// [`NEIGHBOUR_RATIO`]; in increasing order.
+pub fn spans_to_bisect(
+    knots: &crate::discretization::bspline::Knots,
+    eta: &[f64],
+    share: f64,
+) -> Vec<usize> {
+    balance(knots, &mark(eta, share))
+}
+
+/// The spans holding at least the fraction `share` of the indicator's sum,
+/// the largest first.
+fn mark(eta: &[f64], share: f64) -> Vec<usize> {
     let mut order: Vec<usize> = (0..eta.len()).collect();
     order.sort_by(|&a, &b| eta[b].total_cmp(&eta[a]));
     let total: f64 = eta.iter().sum();
     let mut sum = 0.0;
     let mut marked = vec![];
     for s in order {
-        if sum >= MARKED_FRACTION * total && !marked.is_empty() {
+        if sum >= share * total && !marked.is_empty() {
             break;
         }
         sum += eta[s];
@@ -808,8 +821,11 @@ mod tests {
 
     #[test]
     fn marking_takes_the_largest_spans_up_to_half_the_sum() {
-        assert_eq!(mark(&[1.0, 5.0, 0.5, 3.0, 0.5]), vec![1]);
-        assert_eq!(mark(&[1.0, 4.0, 0.5, 3.0, 1.5]), vec![1, 3]);
+        assert_eq!(mark(&[1.0, 5.0, 0.5, 3.0, 0.5], MARKED_FRACTION), vec![1]);
+        assert_eq!(
+            mark(&[1.0, 4.0, 0.5, 3.0, 1.5], MARKED_FRACTION),
+            vec![1, 3]
+        );
     }
 
     #[test]

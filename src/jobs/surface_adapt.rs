@@ -14,18 +14,22 @@
 //! interpolated back along the cell, `n_u` kept doubled, by `ΔE_v`. A
 //! direction is refined where its rise is at least [`SHARE`] of the larger
 //! (an axisymmetric state has `ΔE_u` at rounding: only the spans along the
-//! cell are bisected). The next level starts from `x_f` interpolated to its
+//! cell are bisected). Along the cell the spans bisected are those the
+//! energy lost to the bisection marks, span by span, as on an axisymmetric
+//! scene ([`indicators_along`], [`crate::jobs::adapt::spans_to_bisect`]).
+//! The next level starts from `x_f` interpolated to its
 //! mesh (`x_f` itself where both directions are refined), and is certified
 //! as every 2-D relaxation is ([`crate::jobs::surface::SurfaceRelaxed`]).
-//! `neb --adapt` runs its band on the finer of its two ends' adapted meshes
-//! ([`band_ends`]).
+//! `neb --adapt` runs its band on a mesh that holds both its ends' adapted
+//! meshes ([`band_ends`]).
 
 use crate::error::{Error, Result};
+use crate::jobs::adapt::{spans_to_bisect, MARKED_FRACTION};
 use crate::jobs::outcome::Estimate;
 use crate::jobs::surface::{self, SurfaceGuess, SurfaceRelaxed};
 use crate::jobs::surface_band::certified;
 use crate::jobs::surface_estimate::{
-    bisected_minimum, bisected_scene, carry, listed_knots_bisected, singular, Bisected,
+    bisected_minimum, bisected_scene, carry, indicators_along, singular, Bisected,
 };
 use crate::jobs::transition::Endpoint;
 use crate::model::surface::SurfaceModel;
@@ -58,12 +62,17 @@ pub struct SurfaceLevel {
     /// Whether the next level refined the mesh around the cell and along
     /// it (neither for the last level).
     pub refined: [bool; 2],
+    /// The level's spans along the cell, and how many of them the next
+    /// level bisected.
+    pub spans_along: usize,
+    pub bisected_along: usize,
     /// Wall time since the start of the refinement [s].
     pub seconds: f64,
 }
 
-/// The result: the last level's scene (its `n` and `n_u` in the source),
-/// minimum and estimate, every level, and why the refinement stopped.
+/// The result: the last level's scene (its `n` or knots along the cell and
+/// its `n_u` in the source), minimum and estimate, every level, and why the
+/// refinement stopped.
 pub struct SurfaceAdapted {
     pub scene: Scene,
     pub relaxed: SurfaceRelaxed,
@@ -108,6 +117,8 @@ pub fn adapt(
             estimate: b.estimate.relative,
             coarsened,
             refined: [false; 2],
+            spans_along: scene.discretization.knots(scene.l0).spans(),
+            bisected_along: 0,
             seconds: t0.elapsed().as_secs_f64(),
         };
         let next = if b.estimate.relative <= tol {
@@ -121,9 +132,10 @@ pub fn adapt(
                 "the estimate is at the energies' rounding floor".into(),
             ))
         } else {
-            let refined = directions(coarsened);
-            refined_scene(&scene, refined, max_n, resources::Job::Shape)
-                .map(|next| (next, refined))
+            let eta = || indicators_along(&relaxed.surface, &b.surface, &[(&b.carried, &b.x)]);
+            let refinement = Refinement::chosen(&scene, coarsened, (eta, MARKED_FRACTION))?;
+            refined_scene(&scene, &refinement, max_n, resources::Job::Shape)
+                .map(|next| (next, refinement))
                 .map_err(|why| (false, why))
         };
         let (next, refined) = match next {
@@ -142,7 +154,11 @@ pub fn adapt(
                 });
             }
         };
-        let level = SurfaceLevel { refined, ..level };
+        let level = SurfaceLevel {
+            refined: refined.directions(),
+            bisected_along: refined.along.len(),
+            ..level
+        };
         show(&level);
         levels.push(level);
         let surface = SurfaceModel::new(&next)?;
@@ -199,32 +215,83 @@ pub fn directions([du, dv]: [Option<f64>; 2]) -> [bool; 2] {
     }
 }
 
-/// The next level's scene after `scene` with `n_u` doubled where `around`
-/// and every span along the cell bisected where `along`; `Err` with the
-/// reason where it would have more than `max_n` coefficients per field in a
-/// direction, or it (for `job`) or its bisection (for its own estimate) is
-/// beyond the resource limits.
+/// What a level refines: `n_u` doubled where `around`, and the spans along
+/// the cell `along` (their indices in increasing order: none, some or every
+/// one) bisected.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Refinement {
+    pub around: bool,
+    pub along: Vec<usize>,
+}
+
+impl Refinement {
+    /// `n_u` doubled where `around`, every span along the cell of `scene`
+    /// bisected where `along`.
+    pub fn whole(scene: &Scene, [around, along]: [bool; 2]) -> Self {
+        let spans = scene.discretization.knots(scene.l0).spans();
+        let along = if along { (0..spans).collect() } else { vec![] };
+        Refinement { around, along }
+    }
+
+    /// The directions after the rises `[ΔE_u, ΔE_v]` ([`directions`]), and
+    /// along the cell the spans of `scene` that the indicators `eta` (one
+    /// per span, made only where the spans along the cell are refined)
+    /// choose ([`crate::jobs::adapt::spans_to_bisect`]: the spans holding
+    /// the fraction `share` of them, and neighbour balance, as on an
+    /// axisymmetric scene).
+    pub fn chosen(
+        scene: &Scene,
+        rises: [Option<f64>; 2],
+        (eta, share): (impl FnOnce() -> Result<Vec<f64>>, f64),
+    ) -> Result<Self> {
+        let [around, along] = directions(rises);
+        let along = if along {
+            spans_to_bisect(&scene.discretization.knots(scene.l0), &eta()?, share)
+        } else {
+            vec![]
+        };
+        Ok(Refinement { around, along })
+    }
+
+    /// Whether it refines around the cell and along it.
+    pub fn directions(&self) -> [bool; 2] {
+        [self.around, !self.along.is_empty()]
+    }
+}
+
+/// The next level's scene after `scene` with the refinement `r`: `n_u`
+/// doubled where it says, the spans it lists along the cell bisected (every
+/// span of a scene with `n` graded: `n` graded anew; else the knots listed,
+/// `discretization.knots`, each bisected span cut at its midpoint). `Err`
+/// with the reason where it would have more than `max_n` coefficients per
+/// field in a direction, or it (for `job`) or its bisection (for its own
+/// estimate) is beyond the resource limits.
 pub fn refined_scene(
     scene: &Scene,
-    [around, along]: [bool; 2],
+    r: &Refinement,
     max_n: usize,
     job: resources::Job,
 ) -> std::result::Result<Scene, String> {
     let d = &scene.discretization;
+    let knots = d.knots(scene.l0);
     let n_u = d.around.map_or(0, |a| a.n);
-    let n = if along { 2 * (d.n - d.p) + d.p } else { d.n };
-    let n_u = if around { 2 * n_u } else { n_u };
+    let n = d.n + r.along.len();
+    let n_u = if r.around { 2 * n_u } else { n_u };
     if n.max(n_u) > max_n {
         return Err(format!(
             "the next level (n = {n}, n_u = {n_u}) would have more than --max-n {max_n} coefficients per field in a direction"
         ));
     }
-    let next = match d.interior {
-        None => scene.with_mesh(n, n_u),
-        Some(_) if along => scene
-            .with_knots(&listed_knots_bisected(scene))
-            .and_then(|s| s.with_n_u(n_u)),
-        Some(_) => scene.with_n_u(n_u),
+    let graded = d.interior.is_none() && (r.along.is_empty() || r.along.len() == knots.spans());
+    let next = if graded {
+        scene.with_mesh(n, n_u)
+    } else if r.along.is_empty() {
+        scene.with_n_u(n_u)
+    } else {
+        let (bisected, _) = knots.bisect(&r.along, &[]);
+        scene
+            .with_knots(bisected.interior())
+            .and_then(|s| s.with_n_u(n_u))
     }
     .map_err(|e| e.to_string())?;
     resources::check(&next, job)
@@ -235,13 +302,33 @@ pub fn refined_scene(
     Ok(next)
 }
 
+/// A scene whose mesh along the cell holds the meshes of `a` and `b`, two
+/// refinements of one scene: the one that holds the other, else the union
+/// of their knots (knots closer than 1e-9 L0 taken as one: a graded mesh
+/// bisected whole and its spans cut at their midpoints place the same knot
+/// to rounding).
+fn along_both(a: &Scene, b: &Scene) -> Result<Scene> {
+    let (ka, kb) = (a.discretization.knots(a.l0), b.discretization.knots(b.l0));
+    let mut union: Vec<f64> = ka.interior().iter().chain(kb.interior()).copied().collect();
+    union.sort_by(f64::total_cmp);
+    union.dedup_by(|x, y| (*x - *y).abs() <= 1e-9 * a.l0);
+    if union.len() == ka.interior().len() {
+        Ok(a.clone())
+    } else if union.len() == kb.interior().len() {
+        Ok(b.clone())
+    } else {
+        a.with_knots(&union)
+    }
+}
+
 /// The two ends of `neb --adapt` on a 2-D scene: each guess refined as
-/// `relax --adapt` refines it ([`adapt`]), the finer of their meshes in each
-/// direction (`n` and `n_u` of one refinement sequence: the coarser mesh's
-/// splines are the finer one's), and both ends relaxed again there from
-/// their adapted minima and certified.
+/// `relax --adapt` refines it ([`adapt`]), a mesh that holds both (along
+/// the cell the union of their knots, around it the larger `n_u`: the
+/// coarser mesh's splines are the finer one's), and both ends relaxed
+/// again there from their adapted minima and certified.
 pub struct AdaptedEnds {
-    /// The scene on the common mesh (its `n` and `n_u` in the source).
+    /// The scene on the common mesh (its `n` or knots and its `n_u` in the
+    /// source).
     pub scene: Scene,
     pub surface: SurfaceModel,
     pub from: Endpoint,
@@ -267,16 +354,9 @@ pub fn band_ends(
     };
     let (a, b) = rayon::join(|| end(from, "from"), || end(to, "to"));
     let (a, b) = (a?, b?);
-    // both meshes along the cell are the scene's with every span bisected
-    // as often as their n says: the finer holds the coarser
-    let finer = if a.scene.discretization.n >= b.scene.discretization.n {
-        &a
-    } else {
-        &b
-    };
-    let n = finer.scene.discretization.n;
     let n_u = a.relaxed.surface.n_u().max(b.relaxed.surface.n_u());
-    let common = finer.scene.with_n_u(n_u)?;
+    let common = along_both(&a.scene, &b.scene)?.with_n_u(n_u)?;
+    let n = common.discretization.n;
     resources::check(&common, resources::Job::Band)?;
     let surface = SurfaceModel::new(&common)?;
     let relaxed = |ad: &SurfaceAdapted| -> Result<SurfaceRelaxed> {

@@ -17,7 +17,9 @@
 //!   ([`crate::jobs::surface_adapt::directions`]), from how much the
 //!   bisected barrier (refined saddle minus relaxed first end) changes when
 //!   both are interpolated back to the level's mesh around the cell
-//!   (`ΔB_u`) and along it (`ΔB_v`), in magnitude.
+//!   (`ΔB_u`) and along it (`ΔB_v`), in magnitude; along the cell the spans
+//!   bisected are those the energy lost to the bisection by the saddle and
+//!   by the first end marks ([`crate::jobs::surface_adapt::Refinement::chosen`]).
 //!
 //! The next level starts from the whole band interpolated to its mesh, its
 //! two ends relaxed there and certified. The refinement stops without
@@ -28,11 +30,12 @@
 //! band before it is the result, with the reason.
 
 use crate::error::{Error, Result};
+use crate::jobs::adapt::{richardson_of, MARKED_FRACTION};
 use crate::jobs::surface;
-use crate::jobs::surface_adapt::{directions, halfway, onto, refined_scene, AdaptedEnds};
+use crate::jobs::surface_adapt::{halfway, onto, refined_scene, AdaptedEnds, Refinement};
 use crate::jobs::surface_band::{self, certified, Start, SurfacePath};
 use crate::jobs::surface_estimate::{
-    carry, estimate_on_bisected, singular, BisectedPath, SurfaceEstimate,
+    carry, estimate_on_bisected, indicators_along, singular, BisectedPath, SurfaceEstimate,
 };
 use crate::jobs::transition::Endpoint;
 use crate::model::surface::{RuleCheck, SurfaceModel};
@@ -62,6 +65,10 @@ pub struct BandLevel {
     /// Whether the next level refined the mesh around the cell and along
     /// it (neither for the last level).
     pub refined: [bool; 2],
+    /// The level's spans along the cell, and how many of them the next
+    /// level bisected.
+    pub spans_along: usize,
+    pub bisected_along: usize,
     /// Wall time since the band's refinement began [s].
     pub seconds: f64,
 }
@@ -86,8 +93,8 @@ pub struct AdaptedPath {
 enum Next {
     /// Stop here: whether the tolerance is met, and why.
     Stop(bool, String),
-    /// Refine these directions (around the cell, along it), for this reason.
-    Refine([bool; 2], String),
+    /// Refine so, for this reason.
+    Refine(Refinement, String),
 }
 
 /// The bands of `neb --adapt tol` from the adapted `ends`, with at most
@@ -134,8 +141,8 @@ pub fn adapt(
         let (mut level, next, estimate) = judge(&scene, &surface, &path, tol)?;
         level.seconds = t0.elapsed().as_secs_f64();
         let next = match next {
-            Next::Refine(dirs, why) => refined_scene(&scene, dirs, max_n, resources::Job::Band)
-                .map(|s| (s, dirs))
+            Next::Refine(r, why) => refined_scene(&scene, &r, max_n, resources::Job::Band)
+                .map(|s| (s, r))
                 .map_err(|e| (false, format!("{why}, but {e}"))),
             Next::Stop(converged, reason) => Err((converged, reason)),
         };
@@ -153,7 +160,8 @@ pub fn adapt(
                 return Ok(done.into_result(levels, stop, tol));
             }
         };
-        level.refined = dirs;
+        level.refined = dirs.directions();
+        level.bisected_along = dirs.along.len();
         show(&level);
         levels.push(level);
         let images = done.path.chain.whole.band.images.clone();
@@ -247,6 +255,8 @@ fn judge(
         estimate: None,
         coarsened: None,
         refined: [false; 2],
+        spans_along: scene.discretization.knots(scene.l0).spans(),
+        bisected_along: 0,
         seconds: 0.0,
     };
     let on = format!("on n = {}, n_u = {}", level.n, level.n_u);
@@ -262,11 +272,13 @@ fn judge(
             "{on}, an image of the path differs by more than {:.0e} relative on the finer rule",
             surface::RULE_TOLERANCE
         );
-        return Ok((level, Next::Refine([true, true], why), None));
+        let both = Refinement::whole(scene, [true, true]);
+        return Ok((level, Next::Refine(both, why), None));
     }
     if let Some(turn) = path.turn_warning() {
         let why = format!("{on}, {turn}");
-        return Ok((level, Next::Refine([true, false], why), None));
+        let around = Refinement::whole(scene, [true, false]);
+        return Ok((level, Next::Refine(around, why), None));
     }
     if !chain.first_order() {
         let why = format!(
@@ -302,9 +314,31 @@ fn judge(
             "{on}, the barrier's estimate {:.2e} is above the tolerance {tol:e}",
             e.relative
         );
-        Next::Refine(directions(rises), why)
+        let [saddle, start] = &bisected.carried;
+        let pairs: [(&[f64], &[f64]); 2] = [(saddle, &bisected.saddle), (start, &bisected.start)];
+        let eta = || indicators_along(surface, &bisected.surface, &pairs);
+        let share = share_to_meet(e.relative, tol, scene);
+        Next::Refine(Refinement::chosen(scene, rises, (eta, share))?, why)
     };
     Ok((level, next, Some(Ok(e))))
+}
+
+/// The share of the indicators whose spans along the cell a band level
+/// bisects, after its estimate `estimate` against the tolerance `tol`: a
+/// level costs a whole band, so as many spans as would bring the estimate
+/// to `tol` were each bisected span's share to fall by the asymptotic
+/// factor `2^r` (`r = 2(p − 1)`, the lower degree of `scene`), `(1 −
+/// tol/estimate) · 2^r/(2^r − 1)`; at least [`MARKED_FRACTION`] (as `relax
+/// --adapt` marks), at most all.
+fn share_to_meet(estimate: f64, tol: f64, scene: &Scene) -> f64 {
+    let p = scene.discretization.p.min(
+        scene
+            .discretization
+            .around
+            .map_or(scene.discretization.p, |a| a.p),
+    );
+    let share = (1.0 - tol / estimate) * richardson_of(p);
+    share.clamp(MARKED_FRACTION, 1.0)
 }
 
 /// `|ΔB_u|` and `|ΔB_v|`: how the bisected barrier `fine_barrier` (of

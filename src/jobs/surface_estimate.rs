@@ -63,7 +63,7 @@ pub fn bisected_scene(scene: &Scene) -> Result<Scene> {
 
 /// The interior knots along the cell of `scene` with every span cut at its
 /// midpoint (for a scene that lists its knots, `discretization.knots`).
-pub fn listed_knots_bisected(scene: &Scene) -> Vec<f64> {
+fn listed_knots_bisected(scene: &Scene) -> Vec<f64> {
     let knots = scene.discretization.knots(scene.l0);
     let every: Vec<usize> = (0..knots.spans()).collect();
     knots.bisect(&every, &[]).0.interior().to_vec()
@@ -118,6 +118,9 @@ pub struct BisectedPath {
     /// coefficients).
     pub saddle: Vec<f64>,
     pub start: Vec<f64>,
+    /// The level's saddle and first end carried over there, before the
+    /// refinement and the relaxation.
+    pub carried: [Vec<f64>; 2],
 }
 
 /// [`estimate`] with its bisected mesh and states.
@@ -176,7 +179,7 @@ fn bisected(
                 SADDLE_MAX_ITER,
             )
         },
-        || relaxed_on(&fine_scene, &fine, a),
+        || relaxed_on(&fine_scene, &fine, a.clone()),
     );
     let refined = refined.ok_or_else(|| {
         Error::Shape("the saddle carried over to the bisected mesh is outside the landscape".into())
@@ -207,6 +210,7 @@ fn bisected(
         surface: fine,
         saddle: refined.x,
         start,
+        carried: [s, a],
     };
     Ok((estimate, states))
 }
@@ -252,6 +256,8 @@ pub struct Bisected {
     pub surface: SurfaceModel,
     /// The relaxed state there (its free coefficients).
     pub x: Vec<f64>,
+    /// The level's minimum carried over there, before the relaxation.
+    pub carried: Vec<f64>,
     pub estimate: Estimate,
 }
 
@@ -264,7 +270,7 @@ pub fn bisected_minimum(
     let fine_scene = bisected_scene(scene)?;
     let fine = SurfaceModel::new(&fine_scene)?;
     let start = carry(surface, &fine, &rel.x).ok_or_else(singular)?;
-    let (x, energy, iterations) = relaxed_on(&fine_scene, &fine, start)?;
+    let (x, energy, iterations) = relaxed_on(&fine_scene, &fine, start.clone())?;
     let change = (rel.energy - energy).abs();
     let noise = energy_noise(surface, &rel.x) + energy_noise(&fine, &x);
     let p = scene.discretization.p.min(fine.landscape.u.knots.degree());
@@ -278,6 +284,37 @@ pub fn bisected_minimum(
         scene: fine_scene,
         surface: fine,
         x,
+        carried: start,
         estimate,
     })
+}
+
+/// The indicator of each span along the cell of `coarse`: the energy the
+/// bisection took out of it, `η_s = Σ |Σ_{k ∈ s} (e_k(before) − e_k(after))|`
+/// over the `pairs` (before, after) of states of `fine` (the bisection of
+/// `coarse`), `e_k` the energy of `fine`'s quadrature point `k` (energy
+/// units), the points of a ring around the cell summed into the span of
+/// their `v` ([`crate::jobs::adapt`]'s indicator, on a surface).
+pub fn indicators_along(
+    coarse: &SurfaceModel,
+    fine: &SurfaceModel,
+    pairs: &[(&[f64], &[f64])],
+) -> Result<Vec<f64>> {
+    let undefined = || Error::Shape("--adapt: a level's energy density is undefined".into());
+    let knots = &coarse.landscape.v.knots;
+    let (p, spans) = (knots.degree, knots.spans());
+    let ring = fine.landscape.u.points();
+    let mut eta = vec![0.0; spans];
+    for (before, after) in pairs {
+        let e = |x: &[f64]| fine.landscape.point_energies(x).ok_or_else(undefined);
+        let (b, a) = (e(before)?, e(after)?);
+        let mut lost = vec![0.0; spans];
+        for (kv, &v) in fine.landscape.v.v.iter().enumerate() {
+            let k = kv * ring..(kv + 1) * ring;
+            let ring_lost: f64 = b[k.clone()].iter().zip(&a[k]).map(|(b, a)| b - a).sum();
+            lost[(knots.span(v) - p).min(spans - 1)] += ring_lost;
+        }
+        eta.iter_mut().zip(lost).for_each(|(e, l)| *e += l.abs());
+    }
+    Ok(eta)
 }
