@@ -379,3 +379,52 @@ pub fn band_ends(
         adapted: [a, b],
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `configs/surface/turned.toml` on `n` coefficients along the cell and
+    /// 8 around it.
+    fn turned(n: usize) -> Scene {
+        let text = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/configs/surface/turned.toml"
+        ))
+        .expect("the shipped scene is readable");
+        let scene = Scene::from_toml(&text, "turned", "test").expect("the shipped scene is valid");
+        scene.with_mesh(n, 8).expect("a mesh of the shipped scene")
+    }
+
+    /// The interior knots along the cell of `scene`.
+    fn interior(scene: &Scene) -> Vec<f64> {
+        scene.discretization.knots(scene.l0).interior().to_vec()
+    }
+
+    /// Two ends refined in different spans band on the union of their
+    /// knots; an end whose mesh holds the other's is taken as it is; and a
+    /// graded mesh bisected whole (`n` = 13) meets the same mesh cut at its
+    /// midpoints (listed knots) as one mesh, its knots equal to rounding.
+    #[test]
+    fn the_ends_mesh_along_the_cell_holds_both() {
+        let scene = turned(8);
+        let knots = scene.discretization.knots(scene.l0);
+        let cut = |spans: &[usize]| {
+            let (k, _) = knots.bisect(spans, &[]);
+            scene.with_knots(k.interior()).expect("bisected knots")
+        };
+        let (a, b) = (cut(&[0]), cut(&[3, 4]));
+        let both = along_both(&a, &b).expect("the union");
+        assert_eq!(interior(&both), interior(&cut(&[0, 3, 4])));
+        let holds = along_both(&a, &cut(&[0, 1])).expect("the finer");
+        assert_eq!(interior(&holds), interior(&cut(&[0, 1])));
+        let every = cut(&[0, 1, 2, 3, 4]);
+        let graded = turned(13);
+        let one = along_both(&graded, &every).expect("one mesh");
+        assert_eq!(one.discretization.interior, None);
+        assert_eq!(one.discretization.n, 13);
+        for (x, y) in interior(&graded).iter().zip(&interior(&every)) {
+            assert!((x - y).abs() <= 1e-12, "{x} against {y}");
+        }
+    }
+}
