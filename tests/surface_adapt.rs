@@ -377,6 +377,42 @@ fn neb_adapt_refines_the_band_until_its_barrier_estimate_meets_the_tolerance() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A band that stalls among states the mesh around the cell does not
+/// resolve (the small bent scene with 11 images: its straight band stalls,
+/// images turned half a knot spacing change by up to 0.47) is the mesh's,
+/// so `neb --adapt` doubles `n_u` after it rather than stop there: with
+/// `--max-n 8` the reason names the stall and the next level, n_u = 16
+/// (exit 2, the band not converged). Before, the stall ended the
+/// refinement whatever the mesh.
+#[test]
+fn neb_adapt_refines_around_the_cell_after_a_band_that_stalls_among_unresolved_states() {
+    let dir = common::tmpdir("surface-adapt-band-stall");
+    let s = scene(&dir, "bent", false, None);
+    let text = std::fs::read_to_string(&s).unwrap();
+    assert!(text.contains("\nimages = 5\n"));
+    std::fs::write(&s, text.replace("\nimages = 5\n", "\nimages = 11\n")).unwrap();
+    let args = ["--adapt", "1e-3", "--max-n", "8"];
+    let (f, stderr) = neb(&s, &args, &dir.join("path.h5"), 2);
+    let reason: hdf5::types::VarLenUnicode = f
+        .group("adapt")
+        .unwrap()
+        .attr("reason")
+        .unwrap()
+        .read_scalar()
+        .unwrap();
+    let reason = reason.as_str();
+    assert!(reason.contains("the band did not converge ("), "{reason}");
+    assert!(
+        reason.contains("not resolved by the mesh around the cell"),
+        "{reason}"
+    );
+    assert!(
+        reason.contains("(n = 8, n_u = 16) would have more than --max-n 8"),
+        "{reason}\n{stderr}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// Where the band passes states the mesh around the cell does not resolve
 /// (the small bent scene's snapped shapes), `neb --adapt` doubles `n_u`
 /// without an estimate; `--max-n` stops it there: exit 3 (the path is the

@@ -12,6 +12,9 @@
 //!   of such a path is the mesh's, not the continuum's;
 //! - an image the finer rule does not resolve refines both directions (the
 //!   Gauss points per span are kept, so both double the rule's points);
+//! - both also where the band did not converge: a band through states its
+//!   mesh does not resolve may stall for the mesh's sake, and the finer
+//!   mesh's band starts from it;
 //! - otherwise the estimate is made, and where it is above `TOL` the
 //!   directions are chosen as `relax --adapt` chooses them
 //!   ([`crate::jobs::surface_adapt::directions`]), from how much the
@@ -23,7 +26,8 @@
 //!
 //! The next level starts from the whole band interpolated to its mesh, its
 //! two ends relaxed there and certified. The refinement stops without
-//! reaching `TOL` where a band does not converge to first-order saddles,
+//! reaching `TOL` where a band through resolved states does not converge to
+//! first-order saddles,
 //! the estimate cannot be made, or the next level would exceed `--max-n` or
 //! the resource limits; the last level's path is the result. Where the next
 //! level cannot start (an end not certified there) or its band fails, the
@@ -260,25 +264,35 @@ fn judge(
         seconds: 0.0,
     };
     let on = format!("on n = {}, n_u = {}", level.n, level.n_u);
-    if !chain.converged() {
-        let why = format!(
-            "{on}, the band did not converge: {}",
+    // a band through states its mesh does not resolve is the mesh's, whether
+    // or not it converged: the finer mesh decides
+    let stalled = if chain.converged() {
+        String::new()
+    } else {
+        format!(
+            "the band did not converge ({}), and ",
             chain.whole.band.reason
-        );
-        return Ok((level, Next::Stop(false, why), None));
-    }
+        )
+    };
     if !path.resolved() {
         let why = format!(
-            "{on}, an image of the path differs by more than {:.0e} relative on the finer rule",
+            "{on}, {stalled}an image of the path differs by more than {:.0e} relative on the finer rule",
             surface::RULE_TOLERANCE
         );
         let both = Refinement::whole(scene, [true, true]);
         return Ok((level, Next::Refine(both, why), None));
     }
     if let Some(turn) = path.turn_warning() {
-        let why = format!("{on}, {turn}");
+        let why = format!("{on}, {stalled}{turn}");
         let around = Refinement::whole(scene, [true, false]);
         return Ok((level, Next::Refine(around, why), None));
+    }
+    if !chain.converged() {
+        let why = format!(
+            "{on}, the band did not converge: {}",
+            chain.whole.band.reason
+        );
+        return Ok((level, Next::Stop(false, why), None));
     }
     if !chain.first_order() {
         let why = format!(
