@@ -19,7 +19,7 @@ use common::{assert_exit, bin, finished, tmpdir, Pause, Rng};
 use pellicle::files::checkpointfile;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 
 /// The default scene at `n = 256` (a job of about a second, 100-odd band
 /// iterations over four grown band runs) with a checkpoint every iteration.
@@ -89,18 +89,6 @@ fn resume(checkpoint: &Path) -> std::process::Output {
         .unwrap()
 }
 
-/// Spawns `cmd` pausing at `point` (its output piped).
-fn paused(cmd: &mut Command, pause: &Pause, point: &str) -> Child {
-    let mut child = pause
-        .at(cmd, point)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    pause.wait(&mut child);
-    child
-}
-
 /// A uniform pick in `lo..=hi`.
 fn pick(rng: &mut Rng, lo: usize, hi: usize) -> usize {
     lo + (((rng.next() + 1.0) * 0.5 * (hi - lo + 1) as f64) as usize).min(hi - lo)
@@ -125,7 +113,7 @@ fn sigterm_at_a_chosen_iteration_then_resume_ends_at_the_uninterrupted_path() {
         let checkpoint = dir.join(format!("run{round}.checkpoint.h5"));
         let k = pick(&mut rng, 2, 60);
         let pause = Pause::new(&dir, &format!("pause{round}"));
-        let mut child = paused(&mut neb(&scene, &out), &pause, &format!("top:{k}"));
+        let mut child = pause.spawned(&mut neb(&scene, &out), &format!("top:{k}"));
         let before = progress(&checkpoint).expect("a checkpoint of the top before");
         pause.signal(&mut child, libc::SIGTERM, 1);
         pause.go();
@@ -173,7 +161,7 @@ fn sigkill_at_a_top_or_during_a_checkpoint_write_leaves_the_previous_one_whole()
         let checkpoint = dir.join(format!("run{round}.checkpoint.h5"));
         let k = pick(&mut rng, 2, 60);
         let pause = Pause::new(&dir, &format!("pause{round}"));
-        let mut child = paused(&mut neb(&scene, &out), &pause, &format!("top:{k}"));
+        let mut child = pause.spawned(&mut neb(&scene, &out), &format!("top:{k}"));
         let pid = child.id();
         let tmp = dir.join(format!(".run{round}.checkpoint.h5.tmp-{pid}"));
         // writes seen too late (their file gone once the job had stopped)
@@ -334,7 +322,7 @@ fn sigterm_during_a_continuation_then_resume_ends_at_the_uninterrupted_branches(
         let out = dir.join(format!("run{round}.h5"));
         let checkpoint = dir.join(format!("run{round}.checkpoint.h5"));
         let pause = Pause::new(&dir, &format!("pause{round}"));
-        let mut child = paused(&mut job(&out), &pause, &format!("top:{k}"));
+        let mut child = pause.spawned(&mut job(&out), &format!("top:{k}"));
         let before = progress(&checkpoint).expect("the checkpoint of the top before");
         pause.signal(&mut child, libc::SIGTERM, 1);
         pause.go();
@@ -367,7 +355,7 @@ fn sigterm_during_a_continuation_then_resume_ends_at_the_uninterrupted_branches(
     let neb_dir = tmpdir("checkpoint-continue-neb");
     let neb_scene = self::scene(&neb_dir);
     let pause = Pause::new(&neb_dir, "pause");
-    let mut child = paused(&mut neb(&neb_scene, &neb_dir.join("p.h5")), &pause, "top:2");
+    let mut child = pause.spawned(&mut neb(&neb_scene, &neb_dir.join("p.h5")), "top:2");
     pause.signal(&mut child, libc::SIGTERM, 1);
     pause.go();
     assert_exit(&finished(child), 4);
@@ -435,7 +423,7 @@ fn sigterm_during_2d_jobs_then_resume_ends_at_the_uninterrupted_files() {
         let out = dir.join(format!("{job}.h5"));
         let checkpoint = dir.join(format!("{job}.checkpoint.h5"));
         let pause = Pause::new(&dir, &format!("pause-{job}"));
-        let mut child = paused(&mut command(&out), &pause, &format!("top:{k}"));
+        let mut child = pause.spawned(&mut command(&out), &format!("top:{k}"));
         pause.signal(&mut child, libc::SIGTERM, 1);
         pause.go();
         let stderr = assert_exit(&finished(child), 4);
@@ -487,14 +475,8 @@ fn stopped_while_the_network_is_built(dir: &Path, scene: &Path, did: &str) {
     let out = dir.join("run.h5");
     let checkpoint = dir.join("run.checkpoint.h5");
     let pause = Pause::new(dir, "network");
-    let mut child = paused(&mut neb(scene, &out), &pause, "network");
-    pause.signal(&mut child, libc::SIGTERM, 1);
-    pause.go();
-    let stderr = assert_exit(&finished(child), 4);
-    assert!(
-        stderr.contains("stopped by a signal: checkpoint"),
-        "{stderr}"
-    );
+    let child = pause.spawned(&mut neb(scene, &out), "network");
+    let stderr = pause.stopped_by(child, libc::SIGTERM);
     assert!(stderr.contains("(neb.lowest_path)"), "{stderr}");
     assert!(!out.exists(), "a stopped job writes no path file");
     let c = checkpointfile::read(&checkpoint).expect("the checkpoint reads back");
@@ -534,7 +516,7 @@ fn sigterm_in_the_lowest_path_stops_the_job_and_resume_ends_at_its_path() {
     let scene = rugged(&dir);
     let reference = dir.join("reference.h5");
     let pause = Pause::new(&dir, "done");
-    let child = paused(&mut neb(&scene, &reference), &pause, "bands-done");
+    let child = pause.spawned(&mut neb(&scene, &reference), "bands-done");
     let c = checkpointfile::read(&dir.join("reference.checkpoint.h5")).unwrap();
     let total = progress(&dir.join("reference.checkpoint.h5")).unwrap();
     let last = c.finished.last().unwrap().iterations + 1;
@@ -565,7 +547,7 @@ fn sigterm_in_the_lowest_path_stops_the_job_and_resume_ends_at_its_path() {
     let out = dir.join("run.h5");
     let checkpoint = dir.join("run.checkpoint.h5");
     let pause = Pause::new(&dir, "lowest");
-    let mut child = paused(&mut neb(&scene, &out), &pause, &format!("top:{k}"));
+    let mut child = pause.spawned(&mut neb(&scene, &out), &format!("top:{k}"));
     pause.signal(&mut child, libc::SIGTERM, 1);
     pause.go();
     let stderr = assert_exit(&finished(child), 4);

@@ -12,7 +12,7 @@ use common::contents::{contents, differences};
 use common::{assert_exit, bin, finished, tmpdir, Pause};
 use pellicle::files::checkpointfile;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 
 const DEFAULT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/default.toml");
 
@@ -21,18 +21,6 @@ fn neb(scene: &Path, out: &Path) -> Command {
     let mut c = bin();
     c.arg("neb").arg(scene).arg("-o").arg(out);
     c
-}
-
-/// `cmd` spawned pausing at `point`, once it has paused.
-fn paused(cmd: &mut Command, pause: &Pause, point: &str) -> Child {
-    let mut child = pause
-        .at(cmd, point)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    pause.wait(&mut child);
-    child
 }
 
 /// Asserts that the file `out` holds what the uninterrupted job's `reference`
@@ -69,15 +57,9 @@ fn sigint_stops_neb_at_its_iteration_with_a_checkpoint() {
     let reference = reference(&dir);
     let (out, ck) = (dir.join("path.h5"), dir.join("path.checkpoint.h5"));
     let pause = Pause::new(&dir, "pause");
-    let mut child = paused(&mut neb(Path::new(DEFAULT), &out), &pause, "top:6");
+    let child = pause.spawned(&mut neb(Path::new(DEFAULT), &out), "top:6");
     assert!(!ck.exists(), "no checkpoint before the signal");
-    pause.signal(&mut child, libc::SIGINT, 1);
-    pause.go();
-    let stderr = assert_exit(&finished(child), 4);
-    assert!(
-        stderr.contains("stopped by a signal: checkpoint"),
-        "{stderr}"
-    );
+    pause.stopped_by(child, libc::SIGINT);
     assert!(!out.exists());
     let c = checkpointfile::read(&ck).unwrap();
     assert_eq!(c.current.map(|s| s.iteration), Some(5));
@@ -93,7 +75,7 @@ fn a_second_signal_ends_neb_at_once_with_status_1() {
     let dir = tmpdir("signals-second");
     let out = dir.join("path.h5");
     let pause = Pause::new(&dir, "pause");
-    let mut child = paused(&mut neb(Path::new(DEFAULT), &out), &pause, "top:6");
+    let mut child = pause.spawned(&mut neb(Path::new(DEFAULT), &out), "top:6");
     pause.signal(&mut child, libc::SIGINT, 1);
     common::send(child.id(), libc::SIGTERM);
     let run = finished(child);
@@ -123,7 +105,7 @@ fn the_checkpoint_seconds_trigger_writes_checkpoints_when_due() {
         .unwrap();
         let (out, ck) = (dir.join("path.h5"), dir.join("path.checkpoint.h5"));
         let pause = Pause::new(&dir, &format!("pause-{seconds}"));
-        let mut child = paused(&mut neb(&scene, &out), &pause, "top:4");
+        let mut child = pause.spawned(&mut neb(&scene, &out), "top:4");
         assert_eq!(ck.exists(), due, "seconds = {seconds}");
         if due {
             let c = checkpointfile::read(&ck).unwrap();
@@ -146,14 +128,8 @@ fn a_signal_during_the_endpoints_relaxation_stops_neb_at_the_bands_first_iterati
     let reference = reference(&dir);
     let (out, ck) = (dir.join("path.h5"), dir.join("path.checkpoint.h5"));
     let pause = Pause::new(&dir, "pause");
-    let mut child = paused(&mut neb(Path::new(DEFAULT), &out), &pause, "relaxation");
-    pause.signal(&mut child, libc::SIGTERM, 1);
-    pause.go();
-    let stderr = assert_exit(&finished(child), 4);
-    assert!(
-        stderr.contains("stopped by a signal: checkpoint"),
-        "{stderr}"
-    );
+    let child = pause.spawned(&mut neb(Path::new(DEFAULT), &out), "relaxation");
+    pause.stopped_by(child, libc::SIGTERM);
     let c = checkpointfile::read(&ck).unwrap();
     assert!(c.finished.is_empty());
     assert_eq!(c.current.map(|s| s.iteration), Some(0));
@@ -170,7 +146,7 @@ fn a_signal_after_the_last_band_lets_neb_finish() {
     let reference = reference(&dir);
     let out = dir.join("path.h5");
     let pause = Pause::new(&dir, "pause");
-    let mut child = paused(&mut neb(Path::new(DEFAULT), &out), &pause, "bands-done");
+    let mut child = pause.spawned(&mut neb(Path::new(DEFAULT), &out), "bands-done");
     pause.signal(&mut child, libc::SIGTERM, 1);
     pause.go();
     assert_exit(&finished(child), 0);

@@ -296,6 +296,20 @@ impl Pause {
             .env("PELLICLE_TEST_PAUSE_DIR", &self.0)
     }
 
+    /// `cmd` spawned pausing at `point` (its output piped), once it has
+    /// paused.
+    pub fn spawned(&self, cmd: &mut std::process::Command, point: &str) -> std::process::Child {
+        use std::process::Stdio;
+        let mut child = self
+            .at(cmd, point)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        self.wait(&mut child);
+        child
+    }
+
     /// Waits until the job `child` (or a process it started) has paused.
     pub fn wait(&self, child: &mut std::process::Child) {
         let marker = self.0.join("paused");
@@ -319,6 +333,20 @@ impl Pause {
     /// Lets the paused job go on.
     pub fn go(&self) {
         std::fs::write(self.0.join("go"), "").unwrap();
+    }
+
+    /// Sends `sig` to the paused job `child` as its first signal, lets it go
+    /// on and asserts that it stops with a checkpoint (exit 4, "stopped by a
+    /// signal: checkpoint"); its stderr.
+    pub fn stopped_by(&self, mut child: std::process::Child, sig: i32) -> String {
+        self.signal(&mut child, sig, 1);
+        self.go();
+        let stderr = assert_exit(&finished(child), 4);
+        assert!(
+            stderr.contains("stopped by a signal: checkpoint"),
+            "{stderr}"
+        );
+        stderr
     }
 }
 
