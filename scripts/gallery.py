@@ -27,11 +27,11 @@ Writes to the output folder (default docs/gallery):
     around the cell) with `discretization.n_u` and a `[neb]` table added,
     from its axisymmetric twisted minimum (`relax` of the thesis scene
     itself, embedded by `neb --from`) to the buckled minimum without axial symmetry
-    that `relax --guess mode:1:0.05` reaches on the 2-D scene, which is
-    relaxed again with more points around the cell (its energy's error); the
-    mesh around the cell does not resolve the buckled cell (turned half a knot
-    spacing its energy changes: those runs exit 3 with that one warning,
-    which the gallery accepts and its summary records);
+    that `relax --guess mode:1:0.05` reaches on the 2-D scene (with its
+    discretization error estimate), which is relaxed again with more points
+    around the cell (its energy's error in n_u); the band runs without the
+    estimate (docs/surface.md, Not yet). Every run must exit 0: at BAND's
+    n_u the turn check resolves the buckled cell;
   * summary.txt: what each run printed that the README's paragraph quotes.
 
 The binary is $PELLICLE_BIN or target/release/pellicle (not built here); its
@@ -78,8 +78,8 @@ SURFACE = REPO / "configs" / "surface" / "bent.toml"
 # around the cell of its 2-D copy, the band's movable images and iteration cap,
 # the axisymmetric start's guess and the 2-D end's; `finer_n_u`: the end relaxed
 # again with that many points around the cell (its energy's error in n_u).
-BAND = {"scene": THESIS / "fig4.1-c-1-1-100.toml", "n_u": 12, "images": 5, "max_iter": 2000,
-        "start": "twist:1", "end": "mode:1:0.05", "finer_n_u": 16}
+BAND = {"scene": THESIS / "fig4.1-c-1-1-100.toml", "n_u": 48, "images": 5, "max_iter": 2000,
+        "start": "twist:1", "end": "mode:1:0.05", "finer_n_u": 64}
 
 
 def run(binary, *args):
@@ -283,37 +283,28 @@ def band_job(binary, work):
         (f"relax {BAND['scene'].name} --guess {BAND['start']}",
          ("relax", BAND["scene"], "--guess", BAND["start"], "-o", start, "--no-estimate")),
         (f"relax {scene.name} --guess {BAND['end']}", ("relax", scene, "--guess", BAND["end"], "-o", end)),
-        (f"neb {scene.name} --from {start.name} --to {end.name}",
-         ("neb", scene, "--from", start, "--to", end, "-o", band)),
-        (f"relax {finer.name} --guess {BAND['end']}",
-         ("relax", finer, "--guess", BAND["end"], "-o", work / "band-end-finer.h5")),
+        (f"neb {scene.name} --from {start.name} --to {end.name} --no-estimate",
+         ("neb", scene, "--from", start, "--to", end, "-o", band, "--no-estimate")),
+        (f"relax {finer.name} --guess {BAND['end']} --no-estimate",
+         ("relax", finer, "--guess", BAND["end"], "-o", work / "band-end-finer.h5", "--no-estimate")),
     ]
     done = []
     for what, args in runs:
         done.append((what, run(binary, *args)))
-        if not band_run_passed(done[-1][1]):
+        if done[-1][1].returncode != 0:
             break
     return band, done
-
-
-def band_run_passed(r):
-    """Whether a run of the band's job passed: exit 0, or exit 3 with the one
-    warning that the mesh around the cell does not resolve the buckled cell
-    (turned half a knot spacing its energy changes; docs/surface.md): the
-    band shows the change of symmetry, its barriers are the mesh's."""
-    around = "not resolved by the mesh around the cell"
-    return r.returncode == 0 or (r.returncode == 3 and r.stderr.count("warning:") == 1 and around in r.stderr)
 
 
 def band_figure(ran, out, summary):
     band, done = ran.result()
     for what, r in done:
-        if not band_run_passed(r):
+        if r.returncode != 0:
             sys.exit(f"gallery.py: error: {what} (exit {r.returncode}): {r.stdout[-2000:]}{r.stderr}")
     (_, start), (_, end), (_, neb), (_, finer) = done
     summary.extend(f"band start: {line}" for line in printed(start.stdout, ["total", "non-axisymmetric modes"]))
     summary.extend(f"band end: {line}" for line in printed(end.stdout, ["total", "around the cell", "finer rule",
-                                                                          "turned half"]))
+                                                                          "turned half", "discretization error"]))
     # the endpoints' files by their names, not the (temporary) folder's
     summary.extend(f"band: {line.replace(str(band.parent) + os.sep, '')}" for line in printed(neb.stdout, [
         "scene", "endpoints:", "band:", "saddle refinement", "highest image", "barriers:", "saddle check",

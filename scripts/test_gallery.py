@@ -5,8 +5,9 @@ family b's (1, 2, 1) cell is the minimum relax reaches from twist:2; the bent
 cell is a certified minimum without axial symmetry, and the band between
 shapes of different symmetry converged to a first-order saddle between an
 axisymmetric start that is a minimum in every mode checked and a 2-D end
-with no negative eigenvalue, which the mesh around the cell does not resolve
-(turned half a knot spacing, its energy changes by more than 1e-3).
+with no negative eigenvalue, which the mesh around the cell resolves (turned
+half a knot spacing, its energy changes by less than 1e-3), its
+discretization error estimated.
 
 The binary is taken from $PELLICLE_BIN (default: target/release/pellicle).
 Run with:  python -m pytest -q scripts
@@ -52,6 +53,8 @@ def test_the_gallery_draws_every_figure(tmp_path):
     assert any(l.startswith("band: endpoints:") and l.endswith("both minima") for l in summary)
     assert any(l.startswith("band: band: converged") for l in summary)
     assert any(l.startswith("band: saddle check") and l.endswith("a first-order saddle") for l in summary)
-    # the buckled end is not resolved by the mesh around the cell, and the summary says so
+    # the buckled end is resolved by the mesh around the cell, and the summary says so
     turned = [l for l in summary if l.startswith("band end: turned half a knot spacing about the axis")]
-    assert len(turned) == 1 and float(turned[0].split("relative difference ")[1].split()[0]) > 1e-3, turned
+    assert len(turned) == 1 and float(turned[0].split("relative difference ")[1].split()[0]) < 1e-3, turned
+    assert any(l.startswith("band end: discretization error: estimated") for l in summary)
+    assert any(l.startswith("band end, n_u = 64: total") for l in summary)
