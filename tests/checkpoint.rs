@@ -113,16 +113,10 @@ fn sigterm_at_a_chosen_iteration_then_resume_ends_at_the_uninterrupted_path() {
         let checkpoint = dir.join(format!("run{round}.checkpoint.h5"));
         let k = pick(&mut rng, 2, 60);
         let pause = Pause::new(&dir, &format!("pause{round}"));
-        let mut child = pause.spawned(&mut neb(&scene, &out), &format!("top:{k}"));
+        let child = pause.spawned(&mut neb(&scene, &out), &format!("top:{k}"));
         let before = progress(&checkpoint).expect("a checkpoint of the top before");
-        pause.signal(&mut child, libc::SIGTERM, 1);
-        pause.go();
-        let stopped = finished(child);
-        let stderr = assert_exit(&stopped, 4);
-        assert!(
-            stderr.contains("stopped by a signal") && stderr.contains("--resume"),
-            "{stderr}"
-        );
+        let stderr = pause.stopped_by(child, libc::SIGTERM);
+        assert!(stderr.contains("--resume"), "{stderr}");
         assert!(!out.exists(), "a stopped job writes no path file");
         let at = progress(&checkpoint).expect("the checkpoint reads back");
         println!("round {round}: top {k}: checkpoint at {before} before the signal, {at} after");
@@ -322,11 +316,9 @@ fn sigterm_during_a_continuation_then_resume_ends_at_the_uninterrupted_branches(
         let out = dir.join(format!("run{round}.h5"));
         let checkpoint = dir.join(format!("run{round}.checkpoint.h5"));
         let pause = Pause::new(&dir, &format!("pause{round}"));
-        let mut child = pause.spawned(&mut job(&out), &format!("top:{k}"));
+        let child = pause.spawned(&mut job(&out), &format!("top:{k}"));
         let before = progress(&checkpoint).expect("the checkpoint of the top before");
-        pause.signal(&mut child, libc::SIGTERM, 1);
-        pause.go();
-        let stderr = assert_exit(&finished(child), 4);
+        let stderr = pause.stopped_by(child, libc::SIGTERM);
         assert!(stderr.contains("continue --resume"), "{stderr}");
         let at = progress(&checkpoint).expect("the checkpoint reads back");
         println!("round {round}: SIGTERM at top {k}: (bands, branches, points, band iteration) = {at:?}, {before:?} at the top before");
@@ -355,10 +347,8 @@ fn sigterm_during_a_continuation_then_resume_ends_at_the_uninterrupted_branches(
     let neb_dir = tmpdir("checkpoint-continue-neb");
     let neb_scene = self::scene(&neb_dir);
     let pause = Pause::new(&neb_dir, "pause");
-    let mut child = pause.spawned(&mut neb(&neb_scene, &neb_dir.join("p.h5")), "top:2");
-    pause.signal(&mut child, libc::SIGTERM, 1);
-    pause.go();
-    assert_exit(&finished(child), 4);
+    let child = pause.spawned(&mut neb(&neb_scene, &neb_dir.join("p.h5")), "top:2");
+    pause.stopped_by(child, libc::SIGTERM);
     let run = bin()
         .arg("continue")
         .arg("--resume")
@@ -423,10 +413,8 @@ fn sigterm_during_2d_jobs_then_resume_ends_at_the_uninterrupted_files() {
         let out = dir.join(format!("{job}.h5"));
         let checkpoint = dir.join(format!("{job}.checkpoint.h5"));
         let pause = Pause::new(&dir, &format!("pause-{job}"));
-        let mut child = pause.spawned(&mut command(&out), &format!("top:{k}"));
-        pause.signal(&mut child, libc::SIGTERM, 1);
-        pause.go();
-        let stderr = assert_exit(&finished(child), 4);
+        let child = pause.spawned(&mut command(&out), &format!("top:{k}"));
+        let stderr = pause.stopped_by(child, libc::SIGTERM);
         assert!(stderr.contains(&format!("{job} --resume")), "{stderr}");
         assert!(!out.exists() && checkpoint.exists(), "{job}");
         assert!(
@@ -547,11 +535,8 @@ fn sigterm_in_the_lowest_path_stops_the_job_and_resume_ends_at_its_path() {
     let out = dir.join("run.h5");
     let checkpoint = dir.join("run.checkpoint.h5");
     let pause = Pause::new(&dir, "lowest");
-    let mut child = pause.spawned(&mut neb(&scene, &out), &format!("top:{k}"));
-    pause.signal(&mut child, libc::SIGTERM, 1);
-    pause.go();
-    let stderr = assert_exit(&finished(child), 4);
-    assert!(stderr.contains("stopped by a signal"), "{stderr}");
+    let child = pause.spawned(&mut neb(&scene, &out), &format!("top:{k}"));
+    pause.stopped_by(child, libc::SIGTERM);
     assert!(!out.exists(), "a stopped job writes no path file");
     // the last checkpoint is from before the signal (a leg of no band
     // iteration, started at the network's converged band, writes none)
