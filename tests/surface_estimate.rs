@@ -214,3 +214,72 @@ fn listed_knots_are_bisected_along_the_cell() {
         eb.fine_energy
     );
 }
+
+/// The band continued on the bisected mesh
+/// ([`pellicle::jobs::surface_estimate::band_on_bisected`], the estimate
+/// where the saddle carried over alone does not refine there) and the
+/// saddle refined there alone (the direct estimate) are two algorithms for
+/// one bisected barrier: on the turned twins at n = n_u = 8 they agree to
+/// 1e-8, so do their estimates, and the continued band's saddle is first
+/// order on the bisected mesh (n = 13, n_u = 16) and differs from the
+/// refined saddle by at most 1e-8 of its size.
+#[test]
+fn the_band_continued_on_the_bisected_mesh_finds_the_refined_saddle() {
+    use pellicle::jobs::surface_band::{self, Start};
+    use pellicle::jobs::surface_estimate::{band_on_bisected, estimate_on_bisected};
+    use pellicle::numerics::metric::Metric;
+    let scene = common::scene(&common::turned_scene(Some(0.02), 8, 8));
+    let mode = |a: f64| SurfaceGuess::Mode {
+        m: 1,
+        amplitude: a,
+        base: "compressed".parse().unwrap(),
+    };
+    let (a, b) = surface_band::endpoints(&scene, &mode(0.05), &mode(-0.05)).unwrap();
+    let surface = SurfaceModel::new(&scene).unwrap();
+    let path = surface_band::run(
+        &scene,
+        &surface,
+        (&a, &b),
+        Start::Straight,
+        &mut pellicle::numerics::Silent,
+    )
+    .unwrap();
+    assert!(path.chain.converged() && path.chain.first_order());
+    let (direct, refined) = estimate_on_bisected(&scene, &surface, &path.chain)
+        .unwrap()
+        .unwrap();
+    assert!(
+        !direct.refinement.contains("continued"),
+        "{}",
+        direct.refinement
+    );
+    let (banded, continued) = band_on_bisected(&scene, &surface, &path.chain).unwrap();
+    println!(
+        "bisected barriers: refined {:.12e}, continued band {:.12e} ({}); estimates {:.6e} {:.6e}",
+        direct.fine_barrier,
+        banded.fine_barrier,
+        banded.refinement,
+        direct.relative,
+        banded.relative
+    );
+    assert!(
+        banded.refinement.contains("continued"),
+        "{}",
+        banded.refinement
+    );
+    assert_eq!((banded.n, banded.n_u), (13, 16));
+    let close = |p: f64, q: f64, tol: f64| (p - q).abs() <= tol * q.abs();
+    assert!(close(banded.fine_barrier, direct.fine_barrier, 1e-8));
+    assert!(close(banded.relative, direct.relative, 1e-6));
+    let fine = &continued.surface;
+    let metric = fine.metric().unwrap();
+    let d: Vec<f64> = continued
+        .saddle
+        .iter()
+        .zip(&refined.saddle)
+        .map(|(p, q)| p - q)
+        .collect();
+    let (gap, size) = (metric.norm(&d), metric.norm(&refined.saddle));
+    println!("the continued band's saddle is {gap:.2e} from the refined one (size {size:.3e})");
+    assert!(gap <= 1e-8 * size, "{gap:e} of {size:e}");
+}

@@ -474,15 +474,9 @@ pub fn band_estimate(
     ahead: Option<&FineStart>,
 ) -> Result<BarrierEstimate> {
     bisection_applies(scene)?;
-    let highest = (0..chain.segments.len())
-        .max_by(|&i, &j| {
-            chain.segments[i]
-                .saddle
-                .energy
-                .total_cmp(&chain.segments[j].saddle.energy)
-        })
+    let segment = chain
+        .highest_segment()
         .ok_or_else(|| Error::Solver("a chain without segments".into()))?;
-    let segment = &chain.segments[highest];
     let all: Vec<usize> = (0..model.basis().knots.spans()).collect();
     let start = &chain.whole.band.images[0];
     let (fine_scene, fine_model, fine_start) = bisected(scene, model, start, &all)?;

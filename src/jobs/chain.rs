@@ -121,6 +121,13 @@ impl Chain {
                 .sum::<usize>()
     }
 
+    /// The segment with the highest saddle (the last of equal energies).
+    pub fn highest_segment(&self) -> Option<&Transition> {
+        self.segments
+            .iter()
+            .max_by(|a, b| a.saddle.energy.total_cmp(&b.saddle.energy))
+    }
+
     /// Whether every segment's band converged.
     pub fn converged(&self) -> bool {
         self.segments.iter().all(|t| t.band.converged)

@@ -302,7 +302,7 @@ fn judge(
         return Ok((level, Next::Stop(false, why), None));
     }
     let Some(made) = estimate_on_bisected(scene, surface, chain) else {
-        let why = format!("{on}, the highest saddle was not refined on the exact Hessian");
+        let why = format!("{on}, the band did not end at first-order saddles");
         return Ok((level, Next::Stop(false, why), None));
     };
     let (e, bisected) = match made {

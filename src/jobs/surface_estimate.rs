@@ -4,19 +4,24 @@
 //! cell and every knot span along it halved. The highest saddle and the
 //! first end are carried over to that mesh ([`carry`]), the saddle refined
 //! there on the exact 2-D Hessian along its unstable mode and the end
-//! relaxed; the change of the forward barrier, times the Richardson factor
-//! of the lower degree, relative to the bisected barrier, estimates the
-//! band's barrier's error. A turn half a knot spacing
+//! relaxed (where that refinement fails, the highest segment's band is
+//! continued there instead, [`band_on_bisected`]); the change of the
+//! forward barrier, times the Richardson factor of the lower degree,
+//! relative to the bisected barrier, estimates the band's barrier's error.
+//! A turn half a knot spacing
 //! ([`crate::model::surface::RuleCheck`]) shows only the mesh's pinning.
 //! [`minimum`] is the same estimate of a 2-D minimum's energy.
 
 use crate::error::{Error, Result};
 use crate::jobs::adapt::{relative, richardson_of};
 use crate::jobs::chain::Chain;
+use crate::jobs::chain::Segments;
 use crate::jobs::outcome::Estimate;
+use crate::jobs::surface_band::Surface;
 use crate::jobs::transition::{SADDLE_MAX_ITER, SADDLE_TOL};
 use crate::model::surface::SurfaceModel;
 use crate::numerics::landscape::energy_noise;
+use crate::numerics::metric::same_point;
 use crate::numerics::minimize::{self, Relaxation};
 use crate::numerics::neb::refine::refine;
 use crate::numerics::Silent;
@@ -98,9 +103,10 @@ pub fn carry(coarse: &SurfaceModel, fine: &SurfaceModel, x: &[f64]) -> Option<Ve
 
 /// The estimate of the barrier of `chain` (a 2-D band on `surface`, the
 /// model of `scene`): `None` unless every band converged to a first-order
-/// saddle and the highest was refined on the exact Hessian; an `Err` where
-/// the bisected mesh cannot be built or its refinement or relaxation fails
-/// (the barrier is then unresolved).
+/// saddle; an `Err` where the bisected mesh cannot be built, or neither the
+/// saddle's refinement there nor the band continued there gives a refined
+/// saddle, or the first end's relaxation there fails (the barrier is then
+/// unresolved).
 pub fn estimate(
     scene: &Scene,
     surface: &SurfaceModel,
@@ -123,15 +129,22 @@ pub struct BisectedPath {
     pub carried: [Vec<f64>; 2],
 }
 
-/// [`estimate`] with its bisected mesh and states.
+/// [`estimate`] with its bisected mesh and states: `None` unless every band
+/// converged to a first-order saddle; the highest saddle refined again on
+/// the bisected mesh where it was refined, and where that fails, or it was
+/// not refined, the highest segment's band continued there
+/// ([`band_on_bisected`]); an `Err` only where both fail.
 pub fn estimate_on_bisected(
     scene: &Scene,
     surface: &SurfaceModel,
     chain: &Chain,
 ) -> Option<Result<(SurfaceEstimate, BisectedPath)>> {
     let t = &chain.whole;
+    if !(chain.converged() && chain.first_order()) {
+        return None;
+    }
     let refined = t.refinement.as_ref().is_some_and(|r| r.stop.succeeded());
-    (chain.converged() && chain.first_order() && refined).then(|| {
+    let direct = refined.then(|| {
         let saddle = &t.band.images[t.saddle.image];
         let start = &t.band.images[0];
         let barrier = t.profile.forward_barrier;
@@ -142,7 +155,99 @@ pub fn estimate_on_bisected(
             start,
             barrier,
         )
+    });
+    Some(match direct {
+        Some(Ok(made)) => Ok(made),
+        Some(Err(first)) => band_on_bisected(scene, surface, chain).map_err(|second| {
+            Error::Solver(format!(
+                "{first}; the band continued on the bisected mesh: {second}"
+            ))
+        }),
+        None => band_on_bisected(scene, surface, chain),
     })
+}
+
+/// The estimate from the band itself on the bisected mesh, where the
+/// saddle carried over alone does not refine there (a saddle the coarse
+/// mesh resolves poorly can be far from the bisected mesh's): the highest
+/// segment's band carried over exactly, its ends relaxed and certified
+/// there, relaxed as a band from the carried images with its saddle
+/// refined on the exact 2-D Hessian; the forward barrier is then that
+/// saddle minus the chain's first end relaxed there, compared with the
+/// coarse one as in [`bisected`]. Refused where that band does not end at
+/// a refined first-order saddle.
+pub fn band_on_bisected(
+    scene: &Scene,
+    surface: &SurfaceModel,
+    chain: &Chain,
+) -> Result<(SurfaceEstimate, BisectedPath)> {
+    let segment = chain
+        .highest_segment()
+        .ok_or_else(|| Error::Solver("a chain without segments".into()))?;
+    let fine_scene = bisected_scene(scene)?;
+    let fine = SurfaceModel::new(&fine_scene)?;
+    let carried = segment
+        .band
+        .images
+        .iter()
+        .map(|x| carry(surface, &fine, x))
+        .collect::<Option<Vec<Vec<f64>>>>()
+        .ok_or_else(singular)?;
+    let segments = Surface::new(&fine_scene, &fine)?;
+    let end = |x: &Vec<f64>, which: &str| {
+        segments.minimum_at(
+            x.clone(),
+            format!("the segment's {which} on the bisected mesh"),
+        )
+    };
+    let (a, b) = rayon::join(
+        || end(&carried[0], "start"),
+        || end(&carried[carried.len() - 1], "end"),
+    );
+    let (a, b) = (a?, b?);
+    let t = segments.band(&a, &b, Some(carried.clone()), &mut Silent)?;
+    let refined = t.refinement.as_ref().is_some_and(|r| r.stop.succeeded());
+    if !(t.band.converged && refined && t.saddle.is_first_order()) {
+        return Err(Error::Solver(format!(
+            "the band on the bisected mesh did not end at a refined first-order saddle ({}; the saddle has {} negative eigenvalues)",
+            t.band.reason, t.saddle.negative
+        )));
+    }
+    // the chain's first end on the bisected mesh (the segment may start later)
+    let chain_start = carry(surface, &fine, &chain.whole.band.images[0]).ok_or_else(singular)?;
+    let (start, start_energy) = if same_point(segments.metric(), &chain_start, &carried[0]) {
+        (a.relaxation.x, a.relaxation.energy)
+    } else {
+        let (x, energy, _) = relaxed_on(&fine_scene, &fine, chain_start.clone())?;
+        (x, energy)
+    };
+    let saddle = t.band.images[t.saddle.image].clone();
+    let fine_barrier = t.saddle.energy - start_energy;
+    let noise = energy_noise(&fine, &saddle) + energy_noise(&fine, &start);
+    let p = scene.discretization.p.min(fine.landscape.u.knots.degree());
+    let barrier = chain.whole.profile.forward_barrier;
+    let estimate = SurfaceEstimate {
+        n: fine_scene.discretization.n,
+        n_u: fine.n_u(),
+        fine_barrier,
+        relative: relative(
+            richardson_of(p) * (barrier - fine_barrier).abs(),
+            fine_barrier,
+            noise,
+        ),
+        refinement: format!(
+            "not used; the band continued on the bisected mesh converged after {} iterations",
+            t.band.iterations
+        ),
+    };
+    let states = BisectedPath {
+        scene: fine_scene,
+        surface: fine,
+        saddle,
+        start,
+        carried: [carried[segment.saddle.image].clone(), chain_start],
+    };
+    Ok((estimate, states))
 }
 
 /// [`estimate`] from the `saddle` and its unstable mode, the first end
