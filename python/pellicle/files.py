@@ -104,7 +104,10 @@ class Around:
     `fixed`, the grids) has `image` as its first dimension.
 
     attrs: `n_u`, `degree_u`, `q_u`, `period` (2π R0), `R0`, `finer_rule_q_u`,
-        `finer_rule_q_v`, `rule_tolerance`, `resolved`; a shape's also
+        `finer_rule_q_v`, `rule_tolerance`, `resolved`; a path's also
+        `saddle_negative_along_turn` (the saddle's negative direction along
+        the turn, not counted in its order where every turn is a symmetry);
+        a shape's also
         `negative_eigenvalues` (of the 2-D Hessian, by its inertia),
         `is_minimum` (the certificate), `finer_rule_energy`,
         `finer_rule_relative_difference`, `finer_rule_gradient_norm`, and

@@ -819,18 +819,28 @@ pub fn surface_path(
     let (worst, d) = crate::model::surface::RuleCheck::worst(&p.rules, |r| r.relative_difference);
     let (turned, t) = crate::model::surface::RuleCheck::worst(&p.rules, |r| r.turn_difference);
     format!(
-        "around the cell: n_u = {}, p_u = {}, q_u = {}; the highest saddle (image {}) has {} negative eigenvalues of the 2-D Hessian (inertia of its LDLᵀ)\nfiner rule (twice the Gauss points per span in u and v): at the saddle relative difference {:.2e}; largest over the images {:.2e} (image {worst}; tolerance {tol:.0e})\nturned half a knot spacing about the axis: at the saddle relative difference {:.2e}; largest over the images {t:.2e} (image {turned}; tolerance {tol:.0e})\n{}",
+        "around the cell: n_u = {}, p_u = {}, q_u = {}; the highest saddle (image {}) has {} negative eigenvalues of the 2-D Hessian (inertia of its LDLᵀ){}\nfiner rule (twice the Gauss points per span in u and v): at the saddle relative difference {:.2e}; largest over the images {:.2e} (image {worst}; tolerance {tol:.0e})\nturned half a knot spacing about the axis: at the saddle relative difference {:.2e}; largest over the images {t:.2e} (image {turned}; tolerance {tol:.0e})\n{}",
         a.map_or(0, |a| a.n),
         a.map_or(0, |a| a.p),
         a.map_or(0, |a| a.q),
         saddle.image,
         saddle.negative,
+        along_turn(saddle.along_symmetry),
         p.saddle_rule().relative_difference,
         d,
         p.saddle_rule().turn_difference,
         turned_barrier(&p.rules, saddle.image),
         tol = crate::jobs::surface::RULE_TOLERANCE
     )
+}
+
+/// The words for `k` negative eigenvalues of a saddle along the turn's
+/// generator, not counted in its order (nothing where there is none).
+fn along_turn(k: usize) -> String {
+    if k == 0 {
+        return String::new();
+    }
+    format!(", counted on the states orthogonal to the turn about the axis: its generator's direction has {k} more, a zero eigenvalue of the continuum (every turn is a symmetry of the scene) that the mesh pins below zero")
 }
 
 /// How the barrier from the first image to the highest saddle's image

@@ -196,6 +196,11 @@ fn write_around(
     write_basis(&g, scene, surface)?;
     attr_f64(&g, "rule_tolerance", RULE_TOLERANCE)?;
     attr_bool(&g, "resolved", p.resolved())?;
+    h5::attr_u64(
+        &g,
+        "saddle_negative_along_turn",
+        p.chain.whole.saddle.along_symmetry as u64,
+    )?;
     let states: Vec<(&[f64], &SurfaceSamples)> = p
         .chain
         .whole

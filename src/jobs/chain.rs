@@ -123,9 +123,7 @@ impl Chain {
 
     /// The segment with the highest saddle (the last of equal energies).
     pub fn highest_segment(&self) -> Option<&Transition> {
-        self.segments
-            .iter()
-            .max_by(|a, b| a.saddle.energy.total_cmp(&b.saddle.energy))
+        highest(&self.segments).map(|i| &self.segments[i])
     }
 
     /// Whether every segment's band converged.
@@ -437,6 +435,17 @@ fn cut_loops<M, S>(
     dropped
 }
 
+/// The index of the segment with the highest saddle (the last of equal
+/// energies); `None` where there is none.
+fn highest(segments: &[Transition]) -> Option<usize> {
+    (0..segments.len()).max_by(|&i, &j| {
+        segments[i]
+            .saddle
+            .energy
+            .total_cmp(&segments[j].saddle.energy)
+    })
+}
+
 /// The segments joined into one band and analysed as one: images, energies,
 /// gradients and forces concatenated (each shared minimum once), histories one
 /// after the other, the profile over the whole, and the highest segment's saddle
@@ -471,14 +480,7 @@ fn join(metric: &dyn Metric, segments: &[Transition]) -> Transition {
         clippy::expect_used,
         reason = "a chain has at least one segment (its band)"
     )]
-    let highest = (0..segments.len())
-        .max_by(|&i, &j| {
-            segments[i]
-                .saddle
-                .energy
-                .total_cmp(&segments[j].saddle.energy)
-        })
-        .expect("one segment");
+    let highest = highest(segments).expect("one segment");
     let (mut offset, mut start) = (0, 0);
     for (k, t) in segments.iter().enumerate() {
         let b = &t.band;

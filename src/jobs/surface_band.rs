@@ -85,6 +85,10 @@ impl Segments for Surface<'_> {
     /// `b`), or from [`Surface::start`], grown from one movable image unless the
     /// scene says `neb.grow = false` (no perturbation: `neb.perturbation` is
     /// the axisymmetric model's); preconditioned as `neb.preconditioner` says.
+    /// Where every turn about the axis is a symmetry (the actuation does not
+    /// depend on `u`), its saddle's index is counted on the states orthogonal
+    /// to the turn's generator there ([`turns::generator`]): a negative
+    /// eigenvalue along the turn is the mesh's pinning, not an instability.
     fn band(
         &self,
         a: &Endpoint,
@@ -141,7 +145,16 @@ impl Segments for Surface<'_> {
                 observer,
             )?
         };
-        transition::analysed(self.surface, &self.metric, band, settings.max_step)
+        let turn = |x: &[f64]| turns::generator(self.surface, &self.metric, x);
+        let symmetry: Option<&transition::Symmetry<'_>> =
+            (!self.scene.actuation_depends_on_u()).then_some(&turn);
+        transition::analysed(
+            self.surface,
+            &self.metric,
+            band,
+            settings.max_step,
+            symmetry,
+        )
     }
 
     /// The 2-D minimum relaxed from `x` and certified as `relax` certifies one

@@ -19,11 +19,12 @@ use crate::jobs::chain::Segments;
 use crate::jobs::outcome::Estimate;
 use crate::jobs::surface_band::Surface;
 use crate::jobs::transition::{SADDLE_MAX_ITER, SADDLE_TOL};
+use crate::jobs::turns;
 use crate::model::surface::SurfaceModel;
 use crate::numerics::landscape::energy_noise;
 use crate::numerics::metric::same_point;
 use crate::numerics::minimize::{self, Relaxation};
-use crate::numerics::neb::refine::refine;
+use crate::numerics::neb::refine::refine_off;
 use crate::numerics::Silent;
 use crate::scene::{resources, Scene};
 
@@ -41,6 +42,32 @@ pub struct SurfaceEstimate {
     pub relative: f64,
     /// How the saddle refinement on the bisected mesh stopped.
     pub refinement: String,
+}
+
+impl SurfaceEstimate {
+    /// The estimate of the band's forward `barrier` on `scene` against
+    /// `fine_barrier` on its bisected mesh `fine` (the model of
+    /// `fine_scene`), `noise` the rounding of the latter's two energies;
+    /// `refinement` says how its saddle was found there.
+    fn against(
+        scene: &Scene,
+        (fine_scene, fine): (&Scene, &SurfaceModel),
+        (barrier, fine_barrier, noise): (f64, f64, f64),
+        refinement: String,
+    ) -> Self {
+        let p = scene.discretization.p.min(fine.landscape.u.knots.degree());
+        SurfaceEstimate {
+            n: fine_scene.discretization.n,
+            n_u: fine.n_u(),
+            fine_barrier,
+            relative: relative(
+                richardson_of(p) * (barrier - fine_barrier).abs(),
+                fine_barrier,
+                noise,
+            ),
+            refinement,
+        }
+    }
 }
 
 /// `scene` with every knot span bisected: `n − p` spans along the cell
@@ -224,22 +251,15 @@ pub fn band_on_bisected(
     let saddle = t.band.images[t.saddle.image].clone();
     let fine_barrier = t.saddle.energy - start_energy;
     let noise = energy_noise(&fine, &saddle) + energy_noise(&fine, &start);
-    let p = scene.discretization.p.min(fine.landscape.u.knots.degree());
-    let barrier = chain.whole.profile.forward_barrier;
-    let estimate = SurfaceEstimate {
-        n: fine_scene.discretization.n,
-        n_u: fine.n_u(),
-        fine_barrier,
-        relative: relative(
-            richardson_of(p) * (barrier - fine_barrier).abs(),
-            fine_barrier,
-            noise,
-        ),
-        refinement: format!(
+    let estimate = SurfaceEstimate::against(
+        scene,
+        (&fine_scene, &fine),
+        (chain.whole.profile.forward_barrier, fine_barrier, noise),
+        format!(
             "not used; the band continued on the bisected mesh converged after {} iterations",
             t.band.iterations
         ),
-    };
+    );
     let states = BisectedPath {
         scene: fine_scene,
         surface: fine,
@@ -272,13 +292,18 @@ fn bisected(
         .collect();
     let a = carry(surface, &fine, start).ok_or_else(singular)?;
     let metric = fine.metric()?;
+    // the saddle's index off the turn where every turn is a symmetry, as the
+    // band's refinement counts it ([`Surface`]'s band)
+    let flat = (!scene.actuation_depends_on_u())
+        .then(|| turns::generator(&fine, &metric, &s))
+        .flatten();
     let (refined, relaxed) = rayon::join(
         || {
-            refine(
+            refine_off(
                 &fine,
                 &metric,
                 &s,
-                &direction,
+                (&direction, flat.as_deref()),
                 SADDLE_TOL,
                 scene.neb.settings.max_step,
                 SADDLE_MAX_ITER,
@@ -298,18 +323,12 @@ fn bisected(
     let (start, start_energy, _) = relaxed?;
     let fine_barrier = refined.energy - start_energy;
     let noise = energy_noise(&fine, &refined.x) + energy_noise(&fine, &start);
-    let p = scene.discretization.p.min(fine.landscape.u.knots.degree());
-    let estimate = SurfaceEstimate {
-        n: fine_scene.discretization.n,
-        n_u: fine.n_u(),
-        fine_barrier,
-        relative: relative(
-            richardson_of(p) * (barrier - fine_barrier).abs(),
-            fine_barrier,
-            noise,
-        ),
-        refinement: refined.stop.to_string(),
-    };
+    let estimate = SurfaceEstimate::against(
+        scene,
+        (&fine_scene, &fine),
+        (barrier, fine_barrier, noise),
+        refined.stop.to_string(),
+    );
     let states = BisectedPath {
         scene: fine_scene,
         surface: fine,

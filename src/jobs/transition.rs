@@ -10,8 +10,8 @@ use crate::numerics::metric::{same_point, BandedMetric, Metric};
 use crate::numerics::minimize::{LbfgsState, NewtonState, Relaxation};
 use crate::numerics::neb::precondition::Preconditioning;
 use crate::numerics::neb::profile::{profile, Profile};
-use crate::numerics::neb::refine::{refine, Refinement};
-use crate::numerics::neb::saddle::{analyse, Saddle};
+use crate::numerics::neb::refine::{refine_off, Refinement};
+use crate::numerics::neb::saddle::{analyse_off, Saddle};
 use crate::numerics::neb::{self, Band, BandObserver};
 use crate::scene::{BandPreconditioner, Scene};
 use argmin::core::observers::Observe;
@@ -66,6 +66,7 @@ fn refine_climber(
     metric: &dyn Metric,
     band: &mut Band,
     max_step: f64,
+    symmetry: Option<&Symmetry<'_>>,
 ) -> Option<Refinement> {
     let c = band.climbing.filter(|_| band.converged)?;
     let tangent: Vec<f64> = band.images[c + 1]
@@ -73,11 +74,12 @@ fn refine_climber(
         .zip(&band.images[c - 1])
         .map(|(a, b)| a - b)
         .collect();
-    let r = refine(
+    let flat = symmetry.and_then(|f| f(&band.images[c]));
+    let r = refine_off(
         landscape,
         metric,
         &band.images[c],
-        &tangent,
+        (&tangent, flat.as_deref()),
         SADDLE_TOL,
         max_step,
         SADDLE_MAX_ITER,
@@ -338,20 +340,29 @@ pub fn run(
             observer,
         )?
     };
-    analysed(landscape, metric.as_ref(), band, settings.max_step)
+    analysed(landscape, metric.as_ref(), band, settings.max_step, None)
 }
+
+/// The generator at a state of a continuous symmetry of the continuum (a
+/// flat direction of its energy there, which the discretization pins), or
+/// `None` where the state has none (it is its own image under the symmetry).
+pub type Symmetry<'a> = dyn Fn(&[f64]) -> Option<Vec<f64>> + 'a;
 
 /// The finished (or stopped) `band` on `landscape` analysed: its climbing
 /// image refined on the exact Hessian (steps up to `max_step` in `metric`)
 /// and put in its place, the profile, and the Hessian analysis of the
-/// climbing (or highest) image.
+/// climbing (or highest) image; where the landscape has a continuous
+/// `symmetry`, the saddle's index counted on the states orthogonal to its
+/// direction there, in the refinement and the check
+/// ([`crate::numerics::neb::saddle::analyse_off`]).
 pub fn analysed(
     landscape: &dyn Landscape,
     metric: &dyn Metric,
     mut band: Band,
     max_step: f64,
+    symmetry: Option<&Symmetry<'_>>,
 ) -> Result<Transition> {
-    let refinement = refine_climber(landscape, metric, &mut band, max_step);
+    let refinement = refine_climber(landscape, metric, &mut band, max_step, symmetry);
     let mut profile = profile(metric, &band.images, &band.energies, &band.gradients);
     if let (Some(c), Some(r)) = (band.climbing, &refinement) {
         if r.stop.succeeded() {
@@ -359,7 +370,9 @@ pub fn analysed(
         }
     }
     let image = band.climbing.unwrap_or(profile.image_max.0);
-    let saddle = analyse(landscape, metric, &band.images[image], image).ok_or_else(|| {
+    let x = &band.images[image];
+    let flat = symmetry.and_then(|f| f(x));
+    let saddle = analyse_off(landscape, metric, x, image, flat.as_deref()).ok_or_else(|| {
         Error::Shape("the Hessian at the highest image could not be analysed".into())
     })?;
     let g = &band.gradients[image];

@@ -89,6 +89,31 @@ pub fn best_turn(
     })
 }
 
+/// A state is axisymmetric where its non-axisymmetric part (its distance
+/// from its mean over `u`, in the metric) is at most this fraction of it.
+pub const AXISYMMETRIC: f64 = 1e-8;
+
+/// The turn of [`generator`]'s central difference, relative to the knot
+/// spacing around the cell.
+pub const GENERATOR_STEP: f64 = 1e-3;
+
+/// The turn's generator at `x`: `∂ turned(x, c)/∂c` at `c = 0` (per unit
+/// length along `u`), by the central difference at `c = ±δ`, `δ` =
+/// [`GENERATOR_STEP`] of the knot spacing (the turn is smooth in `c`, so the
+/// difference's error is `O(δ²)`, rounding's `O(ε/δ)`). Where every turn is
+/// a symmetry of the scene it is a flat direction of the continuum's energy,
+/// which the mesh pins. `None` where `x` is axisymmetric ([`AXISYMMETRIC`]:
+/// it has no such direction) or a turn fails.
+pub fn generator(surface: &SurfaceModel, metric: &dyn Metric, x: &[f64]) -> Option<Vec<f64>> {
+    let mean = surface.embed(&surface.mean_over_u(x)).ok()?;
+    if metric.norm(&axpy(x, -1.0, &mean)) <= AXISYMMETRIC * metric.norm(x) {
+        return None;
+    }
+    let d = GENERATOR_STEP * surface.landscape.u.knots.spacing();
+    let (a, b) = (surface.turned(x, d).ok()?, surface.turned(x, -d).ok()?);
+    Some(a.iter().zip(&b).map(|(p, q)| (p - q) / (2.0 * d)).collect())
+}
+
 /// The band of `movable + 2` states from `x` to `y`, its copy turned by
 /// `by` (length along `u`): `x` turned by `k by/(movable + 1)`, `k = 1 …
 /// movable`, between `x` and `y` themselves. A band between a state and its

@@ -8,6 +8,7 @@
 //! iteration. Knows nothing of pellicles.
 
 use super::local::LocalModel;
+use super::saddle::negative_off;
 use crate::numerics::banded::SymBanded;
 use crate::numerics::landscape::Landscape;
 use crate::numerics::metric::Metric;
@@ -118,6 +119,32 @@ pub fn refine<L: Landscape + ?Sized>(
     radius: f64,
     max_iter: usize,
 ) -> Option<Refinement> {
+    refine_off(
+        landscape,
+        metric,
+        x0,
+        (direction, None),
+        tol,
+        radius,
+        max_iter,
+    )
+}
+
+/// [`refine`] where the continuum has a flat direction `symmetry` at `x0`
+/// (where given; the generator of a rotation, whose zero eigenvalue the
+/// discretization pins to either sign): the index the inertia must show is
+/// counted on the states orthogonal to it ([`negative_off`]), so that a
+/// negative eigenvalue along it is not a second direction of negative
+/// curvature.
+pub fn refine_off<L: Landscape + ?Sized>(
+    landscape: &L,
+    metric: &dyn Metric,
+    x0: &[f64],
+    (direction, symmetry): (&[f64], Option<&[f64]>),
+    tol: f64,
+    radius: f64,
+    max_iter: usize,
+) -> Option<Refinement> {
     let mb = metric.banded(x0.len());
     let dual = |g: &[f64]| dot(g, &metric.raise(g)).max(0.0).sqrt();
     let (mut energy, mut gradient, mut h) = landscape.hessian(x0)?;
@@ -157,7 +184,11 @@ pub fn refine<L: Landscape + ?Sized>(
             // projected CG met lies in the part of the unstable mode that its
             // estimate missed (stiff Hessians, K = 1e8), and Newton's step on the
             // whole space (banded LU) goes to the index-1 saddle.
-            if h.count_below(&mb, 0.0) != Some(1) {
+            let index = h.count_below(&mb, 0.0).and_then(|all| match symmetry {
+                Some(t) => negative_off(&h, &mb, t, all),
+                None => Some(all),
+            });
+            if index != Some(1) {
                 break RefineStop::SecondNegativeMode;
             }
             let Some(lu) = h.lu() else {
