@@ -30,7 +30,7 @@ Writes to the output folder (default docs/gallery):
     that `relax --guess mode:1:0.05` reaches on the 2-D scene (with its
     discretization error estimate), which is relaxed again with more points
     around the cell (its energy's error in n_u); the band runs without the
-    estimate, with which it takes eight times as long (docs/surface.md,
+    estimate, with which it takes eight to nine times as long (docs/surface.md,
     Not yet). Every run must exit 0: at BAND's
     n_u the turn check resolves the buckled cell;
   * summary.txt: what each run printed that the README's paragraph quotes.
