@@ -14,8 +14,7 @@
 
 use crate::error::{Error, Result};
 use crate::jobs::adapt::{relative, richardson_of};
-use crate::jobs::chain::Chain;
-use crate::jobs::chain::Segments;
+use crate::jobs::chain::{Chain, Segments};
 use crate::jobs::outcome::Estimate;
 use crate::jobs::surface_band::Surface;
 use crate::jobs::transition::{SADDLE_MAX_ITER, SADDLE_TOL};

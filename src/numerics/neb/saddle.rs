@@ -57,8 +57,9 @@ pub fn analyse<L: Landscape + ?Sized>(
 /// [`analyse`], the negative eigenvalues counted on the states `M`-orthogonal
 /// to `symmetry` where given ([`negative_off`]: a flat direction of the
 /// continuum's energy at `x`, such as the generator of a rotation), the one
-/// along it, if negative, in [`Saddle::along_symmetry`]. The eigenvalues and
-/// the unstable mode are those of the whole space.
+/// along it, if negative, in [`Saddle::along_symmetry`] (all counted where
+/// that count cannot be made). The eigenvalues and the unstable mode are
+/// those of the whole space.
 pub fn analyse_off<L: Landscape + ?Sized>(
     landscape: &L,
     metric: &dyn Metric,
@@ -73,10 +74,10 @@ pub fn analyse_off<L: Landscape + ?Sized>(
     let n = x.len();
     let m = metric.banded(n);
     let all = h.count_below(&m, 0.0)?;
-    let negative = match symmetry {
-        Some(t) => negative_off(&h, &m, t, all)?,
-        None => all,
-    };
+    // where the count off the symmetry cannot be made, the whole space's
+    let negative = symmetry
+        .and_then(|t| negative_off(&h, &m, t, all))
+        .unwrap_or(all);
     let resolution = crate::numerics::slicing::resolution(&h, &m);
     let modes = crate::numerics::slicing::lowest_modes(&h, &m, LOWEST, resolution)?;
     let eigenvalues: Vec<f64> = modes.iter().map(|mode| mode.lambda).collect();
