@@ -43,8 +43,7 @@ pub fn best_turn(
     x: &[f64],
     y: &[f64],
 ) -> Option<Turn> {
-    let mean = surface.embed(&surface.mean_over_u(x)).ok()?;
-    let part = metric.norm(&axpy(x, -1.0, &mean));
+    let part = non_axisymmetric_part(surface, metric, x)?;
     let distance = |c: f64| -> Option<f64> {
         let t = surface.turned(y, c).ok()?;
         Some(metric.norm(&axpy(&t, -1.0, x)))
@@ -89,6 +88,13 @@ pub fn best_turn(
     })
 }
 
+/// `‖x − x̄‖_M`, the distance of `x` from its mean over `u` (embedded); `None`
+/// where the mean cannot be embedded.
+fn non_axisymmetric_part(surface: &SurfaceModel, metric: &dyn Metric, x: &[f64]) -> Option<f64> {
+    let mean = surface.embed(&surface.mean_over_u(x)).ok()?;
+    Some(metric.norm(&axpy(x, -1.0, &mean)))
+}
+
 /// A state is axisymmetric where its non-axisymmetric part (its distance
 /// from its mean over `u`, in the metric) is at most this fraction of it.
 pub const AXISYMMETRIC: f64 = 1e-8;
@@ -105,8 +111,7 @@ pub const GENERATOR_STEP: f64 = 1e-3;
 /// which the mesh pins. `None` where `x` is axisymmetric ([`AXISYMMETRIC`]:
 /// it has no such direction) or a turn fails.
 pub fn generator(surface: &SurfaceModel, metric: &dyn Metric, x: &[f64]) -> Option<Vec<f64>> {
-    let mean = surface.embed(&surface.mean_over_u(x)).ok()?;
-    if metric.norm(&axpy(x, -1.0, &mean)) <= AXISYMMETRIC * metric.norm(x) {
+    if non_axisymmetric_part(surface, metric, x)? <= AXISYMMETRIC * metric.norm(x) {
         return None;
     }
     let d = GENERATOR_STEP * surface.landscape.u.knots.spacing();
